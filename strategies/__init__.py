@@ -1,0 +1,1 @@
+"""The built-in strategies; registered through the same hook as any third-party plugin."""

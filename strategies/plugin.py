@@ -1,0 +1,18 @@
+"""Registers the built-in strategies through the ``register_strategies`` hook."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from strategies.baseline import Assignment, Greedy, Stay
+from strategies.scripted import Drone, RandomWalk, ScriptedPath
+from tournament import hookimpl
+
+BUILTIN = (Stay, Greedy, Assignment, ScriptedPath, Drone, RandomWalk)
+
+
+@hookimpl
+def register_strategies(register: Callable[..., None]) -> None:
+    """Register every built-in strategy class."""
+    for cls in BUILTIN:
+        register(cls)

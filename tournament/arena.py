@@ -1,0 +1,333 @@
+"""The arena: a grid of sectors with zones, starts and rules, and the structures derived from it."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse import csgraph
+
+# All-pairs distance matrices are kept only up to this many sectors (int32: 64 MiB at 4,096).
+ALL_PAIRS_LIMIT = 4096
+
+_OFFSETS = {
+    4: ((-1, 0), (0, -1), (0, 1), (1, 0)),
+    8: ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)),
+}
+
+
+@dataclass(frozen=True)
+class Rules:
+    """Rule options of a match (SPEC section 1)."""
+
+    swap_intercepts: bool = True
+    """Whether an attacker and a defender that swap sectors in one step count as an interception."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """The rules as a JSON-ready dict."""
+        return {"swap_intercepts": self.swap_intercepts}
+
+
+@dataclass(frozen=True)
+class TeamSetup:
+    """Where a team starts: explicit sectors, or a spawn region sampled by the match seed."""
+
+    count: int
+    start: tuple[int, ...] | None = None
+    spawn: tuple[int, ...] | None = None
+    paths: tuple[tuple[int, ...], ...] | None = None
+    """Scripted paths, one per unit (attackers only); path[i][0] is unit i's start."""
+
+    def sample(self, rng: np.random.Generator) -> np.ndarray:
+        """The start sectors of the team's units for one match."""
+        if self.start is not None:
+            return np.array(self.start, dtype=np.int64)
+        assert self.spawn is not None
+        return rng.choice(np.array(self.spawn, dtype=np.int64), size=self.count, replace=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The setup as a JSON-ready dict."""
+        out: dict[str, Any] = {"count": self.count}
+        if self.start is not None:
+            out["start"] = list(self.start)
+        if self.spawn is not None:
+            out["spawn"] = list(self.spawn)
+        if self.paths is not None:
+            out["paths"] = [list(p) for p in self.paths]
+        return out
+
+
+@dataclass(frozen=True)
+class Arena:
+    """A validated arena. Sector ids are row-major: ``id = row * width + col``.
+
+    Everything derived from the geometry (neighbour matrices, distances, masks) is computed
+    once, on first use, and cached on the instance.
+    """
+
+    name: str
+    width: int
+    height: int
+    defense_zone: tuple[int, ...]
+    dz_centre: int
+    low_energy_zone: tuple[int, ...]
+    defenders: TeamSetup
+    attackers: TeamSetup
+    obstacles: tuple[int, ...] = ()
+    neighbourhood: int = 8
+    max_steps: int = 60
+    rules: Rules = field(default_factory=Rules)
+    description: str = ""
+    source: str = "<memory>"
+    _cache: dict[Any, Any] = field(default_factory=dict, compare=False, repr=False)
+
+    def cached(self, key: Any, build: Callable[[], Any]) -> Any:
+        """``build()`` computed once per arena and key (for structures other modules derive)."""
+        if key not in self._cache:
+            self._cache[key] = build()
+        return self._cache[key]
+
+    # -- geometry -------------------------------------------------------------------------
+
+    @property
+    def n_sectors(self) -> int:
+        """Number of sectors, obstacles included."""
+        return self.width * self.height
+
+    def sector(self, row: int, col: int) -> int:
+        """The id of the sector at (row, col)."""
+        return row * self.width + col
+
+    def coords(self, sector: int | np.ndarray) -> tuple[Any, Any]:
+        """(row, col) of a sector id or an array of ids."""
+        return np.divmod(sector, self.width)
+
+    @cached_property
+    def rows(self) -> np.ndarray:
+        """Row of every sector."""
+        return np.arange(self.n_sectors) // self.width
+
+    @cached_property
+    def cols(self) -> np.ndarray:
+        """Column of every sector."""
+        return np.arange(self.n_sectors) % self.width
+
+    def _mask(self, ids: tuple[int, ...]) -> np.ndarray:
+        mask = np.zeros(self.n_sectors, dtype=bool)
+        mask[list(ids)] = True
+        mask.setflags(write=False)
+        return mask
+
+    @cached_property
+    def obstacle_mask(self) -> np.ndarray:
+        """True on off-limits sectors."""
+        return self._mask(self.obstacles)
+
+    @cached_property
+    def free_mask(self) -> np.ndarray:
+        """True on sectors a unit may stand on."""
+        mask = ~self.obstacle_mask
+        mask.setflags(write=False)
+        return mask
+
+    @cached_property
+    def dz_mask(self) -> np.ndarray:
+        """True on defense-zone sectors."""
+        return self._mask(self.defense_zone)
+
+    @cached_property
+    def lz_mask(self) -> np.ndarray:
+        """True on low-energy-zone sectors."""
+        return self._mask(self.low_energy_zone)
+
+    @cached_property
+    def defender_mask(self) -> np.ndarray:
+        """True on sectors a defender may stand on (free and outside the DZ)."""
+        mask = self.free_mask & ~self.dz_mask
+        mask.setflags(write=False)
+        return mask
+
+    # -- neighbour structure --------------------------------------------------------------
+
+    @cached_property
+    def arcs(self) -> tuple[np.ndarray, np.ndarray]:
+        """(src, dst) of every ordered pair of neighbouring free sectors, sorted by src, dst."""
+        srcs, dsts = [], []
+        for dr, dc in _OFFSETS[self.neighbourhood]:
+            r2, c2 = self.rows + dr, self.cols + dc
+            ok = (r2 >= 0) & (r2 < self.height) & (c2 >= 0) & (c2 < self.width)
+            src = np.flatnonzero(ok)
+            dst = r2[ok] * self.width + c2[ok]
+            keep = self.free_mask[src] & self.free_mask[dst]
+            srcs.append(src[keep])
+            dsts.append(dst[keep])
+        src = np.concatenate(srcs)
+        dst = np.concatenate(dsts)
+        order = np.lexsort((dst, src))
+        src, dst = src[order], dst[order]
+        src.setflags(write=False)
+        dst.setflags(write=False)
+        return src, dst
+
+    @property
+    def n_arcs(self) -> int:
+        """Number of real neighbour pairs (directed)."""
+        return len(self.arcs[0])
+
+    def _incidence(self, ends: np.ndarray) -> sp.csr_matrix:
+        data = np.ones(len(ends), dtype=np.float64)
+        return sp.csr_matrix(
+            (data, (ends, np.arange(len(ends)))), shape=(self.n_sectors, len(ends))
+        )
+
+    @cached_property
+    def b_out(self) -> sp.csr_matrix:
+        """B_out of (2.15): sector x arc, 1 where the arc leaves the sector."""
+        return self._incidence(self.arcs[0])
+
+    @cached_property
+    def b_in(self) -> sp.csr_matrix:
+        """B_in of (2.15): sector x arc, 1 where the arc enters the sector."""
+        return self._incidence(self.arcs[1])
+
+    @cached_property
+    def adjacency(self) -> sp.csr_matrix:
+        """Sector x sector adjacency over real neighbour pairs (no self loops)."""
+        src, dst = self.arcs
+        data = np.ones(len(src), dtype=np.int8)
+        return sp.csr_matrix((data, (src, dst)), shape=(self.n_sectors, self.n_sectors))
+
+    @cached_property
+    def defender_adjacency(self) -> sp.csr_matrix:
+        """Adjacency restricted to arcs a defender may use (both ends outside the DZ)."""
+        src, dst = self.arcs
+        keep = self.defender_mask[src] & self.defender_mask[dst]
+        data = np.ones(int(keep.sum()), dtype=np.int8)
+        return sp.csr_matrix(
+            (data, (src[keep], dst[keep])), shape=(self.n_sectors, self.n_sectors)
+        )
+
+    @cached_property
+    def neighbours(self) -> tuple[np.ndarray, np.ndarray]:
+        """(indptr, indices) of each sector's neighbours, CSR style (self not included)."""
+        adj = self.adjacency
+        return adj.indptr, adj.indices
+
+    def neighbours_of(self, sector: int) -> np.ndarray:
+        """The free neighbours of a sector (self not included)."""
+        indptr, indices = self.neighbours
+        return indices[indptr[sector] : indptr[sector + 1]]
+
+    def is_step(self, src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+        """Elementwise: is ``dst`` reachable from ``src`` in one move (a neighbour, or staying)?"""
+        r1, c1 = np.divmod(src, self.width)
+        r2, c2 = np.divmod(dst, self.width)
+        dr, dc = np.abs(r1 - r2), np.abs(c1 - c2)
+        if self.neighbourhood == 8:
+            return (dr <= 1) & (dc <= 1)
+        return dr + dc <= 1
+
+    # -- distances ------------------------------------------------------------------------
+
+    def _bfs(self, graph: sp.csr_matrix, sources: np.ndarray | list[int]) -> np.ndarray:
+        dist = csgraph.shortest_path(graph, unweighted=True, indices=sources, directed=True)
+        return dist
+
+    @cached_property
+    def dist_to_dz_centre(self) -> np.ndarray:
+        """beta of (4.34): distance in sectors (moves) from every sector to the DZ centre."""
+        # The graph is symmetric, so distance from the centre equals distance to it.
+        dist = self._bfs(self.adjacency, [self.dz_centre])[0]
+        dist.setflags(write=False)
+        return dist
+
+    @cached_property
+    def dist_to_dz(self) -> np.ndarray:
+        """Distance in moves from every sector to the nearest DZ sector (inf if unreachable)."""
+        dist = self._bfs(self.adjacency, list(self.defense_zone)).min(axis=0)
+        dist.setflags(write=False)
+        return dist
+
+    @cached_property
+    def distance_matrix(self) -> np.ndarray:
+        """All-pairs distances in moves over the full graph (inf where unreachable)."""
+        return self._all_pairs(self.adjacency)
+
+    @cached_property
+    def defender_distance_matrix(self) -> np.ndarray:
+        """All-pairs distances in moves over the defenders' graph (the DZ closed)."""
+        return self._all_pairs(self.defender_adjacency)
+
+    def _all_pairs(self, graph: sp.csr_matrix) -> np.ndarray:
+        if self.n_sectors > ALL_PAIRS_LIMIT:
+            raise ValueError(
+                f"arena {self.name!r} has {self.n_sectors} sectors; all-pairs distances are kept "
+                f"only up to {ALL_PAIRS_LIMIT}: use distances_from()"
+            )
+        dist = csgraph.shortest_path(graph, unweighted=True, directed=True)
+        dist.setflags(write=False)
+        return dist
+
+    def distances_from(self, sources: np.ndarray, *, defenders: bool = False) -> np.ndarray:
+        """Distances in moves from each source sector to every sector: shape (len(sources), n)."""
+        if self.n_sectors <= ALL_PAIRS_LIMIT:
+            full = self.defender_distance_matrix if defenders else self.distance_matrix
+            return full[np.asarray(sources, dtype=np.int64)]
+        graph = self.defender_adjacency if defenders else self.adjacency
+        return self._bfs(graph, np.asarray(sources, dtype=np.int64))
+
+    @cached_property
+    def next_towards_dz(self) -> np.ndarray:
+        """For each sector, the neighbour (or itself) on a shortest path to the DZ.
+
+        Ties are broken by the Euclidean distance to the DZ centre, then by sector id.
+        """
+        src, dst = self.arcs
+        free = np.flatnonzero(self.free_mask)
+        src = np.concatenate([src, free])
+        dst = np.concatenate([dst, free])
+        cr, cc = self.coords(self.dz_centre)
+        euclid = np.hypot(self.rows[dst] - cr, self.cols[dst] - cc)
+        order = np.lexsort((dst, euclid, self.dist_to_dz[dst], src))
+        src, dst = src[order], dst[order]
+        first = np.ones(len(src), dtype=bool)
+        first[1:] = src[1:] != src[:-1]
+        hop = np.arange(self.n_sectors)
+        hop[src[first]] = dst[first]
+        hop.setflags(write=False)
+        return hop
+
+    # -- description ----------------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        """The arena's geometry and setup as a JSON-ready dict."""
+        return {
+            "name": self.name,
+            "description": self.description,
+            "width": self.width,
+            "height": self.height,
+            "n_sectors": self.n_sectors,
+            "neighbourhood": self.neighbourhood,
+            "obstacles": list(self.obstacles),
+            "defense_zone": list(self.defense_zone),
+            "dz_centre": self.dz_centre,
+            "low_energy_zone": list(self.low_energy_zone),
+            "defenders": self.defenders.to_dict(),
+            "attackers": self.attackers.to_dict(),
+            "max_steps": self.max_steps,
+            "rules": self.rules.to_dict(),
+        }
+
+    @cached_property
+    def digest(self) -> str:
+        """A short content hash of the arena's geometry, setup and rules."""
+        data = self.to_dict()
+        data.pop("description")
+        text = json.dumps(data, sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()[:16]

@@ -1,0 +1,155 @@
+"""The match record: everything a match produced, serialisable to JSON and back losslessly."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+from tournament.game import Event
+
+FORMAT_VERSION = 1
+
+STATUSES = ("normal", "illegal_move", "strategy_error", "timeout")
+"""How a match ended: played to its end, or stopped by one team's fault."""
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """The outcome figures of SPEC section 1, derived from a record."""
+
+    infiltrations: int
+    interceptions: int
+    active_attackers: int
+    steps: int
+    attacker_path_lengths: list[float]
+    """Euclidean length of each attacker's path, in sector widths (a diagonal move is sqrt 2)."""
+    attacker_moves: list[int]
+    """Moves (steps that changed sector) of each attacker."""
+    defender_distance: list[float]
+    """Euclidean distance travelled by each defender, in sector widths."""
+    defender_moves: list[int]
+    planning_mean_s: dict[str, float]
+    """Mean planning wall time per step, per team."""
+    planning_max_s: dict[str, float]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The outcome as a JSON-ready dict."""
+        return asdict(self)
+
+
+@dataclass
+class MatchRecord:
+    """One match: its identity, how it ended, every unit's path and the per-step figures."""
+
+    arena: str
+    arena_digest: str
+    width: int
+    defender: str
+    attacker: str
+    seed: int
+    rules: dict[str, Any]
+    max_steps: int
+    time_limit: float | None
+    status: str
+    end: str
+    """``all_inactive``, ``max_steps``, or the status when a team was at fault."""
+    message: str | None
+    at_fault: str | None
+    steps: int
+    defender_positions: list[list[int]]
+    """Per step (0..steps), the sector of each defender."""
+    attacker_positions: list[list[int]]
+    """Per step (0..steps), the sector of each attacker."""
+    events: list[Event]
+    planning_time: dict[str, list[float]]
+    """Engine-measured wall time of each ``step`` call, per team, in seconds."""
+    figures: dict[str, list[dict[str, Any]]]
+    """What each team's strategy reported about each of its steps."""
+    engine: str = "simple"
+    versions: dict[str, str] = field(default_factory=dict)
+
+    # -- derived --------------------------------------------------------------------------
+
+    @property
+    def outcome(self) -> Outcome:
+        """The outcome figures, computed from the record."""
+        inter = sum(e.kind == "interception" for e in self.events)
+        infil = sum(e.kind == "infiltration" for e in self.events)
+        n_att = len(self.attacker_positions[0])
+        a_len, a_moves = _path_figures(self.attacker_positions, self.width)
+        d_len, d_moves = _path_figures(self.defender_positions, self.width)
+        mean = {t: (float(np.mean(v)) if v else 0.0) for t, v in self.planning_time.items()}
+        peak = {t: (float(np.max(v)) if v else 0.0) for t, v in self.planning_time.items()}
+        return Outcome(
+            infiltrations=infil,
+            interceptions=inter,
+            active_attackers=n_att - inter - infil,
+            steps=self.steps,
+            attacker_path_lengths=a_len,
+            attacker_moves=a_moves,
+            defender_distance=d_len,
+            defender_moves=d_moves,
+            planning_mean_s=mean,
+            planning_max_s=peak,
+        )
+
+    def attacker_status(self, step: int | None = None) -> list[str]:
+        """Each attacker's state (active, intercepted, infiltrated) after ``step`` (default: end)."""
+        step = self.steps if step is None else step
+        status = ["active"] * len(self.attacker_positions[0])
+        for e in self.events:
+            if e.step <= step:
+                status[e.attacker] = "intercepted" if e.kind == "interception" else "infiltrated"
+        return status
+
+    # -- serialisation --------------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        """The record as a JSON-ready dict (the outcome included, for readers' convenience)."""
+        out: dict[str, Any] = {"format": FORMAT_VERSION}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            out[f.name] = [e.to_dict() for e in value] if f.name == "events" else value
+        out["outcome"] = self.outcome.to_dict()
+        return out
+
+    def to_json(self, **kwargs: Any) -> str:
+        """The record as JSON text."""
+        return json.dumps(self.to_dict(), **kwargs)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> MatchRecord:
+        """Rebuild a record from ``to_dict`` output (the derived outcome is ignored)."""
+        version = data.get("format")
+        if version != FORMAT_VERSION:
+            raise ValueError(f"match record format {version!r} is not {FORMAT_VERSION}")
+        names = {f.name for f in fields(cls)}
+        missing = names - set(data)
+        if missing - {"engine", "versions"}:
+            raise ValueError(f"match record lacks {', '.join(sorted(missing))}")
+        kwargs = {k: data[k] for k in names if k in data}
+        kwargs["events"] = [Event.from_dict(e) for e in data["events"]]
+        return cls(**kwargs)
+
+    @classmethod
+    def from_json(cls, text: str) -> MatchRecord:
+        """Rebuild a record from JSON text."""
+        return cls.from_dict(json.loads(text))
+
+
+def _path_figures(positions: list[list[int]], width: int) -> tuple[list[float], list[int]]:
+    pos = np.asarray(positions, dtype=np.int64)
+    if len(pos) < 2:
+        n = pos.shape[1] if pos.ndim == 2 else 0
+        return [0.0] * n, [0] * n
+    rows, cols = np.divmod(pos, width)
+    dr, dc = np.diff(rows, axis=0), np.diff(cols, axis=0)
+    step = np.sqrt(dr * dr + dc * dc)
+    lengths = [float(round(x, 12)) for x in step.sum(axis=0)]
+    moves = [int(x) for x in (step > 0).sum(axis=0)]
+    assert all(math.isfinite(x) for x in lengths)
+    return lengths, moves

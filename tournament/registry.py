@@ -1,0 +1,178 @@
+"""Host-owned registries that plugins fill through the ``register_*`` hooks."""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from tournament.arena import Arena
+from tournament.errors import RegistrationError, SpecError, TournamentError
+from tournament.strategy import Strategy, Team
+from tournament.variant import Variant, coerce, parse_variant
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One registered item and the plugin it came from."""
+
+    name: str
+    obj: Any
+    plugin: str
+
+
+class Registry:
+    """Names to registered items; a second item under a taken name is refused."""
+
+    kind = "item"
+
+    def __init__(self) -> None:
+        self._entries: dict[str, Entry] = {}
+
+    def add(self, name: str, obj: Any, plugin: str) -> None:
+        """Register ``obj`` under ``name`` for ``plugin``; duplicates raise RegistrationError."""
+        if not isinstance(name, str) or not name or any(c.isspace() or c in ":,=" for c in name):
+            raise RegistrationError(
+                f"plugin {plugin!r} registered a {self.kind} with an invalid name {name!r} "
+                "(non-empty, no spaces, ':', ',' or '=')"
+            )
+        if name in self._entries:
+            first = self._entries[name].plugin
+            raise RegistrationError(
+                f"{self.kind} {name!r} is registered twice: by plugin {first!r} and by "
+                f"plugin {plugin!r}"
+            )
+        self._entries[name] = Entry(name, obj, plugin)
+
+    def registrar(self, plugin: str) -> Callable[..., None]:
+        """The ``register`` callable handed to one plugin's hook implementation."""
+        raise NotImplementedError
+
+    def entry(self, name: str) -> Entry:
+        """The entry called ``name``; an unknown name lists what exists."""
+        try:
+            return self._entries[name]
+        except KeyError:
+            raise SpecError(self.unknown(name)) from None
+
+    def unknown(self, name: str) -> str:
+        """The message for an unknown name, with close matches and the full list."""
+        close = difflib.get_close_matches(name, self.names(), n=3)
+        hint = f" (did you mean {', '.join(close)}?)" if close else ""
+        return f"unknown {self.kind} {name!r}{hint}; registered: {', '.join(self.names())}"
+
+    def names(self) -> list[str]:
+        """All registered names, sorted."""
+        return sorted(self._entries)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._entries
+
+    def __iter__(self) -> Iterator[Entry]:
+        return iter(self._entries[n] for n in self.names())
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+
+class StrategyRegistry(Registry):
+    """Strategy classes by name."""
+
+    kind = "strategy"
+
+    def registrar(self, plugin: str) -> Callable[..., None]:
+        """``register(StrategyClass, name=None)`` for one plugin."""
+
+        def register(cls: type[Strategy], name: str | None = None) -> None:
+            if not (isinstance(cls, type) and issubclass(cls, Strategy)):
+                raise RegistrationError(
+                    f"plugin {plugin!r} registered {cls!r}, which is not a Strategy subclass"
+                )
+            try:
+                cls.parameters()
+            except TypeError as exc:
+                raise RegistrationError(f"plugin {plugin!r}: {exc}") from None
+            self.add(name or cls.name, cls, plugin)
+
+        return register
+
+    def get(self, name: str) -> type[Strategy]:
+        """The strategy class called ``name``."""
+        return self.entry(name).obj
+
+    def create(self, spec: str | Variant, team: Team | None = None) -> Strategy:
+        """A strategy instance from ``NAME[:k=v,...]``, its parameters checked."""
+        variant = parse_variant(spec) if isinstance(spec, str) else spec
+        cls = self.get(variant.name)
+        if team is not None and team not in cls.teams:
+            sides = " or ".join(t.value for t in cls.teams)
+            raise SpecError(f"strategy {variant.name!r} plays {sides}, not {team.value}")
+        params = {p.name: p for p in cls.parameters()}
+        values = {}
+        for key, value in variant.params.items():
+            if key not in params:
+                known = ", ".join(params) or "none"
+                raise SpecError(
+                    f"strategy {variant.name!r} has no parameter {key!r} (parameters: {known})"
+                )
+            values[key] = coerce(value, params[key].annotation, f"{variant.name}:{key}")
+        try:
+            return cls(**values)
+        except (ValueError, TypeError) as exc:
+            raise SpecError(f"strategy {variant.label!r}: {exc}") from None
+
+
+class ArenaRegistry(Registry):
+    """Arenas by name: files (loaded on first use) or ready Arena objects."""
+
+    kind = "arena"
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._loaded: dict[str, Arena] = {}
+
+    def registrar(self, plugin: str) -> Callable[..., None]:
+        """``register(path_or_arena, name=None)`` for one plugin."""
+
+        def register(source: str | Path | Arena, name: str | None = None) -> None:
+            if isinstance(source, Arena):
+                self.add(name or source.name, source, plugin)
+                return
+            if not hasattr(source, "read_text"):
+                source = Path(source)
+            self.add(name or Path(str(source)).stem, source, plugin)
+
+        return register
+
+    def get(self, name: str) -> Arena:
+        """The arena called ``name``, loaded and validated on first use."""
+        if name not in self._loaded:
+            obj = self.entry(name).obj
+            if isinstance(obj, Arena):
+                self._loaded[name] = obj
+            else:
+                from tournament.arena_file import arena_from_text
+
+                self._loaded[name] = arena_from_text(obj.read_text(encoding="utf-8"),
+                                                     source=str(obj), default_name=name)
+        return self._loaded[name]
+
+    def resolve(self, name_or_path: str) -> Arena:
+        """A registered arena by name, or an arena file by path."""
+        if name_or_path in self:
+            return self.get(name_or_path)
+        path = Path(name_or_path)
+        if path.suffix == ".toml" or path.exists() or "/" in name_or_path:
+            from tournament.arena_file import load_arena_file
+
+            return load_arena_file(path)
+        raise SpecError(self.unknown(name_or_path) + " (or give a path to an arena .toml file)")
+
+    def describe(self, name: str) -> Arena | TournamentError:
+        """The arena, or the error that loading it gave."""
+        try:
+            return self.get(name)
+        except TournamentError as exc:
+            return exc
