@@ -123,13 +123,14 @@ class _Loader:
         if isinstance(value, list) and len(value) == 2 and all(_is_int(v) for v in value):
             row, col = value
             if not (0 <= row < self.height and 0 <= col < self.width):
-                raise self.fail(key, f"sector [{row}, {col}] is off the {self.grid_text()} grid")
+                raise self.fail(key, f"sector [{row}, {col}] is off the {self.grid_text()}")
             return row * self.width + col
         raise self.fail(key, f"must be a sector id or [row, col], not {_kind(value)}")
 
     def grid_text(self) -> str:
         return (
-            f"{self.width} x {self.height} (rows 0-{self.height - 1}, cols 0-{self.width - 1})"
+            f"{self.width} x {self.height} grid (rows 0-{self.height - 1}, "
+            f"cols 0-{self.width - 1})"
         )
 
     def sector_list(self, value: Any, key: str) -> list[int]:
@@ -177,7 +178,7 @@ class _Loader:
             if lo > hi:
                 raise self.fail(where, f"first ({lo}) is after last ({hi})")
             if lo < 0 or hi >= limit:
-                raise self.fail(where, f"[{lo}, {hi}] is off the {self.grid_text()} grid")
+                raise self.fail(where, f"[{lo}, {hi}] is off the {self.grid_text()}")
             bounds.append((lo, hi))
         (r0, r1), (c0, c1) = bounds
         return np.flatnonzero((rows >= r0) & (rows <= r1) & (cols >= c0) & (cols <= c1))

@@ -105,9 +105,10 @@ class Strategy:
         self = super().__new__(cls)
         if args:
             raise TypeError(f"{cls.__name__} takes keyword parameters only")
+        names = {p.name for p in cls.parameters()}
         bound = inspect.signature(cls.__init__).bind(self, **kwargs)
         bound.apply_defaults()
-        self.params = {k: v for k, v in bound.arguments.items() if k != "self"}
+        self.params = {k: v for k, v in bound.arguments.items() if k in names}
         return self
 
     def start(self, arena: Arena, team: Team, rng: np.random.Generator) -> None:
@@ -126,7 +127,7 @@ class Strategy:
     def summary(cls) -> str:
         """The first line of the class docstring."""
         doc = inspect.getdoc(cls) or ""
-        return doc.strip().splitlines()[0] if doc.strip() else ""
+        return doc.strip().splitlines()[0].replace("``", "") if doc.strip() else ""
 
     @classmethod
     def parameters(cls) -> list[Parameter]:

@@ -1,0 +1,52 @@
+"""Shared fixtures; entry-point plugins are switched off so only built-ins and test plugins load."""
+
+from __future__ import annotations
+
+import os
+
+os.environ["TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD"] = "1"
+
+import copy  # noqa: E402
+from typing import Any  # noqa: E402
+
+import pytest  # noqa: E402
+
+from tournament.arena import Arena  # noqa: E402
+from tournament.arena_file import arena_from_dict  # noqa: E402
+from tournament.plugins import arena_registry, strategy_registry  # noqa: E402
+
+BASE_ARENA: dict[str, Any] = {
+    "name": "test",
+    "width": 7,
+    "height": 7,
+    "max_steps": 20,
+    "defense_zone": {"sectors": [[3, 3]]},
+    "low_energy_zone": {"ring": 1},
+    "defenders": {"count": 1, "start": [[2, 3]]},
+    "attackers": {"count": 1, "start": [[0, 0]]},
+}
+
+
+def make_arena(**overrides: Any) -> Arena:
+    """An arena from BASE_ARENA with top-level keys replaced."""
+    data = copy.deepcopy(BASE_ARENA)
+    data.update(copy.deepcopy(overrides))
+    return arena_from_dict(data, source="test.toml", default_name="test")
+
+
+@pytest.fixture(scope="session")
+def strategies():
+    """The strategy registry (built-ins only)."""
+    return strategy_registry()
+
+
+@pytest.fixture(scope="session")
+def arenas():
+    """The arena registry (built-ins only)."""
+    return arena_registry()
+
+
+@pytest.fixture(scope="session")
+def thesis(arenas) -> Arena:
+    """The thesis-300 arena."""
+    return arenas.get("thesis-300")
