@@ -6,14 +6,14 @@ import os
 
 os.environ["TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD"] = "1"
 
-import copy  # noqa: E402
-from typing import Any  # noqa: E402
+import copy
+from typing import Any
 
-import pytest  # noqa: E402
+import pytest
 
-from tournament.arena import Arena  # noqa: E402
-from tournament.arena_file import arena_from_dict  # noqa: E402
-from tournament.plugins import arena_registry, strategy_registry  # noqa: E402
+from tournament.arena import Arena
+from tournament.arena_file import arena_from_dict
+from tournament.plugins import arena_registry, strategy_registry
 
 BASE_ARENA: dict[str, Any] = {
     "name": "test",

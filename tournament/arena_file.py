@@ -1,4 +1,4 @@
-"""Reading and validating arena files (TOML); every fault names the file, the key and what is wrong."""
+"""Reading and validating arena files (TOML); every fault names the file, the key and the fault."""
 
 from __future__ import annotations
 
@@ -29,7 +29,10 @@ _TOP_KEYS = {
 }
 _DZ_KEYS = {"sectors", "centre"}
 _LZ_KEYS = {"sectors", "ring"}
-_TEAM_KEYS = {"defenders": {"count", "start", "spawn"}, "attackers": {"count", "start", "spawn", "paths"}}
+_TEAM_KEYS = {
+    "defenders": {"count", "start", "spawn"},
+    "attackers": {"count", "start", "spawn", "paths"},
+}
 _RULE_KEYS = {"swap_intercepts"}
 _REQUIRED = ("width", "height", "defense_zone", "defenders", "attackers")
 

@@ -197,7 +197,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return args.run(args, console)
     except TournamentError as exc:
-        errors.print(f"[bold red]error:[/bold red] {escape(str(exc))}", highlight=False)
+        errors.print(f"[bold red]error:[/bold red] {escape(str(exc))}", highlight=False,
+                     soft_wrap=True)
         return 2
     except KeyboardInterrupt:
         errors.print("interrupted")

@@ -52,7 +52,7 @@ def _time_limit(seconds: float | None):
         yield
         return
     previous = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+    signal.setitimer(signal.ITIMER_REAL, max(seconds, 1e-6))  # 0 would disarm it
     try:
         yield
     finally:
@@ -178,7 +178,9 @@ def play_match(
             try:
                 state.advance(orders[Team.DEFENDER], orders[Team.ATTACKER])
             except IllegalMove as exc:
-                raise _StrategyFailed(exc.team, "illegal_move", f"{exc.team.value}: {exc}") from None
+                raise _StrategyFailed(
+                    exc.team, "illegal_move", f"{exc.team.value}: {exc}"
+                ) from None
             d_path.append(state.defenders.tolist())
             a_path.append(state.attackers.tolist())
             if on_step is not None:

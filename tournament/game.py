@@ -91,7 +91,8 @@ class GameState:
                       f"{dest.shape}: {_show(destinations)}"
             )
         if dest.dtype.kind not in "iu":
-            if dest.dtype.kind == "f" and np.all(np.isfinite(dest)) and np.all(dest == dest.round()):
+            whole = dest.dtype.kind == "f" and np.all(np.isfinite(dest))
+            if whole and np.all(dest == dest.round()):
                 dest = dest.astype(np.int64)
             else:
                 raise IllegalMove(team, f"destinations must be sector ids: {_show(destinations)}")

@@ -1,4 +1,4 @@
-"""The hooks a tournament plugin can implement (mark implementations with ``tournament.hookimpl``)."""
+"""The hooks a tournament plugin can implement (mark them with ``tournament.hookimpl``)."""
 
 from __future__ import annotations
 

@@ -98,7 +98,7 @@ class MatchRecord:
         )
 
     def attacker_status(self, step: int | None = None) -> list[str]:
-        """Each attacker's state (active, intercepted, infiltrated) after ``step`` (default: end)."""
+        """Each attacker's state (active, intercepted, infiltrated) after ``step`` (or the end)."""
         step = self.steps if step is None else step
         status = ["active"] * len(self.attacker_positions[0])
         for e in self.events:

@@ -1,4 +1,4 @@
-"""The strategy interface: what every defender or attacker planner, built-in or plugin, implements."""
+"""The strategy interface: what every planner, built-in or plugin, implements."""
 
 from __future__ import annotations
 

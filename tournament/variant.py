@@ -1,4 +1,4 @@
-"""Strategy variants: ``NAME`` or ``NAME:key=value,key=value`` with values parsed as TOML scalars."""
+"""Strategy variants: ``NAME`` or ``NAME:key=value,...``, values parsed as TOML scalars."""
 
 from __future__ import annotations
 

@@ -123,7 +123,7 @@ def test_every_fault_names_file_key_and_fault(overrides, key, fault):
 def test_missing_required_key():
     data = copy.deepcopy(BASE_ARENA)
     del data["defense_zone"]
-    with pytest.raises(ArenaError, match="test.toml: defense_zone: is missing"):
+    with pytest.raises(ArenaError, match=r"test\.toml: defense_zone: is missing"):
         arena_from_dict(data, source="test.toml", default_name="t")
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import random
 import time
 
@@ -43,10 +44,9 @@ class Sleeper(Strategy):
         self.seconds = seconds
 
     def step(self, obs: Observation):
-        try:
+        # A careless strategy that swallows every Exception must still be stopped.
+        with contextlib.suppress(Exception):
             time.sleep(self.seconds)
-        except Exception:  # a timeout must not be swallowed by a careless strategy
-            pass
         return obs.own
 
 

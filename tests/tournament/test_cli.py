@@ -1,0 +1,105 @@
+"""The command line: outputs for people and programs, and clear errors with non-zero exits."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from tournament.cli import main
+from tournament.record import MatchRecord
+
+
+def test_play_json_is_a_match_record(capsys):
+    assert main(["play", "thesis-300", "greedy", "drone", "--seed", "4", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    record = MatchRecord.from_dict(data)
+    assert record.arena == "thesis-300" and record.seed == 4
+    assert data["outcome"]["infiltrations"] + data["outcome"]["interceptions"] <= 3
+
+
+def test_play_defaults_and_board(capsys):
+    assert main(["play"]) == 0
+    out = capsys.readouterr().out
+    assert "thesis-300" in out and "interceptions" in out
+    assert "X0" in out or "D0" in out
+
+
+def test_play_takes_an_arena_path(tmp_path, capsys):
+    from importlib.resources import files
+
+    path = tmp_path / "copy.toml"
+    path.write_text(files("arenas").joinpath("small.toml").read_text())
+    assert main(["play", str(path), "stay", "drone", "--no-board"]) == 0
+    assert "copy" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["play", "nowhere"], "unknown arena 'nowhere'"),
+        (["play", "missing.toml"], "missing.toml: no such arena file"),
+        (["play", "thesis-300", "gredy"], "unknown strategy 'gredy'"),
+        (["play", "thesis-300", "drone"], "plays attacker, not defender"),
+        (["play", "thesis-300", "greedy", "drone:speed=x"], "must be a number"),
+    ],
+)
+def test_bad_input_gives_one_clear_error(argv, message, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_bad_arena_file_names_file_and_key(tmp_path, capsys):
+    path = tmp_path / "broken.toml"
+    path.write_text("width = 5\nheight = 5\ncolour = 1\n")
+    assert main(["play", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "broken.toml: colour: unknown key" in err
+
+
+@pytest.mark.parametrize("argv", [["play", "--seed", "-3"], ["play", "--time-limit", "x"],
+                                  ["nope"]])
+def test_bad_arguments_exit_non_zero(argv, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    assert info.value.code == 2
+    assert "error" in capsys.readouterr().err
+
+
+def test_arenas_json_gives_geometry(capsys):
+    assert main(["arenas", "--json"]) == 0
+    items = {i["name"]: i for i in json.loads(capsys.readouterr().out)}
+    assert {"thesis-300", "small", "walls-300"} <= set(items)
+    thesis = items["thesis-300"]
+    for key in ("width", "height", "neighbourhood", "obstacles", "defense_zone", "dz_centre",
+                "low_energy_zone", "defenders", "attackers", "max_steps", "rules", "plugin"):
+        assert key in thesis
+    assert thesis["width"] * thesis["height"] == 300
+    assert items["walls-300"]["obstacles"]
+
+
+def test_tables_for_people(capsys):
+    assert main(["arenas"]) == 0
+    assert "thesis-300" in capsys.readouterr().out
+    assert main(["strategies"]) == 0
+    out = capsys.readouterr().out
+    assert "random-walk" in out and "assign" in out
+
+
+def test_a_match_lost_by_a_fault_exits_one(capsys):
+    assert main(["play", "small", "stay", "drone", "--max-steps", "1", "--no-board"]) == 0
+    assert main(["play", "small", "assign", "drone", "--time-limit", "1e-9", "--json"]) == 1
+    record = json.loads(capsys.readouterr().out.splitlines()[-1])
+    assert record["status"] == "timeout"
+
+
+def test_console_script_runs():
+    result = subprocess.run([sys.executable, "-m", "tournament.cli", "play", "small", "greedy",
+                             "random-walk", "--json"], capture_output=True, text=True,
+                            env={"TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD": "1", "PATH": ""},
+                            check=False)
+    assert result.returncode == 0, result.stderr
+    assert json.loads(result.stdout)["arena"] == "small"

@@ -1,0 +1,151 @@
+"""Plugins: registered in-process they show up and play; duplicates are refused."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from tests.conftest import BASE_ARENA
+from tournament import Observation, Strategy, Team, hookimpl
+from tournament import plugins as plugins_module
+from tournament.cli import main
+from tournament.errors import RegistrationError
+from tournament.plugins import arena_registry, get_plugin_manager, strategy_registry
+
+
+class Chaser(Strategy):
+    """A test defender that chases attacker 0 (a plugin's strategy)."""
+
+    name = "test-chaser"
+    teams = (Team.DEFENDER,)
+
+    def __init__(self, patience: int = 0) -> None:
+        self.patience = patience
+
+    def step(self, obs: Observation):
+        from tournament.moves import resolve_clashes, step_towards
+
+        goal = obs.enemy[[0] * len(obs.own)]
+        return resolve_clashes(obs.own, step_towards(self.arena, obs.own, goal, defender=True))
+
+
+class ChaserPlugin:
+    @hookimpl
+    def register_strategies(self, register):
+        register(Chaser)
+
+
+@pytest.fixture
+def plugin():
+    pm = get_plugin_manager()
+    pm.register(ChaserPlugin(), name="test-plugin")
+    yield "test-plugin"
+    pm.unregister(name="test-plugin")
+
+
+def test_plugin_strategy_is_listed_with_its_plugin(plugin, capsys):
+    assert main(["strategies", "--json"]) == 0
+    items = {i["name"]: i for i in json.loads(capsys.readouterr().out)}
+    assert items["test-chaser"]["plugin"] == "test-plugin"
+    assert items["test-chaser"]["teams"] == ["defender"]
+    assert items["test-chaser"]["parameters"][0]["name"] == "patience"
+    assert items["greedy"]["plugin"] == "strategies.plugin"
+
+
+def test_plugin_strategy_plays(plugin, capsys):
+    assert main(["play", "small", "test-chaser:patience=2", "drone", "--json"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    assert record["defender"] == "test-chaser:patience=2" and record["status"] == "normal"
+
+
+def test_unregistered_plugin_is_gone(plugin):
+    get_plugin_manager().unregister(name=plugin)
+    try:
+        assert "test-chaser" not in strategy_registry()
+    finally:
+        get_plugin_manager().register(ChaserPlugin(), name=plugin)
+
+
+class Duplicate:
+    @hookimpl
+    def register_strategies(self, register):
+        class Other(Strategy):
+            name = "greedy"
+
+        register(Other)
+
+
+def test_duplicate_name_is_refused_naming_both_plugins(capsys):
+    pm = get_plugin_manager()
+    pm.register(Duplicate(), name="dup-plugin")
+    try:
+        with pytest.raises(RegistrationError) as info:
+            strategy_registry()
+        message = str(info.value)
+        assert "'greedy' is registered twice" in message
+        assert "'strategies.plugin'" in message and "'dup-plugin'" in message
+        assert main(["strategies"]) == 2
+        assert "registered twice" in capsys.readouterr().err
+    finally:
+        pm.unregister(name="dup-plugin")
+
+
+def test_registering_a_non_strategy_is_refused():
+    class Bad:
+        @hookimpl
+        def register_strategies(self, register):
+            register(object)
+
+    pm = get_plugin_manager()
+    pm.register(Bad(), name="bad-plugin")
+    try:
+        with pytest.raises(RegistrationError, match=r"bad-plugin.*not a Strategy subclass"):
+            strategy_registry()
+    finally:
+        pm.unregister(name="bad-plugin")
+
+
+def test_plugin_arenas_by_path_and_object(tmp_path):
+    import tomllib
+
+    from tournament.arena_file import arena_from_dict
+
+    path = tmp_path / "mine.toml"
+    lines = ["width = 7", "height = 7", "[defense_zone]", "sectors = [[3, 3]]",
+             "[defenders]", "count = 1", "start = [[2, 3]]",
+             "[attackers]", "count = 1", "start = [[0, 0]]"]
+    path.write_text("\n".join(lines))
+    assert tomllib.loads(path.read_text())["width"] == 7
+    arena = arena_from_dict(BASE_ARENA, source="x", default_name="x")
+
+    class ArenaPlugin:
+        @hookimpl
+        def register_arenas(self, register):
+            register(path)
+            register(arena, name="in-memory")
+
+    pm = get_plugin_manager()
+    pm.register(ArenaPlugin(), name="arena-plugin")
+    try:
+        registry = arena_registry()
+        assert registry.get("mine").width == 7
+        assert registry.get("in-memory") is arena
+        assert registry.entry("mine").plugin == "arena-plugin"
+    finally:
+        pm.unregister(name="arena-plugin")
+
+
+def test_environment_switch_stops_entry_point_loading(monkeypatch):
+    calls = []
+    monkeypatch.setattr(plugins_module, "_pm", None)
+    monkeypatch.setattr("pluggy.PluginManager.load_setuptools_entrypoints",
+                        lambda self, group, name=None: calls.append(group) or 0)
+    monkeypatch.setenv(plugins_module.DISABLE_AUTOLOAD_ENV, "1")
+    plugins_module.get_plugin_manager()
+    assert calls == []
+    monkeypatch.setattr(plugins_module, "_pm", None)
+    monkeypatch.delenv(plugins_module.DISABLE_AUTOLOAD_ENV)
+    pm = plugins_module.get_plugin_manager()
+    assert calls == ["tournament"]
+    assert pm.get_plugin("strategies.plugin") is not None
