@@ -153,6 +153,21 @@ class Arena:
         mask.setflags(write=False)
         return mask
 
+    @cached_property
+    def dz_set(self) -> frozenset[int]:
+        """The DZ sectors as a set (fast membership for single sectors)."""
+        return frozenset(self.defense_zone)
+
+    @cached_property
+    def attacker_closed(self) -> frozenset[int]:
+        """Sectors no attacker may enter: the obstacles."""
+        return frozenset(self.obstacles)
+
+    @cached_property
+    def defender_closed(self) -> frozenset[int]:
+        """Sectors no defender may enter: the obstacles and the DZ."""
+        return frozenset(self.obstacles) | self.dz_set
+
     # -- neighbour structure --------------------------------------------------------------
 
     @cached_property

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import platform
 import signal
@@ -40,26 +41,43 @@ def _alarm(signum: int, frame: Any) -> None:
     raise StepTimeout()
 
 
-@contextmanager
-def _time_limit(seconds: float | None):
-    """Interrupt the block after ``seconds`` where signals allow (POSIX main thread)."""
-    usable = (
-        seconds is not None
-        and hasattr(signal, "setitimer")
-        and threading.current_thread() is threading.main_thread()
-    )
-    if not usable:
-        yield
-        return
-    previous = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, max(seconds, 1e-6))  # 0 would disarm it
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
+class _Clock:
+    """Per-call time limit: SIGALRM interrupts a step where signals allow (POSIX main thread);
+    elsewhere the limit is checked after the call returns."""
+
+    def __init__(self, seconds: float | None) -> None:
+        self.seconds = seconds
+        self.armed = (
+            seconds is not None
+            and hasattr(signal, "setitimer")
+            and threading.current_thread() is threading.main_thread()
+        )
+        self.previous: Any = None
+
+    def __enter__(self) -> _Clock:
+        if self.armed:
+            self.previous = signal.signal(signal.SIGALRM, _alarm)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.armed:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, self.previous)
+
+    @contextmanager
+    def limit(self):
+        """Run the block under the time limit."""
+        if not self.armed:
+            yield
+            return
+        signal.setitimer(signal.ITIMER_REAL, max(self.seconds, 1e-6))  # 0 would disarm it
+        try:
+            yield
+        finally:
+            signal.setitimer(signal.ITIMER_REAL, 0)
 
 
+@functools.cache
 def versions() -> dict[str, str]:
     """Versions of the software that produced a record."""
     import scipy
@@ -128,7 +146,7 @@ def play_match(
     def call(team: Team, fn: Callable[[], Any]) -> tuple[Any, float]:
         t0 = time.perf_counter()
         try:
-            with _time_limit(time_limit):
+            with clock.limit():
                 result = fn()
         except StepTimeout:
             raise _StrategyFailed(
@@ -148,7 +166,9 @@ def play_match(
             )
         return result, elapsed
 
+    clock = _Clock(time_limit)
     try:
+        clock.__enter__()
         for team, rng in ((Team.DEFENDER, d_rng), (Team.ATTACKER, a_rng)):
             player = players[team]
             call(team, lambda p=player, t=team, r=rng: p.start(arena, t, r))
@@ -191,6 +211,8 @@ def play_match(
         status = end = failure.status
         message = str(failure)
         at_fault = failure.team.value
+    finally:
+        clock.__exit__()
 
     return MatchRecord(
         arena=arena.name,
@@ -212,5 +234,5 @@ def play_match(
         events=list(state.events),
         planning_time=times,
         figures=figures,
-        versions=versions(),
+        versions=dict(versions()),
     )

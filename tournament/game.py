@@ -78,8 +78,8 @@ class GameState:
         """True when no attacker is active."""
         return not self.active.any()
 
-    def validate(self, team: Team, destinations: Any) -> np.ndarray:
-        """Check a team's orders; return them as an int array or raise IllegalMove."""
+    def validate(self, team: Team, destinations: Any) -> list[int]:
+        """Check a team's orders; return them as a list of sector ids or raise IllegalMove."""
         current = self.defenders if team is Team.DEFENDER else self.attackers
         try:
             dest = np.asarray(destinations)
@@ -92,72 +92,67 @@ class GameState:
             )
         if dest.dtype.kind not in "iu":
             whole = dest.dtype.kind == "f" and np.all(np.isfinite(dest))
-            if whole and np.all(dest == dest.round()):
-                dest = dest.astype(np.int64)
-            else:
+            if not (whole and np.all(dest == dest.round())):
                 raise IllegalMove(team, f"destinations must be sector ids: {_show(destinations)}")
-        dest = dest.astype(np.int64, copy=True)
-        moving = np.ones(len(dest), dtype=bool) if team is Team.DEFENDER else self.active
-        dest[~moving] = current[~moving]
+        # Teams are small (units, not sectors): plain Python on lists beats numpy here.
+        out = [int(x) for x in dest.tolist()]
+        here = current.tolist()
+        moving = [True] * len(out) if team is Team.DEFENDER else (self.status == ACTIVE).tolist()
         arena = self.arena
-        off = (dest < 0) | (dest >= arena.n_sectors)
-        if off.any():
-            i = int(np.argmax(off))
-            raise IllegalMove(team, f"unit {i}: sector {int(dest[i])} is off the grid")
-        far = ~arena.is_step(current, dest)
-        if far.any():
-            i = int(np.argmax(far))
-            raise IllegalMove(
-                team, f"unit {i}: {int(current[i])} -> {int(dest[i])} is not a move to a "
-                      "neighbouring sector"
-            )
-        blocked = arena.obstacle_mask[dest]
-        if blocked.any():
-            i = int(np.argmax(blocked))
-            raise IllegalMove(team, f"unit {i}: sector {int(dest[i])} is an obstacle")
-        if team is Team.DEFENDER:
-            inside = arena.dz_mask[dest]
-            if inside.any():
-                i = int(np.argmax(inside))
+        n, width, diagonal = arena.n_sectors, arena.width, arena.neighbourhood == 8
+        closed = arena.defender_closed if team is Team.DEFENDER else arena.attacker_closed
+        seen: dict[int, int] = {}
+        for i, s in enumerate(out):
+            if not moving[i]:
+                out[i] = here[i]
+                continue
+            if s < 0 or s >= n:
+                raise IllegalMove(team, f"unit {i}: sector {s} is off the grid")
+            c = here[i]
+            dr, dc = abs(s // width - c // width), abs(s % width - c % width)
+            if (dr > 1 or dc > 1) if diagonal else (dr + dc > 1):
                 raise IllegalMove(
-                    team, f"unit {i}: sector {int(dest[i])} is in the defense zone"
+                    team, f"unit {i}: {c} -> {s} is not a move to a neighbouring sector"
                 )
-        occupied = dest[moving]
-        if len(np.unique(occupied)) != len(occupied):
-            values, counts = np.unique(occupied, return_counts=True)
-            sector = int(values[np.argmax(counts > 1)])
-            units = np.flatnonzero(moving & (dest == sector)).tolist()
-            raise IllegalMove(team, f"units {units} would all end in sector {sector}")
-        return dest
+            if s in closed:
+                what = "an obstacle" if arena.obstacle_mask[s] else "in the defense zone"
+                raise IllegalMove(team, f"unit {i}: sector {s} is {what}")
+            if s in seen:
+                raise IllegalMove(team, f"units [{seen[s]}, {i}] would both end in sector {s}")
+            seen[s] = i
+        return out
 
     def advance(self, defender_orders: Any, attacker_orders: Any) -> list[Event]:
         """Validate both teams' orders, move everyone at once and apply the rules."""
         d_new = self.validate(Team.DEFENDER, defender_orders)
         a_new = self.validate(Team.ATTACKER, attacker_orders)
-        d_old, a_old = self.defenders, self.attackers
-        active = self.active
+        d_old, a_old = self.defenders.tolist(), self.attackers.tolist()
+        status = self.status.tolist()
         self.step += 1
         events: list[Event] = []
-        # After the move: an active attacker sharing a sector with a defender is intercepted.
-        hit = active & np.isin(a_new, d_new)
-        for i in np.flatnonzero(hit):
-            d = int(np.flatnonzero(d_new == a_new[i])[0])
-            events.append(Event(self.step, "interception", int(i), int(a_new[i]), d))
-        if self.arena.rules.swap_intercepts:
-            moved = active & ~hit & (a_new != a_old)
-            for i in np.flatnonzero(moved):
-                swapped = np.flatnonzero((d_new == a_old[i]) & (d_old == a_new[i]))
-                if len(swapped):
-                    hit[i] = True
-                    events.append(Event(self.step, "interception", int(i), int(a_new[i]),
-                                        int(swapped[0]), swap=True))
-        entered = active & ~hit & self.arena.dz_mask[a_new]
-        for i in np.flatnonzero(entered):
-            events.append(Event(self.step, "infiltration", int(i), int(a_new[i])))
-        self.status[hit] = INTERCEPTED
-        self.status[entered] = INFILTRATED
-        self.defenders = d_new
-        self.attackers = a_new
+        where = {s: i for i, s in enumerate(d_new)}
+        swap_rule = self.arena.rules.swap_intercepts
+        dz = self.arena.dz_set
+        for i, s in enumerate(a_new):
+            if status[i] != ACTIVE:
+                continue
+            # After the move: an active attacker sharing a sector with a defender is intercepted.
+            if s in where:
+                events.append(Event(self.step, "interception", i, s, where[s]))
+                status[i] = INTERCEPTED
+                continue
+            if swap_rule and s != a_old[i] and a_old[i] in where:
+                d = where[a_old[i]]
+                if d_old[d] == s:
+                    events.append(Event(self.step, "interception", i, s, d, swap=True))
+                    status[i] = INTERCEPTED
+                    continue
+            if s in dz:
+                events.append(Event(self.step, "infiltration", i, s))
+                status[i] = INFILTRATED
+        self.defenders = np.array(d_new, dtype=np.int64)
+        self.attackers = np.array(a_new, dtype=np.int64)
+        self.status = np.array(status, dtype=np.int8)
         self.events.extend(events)
         return events
 

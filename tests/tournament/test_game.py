@@ -121,7 +121,7 @@ def test_whole_floats_are_accepted_as_ids():
 
 def test_at_most_one_unit_of_a_team_per_sector():
     g = state([(1, 1), (1, 3)], [(5, 5)])
-    with pytest.raises(IllegalMove, match=r"units \[0, 1\] would all end in sector 9"):
+    with pytest.raises(IllegalMove, match=r"units \[0, 1\] would both end in sector 9"):
         g.advance([sid(1, 2), sid(1, 2)], [sid(5, 5)])
 
 
