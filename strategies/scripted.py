@@ -64,15 +64,24 @@ class ScriptedPath(Strategy):
                 break
         return path
 
-    def step(self, obs: Observation) -> np.ndarray:
-        """The next sector of each attacker's path."""
+    def _ready(self, obs: Observation) -> tuple[list[list[int]], np.ndarray]:
         if self.paths is None:
             self.paths = [self.generate(s) for s in obs.own]
         if self.index is None:
             self.index = np.zeros(len(obs.own), dtype=np.int64)
-        desired = np.array(
-            [p[min(i + 1, len(p) - 1)] for p, i in zip(self.paths, self.index, strict=True)]
-        )
+        return self.paths, self.index
+
+    def script(self, obs: Observation, horizon: int) -> np.ndarray:
+        """The next ``horizon`` sectors of every path (the last sector held at the end)."""
+        paths, index = self._ready(obs)
+        ahead = np.arange(1, horizon + 1)
+        return np.array([[p[min(i + h, len(p) - 1)] for p, i in zip(paths, index, strict=True)]
+                         for h in ahead], dtype=np.int64).reshape(horizon, len(paths))
+
+    def step(self, obs: Observation) -> np.ndarray:
+        """The next sector of each attacker's path."""
+        paths, index = self._ready(obs)
+        desired = np.array([p[min(i + 1, len(p) - 1)] for p, i in zip(paths, index, strict=True)])
         orders = resolve_clashes(obs.own, desired, obs.own_active)
         moved = (orders == desired) & (orders != obs.own)
         self.index = self.index + moved
@@ -102,24 +111,40 @@ class Drone(Strategy):
         super().start(arena, team, rng)
         self.origin: np.ndarray | None = None
 
-    def step(self, obs: Observation) -> np.ndarray:
-        """Move each drone towards its point on the line."""
+    def _advance(self, own: np.ndarray, active: np.ndarray, step: int) -> np.ndarray:
+        """Where each active drone heads at ``step``, teammates ignored."""
         arena = self.arena
         if self.origin is None:
-            r, c = arena.coords(obs.own)
+            r, c = arena.coords(own)
             self.origin = np.stack([r, c], axis=1).astype(float)
         centre = np.array(arena.coords(arena.dz_centre), dtype=float)
         delta = centre - self.origin
         length = np.hypot(delta[:, 0], delta[:, 1])
-        travel = np.minimum(self.speed * (obs.step + 1), length)
+        travel = np.minimum(self.speed * (step + 1), length)
         with np.errstate(invalid="ignore", divide="ignore"):
             unit = np.where(length[:, None] > 0, delta / length[:, None], 0.0)
         point = self.origin + unit * travel[:, None]
-        desired = obs.own.copy()
-        for i in np.flatnonzero(obs.own_active):
-            cand = candidates(arena, obs.own[i], defender=False)
+        desired = np.array(own, dtype=np.int64)
+        for i in np.flatnonzero(active):
+            if arena.dz_mask[desired[i]]:
+                continue
+            cand = candidates(arena, desired[i], defender=False)
             gap = np.hypot(arena.rows[cand] - point[i, 0], arena.cols[cand] - point[i, 1])
             desired[i] = cand[np.lexsort((arena.dist_to_dz[cand], gap))[0]]
+        return desired
+
+    def script(self, obs: Observation, horizon: int) -> np.ndarray:
+        """Each drone's next ``horizon`` sectors along its line (teammates ignored)."""
+        out = np.empty((horizon, len(obs.own)), dtype=np.int64)
+        here = np.array(obs.own, dtype=np.int64)
+        for h in range(horizon):
+            here = self._advance(here, obs.own_active, obs.step + h)
+            out[h] = here
+        return out
+
+    def step(self, obs: Observation) -> np.ndarray:
+        """Move each drone towards its point on the line."""
+        desired = self._advance(obs.own, obs.own_active, obs.step)
         return resolve_clashes(obs.own, desired, obs.own_active)
 
 

@@ -11,11 +11,13 @@ hookimpl = pluggy.HookimplMarker("tournament")
 
 from tournament.arena import Arena, Rules, TeamSetup  # noqa: E402
 from tournament.errors import ArenaError, SpecError, TournamentError  # noqa: E402
-from tournament.strategy import Decision, Observation, Parameter, Strategy, Team  # noqa: E402
+from tournament.params import Configurable, Parameter  # noqa: E402
+from tournament.strategy import Decision, Observation, Strategy, Team  # noqa: E402
 
 __all__ = [
     "Arena",
     "ArenaError",
+    "Configurable",
     "Decision",
     "Observation",
     "Parameter",

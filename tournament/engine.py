@@ -167,6 +167,10 @@ def play_match(
         return result, elapsed
 
     clock = _Clock(time_limit)
+    seen: dict[Team, Observation] = {}
+    # Oracle predictors may ask for the enemy's script, as of the enemy's current observation.
+    defender.enemy_script = lambda h: attacker.script(seen[Team.ATTACKER], h)  # type: ignore[method-assign]
+    attacker.enemy_script = lambda h: defender.script(seen[Team.DEFENDER], h)  # type: ignore[method-assign]
     try:
         clock.__enter__()
         for team, rng in ((Team.DEFENDER, d_rng), (Team.ATTACKER, a_rng)):
@@ -185,6 +189,7 @@ def play_match(
             d_obs = Observation(state.step, d_pos, all_active, a_pos, a_active, a_prev_f, d_prev_f)
             a_obs = Observation(state.step, a_pos, a_active, d_pos, all_active, d_prev_f, a_prev_f)
             orders = {}
+            seen[Team.DEFENDER], seen[Team.ATTACKER] = d_obs, a_obs
             for team, obs in ((Team.DEFENDER, d_obs), (Team.ATTACKER, a_obs)):
                 result, elapsed = call(team, lambda p=players[team], o=obs: p.step(o))
                 if isinstance(result, Decision):

@@ -1,4 +1,15 @@
-"""Transition kernels of the enemy feedback laws (thesis section 4.5), shared by planners."""
+"""Stochastic feedback laws of the enemy (thesis section 4.5) as sparse transition kernels.
+
+A kernel ``P`` is a sparse sector x sector matrix: ``P[s_i, s_k]`` is the probability that an
+enemy unit at ``s_i`` moves to ``s_k`` in one stage (``s_k = s_i``: it stays). Its transpose
+is the thesis's ``I + B G`` of (3.26)/(4.30), so occupancies propagate as
+``x[t + 1] = P.T @ x[t]``; ``feedback_matrix`` gives G itself, arc-indexed as in (4.37).
+
+Moves follow the rules of the team being predicted: no unit enters an obstacle, defenders
+never enter the DZ, and an attacker in the DZ has infiltrated and stays (its row is a
+self-loop). Rows of sectors no unit of that team can stand on (obstacles; the DZ for
+defenders) are self-loops too, so every row is a distribution and no mass ever reaches them.
+"""
 
 from __future__ import annotations
 
@@ -6,50 +17,148 @@ import numpy as np
 import scipy.sparse as sp
 
 from tournament.arena import Arena
+from tournament.strategy import Team
+
+VELOCITY_PROBABILITIES = (0.0, 1.0 / 12.0, 1.0 / 4.0)
+"""(4.54): probability of a move whose inner product with the last move is < 0, = 0, > 0."""
+
+
+def moves(arena: Arena, team: Team) -> tuple[np.ndarray, np.ndarray]:
+    """(src, dst) of every one-stage move of ``team``, staying included, sorted by src then dst.
+
+    Sectors the team cannot leave or stand on get only their self-loop.
+    """
+    return arena.cached(("moves", team), lambda: _moves(arena, team))
+
+
+def _moves(arena: Arena, team: Team) -> tuple[np.ndarray, np.ndarray]:
+    src, dst = arena.arcs
+    if team is Team.DEFENDER:
+        ok = arena.defender_mask[src] & arena.defender_mask[dst]
+    else:
+        ok = ~arena.dz_mask[src]
+    every = np.arange(arena.n_sectors)
+    src = np.concatenate([src[ok], every])
+    dst = np.concatenate([dst[ok], every])
+    order = np.lexsort((dst, src))
+    src, dst = src[order], dst[order]
+    src.setflags(write=False)
+    dst.setflags(write=False)
+    return src, dst
+
+
+def _kernel(arena: Arena, src: np.ndarray, dst: np.ndarray, p: np.ndarray) -> sp.csr_matrix:
+    """CSR straight from pairs already sorted by src (no COO round trip)."""
+    n = arena.n_sectors
+    indptr = np.zeros(n + 1, dtype=np.int32)
+    np.cumsum(np.bincount(src, minlength=n), out=indptr[1:])
+    return sp.csr_matrix((p, dst.astype(np.int32), indptr), shape=(n, n))
+
+
+def distance_kernel(
+    arena: Arena, beta: np.ndarray, team: Team, n_dsn: int | None = None
+) -> sp.csr_matrix:
+    """The kernel of (4.34)-(4.35), (4.41) and (4.46)-(4.47) for a distance field ``beta``.
+
+    From s_i, over its neighbourhood N (itself included, n sectors), move to s_k with
+    probability (S - beta(s_k)) / ((n - 1) S), S the sum of beta over N: nearer sectors are
+    likelier. Staying is the s_k = s_i term, which is (4.35) and equals 1 minus the rest.
+
+    With ``n_dsn`` (4.41), N is only the n_dsn sectors of the neighbourhood (itself included)
+    with the smallest beta, ties broken by Euclidean distance to the DZ centre, then by id. As
+    printed, (4.41) adds beta(s_i) to the sum once more, so its rows sum to more than 1 when
+    s_i is among the chosen; here S is the sum over the chosen set, which is exactly (4.34) when
+    the set is the whole neighbourhood. A sector whose neighbourhood has no finite, non-zero
+    beta moves uniformly; one with no move at all stays.
+    """
+    src, dst = moves(arena, team)
+    fixed = _fixed_rows(arena)
+    b = np.asarray(beta, dtype=np.float64)[dst]
+    if n_dsn is not None and n_dsn >= arena.neighbourhood + 1:
+        n_dsn = None  # the whole neighbourhood: exactly (4.34)
+    if n_dsn is not None:
+        cr, cc = arena.coords(arena.dz_centre)
+        euclid = np.hypot(arena.rows[dst] - cr, arena.cols[dst] - cc)
+        order = np.lexsort((dst, euclid, b, src))
+        src, dst, b = src[order], dst[order], b[order]
+        starts = np.searchsorted(src, src, side="left")
+        keep = (np.arange(len(src)) - starts) < n_dsn
+        src, dst, b = src[keep], dst[keep], b[keep]
+    n = arena.n_sectors
+    finite = np.isfinite(b)
+    b_f = np.where(finite, b, 0.0)
+    total = np.bincount(src, weights=b_f, minlength=n)[src]
+    count = np.bincount(src, minlength=n).astype(np.float64)[src]
+    all_finite = np.bincount(src, weights=~finite, minlength=n)[src] == 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p = (total - b_f) / ((count - 1.0) * total)
+    p = np.where(all_finite & (total > 0), p, 1.0 / count)
+    p = np.where(count == 1, 1.0, p)
+    p = np.where(fixed[src], (src == dst).astype(np.float64), p)
+    return _kernel(arena, src, dst, p)
+
+
+def _fixed_rows(arena: Arena) -> np.ndarray:
+    """Sectors whose row is a self-loop: obstacles, and the DZ (closed to defenders; attackers
+    there have infiltrated and stay)."""
+    return arena.obstacle_mask | arena.dz_mask
 
 
 def defense_kernel(arena: Arena, n_dsn: int | None = None) -> sp.csr_matrix:
-    """P[s_i, s_k]: probability that an attacker at s_i moves to s_k (s_k = s_i: it stays).
+    """How the defenders predict an attacker: (4.34), or (4.41) with ``n_dsn``; beta is the
+    distance to the DZ centre. Constant in time: computed once per arena and ``n_dsn``."""
+    return arena.cached(
+        ("defense_kernel", n_dsn),
+        lambda: distance_kernel(arena, arena.dist_to_dz_centre, Team.ATTACKER, n_dsn),
+    )
 
-    (4.34)-(4.35) with ``n_dsn`` None: every neighbour of s_i, itself included, with
-    probability (S - beta(s_k)) / ((n - 1) S), where beta is the distance to the DZ centre,
-    n the number of sectors in the neighbourhood and S the sum of their beta.
 
-    (4.41) with ``n_dsn`` given: the same over only the n_dsn sectors of the neighbourhood
-    (itself included) closest to the DZ centre. As printed, (4.41) adds beta(s_i) to the sum
-    once more, so its rows sum to more than 1 when s_i is among the chosen; here S is the sum of
-    beta over the chosen set, which is exactly (4.34) when the set is the whole neighbourhood.
-    Ties in beta are broken by Euclidean distance to the DZ centre, then by sector id.
+def uniform_kernel(arena: Arena, team: Team) -> sp.csr_matrix:
+    """Every legal move of ``team`` (staying included) equally likely; computed once."""
+    def build() -> sp.csr_matrix:
+        src, dst = moves(arena, team)
+        count = np.bincount(src, minlength=arena.n_sectors).astype(np.float64)
+        p = 1.0 / count[src]
+        p = np.where(_fixed_rows(arena)[src], (src == dst).astype(np.float64), p)
+        return _kernel(arena, src, dst, p)
 
-    A sector that cannot reach the DZ centre moves uniformly; an isolated one stays. Obstacle
-    rows are all zero. Computed once per arena and ``n_dsn``.
+    return arena.cached(("uniform_kernel", team), build)
+
+
+def velocity_kernel(arena: Arena, direction: tuple[int, int], team: Team) -> sp.csr_matrix:
+    """(4.52)-(4.57): moves scored by their inner product with the last move ``direction``.
+
+    ``direction`` is (d_row, d_col) of the last move, each in {-1, 0, 1}. A move with inner
+    product < 0 gets 0, = 0 gets 1/12, > 0 gets 1/4, and staying takes the remainder (4.57).
+    A unit that did not move (direction (0, 0), also used on a match's first step) thus moves
+    to each neighbour with 1/12 and stays with the rest: 1/3 in open field. Computed once per
+    arena, direction and team (nine directions at most).
     """
-    return arena.cached(("defense_kernel", n_dsn), lambda: _defense_kernel(arena, n_dsn))
+    direction = (int(np.sign(direction[0])), int(np.sign(direction[1])))
+
+    def build() -> sp.csr_matrix:
+        src, dst = moves(arena, team)
+        dr = arena.rows[dst] - arena.rows[src]
+        dc = arena.cols[dst] - arena.cols[src]
+        inner = direction[0] * dr + direction[1] * dc
+        p = np.choose(np.sign(inner) + 1, VELOCITY_PROBABILITIES)
+        stay = src == dst
+        p = np.where(stay, 0.0, p)
+        p = np.where(_fixed_rows(arena)[src], 0.0, p)
+        moved = np.bincount(src, weights=p, minlength=arena.n_sectors)
+        p = np.where(stay, 1.0 - moved[src], p)
+        return _kernel(arena, src, dst, p)
+
+    return arena.cached(("velocity_kernel", direction, team), build)
 
 
-def _defense_kernel(arena: Arena, n_dsn: int | None) -> sp.csr_matrix:
+def feedback_matrix(arena: Arena, kernel: sp.csr_matrix) -> sp.csr_matrix:
+    """G of (4.37), arc-indexed: G[arc s_i -> s_k, s_i] = P[s_i, s_k] for every real arc.
+
+    With B = B_in - B_out, ``I + B @ G`` equals ``kernel.T`` wherever the kernel only uses
+    real arcs (staying is the diagonal, (4.38)).
+    """
     src, dst = arena.arcs
-    free = np.flatnonzero(arena.free_mask)
-    src = np.concatenate([src, free])
-    dst = np.concatenate([dst, free])
-    beta = arena.dist_to_dz_centre[dst]
-    cr, cc = arena.coords(arena.dz_centre)
-    euclid = np.hypot(arena.rows[dst] - cr, arena.cols[dst] - cc)
-    order = np.lexsort((dst, euclid, beta, src))
-    src, dst, beta = src[order], dst[order], beta[order]
-    n = arena.n_sectors
-    if n_dsn is not None:
-        starts = np.searchsorted(src, src, side="left")
-        keep = (np.arange(len(src)) - starts) < n_dsn
-        src, dst, beta = src[keep], dst[keep], beta[keep]
-    reachable = np.isfinite(arena.dist_to_dz_centre)[src]
-    beta_f = np.where(reachable, beta, 0.0)
-    total = np.bincount(src, weights=beta_f, minlength=n)
-    count = np.bincount(src, minlength=n).astype(np.float64)
-    s_tot, n_tot = total[src], count[src]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        p = (s_tot - beta_f) / ((n_tot - 1.0) * s_tot)
-    uniform = ~reachable | (s_tot == 0)
-    p = np.where(uniform, 1.0 / n_tot, p)
-    p = np.where(n_tot == 1, 1.0, p)
-    return sp.csr_matrix((p, (src, dst)), shape=(n, n))
+    values = np.asarray(kernel[src, dst]).ravel()
+    return sp.csr_matrix((values, (np.arange(len(src)), src)),
+                         shape=(arena.n_arcs, arena.n_sectors))

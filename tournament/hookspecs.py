@@ -10,6 +10,7 @@ import pluggy
 
 if TYPE_CHECKING:
     from tournament.arena import Arena
+    from tournament.predictor import Predictor
     from tournament.strategy import Strategy
 
 hookspec = pluggy.HookspecMarker("tournament")
@@ -30,4 +31,13 @@ def register_arenas(register: Callable[[str | Path | Arena], None]) -> None:
 
     A file is registered under its stem (``thesis-300.toml`` -> ``thesis-300``) unless
     ``name=`` is given; it is loaded and validated on first use.
+    """
+
+
+@hookspec
+def register_predictors(register: Callable[[type[Predictor]], None]) -> None:
+    """Register enemy predictors (G-matrix variants): call ``register(PredictorClass)``.
+
+    Planners name a predictor by spec (``g-alt:n_dsn=6``); duplicates are refused as for
+    strategies.
     """

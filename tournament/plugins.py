@@ -9,7 +9,7 @@ import pluggy
 
 from tournament import hookspecs
 from tournament.errors import RegistrationError
-from tournament.registry import ArenaRegistry, Registry, StrategyRegistry
+from tournament.registry import ArenaRegistry, PredictorRegistry, Registry, StrategyRegistry
 
 ENTRY_POINT_GROUP = "tournament"
 DISABLE_AUTOLOAD_ENV = "TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD"
@@ -62,6 +62,13 @@ def arena_registry(pm: pluggy.PluginManager | None = None) -> ArenaRegistry:
     """Every registered arena, from built-ins and plugins."""
     registry = _collect("register_arenas", ArenaRegistry(), pm)
     assert isinstance(registry, ArenaRegistry)
+    return registry
+
+
+def predictor_registry(pm: pluggy.PluginManager | None = None) -> PredictorRegistry:
+    """Every registered enemy predictor, from built-ins and plugins."""
+    registry = _collect("register_predictors", PredictorRegistry(), pm)
+    assert isinstance(registry, PredictorRegistry)
     return registry
 
 

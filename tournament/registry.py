@@ -10,6 +10,7 @@ from typing import Any
 
 from tournament.arena import Arena
 from tournament.errors import RegistrationError, SpecError, TournamentError
+from tournament.params import Configurable
 from tournament.strategy import Strategy, Team
 from tournament.variant import Variant, coerce, parse_variant
 
@@ -109,19 +110,52 @@ class StrategyRegistry(Registry):
         if team is not None and team not in cls.teams:
             sides = " or ".join(t.value for t in cls.teams)
             raise SpecError(f"strategy {variant.name!r} plays {sides}, not {team.value}")
-        params = {p.name: p for p in cls.parameters()}
-        values = {}
-        for key, value in variant.params.items():
-            if key not in params:
-                known = ", ".join(params) or "none"
-                raise SpecError(
-                    f"strategy {variant.name!r} has no parameter {key!r} (parameters: {known})"
+        return instantiate(cls, variant, self.kind)
+
+
+def instantiate(cls: type[Configurable], variant: Variant, kind: str) -> Any:
+    """``cls(**params)`` with every parameter name and value checked against its annotation."""
+    params = {p.name: p for p in cls.parameters()}
+    values = {}
+    for key, value in variant.params.items():
+        if key not in params:
+            known = ", ".join(params) or "none"
+            raise SpecError(
+                f"{kind} {variant.name!r} has no parameter {key!r} (parameters: {known})"
+            )
+        values[key] = coerce(value, params[key].annotation, f"{variant.name}:{key}")
+    try:
+        return cls(**values)
+    except (ValueError, TypeError) as exc:
+        raise SpecError(f"{kind} {variant.label!r}: {exc}") from None
+
+
+class PredictorRegistry(Registry):
+    """Predictor classes by name."""
+
+    kind = "predictor"
+
+    def registrar(self, plugin: str) -> Callable[..., None]:
+        """``register(PredictorClass, name=None)`` for one plugin."""
+        from tournament.predictor import Predictor
+
+        def register(cls: type[Predictor], name: str | None = None) -> None:
+            if not (isinstance(cls, type) and issubclass(cls, Predictor)):
+                raise RegistrationError(
+                    f"plugin {plugin!r} registered {cls!r}, which is not a Predictor subclass"
                 )
-            values[key] = coerce(value, params[key].annotation, f"{variant.name}:{key}")
-        try:
-            return cls(**values)
-        except (ValueError, TypeError) as exc:
-            raise SpecError(f"strategy {variant.label!r}: {exc}") from None
+            try:
+                cls.parameters()
+            except TypeError as exc:
+                raise RegistrationError(f"plugin {plugin!r}: {exc}") from None
+            self.add(name or cls.name, cls, plugin)
+
+        return register
+
+    def create(self, spec: str | Variant) -> Any:
+        """A predictor instance from ``NAME[:k=v,...]``, its parameters checked."""
+        variant = parse_variant(spec) if isinstance(spec, str) else spec
+        return instantiate(self.entry(variant.name).obj, variant, self.kind)
 
 
 class ArenaRegistry(Registry):

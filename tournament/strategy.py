@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 import enum
-import inspect
-import re
-import typing
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar, NamedTuple
@@ -13,6 +10,7 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 
 from tournament.arena import Arena
+from tournament.params import Configurable
 
 
 class Team(enum.StrEnum):
@@ -56,32 +54,7 @@ class Decision(NamedTuple):
     """Whatever the strategy reports about its step (LP build/solve time, LP size, ...)."""
 
 
-@dataclass(frozen=True)
-class Parameter:
-    """One keyword parameter of a strategy: a tournament can vary it."""
-
-    name: str
-    annotation: Any
-    default: Any
-    doc: str = ""
-
-    @property
-    def type_name(self) -> str:
-        """The parameter's type as text, e.g. ``int`` or ``'all' | 'ends'``."""
-        ann = self.annotation
-        if typing.get_origin(ann) is typing.Literal:
-            return " | ".join(repr(a) for a in typing.get_args(ann))
-        if isinstance(ann, type):
-            return ann.__name__
-        return str(ann).replace("typing.", "")
-
-    def to_dict(self) -> dict[str, Any]:
-        """The parameter as a JSON-ready dict."""
-        return {"name": self.name, "type": self.type_name, "default": self.default,
-                "doc": self.doc}
-
-
-class Strategy:
+class Strategy(Configurable):
     """Base class of every strategy.
 
     A subclass sets ``name`` (how tournaments and the command line call it), ``teams`` (the
@@ -92,24 +65,11 @@ class Strategy:
     In a match the engine calls ``start`` once and then ``step`` once per step.
     """
 
-    name: ClassVar[str] = ""
     teams: ClassVar[tuple[Team, ...]] = (Team.DEFENDER, Team.ATTACKER)
 
     arena: Arena
     team: Team
     rng: np.random.Generator
-    params: dict[str, Any]
-
-    def __new__(cls, *args: Any, **kwargs: Any) -> Strategy:
-        """Record the keyword arguments the strategy was made with."""
-        self = super().__new__(cls)
-        if args:
-            raise TypeError(f"{cls.__name__} takes keyword parameters only")
-        names = {p.name for p in cls.parameters()}
-        bound = inspect.signature(cls.__init__).bind(self, **kwargs)
-        bound.apply_defaults()
-        self.params = {k: v for k, v in bound.arguments.items() if k in names}
-        return self
 
     def start(self, arena: Arena, team: Team, rng: np.random.Generator) -> None:
         """Called once before the first step; the default keeps the three on ``self``."""
@@ -121,62 +81,15 @@ class Strategy:
         """Return a destination per own unit (or a ``Decision`` carrying figures too)."""
         raise NotImplementedError
 
-    # -- description ----------------------------------------------------------------------
+    def script(self, obs: Observation, horizon: int) -> np.ndarray | None:
+        """The sectors own units will take over the next ``horizon`` steps, if scripted.
 
-    @classmethod
-    def summary(cls) -> str:
-        """The first line of the class docstring."""
-        doc = inspect.getdoc(cls) or ""
-        return doc.strip().splitlines()[0].replace("``", "") if doc.strip() else ""
+        Shape (horizon, units). Strategies that follow a script (scripted paths, drones)
+        return it; planners return None. The engine offers it to the enemy as
+        ``enemy_script`` for oracle predictors (``known-path``); nothing else reads it.
+        """
+        return None
 
-    @classmethod
-    def parameters(cls) -> list[Parameter]:
-        """The strategy's keyword parameters, with types, defaults and docs."""
-        sig = inspect.signature(cls.__init__)
-        try:
-            hints = typing.get_type_hints(cls.__init__)
-        except Exception:  # an unresolvable annotation: fall back to the raw text
-            hints = {}
-        docs = _param_docs(inspect.getdoc(cls) or "")
-        params = []
-        for p in sig.parameters.values():
-            if p.name == "self" or p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD):
-                continue
-            if p.default is inspect.Parameter.empty:
-                raise TypeError(f"{cls.__name__}: parameter {p.name!r} needs a default")
-            params.append(
-                Parameter(p.name, hints.get(p.name, p.annotation), p.default, docs.get(p.name, ""))
-            )
-        return params
-
-    @property
-    def label(self) -> str:
-        """The variant's name as written on a command line: ``name`` or ``name:k=v,...``."""
-        from tournament.variant import format_label
-
-        defaults = {p.name: p.default for p in self.parameters()}
-        changed = {k: v for k, v in self.params.items() if defaults.get(k, object()) != v}
-        return format_label(self.name, changed)
-
-
-def _param_docs(doc: str) -> dict[str, str]:
-    """Parse ``name: text`` lines of a ``Parameters:`` docstring section."""
-    docs: dict[str, str] = {}
-    lines = doc.splitlines()
-    if "Parameters:" not in (line.strip() for line in lines):
-        return docs
-    start = [line.strip() for line in lines].index("Parameters:") + 1
-    indent = None
-    current = None
-    for line in lines[start:]:
-        if not line.strip() or not line[0].isspace():
-            break
-        depth = len(line) - len(line.lstrip())
-        indent = depth if indent is None else indent
-        match = re.match(r"(\w+):\s*(.*)", line.strip())
-        if depth == indent and match:
-            current = match.group(1)
-            docs[current] = match.group(2)
-        elif current:
-            docs[current] = f"{docs[current]} {line.strip()}"
-    return docs
+    def enemy_script(self, horizon: int) -> np.ndarray | None:
+        """The enemy's ``script`` for the next ``horizon`` steps (set by the engine), or None."""
+        return None

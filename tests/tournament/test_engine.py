@@ -202,3 +202,23 @@ def test_strategy_sees_read_only_arrays_and_previous_positions(strategies, thesi
     assert (seen[1].enemy_prev == seen[0].enemy).all()
     assert seen[0].own_active.all() and len(seen[0].enemy_active) == 3
     assert Team.DEFENDER.enemy is Team.ATTACKER
+
+
+def test_enemy_script_is_the_enemy_s_true_future(strategies, arenas):
+    arena = arenas.get("walls-300")
+    seen = {}
+
+    class Peeker(Strategy):
+        name = "peeker"
+
+        def step(self, obs):
+            seen[obs.step] = self.enemy_script(3)
+            return obs.own
+
+    record = play_match(arena, Peeker(), strategies.create("scripted"), 0)
+    positions = np.array(record.attacker_positions)
+    for step, script in seen.items():
+        ahead = positions[step + 1 : step + 4]
+        assert (script[: len(ahead)] == ahead).all()
+    plain = play_match(arena, Peeker(), strategies.create("random-walk"), 0, max_steps=2)
+    assert plain.status == "normal" and seen[0] is None

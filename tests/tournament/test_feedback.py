@@ -1,40 +1,130 @@
-"""The defense transition kernel of (4.34)/(4.41), checked against hand computation."""
+"""Transition kernels of section 4.5, checked against values computed by hand from the formulas."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from tests.conftest import make_arena
-from tournament.feedback import defense_kernel
+from tournament.feedback import (
+    defense_kernel,
+    distance_kernel,
+    feedback_matrix,
+    uniform_kernel,
+    velocity_kernel,
+)
+from tournament.strategy import Team
+
+# The 7 x 7 test arena: DZ centre (3, 3) = sector 24, so beta(r, c) = max(|r - 3|, |c - 3|).
 
 
-def test_corner_sector_matches_4_34_by_hand():
-    arena = make_arena()  # 7 x 7, DZ centre (3, 3)
-    p = defense_kernel(arena).toarray()
-    # Sector (0, 0): itself beta 3, (0, 1) 3, (1, 0) 3, (1, 1) 2. S = 11, n = 4.
-    s, n = 3 + 3 + 3 + 2, 4
-    assert np.isclose(p[0, 0], (s - 3) / ((n - 1) * s))  # (4.35): stay
-    assert np.isclose(p[0, 1], (s - 3) / ((n - 1) * s))
-    assert np.isclose(p[0, 8], (s - 2) / ((n - 1) * s))
-    assert np.isclose(p[0].sum(), 1.0)
+def sid(r: int, c: int) -> int:
+    return 7 * r + c
 
 
-def test_n_dsn_keeps_the_closest_sectors_and_normalises():
+def beta(r: int, c: int) -> int:
+    return max(abs(r - 3), abs(c - 3))
+
+
+def neighbourhood(r: int, c: int) -> list[tuple[int, int]]:
+    return [(r + dr, c + dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1)
+            if 0 <= r + dr < 7 and 0 <= c + dc < 7]
+
+
+def test_4_34_and_4_35_interior_sector():
+    p = defense_kernel(make_arena()).toarray()
+    r, c = 1, 2
+    hood = neighbourhood(r, c)
+    s = sum(beta(*x) for x in hood)  # the bracket of (4.34): beta(s_i) + sum over neighbours
+    n = len(hood)
+    for k in hood:
+        if k != (r, c):
+            assert p[sid(r, c), sid(*k)] == pytest.approx((s - beta(*k)) / ((n - 1) * s))
+    # (4.35): staying is the sum over the neighbours only, over the same denominator.
+    stay = sum(beta(*x) for x in hood if x != (r, c)) / ((n - 1) * s)
+    assert p[sid(r, c), sid(r, c)] == pytest.approx(stay)
+    assert p[sid(r, c)].sum() == pytest.approx(1.0)
+
+
+def test_4_34_corner_sector():
+    p = defense_kernel(make_arena()).toarray()
+    s, n = 3 + 3 + 3 + 2, 4  # (0,0), (0,1), (1,0): beta 3; (1,1): beta 2
+    assert p[0, 0] == pytest.approx((s - 3) / ((n - 1) * s))
+    assert p[0, sid(1, 1)] == pytest.approx((s - 2) / ((n - 1) * s))
+
+
+def test_4_41_with_the_normalisation_fix():
+    p = defense_kernel(make_arena(), n_dsn=6).toarray()
+    r, c = 1, 2
+    hood = sorted(neighbourhood(r, c), key=lambda x: (beta(*x), np.hypot(x[0] - 3, x[1] - 3),
+                                                      sid(*x)))
+    chosen = hood[:6]
+    s = sum(beta(*x) for x in chosen)  # S over the chosen set (SPEC section 3)
+    for k in chosen:
+        assert p[sid(r, c), sid(*k)] == pytest.approx((s - beta(*k)) / (5 * s))
+    assert np.count_nonzero(p[sid(r, c)]) == 6
+    assert p[sid(r, c)].sum() == pytest.approx(1.0)
+
+
+def test_4_41_equals_4_34_on_the_whole_neighbourhood():
+    arena = make_arena(obstacles=[[0, 5], [5, 5]])
+    assert np.array_equal(defense_kernel(arena, n_dsn=9).toarray(),
+                          defense_kernel(arena).toarray())
+
+
+@pytest.mark.parametrize(("direction", "expected"), [
+    ((0, 1), {(-1, 1): 1 / 4, (0, 1): 1 / 4, (1, 1): 1 / 4, (-1, 0): 1 / 12, (1, 0): 1 / 12,
+              (0, 0): 1 / 12}),
+    ((1, 1), {(1, 1): 1 / 4, (1, 0): 1 / 4, (0, 1): 1 / 4, (1, -1): 1 / 12, (-1, 1): 1 / 12,
+              (0, 0): 1 / 12}),
+    ((0, 0), {**{(dr, dc): 1 / 12 for dr in (-1, 0, 1) for dc in (-1, 0, 1)
+                 if (dr, dc) != (0, 0)}, (0, 0): 1 / 3}),
+])
+def test_4_54_velocity_probabilities(direction, expected):
+    p = velocity_kernel(make_arena(), direction, Team.ATTACKER).toarray()
+    here = sid(5, 2)
+    row = {(divmod(k, 7)[0] - 5, divmod(k, 7)[1] - 2): v for k, v in enumerate(p[here]) if v}
+    assert row == pytest.approx(expected)
+
+
+def test_velocity_blocked_moves_go_to_staying():
+    p = velocity_kernel(make_arena(), (0, 1), Team.ATTACKER).toarray()
+    here = sid(2, 6)  # on the east edge: the three forward moves are off the grid
+    assert p[here, here] == pytest.approx(1 - 2 / 12)
+
+
+def test_defenders_never_move_into_the_dz():
     arena = make_arena()
-    p = defense_kernel(arena, n_dsn=2).toarray()
-    # From (0, 0) the two closest are (1, 1) (beta 2) and then, of the three at beta 3, the
-    # one nearest the centre in Euclidean terms: (0, 1) and (1, 0) tie at sqrt(13), (0, 0) is
-    # sqrt(18); the lower id, (0, 1), is kept. S = 2 + 3 = 5, n = 2.
-    assert np.isclose(p[0, 8], (5 - 2) / 5) and np.isclose(p[0, 1], (5 - 3) / 5)
-    assert np.count_nonzero(p[0]) == 2
+    for kernel in (uniform_kernel(arena, Team.DEFENDER),
+                   velocity_kernel(arena, (1, 1), Team.DEFENDER),
+                   distance_kernel(arena, arena.dist_to_dz_centre, Team.DEFENDER)):
+        dense = kernel.toarray()
+        off_dz = ~arena.dz_mask
+        assert dense[np.ix_(off_dz, arena.dz_mask)].sum() == 0
 
 
 def test_rows_are_distributions_on_every_shipped_arena(arenas):
     for name in arenas.names():
         arena = arenas.get(name)
-        for n_dsn in (None, 6):
-            p = defense_kernel(arena, n_dsn)
-            sums = np.asarray(p.sum(axis=1)).ravel()
-            assert np.allclose(sums[arena.free_mask], 1.0)
-            assert (sums[arena.obstacle_mask] == 0).all()
-            assert p.data.min() >= 0
+        kernels = [defense_kernel(arena), defense_kernel(arena, 6)]
+        for team in Team:
+            kernels += [uniform_kernel(arena, team)]
+            kernels += [velocity_kernel(arena, (dr, dc), team)
+                        for dr in (-1, 0, 1) for dc in (-1, 0, 1)]
+        for kernel in kernels:
+            assert kernel.data.min() >= 0
+            # Every row, borders, obstacles and the DZ included, sums to 1 ...
+            assert np.allclose(np.asarray(kernel.sum(axis=1)).ravel(), 1.0)
+            # ... and nothing flows from a free sector onto an obstacle.
+            dense = kernel.toarray()
+            assert dense[np.ix_(arena.free_mask, arena.obstacle_mask)].sum() == 0
+
+
+def test_identity_plus_b_g_is_the_kernel_transposed(arenas):
+    for name in arenas.names():
+        arena = arenas.get(name)
+        b = (arena.b_in - arena.b_out).toarray()
+        for kernel in (defense_kernel(arena, 6), velocity_kernel(arena, (0, 1), Team.ATTACKER),
+                       uniform_kernel(arena, Team.DEFENDER)):
+            g = feedback_matrix(arena, kernel).toarray()
+            assert np.allclose(np.eye(arena.n_sectors) + b @ g, kernel.toarray().T)

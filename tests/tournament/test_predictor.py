@@ -1,0 +1,64 @@
+"""Propagation of predicted occupancy: sparse products against a dense reference."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.conftest import make_arena
+from tournament import predictor as predictor_module
+from tournament.feedback import defense_kernel, feedback_matrix, velocity_kernel
+from tournament.predictor import Operator, PredictionError, Situation, propagate
+from tournament.strategy import Team
+
+
+def dense_reference(arena, kernel, start, horizon):
+    """(I + B G)^t x[0] with dense matrices and matrix powers (tests only)."""
+    b = (arena.b_in - arena.b_out).toarray()
+    m = np.eye(arena.n_sectors) + b @ feedback_matrix(arena, kernel).toarray()
+    x0 = np.zeros(arena.n_sectors)
+    x0[start] = 1.0
+    return np.array([np.linalg.matrix_power(m, t) @ x0 for t in range(1, horizon + 1)])
+
+
+@pytest.mark.parametrize("force_sparse", [False, True])
+def test_propagation_matches_the_dense_reference(force_sparse, monkeypatch):
+    if force_sparse:
+        monkeypatch.setattr(predictor_module, "DENSE_LIMIT", 0)
+    arena = make_arena(width=9, height=8, obstacles=[[2, 2], [2, 3], [5, 6]],
+                       defense_zone={"sectors": [[4, 4]]},
+                       defenders={"count": 1, "start": [[3, 4]]},
+                       attackers={"count": 1, "start": [[0, 0]]})
+    kernels = [defense_kernel(arena, 6), velocity_kernel(arena, (1, 0), Team.ATTACKER)]
+    ops = [Operator(k) for k in kernels]
+    start = np.array([0, 8 * 9 - 1])
+    horizon = 7
+    schedule = [[ops[0], ops[1]] for _ in range(horizon)]
+    out = propagate(arena, schedule, start)
+    for j, kernel in enumerate(kernels):
+        assert np.allclose(out[:, j, :], dense_reference(arena, kernel, start[j], horizon))
+
+
+def test_units_with_stage_varying_operators():
+    arena = make_arena()
+    a = Operator(defense_kernel(arena))
+    b = Operator(velocity_kernel(arena, (0, 1), Team.ATTACKER))
+    out = propagate(arena, [[a, b], [b, a]], np.array([0, 6]))
+    x0 = np.zeros(49)
+    x0[6] = 1.0
+    expected = a.matrix @ (b.matrix @ x0)
+    assert np.allclose(out[1, 1], expected)
+
+
+def test_check_refuses_bad_situations():
+    from strategies.predictors import GAlt
+
+    arena = make_arena()
+    with pytest.raises(PredictionError, match="predicts attackers, not defenders"):
+        GAlt().predict(arena, Situation(np.array([0]), Team.DEFENDER), 3)
+    with pytest.raises(PredictionError, match="horizon must be at least 1"):
+        GAlt().predict(arena, Situation(np.array([0])), 0)
+    with pytest.raises(PredictionError, match="not sectors"):
+        GAlt().predict(arena, Situation(np.array([99])), 2)
+    with pytest.raises(PredictionError, match="one sector per predicted unit"):
+        GAlt().predict(arena, Situation(np.array([0]), enemy_prev=np.array([0, 1])), 2)

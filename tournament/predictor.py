@@ -1,0 +1,145 @@
+"""Enemy predictors: the occupancy of each enemy unit over the horizon (thesis section 3.3.2).
+
+A predictor turns what a planner knows (enemy positions now and one step earlier, its own
+units' positions) into an array ``(horizon, units, sectors)``: the probability of each enemy
+unit being at each sector after 1..horizon stages. Predictors built on a feedback matrix give,
+per stage and unit, an ``Operator`` (the sparse matrix ``I + B G``), and ``propagate`` applies
+them with sparse matrix products, one block per unit (4.31), never a dense matrix power.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Hashable
+from dataclasses import dataclass
+from functools import cached_property
+from typing import ClassVar
+
+import numpy as np
+import scipy.sparse as sp
+
+from tournament.arena import Arena
+from tournament.errors import TournamentError
+from tournament.params import Configurable
+from tournament.strategy import Team
+
+DENSE_LIMIT = 2048
+"""Up to this many sectors distributions are propagated as dense vectors, above as sparse."""
+
+
+class PredictionError(TournamentError):
+    """A predictor cannot predict from what it was given."""
+
+
+@dataclass(frozen=True)
+class Situation:
+    """What a predictor is told about the moment it predicts from."""
+
+    enemy: np.ndarray
+    """Sectors of the enemy units to predict (usually the active ones)."""
+    enemy_team: Team = Team.ATTACKER
+    """The team being predicted (its rules limit the moves)."""
+    enemy_prev: np.ndarray | None = None
+    """Their sectors one step earlier (velocity-based predictors); None: not known."""
+    own: np.ndarray | None = None
+    """The predicting team's active units (predictors that model the enemy's reaction)."""
+    units: np.ndarray | None = None
+    """Index of each predicted unit among the enemy's units (for ``oracle``)."""
+    oracle: Callable[[int], np.ndarray | None] | None = None
+    """The enemy's own plan: ``oracle(h)`` gives its units' next h sectors, shape (h, units)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Operator:
+    """One stage of prediction for one unit, from its transition kernel P (sector x sector).
+
+    ``x[t + 1] = matrix @ x[t]`` with ``matrix = P.T``, the thesis's I + B G.
+    """
+
+    kernel: sp.csr_matrix
+    key: Hashable | None = None
+    """Identifies a cacheable operator (per arena); None for one built for a single call."""
+
+    @cached_property
+    def matrix(self) -> sp.csr_matrix:
+        """I + B G, as CSR."""
+        return self.kernel.T.tocsr()
+
+
+def cached_operator(arena: Arena, key: Hashable, kernel: Callable[[], sp.csr_matrix]) -> Operator:
+    """An operator built once per arena and key."""
+    return arena.cached(("operator", key), lambda: Operator(kernel().tocsr(), key))
+
+
+Schedule = list[list[Operator]]
+"""``schedule[t][j]``: the operator taking unit j from stage t to stage t + 1."""
+
+
+class Predictor(Configurable):
+    """Base class of every enemy predictor.
+
+    A subclass sets ``name``, ``teams`` (the enemy teams it can predict) and a docstring that
+    cites its thesis section and equation, and implements ``schedule`` (feedback-matrix
+    predictors) or overrides ``predict`` (anything else).
+    """
+
+    teams: ClassVar[tuple[Team, ...]] = (Team.ATTACKER, Team.DEFENDER)
+
+    def schedule(self, arena: Arena, situation: Situation, horizon: int) -> Schedule:
+        """The operators of every stage and unit."""
+        raise PredictionError(f"predictor {self.label!r} has no feedback matrix")
+
+    def predict(self, arena: Arena, situation: Situation, horizon: int) -> np.ndarray:
+        """Occupancy of each unit at stages 1..horizon: shape (horizon, units, sectors)."""
+        self.check(arena, situation, horizon)
+        return propagate(arena, self.schedule(arena, situation, horizon), situation.enemy)
+
+    def check(self, arena: Arena, situation: Situation, horizon: int) -> None:
+        """Refuse a situation this predictor cannot handle, with a clear message."""
+        if situation.enemy_team not in self.teams:
+            sides = " or ".join(f"{t.value}s" for t in self.teams)
+            raise PredictionError(
+                f"predictor {self.label!r} predicts {sides}, not {situation.enemy_team.value}s"
+            )
+        if horizon < 1:
+            raise PredictionError(f"horizon must be at least 1, not {horizon}")
+        enemy = np.asarray(situation.enemy)
+        if enemy.ndim != 1 or ((enemy < 0) | (enemy >= arena.n_sectors)).any():
+            raise PredictionError(f"enemy positions {enemy.tolist()} are not sectors of "
+                                  f"{arena.name!r}")
+        if situation.enemy_prev is not None and len(situation.enemy_prev) != len(enemy):
+            raise PredictionError("enemy_prev must give one sector per predicted unit")
+
+
+def propagate(arena: Arena, schedule: Schedule, start: np.ndarray) -> np.ndarray:
+    """Push each unit's one-hot start through its operators: (horizon, units, sectors).
+
+    Units whose operators are the same objects at every stage are propagated together as
+    one block (a sparse matrix times a matrix of columns); on large arenas the
+    distributions are kept sparse, since after t stages they cover only sectors within t moves.
+    """
+    start = np.asarray(start, dtype=np.int64)
+    horizon, units, n = len(schedule), len(start), arena.n_sectors
+    out = np.zeros((horizon, units, n))
+    if units == 0:
+        return out
+    groups: dict[tuple[int, ...], list[int]] = {}
+    for j in range(units):
+        groups.setdefault(tuple(id(schedule[t][j]) for t in range(horizon)), []).append(j)
+    for cols in groups.values():
+        k = len(cols)
+        if n <= DENSE_LIMIT:
+            y = np.zeros((n, k))
+            y[start[cols], np.arange(k)] = 1.0
+            for t in range(horizon):
+                y = schedule[t][cols[0]].matrix @ y
+                out[t, cols, :] = y.T
+        else:
+            # Row form, x[t + 1]^T = x[t]^T P, keeps each unit's distribution a sparse row.
+            flat = out.reshape(horizon, -1)
+            rows_of = np.asarray(cols)
+            ys = sp.csr_matrix((np.ones(k), (np.arange(k), start[cols])), shape=(k, n))
+            for t in range(horizon):
+                ys = ys @ schedule[t][cols[0]].kernel
+                rows = np.repeat(rows_of, np.diff(ys.indptr))
+                flat[t, rows * n + ys.indices] = ys.data
+    return out
