@@ -5,11 +5,12 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from strategies.baseline import Assignment, Greedy, Stay
+from strategies.lp import LPAttack, LPDefense
 from strategies.predictors import BUILTIN_PREDICTORS
 from strategies.scripted import Drone, RandomWalk, ScriptedPath
 from tournament import hookimpl
 
-BUILTIN = (Stay, Greedy, Assignment, ScriptedPath, Drone, RandomWalk)
+BUILTIN = (Stay, Greedy, Assignment, ScriptedPath, Drone, RandomWalk, LPDefense, LPAttack)
 
 
 @hookimpl

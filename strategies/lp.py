@@ -1,0 +1,259 @@
+"""The thesis's receding-horizon LP planners for defense (section 4.3) and attack (section 4.4)."""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Literal
+
+import numpy as np
+
+from tournament import Decision, Observation, Strategy, Team
+from tournament.lp_backends import LP_SOLVERS, Solution, solve_flow
+from tournament.lp_model import add_l1_objective, build_lp, team_graph
+from tournament.predictor import Predictor, Situation
+from tournament.rounding import is_integral, round_first_move
+
+Backend = Literal["glop", "highs", "flow", "milp"]
+Model = Literal["aggregate", "per-unit"]
+Reduction = Literal["bounds", "reach", "none"]
+
+
+def _predictor(spec: str) -> Predictor:
+    from tournament.plugins import predictor_registry
+
+    return predictor_registry().create(spec)
+
+
+class _LPPlanner(Strategy):
+    """Shared receding-horizon loop: predict, build the reduced LP, solve, round u*[0]."""
+
+    horizon: int
+    model: str
+    backend: str
+    reduction: str
+    predictor: Predictor
+
+    def _check_common(self, horizon: int, backend: str, reduction: str) -> None:
+        if horizon < 1:
+            raise ValueError(f"horizon must be at least 1, not {horizon}")
+        if backend not in ("glop", "highs", "flow", "milp"):
+            raise ValueError(f"unknown backend {backend!r}")
+        if reduction not in ("bounds", "reach", "none"):
+            raise ValueError(f"unknown reduction {reduction!r}")
+        self.reduction = reduction
+
+    def solve(
+        self,
+        starts: list[np.ndarray],
+        rewards: list[np.ndarray],
+        l1_targets: list[np.ndarray] | None = None,
+    ) -> Solution:
+        """One LP (or flow) solve for the given types, with the chosen exact reduction.
+
+        If the "bounds" reduction's check that its optimum extends to the full LP fails,
+        the step is solved again with the "reach" reduction.
+        """
+        reduction = self.reduction
+        solution = self._solve(starts, rewards, l1_targets, reduction)
+        if reduction == "bounds" and not solution.exits_ok:
+            again = self._solve(starts, rewards, l1_targets, "reach")
+            again.build_s += solution.build_s
+            again.solve_s += solution.solve_s
+            again.status = "optimal (re-solved with reduction=reach)"
+            return again
+        return solution
+
+    def _solve(self, starts, rewards, l1_targets, reduction: str) -> Solution:
+        team = self.team
+        if self.backend == "flow":
+            return solve_flow(self.arena, team, self.horizon, starts, rewards,
+                              reduction=reduction)
+        t0 = time.perf_counter()
+        lp = build_lp(self.arena, team, self.horizon, starts, rewards, reduction=reduction)
+        if l1_targets is not None:
+            lp = add_l1_objective(lp, l1_targets)
+        return LP_SOLVERS[self.backend](self.arena, team, lp, time.perf_counter() - t0)
+
+    def plan(
+        self,
+        positions: np.ndarray,
+        rewards: list[np.ndarray],
+        l1_targets: list[np.ndarray] | None,
+        figures: dict[str, Any],
+    ) -> np.ndarray:
+        """Solve, round the first move and fill in the step's figures."""
+        if self.model == "aggregate":
+            starts, unit_type = [positions], np.zeros(len(positions), dtype=np.int64)
+        else:
+            starts = [positions[j : j + 1] for j in range(len(positions))]
+            unit_type = np.arange(len(positions))
+        solution = self.solve(starts, rewards, l1_targets)
+        t0 = time.perf_counter()
+        src, dst = team_graph(self.arena, self.team).arcs
+        score = np.sum([r[0] for r in rewards], axis=0)
+        moves = round_first_move(positions, src, dst, solution.u0, unit_type, score)
+        figures.update(
+            build_s=solution.build_s,
+            solve_s=solution.solve_s,
+            round_s=time.perf_counter() - t0,
+            variables=solution.variables,
+            constraints=solution.constraints,
+            objective=solution.objective,
+            integral=all(is_integral(u) for u in solution.u0),
+            status=solution.status,
+            backend=self.backend,
+            reduction=self.reduction,
+        )
+        return moves
+
+
+class LPDefense(_LPPlanner):
+    """Receding-horizon LP defense, (4.16) (section 4.3.7) and its variants.
+
+    Every step: predict the attackers over N_p stages with the predictor (3.26), solve the LP
+    relaxation maximising the defenders' overlap with the predicted attackers, the DZ closed
+    to defenders (4.6), round the first move as in 4.3.5 and apply only it (4.3.6).
+
+    Parameters:
+        predictor: the enemy predictor spec (default g-alt with n_dsn = 6, as in chapter 5).
+        horizon: N_p, the optimisation and prediction horizon (thesis: 6).
+        w_a: weight of the attackers' predicted occupancy (4.19).
+        w_lz: weight of the low-energy zone (4.22); the thesis's Figure 5.7 uses 0.95 / 0.05.
+        model: "aggregate", one resource type for all defenders (4.16), or "per-unit", one
+            type per defender (4.10), defender j aiming at active attacker j (mod their count)
+            as the pairing of (4.8) does, with no coupling between defenders.
+        objective: "inner", the inner product of (4.16), or "l1", the l1 distance with slack
+            variables of (3.47).
+        backend: "glop" (OR-Tools GLOP), "highs" (scipy HiGHS), "flow" (exact min-cost flow,
+            inner objective only) or "milp" (the mixed-integer problem (4.8), SCIP).
+        reduction: exact reductions of the LP (``tournament.lp_model``): "bounds" (default:
+            reachable, live and possibly optimal sector-stages only), "reach" (reachable
+            ones; the l1 objective allows no more) or "none" (the whole arena every stage).
+    """
+
+    name = "lp-defense"
+    teams = (Team.DEFENDER,)
+
+    def __init__(
+        self,
+        predictor: str = "g-alt:n_dsn=6",
+        horizon: int = 6,
+        w_a: float = 1.0,
+        w_lz: float = 0.0,
+        model: Model = "aggregate",
+        objective: Literal["inner", "l1"] = "inner",
+        backend: Backend = "glop",
+        reduction: Reduction = "bounds",
+    ) -> None:
+        self._check_common(horizon, backend, reduction)
+        if objective == "l1" and reduction == "bounds":
+            self.reduction = "reach"  # the bounds reduction is exact for the inner objective only
+        if w_a < 0 or w_lz < 0:
+            raise ValueError(f"weights must be non-negative, not w_a={w_a}, w_lz={w_lz}")
+        if objective == "l1" and w_lz > 0:
+            raise ValueError("the l1 objective (3.47) has no low-energy-zone term: use w_lz=0")
+        if objective == "l1" and backend == "flow":
+            raise ValueError("the flow backend solves the inner objective only")
+        self.predictor = _predictor(predictor)
+        if Team.ATTACKER not in self.predictor.teams:
+            raise ValueError(f"predictor {predictor!r} cannot predict attackers")
+        self.horizon, self.w_a, self.w_lz = horizon, w_a, w_lz
+        self.model, self.objective, self.backend = model, objective, backend
+
+    def step(self, obs: Observation) -> Decision:
+        """Predict, plan over N_p stages, apply the rounded first move."""
+        active = np.flatnonzero(obs.enemy_active)
+        if len(active) == 0:
+            return Decision(obs.own, {"status": "idle"})
+        t0 = time.perf_counter()
+        prediction = self.predictor.predict(
+            self.arena,
+            Situation(obs.enemy[active], Team.ATTACKER, enemy_prev=obs.enemy_prev[active],
+                      own=obs.own, units=active, oracle=self.enemy_script),
+            self.horizon,
+        )
+        figures: dict[str, Any] = {"predict_s": time.perf_counter() - t0}
+        lz = self.arena.lz_mask.astype(np.float64)
+        if self.model == "aggregate":
+            targets = [prediction.sum(axis=1)]
+        else:
+            targets = [prediction[:, j % len(active)] for j in range(len(obs.own))]
+        rewards = [self.w_a * e + self.w_lz * lz[None, :] for e in targets]
+        moves = self.plan(np.asarray(obs.own), rewards,
+                          targets if self.objective == "l1" else None, figures)
+        return Decision(moves, figures)
+
+
+class LPAttack(_LPPlanner):
+    """Receding-horizon LP attack, (4.27) (section 4.4).
+
+    Every step: predict the defenders (default with the attack feedback matrix, 4.5.3),
+    solve the LP relaxation minimising -(w_dz X_dz - w_d X_d)^T X_a (4.25) over N_p stages,
+    round the first move as in 4.4.2 and apply only it (4.4.3). An attacker in the DZ has
+    infiltrated and stays there; inactive attackers are not planned.
+
+    Parameters:
+        predictor: the defender predictor spec (default g-attack).
+        horizon: N_p (thesis: 6).
+        w_dz: weight of being in the DZ (thesis: 0.01).
+        w_d: weight of meeting the predicted defenders (thesis: 0.99).
+        stage_weights: "all" stages carry w_dz, or only the first and last ("ends", Figure
+            5.6), the others then using w_dz = 0 and w_d = 1.
+        model: "aggregate" (one type for all attackers) or "per-unit" (one per attacker).
+        backend: "glop", "highs", "flow" or "milp", as for lp-defense.
+        reduction: "bounds", "reach" or "none", as for lp-defense.
+    """
+
+    name = "lp-attack"
+    teams = (Team.ATTACKER,)
+
+    def __init__(
+        self,
+        predictor: str = "g-attack",
+        horizon: int = 6,
+        w_dz: float = 0.01,
+        w_d: float = 0.99,
+        stage_weights: Literal["all", "ends"] = "all",
+        model: Model = "aggregate",
+        backend: Backend = "glop",
+        reduction: Reduction = "bounds",
+    ) -> None:
+        self._check_common(horizon, backend, reduction)
+        if w_dz < 0 or w_d < 0:
+            raise ValueError(f"weights must be non-negative, not w_dz={w_dz}, w_d={w_d}")
+        self.predictor = _predictor(predictor)
+        if Team.DEFENDER not in self.predictor.teams:
+            raise ValueError(f"predictor {predictor!r} cannot predict defenders")
+        self.horizon, self.w_dz, self.w_d = horizon, w_dz, w_d
+        self.stage_weights, self.model, self.backend = stage_weights, model, backend
+
+    def weights(self) -> tuple[np.ndarray, np.ndarray]:
+        """(w_dz, w_d) per stage 1..N_p."""
+        w_dz = np.full(self.horizon, self.w_dz)
+        w_d = np.full(self.horizon, self.w_d)
+        if self.stage_weights == "ends" and self.horizon > 2:
+            w_dz[1:-1] = 0.0
+            w_d[1:-1] = 1.0
+        return w_dz, w_d
+
+    def step(self, obs: Observation) -> Decision:
+        """Predict the defenders, plan over N_p stages, apply the rounded first move."""
+        active = np.flatnonzero(obs.own_active)
+        out = np.array(obs.own)
+        if len(active) == 0:
+            return Decision(out, {"status": "idle"})
+        t0 = time.perf_counter()
+        prediction = self.predictor.predict(
+            self.arena,
+            Situation(obs.enemy, Team.DEFENDER, enemy_prev=obs.enemy_prev,
+                      own=obs.own[active], oracle=self.enemy_script),
+            self.horizon,
+        )
+        figures: dict[str, Any] = {"predict_s": time.perf_counter() - t0}
+        defenders = prediction.sum(axis=1)
+        w_dz, w_d = self.weights()
+        dz = self.arena.dz_mask.astype(np.float64)
+        reward = w_dz[:, None] * dz[None, :] - w_d[:, None] * defenders
+        count = 1 if self.model == "aggregate" else len(active)
+        out[active] = self.plan(np.asarray(obs.own[active]), [reward] * count, None, figures)
+        return Decision(out, figures)

@@ -1,0 +1,489 @@
+"""The planning LP of sections 3.4 and 4.3-4.4, built from sparse arrays (SPEC section 2).
+
+Per resource type (one for the aggregate model (4.16)/(4.27), one per unit for (4.10)) and
+stage t = 0..N-1 the variables are the flows u[t] over the team's real arcs and the levels
+x[t + 1] of every sector. The rows, stage by stage, instead of the dense T matrices:
+
+- dynamics (2.15): x[t + 1] - x[t] - (B_in - B_out) u[t] = 0, with x[0] on the right;
+- continuity (2.27)/(3.34): B_out u[t] - x[t] <= 0 (<= x[0] at t = 0);
+- bounds: 0 <= x <= 1 (4.2), u >= 0; the DZ is closed to defenders by their arcs (4.6).
+
+The full constraint matrix depends only on the arena, team, horizon and number of types: it
+is built once and cached. Each step keeps only the sector-stages the team can reach in time
+(distance from its units at most t) and the arcs leaving them, an exact reduction: the
+dropped variables are zero in every feasible point.
+
+The "bounds" reduction goes further, with two exact steps:
+
+- Sector-stages that no optimal solution uses are dropped: one path per unit bounds what any
+  solution through a sector-stage can be worth (``bound_mask``), against the value of a
+  feasible solution found greedily. The LP keeps every optimal solution.
+- "Dead" sector-stages, from which no non-zero objective coefficient can be reached before
+  the horizon ends, are dropped too, and flow may leave the model into them (an exit). Dead
+  sector-stages are closed under moving forward, so no unit that still earns anything needs
+  one, and whatever enters them earns zero from then on. This part is a relaxation: its
+  optimum is the full LP's whenever each exiting unit can then stay where it exited, which
+  holds when no sector receives more than one unit of exiting flow over the horizon.
+  ``ReducedLP.exits_ok`` checks exactly that; when it fails the planner solves again with
+  the "reach" reduction.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+
+from tournament.arena import Arena
+from tournament.feedback import moves
+from tournament.strategy import Team
+
+
+@dataclass(frozen=True, eq=False)
+class TeamGraph:
+    """The arcs a team may use (real neighbour pairs; staying is not an arc)."""
+
+    arena: Arena
+    team: Team
+
+    @cached_property
+    def arcs(self) -> tuple[np.ndarray, np.ndarray]:
+        """(src, dst) of the team's arcs, sorted by src, dst."""
+        src, dst = moves(self.arena, self.team)
+        real = src != dst
+        return src[real], dst[real]
+
+    @property
+    def n_arcs(self) -> int:
+        """Number of arcs."""
+        return len(self.arcs[0])
+
+    @cached_property
+    def out_degree(self) -> np.ndarray:
+        """Arcs leaving each sector."""
+        return np.bincount(self.arcs[0], minlength=self.arena.n_sectors)
+
+    def reach(self, starts: np.ndarray, horizon: int) -> np.ndarray:
+        """(horizon + 1, sectors): sectors within t moves of any start, t = 0..horizon."""
+        dist = self.arena.distances_from(np.asarray(starts), defenders=self.team is Team.DEFENDER)
+        nearest = dist.min(axis=0) if len(starts) else np.full(self.arena.n_sectors, np.inf)
+        return nearest[None, :] <= np.arange(horizon + 1)[:, None]
+
+
+def team_graph(arena: Arena, team: Team) -> TeamGraph:
+    """The team's arc structure, cached per arena."""
+    return arena.cached(("team_graph", team), lambda: TeamGraph(arena, team))
+
+
+@dataclass(frozen=True, eq=False)
+class FullModel:
+    """The unreduced LP of one type over the horizon, as COO arrays in CSR order.
+
+    Column layout: x[1..N] (N * n_s), then u[0..N-1] (N * n_a). Row layout: dynamics rows
+    (t + 1, s) for t = 0..N-1, then continuity rows (t, s) for t = 0..N-1.
+    """
+
+    graph: TeamGraph
+    horizon: int
+
+    @property
+    def n_sectors(self) -> int:
+        """Sectors per stage."""
+        return self.graph.arena.n_sectors
+
+    @property
+    def n_cols(self) -> int:
+        """Variables of one type."""
+        return self.horizon * (self.n_sectors + self.graph.n_arcs)
+
+    @property
+    def n_rows(self) -> int:
+        """Rows of one type."""
+        return 2 * self.horizon * self.n_sectors
+
+    def x_col(self, t: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Column of x[t, s], t = 1..N."""
+        return (t - 1) * self.n_sectors + s
+
+    def u_col(self, t: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Column of u[t, a], t = 0..N-1."""
+        return self.horizon * self.n_sectors + t * self.graph.n_arcs + a
+
+    @cached_property
+    def coo(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(row, col, value) of every non-zero, sorted by row then column."""
+        n, horizon = self.n_sectors, self.horizon
+        src, dst = self.graph.arcs
+        arcs = np.arange(len(src))
+        rows, cols, vals = [], [], []
+        for t in range(horizon):
+            dyn = t * n  # dynamics row of (t + 1, s)
+            rows += [dyn + np.arange(n), dyn + dst, dyn + src]
+            cols += [self.x_col(np.full(n, t + 1), np.arange(n)),
+                     self.u_col(t, arcs), self.u_col(t, arcs)]
+            vals += [np.ones(n), -np.ones(len(src)), np.ones(len(src))]
+            if t > 0:
+                rows.append(dyn + np.arange(n))
+                cols.append(self.x_col(np.full(n, t), np.arange(n)))
+                vals.append(-np.ones(n))
+            cont = horizon * n + t * n  # continuity row of (t, s)
+            rows.append(cont + src)
+            cols.append(self.u_col(t, arcs))
+            vals.append(np.ones(len(src)))
+            if t > 0:
+                rows.append(cont + np.arange(n))
+                cols.append(self.x_col(np.full(n, t), np.arange(n)))
+                vals.append(-np.ones(n))
+        row = np.concatenate(rows)
+        col = np.concatenate(cols)
+        val = np.concatenate(vals)
+        order = np.lexsort((col, row))
+        return row[order], col[order], val[order]
+
+
+def full_model(arena: Arena, team: Team, horizon: int) -> FullModel:
+    """The unreduced model of one type, built once per arena, team and horizon."""
+    return arena.cached(("lp_full_model", team, horizon),
+                        lambda: FullModel(team_graph(arena, team), horizon))
+
+
+@dataclass
+class ReducedLP:
+    """One step's LP, all types stacked (block diagonal), ready for a backend."""
+
+    matrix: sp.csr_matrix
+    row_lb: np.ndarray
+    row_ub: np.ndarray
+    var_lb: np.ndarray
+    var_ub: np.ndarray
+    objective: np.ndarray
+    x_index: list[tuple[np.ndarray, np.ndarray, np.ndarray]]
+    """Per type: (column, stage t, sector) of each kept x variable."""
+    u0_index: list[tuple[np.ndarray, np.ndarray]]
+    """Per type: (column, arc) of each kept u[0] variable."""
+    is_equality: np.ndarray
+    exit_index: list[tuple[np.ndarray, np.ndarray]]
+    horizon: int
+    """Per type: (column, head sector) of each arc that leaves the pruned model."""
+    offset: float = 0.0
+    """Constant added to the objective (the l1 objective's terms for dropped sectors)."""
+
+    @property
+    def n_vars(self) -> int:
+        """Variables."""
+        return self.matrix.shape[1]
+
+    def exits_ok(self, values: np.ndarray, n_sectors: int, tol: float = 1e-7) -> bool:
+        """Whether the pruned optimum extends to the full LP: each sector receives at most
+        one unit of exiting flow per type over the horizon (exiting units then stay put)."""
+        for cols, heads in self.exit_index:
+            inflow = np.bincount(heads, weights=values[cols], minlength=n_sectors)
+            if inflow.max(initial=0.0) > 1.0 + tol:
+                return False
+        return True
+
+    @property
+    def n_rows(self) -> int:
+        """Constraints."""
+        return self.matrix.shape[0]
+
+
+def live_mask(graph: TeamGraph, reward: np.ndarray) -> np.ndarray:
+    """(horizon + 1, sectors): can a non-zero reward still be reached from (t, s)?
+
+    Row 0 is the current stage (whose own reward does not count); row t >= 1 counts the
+    reward of x[t] itself and of every sector-stage reachable later.
+    """
+    horizon, n = reward.shape
+    g = _move_groups(graph)
+    live = np.zeros((horizon + 1, n), dtype=bool)
+    live[horizon] = reward[horizon - 1] != 0
+    for t in range(horizon - 1, -1, -1):
+        live[t] = np.logical_or.reduceat(live[t + 1][g["dst"]], g["src_starts"])
+        if t >= 1:
+            live[t] |= reward[t - 1] != 0
+    return live
+
+
+def _move_groups(graph: TeamGraph) -> dict[str, np.ndarray]:
+    """Moves (staying included) grouped by source and by destination, for max-plus sweeps."""
+    def build() -> dict[str, np.ndarray]:
+        src, dst = moves(graph.arena, graph.team)
+        by_dst = np.lexsort((src, dst))
+        n = graph.arena.n_sectors
+        return {
+            "src": src, "dst": dst,
+            "src_starts": np.searchsorted(src, np.arange(n)),
+            "in_src": src[by_dst], "in_dst": dst[by_dst],
+            "dst_starts": np.searchsorted(dst[by_dst], np.arange(n)),
+        }
+
+    return graph.arena.cached(("move_groups", graph.team), build)
+
+
+def best_to_go(graph: TeamGraph, reward: np.ndarray, blocked: np.ndarray | None = None):
+    """B[t, s]: the most reward one unit at (t, s) can still collect, t = 0..N (-inf: none).
+
+    Row t >= 1 includes the reward of (t, s) itself; ``blocked`` sector-stages are closed.
+    """
+    horizon, n = reward.shape
+    g = _move_groups(graph)
+    out = np.empty((horizon + 1, n))
+    out[horizon] = reward[horizon - 1]
+    if blocked is not None:
+        out[horizon][blocked[horizon]] = -np.inf
+    for t in range(horizon - 1, -1, -1):
+        ahead = np.maximum.reduceat(out[t + 1][g["dst"]], g["src_starts"])
+        out[t] = ahead + (reward[t - 1] if t >= 1 else 0.0)
+        if blocked is not None:
+            out[t][blocked[t]] = -np.inf
+    return out
+
+
+def best_so_far(graph: TeamGraph, starts: np.ndarray, reward: np.ndarray) -> np.ndarray:
+    """F[i, t, s]: the most reward unit i, from ``starts[i]``, can have collected on reaching
+    (t, s) (-inf: it cannot be there)."""
+    horizon, n = reward.shape
+    g = _move_groups(graph)
+    k = len(starts)
+    out = np.full((k, horizon + 1, n), -np.inf)
+    out[np.arange(k), 0, starts] = 0.0
+    in_src, dst_starts = g["in_src"], g["dst_starts"]
+    for i in range(k):
+        row = out[i]
+        for t in range(1, horizon + 1):
+            row[t] = np.maximum.reduceat(row[t - 1][in_src], dst_starts)
+            row[t] += reward[t - 1]
+    return out
+
+
+def _best_path(graph: TeamGraph, togo: np.ndarray, start: int) -> np.ndarray:
+    """The sectors, stage by stage, of a best path from ``start`` under ``togo``."""
+    g = _move_groups(graph)
+    horizon = togo.shape[0] - 1
+    n = togo.shape[1]
+    path = np.empty(horizon + 1, dtype=np.int64)
+    here = path[0] = int(start)
+    for t in range(1, horizon + 1):
+        lo = g["src_starts"][here]
+        hi = g["src_starts"][here + 1] if here + 1 < n else len(g["src"])
+        options = g["dst"][lo:hi]
+        here = path[t] = int(options[np.argmax(togo[t][options])])
+    return path
+
+
+def _greedy_value(graph: TeamGraph, starts: np.ndarray, reward: np.ndarray,
+                  togo: np.ndarray) -> float:
+    """A feasible objective value (a lower bound on the optimum, in reward terms).
+
+    If the units' individually best paths share no sector-stage they are jointly optimal;
+    otherwise units take, one after the other, their best path among the sector-stages
+    still free (-inf if one is left with none).
+    """
+    horizon, n = reward.shape
+    paths = [_best_path(graph, togo, s) for s in starts]
+    stacked = np.array(paths)
+    if all(len(np.unique(stacked[:, t])) == len(starts) for t in range(horizon + 1)):
+        return float(togo[0][starts].sum())
+    blocked = np.zeros((horizon + 1, n), dtype=bool)
+    blocked[0, starts] = True
+    total = 0.0
+    for i in np.argsort(-togo[0][starts], kind="stable"):
+        blocked[0, starts[i]] = False
+        free = best_to_go(graph, reward, blocked)
+        if not np.isfinite(free[0, starts[i]]):
+            return -np.inf
+        total += float(free[0, starts[i]])
+        path = _best_path(graph, free, starts[i])
+        blocked[np.arange(horizon + 1), path] = True
+    return total
+
+
+def bound_mask(graph: TeamGraph, starts: np.ndarray, reward: np.ndarray) -> np.ndarray:
+    """(N + 1, sectors): the sector-stages some optimal solution may use.
+
+    With one path per unit (the flow decomposes so), a solution through (t, s) by unit i is
+    worth at most P_i(t, s) + sum of the other units' best values, P_i being unit i's best
+    path through (t, s). If that is below the value L of a feasible solution (found
+    greedily), no optimal solution uses (t, s): dropping it leaves the optimum unchanged.
+    """
+    starts = np.asarray(starts, dtype=np.int64)
+    togo = best_to_go(graph, reward)
+    best = togo[0][starts]
+    total = float(best.sum())
+    lower = _greedy_value(graph, starts, reward, togo) if len(starts) > 1 else total
+    if not np.isfinite(lower):
+        return np.ones_like(togo, dtype=bool)
+    own = np.vstack([np.zeros((1, reward.shape[1])), reward])  # counted in both sweeps
+    through = best_so_far(graph, starts, reward) + (togo - own)[None]
+    slack = (total - best)[:, None, None]
+    tol = 1e-9 * (1.0 + abs(lower))
+    return (through + slack >= lower - tol).any(axis=0)
+
+
+def node_masks(
+    graph: TeamGraph, starts: np.ndarray, reward: np.ndarray, reduction: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """(kept, dead), each (N + 1, sectors), for one type whose units start at ``starts``.
+
+    ``reduction``: "none" keeps every free sector-stage; "reach" those the type can reach in
+    time; "bounds" keeps, of those, only the live ones that some optimal solution may use
+    (``bound_mask``), and marks the reachable dead ones, into which flow may exit.
+    """
+    horizon, n = reward.shape
+    if reduction == "none":
+        kept = np.ones((horizon + 1, n), dtype=bool)
+        kept[:, graph.arena.obstacle_mask] = False
+        kept[0] = graph.reach(starts, 0)[0]
+        return kept, np.zeros_like(kept)
+    reach = graph.reach(starts, horizon)
+    if reduction == "reach":
+        return reach, np.zeros_like(reach)
+    live = live_mask(graph, reward)
+    kept = reach & live & bound_mask(graph, starts, reward)
+    kept[0] = reach[0]  # the starts themselves are always kept
+    dead = reach & ~live
+    dead[0] = False
+    return kept, dead
+
+
+def reduce_type(
+    model: FullModel, starts: np.ndarray, reward: np.ndarray, reduction: str = "reach"
+) -> dict[str, np.ndarray]:
+    """The kept rows and columns of one type whose units start at ``starts``."""
+    n, horizon = model.n_sectors, model.horizon
+    src, dst = model.graph.arcs
+    node, dead = node_masks(model.graph, starts, reward, reduction)
+    exits = node[:-1][:, src] & dead[1:][:, dst]
+    arcs = node[:-1][:, src] & (node[1:][:, dst] | exits)
+    keep_col = np.zeros(model.n_cols, dtype=bool)
+    keep_col[: horizon * n] = node[1:].ravel()
+    keep_col[horizon * n :] = arcs.ravel()
+    keep_row = np.zeros(model.n_rows, dtype=bool)
+    keep_row[: horizon * n] = node[1:].ravel()
+    keep_row[horizon * n :] = (node[:-1] & (model.graph.out_degree > 0)[None, :]).ravel()
+    return {"rows": keep_row, "cols": keep_col, "exits": exits}
+
+
+def build_lp(
+    arena: Arena,
+    team: Team,
+    horizon: int,
+    starts_per_type: list[np.ndarray],
+    rewards_per_type: list[np.ndarray],
+    *,
+    reduction: str = "reach",
+) -> ReducedLP:
+    """The reduced LP: minimise -sum_t reward[t] . x[t] for every type, stacked.
+
+    ``starts_per_type[j]``: sectors of the units of type j (one for the per-unit model, all
+    of them for the aggregate one). ``rewards_per_type[j]``: (horizon, sectors), the
+    coefficient of x[t + 1] in the inner-product objective (4.16)/(4.22)/(4.27).
+    ``reduction`` is "none", "reach" or "bounds" (see ``reduce_type``).
+    """
+    model = full_model(arena, team, horizon)
+    row, col, val = model.coo
+    n = model.n_sectors
+    blocks, lbs, ubs, objs, vlbs, vubs, eqs = [], [], [], [], [], [], []
+    x_index, u0_index, exit_index = [], [], []
+    col_base = 0
+    _, dst = model.graph.arcs
+    for starts, reward in zip(starts_per_type, rewards_per_type, strict=True):
+        keep = reduce_type(model, starts, np.asarray(reward, dtype=np.float64), reduction)
+        keep_row, keep_col = keep["rows"], keep["cols"]
+        nz = keep_row[row] & keep_col[col]
+        row_map = np.cumsum(keep_row) - 1
+        col_map = np.cumsum(keep_col) - 1
+        n_rows, n_cols = int(keep_row.sum()), int(keep_col.sum())
+        new_rows = row_map[row[nz]]
+        indptr = np.zeros(n_rows + 1, dtype=np.int64)
+        np.cumsum(np.bincount(new_rows, minlength=n_rows), out=indptr[1:])
+        blocks.append(sp.csr_matrix((val[nz], col_map[col[nz]], indptr),
+                                    shape=(n_rows, n_cols)))
+        x0 = np.zeros(n)
+        np.add.at(x0, np.asarray(starts, dtype=np.int64), 1.0)
+        kept_rows = np.flatnonzero(keep_row)
+        rhs = np.zeros(model.n_rows)
+        rhs[:n] = x0  # dynamics at t = 0: x[1] - B u[0] = x[0]
+        rhs[horizon * n : horizon * n + n] = x0  # continuity at t = 0: B_out u[0] <= x[0]
+        equality = kept_rows < horizon * n
+        lbs.append(np.where(equality, rhs[kept_rows], -np.inf))
+        ubs.append(rhs[kept_rows])
+        eqs.append(equality)
+        kept_cols = np.flatnonzero(keep_col)
+        is_x = kept_cols < horizon * n
+        obj = np.zeros(n_cols)
+        t_x, s_x = np.divmod(kept_cols[is_x], n)
+        obj[is_x] = -np.asarray(reward)[t_x, s_x]
+        objs.append(obj)
+        vlbs.append(np.zeros(n_cols))
+        vubs.append(np.where(is_x, 1.0, np.inf))
+        x_index.append((col_base + np.flatnonzero(is_x), t_x + 1, s_x))
+        u_local = kept_cols[~is_x] - horizon * n
+        t_u, arc = np.divmod(u_local, model.graph.n_arcs)
+        first = t_u == 0
+        u0_index.append((col_base + np.flatnonzero(~is_x)[first], arc[first]))
+        leaving = keep["exits"][t_u, arc]
+        exit_index.append((col_base + np.flatnonzero(~is_x)[leaving], dst[arc[leaving]]))
+        col_base += n_cols
+    return ReducedLP(
+        matrix=sp.block_diag(blocks, format="csr") if len(blocks) > 1 else blocks[0],
+        row_lb=np.concatenate(lbs),
+        row_ub=np.concatenate(ubs),
+        var_lb=np.concatenate(vlbs),
+        var_ub=np.concatenate(vubs),
+        objective=np.concatenate(objs),
+        x_index=x_index,
+        u0_index=u0_index,
+        is_equality=np.concatenate(eqs),
+        exit_index=exit_index,
+        horizon=horizon,
+    )
+
+
+def add_l1_objective(lp: ReducedLP, targets_per_type: list[np.ndarray]) -> ReducedLP:
+    """Replace the objective by sum |x - e| (3.47): a slack Y >= |x - e| per kept x.
+
+    x of dropped sector-stages is 0, so their |0 - e| = e enters as a constant offset.
+    """
+    offset = 0.0
+    all_x = np.concatenate([idx[0] for idx in lp.x_index])
+    target = np.concatenate([np.asarray(e)[t - 1, s]
+                             for (_, t, s), e in zip(lp.x_index, targets_per_type, strict=True)])
+    for (_, t, s), e in zip(lp.x_index, targets_per_type, strict=True):
+        e = np.asarray(e)
+        kept = np.zeros(e.shape, dtype=bool)
+        kept[t - 1, s] = True
+        offset += float(e[~kept].sum())
+    k = len(all_x)
+    n_vars = lp.n_vars
+    y_cols = n_vars + np.arange(k)
+    ones = np.ones(k)
+    # x - Y <= e  and  -x - Y <= -e
+    upper = sp.csr_matrix((np.concatenate([ones, -ones]),
+                           (np.concatenate([np.arange(k)] * 2), np.concatenate([all_x, y_cols]))),
+                          shape=(k, n_vars + k))
+    lower = sp.csr_matrix((np.concatenate([-ones, -ones]),
+                           (np.concatenate([np.arange(k)] * 2), np.concatenate([all_x, y_cols]))),
+                          shape=(k, n_vars + k))
+    rows_lb = np.full(2 * k, -np.inf)
+    rows_ub = np.concatenate([target, -target])
+    matrix = sp.vstack([sp.hstack([lp.matrix, sp.csr_matrix((lp.n_rows, k))]), upper, lower],
+                       format="csr")
+    objective = np.concatenate([np.zeros(n_vars), ones])
+    return ReducedLP(
+        matrix=matrix,
+        row_lb=np.concatenate([lp.row_lb, rows_lb]),
+        row_ub=np.concatenate([lp.row_ub, rows_ub]),
+        var_lb=np.concatenate([lp.var_lb, np.zeros(k)]),
+        var_ub=np.concatenate([lp.var_ub, np.full(k, np.inf)]),
+        objective=objective,
+        x_index=lp.x_index,
+        u0_index=lp.u0_index,
+        is_equality=np.concatenate([lp.is_equality, np.zeros(2 * k, dtype=bool)]),
+        exit_index=lp.exit_index,
+        horizon=lp.horizon,
+        offset=offset,
+    )
