@@ -48,20 +48,8 @@ class _LPPlanner(Strategy):
         rewards: list[np.ndarray],
         l1_targets: list[np.ndarray] | None = None,
     ) -> Solution:
-        """One LP (or flow) solve for the given types, with the chosen exact reduction.
-
-        If the "bounds" reduction's check that its optimum extends to the full LP fails,
-        the step is solved again with the "reach" reduction.
-        """
-        reduction = self.reduction
-        solution = self._solve(starts, rewards, l1_targets, reduction)
-        if reduction == "bounds" and not solution.exits_ok:
-            again = self._solve(starts, rewards, l1_targets, "reach")
-            again.build_s += solution.build_s
-            again.solve_s += solution.solve_s
-            again.status = "optimal (re-solved with reduction=reach)"
-            return again
-        return solution
+        """One LP (or flow) solve for the given types, with the chosen exact reduction."""
+        return self._solve(starts, rewards, l1_targets, self.reduction)
 
     def _solve(self, starts, rewards, l1_targets, reduction: str) -> Solution:
         team = self.team
@@ -127,8 +115,9 @@ class LPDefense(_LPPlanner):
         backend: "glop" (OR-Tools GLOP), "highs" (scipy HiGHS), "flow" (exact min-cost flow,
             inner objective only) or "milp" (the mixed-integer problem (4.8), SCIP).
         reduction: exact reductions of the LP (``tournament.lp_model``): "bounds" (default:
-            reachable, live and possibly optimal sector-stages only), "reach" (reachable
-            ones; the l1 objective allows no more) or "none" (the whole arena every stage).
+            only the reachable sector-stages some optimal solution may use), "reach" (the
+            reachable ones; the l1 objective allows no more) or "none" (the whole arena at
+            every stage).
     """
 
     name = "lp-defense"

@@ -24,6 +24,7 @@ from tournament.plugins import (
 )
 from tournament.render import board, summary_table
 from tournament.strategy import Team
+from tournament.variant import parse_variant
 
 DEFAULT_ARENA = "thesis-300"
 DEFAULT_DEFENDER = "assign"
@@ -95,6 +96,20 @@ def build_parser() -> argparse.ArgumentParser:
                                 description="List the registered strategies and parameters.")
     strategies.add_argument("--json", action="store_true", help="print the strategies as JSON")
     strategies.set_defaults(run=cmd_strategies)
+
+    plan = sub.add_parser(
+        "plan", help="solve one planning step from a given state",
+        description="Run one step of a strategy (e.g. an LP planner) from a state file.",
+    )
+    plan.add_argument("arena", help="arena name or path to an arena .toml")
+    plan.add_argument("strategy", help="strategy spec NAME[:key=value,...]")
+    plan.add_argument("--state", required=True,
+                      help='STATE.json: {"defenders": [ids], "attackers": [ids], '
+                           '"defenders_prev": [ids], "attackers_prev": [ids]} (*_prev optional)')
+    plan.add_argument("--team", choices=[t.value for t in Team],
+                      help="the side the strategy plays (default: its first)")
+    plan.add_argument("--json", action="store_true", help="print the result as JSON")
+    plan.set_defaults(run=cmd_plan)
 
     predictors = sub.add_parser("predictors", help="list registered enemy predictors",
                                 description="List the registered enemy predictors (G matrices).")
@@ -178,6 +193,44 @@ def cmd_strategies(args: argparse.Namespace, console: Console) -> int:
         table.add_row(item["name"], ", ".join(item["teams"]), plugin,
                       escape(item["description"]), escape(_param_text(item["parameters"])) or "-")
     console.print(table)
+    return 0
+
+
+def cmd_plan(args: argparse.Namespace, console: Console) -> int:
+    """``tournament plan``: one planning step from a state file."""
+    from tournament.plan import load_state, plan_step
+
+    arena = arena_registry().resolve(args.arena)
+    strategies = strategy_registry()
+    cls = strategies.get(parse_variant(args.strategy).name)
+    team = Team(args.team) if args.team else cls.teams[0]
+    strategy = strategies.create(args.strategy, team)
+    state = load_state(args.state, arena)
+    result = plan_step(arena, strategy, team, state)
+    if args.json:
+        sys.stdout.write(json.dumps(result) + "\n")
+        return 0
+    own = state["defenders" if team is Team.DEFENDER else "attackers"]
+    table = Table(title=f"{strategy.label} on {arena.name}: one {team.value} step")
+    table.add_column("unit", justify="right")
+    table.add_column("from")
+    table.add_column("to")
+    for i, (a, b) in enumerate(zip(own.tolist(), result["moves"], strict=True)):
+        ra, ca = arena.coords(a)
+        rb, cb = arena.coords(b)
+        table.add_row(str(i), f"{a} [{ra}, {ca}]", f"{b} [{rb}, {cb}]" + (
+            "" if a != b else " (stays)"))
+    console.print(table)
+    figures = Table(show_header=False, box=None)
+    for key in ("objective", "status", "integral", "variables", "constraints"):
+        if result[key] is not None:
+            figures.add_row(key, str(result[key]))
+    for key in ("build_s", "solve_s", "planning_s"):
+        if result[key] is not None:
+            figures.add_row(key.replace("_s", " time"), f"{1e3 * result[key]:.3f} ms")
+    for key, value in result["figures"].items():
+        figures.add_row(key, f"{1e3 * value:.3f} ms" if key.endswith("_s") else str(value))
+    console.print(figures)
     return 0
 
 

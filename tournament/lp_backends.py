@@ -42,8 +42,6 @@ class Solution:
     solve_s: float
     variables: int
     constraints: int
-    exits_ok: bool = True
-    """False when a reduced model's optimum might not extend to the full LP (re-solve)."""
 
 
 def _unpack(lp: ReducedLP, values: np.ndarray, n_arcs: int, n_sectors: int):
@@ -79,7 +77,7 @@ def solve_glop(arena: Arena, team: Team, lp: ReducedLP, build_s: float) -> Solut
     values = np.asarray(solver.variable_values())
     u0, x = _unpack(lp, values, team_graph(arena, team).n_arcs, arena.n_sectors)
     return Solution("optimal", float(solver.objective_value()) + lp.offset, u0, x, build_s,
-                    solve_s, lp.n_vars, lp.n_rows, lp.exits_ok(values, arena.n_sectors))
+                    solve_s, lp.n_vars, lp.n_rows)
 
 
 def solve_highs(arena: Arena, team: Team, lp: ReducedLP, build_s: float) -> Solution:
@@ -100,7 +98,7 @@ def solve_highs(arena: Arena, team: Team, lp: ReducedLP, build_s: float) -> Solu
         raise PlanningError(f"HiGHS returned status {result.status}: {result.message}")
     u0, x = _unpack(lp, result.x, team_graph(arena, team).n_arcs, arena.n_sectors)
     return Solution("optimal", float(result.fun) + lp.offset, u0, x, build_s, solve_s,
-                    lp.n_vars, lp.n_rows, lp.exits_ok(result.x, arena.n_sectors))
+                    lp.n_vars, lp.n_rows)
 
 
 def solve_milp(arena: Arena, team: Team, lp: ReducedLP, build_s: float) -> Solution:
@@ -125,7 +123,7 @@ def solve_milp(arena: Arena, team: Team, lp: ReducedLP, build_s: float) -> Solut
     values = np.asarray(solver.variable_values())
     u0, x = _unpack(lp, values, team_graph(arena, team).n_arcs, arena.n_sectors)
     return Solution("optimal", float(solver.objective_value()) + lp.offset, u0, x, build_s,
-                    solve_s, lp.n_vars, lp.n_rows, lp.exits_ok(values, arena.n_sectors))
+                    solve_s, lp.n_vars, lp.n_rows)
 
 
 INT64_SAFE = 2**62
@@ -144,8 +142,8 @@ def solve_flow(
 
     Nodes: each start, and an in/out pair per kept sector-stage (t, s), t = 1..N, joined by
     an arc of capacity 1 costing -reward[t, s] (the x <= 1 of (4.2)); move arcs, staying
-    included, join (t, s) to (t + 1, s'); every stage-N node, and every move into a dead
-    sector-stage (the "bounds" reduction of ``tournament.lp_model``), drains into one sink.
+    included, join kept (t, s) to kept (t + 1, s'); every stage-N node drains into one sink.
+    The kept sector-stages are those of the LP's ``reduction`` (``tournament.lp_model``).
     Each type's units are one commodity: the per-unit model solves one network per unit.
 
     Costs must be integers: rewards are multiplied by the largest power of two that keeps
@@ -166,29 +164,27 @@ def solve_flow(
     objective = 0.0
     build_s = solve_s = 0.0
     variables = constraints = 0
-    exits_ok = True
     for starts, reward in zip(starts_per_type, rewards_per_type, strict=True):
         t0 = time.perf_counter()
         starts = np.asarray(starts, dtype=np.int64)
         reward = np.asarray(reward, dtype=np.float64)
-        node, dead = node_masks(graph, starts, reward, reduction)
+        node = node_masks(graph, starts, reward, reduction)
         # Node numbering: kept stage-t sector s has in = 2 * id(t, s), out = 2 * id + 1,
         # id running over the kept sector-stages, t = 0 first (its in-nodes are unused).
         counts = node.sum(axis=1)
         node_id = np.full(node.shape, -1, dtype=np.int64)
         node_id[node] = np.arange(int(counts.sum()))
         sink = 2 * int(counts.sum())
-        ok = node[:-1][:, src_m] & (node[1:][:, dst_m] | dead[1:][:, dst_m])
+        ok = node[:-1][:, src_m] & node[1:][:, dst_m]
         t_move, m_move = np.nonzero(ok)  # ordered by stage: stage 0 first
         s_from, s_to = src_m[m_move], dst_m[m_move]
-        kept = node[t_move + 1, s_to]
         n_moves = len(m_move)
         stage, sector = np.nonzero(node[1:])
         ids = node_id[stage + 1, sector]
         last = np.flatnonzero(node[horizon])
         tail = np.concatenate([2 * node_id[t_move, s_from] + 1, 2 * ids,
                                2 * node_id[horizon, last] + 1])
-        head = np.concatenate([np.where(kept, 2 * node_id[t_move + 1, s_to], sink),
+        head = np.concatenate([2 * node_id[t_move + 1, s_to],
                                2 * ids + 1, np.full(len(last), sink)])
         real_cost = np.concatenate([np.zeros(n_moves), -reward[stage, sector],
                                     np.zeros(len(last))])
@@ -213,9 +209,6 @@ def solve_flow(
         through = slice(n_moves, n_moves + len(ids))
         objective += float(flows[through] @ real_cost[through])
         moved = flows[:n_moves]
-        if dead.any():
-            inflow = np.bincount(s_to[~kept], weights=moved[~kept], minlength=n)
-            exits_ok &= bool(inflow.max(initial=0.0) <= 1.0)
         first = t_move == 0
         f0, from0, to0 = moved[first], s_from[first], s_to[first]
         real = from0 != to0
@@ -228,7 +221,7 @@ def solve_flow(
         variables += len(tail)
         constraints += sink + 1
     return Solution("optimal", objective, u0_all, x_all, build_s, solve_s, variables,
-                    constraints, exits_ok)
+                    constraints)
 
 
 LP_SOLVERS: dict[str, Callable[[Arena, Team, ReducedLP, float], Solution]] = {

@@ -13,19 +13,12 @@ is built once and cached. Each step keeps only the sector-stages the team can re
 (distance from its units at most t) and the arcs leaving them, an exact reduction: the
 dropped variables are zero in every feasible point.
 
-The "bounds" reduction goes further, with two exact steps:
-
-- Sector-stages that no optimal solution uses are dropped: one path per unit bounds what any
-  solution through a sector-stage can be worth (``bound_mask``), against the value of a
-  feasible solution found greedily. The LP keeps every optimal solution.
-- "Dead" sector-stages, from which no non-zero objective coefficient can be reached before
-  the horizon ends, are dropped too, and flow may leave the model into them (an exit). Dead
-  sector-stages are closed under moving forward, so no unit that still earns anything needs
-  one, and whatever enters them earns zero from then on. This part is a relaxation: its
-  optimum is the full LP's whenever each exiting unit can then stay where it exited, which
-  holds when no sector receives more than one unit of exiting flow over the horizon.
-  ``ReducedLP.exits_ok`` checks exactly that; when it fails the planner solves again with
-  the "reach" reduction.
+The "bounds" reduction goes further: sector-stages that no optimal solution uses are dropped.
+One path per unit (the flow decomposes so) bounds what any solution through a sector-stage
+can be worth (``bound_mask``), against the value of a feasible solution found greedily; the
+reduced LP keeps every optimal solution, so its optimum is the full LP's. Where a kept
+sector's next stage was dropped, staying is impossible and its continuity row becomes an
+equality (everything there must move on).
 """
 
 from __future__ import annotations
@@ -164,7 +157,6 @@ class ReducedLP:
     u0_index: list[tuple[np.ndarray, np.ndarray]]
     """Per type: (column, arc) of each kept u[0] variable."""
     is_equality: np.ndarray
-    exit_index: list[tuple[np.ndarray, np.ndarray]]
     horizon: int
     """Per type: (column, head sector) of each arc that leaves the pruned model."""
     offset: float = 0.0
@@ -175,36 +167,10 @@ class ReducedLP:
         """Variables."""
         return self.matrix.shape[1]
 
-    def exits_ok(self, values: np.ndarray, n_sectors: int, tol: float = 1e-7) -> bool:
-        """Whether the pruned optimum extends to the full LP: each sector receives at most
-        one unit of exiting flow per type over the horizon (exiting units then stay put)."""
-        for cols, heads in self.exit_index:
-            inflow = np.bincount(heads, weights=values[cols], minlength=n_sectors)
-            if inflow.max(initial=0.0) > 1.0 + tol:
-                return False
-        return True
-
     @property
     def n_rows(self) -> int:
         """Constraints."""
         return self.matrix.shape[0]
-
-
-def live_mask(graph: TeamGraph, reward: np.ndarray) -> np.ndarray:
-    """(horizon + 1, sectors): can a non-zero reward still be reached from (t, s)?
-
-    Row 0 is the current stage (whose own reward does not count); row t >= 1 counts the
-    reward of x[t] itself and of every sector-stage reachable later.
-    """
-    horizon, n = reward.shape
-    g = _move_groups(graph)
-    live = np.zeros((horizon + 1, n), dtype=bool)
-    live[horizon] = reward[horizon - 1] != 0
-    for t in range(horizon - 1, -1, -1):
-        live[t] = np.logical_or.reduceat(live[t + 1][g["dst"]], g["src_starts"])
-        if t >= 1:
-            live[t] |= reward[t - 1] != 0
-    return live
 
 
 def _move_groups(graph: TeamGraph) -> dict[str, np.ndarray]:
@@ -323,48 +289,44 @@ def bound_mask(graph: TeamGraph, starts: np.ndarray, reward: np.ndarray) -> np.n
     return (through + slack >= lower - tol).any(axis=0)
 
 
-def node_masks(
-    graph: TeamGraph, starts: np.ndarray, reward: np.ndarray, reduction: str
-) -> tuple[np.ndarray, np.ndarray]:
-    """(kept, dead), each (N + 1, sectors), for one type whose units start at ``starts``.
+def node_masks(graph: TeamGraph, starts: np.ndarray, reward: np.ndarray,
+               reduction: str) -> np.ndarray:
+    """(N + 1, sectors): the sector-stages kept for one type whose units start at ``starts``.
 
     ``reduction``: "none" keeps every free sector-stage; "reach" those the type can reach in
-    time; "bounds" keeps, of those, only the live ones that some optimal solution may use
-    (``bound_mask``), and marks the reachable dead ones, into which flow may exit.
+    time; "bounds" those, of the reachable ones, that some optimal solution may use.
     """
     horizon, n = reward.shape
     if reduction == "none":
         kept = np.ones((horizon + 1, n), dtype=bool)
         kept[:, graph.arena.obstacle_mask] = False
         kept[0] = graph.reach(starts, 0)[0]
-        return kept, np.zeros_like(kept)
+        return kept
     reach = graph.reach(starts, horizon)
     if reduction == "reach":
-        return reach, np.zeros_like(reach)
-    live = live_mask(graph, reward)
-    kept = reach & live & bound_mask(graph, starts, reward)
+        return reach
+    kept = reach & bound_mask(graph, starts, reward)
     kept[0] = reach[0]  # the starts themselves are always kept
-    dead = reach & ~live
-    dead[0] = False
-    return kept, dead
+    return kept
 
 
 def reduce_type(
     model: FullModel, starts: np.ndarray, reward: np.ndarray, reduction: str = "reach"
 ) -> dict[str, np.ndarray]:
-    """The kept rows and columns of one type whose units start at ``starts``."""
+    """The kept rows and columns of one type, and which continuity rows are equalities."""
     n, horizon = model.n_sectors, model.horizon
     src, dst = model.graph.arcs
-    node, dead = node_masks(model.graph, starts, reward, reduction)
-    exits = node[:-1][:, src] & dead[1:][:, dst]
-    arcs = node[:-1][:, src] & (node[1:][:, dst] | exits)
+    node = node_masks(model.graph, starts, reward, reduction)
+    arcs = node[:-1][:, src] & node[1:][:, dst]
     keep_col = np.zeros(model.n_cols, dtype=bool)
     keep_col[: horizon * n] = node[1:].ravel()
     keep_col[horizon * n :] = arcs.ravel()
     keep_row = np.zeros(model.n_rows, dtype=bool)
     keep_row[: horizon * n] = node[1:].ravel()
-    keep_row[horizon * n :] = (node[:-1] & (model.graph.out_degree > 0)[None, :]).ravel()
-    return {"rows": keep_row, "cols": keep_col, "exits": exits}
+    keep_row[horizon * n :] = node[:-1].ravel()
+    no_stay = np.zeros(model.n_rows, dtype=bool)
+    no_stay[horizon * n :] = (node[:-1] & ~node[1:]).ravel()
+    return {"rows": keep_row, "cols": keep_col, "no_stay": no_stay}
 
 
 def build_lp(
@@ -387,9 +349,8 @@ def build_lp(
     row, col, val = model.coo
     n = model.n_sectors
     blocks, lbs, ubs, objs, vlbs, vubs, eqs = [], [], [], [], [], [], []
-    x_index, u0_index, exit_index = [], [], []
+    x_index, u0_index = [], []
     col_base = 0
-    _, dst = model.graph.arcs
     for starts, reward in zip(starts_per_type, rewards_per_type, strict=True):
         keep = reduce_type(model, starts, np.asarray(reward, dtype=np.float64), reduction)
         keep_row, keep_col = keep["rows"], keep["cols"]
@@ -408,7 +369,7 @@ def build_lp(
         rhs = np.zeros(model.n_rows)
         rhs[:n] = x0  # dynamics at t = 0: x[1] - B u[0] = x[0]
         rhs[horizon * n : horizon * n + n] = x0  # continuity at t = 0: B_out u[0] <= x[0]
-        equality = kept_rows < horizon * n
+        equality = (kept_rows < horizon * n) | keep["no_stay"][kept_rows]
         lbs.append(np.where(equality, rhs[kept_rows], -np.inf))
         ubs.append(rhs[kept_rows])
         eqs.append(equality)
@@ -425,8 +386,6 @@ def build_lp(
         t_u, arc = np.divmod(u_local, model.graph.n_arcs)
         first = t_u == 0
         u0_index.append((col_base + np.flatnonzero(~is_x)[first], arc[first]))
-        leaving = keep["exits"][t_u, arc]
-        exit_index.append((col_base + np.flatnonzero(~is_x)[leaving], dst[arc[leaving]]))
         col_base += n_cols
     return ReducedLP(
         matrix=sp.block_diag(blocks, format="csr") if len(blocks) > 1 else blocks[0],
@@ -438,7 +397,6 @@ def build_lp(
         x_index=x_index,
         u0_index=u0_index,
         is_equality=np.concatenate(eqs),
-        exit_index=exit_index,
         horizon=horizon,
     )
 
@@ -483,7 +441,6 @@ def add_l1_objective(lp: ReducedLP, targets_per_type: list[np.ndarray]) -> Reduc
         x_index=lp.x_index,
         u0_index=lp.u0_index,
         is_equality=np.concatenate([lp.is_equality, np.zeros(2 * k, dtype=bool)]),
-        exit_index=lp.exit_index,
         horizon=lp.horizon,
         offset=offset,
     )

@@ -1,0 +1,218 @@
+"""The LP planners: every backend finds the same optimum, and the plans mean what they say."""
+
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+import pytest
+
+from strategies.lp import LPAttack, LPDefense
+from tournament import Observation, Team
+from tournament.engine import play_match
+from tournament.errors import SpecError
+from tournament.lp_model import team_graph
+from tournament.predictor import Situation
+
+BACKENDS = ("glop", "highs", "flow", "milp")
+
+
+def random_state(arena, rng):
+    d = rng.choice(np.flatnonzero(arena.defender_mask), arena.defenders.count, replace=False)
+    free = np.flatnonzero(arena.free_mask & ~arena.dz_mask & ~np.isin(np.arange(arena.n_sectors),
+                                                                       d))
+    a = rng.choice(free, arena.attackers.count, replace=False)
+    return d, a
+
+
+def planner_inputs(planner, arena, d, a):
+    """The (starts, rewards) a planner's step would solve for, from a state."""
+    planner.start(arena, planner.teams[0], np.random.default_rng(0))
+    if isinstance(planner, LPDefense):
+        pred = planner.predictor.predict(arena, Situation(a, Team.ATTACKER), planner.horizon)
+        own = d
+        if planner.model == "aggregate":
+            rewards = [pred.sum(axis=1)]
+        else:
+            rewards = [pred[:, j % len(a)] for j in range(len(d))]
+    else:
+        pred = planner.predictor.predict(arena, Situation(d, Team.DEFENDER, own=a),
+                                         planner.horizon)
+        w_dz, w_d = planner.weights()
+        reward = w_dz[:, None] * arena.dz_mask[None, :] - w_d[:, None] * pred.sum(axis=1)
+        own = a
+        rewards = [reward] * (1 if planner.model == "aggregate" else len(a))
+    starts = [own] if planner.model == "aggregate" else [own[j : j + 1] for j in range(len(own))]
+    return starts, rewards
+
+
+def close(x, y):
+    return abs(x - y) <= 1e-6 * max(1.0, abs(x), abs(y)) or abs(x - y) <= 1e-9
+
+
+@pytest.mark.parametrize("model", ["aggregate", "per-unit"])
+@pytest.mark.parametrize("cls", [LPDefense, LPAttack])
+def test_all_backends_find_the_same_optimum(arenas, cls, model):
+    rng = np.random.default_rng(zlib.crc32(f"{cls.name}-{model}".encode()))
+    checked = 0
+    for name in arenas.names():
+        arena = arenas.get(name)
+        planners = {b: cls(backend=b, model=model) for b in BACKENDS}
+        reach = cls(model=model, reduction="reach")
+        for i in range(50):
+            d, a = random_state(arena, rng)
+            starts, rewards = planner_inputs(planners["glop"], arena, d, a)
+            values = {}
+            for backend, planner in planners.items():
+                planner.start(arena, planner.teams[0], np.random.default_rng(0))
+                values[backend] = planner.solve(starts, rewards).objective
+            if i < 15:  # the bounds reduction against the plain reachability one
+                reach.start(arena, reach.teams[0], np.random.default_rng(0))
+                values["glop, reach"] = reach.solve(starts, rewards).objective
+            ref = values["glop"]
+            assert all(close(v, ref) for v in values.values()), (name, i, values)
+            checked += 1
+    assert checked == 50 * len(arenas.names())
+
+
+def test_reductions_do_not_change_the_optimum(thesis):
+    rng = np.random.default_rng(7)
+    for cls in (LPDefense, LPAttack):
+        planners = [cls(reduction=r) for r in ("none", "reach", "bounds")]
+        for _ in range(6):
+            d, a = random_state(thesis, rng)
+            starts, rewards = planner_inputs(planners[0], thesis, d, a)
+            values = []
+            for p in planners:
+                p.start(thesis, p.teams[0], np.random.default_rng(0))
+                solution = p.solve(starts, rewards)
+                values.append(solution.objective)
+            assert close(values[0], values[1]) and close(values[0], values[2]), values
+
+
+class Still:
+    """An oracle: the enemy stands still where it is."""
+
+    def __init__(self, sectors):
+        self.sectors = np.asarray(sectors)
+
+    def __call__(self, horizon):
+        return np.tile(self.sectors, (horizon, 1))
+
+
+def obs(own, enemy):
+    own, enemy = np.array(own), np.array(enemy)
+    return Observation(0, own, np.ones(len(own), bool), enemy, np.ones(len(enemy), bool),
+                       enemy, own)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_obvious_case_defender_steps_onto_the_still_attacker(thesis, backend):
+    defender, attacker = thesis.sector(3, 3), thesis.sector(3, 4)
+    planner = LPDefense(predictor="known-path", backend=backend, horizon=4)
+    planner.start(thesis, Team.DEFENDER, np.random.default_rng(0))
+    planner.enemy_script = Still([attacker])
+    decision = planner.step(obs([defender], [attacker]))
+    assert decision.destinations.tolist() == [attacker]
+    assert decision.figures["objective"] == pytest.approx(-4.0)  # on it at every stage
+    assert decision.figures["integral"] and decision.figures["status"] == "optimal"
+
+
+def test_plans_never_enter_the_dz(thesis):
+    rng = np.random.default_rng(3)
+    planner = LPDefense()
+    planner.start(thesis, Team.DEFENDER, np.random.default_rng(0))
+    for _ in range(10):
+        d, a = random_state(thesis, rng)
+        starts, rewards = planner_inputs(planner, thesis, d, a)
+        rewards = [r + thesis.dz_mask[None, :] * 5.0 for r in rewards]  # tempt it
+        solution = planner.solve(starts, rewards)
+        assert all(x[:, thesis.dz_mask].sum() == 0 for x in solution.x)
+        _, dst = team_graph(thesis, Team.DEFENDER).arcs
+        assert not thesis.dz_mask[dst].any()
+
+
+def test_per_unit_lets_defenders_stack_aggregate_never(thesis):
+    d = np.array([thesis.sector(4, 5), thesis.sector(4, 7)])
+    a = np.array([thesis.sector(1, 6)])
+    stacked = {}
+    for model in ("aggregate", "per-unit"):
+        planner = LPDefense(model=model, predictor="known-path", horizon=5)
+        planner.start(thesis, Team.DEFENDER, np.random.default_rng(0))
+        reward = np.zeros((5, thesis.n_sectors))
+        reward[:, a[0]] = 1.0
+        starts = [d] if model == "aggregate" else [d[:1], d[1:]]
+        solution = planner.solve(starts, [reward] * len(starts))
+        total = np.sum(solution.x, axis=0)
+        stacked[model] = total.max()
+    assert stacked["aggregate"] <= 1.0 + 1e-9
+    assert stacked["per-unit"] >= 2.0 - 1e-9  # both defenders on the attacker's sector
+
+
+def test_inner_and_l1_objectives_agree_for_integral_predictions(thesis):
+    # With a 0/1 prediction e and mass k per stage, |x - e| = x + e - 2 x e, so the l1
+    # optimum is k N + sum(e) + 2 * (inner optimum): the thesis's equivalence (3.4.7) holds.
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        d, a = random_state(thesis, rng)
+        script = Still(a)
+        values = {}
+        for objective in ("inner", "l1"):
+            planner = LPDefense(predictor="known-path", objective=objective, horizon=5)
+            planner.start(thesis, Team.DEFENDER, np.random.default_rng(0))
+            planner.enemy_script = script
+            values[objective] = planner.step(obs(d, a)).figures["objective"]
+        e_sum = 5 * len(a)
+        assert values["l1"] == pytest.approx(len(d) * 5 + e_sum + 2 * values["inner"], abs=1e-6)
+
+
+def test_attack_stage_weights():
+    planner = LPAttack(stage_weights="ends", horizon=6, w_dz=0.01, w_d=0.99)
+    w_dz, w_d = planner.weights()
+    assert w_dz.tolist() == [0.01, 0, 0, 0, 0, 0.01] and w_d.tolist() == [0.99, 1, 1, 1, 1, 0.99]
+    assert LPAttack().weights()[0].tolist() == [0.01] * 6
+
+
+def test_parameter_errors(strategies):
+    for spec, message in [
+        ("lp-defense:horizon=0", "horizon must be at least 1"),
+        ("lp-defense:objective=l1,backend=flow", "inner objective only"),
+        ("lp-defense:objective=l1,w_lz=0.05", "no low-energy-zone term"),
+        ("lp-defense:predictor=g-attack", "cannot predict attackers"),
+        ("lp-attack:predictor=g-alt", "cannot predict defenders"),
+        ("lp-defense:backend=cplex", "must be one of"),
+        ("lp-defense:predictor=nope", "unknown predictor"),
+    ]:
+        with pytest.raises(SpecError, match=message):
+            strategies.create(spec)
+
+
+def test_solver_failure_is_a_recorded_strategy_error(thesis, strategies, monkeypatch):
+    monkeypatch.setattr("tournament.lp_backends.GLOP_PARAMETERS", "no_such_parameter: 1")
+    record = play_match(thesis, strategies.create("lp-defense"), strategies.create("drone"), 0)
+    assert record.status == "strategy_error" and record.at_fault == "defender"
+    assert "PlanningError" in record.message and "GLOP" in record.message
+
+
+@pytest.mark.parametrize("spec", ["lp-defense", "lp-defense:model=per-unit",
+                                  "lp-defense:w_a=0.95,w_lz=0.05", "lp-defense:backend=flow",
+                                  "lp-defense:predictor=g-combined"])
+def test_lp_defense_plays_and_reports_its_steps(thesis, strategies, spec):
+    record = play_match(thesis, strategies.create(spec), strategies.create("scripted"), 2)
+    assert record.status == "normal", record.message
+    assert record.outcome.interceptions >= 1
+    for figures in record.figures["defender"]:
+        if figures.get("status") == "idle":
+            continue
+        for key in ("build_s", "solve_s", "variables", "constraints", "objective", "integral",
+                    "status", "predict_s"):
+            assert key in figures
+        assert figures["status"].startswith("optimal")
+
+
+def test_lp_attack_plays_against_lp_defense(thesis, strategies):
+    record = play_match(thesis, strategies.create("lp-defense"),
+                        strategies.create("lp-attack:stage_weights=ends"), 4)
+    assert record.status == "normal", record.message
+    assert all(f["status"] in ("optimal", "idle") or f["status"].startswith("optimal")
+               for f in record.figures["attacker"])

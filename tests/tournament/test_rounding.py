@@ -1,0 +1,61 @@
+"""Rounding u*[0] (section 4.3.5) on synthetic fractional flows."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tournament.rounding import is_integral, round_first_move
+
+# A toy arc list: sector 0 -> 1, 0 -> 2, 3 -> 2, 3 -> 4, 5 -> 6.
+SRC = np.array([0, 0, 3, 3, 5])
+DST = np.array([1, 2, 2, 4, 6])
+SCORE = np.zeros(10)
+
+
+def test_moves_along_the_largest_outflow_when_it_beats_staying():
+    u = np.array([0.5, 0.3, 0, 0, 0])  # stays 0.2 < 0.5
+    assert round_first_move(np.array([0]), SRC, DST, [u], np.array([0]), SCORE).tolist() == [1]
+
+
+def test_stays_when_staying_is_larger():
+    u = np.array([0.3, 0.2, 0, 0, 0])  # stays 0.5 > 0.3
+    assert round_first_move(np.array([0]), SRC, DST, [u], np.array([0]), SCORE).tolist() == [0]
+
+
+def test_a_tie_with_staying_moves_as_in_4_3_5():
+    u = np.array([0.5, 0.0, 0, 0, 0])  # stays 0.5 = 0.5: (a) applies (>=)
+    assert round_first_move(np.array([0]), SRC, DST, [u], np.array([0]), SCORE).tolist() == [1]
+
+
+def test_tie_between_arcs_goes_to_the_higher_score_then_the_lower_id():
+    u = np.array([0.4, 0.4, 0, 0, 0])
+    score = SCORE.copy()
+    score[2] = 1.0
+    assert round_first_move(np.array([0]), SRC, DST, [u], np.array([0]), score).tolist() == [2]
+    assert round_first_move(np.array([0]), SRC, DST, [u], np.array([0]), SCORE).tolist() == [1]
+
+
+def test_clash_goes_to_the_larger_flow_and_the_other_takes_its_next_option():
+    u = np.array([0.1, 0.6, 0.7, 0.3, 0])  # both want sector 2
+    out = round_first_move(np.array([0, 3]), SRC, DST, [u], np.array([0, 0]), SCORE)
+    assert out.tolist() == [0, 2]  # unit 1 (0.7) keeps 2; unit 0's next option: stay (0.3)
+    assert len(set(out.tolist())) == 2
+
+
+def test_per_unit_flows_are_read_per_type():
+    u0 = np.array([1.0, 0, 0, 0, 0])
+    u1 = np.array([0, 0, 0, 1.0, 0])
+    out = round_first_move(np.array([0, 3]), SRC, DST, [u0, u1], np.array([0, 1]), SCORE)
+    assert out.tolist() == [1, 4]
+
+
+def test_random_fractional_flows_never_clash():
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        u = rng.random(5) * 0.5
+        out = round_first_move(np.array([0, 3, 5]), SRC, DST, [u], np.zeros(3, int), SCORE)
+        assert len(set(out.tolist())) == 3
+
+
+def test_is_integral():
+    assert is_integral(np.array([0.0, 1.0, 1e-12])) and not is_integral(np.array([0.5]))

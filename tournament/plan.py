@@ -1,0 +1,104 @@
+"""One planning step from a given state, outside a match (``tournament plan``)."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tournament.arena import Arena
+from tournament.errors import SpecError
+from tournament.strategy import Decision, Observation, Strategy, Team
+
+STATE_KEYS = ("defenders", "attackers", "defenders_prev", "attackers_prev")
+
+
+def load_state(path: str | Path, arena: Arena) -> dict[str, np.ndarray]:
+    """Read STATE.json: sector ids of both teams now (and optionally one step earlier)."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise SpecError(f"{path}: no such state file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpecError(f"{path}: cannot be read: {exc}") from None
+    except json.JSONDecodeError as exc:
+        raise SpecError(f"{path}: is not valid JSON: {exc}") from None
+    if not isinstance(data, dict):
+        raise SpecError(f"{path}: must hold a JSON object with {', '.join(STATE_KEYS[:2])}")
+    unknown = sorted(set(data) - set(STATE_KEYS))
+    if unknown:
+        raise SpecError(f"{path}: {unknown[0]}: unknown key (expected one of: "
+                        f"{', '.join(STATE_KEYS)})")
+    state: dict[str, np.ndarray] = {}
+    for key in STATE_KEYS:
+        if key not in data:
+            if key.endswith("_prev"):
+                continue
+            raise SpecError(f"{path}: {key}: is missing")
+        value = data[key]
+        if not isinstance(value, list) or not all(
+            isinstance(v, int) and not isinstance(v, bool) for v in value
+        ):
+            raise SpecError(f"{path}: {key}: must be a list of sector ids")
+        for i, s in enumerate(value):
+            if not 0 <= s < arena.n_sectors:
+                raise SpecError(f"{path}: {key}[{i}]: sector {s} is off the grid of "
+                                f"{arena.name!r} (ids 0-{arena.n_sectors - 1})")
+            if arena.obstacle_mask[s]:
+                raise SpecError(f"{path}: {key}[{i}]: sector {s} is an obstacle")
+        if len(set(value)) != len(value):
+            raise SpecError(f"{path}: {key}: two units in one sector")
+        state[key] = np.array(value, dtype=np.int64)
+    if not len(state["defenders"]):
+        raise SpecError(f"{path}: defenders: needs at least one defender")
+    inside = arena.dz_mask[state["defenders"]]
+    if inside.any():
+        s = int(state["defenders"][np.argmax(inside)])
+        raise SpecError(f"{path}: defenders: sector {s} is in the defense zone")
+    if np.intersect1d(state["defenders"], state["attackers"]).size:
+        raise SpecError(f"{path}: a defender and an attacker share a sector")
+    for team in ("defenders", "attackers"):
+        prev = state.get(f"{team}_prev")
+        if prev is None:
+            continue
+        if len(prev) != len(state[team]):
+            raise SpecError(f"{path}: {team}_prev: {len(prev)} sectors for "
+                            f"{len(state[team])} {team}")
+        if not arena.is_step(prev, state[team]).all():
+            raise SpecError(f"{path}: {team}_prev: not one move from {team}")
+    return state
+
+
+def plan_step(arena: Arena, strategy: Strategy, team: Team,
+              state: dict[str, np.ndarray], seed: int = 0) -> dict[str, Any]:
+    """Run the strategy's ``step`` once on the state; its moves and step figures."""
+    own_key, enemy_key = ("defenders", "attackers") if team is Team.DEFENDER else (
+        "attackers", "defenders")
+    own, enemy = state[own_key], state[enemy_key]
+    own_active = np.ones(len(own), dtype=bool)
+    enemy_active = np.ones(len(enemy), dtype=bool)
+    if team is Team.ATTACKER:
+        own_active = ~arena.dz_mask[own]
+    else:
+        enemy_active = ~arena.dz_mask[enemy]
+    obs = Observation(0, own, own_active, enemy, enemy_active,
+                      state.get(f"{enemy_key}_prev", enemy), state.get(f"{own_key}_prev", own))
+    for array in obs.__dict__.values():
+        if isinstance(array, np.ndarray):
+            array.setflags(write=False)
+    strategy.start(arena, team, np.random.default_rng(seed))
+    t0 = time.perf_counter()
+    result = strategy.step(obs)
+    elapsed = time.perf_counter() - t0
+    moves, figures = (result.destinations, result.figures or {}) if isinstance(
+        result, Decision) else (result, {})
+    out = {"moves": [int(m) for m in np.asarray(moves).tolist()], "planning_s": elapsed}
+    for key in ("objective", "build_s", "solve_s", "variables", "constraints", "integral",
+                "status"):
+        out[key] = figures.get(key)
+    out["figures"] = {k: v for k, v in figures.items() if k not in out}
+    return out
