@@ -127,6 +127,9 @@ def solve_milp(arena: Arena, team: Team, lp: ReducedLP, build_s: float) -> Solut
 
 
 INT64_SAFE = 2**62
+COST_RESOLUTION = 2.0**28
+"""The largest scaled cost: fine enough that rounding moves the optimum by at most about
+N k 2^-29 of the largest reward, coarse enough to keep cost scaling's phases few."""
 
 
 def solve_flow(
@@ -146,10 +149,11 @@ def solve_flow(
     The kept sector-stages are those of the LP's ``reduction`` (``tournament.lp_model``).
     Each type's units are one commodity: the per-unit model solves one network per unit.
 
-    Costs must be integers: rewards are multiplied by the largest power of two that keeps
-    max|cost| * (nodes + 1) under 2^62 (OR-Tools' cost-scaling bound), so rounding moves the
-    optimum by far less than 1e-6 relative; the objective is then recomputed from the integral
-    flows with the real rewards.
+    Costs must be integers: rewards are multiplied by the power of two that brings the largest
+    to about 2^28 (``COST_RESOLUTION``; never so far that max|cost| * (nodes + 1) passes 2^62,
+    OR-Tools' cost-scaling bound). Rounding then moves a path's value by at most
+    N k 2^-29 of the largest reward (below 1e-7 at thesis size); the objective is recomputed
+    from the integral flows with the real rewards.
     """
     from ortools.graph.python import min_cost_flow
 
@@ -189,8 +193,8 @@ def solve_flow(
         real_cost = np.concatenate([np.zeros(n_moves), -reward[stage, sector],
                                     np.zeros(len(last))])
         peak = float(np.abs(real_cost).max()) if len(real_cost) else 0.0
-        scale = 2.0 ** np.floor(np.log2(INT64_SAFE / ((sink + 2) * max(peak, 1e-300))))
-        scale = min(scale, 2.0**52)
+        room = min(INT64_SAFE / (sink + 2), COST_RESOLUTION)
+        scale = 2.0 ** np.floor(np.log2(room / peak)) if peak > 0 else 1.0
         int_cost = np.round(real_cost * scale).astype(np.int64)
         flow = min_cost_flow.SimpleMinCostFlow()
         flow.add_arcs_with_capacity_and_unit_cost(tail, head, np.ones(len(tail), np.int64),

@@ -173,20 +173,26 @@ class ReducedLP:
         return self.matrix.shape[0]
 
 
-def _move_groups(graph: TeamGraph) -> dict[str, np.ndarray]:
-    """Moves (staying included) grouped by source and by destination, for max-plus sweeps."""
-    def build() -> dict[str, np.ndarray]:
+def _move_tables(graph: TeamGraph) -> tuple[np.ndarray, np.ndarray]:
+    """(out, into), each (neighbourhood + 1, sectors): column s lists the sectors one move
+    away from / towards s, staying included, padded with s itself (for max-plus sweeps; a
+    repeated entry does not change a maximum). Reductions run over axis 0, which numpy
+    vectorises, unlike a short last axis."""
+    def build() -> tuple[np.ndarray, np.ndarray]:
         src, dst = moves(graph.arena, graph.team)
-        by_dst = np.lexsort((src, dst))
         n = graph.arena.n_sectors
-        return {
-            "src": src, "dst": dst,
-            "src_starts": np.searchsorted(src, np.arange(n)),
-            "in_src": src[by_dst], "in_dst": dst[by_dst],
-            "dst_starts": np.searchsorted(dst[by_dst], np.arange(n)),
-        }
+        width = graph.arena.neighbourhood + 1
+        tables = []
+        for key, value in ((src, dst), (dst, src)):
+            order = np.lexsort((value, key))
+            key, value = key[order], value[order]
+            slot = np.arange(len(key)) - np.searchsorted(key, key)
+            table = np.repeat(np.arange(n)[:, None], width, axis=1)
+            table[key, slot] = value
+            tables.append(np.ascontiguousarray(table.T))
+        return tables[0], tables[1]
 
-    return graph.arena.cached(("move_groups", graph.team), build)
+    return graph.arena.cached(("move_tables", graph.team), build)
 
 
 def best_to_go(graph: TeamGraph, reward: np.ndarray, blocked: np.ndarray | None = None):
@@ -195,14 +201,15 @@ def best_to_go(graph: TeamGraph, reward: np.ndarray, blocked: np.ndarray | None 
     Row t >= 1 includes the reward of (t, s) itself; ``blocked`` sector-stages are closed.
     """
     horizon, n = reward.shape
-    g = _move_groups(graph)
+    out_table, _ = _move_tables(graph)
     out = np.empty((horizon + 1, n))
     out[horizon] = reward[horizon - 1]
     if blocked is not None:
         out[horizon][blocked[horizon]] = -np.inf
     for t in range(horizon - 1, -1, -1):
-        ahead = np.maximum.reduceat(out[t + 1][g["dst"]], g["src_starts"])
-        out[t] = ahead + (reward[t - 1] if t >= 1 else 0.0)
+        out[t] = out[t + 1][out_table].max(axis=0)
+        if t >= 1:
+            out[t] += reward[t - 1]
         if blocked is not None:
             out[t][blocked[t]] = -np.inf
     return out
@@ -212,32 +219,30 @@ def best_so_far(graph: TeamGraph, starts: np.ndarray, reward: np.ndarray) -> np.
     """F[i, t, s]: the most reward unit i, from ``starts[i]``, can have collected on reaching
     (t, s) (-inf: it cannot be there)."""
     horizon, n = reward.shape
-    g = _move_groups(graph)
+    _, in_table = _move_tables(graph)
     k = len(starts)
     out = np.full((k, horizon + 1, n), -np.inf)
     out[np.arange(k), 0, starts] = 0.0
-    in_src, dst_starts = g["in_src"], g["dst_starts"]
-    for i in range(k):
-        row = out[i]
+    for row in out:
         for t in range(1, horizon + 1):
-            row[t] = np.maximum.reduceat(row[t - 1][in_src], dst_starts)
+            row[t] = row[t - 1][in_table].max(axis=0)
             row[t] += reward[t - 1]
     return out
 
 
-def _best_path(graph: TeamGraph, togo: np.ndarray, start: int) -> np.ndarray:
-    """The sectors, stage by stage, of a best path from ``start`` under ``togo``."""
-    g = _move_groups(graph)
+def _best_paths(graph: TeamGraph, togo: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """(units, N + 1): the sectors, stage by stage, of each unit's best path under ``togo``."""
+    out_table, _ = _move_tables(graph)
     horizon = togo.shape[0] - 1
-    n = togo.shape[1]
-    path = np.empty(horizon + 1, dtype=np.int64)
-    here = path[0] = int(start)
+    here = np.asarray(starts, dtype=np.int64)
+    paths = np.empty((len(here), horizon + 1), dtype=np.int64)
+    paths[:, 0] = here
+    rows = np.arange(len(here))
     for t in range(1, horizon + 1):
-        lo = g["src_starts"][here]
-        hi = g["src_starts"][here + 1] if here + 1 < n else len(g["src"])
-        options = g["dst"][lo:hi]
-        here = path[t] = int(options[np.argmax(togo[t][options])])
-    return path
+        options = out_table[:, here]
+        here = options[np.argmax(togo[t][options], axis=0), rows]
+        paths[:, t] = here
+    return paths
 
 
 def _greedy_value(graph: TeamGraph, starts: np.ndarray, reward: np.ndarray,
@@ -249,21 +254,21 @@ def _greedy_value(graph: TeamGraph, starts: np.ndarray, reward: np.ndarray,
     still free (-inf if one is left with none).
     """
     horizon, n = reward.shape
-    paths = [_best_path(graph, togo, s) for s in starts]
-    stacked = np.array(paths)
-    if all(len(np.unique(stacked[:, t])) == len(starts) for t in range(horizon + 1)):
+    paths = _best_paths(graph, togo, starts)
+    same = paths[:, None, :] == paths[None, :, :]
+    if same.sum() == len(starts) * (horizon + 1):  # only each path with itself
         return float(togo[0][starts].sum())
     blocked = np.zeros((horizon + 1, n), dtype=bool)
     blocked[0, starts] = True
     total = 0.0
+    stages = np.arange(horizon + 1)
     for i in np.argsort(-togo[0][starts], kind="stable"):
         blocked[0, starts[i]] = False
         free = best_to_go(graph, reward, blocked)
         if not np.isfinite(free[0, starts[i]]):
             return -np.inf
         total += float(free[0, starts[i]])
-        path = _best_path(graph, free, starts[i])
-        blocked[np.arange(horizon + 1), path] = True
+        blocked[stages, _best_paths(graph, free, starts[i : i + 1])[0]] = True
     return total
 
 
