@@ -85,7 +85,7 @@ class Arena:
     rules: Rules = field(default_factory=Rules)
     description: str = ""
     source: str = "<memory>"
-    _cache: dict[Any, Any] = field(default_factory=dict, compare=False, repr=False)
+    _cache: dict[Any, Any] = field(default_factory=dict, compare=False, repr=False, init=False)
 
     def cached(self, key: Any, build: Callable[[], Any]) -> Any:
         """``build()`` computed once per arena and key (for structures other modules derive)."""

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import os
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -11,9 +13,19 @@ from typing import Any
 import numpy as np
 from rich.console import Console
 from rich.markup import escape
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    ProgressColumn,
+    TextColumn,
+    TimeRemainingColumn,
+)
 from rich.table import Table
+from rich.text import Text
 
 from tournament import __version__
+from tournament.config import TournamentConfig, load_config
 from tournament.engine import DEFAULT_TIME_LIMIT, play_match
 from tournament.errors import SpecError, TournamentError
 from tournament.plugins import (
@@ -22,8 +34,16 @@ from tournament.plugins import (
     predictor_registry,
     strategy_registry,
 )
-from tournament.render import board, summary_table
+from tournament.render import (
+    board,
+    leaderboard_tables,
+    pair_tables,
+    planning_table,
+    summary_table,
+)
+from tournament.store import Store
 from tournament.strategy import Team
+from tournament.summary import summary
 from tournament.variant import parse_variant
 
 DEFAULT_ARENA = "thesis-300"
@@ -58,6 +78,15 @@ def _seconds(text: str) -> float | None:
     if not value > 0:
         raise argparse.ArgumentTypeError(f"{value} is not a positive number of seconds")
     return value
+
+
+DEFAULT_DB = "tournament.sqlite"
+
+
+def _db_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--db", default=os.environ.get("TOURNAMENT_DB", DEFAULT_DB),
+                        help=f"SQLite results database (default {DEFAULT_DB}, or "
+                             "$TOURNAMENT_DB)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -110,6 +139,50 @@ def build_parser() -> argparse.ArgumentParser:
                       help="the side the strategy plays (default: its first)")
     plan.add_argument("--json", action="store_true", help="print the result as JSON")
     plan.set_defaults(run=cmd_plan)
+
+    run = sub.add_parser(
+        "run", help="run a tournament (the default one with no arguments)",
+        description="Play every defender variant against every attacker variant on every "
+                    "arena over many seeds, store each match in SQLite, and report.",
+    )
+    run.add_argument("config", nargs="?", help="tournament .toml file (default: built-ins)")
+    run.add_argument("--defenders", nargs="+", metavar="SPEC", help="defender variants")
+    run.add_argument("--attackers", nargs="+", metavar="SPEC", help="attacker variants")
+    run.add_argument("--arenas", nargs="+", metavar="ARENA", help="arena names or .toml paths")
+    run.add_argument("--seeds", type=_positive_int, help="matches per pairing and arena")
+    run.add_argument("--seed", type=_non_negative_int, help="the tournament seed")
+    run.add_argument("--max-steps", type=_positive_int, help="override every arena's max_steps")
+    run.add_argument("--time-limit", type=_seconds, help="seconds per strategy step, or none")
+    run.add_argument("--jobs", type=_positive_int, default=os.cpu_count() or 1,
+                     help="worker processes (default: the number of cores; 1 = serial)")
+    run.add_argument("--dask", metavar="ADDRESS",
+                     help="run on Dask: 'local' for a LocalCluster, or tcp://HOST:PORT")
+    run.add_argument("--name", help="the run's name (default: from the configuration)")
+    run.add_argument("--resume", metavar="RUN", help="finish a stored run as it was configured")
+    _db_argument(run)
+    run.add_argument("--json", action="store_true", help="print the run and its summary as JSON")
+    run.set_defaults(run=cmd_run)
+
+    runs = sub.add_parser("runs", help="list the runs in a database",
+                          description="List the runs stored in a results database.")
+    _db_argument(runs)
+    runs.add_argument("--json", action="store_true", help="print the runs as JSON")
+    runs.set_defaults(run=cmd_runs)
+
+    show = sub.add_parser("show", help="show a run's tables",
+                          description="Pair tables, leaderboards and planning times of a run.")
+    show.add_argument("run_name", nargs="?", metavar="RUN", help="run name or id (default: latest)")
+    _db_argument(show)
+    show.add_argument("--json", action="store_true", help="print the summary as JSON")
+    show.set_defaults(run=cmd_show)
+
+    export = sub.add_parser("export", help="export a run's matches",
+                            description="Export every stored match of a run as CSV or JSON.")
+    export.add_argument("run_name", metavar="RUN", help="run name or id")
+    export.add_argument("--format", choices=["csv", "json"], default="csv")
+    export.add_argument("--out", help="file to write (default: standard output)")
+    _db_argument(export)
+    export.set_defaults(run=cmd_export)
 
     predictors = sub.add_parser("predictors", help="list registered enemy predictors",
                                 description="List the registered enemy predictors (G matrices).")
@@ -231,6 +304,172 @@ def cmd_plan(args: argparse.Namespace, console: Console) -> int:
     for key, value in result["figures"].items():
         figures.add_row(key, f"{1e3 * value:.3f} ms" if key.endswith("_s") else str(value))
     console.print(figures)
+    return 0
+
+
+def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
+    config = load_config(args.config) if args.config else TournamentConfig()
+    changes: dict[str, Any] = {}
+    for key in ("defenders", "attackers", "arenas"):
+        value = getattr(args, key)
+        if value:
+            if key != "arenas":
+                value = [parse_variant(v).label for v in value]
+            changes[key] = tuple(value)
+    for key in ("seeds", "seed", "max_steps"):
+        if getattr(args, key) is not None:
+            changes[key] = getattr(args, key)
+    if args.time_limit is not None:
+        changes["time_limit"] = args.time_limit
+    if args.name:
+        changes["name"] = args.name
+    elif changes and not args.config:
+        changes["name"] = None
+    return dataclasses.replace(config, **changes) if changes else config
+
+
+class _RateColumn(ProgressColumn):
+    """Matches per second, and errors so far."""
+
+    def render(self, task: Any) -> Text:
+        speed = task.finished_speed or task.speed
+        rate = f"{speed:.1f}/s" if speed else "-/s"
+        errors = task.fields.get("errors", 0)
+        return Text(f"{rate}  errors {errors}", style="red" if errors else "")
+
+
+def cmd_run(args: argparse.Namespace, console: Console) -> int:
+    """``tournament run``: play a tournament into the database, then report."""
+    from tournament.runner import run_tournament
+
+    config = _config_from_args(args)
+    if args.resume and (args.config or args.defenders or args.attackers or args.arenas):
+        raise SpecError("--resume finishes a stored run as configured: give no configuration")
+    status_console = Console(stderr=True) if args.json else console
+    with Store(args.db) as store:
+        progress = Progress(
+            TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+            _RateColumn(), TimeRemainingColumn(), console=status_console,
+            disable=not status_console.is_terminal and not os.environ.get("TOURNAMENT_PROGRESS"),
+        )
+        state: dict[str, Any] = {"errors": 0}
+
+        def on_start(total: int, stored: int) -> None:
+            state["task"] = progress.add_task("matches", total=total, completed=stored,
+                                              errors=0)
+            if stored:
+                status_console.print(f"resuming: {stored} of {total} matches already stored")
+
+        def on_match(task: dict[str, Any], row: dict[str, Any]) -> None:
+            state["errors"] += row["status"] != "normal"
+            progress.update(state["task"], advance=1, errors=state["errors"])
+
+        try:
+            with progress:
+                result = run_tournament(store, config, jobs=args.jobs, dask=args.dask,
+                                        resume=args.resume, on_start=on_start,
+                                        on_match=on_match)
+        except KeyboardInterrupt:
+            status_console.print("[yellow]interrupted[/yellow]: every finished match is stored; "
+                                 "run the same command again to resume")
+            return 130
+        matches = list(store.matches(result.run.id))
+    data = summary(matches)
+    if args.json:
+        out = {"run": result.run.to_dict(), "played": result.played, "skipped": result.skipped,
+               "errors": result.errors, "wall_s": result.wall_s, "summary": data}
+        sys.stdout.write(json.dumps(out) + "\n")
+        return 0
+    console.print(f"run [bold]{escape(result.run.name)}[/bold] (id {result.run.id}) in "
+                  f"{escape(str(args.db))}: played {result.played}, already stored "
+                  f"{result.skipped}, errors {result.errors}, {result.wall_s:.1f} s")
+    _print_summary(console, data, arenas=False)
+    return 0
+
+
+def _print_summary(console: Console, data: dict[str, Any], *, arenas: bool) -> None:
+    pairs = data["pairs"] if arenas else {"overall": data["pairs"]["overall"]}
+    for table in pair_tables(pairs):
+        console.print(table)
+    for table in leaderboard_tables(data["leaderboards"]):
+        console.print(table)
+    console.print(planning_table(data["planning"]))
+    statuses = ", ".join(f"{k} {v}" for k, v in sorted(data["statuses"].items()))
+    console.print(f"{data['matches']} matches: {statuses}")
+
+
+def cmd_runs(args: argparse.Namespace, console: Console) -> int:
+    """``tournament runs``: the runs in a database."""
+    with Store(args.db) as store:
+        runs = store.runs()
+    if args.json:
+        sys.stdout.write(json.dumps([r.to_dict() for r in runs]) + "\n")
+        return 0
+    table = Table(title=f"Runs in {escape(str(args.db))}")
+    for col in ("id", "name", "matches", "started", "finished", "defenders x attackers x "
+                "arenas x seeds"):
+        table.add_column(col, overflow="fold")
+    for r in runs:
+        c = r.config
+        shape = (f"{len(c['defenders'])} x {len(c['attackers'])} x {len(c['arenas'])} x "
+                 f"{c['seeds']}")
+        table.add_row(str(r.id), escape(r.name), f"{r.stored} / {r.total}", r.started,
+                      r.finished or "[yellow]unfinished[/yellow]", shape)
+    console.print(table)
+    return 0
+
+
+def cmd_show(args: argparse.Namespace, console: Console) -> int:
+    """``tournament show``: a run's tables."""
+    with Store(args.db) as store:
+        run = store.run(args.run_name)
+        data = summary(store.matches(run.id))
+    if args.json:
+        sys.stdout.write(json.dumps({"run": run.to_dict(), "summary": data}) + "\n")
+        return 0
+    console.print(f"run [bold]{escape(run.name)}[/bold] (id {run.id}): {run.stored} of "
+                  f"{run.total} matches stored" + ("" if run.finished else ", unfinished"))
+    _print_summary(console, data, arenas=True)
+    return 0
+
+
+EXPORT_FIELDS = ("id", "arena", "defender", "attacker", "seed_index", "seed", "status",
+                 "end_reason", "at_fault", "message", "steps", "infiltrations",
+                 "interceptions", "active", "wall_s", "finished")
+
+
+def cmd_export(args: argparse.Namespace, console: Console) -> int:
+    """``tournament export``: every match of a run, as CSV or JSON."""
+    import csv
+    import io
+
+    with Store(args.db) as store:
+        run = store.run(args.run_name)
+        matches = list(store.matches(run.id, records=args.format == "json"))
+    if args.format == "json":
+        text = json.dumps({"run": run.to_dict(), "matches": matches})
+    else:
+        buffer = io.StringIO()
+        writer = csv.writer(buffer)
+        outcome_keys = ["attacker_path_lengths", "defender_distance"]
+        writer.writerow([*EXPORT_FIELDS, *outcome_keys, "defender_planning_mean_s",
+                         "attacker_planning_mean_s"])
+        for m in matches:
+            o = m["outcome"]
+            writer.writerow([m[k] for k in EXPORT_FIELDS]
+                            + [";".join(f"{x:.3f}" for x in o.get(k, [])) for k in outcome_keys]
+                            + [o.get("planning_mean_s", {}).get(t, "") for t in
+                               ("defender", "attacker")])
+        text = buffer.getvalue()
+    if args.out:
+        try:
+            with open(args.out, "w", encoding="utf-8") as handle:
+                handle.write(text if text.endswith("\n") else text + "\n")
+        except OSError as exc:
+            raise SpecError(f"--out {args.out}: cannot write: {exc}") from None
+        console.print(f"wrote {len(matches)} matches to {escape(args.out)}")
+    else:
+        sys.stdout.write(text if text.endswith("\n") else text + "\n")
     return 0
 
 

@@ -15,6 +15,10 @@ ENTRY_POINT_GROUP = "tournament"
 DISABLE_AUTOLOAD_ENV = "TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD"
 """Set to a non-empty value to skip plugins installed by entry point (the tests do)."""
 
+PLUGINS_ENV = "TOURNAMENT_PLUGINS"
+"""Comma-separated modules to register as plugins in every process, workers included (like
+pytest's PYTEST_PLUGINS): how tests and scripts add plugins without installing them."""
+
 DEFAULT_PLUGINS = ("strategies.plugin", "arenas")
 
 _pm: pluggy.PluginManager | None = None
@@ -28,6 +32,12 @@ def get_plugin_manager() -> pluggy.PluginManager:
         pm.add_hookspecs(hookspecs)
         for name in DEFAULT_PLUGINS:
             pm.register(importlib.import_module(name), name=name)
+        for name in filter(None, (m.strip() for m in os.environ.get(PLUGINS_ENV, "").split(","))):
+            try:
+                pm.register(importlib.import_module(name), name=name)
+            except ImportError as exc:
+                raise RegistrationError(f"${PLUGINS_ENV}: cannot import {name!r}: {exc}"
+                                        ) from None
         if not os.environ.get(DISABLE_AUTOLOAD_ENV):
             pm.load_setuptools_entrypoints(ENTRY_POINT_GROUP)
         _pm = pm

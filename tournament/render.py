@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from rich.markup import escape
 from rich.table import Table
 from rich.text import Text
@@ -96,4 +98,74 @@ def summary_table(record: MatchRecord) -> Table:
         rows.append(("message", f"[red]{escape(record.message)}[/red]"))
     for key, value in rows:
         table.add_row(key, value if key in ("status", "message") else escape(value))
+    return table
+
+
+def _ci(stat: dict[str, float], digits: int = 2) -> str:
+    if stat["n"] == 0 or stat["mean"] != stat["mean"]:
+        return "-"
+    return f"{stat['mean']:.{digits}f} [{stat['low']:.{digits}f}, {stat['high']:.{digits}f}]"
+
+
+def pair_tables(pairs: dict[str, Any]) -> list[Table]:
+    """One defenders x attackers table per arena and one overall: mean infiltrations (I) and
+    interceptions (X) per match with 95 % bootstrap intervals."""
+    tables = []
+    for arena, cells in pairs.items():
+        attackers = sorted({a for row in cells.values() for a in row})
+        table = Table(title=f"{arena}: infiltrations / interceptions per match, 95 % CI",
+                      show_lines=True)
+        table.add_column("defender \\ attacker", style="bold")
+        for a in attackers:
+            table.add_column(escape(a), overflow="fold")
+        for d in sorted(cells):
+            row = [escape(d)]
+            for a in attackers:
+                cell = cells[d].get(a)
+                if cell is None:
+                    row.append("")
+                    continue
+                text = (f"I {_ci(cell['infiltrations'])}\nX {_ci(cell['interceptions'])}")
+                if cell["errors"]:
+                    text += f"\n[red]{cell['errors']} errors[/red]"
+                row.append(text)
+            table.add_row(*row)
+        tables.append(table)
+    return tables
+
+
+def leaderboard_tables(boards: dict[str, list[dict[str, Any]]]) -> list[Table]:
+    """The defender and attacker leaderboards."""
+    d = Table(title="Defenders (fewest infiltrations allowed first)")
+    for col in ("rank", "defender", "matches", "infiltrations allowed", "interception rate",
+                "errors"):
+        d.add_column(col, overflow="fold")
+    for e in boards["defenders"]:
+        d.add_row(str(e["rank"]), escape(e["strategy"]), str(e["matches"]),
+                  _ci(e["infiltrations_allowed"]), _ci(e["interception_rate"]),
+                  str(e["errors"]))
+    a = Table(title="Attackers (most infiltrations first)")
+    for col in ("rank", "attacker", "matches", "infiltrations", "losses", "errors"):
+        a.add_column(col, overflow="fold")
+    for e in boards["attackers"]:
+        a.add_row(str(e["rank"]), escape(e["strategy"]), str(e["matches"]),
+                  _ci(e["infiltrations"]), _ci(e["losses"]), str(e["errors"]))
+    return [d, a]
+
+
+def planning_table(rows: list[dict[str, Any]]) -> Table:
+    """Planning time per step by strategy variant, and LP build/solve time and size."""
+    table = Table(title="Planning time per step (d: defender, a: attacker)")
+    for col in ("strategy", "steps", "mean ms", "median", "p95", "max", "build ms",
+                "solve ms", "LP vars"):
+        table.add_column(col, overflow="fold", justify="left" if col == "strategy" else "right")
+
+    def ms(row: dict[str, Any], key: str) -> str:
+        return f"{1e3 * row[key]:.3f}" if key in row else "-"
+
+    for r in rows:
+        table.add_row(f"{r['team'][0]}: {escape(r['strategy'])}", str(r["steps"]), ms(r, "mean_s"),
+                      ms(r, "median_s"), ms(r, "p95_s"), ms(r, "max_s"),
+                      ms(r, "build_mean_s"), ms(r, "solve_mean_s"),
+                      f"{r['variables_mean']:.0f}" if "variables_mean" in r else "-")
     return table

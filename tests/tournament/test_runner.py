@@ -1,0 +1,184 @@
+"""Tournament runs: seeds by identity, executors that agree, failures recorded, resume."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from tournament import plugins as plugins_module
+from tournament.config import TournamentConfig
+from tournament.errors import TournamentError
+from tournament.runner import (
+    comparable,
+    derive_seed,
+    match_tasks,
+    run_pool,
+    run_tournament,
+    task_key,
+)
+from tournament.store import Store
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture
+def test_plugins(monkeypatch):
+    """The misbehaving strategies, registered here and in every worker process."""
+    monkeypatch.setenv("TOURNAMENT_PLUGINS", "tests.plugin_strategies")
+    monkeypatch.setenv("PYTHONPATH", str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    monkeypatch.setattr(plugins_module, "_pm", None)
+    from tournament import runner
+
+    monkeypatch.setattr(runner, "_CACHE", {})
+    yield
+    plugins_module._pm = None
+
+
+SMALL = TournamentConfig(defenders=("greedy", "assign"), attackers=("drone", "random-walk"),
+                         arenas=("small",), seeds=3, name="small-test")
+
+
+def test_seeds_depend_only_on_the_tournament_seed_and_the_match():
+    a = derive_seed(1, "small", "greedy", "drone", 0)
+    assert a == derive_seed(1, "small", "greedy", "drone", 0)
+    assert a != derive_seed(2, "small", "greedy", "drone", 0)
+    assert a != derive_seed(1, "small", "greedy", "drone", 1)
+    tasks = match_tasks(SMALL)
+    assert len(tasks) == SMALL.total == 12
+    assert len({t["seed"] for t in tasks}) == 12
+
+
+def rows_by_key(store, run_id):
+    return {task_key(m): comparable(m) for m in store.matches(run_id, records=True)}
+
+
+def test_serial_pool_and_dask_give_identical_results(tmp_path):
+    results = {}
+    for executor in ("serial", "pool", "dask"):
+        with Store(tmp_path / f"{executor}.sqlite") as store:
+            kwargs = {"dask": "local"} if executor == "dask" else {}
+            result = run_tournament(store, SMALL, executor=executor, jobs=2, **kwargs)
+            assert result.played == 12 and result.errors == 0
+            results[executor] = rows_by_key(store, result.run.id)
+    assert results["serial"] == results["pool"] == results["dask"]
+
+
+def test_match_order_does_not_matter(tmp_path):
+    from tournament.runner import play_task
+
+    tasks = match_tasks(SMALL)
+    forward = [comparable(play_task(t)) for t in tasks]
+    backward = [comparable(play_task(t)) for t in reversed(tasks)][::-1]
+    assert forward == backward
+
+
+def test_failing_strategies_lose_and_the_run_goes_on(tmp_path, test_plugins):
+    config = TournamentConfig(defenders=("test-crasher", "test-raiser", "greedy"),
+                              attackers=("drone",), arenas=("small",), seeds=2, name="bad")
+    with Store(tmp_path / "r.sqlite") as store:
+        result = run_tournament(store, config, jobs=2)
+        rows = {(m["defender"], m["seed_index"]): m for m in store.matches(result.run.id)}
+    assert len(rows) == 6 and result.run.finished
+    for i in range(2):
+        assert rows["test-crasher", i]["status"] == "worker_crash"
+        assert "exit code 3" in rows["test-crasher", i]["message"]
+        assert rows["test-raiser", i]["status"] == "strategy_error"
+        assert rows["test-raiser", i]["at_fault"] == "defender"
+        assert rows["greedy", i]["status"] == "normal"
+
+
+def test_a_stuck_worker_is_stopped(tmp_path, test_plugins):
+    tasks = match_tasks(TournamentConfig(defenders=("test-stuck", "greedy"),
+                                         attackers=("drone",), arenas=("small",), seeds=1))
+    out = {}
+    t0 = time.monotonic()
+    run_pool(tasks, lambda task, row: out.setdefault(task["defender"], row), jobs=2,
+             match_timeout=3.0)
+    assert time.monotonic() - t0 < 30
+    assert out["test-stuck"]["status"] == "worker_timeout"
+    assert out["greedy"]["status"] == "normal"
+
+
+def test_resume_plays_only_what_is_missing(tmp_path):
+    played = []
+
+    def stop_after_five(task, row):
+        played.append(task_key(task))
+        if len(played) == 5:
+            raise KeyboardInterrupt
+
+    with Store(tmp_path / "r.sqlite") as store:
+        with pytest.raises(KeyboardInterrupt):
+            run_tournament(store, SMALL, executor="serial", on_match=stop_after_five)
+        run = store.run("small-test")
+        assert run.stored == 5 and run.finished is None
+        again = []
+        result = run_tournament(store, SMALL, executor="serial",
+                                on_match=lambda t, r: again.append(task_key(t)))
+        assert result.skipped == 5 and result.played == 7
+        assert not set(again) & set(played)
+        assert store.run("small-test").stored == 12 and store.run("small-test").finished
+        assert run_tournament(store, SMALL, executor="serial").played == 0
+
+
+def test_same_name_with_another_configuration_is_refused(tmp_path):
+    with Store(tmp_path / "r.sqlite") as store:
+        run_tournament(store, SMALL, executor="serial")
+        other = TournamentConfig(defenders=("stay",), attackers=("drone",), arenas=("small",),
+                                 seeds=1, name="small-test")
+        with pytest.raises(TournamentError, match="exists with another configuration"):
+            run_tournament(store, other, executor="serial")
+        # --resume takes the stored configuration, whatever is given.
+        assert run_tournament(store, other, executor="serial", resume="small-test").played == 0
+
+
+def test_bad_specs_fail_before_any_match(tmp_path):
+    from tournament.errors import SpecError
+
+    bad = TournamentConfig(defenders=("greedy", "nope"), attackers=("drone",),
+                           arenas=("small",), seeds=1)
+    with Store(tmp_path / "r.sqlite") as store, pytest.raises(SpecError, match="unknown "):
+        run_tournament(store, bad, executor="serial")
+
+
+def count(db: Path) -> int:
+    try:
+        with sqlite3.connect(db, timeout=5) as con:
+            return con.execute("SELECT COUNT(*) FROM matches").fetchone()[0]
+    except sqlite3.OperationalError:
+        return 0
+
+
+def test_sigkill_loses_at_most_the_matches_in_flight(tmp_path, test_plugins):
+    db = tmp_path / "kill.sqlite"
+    args = [sys.executable, "-m", "tournament.cli", "run", "--db", str(db), "--name", "kill",
+            "--defenders", "test-dawdler:seconds=0.01", "greedy", "--attackers", "drone",
+            "random-walk", "--arenas", "small", "thesis-300", "--seeds", "8", "--jobs", "2"]
+    env = dict(os.environ)
+    process = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while count(db) < 6 and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.05)
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+    stored = count(db)
+    assert 6 <= stored < 64, process.stderr.read().decode()[-2000:]
+    with Store(db) as store:
+        assert store.integrity() == "ok"
+        run = store.run("kill")
+        assert run.finished is None and run.stored == stored
+    finish = subprocess.run(args, env=env, capture_output=True, text=True, check=False)
+    assert finish.returncode == 0, finish.stderr[-2000:]
+    with Store(db) as store:
+        run = store.run("kill")
+        assert run.stored == run.total == 64 and run.finished
+        keys = [task_key(m) for m in store.matches(run.id)]
+        assert len(keys) == len(set(keys)) == 64

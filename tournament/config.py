@@ -1,0 +1,191 @@
+"""Tournament configuration: which variants play where, how often; from TOML or arguments."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from tournament.errors import SpecError
+from tournament.variant import format_label, parse_variant
+
+DEFAULT_DEFENDERS = ("stay", "greedy", "assign", "lp-defense")
+DEFAULT_ATTACKERS = ("scripted", "drone", "random-walk", "lp-attack")
+DEFAULT_ARENAS = ("small", "thesis-300", "walls-300")
+DEFAULT_SEEDS = 20
+DEFAULT_TIME_LIMIT = 10.0
+
+_KEYS = {"name", "seed", "seeds", "arenas", "defenders", "attackers", "time_limit",
+         "max_steps", "rules", "description"}
+_RULE_KEYS = {"swap_intercepts"}
+
+
+@dataclass(frozen=True)
+class TournamentConfig:
+    """Everything that defines a tournament's matches (and so its identity)."""
+
+    defenders: tuple[str, ...] = DEFAULT_DEFENDERS
+    attackers: tuple[str, ...] = DEFAULT_ATTACKERS
+    arenas: tuple[str, ...] = DEFAULT_ARENAS
+    seeds: int = DEFAULT_SEEDS
+    seed: int = 0
+    """The tournament seed: every match's seed is derived from it and the match's identity."""
+    time_limit: float | None = DEFAULT_TIME_LIMIT
+    max_steps: int | None = None
+    rules: dict[str, Any] = field(default_factory=dict)
+    name: str | None = None
+    description: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        """The configuration as a JSON-ready dict."""
+        return {
+            "defenders": list(self.defenders),
+            "attackers": list(self.attackers),
+            "arenas": list(self.arenas),
+            "seeds": self.seeds,
+            "seed": self.seed,
+            "time_limit": self.time_limit,
+            "max_steps": self.max_steps,
+            "rules": dict(self.rules),
+            "description": self.description,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], name: str | None = None) -> TournamentConfig:
+        """The inverse of ``to_dict`` (a stored run's configuration)."""
+        return cls(
+            defenders=tuple(data["defenders"]),
+            attackers=tuple(data["attackers"]),
+            arenas=tuple(data["arenas"]),
+            seeds=int(data["seeds"]),
+            seed=int(data["seed"]),
+            time_limit=data["time_limit"],
+            max_steps=data["max_steps"],
+            rules=dict(data["rules"]),
+            name=name,
+            description=data.get("description", ""),
+        )
+
+    @property
+    def digest(self) -> str:
+        """A short hash of what defines the matches."""
+        text = json.dumps({k: v for k, v in self.to_dict().items() if k != "description"},
+                          sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:10]
+
+    @property
+    def run_name(self) -> str:
+        """The run's name: given, or ``default`` for the default tournament, else by digest."""
+        if self.name:
+            return self.name
+        return "default" if self == TournamentConfig() else f"run-{self.digest}"
+
+    @property
+    def total(self) -> int:
+        """Number of matches."""
+        return len(self.defenders) * len(self.attackers) * len(self.arenas) * self.seeds
+
+
+def load_config(path: str | Path) -> TournamentConfig:
+    """Read a tournament TOML file; every fault names the file, the key and what is wrong."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise SpecError(f"{path}: no such tournament file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpecError(f"{path}: cannot be read: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"{path}: is not valid TOML: {exc}") from None
+    return config_from_dict(data, source=str(path), default_name=path.stem)
+
+
+def config_from_dict(data: dict[str, Any], *, source: str, default_name: str) -> TournamentConfig:
+    """Validate a parsed tournament file."""
+
+    def fail(key: str, fault: str) -> SpecError:
+        return SpecError(f"{source}: {key}: {fault}")
+
+    for key in data:
+        if key not in _KEYS:
+            raise fail(key, f"unknown key (expected one of: {', '.join(sorted(_KEYS))})")
+    out: dict[str, Any] = {}
+    for team in ("defenders", "attackers"):
+        if team in data:
+            out[team] = tuple(_variants(data[team], team, fail))
+    if "arenas" in data:
+        arenas = data["arenas"]
+        if not isinstance(arenas, list) or not arenas or not all(
+            isinstance(a, str) and a for a in arenas
+        ):
+            raise fail("arenas", "must be a non-empty list of arena names or paths")
+        base = Path(source).parent
+        out["arenas"] = tuple(
+            str(base / a) if a.endswith(".toml") and not Path(a).is_absolute() else a
+            for a in arenas
+        )
+    for key, minimum in (("seeds", 1), ("seed", 0), ("max_steps", 1)):
+        if key in data:
+            value = data[key]
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise fail(key, f"must be an integer, not {value!r}")
+            if value < minimum:
+                raise fail(key, f"must be at least {minimum}, not {value}")
+            out[key] = value
+    if "time_limit" in data:
+        value = data["time_limit"]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or value <= 0:
+            raise fail("time_limit", f"must be a positive number of seconds, not {value!r}")
+        out["time_limit"] = float(value)
+    if "rules" in data:
+        rules = data["rules"]
+        if not isinstance(rules, dict):
+            raise fail("rules", "must be a table")
+        for key, value in rules.items():
+            if key not in _RULE_KEYS:
+                raise fail(f"rules.{key}", f"unknown rule (expected one of: "
+                                           f"{', '.join(sorted(_RULE_KEYS))})")
+            if not isinstance(value, bool):
+                raise fail(f"rules.{key}", f"must be true or false, not {value!r}")
+        out["rules"] = dict(rules)
+    for key in ("name", "description"):
+        if key in data:
+            if not isinstance(data[key], str) or (key == "name" and not data[key].strip()):
+                raise fail(key, "must be a non-empty string")
+            out[key] = data[key].strip() if key == "name" else data[key]
+    out.setdefault("name", default_name)
+    return TournamentConfig(**out)
+
+
+def _variants(value: Any, key: str, fail) -> list[str]:
+    if not isinstance(value, list) or not value:
+        raise fail(key, "must be a non-empty list of strategy specs or tables")
+    labels = []
+    for i, item in enumerate(value):
+        where = f"{key}[{i}]"
+        if isinstance(item, str):
+            try:
+                variant = parse_variant(item)
+            except SpecError as exc:
+                raise fail(where, str(exc)) from None
+            labels.append(variant.label)
+        elif isinstance(item, dict):
+            unknown = set(item) - {"strategy", "params"}
+            if unknown:
+                raise fail(f"{where}.{sorted(unknown)[0]}",
+                           "unknown key (expected one of: params, strategy)")
+            if not isinstance(item.get("strategy"), str):
+                raise fail(f"{where}.strategy", "is missing (a strategy name)")
+            params = item.get("params", {})
+            if not isinstance(params, dict):
+                raise fail(f"{where}.params", "must be a table of parameter values")
+            labels.append(format_label(item["strategy"], params))
+        else:
+            raise fail(where, f"must be a strategy spec or a table, not {item!r}")
+    if len(set(labels)) != len(labels):
+        dup = next(x for x in labels if labels.count(x) > 1)
+        raise fail(key, f"variant {dup!r} is listed twice")
+    return labels

@@ -1,0 +1,138 @@
+"""What a tournament's stored matches say: pair tables, leaderboards, planning times, with
+95 % bootstrap confidence intervals over seeds."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
+
+BOOTSTRAP = 2000
+"""Bootstrap resamples per interval (seeded: the same data gives the same intervals)."""
+
+
+def bootstrap_ci(values: np.ndarray, seeds: np.ndarray, *, level: float = 0.95,
+                 rounds: int = BOOTSTRAP) -> tuple[float, float, float]:
+    """(mean, low, high): the mean of ``values`` and a percentile interval from resampling
+    whole seeds (all matches of a seed index stay together) with replacement."""
+    values = np.asarray(values, dtype=np.float64)
+    if len(values) == 0:
+        return float("nan"), float("nan"), float("nan")
+    labels, group = np.unique(np.asarray(seeds), return_inverse=True)
+    k = len(labels)
+    sums = np.bincount(group, weights=values, minlength=k)
+    counts = np.bincount(group, minlength=k).astype(np.float64)
+    mean = float(values.mean())
+    if k < 2:
+        return mean, mean, mean
+    rng = np.random.default_rng(0)
+    draw = rng.integers(0, k, size=(rounds, k))
+    means = sums[draw].sum(axis=1) / counts[draw].sum(axis=1)
+    low, high = np.quantile(means, [(1 - level) / 2, (1 + level) / 2])
+    return mean, float(low), float(high)
+
+
+def _stat(rows: list[dict[str, Any]], key: str) -> dict[str, float]:
+    mean, low, high = bootstrap_ci(np.array([r[key] for r in rows]),
+                                   np.array([r["seed_index"] for r in rows]))
+    return {"mean": mean, "low": low, "high": high, "n": len(rows)}
+
+
+def pair_table(matches: Iterable[dict[str, Any]]) -> dict[str, Any]:
+    """Mean infiltrations and interceptions per defender x attacker, per arena and overall."""
+    matches = list(matches)
+    arenas = sorted({m["arena"] for m in matches})
+    out: dict[str, Any] = {}
+    for arena in [*arenas, "overall"]:
+        rows = [m for m in matches if arena == "overall" or m["arena"] == arena]
+        cells: dict[str, dict[str, Any]] = defaultdict(dict)
+        for (d, a), group in _group(rows, ("defender", "attacker")).items():
+            cells[d][a] = {"infiltrations": _stat(group, "infiltrations"),
+                           "interceptions": _stat(group, "interceptions"),
+                           "errors": sum(m["status"] != "normal" for m in group)}
+        out[arena] = dict(cells)
+    return out
+
+
+def _group(rows: list[dict[str, Any]], keys: tuple[str, ...]) -> dict[Any, list]:
+    groups: dict[Any, list] = defaultdict(list)
+    for r in rows:
+        groups[tuple(r[k] for k in keys)].append(r)
+    return dict(groups)
+
+
+def _errors(rows: list[dict[str, Any]], team: str) -> int:
+    return sum(r["status"] != "normal" and r["at_fault"] in (team, None) for r in rows)
+
+
+def leaderboards(matches: Iterable[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
+    """Defenders ranked by infiltrations allowed, attackers by infiltrations achieved."""
+    matches = list(matches)
+    defenders = []
+    for (label,), rows in _group(matches, ("defender",)).items():
+        attackers = np.array([r["infiltrations"] + r["interceptions"] + r["active"]
+                              for r in rows], dtype=np.float64)
+        rate = np.divide([r["interceptions"] for r in rows], np.maximum(attackers, 1))
+        for r, x in zip(rows, rate, strict=True):
+            r["_rate"] = float(x)
+        defenders.append({"strategy": label, "matches": len(rows),
+                          "infiltrations_allowed": _stat(rows, "infiltrations"),
+                          "interception_rate": _stat(rows, "_rate"),
+                          "errors": _errors(rows, "defender")})
+    defenders.sort(key=lambda e: (e["infiltrations_allowed"]["mean"],
+                                  -e["interception_rate"]["mean"], e["strategy"]))
+    attackers = []
+    for (label,), rows in _group(matches, ("attacker",)).items():
+        attackers.append({"strategy": label, "matches": len(rows),
+                          "infiltrations": _stat(rows, "infiltrations"),
+                          "losses": _stat(rows, "interceptions"),
+                          "errors": _errors(rows, "attacker")})
+    attackers.sort(key=lambda e: (-e["infiltrations"]["mean"], e["losses"]["mean"],
+                                  e["strategy"]))
+    for r in matches:
+        r.pop("_rate", None)
+    for rank, entry in enumerate(defenders, 1):
+        entry["rank"] = rank
+    for rank, entry in enumerate(attackers, 1):
+        entry["rank"] = rank
+    return {"defenders": defenders, "attackers": attackers}
+
+
+def planning_times(matches: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per strategy variant: planning time per step (mean, median, p95, max) and, for LP
+    planners, build and solve time per step and LP size."""
+    per: dict[tuple[str, str], dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
+    for m in matches:
+        for team in ("defender", "attacker"):
+            entry = m["planning"].get(team)
+            if not entry:
+                continue
+            bucket = per[(team, m[team])]
+            for key, values in entry.items():
+                bucket[key].extend(values)
+    out = []
+    for (team, label), data in sorted(per.items()):
+        times = np.array(data.get("time", []))
+        row: dict[str, Any] = {"team": team, "strategy": label, "steps": len(times)}
+        if len(times):
+            row.update(mean_s=float(times.mean()), median_s=float(np.median(times)),
+                       p95_s=float(np.quantile(times, 0.95)), max_s=float(times.max()))
+        for key in ("build_s", "solve_s", "variables", "constraints"):
+            if data.get(key):
+                row[f"{key.removesuffix('_s')}_mean" + ("_s" if key.endswith("_s") else "")] = (
+                    float(np.mean(data[key])))
+        out.append(row)
+    return out
+
+
+def summary(matches: Iterable[dict[str, Any]]) -> dict[str, Any]:
+    """Everything above, for one run."""
+    matches = list(matches)
+    statuses: dict[str, int] = defaultdict(int)
+    for m in matches:
+        statuses[m["status"]] += 1
+    return {"matches": len(matches), "statuses": dict(statuses),
+            "pairs": pair_table(matches), "leaderboards": leaderboards(matches),
+            "planning": planning_times(matches)}
