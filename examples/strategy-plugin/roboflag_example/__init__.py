@@ -1,0 +1,1 @@
+"""An example tournament plugin: the zone-guard defender."""

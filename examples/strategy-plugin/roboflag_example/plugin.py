@@ -1,0 +1,13 @@
+"""The hook implementations the tournament loads through the ``tournament`` entry point."""
+
+from __future__ import annotations
+
+from tournament import hookimpl
+
+from roboflag_example.zone_guard import ZoneGuard
+
+
+@hookimpl
+def register_strategies(register):
+    """Register the zone-guard defender."""
+    register(ZoneGuard)

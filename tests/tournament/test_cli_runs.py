@@ -1,0 +1,88 @@
+"""``tournament run``, ``runs``, ``show`` and ``export`` from the command line."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+
+import pytest
+
+from tournament.cli import main
+
+ARGS = ["--defenders", "greedy", "stay", "--attackers", "drone", "--arenas", "small",
+        "--seeds", "3", "--jobs", "1"]
+
+
+@pytest.fixture
+def db(tmp_path):
+    return str(tmp_path / "results.sqlite")
+
+
+def test_run_json_then_runs_show_export(db, capsys, tmp_path):
+    assert main(["run", *ARGS, "--db", db, "--name", "cli", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["played"] == 6 and out["run"]["name"] == "cli" and out["run"]["finished"]
+    boards = out["summary"]["leaderboards"]
+    assert [e["strategy"] for e in boards["defenders"]][0] == "greedy"
+
+    assert main(["run", *ARGS, "--db", db, "--name", "cli", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["played"] == 0  # resumed: nothing left
+
+    assert main(["runs", "--db", db, "--json"]) == 0
+    runs = json.loads(capsys.readouterr().out)
+    assert [r["name"] for r in runs] == ["cli"] and runs[0]["stored"] == 6
+
+    assert main(["show", "cli", "--db", db, "--json"]) == 0
+    shown = json.loads(capsys.readouterr().out)
+    assert shown["summary"]["pairs"]["small"]["greedy"]["drone"]["infiltrations"]["n"] == 3
+
+    assert main(["export", "cli", "--db", db, "--format", "csv"]) == 0
+    rows = list(csv.DictReader(io.StringIO(capsys.readouterr().out)))
+    assert len(rows) == 6 and {r["defender"] for r in rows} == {"greedy", "stay"}
+
+    path = tmp_path / "out.json"
+    assert main(["export", "cli", "--db", db, "--format", "json", "--out", str(path)]) == 0
+    data = json.loads(path.read_text())
+    assert len(data["matches"]) == 6 and data["matches"][0]["record"]["arena"] == "small"
+
+
+def test_tables_for_people(db, capsys):
+    assert main(["run", *ARGS, "--db", db]) == 0
+    out = capsys.readouterr().out
+    assert "Defenders" in out and "Attackers" in out and "Planning time" in out
+    assert main(["show", "--db", db]) == 0
+    assert "small: infiltrations" in capsys.readouterr().out
+    assert main(["runs", "--db", db]) == 0
+    assert "6 / 6" in capsys.readouterr().out
+
+
+def test_a_tournament_file(db, capsys, tmp_path):
+    path = tmp_path / "cup.toml"
+    path.write_text('defenders = ["assign"]\nattackers = ["scripted"]\narenas = ["small"]\n'
+                    "seeds = 2\n")
+    assert main(["run", str(path), "--db", db, "--jobs", "2", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["run"]["name"] == "cup" and out["played"] == 2
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["run", "nope.toml"], "nope.toml: no such tournament file"),
+    (["run", "--defenders", "nope", "--arenas", "small", "--seeds", "1"], "unknown strategy"),
+    (["run", "--attackers", "greedy", "--arenas", "small", "--seeds", "1"],
+     "plays defender, not attacker"),
+    (["run", "--arenas", "nowhere", "--seeds", "1"], "arenas: unknown arena 'nowhere'"),
+    (["show", "ghost"], "no run 'ghost'"),
+    (["export", "ghost"], "no run 'ghost'"),
+])
+def test_errors(db, capsys, argv, message):
+    assert main([*argv, "--db", db]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_a_non_database_file_is_refused(tmp_path, capsys):
+    bad = tmp_path / "bad.sqlite"
+    bad.write_text("this is not sqlite")
+    assert main(["runs", "--db", str(bad)]) == 2
+    assert "not a results database" in capsys.readouterr().err
+    assert bad.read_text() == "this is not sqlite"  # nothing lost

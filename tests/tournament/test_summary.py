@@ -1,0 +1,57 @@
+"""Confidence intervals and the tables built from stored matches."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tournament.summary import bootstrap_ci, leaderboards, pair_table, planning_times
+
+
+def test_bootstrap_of_a_constant_is_the_constant():
+    assert bootstrap_ci(np.full(10, 2.0), np.arange(10)) == (2.0, 2.0, 2.0)
+
+
+def test_bootstrap_covers_the_mean_and_narrows_with_more_seeds():
+    rng = np.random.default_rng(0)
+    small = rng.normal(1.0, 1.0, 10)
+    big = rng.normal(1.0, 1.0, 1000)
+    m1, lo1, hi1 = bootstrap_ci(small, np.arange(10))
+    m2, lo2, hi2 = bootstrap_ci(big, np.arange(1000))
+    assert lo1 <= m1 <= hi1 and lo2 <= m2 <= hi2
+    assert hi2 - lo2 < (hi1 - lo1) / 3
+    assert lo2 < 1.0 < hi2
+    # The interval of the mean of N(1, 1) over 1000 draws is about +-1.96 / sqrt(1000).
+    assert (hi2 - lo2) == pytest.approx(2 * 1.96 / np.sqrt(1000), rel=0.2)
+
+
+def test_matches_of_one_seed_are_resampled_together():
+    values = np.array([0.0, 0.0, 10.0, 10.0])
+    seeds = np.array([0, 0, 1, 1])
+    mean, lo, hi = bootstrap_ci(values, seeds)
+    assert mean == 5.0 and lo == 0.0 and hi == 10.0
+
+
+def match(d, a, seed, infil, inter, status="normal", at_fault=None, arena="small"):
+    return {"arena": arena, "defender": d, "attacker": a, "seed_index": seed,
+            "infiltrations": infil, "interceptions": inter, "active": 2 - infil - inter,
+            "status": status, "at_fault": at_fault,
+            "planning": {"defender": {"time": [0.001, 0.003], "solve_s": [0.002]},
+                         "attacker": {"time": [0.0005]}}}
+
+
+def test_tables():
+    matches = [match("lp", "drone", s, 0, 2) for s in range(3)]
+    matches += [match("stay", "drone", s, 2, 0) for s in range(3)]
+    matches += [match("stay", "drone", 3, 0, 0, status="strategy_error", at_fault="defender")]
+    pairs = pair_table(matches)
+    assert set(pairs) == {"small", "overall"}
+    assert pairs["overall"]["lp"]["drone"]["interceptions"]["mean"] == 2.0
+    assert pairs["overall"]["stay"]["drone"]["errors"] == 1
+    boards = leaderboards(matches)
+    assert [e["strategy"] for e in boards["defenders"]] == ["lp", "stay"]
+    assert boards["defenders"][0]["interception_rate"]["mean"] == 1.0
+    assert boards["defenders"][1]["errors"] == 1 and boards["attackers"][0]["errors"] == 0
+    times = {(r["team"], r["strategy"]): r for r in planning_times(matches)}
+    lp = times["defender", "lp"]
+    assert lp["steps"] == 6 and lp["max_s"] == 0.003 and lp["solve_mean_s"] == 0.002
