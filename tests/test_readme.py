@@ -14,7 +14,7 @@ README = Path(__file__).resolve().parents[1] / "README.md"
 def test_readme_starts_with_the_two_setup_commands():
     text = README.read_text()
     first_block = re.search(r"```sh\n(.*?)```", text, re.S).group(1)
-    assert "pip install -e . && tournament play" in first_block
+    assert "pip install -e . && tournament run" in first_block
     assert "pip install -e '.[test]' && pytest" in first_block
     ci = (README.parent / ".ci" / "run").read_text()
     assert "pip install -e '.[test]' && pytest" in ci

@@ -7,6 +7,7 @@ import dataclasses
 import hashlib
 import multiprocessing as mp
 import os
+import random
 import time
 import traceback
 from collections import deque
@@ -15,7 +16,7 @@ from dataclasses import dataclass
 from multiprocessing.connection import wait
 from typing import Any
 
-from tournament.arena import Arena, Rules
+from tournament.arena import ALL_PAIRS_LIMIT, Arena, Rules
 from tournament.config import TournamentConfig
 from tournament.engine import play_match, versions
 from tournament.errors import SpecError, TournamentError
@@ -163,7 +164,9 @@ def run_pool(tasks: Iterable[dict[str, Any]], done: Done, jobs: int,
     stored as an error, and is replaced; so is one whose match runs past ``match_timeout``
     seconds (a strategy stuck where the per-step time limit cannot interrupt it).
     """
-    ctx = mp.get_context("spawn")
+    # Forked workers start at once with the parent's imports and arena caches; where fork is
+    # unavailable, spawned ones import everything anew.
+    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
     pending = deque(tasks)
     saved = {k: os.environ.get(k) for k in WORKER_ENV}
     os.environ.update(WORKER_ENV)
@@ -295,9 +298,11 @@ def check_config(config: TournamentConfig) -> None:
                 raise SpecError(f"{team.value}s: {exc}") from None
     for spec in config.arenas:
         try:
-            resolve_arena(spec, config.rules)
+            arena = resolve_arena(spec, config.rules)
         except SpecError as exc:
             raise SpecError(f"arenas: {exc}") from None
+        if arena.n_sectors <= ALL_PAIRS_LIMIT:  # computed once here, inherited by forked workers
+            arena.distance_matrix, arena.defender_distance_matrix  # noqa: B018
 
 
 def open_run(store: Store, config: TournamentConfig, resume: str | None = None
@@ -336,6 +341,9 @@ def run_tournament(
     tasks = match_tasks(config)
     done_keys = store.done_keys(run.id)
     todo = [t for t in tasks if task_key(t) not in done_keys]
+    # Heavy pairings spread through the run rather than bunched at its end: workers then finish
+    # together. The order changes no result (each match's seed comes from its identity).
+    random.Random(config.digest).shuffle(todo)
     if on_start is not None:
         on_start(len(tasks), len(tasks) - len(todo))
     counts = {"played": 0, "errors": 0}

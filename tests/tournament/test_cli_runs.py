@@ -24,7 +24,7 @@ def test_run_json_then_runs_show_export(db, capsys, tmp_path):
     out = json.loads(capsys.readouterr().out)
     assert out["played"] == 6 and out["run"]["name"] == "cli" and out["run"]["finished"]
     boards = out["summary"]["leaderboards"]
-    assert [e["strategy"] for e in boards["defenders"]][0] == "greedy"
+    assert boards["defenders"][0]["strategy"] == "greedy"
 
     assert main(["run", *ARGS, "--db", db, "--name", "cli", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["played"] == 0  # resumed: nothing left

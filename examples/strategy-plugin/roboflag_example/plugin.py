@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from tournament import hookimpl
-
 from roboflag_example.zone_guard import ZoneGuard
+from tournament import hookimpl
 
 
 @hookimpl

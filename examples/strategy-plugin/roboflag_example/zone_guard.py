@@ -55,4 +55,4 @@ class ZoneGuard(Strategy):
         goal = np.array(obs.own)
         goal[rows] = points[cols]
         moves = step_towards(arena, obs.own, goal, defender=True)
-        return Decision(resolve_clashes(obs.own, moves), {"guarding": int(len(rows))})
+        return Decision(resolve_clashes(obs.own, moves), {"guarding": len(rows)})

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-
 from roboflag_example.zone_guard import ZoneGuard
+
 from tournament.engine import play_match
 from tournament.plugins import arena_registry, strategy_registry
 
