@@ -34,6 +34,7 @@ from tournament.plugins import (
     predictor_registry,
     strategy_registry,
 )
+from tournament.record import MatchRecord
 from tournament.render import (
     board,
     leaderboard_tables,
@@ -183,6 +184,27 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("--out", help="file to write (default: standard output)")
     _db_argument(export)
     export.set_defaults(run=cmd_export)
+
+    report = sub.add_parser("report", help="write a run's report (Markdown and HTML)",
+                            description="Write DIR/report.md and a self-contained "
+                                        "DIR/index.html with tables and figures of a run.")
+    report.add_argument("run_name", nargs="?", metavar="RUN",
+                        help="run name or id (default: latest)")
+    report.add_argument("--out", help="directory (default reports/RUN)")
+    _db_argument(report)
+    report.set_defaults(run=cmd_report)
+
+    replay = sub.add_parser("replay", help="play a stored match back",
+                            description="Play a stored match back step by step in the "
+                                        "terminal, or write it as an animated GIF.")
+    replay.add_argument("match", nargs="?", type=_positive_int,
+                        help="match id (tournament export lists them)")
+    replay.add_argument("--record", help="a match record JSON file (tournament play --json)")
+    replay.add_argument("--arena", help="arena name or file, if the record's is not registered")
+    replay.add_argument("--gif", help="write an animation to this file instead")
+    replay.add_argument("--delay", type=float, default=0.25, help="seconds per step (terminal)")
+    _db_argument(replay)
+    replay.set_defaults(run=cmd_replay)
 
     predictors = sub.add_parser("predictors", help="list registered enemy predictors",
                                 description="List the registered enemy predictors (G matrices).")
@@ -470,6 +492,74 @@ def cmd_export(args: argparse.Namespace, console: Console) -> int:
         console.print(f"wrote {len(matches)} matches to {escape(args.out)}")
     else:
         sys.stdout.write(text if text.endswith("\n") else text + "\n")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace, console: Console) -> int:
+    """``tournament report``: a run as Markdown and HTML."""
+    from pathlib import Path
+
+    from tournament.report import write_report
+
+    with Store(args.db) as store:
+        run = store.run(args.run_name)
+        out = Path(args.out) if args.out else Path("reports") / run.name
+        with console.status(f"writing the report of {run.name}"):
+            md, page = write_report(store, run, out)
+    console.print(f"wrote {escape(str(md))} and {escape(str(page))}")
+    return 0
+
+
+def _load_replay(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
+    from pathlib import Path
+
+    if args.record:
+        try:
+            data = json.loads(Path(args.record).read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise SpecError(f"{args.record}: no such record file") from None
+        except (OSError, json.JSONDecodeError) as exc:
+            raise SpecError(f"{args.record}: not a match record: {exc}") from None
+    elif args.match is not None:
+        with Store(args.db) as store:
+            data = store.match_record(args.match)
+    else:
+        raise SpecError("give a MATCH id or --record FILE")
+    try:
+        record = MatchRecord.from_dict(data)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise SpecError(f"not a match record: {exc}") from None
+    arena = arena_registry().resolve(args.arena or record.arena)
+    if arena.digest != record.arena_digest:
+        raise SpecError(f"arena {arena.name!r} is not the one the match was played on "
+                        f"(digest {arena.digest}, record {record.arena_digest}); give --arena")
+    return arena, data
+
+
+def cmd_replay(args: argparse.Namespace, console: Console) -> int:
+    """``tournament replay``: a stored match, step by step."""
+    import time
+
+    from rich.live import Live
+
+    arena, data = _load_replay(args)
+    record = MatchRecord.from_dict(data)
+    if args.gif:
+        from tournament.plots import replay_gif
+
+        with console.status("drawing frames"):
+            path = replay_gif(arena, data, args.gif, fps=1.0 / max(args.delay, 0.01))
+        console.print(f"wrote {escape(str(path))} ({record.steps + 1} frames)")
+        return 0
+    with Live(console=console, refresh_per_second=20) as live:
+        for step in range(record.steps + 1):
+            status = record.attacker_status(step)
+            header = (f"{escape(record.defender)} vs {escape(record.attacker)} on "
+                      f"{escape(record.arena)}, seed {record.seed}: step {step} of "
+                      f"{record.steps}; attackers " + ", ".join(status))
+            live.update(Text.assemble(header + "\n\n", board(arena, record, step)))
+            time.sleep(max(args.delay, 0.0))
+    console.print(summary_table(record))
     return 0
 
 

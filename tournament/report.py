@@ -1,0 +1,158 @@
+"""``tournament report``: a run as Markdown and a self-contained HTML page with figures."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tournament import plots
+from tournament.document import Document
+from tournament.store import Run, Store
+from tournament.summary import summary
+
+
+def ci_text(stat: dict[str, float], digits: int = 2) -> str:
+    """``mean [low, high]``."""
+    if stat.get("n", 0) == 0:
+        return "-"
+    return f"{stat['mean']:.{digits}f} [{stat['low']:.{digits}f}, {stat['high']:.{digits}f}]"
+
+
+def _pair_rows(cells: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
+    attackers = sorted({a for row in cells.values() for a in row})
+    rows = []
+    for d in sorted(cells):
+        row = [f"`{d}`"]
+        for a in attackers:
+            cell = cells[d].get(a)
+            row.append("" if cell is None else
+                       f"I {ci_text(cell['infiltrations'])}\nX {ci_text(cell['interceptions'])}"
+                       + (f"\n{cell['errors']} errors" if cell["errors"] else ""))
+        rows.append(row)
+    return ["defender \\ attacker", *[f"`{a}`" for a in attackers]], rows
+
+
+def representative(matches: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """The normal match whose infiltrations and interceptions are closest to the group's
+    means (ties: the lowest seed)."""
+    normal = [m for m in matches if m["status"] == "normal" and m.get("record")]
+    if not normal:
+        return None
+    mi = np.mean([m["infiltrations"] for m in normal])
+    mx = np.mean([m["interceptions"] for m in normal])
+    return min(normal, key=lambda m: (abs(m["infiltrations"] - mi) + abs(m["interceptions"] - mx),
+                                      m["seed_index"]))
+
+
+def write_report(store: Store, run: Run, out: Path, *, max_paths: int = 9) -> tuple[Path, Path]:
+    """Write ``out/report.md`` and ``out/index.html`` for a stored run."""
+    from tournament.runner import resolve_arena
+
+    matches = list(store.matches(run.id, records=True))
+    data = summary(matches)
+    figures = out / "figures"
+    doc = Document(f"Tournament report: {run.name}")
+    config = run.config
+    doc.paragraph(f"{run.stored} of {run.total} matches stored; started {run.started}, "
+                  f"finished {run.finished or 'not yet'}. Statuses: "
+                  + ", ".join(f"{k} {v}" for k, v in sorted(data["statuses"].items())) + ".")
+    doc.paragraph("I: mean infiltrations per match, X: mean interceptions per match, with 95 % "
+                  "bootstrap confidence intervals over seeds.")
+
+    doc.heading("Pair tables")
+    for arena, cells in data["pairs"].items():
+        doc.heading(arena, 3)
+        headers, rows = _pair_rows(cells)
+        doc.table(headers, rows)
+    overall = data["pairs"]["overall"]
+    defenders = sorted(overall)
+    attackers = sorted({a for row in overall.values() for a in row})
+    grids = {}
+    for key, label in (("infiltrations", "infiltrations per match"),
+                       ("interceptions", "interceptions per match")):
+        grid = np.full((len(defenders), len(attackers)), np.nan)
+        for i, d in enumerate(defenders):
+            for j, a in enumerate(attackers):
+                if a in overall[d]:
+                    grid[i, j] = overall[d][a][key]["mean"]
+        grids[label] = grid
+    doc.figure(plots.heatmap_figure(defenders, attackers, grids, figures / "pairs.png"),
+               "Mean infiltrations and interceptions per match, defender x attacker, all arenas")
+
+    doc.heading("Leaderboards")
+    doc.table(["rank", "defender", "matches", "infiltrations allowed", "interception rate",
+               "errors"],
+              [[e["rank"], f"`{e['strategy']}`", e["matches"], ci_text(e["infiltrations_allowed"]),
+                ci_text(e["interception_rate"]), e["errors"]]
+               for e in data["leaderboards"]["defenders"]])
+    doc.table(["rank", "attacker", "matches", "infiltrations", "losses", "errors"],
+              [[e["rank"], f"`{e['strategy']}`", e["matches"], ci_text(e["infiltrations"]),
+                ci_text(e["losses"]), e["errors"]] for e in data["leaderboards"]["attackers"]])
+    boxes = {"infiltrations allowed, by defender": {
+        d: [m["infiltrations"] for m in matches if m["defender"] == d] for d in defenders},
+        "infiltrations achieved, by attacker": {
+        a: [m["infiltrations"] for m in matches if m["attacker"] == a] for a in attackers}}
+    doc.figure(plots.box_figure(boxes, figures / "infiltrations.png", ylabel="per match"),
+               "Distribution of infiltrations per match")
+
+    doc.heading("Planning time per step")
+    doc.table(["team", "strategy", "steps", "mean ms", "median ms", "p95 ms", "max ms",
+               "LP build ms", "LP solve ms", "LP variables"],
+              [[r["team"], f"`{r['strategy']}`", r["steps"],
+                *[f"{1e3 * r[k]:.3f}" if k in r else "-"
+                  for k in ("mean_s", "median_s", "p95_s", "max_s", "build_mean_s",
+                            "solve_mean_s")],
+                f"{r['variables_mean']:.0f}" if "variables_mean" in r else "-"]
+               for r in data["planning"]])
+    times: dict[str, dict[str, list[float]]] = {"defenders": {}, "attackers": {}}
+    lp_labels, build, solve = [], [], []
+    for m in matches:
+        for team in ("defender", "attacker"):
+            entry = m["planning"].get(team)
+            if entry and entry.get("time"):
+                times[f"{team}s"].setdefault(m[team], []).extend(entry["time"])
+    for r in data["planning"]:
+        if "solve_mean_s" in r:
+            lp_labels.append(f"{r['team'][0]}: {r['strategy']}")
+            build.append(1e3 * r.get("build_mean_s", 0.0))
+            solve.append(1e3 * r["solve_mean_s"])
+    doc.figure(plots.box_figure(times, figures / "planning.png", log=True,
+                                ylabel="seconds per step (log)"),
+               "Planning time per step by strategy variant (log scale)")
+    if lp_labels:
+        doc.figure(plots.stacked_bars(lp_labels, {"build": build, "solve": solve},
+                                      figures / "lp_time.png", ylabel="ms per step (mean)"),
+                   "LP planners: build vs solve time per step")
+
+    doc.heading("Matches on the arena")
+    loaded = {}
+    for name in config["arenas"]:
+        try:
+            loaded[name] = resolve_arena(name, config.get("rules", {}))
+        except Exception:  # an arena file that has moved: its path plots are left out
+            doc.paragraph(f"Arena {name!r} could not be loaded; its path plots are left out.")
+    if loaded:
+        arena_name = max(loaded, key=lambda a: (loaded[a].n_sectors, a))
+        arena = loaded[arena_name]
+        chosen = []
+        for d in defenders:
+            for a in attackers:
+                group = [m for m in matches if m["arena"] == arena_name and m["defender"] == d
+                         and m["attacker"] == a]
+                pick = representative(group)
+                if pick is not None:
+                    chosen.append((f"{d} vs {a}, seed {pick['seed_index']}: "
+                                   f"I {pick['infiltrations']}, X {pick['interceptions']}",
+                                   pick["record"]))
+        if chosen:
+            doc.figure(plots.path_figure(arena, chosen[:max_paths], figures / "paths.png"),
+                       f"Representative matches on {arena_name} (blue: defenders, red: "
+                       "attackers, x: interception, star: infiltration)")
+
+    doc.heading("Configuration and software")
+    doc.code(json.dumps(config, indent=2), "json")
+    doc.table(["software", "version"], [[k, v] for k, v in sorted(run.versions.items())])
+    return doc.write(out)
