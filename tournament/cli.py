@@ -194,6 +194,26 @@ def build_parser() -> argparse.ArgumentParser:
     _db_argument(report)
     report.set_defaults(run=cmd_report)
 
+    reproduce = sub.add_parser(
+        "reproduce", help="reproduce the thesis's chapter 5",
+        description="Play the six experiments of the thesis's chapter 5 and write "
+                    "reports/thesis/report.md and index.html: thesis beside measurement.")
+    reproduce.add_argument("--seeds", type=_positive_int, default=20,
+                           help="matches per experiment (default 20)")
+    reproduce.add_argument("--jobs", type=_positive_int, default=os.cpu_count() or 1,
+                           help="worker processes (default: the number of cores)")
+    reproduce.add_argument("--out", default="reports/thesis", help="directory of the report")
+    _db_argument(reproduce)
+    reproduce.set_defaults(run=cmd_reproduce)
+
+    bench = sub.add_parser(
+        "bench", help="run the benchmarks and write their report",
+        description="Run the benchmark suites of benchmarks/ and the scaling runs, and write "
+                    "reports/benchmarks/report.md and index.html (from the source checkout).")
+    bench.add_argument("--quick", action="store_true", help="fewer sizes and rounds")
+    bench.add_argument("--out", default="reports/benchmarks", help="directory of the report")
+    bench.set_defaults(run=cmd_bench)
+
     replay = sub.add_parser("replay", help="play a stored match back",
                             description="Play a stored match back step by step in the "
                                         "terminal, or write it as an animated GIF.")
@@ -506,6 +526,35 @@ def cmd_report(args: argparse.Namespace, console: Console) -> int:
         out = Path(args.out) if args.out else Path("reports") / run.name
         with console.status(f"writing the report of {run.name}"):
             md, page = write_report(store, run, out)
+    console.print(f"wrote {escape(str(md))} and {escape(str(page))}")
+    return 0
+
+
+def cmd_reproduce(args: argparse.Namespace, console: Console) -> int:
+    """``tournament reproduce``: chapter 5, thesis beside measurement."""
+    from pathlib import Path
+
+    from tournament.thesis import reproduce
+
+    with Store(args.db) as store, console.status("reproducing chapter 5") as status:
+        md, page = reproduce(store, Path(args.out), seeds=args.seeds, jobs=args.jobs,
+                             on_progress=lambda text: status.update(f"playing {text}"))
+    console.print(f"wrote {escape(str(md))} and {escape(str(page))}")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace, console: Console) -> int:
+    """``tournament bench``: benchmarks and scaling, written up."""
+    from pathlib import Path
+
+    from tournament.bench import write_bench_report
+
+    with console.status("benchmarking") as status:
+        try:
+            md, page = write_bench_report(Path(args.out), quick=args.quick,
+                                          log=lambda text: status.update(f"benchmarking: {text}"))
+        except RuntimeError as exc:
+            raise TournamentError(str(exc)) from None
     console.print(f"wrote {escape(str(md))} and {escape(str(page))}")
     return 0
 

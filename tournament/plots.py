@@ -227,3 +227,19 @@ def replay_gif(arena: Arena, record: dict, out: str | Path, *, fps: float = 4.0)
     animation.save(path, writer=PillowWriter(fps=fps))
     plt.close(fig)
     return path
+
+
+def loglog_figure(series: dict[str, list[dict[str, float]]], out: str | Path, *, xlabel: str,
+                  fits: dict[str, float]) -> Path:
+    """Median seconds against x on log-log axes, one line per series, exponents in the legend."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(5.2, 3.6), constrained_layout=True)
+    for name, rows in series.items():
+        x = [r["x"] for r in rows]
+        y = [r["median_s"] for r in rows]
+        ax.loglog(x, y, "o-", label=f"{name} (exponent {fits[name]:.2f})")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("seconds per planning step")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    return _save(fig, out)

@@ -1,0 +1,42 @@
+"""``tournament bench``: the scaling runs and the report, in quick mode."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from tournament.bench import _states, exponent, machine, square_arena
+from tournament.cli import main
+
+
+def test_exponent_of_a_power_law():
+    rows = [{"x": x, "median_s": 3e-4 * x**1.5} for x in (10, 100, 1000)]
+    assert abs(exponent(rows) - 1.5) < 1e-9
+
+
+def test_states_are_comparable_across_sizes():
+    for side in (20, 50):
+        arena = square_arena(side)
+        for obs in _states(arena, 3):
+            d = arena.distances_from(obs.enemy)[:, arena.dz_centre]
+            assert np.all(np.abs(d - 8) <= 1) and len(set(obs.enemy.tolist())) == 3
+            assert not arena.dz_mask[obs.own].any()
+
+
+def test_machine_description():
+    info = machine()
+    assert {"cpu", "cores", "memory", "python", "numpy", "ortools"} <= set(info)
+
+
+def test_quick_bench_writes_its_report(tmp_path, capsys):
+    out = tmp_path / "bench"
+    assert main(["bench", "--quick", "--out", str(out)]) == 0
+    md = (out / "report.md").read_text()
+    for heading in ("Planning step at thesis size", "Scaling", "Against sectors",
+                    "Against horizon N_p", "Against units per side",
+                    "Predictors, engine and tournament"):
+        assert heading in md
+    assert len(re.findall(r"Fitted exponent: glop -?\d+\.\d+, flow -?\d+\.\d+", md)) == 3
+    assert "test_engine_step" in md and "cores" in md
+    assert len(list((out / "figures").glob("*.png"))) >= 4

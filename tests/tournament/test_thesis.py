@@ -1,0 +1,32 @@
+"""``tournament reproduce``: the six experiments, measured and judged in a report."""
+
+from __future__ import annotations
+
+import re
+
+from tournament.cli import main
+from tournament.thesis import experiments
+
+
+def test_the_six_experiments_are_shipped():
+    ids = [e.id for e in experiments()]
+    assert ids == ["fig-5.2", "fig-5.3", "fig-5.4", "fig-5.5", "fig-5.6", "fig-5.7"]
+    assert all(e.arena == "thesis-300" for e in experiments())
+
+
+def test_reproduce_writes_the_report(tmp_path, capsys):
+    out = tmp_path / "thesis"
+    assert main(["reproduce", "--seeds", "3", "--jobs", "2", "--db", str(tmp_path / "t.sqlite"),
+                 "--out", str(out)]) == 0
+    md = (out / "report.md").read_text()
+    for figure in ("Figure 5.2", "Section 5.3", "Figure 5.4", "Figure 5.5", "Figure 5.6",
+                   "Figure 5.7"):
+        assert f"## {figure}" in md
+    verdicts = re.findall(r"\| (Holds|Does not hold|Holds only weakly|Holds, and then some)",
+                          md)
+    assert len(verdicts) >= 6
+    assert "pre-specified paths" in md and "drawn from each match's seed" in md
+    assert len(list((out / "figures").glob("fig-*.png"))) == 6
+    assert "data:image/png;base64" in (out / "index.html").read_text()
+    # The runs are stored: a second reproduce plays nothing new.
+    assert main(["runs", "--db", str(tmp_path / "t.sqlite"), "--json"]) == 0

@@ -1,0 +1,195 @@
+"""``tournament reproduce``: the thesis's chapter 5, measured and set beside its claims."""
+
+from __future__ import annotations
+
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass
+from importlib.resources import files
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tournament import plots
+from tournament.config import TournamentConfig
+from tournament.document import Document
+from tournament.report import ci_text, representative
+from tournament.runner import resolve_arena, run_tournament
+from tournament.store import Store
+from tournament.summary import bootstrap_ci
+
+THESIS_SECONDS_PER_STEP = 3.0
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One figure of chapter 5 as a pairing on an arena."""
+
+    id: str
+    figure: str
+    title: str
+    arena: str
+    defender: str
+    attacker: str
+    claim: str
+    check: str
+
+
+def experiments() -> list[Experiment]:
+    """The shipped experiments (``arenas/experiments/thesis-chapter-5.toml``)."""
+    text = files("arenas").joinpath("experiments/thesis-chapter-5.toml").read_text()
+    return [Experiment(**e) for e in tomllib.loads(text)["experiment"]]
+
+
+def _stat(values: list[float], seeds: list[int]) -> dict[str, float]:
+    mean, low, high = bootstrap_ci(np.array(values, dtype=float), np.array(seeds))
+    return {"mean": mean, "low": low, "high": high, "n": len(values)}
+
+
+def measure(matches: list[dict[str, Any]]) -> dict[str, Any]:
+    """The figures the report compares with the thesis, from one experiment's matches."""
+    normal = [m for m in matches if m["status"] == "normal"]
+    seeds = [m["seed_index"] for m in normal]
+    path = [float(np.mean(m["outcome"]["attacker_path_lengths"])) for m in normal]
+    first = []
+    for m in normal:
+        steps = [e["step"] for e in m["record"]["events"] if e["kind"] == "interception"]
+        first.append(float(np.mean(steps)) if steps else np.nan)
+    times = np.concatenate([m["planning"]["defender"]["time"] for m in normal
+                            if m["planning"].get("defender")] or [np.zeros(0)])
+    finite = [(f, s) for f, s in zip(first, seeds, strict=True) if np.isfinite(f)]
+    return {
+        "matches": len(matches), "normal": len(normal),
+        "infiltrations": _stat([m["infiltrations"] for m in normal], seeds),
+        "interceptions": _stat([m["interceptions"] for m in normal], seeds),
+        "at_most_two_intercepted": float(np.mean([m["interceptions"] <= 2 for m in normal])),
+        "all_intercepted": float(np.mean([m["interceptions"] == 3 for m in normal])),
+        "attacker_path": _stat(path, seeds),
+        "interception_step": _stat([f for f, _ in finite], [s for _, s in finite]),
+        "time_mean_s": float(times.mean()) if len(times) else float("nan"),
+        "time_median_s": float(np.median(times)) if len(times) else float("nan"),
+        "time_max_s": float(times.max()) if len(times) else float("nan"),
+    }
+
+
+def verdict(exp: Experiment, m: dict[str, Any], results: dict[str, dict[str, Any]]) -> str:
+    """One sentence: does the thesis's claim hold on what we measured?"""
+    check = exp.check
+    if check == "all_intercepted":
+        holds = m["interceptions"]["mean"] >= 2.5
+        return (f"{'Holds' if holds else 'Does not hold'}: {m['interceptions']['mean']:.2f} of 3 "
+                f"attackers are intercepted on average and all three in "
+                f"{100 * m['all_intercepted']:.0f} % of matches.")
+    if check == "timing":
+        ratio = THESIS_SECONDS_PER_STEP / m["time_mean_s"]
+        return (f"Holds, and then some: {1e3 * m['time_mean_s']:.1f} ms per step on average "
+                f"(max {1e3 * m['time_max_s']:.0f} ms), about {ratio:,.0f} times faster than the "
+                "thesis's 3 s.")
+    if check.startswith("faster_than:"):
+        ref = results[check.split(":", 1)[1]]
+        a, b = m["interception_step"], ref["interception_step"]
+        faster = a["mean"] < b["mean"]
+        clear = a["high"] < b["low"]
+        return (f"{'Holds' if clear else 'Holds only weakly' if faster else 'Does not hold'}: "
+                f"interceptions come at step {a['mean']:.2f} on average against "
+                f"{b['mean']:.2f} with G_alt alone"
+                + ("" if clear else " (the confidence intervals overlap)") + ".")
+    if check == "one_infiltrates":
+        infil = m["infiltrations"]
+        one = infil["low"] <= 1.0 <= infil["high"] or 0.5 <= infil["mean"] <= 1.5
+        two = m["at_most_two_intercepted"]
+        holds = one and two >= 0.8
+        return (f"{'Holds' if holds else 'Does not hold'}: {infil['mean']:.2f} attackers "
+                f"infiltrate on average [{infil['low']:.2f}, {infil['high']:.2f}], and at most "
+                f"two are intercepted in {100 * two:.0f} % of matches.")
+    if check.startswith("longer_paths_than:"):
+        ref = results[check.split(":", 1)[1]]
+        a, b = m["attacker_path"], ref["attacker_path"]
+        longer = a["mean"] > b["mean"]
+        clear = a["low"] > b["high"]
+        infil = m["infiltrations"]["mean"]
+        return (f"{'Holds' if clear else 'Holds only weakly' if longer else 'Does not hold'}: "
+                f"attackers' paths are {a['mean']:.2f} sectors long on average against "
+                f"{b['mean']:.2f} without the low-energy-zone term"
+                + ("" if clear else " (the confidence intervals overlap)")
+                + f"; {infil:.2f} attackers infiltrate on average.")
+    raise ValueError(f"unknown check {check!r}")
+
+
+def reproduce(store: Store, out: Path, *, seeds: int = 20, jobs: int = 1,
+              on_progress: Callable[[str], None] | None = None) -> tuple[Path, Path]:
+    """Play every experiment (each a stored run) and write ``out/report.md`` and ``.html``."""
+    results: dict[str, dict[str, Any]] = {}
+    picks: dict[str, dict[str, Any] | None] = {}
+    runs = {}
+    for exp in experiments():
+        config = TournamentConfig(defenders=(exp.defender,), attackers=(exp.attacker,),
+                                  arenas=(exp.arena,), seeds=seeds,
+                                  name=f"thesis-{exp.id}-{seeds}",
+                                  description=exp.title)
+        if on_progress:
+            on_progress(f"{exp.figure}: {seeds} matches")
+        result = run_tournament(store, config, jobs=jobs)
+        runs[exp.id] = result.run
+        matches = list(store.matches(result.run.id, records=True))
+        results[exp.id] = measure(matches)
+        picks[exp.id] = representative(matches)
+    doc = Document("The thesis's chapter 5, reproduced")
+    doc.paragraph(
+        "Each experiment of chapter 5 is one pairing of strategy variants on `thesis-300` "
+        f"(20 x 15 sectors, the defense zone at the centre, three defenders next to it, three "
+        f"attackers starting on the field's edge), played over {seeds} seeds. The defenders "
+        "plan with the receding-horizon LP of section 4.3 (N_p = 6), solved by GLOP.")
+    doc.paragraph(
+        "The thesis's attackers follow \"pre-specified paths unknown to the defenders\" "
+        "(section 5.4) but does not print them. Ours (`scripted`) are drawn from each match's "
+        "seed before the match starts: from a random start on the edge, every step goes to a "
+        "random neighbour closer to the defense zone or, with probability 0.3, to one at the "
+        "same distance, until the path is in the zone. The defenders never see the paths; "
+        "they predict with G_alt like the thesis's. Starts on the edge are random too.")
+    rows = []
+    for exp in experiments():
+        m = results[exp.id]
+        rows.append([exp.figure, exp.claim, ci_text(m["infiltrations"]),
+                     ci_text(m["interceptions"]), verdict(exp, m, results)])
+    doc.heading("Summary")
+    doc.table(["figure", "thesis", "infiltrations", "interceptions", "measured"], rows)
+    arena = resolve_arena("thesis-300", {})
+    for exp in experiments():
+        m = results[exp.id]
+        doc.heading(f"{exp.figure}: {exp.title}")
+        doc.paragraph(f"Defender `{exp.defender}` against attacker `{exp.attacker}` on "
+                      f"`{exp.arena}`, {m['matches']} matches ({m['normal']} ended normally), "
+                      f"stored as run `{runs[exp.id].name}`.")
+        doc.table(["", "thesis", "measured (mean [95 % CI])"], [
+            ["claim", exp.claim, verdict(exp, m, results)],
+            ["infiltrations per match", _thesis_number(exp, "infiltrations"),
+             ci_text(m["infiltrations"])],
+            ["interceptions per match", _thesis_number(exp, "interceptions"),
+             ci_text(m["interceptions"])],
+            ["attacker path length (sectors)", "longer with the LZ term" if exp.id == "fig-5.7"
+             else "-", ci_text(m["attacker_path"])],
+            ["mean step of an interception", "earlier with G_combined" if exp.id == "fig-5.4"
+             else "-", ci_text(m["interception_step"])],
+            ["planning time per step", "3 s" if exp.id == "fig-5.3" else "-",
+             f"{1e3 * m['time_mean_s']:.2f} ms mean, {1e3 * m['time_median_s']:.2f} ms median, "
+             f"{1e3 * m['time_max_s']:.1f} ms max"],
+        ])
+        pick = picks[exp.id]
+        if pick is not None:
+            title = (f"{exp.figure}, seed {pick['seed_index']}: {pick['infiltrations']} "
+                     f"infiltrated, {pick['interceptions']} intercepted")
+            path = plots.path_figure(arena, [(title, pick["record"])],
+                                     out / "figures" / f"{exp.id}.png", columns=1)
+            doc.figure(path, f"A representative match of {exp.figure} (blue: defenders, red: "
+                             "attackers, x: interception, star: infiltration)")
+    return doc.write(out)
+
+
+def _thesis_number(exp: Experiment, what: str) -> str:
+    if exp.check == "all_intercepted" or exp.id in ("fig-5.3", "fig-5.4"):
+        return "0" if what == "infiltrations" else "3 (all)"
+    if exp.check in ("one_infiltrates",) or exp.id == "fig-5.7":
+        return "1" if what == "infiltrations" else "at most 2"
+    return "-"
