@@ -102,12 +102,12 @@ class Document:
         out.append("</body></html>")
         return "\n".join(out)
 
-    def write(self, directory: Path, stem: str = "report") -> tuple[Path, Path]:
-        """Write ``stem.md`` and ``index.html`` (or ``stem.html``) into ``directory``."""
+    def write(self, directory: Path, html_name: str = "index.html") -> tuple[Path, Path]:
+        """Write ``report.md`` and the HTML page (``index.html`` unless told) into ``directory``."""
         directory.mkdir(parents=True, exist_ok=True)
-        md = directory / f"{stem}.md"
+        md = directory / "report.md"
         md.write_text(self.markdown(directory), encoding="utf-8")
-        page = directory / ("index.html" if stem == "report" else f"{stem}.html")
+        page = directory / html_name
         page.write_text(self.html(), encoding="utf-8")
         return md, page
 

@@ -119,7 +119,8 @@ def verdict(exp: Experiment, m: dict[str, Any], results: dict[str, dict[str, Any
 
 def reproduce(store: Store, out: Path, *, seeds: int = 20, jobs: int = 1,
               on_progress: Callable[[str], None] | None = None) -> tuple[Path, Path]:
-    """Play every experiment (each a stored run) and write ``out/report.md`` and ``.html``."""
+    """Play every experiment (each a stored run) and write ``out/report.md`` and
+    ``out/report.html``."""
     results: dict[str, dict[str, Any]] = {}
     picks: dict[str, dict[str, Any] | None] = {}
     runs = {}
@@ -184,7 +185,7 @@ def reproduce(store: Store, out: Path, *, seeds: int = 20, jobs: int = 1,
                                      out / "figures" / f"{exp.id}.png", columns=1)
             doc.figure(path, f"A representative match of {exp.figure} (blue: defenders, red: "
                              "attackers, x: interception, star: infiltration)")
-    return doc.write(out)
+    return doc.write(out, html_name="report.html")
 
 
 def _thesis_number(exp: Experiment, what: str) -> str:
