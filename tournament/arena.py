@@ -27,7 +27,8 @@ class Rules:
     """Rule options of a match (SPEC section 1)."""
 
     swap_intercepts: bool = True
-    """Whether an attacker and a defender that swap sectors in one step count as an interception."""
+    """Whether an attacker and a defender that meet half-way in one step (they swap sectors,
+    or cross diagonally) count as an interception."""
 
     def to_dict(self) -> dict[str, Any]:
         """The rules as a JSON-ready dict."""
@@ -83,6 +84,9 @@ class Arena:
     neighbourhood: int = 8
     max_steps: int = 60
     rules: Rules = field(default_factory=Rules)
+    engine: dict[str, Any] = field(default_factory=dict, compare=False)
+    """The engine the arena's matches are played on by default: ``{"kind": "cornell", ...}``
+    (empty: the simple engine)."""
     description: str = ""
     source: str = "<memory>"
     _cache: dict[Any, Any] = field(default_factory=dict, compare=False, repr=False, init=False)
@@ -337,6 +341,7 @@ class Arena:
             "attackers": self.attackers.to_dict(),
             "max_steps": self.max_steps,
             "rules": self.rules.to_dict(),
+            "engine": dict(self.engine),
         }
 
     @cached_property

@@ -26,6 +26,7 @@ _TOP_KEYS = {
     "defenders": "a table",
     "attackers": "a table",
     "rules": "a table",
+    "engine": "a table",
 }
 _DZ_KEYS = {"sectors", "centre"}
 _LZ_KEYS = {"sectors", "ring"}
@@ -228,6 +229,18 @@ class _Loader:
             )
         )
 
+        engine: dict[str, Any] = {}
+        if "engine" in data:
+            from tournament.cornell import engine_from_spec
+            from tournament.errors import SpecError
+
+            table = self.table(data["engine"], "engine")
+            try:
+                kind, params = engine_from_spec(table)
+            except SpecError as exc:
+                raise self.fail("engine", str(exc)) from None
+            engine = {"kind": kind, **params} if kind != "simple" else {}
+
         defenders = self.team("defenders", obstacle_mask, dz_mask)
         attackers = self.team("attackers", obstacle_mask, dz_mask)
         self.check_overlap(defenders, attackers)
@@ -245,6 +258,7 @@ class _Loader:
             neighbourhood=int(neighbourhood),
             max_steps=max_steps,
             rules=rules,
+            engine=engine,
             description=description,
             source=self.source,
         )

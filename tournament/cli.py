@@ -26,7 +26,8 @@ from rich.text import Text
 
 from tournament import __version__
 from tournament.config import TournamentConfig, load_config
-from tournament.engine import DEFAULT_TIME_LIMIT, play_match
+from tournament.engine import DEFAULT_TIME_LIMIT
+from tournament.engines import play
 from tournament.errors import SpecError, TournamentError
 from tournament.plugins import (
     arena_registry,
@@ -113,6 +114,7 @@ def build_parser() -> argparse.ArgumentParser:
                       help="override the arena's max_steps")
     play.add_argument("--time-limit", type=_seconds, default=DEFAULT_TIME_LIMIT,
                       help=f"seconds per strategy step, or 'none' (default {DEFAULT_TIME_LIMIT})")
+    play.add_argument("--engine", help="simple (default) or cornell[:latency=1,drop=0.1,...]")
     play.add_argument("--json", action="store_true", help="print the match record as JSON")
     play.add_argument("--no-board", action="store_true", help="do not draw the board")
     play.set_defaults(run=cmd_play)
@@ -154,6 +156,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=_non_negative_int, help="the tournament seed")
     run.add_argument("--max-steps", type=_positive_int, help="override every arena's max_steps")
     run.add_argument("--time-limit", type=_seconds, help="seconds per strategy step, or none")
+    run.add_argument("--engine", help="simple or cornell[:latency=1,...] for every match "
+                                      "(default: each arena's own)")
     run.add_argument("--jobs", type=_positive_int, default=os.cpu_count() or 1,
                      help="worker processes (default: the number of cores; 1 = serial)")
     run.add_argument("--dask", metavar="ADDRESS",
@@ -258,8 +262,8 @@ def cmd_play(args: argparse.Namespace, console: Console) -> int:
     strategies = strategy_registry()
     defender = strategies.create(args.defender, Team.DEFENDER)
     attacker = strategies.create(args.attacker, Team.ATTACKER)
-    record = play_match(arena, defender, attacker, args.seed, time_limit=args.time_limit,
-                        max_steps=args.max_steps)
+    record = play(arena, defender, attacker, args.seed, args.engine,
+                  time_limit=args.time_limit, max_steps=args.max_steps)
     if args.json:
         sys.stdout.write(record.to_json() + "\n")
     else:
@@ -363,6 +367,11 @@ def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
             changes[key] = getattr(args, key)
     if args.time_limit is not None:
         changes["time_limit"] = args.time_limit
+    if args.engine:
+        from tournament.cornell import engine_from_spec
+
+        kind, params = engine_from_spec(args.engine)
+        changes["engine"] = {"kind": kind, **params}
     if args.name:
         changes["name"] = args.name
     elif changes and not args.config:

@@ -19,7 +19,7 @@ DEFAULT_SEEDS = 20
 DEFAULT_TIME_LIMIT = 10.0
 
 _KEYS = {"name", "seed", "seeds", "arenas", "defenders", "attackers", "time_limit",
-         "max_steps", "rules", "description"}
+         "max_steps", "rules", "description", "engine"}
 _RULE_KEYS = {"swap_intercepts"}
 
 
@@ -36,6 +36,8 @@ class TournamentConfig:
     time_limit: float | None = DEFAULT_TIME_LIMIT
     max_steps: int | None = None
     rules: dict[str, Any] = field(default_factory=dict)
+    engine: dict[str, Any] | None = None
+    """The engine for every match (``{"kind": "cornell", ...}``); None: each arena's own."""
     name: str | None = None
     description: str = ""
 
@@ -50,6 +52,7 @@ class TournamentConfig:
             "time_limit": self.time_limit,
             "max_steps": self.max_steps,
             "rules": dict(self.rules),
+            "engine": self.engine,
             "description": self.description,
         }
 
@@ -65,6 +68,7 @@ class TournamentConfig:
             time_limit=data["time_limit"],
             max_steps=data["max_steps"],
             rules=dict(data["rules"]),
+            engine=data.get("engine"),
             name=name,
             description=data.get("description", ""),
         )
@@ -72,8 +76,10 @@ class TournamentConfig:
     @property
     def digest(self) -> str:
         """A short hash of what defines the matches."""
-        text = json.dumps({k: v for k, v in self.to_dict().items() if k != "description"},
-                          sort_keys=True)
+        data = {k: v for k, v in self.to_dict().items() if k != "description"}
+        if data["engine"] is None:
+            del data["engine"]  # runs stored before engines were configurable keep their name
+        text = json.dumps(data, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:10]
 
     @property
@@ -151,6 +157,14 @@ def config_from_dict(data: dict[str, Any], *, source: str, default_name: str) ->
             if not isinstance(value, bool):
                 raise fail(f"rules.{key}", f"must be true or false, not {value!r}")
         out["rules"] = dict(rules)
+    if "engine" in data:
+        from tournament.cornell import engine_from_spec
+
+        try:
+            kind, params = engine_from_spec(data["engine"])
+        except SpecError as exc:
+            raise fail("engine", str(exc)) from None
+        out["engine"] = {"kind": kind, **params}
     for key in ("name", "description"):
         if key in data:
             if not isinstance(data[key], str) or (key == "name" and not data[key].strip()):

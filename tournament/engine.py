@@ -118,6 +118,45 @@ def _jsonable(value: Any) -> Any:
     return repr(value)
 
 
+class StrategyCaller:
+    """Calls into strategies under the time limit; what goes wrong becomes _StrategyFailed."""
+
+    def __init__(self, clock: _Clock) -> None:
+        self.clock = clock
+
+    def __call__(self, team: Team, fn: Callable[[], Any]) -> tuple[Any, float]:
+        """``fn()`` and its wall time."""
+        limit = self.clock.seconds
+        t0 = time.perf_counter()
+        try:
+            with self.clock.limit():
+                result = fn()
+        except StepTimeout:
+            raise _StrategyFailed(
+                team, "timeout", f"{team.value} exceeded the time limit of {limit} s"
+            ) from None
+        except Exception as exc:
+            tb = traceback.format_exception(type(exc), exc, exc.__traceback__)
+            raise _StrategyFailed(
+                team, "strategy_error",
+                f"{team.value} raised {type(exc).__name__}: {exc}\n{''.join(tb[-3:]).rstrip()}",
+            ) from None
+        elapsed = time.perf_counter() - t0
+        if limit is not None and elapsed > limit:
+            raise _StrategyFailed(
+                team, "timeout", f"{team.value} took {elapsed:.3f} s, over the time limit of "
+                                 f"{limit} s",
+            )
+        return result, elapsed
+
+
+def decision_parts(result: Any) -> tuple[Any, dict[str, Any]]:
+    """(destinations, figures) of whatever a strategy's step returned."""
+    if isinstance(result, Decision):
+        return result.destinations, (_jsonable(result.figures) if result.figures else {})
+    return result, {}
+
+
 def play_match(
     arena: Arena,
     defender: Strategy,
@@ -143,30 +182,8 @@ def play_match(
     d_path, a_path = [d_start.tolist()], [a_start.tolist()]
     status, end, message, at_fault = "normal", "max_steps", None, None
 
-    def call(team: Team, fn: Callable[[], Any]) -> tuple[Any, float]:
-        t0 = time.perf_counter()
-        try:
-            with clock.limit():
-                result = fn()
-        except StepTimeout:
-            raise _StrategyFailed(
-                team, "timeout", f"{team.value} exceeded the time limit of {time_limit} s"
-            ) from None
-        except Exception as exc:
-            tb = traceback.format_exception(type(exc), exc, exc.__traceback__)
-            raise _StrategyFailed(
-                team, "strategy_error",
-                f"{team.value} raised {type(exc).__name__}: {exc}\n{''.join(tb[-3:]).rstrip()}",
-            ) from None
-        elapsed = time.perf_counter() - t0
-        if time_limit is not None and elapsed > time_limit:
-            raise _StrategyFailed(
-                team, "timeout",
-                f"{team.value} took {elapsed:.3f} s, over the time limit of {time_limit} s",
-            )
-        return result, elapsed
-
     clock = _Clock(time_limit)
+    call = StrategyCaller(clock)
     seen: dict[Team, Observation] = {}
     # Oracle predictors may ask for the enemy's script, as of the enemy's current observation.
     defender.enemy_script = lambda h: attacker.script(seen[Team.ATTACKER], h)  # type: ignore[method-assign]
@@ -192,12 +209,9 @@ def play_match(
             seen[Team.DEFENDER], seen[Team.ATTACKER] = d_obs, a_obs
             for team, obs in ((Team.DEFENDER, d_obs), (Team.ATTACKER, a_obs)):
                 result, elapsed = call(team, lambda p=players[team], o=obs: p.step(o))
-                if isinstance(result, Decision):
-                    dest, info = result.destinations, result.figures
-                else:
-                    dest, info = result, None
+                dest, info = decision_parts(result)
                 times[team.value].append(elapsed)
-                figures[team.value].append(_jsonable(info) if info else {})
+                figures[team.value].append(info)
                 orders[team] = dest
             d_prev, a_prev = state.defenders, state.attackers
             try:

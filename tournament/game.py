@@ -81,46 +81,20 @@ class GameState:
     def validate(self, team: Team, destinations: Any) -> list[int]:
         """Check a team's orders; return them as a list of sector ids or raise IllegalMove."""
         current = self.defenders if team is Team.DEFENDER else self.attackers
-        try:
-            dest = np.asarray(destinations)
-        except Exception as exc:  # an object numpy cannot read
-            raise IllegalMove(team, f"orders are not a sequence of sector ids: {exc}") from None
-        if dest.shape != current.shape:
-            raise IllegalMove(
-                team, f"expected {len(current)} destinations (one per unit), got shape "
-                      f"{dest.shape}: {_show(destinations)}"
-            )
-        if dest.dtype.kind not in "iu":
-            whole = dest.dtype.kind == "f" and np.all(np.isfinite(dest))
-            if not (whole and np.all(dest == dest.round())):
-                raise IllegalMove(team, f"destinations must be sector ids: {_show(destinations)}")
-        # Teams are small (units, not sectors): plain Python on lists beats numpy here.
-        out = [int(x) for x in dest.tolist()]
-        here = current.tolist()
-        moving = [True] * len(out) if team is Team.DEFENDER else (self.status == ACTIVE).tolist()
-        arena = self.arena
-        n, width, diagonal = arena.n_sectors, arena.width, arena.neighbourhood == 8
-        closed = arena.defender_closed if team is Team.DEFENDER else arena.attacker_closed
-        seen: dict[int, int] = {}
-        for i, s in enumerate(out):
-            if not moving[i]:
-                out[i] = here[i]
-                continue
-            if s < 0 or s >= n:
-                raise IllegalMove(team, f"unit {i}: sector {s} is off the grid")
-            c = here[i]
-            dr, dc = abs(s // width - c // width), abs(s % width - c % width)
-            if (dr > 1 or dc > 1) if diagonal else (dr + dc > 1):
-                raise IllegalMove(
-                    team, f"unit {i}: {c} -> {s} is not a move to a neighbouring sector"
-                )
-            if s in closed:
-                what = "an obstacle" if arena.obstacle_mask[s] else "in the defense zone"
-                raise IllegalMove(team, f"unit {i}: sector {s} is {what}")
-            if s in seen:
-                raise IllegalMove(team, f"units [{seen[s]}, {i}] would both end in sector {s}")
-            seen[s] = i
-        return out
+        moving = (np.ones(len(current), dtype=bool) if team is Team.DEFENDER
+                  else self.status == ACTIVE)
+        return validate_orders(self.arena, team, current, moving, destinations)
+
+    def _crossing(self, a_from: int, a_to: int, d_old: list[int], d_new: list[int]
+                  ) -> int | None:
+        """The defender that met this attacker half-way: they swapped sectors, or crossed
+        diagonally (both moves have the same midpoint)."""
+        w = self.arena.width
+        ar, ac = a_from // w + a_to // w, a_from % w + a_to % w
+        for d, (f, t) in enumerate(zip(d_old, d_new, strict=True)):
+            if f != t and f // w + t // w == ar and f % w + t % w == ac:
+                return d
+        return None
 
     def advance(self, defender_orders: Any, attacker_orders: Any) -> list[Event]:
         """Validate both teams' orders, move everyone at once and apply the rules."""
@@ -141,9 +115,9 @@ class GameState:
                 events.append(Event(self.step, "interception", i, s, where[s]))
                 status[i] = INTERCEPTED
                 continue
-            if swap_rule and s != a_old[i] and a_old[i] in where:
-                d = where[a_old[i]]
-                if d_old[d] == s:
+            if swap_rule and s != a_old[i]:
+                d = self._crossing(a_old[i], s, d_old, d_new)
+                if d is not None:
                     events.append(Event(self.step, "interception", i, s, d, swap=True))
                     status[i] = INTERCEPTED
                     continue
@@ -155,6 +129,53 @@ class GameState:
         self.status = np.array(status, dtype=np.int8)
         self.events.extend(events)
         return events
+
+
+def validate_orders(arena: Arena, team: Team, current: np.ndarray, active: np.ndarray,
+                    destinations: Any, *, one_move: bool = True) -> list[int]:
+    """Check one team's orders against where its units are (as far as it knows): a
+    neighbour or staying (unless ``one_move`` is off: robots that drive at bounded speed may
+    be sent farther), never an obstacle, never the DZ for a defender, no two units in one
+    sector. Returns the destinations (inactive units stay) or raises IllegalMove."""
+    try:
+        dest = np.asarray(destinations)
+    except Exception as exc:  # an object numpy cannot read
+        raise IllegalMove(team, f"orders are not a sequence of sector ids: {exc}") from None
+    if dest.shape != current.shape:
+        raise IllegalMove(
+            team, f"expected {len(current)} destinations (one per unit), got shape "
+                  f"{dest.shape}: {_show(destinations)}"
+        )
+    if dest.dtype.kind not in "iu":
+        whole = dest.dtype.kind == "f" and np.all(np.isfinite(dest))
+        if not (whole and np.all(dest == dest.round())):
+            raise IllegalMove(team, f"destinations must be sector ids: {_show(destinations)}")
+    # Teams are small (units, not sectors): plain Python on lists beats numpy here.
+    out = [int(x) for x in dest.tolist()]
+    here = current.tolist()
+    moving = np.asarray(active, dtype=bool).tolist()
+    n, width, diagonal = arena.n_sectors, arena.width, arena.neighbourhood == 8
+    closed = arena.defender_closed if team is Team.DEFENDER else arena.attacker_closed
+    seen: dict[int, int] = {}
+    for i, s in enumerate(out):
+        if not moving[i]:
+            out[i] = here[i]
+            continue
+        if s < 0 or s >= n:
+            raise IllegalMove(team, f"unit {i}: sector {s} is off the grid")
+        c = here[i]
+        dr, dc = abs(s // width - c // width), abs(s % width - c % width)
+        if one_move and ((dr > 1 or dc > 1) if diagonal else (dr + dc > 1)):
+            raise IllegalMove(
+                team, f"unit {i}: {c} -> {s} is not a move to a neighbouring sector"
+            )
+        if s in closed:
+            what = "an obstacle" if arena.obstacle_mask[s] else "in the defense zone"
+            raise IllegalMove(team, f"unit {i}: sector {s} is {what}")
+        if s in seen:
+            raise IllegalMove(team, f"units [{seen[s]}, {i}] would both end in sector {s}")
+        seen[s] = i
+    return out
 
 
 def _show(value: Any, limit: int = 80) -> str:

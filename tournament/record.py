@@ -71,6 +71,8 @@ class MatchRecord:
     """What each team's strategy reported about each of its steps."""
     engine: str = "simple"
     versions: dict[str, str] = field(default_factory=dict)
+    extra: dict[str, Any] = field(default_factory=dict)
+    """What another engine keeps besides (the Cornell engine: trajectories, messages)."""
 
     # -- derived --------------------------------------------------------------------------
 
@@ -129,7 +131,7 @@ class MatchRecord:
             raise ValueError(f"match record format {version!r} is not {FORMAT_VERSION}")
         names = {f.name for f in fields(cls)}
         missing = names - set(data)
-        if missing - {"engine", "versions"}:
+        if missing - {"engine", "versions", "extra"}:
             raise ValueError(f"match record lacks {', '.join(sorted(missing))}")
         kwargs = {k: data[k] for k in names if k in data}
         kwargs["events"] = [Event.from_dict(e) for e in data["events"]]

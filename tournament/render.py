@@ -80,6 +80,9 @@ def summary_table(record: MatchRecord) -> Table:
         ("defender", record.defender),
         ("attacker", record.attacker),
         ("seed", str(record.seed)),
+        ("engine", record.engine + (" " + ", ".join(
+            f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
+            for k, v in record.extra.get("options", {}).items()) if record.extra else "")),
         ("status", f"{status}, ended by {record.end}"),
         ("steps", f"{record.steps} of at most {record.max_steps}"),
         ("infiltrations", str(out.infiltrations)),
@@ -94,6 +97,11 @@ def summary_table(record: MatchRecord) -> Table:
             rows.append((f"{team} planning",
                          f"mean {1e3 * out.planning_mean_s[team]:.3f} ms, "
                          f"max {1e3 * out.planning_max_s[team]:.3f} ms per step"))
+    for team, counts in record.extra.get("messages", {}).items():
+        rows.append((f"{team} network",
+                     f"state {counts['state_delivered']}/{counts['state_sent']} delivered, "
+                     f"orders {counts['orders_delivered']}/{counts['orders_sent']} delivered, "
+                     f"{counts['orders_over_bandwidth']} over bandwidth"))
     if record.message:
         rows.append(("message", f"[red]{escape(record.message)}[/red]"))
     for key, value in rows:

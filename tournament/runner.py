@@ -18,7 +18,8 @@ from typing import Any
 
 from tournament.arena import ALL_PAIRS_LIMIT, Arena, Rules
 from tournament.config import TournamentConfig
-from tournament.engine import play_match, versions
+from tournament.engine import versions
+from tournament.engines import play
 from tournament.errors import SpecError, TournamentError
 from tournament.store import Run, Store
 from tournament.strategy import Team
@@ -47,7 +48,7 @@ def match_tasks(config: TournamentConfig) -> list[dict[str, Any]]:
                         "seed_index": index,
                         "seed": derive_seed(config.seed, arena, defender, attacker, index),
                         "time_limit": config.time_limit, "max_steps": config.max_steps,
-                        "rules": dict(config.rules),
+                        "rules": dict(config.rules), "engine": config.engine,
                     })
     return tasks
 
@@ -103,8 +104,8 @@ def play_task(task: dict[str, Any]) -> dict[str, Any]:
         arena = resolve_arena(task["arena"], task["rules"])
         defender = strategies.create(task["defender"], Team.DEFENDER)
         attacker = strategies.create(task["attacker"], Team.ATTACKER)
-        record = play_match(arena, defender, attacker, task["seed"],
-                            time_limit=task["time_limit"], max_steps=task["max_steps"])
+        record = play(arena, defender, attacker, task["seed"], task.get("engine"),
+                      time_limit=task["time_limit"], max_steps=task["max_steps"])
     except Exception as exc:  # a strategy that cannot even be made: an error row
         message = f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=3)}"
         return error_row(task, "error", message, time.perf_counter() - t0)

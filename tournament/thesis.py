@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import tomllib
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from importlib.resources import files
 from pathlib import Path
 from typing import Any
@@ -13,6 +13,7 @@ import numpy as np
 
 from tournament import plots
 from tournament.config import TournamentConfig
+from tournament.cornell import CornellOptions
 from tournament.document import Document
 from tournament.report import ci_text, representative
 from tournament.runner import resolve_arena, run_tournament
@@ -20,6 +21,8 @@ from tournament.store import Store
 from tournament.summary import bootstrap_ci
 
 THESIS_SECONDS_PER_STEP = 3.0
+SWEEP_LATENCY = (0.0, 0.5, 1.0, 2.0, 3.0)
+SWEEP_DROP = (0.0, 0.1, 0.2, 0.3)
 
 
 @dataclass(frozen=True)
@@ -185,7 +188,75 @@ def reproduce(store: Store, out: Path, *, seeds: int = 20, jobs: int = 1,
                                      out / "figures" / f"{exp.id}.png", columns=1)
             doc.figure(path, f"A representative match of {exp.figure} (blue: defenders, red: "
                              "attackers, x: interception, star: infiltration)")
+    sweep_seeds = max(4, seeds // 2)
+    _sweep_section(doc, cornell_sweep(store, sweep_seeds, jobs, on_progress), out, sweep_seeds)
     return doc.write(out, html_name="report.html")
+
+
+def cornell_sweep(store: Store, seeds: int, jobs: int,
+                  on_progress: Callable[[str], None] | None = None) -> dict[tuple, Any]:
+    """Figure 5.3's setting on the Cornell engine: lp-defense against scripted paths for
+    every latency and drop rate of the sweep; (latency, drop) -> infiltrations and
+    interceptions with confidence intervals."""
+    exp = next(e for e in experiments() if e.id == "fig-5.2")
+    out = {}
+    for latency in SWEEP_LATENCY:
+        for drop in SWEEP_DROP:
+            if on_progress:
+                on_progress(f"Cornell engine, latency {latency}, drop {drop}")
+            engine = {"kind": "cornell", **asdict(CornellOptions(latency=latency, drop=drop))}
+            config = TournamentConfig(defenders=(exp.defender,), attackers=(exp.attacker,),
+                                      arenas=(exp.arena,), seeds=seeds, engine=engine,
+                                      name=f"thesis-cornell-{latency:g}-{drop:g}-{seeds}")
+            result = run_tournament(store, config, jobs=jobs)
+            rows = [m for m in store.matches(result.run.id) if m["status"] == "normal"]
+            seed_ids = [m["seed_index"] for m in rows]
+            out[latency, drop] = {
+                "infiltrations": _stat([m["infiltrations"] for m in rows], seed_ids),
+                "interceptions": _stat([m["interceptions"] for m in rows], seed_ids),
+                "matches": len(rows)}
+    return out
+
+
+def _sweep_section(doc: Document, sweep: dict[tuple, Any], out: Path, seeds: int) -> None:
+    doc.heading("Figure 5.3: the Cornell RoboFlag simulator, with lag and lost messages")
+    doc.paragraph(
+        "The thesis ran the defense of Figure 5.2 in the Cornell RoboFlag simulator too, where "
+        "messages lag and can be lost, and reports that \"even though there is a small lag "
+        "between the time a message is sent and the time it is received, the defenders are "
+        "able to intercept the attackers\". Here the same pairing runs on the Cornell-like "
+        "engine (`tournament.cornell`): robots drive continuously at bounded speed to the "
+        "sectors they are sent, an arbiter intercepts within 0.3 sector widths, and every "
+        "message, state to the planners and orders to the robots, is delayed by the latency "
+        f"(in planning periods) and lost with the drop probability; {seeds} seeds per cell.")
+    headers = ["latency \\ drop", *[f"{d:.0%}" for d in SWEEP_DROP]]
+    for key, label in (("infiltrations", "Infiltrations per match"),
+                       ("interceptions", "Interceptions per match")):
+        doc.paragraph(f"{label} (mean [95 % CI]):")
+        doc.table(headers, [[f"{lat:g}", *[ci_text(sweep[lat, d][key]) for d in SWEEP_DROP]]
+                            for lat in SWEEP_LATENCY])
+    grids = {f"{key} per match": np.array([[sweep[lat, d][key]["mean"] for d in SWEEP_DROP]
+                                           for lat in SWEEP_LATENCY])
+             for key in ("infiltrations", "interceptions")}
+    path = plots.heatmap_figure([f"latency {lat:g}" for lat in SWEEP_LATENCY],
+                                [f"drop {d:.0%}" for d in SWEEP_DROP], grids,
+                                out / "figures" / "cornell-sweep.png")
+    doc.figure(path, "lp-defense against scripted paths on the Cornell engine: latency (rows, "
+                     "planning periods) against drop rate (columns)")
+    base = sweep[0.0, 0.0]["interceptions"]["mean"]
+    small = sweep[0.5, 0.0]["interceptions"]["mean"]
+    one = sweep[1.0, 0.0]["interceptions"]["mean"]
+    worst_drop = sweep[0.0, SWEEP_DROP[-1]]["interceptions"]["mean"]
+    holds = small >= 2.5
+    doc.paragraph(
+        f"{'Holds' if holds else 'Does not hold'} here for a small lag: with half a planning "
+        f"period of latency each way the defenders intercept {small:.2f} of 3 attackers on "
+        f"average ({base:.2f} with none, {one:.2f} at a full period); losing "
+        f"{SWEEP_DROP[-1]:.0%} of the messages without lag leaves {worst_drop:.2f}. The cause "
+        "is visible in the paths: a planner that sees its own robots where they were a "
+        "fraction of a period ago sends them again to the sector they are already driving "
+        "to, so they stall every other period. The thesis's Cornell runs do not say how "
+        "large their lag was.")
 
 
 def _thesis_number(exp: Experiment, what: str) -> str:

@@ -49,6 +49,21 @@ def test_swap_rule_option(swap_intercepts):
         assert g.status[0] == ACTIVE and events == []
 
 
+@pytest.mark.parametrize("swap_intercepts", [True, False])
+def test_crossing_diagonally_meets_half_way(swap_intercepts):
+    # Attacker (1,1) -> (2,2) and defender (1,2) -> (2,1): both moves pass through (1.5, 1.5).
+    g = state([(1, 2)], [(1, 1)], rules={"swap_intercepts": swap_intercepts})
+    events = g.advance([sid(2, 1)], [sid(2, 2)])
+    assert bool(g.status[0] == INTERCEPTED) is swap_intercepts
+    assert bool(events) is swap_intercepts
+
+
+def test_parallel_diagonals_do_not_meet():
+    g = state([(1, 2)], [(1, 1)])
+    g.advance([sid(2, 3)], [sid(2, 2)])
+    assert g.status[0] == ACTIVE
+
+
 def test_swap_default_is_on():
     assert make_arena().rules.swap_intercepts is True
 

@@ -27,6 +27,9 @@ def test_reproduce_writes_the_report(tmp_path, capsys):
     assert len(verdicts) >= 6
     assert "pre-specified paths" in md and "drawn from each match's seed" in md
     assert len(list((out / "figures").glob("fig-*.png"))) == 6
+    assert "## Figure 5.3: the Cornell RoboFlag simulator" in md
+    assert (out / "figures" / "cornell-sweep.png").stat().st_size > 5000
+    assert "| 3 |" in md and "30%" in md  # latency 0-3, drop 0-30 %
     assert "data:image/png;base64" in (out / "report.html").read_text()
     # The runs are stored: a second reproduce plays nothing new.
     assert main(["runs", "--db", str(tmp_path / "t.sqlite"), "--json"]) == 0

@@ -1,0 +1,401 @@
+"""A second engine like the Cornell RoboFlag simulator (thesis section 5.2, SPEC section 7).
+
+An arbiter owns the truth: continuous positions of every robot, which attackers are active,
+and the rules. It sends the state, quantised to sectors as in the simple engine, to both
+teams at every integration step. Each planning period (one time unit) every team plans from
+the newest state that has reached it over its network ("one step earlier" is what it
+planned from the period before) and sends one order per robot: the sector to drive to.
+Messages, both ways, arrive after a latency (fixed plus a uniform jitter, in planning
+periods), may be dropped, and orders are limited to a number of messages per period
+(bandwidth). A robot tracks the straight segment from where it is to the centre of its
+latest order's sector, paced to arrive one period after the order reached it, never faster
+than ``speed``; motion is integrated ``substeps`` times a period. It stops rather than enter
+an obstacle, or, for a defender, the DZ.
+
+Orders are checked as in the simple engine against what the team saw, except that a robot
+may be sent farther than a neighbour: with the state lagging, a strategy's idea of where its
+robots are lags too, and the robot simply drives there at its bounded speed.
+
+The arbiter intercepts an active attacker when a defender comes within ``capture_radius``;
+with the rule ``swap_intercepts`` off, only at the end of each period (meeting in motion does
+not count). An attacker inside a DZ sector has infiltrated. Either way it is out of play:
+it finishes the move it was making, takes no more orders, and stays.
+
+With zero latency and jitter, no drops and unlimited bandwidth, robots move in lockstep from
+sector centre to sector centre, and with a capture radius under 1/sqrt(8) sector widths two
+robots come that close only when they end in one sector or meet half-way: the simple
+engine's rules, so both engines then play identical matches (the tests check this).
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from tournament.arena import Arena
+from tournament.engine import (
+    DEFAULT_TIME_LIMIT,
+    StrategyCaller,
+    _Clock,
+    _freeze,
+    _StrategyFailed,
+    decision_parts,
+    match_seeds,
+    versions,
+)
+from tournament.errors import SpecError
+from tournament.game import ACTIVE, INFILTRATED, INTERCEPTED, Event, IllegalMove, validate_orders
+from tournament.record import MatchRecord
+from tournament.strategy import Observation, Strategy, Team
+from tournament.variant import coerce, parse_variant
+
+_EPS = 1e-9
+
+
+@dataclass(frozen=True)
+class CornellOptions:
+    """The network and the robots of the Cornell engine (times in planning periods)."""
+
+    latency: float = 0.0
+    """Delay of every message, both directions, in planning periods."""
+    jitter: float = 0.0
+    """Extra random delay, uniform in [0, jitter] periods, per message."""
+    drop: float = 0.0
+    """Probability that a message is lost."""
+    bandwidth: int = 0
+    """Order messages a team may send per period (0: unlimited)."""
+    speed: float = math.sqrt(2.0)
+    """Top speed of a robot, in sector widths per period (sqrt 2: a diagonal per period)."""
+    substeps: int = 10
+    """Integration steps per planning period."""
+    capture_radius: float = 0.3
+    """Distance (sector widths) within which a defender intercepts an attacker."""
+
+    def __post_init__(self) -> None:
+        problems = []
+        if self.latency < 0 or self.jitter < 0:
+            problems.append("latency and jitter must be at least 0")
+        if not 0.0 <= self.drop < 1.0:
+            problems.append(f"drop must be in [0, 1), not {self.drop}")
+        if self.bandwidth < 0:
+            problems.append(f"bandwidth must be at least 0, not {self.bandwidth}")
+        if self.speed <= 0 or self.substeps < 1 or self.capture_radius <= 0:
+            problems.append("speed, substeps and capture_radius must be positive")
+        if problems:
+            raise SpecError("cornell engine: " + "; ".join(problems))
+
+    @classmethod
+    def from_params(cls, params: dict[str, Any], where: str = "cornell") -> CornellOptions:
+        """Options from spec or file parameters, each checked against its type."""
+        import typing
+
+        hints = typing.get_type_hints(cls)
+        values = {}
+        for key, value in params.items():
+            if key not in hints:
+                raise SpecError(f"{where}: unknown engine parameter {key!r} (parameters: "
+                                f"{', '.join(hints)})")
+            values[key] = coerce(value, hints[key], f"{where}:{key}")
+        return cls(**values)
+
+
+def engine_from_spec(spec: str | dict[str, Any] | None) -> tuple[str, dict[str, Any]]:
+    """(kind, parameters) from ``simple``, ``cornell:latency=1,drop=0.1`` or a table with
+    ``kind``; parameters are checked."""
+    if spec is None:
+        return "simple", {}
+    if isinstance(spec, str):
+        variant = parse_variant(spec)
+        kind, params = variant.name, dict(variant.params)
+    else:
+        params = dict(spec)
+        kind = params.pop("kind", "simple")
+    if kind == "simple":
+        if params:
+            raise SpecError(f"the simple engine takes no parameters, not {sorted(params)}")
+        return kind, {}
+    if kind != "cornell":
+        raise SpecError(f"unknown engine {kind!r} (engines: simple, cornell)")
+    return kind, asdict(CornellOptions.from_params(params))
+
+
+class _Network:
+    """Messages in flight, delivered in time order (ties in the order they were sent)."""
+
+    def __init__(self, options: CornellOptions, rng: np.random.Generator) -> None:
+        self.options = options
+        self.rng = rng
+        self.queue: list[tuple[float, int, str, Any]] = []
+        self.seq = 0
+        self.counts: dict[str, dict[str, int]] = {
+            team.value: {"state_sent": 0, "state_delivered": 0, "state_dropped": 0,
+                         "orders_sent": 0, "orders_delivered": 0, "orders_dropped": 0,
+                         "orders_over_bandwidth": 0} for team in Team}
+
+    def send(self, now: float, team: Team, kind: str, payload: Any) -> None:
+        """Put a message on the wire (it may be lost)."""
+        counts = self.counts[team.value]
+        counts[f"{kind}_sent"] += 1
+        # Both draws are made for every message, so what one option changes does not shift
+        # the random stream of the others.
+        lost = self.rng.random() < self.options.drop
+        delay = self.options.latency + self.options.jitter * self.rng.random()
+        if lost:
+            counts[f"{kind}_dropped"] += 1
+            return
+        heapq.heappush(self.queue, (now + delay, self.seq, kind, (team, now, payload)))
+        self.seq += 1
+
+    def due(self, now: float) -> list[tuple[str, Team, float, Any]]:
+        """Every message delivered by ``now``: (kind, team, sent at, payload)."""
+        out = []
+        while self.queue and self.queue[0][0] <= now + _EPS:
+            _, _, kind, (team, sent, payload) = heapq.heappop(self.queue)
+            self.counts[team.value][f"{kind}_delivered"] += 1
+            out.append((kind, team, sent, payload))
+        return out
+
+
+class _Robots:
+    """True continuous positions of one team's robots, their orders and pace."""
+
+    def __init__(self, arena: Arena, team: Team, sectors: np.ndarray) -> None:
+        self.arena = arena
+        self.team = team
+        r, c = arena.coords(np.asarray(sectors, dtype=np.int64))
+        self.pos = np.stack([r, c], axis=1).astype(np.float64)
+        self.target = self.pos.copy()
+        self.pace = np.zeros(len(sectors))
+        self.order_sent = np.full(len(sectors), -np.inf)
+        closed = arena.obstacle_mask | (arena.dz_mask if team is Team.DEFENDER else False)
+        self.closed = closed.reshape(arena.height, arena.width)
+
+    def order(self, unit: int, sector: int, sent: float, speed: float) -> None:
+        """A delivered order: drive to the sector's centre, arriving one period from now."""
+        if sent < self.order_sent[unit]:
+            return  # an older order overtaken by a newer one: ignore it
+        self.order_sent[unit] = sent
+        self.target[unit] = divmod(int(sector), self.arena.width)
+        self.pace[unit] = min(speed, float(np.hypot(*(self.target[unit] - self.pos[unit]))))
+
+    def step(self, dt: float, moving: np.ndarray) -> None:
+        """Advance ``dt`` periods; a robot stops rather than enter a closed sector."""
+        delta = self.target - self.pos
+        dist = np.hypot(delta[:, 0], delta[:, 1])
+        reach = np.minimum(self.pace * dt, dist)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            step = np.where(dist[:, None] > _EPS, delta * (reach / dist)[:, None], 0.0)
+        new = self.pos + step
+        for i in np.flatnonzero(moving & (reach > 0)):
+            if self._inside_closed(new[i]):
+                continue
+            self.pos[i] = new[i]
+        arrived = np.hypot(*(self.target - self.pos).T) <= _EPS
+        self.pos[arrived] = self.target[arrived]
+
+    def _inside_closed(self, p: np.ndarray) -> bool:
+        r, c = math.floor(p[0] + 0.5), math.floor(p[1] + 0.5)
+        if not (0 <= r < self.arena.height and 0 <= c < self.arena.width):
+            return True
+        return bool(self.closed[r, c]) and max(abs(p[0] - r), abs(p[1] - c)) < 0.5 - _EPS
+
+    def sectors(self) -> np.ndarray:
+        """The sector each robot is in (the nearest centre; never a closed one)."""
+        out = np.empty(len(self.pos), dtype=np.int64)
+        w = self.arena.width
+        for i, (r, c) in enumerate(self.pos):
+            best = (math.floor(r + 0.5), math.floor(c + 0.5))
+            if self.closed[best]:
+                corners = [(math.floor(r) + dr, math.floor(c) + dc)
+                           for dr in (0, 1) for dc in (0, 1)]
+                corners = [q for q in corners if 0 <= q[0] < self.arena.height
+                           and 0 <= q[1] < w and not self.closed[q]]
+                if corners:
+                    best = min(corners, key=lambda q: (q[0] - r) ** 2 + (q[1] - c) ** 2)
+            out[i] = best[0] * w + best[1]
+        return out
+
+
+def play_cornell(
+    arena: Arena,
+    defender: Strategy,
+    attacker: Strategy,
+    seed: int,
+    options: CornellOptions | None = None,
+    *,
+    time_limit: float | None = DEFAULT_TIME_LIMIT,
+    max_steps: int | None = None,
+    keep_trajectories: bool = True,
+) -> MatchRecord:
+    """Play one match on the Cornell engine; the record is the simple engine's, plus
+    ``extra``: options, message counts and (unless told not to) continuous trajectories."""
+    options = options or CornellOptions()
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, not {seed!r}")
+    seed = int(seed)
+    max_steps = arena.max_steps if max_steps is None else max_steps
+    start_rng, d_rng, a_rng = match_seeds(seed)
+    net_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(4)[3])
+    d_start = arena.defenders.sample(start_rng)
+    a_start = arena.attackers.sample(start_rng)
+    robots = {Team.DEFENDER: _Robots(arena, Team.DEFENDER, d_start),
+              Team.ATTACKER: _Robots(arena, Team.ATTACKER, a_start)}
+    status = np.zeros(len(a_start), dtype=np.int8)
+    net = _Network(options, net_rng)
+    players = {Team.DEFENDER: defender, Team.ATTACKER: attacker}
+    # What each team last heard: (positions of both teams, active attackers), and when that
+    # state was sent; and what it planned from at its previous planning instant.
+    heard = {t: (d_start.copy(), a_start.copy(), status == ACTIVE) for t in Team}
+    heard_at = {t: 0.0 for t in Team}
+    before = dict(heard)
+    times: dict[str, list[float]] = {t.value: [] for t in Team}
+    figures: dict[str, list[dict[str, Any]]] = {t.value: [] for t in Team}
+    d_path, a_path = [d_start.tolist()], [a_start.tolist()]
+    trajectories: dict[str, list] = {t.value: [robots[t].pos.round(4).tolist()] for t in Team}
+    events: list[Event] = []
+    clock = _Clock(time_limit)
+    call = StrategyCaller(clock)
+    seen: dict[Team, Observation] = {}
+    defender.enemy_script = lambda h: attacker.script(seen[Team.ATTACKER], h)  # type: ignore[method-assign]
+    attacker.enemy_script = lambda h: defender.script(seen[Team.DEFENDER], h)  # type: ignore[method-assign]
+    result, end, message, at_fault = "normal", "max_steps", None, None
+    sub = options.substeps
+    step = 0
+
+    def deliver(now: float) -> None:
+        for kind, team, sent, payload in net.due(now):
+            if kind == "state":
+                if sent >= heard_at[team]:
+                    heard[team], heard_at[team] = payload, sent
+            else:
+                unit, sector = payload
+                moving = status[unit] == ACTIVE if team is Team.ATTACKER else True
+                if moving:
+                    robots[team].order(unit, sector, sent, options.speed)
+
+    w = arena.width
+
+    def broadcast(now: float) -> None:
+        """The arbiter sends the true state, quantised to sectors, to both teams."""
+        truth = (robots[Team.DEFENDER].sectors(), robots[Team.ATTACKER].sectors(),
+                 status == ACTIVE)
+        for team in Team:
+            net.send(now, team, "state", truth)
+
+    def target_sector(team: Team, unit: int) -> int:
+        r, c = robots[team].target[unit]
+        return round(r) * w + round(c)
+
+    def capture(now_step: int) -> None:
+        d_pos = robots[Team.DEFENDER].pos
+        a_pos = robots[Team.ATTACKER].pos
+        for i in np.flatnonzero(status == ACTIVE):
+            gap = np.hypot(*(d_pos - a_pos[i]).T)
+            if gap.min() <= options.capture_radius + _EPS:
+                d = int(np.argmin(gap))
+                sector = target_sector(Team.ATTACKER, int(i))
+                events.append(Event(now_step, "interception", int(i), sector, d,
+                                    swap=target_sector(Team.DEFENDER, d) != sector))
+                status[i] = INTERCEPTED
+
+    def infiltrate(now_step: int) -> None:
+        a = robots[Team.ATTACKER]
+        for i in np.flatnonzero(status == ACTIVE):
+            r, c = a.pos[i]
+            rr, cc = math.floor(r + 0.5), math.floor(c + 0.5)
+            inside = max(abs(r - rr), abs(c - cc)) < 0.5 - _EPS
+            if inside and arena.dz_mask[rr * w + cc]:
+                events.append(Event(now_step, "infiltration", int(i),
+                                    target_sector(Team.ATTACKER, int(i))))
+                status[i] = INFILTRATED
+
+    try:
+        clock.__enter__()
+        for team, rng in ((Team.DEFENDER, d_rng), (Team.ATTACKER, a_rng)):
+            call(team, lambda p=players[team], t=team, r=rng: p.start(arena, t, r))
+        while step < max_steps:
+            if not (status == ACTIVE).any():
+                end = "all_inactive"
+                break
+            now = float(step)
+            broadcast(now)
+            deliver(now)
+            orders: dict[Team, tuple[np.ndarray, np.ndarray]] = {}
+            for team in Team:
+                d_seen, a_seen, active_seen = heard[team]
+                d_prev, a_prev, _ = before[team]
+                all_on = np.ones(len(d_seen), dtype=bool)
+                if team is Team.DEFENDER:
+                    obs = Observation(step, _freeze(d_seen), _freeze(all_on), _freeze(a_seen),
+                                      _freeze(active_seen), _freeze(a_prev), _freeze(d_prev))
+                else:
+                    obs = Observation(step, _freeze(a_seen), _freeze(active_seen),
+                                      _freeze(d_seen), _freeze(all_on), _freeze(d_prev),
+                                      _freeze(a_prev))
+                seen[team] = obs
+            for team in Team:
+                before[team] = heard[team]  # next step's "one step earlier"
+            for team in Team:
+                obs = seen[team]
+                out, elapsed = call(team, lambda p=players[team], o=obs: p.step(o))
+                dest, info = decision_parts(out)
+                times[team.value].append(elapsed)
+                figures[team.value].append(info)
+                try:
+                    valid = validate_orders(arena, team, obs.own, obs.own_active, dest,
+                                            one_move=False)
+                except IllegalMove as exc:
+                    raise _StrategyFailed(team, "illegal_move", f"{team.value}: {exc}") from None
+                orders[team] = (np.array(valid), obs.own_active)
+            for team, (dest, active) in orders.items():
+                units = np.flatnonzero(active)
+                limit = options.bandwidth or len(units)
+                rotate = step % max(len(units), 1)
+                ranked = np.roll(units, -rotate)
+                for k, unit in enumerate(ranked):
+                    if k >= limit:
+                        net.counts[team.value]["orders_over_bandwidth"] += 1
+                        continue
+                    net.send(now, team, "orders", (int(unit), int(dest[unit])))
+            deliver(now)
+            step += 1
+            for s in range(1, sub + 1):
+                deliver(now + (s - 1) / sub)  # what has arrived by the start of this substep
+                for team in Team:
+                    # Every robot moves: one that is out of play finishes the move it was
+                    # making (it gets no new orders) and then stays.
+                    robots[team].step(1.0 / sub, np.ones(len(robots[team].pos), dtype=bool))
+                if arena.rules.swap_intercepts or s == sub:
+                    capture(step)
+                infiltrate(step)
+                if s < sub:
+                    broadcast(now + s / sub)
+                if keep_trajectories:
+                    for team in Team:
+                        trajectories[team.value].append(robots[team].pos.round(4).tolist())
+            d_path.append(robots[Team.DEFENDER].sectors().tolist())
+            a_path.append(robots[Team.ATTACKER].sectors().tolist())
+        else:
+            end = "all_inactive" if not (status == ACTIVE).any() else "max_steps"
+    except _StrategyFailed as failure:
+        result = end = failure.status
+        message = str(failure)
+        at_fault = failure.team.value
+    finally:
+        clock.__exit__()
+    extra: dict[str, Any] = {"options": asdict(options), "messages": net.counts}
+    if keep_trajectories:
+        extra["trajectories"] = trajectories
+    return MatchRecord(
+        arena=arena.name, arena_digest=arena.digest, width=arena.width,
+        defender=defender.label, attacker=attacker.label, seed=seed,
+        rules=arena.rules.to_dict(), max_steps=max_steps, time_limit=time_limit,
+        status=result, end=end, message=message, at_fault=at_fault, steps=step,
+        defender_positions=d_path, attacker_positions=a_path, events=events,
+        planning_time=times, figures=figures, engine="cornell", versions=dict(versions()),
+        extra=extra,
+    )
