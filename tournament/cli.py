@@ -285,16 +285,17 @@ def _param_text(params: list[dict[str, Any]]) -> str:
     return ", ".join(f"{p['name']}: {p['type']} = {p['default']!r}" for p in params)
 
 
-def cmd_strategies(args: argparse.Namespace, console: Console) -> int:
-    """``tournament strategies``: what is registered."""
-    registry = strategy_registry()
+def _list_classes(args: argparse.Namespace, console: Console, registry: Any, *, title: str,
+                  sides: str) -> int:
+    """List a registry of strategy or predictor classes, for people or as JSON."""
     dists = plugin_distributions()
     items = []
     for entry in registry:
         cls = entry.obj
+        teams = cls.teams if isinstance(cls.teams, tuple) else None  # a property: its parts'
         items.append({
             "name": entry.name,
-            "teams": [t.value for t in cls.teams],
+            sides: [t.value for t in teams] if teams is not None else None,
             "plugin": entry.plugin,
             "distribution": dists.get(entry.plugin),
             "description": cls.summary(),
@@ -304,15 +305,22 @@ def cmd_strategies(args: argparse.Namespace, console: Console) -> int:
     if args.json:
         sys.stdout.write(json.dumps(items, indent=2) + "\n")
         return 0
-    table = Table(title="Registered strategies")
-    for col in ("name", "plays", "plugin", "description", "parameters"):
+    table = Table(title=title)
+    for col in ("name", sides, "plugin", "description", "parameters"):
         table.add_column(col, overflow="fold")
     for item in items:
         plugin = item["plugin"] + (f" ({item['distribution']})" if item["distribution"] else "")
-        table.add_row(item["name"], ", ".join(item["teams"]), plugin,
-                      escape(item["description"]), escape(_param_text(item["parameters"])) or "-")
+        table.add_row(item["name"], ", ".join(item[sides]) if item[sides] else "as its parts",
+                      plugin, escape(item["description"]),
+                      escape(_param_text(item["parameters"])) or "-")
     console.print(table)
     return 0
+
+
+def cmd_strategies(args: argparse.Namespace, console: Console) -> int:
+    """``tournament strategies``: what is registered."""
+    return _list_classes(args, console, strategy_registry(), title="Registered strategies",
+                         sides="teams")
 
 
 def cmd_plan(args: argparse.Namespace, console: Console) -> int:
@@ -623,30 +631,8 @@ def cmd_replay(args: argparse.Namespace, console: Console) -> int:
 
 def cmd_predictors(args: argparse.Namespace, console: Console) -> int:
     """``tournament predictors``: what is registered."""
-    registry = predictor_registry()
-    items = []
-    for entry in registry:
-        cls = entry.obj
-        items.append({
-            "name": entry.name,
-            "predicts": [t.value for t in cls.teams] if isinstance(cls.teams, tuple) else None,
-            "plugin": entry.plugin,
-            "description": cls.summary(),
-            "class": f"{cls.__module__}.{cls.__qualname__}",
-            "parameters": [p.to_dict() for p in cls.parameters()],
-        })
-    if args.json:
-        sys.stdout.write(json.dumps(items, indent=2) + "\n")
-        return 0
-    table = Table(title="Registered enemy predictors")
-    for col in ("name", "predicts", "plugin", "description", "parameters"):
-        table.add_column(col, overflow="fold")
-    for item in items:
-        predicts = ", ".join(item["predicts"]) if item["predicts"] else "as its parts"
-        table.add_row(item["name"], predicts, item["plugin"], escape(item["description"]),
-                      escape(_param_text(item["parameters"])) or "-")
-    console.print(table)
-    return 0
+    return _list_classes(args, console, predictor_registry(),
+                         title="Registered enemy predictors", sides="predicts")
 
 
 def parse_sectors(text: str | None, arena: Any, option: str) -> np.ndarray | None:

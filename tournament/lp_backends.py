@@ -59,21 +59,32 @@ def _unpack(lp: ReducedLP, values: np.ndarray, n_arcs: int, n_sectors: int):
 
 def solve_glop(arena: Arena, team: Team, lp: ReducedLP, build_s: float) -> Solution:
     """OR-Tools GLOP, the model filled straight from the sparse arrays."""
+    return _solve_model_builder(arena, team, lp, build_s, "glop", GLOP_PARAMETERS, "GLOP")
+
+
+def _solve_model_builder(arena: Arena, team: Team, lp: ReducedLP, build_s: float, solver_name: str,
+                         parameters: str, label: str, integral: bool = False) -> Solution:
+    """Fill an OR-Tools model from the arrays, solve it and unpack the first stage."""
     from ortools.linear_solver.python import model_builder_helper as mbh
 
     t0 = time.perf_counter()
     model = mbh.ModelBuilderHelper()
     model.fill_model_from_sparse_data(lp.var_lb, lp.var_ub, lp.objective, lp.row_lb, lp.row_ub,
                                       lp.matrix)
-    solver = mbh.ModelSolverHelper("glop")
-    solver.set_solver_specific_parameters(GLOP_PARAMETERS)
+    if integral:  # the reference backend: per-variable integrality is fine
+        for cols, _, _ in lp.x_index:
+            for c in cols.tolist():
+                model.set_var_integrality(c, True)
+    solver = mbh.ModelSolverHelper(solver_name)
+    if parameters:
+        solver.set_solver_specific_parameters(parameters)
     build_s += time.perf_counter() - t0
     t1 = time.perf_counter()
     solver.solve(model)
     solve_s = time.perf_counter() - t1
     status = solver.status()
     if status != mbh.SolveStatus.OPTIMAL:
-        raise PlanningError(f"GLOP returned {status.name}: {solver.status_string()}")
+        raise PlanningError(f"{label} returned {status.name}: {solver.status_string()}")
     values = np.asarray(solver.variable_values())
     u0, x = _unpack(lp, values, team_graph(arena, team).n_arcs, arena.n_sectors)
     return Solution("optimal", float(solver.objective_value()) + lp.offset, u0, x, build_s,
@@ -103,27 +114,7 @@ def solve_highs(arena: Arena, team: Team, lp: ReducedLP, build_s: float) -> Solu
 
 def solve_milp(arena: Arena, team: Team, lp: ReducedLP, build_s: float) -> Solution:
     """The mixed-integer problem (4.8)/(4.26): x binary, u continuous, solved by SCIP."""
-    from ortools.linear_solver.python import model_builder_helper as mbh
-
-    t0 = time.perf_counter()
-    model = mbh.ModelBuilderHelper()
-    model.fill_model_from_sparse_data(lp.var_lb, lp.var_ub, lp.objective, lp.row_lb, lp.row_ub,
-                                      lp.matrix)
-    for cols, _, _ in lp.x_index:  # the reference backend: per-variable integrality is fine
-        for c in cols.tolist():
-            model.set_var_integrality(c, True)
-    solver = mbh.ModelSolverHelper("scip")
-    build_s += time.perf_counter() - t0
-    t1 = time.perf_counter()
-    solver.solve(model)
-    solve_s = time.perf_counter() - t1
-    status = solver.status()
-    if status != mbh.SolveStatus.OPTIMAL:
-        raise PlanningError(f"SCIP returned {status.name}: {solver.status_string()}")
-    values = np.asarray(solver.variable_values())
-    u0, x = _unpack(lp, values, team_graph(arena, team).n_arcs, arena.n_sectors)
-    return Solution("optimal", float(solver.objective_value()) + lp.offset, u0, x, build_s,
-                    solve_s, lp.n_vars, lp.n_rows)
+    return _solve_model_builder(arena, team, lp, build_s, "scip", "", "SCIP", integral=True)
 
 
 INT64_SAFE = 2**62

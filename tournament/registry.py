@@ -78,18 +78,22 @@ class Registry:
         return len(self._entries)
 
 
-class StrategyRegistry(Registry):
-    """Strategy classes by name."""
+class ClassRegistry(Registry):
+    """Registered classes of one base (strategies, predictors), checked as they come in."""
 
-    kind = "strategy"
+    def base(self) -> type[Configurable]:
+        """The class every registered one must derive from."""
+        raise NotImplementedError
 
     def registrar(self, plugin: str) -> Callable[..., None]:
-        """``register(StrategyClass, name=None)`` for one plugin."""
+        """``register(cls, name=None)`` for one plugin."""
+        base = self.base()
 
-        def register(cls: type[Strategy], name: str | None = None) -> None:
-            if not (isinstance(cls, type) and issubclass(cls, Strategy)):
+        def register(cls: type[Configurable], name: str | None = None) -> None:
+            if not (isinstance(cls, type) and issubclass(cls, base)):
                 raise RegistrationError(
-                    f"plugin {plugin!r} registered {cls!r}, which is not a Strategy subclass"
+                    f"plugin {plugin!r} registered {cls!r}, which is not a {base.__name__} "
+                    "subclass"
                 )
             try:
                 cls.parameters()
@@ -98,6 +102,16 @@ class StrategyRegistry(Registry):
             self.add(name or cls.name, cls, plugin)
 
         return register
+
+
+class StrategyRegistry(ClassRegistry):
+    """Strategy classes by name."""
+
+    kind = "strategy"
+
+    def base(self) -> type[Configurable]:
+        """Strategies derive from ``Strategy``."""
+        return Strategy
 
     def get(self, name: str) -> type[Strategy]:
         """The strategy class called ``name``."""
@@ -130,27 +144,16 @@ def instantiate(cls: type[Configurable], variant: Variant, kind: str) -> Any:
         raise SpecError(f"{kind} {variant.label!r}: {exc}") from None
 
 
-class PredictorRegistry(Registry):
+class PredictorRegistry(ClassRegistry):
     """Predictor classes by name."""
 
     kind = "predictor"
 
-    def registrar(self, plugin: str) -> Callable[..., None]:
-        """``register(PredictorClass, name=None)`` for one plugin."""
+    def base(self) -> type[Configurable]:
+        """Predictors derive from ``Predictor``."""
         from tournament.predictor import Predictor
 
-        def register(cls: type[Predictor], name: str | None = None) -> None:
-            if not (isinstance(cls, type) and issubclass(cls, Predictor)):
-                raise RegistrationError(
-                    f"plugin {plugin!r} registered {cls!r}, which is not a Predictor subclass"
-                )
-            try:
-                cls.parameters()
-            except TypeError as exc:
-                raise RegistrationError(f"plugin {plugin!r}: {exc}") from None
-            self.add(name or cls.name, cls, plugin)
-
-        return register
+        return Predictor
 
     def create(self, spec: str | Variant) -> Any:
         """A predictor instance from ``NAME[:k=v,...]``, its parameters checked."""
