@@ -130,8 +130,8 @@ class MatchRecord:
         if version != FORMAT_VERSION:
             raise ValueError(f"match record format {version!r} is not {FORMAT_VERSION}")
         names = {f.name for f in fields(cls)}
-        missing = names - set(data)
-        if missing - {"engine", "versions", "extra"}:
+        missing = names - set(data) - {"engine", "versions", "extra"}
+        if missing:
             raise ValueError(f"match record lacks {', '.join(sorted(missing))}")
         kwargs = {k: data[k] for k in names if k in data}
         kwargs["events"] = [Event.from_dict(e) for e in data["events"]]

@@ -92,8 +92,11 @@ class Store:
         self.path = Path(path)
         if self.path.is_dir():
             raise TournamentError(f"{self.path}: is a directory, not a database file")
-        if self.path.parent and not self.path.parent.exists():
+        try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise TournamentError(f"{self.path}: cannot create its folder: {exc.strerror}"
+                                  ) from None
         try:
             self.db = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)
             self.db.execute("PRAGMA journal_mode=WAL")
@@ -108,6 +111,8 @@ class Store:
                                       f"reads {SCHEMA_VERSION}")
         except sqlite3.DatabaseError as exc:
             raise TournamentError(f"{self.path}: not a results database ({exc})") from None
+        except sqlite3.Error as exc:
+            raise TournamentError(f"{self.path}: cannot be opened: {exc}") from None
 
     def close(self) -> None:
         """Close the connection."""

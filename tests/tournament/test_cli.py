@@ -103,3 +103,18 @@ def test_console_script_runs():
                             check=False)
     assert result.returncode == 0, result.stderr
     assert json.loads(result.stdout)["arena"] == "small"
+
+
+@pytest.mark.parametrize("argv", [
+    ["runs", "--db", "/proc/no-such-dir/r.sqlite"],
+    ["predict", "thesis-300", "g-alt", "--positions", "3", "--out", "/proc/no-such/x.png"],
+])
+def test_unwritable_files_give_an_error_not_a_traceback(argv, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "error:" in err and "/proc/no-such" in err and "Traceback" not in err
+
+
+def test_an_empty_database_has_no_run_to_show(tmp_path, capsys):
+    assert main(["show", "--db", str(tmp_path / "empty.sqlite")]) == 2
+    assert "holds no run yet" in capsys.readouterr().err
