@@ -53,11 +53,6 @@ class TeamGraph:
         """Number of arcs."""
         return len(self.arcs[0])
 
-    @cached_property
-    def out_degree(self) -> np.ndarray:
-        """Arcs leaving each sector."""
-        return np.bincount(self.arcs[0], minlength=self.arena.n_sectors)
-
     def reach(self, starts: np.ndarray, horizon: int) -> np.ndarray:
         """(horizon + 1, sectors): sectors within t moves of any start, t = 0..horizon."""
         dist = self.arena.distances_from(np.asarray(starts), defenders=self.team is Team.DEFENDER)
