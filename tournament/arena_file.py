@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from tournament.arena import Arena, Rules, TeamSetup
-from tournament.errors import ArenaError
+from tournament.errors import ArenaError, SpecError, read_text
 
 MAX_SECTORS = 250_000
 
@@ -42,13 +42,9 @@ def load_arena_file(path: str | Path) -> Arena:
     """Load and validate an arena from a TOML file."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ArenaError(str(path), None, "no such arena file") from None
-    except IsADirectoryError:
-        raise ArenaError(str(path), None, "is a directory, not an arena file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ArenaError(str(path), None, f"cannot be read: {exc}") from None
+        text = read_text(path, "arena")
+    except SpecError as exc:
+        raise ArenaError(str(path), None, str(exc).split(": ", 1)[1]) from None
     return arena_from_text(text, source=str(path), default_name=path.stem)
 
 

@@ -28,7 +28,7 @@ from tournament import __version__
 from tournament.config import TournamentConfig, load_config
 from tournament.engine import DEFAULT_TIME_LIMIT
 from tournament.engines import play
-from tournament.errors import SpecError, TournamentError
+from tournament.errors import SpecError, TournamentError, read_text
 from tournament.plugins import (
     arena_registry,
     plugin_distributions,
@@ -580,11 +580,10 @@ def _load_replay(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
     from pathlib import Path
 
     if args.record:
+        text = read_text(Path(args.record), "record")
         try:
-            data = json.loads(Path(args.record).read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise SpecError(f"{args.record}: no such record file") from None
-        except (OSError, json.JSONDecodeError) as exc:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
             raise SpecError(f"{args.record}: not a match record: {exc}") from None
     elif args.match is not None:
         with Store(args.db) as store:

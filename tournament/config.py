@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from tournament.errors import SpecError
+from tournament.errors import SpecError, read_text
 from tournament.variant import format_label, parse_variant
 
 DEFAULT_DEFENDERS = ("stay", "greedy", "assign", "lp-defense")
@@ -98,12 +98,9 @@ class TournamentConfig:
 def load_config(path: str | Path) -> TournamentConfig:
     """Read a tournament TOML file; every fault names the file, the key and what is wrong."""
     path = Path(path)
+    text = read_text(path, "tournament")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise SpecError(f"{path}: no such tournament file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SpecError(f"{path}: cannot be read: {exc}") from None
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SpecError(f"{path}: is not valid TOML: {exc}") from None
     return config_from_dict(data, source=str(path), default_name=path.stem)

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from tournament.arena import Arena
-from tournament.errors import SpecError
+from tournament.errors import SpecError, read_text
 from tournament.strategy import Decision, Observation, Strategy, Team
 
 STATE_KEYS = ("defenders", "attackers", "defenders_prev", "attackers_prev")
@@ -19,12 +19,9 @@ STATE_KEYS = ("defenders", "attackers", "defenders_prev", "attackers_prev")
 def load_state(path: str | Path, arena: Arena) -> dict[str, np.ndarray]:
     """Read STATE.json: sector ids of both teams now (and optionally one step earlier)."""
     path = Path(path)
+    text = read_text(path, "state")
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise SpecError(f"{path}: no such state file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SpecError(f"{path}: cannot be read: {exc}") from None
+        data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise SpecError(f"{path}: is not valid JSON: {exc}") from None
     if not isinstance(data, dict):
