@@ -44,7 +44,8 @@ from tournament.engine import (
     _freeze,
     _StrategyFailed,
     decision_parts,
-    match_seeds,
+    link_scripts,
+    start_match,
     versions,
 )
 from tournament.errors import SpecError
@@ -234,14 +235,10 @@ def play_cornell(
     """Play one match on the Cornell engine; the record is the simple engine's, plus
     ``extra``: options, message counts and (unless told not to) continuous trajectories."""
     options = options or CornellOptions()
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, not {seed!r}")
-    seed = int(seed)
-    max_steps = arena.max_steps if max_steps is None else max_steps
-    start_rng, d_rng, a_rng = match_seeds(seed)
-    net_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(4)[3])
-    d_start = arena.defenders.sample(start_rng)
-    a_start = arena.attackers.sample(start_rng)
+    begin = start_match(arena, seed, max_steps)
+    seed, max_steps = begin.seed, begin.max_steps
+    d_rng, a_rng, net_rng = begin.defender_rng, begin.attacker_rng, begin.network_rng
+    d_start, a_start = begin.defenders, begin.attackers
     robots = {Team.DEFENDER: _Robots(arena, Team.DEFENDER, d_start),
               Team.ATTACKER: _Robots(arena, Team.ATTACKER, a_start)}
     status = np.zeros(len(a_start), dtype=np.int8)
@@ -259,9 +256,7 @@ def play_cornell(
     events: list[Event] = []
     clock = _Clock(time_limit)
     call = StrategyCaller(clock)
-    seen: dict[Team, Observation] = {}
-    defender.enemy_script = lambda h: attacker.script(seen[Team.ATTACKER], h)  # type: ignore[method-assign]
-    attacker.enemy_script = lambda h: defender.script(seen[Team.DEFENDER], h)  # type: ignore[method-assign]
+    seen = link_scripts(defender, attacker)
     result, end, message, at_fault = "normal", "max_steps", None, None
     sub = options.substeps
     step = 0

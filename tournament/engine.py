@@ -11,6 +11,7 @@ import time
 import traceback
 from collections.abc import Callable
 from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -90,10 +91,38 @@ def versions() -> dict[str, str]:
     }
 
 
-def match_seeds(seed: int) -> tuple[np.random.Generator, np.random.Generator, np.random.Generator]:
-    """Independent generators for the starts, the defender and the attacker of one match."""
-    children = np.random.SeedSequence(seed).spawn(3)
-    return tuple(np.random.default_rng(c) for c in children)  # type: ignore[return-value]
+@dataclass(frozen=True)
+class MatchStart:
+    """What every engine derives from a match's seed before the first step."""
+
+    seed: int
+    max_steps: int
+    defender_rng: np.random.Generator
+    attacker_rng: np.random.Generator
+    network_rng: np.random.Generator
+    defenders: np.ndarray
+    attackers: np.ndarray
+
+
+def start_match(arena: Arena, seed: int, max_steps: int | None) -> MatchStart:
+    """Check the seed and draw, from independent streams of it, the starts and the
+    generators of the defender, the attacker and (for engines that have one) the network."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, not {seed!r}")
+    starts, d_rng, a_rng, net_rng = (np.random.default_rng(c)
+                                     for c in np.random.SeedSequence(int(seed)).spawn(4))
+    return MatchStart(int(seed), arena.max_steps if max_steps is None else max_steps, d_rng,
+                      a_rng, net_rng, arena.defenders.sample(starts),
+                      arena.attackers.sample(starts))
+
+
+def link_scripts(defender: Strategy, attacker: Strategy) -> dict[Team, Observation]:
+    """Let each strategy ask for the enemy's script (oracle predictors), as of the enemy's
+    current observation; the engine keeps that observation in the returned dict."""
+    seen: dict[Team, Observation] = {}
+    defender.enemy_script = lambda h: attacker.script(seen[Team.ATTACKER], h)  # type: ignore[method-assign]
+    attacker.enemy_script = lambda h: defender.script(seen[Team.DEFENDER], h)  # type: ignore[method-assign]
+    return seen
 
 
 def _freeze(array: np.ndarray) -> np.ndarray:
@@ -168,13 +197,10 @@ def play_match(
     on_step: Callable[[GameState], None] | None = None,
 ) -> MatchRecord:
     """Play one match and return its record; a failing strategy ends it, never the caller."""
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, not {seed!r}")
-    seed = int(seed)
-    max_steps = arena.max_steps if max_steps is None else max_steps
-    start_rng, d_rng, a_rng = match_seeds(seed)
-    d_start = arena.defenders.sample(start_rng)
-    a_start = arena.attackers.sample(start_rng)
+    begin = start_match(arena, seed, max_steps)
+    seed, max_steps = begin.seed, begin.max_steps
+    d_rng, a_rng = begin.defender_rng, begin.attacker_rng
+    d_start, a_start = begin.defenders, begin.attackers
     state = GameState(arena, d_start, a_start)
     players = {Team.DEFENDER: defender, Team.ATTACKER: attacker}
     times: dict[str, list[float]] = {Team.DEFENDER.value: [], Team.ATTACKER.value: []}
@@ -184,10 +210,7 @@ def play_match(
 
     clock = _Clock(time_limit)
     call = StrategyCaller(clock)
-    seen: dict[Team, Observation] = {}
-    # Oracle predictors may ask for the enemy's script, as of the enemy's current observation.
-    defender.enemy_script = lambda h: attacker.script(seen[Team.ATTACKER], h)  # type: ignore[method-assign]
-    attacker.enemy_script = lambda h: defender.script(seen[Team.DEFENDER], h)  # type: ignore[method-assign]
+    seen = link_scripts(defender, attacker)
     try:
         clock.__enter__()
         for team, rng in ((Team.DEFENDER, d_rng), (Team.ATTACKER, a_rng)):
