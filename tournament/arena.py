@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import hashlib
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -13,6 +15,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
+from tournament.sealed import shared, view
+
 # All-pairs distance matrices are kept only up to this many sectors (int32: 64 MiB at 4,096).
 ALL_PAIRS_LIMIT = 4096
 
@@ -20,6 +24,30 @@ _OFFSETS = {
     4: ((-1, 0), (0, -1), (0, 1), (1, 0)),
     8: ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)),
 }
+
+
+class derived:  # noqa: N801 - used like functools.cached_property
+    """A cached property for structures derived from an arena's content: computed once per
+    content in this process, sealed (read-only buffers), and handed to each ``Arena`` object
+    as views of its own. The store is keyed by the content the arena has when the value is
+    first asked for, so an arena object altered by a strategy can never fill another's slot."""
+
+    def __init__(self, func: Callable[[Any], Any]) -> None:
+        self.func = func
+        self.__doc__ = func.__doc__
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    def __get__(self, obj: Any, owner: type | None = None) -> Any:
+        if obj is None:
+            return self
+        try:
+            return obj.__dict__[self.name]
+        except KeyError:
+            value = view(shared((obj.content_key(), self.name), lambda: self.func(obj)))
+            obj.__dict__[self.name] = value
+            return value
 
 
 @dataclass(frozen=True)
@@ -89,13 +117,34 @@ class Arena:
     (empty: the simple engine)."""
     description: str = ""
     source: str = "<memory>"
-    _cache: dict[Any, Any] = field(default_factory=dict, compare=False, repr=False, init=False)
 
-    def cached(self, key: Any, build: Callable[[], Any]) -> Any:
-        """``build()`` computed once per arena and key (for structures other modules derive)."""
-        if key not in self._cache:
-            self._cache[key] = build()
-        return self._cache[key]
+    def content_key(self) -> Hashable:
+        """Everything that defines the arena's geometry, setup and rules, as they are now."""
+        return (self.width, self.height, self.neighbourhood, self.obstacles, self.defense_zone,
+                self.dz_centre, self.low_energy_zone, self.defenders, self.attackers,
+                self.max_steps, self.rules)
+
+    def cached(self, key: Hashable, build: Callable[[], Any]) -> Any:
+        """``build()`` computed once per arena content and key in this process (structures
+        other modules derive), its arrays sealed. Entries are kept apart by the code that
+        builds them, so no caller can read or replace an entry another module built."""
+        slot = (key, getattr(build, "__code__", build))
+        views = self.__dict__.setdefault("_views", {})
+        try:
+            return views[slot]
+        except KeyError:
+            value = views[slot] = view(shared((self.content_key(), "cached", *slot), build))
+            return value
+
+    def replica(self) -> Arena:
+        """A copy for one strategy in one match: new field objects and, on first use, its
+        own read-only views of every derived structure, so that nothing done to the copy
+        reaches the engine's arena or any other match."""
+        return dataclasses.replace(
+            self, defenders=dataclasses.replace(self.defenders),
+            attackers=dataclasses.replace(self.attackers), rules=dataclasses.replace(self.rules),
+            engine=copy.deepcopy(self.engine),
+        )
 
     # -- geometry -------------------------------------------------------------------------
 
@@ -112,12 +161,12 @@ class Arena:
         """(row, col) of a sector id or an array of ids."""
         return np.divmod(sector, self.width)
 
-    @cached_property
+    @derived
     def rows(self) -> np.ndarray:
         """Row of every sector."""
         return np.arange(self.n_sectors) // self.width
 
-    @cached_property
+    @derived
     def cols(self) -> np.ndarray:
         """Column of every sector."""
         return np.arange(self.n_sectors) % self.width
@@ -125,36 +174,33 @@ class Arena:
     def _mask(self, ids: tuple[int, ...]) -> np.ndarray:
         mask = np.zeros(self.n_sectors, dtype=bool)
         mask[list(ids)] = True
-        mask.setflags(write=False)
         return mask
 
-    @cached_property
+    @derived
     def obstacle_mask(self) -> np.ndarray:
         """True on off-limits sectors."""
         return self._mask(self.obstacles)
 
-    @cached_property
+    @derived
     def free_mask(self) -> np.ndarray:
         """True on sectors a unit may stand on."""
         mask = ~self.obstacle_mask
-        mask.setflags(write=False)
         return mask
 
-    @cached_property
+    @derived
     def dz_mask(self) -> np.ndarray:
         """True on defense-zone sectors."""
         return self._mask(self.defense_zone)
 
-    @cached_property
+    @derived
     def lz_mask(self) -> np.ndarray:
         """True on low-energy-zone sectors."""
         return self._mask(self.low_energy_zone)
 
-    @cached_property
+    @derived
     def defender_mask(self) -> np.ndarray:
         """True on sectors a defender may stand on (free and outside the DZ)."""
         mask = self.free_mask & ~self.dz_mask
-        mask.setflags(write=False)
         return mask
 
     @cached_property
@@ -174,7 +220,7 @@ class Arena:
 
     # -- neighbour structure --------------------------------------------------------------
 
-    @cached_property
+    @derived
     def arcs(self) -> tuple[np.ndarray, np.ndarray]:
         """(src, dst) of every ordered pair of neighbouring free sectors, sorted by src, dst."""
         srcs, dsts = [], []
@@ -190,8 +236,6 @@ class Arena:
         dst = np.concatenate(dsts)
         order = np.lexsort((dst, src))
         src, dst = src[order], dst[order]
-        src.setflags(write=False)
-        dst.setflags(write=False)
         return src, dst
 
     @property
@@ -205,24 +249,24 @@ class Arena:
             (data, (ends, np.arange(len(ends)))), shape=(self.n_sectors, len(ends))
         )
 
-    @cached_property
+    @derived
     def b_out(self) -> sp.csr_matrix:
         """B_out of (2.15): sector x arc, 1 where the arc leaves the sector."""
         return self._incidence(self.arcs[0])
 
-    @cached_property
+    @derived
     def b_in(self) -> sp.csr_matrix:
         """B_in of (2.15): sector x arc, 1 where the arc enters the sector."""
         return self._incidence(self.arcs[1])
 
-    @cached_property
+    @derived
     def adjacency(self) -> sp.csr_matrix:
         """Sector x sector adjacency over real neighbour pairs (no self loops)."""
         src, dst = self.arcs
         data = np.ones(len(src), dtype=np.int8)
         return sp.csr_matrix((data, (src, dst)), shape=(self.n_sectors, self.n_sectors))
 
-    @cached_property
+    @derived
     def defender_adjacency(self) -> sp.csr_matrix:
         """Adjacency restricted to arcs a defender may use (both ends outside the DZ)."""
         src, dst = self.arcs
@@ -232,7 +276,7 @@ class Arena:
             (data, (src[keep], dst[keep])), shape=(self.n_sectors, self.n_sectors)
         )
 
-    @cached_property
+    @derived
     def neighbours(self) -> tuple[np.ndarray, np.ndarray]:
         """(indptr, indices) of each sector's neighbours, CSR style (self not included)."""
         adj = self.adjacency
@@ -258,27 +302,25 @@ class Arena:
         dist = csgraph.shortest_path(graph, unweighted=True, indices=sources, directed=True)
         return dist
 
-    @cached_property
+    @derived
     def dist_to_dz_centre(self) -> np.ndarray:
         """beta of (4.34): distance in sectors (moves) from every sector to the DZ centre."""
         # The graph is symmetric, so distance from the centre equals distance to it.
         dist = self._bfs(self.adjacency, [self.dz_centre])[0]
-        dist.setflags(write=False)
         return dist
 
-    @cached_property
+    @derived
     def dist_to_dz(self) -> np.ndarray:
         """Distance in moves from every sector to the nearest DZ sector (inf if unreachable)."""
         dist = self._bfs(self.adjacency, list(self.defense_zone)).min(axis=0)
-        dist.setflags(write=False)
         return dist
 
-    @cached_property
+    @derived
     def distance_matrix(self) -> np.ndarray:
         """All-pairs distances in moves over the full graph (inf where unreachable)."""
         return self._all_pairs(self.adjacency)
 
-    @cached_property
+    @derived
     def defender_distance_matrix(self) -> np.ndarray:
         """All-pairs distances in moves over the defenders' graph (the DZ closed)."""
         return self._all_pairs(self.defender_adjacency)
@@ -290,7 +332,6 @@ class Arena:
                 f"only up to {ALL_PAIRS_LIMIT}: use distances_from()"
             )
         dist = csgraph.shortest_path(graph, unweighted=True, directed=True)
-        dist.setflags(write=False)
         return dist
 
     def distances_from(self, sources: np.ndarray, *, defenders: bool = False) -> np.ndarray:
@@ -301,7 +342,7 @@ class Arena:
         graph = self.defender_adjacency if defenders else self.adjacency
         return self._bfs(graph, np.asarray(sources, dtype=np.int64))
 
-    @cached_property
+    @derived
     def next_towards_dz(self) -> np.ndarray:
         """For each sector, the neighbour (or itself) on a shortest path to the DZ.
 
@@ -319,7 +360,6 @@ class Arena:
         first[1:] = src[1:] != src[:-1]
         hop = np.arange(self.n_sectors)
         hop[src[first]] = dst[first]
-        hop.setflags(write=False)
         return hop
 
     # -- description ----------------------------------------------------------------------

@@ -13,7 +13,7 @@ from tournament.cli import main
 from tournament.errors import SpecError
 from tournament.feedback import defense_kernel
 from tournament.plugins import predictor_registry
-from tournament.predictor import PredictionError, Situation
+from tournament.predictor import PredictionError, Situation, cached_operator
 from tournament.strategy import Team
 
 
@@ -154,7 +154,7 @@ def test_uniform_spreads_evenly():
 
 def test_arena_only_operators_are_built_once(thesis):
     GAlt().predict(thesis, Situation(np.array([0])), 2)
-    op = thesis.cached(("operator", ("g-defense", 6)), lambda: pytest.fail("rebuilt"))
+    op = cached_operator(thesis, ("g-defense", 6), lambda: pytest.fail("rebuilt"))
     assert op.matrix.shape == (300, 300)
     assert defense_kernel(thesis, 6) is defense_kernel(thesis, 6)
 

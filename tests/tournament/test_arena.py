@@ -64,8 +64,14 @@ def test_derived_structures_are_cached_and_read_only():
     assert arena.distance_matrix is arena.distance_matrix
     assert not arena.dz_mask.flags.writeable
     calls = []
-    arena.cached("k", lambda: calls.append(1) or 5)
-    assert arena.cached("k", lambda: calls.append(1) or 6) == 5 and calls == [1]
+
+    def build(value):
+        return arena.cached("k", lambda: calls.append(value) or value)
+
+    assert build(5) == 5 and build(6) == 5 and calls == [5]  # one builder: built once
+    # Another builder under the same key gets a slot of its own: no caller can read or
+    # replace an entry that other code built.
+    assert arena.cached("k", lambda: 7) == 7 and build(8) == 5
 
 
 def test_next_towards_dz_descends():
