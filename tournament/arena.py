@@ -26,7 +26,7 @@ _OFFSETS = {
 }
 
 
-class derived:  # noqa: N801 - used like functools.cached_property
+class derived:
     """A cached property for structures derived from an arena's content: computed once per
     content in this process, sealed (read-only buffers), and handed to each ``Arena`` object
     as views of its own. The store is keyed by the content the arena has when the value is
