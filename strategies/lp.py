@@ -33,6 +33,11 @@ class _LPPlanner(Strategy):
     reduction: str
     predictor: Predictor
 
+    @property
+    def uses_oracle(self) -> bool:
+        """Whether the predictor reads the enemy's script (``known-path``)."""
+        return bool(getattr(self.predictor, "needs_oracle", False))
+
     def _check_common(self, horizon: int, backend: str, reduction: str) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, not {horizon}")

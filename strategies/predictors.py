@@ -200,6 +200,7 @@ class KnownPath(Predictor):
     """
 
     name = "known-path"
+    needs_oracle = True
 
     def predict(self, arena: Arena, situation: Situation, horizon: int) -> np.ndarray:
         """One-hot occupancies along the enemy's scripted next sectors."""
@@ -207,7 +208,9 @@ class KnownPath(Predictor):
         plan = None if situation.oracle is None else situation.oracle(horizon)
         if plan is None:
             raise PredictionError(
-                "known-path needs the enemy's script; the enemy follows none here"
+                "known-path needs the enemy's script: grant the strategy the oracle "
+                "(oracle=true in its spec or tournament entry), against an enemy that follows "
+                "a script"
             )
         plan = np.asarray(plan, dtype=np.int64)
         units = (np.arange(len(situation.enemy)) if situation.units is None

@@ -27,7 +27,6 @@ from rich.text import Text
 from tournament import __version__
 from tournament.config import TournamentConfig, load_config
 from tournament.engine import DEFAULT_TIME_LIMIT
-from tournament.engines import play
 from tournament.errors import SpecError, TournamentError, read_text
 from tournament.plugins import (
     arena_registry,
@@ -43,6 +42,7 @@ from tournament.render import (
     planning_table,
     summary_table,
 )
+from tournament.seats import DEFAULT_MEMORY_LIMIT, ISOLATIONS, Recipe, StrategyFailed, probe
 from tournament.store import Store
 from tournament.strategy import Team
 from tournament.summary import summary
@@ -91,6 +91,16 @@ def _db_argument(parser: argparse.ArgumentParser) -> None:
                              "$TOURNAMENT_DB)")
 
 
+def _isolation_arguments(parser: argparse.ArgumentParser, default: str | None = "auto") -> None:
+    parser.add_argument(
+        "--isolation", choices=ISOLATIONS, default=default,
+        help="where strategies play: auto (built-ins in the engine's process, plugins each in "
+             "a process of their own), none, or process (default auto)")
+    parser.add_argument("--memory-limit", type=_positive_int, default=None, metavar="MIB",
+                        help="memory an isolated strategy may allocate "
+                             f"(default {DEFAULT_MEMORY_LIMIT} MiB)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(
@@ -115,6 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--time-limit", type=_seconds, default=DEFAULT_TIME_LIMIT,
                       help=f"seconds per strategy step, or 'none' (default {DEFAULT_TIME_LIMIT})")
     play.add_argument("--engine", help="simple (default) or cornell[:latency=1,drop=0.1,...]")
+    _isolation_arguments(play)
     play.add_argument("--json", action="store_true", help="print the match record as JSON")
     play.add_argument("--no-board", action="store_true", help="do not draw the board")
     play.set_defaults(run=cmd_play)
@@ -140,6 +151,9 @@ def build_parser() -> argparse.ArgumentParser:
                            '"defenders_prev": [ids], "attackers_prev": [ids]} (*_prev optional)')
     plan.add_argument("--team", choices=[t.value for t in Team],
                       help="the side the strategy plays (default: its first)")
+    plan.add_argument("--time-limit", type=_seconds, default=DEFAULT_TIME_LIMIT,
+                      help=f"seconds the step may take, or none (default {DEFAULT_TIME_LIMIT})")
+    _isolation_arguments(plan)
     plan.add_argument("--json", action="store_true", help="print the result as JSON")
     plan.set_defaults(run=cmd_plan)
 
@@ -158,6 +172,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--time-limit", type=_seconds, help="seconds per strategy step, or none")
     run.add_argument("--engine", help="simple or cornell[:latency=1,...] for every match "
                                       "(default: each arena's own)")
+    _isolation_arguments(run, default=None)
     run.add_argument("--jobs", type=_positive_int, default=os.cpu_count() or 1,
                      help="worker processes (default: the number of cores; 1 = serial)")
     run.add_argument("--dask", metavar="ADDRESS",
@@ -256,14 +271,43 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def cmd_play(args: argparse.Namespace, console: Console) -> int:
-    """``tournament play``: one match."""
-    arena = arena_registry().resolve(args.arena)
+def _recipes(args: argparse.Namespace, *teams: tuple[str, Team]) -> list[Recipe]:
+    """The strategies of a command, each checked where it will play."""
     strategies = strategy_registry()
-    defender = strategies.create(args.defender, Team.DEFENDER)
-    attacker = strategies.create(args.attacker, Team.ATTACKER)
-    record = play(arena, defender, attacker, args.seed, args.engine,
-                  time_limit=args.time_limit, max_steps=args.max_steps)
+    out = []
+    for spec, team in teams:
+        recipe = strategies.recipe(spec, team)
+        fault = probe(recipe, args.isolation)
+        if fault:
+            raise SpecError(fault)
+        out.append(recipe)
+    return out
+
+
+def cmd_play(args: argparse.Namespace, console: Console) -> int:
+    """``tournament play``: one match, played in a worker process so that nothing a strategy
+    does can end the command."""
+    from tournament.cornell import engine_from_spec
+    from tournament.runner import play_contained
+
+    arena = arena_registry().resolve(args.arena)
+    engine_from_spec(args.engine)
+    defender, attacker = _recipes(args, (args.defender, Team.DEFENDER),
+                                  (args.attacker, Team.ATTACKER))
+    task = {"arena": args.arena, "defender": defender.label, "attacker": attacker.label,
+            "seed_index": 0, "seed": args.seed, "time_limit": args.time_limit,
+            "max_steps": args.max_steps, "rules": {}, "engine": args.engine,
+            "isolation": args.isolation,
+            "memory_limit": args.memory_limit or DEFAULT_MEMORY_LIMIT}
+    row = play_contained(task)
+    if row["record"] is None:
+        if args.json:
+            sys.stdout.write(json.dumps(row) + "\n")
+        blame = f" ({row['at_fault']} at fault)" if row["at_fault"] else ""
+        Console(stderr=True).print(f"[bold red]{row['status']}[/bold red]{blame}: "
+                                   f"{escape(row['message'])}", highlight=False)
+        return 1
+    record = MatchRecord.from_dict(row["record"])
     if args.json:
         sys.stdout.write(record.to_json() + "\n")
     else:
@@ -328,17 +372,23 @@ def cmd_plan(args: argparse.Namespace, console: Console) -> int:
     from tournament.plan import load_state, plan_step
 
     arena = arena_registry().resolve(args.arena)
-    strategies = strategy_registry()
-    cls = strategies.get(parse_variant(args.strategy).name)
+    cls = strategy_registry().get(parse_variant(args.strategy).name)
     team = Team(args.team) if args.team else cls.teams[0]
-    strategy = strategies.create(args.strategy, team)
+    (recipe,) = _recipes(args, (args.strategy, team))
     state = load_state(args.state, arena)
-    result = plan_step(arena, strategy, team, state)
+    try:
+        result = plan_step(arena, recipe, team, state, isolation=args.isolation,
+                           time_limit=args.time_limit,
+                           memory_limit=args.memory_limit or DEFAULT_MEMORY_LIMIT)
+    except StrategyFailed as failure:
+        Console(stderr=True).print(f"[bold red]{failure.status}[/bold red]: "
+                                   f"{escape(str(failure))}", highlight=False)
+        return 1
     if args.json:
         sys.stdout.write(json.dumps(result) + "\n")
         return 0
     own = state["defenders" if team is Team.DEFENDER else "attackers"]
-    table = Table(title=f"{strategy.label} on {arena.name}: one {team.value} step")
+    table = Table(title=f"{recipe.label} on {arena.name}: one {team.value} step")
     table.add_column("unit", justify="right")
     table.add_column("from")
     table.add_column("to")
@@ -375,6 +425,10 @@ def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
             changes[key] = getattr(args, key)
     if args.time_limit is not None:
         changes["time_limit"] = args.time_limit
+    if args.isolation is not None:
+        changes["isolation"] = args.isolation
+    if args.memory_limit is not None:
+        changes["memory_limit"] = args.memory_limit
     if args.engine:
         from tournament.cornell import engine_from_spec
 

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from tournament.errors import SpecError, read_text
+from tournament.seats import DEFAULT_MEMORY_LIMIT, ISOLATIONS
 from tournament.variant import format_label, parse_variant
 
 DEFAULT_DEFENDERS = ("stay", "greedy", "assign", "lp-defense")
@@ -19,7 +20,8 @@ DEFAULT_SEEDS = 20
 DEFAULT_TIME_LIMIT = 10.0
 
 _KEYS = {"name", "seed", "seeds", "arenas", "defenders", "attackers", "time_limit",
-         "max_steps", "rules", "description", "engine"}
+         "max_steps", "rules", "description", "engine", "isolation", "memory_limit"}
+DEFAULT_ISOLATION = "auto"
 _RULE_KEYS = {"swap_intercepts"}
 
 
@@ -40,10 +42,20 @@ class TournamentConfig:
     """The engine for every match (``{"kind": "cornell", ...}``); None: each arena's own."""
     name: str | None = None
     description: str = ""
+    isolation: str = DEFAULT_ISOLATION
+    """Where strategies play: ``auto`` (built-ins in the worker, others in a process of their
+    own), ``none`` or ``process`` (see ``tournament.seats``)."""
+    memory_limit: int = DEFAULT_MEMORY_LIMIT
 
     def to_dict(self) -> dict[str, Any]:
-        """The configuration as a JSON-ready dict."""
-        return {
+        """The configuration as a JSON-ready dict (isolation only where not the default: it
+        changes no honest result, and runs stored before it keep their identity)."""
+        extra: dict[str, Any] = {}
+        if self.isolation != DEFAULT_ISOLATION:
+            extra["isolation"] = self.isolation
+        if self.memory_limit != DEFAULT_MEMORY_LIMIT:
+            extra["memory_limit"] = self.memory_limit
+        return extra | {
             "defenders": list(self.defenders),
             "attackers": list(self.attackers),
             "arenas": list(self.arenas),
@@ -71,6 +83,8 @@ class TournamentConfig:
             engine=data.get("engine"),
             name=name,
             description=data.get("description", ""),
+            isolation=data.get("isolation", DEFAULT_ISOLATION),
+            memory_limit=data.get("memory_limit", DEFAULT_MEMORY_LIMIT),
         )
 
     @property
@@ -162,6 +176,17 @@ def config_from_dict(data: dict[str, Any], *, source: str, default_name: str) ->
         except SpecError as exc:
             raise fail("engine", str(exc)) from None
         out["engine"] = {"kind": kind, **params}
+    if "isolation" in data:
+        if data["isolation"] not in ISOLATIONS:
+            raise fail("isolation", f"must be one of {', '.join(ISOLATIONS)}, not "
+                                    f"{data['isolation']!r}")
+        out["isolation"] = data["isolation"]
+    if "memory_limit" in data:
+        value = data["memory_limit"]
+        if isinstance(value, bool) or not isinstance(value, int) or not 64 <= value <= 1 << 20:
+            raise fail("memory_limit", f"must be a whole number of MiB from 64 to {1 << 20}, "
+                                       f"not {value!r}")
+        out["memory_limit"] = value
     for key in ("name", "description"):
         if key in data:
             if not isinstance(data[key], str) or (key == "name" and not data[key].strip()):
@@ -184,16 +209,23 @@ def _variants(value: Any, key: str, fail) -> list[str]:
                 raise fail(where, str(exc)) from None
             labels.append(variant.label)
         elif isinstance(item, dict):
-            unknown = set(item) - {"strategy", "params"}
+            unknown = set(item) - {"strategy", "params", "oracle"}
             if unknown:
                 raise fail(f"{where}.{sorted(unknown)[0]}",
-                           "unknown key (expected one of: params, strategy)")
+                           "unknown key (expected one of: oracle, params, strategy)")
             if not isinstance(item.get("strategy"), str):
                 raise fail(f"{where}.strategy", "is missing (a strategy name)")
             params = item.get("params", {})
             if not isinstance(params, dict):
                 raise fail(f"{where}.params", "must be a table of parameter values")
-            labels.append(format_label(item["strategy"], params))
+            if "oracle" in params:
+                raise fail(f"{where}.params.oracle", "the oracle is granted beside params: "
+                                                     "oracle = true")
+            oracle = item.get("oracle", False)
+            if not isinstance(oracle, bool):
+                raise fail(f"{where}.oracle", f"must be true or false, not {oracle!r}")
+            labels.append(format_label(item["strategy"],
+                                       {**params, **({"oracle": True} if oracle else {})}))
         else:
             raise fail(where, f"must be a strategy spec or a table, not {item!r}")
     if len(set(labels)) != len(labels):

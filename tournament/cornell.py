@@ -37,21 +37,12 @@ from typing import Any
 import numpy as np
 
 from tournament.arena import Arena
-from tournament.engine import (
-    DEFAULT_TIME_LIMIT,
-    StrategyCaller,
-    _Clock,
-    _freeze,
-    _StrategyFailed,
-    decision_parts,
-    link_scripts,
-    start_match,
-    versions,
-)
+from tournament.engine import DEFAULT_TIME_LIMIT, Players, observe, start_match, versions
 from tournament.errors import SpecError
 from tournament.game import ACTIVE, INFILTRATED, INTERCEPTED, Event, IllegalMove, validate_orders
 from tournament.record import MatchRecord
-from tournament.strategy import Observation, Strategy, Team
+from tournament.seats import DEFAULT_MEMORY_LIMIT, Recipe, StrategyFailed
+from tournament.strategy import Strategy, Team
 from tournament.variant import coerce, parse_variant
 
 _EPS = 1e-9
@@ -223,14 +214,16 @@ class _Robots:
 
 def play_cornell(
     arena: Arena,
-    defender: Strategy,
-    attacker: Strategy,
+    defender: Strategy | Recipe,
+    attacker: Strategy | Recipe,
     seed: int,
     options: CornellOptions | None = None,
     *,
     time_limit: float | None = DEFAULT_TIME_LIMIT,
     max_steps: int | None = None,
     keep_trajectories: bool = True,
+    isolation: str = "none",
+    memory_limit: int | None = DEFAULT_MEMORY_LIMIT,
 ) -> MatchRecord:
     """Play one match on the Cornell engine; the record is the simple engine's, plus
     ``extra``: options, message counts and (unless told not to) continuous trajectories."""
@@ -243,7 +236,6 @@ def play_cornell(
               Team.ATTACKER: _Robots(arena, Team.ATTACKER, a_start)}
     status = np.zeros(len(a_start), dtype=np.int8)
     net = _Network(options, net_rng)
-    players = {Team.DEFENDER: defender, Team.ATTACKER: attacker}
     # What each team last heard: (positions of both teams, active attackers), and when that
     # state was sent; and what it planned from at its previous planning instant.
     heard = {t: (d_start.copy(), a_start.copy(), status == ACTIVE) for t in Team}
@@ -254,9 +246,9 @@ def play_cornell(
     d_path, a_path = [d_start.tolist()], [a_start.tolist()]
     trajectories: dict[str, list] = {t.value: [robots[t].pos.round(4).tolist()] for t in Team}
     events: list[Event] = []
-    clock = _Clock(time_limit)
-    call = StrategyCaller(clock)
-    seen = link_scripts(defender, attacker)
+    players = Players(defender, attacker, time_limit=time_limit, isolation=isolation,
+                      memory_limit=memory_limit)
+    seen = players.seen
     result, end, message, at_fault = "normal", "max_steps", None, None
     sub = options.substeps
     step = 0
@@ -309,9 +301,8 @@ def play_cornell(
                 status[i] = INFILTRATED
 
     try:
-        clock.__enter__()
-        for team, rng in ((Team.DEFENDER, d_rng), (Team.ATTACKER, a_rng)):
-            call(team, lambda p=players[team], t=team, r=rng: p.start(arena, t, r))
+        players.__enter__()
+        players.start(arena, {Team.DEFENDER: d_rng, Team.ATTACKER: a_rng})
         while step < max_steps:
             if not (status == ACTIVE).any():
                 end = "all_inactive"
@@ -320,32 +311,31 @@ def play_cornell(
             broadcast(now)
             deliver(now)
             orders: dict[Team, tuple[np.ndarray, np.ndarray]] = {}
+            views: dict[Team, tuple[np.ndarray, np.ndarray]] = {}
             for team in Team:
                 d_seen, a_seen, active_seen = heard[team]
                 d_prev, a_prev, _ = before[team]
                 all_on = np.ones(len(d_seen), dtype=bool)
                 if team is Team.DEFENDER:
-                    obs = Observation(step, _freeze(d_seen), _freeze(all_on), _freeze(a_seen),
-                                      _freeze(active_seen), _freeze(a_prev), _freeze(d_prev))
+                    views[team] = d_seen, all_on
+                    seen[team] = observe(step, d_seen, all_on, a_seen, active_seen, a_prev,
+                                         d_prev)
                 else:
-                    obs = Observation(step, _freeze(a_seen), _freeze(active_seen),
-                                      _freeze(d_seen), _freeze(all_on), _freeze(d_prev),
-                                      _freeze(a_prev))
-                seen[team] = obs
+                    views[team] = a_seen, active_seen
+                    seen[team] = observe(step, a_seen, active_seen, d_seen, all_on, d_prev,
+                                         a_prev)
             for team in Team:
                 before[team] = heard[team]  # next step's "one step earlier"
             for team in Team:
-                obs = seen[team]
-                out, elapsed = call(team, lambda p=players[team], o=obs: p.step(o))
-                dest, info = decision_parts(out)
+                dest, info, elapsed = players.step(team, seen[team])
                 times[team.value].append(elapsed)
                 figures[team.value].append(info)
+                own, own_active = views[team]  # the engine's copy, not the strategy's
                 try:
-                    valid = validate_orders(arena, team, obs.own, obs.own_active, dest,
-                                            one_move=False)
+                    valid = validate_orders(arena, team, own, own_active, dest, one_move=False)
                 except IllegalMove as exc:
-                    raise _StrategyFailed(team, "illegal_move", f"{team.value}: {exc}") from None
-                orders[team] = (np.array(valid), obs.own_active)
+                    raise StrategyFailed(team, "illegal_move", f"{team.value}: {exc}") from None
+                orders[team] = (np.array(valid), own_active)
             for team, (dest, active) in orders.items():
                 units = np.flatnonzero(active)
                 limit = options.bandwidth or len(units)
@@ -376,21 +366,22 @@ def play_cornell(
             a_path.append(robots[Team.ATTACKER].sectors().tolist())
         else:
             end = "all_inactive" if not (status == ACTIVE).any() else "max_steps"
-    except _StrategyFailed as failure:
+    except StrategyFailed as failure:
         result = end = failure.status
         message = str(failure)
         at_fault = failure.team.value
     finally:
-        clock.__exit__()
+        players.__exit__()
     extra: dict[str, Any] = {"options": asdict(options), "messages": net.counts}
     if keep_trajectories:
         extra["trajectories"] = trajectories
     return MatchRecord(
         arena=arena.name, arena_digest=arena.digest, width=arena.width,
-        defender=defender.label, attacker=attacker.label, seed=seed,
+        defender=players.label(Team.DEFENDER), attacker=players.label(Team.ATTACKER), seed=seed,
         rules=arena.rules.to_dict(), max_steps=max_steps, time_limit=time_limit,
         status=result, end=end, message=message, at_fault=at_fault, steps=step,
         defender_positions=d_path, attacker_positions=a_path, events=events,
-        planning_time=times, figures=figures, engine="cornell", versions=dict(versions()),
+        planning_time=times, figures=figures, engine="cornell", oracle=players.oracle,
+        versions=dict(versions()),
         extra=extra,
     )

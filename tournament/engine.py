@@ -3,14 +3,8 @@
 from __future__ import annotations
 
 import functools
-import math
 import platform
-import signal
-import threading
-import time
-import traceback
 from collections.abc import Callable
-from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
@@ -20,62 +14,18 @@ import tournament
 from tournament.arena import Arena
 from tournament.game import GameState, IllegalMove
 from tournament.record import MatchRecord
-from tournament.strategy import Decision, Observation, Strategy, Team
+from tournament.sealed import readonly
+from tournament.seats import (
+    DEFAULT_MEMORY_LIMIT,
+    Clock,
+    Recipe,
+    StrategyFailed,
+    make_seat,
+)
+from tournament.strategy import Observation, Strategy, Team
 
 DEFAULT_TIME_LIMIT = 10.0
 """Seconds a strategy may take over one step (or over ``start``) before it loses on time."""
-
-
-class StepTimeout(BaseException):
-    """Raised inside a strategy that ran past its time limit (a BaseException, so a strategy's
-    ``except Exception`` cannot swallow it)."""
-
-
-class _StrategyFailed(Exception):
-    def __init__(self, team: Team, status: str, message: str) -> None:
-        self.team = team
-        self.status = status
-        super().__init__(message)
-
-
-def _alarm(signum: int, frame: Any) -> None:
-    raise StepTimeout()
-
-
-class _Clock:
-    """Per-call time limit: SIGALRM interrupts a step where signals allow (POSIX main thread);
-    elsewhere the limit is checked after the call returns."""
-
-    def __init__(self, seconds: float | None) -> None:
-        self.seconds = seconds
-        self.armed = (
-            seconds is not None
-            and hasattr(signal, "setitimer")
-            and threading.current_thread() is threading.main_thread()
-        )
-        self.previous: Any = None
-
-    def __enter__(self) -> _Clock:
-        if self.armed:
-            self.previous = signal.signal(signal.SIGALRM, _alarm)
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        if self.armed:
-            signal.setitimer(signal.ITIMER_REAL, 0)
-            signal.signal(signal.SIGALRM, self.previous)
-
-    @contextmanager
-    def limit(self):
-        """Run the block under the time limit."""
-        if not self.armed:
-            yield
-            return
-        signal.setitimer(signal.ITIMER_REAL, max(self.seconds, 1e-6))  # 0 would disarm it
-        try:
-            yield
-        finally:
-            signal.setitimer(signal.ITIMER_REAL, 0)
 
 
 @functools.cache
@@ -116,74 +66,69 @@ def start_match(arena: Arena, seed: int, max_steps: int | None) -> MatchStart:
                       arena.attackers.sample(starts))
 
 
-def link_scripts(defender: Strategy, attacker: Strategy) -> dict[Team, Observation]:
-    """Let each strategy ask for the enemy's script (oracle predictors), as of the enemy's
-    current observation; the engine keeps that observation in the returned dict."""
-    seen: dict[Team, Observation] = {}
-    defender.enemy_script = lambda h: attacker.script(seen[Team.ATTACKER], h)  # type: ignore[method-assign]
-    attacker.enemy_script = lambda h: defender.script(seen[Team.DEFENDER], h)  # type: ignore[method-assign]
-    return seen
+def observe(step: int, own: np.ndarray, own_active: np.ndarray, enemy: np.ndarray,
+            enemy_active: np.ndarray, enemy_prev: np.ndarray, own_prev: np.ndarray
+            ) -> Observation:
+    """An observation whose arrays are read-only copies of the team's own."""
+    return Observation(step, readonly(own), readonly(own_active), readonly(enemy),
+                       readonly(enemy_active), readonly(enemy_prev), readonly(own_prev))
 
 
-def _freeze(array: np.ndarray) -> np.ndarray:
-    out = array.copy()
-    out.setflags(write=False)
-    return out
+class Players:
+    """Both teams' seats in one match: made, started, asked for moves, closed.
 
+    Each team's strategy gets a replica of the arena and observations of its own. The enemy's
+    script reaches a strategy only when its recipe is granted the oracle.
+    """
 
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    if value is None or isinstance(value, (bool, int, float, str)):
-        return value
-    return repr(value)
+    def __init__(self, defender: Strategy | Recipe, attacker: Strategy | Recipe, *,
+                 time_limit: float | None, isolation: str = "none",
+                 memory_limit: int | None = DEFAULT_MEMORY_LIMIT) -> None:
+        self.clock = Clock(time_limit)
+        recipes = {Team.DEFENDER: defender, Team.ATTACKER: attacker}
+        self.seats = {
+            team: make_seat(r if isinstance(r, Recipe) else Recipe.of(r), team, isolation,
+                            self.clock, memory_limit)
+            for team, r in recipes.items()
+        }
+        self.seen: dict[Team, Observation] = {}
 
+    def label(self, team: Team) -> str:
+        """How the team's strategy is named in the record."""
+        return self.seats[team].label
 
-class StrategyCaller:
-    """Calls into strategies under the time limit; what goes wrong becomes _StrategyFailed."""
+    @property
+    def oracle(self) -> list[str]:
+        """The teams granted the enemy's script."""
+        return [t.value for t, seat in self.seats.items() if seat.granted]
 
-    def __init__(self, clock: _Clock) -> None:
-        self.clock = clock
+    def __enter__(self) -> Players:
+        self.clock.__enter__()
+        return self
 
-    def __call__(self, team: Team, fn: Callable[[], Any]) -> tuple[Any, float]:
-        """``fn()`` and its wall time."""
-        limit = self.clock.seconds
-        t0 = time.perf_counter()
+    def __exit__(self, *exc: object) -> None:
         try:
-            with self.clock.limit():
-                result = fn()
-        except StepTimeout:
-            raise _StrategyFailed(
-                team, "timeout", f"{team.value} exceeded the time limit of {limit} s"
-            ) from None
-        except Exception as exc:
-            tb = traceback.format_exception(type(exc), exc, exc.__traceback__)
-            raise _StrategyFailed(
-                team, "strategy_error",
-                f"{team.value} raised {type(exc).__name__}: {exc}\n{''.join(tb[-3:]).rstrip()}",
-            ) from None
-        elapsed = time.perf_counter() - t0
-        if limit is not None and elapsed > limit:
-            raise _StrategyFailed(
-                team, "timeout", f"{team.value} took {elapsed:.3f} s, over the time limit of "
-                                 f"{limit} s",
-            )
-        return result, elapsed
+            for seat in self.seats.values():
+                seat.close()
+        finally:
+            self.clock.__exit__()
 
+    def _script(self, enemy: Team, horizon: int) -> np.ndarray | None:
+        obs = self.seen.get(enemy)
+        return None if obs is None else self.seats[enemy].script(obs, int(horizon))
 
-def decision_parts(result: Any) -> tuple[Any, dict[str, Any]]:
-    """(destinations, figures) of whatever a strategy's step returned."""
-    if isinstance(result, Decision):
-        return result.destinations, (_jsonable(result.figures) if result.figures else {})
-    return result, {}
+    def start(self, arena: Arena, rngs: dict[Team, np.random.Generator]) -> None:
+        """Start both strategies, the defender first."""
+        for team in (Team.DEFENDER, Team.ATTACKER):
+            seat = self.seats[team]
+            oracle = (lambda h, e=team.enemy: self._script(e, h)) if seat.granted else None
+            seat.start(arena, rngs[team], oracle)
+
+    def step(self, team: Team, obs: Observation) -> tuple[np.ndarray, dict[str, Any], float]:
+        """The team's answer to ``obs``: destinations, figures and its planning time."""
+        answer = self.seats[team].step(obs)
+        self.seats[team.enemy].check()
+        return answer
 
 
 def play_match(
@@ -195,73 +140,70 @@ def play_match(
     time_limit: float | None = DEFAULT_TIME_LIMIT,
     max_steps: int | None = None,
     on_step: Callable[[GameState], None] | None = None,
+    isolation: str = "none",
+    memory_limit: int | None = DEFAULT_MEMORY_LIMIT,
 ) -> MatchRecord:
-    """Play one match and return its record; a failing strategy ends it, never the caller."""
+    """Play one match and return its record; a failing strategy ends it, never the caller.
+
+    ``defender`` and ``attacker`` are strategies, or recipes (made where they play: under
+    ``isolation = "process"`` in a process of their own, see ``tournament.seats``)."""
     begin = start_match(arena, seed, max_steps)
     seed, max_steps = begin.seed, begin.max_steps
     d_rng, a_rng = begin.defender_rng, begin.attacker_rng
     d_start, a_start = begin.defenders, begin.attackers
     state = GameState(arena, d_start, a_start)
-    players = {Team.DEFENDER: defender, Team.ATTACKER: attacker}
     times: dict[str, list[float]] = {Team.DEFENDER.value: [], Team.ATTACKER.value: []}
     figures: dict[str, list[dict[str, Any]]] = {Team.DEFENDER.value: [], Team.ATTACKER.value: []}
     d_path, a_path = [d_start.tolist()], [a_start.tolist()]
     status, end, message, at_fault = "normal", "max_steps", None, None
 
-    clock = _Clock(time_limit)
-    call = StrategyCaller(clock)
-    seen = link_scripts(defender, attacker)
+    players = Players(defender, attacker, time_limit=time_limit, isolation=isolation,
+                      memory_limit=memory_limit)
     try:
-        clock.__enter__()
-        for team, rng in ((Team.DEFENDER, d_rng), (Team.ATTACKER, a_rng)):
-            player = players[team]
-            call(team, lambda p=player, t=team, r=rng: p.start(arena, t, r))
-        d_prev, a_prev = state.defenders, state.attackers
-        all_active = np.ones(len(state.defenders), dtype=bool)
-        all_active.setflags(write=False)
-        while state.step < max_steps:
-            if state.over:
-                end = "all_inactive"
-                break
-            d_pos, a_pos = _freeze(state.defenders), _freeze(state.attackers)
-            a_active = _freeze(state.active)
-            d_prev_f, a_prev_f = _freeze(d_prev), _freeze(a_prev)
-            d_obs = Observation(state.step, d_pos, all_active, a_pos, a_active, a_prev_f, d_prev_f)
-            a_obs = Observation(state.step, a_pos, a_active, d_pos, all_active, d_prev_f, a_prev_f)
-            orders = {}
-            seen[Team.DEFENDER], seen[Team.ATTACKER] = d_obs, a_obs
-            for team, obs in ((Team.DEFENDER, d_obs), (Team.ATTACKER, a_obs)):
-                result, elapsed = call(team, lambda p=players[team], o=obs: p.step(o))
-                dest, info = decision_parts(result)
-                times[team.value].append(elapsed)
-                figures[team.value].append(info)
-                orders[team] = dest
+        with players:
+            players.start(arena, {Team.DEFENDER: d_rng, Team.ATTACKER: a_rng})
             d_prev, a_prev = state.defenders, state.attackers
-            try:
-                state.advance(orders[Team.DEFENDER], orders[Team.ATTACKER])
-            except IllegalMove as exc:
-                raise _StrategyFailed(
-                    exc.team, "illegal_move", f"{exc.team.value}: {exc}"
-                ) from None
-            d_path.append(state.defenders.tolist())
-            a_path.append(state.attackers.tolist())
-            if on_step is not None:
-                on_step(state)
-        else:
-            end = "all_inactive" if state.over else "max_steps"
-    except _StrategyFailed as failure:
+            d_on = np.ones(len(state.defenders), dtype=bool)
+            while state.step < max_steps:
+                if state.over:
+                    end = "all_inactive"
+                    break
+                d_pos, a_pos, a_on = state.defenders, state.attackers, state.active
+                seen = players.seen
+                seen[Team.DEFENDER] = observe(state.step, d_pos, d_on, a_pos, a_on, a_prev,
+                                              d_prev)
+                seen[Team.ATTACKER] = observe(state.step, a_pos, a_on, d_pos, d_on, d_prev,
+                                              a_prev)
+                orders = {}
+                for team in (Team.DEFENDER, Team.ATTACKER):
+                    dest, info, elapsed = players.step(team, seen[team])
+                    times[team.value].append(elapsed)
+                    figures[team.value].append(info)
+                    orders[team] = dest
+                d_prev, a_prev = state.defenders, state.attackers
+                try:
+                    state.advance(orders[Team.DEFENDER], orders[Team.ATTACKER])
+                except IllegalMove as exc:
+                    raise StrategyFailed(
+                        exc.team, "illegal_move", f"{exc.team.value}: {exc}"
+                    ) from None
+                d_path.append(state.defenders.tolist())
+                a_path.append(state.attackers.tolist())
+                if on_step is not None:
+                    on_step(state)
+            else:
+                end = "all_inactive" if state.over else "max_steps"
+    except StrategyFailed as failure:
         status = end = failure.status
         message = str(failure)
         at_fault = failure.team.value
-    finally:
-        clock.__exit__()
 
     return MatchRecord(
         arena=arena.name,
         arena_digest=arena.digest,
         width=arena.width,
-        defender=defender.label,
-        attacker=attacker.label,
+        defender=players.label(Team.DEFENDER),
+        attacker=players.label(Team.ATTACKER),
         seed=seed,
         rules=arena.rules.to_dict(),
         max_steps=max_steps,
@@ -276,5 +218,6 @@ def play_match(
         events=list(state.events),
         planning_time=times,
         figures=figures,
+        oracle=players.oracle,
         versions=dict(versions()),
     )

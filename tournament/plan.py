@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from tournament.arena import Arena
+from tournament.engine import DEFAULT_TIME_LIMIT, observe
 from tournament.errors import SpecError, read_text
-from tournament.strategy import Decision, Observation, Strategy, Team
+from tournament.game import IllegalMove, validate_orders
+from tournament.seats import DEFAULT_MEMORY_LIMIT, Clock, Recipe, StrategyFailed, make_seat
+from tournament.strategy import Strategy, Team
 
 STATE_KEYS = ("defenders", "attackers", "defenders_prev", "attackers_prev")
 
@@ -70,9 +72,13 @@ def load_state(path: str | Path, arena: Arena) -> dict[str, np.ndarray]:
     return state
 
 
-def plan_step(arena: Arena, strategy: Strategy, team: Team,
-              state: dict[str, np.ndarray], seed: int = 0) -> dict[str, Any]:
-    """Run the strategy's ``step`` once on the state; its moves and step figures."""
+def plan_step(arena: Arena, strategy: Strategy | Recipe, team: Team,
+              state: dict[str, np.ndarray], seed: int = 0, *, isolation: str = "none",
+              time_limit: float | None = DEFAULT_TIME_LIMIT,
+              memory_limit: int | None = DEFAULT_MEMORY_LIMIT) -> dict[str, Any]:
+    """Run the strategy's ``step`` once on the state, held to the engine's rules: the same
+    seat (isolation), time limit and validation of its answer. Its moves and step figures;
+    a fault raises ``StrategyFailed``."""
     own_key, enemy_key = ("defenders", "attackers") if team is Team.DEFENDER else (
         "attackers", "defenders")
     own, enemy = state[own_key], state[enemy_key]
@@ -82,18 +88,22 @@ def plan_step(arena: Arena, strategy: Strategy, team: Team,
         own_active = ~arena.dz_mask[own]
     else:
         enemy_active = ~arena.dz_mask[enemy]
-    obs = Observation(0, own, own_active, enemy, enemy_active,
-                      state.get(f"{enemy_key}_prev", enemy), state.get(f"{own_key}_prev", own))
-    for array in obs.__dict__.values():
-        if isinstance(array, np.ndarray):
-            array.setflags(write=False)
-    strategy.start(arena, team, np.random.default_rng(seed))
-    t0 = time.perf_counter()
-    result = strategy.step(obs)
-    elapsed = time.perf_counter() - t0
-    moves, figures = (result.destinations, result.figures or {}) if isinstance(
-        result, Decision) else (result, {})
-    out = {"moves": [int(m) for m in np.asarray(moves).tolist()], "planning_s": elapsed}
+    obs = observe(0, own, own_active, enemy, enemy_active,
+                  state.get(f"{enemy_key}_prev", enemy), state.get(f"{own_key}_prev", own))
+    recipe = strategy if isinstance(strategy, Recipe) else Recipe.of(strategy)
+    clock = Clock(time_limit)
+    seat = make_seat(recipe, team, isolation, clock, memory_limit)
+    with clock:
+        try:
+            seat.start(arena, np.random.default_rng(seed), None)
+            dest, figures, elapsed = seat.step(obs)
+            try:
+                moves = validate_orders(arena, team, own, own_active, dest)
+            except IllegalMove as exc:
+                raise StrategyFailed(team, "illegal_move", f"{team.value}: {exc}") from None
+        finally:
+            seat.close()
+    out: dict[str, Any] = {"moves": moves, "planning_s": elapsed}
     for key in ("objective", "build_s", "solve_s", "variables", "constraints", "integral",
                 "status"):
         out[key] = figures.get(key)

@@ -83,6 +83,9 @@ class Predictor(Configurable):
     """
 
     teams: ClassVar[tuple[Team, ...]] = (Team.ATTACKER, Team.DEFENDER)
+    needs_oracle: ClassVar[bool] = False
+    """True for predictors that read ``Situation.oracle`` (the enemy's script): the strategy
+    using one must be granted the oracle."""
 
     def schedule(self, arena: Arena, situation: Situation, horizon: int) -> Schedule:
         """The operators of every stage and unit."""

@@ -13,8 +13,9 @@ from tournament.game import Event
 
 FORMAT_VERSION = 1
 
-STATUSES = ("normal", "illegal_move", "strategy_error", "timeout")
-"""How a match ended: played to its end, or stopped by one team's fault."""
+STATUSES = ("normal", "illegal_move", "strategy_error", "timeout", "crash")
+"""How a match ended: played to its end, or stopped by one team's fault (``crash``: the
+strategy's process died)."""
 
 
 @dataclass(frozen=True)
@@ -70,6 +71,8 @@ class MatchRecord:
     figures: dict[str, list[dict[str, Any]]]
     """What each team's strategy reported about each of its steps."""
     engine: str = "simple"
+    oracle: list[str] = field(default_factory=list)
+    """The teams granted the enemy's script (``oracle = true`` in the tournament entry)."""
     versions: dict[str, str] = field(default_factory=dict)
     extra: dict[str, Any] = field(default_factory=dict)
     """What another engine keeps besides (the Cornell engine: trajectories, messages)."""
@@ -130,7 +133,7 @@ class MatchRecord:
         if version != FORMAT_VERSION:
             raise ValueError(f"match record format {version!r} is not {FORMAT_VERSION}")
         names = {f.name for f in fields(cls)}
-        missing = names - set(data) - {"engine", "versions", "extra"}
+        missing = names - set(data) - {"engine", "oracle", "versions", "extra"}
         if missing:
             raise ValueError(f"match record lacks {', '.join(sorted(missing))}")
         kwargs = {k: data[k] for k in names if k in data}

@@ -11,8 +11,9 @@ from typing import Any
 from tournament.arena import Arena
 from tournament.errors import RegistrationError, SpecError, TournamentError
 from tournament.params import Configurable
+from tournament.seats import BUILTIN_PLUGIN, Recipe
 from tournament.strategy import Strategy, Team
-from tournament.variant import Variant, coerce, parse_variant
+from tournament.variant import Variant, coerce, format_label, parse_variant
 
 
 @dataclass(frozen=True)
@@ -126,9 +127,35 @@ class StrategyRegistry(ClassRegistry):
             raise SpecError(f"strategy {variant.name!r} plays {sides}, not {team.value}")
         return instantiate(cls, variant, self.kind)
 
+    def recipe(self, spec: str | Variant, team: Team | None = None) -> Recipe:
+        """How to make the variant where it plays: its name and parameter types are checked
+        here, its constructor runs only there. ``oracle=true`` in the spec is not a parameter
+        but the grant of the enemy's script."""
+        variant = parse_variant(spec) if isinstance(spec, str) else spec
+        params = dict(variant.params)
+        oracle = params.pop(ORACLE_KEY, False)
+        if not isinstance(oracle, bool):
+            raise SpecError(f"strategy {variant.label!r}: oracle must be true or false, not "
+                            f"{oracle!r}")
+        entry = self.entry(variant.name)
+        cls = entry.obj
+        if team is not None and team not in cls.teams:
+            sides = " or ".join(t.value for t in cls.teams)
+            raise SpecError(f"strategy {variant.name!r} plays {sides}, not {team.value}")
+        plain = Variant(variant.name, params)
+        check_parameters(cls, plain, self.kind)
+        label = format_label(variant.name, {**params, **({ORACLE_KEY: True} if oracle else {})})
+        kind = self.kind
+        return Recipe(label, lambda: instantiate(cls, plain, kind), oracle=oracle,
+                      builtin=entry.plugin == BUILTIN_PLUGIN)
 
-def instantiate(cls: type[Configurable], variant: Variant, kind: str) -> Any:
-    """``cls(**params)`` with every parameter name and value checked against its annotation."""
+
+ORACLE_KEY = "oracle"
+"""The reserved spec key that grants a strategy the enemy's script."""
+
+
+def check_parameters(cls: type[Configurable], variant: Variant, kind: str) -> dict[str, Any]:
+    """The variant's parameter values, each name and value checked against its annotation."""
     params = {p.name: p for p in cls.parameters()}
     values = {}
     for key, value in variant.params.items():
@@ -138,6 +165,12 @@ def instantiate(cls: type[Configurable], variant: Variant, kind: str) -> Any:
                 f"{kind} {variant.name!r} has no parameter {key!r} (parameters: {known})"
             )
         values[key] = coerce(value, params[key].annotation, f"{variant.name}:{key}")
+    return values
+
+
+def instantiate(cls: type[Configurable], variant: Variant, kind: str) -> Any:
+    """``cls(**params)`` with every parameter name and value checked against its annotation."""
+    values = check_parameters(cls, variant, kind)
     try:
         return cls(**values)
     except (ValueError, TypeError) as exc:

@@ -8,6 +8,7 @@ import hashlib
 import multiprocessing as mp
 import os
 import random
+import signal
 import time
 import traceback
 from collections import deque
@@ -21,6 +22,7 @@ from tournament.config import TournamentConfig
 from tournament.engine import versions
 from tournament.engines import play
 from tournament.errors import SpecError, TournamentError
+from tournament.seats import DEFAULT_MEMORY_LIMIT, TEAM_CODES, probe, set_heartbeat
 from tournament.store import Run, Store
 from tournament.strategy import Team
 
@@ -49,6 +51,7 @@ def match_tasks(config: TournamentConfig) -> list[dict[str, Any]]:
                         "seed": derive_seed(config.seed, arena, defender, attacker, index),
                         "time_limit": config.time_limit, "max_steps": config.max_steps,
                         "rules": dict(config.rules), "engine": config.engine,
+                        "isolation": config.isolation, "memory_limit": config.memory_limit,
                     })
     return tasks
 
@@ -62,11 +65,13 @@ _CACHE: dict[str, Any] = {}
 
 
 def _registries():
-    if "strategies" not in _CACHE:
-        from tournament.plugins import arena_registry, strategy_registry
+    """The registries, made anew whenever the set of registered plugins has changed."""
+    from tournament.plugins import arena_registry, get_plugin_manager, strategy_registry
 
-        _CACHE["strategies"] = strategy_registry()
-        _CACHE["arenas"] = arena_registry()
+    plugins = frozenset(map(id, get_plugin_manager().get_plugins()))
+    if _CACHE.get("plugins") != plugins:
+        _CACHE.clear()
+        _CACHE.update(plugins=plugins, strategies=strategy_registry(), arenas=arena_registry())
     return _CACHE["strategies"], _CACHE["arenas"]
 
 
@@ -102,11 +107,13 @@ def play_task(task: dict[str, Any]) -> dict[str, Any]:
     try:
         strategies, _ = _registries()
         arena = resolve_arena(task["arena"], task["rules"])
-        defender = strategies.create(task["defender"], Team.DEFENDER)
-        attacker = strategies.create(task["attacker"], Team.ATTACKER)
+        defender = strategies.recipe(task["defender"], Team.DEFENDER)
+        attacker = strategies.recipe(task["attacker"], Team.ATTACKER)
         record = play(arena, defender, attacker, task["seed"], task.get("engine"),
-                      time_limit=task["time_limit"], max_steps=task["max_steps"])
-    except Exception as exc:  # a strategy that cannot even be made: an error row
+                      time_limit=task["time_limit"], max_steps=task["max_steps"],
+                      isolation=task.get("isolation", "none"),
+                      memory_limit=task.get("memory_limit", DEFAULT_MEMORY_LIMIT))
+    except Exception as exc:  # a match that cannot even start: an error row
         message = f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=3)}"
         return error_row(task, "error", message, time.perf_counter() - t0)
     out = record.outcome
@@ -120,11 +127,11 @@ def play_task(task: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def error_row(task: dict[str, Any], status: str, message: str, wall_s: float = 0.0
-              ) -> dict[str, Any]:
+def error_row(task: dict[str, Any], status: str, message: str, wall_s: float = 0.0,
+              at_fault: str | None = None) -> dict[str, Any]:
     """The row of a match that produced no record (its worker died, or it could not start)."""
     return {k: task[k] for k in ("arena", "defender", "attacker", "seed_index", "seed")} | {
-        "status": status, "end_reason": status, "at_fault": None, "message": message,
+        "status": status, "end_reason": status, "at_fault": at_fault, "message": message,
         "steps": 0, "infiltrations": 0, "interceptions": 0, "active": 0, "wall_s": wall_s,
         "outcome": {}, "planning": {}, "record": None,
     }
@@ -141,7 +148,10 @@ def run_serial(tasks: Iterable[dict[str, Any]], done: Done) -> None:
         done(task, play_task(task))
 
 
-def _worker_main(conn) -> None:  # pragma: no cover - runs in the worker process
+def _worker_main(conn, beat) -> None:  # pragma: no cover - runs in the worker process
+    # Ctrl-C is the parent's to handle: it stops the workers, which print nothing.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    set_heartbeat(beat)
     while True:
         task = conn.recv()
         if task is None:
@@ -149,21 +159,41 @@ def _worker_main(conn) -> None:  # pragma: no cover - runs in the worker process
         conn.send(play_task(task))
 
 
+WATCHDOG_GRACE = 2.0
+"""Seconds past a step's time limit before the watchdog kills the worker the step is stuck in
+(a strategy in C code, or one that blocks SIGALRM)."""
+
+
 @dataclass
 class _Worker:
     process: Any
     conn: Any
+    beat: Any
     task: dict[str, Any] | None = None
     started: float = 0.0
+
+    def stuck(self) -> Team | None:
+        """The team whose call has run past its time limit and the grace, if any."""
+        limit = (self.task or {}).get("time_limit")
+        code = int(self.beat[0])
+        if limit is None or not code:
+            return None
+        if time.monotonic() - self.beat[1] > limit + WATCHDOG_GRACE:
+            return _TEAMS[code]
+        return None
+
+
+_TEAMS = {code: team for team, code in TEAM_CODES.items()}
 
 
 def run_pool(tasks: Iterable[dict[str, Any]], done: Done, jobs: int,
              match_timeout: float | None = None) -> None:
     """Play the matches on ``jobs`` worker processes, one match per worker at a time.
 
-    A worker that dies (a strategy that kills its process) costs only its match, which is
-    stored as an error, and is replaced; so is one whose match runs past ``match_timeout``
-    seconds (a strategy stuck where the per-step time limit cannot interrupt it).
+    A worker that dies costs only its match, stored with the team whose strategy was running
+    (``crash``) or as a ``worker_crash``, and is replaced; so is one stuck in a strategy's
+    call past the time limit (``timeout``, found by its heartbeat), or whose match runs past
+    ``match_timeout`` seconds.
     """
     # Forked workers start at once with the parent's imports and arena caches; where fork is
     # unavailable, spawned ones import everything anew.
@@ -174,10 +204,18 @@ def run_pool(tasks: Iterable[dict[str, Any]], done: Done, jobs: int,
 
     def spawn() -> _Worker:
         parent, child = ctx.Pipe()
-        process = ctx.Process(target=_worker_main, args=(child,), daemon=True)
+        beat = ctx.RawArray("d", 2)
+        process = ctx.Process(target=_worker_main, args=(child, beat), daemon=True)
         process.start()
         child.close()
-        return _Worker(process, parent)
+        return _Worker(process, parent, beat)
+
+    def replace(i: int, w: _Worker, row: dict[str, Any]) -> None:
+        w.process.kill()
+        w.process.join()
+        task, w.task = w.task, None
+        done(task, row)
+        workers[i] = spawn()
 
     workers: list[_Worker] = []
     try:
@@ -187,10 +225,11 @@ def run_pool(tasks: Iterable[dict[str, Any]], done: Done, jobs: int,
                 if w.task is None and pending:
                     w.task = pending.popleft()
                     w.started = time.monotonic()
+                    w.beat[0] = 0
                     w.conn.send(w.task)
             busy = [w for w in workers if w.task is not None]
             ready = wait([w.conn for w in busy] + [w.process.sentinel for w in busy],
-                         timeout=1.0)
+                         timeout=0.25)
             for i, w in enumerate(workers):
                 if w.task is None:
                     continue
@@ -205,20 +244,23 @@ def run_pool(tasks: Iterable[dict[str, Any]], done: Done, jobs: int,
                         continue
                 if w.process.sentinel in ready or not w.process.is_alive():
                     w.process.join(timeout=5.0)
-                    code = w.process.exitcode
-                    task, w.task = w.task, None
-                    done(task, error_row(task, "worker_crash",
-                                         f"the worker process died (exit code {code}) "
-                                         "while playing this match"))
-                    workers[i] = spawn()
+                    code, team = w.process.exitcode, _TEAMS.get(int(w.beat[0]))
+                    if team is not None:
+                        row = error_row(w.task, "crash", f"{team.value}'s strategy ended its "
+                                        f"worker process (exit code {code})", at_fault=team.value)
+                    else:
+                        row = error_row(w.task, "worker_crash", f"the worker process died "
+                                        f"(exit code {code}) while playing this match")
+                    replace(i, w, row)
+                elif (team := w.stuck()) is not None:
+                    replace(i, w, error_row(
+                        w.task, "timeout", f"{team.value} exceeded the time limit of "
+                        f"{w.task['time_limit']} s where it could not be interrupted (its "
+                        "worker was killed)", w.task["time_limit"], at_fault=team.value))
                 elif match_timeout and time.monotonic() - w.started > match_timeout:
-                    w.process.kill()
-                    w.process.join()
-                    task, w.task = w.task, None
-                    done(task, error_row(task, "worker_timeout",
-                                         f"the match ran past {match_timeout:.0f} s and its "
-                                         "worker was stopped", match_timeout))
-                    workers[i] = spawn()
+                    replace(i, w, error_row(
+                        w.task, "worker_timeout", f"the match ran past {match_timeout:.0f} s "
+                        "and its worker was stopped", match_timeout))
     finally:
         for w in workers:
             try:
@@ -227,6 +269,8 @@ def run_pool(tasks: Iterable[dict[str, Any]], done: Done, jobs: int,
             except (BrokenPipeError, OSError):
                 pass
         for w in workers:
+            if w.task is not None:  # interrupted mid-match: no need to wait for it
+                w.process.kill()
             w.process.join(timeout=2.0)
             if w.process.is_alive():
                 w.process.kill()
@@ -289,14 +333,18 @@ class RunResult:
 
 
 def check_config(config: TournamentConfig) -> None:
-    """Make every strategy and load every arena once, so a bad spec fails before any match."""
+    """Check every strategy spec and load every arena once, so a bad spec fails before any
+    match; each strategy is made once where it will play (an isolated one in a throwaway
+    process), and one that reads the enemy's script must be granted the oracle."""
     strategies, _ = _registries()
     for team, specs in ((Team.DEFENDER, config.defenders), (Team.ATTACKER, config.attackers)):
         for spec in specs:
             try:
-                strategies.create(spec, team)
+                fault = probe(strategies.recipe(spec, team), config.isolation)
             except SpecError as exc:
-                raise SpecError(f"{team.value}s: {exc}") from None
+                fault = str(exc)
+            if fault:
+                raise SpecError(f"{team.value}s: {fault}")
     for spec in config.arenas:
         try:
             arena = resolve_arena(spec, config.rules)
@@ -356,15 +404,14 @@ def run_tournament(
         if on_match is not None:
             on_match(task, row)
 
-    if match_timeout is None and config.time_limit is not None:
-        steps = config.max_steps or 200
-        match_timeout = 2 * steps * config.time_limit + 60
+    if match_timeout is None:
+        match_timeout = default_match_timeout(config.time_limit, config.max_steps)
     t0 = time.perf_counter()
     if not todo:
         pass
     elif dask is not None:
         run_dask(todo, done, dask, jobs)
-    elif executor == "serial" or jobs <= 1:
+    elif executor == "serial":
         run_serial(todo, done)
     else:
         run_pool(todo, done, jobs, match_timeout)
@@ -372,6 +419,20 @@ def run_tournament(
         store.finish_run(run.id)
     return RunResult(store.run(run.id), counts["played"], len(tasks) - len(todo),
                      counts["errors"], time.perf_counter() - t0)
+
+
+def default_match_timeout(time_limit: float | None, max_steps: int | None) -> float | None:
+    """Wall time after which a whole match is given up (two full step limits a step)."""
+    return None if time_limit is None else 2 * (max_steps or 200) * time_limit + 60
+
+
+def play_contained(task: dict[str, Any]) -> dict[str, Any]:
+    """Play one match in a worker process of its own: whatever its strategies do (end or
+    kill the process, hang in C code), the caller gets the match's row."""
+    rows: list[dict[str, Any]] = []
+    run_pool([task], lambda _, row: rows.append(row), 1,
+             default_match_timeout(task["time_limit"], task["max_steps"]))
+    return rows[0]
 
 
 def comparable(row: dict[str, Any]) -> dict[str, Any]:

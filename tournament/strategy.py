@@ -85,11 +85,17 @@ class Strategy(Configurable):
         """The sectors own units will take over the next ``horizon`` steps, if scripted.
 
         Shape (horizon, units). Strategies that follow a script (scripted paths, drones)
-        return it; planners return None. The engine offers it to the enemy as
-        ``enemy_script`` for oracle predictors (``known-path``); nothing else reads it.
+        return it; planners return None. The engine hands it to the enemy only where the
+        tournament grants the enemy the oracle (``oracle = true``); nothing else reads it.
         """
         return None
 
     def enemy_script(self, horizon: int) -> np.ndarray | None:
-        """The enemy's ``script`` for the next ``horizon`` steps (set by the engine), or None."""
+        """The enemy's ``script`` for the next ``horizon`` steps: set by the engine only when
+        this strategy is granted the oracle; None otherwise."""
         return None
+
+    @property
+    def uses_oracle(self) -> bool:
+        """Whether this variant reads ``enemy_script`` (then it needs the oracle grant)."""
+        return False

@@ -13,6 +13,7 @@ from tests.conftest import make_arena
 from tournament import Decision, Observation, Strategy, Team
 from tournament.engine import play_match
 from tournament.record import MatchRecord
+from tournament.seats import Recipe
 
 
 class Raiser(Strategy):
@@ -204,7 +205,8 @@ def test_strategy_sees_read_only_arrays_and_previous_positions(strategies, thesi
     assert Team.DEFENDER.enemy is Team.ATTACKER
 
 
-def test_enemy_script_is_the_enemy_s_true_future(strategies, arenas):
+@pytest.mark.parametrize("isolation", ["none", "process"])
+def test_enemy_script_only_by_grant_and_then_the_true_future(strategies, arenas, isolation):
     arena = arenas.get("walls-300")
     seen = {}
 
@@ -213,12 +215,30 @@ def test_enemy_script_is_the_enemy_s_true_future(strategies, arenas):
 
         def step(self, obs):
             seen[obs.step] = self.enemy_script(3)
+            if isolation == "process":  # the child's dict is not the test's: report back
+                return Decision(obs.own, {"script": seen[obs.step]})
             return obs.own
 
-    record = play_match(arena, Peeker(), strategies.create("scripted"), 0)
+    granted = Recipe("peeker:oracle=true", Peeker, oracle=True)
+    record = play_match(arena, granted, strategies.create("scripted"), 0, isolation=isolation)
+    assert record.status == "normal" and record.oracle == ["defender"]
     positions = np.array(record.attacker_positions)
-    for step, script in seen.items():
+    scripts = ([f["script"] for f in record.figures["defender"]] if isolation == "process"
+               else [seen[k] for k in sorted(seen)])
+    assert len(scripts) == record.steps
+    for step, script in enumerate(scripts):
         ahead = positions[step + 1 : step + 4]
-        assert (script[: len(ahead)] == ahead).all()
-    plain = play_match(arena, Peeker(), strategies.create("random-walk"), 0, max_steps=2)
-    assert plain.status == "normal" and seen[0] is None
+        assert (np.array(script)[: len(ahead)] == ahead).all()
+    seen.clear()
+    # Without the grant no API gives the enemy's future.
+    plain = play_match(arena, Recipe("peeker", Peeker), strategies.create("scripted"), 0,
+                       max_steps=2, isolation=isolation)
+    assert plain.status == "normal" and plain.oracle == []
+    if isolation == "none":
+        assert seen[0] is None
+    else:
+        assert record.figures["defender"][0]["script"] is not None
+        assert plain.figures["defender"][0]["script"] is None
+    other = play_match(arena, granted, strategies.create("random-walk"), 0, max_steps=2,
+                       isolation=isolation)
+    assert other.status == "normal"

@@ -1,0 +1,614 @@
+"""Seats: how an engine calls one team's strategy, in its own process or in a process of its own.
+
+A strategy is untrusted code. Whatever it does while it plays (its constructor, ``start``,
+``step``, ``script``) loses at most its own match: an exception of any kind (``SystemExit``
+and ``KeyboardInterrupt`` included), an answer that is not a list of sector ids, running past
+the time limit, ending or killing its process, exhausting memory. Each becomes a
+``StrategyFailed`` that names the team.
+
+``LocalSeat`` runs the strategy in the engine's process: the time limit is SIGALRM (it cannot
+interrupt C code or a strategy that blocks the signal; a worker's heartbeat lets the
+tournament's watchdog kill the worker then). ``ProcessSeat`` runs it in a forked child that
+owns nothing of the engine: it gets a copy of each observation as bytes and returns only its
+decision as JSON, the parent kills it at the time limit, and it runs under a memory limit.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import resource
+import signal
+import threading
+import time
+import traceback
+from collections.abc import Callable
+from contextlib import contextmanager, suppress
+from dataclasses import dataclass
+from multiprocessing.connection import Connection, Pipe
+from typing import Any
+
+import numpy as np
+
+from tournament.arena import Arena
+from tournament.sealed import readonly
+from tournament.strategy import Decision, Observation, Strategy, Team
+
+ISOLATIONS = ("auto", "none", "process")
+"""``none``: strategies play in the engine's process; ``process``: each in a process of its
+own; ``auto``: built-in strategies in the engine's process, every other one isolated."""
+
+DEFAULT_MEMORY_LIMIT = 2048
+"""MiB an isolated strategy may allocate beyond what its process holds when it starts."""
+
+MAX_MESSAGE = 4 << 20
+"""Largest answer (bytes) the parent accepts from an isolated strategy."""
+
+BUILTIN_PLUGIN = "strategies.plugin"
+
+
+class StrategyFailed(Exception):
+    """A team's strategy broke the rules of play: the match ends, the team at fault."""
+
+    def __init__(self, team: Team, status: str, message: str) -> None:
+        self.team = team
+        self.status = status
+        super().__init__(message)
+
+
+class StepTimeout(BaseException):
+    """Raised inside a strategy that ran past its time limit (a BaseException, so a strategy's
+    ``except Exception`` cannot swallow it)."""
+
+
+@dataclass(frozen=True)
+class Recipe:
+    """How to make a strategy where it will play (under isolation: in its own process)."""
+
+    label: str
+    make: Callable[[], Strategy]
+    oracle: bool = False
+    """Whether the tournament entry grants it the enemy's script (``oracle = true``)."""
+    builtin: bool = False
+    """Shipped with the tool (trusted: ``auto`` isolation plays it in the engine's process)."""
+
+    @classmethod
+    def of(cls, strategy: Strategy, *, oracle: bool = False) -> Recipe:
+        """A recipe for a strategy made already (in-process use, and forked children)."""
+        return cls(strategy.label, lambda: strategy, oracle=oracle, builtin=True)
+
+    def isolated(self, isolation: str) -> bool:
+        """Whether this strategy plays in a process of its own under ``isolation``."""
+        return isolation == "process" or (isolation == "auto" and not self.builtin)
+
+
+# -- signals: the time limit, a user's Ctrl-C, the worker's heartbeat ----------------------------
+
+_state = {"interrupted": False}
+_heartbeat: list[Any] = [None]
+
+
+def _alarm(signum: int, frame: Any) -> None:
+    raise StepTimeout()
+
+
+def _sigint(signum: int, frame: Any) -> None:
+    _state["interrupted"] = True
+    raise KeyboardInterrupt
+
+
+def user_interrupted() -> bool:
+    """Whether a real SIGINT (the user's Ctrl-C) reached this process."""
+    return _state["interrupted"]
+
+
+def set_heartbeat(beat: Any) -> None:
+    """Where a worker process records which team is in a call since when (``beat[0]``: 0 none,
+    1 defender, 2 attacker; ``beat[1]``: monotonic start), for the tournament's watchdog."""
+    _heartbeat[0] = beat
+
+
+TEAM_CODES = {Team.DEFENDER: 1, Team.ATTACKER: 2}
+
+
+class Clock:
+    """Per-call time limit in this process: SIGALRM where signals allow (POSIX main thread);
+    elsewhere the limit is checked after the call returns."""
+
+    def __init__(self, seconds: float | None) -> None:
+        self.seconds = seconds
+        main = threading.current_thread() is threading.main_thread()
+        self.armed = seconds is not None and hasattr(signal, "setitimer") and main
+        self.catch_sigint = main and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        self.previous: dict[int, Any] = {}
+
+    def __enter__(self) -> Clock:
+        if self.armed:
+            self.previous[signal.SIGALRM] = signal.signal(signal.SIGALRM, _alarm)
+        if self.catch_sigint:
+            self.previous[signal.SIGINT] = signal.signal(signal.SIGINT, _sigint)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.armed:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+        for signum, handler in self.previous.items():
+            signal.signal(signum, handler)
+
+    @contextmanager
+    def limit(self):
+        """Run the block under the time limit (handlers re-armed: a strategy may have changed
+        them in its previous call)."""
+        if self.catch_sigint:
+            signal.signal(signal.SIGINT, _sigint)
+        if not self.armed:
+            yield
+            return
+        signal.signal(signal.SIGALRM, _alarm)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGALRM})
+        signal.setitimer(signal.ITIMER_REAL, max(self.seconds, 1e-6))  # 0 would disarm it
+        try:
+            yield
+        finally:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+
+
+# -- answers --------------------------------------------------------------------------------------
+
+
+def jsonable(value: Any) -> Any:
+    """``value`` as plain JSON data (non-finite floats as strings, unknown objects as repr)."""
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        return jsonable(value.item())
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    return repr(value)
+
+
+def read_answer(team: Team, result: Any) -> tuple[np.ndarray, dict[str, Any]]:
+    """A step's result as a plain array of destinations and JSON-ready figures. It runs the
+    strategy's objects' code (``__array__``, ``__iter__``, ``repr``), so call it under the
+    strategy's time limit."""
+    if isinstance(result, Decision):
+        dest, figures = result.destinations, jsonable(result.figures) if result.figures else {}
+    else:
+        dest, figures = result, {}
+    if not isinstance(figures, dict):
+        figures = {"figures": figures}
+    try:
+        array = np.array(dest)
+    except Exception as exc:  # ragged, or an object numpy cannot read
+        raise StrategyFailed(team, "illegal_move", f"{team.value}: orders are not a sequence "
+                                                   f"of sector ids: {exc}") from None
+    if array.dtype == object or array.dtype.kind not in "biuf":
+        raise StrategyFailed(team, "illegal_move", f"{team.value}: destinations must be "
+                                                   f"sector ids: {_show(array.tolist())}")
+    return array, figures
+
+
+def read_script(team: Team, plan: Any, horizon: int, units: int) -> np.ndarray | None:
+    """A strategy's ``script`` as a read-only (horizon, units) int64 array, or None."""
+    if plan is None:
+        return None
+    try:
+        array = np.array(plan, dtype=np.float64)
+    except Exception as exc:
+        raise StrategyFailed(team, "strategy_error", f"{team.value}: script is not an array "
+                                                     f"of sector ids: {exc}") from None
+    if array.shape != (horizon, units) or not np.all(np.isfinite(array)) or np.any(
+            array != np.round(array)):
+        raise StrategyFailed(team, "strategy_error", f"{team.value}: script must be {horizon} x "
+                                                     f"{units} sector ids, got {_show(plan)}")
+    return readonly(array.astype(np.int64))
+
+
+def _show(value: Any, limit: int = 80) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _describe(team: Team, exc: BaseException, memory_limit: int | None = None) -> str:
+    tb = traceback.format_exception(type(exc), exc, exc.__traceback__)
+    where = "".join(tb[-3:]).rstrip()
+    if isinstance(exc, MemoryError) and memory_limit:
+        return (f"{team.value} ran out of memory (limit {memory_limit} MiB): "
+                f"{type(exc).__name__}: {exc}\n{where}")
+    return f"{team.value} raised {type(exc).__name__}: {exc}\n{where}"
+
+
+# -- seats ----------------------------------------------------------------------------------------
+
+
+class Seat:
+    """One team's strategy as an engine sees it."""
+
+    team: Team
+    label: str
+    granted: bool = False
+    failure: StrategyFailed | None = None
+    """A fault found while serving the other team (its oracle): raised after that call."""
+
+    def start(self, arena: Arena, rng: np.random.Generator,
+              oracle: Callable[[int], np.ndarray | None] | None) -> None:
+        """Make the strategy and call its ``start``; ``oracle`` (only when granted) gives the
+        enemy's next sectors."""
+        raise NotImplementedError
+
+    def step(self, obs: Observation) -> tuple[np.ndarray, dict[str, Any], float]:
+        """(destinations, figures, the strategy's own time) for one step."""
+        raise NotImplementedError
+
+    def script(self, obs: Observation, horizon: int) -> np.ndarray | None:
+        """The strategy's script for the next ``horizon`` steps from ``obs``, or None."""
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Release the strategy (and its process)."""
+
+    def check(self) -> None:
+        """Raise a fault recorded while serving the other team."""
+        if self.failure is not None:
+            raise self.failure
+
+
+class LocalSeat(Seat):
+    """The strategy plays in this process, each call under the clock."""
+
+    def __init__(self, recipe: Recipe, team: Team, clock: Clock) -> None:
+        self.recipe, self.team, self.label, self.clock = recipe, team, recipe.label, clock
+        self.granted = recipe.oracle
+        self.strategy: Strategy | None = None
+
+    def _call(self, fn: Callable[[], Any]) -> tuple[Any, float]:
+        team, limit = self.team, self.clock.seconds
+        beat = _heartbeat[0]
+        t0 = time.perf_counter()
+        try:
+            if beat is not None:
+                beat[1], beat[0] = time.monotonic(), TEAM_CODES[team]
+            with self.clock.limit():
+                result = fn()
+        except StepTimeout:
+            raise StrategyFailed(team, "timeout",
+                                 f"{team.value} exceeded the time limit of {limit} s") from None
+        except StrategyFailed:
+            raise
+        except KeyboardInterrupt:
+            if user_interrupted():
+                raise
+            exc = KeyboardInterrupt("raised by the strategy")
+            raise StrategyFailed(team, "strategy_error", _describe(team, exc)) from None
+        except BaseException as exc:  # SystemExit, GeneratorExit, anything a strategy raises
+            raise StrategyFailed(team, "strategy_error", _describe(team, exc)) from None
+        finally:
+            if beat is not None:
+                beat[0] = 0
+        elapsed = time.perf_counter() - t0
+        if limit is not None and elapsed > limit:
+            raise StrategyFailed(team, "timeout", f"{team.value} took {elapsed:.3f} s, over "
+                                                  f"the time limit of {limit} s")
+        return result, elapsed
+
+    def start(self, arena: Arena, rng: np.random.Generator,
+              oracle: Callable[[int], np.ndarray | None] | None) -> None:
+        """Make the strategy here and start it on a replica of the arena."""
+        def begin() -> Strategy:
+            strategy = self.recipe.make()
+            if oracle is not None:
+                strategy.enemy_script = oracle  # type: ignore[method-assign]
+            strategy.start(arena.replica(), self.team, rng)
+            return strategy
+
+        self.strategy, _ = self._call(begin)
+
+    def step(self, obs: Observation) -> tuple[np.ndarray, dict[str, Any], float]:
+        """One ``step``, its answer read under the time limit too."""
+        assert self.strategy is not None
+        strategy, team = self.strategy, self.team
+        (dest, figures), elapsed = self._call(lambda: read_answer(team, strategy.step(obs)))
+        return dest, figures, elapsed
+
+    def script(self, obs: Observation, horizon: int) -> np.ndarray | None:
+        """The strategy's ``script``; a fault is kept for ``check`` (the caller is the other
+        team, whose code must not be able to swallow it)."""
+        if self.strategy is None or self.failure is not None:
+            return None
+        strategy, team = self.strategy, self.team
+        try:
+            plan, _ = self._call(lambda: read_script(team, strategy.script(obs, horizon),
+                                                     horizon, len(obs.own)))
+        except StrategyFailed as failure:
+            self.failure = failure
+            return None
+        return plan
+
+
+# -- the isolated seat ----------------------------------------------------------------------------
+
+
+def pack_observation(obs: Observation) -> bytes:
+    """An observation as flat int64 bytes: step, unit counts, then the six arrays."""
+    head = np.array([obs.step, len(obs.own), len(obs.enemy)], dtype=np.int64)
+    return np.concatenate([head, obs.own, obs.own_active, obs.enemy, obs.enemy_active,
+                           obs.enemy_prev, obs.own_prev]).astype(np.int64).tobytes()
+
+
+def unpack_observation(data: bytes) -> Observation:
+    """The inverse of ``pack_observation`` (arrays read-only)."""
+    flat = np.frombuffer(data, dtype=np.int64)
+    step, n, m = (int(v) for v in flat[:3])
+    cuts = np.cumsum([3, n, n, m, m, m])
+    _, own, own_on, enemy, enemy_on, enemy_prev, own_prev = np.split(flat, cuts)
+    return Observation(step, own, readonly(own_on.astype(bool)), enemy,
+                       readonly(enemy_on.astype(bool)), enemy_prev, own_prev)
+
+
+def _vm_bytes() -> int:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+
+
+def _child(conn: Connection, recipe: Recipe, team: Team, arena: Arena,
+           rng: np.random.Generator, memory_limit: int | None, oracle: bool) -> None:
+    """The body of an isolated strategy's process (after fork): never returns."""
+    code = 0
+    try:
+        os.setsid()  # a group of its own: Ctrl-C is the parent's, and the parent kills the group
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        for signum in (signal.SIGALRM, signal.SIGTERM):
+            signal.signal(signum, signal.SIG_DFL)
+        fd = conn.fileno()
+        os.closerange(3, fd)  # nothing of the parent's: no database, no other pipes
+        os.closerange(fd + 1, min(resource.getrlimit(resource.RLIMIT_NOFILE)[0], 1 << 16))
+        resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+        if memory_limit:
+            cap = _vm_bytes() + (memory_limit << 20)
+            resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
+        _set_heartbeat_off()
+
+        def ask(horizon: int) -> np.ndarray | None:
+            conn.send_bytes(b"O" + json.dumps(int(horizon)).encode())
+            reply = conn.recv_bytes()
+            plan = json.loads(reply[1:])
+            return None if plan is None else readonly(np.array(plan, dtype=np.int64))
+
+        t0 = time.perf_counter()
+        strategy = recipe.make()
+        if oracle:
+            strategy.enemy_script = ask  # type: ignore[method-assign]
+        strategy.start(arena, team, rng)
+        conn.send_bytes(b"D" + json.dumps({"t": time.perf_counter() - t0}).encode())
+        while True:
+            msg = conn.recv_bytes()
+            kind = msg[:1]
+            if kind == b"S":
+                obs = unpack_observation(msg[1:])
+                t0 = time.perf_counter()
+                dest, figures = read_answer(team, strategy.step(obs))
+                elapsed = time.perf_counter() - t0
+                answer = {"d": jsonable(dest), "f": figures, "t": elapsed}
+                conn.send_bytes(b"D" + json.dumps(answer).encode())
+            elif kind == b"C":
+                horizon = int(np.frombuffer(msg[1:9], dtype=np.int64)[0])
+                obs = unpack_observation(msg[9:])
+                plan = read_script(team, strategy.script(obs, horizon), horizon, len(obs.own))
+                conn.send_bytes(b"R" + json.dumps(jsonable(plan)).encode())
+            else:
+                break
+    except StrategyFailed as failure:
+        _send_failure(conn, failure.status, str(failure))
+    except BaseException as exc:
+        _send_failure(conn, "strategy_error", _describe(team, exc, memory_limit))
+        code = 1
+    finally:
+        os._exit(code)
+
+
+def _set_heartbeat_off() -> None:
+    _heartbeat[0] = None
+
+
+def _send_failure(conn: Connection, status: str, message: str) -> None:
+    with suppress(BaseException):
+        conn.send_bytes(b"E" + json.dumps({"status": status, "message": message}).encode())
+
+
+class ProcessSeat(Seat):
+    """The strategy plays in a forked process of its own, killed at the time limit."""
+
+    def __init__(self, recipe: Recipe, team: Team, time_limit: float | None,
+                 memory_limit: int | None = DEFAULT_MEMORY_LIMIT) -> None:
+        if not hasattr(os, "fork"):
+            raise OSError("process isolation needs os.fork (POSIX)")
+        self.recipe, self.team, self.label = recipe, team, recipe.label
+        self.granted = recipe.oracle
+        self.time_limit, self.memory_limit = time_limit, memory_limit
+        self.pid: int | None = None
+        self.conn: Connection | None = None
+        self.oracle: Callable[[int], np.ndarray | None] | None = None
+
+    def start(self, arena: Arena, rng: np.random.Generator,
+              oracle: Callable[[int], np.ndarray | None] | None) -> None:
+        """Fork the strategy's process; it makes the strategy and starts it."""
+        parent, child = Pipe(duplex=True)
+        replica = arena.replica()
+        pid = os.fork()
+        if pid == 0:  # pragma: no cover - the child
+            parent.close()
+            _child(child, self.recipe, self.team, replica, rng, self.memory_limit,
+                   oracle is not None)
+        child.close()
+        self.pid, self.conn, self.oracle = pid, parent, oracle
+        self._exchange(None)
+
+    def _fail(self, status: str, message: str) -> StrategyFailed:
+        self.close()
+        return StrategyFailed(self.team, status, message)
+
+    def _exchange(self, message: bytes | None) -> tuple[dict[str, Any] | list[Any] | None, float]:
+        """Send ``message`` (None: just wait) and wait for the answer under the time limit,
+        serving oracle requests on the way."""
+        assert self.conn is not None
+        team, limit = self.team, self.time_limit
+        t0 = time.perf_counter()
+        try:
+            if message is not None:
+                self.conn.send_bytes(message)
+            while True:
+                left = None if limit is None else limit - (time.perf_counter() - t0)
+                if left is not None and (left <= 0 or not self.conn.poll(left)):
+                    raise self._fail("timeout", f"{team.value} exceeded the time limit of "
+                                                f"{limit} s (its process was killed)")
+                reply = self.conn.recv_bytes(MAX_MESSAGE)
+                kind, body = reply[:1], reply[1:]
+                if kind == b"O" and self.oracle is not None:
+                    plan = self.oracle(int(json.loads(body)))
+                    self.conn.send_bytes(b"R" + json.dumps(jsonable(plan)).encode())
+                    continue
+                data = json.loads(body)
+                if kind == b"E":
+                    raise self._fail(str(data["status"]), str(data["message"]))
+                if kind in (b"D", b"R"):
+                    return data, time.perf_counter() - t0
+                raise self._fail("strategy_error", f"{team.value}: unexpected message from "
+                                                   "its process")
+        except (EOFError, OSError, ValueError, KeyError, TypeError) as exc:
+            if isinstance(exc, OSError) and "bad message length" in str(exc):
+                raise self._fail("strategy_error", f"{team.value} sent an answer over "
+                                                   f"{MAX_MESSAGE >> 20} MiB") from None
+            raise self._fail("crash", f"{team.value}'s process died ({self._death()})"
+                             ) from None
+
+    def _death(self) -> str:
+        """How the strategy's process ended (it is killed if it merely closed its pipe)."""
+        if self.pid is None:
+            return "no process"
+        deadline = time.monotonic() + 1.0
+        status = None
+        with suppress(ChildProcessError):
+            while status is None:
+                done, code = os.waitpid(self.pid, os.WNOHANG)
+                if done:
+                    status = code
+                elif time.monotonic() > deadline:
+                    self.close()
+                    return "it closed its connection and was killed"
+                else:
+                    time.sleep(0.005)
+        self.pid = None
+        if status is None:
+            return "exit status unknown"
+        if os.WIFSIGNALED(status):
+            return f"killed by {signal.Signals(os.WTERMSIG(status)).name}"
+        return f"exit code {os.WEXITSTATUS(status)}"
+
+    def step(self, obs: Observation) -> tuple[np.ndarray, dict[str, Any], float]:
+        """Send a copy of the observation; read back the decision (plain JSON)."""
+        if self.conn is None:
+            raise StrategyFailed(self.team, "crash", f"{self.team.value}'s process is gone")
+        data, _ = self._exchange(b"S" + pack_observation(obs))
+        if not isinstance(data, dict) or not isinstance(data.get("f", {}), dict):
+            raise self._fail("strategy_error", f"{self.team.value}: malformed answer")
+        try:
+            dest = np.array(data.get("d"))
+        except ValueError as exc:
+            raise StrategyFailed(self.team, "illegal_move", f"{self.team.value}: orders are "
+                                 f"not a sequence of sector ids: {exc}") from None
+        elapsed = data.get("t")
+        elapsed = float(elapsed) if isinstance(elapsed, (int, float)) else 0.0
+        return dest, data.get("f", {}), elapsed
+
+    def script(self, obs: Observation, horizon: int) -> np.ndarray | None:
+        """Ask the strategy's process for its script; a fault is kept for ``check``."""
+        if self.conn is None or self.failure is not None:
+            return None
+        head = np.array([horizon], dtype=np.int64).tobytes()
+        try:
+            plan, _ = self._exchange(b"C" + head + pack_observation(obs))
+            return read_script(self.team, plan, horizon, len(obs.own))
+        except StrategyFailed as failure:
+            self.failure = failure
+            return None
+
+    def close(self) -> None:
+        """Kill the strategy's process group and reap it."""
+        if self.conn is not None:
+            self.conn.close()
+            self.conn = None
+        if self.pid is not None:
+            with suppress(ProcessLookupError, PermissionError):
+                os.killpg(self.pid, signal.SIGKILL)
+            with suppress(ProcessLookupError):  # it may not have made its group yet
+                os.kill(self.pid, signal.SIGKILL)
+            with suppress(ChildProcessError):
+                os.waitpid(self.pid, 0)
+            self.pid = None
+
+
+def make_seat(recipe: Recipe, team: Team, isolation: str, clock: Clock,
+              memory_limit: int | None = DEFAULT_MEMORY_LIMIT) -> Seat:
+    """The seat ``recipe`` plays in under ``isolation``."""
+    if isolation not in ISOLATIONS:
+        raise ValueError(f"isolation must be one of {', '.join(ISOLATIONS)}, not {isolation!r}")
+    if recipe.isolated(isolation):
+        return ProcessSeat(recipe, team, clock.seconds, memory_limit)
+    return LocalSeat(recipe, team, clock)
+
+
+def _made(recipe: Recipe) -> str | None:
+    """Why the recipe's strategy cannot play (cannot be made, or reads an ungranted oracle)."""
+    from tournament.errors import TournamentError
+
+    try:
+        strategy = recipe.make()
+        reads = bool(strategy.uses_oracle)
+    except TournamentError as exc:
+        return str(exc)
+    except BaseException as exc:
+        return f"strategy {recipe.label!r}: making it raised {type(exc).__name__}: {exc}"
+    if reads and not recipe.oracle:
+        return (f"strategy {recipe.label!r} reads the enemy's script (an oracle predictor): "
+                "grant it with oracle=true")
+    return None
+
+
+def probe(recipe: Recipe, isolation: str, timeout: float = 60.0) -> str | None:
+    """Make the strategy once, as it will be made for play (under isolation: in a throwaway
+    process, so its constructor never runs here); the fault, or None."""
+    if not recipe.isolated(isolation):
+        return _made(recipe)
+    parent, child = Pipe(duplex=True)
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child
+        parent.close()
+        code = 0
+        try:
+            os.setsid()
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            child.send_bytes(json.dumps(_made(recipe)).encode())
+        except BaseException:
+            code = 1
+        finally:
+            os._exit(code)
+    child.close()
+    try:
+        if not parent.poll(timeout):
+            return f"strategy {recipe.label!r}: making it took more than {timeout:.0f} s"
+        return json.loads(parent.recv_bytes(MAX_MESSAGE))
+    except (EOFError, OSError, ValueError):
+        return f"strategy {recipe.label!r}: making it ended its process"
+    finally:
+        parent.close()
+        with suppress(ProcessLookupError, PermissionError):
+            os.kill(pid, signal.SIGKILL)
+        with suppress(ChildProcessError):
+            os.waitpid(pid, 0)
