@@ -7,13 +7,17 @@ import os
 os.environ["TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD"] = "1"
 
 import copy
+from pathlib import Path
 from typing import Any
 
 import pytest
 
+from tournament import plugins as plugins_module
 from tournament.arena import Arena
 from tournament.arena_file import arena_from_dict
 from tournament.plugins import arena_registry, strategy_registry
+
+ROOT = Path(__file__).resolve().parents[1]
 
 BASE_ARENA: dict[str, Any] = {
     "name": "test",
@@ -50,3 +54,16 @@ def arenas():
 def thesis(arenas) -> Arena:
     """The thesis-300 arena."""
     return arenas.get("thesis-300")
+
+
+@pytest.fixture
+def test_plugins(monkeypatch):
+    """The misbehaving and hostile strategies, registered here and in every worker process."""
+    monkeypatch.setenv("TOURNAMENT_PLUGINS", "tests.plugin_strategies")
+    monkeypatch.setenv("PYTHONPATH", str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    monkeypatch.setattr(plugins_module, "_pm", None)
+    from tournament import runner
+
+    monkeypatch.setattr(runner, "_CACHE", {})
+    yield
+    plugins_module._pm = None

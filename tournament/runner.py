@@ -159,7 +159,7 @@ def _worker_main(conn, beat) -> None:  # pragma: no cover - runs in the worker p
         conn.send(play_task(task))
 
 
-WATCHDOG_GRACE = 2.0
+WATCHDOG_GRACE = 1.0
 """Seconds past a step's time limit before the watchdog kills the worker the step is stuck in
 (a strategy in C code, or one that blocks SIGALRM)."""
 

@@ -42,8 +42,11 @@ own; ``auto``: built-in strategies in the engine's process, every other one isol
 DEFAULT_MEMORY_LIMIT = 2048
 """MiB an isolated strategy may allocate beyond what its process holds when it starts."""
 
-MAX_MESSAGE = 4 << 20
-"""Largest answer (bytes) the parent accepts from an isolated strategy."""
+MAX_FIGURES = 64 << 10
+"""Largest JSON size (bytes) of the figures a strategy reports for one step."""
+
+MAX_MESSAGE = 1 << 20
+"""Largest message (bytes) the parent accepts from an isolated strategy's process."""
 
 BUILTIN_PLUGIN = "strategies.plugin"
 
@@ -184,6 +187,11 @@ def read_answer(team: Team, result: Any) -> tuple[np.ndarray, dict[str, Any]]:
         dest, figures = result, {}
     if not isinstance(figures, dict):
         figures = {"figures": figures}
+    if figures:
+        size = len(json.dumps(figures))
+        if size > MAX_FIGURES:
+            raise StrategyFailed(team, "strategy_error", f"{team.value} reported figures of "
+                                 f"{size} bytes for one step (at most {MAX_FIGURES})")
     try:
         array = np.array(dest)
     except Exception as exc:  # ragged, or an object numpy cannot read
@@ -483,8 +491,8 @@ class ProcessSeat(Seat):
                                                    "its process")
         except (EOFError, OSError, ValueError, KeyError, TypeError) as exc:
             if isinstance(exc, OSError) and "bad message length" in str(exc):
-                raise self._fail("strategy_error", f"{team.value} sent an answer over "
-                                                   f"{MAX_MESSAGE >> 20} MiB") from None
+                raise self._fail("strategy_error", f"{team.value} sent a message over "
+                                                   f"{MAX_MESSAGE} bytes") from None
             raise self._fail("crash", f"{team.value}'s process died ({self._death()})"
                              ) from None
 
@@ -518,6 +526,9 @@ class ProcessSeat(Seat):
         data, _ = self._exchange(b"S" + pack_observation(obs))
         if not isinstance(data, dict) or not isinstance(data.get("f", {}), dict):
             raise self._fail("strategy_error", f"{self.team.value}: malformed answer")
+        if data.get("f") and len(json.dumps(data["f"])) > MAX_FIGURES:
+            raise self._fail("strategy_error", f"{self.team.value} reported figures over "
+                                               f"{MAX_FIGURES} bytes for one step")
         try:
             dest = np.array(data.get("d"))
         except ValueError as exc:

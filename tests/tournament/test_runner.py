@@ -12,7 +12,6 @@ from pathlib import Path
 
 import pytest
 
-from tournament import plugins as plugins_module
 from tournament.config import TournamentConfig
 from tournament.errors import TournamentError
 from tournament.runner import (
@@ -26,19 +25,6 @@ from tournament.runner import (
 from tournament.store import Store
 
 ROOT = Path(__file__).resolve().parents[2]
-
-
-@pytest.fixture
-def test_plugins(monkeypatch):
-    """The misbehaving strategies, registered here and in every worker process."""
-    monkeypatch.setenv("TOURNAMENT_PLUGINS", "tests.plugin_strategies")
-    monkeypatch.setenv("PYTHONPATH", str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    monkeypatch.setattr(plugins_module, "_pm", None)
-    from tournament import runner
-
-    monkeypatch.setattr(runner, "_CACHE", {})
-    yield
-    plugins_module._pm = None
 
 
 SMALL = TournamentConfig(defenders=("greedy", "assign"), attackers=("drone", "random-walk"),
