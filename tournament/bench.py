@@ -22,7 +22,9 @@ from tournament.arena_file import arena_from_dict
 from tournament.document import Document
 from tournament.engine import versions
 
-QUICK_DESELECT = "grid_100 or side_by_side or by_reduction or lp_tournament or inner_vs_l1"
+QUICK_DESELECT = (
+    "grid_100 or side_by_side or by_reduction or lp_tournament or inner_vs_l1 or default_tournament"
+)
 
 
 def machine() -> dict[str, str]:

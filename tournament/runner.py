@@ -9,6 +9,7 @@ import multiprocessing as mp
 import os
 import random
 import signal
+import threading
 import time
 import traceback
 from collections import deque
@@ -109,9 +110,14 @@ def play_task(task: dict[str, Any]) -> dict[str, Any]:
         arena = resolve_arena(task["arena"], task["rules"])
         defender = strategies.recipe(task["defender"], Team.DEFENDER)
         attacker = strategies.recipe(task["attacker"], Team.ATTACKER)
+        isolation = task.get("isolation", "none")
+        if isolation == "none" and threading.current_thread() is not threading.main_thread():
+            # A worker thread (Dask) can neither interrupt a step nor outlive a strategy
+            # that ends its process: there, strategies play in processes of their own.
+            isolation = "process"
         record = play(arena, defender, attacker, task["seed"], task.get("engine"),
                       time_limit=task["time_limit"], max_steps=task["max_steps"],
-                      isolation=task.get("isolation", "none"),
+                      isolation=isolation,
                       memory_limit=task.get("memory_limit", DEFAULT_MEMORY_LIMIT))
     except Exception as exc:  # a match that cannot even start: an error row
         message = f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=3)}"

@@ -43,11 +43,8 @@ def seal(value: Any) -> Any:
         m = value.copy()
         m.sum_duplicates()
         m.sort_indices()
-        out = sp.csr_matrix((readonly(m.data), readonly(m.indices), readonly(m.indptr)),
-                            shape=m.shape, copy=False)
-        out.has_sorted_indices = True
-        out.has_canonical_format = True
-        return out
+        return _canonical_csr(readonly(m.data), readonly(m.indices), readonly(m.indptr),
+                              m.shape)
     if isinstance(value, tuple) and not hasattr(value, "_fields"):
         return tuple(seal(v) for v in value)
     return value
@@ -58,14 +55,21 @@ def view(value: Any) -> Any:
     if isinstance(value, np.ndarray):
         return value.view()
     if sp.issparse(value) and value.format == "csr":
-        out = sp.csr_matrix((value.data.view(), value.indices.view(), value.indptr.view()),
-                            shape=value.shape, copy=False)
-        out.has_sorted_indices = True
-        out.has_canonical_format = True
-        return out
+        return _canonical_csr(value.data.view(), value.indices.view(), value.indptr.view(),
+                              value.shape)
     if isinstance(value, tuple) and not hasattr(value, "_fields"):
         return tuple(view(v) for v in value)
     return value
+
+
+def _canonical_csr(data: np.ndarray, indices: np.ndarray, indptr: np.ndarray,
+                   shape: tuple[int, int]) -> sp.csr_matrix:
+    """A CSR matrix over the given arrays, marked sorted and canonical (so that scipy never
+    sorts them in place: they are read-only)."""
+    out = sp.csr_matrix((data, indices, indptr), shape=shape, copy=False)
+    out.has_sorted_indices = True
+    out.has_canonical_format = True
+    return out
 
 
 def shared(key: Hashable, build: Callable[[], Any]) -> Any:

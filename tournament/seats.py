@@ -19,6 +19,7 @@ import json
 import math
 import os
 import resource
+import select
 import signal
 import threading
 import time
@@ -44,6 +45,9 @@ DEFAULT_MEMORY_LIMIT = 2048
 
 MAX_FIGURES = 64 << 10
 """Largest JSON size (bytes) of the figures a strategy reports for one step."""
+
+SPIN = 150e-6
+"""Seconds the parent polls without blocking for an isolated strategy's answer."""
 
 MAX_MESSAGE = 1 << 20
 """Largest message (bytes) the parent accepts from an isolated strategy's process."""
@@ -456,6 +460,8 @@ class ProcessSeat(Seat):
                    oracle is not None)
         child.close()
         self.pid, self.conn, self.oracle = pid, parent, oracle
+        self.poller = select.poll()
+        self.poller.register(parent.fileno(), select.POLLIN | select.POLLHUP | select.POLLERR)
         self._exchange(None)
 
     def _fail(self, status: str, message: str) -> StrategyFailed:
@@ -472,8 +478,7 @@ class ProcessSeat(Seat):
             if message is not None:
                 self.conn.send_bytes(message)
             while True:
-                left = None if limit is None else limit - (time.perf_counter() - t0)
-                if left is not None and (left <= 0 or not self.conn.poll(left)):
+                if not self._wait(t0, limit):
                     raise self._fail("timeout", f"{team.value} exceeded the time limit of "
                                                 f"{limit} s (its process was killed)")
                 reply = self.conn.recv_bytes(MAX_MESSAGE)
@@ -495,6 +500,18 @@ class ProcessSeat(Seat):
                                                    f"{MAX_MESSAGE} bytes") from None
             raise self._fail("crash", f"{team.value}'s process died ({self._death()})"
                              ) from None
+
+    def _wait(self, t0: float, limit: float | None) -> bool:
+        """Wait for a message until ``t0 + limit``: a short spin first (most answers come
+        within a fraction of a millisecond, and waking up costs more), then blocking."""
+        spin_until = time.perf_counter() + SPIN
+        while time.perf_counter() < spin_until:
+            if self.poller.poll(0):
+                return True
+        if limit is None:
+            return bool(self.poller.poll())
+        left = limit - (time.perf_counter() - t0)
+        return left > 0 and bool(self.poller.poll(max(1, math.ceil(left * 1000))))
 
     def _death(self) -> str:
         """How the strategy's process ended (it is killed if it merely closed its pipe)."""

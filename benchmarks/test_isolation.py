@@ -1,0 +1,103 @@
+"""What isolation costs (targets: the round trip of an observation and a decision to a
+strategy's own process under 0.2 ms median at thesis size, measured beside the in-process step;
+the default tournament with and without isolation, wall time side by side)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from tournament.config import TournamentConfig
+from tournament.engine import observe, play_match
+from tournament.plugins import arena_registry, strategy_registry
+from tournament.runner import run_tournament
+from tournament.seats import Clock, LocalSeat, ProcessSeat
+from tournament.store import Store
+from tournament.strategy import Team
+
+
+def _states(arena, count: int = 40):
+    """Defender observations from a real thesis-300 match (lp-defense against scripted)."""
+    strategies = strategy_registry()
+    record = play_match(arena, strategies.create("lp-defense"), strategies.create("scripted"), 3)
+    d, a = record.defender_positions, record.attacker_positions
+    status = [record.attacker_status(k) for k in range(len(d))]
+    out = []
+    for k in range(min(count, len(d) - 1)):
+        prev = max(k - 1, 0)
+        active = np.array([s == "active" for s in status[k]])
+        out.append(observe(k, np.array(d[k]), np.ones(len(d[k]), bool), np.array(a[k]), active,
+                           np.array(a[prev]), np.array(d[prev])))
+    return out
+
+
+def _timings(arena, spec: str, rounds: int) -> dict[str, list[float]]:
+    """Per step, interleaved: in-process wall, isolated wall, and the isolated strategy's own
+    time (so wall minus own is the round trip)."""
+    recipe = strategy_registry().recipe(spec, Team.DEFENDER)
+    states = _states(arena)
+    clock = Clock(10.0)
+    local, isolated = LocalSeat(recipe, Team.DEFENDER, clock), ProcessSeat(recipe, Team.DEFENDER,
+                                                                          10.0)
+    out: dict[str, list[float]] = {"local": [], "isolated": [], "round_trip": []}
+    rng = np.random.default_rng(0)
+    with clock:
+        local.start(arena, rng, None)
+        isolated.start(arena, rng, None)
+        try:
+            for _ in range(rounds):
+                for obs in states:
+                    t0 = time.perf_counter()
+                    local.step(obs)
+                    out["local"].append(time.perf_counter() - t0)
+                    t0 = time.perf_counter()
+                    _, _, own = isolated.step(obs)
+                    wall = time.perf_counter() - t0
+                    out["isolated"].append(wall)
+                    out["round_trip"].append(wall - own)
+        finally:
+            local.close()
+            isolated.close()
+    return out
+
+
+def _report(benchmark, prefix: str, timings: dict[str, list[float]]) -> None:
+    for key, values in timings.items():
+        benchmark.extra_info[f"{prefix}_{key}_median_ms"] = round(1e3 * float(np.median(values)),
+                                                                  4)
+
+
+def test_round_trip_per_step_stay(benchmark):
+    """A strategy that does nothing: the whole isolated step is the round trip."""
+    arena = arena_registry().get("thesis-300")
+    timings = benchmark.pedantic(lambda: _timings(arena, "stay", 25), rounds=1, iterations=1)
+    _report(benchmark, "stay", timings)
+
+
+def test_round_trip_per_step_lp_defense(benchmark):
+    """The thesis's LP defense at thesis size: its step beside the same step isolated."""
+    arena = arena_registry().get("thesis-300")
+    timings = benchmark.pedantic(lambda: _timings(arena, "lp-defense", 5), rounds=1,
+                                 iterations=1)
+    _report(benchmark, "lp", timings)
+
+
+def test_default_tournament_with_and_without_isolation(benchmark, tmp_path):
+    """The default tournament (960 matches, 2 jobs) with every strategy in the worker and with
+    every strategy in a process of its own, one after the other."""
+    walls: dict[str, float] = {}
+
+    def run():
+        for isolation in ("none", "process"):
+            config = TournamentConfig(isolation=isolation)
+            with Store(tmp_path / f"{isolation}-{time.monotonic_ns()}.sqlite") as store:
+                t0 = time.perf_counter()
+                result = run_tournament(store, config, jobs=2)
+                walls[isolation] = time.perf_counter() - t0
+                assert result.played == 960 and result.errors == 0
+
+    benchmark.pedantic(run, rounds=1, iterations=1)
+    for isolation, wall in walls.items():
+        benchmark.extra_info[f"{isolation}_s"] = round(wall, 2)
+    benchmark.extra_info["ratio"] = round(walls["process"] / walls["none"], 3)
