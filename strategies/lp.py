@@ -8,6 +8,8 @@ from typing import Any, Literal
 import numpy as np
 
 from tournament import Decision, Observation, Strategy, Team
+from tournament.arena import Arena
+from tournament.limits import MAX_HORIZON
 from tournament.lp_backends import LP_SOLVERS, Solution, solve_flow
 from tournament.lp_model import add_l1_objective, build_lp, team_graph
 from tournament.predictor import Predictor, Situation
@@ -38,9 +40,16 @@ class _LPPlanner(Strategy):
         """Whether the predictor reads the enemy's script (``known-path``)."""
         return bool(getattr(self.predictor, "needs_oracle", False))
 
+    def check_arena(self, arena: Arena, max_steps: int) -> str | None:
+        """A horizon longer than the match plans stages that are never played."""
+        if self.horizon > max_steps:
+            return (f"horizon {self.horizon} is longer than a match on arena {arena.name!r} "
+                    f"({max_steps} steps)")
+        return None
+
     def _check_common(self, horizon: int, backend: str, reduction: str) -> None:
-        if horizon < 1:
-            raise ValueError(f"horizon must be at least 1, not {horizon}")
+        if not 1 <= horizon <= MAX_HORIZON:
+            raise ValueError(f"horizon must be from 1 to {MAX_HORIZON}, not {horizon}")
         if backend not in ("glop", "highs", "flow", "milp"):
             raise ValueError(f"unknown backend {backend!r}")
         if reduction not in ("bounds", "reach", "none"):

@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy import ndimage
 
 from tournament.arena import Arena, Rules, TeamSetup
-from tournament.errors import ArenaError, SpecError, read_text
+from tournament.errors import ArenaError, SpecError
+from tournament.files import parse_toml, read_text
 
 MAX_SECTORS = 250_000
 
@@ -51,9 +52,9 @@ def load_arena_file(path: str | Path) -> Arena:
 def arena_from_text(text: str, *, source: str, default_name: str) -> Arena:
     """Parse and validate an arena given as TOML text."""
     try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ArenaError(source, None, f"is not valid TOML: {exc}") from None
+        data = parse_toml(text, source)
+    except SpecError as exc:
+        raise ArenaError(source, None, str(exc).split(": ", 1)[1]) from None
     return arena_from_dict(data, source=source, default_name=default_name)
 
 
@@ -305,13 +306,11 @@ class _Loader:
                     )
             return lz
         ring = self.integer(table.get("ring", 1), "low_energy_zone.ring", minimum=0)
-        n = self.width * self.height
-        rows, cols = np.divmod(np.arange(n), self.width)
-        dz_rows, dz_cols = np.divmod(dz, self.width)
-        dr = np.abs(rows[:, None] - dz_rows[None, :])
-        dc = np.abs(cols[:, None] - dz_cols[None, :])
-        grid = np.maximum(dr, dc) if neighbourhood == 8 else dr + dc
-        near = grid.min(axis=1)
+        # Grid distance (chessboard or taxicab, obstacles ignored) to the nearest DZ sector:
+        # a distance transform, in memory linear in the sectors.
+        outside = ~dz_mask.reshape(self.height, -1)
+        metric = "chessboard" if neighbourhood == 8 else "taxicab"
+        near = ndimage.distance_transform_cdt(outside, metric=metric).ravel()
         return np.flatnonzero((near >= 1) & (near <= ring) & ~obstacle_mask & ~dz_mask)
 
     def team(self, team: str, obstacle_mask: np.ndarray, dz_mask: np.ndarray) -> TeamSetup:

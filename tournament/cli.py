@@ -7,7 +7,7 @@ import dataclasses
 import json
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -27,14 +27,15 @@ from rich.text import Text
 from tournament import __version__
 from tournament.config import TournamentConfig, load_config
 from tournament.engine import DEFAULT_TIME_LIMIT
-from tournament.errors import SpecError, TournamentError, read_text
+from tournament.errors import SpecError, TournamentError
+from tournament.limits import MAX_SEED, MAX_SEEDS, MAX_STEPS, MAX_TIME_LIMIT
 from tournament.plugins import (
     arena_registry,
     plugin_distributions,
     predictor_registry,
     strategy_registry,
 )
-from tournament.record import MatchRecord
+from tournament.record import MatchRecord, load_record, record_from_data
 from tournament.render import (
     board,
     leaderboard_tables,
@@ -53,21 +54,23 @@ DEFAULT_DEFENDER = "assign"
 DEFAULT_ATTACKER = "scripted"
 
 
-def _non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{value} is negative")
-    return value
+def _bounded_int(low: int, high: int) -> Callable[[str], int]:
+    """An argparse type: a whole number from ``low`` to ``high``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"{value} is not from {low} to {high}")
+        return value
+
+    return parse
 
 
-def _positive_int(text: str) -> int:
-    value = _non_negative_int(text)
-    if value == 0:
-        raise argparse.ArgumentTypeError("must be at least 1")
-    return value
+_non_negative_int = _bounded_int(0, MAX_SEED)
+_positive_int = _bounded_int(1, MAX_SEED)
 
 
 def _seconds(text: str) -> float | None:
@@ -77,8 +80,9 @@ def _seconds(text: str) -> float | None:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"{value} is not a positive number of seconds")
+    if not 0 < value <= MAX_TIME_LIMIT:
+        raise argparse.ArgumentTypeError(f"{text} is not a number of seconds from 0 to "
+                                         f"{MAX_TIME_LIMIT:g} (or none)")
     return value
 
 
@@ -96,7 +100,8 @@ def _isolation_arguments(parser: argparse.ArgumentParser, default: str | None = 
         "--isolation", choices=ISOLATIONS, default=default,
         help="where strategies play: auto (built-ins in the engine's process, plugins each in "
              "a process of their own), none, or process (default auto)")
-    parser.add_argument("--memory-limit", type=_positive_int, default=None, metavar="MIB",
+    parser.add_argument("--memory-limit", type=_bounded_int(64, 1 << 20), default=None,
+                        metavar="MIB",
                         help="memory an isolated strategy may allocate "
                              f"(default {DEFAULT_MEMORY_LIMIT} MiB)")
 
@@ -120,7 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("attacker", nargs="?", default=DEFAULT_ATTACKER,
                       help=f"attacker spec NAME[:key=value,...] (default {DEFAULT_ATTACKER})")
     play.add_argument("--seed", type=_non_negative_int, default=0, help="match seed (default 0)")
-    play.add_argument("--max-steps", type=_positive_int, default=None,
+    play.add_argument("--max-steps", type=_bounded_int(1, MAX_STEPS), default=None,
                       help="override the arena's max_steps")
     play.add_argument("--time-limit", type=_seconds, default=DEFAULT_TIME_LIMIT,
                       help=f"seconds per strategy step, or 'none' (default {DEFAULT_TIME_LIMIT})")
@@ -166,14 +171,16 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--defenders", nargs="+", metavar="SPEC", help="defender variants")
     run.add_argument("--attackers", nargs="+", metavar="SPEC", help="attacker variants")
     run.add_argument("--arenas", nargs="+", metavar="ARENA", help="arena names or .toml paths")
-    run.add_argument("--seeds", type=_positive_int, help="matches per pairing and arena")
+    run.add_argument("--seeds", type=_bounded_int(1, MAX_SEEDS),
+                     help="matches per pairing and arena")
     run.add_argument("--seed", type=_non_negative_int, help="the tournament seed")
-    run.add_argument("--max-steps", type=_positive_int, help="override every arena's max_steps")
+    run.add_argument("--max-steps", type=_bounded_int(1, MAX_STEPS),
+                     help="override every arena's max_steps")
     run.add_argument("--time-limit", type=_seconds, help="seconds per strategy step, or none")
     run.add_argument("--engine", help="simple or cornell[:latency=1,...] for every match "
                                       "(default: each arena's own)")
     _isolation_arguments(run, default=None)
-    run.add_argument("--jobs", type=_positive_int, default=os.cpu_count() or 1,
+    run.add_argument("--jobs", type=_bounded_int(1, 1024), default=os.cpu_count() or 1,
                      help="worker processes (default: the number of cores; 1 = serial)")
     run.add_argument("--dask", metavar="ADDRESS",
                      help="run on Dask: 'local' for a LocalCluster, or tcp://HOST:PORT")
@@ -217,9 +224,9 @@ def build_parser() -> argparse.ArgumentParser:
         "reproduce", help="reproduce the thesis's chapter 5",
         description="Play the six experiments of the thesis's chapter 5 and write "
                     "reports/thesis/report.md and index.html: thesis beside measurement.")
-    reproduce.add_argument("--seeds", type=_positive_int, default=20,
+    reproduce.add_argument("--seeds", type=_bounded_int(1, MAX_SEEDS), default=20,
                            help="matches per experiment (default 20)")
-    reproduce.add_argument("--jobs", type=_positive_int, default=os.cpu_count() or 1,
+    reproduce.add_argument("--jobs", type=_bounded_int(1, 1024), default=os.cpu_count() or 1,
                            help="worker processes (default: the number of cores)")
     reproduce.add_argument("--out", default="reports/thesis", help="directory of the report")
     _db_argument(reproduce)
@@ -262,7 +269,7 @@ def build_parser() -> argparse.ArgumentParser:
     predict.add_argument("--own", help="the predicting team's sectors (g-attack)")
     predict.add_argument("--team", choices=[t.value for t in Team],
                          help="the team predicted (default: the predictor's first)")
-    predict.add_argument("--horizon", type=_positive_int, default=6,
+    predict.add_argument("--horizon", type=_bounded_int(1, 500), default=6,
                          help="stages to predict, N_p (default 6)")
     predict.add_argument("--out", help="PNG file for the heat map "
                                        "(default reports/predictions/ARENA-PREDICTOR.png)")
@@ -271,13 +278,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _recipes(args: argparse.Namespace, *teams: tuple[str, Team]) -> list[Recipe]:
-    """The strategies of a command, each checked where it will play."""
+def _recipes(args: argparse.Namespace, arena: Any, *teams: tuple[str, Team]) -> list[Recipe]:
+    """The strategies of a command, each checked where it will play, on its arena."""
     strategies = strategy_registry()
+    max_steps = getattr(args, "max_steps", None) or arena.max_steps
     out = []
     for spec, team in teams:
         recipe = strategies.recipe(spec, team)
-        fault = probe(recipe, args.isolation)
+        fault = probe(recipe, args.isolation, [(arena, max_steps)])
         if fault:
             raise SpecError(fault)
         out.append(recipe)
@@ -292,7 +300,7 @@ def cmd_play(args: argparse.Namespace, console: Console) -> int:
 
     arena = arena_registry().resolve(args.arena)
     engine_from_spec(args.engine)
-    defender, attacker = _recipes(args, (args.defender, Team.DEFENDER),
+    defender, attacker = _recipes(args, arena, (args.defender, Team.DEFENDER),
                                   (args.attacker, Team.ATTACKER))
     task = {"arena": args.arena, "defender": defender.label, "attacker": attacker.label,
             "seed_index": 0, "seed": args.seed, "time_limit": args.time_limit,
@@ -374,7 +382,7 @@ def cmd_plan(args: argparse.Namespace, console: Console) -> int:
     arena = arena_registry().resolve(args.arena)
     cls = strategy_registry().get(parse_variant(args.strategy).name)
     team = Team(args.team) if args.team else cls.teams[0]
-    (recipe,) = _recipes(args, (args.strategy, team))
+    (recipe,) = _recipes(args, arena, (args.strategy, team))
     state = load_state(args.state, arena)
     try:
         result = plan_step(arena, recipe, team, state, isolation=args.isolation,
@@ -456,6 +464,7 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
     from tournament.runner import run_tournament
 
     config = _config_from_args(args)
+    config.check_size("the command line" if not args.config else args.config)
     if args.resume and (args.config or args.defenders or args.attackers or args.arenas):
         raise SpecError("--resume finishes a stored run as configured: give no configuration")
     status_console = Console(stderr=True) if args.json else console
@@ -634,24 +643,21 @@ def _load_replay(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
     from pathlib import Path
 
     if args.record:
-        text = read_text(Path(args.record), "record")
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise SpecError(f"{args.record}: not a match record: {exc}") from None
+        record = load_record(Path(args.record))
+        data = record.to_dict()
     elif args.match is not None:
         with Store(args.db) as store:
             data = store.match_record(args.match)
+        record = record_from_data(data, f"match {args.match}")
     else:
         raise SpecError("give a MATCH id or --record FILE")
-    try:
-        record = MatchRecord.from_dict(data)
-    except (KeyError, TypeError, ValueError) as exc:
-        raise SpecError(f"not a match record: {exc}") from None
     arena = arena_registry().resolve(args.arena or record.arena)
     if arena.digest != record.arena_digest:
         raise SpecError(f"arena {arena.name!r} is not the one the match was played on "
                         f"(digest {arena.digest}, record {record.arena_digest}); give --arena")
+    for key in ("defender_positions", "attacker_positions"):
+        if max((s for row in getattr(record, key) for s in row), default=0) >= arena.n_sectors:
+            raise SpecError(f"{key}: sectors off the grid of arena {arena.name!r}")
     return arena, data
 
 

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from tournament.errors import SpecError, read_text
+from tournament.errors import SpecError
+from tournament.files import load_toml
+from tournament.limits import MAX_MATCHES, MAX_SEED, MAX_SEEDS, MAX_STEPS, MAX_TIME_LIMIT
 from tournament.seats import DEFAULT_MEMORY_LIMIT, ISOLATIONS
 from tournament.variant import format_label, parse_variant
 
@@ -103,6 +104,13 @@ class TournamentConfig:
             return self.name
         return "default" if self == TournamentConfig() else f"run-{self.digest}"
 
+    def check_size(self, where: str = "the tournament") -> None:
+        """Refuse a tournament of more matches than one run may hold."""
+        if self.total > MAX_MATCHES:
+            raise SpecError(f"{where}: {self.total} matches ({len(self.arenas)} arenas x "
+                            f"{len(self.defenders)} defenders x {len(self.attackers)} attackers "
+                            f"x {self.seeds} seeds); a run may have at most {MAX_MATCHES}")
+
     @property
     def total(self) -> int:
         """Number of matches."""
@@ -112,11 +120,7 @@ class TournamentConfig:
 def load_config(path: str | Path) -> TournamentConfig:
     """Read a tournament TOML file; every fault names the file, the key and what is wrong."""
     path = Path(path)
-    text = read_text(path, "tournament")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError(f"{path}: is not valid TOML: {exc}") from None
+    data = load_toml(path, "tournament")
     return config_from_dict(data, source=str(path), default_name=path.stem)
 
 
@@ -144,18 +148,21 @@ def config_from_dict(data: dict[str, Any], *, source: str, default_name: str) ->
             str(base / a) if a.endswith(".toml") and not Path(a).is_absolute() else a
             for a in arenas
         )
-    for key, minimum in (("seeds", 1), ("seed", 0), ("max_steps", 1)):
+    for key, minimum, maximum in (("seeds", 1, MAX_SEEDS), ("seed", 0, MAX_SEED),
+                                  ("max_steps", 1, MAX_STEPS)):
         if key in data:
             value = data[key]
             if isinstance(value, bool) or not isinstance(value, int):
                 raise fail(key, f"must be an integer, not {value!r}")
-            if value < minimum:
-                raise fail(key, f"must be at least {minimum}, not {value}")
+            if not minimum <= value <= maximum:
+                raise fail(key, f"must be from {minimum} to {maximum}, not {value}")
             out[key] = value
     if "time_limit" in data:
         value = data["time_limit"]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or value <= 0:
-            raise fail("time_limit", f"must be a positive number of seconds, not {value!r}")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                0 < value <= MAX_TIME_LIMIT):
+            raise fail("time_limit", f"must be a number of seconds from 0 to "
+                                     f"{MAX_TIME_LIMIT:g}, not {value!r}")
         out["time_limit"] = float(value)
     if "rules" in data:
         rules = data["rules"]
@@ -193,7 +200,9 @@ def config_from_dict(data: dict[str, Any], *, source: str, default_name: str) ->
                 raise fail(key, "must be a non-empty string")
             out[key] = data[key].strip() if key == "name" else data[key]
     out.setdefault("name", default_name)
-    return TournamentConfig(**out)
+    config = TournamentConfig(**out)
+    config.check_size(source)
+    return config
 
 
 def _variants(value: Any, key: str, fail) -> list[str]:

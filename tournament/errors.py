@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 
 class TournamentError(Exception):
     """Base of every error caused by user input: a file, a key, an argument."""
@@ -26,15 +24,3 @@ class SpecError(TournamentError):
 
 class RegistrationError(TournamentError):
     """A plugin registered something invalid, or a name twice."""
-
-
-def read_text(path: Path, what: str) -> str:
-    """A text file's contents, or a SpecError naming the file: missing, a folder, unreadable."""
-    try:
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SpecError(f"{path}: no such {what} file") from None
-    except IsADirectoryError:
-        raise SpecError(f"{path}: is a directory, not a {what} file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SpecError(f"{path}: cannot be read: {exc}") from None

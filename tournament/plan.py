@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -10,7 +9,8 @@ import numpy as np
 
 from tournament.arena import Arena
 from tournament.engine import DEFAULT_TIME_LIMIT, observe
-from tournament.errors import SpecError, read_text
+from tournament.errors import SpecError
+from tournament.files import load_json
 from tournament.game import IllegalMove, validate_orders
 from tournament.seats import DEFAULT_MEMORY_LIMIT, Clock, Recipe, StrategyFailed, make_seat
 from tournament.strategy import Strategy, Team
@@ -21,11 +21,7 @@ STATE_KEYS = ("defenders", "attackers", "defenders_prev", "attackers_prev")
 def load_state(path: str | Path, arena: Arena) -> dict[str, np.ndarray]:
     """Read STATE.json: sector ids of both teams now (and optionally one step earlier)."""
     path = Path(path)
-    text = read_text(path, "state")
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise SpecError(f"{path}: is not valid JSON: {exc}") from None
+    data = load_json(path, "state")
     if not isinstance(data, dict):
         raise SpecError(f"{path}: must hold a JSON object with {', '.join(STATE_KEYS[:2])}")
     unknown = sorted(set(data) - set(STATE_KEYS))
@@ -54,6 +50,10 @@ def load_state(path: str | Path, arena: Arena) -> dict[str, np.ndarray]:
         state[key] = np.array(value, dtype=np.int64)
     if not len(state["defenders"]):
         raise SpecError(f"{path}: defenders: needs at least one defender")
+    for key, setup in (("defenders", arena.defenders), ("attackers", arena.attackers)):
+        if len(state[key]) > setup.count:
+            raise SpecError(f"{path}: {key}: {len(state[key])} units, but arena "
+                            f"{arena.name!r} has {setup.count} {key}")
     inside = arena.dz_mask[state["defenders"]]
     if inside.any():
         s = int(state["defenders"][np.argmax(inside)])

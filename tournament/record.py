@@ -158,3 +158,69 @@ def _path_figures(positions: list[list[int]], width: int) -> tuple[list[float], 
     moves = [int(x) for x in (step > 0).sum(axis=0)]
     assert all(math.isfinite(x) for x in lengths)
     return lengths, moves
+
+
+_RECORD_TYPES: dict[str, tuple[type, ...]] = {
+    "arena": (str,), "arena_digest": (str,), "width": (int,), "defender": (str,),
+    "attacker": (str,), "seed": (int,), "rules": (dict,), "max_steps": (int,),
+    "time_limit": (int, float, type(None)), "status": (str,), "end": (str,),
+    "message": (str, type(None)), "at_fault": (str, type(None)), "steps": (int,),
+    "defender_positions": (list,), "attacker_positions": (list,), "events": (list,),
+    "planning_time": (dict,), "figures": (dict,), "engine": (str,), "oracle": (list,),
+    "versions": (dict,), "extra": (dict,),
+}
+_EVENT_TYPES: dict[str, tuple[type, ...]] = {
+    "step": (int,), "kind": (str,), "attacker": (int,), "sector": (int,),
+    "defender": (int, type(None)), "swap": (bool,),
+}
+
+
+def _is(value: Any, types: tuple[type, ...]) -> bool:
+    return isinstance(value, types) and not (isinstance(value, bool) and bool not in types)
+
+
+def record_from_data(data: Any, where: str) -> MatchRecord:
+    """A record from parsed JSON, every field's type checked; faults name ``where`` and the
+    key."""
+    from tournament.errors import SpecError
+
+    def fail(key: str, fault: str) -> SpecError:
+        return SpecError(f"{where}: {key}: {fault}" if key else f"{where}: {fault}")
+
+    if not isinstance(data, dict):
+        raise fail("", "is not a match record (a JSON object)")
+    if data.get("format") != FORMAT_VERSION:
+        raise fail("format", f"must be {FORMAT_VERSION}, not {data.get('format')!r}")
+    for key, types in _RECORD_TYPES.items():
+        if key not in data:
+            if key in ("engine", "oracle", "versions", "extra"):
+                continue
+            raise fail(key, "is missing")
+        if not _is(data[key], types):
+            raise fail(key, f"has the wrong type ({type(data[key]).__name__})")
+    if data["width"] < 1 or data["steps"] < 0:
+        raise fail("width" if data["width"] < 1 else "steps", "must be positive")
+    for key in ("defender_positions", "attacker_positions"):
+        rows = data[key]
+        if len(rows) != data["steps"] + 1:
+            raise fail(key, f"must have steps + 1 = {data['steps'] + 1} rows, not {len(rows)}")
+        widths = {len(r) if isinstance(r, list) else -1 for r in rows}
+        if len(widths) != 1 or -1 in widths or not all(
+                _is(s, (int,)) and s >= 0 for r in rows for s in r):
+            raise fail(key, "must be rows of equally many sector ids")
+    for i, event in enumerate(data["events"]):
+        if not isinstance(event, dict) or set(event) != set(_EVENT_TYPES) or not all(
+                _is(event[k], t) for k, t in _EVENT_TYPES.items()):
+            raise fail(f"events[{i}]", "is not an event (step, kind, attacker, sector, "
+                                       "defender, swap)")
+    try:
+        return MatchRecord.from_dict(data)
+    except (TypeError, ValueError) as exc:
+        raise fail("", f"is not a match record: {exc}") from None
+
+
+def load_record(path: Any) -> MatchRecord:
+    """Read a match record JSON file (``tournament play --json``)."""
+    from tournament.files import load_json
+
+    return record_from_data(load_json(path, "record"), str(path))

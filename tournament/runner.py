@@ -343,14 +343,8 @@ def check_config(config: TournamentConfig) -> None:
     match; each strategy is made once where it will play (an isolated one in a throwaway
     process), and one that reads the enemy's script must be granted the oracle."""
     strategies, _ = _registries()
-    for team, specs in ((Team.DEFENDER, config.defenders), (Team.ATTACKER, config.attackers)):
-        for spec in specs:
-            try:
-                fault = probe(strategies.recipe(spec, team), config.isolation)
-            except SpecError as exc:
-                fault = str(exc)
-            if fault:
-                raise SpecError(f"{team.value}s: {fault}")
+    config.check_size()
+    matches = []
     for spec in config.arenas:
         try:
             arena = resolve_arena(spec, config.rules)
@@ -358,6 +352,15 @@ def check_config(config: TournamentConfig) -> None:
             raise SpecError(f"arenas: {exc}") from None
         if arena.n_sectors <= ALL_PAIRS_LIMIT:  # computed once here, inherited by forked workers
             arena.distance_matrix, arena.defender_distance_matrix  # noqa: B018
+        matches.append((arena, config.max_steps or arena.max_steps))
+    for team, specs in ((Team.DEFENDER, config.defenders), (Team.ATTACKER, config.attackers)):
+        for spec in specs:
+            try:
+                fault = probe(strategies.recipe(spec, team), config.isolation, matches)
+            except SpecError as exc:
+                fault = str(exc)
+            if fault:
+                raise SpecError(f"{team.value}s: {fault}")
 
 
 def open_run(store: Store, config: TournamentConfig, resume: str | None = None
@@ -391,8 +394,12 @@ def run_tournament(
     match_timeout: float | None = None,
 ) -> RunResult:
     """Play every match of ``config`` not yet stored, storing each as it finishes."""
-    run, config = open_run(store, config, resume)
-    check_config(config)
+    if resume is not None:
+        run, config = open_run(store, config, resume)
+        check_config(config)
+    else:  # a run is registered only once its configuration is known to be valid
+        check_config(config)
+        run, config = open_run(store, config)
     tasks = match_tasks(config)
     done_keys = store.done_keys(run.id)
     todo = [t for t in tasks if task_key(t) not in done_keys]

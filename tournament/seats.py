@@ -24,7 +24,7 @@ import signal
 import threading
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, Pipe
@@ -592,13 +592,18 @@ def make_seat(recipe: Recipe, team: Team, isolation: str, clock: Clock,
     return LocalSeat(recipe, team, clock)
 
 
-def _made(recipe: Recipe) -> str | None:
-    """Why the recipe's strategy cannot play (cannot be made, or reads an ungranted oracle)."""
+def _made(recipe: Recipe, matches: Sequence[tuple[Arena, int]]) -> str | None:
+    """Why the recipe's strategy cannot play (cannot be made, reads an ungranted oracle, or
+    refuses one of the (arena, max_steps) it is to play)."""
     from tournament.errors import TournamentError
 
     try:
         strategy = recipe.make()
         reads = bool(strategy.uses_oracle)
+        for arena, max_steps in matches:
+            fault = strategy.check_arena(arena.replica(), max_steps)
+            if fault:
+                return f"strategy {recipe.label!r}: {fault}"
     except TournamentError as exc:
         return str(exc)
     except BaseException as exc:
@@ -609,11 +614,13 @@ def _made(recipe: Recipe) -> str | None:
     return None
 
 
-def probe(recipe: Recipe, isolation: str, timeout: float = 60.0) -> str | None:
+def probe(recipe: Recipe, isolation: str, matches: Sequence[tuple[Arena, int]] = (),
+          timeout: float = 60.0) -> str | None:
     """Make the strategy once, as it will be made for play (under isolation: in a throwaway
-    process, so its constructor never runs here); the fault, or None."""
+    process, so its constructor never runs here), and ask it about the (arena, max_steps)
+    it is to play; the fault, or None."""
     if not recipe.isolated(isolation):
-        return _made(recipe)
+        return _made(recipe, matches)
     parent, child = Pipe(duplex=True)
     pid = os.fork()
     if pid == 0:  # pragma: no cover - the child
@@ -622,7 +629,7 @@ def probe(recipe: Recipe, isolation: str, timeout: float = 60.0) -> str | None:
         try:
             os.setsid()
             signal.signal(signal.SIGINT, signal.SIG_IGN)
-            child.send_bytes(json.dumps(_made(recipe)).encode())
+            child.send_bytes(json.dumps(_made(recipe, matches)).encode())
         except BaseException:
             code = 1
         finally:

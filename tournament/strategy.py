@@ -95,6 +95,11 @@ class Strategy(Configurable):
         this strategy is granted the oracle; None otherwise."""
         return None
 
+    def check_arena(self, arena: Arena, max_steps: int) -> str | None:
+        """Why this variant cannot play matches of ``max_steps`` on ``arena`` (None: it can);
+        asked before a tournament's first match."""
+        return None
+
     @property
     def uses_oracle(self) -> bool:
         """Whether this variant reads ``enemy_script`` (then it needs the oracle grant)."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import tomllib
 import types
 import typing
@@ -128,6 +129,8 @@ def coerce(value: Any, annotation: Any, where: str) -> Any:
         raise SpecError(errors[0] if errors else f"{where}: invalid value {value!r}")
     if annotation is float:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
+            if not math.isfinite(value):
+                raise SpecError(f"{where}: must be a finite number, not {value!r}")
             return float(value)
         raise SpecError(f"{where}: must be a number, not {value!r}")
     if annotation is int:

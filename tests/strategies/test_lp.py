@@ -175,7 +175,7 @@ def test_attack_stage_weights():
 
 def test_parameter_errors(strategies):
     for spec, message in [
-        ("lp-defense:horizon=0", "horizon must be at least 1"),
+        ("lp-defense:horizon=0", "horizon must be from 1 to 500"),
         ("lp-defense:objective=l1,backend=flow", "inner objective only"),
         ("lp-defense:objective=l1,w_lz=0.05", "no low-energy-zone term"),
         ("lp-defense:predictor=g-attack", "cannot predict attackers"),

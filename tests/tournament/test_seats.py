@@ -135,11 +135,14 @@ FAULTS = {
 }
 
 
+SLOW_LP = "lp-defense:backend=milp,horizon=30,reduction=none"  # about 0.8 s a step on "small"
+
+
 @pytest.mark.parametrize("isolation", ["none", "process"])
 def test_every_fault_loses_its_match_and_the_run_goes_on(tmp_path, test_plugins, isolation):
     faults = [f"test-faulty:how={how}" for how in FAULTS
               if not (isolation == "none" and how == "memory")]  # no limit in-process
-    config = TournamentConfig(defenders=(*faults, "lp-defense:horizon=1000", "greedy"),
+    config = TournamentConfig(defenders=(*faults, SLOW_LP, "greedy"),
                               attackers=("drone",), arenas=("small",), seeds=1, time_limit=0.5,
                               isolation=isolation, memory_limit=64, name="faults")
     with Store(tmp_path / "f.sqlite") as store:
@@ -152,8 +155,9 @@ def test_every_fault_loses_its_match_and_the_run_goes_on(tmp_path, test_plugins,
         row = rows[spec]
         assert row["status"] == FAULTS[how], (spec, row["message"])
         assert row["at_fault"] == "defender", spec
-    # Stuck in C code (GLOP): killed at the limit, or out of memory first when isolated.
-    lp = rows["lp-defense:horizon=1000"]
+    # Over the limit in C code (SCIP): stopped at the limit, or out of memory first when
+    # isolated.
+    lp = rows[SLOW_LP]
     assert lp["status"] in (("timeout", "strategy_error") if isolation == "process"
                             else ("timeout",)), lp["message"]
     assert lp["at_fault"] == "defender"

@@ -1,0 +1,22 @@
+"""Bounds on the numbers a user gives: past them a value is surely a mistake, and taking it
+would cost unbounded time or memory before anything is said."""
+
+from __future__ import annotations
+
+MAX_TIME_LIMIT = 3600.0
+"""Seconds a strategy's step may be allowed (``time_limit``, ``--time-limit``)."""
+
+MAX_SEEDS = 100_000
+"""Seeds per pairing and arena in one tournament."""
+
+MAX_MATCHES = 1_000_000
+"""Matches in one tournament."""
+
+MAX_SEED = 2**63 - 1
+"""Largest seed (a match's or a tournament's): it is stored as a 64-bit integer."""
+
+MAX_STEPS = 100_000
+"""Largest ``max_steps`` of a match."""
+
+MAX_HORIZON = 500
+"""Largest planning horizon of an LP planner; on an arena also at most its ``max_steps``."""
