@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from strategies.baseline import Assignment, Greedy, Stay
-from strategies.lp import LPAttack, LPDefense
-from strategies.predictors import BUILTIN_PREDICTORS
-from strategies.scripted import Drone, RandomWalk, ScriptedPath
 from tournament import hookimpl
+from tournament.strategies.baseline import Assignment, Greedy, Stay
+from tournament.strategies.lp import LPAttack, LPDefense
+from tournament.strategies.predictors import BUILTIN_PREDICTORS
+from tournament.strategies.scripted import Drone, RandomWalk, ScriptedPath
 
 BUILTIN = (Stay, Greedy, Assignment, ScriptedPath, Drone, RandomWalk, LPDefense, LPAttack)
 

@@ -312,8 +312,20 @@ class Arena:
     @derived
     def dist_to_dz(self) -> np.ndarray:
         """Distance in moves from every sector to the nearest DZ sector (inf if unreachable)."""
-        dist = self._bfs(self.adjacency, list(self.defense_zone)).min(axis=0)
-        return dist
+        return self._bfs_from_set(self.adjacency, np.array(self.defense_zone, dtype=np.int64))
+
+    def _bfs_from_set(self, graph: sp.csr_matrix, sources: np.ndarray) -> np.ndarray:
+        """Distance from the nearest of ``sources``: one BFS from a super-source joined to all
+        of them (memory linear in the sectors; the graph is symmetric, so "from" is "to")."""
+        n = self.n_sectors
+        joined = sp.csr_matrix((np.ones(len(sources)), (np.full(len(sources), n), sources)),
+                               shape=(n + 1, n + 1))
+        padded = sp.csr_matrix((graph.data, graph.indices, np.append(graph.indptr,
+                                                                      graph.indptr[-1])),
+                               shape=(n + 1, n + 1))
+        dist = csgraph.shortest_path(padded + joined, unweighted=True, indices=[n],
+                                     directed=True)[0]
+        return dist[:n] - 1
 
     @derived
     def distance_matrix(self) -> np.ndarray:

@@ -6,8 +6,10 @@ import argparse
 import dataclasses
 import json
 import os
+import sqlite3
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -44,7 +46,7 @@ from tournament.render import (
     summary_table,
 )
 from tournament.seats import DEFAULT_MEMORY_LIMIT, ISOLATIONS, Recipe, StrategyFailed, probe
-from tournament.store import Store
+from tournament.store import Store, store_error
 from tournament.strategy import Team
 from tournament.summary import summary
 from tournament.variant import parse_variant
@@ -522,7 +524,7 @@ def _print_summary(console: Console, data: dict[str, Any], *, arenas: bool) -> N
 
 def cmd_runs(args: argparse.Namespace, console: Console) -> int:
     """``tournament runs``: the runs in a database."""
-    with Store(args.db) as store:
+    with Store(args.db, readonly=True) as store:
         runs = store.runs()
     if args.json:
         sys.stdout.write(json.dumps([r.to_dict() for r in runs]) + "\n")
@@ -543,7 +545,7 @@ def cmd_runs(args: argparse.Namespace, console: Console) -> int:
 
 def cmd_show(args: argparse.Namespace, console: Console) -> int:
     """``tournament show``: a run's tables."""
-    with Store(args.db) as store:
+    with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
         data = summary(store.matches(run.id))
     if args.json:
@@ -565,7 +567,7 @@ def cmd_export(args: argparse.Namespace, console: Console) -> int:
     import csv
     import io
 
-    with Store(args.db) as store:
+    with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
         matches = list(store.matches(run.id, records=args.format == "json"))
     if args.format == "json":
@@ -597,11 +599,11 @@ def cmd_export(args: argparse.Namespace, console: Console) -> int:
 
 def cmd_report(args: argparse.Namespace, console: Console) -> int:
     """``tournament report``: a run as Markdown and HTML."""
-    from pathlib import Path
+
 
     from tournament.report import write_report
 
-    with Store(args.db) as store:
+    with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
         out = Path(args.out) if args.out else Path("reports") / run.name
         with console.status(f"writing the report of {run.name}"):
@@ -612,7 +614,7 @@ def cmd_report(args: argparse.Namespace, console: Console) -> int:
 
 def cmd_reproduce(args: argparse.Namespace, console: Console) -> int:
     """``tournament reproduce``: chapter 5, thesis beside measurement."""
-    from pathlib import Path
+
 
     from tournament.thesis import reproduce
 
@@ -625,7 +627,7 @@ def cmd_reproduce(args: argparse.Namespace, console: Console) -> int:
 
 def cmd_bench(args: argparse.Namespace, console: Console) -> int:
     """``tournament bench``: benchmarks and scaling, written up."""
-    from pathlib import Path
+
 
     from tournament.bench import write_bench_report
 
@@ -640,13 +642,13 @@ def cmd_bench(args: argparse.Namespace, console: Console) -> int:
 
 
 def _load_replay(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
-    from pathlib import Path
+
 
     if args.record:
         record = load_record(Path(args.record))
         data = record.to_dict()
     elif args.match is not None:
-        with Store(args.db) as store:
+        with Store(args.db, readonly=True) as store:
             data = store.match_record(args.match)
         record = record_from_data(data, f"match {args.match}")
     else:
@@ -794,14 +796,12 @@ def cmd_arenas(args: argparse.Namespace, console: Console) -> int:
         items.append(data)
     if args.json:
         sys.stdout.write(json.dumps(items, indent=2) + "\n")
-        return 1 if failed else 0
+        return 2 if failed else 0
     table = Table(title="Registered arenas")
     for col in ("name", "grid", "d v a", "moves", "steps", "plugin", "description"):
         table.add_column(col, overflow="fold")
     for item in items:
         if "error" in item:
-            table.add_row(item["name"], "", "", "", "", item["plugin"],
-                          f"[red]{escape(item['error'])}[/red]")
             continue
         table.add_row(
             item["name"], f"{item['width']} x {item['height']}",
@@ -810,7 +810,13 @@ def cmd_arenas(args: argparse.Namespace, console: Console) -> int:
             escape(item["description"]),
         )
     console.print(table)
-    return 1 if failed else 0
+    errors = Console(stderr=True)
+    for item in items:
+        if "error" in item:
+            errors.print(f"[bold red]error:[/bold red] arena {escape(item['name'])!r} of plugin "
+                         f"{escape(item['plugin'])!r} cannot be loaded: {escape(item['error'])}",
+                         highlight=False, soft_wrap=True)
+    return 2 if failed else 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -824,6 +830,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except TournamentError as exc:
         errors.print(f"[bold red]error:[/bold red] {escape(str(exc))}", highlight=False,
                      soft_wrap=True)
+        return 2
+    except sqlite3.Error as exc:  # the database failed under us (damaged, locked, full)
+        errors.print(f"[bold red]error:[/bold red] {escape(str(store_error(Path(args.db), exc)))}",
+                     highlight=False, soft_wrap=True)
         return 2
     except OSError as exc:  # a file the command was told to write or read
         where = f"{exc.filename}: " if exc.filename else ""

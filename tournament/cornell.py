@@ -103,9 +103,12 @@ def engine_from_spec(spec: str | dict[str, Any] | None) -> tuple[str, dict[str, 
     if isinstance(spec, str):
         variant = parse_variant(spec)
         kind, params = variant.name, dict(variant.params)
-    else:
+    elif isinstance(spec, dict):
         params = dict(spec)
         kind = params.pop("kind", "simple")
+    else:
+        raise SpecError(f"an engine is a spec (cornell:latency=1) or a table with kind, not "
+                        f"{spec!r}")
     if kind == "simple":
         if params:
             raise SpecError(f"the simple engine takes no parameters, not {sorted(params)}")

@@ -21,7 +21,11 @@ STATE_KEYS = ("defenders", "attackers", "defenders_prev", "attackers_prev")
 def load_state(path: str | Path, arena: Arena) -> dict[str, np.ndarray]:
     """Read STATE.json: sector ids of both teams now (and optionally one step earlier)."""
     path = Path(path)
-    data = load_json(path, "state")
+    return state_from_data(load_json(path, "state"), arena, str(path))
+
+
+def state_from_data(data: Any, arena: Arena, path: str) -> dict[str, np.ndarray]:
+    """Validate a parsed state file (``path`` names it in every fault)."""
     if not isinstance(data, dict):
         raise SpecError(f"{path}: must hold a JSON object with {', '.join(STATE_KEYS[:2])}")
     unknown = sorted(set(data) - set(STATE_KEYS))

@@ -19,7 +19,7 @@ PLUGINS_ENV = "TOURNAMENT_PLUGINS"
 """Comma-separated modules to register as plugins in every process, workers included (like
 pytest's PYTEST_PLUGINS): how tests and scripts add plugins without installing them."""
 
-DEFAULT_PLUGINS = ("strategies.plugin", "arenas")
+DEFAULT_PLUGINS = ("tournament.strategies.plugin", "tournament.arenas")
 
 _pm: pluggy.PluginManager | None = None
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import itertools
 import multiprocessing as mp
 import os
 import random
@@ -204,7 +205,8 @@ def run_pool(tasks: Iterable[dict[str, Any]], done: Done, jobs: int,
     # Forked workers start at once with the parent's imports and arena caches; where fork is
     # unavailable, spawned ones import everything anew.
     ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
-    pending = deque(tasks)
+    source = iter(tasks)  # taken one at a time, as workers free up (claims are made then)
+    pending = deque(itertools.islice(source, max(1, jobs)))
     saved = {k: os.environ.get(k) for k in WORKER_ENV}
     os.environ.update(WORKER_ENV)
 
@@ -226,14 +228,18 @@ def run_pool(tasks: Iterable[dict[str, Any]], done: Done, jobs: int,
     workers: list[_Worker] = []
     try:
         workers = [spawn() for _ in range(max(1, min(jobs, len(pending))))]
-        while pending or any(w.task is not None for w in workers):
+        while True:
             for w in workers:
+                if w.task is None and not pending:
+                    pending.extend(itertools.islice(source, 1))
                 if w.task is None and pending:
                     w.task = pending.popleft()
                     w.started = time.monotonic()
                     w.beat[0] = 0
                     w.conn.send(w.task)
             busy = [w for w in workers if w.task is not None]
+            if not busy:  # every worker idle after asking for more: nothing is left
+                break
             ready = wait([w.conn for w in busy] + [w.process.sentinel for w in busy],
                          timeout=0.25)
             for i, w in enumerate(workers):
@@ -305,9 +311,12 @@ def run_dask(tasks: Iterable[dict[str, Any]], done: Done, address: str, jobs: in
                                    dashboard_address=None, env=dict(WORKER_ENV))
             client = Client(cluster)
         else:
+            if "://" not in address and ":" not in address:
+                raise TournamentError(f"--dask {address}: give local, or a scheduler's address "
+                                      "(tcp://HOST:PORT)")
             try:
                 client = Client(address, timeout="10s")
-            except OSError as exc:
+            except (OSError, ValueError, TypeError) as exc:
                 raise TournamentError(f"--dask {address}: cannot reach the scheduler: {exc}"
                                       ) from None
         with client:
@@ -405,10 +414,16 @@ def run_tournament(
     todo = [t for t in tasks if task_key(t) not in done_keys]
     # Heavy pairings spread through the run rather than bunched at its end: workers then finish
     # together. The order changes no result (each match's seed comes from its identity).
+    # Each process running the run shuffles alike and claims each match as it starts it.
     random.Random(config.digest).shuffle(todo)
     if on_start is not None:
         on_start(len(tasks), len(tasks) - len(todo))
     counts = {"played": 0, "errors": 0}
+
+    def claimed() -> Iterable[dict[str, Any]]:
+        for task in todo:
+            if store.claim(run.id, task_key(task)):  # else stored or played elsewhere
+                yield task
 
     def done(task: dict[str, Any], row: dict[str, Any]) -> None:
         store.add_match(run.id, row)
@@ -420,17 +435,20 @@ def run_tournament(
     if match_timeout is None:
         match_timeout = default_match_timeout(config.time_limit, config.max_steps)
     t0 = time.perf_counter()
-    if not todo:
-        pass
-    elif dask is not None:
-        run_dask(todo, done, dask, jobs)
-    elif executor == "serial":
-        run_serial(todo, done)
-    else:
-        run_pool(todo, done, jobs, match_timeout)
+    try:
+        if not todo:
+            pass
+        elif dask is not None:
+            run_dask(claimed(), done, dask, jobs)
+        elif executor == "serial":
+            run_serial(claimed(), done)
+        else:
+            run_pool(claimed(), done, jobs, match_timeout)
+    finally:
+        store.release_claims()
     if len(store.done_keys(run.id)) >= len(tasks):
         store.finish_run(run.id)
-    return RunResult(store.run(run.id), counts["played"], len(tasks) - len(todo),
+    return RunResult(store.run(run.id), counts["played"], len(tasks) - counts["played"],
                      counts["errors"], time.perf_counter() - t0)
 
 

@@ -74,8 +74,6 @@ def _canonical_csr(data: np.ndarray, indices: np.ndarray, indptr: np.ndarray,
 
 def shared(key: Hashable, build: Callable[[], Any]) -> Any:
     """``seal(build())`` computed once per key in this process."""
-    try:
-        return _STORE[key]
-    except KeyError:
-        value = _STORE[key] = seal(build())
-        return value
+    if key not in _STORE:
+        _STORE[key] = seal(build())
+    return _STORE[key]

@@ -52,7 +52,7 @@ SPIN = 150e-6
 MAX_MESSAGE = 1 << 20
 """Largest message (bytes) the parent accepts from an isolated strategy's process."""
 
-BUILTIN_PLUGIN = "strategies.plugin"
+BUILTIN_PLUGIN = "tournament.strategies.plugin"
 
 
 class StrategyFailed(Exception):

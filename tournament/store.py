@@ -3,12 +3,20 @@
 Each match is committed in its own transaction as it finishes, under a unique key (run,
 arena, defender, attacker, seed index), so a run killed at any moment keeps every match it
 finished, never stores one twice, and a later run with the same name plays only the rest.
+Before a match is played it is claimed, so that several processes running the same run share
+its matches; a claim held by a process that is gone is taken over.
+
+The file is marked as the tool's own (``PRAGMA application_id``, schema version in
+``user_version``): a file of another program is refused, never written to.
 """
 
 from __future__ import annotations
 
 import json
+import os
+import socket
 import sqlite3
+import stat
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -17,7 +25,11 @@ from typing import Any
 
 from tournament.errors import TournamentError
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+"""1: runs and matches (a ``meta`` table held the version); 2: marked file, match claims."""
+
+APPLICATION_ID = 0x52464C47
+"""``PRAGMA application_id`` of a results database ("RFLG")."""
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -53,7 +65,19 @@ CREATE TABLE IF NOT EXISTS matches (
     finished TEXT NOT NULL,
     UNIQUE (run_id, arena, defender, attacker, seed_index)
 );
+CREATE TABLE IF NOT EXISTS claims (
+    run_id INTEGER NOT NULL REFERENCES runs(id),
+    arena TEXT NOT NULL,
+    defender TEXT NOT NULL,
+    attacker TEXT NOT NULL,
+    seed_index INTEGER NOT NULL,
+    owner TEXT NOT NULL,
+    claimed TEXT NOT NULL,
+    PRIMARY KEY (run_id, arena, defender, attacker, seed_index)
+);
 """
+_OUR_TABLES = {"meta", "runs", "matches", "claims"}
+_V1_TABLES = {"meta", "runs", "matches"}
 
 MATCH_COLUMNS = ("arena", "defender", "attacker", "seed_index", "seed", "status", "end_reason",
                  "at_fault", "message", "steps", "infiltrations", "interceptions", "active",
@@ -85,34 +109,118 @@ class Run:
                 "started": self.started, "finished": self.finished}
 
 
-class Store:
-    """A tournament results database."""
+def _owner() -> str:
+    """This process, as a claim's owner: host, pid and a token (pids are reused)."""
+    return f"{socket.gethostname()}:{os.getpid()}:{os.urandom(4).hex()}"
 
-    def __init__(self, path: str | Path) -> None:
+
+def _alive(owner: str) -> bool:
+    """Whether the process that made a claim may still be playing it (on another host it
+    cannot be checked: assumed alive)."""
+    host, _, rest = owner.partition(":")
+    pid_text = rest.partition(":")[0]
+    if host != socket.gethostname() or not pid_text.isdigit():
+        return True
+    try:
+        os.kill(int(pid_text), 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+class Store:
+    """A tournament results database (``readonly``: for commands that only read it)."""
+
+    def __init__(self, path: str | Path, *, readonly: bool = False, timeout: float = 30.0
+                 ) -> None:
         self.path = Path(path)
-        if self.path.is_dir():
-            raise TournamentError(f"{self.path}: is a directory, not a database file")
+        self.readonly = readonly
+        self.owner = _owner()
+        exists = self.path.exists()
+        if exists:
+            mode = os.stat(self.path).st_mode
+            if stat.S_ISDIR(mode):
+                raise TournamentError(f"{self.path}: is a directory, not a database file")
+            if not stat.S_ISREG(mode):
+                raise TournamentError(f"{self.path}: is not a regular file")
+        elif readonly:
+            raise TournamentError(f"{self.path}: no such results database (tournament run "
+                                  "makes one; --db names another)")
+        else:
+            try:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise TournamentError(f"{self.path}: cannot create its folder: "
+                                      f"{exc.strerror}") from None
         try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise TournamentError(f"{self.path}: cannot create its folder: {exc.strerror}"
-                                  ) from None
-        try:
-            self.db = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)
-            self.db.execute("PRAGMA journal_mode=WAL")
-            self.db.execute("PRAGMA synchronous=NORMAL")
-            self.db.execute("PRAGMA foreign_keys=ON")
-            self.db.executescript(SCHEMA)
-            row = self.db.execute("SELECT value FROM meta WHERE key='schema'").fetchone()
-            if row is None:
-                self.db.execute("INSERT INTO meta VALUES ('schema', ?)", (str(SCHEMA_VERSION),))
-            elif int(row[0]) != SCHEMA_VERSION:
-                raise TournamentError(f"{self.path}: schema version {row[0]}, this tool "
-                                      f"reads {SCHEMA_VERSION}")
-        except sqlite3.DatabaseError as exc:
-            raise TournamentError(f"{self.path}: not a results database ({exc})") from None
+            if readonly:
+                self.db = sqlite3.connect(f"{self.path.resolve().as_uri()}?mode=ro", uri=True,
+                                          timeout=timeout, isolation_level=None)
+            else:
+                self.db = sqlite3.connect(self.path, timeout=timeout, isolation_level=None)
+            self._open()
+        except TournamentError:
+            self._close_quietly()
+            raise
         except sqlite3.Error as exc:
-            raise TournamentError(f"{self.path}: cannot be opened: {exc}") from None
+            self._close_quietly()
+            raise store_error(self.path, exc) from None
+
+    def _close_quietly(self) -> None:
+        db = getattr(self, "db", None)
+        if db is not None:
+            db.close()
+
+    def _open(self) -> None:
+        """Check the file is ours (or empty), migrate an older schema, set up WAL."""
+        app_id = self.db.execute("PRAGMA application_id").fetchone()[0]
+        version = self.db.execute("PRAGMA user_version").fetchone()[0]
+        tables = {r[0] for r in self.db.execute(
+            "SELECT name FROM sqlite_master WHERE type = 'table'")}
+        if app_id not in (0, APPLICATION_ID):
+            raise TournamentError(f"{self.path}: belongs to another program (SQLite "
+                                  f"application_id {app_id:#x}); give another --db")
+        if app_id == 0 and tables and not self._is_v1(tables):
+            shown = ", ".join(sorted(tables)[:5])
+            raise TournamentError(f"{self.path}: is not a results database of this tool (its "
+                                  f"tables: {shown}); it is left as it is: give another --db")
+        if app_id == APPLICATION_ID and version > SCHEMA_VERSION:
+            raise TournamentError(f"{self.path}: was written by a newer version of the tool "
+                                  f"(schema {version}; this one reads up to {SCHEMA_VERSION})")
+        current = app_id == APPLICATION_ID and version == SCHEMA_VERSION
+        if self.readonly:
+            if not tables:
+                raise TournamentError(f"{self.path}: is empty, not a results database")
+            return  # an older schema reads as it is: version 2 only added claims
+        if not self.path.stat().st_mode & stat.S_IWUSR or not os.access(self.path, os.W_OK):
+            raise TournamentError(f"{self.path}: is read-only; matches cannot be stored in it")
+        self.db.execute("PRAGMA journal_mode=WAL")
+        self.db.execute("PRAGMA synchronous=NORMAL")
+        self.db.execute("PRAGMA foreign_keys=ON")
+        if not current:
+            self.db.execute("BEGIN IMMEDIATE")
+            try:
+                for statement in filter(str.strip, SCHEMA.split(";")):
+                    self.db.execute(statement)
+                self.db.execute("INSERT OR REPLACE INTO meta VALUES ('schema', ?)",
+                                (str(SCHEMA_VERSION),))
+                self.db.execute(f"PRAGMA application_id = {APPLICATION_ID}")
+                self.db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
+                self.db.execute("COMMIT")
+            except BaseException:
+                if self.db.in_transaction:
+                    self.db.execute("ROLLBACK")
+                raise
+
+    def _is_v1(self, tables: set[str]) -> bool:
+        """Whether the file is a results database of schema 1 (before files were marked)."""
+        if not tables >= _V1_TABLES or tables - _OUR_TABLES:
+            return False
+        row = self.db.execute("SELECT value FROM meta WHERE key = 'schema'").fetchone()
+        columns = {r[1] for r in self.db.execute("PRAGMA table_info(matches)")}
+        return row is not None and row[0] == "1" and set(MATCH_COLUMNS) <= columns
 
     def close(self) -> None:
         """Close the connection."""
@@ -128,9 +236,10 @@ class Store:
 
     def create_run(self, name: str, config: dict[str, Any], versions: dict[str, str],
                    total: int) -> Run:
-        """A new run row."""
+        """A new run row (or the run of that name another process has just made)."""
         self.db.execute(
-            "INSERT INTO runs (name, config, versions, total, started) VALUES (?, ?, ?, ?, ?)",
+            "INSERT OR IGNORE INTO runs (name, config, versions, total, started) "
+            "VALUES (?, ?, ?, ?, ?)",
             (name, json.dumps(config, sort_keys=True), json.dumps(versions), total, now()),
         )
         return self.run(name)
@@ -188,16 +297,50 @@ class Store:
             (run_id,))
         return {tuple(r) for r in rows}  # type: ignore[misc]
 
+    def claim(self, run_id: int, key: tuple[str, str, str, int]) -> bool:
+        """Claim a match for this process before playing it: True if it is ours to play
+        (unclaimed, or claimed by a process that is gone, and not stored yet)."""
+        self.db.execute("BEGIN IMMEDIATE")
+        try:
+            where = "run_id = ? AND arena = ? AND defender = ? AND attacker = ? AND seed_index = ?"
+            if self.db.execute(f"SELECT 1 FROM matches WHERE {where}",
+                               (run_id, *key)).fetchone():
+                return False
+            row = self.db.execute(f"SELECT owner FROM claims WHERE {where}",
+                                  (run_id, *key)).fetchone()
+            if row is not None and row[0] != self.owner and _alive(row[0]):
+                return False
+            self.db.execute("INSERT OR REPLACE INTO claims VALUES (?, ?, ?, ?, ?, ?, ?)",
+                            (run_id, *key, self.owner, now()))
+            return True
+        finally:
+            self.db.execute("COMMIT")
+
+    def release_claims(self) -> None:
+        """Give up this process's claims on matches it did not finish."""
+        self.db.execute("DELETE FROM claims WHERE owner = ?", (self.owner,))
+
     def add_match(self, run_id: int, row: dict[str, Any], *, keep_record: bool = True) -> bool:
-        """Store one finished match in its own transaction; False if it was already stored."""
+        """Store one finished match in its own transaction (releasing its claim); False if it
+        was already stored."""
         values = [row[c] for c in MATCH_COLUMNS]
-        cursor = self.db.execute(
-            f"INSERT OR IGNORE INTO matches (run_id, {', '.join(MATCH_COLUMNS)}, outcome, "
-            f"planning, record, finished) VALUES (?, {', '.join('?' * len(MATCH_COLUMNS))}, "
-            f"?, ?, ?, ?)",
-            [run_id, *values, json.dumps(row["outcome"]), json.dumps(row["planning"]),
-             json.dumps(row["record"]) if keep_record and row.get("record") else None, now()],
-        )
+        key = [row["arena"], row["defender"], row["attacker"], row["seed_index"]]
+        self.db.execute("BEGIN IMMEDIATE")
+        try:
+            cursor = self.db.execute(
+                f"INSERT OR IGNORE INTO matches (run_id, {', '.join(MATCH_COLUMNS)}, outcome, "
+                f"planning, record, finished) VALUES (?, "
+                f"{', '.join('?' * len(MATCH_COLUMNS))}, ?, ?, ?, ?)",
+                [run_id, *values, json.dumps(row["outcome"]), json.dumps(row["planning"]),
+                 json.dumps(row["record"]) if keep_record and row.get("record") else None,
+                 now()],
+            )
+            self.db.execute("DELETE FROM claims WHERE run_id = ? AND arena = ? AND "
+                            "defender = ? AND attacker = ? AND seed_index = ?", [run_id, *key])
+            self.db.execute("COMMIT")
+        except BaseException:
+            self.db.execute("ROLLBACK")
+            raise
         return cursor.rowcount == 1
 
     def matches(self, run_id: int, *, records: bool = False) -> Iterator[dict[str, Any]]:
@@ -230,3 +373,16 @@ class Store:
     def integrity(self) -> str:
         """SQLite's own integrity check ("ok" when the file is sound)."""
         return self.db.execute("PRAGMA integrity_check").fetchone()[0]
+
+
+def store_error(path: Path, exc: sqlite3.Error) -> TournamentError:
+    """A database error as one clear line naming the file."""
+    text = str(exc)
+    if "locked" in text or "busy" in text:
+        return TournamentError(f"{path}: is locked by another process: {text}")
+    if "readonly" in text or "read-only" in text:
+        return TournamentError(f"{path}: is read-only; matches cannot be stored in it")
+    if isinstance(exc, sqlite3.DatabaseError) and ("not a database" in text
+                                                   or "malformed" in text):
+        return TournamentError(f"{path}: is not a results database (or is damaged): {text}")
+    return TournamentError(f"{path}: database error: {text}")

@@ -41,7 +41,7 @@ class Experiment:
 
 def experiments() -> list[Experiment]:
     """The shipped experiments (``arenas/experiments/thesis-chapter-5.toml``)."""
-    text = files("arenas").joinpath("experiments/thesis-chapter-5.toml").read_text()
+    text = files("tournament.arenas").joinpath("experiments/thesis-chapter-5.toml").read_text()
     return [Experiment(**e) for e in tomllib.loads(text)["experiment"]]
 
 

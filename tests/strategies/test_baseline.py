@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from strategies.baseline import Assignment, Greedy, Stay
 from tests.conftest import make_arena
 from tournament import Observation
 from tournament.engine import play_match
+from tournament.strategies.baseline import Assignment, Greedy, Stay
 
 
 def obs_for(own, enemy, step=0):

@@ -7,12 +7,12 @@ import zlib
 import numpy as np
 import pytest
 
-from strategies.lp import LPAttack, LPDefense
 from tournament import Observation, Team
 from tournament.engine import play_match
 from tournament.errors import SpecError
 from tournament.lp_model import team_graph
 from tournament.predictor import Situation
+from tournament.strategies.lp import LPAttack, LPDefense
 
 BACKENDS = ("glop", "highs", "flow", "milp")
 

@@ -7,13 +7,21 @@ import json
 import numpy as np
 import pytest
 
-from strategies.predictors import GAlt, GAttack, GCombined, GDefense, GVelocity, KnownPath, Uniform
 from tests.conftest import make_arena
 from tournament.cli import main
 from tournament.errors import SpecError
 from tournament.feedback import defense_kernel
 from tournament.plugins import predictor_registry
 from tournament.predictor import PredictionError, Situation, cached_operator
+from tournament.strategies.predictors import (
+    GAlt,
+    GAttack,
+    GCombined,
+    GDefense,
+    GVelocity,
+    KnownPath,
+    Uniform,
+)
 from tournament.strategy import Team
 
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from strategies.scripted import Drone, RandomWalk, ScriptedPath
 from tests.conftest import make_arena
 from tournament.engine import play_match
 from tournament.errors import SpecError
+from tournament.strategies.scripted import Drone, RandomWalk, ScriptedPath
 
 
 def test_arena_paths_are_followed_exactly(arenas, strategies):

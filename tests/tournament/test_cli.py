@@ -31,7 +31,7 @@ def test_play_takes_an_arena_path(tmp_path, capsys):
     from importlib.resources import files
 
     path = tmp_path / "copy.toml"
-    path.write_text(files("arenas").joinpath("small.toml").read_text())
+    path.write_text(files("tournament.arenas").joinpath("small.toml").read_text())
     assert main(["play", str(path), "stay", "drone", "--no-board"]) == 0
     assert "copy" in capsys.readouterr().out
 
@@ -116,5 +116,12 @@ def test_unwritable_files_give_an_error_not_a_traceback(argv, capsys):
 
 
 def test_an_empty_database_has_no_run_to_show(tmp_path, capsys):
+    missing = tmp_path / "missing.sqlite"
+    assert main(["show", "--db", str(missing)]) == 2
+    assert "no such results database" in capsys.readouterr().err
+    assert not missing.exists()  # reading commands write no file
+    from tournament.store import Store
+
+    Store(tmp_path / "empty.sqlite").close()
     assert main(["show", "--db", str(tmp_path / "empty.sqlite")]) == 2
     assert "holds no run yet" in capsys.readouterr().err

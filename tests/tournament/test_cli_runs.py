@@ -9,6 +9,7 @@ import json
 import pytest
 
 from tournament.cli import main
+from tournament.store import Store
 
 ARGS = ["--defenders", "greedy", "stay", "--attackers", "drone", "--arenas", "small",
         "--seeds", "3", "--jobs", "1"]
@@ -76,6 +77,7 @@ def test_a_tournament_file(db, capsys, tmp_path):
     (["export", "ghost"], "no run 'ghost'"),
 ])
 def test_errors(db, capsys, argv, message):
+    Store(db).close()  # an empty results database
     assert main([*argv, "--db", db]) == 2
     assert message in capsys.readouterr().err
 

@@ -50,7 +50,7 @@ def test_plugin_strategy_is_listed_with_its_plugin(plugin, capsys):
     assert items["test-chaser"]["plugin"] == "test-plugin"
     assert items["test-chaser"]["teams"] == ["defender"]
     assert items["test-chaser"]["parameters"][0]["name"] == "patience"
-    assert items["greedy"]["plugin"] == "strategies.plugin"
+    assert items["greedy"]["plugin"] == "tournament.strategies.plugin"
 
 
 def test_plugin_strategy_plays(plugin, capsys):
@@ -84,7 +84,7 @@ def test_duplicate_name_is_refused_naming_both_plugins(capsys):
             strategy_registry()
         message = str(info.value)
         assert "'greedy' is registered twice" in message
-        assert "'strategies.plugin'" in message and "'dup-plugin'" in message
+        assert "'tournament.strategies.plugin'" in message and "'dup-plugin'" in message
         assert main(["strategies"]) == 2
         assert "registered twice" in capsys.readouterr().err
     finally:
@@ -148,4 +148,4 @@ def test_environment_switch_stops_entry_point_loading(monkeypatch):
     monkeypatch.delenv(plugins_module.DISABLE_AUTOLOAD_ENV)
     pm = plugins_module.get_plugin_manager()
     assert calls == ["tournament"]
-    assert pm.get_plugin("strategies.plugin") is not None
+    assert pm.get_plugin("tournament.strategies.plugin") is not None

@@ -51,7 +51,7 @@ def test_units_with_stage_varying_operators():
 
 
 def test_check_refuses_bad_situations():
-    from strategies.predictors import GAlt
+    from tournament.strategies.predictors import GAlt
 
     arena = make_arena()
     with pytest.raises(PredictionError, match="predicts attackers, not defenders"):
