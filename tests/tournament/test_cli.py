@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from importlib.resources import files
 
 import pytest
 
@@ -28,7 +29,7 @@ def test_play_defaults_and_board(capsys):
 
 
 def test_play_takes_an_arena_path(tmp_path, capsys):
-    from importlib.resources import files
+
 
     path = tmp_path / "copy.toml"
     path.write_text(files("tournament.arenas").joinpath("small.toml").read_text())
@@ -125,3 +126,77 @@ def test_an_empty_database_has_no_run_to_show(tmp_path, capsys):
     Store(tmp_path / "empty.sqlite").close()
     assert main(["show", "--db", str(tmp_path / "empty.sqlite")]) == 2
     assert "holds no run yet" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["play", "small", "lp-defense:w_a=nan", "drone"], "w_a: must be a finite number"),
+    (["play", "small", "lp-defense:w_a=inf", "drone"], "w_a: must be a finite number"),
+    (["play", "small", "stay", "drone", "--engine", "cornell:latency=nan"],
+     "latency: must be a finite number"),
+    (["play", "small", "stay", "drone", "--engine", "cornell:latency=inf"],
+     "latency: must be a finite number"),
+    (["play", "small", "stay", "drone", "--time-limit", "inf"], "--time-limit"),
+    (["play", "small", "stay", "drone", "--time-limit", "nan"], "--time-limit"),
+    (["play", "small", "lp-defense:horizon=1000", "drone"], "horizon must be from 1 to 500"),
+    (["play", "small", "lp-defense:horizon=40", "drone"],
+     "horizon 40 is longer than a match on arena 'small' (30 steps)"),
+    (["run", "--seeds", "100000000", "--arenas", "small"], "--seeds"),
+    (["run", "--dask", "foo", "--arenas", "small", "--seeds", "1"], "--dask foo"),
+])
+def test_numbers_are_checked_where_they_enter(argv, message, tmp_path, capsys):
+    db = ["--db", str(tmp_path / "r.sqlite")] if argv[0] == "run" else []
+    try:
+        code = main([*argv, *db])
+    except SystemExit as exc:  # argparse's own errors
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_a_nan_latency_in_an_arena_file_is_refused(tmp_path, capsys):
+    text = files("tournament.arenas").joinpath("small.toml").read_text()
+    path = tmp_path / "lag.toml"
+    path.write_text(text + "\n[engine]\nkind = \"cornell\"\nlatency = nan\n")
+    assert main(["play", str(path), "stay", "drone"]) == 2
+    assert "latency: must be a finite number" in capsys.readouterr().err
+
+
+def test_a_state_with_more_units_than_the_arena_is_refused(tmp_path, capsys):
+    state = tmp_path / "s.json"
+    state.write_text('{"defenders": [1, 2, 3, 10, 11], "attackers": [70]}')
+    assert main(["plan", "small", "greedy", "--state", str(state)]) == 2
+    assert "defenders: 5 units, but arena 'small' has 2 defenders" in capsys.readouterr().err
+
+
+def test_builtin_packages_cannot_be_shadowed_by_the_current_folder(tmp_path):
+    for name in ("arenas", "strategies"):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "__init__.py").write_text("raise ImportError('shadowed')\n")
+    out = subprocess.run([sys.executable, "-m", "tournament.cli", "arenas", "--json"],
+                         cwd=tmp_path, capture_output=True, text=True, check=False)
+    assert out.returncode == 0, out.stderr
+    assert {a["name"] for a in json.loads(out.stdout)} == {"small", "thesis-300", "walls-300"}
+
+
+def test_a_bad_plugin_arena_is_an_error_line_not_a_table_cell(tmp_path, capsys):
+    from tournament import hookimpl
+    from tournament.plugins import get_plugin_manager
+
+    bad = tmp_path / "broken.toml"
+    bad.write_text("width = 0\n")
+
+    class BadArena:
+        @hookimpl
+        def register_arenas(self, register):
+            register(bad)
+
+    get_plugin_manager().register(BadArena(), name="bad-arena-plugin")
+    try:
+        assert main(["arenas"]) == 2
+    finally:
+        get_plugin_manager().unregister(name="bad-arena-plugin")
+    out = capsys.readouterr()
+    assert "broken" not in out.out and "thesis-300" in out.out
+    assert "arena 'broken' of plugin 'bad-arena-plugin' cannot be loaded" in out.err
+    assert "broken.toml: height: is missing" in out.err
