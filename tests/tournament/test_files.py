@@ -19,6 +19,7 @@ from tournament.errors import TournamentError
 from tournament.files import MAX_DEPTH, MAX_FILE_BYTES, read_text
 from tournament.plan import load_state, state_from_data
 from tournament.record import load_record, record_from_data
+from tournament.store import Store
 
 SMALL = {
     "width": 9, "height": 9, "max_steps": 30,
@@ -79,7 +80,8 @@ TOURNAMENT_PATHS = [["seeds"], ["seed"], ["arenas"], ["defenders"], ["attackers"
 
 
 @PROPERTY
-@given(st.binary(max_size=2000))
+@given(st.one_of(st.binary(max_size=2000),
+                 st.binary(min_size=100, max_size=4000).map(lambda b: b"SQLite format 3\x00" + b)))
 def test_arbitrary_bytes_to_every_loader(tmp_path_factory, thesis_arena, data):
     folder = tmp_path_factory.mktemp("bytes")
     path = folder / "f"
@@ -87,6 +89,8 @@ def test_arbitrary_bytes_to_every_loader(tmp_path_factory, thesis_arena, data):
     for load in (load_arena_file, load_config, load_record):
         clear_or_accepted(load, path)
     clear_or_accepted(load_state, path, thesis_arena)
+    for readonly in (True, False):  # as a results database
+        clear_or_accepted(lambda ro=readonly: Store(path, readonly=ro).close())
 
 
 @PROPERTY
