@@ -69,9 +69,13 @@ def start_match(arena: Arena, seed: int, max_steps: int | None) -> MatchStart:
 def observe(step: int, own: np.ndarray, own_active: np.ndarray, enemy: np.ndarray,
             enemy_active: np.ndarray, enemy_prev: np.ndarray, own_prev: np.ndarray
             ) -> Observation:
-    """An observation whose arrays are read-only copies of the team's own."""
-    return Observation(step, readonly(own), readonly(own_active), readonly(enemy),
-                       readonly(enemy_active), readonly(enemy_prev), readonly(own_prev))
+    """An observation whose arrays are read-only copies of the team's own (views of two
+    sealed buffers: positions and flags)."""
+    n, m = len(own), len(enemy)
+    sectors = readonly(np.concatenate([own, enemy, enemy_prev, own_prev]).astype(np.int64))
+    flags = readonly(np.concatenate([own_active, enemy_active]).astype(bool))
+    return Observation(step, sectors[:n], flags[:n], sectors[n:n + m], flags[n:],
+                       sectors[n + m:n + 2 * m], sectors[n + 2 * m:])
 
 
 class Players:

@@ -71,12 +71,11 @@ def check_depth(value: Any, where: str, limit: int = MAX_DEPTH) -> None:
         stack.extend((child, depth + 1) for child in children)
 
 
-def parse_toml(text: str, where: str) -> dict[str, Any]:
-    """A TOML document, its nesting bounded."""
+def _parse(loads: Any, text: str, where: str, fmt: str) -> Any:
     try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError(f"{where}: is not valid TOML: {exc}") from None
+        data = loads(text)
+    except ValueError as exc:  # TOMLDecodeError and JSONDecodeError are ValueErrors
+        raise SpecError(f"{where}: is not valid {fmt}: {exc}") from None
     except RecursionError:
         raise SpecError(f"{where}: tables and lists are nested more than {MAX_DEPTH} deep"
                         ) from None
@@ -84,20 +83,18 @@ def parse_toml(text: str, where: str) -> dict[str, Any]:
     return data
 
 
+def parse_toml(text: str, where: str) -> dict[str, Any]:
+    """A TOML document, its nesting bounded."""
+    return _parse(tomllib.loads, text, where, "TOML")
+
+
+def _no_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not a JSON number")
+
+
 def parse_json(text: str, where: str) -> Any:
     """A JSON document, its nesting bounded (non-standard NaN and Infinity refused)."""
-    def constant(name: str) -> Any:
-        raise ValueError(f"{name} is not a JSON number")
-
-    try:
-        data = json.loads(text, parse_constant=constant)
-    except (json.JSONDecodeError, ValueError) as exc:
-        raise SpecError(f"{where}: is not valid JSON: {exc}") from None
-    except RecursionError:
-        raise SpecError(f"{where}: arrays and objects are nested more than {MAX_DEPTH} deep"
-                        ) from None
-    check_depth(data, where)
-    return data
+    return _parse(lambda t: json.loads(t, parse_constant=_no_constant), text, where, "JSON")
 
 
 def load_toml(path: Path | str, what: str) -> dict[str, Any]:

@@ -15,6 +15,7 @@ decision as JSON, the parent kills it at the time limit, and it runs under a mem
 
 from __future__ import annotations
 
+import _signal
 import json
 import math
 import os
@@ -117,6 +118,7 @@ def set_heartbeat(beat: Any) -> None:
 
 
 TEAM_CODES = {Team.DEFENDER: 1, Team.ATTACKER: 2}
+_SIGINT, _SIGALRM = int(signal.SIGINT), int(signal.SIGALRM)
 
 
 class Clock:
@@ -147,13 +149,15 @@ class Clock:
     def limit(self):
         """Run the block under the time limit (handlers re-armed: a strategy may have changed
         them in its previous call)."""
-        if self.catch_sigint:
-            signal.signal(signal.SIGINT, _sigint)
+        # The C-level calls: signal.signal's enum conversions cost more than a baseline step.
+        if self.catch_sigint and _signal.getsignal(_SIGINT) is not _sigint:
+            _signal.signal(_SIGINT, _sigint)
         if not self.armed:
             yield
             return
-        signal.signal(signal.SIGALRM, _alarm)
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGALRM})
+        if _signal.getsignal(_SIGALRM) is not _alarm:
+            _signal.signal(_SIGALRM, _alarm)
+        _signal.pthread_sigmask(_signal.SIG_UNBLOCK, (_SIGALRM,))
         signal.setitimer(signal.ITIMER_REAL, max(self.seconds, 1e-6))  # 0 would disarm it
         try:
             yield
