@@ -31,14 +31,23 @@ DEFAULT_TIME_LIMIT = 10.0
 @functools.cache
 def versions() -> dict[str, str]:
     """Versions of the software that produced a record."""
+    from importlib.metadata import PackageNotFoundError, version
+
     import scipy
 
-    return {
+    out = {
         "tournament": tournament.__version__,
         "python": platform.python_version(),
         "numpy": np.__version__,
         "scipy": scipy.__version__,
     }
+    # OR-Tools solves every LP figure; the others shape what the tool does and shows.
+    for dist in ("ortools", "pluggy", "rich", "matplotlib"):
+        try:
+            out[dist] = version(dist)
+        except PackageNotFoundError:
+            out[dist] = "not installed"
+    return out
 
 
 @dataclass(frozen=True)

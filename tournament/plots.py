@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -203,8 +204,10 @@ def stacked_bars(labels: list[str], parts: dict[str, list[float]], out: str | Pa
     return _save(fig, out)
 
 
-def replay_gif(arena: Arena, record: dict, out: str | Path, *, fps: float = 4.0) -> Path:
-    """An animation of a match, one frame per step (GIF, via Pillow)."""
+def replay_gif(arena: Arena, record: dict, out: str | Path, *, fps: float = 4.0,
+               on_frame: Callable[[int, int], None] | None = None) -> Path:
+    """An animation of a match, one frame per step (GIF, via Pillow); ``on_frame(t, total)``
+    is told of each frame drawn."""
     plt = _pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
@@ -217,8 +220,10 @@ def replay_gif(arena: Arena, record: dict, out: str | Path, *, fps: float = 4.0)
         partial["defender_positions"] = record["defender_positions"][: t + 1]
         partial["attacker_positions"] = record["attacker_positions"][: t + 1]
         partial["events"] = [e for e in record["events"] if e["step"] <= t]
-        draw_paths(ax, arena, partial, title=f"{record['defender']} vs {record['attacker']}: "
-                                             f"step {t} of {steps - 1}")
+        draw_paths(ax, arena, partial, title=f"{record['arena']}: {record['defender']} vs "
+                                             f"{record['attacker']}, step {t} of {steps - 1}")
+        if on_frame is not None:
+            on_frame(t, steps)
         return []
 
     animation = FuncAnimation(fig, frame, frames=steps, blit=False)

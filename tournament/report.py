@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -47,8 +48,11 @@ def representative(matches: list[dict[str, Any]]) -> dict[str, Any] | None:
                                       m["seed_index"]))
 
 
-def write_report(store: Store, run: Run, out: Path, *, max_paths: int = 9) -> tuple[Path, Path]:
-    """Write ``out/report.md`` and ``out/index.html`` for a stored run."""
+def write_report(store: Store, run: Run, out: Path, *,
+                 on_progress: Callable[[str], None] | None = None) -> tuple[Path, Path]:
+    """Write ``out/report.md`` and ``out/index.html`` for a stored run (``on_progress`` is told
+    each part as it is drawn)."""
+    progress = on_progress or (lambda text: None)
     from tournament.runner import resolve_arena
 
     matches = list(store.matches(run.id, records=True))
@@ -62,6 +66,7 @@ def write_report(store: Store, run: Run, out: Path, *, max_paths: int = 9) -> tu
     doc.paragraph("I: mean infiltrations per match, X: mean interceptions per match, with 95 % "
                   "bootstrap confidence intervals over seeds.")
 
+    progress("pair tables")
     doc.heading("Pair tables")
     for arena, cells in data["pairs"].items():
         doc.heading(arena, 3)
@@ -82,6 +87,7 @@ def write_report(store: Store, run: Run, out: Path, *, max_paths: int = 9) -> tu
     doc.figure(plots.heatmap_figure(defenders, attackers, grids, figures / "pairs.png"),
                "Mean infiltrations and interceptions per match, defender x attacker, all arenas")
 
+    progress("leaderboards")
     doc.heading("Leaderboards")
     doc.table(["rank", "defender", "matches", "infiltrations allowed", "interception rate",
                "errors"],
@@ -98,6 +104,7 @@ def write_report(store: Store, run: Run, out: Path, *, max_paths: int = 9) -> tu
     doc.figure(plots.box_figure(boxes, figures / "infiltrations.png", ylabel="per match"),
                "Distribution of infiltrations per match")
 
+    progress("planning times")
     doc.heading("Planning time per step")
     doc.table(["team", "strategy", "steps", "mean ms", "median ms", "p95 ms", "max ms",
                "LP build ms", "LP solve ms", "LP variables"],
@@ -127,6 +134,7 @@ def write_report(store: Store, run: Run, out: Path, *, max_paths: int = 9) -> tu
                                       figures / "lp_time.png", ylabel="ms per step (mean)"),
                    "LP planners: build vs solve time per step")
 
+    progress("path plots")
     doc.heading("Matches on the arena")
     loaded = {}
     for name in config["arenas"]:
@@ -144,14 +152,15 @@ def write_report(store: Store, run: Run, out: Path, *, max_paths: int = 9) -> tu
                          and m["attacker"] == a]
                 pick = representative(group)
                 if pick is not None:
-                    chosen.append((f"{d} vs {a}, seed {pick['seed_index']}: "
+                    chosen.append((f"{arena_name}: {d} vs {a}, seed {pick['seed_index']}: "
                                    f"I {pick['infiltrations']}, X {pick['interceptions']}",
                                    pick["record"]))
-        if chosen:
-            doc.figure(plots.path_figure(arena, chosen[:max_paths], figures / "paths.png"),
-                       f"Representative matches on {arena_name} (blue: defenders, red: "
-                       "attackers, x: interception, star: infiltration)")
+        if chosen:  # every pairing
+            doc.figure(plots.path_figure(arena, chosen, figures / "paths.png", columns=4),
+                       f"Representative matches on {arena_name}, one per pairing (blue: "
+                       "defenders, red: attackers, x: interception, star: infiltration)")
 
+    progress("writing")
     doc.heading("Configuration and software")
     doc.code(json.dumps(config, indent=2), "json")
     doc.table(["software", "version"], [[k, v] for k, v in sorted(run.versions.items())])

@@ -188,8 +188,7 @@ def reproduce(store: Store, out: Path, *, seeds: int = 20, jobs: int = 1,
                                      out / "figures" / f"{exp.id}.png", columns=1)
             doc.figure(path, f"A representative match of {exp.figure} (blue: defenders, red: "
                              "attackers, x: interception, star: infiltration)")
-    sweep_seeds = max(4, seeds // 2)
-    _sweep_section(doc, cornell_sweep(store, sweep_seeds, jobs, on_progress), out, sweep_seeds)
+    _sweep_section(doc, cornell_sweep(store, seeds, jobs, on_progress), out, seeds)
     return doc.write(out, html_name="report.html")
 
 

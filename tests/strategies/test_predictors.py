@@ -213,3 +213,10 @@ def test_predict_command_json_and_picture(tmp_path, capsys):
 def test_predict_command_errors(argv, message, capsys, tmp_path):
     code = main(["predict", "thesis-300", "g-alt", *argv, "--out", str(tmp_path / "x.png")])
     assert code == 2 and message in capsys.readouterr().err
+
+
+def test_predict_writes_no_file_unasked(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["predict", "thesis-300", "g-alt", "--positions", "0", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["figure"] is None
+    assert list(tmp_path.iterdir()) == []

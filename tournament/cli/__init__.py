@@ -1,0 +1,61 @@
+"""The ``tournament`` command: one module per command or group of commands, each holding its
+parsers beside their handlers (``register(sub)`` adds them)."""
+
+from __future__ import annotations
+
+import argparse
+import sqlite3
+from collections.abc import Sequence
+from pathlib import Path
+
+from rich.console import Console
+from rich.markup import escape
+
+from tournament import __version__
+from tournament.cli import listing, play, predict, reports, run, runs
+from tournament.errors import TournamentError
+from tournament.store import store_error
+
+COMMANDS = (play, run, runs, reports, listing, predict)
+"""The modules of the commands, in the order ``--help`` lists their commands."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="tournament",
+        description="RoboFlag strategy tournaments: LP path planning with adversaries.",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for module in COMMANDS:
+        module.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``tournament`` command; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    console = Console()
+    errors = Console(stderr=True)
+    try:
+        return args.run(args, console)
+    except TournamentError as exc:
+        errors.print(f"[bold red]error:[/bold red] {escape(str(exc))}", highlight=False,
+                     soft_wrap=True)
+        return 2
+    except sqlite3.Error as exc:  # the database failed under us (damaged, locked, full)
+        where = Path(getattr(args, "db", "the database"))
+        errors.print(f"[bold red]error:[/bold red] {escape(str(store_error(where, exc)))}",
+                     highlight=False, soft_wrap=True)
+        return 2
+    except OSError as exc:  # a file the command was told to write or read
+        where = f"{exc.filename}: " if exc.filename else ""
+        errors.print(f"[bold red]error:[/bold red] {escape(where + (exc.strerror or str(exc)))}",
+                     highlight=False, soft_wrap=True)
+        return 2
+    except KeyboardInterrupt:
+        errors.print("interrupted")
+        return 130

@@ -1,0 +1,7 @@
+"""``python -m tournament.cli``."""
+
+import sys
+
+from tournament.cli import main
+
+sys.exit(main())

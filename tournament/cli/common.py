@@ -1,0 +1,160 @@
+"""What the commands share: argument types and options, checks of strategies, summaries."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from collections.abc import Callable
+from typing import Any
+
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    SpinnerColumn,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
+
+from tournament.errors import SpecError
+from tournament.limits import MAX_SEED, MAX_TIME_LIMIT
+from tournament.plugins import strategy_registry
+from tournament.render import leaderboard_tables, pair_tables, planning_table
+from tournament.seats import DEFAULT_MEMORY_LIMIT, ISOLATIONS, Recipe, probe
+from tournament.strategy import Team
+
+
+def bounded_int(low: int, high: int) -> Callable[[str], int]:
+    """An argparse type: a whole number from ``low`` to ``high``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"{value} is not from {low} to {high}")
+        return value
+
+    return parse
+
+
+non_negative_int = bounded_int(0, MAX_SEED)
+positive_int = bounded_int(1, MAX_SEED)
+
+
+def seconds(text: str) -> float | None:
+    if text.lower() in ("none", "off", "0"):
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not 0 < value <= MAX_TIME_LIMIT:
+        raise argparse.ArgumentTypeError(f"{text} is not a number of seconds from 0 to "
+                                         f"{MAX_TIME_LIMIT:g} (or none)")
+    return value
+
+
+DEFAULT_DB = "tournament.sqlite"
+
+
+def db_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--db", default=os.environ.get("TOURNAMENT_DB", DEFAULT_DB),
+                        help=f"SQLite results database (default {DEFAULT_DB}, or "
+                             "$TOURNAMENT_DB)")
+
+
+def isolation_arguments(parser: argparse.ArgumentParser, default: str | None = "auto") -> None:
+    parser.add_argument(
+        "--isolation", choices=ISOLATIONS, default=default,
+        help="where strategies play: auto (built-ins in the engine's process, plugins each in "
+             "a process of their own), none, or process (default auto)")
+    parser.add_argument("--memory-limit", type=bounded_int(64, 1 << 20), default=None,
+                        metavar="MIB",
+                        help="memory an isolated strategy may allocate "
+                             f"(default {DEFAULT_MEMORY_LIMIT} MiB)")
+
+
+def recipes(args: argparse.Namespace, arena: Any, *teams: tuple[str, Team]) -> list[Recipe]:
+    """The strategies of a command, each checked where it will play, on its arena."""
+    strategies = strategy_registry()
+    max_steps = getattr(args, "max_steps", None) or arena.max_steps
+    out = []
+    for spec, team in teams:
+        recipe = strategies.recipe(spec, team)
+        fault = probe(recipe, args.isolation, [(arena, max_steps)])
+        if fault:
+            raise SpecError(fault)
+        out.append(recipe)
+    return out
+
+
+def print_summary(console: Console, data: dict[str, Any], *, arenas: bool) -> None:
+    pairs = data["pairs"] if arenas else {"overall": data["pairs"]["overall"]}
+    for table in pair_tables(pairs):
+        console.print(table)
+    for table in leaderboard_tables(data["leaderboards"]):
+        console.print(table)
+    console.print(planning_table(data["planning"]))
+    statuses = ", ".join(f"{k} {v}" for k, v in sorted(data["statuses"].items()))
+    console.print(f"{data['matches']} matches: {statuses}")
+
+
+class Steps:
+    """Progress of a command that takes more than a moment: a Rich progress bar in a
+    terminal, plain lines (at most every ``every`` seconds, and at the end) elsewhere."""
+
+    def __init__(self, console: Console, description: str, total: int | None = None, *,
+                 every: float = 5.0) -> None:
+        self.console, self.description, self.total, self.every = (console, description, total,
+                                                                  every)
+        self.done, self.text, self.errors = 0, "", 0
+        self.live = console.is_terminal or bool(os.environ.get("TOURNAMENT_PROGRESS"))
+        self.started = self.last = time.monotonic()
+        self.bar: Progress | None = None
+
+    def __enter__(self) -> Steps:
+        if self.live:
+            self.bar = Progress(SpinnerColumn(), TextColumn("[bold]{task.description}"),
+                                BarColumn(), MofNCompleteColumn(),
+                                TextColumn("{task.fields[text]}"), TimeElapsedColumn(),
+                                TimeRemainingColumn(), console=self.console, transient=False)
+            self.bar.__enter__()
+            self.task = self.bar.add_task(self.description, total=self.total, text="")
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.bar is not None:
+            self.bar.__exit__(*exc)
+        elif exc[0] is None:
+            self._line(final=True)
+
+    def start(self, total: int, done: int = 0) -> None:
+        """Set how much there is to do, and how much is done already."""
+        self.total, self.done = total, done
+        if self.bar is not None:
+            self.bar.update(self.task, total=total, completed=done)
+
+    def advance(self, n: int = 1, text: str | None = None, *, error: bool = False) -> None:
+        """``n`` more done; ``text`` says what is under way."""
+        self.done += n
+        self.errors += error
+        if text is not None:
+            self.text = text
+        shown = self.text + (f"  errors {self.errors}" if self.errors else "")
+        if self.bar is not None:
+            self.bar.update(self.task, advance=n, text=shown)
+        elif time.monotonic() - self.last >= self.every:
+            self._line()
+
+    def _line(self, final: bool = False) -> None:
+        self.last = time.monotonic()
+        count = f"{self.done}/{self.total}" if self.total else f"{self.done}"
+        extra = f" {self.text}" if self.text and not final else ""
+        errors = f", errors {self.errors}" if self.errors else ""
+        self.console.print(f"{self.description}: {count}{extra}{errors} "
+                           f"({self.last - self.started:.0f} s)", highlight=False)

@@ -1,0 +1,127 @@
+"""What is registered: ``tournament arenas``, ``strategies`` and ``predictors``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+from rich.console import Console
+from rich.markup import escape
+from rich.table import Table
+
+from tournament.errors import TournamentError
+from tournament.plugins import (
+    arena_registry,
+    plugin_distributions,
+    predictor_registry,
+    strategy_registry,
+)
+
+
+def register(sub: Any) -> None:
+    """Add the commands of this module to the subcommand parser."""
+    arenas = sub.add_parser("arenas", help="list registered arenas",
+                            description="List the registered arenas and their geometry.")
+    arenas.add_argument("--json", action="store_true", help="print the arenas as JSON")
+    arenas.set_defaults(run=cmd_arenas)
+
+    strategies = sub.add_parser("strategies", help="list registered strategies",
+                                description="List the registered strategies and parameters.")
+    strategies.add_argument("--json", action="store_true", help="print the strategies as JSON")
+    strategies.set_defaults(run=cmd_strategies)
+
+    predictors = sub.add_parser("predictors", help="list registered enemy predictors",
+                                description="List the registered enemy predictors (G matrices).")
+    predictors.add_argument("--json", action="store_true", help="print the predictors as JSON")
+    predictors.set_defaults(run=cmd_predictors)
+
+
+def _param_text(params: list[dict[str, Any]]) -> str:
+    return ", ".join(f"{p['name']}: {p['type']} = {p['default']!r}" for p in params)
+
+
+def list_classes(args: argparse.Namespace, console: Console, registry: Any, *, title: str,
+                  sides: str) -> int:
+    """List a registry of strategy or predictor classes, for people or as JSON."""
+    dists = plugin_distributions()
+    items = []
+    for entry in registry:
+        cls = entry.obj
+        teams = cls.teams if isinstance(cls.teams, tuple) else None  # a property: its parts'
+        items.append({
+            "name": entry.name,
+            sides: [t.value for t in teams] if teams is not None else None,
+            "plugin": entry.plugin,
+            "distribution": dists.get(entry.plugin),
+            "description": cls.summary(),
+            "class": f"{cls.__module__}.{cls.__qualname__}",
+            "parameters": [p.to_dict() for p in cls.parameters()],
+        })
+    if args.json:
+        sys.stdout.write(json.dumps(items, indent=2) + "\n")
+        return 0
+    table = Table(title=title)
+    for col in ("name", sides, "plugin", "description", "parameters"):
+        table.add_column(col, overflow="fold")
+    for item in items:
+        plugin = item["plugin"] + (f" ({item['distribution']})" if item["distribution"] else "")
+        table.add_row(item["name"], ", ".join(item[sides]) if item[sides] else "as its parts",
+                      plugin, escape(item["description"]),
+                      escape(_param_text(item["parameters"])) or "-")
+    console.print(table)
+    return 0
+
+
+def cmd_strategies(args: argparse.Namespace, console: Console) -> int:
+    """``tournament strategies``: what is registered."""
+    return list_classes(args, console, strategy_registry(), title="Registered strategies",
+                         sides="teams")
+
+
+def cmd_predictors(args: argparse.Namespace, console: Console) -> int:
+    """``tournament predictors``: what is registered."""
+    return list_classes(args, console, predictor_registry(),
+                         title="Registered enemy predictors", sides="predicts")
+
+
+def cmd_arenas(args: argparse.Namespace, console: Console) -> int:
+    """``tournament arenas``: what is registered."""
+    registry = arena_registry()
+    items: list[dict[str, Any]] = []
+    failed = False
+    for entry in registry:
+        arena = registry.describe(entry.name)
+        if isinstance(arena, TournamentError):
+            failed = True
+            items.append({"name": entry.name, "plugin": entry.plugin, "error": str(arena)})
+            continue
+        data = arena.to_dict()
+        data["name"] = entry.name
+        data["plugin"] = entry.plugin
+        data["digest"] = arena.digest
+        items.append(data)
+    if args.json:
+        sys.stdout.write(json.dumps(items, indent=2) + "\n")
+        return 2 if failed else 0
+    table = Table(title="Registered arenas")
+    for col in ("name", "grid", "d v a", "moves", "steps", "plugin", "description"):
+        table.add_column(col, overflow="fold")
+    for item in items:
+        if "error" in item:
+            continue
+        table.add_row(
+            item["name"], f"{item['width']} x {item['height']}",
+            f"{item['defenders']['count']} v {item['attackers']['count']}",
+            str(item["neighbourhood"]), str(item["max_steps"]), item["plugin"],
+            escape(item["description"]),
+        )
+    console.print(table)
+    errors = Console(stderr=True)
+    for item in items:
+        if "error" in item:
+            errors.print(f"[bold red]error:[/bold red] arena {escape(item['name'])!r} of plugin "
+                         f"{escape(item['plugin'])!r} cannot be loaded: {escape(item['error'])}",
+                         highlight=False, soft_wrap=True)
+    return 2 if failed else 0

@@ -1,0 +1,156 @@
+"""``tournament play`` (one match) and ``tournament plan`` (one planning step)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+from rich.console import Console
+from rich.markup import escape
+from rich.table import Table
+
+from tournament.cli.common import (
+    bounded_int,
+    isolation_arguments,
+    non_negative_int,
+    recipes,
+    seconds,
+)
+from tournament.engine import DEFAULT_TIME_LIMIT
+from tournament.limits import MAX_STEPS
+from tournament.plugins import arena_registry, strategy_registry
+from tournament.record import MatchRecord
+from tournament.render import board, summary_table
+from tournament.seats import DEFAULT_MEMORY_LIMIT, StrategyFailed
+from tournament.strategy import Team
+from tournament.variant import parse_variant
+
+DEFAULT_ARENA = "thesis-300"
+DEFAULT_DEFENDER = "assign"
+DEFAULT_ATTACKER = "scripted"
+
+
+def register(sub: Any) -> None:
+    """Add the commands of this module to the subcommand parser."""
+    play = sub.add_parser("play", help="play one match and show it",
+                          description="Play one match between a defender and an attacker.")
+    play.add_argument("arena", nargs="?", default=DEFAULT_ARENA,
+                      help=f"arena name or path to an arena .toml (default {DEFAULT_ARENA})")
+    play.add_argument("defender", nargs="?", default=DEFAULT_DEFENDER,
+                      help=f"defender spec NAME[:key=value,...] (default {DEFAULT_DEFENDER})")
+    play.add_argument("attacker", nargs="?", default=DEFAULT_ATTACKER,
+                      help=f"attacker spec NAME[:key=value,...] (default {DEFAULT_ATTACKER})")
+    play.add_argument("--seed", type=non_negative_int, default=0, help="match seed (default 0)")
+    play.add_argument("--max-steps", type=bounded_int(1, MAX_STEPS), default=None,
+                      help="override the arena's max_steps")
+    play.add_argument("--time-limit", type=seconds, default=DEFAULT_TIME_LIMIT,
+                      help=f"seconds per strategy step, or 'none' (default {DEFAULT_TIME_LIMIT})")
+    play.add_argument("--engine", help="simple (default) or cornell[:latency=1,drop=0.1,...]")
+    isolation_arguments(play)
+    play.add_argument("--json", action="store_true", help="print the match record as JSON")
+    play.add_argument("--no-board", action="store_true", help="do not draw the board")
+    play.set_defaults(run=cmd_play)
+
+    plan = sub.add_parser(
+        "plan", help="solve one planning step from a given state",
+        description="Run one step of a strategy (e.g. an LP planner) from a state file.",
+    )
+    plan.add_argument("arena", help="arena name or path to an arena .toml")
+    plan.add_argument("strategy", help="strategy spec NAME[:key=value,...]")
+    plan.add_argument("--state", required=True,
+                      help='STATE.json: {"defenders": [ids], "attackers": [ids], '
+                           '"defenders_prev": [ids], "attackers_prev": [ids]} (*_prev optional)')
+    plan.add_argument("--team", choices=[t.value for t in Team],
+                      help="the side the strategy plays (default: its first)")
+    plan.add_argument("--time-limit", type=seconds, default=DEFAULT_TIME_LIMIT,
+                      help=f"seconds the step may take, or none (default {DEFAULT_TIME_LIMIT})")
+    isolation_arguments(plan)
+    plan.add_argument("--json", action="store_true", help="print the result as JSON")
+    plan.set_defaults(run=cmd_plan)
+
+
+def cmd_play(args: argparse.Namespace, console: Console) -> int:
+    """``tournament play``: one match, played in a worker process so that nothing a strategy
+    does can end the command."""
+    from tournament.cornell import engine_from_spec
+    from tournament.runner import play_contained
+
+    arena = arena_registry().resolve(args.arena)
+    engine_from_spec(args.engine)
+    defender, attacker = recipes(args, arena, (args.defender, Team.DEFENDER),
+                                  (args.attacker, Team.ATTACKER))
+    task = {"arena": args.arena, "defender": defender.label, "attacker": attacker.label,
+            "seed_index": 0, "seed": args.seed, "time_limit": args.time_limit,
+            "max_steps": args.max_steps, "rules": {}, "engine": args.engine,
+            "isolation": args.isolation,
+            "memory_limit": args.memory_limit or DEFAULT_MEMORY_LIMIT}
+    row = play_contained(task)
+    if row["record"] is None:
+        if args.json:
+            sys.stdout.write(json.dumps(row) + "\n")
+        blame = f" ({row['at_fault']} at fault)" if row["at_fault"] else ""
+        Console(stderr=True).print(f"[bold red]{row['status']}[/bold red]{blame}: "
+                                   f"{escape(row['message'])}", highlight=False)
+        return 1
+    record = MatchRecord.from_dict(row["record"])
+    if args.json:
+        sys.stdout.write(record.to_json() + "\n")
+    else:
+        console.print(summary_table(record))
+        if record.events:
+            console.print()
+            for e in record.events:
+                who = f" by defender {e.defender}" if e.defender is not None else ""
+                swap = " (swap)" if e.swap else ""
+                console.print(f"  step {e.step:>3}: attacker {e.attacker} {e.kind}{who} "
+                              f"at sector {e.sector}{swap}")
+        if not args.no_board:
+            console.print()
+            console.print(board(arena, record))
+    return 0 if record.status == "normal" else 1
+
+
+def cmd_plan(args: argparse.Namespace, console: Console) -> int:
+    """``tournament plan``: one planning step from a state file."""
+    from tournament.plan import load_state, plan_step
+
+    arena = arena_registry().resolve(args.arena)
+    cls = strategy_registry().get(parse_variant(args.strategy).name)
+    team = Team(args.team) if args.team else cls.teams[0]
+    (recipe,) = recipes(args, arena, (args.strategy, team))
+    state = load_state(args.state, arena)
+    try:
+        result = plan_step(arena, recipe, team, state, isolation=args.isolation,
+                           time_limit=args.time_limit,
+                           memory_limit=args.memory_limit or DEFAULT_MEMORY_LIMIT)
+    except StrategyFailed as failure:
+        Console(stderr=True).print(f"[bold red]{failure.status}[/bold red]: "
+                                   f"{escape(str(failure))}", highlight=False)
+        return 1
+    if args.json:
+        sys.stdout.write(json.dumps(result) + "\n")
+        return 0
+    own = state["defenders" if team is Team.DEFENDER else "attackers"]
+    table = Table(title=f"{recipe.label} on {arena.name}: one {team.value} step")
+    table.add_column("unit", justify="right")
+    table.add_column("from")
+    table.add_column("to")
+    for i, (a, b) in enumerate(zip(own.tolist(), result["moves"], strict=True)):
+        ra, ca = arena.coords(a)
+        rb, cb = arena.coords(b)
+        table.add_row(str(i), f"{a} [{ra}, {ca}]", f"{b} [{rb}, {cb}]" + (
+            "" if a != b else " (stays)"))
+    console.print(table)
+    figures = Table(show_header=False, box=None)
+    for key in ("objective", "status", "integral", "variables", "constraints"):
+        if result[key] is not None:
+            figures.add_row(key, str(result[key]))
+    for key in ("build_s", "solve_s", "planning_s"):
+        if result[key] is not None:
+            figures.add_row(key.replace("_s", " time"), f"{1e3 * result[key]:.3f} ms")
+    for key, value in result["figures"].items():
+        figures.add_row(key, f"{1e3 * value:.3f} ms" if key.endswith("_s") else str(value))
+    console.print(figures)
+    return 0

@@ -1,0 +1,122 @@
+"""``tournament predict``: one enemy prediction, summarised and drawn."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+from tournament.cli.common import bounded_int
+from tournament.errors import SpecError
+from tournament.plugins import arena_registry, predictor_registry
+from tournament.strategy import Team
+
+
+def register(sub: Any) -> None:
+    """Add the commands of this module to the subcommand parser."""
+    predict = sub.add_parser(
+        "predict", help="predict enemy occupancy and draw it",
+        description="Predict where enemy units will be over the horizon and draw a heat map.",
+    )
+    predict.add_argument("arena", help="arena name or path to an arena .toml")
+    predict.add_argument("predictor", help="predictor spec NAME[:key=value,...]")
+    predict.add_argument("--positions", required=True,
+                         help="enemy sectors now: ids or row:col, comma-separated")
+    predict.add_argument("--prev", help="enemy sectors one step earlier (velocity predictors)")
+    predict.add_argument("--own", help="the predicting team's sectors (g-attack)")
+    predict.add_argument("--team", choices=[t.value for t in Team],
+                         help="the team predicted (default: the predictor's first)")
+    predict.add_argument("--horizon", type=bounded_int(1, 500), default=6,
+                         help="stages to predict, N_p (default 6)")
+    predict.add_argument("--out", help="write the heat map to this PNG file")
+    predict.add_argument("--json", action="store_true", help="print the summary as JSON")
+    predict.set_defaults(run=cmd_predict)
+
+
+def parse_sectors(text: str | None, arena: Any, option: str) -> np.ndarray | None:
+    """Sectors from ``3,17,4:5`` (ids or row:col), checked against the arena."""
+    if text is None:
+        return None
+    out = []
+    for token in (t.strip() for t in text.split(",")):
+        if not token:
+            continue
+        try:
+            if ":" in token:
+                row, col = (int(v) for v in token.split(":"))
+                if not (0 <= row < arena.height and 0 <= col < arena.width):
+                    raise SpecError(f"{option}: {token} is off the {arena.width} x "
+                                    f"{arena.height} grid of {arena.name!r}")
+                out.append(row * arena.width + col)
+            else:
+                out.append(int(token))
+        except ValueError:
+            raise SpecError(f"{option}: {token!r} is not a sector id or row:col") from None
+        if not 0 <= out[-1] < arena.n_sectors:
+            raise SpecError(f"{option}: sector {out[-1]} is off the grid of {arena.name!r}")
+        if arena.obstacle_mask[out[-1]]:
+            raise SpecError(f"{option}: sector {token} is an obstacle")
+    return np.array(out, dtype=np.int64)
+
+
+def cmd_predict(args: argparse.Namespace, console: Console) -> int:
+    """``tournament predict``: one prediction, summarised and drawn."""
+    from tournament.plots import prediction_figure
+    from tournament.predictor import Situation
+
+    arena = arena_registry().resolve(args.arena)
+    predictor = predictor_registry().create(args.predictor)
+    positions = parse_sectors(args.positions, arena, "--positions")
+    prev = parse_sectors(args.prev, arena, "--prev")
+    own = parse_sectors(args.own, arena, "--own")
+    if positions is None or len(positions) == 0:
+        raise SpecError("--positions: give at least one sector")
+    if prev is not None and len(prev) != len(positions):
+        raise SpecError(f"--prev: {len(prev)} sectors for {len(positions)} positions")
+    team = Team(args.team) if args.team else predictor.teams[0]
+    situation = Situation(positions, team, enemy_prev=prev, own=own)
+    prediction = predictor.predict(arena, situation, args.horizon)
+    mass = prediction.sum(axis=2)
+    best = prediction.argmax(axis=2)
+    best_p = np.take_along_axis(prediction, best[:, :, None], axis=2)[:, :, 0]
+    dist = np.where(np.isfinite(arena.dist_to_dz), arena.dist_to_dz, 0.0)
+    expected = (prediction * dist).sum(axis=2)
+    path = None
+    if args.out:  # a figure only where one is asked for
+        path = prediction_figure(arena, prediction, positions, args.out,
+                                 title=f"{predictor.label} on {arena.name}: {team.value}s")
+    summary = {
+        "arena": arena.name,
+        "predictor": predictor.label,
+        "team": team.value,
+        "horizon": args.horizon,
+        "positions": positions.tolist(),
+        "mass": mass.tolist(),
+        "most_probable": best.tolist(),
+        "most_probable_p": best_p.tolist(),
+        "expected_dz_distance": expected.tolist(),
+        "figure": None if path is None else str(path),
+    }
+    if args.json:
+        sys.stdout.write(json.dumps(summary) + "\n")
+        return 0
+    table = Table(title=f"{predictor.label} on {arena.name}: {len(positions)} {team.value}s")
+    table.add_column("stage", justify="right")
+    for j in range(len(positions)):
+        table.add_column(f"unit {j}: most probable (p), distance to DZ", overflow="fold")
+    table.add_column("total mass", justify="right")
+    for t in range(args.horizon):
+        cells = []
+        for j in range(len(positions)):
+            r, c = arena.coords(int(best[t, j]))
+            cells.append(f"{best[t, j]} [{r}, {c}] ({best_p[t, j]:.2f}), {expected[t, j]:.2f}")
+        table.add_row(str(t + 1), *cells, f"{mass[t].sum():.6f}")
+    console.print(table)
+    if path is not None:
+        console.print(f"heat map: {path}")
+    return 0

@@ -1,0 +1,160 @@
+"""Written and replayed results: ``tournament report``, ``reproduce``, ``bench``, ``replay``."""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.markup import escape
+from rich.text import Text
+
+from tournament.cli.common import Steps, bounded_int, db_argument, positive_int
+from tournament.errors import SpecError, TournamentError
+from tournament.limits import MAX_SEEDS
+from tournament.plugins import arena_registry
+from tournament.record import MatchRecord, load_record, record_from_data
+from tournament.render import board, summary_table
+from tournament.store import Store
+
+
+def register(sub: Any) -> None:
+    """Add the commands of this module to the subcommand parser."""
+    report = sub.add_parser("report", help="write a run's report (Markdown and HTML)",
+                            description="Write DIR/report.md and a self-contained "
+                                        "DIR/index.html with tables and figures of a run.")
+    report.add_argument("run_name", nargs="?", metavar="RUN",
+                        help="run name or id (default: latest)")
+    report.add_argument("--out", help="directory (default reports/RUN)")
+    db_argument(report)
+    report.set_defaults(run=cmd_report)
+
+    reproduce = sub.add_parser(
+        "reproduce", help="reproduce the thesis's chapter 5",
+        description="Play the six experiments of the thesis's chapter 5 and its Cornell-engine "
+                    "latency and drop sweep, over --seeds seeds each, and write "
+                    "reports/thesis/report.md and report.html: thesis beside measurement.")
+    reproduce.add_argument("--seeds", type=bounded_int(1, MAX_SEEDS), default=20,
+                           help="matches per experiment (default 20)")
+    reproduce.add_argument("--jobs", type=bounded_int(1, 1024), default=os.cpu_count() or 1,
+                           help="worker processes (default: the number of cores)")
+    reproduce.add_argument("--out", default="reports/thesis", help="directory of the report")
+    reproduce.add_argument("--db", default=None,
+                           help="keep the runs in this results database (default: none kept)")
+    reproduce.set_defaults(run=cmd_reproduce)
+
+    bench = sub.add_parser(
+        "bench", help="run the benchmarks and write their report",
+        description="Run the benchmark suites of benchmarks/ and the scaling runs, and write "
+                    "reports/benchmarks/report.md and index.html (from the source checkout).")
+    bench.add_argument("--quick", action="store_true", help="fewer sizes and rounds")
+    bench.add_argument("--out", default="reports/benchmarks", help="directory of the report")
+    bench.set_defaults(run=cmd_bench)
+
+    replay = sub.add_parser("replay", help="play a stored match back",
+                            description="Play a stored match back step by step in the "
+                                        "terminal, or write it as an animated GIF.")
+    replay.add_argument("match", nargs="?", type=positive_int,
+                        help="match id (tournament export lists them)")
+    replay.add_argument("--record", help="a match record JSON file (tournament play --json)")
+    replay.add_argument("--arena", help="arena name or file, if the record's is not registered")
+    replay.add_argument("--gif", help="write an animation to this file instead")
+    replay.add_argument("--delay", type=float, default=0.25, help="seconds per step (terminal)")
+    db_argument(replay)
+    replay.set_defaults(run=cmd_replay)
+
+
+def cmd_report(args: argparse.Namespace, console: Console) -> int:
+    """``tournament report``: a run as Markdown and HTML."""
+    from tournament.report import write_report
+
+    with Store(args.db, readonly=True) as store:
+        run = store.run(args.run_name)
+        out = Path(args.out) if args.out else Path("reports") / run.name
+        with Steps(console, f"report of {run.name}", 5) as steps:
+            md, page = write_report(store, run, out, on_progress=lambda text: steps.advance(
+                1, text))
+    console.print(f"wrote {escape(str(md))} and {escape(str(page))}")
+    return 0
+
+
+def cmd_reproduce(args: argparse.Namespace, console: Console) -> int:
+    """``tournament reproduce``: chapter 5, thesis beside measurement. Its runs go into
+    ``--db`` where one is given, else into a database that is thrown away afterwards."""
+    import tempfile
+
+    from tournament.thesis import reproduce
+
+    with tempfile.TemporaryDirectory() as scratch:
+        db = args.db or Path(scratch) / "reproduce.sqlite"
+        with Store(db) as store, Steps(console, "reproducing chapter 5") as steps:
+            md, page = reproduce(store, Path(args.out), seeds=args.seeds, jobs=args.jobs,
+                                 on_progress=lambda text: steps.advance(1, text))
+    console.print(f"wrote {escape(str(md))} and {escape(str(page))}")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace, console: Console) -> int:
+    """``tournament bench``: benchmarks and scaling, written up."""
+    from tournament.bench import write_bench_report
+
+    with Steps(console, "benchmarking") as steps:
+        try:
+            md, page = write_bench_report(Path(args.out), quick=args.quick,
+                                          log=lambda text: steps.advance(1, text))
+        except RuntimeError as exc:
+            raise TournamentError(str(exc)) from None
+    console.print(f"wrote {escape(str(md))} and {escape(str(page))}")
+    return 0
+
+
+def _load_replay(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
+
+
+    if args.record:
+        record = load_record(Path(args.record))
+        data = record.to_dict()
+    elif args.match is not None:
+        with Store(args.db, readonly=True) as store:
+            data = store.match_record(args.match)
+        record = record_from_data(data, f"match {args.match}")
+    else:
+        raise SpecError("give a MATCH id or --record FILE")
+    arena = arena_registry().resolve(args.arena or record.arena)
+    if arena.digest != record.arena_digest:
+        raise SpecError(f"arena {arena.name!r} is not the one the match was played on "
+                        f"(digest {arena.digest}, record {record.arena_digest}); give --arena")
+    for key in ("defender_positions", "attacker_positions"):
+        if max((s for row in getattr(record, key) for s in row), default=0) >= arena.n_sectors:
+            raise SpecError(f"{key}: sectors off the grid of arena {arena.name!r}")
+    return arena, data
+
+
+def cmd_replay(args: argparse.Namespace, console: Console) -> int:
+    """``tournament replay``: a stored match, step by step."""
+    import time
+
+    from rich.live import Live
+
+    arena, data = _load_replay(args)
+    record = MatchRecord.from_dict(data)
+    if args.gif:
+        from tournament.plots import replay_gif
+
+        with Steps(console, "drawing frames", record.steps + 1) as steps:
+            path = replay_gif(arena, data, args.gif, fps=1.0 / max(args.delay, 0.01),
+                              on_frame=lambda t, total: steps.advance())
+        console.print(f"wrote {escape(str(path))} ({record.steps + 1} frames)")
+        return 0
+    with Live(console=console, refresh_per_second=20) as live:
+        for step in range(record.steps + 1):
+            status = record.attacker_status(step)
+            header = (f"{escape(record.defender)} vs {escape(record.attacker)} on "
+                      f"{escape(record.arena)}, seed {record.seed}: step {step} of "
+                      f"{record.steps}; attackers " + ", ".join(status))
+            live.update(Text.assemble(header + "\n\n", board(arena, record, step)))
+            time.sleep(max(args.delay, 0.0))
+    console.print(summary_table(record))
+    return 0

@@ -1,0 +1,133 @@
+"""``tournament run``: a tournament into the database, then its tables."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import sys
+from typing import Any
+
+from rich.console import Console
+from rich.markup import escape
+
+from tournament.cli.common import (
+    Steps,
+    bounded_int,
+    db_argument,
+    isolation_arguments,
+    non_negative_int,
+    print_summary,
+    seconds,
+)
+from tournament.config import TournamentConfig, load_config
+from tournament.errors import SpecError
+from tournament.limits import MAX_SEEDS, MAX_STEPS
+from tournament.store import Store
+from tournament.summary import summary
+from tournament.variant import parse_variant
+
+
+def register(sub: Any) -> None:
+    """Add the commands of this module to the subcommand parser."""
+    run = sub.add_parser(
+        "run", help="run a tournament (the default one with no arguments)",
+        description="Play every defender variant against every attacker variant on every "
+                    "arena over many seeds, store each match in SQLite, and report.",
+    )
+    run.add_argument("config", nargs="?", help="tournament .toml file (default: built-ins)")
+    run.add_argument("--defenders", nargs="+", metavar="SPEC", help="defender variants")
+    run.add_argument("--attackers", nargs="+", metavar="SPEC", help="attacker variants")
+    run.add_argument("--arenas", nargs="+", metavar="ARENA", help="arena names or .toml paths")
+    run.add_argument("--seeds", type=bounded_int(1, MAX_SEEDS),
+                     help="matches per pairing and arena")
+    run.add_argument("--seed", type=non_negative_int, help="the tournament seed")
+    run.add_argument("--max-steps", type=bounded_int(1, MAX_STEPS),
+                     help="override every arena's max_steps")
+    run.add_argument("--time-limit", type=seconds, help="seconds per strategy step, or none")
+    run.add_argument("--engine", help="simple or cornell[:latency=1,...] for every match "
+                                      "(default: each arena's own)")
+    isolation_arguments(run, default=None)
+    run.add_argument("--jobs", type=bounded_int(1, 1024), default=os.cpu_count() or 1,
+                     help="worker processes (default: the number of cores; 1 = serial)")
+    run.add_argument("--dask", metavar="ADDRESS",
+                     help="run on Dask: 'local' for a LocalCluster, or tcp://HOST:PORT")
+    run.add_argument("--name", help="the run's name (default: from the configuration)")
+    run.add_argument("--resume", metavar="RUN", help="finish a stored run as it was configured")
+    db_argument(run)
+    run.add_argument("--json", action="store_true", help="print the run and its summary as JSON")
+    run.set_defaults(run=cmd_run)
+
+
+def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
+    config = load_config(args.config) if args.config else TournamentConfig()
+    changes: dict[str, Any] = {}
+    for key in ("defenders", "attackers", "arenas"):
+        value = getattr(args, key)
+        if value:
+            if key != "arenas":
+                value = [parse_variant(v).label for v in value]
+            changes[key] = tuple(value)
+    for key in ("seeds", "seed", "max_steps"):
+        if getattr(args, key) is not None:
+            changes[key] = getattr(args, key)
+    if args.time_limit is not None:
+        changes["time_limit"] = args.time_limit
+    if args.isolation is not None:
+        changes["isolation"] = args.isolation
+    if args.memory_limit is not None:
+        changes["memory_limit"] = args.memory_limit
+    if args.engine:
+        from tournament.cornell import engine_from_spec
+
+        kind, params = engine_from_spec(args.engine)
+        changes["engine"] = {"kind": kind, **params}
+    if args.name:
+        changes["name"] = args.name
+    elif changes and not args.config:
+        changes["name"] = None
+    return dataclasses.replace(config, **changes) if changes else config
+
+
+def cmd_run(args: argparse.Namespace, console: Console) -> int:
+    """``tournament run``: play a tournament into the database, then report."""
+    from tournament.runner import run_tournament
+
+    config = _config_from_args(args)
+    config.check_size("the command line" if not args.config else args.config)
+    if args.resume and (args.config or args.defenders or args.attackers or args.arenas):
+        raise SpecError("--resume finishes a stored run as configured: give no configuration")
+    status_console = Console(stderr=True) if args.json else console
+    with Store(args.db) as store:
+        steps = Steps(status_console, "matches")
+
+        def on_start(total: int, stored: int) -> None:
+            steps.start(total, stored)
+            if stored:
+                status_console.print(f"resuming: {stored} of {total} matches already stored")
+
+        def on_match(task: dict[str, Any], row: dict[str, Any]) -> None:
+            steps.advance(error=row["status"] != "normal")
+
+        try:
+            with steps:
+                result = run_tournament(store, config, jobs=args.jobs, dask=args.dask,
+                                        resume=args.resume, on_start=on_start,
+                                        on_match=on_match)
+        except KeyboardInterrupt:
+            status_console.print("[yellow]interrupted[/yellow]: every finished match is stored; "
+                                 "run the same command again to resume")
+            return 130
+        matches = list(store.matches(result.run.id))
+    data = summary(matches)
+    if args.json:
+        out = {"run": result.run.to_dict(), "played": result.played, "skipped": result.skipped,
+               "errors": result.errors, "wall_s": result.wall_s, "summary": data}
+        sys.stdout.write(json.dumps(out) + "\n")
+        return 0
+    console.print(f"run [bold]{escape(result.run.name)}[/bold] (id {result.run.id}) in "
+                  f"{escape(str(args.db))}: played {result.played}, already stored "
+                  f"{result.skipped}, errors {result.errors}, {result.wall_s:.1f} s")
+    print_summary(console, data, arenas=False)
+    return 0
