@@ -39,10 +39,9 @@ def state_from_data(data: Any, arena: Arena, path: str) -> dict[str, np.ndarray]
                 continue
             raise SpecError(f"{path}: {key}: is missing")
         value = data[key]
-        if not isinstance(value, list) or not all(
-            isinstance(v, int) and not isinstance(v, bool) for v in value
-        ):
-            raise SpecError(f"{path}: {key}: must be a list of sector ids")
+        if not isinstance(value, list):
+            raise SpecError(f"{path}: {key}: must be a list of sectors (ids or [row, col])")
+        value = [_sector(v, arena, f"{path}: {key}[{i}]") for i, v in enumerate(value)]
         for i, s in enumerate(value):
             if not 0 <= s < arena.n_sectors:
                 raise SpecError(f"{path}: {key}[{i}]: sector {s} is off the grid of "
@@ -74,6 +73,22 @@ def state_from_data(data: Any, arena: Arena, path: str) -> dict[str, np.ndarray]
         if not arena.is_step(prev, state[team]).all():
             raise SpecError(f"{path}: {team}_prev: not one move from {team}")
     return state
+
+
+def _sector(value: Any, arena: Arena, where: str) -> int:
+    """A sector given as an id or as [row, col] (as in arena files)."""
+    def whole(v: Any) -> bool:
+        return isinstance(v, int) and not isinstance(v, bool)
+
+    if whole(value):
+        return value
+    if isinstance(value, list) and len(value) == 2 and all(whole(v) for v in value):
+        row, col = value
+        if not (0 <= row < arena.height and 0 <= col < arena.width):
+            raise SpecError(f"{where}: [{row}, {col}] is off the {arena.width} x "
+                            f"{arena.height} grid of {arena.name!r}")
+        return row * arena.width + col
+    raise SpecError(f"{where}: must be a sector id or [row, col], not {value!r}")
 
 
 def plan_step(arena: Arena, strategy: Strategy | Recipe, team: Team,

@@ -370,6 +370,19 @@ class Store:
                                   "before one was made)")
         return json.loads(row[0])
 
+    def delete_run(self, run_id: int) -> int:
+        """Delete a run with its matches and claims, in one transaction; the matches deleted."""
+        self.db.execute("BEGIN IMMEDIATE")
+        try:
+            count = self.db.execute("DELETE FROM matches WHERE run_id = ?", (run_id,)).rowcount
+            self.db.execute("DELETE FROM claims WHERE run_id = ?", (run_id,))
+            self.db.execute("DELETE FROM runs WHERE id = ?", (run_id,))
+            self.db.execute("COMMIT")
+        except BaseException:
+            self.db.execute("ROLLBACK")
+            raise
+        return count
+
     def integrity(self) -> str:
         """SQLite's own integrity check ("ok" when the file is sound)."""
         return self.db.execute("PRAGMA integrity_check").fetchone()[0]

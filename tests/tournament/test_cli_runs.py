@@ -88,3 +88,23 @@ def test_a_non_database_file_is_refused(tmp_path, capsys):
     assert main(["runs", "--db", str(bad)]) == 2
     assert "not a results database" in capsys.readouterr().err
     assert bad.read_text() == "this is not sqlite"  # nothing lost
+
+
+def test_matches_lists_and_filters_and_delete_removes_a_run(tmp_path, capsys):
+    db = str(tmp_path / "m.sqlite")
+    assert main(["run", "--name", "m", "--defenders", "stay", "greedy", "--attackers", "drone",
+                 "--arenas", "small", "--seeds", "3", "--db", db, "--jobs", "1"]) == 0
+    capsys.readouterr()
+    assert main(["matches", "m", "--defender", "greedy", "--json", "--db", db]) == 0
+    listed = json.loads(capsys.readouterr().out)["matches"]
+    assert len(listed) == 3 and {m["defender"] for m in listed} == {"greedy"}
+    assert main(["replay", str(listed[0]["id"]), "--gif", str(tmp_path / "m.gif"),
+                 "--db", db]) == 0
+    assert "drawing frames: " in capsys.readouterr().out  # progress, not in a terminal
+    assert main(["matches", "m", "--status", "timeout", "--json", "--db", db]) == 0
+    assert json.loads(capsys.readouterr().out)["matches"] == []
+    assert main(["delete", "m", "--db", db]) == 2  # not a terminal: --yes needed
+    assert "--yes" in capsys.readouterr().err
+    assert main(["delete", "m", "--yes", "--db", db]) == 0
+    assert "its 6 matches" in capsys.readouterr().out
+    assert main(["show", "m", "--db", db]) == 2

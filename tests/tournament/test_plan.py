@@ -50,7 +50,8 @@ def test_plan_for_people_and_for_attackers(tmp_path, capsys):
     ([1, 2], "must hold a JSON object"),
     ({"defenders": [1]}, "attackers: is missing"),
     ({"defenders": [1], "attackers": [2], "speed": 1}, "speed: unknown key"),
-    ({"defenders": [1], "attackers": ["x"]}, "attackers: must be a list of sector ids"),
+    ({"defenders": [1], "attackers": ["x"]}, "attackers[0]: must be a sector id or [row, col]"),
+    ({"defenders": [1], "attackers": [[15, 0]]}, "attackers[0]: [15, 0] is off the 20 x 15 grid"),
     ({"defenders": [1], "attackers": [999]}, "attackers[0]: sector 999 is off the grid"),
     ({"defenders": [150], "attackers": [2]}, "defenders: sector 150 is in the defense zone"),
     ({"defenders": [1, 1], "attackers": [2]}, "two units in one sector"),
@@ -68,3 +69,11 @@ def test_bad_state_files(tmp_path, capsys, data, message):
 def test_missing_state_file(capsys):
     assert main(["plan", "thesis-300", "lp-defense", "--state", "nope.json"]) == 2
     assert "nope.json: no such state file" in capsys.readouterr().err
+
+
+def test_state_sectors_may_be_rows_and_columns(tmp_path, capsys):
+    state = tmp_path / "s.json"
+    state.write_text(json.dumps({"defenders": [[5, 10], 113, [9, 10]], "attackers": [[0, 0]]}))
+    assert main(["plan", "thesis-300", "greedy", "--state", str(state), "--json"]) == 0
+    moves = json.loads(capsys.readouterr().out)["moves"]
+    assert len(moves) == 3

@@ -128,6 +128,7 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
         return 0
     console.print(f"run [bold]{escape(result.run.name)}[/bold] (id {result.run.id}) in "
                   f"{escape(str(args.db))}: played {result.played}, already stored "
-                  f"{result.skipped}, errors {result.errors}, {result.wall_s:.1f} s")
+                  f"{result.skipped}, errors {result.errors}, {result.wall_s:.1f} s",
+                  soft_wrap=True)
     print_summary(console, data, arenas=False)
     return 0

@@ -19,6 +19,28 @@ from tournament.summary import summary
 
 def register(sub: Any) -> None:
     """Add the commands of this module to the subcommand parser."""
+    matches = sub.add_parser("matches", help="list a run's matches (to replay one)",
+                             description="List the stored matches of a run, filtered.")
+    matches.add_argument("run_name", nargs="?", metavar="RUN",
+                         help="run name or id (default: latest)")
+    matches.add_argument("--arena", help="only this arena")
+    matches.add_argument("--strategy", help="only matches this variant plays in (either side)")
+    matches.add_argument("--defender", help="only this defender variant")
+    matches.add_argument("--attacker", help="only this attacker variant")
+    matches.add_argument("--status", help="only this status (normal, timeout, ...)")
+    matches.add_argument("--limit", type=int, default=0, help="at most this many (0: all)")
+    db_argument(matches)
+    matches.add_argument("--json", action="store_true", help="print the matches as JSON")
+    matches.set_defaults(run=cmd_matches)
+
+    delete = sub.add_parser("delete", help="delete a run and its matches",
+                            description="Delete a stored run and every match of it.")
+    delete.add_argument("run_name", metavar="RUN", help="run name or id")
+    delete.add_argument("--yes", action="store_true", help="do not ask (required when not "
+                                                           "in a terminal)")
+    db_argument(delete)
+    delete.set_defaults(run=cmd_delete)
+
     runs = sub.add_parser("runs", help="list the runs in a database",
                           description="List the runs stored in a results database.")
     db_argument(runs)
@@ -113,4 +135,58 @@ def cmd_export(args: argparse.Namespace, console: Console) -> int:
         console.print(f"wrote {len(matches)} matches to {escape(args.out)}")
     else:
         sys.stdout.write(text if text.endswith("\n") else text + "\n")
+    return 0
+
+
+MATCH_FIELDS = ("id", "arena", "defender", "attacker", "seed_index", "status", "at_fault",
+                "steps", "infiltrations", "interceptions")
+
+
+def cmd_matches(args: argparse.Namespace, console: Console) -> int:
+    """``tournament matches``: a run's matches, filtered, with the ids ``replay`` takes."""
+    with Store(args.db, readonly=True) as store:
+        run = store.run(args.run_name)
+        rows = []
+        for m in store.matches(run.id):
+            if args.strategy and args.strategy not in (m["defender"], m["attacker"]):
+                continue
+            if any(value and m[key] != value for key, value in (
+                    ("arena", args.arena), ("defender", args.defender),
+                    ("attacker", args.attacker), ("status", args.status))):
+                continue
+            rows.append({k: m[k] for k in MATCH_FIELDS})
+            if args.limit and len(rows) >= args.limit:
+                break
+    if args.json:
+        sys.stdout.write(json.dumps({"run": run.name, "matches": rows}) + "\n")
+        return 0
+    table = Table(title=f"Matches of {escape(run.name)} ({len(rows)} shown)")
+    for col in ("id", "arena", "defender", "attacker", "seed", "status", "steps", "I", "X"):
+        table.add_column(col, justify="right" if col in ("id", "seed", "steps", "I", "X")
+                         else "left", overflow="fold")
+    for m in rows:
+        status = m["status"] if m["status"] == "normal" else (
+            f"[red]{m['status']}[/red] ({m['at_fault'] or '?'})")
+        table.add_row(str(m["id"]), escape(m["arena"]), escape(m["defender"]),
+                      escape(m["attacker"]), str(m["seed_index"]), status, str(m["steps"]),
+                      str(m["infiltrations"]), str(m["interceptions"]))
+    console.print(table)
+    console.print("replay one with: tournament replay ID", highlight=False)
+    return 0
+
+
+def cmd_delete(args: argparse.Namespace, console: Console) -> int:
+    """``tournament delete``: a run and its matches."""
+    with Store(args.db) as store:
+        run = store.run(args.run_name)
+        if not args.yes:
+            if not console.is_terminal:
+                raise SpecError(f"delete {run.name!r}: give --yes to delete without asking")
+            answer = console.input(f"delete run {escape(run.name)!r} and its {run.stored} "
+                                   "matches? [y/N] ")
+            if answer.strip().lower() not in ("y", "yes"):
+                console.print("nothing deleted")
+                return 1
+        count = store.delete_run(run.id)
+    console.print(f"deleted run {escape(run.name)} and its {count} matches", soft_wrap=True)
     return 0
