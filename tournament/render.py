@@ -18,16 +18,17 @@ def board(arena: Arena, record: MatchRecord | None = None, step: int | None = No
     """The arena as a grid of two-character cells, with paths and unit positions up to ``step``.
 
     ``D0`` a defender, ``A1`` an active attacker, ``X1`` an intercepted one, ``!1`` one that
-    infiltrated; dots are where units have been; ``##`` obstacles; red background the DZ, grey
-    the low-energy zone.
+    infiltrated; dots are where units have been; ``##`` obstacles, ``[]`` the DZ and `` -`` the
+    low-energy zone (also coloured: red background the DZ, grey the low-energy zone), so that
+    the board reads without colours too (``legend`` says it in one line).
     """
     n = arena.n_sectors
     cells = ["  "] * n
     styles = [""] * n
     for s in arena.low_energy_zone:
-        styles[s] = _LZ
+        cells[s], styles[s] = " -", _LZ
     for s in arena.defense_zone:
-        styles[s] = _DZ
+        cells[s], styles[s] = "[]", _DZ
     for s in arena.obstacles:
         cells[s], styles[s] = "##", "grey50"
     marks: dict[int, tuple[str, str]] = {}
@@ -58,6 +59,15 @@ def board(arena: Arena, record: MatchRecord | None = None, step: int | None = No
             text.append(cells[s], style=styles[s].strip() or None)
         text.append("\n")
     return text
+
+
+LEGEND = ("D0 defender   A1 attacker   X1 intercepted   !1 infiltrated   · visited   "
+          "## obstacle   [] defense zone   - low-energy zone")
+
+
+def legend() -> Text:
+    """What the board's cells mean, in one line."""
+    return Text(LEGEND, style="dim")
 
 
 def _background(arena: Arena, sector: int) -> str:

@@ -26,6 +26,11 @@ def test_play_defaults_and_board(capsys):
     out = capsys.readouterr().out
     assert "thesis-300" in out and "interceptions" in out
     assert "X0" in out or "D0" in out
+    # Without colours (captured output) the DZ, the walls and the legend still show.
+    assert "[]" in out and "defense zone" in out and "low-energy zone" in out
+    assert main(["play", "walls-300", "--no-board"]) == 0
+    assert main(["play", "walls-300"]) == 0
+    assert "##" in capsys.readouterr().out
 
 
 def test_play_takes_an_arena_path(tmp_path, capsys):

@@ -22,7 +22,7 @@ from tournament.engine import DEFAULT_TIME_LIMIT
 from tournament.limits import MAX_STEPS
 from tournament.plugins import arena_registry, strategy_registry
 from tournament.record import MatchRecord
-from tournament.render import board, summary_table
+from tournament.render import board, legend, summary_table
 from tournament.seats import DEFAULT_MEMORY_LIMIT, StrategyFailed
 from tournament.strategy import Team
 from tournament.variant import parse_variant
@@ -109,6 +109,7 @@ def cmd_play(args: argparse.Namespace, console: Console) -> int:
         if not args.no_board:
             console.print()
             console.print(board(arena, record))
+            console.print(legend())
     return 0 if record.status == "normal" else 1
 
 

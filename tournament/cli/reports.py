@@ -16,7 +16,7 @@ from tournament.errors import SpecError, TournamentError
 from tournament.limits import MAX_SEEDS
 from tournament.plugins import arena_registry
 from tournament.record import MatchRecord, load_record, record_from_data
-from tournament.render import board, summary_table
+from tournament.render import board, legend, summary_table
 from tournament.store import Store
 
 
@@ -154,7 +154,7 @@ def cmd_replay(args: argparse.Namespace, console: Console) -> int:
             header = (f"{escape(record.defender)} vs {escape(record.attacker)} on "
                       f"{escape(record.arena)}, seed {record.seed}: step {step} of "
                       f"{record.steps}; attackers " + ", ".join(status))
-            live.update(Text.assemble(header + "\n\n", board(arena, record, step)))
+            live.update(Text.assemble(header + "\n\n", board(arena, record, step), legend()))
             time.sleep(max(args.delay, 0.0))
     console.print(summary_table(record))
     return 0
