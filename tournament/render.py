@@ -143,7 +143,12 @@ def pair_tables(pairs: dict[str, Any]) -> list[Table]:
                 if cell is None:
                     row.append("")
                     continue
-                text = (f"I {_ci(cell['infiltrations'])}\nX {_ci(cell['interceptions'])}")
+                if cell.get("identical"):
+                    text = (f"I {cell['infiltrations']['mean']:.2f}\n"
+                            f"X {cell['interceptions']['mean']:.2f}\n"
+                            f"[dim]same match on all {cell['identical']} seeds[/dim]")
+                else:
+                    text = f"I {_ci(cell['infiltrations'])}\nX {_ci(cell['interceptions'])}"
                 if cell["errors"]:
                     text += f"\n[red]{cell['errors']} errors[/red]"
                 row.append(text)

@@ -29,9 +29,17 @@ def _pair_rows(cells: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
         row = [f"`{d}`"]
         for a in attackers:
             cell = cells[d].get(a)
-            row.append("" if cell is None else
-                       f"I {ci_text(cell['infiltrations'])}\nX {ci_text(cell['interceptions'])}"
-                       + (f"\n{cell['errors']} errors" if cell["errors"] else ""))
+            if cell is None:
+                row.append("")
+                continue
+            if cell.get("identical"):
+                text = (f"I {cell['infiltrations']['mean']:.2f}\nX "
+                        f"{cell['interceptions']['mean']:.2f}\nsame match on all "
+                        f"{cell['identical']} seeds")
+            else:
+                text = (f"I {ci_text(cell['infiltrations'])}\n"
+                        f"X {ci_text(cell['interceptions'])}")
+            row.append(text + (f"\n{cell['errors']} errors" if cell["errors"] else ""))
         rows.append(row)
     return ["defender \\ attacker", *[f"`{a}`" for a in attackers]], rows
 
@@ -64,7 +72,9 @@ def write_report(store: Store, run: Run, out: Path, *,
                   f"finished {run.finished or 'not yet'}. Statuses: "
                   + ", ".join(f"{k} {v}" for k, v in sorted(data["statuses"].items())) + ".")
     doc.paragraph("I: mean infiltrations per match, X: mean interceptions per match, with 95 % "
-                  "bootstrap confidence intervals over seeds.")
+                  "bootstrap confidence intervals over seeds. A pairing that played the same "
+                  "match on every seed (deterministic strategies from fixed starts) is one "
+                  "observation: it is said so, and the statistics count it once.")
 
     progress("pair tables")
     doc.heading("Pair tables")
@@ -157,8 +167,9 @@ def write_report(store: Store, run: Run, out: Path, *,
                                    pick["record"]))
         if chosen:  # every pairing
             doc.figure(plots.path_figure(arena, chosen, figures / "paths.png", columns=4),
-                       f"Representative matches on {arena_name}, one per pairing (blue: "
-                       "defenders, red: attackers, x: interception, star: infiltration)")
+                       f"Representative matches on {arena_name}, one for each of the "
+                       f"{len(chosen)} pairings (blue: defenders, red: attackers, x: "
+                       "interception, star: infiltration)")
 
     progress("writing")
     doc.heading("Configuration and software")

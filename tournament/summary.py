@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 from collections import defaultdict
 from collections.abc import Iterable
 from typing import Any
@@ -40,8 +41,29 @@ def _stat(rows: list[dict[str, Any]], key: str) -> dict[str, float]:
     return {"mean": mean, "low": low, "high": high, "n": len(rows)}
 
 
+def _fingerprint(m: dict[str, Any]) -> str:
+    """What a match's play produced (planning times left out): equal for identical matches."""
+    outcome = {k: v for k, v in m.get("outcome", {}).items() if not k.startswith("planning")}
+    return json.dumps([m["status"], m["steps"], m["infiltrations"], m["interceptions"],
+                       outcome], sort_keys=True)
+
+
+def collapse_identical(matches: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The matches with each pairing (arena, defender, attacker) that played the same match
+    on every seed kept once, marked ``identical`` with the number of seeds: a deterministic
+    pairing on fixed starts is one observation, however many seeds replay it."""
+    out = []
+    for group in _group(list(matches), ("arena", "defender", "attacker")).values():
+        if len(group) > 1 and len({_fingerprint(m) for m in group}) == 1:
+            out.append({**group[0], "identical": len(group)})
+        else:
+            out.extend(group)
+    return out
+
+
 def pair_table(matches: Iterable[dict[str, Any]]) -> dict[str, Any]:
-    """Mean infiltrations and interceptions per defender x attacker, per arena and overall."""
+    """Mean infiltrations and interceptions per defender x attacker, per arena and overall
+    (from ``collapse_identical`` matches: a cell of one pairing that never varied says so)."""
     matches = list(matches)
     arenas = sorted({m["arena"] for m in matches})
     out: dict[str, Any] = {}
@@ -51,7 +73,9 @@ def pair_table(matches: Iterable[dict[str, Any]]) -> dict[str, Any]:
         for (d, a), group in _group(rows, ("defender", "attacker")).items():
             cells[d][a] = {"infiltrations": _stat(group, "infiltrations"),
                            "interceptions": _stat(group, "interceptions"),
-                           "errors": sum(m["status"] != "normal" for m in group)}
+                           "errors": sum(m["status"] != "normal" for m in group),
+                           "identical": group[0].get("identical", 0) if len(group) == 1
+                           else 0}
         out[arena] = dict(cells)
     return out
 
@@ -128,11 +152,15 @@ def planning_times(matches: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def summary(matches: Iterable[dict[str, Any]]) -> dict[str, Any]:
-    """Everything above, for one run."""
+    """Everything above, for one run; statistics count a pairing that played the same match
+    on every seed once (``identical`` lists them)."""
     matches = list(matches)
     statuses: dict[str, int] = defaultdict(int)
     for m in matches:
         statuses[m["status"]] += 1
+    once = collapse_identical(matches)
+    identical = [{"arena": m["arena"], "defender": m["defender"], "attacker": m["attacker"],
+                  "seeds": m["identical"]} for m in once if m.get("identical")]
     return {"matches": len(matches), "statuses": dict(statuses),
-            "pairs": pair_table(matches), "leaderboards": leaderboards(matches),
-            "planning": planning_times(matches)}
+            "pairs": pair_table(once), "leaderboards": leaderboards(once),
+            "planning": planning_times(matches), "identical": identical}

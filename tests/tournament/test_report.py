@@ -36,6 +36,9 @@ def test_report_files(run_db, tmp_path, capsys):
     assert len(embedded) == len(images)
     assert all(base64.b64decode(e)[:4] == b"\x89PNG" for e in embedded)
     assert "lp-defense" in md and "thesis-300" in md and "numpy" in md
+    for software in ("ortools", "pluggy", "rich", "matplotlib"):  # the solver among them
+        assert f"| {software} |" in md
+    assert "one for each of the 4 pairings" in md  # every defender x attacker
 
 
 def test_replay_terminal_and_gif(run_db, tmp_path, capsys):

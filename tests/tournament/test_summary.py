@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tournament.summary import bootstrap_ci, leaderboards, pair_table, planning_times
+from tournament.summary import bootstrap_ci, leaderboards, pair_table, planning_times, summary
 
 
 def test_bootstrap_of_a_constant_is_the_constant():
@@ -55,3 +55,23 @@ def test_tables():
     times = {(r["team"], r["strategy"]): r for r in planning_times(matches)}
     lp = times["defender", "lp"]
     assert lp["steps"] == 6 and lp["max_s"] == 0.003 and lp["solve_mean_s"] == 0.002
+
+
+def test_a_pairing_that_never_varies_counts_once_and_says_so():
+    def match(seed, infiltrations, path):
+        return {"arena": "walls-300", "defender": "d", "attacker": "a", "seed_index": seed,
+                "status": "normal", "at_fault": None, "steps": 10,
+                "infiltrations": infiltrations, "interceptions": 3 - infiltrations, "active": 0,
+                "outcome": {"attacker_path_lengths": path, "planning_mean_s": {"d": seed}},
+                "planning": {}}
+
+    same = [match(s, 1, [4.0]) for s in range(8)]  # planning times differ, play does not
+    data = summary(same)
+    cell = data["pairs"]["walls-300"]["d"]["a"]
+    assert cell["identical"] == 8 and cell["infiltrations"]["n"] == 1
+    assert data["identical"] == [{"arena": "walls-300", "defender": "d", "attacker": "a",
+                                  "seeds": 8}]
+    assert data["leaderboards"]["defenders"][0]["matches"] == 1
+    varied = [*same[:7], match(7, 2, [5.0])]
+    cell = summary(varied)["pairs"]["walls-300"]["d"]["a"]
+    assert cell["identical"] == 0 and cell["infiltrations"]["n"] == 8
