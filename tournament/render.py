@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
 from typing import Any
 
 from rich.markup import escape
@@ -125,13 +127,21 @@ def _ci(stat: dict[str, float], digits: int = 2) -> str:
     return f"{stat['mean']:.{digits}f} [{stat['low']:.{digits}f}, {stat['high']:.{digits}f}]"
 
 
+def arena_label(spec: str) -> str:
+    """How an arena of a tournament is named in tables: a file given by path by its stem."""
+    if spec.endswith(".toml") or "/" in spec or os.sep in spec:
+        return Path(spec).stem
+    return spec
+
+
 def pair_tables(pairs: dict[str, Any]) -> list[Table]:
     """One defenders x attackers table per arena and one overall: mean infiltrations (I) and
     interceptions (X) per match with 95 % bootstrap intervals."""
     tables = []
     for arena, cells in pairs.items():
         attackers = sorted({a for row in cells.values() for a in row})
-        table = Table(title=f"{arena}: infiltrations / interceptions per match, 95 % CI",
+        table = Table(title=f"{escape(arena_label(arena))}: infiltrations / interceptions per "
+                            "match, 95 % CI",
                       show_lines=True)
         table.add_column("defender \\ attacker", style="bold")
         for a in attackers:

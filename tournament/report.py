@@ -11,6 +11,7 @@ import numpy as np
 
 from tournament import plots
 from tournament.document import Document
+from tournament.render import arena_label
 from tournament.store import Run, Store
 from tournament.summary import summary
 
@@ -79,7 +80,7 @@ def write_report(store: Store, run: Run, out: Path, *,
     progress("pair tables")
     doc.heading("Pair tables")
     for arena, cells in data["pairs"].items():
-        doc.heading(arena, 3)
+        doc.heading(arena_label(arena), 3)
         headers, rows = _pair_rows(cells)
         doc.table(headers, rows)
     overall = data["pairs"]["overall"]
@@ -162,12 +163,12 @@ def write_report(store: Store, run: Run, out: Path, *,
                          and m["attacker"] == a]
                 pick = representative(group)
                 if pick is not None:
-                    chosen.append((f"{arena_name}: {d} vs {a}, seed {pick['seed_index']}: "
+                    chosen.append((f"{arena.name}: {d} vs {a}, seed {pick['seed_index']}: "
                                    f"I {pick['infiltrations']}, X {pick['interceptions']}",
                                    pick["record"]))
         if chosen:  # every pairing
             doc.figure(plots.path_figure(arena, chosen, figures / "paths.png", columns=4),
-                       f"Representative matches on {arena_name}, one for each of the "
+                       f"Representative matches on {arena.name}, one for each of the "
                        f"{len(chosen)} pairings (blue: defenders, red: attackers, x: "
                        "interception, star: infiltration)")
 

@@ -205,3 +205,28 @@ def test_a_bad_plugin_arena_is_an_error_line_not_a_table_cell(tmp_path, capsys):
     assert "broken" not in out.out and "thesis-300" in out.out
     assert "arena 'broken' of plugin 'bad-arena-plugin' cannot be loaded" in out.err
     assert "broken.toml: height: is missing" in out.err
+
+
+def test_arena_checks_and_describes_one_arena(tmp_path, capsys):
+    assert main(["arena", "walls-300"]) == 0
+    out = capsys.readouterr().out
+    assert "valid" in out and "20 x 15 = 300 sectors" in out and "##" in out
+    path = tmp_path / "mine.toml"
+    path.write_text(files("tournament.arenas").joinpath("small.toml").read_text())
+    assert main(["arena", str(path), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["source"] == str(path)
+    path.write_text("width = 3\n")
+    assert main(["arena", str(path)]) == 2
+    assert "mine.toml: height: is missing" in capsys.readouterr().err
+
+
+def test_an_arena_given_as_a_path_is_shown_by_its_name(tmp_path, capsys):
+    path = tmp_path / "deep" / "folder" / "mine.toml"
+    path.parent.mkdir(parents=True)
+    path.write_text(files("tournament.arenas").joinpath("small.toml").read_text())
+    assert main(["run", "--arenas", str(path), "--defenders", "stay", "--attackers", "drone",
+                 "--seeds", "2", "--db", str(tmp_path / "r.sqlite"), "--jobs", "1"]) == 0
+    capsys.readouterr()
+    assert main(["show", "--db", str(tmp_path / "r.sqlite")]) == 0
+    out = capsys.readouterr().out
+    assert "mine: infiltrations" in out and "deep/folder" not in out

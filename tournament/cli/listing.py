@@ -22,6 +22,13 @@ from tournament.plugins import (
 
 def register(sub: Any) -> None:
     """Add the commands of this module to the subcommand parser."""
+    arena = sub.add_parser("arena", help="check and describe one arena (a name or a file)",
+                           description="Load an arena, report any fault in it (exit 2), and "
+                                       "describe it: geometry, zones, teams, rules, board.")
+    arena.add_argument("arena", help="arena name or path to an arena .toml")
+    arena.add_argument("--json", action="store_true", help="print the arena as JSON")
+    arena.set_defaults(run=cmd_arena)
+
     arenas = sub.add_parser("arenas", help="list registered arenas",
                             description="List the registered arenas and their geometry.")
     arenas.add_argument("--json", action="store_true", help="print the arenas as JSON")
@@ -125,3 +132,41 @@ def cmd_arenas(args: argparse.Namespace, console: Console) -> int:
                          f"{escape(item['plugin'])!r} cannot be loaded: {escape(item['error'])}",
                          highlight=False, soft_wrap=True)
     return 2 if failed else 0
+
+
+def cmd_arena(args: argparse.Namespace, console: Console) -> int:
+    """``tournament arena``: one arena checked (loading validates it) and described."""
+    from tournament.render import board, legend
+
+    arena = arena_registry().resolve(args.arena)
+    data = arena.to_dict() | {"digest": arena.digest, "source": arena.source}
+    if args.json:
+        sys.stdout.write(json.dumps(data, indent=2) + "\n")
+        return 0
+    table = Table(title=f"Arena {escape(arena.name)} ({escape(arena.source)}): valid",
+                  show_header=False)
+    table.add_column(style="bold")
+    table.add_column(overflow="fold")
+
+    def team(setup: Any) -> str:
+        where = ("scripted paths" if setup.paths else
+                 f"starts {list(setup.start)}" if setup.start is not None else
+                 f"spawn region of {len(setup.spawn or ())} sectors")
+        return f"{setup.count} ({where})"
+
+    for key, value in (
+            ("description", arena.description or "-"),
+            ("grid", f"{arena.width} x {arena.height} = {arena.n_sectors} sectors, "
+                     f"{arena.neighbourhood}-neighbourhood"),
+            ("obstacles", str(len(arena.obstacles))),
+            ("defense zone", f"{len(arena.defense_zone)} sectors, centre {arena.dz_centre}"),
+            ("low-energy zone", f"{len(arena.low_energy_zone)} sectors"),
+            ("defenders", team(arena.defenders)), ("attackers", team(arena.attackers)),
+            ("max steps", str(arena.max_steps)), ("rules", json.dumps(arena.rules.to_dict())),
+            ("engine", json.dumps(arena.engine) if arena.engine else "simple"),
+            ("digest", arena.digest)):
+        table.add_row(key, escape(value))
+    console.print(table)
+    console.print(board(arena))
+    console.print(legend())
+    return 0

@@ -13,6 +13,7 @@ from rich.table import Table
 
 from tournament.cli.common import db_argument, print_summary
 from tournament.errors import SpecError
+from tournament.render import arena_label
 from tournament.store import Store
 from tournament.summary import summary
 
@@ -167,7 +168,7 @@ def cmd_matches(args: argparse.Namespace, console: Console) -> int:
     for m in rows:
         status = m["status"] if m["status"] == "normal" else (
             f"[red]{m['status']}[/red] ({m['at_fault'] or '?'})")
-        table.add_row(str(m["id"]), escape(m["arena"]), escape(m["defender"]),
+        table.add_row(str(m["id"]), escape(arena_label(m["arena"])), escape(m["defender"]),
                       escape(m["attacker"]), str(m["seed_index"]), status, str(m["steps"]),
                       str(m["infiltrations"]), str(m["interceptions"]))
     console.print(table)
