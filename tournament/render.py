@@ -6,6 +6,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from rich import box
 from rich.markup import escape
 from rich.table import Table
 from rich.text import Text
@@ -127,6 +128,30 @@ def _ci(stat: dict[str, float], digits: int = 2) -> str:
     return f"{stat['mean']:.{digits}f} [{stat['low']:.{digits}f}, {stat['high']:.{digits}f}]"
 
 
+def wrappable(label: str) -> str:
+    """A variant label as shown in tables: a space after ':' and each ',' so that a narrow
+    column breaks it between parameters (the spaced form parses as the same spec)."""
+    name, sep, rest = label.partition(":")
+    return name + (": " + rest.replace(",", ", ") if sep else "")
+
+
+def compact(value: float) -> str:
+    """A positive number in about four significant figures, never in exponent form."""
+    if value >= 100:
+        return f"{value:.0f}"
+    if value >= 10:
+        return f"{value:.1f}"
+    if value >= 1:
+        return f"{value:.2f}"
+    return f"{value:.3f}"
+
+
+def name_width(labels: Any, cap: int = 20) -> int:
+    """The width a column of labels needs so that no word of them is split."""
+    words = [w for label in labels for w in wrappable(label).split()]
+    return min(max((len(w) for w in words), default=4), cap)
+
+
 def arena_label(spec: str) -> str:
     """How an arena of a tournament is named in tables: a file given by path by its stem."""
     if spec.endswith(".toml") or "/" in spec or os.sep in spec:
@@ -143,11 +168,12 @@ def pair_tables(pairs: dict[str, Any]) -> list[Table]:
         table = Table(title=f"{escape(arena_label(arena))}: infiltrations / interceptions per "
                             "match, 95 % CI",
                       show_lines=True)
-        table.add_column("defender \\ attacker", style="bold")
+        table.add_column("defender \\ attacker", style="bold", overflow="fold",
+                         min_width=name_width(cells))
         for a in attackers:
-            table.add_column(escape(a), overflow="fold")
+            table.add_column(escape(wrappable(a)), overflow="fold", min_width=12)
         for d in sorted(cells):
-            row = [escape(d)]
+            row = [escape(wrappable(d))]
             for a in attackers:
                 cell = cells[d].get(a)
                 if cell is None:
@@ -170,34 +196,42 @@ def pair_tables(pairs: dict[str, Any]) -> list[Table]:
 def leaderboard_tables(boards: dict[str, list[dict[str, Any]]]) -> list[Table]:
     """The defender and attacker leaderboards."""
     d = Table(title="Defenders (fewest infiltrations allowed first)")
-    for col in ("rank", "defender", "matches", "infiltrations allowed", "interception rate",
-                "errors"):
-        d.add_column(col, overflow="fold")
+    d.add_column("rank", no_wrap=True, justify="right")
+    d.add_column("defender", overflow="fold",
+                 min_width=name_width(e["strategy"] for e in boards["defenders"]))
+    for col in ("matches", "infiltrations allowed", "interception rate", "errors"):
+        d.add_column(col, justify="right")
     for e in boards["defenders"]:
-        d.add_row(str(e["rank"]), escape(e["strategy"]), str(e["matches"]),
+        d.add_row(str(e["rank"]), escape(wrappable(e["strategy"])), str(e["matches"]),
                   _ci(e["infiltrations_allowed"]), _ci(e["interception_rate"]),
                   str(e["errors"]))
     a = Table(title="Attackers (most infiltrations first)")
-    for col in ("rank", "attacker", "matches", "infiltrations", "losses", "errors"):
-        a.add_column(col, overflow="fold")
+    a.add_column("rank", no_wrap=True, justify="right")
+    a.add_column("attacker", overflow="fold",
+                 min_width=name_width(e["strategy"] for e in boards["attackers"]))
+    for col in ("matches", "infiltrations", "losses", "errors"):
+        a.add_column(col, justify="right")
     for e in boards["attackers"]:
-        a.add_row(str(e["rank"]), escape(e["strategy"]), str(e["matches"]),
+        a.add_row(str(e["rank"]), escape(wrappable(e["strategy"])), str(e["matches"]),
                   _ci(e["infiltrations"]), _ci(e["losses"]), str(e["errors"]))
     return [d, a]
 
 
 def planning_table(rows: list[dict[str, Any]]) -> Table:
     """Planning time per step by strategy variant, and LP build/solve time and size."""
-    table = Table(title="Planning time per step (d: defender, a: attacker)")
-    for col in ("strategy", "steps", "mean ms", "median", "p95", "max", "build ms",
-                "solve ms", "LP vars"):
-        table.add_column(col, overflow="fold", justify="left" if col == "strategy" else "right")
+    table = Table(title="Planning time per step, ms (d: defender, a: attacker)",
+                  box=box.SIMPLE_HEAD, collapse_padding=True)
+    table.add_column("strategy", overflow="fold",
+                     min_width=name_width(f"d: {r['strategy']}" for r in rows))
+    for col in ("steps", "mean", "median", "p95", "max", "build", "solve", "vars"):
+        table.add_column(col, no_wrap=True, justify="right")
 
     def ms(row: dict[str, Any], key: str) -> str:
-        return f"{1e3 * row[key]:.3f}" if key in row else "-"
+        return compact(1e3 * row[key]) if key in row else "-"
 
     for r in rows:
-        table.add_row(f"{r['team'][0]}: {escape(r['strategy'])}", str(r["steps"]), ms(r, "mean_s"),
+        table.add_row(f"{r['team'][0]}: {escape(wrappable(r['strategy']))}", str(r["steps"]),
+                      ms(r, "mean_s"),
                       ms(r, "median_s"), ms(r, "p95_s"), ms(r, "max_s"),
                       ms(r, "build_mean_s"), ms(r, "solve_mean_s"),
                       f"{r['variables_mean']:.0f}" if "variables_mean" in r else "-")

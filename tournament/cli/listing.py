@@ -36,25 +36,25 @@ def register(sub: Any) -> None:
 
     strategies = sub.add_parser("strategies", help="list registered strategies",
                                 description="List the registered strategies and parameters.")
+    strategies.add_argument("name", nargs="?", help="one strategy: its parameters in full")
     strategies.add_argument("--json", action="store_true", help="print the strategies as JSON")
     strategies.set_defaults(run=cmd_strategies)
 
     predictors = sub.add_parser("predictors", help="list registered enemy predictors",
                                 description="List the registered enemy predictors (G matrices).")
+    predictors.add_argument("name", nargs="?", help="one predictor: its parameters in full")
     predictors.add_argument("--json", action="store_true", help="print the predictors as JSON")
     predictors.set_defaults(run=cmd_predictors)
 
 
-def _param_text(params: list[dict[str, Any]]) -> str:
-    return ", ".join(f"{p['name']}: {p['type']} = {p['default']!r}" for p in params)
-
-
 def list_classes(args: argparse.Namespace, console: Console, registry: Any, *, title: str,
-                  sides: str) -> int:
-    """List a registry of strategy or predictor classes, for people or as JSON."""
+                 sides: str) -> int:
+    """List a registry of strategy or predictor classes, for people or as JSON: one compact
+    row each, or one class's parameters in full (``args.name``)."""
     dists = plugin_distributions()
+    entries = [registry.entry(args.name)] if getattr(args, "name", None) else list(registry)
     items = []
-    for entry in registry:
+    for entry in entries:
         cls = entry.obj
         teams = cls.teams if isinstance(cls.teams, tuple) else None  # a property: its parts'
         items.append({
@@ -69,14 +69,31 @@ def list_classes(args: argparse.Namespace, console: Console, registry: Any, *, t
     if args.json:
         sys.stdout.write(json.dumps(items, indent=2) + "\n")
         return 0
-    table = Table(title=title)
-    for col in ("name", sides, "plugin", "description", "parameters"):
-        table.add_column(col, overflow="fold")
+    if getattr(args, "name", None):
+        item = items[0]
+        console.print(f"[bold]{escape(item['name'])}[/bold] ({', '.join(item[sides] or [])}; "
+                      f"plugin {escape(item['plugin'])}): {escape(item['description'])}",
+                      soft_wrap=True)
+        table = Table(title="Parameters")
+        for col in ("name", "type", "default", "what it does"):
+            table.add_column(col, overflow="fold")
+        for p in item["parameters"]:
+            table.add_row(p["name"], escape(p["type"]), escape(repr(p["default"])),
+                          escape(p["doc"] or ""))
+        console.print(table)
+        return 0
+    table = Table(title=title, caption=f"tournament {args.command} NAME: one in full")
+    table.add_column("name", no_wrap=True)
+    table.add_column(sides, overflow="fold")
+    table.add_column("description", overflow="fold", ratio=3)
+    table.add_column("parameters", overflow="fold", ratio=2)
     for item in items:
-        plugin = item["plugin"] + (f" ({item['distribution']})" if item["distribution"] else "")
-        table.add_row(item["name"], ", ".join(item[sides]) if item[sides] else "as its parts",
-                      plugin, escape(item["description"]),
-                      escape(_param_text(item["parameters"])) or "-")
+        name = item["name"]
+        if item["plugin"] not in ("tournament.strategies.plugin", "tournament.arenas"):
+            name += f"\n[dim]{escape(item['plugin'])}[/dim]"
+        table.add_row(name, ", ".join(item[sides]) if item[sides] else "as its parts",
+                      escape(item["description"]),
+                      escape(", ".join(p["name"] for p in item["parameters"])) or "-")
     console.print(table)
     return 0
 
