@@ -94,7 +94,7 @@ def test_matches_lists_and_filters_and_delete_removes_a_run(tmp_path, capsys):
     db = str(tmp_path / "m.sqlite")
     assert main(["run", "--name", "m", "--defenders", "stay", "greedy", "--attackers", "drone",
                  "--arenas", "small", "--seeds", "3", "--db", db, "--jobs", "1"]) == 0
-    capsys.readouterr()
+    assert "matches: 6/6" in capsys.readouterr().out  # a plain progress line, not a terminal
     assert main(["matches", "m", "--defender", "greedy", "--json", "--db", db]) == 0
     listed = json.loads(capsys.readouterr().out)["matches"]
     assert len(listed) == 3 and {m["defender"] for m in listed} == {"greedy"}

@@ -33,3 +33,21 @@ def test_reproduce_writes_the_report(tmp_path, capsys):
     assert "data:image/png;base64" in (out / "report.html").read_text()
     # The runs are stored: a second reproduce plays nothing new.
     assert main(["runs", "--db", str(tmp_path / "t.sqlite"), "--json"]) == 0
+
+
+def test_reproduce_keeps_no_database_unless_asked(tmp_path, monkeypatch, capsys):
+    import tournament.thesis
+
+    seen = {}
+
+    def fake(store, out, **kwargs):
+        seen["db"] = store.path
+        kwargs["on_progress"]("Figure 5.2: 3 matches")
+        out.mkdir(parents=True)
+        return out / "report.md", out / "report.html"
+
+    monkeypatch.setattr(tournament.thesis, "reproduce", fake)
+    monkeypatch.chdir(tmp_path)
+    assert main(["reproduce", "--out", str(tmp_path / "t")]) == 0
+    assert not seen["db"].exists() and not (tmp_path / "tournament.sqlite").exists()
+    assert "reproducing chapter 5: 1" in capsys.readouterr().out  # progress, not a terminal
