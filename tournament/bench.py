@@ -161,15 +161,21 @@ def run_suites(root: Path, quick: bool, log: Callable[[str], None]) -> dict[str,
     """The pytest-benchmark suites of ``benchmarks/``, as their JSON."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "bench.json"
-        args = [sys.executable, "-m", "pytest", str(root / "benchmarks"), "-q",
+        args = [sys.executable, "-m", "pytest", str(root / "benchmarks"), "-v",
                 "-p", "no:cacheprovider", f"--benchmark-json={out}"]
         if quick:
             args += ["-k", f"not ({QUICK_DESELECT})", "--benchmark-max-time=0.2"]
         log("pytest benchmarks" + (" (quick)" if quick else ""))
-        done = subprocess.run(args, capture_output=True, text=True, cwd=root, check=False)
-        if done.returncode != 0 or not out.exists():
-            raise RuntimeError(f"the benchmark suites failed:\n{done.stdout[-3000:]}"
-                               f"{done.stderr[-2000:]}")
+        lines: list[str] = []
+        with subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                              text=True, cwd=root) as proc:
+            assert proc.stdout is not None
+            for line in proc.stdout:  # each benchmark as it finishes
+                lines.append(line)
+                if "::" in line and (" PASSED" in line or " FAILED" in line):
+                    log(line.split("::", 1)[1].split(" ", 1)[0])
+        if proc.returncode != 0 or not out.exists():
+            raise RuntimeError("the benchmark suites failed:\n" + "".join(lines)[-4000:])
         return json.loads(out.read_text())
 
 
