@@ -122,10 +122,24 @@ def summary_table(record: MatchRecord) -> Table:
     return table
 
 
-def _ci(stat: dict[str, float], digits: int = 2) -> str:
-    if stat["n"] == 0 or stat["mean"] != stat["mean"]:
+def ci_text(stat: dict[str, float], digits: int = 2) -> str:
+    """``mean [low, high]``, or ``-`` without data."""
+    if stat.get("n", 0) == 0 or stat["mean"] != stat["mean"]:
         return "-"
     return f"{stat['mean']:.{digits}f} [{stat['low']:.{digits}f}, {stat['high']:.{digits}f}]"
+
+
+def pair_cell(cell: dict[str, Any]) -> tuple[str, str | None, str | None]:
+    """A pair-table cell's parts: the I and X lines, a note (a pairing that never varied
+    shows its value, not an interval), and its errors."""
+    if cell.get("identical"):
+        stats = (f"I {cell['infiltrations']['mean']:.2f}\n"
+                 f"X {cell['interceptions']['mean']:.2f}")
+        note = f"same match on all {cell['identical']} seeds"
+    else:
+        stats = f"I {ci_text(cell['infiltrations'])}\nX {ci_text(cell['interceptions'])}"
+        note = None
+    return stats, note, f"{cell['errors']} errors" if cell["errors"] else None
 
 
 def wrappable(label: str) -> str:
@@ -179,15 +193,9 @@ def pair_tables(pairs: dict[str, Any]) -> list[Table]:
                 if cell is None:
                     row.append("")
                     continue
-                if cell.get("identical"):
-                    text = (f"I {cell['infiltrations']['mean']:.2f}\n"
-                            f"X {cell['interceptions']['mean']:.2f}\n"
-                            f"[dim]same match on all {cell['identical']} seeds[/dim]")
-                else:
-                    text = f"I {_ci(cell['infiltrations'])}\nX {_ci(cell['interceptions'])}"
-                if cell["errors"]:
-                    text += f"\n[red]{cell['errors']} errors[/red]"
-                row.append(text)
+                stats, note, errors = pair_cell(cell)
+                row.append(stats + (f"\n[dim]{note}[/dim]" if note else "")
+                           + (f"\n[red]{errors}[/red]" if errors else ""))
             table.add_row(*row)
         tables.append(table)
     return tables
@@ -203,7 +211,7 @@ def leaderboard_tables(boards: dict[str, list[dict[str, Any]]]) -> list[Table]:
         d.add_column(col, justify="right")
     for e in boards["defenders"]:
         d.add_row(str(e["rank"]), escape(wrappable(e["strategy"])), str(e["matches"]),
-                  _ci(e["infiltrations_allowed"]), _ci(e["interception_rate"]),
+                  ci_text(e["infiltrations_allowed"]), ci_text(e["interception_rate"]),
                   str(e["errors"]))
     a = Table(title="Attackers (most infiltrations first)")
     a.add_column("rank", no_wrap=True, justify="right")
@@ -213,7 +221,7 @@ def leaderboard_tables(boards: dict[str, list[dict[str, Any]]]) -> list[Table]:
         a.add_column(col, justify="right")
     for e in boards["attackers"]:
         a.add_row(str(e["rank"]), escape(wrappable(e["strategy"])), str(e["matches"]),
-                  _ci(e["infiltrations"]), _ci(e["losses"]), str(e["errors"]))
+                  ci_text(e["infiltrations"]), ci_text(e["losses"]), str(e["errors"]))
     return [d, a]
 
 

@@ -11,16 +11,9 @@ import numpy as np
 
 from tournament import plots
 from tournament.document import Document
-from tournament.render import arena_label
+from tournament.render import arena_label, ci_text, pair_cell
 from tournament.store import Run, Store
 from tournament.summary import summary
-
-
-def ci_text(stat: dict[str, float], digits: int = 2) -> str:
-    """``mean [low, high]``."""
-    if stat.get("n", 0) == 0:
-        return "-"
-    return f"{stat['mean']:.{digits}f} [{stat['low']:.{digits}f}, {stat['high']:.{digits}f}]"
 
 
 def _pair_rows(cells: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
@@ -33,14 +26,7 @@ def _pair_rows(cells: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
             if cell is None:
                 row.append("")
                 continue
-            if cell.get("identical"):
-                text = (f"I {cell['infiltrations']['mean']:.2f}\nX "
-                        f"{cell['interceptions']['mean']:.2f}\nsame match on all "
-                        f"{cell['identical']} seeds")
-            else:
-                text = (f"I {ci_text(cell['infiltrations'])}\n"
-                        f"X {ci_text(cell['interceptions'])}")
-            row.append(text + (f"\n{cell['errors']} errors" if cell["errors"] else ""))
+            row.append("\n".join(part for part in pair_cell(cell) if part))
         rows.append(row)
     return ["defender \\ attacker", *[f"`{a}`" for a in attackers]], rows
 

@@ -15,7 +15,8 @@ from tournament import plots
 from tournament.config import TournamentConfig
 from tournament.cornell import CornellOptions
 from tournament.document import Document
-from tournament.report import ci_text, representative
+from tournament.render import ci_text
+from tournament.report import representative
 from tournament.runner import resolve_arena, run_tournament
 from tournament.store import Store
 from tournament.summary import bootstrap_ci
