@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections import OrderedDict
+from collections.abc import Hashable
+
 import numpy as np
 
 from tournament import Arena, Team
@@ -14,6 +17,7 @@ from tournament.predictor import (
     Situation,
     cached_operator,
 )
+from tournament.sealed import seal
 
 
 def _constant(op: Operator, situation: Situation, horizon: int) -> Schedule:
@@ -169,15 +173,38 @@ class GAttack(Predictor):
             raise PredictionError("g-attack needs the attackers' own positions (own)")
         own = np.asarray(situation.own, dtype=np.int64)
         targets = self.most_probable(arena, own, horizon)
+        content = arena.content_key()
         schedule = []
         for t in range(horizon):
-            if len(own):
-                beta = arena.distances_from(targets[t], defenders=True).min(axis=0)
-            else:
-                beta = np.full(arena.n_sectors, np.inf)
-            op = Operator(distance_kernel(arena, beta, Team.DEFENDER))
+            op = _attack_operator(arena, content, frozenset(targets[t].tolist()))
             schedule.append([op] * len(situation.enemy))
         return schedule
+
+
+_ATTACK_OPERATORS: OrderedDict[tuple, Operator] = OrderedDict()
+ATTACK_CACHE = 4096
+"""Operators of (4.46)-(4.47) kept per process, by arena and target set (least recently used
+dropped first): the attackers' most probable sectors repeat from step to step and match to
+match, and a bounded cache keeps memory flat over any number of matches."""
+
+
+def _attack_operator(arena: Arena, content: Hashable, targets: frozenset[int]) -> Operator:
+    """The defenders' operator pulling towards ``targets`` (their distance field's kernel)."""
+    key = (content, targets)
+    op = _ATTACK_OPERATORS.get(key)
+    if op is not None:
+        _ATTACK_OPERATORS.move_to_end(key)
+        return op
+    if targets:
+        beta = arena.distances_from(np.fromiter(targets, dtype=np.int64),
+                                    defenders=True).min(axis=0)
+    else:
+        beta = np.full(arena.n_sectors, np.inf)
+    op = Operator(seal(distance_kernel(arena, beta, Team.DEFENDER)))
+    _ATTACK_OPERATORS[key] = op
+    if len(_ATTACK_OPERATORS) > ATTACK_CACHE:
+        _ATTACK_OPERATORS.popitem(last=False)
+    return op
 
 
 class Uniform(Predictor):
