@@ -50,7 +50,8 @@ def register(sub: Any) -> None:
                                       "(default: each arena's own)")
     isolation_arguments(run, default=None)
     run.add_argument("--jobs", type=bounded_int(1, 1024), default=os.cpu_count() or 1,
-                     help="worker processes (default: the number of cores; 1 = serial)")
+                     help="worker processes (default: the number of cores; 1: one match at a time, "
+                          "still in a worker process of its own)")
     run.add_argument("--dask", metavar="ADDRESS",
                      help="run on Dask: 'local' for a LocalCluster, or tcp://HOST:PORT")
     run.add_argument("--name", help="the run's name (default: from the configuration)")
