@@ -9,12 +9,12 @@ import time
 import numpy as np
 
 from tournament.config import TournamentConfig
-from tournament.engine import observe, play_match
+from tournament.engine import play_match
 from tournament.plugins import arena_registry, strategy_registry
 from tournament.runner import run_tournament
 from tournament.seats import Clock, LocalSeat, ProcessSeat
 from tournament.store import Store
-from tournament.strategy import Team
+from tournament.strategy import Team, observe
 
 
 def _states(arena, count: int = 40):

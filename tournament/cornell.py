@@ -37,12 +37,12 @@ from typing import Any
 import numpy as np
 
 from tournament.arena import Arena
-from tournament.engine import DEFAULT_TIME_LIMIT, Players, observe, start_match, versions
+from tournament.engine import DEFAULT_TIME_LIMIT, Players, start_match, versions
 from tournament.errors import SpecError
 from tournament.game import ACTIVE, INFILTRATED, INTERCEPTED, Event, IllegalMove, validate_orders
 from tournament.record import MatchRecord
 from tournament.seats import DEFAULT_MEMORY_LIMIT, Recipe, StrategyFailed
-from tournament.strategy import Strategy, Team
+from tournament.strategy import Strategy, Team, observe
 from tournament.variant import coerce, parse_variant
 
 _EPS = 1e-9

@@ -14,7 +14,6 @@ import tournament
 from tournament.arena import Arena
 from tournament.game import GameState, IllegalMove
 from tournament.record import MatchRecord
-from tournament.sealed import readonly
 from tournament.seats import (
     DEFAULT_MEMORY_LIMIT,
     Clock,
@@ -22,7 +21,7 @@ from tournament.seats import (
     StrategyFailed,
     make_seat,
 )
-from tournament.strategy import Observation, Strategy, Team
+from tournament.strategy import Observation, Strategy, Team, observe
 
 DEFAULT_TIME_LIMIT = 10.0
 """Seconds a strategy may take over one step (or over ``start``) before it loses on time."""
@@ -73,18 +72,6 @@ def start_match(arena: Arena, seed: int, max_steps: int | None) -> MatchStart:
     return MatchStart(int(seed), arena.max_steps if max_steps is None else max_steps, d_rng,
                       a_rng, net_rng, arena.defenders.sample(starts),
                       arena.attackers.sample(starts))
-
-
-def observe(step: int, own: np.ndarray, own_active: np.ndarray, enemy: np.ndarray,
-            enemy_active: np.ndarray, enemy_prev: np.ndarray, own_prev: np.ndarray
-            ) -> Observation:
-    """An observation whose arrays are read-only copies of the team's own (views of two
-    sealed buffers: positions and flags)."""
-    n, m = len(own), len(enemy)
-    sectors = readonly(np.concatenate([own, enemy, enemy_prev, own_prev]).astype(np.int64))
-    flags = readonly(np.concatenate([own_active, enemy_active]).astype(bool))
-    return Observation(step, sectors[:n], flags[:n], sectors[n:n + m], flags[n:],
-                       sectors[n + m:n + 2 * m], sectors[n + 2 * m:])
 
 
 class Players:

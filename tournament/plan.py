@@ -8,12 +8,12 @@ from typing import Any
 import numpy as np
 
 from tournament.arena import Arena
-from tournament.engine import DEFAULT_TIME_LIMIT, observe
+from tournament.engine import DEFAULT_TIME_LIMIT
 from tournament.errors import SpecError
 from tournament.files import load_json
 from tournament.game import IllegalMove, validate_orders
 from tournament.seats import DEFAULT_MEMORY_LIMIT, Clock, Recipe, StrategyFailed, make_seat
-from tournament.strategy import Strategy, Team
+from tournament.strategy import Strategy, Team, observe
 
 STATE_KEYS = ("defenders", "attackers", "defenders_prev", "attackers_prev")
 

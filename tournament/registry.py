@@ -121,11 +121,15 @@ class StrategyRegistry(ClassRegistry):
     def create(self, spec: str | Variant, team: Team | None = None) -> Strategy:
         """A strategy instance from ``NAME[:k=v,...]``, its parameters checked."""
         variant = parse_variant(spec) if isinstance(spec, str) else spec
-        cls = self.get(variant.name)
-        if team is not None and team not in cls.teams:
-            sides = " or ".join(t.value for t in cls.teams)
-            raise SpecError(f"strategy {variant.name!r} plays {sides}, not {team.value}")
-        return instantiate(cls, variant, self.kind)
+        return instantiate(self._playing(variant.name, team).obj, variant, self.kind)
+
+    def _playing(self, name: str, team: Team | None) -> Entry:
+        """The entry called ``name``, refused if it cannot play ``team``."""
+        entry = self.entry(name)
+        if team is not None and team not in entry.obj.teams:
+            sides = " or ".join(t.value for t in entry.obj.teams)
+            raise SpecError(f"strategy {name!r} plays {sides}, not {team.value}")
+        return entry
 
     def recipe(self, spec: str | Variant, team: Team | None = None) -> Recipe:
         """How to make the variant where it plays: its name and parameter types are checked
@@ -137,11 +141,8 @@ class StrategyRegistry(ClassRegistry):
         if not isinstance(oracle, bool):
             raise SpecError(f"strategy {variant.label!r}: oracle must be true or false, not "
                             f"{oracle!r}")
-        entry = self.entry(variant.name)
+        entry = self._playing(variant.name, team)
         cls = entry.obj
-        if team is not None and team not in cls.teams:
-            sides = " or ".join(t.value for t in cls.teams)
-            raise SpecError(f"strategy {variant.name!r} plays {sides}, not {team.value}")
         plain = Variant(variant.name, params)
         check_parameters(cls, plain, self.kind)
         label = format_label(variant.name, {**params, **({ORACLE_KEY: True} if oracle else {})})

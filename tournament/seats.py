@@ -35,7 +35,7 @@ import numpy as np
 
 from tournament.arena import Arena
 from tournament.sealed import readonly
-from tournament.strategy import Decision, Observation, Strategy, Team
+from tournament.strategy import Decision, Observation, Strategy, Team, observe
 
 ISOLATIONS = ("auto", "none", "process")
 """``none``: strategies play in the engine's process; ``process``: each in a process of its
@@ -359,13 +359,13 @@ def pack_observation(obs: Observation) -> bytes:
 
 
 def unpack_observation(data: bytes) -> Observation:
-    """The inverse of ``pack_observation`` (arrays read-only)."""
+    """The inverse of ``pack_observation``."""
     flat = np.frombuffer(data, dtype=np.int64)
     step, n, m = (int(v) for v in flat[:3])
-    cuts = np.cumsum([3, n, n, m, m, m])
-    _, own, own_on, enemy, enemy_on, enemy_prev, own_prev = np.split(flat, cuts)
-    return Observation(step, own, readonly(own_on.astype(bool)), enemy,
-                       readonly(enemy_on.astype(bool)), enemy_prev, own_prev)
+    _, own, own_on, enemy, enemy_on, enemy_prev, own_prev = np.split(
+        flat, np.cumsum([3, n, n, m, m, m]))
+    return observe(step, own, own_on.astype(bool), enemy, enemy_on.astype(bool), enemy_prev,
+                   own_prev)
 
 
 def _vm_bytes() -> int:
@@ -389,7 +389,7 @@ def _child(conn: Connection, recipe: Recipe, team: Team, arena: Arena,
         if memory_limit:
             cap = _vm_bytes() + (memory_limit << 20)
             resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
-        _set_heartbeat_off()
+        _heartbeat[0] = None  # the parent watches this process's time, not a heartbeat
 
         def ask(horizon: int) -> np.ndarray | None:
             conn.send_bytes(b"O" + json.dumps(int(horizon)).encode())
@@ -427,10 +427,6 @@ def _child(conn: Connection, recipe: Recipe, team: Team, arena: Arena,
         code = 1
     finally:
         os._exit(code)
-
-
-def _set_heartbeat_off() -> None:
-    _heartbeat[0] = None
 
 
 def _send_failure(conn: Connection, status: str, message: str) -> None:

@@ -11,6 +11,7 @@ import numpy as np
 
 from tournament.arena import Arena
 from tournament.params import Configurable
+from tournament.sealed import readonly
 
 
 class Team(enum.StrEnum):
@@ -43,6 +44,18 @@ class Observation:
     """Sector of each enemy unit one step earlier (equal to ``enemy`` on the first step)."""
     own_prev: np.ndarray
     """Sector of each own unit one step earlier (equal to ``own`` on the first step)."""
+
+
+def observe(step: int, own: np.ndarray, own_active: np.ndarray, enemy: np.ndarray,
+            enemy_active: np.ndarray, enemy_prev: np.ndarray, own_prev: np.ndarray
+            ) -> Observation:
+    """An observation whose arrays are read-only copies of the team's own (views of two
+    sealed buffers: positions and flags)."""
+    n, m = len(own), len(enemy)
+    sectors = readonly(np.concatenate([own, enemy, enemy_prev, own_prev]).astype(np.int64))
+    flags = readonly(np.concatenate([own_active, enemy_active]).astype(bool))
+    return Observation(step, sectors[:n], flags[:n], sectors[n:n + m], flags[n:],
+                       sectors[n + m:n + 2 * m], sectors[n + 2 * m:])
 
 
 class Decision(NamedTuple):
