@@ -10,14 +10,15 @@ import numpy as np
 from tournament import Decision, Observation, Strategy, Team
 from tournament.arena import Arena
 from tournament.limits import MAX_HORIZON
-from tournament.lp_backends import LP_SOLVERS, Solution, solve_flow
-from tournament.lp_model import add_l1_objective, build_lp, team_graph
+from tournament.lp_backends import BACKENDS, Solution, solve_step
+from tournament.lp_model import REDUCTIONS, TIES, team_graph
 from tournament.predictor import Predictor, Situation
-from tournament.rounding import is_integral, round_first_move
+from tournament.rounding import round_first_move
 
-Backend = Literal["glop", "highs", "flow", "milp"]
+Backend = Literal["auto", "glop", "highs", "flow", "milp"]
 Model = Literal["aggregate", "per-unit"]
 Reduction = Literal["bounds", "reach", "none"]
+Ties = Literal["perturb", "solver"]
 
 
 def _predictor(spec: str) -> Predictor:
@@ -33,6 +34,7 @@ class _LPPlanner(Strategy):
     model: str
     backend: str
     reduction: str
+    ties: str
     predictor: Predictor
 
     @property
@@ -47,14 +49,16 @@ class _LPPlanner(Strategy):
                     f"({max_steps} steps)")
         return None
 
-    def _check_common(self, horizon: int, backend: str, reduction: str) -> None:
+    def _check_common(self, horizon: int, backend: str, reduction: str, ties: str) -> None:
         if not 1 <= horizon <= MAX_HORIZON:
             raise ValueError(f"horizon must be from 1 to {MAX_HORIZON}, not {horizon}")
-        if backend not in ("glop", "highs", "flow", "milp"):
+        if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}")
-        if reduction not in ("bounds", "reach", "none"):
+        if reduction not in REDUCTIONS:
             raise ValueError(f"unknown reduction {reduction!r}")
-        self.reduction = reduction
+        if ties not in TIES:
+            raise ValueError(f"unknown tie rule {ties!r}: {' or '.join(TIES)}")
+        self.reduction, self.ties = reduction, ties
 
     def solve(
         self,
@@ -66,15 +70,9 @@ class _LPPlanner(Strategy):
         return self._solve(starts, rewards, l1_targets, self.reduction)
 
     def _solve(self, starts, rewards, l1_targets, reduction: str) -> Solution:
-        team = self.team
-        if self.backend == "flow":
-            return solve_flow(self.arena, team, self.horizon, starts, rewards,
-                              reduction=reduction)
-        t0 = time.perf_counter()
-        lp = build_lp(self.arena, team, self.horizon, starts, rewards, reduction=reduction)
-        if l1_targets is not None:
-            lp = add_l1_objective(lp, l1_targets)
-        return LP_SOLVERS[self.backend](self.arena, team, lp, time.perf_counter() - t0)
+        return solve_step(self.arena, self.team, self.horizon, starts, rewards,
+                          backend=self.backend, reduction=reduction, ties=self.ties,
+                          l1_targets=l1_targets)
 
     def plan(
         self,
@@ -92,7 +90,7 @@ class _LPPlanner(Strategy):
         solution = self.solve(starts, rewards, l1_targets)
         t0 = time.perf_counter()
         src, dst = team_graph(self.arena, self.team).arcs
-        score = np.sum([r[0] for r in rewards], axis=0)
+        score = rewards[0][0] if len(rewards) == 1 else np.sum([r[0] for r in rewards], axis=0)
         moves = round_first_move(positions, src, dst, solution.u0, unit_type, score)
         figures.update(
             build_s=solution.build_s,
@@ -101,9 +99,10 @@ class _LPPlanner(Strategy):
             variables=solution.variables,
             constraints=solution.constraints,
             objective=solution.objective,
-            integral=all(is_integral(u) for u in solution.u0),
+            integral=solution.integral,
             status=solution.status,
-            backend=self.backend,
+            proven=solution.proven,
+            backend=solution.backend or "bound",  # "bound": proven, no solver called
             reduction=self.reduction,
         )
         return moves
@@ -126,12 +125,17 @@ class LPDefense(_LPPlanner):
             as the pairing of (4.8) does, with no coupling between defenders.
         objective: "inner", the inner product of (4.16), or "l1", the l1 distance with slack
             variables of (3.47).
-        backend: "glop" (OR-Tools GLOP), "highs" (scipy HiGHS), "flow" (exact min-cost flow,
-            inner objective only) or "milp" (the mixed-integer problem (4.8), SCIP).
+        backend: "auto" (default: GLOP, or the exact min-cost flow for an LP of over
+            ``AUTO_FLOW_NODES`` sector-stages, where GLOP is slow; ``tournament.lp_backends``),
+            "glop" (OR-Tools GLOP), "highs" (scipy HiGHS), "flow" (exact min-cost flow, inner
+            objective only) or "milp" (the mixed-integer problem (4.8), SCIP).
         reduction: exact reductions of the LP (``tournament.lp_model``): "bounds" (default:
             only the reachable sector-stages some optimal solution may use), "reach" (the
             reachable ones; the l1 objective allows no more) or "none" (the whole arena at
             every stage).
+        ties: "perturb" (default), the documented tie rule of ``tournament.lp_model``, so
+            that every backend returns the same plan, or "solver", the thesis's objective
+            exactly, equally good plans chosen by the solver.
     """
 
     name = "lp-defense"
@@ -145,10 +149,11 @@ class LPDefense(_LPPlanner):
         w_lz: float = 0.0,
         model: Model = "aggregate",
         objective: Literal["inner", "l1"] = "inner",
-        backend: Backend = "glop",
+        backend: Backend = "auto",
         reduction: Reduction = "bounds",
+        ties: Ties = "perturb",
     ) -> None:
-        self._check_common(horizon, backend, reduction)
+        self._check_common(horizon, backend, reduction, ties)
         if objective == "l1" and reduction == "bounds":
             self.reduction = "reach"  # the bounds reduction is exact for the inner objective only
         if w_a < 0 or w_lz < 0:
@@ -176,12 +181,15 @@ class LPDefense(_LPPlanner):
             self.horizon,
         )
         figures: dict[str, Any] = {"predict_s": time.perf_counter() - t0}
-        lz = self.arena.lz_mask.astype(np.float64)
         if self.model == "aggregate":
             targets = [prediction.sum(axis=1)]
         else:
             targets = [prediction[:, j % len(active)] for j in range(len(obs.own))]
-        rewards = [self.w_a * e + self.w_lz * lz[None, :] for e in targets]
+        if self.w_lz:
+            lz = self.w_lz * self.arena.lz_mask
+            rewards = [self.w_a * e + lz[None, :] for e in targets]
+        else:
+            rewards = [self.w_a * e if self.w_a != 1.0 else e for e in targets]
         moves = self.plan(np.asarray(obs.own), rewards,
                           targets if self.objective == "l1" else None, figures)
         return Decision(moves, figures)
@@ -203,8 +211,9 @@ class LPAttack(_LPPlanner):
         stage_weights: "all" stages carry w_dz, or only the first and last ("ends", Figure
             5.6), the others then using w_dz = 0 and w_d = 1.
         model: "aggregate" (one type for all attackers) or "per-unit" (one per attacker).
-        backend: "glop", "highs", "flow" or "milp", as for lp-defense.
+        backend: "auto", "glop", "highs", "flow" or "milp", as for lp-defense.
         reduction: "bounds", "reach" or "none", as for lp-defense.
+        ties: "perturb" or "solver", as for lp-defense.
     """
 
     name = "lp-attack"
@@ -218,10 +227,11 @@ class LPAttack(_LPPlanner):
         w_d: float = 0.99,
         stage_weights: Literal["all", "ends"] = "all",
         model: Model = "aggregate",
-        backend: Backend = "glop",
+        backend: Backend = "auto",
         reduction: Reduction = "bounds",
+        ties: Ties = "perturb",
     ) -> None:
-        self._check_common(horizon, backend, reduction)
+        self._check_common(horizon, backend, reduction, ties)
         if w_dz < 0 or w_d < 0:
             raise ValueError(f"weights must be non-negative, not w_dz={w_dz}, w_d={w_d}")
         self.predictor = _predictor(predictor)

@@ -24,6 +24,7 @@ from tournament.engine import versions
 
 QUICK_DESELECT = (
     "grid_100 or side_by_side or by_reduction or lp_tournament or inner_vs_l1 or default_tournament"
+    " or growth_with_sectors"
 )
 
 
@@ -236,6 +237,31 @@ def write_bench_report(out: Path, *, quick: bool = False,
                   [[k, f"{1e3 * b['stats']['median']:.2f}", b["extra_info"]["variables"]]
                    for k, b in reductions])
 
+    cost = benches.get("test_thesis_step_beside_its_solve")
+    if cost:
+        info = cost["extra_info"]
+        doc.heading("A step beside its solve")
+        doc.paragraph("`thesis-300`, N_p = 6, 3 v 3, 80 states of real matches, every variant "
+                      "timed interleaved on the same states (medians, ms). Targets: the default "
+                      "step under 2 ms, flow under 1 ms, the work outside the solver no larger "
+                      "than the solve.")
+        rows = []
+        for key in ("default", "glop", "flow", "thesis ties"):
+            if f"{key}_step_ms" in info:
+                rows.append([key, info[f"{key}_step_ms"], info[f"{key}_outside_solver_ms"],
+                             info[f"{key}_solve_ms_when_solved"],
+                             info[f"{key}_outside_over_solve_total"],
+                             info[f"{key}_proven_share"]])
+        doc.table(["variant", "step", "outside the solver", "solve (steps that solve)",
+                   "outside / solve (totals)", "proven by the bound"], rows)
+    tail = [(k, benches.get(k)) for k in ("test_grid_100_horizon_20_every_state",
+                                          "test_grid_100_thirty_a_side",
+                                          "test_growth_with_sectors_region_fixed")]
+    if any(b for _, b in tail):
+        doc.table(["benchmark", "figures"],
+                  [[f"`{k}`", ", ".join(f"{n}: {v}" for n, v in b["extra_info"].items())]
+                   for k, b in tail if b])
+
     doc.heading("Scaling")
     doc.paragraph("`lp-defense` planning step on square arenas, the DZ at the centre, "
                   "defenders next to it and the attackers 8 moves from its centre in every "
@@ -262,7 +288,8 @@ def write_bench_report(out: Path, *, quick: bool = False,
     doc.heading("Predictors, engine and tournament")
     rows = []
     for name, b in sorted(benches.items()):
-        if name.startswith(("test_defense_step", "test_backends_side", "test_grid_100_h")):
+        if name.startswith(("test_defense_step", "test_backends_side", "test_grid_100",
+                            "test_thesis_step_beside", "test_growth_with")):
             continue
         extra = ", ".join(f"{k}: {v}" for k, v in b["extra_info"].items())
         rows.append([f"`{name}`", f"{1e3 * b['stats']['median']:.3f}", b["stats"]["rounds"],

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from tournament.arena import Arena
+from tournament.arrays import unique_ints
 from tournament.strategy import Team
 
 ACTIVE, INTERCEPTED, INFILTRATED = 0, 1, 2
@@ -63,7 +64,7 @@ class GameState:
         arena = self.arena
         for team, pos in ((Team.DEFENDER, self.defenders), (Team.ATTACKER, self.attackers)):
             bad = ~arena.free_mask[pos] | arena.dz_mask[pos]
-            if bad.any() or len(np.unique(pos)) != len(pos):
+            if bad.any() or len(unique_ints(pos)) != len(pos):
                 raise ValueError(f"invalid {team.value} start positions {pos.tolist()}")
         if np.intersect1d(self.defenders, self.attackers).size:
             raise ValueError("a defender and an attacker start in the same sector")

@@ -16,16 +16,41 @@ import numpy as np
 
 from tournament.arena import Arena
 from tournament.errors import TournamentError
-from tournament.feedback import moves
-from tournament.lp_model import ReducedLP, team_graph
+from tournament.lp_model import (
+    ReducedLP,
+    TypeProblem,
+    add_l1_objective,
+    arc_costs,
+    build_lp,
+    kept_moves,
+    team_graph,
+    type_problem,
+)
+from tournament.rounding import is_integral
 from tournament.strategy import Team
 
-GLOP_PARAMETERS = "use_dual_simplex: true"
-"""Measured here about 15-25 % faster than the primal default on these LPs (SPEC section 8)."""
+GLOP_PARAMETERS = ("use_dual_simplex: true, use_preprocessing: false, "
+                   "primal_feasibility_tolerance: 1e-10, dual_feasibility_tolerance: 1e-10")
+"""Dual simplex without presolve: on the reduced LPs of real thesis-300 states, 1.26 ms median
+against 1.57 ms with presolve and 1.66 ms for GLOP's defaults, and a shorter tail
+(``benchmarks/test_planners.py``, SPEC section 8). The tolerances are tightened from 1e-8 so
+that the tie rule's smallest differences (``tournament.lp_model``) are told apart."""
 
 
 class PlanningError(TournamentError):
     """The solver did not return an optimal plan."""
+
+
+Levels = tuple[np.ndarray, np.ndarray, np.ndarray]
+"""(stage t = 1..N, sector, level) of the non-zero planned levels of one type."""
+Flows = tuple[np.ndarray, np.ndarray]
+"""(arc, flow) of the non-zero first-stage flows u*[0] of one type, by arc."""
+
+
+def _flows(arcs: np.ndarray, values: np.ndarray) -> Flows:
+    nz = np.abs(values) > 1e-12
+    order = np.argsort(arcs[nz], kind="stable")
+    return arcs[nz][order], values[nz][order]
 
 
 @dataclass
@@ -34,36 +59,67 @@ class Solution:
 
     status: str
     objective: float
-    u0: list[np.ndarray]
-    """Per type: u*[0] over the team's arcs (zeros where a variable was dropped)."""
-    x: list[np.ndarray]
-    """Per type: the planned levels x*[1..N], shape (N, sectors)."""
+    u0: list[Flows]
+    """Per type: the non-zero u*[0] over the team's arcs."""
+    levels: list[Levels]
+    """Per type: the planned levels x*[1..N], sparse."""
+    n_sectors: int
+    horizon: int
     build_s: float
     solve_s: float
     variables: int
     constraints: int
+    proven: int = 0
+    """Types whose plan the bounds reduction proved optimal (no solver call for them)."""
+    integral: bool = True
+    """Whether every planned flow and level is integral (to ``INTEGRAL_TOL``)."""
+    backend: str = ""
+    """The backend that solved what the reduction did not ("" if nothing was left)."""
+
+    @property
+    def x(self) -> list[np.ndarray]:
+        """Per type: the planned levels x*[1..N], dense, shape (N, sectors)."""
+        out = []
+        for t, s, v in self.levels:
+            dense = np.zeros((self.horizon, self.n_sectors))
+            dense[t - 1, s] = v
+            out.append(dense)
+        return out
 
 
-def _unpack(lp: ReducedLP, values: np.ndarray, n_arcs: int, n_sectors: int):
+@dataclass
+class _Part:
+    """A backend's answer for the types it was given."""
+
+    objective: float
+    u0: list[Flows]
+    levels: list[Levels]
+    build_s: float
+    solve_s: float
+    variables: int
+    constraints: int
+    integral: bool = True
+
+
+def _unpack(lp: ReducedLP, values: np.ndarray) -> tuple[list, list, bool]:
     u0, levels = [], []
-    horizon = lp.horizon
     for (u_cols, arcs), (x_cols, t, s) in zip(lp.u0_index, lp.x_index, strict=True):
-        u = np.zeros(n_arcs)
-        u[arcs] = values[u_cols]
-        x = np.zeros((horizon, n_sectors))
-        x[t - 1, s] = values[x_cols]
-        u0.append(u)
-        levels.append(x)
-    return u0, levels
+        v = values[x_cols]
+        nz = np.abs(v) > 1e-12
+        u0.append(_flows(arcs, values[u_cols]))
+        levels.append((t[nz], s[nz], v[nz]))
+    integral = is_integral(values[np.concatenate([c for c, _ in lp.u0_index]
+                                                 + [c for c, _, _ in lp.x_index])])
+    return u0, levels, integral
 
 
-def solve_glop(arena: Arena, team: Team, lp: ReducedLP, build_s: float) -> Solution:
+def solve_glop(lp: ReducedLP, n_arcs: int) -> _Part:
     """OR-Tools GLOP, the model filled straight from the sparse arrays."""
-    return _solve_model_builder(arena, team, lp, build_s, "glop", GLOP_PARAMETERS, "GLOP")
+    return _solve_model_builder(lp, n_arcs, "glop", GLOP_PARAMETERS, "GLOP")
 
 
-def _solve_model_builder(arena: Arena, team: Team, lp: ReducedLP, build_s: float, solver_name: str,
-                         parameters: str, label: str, integral: bool = False) -> Solution:
+def _solve_model_builder(lp: ReducedLP, n_arcs: int, solver_name: str, parameters: str,
+                         label: str, integral: bool = False) -> _Part:
     """Fill an OR-Tools model from the arrays, solve it and unpack the first stage."""
     from ortools.linear_solver.python import model_builder_helper as mbh
 
@@ -78,20 +134,19 @@ def _solve_model_builder(arena: Arena, team: Team, lp: ReducedLP, build_s: float
     solver = mbh.ModelSolverHelper(solver_name)
     if parameters:
         solver.set_solver_specific_parameters(parameters)
-    build_s += time.perf_counter() - t0
+    build_s = time.perf_counter() - t0
     t1 = time.perf_counter()
     solver.solve(model)
     solve_s = time.perf_counter() - t1
     status = solver.status()
     if status != mbh.SolveStatus.OPTIMAL:
         raise PlanningError(f"{label} returned {status.name}: {solver.status_string()}")
-    values = np.asarray(solver.variable_values())
-    u0, x = _unpack(lp, values, team_graph(arena, team).n_arcs, arena.n_sectors)
-    return Solution("optimal", float(solver.objective_value()) + lp.offset, u0, x, build_s,
-                    solve_s, lp.n_vars, lp.n_rows)
+    u0, levels, integral = _unpack(lp, np.asarray(solver.variable_values()))
+    return _Part(float(solver.objective_value()) * lp.scale + lp.offset, u0, levels, build_s,
+                 solve_s, lp.n_vars, lp.n_rows, integral)
 
 
-def solve_highs(arena: Arena, team: Team, lp: ReducedLP, build_s: float) -> Solution:
+def solve_highs(lp: ReducedLP, n_arcs: int) -> _Part:
     """scipy's HiGHS (``linprog``, method "highs") on the same arrays: an independent check."""
     from scipy.optimize import linprog
 
@@ -99,81 +154,66 @@ def solve_highs(arena: Arena, team: Team, lp: ReducedLP, build_s: float) -> Solu
     eq, ub = lp.is_equality, ~lp.is_equality
     a_eq, a_ub = lp.matrix[eq], lp.matrix[ub]
     bounds = np.column_stack([lp.var_lb, np.where(np.isinf(lp.var_ub), np.nan, lp.var_ub)])
-    build_s += time.perf_counter() - t0
+    build_s = time.perf_counter() - t0
     t1 = time.perf_counter()
     result = linprog(lp.objective, A_ub=a_ub, b_ub=lp.row_ub[ub], A_eq=a_eq, b_eq=lp.row_ub[eq],
                      bounds=[(lo, None if np.isnan(hi) else hi) for lo, hi in bounds],
-                     method="highs")
+                     method="highs-ds", options={"primal_feasibility_tolerance": 1e-10,
+                                                 "dual_feasibility_tolerance": 1e-10})
     solve_s = time.perf_counter() - t1
     if result.status != 0:
         raise PlanningError(f"HiGHS returned status {result.status}: {result.message}")
-    u0, x = _unpack(lp, result.x, team_graph(arena, team).n_arcs, arena.n_sectors)
-    return Solution("optimal", float(result.fun) + lp.offset, u0, x, build_s, solve_s,
-                    lp.n_vars, lp.n_rows)
+    u0, levels, integral = _unpack(lp, result.x)
+    return _Part(float(result.fun) * lp.scale + lp.offset, u0, levels, build_s, solve_s,
+                 lp.n_vars, lp.n_rows, integral)
 
 
-def solve_milp(arena: Arena, team: Team, lp: ReducedLP, build_s: float) -> Solution:
+def solve_milp(lp: ReducedLP, n_arcs: int) -> _Part:
     """The mixed-integer problem (4.8)/(4.26): x binary, u continuous, solved by SCIP."""
-    return _solve_model_builder(arena, team, lp, build_s, "scip", "", "SCIP", integral=True)
+    return _solve_model_builder(lp, n_arcs, "scip", "", "SCIP", integral=True)
 
 
 INT64_SAFE = 2**62
-COST_RESOLUTION = 2.0**28
-"""The largest scaled cost: fine enough that rounding moves the optimum by at most about
-N k 2^-29 of the largest reward, coarse enough to keep cost scaling's phases few."""
+COST_RESOLUTION = 2.0**36
+"""The largest scaled cost: fine enough that the tie rule's move costs (1e-6 of the largest
+reward) keep about 16 bits of their tie values, coarse enough to keep cost scaling's phases
+few."""
 
 
-def solve_flow(
-    arena: Arena,
-    team: Team,
-    horizon: int,
-    starts_per_type: list[np.ndarray],
-    rewards_per_type: list[np.ndarray],
-    *,
-    reduction: str = "reach",
-) -> Solution:
+def solve_flow(problems: list[TypeProblem]) -> _Part:
     """OR-Tools SimpleMinCostFlow on the time-expanded network (exact and integral).
 
     Nodes: each start, and an in/out pair per kept sector-stage (t, s), t = 1..N, joined by
     an arc of capacity 1 costing -reward[t, s] (the x <= 1 of (4.2)); move arcs, staying
-    included, join kept (t, s) to kept (t + 1, s'); every stage-N node drains into one sink.
-    The kept sector-stages are those of the LP's ``reduction`` (``tournament.lp_model``).
-    Each type's units are one commodity: the per-unit model solves one network per unit.
+    included, join kept (t, s) to kept (t + 1, s') at the move's tie cost; every stage-N node
+    drains into one sink. The kept sector-stages are those of the LP's reduction
+    (``tournament.lp_model``). Each type's units are one commodity: the per-unit model
+    solves one network per unit.
 
-    Costs must be integers: rewards are multiplied by the power of two that brings the largest
-    to about 2^28 (``COST_RESOLUTION``; never so far that max|cost| * (nodes + 1) passes 2^62,
+    Costs must be integers: costs are multiplied by the power of two that brings the largest
+    to about 2^36 (``COST_RESOLUTION``; never so far that max|cost| * (nodes + 1) passes 2^62,
     OR-Tools' cost-scaling bound). Rounding then moves a path's value by at most
-    N k 2^-29 of the largest reward (below 1e-7 at thesis size); the objective is recomputed
-    from the integral flows with the real rewards.
+    N k 2^-37 of the largest reward; the objective is recomputed from the integral flows with
+    the real costs.
     """
     from ortools.graph.python import min_cost_flow
 
-    from tournament.lp_model import node_masks
-
-    graph = team_graph(arena, team)
-    n = arena.n_sectors
-    src_m, dst_m = moves(arena, team)
-    arc_src, arc_dst = graph.arcs
-    arc_key = arc_src * n + arc_dst
-    u0_all, x_all = [], []
+    u0_all, levels_all = [], []
     objective = 0.0
     build_s = solve_s = 0.0
     variables = constraints = 0
-    for starts, reward in zip(starts_per_type, rewards_per_type, strict=True):
+    for problem in problems:
         t0 = time.perf_counter()
-        starts = np.asarray(starts, dtype=np.int64)
-        reward = np.asarray(reward, dtype=np.float64)
-        node = node_masks(graph, starts, reward, reduction)
+        graph, reg, node = problem.graph, problem.region, problem.node
+        horizon = problem.horizon
         # Node numbering: kept stage-t sector s has in = 2 * id(t, s), out = 2 * id + 1,
         # id running over the kept sector-stages, t = 0 first (its in-nodes are unused).
-        counts = node.sum(axis=1)
+        total = int(node.sum())
         node_id = np.full(node.shape, -1, dtype=np.int64)
-        node_id[node] = np.arange(int(counts.sum()))
-        sink = 2 * int(counts.sum())
-        ok = node[:-1][:, src_m] & node[1:][:, dst_m]
-        t_move, m_move = np.nonzero(ok)  # ordered by stage: stage 0 first
-        s_from, s_to = src_m[m_move], dst_m[m_move]
-        n_moves = len(m_move)
+        node_id[node] = np.arange(total)
+        sink = 2 * total
+        t_move, s_from, s_to = kept_moves(problem, stays=True)
+        n_moves = len(t_move)
         stage, sector = np.nonzero(node[1:])
         ids = node_id[stage + 1, sector]
         last = np.flatnonzero(node[horizon])
@@ -181,7 +221,8 @@ def solve_flow(
                                2 * node_id[horizon, last] + 1])
         head = np.concatenate([2 * node_id[t_move + 1, s_to],
                                2 * ids + 1, np.full(len(last), sink)])
-        real_cost = np.concatenate([np.zeros(n_moves), -reward[stage, sector],
+        move_cost = np.where(s_from == s_to, 0.0, arc_costs(problem, s_from, s_to))
+        real_cost = np.concatenate([move_cost, -problem.reward[stage, sector],
                                     np.zeros(len(last))])
         peak = float(np.abs(real_cost).max()) if len(real_cost) else 0.0
         room = min(INT64_SAFE / (sink + 2), COST_RESOLUTION)
@@ -191,8 +232,8 @@ def solve_flow(
         flow.add_arcs_with_capacity_and_unit_cost(tail, head, np.ones(len(tail), np.int64),
                                                   int_cost)
         supplies = np.zeros(sink + 1, dtype=np.int64)
-        supplies[2 * node_id[0, starts] + 1] = 1
-        supplies[sink] = -len(starts)
+        np.add.at(supplies, 2 * node_id[0, problem.starts] + 1, 1)
+        supplies[sink] = -len(problem.starts)
         flow.set_nodes_supplies(np.arange(sink + 1), supplies)
         build_s += time.perf_counter() - t0
         t1 = time.perf_counter()
@@ -201,27 +242,114 @@ def solve_flow(
         if status != flow.OPTIMAL:
             raise PlanningError(f"SimpleMinCostFlow returned status {status}")
         flows = np.asarray(flow.flows(np.arange(len(tail))), dtype=np.float64)
-        through = slice(n_moves, n_moves + len(ids))
-        objective += float(flows[through] @ real_cost[through])
+        objective += float(flows[: n_moves + len(ids)] @ real_cost[: n_moves + len(ids)])
+        through = flows[n_moves : n_moves + len(ids)]
         moved = flows[:n_moves]
-        first = t_move == 0
-        f0, from0, to0 = moved[first], s_from[first], s_to[first]
-        real = from0 != to0
-        u0 = np.zeros(graph.n_arcs)
-        u0[np.searchsorted(arc_key, from0[real] * n + to0[real])] = f0[real]
-        x = np.zeros((horizon, n))
-        x[stage, sector] = flows[through]
-        u0_all.append(u0)
-        x_all.append(x)
+        first = (t_move == 0) & (s_from != s_to) & (moved > 0)
+        arcs = graph.arc_index(reg.sectors[s_from[first]], reg.sectors[s_to[first]])
+        nz = through > 0
+        u0_all.append(_flows(arcs, moved[first]))
+        levels_all.append((stage[nz] + 1, reg.sectors[sector[nz]], through[nz]))
         variables += len(tail)
         constraints += sink + 1
-    return Solution("optimal", objective, u0_all, x_all, build_s, solve_s, variables,
-                    constraints)
+    return _Part(objective, u0_all, levels_all, build_s, solve_s, variables, constraints)
 
 
-LP_SOLVERS: dict[str, Callable[[Arena, Team, ReducedLP, float], Solution]] = {
+def _proven_plan(problem: TypeProblem) -> tuple[Flows, Levels]:
+    """u*[0] and the levels of a plan the bounds reduction proved optimal."""
+    graph, sectors = problem.graph, problem.region.sectors
+    paths = sectors[problem.paths]
+    moving = paths[:, 0] != paths[:, 1]
+    arcs = graph.arc_index(paths[moving, 0], paths[moving, 1])  # distinct: x[0] <= 1
+    u0 = _flows(arcs, np.ones(len(arcs)))
+    horizon = paths.shape[1] - 1
+    t = np.tile(np.arange(1, horizon + 1), len(paths))
+    return u0, (t, paths[:, 1:].ravel(), np.ones(len(t)))
+
+
+LP_SOLVERS: dict[str, Callable[[ReducedLP, int], _Part]] = {
     "glop": solve_glop,
     "highs": solve_highs,
     "milp": solve_milp,
 }
-BACKENDS = ("glop", "highs", "flow", "milp")
+BACKENDS = ("auto", "glop", "highs", "flow", "milp")
+AUTO_FLOW_NODES = 1000
+"""``backend="auto"``: GLOP solves a step whose reduced LP keeps at most this many
+sector-stages (about 6,000 variables with 8 neighbours), the exact min-cost flow a larger one.
+Measured: on 600 random states of the shipped arenas the most kept was 422, so at thesis size
+GLOP solves every LP; on 100 x 100 arenas with N_p = 20, GLOP took 1.7-12 s on LPs of
+52,000-94,000 variables that the flow solved in 0.15-0.35 s. Under the tie rule the optimum is
+unique, so the choice does not change the plan; with ``ties="solver"`` or the l1 objective,
+auto is GLOP."""
+
+
+def choose_backend(backend: str, problems: list[TypeProblem], unique: bool) -> str:
+    """The backend that solves these problems (``auto`` resolved by ``AUTO_FLOW_NODES``)."""
+    if backend != "auto":
+        return backend
+    if unique and sum(int(p.node[1:].sum()) for p in problems) > AUTO_FLOW_NODES:
+        return "flow"
+    return "glop"
+
+
+def solve_step(
+    arena: Arena,
+    team: Team,
+    horizon: int,
+    starts_per_type: list[np.ndarray],
+    rewards_per_type: list[np.ndarray],
+    *,
+    backend: str = "auto",
+    reduction: str = "bounds",
+    ties: str = "perturb",
+    l1_targets: list[np.ndarray] | None = None,
+) -> Solution:
+    """One planning step: reduce each type's problem, solve what the reduction did not prove,
+    and report the objective in the thesis's terms (the real rewards, no tie term).
+
+    ``rewards_per_type[j]``: (horizon, sectors), the coefficient of x[t + 1] in the
+    inner-product objective (4.16)/(4.22)/(4.27). With ``l1_targets`` the objective is the
+    l1 distance (3.47) instead, solved by an LP backend as the thesis states it.
+    """
+    t0 = time.perf_counter()
+    graph = team_graph(arena, team)
+    rewards = [np.asarray(r, dtype=np.float64) for r in rewards_per_type]
+    tie_scale = 0.0
+    if ties == "perturb" and l1_targets is None:
+        tie_scale = max((float(np.abs(r).max()) for r in rewards), default=0.0) or 1.0
+    problems = [type_problem(graph, horizon, s, r, reduction, tie_scale)
+                for s, r in zip(starts_per_type, rewards, strict=True)]
+    u0: list = [None] * len(problems)
+    levels: list = [None] * len(problems)
+    for i, p in enumerate(problems):
+        if p.proven:
+            u0[i], levels[i] = _proven_plan(p)
+    build_s = time.perf_counter() - t0
+    solve_s, variables, constraints = 0.0, 0, 0
+    open_types = [i for i, p in enumerate(problems) if not p.proven]
+    solver_objective, integral, used = None, True, ""
+    if open_types:
+        part_problems = [problems[i] for i in open_types]
+        used = backend = choose_backend(backend, part_problems, bool(tie_scale))
+        if backend == "flow":
+            part = solve_flow(part_problems)
+        else:
+            t1 = time.perf_counter()
+            lp = build_lp(part_problems)
+            if l1_targets is not None:
+                lp = add_l1_objective(lp, [l1_targets[i] for i in open_types])
+            build_s += time.perf_counter() - t1
+            part = LP_SOLVERS[backend](lp, graph.n_arcs)
+        for i, u, lv in zip(open_types, part.u0, part.levels, strict=True):
+            u0[i], levels[i] = u, lv
+        build_s += part.build_s
+        solve_s, variables, constraints = part.solve_s, part.variables, part.constraints
+        solver_objective, integral = part.objective, part.integral
+    if l1_targets is not None and solver_objective is not None:
+        objective = solver_objective
+    else:
+        objective = -sum(float(r[t - 1, s] @ v) for r, (t, s, v) in zip(rewards, levels,
+                                                                          strict=True))
+    return Solution("optimal", objective, u0, levels, arena.n_sectors, horizon, build_s,
+                    solve_s, variables, constraints, len(problems) - len(open_types), integral,
+                    used)

@@ -1,4 +1,4 @@
-"""The planning LP of sections 3.4 and 4.3-4.4, built from sparse arrays (SPEC section 2).
+"""The planning LP of sections 3.4 and 4.3-4.4, built from arrays (SPEC section 2).
 
 Per resource type (one for the aggregate model (4.16)/(4.27), one per unit for (4.10)) and
 stage t = 0..N-1 the variables are the flows u[t] over the team's real arcs and the levels
@@ -8,17 +8,26 @@ x[t + 1] of every sector. The rows, stage by stage, instead of the dense T matri
 - continuity (2.27)/(3.34): B_out u[t] - x[t] <= 0 (<= x[0] at t = 0);
 - bounds: 0 <= x <= 1 (4.2), u >= 0; the DZ is closed to defenders by their arcs (4.6).
 
-The full constraint matrix depends only on the arena, team, horizon and number of types: it
-is built once and cached. Each step keeps only the sector-stages the team can reach in time
-(distance from its units at most t) and the arcs leaving them, an exact reduction: the
-dropped variables are zero in every feasible point.
+Everything is computed on the type's *region*, the sectors it can reach within the horizon
+(a BFS bounded by N from its units), so a step costs what its reduced LP holds, not what
+the arena holds. Each step keeps only the sector-stages the type can reach in time and the
+arcs between them, an exact reduction: the dropped variables are zero in every feasible point.
 
 The "bounds" reduction goes further: sector-stages that no optimal solution uses are dropped.
 One path per unit (the flow decomposes so) bounds what any solution through a sector-stage
 can be worth (``bound_mask``), against the value of a feasible solution found greedily; the
 reduced LP keeps every optimal solution, so its optimum is the full LP's. Where a kept
 sector's next stage was dropped, staying is impossible and its continuity row becomes an
-equality (everything there must move on).
+equality (everything there must move on). When the greedy solution's value meets the bound
+it is optimal, and with the tie rule below it is *the* optimum, so no solver is called.
+
+Ties (``ties="perturb"``, the default): plans of equal value would otherwise be chosen by
+the solver, differently by each backend. Each x[t, s] earns ``TIE_SECTOR`` rho(s) and each
+move costs ``TIE_ARC`` (1 + rho(src, dst)), both times the step's largest |reward|, with rho a
+fixed hash in [0, 1) of the sector (or arc). The optimum is then unique but for plans whose
+values differ by less than about N (TIE_SECTOR + 2 TIE_ARC) of the largest reward, so every
+backend returns the same plan; among plans of equal value it moves least. ``ties="solver"``
+leaves the thesis's objective exactly as it is and the choice to the solver.
 """
 
 from __future__ import annotations
@@ -30,8 +39,34 @@ import numpy as np
 import scipy.sparse as sp
 
 from tournament.arena import Arena
+from tournament.arrays import unique_ints
 from tournament.feedback import moves
 from tournament.strategy import Team
+
+TIES = ("perturb", "solver")
+TIE_SECTOR = 1e-5
+"""Weight of a sector's tie value rho(s) in [0, 1), relative to the step's largest reward."""
+TIE_ARC = 1e-6
+"""Cost of a move, times 1 + rho(src, dst), relative to the step's largest reward."""
+REDUCTIONS = ("bounds", "reach", "none")
+DENSE_REGION = 2048
+"""Up to this many sectors the region is read from a cached table of distances over the
+team's moves; beyond, a BFS finds it touching only the region."""
+
+
+def tie_value(a: np.ndarray, b: np.ndarray | int = 0) -> np.ndarray:
+    """A fixed pseudo-random value in [0, 1) per integer pair (the splitmix64 finaliser)."""
+    a, b = np.broadcast_arrays(np.asarray(a, dtype=np.int64).astype(np.uint64),
+                               np.asarray(b, dtype=np.int64).astype(np.uint64))
+    with np.errstate(over="ignore"):
+        z = a * np.uint64(0x9E3779B97F4A7C15) + b * np.uint64(0xD1B54A32D192ED03)
+        z = z + np.uint64(0x2545F4914F6CDD1D)
+        z ^= z >> np.uint64(30)
+        z *= np.uint64(0xBF58476D1CE4E5B9)
+        z ^= z >> np.uint64(27)
+        z *= np.uint64(0x94D049BB133111EB)
+        z ^= z >> np.uint64(31)
+    return (z >> np.uint64(11)).astype(np.float64) / 2.0**53
 
 
 @dataclass(frozen=True, eq=False)
@@ -48,16 +83,63 @@ class TeamGraph:
         real = src != dst
         return src[real], dst[real]
 
+    @cached_property
+    def arc_key(self) -> np.ndarray:
+        """src * sectors + dst of each arc, sorted: ``searchsorted`` finds an arc's index."""
+        src, dst = self.arcs
+        return src * self.arena.n_sectors + dst
+
     @property
     def n_arcs(self) -> int:
         """Number of arcs."""
         return len(self.arcs[0])
 
-    def reach(self, starts: np.ndarray, horizon: int) -> np.ndarray:
-        """(horizon + 1, sectors): sectors within t moves of any start, t = 0..horizon."""
-        dist = self.arena.distances_from(np.asarray(starts), defenders=self.team is Team.DEFENDER)
-        nearest = dist.min(axis=0) if len(starts) else np.full(self.arena.n_sectors, np.inf)
-        return nearest[None, :] <= np.arange(horizon + 1)[:, None]
+    def arc_index(self, src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+        """Index of each (src, dst) arc (which must exist)."""
+        return np.searchsorted(self.arc_key, np.asarray(src) * self.arena.n_sectors + dst)
+
+    @cached_property
+    def tables(self) -> tuple[np.ndarray, np.ndarray]:
+        """(out, into), each (neighbourhood + 1, sectors): column s lists the sectors one move
+        away from / towards s, staying included, padded with s itself (for max-plus sweeps; a
+        repeated entry does not change a maximum). Reductions run over axis 0, which numpy
+        vectorises, unlike a short last axis."""
+        src, dst = moves(self.arena, self.team)
+        n = self.arena.n_sectors
+        width = self.arena.neighbourhood + 1
+        tables = []
+        for key, value in ((src, dst), (dst, src)):
+            order = np.lexsort((value, key))
+            key, value = key[order], value[order]
+            slot = np.arange(len(key)) - np.searchsorted(key, key)
+            table = np.repeat(np.arange(n)[:, None], width, axis=1)
+            table[key, slot] = value
+            tables.append(np.ascontiguousarray(table.T))
+        return tables[0], tables[1]
+
+
+    @cached_property
+    def distances(self) -> np.ndarray:
+        """(sectors, sectors) moves from each sector to each over the team's moves, as uint16
+        (65535: unreachable); only for arenas of at most ``DENSE_REGION`` sectors."""
+        from scipy.sparse import csgraph
+
+        n = self.arena.n_sectors
+        src, dst = self.arcs
+        graph = sp.csr_matrix((np.ones(len(src)), (src, dst)), shape=(n, n))
+        dist = csgraph.shortest_path(graph, unweighted=True, directed=True)
+        return np.where(np.isfinite(dist), dist, 65535).astype(np.uint16)
+
+    @cached_property
+    def tie_tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The tie rule's values: rho(s) per sector, and 1 + rho(src, dst) per slot of the
+        ``out`` and ``into`` tables (0 where the slot is staying)."""
+        out_t, in_t = self.tables
+        here = np.arange(self.arena.n_sectors)[None, :]
+        sector = tie_value(here[0], 1)
+        out_cost = np.where(out_t == here, 0.0, 1.0 + tie_value(here, out_t))
+        in_cost = np.where(in_t == here, 0.0, 1.0 + tie_value(in_t, here))
+        return sector, out_cost, in_cost
 
 
 def team_graph(arena: Arena, team: Team) -> TeamGraph:
@@ -66,75 +148,258 @@ def team_graph(arena: Arena, team: Team) -> TeamGraph:
 
 
 @dataclass(frozen=True, eq=False)
-class FullModel:
-    """The unreduced LP of one type over the horizon, as COO arrays in CSR order.
+class Region:
+    """The sectors one type can reach within the horizon, as a graph of its own.
 
-    Column layout: x[1..N] (N * n_s), then u[0..N-1] (N * n_a). Row layout: dynamics rows
-    (t + 1, s) for t = 0..N-1, then continuity rows (t, s) for t = 0..N-1.
+    ``out`` and ``into`` are the team's move tables in local indices; a neighbour outside
+    the region is replaced by the sector itself (staying), which no sweep can tell apart
+    from a sector the type never reaches in time.
     """
 
+    sectors: np.ndarray
+    """Global ids, sorted."""
+    first: np.ndarray
+    """The first stage at which each sector can be reached."""
+    out: np.ndarray
+    into: np.ndarray
+
+    @property
+    def size(self) -> int:
+        """Sectors in the region."""
+        return len(self.sectors)
+
+    def local(self, sectors: np.ndarray) -> np.ndarray:
+        """Local index of global sectors that lie in the region."""
+        return np.searchsorted(self.sectors, sectors)
+
+
+def region(graph: TeamGraph, starts: np.ndarray, horizon: int, whole: bool = False) -> Region:
+    """The region of units at ``starts``: a BFS over the team's moves, ``horizon`` deep.
+
+    ``whole``: every sector the team may stand on, reachable in time or not (the unreduced
+    model, kept for checking the reductions).
+    """
+    out_t, in_t = graph.tables
+    n = graph.arena.n_sectors
+    starts = unique_ints(np.asarray(starts, dtype=np.int64))
+    if whole:
+        sectors = np.flatnonzero(graph.arena.free_mask)
+        first = np.zeros(len(sectors), dtype=np.int64)
+    elif n <= DENSE_REGION:  # a cached table beats a BFS's many small steps
+        nearest = graph.distances[starts].min(axis=0)
+        sectors = np.flatnonzero(nearest <= horizon)
+        first = nearest[sectors].astype(np.int64)
+    else:
+        first_of = np.full(n, horizon + 1, dtype=np.int64)
+        first_of[starts] = 0
+        frontier = starts
+        for t in range(1, horizon + 1):
+            nxt = out_t[:, frontier].ravel()
+            nxt = nxt[first_of[nxt] > t]
+            if len(nxt) == 0:
+                break
+            first_of[nxt] = t
+            frontier = unique_ints(nxt)
+        sectors = np.flatnonzero(first_of <= horizon)
+        first = first_of[sectors]
+    m = len(sectors)
+    loc = np.full(n, -1, dtype=np.int64)
+    loc[sectors] = np.arange(m)
+    own = np.arange(m)[None, :]
+    tables = []
+    for table in (out_t, in_t):
+        local = loc[table[:, sectors]]
+        tables.append(np.where(local < 0, own, local))
+    return Region(sectors, first, tables[0], tables[1])
+
+
+def best_to_go(reward: np.ndarray, out: np.ndarray, cost: np.ndarray,
+               blocked: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """B[t, s], the most one unit at (t, s) can still collect, t = 0..N (-inf: nothing), and
+    C[t, s], the next sector of a best path from there, t = 0..N-1.
+
+    ``reward`` (N, m) is earned at stages 1..N (row t >= 1 includes (t, s)'s own reward),
+    ``cost`` (slots, m) is charged per move of the table ``out``; ``blocked`` sector-stages
+    are closed. Of equally good moves the first in ``out`` is taken.
+    """
+    horizon, m = reward.shape
+    cols = np.arange(m)
+    value = np.empty((horizon + 1, m))
+    choice = np.empty((horizon, m), dtype=np.int64)
+    value[horizon] = reward[horizon - 1]
+    if blocked is not None:
+        value[horizon][blocked[horizon]] = -np.inf
+    for t in range(horizon - 1, -1, -1):
+        options = value[t + 1][out] - cost
+        pick = options.argmax(axis=0)
+        choice[t] = out[pick, cols]
+        value[t] = options[pick, cols]
+        if t >= 1:
+            value[t] += reward[t - 1]
+        if blocked is not None:
+            value[t][blocked[t]] = -np.inf
+    return value, choice
+
+
+def best_so_far(starts: np.ndarray, reward: np.ndarray, into: np.ndarray,
+                cost: np.ndarray) -> np.ndarray:
+    """F[i, t, s]: the most unit i, from local ``starts[i]``, can have collected on reaching
+    (t, s) (-inf: it cannot be there). ``cost`` (slots, m) is charged per move of ``into``.
+
+    The units sweep together as copies of the region laid side by side, so each stage is
+    one gather and one reduction over axis 0."""
+    horizon, m = reward.shape
+    k = len(starts)
+    table = (into[:, None, :] + (np.arange(k) * m)[None, :, None]).reshape(into.shape[0], -1)
+    charge = np.tile(cost, (1, k))
+    value = np.full((horizon + 1, k * m), -np.inf)
+    value[0, np.arange(k) * m + starts] = 0.0
+    gain = np.tile(reward, (1, k))
+    for t in range(1, horizon + 1):
+        value[t] = (value[t - 1][table] - charge).max(axis=0) + gain[t - 1]
+    return value.reshape(horizon + 1, k, m).transpose(1, 0, 2)
+
+
+def best_paths(choice: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """(units, N + 1): the local sectors, stage by stage, of each unit's best path."""
+    horizon = choice.shape[0]
+    paths = np.empty((len(starts), horizon + 1), dtype=np.int64)
+    paths[:, 0] = starts
+    for t in range(horizon):
+        paths[:, t + 1] = choice[t][paths[:, t]]
+    return paths
+
+
+@dataclass(eq=False)
+class TypeProblem:
+    """One type's part of a step: its region, rewards, kept sector-stages and, where the
+    bounds reduction proved one, its optimal plan."""
+
     graph: TeamGraph
-    horizon: int
+    region: Region
+    starts: np.ndarray
+    """Local sectors of the type's units."""
+    reward: np.ndarray
+    """(N, m): the objective's reward of x[t + 1] per region sector, tie term included."""
+    out_cost: np.ndarray
+    into_cost: np.ndarray
+    node: np.ndarray | None = None
+    """(N + 1, m): the kept sector-stages."""
+    paths: np.ndarray | None = None
+    """(units, N + 1) local sectors of a proven optimal plan, else None."""
 
     @property
-    def n_sectors(self) -> int:
-        """Sectors per stage."""
-        return self.graph.arena.n_sectors
+    def horizon(self) -> int:
+        """N."""
+        return self.reward.shape[0]
 
     @property
-    def n_cols(self) -> int:
-        """Variables of one type."""
-        return self.horizon * (self.n_sectors + self.graph.n_arcs)
-
-    @property
-    def n_rows(self) -> int:
-        """Rows of one type."""
-        return 2 * self.horizon * self.n_sectors
-
-    def x_col(self, t: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """Column of x[t, s], t = 1..N."""
-        return (t - 1) * self.n_sectors + s
-
-    def u_col(self, t: np.ndarray, a: np.ndarray) -> np.ndarray:
-        """Column of u[t, a], t = 0..N-1."""
-        return self.horizon * self.n_sectors + t * self.graph.n_arcs + a
-
-    @cached_property
-    def coo(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(row, col, value) of every non-zero, sorted by row then column."""
-        n, horizon = self.n_sectors, self.horizon
-        src, dst = self.graph.arcs
-        arcs = np.arange(len(src))
-        rows, cols, vals = [], [], []
-        for t in range(horizon):
-            dyn = t * n  # dynamics row of (t + 1, s)
-            rows += [dyn + np.arange(n), dyn + dst, dyn + src]
-            cols += [self.x_col(np.full(n, t + 1), np.arange(n)),
-                     self.u_col(t, arcs), self.u_col(t, arcs)]
-            vals += [np.ones(n), -np.ones(len(src)), np.ones(len(src))]
-            if t > 0:
-                rows.append(dyn + np.arange(n))
-                cols.append(self.x_col(np.full(n, t), np.arange(n)))
-                vals.append(-np.ones(n))
-            cont = horizon * n + t * n  # continuity row of (t, s)
-            rows.append(cont + src)
-            cols.append(self.u_col(t, arcs))
-            vals.append(np.ones(len(src)))
-            if t > 0:
-                rows.append(cont + np.arange(n))
-                cols.append(self.x_col(np.full(n, t), np.arange(n)))
-                vals.append(-np.ones(n))
-        row = np.concatenate(rows)
-        col = np.concatenate(cols)
-        val = np.concatenate(vals)
-        order = np.lexsort((col, row))
-        return row[order], col[order], val[order]
+    def proven(self) -> bool:
+        """Whether the bounds reduction found the optimum itself."""
+        return self.paths is not None
 
 
-def full_model(arena: Arena, team: Team, horizon: int) -> FullModel:
-    """The unreduced model of one type, built once per arena, team and horizon."""
-    return arena.cached(("lp_full_model", team, horizon),
-                        lambda: FullModel(team_graph(arena, team), horizon))
+def _move_costs(graph: TeamGraph, reg: Region, weight: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per slot of ``out`` / ``into``: the tie cost of the move (0 for staying)."""
+    if weight == 0.0:
+        zero = np.zeros(reg.out.shape)
+        return zero, zero
+    _, out_cost, in_cost = graph.tie_tables
+    own = np.arange(reg.size)[None, :]
+    return (np.where(reg.out == own, 0.0, weight * out_cost[:, reg.sectors]),
+            np.where(reg.into == own, 0.0, weight * in_cost[:, reg.sectors]))
+
+
+def _greedy(problem: TypeProblem, togo: np.ndarray,
+            choice: np.ndarray) -> tuple[float, np.ndarray | None]:
+    """A feasible objective value (a lower bound on the optimum, in reward terms) and its plan.
+
+    If the units' individually best paths share no sector-stage they are jointly optimal;
+    otherwise units take, one after the other, their best path among the sector-stages
+    still free (-inf and no plan if one is left with none).
+    """
+    starts, reward = problem.starts, problem.reward
+    out, cost = problem.region.out, problem.out_cost
+    horizon, m = reward.shape
+    paths = best_paths(choice, starts)
+    stage_sector = paths + np.arange(horizon + 1)[None, :] * m
+    if len(starts) == 1 or len(unique_ints(stage_sector)) == stage_sector.size:
+        return float(togo[0][starts].sum()), paths
+    blocked = np.zeros((horizon + 1, m), dtype=bool)
+    blocked[0, starts] = True
+    total = 0.0
+    stages = np.arange(horizon + 1)
+    for i in np.argsort(-togo[0][starts], kind="stable"):
+        blocked[0, starts[i]] = False
+        if blocked[stages, paths[i]].any():  # else its best path is still free
+            free, free_choice = best_to_go(reward, out, cost, blocked)
+            if not np.isfinite(free[0, starts[i]]):
+                return -np.inf, None
+            total += float(free[0, starts[i]])
+            paths[i] = best_paths(free_choice, starts[i : i + 1])[0]
+        else:
+            total += float(togo[0][starts[i]])
+        blocked[stages, paths[i]] = True
+    return total, paths
+
+
+def bound_mask(problem: TypeProblem, unique: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    """(N + 1, m): the sector-stages some optimal solution may use, and the greedy plan if
+    it is optimal. ``unique``: the optimum is known to be unique (the tie rule), so a proven
+    plan's own sector-stages are all that is kept.
+
+    With one path per unit (the flow decomposes so), a solution through (t, s) by unit i is
+    worth at most P_i(t, s) + sum of the other units' best values, P_i being unit i's best
+    path through (t, s). If that is below the value L of a feasible solution (found
+    greedily), no optimal solution uses (t, s): dropping it leaves the optimum unchanged.
+    """
+    starts, reward, reg = problem.starts, problem.reward, problem.region
+    togo, choice = best_to_go(reward, reg.out, problem.out_cost)
+    best = togo[0][starts]
+    total = float(best.sum())
+    lower, paths = _greedy(problem, togo, choice)
+    if not np.isfinite(lower):
+        return np.ones_like(togo, dtype=bool), None
+    tol = 1e-9 * (1.0 + abs(lower))
+    if lower >= total - tol and unique:
+        kept = np.zeros(togo.shape, dtype=bool)
+        kept[np.arange(togo.shape[0])[None, :], paths] = True
+        return kept, paths
+    own = np.vstack([np.zeros((1, reward.shape[1])), reward])  # counted in both sweeps
+    through = best_so_far(starts, reward, reg.into, problem.into_cost) + (togo - own)[None]
+    slack = (total - best)[:, None, None]
+    kept = (through + slack >= lower - tol).any(axis=0)
+    return kept, (paths if lower >= total - tol else None)
+
+
+def type_problem(graph: TeamGraph, horizon: int, starts: np.ndarray, reward: np.ndarray,
+                 reduction: str, tie_scale: float) -> TypeProblem:
+    """One type's reduced problem. ``tie_scale``: the tie rule's unit (0 leaves ties to the
+    solver); the greedy shortcut is taken only under the tie rule, where the optimum is one."""
+    starts = np.asarray(starts, dtype=np.int64)
+    reg = region(graph, starts, horizon, whole=reduction == "none")
+    local_starts = reg.local(starts)
+    local_reward = np.asarray(reward, dtype=np.float64)[:, reg.sectors]
+    if tie_scale:
+        local_reward = local_reward + (tie_scale * TIE_SECTOR) * graph.tie_tables[0][reg.sectors]
+    out_cost, into_cost = _move_costs(graph, reg, tie_scale * TIE_ARC)
+    problem = TypeProblem(graph, reg, local_starts, local_reward, out_cost, into_cost)
+    reach = reg.first[None, :] <= np.arange(horizon + 1)[:, None]
+    if reduction == "none":
+        reach[0] = False
+        reach[0, local_starts] = True
+        problem.node = reach
+        return problem
+    if reduction == "reach":
+        problem.node = reach
+        return problem
+    kept, proven = bound_mask(problem, unique=bool(tie_scale))
+    kept &= reach
+    kept[0] = reach[0]  # the starts themselves are always kept
+    problem.node = kept
+    if tie_scale:
+        problem.paths = proven
+    return problem
 
 
 @dataclass
@@ -153,9 +418,11 @@ class ReducedLP:
     """Per type: (column, arc) of each kept u[0] variable."""
     is_equality: np.ndarray
     horizon: int
-    """Per type: (column, head sector) of each arc that leaves the pruned model."""
     offset: float = 0.0
     """Constant added to the objective (the l1 objective's terms for dropped sectors)."""
+    scale: float = 1.0
+    """The objective is divided by this (its largest coefficient), so that solver tolerances
+    mean the same for rewards of any size; a solver's value times ``scale`` is the LP's."""
 
     @property
     def n_vars(self) -> int:
@@ -168,236 +435,147 @@ class ReducedLP:
         return self.matrix.shape[0]
 
 
-def _move_tables(graph: TeamGraph) -> tuple[np.ndarray, np.ndarray]:
-    """(out, into), each (neighbourhood + 1, sectors): column s lists the sectors one move
-    away from / towards s, staying included, padded with s itself (for max-plus sweeps; a
-    repeated entry does not change a maximum). Reductions run over axis 0, which numpy
-    vectorises, unlike a short last axis."""
-    def build() -> tuple[np.ndarray, np.ndarray]:
-        src, dst = moves(graph.arena, graph.team)
-        n = graph.arena.n_sectors
-        width = graph.arena.neighbourhood + 1
-        tables = []
-        for key, value in ((src, dst), (dst, src)):
-            order = np.lexsort((value, key))
-            key, value = key[order], value[order]
-            slot = np.arange(len(key)) - np.searchsorted(key, key)
-            table = np.repeat(np.arange(n)[:, None], width, axis=1)
-            table[key, slot] = value
-            tables.append(np.ascontiguousarray(table.T))
-        return tables[0], tables[1]
-
-    return graph.arena.cached(("move_tables", graph.team), build)
-
-
-def best_to_go(graph: TeamGraph, reward: np.ndarray, blocked: np.ndarray | None = None):
-    """B[t, s]: the most reward one unit at (t, s) can still collect, t = 0..N (-inf: none).
-
-    Row t >= 1 includes the reward of (t, s) itself; ``blocked`` sector-stages are closed.
-    """
-    horizon, n = reward.shape
-    out_table, _ = _move_tables(graph)
-    out = np.empty((horizon + 1, n))
-    out[horizon] = reward[horizon - 1]
-    if blocked is not None:
-        out[horizon][blocked[horizon]] = -np.inf
-    for t in range(horizon - 1, -1, -1):
-        out[t] = out[t + 1][out_table].max(axis=0)
-        if t >= 1:
-            out[t] += reward[t - 1]
-        if blocked is not None:
-            out[t][blocked[t]] = -np.inf
-    return out
+def kept_moves(problem: TypeProblem, stays: bool) -> tuple[np.ndarray, ...]:
+    """(t, local src, local dst) of every move between kept sector-stages, t = 0..N-1, in
+    stage, src, dst order; ``stays`` includes staying, else only the real arcs."""
+    node, out = problem.node, problem.region.out
+    t, s = np.nonzero(node[:-1])
+    dst = out[:, s]  # (slots, kept)
+    ok = node[t[None, :] + 1, dst] & (dst != s[None, :])
+    slot, j = np.nonzero(ok)
+    order = np.lexsort((dst[slot, j], j))
+    slot, j = slot[order], j[order]
+    mt, ms, md = t[j], s[j], dst[slot, j]
+    if stays:
+        stay = node[t + 1, s]
+        mt = np.concatenate([mt, t[stay]])
+        ms = np.concatenate([ms, s[stay]])
+        md = np.concatenate([md, s[stay]])
+        order = np.lexsort((md, ms, mt))
+        mt, ms, md = mt[order], ms[order], md[order]
+    return mt, ms, md
 
 
-def best_so_far(graph: TeamGraph, starts: np.ndarray, reward: np.ndarray) -> np.ndarray:
-    """F[i, t, s]: the most reward unit i, from ``starts[i]``, can have collected on reaching
-    (t, s) (-inf: it cannot be there)."""
-    horizon, n = reward.shape
-    _, in_table = _move_tables(graph)
-    k = len(starts)
-    out = np.full((k, horizon + 1, n), -np.inf)
-    out[np.arange(k), 0, starts] = 0.0
-    for row in out:
-        for t in range(1, horizon + 1):
-            row[t] = row[t - 1][in_table].max(axis=0)
-            row[t] += reward[t - 1]
-    return out
+def _type_block(problem: TypeProblem) -> dict[str, np.ndarray]:
+    """One type's rows and columns, in the layout of the unreduced model (columns x[1..N]
+    then u[0..N-1], rows dynamics then continuity, each by stage then global sector or arc),
+    with only the kept ones present."""
+    graph, reg, node = problem.graph, problem.region, problem.node
+    horizon, m = problem.reward.shape
+    sectors = reg.sectors
+    # x columns (t, s), t = 1..N, and the moves u[t] between kept sector-stages
+    xt, xs = np.nonzero(node[1:])
+    xt = xt + 1
+    mt, ms, md = kept_moves(problem, stays=False)
+    arc = graph.arc_index(sectors[ms], sectors[md])
+    # Both are already in the unreduced model's order (stage, then sector or arc; the
+    # region's sectors are sorted), x before u and dynamics before continuity.
+    n_cols = len(xt) + len(mt)
+    x_col = np.arange(len(xt))
+    u_col = len(xt) + np.arange(len(mt))
+    ct, cs = np.nonzero(node[:-1])
+    n_rows = len(xt) + len(ct)
+    dyn_row = np.arange(len(xt))
+    cont_row = len(xt) + np.arange(len(ct))
+    node_id = np.full(node.shape, -1, dtype=np.int64)
+    node_id[1:][node[1:]] = np.arange(len(xt))  # x index of (t, s), t >= 1
+    cont_id = np.full((horizon, m), -1, dtype=np.int64)
+    cont_id[node[:-1]] = np.arange(len(ct))
+    rows, cols, vals = [], [], []
+    # x[t, s]: +1 in its dynamics row; -1 in the next dynamics row and its continuity row
+    rows.append(dyn_row)
+    cols.append(x_col)
+    vals.append(np.ones(len(xt)))
+    has_next = xt < horizon
+    nxt = node_id[np.minimum(xt + 1, horizon), xs]
+    both = has_next & (nxt >= 0)
+    rows.append(dyn_row[nxt[both]])
+    cols.append(x_col[both])
+    vals.append(-np.ones(int(both.sum())))
+    rows.append(cont_row[cont_id[xt[has_next], xs[has_next]]])
+    cols.append(x_col[has_next])
+    vals.append(-np.ones(int(has_next.sum())))
+    # u[t, a]: +1 in continuity (t, src); -1 in dynamics (t + 1, dst); +1 in dynamics
+    # (t + 1, src) where that row is kept
+    rows.append(cont_row[cont_id[mt, ms]])
+    cols.append(u_col)
+    vals.append(np.ones(len(mt)))
+    rows.append(dyn_row[node_id[mt + 1, md]])
+    cols.append(u_col)
+    vals.append(-np.ones(len(mt)))
+    src_next = node_id[mt + 1, ms]
+    keep = src_next >= 0
+    rows.append(dyn_row[src_next[keep]])
+    cols.append(u_col[keep])
+    vals.append(np.ones(int(keep.sum())))
+    row = np.concatenate(rows)
+    col = np.concatenate(cols)
+    val = np.concatenate(vals)
+    order = np.argsort(row * n_cols + col, kind="stable")
+    indptr = np.zeros(n_rows + 1, dtype=np.int64)
+    np.cumsum(np.bincount(row, minlength=n_rows), out=indptr[1:])
+    matrix = sp.csr_matrix((val[order], col[order], indptr), shape=(n_rows, n_cols))
+    # right-hand sides: x[0] in the t = 0 dynamics and continuity rows
+    x0 = np.zeros(m)
+    np.add.at(x0, problem.starts, 1.0)
+    rhs = np.zeros(n_rows)
+    first = xt == 1
+    rhs[dyn_row[first]] = x0[xs[first]]
+    first_c = ct == 0
+    rhs[cont_row[first_c]] = x0[cs[first_c]]
+    equality = np.zeros(n_rows, dtype=bool)
+    equality[dyn_row] = True
+    equality[cont_row] = ~node[ct + 1, cs]  # staying impossible: everything moves on
+    objective = np.zeros(n_cols)
+    objective[x_col] = -problem.reward[xt - 1, xs]
+    objective[u_col] = arc_costs(problem, ms, md)
+    is_x = np.zeros(n_cols, dtype=bool)
+    is_x[x_col] = True
+    first_u = mt == 0
+    return {
+        "matrix": matrix, "rhs": rhs, "equality": equality, "objective": objective,
+        "var_ub": np.where(is_x, 1.0, np.inf),
+        "x": (x_col, xt, sectors[xs]), "u0": (u_col[first_u], arc[first_u]),
+    }
 
 
-def _best_paths(graph: TeamGraph, togo: np.ndarray, starts: np.ndarray) -> np.ndarray:
-    """(units, N + 1): the sectors, stage by stage, of each unit's best path under ``togo``."""
-    out_table, _ = _move_tables(graph)
-    horizon = togo.shape[0] - 1
-    here = np.asarray(starts, dtype=np.int64)
-    paths = np.empty((len(here), horizon + 1), dtype=np.int64)
-    paths[:, 0] = here
-    rows = np.arange(len(here))
-    for t in range(1, horizon + 1):
-        options = out_table[:, here]
-        here = options[np.argmax(togo[t][options], axis=0), rows]
-        paths[:, t] = here
-    return paths
+def arc_costs(problem: TypeProblem, src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """The tie cost of moves between local sectors (0 without the tie rule)."""
+    out = problem.region.out
+    slot = np.argmax(out[:, src] == dst[None, :], axis=0)
+    return problem.out_cost[slot, src]
 
 
-def _greedy_value(graph: TeamGraph, starts: np.ndarray, reward: np.ndarray,
-                  togo: np.ndarray) -> float:
-    """A feasible objective value (a lower bound on the optimum, in reward terms).
-
-    If the units' individually best paths share no sector-stage they are jointly optimal;
-    otherwise units take, one after the other, their best path among the sector-stages
-    still free (-inf if one is left with none).
-    """
-    horizon, n = reward.shape
-    paths = _best_paths(graph, togo, starts)
-    same = paths[:, None, :] == paths[None, :, :]
-    if same.sum() == len(starts) * (horizon + 1):  # only each path with itself
-        return float(togo[0][starts].sum())
-    blocked = np.zeros((horizon + 1, n), dtype=bool)
-    blocked[0, starts] = True
-    total = 0.0
-    stages = np.arange(horizon + 1)
-    for i in np.argsort(-togo[0][starts], kind="stable"):
-        blocked[0, starts[i]] = False
-        free = best_to_go(graph, reward, blocked)
-        if not np.isfinite(free[0, starts[i]]):
-            return -np.inf
-        total += float(free[0, starts[i]])
-        blocked[stages, _best_paths(graph, free, starts[i : i + 1])[0]] = True
-    return total
-
-
-def bound_mask(graph: TeamGraph, starts: np.ndarray, reward: np.ndarray) -> np.ndarray:
-    """(N + 1, sectors): the sector-stages some optimal solution may use.
-
-    With one path per unit (the flow decomposes so), a solution through (t, s) by unit i is
-    worth at most P_i(t, s) + sum of the other units' best values, P_i being unit i's best
-    path through (t, s). If that is below the value L of a feasible solution (found
-    greedily), no optimal solution uses (t, s): dropping it leaves the optimum unchanged.
-    """
-    starts = np.asarray(starts, dtype=np.int64)
-    togo = best_to_go(graph, reward)
-    best = togo[0][starts]
-    total = float(best.sum())
-    lower = _greedy_value(graph, starts, reward, togo) if len(starts) > 1 else total
-    if not np.isfinite(lower):
-        return np.ones_like(togo, dtype=bool)
-    own = np.vstack([np.zeros((1, reward.shape[1])), reward])  # counted in both sweeps
-    through = best_so_far(graph, starts, reward) + (togo - own)[None]
-    slack = (total - best)[:, None, None]
-    tol = 1e-9 * (1.0 + abs(lower))
-    return (through + slack >= lower - tol).any(axis=0)
-
-
-def node_masks(graph: TeamGraph, starts: np.ndarray, reward: np.ndarray,
-               reduction: str) -> np.ndarray:
-    """(N + 1, sectors): the sector-stages kept for one type whose units start at ``starts``.
-
-    ``reduction``: "none" keeps every free sector-stage; "reach" those the type can reach in
-    time; "bounds" those, of the reachable ones, that some optimal solution may use.
-    """
-    horizon, n = reward.shape
-    if reduction == "none":
-        kept = np.ones((horizon + 1, n), dtype=bool)
-        kept[:, graph.arena.obstacle_mask] = False
-        kept[0] = graph.reach(starts, 0)[0]
-        return kept
-    reach = graph.reach(starts, horizon)
-    if reduction == "reach":
-        return reach
-    kept = reach & bound_mask(graph, starts, reward)
-    kept[0] = reach[0]  # the starts themselves are always kept
-    return kept
-
-
-def reduce_type(
-    model: FullModel, starts: np.ndarray, reward: np.ndarray, reduction: str = "reach"
-) -> dict[str, np.ndarray]:
-    """The kept rows and columns of one type, and which continuity rows are equalities."""
-    n, horizon = model.n_sectors, model.horizon
-    src, dst = model.graph.arcs
-    node = node_masks(model.graph, starts, reward, reduction)
-    arcs = node[:-1][:, src] & node[1:][:, dst]
-    keep_col = np.zeros(model.n_cols, dtype=bool)
-    keep_col[: horizon * n] = node[1:].ravel()
-    keep_col[horizon * n :] = arcs.ravel()
-    keep_row = np.zeros(model.n_rows, dtype=bool)
-    keep_row[: horizon * n] = node[1:].ravel()
-    keep_row[horizon * n :] = node[:-1].ravel()
-    no_stay = np.zeros(model.n_rows, dtype=bool)
-    no_stay[horizon * n :] = (node[:-1] & ~node[1:]).ravel()
-    return {"rows": keep_row, "cols": keep_col, "no_stay": no_stay}
-
-
-def build_lp(
-    arena: Arena,
-    team: Team,
-    horizon: int,
-    starts_per_type: list[np.ndarray],
-    rewards_per_type: list[np.ndarray],
-    *,
-    reduction: str = "reach",
-) -> ReducedLP:
-    """The reduced LP: minimise -sum_t reward[t] . x[t] for every type, stacked.
-
-    ``starts_per_type[j]``: sectors of the units of type j (one for the per-unit model, all
-    of them for the aggregate one). ``rewards_per_type[j]``: (horizon, sectors), the
-    coefficient of x[t + 1] in the inner-product objective (4.16)/(4.22)/(4.27).
-    ``reduction`` is "none", "reach" or "bounds" (see ``reduce_type``).
-    """
-    model = full_model(arena, team, horizon)
-    row, col, val = model.coo
-    n = model.n_sectors
-    blocks, lbs, ubs, objs, vlbs, vubs, eqs = [], [], [], [], [], [], []
+def build_lp(problems: list[TypeProblem]) -> ReducedLP:
+    """The reduced LP: minimise -sum_t reward[t] . x[t] (+ the tie costs of the moves) for
+    every type, stacked block-diagonally."""
+    blocks = [_type_block(p) for p in problems]
     x_index, u0_index = [], []
-    col_base = 0
-    for starts, reward in zip(starts_per_type, rewards_per_type, strict=True):
-        keep = reduce_type(model, starts, np.asarray(reward, dtype=np.float64), reduction)
-        keep_row, keep_col = keep["rows"], keep["cols"]
-        nz = keep_row[row] & keep_col[col]
-        row_map = np.cumsum(keep_row) - 1
-        col_map = np.cumsum(keep_col) - 1
-        n_rows, n_cols = int(keep_row.sum()), int(keep_col.sum())
-        new_rows = row_map[row[nz]]
-        indptr = np.zeros(n_rows + 1, dtype=np.int64)
-        np.cumsum(np.bincount(new_rows, minlength=n_rows), out=indptr[1:])
-        blocks.append(sp.csr_matrix((val[nz], col_map[col[nz]], indptr),
-                                    shape=(n_rows, n_cols)))
-        x0 = np.zeros(n)
-        np.add.at(x0, np.asarray(starts, dtype=np.int64), 1.0)
-        kept_rows = np.flatnonzero(keep_row)
-        rhs = np.zeros(model.n_rows)
-        rhs[:n] = x0  # dynamics at t = 0: x[1] - B u[0] = x[0]
-        rhs[horizon * n : horizon * n + n] = x0  # continuity at t = 0: B_out u[0] <= x[0]
-        equality = (kept_rows < horizon * n) | keep["no_stay"][kept_rows]
-        lbs.append(np.where(equality, rhs[kept_rows], -np.inf))
-        ubs.append(rhs[kept_rows])
-        eqs.append(equality)
-        kept_cols = np.flatnonzero(keep_col)
-        is_x = kept_cols < horizon * n
-        obj = np.zeros(n_cols)
-        t_x, s_x = np.divmod(kept_cols[is_x], n)
-        obj[is_x] = -np.asarray(reward)[t_x, s_x]
-        objs.append(obj)
-        vlbs.append(np.zeros(n_cols))
-        vubs.append(np.where(is_x, 1.0, np.inf))
-        x_index.append((col_base + np.flatnonzero(is_x), t_x + 1, s_x))
-        u_local = kept_cols[~is_x] - horizon * n
-        t_u, arc = np.divmod(u_local, model.graph.n_arcs)
-        first = t_u == 0
-        u0_index.append((col_base + np.flatnonzero(~is_x)[first], arc[first]))
-        col_base += n_cols
+    base = 0
+    for block in blocks:
+        cols, t, s = block["x"]
+        x_index.append((cols + base, t, s))
+        u_cols, arcs = block["u0"]
+        u0_index.append((u_cols + base, arcs))
+        base += block["matrix"].shape[1]
+    rhs = np.concatenate([b["rhs"] for b in blocks])
+    equality = np.concatenate([b["equality"] for b in blocks])
+    objective = np.concatenate([b["objective"] for b in blocks])
+    scale = float(np.abs(objective).max()) if len(objective) else 0.0
+    scale = scale if scale > 0 else 1.0
+    matrices = [b["matrix"] for b in blocks]
     return ReducedLP(
-        matrix=sp.block_diag(blocks, format="csr") if len(blocks) > 1 else blocks[0],
-        row_lb=np.concatenate(lbs),
-        row_ub=np.concatenate(ubs),
-        var_lb=np.concatenate(vlbs),
-        var_ub=np.concatenate(vubs),
-        objective=np.concatenate(objs),
+        matrix=sp.block_diag(matrices, format="csr") if len(blocks) > 1 else matrices[0],
+        row_lb=np.where(equality, rhs, -np.inf),
+        row_ub=rhs,
+        var_lb=np.zeros(base),
+        var_ub=np.concatenate([b["var_ub"] for b in blocks]),
+        objective=objective / scale,
         x_index=x_index,
         u0_index=u0_index,
-        is_equality=np.concatenate(eqs),
-        horizon=horizon,
+        is_equality=equality,
+        horizon=problems[0].horizon,
+        scale=scale,
     )
 
 
@@ -412,9 +590,7 @@ def add_l1_objective(lp: ReducedLP, targets_per_type: list[np.ndarray]) -> Reduc
                              for (_, t, s), e in zip(lp.x_index, targets_per_type, strict=True)])
     for (_, t, s), e in zip(lp.x_index, targets_per_type, strict=True):
         e = np.asarray(e)
-        kept = np.zeros(e.shape, dtype=bool)
-        kept[t - 1, s] = True
-        offset += float(e[~kept].sum())
+        offset += float(e.sum() - e[t - 1, s].sum())
     k = len(all_x)
     n_vars = lp.n_vars
     y_cols = n_vars + np.arange(k)

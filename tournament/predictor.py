@@ -18,6 +18,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from tournament.arena import Arena
+from tournament.arrays import unique_ints
 from tournament.errors import TournamentError
 from tournament.params import Configurable
 from tournament.strategy import Team
@@ -113,6 +114,21 @@ class Predictor(Configurable):
             raise PredictionError("enemy_prev must give one sector per predicted unit")
 
 
+def _push(kernel: sp.csr_matrix, unit: np.ndarray, sector: np.ndarray, prob: np.ndarray,
+          n: int, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """One stage of sparse distributions (unit, sector, probability) through a kernel whose
+    rows are the sectors moved from: the new mass at unit * n + sector, for ``size`` slots,
+    and the slots it may cover."""
+    indptr = kernel.indptr
+    lo = indptr[sector].astype(np.int64)
+    count = indptr[sector + 1] - lo
+    total = int(count.sum())
+    pos = np.repeat(lo - np.cumsum(count) + count, count) + np.arange(total)
+    key = np.repeat(unit, count) * n + kernel.indices[pos]
+    mass = np.bincount(key, weights=kernel.data[pos] * np.repeat(prob, count), minlength=size)
+    return mass, unique_ints(key)
+
+
 def propagate(arena: Arena, schedule: Schedule, start: np.ndarray) -> np.ndarray:
     """Push each unit's one-hot start through its operators: (horizon, units, sectors).
 
@@ -137,12 +153,16 @@ def propagate(arena: Arena, schedule: Schedule, start: np.ndarray) -> np.ndarray
                 y = schedule[t][cols[0]].matrix @ y
                 out[t, cols, :] = y.T
         else:
-            # Row form, x[t + 1]^T = x[t]^T P, keeps each unit's distribution a sparse row.
+            # Row form, x[t + 1]^T = x[t]^T P, each unit's distribution kept as the sectors it
+            # covers: a stage gathers the kernel rows of those sectors, so it costs what the
+            # distributions cover, not what the arena holds.
             flat = out.reshape(horizon, -1)
-            rows_of = np.asarray(cols)
-            ys = sp.csr_matrix((np.ones(k), (np.arange(k), start[cols])), shape=(k, n))
+            unit = np.asarray(cols, dtype=np.int64)
+            sector = start[cols]
+            prob = np.ones(k)
             for t in range(horizon):
-                ys = ys @ schedule[t][cols[0]].kernel
-                rows = np.repeat(rows_of, np.diff(ys.indptr))
-                flat[t, rows * n + ys.indices] = ys.data
+                mass, where = _push(schedule[t][cols[0]].kernel, unit, sector, prob, n,
+                                    units * n)
+                flat[t] += mass
+                unit, sector, prob = where // n, where % n, mass[where]
     return out

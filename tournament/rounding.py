@@ -15,49 +15,63 @@ def is_integral(values: np.ndarray, tol: float = INTEGRAL_TOL) -> bool:
     return bool(np.all(np.abs(values - np.round(values)) <= tol))
 
 
+def _flow_at(flow: np.ndarray | tuple[np.ndarray, np.ndarray], arcs: np.ndarray) -> np.ndarray:
+    if not isinstance(flow, tuple):
+        return np.asarray(flow)[arcs]
+    keys, values = flow
+    at = np.minimum(np.searchsorted(keys, arcs), max(len(keys) - 1, 0))
+    found = (keys[at] == arcs) if len(keys) else np.zeros(len(arcs), dtype=bool)
+    return np.where(found, values[at] if len(keys) else 0.0, 0.0)
+
+
 def round_first_move(
     positions: np.ndarray,
     arc_src: np.ndarray,
     arc_dst: np.ndarray,
-    flows: list[np.ndarray],
+    flows: list[np.ndarray | tuple[np.ndarray, np.ndarray]],
     unit_type: np.ndarray,
     score: np.ndarray,
 ) -> np.ndarray:
-    """Each unit's destination from the first-stage flows u*[0] (one vector per type).
+    """Each unit's destination from the first-stage flows u*[0], one per type: a vector over
+    the arcs, or (arc, flow) pairs sorted by arc for the non-zero ones.
 
-    For a unit at s_i (level 1), take the largest flow leaving s_i; move along it if it is at
-    least what stays, 1 - (total outflow), else stay (4.3.5 step 2). Ties between outgoing
-    flows go to the destination with the larger ``score`` (the stage-1 objective reward),
-    then to the lower sector id.
+    A unit at s_i (level 1) has one option per arc leaving s_i, worth the flow on it, and
+    staying, worth what stays, 1 - (total outflow) (4.3.5 step 2). Its options rank by worth;
+    at equal worth a move before staying, then the destination with the larger ``score``
+    (the stage-1 objective reward), then the lower sector id. With integral flows each unit
+    has one option of worth 1, its planned move.
 
-    Two units never end in one sector: when they round into the same one, the unit with the
-    larger flow into it keeps it and the other takes its next option in order of flow
-    (staying ranked by what stays) that is still free; a final pass bumps any mover into a
-    sector where a unit stays (``resolve_clashes``).
+    Options are granted in order of worth over all units (equal worth: the lower unit
+    first, then its own ranking), each to a unit not yet placed and a sector not yet taken,
+    so where two units round into one sector the one with the larger flow into it keeps it
+    and the other takes its next option. A unit left without one stays, and a final pass
+    bumps any mover into a sector where a unit stays (``resolve_clashes``). ``arc_src`` must
+    be sorted.
     """
     positions = np.asarray(positions, dtype=np.int64)
-    options: list[list[tuple[float, int]]] = []
-    for i, here in enumerate(positions):
-        u = flows[unit_type[i]]
-        out = np.flatnonzero(arc_src == here)
-        amount = u[out]
-        dests = arc_dst[out]
-        stay = 1.0 - float(amount.sum())
-        order = np.lexsort((dests, -score[dests], -amount))
-        ranked = [(float(amount[k]), int(dests[k])) for k in order]
-        if ranked and ranked[0][0] >= stay:
-            ranked.insert(1, (stay, int(here)))
-        else:
-            ranked.insert(0, (stay, int(here)))
-        options.append(ranked)
-    claimed: dict[int, int] = {}
+    k = len(positions)
+    lo = np.searchsorted(arc_src, positions, side="left")
+    hi = np.searchsorted(arc_src, positions, side="right")
+    counts = hi - lo
+    unit = np.repeat(np.arange(k), counts)
+    arcs = np.repeat(lo - np.cumsum(counts) + counts, counts) + np.arange(int(counts.sum()))
+    types = np.asarray(unit_type)[unit]
+    amount = np.zeros(len(arcs))
+    for j in np.unique(types):
+        mine = types == j
+        amount[mine] = _flow_at(flows[j], arcs[mine])
+    stay = 1.0 - np.bincount(unit, weights=amount, minlength=k)
+    unit = np.concatenate([unit, np.arange(k)])
+    dest = np.concatenate([arc_dst[arcs], positions])
+    amount = np.concatenate([amount, stay])
+    is_stay = np.concatenate([np.zeros(len(arcs), bool), np.ones(k, bool)])
+    order = np.lexsort((dest, -score[dest], is_stay, unit, -amount))
+    placed = np.zeros(k, dtype=bool)
+    taken: set[int] = set()
     choice = positions.copy()
-    for i in sorted(range(len(positions)), key=lambda i: (-options[i][0][0], i)):
-        for _, dest in options[i]:
-            if dest not in claimed:
-                claimed[dest] = i
-                choice[i] = dest
-                break
-        else:
-            choice[i] = positions[i]
+    for i, d in zip(unit[order].tolist(), dest[order].tolist(), strict=True):
+        if not placed[i] and d not in taken:
+            placed[i] = True
+            taken.add(d)
+            choice[i] = d
     return resolve_clashes(positions, choice)

@@ -84,6 +84,11 @@ MATCH_COLUMNS = ("arena", "defender", "attacker", "seed_index", "seed", "status"
                  "wall_s")
 
 
+_SUMMARY_KEYS = ("arena", "defender", "attacker", "seed_index", "status", "at_fault", "steps",
+                 "infiltrations", "interceptions", "active", "planning_mean_s_defender",
+                 "planning_mean_s_attacker", "planning_max_s_defender", "planning_max_s_attacker")
+
+
 def now() -> str:
     """The current time, ISO 8601 in UTC."""
     return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
@@ -360,6 +365,66 @@ class Store:
                 out["record"] = json.loads(r[18]) if r[18] else None
             yield out
 
+    def summary_rows(self, run_id: int) -> Iterator[dict[str, Any]]:
+        """Every stored match of a run with only what ``tournament.summary`` reads: the scalar
+        columns, each team's mean and largest planning time, and a ``fingerprint`` that is 0
+        in a pairing whose every match played the same (SQLite compares the outcomes, planning
+        times left out) and unique otherwise; no JSON is parsed in Python."""
+        same = {tuple(r[:3]) for r in self.db.execute(
+            "SELECT arena, defender, attacker FROM matches WHERE run_id = ? "
+            "GROUP BY arena, defender, attacker HAVING COUNT(DISTINCT status || '|' || steps "
+            "|| '|' || json_remove(outcome, '$.planning_mean_s', '$.planning_max_s')) = 1",
+            (run_id,))}
+        rows = self.db.execute(
+            "SELECT arena, defender, attacker, seed_index, status, at_fault, steps, "
+            "infiltrations, interceptions, active, "
+            "json_extract(outcome, '$.planning_mean_s.defender'), "
+            "json_extract(outcome, '$.planning_mean_s.attacker'), "
+            "json_extract(outcome, '$.planning_max_s.defender'), "
+            "json_extract(outcome, '$.planning_max_s.attacker') "
+            "FROM matches WHERE run_id = ? ORDER BY arena, defender, attacker, seed_index",
+            (run_id,))
+        for i, r in enumerate(rows, 1):
+            yield dict(zip(_SUMMARY_KEYS, r, strict=True),
+                       fingerprint=0 if r[:3] in same else i)
+
+    def summary_key(self, run_id: int) -> list[int]:
+        """What a run's summary depends on: how many matches are stored and the last one."""
+        count, last = self.db.execute("SELECT COUNT(*), MAX(id) FROM matches WHERE run_id = ?",
+                                      (run_id,)).fetchone()
+        return [int(count), int(last or 0)]
+
+    def cached_summary(self, run_id: int, key: list[Any]) -> dict[str, Any] | None:
+        """The summary saved for this run under ``key``, if there is one."""
+        row = self.db.execute("SELECT value FROM meta WHERE key = ?",
+                              (f"summary:{run_id}",)).fetchone()
+        if row is None:
+            return None
+        try:
+            saved = json.loads(row[0])
+        except ValueError:
+            return None
+        return saved.get("summary") if saved.get("key") == key else None
+
+    def save_summary(self, run_id: int, key: list[Any], data: dict[str, Any]) -> None:
+        """Keep a run's summary for the next ``show`` (replaced when ``key`` changes)."""
+        with self.db:
+            self.db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)",
+                            (f"summary:{run_id}", json.dumps({"key": key, "summary": data})))
+
+    def planning_sample(self, run_id: int, limit: int) -> list[dict[str, Any]]:
+        """The per-step planning figures of every k-th stored match of a run, k the smallest
+        that reads at most ``limit`` matches (all of them in a run of at most ``limit``)."""
+        total = self.db.execute("SELECT COUNT(*) FROM matches WHERE run_id = ?",
+                                (run_id,)).fetchone()[0]
+        every = max(1, -(-total // max(limit, 1)))
+        rows = self.db.execute(
+            "SELECT defender, attacker, planning FROM (SELECT defender, attacker, planning, "
+            "ROW_NUMBER() OVER (ORDER BY id) AS k FROM matches WHERE run_id = ?) "
+            "WHERE (k - 1) % ? = 0", (run_id, every))
+        return [{"defender": r[0], "attacker": r[1], "planning": json.loads(r[2])}
+                for r in rows]
+
     def match_record(self, match_id: int) -> dict[str, Any]:
         """The full match record of one stored match."""
         row = self.db.execute("SELECT record FROM matches WHERE id = ?", (match_id,)).fetchone()
@@ -376,6 +441,7 @@ class Store:
         try:
             count = self.db.execute("DELETE FROM matches WHERE run_id = ?", (run_id,)).rowcount
             self.db.execute("DELETE FROM claims WHERE run_id = ?", (run_id,))
+            self.db.execute("DELETE FROM meta WHERE key = ?", (f"summary:{run_id}",))
             self.db.execute("DELETE FROM runs WHERE id = ?", (run_id,))
             self.db.execute("COMMIT")
         except BaseException:

@@ -12,6 +12,13 @@ import numpy as np
 
 BOOTSTRAP = 2000
 """Bootstrap resamples per interval (seeded: the same data gives the same intervals)."""
+BOOTSTRAP_SEEDS = 1000
+"""Above this many seeds the interval is the normal one from the seed-clustered standard
+error: the bootstrap's own limit there, and ``BOOTSTRAP`` resamples of every seed would cost
+seconds per cell in a run of 100,000 matches."""
+PLANNING_SAMPLE = 4000
+"""Planning-time quantiles and LP figures of a run are read from at most this many matches
+(every k-th one); the mean and the largest planning time use every match."""
 
 
 def bootstrap_ci(values: np.ndarray, seeds: np.ndarray, *, level: float = 0.95,
@@ -28,6 +35,13 @@ def bootstrap_ci(values: np.ndarray, seeds: np.ndarray, *, level: float = 0.95,
     mean = float(values.mean())
     if k < 2:
         return mean, mean, mean
+    if k > BOOTSTRAP_SEEDS:
+        from statistics import NormalDist
+
+        residual = sums - mean * counts  # the ratio estimator, linearised per seed
+        se = float(np.sqrt(k / (k - 1) * np.sum(residual**2)) / counts.sum())
+        z = NormalDist().inv_cdf((1 + level) / 2)
+        return mean, mean - z * se, mean + z * se
     rng = np.random.default_rng(0)
     draw = rng.integers(0, k, size=(rounds, k))
     means = sums[draw].sum(axis=1) / counts[draw].sum(axis=1)
@@ -41,8 +55,10 @@ def _stat(rows: list[dict[str, Any]], key: str) -> dict[str, float]:
     return {"mean": mean, "low": low, "high": high, "n": len(rows)}
 
 
-def _fingerprint(m: dict[str, Any]) -> str:
+def _fingerprint(m: dict[str, Any]) -> Any:
     """What a match's play produced (planning times left out): equal for identical matches."""
+    if "fingerprint" in m:  # computed by the store
+        return m["fingerprint"]
     outcome = {k: v for k, v in m.get("outcome", {}).items() if not k.startswith("planning")}
     return json.dumps([m["status"], m["steps"], m["infiltrations"], m["interceptions"],
                        outcome], sort_keys=True)
@@ -124,25 +140,55 @@ def leaderboards(matches: Iterable[dict[str, Any]]) -> dict[str, list[dict[str, 
     return {"defenders": defenders, "attackers": attackers}
 
 
-def planning_times(matches: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+def planning_times(matches: Iterable[dict[str, Any]],
+                   sample: Iterable[dict[str, Any]] | None = None) -> list[dict[str, Any]]:
     """Per strategy variant: planning time per step (mean, median, p95, max) and, for LP
-    planners, build and solve time per step and LP size."""
+    planners, build and solve time per step and LP size.
+
+    Matches carry their per-step figures (``planning``), or only each team's mean and largest
+    planning time (``planning_mean_s_<team>``, ``planning_max_s_<team>``, as
+    ``Store.summary_rows`` gives them); then the quantiles and LP figures come from
+    ``sample``, matches that do carry them.
+    """
     per: dict[tuple[str, str], dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
+    totals: dict[tuple[str, str], list[float]] = defaultdict(lambda: [0.0, 0.0, 0.0])
     for m in matches:
         for team in ("defender", "attacker"):
+            if "planning" not in m:
+                mean, top = m[f"planning_mean_s_{team}"], m[f"planning_max_s_{team}"]
+                if mean is not None:
+                    t = totals[(team, m[team])]
+                    t[0] += mean * m["steps"]
+                    t[1] += m["steps"]
+                    t[2] = max(t[2], top)
+                continue
             entry = m["planning"].get(team)
             if not entry:
                 continue
             bucket = per[(team, m[team])]
             for key, values in entry.items():
                 bucket[key].extend(values)
+    for m in sample or ():
+        for team in ("defender", "attacker"):
+            for key, values in (m["planning"].get(team) or {}).items():
+                per[(team, m[team])][key].extend(values)
     out = []
-    for (team, label), data in sorted(per.items()):
+    for team, label in sorted(set(per) | set(totals)):
+        data = per.get((team, label), {})
         times = np.array(data.get("time", []))
-        row: dict[str, Any] = {"team": team, "strategy": label, "steps": len(times)}
-        if len(times):
-            row.update(mean_s=float(times.mean()), median_s=float(np.median(times)),
-                       p95_s=float(np.quantile(times, 0.95)), max_s=float(times.max()))
+        row: dict[str, Any] = {"team": team, "strategy": label}
+        if (team, label) in totals:
+            total, steps, top = totals[(team, label)]
+            row.update(steps=int(steps), mean_s=total / steps if steps else float("nan"),
+                       max_s=top, sampled_steps=len(times))
+            if len(times):
+                row.update(median_s=float(np.median(times)),
+                           p95_s=float(np.quantile(times, 0.95)))
+        else:
+            row["steps"] = len(times)
+            if len(times):
+                row.update(mean_s=float(times.mean()), median_s=float(np.median(times)),
+                           p95_s=float(np.quantile(times, 0.95)), max_s=float(times.max()))
         for key in ("build_s", "solve_s", "variables", "constraints"):
             if data.get(key):
                 row[f"{key.removesuffix('_s')}_mean" + ("_s" if key.endswith("_s") else "")] = (
@@ -151,9 +197,10 @@ def planning_times(matches: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-def summary(matches: Iterable[dict[str, Any]]) -> dict[str, Any]:
+def summary(matches: Iterable[dict[str, Any]],
+            sample: Iterable[dict[str, Any]] | None = None) -> dict[str, Any]:
     """Everything above, for one run; statistics count a pairing that played the same match
-    on every seed once (``identical`` lists them)."""
+    on every seed once (``identical`` lists them). ``sample``: see ``planning_times``."""
     matches = list(matches)
     statuses: dict[str, int] = defaultdict(int)
     for m in matches:
@@ -163,4 +210,22 @@ def summary(matches: Iterable[dict[str, Any]]) -> dict[str, Any]:
                   "seeds": m["identical"]} for m in once if m.get("identical")]
     return {"matches": len(matches), "statuses": dict(statuses),
             "pairs": pair_table(once), "leaderboards": leaderboards(once),
-            "planning": planning_times(matches), "identical": identical}
+            "planning": planning_times(matches, sample), "identical": identical}
+
+
+SUMMARY_VERSION = 1
+"""Bumped whenever ``summary`` changes what it computes, so saved summaries are not reused."""
+
+
+def run_summary(store: Any, run_id: int) -> dict[str, Any]:
+    """``summary`` of a stored run, read the light way (memory and time grow with the matches'
+    scalar columns; per-step figures are read from at most ``PLANNING_SAMPLE`` matches), and
+    kept in the store for the next call until the run's matches change."""
+    key = [*store.summary_key(run_id), SUMMARY_VERSION]
+    saved = store.cached_summary(run_id, key)
+    if saved is not None:
+        return saved
+    data = summary(store.summary_rows(run_id), store.planning_sample(run_id, PLANNING_SAMPLE))
+    if not store.readonly:
+        store.save_summary(run_id, key, data)
+    return data

@@ -216,3 +216,38 @@ def test_lp_attack_plays_against_lp_defense(thesis, strategies):
     assert record.status == "normal", record.message
     assert all(f["status"] in ("optimal", "idle") or f["status"].startswith("optimal")
                for f in record.figures["attacker"])
+
+
+def test_tie_rule_gives_identical_matches_on_every_backend(arenas, strategies):
+    """Under the default tie rule the optimum is unique, so glop, highs and flow play the very
+    same matches (with ties="solver" they do not: the solvers pick different optima)."""
+    for name, attacker, seed in (("small", "lp-attack", 0), ("small", "scripted", 1),
+                                 ("thesis-300", "lp-attack", 2)):
+        arena = arenas.get(name)
+        records = {}
+        for backend in ("glop", "highs", "flow"):
+            defender = strategies.create(f"lp-defense:backend={backend}")
+            enemy = strategies.create(f"{attacker}:backend={backend}"
+                                      if attacker.startswith("lp") else attacker)
+            r = play_match(arena, defender, enemy, seed)
+            records[backend] = (r.defender_positions, r.attacker_positions, r.events)
+        assert records["highs"] == records["glop"] and records["flow"] == records["glop"], name
+
+
+@pytest.mark.parametrize("cls", [LPDefense, LPAttack])
+def test_proven_plans_are_the_solvers_plans(thesis, cls):
+    """Where the bounds reduction proves its greedy plan optimal (no solver call), the plan
+    equals what a solver finds on the LP reduced by reachability alone."""
+    rng = np.random.default_rng(11)
+    bounds, reach = cls(), cls(backend="flow", reduction="reach")
+    proven = 0
+    for _ in range(40):
+        d, a = random_state(thesis, rng)
+        starts, rewards = planner_inputs(bounds, thesis, d, a)
+        reach.start(thesis, reach.teams[0], np.random.default_rng(0))
+        mine, theirs = bounds.solve(starts, rewards), reach.solve(starts, rewards)
+        assert close(mine.objective, theirs.objective)
+        for (ma, mv), (ta, tv) in zip(mine.u0, theirs.u0, strict=True):
+            assert np.array_equal(ma, ta) and np.allclose(mv, tv)
+        proven += mine.proven
+    assert proven >= 5

@@ -23,7 +23,9 @@ def test_plan_json_gives_moves_objective_and_figures(tmp_path, capsys):
     assert set(out) >= {"moves", "objective", "build_s", "solve_s", "variables", "constraints",
                         "integral", "status"}
     assert len(out["moves"]) == 3 and out["objective"] < 0 and out["status"] == "optimal"
-    assert out["integral"] is True and out["variables"] > 0
+    assert out["integral"] is True
+    figures = out["figures"]
+    assert out["variables"] > 0 or (figures["proven"] == 1 and figures["backend"] == "bound")
 
 
 def test_plan_backends_agree(tmp_path, capsys):

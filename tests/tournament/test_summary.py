@@ -75,3 +75,37 @@ def test_a_pairing_that_never_varies_counts_once_and_says_so():
     varied = [*same[:7], match(7, 2, [5.0])]
     cell = summary(varied)["pairs"]["walls-300"]["d"]["a"]
     assert cell["identical"] == 0 and cell["infiltrations"]["n"] == 8
+
+
+def test_many_seeds_give_the_normal_interval_of_the_clustered_mean():
+    rng = np.random.default_rng(1)
+    values = rng.normal(1.0, 1.0, 5000)
+    mean, lo, hi = bootstrap_ci(values, np.arange(5000))
+    assert lo < mean < hi and lo < 1.0 < hi
+    assert (hi - lo) == pytest.approx(2 * 1.96 * values.std(ddof=1) / np.sqrt(5000), rel=0.01)
+
+
+def test_a_stored_run_summarises_the_light_way_and_is_kept_until_it_changes(tmp_path):
+    from tournament.config import TournamentConfig
+    from tournament.runner import run_tournament
+    from tournament.store import Store
+    from tournament.summary import run_summary
+
+    config = TournamentConfig(defenders=("stay", "greedy"), attackers=("scripted", "drone"),
+                              arenas=("small",), seeds=4, name="light")
+    with Store(tmp_path / "r.sqlite") as store:
+        run = run_tournament(store, config, executor="serial").run
+        full = summary(store.matches(run.id))
+        light = run_summary(store, run.id)
+        assert light["pairs"] == full["pairs"] and light["leaderboards"] == full["leaderboards"]
+        assert light["identical"] == full["identical"] and light["statuses"] == full["statuses"]
+        for a, b in zip(light["planning"], full["planning"], strict=True):
+            assert (a["team"], a["strategy"], a["steps"], a["max_s"]) == (
+                b["team"], b["strategy"], b["steps"], b["max_s"])
+            assert a["mean_s"] == pytest.approx(b["mean_s"])
+        key = [*store.summary_key(run.id), 1]
+        assert store.cached_summary(run.id, key) == light  # kept
+        store.db.execute("DELETE FROM matches WHERE id = (SELECT MAX(id) FROM matches)")
+        store.db.commit()
+        assert store.cached_summary(run.id, [*store.summary_key(run.id), 1]) is None
+        assert run_summary(store, run.id)["matches"] == full["matches"] - 1

@@ -134,7 +134,8 @@ def cmd_plan(args: argparse.Namespace, console: Console) -> int:
         sys.stdout.write(json.dumps(result) + "\n")
         return 0
     own = state["defenders" if team is Team.DEFENDER else "attackers"]
-    table = Table(title=f"{recipe.label} on {arena.name}: one {team.value} step")
+    title = f"{recipe.label} on {arena.name}: one {team.value} step"
+    table = Table(title=title, min_width=min(len(title), console.width))
     table.add_column("unit", justify="right")
     table.add_column("from")
     table.add_column("to")

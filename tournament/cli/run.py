@@ -25,7 +25,7 @@ from tournament.config import TournamentConfig, load_config
 from tournament.errors import SpecError
 from tournament.limits import MAX_SEEDS, MAX_STEPS
 from tournament.store import Store
-from tournament.summary import summary
+from tournament.summary import run_summary
 from tournament.variant import parse_variant
 
 
@@ -120,8 +120,7 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
             status_console.print("[yellow]interrupted[/yellow]: every finished match is stored; "
                                  "run the same command again to resume")
             return 130
-        matches = list(store.matches(result.run.id))
-    data = summary(matches)
+        data = run_summary(store, result.run.id)
     if args.json:
         out = {"run": result.run.to_dict(), "played": result.played, "skipped": result.skipped,
                "errors": result.errors, "wall_s": result.wall_s, "summary": data}

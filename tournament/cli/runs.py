@@ -15,7 +15,7 @@ from tournament.cli.common import db_argument, print_summary
 from tournament.errors import SpecError
 from tournament.render import arena_label
 from tournament.store import Store
-from tournament.summary import summary
+from tournament.summary import run_summary
 
 
 def register(sub: Any) -> None:
@@ -89,7 +89,7 @@ def cmd_show(args: argparse.Namespace, console: Console) -> int:
     """``tournament show``: a run's tables."""
     with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
-        data = summary(store.matches(run.id))
+        data = run_summary(store, run.id)
     if args.json:
         sys.stdout.write(json.dumps({"run": run.to_dict(), "summary": data}) + "\n")
         return 0

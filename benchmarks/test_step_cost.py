@@ -1,0 +1,149 @@
+"""What a planning step costs beside its solve, and its tail (issue targets):
+
+- thesis-300, N_p 6, 3 v 3, 80 states from real matches: the default step under 2 ms, flow
+  under 1 ms, the work outside the solver no larger than the solve;
+- 100 x 100, N_p 20, 3 v 3: every state under 2 s with the default backend, median < 0.3 s;
+- 100 x 100, N_p 10, 30 v 30: under 100 ms per step;
+- with the units' region held fixed, the step's growth exponent against sectors under 0.2.
+
+Each test times its variants interleaved on the same states (these machines are noisy) and
+puts the medians in ``extra_info``; ``tournament bench`` writes them up.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from tournament import Observation, Team
+from tournament.arena_file import arena_from_dict
+from tournament.bench import _states, exponent, square_arena
+from tournament.plugins import arena_registry, strategy_registry
+
+from .test_planners import observations
+
+
+@pytest.fixture(scope="module")
+def registry():
+    return strategy_registry()
+
+
+def planner(registry, spec, arena, team=Team.DEFENDER):
+    strategy = registry.create(spec)
+    strategy.start(arena, team, np.random.default_rng(0))
+    return strategy
+
+
+def interleaved(planners: dict, states: list, rounds: int) -> dict[str, dict[str, list]]:
+    """Step every planner on every state, ``rounds`` times, interleaved; wall and figures."""
+    out = {k: {"wall": [], "solve": [], "proven": []} for k in planners}
+    for p in planners.values():
+        p.step(states[0])
+    for _ in range(rounds):
+        for obs in states:
+            for key, p in planners.items():
+                t0 = time.perf_counter()
+                decision = p.step(obs)
+                out[key]["wall"].append(time.perf_counter() - t0)
+                out[key]["solve"].append(decision.figures.get("solve_s", 0.0))
+                out[key]["proven"].append(decision.figures.get("proven", 0))
+    return out
+
+
+def ms(values) -> float:
+    return round(1e3 * float(np.median(values)), 3)
+
+
+@pytest.fixture(scope="module")
+def thesis_states(registry):
+    thesis = arena_registry().get("thesis-300")
+    states = (observations(thesis, registry, Team.DEFENDER, "lp-defense", "scripted", range(6))[:40]
+              + observations(thesis, registry, Team.DEFENDER, "lp-defense", "lp-attack",
+                             range(3))[:40])
+    return thesis, states
+
+
+def test_thesis_step_beside_its_solve(benchmark, registry, thesis_states):
+    """Default (auto: GLOP at this size), glop and flow on 80 real states, interleaved."""
+    thesis, states = thesis_states
+    specs = {"default": "lp-defense", "glop": "lp-defense:backend=glop",
+             "flow": "lp-defense:backend=flow", "thesis ties": "lp-defense:ties=solver"}
+    planners = {k: planner(registry, v, thesis) for k, v in specs.items()}
+    result = {}
+    benchmark.pedantic(lambda: result.update(interleaved(planners, states, 3)), rounds=1,
+                       iterations=1)
+    for key, r in result.items():
+        wall, solve = np.array(r["wall"]), np.array(r["solve"])
+        solved = solve > 0
+        benchmark.extra_info[f"{key}_step_ms"] = ms(wall)
+        benchmark.extra_info[f"{key}_outside_solver_ms"] = ms(wall - solve)
+        benchmark.extra_info[f"{key}_solve_ms_when_solved"] = ms(solve[solved]) if solved.any() \
+            else 0.0
+        benchmark.extra_info[f"{key}_outside_over_solve_total"] = round(
+            float((wall - solve).sum() / max(solve.sum(), 1e-12)), 3)
+        benchmark.extra_info[f"{key}_proven_share"] = round(float(np.mean(r["proven"])), 3)
+
+
+@pytest.fixture(scope="module")
+def grid_100():
+    return arena_from_dict({
+        "width": 100, "height": 100, "max_steps": 200,
+        "defense_zone": {"sectors": [{"rows": [48, 51], "cols": [48, 51]}]},
+        "defenders": {"count": 3, "start": [[45, 45], [55, 55], [45, 55]]},
+        "attackers": {"count": 3, "spawn": [{"border": 10}]},
+    }, source="benchmark", default_name="grid-100")
+
+
+def test_grid_100_horizon_20_every_state(benchmark, registry, grid_100):
+    """10 states, N_p = 20, 3 v 3: the default backend's slowest and median step."""
+    own = np.array(grid_100.defenders.start)
+    rng = np.random.default_rng(0)
+    states = [Observation(0, own, np.ones(3, bool), e, np.ones(3, bool), e, own)
+              for e in (grid_100.attackers.sample(rng) for _ in range(10))]
+    planners = {"default": planner(registry, "lp-defense:horizon=20", grid_100),
+                "glop": planner(registry, "lp-defense:horizon=20,backend=glop", grid_100)}
+    result = {}
+    benchmark.pedantic(lambda: result.update(interleaved({"default": planners["default"]},
+                                                         states, 2)), rounds=1, iterations=1)
+    wall = np.array(result["default"]["wall"])
+    benchmark.extra_info["default_median_s"] = round(float(np.median(wall)), 4)
+    benchmark.extra_info["default_max_s"] = round(float(wall.max()), 4)
+    glop = interleaved({"glop": planners["glop"]}, states, 1)["glop"]["wall"]
+    benchmark.extra_info["glop_only_median_s"] = round(float(np.median(glop)), 4)
+    benchmark.extra_info["glop_only_max_s"] = round(float(np.max(glop)), 4)
+
+
+def test_grid_100_thirty_a_side(benchmark, registry):
+    """100 x 100, N_p = 10, 30 units a side: one step of the default planner."""
+    arena = square_arena(100, units=30)
+    states = _states(arena, 3)
+    p = planner(registry, "lp-defense:horizon=10", arena)
+    result = {}
+    benchmark.pedantic(lambda: result.update(interleaved({"default": p}, states, 2)), rounds=1,
+                       iterations=1)
+    benchmark.extra_info["median_ms"] = ms(result["default"]["wall"])
+
+
+def test_growth_with_sectors_region_fixed(benchmark, registry):
+    """Square arenas of 400 to 10,000 sectors, the attackers 8 moves from the DZ in every
+    state: the fitted exponent of the step time against sectors."""
+    sides = (20, 30, 50, 70, 100)
+    arenas = {side: square_arena(side) for side in sides}
+    states = {side: _states(arenas[side], 5) for side in sides}
+    planners = {side: planner(registry, "lp-defense", arenas[side]) for side in sides}
+    walls: dict[int, list[float]] = {side: [] for side in sides}
+
+    def sweep():
+        for _ in range(20):
+            for side in sides:
+                for obs in states[side]:
+                    t0 = time.perf_counter()
+                    planners[side].step(obs)
+                    walls[side].append(time.perf_counter() - t0)
+
+    benchmark.pedantic(sweep, rounds=1, iterations=1)
+    rows = [{"x": side * side, "median_s": float(np.median(walls[side]))} for side in sides]
+    benchmark.extra_info["median_ms"] = {side * side: ms(walls[side]) for side in sides}
+    benchmark.extra_info["exponent"] = round(exponent(rows), 3)
