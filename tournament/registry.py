@@ -147,8 +147,9 @@ class StrategyRegistry(ClassRegistry):
         check_parameters(cls, plain, self.kind)
         label = format_label(variant.name, {**params, **({ORACLE_KEY: True} if oracle else {})})
         kind = self.kind
+        trusted = entry.plugin == BUILTIN_PLUGIN and not getattr(cls, "runs_user_code", False)
         return Recipe(label, lambda: instantiate(cls, plain, kind), oracle=oracle,
-                      builtin=entry.plugin == BUILTIN_PLUGIN)
+                      builtin=trusted)
 
 
 ORACLE_KEY = "oracle"

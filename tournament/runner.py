@@ -40,22 +40,29 @@ def derive_seed(tournament_seed: int, arena: str, defender: str, attacker: str,
     return int.from_bytes(hashlib.sha256(text.encode()).digest()[:8], "little") >> 1
 
 
+def match_keys(config: TournamentConfig) -> list[tuple[str, str, str, int]]:
+    """The identity (arena, defender, attacker, seed index) of every match of a configuration:
+    a small tuple each, so a run of a million matches holds a few tens of MB of them."""
+    return [(arena, defender, attacker, index) for arena in config.arenas
+            for defender in config.defenders for attacker in config.attackers
+            for index in range(config.seeds)]
+
+
+def match_task(config: TournamentConfig, key: tuple[str, str, str, int]) -> dict[str, Any]:
+    """The picklable task of one match, made when it is about to be played."""
+    arena, defender, attacker, index = key
+    return {
+        "arena": arena, "defender": defender, "attacker": attacker, "seed_index": index,
+        "seed": derive_seed(config.seed, arena, defender, attacker, index),
+        "time_limit": config.time_limit, "max_steps": config.max_steps,
+        "rules": dict(config.rules), "engine": config.engine,
+        "isolation": config.isolation, "memory_limit": config.memory_limit,
+    }
+
+
 def match_tasks(config: TournamentConfig) -> list[dict[str, Any]]:
     """Every match of a configuration, as picklable task dicts."""
-    tasks = []
-    for arena in config.arenas:
-        for defender in config.defenders:
-            for attacker in config.attackers:
-                for index in range(config.seeds):
-                    tasks.append({
-                        "arena": arena, "defender": defender, "attacker": attacker,
-                        "seed_index": index,
-                        "seed": derive_seed(config.seed, arena, defender, attacker, index),
-                        "time_limit": config.time_limit, "max_steps": config.max_steps,
-                        "rules": dict(config.rules), "engine": config.engine,
-                        "isolation": config.isolation, "memory_limit": config.memory_limit,
-                    })
-    return tasks
+    return [match_task(config, key) for key in match_keys(config)]
 
 
 def task_key(task: dict[str, Any]) -> tuple[str, str, str, int]:
@@ -409,21 +416,22 @@ def run_tournament(
     else:  # a run is registered only once its configuration is known to be valid
         check_config(config)
         run, config = open_run(store, config)
-    tasks = match_tasks(config)
+    keys = match_keys(config)
     done_keys = store.done_keys(run.id)
-    todo = [t for t in tasks if task_key(t) not in done_keys]
+    todo = [k for k in keys if k not in done_keys]
+    del done_keys
     # Heavy pairings spread through the run rather than bunched at its end: workers then finish
     # together. The order changes no result (each match's seed comes from its identity).
     # Each process running the run shuffles alike and claims each match as it starts it.
     random.Random(config.digest).shuffle(todo)
     if on_start is not None:
-        on_start(len(tasks), len(tasks) - len(todo))
+        on_start(len(keys), len(keys) - len(todo))
     counts = {"played": 0, "errors": 0}
 
     def claimed() -> Iterable[dict[str, Any]]:
-        for task in todo:
-            if store.claim(run.id, task_key(task)):  # else stored or played elsewhere
-                yield task
+        for key in todo:
+            if store.claim(run.id, key):  # else stored or played elsewhere
+                yield match_task(config, key)
 
     def done(task: dict[str, Any], row: dict[str, Any]) -> None:
         store.add_match(run.id, row)
@@ -446,9 +454,9 @@ def run_tournament(
             run_pool(claimed(), done, jobs, match_timeout)
     finally:
         store.release_claims()
-    if len(store.done_keys(run.id)) >= len(tasks):
+    if store.summary_key(run.id)[0] >= len(keys):
         store.finish_run(run.id)
-    return RunResult(store.run(run.id), counts["played"], len(tasks) - counts["played"],
+    return RunResult(store.run(run.id), counts["played"], len(keys) - counts["played"],
                      counts["errors"], time.perf_counter() - t0)
 
 

@@ -79,6 +79,9 @@ class Strategy(Configurable):
     """
 
     teams: ClassVar[tuple[Team, ...]] = (Team.DEFENDER, Team.ATTACKER)
+    runs_user_code: ClassVar[bool] = False
+    """True for a built-in strategy that runs code it is given (``policy``): under
+    ``isolation = auto`` it then plays in a process of its own, like a plugin strategy."""
 
     arena: Arena
     team: Team

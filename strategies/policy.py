@@ -1,0 +1,70 @@
+"""Any policy as a strategy: a learned agent enters a tournament like any other."""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from tournament import Observation, Strategy, Team
+from tournament.rl.encoding import destinations, encode
+from tournament.rl.match import SteppedMatch
+
+Policy = Callable[[np.ndarray, np.ndarray], Any]
+"""``policy(observations, masks) -> actions``: one observation vector and action mask per
+unit (``tournament.rl.encoding``), one action per unit back."""
+
+
+def load_policy(target: str, params: str = "") -> Policy:
+    """The policy ``module:attribute``; with ``params`` (an ``.npz`` file), the attribute is a
+    factory called with the loaded arrays that returns the policy."""
+    module, _, attribute = target.partition(":")
+    if not module or not attribute:
+        raise ValueError(f"policy must be module:attribute, not {target!r}")
+    obj = getattr(importlib.import_module(module), attribute)
+    if params:
+        path = Path(params)
+        if not path.is_file():
+            raise ValueError(f"params: {params} is not a file")
+        with np.load(path, allow_pickle=False) as saved:
+            obj = obj({k: saved[k] for k in saved.files})
+    if not callable(obj):
+        raise ValueError(f"policy {target!r} is not callable")
+    return obj
+
+
+class PolicyStrategy(Strategy):
+    """Plays a policy over the environments' encoding (``tournament.rl.encoding``), so a policy
+    trained in ``RoboFlagParallelEnv`` or ``RoboFlagTeamEnv`` plays the same game here.
+
+    Not from the thesis: the entry point for learned agents. The policy runs user code, so
+    under ``isolation = auto`` it plays in a process of its own, with the time limit of any
+    strategy.
+
+    Parameters:
+        policy: ``module:attribute`` of the policy, ``policy(observations, masks) -> actions``,
+            or of a factory of one when ``params`` is given.
+        params: an ``.npz`` file of the policy's parameters, passed to the factory.
+    """
+
+    name = "policy"
+    teams = (Team.DEFENDER, Team.ATTACKER)
+    runs_user_code: ClassVar[bool] = True
+
+    def __init__(self, policy: str = "", params: str = "") -> None:
+        if not policy:
+            raise ValueError("policy: give module:attribute of the policy")
+        self._act = load_policy(policy, params)
+
+    def step(self, obs: Observation) -> np.ndarray:
+        """The policy's action for each unit, as destinations (an illegal action stays)."""
+        vectors = encode(self.arena, obs, self.arena.max_steps)
+        masks = SteppedMatch.masks(self.arena, self.team, obs.own, obs.own_active)
+        actions = np.asarray(self._act(vectors, masks), dtype=np.int64).reshape(-1)
+        if actions.shape != (len(obs.own),):
+            raise ValueError(f"the policy gave {actions.shape[0]} actions for {len(obs.own)} "
+                             "units")
+        return destinations(self.arena, self.team, obs.own, actions)

@@ -1,0 +1,79 @@
+"""The environments pass PettingZoo's and Gymnasium's own checks and play the tournament's
+game."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pettingzoo")
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+from pettingzoo.test import parallel_api_test, parallel_seed_test  # noqa: E402
+
+from tournament.rl.env import RoboFlagParallelEnv, RoboFlagTeamEnv  # noqa: E402
+from tournament.rl.encoding import destinations  # noqa: E402
+from tournament.strategy import Team  # noqa: E402
+
+
+@pytest.mark.parametrize("arena", ["small", "thesis-300", "walls-300"])
+def test_parallel_env_passes_pettingzoo_api_test(arena):
+    parallel_api_test(RoboFlagParallelEnv(arena), num_cycles=200)
+
+
+def test_parallel_env_with_a_strategy_inside_passes_the_api_test():
+    env = RoboFlagParallelEnv("small", opponent="assign", opponent_team="defender")
+    assert all(a.startswith("attacker") for a in env.possible_agents)
+    parallel_api_test(env, num_cycles=200)
+
+
+def test_parallel_env_is_seeded():
+    parallel_seed_test(lambda: RoboFlagParallelEnv("small"), num_cycles=50)
+
+
+@pytest.mark.parametrize("team", ["defender", "attacker"])
+def test_team_env_passes_gymnasium_check_env(team):
+    check_env(RoboFlagTeamEnv("small", team), skip_render_check=False)
+
+
+def test_reset_plays_the_tournament_match_of_that_seed(strategies, arenas):
+    """A team env whose agent copies a strategy's moves plays that strategy's match."""
+    from tournament.engine import play_match
+
+    arena = arenas.get("thesis-300")
+    record = play_match(arena, strategies.create("stay"), strategies.create("scripted"), 5)
+    env = RoboFlagTeamEnv(arena, "defender", opponent="scripted")
+    obs, _ = env.reset(seed=5)
+    total, steps = 0.0, 0
+    done = False
+    while not done:
+        obs, reward, terminated, truncated, _ = env.step(np.zeros(arena.defenders.count, int))
+        total += reward
+        steps += 1
+        done = terminated or truncated
+    assert env.match.path[-1][1] == record.attacker_positions[-1]
+    assert steps == record.steps
+    infiltrations = sum(e.kind == "infiltration" for e in record.events)
+    interceptions = sum(e.kind == "interception" for e in record.events)
+    assert total == interceptions - infiltrations
+
+
+def test_masks_allow_exactly_the_legal_moves(arenas):
+    arena = arenas.get("walls-300")
+    env = RoboFlagParallelEnv(arena)
+    obs, _ = env.reset(seed=3)
+    for name, o in obs.items():
+        team = Team(name.split("_")[0])
+        unit = int(name.rsplit("_", 1)[1])
+        here = (env.match.state.defenders if team is Team.DEFENDER
+                else env.match.state.attackers)[unit]
+        for action, legal in enumerate(o["action_mask"]):
+            dest = destinations(arena, team, np.array([here]), np.array([action]))[0]
+            moved = dest != here
+            assert bool(legal) == (action == 0 or moved)
+
+
+def test_render_draws_the_board():
+    env = RoboFlagParallelEnv("small", render_mode="ansi")
+    env.reset(seed=0)
+    text = env.render()
+    assert "D0" in text and "A0" in text and "[]" in text

@@ -1,0 +1,96 @@
+"""One observation and action encoding for environments and policy strategies alike.
+
+Actions: a unit's action is an index into ``moves(arena)``: 0 stays, 1.. step to a neighbour
+in the arena's neighbourhood order (row offset, column offset). An action that would leave the
+grid, enter an obstacle or (for a defender) the DZ is illegal: ``action_masks`` says which are
+legal, and an illegal action is played as staying.
+
+Observations: per unit, a float32 vector in [0, 1] that carries everything a strategy's
+``Observation`` carries, positions as (row / (height - 1), column / (width - 1)):
+
+    [step / max_steps, own row, own column,
+     every own unit's row, column, active (this unit's team, in unit order),
+     every enemy's row, column, active,
+     every enemy's previous row, column, every own unit's previous row, column]
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tournament.arena import _OFFSETS, Arena
+from tournament.strategy import Observation, Team
+
+
+def moves(arena: Arena) -> np.ndarray:
+    """(actions, 2): the (row, column) offset of each action; action 0 stays."""
+    return np.array([(0, 0), *_OFFSETS[arena.neighbourhood]], dtype=np.int64)
+
+
+def n_actions(arena: Arena) -> int:
+    """Actions per unit: staying and one per neighbour."""
+    return arena.neighbourhood + 1
+
+
+def _tables(arena: Arena) -> dict[str, np.ndarray]:
+    """Per arena, once: each sector's destination per action, which actions are legal for
+    each team, and the sector's normalised (row, column)."""
+    def build() -> dict[str, np.ndarray]:
+        sectors = np.arange(arena.n_sectors)
+        offsets = moves(arena)
+        rows = sectors[:, None] // arena.width + offsets[None, :, 0]
+        cols = sectors[:, None] % arena.width + offsets[None, :, 1]
+        inside = (rows >= 0) & (rows < arena.height) & (cols >= 0) & (cols < arena.width)
+        dest = np.where(inside, rows * arena.width + cols, sectors[:, None])
+        legal_d = inside & ~(arena.obstacle_mask | arena.dz_mask)[dest]
+        legal_a = inside & ~arena.obstacle_mask[dest]
+        rc = np.stack([sectors // arena.width / max(arena.height - 1, 1),
+                       sectors % arena.width / max(arena.width - 1, 1)], axis=1)
+        return {"dest": dest, "inside": inside, "defender": legal_d.astype(np.int8),
+                "attacker": legal_a.astype(np.int8), "rc": rc.astype(np.float32)}
+
+    return arena.cached(("rl_tables",), build)
+
+
+def targets(arena: Arena, sectors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(units, actions): the sector each action leads to, and whether it stays on the grid."""
+    tables = _tables(arena)
+    sectors = np.asarray(sectors, dtype=np.int64)
+    return tables["dest"][sectors], tables["inside"][sectors]
+
+
+def action_masks(arena: Arena, team: Team, sectors: np.ndarray) -> np.ndarray:
+    """(units, actions) int8: 1 where the action is a legal move for a unit at the sector."""
+    return _tables(arena)[team.value][np.asarray(sectors, dtype=np.int64)]
+
+
+def destinations(arena: Arena, team: Team, sectors: np.ndarray,
+                 actions: np.ndarray) -> np.ndarray:
+    """The sector each unit's action leads to; an illegal action stays."""
+    tables = _tables(arena)
+    sectors = np.asarray(sectors, dtype=np.int64)
+    actions = np.clip(np.asarray(actions, dtype=np.int64), 0, n_actions(arena) - 1)
+    legal = tables[team.value][sectors, actions].astype(bool)
+    return np.where(legal, tables["dest"][sectors, actions], sectors)
+
+
+def observation_size(arena: Arena, team: Team) -> int:
+    """Length of one unit's observation vector."""
+    own = arena.defenders.count if team is Team.DEFENDER else arena.attackers.count
+    enemy = arena.attackers.count if team is Team.DEFENDER else arena.defenders.count
+    return 3 + 3 * own + 3 * enemy + 2 * enemy + 2 * own
+
+
+def encode(arena: Arena, obs: Observation, max_steps: int) -> np.ndarray:
+    """(own units, observation_size): every unit's observation vector."""
+    rc = _tables(arena)["rc"]
+    own, enemy = rc[obs.own], rc[obs.enemy]
+    shared = np.concatenate([
+        np.column_stack([own, obs.own_active]).ravel(),
+        np.column_stack([enemy, obs.enemy_active]).ravel(),
+        rc[obs.enemy_prev].ravel(), rc[obs.own_prev].ravel()])
+    out = np.empty((len(own), 3 + len(shared)), dtype=np.float32)
+    out[:, 0] = min(obs.step / max(max_steps, 1), 1.0)
+    out[:, 1:3] = own
+    out[:, 3:] = shared[None, :]
+    return out

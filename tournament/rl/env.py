@@ -1,0 +1,262 @@
+"""The game as a PettingZoo ``ParallelEnv`` (one agent per unit) and, one team played by a
+strategy inside it, as a Gymnasium ``Env`` of the other team (needs ``pip install -e '.[rl]'``).
+
+Agents are ``defender_0``, ``attacker_2``, ...; each observes ``{"observation": float32
+vector, "action_mask": int8 vector}`` (``tournament.rl.encoding``) and acts with a discrete
+move. One agent per unit, not per team: that is what multi-agent learners (independent or
+centralised-critic) expect, and a team policy is the product of its units'. Rewards are the
+team's, shared by its agents and zero-sum: +1 to the defenders and -1 to the attackers per
+interception, the reverse per infiltration. An attacker's agent terminates when it is
+intercepted or infiltrates; every agent when no attacker is left; the rest are truncated at the
+arena's step limit. ``reset(seed=s)`` plays the match a tournament plays with seed ``s``.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import Any, ClassVar
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from tournament.arena import Arena
+from tournament.rl.encoding import n_actions, observation_size
+from tournament.rl.match import SteppedMatch
+from tournament.strategy import Team
+
+ENGINES = ("simple",)
+
+
+def _arena(arena: Arena | str) -> Arena:
+    if isinstance(arena, Arena):
+        return arena
+    from tournament.plugins import arena_registry
+
+    return arena_registry().get(arena)
+
+
+def _opponent(spec: Any) -> Any:
+    if spec is None or not isinstance(spec, str):
+        return spec
+    from tournament.plugins import strategy_registry
+
+    registry = strategy_registry()
+    registry.create(spec)  # a bad spec fails here, with the registry's message
+    from tournament.seats import Recipe
+
+    return Recipe(spec, lambda: registry.create(spec), False, True)
+
+
+class _Trace:
+    """What ``tournament.render.board`` reads of a record, for a match in progress."""
+
+    def __init__(self, match: SteppedMatch) -> None:
+        self.steps = match.state.step
+        self.defender_positions = [d for d, _ in match.path]
+        self.attacker_positions = [a for _, a in match.path]
+        self._events = list(match.state.events)
+
+    def attacker_status(self, step: int) -> list[str]:
+        status = ["active"] * len(self.attacker_positions[0])
+        for e in self._events:
+            if e.step <= step:
+                status[e.attacker] = {"interception": "intercepted",
+                                      "infiltration": "infiltrated"}[e.kind]
+        return status
+
+
+def _render(match: SteppedMatch, mode: str | None) -> str | None:
+    from rich.console import Console
+
+    from tournament.render import board
+
+    text = board(match.arena, _Trace(match))  # type: ignore[arg-type]
+    if mode == "human":
+        Console().print(text)
+        return None
+    return text.plain
+
+
+class RoboFlagParallelEnv(ParallelEnv):
+    """RoboFlag as a PettingZoo parallel environment.
+
+    Parameters:
+        arena: an arena or the name of a registered one.
+        engine: "simple" (the thesis's sector game).
+        opponent: a strategy spec (or strategy) that plays ``opponent_team`` inside the
+            environment; None: both teams are agents.
+        opponent_team: "defender" or "attacker" (the team of ``opponent``).
+        max_steps: the step limit (default the arena's).
+        render_mode: "ansi" (``render()`` returns the board) or "human" (prints it).
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["ansi", "human"],
+                                          "name": "roboflag_v0", "is_parallelizable": True}
+
+    def __init__(self, arena: Arena | str = "thesis-300", *, engine: str = "simple",
+                 opponent: Any = None, opponent_team: str | Team | None = None,
+                 max_steps: int | None = None, render_mode: str | None = None) -> None:
+        if engine not in ENGINES:
+            raise ValueError(f"engine must be one of {', '.join(ENGINES)}, not {engine!r}")
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode must be ansi or human, not {render_mode!r}")
+        if opponent is not None and opponent_team is None:
+            raise ValueError("give opponent_team (defender or attacker) with an opponent")
+        team = None if opponent_team is None else Team(opponent_team)
+        self.arena = _arena(arena)
+        self.render_mode = render_mode
+        self.match = SteppedMatch(self.arena, max_steps=max_steps, opponent=_opponent(opponent),
+                                  opponent_team=team if opponent is not None else None)
+        self.units = {t: list(range(self.arena.defenders.count if t is Team.DEFENDER
+                                    else self.arena.attackers.count))
+                      for t in self.match.free_teams}
+        self.possible_agents = [f"{t.value}_{i}" for t, units in self.units.items()
+                                for i in units]
+        self.agents: list[str] = []
+        self._seed_rng = np.random.default_rng()
+
+    @functools.cache  # noqa: B019 -- the API wants the same object each call
+    def observation_space(self, agent: str) -> spaces.Dict:
+        """The agent's observation: its vector and its action mask."""
+        team = Team(agent.split("_")[0])
+        return spaces.Dict({
+            "observation": spaces.Box(0.0, 1.0, (observation_size(self.arena, team),),
+                                      np.float32),
+            "action_mask": spaces.Box(0, 1, (n_actions(self.arena),), np.int8)})
+
+    @functools.cache  # noqa: B019
+    def action_space(self, agent: str) -> spaces.Discrete:
+        """Stay or step to one of the neighbours."""
+        return spaces.Discrete(n_actions(self.arena))
+
+    def _observe(self) -> dict[str, dict[str, np.ndarray]]:
+        out = {}
+        for team in self.units:
+            vectors, masks = self.match.encoded(team)
+            for i in self.units[team]:
+                name = f"{team.value}_{i}"
+                if name in self.agents:
+                    out[name] = {"observation": vectors[i], "action_mask": masks[i]}
+        return out
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        """Start a match; ``seed`` picks it as a tournament's seed does."""
+        if seed is not None:
+            self._seed_rng = np.random.default_rng(seed)
+            match_seed = int(seed)
+        else:
+            match_seed = int(self._seed_rng.integers(0, 2**63 - 1))
+        self.match.reset(match_seed)
+        self.agents = list(self.possible_agents)
+        return self._observe(), {a: {} for a in self.agents}
+
+    def step(self, actions: dict[str, int]):
+        """Every live agent's action (missing ones stay)."""
+        orders = {}
+        for team, units in self.units.items():
+            chosen = np.zeros(len(units), dtype=np.int64)
+            for i in units:
+                chosen[i] = int(actions.get(f"{team.value}_{i}", 0))
+            orders[team] = chosen
+        reward = self.match.step(orders)
+        over, cut = self.match.over, self.match.truncated
+        done_attackers = self.match.attacker_done()
+        terminations, truncations, rewards = {}, {}, {}
+        for name in self.agents:
+            team, i = Team(name.split("_")[0]), int(name.rsplit("_", 1)[1])
+            rewards[name] = reward[team]
+            terminations[name] = over or (team is Team.ATTACKER and bool(done_attackers[i]))
+            truncations[name] = cut and not terminations[name]
+        obs = self._observe()
+        infos: dict[str, dict] = {a: {} for a in self.agents}
+        self.agents = [a for a in self.agents if not (terminations[a] or truncations[a])]
+        if self.render_mode == "human":
+            self.render()
+        return obs, rewards, terminations, truncations, infos
+
+    def render(self) -> str | None:
+        """The board as text (``ansi``), or printed (``human``)."""
+        if self.match.state is None:
+            return None
+        return _render(self.match, self.render_mode or "ansi")
+
+    def close(self) -> None:
+        """Release the opponent's seat."""
+        self.match.close()
+
+
+class RoboFlagTeamEnv(gymnasium.Env):
+    """One team against a strategy, as a Gymnasium environment: the team's units act jointly.
+
+    Observation ``{"observation": (units, size) float32, "action_mask": (units, actions)
+    int8}``, action one move per unit (``MultiDiscrete``), reward the team's (see the module),
+    terminated when no attacker is left (or, for attackers, when all of them are out of play),
+    truncated at the step limit.
+
+    Parameters:
+        arena: an arena or the name of a registered one.
+        team: "defender" or "attacker", the team that learns.
+        opponent: the strategy spec of the other team (default ``scripted`` against defenders,
+            ``assign`` against attackers).
+        engine, max_steps, render_mode: as for ``RoboFlagParallelEnv``.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["ansi", "human"]}
+
+    def __init__(self, arena: Arena | str = "thesis-300", team: str | Team = "defender", *,
+                 opponent: Any = None, engine: str = "simple", max_steps: int | None = None,
+                 render_mode: str | None = None) -> None:
+        if engine not in ENGINES:
+            raise ValueError(f"engine must be one of {', '.join(ENGINES)}, not {engine!r}")
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode must be ansi or human, not {render_mode!r}")
+        self.team = Team(team)
+        if opponent is None:
+            opponent = "scripted" if self.team is Team.DEFENDER else "assign"
+        self.arena = _arena(arena)
+        self.render_mode = render_mode
+        self.match = SteppedMatch(self.arena, max_steps=max_steps, opponent=_opponent(opponent),
+                                  opponent_team=self.team.enemy)
+        units = (self.arena.defenders.count if self.team is Team.DEFENDER
+                 else self.arena.attackers.count)
+        self.observation_space = spaces.Dict({
+            "observation": spaces.Box(0.0, 1.0, (units, observation_size(self.arena, self.team)),
+                                      np.float32),
+            "action_mask": spaces.Box(0, 1, (units, n_actions(self.arena)), np.int8)})
+        self.action_space = spaces.MultiDiscrete([n_actions(self.arena)] * units)
+
+    def _observe(self) -> dict[str, np.ndarray]:
+        vectors, masks = self.match.encoded(self.team)
+        return {"observation": vectors, "action_mask": masks}
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start a match; ``seed`` picks it as a tournament's seed does."""
+        super().reset(seed=seed)
+        match_seed = int(seed) if seed is not None else int(self.np_random.integers(0, 2**63 - 1))
+        self.match.reset(match_seed)
+        return self._observe(), {}
+
+    def step(self, action):
+        """One move per unit."""
+        reward = self.match.step({self.team: np.asarray(action, dtype=np.int64)})[self.team]
+        terminated = self.match.over or (self.team is Team.ATTACKER
+                                         and bool(self.match.attacker_done().all()))
+        truncated = self.match.truncated and not terminated
+        if self.render_mode == "human":
+            self.render()
+        return self._observe(), reward, terminated, truncated, {}
+
+    def render(self) -> str | None:
+        """The board as text (``ansi``), or printed (``human``)."""
+        if self.match.state is None:
+            return None
+        return _render(self.match, self.render_mode or "ansi")
+
+    def close(self) -> None:
+        """Release the opponent's seat."""
+        self.match.close()
+
+
+gymnasium.register(id="tournament/RoboFlagTeam-v0", entry_point="tournament.rl.env:RoboFlagTeamEnv")
