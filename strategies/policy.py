@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import importlib.util
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, ClassVar
@@ -10,6 +11,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from tournament import Observation, Strategy, Team
+from tournament.moves import resolve_clashes
 from tournament.rl.encoding import destinations, encode
 from tournament.rl.match import SteppedMatch
 
@@ -18,13 +20,27 @@ Policy = Callable[[np.ndarray, np.ndarray], Any]
 unit (``tournament.rl.encoding``), one action per unit back."""
 
 
+def _module(name: str) -> Any:
+    """An importable module, or a ``.py`` file loaded by its path."""
+    if not name.endswith(".py"):
+        return importlib.import_module(name)
+    path = Path(name)
+    if not path.is_file():
+        raise ValueError(f"policy: {name} is not a file")
+    spec = importlib.util.spec_from_file_location(f"policy_{path.stem}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def load_policy(target: str, params: str = "") -> Policy:
-    """The policy ``module:attribute``; with ``params`` (an ``.npz`` file), the attribute is a
-    factory called with the loaded arrays that returns the policy."""
-    module, _, attribute = target.partition(":")
+    """The policy ``module:attribute`` (or ``path/to/file.py:attribute``); with ``params`` (an
+    ``.npz`` file), the attribute is a factory called with the loaded arrays that returns the
+    policy."""
+    module, _, attribute = target.rpartition(":")
     if not module or not attribute:
         raise ValueError(f"policy must be module:attribute, not {target!r}")
-    obj = getattr(importlib.import_module(module), attribute)
+    obj = getattr(_module(module), attribute)
     if params:
         path = Path(params)
         if not path.is_file():
@@ -45,8 +61,9 @@ class PolicyStrategy(Strategy):
     strategy.
 
     Parameters:
-        policy: ``module:attribute`` of the policy, ``policy(observations, masks) -> actions``,
-            or of a factory of one when ``params`` is given.
+        policy: ``module:attribute`` (or ``file.py:attribute``) of the policy,
+            ``policy(observations, masks) -> actions``, or of a factory of one when
+            ``params`` is given.
         params: an ``.npz`` file of the policy's parameters, passed to the factory.
     """
 
@@ -60,11 +77,13 @@ class PolicyStrategy(Strategy):
         self._act = load_policy(policy, params)
 
     def step(self, obs: Observation) -> np.ndarray:
-        """The policy's action for each unit, as destinations (an illegal action stays)."""
+        """The policy's action for each unit, as destinations: an illegal action stays, and of
+        units sent into one sector the one there, else the lowest-numbered, gets it."""
         vectors = encode(self.arena, obs, self.arena.max_steps)
         masks = SteppedMatch.masks(self.arena, self.team, obs.own, obs.own_active)
         actions = np.asarray(self._act(vectors, masks), dtype=np.int64).reshape(-1)
         if actions.shape != (len(obs.own),):
             raise ValueError(f"the policy gave {actions.shape[0]} actions for {len(obs.own)} "
                              "units")
-        return destinations(self.arena, self.team, obs.own, actions)
+        wanted = destinations(self.arena, self.team, obs.own, actions)
+        return resolve_clashes(obs.own, wanted, obs.own_active)  # as the environments do

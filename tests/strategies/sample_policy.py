@@ -27,3 +27,8 @@ def slow(observations: np.ndarray, masks: np.ndarray) -> np.ndarray:
     """Sleeps past any reasonable time limit."""
     time.sleep(30)
     return np.zeros(len(observations), dtype=np.int64)
+
+
+def east(observations: np.ndarray, masks: np.ndarray) -> np.ndarray:
+    """Every unit steps east when it may (the action after staying that moves column + 1)."""
+    return np.where(masks[:, 5] > 0, 5, 0)

@@ -56,3 +56,11 @@ def test_a_policy_plays_isolated_and_under_the_time_limit(tmp_path):
     assert rows[f"policy:policy={POLICIES}:stay"]["status"] == "normal"
     slow = rows[f"policy:policy={POLICIES}:slow"]
     assert slow["status"] == "timeout" and slow["at_fault"] == "defender"
+
+
+def test_units_a_policy_sends_into_one_sector_do_not_end_the_match(strategies, arenas):
+    """A policy that sends every unit the same way plays on: clashes stay, as in the envs."""
+    arena = arenas.get("small")
+    record = play_match(arena, strategies.create("stay"),
+                        strategies.create(f"policy:policy={POLICIES}:east"), 0)
+    assert record.status == "normal"
