@@ -4,10 +4,8 @@ random legal actions, simple engine)."""
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
-pytest.importorskip("pettingzoo")
-from tournament.rl.env import RoboFlagParallelEnv, RoboFlagTeamEnv  # noqa: E402
+from tournament.rl.env import RoboFlagParallelEnv, RoboFlagTeamEnv
 
 
 def _random_actions(rng, obs):

@@ -5,14 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from gymnasium.utils.env_checker import check_env
+from pettingzoo.test import parallel_api_test, parallel_seed_test
 
-pytest.importorskip("pettingzoo")
-from gymnasium.utils.env_checker import check_env  # noqa: E402
-from pettingzoo.test import parallel_api_test, parallel_seed_test  # noqa: E402
-
-from tournament.rl.env import RoboFlagParallelEnv, RoboFlagTeamEnv  # noqa: E402
-from tournament.rl.encoding import destinations  # noqa: E402
-from tournament.strategy import Team  # noqa: E402
+from tournament.rl.encoding import destinations
+from tournament.rl.env import RoboFlagParallelEnv, RoboFlagTeamEnv
+from tournament.strategy import Team
 
 
 @pytest.mark.parametrize("arena", ["small", "thesis-300", "walls-300"])
@@ -42,11 +40,11 @@ def test_reset_plays_the_tournament_match_of_that_seed(strategies, arenas):
     arena = arenas.get("thesis-300")
     record = play_match(arena, strategies.create("stay"), strategies.create("scripted"), 5)
     env = RoboFlagTeamEnv(arena, "defender", opponent="scripted")
-    obs, _ = env.reset(seed=5)
+    env.reset(seed=5)
     total, steps = 0.0, 0
     done = False
     while not done:
-        obs, reward, terminated, truncated, _ = env.step(np.zeros(arena.defenders.count, int))
+        _, reward, terminated, truncated, _ = env.step(np.zeros(arena.defenders.count, int))
         total += reward
         steps += 1
         done = terminated or truncated
