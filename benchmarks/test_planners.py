@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 
 from tournament import Observation, Team
-from tournament.arena_file import arena_from_dict
 from tournament.engine import play_match
 from tournament.plugins import arena_registry, strategy_registry
 
@@ -118,16 +117,6 @@ def test_backends_side_by_side(benchmark, registry, thesis, defense_states):
     benchmark.extra_info["median_ms"] = {b: round(1e3 * m, 3) for b, m in medians.items()}
     benchmark.extra_info["ratio_to_glop"] = {b: round(m / medians["glop"], 3)
                                              for b, m in medians.items()}
-
-
-@pytest.fixture(scope="module")
-def grid_100():
-    return arena_from_dict({
-        "width": 100, "height": 100, "max_steps": 200,
-        "defense_zone": {"sectors": [{"rows": [48, 51], "cols": [48, 51]}]},
-        "defenders": {"count": 3, "start": [[45, 45], [55, 55], [45, 55]]},
-        "attackers": {"count": 3, "spawn": [{"border": 10}]},
-    }, source="benchmark", default_name="grid-100")
 
 
 @pytest.mark.parametrize("backend", ["glop", "flow"])

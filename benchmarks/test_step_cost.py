@@ -18,7 +18,6 @@ import numpy as np
 import pytest
 
 from tournament import Observation, Team
-from tournament.arena_file import arena_from_dict
 from tournament.bench import _states, exponent, square_arena
 from tournament.plugins import arena_registry, strategy_registry
 
@@ -84,16 +83,6 @@ def test_thesis_step_beside_its_solve(benchmark, registry, thesis_states):
         benchmark.extra_info[f"{key}_outside_over_solve_total"] = round(
             float((wall - solve).sum() / max(solve.sum(), 1e-12)), 3)
         benchmark.extra_info[f"{key}_proven_share"] = round(float(np.mean(r["proven"])), 3)
-
-
-@pytest.fixture(scope="module")
-def grid_100():
-    return arena_from_dict({
-        "width": 100, "height": 100, "max_steps": 200,
-        "defense_zone": {"sectors": [{"rows": [48, 51], "cols": [48, 51]}]},
-        "defenders": {"count": 3, "start": [[45, 45], [55, 55], [45, 55]]},
-        "attackers": {"count": 3, "spawn": [{"border": 10}]},
-    }, source="benchmark", default_name="grid-100")
 
 
 def test_grid_100_horizon_20_every_state(benchmark, registry, grid_100):

@@ -67,19 +67,33 @@ class _Trace:
         return status
 
 
-def _render(match: SteppedMatch, mode: str | None) -> str | None:
-    from rich.console import Console
+class _Board:
+    """``render`` and ``close``, shared by both environments (each has ``match`` and
+    ``render_mode``)."""
 
-    from tournament.render import board
+    match: SteppedMatch
+    render_mode: str | None
 
-    text = board(match.arena, _Trace(match))  # type: ignore[arg-type]
-    if mode == "human":
-        Console().print(text)
-        return None
-    return text.plain
+    def render(self) -> str | None:
+        """The board as text (``ansi``), or printed (``human``)."""
+        if self.match.state is None:
+            return None
+        from rich.console import Console
+
+        from tournament.render import board
+
+        text = board(self.match.arena, _Trace(self.match))  # type: ignore[arg-type]
+        if (self.render_mode or "ansi") == "human":
+            Console().print(text)
+            return None
+        return text.plain
+
+    def close(self) -> None:
+        """Release the opponent's seat."""
+        self.match.close()
 
 
-class RoboFlagParallelEnv(ParallelEnv):
+class RoboFlagParallelEnv(_Board, ParallelEnv):
     """RoboFlag as a PettingZoo parallel environment.
 
     Parameters:
@@ -176,18 +190,8 @@ class RoboFlagParallelEnv(ParallelEnv):
             self.render()
         return obs, rewards, terminations, truncations, infos
 
-    def render(self) -> str | None:
-        """The board as text (``ansi``), or printed (``human``)."""
-        if self.match.state is None:
-            return None
-        return _render(self.match, self.render_mode or "ansi")
 
-    def close(self) -> None:
-        """Release the opponent's seat."""
-        self.match.close()
-
-
-class RoboFlagTeamEnv(gymnasium.Env):
+class RoboFlagTeamEnv(_Board, gymnasium.Env):
     """One team against a strategy, as a Gymnasium environment: the team's units act jointly.
 
     Observation ``{"observation": (units, size) float32, "action_mask": (units, actions)
@@ -247,16 +251,6 @@ class RoboFlagTeamEnv(gymnasium.Env):
         if self.render_mode == "human":
             self.render()
         return self._observe(), reward, terminated, truncated, {}
-
-    def render(self) -> str | None:
-        """The board as text (``ansi``), or printed (``human``)."""
-        if self.match.state is None:
-            return None
-        return _render(self.match, self.render_mode or "ansi")
-
-    def close(self) -> None:
-        """Release the opponent's seat."""
-        self.match.close()
 
 
 gymnasium.register(id="tournament/RoboFlagTeam-v0", entry_point="tournament.rl.env:RoboFlagTeamEnv")
