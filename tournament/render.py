@@ -201,28 +201,71 @@ def pair_tables(pairs: dict[str, Any]) -> list[Table]:
     return tables
 
 
+def difference_text(diff: dict[str, Any] | None, digits: int = 2) -> str:
+    """A paired difference as ``+mean [low, high]``, with ``*`` when its interval excludes 0;
+    ``-`` without common matches."""
+    if not diff or diff.get("n", 0) == 0:
+        return "-"
+    mark = " *" if diff["significant"] else ""
+    return (f"{diff['mean']:+.{digits}f} [{diff['low']:+.{digits}f}, "
+            f"{diff['high']:+.{digits}f}]{mark}")
+
+
+NEXT_NOTE = ("vs next: paired difference in infiltrations to the one ranked below (same arenas, "
+             "opponents, seeds); * where its 95 % interval excludes 0")
+
+
 def leaderboard_tables(boards: dict[str, list[dict[str, Any]]]) -> list[Table]:
-    """The defender and attacker leaderboards."""
-    d = Table(title="Defenders (fewest infiltrations allowed first)")
+    """The defender and attacker leaderboards, each entry with its paired difference to the
+    next."""
+    d = Table(title="Defenders (fewest infiltrations allowed first)", caption=NEXT_NOTE)
     d.add_column("rank", no_wrap=True, justify="right")
     d.add_column("defender", overflow="fold",
                  min_width=name_width(e["strategy"] for e in boards["defenders"]))
-    for col in ("matches", "infiltrations allowed", "interception rate", "errors"):
+    for col in ("matches", "infiltrations allowed", "interception rate", "errors", "vs next"):
         d.add_column(col, justify="right")
     for e in boards["defenders"]:
         d.add_row(str(e["rank"]), escape(wrappable(e["strategy"])), str(e["matches"]),
                   ci_text(e["infiltrations_allowed"]), ci_text(e["interception_rate"]),
-                  str(e["errors"]))
-    a = Table(title="Attackers (most infiltrations first)")
+                  str(e["errors"]), difference_text(e.get("vs_next")))
+    a = Table(title="Attackers (most infiltrations first)", caption=NEXT_NOTE)
     a.add_column("rank", no_wrap=True, justify="right")
     a.add_column("attacker", overflow="fold",
                  min_width=name_width(e["strategy"] for e in boards["attackers"]))
-    for col in ("matches", "infiltrations", "losses", "errors"):
+    for col in ("matches", "infiltrations", "losses", "errors", "vs next"):
         a.add_column(col, justify="right")
     for e in boards["attackers"]:
         a.add_row(str(e["rank"]), escape(wrappable(e["strategy"])), str(e["matches"]),
-                  ci_text(e["infiltrations"]), ci_text(e["losses"]), str(e["errors"]))
+                  ci_text(e["infiltrations"]), ci_text(e["losses"]), str(e["errors"]),
+                  difference_text(e.get("vs_next")))
     return [d, a]
+
+
+def interval_text(stat: dict[str, float], digits: int = 2) -> str:
+    """``mean [low, high]`` of a statistic without a count."""
+    return f"{stat['mean']:.{digits}f} [{stat['low']:.{digits}f}, {stat['high']:.{digits}f}]"
+
+
+def metagame_tables(game: dict[str, Any] | None) -> list[Table]:
+    """The meta-game: each strategy's Nash weight and alpha-rank mass, per team."""
+    if game is None:
+        return []
+    out = []
+    for team in ("defenders", "attackers"):
+        rank = {e["strategy"]: e for e in game["alpharank"][team]}
+        table = Table(title=f"Meta-game, {team}: Nash equilibrium mixture and alpha-rank mass",
+                      caption=(f"game value {interval_text(game['value'])} infiltrations per "
+                               f"match; 95 % intervals from {game['rounds']} resamples of "
+                               f"{game['seeds']} seeds") if team == "attackers" else None)
+        table.add_column(team[:-1], overflow="fold",
+                         min_width=name_width(e["strategy"] for e in game["nash"][team]))
+        table.add_column("Nash weight", justify="right")
+        table.add_column("alpha-rank mass", justify="right")
+        for e in game["nash"][team]:
+            table.add_row(escape(wrappable(e["strategy"])), interval_text(e),
+                          interval_text(rank[e["strategy"]]))
+        out.append(table)
+    return out
 
 
 def planning_table(rows: list[dict[str, Any]]) -> Table:

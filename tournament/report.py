@@ -11,7 +11,14 @@ import numpy as np
 
 from tournament import plots
 from tournament.document import Document
-from tournament.render import arena_label, ci_text, pair_cell
+from tournament.render import (
+    NEXT_NOTE,
+    arena_label,
+    ci_text,
+    difference_text,
+    interval_text,
+    pair_cell,
+)
 from tournament.store import Run, Store
 from tournament.summary import summary
 
@@ -86,14 +93,35 @@ def write_report(store: Store, run: Run, out: Path, *,
 
     progress("leaderboards")
     doc.heading("Leaderboards")
+    doc.paragraph(NEXT_NOTE[0].upper() + NEXT_NOTE[1:] + ".")
     doc.table(["rank", "defender", "matches", "infiltrations allowed", "interception rate",
-               "errors"],
+               "errors", "vs next"],
               [[e["rank"], f"`{e['strategy']}`", e["matches"], ci_text(e["infiltrations_allowed"]),
-                ci_text(e["interception_rate"]), e["errors"]]
+                ci_text(e["interception_rate"]), e["errors"], difference_text(e.get("vs_next"))]
                for e in data["leaderboards"]["defenders"]])
-    doc.table(["rank", "attacker", "matches", "infiltrations", "losses", "errors"],
+    doc.table(["rank", "attacker", "matches", "infiltrations", "losses", "errors", "vs next"],
               [[e["rank"], f"`{e['strategy']}`", e["matches"], ci_text(e["infiltrations"]),
-                ci_text(e["losses"]), e["errors"]] for e in data["leaderboards"]["attackers"]])
+                ci_text(e["losses"]), e["errors"], difference_text(e.get("vs_next"))]
+               for e in data["leaderboards"]["attackers"]])
+    game = data.get("metagame")
+    if game is not None:
+        progress("meta-game")
+        doc.heading("Meta-game")
+        doc.paragraph(
+            "Defenders against attackers as a zero-sum matrix game whose payoff is the mean "
+            "number of infiltrations per match, all arenas pooled. The game's value is "
+            f"{interval_text(game['value'])} infiltrations per match: a defender mixture holds "
+            "every attacker to it, and an attacker mixture reaches it against every defender. "
+            "Nash weights are those of the equilibrium mixtures (of several, the one with the "
+            "smallest largest weight), solved with GLOP; alpha-rank masses are the stationary "
+            f"distribution of the multi-population alpha-rank model (m = {game['alpharank']['m']}"
+            f", alpha = {game['alpharank']['alpha']:g}). 95 % intervals from "
+            f"{game['rounds']} resamples of the {game['seeds']} seeds.")
+        for team in ("defenders", "attackers"):
+            mass = {e["strategy"]: e for e in game["alpharank"][team]}
+            doc.table([team[:-1], "Nash weight", "alpha-rank mass"],
+                      [[f"`{e['strategy']}`", interval_text(e), interval_text(mass[e["strategy"]])]
+                       for e in game["nash"][team]])
     boxes = {"infiltrations allowed, by defender": {
         d: [m["infiltrations"] for m in matches if m["defender"] == d] for d in defenders},
         "infiltrations achieved, by attacker": {

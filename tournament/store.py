@@ -406,11 +406,26 @@ class Store:
             return None
         return saved.get("summary") if saved.get("key") == key else None
 
-    def save_summary(self, run_id: int, key: list[Any], data: dict[str, Any]) -> None:
-        """Keep a run's summary for the next ``show`` (replaced when ``key`` changes)."""
-        with self.db:
-            self.db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)",
-                            (f"summary:{run_id}", json.dumps({"key": key, "summary": data})))
+    def save_summary(self, run_id: int, key: list[Any], data: dict[str, Any]) -> bool:
+        """Keep a run's summary for the next ``show`` (replaced when ``key`` changes). A store
+        opened read-only keeps it too if the file can be written right away (else it does not,
+        and says so by returning False): it is a cache, never worth waiting or failing for."""
+        row = (f"summary:{run_id}", json.dumps({"key": key, "summary": data}))
+        if not self.readonly:
+            with self.db:
+                self.db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", row)
+            return True
+        if not os.access(self.path, os.W_OK):
+            return False
+        try:
+            db = sqlite3.connect(self.path, timeout=0.2, isolation_level=None)
+            try:
+                db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", row)
+            finally:
+                db.close()
+        except sqlite3.Error:
+            return False
+        return True
 
     def planning_sample(self, run_id: int, limit: int) -> list[dict[str, Any]]:
         """The per-step planning figures of every k-th stored match of a run, k the smallest

@@ -6,9 +6,12 @@ from __future__ import annotations
 import json
 from collections import defaultdict
 from collections.abc import Iterable
+from itertools import pairwise
 from typing import Any
 
 import numpy as np
+
+from tournament.metagame import metagame
 
 BOOTSTRAP = 2000
 """Bootstrap resamples per interval (seeded: the same data gives the same intervals)."""
@@ -140,6 +143,56 @@ def leaderboards(matches: Iterable[dict[str, Any]]) -> dict[str, list[dict[str, 
     return {"defenders": defenders, "attackers": attackers}
 
 
+def _outcomes(matches: Iterable[dict[str, Any]], team: str) -> dict[str, Any]:
+    """For ``team``: infiltrations as a (strategies, keys) array, NaN where a strategy did not
+    play a key (arena, opponent, seed index), with each key's seed index."""
+    other = "attacker" if team == "defender" else "defender"
+    rows = list(matches)
+    names: dict[str, int] = {}
+    keys: dict[tuple, int] = {}
+    who = np.array([names.setdefault(m[team], len(names)) for m in rows], dtype=np.int64)
+    where = np.array([keys.setdefault((m["arena"], m[other], m["seed_index"]), len(keys))
+                      for m in rows], dtype=np.int64)
+    table = np.full((len(names), len(keys)), np.nan)
+    table[who, where] = [m["infiltrations"] for m in rows]
+    seeds = np.array([k[2] for k in keys], dtype=np.int64)
+    return {"index": names, "table": table, "seeds": seeds}
+
+
+def _paired(outcomes: dict[str, Any], first: str, second: str) -> dict[str, Any]:
+    index, table = outcomes["index"], outcomes["table"]
+    if first in index and second in index:
+        diff = table[index[first]] - table[index[second]]
+        both = ~np.isnan(diff)
+        diff, seeds = diff[both], outcomes["seeds"][both]
+    else:
+        diff, seeds = np.zeros(0), np.zeros(0)
+    mean, low, high = bootstrap_ci(diff, seeds)
+    return {"mean": mean, "low": low, "high": high, "n": len(diff),
+            "significant": bool(len(diff) and (low > 0 or high < 0))}
+
+
+def paired_difference(matches: Iterable[dict[str, Any]], team: str, first: str,
+                      second: str) -> dict[str, Any]:
+    """Infiltrations of ``first`` minus those of ``second`` (two strategies of ``team``) over
+    the matches both played against the same opponent, on the same arena and seed, with a
+    95 % bootstrap interval over seeds; ``significant`` when the interval excludes 0."""
+    return {"team": team, "first": first, "second": second,
+            **_paired(_outcomes(matches, team), first, second)}
+
+
+def add_neighbour_differences(boards: dict[str, list[dict[str, Any]]],
+                              matches: Iterable[dict[str, Any]]) -> None:
+    """Give each leaderboard entry but the last ``vs_next``: its paired difference in
+    infiltrations to the entry ranked below it (``paired_difference``, every match)."""
+    matches = list(matches)
+    for team, board in (("defender", boards["defenders"]), ("attacker", boards["attackers"])):
+        outcomes = _outcomes(matches, team)
+        for entry, below in pairwise(board):
+            entry["vs_next"] = {"strategy": below["strategy"],
+                                **_paired(outcomes, entry["strategy"], below["strategy"])}
+
+
 def planning_times(matches: Iterable[dict[str, Any]],
                    sample: Iterable[dict[str, Any]] | None = None) -> list[dict[str, Any]]:
     """Per strategy variant: planning time per step (mean, median, p95, max) and, for LP
@@ -199,8 +252,10 @@ def planning_times(matches: Iterable[dict[str, Any]],
 
 def summary(matches: Iterable[dict[str, Any]],
             sample: Iterable[dict[str, Any]] | None = None) -> dict[str, Any]:
-    """Everything above, for one run; statistics count a pairing that played the same match
-    on every seed once (``identical`` lists them). ``sample``: see ``planning_times``."""
+    """Everything above and the meta-game (``tournament.metagame``), for one run; pair tables
+    and leaderboards count a pairing that played the same match on every seed once
+    (``identical`` lists them), paired differences and the meta-game take every match as it
+    was played. ``sample``: see ``planning_times``."""
     matches = list(matches)
     statuses: dict[str, int] = defaultdict(int)
     for m in matches:
@@ -208,24 +263,27 @@ def summary(matches: Iterable[dict[str, Any]],
     once = collapse_identical(matches)
     identical = [{"arena": m["arena"], "defender": m["defender"], "attacker": m["attacker"],
                   "seeds": m["identical"]} for m in once if m.get("identical")]
+    boards = leaderboards(once)
+    add_neighbour_differences(boards, matches)
     return {"matches": len(matches), "statuses": dict(statuses),
-            "pairs": pair_table(once), "leaderboards": leaderboards(once),
+            "pairs": pair_table(once), "leaderboards": boards,
+            "metagame": metagame(matches),
             "planning": planning_times(matches, sample), "identical": identical}
 
 
-SUMMARY_VERSION = 1
+SUMMARY_VERSION = 2
 """Bumped whenever ``summary`` changes what it computes, so saved summaries are not reused."""
 
 
 def run_summary(store: Any, run_id: int) -> dict[str, Any]:
     """``summary`` of a stored run, read the light way (memory and time grow with the matches'
     scalar columns; per-step figures are read from at most ``PLANNING_SAMPLE`` matches), and
-    kept in the store for the next call until the run's matches change."""
+    kept in the store (``Store.save_summary``) for the next call until the run's matches
+    change."""
     key = [*store.summary_key(run_id), SUMMARY_VERSION]
     saved = store.cached_summary(run_id, key)
     if saved is not None:
         return saved
     data = summary(store.summary_rows(run_id), store.planning_sample(run_id, PLANNING_SAMPLE))
-    if not store.readonly:
-        store.save_summary(run_id, key, data)
+    store.save_summary(run_id, key, data)
     return data

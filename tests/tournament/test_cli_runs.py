@@ -108,3 +108,27 @@ def test_matches_lists_and_filters_and_delete_removes_a_run(tmp_path, capsys):
     assert main(["delete", "m", "--yes", "--db", db]) == 0
     assert "its 6 matches" in capsys.readouterr().out
     assert main(["show", "m", "--db", db]) == 2
+
+
+def test_show_has_the_metagame_and_compare_measures_a_difference(db, capsys):
+    assert main(["run", "--name", "g", "--defenders", "greedy", "stay", "--attackers", "drone",
+                 "scripted", "--arenas", "small", "--seeds", "4", "--db", db, "--jobs", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "Meta-game, defenders" in out and "vs next" in out and "game value" in out
+    assert main(["show", "g", "--db", db, "--json"]) == 0
+    game = json.loads(capsys.readouterr().out)["summary"]["metagame"]
+    assert game["defenders"] == ["greedy", "stay"] and game["rounds"] > 0
+    assert sum(e["mean"] for e in game["nash"]["attackers"]) == pytest.approx(1)
+
+    assert main(["compare", "stay", "greedy", "g", "--db", db, "--json"]) == 0
+    compared = json.loads(capsys.readouterr().out)
+    assert compared["team"] == "defender"
+    overall = compared["differences"]["overall"]
+    assert overall["n"] == 8 and set(compared["differences"]) == {"small", "overall"}
+    assert main(["compare", "stay", "greedy", "--db", db]) == 0
+    assert "stay minus greedy" in capsys.readouterr().out
+
+    assert main(["compare", "stay", "drone", "--db", db]) == 2
+    assert "not two strategies of one team" in capsys.readouterr().err
+    assert main(["compare", "stay", "greedy", "--team", "attacker", "--db", db]) == 2
+    assert "do not both play attacker" in capsys.readouterr().err

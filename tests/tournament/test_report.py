@@ -27,7 +27,7 @@ def test_report_files(run_db, tmp_path, capsys):
     assert main(["report", "rep", "--db", str(run_db), "--out", str(out)]) == 0
     md = (out / "report.md").read_text()
     page = (out / "index.html").read_text()
-    for heading in ("Pair tables", "Leaderboards", "Planning time per step",
+    for heading in ("Pair tables", "Leaderboards", "Meta-game", "Planning time per step",
                     "Matches on the arena", "Configuration and software"):
         assert f"## {heading}" in md and heading in page
     images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
@@ -39,6 +39,7 @@ def test_report_files(run_db, tmp_path, capsys):
     for software in ("ortools", "pluggy", "rich", "matplotlib"):  # the solver among them
         assert f"| {software} |" in md
     assert "one for each of the 4 pairings" in md  # every defender x attacker
+    assert "| defender | Nash weight | alpha-rank mass |" in md and "vs next" in md
 
 
 def test_replay_terminal_and_gif(run_db, tmp_path, capsys):

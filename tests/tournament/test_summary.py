@@ -5,7 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tournament.summary import bootstrap_ci, leaderboards, pair_table, planning_times, summary
+from tournament.summary import (
+    add_neighbour_differences,
+    bootstrap_ci,
+    leaderboards,
+    pair_table,
+    paired_difference,
+    planning_times,
+    summary,
+)
 
 
 def test_bootstrap_of_a_constant_is_the_constant():
@@ -35,7 +43,7 @@ def test_matches_of_one_seed_are_resampled_together():
 def match(d, a, seed, infil, inter, status="normal", at_fault=None, arena="small"):
     return {"arena": arena, "defender": d, "attacker": a, "seed_index": seed,
             "infiltrations": infil, "interceptions": inter, "active": 2 - infil - inter,
-            "status": status, "at_fault": at_fault,
+            "status": status, "at_fault": at_fault, "steps": 2,
             "planning": {"defender": {"time": [0.001, 0.003], "solve_s": [0.002]},
                          "attacker": {"time": [0.0005]}}}
 
@@ -89,7 +97,7 @@ def test_a_stored_run_summarises_the_light_way_and_is_kept_until_it_changes(tmp_
     from tournament.config import TournamentConfig
     from tournament.runner import run_tournament
     from tournament.store import Store
-    from tournament.summary import run_summary
+    from tournament.summary import SUMMARY_VERSION, run_summary
 
     config = TournamentConfig(defenders=("stay", "greedy"), attackers=("scripted", "drone"),
                               arenas=("small",), seeds=4, name="light")
@@ -103,9 +111,67 @@ def test_a_stored_run_summarises_the_light_way_and_is_kept_until_it_changes(tmp_
             assert (a["team"], a["strategy"], a["steps"], a["max_s"]) == (
                 b["team"], b["strategy"], b["steps"], b["max_s"])
             assert a["mean_s"] == pytest.approx(b["mean_s"])
-        key = [*store.summary_key(run.id), 1]
+        assert light["metagame"] == full["metagame"]
+        key = [*store.summary_key(run.id), SUMMARY_VERSION]
         assert store.cached_summary(run.id, key) == light  # kept
         store.db.execute("DELETE FROM matches WHERE id = (SELECT MAX(id) FROM matches)")
         store.db.commit()
-        assert store.cached_summary(run.id, [*store.summary_key(run.id), 1]) is None
+        assert store.cached_summary(run.id, [*store.summary_key(run.id), SUMMARY_VERSION]) is None
         assert run_summary(store, run.id)["matches"] == full["matches"] - 1
+        store.db.execute("DELETE FROM matches WHERE id = (SELECT MAX(id) FROM matches)")
+        store.db.commit()
+    with Store(tmp_path / "r.sqlite", readonly=True) as store:  # as ``show`` opens it
+        assert run_summary(store, run.id)["matches"] == full["matches"] - 2
+        key = [*store.summary_key(run.id), SUMMARY_VERSION]
+        assert store.cached_summary(run.id, key)["matches"] == full["matches"] - 2  # kept
+
+
+def paired_matches(seeds=20):
+    """``b`` allows one more infiltration than ``a`` against ``drone``, both the same against
+    ``scripted``; ``c`` varies with the seed around ``a``."""
+    rng = np.random.default_rng(0)
+    out = []
+    for s in range(seeds):
+        base = {"drone": int(rng.integers(0, 2)), "scripted": int(rng.integers(0, 3))}
+        for attacker, value in base.items():
+            out.append(match("a", attacker, s, value, 0))
+            out.append(match("b", attacker, s, value + (attacker == "drone"), 0))
+            out.append(match("c", attacker, s, value + int(rng.integers(-1, 2)), 0))
+    return out
+
+
+def test_a_paired_difference_compares_the_same_opponents_and_seeds():
+    d = paired_difference(paired_matches(), "defender", "b", "a")
+    assert d["n"] == 40 and d["mean"] == pytest.approx(0.5) and d["significant"]
+    assert 0 < d["low"] <= 0.5 <= d["high"] < 1  # seeds of +1 and of 0 resampled
+    flipped = paired_difference(paired_matches(), "defender", "a", "b")
+    assert flipped["mean"] == pytest.approx(-0.5) and flipped["significant"]
+    noisy = paired_difference(paired_matches(), "defender", "c", "a")
+    assert noisy["low"] < 0 < noisy["high"] and not noisy["significant"]
+    assert paired_difference(paired_matches(), "defender", "a", "ghost")["n"] == 0
+
+
+def test_only_matches_both_played_are_paired():
+    rows = [m for m in paired_matches() if not (m["defender"] == "a" and m["seed_index"] < 5)]
+    assert paired_difference(rows, "defender", "b", "a")["n"] == 30
+
+
+def test_each_leaderboard_entry_but_the_last_says_how_it_differs_from_the_next():
+    rows = paired_matches()
+    boards = leaderboards(rows)
+    add_neighbour_differences(boards, rows)
+    defenders = boards["defenders"]
+    assert [e["strategy"] for e in defenders][-1] == "b"
+    assert all("vs_next" in e for e in defenders[:-1]) and "vs_next" not in defenders[-1]
+    last_pair = defenders[-2]["vs_next"]
+    assert last_pair["strategy"] == "b" and last_pair["mean"] < 0
+    assert "vs_next" not in boards["attackers"][-1]
+    assert boards["attackers"][0]["vs_next"]["n"] == 60  # three defenders x 20 seeds
+
+
+def test_the_summary_carries_the_metagame():
+    data = summary(paired_matches())
+    game = data["metagame"]
+    assert game["defenders"] == ["a", "b", "c"] and game["attackers"] == ["drone", "scripted"]
+    assert {e["strategy"] for e in game["nash"]["defenders"]} == {"a", "b", "c"}
+    assert game["value"]["low"] <= game["value"]["mean"] <= game["value"]["high"]

@@ -22,7 +22,7 @@ from rich.progress import (
 from tournament.errors import SpecError
 from tournament.limits import MAX_SEED, MAX_TIME_LIMIT
 from tournament.plugins import strategy_registry
-from tournament.render import leaderboard_tables, pair_tables, planning_table
+from tournament.render import leaderboard_tables, metagame_tables, pair_tables, planning_table
 from tournament.seats import DEFAULT_MEMORY_LIMIT, ISOLATIONS, Recipe, probe
 from tournament.strategy import Team
 
@@ -98,6 +98,8 @@ def print_summary(console: Console, data: dict[str, Any], *, arenas: bool) -> No
     for table in pair_tables(pairs):
         console.print(table)
     for table in leaderboard_tables(data["leaderboards"]):
+        console.print(table)
+    for table in metagame_tables(data.get("metagame")):
         console.print(table)
     console.print(planning_table(data["planning"]))
     statuses = ", ".join(f"{k} {v}" for k, v in sorted(data["statuses"].items()))

@@ -1,4 +1,5 @@
-"""Stored runs: ``tournament runs``, ``show`` and ``export``."""
+"""Stored runs: ``tournament runs``, ``show``, ``compare``, ``matches``, ``delete`` and
+``export``."""
 
 from __future__ import annotations
 
@@ -13,9 +14,9 @@ from rich.table import Table
 
 from tournament.cli.common import db_argument, print_summary
 from tournament.errors import SpecError
-from tournament.render import arena_label
+from tournament.render import arena_label, difference_text
 from tournament.store import Store
-from tournament.summary import run_summary
+from tournament.summary import paired_difference, run_summary
 
 
 def register(sub: Any) -> None:
@@ -54,6 +55,22 @@ def register(sub: Any) -> None:
     db_argument(show)
     show.add_argument("--json", action="store_true", help="print the summary as JSON")
     show.set_defaults(run=cmd_show)
+
+    compare = sub.add_parser(
+        "compare", help="paired difference of two strategies of one team",
+        description="Infiltrations of FIRST minus those of SECOND, two strategies of one team, "
+                    "over the matches both played against the same opponents on the same "
+                    "arenas and seeds, per arena and overall, with 95 %% bootstrap intervals "
+                    "over seeds.")
+    compare.add_argument("first", metavar="FIRST", help="strategy variant, as the run labels it")
+    compare.add_argument("second", metavar="SECOND", help="strategy variant to compare with")
+    compare.add_argument("run_name", nargs="?", metavar="RUN",
+                         help="run name or id (default: latest)")
+    compare.add_argument("--team", choices=["defender", "attacker"],
+                         help="the team both play (needed only when both play both)")
+    db_argument(compare)
+    compare.add_argument("--json", action="store_true", help="print the comparison as JSON")
+    compare.set_defaults(run=cmd_compare)
 
     export = sub.add_parser("export", help="export a run's matches",
                             description="Export every stored match of a run as CSV or JSON.")
@@ -96,6 +113,60 @@ def cmd_show(args: argparse.Namespace, console: Console) -> int:
     console.print(f"run [bold]{escape(run.name)}[/bold] (id {run.id}): {run.stored} of "
                   f"{run.total} matches stored" + ("" if run.finished else ", unfinished"))
     print_summary(console, data, arenas=True)
+    return 0
+
+
+def _common_team(rows: list[dict[str, Any]], first: str, second: str,
+                 team: str | None) -> str:
+    """The team both strategies play in the run (``team`` if given and true)."""
+    plays = {t: {m[t] for m in rows} for t in ("defender", "attacker")}
+    both = [t for t in plays if first in plays[t] and second in plays[t]]
+    if team is not None:
+        if team not in both:
+            raise SpecError(f"compare: {first!r} and {second!r} do not both play {team} in "
+                            "this run")
+        return team
+    if not both:
+        known = ", ".join(sorted(plays["defender"] | plays["attacker"]))
+        raise SpecError(f"compare: {first!r} and {second!r} are not two strategies of one team "
+                        f"in this run (its strategies: {known})")
+    if len(both) > 1:
+        raise SpecError(f"compare: {first!r} and {second!r} play both teams; give --team")
+    return both[0]
+
+
+def cmd_compare(args: argparse.Namespace, console: Console) -> int:
+    """``tournament compare``: a paired difference of two strategies, per arena and overall."""
+    with Store(args.db, readonly=True) as store:
+        run = store.run(args.run_name)
+        rows = list(store.summary_rows(run.id))
+    team = _common_team(rows, args.first, args.second, args.team)
+    arenas = sorted({m["arena"] for m in rows})
+    result = {a: paired_difference([m for m in rows if m["arena"] == a], team, args.first,
+                                   args.second) for a in arenas}
+    result["overall"] = paired_difference(rows, team, args.first, args.second)
+    if args.json:
+        sys.stdout.write(json.dumps({"run": run.name, "team": team, "first": args.first,
+                                     "second": args.second, "differences": result}) + "\n")
+        return 0
+    better = "fewer" if team == "defender" else "more"
+    table = Table(title=f"{escape(args.first)} minus {escape(args.second)}: infiltrations per "
+                        f"match ({team}s; {better} is better)",
+                  caption="paired over the same opponents and seeds; * where the 95 % interval "
+                          "excludes 0")
+    for col in ("arena", "paired matches", "difference"):
+        table.add_column(col, justify="left" if col == "arena" else "right", overflow="fold")
+    for arena, diff in result.items():
+        table.add_row(escape(arena_label(arena)), str(diff["n"]), difference_text(diff))
+    console.print(table)
+    overall = result["overall"]
+    if overall["significant"]:
+        good = (overall["mean"] < 0) == (team == "defender")
+        winner, loser = (args.first, args.second) if good else (args.second, args.first)
+        console.print(f"{escape(winner)} beats {escape(loser)} (95 % interval excludes 0)",
+                      highlight=False)
+    else:
+        console.print("no significant difference overall", highlight=False)
     return 0
 
 
