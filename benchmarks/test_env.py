@@ -1,9 +1,11 @@
 """Environment throughput (issue target: at least 5,000 steps per second on thesis-300 with
-random legal actions, simple engine)."""
+random legal actions, simple engine; the Cornell engine, ten substeps a period, is measured
+beside it)."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from tournament.rl.env import RoboFlagParallelEnv, RoboFlagTeamEnv
 
@@ -16,9 +18,10 @@ def _random_actions(rng, obs):
     return out
 
 
-def test_parallel_env_steps_per_second(benchmark):
+@pytest.mark.parametrize("engine", ["simple", "cornell:latency=0.5"])
+def test_parallel_env_steps_per_second(benchmark, engine):
     """Both teams' six agents with random legal actions; resets counted as the steps they end."""
-    env = RoboFlagParallelEnv("thesis-300")
+    env = RoboFlagParallelEnv("thesis-300", engine=engine)
     rng = np.random.default_rng(0)
     state = {"obs": env.reset(seed=0)[0], "seed": 0}
 

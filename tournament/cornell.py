@@ -42,7 +42,7 @@ from tournament.errors import SpecError
 from tournament.game import ACTIVE, INFILTRATED, INTERCEPTED, Event, IllegalMove, validate_orders
 from tournament.record import MatchRecord
 from tournament.seats import DEFAULT_MEMORY_LIMIT, Recipe, StrategyFailed
-from tournament.strategy import Strategy, Team, observe
+from tournament.strategy import Observation, Strategy, Team, observe
 from tournament.variant import coerce, parse_variant
 
 _EPS = 1e-9
@@ -215,6 +215,159 @@ class _Robots:
         return out
 
 
+class CornellMatch:
+    """The arbiter of one Cornell-engine match, advanced a planning period at a time:
+    ``observe`` starts a period and says what each team sees, ``order`` takes a team's orders,
+    ``advance`` sends them and moves the robots through the period. ``play_cornell`` drives it
+    with two strategies; the learning environments drive it from outside."""
+
+    def __init__(self, arena: Arena, begin: Any, options: CornellOptions, *,
+                 keep_trajectories: bool = True) -> None:
+        self.arena, self.options, self.keep_trajectories = arena, options, keep_trajectories
+        self.max_steps = begin.max_steps
+        d_start, a_start = begin.defenders, begin.attackers
+        self.robots = {Team.DEFENDER: _Robots(arena, Team.DEFENDER, d_start),
+                       Team.ATTACKER: _Robots(arena, Team.ATTACKER, a_start)}
+        self.status = np.zeros(len(a_start), dtype=np.int8)
+        self.net = _Network(options, begin.network_rng)
+        # What each team last heard: (positions of both teams, active attackers), and when
+        # that state was sent; and what it planned from at its previous planning instant.
+        self.heard = {t: (d_start.copy(), a_start.copy(), self.status == ACTIVE) for t in Team}
+        self.heard_at = {t: 0.0 for t in Team}
+        self.before = dict(self.heard)
+        self.d_path, self.a_path = [d_start.tolist()], [a_start.tolist()]
+        self.trajectories: dict[str, list] = {
+            t.value: [self.robots[t].pos.round(4).tolist()] for t in Team}
+        self.events: list[Event] = []
+        self.step = 0
+        self.views: dict[Team, tuple[np.ndarray, np.ndarray]] = {}
+        self.orders: dict[Team, tuple[np.ndarray, np.ndarray]] = {}
+
+    @property
+    def over(self) -> bool:
+        """No attacker is active (by the arbiter's truth)."""
+        return not (self.status == ACTIVE).any()
+
+    def _deliver(self, now: float) -> None:
+        for kind, team, sent, payload in self.net.due(now):
+            if kind == "state":
+                if sent >= self.heard_at[team]:
+                    self.heard[team], self.heard_at[team] = payload, sent
+            else:
+                unit, sector = payload
+                moving = self.status[unit] == ACTIVE if team is Team.ATTACKER else True
+                if moving:
+                    self.robots[team].order(unit, sector, sent, self.options.speed)
+
+    def _broadcast(self, now: float) -> None:
+        """The arbiter sends the true state, quantised to sectors, to both teams."""
+        truth = (self.robots[Team.DEFENDER].sectors(), self.robots[Team.ATTACKER].sectors(),
+                 self.status == ACTIVE)
+        for team in Team:
+            self.net.send(now, team, "state", truth)
+
+    def _target_sector(self, team: Team, unit: int) -> int:
+        r, c = self.robots[team].target[unit]
+        return round(r) * self.arena.width + round(c)
+
+    def _capture(self, now_step: int) -> None:
+        d_pos = self.robots[Team.DEFENDER].pos
+        a_pos = self.robots[Team.ATTACKER].pos
+        for i in np.flatnonzero(self.status == ACTIVE):
+            gap = np.hypot(*(d_pos - a_pos[i]).T)
+            if gap.min() <= self.options.capture_radius + _EPS:
+                d = int(np.argmin(gap))
+                sector = self._target_sector(Team.ATTACKER, int(i))
+                self.events.append(Event(now_step, "interception", int(i), sector, d,
+                                         swap=self._target_sector(Team.DEFENDER, d) != sector))
+                self.status[i] = INTERCEPTED
+
+    def _infiltrate(self, now_step: int) -> None:
+        a, w = self.robots[Team.ATTACKER], self.arena.width
+        for i in np.flatnonzero(self.status == ACTIVE):
+            r, c = a.pos[i]
+            rr, cc = math.floor(r + 0.5), math.floor(c + 0.5)
+            inside = max(abs(r - rr), abs(c - cc)) < 0.5 - _EPS
+            if inside and self.arena.dz_mask[rr * w + cc]:
+                self.events.append(Event(now_step, "infiltration", int(i),
+                                         self._target_sector(Team.ATTACKER, int(i))))
+                self.status[i] = INFILTRATED
+
+    def observe(self) -> dict[Team, Observation]:
+        """Start a period: the state goes out, what has arrived is delivered, and each team
+        sees the newest state that reached it."""
+        now = float(self.step)
+        self._broadcast(now)
+        self._deliver(now)
+        seen = {}
+        for team in Team:
+            d_seen, a_seen, active_seen = self.heard[team]
+            d_prev, a_prev, _ = self.before[team]
+            all_on = np.ones(len(d_seen), dtype=bool)
+            if team is Team.DEFENDER:
+                self.views[team] = d_seen, all_on
+                seen[team] = observe(self.step, d_seen, all_on, a_seen, active_seen, a_prev,
+                                     d_prev)
+            else:
+                self.views[team] = a_seen, active_seen
+                seen[team] = observe(self.step, a_seen, active_seen, d_seen, all_on, d_prev,
+                                     a_prev)
+        for team in Team:
+            self.before[team] = self.heard[team]  # next period's "one step earlier"
+        self.orders = {}
+        return seen
+
+    def order(self, team: Team, dest: Any) -> None:
+        """A team's orders for this period, checked against what it saw; an illegal order is
+        the team's fault (``StrategyFailed``)."""
+        own, own_active = self.views[team]  # the engine's copy, not the strategy's
+        try:
+            valid = validate_orders(self.arena, team, own, own_active, dest, one_move=False)
+        except IllegalMove as exc:
+            raise StrategyFailed(team, "illegal_move", f"{team.value}: {exc}") from None
+        self.orders[team] = (np.array(valid), own_active)
+
+    def advance(self) -> list[Event]:
+        """Send this period's orders (within the bandwidth) and move every robot through the
+        period; returns the period's events."""
+        now, options, sub = float(self.step), self.options, self.options.substeps
+        first = len(self.events)
+        for team in Team:
+            if team not in self.orders:
+                continue
+            dest, active = self.orders[team]
+            units = np.flatnonzero(active)
+            limit = options.bandwidth or len(units)
+            rotate = self.step % max(len(units), 1)
+            ranked = np.roll(units, -rotate)
+            for k, unit in enumerate(ranked):
+                if k >= limit:
+                    self.net.counts[team.value]["orders_over_bandwidth"] += 1
+                    continue
+                self.net.send(now, team, "orders", (int(unit), int(dest[unit])))
+        self._deliver(now)
+        self.step += 1
+        for s in range(1, sub + 1):
+            self._deliver(now + (s - 1) / sub)  # what has arrived by the start of this substep
+            for team in Team:
+                # Every robot moves: one that is out of play finishes the move it was making
+                # (it gets no new orders) and then stays.
+                self.robots[team].step(1.0 / sub, np.ones(len(self.robots[team].pos),
+                                                          dtype=bool))
+            if self.arena.rules.swap_intercepts or s == sub:
+                self._capture(self.step)
+            self._infiltrate(self.step)
+            if s < sub:
+                self._broadcast(now + s / sub)
+            if self.keep_trajectories:
+                for team in Team:
+                    self.trajectories[team.value].append(
+                        self.robots[team].pos.round(4).tolist())
+        self.d_path.append(self.robots[Team.DEFENDER].sectors().tolist())
+        self.a_path.append(self.robots[Team.ATTACKER].sectors().tolist())
+        return self.events[first:]
+
+
 def play_cornell(
     arena: Arena,
     defender: Strategy | Recipe,
@@ -233,157 +386,45 @@ def play_cornell(
     options = options or CornellOptions()
     begin = start_match(arena, seed, max_steps)
     seed, max_steps = begin.seed, begin.max_steps
-    d_rng, a_rng, net_rng = begin.defender_rng, begin.attacker_rng, begin.network_rng
-    d_start, a_start = begin.defenders, begin.attackers
-    robots = {Team.DEFENDER: _Robots(arena, Team.DEFENDER, d_start),
-              Team.ATTACKER: _Robots(arena, Team.ATTACKER, a_start)}
-    status = np.zeros(len(a_start), dtype=np.int8)
-    net = _Network(options, net_rng)
-    # What each team last heard: (positions of both teams, active attackers), and when that
-    # state was sent; and what it planned from at its previous planning instant.
-    heard = {t: (d_start.copy(), a_start.copy(), status == ACTIVE) for t in Team}
-    heard_at = {t: 0.0 for t in Team}
-    before = dict(heard)
+    match = CornellMatch(arena, begin, options, keep_trajectories=keep_trajectories)
     times: dict[str, list[float]] = {t.value: [] for t in Team}
     figures: dict[str, list[dict[str, Any]]] = {t.value: [] for t in Team}
-    d_path, a_path = [d_start.tolist()], [a_start.tolist()]
-    trajectories: dict[str, list] = {t.value: [robots[t].pos.round(4).tolist()] for t in Team}
-    events: list[Event] = []
     players = Players(defender, attacker, time_limit=time_limit, isolation=isolation,
                       memory_limit=memory_limit)
     seen = players.seen
     result, end, message, at_fault = "normal", "max_steps", None, None
-    sub = options.substeps
-    step = 0
-
-    def deliver(now: float) -> None:
-        for kind, team, sent, payload in net.due(now):
-            if kind == "state":
-                if sent >= heard_at[team]:
-                    heard[team], heard_at[team] = payload, sent
-            else:
-                unit, sector = payload
-                moving = status[unit] == ACTIVE if team is Team.ATTACKER else True
-                if moving:
-                    robots[team].order(unit, sector, sent, options.speed)
-
-    w = arena.width
-
-    def broadcast(now: float) -> None:
-        """The arbiter sends the true state, quantised to sectors, to both teams."""
-        truth = (robots[Team.DEFENDER].sectors(), robots[Team.ATTACKER].sectors(),
-                 status == ACTIVE)
-        for team in Team:
-            net.send(now, team, "state", truth)
-
-    def target_sector(team: Team, unit: int) -> int:
-        r, c = robots[team].target[unit]
-        return round(r) * w + round(c)
-
-    def capture(now_step: int) -> None:
-        d_pos = robots[Team.DEFENDER].pos
-        a_pos = robots[Team.ATTACKER].pos
-        for i in np.flatnonzero(status == ACTIVE):
-            gap = np.hypot(*(d_pos - a_pos[i]).T)
-            if gap.min() <= options.capture_radius + _EPS:
-                d = int(np.argmin(gap))
-                sector = target_sector(Team.ATTACKER, int(i))
-                events.append(Event(now_step, "interception", int(i), sector, d,
-                                    swap=target_sector(Team.DEFENDER, d) != sector))
-                status[i] = INTERCEPTED
-
-    def infiltrate(now_step: int) -> None:
-        a = robots[Team.ATTACKER]
-        for i in np.flatnonzero(status == ACTIVE):
-            r, c = a.pos[i]
-            rr, cc = math.floor(r + 0.5), math.floor(c + 0.5)
-            inside = max(abs(r - rr), abs(c - cc)) < 0.5 - _EPS
-            if inside and arena.dz_mask[rr * w + cc]:
-                events.append(Event(now_step, "infiltration", int(i),
-                                    target_sector(Team.ATTACKER, int(i))))
-                status[i] = INFILTRATED
-
     try:
         players.__enter__()
-        players.start(arena, {Team.DEFENDER: d_rng, Team.ATTACKER: a_rng})
-        while step < max_steps:
-            if not (status == ACTIVE).any():
+        players.start(arena, {Team.DEFENDER: begin.defender_rng,
+                              Team.ATTACKER: begin.attacker_rng})
+        while match.step < max_steps:
+            if match.over:
                 end = "all_inactive"
                 break
-            now = float(step)
-            broadcast(now)
-            deliver(now)
-            orders: dict[Team, tuple[np.ndarray, np.ndarray]] = {}
-            views: dict[Team, tuple[np.ndarray, np.ndarray]] = {}
-            for team in Team:
-                d_seen, a_seen, active_seen = heard[team]
-                d_prev, a_prev, _ = before[team]
-                all_on = np.ones(len(d_seen), dtype=bool)
-                if team is Team.DEFENDER:
-                    views[team] = d_seen, all_on
-                    seen[team] = observe(step, d_seen, all_on, a_seen, active_seen, a_prev,
-                                         d_prev)
-                else:
-                    views[team] = a_seen, active_seen
-                    seen[team] = observe(step, a_seen, active_seen, d_seen, all_on, d_prev,
-                                         a_prev)
-            for team in Team:
-                before[team] = heard[team]  # next step's "one step earlier"
+            seen.update(match.observe())
             for team in Team:
                 dest, info, elapsed = players.step(team, seen[team])
                 times[team.value].append(elapsed)
                 figures[team.value].append(info)
-                own, own_active = views[team]  # the engine's copy, not the strategy's
-                try:
-                    valid = validate_orders(arena, team, own, own_active, dest, one_move=False)
-                except IllegalMove as exc:
-                    raise StrategyFailed(team, "illegal_move", f"{team.value}: {exc}") from None
-                orders[team] = (np.array(valid), own_active)
-            for team, (dest, active) in orders.items():
-                units = np.flatnonzero(active)
-                limit = options.bandwidth or len(units)
-                rotate = step % max(len(units), 1)
-                ranked = np.roll(units, -rotate)
-                for k, unit in enumerate(ranked):
-                    if k >= limit:
-                        net.counts[team.value]["orders_over_bandwidth"] += 1
-                        continue
-                    net.send(now, team, "orders", (int(unit), int(dest[unit])))
-            deliver(now)
-            step += 1
-            for s in range(1, sub + 1):
-                deliver(now + (s - 1) / sub)  # what has arrived by the start of this substep
-                for team in Team:
-                    # Every robot moves: one that is out of play finishes the move it was
-                    # making (it gets no new orders) and then stays.
-                    robots[team].step(1.0 / sub, np.ones(len(robots[team].pos), dtype=bool))
-                if arena.rules.swap_intercepts or s == sub:
-                    capture(step)
-                infiltrate(step)
-                if s < sub:
-                    broadcast(now + s / sub)
-                if keep_trajectories:
-                    for team in Team:
-                        trajectories[team.value].append(robots[team].pos.round(4).tolist())
-            d_path.append(robots[Team.DEFENDER].sectors().tolist())
-            a_path.append(robots[Team.ATTACKER].sectors().tolist())
+                match.order(team, dest)
+            match.advance()
         else:
-            end = "all_inactive" if not (status == ACTIVE).any() else "max_steps"
+            end = "all_inactive" if match.over else "max_steps"
     except StrategyFailed as failure:
         result = end = failure.status
         message = str(failure)
         at_fault = failure.team.value
     finally:
         players.__exit__()
-    extra: dict[str, Any] = {"options": asdict(options), "messages": net.counts}
+    extra: dict[str, Any] = {"options": asdict(options), "messages": match.net.counts}
     if keep_trajectories:
-        extra["trajectories"] = trajectories
+        extra["trajectories"] = match.trajectories
     return MatchRecord(
         arena=arena.name, arena_digest=arena.digest, width=arena.width,
         defender=players.label(Team.DEFENDER), attacker=players.label(Team.ATTACKER), seed=seed,
         rules=arena.rules.to_dict(), max_steps=max_steps, time_limit=time_limit,
-        status=result, end=end, message=message, at_fault=at_fault, steps=step,
-        defender_positions=d_path, attacker_positions=a_path, events=events,
+        status=result, end=end, message=message, at_fault=at_fault, steps=match.step,
+        defender_positions=match.d_path, attacker_positions=match.a_path, events=match.events,
         planning_time=times, figures=figures, engine="cornell", oracle=players.oracle,
         versions=dict(versions()),
         extra=extra,

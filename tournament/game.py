@@ -137,7 +137,9 @@ def validate_orders(arena: Arena, team: Team, current: np.ndarray, active: np.nd
     """Check one team's orders against where its units are (as far as it knows): a
     neighbour or staying (unless ``one_move`` is off: robots that drive at bounded speed may
     be sent farther), never an obstacle, never the DZ for a defender, no two units in one
-    sector. Returns the destinations (inactive units stay) or raises IllegalMove."""
+    sector (unless they are both there already and stay: sensed positions, as on the Cornell
+    engine, can put two robots in one sector). Returns the destinations (inactive units stay)
+    or raises IllegalMove."""
     try:
         dest = np.asarray(destinations)
     except Exception as exc:  # an object numpy cannot read
@@ -173,7 +175,7 @@ def validate_orders(arena: Arena, team: Team, current: np.ndarray, active: np.nd
         if s in closed:
             what = "an obstacle" if arena.obstacle_mask[s] else "in the defense zone"
             raise IllegalMove(team, f"unit {i}: sector {s} is {what}")
-        if s in seen:
+        if s in seen and not (s == c == here[seen[s]]):  # sharing a sector by staying in it
             raise IllegalMove(team, f"units [{seen[s]}, {i}] would both end in sector {s}")
         seen[s] = i
     return out

@@ -49,7 +49,7 @@ def resolve_clashes(
     Where several units want one sector, a unit already standing there keeps it, else the
     lowest-numbered unit gets it; the others stay where they are, which can in turn bump units
     that wanted to move into their sectors. Units not ``movable`` (inactive) stay and block
-    nothing. ``current`` must hold distinct sectors for the movable units.
+    nothing. Units that already share a sector (sensed positions can) may stay there.
     """
     current = np.asarray(current, dtype=np.int64)
     out = np.asarray(desired, dtype=np.int64).copy()
@@ -63,10 +63,12 @@ def resolve_clashes(
         order = sorted(idx, key=lambda i: (out[i] != current[i], i))
         for i in order:
             s = int(out[i])
-            if s in claims:
+            if s not in claims:
+                claims[s] = i
+            elif out[i] != current[i]:
                 out[i] = current[i]
                 bumped = True
-            else:
-                claims[s] = i
+            # else: two units already share the sector (sensed positions, as on the Cornell
+            # engine, can); staying is all either can do.
         if not bumped:
             return out

@@ -140,6 +140,19 @@ def test_at_most_one_unit_of_a_team_per_sector():
         g.advance([sid(1, 2), sid(1, 2)], [sid(5, 5)])
 
 
+def test_units_sensed_in_one_sector_may_stay_there_but_not_be_joined():
+    from tournament.game import validate_orders
+
+    arena = make_arena()
+    here = np.array([sid(1, 1), sid(1, 1), sid(3, 3)])  # as the Cornell engine may sense them
+    on = np.ones(3, dtype=bool)
+    stay = validate_orders(arena, Team.ATTACKER, here, on, here, one_move=False)
+    assert stay == here.tolist()
+    with pytest.raises(IllegalMove, match="would both end in sector"):
+        validate_orders(arena, Team.ATTACKER, here, on, [sid(1, 1), sid(1, 1), sid(1, 1)],
+                        one_move=False)
+
+
 def test_inactive_attackers_do_not_block_teammates():
     g = state([(0, 6)], [(2, 2), (1, 1)])
     g.advance([sid(0, 6)], [sid(3, 3), sid(2, 2)])

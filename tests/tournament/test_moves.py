@@ -39,6 +39,14 @@ def test_resolve_clashes_random_orders_never_clash():
         assert ((out == desired) | (out == current)).all()
 
 
+def test_resolve_clashes_ends_when_units_already_share_a_sector():
+    # Sensed positions (the Cornell engine's) can put two robots in one sector.
+    out = resolve_clashes(np.array([4, 4, 7]), np.array([4, 4, 4]))
+    assert out.tolist() == [4, 4, 7]
+    out = resolve_clashes(np.array([4, 4]), np.array([5, 5]))
+    assert out.tolist() == [5, 4]
+
+
 def test_step_towards_goes_around_the_dz_for_defenders():
     arena = make_arena()
     here, goal = 3 * 7 + 2, 3 * 7 + 4

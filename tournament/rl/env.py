@@ -26,7 +26,8 @@ from tournament.rl.encoding import n_actions, observation_size
 from tournament.rl.match import SteppedMatch
 from tournament.strategy import Team
 
-ENGINES = ("simple",)
+ENGINES = ("simple", "cornell")
+"""The engines an environment plays on (``cornell`` takes options: ``cornell:latency=0.5``)."""
 
 
 def _arena(arena: Arena | str) -> Arena:
@@ -53,10 +54,10 @@ class _Trace:
     """What ``tournament.render.board`` reads of a record, for a match in progress."""
 
     def __init__(self, match: SteppedMatch) -> None:
-        self.steps = match.state.step
+        self.steps = match.step_count
         self.defender_positions = [d for d, _ in match.path]
         self.attacker_positions = [a for _, a in match.path]
-        self._events = list(match.state.events)
+        self._events = list(match.events)
 
     def attacker_status(self, step: int) -> list[str]:
         status = ["active"] * len(self.attacker_positions[0])
@@ -76,7 +77,7 @@ class _Board:
 
     def render(self) -> str | None:
         """The board as text (``ansi``), or printed (``human``)."""
-        if self.match.state is None:
+        if self.match.state is None:  # not reset yet
             return None
         from rich.console import Console
 
@@ -98,7 +99,9 @@ class RoboFlagParallelEnv(_Board, ParallelEnv):
 
     Parameters:
         arena: an arena or the name of a registered one.
-        engine: "simple" (the thesis's sector game).
+        engine: "simple" (the thesis's sector game) or "cornell" with options
+            ("cornell:latency=0.5,drop=0.1", ``tournament.cornell.CornellOptions``); on the
+            Cornell engine agents observe the newest state that reached their team.
         opponent: a strategy spec (or strategy) that plays ``opponent_team`` inside the
             environment; None: both teams are agents.
         opponent_team: "defender" or "attacker" (the team of ``opponent``).
@@ -109,11 +112,9 @@ class RoboFlagParallelEnv(_Board, ParallelEnv):
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["ansi", "human"],
                                           "name": "roboflag_v0", "is_parallelizable": True}
 
-    def __init__(self, arena: Arena | str = "thesis-300", *, engine: str = "simple",
+    def __init__(self, arena: Arena | str = "thesis-300", *, engine: str | dict = "simple",
                  opponent: Any = None, opponent_team: str | Team | None = None,
                  max_steps: int | None = None, render_mode: str | None = None) -> None:
-        if engine not in ENGINES:
-            raise ValueError(f"engine must be one of {', '.join(ENGINES)}, not {engine!r}")
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be ansi or human, not {render_mode!r}")
         if opponent is not None and opponent_team is None:
@@ -121,7 +122,8 @@ class RoboFlagParallelEnv(_Board, ParallelEnv):
         team = None if opponent_team is None else Team(opponent_team)
         self.arena = _arena(arena)
         self.render_mode = render_mode
-        self.match = SteppedMatch(self.arena, max_steps=max_steps, opponent=_opponent(opponent),
+        self.match = SteppedMatch(self.arena, engine=engine,
+                                  max_steps=max_steps, opponent=_opponent(opponent),
                                   opponent_team=team if opponent is not None else None)
         self.units = {t: list(range(self.arena.defenders.count if t is Team.DEFENDER
                                     else self.arena.attackers.count))
@@ -210,10 +212,8 @@ class RoboFlagTeamEnv(_Board, gymnasium.Env):
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["ansi", "human"]}
 
     def __init__(self, arena: Arena | str = "thesis-300", team: str | Team = "defender", *,
-                 opponent: Any = None, engine: str = "simple", max_steps: int | None = None,
+                 opponent: Any = None, engine: str | dict = "simple", max_steps: int | None = None,
                  render_mode: str | None = None) -> None:
-        if engine not in ENGINES:
-            raise ValueError(f"engine must be one of {', '.join(ENGINES)}, not {engine!r}")
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be ansi or human, not {render_mode!r}")
         self.team = Team(team)
@@ -221,7 +221,8 @@ class RoboFlagTeamEnv(_Board, gymnasium.Env):
             opponent = "scripted" if self.team is Team.DEFENDER else "assign"
         self.arena = _arena(arena)
         self.render_mode = render_mode
-        self.match = SteppedMatch(self.arena, max_steps=max_steps, opponent=_opponent(opponent),
+        self.match = SteppedMatch(self.arena, engine=engine,
+                                  max_steps=max_steps, opponent=_opponent(opponent),
                                   opponent_team=self.team.enemy)
         units = (self.arena.defenders.count if self.team is Team.DEFENDER
                  else self.arena.attackers.count)

@@ -24,13 +24,52 @@ def test_parallel_env_with_a_strategy_inside_passes_the_api_test():
     parallel_api_test(env, num_cycles=200)
 
 
+def test_parallel_env_on_the_cornell_engine_passes_the_api_test():
+    env = RoboFlagParallelEnv("small", engine="cornell:latency=0.5,jitter=0.3,drop=0.1")
+    parallel_api_test(env, num_cycles=200)
+
+
 def test_parallel_env_is_seeded():
     parallel_seed_test(lambda: RoboFlagParallelEnv("small"), num_cycles=50)
 
 
 @pytest.mark.parametrize("team", ["defender", "attacker"])
-def test_team_env_passes_gymnasium_check_env(team):
-    check_env(RoboFlagTeamEnv("small", team), skip_render_check=False)
+@pytest.mark.parametrize("engine", ["simple", "cornell:latency=0.5"])
+def test_team_env_passes_gymnasium_check_env(team, engine):
+    check_env(RoboFlagTeamEnv("small", team, engine=engine), skip_render_check=False)
+
+
+@pytest.mark.parametrize("engine", ["cornell:latency=0.5,jitter=0.4,drop=0.1",
+                                    {"kind": "cornell", "bandwidth": 1, "latency": 1.0}])
+def test_on_the_cornell_engine_reset_plays_the_engines_match_of_that_seed(strategies, arenas,
+                                                                         engine):
+    from tournament.cornell import CornellOptions, engine_from_spec, play_cornell
+
+    arena = arenas.get("thesis-300")
+    options = CornellOptions(**engine_from_spec(engine)[1])
+    for seed in (2, 5):
+        record = play_cornell(arena, strategies.create("stay"), strategies.create("scripted"),
+                              seed, options, time_limit=None)
+        env = RoboFlagTeamEnv(arena, "defender", opponent="scripted", engine=engine)
+        env.reset(seed=seed)
+        total, done = 0.0, False
+        while not done:
+            _, reward, terminated, truncated, _ = env.step(np.zeros(arena.defenders.count, int))
+            total += reward
+            done = terminated or truncated
+        assert [p[1] for p in env.match.path] == record.attacker_positions
+        assert env.match.events == record.events and env.match.step_count == record.steps
+        infiltrations = sum(e.kind == "infiltration" for e in record.events)
+        assert total == len(record.events) - 2 * infiltrations
+
+
+def test_an_unknown_engine_is_refused():
+    from tournament.errors import SpecError
+
+    with pytest.raises(SpecError, match="unknown engine 'warp'"):
+        RoboFlagTeamEnv("small", engine="warp")
+    with pytest.raises(SpecError, match="latency"):
+        RoboFlagParallelEnv("small", engine="cornell:latency=-1")
 
 
 def test_reset_plays_the_tournament_match_of_that_seed(strategies, arenas):
