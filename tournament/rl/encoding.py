@@ -11,7 +11,13 @@ Observations: per unit, a float32 vector in [0, 1] that carries everything a str
     [step / max_steps, own row, own column,
      every own unit's row, column, active (this unit's team, in unit order),
      every enemy's row, column, active,
-     every enemy's previous row, column, every own unit's previous row, column]
+     every enemy's previous row, column, every own unit's previous row, column,
+     per action: the distance in moves from its destination to the DZ / the arena's largest,
+     per action: the distance from its destination to the nearest active enemy, in moves on the
+         open grid (Chebyshev with 8 neighbours, Manhattan with 4), capped at ``NEAR`` / ``NEAR``]
+
+The per-action features are derived from the rest and the arena, which every strategy knows;
+they spare a learner the arena's geometry (``action_features`` reads them back).
 """
 
 from __future__ import annotations
@@ -20,6 +26,11 @@ import numpy as np
 
 from tournament.arena import _OFFSETS, Arena
 from tournament.strategy import Observation, Team
+
+NEAR = 8
+"""Enemy distances in the observation are capped at this many moves."""
+ACTION_FEATURES = ("dz_distance", "enemy_distance")
+"""The per-action features at the end of each observation vector, in order."""
 
 
 def moves(arena: Arena) -> np.ndarray:
@@ -46,8 +57,13 @@ def _tables(arena: Arena) -> dict[str, np.ndarray]:
         legal_a = inside & ~arena.obstacle_mask[dest]
         rc = np.stack([sectors // arena.width / max(arena.height - 1, 1),
                        sectors % arena.width / max(arena.width - 1, 1)], axis=1)
+        dz = arena.dist_to_dz
+        finite = np.isfinite(dz)
+        top = max(float(dz[finite].max()) if finite.any() else 1.0, 1.0)
+        dz_feature = np.where(finite, dz / top, 1.0).astype(np.float32)
         return {"dest": dest, "inside": inside, "defender": legal_d.astype(np.int8),
-                "attacker": legal_a.astype(np.int8), "rc": rc.astype(np.float32)}
+                "attacker": legal_a.astype(np.int8), "rc": rc.astype(np.float32),
+                "dz": dz_feature[dest]}
 
     return arena.cached(("rl_tables",), build)
 
@@ -78,19 +94,40 @@ def observation_size(arena: Arena, team: Team) -> int:
     """Length of one unit's observation vector."""
     own = arena.defenders.count if team is Team.DEFENDER else arena.attackers.count
     enemy = arena.attackers.count if team is Team.DEFENDER else arena.defenders.count
-    return 3 + 3 * own + 3 * enemy + 2 * enemy + 2 * own
+    return 3 + 3 * own + 3 * enemy + 2 * enemy + 2 * own + len(ACTION_FEATURES) * n_actions(arena)
+
+
+def action_features(observations: np.ndarray, actions: int) -> np.ndarray:
+    """(units, features, actions): the per-action features at the end of observation vectors
+    (``actions``: actions per unit, the action mask's length), in the order of
+    ``ACTION_FEATURES``."""
+    tail = np.asarray(observations)[..., -len(ACTION_FEATURES) * actions:]
+    return tail.reshape(*tail.shape[:-1], len(ACTION_FEATURES), actions)
 
 
 def encode(arena: Arena, obs: Observation, max_steps: int) -> np.ndarray:
     """(own units, observation_size): every unit's observation vector."""
-    rc = _tables(arena)["rc"]
+    tables = _tables(arena)
+    rc = tables["rc"]
     own, enemy = rc[obs.own], rc[obs.enemy]
     shared = np.concatenate([
         np.column_stack([own, obs.own_active]).ravel(),
         np.column_stack([enemy, obs.enemy_active]).ravel(),
         rc[obs.enemy_prev].ravel(), rc[obs.own_prev].ravel()])
-    out = np.empty((len(own), 3 + len(shared)), dtype=np.float32)
+    k = n_actions(arena)
+    out = np.empty((len(own), 3 + len(shared) + 2 * k), dtype=np.float32)
     out[:, 0] = min(obs.step / max(max_steps, 1), 1.0)
     out[:, 1:3] = own
-    out[:, 3:] = shared[None, :]
+    out[:, 3:3 + len(shared)] = shared[None, :]
+    out[:, -2 * k:-k] = tables["dz"][obs.own]
+    dest = tables["dest"][obs.own]  # (units, actions)
+    foes = np.asarray(obs.enemy)[np.asarray(obs.enemy_active, dtype=bool)]
+    if len(foes):
+        w = arena.width
+        dr = np.abs(dest[:, :, None] // w - foes[None, None, :] // w)
+        dc = np.abs(dest[:, :, None] % w - foes[None, None, :] % w)
+        gap = np.maximum(dr, dc) if arena.neighbourhood == 8 else dr + dc
+        out[:, -k:] = np.minimum(gap.min(axis=2), NEAR) / NEAR
+    else:
+        out[:, -k:] = 1.0
     return out
