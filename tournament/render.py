@@ -212,33 +212,45 @@ def difference_text(diff: dict[str, Any] | None, digits: int = 2) -> str:
 
 
 NEXT_NOTE = ("vs next: paired difference in infiltrations to the one ranked below (same arenas, "
-             "opponents, seeds); * where its 95 % interval excludes 0")
+             "opponents, seeds); * where its 95 % interval excludes 0 (the intervals: --json, "
+             "tournament compare)")
+
+
+def next_text(diff: dict[str, Any] | None) -> str:
+    """A leaderboard's ``vs next`` cell: the paired difference, ``*`` when significant."""
+    if not diff or diff.get("n", 0) == 0:
+        return "-"
+    return f"{diff['mean']:+.2f}" + (" *" if diff["significant"] else "  ")
 
 
 def leaderboard_tables(boards: dict[str, list[dict[str, Any]]]) -> list[Table]:
     """The defender and attacker leaderboards, each entry with its paired difference to the
-    next."""
-    d = Table(title="Defenders (fewest infiltrations allowed first)", caption=NEXT_NOTE)
-    d.add_column("rank", no_wrap=True, justify="right")
-    d.add_column("defender", overflow="fold",
-                 min_width=name_width(e["strategy"] for e in boards["defenders"]))
-    for col in ("matches", "infiltrations allowed", "interception rate", "errors", "vs next"):
-        d.add_column(col, justify="right")
-    for e in boards["defenders"]:
-        d.add_row(str(e["rank"]), escape(wrappable(e["strategy"])), str(e["matches"]),
-                  ci_text(e["infiltrations_allowed"]), ci_text(e["interception_rate"]),
-                  str(e["errors"]), difference_text(e.get("vs_next")))
-    a = Table(title="Attackers (most infiltrations first)", caption=NEXT_NOTE)
-    a.add_column("rank", no_wrap=True, justify="right")
-    a.add_column("attacker", overflow="fold",
-                 min_width=name_width(e["strategy"] for e in boards["attackers"]))
-    for col in ("matches", "infiltrations", "losses", "errors", "vs next"):
-        a.add_column(col, justify="right")
-    for e in boards["attackers"]:
-        a.add_row(str(e["rank"]), escape(wrappable(e["strategy"])), str(e["matches"]),
-                  ci_text(e["infiltrations"]), ci_text(e["losses"]), str(e["errors"]),
-                  difference_text(e.get("vs_next")))
-    return [d, a]
+    next (an errors column only where some strategy had errors; match counts are in the pair
+    tables and ``--json``)."""
+    layout = (("defenders", "defender", "Defenders (fewest infiltrations allowed first)",
+               (("infiltrations", "infiltrations_allowed"),
+                ("interception rate", "interception_rate"))),
+              ("attackers", "attacker", "Attackers (most infiltrations first)",
+               (("infiltrations", "infiltrations"), ("losses", "losses"))))
+    out = []
+    for key, label, title, stats in layout:
+        entries = boards[key]
+        errors = any(e["errors"] for e in entries)
+        table = Table(title=title, caption=NEXT_NOTE, box=box.SIMPLE_HEAD, pad_edge=False)
+        table.add_column("#", no_wrap=True, justify="right")
+        table.add_column(label, overflow="fold",
+                         min_width=name_width(e["strategy"] for e in entries))
+        for name, _ in stats:  # intervals stay whole: the names fold first
+            table.add_column(name, justify="right", no_wrap=True, min_width=17)
+        for col in (*(("errors",) if errors else ()), "vs next"):
+            table.add_column(col, justify="right", no_wrap=True)
+        for e in entries:
+            table.add_row(str(e["rank"]), escape(wrappable(e["strategy"])),
+                          *(ci_text(e[field]) for _, field in stats),
+                          *((str(e["errors"]),) if errors else ()),
+                          next_text(e.get("vs_next")))
+        out.append(table)
+    return out
 
 
 def interval_text(stat: dict[str, float], digits: int = 2) -> str:

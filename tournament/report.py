@@ -12,7 +12,6 @@ import numpy as np
 from tournament import plots
 from tournament.document import Document
 from tournament.render import (
-    NEXT_NOTE,
     arena_label,
     ci_text,
     difference_text,
@@ -93,7 +92,9 @@ def write_report(store: Store, run: Run, out: Path, *,
 
     progress("leaderboards")
     doc.heading("Leaderboards")
-    doc.paragraph(NEXT_NOTE[0].upper() + NEXT_NOTE[1:] + ".")
+    doc.paragraph("vs next: the paired difference in infiltrations to the one ranked below (same "
+                  "arenas, opponents and seeds) with its 95 % bootstrap interval over seeds; "
+                  "* where the interval excludes 0.")
     doc.table(["rank", "defender", "matches", "infiltrations allowed", "interception rate",
                "errors", "vs next"],
               [[e["rank"], f"`{e['strategy']}`", e["matches"], ci_text(e["infiltrations_allowed"]),
