@@ -18,7 +18,6 @@ import numpy as np
 import scipy.sparse as sp
 
 from tournament.arena import Arena
-from tournament.arrays import unique_ints
 from tournament.errors import TournamentError
 from tournament.params import Configurable
 from tournament.strategy import Team
@@ -115,18 +114,24 @@ class Predictor(Configurable):
 
 
 def _push(kernel: sp.csr_matrix, unit: np.ndarray, sector: np.ndarray, prob: np.ndarray,
-          n: int, size: int) -> tuple[np.ndarray, np.ndarray]:
+          n: int) -> tuple[np.ndarray, np.ndarray]:
     """One stage of sparse distributions (unit, sector, probability) through a kernel whose
-    rows are the sectors moved from: the new mass at unit * n + sector, for ``size`` slots,
-    and the slots it may cover."""
+    rows are the sectors moved from: the slots (unit * n + sector) the new mass covers,
+    sorted, and the mass at each; the cost follows the covered slots, not the arena."""
     indptr = kernel.indptr
     lo = indptr[sector].astype(np.int64)
     count = indptr[sector + 1] - lo
     total = int(count.sum())
     pos = np.repeat(lo - np.cumsum(count) + count, count) + np.arange(total)
     key = np.repeat(unit, count) * n + kernel.indices[pos]
-    mass = np.bincount(key, weights=kernel.data[pos] * np.repeat(prob, count), minlength=size)
-    return mass, unique_ints(key)
+    weight = kernel.data[pos] * np.repeat(prob, count)
+    order = np.argsort(key, kind="stable")
+    key = key[order]
+    first = np.empty(total, dtype=bool)
+    first[0] = True
+    np.not_equal(key[1:], key[:-1], out=first[1:])
+    begins = np.flatnonzero(first)
+    return key[begins], np.add.reduceat(weight[order], begins)
 
 
 def propagate(arena: Arena, schedule: Schedule, start: np.ndarray) -> np.ndarray:
@@ -161,8 +166,7 @@ def propagate(arena: Arena, schedule: Schedule, start: np.ndarray) -> np.ndarray
             sector = start[cols]
             prob = np.ones(k)
             for t in range(horizon):
-                mass, where = _push(schedule[t][cols[0]].kernel, unit, sector, prob, n,
-                                    units * n)
-                flat[t] += mass
-                unit, sector, prob = where // n, where % n, mass[where]
+                where, prob = _push(schedule[t][cols[0]].kernel, unit, sector, prob, n)
+                flat[t, where] += prob
+                unit, sector = where // n, where % n
     return out
