@@ -57,10 +57,32 @@ class Rules:
     swap_intercepts: bool = True
     """Whether an attacker and a defender that meet half-way in one step (they swap sectors,
     or cross diagonally) count as an interception."""
+    capture: str = "sector"
+    """``sector``: a defender intercepts an attacker that ends a step in its sector (the
+    thesis); ``adjacent``: also one that ends it in any neighbouring sector (the dlp
+    project's rule). On the Cornell engine ``adjacent`` widens the capture radius to a
+    neighbour's distance."""
 
     def to_dict(self) -> dict[str, Any]:
         """The rules as a JSON-ready dict."""
-        return {"swap_intercepts": self.swap_intercepts}
+        return {"swap_intercepts": self.swap_intercepts, "capture": self.capture}
+
+
+CAPTURE_RULES = ("sector", "adjacent")
+"""The values of the ``capture`` rule."""
+RULE_KEYS = ("swap_intercepts", "capture")
+"""The rule options an arena file or a tournament may set."""
+
+
+def rule_problem(key: str, value: Any) -> str | None:
+    """What is wrong with a rule option's value (None: nothing)."""
+    if key not in RULE_KEYS:
+        return f"unknown rule (expected one of: {', '.join(RULE_KEYS)})"
+    if key == "swap_intercepts" and not isinstance(value, bool):
+        return f"must be true or false, not {value!r}"
+    if key == "capture" and value not in CAPTURE_RULES:
+        return f"must be one of {', '.join(CAPTURE_RULES)}, not {value!r}"
+    return None
 
 
 @dataclass(frozen=True)
@@ -401,5 +423,7 @@ class Arena:
         """A short content hash of the arena's geometry, setup and rules."""
         data = self.to_dict()
         data.pop("description")
+        if data["rules"]["capture"] == "sector":  # added later: arenas of the thesis's rule
+            del data["rules"]["capture"]          # keep the digests their records carry
         text = json.dumps(data, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]

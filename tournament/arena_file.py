@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from scipy import ndimage
 
-from tournament.arena import Arena, Rules, TeamSetup
+from tournament.arena import RULE_KEYS, Arena, Rules, TeamSetup, rule_problem
 from tournament.errors import ArenaError, SpecError
 from tournament.files import parse_toml, read_text
 
@@ -35,7 +35,6 @@ _TEAM_KEYS = {
     "defenders": {"count", "start", "spawn"},
     "attackers": {"count", "start", "spawn", "paths"},
 }
-_RULE_KEYS = {"swap_intercepts"}
 _REQUIRED = ("width", "height", "defense_zone", "defenders", "attackers")
 
 
@@ -219,12 +218,12 @@ class _Loader:
         lz = self.low_energy_zone(obstacle_mask, dz_mask, dz, neighbourhood)
 
         rules_table = self.table(data.get("rules", {}), "rules")
-        self.check_keys(rules_table, _RULE_KEYS, "rules")
-        rules = Rules(
-            swap_intercepts=self.boolean(
-                rules_table.get("swap_intercepts", True), "rules.swap_intercepts"
-            )
-        )
+        self.check_keys(rules_table, set(RULE_KEYS), "rules")
+        for key, value in rules_table.items():
+            problem = rule_problem(key, value)
+            if problem:
+                raise self.fail(f"rules.{key}", problem)
+        rules = Rules(**rules_table)
 
         engine: dict[str, Any] = {}
         if "engine" in data:

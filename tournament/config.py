@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from tournament.arena import rule_problem
 from tournament.errors import SpecError
 from tournament.files import load_toml
 from tournament.limits import MAX_MATCHES, MAX_SEED, MAX_SEEDS, MAX_STEPS, MAX_TIME_LIMIT
@@ -23,7 +24,6 @@ DEFAULT_TIME_LIMIT = 10.0
 _KEYS = {"name", "seed", "seeds", "arenas", "defenders", "attackers", "time_limit",
          "max_steps", "rules", "description", "engine", "isolation", "memory_limit"}
 DEFAULT_ISOLATION = "auto"
-_RULE_KEYS = {"swap_intercepts"}
 
 
 @dataclass(frozen=True)
@@ -169,11 +169,9 @@ def config_from_dict(data: dict[str, Any], *, source: str, default_name: str) ->
         if not isinstance(rules, dict):
             raise fail("rules", "must be a table")
         for key, value in rules.items():
-            if key not in _RULE_KEYS:
-                raise fail(f"rules.{key}", f"unknown rule (expected one of: "
-                                           f"{', '.join(sorted(_RULE_KEYS))})")
-            if not isinstance(value, bool):
-                raise fail(f"rules.{key}", f"must be true or false, not {value!r}")
+            problem = rule_problem(key, value)
+            if problem:
+                raise fail(f"rules.{key}", problem)
         out["rules"] = dict(rules)
     if "engine" in data:
         from tournament.cornell import engine_from_spec

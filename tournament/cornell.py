@@ -16,7 +16,8 @@ Orders are checked as in the simple engine against what the team saw, except tha
 may be sent farther than a neighbour: with the state lagging, a strategy's idea of where its
 robots are lags too, and the robot simply drives there at its bounded speed.
 
-The arbiter intercepts an active attacker when a defender comes within ``capture_radius``;
+The arbiter intercepts an active attacker when a defender comes within ``capture_radius``
+(under the rule ``capture = "adjacent"``, within a neighbouring sector's centre);
 with the rule ``swap_intercepts`` off, only at the end of each period (meeting in motion does
 not count). An attacker inside a DZ sector has infiltrated. Either way it is out of play:
 it finishes the move it was making, takes no more orders, and stays.
@@ -273,9 +274,12 @@ class CornellMatch:
     def _capture(self, now_step: int) -> None:
         d_pos = self.robots[Team.DEFENDER].pos
         a_pos = self.robots[Team.ATTACKER].pos
+        radius = self.options.capture_radius
+        if self.arena.rules.capture == "adjacent":  # a neighbour's centre is this far
+            radius = max(radius, math.sqrt(2.0) if self.arena.neighbourhood == 8 else 1.0)
         for i in np.flatnonzero(self.status == ACTIVE):
             gap = np.hypot(*(d_pos - a_pos[i]).T)
-            if gap.min() <= self.options.capture_radius + _EPS:
+            if gap.min() <= radius + _EPS:
                 d = int(np.argmin(gap))
                 sector = self._target_sector(Team.ATTACKER, int(i))
                 self.events.append(Event(now_step, "interception", int(i), sector, d,

@@ -97,6 +97,18 @@ class GameState:
                 return d
         return None
 
+    def _neighbour(self, sector: int, defenders: list[int]) -> int | None:
+        """The lowest-numbered defender in a sector neighbouring ``sector`` (rule
+        ``capture = "adjacent"``), in the arena's neighbourhood."""
+        w = self.arena.width
+        r, c = divmod(sector, w)
+        eight = self.arena.neighbourhood == 8
+        for d, f in enumerate(defenders):
+            dr, dc = abs(f // w - r), abs(f % w - c)
+            if (max(dr, dc) == 1) if eight else (dr + dc == 1):
+                return d
+        return None
+
     def advance(self, defender_orders: Any, attacker_orders: Any) -> list[Event]:
         """Validate both teams' orders, move everyone at once and apply the rules."""
         d_new = self.validate(Team.DEFENDER, defender_orders)
@@ -107,6 +119,7 @@ class GameState:
         events: list[Event] = []
         where = {s: i for i, s in enumerate(d_new)}
         swap_rule = self.arena.rules.swap_intercepts
+        adjacent = self.arena.rules.capture == "adjacent"
         dz = self.arena.dz_set
         for i, s in enumerate(a_new):
             if status[i] != ACTIVE:
@@ -116,6 +129,12 @@ class GameState:
                 events.append(Event(self.step, "interception", i, s, where[s]))
                 status[i] = INTERCEPTED
                 continue
+            if adjacent:
+                d = self._neighbour(s, d_new)
+                if d is not None:
+                    events.append(Event(self.step, "interception", i, s, d))
+                    status[i] = INTERCEPTED
+                    continue
             if swap_rule and s != a_old[i]:
                 d = self._crossing(a_old[i], s, d_old, d_new)
                 if d is not None:

@@ -87,3 +87,15 @@ def test_digest_depends_on_geometry_not_description():
     c = make_arena(obstacles=[6])
     assert a.digest == b.digest != c.digest
     assert a.to_dict()["n_sectors"] == 49
+
+
+def test_the_capture_rule_is_part_of_the_digest_only_when_it_is_not_the_thesiss(arenas):
+    import dataclasses
+
+    from tournament.arena import Rules
+
+    small = arenas.get("small")
+    assert small.rules.capture == "sector" and small.digest == "979d9210da83a9ba"  # as before
+    adjacent = dataclasses.replace(small, rules=Rules(capture="adjacent"))
+    assert adjacent.digest != small.digest
+    assert adjacent.to_dict()["rules"] == {"swap_intercepts": True, "capture": "adjacent"}

@@ -105,6 +105,7 @@ FAULTS = [
     ({"attackers": {"count": 2, "paths": [[[0, 0]]]}}, "attackers.paths", "1 paths for 2"),
     ({"rules": {"swap_intercepts": "yes"}}, "rules.swap_intercepts", "must be true or false"),
     ({"rules": {"swap": True}}, "rules.swap", "unknown key"),
+    ({"rules": {"capture": 1}}, "rules.capture", "must be one of sector, adjacent"),
 ]
 
 

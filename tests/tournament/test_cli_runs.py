@@ -132,3 +132,14 @@ def test_show_has_the_metagame_and_compare_measures_a_difference(db, capsys):
     assert "not two strategies of one team" in capsys.readouterr().err
     assert main(["compare", "stay", "greedy", "--team", "attacker", "--db", db]) == 2
     assert "do not both play attacker" in capsys.readouterr().err
+
+
+def test_the_capture_rule_is_a_tournament_option_recorded_with_each_match(db, capsys):
+    assert main(["run", "--name", "adj", "--defenders", "greedy", "--attackers", "drone",
+                 "--arenas", "small", "--seeds", "2", "--capture", "adjacent", "--db", db,
+                 "--jobs", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["run"]["config"]["rules"] == {"capture": "adjacent"}
+    with Store(db, readonly=True) as store:
+        records = [m["record"] for m in store.matches(out["run"]["id"], records=True)]
+    assert len(records) == 2 and all(r["rules"]["capture"] == "adjacent" for r in records)

@@ -66,6 +66,7 @@ def test_defaults_and_names():
     ({"defenders": ["greedy", "greedy"]}, "t.toml: defenders: variant 'greedy' is listed twice"),
     ({"rules": {"swap": True}}, "t.toml: rules.swap: unknown rule"),
     ({"rules": {"swap_intercepts": 1}}, "t.toml: rules.swap_intercepts: must be true or false"),
+    ({"rules": {"capture": "near"}}, "t.toml: rules.capture: must be one of sector, adjacent"),
     ({"name": ""}, "t.toml: name: must be a non-empty string"),
 ])
 def test_faults(data, message):

@@ -49,6 +49,28 @@ def test_swap_rule_option(swap_intercepts):
         assert g.status[0] == ACTIVE and events == []
 
 
+@pytest.mark.parametrize("capture", ["sector", "adjacent"])
+def test_capture_rule_adjacent_takes_an_attacker_next_to_a_defender(capture):
+    g = state([(1, 1), (5, 5)], [(0, 4), (4, 0)], rules={"capture": capture})
+    events = g.advance([sid(1, 2), sid(5, 5)], [sid(0, 3), sid(5, 0)])  # (0,3) touches (1,2)
+    if capture == "adjacent":
+        assert [(e.attacker, e.defender, e.sector) for e in events] == [(0, 0, sid(0, 3))]
+        assert g.status.tolist() == [INTERCEPTED, ACTIVE]  # (5,0) is 5 columns from (5,5)
+    else:
+        assert events == [] and g.status.tolist() == [ACTIVE, ACTIVE]
+
+
+def test_adjacent_capture_follows_the_neighbourhood():
+    four = state([(1, 1)], [(0, 4)], rules={"capture": "adjacent"}, neighbourhood=4)
+    four.advance([sid(1, 1)], [sid(0, 3)])  # not touching
+    assert four.status[0] == ACTIVE
+    four.advance([sid(1, 2)], [sid(0, 2)])  # (0,2) is above (1,2): a 4-neighbour
+    assert four.status[0] == INTERCEPTED
+    diagonal = state([(1, 1)], [(0, 4)], rules={"capture": "adjacent"}, neighbourhood=4)
+    diagonal.advance([sid(1, 2)], [sid(0, 3)])  # diagonal: not a 4-neighbour
+    assert diagonal.status[0] == ACTIVE
+
+
 @pytest.mark.parametrize("swap_intercepts", [True, False])
 def test_crossing_diagonally_meets_half_way(swap_intercepts):
     # Attacker (1,1) -> (2,2) and defender (1,2) -> (2,1): both moves pass through (1.5, 1.5).

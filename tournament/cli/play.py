@@ -11,6 +11,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from tournament.arena import CAPTURE_RULES
 from tournament.cli.common import (
     bounded_int,
     isolation_arguments,
@@ -47,6 +48,9 @@ def register(sub: Any) -> None:
                       help="override the arena's max_steps")
     play.add_argument("--time-limit", type=seconds, default=DEFAULT_TIME_LIMIT,
                       help=f"seconds per strategy step, or 'none' (default {DEFAULT_TIME_LIMIT})")
+    play.add_argument("--capture", choices=CAPTURE_RULES, default=None,
+                      help="capture rule: sector (the thesis) or adjacent (default: the "
+                           "arena's)")
     play.add_argument("--engine", help="simple (default) or cornell[:latency=1,drop=0.1,...]")
     isolation_arguments(play)
     play.add_argument("--json", action="store_true", help="print the match record as JSON")
@@ -83,7 +87,8 @@ def cmd_play(args: argparse.Namespace, console: Console) -> int:
                                   (args.attacker, Team.ATTACKER))
     task = {"arena": args.arena, "defender": defender.label, "attacker": attacker.label,
             "seed_index": 0, "seed": args.seed, "time_limit": args.time_limit,
-            "max_steps": args.max_steps, "rules": {}, "engine": args.engine,
+            "max_steps": args.max_steps,
+            "rules": {"capture": args.capture} if args.capture else {}, "engine": args.engine,
             "isolation": args.isolation,
             "memory_limit": args.memory_limit or DEFAULT_MEMORY_LIMIT}
     row = play_contained(task)

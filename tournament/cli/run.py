@@ -12,6 +12,7 @@ from typing import Any
 from rich.console import Console
 from rich.markup import escape
 
+from tournament.arena import CAPTURE_RULES
 from tournament.cli.common import (
     Steps,
     bounded_int,
@@ -46,6 +47,9 @@ def register(sub: Any) -> None:
     run.add_argument("--max-steps", type=bounded_int(1, MAX_STEPS),
                      help="override every arena's max_steps")
     run.add_argument("--time-limit", type=seconds, help="seconds per strategy step, or none")
+    run.add_argument("--capture", choices=CAPTURE_RULES,
+                     help="capture rule of every match: sector (the thesis) or adjacent (a "
+                          "defender also takes an attacker in a neighbouring sector)")
     run.add_argument("--engine", help="simple or cornell[:latency=1,...] for every match "
                                       "(default: each arena's own)")
     isolation_arguments(run, default=None)
@@ -79,6 +83,8 @@ def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
         changes["isolation"] = args.isolation
     if args.memory_limit is not None:
         changes["memory_limit"] = args.memory_limit
+    if args.capture:
+        changes["rules"] = {**config.rules, "capture": args.capture}
     if args.engine:
         from tournament.cornell import engine_from_spec
 
