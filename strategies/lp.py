@@ -27,6 +27,29 @@ def _predictor(spec: str) -> Predictor:
     return predictor_registry().create(spec)
 
 
+def _scaled(dist: np.ndarray) -> np.ndarray:
+    """Distances in moves as fractions of the largest finite one (unreachable: 1)."""
+    finite = np.isfinite(dist)
+    top = max(float(dist[finite].max()) if finite.any() else 1.0, 1.0)
+    return np.where(finite, dist / top, 1.0)
+
+
+def attacker_routes(arena: Arena, attackers: np.ndarray) -> np.ndarray:
+    """The sectors outside the DZ of each attacker's shortest route to it (its position
+    included), all attackers together."""
+    step = arena.next_towards_dz
+    here = np.asarray(attackers, dtype=np.int64)
+    route = [here]
+    for _ in range(arena.n_sectors):
+        nxt = step[here]
+        moving = (nxt != here) & ~arena.dz_mask[nxt]
+        if not moving.any():
+            break
+        here = nxt[moving]
+        route.append(here)
+    return np.unique(np.concatenate(route))
+
+
 class _LPPlanner(Strategy):
     """Shared receding-horizon loop: predict, build the reduced LP, solve, round u*[0]."""
 
@@ -108,6 +131,14 @@ class _LPPlanner(Strategy):
         return moves
 
 
+def _check_togo(w_togo: float, objective: str) -> float:
+    if not np.isfinite(w_togo) or w_togo < 0:
+        raise ValueError(f"w_togo must be a non-negative number, not {w_togo}")
+    if w_togo and objective == "l1":
+        raise ValueError("the l1 objective (3.47) has no cost-to-go term: use w_togo=0")
+    return float(w_togo)
+
+
 class LPDefense(_LPPlanner):
     """Receding-horizon LP defense, (4.16) (section 4.3.7) and its variants.
 
@@ -136,6 +167,11 @@ class LPDefense(_LPPlanner):
         ties: "perturb" (default), the documented tie rule of ``tournament.lp_model``, so
             that every backend returns the same plan, or "solver", the thesis's objective
             exactly, equally good plans chosen by the solver.
+        w_togo: weight of the cost-to-go (not in the thesis; 0 keeps (4.16) unchanged): at
+            stage N_p each defender is charged w_togo times its distance (in moves, as a
+            fraction of the arena's largest) to the nearest sector of an active attacker's
+            shortest route to the DZ, which that attacker must still cross; so defenders
+            that see no predicted attacker within N_p stages still close in.
     """
 
     name = "lp-defense"
@@ -152,8 +188,10 @@ class LPDefense(_LPPlanner):
         backend: Backend = "auto",
         reduction: Reduction = "bounds",
         ties: Ties = "perturb",
+        w_togo: float = 0.0,
     ) -> None:
         self._check_common(horizon, backend, reduction, ties)
+        self.w_togo = _check_togo(w_togo, objective)
         if objective == "l1" and reduction == "bounds":
             self.reduction = "reach"  # the bounds reduction is exact for the inner objective only
         if w_a < 0 or w_lz < 0:
@@ -190,6 +228,12 @@ class LPDefense(_LPPlanner):
             rewards = [self.w_a * e + lz[None, :] for e in targets]
         else:
             rewards = [self.w_a * e if self.w_a != 1.0 else e for e in targets]
+        if self.w_togo:
+            route = attacker_routes(self.arena, obs.enemy[active])
+            togo = _scaled(self.arena.distances_from(route, defenders=True).min(axis=0))
+            rewards = [r.copy() for r in rewards]
+            for r in rewards:
+                r[-1] -= self.w_togo * togo
         moves = self.plan(np.asarray(obs.own), rewards,
                           targets if self.objective == "l1" else None, figures)
         return Decision(moves, figures)
@@ -214,6 +258,10 @@ class LPAttack(_LPPlanner):
         backend: "auto", "glop", "highs", "flow" or "milp", as for lp-defense.
         reduction: "bounds", "reach" or "none", as for lp-defense.
         ties: "perturb" or "solver", as for lp-defense.
+        w_togo: weight of the cost-to-go (not in the thesis; 0 keeps (4.27) unchanged): at
+            stage N_p each attacker is charged w_togo times its distance to the DZ (in moves,
+            as a fraction of the arena's largest), so an attacker with no defender or DZ
+            within N_p stages still heads for the DZ.
     """
 
     name = "lp-attack"
@@ -230,8 +278,10 @@ class LPAttack(_LPPlanner):
         backend: Backend = "auto",
         reduction: Reduction = "bounds",
         ties: Ties = "perturb",
+        w_togo: float = 0.0,
     ) -> None:
         self._check_common(horizon, backend, reduction, ties)
+        self.w_togo = _check_togo(w_togo, "inner")
         if w_dz < 0 or w_d < 0:
             raise ValueError(f"weights must be non-negative, not w_dz={w_dz}, w_d={w_d}")
         self.predictor = _predictor(predictor)
@@ -267,6 +317,8 @@ class LPAttack(_LPPlanner):
         w_dz, w_d = self.weights()
         dz = self.arena.dz_mask.astype(np.float64)
         reward = w_dz[:, None] * dz[None, :] - w_d[:, None] * defenders
+        if self.w_togo:
+            reward[-1] -= self.w_togo * _scaled(self.arena.dist_to_dz)
         count = 1 if self.model == "aggregate" else len(active)
         out[active] = self.plan(np.asarray(obs.own[active]), [reward] * count, None, figures)
         return Decision(out, figures)

@@ -182,6 +182,9 @@ def test_parameter_errors(strategies):
         ("lp-attack:predictor=g-alt", "cannot predict defenders"),
         ("lp-defense:backend=cplex", "must be one of"),
         ("lp-defense:predictor=nope", "unknown predictor"),
+        ("lp-defense:w_togo=-1", "w_togo must be a non-negative number"),
+        ("lp-defense:objective=l1,w_togo=0.5", "no cost-to-go term"),
+        ("lp-attack:w_togo=nan", "w_togo: must be a finite number"),
     ]:
         with pytest.raises(SpecError, match=message):
             strategies.create(spec)
@@ -251,3 +254,45 @@ def test_proven_plans_are_the_solvers_plans(thesis, cls):
             assert np.array_equal(ma, ta) and np.allclose(mv, tv)
         proven += mine.proven
     assert proven >= 5
+
+
+def test_attack_cost_to_go_heads_for_the_dz_where_the_thesis_attack_waits(thesis, strategies):
+    """Far from the DZ and from every defender, the thesis's attack sees no reward within
+    N_p stages; with the cost-to-go each attacker's first move shortens its way to the DZ."""
+    d = np.array([thesis.sector(0, 0), thesis.sector(0, 1), thesis.sector(1, 0)])
+    a = np.array([thesis.sector(14, 19), thesis.sector(0, 19), thesis.sector(14, 0)])
+    obs = Observation(0, a, np.ones(3, bool), d, np.ones(3, bool), d, a)
+    togo = thesis.dist_to_dz
+    for spec in ("lp-attack:w_togo=0.3", "lp-attack:w_togo=0.3,backend=flow"):
+        planner = strategies.create(spec)
+        planner.start(thesis, Team.ATTACKER, np.random.default_rng(0))
+        moves = np.asarray(planner.step(obs).destinations)
+        assert (togo[moves] == togo[a] - 1).all(), spec
+
+
+def test_defense_cost_to_go_closes_in_on_the_attackers_routes(thesis, strategies):
+    from tournament.strategies.lp import attacker_routes
+
+    d = np.array([thesis.sector(0, 0), thesis.sector(14, 0), thesis.sector(0, 19)])
+    a = np.array([thesis.sector(14, 19)])
+    obs = Observation(0, d, np.ones(3, bool), a, np.ones(1, bool), a, d)
+    route = attacker_routes(thesis, a)
+    assert a[0] in route and not thesis.dz_mask[route].any()
+    near = thesis.distances_from(route, defenders=True).min(axis=0)
+    planner = strategies.create("lp-defense:w_togo=0.5")
+    planner.start(thesis, Team.DEFENDER, np.random.default_rng(0))
+    moves = np.asarray(planner.step(obs).destinations)
+    assert (near[moves] < near[d]).all()
+
+
+def test_with_no_cost_to_go_the_planners_are_the_thesiss(thesis, strategies):
+    for team, default, zero in ((Team.DEFENDER, "lp-defense", "lp-defense:w_togo=0"),
+                                (Team.ATTACKER, "lp-attack", "lp-attack:w_togo=0.0")):
+        enemy = "scripted" if team is Team.DEFENDER else "assign"
+        records = []
+        for spec in (default, zero):
+            pair = (spec, enemy) if team is Team.DEFENDER else (enemy, spec)
+            records.append(play_match(thesis, strategies.create(pair[0]),
+                                      strategies.create(pair[1]), 3))
+        assert records[0].defender_positions == records[1].defender_positions
+        assert records[0].attacker_positions == records[1].attacker_positions
