@@ -50,6 +50,13 @@ def attacker_routes(arena: Arena, attackers: np.ndarray) -> np.ndarray:
     return np.unique(np.concatenate(route))
 
 
+LAG_MEMORY = 8
+"""Orders kept to tell how many steps the observations lag."""
+LAGS = ("none", "orders")
+"""Lag compensation: plan from the units as seen, or as the orders in flight will place
+them (``_LPPlanner.own_positions``)."""
+
+
 class _LPPlanner(Strategy):
     """Shared receding-horizon loop: predict, build the reduced LP, solve, round u*[0]."""
 
@@ -59,6 +66,47 @@ class _LPPlanner(Strategy):
     reduction: str
     ties: str
     predictor: Predictor
+
+    lag: str = "none"
+    lead: float = 3.0
+    _sent: list[np.ndarray]
+
+    def start(self, arena: Arena, team: Team, rng: np.random.Generator) -> None:
+        """Keep the arena, team and generator; forget the orders of a previous match."""
+        super().start(arena, team, rng)
+        self._sent = []
+
+    def _steps_behind(self, seen: np.ndarray) -> int:
+        """How many of its own orders the observation lags: k when every unit is seen where
+        the order sent k steps ago put it (1 on the simple engine), else 1."""
+        for k in range(1, len(self._sent) + 1):
+            if np.array_equal(self._sent[-k], seen):
+                return k
+        return 1
+
+    def own_positions(self, obs: Observation) -> tuple[np.ndarray, int]:
+        """Where to plan own units from, and how many stages ahead of what is seen the enemy
+        is (0 without lag).
+
+        ``lag = "none"``: as seen. ``lag = "orders"``: seen k orders late (the state and the
+        orders both travel), each unit is planned from where the last order sent takes it
+        (a unit seen farther than one move from that is planned from where it was seen: its
+        order was lost), and the enemy, seen as late, is predicted from ``lead`` times
+        k - 1 stages further on."""
+        seen = np.asarray(obs.own, dtype=np.int64)
+        if self.lag != "orders" or not self._sent or self._sent[-1].shape != seen.shape:
+            return seen, 0
+        sent = self._sent[-1]
+        w = self.arena.width
+        dr, dc = np.abs(sent // w - seen // w), np.abs(sent % w - seen % w)
+        near = (np.maximum(dr, dc) if self.arena.neighbourhood == 8 else dr + dc) <= 1
+        late = self._steps_behind(seen) - 1
+        return np.where(near, sent, seen), round(self.lead * late)
+
+    def remember(self, moves: np.ndarray) -> np.ndarray:
+        """Keep the orders sent (for ``own_positions``) and return them."""
+        self._sent = [*self._sent[-(LAG_MEMORY - 1):], np.array(moves, dtype=np.int64)]
+        return moves
 
     @property
     def uses_oracle(self) -> bool:
@@ -72,7 +120,13 @@ class _LPPlanner(Strategy):
                     f"({max_steps} steps)")
         return None
 
-    def _check_common(self, horizon: int, backend: str, reduction: str, ties: str) -> None:
+    def _check_common(self, horizon: int, backend: str, reduction: str, ties: str,
+                      lag: str = "none", lead: float = 3.0) -> None:
+        if lag not in LAGS:
+            raise ValueError(f"unknown lag compensation {lag!r}: {' or '.join(LAGS)}")
+        if not 0 <= lead <= MAX_HORIZON:
+            raise ValueError(f"lead must be from 0 to {MAX_HORIZON}, not {lead}")
+        self.lag, self.lead = lag, float(lead)
         if not 1 <= horizon <= MAX_HORIZON:
             raise ValueError(f"horizon must be from 1 to {MAX_HORIZON}, not {horizon}")
         if backend not in BACKENDS:
@@ -172,6 +226,16 @@ class LPDefense(_LPPlanner):
             fraction of the arena's largest) to the nearest sector of an active attacker's
             shortest route to the DZ, which that attacker must still cross; so defenders
             that see no predicted attacker within N_p stages still close in.
+        lag: "none" (the thesis: plan from the units as seen) or "orders": plan from where
+            the orders sent last step take them, and predict the enemy from further on by
+            ``lead`` stages per step the observations lag behind the orders
+            (``own_positions``). On the Cornell engine the state arrives late, so a planner
+            that trusts what it sees re-sends robots and they stall; on the simple engine the
+            two are the same.
+        lead: stages ahead per step of lag (with lag=orders). The enemy has moved on by one
+            stage per step of lag; aiming further along its predicted path measured better
+            (on thesis-300 against scripted, latency 0.5, 60 seeds: 1.98 interceptions of 3
+            with 1, 2.32 with 2, 2.45 with 3, 2.48 with 4, 2.25 with 6; 1.35 uncompensated).
     """
 
     name = "lp-defense"
@@ -189,8 +253,10 @@ class LPDefense(_LPPlanner):
         reduction: Reduction = "bounds",
         ties: Ties = "perturb",
         w_togo: float = 0.0,
+        lag: Literal["none", "orders"] = "none",
+        lead: float = 3.0,
     ) -> None:
-        self._check_common(horizon, backend, reduction, ties)
+        self._check_common(horizon, backend, reduction, ties, lag, lead)
         self.w_togo = _check_togo(w_togo, objective)
         if objective == "l1" and reduction == "bounds":
             self.reduction = "reach"  # the bounds reduction is exact for the inner objective only
@@ -212,12 +278,13 @@ class LPDefense(_LPPlanner):
         if len(active) == 0:
             return Decision(obs.own, {"status": "idle"})
         t0 = time.perf_counter()
+        own, lead = self.own_positions(obs)
         prediction = self.predictor.predict(
             self.arena,
             Situation(obs.enemy[active], Team.ATTACKER, enemy_prev=obs.enemy_prev[active],
-                      own=obs.own, units=active, oracle=self.enemy_script),
-            self.horizon,
-        )
+                      own=own, units=active, oracle=self.enemy_script),
+            self.horizon + lead,
+        )[lead:]
         figures: dict[str, Any] = {"predict_s": time.perf_counter() - t0}
         if self.model == "aggregate":
             targets = [prediction.sum(axis=1)]
@@ -234,9 +301,9 @@ class LPDefense(_LPPlanner):
             rewards = [r.copy() for r in rewards]
             for r in rewards:
                 r[-1] -= self.w_togo * togo
-        moves = self.plan(np.asarray(obs.own), rewards,
+        moves = self.plan(own, rewards,
                           targets if self.objective == "l1" else None, figures)
-        return Decision(moves, figures)
+        return Decision(self.remember(moves), figures)
 
 
 class LPAttack(_LPPlanner):
@@ -262,6 +329,7 @@ class LPAttack(_LPPlanner):
             stage N_p each attacker is charged w_togo times its distance to the DZ (in moves,
             as a fraction of the arena's largest), so an attacker with no defender or DZ
             within N_p stages still heads for the DZ.
+        lag, lead: lag compensation, as for lp-defense.
     """
 
     name = "lp-attack"
@@ -279,8 +347,10 @@ class LPAttack(_LPPlanner):
         reduction: Reduction = "bounds",
         ties: Ties = "perturb",
         w_togo: float = 0.0,
+        lag: Literal["none", "orders"] = "none",
+        lead: float = 3.0,
     ) -> None:
-        self._check_common(horizon, backend, reduction, ties)
+        self._check_common(horizon, backend, reduction, ties, lag, lead)
         self.w_togo = _check_togo(w_togo, "inner")
         if w_dz < 0 or w_d < 0:
             raise ValueError(f"weights must be non-negative, not w_dz={w_dz}, w_d={w_d}")
@@ -302,16 +372,17 @@ class LPAttack(_LPPlanner):
     def step(self, obs: Observation) -> Decision:
         """Predict the defenders, plan over N_p stages, apply the rounded first move."""
         active = np.flatnonzero(obs.own_active)
-        out = np.array(obs.own)
+        own, lead = self.own_positions(obs)
+        out = own.copy()
         if len(active) == 0:
             return Decision(out, {"status": "idle"})
         t0 = time.perf_counter()
         prediction = self.predictor.predict(
             self.arena,
             Situation(obs.enemy, Team.DEFENDER, enemy_prev=obs.enemy_prev,
-                      own=obs.own[active], oracle=self.enemy_script),
-            self.horizon,
-        )
+                      own=own[active], oracle=self.enemy_script),
+            self.horizon + lead,
+        )[lead:]
         figures: dict[str, Any] = {"predict_s": time.perf_counter() - t0}
         defenders = prediction.sum(axis=1)
         w_dz, w_d = self.weights()
@@ -320,5 +391,5 @@ class LPAttack(_LPPlanner):
         if self.w_togo:
             reward[-1] -= self.w_togo * _scaled(self.arena.dist_to_dz)
         count = 1 if self.model == "aggregate" else len(active)
-        out[active] = self.plan(np.asarray(obs.own[active]), [reward] * count, None, figures)
-        return Decision(out, figures)
+        out[active] = self.plan(out[active], [reward] * count, None, figures)
+        return Decision(self.remember(out), figures)

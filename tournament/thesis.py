@@ -20,6 +20,7 @@ from tournament.report import representative
 from tournament.runner import resolve_arena, run_tournament
 from tournament.store import Store
 from tournament.summary import bootstrap_ci
+from tournament.variant import parse_variant
 
 THESIS_SECONDS_PER_STEP = 3.0
 SWEEP_LATENCY = (0.0, 0.5, 1.0, 2.0, 3.0)
@@ -193,28 +194,41 @@ def reproduce(store: Store, out: Path, *, seeds: int = 20, jobs: int = 1,
     return doc.write(out, html_name="report.html")
 
 
+LAG_COMPENSATION = ",lag=orders"
+"""Appended to the thesis's defender for the sweep's lag-compensated row (``lp-defense``'s
+``lag`` parameter)."""
+
+
 def cornell_sweep(store: Store, seeds: int, jobs: int,
                   on_progress: Callable[[str], None] | None = None) -> dict[tuple, Any]:
     """Figure 5.3's setting on the Cornell engine: lp-defense against scripted paths for
-    every latency and drop rate of the sweep; (latency, drop) -> infiltrations and
-    interceptions with confidence intervals."""
+    every latency and drop rate of the sweep, as the thesis plans and with lag compensation
+    (the same seeds); (latency, drop) -> {"thesis" | "compensated": infiltrations and
+    interceptions with confidence intervals}."""
     exp = next(e for e in experiments() if e.id == "fig-5.2")
+    variants = {"thesis": exp.defender, "compensated": exp.defender + LAG_COMPENSATION}
     out = {}
     for latency in SWEEP_LATENCY:
         for drop in SWEEP_DROP:
             if on_progress:
                 on_progress(f"Cornell engine, latency {latency}, drop {drop}")
             engine = {"kind": "cornell", **asdict(CornellOptions(latency=latency, drop=drop))}
-            config = TournamentConfig(defenders=(exp.defender,), attackers=(exp.attacker,),
-                                      arenas=(exp.arena,), seeds=seeds, engine=engine,
-                                      name=f"thesis-cornell-{latency:g}-{drop:g}-{seeds}")
+            config = TournamentConfig(defenders=tuple(variants.values()),
+                                      attackers=(exp.attacker,), arenas=(exp.arena,),
+                                      seeds=seeds, engine=engine,
+                                      name=f"thesis-cornell-lag-{latency:g}-{drop:g}-{seeds}")
             result = run_tournament(store, config, jobs=jobs)
             rows = [m for m in store.matches(result.run.id) if m["status"] == "normal"]
-            seed_ids = [m["seed_index"] for m in rows]
-            out[latency, drop] = {
-                "infiltrations": _stat([m["infiltrations"] for m in rows], seed_ids),
-                "interceptions": _stat([m["interceptions"] for m in rows], seed_ids),
-                "matches": len(rows)}
+            cell = {}
+            for key, spec in variants.items():
+                label = parse_variant(spec).label
+                mine = [m for m in rows if m["defender"] == label]
+                seed_ids = [m["seed_index"] for m in mine]
+                cell[key] = {
+                    "infiltrations": _stat([m["infiltrations"] for m in mine], seed_ids),
+                    "interceptions": _stat([m["interceptions"] for m in mine], seed_ids),
+                    "matches": len(mine)}
+            out[latency, drop] = cell
     return out
 
 
@@ -228,25 +242,38 @@ def _sweep_section(doc: Document, sweep: dict[tuple, Any], out: Path, seeds: int
         "engine (`tournament.cornell`): robots drive continuously at bounded speed to the "
         "sectors they are sent, an arbiter intercepts within 0.3 sector widths, and every "
         "message, state to the planners and orders to the robots, is delayed by the latency "
-        f"(in planning periods) and lost with the drop probability; {seeds} seeds per cell.")
+        f"(in planning periods) and lost with the drop probability; {seeds} seeds per cell. "
+        "Each cell plays the thesis's planner and, on the same seeds, the same planner with "
+        "lag compensation (`lag=orders`, not in the thesis): it plans its robots from where "
+        "the orders it sent take them, and the attackers from as many stages further on as "
+        "its observations lag behind its orders.")
     headers = ["latency \\ drop", *[f"{d:.0%}" for d in SWEEP_DROP]]
-    for key, label in (("infiltrations", "Infiltrations per match"),
-                       ("interceptions", "Interceptions per match")):
-        doc.paragraph(f"{label} (mean [95 % CI]):")
-        doc.table(headers, [[f"{lat:g}", *[ci_text(sweep[lat, d][key]) for d in SWEEP_DROP]]
-                            for lat in SWEEP_LATENCY])
-    grids = {f"{key} per match": np.array([[sweep[lat, d][key]["mean"] for d in SWEEP_DROP]
-                                           for lat in SWEEP_LATENCY])
-             for key in ("infiltrations", "interceptions")}
+    for variant, title in (("thesis", "the thesis's planner"),
+                           ("compensated", "with lag compensation")):
+        for key, label in (("infiltrations", "Infiltrations per match"),
+                           ("interceptions", "Interceptions per match")):
+            doc.paragraph(f"{label}, {title} (mean [95 % CI]):")
+            doc.table(headers, [[f"{lat:g}", *[ci_text(sweep[lat, d][variant][key])
+                                                for d in SWEEP_DROP]]
+                                for lat in SWEEP_LATENCY])
+    grids = {f"interceptions per match, {title}": np.array(
+        [[sweep[lat, d][variant]["interceptions"]["mean"] for d in SWEEP_DROP]
+         for lat in SWEEP_LATENCY])
+        for variant, title in (("thesis", "thesis"), ("compensated", "lag compensated"))}
     path = plots.heatmap_figure([f"latency {lat:g}" for lat in SWEEP_LATENCY],
                                 [f"drop {d:.0%}" for d in SWEEP_DROP], grids,
                                 out / "figures" / "cornell-sweep.png")
     doc.figure(path, "lp-defense against scripted paths on the Cornell engine: latency (rows, "
-                     "planning periods) against drop rate (columns)")
-    base = sweep[0.0, 0.0]["interceptions"]["mean"]
-    small = sweep[0.5, 0.0]["interceptions"]["mean"]
-    one = sweep[1.0, 0.0]["interceptions"]["mean"]
-    worst_drop = sweep[0.0, SWEEP_DROP[-1]]["interceptions"]["mean"]
+                     "planning periods) against drop rate (columns), without and with lag "
+                     "compensation")
+
+    def mean(lat: float, drop: float, variant: str) -> float:
+        return sweep[lat, drop][variant]["interceptions"]["mean"]
+
+    base, small, one = mean(0.0, 0.0, "thesis"), mean(0.5, 0.0, "thesis"), mean(1.0, 0.0,
+                                                                                "thesis")
+    worst_drop = mean(0.0, SWEEP_DROP[-1], "thesis")
+    fixed, fixed_one = mean(0.5, 0.0, "compensated"), mean(1.0, 0.0, "compensated")
     holds = small >= 2.5
     doc.paragraph(
         f"{'Holds' if holds else 'Does not hold'} here for a small lag: with half a planning "
@@ -255,7 +282,8 @@ def _sweep_section(doc: Document, sweep: dict[tuple, Any], out: Path, seeds: int
         f"{SWEEP_DROP[-1]:.0%} of the messages without lag leaves {worst_drop:.2f}. The cause "
         "is visible in the paths: a planner that sees its own robots where they were a "
         "fraction of a period ago sends them again to the sector they are already driving "
-        "to, so they stall every other period. The thesis's Cornell runs do not say how "
+        f"to, so they stall every other period. With lag compensation: {fixed:.2f} at half a "
+        f"period, {fixed_one:.2f} at a full one. The thesis's Cornell runs do not say how "
         "large their lag was.")
 
 

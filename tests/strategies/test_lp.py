@@ -185,6 +185,7 @@ def test_parameter_errors(strategies):
         ("lp-defense:w_togo=-1", "w_togo must be a non-negative number"),
         ("lp-defense:objective=l1,w_togo=0.5", "no cost-to-go term"),
         ("lp-attack:w_togo=nan", "w_togo: must be a finite number"),
+        ("lp-defense:lag=later", "must be one of"),
     ]:
         with pytest.raises(SpecError, match=message):
             strategies.create(spec)
@@ -296,3 +297,56 @@ def test_with_no_cost_to_go_the_planners_are_the_thesiss(thesis, strategies):
                                       strategies.create(pair[1]), 3))
         assert records[0].defender_positions == records[1].defender_positions
         assert records[0].attacker_positions == records[1].attacker_positions
+
+
+def test_lag_compensation_changes_nothing_where_nothing_lags(thesis, strategies):
+    for spec, other, team in (("lp-defense", "scripted", Team.DEFENDER),
+                              ("lp-attack", "assign", Team.ATTACKER)):
+        records = []
+        for lag in ("none", "orders"):
+            mine = strategies.create(f"{spec}:lag={lag}")
+            pair = (mine, strategies.create(other))
+            if team is Team.ATTACKER:
+                pair = pair[::-1]
+            records.append(play_match(thesis, *pair, 6))
+        assert records[0].defender_positions == records[1].defender_positions
+        assert records[0].attacker_positions == records[1].attacker_positions
+
+
+def test_lag_compensation_plans_from_the_orders_in_flight(thesis, strategies):
+    planner = strategies.create("lp-defense:lag=orders")
+    planner.start(thesis, Team.DEFENDER, np.random.default_rng(0))
+    older = np.array([thesis.sector(2, 2), thesis.sector(8, 8), thesis.sector(12, 3)])
+    last = np.array([thesis.sector(2, 3), thesis.sector(9, 9), thesis.sector(12, 4)])
+    planner.remember(older)
+    planner.remember(last)
+    seen = older.copy()
+    seen[2] = thesis.sector(5, 3)  # far from its last order: that order was lost
+    a = np.array([thesis.sector(0, 19)])
+    obs = Observation(3, seen, np.ones(3, bool), a, np.ones(1, bool), a, seen)
+    own, lead = planner.own_positions(obs)
+    assert own.tolist() == [last[0], last[1], seen[2]]
+    assert lead == 0  # not every unit is where an order put it: no lag measured
+    obs = Observation(3, older, np.ones(3, bool), a, np.ones(1, bool), a, older)
+    own, lead = planner.own_positions(obs)
+    assert own.tolist() == last.tolist() and lead == 3  # one order late: 3 stages ahead
+    dest = np.asarray(planner.step(obs).destinations)
+    assert ((dest == last) | thesis.is_step(last, dest)).all()  # moves from the orders' ends
+    thesis_planner = strategies.create("lp-defense")
+    thesis_planner.start(thesis, Team.DEFENDER, np.random.default_rng(0))
+    own, lead = thesis_planner.own_positions(obs)
+    assert own.tolist() == older.tolist() and lead == 0
+
+
+def test_on_the_cornell_engine_lag_compensation_intercepts_more(thesis, strategies):
+    from tournament.cornell import CornellOptions, play_cornell
+
+    options = CornellOptions(latency=0.5)
+    counts = {}
+    for lag in ("none", "orders"):
+        counts[lag] = sum(
+            sum(e.kind == "interception" for e in play_cornell(
+                thesis, strategies.create(f"lp-defense:lag={lag}"), strategies.create("scripted"),
+                seed, options, time_limit=None, keep_trajectories=False).events)
+            for seed in range(8))
+    assert counts["orders"] > counts["none"], counts
