@@ -6,13 +6,14 @@ from collections.abc import Callable
 
 from tournament import hookimpl
 from tournament.strategies.baseline import Assignment, Greedy, Stay
+from tournament.strategies.distributed import DistributedDefense
 from tournament.strategies.lp import LPAttack, LPDefense
 from tournament.strategies.policy import PolicyStrategy
 from tournament.strategies.predictors import BUILTIN_PREDICTORS
 from tournament.strategies.scripted import Drone, RandomWalk, ScriptedPath
 
 BUILTIN = (Stay, Greedy, Assignment, ScriptedPath, Drone, RandomWalk, LPDefense, LPAttack,
-           PolicyStrategy)
+           DistributedDefense, PolicyStrategy)
 
 
 @hookimpl
