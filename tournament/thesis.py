@@ -47,15 +47,35 @@ def experiments() -> list[Experiment]:
     return [Experiment(**e) for e in tomllib.loads(text)["experiment"]]
 
 
+OUTCOMES: dict[str, tuple[str, Callable[[dict[str, Any]], bool]]] = {
+    "fig-5.2": ("all three intercepted", lambda m: m["interceptions"] == 3),
+    "fig-5.4": ("all three intercepted", lambda m: m["interceptions"] == 3),
+    "fig-5.5": ("one infiltrates, two intercepted",
+                lambda m: m["infiltrations"] == 1 and m["interceptions"] == 2),
+    "fig-5.6": ("one infiltrates, two intercepted",
+                lambda m: m["infiltrations"] == 1 and m["interceptions"] == 2),
+    "fig-5.7": ("one infiltrates", lambda m: m["infiltrations"] == 1),
+}
+"""Per experiment: the outcome of the single match the thesis shows, as a test of a match."""
+SWEEP_SEEDS = 20
+"""Seeds per cell of the Cornell sweep (at most ``reproduce``'s seeds): its 40 runs of each
+cell, twice, would otherwise dominate a run of 100 seeds."""
+
+
 def _stat(values: list[float], seeds: list[int]) -> dict[str, float]:
     mean, low, high = bootstrap_ci(np.array(values, dtype=float), np.array(seeds))
     return {"mean": mean, "low": low, "high": high, "n": len(values)}
 
 
-def measure(matches: list[dict[str, Any]]) -> dict[str, Any]:
-    """The figures the report compares with the thesis, from one experiment's matches."""
+def measure(matches: list[dict[str, Any]], exp_id: str | None = None) -> dict[str, Any]:
+    """The figures the report compares with the thesis, from one experiment's matches (with
+    ``exp_id``, also how often its match's outcome, ``OUTCOMES``, occurs)."""
     normal = [m for m in matches if m["status"] == "normal"]
     seeds = [m["seed_index"] for m in normal]
+    outcome = None
+    if exp_id in OUTCOMES:
+        test = OUTCOMES[exp_id][1]
+        outcome = _stat([float(test(m)) for m in normal], seeds)
     path = [float(np.mean(m["outcome"]["attacker_path_lengths"])) for m in normal]
     first = []
     for m in normal:
@@ -75,6 +95,7 @@ def measure(matches: list[dict[str, Any]]) -> dict[str, Any]:
         "time_mean_s": float(times.mean()) if len(times) else float("nan"),
         "time_median_s": float(np.median(times)) if len(times) else float("nan"),
         "time_max_s": float(times.max()) if len(times) else float("nan"),
+        "outcome": outcome,
     }
 
 
@@ -139,7 +160,7 @@ def reproduce(store: Store, out: Path, *, seeds: int = 20, jobs: int = 1,
         result = run_tournament(store, config, jobs=jobs)
         runs[exp.id] = result.run
         matches = list(store.matches(result.run.id, records=True))
-        results[exp.id] = measure(matches)
+        results[exp.id] = measure(matches, exp.id)
         picks[exp.id] = representative(matches)
     doc = Document("The thesis's chapter 5, reproduced")
     doc.paragraph(
@@ -157,10 +178,18 @@ def reproduce(store: Store, out: Path, *, seeds: int = 20, jobs: int = 1,
     rows = []
     for exp in experiments():
         m = results[exp.id]
-        rows.append([exp.figure, exp.claim, ci_text(m["infiltrations"]),
-                     ci_text(m["interceptions"]), verdict(exp, m, results)])
+        rows.append([exp.figure, exp.claim, _outcome_text(exp.id, m),
+                     ci_text(m["infiltrations"]), ci_text(m["interceptions"]),
+                     verdict(exp, m, results)])
     doc.heading("Summary")
-    doc.table(["figure", "thesis", "infiltrations", "interceptions", "measured"], rows)
+    doc.paragraph(
+        "The thesis reports one match per figure. Beside the means, the third column says how "
+        "often the outcome of that match (for Figure 5.5: one attacker in, two intercepted) "
+        f"occurs in our {seeds} matches, with its 95 % interval over seeds: a claim about "
+        "what the planners do in general is judged on the means, a figure's single match on "
+        "this frequency.")
+    doc.table(["figure", "thesis", "the thesis's outcome, share of matches", "infiltrations",
+               "interceptions", "measured"], rows)
     arena = resolve_arena("thesis-300", {})
     for exp in experiments():
         m = results[exp.id]
@@ -190,8 +219,98 @@ def reproduce(store: Store, out: Path, *, seeds: int = 20, jobs: int = 1,
                                      out / "figures" / f"{exp.id}.png", columns=1)
             doc.figure(path, f"A representative match of {exp.figure} (blue: defenders, red: "
                              "attackers, x: interception, star: infiltration)")
-    _sweep_section(doc, cornell_sweep(store, seeds, jobs, on_progress), out, seeds)
+    _sensitivity_section(doc, sensitivity(store, seeds, jobs, on_progress), seeds)
+    sweep_seeds = min(seeds, SWEEP_SEEDS)
+    _sweep_section(doc, cornell_sweep(store, sweep_seeds, jobs, on_progress), out, sweep_seeds)
+    _ours_section(doc)
     return doc.write(out, html_name="report.html")
+
+
+def _outcome_text(exp_id: str, m: dict[str, Any]) -> str:
+    if m.get("outcome") is None:
+        return "-"
+    o = m["outcome"]
+    return (f"{OUTCOMES[exp_id][0]}: {100 * o['mean']:.0f} % [{100 * o['low']:.0f}, "
+            f"{100 * o['high']:.0f}]")
+
+
+SENSITIVITY: tuple[tuple[str, str, str, dict[str, Any]], ...] = (
+    ("as shipped", "", "", {}),
+    ("ties left to the solver (GLOP), the thesis's objective exactly", ",ties=solver",
+     ",ties=solver", {}),
+    ("ties left to the solver (min-cost flow)", ",ties=solver,backend=flow",
+     ",ties=solver,backend=flow", {}),
+    ("no swap interceptions", "", "", {"swap_intercepts": False}),
+    ("capture in any neighbouring sector", "", "", {"capture": "adjacent"}),
+    ("attack cost-to-go (w_togo = 0.3)", "", ",w_togo=0.3", {}),
+    ("defense cost-to-go (w_togo = 0.5)", ",w_togo=0.5", "", {}),
+)
+"""The sensitivity table's variants of Figures 5.5 and 5.6: (label, appended to the defender,
+appended to the attacker, rule overrides)."""
+
+
+def sensitivity(store: Store, seeds: int, jobs: int,
+                on_progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Figures 5.5 and 5.6 under every variant of ``SENSITIVITY`` (the same seeds):
+    experiment id -> label -> figures of ``measure``."""
+    out: dict[str, Any] = {}
+    for exp in experiments():
+        if exp.id not in ("fig-5.5", "fig-5.6"):
+            continue
+        out[exp.id] = {}
+        for i, (label, d_extra, a_extra, rules) in enumerate(SENSITIVITY):
+            if on_progress:
+                on_progress(f"{exp.figure}, {label}")
+            config = TournamentConfig(defenders=(exp.defender + d_extra,),
+                                      attackers=(exp.attacker + a_extra,), arenas=(exp.arena,),
+                                      seeds=seeds, rules=rules,
+                                      name=f"thesis-{exp.id}-variant-{i}-{seeds}")
+            result = run_tournament(store, config, jobs=jobs)
+            out[exp.id][label] = measure(list(store.matches(result.run.id, records=True)),
+                                         exp.id)
+    return out
+
+
+def _sensitivity_section(doc: Document, table: dict[str, Any], seeds: int) -> None:
+    doc.heading("How much the result of Figures 5.5 and 5.6 depends on what the thesis leaves "
+                "open")
+    doc.paragraph(
+        "Each row changes one thing the thesis does not fix, on the same seeds: whether ties "
+        "among equally good plans follow our documented rule or the solver, whether meeting "
+        "half-way intercepts, whether a defender captures in a neighbouring sector, and the "
+        f"cost-to-go terms of our planners (not in the thesis). {seeds} matches per row.")
+    for exp_id, rows in table.items():
+        doc.heading(exp_id.replace("fig-", "Figure "), 3)
+        doc.table(["variant", "infiltrations", "interceptions",
+                   "one infiltrates, two intercepted"],
+                  [[label, ci_text(m["infiltrations"]), ci_text(m["interceptions"]),
+                    _outcome_text(exp_id, m).split(": ", 1)[-1]] for label, m in rows.items()])
+
+
+OURS = (
+    ("attackers' paths (`scripted`)", "drawn from the match seed: from a random edge start, "
+     "each step to a random neighbour closer to the DZ, or with probability 0.3 to one at the "
+     "same distance"),
+    ("attackers' starts", "random sectors of the field's edge, drawn from the match seed"),
+    ("match length", "60 steps (`thesis-300`'s `max_steps`)"),
+    ("interception rule", "same sector after the move, or meeting half-way (swap rule on); "
+     "capture rule `sector`"),
+    ("ties among equally good plans", "our tie rule (`ties=perturb`, `tournament.lp_model`); "
+     "the thesis's solver chose"),
+    ("rounding of fractional first moves", "options ranked by worth, staying included, "
+     "granted globally (`tournament.rounding`)"),
+    ("G_attack's parameters", "as in `tournament predictors g-attack`"),
+    ("Cornell engine", "capture radius 0.3 sector widths, top speed sqrt 2 sector widths per "
+     "period, 10 integration substeps; latency and drop swept"),
+    ("lag compensation", "`lag=orders`, `lead=3`: ours, not the thesis's"),
+    ("seeds", "the tournament's seed 0 and the match seeds derived from it"),
+)
+"""The parameters of the reproduction that the thesis does not state: (what, our choice)."""
+
+
+def _ours_section(doc: Document) -> None:
+    doc.heading("Parameters the thesis does not state (ours)")
+    doc.table(["what", "our choice"], [list(row) for row in OURS])
 
 
 LAG_COMPENSATION = ",lag=orders"

@@ -31,6 +31,13 @@ def test_reproduce_writes_the_report(tmp_path, capsys):
     assert (out / "figures" / "cornell-sweep.png").stat().st_size > 5000
     assert "| 3 |" in md and "30%" in md  # latency 0-3, drop 0-30 %
     assert "data:image/png;base64" in (out / "report.html").read_text()
+    assert "one infiltrates, two intercepted: " in md  # the outcome's share of matches
+    assert "## How much the result of Figures 5.5 and 5.6 depends" in md
+    for variant in ("ties left to the solver (GLOP)", "no swap interceptions",
+                    "capture in any neighbouring sector", "attack cost-to-go"):
+        assert variant in md
+    assert "## Parameters the thesis does not state (ours)" in md
+    assert "with lag compensation" in md
     # The runs are stored: a second reproduce plays nothing new.
     assert main(["runs", "--db", str(tmp_path / "t.sqlite"), "--json"]) == 0
 
