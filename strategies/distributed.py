@@ -64,12 +64,6 @@ class DistributedDefense(_LPPlanner):
         self.radius, self.sense, self.backend = radius, sense, backend
         self.model = "aggregate"
 
-    def _gaps(self, here: int, sectors: np.ndarray) -> np.ndarray:
-        """Grid distance in moves from ``here`` to each of ``sectors``."""
-        w = self.arena.width
-        dr, dc = np.abs(sectors // w - here // w), np.abs(sectors % w - here % w)
-        return np.maximum(dr, dc) if self.arena.neighbourhood == 8 else dr + dc
-
     def step(self, obs: Observation) -> Decision:
         """Every defender in turn: sense, predict, solve its own LP, keep its first move."""
         own = np.asarray(obs.own, dtype=np.int64)
@@ -81,10 +75,11 @@ class DistributedDefense(_LPPlanner):
         times, solver_s, variables = [], 0.0, 0
         for i, here in enumerate(own.tolist()):
             t0 = time.perf_counter()
-            team = np.concatenate([[i], np.flatnonzero(self._gaps(here, own) <= self.radius)])
+            near = np.flatnonzero(self.arena.grid_gap(here, own) <= self.radius)
+            team = np.concatenate([[i], near])
             team = team[np.r_[True, team[1:] != i]]  # itself first, once
             seen = active if self.sense == "all" else active[
-                self._gaps(here, obs.enemy[active]) <= self.radius]
+                self.arena.grid_gap(here, obs.enemy[active]) <= self.radius]
             if not len(seen) and not self.w_lz:  # nothing to plan for: it stays
                 times.append(time.perf_counter() - t0)
                 continue

@@ -97,9 +97,7 @@ class _LPPlanner(Strategy):
         if self.lag != "orders" or not self._sent or self._sent[-1].shape != seen.shape:
             return seen, 0
         sent = self._sent[-1]
-        w = self.arena.width
-        dr, dc = np.abs(sent // w - seen // w), np.abs(sent % w - seen % w)
-        near = (np.maximum(dr, dc) if self.arena.neighbourhood == 8 else dr + dc) <= 1
+        near = self.arena.is_step(seen, sent)
         late = self._steps_behind(seen) - 1
         return np.where(near, sent, seen), round(self.lead * late)
 

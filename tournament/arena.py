@@ -309,14 +309,17 @@ class Arena:
         indptr, indices = self.neighbours
         return indices[indptr[sector] : indptr[sector + 1]]
 
+    def grid_gap(self, src: Any, dst: Any) -> np.ndarray:
+        """Elementwise (broadcast): moves from ``src`` to ``dst`` on the open grid, obstacles
+        ignored (Chebyshev distance with 8 neighbours, Manhattan with 4)."""
+        r1, c1 = np.divmod(np.asarray(src), self.width)
+        r2, c2 = np.divmod(np.asarray(dst), self.width)
+        dr, dc = np.abs(r1 - r2), np.abs(c1 - c2)
+        return np.maximum(dr, dc) if self.neighbourhood == 8 else dr + dc
+
     def is_step(self, src: np.ndarray, dst: np.ndarray) -> np.ndarray:
         """Elementwise: is ``dst`` reachable from ``src`` in one move (a neighbour, or staying)?"""
-        r1, c1 = np.divmod(src, self.width)
-        r2, c2 = np.divmod(dst, self.width)
-        dr, dc = np.abs(r1 - r2), np.abs(c1 - c2)
-        if self.neighbourhood == 8:
-            return (dr <= 1) & (dc <= 1)
-        return dr + dc <= 1
+        return self.grid_gap(src, dst) <= 1
 
     # -- distances ------------------------------------------------------------------------
 

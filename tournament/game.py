@@ -100,14 +100,8 @@ class GameState:
     def _neighbour(self, sector: int, defenders: list[int]) -> int | None:
         """The lowest-numbered defender in a sector neighbouring ``sector`` (rule
         ``capture = "adjacent"``), in the arena's neighbourhood."""
-        w = self.arena.width
-        r, c = divmod(sector, w)
-        eight = self.arena.neighbourhood == 8
-        for d, f in enumerate(defenders):
-            dr, dc = abs(f // w - r), abs(f % w - c)
-            if (max(dr, dc) == 1) if eight else (dr + dc == 1):
-                return d
-        return None
+        near = np.flatnonzero(self.arena.grid_gap(sector, defenders) == 1)
+        return int(near[0]) if len(near) else None
 
     def advance(self, defender_orders: Any, attacker_orders: Any) -> list[Event]:
         """Validate both teams' orders, move everyone at once and apply the rules."""

@@ -181,7 +181,8 @@ def test_builtin_packages_cannot_be_shadowed_by_the_current_folder(tmp_path):
     out = subprocess.run([sys.executable, "-m", "tournament.cli", "arenas", "--json"],
                          cwd=tmp_path, capture_output=True, text=True, check=False)
     assert out.returncode == 0, out.stderr
-    assert {a["name"] for a in json.loads(out.stdout)} == {"dlp-9v4", "small", "thesis-300", "walls-300"}
+    names = {a["name"] for a in json.loads(out.stdout)}
+    assert names == {"dlp-9v4", "small", "thesis-300", "walls-300"}
 
 
 def test_a_bad_plugin_arena_is_an_error_line_not_a_table_cell(tmp_path, capsys):

@@ -123,10 +123,7 @@ def encode(arena: Arena, obs: Observation, max_steps: int) -> np.ndarray:
     dest = tables["dest"][obs.own]  # (units, actions)
     foes = np.asarray(obs.enemy)[np.asarray(obs.enemy_active, dtype=bool)]
     if len(foes):
-        w = arena.width
-        dr = np.abs(dest[:, :, None] // w - foes[None, None, :] // w)
-        dc = np.abs(dest[:, :, None] % w - foes[None, None, :] % w)
-        gap = np.maximum(dr, dc) if arena.neighbourhood == 8 else dr + dc
+        gap = arena.grid_gap(dest[:, :, None], foes[None, None, :])
         out[:, -k:] = np.minimum(gap.min(axis=2), NEAR) / NEAR
     else:
         out[:, -k:] = 1.0
