@@ -219,7 +219,7 @@ def reproduce(store: Store, out: Path, *, seeds: int = 20, jobs: int = 1,
                                      out / "figures" / f"{exp.id}.png", columns=1)
             doc.figure(path, f"A representative match of {exp.figure} (blue: defenders, red: "
                              "attackers, x: interception, star: infiltration)")
-    _sensitivity_section(doc, sensitivity(store, seeds, jobs, on_progress), seeds)
+    _sensitivity_section(doc, sensitivity(store, seeds, jobs, on_progress, results), seeds)
     sweep_seeds = min(seeds, SWEEP_SEEDS)
     _sweep_section(doc, cornell_sweep(store, sweep_seeds, jobs, on_progress), out, sweep_seeds)
     _ours_section(doc)
@@ -250,15 +250,20 @@ appended to the attacker, rule overrides)."""
 
 
 def sensitivity(store: Store, seeds: int, jobs: int,
-                on_progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+                on_progress: Callable[[str], None] | None = None,
+                shipped: dict[str, dict[str, Any]] | None = None) -> dict[str, Any]:
     """Figures 5.5 and 5.6 under every variant of ``SENSITIVITY`` (the same seeds):
-    experiment id -> label -> figures of ``measure``."""
+    experiment id -> label -> figures of ``measure``; ``shipped``: the experiments' own
+    figures, for the first row, if they are measured already."""
     out: dict[str, Any] = {}
     for exp in experiments():
         if exp.id not in ("fig-5.5", "fig-5.6"):
             continue
         out[exp.id] = {}
         for i, (label, d_extra, a_extra, rules) in enumerate(SENSITIVITY):
+            if i == 0 and shipped and exp.id in shipped:
+                out[exp.id][label] = shipped[exp.id]
+                continue
             if on_progress:
                 on_progress(f"{exp.figure}, {label}")
             config = TournamentConfig(defenders=(exp.defender + d_extra,),
