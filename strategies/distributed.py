@@ -85,12 +85,11 @@ class DistributedDefense(_LPPlanner):
                 continue
             reward = np.broadcast_to(lz, (self.horizon, self.arena.n_sectors)).copy()
             if len(seen):
-                prediction = self.predictor.predict(
+                reward += self.w_a * self.predictor.predict_total(
                     self.arena,
                     Situation(obs.enemy[seen], Team.ATTACKER, enemy_prev=obs.enemy_prev[seen],
                               own=own[team], units=seen, oracle=self.enemy_script),
                     self.horizon)
-                reward += self.w_a * prediction.sum(axis=1)
             figures: dict[str, Any] = {}
             wanted[i] = self.plan(own[team], [reward], None, figures)[0]
             solver_s += figures.get("solve_s", 0.0)

@@ -277,17 +277,16 @@ class LPDefense(_LPPlanner):
             return Decision(obs.own, {"status": "idle"})
         t0 = time.perf_counter()
         own, lead = self.own_positions(obs)
-        prediction = self.predictor.predict(
-            self.arena,
-            Situation(obs.enemy[active], Team.ATTACKER, enemy_prev=obs.enemy_prev[active],
-                      own=own, units=active, oracle=self.enemy_script),
-            self.horizon + lead,
-        )[lead:]
-        figures: dict[str, Any] = {"predict_s": time.perf_counter() - t0}
+        situation = Situation(obs.enemy[active], Team.ATTACKER,
+                              enemy_prev=obs.enemy_prev[active], own=own, units=active,
+                              oracle=self.enemy_script)
         if self.model == "aggregate":
-            targets = [prediction.sum(axis=1)]
+            targets = [self.predictor.predict_total(self.arena, situation,
+                                                    self.horizon + lead)[lead:]]
         else:
-            targets = [prediction[:, j % len(active)] for j in range(len(obs.own))]
+            prediction = self.predictor.predict(self.arena, situation, self.horizon + lead)
+            targets = [prediction[lead:, j % len(active)] for j in range(len(obs.own))]
+        figures: dict[str, Any] = {"predict_s": time.perf_counter() - t0}
         if self.w_lz:
             lz = self.w_lz * self.arena.lz_mask
             rewards = [self.w_a * e + lz[None, :] for e in targets]
@@ -375,14 +374,13 @@ class LPAttack(_LPPlanner):
         if len(active) == 0:
             return Decision(out, {"status": "idle"})
         t0 = time.perf_counter()
-        prediction = self.predictor.predict(
+        defenders = self.predictor.predict_total(
             self.arena,
             Situation(obs.enemy, Team.DEFENDER, enemy_prev=obs.enemy_prev,
                       own=own[active], oracle=self.enemy_script),
             self.horizon + lead,
         )[lead:]
         figures: dict[str, Any] = {"predict_s": time.perf_counter() - t0}
-        defenders = prediction.sum(axis=1)
         w_dz, w_d = self.weights()
         dz = self.arena.dz_mask.astype(np.float64)
         reward = w_dz[:, None] * dz[None, :] - w_d[:, None] * defenders

@@ -96,6 +96,16 @@ class Predictor(Configurable):
         self.check(arena, situation, horizon)
         return propagate(arena, self.schedule(arena, situation, horizon), situation.enemy)
 
+    def predict_total(self, arena: Arena, situation: Situation, horizon: int) -> np.ndarray:
+        """The predicted units' occupancy summed over units, stages 1..horizon: shape
+        (horizon, sectors), what an aggregate planner reads; on large arenas it is built
+        without the per-unit array."""
+        if type(self).predict is not Predictor.predict:  # a predictor of its own kind
+            return self.predict(arena, situation, horizon).sum(axis=1)
+        self.check(arena, situation, horizon)
+        return propagate(arena, self.schedule(arena, situation, horizon), situation.enemy,
+                         total=True)
+
     def check(self, arena: Arena, situation: Situation, horizon: int) -> None:
         """Refuse a situation this predictor cannot handle, with a clear message."""
         if situation.enemy_team not in self.teams:
@@ -134,8 +144,10 @@ def _push(kernel: sp.csr_matrix, unit: np.ndarray, sector: np.ndarray, prob: np.
     return key[begins], np.add.reduceat(weight[order], begins)
 
 
-def propagate(arena: Arena, schedule: Schedule, start: np.ndarray) -> np.ndarray:
-    """Push each unit's one-hot start through its operators: (horizon, units, sectors).
+def propagate(arena: Arena, schedule: Schedule, start: np.ndarray, *,
+              total: bool = False) -> np.ndarray:
+    """Push each unit's one-hot start through its operators: (horizon, units, sectors), or
+    with ``total`` the sum over units, (horizon, sectors).
 
     Units whose operators are the same objects at every stage are propagated together as
     one block (a sparse matrix times a matrix of columns); on large arenas the
@@ -143,12 +155,13 @@ def propagate(arena: Arena, schedule: Schedule, start: np.ndarray) -> np.ndarray
     """
     start = np.asarray(start, dtype=np.int64)
     horizon, units, n = len(schedule), len(start), arena.n_sectors
-    out = np.zeros((horizon, units, n))
+    out = np.zeros((horizon, n) if total else (horizon, units, n))
     if units == 0:
         return out
     groups: dict[tuple[int, ...], list[int]] = {}
     for j in range(units):
         groups.setdefault(tuple(id(schedule[t][j]) for t in range(horizon)), []).append(j)
+    flat = out if total else out.reshape(horizon, -1)
     for cols in groups.values():
         k = len(cols)
         if n <= DENSE_LIMIT:
@@ -156,17 +169,22 @@ def propagate(arena: Arena, schedule: Schedule, start: np.ndarray) -> np.ndarray
             y[start[cols], np.arange(k)] = 1.0
             for t in range(horizon):
                 y = schedule[t][cols[0]].matrix @ y
-                out[t, cols, :] = y.T
+                if total:
+                    out[t] += y.sum(axis=1)
+                else:
+                    out[t, cols, :] = y.T
         else:
             # Row form, x[t + 1]^T = x[t]^T P, each unit's distribution kept as the sectors it
             # covers: a stage gathers the kernel rows of those sectors, so it costs what the
             # distributions cover, not what the arena holds.
-            flat = out.reshape(horizon, -1)
             unit = np.asarray(cols, dtype=np.int64)
             sector = start[cols]
             prob = np.ones(k)
             for t in range(horizon):
                 where, prob = _push(schedule[t][cols[0]].kernel, unit, sector, prob, n)
-                flat[t, where] += prob
                 unit, sector = where // n, where % n
+                if total:
+                    np.add.at(flat[t], sector, prob)
+                else:
+                    flat[t, where] += prob
     return out

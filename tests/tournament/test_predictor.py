@@ -37,6 +37,30 @@ def test_propagation_matches_the_dense_reference(force_sparse, monkeypatch):
     out = propagate(arena, schedule, start)
     for j, kernel in enumerate(kernels):
         assert np.allclose(out[:, j, :], dense_reference(arena, kernel, start[j], horizon))
+    total = propagate(arena, schedule, start, total=True)
+    assert total.shape == (horizon, arena.n_sectors)
+    assert np.allclose(total, out.sum(axis=1), rtol=0, atol=1e-14)
+
+
+@pytest.mark.parametrize("force_sparse", [False, True])
+def test_every_builtin_predictors_total_is_the_sum_of_its_units(force_sparse, monkeypatch,
+                                                                thesis):
+    from tournament.plugins import predictor_registry
+
+    if force_sparse:
+        monkeypatch.setattr(predictor_module, "DENSE_LIMIT", 0)
+    registry = predictor_registry()
+    enemy = np.array([thesis.sector(0, 0), thesis.sector(14, 19), thesis.sector(7, 2)])
+    own = np.array([thesis.sector(6, 9), thesis.sector(8, 10)])
+    for name in ("g-defense", "g-alt", "g-velocity", "g-combined", "uniform"):
+        p = registry.create(name)
+        situation = Situation(enemy, Team.ATTACKER, enemy_prev=enemy - 1, own=own)
+        assert np.allclose(p.predict_total(thesis, situation, 6),
+                           p.predict(thesis, situation, 6).sum(axis=1), rtol=0, atol=1e-14)
+    attack = registry.create("g-attack")
+    situation = Situation(own, Team.DEFENDER, own=enemy)
+    assert np.allclose(attack.predict_total(thesis, situation, 5),
+                       attack.predict(thesis, situation, 5).sum(axis=1), rtol=0, atol=1e-14)
 
 
 def test_units_with_stage_varying_operators():
