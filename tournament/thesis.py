@@ -330,7 +330,8 @@ def cornell_sweep(store: Store, seeds: int, jobs: int,
     (the same seeds); (latency, drop) -> {"thesis" | "compensated": infiltrations and
     interceptions with confidence intervals}."""
     exp = next(e for e in experiments() if e.id == "fig-5.2")
-    variants = {"thesis": exp.defender, "compensated": exp.defender + LAG_COMPENSATION}
+    variants = {key: parse_variant(spec).label for key, spec in
+                (("thesis", exp.defender), ("compensated", exp.defender + LAG_COMPENSATION))}
     out = {}
     for latency in SWEEP_LATENCY:
         for drop in SWEEP_DROP:
@@ -340,12 +341,11 @@ def cornell_sweep(store: Store, seeds: int, jobs: int,
             config = TournamentConfig(defenders=tuple(variants.values()),
                                       attackers=(exp.attacker,), arenas=(exp.arena,),
                                       seeds=seeds, engine=engine,
-                                      name=f"thesis-cornell-lag-{latency:g}-{drop:g}-{seeds}")
+                                      name=f"thesis-cornell-{latency:g}-{drop:g}-{seeds}-lag")
             result = run_tournament(store, config, jobs=jobs)
             rows = [m for m in store.matches(result.run.id) if m["status"] == "normal"]
             cell = {}
-            for key, spec in variants.items():
-                label = parse_variant(spec).label
+            for key, label in variants.items():
                 mine = [m for m in rows if m["defender"] == label]
                 seed_ids = [m["seed_index"] for m in mine]
                 cell[key] = {

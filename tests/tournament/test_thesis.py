@@ -38,6 +38,8 @@ def test_reproduce_writes_the_report(tmp_path, capsys):
         assert variant in md
     assert "## Parameters the thesis does not state (ours)" in md
     assert "with lag compensation" in md
+    compensated = md.split("Interceptions per match, with lag compensation")[1].split("\n\n")[1]
+    assert compensated.count("[") >= 20  # every cell measured
     # The runs are stored: a second reproduce plays nothing new.
     assert main(["runs", "--db", str(tmp_path / "t.sqlite"), "--json"]) == 0
 
