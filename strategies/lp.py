@@ -70,11 +70,12 @@ class _LPPlanner(Strategy):
     lag: str = "none"
     lead: float = 3.0
     _sent: list[np.ndarray]
+    _lags: list[int]
 
     def start(self, arena: Arena, team: Team, rng: np.random.Generator) -> None:
         """Keep the arena, team and generator; forget the orders of a previous match."""
         super().start(arena, team, rng)
-        self._sent = []
+        self._sent, self._lags = [], []
 
     def _steps_behind(self, seen: np.ndarray) -> int:
         """How many of its own orders the observation lags: k when every unit is seen where
@@ -92,13 +93,14 @@ class _LPPlanner(Strategy):
         orders both travel), each unit is planned from where the last order sent takes it
         (a unit seen farther than one move from that is planned from where it was seen: its
         order was lost), and the enemy, seen as late, is predicted from ``lead`` times
-        k - 1 stages further on."""
+        k - 1 stages further on (k the median over the last ``LAG_MEMORY`` steps)."""
         seen = np.asarray(obs.own, dtype=np.int64)
         if self.lag != "orders" or not self._sent or self._sent[-1].shape != seen.shape:
             return seen, 0
         sent = self._sent[-1]
         near = self.arena.is_step(seen, sent)
-        late = self._steps_behind(seen) - 1
+        self._lags = [*self._lags[-(LAG_MEMORY - 1):], self._steps_behind(seen) - 1]
+        late = float(np.median(self._lags))  # one robot held up is not the network's lag
         return np.where(near, sent, seen), round(self.lead * late)
 
     def remember(self, moves: np.ndarray) -> np.ndarray:

@@ -328,6 +328,9 @@ def test_lag_compensation_plans_from_the_orders_in_flight(thesis, strategies):
     assert own.tolist() == [last[0], last[1], seen[2]]
     assert lead == 0  # not every unit is where an order put it: no lag measured
     obs = Observation(3, older, np.ones(3, bool), a, np.ones(1, bool), a, older)
+    planner.start(thesis, Team.DEFENDER, np.random.default_rng(0))  # a new match
+    planner.remember(older)
+    planner.remember(last)
     own, lead = planner.own_positions(obs)
     assert own.tolist() == last.tolist() and lead == 3  # one order late: 3 stages ahead
     dest = np.asarray(planner.step(obs).destinations)
