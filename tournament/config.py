@@ -22,7 +22,7 @@ DEFAULT_SEEDS = 20
 DEFAULT_TIME_LIMIT = 10.0
 
 _KEYS = {"name", "seed", "seeds", "arenas", "defenders", "attackers", "time_limit",
-         "max_steps", "rules", "description", "engine", "isolation", "memory_limit"}
+         "max_steps", "rules", "description", "engine", "isolation", "memory_limit", "pairing"}
 DEFAULT_ISOLATION = "auto"
 
 
@@ -47,6 +47,10 @@ class TournamentConfig:
     """Where strategies play: ``auto`` (built-ins in the worker, others in a process of their
     own), ``none`` or ``process`` (see ``tournament.seats``)."""
     memory_limit: int = DEFAULT_MEMORY_LIMIT
+    pairing: str = "seed"
+    """How match seeds are drawn: ``seed`` (every pairing plays seed index i from one match
+    seed, so strategies are compared on the same starts, scripts and draws: common random
+    numbers) or ``match`` (a seed per pairing, as runs stored before pairing was chosen)."""
 
     def to_dict(self) -> dict[str, Any]:
         """The configuration as a JSON-ready dict (isolation only where not the default: it
@@ -56,6 +60,8 @@ class TournamentConfig:
             extra["isolation"] = self.isolation
         if self.memory_limit != DEFAULT_MEMORY_LIMIT:
             extra["memory_limit"] = self.memory_limit
+        if self.pairing != "match":  # runs stored before pairing was chosen are "match"
+            extra["pairing"] = self.pairing
         return extra | {
             "defenders": list(self.defenders),
             "attackers": list(self.attackers),
@@ -86,6 +92,7 @@ class TournamentConfig:
             description=data.get("description", ""),
             isolation=data.get("isolation", DEFAULT_ISOLATION),
             memory_limit=data.get("memory_limit", DEFAULT_MEMORY_LIMIT),
+            pairing=data.get("pairing", "match"),
         )
 
     @property
@@ -186,6 +193,10 @@ def config_from_dict(data: dict[str, Any], *, source: str, default_name: str) ->
             raise fail("isolation", f"must be one of {', '.join(ISOLATIONS)}, not "
                                     f"{data['isolation']!r}")
         out["isolation"] = data["isolation"]
+    if "pairing" in data:
+        if data["pairing"] not in ("seed", "match"):
+            raise fail("pairing", f"must be seed or match, not {data['pairing']!r}")
+        out["pairing"] = data["pairing"]
     if "memory_limit" in data:
         value = data["memory_limit"]
         if isinstance(value, bool) or not isinstance(value, int) or not 64 <= value <= 1 << 20:

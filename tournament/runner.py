@@ -32,11 +32,19 @@ WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THRE
 """Each worker is one match at a time on one core: no nested BLAS threads."""
 
 
+PAIRINGS = ("seed", "match")
+"""How match seeds are drawn (``TournamentConfig.pairing``)."""
+
+
 def derive_seed(tournament_seed: int, arena: str, defender: str, attacker: str,
-                index: int) -> int:
+                index: int, pairing: str = "seed") -> int:
     """A match's seed from the tournament seed and the match's identity alone, so results do
-    not depend on the order matches run in or on which executor runs them."""
-    text = f"{tournament_seed}|{arena}|{defender}|{attacker}|{index}"
+    not depend on the order matches run in or on which executor runs them. ``seed``: one
+    seed per arena and seed index, shared by every pairing; ``match``: one per pairing."""
+    if pairing == "seed":
+        text = f"{tournament_seed}|{arena}|{index}"
+    else:
+        text = f"{tournament_seed}|{arena}|{defender}|{attacker}|{index}"
     return int.from_bytes(hashlib.sha256(text.encode()).digest()[:8], "little") >> 1
 
 
@@ -53,7 +61,7 @@ def match_task(config: TournamentConfig, key: tuple[str, str, str, int]) -> dict
     arena, defender, attacker, index = key
     return {
         "arena": arena, "defender": defender, "attacker": attacker, "seed_index": index,
-        "seed": derive_seed(config.seed, arena, defender, attacker, index),
+        "seed": derive_seed(config.seed, arena, defender, attacker, index, config.pairing),
         "time_limit": config.time_limit, "max_steps": config.max_steps,
         "rules": dict(config.rules), "engine": config.engine,
         "isolation": config.isolation, "memory_limit": config.memory_limit,

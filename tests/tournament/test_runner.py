@@ -36,9 +36,15 @@ def test_seeds_depend_only_on_the_tournament_seed_and_the_match():
     assert a == derive_seed(1, "small", "greedy", "drone", 0)
     assert a != derive_seed(2, "small", "greedy", "drone", 0)
     assert a != derive_seed(1, "small", "greedy", "drone", 1)
+    assert a != derive_seed(1, "thesis-300", "greedy", "drone", 0)
+    # Seed pairing: every pairing plays a seed index from one match seed ...
+    assert a == derive_seed(1, "small", "assign", "lp-attack", 0)
+    # ... unless a seed per pairing is asked for (as runs stored before pairing existed).
+    per_match = derive_seed(1, "small", "greedy", "drone", 0, "match")
+    assert per_match != derive_seed(1, "small", "assign", "drone", 0, "match")
     tasks = match_tasks(SMALL)
     assert len(tasks) == SMALL.total == 12
-    assert len({t["seed"] for t in tasks}) == 12
+    assert len({t["seed"] for t in tasks}) == 3  # one per seed index, shared by the pairings
 
 
 def rows_by_key(store, run_id):
@@ -170,3 +176,28 @@ def test_sigkill_loses_at_most_the_matches_in_flight(tmp_path, test_plugins):
         assert run.stored == run.total == 64 and run.finished
         keys = [task_key(m) for m in store.matches(run.id)]
         assert len(keys) == len(set(keys)) == 64
+
+
+def test_every_pairing_plays_a_seed_index_from_the_same_starts_and_old_runs_keep_theirs(
+        tmp_path):
+    from tournament.runner import match_task
+
+    config = TournamentConfig(defenders=("stay", "greedy"), attackers=("scripted", "drone"),
+                              arenas=("thesis-300",), seeds=3, name="paired")
+    with Store(tmp_path / "p.sqlite") as store:
+        run = run_tournament(store, config, executor="serial").run
+        matches = list(store.matches(run.id, records=True))
+    starts: dict[int, set] = {}
+    for m in matches:
+        record = m["record"]
+        starts.setdefault(m["seed_index"], set()).add(
+            (tuple(record["attacker_positions"][0]), record["seed"]))
+    assert all(len(s) == 1 for s in starts.values()) and len(starts) == 3
+    assert run.config["pairing"] == "seed"
+    stored_before = {k: v for k, v in config.to_dict().items() if k != "pairing"}
+    old = TournamentConfig.from_dict(stored_before, name="paired")
+    assert old.pairing == "match"  # resumed as it was played
+    key = ("thesis-300", "greedy", "drone", 1)
+    assert match_task(old, key)["seed"] == derive_seed(0, *key, pairing="match")
+    assert match_task(config, key)["seed"] == match_task(config, ("thesis-300", "stay",
+                                                                   "scripted", 1))["seed"]
