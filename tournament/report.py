@@ -66,8 +66,10 @@ def write_report(store: Store, run: Run, out: Path, *,
                   + ", ".join(f"{k} {v}" for k, v in sorted(data["statuses"].items())) + ".")
     doc.paragraph("I: mean infiltrations per match, X: mean interceptions per match, with 95 % "
                   "bootstrap confidence intervals over seeds. A pairing that played the same "
-                  "match on every seed (deterministic strategies from fixed starts) is one "
-                  "observation: it is said so, and the statistics count it once.")
+                  "match on every seed (deterministic strategies from fixed starts) is said so "
+                  "in the pair tables. Every pairing plays seed index i from the same match "
+                  "seed (the same starts and scripts), and the leaderboards weigh every match "
+                  "alike.")
 
     progress("pair tables")
     doc.heading("Pair tables")

@@ -252,10 +252,12 @@ def planning_times(matches: Iterable[dict[str, Any]],
 
 def summary(matches: Iterable[dict[str, Any]],
             sample: Iterable[dict[str, Any]] | None = None) -> dict[str, Any]:
-    """Everything above and the meta-game (``tournament.metagame``), for one run; pair tables
-    and leaderboards count a pairing that played the same match on every seed once
-    (``identical`` lists them), paired differences and the meta-game take every match as it
-    was played. ``sample``: see ``planning_times``."""
+    """Everything above and the meta-game (``tournament.metagame``), for one run. Pair tables
+    count a pairing that played the same match on every seed once and say so (``identical``
+    lists them); leaderboards, paired differences and the meta-game weigh every match alike
+    (such a pairing adds nothing to the spread of intervals that resample seeds), so a
+    leaderboard's ``vs_next`` is the difference of its means. ``sample``: see
+    ``planning_times``."""
     matches = list(matches)
     statuses: dict[str, int] = defaultdict(int)
     for m in matches:
@@ -263,7 +265,7 @@ def summary(matches: Iterable[dict[str, Any]],
     once = collapse_identical(matches)
     identical = [{"arena": m["arena"], "defender": m["defender"], "attacker": m["attacker"],
                   "seeds": m["identical"]} for m in once if m.get("identical")]
-    boards = leaderboards(once)
+    boards = leaderboards(matches)
     add_neighbour_differences(boards, matches)
     return {"matches": len(matches), "statuses": dict(statuses),
             "pairs": pair_table(once), "leaderboards": boards,

@@ -79,7 +79,8 @@ def test_a_pairing_that_never_varies_counts_once_and_says_so():
     assert cell["identical"] == 8 and cell["infiltrations"]["n"] == 1
     assert data["identical"] == [{"arena": "walls-300", "defender": "d", "attacker": "a",
                                   "seeds": 8}]
-    assert data["leaderboards"]["defenders"][0]["matches"] == 1
+    board = data["leaderboards"]["defenders"][0]
+    assert board["matches"] == 8 and board["infiltrations_allowed"]["low"] == 1.0  # no spread
     varied = [*same[:7], match(7, 2, [5.0])]
     cell = summary(varied)["pairs"]["walls-300"]["d"]["a"]
     assert cell["identical"] == 0 and cell["infiltrations"]["n"] == 8
