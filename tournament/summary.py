@@ -273,7 +273,7 @@ def summary(matches: Iterable[dict[str, Any]],
             "planning": planning_times(matches, sample), "identical": identical}
 
 
-SUMMARY_VERSION = 2
+SUMMARY_VERSION = 3
 """Bumped whenever ``summary`` changes what it computes, so saved summaries are not reused."""
 
 
