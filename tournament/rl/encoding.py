@@ -29,6 +29,8 @@ from tournament.strategy import Observation, Team
 
 NEAR = 8
 """Enemy distances in the observation are capped at this many moves."""
+GAP_TABLE_LIMIT = 2048
+"""Up to this many sectors the capped grid distances are a table (at most 4 M entries)."""
 ACTION_FEATURES = ("dz_distance", "enemy_distance")
 """The per-action features at the end of each observation vector, in order."""
 
@@ -61,9 +63,13 @@ def _tables(arena: Arena) -> dict[str, np.ndarray]:
         finite = np.isfinite(dz)
         top = max(float(dz[finite].max()) if finite.any() else 1.0, 1.0)
         dz_feature = np.where(finite, dz / top, 1.0).astype(np.float32)
-        return {"dest": dest, "inside": inside, "defender": legal_d.astype(np.int8),
-                "attacker": legal_a.astype(np.int8), "rc": rc.astype(np.float32),
-                "dz": dz_feature[dest]}
+        out = {"dest": dest, "inside": inside, "defender": legal_d.astype(np.int8),
+               "attacker": legal_a.astype(np.int8), "rc": rc.astype(np.float32),
+               "dz": dz_feature[dest]}
+        if arena.n_sectors <= GAP_TABLE_LIMIT:  # the capped enemy distance, looked up
+            gap = arena.grid_gap(sectors[:, None], sectors[None, :])
+            out["near"] = (np.minimum(gap, NEAR) / NEAR).astype(np.float32)
+        return out
 
     return arena.cached(("rl_tables",), build)
 
@@ -94,7 +100,12 @@ def observation_size(arena: Arena, team: Team) -> int:
     """Length of one unit's observation vector."""
     own = arena.defenders.count if team is Team.DEFENDER else arena.attackers.count
     enemy = arena.attackers.count if team is Team.DEFENDER else arena.defenders.count
-    return 3 + 3 * own + 3 * enemy + 2 * enemy + 2 * own + len(ACTION_FEATURES) * n_actions(arena)
+    return observation_size_of(own, enemy, n_actions(arena))
+
+
+def observation_size_of(own: int, enemy: int, actions: int) -> int:
+    """Length of one unit's observation vector, from the team sizes and actions per unit."""
+    return 3 + 5 * own + 5 * enemy + len(ACTION_FEATURES) * actions
 
 
 def action_features(observations: np.ndarray, actions: int) -> np.ndarray:
@@ -109,22 +120,29 @@ def encode(arena: Arena, obs: Observation, max_steps: int) -> np.ndarray:
     """(own units, observation_size): every unit's observation vector."""
     tables = _tables(arena)
     rc = tables["rc"]
-    own, enemy = rc[obs.own], rc[obs.enemy]
-    shared = np.concatenate([
-        np.column_stack([own, obs.own_active]).ravel(),
-        np.column_stack([enemy, obs.enemy_active]).ravel(),
-        rc[obs.enemy_prev].ravel(), rc[obs.own_prev].ravel()])
-    k = n_actions(arena)
-    out = np.empty((len(own), 3 + len(shared) + 2 * k), dtype=np.float32)
-    out[:, 0] = min(obs.step / max(max_steps, 1), 1.0)
-    out[:, 1:3] = own
-    out[:, 3:3 + len(shared)] = shared[None, :]
+    n_own, n_enemy, k = len(obs.own), len(obs.enemy), n_actions(arena)
+    out = np.empty((n_own, observation_size_of(n_own, n_enemy, k)), dtype=np.float32)
+    row = out[0]
+    row[0] = min(obs.step / max(max_steps, 1), 1.0)
+    at = 3
+    for sectors, active in ((obs.own, obs.own_active), (obs.enemy, obs.enemy_active)):
+        block = row[at:at + 3 * len(sectors)].reshape(-1, 3)
+        block[:, :2] = rc[sectors]
+        block[:, 2] = active
+        at += 3 * len(sectors)
+    for sectors in (obs.enemy_prev, obs.own_prev):
+        row[at:at + 2 * len(sectors)] = rc[sectors].ravel()
+        at += 2 * len(sectors)
+    out[1:, :at] = row[:at]
+    out[:, 1:3] = rc[obs.own]
     out[:, -2 * k:-k] = tables["dz"][obs.own]
     dest = tables["dest"][obs.own]  # (units, actions)
     foes = np.asarray(obs.enemy)[np.asarray(obs.enemy_active, dtype=bool)]
-    if len(foes):
+    if not len(foes):
+        out[:, -k:] = 1.0
+    elif "near" in tables:
+        out[:, -k:] = tables["near"][dest[:, :, None], foes].min(axis=2)
+    else:
         gap = arena.grid_gap(dest[:, :, None], foes[None, None, :])
         out[:, -k:] = np.minimum(gap.min(axis=2), NEAR) / NEAR
-    else:
-        out[:, -k:] = 1.0
     return out
