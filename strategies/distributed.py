@@ -34,7 +34,9 @@ class DistributedDefense(_LPPlanner):
             not state its radius; 2 is ours.
         sense: "all" (every active attacker is predicted) or "local" (only sensed ones; a
             defender that senses none and has no base reward stays).
-        backend, reduction, ties: as for lp-defense.
+        backend: as for lp-defense.
+        reduction: as for lp-defense.
+        ties: as for lp-defense.
     """
 
     name = "dlp-defense"

@@ -329,7 +329,8 @@ class LPAttack(_LPPlanner):
             stage N_p each attacker is charged w_togo times its distance to the DZ (in moves,
             as a fraction of the arena's largest), so an attacker with no defender or DZ
             within N_p stages still heads for the DZ.
-        lag, lead: lag compensation, as for lp-defense.
+        lag: lag compensation, as for lp-defense.
+        lead: as for lp-defense.
     """
 
     name = "lp-attack"
