@@ -149,3 +149,14 @@ def test_environment_switch_stops_entry_point_loading(monkeypatch):
     pm = plugins_module.get_plugin_manager()
     assert calls == ["tournament"]
     assert pm.get_plugin("tournament.strategies.plugin") is not None
+
+
+def test_every_builtin_parameter_is_documented():
+    from tournament.plugins import predictor_registry, strategy_registry
+    from tournament.strategies.plugin import BUILTIN
+    from tournament.strategies.predictors import BUILTIN_PREDICTORS
+
+    assert strategy_registry() and predictor_registry()
+    missing = [f"{cls.name}.{p.name}" for cls in (*BUILTIN, *BUILTIN_PREDICTORS)
+               for p in cls.parameters() if not p.doc.strip()]
+    assert missing == []
