@@ -125,14 +125,19 @@ def _row_player(payoff: np.ndarray, value: float | None = None) -> tuple[float, 
 
 def _groups(table: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Of the rows of ``table``: the first of each set of equal rows (in order), each row's
-    set, and each set's size."""
-    _, first, group, sizes = np.unique(table.reshape(len(table), -1), axis=0,
-                                       return_index=True, return_inverse=True,
-                                       return_counts=True)
-    order = np.argsort(first)
-    rank = np.empty_like(order)
-    rank[order] = np.arange(len(order))
-    return first[order], rank[group.reshape(-1)], sizes[order]
+    set, and each set's size. Rows are strategies, few, but long (every seed's payoffs):
+    compared pairwise, which beats sorting them."""
+    flat = table.reshape(len(table), -1)
+    group = np.full(len(flat), -1, dtype=np.int64)
+    first: list[int] = []
+    for i in range(len(flat)):
+        if group[i] >= 0:
+            continue
+        group[i] = len(first)
+        rest = np.flatnonzero(group[i + 1:] < 0) + i + 1
+        group[rest[(flat[rest] == flat[i]).all(axis=1)]] = len(first)
+        first.append(i)
+    return np.array(first, dtype=np.int64), group, np.bincount(group)
 
 
 def _nash(payoff: np.ndarray, rows: tuple, cols: tuple) -> tuple[float, np.ndarray, np.ndarray]:

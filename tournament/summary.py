@@ -7,6 +7,7 @@ import json
 from collections import defaultdict
 from collections.abc import Iterable
 from itertools import pairwise
+from operator import itemgetter
 from typing import Any
 
 import numpy as np
@@ -101,8 +102,13 @@ def pair_table(matches: Iterable[dict[str, Any]]) -> dict[str, Any]:
 
 def _group(rows: list[dict[str, Any]], keys: tuple[str, ...]) -> dict[Any, list]:
     groups: dict[Any, list] = defaultdict(list)
-    for r in rows:
-        groups[tuple(r[k] for k in keys)].append(r)
+    get = itemgetter(*keys)
+    if len(keys) == 1:
+        for r in rows:
+            groups[(get(r),)].append(r)
+    else:
+        for r in rows:
+            groups[get(r)].append(r)
     return dict(groups)
 
 
