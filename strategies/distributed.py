@@ -59,9 +59,7 @@ class DistributedDefense(_LPPlanner):
             raise ValueError(f"weights must be non-negative, not w_a={w_a}, w_lz={w_lz}")
         if radius < 0:
             raise ValueError(f"radius must be at least 0, not {radius}")
-        self.predictor = _predictor(predictor)
-        if Team.ATTACKER not in self.predictor.teams:
-            raise ValueError(f"predictor {predictor!r} cannot predict attackers")
+        self.predictor = _predictor(predictor, Team.ATTACKER)
         self.horizon, self.w_a, self.w_lz = horizon, w_a, w_lz
         self.radius, self.sense, self.backend = radius, sense, backend
         self.model = "aggregate"

@@ -21,10 +21,14 @@ Reduction = Literal["bounds", "reach", "none"]
 Ties = Literal["perturb", "solver"]
 
 
-def _predictor(spec: str) -> Predictor:
+def _predictor(spec: str, enemy: Team) -> Predictor:
+    """The predictor of ``spec``, refused unless it predicts ``enemy``."""
     from tournament.plugins import predictor_registry
 
-    return predictor_registry().create(spec)
+    predictor = predictor_registry().create(spec)
+    if enemy not in predictor.teams:
+        raise ValueError(f"predictor {spec!r} cannot predict {enemy.value}s")
+    return predictor
 
 
 def _scaled(dist: np.ndarray) -> np.ndarray:
@@ -104,8 +108,10 @@ class _LPPlanner(Strategy):
         return np.where(near, sent, seen), round(self.lead * late)
 
     def remember(self, moves: np.ndarray) -> np.ndarray:
-        """Keep the orders sent (for ``own_positions``) and return them."""
-        self._sent = [*self._sent[-(LAG_MEMORY - 1):], np.array(moves, dtype=np.int64)]
+        """Keep the orders sent (for ``own_positions``, with lag compensation) and return
+        them."""
+        if self.lag == "orders":
+            self._sent = [*self._sent[-(LAG_MEMORY - 1):], np.array(moves, dtype=np.int64)]
         return moves
 
     @property
@@ -267,9 +273,7 @@ class LPDefense(_LPPlanner):
             raise ValueError("the l1 objective (3.47) has no low-energy-zone term: use w_lz=0")
         if objective == "l1" and backend == "flow":
             raise ValueError("the flow backend solves the inner objective only")
-        self.predictor = _predictor(predictor)
-        if Team.ATTACKER not in self.predictor.teams:
-            raise ValueError(f"predictor {predictor!r} cannot predict attackers")
+        self.predictor = _predictor(predictor, Team.ATTACKER)
         self.horizon, self.w_a, self.w_lz = horizon, w_a, w_lz
         self.model, self.objective, self.backend = model, objective, backend
 
@@ -355,9 +359,7 @@ class LPAttack(_LPPlanner):
         self.w_togo = _check_togo(w_togo, "inner")
         if w_dz < 0 or w_d < 0:
             raise ValueError(f"weights must be non-negative, not w_dz={w_dz}, w_d={w_d}")
-        self.predictor = _predictor(predictor)
-        if Team.DEFENDER not in self.predictor.teams:
-            raise ValueError(f"predictor {predictor!r} cannot predict defenders")
+        self.predictor = _predictor(predictor, Team.DEFENDER)
         self.horizon, self.w_dz, self.w_d = horizon, w_dz, w_d
         self.stage_weights, self.model, self.backend = stage_weights, model, backend
 
