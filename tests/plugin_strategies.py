@@ -191,8 +191,8 @@ class Faulty(Strategy):
             ctypes.CDLL(None).sleep(30)  # in C, and nothing interrupts it
         if how == "memory":
             hoard = []
-            while True:
-                hoard.append(np.ones(32 << 20, dtype=np.uint8))  # 32 MiB at a time, touched
+            while True:  # 96 MiB at a time, touched: past a 64 MiB limit at the first
+                hoard.append(np.ones(96 << 20, dtype=np.uint8))
         if how == "huge_answer":
             return Decision(obs.own, {"junk": "x" * (2 << 20)})
         return obs.own
