@@ -22,9 +22,12 @@ seed index stay together, as in ``tournament.summary``):
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
+from functools import cache
 from typing import Any
 
 import numpy as np
+
+from tournament.match_table import MatchTable, sorted_codes, sorted_ints
 
 META_BOOTSTRAP = 400
 """Bootstrap resamples for the meta-game's intervals (each solves four small LPs)."""
@@ -36,25 +39,21 @@ _SLACK = 1e-9
 """How far from the value (times max(1, |payoff|)) a mixture may be and count as optimal."""
 
 
-def payoff_tensor(matches: Iterable[dict[str, Any]]) -> dict[str, Any]:
+def payoff_tensor(matches: MatchTable | Iterable[dict[str, Any]]) -> dict[str, Any]:
     """Per seed index: the sums and counts of infiltrations of each defender x attacker
     (arrays (seeds, defenders, attackers)), with the names along each axis."""
-    rows = list(matches)
-    defenders = sorted({m["defender"] for m in rows})
-    attackers = sorted({m["attacker"] for m in rows})
-    seeds = sorted({m["seed_index"] for m in rows})
-    d_of = {n: i for i, n in enumerate(defenders)}
-    a_of = {n: i for i, n in enumerate(attackers)}
-    s_of = {n: i for i, n in enumerate(seeds)}
+    table = MatchTable.of(matches)
+    defenders, d = sorted_codes(*table.codes("defender"))
+    attackers, a = sorted_codes(*table.codes("attacker"))
+    seeds, s = sorted_ints(table.seeds())
     shape = (len(seeds), len(defenders), len(attackers))
-    flat = np.fromiter(((s_of[m["seed_index"]] * shape[1] + d_of[m["defender"]]) * shape[2]
-                        + a_of[m["attacker"]] for m in rows), dtype=np.int64, count=len(rows))
-    values = np.fromiter((m["infiltrations"] for m in rows), dtype=np.float64, count=len(rows))
+    flat = (s * shape[1] + d) * shape[2] + a
     size = int(np.prod(shape))
-    sums = np.bincount(flat, weights=values, minlength=size).reshape(shape)
+    sums = np.bincount(flat, weights=table.values("infiltrations"),
+                       minlength=size).reshape(shape)
     counts = np.bincount(flat, minlength=size).reshape(shape).astype(np.float64)
-    return {"defenders": defenders, "attackers": attackers, "seeds": seeds, "sums": sums,
-            "counts": counts}
+    return {"defenders": defenders, "attackers": attackers, "seeds": seeds.tolist(),
+            "sums": sums, "counts": counts}
 
 
 GLOP_PARAMETERS = ("use_dual_simplex: true, use_preprocessing: false, "
@@ -65,16 +64,24 @@ _WEIGHT_FLOOR = 1e-7
 """Weights below this are reported as 0 (they are the solver's tolerance, not strategy)."""
 
 
+@cache
+def _dense_pattern(rows: int, cols: int) -> Any:
+    """A CSR matrix with every entry of a rows x cols matrix stored, its values to be set:
+    scipy's constructor checks cost more than GLOP's solve of these tiny LPs."""
+    import scipy.sparse as sp
+
+    return sp.csr_matrix((np.zeros(rows * cols), np.tile(np.arange(cols), rows),
+                          np.arange(0, rows * cols + 1, cols)), shape=(rows, cols))
+
+
 def _glop(objective: np.ndarray, matrix: np.ndarray, row_lb: np.ndarray, row_ub: np.ndarray,
           var_lb: np.ndarray, var_ub: np.ndarray) -> np.ndarray:
     """Minimise ``objective @ z`` subject to ``row_lb <= matrix @ z <= row_ub`` (``matrix``
     dense and small) and the variable bounds, with GLOP; returns z."""
-    import scipy.sparse as sp
     from ortools.linear_solver.python import model_builder_helper as mbh
 
-    rows, cols = matrix.shape
-    sparse = sp.csr_matrix((matrix.ravel(), np.tile(np.arange(cols), rows),
-                            np.arange(0, rows * cols + 1, cols)), shape=(rows, cols))
+    sparse = _dense_pattern(*matrix.shape)
+    sparse.data[:] = matrix.ravel()
     model = mbh.ModelBuilderHelper()
     model.fill_model_from_sparse_data(var_lb, var_ub, objective, row_lb, row_ub, sparse)
     solver = mbh.ModelSolverHelper("glop")
@@ -214,7 +221,8 @@ def _named(names: Sequence[str], stats: list[dict[str, float]]) -> list[dict[str
     return out
 
 
-def metagame(matches: Iterable[dict[str, Any]], *, rounds: int = META_BOOTSTRAP) -> dict | None:
+def metagame(matches: MatchTable | Iterable[dict[str, Any]], *,
+             rounds: int = META_BOOTSTRAP) -> dict | None:
     """Nash equilibrium and alpha-rank of a run's defender x attacker game with bootstrap
     intervals; None when some pairing has no match (the game is not defined yet)."""
     tensor = payoff_tensor(matches)

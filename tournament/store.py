@@ -24,9 +24,12 @@ from pathlib import Path
 from typing import Any
 
 from tournament.errors import TournamentError
+from tournament.match_table import MatchTable, play_fingerprint
 
-SCHEMA_VERSION = 2
-"""1: runs and matches (a ``meta`` table held the version); 2: marked file, match claims."""
+SCHEMA_VERSION = 3
+"""1: runs and matches (a ``meta`` table held the version); 2: marked file, match claims;
+3: each match's play fingerprint and planning-time scalars as columns, in an index that
+covers what a run's summary reads (so ``show`` never reads the JSON of 100,000 matches)."""
 
 APPLICATION_ID = 0x52464C47
 """``PRAGMA application_id`` of a results database ("RFLG")."""
@@ -63,6 +66,11 @@ CREATE TABLE IF NOT EXISTS matches (
     planning TEXT NOT NULL,
     record TEXT,
     finished TEXT NOT NULL,
+    fingerprint INTEGER,
+    plan_mean_d REAL,
+    plan_mean_a REAL,
+    plan_max_d REAL,
+    plan_max_a REAL,
     UNIQUE (run_id, arena, defender, attacker, seed_index)
 );
 CREATE TABLE IF NOT EXISTS claims (
@@ -76,6 +84,13 @@ CREATE TABLE IF NOT EXISTS claims (
     PRIMARY KEY (run_id, arena, defender, attacker, seed_index)
 );
 """
+SCORES_INDEX = """
+CREATE INDEX IF NOT EXISTS matches_scores ON matches (run_id, arena, defender, attacker,
+    seed_index, status, at_fault, steps, infiltrations, interceptions, active, fingerprint,
+    plan_mean_d, plan_mean_a, plan_max_d, plan_max_a)
+"""
+_SCORE_COLUMNS = {"fingerprint": "INTEGER", "plan_mean_d": "REAL", "plan_mean_a": "REAL",
+                  "plan_max_d": "REAL", "plan_max_a": "REAL"}
 _OUR_TABLES = {"meta", "runs", "matches", "claims"}
 _V1_TABLES = {"meta", "runs", "matches"}
 
@@ -86,7 +101,20 @@ MATCH_COLUMNS = ("arena", "defender", "attacker", "seed_index", "seed", "status"
 
 _SUMMARY_KEYS = ("arena", "defender", "attacker", "seed_index", "status", "at_fault", "steps",
                  "infiltrations", "interceptions", "active", "planning_mean_s_defender",
-                 "planning_mean_s_attacker", "planning_max_s_defender", "planning_max_s_attacker")
+                 "planning_mean_s_attacker", "planning_max_s_defender", "planning_max_s_attacker",
+                 "fingerprint")
+
+
+def _planning_scalars(outcome: dict[str, Any]) -> list[float | None]:
+    mean, top = outcome.get("planning_mean_s") or {}, outcome.get("planning_max_s") or {}
+    return [mean.get("defender"), mean.get("attacker"), top.get("defender"),
+            top.get("attacker")]
+
+
+def _fingerprint_of_json(status: str, steps: int, infiltrations: int, interceptions: int,
+                         outcome: str) -> int:
+    return play_fingerprint({"status": status, "steps": steps, "infiltrations": infiltrations,
+                             "interceptions": interceptions, "outcome": json.loads(outcome)})
 
 
 def now() -> str:
@@ -209,6 +237,7 @@ class Store:
             try:
                 for statement in filter(str.strip, SCHEMA.split(";")):
                     self.db.execute(statement)
+                self._add_scores()
                 self.db.execute("INSERT OR REPLACE INTO meta VALUES ('schema', ?)",
                                 (str(SCHEMA_VERSION),))
                 self.db.execute(f"PRAGMA application_id = {APPLICATION_ID}")
@@ -218,6 +247,24 @@ class Store:
                 if self.db.in_transaction:
                     self.db.execute("ROLLBACK")
                 raise
+
+    def _add_scores(self) -> None:
+        """Schema 3: add the score columns a store of schema 1 or 2 lacks, fill them from each
+        match's JSON (once, in the migration's transaction), and index them."""
+        columns = {r[1] for r in self.db.execute("PRAGMA table_info(matches)")}
+        missing = [c for c in _SCORE_COLUMNS if c not in columns]
+        for column in missing:
+            self.db.execute(f"ALTER TABLE matches ADD COLUMN {column} {_SCORE_COLUMNS[column]}")
+        if missing:
+            self.db.create_function("_fingerprint", 5, _fingerprint_of_json, deterministic=True)
+            self.db.execute(
+                "UPDATE matches SET fingerprint = _fingerprint(status, steps, infiltrations, "
+                "interceptions, outcome), "
+                "plan_mean_d = json_extract(outcome, '$.planning_mean_s.defender'), "
+                "plan_mean_a = json_extract(outcome, '$.planning_mean_s.attacker'), "
+                "plan_max_d = json_extract(outcome, '$.planning_max_s.defender'), "
+                "plan_max_a = json_extract(outcome, '$.planning_max_s.attacker')")
+        self.db.execute(SCORES_INDEX)
 
     def _is_v1(self, tables: set[str]) -> bool:
         """Whether the file is a results database of schema 1 (before files were marked)."""
@@ -334,11 +381,12 @@ class Store:
         try:
             cursor = self.db.execute(
                 f"INSERT OR IGNORE INTO matches (run_id, {', '.join(MATCH_COLUMNS)}, outcome, "
-                f"planning, record, finished) VALUES (?, "
-                f"{', '.join('?' * len(MATCH_COLUMNS))}, ?, ?, ?, ?)",
+                f"planning, record, finished, {', '.join(_SCORE_COLUMNS)}) VALUES (?, "
+                f"{', '.join('?' * (len(MATCH_COLUMNS) + 4 + len(_SCORE_COLUMNS)))})",
                 [run_id, *values, json.dumps(row["outcome"]), json.dumps(row["planning"]),
                  json.dumps(row["record"]) if keep_record and row.get("record") else None,
-                 now()],
+                 now(), play_fingerprint(row),
+                 *_planning_scalars(row["outcome"])],
             )
             self.db.execute("DELETE FROM claims WHERE run_id = ? AND arena = ? AND "
                             "defender = ? AND attacker = ? AND seed_index = ?", [run_id, *key])
@@ -367,26 +415,46 @@ class Store:
 
     def summary_rows(self, run_id: int) -> Iterator[dict[str, Any]]:
         """Every stored match of a run with only what ``tournament.summary`` reads: the scalar
-        columns, each team's mean and largest planning time, and a ``fingerprint`` that is 0
-        in a pairing whose every match played the same (SQLite compares the outcomes, planning
-        times left out) and unique otherwise; no JSON is parsed in Python."""
+        columns, each team's mean and largest planning time, and a ``fingerprint``, equal for
+        matches whose play was the same (planning times left out). Read from the
+        ``matches_scores`` index alone; a store of an older schema opened read-only computes
+        the same from each match's JSON in SQLite."""
+        for r in self._score_rows(run_id):
+            yield dict(zip(_SUMMARY_KEYS, r, strict=True))
+
+    def summary_table(self, run_id: int) -> MatchTable:
+        """``summary_rows`` as a ``MatchTable``, made from its columns (no dict per match)."""
+        rows = self._score_rows(run_id)
+        columns = zip(*rows, strict=True) if rows else [()] * len(_SUMMARY_KEYS)
+        return MatchTable(dict(zip(_SUMMARY_KEYS, columns, strict=True)), len(rows))
+
+    def _score_rows(self, run_id: int) -> list[tuple]:
+        order = "WHERE run_id = ? ORDER BY arena, defender, attacker, seed_index"
+        if self._has_scores():
+            return self.db.execute(
+                "SELECT arena, defender, attacker, seed_index, status, at_fault, steps, "
+                "infiltrations, interceptions, active, plan_mean_d, plan_mean_a, plan_max_d, "
+                f"plan_max_a, fingerprint FROM matches INDEXED BY matches_scores {order}",
+                (run_id,)).fetchall()
         same = {tuple(r[:3]) for r in self.db.execute(
             "SELECT arena, defender, attacker FROM matches WHERE run_id = ? "
-            "GROUP BY arena, defender, attacker HAVING COUNT(DISTINCT status || '|' || steps "
-            "|| '|' || json_remove(outcome, '$.planning_mean_s', '$.planning_max_s')) = 1",
-            (run_id,))}
+            "GROUP BY arena, defender, attacker HAVING COUNT(DISTINCT status || '|' || "
+            "steps || '|' || json_remove(outcome, '$.planning_mean_s', "
+            "'$.planning_max_s')) = 1", (run_id,))}
         rows = self.db.execute(
             "SELECT arena, defender, attacker, seed_index, status, at_fault, steps, "
             "infiltrations, interceptions, active, "
             "json_extract(outcome, '$.planning_mean_s.defender'), "
             "json_extract(outcome, '$.planning_mean_s.attacker'), "
             "json_extract(outcome, '$.planning_max_s.defender'), "
-            "json_extract(outcome, '$.planning_max_s.attacker') "
-            "FROM matches WHERE run_id = ? ORDER BY arena, defender, attacker, seed_index",
+            f"json_extract(outcome, '$.planning_max_s.attacker') FROM matches {order}",
             (run_id,))
-        for i, r in enumerate(rows, 1):
-            yield dict(zip(_SUMMARY_KEYS, r, strict=True),
-                       fingerprint=0 if r[:3] in same else i)
+        return [(*r, 0 if r[:3] in same else i) for i, r in enumerate(rows, 1)]
+
+    def _has_scores(self) -> bool:
+        """Whether the file has schema 3's score index (an older one read as it is has not)."""
+        return self.db.execute("SELECT 1 FROM sqlite_master WHERE type = 'index' AND "
+                               "name = 'matches_scores'").fetchone() is not None
 
     def summary_key(self, run_id: int) -> list[int]:
         """What a run's summary depends on: how many matches are stored and the last one."""
@@ -428,17 +496,21 @@ class Store:
         return True
 
     def planning_sample(self, run_id: int, limit: int) -> list[dict[str, Any]]:
-        """The per-step planning figures of every k-th stored match of a run, k the smallest
-        that reads at most ``limit`` matches (all of them in a run of at most ``limit``)."""
-        total = self.db.execute("SELECT COUNT(*) FROM matches WHERE run_id = ?",
-                                (run_id,)).fetchone()[0]
-        every = max(1, -(-total // max(limit, 1)))
-        rows = self.db.execute(
-            "SELECT defender, attacker, planning FROM (SELECT defender, attacker, planning, "
-            "ROW_NUMBER() OVER (ORDER BY id) AS k FROM matches WHERE run_id = ?) "
-            "WHERE (k - 1) % ? = 0", (run_id, every))
-        return [{"defender": r[0], "attacker": r[1], "planning": json.loads(r[2])}
-                for r in rows]
+        """The per-step planning figures of every k-th stored match of a run (in the order
+        they were stored), k the smallest that reads at most ``limit`` matches (all of them in
+        a run of at most ``limit``)."""
+        ids = [r[0] for r in self.db.execute(
+            "SELECT id FROM matches WHERE run_id = ? ORDER BY id", (run_id,))]
+        every = max(1, -(-len(ids) // max(limit, 1)))
+        chosen = ids[::every]
+        out = []
+        for start in range(0, len(chosen), 500):
+            batch = chosen[start:start + 500]
+            out.extend({"defender": r[0], "attacker": r[1], "planning": json.loads(r[2])}
+                       for r in self.db.execute(
+                           "SELECT defender, attacker, planning FROM matches WHERE id IN "
+                           f"({', '.join('?' * len(batch))}) ORDER BY id", batch))
+        return out
 
     def match_record(self, match_id: int) -> dict[str, Any]:
         """The full match record of one stored match."""

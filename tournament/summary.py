@@ -3,15 +3,20 @@
 
 from __future__ import annotations
 
-import json
 from collections import defaultdict
 from collections.abc import Iterable
 from itertools import pairwise
-from operator import itemgetter
 from typing import Any
 
 import numpy as np
 
+from tournament.match_table import (
+    TEAMS,
+    MatchTable,
+    first_code_order,
+    groups,
+    sorted_ints,
+)
 from tournament.metagame import metagame
 
 BOOTSTRAP = 2000
@@ -53,116 +58,136 @@ def bootstrap_ci(values: np.ndarray, seeds: np.ndarray, *, level: float = 0.95,
     return mean, float(low), float(high)
 
 
-def _stat(rows: list[dict[str, Any]], key: str) -> dict[str, float]:
-    mean, low, high = bootstrap_ci(np.array([r[key] for r in rows]),
-                                   np.array([r["seed_index"] for r in rows]))
-    return {"mean": mean, "low": low, "high": high, "n": len(rows)}
+def _stat(values: np.ndarray, seeds: np.ndarray) -> dict[str, float]:
+    mean, low, high = bootstrap_ci(values, seeds)
+    return {"mean": mean, "low": low, "high": high, "n": len(values)}
 
 
-def _fingerprint(m: dict[str, Any]) -> Any:
-    """What a match's play produced (planning times left out): equal for identical matches."""
-    if "fingerprint" in m:  # computed by the store
-        return m["fingerprint"]
-    outcome = {k: v for k, v in m.get("outcome", {}).items() if not k.startswith("planning")}
-    return json.dumps([m["status"], m["steps"], m["infiltrations"], m["interceptions"],
-                       outcome], sort_keys=True)
+Matches = MatchTable | Iterable[dict[str, Any]]
+"""Matches as dicts (stored matches, or ``Store.summary_rows``) or a ``MatchTable``."""
 
 
-def collapse_identical(matches: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+def _pairing(table: MatchTable) -> list[np.ndarray]:
+    return [table.codes(k)[1] for k in ("arena", "defender", "attacker")]
+
+
+def _once(table: MatchTable) -> tuple[np.ndarray, np.ndarray]:
+    """The rows kept by ``collapse_identical`` in its order, and for each the number of seeds
+    of a pairing that never varied (0 for the others)."""
+    pairing = _pairing(table)
+    _, members = groups(pairing)
+    fingerprint = table.codes("fingerprint")[1]
+    kept, identical = [], []
+    for rows in members:
+        same = len(rows) > 1 and (fingerprint[rows] == fingerprint[rows[0]]).all()
+        kept.append(rows[:1] if same else rows)
+        identical.append(np.full(len(kept[-1]), len(rows) if same else 0))
+    if not kept:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    return np.concatenate(kept), np.concatenate(identical)
+
+
+def collapse_identical(matches: Matches) -> list[dict[str, Any]]:
     """The matches with each pairing (arena, defender, attacker) that played the same match
     on every seed kept once, marked ``identical`` with the number of seeds: a deterministic
     pairing on fixed starts is one observation, however many seeds replay it."""
-    out = []
-    for group in _group(list(matches), ("arena", "defender", "attacker")).values():
-        if len(group) > 1 and len({_fingerprint(m) for m in group}) == 1:
-            out.append({**group[0], "identical": len(group)})
-        else:
-            out.extend(group)
+    table = MatchTable.of(matches)
+    rows, identical = _once(table)
+    source = table.dicts()
+    return [{**source[r], "identical": int(n)} if n else source[r]
+            for r, n in zip(rows, identical, strict=True)]
+
+
+def _pair_table(table: MatchTable, rows: np.ndarray, identical: np.ndarray) -> dict[str, Any]:
+    arena_names, arena = table.codes("arena")
+    defenders, defender = table.codes("defender")
+    attackers, attacker = table.codes("attacker")
+    infiltrations, interceptions = table.values("infiltrations"), table.values("interceptions")
+    seeds = table.seeds()
+    error = _abnormal(table)
+    lone = np.zeros(table.size, dtype=np.int64)
+    lone[rows] = identical
+    out: dict[str, Any] = {}
+    for name in [*sorted(set(arena_names)), "overall"]:
+        chosen = rows if name == "overall" else rows[arena[rows] == arena_names.index(name)]
+        cells: dict[str, dict[str, Any]] = defaultdict(dict)
+        keys, members = groups([defender, attacker], chosen)
+        for (d, a), group in zip(keys, members, strict=True):
+            cells[defenders[d]][attackers[a]] = {
+                "infiltrations": _stat(infiltrations[group], seeds[group]),
+                "interceptions": _stat(interceptions[group], seeds[group]),
+                "errors": int(error[group].sum()),
+                "identical": int(lone[group[0]]) if len(group) == 1 else 0}
+        out[name] = dict(cells)
     return out
 
 
-def pair_table(matches: Iterable[dict[str, Any]]) -> dict[str, Any]:
+def pair_table(matches: Matches) -> dict[str, Any]:
     """Mean infiltrations and interceptions per defender x attacker, per arena and overall
     (from ``collapse_identical`` matches: a cell of one pairing that never varied says so)."""
-    matches = list(matches)
-    arenas = sorted({m["arena"] for m in matches})
-    out: dict[str, Any] = {}
-    for arena in [*arenas, "overall"]:
-        rows = [m for m in matches if arena == "overall" or m["arena"] == arena]
-        cells: dict[str, dict[str, Any]] = defaultdict(dict)
-        for (d, a), group in _group(rows, ("defender", "attacker")).items():
-            cells[d][a] = {"infiltrations": _stat(group, "infiltrations"),
-                           "interceptions": _stat(group, "interceptions"),
-                           "errors": sum(m["status"] != "normal" for m in group),
-                           "identical": group[0].get("identical", 0) if len(group) == 1
-                           else 0}
-        out[arena] = dict(cells)
-    return out
+    table = MatchTable.of(matches)
+    identical = (np.array([m.get("identical", 0) for m in table.rows], dtype=np.int64)
+                 if table.rows is not None else np.zeros(table.size, dtype=np.int64))
+    return _pair_table(table, np.arange(table.size), identical)
 
 
-def _group(rows: list[dict[str, Any]], keys: tuple[str, ...]) -> dict[Any, list]:
-    groups: dict[Any, list] = defaultdict(list)
-    get = itemgetter(*keys)
-    if len(keys) == 1:
-        for r in rows:
-            groups[(get(r),)].append(r)
-    else:
-        for r in rows:
-            groups[get(r)].append(r)
-    return dict(groups)
+def _abnormal(table: MatchTable) -> np.ndarray:
+    statuses, status = table.codes("status")
+    return ~np.isin(status, [i for i, s in enumerate(statuses) if s == "normal"])
 
 
-def _errors(rows: list[dict[str, Any]], team: str) -> int:
-    return sum(r["status"] != "normal" and r["at_fault"] in (team, None) for r in rows)
+def _errors(table: MatchTable, rows: np.ndarray, team: str) -> int:
+    faults, fault = table.codes("at_fault")
+    blamed = np.isin(fault[rows], [i for i, f in enumerate(faults) if f in (team, None)])
+    return int((_abnormal(table)[rows] & blamed).sum())
 
 
-def leaderboards(matches: Iterable[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
+def leaderboards(matches: Matches) -> dict[str, list[dict[str, Any]]]:
     """Defenders ranked by infiltrations allowed, attackers by infiltrations achieved."""
-    matches = list(matches)
-    defenders = []
-    for (label,), rows in _group(matches, ("defender",)).items():
-        attackers = np.array([r["infiltrations"] + r["interceptions"] + r["active"]
-                              for r in rows], dtype=np.float64)
-        rate = np.divide([r["interceptions"] for r in rows], np.maximum(attackers, 1))
-        for r, x in zip(rows, rate, strict=True):
-            r["_rate"] = float(x)
-        defenders.append({"strategy": label, "matches": len(rows),
-                          "infiltrations_allowed": _stat(rows, "infiltrations"),
-                          "interception_rate": _stat(rows, "_rate"),
-                          "errors": _errors(rows, "defender")})
-    defenders.sort(key=lambda e: (e["infiltrations_allowed"]["mean"],
-                                  -e["interception_rate"]["mean"], e["strategy"]))
-    attackers = []
-    for (label,), rows in _group(matches, ("attacker",)).items():
-        attackers.append({"strategy": label, "matches": len(rows),
-                          "infiltrations": _stat(rows, "infiltrations"),
-                          "losses": _stat(rows, "interceptions"),
-                          "errors": _errors(rows, "attacker")})
-    attackers.sort(key=lambda e: (-e["infiltrations"]["mean"], e["losses"]["mean"],
-                                  e["strategy"]))
-    for r in matches:
-        r.pop("_rate", None)
-    for rank, entry in enumerate(defenders, 1):
-        entry["rank"] = rank
-    for rank, entry in enumerate(attackers, 1):
-        entry["rank"] = rank
-    return {"defenders": defenders, "attackers": attackers}
+    table = MatchTable.of(matches)
+    seeds = table.seeds()
+    infiltrations, interceptions = table.values("infiltrations"), table.values("interceptions")
+    attackers_in = infiltrations + interceptions + table.values("active")
+    rate = interceptions / np.maximum(attackers_in, 1)
+    boards: dict[str, list[dict[str, Any]]] = {"defenders": [], "attackers": []}
+    for team in TEAMS:
+        names, codes = table.codes(team)
+        keys, members = groups([codes])
+        for (label,), rows in zip(keys, members, strict=True):
+            entry: dict[str, Any] = {"strategy": names[label], "matches": len(rows)}
+            if team == "defender":
+                entry["infiltrations_allowed"] = _stat(infiltrations[rows], seeds[rows])
+                entry["interception_rate"] = _stat(rate[rows], seeds[rows])
+            else:
+                entry["infiltrations"] = _stat(infiltrations[rows], seeds[rows])
+                entry["losses"] = _stat(interceptions[rows], seeds[rows])
+            entry["errors"] = _errors(table, rows, team)
+            boards[f"{team}s"].append(entry)
+    boards["defenders"].sort(key=lambda e: (e["infiltrations_allowed"]["mean"],
+                                            -e["interception_rate"]["mean"], e["strategy"]))
+    boards["attackers"].sort(key=lambda e: (-e["infiltrations"]["mean"], e["losses"]["mean"],
+                                            e["strategy"]))
+    for board in boards.values():
+        for rank, entry in enumerate(board, 1):
+            entry["rank"] = rank
+    return boards
 
 
-def _outcomes(matches: Iterable[dict[str, Any]], team: str) -> dict[str, Any]:
+def _outcomes(table: MatchTable, team: str) -> dict[str, Any]:
     """For ``team``: infiltrations as a (strategies, keys) array, NaN where a strategy did not
     play a key (arena, opponent, seed index), with each key's seed index."""
     other = "attacker" if team == "defender" else "defender"
-    rows = list(matches)
-    names: dict[str, int] = {}
-    keys: dict[tuple, int] = {}
-    who = np.array([names.setdefault(m[team], len(names)) for m in rows], dtype=np.int64)
-    where = np.array([keys.setdefault((m["arena"], m[other], m["seed_index"]), len(keys))
-                      for m in rows], dtype=np.int64)
-    table = np.full((len(names), len(keys)), np.nan)
-    table[who, where] = [m["infiltrations"] for m in rows]
-    seeds = np.array([k[2] for k in keys], dtype=np.int64)
-    return {"index": names, "table": table, "seeds": seeds}
+    names, who = table.codes(team)
+    seeds = table.seeds()
+    seed_values, seed_code = sorted_ints(seeds)
+    flat = (table.codes("arena")[1] * (int(table.codes(other)[1].max(initial=0)) + 1)
+            + table.codes(other)[1]) * max(len(seed_values), 1) + seed_code
+    distinct, where = first_code_order(flat)
+    out = np.full((len(names), len(distinct)), np.nan)
+    out[who, where] = table.values("infiltrations")
+    key_seeds = np.empty(len(distinct), dtype=np.int64)
+    key_seeds[where] = seeds
+    return {"index": {n: i for i, n in enumerate(names)}, "table": out, "seeds": key_seeds}
 
 
 def _paired(outcomes: dict[str, Any], first: str, second: str) -> dict[str, Any]:
@@ -178,28 +203,28 @@ def _paired(outcomes: dict[str, Any], first: str, second: str) -> dict[str, Any]
             "significant": bool(len(diff) and (low > 0 or high < 0))}
 
 
-def paired_difference(matches: Iterable[dict[str, Any]], team: str, first: str,
+def paired_difference(matches: Matches, team: str, first: str,
                       second: str) -> dict[str, Any]:
     """Infiltrations of ``first`` minus those of ``second`` (two strategies of ``team``) over
     the matches both played against the same opponent, on the same arena and seed, with a
     95 % bootstrap interval over seeds; ``significant`` when the interval excludes 0."""
     return {"team": team, "first": first, "second": second,
-            **_paired(_outcomes(matches, team), first, second)}
+            **_paired(_outcomes(MatchTable.of(matches), team), first, second)}
 
 
 def add_neighbour_differences(boards: dict[str, list[dict[str, Any]]],
-                              matches: Iterable[dict[str, Any]]) -> None:
+                              matches: Matches) -> None:
     """Give each leaderboard entry but the last ``vs_next``: its paired difference in
     infiltrations to the entry ranked below it (``paired_difference``, every match)."""
-    matches = list(matches)
+    table = MatchTable.of(matches)
     for team, board in (("defender", boards["defenders"]), ("attacker", boards["attackers"])):
-        outcomes = _outcomes(matches, team)
+        outcomes = _outcomes(table, team)
         for entry, below in pairwise(board):
             entry["vs_next"] = {"strategy": below["strategy"],
                                 **_paired(outcomes, entry["strategy"], below["strategy"])}
 
 
-def planning_times(matches: Iterable[dict[str, Any]],
+def planning_times(matches: Matches,
                    sample: Iterable[dict[str, Any]] | None = None) -> list[dict[str, Any]]:
     """Per strategy variant: planning time per step (mean, median, p95, max) and, for LP
     planners, build and solve time per step and LP size.
@@ -209,26 +234,33 @@ def planning_times(matches: Iterable[dict[str, Any]],
     ``Store.summary_rows`` gives them); then the quantiles and LP figures come from
     ``sample``, matches that do carry them.
     """
+    table = MatchTable.of(matches)
     per: dict[tuple[str, str], dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
-    totals: dict[tuple[str, str], list[float]] = defaultdict(lambda: [0.0, 0.0, 0.0])
-    for m in matches:
-        for team in ("defender", "attacker"):
-            if "planning" not in m:
-                mean, top = m[f"planning_mean_s_{team}"], m[f"planning_max_s_{team}"]
-                if mean is not None:
-                    t = totals[(team, m[team])]
-                    t[0] += mean * m["steps"]
-                    t[1] += m["steps"]
-                    t[2] = max(t[2], top)
-                continue
-            entry = m["planning"].get(team)
-            if not entry:
-                continue
-            bucket = per[(team, m[team])]
-            for key, values in entry.items():
-                bucket[key].extend(values)
+    totals: dict[tuple[str, str], tuple[float, float, float]] = {}
+    stepwise = table.rows is not None and any("planning" in m for m in table.rows)
+    if stepwise:
+        for m in table.rows or ():
+            for team in TEAMS:
+                for key, values in ((m.get("planning") or {}).get(team) or {}).items():
+                    per[(team, m[team])][key].extend(values)
+    elif table.size:
+        steps = table.values("steps")
+        for team in TEAMS:
+            names, codes = table.codes(team)
+            mean = table.values(f"planning_mean_s_{team}")
+            top = table.values(f"planning_max_s_{team}")
+            timed = ~np.isnan(mean)
+            k = len(names)
+            total = np.bincount(codes[timed], weights=mean[timed] * steps[timed], minlength=k)
+            count = np.bincount(codes[timed], weights=steps[timed], minlength=k)
+            largest = np.zeros(k)
+            np.maximum.at(largest, codes[timed], np.nan_to_num(top[timed]))
+            present = np.bincount(codes[timed], minlength=k) > 0
+            for i in np.flatnonzero(present):
+                totals[(team, names[i])] = (float(total[i]), float(count[i]),
+                                            float(largest[i]))
     for m in sample or ():
-        for team in ("defender", "attacker"):
+        for team in TEAMS:
             for key, values in (m["planning"].get(team) or {}).items():
                 per[(team, m[team])][key].extend(values)
     out = []
@@ -237,9 +269,9 @@ def planning_times(matches: Iterable[dict[str, Any]],
         times = np.array(data.get("time", []))
         row: dict[str, Any] = {"team": team, "strategy": label}
         if (team, label) in totals:
-            total, steps, top = totals[(team, label)]
-            row.update(steps=int(steps), mean_s=total / steps if steps else float("nan"),
-                       max_s=top, sampled_steps=len(times))
+            total, steps_n, top_s = totals[(team, label)]
+            row.update(steps=int(steps_n), mean_s=total / steps_n if steps_n else float("nan"),
+                       max_s=top_s, sampled_steps=len(times))
             if len(times):
                 row.update(median_s=float(np.median(times)),
                            p95_s=float(np.quantile(times, 0.95)))
@@ -256,27 +288,32 @@ def planning_times(matches: Iterable[dict[str, Any]],
     return out
 
 
-def summary(matches: Iterable[dict[str, Any]],
-            sample: Iterable[dict[str, Any]] | None = None) -> dict[str, Any]:
+def summary(matches: Matches, sample: Iterable[dict[str, Any]] | None = None
+            ) -> dict[str, Any]:
     """Everything above and the meta-game (``tournament.metagame``), for one run. Pair tables
     count a pairing that played the same match on every seed once and say so (``identical``
     lists them); leaderboards, paired differences and the meta-game weigh every match alike
     (such a pairing adds nothing to the spread of intervals that resample seeds), so a
     leaderboard's ``vs_next`` is the difference of its means. ``sample``: see
     ``planning_times``."""
-    matches = list(matches)
-    statuses: dict[str, int] = defaultdict(int)
-    for m in matches:
-        statuses[m["status"]] += 1
-    once = collapse_identical(matches)
-    identical = [{"arena": m["arena"], "defender": m["defender"], "attacker": m["attacker"],
-                  "seeds": m["identical"]} for m in once if m.get("identical")]
-    boards = leaderboards(matches)
-    add_neighbour_differences(boards, matches)
-    return {"matches": len(matches), "statuses": dict(statuses),
-            "pairs": pair_table(once), "leaderboards": boards,
-            "metagame": metagame(matches),
-            "planning": planning_times(matches, sample), "identical": identical}
+    table = MatchTable.of(matches)
+    statuses: dict[str, int] = {}
+    if table.size:
+        names, codes = table.codes("status")
+        statuses = dict(zip(names, np.bincount(codes, minlength=len(names)).tolist(),
+                            strict=True))
+    rows, seeds = _once(table)
+    pairing = _pairing(table)
+    labels = [table.codes(k)[0] for k in ("arena", "defender", "attacker")]
+    identical = [{"arena": labels[0][pairing[0][r]], "defender": labels[1][pairing[1][r]],
+                  "attacker": labels[2][pairing[2][r]], "seeds": int(n)}
+                 for r, n in zip(rows, seeds, strict=True) if n]
+    boards = leaderboards(table)
+    add_neighbour_differences(boards, table)
+    return {"matches": table.size, "statuses": statuses,
+            "pairs": _pair_table(table, rows, seeds), "leaderboards": boards,
+            "metagame": metagame(table),
+            "planning": planning_times(table, sample), "identical": identical}
 
 
 SUMMARY_VERSION = 3
@@ -292,6 +329,6 @@ def run_summary(store: Any, run_id: int) -> dict[str, Any]:
     saved = store.cached_summary(run_id, key)
     if saved is not None:
         return saved
-    data = summary(store.summary_rows(run_id), store.planning_sample(run_id, PLANNING_SAMPLE))
+    data = summary(store.summary_table(run_id), store.planning_sample(run_id, PLANNING_SAMPLE))
     store.save_summary(run_id, key, data)
     return data

@@ -89,6 +89,34 @@ def test_a_schema_1_store_is_migrated_and_keeps_its_runs(tmp_path):
         assert con.execute("SELECT COUNT(*) FROM claims").fetchone()[0] == 0
 
 
+def test_a_schema_2_store_gains_the_score_columns_and_summarises_alike(tmp_path):
+    from tournament.summary import summary
+
+    path = tmp_path / "v2.sqlite"
+    config = TournamentConfig(defenders=("stay", "greedy"), attackers=("scripted", "drone"),
+                              arenas=("small",), seeds=3, name="v2")
+    with Store(path) as store:
+        run = run_tournament(store, config, executor="serial").run
+        scored = list(store.summary_rows(run.id))
+        expected = summary(store.summary_table(run.id))
+    assert expected == summary(scored)
+    with sqlite3.connect(path) as con:  # back to how schema 2 left files
+        con.execute("DROP INDEX matches_scores")
+        for column in ("fingerprint", "plan_mean_d", "plan_mean_a", "plan_max_d",
+                       "plan_max_a"):
+            con.execute(f"ALTER TABLE matches DROP COLUMN {column}")
+        con.execute("PRAGMA user_version = 2")
+    with Store(path, readonly=True) as store:  # read as it is, from each match's JSON
+        assert summary(store.summary_table(run.id)) == expected
+    with Store(path) as store:  # migrated on first write access
+        assert list(store.summary_rows(run.id)) == scored
+        plan = store.db.execute("EXPLAIN QUERY PLAN SELECT fingerprint FROM matches "
+                                "INDEXED BY matches_scores WHERE run_id = ?", (run.id,))
+        assert "COVERING INDEX matches_scores" in str(plan.fetchall())
+    with sqlite3.connect(path) as con:
+        assert con.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
+
+
 def test_read_only_and_damaged_files_give_one_clear_line(tmp_path, capsys):
     path = tmp_path / "ro.sqlite"
     Store(path).close()
