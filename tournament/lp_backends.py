@@ -20,7 +20,6 @@ from tournament.lp_model import (
     ReducedLP,
     TypeProblem,
     add_l1_objective,
-    arc_costs,
     build_lp,
     kept_moves,
     team_graph,
@@ -212,7 +211,7 @@ def solve_flow(problems: list[TypeProblem]) -> _Part:
         node_id = np.full(node.shape, -1, dtype=np.int64)
         node_id[node] = np.arange(total)
         sink = 2 * total
-        t_move, s_from, s_to = kept_moves(problem, stays=True)
+        t_move, s_from, s_to, move_cost = kept_moves(problem, stays=True)
         n_moves = len(t_move)
         stage, sector = np.nonzero(node[1:])
         ids = node_id[stage + 1, sector]
@@ -221,7 +220,6 @@ def solve_flow(problems: list[TypeProblem]) -> _Part:
                                2 * node_id[horizon, last] + 1])
         head = np.concatenate([2 * node_id[t_move + 1, s_to],
                                2 * ids + 1, np.full(len(last), sink)])
-        move_cost = np.where(s_from == s_to, 0.0, arc_costs(problem, s_from, s_to))
         real_cost = np.concatenate([move_cost, -problem.reward[stage, sector],
                                     np.zeros(len(last))])
         peak = float(np.abs(real_cost).max()) if len(real_cost) else 0.0

@@ -436,8 +436,9 @@ class ReducedLP:
 
 
 def kept_moves(problem: TypeProblem, stays: bool) -> tuple[np.ndarray, ...]:
-    """(t, local src, local dst) of every move between kept sector-stages, t = 0..N-1, in
-    stage, src, dst order; ``stays`` includes staying, else only the real arcs."""
+    """(t, local src, local dst, tie cost) of every move between kept sector-stages,
+    t = 0..N-1, in stage, src, dst order; ``stays`` includes staying (cost 0), else only the
+    real arcs."""
     node, out = problem.node, problem.region.out
     t, s = np.nonzero(node[:-1])
     dst = out[:, s]  # (slots, kept)
@@ -446,14 +447,16 @@ def kept_moves(problem: TypeProblem, stays: bool) -> tuple[np.ndarray, ...]:
     order = np.lexsort((dst[slot, j], j))
     slot, j = slot[order], j[order]
     mt, ms, md = t[j], s[j], dst[slot, j]
+    cost = problem.out_cost[slot, ms]
     if stays:
         stay = node[t + 1, s]
         mt = np.concatenate([mt, t[stay]])
         ms = np.concatenate([ms, s[stay]])
         md = np.concatenate([md, s[stay]])
+        cost = np.concatenate([cost, np.zeros(int(stay.sum()))])
         order = np.lexsort((md, ms, mt))
-        mt, ms, md = mt[order], ms[order], md[order]
-    return mt, ms, md
+        mt, ms, md, cost = mt[order], ms[order], md[order], cost[order]
+    return mt, ms, md, cost
 
 
 def _type_block(problem: TypeProblem) -> dict[str, np.ndarray]:
@@ -466,7 +469,7 @@ def _type_block(problem: TypeProblem) -> dict[str, np.ndarray]:
     # x columns (t, s), t = 1..N, and the moves u[t] between kept sector-stages
     xt, xs = np.nonzero(node[1:])
     xt = xt + 1
-    mt, ms, md = kept_moves(problem, stays=False)
+    mt, ms, md, move_cost = kept_moves(problem, stays=False)
     arc = graph.arc_index(sectors[ms], sectors[md])
     # Both are already in the unreduced model's order (stage, then sector or arc; the
     # region's sectors are sorted), x before u and dynamics before continuity.
@@ -528,7 +531,7 @@ def _type_block(problem: TypeProblem) -> dict[str, np.ndarray]:
     equality[cont_row] = ~node[ct + 1, cs]  # staying impossible: everything moves on
     objective = np.zeros(n_cols)
     objective[x_col] = -problem.reward[xt - 1, xs]
-    objective[u_col] = arc_costs(problem, ms, md)
+    objective[u_col] = move_cost
     is_x = np.zeros(n_cols, dtype=bool)
     is_x[x_col] = True
     first_u = mt == 0
@@ -537,13 +540,6 @@ def _type_block(problem: TypeProblem) -> dict[str, np.ndarray]:
         "var_ub": np.where(is_x, 1.0, np.inf),
         "x": (x_col, xt, sectors[xs]), "u0": (u_col[first_u], arc[first_u]),
     }
-
-
-def arc_costs(problem: TypeProblem, src: np.ndarray, dst: np.ndarray) -> np.ndarray:
-    """The tie cost of moves between local sectors (0 without the tie rule)."""
-    out = problem.region.out
-    slot = np.argmax(out[:, src] == dst[None, :], axis=0)
-    return problem.out_cost[slot, src]
 
 
 def build_lp(problems: list[TypeProblem]) -> ReducedLP:
