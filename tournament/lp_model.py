@@ -241,23 +241,23 @@ def best_to_go(reward: np.ndarray, out: np.ndarray, cost: np.ndarray,
     return value, choice
 
 
-def best_so_far(starts: np.ndarray, reward: np.ndarray, into: np.ndarray,
+def best_so_far(starts: np.ndarray, initial: np.ndarray, reward: np.ndarray, into: np.ndarray,
                 cost: np.ndarray) -> np.ndarray:
-    """F[i, t, s]: the most unit i, from local ``starts[i]``, can have collected on reaching
-    (t, s) (-inf: it cannot be there). ``cost`` (slots, m) is charged per move of ``into``.
+    """F[t, s]: the most any unit i, from local ``starts[i]`` with ``initial[i]`` already
+    collected, can have collected on reaching (t, s) (-inf: none can be there). ``cost``
+    (slots, m) is charged per move of ``into``.
 
-    The units sweep together as copies of the region laid side by side, so each stage is
-    one gather and one reduction over axis 0."""
+    One sweep serves every unit: the max-plus recursion is linear, so the best over units of
+    (unit i's own best + initial[i]) is the recursion started from all of them at once."""
     horizon, m = reward.shape
-    k = len(starts)
-    table = (into[:, None, :] + (np.arange(k) * m)[None, :, None]).reshape(into.shape[0], -1)
-    charge = np.tile(cost, (1, k))
-    value = np.full((horizon + 1, k * m), -np.inf)
-    value[0, np.arange(k) * m + starts] = 0.0
-    gain = np.tile(reward, (1, k))
+    value = np.full((horizon + 1, m), -np.inf)
+    np.maximum.at(value[0], starts, initial)
     for t in range(1, horizon + 1):
-        value[t] = (value[t - 1][table] - charge).max(axis=0) + gain[t - 1]
-    return value.reshape(horizon + 1, k, m).transpose(1, 0, 2)
+        options = value[t - 1][into]
+        options -= cost
+        options.max(axis=0, out=value[t])
+        value[t] += reward[t - 1]
+    return value
 
 
 def best_paths(choice: np.ndarray, starts: np.ndarray) -> np.ndarray:
@@ -366,9 +366,9 @@ def bound_mask(problem: TypeProblem, unique: bool) -> tuple[np.ndarray, np.ndarr
         kept[np.arange(togo.shape[0])[None, :], paths] = True
         return kept, paths
     own = np.vstack([np.zeros((1, reward.shape[1])), reward])  # counted in both sweeps
-    through = best_so_far(starts, reward, reg.into, problem.into_cost) + (togo - own)[None]
-    slack = (total - best)[:, None, None]
-    kept = (through + slack >= lower - tol).any(axis=0)
+    # unit i through (t, s), plus the others' best: its best so far there + (total - its best)
+    through = best_so_far(starts, total - best, reward, reg.into, problem.into_cost)
+    kept = through + (togo - own) >= lower - tol
     return kept, (paths if lower >= total - tol else None)
 
 
@@ -437,15 +437,12 @@ class ReducedLP:
 
 def kept_moves(problem: TypeProblem, stays: bool) -> tuple[np.ndarray, ...]:
     """(t, local src, local dst, tie cost) of every move between kept sector-stages,
-    t = 0..N-1, in stage, src, dst order; ``stays`` includes staying (cost 0), else only the
-    real arcs."""
+    t = 0..N-1: the real arcs in stage, src, dst order, then with ``stays`` staying (cost 0)
+    in stage, sector order."""
     node, out = problem.node, problem.region.out
     t, s = np.nonzero(node[:-1])
-    dst = out[:, s]  # (slots, kept)
-    ok = node[t[None, :] + 1, dst] & (dst != s[None, :])
-    slot, j = np.nonzero(ok)
-    order = np.lexsort((dst[slot, j], j))
-    slot, j = slot[order], j[order]
+    dst = out[:, s]  # (slots, kept); a column's slots are sorted by sector
+    j, slot = np.nonzero((node[t + 1, dst] & (dst != s)).T)
     mt, ms, md = t[j], s[j], dst[slot, j]
     cost = problem.out_cost[slot, ms]
     if stays:
@@ -454,8 +451,6 @@ def kept_moves(problem: TypeProblem, stays: bool) -> tuple[np.ndarray, ...]:
         ms = np.concatenate([ms, s[stay]])
         md = np.concatenate([md, s[stay]])
         cost = np.concatenate([cost, np.zeros(int(stay.sum()))])
-        order = np.lexsort((md, ms, mt))
-        mt, ms, md, cost = mt[order], ms[order], md[order], cost[order]
     return mt, ms, md, cost
 
 
@@ -515,9 +510,12 @@ def _type_block(problem: TypeProblem) -> dict[str, np.ndarray]:
     col = np.concatenate(cols)
     val = np.concatenate(vals)
     order = np.argsort(row * n_cols + col, kind="stable")
-    indptr = np.zeros(n_rows + 1, dtype=np.int64)
+    # scipy keeps 32-bit indices where they fit and would otherwise copy them down itself
+    index = np.int32 if max(len(row), n_cols) < 2**31 else np.int64
+    indptr = np.zeros(n_rows + 1, dtype=index)
     np.cumsum(np.bincount(row, minlength=n_rows), out=indptr[1:])
-    matrix = sp.csr_matrix((val[order], col[order], indptr), shape=(n_rows, n_cols))
+    matrix = sp.csr_matrix((val[order], col[order].astype(index), indptr),
+                           shape=(n_rows, n_cols))
     # right-hand sides: x[0] in the t = 0 dynamics and continuity rows
     x0 = np.zeros(m)
     np.add.at(x0, problem.starts, 1.0)

@@ -164,15 +164,17 @@ def propagate(arena: Arena, schedule: Schedule, start: np.ndarray, *,
     flat = out if total else out.reshape(horizon, -1)
     for cols in groups.values():
         k = len(cols)
-        if n <= DENSE_LIMIT:
+        if n <= DENSE_LIMIT and total:  # the operators are linear: push the block's sum
+            y = np.bincount(start[cols], minlength=n).astype(np.float64)
+            for t in range(horizon):
+                y = schedule[t][cols[0]].matrix @ y
+                out[t] += y
+        elif n <= DENSE_LIMIT:
             y = np.zeros((n, k))
             y[start[cols], np.arange(k)] = 1.0
             for t in range(horizon):
                 y = schedule[t][cols[0]].matrix @ y
-                if total:
-                    out[t] += y.sum(axis=1)
-                else:
-                    out[t, cols, :] = y.T
+                out[t, cols, :] = y.T
         else:
             # Row form, x[t + 1]^T = x[t]^T P, each unit's distribution kept as the sectors it
             # covers: a stage gathers the kernel rows of those sectors, so it costs what the

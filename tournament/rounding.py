@@ -55,12 +55,24 @@ def round_first_move(
     counts = hi - lo
     unit = np.repeat(np.arange(k), counts)
     arcs = np.repeat(lo - np.cumsum(counts) + counts, counts) + np.arange(int(counts.sum()))
-    types = np.asarray(unit_type)[unit]
-    amount = np.zeros(len(arcs))
-    for j in np.unique(types):
-        mine = types == j
-        amount[mine] = _flow_at(flows[j], arcs[mine])
+    if len(flows) == 1:
+        amount = _flow_at(flows[0], arcs)
+    else:
+        types = np.asarray(unit_type)[unit]
+        amount = np.zeros(len(arcs))
+        for j in np.unique(types):
+            mine = types == j
+            amount[mine] = _flow_at(flows[j], arcs[mine])
     stay = 1.0 - np.bincount(unit, weights=amount, minlength=k)
+    whole = amount > 1.0 - INTEGRAL_TOL
+    if (whole | (np.abs(amount) <= INTEGRAL_TOL)).all() and (np.abs(stay) <= INTEGRAL_TOL)[
+            unit[whole]].all():
+        # Integral flows: each unit's one option of worth 1 is its planned move; where
+        # those are all different sectors, every unit is granted its own and none clash.
+        choice = positions.copy()
+        choice[unit[whole]] = arc_dst[arcs[whole]]
+        if len(np.unique(choice)) == k:
+            return choice
     unit = np.concatenate([unit, np.arange(k)])
     dest = np.concatenate([arc_dst[arcs], positions])
     amount = np.concatenate([amount, stay])

@@ -49,6 +49,37 @@ def test_per_unit_flows_are_read_per_type():
     assert out.tolist() == [1, 4]
 
 
+def test_integral_flows_into_one_sector_follow_the_general_rule():
+    """Two per-unit plans of flow 1 into sector 2: the lower unit keeps it (equal worth) and
+    the other takes its next option, its other arc (a move before staying)."""
+    u0 = np.array([0, 1.0, 0, 0, 0])
+    u1 = np.array([0, 0, 1.0, 0, 0])
+    out = round_first_move(np.array([0, 3]), SRC, DST, [u0, u1], np.array([0, 1]), SCORE)
+    assert out.tolist() == [2, 4]
+
+
+def test_integral_flows_give_the_same_moves_as_slightly_fractional_ones():
+    """Flows within the integrality tolerance of 0/1, into different sectors (as x <= 1
+    makes them), round as exact ones do, whichever path the rounding takes (the shortcut for
+    integral flows, or the ranking)."""
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        plan = rng.integers(0, 3, size=3)  # unit at 0, 3, 5: stay, or its first/second arc
+        u = np.zeros(5)
+        for unit, arcs in enumerate(([0, 1], [2, 3], [4])):
+            if plan[unit] and plan[unit] <= len(arcs):
+                u[arcs[plan[unit] - 1]] = 1.0
+        if u[1] and u[2]:
+            continue  # both into sector 2: x[1] <= 1 forbids it
+        noisy = np.clip(u + rng.uniform(-1e-11, 1e-11, 5), 0, None)
+        exact = round_first_move(np.array([0, 3, 5]), SRC, DST, [u], np.zeros(3, int), SCORE)
+        assert len(set(exact.tolist())) == 3
+        # within the tolerance (the shortcut), and just outside it (the ranking)
+        for flows in (noisy, u * (1 - 1e-6)):
+            assert exact.tolist() == round_first_move(np.array([0, 3, 5]), SRC, DST, [flows],
+                                                      np.zeros(3, int), SCORE).tolist()
+
+
 def test_random_fractional_flows_never_clash():
     rng = np.random.default_rng(0)
     for _ in range(200):
