@@ -28,3 +28,17 @@ def test_thesis_300_is_the_chapter_5_setup(thesis):
 def test_walls_arena_has_obstacles_and_paths(arenas):
     walls = arenas.get("walls-300")
     assert len(walls.obstacles) > 10 and walls.attackers.paths is not None
+
+
+def test_on_dlp_9v4_defenders_that_stay_guard_every_way_into_the_base(arenas):
+    """Under capture in any neighbour, an attacker entering the base comes from one of its
+    free neighbours, and each of those is next to a defender standing where it starts: no
+    attack can get past defenders that stay (README, cost-to-go)."""
+    arena = arenas.get("dlp-9v4")
+    assert arena.rules.capture == "adjacent"
+    base = np.flatnonzero(arena.dz_mask)
+    ways_in = np.setdiff1d(np.concatenate([arena.neighbours_of(s) for s in base]), base)
+    assert len(ways_in) > 0
+    defenders = np.array(arena.defenders.start)
+    guarded = arena.is_step(ways_in[:, None], defenders[None, :]).any(axis=1)
+    assert guarded.all()

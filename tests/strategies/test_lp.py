@@ -271,6 +271,25 @@ def test_attack_cost_to_go_heads_for_the_dz_where_the_thesis_attack_waits(thesis
         assert (togo[moves] == togo[a] - 1).all(), spec
 
 
+STRONG_ATTACK = ('lp-attack:predictor="g-combined:first=g-attack,second=g-velocity",'
+                 'w_togo=0.3,horizon=8')
+"""The attack the README recommends (cost-to-go, and defenders predicted by the mean of the
+attack and velocity feedback matrices)."""
+
+
+def test_the_recommended_attack_gets_past_defenders_that_stay_where_the_thesiss_does_not(
+        arenas, strategies):
+    """On small the two defenders stand beside the one-sector DZ: g-attack predicts them onto
+    every way in, so the thesis's attack (with or without cost-to-go) never tries; the mean
+    with g-velocity sees them stay and goes round them."""
+    small = arenas.get("small")
+    got = {spec: sum(play_match(small, strategies.create("stay"), strategies.create(spec),
+                                seed).outcome.infiltrations for seed in range(3))
+           for spec in ("lp-attack", "lp-attack:w_togo=0.3", STRONG_ATTACK)}
+    assert got["lp-attack"] == got["lp-attack:w_togo=0.3"] == 0
+    assert got[STRONG_ATTACK] >= 3
+
+
 def test_defense_cost_to_go_closes_in_on_the_attackers_routes(thesis, strategies):
     from tournament.strategies.lp import attacker_routes
 

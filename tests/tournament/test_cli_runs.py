@@ -127,6 +127,12 @@ def test_show_has_the_metagame_and_compare_measures_a_difference(db, capsys):
     assert overall["n"] == 8 and set(compared["differences"]) == {"small", "overall"}
     assert main(["compare", "stay", "greedy", "--db", db]) == 0
     assert "stay minus greedy" in capsys.readouterr().out
+    assert main(["compare", "stay", "greedy", "--by", "opponent", "--db", db, "--json"]) == 0
+    by = json.loads(capsys.readouterr().out)
+    assert by["by"] == "opponent"
+    assert set(by["differences"]) == {"drone", "scripted", "overall"}
+    assert by["differences"]["drone"]["n"] + by["differences"]["scripted"]["n"] == overall["n"]
+    assert by["differences"]["overall"] == overall
 
     assert main(["compare", "stay", "drone", "--db", db]) == 2
     assert "not two strategies of one team" in capsys.readouterr().err

@@ -66,6 +66,9 @@ def register(sub: Any) -> None:
     compare.add_argument("second", metavar="SECOND", help="strategy variant to compare with")
     compare.add_argument("run_name", nargs="?", metavar="RUN",
                          help="run name or id (default: latest)")
+    compare.add_argument("--by", choices=["arena", "opponent"], default="arena",
+                         help="one row per arena (default) or per opponent, each pooled over "
+                              "the other")
     compare.add_argument("--team", choices=["defender", "attacker"],
                          help="the team both play (needed only when both play both)")
     db_argument(compare)
@@ -136,28 +139,32 @@ def _common_team(rows: list[dict[str, Any]], first: str, second: str,
 
 
 def cmd_compare(args: argparse.Namespace, console: Console) -> int:
-    """``tournament compare``: a paired difference of two strategies, per arena and overall."""
+    """``tournament compare``: a paired difference of two strategies, per arena (or per
+    opponent) and overall."""
     with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
         rows = list(store.summary_rows(run.id))
     team = _common_team(rows, args.first, args.second, args.team)
-    arenas = sorted({m["arena"] for m in rows})
-    result = {a: paired_difference([m for m in rows if m["arena"] == a], team, args.first,
-                                   args.second) for a in arenas}
+    key = "arena" if args.by == "arena" else ("attacker" if team == "defender" else "defender")
+    groups = sorted({m[key] for m in rows if m[team] in (args.first, args.second)})
+    result = {g: paired_difference([m for m in rows if m[key] == g], team, args.first,
+                                   args.second) for g in groups}
     result["overall"] = paired_difference(rows, team, args.first, args.second)
     if args.json:
         sys.stdout.write(json.dumps({"run": run.name, "team": team, "first": args.first,
-                                     "second": args.second, "differences": result}) + "\n")
+                                     "second": args.second, "by": args.by,
+                                     "differences": result}) + "\n")
         return 0
     better = "fewer" if team == "defender" else "more"
     table = Table(title=f"{escape(args.first)} minus {escape(args.second)}: infiltrations per "
                         f"match ({team}s; {better} is better)",
                   caption="paired over the same opponents and seeds; * where the 95 % interval "
                           "excludes 0")
-    for col in ("arena", "paired matches", "difference"):
-        table.add_column(col, justify="left" if col == "arena" else "right", overflow="fold")
-    for arena, diff in result.items():
-        table.add_row(escape(arena_label(arena)), str(diff["n"]), difference_text(diff))
+    for col in (args.by, "paired matches", "difference"):
+        table.add_column(col, justify="left" if col == args.by else "right", overflow="fold")
+    for group, diff in result.items():
+        label = arena_label(group) if args.by == "arena" else group
+        table.add_row(escape(label), str(diff["n"]), difference_text(diff))
     console.print(table)
     overall = result["overall"]
     if overall["significant"]:
