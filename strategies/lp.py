@@ -242,7 +242,8 @@ class LPDefense(_LPPlanner):
             stage per step of lag; aiming further along its predicted path measured better
             (on thesis-300 against scripted, latency 0.5, 60 seeds: 1.98 interceptions of 3
             with 1, 2.32 with 2, 2.45 with 3, 2.48 with 4, 2.25 with 6, 1.35 uncompensated;
-            measured before the lag estimate took a median, with which 3 gives 2.47).
+            measured before the lag estimate took a median, with which 3 gives 2.37-2.47,
+            and 2.52 with ``predictor="g-alt:n_dsn=5"`` over 400 seeds: README).
     """
 
     name = "lp-defense"

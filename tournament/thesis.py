@@ -20,7 +20,7 @@ from tournament.report import representative
 from tournament.runner import resolve_arena, run_tournament
 from tournament.store import Store
 from tournament.summary import bootstrap_ci
-from tournament.variant import parse_variant
+from tournament.variant import format_label, parse_variant
 
 THESIS_SECONDS_PER_STEP = 3.0
 SWEEP_LATENCY = (0.0, 0.5, 1.0, 2.0, 3.0)
@@ -307,7 +307,7 @@ OURS = (
     ("G_attack's parameters", "as in `tournament predictors g-attack`"),
     ("Cornell engine", "capture radius 0.3 sector widths, top speed sqrt 2 sector widths per "
      "period, 10 integration substeps; latency and drop swept"),
-    ("lag compensation", "`lag=orders`, `lead=3`: ours, not the thesis's"),
+    ("lag compensation", "`lag=orders`, `lead=3`, `g-alt:n_dsn=5`: ours, not the thesis's"),
     ("seeds", "the tournament's seed 0 and the match seeds derived from it"),
 )
 """The parameters of the reproduction that the thesis does not state: (what, our choice)."""
@@ -318,9 +318,22 @@ def _ours_section(doc: Document) -> None:
     doc.table(["what", "our choice"], [list(row) for row in OURS])
 
 
-LAG_COMPENSATION = ",lag=orders"
-"""Appended to the thesis's defender for the sweep's lag-compensated row (``lp-defense``'s
-``lag`` parameter)."""
+LAG_COMPENSATION = {"lag": "orders", "predictor": "g-alt:n_dsn=5"}
+"""Set on the thesis's defender for the sweep's lag-compensated row: plan from the orders in
+flight (``lp-defense``'s ``lag``), and predict with the 5 most promising sectors instead of
+6. Measured on the Cornell engine, thesis-300 against scripted, 400 seeds: with half a period
+of latency, 2.52 [2.46, 2.58] interceptions of 3 against 2.37 [2.30, 2.44] with n_dsn = 6
+(paired, 0.15 [0.08, 0.23] fewer infiltrations); without lag compensation n_dsn = 5 changes
+nothing (1.43 against 1.42; with no latency 2.73 against 2.71), and with compensation at
+other latencies and drop rates it stays within 0.06 of n_dsn = 6. The lead shifts the
+prediction further along, where g-alt's distribution has spread; the narrower one keeps it
+on the likely path."""
+
+
+def compensated(spec: str) -> str:
+    """The lag-compensated variant of a defender spec (``LAG_COMPENSATION`` set on it)."""
+    variant = parse_variant(spec)
+    return format_label(variant.name, {**variant.params, **LAG_COMPENSATION})
 
 
 def cornell_sweep(store: Store, seeds: int, jobs: int,
@@ -331,7 +344,7 @@ def cornell_sweep(store: Store, seeds: int, jobs: int,
     interceptions with confidence intervals}."""
     exp = next(e for e in experiments() if e.id == "fig-5.2")
     variants = {key: parse_variant(spec).label for key, spec in
-                (("thesis", exp.defender), ("compensated", exp.defender + LAG_COMPENSATION))}
+                (("thesis", exp.defender), ("compensated", compensated(exp.defender)))}
     out = {}
     for latency in SWEEP_LATENCY:
         for drop in SWEEP_DROP:
@@ -369,8 +382,10 @@ def _sweep_section(doc: Document, sweep: dict[tuple, Any], out: Path, seeds: int
         f"(in planning periods) and lost with the drop probability; {seeds} seeds per cell. "
         "Each cell plays the thesis's planner and, on the same seeds, the same planner with "
         "lag compensation (`lag=orders`, not in the thesis): it plans its robots from where "
-        "the orders it sent take them, and the attackers from as many stages further on as "
-        "its observations lag behind its orders.")
+        "the orders it sent take them, and predicts the attackers from `lead` = 3 stages "
+        "further on per step its observations lag behind its orders, with the 5 most "
+        "promising sectors of G_alt instead of 6 (measured: the shifted prediction spreads, "
+        "the narrower one keeps it on the likely path).")
     headers = ["latency \\ drop", *[f"{d:.0%}" for d in SWEEP_DROP]]
     for variant, title in (("thesis", "the thesis's planner"),
                            ("compensated", "with lag compensation")):
