@@ -18,6 +18,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from tournament.arena import Arena
+from tournament.arrays import unique_ints
 from tournament.errors import TournamentError
 from tournament.params import Configurable
 from tournament.strategy import Team
@@ -123,21 +124,27 @@ class Predictor(Configurable):
             raise PredictionError("enemy_prev must give one sector per predicted unit")
 
 
+def _rows(kernel: sp.csr_matrix, sector: np.ndarray,
+          prob: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The kernel rows of ``sector``, each scaled by its ``prob``: (column, value) of every
+    entry, and how many entries each row has."""
+    indptr = kernel.indptr
+    lo = indptr[sector].astype(np.int64)
+    count = indptr[sector + 1] - lo
+    pos = np.repeat(lo - np.cumsum(count) + count, count) + np.arange(int(count.sum()))
+    return kernel.indices[pos], kernel.data[pos] * np.repeat(prob, count), count
+
+
 def _push(kernel: sp.csr_matrix, unit: np.ndarray, sector: np.ndarray, prob: np.ndarray,
           n: int) -> tuple[np.ndarray, np.ndarray]:
     """One stage of sparse distributions (unit, sector, probability) through a kernel whose
     rows are the sectors moved from: the slots (unit * n + sector) the new mass covers,
     sorted, and the mass at each; the cost follows the covered slots, not the arena."""
-    indptr = kernel.indptr
-    lo = indptr[sector].astype(np.int64)
-    count = indptr[sector + 1] - lo
-    total = int(count.sum())
-    pos = np.repeat(lo - np.cumsum(count) + count, count) + np.arange(total)
-    key = np.repeat(unit, count) * n + kernel.indices[pos]
-    weight = kernel.data[pos] * np.repeat(prob, count)
+    dest, weight, count = _rows(kernel, sector, prob)
+    key = np.repeat(unit, count) * n + dest
     order = np.argsort(key, kind="stable")
     key = key[order]
-    first = np.empty(total, dtype=bool)
+    first = np.empty(len(key), dtype=bool)
     first[0] = True
     np.not_equal(key[1:], key[:-1], out=first[1:])
     begins = np.flatnonzero(first)
@@ -150,8 +157,9 @@ def propagate(arena: Arena, schedule: Schedule, start: np.ndarray, *,
     with ``total`` the sum over units, (horizon, sectors).
 
     Units whose operators are the same objects at every stage are propagated together as
-    one block (a sparse matrix times a matrix of columns); on large arenas the
-    distributions are kept sparse, since after t stages they cover only sectors within t moves.
+    one block (a sparse matrix times a matrix of columns; with ``total``, the operators being
+    linear, the block's summed distribution alone); on large arenas the distributions are
+    kept sparse, since after t stages they cover only sectors within t moves.
     """
     start = np.asarray(start, dtype=np.int64)
     horizon, units, n = len(schedule), len(start), arena.n_sectors
@@ -175,18 +183,27 @@ def propagate(arena: Arena, schedule: Schedule, start: np.ndarray, *,
             for t in range(horizon):
                 y = schedule[t][cols[0]].matrix @ y
                 out[t, cols, :] = y.T
+        elif total:
+            # Row form, x[t + 1]^T = x[t]^T P, the block's summed distribution kept as the
+            # sectors it covers: a stage gathers the kernel rows of those sectors and adds them
+            # into the stage's (dense) row of the output.
+            sector = unique_ints(start[cols])
+            prob = np.bincount(start[cols], minlength=n)[sector].astype(np.float64)
+            for t in range(horizon):
+                kernel = schedule[t][cols[0]].kernel
+                dest, weight, _ = _rows(kernel, sector, prob)
+                row = np.bincount(dest, weights=weight, minlength=n)
+                out[t] += row
+                sector = unique_ints(dest)
+                prob = row[sector]
         else:
-            # Row form, x[t + 1]^T = x[t]^T P, each unit's distribution kept as the sectors it
-            # covers: a stage gathers the kernel rows of those sectors, so it costs what the
-            # distributions cover, not what the arena holds.
+            # Row form as above, each unit's distribution kept apart: the cost follows the
+            # covered sectors, not what the arena holds.
             unit = np.asarray(cols, dtype=np.int64)
             sector = start[cols]
             prob = np.ones(k)
             for t in range(horizon):
                 where, prob = _push(schedule[t][cols[0]].kernel, unit, sector, prob, n)
                 unit, sector = where // n, where % n
-                if total:
-                    np.add.at(flat[t], sector, prob)
-                else:
-                    flat[t, where] += prob
+                flat[t, where] += prob
     return out
