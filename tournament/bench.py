@@ -24,7 +24,7 @@ from tournament.engine import versions
 
 QUICK_DESELECT = (
     "grid_100 or side_by_side or by_reduction or lp_tournament or inner_vs_l1 or default_tournament"
-    " or growth_with_sectors"
+    " or growth_with_sectors or lag_compensation"
 )
 
 
