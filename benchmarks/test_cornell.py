@@ -11,7 +11,8 @@ import pytest
 from tournament.cornell import CornellOptions, play_cornell
 from tournament.plugins import arena_registry, strategy_registry
 from tournament.summary import bootstrap_ci
-from tournament.thesis import compensated
+from tournament.thesis import compensated, experiments
+from tournament.variant import format_label, parse_variant
 
 
 @pytest.mark.parametrize(("defender", "attacker", "latency"), [
@@ -35,8 +36,10 @@ def test_lag_compensation_at_half_a_period(benchmark):
     seeds."""
     arena = arena_registry().get("thesis-300")
     registry = strategy_registry()
-    thesis = 'lp-defense:horizon=6,predictor="g-alt:n_dsn=6"'
-    specs = {"thesis": thesis, "lag_orders": thesis.replace(",", ",lag=orders,", 1),
+    thesis = next(e for e in experiments() if e.id == "fig-5.2").defender
+    variant = parse_variant(thesis)
+    specs = {"thesis": thesis,
+             "lag_orders": format_label(variant.name, {**variant.params, "lag": "orders"}),
              "compensated": compensated(thesis)}
     options = CornellOptions(latency=0.5)
     seeds = np.arange(400)

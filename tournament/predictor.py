@@ -169,7 +169,6 @@ def propagate(arena: Arena, schedule: Schedule, start: np.ndarray, *,
     groups: dict[tuple[int, ...], list[int]] = {}
     for j in range(units):
         groups.setdefault(tuple(id(schedule[t][j]) for t in range(horizon)), []).append(j)
-    flat = out if total else out.reshape(horizon, -1)
     for cols in groups.values():
         k = len(cols)
         if n <= DENSE_LIMIT and total:  # the operators are linear: push the block's sum
@@ -199,6 +198,7 @@ def propagate(arena: Arena, schedule: Schedule, start: np.ndarray, *,
         else:
             # Row form as above, each unit's distribution kept apart: the cost follows the
             # covered sectors, not what the arena holds.
+            flat = out.reshape(horizon, -1)
             unit = np.asarray(cols, dtype=np.int64)
             sector = start[cols]
             prob = np.ones(k)
