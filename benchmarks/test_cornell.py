@@ -12,7 +12,6 @@ from tournament.cornell import CornellOptions, play_cornell
 from tournament.plugins import arena_registry, strategy_registry
 from tournament.summary import bootstrap_ci
 from tournament.thesis import compensated, experiments
-from tournament.variant import format_label, parse_variant
 
 
 @pytest.mark.parametrize(("defender", "attacker", "latency"), [
@@ -37,9 +36,7 @@ def test_lag_compensation_at_half_a_period(benchmark):
     arena = arena_registry().get("thesis-300")
     registry = strategy_registry()
     thesis = next(e for e in experiments() if e.id == "fig-5.2").defender
-    variant = parse_variant(thesis)
-    specs = {"thesis": thesis,
-             "lag_orders": format_label(variant.name, {**variant.params, "lag": "orders"}),
+    specs = {"thesis": thesis, "lag_orders": compensated(thesis, {"lag": "orders"}),
              "compensated": compensated(thesis)}
     options = CornellOptions(latency=0.5)
     seeds = np.arange(400)

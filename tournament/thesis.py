@@ -330,10 +330,11 @@ prediction further along, where g-alt's distribution has spread; the narrower on
 on the likely path."""
 
 
-def compensated(spec: str) -> str:
-    """The lag-compensated variant of a defender spec (``LAG_COMPENSATION`` set on it)."""
+def compensated(spec: str, settings: dict[str, Any] = LAG_COMPENSATION) -> str:
+    """The lag-compensated variant of a defender spec: ``settings`` (by default
+    ``LAG_COMPENSATION``) set on it."""
     variant = parse_variant(spec)
-    return format_label(variant.name, {**variant.params, **LAG_COMPENSATION})
+    return format_label(variant.name, {**variant.params, **settings})
 
 
 def cornell_sweep(store: Store, seeds: int, jobs: int,
