@@ -7,8 +7,9 @@ from typing import Literal
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from tournament import Observation, Strategy, Team
+from tournament import Arena, Observation, Strategy, Team
 from tournament.moves import resolve_clashes, step_towards
+from tournament.strategies.attacker_models import KNOWN_LP_ATTACKS, LINE, SHORTEST, AttackerModels
 
 _UNREACHABLE = 1e6
 
@@ -48,7 +49,11 @@ class Greedy(Strategy):
 class Assignment(Strategy):
     """Assign defenders to attackers (scipy ``linear_sum_assignment``) and intercept them.
 
-    Each active attacker is predicted to take a shortest path into the DZ. With
+    Each active attacker is predicted to take a shortest path into the DZ (``model =
+    "shortest"``), to fly straight from where it was first seen to the DZ centre at one sector
+    per step, as the RoboFlag drill's drones do (section 4.2; ``model = "line"``), or
+    (``model = "adaptive"``) the line where the line model foretold each of that attacker's
+    last ``memory`` moves and the shortest path did not, else the shortest path. With
     ``target = "intercept"`` the cost of sending a defender after an attacker is the first step
     k of that path at which the defender can be at the path's k-th sector in time (the
     predicted intercept point, where it then heads); with ``target = "position"`` it is the
@@ -56,13 +61,33 @@ class Assignment(Strategy):
 
     Parameters:
         target: "intercept" (predicted intercept points) or "position" (current positions).
+        model: how attackers are predicted: "shortest", "line" or "adaptive".
+        memory: the moves "adaptive" scores each model on.
+        known: "lp" to model the built-in LP attacks too (the thesis's and the recommended
+            one, planned from the board as the defenders see it): once one has foretold
+            every move of an attacker (at least ``memory``), the nearest free defender that
+            can reach the sector it foretells next steps onto it. Opponent modelling: it
+            exploits those planners' being deterministic; "none" assumes nothing of them.
     """
 
     name = "assign"
     teams = (Team.DEFENDER,)
 
-    def __init__(self, target: Literal["intercept", "position"] = "intercept") -> None:
+    def __init__(self, target: Literal["intercept", "position"] = "intercept",
+                 model: Literal["shortest", "line", "adaptive"] = "shortest",
+                 memory: int = 3, known: Literal["none", "lp"] = "none") -> None:
+        if memory < 1:
+            raise ValueError(f"memory must be at least 1 move, not {memory}")
         self.target = target
+        self.model = model
+        self.memory = memory
+        self.known = known
+
+    def start(self, arena: Arena, team: Team, rng: np.random.Generator) -> None:
+        """Forget the previous match's sightings."""
+        super().start(arena, team, rng)
+        self.models = AttackerModels(arena, self.memory,
+                                     KNOWN_LP_ATTACKS if self.known == "lp" else ())
 
     def predicted_path(self, sector: int) -> np.ndarray:
         """The attacker's predicted sectors from now until it enters the DZ."""
@@ -72,9 +97,19 @@ class Assignment(Strategy):
             path.append(int(hop[path[-1]]))
         return np.array(path)
 
+    def path_of(self, a: int, sector: int, step: int) -> np.ndarray:
+        """The predicted path of attacker ``a`` under this assignment's model."""
+        models = self.models
+        if self.model == "line" or (self.model == "adaptive" and models.fits(a, LINE)
+                                   and not models.fits(a, SHORTEST)):
+            return models.line_path(a, sector, step)
+        return self.predicted_path(sector)
+
     def step(self, obs: Observation) -> np.ndarray:
         """Solve the assignment and step towards each defender's goal."""
         arena = self.arena
+        if self.model != "shortest" or self.known != "none":
+            self.models.update(obs)
         active = np.flatnonzero(obs.enemy_active)
         if len(active) == 0:
             return obs.own
@@ -87,7 +122,7 @@ class Assignment(Strategy):
                 cost[:, j] = dist[:, obs.enemy[a]]
                 goals[:, j] = obs.enemy[a]
                 continue
-            path = self.predicted_path(obs.enemy[a])
+            path = self.path_of(a, obs.enemy[a], obs.step)
             path = path[~arena.dz_mask[path]] if arena.dz_mask[path].any() else path
             if len(path) == 0:
                 path = np.array([obs.enemy[a]])
@@ -103,4 +138,19 @@ class Assignment(Strategy):
                                           axis=1)]]
         goal[rows] = goals[rows, cols]
         desired = step_towards(arena, obs.own, goal, defender=True)
+        if self.known != "none":
+            self._take_foretold(active, dist, desired)
         return resolve_clashes(obs.own, desired)
+
+    def _take_foretold(self, active: np.ndarray, dist: np.ndarray, desired: np.ndarray) -> None:
+        """Send the nearest free defender onto each foretold next sector it can reach now."""
+        taken = np.zeros(len(desired), dtype=bool)
+        for a in active:
+            nxt = self.models.foretold(int(a))
+            if nxt is None:
+                continue
+            reach = np.where(taken, np.inf, dist[:, nxt])
+            d = int(np.argmin(reach))
+            if reach[d] <= 1:
+                desired[d] = nxt
+                taken[d] = True

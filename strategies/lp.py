@@ -59,6 +59,10 @@ LAG_MEMORY = 8
 LAGS = ("none", "orders")
 """Lag compensation: plan from the units as seen, or as the orders in flight will place
 them (``_LPPlanner.own_positions``)."""
+RECOMMENDED_ATTACK = (
+    'lp-attack:horizon=8,predictor="g-combined:first=g-attack,second=g-velocity",w_togo=0.3'
+)
+"""The LP attack the README recommends over the thesis's (cost-to-go, two predictors)."""
 
 
 class _LPPlanner(Strategy):

@@ -8,7 +8,7 @@ import numpy as np
 
 from tournament import Arena, Observation, Strategy, Team
 from tournament.feedback import defense_kernel
-from tournament.moves import candidates, resolve_clashes
+from tournament.moves import resolve_clashes, step_to_point
 
 
 class ScriptedPath(Strategy):
@@ -128,9 +128,7 @@ class Drone(Strategy):
         for i in np.flatnonzero(active):
             if arena.dz_mask[desired[i]]:
                 continue
-            cand = candidates(arena, desired[i], defender=False)
-            gap = np.hypot(arena.rows[cand] - point[i, 0], arena.cols[cand] - point[i, 1])
-            desired[i] = cand[np.lexsort((arena.dist_to_dz[cand], gap))[0]]
+            desired[i] = step_to_point(arena, desired[i], point[i], defender=False)
         return desired
 
     def script(self, obs: Observation, horizon: int) -> np.ndarray:

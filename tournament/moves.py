@@ -15,6 +15,14 @@ def candidates(arena: Arena, sector: int, *, defender: bool) -> np.ndarray:
     return np.concatenate([[int(sector)], nbrs])
 
 
+def step_to_point(arena: Arena, sector: int, point: np.ndarray, *, defender: bool) -> int:
+    """The legal move from ``sector`` nearest the grid point ``point`` (row, col) in Euclidean
+    distance; ties go to the sector nearer the DZ, then to the candidate order."""
+    cand = candidates(arena, sector, defender=defender)
+    gap = np.hypot(arena.rows[cand] - point[0], arena.cols[cand] - point[1])
+    return int(cand[np.lexsort((arena.dist_to_dz[cand], gap))[0]])
+
+
 def step_towards(
     arena: Arena, positions: np.ndarray, targets: np.ndarray, *, defender: bool
 ) -> np.ndarray:

@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
+import pytest
 
 from tests.conftest import make_arena
+from tests.strategies.test_attacker_models import defender_views
 from tournament import Observation
 from tournament.engine import play_match
+from tournament.plugins import arena_registry
+from tournament.strategies.attacker_models import KNOWN_LP_ATTACKS, AttackerModels
 from tournament.strategies.baseline import Assignment, Greedy, Stay
+from tournament.strategies.lp import RECOMMENDED_ATTACK
 
 
 def obs_for(own, enemy, step=0):
@@ -58,3 +65,40 @@ def test_baselines_beat_staying_home(thesis, strategies):
 
     stay, greedy, assign = infiltrations("stay"), infiltrations("greedy"), infiltrations("assign")
     assert assign < greedy < stay
+
+
+def test_adaptive_assignment_intercepts_drones_the_shortest_model_lets_in(thesis, strategies):
+    def infiltrations(spec: str) -> int:
+        return sum(play_match(thesis, strategies.create(spec), strategies.create("drone"),
+                              s).outcome.infiltrations for s in range(8))
+
+    assert infiltrations("assign:model=adaptive") < infiltrations("assign")
+
+
+def test_assignment_memory_must_be_positive():
+    with pytest.raises(ValueError, match="memory must be at least 1"):
+        Assignment(memory=0)
+
+
+def test_assignment_that_knows_the_lp_attacks_takes_the_foretold_sector(strategies):
+    walls = arena_registry().get("walls-300")
+    views = defender_views(walls, strategies, RECOMMENDED_ATTACK, 0, "assign:known=lp")
+    models = AttackerModels(walls, memory=3, known=KNOWN_LP_ATTACKS)
+    taken = 0
+    for view, after in itertools.pairwise(views):
+        models.update(view)
+        dist = walls.distances_from(view.own, defenders=True)
+        for a in np.flatnonzero(view.enemy_active):
+            nxt = models.foretold(int(a))
+            if nxt is not None and dist[:, nxt].min() <= 1:
+                assert not after.enemy_active[a]  # a defender went there and took it
+                taken += 1
+    assert taken > 0
+
+
+def test_known_lp_attacks_cut_infiltrations_of_the_recommended_attack(strategies):
+    walls = arena_registry().get("walls-300")
+    plain = play_match(walls, strategies.create("assign"), strategies.create(RECOMMENDED_ATTACK), 0)
+    known = play_match(walls, strategies.create("assign:known=lp"),
+                       strategies.create(RECOMMENDED_ATTACK), 0)
+    assert known.outcome.infiltrations < plain.outcome.infiltrations

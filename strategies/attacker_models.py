@@ -1,0 +1,110 @@
+"""What a defender learns of each attacker from its moves: which prediction model foretells it."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from tournament import Arena, Observation, Team
+from tournament.moves import step_to_point
+from tournament.registry import instantiate
+from tournament.strategies.lp import RECOMMENDED_ATTACK, LPAttack
+from tournament.variant import parse_variant
+
+KNOWN_LP_ATTACKS = ("lp-attack", RECOMMENDED_ATTACK)
+"""The LP attacks ``known = "lp"`` models: the thesis's and the README's recommended one."""
+
+SHORTEST, LINE = 0, 1
+
+
+class AttackerModels:
+    """Per attacker, which prediction models foretold its moves.
+
+    Models: the shortest path into the DZ (``Arena.next_towards_dz``); the RoboFlag drill's
+    line (section 4.2: straight from where the attacker was first seen to the DZ centre, one
+    sector per step); and each ``known`` LP attack, planned from the board as the defenders
+    see it (every unit's sector now and one step earlier, which is all such a planner uses
+    on the simple engine). A model's record is whether it foretold each of the attacker's
+    last ``memory`` moves; an LP model also counts as exact while it has foretold every move
+    so far. A planner no active attacker is still exact for is no longer run.
+    """
+
+    def __init__(self, arena: Arena, memory: int, known: Sequence[str] = ()) -> None:
+        self.arena = arena
+        self.memory = memory
+        self.planners = []
+        for spec in known:
+            planner = instantiate(LPAttack, parse_variant(spec), "strategy")
+            planner.start(arena, Team.ATTACKER, np.random.default_rng(0))
+            self.planners.append(planner)
+        self.origin: np.ndarray | None = None
+
+    def update(self, obs: Observation) -> None:
+        """Score every model's prediction of the moves just seen, then foretell the next."""
+        arena = self.arena
+        n = len(obs.enemy)
+        if self.origin is None:
+            r, c = arena.coords(np.asarray(obs.enemy))
+            self.origin = np.stack([r, c], axis=1).astype(float)
+            self.hits = np.zeros((n, 2 + len(self.planners), self.memory), dtype=bool)
+            self.exact = np.ones((n, len(self.planners)), dtype=bool)
+            self.seen = np.zeros(n, dtype=np.int64)
+        else:
+            for a in np.flatnonzero(obs.enemy_active):
+                prev, now = int(obs.enemy_prev[a]), int(obs.enemy[a])
+                lp = [nxt is not None and int(nxt[a]) == now for nxt in self.next]
+                self.hits[a] = np.roll(self.hits[a], 1, axis=1)
+                self.hits[a, :, 0] = (int(arena.next_towards_dz[prev]) == now,
+                                      self.line_next(a, prev, obs.step - 1) == now, *lp)
+                self.exact[a] &= np.array(lp, dtype=bool)
+                self.seen[a] += 1
+        self.next = [self._foretell(k, obs) for k in range(len(self.planners))]
+
+    def _foretell(self, k: int, obs: Observation) -> np.ndarray | None:
+        """LP attack k's next sectors for the attackers, if it is exact for any active one."""
+        if not (self.exact[:, k] & obs.enemy_active).any():
+            return None
+        view = Observation(obs.step, obs.enemy, obs.enemy_active, obs.own,
+                           np.ones(len(obs.own), dtype=bool), obs.own_prev, obs.enemy_prev)
+        decision = self.planners[k].step(view)
+        return np.asarray(getattr(decision, "destinations", decision), dtype=np.int64)
+
+    def line_point(self, a: int, step: int) -> np.ndarray:
+        """Where attacker ``a``'s line is at ``step`` (grid row and column)."""
+        arena = self.arena
+        origin = self.origin[a]
+        delta = np.array(arena.coords(arena.dz_centre), dtype=float) - origin
+        length = float(np.hypot(*delta))
+        if length == 0:
+            return origin
+        return origin + delta / length * min(step + 1.0, length)
+
+    def line_next(self, a: int, sector: int, step: int) -> int:
+        """Attacker ``a``'s move from ``sector`` at ``step`` if it keeps to its line."""
+        return step_to_point(self.arena, sector, self.line_point(a, step), defender=False)
+
+    def line_path(self, a: int, sector: int, step: int) -> np.ndarray:
+        """Attacker ``a``'s sectors from ``sector`` into the DZ if it keeps to its line."""
+        arena = self.arena
+        path = [int(sector)]
+        limit = 4 * (arena.width + arena.height)
+        while not arena.dz_mask[path[-1]] and len(path) < limit:
+            path.append(self.line_next(a, path[-1], step + len(path) - 1))
+            if len(path) > 2 and path[-1] == path[-2] == path[-3]:
+                break  # held off its line (an obstacle): it gets no closer
+        return np.array(path)
+
+    def fits(self, a: int, model: int) -> bool:
+        """Whether ``model`` foretold each of attacker ``a``'s last ``memory`` moves."""
+        return bool(self.hits[a, model].all())
+
+    def foretold(self, a: int) -> int | None:
+        """Attacker ``a``'s next sector by an LP model that has foretold each of its moves
+        (at least ``memory``), else None."""
+        if self.seen[a] < self.memory:
+            return None
+        for k, nxt in enumerate(self.next):
+            if nxt is not None and self.exact[a, k]:
+                return int(nxt[a])
+        return None
