@@ -1,0 +1,38 @@
+"""Defender step cost in play (issue target: a defender stronger than ``assign`` at under
+10 ms per step at thesis size): ``assign`` and its model variants on ``thesis-300`` against
+the thesis's LP attack, the recommended one and drones, the planning time of every step of
+whole matches (the variants keep state from step to step), matches interleaved by seed."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tournament.engine import play_match
+from tournament.plugins import arena_registry, strategy_registry
+from tournament.strategies.lp import RECOMMENDED_ATTACK
+
+DEFENDERS = ("assign", "assign:model=adaptive", "assign:known=lp,model=adaptive")
+ATTACKERS = ("lp-attack", RECOMMENDED_ATTACK, "drone")
+
+
+def test_defender_step_in_play(benchmark):
+    """Mean, median and p95 ms per defender step over 10 seeds of each attacker."""
+    registry = strategy_registry()
+    thesis = arena_registry().get("thesis-300")
+    times: dict[str, list[float]] = {d: [] for d in DEFENDERS}
+
+    def play():
+        for seed in range(10):
+            for attacker in ATTACKERS:
+                for defender in DEFENDERS:
+                    record = play_match(thesis, registry.create(defender),
+                                        registry.create(attacker), seed)
+                    times[defender].extend(record.planning_time["defender"])
+
+    benchmark.pedantic(play, rounds=1, iterations=1)
+    for defender, values in times.items():
+        ms = 1e3 * np.array(values)
+        key = defender.replace("assign:", "").replace(",", "_").replace("=", "-") or "assign"
+        benchmark.extra_info[f"{key}_mean_ms"] = round(float(ms.mean()), 3)
+        benchmark.extra_info[f"{key}_median_ms"] = round(float(np.median(ms)), 3)
+        benchmark.extra_info[f"{key}_p95_ms"] = round(float(np.percentile(ms, 95)), 3)
