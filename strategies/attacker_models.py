@@ -10,6 +10,7 @@ from tournament import Arena, Observation, Team
 from tournament.moves import step_to_point
 from tournament.registry import instantiate
 from tournament.strategies.lp import RECOMMENDED_ATTACK, LPAttack
+from tournament.strategies.scripted import line_points
 from tournament.variant import parse_variant
 
 KNOWN_LP_ATTACKS = ("lp-attack", RECOMMENDED_ATTACK)
@@ -39,6 +40,7 @@ class AttackerModels:
             planner.start(arena, Team.ATTACKER, np.random.default_rng(0))
             self.planners.append(planner)
         self.origin: np.ndarray | None = None
+        self.next: list[np.ndarray | None] = []
 
     def update(self, obs: Observation) -> None:
         """Score every model's prediction of the moves just seen, then foretell the next."""
@@ -70,19 +72,10 @@ class AttackerModels:
         decision = self.planners[k].step(view)
         return np.asarray(getattr(decision, "destinations", decision), dtype=np.int64)
 
-    def line_point(self, a: int, step: int) -> np.ndarray:
-        """Where attacker ``a``'s line is at ``step`` (grid row and column)."""
-        arena = self.arena
-        origin = self.origin[a]
-        delta = np.array(arena.coords(arena.dz_centre), dtype=float) - origin
-        length = float(np.hypot(*delta))
-        if length == 0:
-            return origin
-        return origin + delta / length * min(step + 1.0, length)
-
     def line_next(self, a: int, sector: int, step: int) -> int:
         """Attacker ``a``'s move from ``sector`` at ``step`` if it keeps to its line."""
-        return step_to_point(self.arena, sector, self.line_point(a, step), defender=False)
+        point = line_points(self.arena, self.origin[a:a + 1], step + 1.0)[0]
+        return step_to_point(self.arena, sector, point, defender=False)
 
     def line_path(self, a: int, sector: int, step: int) -> np.ndarray:
         """Attacker ``a``'s sectors from ``sector`` into the DZ if it keeps to its line."""

@@ -11,6 +11,16 @@ from tournament.feedback import defense_kernel
 from tournament.moves import resolve_clashes, step_to_point
 
 
+def line_points(arena: Arena, origin: np.ndarray, travel: float) -> np.ndarray:
+    """(units, 2): the grid points ``travel`` sectors from each ``origin`` (row, col) along the
+    straight line to the DZ centre, held at the centre once there (the drill's lines)."""
+    delta = np.array(arena.coords(arena.dz_centre), dtype=float) - origin
+    length = np.hypot(delta[:, 0], delta[:, 1])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        unit = np.where(length[:, None] > 0, delta / length[:, None], 0.0)
+    return origin + unit * np.minimum(travel, length)[:, None]
+
+
 class ScriptedPath(Strategy):
     """Attackers follow pre-specified paths unknown to the defenders (thesis section 5.4).
 
@@ -117,13 +127,7 @@ class Drone(Strategy):
         if self.origin is None:
             r, c = arena.coords(own)
             self.origin = np.stack([r, c], axis=1).astype(float)
-        centre = np.array(arena.coords(arena.dz_centre), dtype=float)
-        delta = centre - self.origin
-        length = np.hypot(delta[:, 0], delta[:, 1])
-        travel = np.minimum(self.speed * (step + 1), length)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            unit = np.where(length[:, None] > 0, delta / length[:, None], 0.0)
-        point = self.origin + unit * travel[:, None]
+        point = line_points(arena, self.origin, self.speed * (step + 1))
         desired = np.array(own, dtype=np.int64)
         for i in np.flatnonzero(active):
             if arena.dz_mask[desired[i]]:
