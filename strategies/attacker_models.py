@@ -26,9 +26,10 @@ class AttackerModels:
     line (section 4.2: straight from where the attacker was first seen to the DZ centre, one
     sector per step); and each ``known`` LP attack, planned from the board as the defenders
     see it (every unit's sector now and one step earlier, which is all such a planner uses
-    on the simple engine). A model's record is whether it foretold each of the attacker's
-    last ``memory`` moves; an LP model also counts as exact while it has foretold every move
-    so far. A planner no active attacker is still exact for is no longer run.
+    on the simple engine). The path models' record is whether they foretold each of the
+    attacker's last ``memory`` moves; an LP model is exact for an attacker while it has
+    foretold every one of its moves so far. A planner no active attacker is still exact for
+    is no longer run.
     """
 
     def __init__(self, arena: Arena, memory: int, known: Sequence[str] = ()) -> None:
@@ -49,7 +50,7 @@ class AttackerModels:
         if self.origin is None:
             r, c = arena.coords(np.asarray(obs.enemy))
             self.origin = np.stack([r, c], axis=1).astype(float)
-            self.hits = np.zeros((n, 2 + len(self.planners), self.memory), dtype=bool)
+            self.hits = np.zeros((n, 2, self.memory), dtype=bool)
             self.exact = np.ones((n, len(self.planners)), dtype=bool)
             self.seen = np.zeros(n, dtype=np.int64)
         else:
@@ -58,7 +59,7 @@ class AttackerModels:
                 lp = [nxt is not None and int(nxt[a]) == now for nxt in self.next]
                 self.hits[a] = np.roll(self.hits[a], 1, axis=1)
                 self.hits[a, :, 0] = (int(arena.next_towards_dz[prev]) == now,
-                                      self.line_next(a, prev, obs.step - 1) == now, *lp)
+                                      self.line_next(a, prev, obs.step - 1) == now)
                 self.exact[a] &= np.array(lp, dtype=bool)
                 self.seen[a] += 1
         self.next = [self._foretell(k, obs) for k in range(len(self.planners))]
