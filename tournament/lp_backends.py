@@ -184,10 +184,10 @@ def solve_flow(problems: list[TypeProblem]) -> _Part:
 
     Nodes: each start, and an in/out pair per kept sector-stage (t, s), t = 1..N, joined by
     an arc of capacity 1 costing -reward[t, s] (the x <= 1 of (4.2)); move arcs, staying
-    included, join kept (t, s) to kept (t + 1, s') at the move's tie cost; every stage-N node
-    drains into one sink. The kept sector-stages are those of the LP's reduction
-    (``tournament.lp_model``). Each type's units are one commodity: the per-unit model
-    solves one network per unit.
+    included, join kept (t, s) to kept (t + 1, s') at the move's tie cost; a stage-N
+    sector's capacity arc ends in the one sink. The kept sector-stages are those of the
+    LP's reduction (``tournament.lp_model``). Each type's units are one commodity: the
+    per-unit model solves one network per unit.
 
     Costs must be integers: costs are multiplied by the power of two that brings the largest
     to about 2^36 (``COST_RESOLUTION``; never so far that max|cost| * (nodes + 1) passes 2^62,
@@ -215,13 +215,11 @@ def solve_flow(problems: list[TypeProblem]) -> _Part:
         n_moves = len(t_move)
         stage, sector = np.nonzero(node[1:])
         ids = node_id[stage + 1, sector]
-        last = np.flatnonzero(node[horizon])
-        tail = np.concatenate([2 * node_id[t_move, s_from] + 1, 2 * ids,
-                               2 * node_id[horizon, last] + 1])
-        head = np.concatenate([2 * node_id[t_move + 1, s_to],
-                               2 * ids + 1, np.full(len(last), sink)])
-        real_cost = np.concatenate([move_cost, -problem.reward[stage, sector],
-                                    np.zeros(len(last))])
+        # a stage-N sector's capacity arc leads straight into the sink
+        out_node = np.where(stage == horizon - 1, sink, 2 * ids + 1)
+        tail = np.concatenate([2 * node_id[t_move, s_from] + 1, 2 * ids])
+        head = np.concatenate([2 * node_id[t_move + 1, s_to], out_node])
+        real_cost = np.concatenate([move_cost, -problem.reward[stage, sector]])
         peak = float(np.abs(real_cost).max()) if len(real_cost) else 0.0
         room = min(INT64_SAFE / (sink + 2), COST_RESOLUTION)
         scale = 2.0 ** np.floor(np.log2(room / peak)) if peak > 0 else 1.0
@@ -229,10 +227,10 @@ def solve_flow(problems: list[TypeProblem]) -> _Part:
         flow = min_cost_flow.SimpleMinCostFlow()
         flow.add_arcs_with_capacity_and_unit_cost(tail, head, np.ones(len(tail), np.int64),
                                                   int_cost)
-        supplies = np.zeros(sink + 1, dtype=np.int64)
-        np.add.at(supplies, 2 * node_id[0, problem.starts] + 1, 1)
-        supplies[sink] = -len(problem.starts)
-        flow.set_nodes_supplies(np.arange(sink + 1), supplies)
+        count = np.bincount(problem.starts, minlength=node.shape[1])
+        held = np.flatnonzero(count)
+        flow.set_nodes_supplies(np.append(2 * node_id[0, held] + 1, sink),
+                                np.append(count[held], -len(problem.starts)))
         build_s += time.perf_counter() - t0
         t1 = time.perf_counter()
         status = flow.solve()
@@ -240,7 +238,7 @@ def solve_flow(problems: list[TypeProblem]) -> _Part:
         if status != flow.OPTIMAL:
             raise PlanningError(f"SimpleMinCostFlow returned status {status}")
         flows = np.asarray(flow.flows(np.arange(len(tail))), dtype=np.float64)
-        objective += float(flows[: n_moves + len(ids)] @ real_cost[: n_moves + len(ids)])
+        objective += float(flows @ real_cost)
         through = flows[n_moves : n_moves + len(ids)]
         moved = flows[:n_moves]
         first = (t_move == 0) & (s_from != s_to) & (moved > 0)
@@ -314,7 +312,8 @@ def solve_step(
     rewards = [np.asarray(r, dtype=np.float64) for r in rewards_per_type]
     tie_scale = 0.0
     if ties == "perturb" and l1_targets is None:
-        tie_scale = max((float(np.abs(r).max()) for r in rewards), default=0.0) or 1.0
+        tie_scale = max((max(float(r.max()), -float(r.min())) for r in rewards if r.size),
+                        default=0.0) or 1.0
     problems = [type_problem(graph, horizon, s, r, reduction, tie_scale)
                 for s, r in zip(starts_per_type, rewards, strict=True)]
     u0: list = [None] * len(problems)

@@ -153,7 +153,9 @@ class Region:
 
     ``out`` and ``into`` are the team's move tables in local indices; a neighbour outside
     the region is replaced by the sector itself (staying), which no sweep can tell apart
-    from a sector the type never reaches in time.
+    from a sector the type never reaches in time. ``out`` is stored column-major (its
+    transpose contiguous, for the row-wise argmax of ``best_to_go``), ``into`` row-major
+    (for the max over axis 0 of ``best_so_far``).
     """
 
     sectors: np.ndarray
@@ -207,9 +209,9 @@ def region(graph: TeamGraph, starts: np.ndarray, horizon: int, whole: bool = Fal
     loc[sectors] = np.arange(m)
     own = np.arange(m)[None, :]
     tables = []
-    for table in (out_t, in_t):
+    for table, order in ((out_t, "F"), (in_t, "C")):
         local = loc[table[:, sectors]]
-        tables.append(np.where(local < 0, own, local))
+        tables.append(np.asarray(np.where(local < 0, own, local), order=order))
     return Region(sectors, first, tables[0], tables[1])
 
 
@@ -223,17 +225,23 @@ def best_to_go(reward: np.ndarray, out: np.ndarray, cost: np.ndarray,
     are closed. Of equally good moves the first in ``out`` is taken.
     """
     horizon, m = reward.shape
-    cols = np.arange(m)
+    # Row s of the transposed tables holds s's options: a row-wise argmax, then one flat
+    # take per result, costs less than picking out of the (slots, m) layout.
+    out_t, cost_t = np.ascontiguousarray(out.T), np.ascontiguousarray(cost.T)
+    flat_out = out_t.ravel()
+    row_start = np.arange(0, out_t.size, out_t.shape[1])
     value = np.empty((horizon + 1, m))
     choice = np.empty((horizon, m), dtype=np.int64)
     value[horizon] = reward[horizon - 1]
     if blocked is not None:
         value[horizon][blocked[horizon]] = -np.inf
     for t in range(horizon - 1, -1, -1):
-        options = value[t + 1][out] - cost
-        pick = options.argmax(axis=0)
-        choice[t] = out[pick, cols]
-        value[t] = options[pick, cols]
+        options = value[t + 1].take(out_t)
+        options -= cost_t
+        pick = options.argmax(axis=1)
+        pick += row_start
+        flat_out.take(pick, out=choice[t])
+        options.ravel().take(pick, out=value[t])
         if t >= 1:
             value[t] += reward[t - 1]
         if blocked is not None:
@@ -302,12 +310,35 @@ class TypeProblem:
 def _move_costs(graph: TeamGraph, reg: Region, weight: float) -> tuple[np.ndarray, np.ndarray]:
     """Per slot of ``out`` / ``into``: the tie cost of the move (0 for staying)."""
     if weight == 0.0:
-        zero = np.zeros(reg.out.shape)
-        return zero, zero
+        return np.zeros(reg.out.shape, order="F"), np.zeros(reg.into.shape)
     _, out_cost, in_cost = graph.tie_tables
     own = np.arange(reg.size)[None, :]
-    return (np.where(reg.out == own, 0.0, weight * out_cost[:, reg.sectors]),
-            np.where(reg.into == own, 0.0, weight * in_cost[:, reg.sectors]))
+    return (np.asarray(np.where(reg.out == own, 0.0, weight * out_cost[:, reg.sectors]),
+                       order="F"),
+            np.asarray(np.where(reg.into == own, 0.0, weight * in_cost[:, reg.sectors]),
+                       order="C"))
+
+
+def _free_walk(problem: TypeProblem, togo: np.ndarray, blocked: np.ndarray,
+               start: int) -> tuple[float, np.ndarray] | None:
+    """From local ``start``, step by step the move best by the unblocked values ``togo``
+    among those into free sector-stages: the path and its value, or None at a dead end."""
+    out, cost, reward = problem.region.out, problem.out_cost, problem.reward
+    horizon = reward.shape[0]
+    path = np.empty(horizon + 1, dtype=np.int64)
+    path[0] = here = start
+    value = 0.0
+    for t in range(horizon):
+        options = out[:, here]
+        score = togo[t + 1][options] - cost[:, here]
+        score[blocked[t + 1, options]] = -np.inf
+        slot = int(score.argmax())
+        if not np.isfinite(score[slot]):
+            return None
+        value += float(reward[t, options[slot]] - cost[slot, here])
+        here = options[slot]
+        path[t + 1] = here
+    return value, path
 
 
 def _greedy(problem: TypeProblem, togo: np.ndarray,
@@ -315,8 +346,11 @@ def _greedy(problem: TypeProblem, togo: np.ndarray,
     """A feasible objective value (a lower bound on the optimum, in reward terms) and its plan.
 
     If the units' individually best paths share no sector-stage they are jointly optimal;
-    otherwise units take, one after the other, their best path among the sector-stages
-    still free (-inf and no plan if one is left with none).
+    otherwise units take, one after the other, a path among the sector-stages still free:
+    their own best path if it is, else the walk that follows the unblocked values
+    (``_free_walk``), else their best free path by a sweep (-inf and no plan if one is left
+    with none). Any feasible plan's value is a valid bound; the walk costs a fraction of a
+    sweep and measured 1.5 % more kept sector-stages.
     """
     starts, reward = problem.starts, problem.reward
     out, cost = problem.region.out, problem.out_cost
@@ -331,14 +365,17 @@ def _greedy(problem: TypeProblem, togo: np.ndarray,
     stages = np.arange(horizon + 1)
     for i in np.argsort(-togo[0][starts], kind="stable"):
         blocked[0, starts[i]] = False
-        if blocked[stages, paths[i]].any():  # else its best path is still free
+        if not blocked[stages, paths[i]].any():
+            total += float(togo[0][starts[i]])
+        elif (walked := _free_walk(problem, togo, blocked, starts[i])) is not None:
+            total += walked[0]
+            paths[i] = walked[1]
+        else:
             free, free_choice = best_to_go(reward, out, cost, blocked)
             if not np.isfinite(free[0, starts[i]]):
                 return -np.inf, None
             total += float(free[0, starts[i]])
             paths[i] = best_paths(free_choice, starts[i : i + 1])[0]
-        else:
-            total += float(togo[0][starts[i]])
         blocked[stages, paths[i]] = True
     return total, paths
 
@@ -379,7 +416,7 @@ def type_problem(graph: TeamGraph, horizon: int, starts: np.ndarray, reward: np.
     starts = np.asarray(starts, dtype=np.int64)
     reg = region(graph, starts, horizon, whole=reduction == "none")
     local_starts = reg.local(starts)
-    local_reward = np.asarray(reward, dtype=np.float64)[:, reg.sectors]
+    local_reward = np.ascontiguousarray(np.asarray(reward, dtype=np.float64)[:, reg.sectors])
     if tie_scale:
         local_reward = local_reward + (tie_scale * TIE_SECTOR) * graph.tie_tables[0][reg.sectors]
     out_cost, into_cost = _move_costs(graph, reg, tie_scale * TIE_ARC)

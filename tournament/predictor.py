@@ -25,6 +25,8 @@ from tournament.strategy import Team
 
 DENSE_LIMIT = 2048
 """Up to this many sectors distributions are propagated as dense vectors, above as sparse."""
+PUSH_CACHE_BYTES = 16 * 2**20
+"""Per cached operator, the most memory its pushes from single sectors may hold."""
 
 
 class PredictionError(TournamentError):
@@ -64,6 +66,43 @@ class Operator:
     def matrix(self) -> sp.csr_matrix:
         """I + B G, as CSR."""
         return self.kernel.T.tocsr()
+
+    @cached_property
+    def _pushes(self) -> dict[int, np.ndarray]:
+        return {}
+
+    def pushes(self, sectors: np.ndarray, horizon: int) -> np.ndarray:
+        """(len(sectors), horizon, n): x[1..horizon] of a unit starting at each sector, this
+        operator applied at every stage. Each sector's rows are kept (up to
+        ``PUSH_CACHE_BYTES``, oldest dropped first) and extended when a longer horizon is
+        asked, so a cached operator's prediction is a lookup; the values are those of
+        pushing the one-hot start stage by stage."""
+        cache, n = self._pushes, self.kernel.shape[0]
+        rows = []
+        for s in np.asarray(sectors).tolist():
+            got = cache.get(s)
+            if got is None or len(got) < horizon:
+                got = self._push_from(s, got, horizon)
+                cache.pop(s, None)
+                cache[s] = got
+                while len(cache) > 1 and sum(a.nbytes for a in cache.values()) > PUSH_CACHE_BYTES:
+                    del cache[next(iter(cache))]
+            rows.append(got[:horizon])
+        return np.stack(rows) if rows else np.zeros((0, horizon, n))
+
+    def _push_from(self, sector: int, known: np.ndarray | None, horizon: int) -> np.ndarray:
+        n = self.kernel.shape[0]
+        done = 0 if known is None else len(known)
+        y = np.zeros(n) if known is None else known[-1]
+        if known is None:
+            y[sector] = 1.0
+        rows = np.empty((horizon, n))
+        if done:
+            rows[:done] = known
+        for t in range(done, horizon):
+            y = self.matrix @ y
+            rows[t] = y
+        return rows
 
 
 def cached_operator(arena: Arena, key: Hashable, kernel: Callable[[], sp.csr_matrix]) -> Operator:
@@ -159,7 +198,10 @@ def propagate(arena: Arena, schedule: Schedule, start: np.ndarray, *,
     Units whose operators are the same objects at every stage are propagated together as
     one block (a sparse matrix times a matrix of columns; with ``total``, the operators being
     linear, the block's summed distribution alone); on large arenas the distributions are
-    kept sparse, since after t stages they cover only sectors within t moves.
+    kept sparse, since after t stages they cover only sectors within t moves. Where that one
+    operator is a cached one (``Operator.key``) and the arena is small enough to hold dense
+    distributions, each unit's distributions are looked up (``Operator.pushes``) and a
+    total is their sum.
     """
     start = np.asarray(start, dtype=np.int64)
     horizon, units, n = len(schedule), len(start), arena.n_sectors
@@ -171,7 +213,15 @@ def propagate(arena: Arena, schedule: Schedule, start: np.ndarray, *,
         groups.setdefault(tuple(id(schedule[t][j]) for t in range(horizon)), []).append(j)
     for cols in groups.values():
         k = len(cols)
-        if n <= DENSE_LIMIT and total:  # the operators are linear: push the block's sum
+        op = schedule[0][cols[0]]
+        if n <= DENSE_LIMIT and op.key is not None and all(
+                schedule[t][cols[0]] is op for t in range(horizon)):
+            pushed = op.pushes(start[cols], horizon)
+            if total:
+                out += pushed.sum(axis=0)
+            else:
+                out[:, cols, :] = pushed.transpose(1, 0, 2)
+        elif n <= DENSE_LIMIT and total:  # the operators are linear: push the block's sum
             y = np.bincount(start[cols], minlength=n).astype(np.float64)
             for t in range(horizon):
                 y = schedule[t][cols[0]].matrix @ y

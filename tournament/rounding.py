@@ -24,6 +24,31 @@ def _flow_at(flow: np.ndarray | tuple[np.ndarray, np.ndarray], arcs: np.ndarray)
     return np.where(found, values[at] if len(keys) else 0.0, 0.0)
 
 
+def _planned_moves(positions: np.ndarray, arc_src: np.ndarray, arc_dst: np.ndarray,
+                   flow: tuple[np.ndarray, np.ndarray]) -> np.ndarray | None:
+    """Each unit's planned move if the (arc, flow) pairs are integral, the units stand on
+    distinct sectors and no two moves clash: what the general rule grants then. Else None."""
+    keys, values = flow
+    whole = np.abs(values - 1.0) <= INTEGRAL_TOL
+    if not (whole | (np.abs(values) <= INTEGRAL_TOL)).all():
+        return None
+    k = len(positions)
+    if len(set(positions.tolist())) < k:
+        return None
+    keys = keys[whole]
+    order = np.argsort(positions)
+    ranked = positions[order]
+    src = arc_src[keys]
+    at = np.minimum(np.searchsorted(ranked, src), k - 1)
+    mine = ranked[at] == src  # flows out of other sectors are not the units' options
+    unit = order[at[mine]]
+    if len(set(unit.tolist())) < len(unit):
+        return None
+    choice = positions.copy()
+    choice[unit] = arc_dst[keys[mine]]
+    return choice if len(set(choice.tolist())) == k else None
+
+
 def round_first_move(
     positions: np.ndarray,
     arc_src: np.ndarray,
@@ -50,6 +75,10 @@ def round_first_move(
     """
     positions = np.asarray(positions, dtype=np.int64)
     k = len(positions)
+    if k and len(flows) == 1 and isinstance(flows[0], tuple):
+        planned = _planned_moves(positions, arc_src, arc_dst, flows[0])
+        if planned is not None:
+            return planned
     lo = np.searchsorted(arc_src, positions, side="left")
     hi = np.searchsorted(arc_src, positions, side="right")
     counts = hi - lo
@@ -71,7 +100,7 @@ def round_first_move(
         # those are all different sectors, every unit is granted its own and none clash.
         choice = positions.copy()
         choice[unit[whole]] = arc_dst[arcs[whole]]
-        if len(np.unique(choice)) == k:
+        if len(set(choice.tolist())) == k:
             return choice
     unit = np.concatenate([unit, np.arange(k)])
     dest = np.concatenate([arc_dst[arcs], positions])

@@ -7,6 +7,8 @@ import pytest
 
 from tournament import Team
 from tournament.lp_model import (
+    _free_walk,
+    _greedy,
     best_so_far,
     best_to_go,
     kept_moves,
@@ -82,3 +84,65 @@ def test_kept_moves_join_kept_sector_stages_in_order_with_their_tie_costs(proble
         assert stays.sum() == int(p.node[1:][p.node[:-1]].sum())
         assert (cost2[stays] == 0).all()
         np.testing.assert_array_equal(t2[~stays], t)
+
+
+def _path_value(p, path: np.ndarray) -> float:
+    """What one unit collects along a local path, move costs charged; asserts it is legal."""
+    total = 0.0
+    for t in range(len(path) - 1):
+        slot = np.flatnonzero(p.region.out[:, path[t]] == path[t + 1])
+        assert len(slot), f"no move {path[t]} -> {path[t + 1]} at stage {t}"
+        total += p.reward[t, path[t + 1]] - p.out_cost[slot[0], path[t]]
+    return total
+
+
+@pytest.fixture(scope="module")
+def crowded():
+    """Three defenders near one another, all drawn to one rewarding sector: their best
+    paths collide, so the greedy must place them one after the other."""
+    arena = arena_registry().get("thesis-300")
+    graph = team_graph(arena, Team.DEFENDER)
+    free = np.flatnonzero(arena.defender_mask)
+    out = []
+    for k, target in enumerate(free[::37][:6]):
+        near = free[np.argsort(arena.distances_from(np.array([target]), defenders=True)[0, free])]
+        starts = near[[3, 5, 8 + k]]
+        reward = np.zeros((6, arena.n_sectors))
+        reward[:, target] = 1.0
+        out.append(type_problem(graph, 6, starts, reward, "bounds", 1.0))
+    return out
+
+
+def test_greedy_plan_is_feasible_and_worth_what_it_claims(problems, crowded):
+    walked = 0
+    for p in problems + crowded:
+        togo, choice = best_to_go(p.reward, p.region.out, p.out_cost)
+        lower, paths = _greedy(p, togo, choice)
+        assert paths is not None
+        for t in range(paths.shape[1]):
+            assert len(set(paths[:, t].tolist())) == len(paths), "two units in one sector"
+        assert lower == pytest.approx(sum(_path_value(p, path) for path in paths), abs=1e-9)
+        assert lower <= togo[0][p.starts].sum() + 1e-9
+        walked += lower < togo[0][p.starts].sum() - 1e-9
+    assert walked >= 3  # the crowded states did make units give way
+
+
+def test_free_walk_avoids_closed_sector_stages(crowded):
+    found = 0
+    for p in crowded:
+        togo, choice = best_to_go(p.reward, p.region.out, p.out_cost)
+        horizon, m = p.reward.shape
+        blocked = np.zeros((horizon + 1, m), dtype=bool)
+        here = p.starts[0]
+        for t in range(horizon):  # close the first unit's best path to the second
+            here = choice[t, here]
+            blocked[t + 1, here] = True
+        walked = _free_walk(p, togo, blocked, p.starts[1])
+        if walked is None:  # a dead end: the greedy then sweeps
+            continue
+        found += 1
+        value, path = walked
+        assert path[0] == p.starts[1]
+        assert not blocked[np.arange(1, horizon + 1), path[1:]].any()
+        assert value == pytest.approx(_path_value(p, path), abs=1e-12)
+    assert found >= 3

@@ -21,8 +21,8 @@ def dense_reference(arena, kernel, start, horizon):
     return np.array([np.linalg.matrix_power(m, t) @ x0 for t in range(1, horizon + 1)])
 
 
-@pytest.mark.parametrize("force_sparse", [False, True])
-def test_propagation_matches_the_dense_reference(force_sparse, monkeypatch):
+@pytest.mark.parametrize("force_sparse,cached", [(False, False), (True, False), (False, True)])
+def test_propagation_matches_the_dense_reference(force_sparse, cached, monkeypatch):
     if force_sparse:
         monkeypatch.setattr(predictor_module, "DENSE_LIMIT", 0)
     arena = make_arena(width=9, height=8, obstacles=[[2, 2], [2, 3], [5, 6]],
@@ -30,7 +30,7 @@ def test_propagation_matches_the_dense_reference(force_sparse, monkeypatch):
                        defenders={"count": 1, "start": [[3, 4]]},
                        attackers={"count": 1, "start": [[0, 0]]})
     kernels = [defense_kernel(arena, 6), velocity_kernel(arena, (1, 0), Team.ATTACKER)]
-    ops = [Operator(k) for k in kernels]
+    ops = [Operator(k, ("test", j) if cached else None) for j, k in enumerate(kernels)]
     start = np.array([0, 8 * 9 - 1])
     horizon = 7
     schedule = [[ops[0], ops[1]] for _ in range(horizon)]
@@ -61,6 +61,22 @@ def test_every_builtin_predictors_total_is_the_sum_of_its_units(force_sparse, mo
     situation = Situation(own, Team.DEFENDER, own=enemy)
     assert np.allclose(attack.predict_total(thesis, situation, 5),
                        attack.predict(thesis, situation, 5).sum(axis=1), rtol=0, atol=1e-14)
+
+
+def test_cached_pushes_are_the_stage_by_stage_pushes_and_stay_bounded(monkeypatch):
+    arena = make_arena(width=9, height=8)
+    op = Operator(defense_kernel(arena, 6), ("test", "pushes"))
+    fresh = Operator(defense_kernel(arena, 6))  # no key: propagated, never cached
+    start = np.array([3, 40, 3])
+    short = op.pushes(start, 3)
+    longer = op.pushes(start, 7)  # extends the kept rows
+    direct = propagate(arena, [[fresh] * 3] * 7, start)
+    np.testing.assert_array_equal(longer, direct.transpose(1, 0, 2))
+    np.testing.assert_array_equal(short, longer[:, :3])
+    monkeypatch.setattr(predictor_module, "PUSH_CACHE_BYTES", 2 * 7 * arena.n_sectors * 8)
+    op.pushes(np.array([5, 6, 7]), 7)
+    assert sorted(op._pushes) == [6, 7]  # the oldest dropped
+    np.testing.assert_array_equal(op.pushes(np.array([40]), 7)[0], longer[1])
 
 
 def test_units_with_stage_varying_operators():

@@ -90,3 +90,28 @@ def test_random_fractional_flows_never_clash():
 
 def test_is_integral():
     assert is_integral(np.array([0.0, 1.0, 1e-12])) and not is_integral(np.array([0.5]))
+
+
+def test_sparse_flows_round_as_dense_ones():
+    """u*[0] as (arc, flow) pairs, as the backends give it, takes the shortcut for integral
+    flows; every plan, clashing, noisy or fractional, rounds as its dense form does."""
+    rng = np.random.default_rng(2)
+    positions = np.array([0, 3, 5])
+    for _ in range(300):
+        kind = rng.integers(3)
+        if kind == 0:  # integral, possibly both into sector 2
+            u = np.zeros(5)
+            u[rng.choice(5, size=rng.integers(0, 3), replace=False)] = 1.0
+            u[0] = 0.0 if u[1] else u[0]  # one arc per unit at most
+            u[2] = 0.0 if u[3] else u[2]
+        elif kind == 1:  # integral within the tolerance
+            u = np.clip(np.round(rng.random(5)) + rng.uniform(-1e-11, 1e-11, 5), 0, None)
+            u[0] = 0.0 if u[1] > 0.5 else u[0]
+            u[2] = 0.0 if u[3] > 0.5 else u[2]
+        else:
+            u = rng.random(5) * 0.5
+        arcs = np.flatnonzero(u)
+        dense = round_first_move(positions, SRC, DST, [u], np.zeros(3, int), SCORE)
+        sparse = round_first_move(positions, SRC, DST, [(arcs, u[arcs])], np.zeros(3, int),
+                                  SCORE)
+        assert dense.tolist() == sparse.tolist(), u
