@@ -283,7 +283,11 @@ def _sensitivity_section(doc: Document, table: dict[str, Any], seeds: int) -> No
         "Each row changes one thing the thesis does not fix, on the same seeds: whether ties "
         "among equally good plans follow our documented rule or the solver, whether meeting "
         "half-way intercepts, whether a defender captures in a neighbouring sector, and the "
-        f"cost-to-go terms of our planners (not in the thesis). {seeds} matches per row.")
+        f"cost-to-go terms of our planners (not in the thesis). {seeds} matches per row. "
+        "The rows with ties left to the solver are the least repeatable: which of several "
+        "equally good plans a solver returns depends on the LP exactly as it is handed over, "
+        "so a change to an exact reduction or to a prediction's last bits moves them, while "
+        "the rows under our tie rule stay as they are.")
     for exp_id, rows in table.items():
         doc.heading(exp_id.replace("fig-", "Figure "), 3)
         doc.table(["variant", "infiltrations", "interceptions",
