@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from functools import cached_property
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 import scipy.sparse as sp
@@ -68,41 +68,102 @@ class Operator:
         return self.kernel.T.tocsr()
 
     @cached_property
-    def _pushes(self) -> dict[int, np.ndarray]:
-        return {}
+    def _pushes(self) -> _PushCache:
+        return _PushCache()
+
+    @cached_property
+    def _sparse(self) -> _PushCache:
+        return _PushCache()
 
     def pushes(self, sectors: np.ndarray, horizon: int) -> np.ndarray:
         """(len(sectors), horizon, n): x[1..horizon] of a unit starting at each sector, this
         operator applied at every stage. Each sector's rows are kept (up to
-        ``PUSH_CACHE_BYTES``, oldest dropped first) and extended when a longer horizon is
-        asked, so a cached operator's prediction is a lookup; the values are those of
-        pushing the one-hot start stage by stage."""
-        cache, n = self._pushes, self.kernel.shape[0]
-        rows = []
-        for s in np.asarray(sectors).tolist():
-            got = cache.get(s)
-            if got is None or len(got) < horizon:
-                got = self._push_from(s, got, horizon)
-                cache.pop(s, None)
-                cache[s] = got
-                while len(cache) > 1 and sum(a.nbytes for a in cache.values()) > PUSH_CACHE_BYTES:
-                    del cache[next(iter(cache))]
-            rows.append(got[:horizon])
-        return np.stack(rows) if rows else np.zeros((0, horizon, n))
+        ``PUSH_CACHE_BYTES``, oldest dropped first), so a cached operator's prediction from a
+        sector seen before is a lookup; the sectors not kept (or kept for fewer stages) are
+        pushed together, as ``propagate`` pushes units, and the values are the same."""
+        sectors = np.asarray(sectors, dtype=np.int64)
+        got = [self._pushes.get(s) for s in sectors.tolist()]
+        missing = unique_ints(sectors[[g is None or len(g) < horizon for g in got]])
+        if len(missing):
+            n = self.kernel.shape[0]
+            y = np.zeros((n, len(missing)))
+            y[missing, np.arange(len(missing))] = 1.0
+            rows = np.empty((len(missing), horizon, n))
+            for t in range(horizon):
+                y = self.matrix @ y
+                rows[:, t] = y.T
+            for j, s in enumerate(missing.tolist()):
+                self._pushes.put(s, rows[j])
+            fresh = dict(zip(missing.tolist(), rows, strict=True))
+            got = [fresh.get(s, g) for s, g in zip(sectors.tolist(), got, strict=True)]
+        if not got:
+            return np.zeros((0, horizon, self.kernel.shape[0]))
+        return np.stack([g[:horizon] for g in got])
 
-    def _push_from(self, sector: int, known: np.ndarray | None, horizon: int) -> np.ndarray:
-        n = self.kernel.shape[0]
-        done = 0 if known is None else len(known)
-        y = np.zeros(n) if known is None else known[-1]
-        if known is None:
-            y[sector] = 1.0
-        rows = np.empty((horizon, n))
-        if done:
-            rows[:done] = known
-        for t in range(done, horizon):
-            y = self.matrix @ y
-            rows[t] = y
-        return rows
+    def sparse_pushes(self, sectors: np.ndarray,
+                      horizon: int) -> list[tuple[np.ndarray, np.ndarray]]:
+        """``pushes`` for large arenas: per sector, (t * n + sector, probability) of every
+        sector its unit may be in at stages t = 0..horizon - 1 (x[t + 1]), stage by stage,
+        sectors sorted; kept like ``pushes``, the ones not kept pushed together as the
+        sparse propagation pushes units."""
+        sectors = np.asarray(sectors, dtype=np.int64)
+        got = [self._sparse.get(s) for s in sectors.tolist()]
+        missing = unique_ints(sectors[[g is None or len(g[2]) <= horizon for g in got]])
+        if len(missing):
+            fresh = self._sparse_push(missing, horizon)
+            for s, entry in fresh.items():
+                self._sparse.put(s, entry)
+            got = [fresh.get(s, g) for s, g in zip(sectors.tolist(), got, strict=True)]
+        return [(key[: ends[horizon]], prob[: ends[horizon]]) for key, prob, ends in got]
+
+    def _sparse_push(self, sectors: np.ndarray,
+                     horizon: int) -> dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        n, k = self.kernel.shape[0], len(sectors)
+        unit, where, prob = np.arange(k), sectors, np.ones(k)
+        parts: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in range(k)]
+        for t in range(horizon):
+            key, prob = _push(self.kernel, unit, where, prob, n)
+            unit, where = key // n, key % n
+            bounds = np.searchsorted(unit, np.arange(k + 1))
+            for j in range(k):
+                lo, hi = bounds[j], bounds[j + 1]
+                parts[j].append((where[lo:hi] + t * n, prob[lo:hi]))
+        out = {}
+        for j, s in enumerate(sectors.tolist()):
+            ends = np.concatenate([[0], np.cumsum([len(a) for a, _ in parts[j]])])
+            out[s] = (np.concatenate([a for a, _ in parts[j]]),
+                      np.concatenate([b for _, b in parts[j]]), ends)
+        return out
+
+
+class _PushCache:
+    """An operator's pushes by start sector, oldest dropped first past ``PUSH_CACHE_BYTES``."""
+
+    def __init__(self) -> None:
+        self.entries: dict[int, Any] = {}
+        self.bytes = 0
+
+    def get(self, sector: int) -> Any:
+        """The entry of ``sector``, or None."""
+        return self.entries.get(sector)
+
+    def put(self, sector: int, entry: Any) -> Any:
+        """Keep ``entry`` for ``sector`` (replacing any) and return it."""
+        self._drop(sector)
+        self.entries[sector] = entry
+        self.bytes += _nbytes(entry)
+        while len(self.entries) > 1 and self.bytes > PUSH_CACHE_BYTES:
+            self._drop(next(iter(self.entries)))
+        return entry
+
+    def _drop(self, sector: int) -> None:
+        old = self.entries.pop(sector, None)
+        if old is not None:
+            self.bytes -= _nbytes(old)
+
+
+def _nbytes(entry: Any) -> int:
+    return sum(a.nbytes for a in entry) if isinstance(entry, tuple) else entry.nbytes
 
 
 def cached_operator(arena: Arena, key: Hashable, kernel: Callable[[], sp.csr_matrix]) -> Operator:
@@ -199,9 +260,8 @@ def propagate(arena: Arena, schedule: Schedule, start: np.ndarray, *,
     one block (a sparse matrix times a matrix of columns; with ``total``, the operators being
     linear, the block's summed distribution alone); on large arenas the distributions are
     kept sparse, since after t stages they cover only sectors within t moves. Where that one
-    operator is a cached one (``Operator.key``) and the arena is small enough to hold dense
-    distributions, each unit's distributions are looked up (``Operator.pushes``) and a
-    total is their sum.
+    operator is a cached one (``Operator.key``), each unit's distributions are looked up
+    (``Operator.pushes``, or ``sparse_pushes`` on large arenas) and a total is their sum.
     """
     start = np.asarray(start, dtype=np.int64)
     horizon, units, n = len(schedule), len(start), arena.n_sectors
@@ -214,13 +274,21 @@ def propagate(arena: Arena, schedule: Schedule, start: np.ndarray, *,
     for cols in groups.values():
         k = len(cols)
         op = schedule[0][cols[0]]
-        if n <= DENSE_LIMIT and op.key is not None and all(
-                schedule[t][cols[0]] is op for t in range(horizon)):
+        cached = op.key is not None and all(schedule[t][cols[0]] is op for t in range(horizon))
+        if cached and n <= DENSE_LIMIT:
             pushed = op.pushes(start[cols], horizon)
             if total:
                 out += pushed.sum(axis=0)
             else:
                 out[:, cols, :] = pushed.transpose(1, 0, 2)
+        elif cached:
+            flat = out.reshape(-1) if total else out.reshape(horizon, -1)
+            for j, (key, prob) in zip(cols, op.sparse_pushes(start[cols], horizon), strict=True):
+                if total:
+                    flat[key] += prob
+                else:
+                    t = key // n
+                    flat[t, j * n + key - t * n] = prob
         elif n <= DENSE_LIMIT and total:  # the operators are linear: push the block's sum
             y = np.bincount(start[cols], minlength=n).astype(np.float64)
             for t in range(horizon):

@@ -21,7 +21,8 @@ def dense_reference(arena, kernel, start, horizon):
     return np.array([np.linalg.matrix_power(m, t) @ x0 for t in range(1, horizon + 1)])
 
 
-@pytest.mark.parametrize("force_sparse,cached", [(False, False), (True, False), (False, True)])
+@pytest.mark.parametrize("force_sparse,cached",
+                         [(False, False), (True, False), (False, True), (True, True)])
 def test_propagation_matches_the_dense_reference(force_sparse, cached, monkeypatch):
     if force_sparse:
         monkeypatch.setattr(predictor_module, "DENSE_LIMIT", 0)
@@ -75,8 +76,25 @@ def test_cached_pushes_are_the_stage_by_stage_pushes_and_stay_bounded(monkeypatc
     np.testing.assert_array_equal(short, longer[:, :3])
     monkeypatch.setattr(predictor_module, "PUSH_CACHE_BYTES", 2 * 7 * arena.n_sectors * 8)
     op.pushes(np.array([5, 6, 7]), 7)
-    assert sorted(op._pushes) == [6, 7]  # the oldest dropped
+    assert sorted(op._pushes.entries) == [6, 7]  # the oldest dropped
     np.testing.assert_array_equal(op.pushes(np.array([40]), 7)[0], longer[1])
+
+
+def test_sparse_cached_pushes_are_the_sparse_propagation(monkeypatch):
+    monkeypatch.setattr(predictor_module, "DENSE_LIMIT", 0)
+    arena = make_arena(width=9, height=8)
+    op = Operator(defense_kernel(arena, 6), ("test", "sparse"))
+    fresh = Operator(defense_kernel(arena, 6))
+    start = np.array([3, 40, 3])
+    op.sparse_pushes(start[:1], 2)  # kept, then extended below
+    cached = propagate(arena, [[op] * 3] * 6, start)
+    direct = propagate(arena, [[fresh] * 3] * 6, start)
+    np.testing.assert_array_equal(cached, direct)
+    total = propagate(arena, [[op] * 3] * 6, start, total=True)
+    np.testing.assert_allclose(total, direct.sum(axis=1), rtol=0, atol=1e-15)
+    key, prob = op.sparse_pushes(np.array([40]), 4)[0]
+    assert (np.diff(key) > 0).all() and key.max() < 4 * arena.n_sectors
+    np.testing.assert_array_equal(prob, direct[:4, 1].ravel()[key])
 
 
 def test_units_with_stage_varying_operators():
