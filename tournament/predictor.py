@@ -137,7 +137,8 @@ class Operator:
 
 
 class _PushCache:
-    """An operator's pushes by start sector, oldest dropped first past ``PUSH_CACHE_BYTES``."""
+    """An operator's pushes by start sector, oldest dropped first past ``PUSH_CACHE_BYTES``;
+    operators are shared through the arena's cache, so what is kept is read-only."""
 
     def __init__(self) -> None:
         self.entries: dict[int, Any] = {}
@@ -148,7 +149,9 @@ class _PushCache:
         return self.entries.get(sector)
 
     def put(self, sector: int, entry: Any) -> Any:
-        """Keep ``entry`` for ``sector`` (replacing any) and return it."""
+        """Keep ``entry`` for ``sector`` (replacing any), made unwritable, and return it."""
+        for array in entry if isinstance(entry, tuple) else (entry,):
+            array.setflags(write=False)
         self._drop(sector)
         self.entries[sector] = entry
         self.bytes += _nbytes(entry)

@@ -94,6 +94,8 @@ def test_sparse_cached_pushes_are_the_sparse_propagation(monkeypatch):
     np.testing.assert_allclose(total, direct.sum(axis=1), rtol=0, atol=1e-15)
     key, prob = op.sparse_pushes(np.array([40]), 4)[0]
     assert (np.diff(key) > 0).all() and key.max() < 4 * arena.n_sectors
+    with pytest.raises(ValueError):  # shared through the arena: read-only
+        prob[0] = 1.0
     np.testing.assert_array_equal(prob, direct[:4, 1].ravel()[key])
 
 
