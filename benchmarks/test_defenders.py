@@ -1,7 +1,8 @@
 """Defender step cost in play (issue target: a defender stronger than ``assign`` at under
 10 ms per step at thesis size): ``assign`` and its model variants on ``thesis-300`` against
-the thesis's LP attack, the recommended one and drones, the planning time of every step of
-whole matches (the variants keep state from step to step), matches interleaved by seed."""
+the thesis's LP attack, the recommended one, drones and scripted paths, the planning time
+of every step of whole matches (the variants keep state from step to step), matches
+interleaved by seed."""
 
 from __future__ import annotations
 
@@ -11,8 +12,9 @@ from tournament.engine import play_match
 from tournament.plugins import arena_registry, strategy_registry
 from tournament.strategies.lp import RECOMMENDED_ATTACK
 
-DEFENDERS = ("assign", "assign:model=adaptive", "assign:known=lp,model=adaptive")
-ATTACKERS = ("lp-attack", RECOMMENDED_ATTACK, "drone")
+DEFENDERS = ("assign", "assign:model=adaptive", "assign:known=lp,model=adaptive",
+             "assign:cover=2,known=lp,model=adaptive")
+ATTACKERS = ("lp-attack", RECOMMENDED_ATTACK, "drone", "scripted")
 
 
 def test_defender_step_in_play(benchmark):

@@ -93,6 +93,17 @@ class AttackerModels:
         """Whether ``model`` foretold each of attacker ``a``'s last ``memory`` moves."""
         return bool(self.hits[a, model].all())
 
+    def consistent(self, a: int, model: int) -> bool:
+        """Whether ``model`` foretold each of attacker ``a``'s last ``memory`` moves, or all
+        of them while it has made fewer."""
+        seen = min(int(self.seen[a]), self.memory)
+        return bool(self.hits[a, model, :seen].all())
+
+    def may_foretell(self, a: int) -> bool:
+        """Whether an LP model is still exact for attacker ``a`` (it may have seen fewer than
+        ``memory`` of its moves)."""
+        return any(nxt is not None and self.exact[a, k] for k, nxt in enumerate(self.next))
+
     def foretold(self, a: int) -> int | None:
         """Attacker ``a``'s next sector by an LP model that has foretold each of its moves
         (at least ``memory``), else None."""

@@ -9,6 +9,7 @@ from scipy.optimize import linear_sum_assignment
 
 from tournament import Arena, Observation, Strategy, Team
 from tournament.moves import resolve_clashes, step_towards
+from tournament.predictor import Situation
 from tournament.strategies.attacker_models import KNOWN_LP_ATTACKS, LINE, SHORTEST, AttackerModels
 
 _UNREACHABLE = 1e6
@@ -68,6 +69,12 @@ class Assignment(Strategy):
             every move of an attacker (at least ``memory``), the nearest free defender that
             can reach the sector it foretells next steps onto it. Opponent modelling: it
             exploits those planners' being deterministic; "none" assumes nothing of them.
+        cover: the last line (0: off). For attackers at most ``cover`` moves from the DZ,
+            the defenders that can reach (or stand on) their possible next sectors take the
+            ones most likely by the thesis's G_alt prediction (4.41), one defender per
+            sector, to maximise the chance of an interception on the next step (``scipy``
+            assignment over those sectors); the others keep their course. A model that
+            foretells the attacker exactly (``known``) still decides where it applies.
     """
 
     name = "assign"
@@ -75,13 +82,21 @@ class Assignment(Strategy):
 
     def __init__(self, target: Literal["intercept", "position"] = "intercept",
                  model: Literal["shortest", "line", "adaptive"] = "shortest",
-                 memory: int = 3, known: Literal["none", "lp"] = "none") -> None:
+                 memory: int = 3, known: Literal["none", "lp"] = "none",
+                 cover: int = 0) -> None:
         if memory < 1:
             raise ValueError(f"memory must be at least 1 move, not {memory}")
+        if cover < 0:
+            raise ValueError(f"cover must be at least 0 moves, not {cover}")
         self.target = target
         self.model = model
         self.memory = memory
         self.known = known
+        self.cover = cover
+        if cover:
+            from tournament.plugins import predictor_registry
+
+            self.next_predictor = predictor_registry().create("g-alt")
 
     def start(self, arena: Arena, team: Team, rng: np.random.Generator) -> None:
         """Forget the previous match's sightings."""
@@ -138,9 +153,38 @@ class Assignment(Strategy):
                                           axis=1)]]
         goal[rows] = goals[rows, cols]
         desired = step_towards(arena, obs.own, goal, defender=True)
+        if self.cover:
+            self._cover_next(obs, active, dist, desired)
         if self.known != "none":
             self._take_foretold(active, dist, desired)
         return resolve_clashes(obs.own, desired)
+
+    def _cover_next(self, obs: Observation, active: np.ndarray, dist: np.ndarray,
+                    desired: np.ndarray) -> None:
+        """Put defenders on the likeliest next sectors of the attackers near the DZ."""
+        arena = self.arena
+        near = [a for a in active.tolist() if arena.dist_to_dz[obs.enemy[a]] <= self.cover
+                and not self._modelled(a)]
+        if not near:
+            return
+        near = np.array(near)
+        situation = Situation(obs.enemy[near], Team.ATTACKER, enemy_prev=obs.enemy_prev[near],
+                              own=obs.own)
+        chance = self.next_predictor.predict_total(arena, situation, 1)[0]
+        chance[arena.dz_mask] = 0.0  # closed to defenders: no interception there
+        sectors = np.flatnonzero(chance > 0)
+        gain = np.where(dist[:, sectors] <= 1, chance[sectors], 0.0)
+        rows, cols = linear_sum_assignment(gain, maximize=True)
+        for r, c in zip(rows.tolist(), cols.tolist(), strict=True):
+            if gain[r, c] > 0:
+                desired[r] = sectors[c]
+
+    def _modelled(self, a: int) -> bool:
+        """Whether an LP model is still exact for attacker ``a`` or the line has fitted its
+        moves: then the model, not the last line, says where it goes."""
+        if self.model == "shortest" and self.known == "none":
+            return False
+        return self.models.may_foretell(a) or self.models.consistent(a, LINE)
 
     def _take_foretold(self, active: np.ndarray, dist: np.ndarray, desired: np.ndarray) -> None:
         """Send the nearest free defender onto each foretold next sector it can reach now."""

@@ -79,3 +79,16 @@ def test_nothing_is_foretold_of_an_attacker_no_lp_model_fits(thesis, strategies)
     for view in defender_views(thesis, strategies, "drone", 3)[:10]:
         models.update(view)
         assert all(models.foretold(a) is None for a in range(3))
+
+
+def test_a_model_is_consistent_before_it_can_fit_and_may_foretell_while_exact(thesis,
+                                                                               strategies):
+    views = defender_views(thesis, strategies, "drone", 3)[:3]
+    models = AttackerModels(thesis, memory=3, known=("lp-attack",))
+    models.update(views[0])
+    assert all(models.consistent(a, LINE) and not models.fits(a, LINE) for a in range(3))
+    assert all(models.may_foretell(a) and models.foretold(a) is None for a in range(3))
+    for view in views[1:]:
+        models.update(view)
+    assert all(models.consistent(a, LINE) for a in range(3))  # a drone keeps to its line
+    assert not any(models.may_foretell(a) for a in range(3))  # the LP attack is no drone

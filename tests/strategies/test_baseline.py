@@ -102,3 +102,51 @@ def test_known_lp_attacks_cut_infiltrations_of_the_recommended_attack(strategies
     known = play_match(walls, strategies.create("assign:known=lp"),
                        strategies.create(RECOMMENDED_ATTACK), 0)
     assert known.outcome.infiltrations < plain.outcome.infiltrations
+
+
+def _small_last_line():
+    """``small``'s seed 1562705276290996064 at step 2: attacker 0 two moves from the
+    one-sector DZ at (4, 4), its way in through (4, 3) or (5, 3); the defenders at (4, 2)
+    and (4, 3) can cover both, but plain ``assign`` sends one after attacker 1."""
+    small = arena_registry().get("small")
+    w = small.width
+    own, enemy = [4 * w + 2, 4 * w + 3], [5 * w + 2, 5 * w]
+    prev = [5 * w + 1, 6 * w]
+    view = Observation(2, np.array(own), np.ones(2, bool), np.array(enemy), np.ones(2, bool),
+                       np.array(prev), np.array([4 * w + 3, 5 * w + 4]))
+    return small, view
+
+
+def test_cover_puts_defenders_on_the_attackers_ways_in():
+    small, view = _small_last_line()
+    w = small.width
+    plain, covering = Assignment(), Assignment(cover=2)
+    for strategy in (plain, covering):
+        strategy.start(small, strategy.teams[0], np.random.default_rng(0))
+    ways_in = {4 * w + 3, 5 * w + 3}
+    assert not ways_in <= set(plain.step(view).tolist())
+    assert set(covering.step(view).tolist()) == ways_in
+
+
+def test_cover_leaves_attackers_far_from_the_dz_alone():
+    small, view = _small_last_line()
+    covering = Assignment(cover=1)  # attacker 0 is two moves out: not yet the last line
+    plain = Assignment()
+    for strategy in (plain, covering):
+        strategy.start(small, strategy.teams[0], np.random.default_rng(0))
+    assert covering.step(view).tolist() == plain.step(view).tolist()
+
+
+def test_cover_must_not_be_negative():
+    with pytest.raises(ValueError, match="cover must be at least 0"):
+        Assignment(cover=-1)
+
+
+def test_cover_cuts_infiltrations_of_scripted_paths_on_small(strategies):
+    small = arena_registry().get("small")
+
+    def infiltrations(spec: str) -> int:
+        return sum(play_match(small, strategies.create(spec), strategies.create("scripted"),
+                              s).outcome.infiltrations for s in range(60))
+
+    assert infiltrations("assign:cover=2") < infiltrations("assign")
