@@ -73,8 +73,9 @@ class Assignment(Strategy):
             the defenders that can reach (or stand on) their possible next sectors take the
             ones most likely by the thesis's G_alt prediction (4.41), one defender per
             sector, to maximise the chance of an interception on the next step (``scipy``
-            assignment over those sectors); the others keep their course. A model that
-            foretells the attacker exactly (``known``) still decides where it applies.
+            assignment over those sectors); the others keep their course. Attackers a model
+            may foretell (an LP model of ``known`` still exact for them, or with ``model``
+            other than "shortest" the line, not yet contradicted) are left to that model.
     """
 
     name = "assign"
