@@ -183,9 +183,8 @@ class Assignment(Strategy):
     def _modelled(self, a: int) -> bool:
         """Whether an LP model is still exact for attacker ``a`` or the line has fitted its
         moves: then the model, not the last line, says where it goes."""
-        if self.model == "shortest" and self.known == "none":
-            return False
-        return self.models.may_foretell(a) or self.models.consistent(a, LINE)
+        return ((self.known != "none" and self.models.may_foretell(a))
+                or (self.model != "shortest" and self.models.consistent(a, LINE)))
 
     def _take_foretold(self, active: np.ndarray, dist: np.ndarray, desired: np.ndarray) -> None:
         """Send the nearest free defender onto each foretold next sector it can reach now."""
