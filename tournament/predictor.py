@@ -9,6 +9,8 @@ them with sparse matrix products, one block per unit (4.31), never a dense matri
 
 from __future__ import annotations
 
+import itertools
+from collections import OrderedDict
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from functools import cached_property
@@ -25,8 +27,9 @@ from tournament.strategy import Team
 
 DENSE_LIMIT = 2048
 """Up to this many sectors distributions are propagated as dense vectors, above as sparse."""
-PUSH_CACHE_BYTES = 16 * 2**20
-"""Per cached operator, the most memory its pushes from single sectors may hold."""
+PUSH_CACHE_BYTES = 64 * 2**20
+"""The most memory the kept pushes from single sectors (``Operator.pushes``) may hold in one
+process, all operators together; the least recently used are dropped first."""
 
 
 class PredictionError(TournamentError):
@@ -68,21 +71,17 @@ class Operator:
         return self.kernel.T.tocsr()
 
     @cached_property
-    def _pushes(self) -> _PushCache:
-        return _PushCache()
-
-    @cached_property
-    def _sparse(self) -> _PushCache:
-        return _PushCache()
+    def _token(self) -> int:
+        return next(_TOKENS)  # unlike id(), never reused by a later operator
 
     def pushes(self, sectors: np.ndarray, horizon: int) -> np.ndarray:
         """(len(sectors), horizon, n): x[1..horizon] of a unit starting at each sector, this
-        operator applied at every stage. Each sector's rows are kept (up to
-        ``PUSH_CACHE_BYTES``, oldest dropped first), so a cached operator's prediction from a
-        sector seen before is a lookup; the sectors not kept (or kept for fewer stages) are
+        operator applied at every stage. Each sector's rows are kept (within
+        ``PUSH_CACHE_BYTES``), so a cached operator's prediction from a sector seen recently
+        is a lookup; the sectors not kept (or kept for fewer stages) are
         pushed together, as ``propagate`` pushes units, and the values are the same."""
         sectors = np.asarray(sectors, dtype=np.int64)
-        got = [self._pushes.get(s) for s in sectors.tolist()]
+        got = [_KEPT.get((self._token, "dense", s)) for s in sectors.tolist()]
         missing = unique_ints(sectors[[g is None or len(g) < horizon for g in got]])
         if len(missing):
             n = self.kernel.shape[0]
@@ -93,7 +92,7 @@ class Operator:
                 y = self.matrix @ y
                 rows[:, t] = y.T
             for j, s in enumerate(missing.tolist()):
-                self._pushes.put(s, rows[j])
+                _KEPT.put((self._token, "dense", s), rows[j])
             fresh = dict(zip(missing.tolist(), rows, strict=True))
             got = [fresh.get(s, g) for s, g in zip(sectors.tolist(), got, strict=True)]
         if not got:
@@ -107,12 +106,12 @@ class Operator:
         sectors sorted; kept like ``pushes``, the ones not kept pushed together as the
         sparse propagation pushes units."""
         sectors = np.asarray(sectors, dtype=np.int64)
-        got = [self._sparse.get(s) for s in sectors.tolist()]
+        got = [_KEPT.get((self._token, "sparse", s)) for s in sectors.tolist()]
         missing = unique_ints(sectors[[g is None or len(g[2]) <= horizon for g in got]])
         if len(missing):
             fresh = self._sparse_push(missing, horizon)
             for s, entry in fresh.items():
-                self._sparse.put(s, entry)
+                _KEPT.put((self._token, "sparse", s), entry)
             got = [fresh.get(s, g) for s, g in zip(sectors.tolist(), got, strict=True)]
         return [(key[: ends[horizon]], prob[: ends[horizon]]) for key, prob, ends in got]
 
@@ -137,36 +136,44 @@ class Operator:
 
 
 class _PushCache:
-    """An operator's pushes by start sector, oldest dropped first past ``PUSH_CACHE_BYTES``;
-    operators are shared through the arena's cache, so what is kept is read-only."""
+    """Kept pushes by (operator, kind, start sector), least recently used dropped first past
+    ``PUSH_CACHE_BYTES``; operators are shared through the arena's cache, so what is kept is
+    read-only."""
 
     def __init__(self) -> None:
-        self.entries: dict[int, Any] = {}
+        self.entries: OrderedDict[tuple, Any] = OrderedDict()
         self.bytes = 0
 
-    def get(self, sector: int) -> Any:
-        """The entry of ``sector``, or None."""
-        return self.entries.get(sector)
+    def get(self, key: tuple) -> Any:
+        """The entry of ``key`` (now the most recently used), or None."""
+        entry = self.entries.get(key)
+        if entry is not None:
+            self.entries.move_to_end(key)
+        return entry
 
-    def put(self, sector: int, entry: Any) -> Any:
-        """Keep ``entry`` for ``sector`` (replacing any), made unwritable, and return it."""
+    def put(self, key: tuple, entry: Any) -> Any:
+        """Keep ``entry`` for ``key`` (replacing any), made unwritable, and return it."""
         for array in entry if isinstance(entry, tuple) else (entry,):
             array.setflags(write=False)
-        self._drop(sector)
-        self.entries[sector] = entry
+        self._drop(key)
+        self.entries[key] = entry
         self.bytes += _nbytes(entry)
         while len(self.entries) > 1 and self.bytes > PUSH_CACHE_BYTES:
             self._drop(next(iter(self.entries)))
         return entry
 
-    def _drop(self, sector: int) -> None:
-        old = self.entries.pop(sector, None)
+    def _drop(self, key: tuple) -> None:
+        old = self.entries.pop(key, None)
         if old is not None:
             self.bytes -= _nbytes(old)
 
 
 def _nbytes(entry: Any) -> int:
     return sum(a.nbytes for a in entry) if isinstance(entry, tuple) else entry.nbytes
+
+
+_KEPT = _PushCache()
+_TOKENS = itertools.count()
 
 
 def cached_operator(arena: Arena, key: Hashable, kernel: Callable[[], sp.csr_matrix]) -> Operator:

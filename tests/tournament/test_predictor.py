@@ -65,6 +65,7 @@ def test_every_builtin_predictors_total_is_the_sum_of_its_units(force_sparse, mo
 
 
 def test_cached_pushes_are_the_stage_by_stage_pushes_and_stay_bounded(monkeypatch):
+    monkeypatch.setattr(predictor_module, "_KEPT", predictor_module._PushCache())
     arena = make_arena(width=9, height=8)
     op = Operator(defense_kernel(arena, 6), ("test", "pushes"))
     fresh = Operator(defense_kernel(arena, 6))  # no key: propagated, never cached
@@ -76,7 +77,9 @@ def test_cached_pushes_are_the_stage_by_stage_pushes_and_stay_bounded(monkeypatc
     np.testing.assert_array_equal(short, longer[:, :3])
     monkeypatch.setattr(predictor_module, "PUSH_CACHE_BYTES", 2 * 7 * arena.n_sectors * 8)
     op.pushes(np.array([5, 6, 7]), 7)
-    assert sorted(op._pushes.entries) == [6, 7]  # the oldest dropped
+    kept = predictor_module._KEPT.entries
+    assert sorted(s for token, _, s in kept if token == op._token) == [6, 7]  # oldest dropped
+    assert len(kept) == 2  # one budget for every operator of the process
     np.testing.assert_array_equal(op.pushes(np.array([40]), 7)[0], longer[1])
 
 
