@@ -323,20 +323,21 @@ def _free_walk(problem: TypeProblem, togo: np.ndarray, blocked: np.ndarray,
                start: int) -> tuple[float, np.ndarray] | None:
     """From local ``start``, step by step the move best by the unblocked values ``togo``
     among those into free sector-stages: the path and its value, or None at a dead end."""
-    out, cost, reward = problem.region.out, problem.out_cost, problem.reward
+    out_t, cost_t, reward = problem.region.out.T, problem.out_cost.T, problem.reward
     horizon = reward.shape[0]
     path = np.empty(horizon + 1, dtype=np.int64)
     path[0] = here = start
     value = 0.0
     for t in range(horizon):
-        options = out[:, here]
-        score = togo[t + 1][options] - cost[:, here]
-        score[blocked[t + 1, options]] = -np.inf
+        options = out_t[here]
+        score = togo[t + 1].take(options)
+        score -= cost_t[here]
+        score[blocked[t + 1].take(options)] = -np.inf
         slot = int(score.argmax())
-        if not np.isfinite(score[slot]):
+        if score[slot] == -np.inf:
             return None
-        value += float(reward[t, options[slot]] - cost[slot, here])
-        here = options[slot]
+        here = int(options[slot])
+        value += float(reward[t, here] - cost_t[path[t], slot])
         path[t + 1] = here
     return value, path
 
