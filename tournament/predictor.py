@@ -84,13 +84,8 @@ class Operator:
         got = [_KEPT.get((self._token, "dense", s)) for s in sectors.tolist()]
         missing = unique_ints(sectors[[g is None or len(g) < horizon for g in got]])
         if len(missing):
-            n = self.kernel.shape[0]
-            y = np.zeros((n, len(missing)))
-            y[missing, np.arange(len(missing))] = 1.0
-            rows = np.empty((len(missing), horizon, n))
-            for t in range(horizon):
-                y = self.matrix @ y
-                rows[:, t] = y.T
+            rows = np.ascontiguousarray(
+                _dense_push([self.matrix] * horizon, missing).transpose(2, 0, 1))
             for j, s in enumerate(missing.tolist()):
                 _KEPT.put((self._token, "dense", s), rows[j])
             fresh = dict(zip(missing.tolist(), rows, strict=True))
@@ -118,10 +113,9 @@ class Operator:
     def _sparse_push(self, sectors: np.ndarray,
                      horizon: int) -> dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]]:
         n, k = self.kernel.shape[0], len(sectors)
-        unit, where, prob = np.arange(k), sectors, np.ones(k)
         parts: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in range(k)]
-        for t in range(horizon):
-            key, prob = _push(self.kernel, unit, where, prob, n)
+        stages = _sparse_push([self.kernel] * horizon, np.arange(k), sectors)
+        for t, (key, prob) in enumerate(stages):
             unit, where = key // n, key % n
             bounds = np.searchsorted(unit, np.arange(k + 1))
             for j in range(k):
@@ -261,6 +255,33 @@ def _push(kernel: sp.csr_matrix, unit: np.ndarray, sector: np.ndarray, prob: np.
     return key[begins], np.add.reduceat(weight[order], begins)
 
 
+def _dense_push(matrices: list[sp.csr_matrix], start: np.ndarray) -> np.ndarray:
+    """(stages, n, units): each unit's one-hot ``start`` taken through ``matrices[t]`` in
+    turn, the units as columns of one matrix product per stage."""
+    n, k = matrices[0].shape[0], len(start)
+    y = np.zeros((n, k))
+    y[start, np.arange(k)] = 1.0
+    out = np.empty((len(matrices), n, k))
+    for t, matrix in enumerate(matrices):
+        y = matrix @ y
+        out[t] = y
+    return out
+
+
+def _sparse_push(kernels: list[sp.csr_matrix], unit: np.ndarray,
+                 start: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per stage, (unit * n + sector, probability) of each ``unit``'s distribution, pushed
+    from its one-hot ``start`` through ``kernels[t]`` in turn in row form (``_push``)."""
+    n = kernels[0].shape[0]
+    sector, prob = start, np.ones(len(start))
+    out = []
+    for kernel in kernels:
+        where, prob = _push(kernel, unit, sector, prob, n)
+        unit, sector = where // n, where % n
+        out.append((where, prob))
+    return out
+
+
 def propagate(arena: Arena, schedule: Schedule, start: np.ndarray, *,
               total: bool = False) -> np.ndarray:
     """Push each unit's one-hot start through its operators: (horizon, units, sectors), or
@@ -282,7 +303,6 @@ def propagate(arena: Arena, schedule: Schedule, start: np.ndarray, *,
     for j in range(units):
         groups.setdefault(tuple(id(schedule[t][j]) for t in range(horizon)), []).append(j)
     for cols in groups.values():
-        k = len(cols)
         op = schedule[0][cols[0]]
         cached = op.key is not None and all(schedule[t][cols[0]] is op for t in range(horizon))
         if cached and n <= DENSE_LIMIT:
@@ -305,11 +325,8 @@ def propagate(arena: Arena, schedule: Schedule, start: np.ndarray, *,
                 y = schedule[t][cols[0]].matrix @ y
                 out[t] += y
         elif n <= DENSE_LIMIT:
-            y = np.zeros((n, k))
-            y[start[cols], np.arange(k)] = 1.0
-            for t in range(horizon):
-                y = schedule[t][cols[0]].matrix @ y
-                out[t, cols, :] = y.T
+            matrices = [schedule[t][cols[0]].matrix for t in range(horizon)]
+            out[:, cols, :] = _dense_push(matrices, start[cols]).transpose(0, 2, 1)
         elif total:
             # Row form, x[t + 1]^T = x[t]^T P, the block's summed distribution kept as the
             # sectors it covers: a stage gathers the kernel rows of those sectors and adds them
@@ -327,11 +344,8 @@ def propagate(arena: Arena, schedule: Schedule, start: np.ndarray, *,
             # Row form as above, each unit's distribution kept apart: the cost follows the
             # covered sectors, not what the arena holds.
             flat = out.reshape(horizon, -1)
-            unit = np.asarray(cols, dtype=np.int64)
-            sector = start[cols]
-            prob = np.ones(k)
-            for t in range(horizon):
-                where, prob = _push(schedule[t][cols[0]].kernel, unit, sector, prob, n)
-                unit, sector = where // n, where % n
+            kernels = [schedule[t][cols[0]].kernel for t in range(horizon)]
+            for t, (where, prob) in enumerate(
+                    _sparse_push(kernels, np.asarray(cols, dtype=np.int64), start[cols])):
                 flat[t, where] += prob
     return out
