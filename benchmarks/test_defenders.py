@@ -13,7 +13,8 @@ from tournament.plugins import arena_registry, strategy_registry
 from tournament.strategies.lp import RECOMMENDED_ATTACK
 
 DEFENDERS = ("assign", "assign:model=adaptive", "assign:known=lp,model=adaptive",
-             "assign:cover=2,known=lp,model=adaptive")
+             "assign:cover=2,known=lp,model=adaptive",
+             "assign:cover=2,known=lp,lookahead=40,model=adaptive")
 ATTACKERS = ("lp-attack", RECOMMENDED_ATTACK, "drone", "scripted")
 
 

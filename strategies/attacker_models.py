@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 
 import numpy as np
@@ -43,8 +44,11 @@ class AttackerModels:
         self.origin: np.ndarray | None = None
         self.next: list[np.ndarray | None] = []
 
-    def update(self, obs: Observation) -> None:
-        """Score every model's prediction of the moves just seen, then foretell the next."""
+    def update(self, obs: Observation, foretold: list[np.ndarray | None] | None = None
+               ) -> None:
+        """Score every model's prediction of the moves just seen, then foretell the next
+        (or take ``foretold``: what the LP models foretell from this very observation, as
+        a forecast of the match played forward found)."""
         arena = self.arena
         n = len(obs.enemy)
         if self.origin is None:
@@ -62,7 +66,10 @@ class AttackerModels:
                                       self.line_next(a, prev, obs.step - 1) == now)
                 self.exact[a] &= np.array(lp, dtype=bool)
                 self.seen[a] += 1
-        self.next = [self._foretell(k, obs) for k in range(len(self.planners))]
+        if foretold is not None:
+            self.next = list(foretold)
+        else:
+            self.next = [self._foretell(k, obs) for k in range(len(self.planners))]
 
     def _foretell(self, k: int, obs: Observation) -> np.ndarray | None:
         """LP attack k's next sectors for the attackers, if it is exact for any active one."""
@@ -103,6 +110,31 @@ class AttackerModels:
         """Whether an LP model is still exact for attacker ``a`` (it may have seen fewer than
         ``memory`` of its moves)."""
         return any(nxt is not None and self.exact[a, k] for k, nxt in enumerate(self.next))
+
+    def forecast(self, active: np.ndarray) -> np.ndarray | None:
+        """Every attacker's next sector by an LP model exact for it (inactive ones where the
+        first such model puts them), or None if some active attacker has no exact model."""
+        out = None
+        for a in np.flatnonzero(active):
+            k = next((k for k, nxt in enumerate(self.next)
+                      if nxt is not None and self.exact[a, k]), None)
+            if k is None:
+                return None
+            if out is None:
+                out = self.next[k].copy()
+            out[a] = self.next[k][a]
+        return out
+
+    def fork(self) -> AttackerModels:
+        """A copy whose records move on apart from these (the planners, which keep nothing
+        from one step to the next, are shared)."""
+        twin = copy.copy(self)
+        for name in ("origin", "hits", "exact", "seen"):
+            value = getattr(self, name, None)
+            if value is not None:
+                setattr(twin, name, value.copy())
+        twin.next = list(self.next)
+        return twin
 
     def foretold(self, a: int) -> int | None:
         """Attacker ``a``'s next sector by an LP model that has foretold each of its moves

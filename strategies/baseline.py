@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -11,8 +11,30 @@ from tournament import Arena, Observation, Strategy, Team
 from tournament.moves import resolve_clashes, step_towards
 from tournament.predictor import Situation
 from tournament.strategies.attacker_models import KNOWN_LP_ATTACKS, LINE, SHORTEST, AttackerModels
+from tournament.strategies.rollout import Forecast, play_forward
 
 _UNREACHABLE = 1e6
+
+
+SEARCH_EVERY = 5
+"""Steps between two searches for posts while the forecast still lets an attacker in."""
+SEARCH_DEPTH = 3
+"""Posts one search may add, each stopping or putting off the forecast's next infiltration."""
+
+
+def _progress(forecast: Forecast) -> tuple[int, int, int]:
+    """Fewer infiltrations, then the first one later, then more interceptions."""
+    first = forecast.infiltrated[0][0] if forecast.infiltrated else len(forecast.defenders)
+    return len(forecast.infiltrated), -first, -forecast.interceptions
+
+
+class Post(NamedTuple):
+    """A defender sent to wait for an attacker on one sector until a step (look-ahead)."""
+
+    defender: int
+    attacker: int
+    sector: int
+    until: int
 
 
 class Stay(Strategy):
@@ -76,6 +98,17 @@ class Assignment(Strategy):
             assignment over those sectors); the others keep their course. Attackers a model
             may foretell (an LP model of ``known`` still exact for them, or with ``model``
             other than "shortest" the line, not yet contradicted) are left to that model.
+        lookahead: steps to play the match forward (0: off; needs ``known = "lp"``). Once
+            an LP model has foretold every move of every active attacker, the defence plays
+            the match on against those models, itself included, as far as this many steps
+            (a rollout, as in Bertsekas's rollout algorithms: the simulated planners are
+            the known ones, so the forecast is the match that is then played). Where the
+            forecast lets an attacker in, it tries posting one free defender on the first
+            or the last sector of that attacker's forecast path it can reach in time
+            (waiting there until the attacker is due), plays each forward, and keeps up to
+            ``SEARCH_DEPTH`` posts that each stop or put off the next infiltration, if
+            together they let fewer in. The forecast's foretold moves are reused when the
+            match follows it, so the models' planners run once per step either way.
     """
 
     name = "assign"
@@ -84,16 +117,21 @@ class Assignment(Strategy):
     def __init__(self, target: Literal["intercept", "position"] = "intercept",
                  model: Literal["shortest", "line", "adaptive"] = "shortest",
                  memory: int = 3, known: Literal["none", "lp"] = "none",
-                 cover: int = 0) -> None:
+                 cover: int = 0, lookahead: int = 0) -> None:
         if memory < 1:
             raise ValueError(f"memory must be at least 1 move, not {memory}")
         if cover < 0:
             raise ValueError(f"cover must be at least 0 moves, not {cover}")
+        if lookahead < 0:
+            raise ValueError(f"lookahead must be at least 0 steps, not {lookahead}")
+        if lookahead and known == "none":
+            raise ValueError("lookahead plays the known LP attacks forward: it needs known=lp")
         self.target = target
         self.model = model
         self.memory = memory
         self.known = known
         self.cover = cover
+        self.lookahead = lookahead
         if cover:
             from tournament.plugins import predictor_registry
 
@@ -104,6 +142,9 @@ class Assignment(Strategy):
         super().start(arena, team, rng)
         self.models = AttackerModels(arena, self.memory,
                                      KNOWN_LP_ATTACKS if self.known == "lp" else ())
+        self.posts: list[Post] = []
+        self.forecast: Forecast | None = None
+        self._searched = -SEARCH_EVERY
 
     def predicted_path(self, sector: int) -> np.ndarray:
         """The attacker's predicted sectors from now until it enters the DZ."""
@@ -113,9 +154,10 @@ class Assignment(Strategy):
             path.append(int(hop[path[-1]]))
         return np.array(path)
 
-    def path_of(self, a: int, sector: int, step: int) -> np.ndarray:
+    def path_of(self, a: int, sector: int, step: int, models: AttackerModels | None = None
+                ) -> np.ndarray:
         """The predicted path of attacker ``a`` under this assignment's model."""
-        models = self.models
+        models = self.models if models is None else models
         if self.model == "line" or (self.model == "adaptive" and models.fits(a, LINE)
                                    and not models.fits(a, SHORTEST)):
             return models.line_path(a, sector, step)
@@ -123,22 +165,58 @@ class Assignment(Strategy):
 
     def step(self, obs: Observation) -> np.ndarray:
         """Solve the assignment and step towards each defender's goal."""
-        arena = self.arena
         if self.model != "shortest" or self.known != "none":
-            self.models.update(obs)
+            ahead = self.forecast
+            played = ahead is not None and bool(ahead.foretold) and ahead.follows(obs)
+            self.models.update(obs, ahead.foretold[0] if played else None)
+        if not obs.enemy_active.any():
+            return obs.own
+        if self.lookahead:
+            self._look_ahead(obs)
+        return self._decide(obs, self.models, self.posts)
+
+    def _decide(self, obs: Observation, models: AttackerModels, posts: list[Post]
+                ) -> np.ndarray:
+        """This step's destinations, given the models' records and the posts taken."""
+        arena = self.arena
         active = np.flatnonzero(obs.enemy_active)
         if len(active) == 0:
             return obs.own
+        held = {p.defender: p for p in posts
+                if obs.step <= p.until and obs.enemy_active[p.attacker]}
+        guarded = {p.attacker for p in held.values()}
+        free = np.array([d for d in range(len(obs.own)) if d not in held], dtype=np.int64)
+        open_ = np.array([a for a in active.tolist() if a not in guarded], dtype=np.int64)
         dist = arena.distances_from(obs.own, defenders=True)
-        n_d = len(obs.own)
-        cost = np.empty((n_d, len(active)))
-        goals = np.empty((n_d, len(active)), dtype=np.int64)
-        for j, a in enumerate(active):
+        goal = obs.enemy[active[np.argmin(np.where(np.isfinite(dist[:, obs.enemy[active]]),
+                                                   dist[:, obs.enemy[active]], _UNREACHABLE),
+                                          axis=1)]]
+        if len(free) and len(open_):
+            cost, goals = self._costs(obs, open_, dist[free], models)
+            rows, cols = linear_sum_assignment(cost)
+            goal[free[rows]] = goals[rows, cols]
+        for d, post in held.items():
+            goal[d] = post.sector
+        desired = step_towards(arena, obs.own, goal, defender=True)
+        if self.cover:
+            self._cover_next(obs, active, dist, desired, models, held, guarded)
+        if self.known != "none":
+            self._take_foretold(active, dist, desired, models, held)
+        return resolve_clashes(obs.own, desired)
+
+    def _costs(self, obs: Observation, attackers: np.ndarray, dist: np.ndarray,
+               models: AttackerModels) -> tuple[np.ndarray, np.ndarray]:
+        """The cost of sending each defender after each attacker, and where it then heads."""
+        arena = self.arena
+        n_d = len(dist)
+        cost = np.empty((n_d, len(attackers)))
+        goals = np.empty((n_d, len(attackers)), dtype=np.int64)
+        for j, a in enumerate(attackers):
             if self.target == "position":
                 cost[:, j] = dist[:, obs.enemy[a]]
                 goals[:, j] = obs.enemy[a]
                 continue
-            path = self.path_of(a, obs.enemy[a], obs.step)
+            path = self.path_of(a, obs.enemy[a], obs.step, models)
             path = path[~arena.dz_mask[path]] if arena.dz_mask[path].any() else path
             if len(path) == 0:
                 path = np.array([obs.enemy[a]])
@@ -147,25 +225,81 @@ class Assignment(Strategy):
             first = np.where(in_time.any(axis=1), np.argmax(in_time, axis=1), len(path) - 1)
             cost[:, j] = np.where(in_time.any(axis=1), first, _UNREACHABLE / 2 + reach[:, -1])
             goals[:, j] = path[first]
-        cost = np.where(np.isfinite(cost), cost, _UNREACHABLE)
-        rows, cols = linear_sum_assignment(cost)
-        goal = obs.enemy[active[np.argmin(np.where(np.isfinite(dist[:, obs.enemy[active]]),
-                                                   dist[:, obs.enemy[active]], _UNREACHABLE),
-                                          axis=1)]]
-        goal[rows] = goals[rows, cols]
-        desired = step_towards(arena, obs.own, goal, defender=True)
-        if self.cover:
-            self._cover_next(obs, active, dist, desired)
-        if self.known != "none":
-            self._take_foretold(active, dist, desired)
-        return resolve_clashes(obs.own, desired)
+        return np.where(np.isfinite(cost), cost, _UNREACHABLE), goals
+
+    def _look_ahead(self, obs: Observation) -> None:
+        """Play the match forward against the exact models; post a defender where that
+        stops an infiltration the forecast shows."""
+        models = self.models
+        active = np.flatnonzero(obs.enemy_active)
+        if any(models.foretold(int(a)) is None for a in active):
+            self.forecast = None
+            return
+        known = self.forecast
+        if known is not None and known.follows(obs):
+            known = known.advanced()
+            fresh = known.ends or len(known.defenders) >= self.lookahead // 2
+            if fresh and (not known.infiltrated or obs.step < self._searched + SEARCH_EVERY):
+                self.forecast = known
+                return
+        base = self._play_forward(obs, self.posts)
+        self.forecast = base
+        if base is None or not base.infiltrated:
+            return
+        self._searched = obs.step
+        best, added = base, []
+        for _ in range(SEARCH_DEPTH):
+            trials = [(trial, [*added, post]) for post in self._posts_against(obs, best, added)
+                      if (trial := self._play_forward(obs, [*self.posts, *added, post],
+                                                      len(best.infiltrated)))]
+            if not trials:
+                break
+            trial, posts = min(trials, key=lambda t: _progress(t[0]))
+            if _progress(trial) >= _progress(best):
+                break
+            best, added = trial, posts
+            if not best.infiltrated:
+                break
+        if best.score() < base.score():
+            self.posts.extend(added)
+            self.forecast = best
+
+    def _play_forward(self, obs: Observation, posts: list[Post], give_up: int | None = None
+                      ) -> Forecast | None:
+        """This policy with ``posts`` played forward against the exact models (None once
+        more than ``give_up`` got in)."""
+        return play_forward(self.arena, obs, self.models.fork(),
+                            lambda view, models: self._decide(view, models, posts),
+                            self.lookahead, self.arena.max_steps, give_up)
+
+    def _posts_against(self, obs: Observation, forecast: Forecast, added: list[Post]
+                       ) -> list[Post]:
+        """Posts that may stop the forecast's first infiltration: each free defender on the
+        first and on the last sector of that attacker's forecast path it can reach in time."""
+        step, a = forecast.infiltrated[0]
+        path = np.array([int(p[a]) for p in forecast.attackers[:step]], dtype=np.int64)
+        if len(path) == 0:
+            return []
+        busy = {p.defender for p in [*self.posts, *added] if obs.step <= p.until}
+        reach = self.arena.distances_from(obs.own, defenders=True)[:, path]
+        in_time = reach <= np.arange(1, len(path) + 1)[None, :]
+        out = []
+        for d in range(len(obs.own)):
+            if d in busy or not in_time[d].any():
+                continue
+            ks = np.flatnonzero(in_time[d])
+            for k in sorted({int(ks[0]), int(ks[-1])}):
+                out.append(Post(d, a, int(path[k]), obs.step + k + 2))
+        return out
 
     def _cover_next(self, obs: Observation, active: np.ndarray, dist: np.ndarray,
-                    desired: np.ndarray) -> None:
-        """Put defenders on the likeliest next sectors of the attackers near the DZ."""
+                    desired: np.ndarray, models: AttackerModels, held: dict[int, Post],
+                    guarded: set[int]) -> None:
+        """Put defenders on the likeliest next sectors of the attackers near the DZ (neither
+        the posted defenders nor for the attackers they wait for)."""
         arena = self.arena
         near = [a for a in active.tolist() if arena.dist_to_dz[obs.enemy[a]] <= self.cover
-                and not self._modelled(a)]
+                and a not in guarded and not self._modelled(a, models)]
         if not near:
             return
         near = np.array(near)
@@ -175,23 +309,31 @@ class Assignment(Strategy):
         chance[arena.dz_mask] = 0.0  # closed to defenders: no interception there
         sectors = np.flatnonzero(chance > 0)
         gain = np.where(dist[:, sectors] <= 1, chance[sectors], 0.0)
+        gain[list(held)] = 0.0
         rows, cols = linear_sum_assignment(gain, maximize=True)
         for r, c in zip(rows.tolist(), cols.tolist(), strict=True):
             if gain[r, c] > 0:
                 desired[r] = sectors[c]
 
-    def _modelled(self, a: int) -> bool:
+    def _modelled(self, a: int, models: AttackerModels) -> bool:
         """Whether an LP model is still exact for attacker ``a`` or the line has fitted its
         moves: then the model, not the last line, says where it goes."""
-        return ((self.known != "none" and self.models.may_foretell(a))
-                or (self.model != "shortest" and self.models.consistent(a, LINE)))
+        return ((self.known != "none" and models.may_foretell(a))
+                or (self.model != "shortest" and models.consistent(a, LINE)))
 
-    def _take_foretold(self, active: np.ndarray, dist: np.ndarray, desired: np.ndarray) -> None:
-        """Send the nearest free defender onto each foretold next sector it can reach now."""
+    def _take_foretold(self, active: np.ndarray, dist: np.ndarray, desired: np.ndarray,
+                       models: AttackerModels, held: dict[int, Post]) -> None:
+        """Send the nearest free defender onto each foretold next sector it can reach now
+        (a posted defender only onto that of the attacker it waits for)."""
         taken = np.zeros(len(desired), dtype=bool)
+        taken[list(held)] = True
         for a in active:
-            nxt = self.models.foretold(int(a))
+            nxt = models.foretold(int(a))
             if nxt is None:
+                continue
+            post = next((d for d, p in held.items() if p.attacker == a), None)
+            if post is not None and dist[post, nxt] <= 1:
+                desired[post] = nxt
                 continue
             reach = np.where(taken, np.inf, dist[:, nxt])
             d = int(np.argmin(reach))

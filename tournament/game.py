@@ -69,6 +69,20 @@ class GameState:
         if np.intersect1d(self.defenders, self.attackers).size:
             raise ValueError("a defender and an attacker start in the same sector")
 
+    @classmethod
+    def resumed(cls, arena: Arena, defenders: np.ndarray, attackers: np.ndarray,
+                active: np.ndarray, step: int) -> GameState:
+        """A match in progress as a team sees it (for a strategy's own look-ahead): the
+        attackers no longer active are marked intercepted; no events yet."""
+        state = cls.__new__(cls)
+        state.arena = arena
+        state.defenders = np.array(defenders, dtype=np.int64)
+        state.attackers = np.array(attackers, dtype=np.int64)
+        state.status = np.where(active, ACTIVE, INTERCEPTED).astype(np.int8)
+        state.step = int(step)
+        state.events = []
+        return state
+
     @property
     def active(self) -> np.ndarray:
         """Which attackers are still active."""

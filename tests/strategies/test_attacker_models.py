@@ -92,3 +92,20 @@ def test_a_model_is_consistent_before_it_can_fit_and_may_foretell_while_exact(th
         models.update(view)
     assert all(models.consistent(a, LINE) for a in range(3))  # a drone keeps to its line
     assert not any(models.may_foretell(a) for a in range(3))  # the LP attack is no drone
+
+
+def test_the_known_attack_forecasts_every_attacker_and_a_fork_moves_on_alone(thesis, strategies):
+    views = defender_views(thesis, strategies, "lp-attack", 2)
+    models = AttackerModels(thesis, memory=3, known=("lp-attack",))
+    for view in views[:4]:
+        models.update(view)
+    active = views[4].enemy_active
+    assert models.forecast(active)[active].tolist() == views[4].enemy[active].tolist()
+    twin = models.fork()
+    twin.update(views[4])
+    assert int(twin.seen[0]) == int(models.seen[0]) + 1
+    assert twin.next[0] is not models.next[0]
+    drones = AttackerModels(thesis, memory=3, known=("lp-attack",))
+    for view in defender_views(thesis, strategies, "drone", 3)[:3]:
+        drones.update(view)
+    assert drones.forecast(np.ones(3, bool)) is None

@@ -200,3 +200,13 @@ def test_units_are_conserved_over_random_legal_play():
         assert counts[INFILTRATED] == kinds.count("infiltration")
         assert sum(counts.values()) == 3
         assert not arena.dz_mask[g.defenders].any()
+
+
+def test_a_resumed_state_plays_on_from_where_a_team_saw_the_match():
+    arena = state([(1, 1)], [(0, 3), (0, 0)]).arena
+    g = GameState.resumed(arena, np.array([sid(1, 1)]), np.array([sid(0, 3), sid(0, 0)]),
+                          np.array([True, False]), step=7)
+    assert g.step == 7 and g.status.tolist() == [ACTIVE, INTERCEPTED] and g.events == []
+    events = g.advance([sid(1, 2)], [sid(1, 2), sid(0, 0)])
+    assert [(e.step, e.kind, e.attacker) for e in events] == [(8, "interception", 0)]
+    assert g.over
