@@ -107,8 +107,10 @@ class Assignment(Strategy):
             or the last sector of that attacker's forecast path it can reach in time
             (waiting there until the attacker is due), plays each forward, and keeps up to
             ``SEARCH_DEPTH`` posts that each stop or put off the next infiltration, if
-            together they let fewer in. The forecast's foretold moves are reused when the
-            match follows it, so the models' planners run once per step either way.
+            together they let fewer in. While the match follows the forecast, the forecast
+            is played on one step at a time (so it keeps this many steps), a search is made at
+            most every ``SEARCH_EVERY`` steps, and the models take their foretold moves
+            from it: their planners run once a step either way.
     """
 
     name = "assign"
@@ -235,16 +237,18 @@ class Assignment(Strategy):
         if any(models.foretold(int(a)) is None for a in active):
             self.forecast = None
             return
-        known = self.forecast
-        if known is not None and known.follows(obs):
-            known = known.advanced()
-            fresh = known.ends or len(known.defenders) >= self.lookahead // 2
-            if fresh and (not known.infiltrated or obs.step < self._searched + SEARCH_EVERY):
-                self.forecast = known
-                return
-        base = self._play_forward(obs, self.posts)
+        base = self.forecast
+        if base is not None and base.follows(obs):
+            base = base.advanced()
+            if not base.extend(self.lookahead - len(base.defenders)):
+                base = None
+        else:
+            base = None
+        searched = base is not None and obs.step < self._searched + SEARCH_EVERY
+        if base is None:
+            base = self._play_forward(obs, self.posts)
         self.forecast = base
-        if base is None or not base.infiltrated:
+        if base is None or not base.infiltrated or searched:
             return
         self._searched = obs.step
         best, added = base, []

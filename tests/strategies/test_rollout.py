@@ -9,6 +9,7 @@ from tournament import Observation
 from tournament.engine import play_match
 from tournament.strategies.attacker_models import AttackerModels
 from tournament.strategies.baseline import Assignment
+from tournament.strategies.rollout import play_forward
 
 
 class Recording(Assignment):
@@ -94,3 +95,32 @@ def test_the_known_planners_run_once_a_step_with_the_look_ahead(thesis, strategi
         play_match(thesis, defender, strategies.create("lp-attack"), 2)
     assert runs[0] > 40
     assert runs[1] == runs[0]  # the forecast's planner runs stand in for the match's
+
+
+class Extending(Assignment):
+    """The assignment defense, playing its first forecast forward in two goes and in one."""
+
+    def _look_ahead(self, obs):
+        exact = all(self.models.foretold(int(a)) is not None
+                    for a in np.flatnonzero(obs.enemy_active))
+        if exact and not hasattr(self, "pair"):
+            def decide(view, models):
+                return self._decide(view, models, [])
+
+            short = play_forward(self.arena, obs, self.models.fork(), decide, 5, 60)
+            whole = play_forward(self.arena, obs, self.models.fork(), decide, 15, 60)
+            self.pair = (short, short.extend(10), whole)
+        super()._look_ahead(obs)
+
+
+def test_a_forecast_played_on_is_the_forecast_played_in_one_go(thesis, strategies):
+    defender = Extending(model="adaptive", known="lp", lookahead=20)
+    play_match(thesis, defender, strategies.create("lp-attack"), 3)
+    short, extended, whole = defender.pair
+    assert extended and len(short.defenders) == len(whole.defenders) == 15
+    assert all(np.array_equal(a, b) for a, b in zip(short.defenders, whole.defenders,
+                                                    strict=True))
+    assert all(np.array_equal(a, b) for a, b in zip(short.attackers, whole.attackers,
+                                                    strict=True))
+    assert len(short.foretold) == len(whole.foretold) == 14
+    assert (short.infiltrated, short.interceptions) == (whole.infiltrated, whole.interceptions)
