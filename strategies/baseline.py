@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from typing import Literal, NamedTuple
 
 import numpy as np
@@ -20,6 +21,10 @@ SEARCH_EVERY = 5
 """Steps between two searches for posts while the forecast still lets an attacker in."""
 SEARCH_DEPTH = 3
 """Posts one search may add, each stopping or putting off the forecast's next infiltration."""
+SEARCH_SECONDS = 3.0
+"""Wall time after which a search tries no more posts, so that a step on a large arena
+keeps within a tournament's time limit (at thesis size a search takes at most about 1 s,
+so there it never cuts in and the matches do not depend on the machine)."""
 
 
 def _progress(forecast: Forecast) -> tuple[int, int, int]:
@@ -109,8 +114,9 @@ class Assignment(Strategy):
             ``SEARCH_DEPTH`` posts that each stop or put off the next infiltration, if
             together they let fewer in. While the match follows the forecast, the forecast
             is played on one step at a time (so it keeps this many steps), a search is made at
-            most every ``SEARCH_EVERY`` steps, and the models take their foretold moves
-            from it: their planners run once a step either way.
+            most every ``SEARCH_EVERY`` steps (and tries no more posts after
+            ``SEARCH_SECONDS``), and the models take their foretold moves from it: their
+            planners run once a step either way.
     """
 
     name = "assign"
@@ -252,10 +258,16 @@ class Assignment(Strategy):
             return
         self._searched = obs.step
         best, added = base, []
+        stop = time.perf_counter() + SEARCH_SECONDS
         for _ in range(SEARCH_DEPTH):
-            trials = [(trial, [*added, post]) for post in self._posts_against(obs, best, added)
-                      if (trial := self._play_forward(obs, [*self.posts, *added, post],
-                                                      len(best.infiltrated)))]
+            trials = []
+            for post in self._posts_against(obs, best, added):
+                if time.perf_counter() > stop:
+                    break
+                trial = self._play_forward(obs, [*self.posts, *added, post],
+                                           len(best.infiltrated))
+                if trial is not None:
+                    trials.append((trial, [*added, post]))
             if not trials:
                 break
             trial, posts = min(trials, key=lambda t: _progress(t[0]))

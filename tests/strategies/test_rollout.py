@@ -7,6 +7,7 @@ import pytest
 
 from tournament import Observation
 from tournament.engine import play_match
+from tournament.strategies import baseline
 from tournament.strategies.attacker_models import AttackerModels
 from tournament.strategies.baseline import Assignment
 from tournament.strategies.rollout import play_forward
@@ -43,6 +44,14 @@ def test_a_forecast_infiltration_is_stopped_by_posting_defenders(arenas, strateg
     assert outcomes == [1, 0]
     assert defender.posts  # defenders were posted to stop it
     assert {p.attacker for p in defender.posts} <= {0, 1, 2}
+
+
+def test_a_search_out_of_time_posts_no_one(arenas, strategies, monkeypatch):
+    monkeypatch.setattr(baseline, "SEARCH_SECONDS", 0.0)
+    defender = Recording(model="adaptive", known="lp", cover=2, lookahead=40)
+    record = play_match(arenas.get("walls-300"), defender, strategies.create("lp-attack"), 0)
+    assert not defender.posts
+    assert sum(e.kind == "infiltration" for e in record.events) == 1
 
 
 def test_nothing_is_forecast_against_attackers_no_model_foretells(thesis, strategies):
