@@ -252,11 +252,12 @@ class Assignment(Strategy):
             base = None
         searched = base is not None and obs.step < self._searched + SEARCH_EVERY
         if base is None:
-            base = self._play_forward(obs, self.posts)
+            base = self._play_forward(obs, list(self.posts))
         self.forecast = base
         if base is None or not base.infiltrated or searched:
             return
         self._searched = obs.step
+        self.posts = [p for p in self.posts if obs.step <= p.until]
         best, added = base, []
         stop = time.perf_counter() + SEARCH_SECONDS
         for _ in range(SEARCH_DEPTH):
