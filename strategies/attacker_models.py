@@ -106,18 +106,22 @@ class AttackerModels:
         seen = min(int(self.seen[a]), self.memory)
         return bool(self.hits[a, model, :seen].all())
 
+    def _exact(self, a: int) -> int | None:
+        """The first LP model (still run) that is exact for attacker ``a``, else None."""
+        return next((k for k, nxt in enumerate(self.next)
+                     if nxt is not None and self.exact[a, k]), None)
+
     def may_foretell(self, a: int) -> bool:
         """Whether an LP model is still exact for attacker ``a`` (it may have seen fewer than
         ``memory`` of its moves)."""
-        return any(nxt is not None and self.exact[a, k] for k, nxt in enumerate(self.next))
+        return self._exact(a) is not None
 
     def forecast(self, active: np.ndarray) -> np.ndarray | None:
         """Every attacker's next sector by an LP model exact for it (inactive ones where the
         first such model puts them), or None if some active attacker has no exact model."""
         out = None
         for a in np.flatnonzero(active):
-            k = next((k for k, nxt in enumerate(self.next)
-                      if nxt is not None and self.exact[a, k]), None)
+            k = self._exact(int(a))
             if k is None:
                 return None
             if out is None:
@@ -139,9 +143,5 @@ class AttackerModels:
     def foretold(self, a: int) -> int | None:
         """Attacker ``a``'s next sector by an LP model that has foretold each of its moves
         (at least ``memory``), else None."""
-        if self.seen[a] < self.memory:
-            return None
-        for k, nxt in enumerate(self.next):
-            if nxt is not None and self.exact[a, k]:
-                return int(nxt[a])
-        return None
+        k = self._exact(a) if self.seen[a] >= self.memory else None
+        return None if k is None else int(self.next[k][a])

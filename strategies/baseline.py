@@ -111,8 +111,9 @@ class Assignment(Strategy):
             forecast lets an attacker in, it tries posting one free defender on the first
             or the last sector of that attacker's forecast path it can reach in time
             (waiting there until the attacker is due), plays each forward, and keeps up to
-            ``SEARCH_DEPTH`` posts that each stop or put off the next infiltration, if
-            together they let fewer in. While the match follows the forecast, the forecast
+            ``SEARCH_DEPTH`` posts that each stop or put off the next infiltration, if the
+            forecast with them is better (fewer let in, or as many and more stopped, or as
+            many of both and a sooner end). While the match follows the forecast, it
             is played on one step at a time (so it keeps this many steps), a search is made at
             most every ``SEARCH_EVERY`` steps (and tries no more posts after
             ``SEARCH_SECONDS``), and the models take their foretold moves from it: their
