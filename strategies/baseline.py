@@ -174,14 +174,14 @@ class Assignment(Strategy):
 
     def step(self, obs: Observation) -> np.ndarray:
         """Solve the assignment and step towards each defender's goal."""
+        ahead = self.forecast
+        followed = ahead is not None and ahead.follows(obs)
         if self.model != "shortest" or self.known != "none":
-            ahead = self.forecast
-            played = ahead is not None and bool(ahead.foretold) and ahead.follows(obs)
-            self.models.update(obs, ahead.foretold[0] if played else None)
+            self.models.update(obs, ahead.foretold[0] if followed and ahead.foretold else None)
         if not obs.enemy_active.any():
             return obs.own
         if self.lookahead:
-            self._look_ahead(obs)
+            self._look_ahead(obs, followed)
         return self._decide(obs, self.models, self.posts)
 
     def _decide(self, obs: Observation, models: AttackerModels, posts: list[Post]
@@ -236,16 +236,17 @@ class Assignment(Strategy):
             goals[:, j] = path[first]
         return np.where(np.isfinite(cost), cost, _UNREACHABLE), goals
 
-    def _look_ahead(self, obs: Observation) -> None:
-        """Play the match forward against the exact models; post a defender where that
-        stops an infiltration the forecast shows."""
+    def _look_ahead(self, obs: Observation, followed: bool) -> None:
+        """Play the match forward against the exact models (on from the forecast if the
+        match ``followed`` it); post a defender where that stops an infiltration the
+        forecast shows."""
         models = self.models
         active = np.flatnonzero(obs.enemy_active)
         if any(models.foretold(int(a)) is None for a in active):
             self.forecast = None
             return
         base = self.forecast
-        if base is not None and base.follows(obs):
+        if followed:
             base = base.advanced()
             if not base.extend(self.lookahead - len(base.defenders)):
                 base = None

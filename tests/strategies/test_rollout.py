@@ -16,8 +16,8 @@ from tournament.strategies.rollout import play_forward
 class Recording(Assignment):
     """The assignment defense, keeping its first forecast."""
 
-    def _look_ahead(self, obs):
-        super()._look_ahead(obs)
+    def _look_ahead(self, obs, followed):
+        super()._look_ahead(obs, followed)
         if self.forecast is not None and not hasattr(self, "first"):
             self.first = (obs.step, self.forecast)
 
@@ -109,7 +109,7 @@ def test_the_known_planners_run_once_a_step_with_the_look_ahead(thesis, strategi
 class Extending(Assignment):
     """The assignment defense, playing its first forecast forward in two goes and in one."""
 
-    def _look_ahead(self, obs):
+    def _look_ahead(self, obs, followed):
         exact = all(self.models.foretold(int(a)) is not None
                     for a in np.flatnonzero(obs.enemy_active))
         if exact and not hasattr(self, "pair"):
@@ -119,7 +119,7 @@ class Extending(Assignment):
             short = play_forward(self.arena, obs, self.models.fork(), decide, 5, 60)
             whole = play_forward(self.arena, obs, self.models.fork(), decide, 15, 60)
             self.pair = (short, short.extend(10), whole)
-        super()._look_ahead(obs)
+        super()._look_ahead(obs, followed)
 
 
 def test_a_forecast_played_on_is_the_forecast_played_in_one_go(thesis, strategies):
