@@ -31,13 +31,14 @@ def test_cornell_match(benchmark, defender, attacker, latency):
 def test_lag_compensation_at_half_a_period(benchmark):
     """Interceptions of 3 (mean and 95 % interval over seeds) of the thesis's defense
     against scripted paths with half a period of latency: as the thesis plans, with
-    ``lag=orders``, and as ``reproduce``'s sweep compensates (target: at least 2.5), 400
-    seeds."""
+    ``lag=orders``, as ``reproduce``'s sweep compensates, and ``pursuit`` with and without
+    its lag compensation (target: at least 2.5), 400 seeds."""
     arena = arena_registry().get("thesis-300")
     registry = strategy_registry()
     thesis = next(e for e in experiments() if e.id == "fig-5.2").defender
     specs = {"thesis": thesis, "lag_orders": compensated(thesis, {"lag": "orders"}),
-             "compensated": compensated(thesis)}
+             "compensated": compensated(thesis), "pursuit": "pursuit",
+             "pursuit_lag_none": "pursuit:lag=none"}
     options = CornellOptions(latency=0.5)
     seeds = np.arange(400)
     got: dict[str, list[int]] = {key: [] for key in specs}

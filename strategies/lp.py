@@ -9,6 +9,7 @@ import numpy as np
 
 from tournament import Decision, Observation, Strategy, Team
 from tournament.arena import Arena
+from tournament.lag import OrdersInFlight
 from tournament.limits import MAX_HORIZON
 from tournament.lp_backends import BACKENDS, Solution, solve_step
 from tournament.lp_model import REDUCTIONS, TIES, team_graph
@@ -54,11 +55,9 @@ def attacker_routes(arena: Arena, attackers: np.ndarray) -> np.ndarray:
     return np.unique(np.concatenate(route))
 
 
-LAG_MEMORY = 8
-"""Orders kept to tell how many steps the observations lag."""
 LAGS = ("none", "orders")
 """Lag compensation: plan from the units as seen, or as the orders in flight will place
-them (``_LPPlanner.own_positions``)."""
+them (``tournament.lag``)."""
 RECOMMENDED_ATTACK = (
     'lp-attack:horizon=8,predictor="g-combined:first=g-attack,second=g-velocity",w_togo=0.3'
 )
@@ -77,21 +76,12 @@ class _LPPlanner(Strategy):
 
     lag: str = "none"
     lead: float = 3.0
-    _sent: list[np.ndarray]
-    _lags: list[int]
+    _orders: OrdersInFlight
 
     def start(self, arena: Arena, team: Team, rng: np.random.Generator) -> None:
         """Keep the arena, team and generator; forget the orders of a previous match."""
         super().start(arena, team, rng)
-        self._sent, self._lags = [], []
-
-    def _steps_behind(self, seen: np.ndarray) -> int:
-        """How many of its own orders the observation lags: k when every unit is seen where
-        the order sent k steps ago put it (1 on the simple engine), else 1."""
-        for k in range(1, len(self._sent) + 1):
-            if np.array_equal(self._sent[-k], seen):
-                return k
-        return 1
+        self._orders = OrdersInFlight()
 
     def own_positions(self, obs: Observation) -> tuple[np.ndarray, int]:
         """Where to plan own units from, and how many stages ahead of what is seen the enemy
@@ -99,24 +89,19 @@ class _LPPlanner(Strategy):
 
         ``lag = "none"``: as seen. ``lag = "orders"``: seen k orders late (the state and the
         orders both travel), each unit is planned from where the last order sent takes it
-        (a unit seen farther than one move from that is planned from where it was seen: its
-        order was lost), and the enemy, seen as late, is predicted from ``lead`` times
-        k - 1 stages further on (k the median over the last ``LAG_MEMORY`` steps)."""
+        (``OrdersInFlight.plan_from``), and the enemy, seen as late, is predicted from
+        ``lead`` times k - 1 stages further on (k the median over the last ``LAG_MEMORY``
+        steps)."""
         seen = np.asarray(obs.own, dtype=np.int64)
-        if self.lag != "orders" or not self._sent or self._sent[-1].shape != seen.shape:
+        if self.lag != "orders":
             return seen, 0
-        sent = self._sent[-1]
-        near = self.arena.is_step(seen, sent)
-        self._lags = [*self._lags[-(LAG_MEMORY - 1):], self._steps_behind(seen) - 1]
-        late = float(np.median(self._lags))  # one robot held up is not the network's lag
-        return np.where(near, sent, seen), round(self.lead * late)
+        own, late = self._orders.plan_from(self.arena, seen)
+        return own, round(self.lead * late)
 
     def remember(self, moves: np.ndarray) -> np.ndarray:
         """Keep the orders sent (for ``own_positions``, with lag compensation) and return
         them."""
-        if self.lag == "orders":
-            self._sent = [*self._sent[-(LAG_MEMORY - 1):], np.array(moves, dtype=np.int64)]
-        return moves
+        return self._orders.remember(moves) if self.lag == "orders" else moves
 
     @property
     def uses_oracle(self) -> bool:

@@ -10,10 +10,11 @@ from tournament.strategies.distributed import DistributedDefense
 from tournament.strategies.lp import LPAttack, LPDefense
 from tournament.strategies.policy import PolicyStrategy
 from tournament.strategies.predictors import BUILTIN_PREDICTORS
+from tournament.strategies.pursuit import Pursuit
 from tournament.strategies.scripted import Drone, RandomWalk, ScriptedPath
 
-BUILTIN = (Stay, Greedy, Assignment, ScriptedPath, Drone, RandomWalk, LPDefense, LPAttack,
-           DistributedDefense, PolicyStrategy)
+BUILTIN = (Stay, Greedy, Assignment, Pursuit, ScriptedPath, Drone, RandomWalk, LPDefense,
+           LPAttack, DistributedDefense, PolicyStrategy)
 
 
 @hookimpl

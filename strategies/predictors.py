@@ -8,7 +8,13 @@ from collections.abc import Hashable
 import numpy as np
 
 from tournament import Arena, Team
-from tournament.feedback import defense_kernel, distance_kernel, uniform_kernel, velocity_kernel
+from tournament.feedback import (
+    defense_kernel,
+    distance_kernel,
+    route_kernel,
+    uniform_kernel,
+    velocity_kernel,
+)
 from tournament.predictor import (
     Operator,
     PredictionError,
@@ -69,6 +75,33 @@ class GAlt(Predictor):
         """The same operator for every unit and stage."""
         n_dsn = None if self.n_dsn >= arena.neighbourhood + 1 else self.n_dsn
         op = cached_operator(arena, ("g-defense", n_dsn), lambda: defense_kernel(arena, n_dsn))
+        return _constant(op, situation, horizon)
+
+
+class GRoute(Predictor):
+    """Shortest-route walk (beyond the thesis): a G of the same kind as (4.34), built from
+    the distance to the DZ in moves rather than to its centre.
+
+    An attacker steps sideways (to a neighbour as far from the DZ) with probability
+    ``wander``, else to a neighbour closer to it (``tournament.feedback.route_kernel``): the
+    law by which ``scripted`` draws its paths, so against those this G is exact.
+
+    Parameters:
+        wander: probability of a sideways step (``scripted``'s default: 0.3).
+    """
+
+    name = "g-route"
+    teams = (Team.ATTACKER,)
+
+    def __init__(self, wander: float = 0.3) -> None:
+        if not 0.0 <= wander <= 1.0:
+            raise ValueError(f"wander must be in [0, 1], not {wander}")
+        self.wander = float(wander)
+
+    def schedule(self, arena: Arena, situation: Situation, horizon: int) -> Schedule:
+        """The same operator for every unit and stage."""
+        op = cached_operator(arena, ("g-route", self.wander),
+                             lambda: route_kernel(arena, self.wander))
         return _constant(op, situation, horizon)
 
 
@@ -248,4 +281,4 @@ class KnownPath(Predictor):
         return out
 
 
-BUILTIN_PREDICTORS = (GDefense, GAlt, GVelocity, GCombined, GAttack, Uniform, KnownPath)
+BUILTIN_PREDICTORS = (GDefense, GAlt, GRoute, GVelocity, GCombined, GAttack, Uniform, KnownPath)

@@ -113,6 +113,33 @@ def defense_kernel(arena: Arena, n_dsn: int | None = None) -> sp.csr_matrix:
     )
 
 
+def route_kernel(arena: Arena, wander: float) -> sp.csr_matrix:
+    """An attacker walking into the DZ by moves (beyond the thesis): with probability
+    ``wander`` to a neighbour as far from the DZ (in moves), else to one closer, each of its
+    kind equally likely (staying where there is none). This is the law ``scripted`` draws
+    its paths by, as (4.34) is the one ``random-walk`` moves by. Computed once per arena and
+    ``wander``."""
+    def build() -> sp.csr_matrix:
+        src, dst = moves(arena, Team.ATTACKER)
+        dist = arena.dist_to_dz
+        n = arena.n_sectors
+        step = src != dst
+        closer = step & (dist[dst] < dist[src])
+        level = step & (dist[dst] == dist[src])
+        n_closer = np.bincount(src, weights=closer, minlength=n)[src]
+        n_level = np.bincount(src, weights=level, minlength=n)[src]
+        sideways = np.where(n_level > 0, wander, 0.0)
+        onwards = 1.0 - sideways
+        with np.errstate(divide="ignore", invalid="ignore"):
+            p = (np.where(closer, onwards / n_closer, 0.0)
+                 + np.where(level, sideways / n_level, 0.0)
+                 + np.where(~step & (n_closer == 0), onwards, 0.0))
+        p = np.where(_fixed_rows(arena)[src], (src == dst).astype(np.float64), p)
+        return _kernel(arena, src, dst, p)
+
+    return arena.cached(("route_kernel", float(wander)), build)
+
+
 def uniform_kernel(arena: Arena, team: Team) -> sp.csr_matrix:
     """Every legal move of ``team`` (staying included) equally likely; computed once."""
     def build() -> sp.csr_matrix:

@@ -312,6 +312,8 @@ OURS = (
     ("Cornell engine", "capture radius 0.3 sector widths, top speed sqrt 2 sector widths per "
      "period, 10 integration substeps; latency and drop swept"),
     ("lag compensation", "`lag=orders`, `lead=3`, `g-alt:n_dsn=5`: ours, not the thesis's"),
+    ("the sweep's third defender", "`pursuit` (a solved capture game, lag-compensated): ours, "
+     "not the thesis's"),
     ("seeds", "the tournament's seed 0 and the match seeds derived from it"),
 )
 """The parameters of the reproduction that the thesis does not state: (what, our choice)."""
@@ -341,15 +343,23 @@ def compensated(spec: str, settings: dict[str, Any] = LAG_COMPENSATION) -> str:
     return format_label(variant.name, {**variant.params, **settings})
 
 
+PURSUIT = "pursuit"
+"""The sweep's defender beyond the LP (``tournament.strategies.pursuit``), lag-compensated."""
+SWEEP_VARIANTS = (("thesis", "the thesis's planner"), ("compensated", "with lag compensation"),
+                  ("pursuit", "`pursuit`, not an LP"))
+"""The sweep's defenders: key and title."""
+
+
 def cornell_sweep(store: Store, seeds: int, jobs: int,
                   on_progress: Callable[[str], None] | None = None) -> dict[tuple, Any]:
     """Figure 5.3's setting on the Cornell engine: lp-defense against scripted paths for
-    every latency and drop rate of the sweep, as the thesis plans and with lag compensation
-    (the same seeds); (latency, drop) -> {"thesis" | "compensated": infiltrations and
-    interceptions with confidence intervals}."""
+    every latency and drop rate of the sweep, as the thesis plans and with lag compensation,
+    and ``pursuit`` (the same seeds); (latency, drop) -> {"thesis" | "compensated" |
+    "pursuit": infiltrations and interceptions with confidence intervals}."""
     exp = next(e for e in experiments() if e.id == "fig-5.2")
     variants = {key: parse_variant(spec).label for key, spec in
-                (("thesis", exp.defender), ("compensated", compensated(exp.defender)))}
+                (("thesis", exp.defender), ("compensated", compensated(exp.defender)),
+                 ("pursuit", PURSUIT))}
     out = {}
     for latency in SWEEP_LATENCY:
         for drop in SWEEP_DROP:
@@ -359,7 +369,8 @@ def cornell_sweep(store: Store, seeds: int, jobs: int,
             config = TournamentConfig(defenders=tuple(variants.values()),
                                       attackers=(exp.attacker,), arenas=(exp.arena,),
                                       seeds=seeds, engine=engine,
-                                      name=f"thesis-cornell-{latency:g}-{drop:g}-{seeds}-lag")
+                                      name=f"thesis-cornell-{latency:g}-{drop:g}-{seeds}-lag-"
+                                           "pursuit")
             result = run_tournament(store, config, jobs=jobs)
             rows = [m for m in store.matches(result.run.id) if m["status"] == "normal"]
             cell = {}
@@ -390,10 +401,12 @@ def _sweep_section(doc: Document, sweep: dict[tuple, Any], out: Path, seeds: int
         "the orders it sent take them, and predicts the attackers from `lead` = 3 stages "
         "further on per step its observations lag behind its orders, with the 5 most "
         "promising sectors of G_alt instead of 6 (measured: the shifted prediction spreads, "
-        "the narrower one keeps it on the likely path).")
+        "the narrower one keeps it on the likely path). A third defender, not the thesis's, "
+        "plays on the same seeds: `pursuit`, which pairs each defender with one attacker and "
+        "moves as a one-on-one capture game solved for the arena says, against attackers "
+        "modelled as walks into the DZ, lag-compensated the same way.")
     headers = ["latency \\ drop", *[f"{d:.0%}" for d in SWEEP_DROP]]
-    for variant, title in (("thesis", "the thesis's planner"),
-                           ("compensated", "with lag compensation")):
+    for variant, title in SWEEP_VARIANTS:
         for key, label in (("infiltrations", "Infiltrations per match"),
                            ("interceptions", "Interceptions per match")):
             doc.paragraph(f"{label}, {title} (mean [95 % CI]):")
@@ -403,13 +416,14 @@ def _sweep_section(doc: Document, sweep: dict[tuple, Any], out: Path, seeds: int
     grids = {f"interceptions per match, {title}": np.array(
         [[sweep[lat, d][variant]["interceptions"]["mean"] for d in SWEEP_DROP]
          for lat in SWEEP_LATENCY])
-        for variant, title in (("thesis", "thesis"), ("compensated", "lag compensated"))}
+        for variant, title in (("thesis", "thesis"), ("compensated", "lag compensated"),
+                               ("pursuit", "pursuit"))}
     path = plots.heatmap_figure([f"latency {lat:g}" for lat in SWEEP_LATENCY],
                                 [f"drop {d:.0%}" for d in SWEEP_DROP], grids,
                                 out / "figures" / "cornell-sweep.png")
     doc.figure(path, "lp-defense against scripted paths on the Cornell engine: latency (rows, "
                      "planning periods) against drop rate (columns), without and with lag "
-                     "compensation")
+                     "compensation, and pursuit")
 
     def mean(lat: float, drop: float, variant: str) -> float:
         return sweep[lat, drop][variant]["interceptions"]["mean"]
@@ -418,6 +432,7 @@ def _sweep_section(doc: Document, sweep: dict[tuple, Any], out: Path, seeds: int
                                                                                 "thesis")
     worst_drop = mean(0.0, SWEEP_DROP[-1], "thesis")
     fixed, fixed_one = mean(0.5, 0.0, "compensated"), mean(1.0, 0.0, "compensated")
+    chase, chase_one = mean(0.5, 0.0, "pursuit"), mean(1.0, 0.0, "pursuit")
     holds = small >= 2.5
     doc.paragraph(
         f"{'Holds' if holds else 'Does not hold'} here for a small lag: with half a planning "
@@ -427,8 +442,8 @@ def _sweep_section(doc: Document, sweep: dict[tuple, Any], out: Path, seeds: int
         "is visible in the paths: a planner that sees its own robots where they were a "
         "fraction of a period ago sends them again to the sector they are already driving "
         f"to, so they stall every other period. With lag compensation: {fixed:.2f} at half a "
-        f"period, {fixed_one:.2f} at a full one. The thesis's Cornell runs do not say how "
-        "large their lag was.")
+        f"period, {fixed_one:.2f} at a full one; `pursuit`: {chase:.2f} and {chase_one:.2f}. "
+        "The thesis's Cornell runs do not say how large their lag was.")
 
 
 def _thesis_number(exp: Experiment, what: str) -> str:

@@ -18,6 +18,7 @@ from tournament.strategies.predictors import (
     GAttack,
     GCombined,
     GDefense,
+    GRoute,
     GVelocity,
     KnownPath,
     Uniform,
@@ -31,7 +32,8 @@ def random_sectors(arena, k, rng, *, defenders=False):
 
 
 @pytest.mark.parametrize("spec", ["g-defense", "g-alt", "g-alt:n_dsn=3", "g-velocity",
-                                  "g-combined", "uniform", "g-combined:second=uniform"])
+                                  "g-combined", "uniform", "g-combined:second=uniform", "g-route",
+                                  "g-route:wander=0"])
 def test_mass_is_conserved_and_never_on_obstacles(spec, arenas):
     predictor = predictor_registry().create(spec)
     rng = np.random.default_rng(0)
@@ -220,3 +222,20 @@ def test_predict_writes_no_file_unasked(tmp_path, capsys, monkeypatch):
     assert main(["predict", "thesis-300", "g-alt", "--positions", "0", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["figure"] is None
     assert list(tmp_path.iterdir()) == []
+
+
+def test_g_route_moves_every_attacker_one_move_closer_or_sideways(thesis):
+    rng = np.random.default_rng(1)
+    now = random_sectors(thesis, 3, rng)
+    out = GRoute(wander=0.3).predict(thesis, Situation(now, enemy_prev=now), 1)[0]
+    for unit, here in enumerate(now.tolist()):
+        there = np.flatnonzero(out[unit])
+        gap = thesis.dist_to_dz[there] - thesis.dist_to_dz[here]
+        assert set(gap.tolist()) <= {-1, 0}
+        assert out[unit, there[gap == -1]].sum() == pytest.approx(
+            1.0 if (gap == 0).sum() == 0 else 0.7)
+
+
+def test_g_route_refuses_a_wander_outside_0_1():
+    with pytest.raises(ValueError, match="wander"):
+        GRoute(wander=1.5)

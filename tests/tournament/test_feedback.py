@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -10,6 +12,7 @@ from tournament.feedback import (
     defense_kernel,
     distance_kernel,
     feedback_matrix,
+    route_kernel,
     uniform_kernel,
     velocity_kernel,
 )
@@ -107,6 +110,7 @@ def test_rows_are_distributions_on_every_shipped_arena(arenas):
     for name in arenas.names():
         arena = arenas.get(name)
         kernels = [defense_kernel(arena), defense_kernel(arena, 6)]
+        kernels += [route_kernel(arena, w) for w in (0.0, 0.3, 1.0)]
         for team in Team:
             kernels += [uniform_kernel(arena, team)]
             kernels += [velocity_kernel(arena, (dr, dc), team)
@@ -128,3 +132,24 @@ def test_identity_plus_b_g_is_the_kernel_transposed(arenas):
                        uniform_kernel(arena, Team.DEFENDER)):
             g = feedback_matrix(arena, kernel).toarray()
             assert np.allclose(np.eye(arena.n_sectors) + b @ g, kernel.toarray().T)
+
+
+def test_route_kernel_by_hand():
+    # (0, 1) in the 7 x 7 arena, DZ (3, 3): closer (1, 1), (1, 2); as far (0, 0), (0, 2), (1, 0)
+    arena = make_arena()
+    row = route_kernel(arena, 0.3).toarray()[sid(0, 1)]
+    expected = {sid(1, 1): 0.35, sid(1, 2): 0.35, sid(0, 0): 0.1, sid(0, 2): 0.1,
+                sid(1, 0): 0.1}
+    assert {int(s): round(float(row[s]), 12) for s in np.flatnonzero(row)} == expected
+    straight = route_kernel(arena, 0.0).toarray()[sid(0, 1)]
+    assert {int(s): float(straight[s]) for s in np.flatnonzero(straight)} == {
+        sid(1, 1): 0.5, sid(1, 2): 0.5}
+
+
+def test_scripted_paths_take_only_moves_the_route_kernel_allows(thesis, strategies):
+    kernel = route_kernel(thesis, 0.3).toarray()
+    for seed in range(5):
+        scripted = strategies.create("scripted")
+        scripted.start(thesis, Team.ATTACKER, np.random.default_rng(seed))
+        path = scripted.generate(int(np.flatnonzero(~thesis.dz_mask & thesis.free_mask)[seed]))
+        assert all(kernel[a, b] > 0 for a, b in itertools.pairwise(path))
