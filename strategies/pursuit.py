@@ -93,19 +93,20 @@ def capture_values(arena: Arena, kernel: sp.csr_matrix) -> tuple[np.ndarray, ...
 
 
 class Pursuit(Strategy):
-    """Pursuit by a solved capture game, for play with latency (beyond the thesis).
+    """Chase by a solved capture game.
 
-    Each defender is paired with one attacker (``scipy`` assignment, most total capture
-    probability) and moves as the one-on-one capture game says (``capture_values``, solved
-    once per arena by value iteration), against an attacker modelled as a walk into the DZ
-    (the ``g-route`` G, ``wander`` its chance of a sideways step). Where the attacker is
-    not known exactly, the move maximises the value averaged over where it may be (QMDP:
-    Littman, Cassandra and Kaelbling 1995). With ``lag = "orders"`` (``tournament.lag``)
-    each defender moves from where its last order takes it, and an attacker seen ``k``
-    orders late is taken to have made ``lead`` (k - 1) moves of the walk since: on the
-    Cornell engine with latency (section 5.2) the thesis's LP defense re-sends robots and
-    they stall; on the simple engine nothing lags and ``lag`` changes nothing. A defender
-    with no chance at any attacker closes in on the nearest.
+    Beyond the thesis, for play with latency too. Each defender is paired with one attacker
+    (``scipy`` assignment, most total capture probability) and moves as the one-on-one
+    capture game says (``capture_values``, solved once per arena by value iteration),
+    against an attacker modelled as a walk into the DZ (the ``g-route`` G, ``wander`` its
+    chance of a sideways step). Where the attacker is not known exactly, the move maximises
+    the value averaged over where it may be (QMDP: Littman, Cassandra and Kaelbling 1995).
+    With ``lag = "orders"`` (``tournament.lag``) each defender moves from where its last
+    order takes it, and an attacker seen ``k`` orders late is taken to have made ``lead``
+    (k - 1) moves of the walk since: on the Cornell engine with latency (section 5.2) the
+    thesis's LP defense re-sends robots and they stall; on the simple engine nothing lags
+    and ``lag`` changes nothing. A defender with no chance at any attacker closes in on
+    the nearest.
 
     Parameters:
         wander: the modelled attackers' chance of a sideways step (``scripted``'s: 0.3).
