@@ -48,14 +48,15 @@ def _crossings(arena: Arena) -> tuple[np.ndarray, ...]:
 
 def capture_values(arena: Arena, kernel: sp.csr_matrix) -> tuple[np.ndarray, ...]:
     """The one-on-one capture game against an attacker that moves by ``kernel``, solved by
-    value iteration: (V, W, crossings, iterations).
+    value iteration: (V, W, d, d', a, a', P[a, a'], [sweeps]).
 
     V[d, a] is the probability that a defender at d, moving optimally and seeing the
     attacker at a every step, intercepts it before it gets into the DZ, under the arena's
     rules (SPEC section 1: both end a step in one sector, or in neighbouring ones under
     ``capture = "adjacent"``, or meet half-way under ``swap_intercepts``). W[d', a] is the
-    value of moving to d' while the attacker at a makes its move, half-way meetings left out
-    (``crossings`` adds them: (d, d', a, a') with their indices)."""
+    value of moving to d' while the attacker at a makes its move, half-way meetings left out:
+    the defender's move d -> d' meets the attacker's a -> a' half-way, with chance
+    P[a, a'], in each of the listed crossings (sorted by d)."""
     n = arena.n_sectors
     out = team_graph(arena, Team.DEFENDER).tables[0]
     ok = arena.defender_mask
