@@ -90,8 +90,8 @@ class _LPPlanner(Strategy):
         ``lag = "none"``: as seen. ``lag = "orders"``: seen k orders late (the state and the
         orders both travel), each unit is planned from where the last order sent takes it
         (``OrdersInFlight.plan_from``), and the enemy, seen as late, is predicted from
-        ``lead`` times k - 1 stages further on (k the median over the last ``LAG_MEMORY``
-        steps)."""
+        ``lead`` times k - 1 stages further on (k the median over the last
+        ``tournament.lag.LAG_MEMORY`` steps)."""
         seen = np.asarray(obs.own, dtype=np.int64)
         if self.lag != "orders":
             return seen, 0

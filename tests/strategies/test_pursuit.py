@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 import pytest
 
@@ -167,7 +165,5 @@ def test_pairs_each_defender_with_one_attacker(thesis):
     obs = Observation(0, own, np.ones(3, bool), enemy, np.ones(3, bool), enemy, own)
     nxt = pursuit.step(obs)
     # each defender steps towards the attacker on its side, not all towards one
-    for d, a in itertools.product(range(3), range(3)):
-        if d == a:
-            gap_now = thesis.grid_gap(own[d], enemy[a])
-            assert thesis.grid_gap(nxt[d], enemy[a]) < gap_now
+    for d in range(3):
+        assert thesis.grid_gap(nxt[d], enemy[d]) < thesis.grid_gap(own[d], enemy[d])
