@@ -161,7 +161,11 @@ class Pursuit(Strategy):
             moves_ = own
         else:
             moves_ = self._chase(own, np.asarray(obs.enemy)[active], round(self.lead * late))
-        return self.orders.remember(moves_) if self.lag == "orders" else moves_
+        if self.lag != "orders":
+            return moves_
+        # a unit whose order was lost is planned from where it is seen, which may be where
+        # another's order takes it: orders must not clash as the units are seen
+        return self.orders.remember(resolve_clashes(seen, moves_))
 
     def belief(self, enemy: np.ndarray, moves_on: int) -> np.ndarray:
         """(attackers, sectors): where each attacker may be after ``moves_on`` moves."""

@@ -11,6 +11,7 @@ from tournament.bench import square_arena
 from tournament.cornell import CornellOptions, play_cornell
 from tournament.engine import play_match
 from tournament.feedback import route_kernel
+from tournament.game import validate_orders
 from tournament.strategies.pursuit import MAX_SECTORS, Pursuit, capture_values
 
 ARENA = {"width": 5, "height": 5, "defense_zone": {"sectors": [[2, 2]]},
@@ -167,3 +168,18 @@ def test_pairs_each_defender_with_one_attacker(thesis):
     # each defender steps towards the attacker on its side, not all towards one
     for d in range(3):
         assert thesis.grid_gap(nxt[d], enemy[d]) < thesis.grid_gap(own[d], enemy[d])
+
+
+def test_orders_never_clash_as_the_units_are_seen(arenas):
+    # found by random states: defender 2's order was lost, so it is planned from where it
+    # is seen, sector 63, where defender 3's last order takes it; both then hold 63
+    dlp = arenas.get("dlp-9v4")
+    pursuit = Pursuit()
+    pursuit.start(dlp, Team.DEFENDER, np.random.default_rng(0))
+    pursuit.orders.remember(np.array([71, 9, 48, 68, 67, 37, 57, 65, 80]))
+    pursuit.orders.remember(np.array([17, 12, 87, 63, 28, 98, 44, 86, 38]))
+    seen = np.array([31, 93, 63, 73, 81, 0, 93, 97, 72])
+    enemy, active = np.array([50, 57, 58, 82]), np.array([True, True, False, True])
+    obs = Observation(8, seen, np.ones(9, bool), enemy, active, enemy, seen)
+    orders = pursuit.step(obs)
+    validate_orders(dlp, Team.DEFENDER, seen, np.ones(9, bool), orders, one_move=False)
