@@ -24,8 +24,10 @@ from tournament.engine import versions
 
 QUICK_DESELECT = (
     "grid_100 or side_by_side or by_reduction or lp_tournament or inner_vs_l1 or default_tournament"
-    " or growth_with_sectors or lag_compensation"
+    " or growth_with_sectors or lag_compensation or defender_step_in_play"
 )
+"""The benchmarks ``--quick`` leaves out: each takes many seconds (the defenders' one, whole
+matches of six defenders, about 40)."""
 
 
 def machine() -> dict[str, str]:

@@ -193,8 +193,10 @@ def test_play_exits_1_and_says_why(test_plugins, capsys, how):
 
 def test_ctrl_c_stops_a_run_cleanly_and_it_resumes(tmp_path, test_plugins):
     db = tmp_path / "int.sqlite"
+    # 0.05 s a step: the run must still be going when the first 3 matches are stored (with
+    # 0.01 s the 24 matches were once all done in 1 s, before the interrupt arrived)
     args = [sys.executable, "-m", "tournament.cli", "run", "--db", str(db), "--name", "int",
-            "--defenders", "test-dawdler:seconds=0.01", "greedy", "--attackers", "drone",
+            "--defenders", "test-dawdler:seconds=0.05", "greedy", "--attackers", "drone",
             "--arenas", "small", "--seeds", "12", "--jobs", "2"]
     process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                start_new_session=True)
