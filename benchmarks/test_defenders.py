@@ -2,9 +2,8 @@
 10 ms per step at thesis size): ``assign`` and its model variants on ``thesis-300`` against
 the thesis's LP attack, the recommended one, drones and scripted paths, and ``pursuit`` (its
 capture game is solved in ``start``, once per arena and process: timed on its own), the
-planning time
-of every step of whole matches (the variants keep state from step to step), matches
-interleaved by seed."""
+planning time of every step of whole matches (the variants keep state from step to step),
+matches interleaved by seed."""
 
 from __future__ import annotations
 

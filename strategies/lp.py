@@ -9,7 +9,7 @@ import numpy as np
 
 from tournament import Decision, Observation, Strategy, Team
 from tournament.arena import Arena
-from tournament.lag import OrdersInFlight
+from tournament.lag import LAGS, OrdersInFlight
 from tournament.limits import MAX_HORIZON
 from tournament.lp_backends import BACKENDS, Solution, solve_step
 from tournament.lp_model import REDUCTIONS, TIES, team_graph
@@ -55,9 +55,6 @@ def attacker_routes(arena: Arena, attackers: np.ndarray) -> np.ndarray:
     return np.unique(np.concatenate(route))
 
 
-LAGS = ("none", "orders")
-"""Lag compensation: plan from the units as seen, or as the orders in flight will place
-them (``tournament.lag``)."""
 RECOMMENDED_ATTACK = (
     'lp-attack:horizon=8,predictor="g-combined:first=g-attack,second=g-velocity",w_togo=0.3'
 )

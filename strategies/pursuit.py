@@ -10,7 +10,7 @@ from scipy.optimize import linear_sum_assignment
 
 from tournament import Arena, Observation, Strategy, Team
 from tournament.feedback import moves, route_kernel
-from tournament.lag import OrdersInFlight
+from tournament.lag import LAGS, OrdersInFlight
 from tournament.lp_model import team_graph
 from tournament.moves import resolve_clashes
 
@@ -123,8 +123,8 @@ class Pursuit(Strategy):
                  lead: float = 1.0) -> None:
         if not 0.0 <= wander <= 1.0:
             raise ValueError(f"wander must be in [0, 1], not {wander}")
-        if lag not in ("none", "orders"):
-            raise ValueError(f"unknown lag compensation {lag!r}: none or orders")
+        if lag not in LAGS:
+            raise ValueError(f"unknown lag compensation {lag!r}: {' or '.join(LAGS)}")
         if not 0.0 <= lead <= 10.0:
             raise ValueError(f"lead must be from 0 to 10 moves per step of lag, not {lead}")
         self.wander, self.lag, self.lead = float(wander), lag, float(lead)

@@ -15,6 +15,9 @@ from tournament.arena import Arena
 
 LAG_MEMORY = 8
 """Orders kept to tell how many steps the observations lag."""
+LAGS = ("none", "orders")
+"""A planner's lag compensation: plan from the units as seen, or as the orders in flight
+will place them."""
 
 
 class OrdersInFlight:

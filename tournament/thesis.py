@@ -345,9 +345,10 @@ def compensated(spec: str, settings: dict[str, Any] = LAG_COMPENSATION) -> str:
 
 PURSUIT = "pursuit"
 """The sweep's defender beyond the LP (``tournament.strategies.pursuit``), lag-compensated."""
-SWEEP_VARIANTS = (("thesis", "the thesis's planner"), ("compensated", "with lag compensation"),
-                  ("pursuit", "`pursuit`, not an LP"))
-"""The sweep's defenders: key and title."""
+SWEEP_VARIANTS = (("thesis", "the thesis's planner", "thesis"),
+                  ("compensated", "with lag compensation", "lag compensated"),
+                  ("pursuit", "`pursuit`, not an LP", "pursuit"))
+"""The sweep's defenders: key, title of its tables, title of its heat map."""
 
 
 def cornell_sweep(store: Store, seeds: int, jobs: int,
@@ -406,7 +407,7 @@ def _sweep_section(doc: Document, sweep: dict[tuple, Any], out: Path, seeds: int
         "moves as a one-on-one capture game solved for the arena says, against attackers "
         "modelled as walks into the DZ, lag-compensated the same way.")
     headers = ["latency \\ drop", *[f"{d:.0%}" for d in SWEEP_DROP]]
-    for variant, title in SWEEP_VARIANTS:
+    for variant, title, _ in SWEEP_VARIANTS:
         for key, label in (("infiltrations", "Infiltrations per match"),
                            ("interceptions", "Interceptions per match")):
             doc.paragraph(f"{label}, {title} (mean [95 % CI]):")
@@ -416,8 +417,7 @@ def _sweep_section(doc: Document, sweep: dict[tuple, Any], out: Path, seeds: int
     grids = {f"interceptions per match, {title}": np.array(
         [[sweep[lat, d][variant]["interceptions"]["mean"] for d in SWEEP_DROP]
          for lat in SWEEP_LATENCY])
-        for variant, title in (("thesis", "thesis"), ("compensated", "lag compensated"),
-                               ("pursuit", "pursuit"))}
+        for variant, _, title in SWEEP_VARIANTS}
     path = plots.heatmap_figure([f"latency {lat:g}" for lat in SWEEP_LATENCY],
                                 [f"drop {d:.0%}" for d in SWEEP_DROP], grids,
                                 out / "figures" / "cornell-sweep.png")
