@@ -231,3 +231,17 @@ def test_an_arena_given_as_a_path_is_shown_by_its_name(tmp_path, capsys):
     assert main(["show", "--db", str(tmp_path / "r.sqlite")]) == 0
     out = capsys.readouterr().out
     assert "mine: infiltrations" in out and "deep/folder" not in out
+
+
+def test_every_commands_help_reads_as_written():
+    """Descriptions are not %-formatted by argparse, help strings are: neither shows '%%'."""
+    import argparse
+
+    from tournament.cli import build_parser
+
+    parser = build_parser()
+    subs = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    assert len(subs.choices) >= 10
+    for name, sub in subs.choices.items():
+        text = sub.format_help()
+        assert "%%" not in text and "%(" not in text, name

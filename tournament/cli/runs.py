@@ -60,7 +60,7 @@ def register(sub: Any) -> None:
         "compare", help="paired difference of two strategies of one team",
         description="Infiltrations of FIRST minus those of SECOND, two strategies of one team, "
                     "over the matches both played against the same opponents on the same "
-                    "arenas and seeds, per arena and overall, with 95 %% bootstrap intervals "
+                    "arenas and seeds, per arena and overall, with 95 % bootstrap intervals "
                     "over seeds.")
     compare.add_argument("first", metavar="FIRST", help="strategy variant, as the run labels it")
     compare.add_argument("second", metavar="SECOND", help="strategy variant to compare with")
