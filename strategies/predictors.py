@@ -135,18 +135,25 @@ class GCombined(Predictor):
     """Combined feedback matrix, (4.58) (section 4.5.5): the average of two predictors' G.
 
     Since I + B (G_1 + G_2) / 2 is the average of the two operators, each stage's operator
-    is the mean of the two predictors' operators for that unit and stage.
+    is the mean of the two predictors' operators for that unit and stage; with ``share`` the
+    weighted mean ``share G_1 + (1 - share) G_2`` (beyond the thesis, which weighs both
+    alike), still a stochastic matrix.
 
     Parameters:
         first: the first predictor's spec (default g-alt, n_dsn = 6).
         second: the second predictor's spec (default g-velocity).
+        share: the first predictor's weight, from 0 to 1 (thesis: 0.5).
     """
 
     name = "g-combined"
 
-    def __init__(self, first: str = "g-alt", second: str = "g-velocity") -> None:
+    def __init__(self, first: str = "g-alt", second: str = "g-velocity",
+                 share: float = 0.5) -> None:
+        if not 0.0 <= share <= 1.0:
+            raise ValueError(f"share must be from 0 to 1, not {share}")
         self.first = _sub_predictor(first)
         self.second = _sub_predictor(second)
+        self.share = float(share)
 
     @property
     def teams(self) -> tuple[Team, ...]:  # type: ignore[override]
@@ -154,15 +161,20 @@ class GCombined(Predictor):
         return tuple(t for t in self.first.teams if t in self.second.teams)
 
     def schedule(self, arena: Arena, situation: Situation, horizon: int) -> Schedule:
-        """The mean of both schedules, stage by stage and unit by unit."""
+        """The weighted mean of both schedules, stage by stage and unit by unit."""
         a = self.first.schedule(arena, situation, horizon)
         b = self.second.schedule(arena, situation, horizon)
         made: dict[tuple[int, int], Operator] = {}
+        w = self.share
 
         def mean(x: Operator, y: Operator) -> Operator:
             if (id(x), id(y)) not in made:
-                key = None if x.key is None or y.key is None else ("mean", x.key, y.key)
-                build = lambda: Operator(((x.kernel + y.kernel) * 0.5).tocsr(), key)  # noqa: E731
+                key = None if x.key is None or y.key is None else ("mean", w, x.key, y.key)
+                if w == 0.5:  # (4.58) exactly as the thesis writes it
+                    build = lambda: Operator(((x.kernel + y.kernel) * 0.5).tocsr(), key)  # noqa: E731
+                else:
+                    build = lambda: Operator((x.kernel * w + y.kernel * (1.0 - w)).tocsr(),  # noqa: E731
+                                             key)
                 made[id(x), id(y)] = build() if key is None else arena.cached(key, build)
             return made[id(x), id(y)]
 

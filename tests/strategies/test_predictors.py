@@ -123,6 +123,22 @@ def test_g_combined_is_the_average_of_its_parts(thesis):
     assert np.allclose(one, expected)
 
 
+def test_g_combined_weighs_its_parts_by_share(thesis):
+    s = Situation(np.array([45, 200]), enemy_prev=np.array([44, 181]))
+    first, second = GAlt().predict(thesis, s, 4), GVelocity().predict(thesis, s, 4)
+    assert np.allclose(GCombined(share=1.0).predict(thesis, s, 4), first)
+    assert np.allclose(GCombined(share=0.0).predict(thesis, s, 4), second)
+    mixed = GCombined(share=0.2).predict(thesis, s, 4)
+    assert not np.allclose(mixed, GCombined().predict(thesis, s, 4))
+    # each stage's operator is the weighted mean, so one stage ahead the prediction is too
+    one = GCombined(share=0.2).predict(thesis, s, 1)
+    parts = 0.2 * GAlt().predict(thesis, s, 1) + 0.8 * GVelocity().predict(thesis, s, 1)
+    assert np.allclose(one, parts)
+    assert np.allclose(mixed.sum(axis=2), 1.0)
+    with pytest.raises(ValueError, match=r"share must be from 0 to 1, not 1\.5"):
+        GCombined(share=1.5)
+
+
 def test_g_attack_pulls_defenders_towards_the_most_probable_attackers(thesis):
     attacker = np.array([0])
     defender = np.array([thesis.sector(7, 6)])
