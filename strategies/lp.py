@@ -58,7 +58,8 @@ def attacker_routes(arena: Arena, attackers: np.ndarray) -> np.ndarray:
 RECOMMENDED_ATTACK = (
     'lp-attack:horizon=8,predictor="g-combined:first=g-attack,second=g-velocity",w_togo=0.3'
 )
-"""The LP attack the README recommends over the thesis's (cost-to-go, two predictors)."""
+"""The README's stronger LP attack (cost-to-go, (4.58)'s even mean of two predictors); the
+one ``assign:known=lp`` models (``share=0.15`` beats the thesis's against more defenders)."""
 
 
 class _LPPlanner(Strategy):

@@ -290,6 +290,23 @@ def test_the_recommended_attack_gets_past_defenders_that_stay_where_the_thesiss_
     assert got[STRONG_ATTACK] >= 3
 
 
+VELOCITY_ATTACK = ('lp-attack:predictor="g-combined:first=g-attack,second=g-velocity,'
+                   'share=0.15",w_togo=0.3,horizon=8')
+"""The README's attack that beats the thesis's against every built-in defender: the same,
+with the defenders predicted mostly (0.85) by the velocity feedback matrix."""
+
+
+def test_weighing_velocity_more_gets_past_assign_where_the_even_mean_does_not(
+        thesis, strategies):
+    """On thesis-300 against assign (400 seeds, README): 1.23 infiltrations per match with
+    share=0.15, 0.20 with (4.58)'s even mean, none with the thesis's attack."""
+    got = {spec: sum(play_match(thesis, strategies.create("assign"), strategies.create(spec),
+                                seed).outcome.infiltrations for seed in range(4))
+           for spec in ("lp-attack", STRONG_ATTACK, VELOCITY_ATTACK)}
+    assert got[VELOCITY_ATTACK] >= 2
+    assert got[VELOCITY_ATTACK] > max(got["lp-attack"], got[STRONG_ATTACK])
+
+
 def test_defense_cost_to_go_closes_in_on_the_attackers_routes(thesis, strategies):
     from tournament.strategies.lp import attacker_routes
 
