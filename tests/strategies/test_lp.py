@@ -298,7 +298,7 @@ with the defenders predicted mostly (0.85) by the velocity feedback matrix."""
 
 def test_weighing_velocity_more_gets_past_assign_where_the_even_mean_does_not(
         thesis, strategies):
-    """On thesis-300 against assign (400 seeds, README): 1.23 infiltrations per match with
+    """On thesis-300 against assign (400 seeds, README): 1.24 infiltrations per match with
     share=0.15, 0.20 with (4.58)'s even mean, none with the thesis's attack."""
     got = {spec: sum(play_match(thesis, strategies.create("assign"), strategies.create(spec),
                                 seed).outcome.infiltrations for seed in range(4))
