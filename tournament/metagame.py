@@ -31,6 +31,9 @@ from tournament.match_table import MatchTable, sorted_codes, sorted_ints
 
 META_BOOTSTRAP = 400
 """Bootstrap resamples for the meta-game's intervals (each solves four small LPs)."""
+RESAMPLE_BLOCK = 1_000_000
+"""Seed draws made at once for those resamples (a block of rounds, 8 bytes a draw); runs of
+up to this many rounds x seeds draw in one block, the stream of a single draw."""
 ALPHA = 100.0
 """alpha-rank's selection intensity, per infiltration per match."""
 POPULATION = 50
@@ -242,18 +245,21 @@ def metagame(matches: MatchTable | Iterable[dict[str, Any]], *,
     k = len(tensor["seeds"])
     boot: dict[str, list] = {"value": [], "x": [], "y": [], "rd": [], "ra": []}
     if k >= 2:
-        draw = np.random.default_rng(0).integers(0, k, size=(rounds, k))
-        times = np.bincount((draw + k * np.arange(rounds)[:, None]).ravel(),
-                            minlength=rounds * k).reshape(rounds, k).astype(np.float64)
-        shape = payoff.shape
-        resampled = zip((times @ sums.reshape(k, -1)).reshape(rounds, *shape),
-                        (times @ counts.reshape(k, -1)).reshape(rounds, *shape), strict=True)
-        for s, c in resampled:
-            sample = np.where(c > 0, s / np.maximum(c, 1), payoff)
-            v, bx, by = _nash(sample, rows, cols)
-            rd, ra = alpha_rank(sample)
-            for key, item in zip(boot, (v, bx, by, rd, ra), strict=True):
-                boot[key].append(item)
+        rng, shape = np.random.default_rng(0), payoff.shape
+        per = max(1, RESAMPLE_BLOCK // k)  # rounds per block: memory stays flat in the seeds
+        for first in range(0, rounds, per):
+            n = min(per, rounds - first)
+            draw = rng.integers(0, k, size=(n, k))
+            times = np.bincount((draw + k * np.arange(n)[:, None]).ravel(),
+                                minlength=n * k).reshape(n, k).astype(np.float64)
+            resampled = zip((times @ sums.reshape(k, -1)).reshape(n, *shape),
+                            (times @ counts.reshape(k, -1)).reshape(n, *shape), strict=True)
+            for s, c in resampled:
+                sample = np.where(c > 0, s / np.maximum(c, 1), payoff)
+                v, bx, by = _nash(sample, rows, cols)
+                rd, ra = alpha_rank(sample)
+                for key, item in zip(boot, (v, bx, by, rd, ra), strict=True):
+                    boot[key].append(item)
     arrays = {key: np.array(v) if v else None for key, v in boot.items()}
 
     def stats(key: str, point: np.ndarray | float) -> Any:

@@ -12,6 +12,7 @@ The file is marked as the tool's own (``PRAGMA application_id``, schema version 
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import socket
@@ -103,6 +104,10 @@ _SUMMARY_KEYS = ("arena", "defender", "attacker", "seed_index", "status", "at_fa
                  "infiltrations", "interceptions", "active", "planning_mean_s_defender",
                  "planning_mean_s_attacker", "planning_max_s_defender", "planning_max_s_attacker",
                  "fingerprint")
+_LABEL_COLUMNS = frozenset(i for i, k in enumerate(_SUMMARY_KEYS)
+                           if k in ("arena", "defender", "attacker", "status", "at_fault"))
+SCORE_BLOCK = 10_000
+"""Score rows ``Store.summary_table`` reads at a time."""
 
 
 def _planning_scalars(outcome: dict[str, Any]) -> list[float | None]:
@@ -423,19 +428,28 @@ class Store:
             yield dict(zip(_SUMMARY_KEYS, r, strict=True))
 
     def summary_table(self, run_id: int) -> MatchTable:
-        """``summary_rows`` as a ``MatchTable``, made from its columns (no dict per match)."""
+        """``summary_rows`` as a ``MatchTable``, made from its columns (no dict per match),
+        read ``SCORE_BLOCK`` rows at a time with each label kept once, so that the rows are
+        never all held beside the columns."""
+        columns: list[list[Any]] = [[] for _ in _SUMMARY_KEYS]
+        labels: dict[Any, Any] = {}
         rows = self._score_rows(run_id)
-        columns = zip(*rows, strict=True) if rows else [()] * len(_SUMMARY_KEYS)
-        return MatchTable(dict(zip(_SUMMARY_KEYS, columns, strict=True)), len(rows))
+        while block := list(itertools.islice(rows, SCORE_BLOCK)):
+            for k, (column, values) in enumerate(zip(columns, zip(*block, strict=True),
+                                                      strict=True)):
+                column.extend([labels.setdefault(v, v) for v in values]
+                              if k in _LABEL_COLUMNS else values)
+        return MatchTable(dict(zip(_SUMMARY_KEYS, columns, strict=True)), len(columns[0]))
 
-    def _score_rows(self, run_id: int) -> list[tuple]:
+    def _score_rows(self, run_id: int) -> Iterator[tuple]:
         order = "WHERE run_id = ? ORDER BY arena, defender, attacker, seed_index"
         if self._has_scores():
-            return self.db.execute(
+            yield from self.db.execute(
                 "SELECT arena, defender, attacker, seed_index, status, at_fault, steps, "
                 "infiltrations, interceptions, active, plan_mean_d, plan_mean_a, plan_max_d, "
                 f"plan_max_a, fingerprint FROM matches INDEXED BY matches_scores {order}",
-                (run_id,)).fetchall()
+                (run_id,))
+            return
         same = {tuple(r[:3]) for r in self.db.execute(
             "SELECT arena, defender, attacker FROM matches WHERE run_id = ? "
             "GROUP BY arena, defender, attacker HAVING COUNT(DISTINCT status || '|' || "
@@ -449,7 +463,8 @@ class Store:
             "json_extract(outcome, '$.planning_max_s.defender'), "
             f"json_extract(outcome, '$.planning_max_s.attacker') FROM matches {order}",
             (run_id,))
-        return [(*r, 0 if r[:3] in same else i) for i, r in enumerate(rows, 1)]
+        for i, r in enumerate(rows, 1):
+            yield (*r, 0 if r[:3] in same else i)
 
     def _has_scores(self) -> bool:
         """Whether the file has schema 3's score index (an older one read as it is has not)."""

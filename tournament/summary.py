@@ -316,7 +316,7 @@ def summary(matches: Matches, sample: Iterable[dict[str, Any]] | None = None
             "planning": planning_times(table, sample), "identical": identical}
 
 
-SUMMARY_VERSION = 3
+SUMMARY_VERSION = 4
 """Bumped whenever ``summary`` changes what it computes, so saved summaries are not reused."""
 
 

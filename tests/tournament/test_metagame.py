@@ -122,6 +122,23 @@ def test_a_game_that_never_varies_has_intervals_of_zero_width():
     assert weights["d1"]["low"] == pytest.approx(weights["d1"]["high"])
 
 
+def test_resamples_drawn_in_blocks_give_intervals_alike(monkeypatch):
+    """Draws for many seeds come a block of rounds at a time (memory flat in the seeds); up
+    to ``RESAMPLE_BLOCK`` draws it is one block, the stream of a single draw."""
+    import tournament.metagame as module
+
+    matches = matches_of(RPS, 30, noise=0.5)
+    whole = metagame(matches, rounds=200)
+    monkeypatch.setattr(module, "RESAMPLE_BLOCK", 200 * 30)
+    assert metagame(matches, rounds=200) == whole
+    monkeypatch.setattr(module, "RESAMPLE_BLOCK", 7 * 30)  # blocks of 7 rounds
+    blocks = metagame(matches, rounds=200)
+    assert blocks["payoff"] == whole["payoff"]
+    a, b = whole["value"], blocks["value"]
+    assert a["mean"] == b["mean"] and b["low"] < b["mean"] < b["high"]
+    assert abs((b["high"] - b["low"]) - (a["high"] - a["low"])) < 0.3 * (a["high"] - a["low"])
+
+
 def test_noise_widens_the_intervals_and_they_cover_the_estimate():
     game = metagame(matches_of(RPS, 30, noise=0.5), rounds=100)
     v = game["value"]

@@ -117,6 +117,26 @@ def test_a_schema_2_store_gains_the_score_columns_and_summarises_alike(tmp_path)
         assert con.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
 
 
+def test_the_summary_table_is_read_in_blocks_and_keeps_each_label_once(tmp_path, monkeypatch):
+    import tournament.store as store_module
+    from tournament.summary import summary
+
+    config = TournamentConfig(defenders=("stay", "greedy"), attackers=("scripted",),
+                              arenas=("small",), seeds=5, name="blocks")
+    with Store(tmp_path / "b.sqlite") as store:
+        run = run_tournament(store, config, executor="serial").run
+        whole = store.summary_table(run.id)
+        monkeypatch.setattr(store_module, "SCORE_BLOCK", 3)  # 10 rows: blocks of 3, 3, 3, 1
+        blocks = store.summary_table(run.id)
+        rows = list(store.summary_rows(run.id))
+    assert blocks.size == whole.size == len(rows) == 10
+    for key in rows[0]:
+        assert list(blocks.column(key)) == list(whole.column(key)) == [r[key] for r in rows]
+    defenders = blocks.column("defender")
+    assert len({id(d) for d in defenders}) == 2  # one object per label, not one per match
+    assert summary(blocks) == summary(rows)
+
+
 def test_read_only_and_damaged_files_give_one_clear_line(tmp_path, capsys):
     path = tmp_path / "ro.sqlite"
     Store(path).close()
