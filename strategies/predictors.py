@@ -170,11 +170,8 @@ class GCombined(Predictor):
         def mean(x: Operator, y: Operator) -> Operator:
             if (id(x), id(y)) not in made:
                 key = None if x.key is None or y.key is None else ("mean", w, x.key, y.key)
-                if w == 0.5:  # (4.58) exactly as the thesis writes it
-                    build = lambda: Operator(((x.kernel + y.kernel) * 0.5).tocsr(), key)  # noqa: E731
-                else:
-                    build = lambda: Operator((x.kernel * w + y.kernel * (1.0 - w)).tocsr(),  # noqa: E731
-                                             key)
+                build = lambda: Operator((x.kernel * w + y.kernel * (1.0 - w)).tocsr(),  # noqa: E731
+                                         key)
                 made[id(x), id(y)] = build() if key is None else arena.cached(key, build)
             return made[id(x), id(y)]
 
