@@ -168,7 +168,7 @@ def config_from_dict(data: dict[str, Any], *, source: str, default_name: str) ->
         value = data["time_limit"]
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
                 0 < value <= MAX_TIME_LIMIT):
-            raise fail("time_limit", f"must be a number of seconds from 0 to "
+            raise fail("time_limit", f"must be a number of seconds above 0 and at most "
                                      f"{MAX_TIME_LIMIT:g}, not {value!r}")
         out["time_limit"] = float(value)
     if "rules" in data:

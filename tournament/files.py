@@ -19,6 +19,10 @@ MAX_DEPTH = 32
 """Deepest nesting of tables and lists accepted in a file."""
 
 
+def _a(word: str) -> str:
+    return ("an " if word[:1] in "aeiou" else "a ") + word
+
+
 def read_text(path: Path | str, what: str, limit: int = MAX_FILE_BYTES) -> str:
     """A text file's contents, or a SpecError naming the file: missing, a folder, not a
     regular file (a FIFO or a device is never opened), too large, unreadable, not UTF-8."""
@@ -30,10 +34,10 @@ def read_text(path: Path | str, what: str, limit: int = MAX_FILE_BYTES) -> str:
     except OSError as exc:
         raise SpecError(f"{path}: cannot be read: {exc.strerror or exc}") from None
     if stat.S_ISDIR(info.st_mode):
-        raise SpecError(f"{path}: is a directory, not a {what} file")
+        raise SpecError(f"{path}: is a directory, not {_a(what)} file")
     if not stat.S_ISREG(info.st_mode):
         raise SpecError(f"{path}: is not a regular file (a device, FIFO or socket); "
-                        f"a {what} file must be one")
+                        f"{_a(what)} file must be one")
     if info.st_size > limit:
         raise SpecError(f"{path}: is {info.st_size} bytes; {what} files may have at most "
                         f"{limit}")
@@ -42,7 +46,7 @@ def read_text(path: Path | str, what: str, limit: int = MAX_FILE_BYTES) -> str:
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
         with os.fdopen(fd, "rb") as f:
             if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
-                raise SpecError(f"{path}: is not a regular file; a {what} file must be one")
+                raise SpecError(f"{path}: is not a regular file; {_a(what)} file must be one")
             data = f.read(limit + 1)
     except OSError as exc:
         raise SpecError(f"{path}: cannot be read: {exc.strerror or exc}") from None

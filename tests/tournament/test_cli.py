@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import subprocess
 import sys
@@ -10,6 +11,7 @@ from importlib.resources import files
 import pytest
 
 from tournament.cli import main
+from tournament.cli.common import seconds
 from tournament.record import MatchRecord
 
 
@@ -245,3 +247,20 @@ def test_every_commands_help_reads_as_written():
     for name, sub in subs.choices.items():
         text = sub.format_help()
         assert "%%" not in text and "%(" not in text, name
+
+
+@pytest.mark.parametrize(("text", "value"), [("none", None), ("off", None), ("0", None),
+                                             ("0.0", None), ("2.5", 2.5), ("3600", 3600.0)])
+def test_time_limit_zero_none_and_off_mean_no_limit(text, value):
+    assert seconds(text) == value
+
+
+@pytest.mark.parametrize("text", ["-0.5", "3601", "inf", "nan", "x"])
+def test_time_limit_out_of_range_names_what_is_allowed(text):
+    with pytest.raises(argparse.ArgumentTypeError, match="number of seconds"):
+        seconds(text)
+
+
+def test_a_folder_given_as_an_arena_is_named_so(tmp_path, capsys):
+    assert main(["play", str(tmp_path), "--no-board"]) == 2
+    assert f"{tmp_path}: is a directory, not an arena file" in capsys.readouterr().err

@@ -47,15 +47,18 @@ positive_int = bounded_int(1, MAX_SEED)
 
 
 def seconds(text: str) -> float | None:
-    if text.lower() in ("none", "off", "0"):
+    """A ``--time-limit`` value in seconds; None (no limit) for none, off or 0."""
+    if text.lower() in ("none", "off"):
         return None
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if value == 0:
+        return None
     if not 0 < value <= MAX_TIME_LIMIT:
-        raise argparse.ArgumentTypeError(f"{text} is not a number of seconds from 0 to "
-                                         f"{MAX_TIME_LIMIT:g} (or none)")
+        raise argparse.ArgumentTypeError(f"{text} is not a number of seconds above 0 and at most "
+                                         f"{MAX_TIME_LIMIT:g} (or none, or 0: no limit)")
     return value
 
 
