@@ -22,5 +22,15 @@ class SpecError(TournamentError):
     """A strategy or arena specification on the command line or in a file is invalid."""
 
 
+class EntryError(SpecError):
+    """One entry of a tournament's configuration (``key``: arenas, defenders, attackers)
+    names something that cannot be played; the message is ``key: fault``."""
+
+    def __init__(self, key: str, fault: str) -> None:
+        self.key = key
+        self.fault = fault
+        super().__init__(f"{key}: {fault}")
+
+
 class RegistrationError(TournamentError):
     """A plugin registered something invalid, or a name twice."""

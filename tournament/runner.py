@@ -23,7 +23,7 @@ from tournament.arena import ALL_PAIRS_LIMIT, Arena, Rules
 from tournament.config import TournamentConfig
 from tournament.engine import versions
 from tournament.engines import play
-from tournament.errors import SpecError, TournamentError
+from tournament.errors import EntryError, SpecError, TournamentError
 from tournament.seats import DEFAULT_MEMORY_LIMIT, TEAM_CODES, probe, set_heartbeat
 from tournament.store import Run, Store
 from tournament.strategy import Team
@@ -368,12 +368,17 @@ def check_config(config: TournamentConfig) -> None:
     process), and one that reads the enemy's script must be granted the oracle."""
     strategies, _ = _registries()
     config.check_size()
+    for key in ("arenas", "defenders", "attackers"):  # a twice-listed one would never finish
+        entries = getattr(config, key)
+        if len(set(entries)) != len(entries):
+            dup = next(e for e in entries if entries.count(e) > 1)
+            raise EntryError(key, f"{dup!r} is listed twice")
     matches = []
     for spec in config.arenas:
         try:
             arena = resolve_arena(spec, config.rules)
-        except SpecError as exc:
-            raise SpecError(f"arenas: {exc}") from None
+        except TournamentError as exc:  # an unknown name, or a broken arena file
+            raise EntryError("arenas", str(exc)) from None
         if arena.n_sectors <= ALL_PAIRS_LIMIT:  # computed once here, inherited by forked workers
             arena.distance_matrix, arena.defender_distance_matrix  # noqa: B018
         matches.append((arena, config.max_steps or arena.max_steps))
@@ -384,7 +389,7 @@ def check_config(config: TournamentConfig) -> None:
             except SpecError as exc:
                 fault = str(exc)
             if fault:
-                raise SpecError(f"{team.value}s: {fault}")
+                raise EntryError(f"{team.value}s", fault)
 
 
 def open_run(store: Store, config: TournamentConfig, resume: str | None = None
@@ -416,13 +421,16 @@ def run_tournament(
     on_match: Callable[[dict[str, Any], dict[str, Any]], None] | None = None,
     on_start: Callable[[int, int], None] | None = None,
     match_timeout: float | None = None,
+    checked: bool = False,
 ) -> RunResult:
-    """Play every match of ``config`` not yet stored, storing each as it finishes."""
+    """Play every match of ``config`` not yet stored, storing each as it finishes.
+    ``checked``: the caller has passed ``config`` through ``check_config`` already."""
     if resume is not None:
         run, config = open_run(store, config, resume)
         check_config(config)
     else:  # a run is registered only once its configuration is known to be valid
-        check_config(config)
+        if not checked:
+            check_config(config)
         run, config = open_run(store, config)
     keys = match_keys(config)
     done_keys = store.done_keys(run.id)

@@ -82,6 +82,28 @@ def test_errors(db, capsys, argv, message):
     assert message in capsys.readouterr().err
 
 
+@pytest.mark.parametrize(("config", "argv", "message"), [
+    ('defenders = ["scripted"]\nattackers = ["drone"]\narenas = ["small"]\n', [],
+     "cup.toml: defenders: strategy 'scripted' plays attacker, not defender"),
+    ('defenders = ["greedy"]\nattackers = ["drone"]\narenas = ["small", "small"]\n', [],
+     "cup.toml: arenas: 'small' is listed twice"),
+    ('defenders = ["greedy"]\nattackers = ["drone"]\narenas = ["lost/x.toml"]\n', [],
+     "cup.toml: arenas: "),
+    ('defenders = ["greedy"]\nattackers = ["drone"]\narenas = ["small"]\n',
+     ["--defenders", "stay", "stay:"], "error: defenders: 'stay' is listed twice"),
+    ('defenders = ["greedy"]\nattackers = ["drone"]\narenas = ["small"]\n',
+     ["--arenas", "small", "small"], "error: arenas: 'small' is listed twice"),
+])
+def test_a_bad_entry_names_its_file_or_option_and_makes_no_database(tmp_path, capsys, config,
+                                                                     argv, message):
+    path = tmp_path / "cup.toml"
+    path.write_text(config + "seeds = 1\n")
+    db = tmp_path / "r.sqlite"
+    assert main(["run", str(path), *argv, "--db", str(db)]) == 2
+    assert message in capsys.readouterr().err
+    assert not db.exists()
+
+
 def test_a_non_database_file_is_refused(tmp_path, capsys):
     bad = tmp_path / "bad.sqlite"
     bad.write_text("this is not sqlite")

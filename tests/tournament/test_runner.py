@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import signal
 import sqlite3
@@ -140,6 +141,20 @@ def test_bad_specs_fail_before_any_match(tmp_path):
                            arenas=("small",), seeds=1)
     with Store(tmp_path / "r.sqlite") as store, pytest.raises(SpecError, match="unknown "):
         run_tournament(store, bad, executor="serial")
+
+
+@pytest.mark.parametrize("twice", [{"arenas": ("small", "small")},
+                                   {"defenders": ("greedy", "greedy")},
+                                   {"attackers": ("drone", "drone")}])
+def test_an_entry_listed_twice_is_refused_before_a_run_is_made(tmp_path, twice):
+    from tournament.errors import EntryError
+
+    config = dataclasses.replace(SMALL, name="twice", **twice)
+    key = next(iter(twice))
+    with Store(tmp_path / "r.sqlite") as store:
+        with pytest.raises(EntryError, match=f"{key}: '.*' is listed twice"):
+            run_tournament(store, config, executor="serial")
+        assert store.find_run("twice") is None
 
 
 def count(db: Path) -> int:

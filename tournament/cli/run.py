@@ -23,7 +23,7 @@ from tournament.cli.common import (
     seconds,
 )
 from tournament.config import TournamentConfig, load_config
-from tournament.errors import SpecError
+from tournament.errors import EntryError, SpecError
 from tournament.limits import MAX_SEEDS, MAX_STEPS
 from tournament.store import Store
 from tournament.summary import run_summary
@@ -99,12 +99,19 @@ def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
 
 def cmd_run(args: argparse.Namespace, console: Console) -> int:
     """``tournament run``: play a tournament into the database, then report."""
-    from tournament.runner import run_tournament
+    from tournament.runner import check_config, run_tournament
 
     config = _config_from_args(args)
     config.check_size("the command line" if not args.config else args.config)
     if args.resume and (args.config or args.defenders or args.attackers or args.arenas):
         raise SpecError("--resume finishes a stored run as configured: give no configuration")
+    if not args.resume:  # before the database is made: a bad configuration leaves no file
+        try:
+            check_config(config)
+        except EntryError as exc:
+            if args.config and not getattr(args, exc.key):  # the entry is the file's
+                raise SpecError(f"{args.config}: {exc}") from None
+            raise
     status_console = Console(stderr=True) if args.json else console
     with Store(args.db) as store:
         steps = Steps(status_console, "matches")
@@ -121,7 +128,7 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
             with steps:
                 result = run_tournament(store, config, jobs=args.jobs, dask=args.dask,
                                         resume=args.resume, on_start=on_start,
-                                        on_match=on_match)
+                                        on_match=on_match, checked=not args.resume)
         except KeyboardInterrupt:
             status_console.print("[yellow]interrupted[/yellow]: every finished match is stored; "
                                  "run the same command again to resume")
