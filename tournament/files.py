@@ -109,3 +109,45 @@ def load_toml(path: Path | str, what: str) -> dict[str, Any]:
 def load_json(path: Path | str, what: str) -> Any:
     """Read and parse a JSON file of the given kind."""
     return parse_json(read_text(path, what), str(path))
+
+
+SQLITE_HEADER = b"SQLite format 3\x00"
+
+
+def output_file(path: Path | str, option: str, suffixes: tuple[str, ...] = ()) -> Path:
+    """A file the user asked to have written, checked before any work: a SpecError naming
+    ``option`` if its suffix is not one of ``suffixes`` (any, if empty), if it is a folder or
+    not a regular file, or if it holds a SQLite database (an export or a figure never
+    overwrites a results database)."""
+    path = Path(path)
+    if suffixes and path.suffix.lower() not in suffixes:
+        allowed = " or ".join(filter(None, [", ".join(suffixes[:-1]), suffixes[-1]]))
+        raise SpecError(f"{option} {path}: must end in {allowed}")
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        return path
+    except OSError as exc:
+        raise SpecError(f"{option} {path}: cannot be written: {exc.strerror or exc}") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise SpecError(f"{option} {path}: is a folder; name the file to write")
+    if not stat.S_ISREG(info.st_mode):
+        raise SpecError(f"{option} {path}: is not a regular file")
+    try:
+        with open(path, "rb") as f:
+            database = f.read(len(SQLITE_HEADER)) == SQLITE_HEADER
+    except OSError as exc:
+        raise SpecError(f"{option} {path}: cannot be written: {exc.strerror or exc}") from None
+    if database:
+        raise SpecError(f"{option} {path}: holds a SQLite database; it is not overwritten "
+                        "(name another file)")
+    return path
+
+
+def output_folder(path: Path | str, option: str) -> Path:
+    """A folder the user asked to have a report written into: a SpecError naming ``option``
+    if something other than a folder is there."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise SpecError(f"{option} {path}: is a file, not a folder")
+    return path

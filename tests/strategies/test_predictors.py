@@ -227,10 +227,13 @@ def test_predict_command_json_and_picture(tmp_path, capsys):
     (["--positions", "99:1"], "--positions: 99:1 is off the 20 x 15 grid"),
     (["--positions", "0", "--prev", "0,1"], "--prev: 2 sectors for 1 positions"),
     (["--positions", "0", "--team", "defender"], "predicts attackers, not defenders"),
+    (["--positions", "0", "--out", "map.sqlite"], "--out map.sqlite: must end in .png, .svg"),
 ])
 def test_predict_command_errors(argv, message, capsys, tmp_path):
-    code = main(["predict", "thesis-300", "g-alt", *argv, "--out", str(tmp_path / "x.png")])
-    assert code == 2 and message in capsys.readouterr().err
+    out = [] if "--out" in argv else ["--out", str(tmp_path / "x.png")]
+    code = main(["predict", "thesis-300", "g-alt", *argv, *out])
+    err = capsys.readouterr().err
+    assert code == 2 and message in err and "Traceback" not in err
 
 
 def test_predict_writes_no_file_unasked(tmp_path, capsys, monkeypatch):

@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from tournament.arena_file import arena_from_dict, arena_from_text, load_arena_file
 from tournament.config import config_from_dict, load_config
 from tournament.errors import TournamentError
-from tournament.files import MAX_DEPTH, MAX_FILE_BYTES, read_text
+from tournament.files import MAX_DEPTH, MAX_FILE_BYTES, output_file, output_folder, read_text
 from tournament.plan import load_state, state_from_data
 from tournament.record import load_record, record_from_data
 from tournament.store import Store
@@ -201,3 +201,31 @@ def test_a_huge_defense_zone_loads_in_memory_linear_in_the_sectors():
     assert arena.dist_to_dz.max() == 2 and len(arena.low_energy_zone) == 4 * 498 - 4
     grown_mib = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) / 1024
     assert grown_mib < 1024
+
+
+def test_an_output_file_is_checked_before_anything_is_written(tmp_path):
+    db = tmp_path / "results.sqlite"
+    Store(db).close()
+    kept = db.read_bytes()
+    with pytest.raises(TournamentError, match="holds a SQLite database"):
+        output_file(db, "--out")
+    with pytest.raises(TournamentError, match=r"--gif .*movie\.png: must end in \.gif"):
+        output_file(tmp_path / "movie.png", "--gif", (".gif",))
+    with pytest.raises(TournamentError, match=r"must end in \.png, \.svg or \.pdf"):
+        output_file(tmp_path / "map.jpg", "--out", (".png", ".svg", ".pdf"))
+    with pytest.raises(TournamentError, match="is a folder"):
+        output_file(tmp_path, "--out")
+    with pytest.raises(TournamentError, match="is not a regular file"):
+        output_file("/dev/null", "--out")
+    assert db.read_bytes() == kept
+    old = tmp_path / "old.csv"
+    old.write_text("id\n")  # an earlier export is overwritten, as asked
+    assert output_file(old, "--out") == old
+    assert output_file(tmp_path / "new.GIF", "--gif", (".gif",)).name == "new.GIF"
+
+
+def test_an_output_folder_must_not_be_a_file(tmp_path):
+    (tmp_path / "report").write_text("x")
+    with pytest.raises(TournamentError, match=r"--out .*report: is a file, not a folder"):
+        output_folder(tmp_path / "report", "--out")
+    assert output_folder(tmp_path / "new", "--out") == tmp_path / "new"

@@ -51,6 +51,17 @@ def test_replay_terminal_and_gif(run_db, tmp_path, capsys):
     assert gif.read_bytes()[:6] in (b"GIF89a", b"GIF87a")
 
 
+def test_replay_and_export_never_overwrite_the_results_database(run_db, tmp_path, capsys):
+    kept = run_db.read_bytes()
+    assert main(["replay", "1", "--db", str(run_db), "--gif", str(tmp_path / "m.png")]) == 2
+    assert "--gif" in capsys.readouterr().err and not (tmp_path / "m.png").exists()
+    assert main(["export", "rep", "--db", str(run_db), "--out", str(run_db)]) == 2
+    assert "holds a SQLite database" in capsys.readouterr().err
+    assert main(["report", "rep", "--db", str(run_db), "--out", str(run_db)]) == 2
+    assert "is a file, not a folder" in capsys.readouterr().err
+    assert run_db.read_bytes() == kept
+
+
 def test_replay_of_a_play_record(tmp_path, capsys):
     assert main(["play", "small", "greedy", "drone", "--json"]) == 0
     path = tmp_path / "m.json"

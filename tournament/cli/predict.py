@@ -13,8 +13,12 @@ from rich.table import Table
 
 from tournament.cli.common import bounded_int
 from tournament.errors import SpecError
+from tournament.files import output_file
 from tournament.plugins import arena_registry, predictor_registry
 from tournament.strategy import Team
+
+FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
+"""What ``--out`` may name: the formats the heat map is drawn in."""
 
 
 def register(sub: Any) -> None:
@@ -33,7 +37,7 @@ def register(sub: Any) -> None:
                          help="the team predicted (default: the predictor's first)")
     predict.add_argument("--horizon", type=bounded_int(1, 500), default=6,
                          help="stages to predict, N_p (default 6)")
-    predict.add_argument("--out", help="write the heat map to this PNG file")
+    predict.add_argument("--out", help="write the heat map to this file (.png, .svg or .pdf)")
     predict.add_argument("--json", action="store_true", help="print the summary as JSON")
     predict.set_defaults(run=cmd_predict)
 
@@ -69,6 +73,8 @@ def cmd_predict(args: argparse.Namespace, console: Console) -> int:
     from tournament.plots import prediction_figure
     from tournament.predictor import Situation
 
+    if args.out:
+        output_file(args.out, "--out", FIGURE_SUFFIXES)
     arena = arena_registry().resolve(args.arena)
     predictor = predictor_registry().create(args.predictor)
     positions = parse_sectors(args.positions, arena, "--positions")

@@ -13,6 +13,7 @@ from rich.text import Text
 
 from tournament.cli.common import Steps, bounded_int, db_argument, positive_int
 from tournament.errors import SpecError, TournamentError
+from tournament.files import output_file, output_folder
 from tournament.limits import MAX_SEEDS
 from tournament.plugins import arena_registry
 from tournament.record import MatchRecord, load_record, record_from_data
@@ -72,7 +73,7 @@ def cmd_report(args: argparse.Namespace, console: Console) -> int:
 
     with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
-        out = Path(args.out) if args.out else Path("reports") / run.name
+        out = output_folder(args.out or Path("reports") / run.name, "--out")
         with Steps(console, f"report of {run.name}", 5) as steps:
             md, page = write_report(store, run, out, on_progress=lambda text: steps.advance(
                 1, text))
@@ -87,6 +88,7 @@ def cmd_reproduce(args: argparse.Namespace, console: Console) -> int:
 
     from tournament.thesis import reproduce
 
+    output_folder(args.out, "--out")
     with tempfile.TemporaryDirectory() as scratch:
         db = args.db or Path(scratch) / "reproduce.sqlite"
         with Store(db) as store, Steps(console, "reproducing chapter 5") as steps:
@@ -100,6 +102,7 @@ def cmd_bench(args: argparse.Namespace, console: Console) -> int:
     """``tournament bench``: benchmarks and scaling, written up."""
     from tournament.bench import write_bench_report
 
+    output_folder(args.out, "--out")
     with Steps(console, "benchmarking") as steps:
         try:
             md, page = write_bench_report(Path(args.out), quick=args.quick,
@@ -135,6 +138,9 @@ def _load_replay(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
 def cmd_replay(args: argparse.Namespace, console: Console) -> int:
     """``tournament replay``: a stored match, step by step."""
     import time
+
+    if args.gif:
+        output_file(args.gif, "--gif", (".gif",))
 
     from rich.live import Live
 

@@ -14,6 +14,7 @@ from rich.table import Table
 
 from tournament.cli.common import db_argument, print_summary
 from tournament.errors import SpecError
+from tournament.files import output_file
 from tournament.render import arena_label, difference_text
 from tournament.store import Store
 from tournament.summary import paired_difference, run_summary
@@ -187,6 +188,8 @@ def cmd_export(args: argparse.Namespace, console: Console) -> int:
     import csv
     import io
 
+    if args.out:
+        output_file(args.out, "--out")
     with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
         matches = list(store.matches(run.id, records=args.format == "json"))
