@@ -34,12 +34,25 @@ def get_plugin_manager() -> pluggy.PluginManager:
             pm.register(importlib.import_module(name), name=name)
         for name in filter(None, (m.strip() for m in os.environ.get(PLUGINS_ENV, "").split(","))):
             try:
-                pm.register(importlib.import_module(name), name=name)
+                module = importlib.import_module(name)
             except ImportError as exc:
                 raise RegistrationError(f"${PLUGINS_ENV}: cannot import {name!r}: {exc}"
                                         ) from None
+            except Exception as exc:  # the module itself failed as it was imported
+                raise RegistrationError(f"${PLUGINS_ENV}: importing {name!r} failed: "
+                                        f"{type(exc).__name__}: {exc}") from None
+            try:
+                pm.register(module, name=name)
+            except pluggy.PluginValidationError as exc:
+                raise RegistrationError(f"${PLUGINS_ENV}: {exc}") from None
         if not os.environ.get(DISABLE_AUTOLOAD_ENV):
-            pm.load_setuptools_entrypoints(ENTRY_POINT_GROUP)
+            try:
+                pm.load_setuptools_entrypoints(ENTRY_POINT_GROUP)
+            except Exception as exc:  # a broken installed plugin: say which, and the way out
+                raise RegistrationError(
+                    f"an installed plugin (entry point group {ENTRY_POINT_GROUP!r}) failed to "
+                    f"load: {type(exc).__name__}: {exc} (set {DISABLE_AUTOLOAD_ENV}=1 to run "
+                    "without installed plugins)") from None
         _pm = pm
     return _pm
 

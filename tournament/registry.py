@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import difflib
+import os
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -212,6 +213,10 @@ class ArenaRegistry(Registry):
             if isinstance(source, Arena):
                 self.add(name or source.name, source, plugin)
                 return
+            if not isinstance(source, (str, os.PathLike)) and not hasattr(source, "read_text"):
+                raise RegistrationError(
+                    f"plugin {plugin!r} registered {source!r}, which is not an arena: give an "
+                    "Arena, or the path of an arena .toml file")
             if not hasattr(source, "read_text"):
                 source = Path(source)
             self.add(name or Path(str(source)).stem, source, plugin)

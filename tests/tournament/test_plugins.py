@@ -160,3 +160,45 @@ def test_every_builtin_parameter_is_documented():
     missing = [f"{cls.name}.{p.name}" for cls in (*BUILTIN, *BUILTIN_PREDICTORS)
                for p in cls.parameters() if not p.doc.strip()]
     assert missing == []
+
+
+def test_registering_a_non_arena_is_refused():
+    class Bad:
+        @hookimpl
+        def register_arenas(self, register):
+            register(object())
+
+    pm = get_plugin_manager()
+    pm.register(Bad(), name="bad-arenas")
+    try:
+        with pytest.raises(RegistrationError, match=r"bad-arenas.*which is not an arena"):
+            arena_registry()
+    finally:
+        pm.unregister(name="bad-arenas")
+
+
+@pytest.mark.parametrize(("source", "message"), [
+    ("raise RuntimeError('boom')", r"importing 'broken_plugin' failed: RuntimeError: boom"),
+    ("from tournament import hookimpl\n\n@hookimpl\ndef register_strategies(registry):\n"
+     "    pass\n", r"Plugin 'broken_plugin' for hook 'register_strategies'"),
+])
+def test_a_broken_plugin_module_is_named_not_a_traceback(source, message, tmp_path,
+                                                         monkeypatch):
+    (tmp_path / "broken_plugin.py").write_text(source)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(plugins_module, "_pm", None)
+    monkeypatch.setenv(plugins_module.PLUGINS_ENV, "broken_plugin")
+    with pytest.raises(RegistrationError, match=r"\$TOURNAMENT_PLUGINS: " + message):
+        plugins_module.get_plugin_manager()
+
+
+def test_a_broken_installed_plugin_names_the_way_out(monkeypatch):
+    def load(self, group, name=None):
+        raise ImportError("No module named 'gone'")
+
+    monkeypatch.setattr(plugins_module, "_pm", None)
+    monkeypatch.setattr("pluggy.PluginManager.load_setuptools_entrypoints", load)
+    monkeypatch.delenv(plugins_module.DISABLE_AUTOLOAD_ENV, raising=False)
+    with pytest.raises(RegistrationError, match=r"installed plugin .* No module named 'gone' "
+                                                r"\(set TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD=1"):
+        plugins_module.get_plugin_manager()
