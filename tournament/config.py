@@ -124,6 +124,25 @@ class TournamentConfig:
         return len(self.defenders) * len(self.attackers) * len(self.arenas) * self.seeds
 
 
+MAX_RUN_NAME = 100
+"""Characters in a run's name (it names the report's folder too)."""
+
+
+def run_name_fault(name: str) -> str | None:
+    """What keeps ``name`` from naming a run (it becomes a folder name of reports), or None."""
+    if not name.strip():
+        return "must not be empty"
+    if len(name) > MAX_RUN_NAME:
+        return f"has {len(name)} characters, more than {MAX_RUN_NAME}"
+    if any(not ch.isprintable() for ch in name):
+        return "must not hold control characters (a newline, a tab)"
+    if "/" in name or "\\" in name or name in (".", ".."):
+        return "must not be a path: no / or \\, not . or .."
+    if name.startswith("-"):
+        return "must not start with - (it would read as an option)"
+    return None
+
+
 def load_config(path: str | Path) -> TournamentConfig:
     """Read a tournament TOML file; every fault names the file, the key and what is wrong."""
     path = Path(path)
@@ -208,7 +227,13 @@ def config_from_dict(data: dict[str, Any], *, source: str, default_name: str) ->
             if not isinstance(data[key], str) or (key == "name" and not data[key].strip()):
                 raise fail(key, "must be a non-empty string")
             out[key] = data[key].strip() if key == "name" else data[key]
-    out.setdefault("name", default_name)
+    if "name" in out and (fault := run_name_fault(out["name"])):
+        raise fail("name", fault)
+    if "name" not in out:
+        if fault := run_name_fault(default_name):
+            raise fail("name", f"the file's name {default_name!r} cannot name a run ({fault}); "
+                               "give name = \"...\"")
+        out["name"] = default_name
     config = TournamentConfig(**out)
     config.check_size(source)
     return config

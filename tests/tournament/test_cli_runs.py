@@ -104,6 +104,28 @@ def test_a_bad_entry_names_its_file_or_option_and_makes_no_database(tmp_path, ca
     assert not db.exists()
 
 
+@pytest.mark.parametrize("name", ["", "a/b", "line\nbreak", "x" * 101])
+def test_a_run_name_that_cannot_name_a_folder_is_refused(tmp_path, capsys, name):
+    db = tmp_path / "r.sqlite"
+    with pytest.raises(SystemExit) as info:
+        main(["run", "--arenas", "small", "--seeds", "1", "--name", name, "--db", str(db)])
+    assert info.value.code == 2 and "--name" in capsys.readouterr().err
+    assert not db.exists()
+
+
+def test_resume_needs_the_database_and_makes_none(tmp_path, capsys):
+    db = tmp_path / "none.sqlite"
+    assert main(["run", "--resume", "cup", "--db", str(db)]) == 2
+    assert "no such results database" in capsys.readouterr().err and not db.exists()
+
+
+def test_an_empty_database_variable_means_the_default(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("TOURNAMENT_DB", "")
+    assert main(["runs"]) == 2
+    assert "tournament.sqlite: no such results database" in capsys.readouterr().err
+
+
 def test_a_non_database_file_is_refused(tmp_path, capsys):
     bad = tmp_path / "bad.sqlite"
     bad.write_text("this is not sqlite")

@@ -69,6 +69,10 @@ def test_defaults_and_names():
     ({"rules": {"swap_intercepts": 1}}, "t.toml: rules.swap_intercepts: must be true or false"),
     ({"rules": {"capture": "near"}}, "t.toml: rules.capture: must be one of sector, adjacent"),
     ({"name": ""}, "t.toml: name: must be a non-empty string"),
+    ({"name": "../elsewhere"}, "t.toml: name: must not be a path"),
+    ({"name": "two\nlines"}, "t.toml: name: must not hold control characters"),
+    ({"name": "x" * 101}, "t.toml: name: has 101 characters, more than 100"),
+    ({"name": "-x"}, "t.toml: name: must not start with -"),
 ])
 def test_faults(data, message):
     with pytest.raises(SpecError) as info:
@@ -83,3 +87,12 @@ def test_file_faults(tmp_path):
     bad.write_text("seeds = [")
     with pytest.raises(SpecError, match=r"bad\.toml: is not valid TOML"):
         load_config(bad)
+
+
+def test_a_file_whose_name_cannot_name_a_run_asks_for_a_name(tmp_path):
+    path = tmp_path / "-cup.toml"
+    path.write_text('arenas = ["small"]\n')
+    with pytest.raises(SpecError, match=r"name: the file's name '-cup' cannot name a run"):
+        load_config(path)
+    path.write_text('name = "cup"\narenas = ["small"]\n')
+    assert load_config(path).run_name == "cup"

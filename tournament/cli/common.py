@@ -66,7 +66,7 @@ DEFAULT_DB = "tournament.sqlite"
 
 
 def db_argument(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--db", default=os.environ.get("TOURNAMENT_DB", DEFAULT_DB),
+    parser.add_argument("--db", default=os.environ.get("TOURNAMENT_DB") or DEFAULT_DB,
                         help=f"SQLite results database (default {DEFAULT_DB}, or "
                              "$TOURNAMENT_DB)")
 

@@ -22,7 +22,7 @@ from tournament.cli.common import (
     print_summary,
     seconds,
 )
-from tournament.config import TournamentConfig, load_config
+from tournament.config import TournamentConfig, load_config, run_name_fault
 from tournament.errors import EntryError, SpecError
 from tournament.limits import MAX_SEEDS, MAX_STEPS
 from tournament.store import Store
@@ -58,11 +58,19 @@ def register(sub: Any) -> None:
                           "still in a worker process of its own)")
     run.add_argument("--dask", metavar="ADDRESS",
                      help="run on Dask: 'local' for a LocalCluster, or tcp://HOST:PORT")
-    run.add_argument("--name", help="the run's name (default: from the configuration)")
+    run.add_argument("--name", type=_run_name,
+                     help="the run's name (default: from the configuration)")
     run.add_argument("--resume", metavar="RUN", help="finish a stored run as it was configured")
     db_argument(run)
     run.add_argument("--json", action="store_true", help="print the run and its summary as JSON")
     run.set_defaults(run=cmd_run)
+
+
+def _run_name(text: str) -> str:
+    if fault := run_name_fault(text):
+        raise argparse.ArgumentTypeError(f"{text[:40]!r}{'...' if len(text) > 40 else ''} "
+                                         f"{fault}")
+    return text
 
 
 def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
@@ -105,7 +113,9 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
     config.check_size("the command line" if not args.config else args.config)
     if args.resume and (args.config or args.defenders or args.attackers or args.arenas):
         raise SpecError("--resume finishes a stored run as configured: give no configuration")
-    if not args.resume:  # before the database is made: a bad configuration leaves no file
+    if args.resume:  # a run to finish is in a database that exists
+        Store(args.db, readonly=True).close()
+    else:  # before the database is made: a bad configuration leaves no file
         try:
             check_config(config)
         except EntryError as exc:
