@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import json
 import re
 import shutil
 import subprocess
@@ -60,6 +61,17 @@ def test_replay_and_export_never_overwrite_the_results_database(run_db, tmp_path
     assert main(["report", "rep", "--db", str(run_db), "--out", str(run_db)]) == 2
     assert "is a file, not a folder" in capsys.readouterr().err
     assert run_db.read_bytes() == kept
+
+
+def test_a_record_that_does_not_fit_its_arena_names_the_file(tmp_path, capsys):
+    assert main(["play", "small", "greedy", "drone", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    data["attacker_positions"][1][0] = 81
+    path = tmp_path / "m.json"
+    path.write_text(json.dumps(data))
+    assert main(["replay", "--record", str(path), "--delay", "0"]) == 2
+    assert f"{path}: attacker_positions: sectors off the grid of arena 'small' (ids 0-80)" \
+        in capsys.readouterr().err
 
 
 def test_replay_of_a_play_record(tmp_path, capsys):

@@ -114,24 +114,26 @@ def cmd_bench(args: argparse.Namespace, console: Console) -> int:
 
 
 def _load_replay(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
-
-
     if args.record:
         record = load_record(Path(args.record))
         data = record.to_dict()
+        source = str(args.record)
     elif args.match is not None:
         with Store(args.db, readonly=True) as store:
             data = store.match_record(args.match)
-        record = record_from_data(data, f"match {args.match}")
+        source = f"match {args.match}"
+        record = record_from_data(data, source)
     else:
         raise SpecError("give a MATCH id or --record FILE")
     arena = arena_registry().resolve(args.arena or record.arena)
     if arena.digest != record.arena_digest:
-        raise SpecError(f"arena {arena.name!r} is not the one the match was played on "
+        raise SpecError(f"{source}: arena {arena.name!r} is not the one the match was played on "
                         f"(digest {arena.digest}, record {record.arena_digest}); give --arena")
     for key in ("defender_positions", "attacker_positions"):
-        if max((s for row in getattr(record, key) for s in row), default=0) >= arena.n_sectors:
-            raise SpecError(f"{key}: sectors off the grid of arena {arena.name!r}")
+        sectors = [s for row in getattr(record, key) for s in row]
+        if sectors and not 0 <= min(sectors) <= max(sectors) < arena.n_sectors:
+            raise SpecError(f"{source}: {key}: sectors off the grid of arena {arena.name!r} "
+                            f"(ids 0-{arena.n_sectors - 1})")
     return arena, data
 
 
