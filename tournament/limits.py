@@ -20,3 +20,6 @@ MAX_STEPS = 100_000
 
 MAX_HORIZON = 500
 """Largest planning horizon of an LP planner; on an arena also at most its ``max_steps``."""
+
+MAX_PREDICTION_VALUES = 50_000_000
+"""Largest prediction ``tournament predict`` computes (stages x units x sectors: 400 MB)."""

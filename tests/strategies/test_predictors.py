@@ -258,3 +258,14 @@ def test_g_route_moves_every_attacker_one_move_closer_or_sideways(thesis):
 def test_g_route_refuses_a_wander_outside_0_1():
     with pytest.raises(ValueError, match="wander"):
         GRoute(wander=1.5)
+
+
+def test_predict_refuses_a_prediction_too_large_to_hold(capsys, monkeypatch):
+    import tournament.cli.predict as command
+
+    monkeypatch.setattr(command, "MAX_PREDICTION_VALUES", 300 * 10)
+    assert main(["predict", "thesis-300", "g-alt", "--positions", "0", "--horizon", "10"]) == 0
+    capsys.readouterr()
+    assert main(["predict", "thesis-300", "g-alt", "--positions", "0", "--horizon", "11"]) == 2
+    assert "--horizon 11: 11 stages x 1 units x 300 sectors is more than the 3,000 values" \
+        in capsys.readouterr().err

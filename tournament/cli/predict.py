@@ -14,6 +14,7 @@ from rich.table import Table
 from tournament.cli.common import bounded_int
 from tournament.errors import SpecError
 from tournament.files import output_file
+from tournament.limits import MAX_PREDICTION_VALUES
 from tournament.plugins import arena_registry, predictor_registry
 from tournament.strategy import Team
 
@@ -84,6 +85,12 @@ def cmd_predict(args: argparse.Namespace, console: Console) -> int:
         raise SpecError("--positions: give at least one sector")
     if prev is not None and len(prev) != len(positions):
         raise SpecError(f"--prev: {len(prev)} sectors for {len(positions)} positions")
+    values = args.horizon * len(positions) * arena.n_sectors
+    if values > MAX_PREDICTION_VALUES:
+        raise SpecError(f"--horizon {args.horizon}: {args.horizon} stages x {len(positions)} "
+                        f"units x {arena.n_sectors} sectors is more than the "
+                        f"{MAX_PREDICTION_VALUES:,} values a prediction may hold; give a shorter "
+                        "horizon or fewer positions")
     team = Team(args.team) if args.team else predictor.teams[0]
     situation = Situation(positions, team, enemy_prev=prev, own=own)
     prediction = predictor.predict(arena, situation, args.horizon)
