@@ -22,6 +22,8 @@ they spare a learner the arena's geometry (``action_features`` reads them back).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from tournament.arena import _OFFSETS, Arena
@@ -84,6 +86,26 @@ def targets(arena: Arena, sectors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def action_masks(arena: Arena, team: Team, sectors: np.ndarray) -> np.ndarray:
     """(units, actions) int8: 1 where the action is a legal move for a unit at the sector."""
     return _tables(arena)[team.value][np.asarray(sectors, dtype=np.int64)]
+
+
+def checked_actions(arena: Arena, action: Any, units: int, where: str) -> np.ndarray:
+    """``action`` as one move index per unit, 0 to ``n_actions - 1``; anything else is a
+    ValueError that names ``where`` and what is wrong."""
+    n = n_actions(arena)
+    try:
+        values = np.asarray(action)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{where}: not an array of actions: {exc}") from None
+    if values.shape != (units,):
+        raise ValueError(f"{where}: one action per unit ({units}) expected, not an array of "
+                         f"shape {values.shape}")
+    if values.dtype.kind not in "iuf" or (values.dtype.kind == "f" and not (
+            np.isfinite(values).all() and (values == np.round(values)).all())):
+        raise ValueError(f"{where}: actions must be whole numbers, not {values.tolist()}")
+    values = values.astype(np.int64)
+    if ((values < 0) | (values >= n)).any():
+        raise ValueError(f"{where}: actions must be from 0 to {n - 1}, not {values.tolist()}")
+    return values
 
 
 def destinations(arena: Arena, team: Team, sectors: np.ndarray,

@@ -9,6 +9,9 @@ team's, shared by its agents and zero-sum: +1 to the defenders and -1 to the att
 interception, the reverse per infiltration. An attacker's agent terminates when it is
 intercepted or infiltrates; every agent when no attacker is left; the rest are truncated at the
 arena's step limit. ``reset(seed=s)`` plays the match a tournament plays with seed ``s``.
+An action is a move index, 0 (stay) to ``n_actions - 1``; anything else (an index out of
+range, a fraction, a wrong number of actions, an unknown agent) is a ValueError that says
+which. A legal index into an obstacle, the DZ (for defenders) or off the grid stays.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from tournament.arena import Arena
-from tournament.rl.encoding import n_actions, observation_size
+from tournament.rl.encoding import checked_actions, n_actions, observation_size
 from tournament.rl.match import SteppedMatch
 from tournament.strategy import Team
 
@@ -169,13 +172,22 @@ class RoboFlagParallelEnv(_Board, ParallelEnv):
         return self._observe(), {a: {} for a in self.agents}
 
     def step(self, actions: dict[str, int]):
-        """Every live agent's action (missing ones stay)."""
+        """Every live agent's action (missing ones stay; an agent that is done acts no more).
+        An unknown agent, or an action that is not a move index, is a ValueError."""
+        unknown = sorted(set(actions) - set(self.possible_agents), key=str)
+        if unknown:
+            raise ValueError(f"actions: unknown agent {unknown[0]!r} (agents: "
+                             f"{', '.join(self.possible_agents)})")
         orders = {}
         for team, units in self.units.items():
-            chosen = np.zeros(len(units), dtype=np.int64)
-            for i in units:
-                chosen[i] = int(actions.get(f"{team.value}_{i}", 0))
-            orders[team] = chosen
+            names = [f"{team.value}_{i}" for i in units]
+            given = [actions.get(name, 0) for name in names]
+            try:
+                orders[team] = checked_actions(self.arena, given, len(units), "actions")
+            except ValueError:
+                for name, value in zip(names, given, strict=True):  # which agent's it was
+                    checked_actions(self.arena, [value], 1, f"actions[{name!r}]")
+                raise
         reward = self.match.step(orders)
         over, cut = self.match.over, self.match.truncated
         done_attackers = self.match.attacker_done()
@@ -244,8 +256,10 @@ class RoboFlagTeamEnv(_Board, gymnasium.Env):
         return self._observe(), {}
 
     def step(self, action):
-        """One move per unit."""
-        reward = self.match.step({self.team: np.asarray(action, dtype=np.int64)})[self.team]
+        """One move per unit (a ValueError if ``action`` is not one move index per unit)."""
+        units = self.action_space.shape[0]
+        action = checked_actions(self.arena, action, units, "action")
+        reward = self.match.step({self.team: action})[self.team]
         terminated = self.match.over or (self.team is Team.ATTACKER
                                          and bool(self.match.attacker_done().all()))
         truncated = self.match.truncated and not terminated

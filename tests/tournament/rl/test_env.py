@@ -114,3 +114,33 @@ def test_render_draws_the_board():
     env.reset(seed=0)
     text = env.render()
     assert "D0" in text and "A0" in text and "[]" in text
+
+
+@pytest.mark.parametrize(("action", "message"), [
+    ([0], r"one action per unit \(3\) expected, not an array of shape \(1,\)"),
+    ([0, 0, 0, 0], r"one action per unit \(3\)"),
+    ([0, 9, 0], r"actions must be from 0 to 8, not \[0, 9, 0\]"),
+    ([-1, 0, 0], r"actions must be from 0 to 8"),
+    ([0.5, 0, 0], r"actions must be whole numbers"),
+    ([np.nan, 0, 0], r"actions must be whole numbers"),
+    (None, r"one action per unit"),
+])
+def test_team_env_refuses_an_action_that_is_not_a_move_per_unit(action, message):
+    env = RoboFlagTeamEnv("thesis-300", "defender")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action: " + message):
+        env.step(action)
+    env.step(np.array([0, 1, 2], dtype=np.int32))  # any integer dtype, in range, is taken
+    env.step([0.0, 1.0, 2.0])
+
+
+def test_parallel_env_refuses_unknown_agents_and_actions_out_of_range():
+    env = RoboFlagParallelEnv("small")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"unknown agent 'nobody' \(agents: defender_0"):
+        env.step({"nobody": 0})
+    with pytest.raises(ValueError, match=r"actions\['defender_1'\]: actions must be from 0 to 8"):
+        env.step({"defender_0": 0, "defender_1": 9})
+    with pytest.raises(ValueError, match=r"actions\['attacker_0'\]: .* whole numbers"):
+        env.step({"attacker_0": "north"})
+    env.step({"defender_0": np.int64(1)})  # and a missing agent stays
