@@ -24,10 +24,12 @@ from tournament.engine import versions
 
 QUICK_DESELECT = (
     "grid_100 or side_by_side or by_reduction or lp_tournament or inner_vs_l1 or default_tournament"
-    " or growth_with_sectors or lag_compensation or defender_step_in_play"
+    " or growth_with_sectors or lag_compensation or defender_step_in_play or thousand_baseline"
+    " or milp or highs"
 )
 """The benchmarks ``--quick`` leaves out: each takes many seconds (the defenders' one, whole
-matches of six defenders, about 40)."""
+matches of six defenders, about 40; the 1,000-match tournament 7; the MILP and HiGHS steps,
+the reference backends, 7 and 3)."""
 
 
 def machine() -> dict[str, str]:
