@@ -227,13 +227,10 @@ def config_from_dict(data: dict[str, Any], *, source: str, default_name: str) ->
             if not isinstance(data[key], str) or (key == "name" and not data[key].strip()):
                 raise fail(key, "must be a non-empty string")
             out[key] = data[key].strip() if key == "name" else data[key]
-    if "name" in out and (fault := run_name_fault(out["name"])):
-        raise fail("name", fault)
-    if "name" not in out:
-        if fault := run_name_fault(default_name):
-            raise fail("name", f"the file's name {default_name!r} cannot name a run ({fault}); "
-                               "give name = \"...\"")
-        out["name"] = default_name
+    name = out.setdefault("name", default_name)
+    if fault := run_name_fault(name):
+        raise fail("name", fault if "name" in data else f"the file's name {name!r} cannot name "
+                                                         f"a run ({fault}); give name = \"...\"")
     config = TournamentConfig(**out)
     config.check_size(source)
     return config

@@ -112,6 +112,7 @@ def load_json(path: Path | str, what: str) -> Any:
 
 
 SQLITE_HEADER = b"SQLite format 3\x00"
+"""The first bytes of every SQLite database file."""
 
 
 def output_file(path: Path | str, option: str, suffixes: tuple[str, ...] = ()) -> Path:
