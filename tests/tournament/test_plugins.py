@@ -91,17 +91,28 @@ def test_duplicate_name_is_refused_naming_both_plugins(capsys):
         pm.unregister(name="dup-plugin")
 
 
-def test_registering_a_non_strategy_is_refused():
-    class Bad:
-        @hookimpl
-        def register_strategies(self, register):
-            register(object)
+class NotAStrategy:
+    @hookimpl
+    def register_strategies(self, register):
+        register(object)
 
+
+class NotAnArena:
+    @hookimpl
+    def register_arenas(self, register):
+        register(object())
+
+
+@pytest.mark.parametrize(("plugin", "registry", "message"), [
+    (NotAStrategy, strategy_registry, r"bad-plugin.*not a Strategy subclass"),
+    (NotAnArena, arena_registry, r"bad-plugin.*which is not an arena"),
+])
+def test_registering_what_a_hook_does_not_take_is_refused(plugin, registry, message):
     pm = get_plugin_manager()
-    pm.register(Bad(), name="bad-plugin")
+    pm.register(plugin(), name="bad-plugin")
     try:
-        with pytest.raises(RegistrationError, match=r"bad-plugin.*not a Strategy subclass"):
-            strategy_registry()
+        with pytest.raises(RegistrationError, match=message):
+            registry()
     finally:
         pm.unregister(name="bad-plugin")
 
@@ -160,21 +171,6 @@ def test_every_builtin_parameter_is_documented():
     missing = [f"{cls.name}.{p.name}" for cls in (*BUILTIN, *BUILTIN_PREDICTORS)
                for p in cls.parameters() if not p.doc.strip()]
     assert missing == []
-
-
-def test_registering_a_non_arena_is_refused():
-    class Bad:
-        @hookimpl
-        def register_arenas(self, register):
-            register(object())
-
-    pm = get_plugin_manager()
-    pm.register(Bad(), name="bad-arenas")
-    try:
-        with pytest.raises(RegistrationError, match=r"bad-arenas.*which is not an arena"):
-            arena_registry()
-    finally:
-        pm.unregister(name="bad-arenas")
 
 
 @pytest.mark.parametrize(("source", "message"), [
