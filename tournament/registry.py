@@ -101,9 +101,24 @@ class ClassRegistry(Registry):
                 cls.parameters()
             except TypeError as exc:
                 raise RegistrationError(f"plugin {plugin!r}: {exc}") from None
+            if fault := self.fault(cls):
+                raise RegistrationError(f"plugin {plugin!r} registered {cls.__name__}, which "
+                                        f"{fault}")
             self.add(name or cls.name, cls, plugin)
 
         return register
+
+    def fault(self, cls: type[Configurable]) -> str | None:
+        """What keeps a class of the right base from being registered, or None: here, that
+        it names the teams it plays or predicts as ``Team`` members."""
+        teams = getattr(cls, "teams", None)
+        if isinstance(teams, property):  # the instance's, known once it is made
+            return None
+        if not isinstance(teams, (tuple, list)) or not teams or not all(
+                isinstance(t, Team) for t in teams):
+            return (f"has teams = {teams!r}: it must name its teams, e.g. (Team.DEFENDER,) "
+                    "or (Team.DEFENDER, Team.ATTACKER)")
+        return None
 
 
 class StrategyRegistry(ClassRegistry):
@@ -118,6 +133,14 @@ class StrategyRegistry(ClassRegistry):
     def get(self, name: str) -> type[Strategy]:
         """The strategy class called ``name``."""
         return self.entry(name).obj
+
+    def fault(self, cls: type[Configurable]) -> str | None:
+        """A strategy names its teams and defines ``step``."""
+        if fault := super().fault(cls):
+            return fault
+        if cls.step is Strategy.step:
+            return "defines no step(obs): a strategy's step returns its units' destinations"
+        return None
 
     def create(self, spec: str | Variant, team: Team | None = None) -> Strategy:
         """A strategy instance from ``NAME[:k=v,...]``, its parameters checked."""
@@ -190,6 +213,17 @@ class PredictorRegistry(ClassRegistry):
         from tournament.predictor import Predictor
 
         return Predictor
+
+    def fault(self, cls: type[Configurable]) -> str | None:
+        """A predictor names the teams it predicts and defines ``schedule`` or ``predict``."""
+        from tournament.predictor import Predictor
+
+        if fault := super().fault(cls):
+            return fault
+        if cls.schedule is Predictor.schedule and cls.predict is Predictor.predict:
+            return ("defines neither schedule() (its feedback matrices) nor predict() (the "
+                    "occupancy itself)")
+        return None
 
     def create(self, spec: str | Variant) -> Any:
         """A predictor instance from ``NAME[:k=v,...]``, its parameters checked."""

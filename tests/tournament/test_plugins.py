@@ -11,7 +11,13 @@ from tournament import Observation, Strategy, Team, hookimpl
 from tournament import plugins as plugins_module
 from tournament.cli import main
 from tournament.errors import RegistrationError
-from tournament.plugins import arena_registry, get_plugin_manager, strategy_registry
+from tournament.plugins import (
+    arena_registry,
+    get_plugin_manager,
+    predictor_registry,
+    strategy_registry,
+)
+from tournament.predictor import Predictor
 
 
 class Chaser(Strategy):
@@ -73,6 +79,9 @@ class Duplicate:
         class Other(Strategy):
             name = "greedy"
 
+            def step(self, obs: Observation):
+                return obs.own
+
         register(Other)
 
 
@@ -103,9 +112,46 @@ class NotAnArena:
         register(object())
 
 
+class NoTeams:
+    @hookimpl
+    def register_strategies(self, register):
+        class Nobody(Strategy):
+            name = "test-nobody"
+            teams = ("defender",)  # names, not Team members
+
+            def step(self, obs: Observation):
+                return obs.own
+
+        register(Nobody)
+
+
+class NoFeedback:
+    @hookimpl
+    def register_predictors(self, register):
+        class Blind(Predictor):
+            name = "test-blind"
+
+        register(Blind)
+
+
+class NoStep:
+    @hookimpl
+    def register_strategies(self, register):
+        class Idle(Strategy):
+            name = "test-idle"
+            teams = (Team.DEFENDER,)
+
+        register(Idle)
+
+
 @pytest.mark.parametrize(("plugin", "registry", "message"), [
     (NotAStrategy, strategy_registry, r"bad-plugin.*not a Strategy subclass"),
     (NotAnArena, arena_registry, r"bad-plugin.*which is not an arena"),
+    (NoTeams, strategy_registry, r"bad-plugin' registered Nobody, which has teams = "
+                                 r"\('defender',\): it must name its teams"),
+    (NoFeedback, predictor_registry, r"bad-plugin' registered Blind, which defines neither "
+                                     r"schedule\(\)"),
+    (NoStep, strategy_registry, r"bad-plugin' registered Idle, which defines no step\(obs\)"),
 ])
 def test_registering_what_a_hook_does_not_take_is_refused(plugin, registry, message):
     pm = get_plugin_manager()
