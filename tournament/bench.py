@@ -162,16 +162,23 @@ def exponent(rows: list[dict[str, float]]) -> float:
     return float(np.polyfit(x, y, 1)[0])
 
 
-def run_suites(root: Path, quick: bool, log: Callable[[str], None]) -> dict[str, Any]:
-    """The pytest-benchmark suites of ``benchmarks/``, as their JSON."""
+def run_suites(root: Path, quick: bool, log: Callable[[str], None],
+               select: str | None = None) -> dict[str, Any]:
+    """The pytest-benchmark suites of ``benchmarks/``, as their JSON; ``select``, a pytest
+    ``-k`` expression, runs only the benchmarks it names."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "bench.json"
         args = [sys.executable, "-m", "pytest", str(root / "benchmarks"), "-v",
                 "-p", "no:cacheprovider", f"--benchmark-json={out}"]
+        chosen = [f"not ({QUICK_DESELECT})"] if quick else []
+        chosen += [f"({select})"] if select else []
+        if chosen:  # one -k: pytest keeps only the last
+            args += ["-k", " and ".join(chosen)]
         if quick:
-            args += ["-k", f"not ({QUICK_DESELECT})", "--benchmark-max-time=0.2"]
+            args += ["--benchmark-max-time=0.2"]
         log("pytest benchmarks" + (" (quick)" if quick else ""))
         lines: list[str] = []
+        pytest_no_tests = 5  # pytest's exit code when nothing is selected
         with subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                               text=True, cwd=root) as proc:
             assert proc.stdout is not None
@@ -179,6 +186,10 @@ def run_suites(root: Path, quick: bool, log: Callable[[str], None]) -> dict[str,
                 lines.append(line)
                 if "::" in line and (" PASSED" in line or " FAILED" in line):
                     log(line.split("::", 1)[1].split(" ", 1)[0])
+        if proc.returncode == pytest_no_tests and select:
+            from tournament.errors import SpecError
+
+            raise SpecError(f"--select {select}: selects no benchmark")
         if proc.returncode != 0 or not out.exists():
             raise RuntimeError("the benchmark suites failed:\n" + "".join(lines)[-4000:])
         return json.loads(out.read_text())
@@ -196,18 +207,20 @@ def source_root() -> Path:
                           "that holds benchmarks/")
 
 
-def write_bench_report(out: Path, *, quick: bool = False,
+def write_bench_report(out: Path, *, quick: bool = False, select: str | None = None,
                        log: Callable[[str], None] = lambda _: None) -> tuple[Path, Path]:
-    """Run everything and write ``out/report.md`` and ``out/index.html``."""
+    """Run everything (or the benchmarks ``select`` names) and write ``out/report.md`` and
+    ``out/index.html``."""
     from tournament import plots
 
     root = source_root()
-    suites = run_suites(root, quick, log)
+    suites = run_suites(root, quick, log, select)
     series = scaling(quick, log)
     doc = Document("Benchmark report")
     info = machine()
     doc.paragraph(f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}"
-                  + (" in quick mode (fewer sizes and rounds)" if quick else "") + ".")
+                  + (" in quick mode (fewer sizes and rounds)" if quick else "")
+                  + (f", only the benchmarks `-k {select}` selects" if select else "") + ".")
     doc.table(["machine", ""], [[k, v] for k, v in info.items()])
     doc.paragraph("Times are medians. These machines are noisy: compare figures measured side "
                   "by side in one run (the ratios), not across reports.")

@@ -31,8 +31,11 @@ def test_machine_description():
 
 def test_quick_bench_writes_its_report(tmp_path, capsys):
     out = tmp_path / "bench"
-    assert main(["bench", "--quick", "--out", str(out)]) == 0
+    assert main(["bench", "--quick", "--select", "test_engine_step or test_defense_step",
+                 "--out", str(out)]) == 0
     md = (out / "report.md").read_text()
+    assert "only the benchmarks `-k test_engine_step or test_defense_step` selects" in md
+    assert "| glop |" in md and "| milp |" not in md  # selected, and quick leaves MILP out
     for heading in ("Planning step at thesis size", "Scaling", "Against sectors",
                     "Against horizon N_p", "Against units per side",
                     "Predictors, engine and tournament"):
@@ -40,3 +43,9 @@ def test_quick_bench_writes_its_report(tmp_path, capsys):
     assert len(re.findall(r"Fitted exponent: glop -?\d+\.\d+, flow -?\d+\.\d+", md)) == 3
     assert "test_engine_step" in md and "cores" in md
     assert len(list((out / "figures").glob("*.png"))) >= 4
+
+
+def test_a_selection_of_no_benchmark_is_an_error(tmp_path, capsys):
+    assert main(["bench", "--quick", "--select", "no_such_benchmark",
+                 "--out", str(tmp_path / "b")]) == 2
+    assert "--select no_such_benchmark: selects no benchmark" in capsys.readouterr().err

@@ -51,6 +51,9 @@ def register(sub: Any) -> None:
         description="Run the benchmark suites of benchmarks/ and the scaling runs, and write "
                     "reports/benchmarks/report.md and index.html (from the source checkout).")
     bench.add_argument("--quick", action="store_true", help="fewer sizes and rounds")
+    bench.add_argument("--select", metavar="EXPR",
+                       help="run only the benchmarks this pytest -k expression selects "
+                            "(e.g. step_cost); the scaling runs are always made")
     bench.add_argument("--out", default="reports/benchmarks", help="directory of the report")
     bench.set_defaults(run=cmd_bench)
 
@@ -106,6 +109,7 @@ def cmd_bench(args: argparse.Namespace, console: Console) -> int:
     with Steps(console, "benchmarking") as steps:
         try:
             md, page = write_bench_report(Path(args.out), quick=args.quick,
+                                          select=args.select,
                                           log=lambda text: steps.advance(1, text))
         except RuntimeError as exc:
             raise TournamentError(str(exc)) from None
