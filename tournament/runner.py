@@ -171,8 +171,10 @@ def run_serial(tasks: Iterable[dict[str, Any]], done: Done) -> None:
 
 
 def _worker_main(conn, beat) -> None:  # pragma: no cover - runs in the worker process
-    # Ctrl-C is the parent's to handle: it stops the workers, which print nothing.
+    # Ctrl-C and SIGTERM are the parent's to handle: it stops the workers, which print nothing
+    # (and a SIGTERM sent to a worker ends it, as multiprocessing expects).
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     set_heartbeat(beat)
     while True:
         task = conn.recv()

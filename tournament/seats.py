@@ -25,7 +25,7 @@ import signal
 import threading
 import time
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, Pipe
@@ -93,7 +93,7 @@ class Recipe:
 
 # -- signals: the time limit, a user's Ctrl-C, the worker's heartbeat ----------------------------
 
-_state = {"interrupted": False}
+_state = {"interrupted": False, "signal": int(signal.SIGINT)}
 _heartbeat: list[Any] = [None]
 
 
@@ -103,12 +103,34 @@ def _alarm(signum: int, frame: Any) -> None:
 
 def _sigint(signum: int, frame: Any) -> None:
     _state["interrupted"] = True
+    _state["signal"] = signum
     raise KeyboardInterrupt
 
 
 def user_interrupted() -> bool:
-    """Whether a real SIGINT (the user's Ctrl-C) reached this process."""
+    """Whether a real SIGINT (the user's Ctrl-C) or SIGTERM reached this process."""
     return _state["interrupted"]
+
+
+def stopped_by() -> tuple[str, int]:
+    """How the user stopped this process: ("interrupted", 130) for Ctrl-C, ("terminated",
+    143) for SIGTERM; the word to print and the exit code (128 + the signal)."""
+    signum = _state["signal"]
+    return ("terminated" if signum == signal.SIGTERM else "interrupted"), 128 + signum
+
+
+@contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """Within the block, SIGTERM (``kill PID``, a batch scheduler's stop) stops this process
+    as Ctrl-C does: the match in flight is given up, every finished one is kept."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _sigint)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def set_heartbeat(beat: Any) -> None:
@@ -629,6 +651,7 @@ def probe(recipe: Recipe, isolation: str, matches: Sequence[tuple[Arena, int]] =
         try:
             os.setsid()
             signal.signal(signal.SIGINT, signal.SIG_IGN)
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
             child.send_bytes(json.dumps(_made(recipe, matches)).encode())
         except BaseException:
             code = 1

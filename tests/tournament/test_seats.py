@@ -191,7 +191,11 @@ def test_play_exits_1_and_says_why(test_plugins, capsys, how):
     assert "defender" in text
 
 
-def test_ctrl_c_stops_a_run_cleanly_and_it_resumes(tmp_path, test_plugins):
+@pytest.mark.parametrize(("stop", "word", "code"), [
+    ("ctrl-c", "interrupted", 130),  # a terminal's Ctrl-C: SIGINT to the whole group
+    ("sigterm", "terminated", 143),  # kill PID, or a batch scheduler: SIGTERM to the command
+])
+def test_ctrl_c_stops_a_run_cleanly_and_it_resumes(tmp_path, test_plugins, stop, word, code):
     db = tmp_path / "int.sqlite"
     # 0.05 s a step: the run must still be going when the first 3 matches are stored (with
     # 0.01 s the 24 matches were once all done in 1 s, before the interrupt arrived)
@@ -211,11 +215,23 @@ def test_ctrl_c_stops_a_run_cleanly_and_it_resumes(tmp_path, test_plugins):
 
     while stored() < 3 and time.monotonic() < deadline and process.poll() is None:
         time.sleep(0.05)
-    os.killpg(process.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole group
+    if stop == "ctrl-c":
+        os.killpg(process.pid, signal.SIGINT)
+    else:
+        os.kill(process.pid, signal.SIGTERM)
     out, err = process.communicate(timeout=60)
     text = out.decode() + err.decode()
-    assert process.returncode == 130, text
-    assert "Traceback" not in text and text.count("interrupted") == 1, text
+    assert process.returncode == code, text
+    assert "Traceback" not in text and text.count(word) == 1, text
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:  # no worker of the run is left behind
+        try:
+            os.killpg(process.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.1)
+    else:
+        pytest.fail("a process of the stopped run is still alive")
     finish = subprocess.run(args, capture_output=True, text=True, check=False)
     assert finish.returncode == 0, finish.stderr[-2000:]
     with Store(db) as store:

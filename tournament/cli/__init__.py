@@ -14,6 +14,7 @@ from rich.markup import escape
 from tournament import __version__
 from tournament.cli import listing, play, predict, reports, run, runs
 from tournament.errors import TournamentError
+from tournament.seats import sigterm_as_interrupt, stopped_by
 from tournament.store import store_error
 
 COMMANDS = (play, run, runs, reports, listing, predict)
@@ -41,7 +42,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     console = Console()
     errors = Console(stderr=True)
     try:
-        return args.run(args, console)
+        with sigterm_as_interrupt():
+            return args.run(args, console)
     except TournamentError as exc:
         errors.print(f"[bold red]error:[/bold red] {escape(str(exc))}", highlight=False,
                      soft_wrap=True)
@@ -57,5 +59,6 @@ def main(argv: Sequence[str] | None = None) -> int:
                      highlight=False, soft_wrap=True)
         return 2
     except KeyboardInterrupt:
-        errors.print("interrupted")
-        return 130
+        word, code = stopped_by()
+        errors.print(word)
+        return code

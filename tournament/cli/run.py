@@ -25,6 +25,7 @@ from tournament.cli.common import (
 from tournament.config import TournamentConfig, load_config, run_name_fault
 from tournament.errors import EntryError, SpecError
 from tournament.limits import MAX_SEEDS, MAX_STEPS
+from tournament.seats import stopped_by
 from tournament.store import Store
 from tournament.summary import run_summary
 from tournament.variant import parse_variant
@@ -140,9 +141,10 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
                                         resume=args.resume, on_start=on_start,
                                         on_match=on_match, checked=not args.resume)
         except KeyboardInterrupt:
-            status_console.print("[yellow]interrupted[/yellow]: every finished match is stored; "
+            word, code = stopped_by()
+            status_console.print(f"[yellow]{word}[/yellow]: every finished match is stored; "
                                  "run the same command again to resume")
-            return 130
+            return code
         data = run_summary(store, result.run.id)
     if args.json:
         out = {"run": result.run.to_dict(), "played": result.played, "skipped": result.skipped,
