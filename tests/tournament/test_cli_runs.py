@@ -193,3 +193,20 @@ def test_the_capture_rule_is_a_tournament_option_recorded_with_each_match(db, ca
     with Store(db, readonly=True) as store:
         records = [m["record"] for m in store.matches(out["run"]["id"], records=True)]
     assert len(records) == 2 and all(r["rules"]["capture"] == "adjacent" for r in records)
+
+
+def test_filters_and_comparisons_name_what_the_run_has(tmp_path, capsys):
+    db = str(tmp_path / "f.sqlite")
+    assert main(["run", "--name", "f", "--defenders", "stay", "greedy", "--attackers", "drone",
+                 "--arenas", "small", "--seeds", "2", "--db", db]) == 0
+    capsys.readouterr()
+    assert main(["matches", "f", "--arena", "thesis-300", "--db", db]) == 2
+    assert "--arena thesis-300: the run has no such arena (small)" in capsys.readouterr().err
+    assert main(["matches", "f", "--strategy", "assign", "--db", db]) == 2
+    assert "the run has no such strategy (drone, greedy, stay)" in capsys.readouterr().err
+    assert main(["matches", "f", "--defender", "greedy:", "--json", "--db", db]) == 0
+    assert len(json.loads(capsys.readouterr().out)["matches"]) == 2  # read as the run labels it
+    assert main(["compare", "greedy", "greedy", "f", "--db", db]) == 2
+    assert "FIRST and SECOND are both 'greedy'" in capsys.readouterr().err
+    assert main(["compare", "greedy:", "stay", "f", "--json", "--db", db]) == 0
+    assert json.loads(capsys.readouterr().out)["first"] == "greedy"

@@ -18,6 +18,7 @@ from tournament.files import output_file
 from tournament.render import arena_label, difference_text
 from tournament.store import Store
 from tournament.summary import paired_difference, run_summary
+from tournament.variant import parse_variant
 
 
 def register(sub: Any) -> None:
@@ -142,6 +143,10 @@ def _common_team(rows: list[dict[str, Any]], first: str, second: str,
 def cmd_compare(args: argparse.Namespace, console: Console) -> int:
     """``tournament compare``: a paired difference of two strategies, per arena (or per
     opponent) and overall."""
+    args.first, args.second = (parse_variant(v).label for v in (args.first, args.second))
+    if args.first == args.second:
+        raise SpecError(f"compare: FIRST and SECOND are both {args.first!r}; name two "
+                        "strategies")
     with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
         rows = list(store.summary_rows(run.id))
@@ -224,10 +229,28 @@ MATCH_FIELDS = ("id", "arena", "defender", "attacker", "seed_index", "status", "
                 "steps", "infiltrations", "interceptions")
 
 
+def _check_filters(args: argparse.Namespace, config: dict[str, Any]) -> None:
+    """Refuse a filter naming an arena or strategy the run does not have (it would show an
+    empty list); strategy filters are read as the run labels variants."""
+    strategies = [*config["defenders"], *config["attackers"]]
+    for option, known in (("arena", config["arenas"]), ("defender", config["defenders"]),
+                          ("attacker", config["attackers"]), ("strategy", strategies)):
+        value = getattr(args, option)
+        if value is None:
+            continue
+        if option != "arena":
+            value = parse_variant(value).label
+            setattr(args, option, value)
+        if value not in known:
+            raise SpecError(f"--{option} {value}: the run has no such {option} "
+                            f"({', '.join(sorted(set(known)))})")
+
+
 def cmd_matches(args: argparse.Namespace, console: Console) -> int:
     """``tournament matches``: a run's matches, filtered, with the ids ``replay`` takes."""
     with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
+        _check_filters(args, run.config)
         rows = []
         for m in store.matches(run.id):
             if args.strategy and args.strategy not in (m["defender"], m["attacker"]):
