@@ -50,6 +50,11 @@ def close(x, y):
     return abs(x - y) <= 1e-6 * max(1.0, abs(x), abs(y)) or abs(x - y) <= 1e-9
 
 
+SLOW_REFERENCES = ("milp", "highs")
+"""The reference backends (SCIP's MILP, scipy's HiGHS), two thirds of this test's time: they
+check every other state, the others every state."""
+
+
 @pytest.mark.parametrize("model", ["aggregate", "per-unit"])
 @pytest.mark.parametrize("cls", [LPDefense, LPAttack])
 def test_all_backends_find_the_same_optimum(arenas, cls, model):
@@ -64,6 +69,8 @@ def test_all_backends_find_the_same_optimum(arenas, cls, model):
             starts, rewards = planner_inputs(planners["glop"], arena, d, a)
             values = {}
             for backend, planner in planners.items():
+                if backend in SLOW_REFERENCES and i % 2:  # the references on every other state
+                    continue
                 planner.start(arena, planner.teams[0], np.random.default_rng(0))
                 values[backend] = planner.solve(starts, rewards).objective
             if i < 15:  # the bounds reduction against the plain reachability one
