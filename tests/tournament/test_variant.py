@@ -50,6 +50,22 @@ def test_labels_round_trip():
     assert format_label("x", {"b": 1, "a": "two words"}) == 'x:a="two words",b=1'
 
 
+def _quoted(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+@pytest.mark.parametrize("depth", [1, 2, 3, 5])
+def test_specs_nested_in_quoted_values_parse_and_round_trip(depth):
+    inner = "g-alt"
+    for _ in range(depth):  # g-combined of g-combined of ...: each level's quotes escaped
+        inner = f"g-combined:first={_quoted(inner)},second=g-velocity"
+    variant = parse_variant(f"lp-defense:predictor={_quoted(inner)},horizon=8")
+    assert variant.params == {"predictor": inner, "horizon": 8}
+    assert parse_variant(variant.label) == variant
+    nested = parse_variant(inner)
+    assert nested.name == "g-combined" and nested.params["second"] == "g-velocity"
+
+
 def test_create_checks_names_and_parameters(strategies):
     from tournament.strategy import Team
 
