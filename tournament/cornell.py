@@ -41,6 +41,7 @@ from tournament.arena import Arena
 from tournament.engine import DEFAULT_TIME_LIMIT, Players, start_match, versions
 from tournament.errors import SpecError
 from tournament.game import ACTIVE, INFILTRATED, INTERCEPTED, Event, IllegalMove, validate_orders
+from tournament.limits import MAX_SUBSTEPS
 from tournament.record import MatchRecord
 from tournament.seats import DEFAULT_MEMORY_LIMIT, Recipe, StrategyFailed
 from tournament.strategy import Observation, Strategy, Team, observe
@@ -78,6 +79,8 @@ class CornellOptions:
             problems.append(f"bandwidth must be at least 0, not {self.bandwidth}")
         if self.speed <= 0 or self.substeps < 1 or self.capture_radius <= 0:
             problems.append("speed, substeps and capture_radius must be positive")
+        if self.substeps > MAX_SUBSTEPS:
+            problems.append(f"substeps must be at most {MAX_SUBSTEPS}, not {self.substeps}")
         if problems:
             raise SpecError("cornell engine: " + "; ".join(problems))
 

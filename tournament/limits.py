@@ -23,3 +23,7 @@ MAX_HORIZON = 500
 
 MAX_PREDICTION_VALUES = 50_000_000
 """Largest prediction ``tournament predict`` computes (stages x units x sectors: 400 MB)."""
+
+MAX_SUBSTEPS = 1000
+"""Integration substeps a period of the Cornell engine (default 10; 100,000 took 65 s for one
+match on the 9 x 9 arena)."""

@@ -141,6 +141,7 @@ def test_engine_specs_and_arena_files(strategies):
     for spec, message in [("warp", "unknown engine 'warp'"),
                           ("cornell:lag=1", "unknown engine parameter 'lag'"),
                           ("cornell:drop=2", "drop must be in"),
+                          ("cornell:substeps=100000", "substeps must be at most 1000"),
                           ("simple:latency=1", "takes no parameters")]:
         with pytest.raises(SpecError, match=message):
             engine_from_spec(spec)
