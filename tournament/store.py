@@ -367,8 +367,11 @@ class Store:
                                   (run_id, *key)).fetchone()
             if row is not None and row[0] != self.owner and _alive(row[0]):
                 return False
-            self.db.execute("INSERT OR REPLACE INTO claims VALUES (?, ?, ?, ?, ?, ?, ?)",
-                            (run_id, *key, self.owner, now()))
+            try:
+                self.db.execute("INSERT OR REPLACE INTO claims VALUES (?, ?, ?, ?, ?, ?, ?)",
+                                (run_id, *key, self.owner, now()))
+            except sqlite3.IntegrityError as exc:
+                raise self._deleted(run_id, exc) from None
             return True
         finally:
             self.db.execute("COMMIT")
@@ -396,10 +399,22 @@ class Store:
             self.db.execute("DELETE FROM claims WHERE run_id = ? AND arena = ? AND "
                             "defender = ? AND attacker = ? AND seed_index = ?", [run_id, *key])
             self.db.execute("COMMIT")
+        except sqlite3.IntegrityError as exc:
+            self.db.execute("ROLLBACK")
+            raise self._deleted(run_id, exc) from None
         except BaseException:
             self.db.execute("ROLLBACK")
             raise
         return cursor.rowcount == 1
+
+    def _deleted(self, run_id: int, exc: sqlite3.IntegrityError) -> Exception:
+        """A match or claim the database refused: its run was deleted under this process
+        (``tournament delete --force``), or the refusal as it is."""
+        if "FOREIGN KEY" not in str(exc) or self.db.execute(
+                "SELECT 1 FROM runs WHERE id = ?", (run_id,)).fetchone():
+            return exc
+        return TournamentError(f"{self.path}: run {run_id} was deleted while it was played "
+                               "(tournament delete --force); nothing more is stored")
 
     def matches(self, run_id: int, *, records: bool = False) -> Iterator[dict[str, Any]]:
         """Every stored match of a run, as dicts (with the full record when asked)."""
@@ -537,10 +552,21 @@ class Store:
                                   "before one was made)")
         return json.loads(row[0])
 
-    def delete_run(self, run_id: int) -> int:
-        """Delete a run with its matches and claims, in one transaction; the matches deleted."""
+    def delete_run(self, run_id: int, force: bool = False) -> int:
+        """Delete a run with its matches and claims, in one transaction; the matches deleted.
+        A run another live process holds claims in is being played: refused unless ``force``
+        (that process's next match would find no run to be stored in)."""
         self.db.execute("BEGIN IMMEDIATE")
         try:
+            owners = {r[0] for r in self.db.execute(
+                "SELECT DISTINCT owner FROM claims WHERE run_id = ?", (run_id,))}
+            playing = sorted(o for o in owners if o != self.owner and _alive(o))
+            if playing and not force:
+                name = self.db.execute("SELECT name FROM runs WHERE id = ?",
+                                       (run_id,)).fetchone()
+                raise TournamentError(
+                    f"{self.path}: run {name[0] if name else run_id!r} is being played (by "
+                    f"{', '.join(playing)}); stop that first, or delete with --force")
             count = self.db.execute("DELETE FROM matches WHERE run_id = ?", (run_id,)).rowcount
             self.db.execute("DELETE FROM claims WHERE run_id = ?", (run_id,))
             self.db.execute("DELETE FROM meta WHERE key = ?", (f"summary:{run_id}",))

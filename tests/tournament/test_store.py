@@ -183,6 +183,23 @@ def test_claims_keep_a_match_to_one_process_and_lapse_with_it(tmp_path):
         assert third.claim(run.id, key)
 
 
+def test_a_run_another_process_plays_is_deleted_only_by_force(tmp_path, capsys):
+    path = tmp_path / "d.sqlite"
+    key = ("small", "stay", "drone", 0)
+    with Store(path) as player, Store(path) as other:
+        run = player.create_run("d", {}, {}, 2)
+        assert player.claim(run.id, key)
+        with pytest.raises(TournamentError, match=r"run 'd' is being played \(by .*\); stop "
+                                                  r"that first, or delete with --force"):
+            other.delete_run(run.id)
+        assert main(["delete", "d", "--yes", "--db", str(path)]) == 2
+        assert "is being played" in capsys.readouterr().err
+        assert other.run("d").id == run.id  # nothing deleted
+        assert other.delete_run(run.id, force=True) == 0
+        with pytest.raises(TournamentError, match="was deleted while it was played"):
+            player.claim(run.id, ("small", "stay", "drone", 1))
+
+
 def test_two_runs_on_one_database_share_the_work(tmp_path, test_plugins):
     db = tmp_path / "shared.sqlite"
     args = [sys.executable, "-m", "tournament.cli", "run", "--db", str(db), "--name", "both",

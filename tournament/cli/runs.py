@@ -42,6 +42,8 @@ def register(sub: Any) -> None:
     delete.add_argument("run_name", metavar="RUN", help="run name or id")
     delete.add_argument("--yes", action="store_true", help="do not ask (required when not "
                                                            "in a terminal)")
+    delete.add_argument("--force", action="store_true",
+                        help="delete even a run another process is playing")
     db_argument(delete)
     delete.set_defaults(run=cmd_delete)
 
@@ -292,6 +294,6 @@ def cmd_delete(args: argparse.Namespace, console: Console) -> int:
             if answer.strip().lower() not in ("y", "yes"):
                 console.print("nothing deleted")
                 return 1
-        count = store.delete_run(run.id)
+        count = store.delete_run(run.id, force=args.force)
     console.print(f"deleted run {escape(run.name)} and its {count} matches", soft_wrap=True)
     return 0
