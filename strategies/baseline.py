@@ -142,9 +142,9 @@ class Assignment(Strategy):
         self.cover = cover
         self.lookahead = lookahead
         if cover:
-            from tournament.plugins import predictor_registry
+            from tournament.plugins import shared_predictor_registry
 
-            self.next_predictor = predictor_registry().create("g-alt")
+            self.next_predictor = shared_predictor_registry().create("g-alt")
 
     def start(self, arena: Arena, team: Team, rng: np.random.Generator) -> None:
         """Forget the previous match's sightings."""

@@ -24,9 +24,9 @@ Ties = Literal["perturb", "solver"]
 
 def _predictor(spec: str, enemy: Team) -> Predictor:
     """The predictor of ``spec``, refused unless it predicts ``enemy``."""
-    from tournament.plugins import predictor_registry
+    from tournament.plugins import shared_predictor_registry
 
-    predictor = predictor_registry().create(spec)
+    predictor = shared_predictor_registry().create(spec)
     if enemy not in predictor.teams:
         raise ValueError(f"predictor {spec!r} cannot predict {enemy.value}s")
     return predictor

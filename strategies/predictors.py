@@ -31,9 +31,9 @@ def _constant(op: Operator, situation: Situation, horizon: int) -> Schedule:
 
 
 def _sub_predictor(spec: str) -> Predictor:
-    from tournament.plugins import predictor_registry
+    from tournament.plugins import shared_predictor_registry
 
-    return predictor_registry().create(spec)
+    return shared_predictor_registry().create(spec)
 
 
 class GDefense(Predictor):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import inspect
 import re
 import typing
+import weakref
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -51,7 +52,7 @@ class Configurable:
         if args:
             raise TypeError(f"{cls.__name__} takes keyword parameters only")
         names = {p.name for p in cls.parameters()}
-        bound = inspect.signature(cls.__init__).bind(self, **kwargs)
+        bound = _signature(cls).bind(self, **kwargs)
         bound.apply_defaults()
         self.params = {k: v for k, v in bound.arguments.items() if k in names}
         return self
@@ -65,22 +66,10 @@ class Configurable:
     @classmethod
     def parameters(cls) -> list[Parameter]:
         """The keyword parameters, with types, defaults and docs."""
-        sig = inspect.signature(cls.__init__)
-        try:
-            hints = typing.get_type_hints(cls.__init__)
-        except Exception:  # an unresolvable annotation: fall back to the raw text
-            hints = {}
-        docs = _param_docs(inspect.getdoc(cls) or "")
-        params = []
-        for p in sig.parameters.values():
-            if p.name == "self" or p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD):
-                continue
-            if p.default is inspect.Parameter.empty:
-                raise TypeError(f"{cls.__name__}: parameter {p.name!r} needs a default")
-            params.append(
-                Parameter(p.name, hints.get(p.name, p.annotation), p.default, docs.get(p.name, ""))
-            )
-        return params
+        known = _PARAMETERS.get(cls)
+        if known is None or known[0] is not cls.__init__:
+            known = _PARAMETERS[cls] = (cls.__init__, tuple(_read_parameters(cls)))
+        return list(known[1])
 
     @property
     def label(self) -> str:
@@ -90,6 +79,45 @@ class Configurable:
         defaults = {p.name: p.default for p in self.parameters()}
         changed = {k: v for k, v in self.params.items() if defaults.get(k, object()) != v}
         return format_label(self.name, changed)
+
+
+_PARAMETERS: weakref.WeakKeyDictionary[type, tuple[Any, tuple[Parameter, ...]]] = (
+    weakref.WeakKeyDictionary())
+"""Per class: its ``__init__`` and the parameters read from it. Reading them costs about a
+millisecond a class (signature, type hints, docstring), and every strategy a match makes
+needs them; a class given another ``__init__`` is read again."""
+
+
+def _signature(cls: type) -> inspect.Signature:
+    """``inspect.signature(cls.__init__)``, kept per class like the parameters."""
+    known = _SIGNATURES.get(cls)
+    if known is None or known[0] is not cls.__init__:
+        known = _SIGNATURES[cls] = (cls.__init__, inspect.signature(cls.__init__))
+    return known[1]
+
+
+_SIGNATURES: weakref.WeakKeyDictionary[type, tuple[Any, inspect.Signature]] = (
+    weakref.WeakKeyDictionary())
+
+
+def _read_parameters(cls: type[Configurable]) -> list[Parameter]:
+    """The parameters of ``cls.__init__``, read from its signature, hints and docstring."""
+    sig = inspect.signature(cls.__init__)
+    try:
+        hints = typing.get_type_hints(cls.__init__)
+    except Exception:  # an unresolvable annotation: fall back to the raw text
+        hints = {}
+    docs = _param_docs(inspect.getdoc(cls) or "")
+    params = []
+    for p in sig.parameters.values():
+        if p.name == "self" or p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD):
+            continue
+        if p.default is inspect.Parameter.empty:
+            raise TypeError(f"{cls.__name__}: parameter {p.name!r} needs a default")
+        params.append(
+            Parameter(p.name, hints.get(p.name, p.annotation), p.default, docs.get(p.name, ""))
+        )
+    return params
 
 
 def _param_docs(doc: str) -> dict[str, str]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib
 import os
+from collections.abc import Callable
 
 import pluggy
 
@@ -92,6 +93,48 @@ def predictor_registry(pm: pluggy.PluginManager | None = None) -> PredictorRegis
     """Every registered enemy predictor, from built-ins and plugins."""
     registry = _collect("register_predictors", PredictorRegistry(), pm)
     assert isinstance(registry, PredictorRegistry)
+    return registry
+
+
+def shared_strategy_registry() -> StrategyRegistry:
+    """``strategy_registry()`` of the process's plugin manager, kept until its plugins
+    change (``_shared_registry``)."""
+    registry = _shared_registry("register_strategies", StrategyRegistry)
+    assert isinstance(registry, StrategyRegistry)
+    return registry
+
+
+def shared_arena_registry() -> ArenaRegistry:
+    """``arena_registry()`` of the process's plugin manager, kept until its plugins change."""
+    registry = _shared_registry("register_arenas", ArenaRegistry)
+    assert isinstance(registry, ArenaRegistry)
+    return registry
+
+
+def shared_predictor_registry() -> PredictorRegistry:
+    """``predictor_registry()`` of the process's plugin manager, kept until its plugins
+    change: strategies that make predictors make them every match."""
+    registry = _shared_registry("register_predictors", PredictorRegistry)
+    assert isinstance(registry, PredictorRegistry)
+    return registry
+
+
+_SHARED: dict[str, tuple[pluggy.PluginManager, list[tuple[str, object]], Registry]] = {}
+
+
+def _shared_registry(hook_name: str, make: Callable[[], Registry]) -> Registry:
+    """One registry per hook for the process, made again when the plugin manager or any of
+    its plugins changes (reading the hooks costs a few milliseconds, and a tournament's
+    workers look up strategies and predictors every match). Callers look up and create;
+    they never register into it."""
+    pm = get_plugin_manager()
+    plugins = pm.list_name_plugin()
+    known = _SHARED.get(hook_name)
+    if (known is not None and known[0] is pm and len(known[1]) == len(plugins)
+            and all(a == c and b is d for (a, b), (c, d) in zip(known[1], plugins, strict=True))):
+        return known[2]
+    registry = _collect(hook_name, make(), pm)
+    _SHARED[hook_name] = (pm, plugins, registry)
     return registry
 
 

@@ -82,14 +82,14 @@ _CACHE: dict[str, Any] = {}
 
 
 def _registries():
-    """The registries, made anew whenever the set of registered plugins has changed."""
-    from tournament.plugins import arena_registry, get_plugin_manager, strategy_registry
+    """The process's shared registries; the arena cache is emptied when they are made anew."""
+    from tournament.plugins import shared_arena_registry, shared_strategy_registry
 
-    plugins = frozenset(map(id, get_plugin_manager().get_plugins()))
-    if _CACHE.get("plugins") != plugins:
+    strategies, arenas = shared_strategy_registry(), shared_arena_registry()
+    if _CACHE.get("arenas") is not arenas:
         _CACHE.clear()
-        _CACHE.update(plugins=plugins, strategies=strategy_registry(), arenas=arena_registry())
-    return _CACHE["strategies"], _CACHE["arenas"]
+        _CACHE["arenas"] = arenas
+    return strategies, arenas
 
 
 def resolve_arena(spec: str, rules: dict[str, Any]) -> Arena:

@@ -73,6 +73,50 @@ def test_unregistered_plugin_is_gone(plugin):
         get_plugin_manager().register(ChaserPlugin(), name=plugin)
 
 
+def test_shared_registries_are_kept_until_the_plugins_change(plugin):
+    from tournament.plugins import shared_strategy_registry
+
+    first = shared_strategy_registry()
+    assert shared_strategy_registry() is first and "test-chaser" in first
+    pm = get_plugin_manager()
+    pm.unregister(name=plugin)
+    try:
+        assert "test-chaser" not in shared_strategy_registry()
+    finally:
+        pm.register(ChaserPlugin(), name=plugin)
+    again = shared_strategy_registry()
+    assert again is not first and "test-chaser" in again
+
+
+class StillPlugin:
+    @hookimpl
+    def register_predictors(self, register):
+        from tournament.strategies.predictors import Uniform
+
+        class Still(Uniform):
+            """A test predictor: the uniform walk under another name."""
+
+            name = "test-still"
+
+        register(Still)
+
+
+def test_a_plugin_predictor_registered_later_serves_the_lp_planners(thesis):
+    from tournament.plugins import shared_predictor_registry
+
+    before = shared_predictor_registry()
+    assert "test-still" not in before
+    pm = get_plugin_manager()
+    pm.register(StillPlugin(), name="test-still-plugin")
+    try:
+        planner = strategy_registry().create("lp-defense:predictor=test-still")
+        assert planner.predictor.name == "test-still"
+        assert shared_predictor_registry() is not before
+    finally:
+        pm.unregister(name="test-still-plugin")
+    assert "test-still" not in shared_predictor_registry()
+
+
 class Duplicate:
     @hookimpl
     def register_strategies(self, register):

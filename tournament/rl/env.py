@@ -36,17 +36,17 @@ ENGINES = ("simple", "cornell")
 def _arena(arena: Arena | str) -> Arena:
     if isinstance(arena, Arena):
         return arena
-    from tournament.plugins import arena_registry
+    from tournament.plugins import shared_arena_registry
 
-    return arena_registry().get(arena)
+    return shared_arena_registry().get(arena)
 
 
 def _opponent(spec: Any) -> Any:
     if spec is None or not isinstance(spec, str):
         return spec
-    from tournament.plugins import strategy_registry
+    from tournament.plugins import shared_strategy_registry
 
-    registry = strategy_registry()
+    registry = shared_strategy_registry()
     registry.create(spec)  # a bad spec fails here, with the registry's message
     from tournament.seats import Recipe
 

@@ -1,0 +1,55 @@
+from __future__ import annotations
+
+from typing import Literal
+
+import pytest
+
+from tournament.params import Configurable
+
+
+class Knobs(Configurable):
+    """A test configurable.
+
+    Parameters:
+        size: how many.
+        mode: which way.
+    """
+
+    name = "knobs"
+
+    def __init__(self, size: int = 3, mode: Literal["a", "b"] = "a") -> None:
+        self.size, self.mode = size, mode
+
+
+def test_parameters_are_read_once_and_a_caller_cannot_change_them():
+    first = Knobs.parameters()
+    assert [(p.name, p.default, p.doc) for p in first] == [("size", 3, "how many."),
+                                                            ("mode", "a", "which way.")]
+    first.clear()
+    again = Knobs.parameters()
+    assert [p.name for p in again] == ["size", "mode"]
+    assert again[0] is Knobs.parameters()[0]  # kept, not read anew
+
+
+def test_a_class_given_another_init_is_read_again(monkeypatch):
+    class Local(Knobs):
+        pass
+
+    assert [p.name for p in Local.parameters()] == ["size", "mode"]
+
+    def other(self, depth: float = 0.5) -> None:
+        self.depth = depth
+
+    monkeypatch.setattr(Local, "__init__", other)
+    assert [(p.name, p.default) for p in Local.parameters()] == [("depth", 0.5)]
+    assert Local(depth=2.0).params == {"depth": 2.0}
+    assert Knobs(size=4).params == {"size": 4, "mode": "a"}
+
+
+def test_params_and_label_follow_the_values_given():
+    knobs = Knobs(mode="b")
+    assert knobs.params == {"size": 3, "mode": "b"}
+    assert knobs.label == "knobs:mode=b"
+    assert Knobs().label == "knobs"
+    with pytest.raises(TypeError, match="keyword parameters only"):
+        Knobs(4)
