@@ -136,3 +136,62 @@ def test_growth_with_sectors_region_fixed(benchmark, registry):
     rows = [{"x": side * side, "median_s": float(np.median(walls[side]))} for side in sides]
     benchmark.extra_info["median_ms"] = {side * side: ms(walls[side]) for side in sides}
     benchmark.extra_info["exponent"] = round(exponent(rows), 3)
+
+
+def test_auto_rule_glop_against_flow_by_size(benchmark, registry, monkeypatch):
+    """The LPs the default tournament's LP planners meet (3 seeds of every pairing with
+    ``lp-defense`` or ``lp-attack`` on its three arenas), each built and solved by GLOP and by
+    the flow: the time ratio by kept sector-stages, behind ``AUTO_FLOW_NODES``."""
+    from tournament import lp_backends
+    from tournament.config import DEFAULT_ARENAS, DEFAULT_ATTACKERS, DEFAULT_DEFENDERS
+    from tournament.engine import play_match
+    from tournament.lp_model import build_lp, type_problem
+    from tournament.strategies import lp
+
+    steps = []
+    real = lp.solve_step
+    monkeypatch.setattr(lp, "solve_step", lambda *a, **k: steps.append(a) or real(*a, **k))
+    arenas = arena_registry()
+    pairs = [(d, "lp-attack") for d in DEFAULT_DEFENDERS if d != "lp-defense"] + [
+        ("lp-defense", a) for a in DEFAULT_ATTACKERS]
+    for name in DEFAULT_ARENAS:
+        for seed in range(3):
+            for d, a in pairs:
+                play_match(arenas.get(name), registry.create(d), registry.create(a), seed)
+    monkeypatch.undo()
+    problems = []
+    for arena, team, horizon, starts, rewards in steps:
+        graph = lp.team_graph(arena, team)
+        scale = max(max(float(r.max()), -float(r.min())) for r in rewards) or 1.0
+        found = [type_problem(graph, horizon, s, np.asarray(r, float), "bounds", scale)
+                 for s, r in zip(starts, rewards, strict=True)]
+        if open_ := [p for p in found if not p.proven]:
+            problems.append((graph, open_, sum(int(p.node[1:].sum()) for p in open_)))
+    glop, flow = [], []
+
+    def solve_all():
+        for graph, open_, _ in problems:
+            t0 = time.perf_counter()
+            lp_backends.solve_glop(build_lp(open_), graph.n_arcs)
+            t1 = time.perf_counter()
+            lp_backends.solve_flow(open_)
+            glop.append(t1 - t0)
+            flow.append(time.perf_counter() - t1)
+
+    benchmark.pedantic(solve_all, rounds=1, iterations=1)
+    nodes = np.array([n for _, _, n in problems])
+    g, f = np.array(glop), np.array(flow)
+    benchmark.extra_info["lps"] = len(problems)
+    for lo, hi in ((0, 50), (50, 100), (100, 150), (150, 200), (200, 300), (300, 10**9)):
+        inside = (nodes > lo) & (nodes <= hi)
+        if inside.any():
+            benchmark.extra_info[f"glop_over_flow_{lo}_{min(hi, 10**4)}"] = round(
+                float(np.median(g[inside] / f[inside])), 2)
+            benchmark.extra_info[f"glop_ms_{lo}_{min(hi, 10**4)}"] = ms(g[inside])
+    auto = np.where(nodes > lp_backends.AUTO_FLOW_NODES, f, g)
+    benchmark.extra_info["share_to_flow"] = round(
+        float(np.mean(nodes > lp_backends.AUTO_FLOW_NODES)), 3)
+    benchmark.extra_info["glop_total_ms"] = round(1e3 * float(g.sum()), 1)
+    benchmark.extra_info["auto_total_ms"] = round(1e3 * float(auto.sum()), 1)
+    benchmark.extra_info["glop_max_ms"] = round(1e3 * float(g.max()), 2)
+    benchmark.extra_info["auto_max_ms"] = round(1e3 * float(auto.max()), 2)

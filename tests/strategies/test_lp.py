@@ -82,6 +82,28 @@ def test_all_backends_find_the_same_optimum(arenas, cls, model):
     assert checked == 50 * len(arenas.names())
 
 
+def test_auto_hands_the_large_lps_to_the_flow_and_the_plan_stays(thesis):
+    """backend=auto: GLOP up to AUTO_FLOW_NODES kept sector-stages, the flow beyond, with
+    GLOP's own plan and optimum either way (the tie rule makes the optimum unique)."""
+    from tournament.lp_backends import AUTO_FLOW_NODES
+
+    rng = np.random.default_rng(5)
+    auto, glop = LPDefense(), LPDefense(backend="glop")
+    used = []
+    for _ in range(60):
+        d, a = random_state(thesis, rng)
+        starts, rewards = planner_inputs(glop, thesis, d, a)
+        auto.start(thesis, Team.DEFENDER, np.random.default_rng(0))
+        mine, ref = auto.solve(starts, rewards), glop.solve(starts, rewards)
+        if mine.proven:
+            continue
+        assert close(mine.objective, ref.objective)
+        for (ma, mv), (ra, rv) in zip(mine.u0, ref.u0, strict=True):
+            assert np.array_equal(ma, ra) and np.allclose(mv, rv)
+        used.append(mine.backend)
+    assert set(used) == {"glop", "flow"}, (AUTO_FLOW_NODES, used)
+
+
 def test_reductions_do_not_change_the_optimum(thesis):
     rng = np.random.default_rng(7)
     for cls in (LPDefense, LPAttack):
