@@ -273,7 +273,8 @@ def write_bench_report(out: Path, *, quick: bool = False, select: str | None = N
                    "outside / solve (totals)", "proven by the bound"], rows)
     tail = [(k, benches.get(k)) for k in ("test_grid_100_horizon_20_every_state",
                                           "test_grid_100_thirty_a_side",
-                                          "test_growth_with_sectors_region_fixed")]
+                                          "test_growth_with_sectors_region_fixed",
+                                          "test_auto_rule_glop_against_flow_by_size")]
     if any(b for _, b in tail):
         doc.table(["benchmark", "figures"],
                   [[f"`{k}`", ", ".join(f"{n}: {v}" for n, v in b["extra_info"].items())]
@@ -306,7 +307,7 @@ def write_bench_report(out: Path, *, quick: bool = False, select: str | None = N
     rows = []
     for name, b in sorted(benches.items()):
         if name.startswith(("test_defense_step", "test_backends_side", "test_grid_100",
-                            "test_thesis_step_beside", "test_growth_with")):
+                            "test_thesis_step_beside", "test_growth_with", "test_auto_rule")):
             continue
         extra = ", ".join(f"{k}: {v}" for k, v in b["extra_info"].items())
         rows.append([f"`{name}`", f"{1e3 * b['stats']['median']:.3f}", b["stats"]["rounds"],
