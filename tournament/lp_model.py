@@ -10,7 +10,9 @@ x[t + 1] of every sector. The rows, stage by stage, instead of the dense T matri
 
 Everything is computed on the type's *region*, the sectors it can reach within the horizon
 (a BFS bounded by N from its units), so a step costs what its reduced LP holds, not what
-the arena holds. Each step keeps only the sector-stages the type can reach in time and the
+the arena holds; a region of most of a small arena (``WHOLE_SHARE``) is planned on all of
+it instead, from tables cached per arena, the sector-stages reached too late never kept.
+Each step keeps only the sector-stages the type can reach in time and the
 arcs between them, an exact reduction: the dropped variables are zero in every feasible point.
 
 The "bounds" reduction goes further: sector-stages that no optimal solution uses are dropped.
@@ -49,6 +51,9 @@ TIE_SECTOR = 1e-5
 TIE_ARC = 1e-6
 """Cost of a move, times 1 + rho(src, dst), relative to the step's largest reward."""
 REDUCTIONS = ("bounds", "reach", "none")
+WHOLE_SHARE = 0.5
+"""A region holding at least this share of the team's sectors is planned on all of them, with
+tables cached per arena (a smaller one is cut out of them, for sweeps of its own size)."""
 DENSE_REGION = 2048
 """Up to this many sectors the region is read from a cached table of distances over the
 team's moves; beyond, a BFS finds it touching only the region."""
@@ -131,6 +136,15 @@ class TeamGraph:
         return np.where(np.isfinite(dist), dist, 65535).astype(np.uint16)
 
     @cached_property
+    def whole_region(self) -> Region:
+        """Every sector the team may stand on as one region, with its unit move costs."""
+        sectors = np.flatnonzero(self.arena.free_mask)
+        cut = _cut_tables(self, sectors)
+        cut_costs = _move_costs(self, cut, 1.0)
+        return Region(sectors, np.zeros(len(sectors), dtype=np.int64), cut.out, cut.into,
+                      cut_costs)
+
+    @cached_property
     def tie_tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The tie rule's values: rho(s) per sector, and 1 + rho(src, dst) per slot of the
         ``out`` and ``into`` tables (0 where the slot is staying)."""
@@ -161,9 +175,12 @@ class Region:
     sectors: np.ndarray
     """Global ids, sorted."""
     first: np.ndarray
-    """The first stage at which each sector can be reached."""
+    """The first stage at which each sector can be reached (horizon + 1: not in time)."""
     out: np.ndarray
     into: np.ndarray
+    unit_costs: tuple[np.ndarray, np.ndarray] | None = None
+    """The tie rule's move costs per slot of ``out`` and ``into`` for a weight of 1, where
+    they are kept with the tables (the team's whole region)."""
 
     @property
     def size(self) -> int:
@@ -181,15 +198,23 @@ def region(graph: TeamGraph, starts: np.ndarray, horizon: int, whole: bool = Fal
     ``whole``: every sector the team may stand on, reachable in time or not (the unreduced
     model, kept for checking the reductions).
     """
-    out_t, in_t = graph.tables
+    out_t = graph.tables[0]
     n = graph.arena.n_sectors
     starts = unique_ints(np.asarray(starts, dtype=np.int64))
     if whole:
-        sectors = np.flatnonzero(graph.arena.free_mask)
-        first = np.zeros(len(sectors), dtype=np.int64)
-    elif n <= DENSE_REGION:  # a cached table beats a BFS's many small steps
+        everywhere = graph.whole_region
+        return Region(everywhere.sectors, np.zeros(everywhere.size, dtype=np.int64),
+                      everywhere.out, everywhere.into, everywhere.unit_costs)
+    if n <= DENSE_REGION:  # a cached table beats a BFS's many small steps
         nearest = graph.distances[starts].min(axis=0)
         sectors = np.flatnonzero(nearest <= horizon)
+        everywhere = graph.whole_region
+        if len(sectors) >= WHOLE_SHARE * everywhere.size:
+            # Most of the arena: its cached tables cost less than cutting them to the region
+            # (the sector-stages reached too late are never kept).
+            first = np.minimum(nearest[everywhere.sectors], horizon + 1).astype(np.int64)
+            return Region(everywhere.sectors, first, everywhere.out, everywhere.into,
+                          everywhere.unit_costs)
         first = nearest[sectors].astype(np.int64)
     else:
         first_of = np.full(n, horizon + 1, dtype=np.int64)
@@ -204,15 +229,22 @@ def region(graph: TeamGraph, starts: np.ndarray, horizon: int, whole: bool = Fal
             frontier = unique_ints(nxt)
         sectors = np.flatnonzero(first_of <= horizon)
         first = first_of[sectors]
+    cut = _cut_tables(graph, sectors)
+    return Region(sectors, first, cut.out, cut.into)
+
+
+def _cut_tables(graph: TeamGraph, sectors: np.ndarray) -> Region:
+    """The team's move tables on ``sectors`` in local indices (``first`` left at 0)."""
+    out_t, in_t = graph.tables
     m = len(sectors)
-    loc = np.full(n, -1, dtype=np.int64)
+    loc = np.full(graph.arena.n_sectors, -1, dtype=np.int64)
     loc[sectors] = np.arange(m)
     own = np.arange(m)[None, :]
     tables = []
     for table, order in ((out_t, "F"), (in_t, "C")):
         local = loc[table[:, sectors]]
         tables.append(np.asarray(np.where(local < 0, own, local), order=order))
-    return Region(sectors, first, tables[0], tables[1])
+    return Region(sectors, np.zeros(m, dtype=np.int64), tables[0], tables[1])
 
 
 def best_to_go(reward: np.ndarray, out: np.ndarray, cost: np.ndarray,
@@ -311,6 +343,8 @@ def _move_costs(graph: TeamGraph, reg: Region, weight: float) -> tuple[np.ndarra
     """Per slot of ``out`` / ``into``: the tie cost of the move (0 for staying)."""
     if weight == 0.0:
         return np.zeros(reg.out.shape, order="F"), np.zeros(reg.into.shape)
+    if reg.unit_costs is not None:
+        return reg.unit_costs[0] * weight, reg.unit_costs[1] * weight
     _, out_cost, in_cost = graph.tie_tables
     own = np.arange(reg.size)[None, :]
     return (np.asarray(np.where(reg.out == own, 0.0, weight * out_cost[:, reg.sectors]),

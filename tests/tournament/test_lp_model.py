@@ -146,3 +146,39 @@ def test_free_walk_avoids_closed_sector_stages(crowded):
         assert not blocked[np.arange(1, horizon + 1), path[1:]].any()
         assert value == pytest.approx(_path_value(p, path), abs=1e-12)
     assert found >= 3
+
+
+@pytest.mark.parametrize("arena_name", ["thesis-300", "walls-300", "small"])
+def test_the_whole_arena_region_keeps_what_the_cut_region_keeps(arena_name, monkeypatch):
+    """A region of most of the arena is planned on all of it, from cached tables: the kept
+    sector-stages, the proven plans and the sweeps' values there are the cut region's."""
+    from tournament import lp_model
+
+    arena = arena_registry().get(arena_name)
+    graph = team_graph(arena, Team.DEFENDER)
+    rng = np.random.default_rng(8)
+    compared = 0
+    for _ in range(15):
+        starts = rng.choice(np.flatnonzero(arena.defender_mask), 3, replace=False)
+        reward = rng.random((6, arena.n_sectors)) * (rng.random(arena.n_sectors) < 0.3)
+        found = {}
+        for share in (0.0, 2.0):  # always the whole arena, never
+            monkeypatch.setattr(lp_model, "WHOLE_SHARE", share)
+            found[share] = type_problem(graph, 6, starts, reward, "bounds", 1.0)
+        whole, cut = found[0.0], found[2.0]
+        assert whole.region.size == np.count_nonzero(arena.free_mask) >= cut.region.size
+        kept = np.zeros((7, arena.n_sectors), bool)
+        kept[:, cut.region.sectors] = cut.node
+        again = np.zeros_like(kept)
+        again[:, whole.region.sectors] = whole.node
+        assert np.array_equal(kept, again)
+        assert (whole.paths is None) == (cut.paths is None)
+        if cut.paths is not None:
+            assert np.array_equal(whole.region.sectors[whole.paths], cut.region.sectors[cut.paths])
+        value, _ = best_to_go(cut.reward, cut.region.out, cut.out_cost)
+        value_whole, _ = best_to_go(whole.reward, whole.region.out, whole.out_cost)
+        local = whole.region.local(cut.region.sectors)
+        reach = cut.region.first[None, :] <= np.arange(7)[:, None]
+        assert np.array_equal(value[reach], value_whole[:, local][reach])
+        compared += 1
+    assert compared == 15
