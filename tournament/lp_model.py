@@ -200,23 +200,25 @@ def region(graph: TeamGraph, starts: np.ndarray, horizon: int, whole: bool = Fal
     """
     out_t = graph.tables[0]
     n = graph.arena.n_sectors
-    starts = unique_ints(np.asarray(starts, dtype=np.int64))
+    starts = np.asarray(starts, dtype=np.int64)
     if whole:
         everywhere = graph.whole_region
         return Region(everywhere.sectors, np.zeros(everywhere.size, dtype=np.int64),
                       everywhere.out, everywhere.into, everywhere.unit_costs)
     if n <= DENSE_REGION:  # a cached table beats a BFS's many small steps
         nearest = graph.distances[starts].min(axis=0)
-        sectors = np.flatnonzero(nearest <= horizon)
+        within = nearest <= horizon
         everywhere = graph.whole_region
-        if len(sectors) >= WHOLE_SHARE * everywhere.size:
+        if np.count_nonzero(within) >= WHOLE_SHARE * everywhere.size:
             # Most of the arena: its cached tables cost less than cutting them to the region
             # (the sector-stages reached too late are never kept).
             first = np.minimum(nearest[everywhere.sectors], horizon + 1).astype(np.int64)
             return Region(everywhere.sectors, first, everywhere.out, everywhere.into,
                           everywhere.unit_costs)
+        sectors = np.flatnonzero(within)
         first = nearest[sectors].astype(np.int64)
     else:
+        starts = unique_ints(starts)
         first_of = np.full(n, horizon + 1, dtype=np.int64)
         first_of[starts] = 0
         frontier = starts
