@@ -51,8 +51,9 @@ class Configurable:
         self = super().__new__(cls)
         if args:
             raise TypeError(f"{cls.__name__} takes keyword parameters only")
-        names = {p.name for p in cls.parameters()}
-        bound = _signature(cls).bind(self, **kwargs)
+        signature, parameters = _read(cls)
+        names = {p.name for p in parameters}
+        bound = signature.bind(self, **kwargs)
         bound.apply_defaults()
         self.params = {k: v for k, v in bound.arguments.items() if k in names}
         return self
@@ -66,10 +67,7 @@ class Configurable:
     @classmethod
     def parameters(cls) -> list[Parameter]:
         """The keyword parameters, with types, defaults and docs."""
-        known = _PARAMETERS.get(cls)
-        if known is None or known[0] is not cls.__init__:
-            known = _PARAMETERS[cls] = (cls.__init__, tuple(_read_parameters(cls)))
-        return list(known[1])
+        return list(_read(cls)[1])
 
     @property
     def label(self) -> str:
@@ -81,27 +79,18 @@ class Configurable:
         return format_label(self.name, changed)
 
 
-_PARAMETERS: weakref.WeakKeyDictionary[type, tuple[Any, tuple[Parameter, ...]]] = (
+_READ: weakref.WeakKeyDictionary[type, tuple[Any, inspect.Signature, tuple[Parameter, ...]]] = (
     weakref.WeakKeyDictionary())
-"""Per class: its ``__init__`` and the parameters read from it. Reading them costs about a
-millisecond a class (signature, type hints, docstring), and every strategy a match makes
-needs them; a class given another ``__init__`` is read again."""
+"""Per class: its ``__init__``, that one's signature and the parameters read from it. Reading
+them costs about a millisecond a class (signature, type hints, docstring), and every strategy
+a match makes needs them; a class given another ``__init__`` is read again."""
 
 
-def _signature(cls: type) -> inspect.Signature:
-    """``inspect.signature(cls.__init__)``, kept per class like the parameters."""
-    known = _SIGNATURES.get(cls)
-    if known is None or known[0] is not cls.__init__:
-        known = _SIGNATURES[cls] = (cls.__init__, inspect.signature(cls.__init__))
-    return known[1]
-
-
-_SIGNATURES: weakref.WeakKeyDictionary[type, tuple[Any, inspect.Signature]] = (
-    weakref.WeakKeyDictionary())
-
-
-def _read_parameters(cls: type[Configurable]) -> list[Parameter]:
-    """The parameters of ``cls.__init__``, read from its signature, hints and docstring."""
+def _read(cls: type[Configurable]) -> tuple[inspect.Signature, tuple[Parameter, ...]]:
+    """The signature of ``cls.__init__`` and the parameters read from it and the docstring."""
+    known = _READ.get(cls)
+    if known is not None and known[0] is cls.__init__:
+        return known[1], known[2]
     sig = inspect.signature(cls.__init__)
     try:
         hints = typing.get_type_hints(cls.__init__)
@@ -117,7 +106,8 @@ def _read_parameters(cls: type[Configurable]) -> list[Parameter]:
         params.append(
             Parameter(p.name, hints.get(p.name, p.annotation), p.default, docs.get(p.name, ""))
         )
-    return params
+    _READ[cls] = (cls.__init__, sig, tuple(params))
+    return sig, tuple(params)
 
 
 def _param_docs(doc: str) -> dict[str, str]:
