@@ -141,6 +141,8 @@ class TeamGraph:
         sectors = np.flatnonzero(self.arena.free_mask)
         cut = _cut_tables(self, sectors)
         cut_costs = _move_costs(self, cut, 1.0)
+        for shared in (sectors, cut.out, cut.into, *cut_costs):  # every step reads them
+            shared.flags.writeable = False
         return Region(sectors, np.zeros(len(sectors), dtype=np.int64), cut.out, cut.into,
                       cut_costs)
 
