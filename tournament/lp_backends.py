@@ -273,10 +273,11 @@ AUTO_FLOW_NODES = 200
 """``backend="auto"``: GLOP solves a step whose reduced LP keeps at most this many
 sector-stages, the exact min-cost flow a larger one. GLOP's time (building and solving)
 grows faster than the flow's: on the 646 LPs the default tournament's LP planners met in 3
-seeds, GLOP took 2.1 times the flow's time up to 100 kept sector-stages, 3.6-3.7 times at
-100-150, 4.6-4.9 at 150-200 (4.1-4.3 ms) and 6.2-6.7 beyond (up to 16-20 ms, against 3.5-5.9
-for the flow). Above 200 are 5 % of those LPs and their slowest: the flow takes them, GLOP
-every other one (``benchmarks/test_step_cost.py``, ``test_auto_rule_glop_against_flow_by_size``).
+seeds, GLOP took 2.1-2.4 times the flow's time up to 100 kept sector-stages, 3.6-3.7 times
+at 100-150, 4.6-4.9 at 150-200 (4.1-5.3 ms) and 5.9-6.9 beyond (up to 16-30 ms, against
+3.5-10 for the flow), over four runs. Above 200 are 5 % of those LPs and their slowest: the
+flow takes them, GLOP every other one (``benchmarks/test_step_cost.py``,
+``test_auto_rule_glop_against_flow_by_size``).
 On 100 x 100 arenas with N_p = 20, GLOP took 1.7-12 s on LPs of 52,000-94,000 variables that
 the flow solved in 0.15-0.35 s. Under the tie rule the optimum is unique, so the choice does
 not change the plan; with ``ties="solver"`` or the l1 objective, auto is GLOP."""
