@@ -10,7 +10,7 @@ import numpy as np
 from tournament import Arena, Team
 from tournament.feedback import (
     defense_kernel,
-    distance_kernel,
+    distance_kernels,
     route_kernel,
     uniform_kernel,
     velocity_kernel,
@@ -23,7 +23,6 @@ from tournament.predictor import (
     Situation,
     cached_operator,
 )
-from tournament.sealed import seal
 
 
 def _constant(op: Operator, situation: Situation, horizon: int) -> Schedule:
@@ -242,7 +241,8 @@ def _attack_operator(arena: Arena, content: Hashable, targets: frozenset[int]) -
                                     defenders=True).min(axis=0)
     else:
         beta = np.full(arena.n_sectors, np.inf)
-    op = Operator(seal(distance_kernel(arena, beta, Team.DEFENDER)))
+    kernel, matrix = distance_kernels(arena, beta, Team.DEFENDER)
+    op = Operator(kernel, transposed=matrix)
     _ATTACK_OPERATORS[key] = op
     if len(_ATTACK_OPERATORS) > ATTACK_CACHE:
         _ATTACK_OPERATORS.popitem(last=False)

@@ -13,10 +13,14 @@ defenders) are self-loops too, so every row is a distribution and no mass ever r
 
 from __future__ import annotations
 
+import copy
+from typing import Any
+
 import numpy as np
 import scipy.sparse as sp
 
 from tournament.arena import Arena
+from tournament.sealed import readonly
 from tournament.strategy import Team
 
 VELOCITY_PROBABILITIES = (0.0, 1.0 / 12.0, 1.0 / 4.0)
@@ -72,7 +76,6 @@ def distance_kernel(
     beta moves uniformly; one with no move at all stays.
     """
     src, dst = moves(arena, team)
-    fixed = _fixed_rows(arena)
     b = np.asarray(beta, dtype=np.float64)[dst]
     if n_dsn is not None and n_dsn >= arena.neighbourhood + 1:
         n_dsn = None  # the whole neighbourhood: exactly (4.34)
@@ -84,18 +87,53 @@ def distance_kernel(
         starts = np.searchsorted(src, src, side="left")
         keep = (np.arange(len(src)) - starts) < n_dsn
         src, dst, b = src[keep], dst[keep], b[keep]
-    n = arena.n_sectors
+    return _kernel(arena, src, dst, _distance_probabilities(b, *_move_facts(arena, src, dst)))
+
+
+def _move_facts(arena: Arena, src: np.ndarray,
+                dst: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """What (4.34)-(4.35) needs of the moves (src, dst, sorted by src) besides beta: src, the
+    number of moves from it, whether its row is a self-loop, and whether the move stays."""
+    count = np.bincount(src, minlength=arena.n_sectors).astype(np.float64)[src]
+    return src, count, _fixed_rows(arena)[src], (src == dst).astype(np.float64)
+
+
+def _distance_probabilities(b: np.ndarray, src: np.ndarray, count: np.ndarray,
+                            fixed: np.ndarray, stay: np.ndarray) -> np.ndarray:
+    """(4.34)-(4.35) per move, ``b`` = beta of its destination (``_move_facts`` the rest)."""
     finite = np.isfinite(b)
     b_f = np.where(finite, b, 0.0)
-    total = np.bincount(src, weights=b_f, minlength=n)[src]
-    count = np.bincount(src, minlength=n).astype(np.float64)[src]
-    all_finite = np.bincount(src, weights=~finite, minlength=n)[src] == 0
+    total = np.bincount(src, weights=b_f)[src]
+    all_finite = np.bincount(src, weights=~finite)[src] == 0
     with np.errstate(divide="ignore", invalid="ignore"):
         p = (total - b_f) / ((count - 1.0) * total)
     p = np.where(all_finite & (total > 0), p, 1.0 / count)
     p = np.where(count == 1, 1.0, p)
-    p = np.where(fixed[src], (src == dst).astype(np.float64), p)
-    return _kernel(arena, src, dst, p)
+    return np.where(fixed, stay, p)
+
+
+def distance_kernels(arena: Arena, beta: np.ndarray,
+                     team: Team) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+    """``distance_kernel(arena, beta, team)`` and its transpose I + B G, both read-only: for a
+    field that changes every step (4.48), the probabilities are all that is computed, and
+    both matrices are shallow copies of ones cached per arena and team with new values."""
+    src, dst = moves(arena, team)
+    kernel, transposed, order, *facts = arena.cached(("kernel_layout", team),
+                                                     lambda: _layout(arena, src, dst))
+    p = _distance_probabilities(np.asarray(beta, dtype=np.float64)[dst], *facts)
+    out = copy.copy(kernel), copy.copy(transposed)  # the index arrays are read-only
+    out[0].data, out[1].data = readonly(p), readonly(p[order])
+    return out
+
+
+def _layout(arena: Arena, src: np.ndarray, dst: np.ndarray) -> tuple[Any, ...]:
+    """A kernel over the moves (src, dst) and its transpose (values left at 0), the order that
+    takes the kernel's values to the transpose's (rows by dst, then src), and the moves'
+    ``_move_facts``."""
+    order = np.lexsort((src, dst))
+    zeros = np.zeros(len(src))
+    return (_kernel(arena, src, dst, zeros), _kernel(arena, dst[order], src[order], zeros),
+            order, *_move_facts(arena, src, dst))
 
 
 def _fixed_rows(arena: Arena) -> np.ndarray:

@@ -64,11 +64,13 @@ class Operator:
     kernel: sp.csr_matrix
     key: Hashable | None = None
     """Identifies a cacheable operator (per arena); None for one built for a single call."""
+    transposed: sp.csr_matrix | None = None
+    """``kernel.T`` as CSR, where its builder has it already (else made on first use)."""
 
     @cached_property
     def matrix(self) -> sp.csr_matrix:
         """I + B G, as CSR."""
-        return self.kernel.T.tocsr()
+        return self.kernel.T.tocsr() if self.transposed is None else self.transposed
 
     @cached_property
     def _token(self) -> int:

@@ -11,6 +11,7 @@ from tests.conftest import make_arena
 from tournament.feedback import (
     defense_kernel,
     distance_kernel,
+    distance_kernels,
     feedback_matrix,
     route_kernel,
     uniform_kernel,
@@ -132,6 +133,30 @@ def test_identity_plus_b_g_is_the_kernel_transposed(arenas):
                        uniform_kernel(arena, Team.DEFENDER)):
             g = feedback_matrix(arena, kernel).toarray()
             assert np.allclose(np.eye(arena.n_sectors) + b @ g, kernel.toarray().T)
+
+
+def test_distance_kernels_are_the_kernel_and_its_transpose_exactly(arenas):
+    """The per-step kernels of (4.46)-(4.48) over cached index arrays: the same values as
+    ``distance_kernel`` and scipy's transpose, bit for bit, and read-only."""
+    rng = np.random.default_rng(0)
+    for name in arenas.names():
+        arena = arenas.get(name)
+        free = np.flatnonzero(arena.free_mask & ~arena.dz_mask)
+        for team in Team:
+            for _ in range(5):
+                targets = rng.choice(free, min(3, len(free)), replace=False)
+                beta = arena.distances_from(targets,
+                                            defenders=team is Team.DEFENDER).min(axis=0)
+                kernel, transposed = distance_kernels(arena, beta, team)
+                expected = distance_kernel(arena, beta, team)
+                for got, want in ((kernel, expected), (transposed, expected.T.tocsr())):
+                    want.sort_indices()
+                    assert np.array_equal(got.indptr, want.indptr)
+                    assert np.array_equal(got.indices, want.indices)
+                    assert np.array_equal(got.data, want.data)
+                    for array in (got.data, got.indices, got.indptr):
+                        with pytest.raises(ValueError):
+                            array.setflags(write=True)
 
 
 def test_route_kernel_by_hand():
