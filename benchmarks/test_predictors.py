@@ -46,6 +46,26 @@ def test_thesis_g_attack(benchmark, thesis):
     assert out.shape == (6, 3, 300)
 
 
+def test_thesis_g_attack_every_operator_built(benchmark, thesis):
+    """g-attack with none of its six per-stage operators (4.46)-(4.48) cached: the attackers
+    at new sectors every round and the operator cache emptied, as on a cache miss in play."""
+    from tournament.strategies.predictors import _ATTACK_OPERATORS
+
+    predictor = predictor_registry().create("g-attack")
+    free = np.flatnonzero(thesis.free_mask & ~thesis.dz_mask)
+    rng = np.random.default_rng(0)
+    defenders = np.array(thesis.defenders.start)
+
+    def setup():
+        _ATTACK_OPERATORS.clear()
+        own = rng.choice(free, 3, replace=False)
+        return (thesis, Situation(defenders, Team.DEFENDER, own=own), 6), {}
+
+    out = benchmark.pedantic(predictor.predict, setup=setup, rounds=300)
+    assert out.shape == (6, 3, 300)
+    assert np.allclose(out.sum(axis=2), 1.0)
+
+
 @pytest.mark.parametrize("spec", ["g-alt:n_dsn=6", "g-defense"])
 def test_grid_100_30_units_20_stages(benchmark, big, spec):
     predictor = predictor_registry().create(spec)
