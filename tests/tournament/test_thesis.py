@@ -14,7 +14,13 @@ def test_the_six_experiments_are_shipped():
     assert all(e.arena == "thesis-300" for e in experiments())
 
 
-def test_reproduce_writes_the_report(tmp_path, capsys):
+def test_reproduce_writes_the_report(tmp_path, capsys, monkeypatch):
+    import tournament.thesis
+
+    # 8 of the sweep's 20 cells (all of them are 60 % of the run), the ones its text quotes:
+    # every cell is played alike.
+    monkeypatch.setattr(tournament.thesis, "SWEEP_LATENCY", (0.0, 0.5, 1.0, 3.0))
+    monkeypatch.setattr(tournament.thesis, "SWEEP_DROP", (0.0, 0.3))
     out = tmp_path / "thesis"
     assert main(["reproduce", "--seeds", "3", "--jobs", "2", "--db", str(tmp_path / "t.sqlite"),
                  "--out", str(out)]) == 0
@@ -39,7 +45,7 @@ def test_reproduce_writes_the_report(tmp_path, capsys):
     assert "## Parameters the thesis does not state (ours)" in md
     assert "with lag compensation" in md
     compensated = md.split("Interceptions per match, with lag compensation")[1].split("\n\n")[1]
-    assert compensated.count("[") >= 20  # every cell measured
+    assert compensated.count("[") >= 8  # every cell measured
     # The runs are stored: a second reproduce plays nothing new.
     assert main(["runs", "--db", str(tmp_path / "t.sqlite"), "--json"]) == 0
 
