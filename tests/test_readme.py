@@ -15,9 +15,11 @@ def test_readme_starts_with_the_two_setup_commands():
     text = README.read_text()
     first_block = re.search(r"```sh\n(.*?)```", text, re.S).group(1)
     assert "pip install -e . && tournament run" in first_block
-    assert "pip install -e '.[test]' && pytest" in first_block
+    tests = [line.split("#")[0].strip() for line in first_block.splitlines()
+             if "pytest" in line]
+    assert tests == ["pip install -e '.[test]' && pytest -n auto"]
     ci = (README.parent / ".ci" / "run").read_text()
-    assert "pip install -e '.[test]' && pytest" in ci
+    assert ci.strip().splitlines()[-1] == tests[0]  # CI runs exactly the README's command
 
 
 def test_readme_strategy_example_runs():

@@ -168,8 +168,11 @@ def run_suites(root: Path, quick: bool, log: Callable[[str], None],
     ``-k`` expression, runs only the benchmarks it names."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "bench.json"
+        # Never distributed, not even when called from a pytest-xdist worker: pytest-benchmark
+        # turns itself off there.
         args = [sys.executable, "-m", "pytest", str(root / "benchmarks"), "-v",
-                "-p", "no:cacheprovider", f"--benchmark-json={out}"]
+                "-p", "no:cacheprovider", "-p", "no:xdist", f"--benchmark-json={out}"]
+        env = {k: v for k, v in os.environ.items() if not k.startswith("PYTEST_XDIST")}
         chosen = [f"not ({QUICK_DESELECT})"] if quick else []
         chosen += [f"({select})"] if select else []
         if chosen:  # one -k: pytest keeps only the last
@@ -180,7 +183,7 @@ def run_suites(root: Path, quick: bool, log: Callable[[str], None],
         lines: list[str] = []
         pytest_no_tests = 5  # pytest's exit code when nothing is selected
         with subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                              text=True, cwd=root) as proc:
+                              text=True, cwd=root, env=env) as proc:
             assert proc.stdout is not None
             for line in proc.stdout:  # each benchmark as it finishes
                 lines.append(line)
