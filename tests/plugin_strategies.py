@@ -194,11 +194,33 @@ class Faulty(Strategy):
             while True:  # 96 MiB at a time, touched: past a 64 MiB limit at the first
                 hoard.append(np.ones(96 << 20, dtype=np.uint8))
         if how == "huge_answer":
-            return Decision(obs.own, {"junk": "x" * (2 << 20)})
+            return Decision(obs.own, {"junk": list(range(20_000))})
         return obs.own
+
+
+
+
+ANSWERS = {"NaN": [float("nan")] * 3, "a jump": [0, 1, 2], "too few": [110],
+           "a string": "north"}
+
+
+class AnswerStrategy(Strategy):
+    """Answers every step with one of ``ANSWERS`` (for checks of how answers are read).
+
+    Parameters:
+        case: which answer.
+    """
+
+    name = "test-answer"
+
+    def __init__(self, case: str = "NaN") -> None:
+        self.case = case
+
+    def step(self, obs: Observation):
+        return ANSWERS[self.case]
 
 
 @hookimpl
 def register_strategies(register):
-    for cls in (Crasher, Raiser, Stuck, Dawdler, Vandal, Saboteur, Faulty):
+    for cls in (Crasher, Raiser, Stuck, Dawdler, Vandal, Saboteur, Faulty, AnswerStrategy):
         register(cls)

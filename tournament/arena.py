@@ -158,14 +158,17 @@ class Arena:
             value = views[slot] = view(shared((self.content_key(), "cached", *slot), build))
             return value
 
-    def replica(self) -> Arena:
+    def replica(self, team: str | None = None) -> Arena:
         """A copy for one strategy in one match: new field objects and, on first use, its
         own read-only views of every derived structure, so that nothing done to the copy
-        reaches the engine's arena or any other match."""
+        reaches the engine's arena or any other match. For ``team`` "defender" the attackers'
+        scripted paths are left out: the game does not show a defender the enemy's plan."""
+        attackers = dataclasses.replace(self.attackers)
+        if team == "defender" and attackers.paths is not None:
+            attackers = dataclasses.replace(attackers, paths=None)
         return dataclasses.replace(
-            self, defenders=dataclasses.replace(self.defenders),
-            attackers=dataclasses.replace(self.attackers), rules=dataclasses.replace(self.rules),
-            engine=copy.deepcopy(self.engine),
+            self, defenders=dataclasses.replace(self.defenders), attackers=attackers,
+            rules=dataclasses.replace(self.rules), engine=copy.deepcopy(self.engine),
         )
 
     # -- geometry -------------------------------------------------------------------------
@@ -430,3 +433,68 @@ class Arena:
             del data["rules"]["capture"]          # keep the digests their records carry
         text = json.dumps(data, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _ints(values: Any) -> tuple[int, ...]:
+    return tuple(int(v) for v in values)
+
+
+def _setup_from(data: dict[str, Any]) -> TeamSetup:
+    paths = data.get("paths")
+    return TeamSetup(
+        count=int(data["count"]),
+        start=None if data.get("start") is None else _ints(data["start"]),
+        spawn=None if data.get("spawn") is None else _ints(data["spawn"]),
+        paths=None if paths is None else tuple(_ints(p) for p in paths))
+
+
+def arena_from_fields(data: dict[str, Any]) -> Arena:
+    """A plain ``Arena`` from ``Arena.to_dict`` output (plain values, new objects)."""
+    rules = data.get("rules") or {}
+    return Arena(
+        name=str(data["name"]), width=int(data["width"]), height=int(data["height"]),
+        defense_zone=_ints(data["defense_zone"]), dz_centre=int(data["dz_centre"]),
+        low_energy_zone=_ints(data["low_energy_zone"]),
+        defenders=_setup_from(data["defenders"]), attackers=_setup_from(data["attackers"]),
+        obstacles=_ints(data.get("obstacles", ())), neighbourhood=int(data["neighbourhood"]),
+        max_steps=int(data["max_steps"]),
+        rules=Rules(swap_intercepts=bool(rules.get("swap_intercepts", True)),
+                    capture=str(rules.get("capture", "sector"))),
+        engine=json.loads(json.dumps(data.get("engine") or {})),
+        description=str(data.get("description", "")), source=str(data.get("source", "<memory>")))
+
+
+def plain_arena(arena: Arena, where: str) -> Arena:
+    """A plain ``Arena`` with the fields of ``arena`` (maybe of a plugin's subclass, whose
+    methods and properties are never called), their values checked; faults name ``where``."""
+    from tournament.errors import ArenaError
+
+    try:
+        fields_ = dict(vars(arena))
+        data: dict[str, Any] = {k: fields_[k] for k in (
+            "name", "width", "height", "defense_zone", "dz_centre", "low_energy_zone",
+            "obstacles", "neighbourhood", "max_steps", "description", "source")}
+        data["engine"] = json.loads(json.dumps(fields_.get("engine") or {}))
+        data["rules"] = dict(vars(fields_["rules"]))
+        for team in ("defenders", "attackers"):
+            data[team] = {k: v for k, v in vars(fields_[team]).items()
+                          if k in ("count", "start", "spawn", "paths")}
+        plain = arena_from_fields(json.loads(json.dumps(data, default=list)))
+    except ArenaError:
+        raise
+    except Exception as exc:
+        raise ArenaError(f"{where}: not an arena's fields: {type(exc).__name__}: {exc}"
+                         ) from None
+    n = plain.width * plain.height
+    sectors = [*plain.defense_zone, *plain.low_energy_zone, *plain.obstacles, plain.dz_centre]
+    for setup in (plain.defenders, plain.attackers):
+        sectors += [*(setup.start or ()), *(setup.spawn or ())]
+        sectors += [s for p in setup.paths or () for s in p]
+        if setup.count < 1 or (setup.start is not None and len(setup.start) != setup.count):
+            raise ArenaError(f"{where}: a team's count and starts disagree")
+    if plain.width < 1 or plain.height < 1 or any(not 0 <= s < n for s in sectors):
+        raise ArenaError(f"{where}: a sector lies outside the {plain.width} x "
+                         f"{plain.height} grid")
+    if plain.dz_centre not in plain.defense_zone or plain.max_steps < 1:
+        raise ArenaError(f"{where}: the DZ centre must lie in the DZ and max_steps be >= 1")
+    return plain

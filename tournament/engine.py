@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import hashlib
 import platform
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -22,6 +23,7 @@ from tournament.seats import (
     make_seat,
 )
 from tournament.strategy import Observation, Strategy, Team, observe
+from tournament.text import clean
 
 DEFAULT_TIME_LIMIT = 10.0
 """Seconds a strategy may take over one step (or over ``start``) before it loses on time."""
@@ -62,13 +64,24 @@ class MatchStart:
     attackers: np.ndarray
 
 
+def strategy_seed(seed: int, team: Team) -> int:
+    """The seed of a team's strategy's generator: a one-way function of the match seed and
+    the team, so that neither the match seed nor the enemy's draws can be recovered from the
+    generator a strategy holds."""
+    text = f"roboflag strategy|{int(seed)}|{team.value}".encode()
+    return int.from_bytes(hashlib.blake2b(text, digest_size=16).digest(), "little")
+
+
 def start_match(arena: Arena, seed: int, max_steps: int | None) -> MatchStart:
-    """Check the seed and draw, from independent streams of it, the starts and the
-    generators of the defender, the attacker and (for engines that have one) the network."""
+    """Check the seed and draw the starts and (for engines that have one) the network's
+    generator from independent streams of it; each team's generator comes from
+    ``strategy_seed``."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, not {seed!r}")
-    starts, d_rng, a_rng, net_rng = (np.random.default_rng(c)
-                                     for c in np.random.SeedSequence(int(seed)).spawn(4))
+    starts, _, _, net_rng = (np.random.default_rng(c)
+                             for c in np.random.SeedSequence(int(seed)).spawn(4))
+    d_rng, a_rng = (np.random.default_rng(strategy_seed(seed, t))
+                    for t in (Team.DEFENDER, Team.ATTACKER))
     return MatchStart(int(seed), arena.max_steps if max_steps is None else max_steps, d_rng,
                       a_rng, net_rng, arena.defenders.sample(starts),
                       arena.attackers.sample(starts))
@@ -195,7 +208,7 @@ def play_match(
                 end = "all_inactive" if state.over else "max_steps"
     except StrategyFailed as failure:
         status = end = failure.status
-        message = str(failure)
+        message = clean(str(failure))
         at_fault = failure.team.value
 
     return MatchRecord(

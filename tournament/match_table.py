@@ -147,3 +147,50 @@ def sorted_ints(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The distinct integers of ``values`` sorted, and each value's index into them."""
     distinct = unique_ints(values)
     return distinct, np.searchsorted(distinct, values)
+
+
+def abnormal(table: MatchTable) -> np.ndarray:
+    """Which matches did not end normally."""
+    statuses, status = table.codes("status")
+    return ~np.isin(status, [i for i, s in enumerate(statuses) if s == "normal"])
+
+
+def scored(matches: MatchTable | Iterable[dict[str, Any]]) -> MatchTable:
+    """The matches as scored: the forfeit rule (``tournament.record.FORFEIT_RULE``) applied
+    to every match a team's fault ended (idempotent: records already carry it, older stores
+    did not), and the tool's own failures (an abnormal end with nobody at fault: a match
+    that could not start, a worker that died) left out, for they say nothing of either team."""
+    table = MatchTable.of(matches)
+    if getattr(table, "scored", False):
+        return table
+    if table.rows is not None:
+        rows = [_scored_row(m) for m in table.rows
+                if m.get("status", "normal") == "normal" or m.get("at_fault") is not None]
+        out = MatchTable({}, len(rows), rows)
+    else:
+        faults, fault = table.codes("at_fault")
+        blame = np.array([*faults, None], dtype=object)[fault]
+        active = table.values("active")
+        d_fault, a_fault = blame == "defender", blame == "attacker"
+        values = {"infiltrations": table.values("infiltrations") + np.where(d_fault, active, 0),
+                  "interceptions": table.values("interceptions") + np.where(a_fault, active, 0),
+                  "active": np.where(d_fault | a_fault, 0, active)}
+        keep = np.flatnonzero(~(abnormal(table) & (blame == None)))  # noqa: E711
+        whole = len(keep) == table.size
+        columns = {name: column if whole else [column[i] for i in keep]
+                   for name, column in table._columns.items()}
+        columns.update({k: values[k][keep].astype(np.int64).tolist() for k in _SCORES})
+        out = MatchTable(columns, len(keep))
+    out.scored = True  # type: ignore[attr-defined]
+    return out
+
+
+_SCORES = ("infiltrations", "interceptions", "active")
+
+
+def _scored_row(m: dict[str, Any]) -> dict[str, Any]:
+    fault = m.get("at_fault")
+    if fault not in ("defender", "attacker") or not m.get("active"):
+        return m
+    from_active = {"defender": "infiltrations", "attacker": "interceptions"}[fault]
+    return {**m, from_active: m[from_active] + m["active"], "active": 0}

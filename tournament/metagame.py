@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from tournament.match_table import MatchTable, sorted_codes, sorted_ints
+from tournament.match_table import MatchTable, scored, sorted_codes, sorted_ints
 
 META_BOOTSTRAP = 400
 """Bootstrap resamples for the meta-game's intervals (each solves four small LPs)."""
@@ -45,7 +45,7 @@ _SLACK = 1e-9
 def payoff_tensor(matches: MatchTable | Iterable[dict[str, Any]]) -> dict[str, Any]:
     """Per seed index: the sums and counts of infiltrations of each defender x attacker
     (arrays (seeds, defenders, attackers)), with the names along each axis."""
-    table = MatchTable.of(matches)
+    table = scored(matches)
     defenders, d = sorted_codes(*table.codes("defender"))
     attackers, a = sorted_codes(*table.codes("attacker"))
     seeds, s = sorted_ints(table.seeds())

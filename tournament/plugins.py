@@ -79,7 +79,14 @@ def strategy_registry(pm: pluggy.PluginManager | None = None) -> StrategyRegistr
     """Every registered strategy, from built-ins and plugins."""
     registry = _collect("register_strategies", StrategyRegistry(), pm)
     assert isinstance(registry, StrategyRegistry)
+    registry.foreign_parts = _foreign_predictors(predictor_registry(pm))
     return registry
+
+
+def _foreign_predictors(predictors: PredictorRegistry) -> frozenset[str]:
+    """The names of the predictors plugins registered (not the tool's own)."""
+    return frozenset(name for name in predictors.names()
+                     if predictors.entry(name).plugin not in DEFAULT_PLUGINS)
 
 
 def arena_registry(pm: pluggy.PluginManager | None = None) -> ArenaRegistry:
@@ -101,6 +108,7 @@ def shared_strategy_registry() -> StrategyRegistry:
     change (``_shared_registry``)."""
     registry = _shared_registry("register_strategies", StrategyRegistry)
     assert isinstance(registry, StrategyRegistry)
+    registry.foreign_parts = _foreign_predictors(shared_predictor_registry())
     return registry
 
 

@@ -17,10 +17,29 @@ STATUSES = ("normal", "illegal_move", "strategy_error", "timeout", "crash")
 """How a match ended: played to its end, or stopped by one team's fault (``crash``: the
 strategy's process died)."""
 
+FORFEIT_RULE = (
+    "A match that a team's fault ends is scored as the worst that team could have been "
+    "left with: a defender at fault is charged every attacker still active as an "
+    "infiltration; an attacker at fault scores nothing more, and every attacker of its "
+    "still active counts as intercepted. The raw figures stay in the record (outcome.raw)."
+)
+"""The forfeit rule: a fault never improves the score of the side at fault."""
+
+
+def forfeit(at_fault: str | None, infiltrations: int, interceptions: int, active: int
+            ) -> tuple[int, int, int]:
+    """(infiltrations, interceptions, active) as scored under ``FORFEIT_RULE``."""
+    if at_fault == "defender":
+        return infiltrations + active, interceptions, 0
+    if at_fault == "attacker":
+        return infiltrations, interceptions + active, 0
+    return infiltrations, interceptions, active
+
 
 @dataclass(frozen=True)
 class Outcome:
-    """The outcome figures of SPEC section 1, derived from a record."""
+    """The outcome figures of SPEC section 1, derived from a record: infiltrations,
+    interceptions and active attackers as scored (``FORFEIT_RULE``), the raw ones in ``raw``."""
 
     infiltrations: int
     interceptions: int
@@ -36,6 +55,10 @@ class Outcome:
     planning_mean_s: dict[str, float]
     """Mean planning wall time per step, per team."""
     planning_max_s: dict[str, float]
+    forfeited: int = 0
+    """Attackers the forfeit rule scored (active when the team at fault ended the match)."""
+    raw: dict[str, int] = field(default_factory=dict)
+    """What the board showed when the match ended: infiltrations, interceptions, active."""
 
     def to_dict(self) -> dict[str, Any]:
         """The outcome as a JSON-ready dict."""
@@ -89,10 +112,12 @@ class MatchRecord:
         d_len, d_moves = _path_figures(self.defender_positions, self.width)
         mean = {t: (float(np.mean(v)) if v else 0.0) for t, v in self.planning_time.items()}
         peak = {t: (float(np.max(v)) if v else 0.0) for t, v in self.planning_time.items()}
+        active = n_att - inter - infil
+        scored = forfeit(self.at_fault, infil, inter, active)
         return Outcome(
-            infiltrations=infil,
-            interceptions=inter,
-            active_attackers=n_att - inter - infil,
+            infiltrations=scored[0],
+            interceptions=scored[1],
+            active_attackers=scored[2],
             steps=self.steps,
             attacker_path_lengths=a_len,
             attacker_moves=a_moves,
@@ -100,6 +125,8 @@ class MatchRecord:
             defender_moves=d_moves,
             planning_mean_s=mean,
             planning_max_s=peak,
+            forfeited=active - scored[2],
+            raw={"infiltrations": infil, "interceptions": inter, "active_attackers": active},
         )
 
     def attacker_status(self, step: int | None = None) -> list[str]:

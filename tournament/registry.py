@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import difflib
 import os
+import re
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from tournament.arena import Arena
+from tournament.arena import Arena, plain_arena
 from tournament.errors import RegistrationError, SpecError, TournamentError
 from tournament.params import Configurable
 from tournament.seats import BUILTIN_PLUGIN, Recipe
@@ -125,6 +126,9 @@ class StrategyRegistry(ClassRegistry):
     """Strategy classes by name."""
 
     kind = "strategy"
+    foreign_parts: frozenset[str] = frozenset()
+    """Names of plugin parts (predictors) a built-in strategy's spec may name: a variant that
+    names one runs plugin code, so it is not trusted as the tool's own."""
 
     def base(self) -> type[Configurable]:
         """Strategies derive from ``Strategy``."""
@@ -171,9 +175,10 @@ class StrategyRegistry(ClassRegistry):
         check_parameters(cls, plain, self.kind)
         label = format_label(variant.name, {**params, **({ORACLE_KEY: True} if oracle else {})})
         kind = self.kind
-        trusted = entry.plugin == BUILTIN_PLUGIN and not getattr(cls, "runs_user_code", False)
+        trusted = (entry.plugin == BUILTIN_PLUGIN and not getattr(cls, "runs_user_code", False)
+                   and not (set(re.findall(r"[A-Za-z0-9_.-]+", label)) & self.foreign_parts))
         return Recipe(label, lambda: instantiate(cls, plain, kind), oracle=oracle,
-                      builtin=trusted)
+                      builtin=trusted, spec=label)
 
 
 ORACLE_KEY = "oracle"
@@ -260,9 +265,12 @@ class ArenaRegistry(Registry):
     def get(self, name: str) -> Arena:
         """The arena called ``name``, loaded and validated on first use."""
         if name not in self._loaded:
-            obj = self.entry(name).obj
+            entry = self.entry(name)
+            obj = entry.obj
             if isinstance(obj, Arena):
-                self._loaded[name] = obj
+                # A plugin's arena is data: the engine plays on a plain Arena rebuilt from its
+                # fields, never on the plugin's object (whose methods are the plugin's code).
+                self._loaded[name] = plain_arena(obj, f"plugin {entry.plugin!r}, arena {name!r}")
             else:
                 from tournament.arena_file import arena_from_text
 

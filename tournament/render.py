@@ -101,6 +101,9 @@ def summary_table(record: MatchRecord) -> Table:
         ("infiltrations", str(out.infiltrations)),
         ("interceptions", str(out.interceptions)),
         ("still active", str(out.active_attackers)),
+        *([("forfeit", f"{out.forfeited} active attacker(s) scored against the "
+                       f"{record.at_fault} at fault (board: {out.raw['infiltrations']} in, "
+                       f"{out.raw['interceptions']} intercepted)")] if out.forfeited else []),
         ("attacker paths", ", ".join(f"{x:.1f}" for x in out.attacker_path_lengths)),
         ("defender travel", ", ".join(f"{x:.1f}" for x in out.defender_distance)),
     ]

@@ -24,6 +24,7 @@ from tournament.config import TournamentConfig
 from tournament.engine import versions
 from tournament.engines import play
 from tournament.errors import EntryError, SpecError, TournamentError
+from tournament.record import forfeit
 from tournament.seats import DEFAULT_MEMORY_LIMIT, TEAM_CODES, probe, set_heartbeat
 from tournament.store import Run, Store
 from tournament.strategy import Team
@@ -151,12 +152,27 @@ def play_task(task: dict[str, Any]) -> dict[str, Any]:
 
 def error_row(task: dict[str, Any], status: str, message: str, wall_s: float = 0.0,
               at_fault: str | None = None) -> dict[str, Any]:
-    """The row of a match that produced no record (its worker died, or it could not start)."""
+    """The row of a match that produced no record (it could not start, or a strategy played
+    in the worker ended or hung it). With a team at fault, its attackers are scored by the
+    forfeit rule (``tournament.record.FORFEIT_RULE``); with none, the row is the tool's own
+    failure, which no table scores."""
+    active = 0
+    if at_fault is not None:
+        try:
+            active = resolve_arena(task["arena"], task["rules"]).attackers.count
+        except Exception:  # the arena itself failed: nothing to score
+            active = 0
+    infiltrations, interceptions, active = forfeit(at_fault, 0, 0, active)
     return {k: task[k] for k in ("arena", "defender", "attacker", "seed_index", "seed")} | {
         "status": status, "end_reason": status, "at_fault": at_fault, "message": message,
-        "steps": 0, "infiltrations": 0, "interceptions": 0, "active": 0, "wall_s": wall_s,
-        "outcome": {}, "planning": {}, "record": None,
+        "steps": 0, "infiltrations": infiltrations, "interceptions": interceptions,
+        "active": active, "wall_s": wall_s, "outcome": {}, "planning": {}, "record": None,
     }
+
+
+WORKER_RETRIES = 2
+"""Times a match is played again after its worker died with no strategy at fault (the
+tool's own failure); after that it is stored as ``worker_crash``, which no table scores."""
 
 
 # -- executors -------------------------------------------------------------------------------
@@ -175,6 +191,7 @@ def _worker_main(conn, beat) -> None:  # pragma: no cover - runs in the worker p
     # (and a SIGTERM sent to a worker ends it, as multiprocessing expects).
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    os.dup2(2, 1)  # what a strategy prints never reaches the tool's own output (--json)
     set_heartbeat(beat)
     while True:
         task = conn.recv()
@@ -243,6 +260,7 @@ def run_pool(tasks: Iterable[dict[str, Any]], done: Done, jobs: int,
         workers[i] = spawn()
 
     workers: list[_Worker] = []
+    retries: dict[int, int] = {}
     try:
         workers = [spawn() for _ in range(max(1, min(jobs, len(pending))))]
         while True:
@@ -277,9 +295,18 @@ def run_pool(tasks: Iterable[dict[str, Any]], done: Done, jobs: int,
                     if team is not None:
                         row = error_row(w.task, "crash", f"{team.value}'s strategy ended its "
                                         f"worker process (exit code {code})", at_fault=team.value)
+                    elif retries.get(id(w.task), 0) < WORKER_RETRIES:
+                        retries[id(w.task)] = retries.get(id(w.task), 0) + 1
+                        pending.appendleft(w.task)
+                        w.task = None
+                        w.process.kill()
+                        w.process.join()
+                        workers[i] = spawn()
+                        continue
                     else:
                         row = error_row(w.task, "worker_crash", f"the worker process died "
-                                        f"(exit code {code}) while playing this match")
+                                        f"(exit code {code}) while playing this match, "
+                                        f"{WORKER_RETRIES + 1} times")
                     replace(i, w, row)
                 elif (team := w.stuck()) is not None:
                     replace(i, w, error_row(

@@ -19,33 +19,43 @@ import _signal
 import json
 import math
 import os
-import resource
 import select
 import signal
+import socket
 import threading
 import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass
-from multiprocessing.connection import Connection, Pipe
+from multiprocessing.connection import Connection
 from typing import Any
 
 import numpy as np
 
-from tournament.arena import Arena
+from tournament.arena import Arena, arena_from_fields
 from tournament.sealed import readonly
 from tournament.strategy import Decision, Observation, Strategy, Team, observe
+from tournament.text import MAX_TEXT, clean
 
-ISOLATIONS = ("auto", "none", "process")
-"""``none``: strategies play in the engine's process; ``process``: each in a process of its
-own; ``auto``: built-in strategies in the engine's process, every other one isolated."""
+ISOLATIONS = ("auto", "none", "process", "sandbox")
+"""``none``: strategies play in the engine's process; ``process``: each in a child of the
+sandbox's template (``tournament.sandbox``), with whatever protections the machine gives;
+``sandbox``: the same, refusing to play without bubblewrap; ``auto``: built-in strategies in
+the engine's process, every other one as under ``process``."""
 
 DEFAULT_MEMORY_LIMIT = 2048
 """MiB an isolated strategy may allocate beyond what its process holds when it starts."""
 
-MAX_FIGURES = 64 << 10
+MAX_FIGURES = 8 << 10
 """Largest JSON size (bytes) of the figures a strategy reports for one step."""
+MAX_MATCH_FIGURES = 512 << 10
+"""Largest JSON size (bytes) of the figures a strategy reports over one match."""
+MAX_FIGURE_TEXT = 200
+"""Characters kept of a figure's key or text value."""
+MATCH_BUDGET = 120.0
+"""Seconds a strategy may think over one whole match (its steps, its start and, isolated,
+the CPU it burns between steps), unless the tournament sets ``match_budget``."""
 
 SPIN = 150e-6
 """Seconds the parent polls without blocking for an isolated strategy's answer."""
@@ -80,6 +90,9 @@ class Recipe:
     """Whether the tournament entry grants it the enemy's script (``oracle = true``)."""
     builtin: bool = False
     """Shipped with the tool (trusted: ``auto`` isolation plays it in the engine's process)."""
+    spec: str | None = None
+    """The spec a registry makes it from (how the sandbox's template makes it anew); None
+    for a strategy object handed over already, which can only play in the engine's process."""
 
     @classmethod
     def of(cls, strategy: Strategy, *, oracle: bool = False) -> Recipe:
@@ -88,7 +101,9 @@ class Recipe:
 
     def isolated(self, isolation: str) -> bool:
         """Whether this strategy plays in a process of its own under ``isolation``."""
-        return isolation == "process" or (isolation == "auto" and not self.builtin)
+        if self.spec is None:
+            return False
+        return isolation in ("process", "sandbox") or (isolation == "auto" and not self.builtin)
 
 
 # -- signals: the time limit, a user's Ctrl-C, the worker's heartbeat ----------------------------
@@ -147,8 +162,10 @@ class Clock:
     """Per-call time limit in this process: SIGALRM where signals allow (POSIX main thread);
     elsewhere the limit is checked after the call returns."""
 
-    def __init__(self, seconds: float | None) -> None:
+    def __init__(self, seconds: float | None, budget: float | None = MATCH_BUDGET) -> None:
         self.seconds = seconds
+        self.budget = budget
+        """Seconds each strategy may think over the whole match."""
         main = threading.current_thread() is threading.main_thread()
         self.armed = seconds is not None and hasattr(signal, "setitimer") and main
         self.catch_sigint = main and signal.getsignal(signal.SIGINT) is signal.default_int_handler
@@ -190,21 +207,28 @@ class Clock:
 # -- answers --------------------------------------------------------------------------------------
 
 
-def jsonable(value: Any) -> Any:
-    """``value`` as plain JSON data (non-finite floats as strings, unknown objects as repr)."""
-    if isinstance(value, dict):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        return jsonable(value.item())
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    if value is None or isinstance(value, (bool, int, float, str)):
+def jsonable(value: Any, depth: int = 0) -> Any:
+    """``value`` as plain JSON data: finite numbers (a non-finite float is None), short safe
+    strings (``tournament.text.clean``), lists and dicts of them; anything else, and
+    anything nested deeper than 8 levels, as a short safe text."""
+    if depth > 8:
+        return "..."
+    kind = type(value)
+    if kind is dict:
+        return {clean(k, MAX_FIGURE_TEXT): jsonable(v, depth + 1) for k, v in value.items()}
+    if kind in (list, tuple):
+        return [jsonable(v, depth + 1) for v in value]
+    if kind is np.ndarray:
+        return jsonable(value.tolist(), depth)
+    if isinstance(value, np.generic) and kind.__module__ == "numpy":
+        return jsonable(value.item(), depth)
+    if kind is float:
+        return value if math.isfinite(value) else None
+    if kind is bool or kind is int or value is None:
         return value
-    return repr(value)
+    if kind is str:
+        return clean(value, MAX_FIGURE_TEXT)
+    return clean(f"<{kind.__name__}>", MAX_FIGURE_TEXT)
 
 
 def read_answer(team: Team, result: Any) -> tuple[np.ndarray, dict[str, Any]]:
@@ -304,6 +328,7 @@ class LocalSeat(Seat):
     def __init__(self, recipe: Recipe, team: Team, clock: Clock) -> None:
         self.recipe, self.team, self.label, self.clock = recipe, team, recipe.label, clock
         self.granted = recipe.oracle
+        self.used = 0.0
         self.strategy: Strategy | None = None
 
     def _call(self, fn: Callable[[], Any]) -> tuple[Any, float]:
@@ -334,6 +359,10 @@ class LocalSeat(Seat):
         if limit is not None and elapsed > limit:
             raise StrategyFailed(team, "timeout", f"{team.value} took {elapsed:.3f} s, over "
                                                   f"the time limit of {limit} s")
+        self.used += elapsed
+        if self.clock.budget is not None and self.used > self.clock.budget:
+            raise StrategyFailed(team, "timeout", f"{team.value} used up its thinking time "
+                                                  f"for the match ({self.clock.budget:g} s)")
         return result, elapsed
 
     def start(self, arena: Arena, rng: np.random.Generator,
@@ -343,7 +372,7 @@ class LocalSeat(Seat):
             strategy = self.recipe.make()
             if oracle is not None:
                 strategy.enemy_script = oracle  # type: ignore[method-assign]
-            strategy.start(arena.replica(), self.team, rng)
+            strategy.start(arena.replica(self.team.value), self.team, rng)
             return strategy
 
         self.strategy, _ = self._call(begin)
@@ -390,51 +419,34 @@ def unpack_observation(data: bytes) -> Observation:
                    own_prev)
 
 
-def _vm_bytes() -> int:
-    with open("/proc/self/statm") as f:
-        return int(f.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
-
-
-def _child(conn: Connection, recipe: Recipe, team: Team, arena: Arena,
-           rng: np.random.Generator, memory_limit: int | None, oracle: bool) -> None:
-    """The body of an isolated strategy's process (after fork): never returns."""
-    code = 0
+def play_child(conn: Connection, recipe: Recipe, team: Team, request: dict[str, Any]) -> None:
+    """The body of an isolated strategy's process, a child of the sandbox's template that
+    has fenced itself (``tournament.sandbox``): make the strategy, start it on the arena the
+    request carries, answer the engine's calls. It reports nothing about itself that the
+    engine believes: the engine times it, checks its answers and decides how the match ended."""
+    if request.get("probe"):
+        matches = [(arena_from_fields(a), int(m)) for a, m in request["probe"]]
+        conn.send_bytes(json.dumps(_made(recipe, matches)).encode())
+        return
+    arena = arena_from_fields(request["arena"])
+    rng = np.random.default_rng(int(request["seed"]))
     try:
-        os.setsid()  # a group of its own: Ctrl-C is the parent's, and the parent kills the group
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        for signum in (signal.SIGALRM, signal.SIGTERM):
-            signal.signal(signum, signal.SIG_DFL)
-        fd = conn.fileno()
-        os.closerange(3, fd)  # nothing of the parent's: no database, no other pipes
-        os.closerange(fd + 1, min(resource.getrlimit(resource.RLIMIT_NOFILE)[0], 1 << 16))
-        resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
-        if memory_limit:
-            cap = _vm_bytes() + (memory_limit << 20)
-            resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
-        _heartbeat[0] = None  # the parent watches this process's time, not a heartbeat
-
         def ask(horizon: int) -> np.ndarray | None:
             conn.send_bytes(b"O" + json.dumps(int(horizon)).encode())
-            reply = conn.recv_bytes()
-            plan = json.loads(reply[1:])
+            plan = json.loads(conn.recv_bytes()[1:])
             return None if plan is None else readonly(np.array(plan, dtype=np.int64))
 
-        t0 = time.perf_counter()
         strategy = recipe.make()
-        if oracle:
+        if request.get("oracle"):
             strategy.enemy_script = ask  # type: ignore[method-assign]
         strategy.start(arena, team, rng)
-        conn.send_bytes(b"D" + json.dumps({"t": time.perf_counter() - t0}).encode())
+        conn.send_bytes(b"D{}")
         while True:
             msg = conn.recv_bytes()
             kind = msg[:1]
             if kind == b"S":
-                obs = unpack_observation(msg[1:])
-                t0 = time.perf_counter()
-                dest, figures = read_answer(team, strategy.step(obs))
-                elapsed = time.perf_counter() - t0
-                answer = {"d": jsonable(dest), "f": figures, "t": elapsed}
-                conn.send_bytes(b"D" + json.dumps(answer).encode())
+                dest, figures = read_answer(team, strategy.step(unpack_observation(msg[1:])))
+                conn.send_bytes(b"D" + json.dumps({"d": jsonable(dest), "f": figures}).encode())
             elif kind == b"C":
                 horizon = int(np.frombuffer(msg[1:9], dtype=np.int64)[0])
                 obs = unpack_observation(msg[9:])
@@ -445,10 +457,8 @@ def _child(conn: Connection, recipe: Recipe, team: Team, arena: Arena,
     except StrategyFailed as failure:
         _send_failure(conn, failure.status, str(failure))
     except BaseException as exc:
-        _send_failure(conn, "strategy_error", _describe(team, exc, memory_limit))
-        code = 1
-    finally:
-        os._exit(code)
+        _send_failure(conn, "strategy_error", _describe(team, exc, request.get("memory_limit")))
+        raise
 
 
 def _send_failure(conn: Connection, status: str, message: str) -> None:
@@ -457,33 +467,50 @@ def _send_failure(conn: Connection, status: str, message: str) -> None:
 
 
 class ProcessSeat(Seat):
-    """The strategy plays in a forked process of its own, killed at the time limit."""
+    """The strategy plays in a child of the sandbox's template (``tournament.sandbox``): a
+    process that never held match state, fenced as the machine allows, killed at the time
+    limit and when the match ends."""
 
     def __init__(self, recipe: Recipe, team: Team, time_limit: float | None,
-                 memory_limit: int | None = DEFAULT_MEMORY_LIMIT) -> None:
-        if not hasattr(os, "fork"):
-            raise OSError("process isolation needs os.fork (POSIX)")
+                 memory_limit: int | None = DEFAULT_MEMORY_LIMIT, *,
+                 require_sandbox: bool = False, match_budget: float | None = MATCH_BUDGET
+                 ) -> None:
+        from tournament.sandbox import protections
+
+        if not hasattr(os, "fork") or not hasattr(socket, "send_fds"):
+            raise OSError("process isolation needs POSIX (os.fork and file descriptor passing)")
+        if require_sandbox and protections().level != "sandbox":
+            raise OSError("isolation 'sandbox' needs bubblewrap (Debian/Ubuntu package "
+                          "'bubblewrap'); missing: " + "; ".join(protections().missing))
         self.recipe, self.team, self.label = recipe, team, recipe.label
         self.granted = recipe.oracle
         self.time_limit, self.memory_limit = time_limit, memory_limit
-        self.pid: int | None = None
+        self.match_budget = match_budget
+        self.used = 0.0
+        self.handle: int | None = None
+        self.template: Any = None
         self.conn: Connection | None = None
         self.oracle: Callable[[int], np.ndarray | None] | None = None
 
     def start(self, arena: Arena, rng: np.random.Generator,
               oracle: Callable[[int], np.ndarray | None] | None) -> None:
-        """Fork the strategy's process; it makes the strategy and starts it."""
-        parent, child = Pipe(duplex=True)
-        replica = arena.replica()
-        pid = os.fork()
-        if pid == 0:  # pragma: no cover - the child
-            parent.close()
-            _child(child, self.recipe, self.team, replica, rng, self.memory_limit,
-                   oracle is not None)
-        child.close()
-        self.pid, self.conn, self.oracle = pid, parent, oracle
+        """Ask the template for a child; it makes the strategy and starts it."""
+        from tournament.sandbox import SandboxError, shared_template
+
+        seed = rng.bit_generator.seed_seq.entropy  # type: ignore[attr-defined]
+        request = {"spec": self.recipe.spec, "team": self.team.value,
+                   "arena": arena.replica(self.team.value).to_dict(), "seed": int(seed),
+                   "oracle": oracle is not None, "memory_limit": self.memory_limit,
+                   "cpu_limit": self.match_budget}
+        try:
+            self.template = shared_template()
+            sock, self.handle = self.template.start_child(request)
+        except (SandboxError, OSError) as exc:
+            raise StrategyFailed(self.team, "crash", f"{self.team.value}'s sandbox could not "
+                                 f"start it: {exc}") from None
+        self.conn, self.oracle = Connection(sock.detach()), oracle
         self.poller = select.poll()
-        self.poller.register(parent.fileno(), select.POLLIN | select.POLLHUP | select.POLLERR)
+        self.poller.register(self.conn.fileno(), select.POLLIN | select.POLLHUP | select.POLLERR)
         self._exchange(None)
 
     def _fail(self, status: str, message: str) -> StrategyFailed:
@@ -511,12 +538,26 @@ class ProcessSeat(Seat):
                     continue
                 data = json.loads(body)
                 if kind == b"E":
-                    raise self._fail(str(data["status"]), str(data["message"]))
+                    # The child's word on how it failed is a claim: the status is one of the
+                    # faults it may own, never a better one.
+                    status = data.get("status") if isinstance(data, dict) else None
+                    status = status if status in ("illegal_move", "strategy_error") else (
+                        "strategy_error")
+                    raise self._fail(status, clean(data.get("message", "") if isinstance(
+                        data, dict) else "", MAX_TEXT))
                 if kind in (b"D", b"R"):
-                    return data, time.perf_counter() - t0
+                    elapsed = time.perf_counter() - t0
+                    self.used += elapsed
+                    if self.match_budget is not None and self.used > self.match_budget:
+                        raise self._fail("timeout", f"{team.value} used up its thinking time "
+                                         f"for the match ({self.match_budget:g} s)")
+                    return data, elapsed
                 raise self._fail("strategy_error", f"{team.value}: unexpected message from "
                                                    "its process")
-        except (EOFError, OSError, ValueError, KeyError, TypeError) as exc:
+        except StrategyFailed:
+            raise
+        except (EOFError, OSError, ValueError, KeyError, TypeError, AttributeError,
+                RecursionError) as exc:
             if isinstance(exc, OSError) and "bad message length" in str(exc):
                 raise self._fail("strategy_error", f"{team.value} sent a message over "
                                                    f"{MAX_MESSAGE} bytes") from None
@@ -536,33 +577,15 @@ class ProcessSeat(Seat):
         return left > 0 and bool(self.poller.poll(max(1, math.ceil(left * 1000))))
 
     def _death(self) -> str:
-        """How the strategy's process ended (it is killed if it merely closed its pipe)."""
-        if self.pid is None:
-            return "no process"
-        deadline = time.monotonic() + 1.0
-        status = None
-        with suppress(ChildProcessError):
-            while status is None:
-                done, code = os.waitpid(self.pid, os.WNOHANG)
-                if done:
-                    status = code
-                elif time.monotonic() > deadline:
-                    self.close()
-                    return "it closed its connection and was killed"
-                else:
-                    time.sleep(0.005)
-        self.pid = None
-        if status is None:
-            return "exit status unknown"
-        if os.WIFSIGNALED(status):
-            return f"killed by {signal.Signals(os.WTERMSIG(status)).name}"
-        return f"exit code {os.WEXITSTATUS(status)}"
+        """How the strategy's process ended, as far as the engine can tell."""
+        self.close()
+        return "it closed its connection or was killed"
 
     def step(self, obs: Observation) -> tuple[np.ndarray, dict[str, Any], float]:
         """Send a copy of the observation; read back the decision (plain JSON)."""
         if self.conn is None:
             raise StrategyFailed(self.team, "crash", f"{self.team.value}'s process is gone")
-        data, _ = self._exchange(b"S" + pack_observation(obs))
+        data, elapsed = self._exchange(b"S" + pack_observation(obs))
         if not isinstance(data, dict) or not isinstance(data.get("f", {}), dict):
             raise self._fail("strategy_error", f"{self.team.value}: malformed answer")
         if data.get("f") and len(json.dumps(data["f"])) > MAX_FIGURES:
@@ -573,9 +596,8 @@ class ProcessSeat(Seat):
         except ValueError as exc:
             raise StrategyFailed(self.team, "illegal_move", f"{self.team.value}: orders are "
                                  f"not a sequence of sector ids: {exc}") from None
-        elapsed = data.get("t")
-        elapsed = float(elapsed) if isinstance(elapsed, (int, float)) else 0.0
-        return dest, data.get("f", {}), elapsed
+        data_f = data.get("f") or {}
+        return dest, data_f, elapsed
 
     def script(self, obs: Observation, horizon: int) -> np.ndarray | None:
         """Ask the strategy's process for its script; a fault is kept for ``check``."""
@@ -590,18 +612,13 @@ class ProcessSeat(Seat):
             return None
 
     def close(self) -> None:
-        """Kill the strategy's process group and reap it."""
+        """Kill the strategy's process and every process it started."""
         if self.conn is not None:
             self.conn.close()
             self.conn = None
-        if self.pid is not None:
-            with suppress(ProcessLookupError, PermissionError):
-                os.killpg(self.pid, signal.SIGKILL)
-            with suppress(ProcessLookupError):  # it may not have made its group yet
-                os.kill(self.pid, signal.SIGKILL)
-            with suppress(ChildProcessError):
-                os.waitpid(self.pid, 0)
-            self.pid = None
+        if self.handle is not None and self.template is not None:
+            self.template.kill(self.handle)
+            self.handle = None
 
 
 def make_seat(recipe: Recipe, team: Team, isolation: str, clock: Clock,
@@ -609,8 +626,12 @@ def make_seat(recipe: Recipe, team: Team, isolation: str, clock: Clock,
     """The seat ``recipe`` plays in under ``isolation``."""
     if isolation not in ISOLATIONS:
         raise ValueError(f"isolation must be one of {', '.join(ISOLATIONS)}, not {isolation!r}")
+    if isolation == "sandbox" and recipe.spec is None:
+        raise ValueError(f"isolation 'sandbox' plays strategies made from a spec; "
+                         f"{recipe.label!r} was handed over as an object")
     if recipe.isolated(isolation):
-        return ProcessSeat(recipe, team, clock.seconds, memory_limit)
+        return ProcessSeat(recipe, team, clock.seconds, memory_limit,
+                           require_sandbox=isolation == "sandbox", match_budget=clock.budget)
     return LocalSeat(recipe, team, clock)
 
 
@@ -643,30 +664,23 @@ def probe(recipe: Recipe, isolation: str, matches: Sequence[tuple[Arena, int]] =
     it is to play; the fault, or None."""
     if not recipe.isolated(isolation):
         return _made(recipe, matches)
-    parent, child = Pipe(duplex=True)
-    pid = os.fork()
-    if pid == 0:  # pragma: no cover - the child
-        parent.close()
-        code = 0
-        try:
-            os.setsid()
-            signal.signal(signal.SIGINT, signal.SIG_IGN)
-            signal.signal(signal.SIGTERM, signal.SIG_DFL)
-            child.send_bytes(json.dumps(_made(recipe, matches)).encode())
-        except BaseException:
-            code = 1
-        finally:
-            os._exit(code)
-    child.close()
+    from tournament.sandbox import SandboxError, shared_template
+
+    request = {"spec": recipe.spec, "team": None, "probe": [
+        (arena.replica().to_dict(), max_steps) for arena, max_steps in matches],
+        "memory_limit": DEFAULT_MEMORY_LIMIT, "cpu_limit": timeout}
     try:
-        if not parent.poll(timeout):
+        sock, handle = shared_template().start_child(request)
+    except (SandboxError, OSError) as exc:
+        return f"strategy {recipe.label!r}: the sandbox could not start it: {exc}"
+    conn = Connection(sock.detach())
+    try:
+        if not conn.poll(timeout):
             return f"strategy {recipe.label!r}: making it took more than {timeout:.0f} s"
-        return json.loads(parent.recv_bytes(MAX_MESSAGE))
+        answer = json.loads(conn.recv_bytes(MAX_MESSAGE))
+        return None if answer is None else clean(answer)
     except (EOFError, OSError, ValueError):
         return f"strategy {recipe.label!r}: making it ended its process"
     finally:
-        parent.close()
-        with suppress(ProcessLookupError, PermissionError):
-            os.kill(pid, signal.SIGKILL)
-        with suppress(ChildProcessError):
-            os.waitpid(pid, 0)
+        conn.close()
+        shared_template().kill(handle)

@@ -26,6 +26,7 @@ from typing import Any
 
 from tournament.errors import TournamentError
 from tournament.match_table import MatchTable, play_fingerprint
+from tournament.text import clean
 
 SCHEMA_VERSION = 3
 """1: runs and matches (a ``meta`` table held the version); 2: marked file, match claims;
@@ -383,7 +384,8 @@ class Store:
     def add_match(self, run_id: int, row: dict[str, Any], *, keep_record: bool = True) -> bool:
         """Store one finished match in its own transaction (releasing its claim); False if it
         was already stored."""
-        values = [row[c] for c in MATCH_COLUMNS]
+        values = [clean(row[c]) if c == "message" and row[c] is not None else row[c]
+                  for c in MATCH_COLUMNS]
         key = [row["arena"], row["defender"], row["attacker"], row["seed_index"]]
         self.db.execute("BEGIN IMMEDIATE")
         try:

@@ -13,8 +13,10 @@ import numpy as np
 from tournament.match_table import (
     TEAMS,
     MatchTable,
+    abnormal,
     first_code_order,
     groups,
+    scored,
     sorted_ints,
 )
 from tournament.metagame import metagame
@@ -66,7 +68,6 @@ def _stat(values: np.ndarray, seeds: np.ndarray) -> dict[str, float]:
 Matches = MatchTable | Iterable[dict[str, Any]]
 """Matches as dicts (stored matches, or ``Store.summary_rows``) or a ``MatchTable``."""
 
-
 def _pairing(table: MatchTable) -> list[np.ndarray]:
     return [table.codes(k)[1] for k in ("arena", "defender", "attacker")]
 
@@ -104,7 +105,7 @@ def _pair_table(table: MatchTable, rows: np.ndarray, identical: np.ndarray) -> d
     attackers, attacker = table.codes("attacker")
     infiltrations, interceptions = table.values("infiltrations"), table.values("interceptions")
     seeds = table.seeds()
-    error = _abnormal(table)
+    error = abnormal(table)
     lone = np.zeros(table.size, dtype=np.int64)
     lone[rows] = identical
     out: dict[str, Any] = {}
@@ -125,26 +126,22 @@ def _pair_table(table: MatchTable, rows: np.ndarray, identical: np.ndarray) -> d
 def pair_table(matches: Matches) -> dict[str, Any]:
     """Mean infiltrations and interceptions per defender x attacker, per arena and overall
     (from ``collapse_identical`` matches: a cell of one pairing that never varied says so)."""
-    table = MatchTable.of(matches)
+    table = scored(matches)
     identical = (np.array([m.get("identical", 0) for m in table.rows], dtype=np.int64)
                  if table.rows is not None else np.zeros(table.size, dtype=np.int64))
     return _pair_table(table, np.arange(table.size), identical)
 
 
-def _abnormal(table: MatchTable) -> np.ndarray:
-    statuses, status = table.codes("status")
-    return ~np.isin(status, [i for i, s in enumerate(statuses) if s == "normal"])
-
-
 def _errors(table: MatchTable, rows: np.ndarray, team: str) -> int:
     faults, fault = table.codes("at_fault")
     blamed = np.isin(fault[rows], [i for i, f in enumerate(faults) if f in (team, None)])
-    return int((_abnormal(table)[rows] & blamed).sum())
+    return int((abnormal(table)[rows] & blamed).sum())
 
 
 def leaderboards(matches: Matches) -> dict[str, list[dict[str, Any]]]:
-    """Defenders ranked by infiltrations allowed, attackers by infiltrations achieved."""
-    table = MatchTable.of(matches)
+    """Defenders ranked by infiltrations allowed, attackers by infiltrations achieved (as
+    scored: see ``scored``)."""
+    table = scored(matches)
     seeds = table.seeds()
     infiltrations, interceptions = table.values("infiltrations"), table.values("interceptions")
     attackers_in = infiltrations + interceptions + table.values("active")
@@ -209,14 +206,14 @@ def paired_difference(matches: Matches, team: str, first: str,
     the matches both played against the same opponent, on the same arena and seed, with a
     95 % bootstrap interval over seeds; ``significant`` when the interval excludes 0."""
     return {"team": team, "first": first, "second": second,
-            **_paired(_outcomes(MatchTable.of(matches), team), first, second)}
+            **_paired(_outcomes(scored(matches), team), first, second)}
 
 
 def add_neighbour_differences(boards: dict[str, list[dict[str, Any]]],
                               matches: Matches) -> None:
     """Give each leaderboard entry but the last ``vs_next``: its paired difference in
     infiltrations to the entry ranked below it (``paired_difference``, every match)."""
-    table = MatchTable.of(matches)
+    table = scored(matches)
     for team, board in (("defender", boards["defenders"]), ("attacker", boards["attackers"])):
         outcomes = _outcomes(table, team)
         for entry, below in pairwise(board):
@@ -296,12 +293,13 @@ def summary(matches: Matches, sample: Iterable[dict[str, Any]] | None = None
     (such a pairing adds nothing to the spread of intervals that resample seeds), so a
     leaderboard's ``vs_next`` is the difference of its means. ``sample``: see
     ``planning_times``."""
-    table = MatchTable.of(matches)
+    everything = MatchTable.of(matches)
     statuses: dict[str, int] = {}
-    if table.size:
-        names, codes = table.codes("status")
+    if everything.size:
+        names, codes = everything.codes("status")
         statuses = dict(zip(names, np.bincount(codes, minlength=len(names)).tolist(),
                             strict=True))
+    table = scored(everything)
     rows, seeds = _once(table)
     pairing = _pairing(table)
     labels = [table.codes(k)[0] for k in ("arena", "defender", "attacker")]

@@ -7,7 +7,7 @@ import json
 import pytest
 
 from tests.conftest import BASE_ARENA
-from tournament import Observation, Strategy, Team, hookimpl
+from tournament import Arena, Observation, Strategy, Team, hookimpl
 from tournament import plugins as plugins_module
 from tournament.cli import main
 from tournament.errors import RegistrationError
@@ -231,7 +231,8 @@ def test_plugin_arenas_by_path_and_object(tmp_path):
     try:
         registry = arena_registry()
         assert registry.get("mine").width == 7
-        assert registry.get("in-memory") is arena
+        # A plugin's arena is data: the engine plays on a plain copy of its fields.
+        assert registry.get("in-memory") == arena and type(registry.get("in-memory")) is Arena
         assert registry.entry("mine").plugin == "arena-plugin"
     finally:
         pm.unregister(name="arena-plugin")

@@ -22,7 +22,7 @@ from tournament.engine import play_match
 from tournament.errors import SpecError
 from tournament.game import GameState
 from tournament.runner import comparable, play_task, run_serial, run_tournament
-from tournament.seats import Recipe
+from tournament.seats import MAX_FIGURES, Recipe
 from tournament.store import Store
 
 HONEST = [
@@ -140,8 +140,11 @@ SLOW_LP = "lp-defense:backend=milp,horizon=30,reduction=none"  # about 0.8 s a s
 
 @pytest.mark.parametrize("isolation", ["none", "process"])
 def test_every_fault_loses_its_match_and_the_run_goes_on(tmp_path, test_plugins, isolation):
+    # No memory limit in-process; in the sandbox a strategy is its PID namespace's first
+    # process, whose SIGKILL to itself is void.
     faults = [f"test-faulty:how={how}" for how in FAULTS
-              if not (isolation == "none" and how == "memory")]  # no limit in-process
+              if not (isolation == "none" and how == "memory")
+              and not (isolation == "process" and how == "kill")]
     config = TournamentConfig(defenders=(*faults, SLOW_LP, "greedy"),
                               attackers=("drone",), arenas=("small",), seeds=1, time_limit=0.5,
                               isolation=isolation, memory_limit=64, name="faults")
@@ -163,7 +166,7 @@ def test_every_fault_loses_its_match_and_the_run_goes_on(tmp_path, test_plugins,
     assert lp["at_fault"] == "defender"
     if isolation == "process":
         assert "out of memory (limit 64 MiB)" in rows["test-faulty:how=memory"]["message"]
-    assert "at most 65536" in rows["test-faulty:how=huge_answer"]["message"]
+    assert f"at most {MAX_FIGURES}" in rows["test-faulty:how=huge_answer"]["message"]
 
 
 def test_faults_are_contained_on_two_workers_too(tmp_path, test_plugins):
@@ -288,7 +291,7 @@ def test_isolated_strategy_gets_only_decisions_back(thesis):
     record = play_match(thesis, Recipe("sneaky", Sneaky), Recipe("sneaky", Sneaky), 1,
                         max_steps=2, isolation="process")
     assert record.status == "normal"
-    assert record.figures["defender"][0]["object"].startswith("<object object")
+    assert record.figures["defender"][0]["object"] == "<object>"
 
 
 ANSWERS = {
@@ -301,34 +304,15 @@ STATE = {"defenders": [110, 113, 190], "attackers": [0, 19, 280]}
 
 
 @pytest.mark.parametrize("case", sorted(ANSWERS))
-def test_plan_checks_the_answer_as_the_engine_does(tmp_path, capsys, case):
-    from tournament import hookimpl
-    from tournament.plugins import get_plugin_manager
-
-    answer, message = ANSWERS[case]
-
-    class Answer(Strategy):
-        name = "test-answer"
-
-        def step(self, obs):
-            return answer
-
-    class Plugin:
-        @hookimpl
-        def register_strategies(self, register):
-            register(Answer)
-
+def test_plan_checks_the_answer_as_the_engine_does(tmp_path, capsys, case, test_plugins):
+    message = ANSWERS[case][1]
     state = tmp_path / "state.json"
     state.write_text(json.dumps(STATE))
-    get_plugin_manager().register(Plugin(), name="answer-plugin")
-    try:
-        for isolation in ("none", "process"):
-            code = main(["plan", "thesis-300", "test-answer", "--state", str(state),
-                         "--isolation", isolation])
-            err = capsys.readouterr().err
-            assert code == 1 and message in err, err
-    finally:
-        get_plugin_manager().unregister(name="answer-plugin")
+    for isolation in ("none", "process"):
+        code = main(["plan", "thesis-300", f"test-answer:case={case!r}", "--state", str(state),
+                     "--isolation", isolation])
+        err = capsys.readouterr().err
+        assert code == 1 and message in err, err
 
 
 def test_plan_is_held_to_the_time_limit(tmp_path, capsys, test_plugins):

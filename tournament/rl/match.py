@@ -15,7 +15,7 @@ import numpy as np
 
 from tournament.arena import Arena
 from tournament.cornell import CornellMatch, CornellOptions, engine_from_spec
-from tournament.engine import start_match
+from tournament.engine import DEFAULT_TIME_LIMIT, start_match
 from tournament.game import ACTIVE, GameState
 from tournament.moves import resolve_clashes
 from tournament.rl.encoding import action_masks, destinations, encode
@@ -69,7 +69,8 @@ class SteppedMatch:
             self._seen = self.cornell.observe()
         if self.opponent is not None:
             team = self.opponent_team
-            self._seat = make_seat(self.opponent, team, "none", Clock(None), None)
+            # The opponent sits where it would in a tournament: a plugin in the sandbox.
+            self._seat = make_seat(self.opponent, team, "auto", Clock(DEFAULT_TIME_LIMIT))
             rng = begin.defender_rng if team is Team.DEFENDER else begin.attacker_rng
             self._seat.start(self.arena, rng, None)
 

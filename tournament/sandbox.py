@@ -1,0 +1,573 @@
+"""The sandbox: where an untrusted strategy plays, fenced from the tool and from other matches.
+
+A *template* is a fresh Python process, started (``exec``) before any match: it holds no
+store, no enemy, no game state, only the tool and its plugins, imported. Each seat of each
+match asks it for one *child*, forked from it, which plays one strategy for one match and is
+killed when the match ends. Where the machine allows, the template runs inside bubblewrap
+(``bwrap``: new PID, network, IPC and mount namespaces; the system and the Python
+environment read-only; an empty private ``/tmp``; no view of the results database, the
+working directory or ``$HOME``; dying with its parent), and each child is confined further:
+a PID namespace of its own (every process it starts dies with it), its own mount, network
+and IPC namespaces, resource limits (processes, file size, CPU seconds, open files, memory),
+an unprivileged user when the tool runs as root, a user namespace of its own (no capability
+left), no new privileges, and memory no other process may read.
+
+``protections()`` says which of these the machine gives; ``LEVELS`` names the levels a run
+records.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import os
+import resource
+import shutil
+import signal
+import site
+import socket
+import subprocess
+import sys
+import threading
+from collections.abc import Iterable
+from contextlib import suppress
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+LEVELS = ("sandbox", "namespaces", "process")
+"""How strongly a run's untrusted strategies were fenced: ``sandbox`` (bubblewrap and every
+per-child fence), ``namespaces`` (the per-child fences without bubblewrap's view of the
+file system), ``process`` (a process of their own under resource limits only)."""
+
+NOBODY = 65534
+"""The unprivileged user a child drops to when the tool runs as root."""
+
+MAX_PROCESSES = 32
+"""Processes (threads included) a child may have at once."""
+MAX_FILE_BYTES = 16 << 20
+"""Largest file a child may write (in its private ``/tmp``)."""
+MAX_OPEN_FILES = 64
+"""Open files a child may hold."""
+
+_CLONE_NEWNS, _CLONE_NEWUSER, _CLONE_NEWPID = 0x00020000, 0x10000000, 0x20000000
+_CLONE_NEWNET, _CLONE_NEWIPC = 0x40000000, 0x08000000
+_MS_REC, _MS_PRIVATE = 0x4000, 1 << 18
+_MS_NOSUID, _MS_NODEV, _MS_NOEXEC = 2, 4, 8
+_PR_SET_PDEATHSIG, _PR_SET_DUMPABLE, _PR_SET_NO_NEW_PRIVS = 1, 4, 38
+_PR_SET_CHILD_SUBREAPER = 36
+
+PLUGINS_BY_HAND_ENV = "TOURNAMENT_SANDBOX_PLUGINS"
+"""How the template learns the plugins this process registered by hand (module, attribute)."""
+
+LEVEL_ENV = "TOURNAMENT_SANDBOX_LEVEL"
+"""How the template learns the level it runs at (set by the tool when it starts one)."""
+
+_libc = ctypes.CDLL(None, use_errno=True)
+
+
+def _call(name: str, *args: Any) -> bool:
+    """A libc call; whether it succeeded."""
+    return getattr(_libc, name)(*args) == 0
+
+
+# -- what the machine allows ----------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Protections:
+    """Which fences this machine gives an isolated strategy."""
+
+    bwrap: str | None
+    """The bubblewrap binary, if it is installed and works here."""
+    namespaces: bool
+    """Whether a child gets PID, mount, network and IPC namespaces of its own."""
+    drop_user: bool
+    """Whether a child runs as an unprivileged user (the tool runs as root)."""
+    missing: tuple[str, ...] = field(default=())
+    """In plain words, what is missing."""
+
+    @property
+    def level(self) -> str:
+        """The level (``LEVELS``) these protections make."""
+        if self.bwrap and self.namespaces:
+            return "sandbox"
+        return "namespaces" if self.namespaces else "process"
+
+
+@cache
+def protections() -> Protections:
+    """The protections this machine gives (probed once per process)."""
+    missing = []
+    bwrap = _working_bwrap()
+    if bwrap is None:
+        missing.append("bubblewrap (Debian/Ubuntu package 'bubblewrap'): without it a "
+                       "strategy sees the machine's files as its user may")
+    root = os.geteuid() == 0
+    namespaces = root or bwrap is not None
+    if not namespaces:
+        missing.append("PID, mount and network namespaces (needs bubblewrap or root): "
+                       "processes a strategy starts may outlive its match, and it may use "
+                       "the network")
+    return Protections(bwrap, namespaces, root, tuple(missing))
+
+
+def _working_bwrap() -> str | None:
+    path = shutil.which("bwrap")
+    if path is None or not sys.platform.startswith("linux"):
+        return None
+    try:
+        done = subprocess.run([path, *_bwrap_args(()), "true"], stdin=subprocess.DEVNULL,
+                              capture_output=True, timeout=20, check=False)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return path if done.returncode == 0 else None
+
+
+def _bwrap_args(binds: Iterable[str], hidden: Iterable[str] = ()) -> list[str]:
+    args = ["--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts",
+            "--unshare-cgroup-try", "--die-with-parent", "--new-session",
+            "--cap-add", "CAP_SYS_ADMIN", "--cap-add", "CAP_SETUID", "--cap-add", "CAP_SETGID",
+            "--cap-add", "CAP_KILL", "--cap-add", "CAP_SYS_RESOURCE"]
+    if os.geteuid() != 0:  # as root the children drop to NOBODY, which needs real uids
+        args.insert(0, "--unshare-user")
+    for top in ("/usr", "/bin", "/sbin", "/lib", "/lib32", "/lib64", "/libx32", "/etc"):
+        args += ["--ro-bind-try", top, top]
+    done: set[str] = set()
+    for path in sorted(set(binds)):
+        if path in done or not os.path.exists(path):
+            continue
+        done.add(path)
+        args += ["--ro-bind", path, path]
+    for path in hidden:
+        if os.path.exists(path):
+            args += ["--ro-bind", "/dev/null", path]
+    args += ["--proc", "/proc", "--dev", "/dev", "--perms", "1777", "--tmpfs", "/tmp",
+             "--chdir", "/tmp", "--setenv", "HOME", "/tmp", "--setenv", "TMPDIR", "/tmp"]
+    return args
+
+
+# -- the template, seen from the tool --------------------------------------------------------
+
+
+def _python_paths() -> list[str]:
+    """What the template must read: the interpreter, its environments, the tool, the
+    plugins' code (never the working directory or a database unless a plugin lives there)."""
+    import tournament
+    from tournament.plugins import get_plugin_manager
+
+    paths = {sys.prefix, sys.base_prefix, sys.exec_prefix, os.path.realpath(sys.executable)}
+    paths.update(site.getsitepackages())
+    with suppress(AttributeError):
+        paths.add(site.getusersitepackages())
+    for module_name in ("tournament", "tournament.strategies", "tournament.arenas"):
+        module = sys.modules.get(module_name)
+        if module is not None and getattr(module, "__file__", None):
+            paths.add(str(Path(module.__file__).resolve().parent))
+    paths.add(str(Path(tournament.__file__).resolve().parent))
+    for plugin in get_plugin_manager().get_plugins():
+        paths.update(_code_root(plugin))
+    return sorted(p for p in paths if p and os.path.exists(p))
+
+
+def _code_root(module: Any) -> list[str]:
+    """The folder holding a plugin module's top-level package (or the module's file)."""
+    name = getattr(module, "__name__", "")
+    top = sys.modules.get(name.split(".")[0]) if name else None
+    file = getattr(top, "__file__", None) or getattr(module, "__file__", None)
+    if not file:
+        return []
+    path = Path(file).resolve()
+    return [str(path.parent if path.name == "__init__.py" else path)]
+
+
+def _plugins_by_hand() -> list[list[str | None]]:
+    """The plugins registered in this process by hand (not built in, not named by
+    ``TOURNAMENT_PLUGINS``, not installed), as (name, module, attribute or None; ``Cls()``
+    for an instance of a module-level class made without arguments): the
+    template imports them the same way. One that cannot be imported (a class made inside a
+    function) cannot play isolated, and its strategies fail to start there, saying so."""
+    import types
+
+    from tournament.plugins import DEFAULT_PLUGINS, PLUGINS_ENV, get_plugin_manager
+
+    pm = get_plugin_manager()
+    named = {m.strip() for m in os.environ.get(PLUGINS_ENV, "").split(",")}
+    installed = {id(p) for p, _ in pm.list_plugin_distinfo()}
+    out: list[list[str | None]] = []
+    for name, plugin in pm.list_name_plugin():
+        if name in DEFAULT_PLUGINS or name in named or id(plugin) in installed:
+            continue
+        if isinstance(plugin, types.ModuleType):
+            out.append([name, plugin.__name__, None])
+            continue
+        module = sys.modules.get(getattr(type(plugin), "__module__", "") or "")
+        if isinstance(plugin, type):
+            module = sys.modules.get(plugin.__module__)
+        for attr, value in vars(module).items() if module is not None else ():
+            if value is plugin:
+                out.append([name, module.__name__, attr])
+                break
+        else:
+            cls = type(plugin)
+            if module is not None and getattr(module, cls.__qualname__, None) is cls:
+                out.append([name, module.__name__, cls.__qualname__ + "()"])
+    return out
+
+
+def _register_by_hand() -> None:  # pragma: no cover - in the template
+    import importlib
+
+    from tournament.plugins import get_plugin_manager
+
+    pm = get_plugin_manager()
+    for name, module_name, attr in json.loads(os.environ.get(PLUGINS_BY_HAND_ENV, "[]")):
+        module = importlib.import_module(module_name)
+        if attr is None:
+            plugin = module
+        elif attr.endswith("()"):
+            plugin = getattr(module, attr[:-2])()
+        else:
+            plugin = getattr(module, attr)
+        if pm.get_plugin(name) is None and not pm.is_registered(plugin):
+            pm.register(plugin, name=name)
+
+
+def _import_roots() -> list[str]:
+    """sys.path entries the template needs to import what this process imported."""
+    out = []
+    for entry in sys.path:
+        if entry and os.path.isdir(entry):
+            out.append(os.path.realpath(entry))
+    return out
+
+
+class SandboxError(Exception):
+    """The sandbox could not be started or could not start a child."""
+
+
+class Template:
+    """A clean process, made before any match, that forks one fenced child per seat."""
+
+    def __init__(self, *, hidden: Iterable[str] = (), use_bwrap: bool = True) -> None:
+        self.protections = protections()
+        parent, child = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+        env = {k: v for k, v in os.environ.items()
+               if k.startswith(("TOURNAMENT_", "OMP_", "OPENBLAS_", "MKL_", "LANG", "LC_"))
+               or k in ("PATH",)}
+        env["PYTHONPATH"] = os.pathsep.join(_import_roots())
+        env[PLUGINS_BY_HAND_ENV] = json.dumps(_plugins_by_hand())
+        env["PYTHONDONTWRITEBYTECODE"] = "1"
+        env["HOME"] = "/tmp"
+        command = [sys.executable, "-c",
+                   "import sys; from tournament.sandbox import serve; serve(int(sys.argv[1]))",
+                   str(child.fileno())]
+        self.bwrap = self.protections.bwrap if use_bwrap else None
+        self.level = "sandbox" if self.bwrap else (
+            "namespaces" if self.protections.namespaces and os.geteuid() == 0 else "process")
+        env[LEVEL_ENV] = self.level
+        if self.bwrap:
+            binds = [*_python_paths(), *_import_roots()]
+            command = [self.bwrap, *_bwrap_args(binds, hidden), "--", *command]
+        self.process = subprocess.Popen(
+            command, pass_fds=[child.fileno()], stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env,
+            cwd="/tmp" if os.path.isdir("/tmp") else None,
+            preexec_fn=None if self.bwrap else _die_with_parent, start_new_session=True)
+        child.close()
+        self.control = parent
+        self.lock = threading.Lock()
+        ready = self._receive(timeout=120)
+        if not ready.get("ready"):
+            raise SandboxError(f"the sandbox did not start: {ready.get('error', 'no answer')}")
+
+    def _receive(self, timeout: float | None = None) -> dict[str, Any]:
+        self.control.settimeout(timeout)
+        try:
+            data = self.control.recv(1 << 16)
+        except (OSError, TimeoutError):
+            data = b""
+        if not data:
+            err = b""
+            if self.process.poll() is not None and self.process.stderr is not None:
+                err = self.process.stderr.read()[-2000:]
+            return {"error": "the sandbox's template process ended"
+                    + (f": {err.decode(errors='replace').strip()}" if err else "")}
+        return json.loads(data)
+
+    def start_child(self, request: dict[str, Any]) -> tuple[socket.socket, int]:
+        """A child for one seat: its end of a fresh connection, and the child's handle."""
+        ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_STREAM)
+        with self.lock:
+            try:
+                socket.send_fds(self.control, [json.dumps(request).encode()],
+                                [theirs.fileno()])
+            except OSError as exc:
+                ours.close()
+                raise SandboxError(f"the sandbox's template is gone: {exc}") from None
+            finally:
+                theirs.close()
+            answer = self._receive(timeout=60)
+        if "child" not in answer:
+            ours.close()
+            raise SandboxError(str(answer.get("error", "no child")))
+        return ours, int(answer["child"])
+
+    def kill(self, handle: int) -> None:
+        """Kill a child and every process it started."""
+        with self.lock, suppress(OSError):
+            self.control.send(json.dumps({"kill": handle}).encode())
+
+    def alive(self) -> bool:
+        """Whether the template process still runs."""
+        return self.process.poll() is None
+
+    def close(self) -> None:
+        """End the template and with it every child."""
+        with suppress(OSError):
+            self.control.close()
+        with suppress(ProcessLookupError, PermissionError):
+            os.killpg(self.process.pid, signal.SIGKILL)
+        with suppress(ProcessLookupError):
+            self.process.kill()
+        self.process.wait()
+        if self.process.stderr is not None:
+            self.process.stderr.close()
+
+
+def _die_with_parent() -> None:  # pragma: no cover - runs between fork and exec
+    _libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+
+
+_templates: dict[tuple[int, tuple[str, ...], tuple[str, ...]], Template] = {}
+
+
+def shared_template(hidden: Iterable[str] = ()) -> Template:
+    """This process's template (started on first use, anew after a fork, if it died, or
+    when this process's plugins changed)."""
+    from tournament.plugins import get_plugin_manager
+
+    plugins = tuple(name for name, _ in get_plugin_manager().list_name_plugin())
+    key = (os.getpid(), tuple(sorted(hidden)), plugins)
+    template = _templates.get(key)
+    if template is None or not template.alive():
+        for old_key in [k for k in _templates if k[0] != os.getpid()]:
+            _templates.pop(old_key)  # a forked parent's: not ours to use or close
+        for old_key in [k for k in _templates if k[0] == os.getpid()]:
+            _templates.pop(old_key).close()  # made for other plugins
+        template = _templates[key] = Template(hidden=hidden)
+    return template
+
+
+def close_templates() -> None:
+    """End this process's templates."""
+    for key in [k for k in _templates if k[0] == os.getpid()]:
+        _templates.pop(key).close()
+
+
+# -- inside the template -----------------------------------------------------------------------
+
+
+def serve(fd: int) -> None:  # pragma: no cover - the template's main, in its own process
+    """The template's loop: fork a child per request, kill children on request."""
+    control = socket.socket(fileno=fd)
+    level = "process"
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        _libc.prctl(_PR_SET_DUMPABLE, 0, 0, 0, 0)
+        _libc.prctl(_PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0)
+        from tournament.plugins import shared_strategy_registry
+
+        _register_by_hand()
+        registry = shared_strategy_registry()
+        _preload()
+        level = os.environ.get(LEVEL_ENV, "process")
+        control.send(json.dumps({"ready": True, "level": level}).encode())
+    except BaseException as exc:
+        with suppress(OSError):
+            control.send(json.dumps({"error": f"{type(exc).__name__}: {exc}"}).encode())
+        os._exit(1)
+    children: dict[int, int] = {}
+    warmed: set[tuple[str, str, str]] = set()
+    count = 0
+    while True:
+        try:
+            message, fds, _, _ = socket.recv_fds(control, 1 << 20, 1)
+        except OSError:
+            break
+        if not message:
+            break
+        _reap(children)
+        request = json.loads(message)
+        if "kill" in request:
+            pid = children.pop(int(request["kill"]), None)
+            if pid is not None:
+                _kill(pid)
+            for fd_ in fds:
+                os.close(fd_)
+            continue
+        count += 1
+        try:
+            _warm(request, registry, warmed)
+            pid = _launch(request, fds[0], level, registry)
+            children[count] = pid
+            control.send(json.dumps({"child": count}).encode())
+        except BaseException as exc:
+            control.send(json.dumps({"error": f"{type(exc).__name__}: {exc}"}).encode())
+        finally:
+            for fd_ in fds:
+                with suppress(OSError):
+                    os.close(fd_)
+    for pid in children.values():
+        _kill(pid)
+    os._exit(0)
+
+
+def _preload() -> None:
+    """Import what strategies import late, while the template can still read everything."""
+    for name in ("scipy.sparse", "scipy.sparse.csgraph", "scipy.optimize", "scipy.spatial",
+                 "ortools.linear_solver.python.model_builder_helper",
+                 "ortools.graph.python.min_cost_flow", "tournament.engine",
+                 "tournament.strategies.lp", "tournament.strategies.predictors"):
+        with suppress(ImportError):
+            __import__(name)
+
+
+def _warm(request: dict[str, Any], registry: Any, warmed: set[tuple[str, str, str]]) -> None:
+    """Before the first child of a built-in strategy on an arena, play one step of it in the
+    template, so that every later child inherits the arena's derived structures (LP
+    matrices, distances) instead of building them again. Only the tool's own code runs here:
+    a plugin strategy, or a built-in one with a plugin part, is never warmed."""
+    import numpy as np
+
+    from tournament.arena import arena_from_fields
+    from tournament.strategy import Team, observe
+
+    if "arena" not in request:
+        return
+    key = (str(request["spec"]), str(request["team"]),
+           json.dumps(request["arena"], sort_keys=True))
+    if key in warmed or len(warmed) > 256:
+        return
+    warmed.add(key)
+    team = Team(request["team"])
+    recipe = registry.recipe(request["spec"], team)
+    if not recipe.builtin:
+        return
+    with suppress(Exception):
+        arena = arena_from_fields(request["arena"])
+        rng = np.random.default_rng(0)
+        own = (arena.defenders if team is Team.DEFENDER else arena.attackers).sample(rng)
+        enemy = (arena.attackers if team is Team.DEFENDER else arena.defenders).sample(rng)
+        strategy = recipe.make()
+        strategy.start(arena, team, rng)
+        strategy.step(observe(0, own, np.ones(len(own), bool), enemy,
+                              np.ones(len(enemy), bool), enemy, own))
+
+
+def _reap(children: dict[int, int]) -> None:
+    while True:
+        try:
+            pid, _ = os.waitpid(-1, os.WNOHANG)
+        except ChildProcessError:
+            return
+        if pid == 0:
+            return
+        for handle, child in list(children.items()):
+            if child == pid:
+                children.pop(handle)
+
+
+def _kill(pid: int) -> None:
+    with suppress(ProcessLookupError, PermissionError):
+        os.kill(pid, signal.SIGKILL)
+
+
+def _launch(request: dict[str, Any], fd: int, level: str, registry: Any) -> int:
+    """Fork the child of one seat (through a launcher that gives it a PID namespace of its
+    own, where the template may make one); its pid as the template sees it."""
+    read, write = os.pipe()
+    launcher = os.fork()
+    if launcher == 0:
+        os.close(read)
+        try:
+            pidns = level != "process" and _call("unshare", _CLONE_NEWPID)
+            pid = os.fork()
+            if pid == 0:
+                os.close(write)
+                _child_main(request, fd, pidns, registry)
+            os.write(write, str(pid).encode())
+        finally:
+            os._exit(0)
+    os.close(write)
+    with os.fdopen(read, "rb") as pipe:
+        text = pipe.read()
+    os.waitpid(launcher, 0)
+    if not text:
+        raise SandboxError("the child could not be started")
+    return int(text)
+
+
+def _child_main(request: dict[str, Any], fd: int, pidns: bool, registry: Any) -> None:
+    """The body of one seat's child: fence itself, then play (never returns)."""
+    from multiprocessing.connection import Connection
+
+    from tournament.seats import Recipe, play_child
+    from tournament.strategy import Team
+
+    code = 0
+    try:
+        os.setsid()
+        for keep in range(3):
+            with suppress(OSError):
+                os.dup2(os.open(os.devnull, os.O_RDWR), keep)
+        os.closerange(3, fd)
+        os.closerange(fd + 1, 1 << 16)
+        confine(request.get("memory_limit"), request.get("cpu_limit"), pidns)
+        team = Team(request["team"]) if request.get("team") else None
+        conn = Connection(fd)
+        try:
+            recipe = registry.recipe(request["spec"], team)
+        except Exception as exc:
+            why = (f"the sandbox cannot make {request['spec']!r} ({exc}); a plugin registered "
+                   "by hand plays isolated only when the sandbox can import it: define it at "
+                   "module level, or name its module in TOURNAMENT_PLUGINS")
+            conn.send_bytes(json.dumps(why).encode() if request.get("probe") else
+                            b"E" + json.dumps({"message": why}).encode())
+            raise
+        if not isinstance(recipe, Recipe):
+            raise SandboxError("no recipe")
+        play_child(conn, recipe, team or Team.DEFENDER, request)
+    except BaseException:
+        code = 1
+    finally:
+        os._exit(code)
+
+
+def confine(memory_limit: int | None, cpu_limit: float | None, pidns: bool) -> None:
+    """Fence this process (a child, before any strategy code runs): its own mount, network
+    and IPC namespaces and a ``/proc`` of its own PID namespace where it may, resource limits,
+    an unprivileged user (as root), a user namespace of its own, no new privileges, and
+    memory no other process may read."""
+    if pidns and _call("unshare", _CLONE_NEWNS | _CLONE_NEWNET | _CLONE_NEWIPC):
+        _libc.mount(None, b"/", None, _MS_REC | _MS_PRIVATE, None)
+        _libc.mount(b"proc", b"/proc", b"proc", _MS_NOSUID | _MS_NODEV | _MS_NOEXEC, None)
+    limits = {resource.RLIMIT_NPROC: MAX_PROCESSES, resource.RLIMIT_FSIZE: MAX_FILE_BYTES,
+              resource.RLIMIT_NOFILE: MAX_OPEN_FILES, resource.RLIMIT_CORE: 0}
+    if cpu_limit:
+        limits[resource.RLIMIT_CPU] = max(1, int(cpu_limit + 1))
+    if memory_limit:
+        with open("/proc/self/statm") as f:
+            held = int(f.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+        limits[resource.RLIMIT_AS] = held + (int(memory_limit) << 20)
+    for kind, value in limits.items():
+        with suppress(ValueError, OSError):
+            resource.setrlimit(kind, (value, value))
+    if os.geteuid() == 0:
+        os.setgroups([])
+        os.setresgid(NOBODY, NOBODY, NOBODY)
+        os.setresuid(NOBODY, NOBODY, NOBODY)
+    _call("unshare", _CLONE_NEWUSER)
+    _libc.prctl(_PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0)
+    _libc.prctl(_PR_SET_DUMPABLE, 0, 0, 0, 0)

@@ -1,0 +1,20 @@
+"""Text that came from untrusted code (a strategy's messages, figures, names), made safe to
+store in SQLite and to print on a terminal."""
+
+from __future__ import annotations
+
+import re
+
+MAX_TEXT = 4000
+"""Characters kept of one text from a strategy (a message, a figure's value)."""
+
+_UNSAFE = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f\ud800-\udfff\u200b-\u200f\u202a-\u202e"
+                     r"\u2066-\u2069]")
+
+
+def clean(text: object, limit: int = MAX_TEXT) -> str:
+    """``text`` as a string without control characters (newlines and tabs kept), lone
+    surrogates or bidirectional overrides, cut to ``limit`` characters."""
+    value = text if isinstance(text, str) else str(text)
+    value = _UNSAFE.sub("\N{REPLACEMENT CHARACTER}", value)
+    return value if len(value) <= limit else value[: limit - 1] + "\N{HORIZONTAL ELLIPSIS}"
