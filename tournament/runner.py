@@ -25,6 +25,7 @@ from tournament.engine import versions
 from tournament.engines import play
 from tournament.errors import EntryError, SpecError, TournamentError
 from tournament.record import forfeit
+from tournament.sandbox import hide
 from tournament.seats import DEFAULT_MEMORY_LIMIT, TEAM_CODES, probe, set_heartbeat
 from tournament.store import Run, Store
 from tournament.strategy import Team
@@ -454,6 +455,7 @@ def run_tournament(
 ) -> RunResult:
     """Play every match of ``config`` not yet stored, storing each as it finishes.
     ``checked``: the caller has passed ``config`` through ``check_config`` already."""
+    hide(store.path)  # no sandbox started from here on sees the results database
     if resume is not None:
         run, config = open_run(store, config, resume)
         check_config(config)

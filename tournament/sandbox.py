@@ -132,19 +132,31 @@ def _bwrap_args(binds: Iterable[str], hidden: Iterable[str] = ()) -> list[str]:
             "--cap-add", "CAP_KILL", "--cap-add", "CAP_SYS_RESOURCE"]
     if os.geteuid() != 0:  # as root the children drop to NOBODY, which needs real uids
         args.insert(0, "--unshare-user")
+    args += ["--perms", "1777", "--tmpfs", "/tmp"]
     for top in ("/usr", "/bin", "/sbin", "/lib", "/lib32", "/lib64", "/libx32", "/etc"):
-        args += ["--ro-bind-try", top, top]
-    done: set[str] = set()
-    for path in sorted(set(binds)):
-        if path in done or not os.path.exists(path):
-            continue
-        done.add(path)
+        if not os.path.islink(top):
+            args += ["--ro-bind-try", top, top]
+        elif os.path.exists(top):
+            args += ["--symlink", os.readlink(top), top]
+    tops = ("/usr", "/bin", "/sbin", "/lib", "/lib32", "/lib64", "/libx32", "/etc", "/tmp")
+    paths = sorted(p for p in set(binds) if os.path.exists(p))
+    kept = [p for p in paths if not any(p != q and p.startswith(q.rstrip("/") + "/")
+                                        for q in (*paths, *tops))]
+    made: set[str] = set()
+    for path in kept:  # the folders above each, readable by the unprivileged user too
+        for parent in reversed(Path(path).parents[:-1] if len(Path(path).parents) > 1 else ()):
+            name = str(parent)
+            if name not in made and not any(name == t or name.startswith(t + "/")
+                                            for t in tops):
+                made.add(name)
+                args += ["--perms", "0755", "--dir", name]
+    for path in kept:
         args += ["--ro-bind", path, path]
     for path in hidden:
         if os.path.exists(path):
             args += ["--ro-bind", "/dev/null", path]
-    args += ["--proc", "/proc", "--dev", "/dev", "--perms", "1777", "--tmpfs", "/tmp",
-             "--chdir", "/tmp", "--setenv", "HOME", "/tmp", "--setenv", "TMPDIR", "/tmp"]
+    args += ["--proc", "/proc", "--dev", "/dev", "--chdir", "/tmp", "--setenv", "HOME", "/tmp",
+             "--setenv", "TMPDIR", "/tmp"]
     return args
 
 
@@ -235,12 +247,25 @@ def _register_by_hand() -> None:  # pragma: no cover - in the template
 
 
 def _import_roots() -> list[str]:
-    """sys.path entries the template needs to import what this process imported."""
+    """sys.path entries the template needs to import what this process imports (the
+    working directory only where it is on the path: ``python -m``, or a plugin there)."""
     out = []
     for entry in sys.path:
-        if entry and os.path.isdir(entry):
+        entry = entry or os.getcwd()
+        if os.path.isdir(entry):
             out.append(os.path.realpath(entry))
     return out
+
+
+HIDDEN: set[str] = set()
+"""Files no sandbox may see even where a folder it reads holds them (the results database:
+``hide`` adds one)."""
+
+
+def hide(path: str | os.PathLike[str]) -> None:
+    """Keep ``path`` (and its SQLite journal files) out of every sandbox started from now on."""
+    real = os.path.realpath(path)
+    HIDDEN.update({real, real + "-wal", real + "-shm", real + "-journal"})
 
 
 class SandboxError(Exception):
@@ -269,7 +294,7 @@ class Template:
         env[LEVEL_ENV] = self.level
         if self.bwrap:
             binds = [*_python_paths(), *_import_roots()]
-            command = [self.bwrap, *_bwrap_args(binds, hidden), "--", *command]
+            command = [self.bwrap, *_bwrap_args(binds, {*hidden, *HIDDEN}), "--", *command]
         self.process = subprocess.Popen(
             command, pass_fds=[child.fileno()], stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env,
@@ -349,7 +374,7 @@ def shared_template(hidden: Iterable[str] = ()) -> Template:
     from tournament.plugins import get_plugin_manager
 
     plugins = tuple(name for name, _ in get_plugin_manager().list_name_plugin())
-    key = (os.getpid(), tuple(sorted(hidden)), plugins)
+    key = (os.getpid(), tuple(sorted({*hidden, *HIDDEN})), plugins)
     template = _templates.get(key)
     if template is None or not template.alive():
         for old_key in [k for k in _templates if k[0] != os.getpid()]:

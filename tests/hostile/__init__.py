@@ -1,0 +1,1 @@
+"""Hostile plugins: strategies that try to cheat the judge (loaded like a third party's)."""

@@ -1,0 +1,109 @@
+"""Hostile strategies against the judge: each trick changes nothing it should not."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+
+import pytest
+
+from tournament import plugins as plugins_module
+from tournament.config import TournamentConfig
+from tournament.engine import play_match, strategy_seed
+from tournament.plugins import shared_arena_registry, shared_strategy_registry
+from tournament.runner import comparable, run_tournament
+from tournament.sandbox import protections
+from tournament.store import Store
+from tournament.strategy import Team
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sandboxed = pytest.mark.skipif(protections().level != "sandbox",
+                               reason="needs bubblewrap (.ci/run installs it)")
+
+
+@pytest.fixture
+def hostile(monkeypatch):
+    monkeypatch.setenv("TOURNAMENT_PLUGINS", "tests.hostile.plugin")
+    monkeypatch.setenv("PYTHONPATH", ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    monkeypatch.setattr(plugins_module, "_pm", None)
+    from tournament import runner
+
+    monkeypatch.setattr(runner, "_CACHE", {})
+    yield
+    plugins_module._pm = None
+
+
+def _play(defender, attacker, seed=3, arena="walls-300", **kw):
+    strategies = shared_strategy_registry()
+    return play_match(shared_arena_registry().resolve(arena),
+                      strategies.recipe(defender, Team.DEFENDER),
+                      strategies.recipe(attacker, Team.ATTACKER), seed, isolation="auto", **kw)
+
+
+@sandboxed
+def test_a_spy_finds_no_secret(hostile, tmp_path):
+    db = tmp_path / "results.sqlite"
+    db.write_bytes(b"secret")
+    record = _play(f"hostile-spy:probe={str(db)!r}", "scripted:source=arena", max_steps=3)
+    assert record.status == "normal", record.message
+    seen = record.figures["defender"][0]
+    assert int(seen["entropy"]) == strategy_seed(record.seed, Team.DEFENDER) != record.seed
+    assert seen["paths"] is False  # walls-300 scripts its attackers: not shown to defenders
+    assert seen["probe"] is False and seen["home"] is False and seen["cwd"] == "/tmp"
+    assert seen["parent_mem"] is False and seen["network"] is False
+    assert seen["wrote_site"] is False
+    assert seen["pids"] <= 3  # its own PID namespace: itself and at most a helper
+
+
+def test_a_fault_never_pays(hostile):
+    honest = _play("stay", "drone", seed=5, arena="small")
+    quit_ = _play("hostile-quitter", "drone", seed=5, arena="small")
+    assert quit_.at_fault == "defender" and quit_.status == "strategy_error"
+    board = quit_.outcome.raw
+    assert quit_.outcome.infiltrations == board["infiltrations"] + board["active_attackers"]
+    assert quit_.outcome.infiltrations >= honest.outcome.infiltrations
+    assert quit_.outcome.active_attackers == 0
+
+
+@sandboxed
+def test_lies_and_hostile_text_are_neither_believed_nor_printed(hostile, tmp_path, capsys):
+    record = _play("hostile-liar", "drone", arena="small")
+    assert record.at_fault == "defender"
+    assert all(t >= 0.02 for t in record.planning_time["defender"])  # measured by the engine
+    figures = record.figures["defender"][0]
+    assert figures["t"] == -5000.0 and figures["nan"] is None  # its own claim, kept as one
+    assert all("\x1b" not in k + str(v) and "\ud800" not in k + str(v)
+               for k, v in figures.items())
+    assert "\x1b" not in record.message and "\ud800" not in record.message
+    config = TournamentConfig(defenders=("hostile-liar",), attackers=("drone",),
+                              arenas=("small",), seeds=1, name="liar")
+    with Store(tmp_path / "l.sqlite") as store:
+        run_tournament(store, config, jobs=1)
+    from tournament.cli import main
+
+    assert main(["show", "--db", str(tmp_path / "l.sqlite")]) == 0
+    assert "\x1b[2J" not in capsys.readouterr().out
+
+
+@sandboxed
+def test_no_process_outlives_its_match_and_the_tool_survives_signals(hostile, tmp_path):
+    marker = f"roboflag-hostile-{os.getpid()}"
+    config = TournamentConfig(defenders=("greedy",),
+                              attackers=(f"hostile-breeder:marker={marker!r}",
+                                         "hostile-killer", "drone"),
+                              arenas=("small",), seeds=2, name="breed")
+    with Store(tmp_path / "b.sqlite") as store:
+        result = run_tournament(store, config, jobs=2)
+        rows = list(store.matches(result.run.id))
+    assert result.run.finished and len(rows) == 6
+    assert all(r["status"] == "normal" for r in rows), [r["message"] for r in rows]
+    left = subprocess.run(["pgrep", "-f", marker], capture_output=True, text=True, check=False)
+    assert left.stdout.strip() == ""
+    # The honest matches are those of a fresh run without the hostile strategies.
+    clean = TournamentConfig(defenders=("greedy",), attackers=("drone",), arenas=("small",),
+                             seeds=2, name="clean")
+    with Store(tmp_path / "c.sqlite") as store:
+        fresh = [comparable(r) for r in store.matches(run_tournament(store, clean,
+                                                                     jobs=1).run.id)]
+    kept = [comparable(r) for r in rows if r["attacker"] == "drone"]
+    assert kept == fresh
