@@ -138,7 +138,7 @@ def _bwrap_args(binds: Iterable[str], hidden: Iterable[str] = ()) -> list[str]:
             args += ["--ro-bind-try", top, top]
         elif os.path.exists(top):
             args += ["--symlink", os.readlink(top), top]
-    tops = ("/usr", "/bin", "/sbin", "/lib", "/lib32", "/lib64", "/libx32", "/etc", "/tmp")
+    tops = ("/usr", "/bin", "/sbin", "/lib", "/lib32", "/lib64", "/libx32", "/etc")
     paths = sorted(p for p in set(binds) if os.path.exists(p))
     kept = [p for p in paths if not any(p != q and p.startswith(q.rstrip("/") + "/")
                                         for q in (*paths, *tops))]
@@ -146,8 +146,8 @@ def _bwrap_args(binds: Iterable[str], hidden: Iterable[str] = ()) -> list[str]:
     for path in kept:  # the folders above each, readable by the unprivileged user too
         for parent in reversed(Path(path).parents[:-1] if len(Path(path).parents) > 1 else ()):
             name = str(parent)
-            if name not in made and not any(name == t or name.startswith(t + "/")
-                                            for t in tops):
+            if name not in made and name != "/tmp" and not any(
+                    name == t or name.startswith(t + "/") for t in tops):
                 made.add(name)
                 args += ["--perms", "0755", "--dir", name]
     for path in kept:
