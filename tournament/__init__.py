@@ -1,32 +1,152 @@
-"""RoboFlag strategy tournaments: arenas, a game engine and strategy plugins."""
+"""RoboFlag strategy tournaments: arenas, a game engine and strategy plugins.
+
+This module is the public face: everything a strategy, predictor, arena or learning-agent
+author needs is importable from ``tournament`` (and from the documented public modules
+``tournament.testing`` and ``tournament.rl``). Other modules are internal and may move.
+Names are loaded on first use (PEP 562), so ``import tournament`` imports no numpy.
+"""
 
 from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 import pluggy
 
 __version__ = "0.1.0"
+"""The package's version: the one place it is written (pyproject reads it from here)."""
 
 hookimpl = pluggy.HookimplMarker("tournament")
 """Marker for hook implementations in a tournament plugin (see ``tournament.hookspecs``)."""
 
-from tournament.arena import Arena, Rules, TeamSetup  # noqa: E402
-from tournament.errors import ArenaError, SpecError, TournamentError  # noqa: E402
-from tournament.params import Configurable, Parameter  # noqa: E402
-from tournament.strategy import Decision, Observation, Strategy, Team  # noqa: E402
+_FACE: dict[str, str] = {
+    # the strategy interface
+    "Decision": "tournament.strategy",
+    "Observation": "tournament.strategy",
+    "Strategy": "tournament.strategy",
+    "Team": "tournament.strategy",
+    "Configurable": "tournament.params",
+    "Parameter": "tournament.params",
+    # arenas
+    "Arena": "tournament.arena",
+    "Rules": "tournament.arena",
+    "TeamSetup": "tournament.arena",
+    "load_arena_file": "tournament.arena_file",
+    # move helpers
+    "candidates": "tournament.moves",
+    "resolve_clashes": "tournament.moves",
+    "step_to_point": "tournament.moves",
+    "step_towards": "tournament.moves",
+    # predictors
+    "Operator": "tournament.predictor",
+    "PredictionError": "tournament.predictor",
+    "Predictor": "tournament.predictor",
+    "Situation": "tournament.predictor",
+    "cached_operator": "tournament.predictor",
+    # lag on the Cornell engine
+    "OrdersInFlight": "tournament.lag",
+    # playing a match, and its record
+    "DEFAULT_TIME_LIMIT": "tournament.engine",
+    "play_match": "tournament.engines",
+    "MatchRecord": "tournament.record",
+    "Outcome": "tournament.record",
+    "load_record": "tournament.record",
+    # plugins and their registries
+    "arena_registry": "tournament.plugins",
+    "get_plugin_manager": "tournament.plugins",
+    "predictor_registry": "tournament.plugins",
+    "strategy_registry": "tournament.plugins",
+    # errors
+    "ArenaError": "tournament.errors",
+    "RegistrationError": "tournament.errors",
+    "SpecError": "tournament.errors",
+    "TournamentError": "tournament.errors",
+}
+"""Public name -> the internal module that holds it today."""
+
+_MODULES = ("rl", "testing")
+"""The documented public submodules, also reachable as attributes."""
 
 __all__ = [
+    "DEFAULT_TIME_LIMIT",
     "Arena",
     "ArenaError",
     "Configurable",
     "Decision",
+    "MatchRecord",
     "Observation",
+    "Operator",
+    "OrdersInFlight",
+    "Outcome",
     "Parameter",
+    "PredictionError",
+    "Predictor",
+    "RegistrationError",
     "Rules",
+    "Situation",
     "SpecError",
     "Strategy",
     "Team",
     "TeamSetup",
     "TournamentError",
     "__version__",
+    "arena_registry",
+    "cached_operator",
+    "candidates",
+    "get_plugin_manager",
     "hookimpl",
+    "load_arena_file",
+    "load_record",
+    "play_match",
+    "predictor_registry",
+    "resolve_clashes",
+    "rl",
+    "step_to_point",
+    "step_towards",
+    "strategy_registry",
+    "testing",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """Load a public name from its module on first use, and keep it here."""
+    if name in _FACE:
+        value = getattr(importlib.import_module(_FACE[name]), name)
+    elif name in _MODULES:
+        value = importlib.import_module(f"{__name__}.{name}")
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    """The public names, loaded or not."""
+    return sorted({*globals(), *__all__})
+
+
+if TYPE_CHECKING:  # what type checkers and IDEs see; at run time __getattr__ loads these
+    from tournament import rl, testing
+    from tournament.arena import Arena, Rules, TeamSetup
+    from tournament.arena_file import load_arena_file
+    from tournament.engine import DEFAULT_TIME_LIMIT
+    from tournament.engines import play_match
+    from tournament.errors import ArenaError, RegistrationError, SpecError, TournamentError
+    from tournament.lag import OrdersInFlight
+    from tournament.moves import candidates, resolve_clashes, step_to_point, step_towards
+    from tournament.params import Configurable, Parameter
+    from tournament.plugins import (
+        arena_registry,
+        get_plugin_manager,
+        predictor_registry,
+        strategy_registry,
+    )
+    from tournament.predictor import (
+        Operator,
+        PredictionError,
+        Predictor,
+        Situation,
+        cached_operator,
+    )
+    from tournament.record import MatchRecord, Outcome, load_record
+    from tournament.strategy import Decision, Observation, Strategy, Team

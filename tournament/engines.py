@@ -4,12 +4,13 @@ from __future__ import annotations
 
 from typing import Any
 
+from tournament import engine as simple
 from tournament.arena import Arena
 from tournament.cornell import CornellOptions, engine_from_spec, play_cornell
-from tournament.engine import DEFAULT_TIME_LIMIT, play_match
+from tournament.engine import DEFAULT_TIME_LIMIT
 from tournament.record import MatchRecord
 from tournament.seats import DEFAULT_MEMORY_LIMIT, Recipe
-from tournament.strategy import Strategy
+from tournament.strategy import Strategy, Team
 
 ENGINES = ("simple", "cornell")
 
@@ -34,5 +35,38 @@ def play(
         return play_cornell(arena, defender, attacker, seed, CornellOptions(**params),
                             time_limit=time_limit, max_steps=max_steps, isolation=isolation,
                             memory_limit=memory_limit)
-    return play_match(arena, defender, attacker, seed, time_limit=time_limit,
-                      max_steps=max_steps, isolation=isolation, memory_limit=memory_limit)
+    return simple.play_match(arena, defender, attacker, seed, time_limit=time_limit,
+                             max_steps=max_steps, isolation=isolation, memory_limit=memory_limit)
+
+
+def play_match(
+    arena: Arena | str,
+    defender: Strategy | Recipe | str,
+    attacker: Strategy | Recipe | str,
+    seed: int = 0,
+    *,
+    engine: str | dict[str, Any] | None = None,
+    time_limit: float | None = DEFAULT_TIME_LIMIT,
+    max_steps: int | None = None,
+    isolation: str = "none",
+    memory_limit: int | None = DEFAULT_MEMORY_LIMIT,
+) -> MatchRecord:
+    """Play one match and return its record (``tournament.play_match``, the public entry).
+
+    ``arena`` is an Arena, a registered name or a path to an arena file; ``defender`` and
+    ``attacker`` are strategies or specs (``"lp-defense:horizon=4"``), looked up in the
+    registries. ``engine`` is as in ``play`` (None: the arena's own). ``isolation`` is
+    ``"none"`` (every strategy in this process), ``"process"`` or ``"auto"`` (plugin
+    strategies in a process of their own, as a tournament plays them). A failing strategy
+    ends the match (its ``status`` and ``at_fault`` say so), never the caller."""
+    from tournament.plugins import shared_arena_registry, shared_strategy_registry
+
+    if isinstance(arena, str):
+        arena = shared_arena_registry().resolve(arena)
+    seats: dict[Team, Strategy | Recipe] = {}
+    for team, player in ((Team.DEFENDER, defender), (Team.ATTACKER, attacker)):
+        seats[team] = (shared_strategy_registry().recipe(player, team)
+                       if isinstance(player, str) else player)
+    return play(arena, seats[Team.DEFENDER], seats[Team.ATTACKER], seed, engine,
+                time_limit=time_limit, max_steps=max_steps, isolation=isolation,
+                memory_limit=memory_limit)

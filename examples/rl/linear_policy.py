@@ -1,7 +1,7 @@
 """A linear policy over the per-action features of the environments' encoding: each action's
 score is a weighted sum of a few features of where it leads; the best legal action is taken.
 
-Features of an action (``tournament.rl.encoding.ACTION_FEATURES``, derived here):
+Features of an action (``tournament.rl.ACTION_FEATURES``, derived here):
 its destination's distance to the DZ, its distance to the nearest enemy, whether an enemy is
 within one move of it, within two moves, and whether the action is staying.
 """
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tournament.rl.encoding import NEAR, action_features
+from tournament.rl import NEAR, action_features
 
 N_FEATURES = 5
 

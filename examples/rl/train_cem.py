@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tournament.rl.env import RoboFlagTeamEnv
+from tournament.rl import RoboFlagTeamEnv
 
 sys.path.insert(0, str(Path(__file__).parent))
 from linear_policy import N_FEATURES, linear

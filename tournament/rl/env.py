@@ -19,10 +19,17 @@ from __future__ import annotations
 import functools
 from typing import Any, ClassVar
 
-import gymnasium
 import numpy as np
-from gymnasium import spaces
-from pettingzoo import ParallelEnv
+
+from tournament.rl import EXTRA_HINT, register_envs
+
+try:
+    import gymnasium
+    from gymnasium import spaces
+    from pettingzoo import ParallelEnv
+except ImportError as exc:  # the rl extra is not installed: say which one to install
+    raise ImportError(f"the learning environments need {exc.name or 'gymnasium'}, from the "
+                      f"rl extra: {EXTRA_HINT}") from exc
 
 from tournament.arena import Arena
 from tournament.rl.encoding import checked_actions, n_actions, observation_size
@@ -268,4 +275,4 @@ class RoboFlagTeamEnv(_Board, gymnasium.Env):
         return self._observe(), reward, terminated, truncated, {}
 
 
-gymnasium.register(id="tournament/RoboFlagTeam-v0", entry_point="tournament.rl.env:RoboFlagTeamEnv")
+register_envs()

@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from tournament import Decision, Observation, Strategy, Team
-from tournament.moves import resolve_clashes, step_towards
+from tournament import Decision, Observation, Strategy, Team, resolve_clashes, step_towards
 
 
 class ZoneGuard(Strategy):

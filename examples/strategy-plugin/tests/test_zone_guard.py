@@ -5,8 +5,13 @@ from __future__ import annotations
 import numpy as np
 from roboflag_example.zone_guard import ZoneGuard
 
-from tournament.engine import play_match
-from tournament.plugins import arena_registry, strategy_registry
+from tournament import arena_registry, play_match
+from tournament.testing import check_strategy
+
+
+def test_it_conforms_to_what_a_tournament_expects():
+    report = check_strategy(ZoneGuard, max_steps=20)  # every shipped arena, in its own process
+    assert report.ok, report.text()
 
 
 def test_meeting_points_are_on_the_low_energy_zone():
@@ -18,11 +23,8 @@ def test_meeting_points_are_on_the_low_energy_zone():
 
 
 def test_it_plays_and_beats_standing_still():
-    arena = arena_registry().get("thesis-300")
-    strategies = strategy_registry()
-
     def infiltrations(defender):
-        return np.mean([play_match(arena, defender(), strategies.create("drone"), s)
-                        .outcome.infiltrations for s in range(10)])
+        return np.mean([play_match("thesis-300", defender, "drone", seed).outcome.infiltrations
+                        for seed in range(10)])
 
-    assert infiltrations(ZoneGuard) < infiltrations(lambda: strategies.create("stay"))
+    assert infiltrations(ZoneGuard()) < infiltrations("stay")

@@ -1,0 +1,166 @@
+"""The conformance kit: check_strategy finds, in plain words, what a strategy gets wrong."""
+
+from __future__ import annotations
+
+import os
+import random
+from typing import Literal
+
+import pytest
+
+from tournament import Decision, Observation, Strategy, Team, TournamentError, candidates
+from tournament.testing import check_strategy, parameter_problems, static_problems
+
+FAST = {"arenas": ["small"], "max_steps": 5}
+
+
+class Holder(Strategy):
+    """Defenders hold their start sectors.
+
+    Parameters:
+        patience: steps to hold.
+        mode: how to hold.
+    """
+
+    name = "holder"
+    teams = (Team.DEFENDER,)
+
+    def __init__(self, patience: int = 3, mode: Literal["still", "firm"] = "still") -> None:
+        self.patience = patience
+        self.mode = mode
+
+    def step(self, obs: Observation) -> Decision:
+        return Decision(obs.own, {"held": len(obs.own)})
+
+
+class Careless(Strategy):
+    def __init__(self, far=3, how: list | None = None, pace: int = 1.5) -> None:
+        pass
+
+    name = "careless"
+    teams = (Team.DEFENDER,)
+
+    def step(self, obs: Observation):
+        return [int(s) + 40 for s in obs.own]
+
+
+class Drunk(Strategy):
+    """Moves at random, from the global random state."""
+
+    name = "drunk"
+    teams = (Team.ATTACKER,)
+
+    def step(self, obs: Observation):
+        return [int(random.choice(candidates(self.arena, s, defender=False))) if on else int(s)
+                for s, on in zip(obs.own, obs.own_active, strict=True)]
+
+
+class Unmakeable(Strategy):
+    """Cannot be made."""
+
+    name = "unmakeable"
+    teams = (Team.DEFENDER,)
+
+    def __init__(self) -> None:
+        raise RuntimeError("no")
+
+    def step(self, obs: Observation):
+        return obs.own
+
+
+class Quitter(Strategy):
+    """Ends its process."""
+
+    name = "quitter"
+    teams = (Team.DEFENDER,)
+
+    def step(self, obs: Observation):
+        os._exit(3)
+
+
+class Short(Strategy):
+    """Returns one order too few."""
+
+    name = "short"
+    teams = (Team.DEFENDER,)
+
+    def step(self, obs: Observation):
+        return obs.own[:-1]
+
+
+def kinds(report) -> list[str]:
+    return sorted(p.kind for p in report.problems)
+
+
+def test_a_conforming_strategy_has_no_problems_and_plays_each_arena():
+    report = check_strategy(Holder, **FAST)
+    assert report.ok, report.text()
+    assert [(p.arena, p.team, p.status) for p in report.played] == [
+        ("small", "defender", "normal")]
+    assert report.to_dict()["ok"] is True and "no problems" in report.text()
+
+
+def test_every_shipped_arena_and_every_declared_team_by_default():
+    report = check_strategy("stay", max_steps=2)
+    assert report.ok, report.text()
+    played = {(p.arena, p.team) for p in report.played}
+    assert played == {(a, t) for a in ("dlp-9v4", "small", "thesis-300", "walls-300")
+                      for t in ("defender", "attacker")}
+
+
+def test_docstring_and_parameter_faults_are_named():
+    text = "\n".join(p.message for p in static_problems(Careless))
+    assert "no docstring of its own" in text
+    assert "'far' has no type annotation" in text
+    assert "'how' is typed" in text and "which a spec cannot give" in text
+    assert "'pace' defaults to 1.5, which is not of its type int" in text
+    assert "'far' is undocumented" in text
+    assert parameter_problems(Holder) == []
+
+
+def test_an_illegal_move_is_reported_with_the_engines_words():
+    report = check_strategy(Careless, **FAST)
+    (illegal,) = [p for p in report.problems if p.kind == "illegal_move"]
+    assert illegal.arena == "small" and illegal.team == "defender"
+    assert "not a move to a neighbouring sector" in illegal.message
+
+
+def test_missing_moves_are_reported():
+    (problem,) = check_strategy(Short, **FAST).problems
+    assert problem.kind == "illegal_move" and "expected 2 destinations" in problem.message
+
+
+def test_global_random_state_is_caught_as_non_determinism():
+    report = check_strategy(Drunk, arenas=["small"], max_steps=20)
+    assert kinds(report) == ["nondeterministic"]
+    assert "self.rng" in report.problems[0].message
+
+
+@pytest.mark.parametrize(("cls", "kind", "words"), [
+    (Unmakeable, "start", "making it raised RuntimeError: no"),
+    (Quitter, "crash", "its process ended"),
+])
+def test_failing_to_start_or_ending_the_process_under_isolation(cls, kind, words):
+    (problem,) = check_strategy(cls, **FAST).problems
+    assert problem.kind == kind and words in problem.message
+
+
+def test_a_slow_step_is_reported_against_the_limit():
+    class Slow(Holder):
+        """Holds, slowly."""
+
+        def step(self, obs: Observation) -> Decision:
+            import time
+
+            time.sleep(0.06)
+            return super().step(obs)
+
+    report = check_strategy(Slow, arenas=["small"], max_steps=2, time_limit=0.1)
+    assert "slow" in kinds(report)
+
+
+def test_bad_input_raises_a_tournament_error():
+    with pytest.raises(TournamentError, match="unknown strategy"):
+        check_strategy("no-such-strategy")
+    with pytest.raises(TournamentError, match="Strategy subclass"):
+        check_strategy(object)  # type: ignore[arg-type]
