@@ -17,7 +17,7 @@ def python_sources() -> list[tuple[str, str]]:
     """(where, code) of every Python code block of the README and docs/, and every example."""
     out = []
     for page in [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]:
-        blocks = re.findall(r"^```python\n(.*?)^```", page.read_text(), re.S | re.M)
+        blocks = re.findall(r"^```python[^\n]*\n(.*?)^```", page.read_text(), re.S | re.M)
         out += [(f"{page.relative_to(ROOT)} block {i + 1}", code) for i, code in
                 enumerate(blocks)]
     out += [(str(path.relative_to(ROOT)), path.read_text())

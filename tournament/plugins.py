@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import os
+import sys
 from collections.abc import Callable
+from pathlib import Path
+from types import ModuleType
 
 import pluggy
 
@@ -17,8 +21,9 @@ DISABLE_AUTOLOAD_ENV = "TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD"
 """Set to a non-empty value to skip plugins installed by entry point (the tests do)."""
 
 PLUGINS_ENV = "TOURNAMENT_PLUGINS"
-"""Comma-separated modules to register as plugins in every process, workers included (like
-pytest's PYTEST_PLUGINS): how tests and scripts add plugins without installing them."""
+"""Comma-separated plugins to register in every process, workers included (like pytest's
+PYTEST_PLUGINS): modules on the Python path, or paths to ``.py`` files (the one-file route:
+``TOURNAMENT_PLUGINS=hold.py``). How tests and scripts add plugins without installing them."""
 
 DEFAULT_PLUGINS = ("tournament.strategies.plugin", "tournament.arenas")
 
@@ -35,7 +40,7 @@ def get_plugin_manager() -> pluggy.PluginManager:
             pm.register(importlib.import_module(name), name=name)
         for name in filter(None, (m.strip() for m in os.environ.get(PLUGINS_ENV, "").split(","))):
             try:
-                module = importlib.import_module(name)
+                module = _import_plugin(name)
             except ImportError as exc:
                 raise RegistrationError(f"${PLUGINS_ENV}: cannot import {name!r}: {exc}"
                                         ) from None
@@ -56,6 +61,33 @@ def get_plugin_manager() -> pluggy.PluginManager:
                     "without installed plugins)") from None
         _pm = pm
     return _pm
+
+
+def _import_plugin(name: str) -> ModuleType:
+    """A plugin module of ``$TOURNAMENT_PLUGINS``: a ``.py`` file by its path (imported as a
+    module named after the file), else a module on the Python path."""
+    if not name.endswith(".py"):
+        return importlib.import_module(name)
+    path = Path(name).expanduser().resolve()
+    if not path.is_file():
+        raise ImportError(f"no such file: {path}")
+    known = sys.modules.get(path.stem)
+    if known is not None:
+        if Path(getattr(known, "__file__", "") or "").resolve() == path:
+            return known
+        raise ImportError(f"a module called {path.stem!r} is imported already (from "
+                          f"{getattr(known, '__file__', None) or 'built in'}); rename the file")
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    if spec is None or spec.loader is None:
+        raise ImportError(f"{path} cannot be imported as a module")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[path.stem] = module  # so that its classes pickle and worker processes find it
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[path.stem]
+        raise
+    return module
 
 
 def _collect(hook_name: str, registry: Registry, pm: pluggy.PluginManager | None) -> Registry:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 
 import pytest
 
@@ -288,3 +289,22 @@ def test_a_broken_installed_plugin_names_the_way_out(monkeypatch):
     with pytest.raises(RegistrationError, match=r"installed plugin .* No module named 'gone' "
                                                 r"\(set TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD=1"):
         plugins_module.get_plugin_manager()
+
+
+def test_a_plugin_file_is_named_by_its_path(tmp_path, monkeypatch):
+    (tmp_path / "one_file_plugin.py").write_text(
+        "from tournament import Strategy, Team, hookimpl\n\n"
+        "class Still(Strategy):\n    '''Stays.'''\n    name = 'one-file-still'\n"
+        "    teams = (Team.DEFENDER,)\n    def step(self, obs):\n        return obs.own\n\n"
+        "@hookimpl\ndef register_strategies(register):\n    register(Still)\n")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(plugins_module, "_pm", None)
+    monkeypatch.delitem(sys.modules, "one_file_plugin", raising=False)
+    monkeypatch.setenv(plugins_module.PLUGINS_ENV, "one_file_plugin.py")
+    entry = plugins_module.strategy_registry().entry("one-file-still")
+    assert entry.plugin == "one_file_plugin.py"
+    monkeypatch.setattr(plugins_module, "_pm", None)
+    monkeypatch.setenv(plugins_module.PLUGINS_ENV, "missing.py")
+    with pytest.raises(RegistrationError, match=r"cannot import 'missing.py': no such file: "):
+        plugins_module.get_plugin_manager()
+    monkeypatch.setattr(plugins_module, "_pm", None)
