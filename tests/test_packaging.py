@@ -77,10 +77,11 @@ def test_the_wheel_holds_every_module_and_data_file(dists):
     with zipfile.ZipFile(dists["wheel"]) as wheel:
         names = set(wheel.namelist())
         (entry_points,) = [n for n in names if n.endswith(".dist-info/entry_points.txt")]
-        scripts = wheel.read(entry_points).decode()
+        entry_points = wheel.read(entry_points).decode()
     missing = sorted(src for src, dest in tree_files().items() if dest not in names)
     assert not missing, f"not in the wheel: {missing}"
-    assert "tournament = tournament.cli:main" in scripts
+    assert "tournament = tournament.cli:main" in entry_points
+    assert "[gymnasium.envs]\ntournament = tournament.rl:register_envs" in entry_points
 
 
 def test_the_sdist_holds_every_module_and_data_file(dists):
@@ -101,8 +102,7 @@ attackers = ["drone"]
 
 RL_SMOKE = """\
 import gymnasium
-import tournament.rl.env
-env = gymnasium.make("tournament/RoboFlagTeam-v0", arena="small")
+env = gymnasium.make("tournament.rl:tournament/RoboFlagTeam-v0", arena="small")
 obs, _ = env.reset(seed=1)
 done, steps = False, 0
 while not done:
