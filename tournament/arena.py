@@ -93,7 +93,7 @@ class TeamSetup:
     start: tuple[int, ...] | None = None
     spawn: tuple[int, ...] | None = None
     paths: tuple[tuple[int, ...], ...] | None = None
-    """Scripted paths, one per unit (attackers only); path[i][0] is unit i's start."""
+    """Scripted paths, one per unit (attackers only); ``paths[i][0]`` is unit i's start."""
 
     def sample(self, rng: np.random.Generator) -> np.ndarray:
         """The start sectors of the team's units for one match."""
