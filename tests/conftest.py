@@ -67,3 +67,17 @@ def test_plugins(monkeypatch):
     monkeypatch.setattr(runner, "_CACHE", {})
     yield
     plugins_module._pm = None
+
+
+@pytest.fixture(scope="session")
+def browser():
+    """A headless Chromium for the tests that load pages in a real browser (skipped without
+    one; CI installs Debian's chromium)."""
+    from tests.browser import Browser, chromium
+
+    executable = chromium()
+    if executable is None:
+        pytest.skip("chromium is not installed: the browser tests need headless Chromium")
+    started = Browser(executable)
+    yield started
+    started.close()

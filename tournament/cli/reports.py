@@ -61,13 +61,29 @@ def register(sub: Any) -> None:
                             description="Play a stored match back step by step in the "
                                         "terminal, or write it as an animated GIF.")
     replay.add_argument("match", nargs="?", type=positive_int,
-                        help="match id (tournament export lists them)")
+                        help="match id (tournament matches lists them)")
     replay.add_argument("--record", help="a match record JSON file (tournament play --json)")
     replay.add_argument("--arena", help="arena name or file, if the record's is not registered")
     replay.add_argument("--gif", help="write an animation to this file instead")
     replay.add_argument("--delay", type=float, default=0.25, help="seconds per step (terminal)")
     db_argument(replay)
     replay.set_defaults(run=cmd_replay)
+
+    view = sub.add_parser(
+        "view", help="write a match as an interactive HTML page",
+        description="Write one self-contained HTML page (no network needed) that plays a "
+                    "stored match, or a match record file, back in the browser: the arena, "
+                    "units, trails, events, planning times and the strategies' figures.")
+    view.add_argument("match", nargs="?", type=positive_int,
+                      help="match id (tournament matches lists them)")
+    view.add_argument("--record", help="a match record JSON file (tournament play --json)")
+    view.add_argument("--arena", help="arena name or file, if the record's is not registered")
+    view.add_argument("--out", help="HTML file to write (default: match-ID.html in the current "
+                                    "folder, or the record file's name with .html)")
+    view.add_argument("--open", action="store_true", help="open the page in the web browser")
+    db_argument(view)
+    view.add_argument("--json", action="store_true", help="print the path written as JSON")
+    view.set_defaults(run=cmd_view)
 
 
 def cmd_report(args: argparse.Namespace, console: Console) -> int:
@@ -139,6 +155,36 @@ def _load_replay(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
             raise SpecError(f"{source}: {key}: sectors off the grid of arena {arena.name!r} "
                             f"(ids 0-{arena.n_sectors - 1})")
     return arena, data
+
+
+def cmd_view(args: argparse.Namespace, console: Console) -> int:
+    """``tournament view``: a match as one interactive HTML page."""
+    import json
+    import sys
+
+    from tournament.viewer import viewer_page
+
+    if args.out:
+        out = Path(args.out)
+    elif args.record:
+        out = Path(args.record).with_suffix(".html")
+    else:
+        out = Path(f"match-{args.match}.html" if args.match is not None else "match.html")
+    output_file(out, "--out", (".html", ".htm"))
+    arena, data = _load_replay(args)
+    title = (f"match {args.match}: " if args.match is not None and not args.record else "") + (
+        f"{data['defender']} vs {data['attacker']} on {data['arena']}, seed {data['seed']}")
+    out.write_text(viewer_page(arena, data, title=title), encoding="utf-8")
+    if args.json:
+        sys.stdout.write(json.dumps({"path": str(out.resolve())}) + "\n")
+    else:
+        console.print(f"wrote {escape(str(out))} ({out.stat().st_size // 1024 + 1} KiB): open "
+                      "it in a web browser (keys: space, arrows, home, end)", highlight=False)
+    if args.open:
+        import webbrowser
+
+        webbrowser.open(out.resolve().as_uri())
+    return 0
 
 
 def cmd_replay(args: argparse.Namespace, console: Console) -> int:
