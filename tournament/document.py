@@ -29,6 +29,8 @@ class Document:
 
     title: str
     blocks: list[tuple[str, Any]] = field(default_factory=list)
+    head: list[str] = field(default_factory=list)
+    """HTML put once in the page's head (the scripts and styles of embedded blocks)."""
 
     def heading(self, text: str, level: int = 2) -> None:
         """A section heading."""
@@ -45,6 +47,13 @@ class Document:
     def figure(self, path: Path, caption: str) -> None:
         """An image file with a caption."""
         self.blocks.append(("figure", (Path(path), caption)))
+
+    def embed(self, markup: str, markdown: str, head: str = "") -> None:
+        """A block of trusted HTML for the page (``head`` added to the page once) and the
+        text the Markdown shows in its place."""
+        if head and head not in self.head:
+            self.head.append(head)
+        self.blocks.append(("embed", (markup, markdown)))
 
     def code(self, text: str, language: str = "") -> None:
         """Preformatted text."""
@@ -72,12 +81,15 @@ class Document:
             elif kind == "code":
                 language, text = value
                 out += [f"```{language}", text.rstrip(), "```", ""]
+            elif kind == "embed" and value[1]:
+                out += [value[1], ""]
         return "\n".join(out)
 
     def html(self) -> str:
         """The document as one self-contained HTML page."""
         out = ["<!DOCTYPE html>", "<html lang='en'><head><meta charset='utf-8'>",
-               f"<title>{html.escape(self.title)}</title><style>{_CSS}</style></head><body>",
+               f"<title>{html.escape(self.title)}</title><style>{_CSS}</style>",
+               *self.head, "</head><body>",
                f"<h1>{html.escape(self.title)}</h1>"]
         for kind, value in self.blocks:
             if kind == "heading":
@@ -99,6 +111,8 @@ class Document:
                            "</figcaption></figure>")
             elif kind == "code":
                 out.append(f"<pre><code>{html.escape(value[1])}</code></pre>")
+            elif kind == "embed":
+                out.append(value[0])
         out.append("</body></html>")
         return "\n".join(out)
 

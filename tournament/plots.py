@@ -149,6 +149,19 @@ def _save(fig, out: str | Path) -> Path:
     return path
 
 
+def luminance(rgba: np.ndarray) -> float:
+    """Relative luminance (WCAG) of an sRGB colour with components in [0, 1]."""
+    c = np.asarray(rgba, dtype=float)[:3]
+    linear = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    return float(linear @ np.array([0.2126, 0.7152, 0.0722]))
+
+
+def label_colour(rgba: np.ndarray) -> str:
+    """Black or white, whichever contrasts more with a cell of colour ``rgba``."""
+    # Contrast with black is (L + 0.05) / 0.05, with white 1.05 / (L + 0.05): equal at 0.179.
+    return "black" if luminance(rgba) > 0.179 else "white"
+
+
 def heatmap_figure(defenders: list[str], attackers: list[str], values: dict[str, np.ndarray],
                    out: str | Path) -> Path:
     """Side-by-side heat maps (one per entry of ``values``) of defender x attacker means."""
@@ -161,10 +174,13 @@ def heatmap_figure(defenders: list[str], attackers: list[str], values: dict[str,
                           aspect="auto")
         ax.set_xticks(range(len(attackers)), attackers, rotation=30, ha="right", fontsize=7)
         ax.set_yticks(range(len(defenders)), defenders, fontsize=7)
+        colours = image.cmap(image.norm(np.nan_to_num(grid)))
         for i in range(grid.shape[0]):
             for j in range(grid.shape[1]):
+                if np.isnan(grid[i, j]):
+                    continue
                 ax.text(j, i, f"{grid[i, j]:.2f}", ha="center", va="center", fontsize=7,
-                        color="white" if grid[i, j] > np.nanmean(grid) else "black")
+                        color=label_colour(colours[i, j]))
         ax.set_title(label, fontsize=9)
         fig.colorbar(image, ax=ax, shrink=0.8)
     return _save(fig, out)

@@ -49,10 +49,108 @@ def representative(matches: list[dict[str, Any]]) -> dict[str, Any] | None:
                                       m["seed_index"]))
 
 
+SECTIONS = ("summary", "leaderboards", "pair tables", "planning times", "matches",
+            "writing")
+"""What ``write_report`` tells ``on_progress`` of, in order (one call each)."""
+
+VIEWERS_PER_ARENA = 4
+"""Interactive viewers a report embeds per arena at most."""
+
+
+def _faults(matches: list[dict[str, Any]]) -> dict[str, int]:
+    """Matches each strategy was at fault in (``strategy (team)`` -> count), most first."""
+    counts: dict[str, int] = {}
+    for m in matches:
+        if m["status"] != "normal" and m.get("at_fault") in ("defender", "attacker"):
+            key = f"{m[m['at_fault']]} ({m['at_fault']})"
+            counts[key] = counts.get(key, 0) + 1
+    return dict(sorted(counts.items(), key=lambda kv: (-kv[1], kv[0])))
+
+
+def _summary_section(doc: Document, data: dict[str, Any], matches: list[dict[str, Any]]
+                     ) -> None:
+    """The result first: the best of each team, the game's value, who was at fault."""
+    boards = data["leaderboards"]
+    lines = []
+    if boards["defenders"]:
+        d = boards["defenders"][0]
+        lines.append(f"Best defender: `{d['strategy']}`, {ci_text(d['infiltrations_allowed'])} "
+                     f"infiltrations allowed per match (interception rate "
+                     f"{ci_text(d['interception_rate'])})"
+                     + _margin(d.get("vs_next"), "fewer"))
+    if boards["attackers"]:
+        a = boards["attackers"][0]
+        lines.append(f"Best attacker: `{a['strategy']}`, {ci_text(a['infiltrations'])} "
+                     "infiltrations per match" + _margin(a.get("vs_next"), "more"))
+    game = data.get("metagame")
+    if game is not None:
+        mix = {team: ", ".join(f"`{e['strategy']}` {e['mean']:.2f}" for e in game["nash"][team]
+                               if e["mean"] >= 0.005) for team in ("defenders", "attackers")}
+        lines.append(f"Game value: {interval_text(game['value'])} infiltrations per match; "
+                     f"equilibrium mixtures: defenders {mix['defenders']}, attackers "
+                     f"{mix['attackers']} (Nash weights)")
+    faults = _faults(matches)
+    lines.append("At fault: " + ("; ".join(f"`{k}` in {v} matches" for k, v in faults.items())
+                                 if faults else "no strategy (every match ended normally)"))
+    doc.heading("Summary")
+    doc.table(["", "result (95 % bootstrap intervals over seeds)"],
+              [[line.split(": ", 1)[0], line.split(": ", 1)[1]] for line in lines])
+
+
+def _margin(diff: dict[str, Any] | None, word: str) -> str:
+    if not diff or not diff.get("n"):
+        return ""
+    gap = abs(diff["mean"])
+    if diff["significant"]:
+        return (f"; {gap:.2f} {word} than `{diff['strategy']}`, the next, a difference whose "
+                "95 % interval excludes 0")
+    return f"; not clearly ahead of `{diff['strategy']}`, the next (its interval includes 0)"
+
+
+def pick_viewers(matches: list[dict[str, Any]], arena: str, boards: dict[str, Any],
+                 limit: int = VIEWERS_PER_ARENA) -> list[tuple[str, dict[str, Any]]]:
+    """Matches of ``arena`` worth watching, each with why it was chosen, none the same play
+    as another: the top defender against the top attacker, the match with the most
+    infiltrations, the one with the most interceptions, and a match a strategy was at fault
+    in; each pairing's representative match, or the faulted match itself."""
+    here = [m for m in matches if m["arena"] == arena and m.get("record")]
+    out: list[tuple[str, dict[str, Any]]] = []
+    seen: set[str] = set()
+
+    def add(reason: str, match: dict[str, Any] | None) -> None:
+        if match is None or len(out) >= limit:
+            return
+        record = match["record"]
+        play = json.dumps([record["defender_positions"], record["attacker_positions"]])
+        if play not in seen:
+            seen.add(play)
+            out.append((reason, match))
+
+    pairings: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for m in here:
+        pairings.setdefault((m["defender"], m["attacker"]), []).append(m)
+    picks = {k: representative(v) for k, v in pairings.items()}
+    picks = {k: v for k, v in picks.items() if v is not None}
+    if boards["defenders"] and boards["attackers"]:
+        top = (boards["defenders"][0]["strategy"], boards["attackers"][0]["strategy"])
+        add("the top defender against the top attacker", picks.get(top))
+    ranked = sorted(picks.values(), key=lambda m: (-m["infiltrations"], m["interceptions"],
+                                                   m["id"]))
+    if ranked:
+        add("the pairing with the most infiltrations", ranked[0])
+        add("the pairing with the most interceptions", min(
+            picks.values(), key=lambda m: (-m["interceptions"], m["infiltrations"], m["id"])))
+    add("a match a strategy was at fault in",
+        next((m for m in here if m["status"] != "normal"), None))
+    for m in ranked[1:]:
+        add("another pairing", m)
+    return out
+
+
 def write_report(store: Store, run: Run, out: Path, *,
                  on_progress: Callable[[str], None] | None = None) -> tuple[Path, Path]:
-    """Write ``out/report.md`` and ``out/index.html`` for a stored run (``on_progress`` is told
-    each part as it is drawn)."""
+    """Write ``out/report.md`` and ``out/index.html`` for a stored run, its result first
+    (``on_progress`` is told each of ``SECTIONS`` as it is made)."""
     progress = on_progress or (lambda text: None)
     from tournament.runner import resolve_arena
 
@@ -61,15 +159,50 @@ def write_report(store: Store, run: Run, out: Path, *,
     figures = out / "figures"
     doc = Document(f"Tournament report: {run.name}")
     config = run.config
+    progress("summary")
     doc.paragraph(f"{run.stored} of {run.total} matches stored; started {run.started}, "
                   f"finished {run.finished or 'not yet'}. Statuses: "
                   + ", ".join(f"{k} {v}" for k, v in sorted(data["statuses"].items())) + ".")
+    _summary_section(doc, data, matches)
     doc.paragraph("I: mean infiltrations per match, X: mean interceptions per match, with 95 % "
                   "bootstrap confidence intervals over seeds. A pairing that played the same "
                   "match on every seed (deterministic strategies from fixed starts) is said so "
                   "in the pair tables. Every pairing plays seed index i from the same match "
                   "seed (the same starts and scripts), and the leaderboards weigh every match "
                   "alike.")
+
+    progress("leaderboards")
+    doc.heading("Leaderboards")
+    doc.paragraph("vs next: the paired difference in infiltrations to the one ranked below (same "
+                  "arenas, opponents and seeds) with its 95 % bootstrap interval over seeds; "
+                  "* where the interval excludes 0.")
+    doc.table(["rank", "defender", "matches", "infiltrations allowed", "interception rate",
+               "errors", "vs next"],
+              [[e["rank"], f"`{e['strategy']}`", e["matches"], ci_text(e["infiltrations_allowed"]),
+                ci_text(e["interception_rate"]), e["errors"], difference_text(e.get("vs_next"))]
+               for e in data["leaderboards"]["defenders"]])
+    doc.table(["rank", "attacker", "matches", "infiltrations", "losses", "errors", "vs next"],
+              [[e["rank"], f"`{e['strategy']}`", e["matches"], ci_text(e["infiltrations"]),
+                ci_text(e["losses"]), e["errors"], difference_text(e.get("vs_next"))]
+               for e in data["leaderboards"]["attackers"]])
+    game = data.get("metagame")
+    if game is not None:
+        doc.heading("Meta-game")
+        doc.paragraph(
+            "Defenders against attackers as a zero-sum matrix game whose payoff is the mean "
+            "number of infiltrations per match, all arenas pooled. The game's value is "
+            f"{interval_text(game['value'])} infiltrations per match: a defender mixture holds "
+            "every attacker to it, and an attacker mixture reaches it against every defender. "
+            "Nash weights are those of the equilibrium mixtures (of several, the one with the "
+            "smallest largest weight), solved with GLOP; alpha-rank masses are the stationary "
+            f"distribution of the multi-population alpha-rank model (m = {game['alpharank']['m']}"
+            f", alpha = {game['alpharank']['alpha']:g}). 95 % intervals from "
+            f"{game['rounds']} resamples of the {game['seeds']} seeds.")
+        for team in ("defenders", "attackers"):
+            mass = {e["strategy"]: e for e in game["alpharank"][team]}
+            doc.table([team[:-1], "Nash weight", "alpha-rank mass"],
+                      [[f"`{e['strategy']}`", interval_text(e), interval_text(mass[e["strategy"]])]
+                       for e in game["nash"][team]])
 
     progress("pair tables")
     doc.heading("Pair tables")
@@ -91,40 +224,6 @@ def write_report(store: Store, run: Run, out: Path, *,
         grids[label] = grid
     doc.figure(plots.heatmap_figure(defenders, attackers, grids, figures / "pairs.png"),
                "Mean infiltrations and interceptions per match, defender x attacker, all arenas")
-
-    progress("leaderboards")
-    doc.heading("Leaderboards")
-    doc.paragraph("vs next: the paired difference in infiltrations to the one ranked below (same "
-                  "arenas, opponents and seeds) with its 95 % bootstrap interval over seeds; "
-                  "* where the interval excludes 0.")
-    doc.table(["rank", "defender", "matches", "infiltrations allowed", "interception rate",
-               "errors", "vs next"],
-              [[e["rank"], f"`{e['strategy']}`", e["matches"], ci_text(e["infiltrations_allowed"]),
-                ci_text(e["interception_rate"]), e["errors"], difference_text(e.get("vs_next"))]
-               for e in data["leaderboards"]["defenders"]])
-    doc.table(["rank", "attacker", "matches", "infiltrations", "losses", "errors", "vs next"],
-              [[e["rank"], f"`{e['strategy']}`", e["matches"], ci_text(e["infiltrations"]),
-                ci_text(e["losses"]), e["errors"], difference_text(e.get("vs_next"))]
-               for e in data["leaderboards"]["attackers"]])
-    game = data.get("metagame")
-    if game is not None:
-        progress("meta-game")
-        doc.heading("Meta-game")
-        doc.paragraph(
-            "Defenders against attackers as a zero-sum matrix game whose payoff is the mean "
-            "number of infiltrations per match, all arenas pooled. The game's value is "
-            f"{interval_text(game['value'])} infiltrations per match: a defender mixture holds "
-            "every attacker to it, and an attacker mixture reaches it against every defender. "
-            "Nash weights are those of the equilibrium mixtures (of several, the one with the "
-            "smallest largest weight), solved with GLOP; alpha-rank masses are the stationary "
-            f"distribution of the multi-population alpha-rank model (m = {game['alpharank']['m']}"
-            f", alpha = {game['alpharank']['alpha']:g}). 95 % intervals from "
-            f"{game['rounds']} resamples of the {game['seeds']} seeds.")
-        for team in ("defenders", "attackers"):
-            mass = {e["strategy"]: e for e in game["alpharank"][team]}
-            doc.table([team[:-1], "Nash weight", "alpha-rank mass"],
-                      [[f"`{e['strategy']}`", interval_text(e), interval_text(mass[e["strategy"]])]
-                       for e in game["nash"][team]])
     boxes = {"infiltrations allowed, by defender": {
         d: [m["infiltrations"] for m in matches if m["defender"] == d] for d in defenders},
         "infiltrations achieved, by attacker": {
@@ -162,16 +261,40 @@ def write_report(store: Store, run: Run, out: Path, *,
                                       figures / "lp_time.png", ylabel="ms per step (mean)"),
                    "LP planners: build vs solve time per step")
 
-    progress("path plots")
+    progress("matches")
+    _matches_section(doc, matches, data, config, figures, defenders, attackers, resolve_arena)
+
+    progress("writing")
+    doc.heading("Configuration and software")
+    doc.code(json.dumps(config, indent=2), "json")
+    doc.table(["software", "version"], [[k, v] for k, v in sorted(run.versions.items())])
+    return doc.write(out)
+
+
+def path_arenas(loaded: dict[str, Any]) -> list[str]:
+    """The arenas whose path plots a report draws: the thesis's arena where the run has it,
+    and the largest other one."""
+    names = [n for n in loaded if loaded[n].name == "thesis-300"]
+    rest = [n for n in loaded if n not in names]
+    if rest:
+        names.append(max(rest, key=lambda a: (loaded[a].n_sectors, a)))
+    return names
+
+
+def _matches_section(doc: Document, matches: list[dict[str, Any]], data: dict[str, Any],
+                     config: dict[str, Any], figures: Path, defenders: list[str],
+                     attackers: list[str], resolve_arena: Callable[..., Any]) -> None:
+    from tournament.viewer import viewer_assets, viewer_block, viewer_data
+
     doc.heading("Matches on the arena")
     loaded = {}
     for name in config["arenas"]:
         try:
             loaded[name] = resolve_arena(name, config.get("rules", {}))
         except Exception:  # an arena file that has moved: its path plots are left out
-            doc.paragraph(f"Arena {name!r} could not be loaded; its path plots are left out.")
-    if loaded:
-        arena_name = max(loaded, key=lambda a: (loaded[a].n_sectors, a))
+            doc.paragraph(f"Arena {name!r} could not be loaded; its path plots and viewers are "
+                          "left out.")
+    for arena_name in path_arenas(loaded):
         arena = loaded[arena_name]
         chosen = []
         for d in defenders:
@@ -184,13 +307,22 @@ def write_report(store: Store, run: Run, out: Path, *,
                                    f"I {pick['infiltrations']}, X {pick['interceptions']}",
                                    pick["record"]))
         if chosen:  # every pairing
-            doc.figure(plots.path_figure(arena, chosen, figures / "paths.png", columns=4),
+            slug = "".join(c if c.isalnum() or c in "-_" else "_" for c in arena.name)
+            doc.figure(plots.path_figure(arena, chosen, figures / f"paths-{slug}.png",
+                                         columns=4),
                        f"Representative matches on {arena.name}, one for each of the "
                        f"{len(chosen)} pairings (blue: defenders, red: attackers, x: "
                        "interception, star: infiltration)")
-
-    progress("writing")
-    doc.heading("Configuration and software")
-    doc.code(json.dumps(config, indent=2), "json")
-    doc.table(["software", "version"], [[k, v] for k, v in sorted(run.versions.items())])
-    return doc.write(out)
+    first = sorted(loaded, key=lambda n: loaded[n].name != "thesis-300")  # the thesis's first
+    viewers = [(name, pick) for name in first
+               for pick in pick_viewers(matches, name, data["leaderboards"])]
+    if viewers:
+        doc.heading("Watch them", 3)
+        doc.paragraph("Interactive replays (in the HTML page): click a viewer, then space plays "
+                      "and pauses, the arrow keys step, home and end jump.")
+        for name, (reason, m) in viewers:
+            title = (f"{arena_label(name)}: {m['defender']} vs {m['attacker']}, seed "
+                     f"{m['seed_index']} (match {m['id']}), {reason}: I {m['infiltrations']}, "
+                     f"X {m['interceptions']}")
+            doc.embed(viewer_block(viewer_data(loaded[name], m["record"], title=title)),
+                      f"- {title} (`tournament view {m['id']}`)", head=viewer_assets())

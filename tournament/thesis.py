@@ -23,6 +23,9 @@ from tournament.summary import bootstrap_ci
 from tournament.variant import format_label, parse_variant
 
 THESIS_SECONDS_PER_STEP = 3.0
+FEW_SEEDS = 10
+"""Below this many seeds a verdict is printed as tentative: its intervals are too wide to
+judge a claim on."""
 SWEEP_LATENCY = (0.0, 0.5, 1.0, 2.0, 3.0)
 SWEEP_DROP = (0.0, 0.1, 0.2, 0.3)
 
@@ -146,7 +149,10 @@ def verdict(exp: Experiment, m: dict[str, Any], results: dict[str, dict[str, Any
 def reproduce(store: Store, out: Path, *, seeds: int = 20, jobs: int = 1,
               on_progress: Callable[[str], None] | None = None) -> tuple[Path, Path]:
     """Play every experiment (each a stored run) and write ``out/report.md`` and
-    ``out/report.html``."""
+    ``out/index.html`` (the name ``tournament report`` writes too), each figure's
+    representative match drawn and embedded as an interactive viewer."""
+    from tournament.viewer import viewer_assets, viewer_block, viewer_data
+
     results: dict[str, dict[str, Any]] = {}
     picks: dict[str, dict[str, Any] | None] = {}
     runs = {}
@@ -175,19 +181,23 @@ def reproduce(store: Store, out: Path, *, seeds: int = 20, jobs: int = 1,
         "random neighbour closer to the defense zone or, with probability 0.3, to one at the "
         "same distance, until the path is in the zone. The defenders never see the paths; "
         "they predict with G_alt like the thesis's. Starts on the edge are random too.")
+    caveat = (f" (Tentative: {seeds} seeds are too few to judge on; run --seeds 20 or more.)"
+              if seeds < FEW_SEEDS else "")
     rows = []
     for exp in experiments():
         m = results[exp.id]
         rows.append([exp.figure, exp.claim, _outcome_text(exp.id, m),
                      ci_text(m["infiltrations"]), ci_text(m["interceptions"]),
-                     verdict(exp, m, results)])
+                     verdict(exp, m, results) + caveat])
     doc.heading("Summary")
     doc.paragraph(
         "The thesis reports one match per figure. Beside the means, the third column says how "
         "often the outcome of that match (for Figure 5.5: one attacker in, two intercepted) "
         f"occurs in our {seeds} matches, with its 95 % interval over seeds: a claim about "
         "what the planners do in general is judged on the means, a figure's single match on "
-        "this frequency.")
+        "this frequency."
+        + (f" With only {seeds} seeds per experiment every interval is wide and every "
+           "verdict below is tentative." if caveat else ""))
     doc.table(["figure", "thesis", "the thesis's outcome, share of matches", "infiltrations",
                "interceptions", "measured"], rows)
     arena = resolve_arena("thesis-300", {})
@@ -198,7 +208,7 @@ def reproduce(store: Store, out: Path, *, seeds: int = 20, jobs: int = 1,
                       f"`{exp.arena}`, {m['matches']} matches ({m['normal']} ended normally), "
                       f"stored as run `{runs[exp.id].name}`.")
         doc.table(["", "thesis", "measured (mean [95 % CI])"], [
-            ["claim", exp.claim, verdict(exp, m, results)],
+            ["claim", exp.claim, verdict(exp, m, results) + caveat],
             ["infiltrations per match", _thesis_number(exp, "infiltrations"),
              ci_text(m["infiltrations"])],
             ["interceptions per match", _thesis_number(exp, "interceptions"),
@@ -219,11 +229,14 @@ def reproduce(store: Store, out: Path, *, seeds: int = 20, jobs: int = 1,
                                      out / "figures" / f"{exp.id}.png", columns=1)
             doc.figure(path, f"A representative match of {exp.figure} (blue: defenders, red: "
                              "attackers, x: interception, star: infiltration)")
+            doc.embed(viewer_block(viewer_data(arena, pick["record"], title=title + (
+                f" (match {pick['id']} of run {runs[exp.id].name})"))),
+                      "", head=viewer_assets())
     _sensitivity_section(doc, sensitivity(store, seeds, jobs, on_progress, results), seeds)
     sweep_seeds = min(seeds, SWEEP_SEEDS)
     _sweep_section(doc, cornell_sweep(store, sweep_seeds, jobs, on_progress), out, sweep_seeds)
     _ours_section(doc)
-    return doc.write(out, html_name="report.html")
+    return doc.write(out)
 
 
 def _outcome_text(exp_id: str, m: dict[str, Any]) -> str:

@@ -85,9 +85,10 @@ def viewer_data(arena: Arena, record: dict[str, Any], *, title: str | None = Non
                           f"seed {record['seed']}",
         "arena": {"name": arena.name, "width": arena.width, "height": arena.height,
                   "cells": _pack(_cells(arena), "u1"), "dz_centre": arena.dz_centre},
-        "match": {k: record.get(k) for k in ("arena", "defender", "attacker", "seed", "engine",
-                                             "status", "end", "message", "at_fault",
-                                             "max_steps", "rules", "oracle")},
+        "match": {**{k: record.get(k) for k in ("arena", "defender", "attacker", "engine",
+                                                "status", "end", "message", "at_fault",
+                                                "max_steps", "rules", "oracle")},
+                  "seed": str(record["seed"])},  # 64-bit: more than a JavaScript number holds
         "steps": steps, "nd": int(d_pos.shape[1]), "na": int(a_pos.shape[1]),
         "bits": 32 if wide else 16,
         "defenders": _pack(d_pos, kind), "attackers": _pack(a_pos, kind),

@@ -210,3 +210,9 @@ def test_filters_and_comparisons_name_what_the_run_has(tmp_path, capsys):
     assert "FIRST and SECOND are both 'greedy'" in capsys.readouterr().err
     assert main(["compare", "greedy:", "stay", "f", "--json", "--db", db]) == 0
     assert json.loads(capsys.readouterr().out)["first"] == "greedy"
+
+
+def test_delete_makes_no_database(tmp_path, capsys):
+    db = tmp_path / "none.sqlite"
+    assert main(["delete", "x", "--yes", "--db", str(db)]) == 2
+    assert "no such results database" in capsys.readouterr().err and not db.exists()

@@ -45,6 +45,7 @@ def test_plan_for_people_and_for_attackers(tmp_path, capsys):
     assert main(["plan", "thesis-300", "lp-attack", "--state", state]) == 0
     out = capsys.readouterr().out
     assert "attacker step" in out and "objective" in out
+    assert "planning time" in out and "_s " not in out  # readable labels, not raw keys
 
 
 @pytest.mark.parametrize(("data", "message"), [

@@ -5,12 +5,11 @@ from __future__ import annotations
 import base64
 import json
 import re
-import shutil
-import subprocess
 
 import pytest
 
 from tournament.cli import main
+from tournament.store import Store
 
 
 @pytest.fixture(scope="module")
@@ -26,11 +25,17 @@ def test_report_files(run_db, tmp_path, capsys):
     capsys.readouterr()
     out = tmp_path / "rep"
     assert main(["report", "rep", "--db", str(run_db), "--out", str(out)]) == 0
+    assert "report of rep: 6/6" in capsys.readouterr().out  # every part counted once
     md = (out / "report.md").read_text()
     page = (out / "index.html").read_text()
-    for heading in ("Pair tables", "Leaderboards", "Meta-game", "Planning time per step",
-                    "Matches on the arena", "Configuration and software"):
+    order = ("Summary", "Leaderboards", "Meta-game", "Pair tables", "Planning time per step",
+             "Matches on the arena", "Configuration and software")  # the result first
+    for heading in order:
         assert f"## {heading}" in md and heading in page
+    assert [md.index(f"## {h}") for h in order] == sorted(md.index(f"## {h}") for h in order)
+    assert re.search(r"\| Best defender \| `[^`]+`, \d\.\d\d \[\d\.\d\d, \d\.\d\d\]", md)
+    assert "| Game value |" in md and "| At fault | no strategy" in md
+    assert "Representative matches on thesis-300" in md and "(`tournament view " in md
     images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
     assert len(images) >= 5 and all((out / p).stat().st_size > 5000 for p in images)
     embedded = re.findall(r"data:image/png;base64,([A-Za-z0-9+/=]+)", page)
@@ -47,6 +52,7 @@ def test_replay_terminal_and_gif(run_db, tmp_path, capsys):
     assert main(["replay", "1", "--db", str(run_db), "--delay", "0"]) == 0
     out = capsys.readouterr().out
     assert re.search(r"step \d+ of \d+", out) and "interceptions" in out
+    assert "low-energy zone\narena " in out  # the legend ends its line
     gif = tmp_path / "m.gif"
     assert main(["replay", "1", "--db", str(run_db), "--gif", str(gif)]) == 0
     assert gif.read_bytes()[:6] in (b"GIF89a", b"GIF87a")
@@ -92,37 +98,26 @@ def test_errors(run_db, capsys, argv, message):
     assert message in capsys.readouterr().err
 
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-
-
-@pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed here "
-                    "(apt-get install chromium); the HTML report is checked in a browser "
-                    "only where it is")
-def test_report_in_a_headless_browser(run_db, tmp_path):
+def test_report_in_a_headless_browser(run_db, tmp_path, browser):
     out = tmp_path / "rep"
     assert main(["report", "rep", "--db", str(run_db), "--out", str(out)]) == 0
-    shot = tmp_path / "shot.png"
-    flags = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-             "--disable-background-networking", "--disable-component-update", "--disable-sync",
-             f"--user-data-dir={tmp_path / 'profile'}"]
-    url = (out / "index.html").as_uri()
-    # The DOM after scripts ran: every image decoded (naturalWidth > 0), no console errors.
-    probe = tmp_path / "probe.html"
-    probe.write_text(f"""<!DOCTYPE html><html><body><iframe id=f src="{url}"></iframe><script>
-document.getElementById('f').onload = () => {{
-  const imgs = [...document.getElementById('f').contentDocument.images];
-  document.title = 'images ' + imgs.length + ' loaded ' + imgs.filter(i => i.complete &&
-    i.naturalWidth > 0).length;
-}};</script></body></html>""")
-    dom = subprocess.run([CHROMIUM, *flags, "--allow-file-access-from-files",
-                          "--virtual-time-budget=5000", "--enable-logging=stderr", "--v=0",
-                          "--dump-dom", probe.as_uri()], capture_output=True, text=True,
-                         timeout=120, check=False)
-    title = re.search(r"<title>images (\d+) loaded (\d+)</title>", dom.stdout)
-    assert title, dom.stdout[-2000:] + dom.stderr[-2000:]
-    total, loaded = map(int, title.groups())
-    assert total >= 5 and loaded == total
-    assert "Uncaught" not in dom.stderr and "console error" not in dom.stderr.lower()
-    subprocess.run([CHROMIUM, *flags, f"--screenshot={shot}", "--window-size=1280,2000",
-                    url], capture_output=True, timeout=120, check=False)
-    assert shot.stat().st_size > 20_000
+    page = browser.page((out / "index.html").as_uri())
+    try:
+        page.wait("[...document.images].every(i => i.complete)")
+        widths = page.js("[...document.images].map(i => i.naturalWidth)")
+        assert len(widths) >= 5 and all(w > 0 for w in widths)  # every image decodes
+        # Every embedded viewer started (a script error would leave some unstarted), the
+        # thesis's arena first, and the first shows the record's last positions at its end.
+        assert page.js("window.viewers.length") == page.js(
+            "document.querySelectorAll('.rfv').length") >= 2
+        titles = page.js("[...document.querySelectorAll('.rfv h2')].map(h => h.textContent)")
+        assert titles[0].startswith("thesis-300: ") and any(t.startswith("small: ")
+                                                            for t in titles)
+        match = int(titles[0].split("(match ")[1].split(")")[0])
+        with Store(run_db, readonly=True) as store:
+            record = store.match_record(match)
+        page.js(f"window.viewers[0].step({record['steps']})")
+        assert [u["sector"] for u in page.js("window.viewers[0].positions()")["attackers"]] == (
+            record["attacker_positions"][-1])
+    finally:
+        page.close()

@@ -36,7 +36,9 @@ def test_reproduce_writes_the_report(tmp_path, capsys, monkeypatch):
     assert "## Figure 5.3: the Cornell RoboFlag simulator" in md
     assert (out / "figures" / "cornell-sweep.png").stat().st_size > 5000
     assert "| 3 |" in md and "30%" in md  # latency 0-3, drop 0-30 %
-    assert "data:image/png;base64" in (out / "report.html").read_text()
+    page = (out / "index.html").read_text()
+    assert "data:image/png;base64" in page and page.count("class='rfv'") == 6  # a viewer each
+    assert "Tentative: 3 seeds are too few" in md
     assert "one infiltrates, two intercepted: " in md  # the outcome's share of matches
     assert "## How much the result of Figures 5.5 and 5.6 depends" in md
     for variant in ("ties left to the solver (GLOP)", "no swap interceptions",
@@ -59,7 +61,7 @@ def test_reproduce_keeps_no_database_unless_asked(tmp_path, monkeypatch, capsys)
         seen["db"] = store.path
         kwargs["on_progress"]("Figure 5.2: 3 matches")
         out.mkdir(parents=True)
-        return out / "report.md", out / "report.html"
+        return out / "report.md", out / "index.html"
 
     monkeypatch.setattr(tournament.thesis, "reproduce", fake)
     monkeypatch.chdir(tmp_path)

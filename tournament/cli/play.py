@@ -150,14 +150,14 @@ def cmd_plan(args: argparse.Namespace, console: Console) -> int:
         table.add_row(str(i), f"{a} [{ra}, {ca}]", f"{b} [{rb}, {cb}]" + (
             "" if a != b else " (stays)"))
     console.print(table)
+    from tournament.viewer import figure_label, figure_value
+
     figures = Table(show_header=False, box=None)
-    for key in ("objective", "status", "integral", "variables", "constraints"):
-        if result[key] is not None:
-            figures.add_row(key, str(result[key]))
-    for key in ("build_s", "solve_s", "planning_s"):
-        if result[key] is not None:
-            figures.add_row(key.replace("_s", " time"), f"{1e3 * result[key]:.3f} ms")
-    for key, value in result["figures"].items():
-        figures.add_row(key, f"{1e3 * value:.3f} ms" if key.endswith("_s") else str(value))
+    shown = {k: result[k] for k in ("objective", "status", "integral", "variables",
+                                    "constraints", "build_s", "solve_s", "planning_s")
+             if result[k] is not None}
+    for key, value in {**shown, **{k: v for k, v in result["figures"].items()
+                                   if k not in shown}}.items():
+        figures.add_row(escape(figure_label(key)), escape(figure_value(key, value)))
     console.print(figures)
     return 0

@@ -36,7 +36,8 @@ def register(sub: Any) -> None:
         "reproduce", help="reproduce the thesis's chapter 5",
         description="Play the six experiments of the thesis's chapter 5 and its Cornell-engine "
                     "latency and drop sweep, over --seeds seeds each, and write "
-                    "reports/thesis/report.md and report.html: thesis beside measurement.")
+                    "reports/thesis/report.md and index.html (the names tournament report "
+                    "writes): thesis beside measurement.")
     reproduce.add_argument("--seeds", type=bounded_int(1, MAX_SEEDS), default=20,
                            help="matches per experiment (default 20)")
     reproduce.add_argument("--jobs", type=bounded_int(1, 1024), default=os.cpu_count() or 1,
@@ -88,12 +89,12 @@ def register(sub: Any) -> None:
 
 def cmd_report(args: argparse.Namespace, console: Console) -> int:
     """``tournament report``: a run as Markdown and HTML."""
-    from tournament.report import write_report
+    from tournament.report import SECTIONS, write_report
 
     with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
         out = output_folder(args.out or Path("reports") / run.name, "--out")
-        with Steps(console, f"report of {run.name}", 5) as steps:
+        with Steps(console, f"report of {run.name}", len(SECTIONS)) as steps:
             md, page = write_report(store, run, out, on_progress=lambda text: steps.advance(
                 1, text))
     console.print(f"wrote {escape(str(md))} and {escape(str(page))}")
@@ -212,7 +213,9 @@ def cmd_replay(args: argparse.Namespace, console: Console) -> int:
             header = (f"{escape(record.defender)} vs {escape(record.attacker)} on "
                       f"{escape(record.arena)}, seed {record.seed}: step {step} of "
                       f"{record.steps}; attackers " + ", ".join(status))
-            live.update(Text.assemble(header + "\n\n", board(arena, record, step), legend()))
-            time.sleep(max(args.delay, 0.0))
+            live.update(Text.assemble(header + "\n\n", board(arena, record, step), legend(),
+                                      "\n"))
+            if console.is_terminal:  # elsewhere only the last frame is shown: no waiting
+                time.sleep(max(args.delay, 0.0))
     console.print(summary_table(record))
     return 0

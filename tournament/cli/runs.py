@@ -278,12 +278,16 @@ def cmd_matches(args: argparse.Namespace, console: Console) -> int:
                       escape(m["attacker"]), str(m["seed_index"]), status, str(m["steps"]),
                       str(m["infiltrations"]), str(m["interceptions"]))
     console.print(table)
-    console.print("replay one with: tournament replay ID", highlight=False)
+    console.print("replay one with: tournament replay ID, or in the browser: tournament view "
+                  "ID", highlight=False)
     return 0
 
 
 def cmd_delete(args: argparse.Namespace, console: Console) -> int:
-    """``tournament delete``: a run and its matches."""
+    """``tournament delete``: a run and its matches (a database that is not there is not
+    made)."""
+    with Store(args.db, readonly=True):
+        pass  # refuses, naming the file, a database that does not exist
     with Store(args.db) as store:
         run = store.run(args.run_name)
         if not args.yes:

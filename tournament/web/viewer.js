@@ -156,11 +156,11 @@
       var b = el("button", { type: "button", title: title }, label);
       b.addEventListener("click", fn); controls.appendChild(b); return b;
     }
-    button("\u23ee", "first step (home)", function () { self.pause(); self.step(0); });
+    button("|\u25c0", "first step (home)", function () { self.pause(); self.step(0); });
     button("\u25c0", "step back (\u2190)", function () { self.pause(); self.step(self.t - 1); });
-    this.playButton = button("\u25b6", "play / pause (space)", function () { self.toggle(); });
-    button("\u25b6|", "step forward (\u2192)", function () { self.pause(); self.step(self.t + 1); });
-    button("\u23ed", "last step (end)", function () { self.pause(); self.step(self.steps); });
+    this.playButton = button("play", "play / pause (space)", function () { self.toggle(); });
+    button("\u25b6", "step forward (\u2192)", function () { self.pause(); self.step(self.t + 1); });
+    button("\u25b6|", "last step (end)", function () { self.pause(); self.step(self.steps); });
     this.scrub = el("input", { type: "range", min: 0, max: this.steps, value: 0,
                                "class": "rfv-scrub", "aria-label": "step" });
     this.scrub.addEventListener("input", function () { self.pause(); self.step(+self.scrub.value); });
@@ -492,7 +492,7 @@
   Viewer.prototype.play = function () {
     if (this.playing) return;
     if (this.t >= this.steps) this.step(0);
-    this.playing = true; this.playButton.textContent = "\u23f8";
+    this.playing = true; this.playButton.textContent = "pause";
     var self = this;
     this.timer = setInterval(function () {
       if (self.t >= self.steps) { self.pause(); return; }
@@ -501,7 +501,7 @@
   };
   Viewer.prototype.pause = function () {
     if (this.timer) clearInterval(this.timer);
-    this.timer = null; this.playing = false; this.playButton.textContent = "\u25b6";
+    this.timer = null; this.playing = false; this.playButton.textContent = "play";
   };
   Viewer.prototype.toggle = function () { if (this.playing) this.pause(); else this.play(); };
   Viewer.prototype.setSpeed = function (s) {
