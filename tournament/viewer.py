@@ -113,6 +113,24 @@ def viewer_data(arena: Arena, record: dict[str, Any], *, title: str | None = Non
     return data
 
 
+def arena_of(record: Any, source: str, arena: str | None = None) -> Arena:
+    """The arena a match record was played on (``arena``: a name or file to use instead of
+    the record's), checked against the record: its digest, and every sector on its grid."""
+    from tournament.errors import SpecError
+    from tournament.plugins import arena_registry
+
+    found = arena_registry().resolve(arena or record.arena)
+    if found.digest != record.arena_digest:
+        raise SpecError(f"{source}: arena {found.name!r} is not the one the match was played on "
+                        f"(digest {found.digest}, record {record.arena_digest}); give --arena")
+    for key in ("defender_positions", "attacker_positions"):
+        sectors = [s for row in getattr(record, key) for s in row]
+        if sectors and not 0 <= min(sectors) <= max(sectors) < found.n_sectors:
+            raise SpecError(f"{source}: {key}: sectors off the grid of arena {found.name!r} "
+                            f"(ids 0-{found.n_sectors - 1})")
+    return found
+
+
 def asset(name: str) -> str:
     """The text of one of the viewer's files shipped with the package (``web/``)."""
     return resources.files("tournament").joinpath("web", name).read_text(encoding="utf-8")

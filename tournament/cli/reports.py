@@ -11,11 +11,10 @@ from rich.console import Console
 from rich.markup import escape
 from rich.text import Text
 
-from tournament.cli.common import Steps, bounded_int, db_argument, positive_int
+from tournament.cli.common import DEFAULT_DB, Steps, bounded_int, db_argument, positive_int
 from tournament.errors import SpecError, TournamentError
 from tournament.files import output_file, output_folder
 from tournament.limits import MAX_SEEDS
-from tournament.plugins import arena_registry
 from tournament.record import MatchRecord, load_record, record_from_data
 from tournament.render import board, legend, summary_table
 from tournament.store import Store
@@ -86,6 +85,24 @@ def register(sub: Any) -> None:
     view.add_argument("--json", action="store_true", help="print the path written as JSON")
     view.set_defaults(run=cmd_view)
 
+    serve = sub.add_parser(
+        "serve", help="browse a results database in the web browser (read-only, live)",
+        description="Serve a read-only web view of a results database: runs, leaderboards, "
+                    "the meta-game, pair tables, matches with filters, compare, and any match "
+                    "in the viewer. Pages update themselves while a tournament run writes to "
+                    "the database. Nothing is ever written to it.")
+    serve.add_argument("db", nargs="?", default=os.environ.get("TOURNAMENT_DB") or DEFAULT_DB,
+                       metavar="DB", help=f"SQLite results database (default {DEFAULT_DB}, or "
+                                          "$TOURNAMENT_DB)")
+    serve.add_argument("--host", default="127.0.0.1",
+                       help="address to listen on (default 127.0.0.1: this machine only)")
+    serve.add_argument("--port", type=bounded_int(0, 65535), default=8000,
+                       help="port (default 8000; 0: any free one)")
+    serve.add_argument("--poll", type=float, default=2.0,
+                       help="seconds between the pages' checks for new matches (default 2)")
+    serve.add_argument("--open", action="store_true", help="open the site in the web browser")
+    serve.set_defaults(run=cmd_serve)
+
 
 def cmd_report(args: argparse.Namespace, console: Console) -> int:
     """``tournament report``: a run as Markdown and HTML."""
@@ -146,16 +163,9 @@ def _load_replay(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
         record = record_from_data(data, source)
     else:
         raise SpecError("give a MATCH id or --record FILE")
-    arena = arena_registry().resolve(args.arena or record.arena)
-    if arena.digest != record.arena_digest:
-        raise SpecError(f"{source}: arena {arena.name!r} is not the one the match was played on "
-                        f"(digest {arena.digest}, record {record.arena_digest}); give --arena")
-    for key in ("defender_positions", "attacker_positions"):
-        sectors = [s for row in getattr(record, key) for s in row]
-        if sectors and not 0 <= min(sectors) <= max(sectors) < arena.n_sectors:
-            raise SpecError(f"{source}: {key}: sectors off the grid of arena {arena.name!r} "
-                            f"(ids 0-{arena.n_sectors - 1})")
-    return arena, data
+    from tournament.viewer import arena_of
+
+    return arena_of(record, source, args.arena), data
 
 
 def cmd_view(args: argparse.Namespace, console: Console) -> int:
@@ -185,6 +195,36 @@ def cmd_view(args: argparse.Namespace, console: Console) -> int:
         import webbrowser
 
         webbrowser.open(out.resolve().as_uri())
+    return 0
+
+
+def cmd_serve(args: argparse.Namespace, console: Console) -> int:
+    """``tournament serve``: the database's pages until Ctrl-C."""
+    from tournament.serve import LOOPBACK, make_server, url_of
+
+    if not 0.05 <= args.poll <= 3600:
+        raise SpecError(f"--poll {args.poll:g}: must be from 0.05 to 3600 seconds")
+    try:
+        server = make_server(args.db, args.host, args.port, poll=args.poll)
+    except OSError as exc:
+        raise SpecError(f"--host {args.host} --port {args.port}: cannot listen there: "
+                        f"{exc.strerror or exc}") from None
+    url = url_of(server)
+    console.print(f"serving {escape(str(args.db))} read-only at {url} (Ctrl-C stops)",
+                  highlight=False, soft_wrap=True)
+    if args.host not in LOOPBACK:
+        console.print(f"[yellow]--host {escape(args.host)}: anyone who can reach this address "
+                      "can read the results[/yellow]")
+    if args.open:
+        import webbrowser
+
+        webbrowser.open(url)
+    try:
+        server.serve_forever()
+    except KeyboardInterrupt:
+        console.print("stopped")
+    finally:
+        server.server_close()
     return 0
 
 
