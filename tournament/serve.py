@@ -104,6 +104,7 @@ class Site:
         self.poll = poll
         self.lock = threading.Lock()
         self.summaries: dict[int, tuple[list[int], dict[str, Any], float, float]] = {}
+        self.compared: dict[tuple[Any, ...], tuple[str, dict[str, Any]]] = {}
         with self.store():  # a missing or foreign file is refused now, not on a request
             pass
 
@@ -151,15 +152,14 @@ class Site:
     # -- data -------------------------------------------------------------------------------
 
     def state(self) -> dict[str, Any]:
-        """What changes while a run is played: each run's stored matches and last match id."""
+        """What changes while a run is played, read in constant time: the newest match's id
+        (matches are only ever added, or deleted with their run) and the runs."""
         with self.store() as store:
             runs = store.db.execute("SELECT id, name, total, finished FROM runs ORDER BY id"
                                     ).fetchall()
-            counts = {r[0]: [r[1], r[2]] for r in store.db.execute(
-                "SELECT run_id, COUNT(*), MAX(id) FROM matches GROUP BY run_id")}
-        return {"runs": [{"id": r[0], "name": r[1], "total": r[2], "finished": r[3],
-                          "stored": counts.get(r[0], [0, 0])[0],
-                          "last": counts.get(r[0], [0, 0])[1]} for r in runs]}
+            last = store.db.execute("SELECT MAX(id) FROM matches").fetchone()[0]
+        return {"last": last or 0, "runs": [{"id": r[0], "name": r[1], "total": r[2],
+                                             "finished": r[3]} for r in runs]}
 
     def summary(self, store: Store, run: Run) -> tuple[dict[str, Any], int]:
         """A run's summary (``tournament show``'s) and the matches it counts. One kept from
@@ -295,7 +295,7 @@ class Site:
         with self.store() as store:
             run = store.run(run_id)
             config = run.config
-            where, args = ["run_id = ?"], [run.id]
+            where, args = ["+run_id = ?"], [run.id]  # newest first by id: no sort
             for key in ("arena", "defender", "attacker", "status"):
                 if query.get(key):
                     where.append(f"{key} = ?")
@@ -304,8 +304,9 @@ class Site:
                 where.append("(defender = ? OR attacker = ?)")
                 args += [query["strategy"]] * 2
             offset = int(query["offset"]) if query.get("offset", "").isdigit() else 0
-            total = store.db.execute(f"SELECT COUNT(*) FROM matches WHERE {' AND '.join(where)}",
-                                     args).fetchone()[0]
+            total = store.db.execute(
+                f"SELECT COUNT(*) FROM matches WHERE {' AND '.join(where).lstrip('+')}",
+                args).fetchone()[0]
             rows = store.db.execute(
                 "SELECT id, arena, defender, attacker, seed_index, status, at_fault, steps, "
                 f"infiltrations, interceptions FROM matches WHERE {' AND '.join(where)} "
@@ -342,7 +343,6 @@ class Site:
 
     def compare_page(self, run_id: int, query: dict[str, str]) -> tuple[str, str]:
         """``tournament compare``: the paired difference of two strategies of one team."""
-        from tournament.cli.runs import _common_team
         from tournament.variant import parse_variant
 
         with self.store() as store:
@@ -357,14 +357,7 @@ class Site:
                     first, second = (parse_variant(v).label for v in (first, second))
                     if first == second:
                         raise TournamentError("name two different strategies")
-                    rows = list(store.summary_rows(run.id))
-                    team = _common_team(rows, first, second, team)
-                    key = "arena" if by == "arena" else (
-                        "attacker" if team == "defender" else "defender")
-                    groups = sorted({m[key] for m in rows if m[team] in (first, second)})
-                    diffs = {g: paired_difference([m for m in rows if m[key] == g], team,
-                                                  first, second) for g in groups}
-                    diffs["overall"] = paired_difference(rows, team, first, second)
+                    team, diffs = self.comparison(store, run, first, second, team, by)
                     better = "fewer" if team == "defender" else "more"
                     result = (f"<h2>{esc(first)} minus {esc(second)}: infiltrations per match "
                               f"({team}s; {better} is better)</h2>" + _table(
@@ -401,6 +394,29 @@ class Site:
                 "</h1><p class='note'>Paired over the same opponents, arenas and seeds, with "
                 "95 % bootstrap intervals over seeds; * where the interval excludes 0.</p>"
                 + form + result)
+
+    def comparison(self, store: Store, run: Run, first: str, second: str, team: str | None,
+                   by: str) -> tuple[str, dict[str, Any]]:
+        """``tournament compare``'s differences (kept while the run's matches are the same)."""
+        from tournament.cli.runs import _common_team
+
+        key = (run.id, *store.summary_key(run.id), first, second, team, by)
+        with self.lock:
+            kept = self.compared.get(key)
+        if kept is not None:
+            return kept
+        rows = list(store.summary_rows(run.id))
+        team = _common_team(rows, first, second, team)
+        column = "arena" if by == "arena" else ("attacker" if team == "defender" else "defender")
+        groups = sorted({m[column] for m in rows if m[team] in (first, second)})
+        diffs = {g: paired_difference([m for m in rows if m[column] == g], team, first,
+                                      second) for g in groups}
+        diffs["overall"] = paired_difference(rows, team, first, second)
+        with self.lock:
+            if len(self.compared) > 64:
+                self.compared.clear()
+            self.compared[key] = (team, diffs)
+        return team, diffs
 
     def match_page(self, match_id: int) -> str:
         """One stored match in the viewer."""

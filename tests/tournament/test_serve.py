@@ -37,7 +37,7 @@ def test_every_page_reads_the_database_and_never_writes_it(db):
         "/compare/1?first=greedy&second=stay": ["greedy minus stay", "paired matches"],
         "/compare/1?first=greedy&second=drone": ["are not two strategies of one team"],
         "/match/1": ["rfv-data", "RoboFlagViewer", "matches of run 1"],
-        "/api/state": ['"stored": 4'],
+        "/api/state": ['"last": 4', '"name": "web"'],
     }
     for target, expected in pages.items():
         response = site.respond(target)

@@ -561,6 +561,7 @@
     }
     window.viewer = window.viewers[0];
     Viewer.active = Viewer.active || window.viewer;
+    window.viewerReadyMs = performance.now();  // for load-time measurements
   }
   window.RoboFlagViewer = { start: start, Viewer: Viewer };
   document.addEventListener("keydown", onKey);
