@@ -121,3 +121,26 @@ def test_report_in_a_headless_browser(run_db, tmp_path, browser):
             record["attacker_positions"][-1])
     finally:
         page.close()
+
+
+def _match(i, d, a, infil, inter, status="normal", at_fault=None, play=None):
+    record = {"defender_positions": [[play if play is not None else i]],
+              "attacker_positions": [[0]]}
+    return {"id": i, "arena": "thesis-300", "defender": d, "attacker": a, "seed_index": i,
+            "status": status, "at_fault": at_fault, "infiltrations": infil,
+            "interceptions": inter, "record": record}
+
+
+def test_viewers_are_chosen_for_what_they_show_and_never_twice_the_same_play():
+    from tournament.report import _faults, pick_viewers
+
+    matches = [_match(1, "lp", "drone", 0, 3), _match(2, "stay", "drone", 3, 0),
+               _match(3, "lp", "script", 1, 1, play=1),  # the same play as match 1
+               _match(4, "stay", "script", 0, 0, "timeout", "attacker")]
+    boards = {"defenders": [{"strategy": "lp"}], "attackers": [{"strategy": "drone"}]}
+    picked = pick_viewers(matches, "thesis-300", boards)
+    assert [(why, m["id"]) for why, m in picked] == [
+        ("the top defender against the top attacker", 1),
+        ("the pairing with the most infiltrations", 2),
+        ("a match a strategy was at fault in", 4)]
+    assert _faults(matches) == {"script (attacker)": 1}
