@@ -11,11 +11,10 @@ from rich.console import Console
 from rich.markup import escape
 from rich.text import Text
 
-from tournament.cli.common import Steps, bounded_int, db_argument, positive_int
+from tournament.cli.common import DEFAULT_DB, Steps, bounded_int, db_argument, positive_int
 from tournament.errors import SpecError, TournamentError
 from tournament.files import output_file, output_folder
 from tournament.limits import MAX_SEEDS
-from tournament.plugins import arena_registry
 from tournament.record import MatchRecord, load_record, record_from_data
 from tournament.render import board, legend, summary_table
 from tournament.store import Store
@@ -36,7 +35,8 @@ def register(sub: Any) -> None:
         "reproduce", help="reproduce the thesis's chapter 5",
         description="Play the six experiments of the thesis's chapter 5 and its Cornell-engine "
                     "latency and drop sweep, over --seeds seeds each, and write "
-                    "reports/thesis/report.md and report.html: thesis beside measurement.")
+                    "reports/thesis/report.md and index.html (the names tournament report "
+                    "writes): thesis beside measurement.")
     reproduce.add_argument("--seeds", type=bounded_int(1, MAX_SEEDS), default=20,
                            help="matches per experiment (default 20)")
     reproduce.add_argument("--jobs", type=bounded_int(1, 1024), default=os.cpu_count() or 1,
@@ -61,7 +61,7 @@ def register(sub: Any) -> None:
                             description="Play a stored match back step by step in the "
                                         "terminal, or write it as an animated GIF.")
     replay.add_argument("match", nargs="?", type=positive_int,
-                        help="match id (tournament export lists them)")
+                        help="match id (tournament matches lists them)")
     replay.add_argument("--record", help="a match record JSON file (tournament play --json)")
     replay.add_argument("--arena", help="arena name or file, if the record's is not registered")
     replay.add_argument("--gif", help="write an animation to this file instead")
@@ -69,15 +69,49 @@ def register(sub: Any) -> None:
     db_argument(replay)
     replay.set_defaults(run=cmd_replay)
 
+    view = sub.add_parser(
+        "view", help="write a match as an interactive HTML page",
+        description="Write one self-contained HTML page (no network needed) that plays a "
+                    "stored match, or a match record file, back in the browser: the arena, "
+                    "units, trails, events, planning times and the strategies' figures.")
+    view.add_argument("match", nargs="?", type=positive_int,
+                      help="match id (tournament matches lists them)")
+    view.add_argument("--record", help="a match record JSON file (tournament play --json)")
+    view.add_argument("--arena", help="arena name or file, if the record's is not registered")
+    view.add_argument("--out", help="HTML file to write (default: match-ID.html in the current "
+                                    "folder, or the record file's name with .html)")
+    view.add_argument("--open", action="store_true", help="open the page in the web browser")
+    db_argument(view)
+    view.add_argument("--json", action="store_true", help="print the path written as JSON")
+    view.set_defaults(run=cmd_view)
+
+    serve = sub.add_parser(
+        "serve", help="browse a results database in the web browser (read-only, live)",
+        description="Serve a read-only web view of a results database: runs, leaderboards, "
+                    "the meta-game, pair tables, matches with filters, compare, and any match "
+                    "in the viewer. Pages update themselves while a tournament run writes to "
+                    "the database. Nothing is ever written to it.")
+    serve.add_argument("db", nargs="?", default=os.environ.get("TOURNAMENT_DB") or DEFAULT_DB,
+                       metavar="DB", help=f"SQLite results database (default {DEFAULT_DB}, or "
+                                          "$TOURNAMENT_DB)")
+    serve.add_argument("--host", default="127.0.0.1",
+                       help="address to listen on (default 127.0.0.1: this machine only)")
+    serve.add_argument("--port", type=bounded_int(0, 65535), default=8000,
+                       help="port (default 8000; 0: any free one)")
+    serve.add_argument("--poll", type=float, default=2.0,
+                       help="seconds between the pages' checks for new matches (default 2)")
+    serve.add_argument("--open", action="store_true", help="open the site in the web browser")
+    serve.set_defaults(run=cmd_serve)
+
 
 def cmd_report(args: argparse.Namespace, console: Console) -> int:
     """``tournament report``: a run as Markdown and HTML."""
-    from tournament.report import write_report
+    from tournament.report import SECTIONS, write_report
 
     with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
         out = output_folder(args.out or Path("reports") / run.name, "--out")
-        with Steps(console, f"report of {run.name}", 5) as steps:
+        with Steps(console, f"report of {run.name}", len(SECTIONS)) as steps:
             md, page = write_report(store, run, out, on_progress=lambda text: steps.advance(
                 1, text))
     console.print(f"wrote {escape(str(md))} and {escape(str(page))}")
@@ -129,16 +163,69 @@ def _load_replay(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
         record = record_from_data(data, source)
     else:
         raise SpecError("give a MATCH id or --record FILE")
-    arena = arena_registry().resolve(args.arena or record.arena)
-    if arena.digest != record.arena_digest:
-        raise SpecError(f"{source}: arena {arena.name!r} is not the one the match was played on "
-                        f"(digest {arena.digest}, record {record.arena_digest}); give --arena")
-    for key in ("defender_positions", "attacker_positions"):
-        sectors = [s for row in getattr(record, key) for s in row]
-        if sectors and not 0 <= min(sectors) <= max(sectors) < arena.n_sectors:
-            raise SpecError(f"{source}: {key}: sectors off the grid of arena {arena.name!r} "
-                            f"(ids 0-{arena.n_sectors - 1})")
-    return arena, data
+    from tournament.viewer import arena_of
+
+    return arena_of(record, source, args.arena), data
+
+
+def cmd_view(args: argparse.Namespace, console: Console) -> int:
+    """``tournament view``: a match as one interactive HTML page."""
+    import json
+    import sys
+
+    from tournament.viewer import viewer_page
+
+    if args.out:
+        out = Path(args.out)
+    elif args.record:
+        out = Path(args.record).with_suffix(".html")
+    else:
+        out = Path(f"match-{args.match}.html" if args.match is not None else "match.html")
+    output_file(out, "--out", (".html", ".htm"))
+    arena, data = _load_replay(args)
+    title = (f"match {args.match}: " if args.match is not None and not args.record else "") + (
+        f"{data['defender']} vs {data['attacker']} on {data['arena']}, seed {data['seed']}")
+    out.write_text(viewer_page(arena, data, title=title), encoding="utf-8")
+    if args.json:
+        sys.stdout.write(json.dumps({"path": str(out.resolve())}) + "\n")
+    else:
+        console.print(f"wrote {escape(str(out))} ({out.stat().st_size // 1024 + 1} KiB): open "
+                      "it in a web browser (keys: space, arrows, home, end)", highlight=False)
+    if args.open:
+        import webbrowser
+
+        webbrowser.open(out.resolve().as_uri())
+    return 0
+
+
+def cmd_serve(args: argparse.Namespace, console: Console) -> int:
+    """``tournament serve``: the database's pages until Ctrl-C."""
+    from tournament.serve import LOOPBACK, make_server, url_of
+
+    if not 0.05 <= args.poll <= 3600:
+        raise SpecError(f"--poll {args.poll:g}: must be from 0.05 to 3600 seconds")
+    try:
+        server = make_server(args.db, args.host, args.port, poll=args.poll)
+    except OSError as exc:
+        raise SpecError(f"--host {args.host} --port {args.port}: cannot listen there: "
+                        f"{exc.strerror or exc}") from None
+    url = url_of(server)
+    console.print(f"serving {escape(str(args.db))} read-only at {url} (Ctrl-C stops)",
+                  highlight=False, soft_wrap=True)
+    if args.host not in LOOPBACK:
+        console.print(f"[yellow]--host {escape(args.host)}: anyone who can reach this address "
+                      "can read the results[/yellow]")
+    if args.open:
+        import webbrowser
+
+        webbrowser.open(url)
+    try:
+        server.serve_forever()
+    except KeyboardInterrupt:
+        console.print("stopped")
+    finally:
+        server.server_close()
+    return 0
 
 
 def cmd_replay(args: argparse.Namespace, console: Console) -> int:
@@ -166,7 +253,9 @@ def cmd_replay(args: argparse.Namespace, console: Console) -> int:
             header = (f"{escape(record.defender)} vs {escape(record.attacker)} on "
                       f"{escape(record.arena)}, seed {record.seed}: step {step} of "
                       f"{record.steps}; attackers " + ", ".join(status))
-            live.update(Text.assemble(header + "\n\n", board(arena, record, step), legend()))
-            time.sleep(max(args.delay, 0.0))
+            live.update(Text.assemble(header + "\n\n", board(arena, record, step), legend(),
+                                      "\n"))
+            if console.is_terminal:  # elsewhere only the last frame is shown: no waiting
+                time.sleep(max(args.delay, 0.0))
     console.print(summary_table(record))
     return 0
