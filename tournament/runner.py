@@ -24,6 +24,7 @@ from tournament.config import TournamentConfig
 from tournament.engine import versions
 from tournament.engines import play
 from tournament.errors import EntryError, SpecError, TournamentError
+from tournament.identity import Identities
 from tournament.seats import DEFAULT_MEMORY_LIMIT, TEAM_CODES, probe, set_heartbeat
 from tournament.store import Run, Store
 from tournament.strategy import Team
@@ -362,6 +363,8 @@ class RunResult:
     skipped: int
     errors: int
     wall_s: float
+    reused: int = 0
+    """Matches not played but copied from another run's match of the same identity."""
 
 
 def check_config(config: TournamentConfig) -> None:
@@ -438,6 +441,8 @@ def run_tournament(
     done_keys = store.done_keys(run.id)
     todo = [k for k in keys if k not in done_keys]
     del done_keys
+    identities = config_identities(config)
+    todo, reused = reuse_stored(store, run.id, config, todo, identities)
     # Heavy pairings spread through the run rather than bunched at its end: workers then finish
     # together. The order changes no result (each match's seed comes from its identity).
     # Each process running the run shuffles alike and claims each match as it starts it.
@@ -449,10 +454,10 @@ def run_tournament(
     def claimed() -> Iterable[dict[str, Any]]:
         for key in todo:
             if store.claim(run.id, key):  # else stored or played elsewhere
-                yield match_task(config, key)
+                yield identified_task(config, key, identities)
 
     def done(task: dict[str, Any], row: dict[str, Any]) -> None:
-        store.add_match(run.id, row)
+        store.add_match(run.id, {**row, "identity": task.get("identity")})
         counts["played"] += 1
         counts["errors"] += row["status"] != "normal"
         if on_match is not None:
@@ -475,7 +480,53 @@ def run_tournament(
     if store.summary_key(run.id)[0] >= len(keys):
         store.finish_run(run.id)
     return RunResult(store.run(run.id), counts["played"], len(keys) - counts["played"],
-                     counts["errors"], time.perf_counter() - t0)
+                     counts["errors"], time.perf_counter() - t0, reused)
+
+
+# -- reuse of stored matches by identity -----------------------------------------------------
+
+REUSE_BLOCK = 5000
+"""Matches whose identities are computed and looked up at a time (memory stays flat)."""
+
+
+def config_identities(config: TournamentConfig) -> Identities:
+    """The identity maker of a configuration's matches (its arenas loaded, its strategies
+    looked up)."""
+    strategies, _ = _registries()
+    return Identities(config, strategies, lambda spec: resolve_arena(spec, config.rules))
+
+
+def key_identity(config: TournamentConfig, key: tuple[str, str, str, int],
+                 identities: Identities) -> str:
+    """The identity of one match of a configuration."""
+    arena, defender, attacker, index = key
+    return identities.of(arena, defender, attacker,
+                         derive_seed(config.seed, arena, defender, attacker, index,
+                                     config.pairing))
+
+
+def identified_task(config: TournamentConfig, key: tuple[str, str, str, int],
+                    identities: Identities) -> dict[str, Any]:
+    """``match_task`` with the match's identity, which is stored with its row."""
+    return {**match_task(config, key), "identity": key_identity(config, key, identities)}
+
+
+def reuse_stored(store: Store, run_id: int, config: TournamentConfig,
+                 todo: list[tuple[str, str, str, int]], identities: Identities
+                 ) -> tuple[list[tuple[str, str, str, int]], int]:
+    """Copy into the run every match of ``todo`` that the database holds under the same
+    identity (in any run); the matches left to play, and how many were copied."""
+    left: list[tuple[str, str, str, int]] = []
+    reused = 0
+    for start in range(0, len(todo), REUSE_BLOCK):
+        block = todo[start:start + REUSE_BLOCK]
+        ids = [key_identity(config, key, identities) for key in block]
+        stored = store.stored_identities(ids)
+        copies = [(stored[i], key) for key, i in zip(block, ids, strict=True) if i in stored]
+        left.extend(key for key, i in zip(block, ids, strict=True) if i not in stored)
+        if copies:
+            reused += store.reuse_matches(run_id, copies)
+    return left, reused
 
 
 def default_match_timeout(time_limit: float | None, max_steps: int | None) -> float | None:

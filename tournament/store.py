@@ -19,7 +19,7 @@ import socket
 import sqlite3
 import stat
 import time
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,10 +27,12 @@ from typing import Any
 from tournament.errors import TournamentError
 from tournament.match_table import MatchTable, play_fingerprint
 
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 """1: runs and matches (a ``meta`` table held the version); 2: marked file, match claims;
 3: each match's play fingerprint and planning-time scalars as columns, in an index that
-covers what a run's summary reads (so ``show`` never reads the JSON of 100,000 matches)."""
+covers what a run's summary reads (so ``show`` never reads the JSON of 100,000 matches);
+4: each match's identity (``tournament.identity``), indexed, and the match a reused one was
+copied from."""
 
 APPLICATION_ID = 0x52464C47
 """``PRAGMA application_id`` of a results database ("RFLG")."""
@@ -92,6 +94,12 @@ CREATE INDEX IF NOT EXISTS matches_scores ON matches (run_id, arena, defender, a
 """
 _SCORE_COLUMNS = {"fingerprint": "INTEGER", "plan_mean_d": "REAL", "plan_mean_a": "REAL",
                   "plan_max_d": "REAL", "plan_max_a": "REAL"}
+IDENTITY_INDEX = "CREATE INDEX IF NOT EXISTS matches_identity ON matches (identity)"
+_IDENTITY_COLUMNS = {"identity": "TEXT", "reused": "INTEGER"}
+"""``identity``: the match's identity; ``reused``: the id of the match it was copied from."""
+NOT_REUSED = ("error", "worker_crash", "worker_timeout")
+"""Statuses of matches that failed on the tool's side (no result of the strategies): a run
+that meets their identity plays them again."""
 _OUR_TABLES = {"meta", "runs", "matches", "claims"}
 _V1_TABLES = {"meta", "runs", "matches"}
 
@@ -243,6 +251,7 @@ class Store:
                 for statement in filter(str.strip, SCHEMA.split(";")):
                     self.db.execute(statement)
                 self._add_scores()
+                self._add_identity()
                 self.db.execute("INSERT OR REPLACE INTO meta VALUES ('schema', ?)",
                                 (str(SCHEMA_VERSION),))
                 self.db.execute(f"PRAGMA application_id = {APPLICATION_ID}")
@@ -270,6 +279,15 @@ class Store:
                 "plan_max_d = json_extract(outcome, '$.planning_max_s.defender'), "
                 "plan_max_a = json_extract(outcome, '$.planning_max_s.attacker')")
         self.db.execute(SCORES_INDEX)
+
+    def _add_identity(self) -> None:
+        """Schema 4: the identity and reused columns, and the identity's index (matches
+        stored before have none: they are never reused)."""
+        columns = {r[1] for r in self.db.execute("PRAGMA table_info(matches)")}
+        for column, kind in _IDENTITY_COLUMNS.items():
+            if column not in columns:
+                self.db.execute(f"ALTER TABLE matches ADD COLUMN {column} {kind}")
+        self.db.execute(IDENTITY_INDEX)
 
     def _is_v1(self, tables: set[str]) -> bool:
         """Whether the file is a results database of schema 1 (before files were marked)."""
@@ -396,6 +414,9 @@ class Store:
                  now(), play_fingerprint(row),
                  *_planning_scalars(row["outcome"])],
             )
+            if row.get("identity") and cursor.rowcount == 1:
+                self.db.execute("UPDATE matches SET identity = ? WHERE id = ?",
+                                (row["identity"], cursor.lastrowid))
             self.db.execute("DELETE FROM claims WHERE run_id = ? AND arena = ? AND "
                             "defender = ? AND attacker = ? AND seed_index = ?", [run_id, *key])
             self.db.execute("COMMIT")
@@ -572,6 +593,48 @@ class Store:
             self.db.execute("DELETE FROM meta WHERE key = ?", (f"summary:{run_id}",))
             self.db.execute("DELETE FROM runs WHERE id = ?", (run_id,))
             self.db.execute("COMMIT")
+        except BaseException:
+            self.db.execute("ROLLBACK")
+            raise
+        return count
+
+    # -- reuse by identity ---------------------------------------------------------------
+
+    def stored_identities(self, identities: Iterable[str]) -> dict[str, int]:
+        """Of these match identities, those of a match stored in any run of the database
+        with a result of its strategies: identity -> the id of the first such match."""
+        out: dict[str, int] = {}
+        wanted = list(identities)
+        skip = ", ".join(f"'{s}'" for s in NOT_REUSED)
+        for start in range(0, len(wanted), 500):
+            batch = wanted[start:start + 500]
+            out.update(self.db.execute(
+                f"SELECT identity, MIN(id) FROM matches WHERE identity IN "
+                f"({', '.join('?' * len(batch))}) AND status NOT IN ({skip}) GROUP BY identity",
+                batch))
+        return out
+
+    def reuse_matches(self, run_id: int,
+                      copies: Iterable[tuple[int, tuple[str, str, str, int]]]) -> int:
+        """Store stored matches in a run as its own, in one transaction: each (id of the
+        match, the run's key for it) is a copy of that row under the run's labels, with
+        ``reused`` naming where it came from; the number copied (one stored in the run
+        already is left as it is)."""
+        own = ("id", "run_id", "arena", "defender", "attacker", "seed_index", "reused")
+        columns = [r[1] for r in self.db.execute("PRAGMA table_info(matches)")
+                   if r[1] not in own]
+        statement = (f"INSERT OR IGNORE INTO matches (run_id, arena, defender, attacker, "
+                     f"seed_index, reused, {', '.join(columns)}) SELECT ?, ?, ?, ?, ?, id, "
+                     f"{', '.join(columns)} FROM matches WHERE id = ?")
+        count = 0
+        self.db.execute("BEGIN IMMEDIATE")
+        try:
+            for source, key in copies:
+                count += self.db.execute(statement, (run_id, *key, source)).rowcount
+            self.db.execute("COMMIT")
+        except sqlite3.IntegrityError as exc:
+            self.db.execute("ROLLBACK")
+            raise self._deleted(run_id, exc) from None
         except BaseException:
             self.db.execute("ROLLBACK")
             raise

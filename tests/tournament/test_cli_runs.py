@@ -210,3 +210,51 @@ def test_filters_and_comparisons_name_what_the_run_has(tmp_path, capsys):
     assert "FIRST and SECOND are both 'greedy'" in capsys.readouterr().err
     assert main(["compare", "greedy:", "stay", "f", "--json", "--db", db]) == 0
     assert json.loads(capsys.readouterr().out)["first"] == "greedy"
+
+
+def test_a_strategy_is_entered_into_the_latest_run_playing_only_its_matches(db, capsys):
+    assert main(["run", *ARGS, "--db", db, "--name", "base"]) == 0
+    capsys.readouterr()
+    assert main(["run", "--add-defenders", "assign", "--add-attackers", "scripted", "--db", db,
+                 "--jobs", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    config = out["run"]["config"]
+    assert config["defenders"] == ["greedy", "stay", "assign"]
+    assert config["attackers"] == ["drone", "scripted"]
+    assert (out["played"], out["reused"]) == (12, 6)  # 3 x 2 x 3 = 18, 6 of them stored
+    assert main(["run", "--base", "base", "--add-arenas", "thesis-300", "--db", db,
+                 "--max-steps", "3", "--jobs", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["run"]["config"]["arenas"] == ["small", "thesis-300"]
+    assert out["reused"] == 0  # another step limit: every match plays again
+    assert main(["run", "--add-defenders", "greedy", "--base", "base", "--db", db]) == 2
+    assert "has it already" in capsys.readouterr().err
+    assert main(["run", "--base", "base", "--db", db]) == 2
+    assert main(["run", "--base", "base", "--add-defenders", "assign", "--defenders", "stay",
+                 "--db", db]) == 2
+    assert main(["run", "--resume", "base", "--add-defenders", "assign", "--db", db]) == 2
+    assert main(["runs", "--db", db]) == 0
+    text = capsys.readouterr().out
+    assert "The default tournament: defenders stay, greedy, assign, lp-defense" in text
+
+
+def test_run_help_names_the_default_tournament(capsys):
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "defenders stay, greedy, assign, lp-defense" in text
+    assert "arenas small, thesis-300, walls-300" in text and "--add-defenders" in text
+
+
+def test_compare_reads_every_run_where_the_two_met_the_same_opponents(db, capsys):
+    assert main(["run", *ARGS, "--db", db, "--name", "a"]) == 0
+    assert main(["run", "--defenders", "assign", "--attackers", "drone", "--arenas", "small",
+                 "--seeds", "2", "--jobs", "1", "--db", db, "--name", "b"]) == 0
+    capsys.readouterr()
+    assert main(["compare", "stay", "assign", "--db", db, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["differences"]["overall"]["n"] == 2  # seeds 0 and 1 against drone
+    assert out["runs"] == [{"run": "a", "matches": 2}, {"run": "b", "matches": 2}]
+    assert main(["compare", "stay", "assign", "a", "--db", db]) == 2  # not both in run a
+    assert main(["compare", "stay", "assign", "--db", db]) == 0
+    assert "from 4 matches of 2 run(s): a (2), b (2)" in capsys.readouterr().out

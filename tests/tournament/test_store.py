@@ -4,6 +4,7 @@ sharing a run play each match once."""
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import os
 import sqlite3
@@ -249,3 +250,25 @@ def test_validation_comes_before_the_run_name(tmp_path, capsys):
                         (["--defenders", "greedy:speed=2"], "has no parameter 'speed'")):
         assert main(["run", "--name", "c", "--seeds", "1", "--db", db, *argv]) == 2
         assert fault in capsys.readouterr().err
+
+
+def test_a_schema_3_store_gains_match_identities_and_plays_its_old_matches_again(tmp_path):
+    path = tmp_path / "v3.sqlite"
+    config = TournamentConfig(defenders=("greedy",), attackers=("drone",), arenas=("small",),
+                              seeds=2, name="v3")
+    with Store(path) as store:
+        run_tournament(store, config, executor="serial")
+    with sqlite3.connect(path) as con:  # back to how schema 3 left files
+        con.execute("DROP INDEX matches_identity")
+        for column in ("identity", "reused"):
+            con.execute(f"ALTER TABLE matches DROP COLUMN {column}")
+        con.execute("PRAGMA user_version = 3")
+    with Store(path) as store:  # old matches have no identity: never reused
+        again = run_tournament(store, dataclasses.replace(config, name="again"),
+                               executor="serial")
+        assert (again.played, again.reused) == (2, 0)
+        plan = store.db.execute("EXPLAIN QUERY PLAN SELECT id FROM matches WHERE identity = ?",
+                                ("x",)).fetchall()
+        assert "matches_identity" in str(plan)
+    with sqlite3.connect(path) as con:
+        assert con.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION

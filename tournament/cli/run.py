@@ -36,7 +36,14 @@ def register(sub: Any) -> None:
     run = sub.add_parser(
         "run", help="run a tournament (the default one with no arguments)",
         description="Play every defender variant against every attacker variant on every "
-                    "arena over many seeds, store each match in SQLite, and report.",
+                    "arena over many seeds, store each match in SQLite, and report. A match "
+                    "the database holds already (in any run, with the same identity: arena, "
+                    "variants and their code, rules, engine, seed, limits) is reused, not "
+                    "played again.",
+        epilog=default_tournament_text() + " Enter a strategy against them with: tournament "
+               "run --add-defenders SPEC (or --add-attackers, --add-arenas): a new run of the "
+               "latest stored run (or --base RUN) with the additions, playing only their "
+               "matches.",
     )
     run.add_argument("config", nargs="?", help="tournament .toml file (default: built-ins)")
     run.add_argument("--defenders", nargs="+", metavar="SPEC", help="defender variants")
@@ -62,9 +69,72 @@ def register(sub: Any) -> None:
     run.add_argument("--name", type=_run_name,
                      help="the run's name (default: from the configuration)")
     run.add_argument("--resume", metavar="RUN", help="finish a stored run as it was configured")
+    addition_arguments(run)
     db_argument(run)
     run.add_argument("--json", action="store_true", help="print the run and its summary as JSON")
     run.set_defaults(run=cmd_run)
+
+
+def default_tournament_text() -> str:
+    """The default tournament, in words (from the code that defines it)."""
+    from tournament.config import (
+        DEFAULT_ARENAS,
+        DEFAULT_ATTACKERS,
+        DEFAULT_DEFENDERS,
+        DEFAULT_SEEDS,
+    )
+
+    return (f"The default tournament: defenders {', '.join(DEFAULT_DEFENDERS)}; attackers "
+            f"{', '.join(DEFAULT_ATTACKERS)}; arenas {', '.join(DEFAULT_ARENAS)}; "
+            f"{DEFAULT_SEEDS} seeds.")
+
+
+def addition_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--add-defenders``, ``--add-attackers``, ``--add-arenas`` and ``--base``."""
+    parser.add_argument("--add-defenders", nargs="+", metavar="SPEC", default=[],
+                        help="defender variants to enter into the base run's tournament")
+    parser.add_argument("--add-attackers", nargs="+", metavar="SPEC", default=[],
+                        help="attacker variants to enter into it")
+    parser.add_argument("--add-arenas", nargs="+", metavar="ARENA", default=[],
+                        help="arenas to add to it")
+    parser.add_argument("--base", metavar="RUN",
+                        help="the stored run the additions are made to (default: the latest "
+                             "run in the database, or the default tournament in a new one)")
+
+
+def _additions(args: argparse.Namespace) -> dict[str, list[str]]:
+    return {key: getattr(args, f"add_{key}") for key in ("defenders", "attackers", "arenas")
+            if getattr(args, f"add_{key}")}
+
+
+def _base_config(args: argparse.Namespace) -> TournamentConfig:
+    """The configuration additions are made to: ``--base`` (or the latest run) of the
+    database, or the default tournament where it holds none."""
+    from pathlib import Path
+
+    if args.base is None and not Path(args.db).exists():
+        return TournamentConfig()
+    with Store(args.db, readonly=True) as store:
+        if args.base is None and not store.runs():
+            return TournamentConfig()
+        run = store.run(args.base)
+    return TournamentConfig.from_dict(run.config, name=run.name)
+
+
+def with_additions(config: TournamentConfig, additions: dict[str, list[str]],
+                   name: str | None) -> TournamentConfig:
+    """``config`` with more defenders, attackers or arenas (each new): a new run's, named
+    ``name`` (or by its digest)."""
+    changes: dict[str, Any] = {"name": name}
+    for key, added in additions.items():
+        added = [parse_variant(v).label for v in added] if key != "arenas" else list(added)
+        present = getattr(config, key)
+        for value in added:
+            if value in present:
+                raise SpecError(f"--add-{key} {value}: the run has it already ("
+                                f"{', '.join(present)})")
+        changes[key] = (*present, *added)
+    return dataclasses.replace(config, **changes)
 
 
 def _run_name(text: str) -> str:
@@ -75,7 +145,18 @@ def _run_name(text: str) -> str:
 
 
 def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
-    config = load_config(args.config) if args.config else TournamentConfig()
+    additions = _additions(args)
+    if args.base is not None and not additions:
+        raise SpecError("--base names the run that --add-defenders, --add-attackers or "
+                        "--add-arenas add to: give one of them")
+    configured = args.config or args.defenders or args.attackers or args.arenas
+    if additions and args.base is not None and configured:
+        raise SpecError("--base takes its configuration from the stored run: give no "
+                        "configuration file, --defenders, --attackers or --arenas with it")
+    if additions and not configured:
+        config = _base_config(args)
+    else:
+        config = load_config(args.config) if args.config else TournamentConfig()
     changes: dict[str, Any] = {}
     for key in ("defenders", "attackers", "arenas"):
         value = getattr(args, key)
@@ -103,17 +184,21 @@ def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
         changes["name"] = args.name
     elif changes and not args.config:
         changes["name"] = None
-    return dataclasses.replace(config, **changes) if changes else config
+    config = dataclasses.replace(config, **changes) if changes else config
+    if additions:
+        config = with_additions(config, additions, args.name)
+    return config
 
 
 def cmd_run(args: argparse.Namespace, console: Console) -> int:
     """``tournament run``: play a tournament into the database, then report."""
     from tournament.runner import check_config, run_tournament
 
+    if args.resume and (args.config or args.defenders or args.attackers or args.arenas
+                        or _additions(args)):
+        raise SpecError("--resume finishes a stored run as configured: give no configuration")
     config = _config_from_args(args)
     config.check_size("the command line" if not args.config else args.config)
-    if args.resume and (args.config or args.defenders or args.attackers or args.arenas):
-        raise SpecError("--resume finishes a stored run as configured: give no configuration")
     if args.resume:  # a run to finish is in a database that exists
         Store(args.db, readonly=True).close()
     else:  # before the database is made: a bad configuration leaves no file
@@ -130,7 +215,8 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
         def on_start(total: int, stored: int) -> None:
             steps.start(total, stored)
             if stored:
-                status_console.print(f"resuming: {stored} of {total} matches already stored")
+                status_console.print(f"{stored} of {total} matches stored already (in this run, "
+                                     "or reused from another)")
 
         def on_match(task: dict[str, Any], row: dict[str, Any]) -> None:
             steps.advance(error=row["status"] != "normal")
@@ -148,12 +234,14 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
         data = run_summary(store, result.run.id)
     if args.json:
         out = {"run": result.run.to_dict(), "played": result.played, "skipped": result.skipped,
-               "errors": result.errors, "wall_s": result.wall_s, "summary": data}
+               "reused": result.reused, "errors": result.errors, "wall_s": result.wall_s,
+               "summary": data}
         sys.stdout.write(json.dumps(out) + "\n")
         return 0
     console.print(f"run [bold]{escape(result.run.name)}[/bold] (id {result.run.id}) in "
-                  f"{escape(str(args.db))}: played {result.played}, already stored "
-                  f"{result.skipped}, errors {result.errors}, {result.wall_s:.1f} s",
+                  f"{escape(str(args.db))}: played {result.played}, reused {result.reused} from "
+                  f"other runs, already stored {result.skipped - result.reused}, errors "
+                  f"{result.errors}, {result.wall_s:.1f} s",
                   soft_wrap=True)
     print_summary(console, data, arenas=False)
     return 0

@@ -65,11 +65,13 @@ def register(sub: Any) -> None:
         description="Infiltrations of FIRST minus those of SECOND, two strategies of one team, "
                     "over the matches both played against the same opponents on the same "
                     "arenas and seeds, per arena and overall, with 95 % bootstrap intervals "
-                    "over seeds.")
+                    "over seeds; from one run, or from every run of the database where they "
+                    "met (the matches and runs used are named).")
     compare.add_argument("first", metavar="FIRST", help="strategy variant, as the run labels it")
     compare.add_argument("second", metavar="SECOND", help="strategy variant to compare with")
     compare.add_argument("run_name", nargs="?", metavar="RUN",
-                         help="run name or id (default: latest)")
+                         help="run name or id (default: every run of the database played "
+                              "under the same rules, limits and seeds)")
     compare.add_argument("--by", choices=["arena", "opponent"], default="arena",
                          help="one row per arena (default) or per opponent, each pooled over "
                               "the other")
@@ -106,6 +108,11 @@ def cmd_runs(args: argparse.Namespace, console: Console) -> int:
         table.add_row(str(r.id), escape(r.name), f"{r.stored} / {r.total}", r.started,
                       r.finished or "[yellow]unfinished[/yellow]", shape)
     console.print(table)
+    from tournament.cli.run import default_tournament_text
+
+    console.print(f"{default_tournament_text()} Enter a strategy against the latest run with: "
+                  "tournament run --add-defenders SPEC (or --add-attackers, --add-arenas).",
+                  highlight=False)
     return 0
 
 
@@ -131,37 +138,91 @@ def _common_team(rows: list[dict[str, Any]], first: str, second: str,
     if team is not None:
         if team not in both:
             raise SpecError(f"compare: {first!r} and {second!r} do not both play {team} in "
-                            "this run")
+                            "the runs read")
         return team
     if not both:
         known = ", ".join(sorted(plays["defender"] | plays["attacker"]))
         raise SpecError(f"compare: {first!r} and {second!r} are not two strategies of one team "
-                        f"in this run (its strategies: {known})")
+                        f"in the runs read (their strategies: {known})")
     if len(both) > 1:
         raise SpecError(f"compare: {first!r} and {second!r} play both teams; give --team")
     return both[0]
 
 
+_NOT_CONDITIONS = ("defenders", "attackers", "arenas", "seeds", "description")
+
+
+def _conditions(config: dict[str, Any]) -> str:
+    """What a run's matches are played under besides who plays where and how often: runs
+    alike in it play seed index i of an arena from the same seed."""
+    return json.dumps({k: v for k, v in config.items() if k not in _NOT_CONDITIONS},
+                      sort_keys=True)
+
+
+def compare_rows(store: Store, run_name: str | None, first: str, second: str,
+                 team: str | None) -> tuple[list[dict[str, Any]], str, list[dict[str, Any]]]:
+    """The matches a comparison of ``first`` and ``second`` reads: of one run, or (no
+    ``run_name``) of every run of the database played under the same conditions (rules,
+    limits, engine, tournament seed and pairing) as the latest one holding both, each match
+    (arena, defender, attacker, seed index) taken once; with the team and the runs used."""
+    runs = [store.run(run_name)] if run_name is not None else store.runs()
+    label_team = team
+    if run_name is None:
+        holding = {}
+        for run in runs:
+            for t in ("defender", "attacker"):
+                if label_team in (None, t) and {first, second} & set(run.config[f"{t}s"]):
+                    holding.setdefault((_conditions(run.config), t), set()).update(
+                        {first, second} & set(run.config[f"{t}s"]))
+        both = [key for key, found in holding.items() if found == {first, second}]
+        if both:
+            chosen = max(both, key=lambda key: max(
+                r.id for r in runs if _conditions(r.config) == key[0]))
+            runs = [r for r in runs if _conditions(r.config) == chosen[0]]
+    rows: dict[tuple, dict[str, Any]] = {}
+    source: dict[tuple, str] = {}
+    for run in runs:
+        for m in store.summary_rows(run.id):
+            key = (m["arena"], m["defender"], m["attacker"], m["seed_index"])
+            if key not in rows:
+                rows[key], source[key] = m, run.name
+    listed = list(rows.values())
+    team = _common_team(listed, first, second, team)
+    other = "attacker" if team == "defender" else "defender"
+    plays: dict[str, set] = {first: set(), second: set()}
+    for m in listed:
+        if m[team] in plays:
+            plays[m[team]].add((m["arena"], m[other], m["seed_index"]))
+    paired = plays[first] & plays[second]
+    used: dict[str, int] = {}
+    for key, m in rows.items():
+        if m[team] in plays and (m["arena"], m[other], m["seed_index"]) in paired:
+            used[source[key]] = used.get(source[key], 0) + 1
+    return listed, team, [{"run": name, "matches": n} for name, n in used.items()]
+
+
 def cmd_compare(args: argparse.Namespace, console: Console) -> int:
     """``tournament compare``: a paired difference of two strategies, per arena (or per
-    opponent) and overall."""
+    opponent) and overall, from one run or from every run of the database."""
     args.first, args.second = (parse_variant(v).label for v in (args.first, args.second))
     if args.first == args.second:
         raise SpecError(f"compare: FIRST and SECOND are both {args.first!r}; name two "
                         "strategies")
     with Store(args.db, readonly=True) as store:
-        run = store.run(args.run_name)
-        rows = list(store.summary_rows(run.id))
-    team = _common_team(rows, args.first, args.second, args.team)
+        rows, team, used = compare_rows(store, args.run_name, args.first, args.second,
+                                        args.team)
     key = "arena" if args.by == "arena" else ("attacker" if team == "defender" else "defender")
     groups = sorted({m[key] for m in rows if m[team] in (args.first, args.second)})
     result = {g: paired_difference([m for m in rows if m[key] == g], team, args.first,
                                    args.second) for g in groups}
     result["overall"] = paired_difference(rows, team, args.first, args.second)
+    matches = sum(u["matches"] for u in used)
     if args.json:
-        sys.stdout.write(json.dumps({"run": run.name, "team": team, "first": args.first,
-                                     "second": args.second, "by": args.by,
-                                     "differences": result}) + "\n")
+        sys.stdout.write(json.dumps({"run": args.run_name if args.run_name is not None else
+                                     (used[0]["run"] if len(used) == 1 else None),
+                                     "runs": used, "matches": matches, "team": team,
+                                     "first": args.first, "second": args.second,
+                                     "by": args.by, "differences": result}) + "\n")
         return 0
     better = "fewer" if team == "defender" else "more"
     table = Table(title=f"{escape(args.first)} minus {escape(args.second)}: infiltrations per "
@@ -182,6 +243,9 @@ def cmd_compare(args: argparse.Namespace, console: Console) -> int:
                       highlight=False)
     else:
         console.print("no significant difference overall", highlight=False)
+    console.print(f"from {matches} matches of {len(used)} run(s): "
+                  + ", ".join(f"{escape(u['run'])} ({u['matches']})" for u in used),
+                  highlight=False, soft_wrap=True)
     return 0
 
 
