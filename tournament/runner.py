@@ -367,12 +367,14 @@ class RunResult:
     """Matches not played but copied from another run's match of the same identity."""
 
 
-def check_config(config: TournamentConfig) -> None:
+def check_config(config: TournamentConfig, *, sized: bool = True) -> None:
     """Check every strategy spec and load every arena once, so a bad spec fails before any
     match; each strategy is made once where it will play (an isolated one in a throwaway
-    process), and one that reads the enemy's script must be granted the oracle."""
+    process), and one that reads the enemy's script must be granted the oracle. ``sized``:
+    refuse more matches than a run may play in full (a league plays only some)."""
     strategies, _ = _registries()
-    config.check_size()
+    if sized:
+        config.check_size()
     for key in ("arenas", "defenders", "attackers"):  # a twice-listed one would never finish
         entries = getattr(config, key)
         if len(set(entries)) != len(entries):

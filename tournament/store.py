@@ -640,6 +640,17 @@ class Store:
             raise
         return count
 
+    def match_infiltrations(self, ids: Iterable[int]) -> dict[int, int]:
+        """The infiltrations of stored matches, by id."""
+        out: dict[int, int] = {}
+        wanted = list(ids)
+        for start in range(0, len(wanted), 500):
+            batch = wanted[start:start + 500]
+            out.update(self.db.execute(
+                f"SELECT id, infiltrations FROM matches WHERE id IN "
+                f"({', '.join('?' * len(batch))})", batch))
+        return out
+
     def integrity(self) -> str:
         """SQLite's own integrity check ("ok" when the file is sound)."""
         return self.db.execute("PRAGMA integrity_check").fetchone()[0]

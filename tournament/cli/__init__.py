@@ -12,12 +12,12 @@ from rich.console import Console
 from rich.markup import escape
 
 from tournament import __version__
-from tournament.cli import listing, play, predict, reports, run, runs
+from tournament.cli import league, listing, play, predict, reports, run, runs
 from tournament.errors import TournamentError
 from tournament.seats import sigterm_as_interrupt, stopped_by
 from tournament.store import store_error
 
-COMMANDS = (play, run, runs, reports, listing, predict)
+COMMANDS = (play, run, runs, league, reports, listing, predict)
 """The modules of the commands, in the order ``--help`` lists their commands."""
 
 

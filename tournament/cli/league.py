@@ -1,0 +1,221 @@
+"""``tournament league``: rank a population too large to play in full, playing the matches
+that settle the ranking."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import sys
+from typing import Any
+
+from rich.console import Console
+from rich.markup import escape
+from rich.table import Table
+
+from tournament.cli.common import (
+    Steps,
+    bounded_int,
+    db_argument,
+    isolation_arguments,
+    non_negative_int,
+    positive_int,
+    seconds,
+)
+from tournament.limits import MAX_SEEDS, MAX_STEPS
+
+
+def register(sub: Any) -> None:
+    """Add the ``league`` command to the subcommand parser."""
+    from tournament.league import TARGETS
+
+    league = sub.add_parser(
+        "league", help="rank a large population, playing only the matches that settle it",
+        description="An adaptive league: from what it has measured it chooses which pairings "
+                    "and seeds to play next (in batches, on the same executors as run), until "
+                    "the ranking asked for (the Nash support of the meta-game, each team's "
+                    "top K, or alpha-rank's top K) is settled with the stated confidence or "
+                    "the budget of matches is spent. Every match is an ordinary stored match "
+                    "(reused by identity, replayable).")
+    league.add_argument("config", nargs="?", metavar="FILE",
+                        help="league .toml file: a tournament file whose entries may be grids, "
+                             "and a [league] table (default: the default tournament's "
+                             "strategies)")
+    league.add_argument("--defenders", nargs="+", metavar="SPEC", help="defender variants")
+    league.add_argument("--attackers", nargs="+", metavar="SPEC", help="attacker variants")
+    league.add_argument("--generate", nargs=2, type=positive_int, metavar=("D", "A"),
+                        help="D defender and A attacker variants of the cheap built-ins' "
+                             "parameters")
+    league.add_argument("--arenas", nargs="+", metavar="ARENA", help="arena names or paths")
+    league.add_argument("--seeds", type=bounded_int(1, MAX_SEEDS),
+                        help="seed indices a pairing may play on each arena")
+    league.add_argument("--seed", type=non_negative_int, help="the tournament seed")
+    league.add_argument("--budget", type=positive_int,
+                        help="matches the league may use, played or reused (default: as many "
+                             "as the full round robin)")
+    league.add_argument("--batch", type=positive_int, help="matches chosen at a time")
+    league.add_argument("--target", nargs="+", choices=TARGETS,
+                        help="what to settle (default: nash top)")
+    league.add_argument("--top", type=positive_int, help="the K of each team's top K")
+    league.add_argument("--confidence", type=_confidence,
+                        help="share of draws a place must hold in to be settled (default 0.95)")
+    league.add_argument("--draws", type=bounded_int(4, 10_000),
+                        help="payoff matrices drawn to judge the ranking (default 64)")
+    league.add_argument("--max-steps", type=bounded_int(1, MAX_STEPS),
+                        help="override every arena's max_steps")
+    league.add_argument("--time-limit", type=seconds, help="seconds per strategy step, or none")
+    isolation_arguments(league, default=None)
+    league.add_argument("--jobs", type=bounded_int(1, 1024), default=os.cpu_count() or 1,
+                        help="worker processes (default: the number of cores)")
+    league.add_argument("--dask", metavar="ADDRESS",
+                        help="play on Dask: 'local' for a LocalCluster, or tcp://HOST:PORT")
+    league.add_argument("--name", help="the league's run name (default: league-DIGEST)")
+    db_argument(league)
+    league.add_argument("--json", action="store_true", help="print the league's result as JSON")
+    league.set_defaults(run=cmd_league)
+
+
+def _confidence(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0.5 < value < 1:
+        raise argparse.ArgumentTypeError(f"{value} is not above 0.5 and below 1")
+    return value
+
+
+def league_setup(args: argparse.Namespace) -> tuple[Any, Any]:
+    """The league's configuration and options from a file and the command line."""
+    from tournament.config import TournamentConfig, run_name_fault
+    from tournament.errors import SpecError
+    from tournament.league import LeagueOptions
+    from tournament.population import builtin_population, load_league
+    from tournament.variant import parse_variant
+
+    if args.config:
+        config, options = load_league(args.config)
+    else:
+        config, options = TournamentConfig(), {}
+    changes: dict[str, Any] = {}
+    if args.generate:
+        if args.defenders or args.attackers:
+            raise SpecError("--generate makes the population: give no --defenders or "
+                            "--attackers with it")
+        defenders, attackers = builtin_population(*args.generate)
+        changes["defenders"], changes["attackers"] = tuple(defenders), tuple(attackers)
+    for key in ("defenders", "attackers"):
+        if getattr(args, key):
+            changes[key] = tuple(parse_variant(v).label for v in getattr(args, key))
+    for key in ("arenas",):
+        if getattr(args, key):
+            changes[key] = tuple(getattr(args, key))
+    for key in ("seeds", "seed", "max_steps", "time_limit", "isolation", "memory_limit"):
+        if getattr(args, key) is not None:
+            changes[key] = getattr(args, key)
+    if args.name is not None:
+        if fault := run_name_fault(args.name):
+            raise SpecError(f"--name {args.name[:40]!r}: {fault}")
+        changes["name"] = args.name
+    elif changes and not args.config:
+        changes["name"] = None
+    config = dataclasses.replace(config, **changes) if changes else config
+    for key, value in (("budget", args.budget), ("batch", args.batch), ("top", args.top),
+                       ("confidence", args.confidence), ("draws", args.draws)):
+        if value is not None:
+            options[key] = value
+    if args.target:
+        options["targets"] = tuple(dict.fromkeys(args.target))
+    league_options = LeagueOptions(**options)
+    league_options.check()
+    return config, league_options
+
+
+def cmd_league(args: argparse.Namespace, console: Console) -> int:
+    """``tournament league``: play a league into the database, then report its ranking."""
+    from tournament.league import League, report
+    from tournament.runner import check_config
+    from tournament.seats import stopped_by
+    from tournament.store import Store
+
+    config, options = league_setup(args)
+    check_config(config, sized=False)  # before the database is made
+    status = Console(stderr=True) if args.json else console
+    with Store(args.db) as store:
+        steps = Steps(status, "league")
+
+        def on_batch(league: League) -> None:
+            steps.advance(0, text=f"used {league.stats.used} (batch {league.counts['batches']})")
+
+        league = League(store, config, options, jobs=args.jobs, dask=args.dask,
+                        on_batch=on_batch,
+                        on_match=lambda task, row: steps.advance(error=row["status"] != "normal"))
+        try:
+            with steps:
+                result = league.run()
+        except KeyboardInterrupt:
+            word, code = stopped_by()
+            status.print(f"[yellow]{word}[/yellow]: every finished match is stored; run the "
+                         "same command again to go on")
+            return code
+    data = report(league, result)
+    if args.json:
+        sys.stdout.write(json.dumps(data) + "\n")
+        return 0
+    print_league(console, data)
+    return 0
+
+
+def _mark(part: dict[str, Any] | None) -> str:
+    if part is None:
+        return ""
+    word = "in" if part["in"] else "out"
+    if part.get("settled"):
+        return f"[green]{word}[/green]"
+    return f"[yellow]{word}?[/yellow] ({part['p']:.0%})"
+
+
+def print_league(console: Console, data: dict[str, Any]) -> None:
+    """The league's tables: per team each strategy's place, its intervals, what is settled."""
+    level = f"{data['confidence']:.0%}"
+    for team, better in (("defenders", "fewer"), ("attackers", "more")):
+        table = Table(title=f"League {team} ({better} infiltrations per match is better)",
+                      caption=f"intervals: {level} of {data['draws']} draws; green: settled, "
+                              "yellow: open (share of draws in)")
+        columns = ["rank", "strategy", "matches", "infiltrations", "rank interval",
+                   f"top {data['top']}"]
+        if "nash" in data["targets"]:
+            columns += ["Nash weight", "support"]
+        if "alpharank" in data["targets"]:
+            columns += ["alpha-rank", f"alpha top {data['top']}"]
+        for col in columns:
+            table.add_column(col, justify="left" if col == "strategy" else "right",
+                             overflow="fold")
+        for e in data[team]:
+            s = e["score"]
+            row = [str(e["rank"]), escape(e["strategy"]), str(e["matches"]),
+                   f"{s['mean']:.2f} [{s['low']:.2f}, {s['high']:.2f}]",
+                   "{}-{}".format(*e["rank_interval"]),
+                   _mark(e["top"]) if "top" in data["targets"] else
+                   ("in" if e["top"]["in"] else "")]
+            if "nash" in data["targets"]:
+                n = e["nash"]
+                row += [f"{n['weight']:.3f} [{n['low']:.3f}, {n['high']:.3f}]", _mark(n)]
+            if "alpharank" in data["targets"]:
+                row += [f"{e['alpharank']['mass']:.3f}", _mark(e["alpharank"])]
+            table.add_row(*row)
+        console.print(table)
+    if data.get("value"):
+        v = data["value"]
+        console.print(f"value of the meta-game: {v['mean']:.3f} infiltrations per match "
+                      f"[{v['low']:.3f}, {v['high']:.3f}]", highlight=False)
+    open_count = sum(not e["settled"] for team in ("defenders", "attackers")
+                     for e in data[team])
+    console.print(f"league [bold]{escape(data['run']['name'])}[/bold]: used {data['used']} of "
+                  f"the round robin's {data['full']} matches ({data['fraction']:.1%}; played "
+                  f"{data['played']}, reused {data['reused']}, errors {data['errors']}) in "
+                  f"{data['batches']} batches, {data['wall_s']:.1f} s; stopped: "
+                  f"{data['stopped']}; "
+                  + ("every place settled" if data["settled"] else
+                     f"{open_count} places open"), soft_wrap=True)

@@ -1,0 +1,552 @@
+"""A league: rank a population of defenders and attackers too large to play in full.
+
+The league plays the matches that decide the ranking, not all of them, in the spirit of
+ResponseGraphUCB (Rowland et al., "Multiagent Evaluation under Incomplete Information",
+NeurIPS 2019) and of racing: from what it has measured it chooses which pairings and seeds
+to play next, in batches, until the ranking it is asked to settle is settled with the stated
+confidence or the budget of matches is spent.
+
+What it measures, per pairing (defender, attacker): the number of matches played and the sum
+and sum of squares of their infiltrations (sufficient statistics: memory stays flat in the
+number of matches stored), over the pairing's samples, every (arena, seed index) of the
+configuration taken in a fixed order (seed index 0 on every arena, then 1, ...), so that
+pairings are compared on the same seeds (common random numbers) and a pairing played on every
+sample is known exactly, as the full round robin knows it. A pairing's mean carries a normal
+uncertainty with the finite-population correction of sampling its samples without
+replacement; one not played yet is predicted from its defender's and attacker's means.
+
+What it settles (``targets``), each judged on ``draws`` payoff matrices drawn from that
+uncertainty: ``nash``, each strategy's membership of the support of the meta-game's Nash
+equilibrium (``tournament.metagame.nash``); ``top``, each strategy's membership of its team's
+top ``top`` of the leaderboard (mean infiltrations over every opponent); ``alpharank``, of the
+top ``top`` by alpha-rank mass. A strategy is settled when it is in (or out) in at least
+``confidence`` of the draws. The next batch goes to the pairings whose uncertainty most
+matters to what is not settled: a defender's pairings with the attackers of the equilibrium
+(weighted by their weight), an attacker's with the equilibrium's defenders, every pairing of
+a strategy whose top place is open, each by how much one more match would narrow it.
+
+Every match is an ordinary stored match of the league's run: a match the database holds under
+the same identity is reused, and any run or league reuses the league's.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from tournament.config import TournamentConfig
+from tournament.errors import SpecError
+from tournament.store import Run, Store
+
+TARGETS = ("nash", "top", "alpharank")
+"""What a league can settle."""
+DEFAULT_TARGETS = ("nash", "top")
+PRIOR_MATCHES = 2.0
+"""Pseudo-matches of the pooled within-pairing variance in each pairing's variance."""
+LOOKAHEAD = 16
+"""Most matches one pairing gets in a batch."""
+ALPHARANK_DRAWS = 8
+"""Most draws alpha-rank is solved on per assessment (a solve is dense in profiles)."""
+
+
+@dataclass(frozen=True)
+class LeagueOptions:
+    """How a league plays: its budget, batches and what it settles with what confidence."""
+
+    budget: int | None = None
+    """Matches the league may use (played or reused); None: as many as the full round
+    robin."""
+    batch: int = 256
+    """Matches chosen at a time (between two assessments)."""
+    targets: tuple[str, ...] = DEFAULT_TARGETS
+    top: int = 5
+    confidence: float = 0.95
+    draws: int = 64
+    seed: int = 0
+    """Seed of the draws and of the first pass's order (not of any match)."""
+
+    def check(self) -> None:
+        """Refuse options that cannot work, naming the option."""
+        if self.budget is not None and self.budget < 1:
+            raise SpecError(f"budget: must be at least 1 match, not {self.budget}")
+        if self.batch < 1:
+            raise SpecError(f"batch: must be at least 1 match, not {self.batch}")
+        if not self.targets or any(t not in TARGETS for t in self.targets):
+            raise SpecError(f"target: must be among {', '.join(TARGETS)}, not "
+                            f"{', '.join(self.targets) or 'none'}")
+        if not 0.5 < self.confidence < 1.0:
+            raise SpecError(f"confidence: must be above 0.5 and below 1, not {self.confidence}")
+        if self.top < 1:
+            raise SpecError(f"top: must be at least 1, not {self.top}")
+        if self.draws < 4:
+            raise SpecError(f"draws: must be at least 4, not {self.draws}")
+
+
+class Stats:
+    """Per pairing: matches played, sum and sum of squares of infiltrations, and which of
+    its ``samples`` ((arena, seed index) pairs) are played."""
+
+    def __init__(self, n_defenders: int, n_attackers: int, samples: int, top_value: float
+                 ) -> None:
+        shape = (n_defenders, n_attackers)
+        self.n = np.zeros(shape, dtype=np.int64)
+        self.s1 = np.zeros(shape)
+        self.s2 = np.zeros(shape)
+        self.played = np.zeros((*shape, samples), dtype=bool)
+        self.samples = samples
+        self.top_value = float(top_value)
+        """The largest payoff of a match (the most attackers of an arena)."""
+
+    def add(self, d: int, a: int, sample: int, value: float) -> None:
+        """One match's infiltrations (a sample measured twice counts once)."""
+        if self.played[d, a, sample]:
+            return
+        self.played[d, a, sample] = True
+        self.n[d, a] += 1
+        self.s1[d, a] += value
+        self.s2[d, a] += value * value
+
+    @property
+    def used(self) -> int:
+        """Matches measured."""
+        return int(self.n.sum())
+
+    def next_samples(self, d: int, a: int, count: int) -> list[int]:
+        """The pairing's first ``count`` samples not measured yet."""
+        return np.flatnonzero(~self.played[d, a])[:count].tolist()
+
+    def estimate(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Each pairing's mean, the standard error of that mean, and its per-match standard
+        deviation (pooled with the rest where it has few matches)."""
+        n, k = self.n.astype(np.float64), self.samples
+        seen = n > 0
+        mean = np.divide(self.s1, n, out=np.zeros_like(n), where=seen)
+        within = np.clip(self.s2 - self.s1 * mean, 0.0, None)
+        dof = float(np.clip(n - 1, 0, None).sum())
+        pooled = within.sum() / dof if dof > 0 else (self.top_value / 2) ** 2
+        pooled = max(pooled, 1e-6)
+        sd = np.sqrt((within + PRIOR_MATCHES * pooled) / (np.clip(n - 1, 0, None)
+                                                          + PRIOR_MATCHES))
+        se = sd * np.sqrt(_fpc(n, k) / np.maximum(n, 1))
+        if not seen.all():
+            prior, spread = _additive_prior(mean, seen)
+            mean = np.where(seen, mean, prior)
+            se = np.where(seen, se, np.sqrt(pooled + spread))
+        return mean, se, sd
+
+    def se_after(self, sd: np.ndarray, extra: np.ndarray) -> np.ndarray:
+        """The standard error each pairing would have with ``extra`` more matches
+        (``extra`` broadcasts over a trailing axis)."""
+        n = self.n[..., None] + extra
+        out = sd[..., None] * np.sqrt(_fpc(n, self.samples) / np.maximum(n, 1))
+        return np.where(n > 0, out, np.inf)
+
+
+def _fpc(n: np.ndarray, k: int) -> np.ndarray:
+    """The finite-population correction of a mean of n of k samples drawn without
+    replacement (0 once all are drawn)."""
+    if k <= 1:
+        return np.where(n >= k, 0.0, 1.0)
+    return np.clip((k - n) / (k - 1), 0.0, 1.0)
+
+
+def _additive_prior(mean: np.ndarray, seen: np.ndarray) -> tuple[np.ndarray, float]:
+    """A prediction of every pairing from its defender's and attacker's effects (fitted on
+    the pairings seen), and the spread of the seen ones about that fit."""
+    if not seen.any():
+        return np.zeros_like(mean), float(mean.max(initial=0.0) ** 2 + 1.0)
+    grand = mean[seen].mean()
+    counts_d, counts_a = seen.sum(axis=1), seen.sum(axis=0)
+    rows = np.divide((mean * seen).sum(axis=1), counts_d, out=np.full(len(mean), grand),
+                     where=counts_d > 0) - grand
+    cols = np.divide((mean * seen).sum(axis=0), counts_a, out=np.full(mean.shape[1], grand),
+                     where=counts_a > 0) - grand
+    fit = grand + rows[:, None] + cols[None, :]
+    residual = (mean - fit)[seen]
+    return fit, float(np.mean(residual ** 2)) if residual.size else 1.0
+
+
+# -- what the ranking is ---------------------------------------------------------------------
+
+
+def ranking(payoff: np.ndarray, top: int, targets: Sequence[str] = TARGETS) -> dict[str, Any]:
+    """The answer a payoff matrix (defenders x attackers, mean infiltrations) gives: the
+    Nash support of each team (indices), each team's top ``top`` of the leaderboard, and
+    (if asked) of alpha-rank. Ties go to the strategy listed first."""
+    from tournament.metagame import alpha_rank, nash
+
+    out: dict[str, Any] = {}
+    if "nash" in targets:
+        value, x, y = nash(payoff)
+        out["nash"] = {"value": value, "defenders": x, "attackers": y}
+    scores_d, scores_a = payoff.mean(axis=1), payoff.mean(axis=0)
+    out["scores"] = {"defenders": scores_d, "attackers": scores_a}
+    out["top"] = {"defenders": _top(scores_d, top), "attackers": _top(-scores_a, top)}
+    if "alpharank" in targets:
+        mass_d, mass_a = alpha_rank(payoff)
+        out["alpharank"] = {"defenders": _top(-mass_d, top), "attackers": _top(-mass_a, top),
+                            "mass": {"defenders": mass_d, "attackers": mass_a}}
+    return out
+
+
+def _top(score: np.ndarray, top: int) -> list[int]:
+    """Indices of the ``top`` lowest scores (ties to the lower index)."""
+    return np.argsort(score, kind="stable")[:top].tolist()
+
+
+def _ranks(scores: np.ndarray) -> np.ndarray:
+    """Per row of ``scores`` (draws x strategies), each strategy's rank (0 best: lowest)."""
+    order = np.argsort(scores, axis=1, kind="stable")
+    ranks = np.empty_like(order)
+    np.put_along_axis(ranks, order, np.arange(scores.shape[1])[None, :], axis=1)
+    return ranks
+
+
+@dataclass
+class Assessment:
+    """What the draws say of each strategy (arrays over a team's strategies)."""
+
+    point: dict[str, Any]
+    teams: dict[str, dict[str, Any]] = field(default_factory=dict)
+    value: dict[str, float] | None = None
+    open: dict[str, np.ndarray] = field(default_factory=dict)
+    """Per team: how open each strategy's place is (0 settled .. 1 a coin toss)."""
+
+    @property
+    def settled(self) -> bool:
+        """Whether every strategy's place is settled, for every target."""
+        return all(not team["open"].any() for team in self.teams.values())
+
+
+def _interval(samples: np.ndarray, confidence: float) -> tuple[np.ndarray, np.ndarray]:
+    tail = (1 - confidence) / 2
+    low, high = np.quantile(samples, [tail, 1 - tail], axis=0)
+    return low, high
+
+
+def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator) -> Assessment:
+    """Judge every strategy's place on ``options.draws`` payoff matrices drawn from what is
+    measured."""
+    from tournament.metagame import alpha_rank, nash
+
+    mean, se, _ = stats.estimate()
+    point = ranking(mean, options.top, options.targets)
+    draws = np.clip(mean + se * rng.standard_normal((options.draws, *mean.shape)), 0.0,
+                    stats.top_value)
+    c = options.confidence
+    result = Assessment(point)
+    teams = {"defenders": {}, "attackers": {}}
+    scores = {"defenders": draws.mean(axis=2), "attackers": -draws.mean(axis=1)}
+    for team, score in scores.items():
+        ranks = _ranks(score)
+        low, high = _interval(ranks, c)
+        s_low, s_high = _interval(np.abs(score), c)
+        teams[team].update(rank_low=low, rank_high=high, score_low=s_low, score_high=s_high,
+                           p_top=(ranks < options.top).mean(axis=0))
+    if "nash" in options.targets:
+        solved = [nash(m) for m in draws]
+        values = np.array([s[0] for s in solved])
+        lo, hi = _interval(values, c)
+        result.value = {"mean": float(point["nash"]["value"]), "low": float(lo),
+                        "high": float(hi)}
+        for i, team in enumerate(("defenders", "attackers")):
+            weights = np.array([s[1 + i] for s in solved])
+            low, high = _interval(weights, c)
+            teams[team].update(weight_low=low, weight_high=high,
+                               weight_mean=weights.mean(axis=0),
+                               p_support=(weights > 0).mean(axis=0))
+    if "alpharank" in options.targets:
+        masses = [alpha_rank(m) for m in draws[:ALPHARANK_DRAWS]]
+        for i, team in enumerate(("defenders", "attackers")):
+            mass = np.array([m[i] for m in masses])
+            teams[team].update(mass_mean=mass.mean(axis=0),
+                               p_alpha_top=(_ranks(-mass) < options.top).mean(axis=0))
+    keys = {"nash": "p_support", "top": "p_top", "alpharank": "p_alpha_top"}
+    for team in teams.values():
+        spread = [4 * team[keys[t]] * (1 - team[keys[t]]) for t in options.targets]
+        team["open"] = np.max(spread, axis=0)
+        team["settled"] = {t: (team[keys[t]] >= c) | (team[keys[t]] <= 1 - c)
+                           for t in options.targets}
+        team["open"] = np.where(np.all(list(team["settled"].values()), axis=0), 0.0,
+                                np.maximum(team["open"], 1e-3))
+    result.teams = teams
+    return result
+
+
+def schedule(stats: Stats, assessment: Assessment, options: LeagueOptions,
+             size: int) -> list[tuple[int, int, int]]:
+    """The next ``size`` matches (defender, attacker, sample): each pairing's uncertainty
+    weighed by how much its strategies' open places depend on it, times how much more
+    matches would narrow it."""
+    _, _, sd = stats.estimate()
+    n_d, n_a = stats.n.shape
+    teams = assessment.teams
+    open_d, open_a = teams["defenders"]["open"], teams["attackers"]["open"]
+    weight = np.zeros((n_d, n_a))
+    if "nash" in options.targets:
+        x, y = teams["defenders"]["weight_mean"], teams["attackers"]["weight_mean"]
+        overall = (open_d.mean() + open_a.mean()) / 2
+        weight += (y[None, :] * open_d[:, None] + x[:, None] * open_a[None, :]
+                   + x[:, None] * y[None, :] * overall)
+    if "top" in options.targets:
+        weight += open_d[:, None] / n_a + open_a[None, :] / n_d
+    if "alpharank" in options.targets:
+        md, ma = teams["defenders"]["mass_mean"], teams["attackers"]["mass_mean"]
+        weight += ma[None, :] * open_d[:, None] + md[:, None] * open_a[None, :]
+    extra = np.arange(0, min(LOOKAHEAD, stats.samples) + 1)
+    se = stats.se_after(sd, extra)
+    gain = se[..., :-1] - se[..., 1:]
+    room = stats.n[..., None] + extra[None, None, 1:] <= stats.samples
+    priority = np.where(room, weight[..., None] * np.nan_to_num(gain, posinf=0.0), -1.0)
+    flat = priority.ravel()
+    take = min(size, int((flat > 0).sum()))
+    if take == 0:  # nothing measurable helps: the least measured pairings
+        take = min(size, int(room[..., 0].sum()))
+        flat = np.where(room.ravel(), -np.repeat(stats.n.ravel(), room.shape[-1]), -np.inf)
+    chosen = np.argpartition(-flat, take - 1)[:take] if take else np.zeros(0, dtype=int)
+    counts = np.bincount(chosen // room.shape[-1], minlength=n_d * n_a).reshape(n_d, n_a)
+    picks = []
+    for d, a in zip(*np.nonzero(counts), strict=True):
+        picks.extend((int(d), int(a), s) for s in stats.next_samples(d, a, int(counts[d, a])))
+    return picks
+
+
+# -- the league's run ------------------------------------------------------------------------
+
+
+@dataclass
+class LeagueResult:
+    """What a league did and what it found."""
+
+    run: Run
+    stats: Stats
+    assessment: Assessment
+    played: int
+    reused: int
+    errors: int
+    stopped: str
+    """``settled``, ``budget`` or ``complete`` (every match of the round robin measured)."""
+    wall_s: float
+    batches: int
+
+
+class League:
+    """A league over a configuration's defenders, attackers, arenas and seeds, stored in
+    the run ``config.run_name`` (made ``league-DIGEST`` when it has no name)."""
+
+    def __init__(self, store: Store, config: TournamentConfig, options: LeagueOptions, *,
+                 executor: str = "pool", jobs: int = 1, dask: str | None = None,
+                 on_batch: Callable[[League], None] | None = None,
+                 on_match: Callable[[dict[str, Any], dict[str, Any]], None] | None = None
+                 ) -> None:
+        options.check()
+        if not config.name:
+            config = dataclasses.replace(config, name=f"league-{config.digest}")
+        self.store, self.options = store, options
+        self.config = dataclasses.replace(config, defenders=tuple(sorted(config.defenders)),
+                                          attackers=tuple(sorted(config.attackers)))
+        self.executor, self.jobs, self.dask = executor, jobs, dask
+        self.on_batch, self.on_match = on_batch, on_match
+        self.counts = {"played": 0, "reused": 0, "errors": 0, "batches": 0}
+
+    # the design: sample s of a pairing is arena s % arenas at seed index s // arenas
+    def _key(self, d: int, a: int, sample: int) -> tuple[str, str, str, int]:
+        arenas = self.config.arenas
+        return (arenas[sample % len(arenas)], self.config.defenders[d],
+                self.config.attackers[a], sample // len(arenas))
+
+    def _open(self) -> tuple[Run, Stats]:
+        from tournament.runner import check_config, open_run, resolve_arena
+
+        config = self.config
+        check_config(config, sized=False)
+        run, _ = open_run(self.store, config)
+        top = max(resolve_arena(a, config.rules).attackers.count for a in config.arenas)
+        stats = Stats(len(config.defenders), len(config.attackers),
+                      len(config.arenas) * config.seeds, top)
+        index_d = {n: i for i, n in enumerate(config.defenders)}
+        index_a = {n: i for i, n in enumerate(config.attackers)}
+        index_r = {n: i for i, n in enumerate(config.arenas)}
+        for m in self.store.summary_rows(run.id):  # streamed: memory flat in the rows
+            stats.add(index_d[m["defender"]], index_a[m["attacker"]],
+                      m["seed_index"] * len(config.arenas) + index_r[m["arena"]],
+                      m["infiltrations"])
+        return run, stats
+
+    def run(self) -> LeagueResult:
+        """Play batches until the ranking is settled, the budget spent or every match
+        measured."""
+        t0 = time.perf_counter()
+        self.run_row, self.stats = self._open()
+        stats, options = self.stats, self.options
+        rng = np.random.default_rng(options.seed)
+        full = int(stats.played.size)
+        budget = min(options.budget or full, full)
+        cluster = None
+        address = self.dask
+        try:
+            if self.dask == "local":
+                cluster, address = _local_cluster(self.jobs)
+            while True:
+                first_pass = not (stats.n > 0).all()
+                self.assessment = None if first_pass else assess(stats, options, rng)
+                if stats.used >= full:
+                    stopped = "complete"
+                    break
+                if self.assessment is not None and self.assessment.settled:
+                    stopped = "settled"
+                    break
+                if stats.used >= budget:
+                    stopped = "budget"
+                    break
+                size = min(options.batch, budget - stats.used)
+                if first_pass:
+                    cells = np.flatnonzero(stats.n.ravel() == 0)
+                    cells = rng.permutation(cells)[:size]
+                    picks = [(int(c) // stats.n.shape[1], int(c) % stats.n.shape[1], 0)
+                             for c in cells]
+                    picks = [(d, a, stats.next_samples(d, a, 1)[0]) for d, a, _ in picks]
+                else:
+                    picks = schedule(stats, self.assessment, options, size)
+                self._measure(picks, address)
+                self.counts["batches"] += 1
+                if self.on_batch is not None:
+                    self.on_batch(self)
+        finally:
+            self.store.release_claims()
+            if cluster is not None:
+                cluster.close()
+        if self.assessment is None:
+            self.assessment = assess(stats, options, rng)
+        if stats.used >= full:
+            self.store.finish_run(self.run_row.id)
+        return LeagueResult(self.store.run(self.run_row.id), stats, self.assessment,
+                            self.counts["played"], self.counts["reused"],
+                            self.counts["errors"], stopped, time.perf_counter() - t0,
+                            self.counts["batches"])
+
+    def _measure(self, picks: list[tuple[int, int, int]], address: str | None) -> None:
+        """Measure the chosen matches: reuse those stored under the same identity, play the
+        others on the executor, each stored as it finishes."""
+        from tournament.runner import (
+            config_identities,
+            identified_task,
+            run_dask,
+            run_pool,
+            run_serial,
+        )
+
+        if not hasattr(self, "identities"):
+            self.identities = config_identities(self.config)
+        store, run_id, config, stats = self.store, self.run_row.id, self.config, self.stats
+        where = {self._key(*p): p for p in picks}
+        tasks = [identified_task(config, key, self.identities) for key in where]
+        stored = store.stored_identities(t["identity"] for t in tasks)
+        copies = [(stored[t["identity"]], key) for t, key in zip(tasks, where, strict=True)
+                  if t["identity"] in stored]
+        if copies:
+            self.counts["reused"] += store.reuse_matches(run_id, copies)
+            values = store.match_infiltrations(source for source, _ in copies)
+            for source, key in copies:
+                stats.add(*where[key], values[source])
+        if (left := [t for t in tasks if t["identity"] not in stored]):
+
+            def claimed():
+                for task in left:
+                    key = (task["arena"], task["defender"], task["attacker"],
+                           task["seed_index"])
+                    if store.claim(run_id, key):
+                        yield task
+
+            def done(task: dict[str, Any], row: dict[str, Any]) -> None:
+                store.add_match(run_id, {**row, "identity": task["identity"]})
+                key = (task["arena"], task["defender"], task["attacker"], task["seed_index"])
+                stats.add(*where[key], row["infiltrations"])
+                self.counts["played"] += 1
+                self.counts["errors"] += row["status"] != "normal"
+                if self.on_match is not None:
+                    self.on_match(task, row)
+
+            if address is not None:
+                run_dask(claimed(), done, address, self.jobs)
+            elif self.executor == "serial":
+                run_serial(claimed(), done)
+            else:
+                from tournament.runner import default_match_timeout
+
+                run_pool(claimed(), done, self.jobs,
+                         default_match_timeout(config.time_limit, config.max_steps))
+
+
+def _local_cluster(jobs: int) -> tuple[Any, str]:
+    """A Dask LocalCluster kept for the whole league (its batches connect to it)."""
+    try:
+        from dask.distributed import LocalCluster
+    except ImportError:
+        from tournament.errors import TournamentError
+
+        raise TournamentError("--dask needs Dask: pip install 'roboflag-tournament[dask]'"
+                              ) from None
+    from tournament.runner import WORKER_ENV
+
+    cluster = LocalCluster(n_workers=max(1, jobs), threads_per_worker=1, processes=True,
+                           dashboard_address=None, env=dict(WORKER_ENV))
+    return cluster, cluster.scheduler_address
+
+
+# -- the report ------------------------------------------------------------------------------
+
+
+def report(league: League, result: LeagueResult) -> dict[str, Any]:
+    """The league's result as a JSON-ready dict: what it used, why it stopped, and per
+    strategy its place with intervals and whether that place is settled."""
+    stats, a, options = result.stats, result.assessment, league.options
+    full = int(stats.played.size)
+    out: dict[str, Any] = {
+        "run": result.run.to_dict(), "full": full, "used": stats.used,
+        "budget": min(options.budget or full, full), "fraction": stats.used / full,
+        "played": result.played, "reused": result.reused, "errors": result.errors,
+        "stopped": result.stopped, "settled": a.settled, "batches": result.batches,
+        "wall_s": result.wall_s, "confidence": options.confidence, "draws": options.draws,
+        "targets": list(options.targets), "top": options.top, "value": a.value,
+    }
+    names = {"defenders": league.config.defenders, "attackers": league.config.attackers}
+    matches = {"defenders": stats.n.sum(axis=1), "attackers": stats.n.sum(axis=0)}
+    for team, labels in names.items():
+        t, point = a.teams[team], a.point
+        rank = np.argsort(np.argsort(point["scores"][team] * (1 if team == "defenders" else -1),
+                                     kind="stable"), kind="stable")
+        entries = []
+        for i, label in enumerate(labels):
+            entry: dict[str, Any] = {
+                "strategy": label, "matches": int(matches[team][i]),
+                "score": {"mean": float(point["scores"][team][i]),
+                          "low": float(t["score_low"][i]), "high": float(t["score_high"][i])},
+                "rank": int(rank[i]) + 1,
+                "rank_interval": [int(t["rank_low"][i]) + 1, int(t["rank_high"][i]) + 1],
+                "top": {"in": i in point["top"][team], "p": float(t["p_top"][i])},
+                "settled": not t["open"][i],
+            }
+            if "top" in options.targets:
+                entry["top"]["settled"] = bool(t["settled"]["top"][i])
+            if "nash" in options.targets:
+                entry["nash"] = {"weight": float(point["nash"][team][i]),
+                                 "low": float(t["weight_low"][i]),
+                                 "high": float(t["weight_high"][i]),
+                                 "in": bool(point["nash"][team][i] > 0),
+                                 "p": float(t["p_support"][i]),
+                                 "settled": bool(t["settled"]["nash"][i])}
+            if "alpharank" in options.targets:
+                entry["alpharank"] = {"mass": float(point["alpharank"]["mass"][team][i]),
+                                      "in": i in point["alpharank"][team],
+                                      "p": float(t["p_alpha_top"][i]),
+                                      "settled": bool(t["settled"]["alpharank"][i])}
+            entries.append(entry)
+        entries.sort(key=lambda e: (e["rank"], e["strategy"]))
+        out[team] = entries
+    return out
