@@ -21,7 +21,7 @@ def python_sources() -> list[tuple[str, str]]:
         out += [(f"{page.relative_to(ROOT)} block {i + 1}", code) for i, code in
                 enumerate(blocks)]
     out += [(str(path.relative_to(ROOT)), path.read_text())
-            for path in sorted((ROOT / "examples").rglob("*.py"))]
+            for path in sorted((ROOT / "examples").rglob("*.py")) if "build" not in path.parts]
     return out
 
 

@@ -282,6 +282,11 @@ class Template:
                if k.startswith(("TOURNAMENT_", "OMP_", "OPENBLAS_", "MKL_", "LANG", "LC_"))
                or k in ("PATH",)}
         env["PYTHONPATH"] = os.pathsep.join(_import_roots())
+        named = os.environ.get("TOURNAMENT_PLUGINS", "")
+        if named:  # the template starts elsewhere: paths to plugin files made absolute
+            env["TOURNAMENT_PLUGINS"] = ",".join(
+                os.path.abspath(m.strip()) if m.strip().endswith(".py") or os.sep in m else m
+                for m in named.split(","))
         env[PLUGINS_BY_HAND_ENV] = json.dumps(_plugins_by_hand())
         env["PYTHONDONTWRITEBYTECODE"] = "1"
         env["HOME"] = "/tmp"
@@ -293,7 +298,9 @@ class Template:
             "namespaces" if self.protections.namespaces and os.geteuid() == 0 else "process")
         env[LEVEL_ENV] = self.level
         if self.bwrap:
-            binds = [*_python_paths(), *_import_roots()]
+            # The working directory is readable (a policy's or plugin's files may be there);
+            # the results database in it is hidden (``hide``).
+            binds = [*_python_paths(), *_import_roots(), os.path.realpath(os.getcwd())]
             command = [self.bwrap, *_bwrap_args(binds, {*hidden, *HIDDEN}), "--", *command]
         self.process = subprocess.Popen(
             command, pass_fds=[child.fileno()], stdin=subprocess.DEVNULL,

@@ -83,7 +83,7 @@ def test_failing_strategies_lose_and_the_run_goes_on(tmp_path, test_plugins):
         # A plugin plays in a process of its own (isolation auto): its death is its fault.
         assert rows["test-crasher", i]["status"] == "crash"
         assert rows["test-crasher", i]["at_fault"] == "defender"
-        assert "exit code 3" in rows["test-crasher", i]["message"]
+        assert "process died" in rows["test-crasher", i]["message"]
         assert rows["test-raiser", i]["status"] == "strategy_error"
         assert rows["test-raiser", i]["at_fault"] == "defender"
         assert rows["greedy", i]["status"] == "normal"
