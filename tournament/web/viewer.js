@@ -49,7 +49,8 @@
       if (e[0] < this.out[e[2]][0]) this.out[e[2]] = [e[0], e[1] === "interception" ?
                                                        "intercepted" : "infiltrated"];
     }
-    this.t = 0; this.playing = false; this.speed = 4; this.trail = -1; this.timer = null;
+    this.t = 0; this.frac = 0; this.playing = false; this.speed = 4; this.trail = -1;
+    this.timer = null;
     this.build();
     this.drawStatic();
     this.step(0);
@@ -256,16 +257,24 @@
   Viewer.prototype.status = function (i, t) {
     return this.out[i][0] <= t ? this.out[i][1] : "active";
   };
-  Viewer.prototype.xy = function (team, t, i) {
-    // Pixel centre of a unit at step t: its continuous position where the record has one.
-    var c = this.cell;
+  Viewer.prototype.xy = function (team, t, i, frac) {
+    // Pixel centre of a unit at step t + frac (0 <= frac < 1, between steps while playing):
+    // its continuous position where the record has one, else between sector centres.
+    var c = this.cell, W = this.width;
+    frac = t < this.steps ? frac || 0 : 0;
     if (this.traj && this.continuous) {
-      var n = team === "defender" ? this.nd : this.na, f = t * this.traj.sub;
-      var p = this.traj[team], k = (f * n + i) * 2;
-      return [(p[k + 1] + 0.5) * c, (p[k] + 0.5) * c];
+      var n = team === "defender" ? this.nd : this.na, f = (t + frac) * this.traj.sub;
+      var f0 = Math.floor(f), f1 = Math.min(f0 + 1, this.traj.frames - 1), w = f - f0;
+      var p = this.traj[team], k0 = (f0 * n + i) * 2, k1 = (f1 * n + i) * 2;
+      return [(p[k0 + 1] * (1 - w) + p[k1 + 1] * w + 0.5) * c,
+              (p[k0] * (1 - w) + p[k1] * w + 0.5) * c];
     }
-    var s = this.sector(team, t, i);
-    return [(s % this.width + 0.5) * c, (Math.floor(s / this.width) + 0.5) * c];
+    var s = this.sector(team, t, i), x = s % W + 0.5, y = Math.floor(s / W) + 0.5;
+    if (frac > 0) {
+      var q = this.sector(team, t + 1, i);
+      x += (q % W + 0.5 - x) * frac; y += (Math.floor(q / W) + 0.5 - y) * frac;
+    }
+    return [x * c, y * c];
   };
 
   Viewer.prototype.draw = function () {
@@ -324,7 +333,7 @@
     ctx.textAlign = "center"; ctx.textBaseline = "middle";
     ctx.font = "bold " + Math.max(8, Math.floor(c * 0.42)) + "px system-ui, sans-serif";
     function unit(team, i, colour, text) {
-      var p = self.xy(team, t, i);
+      var p = self.xy(team, t, i, self.frac);
       ctx.fillStyle = colour; ctx.beginPath(); ctx.arc(p[0], p[1], radius, 0, 2 * Math.PI);
       ctx.fill();
       ctx.strokeStyle = "#fff"; ctx.lineWidth = 1; ctx.stroke();
@@ -466,7 +475,7 @@
 
   Viewer.prototype.step = function (n) {
     var t = Math.max(0, Math.min(this.steps, Math.round(+n || 0)));
-    this.t = t;
+    this.t = t; this.frac = 0;
     this.scrub.value = t;
     this.stepNo.textContent = "step " + t + " / " + this.steps;
     this.root.setAttribute("data-step", t);
@@ -490,24 +499,31 @@
     return { step: t, defenders: at("defender", this.nd), attackers: at("attacker", this.na) };
   };
   Viewer.prototype.play = function () {
+    // Units glide between steps, one animation frame at a time; the tables, timeline and
+    // chart change when a step is reached.
     if (this.playing) return;
     if (this.t >= this.steps) this.step(0);
     this.playing = true; this.playButton.textContent = "pause";
-    var self = this;
-    this.timer = setInterval(function () {
-      if (self.t >= self.steps) { self.pause(); return; }
-      self.step(self.t + 1);
-    }, 1000 / this.speed);
+    var self = this, phase = this.t, last = null;
+    function tick(now) {
+      if (!self.playing) return;
+      phase += last === null ? 0 : (now - last) / 1000 * self.speed;
+      last = now;
+      if (phase >= self.steps) { self.pause(); self.step(self.steps); return; }
+      var n = Math.floor(phase);
+      if (n !== self.t) self.step(n);
+      self.frac = phase - n; self.draw();
+      self.timer = requestAnimationFrame(tick);
+    }
+    this.timer = requestAnimationFrame(tick);
   };
   Viewer.prototype.pause = function () {
-    if (this.timer) clearInterval(this.timer);
+    if (this.timer) cancelAnimationFrame(this.timer);
     this.timer = null; this.playing = false; this.playButton.textContent = "play";
+    if (this.frac) { this.frac = 0; this.draw(); }
   };
   Viewer.prototype.toggle = function () { if (this.playing) this.pause(); else this.play(); };
-  Viewer.prototype.setSpeed = function (s) {
-    this.speed = s; this.speedSelect.value = s;
-    if (this.playing) { this.pause(); this.play(); }
-  };
+  Viewer.prototype.setSpeed = function (s) { this.speed = s; this.speedSelect.value = s; };
   Viewer.prototype.hover = function (ev) {
     var box = this.canvas.getBoundingClientRect(), c = this.cell;
     var col = Math.floor((ev.clientX - box.left) / c), row = Math.floor((ev.clientY - box.top) / c);
