@@ -479,6 +479,8 @@
     this.scrub.value = t;
     this.stepNo.textContent = "step " + t + " / " + this.steps;
     this.root.setAttribute("data-step", t);
+    if (window.viewers && window.viewers.length === 1 && window.viewers[0] === this &&
+        history.replaceState) history.replaceState(null, "", "#step=" + t);
     this.draw(); this.drawTimeline(); this.drawChart(); this.drawSide();
     return t;
   };
@@ -577,6 +579,8 @@
     }
     window.viewer = window.viewers[0];
     Viewer.active = Viewer.active || window.viewer;
+    var linked = /step=(\d+)/.exec(location.hash);  // a page of one match: #step=N links a step
+    if (linked && window.viewers.length === 1) window.viewer.step(+linked[1]);
     window.viewerReadyMs = performance.now();  // for load-time measurements
   }
   window.RoboFlagViewer = { start: start, Viewer: Viewer };
