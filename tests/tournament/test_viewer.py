@@ -86,7 +86,7 @@ def test_the_viewer_in_a_browser_stands_units_where_the_record_says(cornell_reco
         assert page.js("window.viewer.current()") == 1
         page.js("document.dispatchEvent(new KeyboardEvent('keydown', {key: 'End'}))")
         assert page.js("window.viewer.current()") == record["steps"]
-        assert page.js("location.hash") == f"#step={record['steps']}"  # a link to the step
+        page.wait(f"location.hash === '#step={record['steps']}'")  # a link to the step
         page.js("window.viewer.step(0); window.viewer.setSpeed(32); window.viewer.play()")
         page.wait(f"!window.viewer.playing && window.viewer.current() === {record['steps']}")
         # The board is drawn: some of its pixels are the defenders' blue.

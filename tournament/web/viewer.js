@@ -479,8 +479,11 @@
     this.scrub.value = t;
     this.stepNo.textContent = "step " + t + " / " + this.steps;
     this.root.setAttribute("data-step", t);
-    if (window.viewers && window.viewers.length === 1 && window.viewers[0] === this &&
-        history.replaceState) history.replaceState(null, "", "#step=" + t);
+    if (window.viewers && window.viewers.length === 1 && window.viewers[0] === this) {
+      clearTimeout(this.linkTimer);  // the address follows once stepping stops (the browser
+      this.linkTimer = setTimeout(function () {  // refuses many address changes a second)
+        history.replaceState(null, "", "#step=" + t); }, 300);
+    }
     this.draw(); this.drawTimeline(); this.drawChart(); this.drawSide();
     return t;
   };
