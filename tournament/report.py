@@ -67,9 +67,10 @@ def _faults(matches: list[dict[str, Any]]) -> dict[str, int]:
     return dict(sorted(counts.items(), key=lambda kv: (-kv[1], kv[0])))
 
 
-def _summary_section(doc: Document, data: dict[str, Any], matches: list[dict[str, Any]]
-                     ) -> None:
-    """The result first: the best of each team, the game's value, who was at fault."""
+def headline(data: dict[str, Any], faults: dict[str, int]) -> list[tuple[str, str]]:
+    """A run's result in a few lines (what, then the text, `code` marked as in Markdown): the
+    best defender and attacker with their intervals and margins, the game's value and its
+    equilibrium mixtures, and the strategies at fault (``_faults``)."""
     boards = data["leaderboards"]
     lines = []
     if boards["defenders"]:
@@ -89,12 +90,9 @@ def _summary_section(doc: Document, data: dict[str, Any], matches: list[dict[str
         lines.append(f"Game value: {interval_text(game['value'])} infiltrations per match; "
                      f"equilibrium mixtures: defenders {mix['defenders']}, attackers "
                      f"{mix['attackers']} (Nash weights)")
-    faults = _faults(matches)
     lines.append("At fault: " + ("; ".join(f"`{k}` in {v} matches" for k, v in faults.items())
                                  if faults else "no strategy (every match ended normally)"))
-    doc.heading("Summary")
-    doc.table(["", "result (95 % bootstrap intervals over seeds)"],
-              [[line.split(": ", 1)[0], line.split(": ", 1)[1]] for line in lines])
+    return [(line.split(": ", 1)[0], line.split(": ", 1)[1]) for line in lines]
 
 
 def _margin(diff: dict[str, Any] | None, word: str) -> str:
@@ -163,7 +161,9 @@ def write_report(store: Store, run: Run, out: Path, *,
     doc.paragraph(f"{run.stored} of {run.total} matches stored; started {run.started}, "
                   f"finished {run.finished or 'not yet'}. Statuses: "
                   + ", ".join(f"{k} {v}" for k, v in sorted(data["statuses"].items())) + ".")
-    _summary_section(doc, data, matches)
+    doc.heading("Summary")
+    doc.table(["", "result (95 % bootstrap intervals over seeds)"],
+              [list(line) for line in headline(data, _faults(matches))])
     doc.paragraph("I: mean infiltrations per match, X: mean interceptions per match, with 95 % "
                   "bootstrap confidence intervals over seeds. A pairing that played the same "
                   "match on every seed (deterministic strategies from fixed starts) is said so "

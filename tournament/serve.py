@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import html
 import json
+import re
 import threading
 import time
 from collections.abc import Callable
@@ -204,9 +205,21 @@ class Site:
 
     def run_page(self, run_id: int, query: dict[str, str]) -> tuple[str, str]:
         """A run: leaderboards with intervals, the meta-game, pair tables, planning times."""
+        from tournament.report import headline
+
         with self.store() as store:
             run = store.run(run_id)
             data, counted = self.summary(store, run)
+            faults: dict[str, int] = {}
+            for d, a, team, n in store.db.execute(
+                    "SELECT defender, attacker, at_fault, COUNT(*) FROM matches WHERE run_id = ? "
+                    "AND status != 'normal' AND at_fault IS NOT NULL GROUP BY 1, 2, 3",
+                    (run.id,)):
+                key = f"{d if team == 'defender' else a} ({team})"
+                faults[key] = faults.get(key, 0) + n
+        faults = dict(sorted(faults.items(), key=lambda kv: (-kv[1], kv[0])))
+        summary_rows = [[esc(what), re.sub(r"`([^`]+)`", r"<code>\1</code>", esc(text))]
+                        for what, text in headline(data, faults)]
         out = [f"<h1>Run {esc(run.name)}</h1>",
                f"<p>{run.stored} of {run.total} matches stored"
                + (f" (the tables count {counted}; they catch up as the run goes on)"
@@ -216,6 +229,7 @@ class Site:
                   "<span class='bad'>unfinished</span>")
                + f". <a href='/matches/{run.id}'>Matches</a> · "
                f"<a href='/compare/{run.id}'>Compare two strategies</a></p>",
+               _table(["", "result (95 % bootstrap intervals over seeds)"], summary_rows),
                "<p class='note'>95 % bootstrap intervals over seeds. vs next: the paired "
                "difference in infiltrations to the one ranked below; * where its interval "
                "excludes 0.</p>"]

@@ -31,7 +31,8 @@ def test_every_page_reads_the_database_and_never_writes_it(db):
     site = Site(db)
     pages = {
         "/": ["web", "4 / 4"],
-        "/run/1": ["Defenders (fewest infiltrations allowed first)", "Meta-game", "Game value",
+        "/run/1": ["Best defender", "<code>greedy</code>", "At fault",
+                   "Defenders (fewest infiltrations allowed first)", "Meta-game", "Game value",
                    "Pair tables", "Planning time per step", "[", "vs next"],
         "/matches/1?defender=stay": ["2 matches match the filters", "/match/"],
         "/compare/1?first=greedy&second=stay": ["greedy minus stay", "paired matches"],
