@@ -179,6 +179,7 @@ class Site:
         if data is None:
             data = summary(store.summary_table(run.id),
                            store.planning_sample(run.id, PLANNING_SAMPLE))
+        data = {**data, "faults": _faults(store, run.id)}
         with self.lock:
             self.summaries[run.id] = (key, data, time.monotonic(), time.monotonic() - started)
         return data, key[0]
@@ -210,16 +211,8 @@ class Site:
         with self.store() as store:
             run = store.run(run_id)
             data, counted = self.summary(store, run)
-            faults: dict[str, int] = {}
-            for d, a, team, n in store.db.execute(
-                    "SELECT defender, attacker, at_fault, COUNT(*) FROM matches WHERE run_id = ? "
-                    "AND status != 'normal' AND at_fault IS NOT NULL GROUP BY 1, 2, 3",
-                    (run.id,)):
-                key = f"{d if team == 'defender' else a} ({team})"
-                faults[key] = faults.get(key, 0) + n
-        faults = dict(sorted(faults.items(), key=lambda kv: (-kv[1], kv[0])))
         summary_rows = [[esc(what), re.sub(r"`([^`]+)`", r"<code>\1</code>", esc(text))]
-                        for what, text in headline(data, faults)]
+                        for what, text in headline(data, data["faults"])]
         out = [f"<h1>Run {esc(run.name)}</h1>",
                f"<p>{run.stored} of {run.total} matches stored"
                + (f" (the tables count {counted}; they catch up as the run goes on)"
@@ -449,6 +442,17 @@ class Site:
         back = (f"<p style='font:13px system-ui'><a href='/matches/{run_id}'>&larr; matches "
                 f"of run {run_id}</a> · <a href='/'>runs</a></p>")
         return page.replace("<body class='rfv-page'>", f"<body class='rfv-page'>{back}", 1)
+
+
+def _faults(store: Store, run_id: int) -> dict[str, int]:
+    """Matches each strategy was at fault in (``strategy (team)`` -> count), most first."""
+    faults: dict[str, int] = {}
+    for d, a, team, n in store.db.execute(
+            "SELECT defender, attacker, at_fault, COUNT(*) FROM matches WHERE run_id = ? AND "
+            "status != 'normal' AND at_fault IS NOT NULL GROUP BY 1, 2, 3", (run_id,)):
+        key = f"{d if team == 'defender' else a} ({team})"
+        faults[key] = faults.get(key, 0) + n
+    return dict(sorted(faults.items(), key=lambda kv: (-kv[1], kv[0])))
 
 
 class Handler(BaseHTTPRequestHandler):

@@ -95,7 +95,7 @@ def test_the_live_page_shows_a_match_stored_after_it_was_opened(db, tmp_path, br
         assert page.js("document.querySelectorAll('main tbody tr').length") == 4
         with Store(live) as store:  # a run going on: one more match stored
             row = next(store.matches(1, records=True))
-            row["seed_index"] = 7
+            row.update(seed_index=7, status="timeout", at_fault="attacker")
             assert store.add_match(1, row)
             new = store.db.execute("SELECT MAX(id) FROM matches").fetchone()[0]
         page.wait(f"document.querySelector(\"a[href='/match/{new}']\")", timeout=10)
@@ -104,6 +104,8 @@ def test_the_live_page_shows_a_match_stored_after_it_was_opened(db, tmp_path, br
         page.wait("window.viewer && window.viewer.steps >= 1")
         assert page.js("window.viewer.positions(0)")["defenders"][0]["sector"] == (
             row["record"]["defender_positions"][0][0])
+        run_page = Site(live).respond("/run/1").body.decode()
+        assert "<code>drone (attacker)</code> in 1 matches" in run_page
     finally:
         page.close()
         server.shutdown()
