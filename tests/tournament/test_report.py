@@ -116,6 +116,13 @@ def test_report_in_a_headless_browser(run_db, tmp_path, browser):
         match = int(titles[0].split("(match ")[1].split(")")[0])
         with Store(run_db, readonly=True) as store:
             record = store.match_record(match)
+        # Keys scroll the page until a viewer is chosen, then drive that one.
+        page.js("document.dispatchEvent(new KeyboardEvent('keydown', {key: 'End'}))")
+        assert page.js("window.viewers[1].current()") == 0
+        page.js("window.viewers[1].root.focus();"
+                "document.activeElement.dispatchEvent(new KeyboardEvent('keydown', "
+                "{key: 'End', bubbles: true}))")
+        assert page.js("window.viewers[1].current()") == page.js("window.viewers[1].steps")
         page.js(f"window.viewers[0].step({record['steps']})")
         assert [u["sector"] for u in page.js("window.viewers[0].positions()")["attackers"]] == (
             record["attacker_positions"][-1])

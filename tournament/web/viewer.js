@@ -552,6 +552,8 @@
   function onKey(ev) {
     var v = Viewer.active || window.viewer;
     if (!v) return;
+    // A page of several viewers (a report) keeps its keys for scrolling until one is chosen.
+    if (window.viewers.length > 1 && !v.root.contains(document.activeElement)) return;
     var tag = ev.target && ev.target.tagName;
     if (tag === "INPUT" && ev.target.type !== "checkbox" || tag === "SELECT" ||
         tag === "TEXTAREA") return;
