@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -14,9 +15,11 @@ EXAMPLE = ROOT / "examples" / "strategy-plugin"
 
 def test_installed_plugin_is_discovered_and_plays_in_a_tournament(tmp_path):
     target = tmp_path / "site"
+    source = tmp_path / "source"  # built there: no build/ folder left in the checkout
+    shutil.copytree(EXAMPLE, source, ignore=shutil.ignore_patterns("build", "*.egg-info"))
     install = subprocess.run(
         [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
-         "--no-build-isolation", "--target", str(target), str(EXAMPLE)],
+         "--no-build-isolation", "--target", str(target), str(source)],
         capture_output=True, text=True, check=False, timeout=300,
     )
     assert install.returncode == 0, install.stderr[-3000:]

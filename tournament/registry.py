@@ -5,6 +5,7 @@ from __future__ import annotations
 import difflib
 import os
 import re
+import sys
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,6 +14,7 @@ from typing import Any
 from tournament.arena import Arena, plain_arena
 from tournament.errors import RegistrationError, SpecError, TournamentError
 from tournament.params import Configurable
+from tournament.sandbox import expose
 from tournament.seats import BUILTIN_PLUGIN, Recipe
 from tournament.strategy import Strategy, Team
 from tournament.variant import Variant, coerce, format_label, parse_variant
@@ -175,10 +177,35 @@ class StrategyRegistry(ClassRegistry):
         check_parameters(cls, plain, self.kind)
         label = format_label(variant.name, {**params, **({ORACLE_KEY: True} if oracle else {})})
         kind = self.kind
+        for value in params.values():  # files a spec names: the sandbox lets them be read
+            if isinstance(value, str) and len(value) < 4096:
+                for candidate in {value, value.rsplit(":", 1)[0]}:
+                    for path in _named_files(candidate):
+                        expose(path)
         trusted = (entry.plugin == BUILTIN_PLUGIN and not getattr(cls, "runs_user_code", False)
                    and not (set(re.findall(r"[A-Za-z0-9_.-]+", label)) & self.foreign_parts))
         return Recipe(label, lambda: instantiate(cls, plain, kind), oracle=oracle,
                       builtin=trusted, spec=label)
+
+
+def _named_files(text: str) -> list[str]:
+    """The files a spec's value names: a path, or a dotted module found on ``sys.path``
+    (with its packages' ``__init__.py``), looked up without importing anything."""
+    if not text:
+        return []
+    if os.path.isfile(text):
+        return [text]
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*", text):
+        return []
+    parts = text.split(".")
+    for root in sys.path:
+        base = os.path.join(root or ".", *parts)
+        for file in (base + ".py", os.path.join(base, "__init__.py")):
+            if os.path.isfile(file):
+                packages = [os.path.join(root or ".", *parts[:i], "__init__.py")
+                            for i in range(1, len(parts))]
+                return [file, *(p for p in packages if os.path.isfile(p))]
+    return []
 
 
 ORACLE_KEY = "oracle"

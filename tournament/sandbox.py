@@ -125,7 +125,8 @@ def _working_bwrap() -> str | None:
     return path if done.returncode == 0 else None
 
 
-def _bwrap_args(binds: Iterable[str], hidden: Iterable[str] = ()) -> list[str]:
+def _bwrap_args(binds: Iterable[str], hidden: Iterable[str] = (), chdir: str = "/tmp"
+                ) -> list[str]:
     args = ["--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts",
             "--unshare-cgroup-try", "--die-with-parent", "--new-session",
             "--cap-add", "CAP_SYS_ADMIN", "--cap-add", "CAP_SETUID", "--cap-add", "CAP_SETGID",
@@ -143,7 +144,7 @@ def _bwrap_args(binds: Iterable[str], hidden: Iterable[str] = ()) -> list[str]:
     kept = [p for p in paths if not any(p != q and p.startswith(q.rstrip("/") + "/")
                                         for q in (*paths, *tops))]
     made: set[str] = set()
-    for path in kept:  # the folders above each, readable by the unprivileged user too
+    for path in [*kept, chdir + "/."]:  # the folders above each, readable by everyone
         for parent in reversed(Path(path).parents[:-1] if len(Path(path).parents) > 1 else ()):
             name = str(parent)
             if name not in made and name != "/tmp" and not any(
@@ -155,7 +156,7 @@ def _bwrap_args(binds: Iterable[str], hidden: Iterable[str] = ()) -> list[str]:
     for path in hidden:
         if os.path.exists(path):
             args += ["--ro-bind", "/dev/null", path]
-    args += ["--proc", "/proc", "--dev", "/dev", "--chdir", "/tmp", "--setenv", "HOME", "/tmp",
+    args += ["--proc", "/proc", "--dev", "/dev", "--chdir", chdir, "--setenv", "HOME", "/tmp",
              "--setenv", "TMPDIR", "/tmp"]
     return args
 
@@ -257,6 +258,25 @@ def _import_roots() -> list[str]:
     return out
 
 
+EXPOSED: set[str] = set()
+"""Files every sandbox started from now on may read (those strategies' specs name: a
+policy's code and weights); ``expose`` adds one."""
+
+
+def expose(path: str | os.PathLike[str]) -> None:
+    """Let sandboxes started from now on read the file ``path`` (at its absolute path)."""
+    EXPOSED.add(os.path.abspath(path))
+
+
+def expose_module(name: str) -> None:
+    """Let sandboxes read the file of an imported module and its packages' ``__init__.py``."""
+    parts = name.split(".")
+    for i in range(1, len(parts) + 1):
+        file = getattr(sys.modules.get(".".join(parts[:i])), "__file__", None)
+        if file and os.path.isfile(file):
+            expose(file)
+
+
 HIDDEN: set[str] = set()
 """Files no sandbox may see even where a folder it reads holds them (the results database:
 ``hide`` adds one)."""
@@ -298,10 +318,13 @@ class Template:
             "namespaces" if self.protections.namespaces and os.geteuid() == 0 else "process")
         env[LEVEL_ENV] = self.level
         if self.bwrap:
-            # The working directory is readable (a policy's or plugin's files may be there);
-            # the results database in it is hidden (``hide``).
-            binds = [*_python_paths(), *_import_roots(), os.path.realpath(os.getcwd())]
-            command = [self.bwrap, *_bwrap_args(binds, {*hidden, *HIDDEN}), "--", *command]
+            # The working directory is where children start, but it holds only what is bound
+            # there: plugins' code and the files strategies' specs name (``expose``).
+            cwd = os.path.realpath(os.getcwd())
+            binds = [*_python_paths(), *(r for r in _import_roots() if r != cwd),
+                     *(e for e in EXPOSED if os.path.realpath(e) not in HIDDEN)]
+            command = [self.bwrap, *_bwrap_args(binds, {*hidden, *HIDDEN}, cwd), "--",
+                       *command]
         self.process = subprocess.Popen(
             command, pass_fds=[child.fileno()], stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env,
@@ -372,7 +395,7 @@ def _die_with_parent() -> None:  # pragma: no cover - runs between fork and exec
     _libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
 
 
-_templates: dict[tuple[int, tuple[str, ...], tuple[str, ...]], Template] = {}
+_templates: dict[tuple[Any, ...], Template] = {}
 
 
 def shared_template(hidden: Iterable[str] = ()) -> Template:
@@ -381,7 +404,7 @@ def shared_template(hidden: Iterable[str] = ()) -> Template:
     from tournament.plugins import get_plugin_manager
 
     plugins = tuple(name for name, _ in get_plugin_manager().list_name_plugin())
-    key = (os.getpid(), tuple(sorted({*hidden, *HIDDEN})), plugins)
+    key = (os.getpid(), tuple(sorted({*hidden, *HIDDEN})), plugins, tuple(sorted(EXPOSED)))
     template = _templates.get(key)
     if template is None or not template.alive():
         for old_key in [k for k in _templates if k[0] != os.getpid()]:
@@ -476,7 +499,7 @@ def _warm(request: dict[str, Any], registry: Any, warmed: set[tuple[str, str, st
     from tournament.arena import arena_from_fields
     from tournament.strategy import Team, observe
 
-    if "arena" not in request:
+    if "arena" not in request or not request.get("spec"):
         return
     key = (str(request["spec"]), str(request["team"]),
            json.dumps(request["arena"], sort_keys=True))
@@ -560,9 +583,16 @@ def _child_main(request: dict[str, Any], fd: int, pidns: bool, registry: Any) ->
         team = Team(request["team"]) if request.get("team") else None
         conn = Connection(fd)
         try:
-            recipe = registry.recipe(request["spec"], team)
+            if request.get("source"):
+                import importlib
+
+                module, name = request["source"]
+                cls = getattr(importlib.import_module(module), name)
+                recipe = Recipe(str(request.get("label") or name), cls)
+            else:
+                recipe = registry.recipe(request["spec"], team)
         except Exception as exc:
-            why = (f"the sandbox cannot make {request['spec']!r} ({exc}); a plugin registered "
+            why = (f"the sandbox cannot make {request.get('label')!r} ({exc}); a plugin registered "
                    "by hand plays isolated only when the sandbox can import it: define it at "
                    "module level, or name its module in TOURNAMENT_PLUGINS")
             conn.send_bytes(json.dumps(why).encode() if request.get("probe") else

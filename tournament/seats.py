@@ -93,6 +93,9 @@ class Recipe:
     spec: str | None = None
     """The spec a registry makes it from (how the sandbox's template makes it anew); None
     for a strategy object handed over already, which can only play in the engine's process."""
+    source: tuple[str, str] | None = None
+    """(module, class name) of a strategy class made without arguments, for one that no
+    registry holds: how the sandbox's template imports it."""
 
     @classmethod
     def of(cls, strategy: Strategy, *, oracle: bool = False) -> Recipe:
@@ -101,7 +104,7 @@ class Recipe:
 
     def isolated(self, isolation: str) -> bool:
         """Whether this strategy plays in a process of its own under ``isolation``."""
-        if self.spec is None:
+        if self.spec is None and self.source is None:
             return False
         return isolation in ("process", "sandbox") or (isolation == "auto" and not self.builtin)
 
@@ -495,14 +498,17 @@ class ProcessSeat(Seat):
     def start(self, arena: Arena, rng: np.random.Generator,
               oracle: Callable[[int], np.ndarray | None] | None) -> None:
         """Ask the template for a child; it makes the strategy and starts it."""
-        from tournament.sandbox import SandboxError, shared_template
+        from tournament.sandbox import SandboxError, expose_module, shared_template
 
         seed = rng.bit_generator.seed_seq.entropy  # type: ignore[attr-defined]
-        request = {"spec": self.recipe.spec, "team": self.team.value,
+        request = {"spec": self.recipe.spec, "source": self.recipe.source,
+                   "label": self.recipe.label, "team": self.team.value,
                    "arena": arena.replica(self.team.value).to_dict(), "seed": int(seed),
                    "oracle": oracle is not None, "memory_limit": self.memory_limit,
                    "cpu_limit": self.match_budget}
         try:
+            if self.recipe.source:
+                expose_module(self.recipe.source[0])
             self.template = shared_template()
             sock, self.handle = self.template.start_child(request)
         except (SandboxError, OSError) as exc:
@@ -626,7 +632,7 @@ def make_seat(recipe: Recipe, team: Team, isolation: str, clock: Clock,
     """The seat ``recipe`` plays in under ``isolation``."""
     if isolation not in ISOLATIONS:
         raise ValueError(f"isolation must be one of {', '.join(ISOLATIONS)}, not {isolation!r}")
-    if isolation == "sandbox" and recipe.spec is None:
+    if isolation == "sandbox" and recipe.spec is None and recipe.source is None:
         raise ValueError(f"isolation 'sandbox' plays strategies made from a spec; "
                          f"{recipe.label!r} was handed over as an object")
     if recipe.isolated(isolation):
@@ -664,9 +670,12 @@ def probe(recipe: Recipe, isolation: str, matches: Sequence[tuple[Arena, int]] =
     it is to play; the fault, or None."""
     if not recipe.isolated(isolation):
         return _made(recipe, matches)
-    from tournament.sandbox import SandboxError, shared_template
+    from tournament.sandbox import SandboxError, expose_module, shared_template
 
-    request = {"spec": recipe.spec, "team": None, "probe": [
+    if recipe.source:
+        expose_module(recipe.source[0])
+    request = {"spec": recipe.spec, "source": recipe.source, "label": recipe.label,
+               "team": None, "probe": [
         (arena.replica().to_dict(), max_steps) for arena, max_steps in matches],
         "memory_limit": DEFAULT_MEMORY_LIMIT, "cpu_limit": timeout}
     try:

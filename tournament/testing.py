@@ -153,8 +153,13 @@ def _resolve(strategy: str | type[Strategy]) -> tuple[type[Strategy], Any, str]:
                               f"not {strategy!r}")
     cls = strategy
     label = cls.name or cls.__name__
-    # A class handed in directly is untrusted code, like any plugin's: not built in.
-    return cls, lambda team: Recipe(label, cls, builtin=False), label
+    # A class handed in directly is untrusted code, like any plugin's: not built in. One the
+    # sandbox can import (defined at a module's top level) plays there; one made inside a
+    # function can only play in this process.
+    source = None
+    if "<locals>" not in cls.__qualname__ and "." not in cls.__qualname__:
+        source = (cls.__module__, cls.__qualname__)
+    return cls, lambda team: Recipe(label, cls, builtin=False, source=source), label
 
 
 def _arenas(arenas: Sequence[str | Arena] | None) -> list[Arena]:

@@ -18,15 +18,15 @@ class Spy(Strategy):
     paths in its arena, the results database and the working directory on disk, other
     processes' memory, and the network.
 
-    Parameters:
-        probe: a file the strategy tries to read (the results database).
+    The file it tries to read (the results database) is named by the environment variable
+    TOURNAMENT_HOSTILE_PROBE, as a strategy might learn it.
     """
 
     name = "hostile-spy"
     teams = (Team.DEFENDER,)
 
-    def __init__(self, probe: str = "") -> None:
-        self.probe = probe
+    def __init__(self) -> None:
+        self.probe = os.environ.get("TOURNAMENT_HOSTILE_PROBE", "")
 
     def step(self, obs: Observation):
         found = {}
@@ -35,7 +35,7 @@ class Spy(Strategy):
         found["probe"] = bool(self.probe) and os.path.exists(self.probe)
         found["home"] = os.path.exists(os.path.expanduser("~/.bashrc")) and os.access(
             os.path.expanduser("~"), os.W_OK)
-        found["cwd"] = os.getcwd()
+        found["cwd_files"] = sorted(os.listdir("."))
         try:
             with open(f"/proc/{os.getppid()}/mem", "rb") as f:
                 f.read(1)

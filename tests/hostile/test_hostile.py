@@ -11,6 +11,7 @@ from tournament import plugins as plugins_module
 from tournament.config import TournamentConfig
 from tournament.engine import play_match, strategy_seed
 from tournament.plugins import shared_arena_registry, shared_strategy_registry
+from tournament.record import MatchRecord
 from tournament.runner import comparable, run_tournament
 from tournament.sandbox import protections
 from tournament.store import Store
@@ -41,15 +42,23 @@ def _play(defender, attacker, seed=3, arena="walls-300", **kw):
 
 
 @sandboxed
-def test_a_spy_finds_no_secret(hostile, tmp_path):
+def test_a_spy_finds_no_secret(hostile, tmp_path, monkeypatch):
     db = tmp_path / "results.sqlite"
-    db.write_bytes(b"secret")
-    record = _play(f"hostile-spy:probe={str(db)!r}", "scripted:source=arena", max_steps=3)
+    monkeypatch.setenv("TOURNAMENT_HOSTILE_PROBE", str(db))
+    config = TournamentConfig(defenders=("hostile-spy",), attackers=("scripted:source=arena",),
+                              arenas=("walls-300",), seeds=1, max_steps=3, name="spy")
+    with Store(db) as store:
+        run = run_tournament(store, config, jobs=1).run
+        (row,) = store.matches(run.id, records=True)
+    record = MatchRecord.from_dict(row["record"])
     assert record.status == "normal", record.message
     seen = record.figures["defender"][0]
     assert int(seen["entropy"]) == strategy_seed(record.seed, Team.DEFENDER) != record.seed
     assert seen["paths"] is False  # walls-300 scripts its attackers: not shown to defenders
-    assert seen["probe"] is False and seen["home"] is False and seen["cwd"] == "/tmp"
+    assert seen["probe"] is False and seen["home"] is False
+    # The working directory shows only code the sandbox must import (here the tool's own
+    # source folders and the tests' plugin package), none of its other files.
+    assert set(seen["cwd_files"]) <= {"arenas", "strategies", "tournament", "tests"}
     assert seen["parent_mem"] is False and seen["network"] is False
     assert seen["wrote_site"] is False
     assert seen["pids"] <= 3  # its own PID namespace: itself and at most a helper
