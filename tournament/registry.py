@@ -190,7 +190,7 @@ class StrategyRegistry(ClassRegistry):
 
 def _named_files(text: str) -> list[str]:
     """The files a spec's value names: a path, or a dotted module found on ``sys.path``
-    (with its packages' ``__init__.py``), looked up without importing anything."""
+    (its top-level package's folder), looked up without importing anything."""
     if not text:
         return []
     if os.path.isfile(text):
@@ -202,9 +202,7 @@ def _named_files(text: str) -> list[str]:
         base = os.path.join(root or ".", *parts)
         for file in (base + ".py", os.path.join(base, "__init__.py")):
             if os.path.isfile(file):
-                packages = [os.path.join(root or ".", *parts[:i], "__init__.py")
-                            for i in range(1, len(parts))]
-                return [file, *(p for p in packages if os.path.isfile(p))]
+                return [os.path.join(root or ".", parts[0]) if len(parts) > 1 else file]
     return []
 
 

@@ -264,17 +264,18 @@ policy's code and weights); ``expose`` adds one."""
 
 
 def expose(path: str | os.PathLike[str]) -> None:
-    """Let sandboxes started from now on read the file ``path`` (at its absolute path)."""
+    """Let sandboxes started from now on read ``path``, a file or folder (at its absolute
+    path)."""
     EXPOSED.add(os.path.abspath(path))
 
 
 def expose_module(name: str) -> None:
-    """Let sandboxes read the file of an imported module and its packages' ``__init__.py``."""
-    parts = name.split(".")
-    for i in range(1, len(parts) + 1):
-        file = getattr(sys.modules.get(".".join(parts[:i])), "__file__", None)
-        if file and os.path.isfile(file):
-            expose(file)
+    """Let sandboxes read an imported module's code: its top-level package's folder (what
+    the module imports beside it), or the module's file when it stands alone."""
+    top = sys.modules.get(name.split(".")[0])
+    file = getattr(top, "__file__", None)
+    if file and os.path.isfile(file):
+        expose(os.path.dirname(file) if hasattr(top, "__path__") else file)
 
 
 HIDDEN: set[str] = set()
@@ -307,7 +308,10 @@ class Template:
             env["TOURNAMENT_PLUGINS"] = ",".join(
                 os.path.abspath(m.strip()) if m.strip().endswith(".py") or os.sep in m else m
                 for m in named.split(","))
-        env[PLUGINS_BY_HAND_ENV] = json.dumps(_plugins_by_hand())
+        by_hand = _plugins_by_hand()
+        for _, module_name, _ in by_hand:
+            expose_module(str(module_name))
+        env[PLUGINS_BY_HAND_ENV] = json.dumps(by_hand)
         env["PYTHONDONTWRITEBYTECODE"] = "1"
         env["HOME"] = "/tmp"
         command = [sys.executable, "-c",
