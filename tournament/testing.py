@@ -14,11 +14,15 @@ isolation a tournament gives it, and says in plain words what is wrong.
 from __future__ import annotations
 
 import inspect
+import random
 import types
 import typing
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from typing import Any
+
+import numpy as np
 
 from tournament.arena import Arena
 from tournament.engine import DEFAULT_TIME_LIMIT
@@ -127,7 +131,12 @@ def check_strategy(
     report.problems += static_problems(cls)
     opponents = {**OPPONENTS, **(opponents or {})}
     registry = shared_strategy_registry()
-    for team in cls.teams if isinstance(cls.teams, (tuple, list)) else ():
+    teams = cls.teams if isinstance(cls.teams, (tuple, list)) else ()
+    if not teams:
+        report.problems.append(Problem("registration", f"{cls.__name__}.teams does not name its "
+                                       "teams as a tuple of Team members, so no match was "
+                                       "played"))
+    for team in teams:
         try:
             recipe = recipes(team)
         except TournamentError as exc:
@@ -244,8 +253,11 @@ def _check_match(report: CheckReport, recipe: Recipe, enemy: Recipe, team: Team,
                                        f"{fault}", **where))
         return
     seats = {team: recipe, team.enemy: enemy}
-    records = [play(arena, seats[Team.DEFENDER], seats[Team.ATTACKER], seed, **options)
-               for _ in range(2)]
+    records = []
+    for twice in range(2):
+        with _global_random_state(twice):
+            records.append(play(arena, seats[Team.DEFENDER], seats[Team.ATTACKER], seed,
+                                **options))
     first = records[0]
     times = first.planning_time[team.value] or [0.0]
     report.played.append(Played(arena.name, team.value, first.status, first.steps,
@@ -265,6 +277,24 @@ def _check_match(report: CheckReport, recipe: Recipe, enemy: Recipe, team: Team,
         report.problems.append(Problem("slow", f"its slowest step took {max(times):.3f} s, more "
                                        f"than {SLOW_SHARE:.0%} of the {time_limit:g} s limit "
                                        f"(mean {sum(times) / len(times):.3f} s)", **where))
+
+
+@contextmanager
+def _global_random_state(k: int) -> Iterator[None]:
+    """Global random states of this process seeded by ``k`` (restored after): a strategy that
+    draws from them instead of ``self.rng`` plays differently each time, also in a process
+    forked from this one."""
+    kept = random.getstate(), np.random.get_state()
+    random.seed(_GLOBAL_SEED + k)
+    np.random.seed(_GLOBAL_SEED + k)
+    try:
+        yield
+    finally:
+        random.setstate(kept[0])
+        np.random.set_state(kept[1])
+
+
+_GLOBAL_SEED = 7_919
 
 
 def _plain_message(record: MatchRecord) -> str:

@@ -164,3 +164,33 @@ def test_bad_input_raises_a_tournament_error():
         check_strategy("no-such-strategy")
     with pytest.raises(TournamentError, match="Strategy subclass"):
         check_strategy(object)  # type: ignore[arg-type]
+
+
+class NumpyDrunk(Drunk):
+    """Moves at random, from numpy's global random state."""
+
+    name = "numpy-drunk"
+
+    def step(self, obs: Observation):
+        import numpy as np
+
+        return [int(np.random.choice(candidates(self.arena, s, defender=False))) if on
+                else int(s) for s, on in zip(obs.own, obs.own_active, strict=True)]
+
+
+def test_numpy_global_random_state_is_caught_in_a_process_of_its_own():
+    import numpy as np
+
+    before = np.random.get_state()[1].copy()
+    report = check_strategy(NumpyDrunk, arenas=["small"], max_steps=20)
+    assert kinds(report) == ["nondeterministic"]
+    assert (np.random.get_state()[1] == before).all()  # the caller's global state is kept
+
+
+def test_teams_that_are_not_declared_are_a_problem():
+    class Nowhere(Holder):
+        """Plays nowhere."""
+
+        teams = ()
+
+    assert "registration" in kinds(check_strategy(Nowhere, **FAST))
