@@ -33,6 +33,7 @@ from tournament.record import MatchRecord
 from tournament.registry import StrategyRegistry
 from tournament.seats import DEFAULT_MEMORY_LIMIT, Recipe, probe
 from tournament.strategy import Strategy, Team
+from tournament.variant import parse_variant
 
 SHIPPED_ARENAS = "tournament.arenas"
 """The plugin that registers the arenas shipped with the tool."""
@@ -155,8 +156,8 @@ def _resolve(strategy: str | type[Strategy]) -> tuple[type[Strategy], Any, str]:
     if isinstance(strategy, str):
         registry = shared_strategy_registry()
         first = registry.recipe(strategy)  # checks the spec: bad input raises here
-        name = strategy.split(":", 1)[0].strip()
-        return registry.get(name), lambda team: registry.recipe(strategy, team), first.label
+        cls = registry.get(parse_variant(strategy).name)
+        return cls, lambda team: registry.recipe(strategy, team), first.label
     if not (isinstance(strategy, type) and issubclass(strategy, Strategy)):
         raise TournamentError(f"check_strategy takes a strategy spec or a Strategy subclass, "
                               f"not {strategy!r}")
