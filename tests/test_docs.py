@@ -47,3 +47,9 @@ def test_the_site_builds_strictly(tmp_path):
     assert "usage: tournament check" in cli
     api = (tmp_path / "site" / "api" / "index.html").read_text()
     assert "check_strategy" in api and "resolve_clashes" in api
+
+
+def test_rendering_leaves_the_terminal_width_alone(monkeypatch):
+    monkeypatch.delenv("COLUMNS", raising=False)
+    load_hook().render()
+    assert "COLUMNS" not in os.environ

@@ -15,15 +15,22 @@ MARKER = "<!-- cli-reference -->"
 
 def render() -> str:
     """The help of the tool and of each of its commands, as Markdown."""
-    os.environ["COLUMNS"] = "100"  # argparse wraps to the terminal's width: make it fixed
     from tournament.cli import build_parser
 
-    parser = build_parser()
-    (sub,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
-    parts = ["## tournament", "", "```text", parser.format_help().rstrip(), "```", ""]
-    for name, command in sub.choices.items():
-        parts += [f"## tournament {name}", "", "```text", command.format_help().rstrip(), "```",
-                  ""]
+    kept = os.environ.get("COLUMNS")
+    os.environ["COLUMNS"] = "100"  # argparse wraps to the terminal's width: make it fixed
+    try:
+        parser = build_parser()
+        (sub,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+        parts = ["## tournament", "", "```text", parser.format_help().rstrip(), "```", ""]
+        for name, command in sub.choices.items():
+            parts += [f"## tournament {name}", "", "```text", command.format_help().rstrip(),
+                      "```", ""]
+    finally:
+        if kept is None:
+            del os.environ["COLUMNS"]
+        else:
+            os.environ["COLUMNS"] = kept
     return "\n".join(parts)
 
 
