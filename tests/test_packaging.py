@@ -17,6 +17,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.test_guide import FOLDER, blocks
+
 pytestmark = pytest.mark.packaging
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -143,3 +145,11 @@ def test_the_wheel_installed_in_a_fresh_venv_runs(dists, tmp_path):
     assert (work / "report" / "index.html").is_file()
     steps = _run([str(python), "-c", RL_SMOKE], cwd=work, env=env).stdout
     assert int(steps) > 0
+
+    # The guide's one-file route, as written, with nothing but the installed tool.
+    (plugin,) = [code for _, title, code in blocks() if title == "hold.py"]
+    (commands,) = [code for _, title, code in blocks() if title == f"{FOLDER}hold.py"]
+    (work / "hold.py").write_text(plugin)
+    env["PATH"] = os.pathsep.join([str(venv / "bin"), env.get("PATH", "")])
+    out = _run(["bash", "-euo", "pipefail", "-c", commands], cwd=work, env=env).stdout
+    assert "plugin hold.py" in out and "no problems" in out

@@ -8,6 +8,7 @@ from tournament import engine as simple
 from tournament.arena import Arena
 from tournament.cornell import CornellOptions, engine_from_spec, play_cornell
 from tournament.engine import DEFAULT_TIME_LIMIT
+from tournament.plugins import shared_arena_registry, shared_strategy_registry
 from tournament.record import MatchRecord
 from tournament.seats import DEFAULT_MEMORY_LIMIT, Recipe
 from tournament.strategy import Strategy, Team
@@ -59,8 +60,6 @@ def play_match(
     ``"none"`` (every strategy in this process), ``"process"`` or ``"auto"`` (plugin
     strategies in a process of their own, as a tournament plays them). A failing strategy
     ends the match (its ``status`` and ``at_fault`` say so), never the caller."""
-    from tournament.plugins import shared_arena_registry, shared_strategy_registry
-
     if isinstance(arena, str):
         arena = shared_arena_registry().resolve(arena)
     seats: dict[Team, Strategy | Recipe] = {}
