@@ -50,3 +50,23 @@ def test_the_rl_module_names_the_extra_to_install():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, timeout=60).stdout
     assert "pip install 'roboflag-tournament[rl]'" in out
+
+
+@pytest.mark.parametrize("module", [tournament, tournament.rl])
+def test_type_checkers_see_what_run_time_loads(module):
+    """The TYPE_CHECKING block imports each public name from the module __getattr__ loads it
+    from, and __all__ lists exactly the public names."""
+    import ast
+    import inspect
+
+    tree = ast.parse(inspect.getsource(module))
+    (block,) = [n for n in tree.body if isinstance(n, ast.If)
+                and getattr(n.test, "id", None) == "TYPE_CHECKING"]
+    seen = {alias.name: node.module for node in ast.walk(block)
+            if isinstance(node, ast.ImportFrom) for alias in node.names}
+    face = module._FACE
+    assert {k: v for k, v in seen.items() if k in face} == face
+    modules = set(getattr(module, "_MODULES", ()))
+    assert set(seen) == set(face) | modules
+    eager = {n for n in module.__all__ if n not in face and n not in modules}
+    assert all(n in vars(module) for n in eager)
