@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
+from contextlib import nullcontext
 from typing import Any
 
 from rich.console import Console
@@ -43,12 +45,13 @@ def cmd_check(args: argparse.Namespace, console: Console) -> int:
     kwargs: dict[str, Any] = {}
     if args.memory_limit is not None:
         kwargs["memory_limit"] = args.memory_limit
-    with console.status(f"checking {args.spec}", spinner="dots"):
+    status = nullcontext() if args.json else console.status(f"checking {args.spec}")
+    with status:
         report = check_strategy(args.spec, arenas=args.arenas, seed=args.seed,
                                 max_steps=args.max_steps, time_limit=args.time_limit,
                                 isolation=args.isolation, **kwargs)
     if args.json:
-        print(json.dumps(report.to_dict(), indent=2))
+        sys.stdout.write(json.dumps(report.to_dict(), indent=2) + "\n")
         return 0 if report.ok else 1
     table = Table(title=f"{report.strategy} (isolation {report.isolation})")
     for column in ("team", "arena", "status", "steps", "mean step", "max step"):
