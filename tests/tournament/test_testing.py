@@ -194,3 +194,12 @@ def test_teams_that_are_not_declared_are_a_problem():
         teams = ()
 
     assert "registration" in kinds(check_strategy(Nowhere, **FAST))
+
+
+def test_a_class_a_plugin_registered_is_checked_by_its_spec(test_plugins):
+    from tests.plugin_strategies import Raiser
+
+    report = check_strategy(Raiser, **FAST)
+    assert report.strategy == "test-raiser"
+    (problem,) = [p for p in report.problems if p.kind == "strategy_error"]
+    assert "planned failure" in problem.message
