@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -14,14 +13,10 @@ EXAMPLE = ROOT / "examples" / "strategy-plugin"
 
 
 def test_installed_plugin_is_discovered_and_plays_in_a_tournament(tmp_path):
-    # Built from a copy: a build writes build/ and *.egg-info beside its sources.
-    example = tmp_path / "example"
-    shutil.copytree(EXAMPLE, example, ignore=shutil.ignore_patterns(
-        "build", "*.egg-info", "__pycache__"))
     target = tmp_path / "site"
     install = subprocess.run(
         [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
-         "--no-build-isolation", "--target", str(target), str(example)],
+         "--no-build-isolation", "--target", str(target), str(EXAMPLE)],
         capture_output=True, text=True, check=False, timeout=300,
     )
     assert install.returncode == 0, install.stderr[-3000:]
@@ -46,6 +41,6 @@ def test_installed_plugin_is_discovered_and_plays_in_a_tournament(tmp_path):
     board = out["summary"]["leaderboards"]["defenders"]
     assert board[0]["strategy"] == "zone-guard"  # it beats standing still
     tests = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
-                            str(example / "tests")], capture_output=True, text=True, env=env,
+                            str(EXAMPLE / "tests")], capture_output=True, text=True, env=env,
                            check=False, timeout=300, cwd=tmp_path)
     assert tests.returncode == 0, tests.stdout[-3000:]
