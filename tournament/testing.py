@@ -14,16 +14,12 @@ isolation a tournament gives it, and says in plain words what is wrong.
 from __future__ import annotations
 
 import inspect
-import json
-import os
 import random
-import signal
 import types
 import typing
 from collections.abc import Iterator, Mapping, Sequence
-from contextlib import contextmanager, suppress
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
-from multiprocessing import Pipe
 from typing import Any
 
 import numpy as np
@@ -33,7 +29,7 @@ from tournament.engine import DEFAULT_TIME_LIMIT
 from tournament.engines import play
 from tournament.errors import RegistrationError, TournamentError
 from tournament.plugins import shared_arena_registry, shared_strategy_registry
-from tournament.record import MatchRecord, record_from_data
+from tournament.record import MatchRecord
 from tournament.registry import StrategyRegistry
 from tournament.seats import DEFAULT_MEMORY_LIMIT, Recipe, probe
 from tournament.strategy import Strategy, Team
@@ -125,15 +121,13 @@ def check_strategy(
     """Check a strategy (a registered spec, or a class) as a tournament will play it.
 
     It plays the strategy on every arena (default: every shipped arena) for each team it
-    declares, against ``opponents`` (default ``OPPONENTS``), twice with one seed. A spec, or
-    a class a plugin registered, plays under ``isolation`` as a tournament plays it (``auto``:
-    a plugin's strategy in a process of its own); a class no plugin registered plays in a
-    process forked for each match, so that one that ends its process ends only that. It
-    reports illegal or missing moves, errors, time-outs, ended processes, matches that differ
-    between the two plays, steps over half the time limit, undocumented or badly typed
+    declares, against ``opponents`` (default ``OPPONENTS``), twice with one seed, under
+    ``isolation`` (``auto``: a class, or a plugin's strategy, plays in a process of its own).
+    It reports illegal or missing moves, errors, time-outs, ended processes, matches that
+    differ between the two plays, steps over half the time limit, undocumented or badly typed
     parameters, a docstring without a description line, and failure to start. Bad input (an
     unknown spec or arena) raises ``TournamentError``."""
-    cls, recipes, label, apart = _resolve(strategy)
+    cls, recipes, label = _resolve(strategy)
     report = CheckReport(label, isolation, time_limit)
     report.problems += static_problems(cls)
     opponents = {**OPPONENTS, **(opponents or {})}
@@ -151,32 +145,26 @@ def check_strategy(
             continue
         enemy = registry.recipe(opponents[team], team.enemy)
         for arena in _arenas(arenas):
-            _check_match(report, recipe, enemy, team, arena, seed, apart,
+            _check_match(report, recipe, enemy, team, arena, seed,
                          {"max_steps": max_steps, "time_limit": time_limit,
                           "isolation": isolation, "memory_limit": memory_limit})
     return report
 
 
-def _resolve(strategy: str | type[Strategy]) -> tuple[type[Strategy], Any, str, bool]:
-    """The class, a function of the team that makes its recipe, its label, and whether it is
-    played apart (a class no plugin registered: in a process forked here, since a tournament
-    could only play it as a plugin's)."""
-    registry = shared_strategy_registry()
+def _resolve(strategy: str | type[Strategy]) -> tuple[type[Strategy], Any, str]:
+    """The class, a function of the team that makes its recipe, and its label."""
     if isinstance(strategy, str):
+        registry = shared_strategy_registry()
         first = registry.recipe(strategy)  # checks the spec: bad input raises here
         cls = registry.get(parse_variant(strategy).name)
-        return cls, lambda team: registry.recipe(strategy, team), first.label, False
+        return cls, lambda team: registry.recipe(strategy, team), first.label
     if not (isinstance(strategy, type) and issubclass(strategy, Strategy)):
         raise TournamentError(f"check_strategy takes a strategy spec or a Strategy subclass, "
                               f"not {strategy!r}")
     cls = strategy
-    names = [entry.name for entry in registry if entry.obj is cls]
-    if names:  # a plugin registered it: check it as tournaments play it
-        name = names[0]
-        return cls, lambda team: registry.recipe(name, team), name, False
     label = cls.name or cls.__name__
     # A class handed in directly is untrusted code, like any plugin's: not built in.
-    return cls, lambda team: Recipe(label, cls, builtin=False), label, True
+    return cls, lambda team: Recipe(label, cls, builtin=False), label
 
 
 def _arenas(arenas: Sequence[str | Arena] | None) -> list[Arena]:
@@ -254,21 +242,23 @@ def _fits(value: Any, annotation: Any) -> bool:
 
 
 def _check_match(report: CheckReport, recipe: Recipe, enemy: Recipe, team: Team, arena: Arena,
-                 seed: int, apart: bool, options: dict[str, Any]) -> None:
-    """Play one arena twice for ``team`` (``options``: ``play``'s keywords; ``apart``: in a
-    process forked for each match) and add what went wrong to the report."""
+                 seed: int, options: dict[str, Any]) -> None:
+    """Play one arena twice for ``team`` (``options``: ``play``'s keywords) and add what went
+    wrong to the report."""
     where = {"arena": arena.name, "team": team.value}
-    time_limit = options["time_limit"]
+    isolation, time_limit = options["isolation"], options["time_limit"]
+    steps = options["max_steps"] or arena.max_steps
+    fault = probe(recipe, isolation, [(arena, steps)])
+    if fault:
+        report.problems.append(Problem("start", f"cannot start under isolation={isolation!r}: "
+                                       f"{fault}", **where))
+        return
     seats = {team: recipe, team.enemy: enemy}
     records = []
     for twice in range(2):
         with _global_random_state(twice):
-            outcome = (_play_apart if apart else _play_checked)(
-                arena, seats[Team.DEFENDER], seats[Team.ATTACKER], seed, options)
-        if isinstance(outcome, Problem):
-            report.problems.append(Problem(outcome.kind, outcome.message, **where))
-            return
-        records.append(outcome)
+            records.append(play(arena, seats[Team.DEFENDER], seats[Team.ATTACKER], seed,
+                                **options))
     first = records[0]
     times = first.planning_time[team.value] or [0.0]
     report.played.append(Played(arena.name, team.value, first.status, first.steps,
@@ -290,72 +280,12 @@ def _check_match(report: CheckReport, recipe: Recipe, enemy: Recipe, team: Team,
                                        f"(mean {sum(times) / len(times):.3f} s)", **where))
 
 
-def _play_checked(arena: Arena, defender: Recipe, attacker: Recipe, seed: int,
-                  options: dict[str, Any]) -> MatchRecord | Problem:
-    """Make both strategies as they will be made for play (``probe``), then play the match."""
-    isolation = options["isolation"]
-    steps = options["max_steps"] or arena.max_steps
-    for recipe in (defender, attacker):
-        fault = probe(recipe, isolation, [(arena, steps)])
-        if fault:
-            return Problem("start", f"cannot start under isolation={isolation!r}: {fault}")
-    return play(arena, defender, attacker, seed, **options)
-
-
-def _play_apart(arena: Arena, defender: Recipe, attacker: Recipe, seed: int,
-                options: dict[str, Any]) -> MatchRecord | Problem:
-    """``_play_checked`` in a process forked for the match: a strategy that ends its process,
-    or blocks past every limit, ends only that process."""
-    steps = options["max_steps"] or arena.max_steps
-    limit = options["time_limit"]
-    wait = APART_GRACE + (limit * (steps + 1) if limit is not None else 3600.0)
-    receive, send = Pipe(duplex=False)
-    pid = os.fork()
-    if pid == 0:  # pragma: no cover - the child
-        code = 0
-        try:
-            receive.close()
-            outcome = _play_checked(arena, defender, attacker, seed,
-                                    {**options, "isolation": "none"})
-            answer = ({"problem": asdict(outcome)} if isinstance(outcome, Problem)
-                      else {"record": outcome.to_dict()})
-            send.send_bytes(json.dumps(answer).encode())
-        except BaseException:
-            code = 1
-        finally:
-            os._exit(code)
-    send.close()
-    try:
-        if not receive.poll(wait):
-            return Problem("timeout", f"the match took more than {wait:.0f} s: a step blocked "
-                           "past the time limit")
-        answer = json.loads(receive.recv_bytes())
-    except (EOFError, OSError, ValueError):
-        _, status = os.waitpid(pid, 0)
-        pid = 0
-        return Problem("crash", f"its process ended (exit code {os.waitstatus_to_exitcode(status)})"
-                       " during the match")
-    finally:
-        receive.close()
-        if pid:
-            with suppress(ProcessLookupError):
-                os.kill(pid, signal.SIGKILL)
-            with suppress(ChildProcessError):
-                os.waitpid(pid, 0)
-    if "problem" in answer:
-        return Problem(**answer["problem"])
-    return record_from_data(answer["record"], "the checked match")
-
-
-APART_GRACE = 30.0
-"""Seconds a match played apart may take beyond its steps' time limits."""
-
-
 @contextmanager
 def _global_random_state(k: int) -> Iterator[None]:
     """Global random states of this process seeded by ``k`` (restored after): a strategy that
-    draws from them instead of ``self.rng`` plays differently each time, also in a process
-    forked from this one."""
+    draws from them instead of ``self.rng`` plays differently each time, in this process and
+    in one forked from it. (``random`` reseeds itself in every forked child; numpy's global
+    state in a child of another process is that process's, the same for both plays.)"""
     kept = random.getstate(), np.random.get_state()
     random.seed(_GLOBAL_SEED + k)
     np.random.seed(_GLOBAL_SEED + k)
