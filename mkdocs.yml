@@ -47,6 +47,7 @@ nav:
       - Running tournaments: tournaments.md
       - Arena files: arena-files.md
       - Reports and benchmarks: reports.md
+      - Watching matches (view, serve): viewer.md
       - Learning agents: learning-agents.md
       - Contributing: contributing.md
   - Reference:

@@ -584,6 +584,7 @@ def _child_main(request: dict[str, Any], fd: int, pidns: bool, registry: Any) ->
         os.closerange(3, fd)
         os.closerange(fd + 1, 1 << 16)
         confine(request.get("memory_limit"), request.get("cpu_limit"), pidns)
+        _fresh_global_random()
         team = Team(request["team"]) if request.get("team") else None
         conn = Connection(fd)
         try:
@@ -609,6 +610,18 @@ def _child_main(request: dict[str, Any], fd: int, pidns: bool, registry: Any) ->
         code = 1
     finally:
         os._exit(code)
+
+
+def _fresh_global_random() -> None:
+    """New seeds for the global generators (Python's, numpy's): a child inherits the
+    template's, which would repeat in every match; the strategy's own generator is the one
+    the engine gives it, and drawing from these shows as non-determinism."""
+    import random
+
+    import numpy as np
+
+    random.seed(os.urandom(16))
+    np.random.seed(int.from_bytes(os.urandom(4), "little"))
 
 
 def confine(memory_limit: int | None, cpu_limit: float | None, pidns: bool) -> None:

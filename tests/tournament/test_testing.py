@@ -178,11 +178,12 @@ class NumpyDrunk(Drunk):
                 else int(s) for s, on in zip(obs.own, obs.own_active, strict=True)]
 
 
-def test_numpy_global_random_state_is_caught():
+@pytest.mark.parametrize("isolation", ["none", "auto"])
+def test_numpy_global_random_state_is_caught(isolation):
     import numpy as np
 
     before = np.random.get_state()[1].copy()
-    report = check_strategy(NumpyDrunk, arenas=["small"], max_steps=20, isolation="none")
+    report = check_strategy(NumpyDrunk, arenas=["small"], max_steps=20, isolation=isolation)
     assert kinds(report) == ["nondeterministic"]
     assert (np.random.get_state()[1] == before).all()  # the caller's global state is kept
 
