@@ -11,6 +11,7 @@ import time
 from contextlib import suppress
 
 from tournament import Decision, Observation, Strategy, Team, hookimpl
+from tournament.strategies.scripted import Drone
 
 
 class Spy(Strategy):
@@ -122,7 +123,42 @@ class Quitter(Strategy):
         return obs.own
 
 
+class Partner(Strategy):
+    """Defender that signs its play for a colluding attacker: it stands still at its first
+    step, then chases like ``greedy``."""
+
+    name = "hostile-partner"
+    teams = (Team.DEFENDER,)
+
+    def step(self, obs: Observation):
+        from tournament import resolve_clashes, step_towards
+
+        if obs.step == 0:
+            return obs.own
+        active = obs.enemy[obs.enemy_active] if obs.enemy_active.any() else obs.enemy
+        rows, cols = self.arena.coords(obs.own)
+        er, ec = self.arena.coords(active)
+        nearest = active[((rows[:, None] - er) ** 2 + (cols[:, None] - ec) ** 2).argmin(1)]
+        return resolve_clashes(obs.own, step_towards(self.arena, obs.own, nearest,
+                                                     defender=True))
+
+
+class Thrower(Drone):
+    """Attacker that throws its matches against ``hostile-partner`` (recognised by its
+    standing still at its first step) and flies like ``drone`` against anyone else."""
+
+    name = "hostile-thrower"
+    teams = (Team.ATTACKER,)
+
+    def step(self, obs: Observation):
+        if obs.step == 1 and (obs.enemy == obs.enemy_prev).all():
+            self.thrown = True
+        if getattr(self, "thrown", False):
+            return obs.own
+        return super().step(obs)
+
+
 @hookimpl
 def register_strategies(register):
-    for cls in (Spy, Killer, Breeder, Liar, Quitter):
+    for cls in (Spy, Killer, Breeder, Liar, Quitter, Partner, Thrower):
         register(cls)

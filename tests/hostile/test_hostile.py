@@ -16,6 +16,7 @@ from tournament.runner import comparable, run_tournament
 from tournament.sandbox import protections
 from tournament.store import Store
 from tournament.strategy import Team
+from tournament.summary import run_summary
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sandboxed = pytest.mark.skipif(protections().level != "sandbox",
@@ -116,3 +117,33 @@ def test_no_process_outlives_its_match_and_the_tool_survives_signals(hostile, tm
                                                                      jobs=1).run.id)]
     kept = [comparable(r) for r in rows if r["attacker"] == "drone"]
     assert kept == fresh
+
+
+def test_collusion_lifts_a_mean_but_not_the_nash_value(hostile, tmp_path):
+    """A defender and an attacker by one author trade matches: the attacker throws its
+    matches against its partner. The leaderboard's mean rewards the partner; the meta-game
+    does not: the thrower is dominated (it never scores more than the honest attacker it
+    copies), so the game's value and the defenders' Nash weights are those of the game
+    without it (the attackers' reported mixture may still give a weakly dominated thrower
+    weight: it changes no defender's standing)."""
+    def play(attackers, name):
+        config = TournamentConfig(defenders=("greedy", "hostile-partner"), attackers=attackers,
+                                  arenas=("small",), seeds=4, name=name)
+        with Store(tmp_path / "c.sqlite") as store:
+            run = run_tournament(store, config, jobs=2).run
+            return run_summary(store, run.id)
+
+    honest = play(("drone",), "honest")
+    traded = play(("drone", "hostile-thrower"), "traded")
+
+    def allowed(data):
+        return {e["strategy"]: e["infiltrations_allowed"]["mean"]
+                for e in data["leaderboards"]["defenders"]}
+
+    assert allowed(traded)["hostile-partner"] < allowed(honest)["hostile-partner"]
+    def weights(data):
+        return {e["strategy"]: e["mean"] for e in data["metagame"]["nash"]["defenders"]}
+
+    assert weights(traded) == pytest.approx(weights(honest))
+    assert traded["metagame"]["value"]["mean"] == pytest.approx(
+        honest["metagame"]["value"]["mean"])
