@@ -105,6 +105,8 @@ def test_league_recovers_the_round_robin(benchmark, request):
     final = correct(ranking(result.stats.estimate()[0], TOP, ("nash", "top")), truth)
     needed = next((used for i, (used, ok) in enumerate(trace)
                    if all(all(o.values()) for _, o in trace[i:])), None)
+    parts = {key: next((round(used / full, 4) for i, (used, _) in enumerate(trace)
+                        if all(o[key] for _, o in trace[i:])), None) for key in trace[0][1]}
     at_20 = [ok for used, ok in trace if used <= 0.2 * full]
     rng = np.random.default_rng(1)
     info = benchmark.extra_info
@@ -112,6 +114,7 @@ def test_league_recovers_the_round_robin(benchmark, request):
                 used_fraction=round(result.stats.used / full, 4), answer_at_stop=final,
                 needed=needed, needed_fraction=None if needed is None else round(
                     needed / full, 4),
+                needed_fraction_by_part=parts,
                 league_at_20_percent=at_20[-1] if at_20 else None,
                 support_defenders=int((truth["nash"]["defenders"] > 0).sum()),
                 support_attackers=int((truth["nash"]["attackers"] > 0).sum()))

@@ -7,13 +7,15 @@ to play next, in batches, until the ranking it is asked to settle is settled wit
 confidence or the budget of matches is spent.
 
 What it measures, per pairing (defender, attacker): the number of matches played and the sum
-and sum of squares of their infiltrations (sufficient statistics: memory stays flat in the
-number of matches stored), over the pairing's samples, every (arena, seed index) of the
+of their infiltrations (sufficient statistics, and one bit per sample: memory stays flat in
+the number of matches stored), over the pairing's samples, every (arena, seed index) of the
 configuration taken in a fixed order (seed index 0 on every arena, then 1, ...), so that
 pairings are compared on the same seeds (common random numbers) and a pairing played on every
-sample is known exactly, as the full round robin knows it. A pairing's mean carries a normal
-uncertainty with the finite-population correction of sampling its samples without
-replacement; one not played yet is predicted from its defender's and attacker's means.
+sample is known exactly, as the full round robin knows it. What it is uncertain of is the
+round robin's mean of each pairing: its measured matches are known, its others are drawn
+(beta-binomial: each attacker of a match gets in with a chance whose beta posterior starts
+from the pairing's defender's and attacker's effects, worth ``PRIOR_TRIALS`` attackers), so
+a pairing that let no attacker in so far is not taken for one that never will.
 
 What it settles (``targets``), each judged on ``draws`` payoff matrices drawn from that
 uncertainty: ``nash``, each strategy's membership of the support of the meta-game's Nash
@@ -46,8 +48,16 @@ from tournament.store import Run, Store
 TARGETS = ("nash", "top", "alpharank")
 """What a league can settle."""
 DEFAULT_TARGETS = ("nash", "top")
-PRIOR_MATCHES = 2.0
-"""Pseudo-matches of the pooled within-pairing variance in each pairing's variance."""
+PRIOR_TRIALS = 2.0
+"""Attacker-trials the prior of a pairing's chance (from its defender's and attacker's
+effects) weighs as."""
+SEED_ROUNDS = 4
+"""Backfitting rounds of ``Stats._seed_model``."""
+SEED_PRIOR = 1.0
+"""Pairings a seed's excess (``Stats.seed_shift``) is shrunk towards 0 by."""
+PRIOR_FLOOR = 0.02
+"""Least (and 1 - most) prior chance an attacker gets in: no pairing is taken for sure
+before it is measured."""
 LOOKAHEAD = 16
 """Most matches one pairing gets in a batch."""
 ALPHARANK_DRAWS = 8
@@ -88,16 +98,19 @@ class LeagueOptions:
 
 
 class Stats:
-    """Per pairing: matches played, sum and sum of squares of infiltrations, and which of
-    its ``samples`` ((arena, seed index) pairs) are played."""
+    """Per pairing: matches measured and the sum of their infiltrations, and which of its
+    ``samples`` ((arena, seed index) pairs) are measured."""
 
     def __init__(self, n_defenders: int, n_attackers: int, samples: int, top_value: float
                  ) -> None:
         shape = (n_defenders, n_attackers)
         self.n = np.zeros(shape, dtype=np.int64)
         self.s1 = np.zeros(shape)
-        self.s2 = np.zeros(shape)
         self.played = np.zeros((*shape, samples), dtype=bool)
+        self.by_attacker = np.zeros((n_attackers, samples))
+        """Per attacker and sample, the infiltrations of its measured matches (summed over
+        defenders): with ``played``, what shows how hard a seed is for it."""
+        self.by_defender = np.zeros((n_defenders, samples))
         self.samples = samples
         self.top_value = float(top_value)
         """The largest payoff of a match (the most attackers of an arena)."""
@@ -109,7 +122,8 @@ class Stats:
         self.played[d, a, sample] = True
         self.n[d, a] += 1
         self.s1[d, a] += value
-        self.s2[d, a] += value * value
+        self.by_attacker[a, sample] += value
+        self.by_defender[d, sample] += value
 
     @property
     def used(self) -> int:
@@ -120,55 +134,107 @@ class Stats:
         """The pairing's first ``count`` samples not measured yet."""
         return np.flatnonzero(~self.played[d, a])[:count].tolist()
 
-    def estimate(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Each pairing's mean, the standard error of that mean, and its per-match standard
-        deviation (pooled with the rest where it has few matches)."""
-        n, k = self.n.astype(np.float64), self.samples
-        seen = n > 0
-        mean = np.divide(self.s1, n, out=np.zeros_like(n), where=seen)
-        within = np.clip(self.s2 - self.s1 * mean, 0.0, None)
-        dof = float(np.clip(n - 1, 0, None).sum())
-        pooled = within.sum() / dof if dof > 0 else (self.top_value / 2) ** 2
-        pooled = max(pooled, 1e-6)
-        sd = np.sqrt((within + PRIOR_MATCHES * pooled) / (np.clip(n - 1, 0, None)
-                                                          + PRIOR_MATCHES))
-        se = sd * np.sqrt(_fpc(n, k) / np.maximum(n, 1))
-        if not seen.all():
-            prior, spread = _additive_prior(mean, seen)
-            mean = np.where(seen, mean, prior)
-            se = np.where(seen, se, np.sqrt(pooled + spread))
-        return mean, se, sd
+    def _prior(self) -> np.ndarray:
+        """Each pairing's chance before it is measured: its defender's and attacker's
+        effects, fitted on the pairings measured."""
+        mean = self.s1 / np.maximum(self.n, 1)
+        return np.clip(_additive_prior(mean, self.n > 0) / self.top_value, PRIOR_FLOOR,
+                       1 - PRIOR_FLOOR)
 
-    def se_after(self, sd: np.ndarray, extra: np.ndarray) -> np.ndarray:
-        """The standard error each pairing would have with ``extra`` more matches
-        (``extra`` broadcasts over a trailing axis)."""
-        n = self.n[..., None] + extra
-        out = sd[..., None] * np.sqrt(_fpc(n, self.samples) / np.maximum(n, 1))
-        return np.where(n > 0, out, np.inf)
+    def _posterior(self, extra: np.ndarray | int = 0) -> tuple[np.ndarray, ...]:
+        """Each pairing's beta posterior (alpha, beta) of an attacker's chance to get in,
+        and the attacker-trials left to measure; with ``extra`` more matches measured at the
+        posterior's rate (``extra`` broadcasts over a trailing axis)."""
+        units = self.top_value
+        n = self.n.astype(np.float64)
+        prior = self._prior()
+        alpha = PRIOR_TRIALS * prior + self.s1
+        beta = PRIOR_TRIALS * (1 - prior) + units * n - self.s1
+        if np.ndim(extra):
+            rate = (alpha / (alpha + beta))[..., None]
+            more = np.minimum(extra, (self.samples - self.n)[..., None]) * units
+            alpha, beta = alpha[..., None] + more * rate, beta[..., None] + more * (1 - rate)
+            n = n[..., None] + more / units
+        return alpha, beta, units * (self.samples - n)
+
+    def _seed_model(self, prior: np.ndarray) -> tuple[np.ndarray, ...]:
+        """An additive model of an attacker's chance to get in, fitted by backfitting on the
+        measured samples: pairing + seed-for-the-attacker + seed-for-the-defender (common
+        random numbers make a seed hard or easy for a strategy against every opponent), each
+        shrunk (the pairing towards ``prior`` by ``PRIOR_TRIALS`` attackers, a seed's effects
+        towards 0 by ``SEED_PRIOR`` pairings). Returns the pairing effects, each seed effect
+        with its spread, and the share of each pairing's samples it has not measured."""
+        measured = self.played.astype(np.float64)
+        y_a, y_d, y = self.by_attacker / self.top_value, self.by_defender / self.top_value, \
+            self.s1 / self.top_value
+        count_a, count_d = measured.sum(axis=0), measured.sum(axis=1)
+        k = PRIOR_TRIALS / self.top_value
+        seed_a, seed_d = np.zeros_like(y_a), np.zeros_like(y_d)
+        for _ in range(SEED_ROUNDS):
+            seen = (np.einsum("das,as->da", measured, seed_a)
+                    + np.einsum("das,ds->da", measured, seed_d))
+            pairing = (y - seen + k * prior) / (self.n + k)
+            seed_a = (y_a - np.einsum("das,da->as", measured, pairing)
+                      - np.einsum("das,ds->as", measured, seed_d)) / (count_a + SEED_PRIOR)
+            seed_d = (y_d - np.einsum("das,da->ds", measured, pairing)
+                      - np.einsum("das,as->ds", measured, seed_a)) / (count_d + SEED_PRIOR)
+        out = [pairing]
+        for effect, count in ((seed_a, count_a), (seed_d, count_d)):
+            solid = count >= 3
+            spread = float(effect[solid].var()) if solid.sum() > 1 else 0.05
+            out += [effect, np.sqrt(max(spread, 1e-3) * SEED_PRIOR / (count + SEED_PRIOR))]
+        left = 1.0 - measured
+        return (*out, left / np.maximum(left.sum(axis=2, keepdims=True), 1.0))
+
+    def estimate(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each pairing's expected mean over all its samples (the round robin's mean: exact
+        once every sample is measured) and the standard deviation of that mean."""
+        alpha, beta, left = self._posterior()
+        pairing, seed_a, _, seed_d, _, share = self._seed_model(self._prior())
+        shift = (np.einsum("das,as->da", share, seed_a)
+                 + np.einsum("das,ds->da", share, seed_d))
+        chance = np.clip(pairing + shift, 0.0, 1.0)
+        return ((self.s1 + left * chance) / self.samples,
+                _beta_binomial_sd(alpha, beta, left) / self.samples)
+
+    def se_after(self, extra: np.ndarray) -> np.ndarray:
+        """The standard deviation each pairing's mean would have with ``extra`` more
+        matches (a trailing axis)."""
+        return _beta_binomial_sd(*self._posterior(extra)) / self.samples
+
+    def draw(self, rng: np.random.Generator, count: int) -> np.ndarray:
+        """``count`` payoff matrices drawn from the posterior: each pairing's matches not
+        measured yet drawn (beta-binomial), its measured ones as they are."""
+        alpha, beta, left = self._posterior()
+        pairing, seed_a, spread_a, seed_d, spread_d, share = self._seed_model(self._prior())
+        # each draw its own seed effects: the pairings sharing a seed err together
+        seeds_a = seed_a + spread_a * rng.standard_normal((count, *seed_a.shape))
+        seeds_d = seed_d + spread_d * rng.standard_normal((count, *seed_d.shape))
+        shift = (np.einsum("das,nas->nda", share, seeds_a)
+                 + np.einsum("das,nds->nda", share, seeds_d))
+        spread = rng.beta(alpha, beta, size=(count, *alpha.shape)) - alpha / (alpha + beta)
+        chance = np.clip(pairing + spread + shift, 0.0, 1.0)
+        rest = rng.binomial(np.round(left).astype(np.int64), chance)
+        return (self.s1 + rest) / self.samples
 
 
-def _fpc(n: np.ndarray, k: int) -> np.ndarray:
-    """The finite-population correction of a mean of n of k samples drawn without
-    replacement (0 once all are drawn)."""
-    if k <= 1:
-        return np.where(n >= k, 0.0, 1.0)
-    return np.clip((k - n) / (k - 1), 0.0, 1.0)
+def _beta_binomial_sd(alpha: np.ndarray, beta: np.ndarray, trials: np.ndarray) -> np.ndarray:
+    total = alpha + beta
+    return np.sqrt(trials * alpha * beta * (total + trials) / (total ** 2 * (total + 1)))
 
 
-def _additive_prior(mean: np.ndarray, seen: np.ndarray) -> tuple[np.ndarray, float]:
-    """A prediction of every pairing from its defender's and attacker's effects (fitted on
-    the pairings seen), and the spread of the seen ones about that fit."""
+def _additive_prior(mean: np.ndarray, seen: np.ndarray) -> np.ndarray:
+    """A prediction of every pairing from its defender's and attacker's effects, fitted on
+    the pairings seen."""
     if not seen.any():
-        return np.zeros_like(mean), float(mean.max(initial=0.0) ** 2 + 1.0)
+        return np.full(mean.shape, 0.5)
     grand = mean[seen].mean()
     counts_d, counts_a = seen.sum(axis=1), seen.sum(axis=0)
     rows = np.divide((mean * seen).sum(axis=1), counts_d, out=np.full(len(mean), grand),
                      where=counts_d > 0) - grand
     cols = np.divide((mean * seen).sum(axis=0), counts_a, out=np.full(mean.shape[1], grand),
                      where=counts_a > 0) - grand
-    fit = grand + rows[:, None] + cols[None, :]
-    residual = (mean - fit)[seen]
-    return fit, float(np.mean(residual ** 2)) if residual.size else 1.0
+    return grand + rows[:, None] + cols[None, :]
 
 
 # -- what the ranking is ---------------------------------------------------------------------
@@ -234,10 +300,9 @@ def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator) -> As
     measured."""
     from tournament.metagame import alpha_rank, nash
 
-    mean, se, _ = stats.estimate()
+    mean, _ = stats.estimate()
     point = ranking(mean, options.top, options.targets)
-    draws = np.clip(mean + se * rng.standard_normal((options.draws, *mean.shape)), 0.0,
-                    stats.top_value)
+    draws = stats.draw(rng, options.draws)
     c = options.confidence
     result = Assessment(point)
     teams = {"defenders": {}, "attackers": {}}
@@ -283,7 +348,6 @@ def schedule(stats: Stats, assessment: Assessment, options: LeagueOptions,
     """The next ``size`` matches (defender, attacker, sample): each pairing's uncertainty
     weighed by how much its strategies' open places depend on it, times how much more
     matches would narrow it."""
-    _, _, sd = stats.estimate()
     n_d, n_a = stats.n.shape
     teams = assessment.teams
     open_d, open_a = teams["defenders"]["open"], teams["attackers"]["open"]
@@ -299,7 +363,7 @@ def schedule(stats: Stats, assessment: Assessment, options: LeagueOptions,
         md, ma = teams["defenders"]["mass_mean"], teams["attackers"]["mass_mean"]
         weight += ma[None, :] * open_d[:, None] + md[:, None] * open_a[None, :]
     extra = np.arange(0, min(LOOKAHEAD, stats.samples) + 1)
-    se = stats.se_after(sd, extra)
+    se = stats.se_after(extra)
     gain = se[..., :-1] - se[..., 1:]
     room = stats.n[..., None] + extra[None, None, 1:] <= stats.samples
     priority = np.where(room, weight[..., None] * np.nan_to_num(gain, posinf=0.0), -1.0)

@@ -27,7 +27,7 @@ def test_a_pairing_played_on_every_sample_is_known_exactly_and_one_unplayed_is_p
     stats.add(0, 0, 0, 5)  # measured twice: counted once
     stats.add(0, 1, 0, 1)
     stats.add(1, 0, 0, 2)
-    mean, se, _ = stats.estimate()
+    mean, se = stats.estimate()
     assert mean[0, 0] == 1 and se[0, 0] == 0 and stats.used == 5
     assert se[0, 1] > 0 and se[1, 0] > 0
     assert np.isfinite(mean[1, 1]) and se[1, 1] > 0  # predicted from its row and column
