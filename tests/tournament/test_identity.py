@@ -139,3 +139,14 @@ def test_a_plugin_is_versioned_by_its_distribution_else_by_its_source(tmp_path, 
     assert identity.code_version(league_probe_plugin.Probe) == "probe-dist 1.3"
     assert identity.code_version(TournamentConfig) == f"tournament {tournament.__version__}"
     sys.modules.pop("league_probe_plugin")
+
+
+def test_one_defender_added_to_the_default_tournament_meets_only_its_240_new_identities():
+    from tournament.runner import config_identities, key_identity, match_keys
+
+    default = TournamentConfig()
+    grown = dataclasses.replace(default, defenders=(*default.defenders, "pursuit"))
+    made = config_identities(default), config_identities(grown)
+    stored = {key_identity(default, key, made[0]) for key in match_keys(default)}
+    new = [key_identity(grown, key, made[1]) for key in match_keys(grown)]
+    assert (len(stored), sum(i not in stored for i in new)) == (960, 240)
