@@ -406,8 +406,8 @@ class League:
     def __init__(self, store: Store, config: TournamentConfig, options: LeagueOptions, *,
                  executor: str = "pool", jobs: int = 1, dask: str | None = None,
                  on_batch: Callable[[League], None] | None = None,
-                 on_match: Callable[[dict[str, Any], dict[str, Any]], None] | None = None
-                 ) -> None:
+                 on_match: Callable[[dict[str, Any], dict[str, Any]], None] | None = None,
+                 on_start: Callable[[int, int], None] | None = None) -> None:
         options.check()
         if not config.name:
             config = dataclasses.replace(config, name=f"league-{config.digest}")
@@ -415,7 +415,7 @@ class League:
         self.config = dataclasses.replace(config, defenders=tuple(sorted(config.defenders)),
                                           attackers=tuple(sorted(config.attackers)))
         self.executor, self.jobs, self.dask = executor, jobs, dask
-        self.on_batch, self.on_match = on_batch, on_match
+        self.on_batch, self.on_match, self.on_start = on_batch, on_match, on_start
         self.counts = {"played": 0, "reused": 0, "errors": 0, "batches": 0}
 
     # the design: sample s of a pairing is arena s % arenas at seed index s // arenas
@@ -446,11 +446,16 @@ class League:
         """Play batches until the ranking is settled, the budget spent or every match
         measured."""
         t0 = time.perf_counter()
+        from tournament.runner import config_identities
+
         self.run_row, self.stats = self._open()
+        self.identities = config_identities(self.config)
         stats, options = self.stats, self.options
         rng = np.random.default_rng(options.seed)
         full = int(stats.played.size)
         budget = min(options.budget or full, full)
+        if self.on_start is not None:
+            self.on_start(budget, min(stats.used, budget))
         cluster = None
         address = self.dask
         try:
@@ -498,15 +503,13 @@ class League:
         """Measure the chosen matches: reuse those stored under the same identity, play the
         others on the executor, each stored as it finishes."""
         from tournament.runner import (
-            config_identities,
+            default_match_timeout,
             identified_task,
             run_dask,
             run_pool,
             run_serial,
         )
 
-        if not hasattr(self, "identities"):
-            self.identities = config_identities(self.config)
         store, run_id, config, stats = self.store, self.run_row.id, self.config, self.stats
         where = {self._key(*p): p for p in picks}
         tasks = [identified_task(config, key, self.identities) for key in where]
@@ -541,8 +544,6 @@ class League:
             elif self.executor == "serial":
                 run_serial(claimed(), done)
             else:
-                from tournament.runner import default_match_timeout
-
                 run_pool(claimed(), done, self.jobs,
                          default_match_timeout(config.time_limit, config.max_steps))
 

@@ -146,10 +146,11 @@ def cmd_league(args: argparse.Namespace, console: Console) -> int:
         steps = Steps(status, "league")
 
         def on_batch(league: League) -> None:
-            steps.advance(0, text=f"used {league.stats.used} (batch {league.counts['batches']})")
+            steps.start(steps.total or 0, league.stats.used)
+            steps.advance(0, text=f"batch {league.counts['batches']}")
 
         league = League(store, config, options, jobs=args.jobs, dask=args.dask,
-                        on_batch=on_batch,
+                        on_batch=on_batch, on_start=steps.start,
                         on_match=lambda task, row: steps.advance(error=row["status"] != "normal"))
         try:
             with steps:
