@@ -58,6 +58,8 @@ SEED_PRIOR = 1.0
 PRIOR_FLOOR = 0.02
 """Least (and 1 - most) prior chance an attacker gets in: no pairing is taken for sure
 before it is measured."""
+RECHECK = 0.05
+"""The weight a settled place keeps in the schedule (an open one's is up to 1)."""
 LOOKAHEAD = 16
 """Most matches one pairing gets in a batch."""
 ALPHARANK_DRAWS = 8
@@ -280,13 +282,17 @@ class Assessment:
     point: dict[str, Any]
     teams: dict[str, dict[str, Any]] = field(default_factory=dict)
     value: dict[str, float] | None = None
-    open: dict[str, np.ndarray] = field(default_factory=dict)
-    """Per team: how open each strategy's place is (0 settled .. 1 a coin toss)."""
+    joint: dict[str, float] = field(default_factory=dict)
+    """Per target: the share of draws whose whole answer (every strategy's place) is the
+    point estimate's."""
+    confidence: float = 1.0
 
     @property
     def settled(self) -> bool:
-        """Whether every strategy's place is settled, for every target."""
-        return all(not team["open"].any() for team in self.teams.values())
+        """Whether every strategy's place is settled, for every target, and the answer as a
+        whole holds in at least ``confidence`` of the draws."""
+        return (all(not team["open"].any() for team in self.teams.values())
+                and all(share >= self.confidence for share in self.joint.values()))
 
 
 def _interval(samples: np.ndarray, confidence: float) -> tuple[np.ndarray, np.ndarray]:
@@ -305,14 +311,18 @@ def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator) -> As
     draws = stats.draw(rng, options.draws)
     c = options.confidence
     result = Assessment(point)
-    teams = {"defenders": {}, "attackers": {}}
+    teams: dict[str, dict[str, Any]] = {"defenders": {}, "attackers": {}}
+    agree = {t: np.ones(options.draws, dtype=bool) for t in options.targets}
     scores = {"defenders": draws.mean(axis=2), "attackers": -draws.mean(axis=1)}
     for team, score in scores.items():
         ranks = _ranks(score)
         low, high = _interval(ranks, c)
         s_low, s_high = _interval(np.abs(score), c)
+        in_top = ranks < options.top
         teams[team].update(rank_low=low, rank_high=high, score_low=s_low, score_high=s_high,
-                           p_top=(ranks < options.top).mean(axis=0))
+                           p_top=in_top.mean(axis=0))
+        if "top" in agree:
+            agree["top"] &= (in_top == _members(point["top"][team], score.shape[1])).all(axis=1)
     if "nash" in options.targets:
         solved = [nash(m) for m in draws]
         values = np.array([s[0] for s in solved])
@@ -325,12 +335,16 @@ def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator) -> As
             teams[team].update(weight_low=low, weight_high=high,
                                weight_mean=weights.mean(axis=0),
                                p_support=(weights > 0).mean(axis=0))
+            agree["nash"] &= ((weights > 0) == (point["nash"][team] > 0)).all(axis=1)
     if "alpharank" in options.targets:
         masses = [alpha_rank(m) for m in draws[:ALPHARANK_DRAWS]]
         for i, team in enumerate(("defenders", "attackers")):
             mass = np.array([m[i] for m in masses])
-            teams[team].update(mass_mean=mass.mean(axis=0),
-                               p_alpha_top=(_ranks(-mass) < options.top).mean(axis=0))
+            in_top = _ranks(-mass) < options.top
+            teams[team].update(mass_mean=mass.mean(axis=0), p_alpha_top=in_top.mean(axis=0))
+            agree["alpharank"][:len(masses)] &= (in_top == _members(
+                point["alpharank"][team], mass.shape[1])).all(axis=1)
+        agree["alpharank"] = agree["alpharank"][:len(masses)]
     keys = {"nash": "p_support", "top": "p_top", "alpharank": "p_alpha_top"}
     for team in teams.values():
         spread = [4 * team[keys[t]] * (1 - team[keys[t]]) for t in options.targets]
@@ -340,7 +354,15 @@ def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator) -> As
         team["open"] = np.where(np.all(list(team["settled"].values()), axis=0), 0.0,
                                 np.maximum(team["open"], 1e-3))
     result.teams = teams
+    result.joint = {t: float(v.mean()) for t, v in agree.items()}
+    result.confidence = c
     return result
+
+
+def _members(indices: list[int], size: int) -> np.ndarray:
+    out = np.zeros(size, dtype=bool)
+    out[indices] = True
+    return out
 
 
 def schedule(stats: Stats, assessment: Assessment, options: LeagueOptions,
@@ -350,7 +372,8 @@ def schedule(stats: Stats, assessment: Assessment, options: LeagueOptions,
     matches would narrow it."""
     n_d, n_a = stats.n.shape
     teams = assessment.teams
-    open_d, open_a = teams["defenders"]["open"], teams["attackers"]["open"]
+    # a settled place keeps a little weight: a model's confident mistake is found in time
+    open_d, open_a = (np.maximum(teams[t]["open"], RECHECK) for t in ("defenders", "attackers"))
     weight = np.zeros((n_d, n_a))
     if "nash" in options.targets:
         x, y = teams["defenders"]["weight_mean"], teams["attackers"]["weight_mean"]
@@ -576,7 +599,8 @@ def report(league: League, result: LeagueResult) -> dict[str, Any]:
         "run": result.run.to_dict(), "full": full, "used": stats.used,
         "budget": min(options.budget or full, full), "fraction": stats.used / full,
         "played": result.played, "reused": result.reused, "errors": result.errors,
-        "stopped": result.stopped, "settled": a.settled, "batches": result.batches,
+        "stopped": result.stopped, "settled": a.settled, "joint": a.joint,
+        "batches": result.batches,
         "wall_s": result.wall_s, "confidence": options.confidence, "draws": options.draws,
         "targets": list(options.targets), "top": options.top, "value": a.value,
     }

@@ -219,4 +219,7 @@ def print_league(console: Console, data: dict[str, Any]) -> None:
                   f"{data['batches']} batches, {data['wall_s']:.1f} s; stopped: "
                   f"{data['stopped']}; "
                   + ("every place settled" if data["settled"] else
-                     f"{open_count} places open"), soft_wrap=True)
+                     f"{open_count} places open") + "; the whole answer in "
+                  + ", ".join(f"{share:.0%} of the draws ({target})"
+                              for target, share in data["joint"].items()),
+                  soft_wrap=True)
