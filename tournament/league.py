@@ -13,19 +13,23 @@ configuration taken in a fixed order (seed index 0 on every arena, then 1, ...),
 pairings are compared on the same seeds (common random numbers) and a pairing played on every
 sample is known exactly, as the full round robin knows it. What it is uncertain of is the
 round robin's mean of each pairing: its measured matches are known, its others are drawn
-(beta-binomial: each attacker of a match gets in with a chance whose beta posterior starts
-from the pairing's defender's and attacker's effects, worth ``PRIOR_TRIALS`` attackers), so
-a pairing that let no attacker in so far is not taken for one that never will.
+(beta-binomial: each attacker of a match gets in with a chance from an additive model,
+pairing plus how hard the seed is for the attacker and for the defender against the
+opponents that measured it, fitted by backfitting; each draw has its own seed effects, so
+pairings that share an unmeasured seed err together), so a pairing that let no attacker in
+so far is not taken for one that never will.
 
 What it settles (``targets``), each judged on ``draws`` payoff matrices drawn from that
 uncertainty: ``nash``, each strategy's membership of the support of the meta-game's Nash
 equilibrium (``tournament.metagame.nash``); ``top``, each strategy's membership of its team's
 top ``top`` of the leaderboard (mean infiltrations over every opponent); ``alpharank``, of the
 top ``top`` by alpha-rank mass. A strategy is settled when it is in (or out) in at least
-``confidence`` of the draws. The next batch goes to the pairings whose uncertainty most
-matters to what is not settled: a defender's pairings with the attackers of the equilibrium
-(weighted by their weight), an attacker's with the equilibrium's defenders, every pairing of
-a strategy whose top place is open, each by how much one more match would narrow it.
+``confidence`` of the draws; the ranking is, when every strategy is and the whole answer holds
+in at least that share of the draws. The next batch goes to the pairings whose uncertainty
+most matters to what is not settled: a defender's pairings with the attackers of the
+equilibrium (weighted by their weight), an attacker's with the equilibrium's defenders, every
+pairing of a strategy whose top place is open, each by how much one more match would narrow
+it (a settled place keeps ``RECHECK`` of the weight of an open one).
 
 Every match is an ordinary stored match of the league's run: a match the database holds under
 the same identity is reused, and any run or league reuses the league's.
