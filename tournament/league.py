@@ -436,11 +436,11 @@ class League:
                  on_match: Callable[[dict[str, Any], dict[str, Any]], None] | None = None,
                  on_start: Callable[[int, int], None] | None = None) -> None:
         options.check()
+        config = dataclasses.replace(config, defenders=tuple(sorted(config.defenders)),
+                                     attackers=tuple(sorted(config.attackers)))
         if not config.name:
             config = dataclasses.replace(config, name=f"league-{config.digest}")
-        self.store, self.options = store, options
-        self.config = dataclasses.replace(config, defenders=tuple(sorted(config.defenders)),
-                                          attackers=tuple(sorted(config.attackers)))
+        self.store, self.options, self.config = store, options, config
         self.executor, self.jobs, self.dask = executor, jobs, dask
         self.on_batch, self.on_match, self.on_start = on_batch, on_match, on_start
         self.counts = {"played": 0, "reused": 0, "errors": 0, "batches": 0}
