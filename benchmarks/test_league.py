@@ -111,6 +111,7 @@ def test_league_recovers_the_round_robin(benchmark, request):
     rng = np.random.default_rng(1)
     info = benchmark.extra_info
     info.update(full=full, stopped=result.stopped, used=result.stats.used,
+                played=result.played, reused=result.reused,
                 used_fraction=round(result.stats.used / full, 4), answer_at_stop=final,
                 needed=needed, needed_fraction=None if needed is None else round(
                     needed / full, 4),

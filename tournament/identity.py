@@ -145,6 +145,7 @@ class Identities:
                     registry, spec, team, config.isolation, config.memory_limit))
 
     def of(self, arena: str, defender: str, attacker: str, seed: int) -> str:
-        """The identity of one match."""
-        return digest_of(self.base, self.arenas[arena], self.strategies[("defender", defender)],
-                         self.strategies[("attacker", attacker)], seed)
+        """The identity of one match (its parts are digests already: joined, not dumped)."""
+        text = (f"{self.base}|{self.arenas[arena]}|{self.strategies[('defender', defender)]}|"
+                f"{self.strategies[('attacker', attacker)]}|{int(seed)}")
+        return hashlib.sha256(text.encode()).hexdigest()[:32]
