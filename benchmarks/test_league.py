@@ -128,3 +128,30 @@ def test_league_recovers_the_round_robin(benchmark, request):
                                            for key in hits[0]}
     info["trace"] = [(used, sum(ok.values())) for used, ok in trace]
     print({k: v for k, v in info.items() if k != "trace"})
+
+
+def test_league_memory_is_flat_in_the_matches_stored(benchmark, request):
+    """Peak memory of a league resumed from the round robin's run (16,000 stored matches,
+    streamed into per-pairing statistics) beside that of its statistics' arrays."""
+    import tracemalloc
+
+    cache = Path(request.config.cache.mkdir("league"))
+    with Store(cache / "reference.sqlite") as store:
+        reference(store)
+        league = League(store, population_config("reference"), LeagueOptions(),
+                        executor="serial")
+
+        def resume() -> Any:
+            tracemalloc.start()
+            run, stats = league._open()
+            peak = tracemalloc.get_traced_memory()[1]
+            tracemalloc.stop()
+            return run, stats, peak
+
+        run, stats, peak = benchmark.pedantic(resume, rounds=1, iterations=1)
+    arrays = sum(a.nbytes for a in (stats.n, stats.s1, stats.played, stats.by_attacker,
+                                    stats.by_defender))
+    assert stats.used == run.stored == 16_000
+    benchmark.extra_info.update(stored=run.stored, peak_bytes=peak, stats_bytes=arrays,
+                                peak_bytes_per_stored_match=round(peak / run.stored, 1))
+    print(dict(benchmark.extra_info))
