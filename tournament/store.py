@@ -640,6 +640,15 @@ class Store:
             raise
         return count
 
+    def reused_sources(self, run_id: int) -> dict[int, int]:
+        """Of a run's matches copied from another run's (reused by identity): match id ->
+        the id of the match it was copied from (empty for a store older than schema 4)."""
+        columns = {r[1] for r in self.db.execute("PRAGMA table_info(matches)")}
+        if "reused" not in columns:
+            return {}
+        return dict(self.db.execute("SELECT id, reused FROM matches WHERE run_id = ? AND "
+                                    "reused IS NOT NULL", (run_id,)))
+
     def match_infiltrations(self, ids: Iterable[int]) -> dict[int, int]:
         """The infiltrations of stored matches, by id."""
         out: dict[int, int] = {}

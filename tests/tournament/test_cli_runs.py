@@ -222,6 +222,9 @@ def test_a_strategy_is_entered_into_the_latest_run_playing_only_its_matches(db, 
     assert config["defenders"] == ["greedy", "stay", "assign"]
     assert config["attackers"] == ["drone", "scripted"]
     assert (out["played"], out["reused"]) == (12, 6)  # 3 x 2 x 3 = 18, 6 of them stored
+    assert main(["matches", out["run"]["name"], "--db", db, "--json"]) == 0
+    listed = json.loads(capsys.readouterr().out)["matches"]
+    assert sum(m["reused"] is not None for m in listed) == 6
     assert main(["run", "--base", "base", "--add-arenas", "thesis-300", "--db", db,
                  "--max-steps", "3", "--jobs", "1", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)

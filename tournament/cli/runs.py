@@ -328,19 +328,25 @@ def cmd_matches(args: argparse.Namespace, console: Console) -> int:
             rows.append({k: m[k] for k in MATCH_FIELDS})
             if args.limit and len(rows) >= args.limit:
                 break
+        sources = store.reused_sources(run.id)
+    for m in rows:
+        m["reused"] = sources.get(m["id"])
     if args.json:
         sys.stdout.write(json.dumps({"run": run.name, "matches": rows}) + "\n")
         return 0
     table = Table(title=f"Matches of {escape(run.name)} ({len(rows)} shown)")
-    for col in ("id", "arena", "defender", "attacker", "seed", "status", "steps", "I", "X"):
-        table.add_column(col, justify="right" if col in ("id", "seed", "steps", "I", "X")
-                         else "left", overflow="fold")
+    for col in ("id", "arena", "defender", "attacker", "seed", "status", "steps", "I", "X",
+                "reused from"):
+        table.add_column(col, justify="left" if col in ("arena", "defender", "attacker",
+                                                        "status") else "right",
+                         overflow="fold")
     for m in rows:
         status = m["status"] if m["status"] == "normal" else (
             f"[red]{m['status']}[/red] ({m['at_fault'] or '?'})")
         table.add_row(str(m["id"]), escape(arena_label(m["arena"])), escape(m["defender"]),
                       escape(m["attacker"]), str(m["seed_index"]), status, str(m["steps"]),
-                      str(m["infiltrations"]), str(m["interceptions"]))
+                      str(m["infiltrations"]), str(m["interceptions"]),
+                      "" if m["reused"] is None else str(m["reused"]))
     console.print(table)
     console.print("replay one with: tournament replay ID", highlight=False)
     return 0
