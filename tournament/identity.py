@@ -23,8 +23,10 @@ from typing import Any
 
 from tournament.variant import parse_variant
 
-IDENTITY_FORMAT = 1
-"""Bumped when what goes into an identity changes (every stored match then plays again)."""
+IDENTITY_FORMAT = 2
+"""Bumped when what goes into an identity, or how a result is scored, changes (every stored
+match then plays again). 2: a match's digest joins its parts' digests; also the first after
+the forfeit rule, so matches scored before it are not reused."""
 
 SOLVER_DISTRIBUTIONS = ("numpy", "scipy", "ortools")
 """Libraries whose version can change a match (they compute the LP plans and distances)."""
