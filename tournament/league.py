@@ -49,7 +49,7 @@ from tournament.config import TournamentConfig
 from tournament.errors import SpecError
 from tournament.store import Run, Store
 
-TARGETS = ("nash", "top", "alpharank")
+TARGETS = ("nash", "top", "order", "alpharank")
 """What a league can settle."""
 DEFAULT_TARGETS = ("nash", "top")
 PRIOR_TRIALS = 2.0
@@ -81,6 +81,9 @@ class LeagueOptions:
     """Matches chosen at a time (between two assessments)."""
     targets: tuple[str, ...] = DEFAULT_TARGETS
     top: int = 5
+    weight_tolerance: float = 0.0
+    """``nash``: a strategy's place is settled only with its equilibrium weight within this
+    of the point estimate's in the share of draws (0: its support membership alone)."""
     confidence: float = 0.95
     draws: int = 64
     seed: int = 0
@@ -97,6 +100,9 @@ class LeagueOptions:
                             f"{', '.join(self.targets) or 'none'}")
         if not 0.5 < self.confidence < 1.0:
             raise SpecError(f"confidence: must be above 0.5 and below 1, not {self.confidence}")
+        if not 0.0 <= self.weight_tolerance < 1.0:
+            raise SpecError(f"weight tolerance: must be from 0 to below 1, not "
+                            f"{self.weight_tolerance}")
         if self.top < 1:
             raise SpecError(f"top: must be at least 1, not {self.top}")
         if self.draws < 4:
@@ -323,10 +329,14 @@ def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator) -> As
         low, high = _interval(ranks, c)
         s_low, s_high = _interval(np.abs(score), c)
         in_top = ranks < options.top
+        at_rank = ranks == _ranks(point["scores"][team][None, :]
+                                  * (1 if team == "defenders" else -1))
         teams[team].update(rank_low=low, rank_high=high, score_low=s_low, score_high=s_high,
-                           p_top=in_top.mean(axis=0))
+                           p_top=in_top.mean(axis=0), p_rank=at_rank.mean(axis=0))
         if "top" in agree:
             agree["top"] &= (in_top == _members(point["top"][team], score.shape[1])).all(axis=1)
+        if "order" in agree:
+            agree["order"] &= at_rank.all(axis=1)
     if "nash" in options.targets:
         solved = [nash(m) for m in draws]
         values = np.array([s[0] for s in solved])
@@ -336,10 +346,13 @@ def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator) -> As
         for i, team in enumerate(("defenders", "attackers")):
             weights = np.array([s[1 + i] for s in solved])
             low, high = _interval(weights, c)
+            near = np.abs(weights - point["nash"][team]) <= options.weight_tolerance
             teams[team].update(weight_low=low, weight_high=high,
                                weight_mean=weights.mean(axis=0),
-                               p_support=(weights > 0).mean(axis=0))
+                               p_support=(weights > 0).mean(axis=0), p_weight=near.mean(axis=0))
             agree["nash"] &= ((weights > 0) == (point["nash"][team] > 0)).all(axis=1)
+            if options.weight_tolerance:
+                agree["nash"] &= near.all(axis=1)
     if "alpharank" in options.targets:
         masses = [alpha_rank(m) for m in draws[:ALPHARANK_DRAWS]]
         for i, team in enumerate(("defenders", "attackers")):
@@ -351,10 +364,17 @@ def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator) -> As
         agree["alpharank"] = agree["alpharank"][:len(masses)]
     keys = {"nash": "p_support", "top": "p_top", "alpharank": "p_alpha_top"}
     for team in teams.values():
-        spread = [4 * team[keys[t]] * (1 - team[keys[t]]) for t in options.targets]
-        team["open"] = np.max(spread, axis=0)
+        spread = [4 * team[keys[t]] * (1 - team[keys[t]]) for t in options.targets
+                  if t in keys]
         team["settled"] = {t: (team[keys[t]] >= c) | (team[keys[t]] <= 1 - c)
-                           for t in options.targets}
+                           for t in options.targets if t in keys}
+        if "order" in options.targets:  # a rank is settled only by holding it
+            spread.append(1 - team["p_rank"])
+            team["settled"]["order"] = team["p_rank"] >= c
+        if "nash" in options.targets and options.weight_tolerance:
+            spread.append(1 - team["p_weight"])
+            team["settled"]["nash"] = team["settled"]["nash"] & (team["p_weight"] >= c)
+        team["open"] = np.max(spread, axis=0)
         team["open"] = np.where(np.all(list(team["settled"].values()), axis=0), 0.0,
                                 np.maximum(team["open"], 1e-3))
     result.teams = teams
@@ -384,7 +404,7 @@ def schedule(stats: Stats, assessment: Assessment, options: LeagueOptions,
         overall = (open_d.mean() + open_a.mean()) / 2
         weight += (y[None, :] * open_d[:, None] + x[:, None] * open_a[None, :]
                    + x[:, None] * y[None, :] * overall)
-    if "top" in options.targets:
+    if "top" in options.targets or "order" in options.targets:
         weight += open_d[:, None] / n_a + open_a[None, :] / n_d
     if "alpharank" in options.targets:
         md, ma = teams["defenders"]["mass_mean"], teams["attackers"]["mass_mean"]
@@ -627,6 +647,9 @@ def report(league: League, result: LeagueResult) -> dict[str, Any]:
             }
             if "top" in options.targets:
                 entry["top"]["settled"] = bool(t["settled"]["top"][i])
+            if "order" in options.targets:
+                entry["order"] = {"p": float(t["p_rank"][i]),
+                                  "settled": bool(t["settled"]["order"][i])}
             if "nash" in options.targets:
                 entry["nash"] = {"weight": float(point["nash"][team][i]),
                                  "low": float(t["weight_low"][i]),

@@ -129,3 +129,21 @@ def test_the_league_command(tmp_path, capsys):
     assert len(json.loads(capsys.readouterr().out)["matches"]) == out["used"]
     assert main([*args, "--generate", "2", "2"]) == 2
     assert main(["league", "--generate", "999", "2", "--db", db]) == 2
+
+
+def test_the_whole_order_and_nash_weights_settle_once_the_pairings_are_known():
+    from tournament.league import assess
+
+    options = LeagueOptions(targets=("order", "nash"), weight_tolerance=0.01, draws=16)
+    stats = Stats(2, 3, 2, top_value=2)
+    for (d, a), value in np.ndenumerate(np.array([[0.0, 2.0, 1.0], [2.0, 0.0, 2.0]])):
+        for s in range(2):
+            stats.add(d, a, s, value)
+    known = assess(stats, options, np.random.default_rng(0))
+    assert known.settled and known.joint == {"order": 1.0, "nash": 1.0}
+    partial = Stats(2, 3, 4, top_value=2)
+    for (d, a), value in np.ndenumerate(np.array([[0.0, 2.0, 1.0], [2.0, 0.0, 2.0]])):
+        partial.add(d, a, 0, value)
+    assert not assess(partial, options, np.random.default_rng(0)).settled
+    with pytest.raises(SpecError, match="weight tolerance"):
+        LeagueOptions(weight_tolerance=1.5).check()

@@ -21,6 +21,7 @@ budget = 500
 target = ["nash", "top"]
 top = 3
 confidence = 0.9
+weight_tolerance = 0.05
 """
 
 
@@ -35,7 +36,7 @@ def test_a_league_file_expands_its_grids_and_may_be_larger_than_a_run(tmp_path):
     assert config.attackers == ("drone:speed=0.5", "drone:speed=1.0", "scripted")
     assert config.seeds == 100000 and config.total > 1_000_000  # more than a run plays in full
     assert options == {"budget": 500, "targets": ("nash", "top"), "top": 3,
-                       "confidence": 0.9}
+                       "confidence": 0.9, "weight_tolerance": 0.05}
 
 
 @pytest.mark.parametrize("change, fault", [

@@ -56,8 +56,12 @@ def register(sub: Any) -> None:
                              "as the full round robin)")
     league.add_argument("--batch", type=positive_int, help="matches chosen at a time")
     league.add_argument("--target", nargs="+", choices=TARGETS,
-                        help="what to settle (default: nash top)")
+                        help="what to settle: the Nash support, each team's top K, its whole "
+                             "order, alpha-rank's top K (default: nash top)")
     league.add_argument("--top", type=positive_int, help="the K of each team's top K")
+    league.add_argument("--weight-tolerance", type=_tolerance, metavar="W",
+                        help="nash: settle each equilibrium weight to within W too (default "
+                             "0: the support alone)")
     league.add_argument("--confidence", type=_confidence,
                         help="share of draws a place must hold in to be settled (default 0.95)")
     league.add_argument("--draws", type=bounded_int(4, 10_000),
@@ -74,6 +78,16 @@ def register(sub: Any) -> None:
     db_argument(league)
     league.add_argument("--json", action="store_true", help="print the league's result as JSON")
     league.set_defaults(run=cmd_league)
+
+
+def _tolerance(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0 <= value < 1:
+        raise argparse.ArgumentTypeError(f"{value} is not from 0 to below 1")
+    return value
 
 
 def _confidence(text: str) -> float:
@@ -122,7 +136,8 @@ def league_setup(args: argparse.Namespace) -> tuple[Any, Any]:
         changes["name"] = None
     config = dataclasses.replace(config, **changes) if changes else config
     for key, value in (("budget", args.budget), ("batch", args.batch), ("top", args.top),
-                       ("confidence", args.confidence), ("draws", args.draws)):
+                       ("confidence", args.confidence), ("draws", args.draws),
+                       ("weight_tolerance", args.weight_tolerance)):
         if value is not None:
             options[key] = value
     if args.target:
@@ -195,7 +210,11 @@ def print_league(console: Console, data: dict[str, Any]) -> None:
                              overflow="fold")
         for e in data[team]:
             s = e["score"]
-            row = [str(e["rank"]), escape(e["strategy"]), str(e["matches"]),
+            rank = str(e["rank"])
+            if "order" in e:
+                rank = (f"[green]{rank}[/green]" if e["order"]["settled"] else
+                        f"[yellow]{rank}?[/yellow] ({e['order']['p']:.0%})")
+            row = [rank, escape(e["strategy"]), str(e["matches"]),
                    f"{s['mean']:.2f} [{s['low']:.2f}, {s['high']:.2f}]",
                    "{}-{}".format(*e["rank_interval"]),
                    _mark(e["top"]) if "top" in data["targets"] else
