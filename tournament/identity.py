@@ -23,8 +23,10 @@ from typing import Any
 
 from tournament.variant import parse_variant
 
-IDENTITY_FORMAT = 1
-"""Bumped when what goes into an identity changes (every stored match then plays again)."""
+IDENTITY_FORMAT = 2
+"""Bumped when what goes into an identity, or how a result is scored, changes (every stored
+match then plays again). 2: a match's digest joins its parts' digests; also the first after
+the forfeit rule, so matches scored before it are not reused."""
 
 SOLVER_DISTRIBUTIONS = ("numpy", "scipy", "ortools")
 """Libraries whose version can change a match (they compute the LP plans and distances)."""
@@ -145,6 +147,7 @@ class Identities:
                     registry, spec, team, config.isolation, config.memory_limit))
 
     def of(self, arena: str, defender: str, attacker: str, seed: int) -> str:
-        """The identity of one match."""
-        return digest_of(self.base, self.arenas[arena], self.strategies[("defender", defender)],
-                         self.strategies[("attacker", attacker)], seed)
+        """The identity of one match (its parts are digests already: joined, not dumped)."""
+        text = (f"{self.base}|{self.arenas[arena]}|{self.strategies[('defender', defender)]}|"
+                f"{self.strategies[('attacker', attacker)]}|{int(seed)}")
+        return hashlib.sha256(text.encode()).hexdigest()[:32]
