@@ -48,6 +48,7 @@ nav:
       - Arena files: arena-files.md
       - Reports and benchmarks: reports.md
       - Watching matches (view, serve): viewer.md
+      - Entering strategies and leagues: league.md
       - Learning agents: learning-agents.md
       - Contributing: contributing.md
   - Reference:

@@ -652,13 +652,15 @@ class Store:
                                     "reused IS NOT NULL", (run_id,)))
 
     def match_infiltrations(self, ids: Iterable[int]) -> dict[int, int]:
-        """The infiltrations of stored matches, by id."""
+        """The infiltrations of stored matches, by id, as scored (the forfeit rule applied to
+        a match a defender's fault ended, for stores older than the rule)."""
         out: dict[int, int] = {}
         wanted = list(ids)
         for start in range(0, len(wanted), 500):
             batch = wanted[start:start + 500]
             out.update(self.db.execute(
-                f"SELECT id, infiltrations FROM matches WHERE id IN "
+                f"SELECT id, infiltrations + CASE WHEN at_fault = 'defender' THEN active "
+                f"ELSE 0 END FROM matches WHERE id IN "
                 f"({', '.join('?' * len(batch))})", batch))
         return out
 
