@@ -26,7 +26,7 @@ from tournament.engines import play
 from tournament.errors import EntryError, SpecError, TournamentError
 from tournament.identity import Identities
 from tournament.record import forfeit
-from tournament.sandbox import hide
+from tournament.sandbox import hide, level_of, refusal
 from tournament.seats import DEFAULT_MEMORY_LIMIT, TEAM_CODES, probe, set_heartbeat
 from tournament.store import Run, Store
 from tournament.strategy import Team
@@ -403,6 +403,8 @@ def check_config(config: TournamentConfig, *, sized: bool = True) -> None:
     strategies, _ = _registries()
     if sized:
         config.check_size()
+    if why := refusal(config.isolation):
+        raise EntryError("isolation", why)
     for key in ("arenas", "defenders", "attackers"):  # a twice-listed one would never finish
         entries = getattr(config, key)
         if len(set(entries)) != len(entries):
@@ -441,7 +443,8 @@ def open_run(store: Store, config: TournamentConfig, resume: str | None = None
                 "give --name for a new run, or --resume it as it was"
             )
         return existing, config
-    run = store.create_run(config.run_name, config.to_dict(), versions(), config.total)
+    run = store.create_run(config.run_name, config.to_dict(),
+                           {**versions(), "sandbox": level_of(config.isolation)}, config.total)
     return run, config
 
 

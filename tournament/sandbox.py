@@ -22,6 +22,7 @@ import ctypes
 import json
 import os
 import resource
+import select
 import shutil
 import signal
 import site
@@ -50,6 +51,8 @@ MAX_FILE_BYTES = 16 << 20
 """Largest file a child may write (in its private ``/tmp``)."""
 MAX_OPEN_FILES = 64
 """Open files a child may hold."""
+SPARES = 2
+"""Children a template keeps made and fenced ahead of their matches (a match's two seats)."""
 
 _CLONE_NEWNS, _CLONE_NEWUSER, _CLONE_NEWPID = 0x00020000, 0x10000000, 0x20000000
 _CLONE_NEWNET, _CLONE_NEWIPC = 0x40000000, 0x08000000
@@ -113,6 +116,21 @@ def protections() -> Protections:
     return Protections(bwrap, namespaces, root, tuple(missing))
 
 
+def refusal(isolation: str) -> str | None:
+    """Why a run under ``isolation`` may not start here (None: it may): ``sandbox`` insists
+    on bubblewrap."""
+    if isolation == "sandbox" and protections().level != "sandbox":
+        return ("isolation 'sandbox' needs bubblewrap (Debian/Ubuntu package 'bubblewrap'); "
+                "missing: " + "; ".join(protections().missing))
+    return None
+
+
+def level_of(isolation: str) -> str:
+    """The level (``LEVELS``, or ``none``) strategies that play isolated under ``isolation``
+    get on this machine; what a run records."""
+    return "none" if isolation == "none" else protections().level
+
+
 def _working_bwrap() -> str | None:
     path = shutil.which("bwrap")
     if path is None or not sys.platform.startswith("linux"):
@@ -144,7 +162,7 @@ def _bwrap_args(binds: Iterable[str], hidden: Iterable[str] = (), chdir: str = "
     kept = [p for p in paths if not any(p != q and p.startswith(q.rstrip("/") + "/")
                                         for q in (*paths, *tops))]
     made: set[str] = set()
-    for path in [*kept, chdir + "/."]:  # the folders above each, readable by everyone
+    for path in [*kept, os.path.join(chdir, "x")]:  # the folders above each, readable by all
         for parent in reversed(Path(path).parents[:-1] if len(Path(path).parents) > 1 else ()):
             name = str(parent)
             if name not in made and name != "/tmp" and not any(
@@ -449,7 +467,8 @@ def serve(fd: int) -> None:  # pragma: no cover - the template's main, in its ow
         os._exit(1)
     children: dict[int, int] = {}
     warmed: set[tuple[str, str, str]] = set()
-    count = 0
+    spares: list[tuple[int, socket.socket, int]] = []
+    generation, count = 0, 0
     while True:
         try:
             message, fds, _, _ = socket.recv_fds(control, 1 << 20, 1)
@@ -468,8 +487,16 @@ def serve(fd: int) -> None:  # pragma: no cover - the template's main, in its ow
             continue
         count += 1
         try:
-            _warm(request, registry, warmed)
-            pid = _launch(request, fds[0], level, registry)
+            if _warm(request, registry, warmed):
+                generation += 1  # the spares lack what was just built: made anew
+            fresh = [s for s in spares if s[2] == generation]
+            for pid, sock, _ in (s for s in spares if s[2] != generation):
+                _kill(pid)
+                sock.close()
+            spares = fresh
+            pid, sock, _ = spares.pop(0) if spares else _spare(level, registry, generation)
+            socket.send_fds(sock, [message], fds[:1])
+            sock.close()
             children[count] = pid
             control.send(json.dumps({"child": count}).encode())
         except BaseException as exc:
@@ -478,6 +505,10 @@ def serve(fd: int) -> None:  # pragma: no cover - the template's main, in its ow
             for fd_ in fds:
                 with suppress(OSError):
                     os.close(fd_)
+        while len(spares) < SPARES and not select.select([control], [], [], 0)[0]:
+            spares.append(_spare(level, registry, generation))
+    for pid, _sock, _ in spares:
+        _kill(pid)
     for pid in children.values():
         _kill(pid)
     os._exit(0)
@@ -493,27 +524,28 @@ def _preload() -> None:
             __import__(name)
 
 
-def _warm(request: dict[str, Any], registry: Any, warmed: set[tuple[str, str, str]]) -> None:
+def _warm(request: dict[str, Any], registry: Any, warmed: set[tuple[str, str, str]]) -> bool:
     """Before the first child of a built-in strategy on an arena, play one step of it in the
     template, so that every later child inherits the arena's derived structures (LP
     matrices, distances) instead of building them again. Only the tool's own code runs here:
-    a plugin strategy, or a built-in one with a plugin part, is never warmed."""
+    a plugin strategy, or a built-in one with a plugin part, is never warmed. Whether it
+    warmed anything."""
     import numpy as np
 
     from tournament.arena import arena_from_fields
     from tournament.strategy import Team, observe
 
     if "arena" not in request or not request.get("spec"):
-        return
+        return False
     key = (str(request["spec"]), str(request["team"]),
            json.dumps(request["arena"], sort_keys=True))
     if key in warmed or len(warmed) > 256:
-        return
+        return False
     warmed.add(key)
     team = Team(request["team"])
     recipe = registry.recipe(request["spec"], team)
     if not recipe.builtin:
-        return
+        return False
     with suppress(Exception):
         arena = arena_from_fields(request["arena"])
         rng = np.random.default_rng(0)
@@ -523,6 +555,7 @@ def _warm(request: dict[str, Any], registry: Any, warmed: set[tuple[str, str, st
         strategy.start(arena, team, rng)
         strategy.step(observe(0, own, np.ones(len(own), bool), enemy,
                               np.ones(len(enemy), bool), enemy, own))
+    return True
 
 
 def _reap(children: dict[int, int]) -> None:
@@ -543,33 +576,39 @@ def _kill(pid: int) -> None:
         os.kill(pid, signal.SIGKILL)
 
 
-def _launch(request: dict[str, Any], fd: int, level: str, registry: Any) -> int:
-    """Fork the child of one seat (through a launcher that gives it a PID namespace of its
-    own, where the template may make one); its pid as the template sees it."""
+def _spare(level: str, registry: Any, generation: int) -> tuple[int, socket.socket, int]:
+    """A child made ahead of its match (through a launcher that gives it a PID namespace of
+    its own, where the template may make one), fenced and waiting for its request: (its pid
+    as the template sees it, the template's end of its socket, the template's generation)."""
+    ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
     read, write = os.pipe()
     launcher = os.fork()
     if launcher == 0:
         os.close(read)
+        ours.close()
         try:
             pidns = level != "process" and _call("unshare", _CLONE_NEWPID)
             pid = os.fork()
             if pid == 0:
                 os.close(write)
-                _child_main(request, fd, pidns, registry)
+                _child_main(theirs, pidns, registry)
             os.write(write, str(pid).encode())
         finally:
             os._exit(0)
     os.close(write)
+    theirs.close()
     with os.fdopen(read, "rb") as pipe:
         text = pipe.read()
     os.waitpid(launcher, 0)
     if not text:
-        raise SandboxError("the child could not be started")
-    return int(text)
+        ours.close()
+        raise SandboxError("a child could not be started")
+    return int(text), ours, generation
 
 
-def _child_main(request: dict[str, Any], fd: int, pidns: bool, registry: Any) -> None:
-    """The body of one seat's child: fence itself, then play (never returns)."""
+def _child_main(waiting: socket.socket, pidns: bool, registry: Any) -> None:
+    """The body of one seat's child: fence itself, wait for its request and the engine's
+    connection, take its limits, then play (never returns)."""
     from multiprocessing.connection import Connection
 
     from tournament.seats import Recipe, play_child
@@ -581,9 +620,16 @@ def _child_main(request: dict[str, Any], fd: int, pidns: bool, registry: Any) ->
         for keep in range(3):
             with suppress(OSError):
                 os.dup2(os.open(os.devnull, os.O_RDWR), keep)
-        os.closerange(3, fd)
-        os.closerange(fd + 1, 1 << 16)
-        confine(request.get("memory_limit"), request.get("cpu_limit"), pidns)
+        keep_fd = waiting.fileno()
+        os.closerange(3, keep_fd)
+        os.closerange(keep_fd + 1, 1 << 16)
+        fence(pidns)
+        message, fds, _, _ = socket.recv_fds(waiting, 1 << 20, 1)
+        waiting.close()
+        if not message or not fds:
+            os._exit(0)
+        request, fd = json.loads(message), fds[0]
+        limit(request.get("memory_limit"), request.get("cpu_limit"))
         _fresh_global_random()
         team = Team(request["team"]) if request.get("team") else None
         conn = Connection(fd)
@@ -597,9 +643,9 @@ def _child_main(request: dict[str, Any], fd: int, pidns: bool, registry: Any) ->
             else:
                 recipe = registry.recipe(request["spec"], team)
         except Exception as exc:
-            why = (f"the sandbox cannot make {request.get('label')!r} ({exc}); a plugin registered "
-                   "by hand plays isolated only when the sandbox can import it: define it at "
-                   "module level, or name its module in TOURNAMENT_PLUGINS")
+            why = (f"the sandbox cannot make {request.get('label')!r} ({exc}); a plugin "
+                   "registered by hand plays isolated only when the sandbox can import it: "
+                   "define it at module level, or name its module in TOURNAMENT_PLUGINS")
             conn.send_bytes(json.dumps(why).encode() if request.get("probe") else
                             b"E" + json.dumps({"message": why}).encode())
             raise
@@ -624,14 +670,26 @@ def _fresh_global_random() -> None:
     np.random.seed(int.from_bytes(os.urandom(4), "little"))
 
 
-def confine(memory_limit: int | None, cpu_limit: float | None, pidns: bool) -> None:
+def fence(pidns: bool) -> None:
     """Fence this process (a child, before any strategy code runs): its own mount, network
-    and IPC namespaces and a ``/proc`` of its own PID namespace where it may, resource limits,
-    an unprivileged user (as root), a user namespace of its own, no new privileges, and
-    memory no other process may read."""
+    and IPC namespaces and a ``/proc`` of its own PID namespace where it may, an
+    unprivileged user (as root), a user namespace of its own (no capability left), no new
+    privileges, and memory no other process may read."""
     if pidns and _call("unshare", _CLONE_NEWNS | _CLONE_NEWNET | _CLONE_NEWIPC):
         _libc.mount(None, b"/", None, _MS_REC | _MS_PRIVATE, None)
         _libc.mount(b"proc", b"/proc", b"proc", _MS_NOSUID | _MS_NODEV | _MS_NOEXEC, None)
+    if os.geteuid() == 0:
+        os.setgroups([])
+        os.setresgid(NOBODY, NOBODY, NOBODY)
+        os.setresuid(NOBODY, NOBODY, NOBODY)
+    _call("unshare", _CLONE_NEWUSER)
+    _libc.prctl(_PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0)
+    _libc.prctl(_PR_SET_DUMPABLE, 0, 0, 0, 0)
+
+
+def limit(memory_limit: int | None, cpu_limit: float | None) -> None:
+    """Resource limits of this process and what it starts: processes, file size, open
+    files, no core dumps, CPU seconds (the match's thinking budget) and memory."""
     limits = {resource.RLIMIT_NPROC: MAX_PROCESSES, resource.RLIMIT_FSIZE: MAX_FILE_BYTES,
               resource.RLIMIT_NOFILE: MAX_OPEN_FILES, resource.RLIMIT_CORE: 0}
     if cpu_limit:
@@ -643,10 +701,3 @@ def confine(memory_limit: int | None, cpu_limit: float | None, pidns: bool) -> N
     for kind, value in limits.items():
         with suppress(ValueError, OSError):
             resource.setrlimit(kind, (value, value))
-    if os.geteuid() == 0:
-        os.setgroups([])
-        os.setresgid(NOBODY, NOBODY, NOBODY)
-        os.setresuid(NOBODY, NOBODY, NOBODY)
-    _call("unshare", _CLONE_NEWUSER)
-    _libc.prctl(_PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0)
-    _libc.prctl(_PR_SET_DUMPABLE, 0, 0, 0, 0)

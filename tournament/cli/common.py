@@ -23,6 +23,7 @@ from tournament.errors import SpecError
 from tournament.limits import MAX_SEED, MAX_TIME_LIMIT
 from tournament.plugins import strategy_registry
 from tournament.render import leaderboard_tables, metagame_tables, pair_tables, planning_table
+from tournament.sandbox import refusal
 from tournament.seats import DEFAULT_MEMORY_LIMIT, ISOLATIONS, Recipe, probe
 from tournament.strategy import Team
 
@@ -85,6 +86,8 @@ def isolation_arguments(parser: argparse.ArgumentParser, default: str | None = "
 def recipes(args: argparse.Namespace, arena: Any, *teams: tuple[str, Team]) -> list[Recipe]:
     """The strategies of a command, each checked where it will play, on its arena."""
     strategies = strategy_registry()
+    if why := refusal(args.isolation):
+        raise SpecError(f"--isolation: {why}")
     max_steps = getattr(args, "max_steps", None) or arena.max_steps
     out = []
     for spec, team in teams:

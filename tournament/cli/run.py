@@ -25,6 +25,7 @@ from tournament.cli.common import (
 from tournament.config import TournamentConfig, load_config, run_name_fault
 from tournament.errors import EntryError, SpecError
 from tournament.limits import MAX_SEEDS, MAX_STEPS
+from tournament.sandbox import hide, level_of
 from tournament.seats import stopped_by
 from tournament.store import Store
 from tournament.summary import run_summary
@@ -73,6 +74,22 @@ def register(sub: Any) -> None:
     db_argument(run)
     run.add_argument("--json", action="store_true", help="print the run and its summary as JSON")
     run.set_defaults(run=cmd_run)
+
+
+def missing_protections(config: TournamentConfig) -> tuple[str, ...]:
+    """The sandbox's missing protections, where some strategy of ``config`` plays isolated."""
+    from tournament.plugins import shared_strategy_registry
+    from tournament.sandbox import protections
+    from tournament.strategy import Team
+
+    if config.isolation == "none" or not protections().missing:
+        return ()
+    registry = shared_strategy_registry()
+    for team, specs in ((Team.DEFENDER, config.defenders), (Team.ATTACKER, config.attackers)):
+        for spec in specs:
+            if registry.recipe(spec, team).isolated(config.isolation):
+                return protections().missing
+    return ()
 
 
 def default_tournament_text() -> str:
@@ -199,6 +216,7 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
         raise SpecError("--resume finishes a stored run as configured: give no configuration")
     config = _config_from_args(args)
     config.check_size("the command line" if not args.config else args.config)
+    hide(args.db)  # no sandbox started from here on sees the results database
     if args.resume:  # a run to finish is in a database that exists
         Store(args.db, readonly=True).close()
     else:  # before the database is made: a bad configuration leaves no file
@@ -209,6 +227,10 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
                 raise SpecError(f"{args.config}: {exc}") from None
             raise
     status_console = Console(stderr=True) if args.json else console
+    if missing := missing_protections(config):
+        status_console.print(f"[yellow]sandbox[/yellow]: isolated strategies play at level "
+                             f"{escape(level_of(config.isolation))} here; missing: "
+                             f"{escape('; '.join(missing))}", highlight=False)
     with Store(args.db) as store:
         steps = Steps(status_console, "matches")
 
