@@ -18,6 +18,7 @@ from tournament.record import MatchRecord
 from tournament.seats import (
     DEFAULT_MEMORY_LIMIT,
     Clock,
+    ProcessSeat,
     Recipe,
     StrategyFailed,
     make_seat,
@@ -131,7 +132,12 @@ class Players:
         return None if obs is None else self.seats[enemy].script(obs, int(horizon))
 
     def start(self, arena: Arena, rngs: dict[Team, np.random.Generator]) -> None:
-        """Start both strategies, the defender first."""
+        """Start both strategies, the defender first (isolated ones' children asked for
+        together)."""
+        isolated = [(seat, seat.request(arena, rngs[team], seat.granted))
+                    for team, seat in self.seats.items() if isinstance(seat, ProcessSeat)]
+        if len(isolated) > 1:
+            ProcessSeat.reserve(isolated)
         for team in (Team.DEFENDER, Team.ATTACKER):
             seat = self.seats[team]
             oracle = (lambda h, e=team.enemy: self._script(e, h)) if seat.granted else None

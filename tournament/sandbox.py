@@ -391,6 +391,28 @@ class Template:
             raise SandboxError(str(answer.get("error", "no child")))
         return ours, int(answer["child"])
 
+    def start_children(self, requests: list[dict[str, Any]]
+                       ) -> list[tuple[socket.socket, int]]:
+        """Children for several seats in one exchange, in order."""
+        pairs = [socket.socketpair(socket.AF_UNIX, socket.SOCK_STREAM) for _ in requests]
+        with self.lock:
+            try:
+                socket.send_fds(self.control, [json.dumps({"batch": requests}).encode()],
+                                [theirs.fileno() for _, theirs in pairs])
+            except OSError as exc:
+                for ours, _ in pairs:
+                    ours.close()
+                raise SandboxError(f"the sandbox's template is gone: {exc}") from None
+            finally:
+                for _, theirs in pairs:
+                    theirs.close()
+            answer = self._receive(timeout=60)
+        if "children" not in answer:
+            for ours, _ in pairs:
+                ours.close()
+            raise SandboxError(str(answer.get("error", "no child")))
+        return [(ours, int(h)) for (ours, _), h in zip(pairs, answer["children"], strict=True)]
+
     def kill(self, handle: int) -> None:
         """Kill a child and every process it started."""
         with self.lock, suppress(OSError):
@@ -471,7 +493,7 @@ def serve(fd: int) -> None:  # pragma: no cover - the template's main, in its ow
     generation, count = 0, 0
     while True:
         try:
-            message, fds, _, _ = socket.recv_fds(control, 1 << 20, 1)
+            message, fds, _, _ = socket.recv_fds(control, 1 << 22, 8)
         except OSError:
             break
         if not message:
@@ -485,20 +507,24 @@ def serve(fd: int) -> None:  # pragma: no cover - the template's main, in its ow
             for fd_ in fds:
                 os.close(fd_)
             continue
-        count += 1
+        batch = request.get("batch", [request])
         try:
-            if _warm(request, registry, warmed):
-                generation += 1  # the spares lack what was just built: made anew
-            fresh = [s for s in spares if s[2] == generation]
-            for pid, sock, _ in (s for s in spares if s[2] != generation):
-                _kill(pid)
+            handles = []
+            for one, fd_ in zip(batch, fds, strict=True):
+                if _warm(one, registry, warmed):
+                    generation += 1  # the spares lack what was just built: made anew
+                for pid, sock, _ in (s for s in spares if s[2] != generation):
+                    _kill(pid)
+                    sock.close()
+                spares = [s for s in spares if s[2] == generation]
+                pid, sock, _ = spares.pop(0) if spares else _spare(level, registry, generation)
+                socket.send_fds(sock, [json.dumps(one).encode()], [fd_])
                 sock.close()
-            spares = fresh
-            pid, sock, _ = spares.pop(0) if spares else _spare(level, registry, generation)
-            socket.send_fds(sock, [message], fds[:1])
-            sock.close()
-            children[count] = pid
-            control.send(json.dumps({"child": count}).encode())
+                count += 1
+                children[count] = pid
+                handles.append(count)
+            control.send(json.dumps({"children": handles} if "batch" in request
+                                    else {"child": handles[0]}).encode())
         except BaseException as exc:
             control.send(json.dumps({"error": f"{type(exc).__name__}: {exc}"}).encode())
         finally:
@@ -577,36 +603,47 @@ def _kill(pid: int) -> None:
 
 
 def _spare(level: str, registry: Any, generation: int) -> tuple[int, socket.socket, int]:
-    """A child made ahead of its match (through a launcher that gives it a PID namespace of
-    its own, where the template may make one), fenced and waiting for its request: (its pid
-    as the template sees it, the template's end of its socket, the template's generation)."""
+    """A child made ahead of its match, fenced and waiting for its request: (its pid as
+    the template sees it, the template's end of its socket, the template's generation).
+    Where the template may, the child is the first process of PID, mount, network and IPC
+    namespaces of its own, made by one ``clone``."""
     ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
-    read, write = os.pipe()
-    launcher = os.fork()
-    if launcher == 0:
-        os.close(read)
+    spaces = _CLONE_NEWPID | _CLONE_NEWNS | _CLONE_NEWNET | _CLONE_NEWIPC
+    pid = _clone(spaces) if level != "process" else -1
+    fenced = pid >= 0
+    if pid < 0:
+        pid = os.fork()
+    if pid == 0:
         ours.close()
-        try:
-            pidns = level != "process" and _call("unshare", _CLONE_NEWPID)
-            pid = os.fork()
-            if pid == 0:
-                os.close(write)
-                _child_main(theirs, pidns, registry)
-            os.write(write, str(pid).encode())
-        finally:
-            os._exit(0)
-    os.close(write)
+        _child_main(theirs, fenced, registry)
     theirs.close()
-    with os.fdopen(read, "rb") as pipe:
-        text = pipe.read()
-    os.waitpid(launcher, 0)
-    if not text:
-        ours.close()
-        raise SandboxError("a child could not be started")
-    return int(text), ours, generation
+    return pid, ours, generation
 
 
-def _child_main(waiting: socket.socket, pidns: bool, registry: Any) -> None:
+_SYS_CLONE = {"x86_64": 56, "aarch64": 220}
+
+
+def _clone(flags: int) -> int:
+    """``fork`` into new namespaces (``flags``) in one system call, with Python's own
+    before- and after-fork work; -1 where the machine or the process may not."""
+    import platform
+
+    number = _SYS_CLONE.get(platform.machine())
+    if number is None:
+        return -1
+    api = ctypes.pythonapi
+    _libc.syscall.restype = ctypes.c_long
+    api.PyOS_BeforeFork()
+    pid = _libc.syscall(number, ctypes.c_ulong(flags | signal.SIGCHLD), None, None, None,
+                        None)
+    if pid == 0:
+        api.PyOS_AfterFork_Child()
+    else:
+        api.PyOS_AfterFork_Parent()
+    return int(pid)
+
+
+def _child_main(waiting: socket.socket, spaces: bool, registry: Any) -> None:
     """The body of one seat's child: fence itself, wait for its request and the engine's
     connection, take its limits, then play (never returns)."""
     from multiprocessing.connection import Connection
@@ -623,7 +660,7 @@ def _child_main(waiting: socket.socket, pidns: bool, registry: Any) -> None:
         keep_fd = waiting.fileno()
         os.closerange(3, keep_fd)
         os.closerange(keep_fd + 1, 1 << 16)
-        fence(pidns)
+        fence(spaces)
         message, fds, _, _ = socket.recv_fds(waiting, 1 << 20, 1)
         waiting.close()
         if not message or not fds:
@@ -670,12 +707,12 @@ def _fresh_global_random() -> None:
     np.random.seed(int.from_bytes(os.urandom(4), "little"))
 
 
-def fence(pidns: bool) -> None:
-    """Fence this process (a child, before any strategy code runs): its own mount, network
-    and IPC namespaces and a ``/proc`` of its own PID namespace where it may, an
-    unprivileged user (as root), a user namespace of its own (no capability left), no new
-    privileges, and memory no other process may read."""
-    if pidns and _call("unshare", _CLONE_NEWNS | _CLONE_NEWNET | _CLONE_NEWIPC):
+def fence(spaces: bool) -> None:
+    """Fence this process (a child, before any strategy code runs; ``spaces``: it is the
+    first of its own PID, mount, network and IPC namespaces): a ``/proc`` of its own PID
+    namespace, an unprivileged user (as root), a user namespace of its own (no capability
+    left), no new privileges, and memory no other process may read."""
+    if spaces:
         _libc.mount(None, b"/", None, _MS_REC | _MS_PRIVATE, None)
         _libc.mount(b"proc", b"/proc", b"proc", _MS_NOSUID | _MS_NODEV | _MS_NOEXEC, None)
     if os.geteuid() == 0:

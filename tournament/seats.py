@@ -492,28 +492,56 @@ class ProcessSeat(Seat):
         self.used = 0.0
         self.handle: int | None = None
         self.template: Any = None
+        self.reserved: socket.socket | None = None
         self.conn: Connection | None = None
         self.oracle: Callable[[int], np.ndarray | None] | None = None
 
-    def start(self, arena: Arena, rng: np.random.Generator,
-              oracle: Callable[[int], np.ndarray | None] | None) -> None:
-        """Ask the template for a child; it makes the strategy and starts it."""
+    def request(self, arena: Arena, rng: np.random.Generator, granted: bool
+                ) -> dict[str, Any]:
+        """What the template needs to make this seat's child."""
+        seed = rng.bit_generator.seed_seq.entropy  # type: ignore[attr-defined]
+        return {"spec": self.recipe.spec, "source": self.recipe.source,
+                "label": self.recipe.label, "team": self.team.value,
+                "arena": arena.replica(self.team.value).to_dict(), "seed": int(seed),
+                "oracle": granted, "memory_limit": self.memory_limit,
+                "cpu_limit": self.match_budget}
+
+    @staticmethod
+    def reserve(seats: Sequence[tuple[ProcessSeat, dict[str, Any]]]) -> None:
+        """Ask the template for the children of several seats in one exchange (a match's
+        two, while its spares are ready); a seat whose child could not be had fails when
+        it starts."""
         from tournament.sandbox import SandboxError, expose_module, shared_template
 
-        seed = rng.bit_generator.seed_seq.entropy  # type: ignore[attr-defined]
-        request = {"spec": self.recipe.spec, "source": self.recipe.source,
-                   "label": self.recipe.label, "team": self.team.value,
-                   "arena": arena.replica(self.team.value).to_dict(), "seed": int(seed),
-                   "oracle": oracle is not None, "memory_limit": self.memory_limit,
-                   "cpu_limit": self.match_budget}
         try:
-            if self.recipe.source:
-                expose_module(self.recipe.source[0])
-            self.template = shared_template()
-            sock, self.handle = self.template.start_child(request)
-        except (SandboxError, OSError) as exc:
-            raise StrategyFailed(self.team, "crash", f"{self.team.value}'s sandbox could not "
-                                 f"start it: {exc}") from None
+            for seat, _ in seats:
+                if seat.recipe.source:
+                    expose_module(seat.recipe.source[0])
+            template = shared_template()
+            children = template.start_children([request for _, request in seats])
+        except (SandboxError, OSError):
+            return
+        for (seat, _), (sock, handle) in zip(seats, children, strict=True):
+            seat.template, seat.handle, seat.reserved = template, handle, sock
+
+    def start(self, arena: Arena, rng: np.random.Generator,
+              oracle: Callable[[int], np.ndarray | None] | None) -> None:
+        """Ask the template for a child (unless one is reserved); it makes the strategy and
+        starts it."""
+        from tournament.sandbox import SandboxError, expose_module, shared_template
+
+        sock = self.reserved
+        self.reserved = None
+        if sock is None:
+            try:
+                if self.recipe.source:
+                    expose_module(self.recipe.source[0])
+                self.template = shared_template()
+                sock, self.handle = self.template.start_child(
+                    self.request(arena, rng, oracle is not None))
+            except (SandboxError, OSError) as exc:
+                raise StrategyFailed(self.team, "crash", f"{self.team.value}'s sandbox could "
+                                     f"not start it: {exc}") from None
         self.conn, self.oracle = Connection(sock.detach()), oracle
         self.poller = select.poll()
         self.poller.register(self.conn.fileno(), select.POLLIN | select.POLLHUP | select.POLLERR)
@@ -619,6 +647,9 @@ class ProcessSeat(Seat):
 
     def close(self) -> None:
         """Kill the strategy's process and every process it started."""
+        if self.reserved is not None:
+            self.reserved.close()
+            self.reserved = None
         if self.conn is not None:
             self.conn.close()
             self.conn = None
