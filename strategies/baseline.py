@@ -6,7 +6,6 @@ import time
 from typing import Literal, NamedTuple
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from tournament import Arena, Observation, Strategy, Team
 from tournament.moves import resolve_clashes, step_towards
@@ -135,6 +134,8 @@ class Assignment(Strategy):
             raise ValueError(f"lookahead must be at least 0 steps, not {lookahead}")
         if lookahead and known == "none":
             raise ValueError("lookahead plays the known LP attacks forward: it needs known=lp")
+        import scipy.optimize  # noqa: F401 -- loaded here, not in a step (start-up stays fast)
+
         self.target = target
         self.model = model
         self.memory = memory
@@ -202,6 +203,8 @@ class Assignment(Strategy):
                                           axis=1)]]
         if len(free) and len(open_):
             cost, goals = self._costs(obs, open_, dist[free], models)
+            from scipy.optimize import linear_sum_assignment
+
             rows, cols = linear_sum_assignment(cost)
             goal[free[rows]] = goals[rows, cols]
         for d, post in held.items():
@@ -329,6 +332,8 @@ class Assignment(Strategy):
         sectors = np.flatnonzero(chance > 0)
         gain = np.where(dist[:, sectors] <= 1, chance[sectors], 0.0)
         gain[list(held)] = 0.0
+        from scipy.optimize import linear_sum_assignment
+
         rows, cols = linear_sum_assignment(gain, maximize=True)
         for r, c in zip(rows.tolist(), cols.tolist(), strict=True):
             if gain[r, c] > 0:

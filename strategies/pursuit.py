@@ -6,7 +6,6 @@ from typing import Literal
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.optimize import linear_sum_assignment
 
 from tournament import Arena, Observation, Strategy, Team
 from tournament.feedback import moves, route_kernel
@@ -128,6 +127,7 @@ class Pursuit(Strategy):
         if not 0.0 <= lead <= 10.0:
             raise ValueError(f"lead must be from 0 to 10 moves per step of lag, not {lead}")
         self.wander, self.lag, self.lead = float(wander), lag, float(lead)
+        import scipy.optimize  # noqa: F401 -- loaded here, not in a step (start-up stays fast)
 
     def check_arena(self, arena: Arena, max_steps: int) -> str | None:
         """Pursuit's table grows with the square of the arena."""
@@ -203,6 +203,8 @@ class Pursuit(Strategy):
             pick = np.argmax(values - 1e-6 * dist[:, options], axis=1)
             value[d] = values[np.arange(len(enemy)), pick]
             choice[d] = options[pick]
+        from scipy.optimize import linear_sum_assignment
+
         rows, cols = linear_sum_assignment(value - 1e-9 * dist[:, own].T, maximize=True)
         desired = own.copy()
         desired[rows] = choice[rows, cols]

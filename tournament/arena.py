@@ -15,6 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
+from tournament.choices import CAPTURE_RULES
 from tournament.sealed import shared, view
 
 # All-pairs distance matrices are kept only up to this many sectors (int32: 64 MiB at 4,096).
@@ -68,8 +69,6 @@ class Rules:
         return {"swap_intercepts": self.swap_intercepts, "capture": self.capture}
 
 
-CAPTURE_RULES = ("sector", "adjacent")
-"""The values of the ``capture`` rule."""
 RULE_KEYS = ("swap_intercepts", "capture")
 """The rule options an arena file or a tournament may set."""
 

@@ -6,7 +6,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy import ndimage
 
 from tournament.arena import RULE_KEYS, Arena, Rules, TeamSetup, rule_problem
 from tournament.errors import ArenaError, SpecError
@@ -309,6 +308,8 @@ class _Loader:
         # a distance transform, in memory linear in the sectors.
         outside = ~dz_mask.reshape(self.height, -1)
         metric = "chessboard" if neighbourhood == 8 else "taxicab"
+        from scipy import ndimage  # here, not at the top: start-up stays fast
+
         near = ndimage.distance_transform_cdt(outside, metric=metric).ravel()
         return np.flatnonzero((near >= 1) & (near <= ring) & ~obstacle_mask & ~dz_mask)
 

@@ -1,21 +1,15 @@
 """The ``tournament`` command: one module per command or group of commands, each holding its
-parsers beside their handlers (``register(sub)`` adds them)."""
+parsers beside their handlers (``register(sub)`` adds them). A module imports at its top only
+what its parsers need (argparse and light modules); its handlers import the rest, so that
+``--help`` and ``--version`` answer at once."""
 
 from __future__ import annotations
 
 import argparse
-import sqlite3
 from collections.abc import Sequence
-from pathlib import Path
-
-from rich.console import Console
-from rich.markup import escape
 
 from tournament import __version__
 from tournament.cli import listing, play, predict, reports, run, runs
-from tournament.errors import TournamentError
-from tournament.seats import sigterm_as_interrupt, stopped_by
-from tournament.store import store_error
 
 COMMANDS = (play, run, runs, reports, listing, predict)
 """The modules of the commands, in the order ``--help`` lists their commands."""
@@ -39,6 +33,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``tournament`` command; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    # Imported once the arguments are read: --help and --version stay fast.
+    import sqlite3
+    from pathlib import Path
+
+    from rich.console import Console
+    from rich.markup import escape
+
+    from tournament.errors import TournamentError
+    from tournament.seats import sigterm_as_interrupt, stopped_by
+    from tournament.store import store_error
+
     console = Console()
     errors = Console(stderr=True)
     try:

@@ -6,25 +6,17 @@ import argparse
 import os
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from rich.console import Console
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    SpinnerColumn,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
-
-from tournament.errors import SpecError
+from tournament.choices import DEFAULT_MEMORY_LIMIT, ISOLATIONS
 from tournament.limits import MAX_SEED, MAX_TIME_LIMIT
-from tournament.plugins import strategy_registry
-from tournament.render import leaderboard_tables, metagame_tables, pair_tables, planning_table
-from tournament.seats import DEFAULT_MEMORY_LIMIT, ISOLATIONS, Recipe, probe
-from tournament.strategy import Team
+
+if TYPE_CHECKING:
+    from rich.console import Console
+    from rich.progress import Progress
+
+    from tournament.seats import Recipe
+    from tournament.strategy import Team
 
 
 def bounded_int(low: int, high: int) -> Callable[[str], int]:
@@ -84,6 +76,10 @@ def isolation_arguments(parser: argparse.ArgumentParser, default: str | None = "
 
 def recipes(args: argparse.Namespace, arena: Any, *teams: tuple[str, Team]) -> list[Recipe]:
     """The strategies of a command, each checked where it will play, on its arena."""
+    from tournament.errors import SpecError
+    from tournament.plugins import strategy_registry
+    from tournament.seats import probe
+
     strategies = strategy_registry()
     max_steps = getattr(args, "max_steps", None) or arena.max_steps
     out = []
@@ -97,6 +93,8 @@ def recipes(args: argparse.Namespace, arena: Any, *teams: tuple[str, Team]) -> l
 
 
 def print_summary(console: Console, data: dict[str, Any], *, arenas: bool) -> None:
+    from tournament.render import leaderboard_tables, metagame_tables, pair_tables, planning_table
+
     pairs = data["pairs"] if arenas else {"overall": data["pairs"]["overall"]}
     for table in pair_tables(pairs):
         console.print(table)
@@ -124,6 +122,16 @@ class Steps:
 
     def __enter__(self) -> Steps:
         if self.live:
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                SpinnerColumn,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
+
             self.bar = Progress(SpinnerColumn(), TextColumn("[bold]{task.description}"),
                                 BarColumn(), MofNCompleteColumn(),
                                 TextColumn("{task.fields[text]}"), TimeElapsedColumn(),

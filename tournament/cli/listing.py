@@ -5,19 +5,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from rich.console import Console
-from rich.markup import escape
-from rich.table import Table
+if TYPE_CHECKING:
+    from rich.console import Console
 
-from tournament.errors import TournamentError
-from tournament.plugins import (
-    arena_registry,
-    plugin_distributions,
-    predictor_registry,
-    strategy_registry,
-)
+# The handlers import the rest themselves: that keeps the command's start-up fast.
 
 
 def register(sub: Any) -> None:
@@ -51,6 +44,11 @@ def list_classes(args: argparse.Namespace, console: Console, registry: Any, *, t
                  sides: str) -> int:
     """List a registry of strategy or predictor classes, for people or as JSON: one compact
     row each, or one class's parameters in full (``args.name``)."""
+    from rich.markup import escape
+    from rich.table import Table
+
+    from tournament.plugins import plugin_distributions
+
     dists = plugin_distributions()
     entries = [registry.entry(args.name)] if getattr(args, "name", None) else list(registry)
     items = []
@@ -100,18 +98,29 @@ def list_classes(args: argparse.Namespace, console: Console, registry: Any, *, t
 
 def cmd_strategies(args: argparse.Namespace, console: Console) -> int:
     """``tournament strategies``: what is registered."""
+    from tournament.plugins import strategy_registry
+
     return list_classes(args, console, strategy_registry(), title="Registered strategies",
                          sides="teams")
 
 
 def cmd_predictors(args: argparse.Namespace, console: Console) -> int:
     """``tournament predictors``: what is registered."""
+    from tournament.plugins import predictor_registry
+
     return list_classes(args, console, predictor_registry(),
                          title="Registered enemy predictors", sides="predicts")
 
 
 def cmd_arenas(args: argparse.Namespace, console: Console) -> int:
     """``tournament arenas``: what is registered."""
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
+    from tournament.errors import TournamentError
+    from tournament.plugins import arena_registry
+
     registry = arena_registry()
     items: list[dict[str, Any]] = []
     failed = False
@@ -153,6 +162,10 @@ def cmd_arenas(args: argparse.Namespace, console: Console) -> int:
 
 def cmd_arena(args: argparse.Namespace, console: Console) -> int:
     """``tournament arena``: one arena checked (loading validates it) and described."""
+    from rich.markup import escape
+    from rich.table import Table
+
+    from tournament.plugins import arena_registry
     from tournament.render import board, legend
 
     arena = arena_registry().resolve(args.arena)

@@ -5,13 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from rich.console import Console
-from rich.markup import escape
-from rich.table import Table
-
-from tournament.arena import CAPTURE_RULES
+from tournament.choices import CAPTURE_RULES, DEFAULT_MEMORY_LIMIT, DEFAULT_TIME_LIMIT, TEAMS
 from tournament.cli.common import (
     bounded_int,
     isolation_arguments,
@@ -19,14 +15,12 @@ from tournament.cli.common import (
     recipes,
     seconds,
 )
-from tournament.engine import DEFAULT_TIME_LIMIT
 from tournament.limits import MAX_STEPS
-from tournament.plugins import arena_registry, strategy_registry
-from tournament.record import MatchRecord
-from tournament.render import board, legend, summary_table
-from tournament.seats import DEFAULT_MEMORY_LIMIT, StrategyFailed
-from tournament.strategy import Team
-from tournament.variant import parse_variant
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+# The handlers import the rest themselves: that keeps the command's start-up fast.
 
 DEFAULT_ARENA = "thesis-300"
 DEFAULT_DEFENDER = "assign"
@@ -66,7 +60,7 @@ def register(sub: Any) -> None:
     plan.add_argument("--state", required=True,
                       help='STATE.json: {"defenders": [ids], "attackers": [ids], '
                            '"defenders_prev": [ids], "attackers_prev": [ids]} (*_prev optional)')
-    plan.add_argument("--team", choices=[t.value for t in Team],
+    plan.add_argument("--team", choices=TEAMS,
                       help="the side the strategy plays (default: its first)")
     plan.add_argument("--time-limit", type=seconds, default=DEFAULT_TIME_LIMIT,
                       help=f"seconds the step may take, or none (default {DEFAULT_TIME_LIMIT})")
@@ -78,8 +72,15 @@ def register(sub: Any) -> None:
 def cmd_play(args: argparse.Namespace, console: Console) -> int:
     """``tournament play``: one match, played in a worker process so that nothing a strategy
     does can end the command."""
+    from rich.console import Console
+    from rich.markup import escape
+
     from tournament.cornell import engine_from_spec
+    from tournament.plugins import arena_registry
+    from tournament.record import MatchRecord
+    from tournament.render import board, legend, summary_table
     from tournament.runner import play_contained
+    from tournament.strategy import Team
 
     arena = arena_registry().resolve(args.arena)
     engine_from_spec(args.engine)
@@ -120,7 +121,15 @@ def cmd_play(args: argparse.Namespace, console: Console) -> int:
 
 def cmd_plan(args: argparse.Namespace, console: Console) -> int:
     """``tournament plan``: one planning step from a state file."""
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
     from tournament.plan import load_state, plan_step
+    from tournament.plugins import arena_registry, strategy_registry
+    from tournament.seats import StrategyFailed
+    from tournament.strategy import Team
+    from tournament.variant import parse_variant
 
     arena = arena_registry().resolve(args.arena)
     cls = strategy_registry().get(parse_variant(args.strategy).name)

@@ -5,18 +5,18 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-from rich.console import Console
-from rich.table import Table
-
+from tournament.choices import TEAMS
 from tournament.cli.common import bounded_int
 from tournament.errors import SpecError
-from tournament.files import output_file
 from tournament.limits import MAX_PREDICTION_VALUES
-from tournament.plugins import arena_registry, predictor_registry
-from tournament.strategy import Team
+
+if TYPE_CHECKING:
+    import numpy as np
+    from rich.console import Console
+
+# The handlers import the rest themselves: that keeps the command's start-up fast.
 
 FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
 """What ``--out`` may name: the formats the heat map is drawn in."""
@@ -34,7 +34,7 @@ def register(sub: Any) -> None:
                          help="enemy sectors now: ids or row:col, comma-separated")
     predict.add_argument("--prev", help="enemy sectors one step earlier (velocity predictors)")
     predict.add_argument("--own", help="the predicting team's sectors (g-attack)")
-    predict.add_argument("--team", choices=[t.value for t in Team],
+    predict.add_argument("--team", choices=TEAMS,
                          help="the team predicted (default: the predictor's first)")
     predict.add_argument("--horizon", type=bounded_int(1, 500), default=6,
                          help="stages to predict, N_p (default 6)")
@@ -45,6 +45,8 @@ def register(sub: Any) -> None:
 
 def parse_sectors(text: str | None, arena: Any, option: str) -> np.ndarray | None:
     """Sectors from ``3,17,4:5`` (ids or row:col), checked against the arena."""
+    import numpy as np
+
     if text is None:
         return None
     out = []
@@ -71,8 +73,14 @@ def parse_sectors(text: str | None, arena: Any, option: str) -> np.ndarray | Non
 
 def cmd_predict(args: argparse.Namespace, console: Console) -> int:
     """``tournament predict``: one prediction, summarised and drawn."""
+    import numpy as np
+    from rich.table import Table
+
+    from tournament.files import output_file
     from tournament.plots import prediction_figure
+    from tournament.plugins import arena_registry, predictor_registry
     from tournament.predictor import Situation
+    from tournament.strategy import Team
 
     if args.out:
         output_file(args.out, "--out", FIGURE_SUFFIXES)

@@ -5,20 +5,16 @@ from __future__ import annotations
 import argparse
 import os
 from pathlib import Path
-from typing import Any
-
-from rich.console import Console
-from rich.markup import escape
-from rich.text import Text
+from typing import TYPE_CHECKING, Any
 
 from tournament.cli.common import Steps, bounded_int, db_argument, positive_int
 from tournament.errors import SpecError, TournamentError
-from tournament.files import output_file, output_folder
 from tournament.limits import MAX_SEEDS
-from tournament.plugins import arena_registry
-from tournament.record import MatchRecord, load_record, record_from_data
-from tournament.render import board, legend, summary_table
-from tournament.store import Store
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+# The handlers import the rest themselves: that keeps the command's start-up fast.
 
 
 def register(sub: Any) -> None:
@@ -72,7 +68,11 @@ def register(sub: Any) -> None:
 
 def cmd_report(args: argparse.Namespace, console: Console) -> int:
     """``tournament report``: a run as Markdown and HTML."""
+    from rich.markup import escape
+
+    from tournament.files import output_folder
     from tournament.report import write_report
+    from tournament.store import Store
 
     with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
@@ -89,6 +89,10 @@ def cmd_reproduce(args: argparse.Namespace, console: Console) -> int:
     ``--db`` where one is given, else into a database that is thrown away afterwards."""
     import tempfile
 
+    from rich.markup import escape
+
+    from tournament.files import output_folder
+    from tournament.store import Store
     from tournament.thesis import reproduce
 
     output_folder(args.out, "--out")
@@ -103,7 +107,10 @@ def cmd_reproduce(args: argparse.Namespace, console: Console) -> int:
 
 def cmd_bench(args: argparse.Namespace, console: Console) -> int:
     """``tournament bench``: benchmarks and scaling, written up."""
+    from rich.markup import escape
+
     from tournament.bench import write_bench_report
+    from tournament.files import output_folder
 
     output_folder(args.out, "--out")
     with Steps(console, "benchmarking") as steps:
@@ -118,6 +125,10 @@ def cmd_bench(args: argparse.Namespace, console: Console) -> int:
 
 
 def _load_replay(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
+    from tournament.plugins import arena_registry
+    from tournament.record import load_record, record_from_data
+    from tournament.store import Store
+
     if args.record:
         record = load_record(Path(args.record))
         data = record.to_dict()
@@ -145,10 +156,17 @@ def cmd_replay(args: argparse.Namespace, console: Console) -> int:
     """``tournament replay``: a stored match, step by step."""
     import time
 
+    from tournament.files import output_file
+
     if args.gif:
         output_file(args.gif, "--gif", (".gif",))
 
     from rich.live import Live
+    from rich.markup import escape
+    from rich.text import Text
+
+    from tournament.record import MatchRecord
+    from tournament.render import board, legend, summary_table
 
     arena, data = _load_replay(args)
     record = MatchRecord.from_dict(data)

@@ -3,16 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from rich.console import Console
-from rich.markup import escape
-
-from tournament.arena import CAPTURE_RULES
+from tournament.choices import CAPTURE_RULES
 from tournament.cli.common import (
     Steps,
     bounded_int,
@@ -22,13 +18,14 @@ from tournament.cli.common import (
     print_summary,
     seconds,
 )
-from tournament.config import TournamentConfig, load_config, run_name_fault
-from tournament.errors import EntryError, SpecError
 from tournament.limits import MAX_SEEDS, MAX_STEPS
-from tournament.seats import stopped_by
-from tournament.store import Store
-from tournament.summary import run_summary
-from tournament.variant import parse_variant
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from tournament.config import TournamentConfig
+
+# The handlers import the rest themselves: that keeps the command's start-up fast.
 
 
 def register(sub: Any) -> None:
@@ -68,6 +65,8 @@ def register(sub: Any) -> None:
 
 
 def _run_name(text: str) -> str:
+    from tournament.config import run_name_fault
+
     if fault := run_name_fault(text):
         raise argparse.ArgumentTypeError(f"{text[:40]!r}{'...' if len(text) > 40 else ''} "
                                          f"{fault}")
@@ -75,6 +74,11 @@ def _run_name(text: str) -> str:
 
 
 def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
+    import dataclasses
+
+    from tournament.config import TournamentConfig, load_config
+    from tournament.variant import parse_variant
+
     config = load_config(args.config) if args.config else TournamentConfig()
     changes: dict[str, Any] = {}
     for key in ("defenders", "attackers", "arenas"):
@@ -108,7 +112,14 @@ def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
 
 def cmd_run(args: argparse.Namespace, console: Console) -> int:
     """``tournament run``: play a tournament into the database, then report."""
+    from rich.console import Console
+    from rich.markup import escape
+
+    from tournament.errors import EntryError, SpecError
     from tournament.runner import check_config, run_tournament
+    from tournament.seats import stopped_by
+    from tournament.store import Store
+    from tournament.summary import run_summary
 
     config = _config_from_args(args)
     config.check_size("the command line" if not args.config else args.config)

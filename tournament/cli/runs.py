@@ -6,19 +6,15 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Any
-
-from rich.console import Console
-from rich.markup import escape
-from rich.table import Table
+from typing import TYPE_CHECKING, Any
 
 from tournament.cli.common import db_argument, print_summary
 from tournament.errors import SpecError
-from tournament.files import output_file
-from tournament.render import arena_label, difference_text
-from tournament.store import Store
-from tournament.summary import paired_difference, run_summary
-from tournament.variant import parse_variant
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+# The handlers import the rest themselves: that keeps the command's start-up fast.
 
 
 def register(sub: Any) -> None:
@@ -90,6 +86,11 @@ def register(sub: Any) -> None:
 
 def cmd_runs(args: argparse.Namespace, console: Console) -> int:
     """``tournament runs``: the runs in a database."""
+    from rich.markup import escape
+    from rich.table import Table
+
+    from tournament.store import Store
+
     with Store(args.db, readonly=True) as store:
         runs = store.runs()
     if args.json:
@@ -111,6 +112,11 @@ def cmd_runs(args: argparse.Namespace, console: Console) -> int:
 
 def cmd_show(args: argparse.Namespace, console: Console) -> int:
     """``tournament show``: a run's tables."""
+    from rich.markup import escape
+
+    from tournament.store import Store
+    from tournament.summary import run_summary
+
     with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
         data = run_summary(store, run.id)
@@ -145,6 +151,14 @@ def _common_team(rows: list[dict[str, Any]], first: str, second: str,
 def cmd_compare(args: argparse.Namespace, console: Console) -> int:
     """``tournament compare``: a paired difference of two strategies, per arena (or per
     opponent) and overall."""
+    from rich.markup import escape
+    from rich.table import Table
+
+    from tournament.render import arena_label, difference_text
+    from tournament.store import Store
+    from tournament.summary import paired_difference
+    from tournament.variant import parse_variant
+
     args.first, args.second = (parse_variant(v).label for v in (args.first, args.second))
     if args.first == args.second:
         raise SpecError(f"compare: FIRST and SECOND are both {args.first!r}; name two "
@@ -195,6 +209,11 @@ def cmd_export(args: argparse.Namespace, console: Console) -> int:
     import csv
     import io
 
+    from rich.markup import escape
+
+    from tournament.files import output_file
+    from tournament.store import Store
+
     if args.out:
         output_file(args.out, "--out")
     with Store(args.db, readonly=True) as store:
@@ -234,6 +253,8 @@ MATCH_FIELDS = ("id", "arena", "defender", "attacker", "seed_index", "status", "
 def _check_filters(args: argparse.Namespace, config: dict[str, Any]) -> None:
     """Refuse a filter naming an arena or strategy the run does not have (it would show an
     empty list); strategy filters are read as the run labels variants."""
+    from tournament.variant import parse_variant
+
     strategies = [*config["defenders"], *config["attackers"]]
     for option, known in (("arena", config["arenas"]), ("defender", config["defenders"]),
                           ("attacker", config["attackers"]), ("strategy", strategies)):
@@ -250,6 +271,12 @@ def _check_filters(args: argparse.Namespace, config: dict[str, Any]) -> None:
 
 def cmd_matches(args: argparse.Namespace, console: Console) -> int:
     """``tournament matches``: a run's matches, filtered, with the ids ``replay`` takes."""
+    from rich.markup import escape
+    from rich.table import Table
+
+    from tournament.render import arena_label
+    from tournament.store import Store
+
     with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
         _check_filters(args, run.config)
@@ -284,6 +311,10 @@ def cmd_matches(args: argparse.Namespace, console: Console) -> int:
 
 def cmd_delete(args: argparse.Namespace, console: Console) -> int:
     """``tournament delete``: a run and its matches."""
+    from rich.markup import escape
+
+    from tournament.store import Store
+
     with Store(args.db) as store:
         run = store.run(args.run_name)
         if not args.yes:

@@ -1,0 +1,68 @@
+"""Start-up of the command line (targets: ``--help``, ``--version`` and every subcommand's
+``--help`` at most 2x ``python -c pass``; ``tournament play small greedy drone`` at most 1.5x
+``python -c "import numpy, scipy.sparse"``), each measured beside its reference: the commands
+run in turn, round after round, and each ratio is of medians."""
+
+from __future__ import annotations
+
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+SUBCOMMANDS = ("play", "plan", "run", "runs", "show", "matches", "export", "delete", "compare",
+               "report", "reproduce", "bench", "replay", "arena", "arenas", "strategies",
+               "predictors", "predict")
+
+
+def tournament_command() -> list[str]:
+    """The installed ``tournament`` script beside this interpreter, else ``-m tournament.cli``."""
+    script = Path(sys.executable).with_name("tournament")
+    return [str(script)] if script.exists() else [sys.executable, "-m", "tournament.cli"]
+
+
+def side_by_side(commands: dict[str, list[str]], rounds: int) -> dict[str, float]:
+    """Median wall seconds of each command, run in turn ``rounds`` times (after one warm-up
+    round), so that a change in the machine's load touches them all alike. The commands may
+    cache their bytecode, as an installed package's modules have it."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    times: dict[str, list[float]] = {name: [] for name in commands}
+    for i in range(rounds + 1):
+        for name, argv in commands.items():
+            t0 = time.perf_counter()
+            subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                           check=True, env=env | {"COLUMNS": "100"})
+            if i:
+                times[name].append(time.perf_counter() - t0)
+    return {name: statistics.median(values) for name, values in times.items()}
+
+
+def test_help_and_version_start_up(benchmark):
+    """``--help``, ``--version`` and each subcommand's ``--help`` against ``python -c pass``."""
+    tournament = tournament_command()
+    commands = {"python -c pass": [sys.executable, "-c", "pass"],
+                "--help": [*tournament, "--help"], "--version": [*tournament, "--version"]}
+    commands |= {f"{name} --help": [*tournament, name, "--help"] for name in SUBCOMMANDS}
+    medians = benchmark.pedantic(side_by_side, args=(commands, 7), rounds=1, iterations=1)
+    base = medians.pop("python -c pass")
+    ratios = {name: round(value / base, 2) for name, value in medians.items()}
+    benchmark.extra_info["python_pass_ms"] = round(1e3 * base, 1)
+    benchmark.extra_info["ratio_to_python_pass"] = ratios
+    benchmark.extra_info["worst"] = max(ratios.values())
+    benchmark.extra_info["target"] = 2.0
+
+
+def test_play_start_up(benchmark):
+    """``tournament play small greedy drone`` against importing numpy and scipy.sparse."""
+    commands = {"import numpy, scipy.sparse": [sys.executable, "-c",
+                                               "import numpy, scipy.sparse"],
+                "play small greedy drone": [*tournament_command(), "play", "small", "greedy",
+                                            "drone"]}
+    medians = benchmark.pedantic(side_by_side, args=(commands, 7), rounds=1, iterations=1)
+    benchmark.extra_info["numpy_scipy_ms"] = round(1e3 * medians["import numpy, scipy.sparse"])
+    benchmark.extra_info["play_ms"] = round(1e3 * medians["play small greedy drone"])
+    benchmark.extra_info["ratio"] = round(medians["play small greedy drone"]
+                                          / medians["import numpy, scipy.sparse"], 2)
+    benchmark.extra_info["target"] = 1.5

@@ -1,0 +1,44 @@
+"""The command line starts light: ``--help`` and ``--version`` import no heavy module."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+from tournament import choices
+
+HEAVY = ("numpy", "scipy", "matplotlib", "ortools", "rich", "pluggy", "tournament.arena",
+         "tournament.store", "tournament.seats")
+
+PROBE = """
+import contextlib, io, json, sys
+from tournament.cli import build_parser, main
+sub = next(a for a in build_parser()._actions if a.dest == "command")
+found = {}
+for argv in [["--help"], ["--version"], *([name, "--help"] for name in sub.choices)]:
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.suppress(SystemExit):
+        main(argv)
+    found[" ".join(argv)] = sorted(m for m in sys.modules if m.split(".")[0] in HEAVY
+                                   or m in HEAVY)
+print(json.dumps(found))
+"""
+
+
+def test_help_and_version_import_nothing_heavy():
+    out = subprocess.run([sys.executable, "-c", f"HEAVY = {HEAVY!r}\n{PROBE}"],
+                         capture_output=True, text=True, check=True).stdout
+    found = json.loads(out)
+    assert len(found) >= 20  # --help, --version and every subcommand's --help
+    assert {argv: mods for argv, mods in found.items() if mods} == {}
+
+
+def test_choices_match_the_modules_that_use_them():
+    from tournament.engine import DEFAULT_TIME_LIMIT
+    from tournament.seats import DEFAULT_MEMORY_LIMIT, ISOLATIONS
+    from tournament.strategy import Team
+
+    assert choices.ISOLATIONS == ISOLATIONS
+    assert choices.DEFAULT_MEMORY_LIMIT == DEFAULT_MEMORY_LIMIT
+    assert choices.DEFAULT_TIME_LIMIT == DEFAULT_TIME_LIMIT
+    assert tuple(t.value for t in Team) == choices.TEAMS

@@ -1,0 +1,20 @@
+"""The defaults and choices the command line's options show, in a module that imports nothing:
+``tournament --help`` reads them without loading numpy or scipy. The modules that use them
+import them from here, or (seats, engine) hold the same values, which a test keeps alike."""
+
+from __future__ import annotations
+
+CAPTURE_RULES = ("sector", "adjacent")
+"""The values of the ``capture`` rule (``tournament.arena.CAPTURE_RULES``)."""
+
+ISOLATIONS = ("auto", "none", "process")
+"""Where strategies play (``tournament.seats.ISOLATIONS``)."""
+
+DEFAULT_MEMORY_LIMIT = 2048
+"""MiB an isolated strategy may allocate (``tournament.seats.DEFAULT_MEMORY_LIMIT``)."""
+
+DEFAULT_TIME_LIMIT = 10.0
+"""Seconds a strategy's step may take (``tournament.engine.DEFAULT_TIME_LIMIT``)."""
+
+TEAMS = ("defender", "attacker")
+"""The values of ``tournament.strategy.Team``, in its order."""
