@@ -39,14 +39,16 @@ def _planning_scalar(m: dict[str, Any], kind: str, team: str) -> float | None:
 
 class MatchTable:
     """Matches as columns, each read from the rows once when first asked for (or given whole
-    by the store); labels coded as integers in order of first appearance."""
+    by the store); labels coded as integers in order of first appearance (which the store may
+    give already coded)."""
 
     def __init__(self, columns: Mapping[str, Sequence[Any]], size: int,
-                 rows: list[dict[str, Any]] | None = None) -> None:
+                 rows: list[dict[str, Any]] | None = None,
+                 codes: Mapping[str, tuple[list[Any], np.ndarray]] | None = None) -> None:
         self.size = size
         self.rows = rows
         self._columns: dict[str, Sequence[Any]] = dict(columns)
-        self._codes: dict[str, tuple[list[Any], np.ndarray]] = {}
+        self._codes: dict[str, tuple[list[Any], np.ndarray]] = dict(codes or {})
         self._values: dict[str, np.ndarray] = {}
 
     @classmethod
@@ -61,7 +63,10 @@ class MatchTable:
         """One field of every match, in order."""
         if name not in self._columns:
             rows = self.rows or []
-            if name == "fingerprint":
+            if name in self._codes and self.rows is None:  # given coded
+                labels, codes = self._codes[name]
+                self._columns[name] = [labels[c] for c in codes.tolist()]
+            elif name == "fingerprint":
                 self._columns[name] = [play_key(m) for m in rows]
             elif name.startswith(("planning_mean_s_", "planning_max_s_")):
                 kind, team = name.removeprefix("planning_").split("_s_")

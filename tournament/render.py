@@ -4,15 +4,16 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rich import box
 from rich.markup import escape
 from rich.table import Table
 from rich.text import Text
 
-from tournament.arena import Arena
-from tournament.record import MatchRecord
+if TYPE_CHECKING:
+    from tournament.arena import Arena
+    from tournament.record import MatchRecord
 
 _DZ, _LZ = "on dark_red", "on grey23"
 

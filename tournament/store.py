@@ -22,10 +22,12 @@ import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from tournament.errors import TournamentError
-from tournament.match_table import MatchTable, play_fingerprint
+
+if TYPE_CHECKING:
+    from tournament.match_table import MatchTable
 
 SCHEMA_VERSION = 3
 """1: runs and matches (a ``meta`` table held the version); 2: marked file, match claims;
@@ -118,6 +120,8 @@ def _planning_scalars(outcome: dict[str, Any]) -> list[float | None]:
 
 def _fingerprint_of_json(status: str, steps: int, infiltrations: int, interceptions: int,
                          outcome: str) -> int:
+    from tournament.match_table import play_fingerprint
+
     return play_fingerprint({"status": status, "steps": steps, "infiltrations": infiltrations,
                              "interceptions": interceptions, "outcome": json.loads(outcome)})
 
@@ -383,6 +387,8 @@ class Store:
     def add_match(self, run_id: int, row: dict[str, Any], *, keep_record: bool = True) -> bool:
         """Store one finished match in its own transaction (releasing its claim); False if it
         was already stored."""
+        from tournament.match_table import play_fingerprint  # here: reading needs no numpy
+
         values = [row[c] for c in MATCH_COLUMNS]
         key = [row["arena"], row["defender"], row["attacker"], row["seed_index"]]
         self.db.execute("BEGIN IMMEDIATE")
@@ -416,21 +422,25 @@ class Store:
         return TournamentError(f"{self.path}: run {run_id} was deleted while it was played "
                                "(tournament delete --force); nothing more is stored")
 
-    def matches(self, run_id: int, *, records: bool = False) -> Iterator[dict[str, Any]]:
-        """Every stored match of a run, as dicts (with the full record when asked)."""
-        extra = ", record" if records else ""
+    def matches(self, run_id: int, *, records: bool = False, details: bool = True
+                ) -> Iterator[dict[str, Any]]:
+        """Every stored match of a run, as dicts, one at a time as SQLite reads them (with
+        the full record when asked; ``details=False``: the scalar columns only, no JSON
+        parsed)."""
+        extra = (", outcome, planning" if details else "") + (", record" if records else "")
         rows = self.db.execute(
-            f"SELECT id, {', '.join(MATCH_COLUMNS)}, outcome, planning, finished{extra} "
+            f"SELECT id, {', '.join(MATCH_COLUMNS)}, finished{extra} "
             "FROM matches WHERE run_id = ? ORDER BY arena, defender, attacker, seed_index",
             (run_id,),
         )
         for r in rows:
             out = {"id": r[0], **dict(zip(MATCH_COLUMNS, r[1:15], strict=True))}
-            out["outcome"] = json.loads(r[15])
-            out["planning"] = json.loads(r[16])
-            out["finished"] = r[17]
+            if details:
+                out["outcome"] = json.loads(r[16])
+                out["planning"] = json.loads(r[17])
+            out["finished"] = r[15]
             if records:
-                out["record"] = json.loads(r[18]) if r[18] else None
+                out["record"] = json.loads(r[-1]) if r[-1] else None
             yield out
 
     def summary_rows(self, run_id: int) -> Iterator[dict[str, Any]]:
@@ -444,17 +454,31 @@ class Store:
 
     def summary_table(self, run_id: int) -> MatchTable:
         """``summary_rows`` as a ``MatchTable``, made from its columns (no dict per match),
-        read ``SCORE_BLOCK`` rows at a time with each label kept once, so that the rows are
-        never all held beside the columns."""
+        read ``SCORE_BLOCK`` rows at a time with each label coded as it is read (in order of
+        first appearance, as ``MatchTable.codes`` codes them), so that the rows are never all
+        held beside the columns."""
+        import numpy as np
+
+        from tournament.match_table import MatchTable
+
         columns: list[list[Any]] = [[] for _ in _SUMMARY_KEYS]
-        labels: dict[Any, Any] = {}
+        index: dict[int, dict[Any, int]] = {k: {} for k in _LABEL_COLUMNS}
         rows = self._score_rows(run_id)
         while block := list(itertools.islice(rows, SCORE_BLOCK)):
             for k, (column, values) in enumerate(zip(columns, zip(*block, strict=True),
                                                       strict=True)):
-                column.extend([labels.setdefault(v, v) for v in values]
-                              if k in _LABEL_COLUMNS else values)
-        return MatchTable(dict(zip(_SUMMARY_KEYS, columns, strict=True)), len(columns[0]))
+                if k in _LABEL_COLUMNS:
+                    seen = index[k]
+                    column.extend([seen[v] if v in seen else seen.setdefault(v, len(seen))
+                                   for v in values])
+                else:
+                    column.extend(values)
+        coded = {_SUMMARY_KEYS[k]: (list(index[k]), np.array(columns[k], dtype=np.int64))
+                 for k in _LABEL_COLUMNS}
+        plain = {key: column for k, (key, column) in enumerate(zip(_SUMMARY_KEYS, columns,
+                                                                   strict=True))
+                 if k not in _LABEL_COLUMNS}
+        return MatchTable(plain, len(columns[0]), codes=coded)
 
     def _score_rows(self, run_id: int) -> Iterator[tuple]:
         order = "WHERE run_id = ? ORDER BY arena, defender, attacker, seed_index"

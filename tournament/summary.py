@@ -18,6 +18,7 @@ from tournament.match_table import (
     sorted_ints,
 )
 from tournament.metagame import metagame
+from tournament.summary_cache import SUMMARY_VERSION, run_summary  # noqa: F401 (moved there)
 
 BOOTSTRAP = 2000
 """Bootstrap resamples per interval (seeded: the same data gives the same intervals)."""
@@ -314,21 +315,3 @@ def summary(matches: Matches, sample: Iterable[dict[str, Any]] | None = None
             "pairs": _pair_table(table, rows, seeds), "leaderboards": boards,
             "metagame": metagame(table),
             "planning": planning_times(table, sample), "identical": identical}
-
-
-SUMMARY_VERSION = 4
-"""Bumped whenever ``summary`` changes what it computes, so saved summaries are not reused."""
-
-
-def run_summary(store: Any, run_id: int) -> dict[str, Any]:
-    """``summary`` of a stored run, read the light way (memory and time grow with the matches'
-    scalar columns; per-step figures are read from at most ``PLANNING_SAMPLE`` matches), and
-    kept in the store (``Store.save_summary``) for the next call until the run's matches
-    change."""
-    key = [*store.summary_key(run_id), SUMMARY_VERSION]
-    saved = store.cached_summary(run_id, key)
-    if saved is not None:
-        return saved
-    data = summary(store.summary_table(run_id), store.planning_sample(run_id, PLANNING_SAMPLE))
-    store.save_summary(run_id, key, data)
-    return data

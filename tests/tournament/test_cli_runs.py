@@ -210,3 +210,48 @@ def test_filters_and_comparisons_name_what_the_run_has(tmp_path, capsys):
     assert "FIRST and SECOND are both 'greedy'" in capsys.readouterr().err
     assert main(["compare", "greedy:", "stay", "f", "--json", "--db", db]) == 0
     assert json.loads(capsys.readouterr().out)["first"] == "greedy"
+
+
+def test_matches_and_export_write_each_match_as_it_is_read(db, capsys, monkeypatch):
+    from tournament.cli import runs
+
+    assert main(["run", *ARGS, "--db", db, "--name", "s"]) == 0
+    capsys.readouterr()
+    read, written = [], []
+    real = Store.matches
+
+    def counted(self, *args, **kwargs):
+        for m in real(self, *args, **kwargs):
+            read.append(m["id"])
+            yield m
+
+    monkeypatch.setattr(Store, "matches", counted)
+    write = runs.write_json_rows
+
+    def spy(out, head, key, rows):
+        class Out:
+            def write(self, text):
+                written.append(len(read))
+                out.write(text)
+
+        return write(Out(), head, key, rows)
+
+    monkeypatch.setattr(runs, "write_json_rows", spy)
+    for argv in (["matches", "s", "--json"], ["export", "s", "--format", "json"]):
+        read.clear(), written.clear()
+        assert main([*argv, "--db", db]) == 0
+        out = json.loads(capsys.readouterr().out)
+        assert len(out["matches"]) == 6 and [m["id"] for m in out["matches"]] == read
+        assert written[:3] == [0, 1, 2]  # the head, then each match once it is read
+    assert main(["matches", "s", "--json", "--limit", "2", "--db", db]) == 0
+    assert len(json.loads(capsys.readouterr().out)["matches"]) == 2
+
+
+def test_json_rows_are_written_as_json_dumps_writes_them():
+    from tournament.cli.runs import write_json_rows
+
+    for head, rows in (({"run": "a"}, []), ({"run": {"id": 1}}, [{"x": 1}, {"y": [2.5]}]),
+                       ({}, [{"x": None}])):
+        out = io.StringIO()
+        assert write_json_rows(out, head, "matches", iter(rows)) == len(rows)
+        assert out.getvalue() == json.dumps({**head, "matches": rows}) + "\n"

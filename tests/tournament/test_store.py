@@ -135,6 +135,12 @@ def test_the_summary_table_is_read_in_blocks_and_keeps_each_label_once(tmp_path,
     defenders = blocks.column("defender")
     assert len({id(d) for d in defenders}) == 2  # one object per label, not one per match
     assert summary(blocks) == summary(rows)
+    from tournament.match_table import MatchTable
+
+    for key in ("arena", "defender", "attacker", "status", "at_fault"):  # coded as read
+        labels, codes = blocks.codes(key)
+        expected_labels, expected = MatchTable.of(rows).codes(key)
+        assert labels == expected_labels and codes.tolist() == expected.tolist()
 
 
 def test_read_only_and_damaged_files_give_one_clear_line(tmp_path, capsys):

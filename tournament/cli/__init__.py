@@ -34,6 +34,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     # Imported once the arguments are read: --help and --version stay fast.
+    import contextlib
     import sqlite3
     from pathlib import Path
 
@@ -41,13 +42,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     from rich.markup import escape
 
     from tournament.errors import TournamentError
-    from tournament.seats import sigterm_as_interrupt, stopped_by
     from tournament.store import store_error
 
     console = Console()
     errors = Console(stderr=True)
+    guard: contextlib.AbstractContextManager[None] = contextlib.nullcontext()
+    if getattr(args, "plays", True):  # SIGTERM stops a command that plays as Ctrl-C does
+        from tournament.seats import sigterm_as_interrupt
+
+        guard = sigterm_as_interrupt()
     try:
-        with sigterm_as_interrupt():
+        with guard:
             return args.run(args, console)
     except TournamentError as exc:
         errors.print(f"[bold red]error:[/bold red] {escape(str(exc))}", highlight=False,
@@ -64,6 +69,15 @@ def main(argv: Sequence[str] | None = None) -> int:
                      highlight=False, soft_wrap=True)
         return 2
     except KeyboardInterrupt:
-        word, code = stopped_by()
+        word, code = _stopped_by()
         errors.print(word)
         return code
+
+
+def _stopped_by() -> tuple[str, int]:
+    """``seats.stopped_by``, or Ctrl-C's where nothing loaded seats (a command that only reads
+    a database: only Ctrl-C interrupts it)."""
+    import sys
+
+    seats = sys.modules.get("tournament.seats")
+    return seats.stopped_by() if seats is not None else ("interrupted", 130)

@@ -119,7 +119,7 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
     from tournament.runner import check_config, run_tournament
     from tournament.seats import stopped_by
     from tournament.store import Store
-    from tournament.summary import run_summary
+    from tournament.summary_cache import run_summary
 
     config = _config_from_args(args)
     config.check_size("the command line" if not args.config else args.config)

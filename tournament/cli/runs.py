@@ -6,7 +6,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import TYPE_CHECKING, Any
+from collections.abc import Iterable, Iterator
+from typing import TYPE_CHECKING, Any, TextIO
 
 from tournament.cli.common import db_argument, print_summary
 from tournament.errors import SpecError
@@ -31,7 +32,7 @@ def register(sub: Any) -> None:
     matches.add_argument("--limit", type=int, default=0, help="at most this many (0: all)")
     db_argument(matches)
     matches.add_argument("--json", action="store_true", help="print the matches as JSON")
-    matches.set_defaults(run=cmd_matches)
+    matches.set_defaults(run=cmd_matches, plays=False)
 
     delete = sub.add_parser("delete", help="delete a run and its matches",
                             description="Delete a stored run and every match of it.")
@@ -41,20 +42,20 @@ def register(sub: Any) -> None:
     delete.add_argument("--force", action="store_true",
                         help="delete even a run another process is playing")
     db_argument(delete)
-    delete.set_defaults(run=cmd_delete)
+    delete.set_defaults(run=cmd_delete, plays=False)
 
     runs = sub.add_parser("runs", help="list the runs in a database",
                           description="List the runs stored in a results database.")
     db_argument(runs)
     runs.add_argument("--json", action="store_true", help="print the runs as JSON")
-    runs.set_defaults(run=cmd_runs)
+    runs.set_defaults(run=cmd_runs, plays=False)
 
     show = sub.add_parser("show", help="show a run's tables",
                           description="Pair tables, leaderboards and planning times of a run.")
     show.add_argument("run_name", nargs="?", metavar="RUN", help="run name or id (default: latest)")
     db_argument(show)
     show.add_argument("--json", action="store_true", help="print the summary as JSON")
-    show.set_defaults(run=cmd_show)
+    show.set_defaults(run=cmd_show, plays=False)
 
     compare = sub.add_parser(
         "compare", help="paired difference of two strategies of one team",
@@ -73,7 +74,7 @@ def register(sub: Any) -> None:
                          help="the team both play (needed only when both play both)")
     db_argument(compare)
     compare.add_argument("--json", action="store_true", help="print the comparison as JSON")
-    compare.set_defaults(run=cmd_compare)
+    compare.set_defaults(run=cmd_compare, plays=False)
 
     export = sub.add_parser("export", help="export a run's matches",
                             description="Export every stored match of a run as CSV or JSON.")
@@ -81,7 +82,7 @@ def register(sub: Any) -> None:
     export.add_argument("--format", choices=["csv", "json"], default="csv")
     export.add_argument("--out", help="file to write (default: standard output)")
     db_argument(export)
-    export.set_defaults(run=cmd_export)
+    export.set_defaults(run=cmd_export, plays=False)
 
 
 def cmd_runs(args: argparse.Namespace, console: Console) -> int:
@@ -115,7 +116,7 @@ def cmd_show(args: argparse.Namespace, console: Console) -> int:
     from rich.markup import escape
 
     from tournament.store import Store
-    from tournament.summary import run_summary
+    from tournament.summary_cache import run_summary
 
     with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
@@ -205,9 +206,10 @@ EXPORT_FIELDS = ("id", "arena", "defender", "attacker", "seed_index", "seed", "s
 
 
 def cmd_export(args: argparse.Namespace, console: Console) -> int:
-    """``tournament export``: every match of a run, as CSV or JSON."""
+    """``tournament export``: every match of a run, as CSV or JSON, written as it is read
+    (memory stays flat, and the first row comes at once, however large the run)."""
+    import contextlib
     import csv
-    import io
 
     from rich.markup import escape
 
@@ -216,34 +218,56 @@ def cmd_export(args: argparse.Namespace, console: Console) -> int:
 
     if args.out:
         output_file(args.out, "--out")
-    with Store(args.db, readonly=True) as store:
+    with Store(args.db, readonly=True) as store, contextlib.ExitStack() as stack:
         run = store.run(args.run_name)
-        matches = list(store.matches(run.id, records=args.format == "json"))
-    if args.format == "json":
-        text = json.dumps({"run": run.to_dict(), "matches": matches})
-    else:
-        buffer = io.StringIO()
-        writer = csv.writer(buffer)
-        outcome_keys = ["attacker_path_lengths", "defender_distance"]
-        writer.writerow([*EXPORT_FIELDS, *outcome_keys, "defender_planning_mean_s",
-                         "attacker_planning_mean_s"])
-        for m in matches:
-            o = m["outcome"]
-            writer.writerow([m[k] for k in EXPORT_FIELDS]
-                            + [";".join(f"{x:.3f}" for x in o.get(k, [])) for k in outcome_keys]
-                            + [o.get("planning_mean_s", {}).get(t, "") for t in
-                               ("defender", "attacker")])
-        text = buffer.getvalue()
-    if args.out:
+        matches = store.matches(run.id, records=args.format == "json")
+        out = sys.stdout
+        if args.out:
+            try:
+                out = stack.enter_context(open(args.out, "w", encoding="utf-8"))
+            except OSError as exc:
+                raise SpecError(f"--out {args.out}: cannot write: {exc}") from None
         try:
-            with open(args.out, "w", encoding="utf-8") as handle:
-                handle.write(text if text.endswith("\n") else text + "\n")
+            if args.format == "json":
+                count = write_json_rows(out, {"run": run.to_dict()}, "matches", matches)
+            else:
+                count = _write_csv(csv.writer(out), matches)
         except OSError as exc:
+            if not args.out:
+                raise
             raise SpecError(f"--out {args.out}: cannot write: {exc}") from None
-        console.print(f"wrote {len(matches)} matches to {escape(args.out)}")
-    else:
-        sys.stdout.write(text if text.endswith("\n") else text + "\n")
+    if args.out:
+        console.print(f"wrote {count} matches to {escape(args.out)}")
     return 0
+
+
+def _write_csv(writer: Any, matches: Iterable[dict[str, Any]]) -> int:
+    """Export's CSV: a header, then one line per match; the number of matches."""
+    outcome_keys = ["attacker_path_lengths", "defender_distance"]
+    writer.writerow([*EXPORT_FIELDS, *outcome_keys, "defender_planning_mean_s",
+                     "attacker_planning_mean_s"])
+    count = 0
+    for m in matches:
+        count += 1
+        o = m["outcome"]
+        writer.writerow([m[k] for k in EXPORT_FIELDS]
+                        + [";".join(f"{x:.3f}" for x in o.get(k, [])) for k in outcome_keys]
+                        + [o.get("planning_mean_s", {}).get(t, "") for t in
+                           ("defender", "attacker")])
+    return count
+
+
+def write_json_rows(out: TextIO, head: dict[str, Any], key: str,
+                    rows: Iterable[dict[str, Any]]) -> int:
+    """Write ``head`` with ``key``: the list of ``rows`` added, and a newline, byte for byte
+    as ``json.dumps`` writes it, one row at a time; the number of rows."""
+    out.write(json.dumps(head)[:-1] + (", " if head else "") + json.dumps(key) + ": [")
+    count = 0
+    for row in rows:
+        out.write((", " if count else "") + json.dumps(row))
+        count += 1
+    out.write("]}\n")
+    return count
 
 
 MATCH_FIELDS = ("id", "arena", "defender", "attacker", "seed_index", "status", "at_fault",
@@ -269,6 +293,23 @@ def _check_filters(args: argparse.Namespace, config: dict[str, Any]) -> None:
                             f"({', '.join(sorted(set(known)))})")
 
 
+def _chosen_matches(args: argparse.Namespace, matches: Iterable[dict[str, Any]]
+                    ) -> Iterator[dict[str, Any]]:
+    """The matches ``matches`` filters choose, with ``MATCH_FIELDS`` only, up to ``--limit``."""
+    count = 0
+    for m in matches:
+        if args.strategy and args.strategy not in (m["defender"], m["attacker"]):
+            continue
+        if any(value and m[key] != value for key, value in (
+                ("arena", args.arena), ("defender", args.defender),
+                ("attacker", args.attacker), ("status", args.status))):
+            continue
+        yield {k: m[k] for k in MATCH_FIELDS}
+        count += 1
+        if args.limit and count >= args.limit:
+            return
+
+
 def cmd_matches(args: argparse.Namespace, console: Console) -> int:
     """``tournament matches``: a run's matches, filtered, with the ids ``replay`` takes."""
     from rich.markup import escape
@@ -280,25 +321,16 @@ def cmd_matches(args: argparse.Namespace, console: Console) -> int:
     with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
         _check_filters(args, run.config)
-        rows = []
-        for m in store.matches(run.id):
-            if args.strategy and args.strategy not in (m["defender"], m["attacker"]):
-                continue
-            if any(value and m[key] != value for key, value in (
-                    ("arena", args.arena), ("defender", args.defender),
-                    ("attacker", args.attacker), ("status", args.status))):
-                continue
-            rows.append({k: m[k] for k in MATCH_FIELDS})
-            if args.limit and len(rows) >= args.limit:
-                break
-    if args.json:
-        sys.stdout.write(json.dumps({"run": run.name, "matches": rows}) + "\n")
-        return 0
-    table = Table(title=f"Matches of {escape(run.name)} ({len(rows)} shown)")
+        rows = _chosen_matches(args, store.matches(run.id, details=False))
+        if args.json:  # written as read: memory stays flat, the first row comes at once
+            write_json_rows(sys.stdout, {"run": run.name}, "matches", rows)
+            return 0
+        shown = list(rows)
+    table = Table(title=f"Matches of {escape(run.name)} ({len(shown)} shown)")
     for col in ("id", "arena", "defender", "attacker", "seed", "status", "steps", "I", "X"):
         table.add_column(col, justify="right" if col in ("id", "seed", "steps", "I", "X")
                          else "left", overflow="fold")
-    for m in rows:
+    for m in shown:
         status = m["status"] if m["status"] == "normal" else (
             f"[red]{m['status']}[/red] ({m['at_fault'] or '?'})")
         table.add_row(str(m["id"]), escape(arena_label(m["arena"])), escape(m["defender"]),
