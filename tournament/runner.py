@@ -25,7 +25,7 @@ from tournament.engine import versions
 from tournament.engines import play
 from tournament.errors import EntryError, SpecError, TournamentError
 from tournament.seats import DEFAULT_MEMORY_LIMIT, TEAM_CODES, probe, set_heartbeat
-from tournament.store import Run, Store
+from tournament.store import Run, Store, stored_form
 from tournament.strategy import Team
 
 WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
@@ -138,14 +138,15 @@ def play_task(task: dict[str, Any]) -> dict[str, Any]:
     except Exception as exc:  # a match that cannot even start: an error row
         message = f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=3)}"
         return error_row(task, "error", message, time.perf_counter() - t0)
-    out = record.outcome
+    data = record.to_dict()
+    out = data["outcome"]  # the record's own: its outcome is computed once
     return {
         **base,
         "status": record.status, "end_reason": record.end, "at_fault": record.at_fault,
-        "message": record.message, "steps": record.steps, "infiltrations": out.infiltrations,
-        "interceptions": out.interceptions, "active": out.active_attackers,
-        "wall_s": time.perf_counter() - t0, "outcome": out.to_dict(),
-        "planning": _planning_summary(record), "record": record.to_dict(),
+        "message": record.message, "steps": record.steps, "infiltrations": out["infiltrations"],
+        "interceptions": out["interceptions"], "active": out["active_attackers"],
+        "wall_s": time.perf_counter() - t0, "outcome": out,
+        "planning": _planning_summary(record), "record": data,
     }
 
 
@@ -170,7 +171,7 @@ def run_serial(tasks: Iterable[dict[str, Any]], done: Done) -> None:
         done(task, play_task(task))
 
 
-def _worker_main(conn, beat) -> None:  # pragma: no cover - runs in the worker process
+def _worker_main(conn, beat, prepare=None) -> None:  # pragma: no cover - in the worker
     # Ctrl-C and SIGTERM are the parent's to handle: it stops the workers, which print nothing
     # (and a SIGTERM sent to a worker ends it, as multiprocessing expects).
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -180,7 +181,8 @@ def _worker_main(conn, beat) -> None:  # pragma: no cover - runs in the worker p
         task = conn.recv()
         if task is None:
             break
-        conn.send(play_task(task))
+        row = play_task(task)
+        conn.send(row if prepare is None else prepare(row))
 
 
 WATCHDOG_GRACE = 1.0
@@ -211,8 +213,12 @@ _TEAMS = {code: team for team, code in TEAM_CODES.items()}
 
 
 def run_pool(tasks: Iterable[dict[str, Any]], done: Done, jobs: int,
-             match_timeout: float | None = None) -> None:
-    """Play the matches on ``jobs`` worker processes, one match per worker at a time.
+             match_timeout: float | None = None,
+             prepare: Callable[[dict[str, Any]], dict[str, Any]] | None = None) -> None:
+    """Play the matches on ``jobs`` worker processes, one match per worker at a time; each
+    worker is given its next match before the last one's row is handed to ``done``, and
+    ``prepare`` (a module-level function), if given, turns each row into what ``done`` takes
+    in the worker (``store.stored_form``: the parent then only inserts it).
 
     A worker that dies costs only its match, stored with the team whose strategy was running
     (``crash``) or as a ``worker_crash``, and is replaced; so is one stuck in a strategy's
@@ -230,7 +236,7 @@ def run_pool(tasks: Iterable[dict[str, Any]], done: Done, jobs: int,
     def spawn() -> _Worker:
         parent, child = ctx.Pipe()
         beat = ctx.RawArray("d", 2)
-        process = ctx.Process(target=_worker_main, args=(child, beat), daemon=True)
+        process = ctx.Process(target=_worker_main, args=(child, beat, prepare), daemon=True)
         process.start()
         child.close()
         return _Worker(process, parent, beat)
@@ -242,18 +248,22 @@ def run_pool(tasks: Iterable[dict[str, Any]], done: Done, jobs: int,
         done(task, row)
         workers[i] = spawn()
 
+    def dispatch(w: _Worker) -> None:
+        if not pending:
+            pending.extend(itertools.islice(source, 1))
+        if pending:
+            w.task = pending.popleft()
+            w.started = time.monotonic()
+            w.beat[0] = 0
+            w.conn.send(w.task)
+
     workers: list[_Worker] = []
     try:
         workers = [spawn() for _ in range(max(1, min(jobs, len(pending))))]
         while True:
             for w in workers:
-                if w.task is None and not pending:
-                    pending.extend(itertools.islice(source, 1))
-                if w.task is None and pending:
-                    w.task = pending.popleft()
-                    w.started = time.monotonic()
-                    w.beat[0] = 0
-                    w.conn.send(w.task)
+                if w.task is None:
+                    dispatch(w)
             busy = [w for w in workers if w.task is not None]
             if not busy:  # every worker idle after asking for more: nothing is left
                 break
@@ -269,7 +279,10 @@ def run_pool(tasks: Iterable[dict[str, Any]], done: Done, jobs: int,
                         row = None
                     if row is not None:
                         task, w.task = w.task, None
+                        dispatch(w)  # it plays on while this row is stored
                         done(task, row)
+                        if not pending:  # the next match claimed while the workers play
+                            pending.extend(itertools.islice(source, 1))
                         continue
                 if w.process.sentinel in ready or not w.process.is_alive():
                     w.process.join(timeout=5.0)
@@ -311,16 +324,28 @@ def run_pool(tasks: Iterable[dict[str, Any]], done: Done, jobs: int,
                 os.environ[key] = value
 
 
-def run_dask(tasks: Iterable[dict[str, Any]], done: Done, address: str, jobs: int) -> None:
-    """Play the matches on Dask: ``local`` starts a LocalCluster of ``jobs`` single-threaded
-    worker processes, anything else is the address of a running scheduler."""
+DASK_WINDOW = 64
+"""Matches a Dask run keeps submitted at least (at least 4 per worker thread): the scheduler
+holds these, not the whole run, whose matches are claimed as they are submitted."""
+
+
+def play_stored(task: dict[str, Any]) -> dict[str, Any]:
+    """``play_task``'s row in ``store.stored_form``: what a Dask worker sends back."""
+    return stored_form(play_task(task))
+
+
+def run_dask(tasks: Iterable[dict[str, Any]], done: Done, address: str, jobs: int,
+             play: Callable[[dict[str, Any]], dict[str, Any]] = play_task) -> None:
+    """Play the matches on Dask (each with ``play``, a module-level function): ``local``
+    starts a LocalCluster of ``jobs`` single-threaded worker processes, anything else is the
+    address of a running scheduler."""
     try:
         from dask.distributed import Client, LocalCluster, as_completed
     except ImportError:
         raise TournamentError(
             "--dask needs Dask: pip install 'roboflag-tournament[dask]'"
         ) from None
-    tasks = list(tasks)
+    source = iter(tasks)  # taken (and claimed) as matches finish: a bounded window in flight
     cluster = None
     try:
         if address == "local":
@@ -337,9 +362,16 @@ def run_dask(tasks: Iterable[dict[str, Any]], done: Done, address: str, jobs: in
                 raise TournamentError(f"--dask {address}: cannot reach the scheduler: {exc}"
                                       ) from None
         with client:
-            futures = {client.submit(play_task, t, pure=False): t for t in tasks}
-            for future in as_completed(futures):
-                task = futures[future]
+            window = max(DASK_WINDOW, 4 * sum(client.nthreads().values()))
+            futures = {client.submit(play, t, pure=False): t
+                       for t in itertools.islice(source, window)}
+            flow = as_completed(list(futures))
+            for future in flow:
+                for t in itertools.islice(source, 1):  # the next, before this one is stored
+                    ahead = client.submit(play, t, pure=False)
+                    futures[ahead] = t
+                    flow.add(ahead)
+                task = futures.pop(future)
                 try:
                     row = future.result()
                 except Exception as exc:  # e.g. KilledWorker: the match killed its workers
@@ -465,11 +497,11 @@ def run_tournament(
         if not todo:
             pass
         elif dask is not None:
-            run_dask(claimed(), done, dask, jobs)
+            run_dask(claimed(), done, dask, jobs, play=play_stored)
         elif executor == "serial":
             run_serial(claimed(), done)
         else:
-            run_pool(claimed(), done, jobs, match_timeout)
+            run_pool(claimed(), done, jobs, match_timeout, prepare=stored_form)
     finally:
         store.release_claims()
     if store.summary_key(run.id)[0] >= len(keys):

@@ -118,6 +118,29 @@ def _planning_scalars(outcome: dict[str, Any]) -> list[float | None]:
             top.get("attacker")]
 
 
+class StoredJSON(str):
+    """JSON text of a match's outcome, planning times or record, made where the match was
+    played (``stored_form``) and stored as it is."""
+
+
+def stored_form(row: dict[str, Any]) -> dict[str, Any]:
+    """A match's row as ``Store.add_match`` writes it: outcome, planning and record as JSON
+    text, with the play fingerprint and the planning scalars. A worker makes it, so that the
+    process holding the store only inserts it, and the pipe or network carries a few strings
+    rather than nested lists."""
+    from tournament.match_table import play_fingerprint
+
+    return row | {"fingerprint": play_fingerprint(row),
+                  "planning_scalars": _planning_scalars(row["outcome"]),
+                  "outcome": StoredJSON(json.dumps(row["outcome"])),
+                  "planning": StoredJSON(json.dumps(row["planning"])),
+                  "record": StoredJSON(json.dumps(row["record"])) if row.get("record") else None}
+
+
+def _as_json(value: Any) -> str:
+    return value if isinstance(value, StoredJSON) else json.dumps(value)
+
+
 def _fingerprint_of_json(status: str, steps: int, infiltrations: int, interceptions: int,
                          outcome: str) -> int:
     from tournament.match_table import play_fingerprint
@@ -387,8 +410,8 @@ class Store:
     def add_match(self, run_id: int, row: dict[str, Any], *, keep_record: bool = True) -> bool:
         """Store one finished match in its own transaction (releasing its claim); False if it
         was already stored."""
-        from tournament.match_table import play_fingerprint  # here: reading needs no numpy
-
+        if not isinstance(row["outcome"], StoredJSON):  # not in stored form already
+            row = stored_form(row)
         values = [row[c] for c in MATCH_COLUMNS]
         key = [row["arena"], row["defender"], row["attacker"], row["seed_index"]]
         self.db.execute("BEGIN IMMEDIATE")
@@ -397,10 +420,9 @@ class Store:
                 f"INSERT OR IGNORE INTO matches (run_id, {', '.join(MATCH_COLUMNS)}, outcome, "
                 f"planning, record, finished, {', '.join(_SCORE_COLUMNS)}) VALUES (?, "
                 f"{', '.join('?' * (len(MATCH_COLUMNS) + 4 + len(_SCORE_COLUMNS)))})",
-                [run_id, *values, json.dumps(row["outcome"]), json.dumps(row["planning"]),
-                 json.dumps(row["record"]) if keep_record and row.get("record") else None,
-                 now(), play_fingerprint(row),
-                 *_planning_scalars(row["outcome"])],
+                [run_id, *values, _as_json(row["outcome"]), _as_json(row["planning"]),
+                 _as_json(row["record"]) if keep_record and row.get("record") else None,
+                 now(), row["fingerprint"], *row["planning_scalars"]],
             )
             self.db.execute("DELETE FROM claims WHERE run_id = ? AND arena = ? AND "
                             "defender = ? AND attacker = ? AND seed_index = ?", [run_id, *key])

@@ -255,3 +255,29 @@ def test_validation_comes_before_the_run_name(tmp_path, capsys):
                         (["--defenders", "greedy:speed=2"], "has no parameter 'speed'")):
         assert main(["run", "--name", "c", "--seeds", "1", "--db", db, *argv]) == 2
         assert fault in capsys.readouterr().err
+
+
+def test_a_row_in_stored_form_is_stored_as_the_row_itself(tmp_path):
+    import pickle
+
+    from tournament.runner import error_row, match_tasks, play_task
+    from tournament.store import StoredJSON, stored_form
+
+    config = TournamentConfig(defenders=("greedy",), attackers=("drone",), arenas=("small",),
+                              seeds=1, name="form")
+    task = match_tasks(config)[0]
+    rows = [play_task(task), error_row(task | {"seed_index": 1}, "worker_crash", "gone")]
+    stored = {}
+    for form in ("dict", "stored"):
+        with Store(tmp_path / f"{form}.sqlite") as store:
+            run = store.create_run("form", config.to_dict(), {}, 2)
+            for row in rows:
+                if form == "stored":  # made by a worker and sent through its pipe
+                    row = pickle.loads(pickle.dumps(stored_form(row)))
+                    assert isinstance(row["outcome"], StoredJSON)
+                store.add_match(run.id, row)
+            stored[form] = store.db.execute(
+                "SELECT arena, defender, attacker, seed_index, status, steps, outcome, "
+                "planning, record, fingerprint, plan_mean_d, plan_max_a FROM matches "
+                "ORDER BY seed_index").fetchall()
+    assert stored["stored"] == stored["dict"] and stored["dict"][1][8] is None

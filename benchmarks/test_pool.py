@@ -1,0 +1,141 @@
+"""Every core busy with strategies (targets: ``--jobs 2`` at least 1.9x ``--jobs 1`` on the
+default tournament; everything but the strategies' steps under 15 % of the CPU time).
+
+The speed-up is measured side by side: the two runs alternate (1, 2, 2, 1, ...) so that a
+change in the machine's load touches both alike, and the machine's load average is reported
+with them. The CPU shares come from one serial run in this process, counted by thread CPU
+time around each strategy's ``step`` and ``start``, each match, each store write and the
+summary."""
+
+from __future__ import annotations
+
+import functools
+import os
+import pickle
+import resource
+import statistics
+import time
+from collections.abc import Callable
+from typing import Any
+
+import pytest
+
+from tournament import runner
+from tournament.config import TournamentConfig
+from tournament.plugins import shared_strategy_registry
+from tournament.store import Store, stored_form
+from tournament.summary_cache import run_summary
+
+DEFAULT = TournamentConfig()
+"""The default tournament: 4 defenders x 4 attackers x 3 arenas x 20 seeds, 960 matches."""
+
+
+def _cpu(who: int) -> float:
+    usage = resource.getrusage(who)
+    return usage.ru_utime + usage.ru_stime
+
+
+def test_jobs_two_against_one(benchmark, tmp_path):
+    """Wall time of the default tournament on 1 and on 2 worker processes, alternating."""
+    walls: dict[int, list[float]] = {1: [], 2: []}
+    cpu: dict[str, list[float]] = {"parent_s": [], "workers_s": []}
+    loads = [os.getloadavg()[0]]
+
+    def rounds():
+        for i, jobs in enumerate((1, 2, 2, 1)):
+            with Store(tmp_path / f"j{jobs}-{i}.sqlite") as store:
+                parent, children = _cpu(resource.RUSAGE_SELF), _cpu(resource.RUSAGE_CHILDREN)
+                t0 = time.perf_counter()
+                result = runner.run_tournament(store, DEFAULT, jobs=jobs)
+                walls[jobs].append(time.perf_counter() - t0)
+                cpu["parent_s"].append(_cpu(resource.RUSAGE_SELF) - parent)
+                cpu["workers_s"].append(_cpu(resource.RUSAGE_CHILDREN) - children)
+                assert result.played == DEFAULT.total and result.errors == 0
+            loads.append(os.getloadavg()[0])
+
+    benchmark.pedantic(rounds, rounds=1, iterations=1)
+    one, two = statistics.median(walls[1]), statistics.median(walls[2])
+    benchmark.extra_info["jobs1_s"] = [round(w, 2) for w in walls[1]]
+    benchmark.extra_info["jobs2_s"] = [round(w, 2) for w in walls[2]]
+    benchmark.extra_info["speedup"] = round(one / two, 3)
+    benchmark.extra_info["parent_cpu_s"] = [round(c, 2) for c in cpu["parent_s"]]
+    benchmark.extra_info["workers_cpu_s"] = [round(c, 2) for c in cpu["workers_s"]]
+    benchmark.extra_info["load_average_1min"] = [round(x, 2) for x in loads]
+    benchmark.extra_info["cores"] = os.cpu_count()
+    benchmark.extra_info["target"] = 1.9
+
+
+class _Counters:
+    """Thread CPU seconds by kind; a call inside a counted call of its kind (a strategy's step
+    calling another's) counts once, as the outer."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = {}
+        self.depth: dict[str, int] = {}
+
+    def wrap(self, kind: str, fn: Callable[..., Any]) -> Callable[..., Any]:
+        @functools.wraps(fn)
+        def counted(*args: Any, **kwargs: Any) -> Any:
+            if self.depth.get(kind):
+                return fn(*args, **kwargs)
+            self.depth[kind] = 1
+            t0 = time.thread_time()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self.seconds[kind] = self.seconds.get(kind, 0.0) + time.thread_time() - t0
+                self.depth[kind] = 0
+
+        return counted
+
+
+@pytest.fixture
+def counters(monkeypatch):
+    """Counters around every built-in strategy's step and start, each match, the pipe's
+    pickling of its row, and each store claim and write."""
+    found = _Counters()
+    for entry in shared_strategy_registry():
+        for kind in ("step", "start"):
+            if kind in vars(entry.obj):
+                monkeypatch.setattr(entry.obj, kind, found.wrap(kind, vars(entry.obj)[kind]))
+    play = runner.play_task
+
+    def play_task(task: dict[str, Any]) -> dict[str, Any]:
+        row = found.wrap("match", play)(task)
+        t0 = time.thread_time()  # what a worker and the pipe do with the row, as in run_pool
+        row = pickle.loads(pickle.dumps(stored_form(row), pickle.HIGHEST_PROTOCOL))
+        found.seconds["row to the parent"] = (found.seconds.get("row to the parent", 0.0)
+                                              + time.thread_time() - t0)
+        return row
+
+    monkeypatch.setattr(runner, "play_task", play_task)
+    for name in ("claim", "add_match"):
+        monkeypatch.setattr(Store, name, found.wrap(f"store {name}", getattr(Store, name)))
+    return found
+
+
+def test_cpu_share_of_the_strategies(benchmark, tmp_path, counters):
+    """Where the default tournament's CPU time goes, played serially in this process."""
+
+    def run():
+        with Store(tmp_path / f"share-{time.monotonic_ns()}.sqlite") as store:
+            t0 = time.thread_time()
+            result = runner.run_tournament(store, DEFAULT, executor="serial")
+            t1 = time.thread_time()
+            run_summary(store, result.run.id)
+            t2 = time.thread_time()
+        return t1 - t0, t2 - t1
+
+    played, summary_s = benchmark.pedantic(run, rounds=1, iterations=1)
+    s = counters.seconds
+    total = played + summary_s
+    parts = {"strategy steps": s.get("step", 0.0), "strategy starts": s.get("start", 0.0),
+             "engine, seats, record": s["match"] - s.get("step", 0.0) - s.get("start", 0.0),
+             "row to the parent": s["row to the parent"],
+             "store": s["store claim"] + s["store add_match"], "summary": summary_s}
+    parts["run set-up and the rest"] = total - sum(parts.values())
+    benchmark.extra_info["cpu_s"] = {k: round(v, 3) for k, v in parts.items()}
+    benchmark.extra_info["share_pct"] = {k: round(100 * v / total, 1) for k, v in parts.items()}
+    benchmark.extra_info["outside_steps_pct"] = round(100 * (1 - parts["strategy steps"]
+                                                            / total), 1)
+    benchmark.extra_info["target_outside_steps_pct"] = 15
