@@ -13,9 +13,9 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse import csgraph
 
 from tournament.choices import CAPTURE_RULES
+from tournament.graphs import hops
 from tournament.sealed import shared, view
 
 # All-pairs distance matrices are kept only up to this many sectors (int32: 64 MiB at 4,096).
@@ -323,8 +323,7 @@ class Arena:
     # -- distances ------------------------------------------------------------------------
 
     def _bfs(self, graph: sp.csr_matrix, sources: np.ndarray | list[int]) -> np.ndarray:
-        dist = csgraph.shortest_path(graph, unweighted=True, indices=sources, directed=True)
-        return dist
+        return hops(graph, sources)
 
     @derived
     def dist_to_dz_centre(self) -> np.ndarray:
@@ -347,8 +346,7 @@ class Arena:
         padded = sp.csr_matrix((graph.data, graph.indices, np.append(graph.indptr,
                                                                       graph.indptr[-1])),
                                shape=(n + 1, n + 1))
-        dist = csgraph.shortest_path(padded + joined, unweighted=True, indices=[n],
-                                     directed=True)[0]
+        dist = hops((padded + joined).tocsr(), [n])[0]
         return dist[:n] - 1
 
     @derived
@@ -367,8 +365,7 @@ class Arena:
                 f"arena {self.name!r} has {self.n_sectors} sectors; all-pairs distances are kept "
                 f"only up to {ALL_PAIRS_LIMIT}: use distances_from()"
             )
-        dist = csgraph.shortest_path(graph, unweighted=True, directed=True)
-        return dist
+        return hops(graph)
 
     def distances_from(self, sources: np.ndarray, *, defenders: bool = False) -> np.ndarray:
         """Distances in moves from each source sector to every sector: shape (len(sources), n)."""

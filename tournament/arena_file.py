@@ -61,6 +61,24 @@ def arena_from_dict(data: dict[str, Any], *, source: str, default_name: str) -> 
     return _Loader(data, source, default_name).build()
 
 
+
+def within(mask: np.ndarray, moves: int, *, eight: bool) -> np.ndarray:
+    """The cells of a grid within ``moves`` moves of a cell of ``mask`` (a 2-D boolean grid),
+    by 8-neighbour (chessboard distance) or 4-neighbour (taxicab) moves: ``mask`` grown one
+    ring a time, as scipy.ndimage's distance transform would say, without loading it."""
+    out = mask.copy()
+    for _ in range(min(moves, sum(out.shape))):
+        grown = out.copy()
+        grown[1:] |= out[:-1]
+        grown[:-1] |= out[1:]
+        rows = grown if eight else out  # chessboard: the vertical growth grows sideways too
+        grown[:, 1:] |= rows[:, :-1]
+        grown[:, :-1] |= rows[:, 1:]
+        if np.array_equal(grown, out):
+            break
+        out = grown
+    return out
+
 class _Loader:
     def __init__(self, data: dict[str, Any], source: str, default_name: str) -> None:
         self.data = data
@@ -304,14 +322,9 @@ class _Loader:
                     )
             return lz
         ring = self.integer(table.get("ring", 1), "low_energy_zone.ring", minimum=0)
-        # Grid distance (chessboard or taxicab, obstacles ignored) to the nearest DZ sector:
-        # a distance transform, in memory linear in the sectors.
-        outside = ~dz_mask.reshape(self.height, -1)
-        metric = "chessboard" if neighbourhood == 8 else "taxicab"
-        from scipy import ndimage  # here, not at the top: start-up stays fast
-
-        near = ndimage.distance_transform_cdt(outside, metric=metric).ravel()
-        return np.flatnonzero((near >= 1) & (near <= ring) & ~obstacle_mask & ~dz_mask)
+        # Within ``ring`` moves (chessboard or taxicab, obstacles ignored) of a DZ sector.
+        near = within(dz_mask.reshape(self.height, -1), ring, eight=neighbourhood == 8).ravel()
+        return np.flatnonzero(near & ~obstacle_mask & ~dz_mask)
 
     def team(self, team: str, obstacle_mask: np.ndarray, dz_mask: np.ndarray) -> TeamSetup:
         table = self.table(self.data[team], team)

@@ -141,3 +141,19 @@ def test_spawned_starts_are_sampled_by_the_seed():
     b = arena.attackers.sample(np.random.default_rng(1))
     assert a.tolist() == b.tolist() and len(set(a.tolist())) == 3
     assert set(a.tolist()) <= set(arena.attackers.spawn)
+
+
+def test_within_is_the_distance_transform_of_scipy_ndimage():
+    import numpy as np
+    from scipy import ndimage
+
+    from tournament.arena_file import within
+
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        mask = rng.random(tuple(rng.integers(1, 25, 2))) < rng.choice([0.0, 0.02, 0.1, 0.4])
+        moves, eight = int(rng.integers(0, 10)), bool(rng.integers(0, 2))
+        near = ndimage.distance_transform_cdt(~mask, metric="chessboard" if eight else
+                                              "taxicab")
+        assert np.array_equal(within(mask, moves, eight=eight) & ~mask,
+                              (near >= 1) & (near <= moves))
