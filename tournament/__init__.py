@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
-
 __version__ = "0.1.0"
 
 # The public names are imported on first use (PEP 562), so that ``import tournament`` (and the
@@ -17,7 +15,10 @@ _LAZY = {
     "Strategy": "tournament.strategy", "Team": "tournament.strategy",
 }
 
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
 if TYPE_CHECKING:
+    from typing import Any
+
     import pluggy
 
     from tournament.arena import Arena, Rules, TeamSetup

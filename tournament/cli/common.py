@@ -6,12 +6,14 @@ import argparse
 import os
 import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
 
 from tournament.choices import DEFAULT_MEMORY_LIMIT, ISOLATIONS
 from tournament.limits import MAX_SEED, MAX_TIME_LIMIT
 
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
 if TYPE_CHECKING:
+    from typing import Any
+
     from rich.console import Console
     from rich.progress import Progress
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import TYPE_CHECKING, Any
 
 from tournament.choices import CAPTURE_RULES, DEFAULT_MEMORY_LIMIT, DEFAULT_TIME_LIMIT, TEAMS
 from tournament.cli.common import (
@@ -17,7 +16,10 @@ from tournament.cli.common import (
 )
 from tournament.limits import MAX_STEPS
 
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
 if TYPE_CHECKING:
+    from typing import Any
+
     from rich.console import Console
 
 # The handlers import the rest themselves: that keeps the command's start-up fast.

@@ -5,14 +5,16 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import TYPE_CHECKING, Any
 
 from tournament.choices import TEAMS
 from tournament.cli.common import bounded_int
 from tournament.errors import SpecError
 from tournament.limits import MAX_PREDICTION_VALUES
 
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
 if TYPE_CHECKING:
+    from typing import Any
+
     import numpy as np
     from rich.console import Console
 

@@ -5,13 +5,15 @@ from __future__ import annotations
 import argparse
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
 
 from tournament.cli.common import Steps, bounded_int, db_argument, positive_int
 from tournament.errors import SpecError, TournamentError
 from tournament.limits import MAX_SEEDS
 
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
 if TYPE_CHECKING:
+    from typing import Any
+
     from rich.console import Console
 
 # The handlers import the rest themselves: that keeps the command's start-up fast.

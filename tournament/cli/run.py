@@ -6,7 +6,6 @@ import argparse
 import json
 import os
 import sys
-from typing import TYPE_CHECKING, Any
 
 from tournament.choices import CAPTURE_RULES
 from tournament.cli.common import (
@@ -20,7 +19,10 @@ from tournament.cli.common import (
 )
 from tournament.limits import MAX_SEEDS, MAX_STEPS
 
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
 if TYPE_CHECKING:
+    from typing import Any
+
     from rich.console import Console
 
     from tournament.config import TournamentConfig

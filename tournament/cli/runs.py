@@ -7,12 +7,14 @@ import argparse
 import json
 import sys
 from collections.abc import Iterable, Iterator
-from typing import TYPE_CHECKING, Any, TextIO
 
 from tournament.cli.common import db_argument, print_summary
 from tournament.errors import SpecError
 
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
 if TYPE_CHECKING:
+    from typing import Any, TextIO
+
     from rich.console import Console
 
 # The handlers import the rest themselves: that keeps the command's start-up fast.
