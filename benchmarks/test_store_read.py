@@ -30,9 +30,11 @@ sys.exit(code)
 
 
 @pytest.fixture(scope="module")
-def large_db(request) -> Path:
-    """The 100,000-match database (made on first use, about a minute)."""
-    folder = Path(request.config.cache.mkdir("large-run"))
+def large_db(request, tmp_path_factory) -> Path:
+    """The 100,000-match database (made on first use, about a minute; kept in pytest's cache
+    where there is one)."""
+    cache = getattr(request.config, "cache", None)
+    folder = Path(cache.mkdir("large-run")) if cache else tmp_path_factory.mktemp("large-run")
     return build(folder / "large.sqlite")
 
 
