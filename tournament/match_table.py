@@ -63,10 +63,7 @@ class MatchTable:
         """One field of every match, in order."""
         if name not in self._columns:
             rows = self.rows or []
-            if name in self._codes and self.rows is None:  # given coded
-                labels, codes = self._codes[name]
-                self._columns[name] = [labels[c] for c in codes.tolist()]
-            elif name == "fingerprint":
+            if name == "fingerprint":
                 self._columns[name] = [play_key(m) for m in rows]
             elif name.startswith(("planning_mean_s_", "planning_max_s_")):
                 kind, team = name.removeprefix("planning_").split("_s_")

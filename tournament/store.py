@@ -497,10 +497,11 @@ class Store:
                     column.extend(values)
         coded = {_SUMMARY_KEYS[k]: (list(index[k]), np.array(columns[k], dtype=np.int64))
                  for k in _LABEL_COLUMNS}
-        plain = {key: column for k, (key, column) in enumerate(zip(_SUMMARY_KEYS, columns,
-                                                                   strict=True))
-                 if k not in _LABEL_COLUMNS}
-        return MatchTable(plain, len(columns[0]), codes=coded)
+        for k in _LABEL_COLUMNS:  # the labels too (each object once), for code that reads them
+            labels = coded[_SUMMARY_KEYS[k]][0]
+            columns[k] = [labels[c] for c in columns[k]]
+        return MatchTable(dict(zip(_SUMMARY_KEYS, columns, strict=True)), len(columns[0]),
+                          codes=coded)
 
     def _score_rows(self, run_id: int) -> Iterator[tuple]:
         order = "WHERE run_id = ? ORDER BY arena, defender, attacker, seed_index"
