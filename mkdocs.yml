@@ -60,6 +60,7 @@ nav:
       - The thesis: thesis.md
       - The two engines: engines.md
       - Storage: storage.md
+      - Scaling the distributed engine: scaling.md
       - Trust and isolation: trust.md
   - Findings:
       - The LP planners: findings/lp-planners.md

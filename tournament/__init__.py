@@ -8,16 +8,10 @@ Names are loaded on first use (PEP 562), so ``import tournament`` imports no num
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
-
-import pluggy
-
 __version__ = "0.1.0"
 """The package's version: the one place it is written (pyproject reads it from here)."""
 
-hookimpl = pluggy.HookimplMarker("tournament")
-"""Marker for hook implementations in a tournament plugin (see ``tournament.hookspecs``)."""
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
 
 _FACE: dict[str, str] = {
     # the strategy interface
@@ -109,8 +103,15 @@ __all__ = [
 
 
 def __getattr__(name: str) -> Any:
-    """Load a public name from its module on first use, and keep it here."""
-    if name in _FACE:
+    """Load a public name from its module on first use, and keep it here (``hookimpl``: the
+    marker for hook implementations in a tournament plugin, see ``tournament.hookspecs``)."""
+    import importlib
+
+    if name == "hookimpl":
+        import pluggy
+
+        value: Any = pluggy.HookimplMarker("tournament")
+    elif name in _FACE:
         value = getattr(importlib.import_module(_FACE[name]), name)
     elif name in _MODULES:
         value = importlib.import_module(f"{__name__}.{name}")
@@ -126,6 +127,10 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # what type checkers and IDEs see; at run time __getattr__ loads these
+    from typing import Any
+
+    import pluggy
+
     from tournament import rl, testing
     from tournament.arena import Arena, Rules, TeamSetup
     from tournament.arena_file import load_arena_file
@@ -150,3 +155,5 @@ if TYPE_CHECKING:  # what type checkers and IDEs see; at run time __getattr__ lo
     )
     from tournament.record import MatchRecord, Outcome, load_record
     from tournament.strategy import Decision, Observation, Strategy, Team
+
+    hookimpl: pluggy.HookimplMarker

@@ -13,6 +13,7 @@ import numpy as np
 
 import tournament
 from tournament.arena import Arena
+from tournament.choices import DEFAULT_TIME_LIMIT
 from tournament.game import GameState, IllegalMove
 from tournament.record import MatchRecord
 from tournament.seats import (
@@ -25,9 +26,6 @@ from tournament.seats import (
 )
 from tournament.strategy import Observation, Strategy, Team, observe
 from tournament.text import clean
-
-DEFAULT_TIME_LIMIT = 10.0
-"""Seconds a strategy may take over one step (or over ``start``) before it loses on time."""
 
 
 @functools.cache

@@ -34,18 +34,10 @@ from typing import Any
 import numpy as np
 
 from tournament.arena import Arena, arena_from_fields
+from tournament.choices import DEFAULT_MEMORY_LIMIT, ISOLATIONS
 from tournament.sealed import readonly
 from tournament.strategy import Decision, Observation, Strategy, Team, observe
 from tournament.text import MAX_TEXT, clean
-
-ISOLATIONS = ("auto", "none", "process", "sandbox")
-"""``none``: strategies play in the engine's process; ``process``: each in a child of the
-sandbox's template (``tournament.sandbox``), with whatever protections the machine gives;
-``sandbox``: the same, refusing to play without bubblewrap; ``auto``: built-in strategies in
-the engine's process, every other one as under ``process``."""
-
-DEFAULT_MEMORY_LIMIT = 2048
-"""MiB an isolated strategy may allocate beyond what its process holds when it starts."""
 
 MAX_FIGURES = 8 << 10
 """Largest JSON size (bytes) of the figures a strategy reports for one step."""

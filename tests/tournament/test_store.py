@@ -136,6 +136,12 @@ def test_the_summary_table_is_read_in_blocks_and_keeps_each_label_once(tmp_path,
     defenders = blocks.column("defender")
     assert len({id(d) for d in defenders}) == 2  # one object per label, not one per match
     assert summary(blocks) == summary(rows)
+    from tournament.match_table import MatchTable
+
+    for key in ("arena", "defender", "attacker", "status", "at_fault"):  # coded as read
+        labels, codes = blocks.codes(key)
+        expected_labels, expected = MatchTable.of(rows).codes(key)
+        assert labels == expected_labels and codes.tolist() == expected.tolist()
 
 
 def test_read_only_and_damaged_files_give_one_clear_line(tmp_path, capsys):
@@ -272,3 +278,29 @@ def test_a_schema_3_store_gains_match_identities_and_plays_its_old_matches_again
         assert "matches_identity" in str(plan)
     with sqlite3.connect(path) as con:
         assert con.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
+
+
+def test_a_row_in_stored_form_is_stored_as_the_row_itself(tmp_path):
+    import pickle
+
+    from tournament.runner import error_row, match_tasks, play_task
+    from tournament.store import StoredJSON, stored_form
+
+    config = TournamentConfig(defenders=("greedy",), attackers=("drone",), arenas=("small",),
+                              seeds=1, name="form")
+    task = match_tasks(config)[0]
+    rows = [play_task(task), error_row(task | {"seed_index": 1}, "worker_crash", "gone")]
+    stored = {}
+    for form in ("dict", "stored"):
+        with Store(tmp_path / f"{form}.sqlite") as store:
+            run = store.create_run("form", config.to_dict(), {}, 2)
+            for row in rows:
+                if form == "stored":  # made by a worker and sent through its pipe
+                    row = pickle.loads(pickle.dumps(stored_form(row)))
+                    assert isinstance(row["outcome"], StoredJSON)
+                store.add_match(run.id, row)
+            stored[form] = store.db.execute(
+                "SELECT arena, defender, attacker, seed_index, status, steps, outcome, "
+                "planning, record, fingerprint, plan_mean_d, plan_max_a FROM matches "
+                "ORDER BY seed_index").fetchall()
+    assert stored["stored"] == stored["dict"] and stored["dict"][1][8] is None

@@ -3,16 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import sys
-from typing import Any
 
-from rich.console import Console
-from rich.markup import escape
-
-from tournament.arena import CAPTURE_RULES
+from tournament.choices import CAPTURE_RULES
 from tournament.cli.common import (
     Steps,
     bounded_int,
@@ -22,14 +17,17 @@ from tournament.cli.common import (
     print_summary,
     seconds,
 )
-from tournament.config import TournamentConfig, load_config, run_name_fault
-from tournament.errors import EntryError, SpecError
 from tournament.limits import MAX_SEEDS, MAX_STEPS
-from tournament.sandbox import hide, level_of
-from tournament.seats import stopped_by
-from tournament.store import Store
-from tournament.summary import run_summary
-from tournament.variant import parse_variant
+
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
+if TYPE_CHECKING:
+    from typing import Any
+
+    from rich.console import Console
+
+    from tournament.config import TournamentConfig
+
+# The handlers import the rest themselves: that keeps the command's start-up fast.
 
 
 def register(sub: Any) -> None:
@@ -129,6 +127,9 @@ def _base_config(args: argparse.Namespace) -> TournamentConfig:
     database, or the default tournament where it holds none."""
     from pathlib import Path
 
+    from tournament.config import TournamentConfig
+    from tournament.store import Store
+
     if args.base is None and not Path(args.db).exists():
         return TournamentConfig()
     with Store(args.db, readonly=True) as store:
@@ -142,6 +143,11 @@ def with_additions(config: TournamentConfig, additions: dict[str, list[str]],
                    name: str | None) -> TournamentConfig:
     """``config`` with more defenders, attackers or arenas (each new): a new run's, named
     ``name`` (or by its digest)."""
+    import dataclasses
+
+    from tournament.errors import SpecError
+    from tournament.variant import parse_variant
+
     changes: dict[str, Any] = {"name": name}
     for key, added in additions.items():
         added = [parse_variant(v).label for v in added] if key != "arenas" else list(added)
@@ -155,6 +161,8 @@ def with_additions(config: TournamentConfig, additions: dict[str, list[str]],
 
 
 def _run_name(text: str) -> str:
+    from tournament.config import run_name_fault
+
     if fault := run_name_fault(text):
         raise argparse.ArgumentTypeError(f"{text[:40]!r}{'...' if len(text) > 40 else ''} "
                                          f"{fault}")
@@ -162,6 +170,12 @@ def _run_name(text: str) -> str:
 
 
 def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
+    import dataclasses
+
+    from tournament.config import TournamentConfig, load_config
+    from tournament.errors import SpecError
+    from tournament.variant import parse_variant
+
     additions = _additions(args)
     if args.base is not None and not additions:
         raise SpecError("--base names the run that --add-defenders, --add-attackers or "
@@ -209,7 +223,15 @@ def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
 
 def cmd_run(args: argparse.Namespace, console: Console) -> int:
     """``tournament run``: play a tournament into the database, then report."""
+    from rich.console import Console
+    from rich.markup import escape
+
+    from tournament.errors import EntryError, SpecError
     from tournament.runner import check_config, run_tournament
+    from tournament.sandbox import hide, level_of
+    from tournament.seats import stopped_by
+    from tournament.store import Store
+    from tournament.summary_cache import run_summary
 
     if args.resume and (args.config or args.defenders or args.attackers or args.arenas
                         or _additions(args)):
