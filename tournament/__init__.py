@@ -102,7 +102,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> object:
     """Load a public name from its module on first use, and keep it here (``hookimpl``: the
     marker for hook implementations in a tournament plugin, see ``tournament.hookspecs``)."""
     import importlib
@@ -110,7 +110,7 @@ def __getattr__(name: str) -> Any:
     if name == "hookimpl":
         import pluggy
 
-        value: Any = pluggy.HookimplMarker("tournament")
+        value: object = pluggy.HookimplMarker("tournament")
     elif name in _FACE:
         value = getattr(importlib.import_module(_FACE[name]), name)
     elif name in _MODULES:
@@ -127,8 +127,6 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # what type checkers and IDEs see; at run time __getattr__ loads these
-    from typing import Any
-
     import pluggy
 
     from tournament import rl, testing

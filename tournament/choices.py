@@ -21,3 +21,15 @@ DEFAULT_TIME_LIMIT = 10.0
 
 TEAMS = ("defender", "attacker")
 """The values of ``tournament.strategy.Team``, in its order."""
+
+LEAGUE_TARGETS = ("nash", "top", "order", "alpharank")
+"""What a league can settle (``tournament.league.TARGETS``)."""
+
+DEFAULT_DEFENDERS = ("stay", "greedy", "assign", "lp-defense")
+"""The default tournament's defenders (``tournament.config``)."""
+DEFAULT_ATTACKERS = ("scripted", "drone", "random-walk", "lp-attack")
+"""The default tournament's attackers."""
+DEFAULT_ARENAS = ("small", "thesis-300", "walls-300")
+"""The default tournament's arenas."""
+DEFAULT_SEEDS = 20
+"""Seeds per pairing in the default tournament."""

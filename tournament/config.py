@@ -9,17 +9,18 @@ from pathlib import Path
 from typing import Any
 
 from tournament.arena import rule_problem
+from tournament.choices import (
+    DEFAULT_ARENAS,
+    DEFAULT_ATTACKERS,
+    DEFAULT_DEFENDERS,
+    DEFAULT_SEEDS,
+    DEFAULT_TIME_LIMIT,
+)
 from tournament.errors import SpecError
 from tournament.files import load_toml
 from tournament.limits import MAX_MATCHES, MAX_SEED, MAX_SEEDS, MAX_STEPS, MAX_TIME_LIMIT
 from tournament.seats import DEFAULT_MEMORY_LIMIT, ISOLATIONS
 from tournament.variant import format_label, parse_variant
-
-DEFAULT_DEFENDERS = ("stay", "greedy", "assign", "lp-defense")
-DEFAULT_ATTACKERS = ("scripted", "drone", "random-walk", "lp-attack")
-DEFAULT_ARENAS = ("small", "thesis-300", "walls-300")
-DEFAULT_SEEDS = 20
-DEFAULT_TIME_LIMIT = 10.0
 
 _KEYS = {"name", "seed", "seeds", "arenas", "defenders", "attackers", "time_limit",
          "max_steps", "rules", "description", "engine", "isolation", "memory_limit", "pairing"}

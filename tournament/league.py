@@ -45,11 +45,12 @@ from typing import Any
 
 import numpy as np
 
+from tournament.choices import LEAGUE_TARGETS
 from tournament.config import TournamentConfig
 from tournament.errors import SpecError
 from tournament.store import Run, Store
 
-TARGETS = ("nash", "top", "order", "alpharank")
+TARGETS = LEAGUE_TARGETS
 """What a league can settle."""
 DEFAULT_TARGETS = ("nash", "top")
 PRIOR_TRIALS = 2.0

@@ -6,13 +6,16 @@ import argparse
 import json
 import sys
 from contextlib import nullcontext
-from typing import Any
-
-from rich.console import Console
-from rich.markup import escape
-from rich.table import Table
 
 from tournament.cli.common import isolation_arguments, non_negative_int, positive_int, seconds
+
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
+if TYPE_CHECKING:
+    from typing import Any
+
+    from rich.console import Console
+
+# The handler imports the rest itself: that keeps the command's start-up fast.
 
 
 def register(sub: Any) -> None:
@@ -40,6 +43,9 @@ def register(sub: Any) -> None:
 
 def cmd_check(args: argparse.Namespace, console: Console) -> int:
     """Run the conformance checks on one strategy; 1 if it has problems."""
+    from rich.markup import escape
+    from rich.table import Table
+
     from tournament.testing import check_strategy  # here, so that --help stays quick
 
     kwargs: dict[str, Any] = {}

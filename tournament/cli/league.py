@@ -8,11 +8,6 @@ import dataclasses
 import json
 import os
 import sys
-from typing import Any
-
-from rich.console import Console
-from rich.markup import escape
-from rich.table import Table
 
 from tournament.cli.common import (
     Steps,
@@ -25,10 +20,18 @@ from tournament.cli.common import (
 )
 from tournament.limits import MAX_SEEDS, MAX_STEPS
 
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
+if TYPE_CHECKING:
+    from typing import Any
+
+    from rich.console import Console
+
+# The handlers import the rest themselves: that keeps the command's start-up fast.
+
 
 def register(sub: Any) -> None:
     """Add the ``league`` command to the subcommand parser."""
-    from tournament.league import TARGETS
+    from tournament.choices import LEAGUE_TARGETS as TARGETS
 
     league = sub.add_parser(
         "league", help="rank a large population, playing only the matches that settle it",
@@ -149,6 +152,8 @@ def league_setup(args: argparse.Namespace) -> tuple[Any, Any]:
 
 def cmd_league(args: argparse.Namespace, console: Console) -> int:
     """``tournament league``: play a league into the database, then report its ranking."""
+    from rich.console import Console
+
     from tournament.league import League, report
     from tournament.runner import check_config
     from tournament.seats import stopped_by
@@ -194,6 +199,9 @@ def _mark(part: dict[str, Any] | None) -> str:
 
 def print_league(console: Console, data: dict[str, Any]) -> None:
     """The league's tables: per team each strategy's place, its intervals, what is settled."""
+    from rich.markup import escape
+    from rich.table import Table
+
     level = f"{data['confidence']:.0%}"
     for team, better in (("defenders", "fewer"), ("attackers", "more")):
         table = Table(title=f"League {team} ({better} infiltrations per match is better)",

@@ -92,7 +92,7 @@ def missing_protections(config: TournamentConfig) -> tuple[str, ...]:
 
 def default_tournament_text() -> str:
     """The default tournament, in words (from the code that defines it)."""
-    from tournament.config import (
+    from tournament.choices import (
         DEFAULT_ARENAS,
         DEFAULT_ATTACKERS,
         DEFAULT_DEFENDERS,
