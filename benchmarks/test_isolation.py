@@ -1,6 +1,7 @@
-"""What isolation costs (targets: the round trip of an observation and a decision to a
-strategy's own process under 0.2 ms median at thesis size, measured beside the in-process step;
-the default tournament with and without isolation, wall time side by side)."""
+"""What the sandbox costs, side by side in one run. Targets: the round trip of an observation
+and a decision to a sandboxed strategy under 0.2 ms median at thesis size (beside the
+in-process step); a child from the template under 5 ms; the default tournament with every
+strategy sandboxed at most 1.3x its wall time with every strategy in the worker."""
 
 from __future__ import annotations
 
@@ -33,14 +34,14 @@ def _states(arena, count: int = 40):
 
 
 def _timings(arena, spec: str, rounds: int) -> dict[str, list[float]]:
-    """Per step, interleaved: in-process wall, isolated wall, and the isolated strategy's own
-    time (so wall minus own is the round trip)."""
+    """Per step, interleaved: the step in this process and the same step in the sandbox
+    (wall times; their difference is the round trip)."""
     recipe = strategy_registry().recipe(spec, Team.DEFENDER)
     states = _states(arena)
     clock = Clock(10.0)
     local, isolated = LocalSeat(recipe, Team.DEFENDER, clock), ProcessSeat(recipe, Team.DEFENDER,
                                                                           10.0)
-    out: dict[str, list[float]] = {"local": [], "isolated": [], "round_trip": []}
+    out: dict[str, list[float]] = {"local": [], "isolated": []}
     rng = np.random.default_rng(0)
     with clock:
         local.start(arena, rng, None)
@@ -52,10 +53,8 @@ def _timings(arena, spec: str, rounds: int) -> dict[str, list[float]]:
                     local.step(obs)
                     out["local"].append(time.perf_counter() - t0)
                     t0 = time.perf_counter()
-                    _, _, own = isolated.step(obs)
-                    wall = time.perf_counter() - t0
-                    out["isolated"].append(wall)
-                    out["round_trip"].append(wall - own)
+                    isolated.step(obs)
+                    out["isolated"].append(time.perf_counter() - t0)
         finally:
             local.close()
             isolated.close()
@@ -63,9 +62,38 @@ def _timings(arena, spec: str, rounds: int) -> dict[str, list[float]]:
 
 
 def _report(benchmark, prefix: str, timings: dict[str, list[float]]) -> None:
-    for key, values in timings.items():
-        benchmark.extra_info[f"{prefix}_{key}_median_ms"] = round(1e3 * float(np.median(values)),
-                                                                  4)
+    medians = {key: float(np.median(values)) for key, values in timings.items()}
+    for key, value in medians.items():
+        benchmark.extra_info[f"{prefix}_{key}_median_ms"] = round(1e3 * value, 4)
+    benchmark.extra_info[f"{prefix}_round_trip_median_ms"] = round(
+        1e3 * (medians["isolated"] - medians["local"]), 4)
+
+
+def test_a_child_from_the_template(benchmark):
+    """A sandboxed child for one seat: asked of the template until its handle is back (the
+    template keeps children made ahead), and until its strategy is made and started."""
+    from multiprocessing.connection import Connection
+
+    from tournament.sandbox import shared_template
+
+    arena = arena_registry().get("thesis-300")
+    request = {"spec": "stay", "team": "defender", "arena": arena.to_dict(), "seed": 1,
+               "oracle": False, "memory_limit": 2048, "cpu_limit": 100}
+    template = shared_template()
+    handles, started = [], []
+    for _ in range(60):
+        t0 = time.perf_counter()
+        sock, handle = template.start_child(request)
+        handles.append(time.perf_counter() - t0)
+        conn = Connection(sock.detach())
+        conn.recv_bytes()
+        started.append(time.perf_counter() - t0)
+        conn.close()
+        template.kill(handle)
+        time.sleep(0.03)  # a match's length: the template makes the next children meanwhile
+    benchmark.pedantic(lambda: None, rounds=1, iterations=1)
+    benchmark.extra_info["handle_median_ms"] = round(1e3 * float(np.median(handles)), 3)
+    benchmark.extra_info["started_median_ms"] = round(1e3 * float(np.median(started)), 3)
 
 
 def test_round_trip_per_step_stay(benchmark):
@@ -85,7 +113,7 @@ def test_round_trip_per_step_lp_defense(benchmark):
 
 def test_default_tournament_with_and_without_isolation(benchmark, tmp_path):
     """The default tournament (960 matches, 2 jobs) with every strategy in the worker and with
-    every strategy in a process of its own, one after the other."""
+    every strategy in the sandbox, one after the other."""
     walls: dict[str, float] = {}
 
     def run():

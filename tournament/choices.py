@@ -33,3 +33,6 @@ DEFAULT_ARENAS = ("small", "thesis-300", "walls-300")
 """The default tournament's arenas."""
 DEFAULT_SEEDS = 20
 """Seeds per pairing in the default tournament."""
+
+MATCH_BUDGET = 120.0
+"""Seconds a strategy may think over one whole match (``tournament.seats``)."""

@@ -15,15 +15,24 @@ from tournament.choices import (
     DEFAULT_DEFENDERS,
     DEFAULT_SEEDS,
     DEFAULT_TIME_LIMIT,
+    MATCH_BUDGET,
 )
 from tournament.errors import SpecError
 from tournament.files import load_toml
-from tournament.limits import MAX_MATCHES, MAX_SEED, MAX_SEEDS, MAX_STEPS, MAX_TIME_LIMIT
+from tournament.limits import (
+    MAX_MATCH_BUDGET,
+    MAX_MATCHES,
+    MAX_SEED,
+    MAX_SEEDS,
+    MAX_STEPS,
+    MAX_TIME_LIMIT,
+)
 from tournament.seats import DEFAULT_MEMORY_LIMIT, ISOLATIONS
 from tournament.variant import format_label, parse_variant
 
 _KEYS = {"name", "seed", "seeds", "arenas", "defenders", "attackers", "time_limit",
-         "max_steps", "rules", "description", "engine", "isolation", "memory_limit", "pairing"}
+         "max_steps", "rules", "description", "engine", "isolation", "memory_limit", "pairing",
+         "match_budget"}
 DEFAULT_ISOLATION = "auto"
 
 
@@ -48,6 +57,8 @@ class TournamentConfig:
     """Where strategies play: ``auto`` (built-ins in the worker, others in a process of their
     own), ``none`` or ``process`` (see ``tournament.seats``)."""
     memory_limit: int = DEFAULT_MEMORY_LIMIT
+    match_budget: float | None = MATCH_BUDGET
+    """Seconds each strategy may think over one whole match (None: no budget)."""
     pairing: str = "seed"
     """How match seeds are drawn: ``seed`` (every pairing plays seed index i from one match
     seed, so strategies are compared on the same starts, scripts and draws: common random
@@ -61,6 +72,8 @@ class TournamentConfig:
             extra["isolation"] = self.isolation
         if self.memory_limit != DEFAULT_MEMORY_LIMIT:
             extra["memory_limit"] = self.memory_limit
+        if self.match_budget != MATCH_BUDGET:
+            extra["match_budget"] = self.match_budget
         if self.pairing != "match":  # runs stored before pairing was chosen are "match"
             extra["pairing"] = self.pairing
         return extra | {
@@ -93,6 +106,7 @@ class TournamentConfig:
             description=data.get("description", ""),
             isolation=data.get("isolation", DEFAULT_ISOLATION),
             memory_limit=data.get("memory_limit", DEFAULT_MEMORY_LIMIT),
+            match_budget=data.get("match_budget", MATCH_BUDGET),
             pairing=data.get("pairing", "match"),
         )
 
@@ -191,6 +205,13 @@ def config_from_dict(data: dict[str, Any], *, source: str, default_name: str) ->
             raise fail("time_limit", f"must be a number of seconds above 0 and at most "
                                      f"{MAX_TIME_LIMIT:g}, not {value!r}")
         out["time_limit"] = float(value)
+    if "match_budget" in data:
+        value = data["match_budget"]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                0 < value <= MAX_MATCH_BUDGET):
+            raise fail("match_budget", f"must be a number of seconds above 0 and at most "
+                                       f"{MAX_MATCH_BUDGET:g}, not {value!r}")
+        out["match_budget"] = float(value)
     if "rules" in data:
         rules = data["rules"]
         if not isinstance(rules, dict):

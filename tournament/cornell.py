@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from tournament.arena import Arena
+from tournament.choices import MATCH_BUDGET
 from tournament.engine import DEFAULT_TIME_LIMIT, Players, start_match, versions
 from tournament.errors import SpecError
 from tournament.game import ACTIVE, INFILTRATED, INTERCEPTED, Event, IllegalMove, validate_orders
@@ -387,6 +388,7 @@ def play_cornell(
     keep_trajectories: bool = True,
     isolation: str = "none",
     memory_limit: int | None = DEFAULT_MEMORY_LIMIT,
+    match_budget: float | None = MATCH_BUDGET,
 ) -> MatchRecord:
     """Play one match on the Cornell engine; the record is the simple engine's, plus
     ``extra``: options, message counts and (unless told not to) continuous trajectories."""
@@ -397,7 +399,7 @@ def play_cornell(
     times: dict[str, list[float]] = {t.value: [] for t in Team}
     figures: dict[str, list[dict[str, Any]]] = {t.value: [] for t in Team}
     players = Players(defender, attacker, time_limit=time_limit, isolation=isolation,
-                      memory_limit=memory_limit)
+                      memory_limit=memory_limit, match_budget=match_budget)
     seen = players.seen
     result, end, message, at_fault = "normal", "max_steps", None, None
     try:

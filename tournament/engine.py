@@ -13,7 +13,7 @@ import numpy as np
 
 import tournament
 from tournament.arena import Arena
-from tournament.choices import DEFAULT_TIME_LIMIT
+from tournament.choices import DEFAULT_TIME_LIMIT, MATCH_BUDGET
 from tournament.game import GameState, IllegalMove
 from tournament.record import MatchRecord
 from tournament.seats import (
@@ -95,8 +95,9 @@ class Players:
 
     def __init__(self, defender: Strategy | Recipe, attacker: Strategy | Recipe, *,
                  time_limit: float | None, isolation: str = "none",
-                 memory_limit: int | None = DEFAULT_MEMORY_LIMIT) -> None:
-        self.clock = Clock(time_limit)
+                 memory_limit: int | None = DEFAULT_MEMORY_LIMIT,
+                 match_budget: float | None = MATCH_BUDGET) -> None:
+        self.clock = Clock(time_limit, match_budget)
         recipes = {Team.DEFENDER: defender, Team.ATTACKER: attacker}
         self.seats = {
             team: make_seat(r if isinstance(r, Recipe) else Recipe.of(r), team, isolation,
@@ -159,6 +160,7 @@ def play_match(
     on_step: Callable[[GameState], None] | None = None,
     isolation: str = "none",
     memory_limit: int | None = DEFAULT_MEMORY_LIMIT,
+    match_budget: float | None = MATCH_BUDGET,
 ) -> MatchRecord:
     """Play one match and return its record; a failing strategy ends it, never the caller.
 
@@ -175,7 +177,7 @@ def play_match(
     status, end, message, at_fault = "normal", "max_steps", None, None
 
     players = Players(defender, attacker, time_limit=time_limit, isolation=isolation,
-                      memory_limit=memory_limit)
+                      memory_limit=memory_limit, match_budget=match_budget)
     try:
         with players:
             players.start(arena, {Team.DEFENDER: d_rng, Team.ATTACKER: a_rng})

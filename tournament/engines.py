@@ -6,6 +6,7 @@ from typing import Any
 
 from tournament import engine as simple
 from tournament.arena import Arena
+from tournament.choices import MATCH_BUDGET
 from tournament.cornell import CornellOptions, engine_from_spec, play_cornell
 from tournament.engine import DEFAULT_TIME_LIMIT
 from tournament.plugins import shared_arena_registry, shared_strategy_registry
@@ -27,6 +28,7 @@ def play(
     max_steps: int | None = None,
     isolation: str = "none",
     memory_limit: int | None = DEFAULT_MEMORY_LIMIT,
+    match_budget: float | None = MATCH_BUDGET,
 ) -> MatchRecord:
     """Play one match on ``engine`` (a spec like ``cornell:latency=1``, a table with
     ``kind``, or None for the arena's own engine, which is the simple one unless its file
@@ -35,9 +37,10 @@ def play(
     if kind == "cornell":
         return play_cornell(arena, defender, attacker, seed, CornellOptions(**params),
                             time_limit=time_limit, max_steps=max_steps, isolation=isolation,
-                            memory_limit=memory_limit)
+                            memory_limit=memory_limit, match_budget=match_budget)
     return simple.play_match(arena, defender, attacker, seed, time_limit=time_limit,
-                             max_steps=max_steps, isolation=isolation, memory_limit=memory_limit)
+                             max_steps=max_steps, isolation=isolation, memory_limit=memory_limit,
+                             match_budget=match_budget)
 
 
 def play_match(
@@ -51,6 +54,7 @@ def play_match(
     max_steps: int | None = None,
     isolation: str = "none",
     memory_limit: int | None = DEFAULT_MEMORY_LIMIT,
+    match_budget: float | None = MATCH_BUDGET,
 ) -> MatchRecord:
     """Play one match and return its record (``tournament.play_match``, the public entry).
 
@@ -68,4 +72,4 @@ def play_match(
                        if isinstance(player, str) else player)
     return play(arena, seats[Team.DEFENDER], seats[Team.ATTACKER], seed, engine,
                 time_limit=time_limit, max_steps=max_steps, isolation=isolation,
-                memory_limit=memory_limit)
+                memory_limit=memory_limit, match_budget=match_budget)

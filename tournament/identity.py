@@ -21,6 +21,7 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+from tournament.choices import MATCH_BUDGET
 from tournament.variant import parse_variant
 
 IDENTITY_FORMAT = 2
@@ -113,7 +114,9 @@ def base_part(config: Any) -> dict[str, Any]:
     """What every match of a configuration shares: the identity's format, the tool's
     versions, the rule overrides, time limit and step limit."""
     return {"format": IDENTITY_FORMAT, "tool": tool_version(), "rules": dict(config.rules),
-            "time_limit": config.time_limit, "max_steps": config.max_steps}
+            "time_limit": config.time_limit, "max_steps": config.max_steps,
+            **({"match_budget": config.match_budget}
+               if config.match_budget != MATCH_BUDGET else {})}
 
 
 def arena_part(arena: Any, engine: Any) -> str:

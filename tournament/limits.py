@@ -27,3 +27,6 @@ MAX_PREDICTION_VALUES = 50_000_000
 MAX_SUBSTEPS = 1000
 """Integration substeps a period of the Cornell engine (default 10; 100,000 took 65 s for one
 match on the 9 x 9 arena)."""
+
+MAX_MATCH_BUDGET = 86400.0
+"""Largest thinking budget (seconds) a strategy may be given for one match."""

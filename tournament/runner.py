@@ -20,6 +20,7 @@ from multiprocessing.connection import wait
 from typing import Any
 
 from tournament.arena import ALL_PAIRS_LIMIT, Arena, Rules
+from tournament.choices import MATCH_BUDGET
 from tournament.config import TournamentConfig
 from tournament.engine import versions
 from tournament.engines import play
@@ -68,6 +69,7 @@ def match_task(config: TournamentConfig, key: tuple[str, str, str, int]) -> dict
         "time_limit": config.time_limit, "max_steps": config.max_steps,
         "rules": dict(config.rules), "engine": config.engine,
         "isolation": config.isolation, "memory_limit": config.memory_limit,
+        "match_budget": config.match_budget,
     }
 
 
@@ -137,7 +139,8 @@ def play_task(task: dict[str, Any]) -> dict[str, Any]:
         record = play(arena, defender, attacker, task["seed"], task.get("engine"),
                       time_limit=task["time_limit"], max_steps=task["max_steps"],
                       isolation=isolation,
-                      memory_limit=task.get("memory_limit", DEFAULT_MEMORY_LIMIT))
+                      memory_limit=task.get("memory_limit", DEFAULT_MEMORY_LIMIT),
+                      match_budget=task.get("match_budget", MATCH_BUDGET))
     except Exception as exc:  # a match that cannot even start: an error row
         message = f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=3)}"
         return error_row(task, "error", message, time.perf_counter() - t0)

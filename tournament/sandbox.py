@@ -18,7 +18,9 @@ records.
 
 from __future__ import annotations
 
+import atexit
 import ctypes
+import gc
 import json
 import os
 import resource
@@ -36,6 +38,8 @@ from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
 from typing import Any
+
+from tournament import cgroups
 
 LEVELS = ("sandbox", "namespaces", "process")
 """How strongly a run's untrusted strategies were fenced: ``sandbox`` (bubblewrap and every
@@ -64,6 +68,9 @@ _PR_SET_CHILD_SUBREAPER = 36
 PLUGINS_BY_HAND_ENV = "TOURNAMENT_SANDBOX_PLUGINS"
 """How the template learns the plugins this process registered by hand (module, attribute)."""
 
+CGROUPS_ENV = "TOURNAMENT_SANDBOX_CGROUPS"
+"""How the template learns where its control groups are (set by the tool)."""
+
 LEVEL_ENV = "TOURNAMENT_SANDBOX_LEVEL"
 """How the template learns the level it runs at (set by the tool when it starts one)."""
 
@@ -90,6 +97,9 @@ class Protections:
     """Whether a child runs as an unprivileged user (the tool runs as root)."""
     missing: tuple[str, ...] = field(default=())
     """In plain words, what is missing."""
+    cgroups: bool = False
+    """Whether a child's memory and processes are limited for it and all it starts together
+    (control groups), not per process only."""
 
     @property
     def level(self) -> str:
@@ -113,7 +123,11 @@ def protections() -> Protections:
         missing.append("PID, mount and network namespaces (needs bubblewrap or root): "
                        "processes a strategy starts may outlive its match, and it may use "
                        "the network")
-    return Protections(bwrap, namespaces, root, tuple(missing))
+    groups = cgroups.available()
+    if not groups:
+        missing.append("control groups (root, with /sys/fs/cgroup writable): memory and "
+                       "processes are limited per process, not for a strategy's whole sandbox")
+    return Protections(bwrap, namespaces, root, tuple(missing), groups)
 
 
 def refusal(isolation: str) -> str | None:
@@ -143,8 +157,8 @@ def _working_bwrap() -> str | None:
     return path if done.returncode == 0 else None
 
 
-def _bwrap_args(binds: Iterable[str], hidden: Iterable[str] = (), chdir: str = "/tmp"
-                ) -> list[str]:
+def _bwrap_args(binds: Iterable[str], hidden: Iterable[str] = (), chdir: str = "/tmp",
+                writable: dict[str, str] | None = None) -> list[str]:
     args = ["--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts",
             "--unshare-cgroup-try", "--die-with-parent", "--new-session",
             "--cap-add", "CAP_SYS_ADMIN", "--cap-add", "CAP_SETUID", "--cap-add", "CAP_SETGID",
@@ -174,6 +188,8 @@ def _bwrap_args(binds: Iterable[str], hidden: Iterable[str] = (), chdir: str = "
     for path in hidden:
         if os.path.exists(path):
             args += ["--ro-bind", "/dev/null", path]
+    for host, inside in (writable or {}).items():
+        args += ["--bind", host, inside]
     args += ["--proc", "/proc", "--dev", "/dev", "--chdir", chdir, "--setenv", "HOME", "/tmp",
              "--setenv", "TMPDIR", "/tmp"]
     return args
@@ -339,13 +355,19 @@ class Template:
         self.level = "sandbox" if self.bwrap else (
             "namespaces" if self.protections.namespaces and os.geteuid() == 0 else "process")
         env[LEVEL_ENV] = self.level
+        self.groups = cgroups.make(f"{id(self):x}") if self.protections.cgroups else None
+        inside: dict[str, str] = {}  # host group -> where the template sees it
+        if self.groups:
+            for host in dict.fromkeys(self.groups.values()):
+                inside[host] = (f"/run/roboflag-cgroups/{len(inside)}" if self.bwrap else host)
+            env[CGROUPS_ENV] = json.dumps({k: inside[v] for k, v in self.groups.items()})
         if self.bwrap:
             # The working directory is where children start, but it holds only what is bound
             # there: plugins' code and the files strategies' specs name (``expose``).
             cwd = os.path.realpath(os.getcwd())
             binds = [*_python_paths(), *(r for r in _import_roots() if r != cwd),
                      *(e for e in EXPOSED if os.path.realpath(e) not in HIDDEN)]
-            command = [self.bwrap, *_bwrap_args(binds, {*hidden, *HIDDEN}, cwd), "--",
+            command = [self.bwrap, *_bwrap_args(binds, {*hidden, *HIDDEN}, cwd, inside), "--",
                        *command]
         self.process = subprocess.Popen(
             command, pass_fds=[child.fileno()], stdin=subprocess.DEVNULL,
@@ -433,6 +455,8 @@ class Template:
         self.process.wait()
         if self.process.stderr is not None:
             self.process.stderr.close()
+        for path in dict.fromkeys((self.groups or {}).values()):
+            cgroups.remove(path)
 
 
 def _die_with_parent() -> None:  # pragma: no cover - runs between fork and exec
@@ -456,7 +480,13 @@ def shared_template(hidden: Iterable[str] = ()) -> Template:
         for old_key in [k for k in _templates if k[0] == os.getpid()]:
             _templates.pop(old_key).close()  # made for other plugins
         template = _templates[key] = Template(hidden=hidden)
+        if not _templates_closed_at_exit:
+            atexit.register(close_templates)
+            _templates_closed_at_exit.append(True)
     return template
+
+
+_templates_closed_at_exit: list[bool] = []
 
 
 def close_templates() -> None:
@@ -479,6 +509,7 @@ def serve(fd: int) -> None:  # pragma: no cover - the template's main, in its ow
         from tournament.plugins import shared_strategy_registry
 
         _register_by_hand()
+        _GROUPS.update(json.loads(os.environ.get(CGROUPS_ENV) or "{}"))
         registry = shared_strategy_registry()
         _preload()
         level = os.environ.get(LEVEL_ENV, "process")
@@ -518,6 +549,9 @@ def serve(fd: int) -> None:  # pragma: no cover - the template's main, in its ow
                     sock.close()
                 spares = [s for s in spares if s[2] == generation]
                 pid, sock, _ = spares.pop(0) if spares else _spare(level, registry, generation)
+                memory = one.get("memory_limit")
+                cgroups.limit(_CHILD_GROUPS.get(pid, []),
+                              int(memory) << 20 if memory else None, MAX_PROCESSES)
                 socket.send_fds(sock, [json.dumps(one).encode()], [fd_])
                 sock.close()
                 count += 1
@@ -538,6 +572,14 @@ def serve(fd: int) -> None:  # pragma: no cover - the template's main, in its ow
     for pid in children.values():
         _kill(pid)
     os._exit(0)
+
+
+_GROUPS: dict[str, str] = {}
+"""In the template: its control groups (controller -> path), where it has them."""
+_CHILD_GROUPS: dict[int, list[str]] = {}
+"""In the template: each live child's control groups."""
+_EMPTIED: list[str] = []
+"""In the template: groups of children that ended, to be removed once empty."""
 
 
 def _preload() -> None:
@@ -591,10 +633,15 @@ def _reap(children: dict[int, int]) -> None:
         except ChildProcessError:
             return
         if pid == 0:
-            return
+            break
+        _EMPTIED.extend(_CHILD_GROUPS.pop(pid, []))
         for handle, child in list(children.items()):
             if child == pid:
                 children.pop(handle)
+    for path in list(_EMPTIED):
+        with suppress(OSError):
+            os.rmdir(path)
+            _EMPTIED.remove(path)
 
 
 def _kill(pid: int) -> None:
@@ -609,6 +656,9 @@ def _spare(level: str, registry: Any, generation: int) -> tuple[int, socket.sock
     namespaces of its own, made by one ``clone``."""
     ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
     spaces = _CLONE_NEWPID | _CLONE_NEWNS | _CLONE_NEWNET | _CLONE_NEWIPC
+    # The template's objects out of the collector's reach: a child's collections then never
+    # walk them, which would copy every page they lie on.
+    gc.freeze()
     pid = _clone(spaces) if level != "process" else -1
     fenced = pid >= 0
     if pid < 0:
@@ -617,6 +667,8 @@ def _spare(level: str, registry: Any, generation: int) -> tuple[int, socket.sock
         ours.close()
         _child_main(theirs, fenced, registry)
     theirs.close()
+    if _GROUPS:
+        _CHILD_GROUPS[pid] = cgroups.enter(_GROUPS, f"child-{pid}", pid)
     return pid, ours, generation
 
 

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from tournament.arena import Arena, arena_from_fields
-from tournament.choices import DEFAULT_MEMORY_LIMIT, ISOLATIONS
+from tournament.choices import DEFAULT_MEMORY_LIMIT, ISOLATIONS, MATCH_BUDGET
 from tournament.sealed import readonly
 from tournament.strategy import Decision, Observation, Strategy, Team, observe
 from tournament.text import MAX_TEXT, clean
@@ -45,9 +45,7 @@ MAX_MATCH_FIGURES = 512 << 10
 """Largest JSON size (bytes) of the figures a strategy reports over one match."""
 MAX_FIGURE_TEXT = 200
 """Characters kept of a figure's key or text value."""
-MATCH_BUDGET = 120.0
-"""Seconds a strategy may think over one whole match (its steps, its start and, isolated,
-the CPU it burns between steps), unless the tournament sets ``match_budget``."""
+
 
 SPIN = 150e-6
 """Seconds the parent polls without blocking for an isolated strategy's answer."""

@@ -158,7 +158,30 @@ class Thrower(Drone):
         return super().step(obs)
 
 
+class Hoarder(Strategy):
+    """Attacker that starts four helper processes, each holding 150 MiB, and reports how
+    many hold it at once (a memory limit per process would let all four)."""
+
+    name = "hostile-hoarder"
+    teams = (Team.ATTACKER,)
+
+    def step(self, obs: Observation):
+        if obs.step == 0:
+            code = ("import sys, time; block = bytearray(150 << 20); block[::4096] = "
+                    "b'x' * len(block[::4096]); print('held', flush=True); time.sleep(3)")
+            helpers = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                                        text=True) for _ in range(4)]
+            said = [helper.stdout.readline().strip() == "held" for helper in helpers]
+            time.sleep(0.2)
+            held = sum(s and helper.poll() is None for s, helper in zip(said, helpers,
+                                                                        strict=True))
+            for helper in helpers:
+                helper.kill()
+            return Decision(obs.own, {"held": held})
+        return obs.own
+
+
 @hookimpl
 def register_strategies(register):
-    for cls in (Spy, Killer, Breeder, Liar, Quitter, Partner, Thrower):
+    for cls in (Spy, Killer, Breeder, Liar, Quitter, Partner, Thrower, Hoarder):
         register(cls)

@@ -147,3 +147,12 @@ def test_collusion_lifts_a_mean_but_not_the_nash_value(hostile, tmp_path):
     assert weights(traded) == pytest.approx(weights(honest))
     assert traded["metagame"]["value"]["mean"] == pytest.approx(
         honest["metagame"]["value"]["mean"])
+
+
+@pytest.mark.skipif(not protections().cgroups, reason="needs control groups (root)")
+def test_the_memory_limit_holds_for_the_whole_sandbox(hostile):
+    """Four helpers of 150 MiB each under a 256 MiB limit: the limit is the child's and its
+    helpers' together, so at most one of them gets to hold its memory."""
+    record = _play("stay", "hostile-hoarder", arena="small", max_steps=2, memory_limit=256)
+    assert record.status == "normal", record.message
+    assert record.figures["attacker"][0]["held"] <= 1

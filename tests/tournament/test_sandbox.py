@@ -53,3 +53,25 @@ def test_the_level_of_a_run_on_this_machine(tmp_path):
         run = run_tournament(store, config, jobs=1).run
         assert store.run(run.id).versions["sandbox"] == "none"
     assert sandbox.level_of("auto") == sandbox.protections().level in sandbox.LEVELS
+
+
+def test_the_match_budget_is_the_tournaments_to_set(tmp_path, capsys):
+    db = tmp_path / "r.sqlite"
+    assert main(["run", "--defenders", "lp-defense", "--attackers", "scripted", "--arenas",
+                 "thesis-300", "--seeds", "1", "--jobs", "1", "--match-budget", "0.005",
+                 "--db", str(db), "--json"]) == 0
+    import json
+
+    out = json.loads(capsys.readouterr().out)
+    assert out["run"]["config"]["match_budget"] == 0.005
+    with Store(db, readonly=True) as store:
+        (row,) = store.matches(store.run().id)
+    assert row["status"] == "timeout" and row["at_fault"] == "defender"
+    assert "thinking time for the match" in row["message"]
+    with pytest.raises(SystemExit) as bad_flag:
+        main(["run", "--match-budget", "x", "--db", str(db)])
+    assert bad_flag.value.code == 2
+    bad = tmp_path / "bad.toml"
+    bad.write_text("match_budget = -1\n")
+    assert main(["run", str(bad), "--db", str(db)]) == 2
+    assert "match_budget" in capsys.readouterr().err

@@ -7,7 +7,7 @@ import os
 import time
 from collections.abc import Callable
 
-from tournament.choices import DEFAULT_MEMORY_LIMIT, ISOLATIONS
+from tournament.choices import DEFAULT_MEMORY_LIMIT, ISOLATIONS, MATCH_BUDGET
 from tournament.limits import MAX_SEED, MAX_TIME_LIMIT
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
@@ -54,6 +54,14 @@ def seconds(text: str) -> float | None:
         raise argparse.ArgumentTypeError(f"{text} is not a number of seconds above 0 and at most "
                                          f"{MAX_TIME_LIMIT:g} (or none, or 0: no limit)")
     return value
+
+
+def budget_argument(parser: argparse.ArgumentParser, default: float | None) -> None:
+    """``--match-budget``: the seconds each strategy may think over one whole match."""
+    parser.add_argument("--match-budget", type=seconds, default=default, metavar="SECONDS",
+                        help="seconds each strategy may think over one whole match, its CPU "
+                             f"between steps counted when isolated, or none (default "
+                             f"{MATCH_BUDGET:g})")
 
 
 DEFAULT_DB = "tournament.sqlite"

@@ -6,9 +6,16 @@ import argparse
 import json
 import sys
 
-from tournament.choices import CAPTURE_RULES, DEFAULT_MEMORY_LIMIT, DEFAULT_TIME_LIMIT, TEAMS
+from tournament.choices import (
+    CAPTURE_RULES,
+    DEFAULT_MEMORY_LIMIT,
+    DEFAULT_TIME_LIMIT,
+    MATCH_BUDGET,
+    TEAMS,
+)
 from tournament.cli.common import (
     bounded_int,
+    budget_argument,
     isolation_arguments,
     non_negative_int,
     recipes,
@@ -44,6 +51,7 @@ def register(sub: Any) -> None:
                       help="override the arena's max_steps")
     play.add_argument("--time-limit", type=seconds, default=DEFAULT_TIME_LIMIT,
                       help=f"seconds per strategy step, or 'none' (default {DEFAULT_TIME_LIMIT})")
+    budget_argument(play, MATCH_BUDGET)
     play.add_argument("--capture", choices=CAPTURE_RULES, default=None,
                       help="capture rule: sector (the thesis) or adjacent (default: the "
                            "arena's)")
@@ -93,7 +101,8 @@ def cmd_play(args: argparse.Namespace, console: Console) -> int:
             "max_steps": args.max_steps,
             "rules": {"capture": args.capture} if args.capture else {}, "engine": args.engine,
             "isolation": args.isolation,
-            "memory_limit": args.memory_limit or DEFAULT_MEMORY_LIMIT}
+            "memory_limit": args.memory_limit or DEFAULT_MEMORY_LIMIT,
+            "match_budget": args.match_budget}
     row = play_contained(task)
     if row["record"] is None:
         if args.json:

@@ -11,6 +11,7 @@ from tournament.choices import CAPTURE_RULES
 from tournament.cli.common import (
     Steps,
     bounded_int,
+    budget_argument,
     db_argument,
     isolation_arguments,
     non_negative_int,
@@ -54,6 +55,7 @@ def register(sub: Any) -> None:
     run.add_argument("--max-steps", type=bounded_int(1, MAX_STEPS),
                      help="override every arena's max_steps")
     run.add_argument("--time-limit", type=seconds, help="seconds per strategy step, or none")
+    budget_argument(run, None)
     run.add_argument("--capture", choices=CAPTURE_RULES,
                      help="capture rule of every match: sector (the thesis) or adjacent (a "
                           "defender also takes an attacker in a neighbouring sector)")
@@ -200,6 +202,8 @@ def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
             changes[key] = getattr(args, key)
     if args.time_limit is not None:
         changes["time_limit"] = args.time_limit
+    if args.match_budget is not None:
+        changes["match_budget"] = args.match_budget
     if args.isolation is not None:
         changes["isolation"] = args.isolation
     if args.memory_limit is not None:
