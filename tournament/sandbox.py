@@ -435,6 +435,17 @@ class Template:
             raise SandboxError(str(answer.get("error", "no child")))
         return [(ours, int(h)) for (ours, _), h in zip(pairs, answer["children"], strict=True)]
 
+    def ended(self, handle: int) -> str | None:
+        """How a child ended, in words (None: the template knows no such child)."""
+        with self.lock:
+            try:
+                self.control.send(json.dumps({"ended": handle}).encode())
+            except OSError:
+                return None
+            answer = self._receive(timeout=10)
+        value = answer.get("ended")
+        return str(value) if value else None
+
     def kill(self, handle: int) -> None:
         """Kill a child and every process it started."""
         with self.lock, suppress(OSError):
@@ -533,10 +544,14 @@ def serve(fd: int) -> None:  # pragma: no cover - the template's main, in its ow
         request = json.loads(message)
         if "kill" in request:
             pid = children.pop(int(request["kill"]), None)
-            if pid is not None:
+            if pid is not None and _ENDINGS.pop(pid, None) is None:  # else reaped: not ours
                 _kill(pid)
             for fd_ in fds:
                 os.close(fd_)
+            continue
+        if "ended" in request:  # how a child ended, once it has
+            pid = children.pop(int(request["ended"]), None)
+            control.send(json.dumps({"ended": _ending(pid) if pid else None}).encode())
             continue
         batch = request.get("batch", [request])
         try:
@@ -629,19 +644,49 @@ def _warm(request: dict[str, Any], registry: Any, warmed: set[tuple[str, str, st
 def _reap(children: dict[int, int]) -> None:
     while True:
         try:
-            pid, _ = os.waitpid(-1, os.WNOHANG)
+            pid, _status = os.waitpid(-1, os.WNOHANG)
         except ChildProcessError:
             return
         if pid == 0:
             break
         _EMPTIED.extend(_CHILD_GROUPS.pop(pid, []))
-        for handle, child in list(children.items()):
-            if child == pid:
-                children.pop(handle)
+        if pid in children.values():
+            _ENDINGS[pid] = _status
+            if len(_ENDINGS) > 4096:
+                _ENDINGS.pop(next(iter(_ENDINGS)))
     for path in list(_EMPTIED):
         with suppress(OSError):
             os.rmdir(path)
             _EMPTIED.remove(path)
+
+
+_ENDINGS: dict[int, int] = {}
+"""In the template: the wait status of children reaped while their handle was still held."""
+
+
+def _ending(pid: int, wait: float = 0.5) -> str:
+    """How child ``pid`` ended, in words (waiting up to ``wait`` seconds for it to end)."""
+    import time
+
+    deadline = time.monotonic() + wait
+    status = _ENDINGS.pop(pid, None)
+    while status is None:
+        with suppress(ChildProcessError):
+            done, code = os.waitpid(pid, os.WNOHANG)
+            if done:
+                status = code
+                break
+        if time.monotonic() > deadline:
+            _kill(pid)
+            return "it closed its connection and was killed"
+        time.sleep(0.005)
+    _EMPTIED.extend(_CHILD_GROUPS.pop(pid, []))
+    if os.WIFSIGNALED(status):
+        name = signal.Signals(os.WTERMSIG(status)).name
+        why = {"SIGKILL": " (its memory limit, or the kernel)", "SIGXCPU": " (its CPU time)",
+               "SIGXFSZ": " (its file size limit)"}.get(name, "")
+        return f"killed by {name}{why}"
+    return f"exit code {os.WEXITSTATUS(status)}"
 
 
 def _kill(pid: int) -> None:

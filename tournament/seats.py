@@ -601,9 +601,12 @@ class ProcessSeat(Seat):
         return left > 0 and bool(self.poller.poll(max(1, math.ceil(left * 1000))))
 
     def _death(self) -> str:
-        """How the strategy's process ended, as far as the engine can tell."""
+        """How the strategy's process ended (asked of the template), then closed."""
+        how = None
+        if self.template is not None and self.handle is not None:
+            how = self.template.ended(self.handle)
         self.close()
-        return "it closed its connection or was killed"
+        return how or "it closed its connection or was killed"
 
     def step(self, obs: Observation) -> tuple[np.ndarray, dict[str, Any], float]:
         """Send a copy of the observation; read back the decision (plain JSON)."""

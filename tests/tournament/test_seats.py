@@ -161,7 +161,9 @@ def test_every_fault_loses_its_match_and_the_run_goes_on(tmp_path, test_plugins,
     # Over the limit in C code (SCIP): stopped at the limit, or out of memory first when
     # isolated.
     lp = rows[SLOW_LP]
-    assert lp["status"] in (("timeout", "strategy_error") if isolation == "process"
+    # (isolated: out of memory first, raised in Python or the child killed by its control
+    # group's limit)
+    assert lp["status"] in (("timeout", "strategy_error", "crash") if isolation == "process"
                             else ("timeout",)), lp["message"]
     assert lp["at_fault"] == "defender"
     if isolation == "process":
