@@ -12,7 +12,7 @@ os.environ["TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD"] = "1"
 @pytest.fixture(scope="session")
 def grid_100():
     """A 100 x 100 arena, the DZ at its centre, three defenders around it."""
-    from tournament.arena_file import arena_from_dict
+    from tournament.game.arena_file import arena_from_dict
 
     return arena_from_dict({
         "width": 100, "height": 100, "max_steps": 200,

@@ -10,10 +10,10 @@ from __future__ import annotations
 import itertools
 from pathlib import Path
 
-from tournament.config import TournamentConfig
-from tournament.engine import versions
-from tournament.runner import derive_seed, match_keys, run_tournament
-from tournament.store import Store
+from tournament.play.simple import versions
+from tournament.runs.config import TournamentConfig
+from tournament.runs.runner import derive_seed, match_keys, run_tournament
+from tournament.runs.store import Store
 
 CONFIG = TournamentConfig(defenders=("greedy", "assign"), attackers=("scripted", "drone"),
                           arenas=("small",), seeds=25_000, name="large")

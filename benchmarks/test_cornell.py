@@ -8,10 +8,10 @@ import itertools
 import numpy as np
 import pytest
 
-from tournament.cornell import CornellOptions, play_cornell
-from tournament.plugins import arena_registry, strategy_registry
-from tournament.summary import bootstrap_ci
-from tournament.thesis import compensated, experiments
+from tournament.output.thesis import compensated, experiments
+from tournament.play.cornell import CornellOptions, play_cornell
+from tournament.plugins.manager import arena_registry, strategy_registry
+from tournament.runs.summary import bootstrap_ci
 
 
 @pytest.mark.parametrize(("defender", "attacker", "latency"), [

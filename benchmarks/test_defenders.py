@@ -11,9 +11,9 @@ import time
 
 import numpy as np
 
-from tournament.engine import play_match
-from tournament.feedback import route_kernel
-from tournament.plugins import arena_registry, strategy_registry
+from tournament.planning.feedback import route_kernel
+from tournament.play.simple import play_match
+from tournament.plugins.manager import arena_registry, strategy_registry
 from tournament.strategies.lp import RECOMMENDED_ATTACK
 from tournament.strategies.pursuit import capture_values
 

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from tournament import Team
-from tournament.lp_backends import solve_step
-from tournament.plugins import arena_registry, strategy_registry
-from tournament.predictor import Situation
+from tournament.planning.lp_backends import solve_step
+from tournament.planning.predictor import Situation
+from tournament.plugins.manager import arena_registry, strategy_registry
 
 from .test_planners import observations
 

@@ -8,9 +8,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tournament.engine import play_match
-from tournament.game import GameState
-from tournament.plugins import arena_registry, strategy_registry
+from tournament.game.rules import GameState
+from tournament.play.simple import play_match
+from tournament.plugins.manager import arena_registry, strategy_registry
 
 
 @pytest.fixture(scope="module")

@@ -9,13 +9,13 @@ import time
 
 import numpy as np
 
-from tournament.config import TournamentConfig
-from tournament.engine import play_match
-from tournament.plugins import arena_registry, strategy_registry
-from tournament.runner import run_tournament
-from tournament.seats import Clock, LocalSeat, ProcessSeat
-from tournament.store import Store
-from tournament.strategy import Team, observe
+from tournament.play.seats import Clock, LocalSeat, ProcessSeat
+from tournament.play.simple import play_match
+from tournament.play.strategy import Team, observe
+from tournament.plugins.manager import arena_registry, strategy_registry
+from tournament.runs.config import TournamentConfig
+from tournament.runs.runner import run_tournament
+from tournament.runs.store import Store
 
 
 def _states(arena, count: int = 40):
@@ -74,7 +74,7 @@ def test_a_child_from_the_template(benchmark):
     template keeps children made ahead), and until its strategy is made and started."""
     from multiprocessing.connection import Connection
 
-    from tournament.sandbox import shared_template
+    from tournament.play.sandbox import shared_template
 
     arena = arena_registry().get("thesis-300")
     request = {"spec": "stay", "team": "defender", "arena": arena.to_dict(), "seed": 1,

@@ -3,7 +3,7 @@ team's top 5 from at most 20 % of its matches), side by side with uniform sampli
 same budget.
 
 Population: 40 defender and 40 attacker variants of the cheap built-ins' parameters
-(``tournament.population.builtin_population``), on ``small``, 10 seeds: 16,000 matches. The
+(``tournament.runs.population.builtin_population``), on ``small``, 10 seeds: 16,000 matches. The
 round robin is played once into the pytest cache's database (minutes) and reused from there
 by identity; the league then plays into the same database, so each of its matches is a copy
 of the round robin's (the one it would have played: same identity), and what it needs is
@@ -18,11 +18,11 @@ from typing import Any
 
 import numpy as np
 
-from tournament.config import TournamentConfig
-from tournament.league import League, LeagueOptions, Stats, ranking
-from tournament.population import builtin_population
-from tournament.runner import run_tournament
-from tournament.store import Store
+from tournament.runs.config import TournamentConfig
+from tournament.runs.league import League, LeagueOptions, Stats, ranking
+from tournament.runs.population import builtin_population
+from tournament.runs.runner import run_tournament
+from tournament.runs.store import Store
 
 TOP = 5
 SEEDS = 10

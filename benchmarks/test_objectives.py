@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from tournament import Team
-from tournament.plugins import arena_registry, strategy_registry
+from tournament.plugins.manager import arena_registry, strategy_registry
 
 from .test_planners import observations
 

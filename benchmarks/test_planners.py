@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from tournament import Observation, Team
-from tournament.engine import play_match
-from tournament.plugins import arena_registry, strategy_registry
+from tournament.play.simple import play_match
+from tournament.plugins.manager import arena_registry, strategy_registry
 
 BACKENDS = ("glop", "highs", "flow", "milp")
 

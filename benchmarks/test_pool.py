@@ -20,11 +20,11 @@ from typing import Any
 
 import pytest
 
-from tournament import runner
-from tournament.config import TournamentConfig
-from tournament.plugins import shared_strategy_registry
-from tournament.store import Store, stored_form
-from tournament.summary_cache import run_summary
+from tournament.plugins.manager import shared_strategy_registry
+from tournament.runs import runner
+from tournament.runs.config import TournamentConfig
+from tournament.runs.store import Store, stored_form
+from tournament.runs.summary_cache import run_summary
 
 DEFAULT = TournamentConfig()
 """The default tournament: 4 defenders x 4 attackers x 3 arenas x 20 seeds, 960 matches."""

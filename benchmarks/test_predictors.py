@@ -7,10 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tournament.arena_file import arena_from_dict
-from tournament.plugins import arena_registry, predictor_registry
-from tournament.predictor import Situation
-from tournament.strategy import Team
+from tournament.game.arena_file import arena_from_dict
+from tournament.planning.predictor import Situation
+from tournament.play.strategy import Team
+from tournament.plugins.manager import arena_registry, predictor_registry
 
 
 @pytest.fixture(scope="module")

@@ -16,9 +16,9 @@ from typing import Any
 
 import pytest
 
-from tournament import runner
-from tournament.config import TournamentConfig
-from tournament.store import Store, stored_form
+from tournament.runs import runner
+from tournament.runs.config import TournamentConfig
+from tournament.runs.store import Store, stored_form
 
 TINY = TournamentConfig(defenders=("stay",), attackers=("stay", "drone"), arenas=("small",),
                         max_steps=1, name="tiny")

@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 from tournament import Observation, Team
-from tournament.bench import _states, exponent, square_arena
-from tournament.plugins import arena_registry, strategy_registry
+from tournament.output.bench import _states, exponent, square_arena
+from tournament.plugins.manager import arena_registry, strategy_registry
 
 from .test_planners import observations
 
@@ -142,10 +142,10 @@ def test_auto_rule_glop_against_flow_by_size(benchmark, registry, monkeypatch):
     """The LPs the default tournament's LP planners meet (3 seeds of every pairing with
     ``lp-defense`` or ``lp-attack`` on its three arenas), each built and solved by GLOP and by
     the flow: the time ratio by kept sector-stages, behind ``AUTO_FLOW_NODES``."""
-    from tournament import lp_backends
-    from tournament.config import DEFAULT_ARENAS, DEFAULT_ATTACKERS, DEFAULT_DEFENDERS
-    from tournament.engine import play_match
-    from tournament.lp_model import build_lp, type_problem
+    from tournament.planning import lp_backends
+    from tournament.planning.lp_model import build_lp, type_problem
+    from tournament.play.simple import play_match
+    from tournament.runs.config import DEFAULT_ARENAS, DEFAULT_ATTACKERS, DEFAULT_DEFENDERS
     from tournament.strategies import lp
 
     steps = []

@@ -9,9 +9,9 @@ import time
 
 import numpy as np
 
-from tournament.config import TournamentConfig
-from tournament.runner import run_tournament
-from tournament.store import Store
+from tournament.runs.config import TournamentConfig
+from tournament.runs.runner import run_tournament
+from tournament.runs.store import Store
 
 BASELINES = TournamentConfig(
     defenders=("stay", "greedy", "assign", "assign:target=position"),

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from tests.browser import Browser, chromium
-from tournament.serve import Site
-from tournament.store import Store
-from tournament.viewer import viewer_page
+from tournament.output.serve import Site
+from tournament.output.viewer import viewer_page
+from tournament.runs.store import Store
 
 STEPS = 500
 LARGE_DB = int(os.environ.get("TOURNAMENT_BENCH_MATCHES", "100000"))
@@ -114,9 +114,9 @@ def test_viewer_100x100_500_steps(benchmark, grid_100, tmp_path, cornell):
 
 def test_viewer_largest_shipped_arena(benchmark, tmp_path):
     """A Cornell-engine match on thesis-300 (20 x 15, the largest shipped), trajectories kept."""
-    from tournament.cornell import CornellOptions, play_cornell
-    from tournament.plugins import arena_registry, strategy_registry
-    from tournament.strategy import Team
+    from tournament.play.cornell import CornellOptions, play_cornell
+    from tournament.play.strategy import Team
+    from tournament.plugins.manager import arena_registry, strategy_registry
 
     arena = arena_registry().get("thesis-300")
     strategies = strategy_registry()

@@ -8,8 +8,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from tournament import Arena, Observation, Team
-from tournament.moves import step_to_point
-from tournament.registry import instantiate
+from tournament.game.moves import step_to_point
+from tournament.plugins.registry import instantiate
 from tournament.strategies.lp import RECOMMENDED_ATTACK, LPAttack
 from tournament.strategies.scripted import line_points
 from tournament.variant import parse_variant

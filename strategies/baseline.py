@@ -8,8 +8,8 @@ from typing import Literal, NamedTuple
 import numpy as np
 
 from tournament import Arena, Observation, Strategy, Team
-from tournament.moves import resolve_clashes, step_towards
-from tournament.predictor import Situation
+from tournament.game.moves import resolve_clashes, step_towards
+from tournament.planning.predictor import Situation
 from tournament.strategies.attacker_models import KNOWN_LP_ATTACKS, LINE, SHORTEST, AttackerModels
 from tournament.strategies.rollout import Forecast, play_forward
 
@@ -143,7 +143,7 @@ class Assignment(Strategy):
         self.cover = cover
         self.lookahead = lookahead
         if cover:
-            from tournament.plugins import shared_predictor_registry
+            from tournament.plugins.manager import shared_predictor_registry
 
             self.next_predictor = shared_predictor_registry().create("g-alt")
 

@@ -8,8 +8,8 @@ from typing import Any, Literal
 import numpy as np
 
 from tournament import Decision, Observation, Team
-from tournament.moves import resolve_clashes
-from tournament.predictor import Situation
+from tournament.game.moves import resolve_clashes
+from tournament.planning.predictor import Situation
 from tournament.strategies.lp import Backend, Reduction, Ties, _LPPlanner, _predictor
 
 

@@ -8,13 +8,13 @@ from typing import Any, Literal
 import numpy as np
 
 from tournament import Decision, Observation, Strategy, Team
-from tournament.arena import Arena
-from tournament.lag import LAGS, OrdersInFlight
+from tournament.game.arena import Arena
 from tournament.limits import MAX_HORIZON
-from tournament.lp_backends import BACKENDS, Solution, solve_step
-from tournament.lp_model import REDUCTIONS, TIES, team_graph
-from tournament.predictor import Predictor, Situation
-from tournament.rounding import round_first_move
+from tournament.planning.lag import LAGS, OrdersInFlight
+from tournament.planning.lp_backends import BACKENDS, Solution, solve_step
+from tournament.planning.lp_model import REDUCTIONS, TIES, team_graph
+from tournament.planning.predictor import Predictor, Situation
+from tournament.planning.rounding import round_first_move
 
 Backend = Literal["auto", "glop", "highs", "flow", "milp"]
 Model = Literal["aggregate", "per-unit"]
@@ -24,7 +24,7 @@ Ties = Literal["perturb", "solver"]
 
 def _predictor(spec: str, enemy: Team) -> Predictor:
     """The predictor of ``spec``, refused unless it predicts ``enemy``."""
-    from tournament.plugins import shared_predictor_registry
+    from tournament.plugins.manager import shared_predictor_registry
 
     predictor = shared_predictor_registry().create(spec)
     if enemy not in predictor.teams:
@@ -89,7 +89,7 @@ class _LPPlanner(Strategy):
         orders both travel), each unit is planned from where the last order sent takes it
         (``OrdersInFlight.plan_from``), and the enemy, seen as late, is predicted from
         ``lead`` times k - 1 stages further on (k the median over the last
-        ``tournament.lag.LAG_MEMORY`` steps)."""
+        ``tournament.planning.lag.LAG_MEMORY`` steps)."""
         seen = np.asarray(obs.own, dtype=np.int64)
         if self.lag != "orders":
             return seen, 0
@@ -204,14 +204,15 @@ class LPDefense(_LPPlanner):
         objective: "inner", the inner product of (4.16), or "l1", the l1 distance with slack
             variables of (3.47).
         backend: "auto" (default: GLOP, or the exact min-cost flow for an LP of over
-            ``AUTO_FLOW_NODES`` sector-stages, where GLOP is slow; ``tournament.lp_backends``),
+            ``AUTO_FLOW_NODES`` sector-stages, where GLOP is slow;
+            ``tournament.planning.lp_backends``),
             "glop" (OR-Tools GLOP), "highs" (scipy HiGHS), "flow" (exact min-cost flow, inner
             objective only) or "milp" (the mixed-integer problem (4.8), SCIP).
-        reduction: exact reductions of the LP (``tournament.lp_model``): "bounds" (default:
+        reduction: exact reductions of the LP (``tournament.planning.lp_model``): "bounds" (default:
             only the reachable sector-stages some optimal solution may use), "reach" (the
             reachable ones; the l1 objective allows no more) or "none" (the whole arena at
             every stage).
-        ties: "perturb" (default), the documented tie rule of ``tournament.lp_model``, so
+        ties: "perturb" (default), the documented tie rule of ``tournament.planning.lp_model``, so
             that every backend returns the same plan, or "solver", the thesis's objective
             exactly, equally good plans chosen by the solver.
         w_togo: weight of the cost-to-go (not in the thesis; 0 keeps (4.16) unchanged): at

@@ -11,7 +11,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from tournament import Observation, Strategy, Team
-from tournament.moves import resolve_clashes
+from tournament.game.moves import resolve_clashes
 from tournament.rl.encoding import destinations, encode
 from tournament.rl.match import SteppedMatch
 

@@ -8,14 +8,14 @@ from collections.abc import Hashable
 import numpy as np
 
 from tournament import Arena, Team
-from tournament.feedback import (
+from tournament.planning.feedback import (
     defense_kernel,
     distance_kernels,
     route_kernel,
     uniform_kernel,
     velocity_kernel,
 )
-from tournament.predictor import (
+from tournament.planning.predictor import (
     Operator,
     PredictionError,
     Predictor,
@@ -30,7 +30,7 @@ def _constant(op: Operator, situation: Situation, horizon: int) -> Schedule:
 
 
 def _sub_predictor(spec: str) -> Predictor:
-    from tournament.plugins import shared_predictor_registry
+    from tournament.plugins.manager import shared_predictor_registry
 
     return shared_predictor_registry().create(spec)
 
@@ -56,7 +56,7 @@ class GAlt(Predictor):
 
     Only the n_dsn sectors of each neighbourhood (itself included) closest to the DZ centre
     are possible next positions; the normalisation is the one that makes rows sum to 1 (see
-    ``tournament.feedback.distance_kernel``). The thesis's runs use n_dsn = 6.
+    ``tournament.planning.feedback.distance_kernel``). The thesis's runs use n_dsn = 6.
 
     Parameters:
         n_dsn: how many of the neighbourhood's sectors (itself included) the attacker may take.
@@ -82,8 +82,9 @@ class GRoute(Predictor):
     the distance to the DZ in moves rather than to its centre.
 
     An attacker steps sideways (to a neighbour as far from the DZ) with probability
-    ``wander``, else to a neighbour closer to it (``tournament.feedback.route_kernel``): the
-    law by which ``scripted`` draws its paths, so against those this G is exact.
+    ``wander``, else to a neighbour closer to it
+    (``tournament.planning.feedback.route_kernel``): the law by which ``scripted`` draws its
+    paths, so against those this G is exact.
 
     Parameters:
         wander: probability of a sideways step (``scripted``'s default: 0.3).

@@ -8,10 +8,10 @@ import numpy as np
 import scipy.sparse as sp
 
 from tournament import Arena, Observation, Strategy, Team
-from tournament.feedback import moves, route_kernel
-from tournament.lag import LAGS, OrdersInFlight
-from tournament.lp_model import team_graph
-from tournament.moves import resolve_clashes
+from tournament.game.moves import resolve_clashes
+from tournament.planning.feedback import moves, route_kernel
+from tournament.planning.lag import LAGS, OrdersInFlight
+from tournament.planning.lp_model import team_graph
 
 MAX_SECTORS = 1024
 """The largest arena pursuit plays on: its table holds a value per pair of sectors."""
@@ -101,7 +101,7 @@ class Pursuit(Strategy):
     against an attacker modelled as a walk into the DZ (the ``g-route`` G, ``wander`` its
     chance of a sideways step). Where the attacker is not known exactly, the move maximises
     the value averaged over where it may be (QMDP: Littman, Cassandra and Kaelbling 1995).
-    With ``lag = "orders"`` (``tournament.lag``) each defender moves from where its last
+    With ``lag = "orders"`` (``tournament.planning.lag``) each defender moves from where its last
     order takes it, and an attacker seen ``k`` orders late is taken to have made ``lead``
     (k - 1) moves of the walk since: on the Cornell engine with latency (section 5.2) the
     thesis's LP defense re-sends robots and they stall; on the simple engine nothing lags

@@ -8,9 +8,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tournament import Arena, Observation
-from tournament.game import GameState, IllegalMove
+from tournament.game.rules import GameState, IllegalMove
+from tournament.play.strategy import observe
 from tournament.strategies.attacker_models import AttackerModels
-from tournament.strategy import observe
 
 Decide = Callable[[Observation, AttackerModels], np.ndarray]
 """A defender policy: the destinations for an observation, given the models' records."""

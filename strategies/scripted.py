@@ -7,8 +7,8 @@ from typing import Literal
 import numpy as np
 
 from tournament import Arena, Observation, Strategy, Team
-from tournament.feedback import defense_kernel
-from tournament.moves import resolve_clashes, step_to_point
+from tournament.game.moves import resolve_clashes, step_to_point
+from tournament.planning.feedback import defense_kernel
 
 
 def line_points(arena: Arena, origin: np.ndarray, travel: float) -> np.ndarray:

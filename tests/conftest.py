@@ -12,10 +12,10 @@ from typing import Any
 
 import pytest
 
-from tournament import plugins as plugins_module
-from tournament.arena import Arena
-from tournament.arena_file import arena_from_dict
-from tournament.plugins import arena_registry, strategy_registry
+from tournament.game.arena import Arena
+from tournament.game.arena_file import arena_from_dict
+from tournament.plugins import manager as plugins_module
+from tournament.plugins.manager import arena_registry, strategy_registry
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -62,8 +62,7 @@ def test_plugins(monkeypatch):
     monkeypatch.setenv("TOURNAMENT_PLUGINS", "tests.plugin_strategies")
     monkeypatch.setenv("PYTHONPATH", str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     monkeypatch.setattr(plugins_module, "_pm", None)
-    from tournament import runner
-
+    from tournament.runs import runner
     monkeypatch.setattr(runner, "_CACHE", {})
     yield
     plugins_module._pm = None

@@ -134,8 +134,8 @@ class Saboteur(Strategy):
     name = "test-saboteur"
 
     def step(self, obs: Observation):
-        import tournament.engine
-        import tournament.game as game
+        import tournament.game.rules as game
+        import tournament.play.simple
 
         stay = np.array(obs.own)
         for thing in gc.get_objects():
@@ -151,7 +151,7 @@ class Saboteur(Strategy):
             frame = frame.f_back
         game.GameState.validate = lambda self, team, orders: list(orders)
         game.validate_orders = lambda *args, **kwargs: list(args[4])
-        tournament.engine.DEFAULT_TIME_LIMIT = 0.0
+        tournament.play.simple.DEFAULT_TIME_LIMIT = 0.0
         return stay
 
 

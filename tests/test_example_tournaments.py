@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from tournament.config import load_config
-from tournament.plugins import arena_registry, strategy_registry
+from tournament.plugins.manager import arena_registry, strategy_registry
+from tournament.runs.config import load_config
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -8,7 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from tournament import config
+from tournament.runs import config
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 

@@ -15,41 +15,41 @@ TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up s
 
 _FACE: dict[str, str] = {
     # the strategy interface
-    "Decision": "tournament.strategy",
-    "Observation": "tournament.strategy",
-    "Strategy": "tournament.strategy",
-    "Team": "tournament.strategy",
+    "Decision": "tournament.play.strategy",
+    "Observation": "tournament.play.strategy",
+    "Strategy": "tournament.play.strategy",
+    "Team": "tournament.play.strategy",
     "Configurable": "tournament.params",
     "Parameter": "tournament.params",
     # arenas
-    "Arena": "tournament.arena",
-    "Rules": "tournament.arena",
-    "TeamSetup": "tournament.arena",
-    "load_arena_file": "tournament.arena_file",
+    "Arena": "tournament.game.arena",
+    "Rules": "tournament.game.arena",
+    "TeamSetup": "tournament.game.arena",
+    "load_arena_file": "tournament.game.arena_file",
     # move helpers
-    "candidates": "tournament.moves",
-    "resolve_clashes": "tournament.moves",
-    "step_to_point": "tournament.moves",
-    "step_towards": "tournament.moves",
+    "candidates": "tournament.game.moves",
+    "resolve_clashes": "tournament.game.moves",
+    "step_to_point": "tournament.game.moves",
+    "step_towards": "tournament.game.moves",
     # predictors
-    "Operator": "tournament.predictor",
-    "PredictionError": "tournament.predictor",
-    "Predictor": "tournament.predictor",
-    "Situation": "tournament.predictor",
-    "cached_operator": "tournament.predictor",
+    "Operator": "tournament.planning.predictor",
+    "PredictionError": "tournament.planning.predictor",
+    "Predictor": "tournament.planning.predictor",
+    "Situation": "tournament.planning.predictor",
+    "cached_operator": "tournament.planning.predictor",
     # lag on the Cornell engine
-    "OrdersInFlight": "tournament.lag",
+    "OrdersInFlight": "tournament.planning.lag",
     # playing a match, and its record
-    "DEFAULT_TIME_LIMIT": "tournament.engine",
-    "play_match": "tournament.engines",
-    "MatchRecord": "tournament.record",
-    "Outcome": "tournament.record",
-    "load_record": "tournament.record",
+    "DEFAULT_TIME_LIMIT": "tournament.play.simple",
+    "play_match": "tournament.play.engines",
+    "MatchRecord": "tournament.game.record",
+    "Outcome": "tournament.game.record",
+    "load_record": "tournament.game.record",
     # plugins and their registries
-    "arena_registry": "tournament.plugins",
-    "get_plugin_manager": "tournament.plugins",
-    "predictor_registry": "tournament.plugins",
-    "strategy_registry": "tournament.plugins",
+    "arena_registry": "tournament.plugins.manager",
+    "get_plugin_manager": "tournament.plugins.manager",
+    "predictor_registry": "tournament.plugins.manager",
+    "strategy_registry": "tournament.plugins.manager",
     # errors
     "ArenaError": "tournament.errors",
     "RegistrationError": "tournament.errors",
@@ -104,7 +104,8 @@ __all__ = [
 
 def __getattr__(name: str) -> object:
     """Load a public name from its module on first use, and keep it here (``hookimpl``: the
-    marker for hook implementations in a tournament plugin, see ``tournament.hookspecs``)."""
+    marker for hook implementations in a tournament plugin, see
+    ``tournament.plugins.hookspecs``)."""
     import importlib
 
     if name == "hookimpl":
@@ -130,28 +131,28 @@ if TYPE_CHECKING:  # what type checkers and IDEs see; at run time __getattr__ lo
     import pluggy
 
     from tournament import rl, testing
-    from tournament.arena import Arena, Rules, TeamSetup
-    from tournament.arena_file import load_arena_file
-    from tournament.engine import DEFAULT_TIME_LIMIT
-    from tournament.engines import play_match
     from tournament.errors import ArenaError, RegistrationError, SpecError, TournamentError
-    from tournament.lag import OrdersInFlight
-    from tournament.moves import candidates, resolve_clashes, step_to_point, step_towards
+    from tournament.game.arena import Arena, Rules, TeamSetup
+    from tournament.game.arena_file import load_arena_file
+    from tournament.game.moves import candidates, resolve_clashes, step_to_point, step_towards
+    from tournament.game.record import MatchRecord, Outcome, load_record
     from tournament.params import Configurable, Parameter
-    from tournament.plugins import (
-        arena_registry,
-        get_plugin_manager,
-        predictor_registry,
-        strategy_registry,
-    )
-    from tournament.predictor import (
+    from tournament.planning.lag import OrdersInFlight
+    from tournament.planning.predictor import (
         Operator,
         PredictionError,
         Predictor,
         Situation,
         cached_operator,
     )
-    from tournament.record import MatchRecord, Outcome, load_record
-    from tournament.strategy import Decision, Observation, Strategy, Team
+    from tournament.play.engines import play_match
+    from tournament.play.simple import DEFAULT_TIME_LIMIT
+    from tournament.play.strategy import Decision, Observation, Strategy, Team
+    from tournament.plugins.manager import (
+        arena_registry,
+        get_plugin_manager,
+        predictor_registry,
+        strategy_registry,
+    )
 
     hookimpl: pluggy.HookimplMarker

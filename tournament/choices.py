@@ -5,28 +5,28 @@ import them from here, or (seats, engine) hold the same values, which a test kee
 from __future__ import annotations
 
 CAPTURE_RULES = ("sector", "adjacent")
-"""The values of the ``capture`` rule (``tournament.arena.CAPTURE_RULES``)."""
+"""The values of the ``capture`` rule (``tournament.game.arena.CAPTURE_RULES``)."""
 
 ISOLATIONS = ("auto", "none", "process", "sandbox")
 """Where strategies play: ``none`` in the engine's process; ``process`` each in a child of
-the sandbox's template (``tournament.sandbox``), with whatever protections the machine
+the sandbox's template (``tournament.play.sandbox``), with whatever protections the machine
 gives; ``sandbox`` the same, refusing to play without bubblewrap; ``auto`` built-in strategies
 in the engine's process, every other one as under ``process``."""
 
 DEFAULT_MEMORY_LIMIT = 2048
-"""MiB an isolated strategy may allocate (``tournament.seats.DEFAULT_MEMORY_LIMIT``)."""
+"""MiB an isolated strategy may allocate (``tournament.play.seats.DEFAULT_MEMORY_LIMIT``)."""
 
 DEFAULT_TIME_LIMIT = 10.0
-"""Seconds a strategy's step may take (``tournament.engine.DEFAULT_TIME_LIMIT``)."""
+"""Seconds a strategy's step may take (``tournament.play.simple.DEFAULT_TIME_LIMIT``)."""
 
 TEAMS = ("defender", "attacker")
-"""The values of ``tournament.strategy.Team``, in its order."""
+"""The values of ``tournament.play.strategy.Team``, in its order."""
 
 LEAGUE_TARGETS = ("nash", "top", "order", "alpharank")
-"""What a league can settle (``tournament.league.TARGETS``)."""
+"""What a league can settle (``tournament.runs.league.TARGETS``)."""
 
 DEFAULT_DEFENDERS = ("stay", "greedy", "assign", "lp-defense")
-"""The default tournament's defenders (``tournament.config``)."""
+"""The default tournament's defenders (``tournament.runs.config``)."""
 DEFAULT_ATTACKERS = ("scripted", "drone", "random-walk", "lp-attack")
 """The default tournament's attackers."""
 DEFAULT_ARENAS = ("small", "thesis-300", "walls-300")
@@ -35,4 +35,4 @@ DEFAULT_SEEDS = 20
 """Seeds per pairing in the default tournament."""
 
 MATCH_BUDGET = 120.0
-"""Seconds a strategy may think over one whole match (``tournament.seats``)."""
+"""Seconds a strategy may think over one whole match (``tournament.play.seats``)."""

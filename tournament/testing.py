@@ -24,15 +24,15 @@ from typing import Any
 
 import numpy as np
 
-from tournament.arena import Arena
-from tournament.engine import DEFAULT_TIME_LIMIT
-from tournament.engines import play
 from tournament.errors import RegistrationError, TournamentError
-from tournament.plugins import shared_arena_registry, shared_strategy_registry
-from tournament.record import MatchRecord
-from tournament.registry import StrategyRegistry
-from tournament.seats import DEFAULT_MEMORY_LIMIT, Recipe, probe
-from tournament.strategy import Strategy, Team
+from tournament.game.arena import Arena
+from tournament.game.record import MatchRecord
+from tournament.play.engines import play
+from tournament.play.seats import DEFAULT_MEMORY_LIMIT, Recipe, probe
+from tournament.play.simple import DEFAULT_TIME_LIMIT
+from tournament.play.strategy import Strategy, Team
+from tournament.plugins.manager import shared_arena_registry, shared_strategy_registry
+from tournament.plugins.registry import StrategyRegistry
 from tournament.variant import parse_variant
 
 SHIPPED_ARENAS = "tournament.arenas"

@@ -7,16 +7,16 @@ import subprocess
 
 import pytest
 
-from tournament import plugins as plugins_module
-from tournament.config import TournamentConfig
-from tournament.engine import play_match, strategy_seed
-from tournament.plugins import shared_arena_registry, shared_strategy_registry
-from tournament.record import MatchRecord
-from tournament.runner import comparable, run_tournament
-from tournament.sandbox import protections
-from tournament.store import Store
-from tournament.strategy import Team
-from tournament.summary import run_summary
+from tournament.game.record import MatchRecord
+from tournament.play.sandbox import protections
+from tournament.play.simple import play_match, strategy_seed
+from tournament.play.strategy import Team
+from tournament.plugins import manager as plugins_module
+from tournament.plugins.manager import shared_arena_registry, shared_strategy_registry
+from tournament.runs.config import TournamentConfig
+from tournament.runs.runner import comparable, run_tournament
+from tournament.runs.store import Store
+from tournament.runs.summary import run_summary
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sandboxed = pytest.mark.skipif(protections().level != "sandbox",
@@ -28,8 +28,7 @@ def hostile(monkeypatch):
     monkeypatch.setenv("TOURNAMENT_PLUGINS", "tests.hostile.plugin")
     monkeypatch.setenv("PYTHONPATH", ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
     monkeypatch.setattr(plugins_module, "_pm", None)
-    from tournament import runner
-
+    from tournament.runs import runner
     monkeypatch.setattr(runner, "_CACHE", {})
     yield
     plugins_module._pm = None

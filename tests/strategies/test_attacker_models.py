@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from tournament import Observation
-from tournament.engine import play_match
+from tournament.play.simple import play_match
 from tournament.strategies.attacker_models import LINE, SHORTEST, AttackerModels
 from tournament.strategies.lp import RECOMMENDED_ATTACK
 

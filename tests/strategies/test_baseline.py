@@ -10,8 +10,8 @@ import pytest
 from tests.conftest import make_arena
 from tests.strategies.test_attacker_models import defender_views
 from tournament import Observation
-from tournament.engine import play_match
-from tournament.plugins import arena_registry
+from tournament.play.simple import play_match
+from tournament.plugins.manager import arena_registry
 from tournament.strategies.attacker_models import KNOWN_LP_ATTACKS, AttackerModels
 from tournament.strategies.baseline import Assignment, Greedy, Stay
 from tournament.strategies.lp import RECOMMENDED_ATTACK

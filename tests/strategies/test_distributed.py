@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from tournament import Observation, Team
-from tournament.engine import play_match
 from tournament.errors import SpecError
+from tournament.play.simple import play_match
 
 
 def test_the_dlp_scenario_is_shipped(arenas):

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from tournament import Observation, Team
-from tournament.engine import play_match
 from tournament.errors import SpecError
-from tournament.lp_model import team_graph
-from tournament.predictor import Situation
+from tournament.planning.lp_model import team_graph
+from tournament.planning.predictor import Situation
+from tournament.play.simple import play_match
 from tournament.strategies.lp import LPAttack, LPDefense
 
 BACKENDS = ("glop", "highs", "flow", "milp")
@@ -85,7 +85,7 @@ def test_all_backends_find_the_same_optimum(arenas, cls, model):
 def test_auto_hands_the_large_lps_to_the_flow_and_the_plan_stays(thesis):
     """backend=auto: GLOP up to AUTO_FLOW_NODES kept sector-stages, the flow beyond, with
     GLOP's own plan and optimum either way (the tie rule makes the optimum unique)."""
-    from tournament.lp_backends import AUTO_FLOW_NODES
+    from tournament.planning.lp_backends import AUTO_FLOW_NODES
 
     rng = np.random.default_rng(5)
     auto, glop = LPDefense(), LPDefense(backend="glop")
@@ -221,7 +221,7 @@ def test_parameter_errors(strategies):
 
 
 def test_solver_failure_is_a_recorded_strategy_error(thesis, strategies, monkeypatch):
-    monkeypatch.setattr("tournament.lp_backends.GLOP_PARAMETERS", "no_such_parameter: 1")
+    monkeypatch.setattr("tournament.planning.lp_backends.GLOP_PARAMETERS", "no_such_parameter: 1")
     record = play_match(thesis, strategies.create("lp-defense"), strategies.create("drone"), 0)
     assert record.status == "strategy_error" and record.at_fault == "defender"
     assert "PlanningError" in record.message and "GLOP" in record.message
@@ -407,7 +407,7 @@ def test_lag_compensation_plans_from_the_orders_in_flight(thesis, strategies):
 
 
 def test_on_the_cornell_engine_lag_compensation_intercepts_more(thesis, strategies):
-    from tournament.cornell import CornellOptions, play_cornell
+    from tournament.play.cornell import CornellOptions, play_cornell
 
     options = CornellOptions(latency=0.5)
     counts = {}

@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tournament.config import TournamentConfig
-from tournament.engine import play_match
 from tournament.errors import SpecError
+from tournament.play.simple import play_match
+from tournament.play.strategy import Team
 from tournament.rl.encoding import n_actions, observation_size
-from tournament.runner import run_tournament
-from tournament.store import Store
-from tournament.strategy import Team
+from tournament.runs.config import TournamentConfig
+from tournament.runs.runner import run_tournament
+from tournament.runs.store import Store
 
 POLICIES = "tests.strategies.sample_policy"
 

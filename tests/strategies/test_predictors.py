@@ -10,9 +10,10 @@ import pytest
 from tests.conftest import make_arena
 from tournament.cli import main
 from tournament.errors import SpecError
-from tournament.feedback import defense_kernel
-from tournament.plugins import predictor_registry
-from tournament.predictor import PredictionError, Situation, cached_operator
+from tournament.planning.feedback import defense_kernel
+from tournament.planning.predictor import PredictionError, Situation, cached_operator
+from tournament.play.strategy import Team
+from tournament.plugins.manager import predictor_registry
 from tournament.strategies.predictors import (
     GAlt,
     GAttack,
@@ -23,7 +24,6 @@ from tournament.strategies.predictors import (
     KnownPath,
     Uniform,
 )
-from tournament.strategy import Team
 
 
 def random_sectors(arena, k, rng, *, defenders=False):

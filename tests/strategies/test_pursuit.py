@@ -7,11 +7,11 @@ import pytest
 
 from tests.conftest import make_arena
 from tournament import Observation, Team
-from tournament.bench import square_arena
-from tournament.cornell import CornellOptions, play_cornell
-from tournament.engine import play_match
-from tournament.feedback import route_kernel
-from tournament.game import validate_orders
+from tournament.game.rules import validate_orders
+from tournament.output.bench import square_arena
+from tournament.planning.feedback import route_kernel
+from tournament.play.cornell import CornellOptions, play_cornell
+from tournament.play.simple import play_match
 from tournament.strategies.pursuit import MAX_SECTORS, Pursuit, capture_values
 
 ARENA = {"width": 5, "height": 5, "defense_zone": {"sectors": [[2, 2]]},

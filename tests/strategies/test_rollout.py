@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tournament import Observation
-from tournament.engine import play_match
+from tournament.play.simple import play_match
 from tournament.strategies import baseline
 from tournament.strategies.attacker_models import AttackerModels
 from tournament.strategies.baseline import Assignment

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from tests.conftest import make_arena
-from tournament.engine import play_match
 from tournament.errors import SpecError
+from tournament.play.simple import play_match
 from tournament.strategies.scripted import Drone, RandomWalk, ScriptedPath
 
 
@@ -70,7 +70,7 @@ def test_drone_drill_against_stay(thesis, strategies):
 def test_random_walk_follows_the_kernel(thesis, strategies):
     # With many matches, first moves from one start follow (4.34): moves closer to the DZ are
     # more likely than moves away.
-    from tournament.feedback import defense_kernel
+    from tournament.planning.feedback import defense_kernel
 
     kernel = defense_kernel(thesis).toarray()
     start = thesis.attackers.spawn[0]

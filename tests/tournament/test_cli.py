@@ -12,7 +12,7 @@ import pytest
 
 from tournament.cli import main
 from tournament.cli.common import seconds
-from tournament.record import MatchRecord
+from tournament.game.record import MatchRecord
 
 
 def test_play_json_is_a_match_record(capsys):
@@ -128,7 +128,7 @@ def test_an_empty_database_has_no_run_to_show(tmp_path, capsys):
     assert main(["show", "--db", str(missing)]) == 2
     assert "no such results database" in capsys.readouterr().err
     assert not missing.exists()  # reading commands write no file
-    from tournament.store import Store
+    from tournament.runs.store import Store
 
     Store(tmp_path / "empty.sqlite").close()
     assert main(["show", "--db", str(tmp_path / "empty.sqlite")]) == 2
@@ -189,7 +189,7 @@ def test_builtin_packages_cannot_be_shadowed_by_the_current_folder(tmp_path):
 
 def test_a_bad_plugin_arena_is_an_error_line_not_a_table_cell(tmp_path, capsys):
     from tournament import hookimpl
-    from tournament.plugins import get_plugin_manager
+    from tournament.plugins.manager import get_plugin_manager
 
     bad = tmp_path / "broken.toml"
     bad.write_text("width = 0\n")

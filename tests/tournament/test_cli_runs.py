@@ -9,7 +9,7 @@ import json
 import pytest
 
 from tournament.cli import main
-from tournament.store import Store
+from tournament.runs.store import Store
 
 ARGS = ["--defenders", "greedy", "stay", "--attackers", "drone", "--arenas", "small",
         "--seeds", "3", "--jobs", "1"]

@@ -8,8 +8,8 @@ import sys
 
 from tournament import choices
 
-HEAVY = ("numpy", "scipy", "matplotlib", "ortools", "rich", "pluggy", "tournament.arena",
-         "tournament.store", "tournament.seats")
+HEAVY = ("numpy", "scipy", "matplotlib", "ortools", "rich", "pluggy", "tournament.game.arena",
+         "tournament.runs.store", "tournament.play.seats")
 
 PROBE = """
 import contextlib, io, json, sys
@@ -34,9 +34,9 @@ def test_help_and_version_import_nothing_heavy():
 
 
 def test_choices_match_the_modules_that_use_them():
-    from tournament.engine import DEFAULT_TIME_LIMIT
-    from tournament.seats import DEFAULT_MEMORY_LIMIT, ISOLATIONS
-    from tournament.strategy import Team
+    from tournament.play.seats import DEFAULT_MEMORY_LIMIT, ISOLATIONS
+    from tournament.play.simple import DEFAULT_TIME_LIMIT
+    from tournament.play.strategy import Team
 
     assert choices.ISOLATIONS == ISOLATIONS
     assert choices.DEFAULT_MEMORY_LIMIT == DEFAULT_MEMORY_LIMIT

@@ -13,13 +13,13 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tournament.arena_file import arena_from_dict, arena_from_text, load_arena_file
-from tournament.config import config_from_dict, load_config
 from tournament.errors import TournamentError
 from tournament.files import MAX_DEPTH, MAX_FILE_BYTES, output_file, output_folder, read_text
-from tournament.plan import load_state, state_from_data
-from tournament.record import load_record, record_from_data
-from tournament.store import Store
+from tournament.game.arena_file import arena_from_dict, arena_from_text, load_arena_file
+from tournament.game.record import load_record, record_from_data
+from tournament.play.plan import load_state, state_from_data
+from tournament.runs.config import config_from_dict, load_config
+from tournament.runs.store import Store
 
 SMALL = {
     "width": 9, "height": 9, "max_steps": 30,
@@ -126,15 +126,15 @@ def test_arbitrary_json_in_a_record(record_data, key, value):
 
 @pytest.fixture(scope="module")
 def thesis_arena():
-    from tournament.plugins import arena_registry
+    from tournament.plugins.manager import arena_registry
 
     return arena_registry().get("thesis-300")
 
 
 @pytest.fixture(scope="module")
 def record_data(thesis_arena):
-    from tournament.engine import play_match
-    from tournament.plugins import strategy_registry
+    from tournament.play.simple import play_match
+    from tournament.plugins.manager import strategy_registry
 
     strategies = strategy_registry()
     record = play_match(thesis_arena, strategies.create("greedy"), strategies.create("drone"), 1)

@@ -42,13 +42,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     from rich.markup import escape
 
     from tournament.errors import TournamentError
-    from tournament.store import store_error
+    from tournament.runs.store import store_error
 
     console = Console()
     errors = Console(stderr=True)
     guard: contextlib.AbstractContextManager[None] = contextlib.nullcontext()
     if getattr(args, "plays", True):  # SIGTERM stops a command that plays as Ctrl-C does
-        from tournament.seats import sigterm_as_interrupt
+        from tournament.play.seats import sigterm_as_interrupt
 
         guard = sigterm_as_interrupt()
     try:
@@ -79,5 +79,5 @@ def _stopped_by() -> tuple[str, int]:
     a database: only Ctrl-C interrupts it)."""
     import sys
 
-    seats = sys.modules.get("tournament.seats")
+    seats = sys.modules.get("tournament.play.seats")
     return seats.stopped_by() if seats is not None else ("interrupted", 130)

@@ -17,8 +17,8 @@ if TYPE_CHECKING:
     from rich.console import Console
     from rich.progress import Progress
 
-    from tournament.seats import Recipe
-    from tournament.strategy import Team
+    from tournament.play.seats import Recipe
+    from tournament.play.strategy import Team
 
 
 def bounded_int(low: int, high: int) -> Callable[[str], int]:
@@ -87,9 +87,9 @@ def isolation_arguments(parser: argparse.ArgumentParser, default: str | None = "
 def recipes(args: argparse.Namespace, arena: Any, *teams: tuple[str, Team]) -> list[Recipe]:
     """The strategies of a command, each checked where it will play, on its arena."""
     from tournament.errors import SpecError
-    from tournament.plugins import strategy_registry
-    from tournament.sandbox import refusal
-    from tournament.seats import probe
+    from tournament.play.sandbox import refusal
+    from tournament.play.seats import probe
+    from tournament.plugins.manager import strategy_registry
 
     strategies = strategy_registry()
     if why := refusal(args.isolation):
@@ -106,7 +106,12 @@ def recipes(args: argparse.Namespace, arena: Any, *teams: tuple[str, Team]) -> l
 
 
 def print_summary(console: Console, data: dict[str, Any], *, arenas: bool) -> None:
-    from tournament.render import leaderboard_tables, metagame_tables, pair_tables, planning_table
+    from tournament.output.render import (
+        leaderboard_tables,
+        metagame_tables,
+        pair_tables,
+        planning_table,
+    )
 
     pairs = data["pairs"] if arenas else {"overall": data["pairs"]["overall"]}
     for table in pair_tables(pairs):

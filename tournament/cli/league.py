@@ -105,10 +105,10 @@ def _confidence(text: str) -> float:
 
 def league_setup(args: argparse.Namespace) -> tuple[Any, Any]:
     """The league's configuration and options from a file and the command line."""
-    from tournament.config import TournamentConfig, run_name_fault
     from tournament.errors import SpecError
-    from tournament.league import LeagueOptions
-    from tournament.population import builtin_population, load_league
+    from tournament.runs.config import TournamentConfig, run_name_fault
+    from tournament.runs.league import LeagueOptions
+    from tournament.runs.population import builtin_population, load_league
     from tournament.variant import parse_variant
 
     if args.config:
@@ -154,10 +154,10 @@ def cmd_league(args: argparse.Namespace, console: Console) -> int:
     """``tournament league``: play a league into the database, then report its ranking."""
     from rich.console import Console
 
-    from tournament.league import League, report
-    from tournament.runner import check_config
-    from tournament.seats import stopped_by
-    from tournament.store import Store
+    from tournament.play.seats import stopped_by
+    from tournament.runs.league import League, report
+    from tournament.runs.runner import check_config
+    from tournament.runs.store import Store
 
     config, options = league_setup(args)
     check_config(config, sized=False)  # before the database is made

@@ -49,7 +49,7 @@ def list_classes(args: argparse.Namespace, console: Console, registry: Any, *, t
     from rich.markup import escape
     from rich.table import Table
 
-    from tournament.plugins import plugin_distributions
+    from tournament.plugins.manager import plugin_distributions
 
     dists = plugin_distributions()
     entries = [registry.entry(args.name)] if getattr(args, "name", None) else list(registry)
@@ -100,7 +100,7 @@ def list_classes(args: argparse.Namespace, console: Console, registry: Any, *, t
 
 def cmd_strategies(args: argparse.Namespace, console: Console) -> int:
     """``tournament strategies``: what is registered."""
-    from tournament.plugins import strategy_registry
+    from tournament.plugins.manager import strategy_registry
 
     return list_classes(args, console, strategy_registry(), title="Registered strategies",
                          sides="teams")
@@ -108,7 +108,7 @@ def cmd_strategies(args: argparse.Namespace, console: Console) -> int:
 
 def cmd_predictors(args: argparse.Namespace, console: Console) -> int:
     """``tournament predictors``: what is registered."""
-    from tournament.plugins import predictor_registry
+    from tournament.plugins.manager import predictor_registry
 
     return list_classes(args, console, predictor_registry(),
                          title="Registered enemy predictors", sides="predicts")
@@ -121,7 +121,7 @@ def cmd_arenas(args: argparse.Namespace, console: Console) -> int:
     from rich.table import Table
 
     from tournament.errors import TournamentError
-    from tournament.plugins import arena_registry
+    from tournament.plugins.manager import arena_registry
 
     registry = arena_registry()
     items: list[dict[str, Any]] = []
@@ -167,8 +167,8 @@ def cmd_arena(args: argparse.Namespace, console: Console) -> int:
     from rich.markup import escape
     from rich.table import Table
 
-    from tournament.plugins import arena_registry
-    from tournament.render import board, legend
+    from tournament.output.render import board, legend
+    from tournament.plugins.manager import arena_registry
 
     arena = arena_registry().resolve(args.arena)
     data = arena.to_dict() | {"digest": arena.digest, "source": arena.source}

@@ -85,12 +85,12 @@ def cmd_play(args: argparse.Namespace, console: Console) -> int:
     from rich.console import Console
     from rich.markup import escape
 
-    from tournament.cornell import engine_from_spec
-    from tournament.plugins import arena_registry
-    from tournament.record import MatchRecord
-    from tournament.render import board, legend, summary_table
-    from tournament.runner import play_contained
-    from tournament.strategy import Team
+    from tournament.game.record import MatchRecord
+    from tournament.output.render import board, legend, summary_table
+    from tournament.play.cornell import engine_from_spec
+    from tournament.play.strategy import Team
+    from tournament.plugins.manager import arena_registry
+    from tournament.runs.runner import play_contained
 
     arena = arena_registry().resolve(args.arena)
     engine_from_spec(args.engine)
@@ -136,10 +136,10 @@ def cmd_plan(args: argparse.Namespace, console: Console) -> int:
     from rich.markup import escape
     from rich.table import Table
 
-    from tournament.plan import load_state, plan_step
-    from tournament.plugins import arena_registry, strategy_registry
-    from tournament.seats import StrategyFailed
-    from tournament.strategy import Team
+    from tournament.play.plan import load_state, plan_step
+    from tournament.play.seats import StrategyFailed
+    from tournament.play.strategy import Team
+    from tournament.plugins.manager import arena_registry, strategy_registry
     from tournament.variant import parse_variant
 
     arena = arena_registry().resolve(args.arena)
@@ -170,7 +170,7 @@ def cmd_plan(args: argparse.Namespace, console: Console) -> int:
         table.add_row(str(i), f"{a} [{ra}, {ca}]", f"{b} [{rb}, {cb}]" + (
             "" if a != b else " (stays)"))
     console.print(table)
-    from tournament.viewer import figure_label, figure_value
+    from tournament.output.viewer import figure_label, figure_value
 
     figures = Table(show_header=False, box=None)
     shown = {k: result[k] for k in ("objective", "status", "integral", "variables",

@@ -108,8 +108,8 @@ def cmd_report(args: argparse.Namespace, console: Console) -> int:
     from rich.markup import escape
 
     from tournament.files import output_folder
-    from tournament.report import SECTIONS, write_report
-    from tournament.store import Store
+    from tournament.output.report import SECTIONS, write_report
+    from tournament.runs.store import Store
 
     with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
@@ -129,8 +129,8 @@ def cmd_reproduce(args: argparse.Namespace, console: Console) -> int:
     from rich.markup import escape
 
     from tournament.files import output_folder
-    from tournament.store import Store
-    from tournament.thesis import reproduce
+    from tournament.output.thesis import reproduce
+    from tournament.runs.store import Store
 
     output_folder(args.out, "--out")
     with tempfile.TemporaryDirectory() as scratch:
@@ -146,8 +146,8 @@ def cmd_bench(args: argparse.Namespace, console: Console) -> int:
     """``tournament bench``: benchmarks and scaling, written up."""
     from rich.markup import escape
 
-    from tournament.bench import write_bench_report
     from tournament.files import output_folder
+    from tournament.output.bench import write_bench_report
 
     output_folder(args.out, "--out")
     with Steps(console, "benchmarking") as steps:
@@ -162,8 +162,8 @@ def cmd_bench(args: argparse.Namespace, console: Console) -> int:
 
 
 def _load_replay(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
-    from tournament.record import load_record, record_from_data
-    from tournament.store import Store
+    from tournament.game.record import load_record, record_from_data
+    from tournament.runs.store import Store
 
     if args.record:
         record = load_record(Path(args.record))
@@ -176,7 +176,7 @@ def _load_replay(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
         record = record_from_data(data, source)
     else:
         raise SpecError("give a MATCH id or --record FILE")
-    from tournament.viewer import arena_of
+    from tournament.output.viewer import arena_of
 
     return arena_of(record, source, args.arena), data
 
@@ -189,7 +189,7 @@ def cmd_view(args: argparse.Namespace, console: Console) -> int:
     from rich.markup import escape
 
     from tournament.files import output_file
-    from tournament.viewer import viewer_page
+    from tournament.output.viewer import viewer_page
 
     if args.out:
         out = Path(args.out)
@@ -218,7 +218,7 @@ def cmd_serve(args: argparse.Namespace, console: Console) -> int:
     """``tournament serve``: the database's pages until Ctrl-C."""
     from rich.markup import escape
 
-    from tournament.serve import LOOPBACK, make_server, url_of
+    from tournament.output.serve import LOOPBACK, make_server, url_of
 
     if not 0.05 <= args.poll <= 3600:
         raise SpecError(f"--poll {args.poll:g}: must be from 0.05 to 3600 seconds")
@@ -259,13 +259,13 @@ def cmd_replay(args: argparse.Namespace, console: Console) -> int:
     from rich.markup import escape
     from rich.text import Text
 
-    from tournament.record import MatchRecord
-    from tournament.render import board, legend, summary_table
+    from tournament.game.record import MatchRecord
+    from tournament.output.render import board, legend, summary_table
 
     arena, data = _load_replay(args)
     record = MatchRecord.from_dict(data)
     if args.gif:
-        from tournament.plots import replay_gif
+        from tournament.output.plots import replay_gif
 
         with Steps(console, "drawing frames", record.steps + 1) as steps:
             path = replay_gif(arena, data, args.gif, fps=1.0 / max(args.delay, 0.01),

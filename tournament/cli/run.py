@@ -26,7 +26,7 @@ if TYPE_CHECKING:
 
     from rich.console import Console
 
-    from tournament.config import TournamentConfig
+    from tournament.runs.config import TournamentConfig
 
 # The handlers import the rest themselves: that keeps the command's start-up fast.
 
@@ -78,9 +78,9 @@ def register(sub: Any) -> None:
 
 def missing_protections(config: TournamentConfig) -> tuple[str, ...]:
     """The sandbox's missing protections, where some strategy of ``config`` plays isolated."""
-    from tournament.plugins import shared_strategy_registry
-    from tournament.sandbox import protections
-    from tournament.strategy import Team
+    from tournament.play.sandbox import protections
+    from tournament.play.strategy import Team
+    from tournament.plugins.manager import shared_strategy_registry
 
     if config.isolation == "none" or not protections().missing:
         return ()
@@ -129,8 +129,8 @@ def _base_config(args: argparse.Namespace) -> TournamentConfig:
     database, or the default tournament where it holds none."""
     from pathlib import Path
 
-    from tournament.config import TournamentConfig
-    from tournament.store import Store
+    from tournament.runs.config import TournamentConfig
+    from tournament.runs.store import Store
 
     if args.base is None and not Path(args.db).exists():
         return TournamentConfig()
@@ -163,7 +163,7 @@ def with_additions(config: TournamentConfig, additions: dict[str, list[str]],
 
 
 def _run_name(text: str) -> str:
-    from tournament.config import run_name_fault
+    from tournament.runs.config import run_name_fault
 
     if fault := run_name_fault(text):
         raise argparse.ArgumentTypeError(f"{text[:40]!r}{'...' if len(text) > 40 else ''} "
@@ -174,8 +174,8 @@ def _run_name(text: str) -> str:
 def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
     import dataclasses
 
-    from tournament.config import TournamentConfig, load_config
     from tournament.errors import SpecError
+    from tournament.runs.config import TournamentConfig, load_config
     from tournament.variant import parse_variant
 
     additions = _additions(args)
@@ -211,7 +211,7 @@ def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
     if args.capture:
         changes["rules"] = {**config.rules, "capture": args.capture}
     if args.engine:
-        from tournament.cornell import engine_from_spec
+        from tournament.play.cornell import engine_from_spec
 
         kind, params = engine_from_spec(args.engine)
         changes["engine"] = {"kind": kind, **params}
@@ -231,11 +231,11 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
     from rich.markup import escape
 
     from tournament.errors import EntryError, SpecError
-    from tournament.runner import check_config, run_tournament
-    from tournament.sandbox import hide, level_of
-    from tournament.seats import stopped_by
-    from tournament.store import Store
-    from tournament.summary_cache import run_summary
+    from tournament.play.sandbox import hide, level_of
+    from tournament.play.seats import stopped_by
+    from tournament.runs.runner import check_config, run_tournament
+    from tournament.runs.store import Store
+    from tournament.runs.summary_cache import run_summary
 
     if args.resume and (args.config or args.defenders or args.attackers or args.arenas
                         or _additions(args)):

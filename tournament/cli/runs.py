@@ -17,7 +17,7 @@ if TYPE_CHECKING:
 
     from rich.console import Console
 
-    from tournament.store import Store
+    from tournament.runs.store import Store
 
 # The handlers import the rest themselves: that keeps the command's start-up fast.
 
@@ -96,7 +96,7 @@ def cmd_runs(args: argparse.Namespace, console: Console) -> int:
     from rich.markup import escape
     from rich.table import Table
 
-    from tournament.store import Store
+    from tournament.runs.store import Store
 
     with Store(args.db, readonly=True) as store:
         runs = store.runs()
@@ -126,8 +126,8 @@ def cmd_show(args: argparse.Namespace, console: Console) -> int:
     """``tournament show``: a run's tables."""
     from rich.markup import escape
 
-    from tournament.store import Store
-    from tournament.summary_cache import run_summary
+    from tournament.runs.store import Store
+    from tournament.runs.summary_cache import run_summary
 
     with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
@@ -218,9 +218,9 @@ def cmd_compare(args: argparse.Namespace, console: Console) -> int:
     from rich.markup import escape
     from rich.table import Table
 
-    from tournament.render import arena_label, difference_text
-    from tournament.store import Store
-    from tournament.summary import paired_difference
+    from tournament.output.render import arena_label, difference_text
+    from tournament.runs.store import Store
+    from tournament.runs.summary import paired_difference
     from tournament.variant import parse_variant
 
     args.first, args.second = (parse_variant(v).label for v in (args.first, args.second))
@@ -282,7 +282,7 @@ def cmd_export(args: argparse.Namespace, console: Console) -> int:
     from rich.markup import escape
 
     from tournament.files import output_file
-    from tournament.store import Store
+    from tournament.runs.store import Store
 
     if args.out:
         output_file(args.out, "--out")
@@ -383,8 +383,8 @@ def cmd_matches(args: argparse.Namespace, console: Console) -> int:
     from rich.markup import escape
     from rich.table import Table
 
-    from tournament.render import arena_label
-    from tournament.store import Store
+    from tournament.output.render import arena_label
+    from tournament.runs.store import Store
 
     with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
@@ -420,7 +420,7 @@ def cmd_delete(args: argparse.Namespace, console: Console) -> int:
     made)."""
     from rich.markup import escape
 
-    from tournament.store import Store
+    from tournament.runs.store import Store
 
     with Store(args.db, readonly=True):
         pass  # refuses, naming the file, a database that does not exist

@@ -26,8 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from tournament.arena import _OFFSETS, Arena
-from tournament.strategy import Observation, Team
+from tournament.game.arena import _OFFSETS, Arena
+from tournament.play.strategy import Observation, Team
 
 NEAR = 8
 """Enemy distances in the observation are capped at this many moves."""

@@ -31,10 +31,10 @@ except ImportError as exc:  # the rl extra is not installed: say which one to in
     raise ImportError(f"the learning environments need {exc.name or 'gymnasium'}, from the "
                       f"rl extra: {EXTRA_HINT}") from exc
 
-from tournament.arena import Arena
+from tournament.game.arena import Arena
+from tournament.play.strategy import Team
 from tournament.rl.encoding import checked_actions, n_actions, observation_size
 from tournament.rl.match import SteppedMatch
-from tournament.strategy import Team
 
 ENGINES = ("simple", "cornell")
 """The engines an environment plays on (``cornell`` takes options: ``cornell:latency=0.5``)."""
@@ -43,7 +43,7 @@ ENGINES = ("simple", "cornell")
 def _arena(arena: Arena | str) -> Arena:
     if isinstance(arena, Arena):
         return arena
-    from tournament.plugins import shared_arena_registry
+    from tournament.plugins.manager import shared_arena_registry
 
     return shared_arena_registry().get(arena)
 
@@ -51,17 +51,17 @@ def _arena(arena: Arena | str) -> Arena:
 def _opponent(spec: Any) -> Any:
     if spec is None or not isinstance(spec, str):
         return spec
-    from tournament.plugins import shared_strategy_registry
+    from tournament.plugins.manager import shared_strategy_registry
 
     registry = shared_strategy_registry()
     registry.create(spec)  # a bad spec fails here, with the registry's message
-    from tournament.seats import Recipe
+    from tournament.play.seats import Recipe
 
     return Recipe(spec, lambda: registry.create(spec), False, True)
 
 
 class _Trace:
-    """What ``tournament.render.board`` reads of a record, for a match in progress."""
+    """What ``tournament.output.render.board`` reads of a record, for a match in progress."""
 
     def __init__(self, match: SteppedMatch) -> None:
         self.steps = match.step_count
@@ -91,7 +91,7 @@ class _Board:
             return None
         from rich.console import Console
 
-        from tournament.render import board
+        from tournament.output.render import board
 
         text = board(self.match.arena, _Trace(self.match))  # type: ignore[arg-type]
         if (self.render_mode or "ansi") == "human":
@@ -110,7 +110,7 @@ class RoboFlagParallelEnv(_Board, ParallelEnv):
     Parameters:
         arena: an arena or the name of a registered one.
         engine: "simple" (the thesis's sector game) or "cornell" with options
-            ("cornell:latency=0.5,drop=0.1", ``tournament.cornell.CornellOptions``); on the
+            ("cornell:latency=0.5,drop=0.1", ``tournament.play.cornell.CornellOptions``); on the
             Cornell engine agents observe the newest state that reached their team.
         opponent: a strategy spec (or strategy) that plays ``opponent_team`` inside the
             environment; None: both teams are agents.

@@ -1,9 +1,9 @@
 """A match played step by step from outside: the core of the environments.
 
-Either engine: the simple engine's rules (``tournament.game``) or the Cornell engine's arbiter
-(``tournament.cornell.CornellMatch``: latency, drops, continuous motion; each team then sees
+Either engine: the simple engine's rules (``tournament.game.rules``) or the Cornell engine's arbiter
+(``tournament.play.cornell.CornellMatch``: latency, drops, continuous motion; each team then sees
 the newest state that reached it). Both teams' observations are made as in tournaments, and
-optionally one team is played by a strategy in a seat of its own (``tournament.seats``), so it
+optionally one team is played by a strategy in a seat of its own (``tournament.play.seats``), so it
 gets a replica of the arena and its answers are validated like in any match.
 """
 
@@ -13,14 +13,14 @@ from typing import Any
 
 import numpy as np
 
-from tournament.arena import Arena
-from tournament.cornell import CornellMatch, CornellOptions, engine_from_spec
-from tournament.engine import DEFAULT_TIME_LIMIT, start_match
-from tournament.game import ACTIVE, GameState
-from tournament.moves import resolve_clashes
+from tournament.game.arena import Arena
+from tournament.game.moves import resolve_clashes
+from tournament.game.rules import ACTIVE, GameState
+from tournament.play.cornell import CornellMatch, CornellOptions, engine_from_spec
+from tournament.play.seats import Clock, Recipe, make_seat
+from tournament.play.simple import DEFAULT_TIME_LIMIT, start_match
+from tournament.play.strategy import Observation, Team, observe
 from tournament.rl.encoding import action_masks, destinations, encode
-from tournament.seats import Clock, Recipe, make_seat
-from tournament.strategy import Observation, Team, observe
 
 REWARD = {"interception": {Team.DEFENDER: 1.0, Team.ATTACKER: -1.0},
           "infiltration": {Team.DEFENDER: -1.0, Team.ATTACKER: 1.0}}

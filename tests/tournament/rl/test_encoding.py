@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from tournament.play.strategy import Team, observe
 from tournament.rl.encoding import (
     NEAR,
     action_features,
@@ -12,7 +13,6 @@ from tournament.rl.encoding import (
     n_actions,
     observation_size,
 )
-from tournament.strategy import Team, observe
 
 
 def test_per_action_features_are_the_destinations_distances(arenas):

@@ -8,9 +8,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from pettingzoo.test import parallel_api_test, parallel_seed_test
 
+from tournament.play.strategy import Team
 from tournament.rl.encoding import destinations
 from tournament.rl.env import RoboFlagParallelEnv, RoboFlagTeamEnv
-from tournament.strategy import Team
 
 
 @pytest.mark.parametrize("arena", ["small", "thesis-300", "walls-300"])
@@ -43,7 +43,7 @@ def test_team_env_passes_gymnasium_check_env(team, engine):
                                     {"kind": "cornell", "bandwidth": 1, "latency": 1.0}])
 def test_on_the_cornell_engine_reset_plays_the_engines_match_of_that_seed(strategies, arenas,
                                                                          engine):
-    from tournament.cornell import CornellOptions, engine_from_spec, play_cornell
+    from tournament.play.cornell import CornellOptions, engine_from_spec, play_cornell
 
     arena = arenas.get("thesis-300")
     options = CornellOptions(**engine_from_spec(engine)[1])
@@ -74,7 +74,7 @@ def test_an_unknown_engine_is_refused():
 
 def test_reset_plays_the_tournament_match_of_that_seed(strategies, arenas):
     """A team env whose agent copies a strategy's moves plays that strategy's match."""
-    from tournament.engine import play_match
+    from tournament.play.simple import play_match
 
     arena = arenas.get("thesis-300")
     record = play_match(arena, strategies.create("stay"), strategies.create("scripted"), 5)

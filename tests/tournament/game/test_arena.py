@@ -1,0 +1,101 @@
+"""Arena geometry: neighbour matrices, distances, masks, caching."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tests.conftest import make_arena
+
+
+def test_arcs_cover_real_neighbour_pairs_only():
+    arena = make_arena(obstacles=[[1, 1]])
+    src, dst = arena.arcs
+    assert not arena.obstacle_mask[src].any() and not arena.obstacle_mask[dst].any()
+    assert (src != dst).all()
+    assert arena.is_step(src, dst).all()
+    # 7 x 7 with 8 neighbours: 2 * (2*7*6 + 2*6*6) = 312 directed arcs; the obstacle at (1, 1)
+    # has 8 neighbours, so 16 arcs go.
+    assert arena.n_arcs == 312 - 16
+    assert arena.b_in.shape == arena.b_out.shape == (49, arena.n_arcs)
+    assert (arena.b_in.sum(axis=0) == 1).all() and (arena.b_out.sum(axis=0) == 1).all()
+
+
+def test_four_neighbourhood():
+    arena = make_arena(neighbourhood=4)
+    assert arena.n_arcs == 2 * (2 * 7 * 6)
+    assert sorted(arena.neighbours_of(0).tolist()) == [1, 7]
+
+
+def test_dynamics_conserve_units():
+    arena = make_arena()
+    rng = np.random.default_rng(0)
+    x = np.zeros(arena.n_sectors)
+    x[[0, 10, 30]] = 1
+    # Move each unit along one random outgoing arc: x+ = x + (B_in - B_out) u.
+    u = np.zeros(arena.n_arcs)
+    src, _ = arena.arcs
+    for s in (0, 10, 30):
+        u[rng.choice(np.flatnonzero(src == s))] = 1
+    x_next = x + (arena.b_in - arena.b_out) @ u
+    assert x_next.sum() == 3 and x_next.min() >= 0
+
+
+def test_distances():
+    arena = make_arena()
+    assert arena.dist_to_dz_centre[0] == 3  # (0, 0) to (3, 3): three diagonal moves
+    assert arena.dist_to_dz[24] == 0
+    d = arena.distances_from(np.array([0]))
+    assert d.shape == (1, 49) and d[0, 48] == 6
+    # Defenders may not pass through the DZ: from (3, 2) to (3, 4) takes 2 moves around it.
+    dd = arena.distances_from(np.array([3 * 7 + 2]), defenders=True)
+    assert dd[0, 3 * 7 + 4] == 2 and not np.isfinite(dd[0, 24])
+
+
+def test_obstacles_lengthen_distances():
+    wall = [[r, 2] for r in range(0, 6)]
+    arena = make_arena(obstacles=wall, defenders={"count": 1, "start": [[2, 4]]})
+    # Around the wall's end: (0, 0) -> (6, 2) takes 6 moves, (6, 2) -> (0, 4) six more.
+    assert arena.distances_from(np.array([0]))[0, 4] == 12
+
+
+def test_derived_structures_are_cached_and_read_only():
+    arena = make_arena()
+    assert arena.b_in is arena.b_in
+    assert arena.distance_matrix is arena.distance_matrix
+    assert not arena.dz_mask.flags.writeable
+    calls = []
+
+    def build(value):
+        return arena.cached("k", lambda: calls.append(value) or value)
+
+    assert build(5) == 5 and build(6) == 5 and calls == [5]  # one builder: built once
+    # Another builder under the same key gets a slot of its own: no caller can read or
+    # replace an entry that other code built.
+    assert arena.cached("k", lambda: 7) == 7 and build(8) == 5
+
+
+def test_next_towards_dz_descends():
+    arena = make_arena()
+    hop = arena.next_towards_dz
+    free = np.flatnonzero(arena.free_mask & ~arena.dz_mask)
+    assert (arena.dist_to_dz[hop[free]] == arena.dist_to_dz[free] - 1).all()
+
+
+def test_digest_depends_on_geometry_not_description():
+    a = make_arena(description="one")
+    b = make_arena(description="two")
+    c = make_arena(obstacles=[6])
+    assert a.digest == b.digest != c.digest
+    assert a.to_dict()["n_sectors"] == 49
+
+
+def test_the_capture_rule_is_part_of_the_digest_only_when_it_is_not_the_thesiss(arenas):
+    import dataclasses
+
+    from tournament.game.arena import Rules
+
+    small = arenas.get("small")
+    assert small.rules.capture == "sector" and small.digest == "979d9210da83a9ba"  # as before
+    adjacent = dataclasses.replace(small, rules=Rules(capture="adjacent"))
+    assert adjacent.digest != small.digest
+    assert adjacent.to_dict()["rules"] == {"swap_intercepts": True, "capture": "adjacent"}

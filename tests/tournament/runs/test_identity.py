@@ -1,0 +1,152 @@
+"""Match identity: a stored match is reused by any run that meets its identity, bit for bit,
+and anything that can change its result plays it again."""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+
+import pytest
+
+import tournament
+from tournament.runs import identity
+from tournament.runs.config import TournamentConfig
+from tournament.runs.runner import comparable, run_tournament, task_key
+from tournament.runs.store import Store
+
+ROOT = Path(__file__).resolve().parents[3]
+ONE = TournamentConfig(defenders=("greedy",), attackers=("drone",), arenas=("small",), seeds=1,
+                       name="one")
+
+
+def rows(store: Store, run_id: int) -> dict:
+    return {task_key(m): comparable(m) for m in store.matches(run_id, records=True)}
+
+
+def test_a_reused_match_is_bit_identical_to_playing_it_afresh(tmp_path):
+    first = TournamentConfig(defenders=("greedy", "stay"), attackers=("drone", "scripted"),
+                             arenas=("small",), seeds=2, name="first")
+    more = dataclasses.replace(first, defenders=("greedy", "stay", "assign"), name="more")
+    with Store(tmp_path / "a.sqlite") as store:
+        base = run_tournament(store, first, executor="serial")
+        grown = run_tournament(store, more, executor="serial")
+        assert (grown.played, grown.reused, grown.skipped) == (4, 8, 8)  # only assign's
+        again = run_tournament(store, dataclasses.replace(more, name="again"),
+                               executor="serial")
+        assert (again.played, again.reused) == (0, 12)
+        reused, originals = rows(store, grown.run.id), rows(store, base.run.id)
+        sources = dict(store.db.execute("SELECT id, reused FROM matches WHERE run_id = ?",
+                                        (grown.run.id,)).fetchall())
+    with Store(tmp_path / "fresh.sqlite") as store:
+        fresh = rows(store, run_tournament(store, more, executor="serial").run.id)
+    assert reused == fresh
+    assert {k: reused[k] for k in originals} == originals
+    assert sum(source is not None for source in sources.values()) == 8
+
+
+def _arena_copy(tmp_path: Path, **changes: str) -> str:
+    text = (ROOT / "arenas" / "small.toml").read_text()
+    for old, new in changes.items():
+        assert old in text
+        text = text.replace(old, new)
+    path = tmp_path / "arena.toml"
+    path.write_text(text)
+    return str(path)
+
+
+CHANGES = {
+    "arena content": lambda tmp: {"arenas": (_arena_copy(tmp, **{"max_steps = ":
+                                                                 "max_steps = 1"}),)},
+    "attacker variant": lambda tmp: {"attackers": ("drone:speed=0.5",)},
+    "defender variant": lambda tmp: {"defenders": ("assign:memory=4",)},
+    "rules": lambda tmp: {"rules": {"capture": "adjacent"}},
+    "engine": lambda tmp: {"engine": {"kind": "cornell"}},
+    "engine parameters": lambda tmp: {"engine": {"kind": "cornell", "latency": 1.0}},
+    "match seed": lambda tmp: {"seed": 7},
+    "time limit": lambda tmp: {"time_limit": 5.0},
+    "step limit": lambda tmp: {"max_steps": 3},
+    "isolation": lambda tmp: {"isolation": "process"},
+}
+
+
+@pytest.mark.parametrize("part", sorted(CHANGES))
+def test_changing_any_part_of_the_identity_plays_again(tmp_path, part):
+    base = ONE
+    if part == "engine parameters":
+        base = dataclasses.replace(ONE, engine={"kind": "cornell"})
+    if part == "defender variant":
+        base = dataclasses.replace(ONE, defenders=("assign",))
+    changed = dataclasses.replace(base, name="changed", **CHANGES[part](tmp_path))
+    with Store(tmp_path / "p.sqlite") as store:
+        assert run_tournament(store, base, executor="serial").played == 1
+        result = run_tournament(store, changed, executor="serial")
+    assert (result.played, result.reused) == (1, 0)
+
+
+def test_the_memory_limit_of_an_isolated_strategy_is_part_of_it(tmp_path):
+    base = dataclasses.replace(ONE, isolation="process")
+    with Store(tmp_path / "m.sqlite") as store:
+        run_tournament(store, base, executor="serial")
+        result = run_tournament(store, dataclasses.replace(base, memory_limit=512, name="m"),
+                                executor="serial")
+    assert (result.played, result.reused) == (1, 0)
+
+
+def test_a_new_tool_version_plays_again(tmp_path, monkeypatch):
+    with Store(tmp_path / "v.sqlite") as store:
+        run_tournament(store, ONE, executor="serial")
+        monkeypatch.setattr(tournament, "__version__", "99.0")
+        result = run_tournament(store, dataclasses.replace(ONE, name="v"), executor="serial")
+    assert (result.played, result.reused) == (1, 0)
+
+
+def test_what_changes_no_result_is_reused(tmp_path):
+    same = {"description": {"description": "another text"},
+            "engine named": {"engine": {"kind": "simple"}},
+            "memory limit of a strategy in the engine's process": {"memory_limit": 512}}
+    with Store(tmp_path / "s.sqlite") as store:
+        run_tournament(store, ONE, executor="serial")
+        for i, change in enumerate(same.values()):
+            result = run_tournament(store, dataclasses.replace(ONE, name=f"s{i}", **change),
+                                    executor="serial")
+            assert (result.played, result.reused) == (0, 1), change
+
+
+def test_a_failure_of_the_tool_is_played_again(tmp_path):
+    with Store(tmp_path / "f.sqlite") as store:
+        run_tournament(store, ONE, executor="serial")
+        store.db.execute("UPDATE matches SET status = 'worker_crash'")
+        result = run_tournament(store, dataclasses.replace(ONE, name="f"), executor="serial")
+    assert (result.played, result.reused) == (1, 0)
+
+
+def test_a_plugin_is_versioned_by_its_distribution_else_by_its_source(tmp_path, monkeypatch):
+    module = tmp_path / "league_probe_plugin.py"
+    module.write_text("class Probe:\n    pass\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import league_probe_plugin
+
+    unversioned = identity.code_version(league_probe_plugin.Probe)
+    assert unversioned.startswith("league_probe_plugin source ")
+    module.write_text("class Probe:\n    pass  # changed\n")
+    assert identity.code_version(league_probe_plugin.Probe) != unversioned
+    monkeypatch.setattr(identity, "_distributions",
+                        lambda: {"league_probe_plugin": ["probe-dist"]})
+    monkeypatch.setattr(identity, "_version", lambda dist: {"probe-dist": "1.2"}.get(dist))
+    assert identity.code_version(league_probe_plugin.Probe) == "probe-dist 1.2"
+    monkeypatch.setattr(identity, "_version", lambda dist: {"probe-dist": "1.3"}.get(dist))
+    assert identity.code_version(league_probe_plugin.Probe) == "probe-dist 1.3"
+    assert identity.code_version(TournamentConfig) == f"tournament {tournament.__version__}"
+    sys.modules.pop("league_probe_plugin")
+
+
+def test_one_defender_added_to_the_default_tournament_meets_only_its_240_new_identities():
+    from tournament.runs.runner import config_identities, key_identity, match_keys
+
+    default = TournamentConfig()
+    grown = dataclasses.replace(default, defenders=(*default.defenders, "pursuit"))
+    made = config_identities(default), config_identities(grown)
+    stored = {key_identity(default, key, made[0]) for key in match_keys(default)}
+    new = [key_identity(grown, key, made[1]) for key in match_keys(grown)]
+    assert (len(stored), sum(i not in stored for i in new)) == (960, 240)

@@ -1,0 +1,218 @@
+"""Tournament runs: seeds by identity, executors that agree, failures recorded, resume."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from tournament.errors import TournamentError
+from tournament.runs.config import TournamentConfig
+from tournament.runs.runner import (
+    comparable,
+    derive_seed,
+    match_tasks,
+    run_pool,
+    run_tournament,
+    task_key,
+)
+from tournament.runs.store import Store
+
+ROOT = Path(__file__).resolve().parents[3]
+
+
+SMALL = TournamentConfig(defenders=("greedy", "assign"), attackers=("drone", "random-walk"),
+                         arenas=("small",), seeds=3, name="small-test")
+
+
+def test_seeds_depend_only_on_the_tournament_seed_and_the_match():
+    a = derive_seed(1, "small", "greedy", "drone", 0)
+    assert a == derive_seed(1, "small", "greedy", "drone", 0)
+    assert a != derive_seed(2, "small", "greedy", "drone", 0)
+    assert a != derive_seed(1, "small", "greedy", "drone", 1)
+    assert a != derive_seed(1, "thesis-300", "greedy", "drone", 0)
+    # Seed pairing: every pairing plays a seed index from one match seed ...
+    assert a == derive_seed(1, "small", "assign", "lp-attack", 0)
+    # ... unless a seed per pairing is asked for (as runs stored before pairing existed).
+    per_match = derive_seed(1, "small", "greedy", "drone", 0, "match")
+    assert per_match != derive_seed(1, "small", "assign", "drone", 0, "match")
+    tasks = match_tasks(SMALL)
+    assert len(tasks) == SMALL.total == 12
+    assert len({t["seed"] for t in tasks}) == 3  # one per seed index, shared by the pairings
+
+
+def rows_by_key(store, run_id):
+    return {task_key(m): comparable(m) for m in store.matches(run_id, records=True)}
+
+
+def test_serial_pool_and_dask_give_identical_results(tmp_path):
+    results = {}
+    for executor in ("serial", "pool", "dask"):
+        with Store(tmp_path / f"{executor}.sqlite") as store:
+            kwargs = {"dask": "local"} if executor == "dask" else {}
+            result = run_tournament(store, SMALL, executor=executor, jobs=2, **kwargs)
+            assert result.played == 12 and result.errors == 0
+            results[executor] = rows_by_key(store, result.run.id)
+    assert results["serial"] == results["pool"] == results["dask"]
+
+
+def test_match_order_does_not_matter(tmp_path):
+    from tournament.runs.runner import play_task
+
+    tasks = match_tasks(SMALL)
+    forward = [comparable(play_task(t)) for t in tasks]
+    backward = [comparable(play_task(t)) for t in reversed(tasks)][::-1]
+    assert forward == backward
+
+
+def test_failing_strategies_lose_and_the_run_goes_on(tmp_path, test_plugins):
+    config = TournamentConfig(defenders=("test-crasher", "test-raiser", "greedy"),
+                              attackers=("drone",), arenas=("small",), seeds=2, name="bad")
+    with Store(tmp_path / "r.sqlite") as store:
+        result = run_tournament(store, config, jobs=2)
+        rows = {(m["defender"], m["seed_index"]): m for m in store.matches(result.run.id)}
+    assert len(rows) == 6 and result.run.finished
+    for i in range(2):
+        # A plugin plays in a process of its own (isolation auto): its death is its fault.
+        assert rows["test-crasher", i]["status"] == "crash"
+        assert rows["test-crasher", i]["at_fault"] == "defender"
+        assert "process died" in rows["test-crasher", i]["message"]
+        assert rows["test-raiser", i]["status"] == "strategy_error"
+        assert rows["test-raiser", i]["at_fault"] == "defender"
+        assert rows["greedy", i]["status"] == "normal"
+
+
+def test_a_stuck_worker_is_stopped(tmp_path, test_plugins):
+    tasks = match_tasks(TournamentConfig(defenders=("test-stuck", "greedy"),
+                                         attackers=("drone",), arenas=("small",), seeds=1))
+    out = {}
+    t0 = time.monotonic()
+    run_pool(tasks, lambda task, row: out.setdefault(task["defender"], row), jobs=2,
+             match_timeout=3.0)
+    assert time.monotonic() - t0 < 30
+    assert out["test-stuck"]["status"] == "worker_timeout"
+    assert out["greedy"]["status"] == "normal"
+
+
+def test_resume_plays_only_what_is_missing(tmp_path):
+    played = []
+
+    def stop_after_five(task, row):
+        played.append(task_key(task))
+        if len(played) == 5:
+            raise KeyboardInterrupt
+
+    with Store(tmp_path / "r.sqlite") as store:
+        with pytest.raises(KeyboardInterrupt):
+            run_tournament(store, SMALL, executor="serial", on_match=stop_after_five)
+        run = store.run("small-test")
+        assert run.stored == 5 and run.finished is None
+        again = []
+        result = run_tournament(store, SMALL, executor="serial",
+                                on_match=lambda t, r: again.append(task_key(t)))
+        assert result.skipped == 5 and result.played == 7
+        assert not set(again) & set(played)
+        assert store.run("small-test").stored == 12 and store.run("small-test").finished
+        assert run_tournament(store, SMALL, executor="serial").played == 0
+
+
+def test_same_name_with_another_configuration_is_refused(tmp_path):
+    with Store(tmp_path / "r.sqlite") as store:
+        run_tournament(store, SMALL, executor="serial")
+        other = TournamentConfig(defenders=("stay",), attackers=("drone",), arenas=("small",),
+                                 seeds=1, name="small-test")
+        with pytest.raises(TournamentError, match="exists with another configuration"):
+            run_tournament(store, other, executor="serial")
+        # --resume takes the stored configuration, whatever is given.
+        assert run_tournament(store, other, executor="serial", resume="small-test").played == 0
+
+
+def test_bad_specs_fail_before_any_match(tmp_path):
+    from tournament.errors import SpecError
+
+    bad = TournamentConfig(defenders=("greedy", "nope"), attackers=("drone",),
+                           arenas=("small",), seeds=1)
+    with Store(tmp_path / "r.sqlite") as store, pytest.raises(SpecError, match="unknown "):
+        run_tournament(store, bad, executor="serial")
+
+
+@pytest.mark.parametrize("twice", [{"arenas": ("small", "small")},
+                                   {"defenders": ("greedy", "greedy")},
+                                   {"attackers": ("drone", "drone")}])
+def test_an_entry_listed_twice_is_refused_before_a_run_is_made(tmp_path, twice):
+    from tournament.errors import EntryError
+
+    config = dataclasses.replace(SMALL, name="twice", **twice)
+    key = next(iter(twice))
+    with Store(tmp_path / "r.sqlite") as store:
+        with pytest.raises(EntryError, match=f"{key}: '.*' is listed twice"):
+            run_tournament(store, config, executor="serial")
+        assert store.find_run("twice") is None
+
+
+def count(db: Path) -> int:
+    try:
+        with sqlite3.connect(db, timeout=5) as con:
+            return con.execute("SELECT COUNT(*) FROM matches").fetchone()[0]
+    except sqlite3.OperationalError:
+        return 0
+
+
+def test_sigkill_loses_at_most_the_matches_in_flight(tmp_path, test_plugins):
+    db = tmp_path / "kill.sqlite"
+    args = [sys.executable, "-m", "tournament.cli", "run", "--db", str(db), "--name", "kill",
+            "--defenders", "test-dawdler:seconds=0.01", "greedy", "--attackers", "drone",
+            "random-walk", "--arenas", "small", "thesis-300", "--seeds", "8", "--jobs", "2"]
+    env = dict(os.environ)
+    process = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while count(db) < 6 and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.05)
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+    stored = count(db)
+    assert 6 <= stored < 64, process.stderr.read().decode()[-2000:]
+    with Store(db) as store:
+        assert store.integrity() == "ok"
+        run = store.run("kill")
+        assert run.finished is None and run.stored == stored
+    finish = subprocess.run(args, env=env, capture_output=True, text=True, check=False)
+    assert finish.returncode == 0, finish.stderr[-2000:]
+    with Store(db) as store:
+        run = store.run("kill")
+        assert run.stored == run.total == 64 and run.finished
+        keys = [task_key(m) for m in store.matches(run.id)]
+        assert len(keys) == len(set(keys)) == 64
+
+
+def test_every_pairing_plays_a_seed_index_from_the_same_starts_and_old_runs_keep_theirs(
+        tmp_path):
+    from tournament.runs.runner import match_task
+
+    config = TournamentConfig(defenders=("stay", "greedy"), attackers=("scripted", "drone"),
+                              arenas=("thesis-300",), seeds=3, name="paired")
+    with Store(tmp_path / "p.sqlite") as store:
+        run = run_tournament(store, config, executor="serial").run
+        matches = list(store.matches(run.id, records=True))
+    starts: dict[int, set] = {}
+    for m in matches:
+        record = m["record"]
+        starts.setdefault(m["seed_index"], set()).add(
+            (tuple(record["attacker_positions"][0]), record["seed"]))
+    assert all(len(s) == 1 for s in starts.values()) and len(starts) == 3
+    assert run.config["pairing"] == "seed"
+    stored_before = {k: v for k, v in config.to_dict().items() if k != "pairing"}
+    old = TournamentConfig.from_dict(stored_before, name="paired")
+    assert old.pairing == "match"  # resumed as it was played
+    key = ("thesis-300", "greedy", "drone", 1)
+    assert match_task(old, key)["seed"] == derive_seed(0, *key, pairing="match")
+    assert match_task(config, key)["seed"] == match_task(config, ("thesis-300", "stay",
+                                                                   "scripted", 1))["seed"]

@@ -1,0 +1,306 @@
+"""The results database: the tool's own or refused, never written into; clear errors for
+read-only, locked and damaged files; an older schema migrated; matches claimed, so processes
+sharing a run play each match once."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import os
+import sqlite3
+import subprocess
+import sys
+import threading
+
+import pytest
+
+from tests.conftest import ROOT
+from tournament.cli import main
+from tournament.errors import TournamentError
+from tournament.runs.config import TournamentConfig
+from tournament.runs.runner import run_tournament
+from tournament.runs.store import APPLICATION_ID, SCHEMA_VERSION, Store, store_error
+
+
+def digest(path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def test_a_new_store_is_marked(tmp_path):
+    Store(tmp_path / "r.sqlite").close()
+    with sqlite3.connect(tmp_path / "r.sqlite") as con:
+        assert con.execute("PRAGMA application_id").fetchone()[0] == APPLICATION_ID
+        assert con.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
+
+
+@pytest.mark.parametrize("tables", [
+    "CREATE TABLE users (id INTEGER, name TEXT)",
+    "CREATE TABLE runs (id INTEGER); CREATE TABLE matches (x TEXT)",  # same names, not ours
+])
+def test_another_programs_database_is_refused_and_left_untouched(tmp_path, capsys, tables):
+    path = tmp_path / "app.sqlite"
+    with sqlite3.connect(path) as con:
+        con.executescript(tables)
+    before = digest(path)
+    for argv in (["run", "--arenas", "small", "--seeds", "1", "--defenders", "stay",
+                  "--attackers", "drone"], ["runs"], ["show"]):
+        assert main([*argv, "--db", str(path)]) == 2
+        err = capsys.readouterr().err
+        assert "not a results database of this tool" in err and "Traceback" not in err
+    assert digest(path) == before
+    with sqlite3.connect(path) as con:
+        names = {r[0] for r in con.execute("SELECT name FROM sqlite_master")}
+    assert "meta" not in names and "claims" not in names
+
+
+def test_a_file_marked_by_another_program_is_refused(tmp_path):
+    path = tmp_path / "other.sqlite"
+    with sqlite3.connect(path) as con:
+        con.execute("PRAGMA application_id = 1234")
+    with pytest.raises(TournamentError, match="belongs to another program"):
+        Store(path)
+
+
+def test_a_newer_schema_is_refused_by_name(tmp_path):
+    path = tmp_path / "new.sqlite"
+    Store(path).close()
+    with sqlite3.connect(path) as con:
+        con.execute(f"PRAGMA user_version = {SCHEMA_VERSION + 1}")
+    with pytest.raises(TournamentError, match=f"schema {SCHEMA_VERSION + 1}"):
+        Store(path)
+
+
+def test_a_schema_1_store_is_migrated_and_keeps_its_runs(tmp_path):
+    path = tmp_path / "old.sqlite"
+    config = TournamentConfig(defenders=("stay",), attackers=("drone",), arenas=("small",),
+                              seeds=2, name="old")
+    with Store(path) as store:
+        run_tournament(store, config, executor="serial")
+    with sqlite3.connect(path) as con:  # back to how schema 1 left files
+        con.execute("DROP TABLE claims")
+        con.execute("PRAGMA application_id = 0")
+        con.execute("PRAGMA user_version = 0")
+        con.execute("UPDATE meta SET value = '1' WHERE key = 'schema'")
+    with Store(path, readonly=True) as store:  # read as it is
+        assert store.run("old").stored == 2
+    with Store(path) as store:  # migrated on first write access
+        assert store.run("old").stored == 2
+    with sqlite3.connect(path) as con:
+        assert con.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
+        assert con.execute("SELECT COUNT(*) FROM claims").fetchone()[0] == 0
+
+
+def test_a_schema_2_store_gains_the_score_columns_and_summarises_alike(tmp_path):
+    from tournament.runs.summary import summary
+
+    path = tmp_path / "v2.sqlite"
+    config = TournamentConfig(defenders=("stay", "greedy"), attackers=("scripted", "drone"),
+                              arenas=("small",), seeds=3, name="v2")
+    with Store(path) as store:
+        run = run_tournament(store, config, executor="serial").run
+        scored = list(store.summary_rows(run.id))
+        expected = summary(store.summary_table(run.id))
+    assert expected == summary(scored)
+    with sqlite3.connect(path) as con:  # back to how schema 2 left files
+        con.execute("DROP INDEX matches_scores")
+        for column in ("fingerprint", "plan_mean_d", "plan_mean_a", "plan_max_d",
+                       "plan_max_a"):
+            con.execute(f"ALTER TABLE matches DROP COLUMN {column}")
+        con.execute("PRAGMA user_version = 2")
+    with Store(path, readonly=True) as store:  # read as it is, from each match's JSON
+        assert summary(store.summary_table(run.id)) == expected
+    with Store(path) as store:  # migrated on first write access
+        assert list(store.summary_rows(run.id)) == scored
+        plan = store.db.execute("EXPLAIN QUERY PLAN SELECT fingerprint FROM matches "
+                                "INDEXED BY matches_scores WHERE run_id = ?", (run.id,))
+        assert "COVERING INDEX matches_scores" in str(plan.fetchall())
+    with sqlite3.connect(path) as con:
+        assert con.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
+
+
+def test_the_summary_table_is_read_in_blocks_and_keeps_each_label_once(tmp_path, monkeypatch):
+    import tournament.runs.store as store_module
+    from tournament.runs.summary import summary
+
+    config = TournamentConfig(defenders=("stay", "greedy"), attackers=("scripted",),
+                              arenas=("small",), seeds=5, name="blocks")
+    with Store(tmp_path / "b.sqlite") as store:
+        run = run_tournament(store, config, executor="serial").run
+        whole = store.summary_table(run.id)
+        monkeypatch.setattr(store_module, "SCORE_BLOCK", 3)  # 10 rows: blocks of 3, 3, 3, 1
+        blocks = store.summary_table(run.id)
+        rows = list(store.summary_rows(run.id))
+    assert blocks.size == whole.size == len(rows) == 10
+    for key in rows[0]:
+        assert list(blocks.column(key)) == list(whole.column(key)) == [r[key] for r in rows]
+    defenders = blocks.column("defender")
+    assert len({id(d) for d in defenders}) == 2  # one object per label, not one per match
+    assert summary(blocks) == summary(rows)
+    from tournament.runs.match_table import MatchTable
+
+    for key in ("arena", "defender", "attacker", "status", "at_fault"):  # coded as read
+        labels, codes = blocks.codes(key)
+        expected_labels, expected = MatchTable.of(rows).codes(key)
+        assert labels == expected_labels and codes.tolist() == expected.tolist()
+
+
+def test_read_only_and_damaged_files_give_one_clear_line(tmp_path, capsys):
+    path = tmp_path / "ro.sqlite"
+    Store(path).close()
+    path.chmod(0o444)
+    try:
+        assert main(["run", "--arenas", "small", "--seeds", "1", "--defenders", "stay",
+                     "--attackers", "drone", "--db", str(path)]) == 2
+        assert "is read-only" in capsys.readouterr().err
+        assert main(["runs", "--db", str(path)]) == 0  # reading it is fine
+    finally:
+        path.chmod(0o644)
+    damaged = tmp_path / "damaged.sqlite"
+    damaged.write_bytes(b"SQLite format 3\x00" + os.urandom(4096))
+    assert main(["runs", "--db", str(damaged)]) == 2
+    err = capsys.readouterr().err
+    assert "damaged.sqlite" in err and "Traceback" not in err
+
+
+def test_a_locked_database_is_reported(tmp_path):
+    path = tmp_path / "locked.sqlite"
+    Store(path).close()
+    holder = sqlite3.connect(path, isolation_level=None)
+    holder.execute("BEGIN EXCLUSIVE")
+    try:
+        with Store(path, timeout=0.1) as store, pytest.raises(sqlite3.OperationalError) as err:
+            store.create_run("r", {}, {}, 1)
+        assert "is locked by another process" in str(store_error(path, err.value))
+    finally:
+        holder.execute("ROLLBACK")
+        holder.close()
+
+
+def test_claims_keep_a_match_to_one_process_and_lapse_with_it(tmp_path):
+    path = tmp_path / "c.sqlite"
+    key = ("small", "stay", "drone", 0)
+    with Store(path) as first, Store(path) as second:
+        run = first.create_run("c", {}, {}, 1)
+        assert first.claim(run.id, key) and not second.claim(run.id, key)
+        first.release_claims()
+        assert second.claim(run.id, key)
+    with sqlite3.connect(path) as con:  # a claim of a process that is gone
+        con.execute("UPDATE claims SET owner = ?", (f"{os.uname().nodename}:999999999:x",))
+    with Store(path) as third:
+        assert third.claim(run.id, key)
+
+
+def test_a_run_another_process_plays_is_deleted_only_by_force(tmp_path, capsys):
+    path = tmp_path / "d.sqlite"
+    key = ("small", "stay", "drone", 0)
+    with Store(path) as player, Store(path) as other:
+        run = player.create_run("d", {}, {}, 2)
+        assert player.claim(run.id, key)
+        with pytest.raises(TournamentError, match=r"run 'd' is being played \(by .*\); stop "
+                                                  r"that first, or delete with --force"):
+            other.delete_run(run.id)
+        assert main(["delete", "d", "--yes", "--db", str(path)]) == 2
+        assert "is being played" in capsys.readouterr().err
+        assert other.run("d").id == run.id  # nothing deleted
+        assert other.delete_run(run.id, force=True) == 0
+        with pytest.raises(TournamentError, match="was deleted while it was played"):
+            player.claim(run.id, ("small", "stay", "drone", 1))
+
+
+def test_two_runs_on_one_database_share_the_work(tmp_path, test_plugins):
+    db = tmp_path / "shared.sqlite"
+    args = [sys.executable, "-m", "tournament.cli", "run", "--db", str(db), "--name", "both",
+            "--defenders", "test-dawdler:seconds=0.005", "greedy", "--attackers", "drone",
+            "--arenas", "small", "--seeds", "15", "--jobs", "1", "--json"]
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    outputs: list[str] = []
+
+    def run() -> None:
+        done = subprocess.run(args, env=env, capture_output=True, text=True, check=False)
+        assert done.returncode == 0, done.stderr[-2000:]
+        outputs.append(done.stdout)
+
+    threads = [threading.Thread(target=run) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    import json
+
+    played = [json.loads(out)["played"] for out in outputs]
+    with Store(db, readonly=True) as store:
+        run_ = store.run("both")
+        assert run_.stored == run_.total == 30 and run_.finished
+    assert sum(played) == 30 and min(played) > 0, played
+
+
+def test_a_run_that_cannot_start_is_not_registered(tmp_path, capsys):
+    db = str(tmp_path / "r.sqlite")
+    cup = tmp_path / "cup.toml"
+    cup.write_text('name = "cup"\narenas = ["my-arena.toml"]\nseeds = 1\n'
+                   'defenders = ["stay"]\nattackers = ["drone"]\n')
+    assert main(["run", str(cup), "--db", db]) == 2
+    assert "my-arena.toml" in capsys.readouterr().err
+    (tmp_path / "my-arena.toml").write_text(
+        (ROOT / "arenas" / "small.toml").read_text())
+    assert main(["run", str(cup), "--db", db, "--jobs", "1"]) == 0
+
+
+def test_validation_comes_before_the_run_name(tmp_path, capsys):
+    db = str(tmp_path / "r.sqlite")
+    assert main(["run", "--name", "c", "--arenas", "small", "--seeds", "1", "--defenders",
+                 "stay", "--attackers", "drone", "--db", db, "--jobs", "1"]) == 0
+    capsys.readouterr()
+    for argv, fault in ((["--arenas", "nowhere"], "unknown arena 'nowhere'"),
+                        (["--defenders", "nope"], "unknown strategy 'nope'"),
+                        (["--defenders", "greedy:speed=2"], "has no parameter 'speed'")):
+        assert main(["run", "--name", "c", "--seeds", "1", "--db", db, *argv]) == 2
+        assert fault in capsys.readouterr().err
+
+
+def test_a_schema_3_store_gains_match_identities_and_plays_its_old_matches_again(tmp_path):
+    path = tmp_path / "v3.sqlite"
+    config = TournamentConfig(defenders=("greedy",), attackers=("drone",), arenas=("small",),
+                              seeds=2, name="v3")
+    with Store(path) as store:
+        run_tournament(store, config, executor="serial")
+    with sqlite3.connect(path) as con:  # back to how schema 3 left files
+        con.execute("DROP INDEX matches_identity")
+        for column in ("identity", "reused"):
+            con.execute(f"ALTER TABLE matches DROP COLUMN {column}")
+        con.execute("PRAGMA user_version = 3")
+    with Store(path) as store:  # old matches have no identity: never reused
+        again = run_tournament(store, dataclasses.replace(config, name="again"),
+                               executor="serial")
+        assert (again.played, again.reused) == (2, 0)
+        plan = store.db.execute("EXPLAIN QUERY PLAN SELECT id FROM matches WHERE identity = ?",
+                                ("x",)).fetchall()
+        assert "matches_identity" in str(plan)
+    with sqlite3.connect(path) as con:
+        assert con.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
+
+
+def test_a_row_in_stored_form_is_stored_as_the_row_itself(tmp_path):
+    import pickle
+
+    from tournament.runs.runner import error_row, match_tasks, play_task
+    from tournament.runs.store import StoredJSON, stored_form
+
+    config = TournamentConfig(defenders=("greedy",), attackers=("drone",), arenas=("small",),
+                              seeds=1, name="form")
+    task = match_tasks(config)[0]
+    rows = [play_task(task), error_row(task | {"seed_index": 1}, "worker_crash", "gone")]
+    stored = {}
+    for form in ("dict", "stored"):
+        with Store(tmp_path / f"{form}.sqlite") as store:
+            run = store.create_run("form", config.to_dict(), {}, 2)
+            for row in rows:
+                if form == "stored":  # made by a worker and sent through its pipe
+                    row = pickle.loads(pickle.dumps(stored_form(row)))
+                    assert isinstance(row["outcome"], StoredJSON)
+                store.add_match(run.id, row)
+            stored[form] = store.db.execute(
+                "SELECT arena, defender, attacker, seed_index, status, steps, outcome, "
+                "planning, record, fingerprint, plan_mean_d, plan_max_a FROM matches "
+                "ORDER BY seed_index").fetchall()
+    assert stored["stored"] == stored["dict"] and stored["dict"][1][8] is None

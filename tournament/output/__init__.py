@@ -1,0 +1,1 @@
+"""Output: terminal renderings, figures, reports, the match viewer and the web view."""

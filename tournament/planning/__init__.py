@@ -1,0 +1,1 @@
+"""Planning: the LP of the thesis, its solvers, the enemy's predicted occupancy, lag."""

@@ -1,0 +1,792 @@
+"""The sandbox: where an untrusted strategy plays, fenced from the tool and from other matches.
+
+A *template* is a fresh Python process, started (``exec``) before any match: it holds no
+store, no enemy, no game state, only the tool and its plugins, imported. Each seat of each
+match asks it for one *child*, forked from it, which plays one strategy for one match and is
+killed when the match ends. Where the machine allows, the template runs inside bubblewrap
+(``bwrap``: new PID, network, IPC and mount namespaces; the system and the Python
+environment read-only; an empty private ``/tmp``; no view of the results database, the
+working directory or ``$HOME``; dying with its parent), and each child is confined further:
+a PID namespace of its own (every process it starts dies with it), its own mount, network
+and IPC namespaces, resource limits (processes, file size, CPU seconds, open files, memory),
+an unprivileged user when the tool runs as root, a user namespace of its own (no capability
+left), no new privileges, and memory no other process may read.
+
+``protections()`` says which of these the machine gives; ``LEVELS`` names the levels a run
+records.
+"""
+
+from __future__ import annotations
+
+import atexit
+import ctypes
+import gc
+import json
+import os
+import resource
+import select
+import shutil
+import signal
+import site
+import socket
+import subprocess
+import sys
+import threading
+from collections.abc import Iterable
+from contextlib import suppress
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+from tournament.play import cgroups
+
+LEVELS = ("sandbox", "namespaces", "process")
+"""How strongly a run's untrusted strategies were fenced: ``sandbox`` (bubblewrap and every
+per-child fence), ``namespaces`` (the per-child fences without bubblewrap's view of the
+file system), ``process`` (a process of their own under resource limits only)."""
+
+NOBODY = 65534
+"""The unprivileged user a child drops to when the tool runs as root."""
+
+MAX_PROCESSES = 32
+"""Processes (threads included) a child may have at once."""
+MAX_FILE_BYTES = 16 << 20
+"""Largest file a child may write (in its private ``/tmp``)."""
+MAX_OPEN_FILES = 64
+"""Open files a child may hold."""
+SPARES = 2
+"""Children a template keeps made and fenced ahead of their matches (a match's two seats)."""
+
+_CLONE_NEWNS, _CLONE_NEWUSER, _CLONE_NEWPID = 0x00020000, 0x10000000, 0x20000000
+_CLONE_NEWNET, _CLONE_NEWIPC = 0x40000000, 0x08000000
+_MS_REC, _MS_PRIVATE = 0x4000, 1 << 18
+_MS_NOSUID, _MS_NODEV, _MS_NOEXEC = 2, 4, 8
+_PR_SET_PDEATHSIG, _PR_SET_DUMPABLE, _PR_SET_NO_NEW_PRIVS = 1, 4, 38
+_PR_SET_CHILD_SUBREAPER = 36
+
+PLUGINS_BY_HAND_ENV = "TOURNAMENT_SANDBOX_PLUGINS"
+"""How the template learns the plugins this process registered by hand (module, attribute)."""
+
+CGROUPS_ENV = "TOURNAMENT_SANDBOX_CGROUPS"
+"""How the template learns where its control groups are (set by the tool)."""
+
+LEVEL_ENV = "TOURNAMENT_SANDBOX_LEVEL"
+"""How the template learns the level it runs at (set by the tool when it starts one)."""
+
+_libc = ctypes.CDLL(None, use_errno=True)
+
+
+def _call(name: str, *args: Any) -> bool:
+    """A libc call; whether it succeeded."""
+    return getattr(_libc, name)(*args) == 0
+
+
+# -- what the machine allows ----------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Protections:
+    """Which fences this machine gives an isolated strategy."""
+
+    bwrap: str | None
+    """The bubblewrap binary, if it is installed and works here."""
+    namespaces: bool
+    """Whether a child gets PID, mount, network and IPC namespaces of its own."""
+    drop_user: bool
+    """Whether a child runs as an unprivileged user (the tool runs as root)."""
+    missing: tuple[str, ...] = field(default=())
+    """In plain words, what is missing."""
+    cgroups: bool = False
+    """Whether a child's memory and processes are limited for it and all it starts together
+    (control groups), not per process only."""
+
+    @property
+    def level(self) -> str:
+        """The level (``LEVELS``) these protections make."""
+        if self.bwrap and self.namespaces:
+            return "sandbox"
+        return "namespaces" if self.namespaces else "process"
+
+
+@cache
+def protections() -> Protections:
+    """The protections this machine gives (probed once per process)."""
+    missing = []
+    bwrap = _working_bwrap()
+    if bwrap is None:
+        missing.append("bubblewrap (Debian/Ubuntu package 'bubblewrap'): without it a "
+                       "strategy sees the machine's files as its user may")
+    root = os.geteuid() == 0
+    namespaces = root or bwrap is not None
+    if not namespaces:
+        missing.append("PID, mount and network namespaces (needs bubblewrap or root): "
+                       "processes a strategy starts may outlive its match, and it may use "
+                       "the network")
+    groups = cgroups.available()
+    if not groups:
+        missing.append("control groups (root, with /sys/fs/cgroup writable): memory and "
+                       "processes are limited per process, not for a strategy's whole sandbox")
+    return Protections(bwrap, namespaces, root, tuple(missing), groups)
+
+
+def refusal(isolation: str) -> str | None:
+    """Why a run under ``isolation`` may not start here (None: it may): ``sandbox`` insists
+    on bubblewrap."""
+    if isolation == "sandbox" and protections().level != "sandbox":
+        return ("isolation 'sandbox' needs bubblewrap (Debian/Ubuntu package 'bubblewrap'); "
+                "missing: " + "; ".join(protections().missing))
+    return None
+
+
+def level_of(isolation: str) -> str:
+    """The level (``LEVELS``, or ``none``) strategies that play isolated under ``isolation``
+    get on this machine; what a run records."""
+    return "none" if isolation == "none" else protections().level
+
+
+def _working_bwrap() -> str | None:
+    path = shutil.which("bwrap")
+    if path is None or not sys.platform.startswith("linux"):
+        return None
+    try:
+        done = subprocess.run([path, *_bwrap_args(()), "true"], stdin=subprocess.DEVNULL,
+                              capture_output=True, timeout=20, check=False)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return path if done.returncode == 0 else None
+
+
+def _bwrap_args(binds: Iterable[str], hidden: Iterable[str] = (), chdir: str = "/tmp",
+                writable: dict[str, str] | None = None) -> list[str]:
+    args = ["--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts",
+            "--unshare-cgroup-try", "--die-with-parent", "--new-session",
+            "--cap-add", "CAP_SYS_ADMIN", "--cap-add", "CAP_SETUID", "--cap-add", "CAP_SETGID",
+            "--cap-add", "CAP_KILL", "--cap-add", "CAP_SYS_RESOURCE"]
+    if os.geteuid() != 0:  # as root the children drop to NOBODY, which needs real uids
+        args.insert(0, "--unshare-user")
+    args += ["--perms", "1777", "--tmpfs", "/tmp"]
+    for top in ("/usr", "/bin", "/sbin", "/lib", "/lib32", "/lib64", "/libx32", "/etc"):
+        if not os.path.islink(top):
+            args += ["--ro-bind-try", top, top]
+        elif os.path.exists(top):
+            args += ["--symlink", os.readlink(top), top]
+    tops = ("/usr", "/bin", "/sbin", "/lib", "/lib32", "/lib64", "/libx32", "/etc")
+    paths = sorted(p for p in set(binds) if os.path.exists(p))
+    kept = [p for p in paths if not any(p != q and p.startswith(q.rstrip("/") + "/")
+                                        for q in (*paths, *tops))]
+    made: set[str] = set()
+    for path in [*kept, os.path.join(chdir, "x")]:  # the folders above each, readable by all
+        for parent in reversed(Path(path).parents[:-1] if len(Path(path).parents) > 1 else ()):
+            name = str(parent)
+            if name not in made and name != "/tmp" and not any(
+                    name == t or name.startswith(t + "/") for t in tops):
+                made.add(name)
+                args += ["--perms", "0755", "--dir", name]
+    for path in kept:
+        args += ["--ro-bind", path, path]
+    for path in hidden:
+        if os.path.exists(path):
+            args += ["--ro-bind", "/dev/null", path]
+    for host, inside in (writable or {}).items():
+        args += ["--bind", host, inside]
+    args += ["--proc", "/proc", "--dev", "/dev", "--chdir", chdir, "--setenv", "HOME", "/tmp",
+             "--setenv", "TMPDIR", "/tmp"]
+    return args
+
+
+# -- the template, seen from the tool --------------------------------------------------------
+
+
+def _python_paths() -> list[str]:
+    """What the template must read: the interpreter, its environments, the tool, the
+    plugins' code (never the working directory or a database unless a plugin lives there)."""
+    import tournament
+    from tournament.plugins.manager import get_plugin_manager
+
+    paths = {sys.prefix, sys.base_prefix, sys.exec_prefix, os.path.realpath(sys.executable)}
+    paths.update(site.getsitepackages())
+    with suppress(AttributeError):
+        paths.add(site.getusersitepackages())
+    for module_name in ("tournament", "tournament.strategies", "tournament.arenas"):
+        module = sys.modules.get(module_name)
+        if module is not None and getattr(module, "__file__", None):
+            paths.add(str(Path(module.__file__).resolve().parent))
+    paths.add(str(Path(tournament.__file__).resolve().parent))
+    for plugin in get_plugin_manager().get_plugins():
+        paths.update(_code_root(plugin))
+    return sorted(p for p in paths if p and os.path.exists(p))
+
+
+def _code_root(module: Any) -> list[str]:
+    """The folder holding a plugin module's top-level package (or the module's file)."""
+    name = getattr(module, "__name__", "")
+    top = sys.modules.get(name.split(".")[0]) if name else None
+    file = getattr(top, "__file__", None) or getattr(module, "__file__", None)
+    if not file:
+        return []
+    path = Path(file).resolve()
+    return [str(path.parent if path.name == "__init__.py" else path)]
+
+
+def _plugins_by_hand() -> list[list[str | None]]:
+    """The plugins registered in this process by hand (not built in, not named by
+    ``TOURNAMENT_PLUGINS``, not installed), as (name, module, attribute or None; ``Cls()``
+    for an instance of a module-level class made without arguments): the
+    template imports them the same way. One that cannot be imported (a class made inside a
+    function) cannot play isolated, and its strategies fail to start there, saying so."""
+    import types
+
+    from tournament.plugins.manager import DEFAULT_PLUGINS, PLUGINS_ENV, get_plugin_manager
+
+    pm = get_plugin_manager()
+    named = {m.strip() for m in os.environ.get(PLUGINS_ENV, "").split(",")}
+    installed = {id(p) for p, _ in pm.list_plugin_distinfo()}
+    out: list[list[str | None]] = []
+    for name, plugin in pm.list_name_plugin():
+        if name in DEFAULT_PLUGINS or name in named or id(plugin) in installed:
+            continue
+        if isinstance(plugin, types.ModuleType):
+            out.append([name, plugin.__name__, None])
+            continue
+        module = sys.modules.get(getattr(type(plugin), "__module__", "") or "")
+        if isinstance(plugin, type):
+            module = sys.modules.get(plugin.__module__)
+        for attr, value in vars(module).items() if module is not None else ():
+            if value is plugin:
+                out.append([name, module.__name__, attr])
+                break
+        else:
+            cls = type(plugin)
+            if module is not None and getattr(module, cls.__qualname__, None) is cls:
+                out.append([name, module.__name__, cls.__qualname__ + "()"])
+    return out
+
+
+def _register_by_hand() -> None:  # pragma: no cover - in the template
+    import importlib
+
+    from tournament.plugins.manager import get_plugin_manager
+
+    pm = get_plugin_manager()
+    for name, module_name, attr in json.loads(os.environ.get(PLUGINS_BY_HAND_ENV, "[]")):
+        module = importlib.import_module(module_name)
+        if attr is None:
+            plugin = module
+        elif attr.endswith("()"):
+            plugin = getattr(module, attr[:-2])()
+        else:
+            plugin = getattr(module, attr)
+        if pm.get_plugin(name) is None and not pm.is_registered(plugin):
+            pm.register(plugin, name=name)
+
+
+def _import_roots() -> list[str]:
+    """sys.path entries the template needs to import what this process imports (the
+    working directory only where it is on the path: ``python -m``, or a plugin there)."""
+    out = []
+    for entry in sys.path:
+        entry = entry or os.getcwd()
+        if os.path.isdir(entry):
+            out.append(os.path.realpath(entry))
+    return out
+
+
+EXPOSED: set[str] = set()
+"""Files every sandbox started from now on may read (those strategies' specs name: a
+policy's code and weights); ``expose`` adds one."""
+
+
+def expose(path: str | os.PathLike[str]) -> None:
+    """Let sandboxes started from now on read ``path``, a file or folder (at its absolute
+    path)."""
+    EXPOSED.add(os.path.abspath(path))
+
+
+def expose_module(name: str) -> None:
+    """Let sandboxes read an imported module's code: its top-level package's folder (what
+    the module imports beside it), or the module's file when it stands alone."""
+    top = sys.modules.get(name.split(".")[0])
+    file = getattr(top, "__file__", None)
+    if file and os.path.isfile(file):
+        expose(os.path.dirname(file) if hasattr(top, "__path__") else file)
+
+
+HIDDEN: set[str] = set()
+"""Files no sandbox may see even where a folder it reads holds them (the results database:
+``hide`` adds one)."""
+
+
+def hide(path: str | os.PathLike[str]) -> None:
+    """Keep ``path`` (and its SQLite journal files) out of every sandbox started from now on."""
+    real = os.path.realpath(path)
+    HIDDEN.update({real, real + "-wal", real + "-shm", real + "-journal"})
+
+
+class SandboxError(Exception):
+    """The sandbox could not be started or could not start a child."""
+
+
+class Template:
+    """A clean process, made before any match, that forks one fenced child per seat."""
+
+    def __init__(self, *, hidden: Iterable[str] = (), use_bwrap: bool = True) -> None:
+        self.protections = protections()
+        parent, child = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+        env = {k: v for k, v in os.environ.items()
+               if k.startswith(("TOURNAMENT_", "OMP_", "OPENBLAS_", "MKL_", "LANG", "LC_"))
+               or k in ("PATH",)}
+        env["PYTHONPATH"] = os.pathsep.join(_import_roots())
+        named = os.environ.get("TOURNAMENT_PLUGINS", "")
+        if named:  # the template starts elsewhere: paths to plugin files made absolute
+            env["TOURNAMENT_PLUGINS"] = ",".join(
+                os.path.abspath(m.strip()) if m.strip().endswith(".py") or os.sep in m else m
+                for m in named.split(","))
+        by_hand = _plugins_by_hand()
+        for _, module_name, _ in by_hand:
+            expose_module(str(module_name))
+        env[PLUGINS_BY_HAND_ENV] = json.dumps(by_hand)
+        env["PYTHONDONTWRITEBYTECODE"] = "1"
+        env["HOME"] = "/tmp"
+        command = [sys.executable, "-c",
+                   "import sys; from tournament.play.sandbox import serve; serve(int(sys.argv[1]))",
+                   str(child.fileno())]
+        self.bwrap = self.protections.bwrap if use_bwrap else None
+        self.level = "sandbox" if self.bwrap else (
+            "namespaces" if self.protections.namespaces and os.geteuid() == 0 else "process")
+        env[LEVEL_ENV] = self.level
+        self.groups = cgroups.make(f"{id(self):x}") if self.protections.cgroups else None
+        inside: dict[str, str] = {}  # host group -> where the template sees it
+        if self.groups:
+            for host in dict.fromkeys(self.groups.values()):
+                inside[host] = (f"/run/roboflag-cgroups/{len(inside)}" if self.bwrap else host)
+            env[CGROUPS_ENV] = json.dumps({k: inside[v] for k, v in self.groups.items()})
+        if self.bwrap:
+            # The working directory is where children start, but it holds only what is bound
+            # there: plugins' code and the files strategies' specs name (``expose``).
+            cwd = os.path.realpath(os.getcwd())
+            binds = [*_python_paths(), *(r for r in _import_roots() if r != cwd),
+                     *(e for e in EXPOSED if os.path.realpath(e) not in HIDDEN)]
+            command = [self.bwrap, *_bwrap_args(binds, {*hidden, *HIDDEN}, cwd, inside), "--",
+                       *command]
+        self.process = subprocess.Popen(
+            command, pass_fds=[child.fileno()], stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env,
+            cwd="/tmp" if os.path.isdir("/tmp") else None,
+            preexec_fn=None if self.bwrap else _die_with_parent, start_new_session=True)
+        child.close()
+        self.control = parent
+        self.lock = threading.Lock()
+        ready = self._receive(timeout=120)
+        if not ready.get("ready"):
+            raise SandboxError(f"the sandbox did not start: {ready.get('error', 'no answer')}")
+
+    def _receive(self, timeout: float | None = None) -> dict[str, Any]:
+        self.control.settimeout(timeout)
+        try:
+            data = self.control.recv(1 << 16)
+        except (OSError, TimeoutError):
+            data = b""
+        if not data:
+            err = b""
+            if self.process.poll() is not None and self.process.stderr is not None:
+                err = self.process.stderr.read()[-2000:]
+            return {"error": "the sandbox's template process ended"
+                    + (f": {err.decode(errors='replace').strip()}" if err else "")}
+        return json.loads(data)
+
+    def start_child(self, request: dict[str, Any]) -> tuple[socket.socket, int]:
+        """A child for one seat: its end of a fresh connection, and the child's handle."""
+        ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_STREAM)
+        with self.lock:
+            try:
+                socket.send_fds(self.control, [json.dumps(request).encode()],
+                                [theirs.fileno()])
+            except OSError as exc:
+                ours.close()
+                raise SandboxError(f"the sandbox's template is gone: {exc}") from None
+            finally:
+                theirs.close()
+            answer = self._receive(timeout=60)
+        if "child" not in answer:
+            ours.close()
+            raise SandboxError(str(answer.get("error", "no child")))
+        return ours, int(answer["child"])
+
+    def start_children(self, requests: list[dict[str, Any]]
+                       ) -> list[tuple[socket.socket, int]]:
+        """Children for several seats in one exchange, in order."""
+        pairs = [socket.socketpair(socket.AF_UNIX, socket.SOCK_STREAM) for _ in requests]
+        with self.lock:
+            try:
+                socket.send_fds(self.control, [json.dumps({"batch": requests}).encode()],
+                                [theirs.fileno() for _, theirs in pairs])
+            except OSError as exc:
+                for ours, _ in pairs:
+                    ours.close()
+                raise SandboxError(f"the sandbox's template is gone: {exc}") from None
+            finally:
+                for _, theirs in pairs:
+                    theirs.close()
+            answer = self._receive(timeout=60)
+        if "children" not in answer:
+            for ours, _ in pairs:
+                ours.close()
+            raise SandboxError(str(answer.get("error", "no child")))
+        return [(ours, int(h)) for (ours, _), h in zip(pairs, answer["children"], strict=True)]
+
+    def kill(self, handle: int) -> None:
+        """Kill a child and every process it started."""
+        with self.lock, suppress(OSError):
+            self.control.send(json.dumps({"kill": handle}).encode())
+
+    def alive(self) -> bool:
+        """Whether the template process still runs."""
+        return self.process.poll() is None
+
+    def close(self) -> None:
+        """End the template and with it every child."""
+        with suppress(OSError):
+            self.control.close()
+        with suppress(ProcessLookupError, PermissionError):
+            os.killpg(self.process.pid, signal.SIGKILL)
+        with suppress(ProcessLookupError):
+            self.process.kill()
+        self.process.wait()
+        if self.process.stderr is not None:
+            self.process.stderr.close()
+        for path in dict.fromkeys((self.groups or {}).values()):
+            cgroups.remove(path)
+
+
+def _die_with_parent() -> None:  # pragma: no cover - runs between fork and exec
+    _libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+
+
+_templates: dict[tuple[Any, ...], Template] = {}
+
+
+def shared_template(hidden: Iterable[str] = ()) -> Template:
+    """This process's template (started on first use, anew after a fork, if it died, or
+    when this process's plugins changed)."""
+    from tournament.plugins.manager import get_plugin_manager
+
+    plugins = tuple(name for name, _ in get_plugin_manager().list_name_plugin())
+    key = (os.getpid(), tuple(sorted({*hidden, *HIDDEN})), plugins, tuple(sorted(EXPOSED)))
+    template = _templates.get(key)
+    if template is None or not template.alive():
+        for old_key in [k for k in _templates if k[0] != os.getpid()]:
+            _templates.pop(old_key)  # a forked parent's: not ours to use or close
+        for old_key in [k for k in _templates if k[0] == os.getpid()]:
+            _templates.pop(old_key).close()  # made for other plugins
+        template = _templates[key] = Template(hidden=hidden)
+        if not _templates_closed_at_exit:
+            atexit.register(close_templates)
+            _templates_closed_at_exit.append(True)
+    return template
+
+
+_templates_closed_at_exit: list[bool] = []
+
+
+def close_templates() -> None:
+    """End this process's templates."""
+    for key in [k for k in _templates if k[0] == os.getpid()]:
+        _templates.pop(key).close()
+
+
+# -- inside the template -----------------------------------------------------------------------
+
+
+def serve(fd: int) -> None:  # pragma: no cover - the template's main, in its own process
+    """The template's loop: fork a child per request, kill children on request."""
+    control = socket.socket(fileno=fd)
+    level = "process"
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        _libc.prctl(_PR_SET_DUMPABLE, 0, 0, 0, 0)
+        _libc.prctl(_PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0)
+        from tournament.plugins.manager import shared_strategy_registry
+
+        _register_by_hand()
+        _GROUPS.update(json.loads(os.environ.get(CGROUPS_ENV) or "{}"))
+        registry = shared_strategy_registry()
+        _preload()
+        level = os.environ.get(LEVEL_ENV, "process")
+        control.send(json.dumps({"ready": True, "level": level}).encode())
+    except BaseException as exc:
+        with suppress(OSError):
+            control.send(json.dumps({"error": f"{type(exc).__name__}: {exc}"}).encode())
+        os._exit(1)
+    children: dict[int, int] = {}
+    warmed: set[tuple[str, str, str]] = set()
+    spares: list[tuple[int, socket.socket, int]] = []
+    generation, count = 0, 0
+    while True:
+        try:
+            message, fds, _, _ = socket.recv_fds(control, 1 << 22, 8)
+        except OSError:
+            break
+        if not message:
+            break
+        _reap(children)
+        request = json.loads(message)
+        if "kill" in request:
+            pid = children.pop(int(request["kill"]), None)
+            if pid is not None:
+                _kill(pid)
+            for fd_ in fds:
+                os.close(fd_)
+            continue
+        batch = request.get("batch", [request])
+        try:
+            handles = []
+            for one, fd_ in zip(batch, fds, strict=True):
+                if _warm(one, registry, warmed):
+                    generation += 1  # the spares lack what was just built: made anew
+                for pid, sock, _ in (s for s in spares if s[2] != generation):
+                    _kill(pid)
+                    sock.close()
+                spares = [s for s in spares if s[2] == generation]
+                pid, sock, _ = spares.pop(0) if spares else _spare(level, registry, generation)
+                memory = one.get("memory_limit")
+                cgroups.limit(_CHILD_GROUPS.get(pid, []),
+                              int(memory) << 20 if memory else None, MAX_PROCESSES)
+                socket.send_fds(sock, [json.dumps(one).encode()], [fd_])
+                sock.close()
+                count += 1
+                children[count] = pid
+                handles.append(count)
+            control.send(json.dumps({"children": handles} if "batch" in request
+                                    else {"child": handles[0]}).encode())
+        except BaseException as exc:
+            control.send(json.dumps({"error": f"{type(exc).__name__}: {exc}"}).encode())
+        finally:
+            for fd_ in fds:
+                with suppress(OSError):
+                    os.close(fd_)
+        while len(spares) < SPARES and not select.select([control], [], [], 0)[0]:
+            spares.append(_spare(level, registry, generation))
+    for pid, _sock, _ in spares:
+        _kill(pid)
+    for pid in children.values():
+        _kill(pid)
+    os._exit(0)
+
+
+_GROUPS: dict[str, str] = {}
+"""In the template: its control groups (controller -> path), where it has them."""
+_CHILD_GROUPS: dict[int, list[str]] = {}
+"""In the template: each live child's control groups."""
+_EMPTIED: list[str] = []
+"""In the template: groups of children that ended, to be removed once empty."""
+
+
+def _preload() -> None:
+    """Import what strategies import late, while the template can still read everything."""
+    for name in ("scipy.sparse", "scipy.sparse.csgraph", "scipy.optimize", "scipy.spatial",
+                 "ortools.linear_solver.python.model_builder_helper",
+                 "ortools.graph.python.min_cost_flow", "tournament.play.simple",
+                 "tournament.strategies.lp", "tournament.strategies.predictors"):
+        with suppress(ImportError):
+            __import__(name)
+
+
+def _warm(request: dict[str, Any], registry: Any, warmed: set[tuple[str, str, str]]) -> bool:
+    """Before the first child of a built-in strategy on an arena, play one step of it in the
+    template, so that every later child inherits the arena's derived structures (LP
+    matrices, distances) instead of building them again. Only the tool's own code runs here:
+    a plugin strategy, or a built-in one with a plugin part, is never warmed. Whether it
+    warmed anything."""
+    import numpy as np
+
+    from tournament.game.arena import arena_from_fields
+    from tournament.play.strategy import Team, observe
+
+    if "arena" not in request or not request.get("spec"):
+        return False
+    key = (str(request["spec"]), str(request["team"]),
+           json.dumps(request["arena"], sort_keys=True))
+    if key in warmed or len(warmed) > 256:
+        return False
+    warmed.add(key)
+    team = Team(request["team"])
+    recipe = registry.recipe(request["spec"], team)
+    if not recipe.builtin:
+        return False
+    with suppress(Exception):
+        arena = arena_from_fields(request["arena"])
+        rng = np.random.default_rng(0)
+        own = (arena.defenders if team is Team.DEFENDER else arena.attackers).sample(rng)
+        enemy = (arena.attackers if team is Team.DEFENDER else arena.defenders).sample(rng)
+        strategy = recipe.make()
+        strategy.start(arena, team, rng)
+        strategy.step(observe(0, own, np.ones(len(own), bool), enemy,
+                              np.ones(len(enemy), bool), enemy, own))
+    return True
+
+
+def _reap(children: dict[int, int]) -> None:
+    while True:
+        try:
+            pid, _ = os.waitpid(-1, os.WNOHANG)
+        except ChildProcessError:
+            return
+        if pid == 0:
+            break
+        _EMPTIED.extend(_CHILD_GROUPS.pop(pid, []))
+        for handle, child in list(children.items()):
+            if child == pid:
+                children.pop(handle)
+    for path in list(_EMPTIED):
+        with suppress(OSError):
+            os.rmdir(path)
+            _EMPTIED.remove(path)
+
+
+def _kill(pid: int) -> None:
+    with suppress(ProcessLookupError, PermissionError):
+        os.kill(pid, signal.SIGKILL)
+
+
+def _spare(level: str, registry: Any, generation: int) -> tuple[int, socket.socket, int]:
+    """A child made ahead of its match, fenced and waiting for its request: (its pid as
+    the template sees it, the template's end of its socket, the template's generation).
+    Where the template may, the child is the first process of PID, mount, network and IPC
+    namespaces of its own, made by one ``clone``."""
+    ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+    spaces = _CLONE_NEWPID | _CLONE_NEWNS | _CLONE_NEWNET | _CLONE_NEWIPC
+    # The template's objects out of the collector's reach: a child's collections then never
+    # walk them, which would copy every page they lie on.
+    gc.freeze()
+    pid = _clone(spaces) if level != "process" else -1
+    fenced = pid >= 0
+    if pid < 0:
+        pid = os.fork()
+    if pid == 0:
+        ours.close()
+        _child_main(theirs, fenced, registry)
+    theirs.close()
+    if _GROUPS:
+        _CHILD_GROUPS[pid] = cgroups.enter(_GROUPS, f"child-{pid}", pid)
+    return pid, ours, generation
+
+
+_SYS_CLONE = {"x86_64": 56, "aarch64": 220}
+
+
+def _clone(flags: int) -> int:
+    """``fork`` into new namespaces (``flags``) in one system call, with Python's own
+    before- and after-fork work; -1 where the machine or the process may not."""
+    import platform
+
+    number = _SYS_CLONE.get(platform.machine())
+    if number is None:
+        return -1
+    api = ctypes.pythonapi
+    _libc.syscall.restype = ctypes.c_long
+    api.PyOS_BeforeFork()
+    pid = _libc.syscall(number, ctypes.c_ulong(flags | signal.SIGCHLD), None, None, None,
+                        None)
+    if pid == 0:
+        api.PyOS_AfterFork_Child()
+    else:
+        api.PyOS_AfterFork_Parent()
+    return int(pid)
+
+
+def _child_main(waiting: socket.socket, spaces: bool, registry: Any) -> None:
+    """The body of one seat's child: fence itself, wait for its request and the engine's
+    connection, take its limits, then play (never returns)."""
+    from multiprocessing.connection import Connection
+
+    from tournament.play.seats import Recipe, play_child
+    from tournament.play.strategy import Team
+
+    code = 0
+    try:
+        os.setsid()
+        for keep in range(3):
+            with suppress(OSError):
+                os.dup2(os.open(os.devnull, os.O_RDWR), keep)
+        keep_fd = waiting.fileno()
+        os.closerange(3, keep_fd)
+        os.closerange(keep_fd + 1, 1 << 16)
+        fence(spaces)
+        message, fds, _, _ = socket.recv_fds(waiting, 1 << 20, 1)
+        waiting.close()
+        if not message or not fds:
+            os._exit(0)
+        request, fd = json.loads(message), fds[0]
+        limit(request.get("memory_limit"), request.get("cpu_limit"))
+        _fresh_global_random()
+        team = Team(request["team"]) if request.get("team") else None
+        conn = Connection(fd)
+        try:
+            if request.get("source"):
+                import importlib
+
+                module, name = request["source"]
+                cls = getattr(importlib.import_module(module), name)
+                recipe = Recipe(str(request.get("label") or name), cls)
+            else:
+                recipe = registry.recipe(request["spec"], team)
+        except Exception as exc:
+            why = (f"the sandbox cannot make {request.get('label')!r} ({exc}); a plugin "
+                   "registered by hand plays isolated only when the sandbox can import it: "
+                   "define it at module level, or name its module in TOURNAMENT_PLUGINS")
+            conn.send_bytes(json.dumps(why).encode() if request.get("probe") else
+                            b"E" + json.dumps({"message": why}).encode())
+            raise
+        if not isinstance(recipe, Recipe):
+            raise SandboxError("no recipe")
+        play_child(conn, recipe, team or Team.DEFENDER, request)
+    except BaseException:
+        code = 1
+    finally:
+        os._exit(code)
+
+
+def _fresh_global_random() -> None:
+    """New seeds for the global generators (Python's, numpy's): a child inherits the
+    template's, which would repeat in every match; the strategy's own generator is the one
+    the engine gives it, and drawing from these shows as non-determinism."""
+    import random
+
+    import numpy as np
+
+    random.seed(os.urandom(16))
+    np.random.seed(int.from_bytes(os.urandom(4), "little"))
+
+
+def fence(spaces: bool) -> None:
+    """Fence this process (a child, before any strategy code runs; ``spaces``: it is the
+    first of its own PID, mount, network and IPC namespaces): a ``/proc`` of its own PID
+    namespace, an unprivileged user (as root), a user namespace of its own (no capability
+    left), no new privileges, and memory no other process may read."""
+    if spaces:
+        _libc.mount(None, b"/", None, _MS_REC | _MS_PRIVATE, None)
+        _libc.mount(b"proc", b"/proc", b"proc", _MS_NOSUID | _MS_NODEV | _MS_NOEXEC, None)
+    if os.geteuid() == 0:
+        os.setgroups([])
+        os.setresgid(NOBODY, NOBODY, NOBODY)
+        os.setresuid(NOBODY, NOBODY, NOBODY)
+    _call("unshare", _CLONE_NEWUSER)
+    _libc.prctl(_PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0)
+    _libc.prctl(_PR_SET_DUMPABLE, 0, 0, 0, 0)
+
+
+def limit(memory_limit: int | None, cpu_limit: float | None) -> None:
+    """Resource limits of this process and what it starts: processes, file size, open
+    files, no core dumps, CPU seconds (the match's thinking budget) and memory."""
+    limits = {resource.RLIMIT_NPROC: MAX_PROCESSES, resource.RLIMIT_FSIZE: MAX_FILE_BYTES,
+              resource.RLIMIT_NOFILE: MAX_OPEN_FILES, resource.RLIMIT_CORE: 0}
+    if cpu_limit:
+        limits[resource.RLIMIT_CPU] = max(1, int(cpu_limit + 1))
+    if memory_limit:
+        with open("/proc/self/statm") as f:
+            held = int(f.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+        limits[resource.RLIMIT_AS] = held + (int(memory_limit) << 20)
+    for kind, value in limits.items():
+        with suppress(ValueError, OSError):
+            resource.setrlimit(kind, (value, value))

@@ -1,0 +1,716 @@
+"""Seats: how an engine calls one team's strategy, in its own process or in a process of its own.
+
+A strategy is untrusted code. Whatever it does while it plays (its constructor, ``start``,
+``step``, ``script``) loses at most its own match: an exception of any kind (``SystemExit``
+and ``KeyboardInterrupt`` included), an answer that is not a list of sector ids, running past
+the time limit, ending or killing its process, exhausting memory. Each becomes a
+``StrategyFailed`` that names the team.
+
+``LocalSeat`` runs the strategy in the engine's process: the time limit is SIGALRM (it cannot
+interrupt C code or a strategy that blocks the signal; a worker's heartbeat lets the
+tournament's watchdog kill the worker then). ``ProcessSeat`` runs it in a forked child that
+owns nothing of the engine: it gets a copy of each observation as bytes and returns only its
+decision as JSON, the parent kills it at the time limit, and it runs under a memory limit.
+"""
+
+from __future__ import annotations
+
+import _signal
+import json
+import math
+import os
+import select
+import signal
+import socket
+import threading
+import time
+import traceback
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager, suppress
+from dataclasses import dataclass
+from multiprocessing.connection import Connection
+from typing import Any
+
+import numpy as np
+
+from tournament.choices import DEFAULT_MEMORY_LIMIT, ISOLATIONS, MATCH_BUDGET
+from tournament.game.arena import Arena, arena_from_fields
+from tournament.play.strategy import Decision, Observation, Strategy, Team, observe
+from tournament.sealed import readonly
+from tournament.text import MAX_TEXT, clean
+
+MAX_FIGURES = 8 << 10
+"""Largest JSON size (bytes) of the figures a strategy reports for one step."""
+MAX_MATCH_FIGURES = 512 << 10
+"""Largest JSON size (bytes) of the figures a strategy reports over one match."""
+MAX_FIGURE_TEXT = 200
+"""Characters kept of a figure's key or text value."""
+
+
+SPIN = 150e-6
+"""Seconds the parent polls without blocking for an isolated strategy's answer."""
+
+MAX_MESSAGE = 1 << 20
+"""Largest message (bytes) the parent accepts from an isolated strategy's process."""
+
+BUILTIN_PLUGIN = "tournament.strategies.plugin"
+
+
+class StrategyFailed(Exception):
+    """A team's strategy broke the rules of play: the match ends, the team at fault."""
+
+    def __init__(self, team: Team, status: str, message: str) -> None:
+        self.team = team
+        self.status = status
+        super().__init__(message)
+
+
+class StepTimeout(BaseException):
+    """Raised inside a strategy that ran past its time limit (a BaseException, so a strategy's
+    ``except Exception`` cannot swallow it)."""
+
+
+@dataclass(frozen=True)
+class Recipe:
+    """How to make a strategy where it will play (under isolation: in its own process)."""
+
+    label: str
+    make: Callable[[], Strategy]
+    oracle: bool = False
+    """Whether the tournament entry grants it the enemy's script (``oracle = true``)."""
+    builtin: bool = False
+    """Shipped with the tool (trusted: ``auto`` isolation plays it in the engine's process)."""
+    spec: str | None = None
+    """The spec a registry makes it from (how the sandbox's template makes it anew); None
+    for a strategy object handed over already, which can only play in the engine's process."""
+    source: tuple[str, str] | None = None
+    """(module, class name) of a strategy class made without arguments, for one that no
+    registry holds: how the sandbox's template imports it."""
+
+    @classmethod
+    def of(cls, strategy: Strategy, *, oracle: bool = False) -> Recipe:
+        """A recipe for a strategy made already (in-process use, and forked children)."""
+        return cls(strategy.label, lambda: strategy, oracle=oracle, builtin=True)
+
+    def isolated(self, isolation: str) -> bool:
+        """Whether this strategy plays in a process of its own under ``isolation``."""
+        if self.spec is None and self.source is None:
+            return False
+        return isolation in ("process", "sandbox") or (isolation == "auto" and not self.builtin)
+
+
+# -- signals: the time limit, a user's Ctrl-C, the worker's heartbeat ----------------------------
+
+_state = {"interrupted": False, "signal": int(signal.SIGINT)}
+_heartbeat: list[Any] = [None]
+
+
+def _alarm(signum: int, frame: Any) -> None:
+    raise StepTimeout()
+
+
+def _sigint(signum: int, frame: Any) -> None:
+    _state["interrupted"] = True
+    _state["signal"] = signum
+    raise KeyboardInterrupt
+
+
+def user_interrupted() -> bool:
+    """Whether a real SIGINT (the user's Ctrl-C) or SIGTERM reached this process."""
+    return _state["interrupted"]
+
+
+def stopped_by() -> tuple[str, int]:
+    """How the user stopped this process: ("interrupted", 130) for Ctrl-C, ("terminated",
+    143) for SIGTERM; the word to print and the exit code (128 + the signal)."""
+    signum = _state["signal"]
+    return ("terminated" if signum == signal.SIGTERM else "interrupted"), 128 + signum
+
+
+@contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """Within the block, SIGTERM (``kill PID``, a batch scheduler's stop) stops this process
+    as Ctrl-C does: the match in flight is given up, every finished one is kept."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _sigint)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def set_heartbeat(beat: Any) -> None:
+    """Where a worker process records which team is in a call since when (``beat[0]``: 0 none,
+    1 defender, 2 attacker; ``beat[1]``: monotonic start), for the tournament's watchdog."""
+    _heartbeat[0] = beat
+
+
+TEAM_CODES = {Team.DEFENDER: 1, Team.ATTACKER: 2}
+_SIGINT, _SIGALRM = int(signal.SIGINT), int(signal.SIGALRM)
+
+
+class Clock:
+    """Per-call time limit in this process: SIGALRM where signals allow (POSIX main thread);
+    elsewhere the limit is checked after the call returns."""
+
+    def __init__(self, seconds: float | None, budget: float | None = MATCH_BUDGET) -> None:
+        self.seconds = seconds
+        self.budget = budget
+        """Seconds each strategy may think over the whole match."""
+        main = threading.current_thread() is threading.main_thread()
+        self.armed = seconds is not None and hasattr(signal, "setitimer") and main
+        self.catch_sigint = main and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        self.previous: dict[int, Any] = {}
+
+    def __enter__(self) -> Clock:
+        if self.armed:
+            self.previous[signal.SIGALRM] = signal.signal(signal.SIGALRM, _alarm)
+        if self.catch_sigint:
+            self.previous[signal.SIGINT] = signal.signal(signal.SIGINT, _sigint)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.armed:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+        for signum, handler in self.previous.items():
+            signal.signal(signum, handler)
+
+    @contextmanager
+    def limit(self):
+        """Run the block under the time limit (handlers re-armed: a strategy may have changed
+        them in its previous call)."""
+        # The C-level calls: signal.signal's enum conversions cost more than a baseline step.
+        if self.catch_sigint and _signal.getsignal(_SIGINT) is not _sigint:
+            _signal.signal(_SIGINT, _sigint)
+        if not self.armed:
+            yield
+            return
+        if _signal.getsignal(_SIGALRM) is not _alarm:
+            _signal.signal(_SIGALRM, _alarm)
+        _signal.pthread_sigmask(_signal.SIG_UNBLOCK, (_SIGALRM,))
+        signal.setitimer(signal.ITIMER_REAL, max(self.seconds, 1e-6))  # 0 would disarm it
+        try:
+            yield
+        finally:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+
+
+# -- answers --------------------------------------------------------------------------------------
+
+
+def jsonable(value: Any, depth: int = 0) -> Any:
+    """``value`` as plain JSON data: finite numbers (a non-finite float is None), short safe
+    strings (``tournament.text.clean``), lists and dicts of them; anything else, and
+    anything nested deeper than 8 levels, as a short safe text."""
+    if depth > 8:
+        return "..."
+    kind = type(value)
+    if kind is dict:
+        return {clean(k, MAX_FIGURE_TEXT): jsonable(v, depth + 1) for k, v in value.items()}
+    if kind in (list, tuple):
+        return [jsonable(v, depth + 1) for v in value]
+    if kind is np.ndarray:
+        return jsonable(value.tolist(), depth)
+    if isinstance(value, np.generic) and kind.__module__ == "numpy":
+        return jsonable(value.item(), depth)
+    if kind is float:
+        return value if math.isfinite(value) else None
+    if kind is bool or kind is int or value is None:
+        return value
+    if kind is str:
+        return clean(value, MAX_FIGURE_TEXT)
+    return clean(f"<{kind.__name__}>", MAX_FIGURE_TEXT)
+
+
+def read_answer(team: Team, result: Any) -> tuple[np.ndarray, dict[str, Any]]:
+    """A step's result as a plain array of destinations and JSON-ready figures. It runs the
+    strategy's objects' code (``__array__``, ``__iter__``, ``repr``), so call it under the
+    strategy's time limit."""
+    if isinstance(result, Decision):
+        dest, figures = result.destinations, jsonable(result.figures) if result.figures else {}
+    else:
+        dest, figures = result, {}
+    if not isinstance(figures, dict):
+        figures = {"figures": figures}
+    if figures:
+        size = len(json.dumps(figures))
+        if size > MAX_FIGURES:
+            raise StrategyFailed(team, "strategy_error", f"{team.value} reported figures of "
+                                 f"{size} bytes for one step (at most {MAX_FIGURES})")
+    try:
+        array = np.array(dest)
+    except Exception as exc:  # ragged, or an object numpy cannot read
+        raise StrategyFailed(team, "illegal_move", f"{team.value}: orders are not a sequence "
+                                                   f"of sector ids: {exc}") from None
+    if array.dtype == object or array.dtype.kind not in "biuf":
+        raise StrategyFailed(team, "illegal_move", f"{team.value}: destinations must be "
+                                                   f"sector ids: {_show(array.tolist())}")
+    return array, figures
+
+
+def read_script(team: Team, plan: Any, horizon: int, units: int) -> np.ndarray | None:
+    """A strategy's ``script`` as a read-only (horizon, units) int64 array, or None."""
+    if plan is None:
+        return None
+    try:
+        array = np.array(plan, dtype=np.float64)
+    except Exception as exc:
+        raise StrategyFailed(team, "strategy_error", f"{team.value}: script is not an array "
+                                                     f"of sector ids: {exc}") from None
+    if array.shape != (horizon, units) or not np.all(np.isfinite(array)) or np.any(
+            array != np.round(array)):
+        raise StrategyFailed(team, "strategy_error", f"{team.value}: script must be {horizon} x "
+                                                     f"{units} sector ids, got {_show(plan)}")
+    return readonly(array.astype(np.int64))
+
+
+def _show(value: Any, limit: int = 80) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _describe(team: Team, exc: BaseException, memory_limit: int | None = None) -> str:
+    tb = traceback.format_exception(type(exc), exc, exc.__traceback__)
+    where = "".join(tb[-3:]).rstrip()
+    if isinstance(exc, MemoryError) and memory_limit:
+        return (f"{team.value} ran out of memory (limit {memory_limit} MiB): "
+                f"{type(exc).__name__}: {exc}\n{where}")
+    return f"{team.value} raised {type(exc).__name__}: {exc}\n{where}"
+
+
+# -- seats ----------------------------------------------------------------------------------------
+
+
+class Seat:
+    """One team's strategy as an engine sees it."""
+
+    team: Team
+    label: str
+    granted: bool = False
+    failure: StrategyFailed | None = None
+    """A fault found while serving the other team (its oracle): raised after that call."""
+
+    def start(self, arena: Arena, rng: np.random.Generator,
+              oracle: Callable[[int], np.ndarray | None] | None) -> None:
+        """Make the strategy and call its ``start``; ``oracle`` (only when granted) gives the
+        enemy's next sectors."""
+        raise NotImplementedError
+
+    def step(self, obs: Observation) -> tuple[np.ndarray, dict[str, Any], float]:
+        """(destinations, figures, the strategy's own time) for one step."""
+        raise NotImplementedError
+
+    def script(self, obs: Observation, horizon: int) -> np.ndarray | None:
+        """The strategy's script for the next ``horizon`` steps from ``obs``, or None."""
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Release the strategy (and its process)."""
+
+    def check(self) -> None:
+        """Raise a fault recorded while serving the other team."""
+        if self.failure is not None:
+            raise self.failure
+
+
+class LocalSeat(Seat):
+    """The strategy plays in this process, each call under the clock."""
+
+    def __init__(self, recipe: Recipe, team: Team, clock: Clock) -> None:
+        self.recipe, self.team, self.label, self.clock = recipe, team, recipe.label, clock
+        self.granted = recipe.oracle
+        self.used = 0.0
+        self.strategy: Strategy | None = None
+
+    def _call(self, fn: Callable[[], Any]) -> tuple[Any, float]:
+        team, limit = self.team, self.clock.seconds
+        beat = _heartbeat[0]
+        t0 = time.perf_counter()
+        try:
+            if beat is not None:
+                beat[1], beat[0] = time.monotonic(), TEAM_CODES[team]
+            with self.clock.limit():
+                result = fn()
+        except StepTimeout:
+            raise StrategyFailed(team, "timeout",
+                                 f"{team.value} exceeded the time limit of {limit} s") from None
+        except StrategyFailed:
+            raise
+        except KeyboardInterrupt:
+            if user_interrupted():
+                raise
+            exc = KeyboardInterrupt("raised by the strategy")
+            raise StrategyFailed(team, "strategy_error", _describe(team, exc)) from None
+        except BaseException as exc:  # SystemExit, GeneratorExit, anything a strategy raises
+            raise StrategyFailed(team, "strategy_error", _describe(team, exc)) from None
+        finally:
+            if beat is not None:
+                beat[0] = 0
+        elapsed = time.perf_counter() - t0
+        if limit is not None and elapsed > limit:
+            raise StrategyFailed(team, "timeout", f"{team.value} took {elapsed:.3f} s, over "
+                                                  f"the time limit of {limit} s")
+        self.used += elapsed
+        if self.clock.budget is not None and self.used > self.clock.budget:
+            raise StrategyFailed(team, "timeout", f"{team.value} used up its thinking time "
+                                                  f"for the match ({self.clock.budget:g} s)")
+        return result, elapsed
+
+    def start(self, arena: Arena, rng: np.random.Generator,
+              oracle: Callable[[int], np.ndarray | None] | None) -> None:
+        """Make the strategy here and start it on a replica of the arena."""
+        def begin() -> Strategy:
+            strategy = self.recipe.make()
+            if oracle is not None:
+                strategy.enemy_script = oracle  # type: ignore[method-assign]
+            strategy.start(arena.replica(self.team.value), self.team, rng)
+            return strategy
+
+        self.strategy, _ = self._call(begin)
+
+    def step(self, obs: Observation) -> tuple[np.ndarray, dict[str, Any], float]:
+        """One ``step``, its answer read under the time limit too."""
+        assert self.strategy is not None
+        strategy, team = self.strategy, self.team
+        (dest, figures), elapsed = self._call(lambda: read_answer(team, strategy.step(obs)))
+        return dest, figures, elapsed
+
+    def script(self, obs: Observation, horizon: int) -> np.ndarray | None:
+        """The strategy's ``script``; a fault is kept for ``check`` (the caller is the other
+        team, whose code must not be able to swallow it)."""
+        if self.strategy is None or self.failure is not None:
+            return None
+        strategy, team = self.strategy, self.team
+        try:
+            plan, _ = self._call(lambda: read_script(team, strategy.script(obs, horizon),
+                                                     horizon, len(obs.own)))
+        except StrategyFailed as failure:
+            self.failure = failure
+            return None
+        return plan
+
+
+# -- the isolated seat ----------------------------------------------------------------------------
+
+
+def pack_observation(obs: Observation) -> bytes:
+    """An observation as flat int64 bytes: step, unit counts, then the six arrays."""
+    head = np.array([obs.step, len(obs.own), len(obs.enemy)], dtype=np.int64)
+    return np.concatenate([head, obs.own, obs.own_active, obs.enemy, obs.enemy_active,
+                           obs.enemy_prev, obs.own_prev]).astype(np.int64).tobytes()
+
+
+def unpack_observation(data: bytes) -> Observation:
+    """The inverse of ``pack_observation``."""
+    flat = np.frombuffer(data, dtype=np.int64)
+    step, n, m = (int(v) for v in flat[:3])
+    _, own, own_on, enemy, enemy_on, enemy_prev, own_prev = np.split(
+        flat, np.cumsum([3, n, n, m, m, m]))
+    return observe(step, own, own_on.astype(bool), enemy, enemy_on.astype(bool), enemy_prev,
+                   own_prev)
+
+
+def play_child(conn: Connection, recipe: Recipe, team: Team, request: dict[str, Any]) -> None:
+    """The body of an isolated strategy's process, a child of the sandbox's template that
+    has fenced itself (``tournament.play.sandbox``): make the strategy, start it on the arena the
+    request carries, answer the engine's calls. It reports nothing about itself that the
+    engine believes: the engine times it, checks its answers and decides how the match ended."""
+    if request.get("probe"):
+        matches = [(arena_from_fields(a), int(m)) for a, m in request["probe"]]
+        conn.send_bytes(json.dumps(_made(recipe, matches)).encode())
+        return
+    arena = arena_from_fields(request["arena"])
+    rng = np.random.default_rng(int(request["seed"]))
+    try:
+        def ask(horizon: int) -> np.ndarray | None:
+            conn.send_bytes(b"O" + json.dumps(int(horizon)).encode())
+            plan = json.loads(conn.recv_bytes()[1:])
+            return None if plan is None else readonly(np.array(plan, dtype=np.int64))
+
+        strategy = recipe.make()
+        if request.get("oracle"):
+            strategy.enemy_script = ask  # type: ignore[method-assign]
+        strategy.start(arena, team, rng)
+        conn.send_bytes(b"D{}")
+        while True:
+            msg = conn.recv_bytes()
+            kind = msg[:1]
+            if kind == b"S":
+                dest, figures = read_answer(team, strategy.step(unpack_observation(msg[1:])))
+                conn.send_bytes(b"D" + json.dumps({"d": jsonable(dest), "f": figures}).encode())
+            elif kind == b"C":
+                horizon = int(np.frombuffer(msg[1:9], dtype=np.int64)[0])
+                obs = unpack_observation(msg[9:])
+                plan = read_script(team, strategy.script(obs, horizon), horizon, len(obs.own))
+                conn.send_bytes(b"R" + json.dumps(jsonable(plan)).encode())
+            else:
+                break
+    except StrategyFailed as failure:
+        _send_failure(conn, failure.status, str(failure))
+    except BaseException as exc:
+        _send_failure(conn, "strategy_error", _describe(team, exc, request.get("memory_limit")))
+        raise
+
+
+def _send_failure(conn: Connection, status: str, message: str) -> None:
+    with suppress(BaseException):
+        conn.send_bytes(b"E" + json.dumps({"status": status, "message": message}).encode())
+
+
+class ProcessSeat(Seat):
+    """The strategy plays in a child of the sandbox's template (``tournament.play.sandbox``): a
+    process that never held match state, fenced as the machine allows, killed at the time
+    limit and when the match ends."""
+
+    def __init__(self, recipe: Recipe, team: Team, time_limit: float | None,
+                 memory_limit: int | None = DEFAULT_MEMORY_LIMIT, *,
+                 require_sandbox: bool = False, match_budget: float | None = MATCH_BUDGET
+                 ) -> None:
+        from tournament.play.sandbox import protections
+
+        if not hasattr(os, "fork") or not hasattr(socket, "send_fds"):
+            raise OSError("process isolation needs POSIX (os.fork and file descriptor passing)")
+        if require_sandbox and protections().level != "sandbox":
+            raise OSError("isolation 'sandbox' needs bubblewrap (Debian/Ubuntu package "
+                          "'bubblewrap'); missing: " + "; ".join(protections().missing))
+        self.recipe, self.team, self.label = recipe, team, recipe.label
+        self.granted = recipe.oracle
+        self.time_limit, self.memory_limit = time_limit, memory_limit
+        self.match_budget = match_budget
+        self.used = 0.0
+        self.handle: int | None = None
+        self.template: Any = None
+        self.reserved: socket.socket | None = None
+        self.conn: Connection | None = None
+        self.oracle: Callable[[int], np.ndarray | None] | None = None
+
+    def request(self, arena: Arena, rng: np.random.Generator, granted: bool
+                ) -> dict[str, Any]:
+        """What the template needs to make this seat's child."""
+        seed = rng.bit_generator.seed_seq.entropy  # type: ignore[attr-defined]
+        return {"spec": self.recipe.spec, "source": self.recipe.source,
+                "label": self.recipe.label, "team": self.team.value,
+                "arena": arena.replica(self.team.value).to_dict(), "seed": int(seed),
+                "oracle": granted, "memory_limit": self.memory_limit,
+                "cpu_limit": self.match_budget}
+
+    @staticmethod
+    def reserve(seats: Sequence[tuple[ProcessSeat, dict[str, Any]]]) -> None:
+        """Ask the template for the children of several seats in one exchange (a match's
+        two, while its spares are ready); a seat whose child could not be had fails when
+        it starts."""
+        from tournament.play.sandbox import SandboxError, expose_module, shared_template
+
+        try:
+            for seat, _ in seats:
+                if seat.recipe.source:
+                    expose_module(seat.recipe.source[0])
+            template = shared_template()
+            children = template.start_children([request for _, request in seats])
+        except (SandboxError, OSError):
+            return
+        for (seat, _), (sock, handle) in zip(seats, children, strict=True):
+            seat.template, seat.handle, seat.reserved = template, handle, sock
+
+    def start(self, arena: Arena, rng: np.random.Generator,
+              oracle: Callable[[int], np.ndarray | None] | None) -> None:
+        """Ask the template for a child (unless one is reserved); it makes the strategy and
+        starts it."""
+        from tournament.play.sandbox import SandboxError, expose_module, shared_template
+
+        sock = self.reserved
+        self.reserved = None
+        if sock is None:
+            try:
+                if self.recipe.source:
+                    expose_module(self.recipe.source[0])
+                self.template = shared_template()
+                sock, self.handle = self.template.start_child(
+                    self.request(arena, rng, oracle is not None))
+            except (SandboxError, OSError) as exc:
+                raise StrategyFailed(self.team, "crash", f"{self.team.value}'s sandbox could "
+                                     f"not start it: {exc}") from None
+        self.conn, self.oracle = Connection(sock.detach()), oracle
+        self.poller = select.poll()
+        self.poller.register(self.conn.fileno(), select.POLLIN | select.POLLHUP | select.POLLERR)
+        self._exchange(None)
+
+    def _fail(self, status: str, message: str) -> StrategyFailed:
+        self.close()
+        return StrategyFailed(self.team, status, message)
+
+    def _exchange(self, message: bytes | None) -> tuple[dict[str, Any] | list[Any] | None, float]:
+        """Send ``message`` (None: just wait) and wait for the answer under the time limit,
+        serving oracle requests on the way."""
+        assert self.conn is not None
+        team, limit = self.team, self.time_limit
+        t0 = time.perf_counter()
+        try:
+            if message is not None:
+                self.conn.send_bytes(message)
+            while True:
+                if not self._wait(t0, limit):
+                    raise self._fail("timeout", f"{team.value} exceeded the time limit of "
+                                                f"{limit} s (its process was killed)")
+                reply = self.conn.recv_bytes(MAX_MESSAGE)
+                kind, body = reply[:1], reply[1:]
+                if kind == b"O" and self.oracle is not None:
+                    plan = self.oracle(int(json.loads(body)))
+                    self.conn.send_bytes(b"R" + json.dumps(jsonable(plan)).encode())
+                    continue
+                data = json.loads(body)
+                if kind == b"E":
+                    # The child's word on how it failed is a claim: the status is one of the
+                    # faults it may own, never a better one.
+                    status = data.get("status") if isinstance(data, dict) else None
+                    status = status if status in ("illegal_move", "strategy_error") else (
+                        "strategy_error")
+                    raise self._fail(status, clean(data.get("message", "") if isinstance(
+                        data, dict) else "", MAX_TEXT))
+                if kind in (b"D", b"R"):
+                    elapsed = time.perf_counter() - t0
+                    self.used += elapsed
+                    if self.match_budget is not None and self.used > self.match_budget:
+                        raise self._fail("timeout", f"{team.value} used up its thinking time "
+                                         f"for the match ({self.match_budget:g} s)")
+                    return data, elapsed
+                raise self._fail("strategy_error", f"{team.value}: unexpected message from "
+                                                   "its process")
+        except StrategyFailed:
+            raise
+        except (EOFError, OSError, ValueError, KeyError, TypeError, AttributeError,
+                RecursionError) as exc:
+            if isinstance(exc, OSError) and "bad message length" in str(exc):
+                raise self._fail("strategy_error", f"{team.value} sent a message over "
+                                                   f"{MAX_MESSAGE} bytes") from None
+            raise self._fail("crash", f"{team.value}'s process died ({self._death()})"
+                             ) from None
+
+    def _wait(self, t0: float, limit: float | None) -> bool:
+        """Wait for a message until ``t0 + limit``: a short spin first (most answers come
+        within a fraction of a millisecond, and waking up costs more), then blocking."""
+        spin_until = time.perf_counter() + SPIN
+        while time.perf_counter() < spin_until:
+            if self.poller.poll(0):
+                return True
+        if limit is None:
+            return bool(self.poller.poll())
+        left = limit - (time.perf_counter() - t0)
+        return left > 0 and bool(self.poller.poll(max(1, math.ceil(left * 1000))))
+
+    def _death(self) -> str:
+        """How the strategy's process ended, as far as the engine can tell."""
+        self.close()
+        return "it closed its connection or was killed"
+
+    def step(self, obs: Observation) -> tuple[np.ndarray, dict[str, Any], float]:
+        """Send a copy of the observation; read back the decision (plain JSON)."""
+        if self.conn is None:
+            raise StrategyFailed(self.team, "crash", f"{self.team.value}'s process is gone")
+        data, elapsed = self._exchange(b"S" + pack_observation(obs))
+        if not isinstance(data, dict) or not isinstance(data.get("f", {}), dict):
+            raise self._fail("strategy_error", f"{self.team.value}: malformed answer")
+        if data.get("f") and len(json.dumps(data["f"])) > MAX_FIGURES:
+            raise self._fail("strategy_error", f"{self.team.value} reported figures over "
+                                               f"{MAX_FIGURES} bytes for one step")
+        try:
+            dest = np.array(data.get("d"))
+        except ValueError as exc:
+            raise StrategyFailed(self.team, "illegal_move", f"{self.team.value}: orders are "
+                                 f"not a sequence of sector ids: {exc}") from None
+        data_f = data.get("f") or {}
+        return dest, data_f, elapsed
+
+    def script(self, obs: Observation, horizon: int) -> np.ndarray | None:
+        """Ask the strategy's process for its script; a fault is kept for ``check``."""
+        if self.conn is None or self.failure is not None:
+            return None
+        head = np.array([horizon], dtype=np.int64).tobytes()
+        try:
+            plan, _ = self._exchange(b"C" + head + pack_observation(obs))
+            return read_script(self.team, plan, horizon, len(obs.own))
+        except StrategyFailed as failure:
+            self.failure = failure
+            return None
+
+    def close(self) -> None:
+        """Kill the strategy's process and every process it started."""
+        if self.reserved is not None:
+            self.reserved.close()
+            self.reserved = None
+        if self.conn is not None:
+            self.conn.close()
+            self.conn = None
+        if self.handle is not None and self.template is not None:
+            self.template.kill(self.handle)
+            self.handle = None
+
+
+def make_seat(recipe: Recipe, team: Team, isolation: str, clock: Clock,
+              memory_limit: int | None = DEFAULT_MEMORY_LIMIT) -> Seat:
+    """The seat ``recipe`` plays in under ``isolation``."""
+    if isolation not in ISOLATIONS:
+        raise ValueError(f"isolation must be one of {', '.join(ISOLATIONS)}, not {isolation!r}")
+    if isolation == "sandbox" and recipe.spec is None and recipe.source is None:
+        raise ValueError(f"isolation 'sandbox' plays strategies made from a spec; "
+                         f"{recipe.label!r} was handed over as an object")
+    if recipe.isolated(isolation):
+        return ProcessSeat(recipe, team, clock.seconds, memory_limit,
+                           require_sandbox=isolation == "sandbox", match_budget=clock.budget)
+    return LocalSeat(recipe, team, clock)
+
+
+def _made(recipe: Recipe, matches: Sequence[tuple[Arena, int]]) -> str | None:
+    """Why the recipe's strategy cannot play (cannot be made, reads an ungranted oracle, or
+    refuses one of the (arena, max_steps) it is to play)."""
+    from tournament.errors import TournamentError
+
+    try:
+        strategy = recipe.make()
+        reads = bool(strategy.uses_oracle)
+        for arena, max_steps in matches:
+            fault = strategy.check_arena(arena.replica(), max_steps)
+            if fault:
+                return f"strategy {recipe.label!r}: {fault}"
+    except TournamentError as exc:
+        return str(exc)
+    except BaseException as exc:
+        return f"strategy {recipe.label!r}: making it raised {type(exc).__name__}: {exc}"
+    if reads and not recipe.oracle:
+        return (f"strategy {recipe.label!r} reads the enemy's script (an oracle predictor): "
+                "grant it with oracle=true")
+    return None
+
+
+def probe(recipe: Recipe, isolation: str, matches: Sequence[tuple[Arena, int]] = (),
+          timeout: float = 60.0) -> str | None:
+    """Make the strategy once, as it will be made for play (under isolation: in a throwaway
+    process, so its constructor never runs here), and ask it about the (arena, max_steps)
+    it is to play; the fault, or None."""
+    if not recipe.isolated(isolation):
+        return _made(recipe, matches)
+    from tournament.play.sandbox import SandboxError, expose_module, shared_template
+
+    if recipe.source:
+        expose_module(recipe.source[0])
+    request = {"spec": recipe.spec, "source": recipe.source, "label": recipe.label,
+               "team": None, "probe": [
+        (arena.replica().to_dict(), max_steps) for arena, max_steps in matches],
+        "memory_limit": DEFAULT_MEMORY_LIMIT, "cpu_limit": timeout}
+    try:
+        sock, handle = shared_template().start_child(request)
+    except (SandboxError, OSError) as exc:
+        return f"strategy {recipe.label!r}: the sandbox could not start it: {exc}"
+    conn = Connection(sock.detach())
+    try:
+        if not conn.poll(timeout):
+            return f"strategy {recipe.label!r}: making it took more than {timeout:.0f} s"
+        answer = json.loads(conn.recv_bytes(MAX_MESSAGE))
+        return None if answer is None else clean(answer)
+    except (EOFError, OSError, ValueError):
+        return f"strategy {recipe.label!r}: making it ended its process"
+    finally:
+        conn.close()
+        shared_template().kill(handle)

@@ -1,0 +1,122 @@
+"""The strategy interface: what every planner, built-in or plugin, implements."""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, ClassVar, NamedTuple
+
+import numpy as np
+
+from tournament.game.arena import Arena
+from tournament.params import Configurable
+from tournament.sealed import readonly
+
+
+class Team(enum.StrEnum):
+    """The two sides of a match."""
+
+    DEFENDER = "defender"
+    ATTACKER = "attacker"
+
+    @property
+    def enemy(self) -> Team:
+        """The other team."""
+        return Team.ATTACKER if self is Team.DEFENDER else Team.DEFENDER
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What a strategy is told at the start of each step (arrays are read-only)."""
+
+    step: int
+    """Steps played so far (0 on the first call)."""
+    own: np.ndarray
+    """Sector of each own unit, in unit order."""
+    own_active: np.ndarray
+    """Which own units are still active (defenders always are)."""
+    enemy: np.ndarray
+    """Sector of each enemy unit."""
+    enemy_active: np.ndarray
+    """Which enemy units are still active."""
+    enemy_prev: np.ndarray
+    """Sector of each enemy unit one step earlier (equal to ``enemy`` on the first step)."""
+    own_prev: np.ndarray
+    """Sector of each own unit one step earlier (equal to ``own`` on the first step)."""
+
+
+def observe(step: int, own: np.ndarray, own_active: np.ndarray, enemy: np.ndarray,
+            enemy_active: np.ndarray, enemy_prev: np.ndarray, own_prev: np.ndarray
+            ) -> Observation:
+    """An observation whose arrays are read-only copies of the team's own (views of two
+    sealed buffers: positions and flags)."""
+    n, m = len(own), len(enemy)
+    sectors = readonly(np.concatenate([own, enemy, enemy_prev, own_prev]).astype(np.int64))
+    flags = readonly(np.concatenate([own_active, enemy_active]).astype(bool))
+    return Observation(step, sectors[:n], flags[:n], sectors[n:n + m], flags[n:],
+                       sectors[n + m:n + 2 * m], sectors[n + 2 * m:])
+
+
+class Decision(NamedTuple):
+    """A strategy's answer to one step: a destination per own unit and optional figures."""
+
+    destinations: Sequence[int] | np.ndarray
+    """One destination sector per own unit, in unit order; entries of inactive units are ignored."""
+    figures: dict[str, Any] | None = None
+    """Whatever the strategy reports about its step (LP build/solve time, LP size, ...)."""
+
+
+class Strategy(Configurable):
+    """Base class of every strategy.
+
+    A subclass sets ``name`` (how tournaments and the command line call it), ``teams`` (the
+    sides it can play) and a docstring whose first line describes it. Its parameters are the
+    keyword arguments of ``__init__``, each with a type annotation and a default; a
+    ``Parameters:`` section of the class docstring (``name: text`` lines) documents them.
+
+    In a match the engine calls ``start`` once and then ``step`` once per step.
+    """
+
+    teams: ClassVar[tuple[Team, ...]] = (Team.DEFENDER, Team.ATTACKER)
+    runs_user_code: ClassVar[bool] = False
+    """True for a built-in strategy that runs code it is given (``policy``): under
+    ``isolation = auto`` it then plays in a process of its own, like a plugin strategy."""
+
+    arena: Arena
+    team: Team
+    rng: np.random.Generator
+
+    def start(self, arena: Arena, team: Team, rng: np.random.Generator) -> None:
+        """Called once before the first step; the default keeps the three on ``self``."""
+        self.arena = arena
+        self.team = team
+        self.rng = rng
+
+    def step(self, obs: Observation) -> Decision | Sequence[int] | np.ndarray:
+        """Return a destination per own unit (or a ``Decision`` carrying figures too)."""
+        raise NotImplementedError
+
+    def script(self, obs: Observation, horizon: int) -> np.ndarray | None:
+        """The sectors own units will take over the next ``horizon`` steps, if scripted.
+
+        Shape (horizon, units). Strategies that follow a script (scripted paths, drones)
+        return it; planners return None. The engine hands it to the enemy only where the
+        tournament grants the enemy the oracle (``oracle = true``); nothing else reads it.
+        """
+        return None
+
+    def enemy_script(self, horizon: int) -> np.ndarray | None:
+        """The enemy's ``script`` for the next ``horizon`` steps: set by the engine only when
+        this strategy is granted the oracle; None otherwise."""
+        return None
+
+    def check_arena(self, arena: Arena, max_steps: int) -> str | None:
+        """Why this variant cannot play matches of ``max_steps`` on ``arena`` (None: it can);
+        asked before a tournament's first match."""
+        return None
+
+    @property
+    def uses_oracle(self) -> bool:
+        """Whether this variant reads ``enemy_script`` (then it needs the oracle grant)."""
+        return False

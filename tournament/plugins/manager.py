@@ -1,0 +1,189 @@
+"""The plugin manager: built-in plugins and installed ones (entry-point group ``tournament``)."""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import os
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from types import ModuleType
+
+import pluggy
+
+from tournament.errors import RegistrationError
+from tournament.plugins import hookspecs
+from tournament.plugins.registry import ArenaRegistry, PredictorRegistry, Registry, StrategyRegistry
+
+ENTRY_POINT_GROUP = "tournament"
+DISABLE_AUTOLOAD_ENV = "TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD"
+"""Set to a non-empty value to skip plugins installed by entry point (the tests do)."""
+
+PLUGINS_ENV = "TOURNAMENT_PLUGINS"
+"""Comma-separated plugins to register in every process, workers included (like pytest's
+PYTEST_PLUGINS): modules on the Python path, or paths to ``.py`` files (the one-file route:
+``TOURNAMENT_PLUGINS=hold.py``). How tests and scripts add plugins without installing them."""
+
+DEFAULT_PLUGINS = ("tournament.strategies.plugin", "tournament.arenas")
+
+_pm: pluggy.PluginManager | None = None
+
+
+def get_plugin_manager() -> pluggy.PluginManager:
+    """The process-wide plugin manager, created with the built-ins on first use."""
+    global _pm
+    if _pm is None:
+        pm = pluggy.PluginManager(ENTRY_POINT_GROUP)
+        pm.add_hookspecs(hookspecs)
+        for name in DEFAULT_PLUGINS:
+            pm.register(importlib.import_module(name), name=name)
+        for name in filter(None, (m.strip() for m in os.environ.get(PLUGINS_ENV, "").split(","))):
+            try:
+                module = _import_plugin(name)
+            except ImportError as exc:
+                raise RegistrationError(f"${PLUGINS_ENV}: cannot import {name!r}: {exc}"
+                                        ) from None
+            except Exception as exc:  # the module itself failed as it was imported
+                raise RegistrationError(f"${PLUGINS_ENV}: importing {name!r} failed: "
+                                        f"{type(exc).__name__}: {exc}") from None
+            try:
+                pm.register(module, name=name)
+            except pluggy.PluginValidationError as exc:
+                raise RegistrationError(f"${PLUGINS_ENV}: {exc}") from None
+        if not os.environ.get(DISABLE_AUTOLOAD_ENV):
+            try:
+                pm.load_setuptools_entrypoints(ENTRY_POINT_GROUP)
+            except Exception as exc:  # a broken installed plugin: say which, and the way out
+                raise RegistrationError(
+                    f"an installed plugin (entry point group {ENTRY_POINT_GROUP!r}) failed to "
+                    f"load: {type(exc).__name__}: {exc} (set {DISABLE_AUTOLOAD_ENV}=1 to run "
+                    "without installed plugins)") from None
+        _pm = pm
+    return _pm
+
+
+def _import_plugin(name: str) -> ModuleType:
+    """A plugin module of ``$TOURNAMENT_PLUGINS``: a ``.py`` file by its path (imported as a
+    module named after the file), else a module on the Python path."""
+    if not name.endswith(".py"):
+        return importlib.import_module(name)
+    path = Path(name).expanduser().resolve()
+    if not path.is_file():
+        raise ImportError(f"no such file: {path}")
+    known = sys.modules.get(path.stem)
+    if known is not None:
+        if Path(getattr(known, "__file__", "") or "").resolve() == path:
+            return known
+        raise ImportError(f"a module called {path.stem!r} is imported already (from "
+                          f"{getattr(known, '__file__', None) or 'built in'}); rename the file")
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    if spec is None or spec.loader is None:
+        raise ImportError(f"{path} cannot be imported as a module")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[path.stem] = module  # so that its classes pickle and worker processes find it
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[path.stem]
+        raise
+    return module
+
+
+def _collect(hook_name: str, registry: Registry, pm: pluggy.PluginManager | None) -> Registry:
+    pm = pm or get_plugin_manager()
+    hook = getattr(pm.hook, hook_name)
+    # Each implementation gets a register bound to its plugin's name, so a duplicate names both.
+    # pluggy calls implementations last-registered first; keep its order.
+    for impl in reversed(hook.get_hookimpls()):
+        try:
+            impl.function(register=registry.registrar(impl.plugin_name))
+        except RegistrationError:
+            raise
+        except Exception as exc:
+            raise RegistrationError(
+                f"plugin {impl.plugin_name!r} failed in {hook_name}: {type(exc).__name__}: {exc}"
+            ) from exc
+    return registry
+
+
+def strategy_registry(pm: pluggy.PluginManager | None = None) -> StrategyRegistry:
+    """Every registered strategy, from built-ins and plugins."""
+    registry = _collect("register_strategies", StrategyRegistry(), pm)
+    assert isinstance(registry, StrategyRegistry)
+    registry.foreign_parts = _foreign_predictors(predictor_registry(pm))
+    return registry
+
+
+def _foreign_predictors(predictors: PredictorRegistry) -> frozenset[str]:
+    """The names of the predictors plugins registered (not the tool's own)."""
+    return frozenset(name for name in predictors.names()
+                     if predictors.entry(name).plugin not in DEFAULT_PLUGINS)
+
+
+def arena_registry(pm: pluggy.PluginManager | None = None) -> ArenaRegistry:
+    """Every registered arena, from built-ins and plugins."""
+    registry = _collect("register_arenas", ArenaRegistry(), pm)
+    assert isinstance(registry, ArenaRegistry)
+    return registry
+
+
+def predictor_registry(pm: pluggy.PluginManager | None = None) -> PredictorRegistry:
+    """Every registered enemy predictor, from built-ins and plugins."""
+    registry = _collect("register_predictors", PredictorRegistry(), pm)
+    assert isinstance(registry, PredictorRegistry)
+    return registry
+
+
+def shared_strategy_registry() -> StrategyRegistry:
+    """``strategy_registry()`` of the process's plugin manager, kept until its plugins
+    change (``_shared_registry``)."""
+    registry = _shared_registry("register_strategies", StrategyRegistry)
+    assert isinstance(registry, StrategyRegistry)
+    registry.foreign_parts = _foreign_predictors(shared_predictor_registry())
+    return registry
+
+
+def shared_arena_registry() -> ArenaRegistry:
+    """``arena_registry()`` of the process's plugin manager, kept until its plugins change."""
+    registry = _shared_registry("register_arenas", ArenaRegistry)
+    assert isinstance(registry, ArenaRegistry)
+    return registry
+
+
+def shared_predictor_registry() -> PredictorRegistry:
+    """``predictor_registry()`` of the process's plugin manager, kept until its plugins
+    change: strategies that make predictors make them every match."""
+    registry = _shared_registry("register_predictors", PredictorRegistry)
+    assert isinstance(registry, PredictorRegistry)
+    return registry
+
+
+_SHARED: dict[str, tuple[pluggy.PluginManager, list[tuple[str, object]], Registry]] = {}
+
+
+def _shared_registry(hook_name: str, make: Callable[[], Registry]) -> Registry:
+    """One registry per hook for the process, made again when the plugin manager or any of
+    its plugins changes (reading the hooks costs a few milliseconds, and a tournament's
+    workers look up strategies and predictors every match). Callers look up and create;
+    they never register into it."""
+    pm = get_plugin_manager()
+    plugins = pm.list_name_plugin()
+    known = _SHARED.get(hook_name)
+    if (known is not None and known[0] is pm and len(known[1]) == len(plugins)
+            and all(a == c and b is d for (a, b), (c, d) in zip(known[1], plugins, strict=True))):
+        return known[2]
+    registry = _collect(hook_name, make(), pm)
+    _SHARED[hook_name] = (pm, plugins, registry)
+    return registry
+
+
+def plugin_distributions(pm: pluggy.PluginManager | None = None) -> dict[str, str]:
+    """Plugin name -> "distribution version" for plugins installed by entry point."""
+    pm = pm or get_plugin_manager()
+    out = {}
+    for plugin, dist in pm.list_plugin_distinfo():
+        name = pm.get_name(plugin)
+        if name:
+            out[name] = f"{dist.project_name} {dist.version}"
+    return out

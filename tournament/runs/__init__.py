@@ -1,0 +1,1 @@
+"""Runs: tournament files, the runner, the results store, summaries, leagues."""

@@ -1,0 +1,669 @@
+"""A league: rank a population of defenders and attackers too large to play in full.
+
+The league plays the matches that decide the ranking, not all of them, in the spirit of
+ResponseGraphUCB (Rowland et al., "Multiagent Evaluation under Incomplete Information",
+NeurIPS 2019) and of racing: from what it has measured it chooses which pairings and seeds
+to play next, in batches, until the ranking it is asked to settle is settled with the stated
+confidence or the budget of matches is spent.
+
+What it measures, per pairing (defender, attacker): the number of matches played and the sum
+of their infiltrations (sufficient statistics, and one bit per sample: memory stays flat in
+the number of matches stored), over the pairing's samples, every (arena, seed index) of the
+configuration taken in a fixed order (seed index 0 on every arena, then 1, ...), so that
+pairings are compared on the same seeds (common random numbers) and a pairing played on every
+sample is known exactly, as the full round robin knows it. What it is uncertain of is the
+round robin's mean of each pairing: its measured matches are known, its others are drawn
+(beta-binomial: each attacker of a match gets in with a chance from an additive model,
+pairing plus how hard the seed is for the attacker and for the defender against the
+opponents that measured it, fitted by backfitting; each draw has its own seed effects, so
+pairings that share an unmeasured seed err together), so a pairing that let no attacker in
+so far is not taken for one that never will.
+
+What it settles (``targets``), each judged on ``draws`` payoff matrices drawn from that
+uncertainty: ``nash``, each strategy's membership of the support of the meta-game's Nash
+equilibrium (``tournament.runs.metagame.nash``); ``top``, each strategy's membership of its team's
+top ``top`` of the leaderboard (mean infiltrations over every opponent); ``alpharank``, of the
+top ``top`` by alpha-rank mass. A strategy is settled when it is in (or out) in at least
+``confidence`` of the draws; the ranking is, when every strategy is and the whole answer holds
+in at least that share of the draws. The next batch goes to the pairings whose uncertainty
+most matters to what is not settled: a defender's pairings with the attackers of the
+equilibrium (weighted by their weight), an attacker's with the equilibrium's defenders, every
+pairing of a strategy whose top place is open, each by how much one more match would narrow
+it (a settled place keeps ``RECHECK`` of the weight of an open one).
+
+Every match is an ordinary stored match of the league's run: a match the database holds under
+the same identity is reused, and any run or league reuses the league's.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from tournament.choices import LEAGUE_TARGETS
+from tournament.errors import SpecError
+from tournament.runs.config import TournamentConfig
+from tournament.runs.store import Run, Store
+
+TARGETS = LEAGUE_TARGETS
+"""What a league can settle."""
+DEFAULT_TARGETS = ("nash", "top")
+PRIOR_TRIALS = 2.0
+"""Attacker-trials the prior of a pairing's chance (from its defender's and attacker's
+effects) weighs as."""
+SEED_ROUNDS = 4
+"""Backfitting rounds of ``Stats._seed_model``."""
+SEED_PRIOR = 1.0
+"""Pairings a seed's excess (``Stats.seed_shift``) is shrunk towards 0 by."""
+PRIOR_FLOOR = 0.02
+"""Least (and 1 - most) prior chance an attacker gets in: no pairing is taken for sure
+before it is measured."""
+RECHECK = 0.05
+"""The weight a settled place keeps in the schedule (an open one's is up to 1)."""
+LOOKAHEAD = 16
+"""Most matches one pairing gets in a batch."""
+ALPHARANK_DRAWS = 8
+"""Most draws alpha-rank is solved on per assessment (a solve is dense in profiles)."""
+
+
+@dataclass(frozen=True)
+class LeagueOptions:
+    """How a league plays: its budget, batches and what it settles with what confidence."""
+
+    budget: int | None = None
+    """Matches the league may use (played or reused); None: as many as the full round
+    robin."""
+    batch: int = 256
+    """Matches chosen at a time (between two assessments)."""
+    targets: tuple[str, ...] = DEFAULT_TARGETS
+    top: int = 5
+    weight_tolerance: float = 0.0
+    """``nash``: a strategy's place is settled only with its equilibrium weight within this
+    of the point estimate's in the share of draws (0: its support membership alone)."""
+    confidence: float = 0.95
+    draws: int = 64
+    seed: int = 0
+    """Seed of the draws and of the first pass's order (not of any match)."""
+
+    def check(self) -> None:
+        """Refuse options that cannot work, naming the option."""
+        if self.budget is not None and self.budget < 1:
+            raise SpecError(f"budget: must be at least 1 match, not {self.budget}")
+        if self.batch < 1:
+            raise SpecError(f"batch: must be at least 1 match, not {self.batch}")
+        if not self.targets or any(t not in TARGETS for t in self.targets):
+            raise SpecError(f"target: must be among {', '.join(TARGETS)}, not "
+                            f"{', '.join(self.targets) or 'none'}")
+        if not 0.5 < self.confidence < 1.0:
+            raise SpecError(f"confidence: must be above 0.5 and below 1, not {self.confidence}")
+        if not 0.0 <= self.weight_tolerance < 1.0:
+            raise SpecError(f"weight tolerance: must be from 0 to below 1, not "
+                            f"{self.weight_tolerance}")
+        if self.top < 1:
+            raise SpecError(f"top: must be at least 1, not {self.top}")
+        if self.draws < 4:
+            raise SpecError(f"draws: must be at least 4, not {self.draws}")
+
+
+class Stats:
+    """Per pairing: matches measured and the sum of their infiltrations, and which of its
+    ``samples`` ((arena, seed index) pairs) are measured."""
+
+    def __init__(self, n_defenders: int, n_attackers: int, samples: int, top_value: float
+                 ) -> None:
+        shape = (n_defenders, n_attackers)
+        self.n = np.zeros(shape, dtype=np.int64)
+        self.s1 = np.zeros(shape)
+        self.played = np.zeros((*shape, samples), dtype=bool)
+        self.by_attacker = np.zeros((n_attackers, samples))
+        """Per attacker and sample, the infiltrations of its measured matches (summed over
+        defenders): with ``played``, what shows how hard a seed is for it."""
+        self.by_defender = np.zeros((n_defenders, samples))
+        self.samples = samples
+        self.top_value = float(top_value)
+        """The largest payoff of a match (the most attackers of an arena)."""
+
+    def add(self, d: int, a: int, sample: int, value: float) -> None:
+        """One match's infiltrations (a sample measured twice counts once)."""
+        if self.played[d, a, sample]:
+            return
+        self.played[d, a, sample] = True
+        self.n[d, a] += 1
+        self.s1[d, a] += value
+        self.by_attacker[a, sample] += value
+        self.by_defender[d, sample] += value
+
+    @property
+    def used(self) -> int:
+        """Matches measured."""
+        return int(self.n.sum())
+
+    def next_samples(self, d: int, a: int, count: int) -> list[int]:
+        """The pairing's first ``count`` samples not measured yet."""
+        return np.flatnonzero(~self.played[d, a])[:count].tolist()
+
+    def _prior(self) -> np.ndarray:
+        """Each pairing's chance before it is measured: its defender's and attacker's
+        effects, fitted on the pairings measured."""
+        mean = self.s1 / np.maximum(self.n, 1)
+        return np.clip(_additive_prior(mean, self.n > 0) / self.top_value, PRIOR_FLOOR,
+                       1 - PRIOR_FLOOR)
+
+    def _posterior(self, extra: np.ndarray | int = 0) -> tuple[np.ndarray, ...]:
+        """Each pairing's beta posterior (alpha, beta) of an attacker's chance to get in,
+        and the attacker-trials left to measure; with ``extra`` more matches measured at the
+        posterior's rate (``extra`` broadcasts over a trailing axis)."""
+        units = self.top_value
+        n = self.n.astype(np.float64)
+        prior = self._prior()
+        alpha = PRIOR_TRIALS * prior + self.s1
+        beta = PRIOR_TRIALS * (1 - prior) + units * n - self.s1
+        if np.ndim(extra):
+            rate = (alpha / (alpha + beta))[..., None]
+            more = np.minimum(extra, (self.samples - self.n)[..., None]) * units
+            alpha, beta = alpha[..., None] + more * rate, beta[..., None] + more * (1 - rate)
+            n = n[..., None] + more / units
+        return alpha, beta, units * (self.samples - n)
+
+    def _seed_model(self, prior: np.ndarray) -> tuple[np.ndarray, ...]:
+        """An additive model of an attacker's chance to get in, fitted by backfitting on the
+        measured samples: pairing + seed-for-the-attacker + seed-for-the-defender (common
+        random numbers make a seed hard or easy for a strategy against every opponent), each
+        shrunk (the pairing towards ``prior`` by ``PRIOR_TRIALS`` attackers, a seed's effects
+        towards 0 by ``SEED_PRIOR`` pairings). Returns the pairing effects, each seed effect
+        with its spread, and the share of each pairing's samples it has not measured."""
+        measured = self.played.astype(np.float64)
+        y_a, y_d, y = self.by_attacker / self.top_value, self.by_defender / self.top_value, \
+            self.s1 / self.top_value
+        count_a, count_d = measured.sum(axis=0), measured.sum(axis=1)
+        k = PRIOR_TRIALS / self.top_value
+        seed_a, seed_d = np.zeros_like(y_a), np.zeros_like(y_d)
+        for _ in range(SEED_ROUNDS):
+            seen = (np.einsum("das,as->da", measured, seed_a)
+                    + np.einsum("das,ds->da", measured, seed_d))
+            pairing = (y - seen + k * prior) / (self.n + k)
+            seed_a = (y_a - np.einsum("das,da->as", measured, pairing)
+                      - np.einsum("das,ds->as", measured, seed_d)) / (count_a + SEED_PRIOR)
+            seed_d = (y_d - np.einsum("das,da->ds", measured, pairing)
+                      - np.einsum("das,as->ds", measured, seed_a)) / (count_d + SEED_PRIOR)
+        out = [pairing]
+        for effect, count in ((seed_a, count_a), (seed_d, count_d)):
+            solid = count >= 3
+            spread = float(effect[solid].var()) if solid.sum() > 1 else 0.05
+            out += [effect, np.sqrt(max(spread, 1e-3) * SEED_PRIOR / (count + SEED_PRIOR))]
+        left = 1.0 - measured
+        return (*out, left / np.maximum(left.sum(axis=2, keepdims=True), 1.0))
+
+    def estimate(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each pairing's expected mean over all its samples (the round robin's mean: exact
+        once every sample is measured) and the standard deviation of that mean."""
+        alpha, beta, left = self._posterior()
+        pairing, seed_a, _, seed_d, _, share = self._seed_model(self._prior())
+        shift = (np.einsum("das,as->da", share, seed_a)
+                 + np.einsum("das,ds->da", share, seed_d))
+        chance = np.clip(pairing + shift, 0.0, 1.0)
+        return ((self.s1 + left * chance) / self.samples,
+                _beta_binomial_sd(alpha, beta, left) / self.samples)
+
+    def se_after(self, extra: np.ndarray) -> np.ndarray:
+        """The standard deviation each pairing's mean would have with ``extra`` more
+        matches (a trailing axis)."""
+        return _beta_binomial_sd(*self._posterior(extra)) / self.samples
+
+    def draw(self, rng: np.random.Generator, count: int) -> np.ndarray:
+        """``count`` payoff matrices drawn from the posterior: each pairing's matches not
+        measured yet drawn (beta-binomial), its measured ones as they are."""
+        alpha, beta, left = self._posterior()
+        pairing, seed_a, spread_a, seed_d, spread_d, share = self._seed_model(self._prior())
+        # each draw its own seed effects: the pairings sharing a seed err together
+        seeds_a = seed_a + spread_a * rng.standard_normal((count, *seed_a.shape))
+        seeds_d = seed_d + spread_d * rng.standard_normal((count, *seed_d.shape))
+        shift = (np.einsum("das,nas->nda", share, seeds_a)
+                 + np.einsum("das,nds->nda", share, seeds_d))
+        spread = rng.beta(alpha, beta, size=(count, *alpha.shape)) - alpha / (alpha + beta)
+        chance = np.clip(pairing + spread + shift, 0.0, 1.0)
+        rest = rng.binomial(np.round(left).astype(np.int64), chance)
+        return (self.s1 + rest) / self.samples
+
+
+def _beta_binomial_sd(alpha: np.ndarray, beta: np.ndarray, trials: np.ndarray) -> np.ndarray:
+    total = alpha + beta
+    return np.sqrt(trials * alpha * beta * (total + trials) / (total ** 2 * (total + 1)))
+
+
+def _additive_prior(mean: np.ndarray, seen: np.ndarray) -> np.ndarray:
+    """A prediction of every pairing from its defender's and attacker's effects, fitted on
+    the pairings seen."""
+    if not seen.any():
+        return np.full(mean.shape, 0.5)
+    grand = mean[seen].mean()
+    counts_d, counts_a = seen.sum(axis=1), seen.sum(axis=0)
+    rows = np.divide((mean * seen).sum(axis=1), counts_d, out=np.full(len(mean), grand),
+                     where=counts_d > 0) - grand
+    cols = np.divide((mean * seen).sum(axis=0), counts_a, out=np.full(mean.shape[1], grand),
+                     where=counts_a > 0) - grand
+    return grand + rows[:, None] + cols[None, :]
+
+
+# -- what the ranking is ---------------------------------------------------------------------
+
+
+def ranking(payoff: np.ndarray, top: int, targets: Sequence[str] = TARGETS) -> dict[str, Any]:
+    """The answer a payoff matrix (defenders x attackers, mean infiltrations) gives: the
+    Nash support of each team (indices), each team's top ``top`` of the leaderboard, and
+    (if asked) of alpha-rank. Ties go to the strategy listed first."""
+    from tournament.runs.metagame import alpha_rank, nash
+
+    out: dict[str, Any] = {}
+    if "nash" in targets:
+        value, x, y = nash(payoff)
+        out["nash"] = {"value": value, "defenders": x, "attackers": y}
+    scores_d, scores_a = payoff.mean(axis=1), payoff.mean(axis=0)
+    out["scores"] = {"defenders": scores_d, "attackers": scores_a}
+    out["top"] = {"defenders": _top(scores_d, top), "attackers": _top(-scores_a, top)}
+    if "alpharank" in targets:
+        mass_d, mass_a = alpha_rank(payoff)
+        out["alpharank"] = {"defenders": _top(-mass_d, top), "attackers": _top(-mass_a, top),
+                            "mass": {"defenders": mass_d, "attackers": mass_a}}
+    return out
+
+
+def _top(score: np.ndarray, top: int) -> list[int]:
+    """Indices of the ``top`` lowest scores (ties to the lower index)."""
+    return np.argsort(score, kind="stable")[:top].tolist()
+
+
+def _ranks(scores: np.ndarray) -> np.ndarray:
+    """Per row of ``scores`` (draws x strategies), each strategy's rank (0 best: lowest)."""
+    order = np.argsort(scores, axis=1, kind="stable")
+    ranks = np.empty_like(order)
+    np.put_along_axis(ranks, order, np.arange(scores.shape[1])[None, :], axis=1)
+    return ranks
+
+
+@dataclass
+class Assessment:
+    """What the draws say of each strategy (arrays over a team's strategies)."""
+
+    point: dict[str, Any]
+    teams: dict[str, dict[str, Any]] = field(default_factory=dict)
+    value: dict[str, float] | None = None
+    joint: dict[str, float] = field(default_factory=dict)
+    """Per target: the share of draws whose whole answer (every strategy's place) is the
+    point estimate's."""
+    confidence: float = 1.0
+
+    @property
+    def settled(self) -> bool:
+        """Whether every strategy's place is settled, for every target, and the answer as a
+        whole holds in at least ``confidence`` of the draws."""
+        return (all(not team["open"].any() for team in self.teams.values())
+                and all(share >= self.confidence for share in self.joint.values()))
+
+
+def _interval(samples: np.ndarray, confidence: float) -> tuple[np.ndarray, np.ndarray]:
+    tail = (1 - confidence) / 2
+    low, high = np.quantile(samples, [tail, 1 - tail], axis=0)
+    return low, high
+
+
+def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator) -> Assessment:
+    """Judge every strategy's place on ``options.draws`` payoff matrices drawn from what is
+    measured."""
+    from tournament.runs.metagame import alpha_rank, nash
+
+    mean, _ = stats.estimate()
+    point = ranking(mean, options.top, options.targets)
+    draws = stats.draw(rng, options.draws)
+    c = options.confidence
+    result = Assessment(point)
+    teams: dict[str, dict[str, Any]] = {"defenders": {}, "attackers": {}}
+    agree = {t: np.ones(options.draws, dtype=bool) for t in options.targets}
+    scores = {"defenders": draws.mean(axis=2), "attackers": -draws.mean(axis=1)}
+    for team, score in scores.items():
+        ranks = _ranks(score)
+        low, high = _interval(ranks, c)
+        s_low, s_high = _interval(np.abs(score), c)
+        in_top = ranks < options.top
+        at_rank = ranks == _ranks(point["scores"][team][None, :]
+                                  * (1 if team == "defenders" else -1))
+        teams[team].update(rank_low=low, rank_high=high, score_low=s_low, score_high=s_high,
+                           p_top=in_top.mean(axis=0), p_rank=at_rank.mean(axis=0))
+        if "top" in agree:
+            agree["top"] &= (in_top == _members(point["top"][team], score.shape[1])).all(axis=1)
+        if "order" in agree:
+            agree["order"] &= at_rank.all(axis=1)
+    if "nash" in options.targets:
+        solved = [nash(m) for m in draws]
+        values = np.array([s[0] for s in solved])
+        lo, hi = _interval(values, c)
+        result.value = {"mean": float(point["nash"]["value"]), "low": float(lo),
+                        "high": float(hi)}
+        for i, team in enumerate(("defenders", "attackers")):
+            weights = np.array([s[1 + i] for s in solved])
+            low, high = _interval(weights, c)
+            near = np.abs(weights - point["nash"][team]) <= options.weight_tolerance
+            teams[team].update(weight_low=low, weight_high=high,
+                               weight_mean=weights.mean(axis=0),
+                               p_support=(weights > 0).mean(axis=0), p_weight=near.mean(axis=0))
+            agree["nash"] &= ((weights > 0) == (point["nash"][team] > 0)).all(axis=1)
+            if options.weight_tolerance:
+                agree["nash"] &= near.all(axis=1)
+    if "alpharank" in options.targets:
+        masses = [alpha_rank(m) for m in draws[:ALPHARANK_DRAWS]]
+        for i, team in enumerate(("defenders", "attackers")):
+            mass = np.array([m[i] for m in masses])
+            in_top = _ranks(-mass) < options.top
+            teams[team].update(mass_mean=mass.mean(axis=0), p_alpha_top=in_top.mean(axis=0))
+            agree["alpharank"][:len(masses)] &= (in_top == _members(
+                point["alpharank"][team], mass.shape[1])).all(axis=1)
+        agree["alpharank"] = agree["alpharank"][:len(masses)]
+    keys = {"nash": "p_support", "top": "p_top", "alpharank": "p_alpha_top"}
+    for team in teams.values():
+        spread = [4 * team[keys[t]] * (1 - team[keys[t]]) for t in options.targets
+                  if t in keys]
+        team["settled"] = {t: (team[keys[t]] >= c) | (team[keys[t]] <= 1 - c)
+                           for t in options.targets if t in keys}
+        if "order" in options.targets:  # a rank is settled only by holding it
+            spread.append(1 - team["p_rank"])
+            team["settled"]["order"] = team["p_rank"] >= c
+        if "nash" in options.targets and options.weight_tolerance:
+            spread.append(1 - team["p_weight"])
+            team["settled"]["nash"] = team["settled"]["nash"] & (team["p_weight"] >= c)
+        team["open"] = np.max(spread, axis=0)
+        team["open"] = np.where(np.all(list(team["settled"].values()), axis=0), 0.0,
+                                np.maximum(team["open"], 1e-3))
+    result.teams = teams
+    result.joint = {t: float(v.mean()) for t, v in agree.items()}
+    result.confidence = c
+    return result
+
+
+def _members(indices: list[int], size: int) -> np.ndarray:
+    out = np.zeros(size, dtype=bool)
+    out[indices] = True
+    return out
+
+
+def schedule(stats: Stats, assessment: Assessment, options: LeagueOptions,
+             size: int) -> list[tuple[int, int, int]]:
+    """The next ``size`` matches (defender, attacker, sample): each pairing's uncertainty
+    weighed by how much its strategies' open places depend on it, times how much more
+    matches would narrow it."""
+    n_d, n_a = stats.n.shape
+    teams = assessment.teams
+    # a settled place keeps a little weight: a model's confident mistake is found in time
+    open_d, open_a = (np.maximum(teams[t]["open"], RECHECK) for t in ("defenders", "attackers"))
+    weight = np.zeros((n_d, n_a))
+    if "nash" in options.targets:
+        x, y = teams["defenders"]["weight_mean"], teams["attackers"]["weight_mean"]
+        overall = (open_d.mean() + open_a.mean()) / 2
+        weight += (y[None, :] * open_d[:, None] + x[:, None] * open_a[None, :]
+                   + x[:, None] * y[None, :] * overall)
+    if "top" in options.targets or "order" in options.targets:
+        weight += open_d[:, None] / n_a + open_a[None, :] / n_d
+    if "alpharank" in options.targets:
+        md, ma = teams["defenders"]["mass_mean"], teams["attackers"]["mass_mean"]
+        weight += ma[None, :] * open_d[:, None] + md[:, None] * open_a[None, :]
+    extra = np.arange(0, min(LOOKAHEAD, stats.samples) + 1)
+    se = stats.se_after(extra)
+    gain = se[..., :-1] - se[..., 1:]
+    room = stats.n[..., None] + extra[None, None, 1:] <= stats.samples
+    priority = np.where(room, weight[..., None] * np.nan_to_num(gain, posinf=0.0), -1.0)
+    flat = priority.ravel()
+    take = min(size, int((flat > 0).sum()))
+    if take == 0:  # nothing measurable helps: the least measured pairings
+        take = min(size, int(room[..., 0].sum()))
+        flat = np.where(room.ravel(), -np.repeat(stats.n.ravel(), room.shape[-1]), -np.inf)
+    chosen = np.argpartition(-flat, take - 1)[:take] if take else np.zeros(0, dtype=int)
+    counts = np.bincount(chosen // room.shape[-1], minlength=n_d * n_a).reshape(n_d, n_a)
+    picks = []
+    for d, a in zip(*np.nonzero(counts), strict=True):
+        picks.extend((int(d), int(a), s) for s in stats.next_samples(d, a, int(counts[d, a])))
+    return picks
+
+
+# -- the league's run ------------------------------------------------------------------------
+
+
+@dataclass
+class LeagueResult:
+    """What a league did and what it found."""
+
+    run: Run
+    stats: Stats
+    assessment: Assessment
+    played: int
+    reused: int
+    errors: int
+    stopped: str
+    """``settled``, ``budget`` or ``complete`` (every match of the round robin measured)."""
+    wall_s: float
+    batches: int
+
+
+class League:
+    """A league over a configuration's defenders, attackers, arenas and seeds, stored in
+    the run ``config.run_name`` (made ``league-DIGEST`` when it has no name)."""
+
+    def __init__(self, store: Store, config: TournamentConfig, options: LeagueOptions, *,
+                 executor: str = "pool", jobs: int = 1, dask: str | None = None,
+                 on_batch: Callable[[League], None] | None = None,
+                 on_match: Callable[[dict[str, Any], dict[str, Any]], None] | None = None,
+                 on_start: Callable[[int, int], None] | None = None) -> None:
+        options.check()
+        config = dataclasses.replace(config, defenders=tuple(sorted(config.defenders)),
+                                     attackers=tuple(sorted(config.attackers)))
+        if not config.name:
+            config = dataclasses.replace(config, name=f"league-{config.digest}")
+        self.store, self.options, self.config = store, options, config
+        self.executor, self.jobs, self.dask = executor, jobs, dask
+        self.on_batch, self.on_match, self.on_start = on_batch, on_match, on_start
+        self.counts = {"played": 0, "reused": 0, "errors": 0, "batches": 0}
+
+    # the design: sample s of a pairing is arena s % arenas at seed index s // arenas
+    def _key(self, d: int, a: int, sample: int) -> tuple[str, str, str, int]:
+        arenas = self.config.arenas
+        return (arenas[sample % len(arenas)], self.config.defenders[d],
+                self.config.attackers[a], sample // len(arenas))
+
+    def _open(self) -> tuple[Run, Stats]:
+        from tournament.runs.runner import check_config, open_run, resolve_arena
+
+        config = self.config
+        check_config(config, sized=False)
+        run, _ = open_run(self.store, config)
+        top = max(resolve_arena(a, config.rules).attackers.count for a in config.arenas)
+        stats = Stats(len(config.defenders), len(config.attackers),
+                      len(config.arenas) * config.seeds, top)
+        index_d = {n: i for i, n in enumerate(config.defenders)}
+        index_a = {n: i for i, n in enumerate(config.attackers)}
+        index_r = {n: i for i, n in enumerate(config.arenas)}
+        for m in self.store.summary_rows(run.id):  # streamed: memory flat in the rows
+            stats.add(index_d[m["defender"]], index_a[m["attacker"]],
+                      m["seed_index"] * len(config.arenas) + index_r[m["arena"]],
+                      m["infiltrations"])
+        return run, stats
+
+    def run(self) -> LeagueResult:
+        """Play batches until the ranking is settled, the budget spent or every match
+        measured."""
+        t0 = time.perf_counter()
+        from tournament.runs.runner import config_identities
+
+        self.run_row, self.stats = self._open()
+        self.identities = config_identities(self.config)
+        stats, options = self.stats, self.options
+        rng = np.random.default_rng(options.seed)
+        full = int(stats.played.size)
+        budget = min(options.budget or full, full)
+        if self.on_start is not None:
+            self.on_start(budget, min(stats.used, budget))
+        cluster = None
+        address = self.dask
+        try:
+            if self.dask == "local":
+                cluster, address = _local_cluster(self.jobs)
+            while True:
+                first_pass = not (stats.n > 0).all()
+                self.assessment = None if first_pass else assess(stats, options, rng)
+                if stats.used >= full:
+                    stopped = "complete"
+                    break
+                if self.assessment is not None and self.assessment.settled:
+                    stopped = "settled"
+                    break
+                if stats.used >= budget:
+                    stopped = "budget"
+                    break
+                size = min(options.batch, budget - stats.used)
+                if first_pass:
+                    cells = np.flatnonzero(stats.n.ravel() == 0)
+                    cells = rng.permutation(cells)[:size]
+                    picks = [(int(c) // stats.n.shape[1], int(c) % stats.n.shape[1], 0)
+                             for c in cells]
+                    picks = [(d, a, stats.next_samples(d, a, 1)[0]) for d, a, _ in picks]
+                else:
+                    picks = schedule(stats, self.assessment, options, size)
+                self._measure(picks, address)
+                self.counts["batches"] += 1
+                if self.on_batch is not None:
+                    self.on_batch(self)
+        finally:
+            self.store.release_claims()
+            if cluster is not None:
+                cluster.close()
+        if self.assessment is None:
+            self.assessment = assess(stats, options, rng)
+        if stats.used >= full:
+            self.store.finish_run(self.run_row.id)
+        return LeagueResult(self.store.run(self.run_row.id), stats, self.assessment,
+                            self.counts["played"], self.counts["reused"],
+                            self.counts["errors"], stopped, time.perf_counter() - t0,
+                            self.counts["batches"])
+
+    def _measure(self, picks: list[tuple[int, int, int]], address: str | None) -> None:
+        """Measure the chosen matches: reuse those stored under the same identity, play the
+        others on the executor, each stored as it finishes."""
+        from tournament.runs.runner import (
+            default_match_timeout,
+            identified_task,
+            run_dask,
+            run_pool,
+            run_serial,
+        )
+
+        store, run_id, config, stats = self.store, self.run_row.id, self.config, self.stats
+        where = {self._key(*p): p for p in picks}
+        tasks = [identified_task(config, key, self.identities) for key in where]
+        stored = store.stored_identities(t["identity"] for t in tasks)
+        copies = [(stored[t["identity"]], key) for t, key in zip(tasks, where, strict=True)
+                  if t["identity"] in stored]
+        if copies:
+            self.counts["reused"] += store.reuse_matches(run_id, copies)
+            values = store.match_infiltrations(source for source, _ in copies)
+            for source, key in copies:
+                stats.add(*where[key], values[source])
+        if (left := [t for t in tasks if t["identity"] not in stored]):
+
+            def claimed():
+                for task in left:
+                    key = (task["arena"], task["defender"], task["attacker"],
+                           task["seed_index"])
+                    if store.claim(run_id, key):
+                        yield task
+
+            def done(task: dict[str, Any], row: dict[str, Any]) -> None:
+                store.add_match(run_id, {**row, "identity": task["identity"]})
+                key = (task["arena"], task["defender"], task["attacker"], task["seed_index"])
+                stats.add(*where[key], row["infiltrations"])
+                self.counts["played"] += 1
+                self.counts["errors"] += row["status"] != "normal"
+                if self.on_match is not None:
+                    self.on_match(task, row)
+
+            if address is not None:
+                run_dask(claimed(), done, address, self.jobs)
+            elif self.executor == "serial":
+                run_serial(claimed(), done)
+            else:
+                run_pool(claimed(), done, self.jobs,
+                         default_match_timeout(config.time_limit, config.max_steps))
+
+
+def _local_cluster(jobs: int) -> tuple[Any, str]:
+    """A Dask LocalCluster kept for the whole league (its batches connect to it)."""
+    try:
+        from dask.distributed import LocalCluster
+    except ImportError:
+        from tournament.errors import TournamentError
+
+        raise TournamentError("--dask needs Dask: pip install 'roboflag-tournament[dask]'"
+                              ) from None
+    from tournament.runs.runner import WORKER_ENV
+
+    cluster = LocalCluster(n_workers=max(1, jobs), threads_per_worker=1, processes=True,
+                           dashboard_address=None, env=dict(WORKER_ENV))
+    return cluster, cluster.scheduler_address
+
+
+# -- the report ------------------------------------------------------------------------------
+
+
+def report(league: League, result: LeagueResult) -> dict[str, Any]:
+    """The league's result as a JSON-ready dict: what it used, why it stopped, and per
+    strategy its place with intervals and whether that place is settled."""
+    stats, a, options = result.stats, result.assessment, league.options
+    full = int(stats.played.size)
+    out: dict[str, Any] = {
+        "run": result.run.to_dict(), "full": full, "used": stats.used,
+        "budget": min(options.budget or full, full), "fraction": stats.used / full,
+        "played": result.played, "reused": result.reused, "errors": result.errors,
+        "stopped": result.stopped, "settled": a.settled, "joint": a.joint,
+        "batches": result.batches,
+        "wall_s": result.wall_s, "confidence": options.confidence, "draws": options.draws,
+        "targets": list(options.targets), "top": options.top, "value": a.value,
+    }
+    names = {"defenders": league.config.defenders, "attackers": league.config.attackers}
+    matches = {"defenders": stats.n.sum(axis=1), "attackers": stats.n.sum(axis=0)}
+    for team, labels in names.items():
+        t, point = a.teams[team], a.point
+        rank = np.argsort(np.argsort(point["scores"][team] * (1 if team == "defenders" else -1),
+                                     kind="stable"), kind="stable")
+        entries = []
+        for i, label in enumerate(labels):
+            entry: dict[str, Any] = {
+                "strategy": label, "matches": int(matches[team][i]),
+                "score": {"mean": float(point["scores"][team][i]),
+                          "low": float(t["score_low"][i]), "high": float(t["score_high"][i])},
+                "rank": int(rank[i]) + 1,
+                "rank_interval": [int(t["rank_low"][i]) + 1, int(t["rank_high"][i]) + 1],
+                "top": {"in": i in point["top"][team], "p": float(t["p_top"][i])},
+                "settled": not t["open"][i],
+            }
+            if "top" in options.targets:
+                entry["top"]["settled"] = bool(t["settled"]["top"][i])
+            if "order" in options.targets:
+                entry["order"] = {"p": float(t["p_rank"][i]),
+                                  "settled": bool(t["settled"]["order"][i])}
+            if "nash" in options.targets:
+                entry["nash"] = {"weight": float(point["nash"][team][i]),
+                                 "low": float(t["weight_low"][i]),
+                                 "high": float(t["weight_high"][i]),
+                                 "in": bool(point["nash"][team][i] > 0),
+                                 "p": float(t["p_support"][i]),
+                                 "settled": bool(t["settled"]["nash"][i])}
+            if "alpharank" in options.targets:
+                entry["alpharank"] = {"mass": float(point["alpharank"]["mass"][team][i]),
+                                      "in": i in point["alpharank"][team],
+                                      "p": float(t["p_alpha_top"][i]),
+                                      "settled": bool(t["settled"]["alpharank"][i])}
+            entries.append(entry)
+        entries.sort(key=lambda e: (e["rank"], e["strategy"]))
+        out[team] = entries
+    return out

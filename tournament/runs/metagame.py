@@ -1,0 +1,282 @@
+"""The meta-game of a run: defenders against attackers as a two-player zero-sum matrix game
+whose payoff is the mean number of infiltrations per match (the attacker's gain, the
+defender's loss), with every arena of the run pooled.
+
+Two views of it, each with 95 % bootstrap intervals from resampling seeds (all matches of a
+seed index stay together, as in ``tournament.runs.summary``):
+
+- Nash equilibrium: the game's value and a mixture of defenders and one of attackers that
+  guarantee it, solved as LPs with GLOP. The value is unique, the mixtures need not be, so
+  the choice is not left to the solver: strategies with equal payoffs share their weight
+  equally, and of the remaining equilibrium mixtures the one with the smallest largest weight
+  is reported (a second GLOP LP).
+- alpha-rank (Omidshafiei et al. 2019, the multi-population model): the stationary
+  distribution of an evolutionary process in which one population at a time adopts a rogue
+  strategy with its fixation probability. Unlike the Nash mixture it is unique and ranks every
+  strategy, also those outside the equilibrium's support; Nash averaging was not chosen
+  because in a two-player zero-sum game it rates every strategy in the support the same.
+  Population size ``m`` 50 and selection intensity ``alpha`` 100 (payoff in infiltrations per
+  match) are OpenSpiel's defaults.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from functools import cache
+from typing import Any
+
+import numpy as np
+
+from tournament.runs.match_table import MatchTable, scored, sorted_codes, sorted_ints
+
+META_BOOTSTRAP = 400
+"""Bootstrap resamples for the meta-game's intervals (each solves four small LPs)."""
+RESAMPLE_BLOCK = 1_000_000
+"""Seed draws made at once for those resamples (a block of rounds, 8 bytes a draw); runs of
+up to this many rounds x seeds draw in one block, the stream of a single draw."""
+ALPHA = 100.0
+"""alpha-rank's selection intensity, per infiltration per match."""
+POPULATION = 50
+"""alpha-rank's population size ``m``."""
+_SLACK = 1e-9
+"""How far from the value (times max(1, |payoff|)) a mixture may be and count as optimal."""
+
+
+def payoff_tensor(matches: MatchTable | Iterable[dict[str, Any]]) -> dict[str, Any]:
+    """Per seed index: the sums and counts of infiltrations of each defender x attacker
+    (arrays (seeds, defenders, attackers)), with the names along each axis."""
+    table = scored(matches)
+    defenders, d = sorted_codes(*table.codes("defender"))
+    attackers, a = sorted_codes(*table.codes("attacker"))
+    seeds, s = sorted_ints(table.seeds())
+    shape = (len(seeds), len(defenders), len(attackers))
+    flat = (s * shape[1] + d) * shape[2] + a
+    size = int(np.prod(shape))
+    sums = np.bincount(flat, weights=table.values("infiltrations"),
+                       minlength=size).reshape(shape)
+    counts = np.bincount(flat, minlength=size).reshape(shape).astype(np.float64)
+    return {"defenders": defenders, "attackers": attackers, "seeds": seeds.tolist(),
+            "sums": sums, "counts": counts}
+
+
+GLOP_PARAMETERS = ("use_dual_simplex: true, use_preprocessing: false, "
+                   "primal_feasibility_tolerance: 1e-10, dual_feasibility_tolerance: 1e-10")
+"""Presolve off (it halves the time of these tiny LPs) and tolerances tightened from 1e-8,
+so that equilibrium weights are exact to about 1e-9."""
+_WEIGHT_FLOOR = 1e-7
+"""Weights below this are reported as 0 (they are the solver's tolerance, not strategy)."""
+
+
+@cache
+def _dense_pattern(rows: int, cols: int) -> Any:
+    """A CSR matrix with every entry of a rows x cols matrix stored, its values to be set:
+    scipy's constructor checks cost more than GLOP's solve of these tiny LPs."""
+    import scipy.sparse as sp
+
+    return sp.csr_matrix((np.zeros(rows * cols), np.tile(np.arange(cols), rows),
+                          np.arange(0, rows * cols + 1, cols)), shape=(rows, cols))
+
+
+def _glop(objective: np.ndarray, matrix: np.ndarray, row_lb: np.ndarray, row_ub: np.ndarray,
+          var_lb: np.ndarray, var_ub: np.ndarray) -> np.ndarray:
+    """Minimise ``objective @ z`` subject to ``row_lb <= matrix @ z <= row_ub`` (``matrix``
+    dense and small) and the variable bounds, with GLOP; returns z."""
+    from ortools.linear_solver.python import model_builder_helper as mbh
+
+    sparse = _dense_pattern(*matrix.shape)
+    sparse.data[:] = matrix.ravel()
+    model = mbh.ModelBuilderHelper()
+    model.fill_model_from_sparse_data(var_lb, var_ub, objective, row_lb, row_ub, sparse)
+    solver = mbh.ModelSolverHelper("glop")
+    solver.set_solver_specific_parameters(GLOP_PARAMETERS)
+    solver.solve(model)
+    if solver.status() != mbh.SolveStatus.OPTIMAL:
+        raise ArithmeticError(f"GLOP returned {solver.status().name} on a matrix game")
+    return np.asarray(solver.variable_values())
+
+
+def _row_player(payoff: np.ndarray, value: float | None = None) -> tuple[float, np.ndarray]:
+    """The value of the game in which the row player, mixing over rows, minimises the largest
+    column payoff (unless given); and of the optimal mixtures the one with the smallest
+    largest weight."""
+    rows, cols = payoff.shape
+    inf = np.inf
+    matrix = np.zeros((cols + 1 + rows, rows + 1))
+    matrix[:cols, :rows] = payoff.T
+    matrix[cols, :rows] = 1.0
+    objective = np.zeros(rows + 1)
+    objective[rows] = 1.0
+    var_lb, var_ub = np.zeros(rows + 1), np.ones(rows + 1)
+    if value is None:
+        # min v : payoff.T @ x - v <= 0, sum x = 1, x >= 0
+        matrix[:cols, rows] = -1.0
+        var_lb[rows], var_ub[rows] = -inf, inf
+        lb = np.full(cols + 1, -inf)
+        ub = np.zeros(cols + 1)
+        lb[cols] = ub[cols] = 1.0
+        z = _glop(objective, matrix[: cols + 1], lb, ub, var_lb, var_ub)
+        value = float(np.max(payoff.T @ z[:rows]))
+        matrix[:cols, rows] = 0.0
+        var_lb[rows], var_ub[rows] = 0.0, inf
+    else:
+        var_ub[rows] = inf
+    # min t : payoff.T @ x <= value + slack, x - t <= 0, sum x = 1
+    slack = _SLACK * max(1.0, float(np.abs(payoff).max()))
+    matrix[cols + 1:, :rows] = np.eye(rows)
+    matrix[cols + 1:, rows] = -1.0
+    lb = np.full(cols + 1 + rows, -inf)
+    ub = np.zeros(cols + 1 + rows)
+    ub[:cols] = value + slack
+    lb[cols] = ub[cols] = 1.0
+    z = _glop(objective, matrix, lb, ub, var_lb, var_ub)
+    x = np.where(z[:rows] < _WEIGHT_FLOOR, 0.0, z[:rows])
+    return value, x / x.sum()
+
+
+def _groups(table: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Of the rows of ``table``: the first of each set of equal rows (in order), each row's
+    set, and each set's size. Rows are strategies, few, but long (every seed's payoffs):
+    compared pairwise, which beats sorting them."""
+    flat = table.reshape(len(table), -1)
+    group = np.full(len(flat), -1, dtype=np.int64)
+    first: list[int] = []
+    for i in range(len(flat)):
+        if group[i] >= 0:
+            continue
+        group[i] = len(first)
+        rest = np.flatnonzero(group[i + 1:] < 0) + i + 1
+        group[rest[(flat[rest] == flat[i]).all(axis=1)]] = len(first)
+        first.append(i)
+    return np.array(first, dtype=np.int64), group, np.bincount(group)
+
+
+def _nash(payoff: np.ndarray, rows: tuple, cols: tuple) -> tuple[float, np.ndarray, np.ndarray]:
+    keep_r, group_r, size_r = rows
+    keep_c, group_c, size_c = cols
+    reduced = payoff[np.ix_(keep_r, keep_c)]
+    value, x = _row_player(reduced)
+    _, y = _row_player(-reduced.T, -value)  # the attacker minimises minus its gain
+    return value, x[group_r] / size_r[group_r], y[group_c] / size_c[group_c]
+
+
+def nash(payoff: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """(value, defender mixture, attacker mixture) of the zero-sum game in which the
+    defender (rows) pays ``payoff[d, a]`` to the attacker (columns).
+
+    Strategies with equal payoffs (say two variants that played identical matches) are merged
+    and share their weight equally; of the remaining equilibria, each side's is the one with
+    the smallest largest weight."""
+    payoff = np.asarray(payoff, dtype=np.float64)
+    return _nash(payoff, _groups(payoff), _groups(payoff.T))
+
+
+def alpha_rank(payoff: np.ndarray, *, alpha: float = ALPHA,
+               m: int = POPULATION) -> tuple[np.ndarray, np.ndarray]:
+    """Each defender's and each attacker's mass in alpha-rank's stationary distribution over
+    profiles (defender, attacker); the defenders' fitness is ``-payoff``, the attackers'
+    ``payoff``."""
+    payoff = np.asarray(payoff, dtype=np.float64)
+    n_d, n_a = payoff.shape
+    n = n_d * n_a
+    if n == 1:
+        return np.ones(1), np.ones(1)
+    eta = 1.0 / ((n_d - 1) + (n_a - 1))
+
+    def fixation(gain: np.ndarray) -> np.ndarray:
+        u = alpha * gain
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            rho = np.expm1(-u) / np.expm1(-m * u)
+        rho = np.where(np.abs(u) < 1e-14, 1.0 / m, rho)
+        return np.nan_to_num(rho, nan=0.0, posinf=0.0)  # e^(-m u) overflowed: rho is 0
+
+    chain = np.zeros((n_d, n_a, n_d, n_a))
+    d, a = np.arange(n_d), np.arange(n_a)
+    # a defender population playing d adopts d2 against attacker a: fitness -payoff
+    rho_d = fixation(-(payoff[None, :, :] - payoff[:, None, :]))  # [d, d2, a]
+    chain[d[:, None, None], a[None, None, :], d[None, :, None], a[None, None, :]] = (
+        eta * rho_d)
+    rho_a = fixation(payoff[:, None, :] - payoff[:, :, None])  # [d, a, a2]
+    chain[d[:, None, None], a[None, :, None], d[:, None, None], a[None, None, :]] = (
+        eta * rho_a)
+    chain = chain.reshape(n, n)
+    np.fill_diagonal(chain, 0.0)
+    np.fill_diagonal(chain, 1.0 - chain.sum(axis=1))
+    system = chain.T - np.eye(n)
+    system[-1] = 1.0
+    rhs = np.zeros(n)
+    rhs[-1] = 1.0
+    pi = np.clip(np.linalg.lstsq(system, rhs, rcond=None)[0], 0.0, None)
+    pi = (pi / pi.sum()).reshape(n_d, n_a)
+    return pi.sum(axis=1), pi.sum(axis=0)
+
+
+def _interval(samples: np.ndarray, point: np.ndarray | float) -> list[dict[str, float]] | dict:
+    low, high = np.quantile(samples, [0.025, 0.975], axis=0)
+    if np.ndim(point) == 0:
+        return {"mean": float(point), "low": float(low), "high": float(high)}
+    return [{"mean": float(p), "low": float(lo), "high": float(hi)}
+            for p, lo, hi in zip(point, low, high, strict=True)]
+
+
+def _named(names: Sequence[str], stats: list[dict[str, float]]) -> list[dict[str, Any]]:
+    out = [{"strategy": n, **s} for n, s in zip(names, stats, strict=True)]
+    out.sort(key=lambda e: (-e["mean"], e["strategy"]))
+    return out
+
+
+def metagame(matches: MatchTable | Iterable[dict[str, Any]], *,
+             rounds: int = META_BOOTSTRAP) -> dict | None:
+    """Nash equilibrium and alpha-rank of a run's defender x attacker game with bootstrap
+    intervals; None when some pairing has no match (the game is not defined yet)."""
+    tensor = payoff_tensor(matches)
+    sums, counts = tensor["sums"], tensor["counts"]
+    if sums.size == 0:
+        return None
+    total = counts.sum(axis=0)
+    if (total == 0).any():
+        return None
+    payoff = sums.sum(axis=0) / total
+    # Strategies equal on every seed are equal in every resample: merged once, for all.
+    per_seed = np.stack([sums, counts])  # (2, seeds, defenders, attackers)
+    rows = _groups(np.moveaxis(per_seed, 2, 0))
+    cols = _groups(np.moveaxis(per_seed, 3, 0))
+    value, x, y = _nash(payoff, rows, cols)
+    mass_d, mass_a = alpha_rank(payoff)
+    k = len(tensor["seeds"])
+    boot: dict[str, list] = {"value": [], "x": [], "y": [], "rd": [], "ra": []}
+    if k >= 2:
+        rng, shape = np.random.default_rng(0), payoff.shape
+        per = max(1, RESAMPLE_BLOCK // k)  # rounds per block: memory stays flat in the seeds
+        for first in range(0, rounds, per):
+            n = min(per, rounds - first)
+            draw = rng.integers(0, k, size=(n, k))
+            times = np.bincount((draw + k * np.arange(n)[:, None]).ravel(),
+                                minlength=n * k).reshape(n, k).astype(np.float64)
+            resampled = zip((times @ sums.reshape(k, -1)).reshape(n, *shape),
+                            (times @ counts.reshape(k, -1)).reshape(n, *shape), strict=True)
+            for s, c in resampled:
+                sample = np.where(c > 0, s / np.maximum(c, 1), payoff)
+                v, bx, by = _nash(sample, rows, cols)
+                rd, ra = alpha_rank(sample)
+                for key, item in zip(boot, (v, bx, by, rd, ra), strict=True):
+                    boot[key].append(item)
+    arrays = {key: np.array(v) if v else None for key, v in boot.items()}
+
+    def stats(key: str, point: np.ndarray | float) -> Any:
+        if arrays[key] is None:
+            return ({"mean": float(point), "low": float(point), "high": float(point)}
+                    if np.ndim(point) == 0 else
+                    [{"mean": float(p), "low": float(p), "high": float(p)} for p in point])
+        return _interval(arrays[key], point)
+
+    defenders, attackers = tensor["defenders"], tensor["attackers"]
+    return {
+        "payoff": payoff.tolist(), "defenders": defenders, "attackers": attackers,
+        "seeds": k, "rounds": rounds if k >= 2 else 0,
+        "value": stats("value", value),
+        "nash": {"defenders": _named(defenders, stats("x", x)),
+                 "attackers": _named(attackers, stats("y", y))},
+        "alpharank": {"alpha": ALPHA, "m": POPULATION,
+                      "defenders": _named(defenders, stats("rd", mass_d)),
+                      "attackers": _named(attackers, stats("ra", mass_a))},
+    }

@@ -1,0 +1,630 @@
+"""Running a tournament: every match of a configuration, on a serial, process-pool or Dask
+executor, each stored as it finishes; a rerun plays only the matches not yet stored."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import multiprocessing as mp
+import os
+import random
+import signal
+import threading
+import time
+import traceback
+from collections import deque
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from multiprocessing.connection import wait
+from typing import Any
+
+from tournament.choices import MATCH_BUDGET
+from tournament.errors import EntryError, SpecError, TournamentError
+from tournament.game.arena import ALL_PAIRS_LIMIT, Arena, Rules
+from tournament.game.record import forfeit
+from tournament.play.engines import play
+from tournament.play.sandbox import hide, level_of, refusal
+from tournament.play.seats import DEFAULT_MEMORY_LIMIT, TEAM_CODES, probe, set_heartbeat
+from tournament.play.simple import versions
+from tournament.play.strategy import Team
+from tournament.runs.config import TournamentConfig
+from tournament.runs.identity import Identities
+from tournament.runs.store import Run, Store, stored_form
+
+WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+"""Each worker is one match at a time on one core: no nested BLAS threads."""
+
+
+PAIRINGS = ("seed", "match")
+"""How match seeds are drawn (``TournamentConfig.pairing``)."""
+
+
+def derive_seed(tournament_seed: int, arena: str, defender: str, attacker: str,
+                index: int, pairing: str = "seed") -> int:
+    """A match's seed from the tournament seed and the match's identity alone, so results do
+    not depend on the order matches run in or on which executor runs them. ``seed``: one
+    seed per arena and seed index, shared by every pairing; ``match``: one per pairing."""
+    if pairing == "seed":
+        text = f"{tournament_seed}|{arena}|{index}"
+    else:
+        text = f"{tournament_seed}|{arena}|{defender}|{attacker}|{index}"
+    return int.from_bytes(hashlib.sha256(text.encode()).digest()[:8], "little") >> 1
+
+
+def match_keys(config: TournamentConfig) -> list[tuple[str, str, str, int]]:
+    """The identity (arena, defender, attacker, seed index) of every match of a configuration:
+    a small tuple each, so a run of a million matches holds a few tens of MB of them."""
+    return [(arena, defender, attacker, index) for arena in config.arenas
+            for defender in config.defenders for attacker in config.attackers
+            for index in range(config.seeds)]
+
+
+def match_task(config: TournamentConfig, key: tuple[str, str, str, int]) -> dict[str, Any]:
+    """The picklable task of one match, made when it is about to be played."""
+    arena, defender, attacker, index = key
+    return {
+        "arena": arena, "defender": defender, "attacker": attacker, "seed_index": index,
+        "seed": derive_seed(config.seed, arena, defender, attacker, index, config.pairing),
+        "time_limit": config.time_limit, "max_steps": config.max_steps,
+        "rules": dict(config.rules), "engine": config.engine,
+        "isolation": config.isolation, "memory_limit": config.memory_limit,
+        "match_budget": config.match_budget,
+    }
+
+
+def match_tasks(config: TournamentConfig) -> list[dict[str, Any]]:
+    """Every match of a configuration, as picklable task dicts."""
+    return [match_task(config, key) for key in match_keys(config)]
+
+
+def task_key(task: dict[str, Any]) -> tuple[str, str, str, int]:
+    """The identity of a match within its run."""
+    return task["arena"], task["defender"], task["attacker"], task["seed_index"]
+
+
+_CACHE: dict[str, Any] = {}
+
+
+def _registries():
+    """The process's shared registries; the arena cache is emptied when they are made anew."""
+    from tournament.plugins.manager import shared_arena_registry, shared_strategy_registry
+
+    strategies, arenas = shared_strategy_registry(), shared_arena_registry()
+    if _CACHE.get("arenas") is not arenas:
+        _CACHE.clear()
+        _CACHE["arenas"] = arenas
+    return strategies, arenas
+
+
+def resolve_arena(spec: str, rules: dict[str, Any]) -> Arena:
+    """The arena of a task, with the tournament's rule overrides applied."""
+    _, arenas = _registries()
+    key = ("arena", spec, tuple(sorted(rules.items())))
+    if key not in _CACHE:
+        arena = arenas.resolve(spec)
+        if rules:
+            arena = dataclasses.replace(arena, rules=Rules(**{**arena.rules.to_dict(), **rules}))
+        _CACHE[key] = arena
+    return _CACHE[key]
+
+
+def _planning_summary(record: Any) -> dict[str, dict[str, list[float]]]:
+    out = {}
+    for team in ("defender", "attacker"):
+        figures = record.figures.get(team, [])
+        entry: dict[str, list[float]] = {"time": list(record.planning_time.get(team, []))}
+        for key in ("build_s", "solve_s", "variables", "constraints"):
+            values = [f[key] for f in figures if isinstance(f.get(key), (int, float))]
+            if values:
+                entry[key] = values
+        out[team] = entry
+    return out
+
+
+def play_task(task: dict[str, Any]) -> dict[str, Any]:
+    """Play one match of a tournament and return its database row (never raises)."""
+    t0 = time.perf_counter()
+    base = {k: task[k] for k in ("arena", "defender", "attacker", "seed_index", "seed")}
+    try:
+        strategies, _ = _registries()
+        arena = resolve_arena(task["arena"], task["rules"])
+        defender = strategies.recipe(task["defender"], Team.DEFENDER)
+        attacker = strategies.recipe(task["attacker"], Team.ATTACKER)
+        isolation = task.get("isolation", "none")
+        if isolation == "none" and threading.current_thread() is not threading.main_thread():
+            # A worker thread (Dask) can neither interrupt a step nor outlive a strategy
+            # that ends its process: there, strategies play in processes of their own.
+            isolation = "process"
+        record = play(arena, defender, attacker, task["seed"], task.get("engine"),
+                      time_limit=task["time_limit"], max_steps=task["max_steps"],
+                      isolation=isolation,
+                      memory_limit=task.get("memory_limit", DEFAULT_MEMORY_LIMIT),
+                      match_budget=task.get("match_budget", MATCH_BUDGET))
+    except Exception as exc:  # a match that cannot even start: an error row
+        message = f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=3)}"
+        return error_row(task, "error", message, time.perf_counter() - t0)
+    data = record.to_dict()
+    out = data["outcome"]  # the record's own: its outcome is computed once
+    return {
+        **base,
+        "status": record.status, "end_reason": record.end, "at_fault": record.at_fault,
+        "message": record.message, "steps": record.steps, "infiltrations": out["infiltrations"],
+        "interceptions": out["interceptions"], "active": out["active_attackers"],
+        "wall_s": time.perf_counter() - t0, "outcome": out,
+        "planning": _planning_summary(record), "record": data,
+    }
+
+
+def error_row(task: dict[str, Any], status: str, message: str, wall_s: float = 0.0,
+              at_fault: str | None = None) -> dict[str, Any]:
+    """The row of a match that produced no record (it could not start, or a strategy played
+    in the worker ended or hung it). With a team at fault, its attackers are scored by the
+    forfeit rule (``tournament.game.record.FORFEIT_RULE``); with none, the row is the tool's own
+    failure, which no table scores."""
+    active = 0
+    if at_fault is not None:
+        try:
+            active = resolve_arena(task["arena"], task["rules"]).attackers.count
+        except Exception:  # the arena itself failed: nothing to score
+            active = 0
+    infiltrations, interceptions, active = forfeit(at_fault, 0, 0, active)
+    return {k: task[k] for k in ("arena", "defender", "attacker", "seed_index", "seed")} | {
+        "status": status, "end_reason": status, "at_fault": at_fault, "message": message,
+        "steps": 0, "infiltrations": infiltrations, "interceptions": interceptions,
+        "active": active, "wall_s": wall_s, "outcome": {}, "planning": {}, "record": None,
+    }
+
+
+WORKER_RETRIES = 2
+"""Times a match is played again after its worker died with no strategy at fault (the
+tool's own failure); after that it is stored as ``worker_crash``, which no table scores."""
+
+
+# -- executors -------------------------------------------------------------------------------
+
+Done = Callable[[dict[str, Any], dict[str, Any]], None]
+
+
+def run_serial(tasks: Iterable[dict[str, Any]], done: Done) -> None:
+    """Play the matches one after the other in this process."""
+    for task in tasks:
+        done(task, play_task(task))
+
+
+def _worker_main(conn, beat, prepare=None) -> None:  # pragma: no cover - in the worker
+    # Ctrl-C and SIGTERM are the parent's to handle: it stops the workers, which print nothing
+    # (and a SIGTERM sent to a worker ends it, as multiprocessing expects).
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    os.dup2(2, 1)  # what a strategy prints never reaches the tool's own output (--json)
+    set_heartbeat(beat)
+    while True:
+        task = conn.recv()
+        if task is None:
+            break
+        row = play_task(task)
+        conn.send(row if prepare is None else prepare(row))
+
+
+WATCHDOG_GRACE = 1.0
+"""Seconds past a step's time limit before the watchdog kills the worker the step is stuck in
+(a strategy in C code, or one that blocks SIGALRM)."""
+
+
+@dataclass
+class _Worker:
+    process: Any
+    conn: Any
+    beat: Any
+    task: dict[str, Any] | None = None
+    started: float = 0.0
+
+    def stuck(self) -> Team | None:
+        """The team whose call has run past its time limit and the grace, if any."""
+        limit = (self.task or {}).get("time_limit")
+        code = int(self.beat[0])
+        if limit is None or not code:
+            return None
+        if time.monotonic() - self.beat[1] > limit + WATCHDOG_GRACE:
+            return _TEAMS[code]
+        return None
+
+
+_TEAMS = {code: team for team, code in TEAM_CODES.items()}
+
+
+def run_pool(tasks: Iterable[dict[str, Any]], done: Done, jobs: int,
+             match_timeout: float | None = None,
+             prepare: Callable[[dict[str, Any]], dict[str, Any]] | None = None) -> None:
+    """Play the matches on ``jobs`` worker processes, one match per worker at a time; each
+    worker is given its next match before the last one's row is handed to ``done``, and
+    ``prepare`` (a module-level function), if given, turns each row into what ``done`` takes
+    in the worker (``store.stored_form``: the parent then only inserts it).
+
+    A worker that dies costs only its match, stored with the team whose strategy was running
+    (``crash``) or as a ``worker_crash``, and is replaced; so is one stuck in a strategy's
+    call past the time limit (``timeout``, found by its heartbeat), or whose match runs past
+    ``match_timeout`` seconds.
+    """
+    # Forked workers start at once with the parent's imports and arena caches; where fork is
+    # unavailable, spawned ones import everything anew.
+    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+    source = iter(tasks)  # taken one at a time, as workers free up (claims are made then)
+    pending = deque(itertools.islice(source, max(1, jobs)))
+    saved = {k: os.environ.get(k) for k in WORKER_ENV}
+    os.environ.update(WORKER_ENV)
+
+    def spawn() -> _Worker:
+        parent, child = ctx.Pipe()
+        beat = ctx.RawArray("d", 2)
+        process = ctx.Process(target=_worker_main, args=(child, beat, prepare), daemon=True)
+        process.start()
+        child.close()
+        return _Worker(process, parent, beat)
+
+    def replace(i: int, w: _Worker, row: dict[str, Any]) -> None:
+        w.process.kill()
+        w.process.join()
+        task, w.task = w.task, None
+        done(task, row)
+        workers[i] = spawn()
+
+    def dispatch(w: _Worker) -> None:
+        if not pending:
+            pending.extend(itertools.islice(source, 1))
+        if pending:
+            w.task = pending.popleft()
+            w.started = time.monotonic()
+            w.beat[0] = 0
+            w.conn.send(w.task)
+
+    workers: list[_Worker] = []
+    retries: dict[int, int] = {}
+    try:
+        workers = [spawn() for _ in range(max(1, min(jobs, len(pending))))]
+        while True:
+            for w in workers:
+                if w.task is None:
+                    dispatch(w)
+            busy = [w for w in workers if w.task is not None]
+            if not busy:  # every worker idle after asking for more: nothing is left
+                break
+            ready = wait([w.conn for w in busy] + [w.process.sentinel for w in busy],
+                         timeout=0.25)
+            for i, w in enumerate(workers):
+                if w.task is None:
+                    continue
+                if w.conn in ready:
+                    try:
+                        row = w.conn.recv()
+                    except (EOFError, OSError):
+                        row = None
+                    if row is not None:
+                        task, w.task = w.task, None
+                        dispatch(w)  # it plays on while this row is stored
+                        done(task, row)
+                        if not pending:  # the next match claimed while the workers play
+                            pending.extend(itertools.islice(source, 1))
+                        continue
+                if w.process.sentinel in ready or not w.process.is_alive():
+                    w.process.join(timeout=5.0)
+                    code, team = w.process.exitcode, _TEAMS.get(int(w.beat[0]))
+                    if team is not None:
+                        row = error_row(w.task, "crash", f"{team.value}'s strategy ended its "
+                                        f"worker process (exit code {code})", at_fault=team.value)
+                    elif retries.get(id(w.task), 0) < WORKER_RETRIES:
+                        retries[id(w.task)] = retries.get(id(w.task), 0) + 1
+                        pending.appendleft(w.task)
+                        w.task = None
+                        w.process.kill()
+                        w.process.join()
+                        workers[i] = spawn()
+                        continue
+                    else:
+                        row = error_row(w.task, "worker_crash", f"the worker process died "
+                                        f"(exit code {code}) while playing this match, "
+                                        f"{WORKER_RETRIES + 1} times")
+                    replace(i, w, row)
+                elif (team := w.stuck()) is not None:
+                    replace(i, w, error_row(
+                        w.task, "timeout", f"{team.value} exceeded the time limit of "
+                        f"{w.task['time_limit']} s where it could not be interrupted (its "
+                        "worker was killed)", w.task["time_limit"], at_fault=team.value))
+                elif match_timeout and time.monotonic() - w.started > match_timeout:
+                    replace(i, w, error_row(
+                        w.task, "worker_timeout", f"the match ran past {match_timeout:.0f} s "
+                        "and its worker was stopped", match_timeout))
+    finally:
+        for w in workers:
+            try:
+                if w.process.is_alive() and w.task is None:
+                    w.conn.send(None)
+            except (BrokenPipeError, OSError):
+                pass
+        for w in workers:
+            if w.task is not None:  # interrupted mid-match: no need to wait for it
+                w.process.kill()
+            w.process.join(timeout=2.0)
+            if w.process.is_alive():
+                w.process.kill()
+                w.process.join()
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+
+
+DASK_WINDOW = 64
+"""Matches a Dask run keeps submitted at least (at least 4 per worker thread): the scheduler
+holds these, not the whole run, whose matches are claimed as they are submitted."""
+
+
+def play_stored(task: dict[str, Any]) -> dict[str, Any]:
+    """``play_task``'s row in ``store.stored_form``: what a Dask worker sends back."""
+    return stored_form(play_task(task))
+
+
+def run_dask(tasks: Iterable[dict[str, Any]], done: Done, address: str, jobs: int,
+             play: Callable[[dict[str, Any]], dict[str, Any]] = play_task) -> None:
+    """Play the matches on Dask (each with ``play``, a module-level function): ``local``
+    starts a LocalCluster of ``jobs`` single-threaded worker processes, anything else is the
+    address of a running scheduler."""
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise TournamentError(
+            "--dask needs Dask: pip install 'roboflag-tournament[dask]'"
+        ) from None
+    source = iter(tasks)  # taken (and claimed) as matches finish: a bounded window in flight
+    cluster = None
+    try:
+        if address == "local":
+            cluster = LocalCluster(n_workers=max(1, jobs), threads_per_worker=1, processes=True,
+                                   dashboard_address=None, env=dict(WORKER_ENV))
+            client = Client(cluster)
+        else:
+            if "://" not in address and ":" not in address:
+                raise TournamentError(f"--dask {address}: give local, or a scheduler's address "
+                                      "(tcp://HOST:PORT)")
+            try:
+                client = Client(address, timeout="10s")
+            except (OSError, ValueError, TypeError) as exc:
+                raise TournamentError(f"--dask {address}: cannot reach the scheduler: {exc}"
+                                      ) from None
+        with client:
+            window = max(DASK_WINDOW, 4 * sum(client.nthreads().values()))
+            futures = {client.submit(play, t, pure=False): t
+                       for t in itertools.islice(source, window)}
+            flow = as_completed(list(futures))
+            for future in flow:
+                for t in itertools.islice(source, 1):  # the next, before this one is stored
+                    ahead = client.submit(play, t, pure=False)
+                    futures[ahead] = t
+                    flow.add(ahead)
+                task = futures.pop(future)
+                try:
+                    row = future.result()
+                except Exception as exc:  # e.g. KilledWorker: the match killed its workers
+                    row = error_row(task, "worker_crash", f"{type(exc).__name__}: {exc}")
+                done(task, row)
+    finally:
+        if cluster is not None:
+            cluster.close()
+
+
+# -- the whole run ---------------------------------------------------------------------------
+
+
+@dataclass
+class RunResult:
+    """What one invocation did."""
+
+    run: Run
+    played: int
+    skipped: int
+    errors: int
+    wall_s: float
+    reused: int = 0
+    """Matches not played but copied from another run's match of the same identity."""
+
+
+def check_config(config: TournamentConfig, *, sized: bool = True) -> None:
+    """Check every strategy spec and load every arena once, so a bad spec fails before any
+    match; each strategy is made once where it will play (an isolated one in a throwaway
+    process), and one that reads the enemy's script must be granted the oracle. ``sized``:
+    refuse more matches than a run may play in full (a league plays only some)."""
+    strategies, _ = _registries()
+    if sized:
+        config.check_size()
+    if why := refusal(config.isolation):
+        raise EntryError("isolation", why)
+    for key in ("arenas", "defenders", "attackers"):  # a twice-listed one would never finish
+        entries = getattr(config, key)
+        if len(set(entries)) != len(entries):
+            dup = next(e for e in entries if entries.count(e) > 1)
+            raise EntryError(key, f"{dup!r} is listed twice")
+    matches = []
+    for spec in config.arenas:
+        try:
+            arena = resolve_arena(spec, config.rules)
+        except TournamentError as exc:  # an unknown name, or a broken arena file
+            raise EntryError("arenas", str(exc)) from None
+        if arena.n_sectors <= ALL_PAIRS_LIMIT:  # computed once here, inherited by forked workers
+            arena.distance_matrix, arena.defender_distance_matrix  # noqa: B018
+        matches.append((arena, config.max_steps or arena.max_steps))
+    for team, specs in ((Team.DEFENDER, config.defenders), (Team.ATTACKER, config.attackers)):
+        for spec in specs:
+            try:
+                fault = probe(strategies.recipe(spec, team), config.isolation, matches)
+            except SpecError as exc:
+                fault = str(exc)
+            if fault:
+                raise EntryError(f"{team.value}s", fault)
+
+
+def open_run(store: Store, config: TournamentConfig, resume: str | None = None
+             ) -> tuple[Run, TournamentConfig]:
+    """The run to play into: resumed by name, or new."""
+    if resume is not None:
+        run = store.run(resume)
+        return run, TournamentConfig.from_dict(run.config, name=run.name)
+    existing = store.find_run(config.run_name)
+    if existing is not None:
+        if existing.config != config.to_dict():
+            raise TournamentError(
+                f"{store.path}: run {config.run_name!r} exists with another configuration; "
+                "give --name for a new run, or --resume it as it was"
+            )
+        return existing, config
+    run = store.create_run(config.run_name, config.to_dict(),
+                           {**versions(), "sandbox": level_of(config.isolation)}, config.total)
+    return run, config
+
+
+def run_tournament(
+    store: Store,
+    config: TournamentConfig,
+    *,
+    executor: str = "pool",
+    jobs: int = 1,
+    dask: str | None = None,
+    resume: str | None = None,
+    on_match: Callable[[dict[str, Any], dict[str, Any]], None] | None = None,
+    on_start: Callable[[int, int], None] | None = None,
+    match_timeout: float | None = None,
+    checked: bool = False,
+) -> RunResult:
+    """Play every match of ``config`` not yet stored, storing each as it finishes.
+    ``checked``: the caller has passed ``config`` through ``check_config`` already."""
+    hide(store.path)  # no sandbox started from here on sees the results database
+    if resume is not None:
+        run, config = open_run(store, config, resume)
+        check_config(config)
+    else:  # a run is registered only once its configuration is known to be valid
+        if not checked:
+            check_config(config)
+        run, config = open_run(store, config)
+    keys = match_keys(config)
+    done_keys = store.done_keys(run.id)
+    todo = [k for k in keys if k not in done_keys]
+    del done_keys
+    identities = config_identities(config)
+    todo, reused = reuse_stored(store, run.id, config, todo, identities)
+    # Heavy pairings spread through the run rather than bunched at its end: workers then finish
+    # together. The order changes no result (each match's seed comes from its identity).
+    # Each process running the run shuffles alike and claims each match as it starts it.
+    random.Random(config.digest).shuffle(todo)
+    if on_start is not None:
+        on_start(len(keys), len(keys) - len(todo))
+    counts = {"played": 0, "errors": 0}
+
+    def claimed() -> Iterable[dict[str, Any]]:
+        for key in todo:
+            if store.claim(run.id, key):  # else stored or played elsewhere
+                yield identified_task(config, key, identities)
+
+    def done(task: dict[str, Any], row: dict[str, Any]) -> None:
+        store.add_match(run.id, {**row, "identity": task.get("identity")})
+        counts["played"] += 1
+        counts["errors"] += row["status"] != "normal"
+        if on_match is not None:
+            on_match(task, row)
+
+    if match_timeout is None:
+        match_timeout = default_match_timeout(config.time_limit, config.max_steps)
+    t0 = time.perf_counter()
+    try:
+        if not todo:
+            pass
+        elif dask is not None:
+            run_dask(claimed(), done, dask, jobs, play=play_stored)
+        elif executor == "serial":
+            run_serial(claimed(), done)
+        else:
+            run_pool(claimed(), done, jobs, match_timeout, prepare=stored_form)
+    finally:
+        store.release_claims()
+    if store.summary_key(run.id)[0] >= len(keys):
+        store.finish_run(run.id)
+    return RunResult(store.run(run.id), counts["played"], len(keys) - counts["played"],
+                     counts["errors"], time.perf_counter() - t0, reused)
+
+
+# -- reuse of stored matches by identity -----------------------------------------------------
+
+REUSE_BLOCK = 5000
+"""Matches whose identities are computed and looked up at a time (memory stays flat)."""
+
+
+def config_identities(config: TournamentConfig) -> Identities:
+    """The identity maker of a configuration's matches (its arenas loaded, its strategies
+    looked up)."""
+    strategies, _ = _registries()
+    return Identities(config, strategies, lambda spec: resolve_arena(spec, config.rules))
+
+
+def key_identity(config: TournamentConfig, key: tuple[str, str, str, int],
+                 identities: Identities) -> str:
+    """The identity of one match of a configuration."""
+    arena, defender, attacker, index = key
+    return identities.of(arena, defender, attacker,
+                         derive_seed(config.seed, arena, defender, attacker, index,
+                                     config.pairing))
+
+
+def identified_task(config: TournamentConfig, key: tuple[str, str, str, int],
+                    identities: Identities) -> dict[str, Any]:
+    """``match_task`` with the match's identity, which is stored with its row."""
+    return {**match_task(config, key), "identity": key_identity(config, key, identities)}
+
+
+def reuse_stored(store: Store, run_id: int, config: TournamentConfig,
+                 todo: list[tuple[str, str, str, int]], identities: Identities
+                 ) -> tuple[list[tuple[str, str, str, int]], int]:
+    """Copy into the run every match of ``todo`` that the database holds under the same
+    identity (in any run); the matches left to play, and how many were copied."""
+    left: list[tuple[str, str, str, int]] = []
+    reused = 0
+    for start in range(0, len(todo), REUSE_BLOCK):
+        block = todo[start:start + REUSE_BLOCK]
+        ids = [key_identity(config, key, identities) for key in block]
+        stored = store.stored_identities(ids)
+        copies = [(stored[i], key) for key, i in zip(block, ids, strict=True) if i in stored]
+        left.extend(key for key, i in zip(block, ids, strict=True) if i not in stored)
+        if copies:
+            reused += store.reuse_matches(run_id, copies)
+    return left, reused
+
+
+def default_match_timeout(time_limit: float | None, max_steps: int | None) -> float | None:
+    """Wall time after which a whole match is given up (two full step limits a step)."""
+    return None if time_limit is None else 2 * (max_steps or 200) * time_limit + 60
+
+
+def play_contained(task: dict[str, Any]) -> dict[str, Any]:
+    """Play one match in a worker process of its own: whatever its strategies do (end or
+    kill the process, hang in C code), the caller gets the match's row."""
+    rows: list[dict[str, Any]] = []
+    run_pool([task], lambda _, row: rows.append(row), 1,
+             default_match_timeout(task["time_limit"], task["max_steps"]))
+    return rows[0]
+
+
+def comparable(row: dict[str, Any]) -> dict[str, Any]:
+    """A stored match without what depends on the machine (times, versions): equal rows mean
+    the same match was played."""
+    out = {k: v for k, v in row.items() if k not in ("wall_s", "planning", "finished", "id")}
+    record = out.get("record")
+    if record:
+        record = dict(record)
+        for key in ("planning_time", "versions", "figures"):
+            record.pop(key, None)
+        record["outcome"] = {k: v for k, v in record["outcome"].items()
+                             if not k.startswith("planning")}
+        out["record"] = record
+    out["outcome"] = {k: v for k, v in out.get("outcome", {}).items()
+                      if not k.startswith("planning")}
+    return out
+

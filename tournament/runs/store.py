@@ -1,0 +1,729 @@
+"""The results database: SQLite in WAL mode, one row per run and one per match.
+
+Each match is committed in its own transaction as it finishes, under a unique key (run,
+arena, defender, attacker, seed index), so a run killed at any moment keeps every match it
+finished, never stores one twice, and a later run with the same name plays only the rest.
+Before a match is played it is claimed, so that several processes running the same run share
+its matches; a claim held by a process that is gone is taken over.
+
+The file is marked as the tool's own (``PRAGMA application_id``, schema version in
+``user_version``): a file of another program is refused, never written to.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import socket
+import sqlite3
+import stat
+import time
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from tournament.errors import TournamentError
+from tournament.text import clean
+
+if TYPE_CHECKING:
+    from tournament.runs.match_table import MatchTable
+
+SCHEMA_VERSION = 4
+"""1: runs and matches (a ``meta`` table held the version); 2: marked file, match claims;
+3: each match's play fingerprint and planning-time scalars as columns, in an index that
+covers what a run's summary reads (so ``show`` never reads the JSON of 100,000 matches);
+4: each match's identity (``tournament.runs.identity``), indexed, and the match a reused one was
+copied from."""
+
+APPLICATION_ID = 0x52464C47
+"""``PRAGMA application_id`` of a results database ("RFLG")."""
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS runs (
+    id INTEGER PRIMARY KEY,
+    name TEXT NOT NULL UNIQUE,
+    config TEXT NOT NULL,
+    versions TEXT NOT NULL,
+    total INTEGER NOT NULL,
+    started TEXT NOT NULL,
+    finished TEXT
+);
+CREATE TABLE IF NOT EXISTS matches (
+    id INTEGER PRIMARY KEY,
+    run_id INTEGER NOT NULL REFERENCES runs(id),
+    arena TEXT NOT NULL,
+    defender TEXT NOT NULL,
+    attacker TEXT NOT NULL,
+    seed_index INTEGER NOT NULL,
+    seed INTEGER NOT NULL,
+    status TEXT NOT NULL,
+    end_reason TEXT NOT NULL,
+    at_fault TEXT,
+    message TEXT,
+    steps INTEGER NOT NULL,
+    infiltrations INTEGER NOT NULL,
+    interceptions INTEGER NOT NULL,
+    active INTEGER NOT NULL,
+    wall_s REAL NOT NULL,
+    outcome TEXT NOT NULL,
+    planning TEXT NOT NULL,
+    record TEXT,
+    finished TEXT NOT NULL,
+    fingerprint INTEGER,
+    plan_mean_d REAL,
+    plan_mean_a REAL,
+    plan_max_d REAL,
+    plan_max_a REAL,
+    UNIQUE (run_id, arena, defender, attacker, seed_index)
+);
+CREATE TABLE IF NOT EXISTS claims (
+    run_id INTEGER NOT NULL REFERENCES runs(id),
+    arena TEXT NOT NULL,
+    defender TEXT NOT NULL,
+    attacker TEXT NOT NULL,
+    seed_index INTEGER NOT NULL,
+    owner TEXT NOT NULL,
+    claimed TEXT NOT NULL,
+    PRIMARY KEY (run_id, arena, defender, attacker, seed_index)
+);
+"""
+SCORES_INDEX = """
+CREATE INDEX IF NOT EXISTS matches_scores ON matches (run_id, arena, defender, attacker,
+    seed_index, status, at_fault, steps, infiltrations, interceptions, active, fingerprint,
+    plan_mean_d, plan_mean_a, plan_max_d, plan_max_a)
+"""
+_SCORE_COLUMNS = {"fingerprint": "INTEGER", "plan_mean_d": "REAL", "plan_mean_a": "REAL",
+                  "plan_max_d": "REAL", "plan_max_a": "REAL"}
+IDENTITY_INDEX = "CREATE INDEX IF NOT EXISTS matches_identity ON matches (identity)"
+_IDENTITY_COLUMNS = {"identity": "TEXT", "reused": "INTEGER"}
+"""``identity``: the match's identity; ``reused``: the id of the match it was copied from."""
+NOT_REUSED = ("error", "worker_crash", "worker_timeout")
+"""Statuses of matches that failed on the tool's side (no result of the strategies): a run
+that meets their identity plays them again."""
+_OUR_TABLES = {"meta", "runs", "matches", "claims"}
+_V1_TABLES = {"meta", "runs", "matches"}
+
+MATCH_COLUMNS = ("arena", "defender", "attacker", "seed_index", "seed", "status", "end_reason",
+                 "at_fault", "message", "steps", "infiltrations", "interceptions", "active",
+                 "wall_s")
+
+
+_SUMMARY_KEYS = ("arena", "defender", "attacker", "seed_index", "status", "at_fault", "steps",
+                 "infiltrations", "interceptions", "active", "planning_mean_s_defender",
+                 "planning_mean_s_attacker", "planning_max_s_defender", "planning_max_s_attacker",
+                 "fingerprint")
+_LABEL_COLUMNS = frozenset(i for i, k in enumerate(_SUMMARY_KEYS)
+                           if k in ("arena", "defender", "attacker", "status", "at_fault"))
+SCORE_BLOCK = 10_000
+"""Score rows ``Store.summary_table`` reads at a time."""
+
+
+def _planning_scalars(outcome: dict[str, Any]) -> list[float | None]:
+    mean, top = outcome.get("planning_mean_s") or {}, outcome.get("planning_max_s") or {}
+    return [mean.get("defender"), mean.get("attacker"), top.get("defender"),
+            top.get("attacker")]
+
+
+class StoredJSON(str):
+    """JSON text of a match's outcome, planning times or record, made where the match was
+    played (``stored_form``) and stored as it is."""
+
+
+def stored_form(row: dict[str, Any]) -> dict[str, Any]:
+    """A match's row as ``Store.add_match`` writes it: outcome, planning and record as JSON
+    text, with the play fingerprint and the planning scalars. A worker makes it, so that the
+    process holding the store only inserts it, and the pipe or network carries a few strings
+    rather than nested lists."""
+    from tournament.runs.match_table import play_fingerprint
+
+    return row | {"fingerprint": play_fingerprint(row),
+                  "planning_scalars": _planning_scalars(row["outcome"]),
+                  "outcome": StoredJSON(json.dumps(row["outcome"])),
+                  "planning": StoredJSON(json.dumps(row["planning"])),
+                  "record": StoredJSON(json.dumps(row["record"])) if row.get("record") else None}
+
+
+def _as_json(value: Any) -> str:
+    return value if isinstance(value, StoredJSON) else json.dumps(value)
+
+
+def _fingerprint_of_json(status: str, steps: int, infiltrations: int, interceptions: int,
+                         outcome: str) -> int:
+    from tournament.runs.match_table import play_fingerprint
+
+    return play_fingerprint({"status": status, "steps": steps, "infiltrations": infiltrations,
+                             "interceptions": interceptions, "outcome": json.loads(outcome)})
+
+
+def now() -> str:
+    """The current time, ISO 8601 in UTC."""
+    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+
+
+@dataclass(frozen=True)
+class Run:
+    """A stored run."""
+
+    id: int
+    name: str
+    config: dict[str, Any]
+    versions: dict[str, str]
+    total: int
+    started: str
+    finished: str | None
+    stored: int
+
+    def to_dict(self) -> dict[str, Any]:
+        """The run as a JSON-ready dict."""
+        return {"id": self.id, "name": self.name, "config": self.config,
+                "versions": self.versions, "total": self.total, "stored": self.stored,
+                "started": self.started, "finished": self.finished}
+
+
+def _owner() -> str:
+    """This process, as a claim's owner: host, pid and a token (pids are reused)."""
+    return f"{socket.gethostname()}:{os.getpid()}:{os.urandom(4).hex()}"
+
+
+def _alive(owner: str) -> bool:
+    """Whether the process that made a claim may still be playing it (on another host it
+    cannot be checked: assumed alive)."""
+    host, _, rest = owner.partition(":")
+    pid_text = rest.partition(":")[0]
+    if host != socket.gethostname() or not pid_text.isdigit():
+        return True
+    try:
+        os.kill(int(pid_text), 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+class Store:
+    """A tournament results database (``readonly``: for commands that only read it)."""
+
+    def __init__(self, path: str | Path, *, readonly: bool = False, timeout: float = 30.0
+                 ) -> None:
+        self.path = Path(path)
+        self.readonly = readonly
+        self.owner = _owner()
+        exists = self.path.exists()
+        if exists:
+            mode = os.stat(self.path).st_mode
+            if stat.S_ISDIR(mode):
+                raise TournamentError(f"{self.path}: is a directory, not a database file")
+            if not stat.S_ISREG(mode):
+                raise TournamentError(f"{self.path}: is not a regular file")
+        elif readonly:
+            raise TournamentError(f"{self.path}: no such results database (tournament run "
+                                  "makes one; --db names another)")
+        else:
+            try:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise TournamentError(f"{self.path}: cannot create its folder: "
+                                      f"{exc.strerror}") from None
+        try:
+            if readonly:
+                self.db = sqlite3.connect(f"{self.path.resolve().as_uri()}?mode=ro", uri=True,
+                                          timeout=timeout, isolation_level=None)
+            else:
+                self.db = sqlite3.connect(self.path, timeout=timeout, isolation_level=None)
+            self._open()
+        except TournamentError:
+            self._close_quietly()
+            raise
+        except sqlite3.Error as exc:
+            self._close_quietly()
+            raise store_error(self.path, exc) from None
+
+    def _close_quietly(self) -> None:
+        db = getattr(self, "db", None)
+        if db is not None:
+            db.close()
+
+    def _open(self) -> None:
+        """Check the file is ours (or empty), migrate an older schema, set up WAL."""
+        app_id = self.db.execute("PRAGMA application_id").fetchone()[0]
+        version = self.db.execute("PRAGMA user_version").fetchone()[0]
+        tables = {r[0] for r in self.db.execute(
+            "SELECT name FROM sqlite_master WHERE type = 'table'")}
+        if app_id not in (0, APPLICATION_ID):
+            raise TournamentError(f"{self.path}: belongs to another program (SQLite "
+                                  f"application_id {app_id:#x}); give another --db")
+        if app_id == 0 and tables and not self._is_v1(tables):
+            shown = ", ".join(sorted(tables)[:5])
+            raise TournamentError(f"{self.path}: is not a results database of this tool (its "
+                                  f"tables: {shown}); it is left as it is: give another --db")
+        if app_id == APPLICATION_ID and version > SCHEMA_VERSION:
+            raise TournamentError(f"{self.path}: was written by a newer version of the tool "
+                                  f"(schema {version}; this one reads up to {SCHEMA_VERSION})")
+        current = app_id == APPLICATION_ID and version == SCHEMA_VERSION
+        if self.readonly:
+            if not tables:
+                raise TournamentError(f"{self.path}: is empty, not a results database")
+            return  # an older schema reads as it is: version 2 only added claims
+        if not self.path.stat().st_mode & stat.S_IWUSR or not os.access(self.path, os.W_OK):
+            raise TournamentError(f"{self.path}: is read-only; matches cannot be stored in it")
+        self.db.execute("PRAGMA journal_mode=WAL")
+        self.db.execute("PRAGMA synchronous=NORMAL")
+        self.db.execute("PRAGMA foreign_keys=ON")
+        if not current:
+            self.db.execute("BEGIN IMMEDIATE")
+            try:
+                for statement in filter(str.strip, SCHEMA.split(";")):
+                    self.db.execute(statement)
+                self._add_scores()
+                self._add_identity()
+                self.db.execute("INSERT OR REPLACE INTO meta VALUES ('schema', ?)",
+                                (str(SCHEMA_VERSION),))
+                self.db.execute(f"PRAGMA application_id = {APPLICATION_ID}")
+                self.db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
+                self.db.execute("COMMIT")
+            except BaseException:
+                if self.db.in_transaction:
+                    self.db.execute("ROLLBACK")
+                raise
+
+    def _add_scores(self) -> None:
+        """Schema 3: add the score columns a store of schema 1 or 2 lacks, fill them from each
+        match's JSON (once, in the migration's transaction), and index them."""
+        columns = {r[1] for r in self.db.execute("PRAGMA table_info(matches)")}
+        missing = [c for c in _SCORE_COLUMNS if c not in columns]
+        for column in missing:
+            self.db.execute(f"ALTER TABLE matches ADD COLUMN {column} {_SCORE_COLUMNS[column]}")
+        if missing:
+            self.db.create_function("_fingerprint", 5, _fingerprint_of_json, deterministic=True)
+            self.db.execute(
+                "UPDATE matches SET fingerprint = _fingerprint(status, steps, infiltrations, "
+                "interceptions, outcome), "
+                "plan_mean_d = json_extract(outcome, '$.planning_mean_s.defender'), "
+                "plan_mean_a = json_extract(outcome, '$.planning_mean_s.attacker'), "
+                "plan_max_d = json_extract(outcome, '$.planning_max_s.defender'), "
+                "plan_max_a = json_extract(outcome, '$.planning_max_s.attacker')")
+        self.db.execute(SCORES_INDEX)
+
+    def _add_identity(self) -> None:
+        """Schema 4: the identity and reused columns, and the identity's index (matches
+        stored before have none: they are never reused)."""
+        columns = {r[1] for r in self.db.execute("PRAGMA table_info(matches)")}
+        for column, kind in _IDENTITY_COLUMNS.items():
+            if column not in columns:
+                self.db.execute(f"ALTER TABLE matches ADD COLUMN {column} {kind}")
+        self.db.execute(IDENTITY_INDEX)
+
+    def _is_v1(self, tables: set[str]) -> bool:
+        """Whether the file is a results database of schema 1 (before files were marked)."""
+        if not tables >= _V1_TABLES or tables - _OUR_TABLES:
+            return False
+        row = self.db.execute("SELECT value FROM meta WHERE key = 'schema'").fetchone()
+        columns = {r[1] for r in self.db.execute("PRAGMA table_info(matches)")}
+        return row is not None and row[0] == "1" and set(MATCH_COLUMNS) <= columns
+
+    def close(self) -> None:
+        """Close the connection."""
+        self.db.close()
+
+    def __enter__(self) -> Store:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- runs -----------------------------------------------------------------------------
+
+    def create_run(self, name: str, config: dict[str, Any], versions: dict[str, str],
+                   total: int) -> Run:
+        """A new run row (or the run of that name another process has just made)."""
+        self.db.execute(
+            "INSERT OR IGNORE INTO runs (name, config, versions, total, started) "
+            "VALUES (?, ?, ?, ?, ?)",
+            (name, json.dumps(config, sort_keys=True), json.dumps(versions), total, now()),
+        )
+        return self.run(name)
+
+    def finish_run(self, run_id: int) -> None:
+        """Mark a run finished (all its matches stored)."""
+        self.db.execute("UPDATE runs SET finished = ? WHERE id = ?", (now(), run_id))
+
+    def _run_from_row(self, row: tuple) -> Run:
+        stored = self.db.execute("SELECT COUNT(*) FROM matches WHERE run_id = ?",
+                                 (row[0],)).fetchone()[0]
+        return Run(row[0], row[1], json.loads(row[2]), json.loads(row[3]), row[4], row[5],
+                   row[6], stored)
+
+    def run(self, name_or_id: str | int | None = None) -> Run:
+        """A run by name or id (the latest when None)."""
+        columns = "id, name, config, versions, total, started, finished"
+        if name_or_id is None:
+            row = self.db.execute(f"SELECT {columns} FROM runs ORDER BY id DESC LIMIT 1"
+                                  ).fetchone()
+            if row is None:
+                raise TournamentError(f"{self.path}: holds no run yet")
+            return self._run_from_row(row)
+        row = self.db.execute(f"SELECT {columns} FROM runs WHERE name = ?",
+                              (str(name_or_id),)).fetchone()
+        if row is None and str(name_or_id).isdigit():
+            row = self.db.execute(f"SELECT {columns} FROM runs WHERE id = ?",
+                                  (int(name_or_id),)).fetchone()
+        if row is None:
+            names = [r[0] for r in self.db.execute("SELECT name FROM runs ORDER BY id")]
+            raise TournamentError(f"{self.path}: no run {name_or_id!r} (runs: "
+                                  f"{', '.join(names) or 'none'})")
+        return self._run_from_row(row)
+
+    def find_run(self, name: str) -> Run | None:
+        """The run called ``name``, if any."""
+        try:
+            return self.run(name)
+        except TournamentError:
+            return None
+
+    def runs(self) -> list[Run]:
+        """Every run, oldest first."""
+        rows = self.db.execute(
+            "SELECT id, name, config, versions, total, started, finished FROM runs ORDER BY id"
+        ).fetchall()
+        return [self._run_from_row(r) for r in rows]
+
+    # -- matches --------------------------------------------------------------------------
+
+    def done_keys(self, run_id: int) -> set[tuple[str, str, str, int]]:
+        """(arena, defender, attacker, seed_index) of every stored match of a run."""
+        rows = self.db.execute(
+            "SELECT arena, defender, attacker, seed_index FROM matches WHERE run_id = ?",
+            (run_id,))
+        return {tuple(r) for r in rows}  # type: ignore[misc]
+
+    def claim(self, run_id: int, key: tuple[str, str, str, int]) -> bool:
+        """Claim a match for this process before playing it: True if it is ours to play
+        (unclaimed, or claimed by a process that is gone, and not stored yet)."""
+        self.db.execute("BEGIN IMMEDIATE")
+        try:
+            where = "run_id = ? AND arena = ? AND defender = ? AND attacker = ? AND seed_index = ?"
+            if self.db.execute(f"SELECT 1 FROM matches WHERE {where}",
+                               (run_id, *key)).fetchone():
+                return False
+            row = self.db.execute(f"SELECT owner FROM claims WHERE {where}",
+                                  (run_id, *key)).fetchone()
+            if row is not None and row[0] != self.owner and _alive(row[0]):
+                return False
+            try:
+                self.db.execute("INSERT OR REPLACE INTO claims VALUES (?, ?, ?, ?, ?, ?, ?)",
+                                (run_id, *key, self.owner, now()))
+            except sqlite3.IntegrityError as exc:
+                raise self._deleted(run_id, exc) from None
+            return True
+        finally:
+            self.db.execute("COMMIT")
+
+    def release_claims(self) -> None:
+        """Give up this process's claims on matches it did not finish."""
+        self.db.execute("DELETE FROM claims WHERE owner = ?", (self.owner,))
+
+    def add_match(self, run_id: int, row: dict[str, Any], *, keep_record: bool = True) -> bool:
+        """Store one finished match in its own transaction (releasing its claim); False if it
+        was already stored."""
+        if not isinstance(row["outcome"], StoredJSON):  # not in stored form already
+            row = stored_form(row)
+        values = [clean(row[c]) if c == "message" and row[c] is not None else row[c]
+                  for c in MATCH_COLUMNS]
+        key = [row["arena"], row["defender"], row["attacker"], row["seed_index"]]
+        self.db.execute("BEGIN IMMEDIATE")
+        try:
+            cursor = self.db.execute(
+                f"INSERT OR IGNORE INTO matches (run_id, {', '.join(MATCH_COLUMNS)}, outcome, "
+                f"planning, record, finished, {', '.join(_SCORE_COLUMNS)}) VALUES (?, "
+                f"{', '.join('?' * (len(MATCH_COLUMNS) + 4 + len(_SCORE_COLUMNS)))})",
+                [run_id, *values, _as_json(row["outcome"]), _as_json(row["planning"]),
+                 _as_json(row["record"]) if keep_record and row.get("record") else None,
+                 now(), row["fingerprint"], *row["planning_scalars"]],
+            )
+            if row.get("identity") and cursor.rowcount == 1:
+                self.db.execute("UPDATE matches SET identity = ? WHERE id = ?",
+                                (row["identity"], cursor.lastrowid))
+            self.db.execute("DELETE FROM claims WHERE run_id = ? AND arena = ? AND "
+                            "defender = ? AND attacker = ? AND seed_index = ?", [run_id, *key])
+            self.db.execute("COMMIT")
+        except sqlite3.IntegrityError as exc:
+            self.db.execute("ROLLBACK")
+            raise self._deleted(run_id, exc) from None
+        except BaseException:
+            self.db.execute("ROLLBACK")
+            raise
+        return cursor.rowcount == 1
+
+    def _deleted(self, run_id: int, exc: sqlite3.IntegrityError) -> Exception:
+        """A match or claim the database refused: its run was deleted under this process
+        (``tournament delete --force``), or the refusal as it is."""
+        if "FOREIGN KEY" not in str(exc) or self.db.execute(
+                "SELECT 1 FROM runs WHERE id = ?", (run_id,)).fetchone():
+            return exc
+        return TournamentError(f"{self.path}: run {run_id} was deleted while it was played "
+                               "(tournament delete --force); nothing more is stored")
+
+    def matches(self, run_id: int, *, records: bool = False, details: bool = True
+                ) -> Iterator[dict[str, Any]]:
+        """Every stored match of a run, as dicts, one at a time as SQLite reads them (with
+        the full record when asked; ``details=False``: the scalar columns only, no JSON
+        parsed)."""
+        extra = (", outcome, planning" if details else "") + (", record" if records else "")
+        rows = self.db.execute(
+            f"SELECT id, {', '.join(MATCH_COLUMNS)}, finished{extra} "
+            "FROM matches WHERE run_id = ? ORDER BY arena, defender, attacker, seed_index",
+            (run_id,),
+        )
+        for r in rows:
+            out = {"id": r[0], **dict(zip(MATCH_COLUMNS, r[1:15], strict=True))}
+            if details:
+                out["outcome"] = json.loads(r[16])
+                out["planning"] = json.loads(r[17])
+            out["finished"] = r[15]
+            if records:
+                out["record"] = json.loads(r[-1]) if r[-1] else None
+            yield out
+
+    def summary_rows(self, run_id: int) -> Iterator[dict[str, Any]]:
+        """Every stored match of a run with only what ``tournament.runs.summary`` reads: the scalar
+        columns, each team's mean and largest planning time, and a ``fingerprint``, equal for
+        matches whose play was the same (planning times left out). Read from the
+        ``matches_scores`` index alone; a store of an older schema opened read-only computes
+        the same from each match's JSON in SQLite."""
+        for r in self._score_rows(run_id):
+            yield dict(zip(_SUMMARY_KEYS, r, strict=True))
+
+    def summary_table(self, run_id: int) -> MatchTable:
+        """``summary_rows`` as a ``MatchTable``, made from its columns (no dict per match),
+        read ``SCORE_BLOCK`` rows at a time with each label coded as it is read (in order of
+        first appearance, as ``MatchTable.codes`` codes them), so that the rows are never all
+        held beside the columns."""
+        import numpy as np
+
+        from tournament.runs.match_table import MatchTable
+
+        columns: list[list[Any]] = [[] for _ in _SUMMARY_KEYS]
+        index: dict[int, dict[Any, int]] = {k: {} for k in _LABEL_COLUMNS}
+        rows = self._score_rows(run_id)
+        while block := list(itertools.islice(rows, SCORE_BLOCK)):
+            for k, (column, values) in enumerate(zip(columns, zip(*block, strict=True),
+                                                      strict=True)):
+                if k in _LABEL_COLUMNS:
+                    seen = index[k]
+                    column.extend([seen[v] if v in seen else seen.setdefault(v, len(seen))
+                                   for v in values])
+                else:
+                    column.extend(values)
+        coded = {_SUMMARY_KEYS[k]: (list(index[k]), np.array(columns[k], dtype=np.int64))
+                 for k in _LABEL_COLUMNS}
+        for k in _LABEL_COLUMNS:  # the labels too (each object once), for code that reads them
+            labels = coded[_SUMMARY_KEYS[k]][0]
+            columns[k] = [labels[c] for c in columns[k]]
+        return MatchTable(dict(zip(_SUMMARY_KEYS, columns, strict=True)), len(columns[0]),
+                          codes=coded)
+
+    def _score_rows(self, run_id: int) -> Iterator[tuple]:
+        order = "WHERE run_id = ? ORDER BY arena, defender, attacker, seed_index"
+        if self._has_scores():
+            yield from self.db.execute(
+                "SELECT arena, defender, attacker, seed_index, status, at_fault, steps, "
+                "infiltrations, interceptions, active, plan_mean_d, plan_mean_a, plan_max_d, "
+                f"plan_max_a, fingerprint FROM matches INDEXED BY matches_scores {order}",
+                (run_id,))
+            return
+        same = {tuple(r[:3]) for r in self.db.execute(
+            "SELECT arena, defender, attacker FROM matches WHERE run_id = ? "
+            "GROUP BY arena, defender, attacker HAVING COUNT(DISTINCT status || '|' || "
+            "steps || '|' || json_remove(outcome, '$.planning_mean_s', "
+            "'$.planning_max_s')) = 1", (run_id,))}
+        rows = self.db.execute(
+            "SELECT arena, defender, attacker, seed_index, status, at_fault, steps, "
+            "infiltrations, interceptions, active, "
+            "json_extract(outcome, '$.planning_mean_s.defender'), "
+            "json_extract(outcome, '$.planning_mean_s.attacker'), "
+            "json_extract(outcome, '$.planning_max_s.defender'), "
+            f"json_extract(outcome, '$.planning_max_s.attacker') FROM matches {order}",
+            (run_id,))
+        for i, r in enumerate(rows, 1):
+            yield (*r, 0 if r[:3] in same else i)
+
+    def _has_scores(self) -> bool:
+        """Whether the file has schema 3's score index (an older one read as it is has not)."""
+        return self.db.execute("SELECT 1 FROM sqlite_master WHERE type = 'index' AND "
+                               "name = 'matches_scores'").fetchone() is not None
+
+    def summary_key(self, run_id: int) -> list[int]:
+        """What a run's summary depends on: how many matches are stored and the last one."""
+        count, last = self.db.execute("SELECT COUNT(*), MAX(id) FROM matches WHERE run_id = ?",
+                                      (run_id,)).fetchone()
+        return [int(count), int(last or 0)]
+
+    def cached_summary(self, run_id: int, key: list[Any]) -> dict[str, Any] | None:
+        """The summary saved for this run under ``key``, if there is one."""
+        row = self.db.execute("SELECT value FROM meta WHERE key = ?",
+                              (f"summary:{run_id}",)).fetchone()
+        if row is None:
+            return None
+        try:
+            saved = json.loads(row[0])
+        except ValueError:
+            return None
+        return saved.get("summary") if saved.get("key") == key else None
+
+    def save_summary(self, run_id: int, key: list[Any], data: dict[str, Any]) -> bool:
+        """Keep a run's summary for the next ``show`` (replaced when ``key`` changes). A store
+        opened read-only keeps it too if the file can be written right away (else it does not,
+        and says so by returning False): it is a cache, never worth waiting or failing for."""
+        row = (f"summary:{run_id}", json.dumps({"key": key, "summary": data}))
+        if not self.readonly:
+            with self.db:
+                self.db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", row)
+            return True
+        if not os.access(self.path, os.W_OK):
+            return False
+        try:
+            db = sqlite3.connect(self.path, timeout=0.2, isolation_level=None)
+            try:
+                db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", row)
+            finally:
+                db.close()
+        except sqlite3.Error:
+            return False
+        return True
+
+    def planning_sample(self, run_id: int, limit: int) -> list[dict[str, Any]]:
+        """The per-step planning figures of every k-th stored match of a run (in the order
+        they were stored), k the smallest that reads at most ``limit`` matches (all of them in
+        a run of at most ``limit``)."""
+        ids = [r[0] for r in self.db.execute(
+            "SELECT id FROM matches WHERE run_id = ? ORDER BY id", (run_id,))]
+        every = max(1, -(-len(ids) // max(limit, 1)))
+        chosen = ids[::every]
+        out = []
+        for start in range(0, len(chosen), 500):
+            batch = chosen[start:start + 500]
+            out.extend({"defender": r[0], "attacker": r[1], "planning": json.loads(r[2])}
+                       for r in self.db.execute(
+                           "SELECT defender, attacker, planning FROM matches WHERE id IN "
+                           f"({', '.join('?' * len(batch))}) ORDER BY id", batch))
+        return out
+
+    def match_record(self, match_id: int) -> dict[str, Any]:
+        """The full match record of one stored match."""
+        row = self.db.execute("SELECT record FROM matches WHERE id = ?", (match_id,)).fetchone()
+        if row is None:
+            raise TournamentError(f"{self.path}: no match {match_id}")
+        if row[0] is None:
+            raise TournamentError(f"{self.path}: match {match_id} has no record (it failed "
+                                  "before one was made)")
+        return json.loads(row[0])
+
+    def delete_run(self, run_id: int, force: bool = False) -> int:
+        """Delete a run with its matches and claims, in one transaction; the matches deleted.
+        A run another live process holds claims in is being played: refused unless ``force``
+        (that process's next match would find no run to be stored in)."""
+        self.db.execute("BEGIN IMMEDIATE")
+        try:
+            owners = {r[0] for r in self.db.execute(
+                "SELECT DISTINCT owner FROM claims WHERE run_id = ?", (run_id,))}
+            playing = sorted(o for o in owners if o != self.owner and _alive(o))
+            if playing and not force:
+                name = self.db.execute("SELECT name FROM runs WHERE id = ?",
+                                       (run_id,)).fetchone()
+                raise TournamentError(
+                    f"{self.path}: run {name[0] if name else run_id!r} is being played (by "
+                    f"{', '.join(playing)}); stop that first, or delete with --force")
+            count = self.db.execute("DELETE FROM matches WHERE run_id = ?", (run_id,)).rowcount
+            self.db.execute("DELETE FROM claims WHERE run_id = ?", (run_id,))
+            self.db.execute("DELETE FROM meta WHERE key = ?", (f"summary:{run_id}",))
+            self.db.execute("DELETE FROM runs WHERE id = ?", (run_id,))
+            self.db.execute("COMMIT")
+        except BaseException:
+            self.db.execute("ROLLBACK")
+            raise
+        return count
+
+    # -- reuse by identity ---------------------------------------------------------------
+
+    def stored_identities(self, identities: Iterable[str]) -> dict[str, int]:
+        """Of these match identities, those of a match stored in any run of the database
+        with a result of its strategies: identity -> the id of the first such match."""
+        out: dict[str, int] = {}
+        wanted = list(identities)
+        skip = ", ".join(f"'{s}'" for s in NOT_REUSED)
+        for start in range(0, len(wanted), 500):
+            batch = wanted[start:start + 500]
+            out.update(self.db.execute(
+                f"SELECT identity, MIN(id) FROM matches WHERE identity IN "
+                f"({', '.join('?' * len(batch))}) AND status NOT IN ({skip}) GROUP BY identity",
+                batch))
+        return out
+
+    def reuse_matches(self, run_id: int,
+                      copies: Iterable[tuple[int, tuple[str, str, str, int]]]) -> int:
+        """Store stored matches in a run as its own, in one transaction: each (id of the
+        match, the run's key for it) is a copy of that row under the run's labels, with
+        ``reused`` naming where it came from; the number copied (one stored in the run
+        already is left as it is)."""
+        own = ("id", "run_id", "arena", "defender", "attacker", "seed_index", "reused")
+        columns = [r[1] for r in self.db.execute("PRAGMA table_info(matches)")
+                   if r[1] not in own]
+        statement = (f"INSERT OR IGNORE INTO matches (run_id, arena, defender, attacker, "
+                     f"seed_index, reused, {', '.join(columns)}) SELECT ?, ?, ?, ?, ?, id, "
+                     f"{', '.join(columns)} FROM matches WHERE id = ?")
+        count = 0
+        self.db.execute("BEGIN IMMEDIATE")
+        try:
+            for source, key in copies:
+                count += self.db.execute(statement, (run_id, *key, source)).rowcount
+            self.db.execute("COMMIT")
+        except sqlite3.IntegrityError as exc:
+            self.db.execute("ROLLBACK")
+            raise self._deleted(run_id, exc) from None
+        except BaseException:
+            self.db.execute("ROLLBACK")
+            raise
+        return count
+
+    def reused_sources(self, run_id: int) -> dict[int, int]:
+        """Of a run's matches copied from another run's (reused by identity): match id ->
+        the id of the match it was copied from (empty for a store older than schema 4)."""
+        columns = {r[1] for r in self.db.execute("PRAGMA table_info(matches)")}
+        if "reused" not in columns:
+            return {}
+        return dict(self.db.execute("SELECT id, reused FROM matches WHERE run_id = ? AND "
+                                    "reused IS NOT NULL", (run_id,)))
+
+    def match_infiltrations(self, ids: Iterable[int]) -> dict[int, int]:
+        """The infiltrations of stored matches, by id, as scored (the forfeit rule applied to
+        a match a defender's fault ended, for stores older than the rule)."""
+        out: dict[int, int] = {}
+        wanted = list(ids)
+        for start in range(0, len(wanted), 500):
+            batch = wanted[start:start + 500]
+            out.update(self.db.execute(
+                f"SELECT id, infiltrations + CASE WHEN at_fault = 'defender' THEN active "
+                f"ELSE 0 END FROM matches WHERE id IN "
+                f"({', '.join('?' * len(batch))})", batch))
+        return out
+
+    def integrity(self) -> str:
+        """SQLite's own integrity check ("ok" when the file is sound)."""
+        return self.db.execute("PRAGMA integrity_check").fetchone()[0]
+
+
+def store_error(path: Path, exc: sqlite3.Error) -> TournamentError:
+    """A database error as one clear line naming the file."""
+    text = str(exc)
+    if "locked" in text or "busy" in text:
+        return TournamentError(f"{path}: is locked by another process: {text}")
+    if "readonly" in text or "read-only" in text:
+        return TournamentError(f"{path}: is read-only; matches cannot be stored in it")
+    if isinstance(exc, sqlite3.DatabaseError) and ("not a database" in text
+                                                   or "malformed" in text):
+        return TournamentError(f"{path}: is not a results database (or is damaged): {text}")
+    return TournamentError(f"{path}: database error: {text}")
