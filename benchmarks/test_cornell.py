@@ -8,8 +8,9 @@ import itertools
 import numpy as np
 import pytest
 
+from tournament.game.engine_options import CornellOptions
 from tournament.output.thesis import compensated, experiments
-from tournament.play.cornell import CornellOptions, play_cornell
+from tournament.play.cornell import play_cornell
 from tournament.plugins.manager import arena_registry, strategy_registry
 from tournament.runs.summary import bootstrap_ci
 

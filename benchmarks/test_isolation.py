@@ -9,9 +9,10 @@ import time
 
 import numpy as np
 
+from tournament.game.team import Team
 from tournament.play.seats import Clock, LocalSeat, ProcessSeat
 from tournament.play.simple import play_match
-from tournament.play.strategy import Team, observe
+from tournament.play.strategy import observe
 from tournament.plugins.manager import arena_registry, strategy_registry
 from tournament.runs.config import TournamentConfig
 from tournament.runs.runner import run_tournament

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from tournament.game.arena_file import arena_from_dict
+from tournament.game.team import Team
 from tournament.planning.predictor import Situation
-from tournament.play.strategy import Team
 from tournament.plugins.manager import arena_registry, predictor_registry
 
 

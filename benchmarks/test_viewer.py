@@ -114,8 +114,9 @@ def test_viewer_100x100_500_steps(benchmark, grid_100, tmp_path, cornell):
 
 def test_viewer_largest_shipped_arena(benchmark, tmp_path):
     """A Cornell-engine match on thesis-300 (20 x 15, the largest shipped), trajectories kept."""
-    from tournament.play.cornell import CornellOptions, play_cornell
-    from tournament.play.strategy import Team
+    from tournament.game.engine_options import CornellOptions
+    from tournament.game.team import Team
+    from tournament.play.cornell import play_cornell
     from tournament.plugins.manager import arena_registry, strategy_registry
 
     arena = arena_registry().get("thesis-300")

@@ -12,8 +12,7 @@ import numpy as np
 
 from tournament import Observation, Strategy, Team
 from tournament.game.moves import resolve_clashes
-from tournament.rl.encoding import destinations, encode
-from tournament.rl.match import SteppedMatch
+from tournament.rl.encoding import destinations, encode, unit_masks
 
 Policy = Callable[[np.ndarray, np.ndarray], Any]
 """``policy(observations, masks) -> actions``: one observation vector and action mask per
@@ -80,7 +79,7 @@ class PolicyStrategy(Strategy):
         """The policy's action for each unit, as destinations: an illegal action stays, and of
         units sent into one sector the one there, else the lowest-numbered, gets it."""
         vectors = encode(self.arena, obs, self.arena.max_steps)
-        masks = SteppedMatch.masks(self.arena, self.team, obs.own, obs.own_active)
+        masks = unit_masks(self.arena, self.team, obs.own, obs.own_active)
         actions = np.asarray(self._act(vectors, masks), dtype=np.int64).reshape(-1)
         if actions.shape != (len(obs.own),):
             raise ValueError(f"the policy gave {actions.shape[0]} actions for {len(obs.own)} "

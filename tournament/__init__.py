@@ -18,7 +18,7 @@ _FACE: dict[str, str] = {
     "Decision": "tournament.play.strategy",
     "Observation": "tournament.play.strategy",
     "Strategy": "tournament.play.strategy",
-    "Team": "tournament.play.strategy",
+    "Team": "tournament.game.team",
     "Configurable": "tournament.params",
     "Parameter": "tournament.params",
     # arenas
@@ -136,6 +136,7 @@ if TYPE_CHECKING:  # what type checkers and IDEs see; at run time __getattr__ lo
     from tournament.game.arena_file import load_arena_file
     from tournament.game.moves import candidates, resolve_clashes, step_to_point, step_towards
     from tournament.game.record import MatchRecord, Outcome, load_record
+    from tournament.game.team import Team
     from tournament.params import Configurable, Parameter
     from tournament.planning.lag import OrdersInFlight
     from tournament.planning.predictor import (
@@ -147,7 +148,7 @@ if TYPE_CHECKING:  # what type checkers and IDEs see; at run time __getattr__ lo
     )
     from tournament.play.engines import play_match
     from tournament.play.simple import DEFAULT_TIME_LIMIT
-    from tournament.play.strategy import Decision, Observation, Strategy, Team
+    from tournament.play.strategy import Decision, Observation, Strategy
     from tournament.plugins.manager import (
         arena_registry,
         get_plugin_manager,

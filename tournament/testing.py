@@ -27,10 +27,11 @@ import numpy as np
 from tournament.errors import RegistrationError, TournamentError
 from tournament.game.arena import Arena
 from tournament.game.record import MatchRecord
+from tournament.game.team import Team
 from tournament.play.engines import play
 from tournament.play.seats import DEFAULT_MEMORY_LIMIT, Recipe, probe
 from tournament.play.simple import DEFAULT_TIME_LIMIT
-from tournament.play.strategy import Strategy, Team
+from tournament.play.strategy import Strategy
 from tournament.plugins.manager import shared_arena_registry, shared_strategy_registry
 from tournament.plugins.registry import StrategyRegistry
 from tournament.variant import parse_variant

@@ -407,7 +407,8 @@ def test_lag_compensation_plans_from_the_orders_in_flight(thesis, strategies):
 
 
 def test_on_the_cornell_engine_lag_compensation_intercepts_more(thesis, strategies):
-    from tournament.play.cornell import CornellOptions, play_cornell
+    from tournament.game.engine_options import CornellOptions
+    from tournament.play.cornell import play_cornell
 
     options = CornellOptions(latency=0.5)
     counts = {}

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from tournament.errors import SpecError
+from tournament.game.team import Team
 from tournament.play.simple import play_match
-from tournament.play.strategy import Team
 from tournament.rl.encoding import n_actions, observation_size
 from tournament.runs.config import TournamentConfig
 from tournament.runs.runner import run_tournament

@@ -10,9 +10,9 @@ import pytest
 from tests.conftest import make_arena
 from tournament.cli import main
 from tournament.errors import SpecError
+from tournament.game.team import Team
 from tournament.planning.feedback import defense_kernel
 from tournament.planning.predictor import PredictionError, Situation, cached_operator
-from tournament.play.strategy import Team
 from tournament.plugins.manager import predictor_registry
 from tournament.strategies.predictors import (
     GAlt,

@@ -7,10 +7,11 @@ import pytest
 
 from tests.conftest import make_arena
 from tournament import Observation, Team
+from tournament.game.engine_options import CornellOptions
 from tournament.game.rules import validate_orders
 from tournament.output.bench import square_arena
 from tournament.planning.feedback import route_kernel
-from tournament.play.cornell import CornellOptions, play_cornell
+from tournament.play.cornell import play_cornell
 from tournament.play.simple import play_match
 from tournament.strategies.pursuit import MAX_SECTORS, Pursuit, capture_values
 

@@ -34,9 +34,9 @@ def test_help_and_version_import_nothing_heavy():
 
 
 def test_choices_match_the_modules_that_use_them():
+    from tournament.game.team import Team
     from tournament.play.seats import DEFAULT_MEMORY_LIMIT, ISOLATIONS
     from tournament.play.simple import DEFAULT_TIME_LIMIT
-    from tournament.play.strategy import Team
 
     assert choices.ISOLATIONS == ISOLATIONS
     assert choices.DEFAULT_MEMORY_LIMIT == DEFAULT_MEMORY_LIMIT

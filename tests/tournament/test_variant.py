@@ -67,7 +67,7 @@ def test_specs_nested_in_quoted_values_parse_and_round_trip(depth):
 
 
 def test_create_checks_names_and_parameters(strategies):
-    from tournament.play.strategy import Team
+    from tournament.game.team import Team
 
     assert strategies.create("drone:speed=1").speed == 1.0  # ints are fine for floats
     with pytest.raises(SpecError, match=r"unknown strategy 'gredy' \(did you mean greedy"):

@@ -17,8 +17,8 @@ if TYPE_CHECKING:
     from rich.console import Console
     from rich.progress import Progress
 
+    from tournament.game.team import Team
     from tournament.play.seats import Recipe
-    from tournament.play.strategy import Team
 
 
 def bounded_int(low: int, high: int) -> Callable[[str], int]:

@@ -85,10 +85,10 @@ def cmd_play(args: argparse.Namespace, console: Console) -> int:
     from rich.console import Console
     from rich.markup import escape
 
+    from tournament.game.engine_options import engine_from_spec
     from tournament.game.record import MatchRecord
+    from tournament.game.team import Team
     from tournament.output.render import board, legend, summary_table
-    from tournament.play.cornell import engine_from_spec
-    from tournament.play.strategy import Team
     from tournament.plugins.manager import arena_registry
     from tournament.runs.runner import play_contained
 
@@ -136,9 +136,9 @@ def cmd_plan(args: argparse.Namespace, console: Console) -> int:
     from rich.markup import escape
     from rich.table import Table
 
+    from tournament.game.team import Team
     from tournament.play.plan import load_state, plan_step
     from tournament.play.seats import StrategyFailed
-    from tournament.play.strategy import Team
     from tournament.plugins.manager import arena_registry, strategy_registry
     from tournament.variant import parse_variant
 

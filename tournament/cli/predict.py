@@ -79,9 +79,9 @@ def cmd_predict(args: argparse.Namespace, console: Console) -> int:
     from rich.table import Table
 
     from tournament.files import output_file
+    from tournament.game.team import Team
     from tournament.output.plots import prediction_figure
     from tournament.planning.predictor import Situation
-    from tournament.play.strategy import Team
     from tournament.plugins.manager import arena_registry, predictor_registry
 
     if args.out:

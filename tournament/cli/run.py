@@ -78,8 +78,8 @@ def register(sub: Any) -> None:
 
 def missing_protections(config: TournamentConfig) -> tuple[str, ...]:
     """The sandbox's missing protections, where some strategy of ``config`` plays isolated."""
+    from tournament.game.team import Team
     from tournament.play.sandbox import protections
-    from tournament.play.strategy import Team
     from tournament.plugins.manager import shared_strategy_registry
 
     if config.isolation == "none" or not protections().missing:
@@ -211,7 +211,7 @@ def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
     if args.capture:
         changes["rules"] = {**config.rules, "capture": args.capture}
     if args.engine:
-        from tournament.play.cornell import engine_from_spec
+        from tournament.game.engine_options import engine_from_spec
 
         kind, params = engine_from_spec(args.engine)
         changes["engine"] = {"kind": kind, **params}

@@ -141,25 +141,6 @@ def cmd_show(args: argparse.Namespace, console: Console) -> int:
     return 0
 
 
-def _common_team(rows: list[dict[str, Any]], first: str, second: str,
-                 team: str | None) -> str:
-    """The team both strategies play in the run (``team`` if given and true)."""
-    plays = {t: {m[t] for m in rows} for t in ("defender", "attacker")}
-    both = [t for t in plays if first in plays[t] and second in plays[t]]
-    if team is not None:
-        if team not in both:
-            raise SpecError(f"compare: {first!r} and {second!r} do not both play {team} in "
-                            "the runs read")
-        return team
-    if not both:
-        known = ", ".join(sorted(plays["defender"] | plays["attacker"]))
-        raise SpecError(f"compare: {first!r} and {second!r} are not two strategies of one team "
-                        f"in the runs read (their strategies: {known})")
-    if len(both) > 1:
-        raise SpecError(f"compare: {first!r} and {second!r} play both teams; give --team")
-    return both[0]
-
-
 _NOT_CONDITIONS = ("defenders", "attackers", "arenas", "seeds", "description")
 
 
@@ -198,7 +179,9 @@ def compare_rows(store: Store, run_name: str | None, first: str, second: str,
             if key not in rows:
                 rows[key], source[key] = m, run.name
     listed = list(rows.values())
-    team = _common_team(listed, first, second, team)
+    from tournament.runs.summary import common_team
+
+    team = common_team(listed, first, second, team)
     other = "attacker" if team == "defender" else "defender"
     plays: dict[str, set] = {first: set(), second: set()}
     for m in listed:

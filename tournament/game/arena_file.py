@@ -10,6 +10,7 @@ import numpy as np
 from tournament.errors import ArenaError, SpecError
 from tournament.files import parse_toml, read_text
 from tournament.game.arena import RULE_KEYS, Arena, Rules, TeamSetup, rule_problem
+from tournament.game.engine_options import engine_from_spec
 
 MAX_SECTORS = 250_000
 
@@ -244,9 +245,6 @@ class _Loader:
 
         engine: dict[str, Any] = {}
         if "engine" in data:
-            from tournament.errors import SpecError
-            from tournament.play.cornell import engine_from_spec
-
             table = self.table(data["engine"], "engine")
             try:
                 kind, params = engine_from_spec(table)

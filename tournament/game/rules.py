@@ -9,7 +9,7 @@ import numpy as np
 
 from tournament.arrays import unique_ints
 from tournament.game.arena import Arena
-from tournament.play.strategy import Team
+from tournament.game.team import Team
 
 ACTIVE, INTERCEPTED, INFILTRATED = 0, 1, 2
 STATUS_NAMES = {ACTIVE: "active", INTERCEPTED: "intercepted", INFILTRATED: "infiltrated"}

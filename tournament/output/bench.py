@@ -16,11 +16,12 @@ from typing import Any
 
 import numpy as np
 
-from tournament import Observation, Team
 from tournament.game.arena import Arena
 from tournament.game.arena_file import arena_from_dict
+from tournament.game.team import Team
 from tournament.output.document import Document
 from tournament.play.simple import versions
+from tournament.play.strategy import Observation
 
 QUICK_DESELECT = (
     "grid_100 or side_by_side or by_reduction or lp_tournament or inner_vs_l1 or default_tournament"

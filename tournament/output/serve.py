@@ -22,7 +22,7 @@ from urllib.parse import parse_qs, quote, urlencode, urlsplit
 from tournament.errors import TournamentError
 from tournament.output.render import arena_label, ci_text, difference_text, interval_text, pair_cell
 from tournament.runs.store import Run, Store
-from tournament.runs.summary import PLANNING_SAMPLE, paired_difference, summary
+from tournament.runs.summary import PLANNING_SAMPLE, common_team, paired_difference, summary
 
 PAGE_SIZE = 100
 """Matches a match list shows per page."""
@@ -405,15 +405,13 @@ class Site:
     def comparison(self, store: Store, run: Run, first: str, second: str, team: str | None,
                    by: str) -> tuple[str, dict[str, Any]]:
         """``tournament compare``'s differences (kept while the run's matches are the same)."""
-        from tournament.cli.runs import _common_team
-
         key = (run.id, *store.summary_key(run.id), first, second, team, by)
         with self.lock:
             kept = self.compared.get(key)
         if kept is not None:
             return kept
         rows = list(store.summary_rows(run.id))
-        team = _common_team(rows, first, second, team)
+        team = common_team(rows, first, second, team)
         column = "arena" if by == "arena" else ("attacker" if team == "defender" else "defender")
         groups = sorted({m[column] for m in rows if m[team] in (first, second)})
         diffs = {g: paired_difference([m for m in rows if m[column] == g], team, first,

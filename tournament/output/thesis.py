@@ -11,11 +11,11 @@ from typing import Any
 
 import numpy as np
 
+from tournament.game.engine_options import CornellOptions
 from tournament.output import plots
 from tournament.output.document import Document
 from tournament.output.render import ci_text
 from tournament.output.report import representative
-from tournament.play.cornell import CornellOptions
 from tournament.runs.config import TournamentConfig
 from tournament.runs.runner import resolve_arena, run_tournament
 from tournament.runs.store import Store

@@ -20,7 +20,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from tournament.game.arena import Arena
-from tournament.play.strategy import Team
+from tournament.game.team import Team
 from tournament.sealed import readonly
 
 VELOCITY_PROBABILITIES = (0.0, 1.0 / 12.0, 1.0 / 4.0)

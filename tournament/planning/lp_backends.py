@@ -16,6 +16,7 @@ import numpy as np
 
 from tournament.errors import TournamentError
 from tournament.game.arena import Arena
+from tournament.game.team import Team
 from tournament.planning.lp_model import (
     ReducedLP,
     TypeProblem,
@@ -26,7 +27,6 @@ from tournament.planning.lp_model import (
     type_problem,
 )
 from tournament.planning.rounding import is_integral
-from tournament.play.strategy import Team
 
 GLOP_PARAMETERS = ("use_dual_simplex: true, use_preprocessing: false, "
                    "primal_feasibility_tolerance: 1e-10, dual_feasibility_tolerance: 1e-10")

@@ -42,8 +42,8 @@ import scipy.sparse as sp
 
 from tournament.arrays import unique_ints
 from tournament.game.arena import Arena
+from tournament.game.team import Team
 from tournament.planning.feedback import moves
-from tournament.play.strategy import Team
 
 TIES = ("perturb", "solver")
 TIE_SECTOR = 1e-5

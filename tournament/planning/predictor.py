@@ -22,8 +22,8 @@ import scipy.sparse as sp
 from tournament.arrays import unique_ints
 from tournament.errors import TournamentError
 from tournament.game.arena import Arena
+from tournament.game.team import Team
 from tournament.params import Configurable
-from tournament.play.strategy import Team
 
 DENSE_LIMIT = 2048
 """Up to this many sectors distributions are propagated as dense vectors, above as sparse."""

@@ -6,12 +6,14 @@ from typing import Any
 
 from tournament.choices import MATCH_BUDGET
 from tournament.game.arena import Arena
+from tournament.game.engine_options import CornellOptions, engine_from_spec
 from tournament.game.record import MatchRecord
+from tournament.game.team import Team
 from tournament.play import simple
-from tournament.play.cornell import CornellOptions, engine_from_spec, play_cornell
+from tournament.play.cornell import play_cornell
 from tournament.play.seats import DEFAULT_MEMORY_LIMIT, Recipe
 from tournament.play.simple import DEFAULT_TIME_LIMIT
-from tournament.play.strategy import Strategy, Team
+from tournament.play.strategy import Strategy
 from tournament.plugins.manager import shared_arena_registry, shared_strategy_registry
 
 ENGINES = ("simple", "cornell")

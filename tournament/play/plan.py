@@ -11,9 +11,10 @@ from tournament.errors import SpecError
 from tournament.files import load_json
 from tournament.game.arena import Arena
 from tournament.game.rules import IllegalMove, validate_orders
+from tournament.game.team import Team
 from tournament.play.seats import DEFAULT_MEMORY_LIMIT, Clock, Recipe, StrategyFailed, make_seat
 from tournament.play.simple import DEFAULT_TIME_LIMIT
-from tournament.play.strategy import Strategy, Team, observe
+from tournament.play.strategy import Strategy, observe
 
 STATE_KEYS = ("defenders", "attackers", "defenders_prev", "attackers_prev")
 

@@ -601,7 +601,8 @@ def _warm(request: dict[str, Any], registry: Any, warmed: set[tuple[str, str, st
     import numpy as np
 
     from tournament.game.arena import arena_from_fields
-    from tournament.play.strategy import Team, observe
+    from tournament.game.team import Team
+    from tournament.play.strategy import observe
 
     if "arena" not in request or not request.get("spec"):
         return False
@@ -700,8 +701,8 @@ def _child_main(waiting: socket.socket, spaces: bool, registry: Any) -> None:
     connection, take its limits, then play (never returns)."""
     from multiprocessing.connection import Connection
 
+    from tournament.game.team import Team
     from tournament.play.seats import Recipe, play_child
-    from tournament.play.strategy import Team
 
     code = 0
     try:

@@ -35,7 +35,8 @@ import numpy as np
 
 from tournament.choices import DEFAULT_MEMORY_LIMIT, ISOLATIONS, MATCH_BUDGET
 from tournament.game.arena import Arena, arena_from_fields
-from tournament.play.strategy import Decision, Observation, Strategy, Team, observe
+from tournament.game.team import Team
+from tournament.play.strategy import Decision, Observation, Strategy, observe
 from tournament.sealed import readonly
 from tournament.text import MAX_TEXT, clean
 

@@ -16,6 +16,7 @@ from tournament.choices import DEFAULT_TIME_LIMIT, MATCH_BUDGET
 from tournament.game.arena import Arena
 from tournament.game.record import MatchRecord
 from tournament.game.rules import GameState, IllegalMove
+from tournament.game.team import Team
 from tournament.play.seats import (
     DEFAULT_MEMORY_LIMIT,
     Clock,
@@ -24,7 +25,7 @@ from tournament.play.seats import (
     StrategyFailed,
     make_seat,
 )
-from tournament.play.strategy import Observation, Strategy, Team, observe
+from tournament.play.strategy import Observation, Strategy, observe
 from tournament.text import clean
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import enum
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar, NamedTuple
@@ -10,20 +9,9 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 
 from tournament.game.arena import Arena
+from tournament.game.team import Team
 from tournament.params import Configurable
 from tournament.sealed import readonly
-
-
-class Team(enum.StrEnum):
-    """The two sides of a match."""
-
-    DEFENDER = "defender"
-    ATTACKER = "attacker"
-
-    @property
-    def enemy(self) -> Team:
-        """The other team."""
-        return Team.ATTACKER if self is Team.DEFENDER else Team.DEFENDER
 
 
 @dataclass(frozen=True)

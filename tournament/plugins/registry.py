@@ -13,10 +13,11 @@ from typing import Any
 
 from tournament.errors import RegistrationError, SpecError, TournamentError
 from tournament.game.arena import Arena, plain_arena
+from tournament.game.team import Team
 from tournament.params import Configurable
 from tournament.play.sandbox import expose
 from tournament.play.seats import BUILTIN_PLUGIN, Recipe
-from tournament.play.strategy import Strategy, Team
+from tournament.play.strategy import Strategy
 from tournament.variant import Variant, coerce, format_label, parse_variant
 
 

@@ -27,7 +27,8 @@ from typing import Any
 import numpy as np
 
 from tournament.game.arena import _OFFSETS, Arena
-from tournament.play.strategy import Observation, Team
+from tournament.game.team import Team
+from tournament.play.strategy import Observation
 
 NEAR = 8
 """Enemy distances in the observation are capped at this many moves."""
@@ -168,3 +169,12 @@ def encode(arena: Arena, obs: Observation, max_steps: int) -> np.ndarray:
         gap = arena.grid_gap(dest[:, :, None], foes[None, None, :])
         out[:, -k:] = np.minimum(gap.min(axis=2), NEAR) / NEAR
     return out
+
+
+def unit_masks(arena: Arena, team: Team, own: np.ndarray, active: np.ndarray) -> np.ndarray:
+    """The units' action masks; a unit out of play can only stay."""
+    masks = action_masks(arena, team, own)
+    out = ~np.asarray(active, dtype=bool)
+    masks[out] = 0
+    masks[out, 0] = 1
+    return masks

@@ -32,7 +32,7 @@ except ImportError as exc:  # the rl extra is not installed: say which one to in
                       f"rl extra: {EXTRA_HINT}") from exc
 
 from tournament.game.arena import Arena
-from tournament.play.strategy import Team
+from tournament.game.team import Team
 from tournament.rl.encoding import checked_actions, n_actions, observation_size
 from tournament.rl.match import SteppedMatch
 

@@ -14,13 +14,15 @@ from typing import Any
 import numpy as np
 
 from tournament.game.arena import Arena
+from tournament.game.engine_options import CornellOptions, engine_from_spec
 from tournament.game.moves import resolve_clashes
 from tournament.game.rules import ACTIVE, GameState
-from tournament.play.cornell import CornellMatch, CornellOptions, engine_from_spec
+from tournament.game.team import Team
+from tournament.play.cornell import CornellMatch
 from tournament.play.seats import Clock, Recipe, make_seat
 from tournament.play.simple import DEFAULT_TIME_LIMIT, start_match
-from tournament.play.strategy import Observation, Team, observe
-from tournament.rl.encoding import action_masks, destinations, encode
+from tournament.play.strategy import Observation, observe
+from tournament.rl.encoding import destinations, encode, unit_masks
 
 REWARD = {"interception": {Team.DEFENDER: 1.0, Team.ATTACKER: -1.0},
           "infiltration": {Team.DEFENDER: -1.0, Team.ATTACKER: 1.0}}
@@ -105,12 +107,8 @@ class SteppedMatch:
 
     @staticmethod
     def masks(arena: Arena, team: Team, own: np.ndarray, active: np.ndarray) -> np.ndarray:
-        """The units' action masks; a unit out of play can only stay."""
-        masks = action_masks(arena, team, own)
-        out = ~np.asarray(active, dtype=bool)
-        masks[out] = 0
-        masks[out, 0] = 1
-        return masks
+        """The units' action masks; a unit out of play can only stay (``unit_masks``)."""
+        return unit_masks(arena, team, own, active)
 
     def encoded(self, team: Team) -> tuple[np.ndarray, np.ndarray]:
         """(observation vectors, action masks) of the team's units."""

@@ -19,6 +19,7 @@ from tournament.choices import (
 from tournament.errors import SpecError
 from tournament.files import load_toml
 from tournament.game.arena import rule_problem
+from tournament.game.engine_options import engine_from_spec
 from tournament.limits import (
     MAX_MATCH_BUDGET,
     MAX_MATCHES,
@@ -222,8 +223,6 @@ def config_from_dict(data: dict[str, Any], *, source: str, default_name: str) ->
                 raise fail(f"rules.{key}", problem)
         out["rules"] = dict(rules)
     if "engine" in data:
-        from tournament.play.cornell import engine_from_spec
-
         try:
             kind, params = engine_from_spec(data["engine"])
         except SpecError as exc:

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from tournament.choices import MATCH_BUDGET
+from tournament.game.engine_options import engine_from_spec
 from tournament.variant import parse_variant
 
 IDENTITY_FORMAT = 2
@@ -122,8 +123,6 @@ def base_part(config: Any) -> dict[str, Any]:
 def arena_part(arena: Any, engine: Any) -> str:
     """What an arena brings: its content digest (rules applied) and the engine its matches
     play on, with every parameter (the tournament's, else the arena's own)."""
-    from tournament.play.cornell import engine_from_spec
-
     kind, params = engine_from_spec(engine if engine is not None else (arena.engine or None))
     return digest_of(arena.digest, kind, params)
 
@@ -139,7 +138,7 @@ class Identities:
     the arena of a spec, the configuration's rules applied)."""
 
     def __init__(self, config: Any, registry: Any, arena: Any) -> None:
-        from tournament.play.strategy import Team
+        from tournament.game.team import Team
 
         self.base = digest_of(base_part(config))
         self.arenas = {spec: arena_part(arena(spec), config.engine) for spec in config.arenas}

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from tournament.errors import SpecError
 from tournament.runs.match_table import (
     TEAMS,
     MatchTable,
@@ -313,3 +314,22 @@ def summary(matches: Matches, sample: Iterable[dict[str, Any]] | None = None
             "pairs": _pair_table(table, rows, seeds), "leaderboards": boards,
             "metagame": metagame(table),
             "planning": planning_times(table, sample), "identical": identical}
+
+
+def common_team(rows: list[dict[str, Any]], first: str, second: str,
+                team: str | None) -> str:
+    """The team both strategies play in the run (``team`` if given and true)."""
+    plays = {t: {m[t] for m in rows} for t in ("defender", "attacker")}
+    both = [t for t in plays if first in plays[t] and second in plays[t]]
+    if team is not None:
+        if team not in both:
+            raise SpecError(f"compare: {first!r} and {second!r} do not both play {team} in "
+                            "the runs read")
+        return team
+    if not both:
+        known = ", ".join(sorted(plays["defender"] | plays["attacker"]))
+        raise SpecError(f"compare: {first!r} and {second!r} are not two strategies of one team "
+                        f"in the runs read (their strategies: {known})")
+    if len(both) > 1:
+        raise SpecError(f"compare: {first!r} and {second!r} play both teams; give --team")
+    return both[0]

@@ -7,7 +7,7 @@ import pytest
 
 from tests.conftest import make_arena
 from tournament.game.rules import ACTIVE, INFILTRATED, INTERCEPTED, GameState, IllegalMove
-from tournament.play.strategy import Team
+from tournament.game.team import Team
 
 
 def sid(row: int, col: int) -> int:

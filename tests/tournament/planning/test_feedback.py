@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from tests.conftest import make_arena
+from tournament.game.team import Team
 from tournament.planning.feedback import (
     defense_kernel,
     distance_kernel,
@@ -17,7 +18,6 @@ from tournament.planning.feedback import (
     uniform_kernel,
     velocity_kernel,
 )
-from tournament.play.strategy import Team
 
 # The 7 x 7 test arena: DZ centre (3, 3) = sector 24, so beta(r, c) = max(|r - 3|, |c - 3|).
 

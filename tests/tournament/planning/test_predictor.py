@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from tests.conftest import make_arena
+from tournament.game.team import Team
 from tournament.planning import predictor as predictor_module
 from tournament.planning.feedback import defense_kernel, feedback_matrix, velocity_kernel
 from tournament.planning.predictor import Operator, PredictionError, Situation, propagate
-from tournament.play.strategy import Team
 
 
 def dense_reference(arena, kernel, start, horizon):

@@ -10,8 +10,9 @@ from tests.conftest import make_arena
 from tournament import Observation, Strategy, Team
 from tournament.errors import ArenaError, SpecError
 from tournament.game.arena_file import arena_from_dict
+from tournament.game.engine_options import CornellOptions, engine_from_spec
 from tournament.game.record import MatchRecord
-from tournament.play.cornell import CornellOptions, engine_from_spec, play_cornell
+from tournament.play.cornell import play_cornell
 from tournament.play.engines import play
 from tournament.play.simple import play_match
 

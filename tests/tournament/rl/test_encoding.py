@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from tournament.play.strategy import Team, observe
+from tournament.game.team import Team
+from tournament.play.strategy import observe
 from tournament.rl.encoding import (
     NEAR,
     action_features,

@@ -8,7 +8,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from pettingzoo.test import parallel_api_test, parallel_seed_test
 
-from tournament.play.strategy import Team
+from tournament.game.team import Team
 from tournament.rl.encoding import destinations
 from tournament.rl.env import RoboFlagParallelEnv, RoboFlagTeamEnv
 
@@ -43,7 +43,8 @@ def test_team_env_passes_gymnasium_check_env(team, engine):
                                     {"kind": "cornell", "bandwidth": 1, "latency": 1.0}])
 def test_on_the_cornell_engine_reset_plays_the_engines_match_of_that_seed(strategies, arenas,
                                                                          engine):
-    from tournament.play.cornell import CornellOptions, engine_from_spec, play_cornell
+    from tournament.game.engine_options import CornellOptions, engine_from_spec
+    from tournament.play.cornell import play_cornell
 
     arena = arenas.get("thesis-300")
     options = CornellOptions(**engine_from_spec(engine)[1])
