@@ -17,7 +17,7 @@ if TYPE_CHECKING:
 
     from rich.console import Console
 
-    from tournament.store import Store
+    from tournament.runs.store import Store
 
 # The handlers import the rest themselves: that keeps the command's start-up fast.
 
@@ -96,7 +96,7 @@ def cmd_runs(args: argparse.Namespace, console: Console) -> int:
     from rich.markup import escape
     from rich.table import Table
 
-    from tournament.store import Store
+    from tournament.runs.store import Store
 
     with Store(args.db, readonly=True) as store:
         runs = store.runs()
@@ -126,8 +126,8 @@ def cmd_show(args: argparse.Namespace, console: Console) -> int:
     """``tournament show``: a run's tables."""
     from rich.markup import escape
 
-    from tournament.store import Store
-    from tournament.summary_cache import run_summary
+    from tournament.runs.store import Store
+    from tournament.runs.summary_cache import run_summary
 
     with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
@@ -139,25 +139,6 @@ def cmd_show(args: argparse.Namespace, console: Console) -> int:
                   f"{run.total} matches stored" + ("" if run.finished else ", unfinished"))
     print_summary(console, data, arenas=True)
     return 0
-
-
-def _common_team(rows: list[dict[str, Any]], first: str, second: str,
-                 team: str | None) -> str:
-    """The team both strategies play in the run (``team`` if given and true)."""
-    plays = {t: {m[t] for m in rows} for t in ("defender", "attacker")}
-    both = [t for t in plays if first in plays[t] and second in plays[t]]
-    if team is not None:
-        if team not in both:
-            raise SpecError(f"compare: {first!r} and {second!r} do not both play {team} in "
-                            "the runs read")
-        return team
-    if not both:
-        known = ", ".join(sorted(plays["defender"] | plays["attacker"]))
-        raise SpecError(f"compare: {first!r} and {second!r} are not two strategies of one team "
-                        f"in the runs read (their strategies: {known})")
-    if len(both) > 1:
-        raise SpecError(f"compare: {first!r} and {second!r} play both teams; give --team")
-    return both[0]
 
 
 _NOT_CONDITIONS = ("defenders", "attackers", "arenas", "seeds", "description")
@@ -198,7 +179,9 @@ def compare_rows(store: Store, run_name: str | None, first: str, second: str,
             if key not in rows:
                 rows[key], source[key] = m, run.name
     listed = list(rows.values())
-    team = _common_team(listed, first, second, team)
+    from tournament.runs.summary import common_team
+
+    team = common_team(listed, first, second, team)
     other = "attacker" if team == "defender" else "defender"
     plays: dict[str, set] = {first: set(), second: set()}
     for m in listed:
@@ -218,9 +201,9 @@ def cmd_compare(args: argparse.Namespace, console: Console) -> int:
     from rich.markup import escape
     from rich.table import Table
 
-    from tournament.render import arena_label, difference_text
-    from tournament.store import Store
-    from tournament.summary import paired_difference
+    from tournament.output.render import arena_label, difference_text
+    from tournament.runs.store import Store
+    from tournament.runs.summary import paired_difference
     from tournament.variant import parse_variant
 
     args.first, args.second = (parse_variant(v).label for v in (args.first, args.second))
@@ -282,7 +265,7 @@ def cmd_export(args: argparse.Namespace, console: Console) -> int:
     from rich.markup import escape
 
     from tournament.files import output_file
-    from tournament.store import Store
+    from tournament.runs.store import Store
 
     if args.out:
         output_file(args.out, "--out")
@@ -383,8 +366,8 @@ def cmd_matches(args: argparse.Namespace, console: Console) -> int:
     from rich.markup import escape
     from rich.table import Table
 
-    from tournament.render import arena_label
-    from tournament.store import Store
+    from tournament.output.render import arena_label
+    from tournament.runs.store import Store
 
     with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
@@ -420,7 +403,7 @@ def cmd_delete(args: argparse.Namespace, console: Console) -> int:
     made)."""
     from rich.markup import escape
 
-    from tournament.store import Store
+    from tournament.runs.store import Store
 
     with Store(args.db, readonly=True):
         pass  # refuses, naming the file, a database that does not exist
