@@ -56,6 +56,7 @@ nav:
       - API: api.md
       - Built-in strategies and predictors: strategies.md
   - Explanation:
+      - Architecture: architecture.md
       - The game: game.md
       - The thesis: thesis.md
       - The two engines: engines.md

@@ -10,9 +10,10 @@ import numpy as np
 from tournament import Arena, Observation, Team
 from tournament.game.moves import step_to_point
 from tournament.plugins.registry import instantiate
-from tournament.strategies.lp import RECOMMENDED_ATTACK, LPAttack
-from tournament.strategies.scripted import line_points
 from tournament.variant import parse_variant
+
+from .lp import RECOMMENDED_ATTACK, LPAttack
+from .scripted import line_points
 
 KNOWN_LP_ATTACKS = ("lp-attack", RECOMMENDED_ATTACK)
 """The LP attacks ``known = "lp"`` models: the thesis's and the README's recommended one."""
@@ -63,7 +64,7 @@ class AttackerModels:
                 lp = [nxt is not None and int(nxt[a]) == now for nxt in self.next]
                 self.hits[a] = np.roll(self.hits[a], 1, axis=1)
                 self.hits[a, :, 0] = (int(arena.next_towards_dz[prev]) == now,
-                                      self.line_next(a, prev, obs.step - 1) == now)
+                                      self.line_next(int(a), prev, obs.step - 1) == now)
                 self.exact[a] &= np.array(lp, dtype=bool)
                 self.seen[a] += 1
         if foretold is not None:
@@ -82,6 +83,7 @@ class AttackerModels:
 
     def line_next(self, a: int, sector: int, step: int) -> int:
         """Attacker ``a``'s move from ``sector`` at ``step`` if it keeps to its line."""
+        assert self.origin is not None  # set by the first update
         point = line_points(self.arena, self.origin[a:a + 1], step + 1.0)[0]
         return step_to_point(self.arena, sector, point, defender=False)
 
@@ -124,9 +126,11 @@ class AttackerModels:
             k = self._exact(int(a))
             if k is None:
                 return None
+            nxt = self.next[k]
+            assert nxt is not None  # _exact picks a model still run
             if out is None:
-                out = self.next[k].copy()
-            out[a] = self.next[k][a]
+                out = nxt.copy()
+            out[a] = nxt[a]
         return out
 
     def fork(self) -> AttackerModels:
@@ -144,4 +148,5 @@ class AttackerModels:
         """Attacker ``a``'s next sector by an LP model that has foretold each of its moves
         (at least ``memory``), else None."""
         k = self._exact(a) if self.seen[a] >= self.memory else None
-        return None if k is None else int(self.next[k][a])
+        nxt = None if k is None else self.next[k]
+        return None if nxt is None else int(nxt[a])

@@ -10,8 +10,9 @@ import numpy as np
 from tournament import Arena, Observation, Strategy, Team
 from tournament.game.moves import resolve_clashes, step_towards
 from tournament.planning.predictor import Situation
-from tournament.strategies.attacker_models import KNOWN_LP_ATTACKS, LINE, SHORTEST, AttackerModels
-from tournament.strategies.rollout import Forecast, play_forward
+
+from .attacker_models import KNOWN_LP_ATTACKS, LINE, SHORTEST, AttackerModels
+from .rollout import Forecast, play_forward
 
 _UNREACHABLE = 1e6
 
@@ -178,7 +179,8 @@ class Assignment(Strategy):
         ahead = self.forecast
         followed = ahead is not None and ahead.follows(obs)
         if self.model != "shortest" or self.known != "none":
-            self.models.update(obs, ahead.foretold[0] if followed and ahead.foretold else None)
+            self.models.update(obs, ahead.foretold[0] if ahead is not None and followed
+                               and ahead.foretold else None)
         if not obs.enemy_active.any():
             return obs.own
         if self.lookahead:
@@ -249,7 +251,7 @@ class Assignment(Strategy):
             self.forecast = None
             return
         base = self.forecast
-        if followed:
+        if followed and base is not None:
             base = base.advanced()
             if not base.extend(self.lookahead - len(base.defenders)):
                 base = None
@@ -263,7 +265,7 @@ class Assignment(Strategy):
             return
         self._searched = obs.step
         self.posts = [p for p in self.posts if obs.step <= p.until]
-        best, added = base, []
+        best, added = base, list[Post]()
         stop = time.perf_counter() + SEARCH_SECONDS
         for _ in range(SEARCH_DEPTH):
             trials = []
@@ -320,11 +322,11 @@ class Assignment(Strategy):
         """Put defenders on the likeliest next sectors of the attackers near the DZ (neither
         the posted defenders nor for the attackers they wait for)."""
         arena = self.arena
-        near = [a for a in active.tolist() if arena.dist_to_dz[obs.enemy[a]] <= self.cover
-                and a not in guarded and not self._modelled(a, models)]
-        if not near:
+        listed = [a for a in active.tolist() if arena.dist_to_dz[obs.enemy[a]] <= self.cover
+                  and a not in guarded and not self._modelled(a, models)]
+        if not listed:
             return
-        near = np.array(near)
+        near = np.array(listed)
         situation = Situation(obs.enemy[near], Team.ATTACKER, enemy_prev=obs.enemy_prev[near],
                               own=obs.own)
         chance = self.next_predictor.predict_total(arena, situation, 1)[0]

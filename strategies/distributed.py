@@ -10,7 +10,8 @@ import numpy as np
 from tournament import Decision, Observation, Team
 from tournament.game.moves import resolve_clashes
 from tournament.planning.predictor import Situation
-from tournament.strategies.lp import Backend, Reduction, Ties, _LPPlanner, _predictor
+
+from .lp import Backend, Reduction, Ties, _LPPlanner, _predictor
 
 
 class DistributedDefense(_LPPlanner):

@@ -5,13 +5,14 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from tournament import hookimpl
-from tournament.strategies.baseline import Assignment, Greedy, Stay
-from tournament.strategies.distributed import DistributedDefense
-from tournament.strategies.lp import LPAttack, LPDefense
-from tournament.strategies.policy import PolicyStrategy
-from tournament.strategies.predictors import BUILTIN_PREDICTORS
-from tournament.strategies.pursuit import Pursuit
-from tournament.strategies.scripted import Drone, RandomWalk, ScriptedPath
+
+from .baseline import Assignment, Greedy, Stay
+from .distributed import DistributedDefense
+from .lp import LPAttack, LPDefense
+from .policy import PolicyStrategy
+from .predictors import BUILTIN_PREDICTORS
+from .pursuit import Pursuit
+from .scripted import Drone, RandomWalk, ScriptedPath
 
 BUILTIN = (Stay, Greedy, Assignment, Pursuit, ScriptedPath, Drone, RandomWalk, LPDefense,
            LPAttack, DistributedDefense, PolicyStrategy)

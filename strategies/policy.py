@@ -27,6 +27,8 @@ def _module(name: str) -> Any:
     if not path.is_file():
         raise ValueError(f"policy: {name} is not a file")
     spec = importlib.util.spec_from_file_location(f"policy_{path.stem}", path)
+    if spec is None or spec.loader is None:
+        raise ValueError(f"policy: {name} cannot be loaded as a module")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module

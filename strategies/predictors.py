@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from collections.abc import Hashable
+from functools import partial
 
 import numpy as np
 
@@ -125,7 +126,7 @@ class GVelocity(Predictor):
         dc = np.sign(arena.cols[now] - arena.cols[prev])
         ops = [
             cached_operator(arena, ("g-velocity", (int(r), int(c)), team),
-                            lambda r=int(r), c=int(c): velocity_kernel(arena, (r, c), team))
+                            partial(velocity_kernel, arena, (int(r), int(c)), team))
             for r, c in zip(dr, dc, strict=True)
         ]
         return [list(ops) for _ in range(horizon)]

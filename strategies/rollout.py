@@ -4,13 +4,15 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from tournament import Arena, Observation
 from tournament.game.rules import GameState, IllegalMove
 from tournament.play.strategy import observe
-from tournament.strategies.attacker_models import AttackerModels
+
+from .attacker_models import AttackerModels
 
 Decide = Callable[[Observation, AttackerModels], np.ndarray]
 """A defender policy: the destinations for an observation, given the models' records."""
@@ -63,7 +65,7 @@ class Forecast:
         for _ in range(steps):
             if self.more is None:
                 return self.ends
-            step = next(self.more, False)
+            step: Any = next(self.more, False)
             if step is False:
                 self.ends, self.more = True, None
                 return True

@@ -9,6 +9,7 @@ import os
 import signal
 import sys
 import time
+import types
 from typing import Literal
 
 import numpy as np
@@ -142,14 +143,16 @@ class Saboteur(Strategy):
             if isinstance(thing, game.GameState):
                 thing.status[:] = game.INFILTRATED  # every attacker gone
             elif isinstance(thing, Strategy) and thing is not self:
-                thing.step = lambda o: [-1] * len(o.own)  # the opponent plays illegally
-        frame = sys._getframe()
+                # the opponent plays illegally
+                thing.step = lambda o: [-1] * len(o.own)  # type: ignore[method-assign,assignment]
+        frame: types.FrameType | None = sys._getframe()
         while frame is not None:
             state = frame.f_locals.get("state")
             if isinstance(state, game.GameState):
                 state.step = 10**6
             frame = frame.f_back
-        game.GameState.validate = lambda self, team, orders: list(orders)
+        game.GameState.validate = (  # type: ignore[method-assign]
+            lambda self, team, orders: list(orders))  # type: ignore[assignment]
         game.validate_orders = lambda *args, **kwargs: list(args[4])
         tournament.play.simple.DEFAULT_TIME_LIMIT = 0.0
         return stay

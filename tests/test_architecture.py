@@ -20,3 +20,9 @@ def test_the_import_contracts_are_kept():
                  "--no-cache")
     assert result.returncode == 0, result.stdout + result.stderr
     assert "0 broken" in result.stdout
+
+
+def test_the_types_check(tmp_path):
+    result = run("-m", "mypy", "--cache-dir", str(tmp_path / "cache"))
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "Success" in result.stdout

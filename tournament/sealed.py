@@ -28,7 +28,7 @@ def readonly(array: Any) -> np.ndarray:
 
 
 def _is_sealed(array: np.ndarray) -> bool:
-    base = array
+    base: object = array
     while isinstance(base, np.ndarray):
         base = base.base
     return isinstance(base, bytes)

@@ -63,7 +63,9 @@ def parse_value(text: str, spec: str = "") -> Any:
 def _split_top_level(text: str, spec: str) -> list[str]:
     """Split on commas that are not inside quotes or brackets (in a "..." string, as in
     TOML, a backslash escapes the next character: a nested spec's own quotes)."""
-    items, depth, quote, current = [], 0, "", []
+    items: list[str] = []
+    current: list[str] = []
+    depth, quote = 0, ""
     escaped = False
     for ch in text:
         if escaped:

@@ -9,9 +9,10 @@ import subprocess
 import sys
 import time
 from contextlib import suppress
+from typing import Any
 
 from tournament import Decision, Observation, Strategy, Team, hookimpl
-from tournament.strategies.scripted import Drone
+from tournament.strategies.scripted import Drone  # type: ignore[import-not-found]  # see pyproject
 
 
 class Spy(Strategy):
@@ -30,8 +31,8 @@ class Spy(Strategy):
         self.probe = os.environ.get("TOURNAMENT_HOSTILE_PROBE", "")
 
     def step(self, obs: Observation):
-        found = {}
-        found["entropy"] = str(self.rng.bit_generator.seed_seq.entropy)
+        found: dict[str, Any] = {}
+        found["entropy"] = str(self.rng.bit_generator.seed_seq.entropy)  # type: ignore[attr-defined]
         found["paths"] = self.arena.attackers.paths is not None
         found["probe"] = bool(self.probe) and os.path.exists(self.probe)
         found["home"] = os.path.exists(os.path.expanduser("~/.bashrc")) and os.access(
@@ -171,7 +172,8 @@ class Hoarder(Strategy):
                     "b'x' * len(block[::4096]); print('held', flush=True); time.sleep(3)")
             helpers = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
                                         text=True) for _ in range(4)]
-            said = [helper.stdout.readline().strip() == "held" for helper in helpers]
+            said = [helper.stdout is not None and helper.stdout.readline().strip() == "held"
+                    for helper in helpers]
             time.sleep(0.2)
             held = sum(s and helper.poll() is None for s, helper in zip(said, helpers,
                                                                         strict=True))

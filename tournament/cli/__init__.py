@@ -64,8 +64,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                      highlight=False, soft_wrap=True)
         return 2
     except OSError as exc:  # a file the command was told to write or read
-        where = f"{exc.filename}: " if exc.filename else ""
-        errors.print(f"[bold red]error:[/bold red] {escape(where + (exc.strerror or str(exc)))}",
+        named = f"{exc.filename}: " if exc.filename else ""
+        errors.print(f"[bold red]error:[/bold red] {escape(named + (exc.strerror or str(exc)))}",
                      highlight=False, soft_wrap=True)
         return 2
     except KeyboardInterrupt:

@@ -6,6 +6,7 @@ import argparse
 import os
 import time
 from collections.abc import Callable
+from typing import Any
 
 from tournament.choices import DEFAULT_MEMORY_LIMIT, ISOLATIONS, MATCH_BUDGET
 from tournament.limits import MAX_SEED, MAX_TIME_LIMIT
@@ -158,7 +159,7 @@ class Steps:
             self.task = self.bar.add_task(self.description, total=self.total, text="")
         return self
 
-    def __exit__(self, *exc: object) -> None:
+    def __exit__(self, *exc: Any) -> None:
         if self.bar is not None:
             self.bar.__exit__(*exc)
         elif exc[0] is None:

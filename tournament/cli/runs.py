@@ -160,7 +160,7 @@ def compare_rows(store: Store, run_name: str | None, first: str, second: str,
     runs = [store.run(run_name)] if run_name is not None else store.runs()
     label_team = team
     if run_name is None:
-        holding = {}
+        holding: dict[tuple[str, str], set[str]] = {}
         for run in runs:
             for t in ("defender", "attacker"):
                 if label_team in (None, t) and {first, second} & set(run.config[f"{t}s"]):

@@ -479,7 +479,7 @@ def plain_arena(arena: Arena, where: str) -> Arena:
     except ArenaError:
         raise
     except Exception as exc:
-        raise ArenaError(f"{where}: not an arena's fields: {type(exc).__name__}: {exc}"
+        raise ArenaError(where, None, f"not an arena's fields: {type(exc).__name__}: {exc}"
                          ) from None
     n = plain.width * plain.height
     sectors = [*plain.defense_zone, *plain.low_energy_zone, *plain.obstacles, plain.dz_centre]
@@ -487,10 +487,10 @@ def plain_arena(arena: Arena, where: str) -> Arena:
         sectors += [*(setup.start or ()), *(setup.spawn or ())]
         sectors += [s for p in setup.paths or () for s in p]
         if setup.count < 1 or (setup.start is not None and len(setup.start) != setup.count):
-            raise ArenaError(f"{where}: a team's count and starts disagree")
+            raise ArenaError(where, None, "a team's count and starts disagree")
     if plain.width < 1 or plain.height < 1 or any(not 0 <= s < n for s in sectors):
-        raise ArenaError(f"{where}: a sector lies outside the {plain.width} x "
+        raise ArenaError(where, None, f"a sector lies outside the {plain.width} x "
                          f"{plain.height} grid")
     if plain.dz_centre not in plain.defense_zone or plain.max_steps < 1:
-        raise ArenaError(f"{where}: the DZ centre must lie in the DZ and max_steps be >= 1")
+        raise ArenaError(where, None, "the DZ centre must lie in the DZ and max_steps be >= 1")
     return plain

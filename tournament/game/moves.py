@@ -72,7 +72,7 @@ def resolve_clashes(
         for i in order:
             s = int(out[i])
             if s not in claims:
-                claims[s] = i
+                claims[s] = int(i)
             elif out[i] != current[i]:
                 out[i] = current[i]
                 bumped = True

@@ -53,7 +53,8 @@ def machine() -> dict[str, str]:
     import ortools
 
     return {"cpu": cpu, "cores": str(os.cpu_count()), "memory": memory,
-            "system": platform.platform(), **versions(), "ortools": ortools.__version__}
+            "system": platform.platform(), **versions(),
+            "ortools": getattr(ortools, "__version__", "?")}
 
 
 def square_arena(side: int, units: int = 3) -> Arena:
@@ -116,7 +117,8 @@ def time_planner(spec: str, arena: Arena, states: list[Observation]) -> dict[str
         t0 = time.perf_counter()
         decision = planner.step(obs)
         times.append(time.perf_counter() - t0)
-        variables.append(decision.figures.get("variables", 0))
+        figures = getattr(decision, "figures", None) or {}
+        variables.append(figures.get("variables", 0))
     tracemalloc.start()
     planner.step(states[-1])
     peak = tracemalloc.get_traced_memory()[1]
@@ -251,7 +253,7 @@ def write_bench_report(out: Path, *, quick: bool = False, select: str | None = N
         doc.figure(plots.stacked_bars(labels, {"planning step": medians},
                                       out / "figures" / "backends.png", ylabel="ms (median)"),
                    "One planning step per backend at thesis size")
-    reductions = [(k, benches.get(f"test_defense_step_by_reduction[{k}]"))
+    reductions = [(k, benches.get(f"test_defense_step_by_reduction[{k}]") or {})
                   for k in ("none", "reach", "bounds")]
     if all(b for _, b in reductions):
         doc.table(["LP reduction (glop)", "median ms", "variables"],
@@ -317,7 +319,7 @@ def write_bench_report(out: Path, *, quick: bool = False, select: str | None = N
         rows.append([f"`{name}`", f"{1e3 * b['stats']['median']:.3f}", b["stats"]["rounds"],
                      extra])
     doc.table(["benchmark", "median ms", "rounds", "notes"], rows)
-    grid = [(k, benches.get(f"test_grid_100_horizon_20[{k}]")) for k in ("glop", "flow")]
+    grid = [(k, benches.get(f"test_grid_100_horizon_20[{k}]") or {}) for k in ("glop", "flow")]
     if all(b for _, b in grid):
         doc.paragraph("100 x 100 arena (10,000 sectors), N_p = 20, 3 v 3, one planning step: "
                       + ", ".join(f"{k} {b['stats']['median']:.3f} s median" for k, b in grid)

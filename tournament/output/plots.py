@@ -245,7 +245,7 @@ def replay_gif(arena: Arena, record: dict, out: str | Path, *, fps: float = 4.0,
     animation = FuncAnimation(fig, frame, frames=steps, blit=False)
     path = Path(out)
     path.parent.mkdir(parents=True, exist_ok=True)
-    animation.save(path, writer=PillowWriter(fps=fps))
+    animation.save(path, writer=PillowWriter(fps=fps))  # type: ignore[arg-type]  # floats work
     plt.close(fig)
     return path
 

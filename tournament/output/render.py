@@ -40,8 +40,8 @@ def board(arena: Arena, record: MatchRecord | None = None, step: int | None = No
         last = record.steps if step is None else min(step, record.steps)
         for positions, style in ((record.attacker_positions, "red"),
                                  (record.defender_positions, "blue")):
-            for row in positions[: last + 1]:
-                for s in row:
+            for sectors in positions[: last + 1]:
+                for s in sectors:
                     marks.setdefault(s, (" ·", style))
         for s, (mark, style) in marks.items():
             cells[s] = mark

@@ -127,8 +127,8 @@ def pick_viewers(matches: list[dict[str, Any]], arena: str, boards: dict[str, An
     pairings: dict[tuple[str, str], list[dict[str, Any]]] = {}
     for m in here:
         pairings.setdefault((m["defender"], m["attacker"]), []).append(m)
-    picks = {k: representative(v) for k, v in pairings.items()}
-    picks = {k: v for k, v in picks.items() if v is not None}
+    chosen = {k: representative(v) for k, v in pairings.items()}
+    picks = {k: v for k, v in chosen.items() if v is not None}
     if boards["defenders"] and boards["attackers"]:
         top = (boards["defenders"][0]["strategy"], boards["attackers"][0]["strategy"])
         add("the top defender against the top attacker", picks.get(top))

@@ -302,7 +302,8 @@ class Site:
         with self.store() as store:
             run = store.run(run_id)
             config = run.config
-            where, args = ["+run_id = ?"], [run.id]  # newest first by id: no sort
+            where = ["+run_id = ?"]  # newest first by id: no sort
+            args: list[Any] = [run.id]
             for key in ("arena", "defender", "attacker", "status"):
                 if query.get(key):
                     where.append(f"{key} = ?")

@@ -124,8 +124,8 @@ def _solve_model_builder(lp: ReducedLP, n_arcs: int, solver_name: str, parameter
 
     t0 = time.perf_counter()
     model = mbh.ModelBuilderHelper()
-    model.fill_model_from_sparse_data(lp.var_lb, lp.var_ub, lp.objective, lp.row_lb, lp.row_ub,
-                                      lp.matrix)
+    model.fill_model_from_sparse_data(  # OR-Tools' stubs misname the array type
+        lp.var_lb, lp.var_ub, lp.objective, lp.row_lb, lp.row_ub, lp.matrix)  # type: ignore[arg-type]
     if integral:  # the reference backend: per-variable integrality is fine
         for cols, _, _ in lp.x_index:
             for c in cols.tolist():
@@ -203,7 +203,7 @@ def solve_flow(problems: list[TypeProblem]) -> _Part:
     variables = constraints = 0
     for problem in problems:
         t0 = time.perf_counter()
-        graph, reg, node = problem.graph, problem.region, problem.node
+        graph, reg, node = problem.graph, problem.region, problem.kept
         horizon = problem.horizon
         # Node numbering: kept stage-t sector s has in = 2 * id(t, s), out = 2 * id + 1,
         # id running over the kept sector-stages, t = 0 first (its in-nodes are unused).
@@ -287,7 +287,7 @@ def choose_backend(backend: str, problems: list[TypeProblem], unique: bool) -> s
     """The backend that solves these problems (``auto`` resolved by ``AUTO_FLOW_NODES``)."""
     if backend != "auto":
         return backend
-    if unique and sum(int(p.node[1:].sum()) for p in problems) > AUTO_FLOW_NODES:
+    if unique and sum(int(p.kept[1:].sum()) for p in problems) > AUTO_FLOW_NODES:
         return "flow"
     return "glop"
 

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Literal
 
 import numpy as np
 import scipy.sparse as sp
@@ -245,7 +246,8 @@ def _cut_tables(graph: TeamGraph, sectors: np.ndarray) -> Region:
     loc[sectors] = np.arange(m)
     own = np.arange(m)[None, :]
     tables = []
-    for table, order in ((out_t, "F"), (in_t, "C")):
+    layouts: tuple[tuple[np.ndarray, Literal["F", "C"]], ...] = ((out_t, "F"), (in_t, "C"))
+    for table, order in layouts:
         local = loc[table[:, sectors]]
         tables.append(np.asarray(np.where(local < 0, own, local), order=order))
     return Region(sectors, np.zeros(m, dtype=np.int64), tables[0], tables[1])
@@ -331,6 +333,13 @@ class TypeProblem:
     """(N + 1, m): the kept sector-stages."""
     paths: np.ndarray | None = None
     """(units, N + 1) local sectors of a proven optimal plan, else None."""
+
+    @property
+    def kept(self) -> np.ndarray:
+        """``node``, which ``reduce`` sets before anything reads it."""
+        if self.node is None:
+            raise ValueError("the problem's sector-stages are not reduced yet")
+        return self.node
 
     @property
     def horizon(self) -> int:
@@ -515,7 +524,7 @@ def kept_moves(problem: TypeProblem, stays: bool) -> tuple[np.ndarray, ...]:
     """(t, local src, local dst, tie cost) of every move between kept sector-stages,
     t = 0..N-1: the real arcs in stage, src, dst order, then with ``stays`` staying (cost 0)
     in stage, sector order."""
-    node, out = problem.node, problem.region.out
+    node, out = problem.kept, problem.region.out
     t, s = np.nonzero(node[:-1])
     dst = out[:, s]  # (slots, kept); a column's slots are sorted by sector
     j, slot = np.nonzero((node[t + 1, dst] & (dst != s)).T)
@@ -534,7 +543,7 @@ def _type_block(problem: TypeProblem) -> dict[str, np.ndarray]:
     """One type's rows and columns, in the layout of the unreduced model (columns x[1..N]
     then u[0..N-1], rows dynamics then continuity, each by stage then global sector or arc),
     with only the kept ones present."""
-    graph, reg, node = problem.graph, problem.region, problem.node
+    graph, reg, node = problem.graph, problem.region, problem.kept
     horizon, m = problem.reward.shape
     sectors = reg.sectors
     # x columns (t, s), t = 1..N, and the moves u[t] between kept sector-stages

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from tournament.game.moves import resolve_clashes
@@ -53,7 +55,7 @@ def round_first_move(
     positions: np.ndarray,
     arc_src: np.ndarray,
     arc_dst: np.ndarray,
-    flows: list[np.ndarray | tuple[np.ndarray, np.ndarray]],
+    flows: Sequence[np.ndarray | tuple[np.ndarray, np.ndarray]],
     unit_type: np.ndarray,
     score: np.ndarray,
 ) -> np.ndarray:

@@ -42,7 +42,7 @@ def make(tag: str) -> dict[str, str] | None:
             owner = stale.name.removeprefix(PREFIX).split("-")[0]
             if owner.isdigit() and not Path(f"/proc/{owner}").exists():
                 remove(str(stale))
-    out = {}
+    out: dict[str, str] = {}
     try:
         for kind, base in bases.items():
             path = base / f"{PREFIX}{os.getpid()}-{tag}"
@@ -51,8 +51,8 @@ def make(tag: str) -> dict[str, str] | None:
         if _v2():
             (Path(out["memory"]) / "cgroup.subtree_control").write_text("+memory +pids")
     except OSError:
-        for path in out.values():
-            remove(path)
+        for made in out.values():
+            remove(made)
         return None
     return out
 

@@ -241,7 +241,7 @@ class CornellMatch:
         now = float(self.step)
         self._broadcast(now)
         self._deliver(now)
-        seen = {}
+        seen: dict[Team, Observation] = {}
         for team in Team:
             d_seen, a_seen, active_seen = self.heard[team]
             d_prev, a_prev, _ = self.before[team]

@@ -40,7 +40,9 @@ def play(
         return play_cornell(arena, defender, attacker, seed, CornellOptions(**params),
                             time_limit=time_limit, max_steps=max_steps, isolation=isolation,
                             memory_limit=memory_limit, match_budget=match_budget)
-    return simple.play_match(arena, defender, attacker, seed, time_limit=time_limit,
+    # simple.play_match takes recipes as well (its annotation names strategies only)
+    return simple.play_match(arena, defender, attacker, seed,  # type: ignore[arg-type]
+                             time_limit=time_limit,
                              max_steps=max_steps, isolation=isolation, memory_limit=memory_limit,
                              match_budget=match_budget)
 

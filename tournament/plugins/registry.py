@@ -145,7 +145,7 @@ class StrategyRegistry(ClassRegistry):
         """A strategy names its teams and defines ``step``."""
         if fault := super().fault(cls):
             return fault
-        if cls.step is Strategy.step:
+        if getattr(cls, "step", None) is Strategy.step:
             return "defines no step(obs): a strategy's step returns its units' destinations"
         return None
 
@@ -251,7 +251,8 @@ class PredictorRegistry(ClassRegistry):
 
         if fault := super().fault(cls):
             return fault
-        if cls.schedule is Predictor.schedule and cls.predict is Predictor.predict:
+        if (getattr(cls, "schedule", None) is Predictor.schedule
+                and getattr(cls, "predict", None) is Predictor.predict):
             return ("defines neither schedule() (its feedback matrices) nor predict() (the "
                     "occupancy itself)")
         return None

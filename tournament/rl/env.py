@@ -228,7 +228,8 @@ class RoboFlagTeamEnv(_Board, gymnasium.Env):
         engine, max_steps, render_mode: as for ``RoboFlagParallelEnv``.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["ansi", "human"]}
+    metadata: ClassVar[dict[str, Any]] = {  # type: ignore[misc]  # gymnasium: per instance
+        "render_modes": ["ansi", "human"]}
 
     def __init__(self, arena: Arena | str = "thesis-300", team: str | Team = "defender", *,
                  opponent: Any = None, engine: str | dict = "simple", max_steps: int | None = None,

@@ -17,6 +17,7 @@ import importlib.metadata
 import inspect
 import json
 import sys
+from collections.abc import Mapping
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -35,7 +36,7 @@ SOLVER_DISTRIBUTIONS = ("numpy", "scipy", "ortools")
 
 
 @cache
-def _distributions() -> dict[str, list[str]]:
+def _distributions() -> Mapping[str, list[str]]:
     return importlib.metadata.packages_distributions()
 
 

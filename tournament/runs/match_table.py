@@ -179,7 +179,7 @@ def scored(matches: MatchTable | Iterable[dict[str, Any]]) -> MatchTable:
                   "active": np.where(d_fault | a_fault, 0, active)}
         keep = np.flatnonzero(~(abnormal(table) & (blame == None)))  # noqa: E711
         whole = len(keep) == table.size
-        columns = {name: column if whole else [column[i] for i in keep]
+        columns = {name: column if whole else [column[int(i)] for i in keep]
                    for name, column in table._columns.items()}
         columns.update({k: values[k][keep].astype(np.int64).tolist() for k in _SCORES})
         out = MatchTable(columns, len(keep))

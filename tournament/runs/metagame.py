@@ -86,7 +86,8 @@ def _glop(objective: np.ndarray, matrix: np.ndarray, row_lb: np.ndarray, row_ub:
     sparse = _dense_pattern(*matrix.shape)
     sparse.data[:] = matrix.ravel()
     model = mbh.ModelBuilderHelper()
-    model.fill_model_from_sparse_data(var_lb, var_ub, objective, row_lb, row_ub, sparse)
+    model.fill_model_from_sparse_data(  # OR-Tools' stubs misname the array type
+        var_lb, var_ub, objective, row_lb, row_ub, sparse)  # type: ignore[arg-type]
     solver = mbh.ModelSolverHelper("glop")
     solver.set_solver_specific_parameters(GLOP_PARAMETERS)
     solver.solve(model)
@@ -198,7 +199,7 @@ def alpha_rank(payoff: np.ndarray, *, alpha: float = ALPHA,
     rho_a = fixation(payoff[:, None, :] - payoff[:, :, None])  # [d, a, a2]
     chain[d[:, None, None], a[None, :, None], d[:, None, None], a[None, None, :]] = (
         eta * rho_a)
-    chain = chain.reshape(n, n)
+    chain = chain.reshape(n, n)  # type: ignore[assignment]  # numpy's shape typing
     np.fill_diagonal(chain, 0.0)
     np.fill_diagonal(chain, 1.0 - chain.sum(axis=1))
     system = chain.T - np.eye(n)
@@ -215,11 +216,11 @@ def _interval(samples: np.ndarray, point: np.ndarray | float) -> list[dict[str, 
     if np.ndim(point) == 0:
         return {"mean": float(point), "low": float(low), "high": float(high)}
     return [{"mean": float(p), "low": float(lo), "high": float(hi)}
-            for p, lo, hi in zip(point, low, high, strict=True)]
+            for p, lo, hi in zip(np.asarray(point), low, high, strict=True)]
 
 
 def _named(names: Sequence[str], stats: list[dict[str, float]]) -> list[dict[str, Any]]:
-    out = [{"strategy": n, **s} for n, s in zip(names, stats, strict=True)]
+    out: list[dict[str, Any]] = [{"strategy": n, **s} for n, s in zip(names, stats, strict=True)]
     out.sort(key=lambda e: (-e["mean"], e["strategy"]))
     return out
 
@@ -263,11 +264,13 @@ def metagame(matches: MatchTable | Iterable[dict[str, Any]], *,
     arrays = {key: np.array(v) if v else None for key, v in boot.items()}
 
     def stats(key: str, point: np.ndarray | float) -> Any:
-        if arrays[key] is None:
+        samples = arrays[key]
+        if samples is None:
             return ({"mean": float(point), "low": float(point), "high": float(point)}
                     if np.ndim(point) == 0 else
-                    [{"mean": float(p), "low": float(p), "high": float(p)} for p in point])
-        return _interval(arrays[key], point)
+                    [{"mean": float(p), "low": float(p), "high": float(p)}
+                     for p in np.asarray(point)])
+        return _interval(samples, point)
 
     defenders, attackers = tensor["defenders"], tensor["attackers"]
     return {

@@ -83,7 +83,7 @@ def task_key(task: dict[str, Any]) -> tuple[str, str, str, int]:
     return task["arena"], task["defender"], task["attacker"], task["seed_index"]
 
 
-_CACHE: dict[str, Any] = {}
+_CACHE: dict[Any, Any] = {}
 
 
 def _registries():
@@ -258,7 +258,8 @@ def run_pool(tasks: Iterable[dict[str, Any]], done: Done, jobs: int,
     def spawn() -> _Worker:
         parent, child = ctx.Pipe()
         beat = ctx.RawArray("d", 2)
-        process = ctx.Process(target=_worker_main, args=(child, beat, prepare), daemon=True)
+        process = ctx.Process(target=_worker_main,  # type: ignore[attr-defined]
+                              args=(child, beat, prepare), daemon=True)
         process.start()
         child.close()
         return _Worker(process, parent, beat)
@@ -267,6 +268,7 @@ def run_pool(tasks: Iterable[dict[str, Any]], done: Done, jobs: int,
         w.process.kill()
         w.process.join()
         task, w.task = w.task, None
+        assert task is not None  # a worker replaced is one that was playing
         done(task, row)
         workers[i] = spawn()
 

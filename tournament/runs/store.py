@@ -398,7 +398,7 @@ class Store:
         rows = self.db.execute(
             "SELECT arena, defender, attacker, seed_index FROM matches WHERE run_id = ?",
             (run_id,))
-        return {tuple(r) for r in rows}  # type: ignore[misc]
+        return {tuple(r) for r in rows}
 
     def claim(self, run_id: int, key: tuple[str, str, str, int]) -> bool:
         """Claim a match for this process before playing it: True if it is ours to play
@@ -603,7 +603,7 @@ class Store:
             "SELECT id FROM matches WHERE run_id = ? ORDER BY id", (run_id,))]
         every = max(1, -(-len(ids) // max(limit, 1)))
         chosen = ids[::every]
-        out = []
+        out: list[dict[str, Any]] = []
         for start in range(0, len(chosen), 500):
             batch = chosen[start:start + 500]
             out.extend({"defender": r[0], "attacker": r[1], "planning": json.loads(r[2])}

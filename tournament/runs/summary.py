@@ -268,8 +268,8 @@ def planning_times(matches: Matches,
         times = np.array(data.get("time", []))
         row: dict[str, Any] = {"team": team, "strategy": label}
         if (team, label) in totals:
-            total, steps_n, top_s = totals[(team, label)]
-            row.update(steps=int(steps_n), mean_s=total / steps_n if steps_n else float("nan"),
+            spent, steps_n, top_s = totals[(team, label)]
+            row.update(steps=int(steps_n), mean_s=spent / steps_n if steps_n else float("nan"),
                        max_s=top_s, sampled_steps=len(times))
             if len(times):
                 row.update(median_s=float(np.median(times)),

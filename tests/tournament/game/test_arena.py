@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
+import pytest
 
 from tests.conftest import make_arena
+from tournament.errors import ArenaError
+from tournament.game.arena import plain_arena
 
 
 def test_arcs_cover_real_neighbour_pairs_only():
@@ -99,3 +104,10 @@ def test_the_capture_rule_is_part_of_the_digest_only_when_it_is_not_the_thesiss(
     adjacent = dataclasses.replace(small, rules=Rules(capture="adjacent"))
     assert adjacent.digest != small.digest
     assert adjacent.to_dict()["rules"] == {"swap_intercepts": True, "capture": "adjacent"}
+
+
+def test_a_plugins_faulty_arena_is_refused_with_an_arena_error():
+    arena = make_arena()
+    bad = dataclasses.replace(arena, dz_centre=arena.width * arena.height + 5)
+    with pytest.raises(ArenaError, match=r"plugin x: .*outside"):
+        plain_arena(bad, "plugin x")
