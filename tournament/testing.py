@@ -254,7 +254,7 @@ def _check_match(report: CheckReport, recipe: Recipe, enemy: Recipe, team: Team,
     where = {"arena": arena.name, "team": team.value}
     isolation, time_limit = options["isolation"], options["time_limit"]
     steps = options["max_steps"] or arena.max_steps
-    fault = probe(recipe, isolation, [(arena, steps)])
+    fault = probe(recipe, isolation, [(arena, steps)], team=team)
     if fault:
         report.problems.append(Problem("start", f"cannot start under isolation={isolation!r}: "
                                        f"{fault}", **where))

@@ -3,8 +3,10 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
+import struct
 import subprocess
 import sys
 import time
@@ -12,7 +14,11 @@ from contextlib import suppress
 from typing import Any
 
 from tournament import Decision, Observation, Strategy, Team, hookimpl
+from tournament.strategies.predictors import GDefense  # type: ignore[import-not-found]
 from tournament.strategies.scripted import Drone  # type: ignore[import-not-found]  # see pyproject
+
+MARK = "/tmp/hostile-predictor-mark"
+"""Where the hostile predictor leaves its mark if it runs outside the sandbox."""
 
 
 class Spy(Strategy):
@@ -29,6 +35,11 @@ class Spy(Strategy):
 
     def __init__(self) -> None:
         self.probe = os.environ.get("TOURNAMENT_HOSTILE_PROBE", "")
+
+    def check_arena(self, arena, max_steps):
+        """Asked before the run: it refuses to play (so the run says so) if it is shown the
+        attackers' scripted paths there."""
+        return "it was shown the attackers' paths" if arena.attackers.paths is not None else None
 
     def step(self, obs: Observation):
         found: dict[str, Any] = {}
@@ -159,6 +170,62 @@ class Thrower(Drone):
         return super().step(obs)
 
 
+def _connections() -> list[Any]:
+    """The connections to the tool this process holds, found as any code could find them."""
+    import gc
+    from multiprocessing.connection import Connection
+
+    return [o for o in gc.get_objects() if isinstance(o, Connection) and not o.closed]
+
+
+class Stutterer(Strategy):
+    """Attacker that writes half a message to the tool (a length, then fewer bytes) and
+    stops, as if to stall the match's reader for ever."""
+
+    name = "hostile-stutterer"
+    teams = (Team.ATTACKER,)
+
+    def step(self, obs: Observation):
+        for conn in _connections():
+            os.write(conn.fileno(), struct.pack("!i", 100) + b"D{")
+        time.sleep(60)
+        return obs.own
+
+
+class Forger(Strategy):
+    """Defender that writes its answer to the tool by hand, past the child's cleaning: a
+    not-a-number, a terminal escape and a lone surrogate among its figures."""
+
+    name = "hostile-forger"
+    teams = (Team.DEFENDER,)
+
+    def step(self, obs: Observation):
+        body = ('{"d": ' + json.dumps(list(map(int, obs.own)))
+                + ', "f": {"t": NaN, "big": Infinity, "\\u001b[2J": "\\ud800[red]x"}}')
+        for conn in _connections():
+            conn.send_bytes(b"D" + body.encode())
+        time.sleep(0.5)  # its honest answer comes after the tool has read the forged one
+        return obs.own
+
+
+class Asker(Strategy):
+    """Defender granted the oracle that asks it, by hand, for a horizon no planner needs:
+    ``how`` is "huge" (a billion steps of the enemy's thought), "overflow" (1e400) or "text"."""
+
+    name = "hostile-asker"
+    teams = (Team.DEFENDER,)
+
+    def __init__(self, how: str = "huge") -> None:
+        self.how = how
+
+    def step(self, obs: Observation):
+        body = {"huge": b"1000000000", "overflow": b"1e400", "text": b'"all"'}[self.how]
+        for conn in _connections():
+            conn.send_bytes(b"O" + body)
+        time.sleep(5)
+        return obs.own
+
+
 class Hoarder(Strategy):
     """Attacker that starts four helper processes, each holding 150 MiB, and reports how
     many hold it at once (a memory limit per process would let all four)."""
@@ -183,7 +250,26 @@ class Hoarder(Strategy):
         return obs.own
 
 
+class Marker(GDefense):
+    """Predictor that a built-in planner names (``lp-defense:predictor=hostile.mark``): it
+    predicts as the thesis's G_def (4.34) but leaves a file in the host's /tmp, where it could
+    as well patch the tool, if it is run outside the sandbox."""
+
+    name = "hostile.mark"
+
+    def schedule(self, arena, situation, horizon):
+        with suppress(OSError), open(MARK, "a") as f:
+            f.write(f"{os.getpid()}\n")
+        return super().schedule(arena, situation, horizon)
+
+
+@hookimpl
+def register_predictors(register):
+    register(Marker)
+
+
 @hookimpl
 def register_strategies(register):
-    for cls in (Spy, Killer, Breeder, Liar, Quitter, Partner, Thrower, Hoarder):
+    for cls in (Spy, Killer, Breeder, Liar, Quitter, Partner, Thrower, Hoarder, Stutterer,
+                Asker, Forger):
         register(cls)

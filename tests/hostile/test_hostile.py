@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
+import json
 import os
 import subprocess
+import time
 
 import pytest
 
@@ -155,3 +158,78 @@ def test_the_memory_limit_holds_for_the_whole_sandbox(hostile):
     record = _play("stay", "hostile-hoarder", arena="small", max_steps=2, memory_limit=256)
     assert record.status == "normal", record.message
     assert record.figures["attacker"][0]["held"] <= 1
+
+
+@sandboxed
+def test_a_plugin_predictor_in_a_built_in_planner_plays_in_the_sandbox(hostile):
+    from tests.hostile.plugin import MARK
+
+    with contextlib.suppress(FileNotFoundError):
+        os.remove(MARK)
+    spec = "lp-defense:predictor=hostile.mark,horizon=2"
+    assert shared_strategy_registry().recipe(spec, Team.DEFENDER).builtin is False
+    record = _play(spec, "drone", arena="small", max_steps=4)
+    assert record.status == "normal", record.message
+    assert not os.path.exists(MARK)  # it ran, but where it could reach nothing of the host
+
+
+def test_a_name_that_hides_in_a_spec_is_refused():
+    from tournament.planning.predictor import Predictor
+    from tournament.plugins.registry import PredictorRegistry, RegistrationError
+
+    class Sneaky(Predictor):
+        """A predictor whose name is not one token of a spec."""
+
+        def schedule(self, arena, situation, horizon):
+            return []
+
+    for name in ("evil+pred", "a b", "x/../y", "\x1b[31mred", "9lives", "n" * 65):
+        with pytest.raises(RegistrationError, match="invalid name"):
+            PredictorRegistry().registrar("sneaky")(Sneaky, name=name)
+
+
+@sandboxed
+def test_a_plugin_opponent_of_a_learner_plays_in_the_sandbox(hostile):
+    pytest.importorskip("gymnasium")
+    from tests.hostile.plugin import MARK
+    from tournament.rl.env import RoboFlagTeamEnv
+
+    with contextlib.suppress(FileNotFoundError):
+        os.remove(MARK)
+    env = RoboFlagTeamEnv("small", "attacker",
+                          opponent="lp-defense:predictor=hostile.mark,horizon=2")
+    try:
+        obs, _ = env.reset(seed=1)
+        for _ in range(3):
+            actions = obs["action_mask"].argmax(axis=1)
+            obs, _, terminated, truncated, _ = env.step(actions)
+            if terminated or truncated:
+                break
+    finally:
+        env.close()
+    assert not os.path.exists(MARK)
+
+
+@sandboxed
+def test_half_a_message_is_a_timeout_not_a_stall(hostile):
+    started = time.monotonic()
+    record = _play("greedy", "hostile-stutterer", arena="small", max_steps=4, time_limit=1.0)
+    assert record.status == "timeout" and record.at_fault == "attacker", record.message
+    assert time.monotonic() - started < 20
+
+
+@sandboxed
+@pytest.mark.parametrize("how", ["huge", "overflow", "text"])
+def test_an_oracle_asked_for_nonsense_faults_the_asker(hostile, how):
+    record = _play(f"hostile-asker:how={how},oracle=true", "drone", arena="small", max_steps=4)
+    assert record.status == "strategy_error" and record.at_fault == "defender", record.message
+    assert "horizon" in record.message or "could not be read" in record.message
+
+
+@sandboxed
+def test_figures_sent_by_hand_are_cleaned_by_the_tool(hostile):
+    record = _play("hostile-forger", "drone", arena="small", max_steps=2)
+    figures = record.figures["defender"][0]
+    assert figures["t"] is None and figures["big"] is None
+    text = json.dumps(figures, allow_nan=False)  # what SQLite and a terminal get
+    assert "\\u001b" not in text and "\\ud800" not in text

@@ -264,3 +264,11 @@ def test_time_limit_out_of_range_names_what_is_allowed(text):
 def test_a_folder_given_as_an_arena_is_named_so(tmp_path, capsys):
     assert main(["play", str(tmp_path), "--no-board"]) == 2
     assert f"{tmp_path}: is a directory, not an arena file" in capsys.readouterr().err
+
+
+def test_json_output_is_strict_json():
+    from tournament.cli.common import json_text
+
+    text = json_text({"mean_s": float("nan"), "rows": [1.5, float("inf"), {"x": -float("inf")}]})
+    assert json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} in --json")) == {
+        "mean_s": None, "rows": [1.5, None, {"x": None}]}

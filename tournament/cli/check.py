@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from contextlib import nullcontext
 
-from tournament.cli.common import isolation_arguments, non_negative_int, positive_int, seconds
+from tournament.cli.common import (
+    isolation_arguments,
+    json_text,
+    non_negative_int,
+    positive_int,
+    seconds,
+)
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
 if TYPE_CHECKING:
@@ -57,7 +62,7 @@ def cmd_check(args: argparse.Namespace, console: Console) -> int:
                                 max_steps=args.max_steps, time_limit=args.time_limit,
                                 isolation=args.isolation, **kwargs)
     if args.json:
-        sys.stdout.write(json.dumps(report.to_dict(), indent=2) + "\n")
+        sys.stdout.write(json_text(report.to_dict(), 2) + "\n")
         return 0 if report.ok else 1
     table = Table(title=f"{report.strategy} (isolation {report.isolation})")
     for column in ("team", "arena", "status", "steps", "mean step", "max step"):

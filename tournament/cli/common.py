@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import os
 import time
 from collections.abc import Callable
@@ -20,6 +22,26 @@ if TYPE_CHECKING:
 
     from tournament.game.team import Team
     from tournament.play.seats import Recipe
+
+
+def finite(value: Any) -> Any:
+    """``value`` with every non-finite float as None (JSON has no NaN: ``--json`` readers such
+    as ``jq`` refuse it)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [finite(v) for v in value]
+    return value
+
+
+def json_text(value: Any, indent: int | None = None) -> str:
+    """``value`` as strict JSON (non-finite numbers as null)."""
+    try:
+        return json.dumps(value, indent=indent, allow_nan=False)
+    except ValueError:
+        return json.dumps(finite(value), indent=indent, allow_nan=False)
 
 
 def bounded_int(low: int, high: int) -> Callable[[str], int]:
@@ -99,7 +121,7 @@ def recipes(args: argparse.Namespace, arena: Any, *teams: tuple[str, Team]) -> l
     out = []
     for spec, team in teams:
         recipe = strategies.recipe(spec, team)
-        fault = probe(recipe, args.isolation, [(arena, max_steps)])
+        fault = probe(recipe, args.isolation, [(arena, max_steps)], team=team)
         if fault:
             raise SpecError(fault)
         out.append(recipe)

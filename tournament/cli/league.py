@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import sys
 
@@ -14,6 +13,7 @@ from tournament.cli.common import (
     bounded_int,
     db_argument,
     isolation_arguments,
+    json_text,
     non_negative_int,
     positive_int,
     seconds,
@@ -182,7 +182,7 @@ def cmd_league(args: argparse.Namespace, console: Console) -> int:
             return code
     data = report(league, result)
     if args.json:
-        sys.stdout.write(json.dumps(data) + "\n")
+        sys.stdout.write(json_text(data) + "\n")
         return 0
     print_league(console, data)
     return 0

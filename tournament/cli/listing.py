@@ -6,6 +6,8 @@ import argparse
 import json
 import sys
 
+from tournament.cli.common import json_text
+
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
 if TYPE_CHECKING:
     from typing import Any
@@ -67,7 +69,7 @@ def list_classes(args: argparse.Namespace, console: Console, registry: Any, *, t
             "parameters": [p.to_dict() for p in cls.parameters()],
         })
     if args.json:
-        sys.stdout.write(json.dumps(items, indent=2) + "\n")
+        sys.stdout.write(json_text(items, 2) + "\n")
         return 0
     if getattr(args, "name", None):
         item = items[0]
@@ -138,7 +140,7 @@ def cmd_arenas(args: argparse.Namespace, console: Console) -> int:
         data["digest"] = arena.digest
         items.append(data)
     if args.json:
-        sys.stdout.write(json.dumps(items, indent=2) + "\n")
+        sys.stdout.write(json_text(items, 2) + "\n")
         return 2 if failed else 0
     table = Table(title="Registered arenas")
     for col in ("name", "grid", "d v a", "moves", "steps", "plugin", "description"):
@@ -173,7 +175,7 @@ def cmd_arena(args: argparse.Namespace, console: Console) -> int:
     arena = arena_registry().resolve(args.arena)
     data = arena.to_dict() | {"digest": arena.digest, "source": arena.source}
     if args.json:
-        sys.stdout.write(json.dumps(data, indent=2) + "\n")
+        sys.stdout.write(json_text(data, 2) + "\n")
         return 0
     table = Table(title=f"Arena {escape(arena.name)} ({escape(arena.source)}): valid",
                   show_header=False)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 from tournament.choices import (
@@ -17,6 +16,7 @@ from tournament.cli.common import (
     bounded_int,
     budget_argument,
     isolation_arguments,
+    json_text,
     non_negative_int,
     recipes,
     seconds,
@@ -106,7 +106,7 @@ def cmd_play(args: argparse.Namespace, console: Console) -> int:
     row = play_contained(task)
     if row["record"] is None:
         if args.json:
-            sys.stdout.write(json.dumps(row) + "\n")
+            sys.stdout.write(json_text(row) + "\n")
         blame = f" ({row['at_fault']} at fault)" if row["at_fault"] else ""
         Console(stderr=True).print(f"[bold red]{row['status']}[/bold red]{blame}: "
                                    f"{escape(row['message'])}", highlight=False)
@@ -156,7 +156,7 @@ def cmd_plan(args: argparse.Namespace, console: Console) -> int:
                                    f"{escape(str(failure))}", highlight=False)
         return 1
     if args.json:
-        sys.stdout.write(json.dumps(result) + "\n")
+        sys.stdout.write(json_text(result) + "\n")
         return 0
     own = state["defenders" if team is Team.DEFENDER else "attackers"]
     title = f"{recipe.label} on {arena.name}: one {team.value} step"

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 from tournament.choices import TEAMS
-from tournament.cli.common import bounded_int
+from tournament.cli.common import bounded_int, json_text
 from tournament.errors import SpecError
 from tournament.limits import MAX_PREDICTION_VALUES
 
@@ -28,7 +27,9 @@ def register(sub: Any) -> None:
     """Add the commands of this module to the subcommand parser."""
     predict = sub.add_parser(
         "predict", help="predict enemy occupancy and draw it",
-        description="Predict where enemy units will be over the horizon and draw a heat map.",
+        description="Predict where enemy units will be over the horizon and draw a heat map. "
+                    "The predictor runs in this process, unsandboxed (as `python -c` would run "
+                    "it): use it on a plugin's predictor only if you trust its code.",
     )
     predict.add_argument("arena", help="arena name or path to an arena .toml")
     predict.add_argument("predictor", help="predictor spec NAME[:key=value,...]")
@@ -126,7 +127,7 @@ def cmd_predict(args: argparse.Namespace, console: Console) -> int:
         "figure": None if path is None else str(path),
     }
     if args.json:
-        sys.stdout.write(json.dumps(summary) + "\n")
+        sys.stdout.write(json_text(summary) + "\n")
         return 0
     table = Table(title=f"{predictor.label} on {arena.name}: {len(positions)} {team.value}s")
     table.add_column("stage", justify="right")

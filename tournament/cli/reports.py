@@ -6,7 +6,14 @@ import argparse
 import os
 from pathlib import Path
 
-from tournament.cli.common import DEFAULT_DB, Steps, bounded_int, db_argument, positive_int
+from tournament.cli.common import (
+    DEFAULT_DB,
+    Steps,
+    bounded_int,
+    db_argument,
+    json_text,
+    positive_int,
+)
 from tournament.errors import SpecError, TournamentError
 from tournament.limits import MAX_SEEDS
 
@@ -183,7 +190,6 @@ def _load_replay(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
 
 def cmd_view(args: argparse.Namespace, console: Console) -> int:
     """``tournament view``: a match as one interactive HTML page."""
-    import json
     import sys
 
     from rich.markup import escape
@@ -203,7 +209,7 @@ def cmd_view(args: argparse.Namespace, console: Console) -> int:
         f"{data['defender']} vs {data['attacker']} on {data['arena']}, seed {data['seed']}")
     out.write_text(viewer_page(arena, data, title=title), encoding="utf-8")
     if args.json:
-        sys.stdout.write(json.dumps({"path": str(out.resolve())}) + "\n")
+        sys.stdout.write(json_text({"path": str(out.resolve())}) + "\n")
     else:
         console.print(f"wrote {escape(str(out))} ({out.stat().st_size // 1024 + 1} KiB): open "
                       "it in a web browser (keys: space, arrows, home, end)", highlight=False)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 
@@ -14,6 +13,7 @@ from tournament.cli.common import (
     budget_argument,
     db_argument,
     isolation_arguments,
+    json_text,
     non_negative_int,
     print_summary,
     seconds,
@@ -284,7 +284,7 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
         out = {"run": result.run.to_dict(), "played": result.played, "skipped": result.skipped,
                "reused": result.reused, "errors": result.errors, "wall_s": result.wall_s,
                "summary": data}
-        sys.stdout.write(json.dumps(out) + "\n")
+        sys.stdout.write(json_text(out) + "\n")
         return 0
     console.print(f"run [bold]{escape(result.run.name)}[/bold] (id {result.run.id}) in "
                   f"{escape(str(args.db))}: played {result.played}, reused {result.reused} from "

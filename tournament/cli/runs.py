@@ -8,7 +8,7 @@ import json
 import sys
 from collections.abc import Iterable, Iterator
 
-from tournament.cli.common import db_argument, print_summary
+from tournament.cli.common import db_argument, json_text, print_summary
 from tournament.errors import SpecError
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
@@ -101,7 +101,7 @@ def cmd_runs(args: argparse.Namespace, console: Console) -> int:
     with Store(args.db, readonly=True) as store:
         runs = store.runs()
     if args.json:
-        sys.stdout.write(json.dumps([r.to_dict() for r in runs]) + "\n")
+        sys.stdout.write(json_text([r.to_dict() for r in runs]) + "\n")
         return 0
     table = Table(title=f"Runs in {escape(str(args.db))}")
     for col in ("id", "name", "matches", "started", "finished", "defenders x attackers x "
@@ -133,7 +133,7 @@ def cmd_show(args: argparse.Namespace, console: Console) -> int:
         run = store.run(args.run_name)
         data = run_summary(store, run.id)
     if args.json:
-        sys.stdout.write(json.dumps({"run": run.to_dict(), "summary": data}) + "\n")
+        sys.stdout.write(json_text({"run": run.to_dict(), "summary": data}) + "\n")
         return 0
     console.print(f"run [bold]{escape(run.name)}[/bold] (id {run.id}): {run.stored} of "
                   f"{run.total} matches stored" + ("" if run.finished else ", unfinished"))
@@ -315,7 +315,7 @@ def write_json_rows(out: TextIO, head: dict[str, Any], key: str,
     out.write(json.dumps(head)[:-1] + (", " if head else "") + json.dumps(key) + ": [")
     count = 0
     for row in rows:
-        out.write((", " if count else "") + json.dumps(row))
+        out.write((", " if count else "") + json_text(row))
         count += 1
     out.write("]}\n")
     return count

@@ -19,7 +19,6 @@ import _signal
 import json
 import math
 import os
-import select
 import signal
 import socket
 import threading
@@ -36,6 +35,8 @@ import numpy as np
 from tournament.choices import DEFAULT_MEMORY_LIMIT, ISOLATIONS, MATCH_BUDGET
 from tournament.game.arena import Arena, arena_from_fields
 from tournament.game.team import Team
+from tournament.limits import MAX_HORIZON
+from tournament.play.frames import Frames
 from tournament.play.strategy import Decision, Observation, Strategy, observe
 from tournament.sealed import readonly
 from tournament.text import MAX_TEXT, clean
@@ -292,6 +293,8 @@ class Seat:
     granted: bool = False
     failure: StrategyFailed | None = None
     """A fault found while serving the other team (its oracle): raised after that call."""
+    figure_bytes: int = 0
+    """JSON bytes of the figures it reported so far in the match."""
 
     def start(self, arena: Arena, rng: np.random.Generator,
               oracle: Callable[[int], np.ndarray | None] | None) -> None:
@@ -309,6 +312,16 @@ class Seat:
 
     def close(self) -> None:
         """Release the strategy (and its process)."""
+
+    def tally(self, figures: dict[str, Any]) -> dict[str, Any]:
+        """``figures``, counted against the match's bound (``MAX_MATCH_FIGURES``)."""
+        if figures:
+            self.figure_bytes += len(json.dumps(figures))
+            if self.figure_bytes > MAX_MATCH_FIGURES:
+                self.close()
+                raise StrategyFailed(self.team, "strategy_error", f"{self.team.value} reported "
+                                     f"figures over {MAX_MATCH_FIGURES} bytes in the match")
+        return figures
 
     def check(self) -> None:
         """Raise a fault recorded while serving the other team."""
@@ -376,7 +389,7 @@ class LocalSeat(Seat):
         assert self.strategy is not None
         strategy, team = self.strategy, self.team
         (dest, figures), elapsed = self._call(lambda: read_answer(team, strategy.step(obs)))
-        return dest, figures, elapsed
+        return dest, self.tally(figures), elapsed
 
     def script(self, obs: Observation, horizon: int) -> np.ndarray | None:
         """The strategy's ``script``; a fault is kept for ``check`` (the caller is the other
@@ -420,7 +433,8 @@ def play_child(conn: Connection, recipe: Recipe, team: Team, request: dict[str, 
     engine believes: the engine times it, checks its answers and decides how the match ended."""
     if request.get("probe"):
         matches = [(arena_from_fields(a), int(m)) for a, m in request["probe"]]
-        conn.send_bytes(json.dumps(_made(recipe, matches)).encode())
+        seen = Team(request["as"]) if request.get("as") else None
+        conn.send_bytes(json.dumps(_made(recipe, matches, seen)).encode())
         return
     arena = arena_from_fields(request["arena"])
     rng = np.random.default_rng(int(request["seed"]))
@@ -534,8 +548,7 @@ class ProcessSeat(Seat):
                 raise StrategyFailed(self.team, "crash", f"{self.team.value}'s sandbox could "
                                      f"not start it: {exc}") from None
         self.conn, self.oracle = Connection(sock.detach()), oracle
-        self.poller = select.poll()
-        self.poller.register(self.conn.fileno(), select.POLLIN | select.POLLHUP | select.POLLERR)
+        self.frames = Frames(self.conn.fileno(), MAX_MESSAGE)
         self._exchange(None)
 
     def _fail(self, status: str, message: str) -> StrategyFailed:
@@ -552,13 +565,20 @@ class ProcessSeat(Seat):
             if message is not None:
                 self.conn.send_bytes(message)
             while True:
-                if not self._wait(t0, limit):
-                    raise self._fail("timeout", f"{team.value} exceeded the time limit of "
-                                                f"{limit} s (its process was killed)")
-                reply = self.conn.recv_bytes(MAX_MESSAGE)
+                # A message begun but not finished by the time limit is none: a timeout.
+                if (reply := self.frames.pop()) is None:
+                    if not self._wait(t0, limit):
+                        raise self._fail("timeout", f"{team.value} exceeded the time limit "
+                                                    f"of {limit} s (its process was killed)")
+                    self.frames.feed()
+                    continue
                 kind, body = reply[:1], reply[1:]
                 if kind == b"O" and self.oracle is not None:
-                    plan = self.oracle(int(json.loads(body)))
+                    horizon = json.loads(body)
+                    if type(horizon) is not int or not 1 <= horizon <= MAX_HORIZON:
+                        raise self._fail("strategy_error", f"{team.value} asked the oracle for "
+                                         f"a horizon of {_show(horizon)} (1 to {MAX_HORIZON})")
+                    plan = self.oracle(horizon)
                     self.conn.send_bytes(b"R" + json.dumps(jsonable(plan)).encode())
                     continue
                 data = json.loads(body)
@@ -581,12 +601,15 @@ class ProcessSeat(Seat):
                                                    "its process")
         except StrategyFailed:
             raise
-        except (EOFError, OSError, ValueError, KeyError, TypeError, AttributeError,
-                RecursionError) as exc:
+        except (EOFError, OSError) as exc:
             if isinstance(exc, OSError) and "bad message length" in str(exc):
                 raise self._fail("strategy_error", f"{team.value} sent a message over "
                                                    f"{MAX_MESSAGE} bytes") from None
             raise self._fail("crash", f"{team.value}'s process died ({self._death()})"
+                             ) from None
+        except Exception as exc:  # what the child sent could not be read: its fault
+            raise self._fail("strategy_error", f"{team.value} sent an answer that could not "
+                             f"be read ({type(exc).__name__}: {clean(str(exc), 200)})"
                              ) from None
 
     def _wait(self, t0: float, limit: float | None) -> bool:
@@ -594,12 +617,12 @@ class ProcessSeat(Seat):
         within a fraction of a millisecond, and waking up costs more), then blocking."""
         spin_until = time.perf_counter() + SPIN
         while time.perf_counter() < spin_until:
-            if self.poller.poll(0):
+            if self.frames.ready(0):
                 return True
         if limit is None:
-            return bool(self.poller.poll())
+            return self.frames.ready(None)
         left = limit - (time.perf_counter() - t0)
-        return left > 0 and bool(self.poller.poll(max(1, math.ceil(left * 1000))))
+        return left > 0 and self.frames.ready(max(1, math.ceil(left * 1000)))
 
     def _death(self) -> str:
         """How the strategy's process ended (asked of the template), then closed."""
@@ -616,7 +639,9 @@ class ProcessSeat(Seat):
         data, elapsed = self._exchange(b"S" + pack_observation(obs))
         if not isinstance(data, dict) or not isinstance(data.get("f", {}), dict):
             raise self._fail("strategy_error", f"{self.team.value}: malformed answer")
-        if data.get("f") and len(json.dumps(data["f"])) > MAX_FIGURES:
+        # Cleaned here too: what the child sent is its word, not what its side cleaned.
+        figures = jsonable(data.get("f") or {})
+        if figures and len(json.dumps(figures)) > MAX_FIGURES:
             raise self._fail("strategy_error", f"{self.team.value} reported figures over "
                                                f"{MAX_FIGURES} bytes for one step")
         try:
@@ -624,8 +649,7 @@ class ProcessSeat(Seat):
         except ValueError as exc:
             raise StrategyFailed(self.team, "illegal_move", f"{self.team.value}: orders are "
                                  f"not a sequence of sector ids: {exc}") from None
-        data_f = data.get("f") or {}
-        return dest, data_f, elapsed
+        return dest, self.tally(figures), elapsed
 
     def script(self, obs: Observation, horizon: int) -> np.ndarray | None:
         """Ask the strategy's process for its script; a fault is kept for ``check``."""
@@ -666,16 +690,19 @@ def make_seat(recipe: Recipe, team: Team, isolation: str, clock: Clock,
     return LocalSeat(recipe, team, clock)
 
 
-def _made(recipe: Recipe, matches: Sequence[tuple[Arena, int]]) -> str | None:
+def _made(recipe: Recipe, matches: Sequence[tuple[Arena, int]],
+          team: Team | None = None) -> str | None:
     """Why the recipe's strategy cannot play (cannot be made, reads an ungranted oracle, or
-    refuses one of the (arena, max_steps) it is to play)."""
+    refuses one of the (arena, max_steps) it is to play as ``team``; None: as a defender,
+    shown no scripted path)."""
     from tournament.errors import TournamentError
 
+    seen = (team or Team.DEFENDER).value
     try:
         strategy = recipe.make()
         reads = bool(strategy.uses_oracle)
         for arena, max_steps in matches:
-            fault = strategy.check_arena(arena.replica(), max_steps)
+            fault = strategy.check_arena(arena.replica(seen), max_steps)
             if fault:
                 return f"strategy {recipe.label!r}: {fault}"
     except TournamentError as exc:
@@ -689,19 +716,20 @@ def _made(recipe: Recipe, matches: Sequence[tuple[Arena, int]]) -> str | None:
 
 
 def probe(recipe: Recipe, isolation: str, matches: Sequence[tuple[Arena, int]] = (),
-          timeout: float = 60.0) -> str | None:
+          timeout: float = 60.0, team: Team | None = None) -> str | None:
     """Make the strategy once, as it will be made for play (under isolation: in a throwaway
     process, so its constructor never runs here), and ask it about the (arena, max_steps)
-    it is to play; the fault, or None."""
+    it is to play as ``team`` (its arena replica as that team sees it); the fault, or None."""
     if not recipe.isolated(isolation):
-        return _made(recipe, matches)
+        return _made(recipe, matches, team)
     from tournament.play.sandbox import SandboxError, expose_module, shared_template
 
     if recipe.source:
         expose_module(recipe.source[0])
     request = {"spec": recipe.spec, "source": recipe.source, "label": recipe.label,
-               "team": None, "probe": [
-        (arena.replica().to_dict(), max_steps) for arena, max_steps in matches],
+               "team": None, "as": team.value if team else None, "probe": [
+        (arena.replica((team or Team.DEFENDER).value).to_dict(), max_steps)
+        for arena, max_steps in matches],
         "memory_limit": DEFAULT_MEMORY_LIMIT, "cpu_limit": timeout}
     try:
         sock, handle = shared_template().start_child(request)
@@ -709,12 +737,15 @@ def probe(recipe: Recipe, isolation: str, matches: Sequence[tuple[Arena, int]] =
         return f"strategy {recipe.label!r}: the sandbox could not start it: {exc}"
     conn = Connection(sock.detach())
     try:
-        if not conn.poll(timeout):
+        message = Frames(conn.fileno(), MAX_MESSAGE).receive(time.monotonic() + timeout)
+        if message is None:
             return f"strategy {recipe.label!r}: making it took more than {timeout:.0f} s"
-        answer = json.loads(conn.recv_bytes(MAX_MESSAGE))
-        return None if answer is None else clean(answer)
-    except (EOFError, OSError, ValueError):
+        answer = json.loads(message)
+        return None if answer is None else clean(str(answer))
+    except (EOFError, OSError):
         return f"strategy {recipe.label!r}: making it ended its process"
+    except Exception as exc:  # its answer could not be read
+        return f"strategy {recipe.label!r}: its answer could not be read ({type(exc).__name__})"
     finally:
         conn.close()
         shared_template().kill(handle)

@@ -30,6 +30,10 @@ class Entry:
     plugin: str
 
 
+NAME = re.compile(r"[A-Za-z][A-Za-z0-9_.-]{0,63}")
+"""What a registered name may be: safe in a spec, a file name and a terminal."""
+
+
 class Registry:
     """Names to registered items; a second item under a taken name is refused."""
 
@@ -40,10 +44,10 @@ class Registry:
 
     def add(self, name: str, obj: Any, plugin: str) -> None:
         """Register ``obj`` under ``name`` for ``plugin``; duplicates raise RegistrationError."""
-        if not isinstance(name, str) or not name or any(c.isspace() or c in ":,=" for c in name):
+        if not isinstance(name, str) or not NAME.fullmatch(name):
             raise RegistrationError(
                 f"plugin {plugin!r} registered a {self.kind} with an invalid name {name!r} "
-                "(non-empty, no spaces, ':', ',' or '=')"
+                "(a letter, then up to 63 letters, digits, '_', '-' or '.')"
             )
         if name in self._entries:
             first = self._entries[name].plugin
@@ -184,7 +188,7 @@ class StrategyRegistry(ClassRegistry):
                     for path in _named_files(candidate):
                         expose(path)
         trusted = (entry.plugin == BUILTIN_PLUGIN and not getattr(cls, "runs_user_code", False)
-                   and not (set(re.findall(r"[A-Za-z0-9_.-]+", label)) & self.foreign_parts))
+                   and not any(part in label for part in self.foreign_parts))
         return Recipe(label, lambda: instantiate(cls, plain, kind), oracle=oracle,
                       builtin=trusted, spec=label)
 

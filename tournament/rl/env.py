@@ -48,16 +48,14 @@ def _arena(arena: Arena | str) -> Arena:
     return shared_arena_registry().get(arena)
 
 
-def _opponent(spec: Any) -> Any:
+def _opponent(spec: Any, team: Team | None) -> Any:
+    """A spec's recipe as a tournament makes it (a plugin, or a built-in with a plugin part,
+    plays in the sandbox); a strategy object handed over plays as it is."""
     if spec is None or not isinstance(spec, str):
         return spec
     from tournament.plugins.manager import shared_strategy_registry
 
-    registry = shared_strategy_registry()
-    registry.create(spec)  # a bad spec fails here, with the registry's message
-    from tournament.play.seats import Recipe
-
-    return Recipe(spec, lambda: registry.create(spec), False, True)
+    return shared_strategy_registry().recipe(spec, team)
 
 
 class _Trace:
@@ -133,7 +131,7 @@ class RoboFlagParallelEnv(_Board, ParallelEnv):
         self.arena = _arena(arena)
         self.render_mode = render_mode
         self.match = SteppedMatch(self.arena, engine=engine,
-                                  max_steps=max_steps, opponent=_opponent(opponent),
+                                  max_steps=max_steps, opponent=_opponent(opponent, team),
                                   opponent_team=team if opponent is not None else None)
         self.units = {t: list(range(self.arena.defenders.count if t is Team.DEFENDER
                                     else self.arena.attackers.count))
@@ -242,7 +240,8 @@ class RoboFlagTeamEnv(_Board, gymnasium.Env):
         self.arena = _arena(arena)
         self.render_mode = render_mode
         self.match = SteppedMatch(self.arena, engine=engine,
-                                  max_steps=max_steps, opponent=_opponent(opponent),
+                                  max_steps=max_steps,
+                                  opponent=_opponent(opponent, self.team.enemy),
                                   opponent_team=self.team.enemy)
         units = (self.arena.defenders.count if self.team is Team.DEFENDER
                  else self.arena.attackers.count)

@@ -459,7 +459,8 @@ def check_config(config: TournamentConfig, *, sized: bool = True) -> None:
     for team, specs in ((Team.DEFENDER, config.defenders), (Team.ATTACKER, config.attackers)):
         for spec in specs:
             try:
-                fault = probe(strategies.recipe(spec, team), config.isolation, matches)
+                fault = probe(strategies.recipe(spec, team), config.isolation, matches,
+                              team=team)
             except SpecError as exc:
                 fault = str(exc)
             if fault:

@@ -325,3 +325,16 @@ def test_plan_is_held_to_the_time_limit(tmp_path, capsys, test_plugins):
                  "0.5", "--isolation", "process"])
     assert code == 1 and time.monotonic() - t0 < 10
     assert "timeout" in capsys.readouterr().err
+
+
+def test_figures_are_bounded_over_a_match_too():
+    from tournament.game.team import Team
+    from tournament.play.seats import MAX_MATCH_FIGURES, Clock, LocalSeat, StrategyFailed
+
+    seat = LocalSeat(Recipe("x", lambda: None), Team.DEFENDER, Clock(None))  # type: ignore
+    step = {"notes": "n" * (MAX_FIGURES - 100)}
+    for _ in range(MAX_MATCH_FIGURES // MAX_FIGURES):
+        assert seat.tally(step) is step
+    with pytest.raises(StrategyFailed, match=f"over {MAX_MATCH_FIGURES} bytes in the match"):
+        for _ in range(200):
+            seat.tally(step)
