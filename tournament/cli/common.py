@@ -60,6 +60,20 @@ def bounded_int(low: int, high: int) -> Callable[[str], int]:
 
 
 non_negative_int = bounded_int(0, MAX_SEED)
+
+
+def tournament_seed(text: str) -> int:
+    """A tournament seed: an integer, or ``random`` for one nobody can guess (63 random bits)."""
+    if text.strip().lower() == "random":
+        import secrets
+
+        return secrets.randbits(63)
+    return non_negative_int(text)
+
+
+SEED_HELP = ("the tournament seed: an integer, or 'random' for one no strategy can guess (for "
+             "a public ladder: a small seed lets a strategy rebuild its match's seed by trial; "
+             "see the trust page); it is kept with the run")
 positive_int = bounded_int(1, MAX_SEED)
 
 

@@ -9,14 +9,15 @@ import os
 import sys
 
 from tournament.cli.common import (
+    SEED_HELP,
     Steps,
     bounded_int,
     db_argument,
     isolation_arguments,
     json_text,
-    non_negative_int,
     positive_int,
     seconds,
+    tournament_seed,
 )
 from tournament.limits import MAX_SEEDS, MAX_STEPS
 
@@ -53,7 +54,7 @@ def register(sub: Any) -> None:
     league.add_argument("--arenas", nargs="+", metavar="ARENA", help="arena names or paths")
     league.add_argument("--seeds", type=bounded_int(1, MAX_SEEDS),
                         help="seed indices a pairing may play on each arena")
-    league.add_argument("--seed", type=non_negative_int, help="the tournament seed")
+    league.add_argument("--seed", type=tournament_seed, help=SEED_HELP)
     league.add_argument("--budget", type=positive_int,
                         help="matches the league may use, played or reused (default: as many "
                              "as the full round robin)")

@@ -8,15 +8,16 @@ import sys
 
 from tournament.choices import CAPTURE_RULES
 from tournament.cli.common import (
+    SEED_HELP,
     Steps,
     bounded_int,
     budget_argument,
     db_argument,
     isolation_arguments,
     json_text,
-    non_negative_int,
     print_summary,
     seconds,
+    tournament_seed,
 )
 from tournament.limits import MAX_SEEDS, MAX_STEPS
 
@@ -51,7 +52,7 @@ def register(sub: Any) -> None:
     run.add_argument("--arenas", nargs="+", metavar="ARENA", help="arena names or .toml paths")
     run.add_argument("--seeds", type=bounded_int(1, MAX_SEEDS),
                      help="matches per pairing and arena")
-    run.add_argument("--seed", type=non_negative_int, help="the tournament seed")
+    run.add_argument("--seed", type=tournament_seed, help=SEED_HELP)
     run.add_argument("--max-steps", type=bounded_int(1, MAX_STEPS),
                      help="override every arena's max_steps")
     run.add_argument("--time-limit", type=seconds, help="seconds per strategy step, or none")
