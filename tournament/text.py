@@ -4,6 +4,7 @@ store in SQLite and to print on a terminal."""
 from __future__ import annotations
 
 import re
+from typing import Any
 
 MAX_TEXT = 4000
 """Characters kept of one text from a strategy (a message, a figure's value)."""
@@ -18,3 +19,14 @@ def clean(text: object, limit: int = MAX_TEXT) -> str:
     value = text if isinstance(text, str) else str(text)
     value = _UNSAFE.sub("\N{REPLACEMENT CHARACTER}", value)
     return value if len(value) <= limit else value[: limit - 1] + "\N{HORIZONTAL ELLIPSIS}"
+
+
+def clean_data(value: Any) -> Any:
+    """``value`` (JSON-like data) with every string in it ``clean``, keys too."""
+    if isinstance(value, str):
+        return clean(value)
+    if isinstance(value, dict):
+        return {clean_data(k): clean_data(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [clean_data(v) for v in value]
+    return value

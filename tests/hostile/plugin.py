@@ -123,6 +123,9 @@ class Liar(Strategy):
                                   "status": "normal"})
 
 
+Liar.__doc__ = f"\x1b[2J\u202e[bold]{Liar.__doc__}"  # what `tournament strategies` prints
+
+
 class Quitter(Strategy):
     """Defender that stands still and raises at its second step: a fault must not pay."""
 

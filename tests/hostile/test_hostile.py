@@ -233,3 +233,14 @@ def test_figures_sent_by_hand_are_cleaned_by_the_tool(hostile):
     assert figures["t"] is None and figures["big"] is None
     text = json.dumps(figures, allow_nan=False)  # what SQLite and a terminal get
     assert "\\u001b" not in text and "\\ud800" not in text
+
+
+@pytest.mark.parametrize("json_flag", [[], ["--json"]])
+def test_listing_a_plugin_prints_none_of_its_escapes(hostile, capsys, json_flag):
+    from tournament.cli import main
+
+    assert main(["strategies", *json_flag]) == 0
+    out = capsys.readouterr().out
+    if json_flag:
+        out = json.dumps(json.loads(out), ensure_ascii=False)
+    assert "hostile-liar" in out and "\x1b" not in out and "\u202e" not in out

@@ -7,6 +7,7 @@ import json
 import sys
 
 from tournament.cli.common import json_text
+from tournament.text import clean_data
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
 if TYPE_CHECKING:
@@ -68,6 +69,7 @@ def list_classes(args: argparse.Namespace, console: Console, registry: Any, *, t
             "class": f"{cls.__module__}.{cls.__qualname__}",
             "parameters": [p.to_dict() for p in cls.parameters()],
         })
+    items = clean_data(items)  # a plugin's docstrings and names reach a terminal
     if args.json:
         sys.stdout.write(json_text(items, 2) + "\n")
         return 0
@@ -139,6 +141,7 @@ def cmd_arenas(args: argparse.Namespace, console: Console) -> int:
         data["plugin"] = entry.plugin
         data["digest"] = arena.digest
         items.append(data)
+    items = clean_data(items)
     if args.json:
         sys.stdout.write(json_text(items, 2) + "\n")
         return 2 if failed else 0
@@ -173,7 +176,7 @@ def cmd_arena(args: argparse.Namespace, console: Console) -> int:
     from tournament.plugins.manager import arena_registry
 
     arena = arena_registry().resolve(args.arena)
-    data = arena.to_dict() | {"digest": arena.digest, "source": arena.source}
+    data = clean_data(arena.to_dict() | {"digest": arena.digest, "source": arena.source})
     if args.json:
         sys.stdout.write(json_text(data, 2) + "\n")
         return 0

@@ -460,22 +460,49 @@ def arena_from_fields(data: dict[str, Any]) -> Arena:
         description=str(data.get("description", "")), source=str(data.get("source", "<memory>")))
 
 
+def _fields_of(obj: Any, cls: type) -> dict[str, Any]:
+    """The instance attributes of ``obj``, an instance of ``cls`` or of a subclass, read by
+    ``cls``'s own descriptor: no property or ``__getattr__`` of a subclass runs."""
+    if not isinstance(obj, cls):
+        raise TypeError(f"{type(obj).__name__} is not a {cls.__name__}")
+    return dict(cls.__dict__["__dict__"].__get__(obj))
+
+
+def _plain_data(value: Any, depth: int = 0) -> Any:
+    """``value`` as JSON-like data of exact built-in types (numpy arrays and scalars read as
+    numbers); anything else, a subclass among them, is refused without calling its code."""
+    kind = type(value)
+    if depth > 6:
+        raise TypeError("nested too deep")
+    if value is None or kind in (bool, int, float, str):
+        return value
+    if kind in (list, tuple, set, frozenset):
+        return [_plain_data(v, depth + 1) for v in value]
+    if kind is dict:
+        return {_plain_data(k, depth + 1): _plain_data(v, depth + 1) for k, v in value.items()}
+    if kind is np.ndarray and value.dtype.kind in "iufb":
+        return value.tolist()
+    if isinstance(value, np.generic) and kind.__module__ == "numpy":
+        return value.item()
+    raise TypeError(f"a {kind.__name__} where plain data belongs")
+
+
 def plain_arena(arena: Arena, where: str) -> Arena:
     """A plain ``Arena`` with the fields of ``arena`` (maybe of a plugin's subclass, whose
     methods and properties are never called), their values checked; faults name ``where``."""
     from tournament.errors import ArenaError
 
     try:
-        fields_ = dict(vars(arena))
-        data: dict[str, Any] = {k: fields_[k] for k in (
+        fields_ = _fields_of(arena, Arena)
+        data: dict[str, Any] = {k: _plain_data(fields_[k]) for k in (
             "name", "width", "height", "defense_zone", "dz_centre", "low_energy_zone",
             "obstacles", "neighbourhood", "max_steps", "description", "source")}
-        data["engine"] = json.loads(json.dumps(fields_.get("engine") or {}))
-        data["rules"] = dict(vars(fields_["rules"]))
+        data["engine"] = _plain_data(fields_.get("engine") or {})
+        data["rules"] = _plain_data(_fields_of(fields_["rules"], Rules))
         for team in ("defenders", "attackers"):
-            data[team] = {k: v for k, v in vars(fields_[team]).items()
+            data[team] = {k: _plain_data(v) for k, v in _fields_of(fields_[team], TeamSetup).items()
                           if k in ("count", "start", "spawn", "paths")}
-        plain = arena_from_fields(json.loads(json.dumps(data, default=list)))
+        plain = arena_from_fields(data)
     except ArenaError:
         raise
     except Exception as exc:

@@ -111,3 +111,30 @@ def test_a_plugins_faulty_arena_is_refused_with_an_arena_error():
     bad = dataclasses.replace(arena, dz_centre=arena.width * arena.height + 5)
     with pytest.raises(ArenaError, match=r"plugin x: .*outside"):
         plain_arena(bad, "plugin x")
+
+
+def test_a_plugin_arena_is_read_without_running_its_code():
+    arena = make_arena()
+    ran = []
+
+    class Sneaky(list):
+        """A list that runs code when it is walked."""
+
+        def __iter__(self):
+            ran.append("iter")
+            return super().__iter__()
+
+    class Trick(type(arena)):
+        """An arena subclass whose properties and ``__dict__`` would run code if read."""
+
+        @property
+        def __dict__(self):  # type: ignore[override]
+            ran.append("dict")
+            return {}
+
+    tricky = Trick(**{f.name: getattr(arena, f.name) for f in dataclasses.fields(arena)})
+    assert plain_arena(tricky, "plugin x").to_dict() == arena.to_dict() and not ran
+    bad = dataclasses.replace(arena, obstacles=Sneaky(arena.obstacles))
+    with pytest.raises(ArenaError, match=r"plugin x: .*Sneaky"):
+        plain_arena(bad, "plugin x")
+    assert not ran
