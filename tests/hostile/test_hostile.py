@@ -22,14 +22,18 @@ from tournament.runs.store import Store
 from tournament.runs.summary import run_summary
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+PACKAGE = os.path.join(ROOT, "tests", "hostile", "package")
+"""The hostile plugin's distribution (``test_installed.py`` installs it for real)."""
 sandboxed = pytest.mark.skipif(protections().level != "sandbox",
                                reason="needs bubblewrap (.ci/run installs it)")
 
 
 @pytest.fixture
 def hostile(monkeypatch):
-    monkeypatch.setenv("TOURNAMENT_PLUGINS", "tests.hostile.plugin")
-    monkeypatch.setenv("PYTHONPATH", ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    monkeypatch.setenv("TOURNAMENT_PLUGINS", "roboflag_hostile.plugin")
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([PACKAGE, ROOT, os.environ.get(
+        "PYTHONPATH", "")]))
+    monkeypatch.syspath_prepend(PACKAGE)
     monkeypatch.setattr(plugins_module, "_pm", None)
     from tournament.runs import runner
     monkeypatch.setattr(runner, "_CACHE", {})
@@ -162,7 +166,7 @@ def test_the_memory_limit_holds_for_the_whole_sandbox(hostile):
 
 @sandboxed
 def test_a_plugin_predictor_in_a_built_in_planner_plays_in_the_sandbox(hostile):
-    from tests.hostile.plugin import MARK
+    from roboflag_hostile.plugin import MARK
 
     with contextlib.suppress(FileNotFoundError):
         os.remove(MARK)
@@ -191,7 +195,8 @@ def test_a_name_that_hides_in_a_spec_is_refused():
 @sandboxed
 def test_a_plugin_opponent_of_a_learner_plays_in_the_sandbox(hostile):
     pytest.importorskip("gymnasium")
-    from tests.hostile.plugin import MARK
+    from roboflag_hostile.plugin import MARK
+
     from tournament.rl.env import RoboFlagTeamEnv
 
     with contextlib.suppress(FileNotFoundError):

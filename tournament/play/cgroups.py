@@ -38,10 +38,12 @@ def make(tag: str) -> dict[str, str] | None:
         return None
     bases = {"memory": ROOT, "pids": ROOT} if _v2() else {k: ROOT / k for k in ("memory", "pids")}
     for base in set(bases.values()):
-        for stale in base.glob(f"{PREFIX}*"):
-            owner = stale.name.removeprefix(PREFIX).split("-")[0]
-            if owner.isdigit() and not Path(f"/proc/{owner}").exists():
-                remove(str(stale))
+        # Other processes sweep at the same time: a group may vanish under the walk.
+        with suppress(OSError):
+            for stale in list(base.glob(f"{PREFIX}*")):
+                owner = stale.name.removeprefix(PREFIX).split("-")[0]
+                if owner.isdigit() and not Path(f"/proc/{owner}").exists():
+                    remove(str(stale))
     out: dict[str, str] = {}
     try:
         for kind, base in bases.items():
@@ -60,13 +62,13 @@ def make(tag: str) -> dict[str, str] | None:
 def remove(path: str) -> None:
     """Remove a group and the groups below it (each must hold no process any more)."""
     top = Path(path)
-    if not top.is_dir():
-        return
-    for below in sorted((p for p in top.rglob("*") if p.is_dir()), key=lambda p: -len(p.parts)):
+    try:
+        below = sorted((p for p in top.rglob("*") if p.is_dir()), key=lambda p: -len(p.parts))
+    except OSError:  # gone already, or going: removed by another process
+        below = []
+    for group in [*below, top]:
         with suppress(OSError):
-            below.rmdir()
-    with suppress(OSError):
-        top.rmdir()
+            group.rmdir()
 
 
 def enter(groups: dict[str, str], name: str, pid: int) -> list[str]:

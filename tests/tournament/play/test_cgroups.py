@@ -33,3 +33,23 @@ def test_a_child_group_holds_a_process_and_its_limits_and_goes_away():
     for path in dict.fromkeys(groups.values()):
         cgroups.remove(path)
         assert not Path(path).exists()
+
+
+def test_groups_that_vanish_under_a_sweep_are_no_fault(tmp_path, monkeypatch):
+    from pathlib import Path
+
+    from tournament.play import cgroups
+
+    stale = tmp_path / "roboflag-999999999-x"
+    (stale / "child-1").mkdir(parents=True)
+    real_rglob = Path.rglob
+
+    def vanishing(self, pattern):
+        for path in real_rglob(self, pattern):
+            (stale / "child-1").rmdir()  # another process's sweep gets there first
+            yield path
+            raise FileNotFoundError(str(path))
+
+    monkeypatch.setattr(Path, "rglob", vanishing)
+    cgroups.remove(str(stale))  # no exception: what is gone is gone
+    assert not stale.exists()

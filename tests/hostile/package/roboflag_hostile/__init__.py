@@ -1,0 +1,1 @@
+"""A plugin of hostile strategies and a predictor that attack the tournament's judge."""
