@@ -34,3 +34,8 @@ class EntryError(SpecError):
 
 class RegistrationError(TournamentError):
     """A plugin registered something invalid, or a name twice."""
+
+
+class ToolError(Exception):
+    """The tool's own failure (the machine, the sandbox): neither the user's input nor a
+    strategy's fault, so a match it stops is nobody's loss."""

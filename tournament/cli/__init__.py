@@ -41,7 +41,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from rich.console import Console
     from rich.markup import escape
 
-    from tournament.errors import TournamentError
+    from tournament.errors import ToolError, TournamentError
     from tournament.runs.store import store_error
 
     console = Console()
@@ -68,6 +68,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         errors.print(f"[bold red]error:[/bold red] {escape(named + (exc.strerror or str(exc)))}",
                      highlight=False, soft_wrap=True)
         return 2
+    except ToolError as exc:
+        errors.print(f"[bold red]the tool failed:[/bold red] {escape(str(exc))}",
+                     highlight=False, soft_wrap=True)
+        return 1
     except KeyboardInterrupt:
         word, code = _stopped_by()
         errors.print(word)

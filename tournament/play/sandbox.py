@@ -39,6 +39,7 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+from tournament.errors import ToolError
 from tournament.play import cgroups
 
 LEVELS = ("sandbox", "namespaces", "process")
@@ -323,7 +324,7 @@ def hide(path: str | os.PathLike[str]) -> None:
     HIDDEN.update({real, real + "-wal", real + "-shm", real + "-journal"})
 
 
-class SandboxError(Exception):
+class SandboxError(ToolError):
     """The sandbox could not be started or could not start a child."""
 
 

@@ -538,15 +538,21 @@ class ProcessSeat(Seat):
         sock = self.reserved
         self.reserved = None
         if sock is None:
-            try:
-                if self.recipe.source:
-                    expose_module(self.recipe.source[0])
-                self.template = shared_template()
-                sock, self.handle = self.template.start_child(
-                    self.request(arena, rng, oracle is not None))
-            except (SandboxError, OSError) as exc:
-                raise StrategyFailed(self.team, "crash", f"{self.team.value}'s sandbox could "
-                                     f"not start it: {exc}") from None
+            request = self.request(arena, rng, oracle is not None)
+            for attempt in (1, 2):
+                try:
+                    if self.recipe.source:
+                        expose_module(self.recipe.source[0])
+                    self.template = shared_template()
+                    sock, self.handle = self.template.start_child(request)
+                    break
+                except (SandboxError, OSError) as exc:
+                    # The tool's failure, not the strategy's (its code has not run yet): once
+                    # more (a dead template is started anew), then the match is the tool's
+                    # error, which no table scores and the next run plays again.
+                    if attempt == 2:
+                        raise SandboxError(f"{self.team.value}'s sandbox could not start it: "
+                                           f"{exc}") from None
         self.conn, self.oracle = Connection(sock.detach()), oracle
         self.frames = Frames(self.conn.fileno(), MAX_MESSAGE)
         self._exchange(None)

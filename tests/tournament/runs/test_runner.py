@@ -216,3 +216,24 @@ def test_every_pairing_plays_a_seed_index_from_the_same_starts_and_old_runs_keep
     assert match_task(old, key)["seed"] == derive_seed(0, *key, pairing="match")
     assert match_task(config, key)["seed"] == match_task(config, ("thesis-300", "stay",
                                                                    "scripted", 1))["seed"]
+
+
+def test_a_sandbox_that_cannot_start_a_child_is_the_tools_error_not_the_strategys(
+        test_plugins, monkeypatch):
+    from tournament.play import sandbox
+    from tournament.runs.runner import play_task
+
+    calls = []
+
+    def broken(self, request):
+        calls.append(request["label"])
+        raise sandbox.SandboxError("no child today")
+
+    monkeypatch.setattr(sandbox.Template, "start_child", broken)
+    task = {"arena": "small", "defender": "test-raiser", "attacker": "drone", "seed_index": 0,
+            "seed": 1, "time_limit": 10.0, "max_steps": None, "rules": {}, "engine": None,
+            "isolation": "auto"}
+    row = play_task(task)
+    assert row["status"] == "error" and row["at_fault"] is None, row
+    assert "could not start it: no child today" in row["message"]
+    assert calls == ["test-raiser", "test-raiser"]  # tried twice
