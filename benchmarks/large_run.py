@@ -10,7 +10,7 @@ from __future__ import annotations
 import itertools
 from pathlib import Path
 
-from tournament.play.simple import versions
+from tournament.play.loop import versions
 from tournament.runs.config import TournamentConfig
 from tournament.runs.runner import derive_seed, match_keys, run_tournament
 from tournament.runs.store import Store

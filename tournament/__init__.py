@@ -40,7 +40,7 @@ _FACE: dict[str, str] = {
     # lag on the Cornell engine
     "OrdersInFlight": "tournament.planning.lag",
     # playing a match, and its record
-    "DEFAULT_TIME_LIMIT": "tournament.play.simple",
+    "DEFAULT_TIME_LIMIT": "tournament.choices",
     "play_match": "tournament.play.engines",
     "MatchRecord": "tournament.game.record",
     "Outcome": "tournament.game.record",
@@ -131,6 +131,7 @@ if TYPE_CHECKING:  # what type checkers and IDEs see; at run time __getattr__ lo
     import pluggy
 
     from tournament import rl, testing
+    from tournament.choices import DEFAULT_TIME_LIMIT
     from tournament.errors import ArenaError, RegistrationError, SpecError, TournamentError
     from tournament.game.arena import Arena, Rules, TeamSetup
     from tournament.game.arena_file import load_arena_file
@@ -147,7 +148,6 @@ if TYPE_CHECKING:  # what type checkers and IDEs see; at run time __getattr__ lo
         cached_operator,
     )
     from tournament.play.engines import play_match
-    from tournament.play.simple import DEFAULT_TIME_LIMIT
     from tournament.play.strategy import Decision, Observation, Strategy
     from tournament.plugins.manager import (
         arena_registry,

@@ -17,7 +17,7 @@ DEFAULT_MEMORY_LIMIT = 2048
 """MiB an isolated strategy may allocate (``tournament.play.seats.DEFAULT_MEMORY_LIMIT``)."""
 
 DEFAULT_TIME_LIMIT = 10.0
-"""Seconds a strategy's step may take (``tournament.play.simple.DEFAULT_TIME_LIMIT``)."""
+"""Seconds a strategy's step may take (the public ``tournament.DEFAULT_TIME_LIMIT``)."""
 
 TEAMS = ("defender", "attacker")
 """The values of ``tournament.play.strategy.Team``, in its order."""

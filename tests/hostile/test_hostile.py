@@ -9,8 +9,9 @@ import pytest
 
 from tournament.game.record import MatchRecord
 from tournament.game.team import Team
+from tournament.play.loop import strategy_seed
 from tournament.play.sandbox import protections
-from tournament.play.simple import play_match, strategy_seed
+from tournament.play.simple import play_match
 from tournament.plugins import manager as plugins_module
 from tournament.plugins.manager import shared_arena_registry, shared_strategy_registry
 from tournament.runs.config import TournamentConfig

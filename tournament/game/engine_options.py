@@ -65,6 +65,11 @@ class CornellOptions:
         return cls(**values)
 
 
+ENGINE_OPTIONS: dict[str, Any] = {"simple": None, "cornell": CornellOptions}
+"""Each engine's kind, and the dataclass of its options (with ``from_params``; None: the
+engine takes none). The engines themselves are ``tournament.play.engines.ENGINES``."""
+
+
 def engine_from_spec(spec: str | dict[str, Any] | None) -> tuple[str, dict[str, Any]]:
     """(kind, parameters) from ``simple``, ``cornell:latency=1,drop=0.1`` or a table with
     ``kind``; parameters are checked."""
@@ -79,10 +84,11 @@ def engine_from_spec(spec: str | dict[str, Any] | None) -> tuple[str, dict[str, 
     else:
         raise SpecError(f"an engine is a spec (cornell:latency=1) or a table with kind, not "
                         f"{spec!r}")
-    if kind == "simple":
+    if kind not in ENGINE_OPTIONS:
+        raise SpecError(f"unknown engine {kind!r} (engines: {', '.join(ENGINE_OPTIONS)})")
+    options = ENGINE_OPTIONS[kind]
+    if options is None:
         if params:
-            raise SpecError(f"the simple engine takes no parameters, not {sorted(params)}")
+            raise SpecError(f"the {kind} engine takes no parameters, not {sorted(params)}")
         return kind, {}
-    if kind != "cornell":
-        raise SpecError(f"unknown engine {kind!r} (engines: simple, cornell)")
-    return kind, asdict(CornellOptions.from_params(params))
+    return kind, asdict(options.from_params(params, kind))

@@ -20,7 +20,7 @@ from tournament.game.arena import Arena
 from tournament.game.arena_file import arena_from_dict
 from tournament.game.team import Team
 from tournament.output.document import Document
-from tournament.play.simple import versions
+from tournament.play.loop import versions
 from tournament.play.strategy import Observation
 
 QUICK_DESELECT = (

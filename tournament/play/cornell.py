@@ -32,12 +32,13 @@ from __future__ import annotations
 
 import heapq
 import math
+from collections.abc import Mapping
 from dataclasses import asdict
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
-from tournament.choices import MATCH_BUDGET
+from tournament.choices import DEFAULT_TIME_LIMIT, MATCH_BUDGET
 from tournament.game.arena import Arena
 from tournament.game.engine_options import CornellOptions
 from tournament.game.record import MatchRecord
@@ -50,8 +51,8 @@ from tournament.game.rules import (
     validate_orders,
 )
 from tournament.game.team import Team
+from tournament.play.loop import MatchStart, play_on
 from tournament.play.seats import DEFAULT_MEMORY_LIMIT, Recipe, StrategyFailed
-from tournament.play.simple import DEFAULT_TIME_LIMIT, Players, start_match, versions
 from tournament.play.strategy import Observation, Strategy, observe
 
 _EPS = 1e-9
@@ -155,12 +156,14 @@ class _Robots:
 
 
 class CornellMatch:
-    """The arbiter of one Cornell-engine match, advanced a planning period at a time:
-    ``observe`` starts a period and says what each team sees, ``order`` takes a team's orders,
-    ``advance`` sends them and moves the robots through the period. ``play_cornell`` drives it
-    with two strategies; the learning environments drive it from outside."""
+    """The arbiter of one Cornell-engine match (``tournament.play.loop.Match``), advanced a
+    planning period at a time: ``observe`` starts a period and says what each team sees,
+    ``order`` checks and takes a team's orders, ``advance`` sends them and moves the robots
+    through the period."""
 
-    def __init__(self, arena: Arena, begin: Any, options: CornellOptions, *,
+    kind: ClassVar[str] = "cornell"
+
+    def __init__(self, arena: Arena, begin: MatchStart, options: CornellOptions, *,
                  keep_trajectories: bool = True) -> None:
         self.arena, self.options, self.keep_trajectories = arena, options, keep_trajectories
         self.max_steps = begin.max_steps
@@ -174,13 +177,22 @@ class CornellMatch:
         self.heard = {t: (d_start.copy(), a_start.copy(), self.status == ACTIVE) for t in Team}
         self.heard_at = {t: 0.0 for t in Team}
         self.before = dict(self.heard)
-        self.d_path, self.a_path = [d_start.tolist()], [a_start.tolist()]
+        self.defender_positions = [d_start.tolist()]
+        self.attacker_positions = [a_start.tolist()]
         self.trajectories: dict[str, list] = {
             t.value: [self.robots[t].pos.round(4).tolist()] for t in Team}
         self.events: list[Event] = []
         self.step = 0
         self.views: dict[Team, tuple[np.ndarray, np.ndarray]] = {}
         self.orders: dict[Team, tuple[np.ndarray, np.ndarray]] = {}
+        self.seen: dict[Team, Observation] = {}
+
+    @classmethod
+    def start(cls, arena: Arena, begin: MatchStart, params: Mapping[str, Any], *,
+              keep_trajectories: bool = True) -> CornellMatch:
+        """The match before its first period, on the network and robots ``params`` describe
+        (``CornellOptions``' fields)."""
+        return cls(arena, begin, CornellOptions(**params), keep_trajectories=keep_trajectories)
 
     @property
     def over(self) -> bool:
@@ -257,7 +269,12 @@ class CornellMatch:
         for team in Team:
             self.before[team] = self.heard[team]  # next period's "one step earlier"
         self.orders = {}
+        self.seen = seen
         return seen
+
+    def final_view(self) -> dict[Team, Observation]:
+        """What each team saw at the start of the last period: no newer state reaches it."""
+        return self.seen
 
     def order(self, team: Team, dest: Any) -> None:
         """A team's orders for this period, checked against what it saw; an illegal order is
@@ -305,9 +322,20 @@ class CornellMatch:
                 for team in Team:
                     self.trajectories[team.value].append(
                         self.robots[team].pos.round(4).tolist())
-        self.d_path.append(self.robots[Team.DEFENDER].sectors().tolist())
-        self.a_path.append(self.robots[Team.ATTACKER].sectors().tolist())
+        self.defender_positions.append(self.robots[Team.DEFENDER].sectors().tolist())
+        self.attacker_positions.append(self.robots[Team.ATTACKER].sectors().tolist())
         return self.events[first:]
+
+    def record(self) -> dict[str, Any]:
+        """The engine's fields of the record; ``extra``: the options, message counts and
+        (when kept) continuous trajectories."""
+        extra: dict[str, Any] = {"options": asdict(self.options), "messages": self.net.counts}
+        if self.keep_trajectories:
+            extra["trajectories"] = self.trajectories
+        return {"engine": self.kind, "steps": self.step,
+                "defender_positions": self.defender_positions,
+                "attacker_positions": self.attacker_positions,
+                "events": list(self.events), "extra": extra}
 
 
 def play_cornell(
@@ -324,51 +352,10 @@ def play_cornell(
     memory_limit: int | None = DEFAULT_MEMORY_LIMIT,
     match_budget: float | None = MATCH_BUDGET,
 ) -> MatchRecord:
-    """Play one match on the Cornell engine; the record is the simple engine's, plus
-    ``extra``: options, message counts and (unless told not to) continuous trajectories."""
-    options = options or CornellOptions()
-    begin = start_match(arena, seed, max_steps)
-    seed, max_steps = begin.seed, begin.max_steps
-    match = CornellMatch(arena, begin, options, keep_trajectories=keep_trajectories)
-    times: dict[str, list[float]] = {t.value: [] for t in Team}
-    figures: dict[str, list[dict[str, Any]]] = {t.value: [] for t in Team}
-    players = Players(defender, attacker, time_limit=time_limit, isolation=isolation,
-                      memory_limit=memory_limit, match_budget=match_budget)
-    seen = players.seen
-    result, end, message, at_fault = "normal", "max_steps", None, None
-    try:
-        players.__enter__()
-        players.start(arena, {Team.DEFENDER: begin.defender_rng,
-                              Team.ATTACKER: begin.attacker_rng})
-        while match.step < max_steps:
-            if match.over:
-                end = "all_inactive"
-                break
-            seen.update(match.observe())
-            for team in Team:
-                dest, info, elapsed = players.step(team, seen[team])
-                times[team.value].append(elapsed)
-                figures[team.value].append(info)
-                match.order(team, dest)
-            match.advance()
-        else:
-            end = "all_inactive" if match.over else "max_steps"
-    except StrategyFailed as failure:
-        result = end = failure.status
-        message = str(failure)
-        at_fault = failure.team.value
-    finally:
-        players.__exit__()
-    extra: dict[str, Any] = {"options": asdict(options), "messages": match.net.counts}
-    if keep_trajectories:
-        extra["trajectories"] = match.trajectories
-    return MatchRecord(
-        arena=arena.name, arena_digest=arena.digest, width=arena.width,
-        defender=players.label(Team.DEFENDER), attacker=players.label(Team.ATTACKER), seed=seed,
-        rules=arena.rules.to_dict(), max_steps=max_steps, time_limit=time_limit,
-        status=result, end=end, message=message, at_fault=at_fault, steps=match.step,
-        defender_positions=match.d_path, attacker_positions=match.a_path, events=match.events,
-        planning_time=times, figures=figures, engine="cornell", oracle=players.oracle,
-        versions=dict(versions()),
-        extra=extra,
-    )
+    """Play one match on the Cornell engine (``play_on`` with ``CornellMatch``); the record
+    is the simple engine's, plus ``extra``: options, message counts and (unless told not to)
+    continuous trajectories."""
+    return play_on(CornellMatch, arena, defender, attacker, seed,
+                   asdict(options or CornellOptions()), time_limit=time_limit,
+                   max_steps=max_steps, keep_trajectories=keep_trajectories,
+                   isolation=isolation, memory_limit=memory_limit, match_budget=match_budget)

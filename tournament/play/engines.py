@@ -4,19 +4,21 @@ from __future__ import annotations
 
 from typing import Any
 
-from tournament.choices import MATCH_BUDGET
+from tournament.choices import DEFAULT_TIME_LIMIT, MATCH_BUDGET
 from tournament.game.arena import Arena
-from tournament.game.engine_options import CornellOptions, engine_from_spec
+from tournament.game.engine_options import engine_from_spec
 from tournament.game.record import MatchRecord
 from tournament.game.team import Team
-from tournament.play import simple
-from tournament.play.cornell import play_cornell
+from tournament.play.cornell import CornellMatch
+from tournament.play.loop import Match, play_on
 from tournament.play.seats import DEFAULT_MEMORY_LIMIT, Recipe
-from tournament.play.simple import DEFAULT_TIME_LIMIT
+from tournament.play.simple import SimpleMatch
 from tournament.play.strategy import Strategy
 from tournament.plugins.manager import shared_arena_registry, shared_strategy_registry
 
-ENGINES = ("simple", "cornell")
+ENGINES: dict[str, type[Match]] = {cls.kind: cls for cls in (SimpleMatch, CornellMatch)}
+"""Each engine's match class, by the kind a spec names (its options: ``ENGINE_OPTIONS`` of
+``tournament.game.engine_options``)."""
 
 
 def play(
@@ -36,15 +38,9 @@ def play(
     ``kind``, or None for the arena's own engine, which is the simple one unless its file
     says otherwise)."""
     kind, params = engine_from_spec(engine if engine is not None else (arena.engine or None))
-    if kind == "cornell":
-        return play_cornell(arena, defender, attacker, seed, CornellOptions(**params),
-                            time_limit=time_limit, max_steps=max_steps, isolation=isolation,
-                            memory_limit=memory_limit, match_budget=match_budget)
-    # simple.play_match takes recipes as well (its annotation names strategies only)
-    return simple.play_match(arena, defender, attacker, seed,  # type: ignore[arg-type]
-                             time_limit=time_limit,
-                             max_steps=max_steps, isolation=isolation, memory_limit=memory_limit,
-                             match_budget=match_budget)
+    return play_on(ENGINES[kind], arena, defender, attacker, seed, params,
+                   time_limit=time_limit, max_steps=max_steps, isolation=isolation,
+                   memory_limit=memory_limit, match_budget=match_budget)
 
 
 def play_match(

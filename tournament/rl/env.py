@@ -87,7 +87,7 @@ class _Board:
 
     def render(self) -> str | None:
         """The board as text (``ansi``), or printed (``human``)."""
-        if self.match.state is None:  # not reset yet
+        if self.match.current is None:  # not reset yet
             return None
         from rich.console import Console
 

@@ -1,10 +1,11 @@
 """A match played step by step from outside: the core of the environments.
 
-Either engine: the simple engine's rules (``tournament.game.rules``) or the Cornell engine's arbiter
-(``tournament.play.cornell.CornellMatch``: latency, drops, continuous motion; each team then sees
-the newest state that reached it). Both teams' observations are made as in tournaments, and
-optionally one team is played by a strategy in a seat of its own (``tournament.play.seats``), so it
-gets a replica of the arena and its answers are validated like in any match.
+Either engine, through the match protocol every engine implements
+(``tournament.play.loop.Match``): the simple engine's rules, or the Cornell engine's arbiter
+(latency, drops, continuous motion; each team then sees the newest state that reached it).
+Both teams' observations are made as in tournaments, and optionally one team is played by a
+strategy in a seat of its own (``tournament.play.seats``), so it gets a replica of the arena
+and its answers are checked as in any match.
 """
 
 from __future__ import annotations
@@ -13,15 +14,16 @@ from typing import Any
 
 import numpy as np
 
+from tournament.choices import DEFAULT_TIME_LIMIT
 from tournament.game.arena import Arena
-from tournament.game.engine_options import CornellOptions, engine_from_spec
+from tournament.game.engine_options import engine_from_spec
 from tournament.game.moves import resolve_clashes
-from tournament.game.rules import ACTIVE, GameState
+from tournament.game.rules import ACTIVE, Event
 from tournament.game.team import Team
-from tournament.play.cornell import CornellMatch
-from tournament.play.seats import Clock, Recipe, make_seat
-from tournament.play.simple import DEFAULT_TIME_LIMIT, start_match
-from tournament.play.strategy import Observation, observe
+from tournament.play.engines import ENGINES
+from tournament.play.loop import TEAMS, Match, start_match
+from tournament.play.seats import Clock, Recipe, Seat, make_seat
+from tournament.play.strategy import Observation
 from tournament.rl.encoding import destinations, encode, unit_masks
 
 REWARD = {"interception": {Team.DEFENDER: 1.0, Team.ATTACKER: -1.0},
@@ -41,35 +43,29 @@ class SteppedMatch:
                  max_steps: int | None = None, opponent: Any = None,
                  opponent_team: Team | None = None) -> None:
         self.arena = arena
-        self.engine, params = engine_from_spec(engine)
-        self.options = CornellOptions(**params) if self.engine == "cornell" else None
-        self.cornell: CornellMatch | None = None
-        self._seen: dict[Team, Observation] = {}
+        self.engine, self.params = engine_from_spec(engine)
         self.max_steps = arena.max_steps if max_steps is None else int(max_steps)
         self.opponent = None if opponent is None else (
             opponent if isinstance(opponent, Recipe) else Recipe.of(opponent))
         self.opponent_team = opponent_team
-        self.state: GameState | None = None
-        self.path: list[tuple[list[int], list[int]]] = []
-        self._seat = None
+        self.current: Match | None = None
+        """The match in progress (None before the first ``reset``)."""
+        self._seen: dict[Team, Observation] = {}
+        self._seat: Seat | None = None
 
     @property
     def free_teams(self) -> tuple[Team, ...]:
         """The teams whose units are played from outside."""
-        return tuple(t for t in (Team.DEFENDER, Team.ATTACKER) if t is not self.opponent_team)
+        return tuple(t for t in TEAMS if t is not self.opponent_team)
 
     def reset(self, seed: int) -> None:
         """Start a match from ``seed`` (starts and the opponent's generator as in tournaments)."""
         begin = start_match(self.arena, int(seed), self.max_steps)
-        self.state = GameState(self.arena, begin.defenders, begin.attackers)
-        self.prev = {Team.DEFENDER: self.state.defenders, Team.ATTACKER: self.state.attackers}
-        self.path = [(self.state.defenders.tolist(), self.state.attackers.tolist())]
         self.close()
-        if self.options is not None:
-            self.cornell = CornellMatch(self.arena, begin, self.options,
-                                        keep_trajectories=False)
-            self._seen = self.cornell.observe()
-        if self.opponent is not None:
+        self.current = ENGINES[self.engine].start(self.arena, begin, self.params,
+                                                  keep_trajectories=False)
+        self._seen = self.current.observe()
+        if self.opponent is not None and self.opponent_team is not None:
             team = self.opponent_team
             # The opponent sits where it would in a tournament: a plugin in the sandbox.
             self._seat = make_seat(self.opponent, team, "auto", Clock(DEFAULT_TIME_LIMIT))
@@ -82,92 +78,69 @@ class SteppedMatch:
             self._seat.close()
             self._seat = None
 
+    def _match(self) -> Match:
+        if self.current is None:
+            raise RuntimeError("the match has not started: call reset first")
+        return self.current
+
     @property
     def step_count(self) -> int:
         """Steps (planning periods) played."""
-        return self.cornell.step if self.cornell is not None else self.state.step
+        return self._match().step
 
     @property
-    def events(self) -> list:
+    def events(self) -> list[Event]:
         """The match's interceptions and infiltrations so far."""
-        return self.cornell.events if self.cornell is not None else self.state.events
+        return self._match().events
+
+    @property
+    def path(self) -> list[tuple[list[int], list[int]]]:
+        """Both teams' sectors at the start and after every step."""
+        if self.current is None:
+            return []
+        return list(zip(self.current.defender_positions, self.current.attacker_positions,
+                        strict=True))
 
     def observation(self, team: Team) -> Observation:
         """What ``team`` sees now, as in a tournament match (on the Cornell engine: the newest
         state that has reached it)."""
-        if self.cornell is not None:
-            return self._seen[team]
-        s = self.state
-        d_on = np.ones(len(s.defenders), dtype=bool)
-        if team is Team.DEFENDER:
-            return observe(s.step, s.defenders, d_on, s.attackers, s.active,
-                           self.prev[Team.ATTACKER], self.prev[Team.DEFENDER])
-        return observe(s.step, s.attackers, s.active, s.defenders, d_on,
-                       self.prev[Team.DEFENDER], self.prev[Team.ATTACKER])
-
-    @staticmethod
-    def masks(arena: Arena, team: Team, own: np.ndarray, active: np.ndarray) -> np.ndarray:
-        """The units' action masks; a unit out of play can only stay (``unit_masks``)."""
-        return unit_masks(arena, team, own, active)
+        return self._seen[team]
 
     def encoded(self, team: Team) -> tuple[np.ndarray, np.ndarray]:
         """(observation vectors, action masks) of the team's units."""
         obs = self.observation(team)
         return (encode(self.arena, obs, self.max_steps),
-                self.masks(self.arena, team, obs.own, obs.own_active))
+                unit_masks(self.arena, team, obs.own, obs.own_active))
 
-    def _orders(self, team: Team, own: np.ndarray, active: np.ndarray | None,
-                actions: np.ndarray) -> np.ndarray:
-        wanted = destinations(self.arena, team, own, actions)
-        return resolve_clashes(own, wanted, active)
+    def _orders(self, team: Team, seen: Observation, actions: np.ndarray) -> np.ndarray:
+        wanted = destinations(self.arena, team, seen.own, actions)
+        return resolve_clashes(seen.own, wanted,
+                               None if team is Team.DEFENDER else seen.own_active)
 
     def step(self, actions: dict[Team, np.ndarray]) -> dict[Team, float]:
         """Advance one step; ``actions[team]`` one action per unit of each free team. Illegal
         actions stay, and of units ordered into one sector the one already there, else the
         lowest-numbered, gets it (``resolve_clashes``). Returns each team's reward."""
-        if self.cornell is not None:
-            events = self._cornell_step(actions)
-        else:
-            events = self._simple_step(actions)
+        match = self._match()
+        for team in TEAMS:
+            seen = self._seen[team]
+            if team in self.free_teams:
+                match.order(team, self._orders(team, seen, actions[team]))
+            elif self._seat is not None:
+                match.order(team, self._seat.step(seen)[0])
+        events = match.advance()
+        self._seen = (match.final_view() if self.over or self.truncated
+                      else match.observe())
         reward = {Team.DEFENDER: 0.0, Team.ATTACKER: 0.0}
         for e in events:
             for team, r in REWARD[e.kind].items():
                 reward[team] += r
         return reward
 
-    def _simple_step(self, actions: dict[Team, np.ndarray]) -> list:
-        s = self.state
-        orders = {}
-        for team in self.free_teams:
-            own = s.defenders if team is Team.DEFENDER else s.attackers
-            orders[team] = self._orders(team, own, None if team is Team.DEFENDER else s.active,
-                                        actions[team])
-        if self._seat is not None:
-            orders[self.opponent_team] = self._seat.step(self.observation(self.opponent_team))[0]
-        self.prev = {Team.DEFENDER: s.defenders, Team.ATTACKER: s.attackers}
-        events = s.advance(orders[Team.DEFENDER], orders[Team.ATTACKER])
-        self.path.append((s.defenders.tolist(), s.attackers.tolist()))
-        return events
-
-    def _cornell_step(self, actions: dict[Team, np.ndarray]) -> list:
-        match = self.cornell
-        for team in Team:  # in the engine's order: defenders first
-            seen = self._seen[team]
-            if team in self.free_teams:
-                active = None if team is Team.DEFENDER else seen.own_active
-                match.order(team, self._orders(team, seen.own, active, actions[team]))
-            else:
-                match.order(team, self._seat.step(seen)[0])
-        events = match.advance()
-        self.path.append((match.d_path[-1], match.a_path[-1]))
-        if not self.over and not self.truncated:
-            self._seen = match.observe()
-        return events
-
     @property
     def over(self) -> bool:
         """No attacker is active."""
-        return bool(self.cornell.over if self.cornell is not None else self.state.over)
+        return bool(self._match().over)
 
     @property
     def truncated(self) -> bool:
@@ -176,5 +149,4 @@ class SteppedMatch:
 
     def attacker_done(self) -> np.ndarray:
         """Which attackers are out of play."""
-        status = self.cornell.status if self.cornell is not None else self.state.status
-        return status != ACTIVE
+        return self._match().status != ACTIVE

@@ -25,9 +25,9 @@ from tournament.game.arena import ALL_PAIRS_LIMIT, Arena, Rules
 from tournament.game.record import forfeit
 from tournament.game.team import Team
 from tournament.play.engines import play
+from tournament.play.loop import versions
 from tournament.play.sandbox import hide, level_of, refusal
 from tournament.play.seats import DEFAULT_MEMORY_LIMIT, TEAM_CODES, probe, set_heartbeat
-from tournament.play.simple import versions
 from tournament.runs.config import TournamentConfig
 from tournament.runs.identity import Identities
 from tournament.runs.store import Run, Store, stored_form

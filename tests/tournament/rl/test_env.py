@@ -102,8 +102,8 @@ def test_masks_allow_exactly_the_legal_moves(arenas):
     for name, o in obs.items():
         team = Team(name.split("_")[0])
         unit = int(name.rsplit("_", 1)[1])
-        here = (env.match.state.defenders if team is Team.DEFENDER
-                else env.match.state.attackers)[unit]
+        defenders, attackers = env.match.path[-1]
+        here = (defenders if team is Team.DEFENDER else attackers)[unit]
         for action, legal in enumerate(o["action_mask"]):
             dest = destinations(arena, team, np.array([here]), np.array([action]))[0]
             moved = dest != here
