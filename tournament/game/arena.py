@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from tournament.checker import Checker
 from tournament.choices import CAPTURE_RULES
 from tournament.game.graphs import hops
 from tournament.sealed import shared, view
@@ -73,15 +74,18 @@ RULE_KEYS = ("swap_intercepts", "capture")
 """The rule options an arena file or a tournament may set."""
 
 
-def rule_problem(key: str, value: Any) -> str | None:
-    """What is wrong with a rule option's value (None: nothing)."""
-    if key not in RULE_KEYS:
-        return f"unknown rule (expected one of: {', '.join(RULE_KEYS)})"
-    if key == "swap_intercepts" and not isinstance(value, bool):
-        return f"must be true or false, not {value!r}"
-    if key == "capture" and value not in CAPTURE_RULES:
-        return f"must be one of {', '.join(CAPTURE_RULES)}, not {value!r}"
-    return None
+_RULE_READERS: dict[str, Callable[[Checker, Any, str], Any]] = {
+    "swap_intercepts": lambda check, value, key: check.boolean(value, key),
+    "capture": lambda check, value, key: check.choice(value, key, CAPTURE_RULES),
+}
+
+
+def read_rules(check: Checker, value: Any, key: str = "rules") -> dict[str, Any]:
+    """The rule options of a file's ``rules`` table, each checked (an arena's or a
+    tournament's)."""
+    table = check.table(value, key)
+    check.check_keys(table, RULE_KEYS, key)
+    return {name: _RULE_READERS[name](check, v, f"{key}.{name}") for name, v in table.items()}
 
 
 @dataclass(frozen=True)

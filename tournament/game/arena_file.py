@@ -7,10 +7,11 @@ from typing import Any
 
 import numpy as np
 
+from tournament.checker import Checker, is_int, kind_of
 from tournament.errors import ArenaError, SpecError
 from tournament.files import parse_toml, read_text
-from tournament.game.arena import RULE_KEYS, Arena, Rules, TeamSetup, rule_problem
-from tournament.game.engine_options import engine_from_spec
+from tournament.game.arena import Arena, Rules, TeamSetup, read_rules
+from tournament.game.engine_options import read_engine
 
 MAX_SECTORS = 250_000
 
@@ -62,7 +63,6 @@ def arena_from_dict(data: dict[str, Any], *, source: str, default_name: str) -> 
     return _Loader(data, source, default_name).build()
 
 
-
 def within(mask: np.ndarray, moves: int, *, eight: bool) -> np.ndarray:
     """The cells of a grid within ``moves`` moves of a cell of ``mask`` (a 2-D boolean grid),
     by 8-neighbour (chessboard distance) or 4-neighbour (taxicab) moves: ``mask`` grown one
@@ -80,48 +80,17 @@ def within(mask: np.ndarray, moves: int, *, eight: bool) -> np.ndarray:
         out = grown
     return out
 
-class _Loader:
+
+class _Loader(Checker):
+    """An arena file's checks: the shared readers (``tournament.checker``) and the arena's
+    own (sectors, regions, teams, reachability)."""
+
     def __init__(self, data: dict[str, Any], source: str, default_name: str) -> None:
+        super().__init__(source, ArenaError)
         self.data = data
-        self.source = source
         self.default_name = default_name
         self.width = 0
         self.height = 0
-
-    def fail(self, key: str | None, fault: str) -> ArenaError:
-        return ArenaError(self.source, key, fault)
-
-    # -- scalar readers -------------------------------------------------------------------
-
-    def check_keys(self, table: dict[str, Any], allowed: set[str] | dict[str, str], prefix: str):
-        for key in table:
-            if key not in allowed:
-                where = f"{prefix}.{key}" if prefix else key
-                raise self.fail(
-                    where, f"unknown key (expected one of: {', '.join(sorted(allowed))})"
-                )
-
-    def table(self, value: Any, key: str) -> dict[str, Any]:
-        if not isinstance(value, dict):
-            raise self.fail(key, f"must be a table, not {_kind(value)}")
-        return value
-
-    def integer(self, value: Any, key: str, *, minimum: int | None = None) -> int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(key, f"must be an integer, not {_kind(value)}")
-        if minimum is not None and value < minimum:
-            raise self.fail(key, f"must be at least {minimum}, not {value}")
-        return value
-
-    def string(self, value: Any, key: str) -> str:
-        if not isinstance(value, str):
-            raise self.fail(key, f"must be a string, not {_kind(value)}")
-        return value
-
-    def boolean(self, value: Any, key: str) -> bool:
-        if not isinstance(value, bool):
-            raise self.fail(key, f"must be true or false, not {_kind(value)}")
-        return value
 
     # -- sectors --------------------------------------------------------------------------
 
@@ -138,12 +107,12 @@ class _Loader:
             if not 0 <= value < n:
                 raise self.fail(key, f"sector {value} is off the grid (ids 0-{n - 1})")
             return value
-        if isinstance(value, list) and len(value) == 2 and all(_is_int(v) for v in value):
+        if isinstance(value, list) and len(value) == 2 and all(is_int(v) for v in value):
             row, col = value
             if not (0 <= row < self.height and 0 <= col < self.width):
                 raise self.fail(key, f"sector [{row}, {col}] is off the {self.grid_text()}")
             return row * self.width + col
-        raise self.fail(key, f"must be a sector id or [row, col], not {_kind(value)}")
+        raise self.fail(key, f"must be a sector id or [row, col], not {kind_of(value)}")
 
     def grid_text(self) -> str:
         return (
@@ -154,13 +123,13 @@ class _Loader:
     def sector_list(self, value: Any, key: str) -> list[int]:
         """An ordered list of single sectors (ids or [row, col])."""
         if not isinstance(value, list):
-            raise self.fail(key, f"must be a list of sectors, not {_kind(value)}")
+            raise self.fail(key, f"must be a list of sectors, not {kind_of(value)}")
         return [self.sector_ref(v, f"{key}[{i}]") for i, v in enumerate(value)]
 
     def sector_set(self, value: Any, key: str) -> np.ndarray:
         """A set of sectors: a list of ids, [row, col] pairs, rectangles and border rings."""
         if not isinstance(value, list):
-            raise self.fail(key, f"must be a list of sectors or regions, not {_kind(value)}")
+            raise self.fail(key, f"must be a list of sectors or regions, not {kind_of(value)}")
         parts: list[np.ndarray] = []
         for i, item in enumerate(value):
             where = f"{key}[{i}]"
@@ -190,8 +159,8 @@ class _Loader:
                                      "is missing")
             span = item[axis]
             where = f"{key}.{axis}"
-            if not (isinstance(span, list) and len(span) == 2 and all(_is_int(v) for v in span)):
-                raise self.fail(where, f"must be [first, last], not {_kind(span)}")
+            if not (isinstance(span, list) and len(span) == 2 and all(is_int(v) for v in span)):
+                raise self.fail(where, f"must be [first, last], not {kind_of(span)}")
             lo, hi = span
             if lo > hi:
                 raise self.fail(where, f"first ({lo}) is after last ({hi})")
@@ -205,13 +174,9 @@ class _Loader:
 
     def build(self) -> Arena:
         data = self.data
-        self.check_keys(data, _TOP_KEYS, "")
-        for key in _REQUIRED:
-            if key not in data:
-                raise self.fail(key, "is missing")
-        name = self.string(data.get("name", self.default_name), "name").strip()
-        if not name:
-            raise self.fail("name", "must not be empty")
+        self.check_keys(data, _TOP_KEYS)
+        self.require(data, _REQUIRED)
+        name = self.string(data.get("name", self.default_name), "name", blank=False).strip()
         description = self.string(data.get("description", ""), "description")
         self.width = self.integer(data["width"], "width", minimum=1)
         self.height = self.integer(data["height"], "height", minimum=1)
@@ -235,21 +200,11 @@ class _Loader:
         dz_mask[dz] = True
         lz = self.low_energy_zone(obstacle_mask, dz_mask, dz, neighbourhood)
 
-        rules_table = self.table(data.get("rules", {}), "rules")
-        self.check_keys(rules_table, set(RULE_KEYS), "rules")
-        for key, value in rules_table.items():
-            problem = rule_problem(key, value)
-            if problem:
-                raise self.fail(f"rules.{key}", problem)
-        rules = Rules(**rules_table)
+        rules = Rules(**read_rules(self, data.get("rules", {})))
 
         engine: dict[str, Any] = {}
         if "engine" in data:
-            table = self.table(data["engine"], "engine")
-            try:
-                kind, params = engine_from_spec(table)
-            except SpecError as exc:
-                raise self.fail("engine", str(exc)) from None
+            kind, params = read_engine(self, self.table(data["engine"], "engine"))
             engine = {"kind": kind, **params} if kind != "simple" else {}
 
         defenders = self.team("defenders", obstacle_mask, dz_mask)
@@ -281,8 +236,7 @@ class _Loader:
     def defense_zone(self, obstacle_mask: np.ndarray) -> tuple[np.ndarray, int]:
         table = self.table(self.data["defense_zone"], "defense_zone")
         self.check_keys(table, _DZ_KEYS, "defense_zone")
-        if "sectors" not in table:
-            raise self.fail("defense_zone.sectors", "is missing")
+        self.require(table, ["sectors"], "defense_zone")
         dz = self.sector_set(table["sectors"], "defense_zone.sectors")
         if len(dz) == 0:
             raise self.fail("defense_zone.sectors", "the defense zone has no sector")
@@ -327,8 +281,7 @@ class _Loader:
     def team(self, team: str, obstacle_mask: np.ndarray, dz_mask: np.ndarray) -> TeamSetup:
         table = self.table(self.data[team], team)
         self.check_keys(table, _TEAM_KEYS[team], team)
-        if "count" not in table:
-            raise self.fail(f"{team}.count", "is missing")
+        self.require(table, ["count"], team)
         count = self.integer(table["count"], f"{team}.count", minimum=1)
         given = [k for k in ("start", "spawn") if k in table]
         paths = None
@@ -391,7 +344,7 @@ class _Loader:
     def paths(self, value: Any, count: int) -> list[list[int]]:
         key = "attackers.paths"
         if not isinstance(value, list):
-            raise self.fail(key, f"must be a list of paths, not {_kind(value)}")
+            raise self.fail(key, f"must be a list of paths, not {kind_of(value)}")
         if len(value) != count:
             raise self.fail(key, f"{len(value)} paths for {count} attackers")
         paths = [self.sector_list(p, f"{key}[{i}]") for i, p in enumerate(value)]
@@ -456,23 +409,3 @@ class _Loader:
                         f"{self.label(s)} at step {t}",
                     )
                 owner[s] = i
-
-
-def _is_int(value: Any) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool)
-
-
-def _kind(value: Any) -> str:
-    if isinstance(value, bool):
-        return f"the boolean {str(value).lower()}"
-    if isinstance(value, int):
-        return f"the integer {value}"
-    if isinstance(value, float):
-        return f"the number {value}"
-    if isinstance(value, str):
-        return f"the string {value!r}"
-    if isinstance(value, list):
-        return "a list"
-    if isinstance(value, dict):
-        return "a table"
-    return type(value).__name__

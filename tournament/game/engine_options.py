@@ -11,6 +11,7 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from tournament.checker import Checker
 from tournament.errors import SpecError
 from tournament.limits import MAX_SUBSTEPS
 from tournament.variant import coerce, parse_variant
@@ -92,3 +93,8 @@ def engine_from_spec(spec: str | dict[str, Any] | None) -> tuple[str, dict[str, 
             raise SpecError(f"the {kind} engine takes no parameters, not {sorted(params)}")
         return kind, {}
     return kind, asdict(options.from_params(params, kind))
+
+
+def read_engine(check: Checker, value: Any, key: str = "engine") -> tuple[str, dict[str, Any]]:
+    """``engine_from_spec`` of a file's ``engine`` entry; a fault is the file's, at ``key``."""
+    return check.within(key, lambda: engine_from_spec(value))

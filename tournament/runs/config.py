@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from tournament.checker import Checker, kind_of
 from tournament.choices import (
     DEFAULT_ARENAS,
     DEFAULT_ATTACKERS,
@@ -18,8 +21,8 @@ from tournament.choices import (
 )
 from tournament.errors import SpecError
 from tournament.files import load_toml
-from tournament.game.arena import rule_problem
-from tournament.game.engine_options import engine_from_spec
+from tournament.game.arena import read_rules
+from tournament.game.engine_options import read_engine
 from tournament.limits import (
     MAX_MATCH_BUDGET,
     MAX_MATCHES,
@@ -31,10 +34,9 @@ from tournament.limits import (
 from tournament.play.seats import DEFAULT_MEMORY_LIMIT, ISOLATIONS
 from tournament.variant import format_label, parse_variant
 
-_KEYS = {"name", "seed", "seeds", "arenas", "defenders", "attackers", "time_limit",
-         "max_steps", "rules", "description", "engine", "isolation", "memory_limit", "pairing",
-         "match_budget"}
 DEFAULT_ISOLATION = "auto"
+PAIRINGS = ("seed", "match")
+"""How match seeds are drawn (``TournamentConfig.pairing``)."""
 
 
 @dataclass(frozen=True)
@@ -166,130 +168,77 @@ def load_config(path: str | Path) -> TournamentConfig:
     return config_from_dict(data, source=str(path), default_name=path.stem)
 
 
-def config_from_dict(data: dict[str, Any], *, source: str, default_name: str) -> TournamentConfig:
-    """Validate a parsed tournament file."""
-
-    def fail(key: str, fault: str) -> SpecError:
-        return SpecError(f"{source}: {key}: {fault}")
-
-    for key in data:
-        if key not in _KEYS:
-            raise fail(key, f"unknown key (expected one of: {', '.join(sorted(_KEYS))})")
-    out: dict[str, Any] = {}
-    for team in ("defenders", "attackers"):
-        if team in data:
-            out[team] = tuple(_variants(data[team], team, fail))
-    if "arenas" in data:
-        arenas = data["arenas"]
-        if not isinstance(arenas, list) or not arenas or not all(
-            isinstance(a, str) and a for a in arenas
-        ):
-            raise fail("arenas", "must be a non-empty list of arena names or paths")
-        base = Path(source).parent
-        out["arenas"] = tuple(
-            str(base / a) if a.endswith(".toml") and not Path(a).is_absolute() else a
-            for a in arenas
-        )
-    for key, minimum, maximum in (("seeds", 1, MAX_SEEDS), ("seed", 0, MAX_SEED),
-                                  ("max_steps", 1, MAX_STEPS)):
-        if key in data:
-            value = data[key]
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise fail(key, f"must be an integer, not {value!r}")
-            if not minimum <= value <= maximum:
-                raise fail(key, f"must be from {minimum} to {maximum}, not {value}")
-            out[key] = value
-    if "time_limit" in data:
-        value = data["time_limit"]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-                0 < value <= MAX_TIME_LIMIT):
-            raise fail("time_limit", f"must be a number of seconds above 0 and at most "
-                                     f"{MAX_TIME_LIMIT:g}, not {value!r}")
-        out["time_limit"] = float(value)
-    if "match_budget" in data:
-        value = data["match_budget"]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-                0 < value <= MAX_MATCH_BUDGET):
-            raise fail("match_budget", f"must be a number of seconds above 0 and at most "
-                                       f"{MAX_MATCH_BUDGET:g}, not {value!r}")
-        out["match_budget"] = float(value)
-    if "rules" in data:
-        rules = data["rules"]
-        if not isinstance(rules, dict):
-            raise fail("rules", "must be a table")
-        for key, value in rules.items():
-            problem = rule_problem(key, value)
-            if problem:
-                raise fail(f"rules.{key}", problem)
-        out["rules"] = dict(rules)
-    if "engine" in data:
-        try:
-            kind, params = engine_from_spec(data["engine"])
-        except SpecError as exc:
-            raise fail("engine", str(exc)) from None
-        out["engine"] = {"kind": kind, **params}
-    if "isolation" in data:
-        if data["isolation"] not in ISOLATIONS:
-            raise fail("isolation", f"must be one of {', '.join(ISOLATIONS)}, not "
-                                    f"{data['isolation']!r}")
-        out["isolation"] = data["isolation"]
-    if "pairing" in data:
-        if data["pairing"] not in ("seed", "match"):
-            raise fail("pairing", f"must be seed or match, not {data['pairing']!r}")
-        out["pairing"] = data["pairing"]
-    if "memory_limit" in data:
-        value = data["memory_limit"]
-        if isinstance(value, bool) or not isinstance(value, int) or not 64 <= value <= 1 << 20:
-            raise fail("memory_limit", f"must be a whole number of MiB from 64 to {1 << 20}, "
-                                       f"not {value!r}")
-        out["memory_limit"] = value
-    for key in ("name", "description"):
-        if key in data:
-            if not isinstance(data[key], str) or (key == "name" and not data[key].strip()):
-                raise fail(key, "must be a non-empty string")
-            out[key] = data[key].strip() if key == "name" else data[key]
-    name = out.setdefault("name", default_name)
-    if fault := run_name_fault(name):
-        raise fail("name", fault if "name" in data else f"the file's name {name!r} cannot name "
-                                                         f"a run ({fault}); give name = \"...\"")
-    config = TournamentConfig(**out)
-    config.check_size(source)
-    return config
+def _arenas(check: Checker, value: Any, key: str) -> tuple[str, ...]:
+    if not isinstance(value, list) or not value or not all(
+            isinstance(a, str) and a for a in value):
+        raise check.fail(key, "must be a non-empty list of arena names or paths")
+    base = Path(check.source).parent  # an arena file is named from the tournament file's folder
+    return tuple(str(base / a) if a.endswith(".toml") and not Path(a).is_absolute() else a
+                 for a in value)
 
 
-def _variants(value: Any, key: str, fail) -> list[str]:
+def _variants(check: Checker, value: Any, key: str) -> tuple[str, ...]:
     if not isinstance(value, list) or not value:
-        raise fail(key, "must be a non-empty list of strategy specs or tables")
+        raise check.fail(key, "must be a non-empty list of strategy specs or tables")
     labels = []
     for i, item in enumerate(value):
         where = f"{key}[{i}]"
         if isinstance(item, str):
-            try:
-                variant = parse_variant(item)
-            except SpecError as exc:
-                raise fail(where, str(exc)) from None
-            labels.append(variant.label)
+            labels.append(check.within(where, functools.partial(parse_variant, item)).label)
         elif isinstance(item, dict):
-            unknown = set(item) - {"strategy", "params", "oracle"}
-            if unknown:
-                raise fail(f"{where}.{sorted(unknown)[0]}",
-                           "unknown key (expected one of: oracle, params, strategy)")
+            check.check_keys(item, ("strategy", "params", "oracle"), where)
             if not isinstance(item.get("strategy"), str):
-                raise fail(f"{where}.strategy", "is missing (a strategy name)")
-            params = item.get("params", {})
-            if not isinstance(params, dict):
-                raise fail(f"{where}.params", "must be a table of parameter values")
+                raise check.fail(f"{where}.strategy", "is missing (a strategy name)")
+            params = check.table(item.get("params", {}), f"{where}.params")
             if "oracle" in params:
-                raise fail(f"{where}.params.oracle", "the oracle is granted beside params: "
-                                                     "oracle = true")
-            oracle = item.get("oracle", False)
-            if not isinstance(oracle, bool):
-                raise fail(f"{where}.oracle", f"must be true or false, not {oracle!r}")
+                raise check.fail(f"{where}.params.oracle", "the oracle is granted beside "
+                                                           "params: oracle = true")
+            oracle = check.boolean(item.get("oracle", False), f"{where}.oracle")
             labels.append(format_label(item["strategy"],
                                        {**params, **({"oracle": True} if oracle else {})}))
         else:
-            raise fail(where, f"must be a strategy spec or a table, not {item!r}")
+            raise check.fail(where, f"must be a strategy spec or a table, not {kind_of(item)}")
     if len(set(labels)) != len(labels):
         dup = next(x for x in labels if labels.count(x) > 1)
-        raise fail(key, f"variant {dup!r} is listed twice")
-    return labels
+        raise check.fail(key, f"variant {dup!r} is listed twice")
+    return tuple(labels)
+
+
+def _engine(check: Checker, value: Any, key: str) -> dict[str, Any]:
+    kind, params = read_engine(check, value, key)
+    return {"kind": kind, **params}
+
+
+_READERS: dict[str, Callable[[Checker, Any, str], Any]] = {
+    "defenders": _variants,
+    "attackers": _variants,
+    "arenas": _arenas,
+    "seeds": lambda c, v, k: c.integer(v, k, minimum=1, maximum=MAX_SEEDS),
+    "seed": lambda c, v, k: c.integer(v, k, minimum=0, maximum=MAX_SEED),
+    "max_steps": lambda c, v, k: c.integer(v, k, minimum=1, maximum=MAX_STEPS),
+    "time_limit": lambda c, v, k: c.seconds(v, k, maximum=MAX_TIME_LIMIT),
+    "match_budget": lambda c, v, k: c.seconds(v, k, maximum=MAX_MATCH_BUDGET),
+    "rules": read_rules,
+    "engine": _engine,
+    "isolation": lambda c, v, k: c.choice(v, k, ISOLATIONS),
+    "pairing": lambda c, v, k: c.choice(v, k, PAIRINGS),
+    "memory_limit": lambda c, v, k: c.integer(v, k, minimum=64, maximum=1 << 20, unit="MiB"),
+    "name": lambda c, v, k: c.string(v, k, blank=False).strip(),
+    "description": lambda c, v, k: c.string(v, k),
+}
+"""Each key of a tournament file, and how its value is read (checked, in this order)."""
+
+
+def config_from_dict(data: dict[str, Any], *, source: str, default_name: str) -> TournamentConfig:
+    """Validate a parsed tournament file."""
+    check = Checker(source)
+    check.check_keys(data, _READERS)
+    out = {key: read(check, data[key], key) for key, read in _READERS.items() if key in data}
+    name = out.setdefault("name", default_name)
+    if fault := run_name_fault(name):
+        raise check.fail("name", fault if "name" in data else
+                         f"the file's name {name!r} cannot name a run ({fault}); give "
+                         f"name = \"...\"")
+    config = TournamentConfig(**out)
+    config.check_size(source)
+    return config
