@@ -62,8 +62,7 @@ def test_plugins(monkeypatch):
     monkeypatch.setenv("TOURNAMENT_PLUGINS", "tests.plugin_strategies")
     monkeypatch.setenv("PYTHONPATH", str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     monkeypatch.setattr(plugins_module, "_pm", None)
-    from tournament.runs import runner
-    monkeypatch.setattr(runner, "_CACHE", {})
+    monkeypatch.setattr(plugins_module, "_ARENAS", {})
     yield
     plugins_module._pm = None
 

@@ -9,6 +9,8 @@ import weakref
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
+from tournament.variant import format_label
+
 
 @dataclass(frozen=True)
 class Parameter:
@@ -72,8 +74,6 @@ class Configurable:
     @property
     def label(self) -> str:
         """The variant's name as written on a command line: ``name`` or ``name:k=v,...``."""
-        from tournament.variant import format_label
-
         defaults = {p.name: p.default for p in self.parameters()}
         changed = {k: v for k, v in self.params.items() if defaults.get(k, object()) != v}
         return format_label(self.name, changed)

@@ -29,8 +29,7 @@ def hostile(monkeypatch):
     monkeypatch.setenv("TOURNAMENT_PLUGINS", "tests.hostile.plugin")
     monkeypatch.setenv("PYTHONPATH", ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
     monkeypatch.setattr(plugins_module, "_pm", None)
-    from tournament.runs import runner
-    monkeypatch.setattr(runner, "_CACHE", {})
+    monkeypatch.setattr(plugins_module, "_ARENAS", {})
     yield
     plugins_module._pm = None
 

@@ -16,6 +16,7 @@ import scipy.sparse as sp
 
 from tournament.checker import Checker
 from tournament.choices import CAPTURE_RULES
+from tournament.errors import ArenaError
 from tournament.game.graphs import hops
 from tournament.sealed import shared, view
 
@@ -467,7 +468,6 @@ def arena_from_fields(data: dict[str, Any]) -> Arena:
 def plain_arena(arena: Arena, where: str) -> Arena:
     """A plain ``Arena`` with the fields of ``arena`` (maybe of a plugin's subclass, whose
     methods and properties are never called), their values checked; faults name ``where``."""
-    from tournament.errors import ArenaError
 
     try:
         fields_ = dict(vars(arena))

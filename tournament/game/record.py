@@ -9,6 +9,8 @@ from typing import Any
 
 import numpy as np
 
+from tournament.errors import SpecError
+from tournament.files import load_json
 from tournament.game.rules import Event
 
 FORMAT_VERSION = 1
@@ -209,8 +211,6 @@ def _is(value: Any, types: tuple[type, ...]) -> bool:
 def record_from_data(data: Any, where: str) -> MatchRecord:
     """A record from parsed JSON, every field's type checked; faults name ``where`` and the
     key."""
-    from tournament.errors import SpecError
-
     def fail(key: str, fault: str) -> SpecError:
         return SpecError(f"{where}: {key}: {fault}" if key else f"{where}: {fault}")
 
@@ -248,6 +248,4 @@ def record_from_data(data: Any, where: str) -> MatchRecord:
 
 def load_record(path: Any) -> MatchRecord:
     """Read a match record JSON file (``tournament play --json``)."""
-    from tournament.files import load_json
-
     return record_from_data(load_json(path, "record"), str(path))

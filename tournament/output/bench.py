@@ -16,12 +16,15 @@ from typing import Any
 
 import numpy as np
 
+from tournament.errors import SpecError, TournamentError
 from tournament.game.arena import Arena
 from tournament.game.arena_file import arena_from_dict
 from tournament.game.team import Team
+from tournament.output import plots
 from tournament.output.document import Document
 from tournament.play.loop import versions
 from tournament.play.strategy import Observation
+from tournament.plugins.manager import strategy_registry
 
 QUICK_DESELECT = (
     "grid_100 or side_by_side or by_reduction or lp_tournament or inner_vs_l1 or default_tournament"
@@ -107,7 +110,6 @@ def _states(arena: Arena, count: int, radius: int = 8) -> list[Observation]:
 
 def time_planner(spec: str, arena: Arena, states: list[Observation]) -> dict[str, float]:
     """Median seconds of one planning step of ``spec`` over the states (first call warms)."""
-    from tournament.plugins.manager import strategy_registry
 
     planner = strategy_registry().create(spec)
     planner.start(arena, Team.DEFENDER, np.random.default_rng(0))
@@ -194,7 +196,6 @@ def run_suites(root: Path, quick: bool, log: Callable[[str], None],
                 if "::" in line and (" PASSED" in line or " FAILED" in line):
                     log(line.split("::", 1)[1].split(" ", 1)[0])
         if proc.returncode == pytest_no_tests and select:
-            from tournament.errors import SpecError
 
             raise SpecError(f"--select {select}: selects no benchmark")
         if proc.returncode != 0 or not out.exists():
@@ -208,8 +209,6 @@ def source_root() -> Path:
     for candidate in (Path.cwd(), here):
         if (candidate / "benchmarks").is_dir():
             return candidate
-    from tournament.errors import TournamentError
-
     raise TournamentError("tournament bench needs the source tree: run it from the checkout "
                           "that holds benchmarks/")
 
@@ -218,7 +217,6 @@ def write_bench_report(out: Path, *, quick: bool = False, select: str | None = N
                        log: Callable[[str], None] = lambda _: None) -> tuple[Path, Path]:
     """Run everything (or the benchmarks ``select`` names) and write ``out/report.md`` and
     ``out/index.html``."""
-    from tournament.output import plots
     root = source_root()
     suites = run_suites(root, quick, log, select)
     series = scaling(quick, log)

@@ -18,6 +18,8 @@ from tournament.output.render import (
     interval_text,
     pair_cell,
 )
+from tournament.output.viewer import viewer_assets, viewer_block, viewer_data
+from tournament.plugins.manager import resolve_arena
 from tournament.runs.store import Run, Store
 from tournament.runs.summary import summary
 
@@ -150,8 +152,6 @@ def write_report(store: Store, run: Run, out: Path, *,
     """Write ``out/report.md`` and ``out/index.html`` for a stored run, its result first
     (``on_progress`` is told each of ``SECTIONS`` as it is made)."""
     progress = on_progress or (lambda text: None)
-    from tournament.runs.runner import resolve_arena
-
     matches = list(store.matches(run.id, records=True))
     data = summary(matches)
     figures = out / "figures"
@@ -284,8 +284,6 @@ def path_arenas(loaded: dict[str, Any]) -> list[str]:
 def _matches_section(doc: Document, matches: list[dict[str, Any]], data: dict[str, Any],
                      config: dict[str, Any], figures: Path, defenders: list[str],
                      attackers: list[str], resolve_arena: Callable[..., Any]) -> None:
-    from tournament.output.viewer import viewer_assets, viewer_block, viewer_data
-
     doc.heading("Matches on the arena")
     loaded = {}
     for name in config["arenas"]:

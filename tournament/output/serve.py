@@ -20,9 +20,19 @@ from typing import Any
 from urllib.parse import parse_qs, quote, urlencode, urlsplit
 
 from tournament.errors import TournamentError
+from tournament.game.record import record_from_data
 from tournament.output.render import arena_label, ci_text, difference_text, interval_text, pair_cell
+from tournament.output.report import headline
+from tournament.output.viewer import arena_of, viewer_page
 from tournament.runs.store import Run, Store
-from tournament.runs.summary import PLANNING_SAMPLE, common_team, paired_difference, summary
+from tournament.runs.summary import (
+    PLANNING_SAMPLE,
+    SUMMARY_VERSION,
+    common_team,
+    paired_difference,
+    summary,
+)
+from tournament.variant import parse_variant
 
 PAGE_SIZE = 100
 """Matches a match list shows per page."""
@@ -166,8 +176,6 @@ class Site:
         """A run's summary (``tournament show``'s) and the matches it counts. One kept from
         an earlier request is reused while the run is unchanged, or, while a run is being
         played, for a few times as long as it took to make (never written to the store)."""
-        from tournament.runs.summary import SUMMARY_VERSION
-
         key = [*store.summary_key(run.id), SUMMARY_VERSION]
         with self.lock:
             kept = self.summaries.get(run.id)
@@ -206,8 +214,6 @@ class Site:
 
     def run_page(self, run_id: int, query: dict[str, str]) -> tuple[str, str]:
         """A run: leaderboards with intervals, the meta-game, pair tables, planning times."""
-        from tournament.output.report import headline
-
         with self.store() as store:
             run = store.run(run_id)
             data, counted = self.summary(store, run)
@@ -351,8 +357,6 @@ class Site:
 
     def compare_page(self, run_id: int, query: dict[str, str]) -> tuple[str, str]:
         """``tournament compare``: the paired difference of two strategies of one team."""
-        from tournament.variant import parse_variant
-
         with self.store() as store:
             run = store.run(run_id)
             strategies = sorted({*run.config["defenders"], *run.config["attackers"]})
@@ -426,9 +430,6 @@ class Site:
 
     def match_page(self, match_id: int) -> str:
         """One stored match in the viewer."""
-        from tournament.game.record import record_from_data
-        from tournament.output.viewer import arena_of, viewer_page
-
         with self.store() as store:
             data = store.match_record(match_id)
             run_id = store.db.execute("SELECT run_id FROM matches WHERE id = ?",

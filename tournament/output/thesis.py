@@ -16,8 +16,10 @@ from tournament.output import plots
 from tournament.output.document import Document
 from tournament.output.render import ci_text
 from tournament.output.report import representative
+from tournament.output.viewer import viewer_assets, viewer_block, viewer_data
+from tournament.plugins.manager import resolve_arena
 from tournament.runs.config import TournamentConfig
-from tournament.runs.runner import resolve_arena, run_tournament
+from tournament.runs.runner import run_tournament
 from tournament.runs.store import Store
 from tournament.runs.summary import bootstrap_ci
 from tournament.variant import format_label, parse_variant
@@ -151,8 +153,6 @@ def reproduce(store: Store, out: Path, *, seeds: int = 20, jobs: int = 1,
     """Play every experiment (each a stored run) and write ``out/report.md`` and
     ``out/index.html`` (the name ``tournament report`` writes too), each figure's
     representative match drawn and embedded as an interactive viewer."""
-    from tournament.output.viewer import viewer_assets, viewer_block, viewer_data
-
     results: dict[str, dict[str, Any]] = {}
     picks: dict[str, dict[str, Any] | None] = {}
     runs = {}

@@ -11,7 +11,9 @@ from typing import Any
 
 import numpy as np
 
+from tournament.errors import SpecError
 from tournament.game.arena import Arena
+from tournament.plugins.manager import arena_registry
 
 FREE, OBSTACLE, DZ, LZ = 0, 1, 2, 3
 """Codes of the arena's cells in the viewer's data."""
@@ -116,9 +118,6 @@ def viewer_data(arena: Arena, record: dict[str, Any], *, title: str | None = Non
 def arena_of(record: Any, source: str, arena: str | None = None) -> Arena:
     """The arena a match record was played on (``arena``: a name or file to use instead of
     the record's), checked against the record: its digest, and every sector on its grid."""
-    from tournament.errors import SpecError
-    from tournament.plugins.manager import arena_registry
-
     found = arena_registry().resolve(arena or record.arena)
     if found.digest != record.arena_digest:
         raise SpecError(f"{source}: arena {found.name!r} is not the one the match was played on "

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import importlib.util
 import os
@@ -9,12 +10,16 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
+from typing import TYPE_CHECKING, Any
 
 import pluggy
 
 from tournament.errors import RegistrationError
 from tournament.plugins import hookspecs
 from tournament.plugins.registry import ArenaRegistry, PredictorRegistry, Registry, StrategyRegistry
+
+if TYPE_CHECKING:
+    from tournament.game.arena import Arena
 
 ENTRY_POINT_GROUP = "tournament"
 DISABLE_AUTOLOAD_ENV = "TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD"
@@ -176,6 +181,26 @@ def _shared_registry(hook_name: str, make: Callable[[], Registry]) -> Registry:
     registry = _collect(hook_name, make(), pm)
     _SHARED[hook_name] = (pm, plugins, registry)
     return registry
+
+
+_ARENAS: dict[Any, Any] = {}
+"""Arenas with rule overrides, made once per shared arena registry."""
+
+
+def resolve_arena(spec: str, rules: dict[str, Any]) -> Arena:
+    """The arena a tournament names (a registered name or a file), with the tournament's
+    rule overrides applied; made once while the shared arena registry stands."""
+    arenas = shared_arena_registry()
+    if _ARENAS.get("registry") is not arenas:
+        _ARENAS.clear()
+        _ARENAS["registry"] = arenas
+    key = (spec, tuple(sorted(rules.items())))
+    if key not in _ARENAS:
+        arena = arenas.resolve(spec)
+        if rules:
+            arena = dataclasses.replace(arena, rules=dataclasses.replace(arena.rules, **rules))
+        _ARENAS[key] = arena
+    return _ARENAS[key]
 
 
 def plugin_distributions(pm: pluggy.PluginManager | None = None) -> dict[str, str]:

@@ -22,8 +22,10 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+import tournament
 from tournament.choices import MATCH_BUDGET
 from tournament.game.engine_options import engine_from_spec
+from tournament.game.team import Team
 from tournament.variant import parse_variant
 
 IDENTITY_FORMAT = 2
@@ -49,8 +51,6 @@ def _version(dist: str) -> str | None:
 
 def tool_version() -> dict[str, str | None]:
     """The tool's version and those of the libraries that compute its plans."""
-    import tournament
-
     return {"tournament": tournament.__version__,
             **{dist: _version(dist) for dist in SOLVER_DISTRIBUTIONS}}
 
@@ -72,8 +72,6 @@ def code_version(cls: type) -> str:
     module = getattr(cls, "__module__", "") or ""
     top = module.partition(".")[0]
     if top == "tournament":
-        import tournament
-
         return f"tournament {tournament.__version__}"
     dists = sorted(_distributions().get(top, ()))
     versions = [f"{d} {v}" for d in dists if (v := _version(d)) is not None]
@@ -139,8 +137,6 @@ class Identities:
     the arena of a spec, the configuration's rules applied)."""
 
     def __init__(self, config: Any, registry: Any, arena: Any) -> None:
-        from tournament.game.team import Team
-
         self.base = digest_of(base_part(config))
         self.arenas = {spec: arena_part(arena(spec), config.engine) for spec in config.arenas}
         self.strategies = {}

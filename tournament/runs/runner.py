@@ -3,7 +3,6 @@ executor, each stored as it finishes; a rerun plays only the matches not yet sto
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import itertools
 import multiprocessing as mp
@@ -21,13 +20,14 @@ from typing import Any
 
 from tournament.choices import MATCH_BUDGET
 from tournament.errors import EntryError, SpecError, TournamentError
-from tournament.game.arena import ALL_PAIRS_LIMIT, Arena, Rules
+from tournament.game.arena import ALL_PAIRS_LIMIT
 from tournament.game.record import forfeit
 from tournament.game.team import Team
 from tournament.play.engines import play
 from tournament.play.loop import versions
 from tournament.play.sandbox import hide, level_of, refusal
 from tournament.play.seats import DEFAULT_MEMORY_LIMIT, TEAM_CODES, probe, set_heartbeat
+from tournament.plugins.manager import resolve_arena, shared_strategy_registry
 from tournament.runs.config import TournamentConfig
 from tournament.runs.identity import Identities
 from tournament.runs.store import Run, Store, stored_form
@@ -36,8 +36,6 @@ WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THRE
 """Each worker is one match at a time on one core: no nested BLAS threads."""
 
 
-PAIRINGS = ("seed", "match")
-"""How match seeds are drawn (``TournamentConfig.pairing``)."""
 
 
 def derive_seed(tournament_seed: int, arena: str, defender: str, attacker: str,
@@ -83,32 +81,6 @@ def task_key(task: dict[str, Any]) -> tuple[str, str, str, int]:
     return task["arena"], task["defender"], task["attacker"], task["seed_index"]
 
 
-_CACHE: dict[Any, Any] = {}
-
-
-def _registries():
-    """The process's shared registries; the arena cache is emptied when they are made anew."""
-    from tournament.plugins.manager import shared_arena_registry, shared_strategy_registry
-
-    strategies, arenas = shared_strategy_registry(), shared_arena_registry()
-    if _CACHE.get("arenas") is not arenas:
-        _CACHE.clear()
-        _CACHE["arenas"] = arenas
-    return strategies, arenas
-
-
-def resolve_arena(spec: str, rules: dict[str, Any]) -> Arena:
-    """The arena of a task, with the tournament's rule overrides applied."""
-    _, arenas = _registries()
-    key = ("arena", spec, tuple(sorted(rules.items())))
-    if key not in _CACHE:
-        arena = arenas.resolve(spec)
-        if rules:
-            arena = dataclasses.replace(arena, rules=Rules(**{**arena.rules.to_dict(), **rules}))
-        _CACHE[key] = arena
-    return _CACHE[key]
-
-
 def _planning_summary(record: Any) -> dict[str, dict[str, list[float]]]:
     out = {}
     for team in ("defender", "attacker"):
@@ -127,7 +99,7 @@ def play_task(task: dict[str, Any]) -> dict[str, Any]:
     t0 = time.perf_counter()
     base = {k: task[k] for k in ("arena", "defender", "attacker", "seed_index", "seed")}
     try:
-        strategies, _ = _registries()
+        strategies = shared_strategy_registry()
         arena = resolve_arena(task["arena"], task["rules"])
         defender = strategies.recipe(task["defender"], Team.DEFENDER)
         attacker = strategies.recipe(task["attacker"], Team.ATTACKER)
@@ -437,7 +409,7 @@ def check_config(config: TournamentConfig, *, sized: bool = True) -> None:
     match; each strategy is made once where it will play (an isolated one in a throwaway
     process), and one that reads the enemy's script must be granted the oracle. ``sized``:
     refuse more matches than a run may play in full (a league plays only some)."""
-    strategies, _ = _registries()
+    strategies = shared_strategy_registry()
     if sized:
         config.check_size()
     if why := refusal(config.isolation):
@@ -563,7 +535,7 @@ REUSE_BLOCK = 5000
 def config_identities(config: TournamentConfig) -> Identities:
     """The identity maker of a configuration's matches (its arenas loaded, its strategies
     looked up)."""
-    strategies, _ = _registries()
+    strategies = shared_strategy_registry()
     return Identities(config, strategies, lambda spec: resolve_arena(spec, config.rules))
 
 

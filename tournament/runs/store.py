@@ -137,7 +137,7 @@ def stored_form(row: dict[str, Any]) -> dict[str, Any]:
     text, with the play fingerprint and the planning scalars. A worker makes it, so that the
     process holding the store only inserts it, and the pipe or network carries a few strings
     rather than nested lists."""
-    from tournament.runs.match_table import play_fingerprint
+    from tournament.runs.match_table import play_fingerprint  # numpy: not at start-up
 
     return row | {"fingerprint": play_fingerprint(row),
                   "planning_scalars": _planning_scalars(row["outcome"]),
@@ -152,7 +152,7 @@ def _as_json(value: Any) -> str:
 
 def _fingerprint_of_json(status: str, steps: int, infiltrations: int, interceptions: int,
                          outcome: str) -> int:
-    from tournament.runs.match_table import play_fingerprint
+    from tournament.runs.match_table import play_fingerprint  # numpy: not at start-up
 
     return play_fingerprint({"status": status, "steps": steps, "infiltrations": infiltrations,
                              "interceptions": interceptions, "outcome": json.loads(outcome)})
@@ -502,7 +502,7 @@ class Store:
         read ``SCORE_BLOCK`` rows at a time with each label coded as it is read (in order of
         first appearance, as ``MatchTable.codes`` codes them), so that the rows are never all
         held beside the columns."""
-        import numpy as np
+        import numpy as np  # here, not at the top: listing runs needs no numpy
 
         from tournament.runs.match_table import MatchTable
 

@@ -20,6 +20,7 @@ def run_summary(store: Any, run_id: int) -> dict[str, Any]:
     saved = store.cached_summary(run_id, key)
     if saved is not None:
         return saved
+    # summary imports this module (and numpy): read here, on a miss only
     from tournament.runs.summary import PLANNING_SAMPLE, summary
 
     data = summary(store.summary_table(run_id), store.planning_sample(run_id, PLANNING_SAMPLE))
