@@ -11,6 +11,7 @@ import tempfile
 import time
 import tracemalloc
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -213,23 +214,44 @@ def source_root() -> Path:
                           "that holds benchmarks/")
 
 
+@dataclass(frozen=True)
+class _Measured:
+    """What every section of the benchmark report reads."""
+
+    benches: dict[str, dict[str, Any]]
+    """The benchmarks' results, by test name (with its parameters)."""
+    series: dict[str, list[dict[str, float]]]
+    """The scaling measurements (``scaling``)."""
+    figures: Path
+    quick: bool
+    select: str | None
+
+
 def write_bench_report(out: Path, *, quick: bool = False, select: str | None = None,
                        log: Callable[[str], None] = lambda _: None) -> tuple[Path, Path]:
     """Run everything (or the benchmarks ``select`` names) and write ``out/report.md`` and
     ``out/index.html``."""
-    root = source_root()
-    suites = run_suites(root, quick, log, select)
-    series = scaling(quick, log)
+    suites = run_suites(source_root(), quick, log, select)
+    measured = _Measured({b["fullname"].split("::", 1)[1]: b for b in suites["benchmarks"]},
+                         scaling(quick, log), out / "figures", quick, select)
     doc = Document("Benchmark report")
-    info = machine()
+    for section in (_machine_section, _backends_section, _step_cost_section,
+                    _scaling_section, _others_section, _reproduce_section):
+        section(doc, measured)
+    return doc.write(out)
+
+
+def _machine_section(doc: Document, m: _Measured) -> None:
     doc.paragraph(f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}"
-                  + (" in quick mode (fewer sizes and rounds)" if quick else "")
-                  + (f", only the benchmarks `-k {select}` selects" if select else "") + ".")
-    doc.table(["machine", ""], [[k, v] for k, v in info.items()])
+                  + (" in quick mode (fewer sizes and rounds)" if m.quick else "")
+                  + (f", only the benchmarks `-k {m.select}` selects" if m.select else "") + ".")
+    doc.table(["machine", ""], [[k, v] for k, v in machine().items()])
     doc.paragraph("Times are medians. These machines are noisy: compare figures measured side "
                   "by side in one run (the ratios), not across reports.")
-    benches = {b["fullname"].split("::", 1)[1]: b for b in suites["benchmarks"]}
 
+
+def _backends_section(doc: Document, m: _Measured) -> None:
+    benches = m.benches
     doc.heading("Planning step at thesis size, every backend")
     doc.paragraph("`thesis-300`, N_p = 6, 3 v 3, states from real matches; one planning step "
                   "is predict + build + solve + round. Targets: glop < 10 ms, flow < 1 ms.")
@@ -249,7 +271,7 @@ def write_bench_report(out: Path, *, quick: bool = False, select: str | None = N
                    for k, v in side["extra_info"]["median_ms"].items()])
     if labels:
         doc.figure(plots.stacked_bars(labels, {"planning step": medians},
-                                      out / "figures" / "backends.png", ylabel="ms (median)"),
+                                      m.figures / "backends.png", ylabel="ms (median)"),
                    "One planning step per backend at thesis size")
     reductions = [(k, benches.get(f"test_defense_step_by_reduction[{k}]") or {})
                   for k in ("none", "reach", "bounds")]
@@ -258,7 +280,9 @@ def write_bench_report(out: Path, *, quick: bool = False, select: str | None = N
                   [[k, f"{1e3 * b['stats']['median']:.2f}", b["extra_info"]["variables"]]
                    for k, b in reductions])
 
-    cost = benches.get("test_thesis_step_beside_its_solve")
+
+def _step_cost_section(doc: Document, m: _Measured) -> None:
+    cost = m.benches.get("test_thesis_step_beside_its_solve")
     if cost:
         info = cost["extra_info"]
         doc.heading("A step beside its solve")
@@ -275,15 +299,18 @@ def write_bench_report(out: Path, *, quick: bool = False, select: str | None = N
                              info[f"{key}_proven_share"]])
         doc.table(["variant", "step", "outside the solver", "solve (steps that solve)",
                    "outside / solve (totals)", "proven by the bound"], rows)
-    tail = [(k, benches.get(k)) for k in ("test_grid_100_horizon_20_every_state",
-                                          "test_grid_100_thirty_a_side",
-                                          "test_growth_with_sectors_region_fixed",
-                                          "test_auto_rule_glop_against_flow_by_size")]
+    tail = [(k, m.benches.get(k)) for k in ("test_grid_100_horizon_20_every_state",
+                                            "test_grid_100_thirty_a_side",
+                                            "test_growth_with_sectors_region_fixed",
+                                            "test_auto_rule_glop_against_flow_by_size")]
     if any(b for _, b in tail):
         doc.table(["benchmark", "figures"],
                   [[f"`{k}`", ", ".join(f"{n}: {v}" for n, v in b["extra_info"].items())]
                    for k, b in tail if b])
 
+
+def _scaling_section(doc: Document, m: _Measured) -> None:
+    series = m.series
     doc.heading("Scaling")
     doc.paragraph("`lp-defense` planning step on square arenas, the DZ at the centre, "
                   "defenders next to it and the attackers 8 moves from its centre in every "
@@ -303,13 +330,15 @@ def write_bench_report(out: Path, *, quick: bool = False, select: str | None = N
         doc.paragraph("Fitted exponent: " + ", ".join(f"{b} {e:.2f}" for b, e in fits.items())
                       + ".")
         doc.figure(plots.loglog_figure({b: series[f"{axis}/{b}"] for b in ("glop", "flow")},
-                                       out / "figures" / f"scaling-{axis}.png", xlabel=label,
+                                       m.figures / f"scaling-{axis}.png", xlabel=label,
                                        fits=fits),
                    f"Planning time per step against {label} (log-log)")
 
+
+def _others_section(doc: Document, m: _Measured) -> None:
     doc.heading("Predictors, engine and tournament")
     rows = []
-    for name, b in sorted(benches.items()):
+    for name, b in sorted(m.benches.items()):
         if name.startswith(("test_defense_step", "test_backends_side", "test_grid_100",
                             "test_thesis_step_beside", "test_growth_with", "test_auto_rule")):
             continue
@@ -317,11 +346,13 @@ def write_bench_report(out: Path, *, quick: bool = False, select: str | None = N
         rows.append([f"`{name}`", f"{1e3 * b['stats']['median']:.3f}", b["stats"]["rounds"],
                      extra])
     doc.table(["benchmark", "median ms", "rounds", "notes"], rows)
-    grid = [(k, benches.get(f"test_grid_100_horizon_20[{k}]") or {}) for k in ("glop", "flow")]
+    grid = [(k, m.benches.get(f"test_grid_100_horizon_20[{k}]") or {}) for k in ("glop", "flow")]
     if all(b for _, b in grid):
         doc.paragraph("100 x 100 arena (10,000 sectors), N_p = 20, 3 v 3, one planning step: "
                       + ", ".join(f"{k} {b['stats']['median']:.3f} s median" for k, b in grid)
                       + " (targets: glop < 2 s, flow < 0.5 s).")
+
+
+def _reproduce_section(doc: Document, m: _Measured) -> None:
     doc.heading("Reproduce")
-    doc.code(f"tournament bench{' --quick' if quick else ''}  # from the checkout", "sh")
-    return doc.write(out)
+    doc.code(f"tournament bench{' --quick' if m.quick else ''}  # from the checkout", "sh")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -147,23 +148,49 @@ def pick_viewers(matches: list[dict[str, Any]], arena: str, boards: dict[str, An
     return out
 
 
+@dataclass(frozen=True)
+class _Run:
+    """What every section of a run's report reads."""
+
+    run: Run
+    matches: list[dict[str, Any]]
+    data: dict[str, Any]
+    """The run's ``summary``."""
+    figures: Path
+
+    @property
+    def defenders(self) -> list[str]:
+        """The defenders of the run, sorted."""
+        return sorted(self.data["pairs"]["overall"])
+
+    @property
+    def attackers(self) -> list[str]:
+        """The attackers of the run, sorted."""
+        return sorted({a for row in self.data["pairs"]["overall"].values() for a in row})
+
+
 def write_report(store: Store, run: Run, out: Path, *,
                  on_progress: Callable[[str], None] | None = None) -> tuple[Path, Path]:
     """Write ``out/report.md`` and ``out/index.html`` for a stored run, its result first
     (``on_progress`` is told each of ``SECTIONS`` as it is made)."""
     progress = on_progress or (lambda text: None)
     matches = list(store.matches(run.id, records=True))
-    data = summary(matches)
-    figures = out / "figures"
+    source = _Run(run, matches, summary(matches), out / "figures")
     doc = Document(f"Tournament report: {run.name}")
-    config = run.config
-    progress("summary")
+    for name, section in zip(SECTIONS, _SECTION_WRITERS, strict=True):
+        progress(name)
+        section(doc, source)
+    return doc.write(out)
+
+
+def _summary_section(doc: Document, r: _Run) -> None:
+    run, data = r.run, r.data
     doc.paragraph(f"{run.stored} of {run.total} matches stored; started {run.started}, "
                   f"finished {run.finished or 'not yet'}. Statuses: "
                   + ", ".join(f"{k} {v}" for k, v in sorted(data["statuses"].items())) + ".")
     doc.heading("Summary")
     doc.table(["", "result (95 % bootstrap intervals over seeds)"],
-              [list(line) for line in headline(data, _faults(matches))])
+              [list(line) for line in headline(data, _faults(r.matches))])
     doc.paragraph("I: mean infiltrations per match, X: mean interceptions per match, with 95 % "
                   "bootstrap confidence intervals over seeds. A pairing that played the same "
                   "match on every seed (deterministic strategies from fixed starts) is said so "
@@ -171,7 +198,9 @@ def write_report(store: Store, run: Run, out: Path, *,
                   "seed (the same starts and scripts), and the leaderboards weigh every match "
                   "alike.")
 
-    progress("leaderboards")
+
+def _leaderboards_section(doc: Document, r: _Run) -> None:
+    boards = r.data["leaderboards"]
     doc.heading("Leaderboards")
     doc.paragraph("vs next: the paired difference in infiltrations to the one ranked below (same "
                   "arenas, opponents and seeds) with its 95 % bootstrap interval over seeds; "
@@ -180,39 +209,43 @@ def write_report(store: Store, run: Run, out: Path, *,
                "errors", "vs next"],
               [[e["rank"], f"`{e['strategy']}`", e["matches"], ci_text(e["infiltrations_allowed"]),
                 ci_text(e["interception_rate"]), e["errors"], difference_text(e.get("vs_next"))]
-               for e in data["leaderboards"]["defenders"]])
+               for e in boards["defenders"]])
     doc.table(["rank", "attacker", "matches", "infiltrations", "losses", "errors", "vs next"],
               [[e["rank"], f"`{e['strategy']}`", e["matches"], ci_text(e["infiltrations"]),
                 ci_text(e["losses"]), e["errors"], difference_text(e.get("vs_next"))]
-               for e in data["leaderboards"]["attackers"]])
-    game = data.get("metagame")
+               for e in boards["attackers"]])
+    game = r.data.get("metagame")
     if game is not None:
-        doc.heading("Meta-game")
-        doc.paragraph(
-            "Defenders against attackers as a zero-sum matrix game whose payoff is the mean "
-            "number of infiltrations per match, all arenas pooled. The game's value is "
-            f"{interval_text(game['value'])} infiltrations per match: a defender mixture holds "
-            "every attacker to it, and an attacker mixture reaches it against every defender. "
-            "Nash weights are those of the equilibrium mixtures (of several, the one with the "
-            "smallest largest weight), solved with GLOP; alpha-rank masses are the stationary "
-            f"distribution of the multi-population alpha-rank model (m = {game['alpharank']['m']}"
-            f", alpha = {game['alpharank']['alpha']:g}). 95 % intervals from "
-            f"{game['rounds']} resamples of the {game['seeds']} seeds.")
-        for team in ("defenders", "attackers"):
-            mass = {e["strategy"]: e for e in game["alpharank"][team]}
-            doc.table([team[:-1], "Nash weight", "alpha-rank mass"],
-                      [[f"`{e['strategy']}`", interval_text(e), interval_text(mass[e["strategy"]])]
-                       for e in game["nash"][team]])
+        _metagame(doc, game)
 
-    progress("pair tables")
+
+def _metagame(doc: Document, game: dict[str, Any]) -> None:
+    doc.heading("Meta-game")
+    doc.paragraph(
+        "Defenders against attackers as a zero-sum matrix game whose payoff is the mean "
+        "number of infiltrations per match, all arenas pooled. The game's value is "
+        f"{interval_text(game['value'])} infiltrations per match: a defender mixture holds "
+        "every attacker to it, and an attacker mixture reaches it against every defender. "
+        "Nash weights are those of the equilibrium mixtures (of several, the one with the "
+        "smallest largest weight), solved with GLOP; alpha-rank masses are the stationary "
+        f"distribution of the multi-population alpha-rank model (m = {game['alpharank']['m']}"
+        f", alpha = {game['alpharank']['alpha']:g}). 95 % intervals from "
+        f"{game['rounds']} resamples of the {game['seeds']} seeds.")
+    for team in ("defenders", "attackers"):
+        mass = {e["strategy"]: e for e in game["alpharank"][team]}
+        doc.table([team[:-1], "Nash weight", "alpha-rank mass"],
+                  [[f"`{e['strategy']}`", interval_text(e), interval_text(mass[e["strategy"]])]
+                   for e in game["nash"][team]])
+
+
+def _pair_tables_section(doc: Document, r: _Run) -> None:
     doc.heading("Pair tables")
-    for arena, cells in data["pairs"].items():
+    for arena, cells in r.data["pairs"].items():
         doc.heading(arena_label(arena), 3)
         headers, rows = _pair_rows(cells)
         doc.table(headers, rows)
-    overall = data["pairs"]["overall"]
-    defenders = sorted(overall)
-    attackers = sorted({a for row in overall.values() for a in row})
+    overall = r.data["pairs"]["overall"]
+    defenders, attackers = r.defenders, r.attackers
     grids = {}
     for key, label in (("infiltrations", "infiltrations per match"),
                        ("interceptions", "interceptions per match")):
@@ -222,53 +255,52 @@ def write_report(store: Store, run: Run, out: Path, *,
                 if a in overall[d]:
                     grid[i, j] = overall[d][a][key]["mean"]
         grids[label] = grid
-    doc.figure(plots.heatmap_figure(defenders, attackers, grids, figures / "pairs.png"),
+    doc.figure(plots.heatmap_figure(defenders, attackers, grids, r.figures / "pairs.png"),
                "Mean infiltrations and interceptions per match, defender x attacker, all arenas")
     boxes = {"infiltrations allowed, by defender": {
-        d: [m["infiltrations"] for m in matches if m["defender"] == d] for d in defenders},
+        d: [m["infiltrations"] for m in r.matches if m["defender"] == d] for d in defenders},
         "infiltrations achieved, by attacker": {
-        a: [m["infiltrations"] for m in matches if m["attacker"] == a] for a in attackers}}
-    doc.figure(plots.box_figure(boxes, figures / "infiltrations.png", ylabel="per match"),
+        a: [m["infiltrations"] for m in r.matches if m["attacker"] == a] for a in attackers}}
+    doc.figure(plots.box_figure(boxes, r.figures / "infiltrations.png", ylabel="per match"),
                "Distribution of infiltrations per match")
 
-    progress("planning times")
+
+def _planning_section(doc: Document, r: _Run) -> None:
+    planning = r.data["planning"]
     doc.heading("Planning time per step")
     doc.table(["team", "strategy", "steps", "mean ms", "median ms", "p95 ms", "max ms",
                "LP build ms", "LP solve ms", "LP variables"],
-              [[r["team"], f"`{r['strategy']}`", r["steps"],
-                *[f"{1e3 * r[k]:.3f}" if k in r else "-"
+              [[p["team"], f"`{p['strategy']}`", p["steps"],
+                *[f"{1e3 * p[k]:.3f}" if k in p else "-"
                   for k in ("mean_s", "median_s", "p95_s", "max_s", "build_mean_s",
                             "solve_mean_s")],
-                f"{r['variables_mean']:.0f}" if "variables_mean" in r else "-"]
-               for r in data["planning"]])
+                f"{p['variables_mean']:.0f}" if "variables_mean" in p else "-"]
+               for p in planning])
     times: dict[str, dict[str, list[float]]] = {"defenders": {}, "attackers": {}}
     lp_labels, build, solve = [], [], []
-    for m in matches:
+    for m in r.matches:
         for team in ("defender", "attacker"):
             entry = m["planning"].get(team)
             if entry and entry.get("time"):
                 times[f"{team}s"].setdefault(m[team], []).extend(entry["time"])
-    for r in data["planning"]:
-        if "solve_mean_s" in r:
-            lp_labels.append(f"{r['team'][0]}: {r['strategy']}")
-            build.append(1e3 * r.get("build_mean_s", 0.0))
-            solve.append(1e3 * r["solve_mean_s"])
-    doc.figure(plots.box_figure(times, figures / "planning.png", log=True,
+    for p in planning:
+        if "solve_mean_s" in p:
+            lp_labels.append(f"{p['team'][0]}: {p['strategy']}")
+            build.append(1e3 * p.get("build_mean_s", 0.0))
+            solve.append(1e3 * p["solve_mean_s"])
+    doc.figure(plots.box_figure(times, r.figures / "planning.png", log=True,
                                 ylabel="seconds per step (log)"),
                "Planning time per step by strategy variant (log scale)")
     if lp_labels:
         doc.figure(plots.stacked_bars(lp_labels, {"build": build, "solve": solve},
-                                      figures / "lp_time.png", ylabel="ms per step (mean)"),
+                                      r.figures / "lp_time.png", ylabel="ms per step (mean)"),
                    "LP planners: build vs solve time per step")
 
-    progress("matches")
-    _matches_section(doc, matches, data, config, figures, defenders, attackers, resolve_arena)
 
-    progress("writing")
+def _configuration_section(doc: Document, r: _Run) -> None:
     doc.heading("Configuration and software")
-    doc.code(json.dumps(config, indent=2), "json")
-    doc.table(["software", "version"], [[k, v] for k, v in sorted(run.versions.items())])
-    return doc.write(out)
+    doc.code(json.dumps(r.run.config, indent=2), "json")
+    doc.table(["software", "version"], [[k, v] for k, v in sorted(r.run.versions.items())])
 
 
 def path_arenas(loaded: dict[str, Any]) -> list[str]:
@@ -281,9 +313,9 @@ def path_arenas(loaded: dict[str, Any]) -> list[str]:
     return names
 
 
-def _matches_section(doc: Document, matches: list[dict[str, Any]], data: dict[str, Any],
-                     config: dict[str, Any], figures: Path, defenders: list[str],
-                     attackers: list[str], resolve_arena: Callable[..., Any]) -> None:
+def _matches_section(doc: Document, r: _Run) -> None:
+    matches, config, figures = r.matches, r.run.config, r.figures
+    defenders, attackers = r.defenders, r.attackers
     doc.heading("Matches on the arena")
     loaded = {}
     for name in config["arenas"]:
@@ -313,7 +345,7 @@ def _matches_section(doc: Document, matches: list[dict[str, Any]], data: dict[st
                        "interception, star: infiltration)")
     first = sorted(loaded, key=lambda n: loaded[n].name != "thesis-300")  # the thesis's first
     viewers = [(name, pick) for name in first
-               for pick in pick_viewers(matches, name, data["leaderboards"])]
+               for pick in pick_viewers(matches, name, r.data["leaderboards"])]
     if viewers:
         doc.heading("Watch them", 3)
         doc.paragraph("Interactive replays (in the HTML page): click a viewer, then space plays "
@@ -324,3 +356,9 @@ def _matches_section(doc: Document, matches: list[dict[str, Any]], data: dict[st
                      f"X {m['interceptions']}")
             doc.embed(viewer_block(viewer_data(loaded[name], m["record"], title=title)),
                       f"- {title} (`tournament view {m['id']}`)", head=viewer_assets())
+
+
+_SECTION_WRITERS: tuple[Callable[[Document, _Run], None], ...] = (
+    _summary_section, _leaderboards_section, _pair_tables_section, _planning_section,
+    _matches_section, _configuration_section)
+"""The writer of each of ``SECTIONS``, in order."""

@@ -219,115 +219,155 @@ def run_pool(tasks: Iterable[dict[str, Any]], done: Done, jobs: int,
     call past the time limit (``timeout``, found by its heartbeat), or whose match runs past
     ``match_timeout`` seconds.
     """
-    # Forked workers start at once with the parent's imports and arena caches; where fork is
-    # unavailable, spawned ones import everything anew.
-    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
-    source = iter(tasks)  # taken one at a time, as workers free up (claims are made then)
-    pending = deque(itertools.islice(source, max(1, jobs)))
-    saved = {k: os.environ.get(k) for k in WORKER_ENV}
-    os.environ.update(WORKER_ENV)
+    _Pool(tasks, done, jobs, match_timeout, prepare).run()
 
-    def spawn() -> _Worker:
-        parent, child = ctx.Pipe()
-        beat = ctx.RawArray("d", 2)
-        process = ctx.Process(target=_worker_main,  # type: ignore[attr-defined]
-                              args=(child, beat, prepare), daemon=True)
+
+class _Pool:
+    """``run_pool``'s workers: started, fed a match at a time, watched, replaced, stopped."""
+
+    def __init__(self, tasks: Iterable[dict[str, Any]], done: Done, jobs: int,
+                 match_timeout: float | None,
+                 prepare: Callable[[dict[str, Any]], dict[str, Any]] | None) -> None:
+        # Forked workers start at once with the parent's imports and arena caches; where fork
+        # is unavailable, spawned ones import everything anew.
+        self.ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+        self.source = iter(tasks)  # taken one at a time, as workers free up (claims then)
+        self.pending = deque(itertools.islice(self.source, max(1, jobs)))
+        self.done, self.jobs = done, jobs
+        self.match_timeout, self.prepare = match_timeout, prepare
+        self.workers: list[_Worker] = []
+        self.retries: dict[int, int] = {}
+
+    def run(self) -> None:
+        """Play every match; the workers are stopped however this ends."""
+        saved = {k: os.environ.get(k) for k in WORKER_ENV}
+        os.environ.update(WORKER_ENV)
+        try:
+            self.workers = [self.spawn() for _ in range(max(1, min(self.jobs,
+                                                                    len(self.pending))))]
+            while self.step():
+                pass
+        finally:
+            self.stop()
+            for key, value in saved.items():
+                if value is None:
+                    os.environ.pop(key, None)
+                else:
+                    os.environ[key] = value
+
+    def spawn(self) -> _Worker:
+        """A new worker, waiting for its first match."""
+        parent, child = self.ctx.Pipe()
+        beat = self.ctx.RawArray("d", 2)
+        process = self.ctx.Process(target=_worker_main,  # type: ignore[attr-defined]
+                                   args=(child, beat, self.prepare), daemon=True)
         process.start()
         child.close()
         return _Worker(process, parent, beat)
 
-    def replace(i: int, w: _Worker, row: dict[str, Any]) -> None:
-        w.process.kill()
-        w.process.join()
-        task, w.task = w.task, None
-        assert task is not None  # a worker replaced is one that was playing
-        done(task, row)
-        workers[i] = spawn()
-
-    def dispatch(w: _Worker) -> None:
-        if not pending:
-            pending.extend(itertools.islice(source, 1))
-        if pending:
-            w.task = pending.popleft()
+    def dispatch(self, w: _Worker) -> None:
+        """Give an idle worker the next match, if one is left."""
+        if not self.pending:
+            self.pending.extend(itertools.islice(self.source, 1))
+        if self.pending:
+            w.task = self.pending.popleft()
             w.started = time.monotonic()
             w.beat[0] = 0
             w.conn.send(w.task)
 
-    workers: list[_Worker] = []
-    retries: dict[int, int] = {}
-    try:
-        workers = [spawn() for _ in range(max(1, min(jobs, len(pending))))]
-        while True:
-            for w in workers:
-                if w.task is None:
-                    dispatch(w)
-            busy = [w for w in workers if w.task is not None]
-            if not busy:  # every worker idle after asking for more: nothing is left
-                break
-            ready = wait([w.conn for w in busy] + [w.process.sentinel for w in busy],
-                         timeout=0.25)
-            for i, w in enumerate(workers):
-                if w.task is None:
-                    continue
-                if w.conn in ready:
-                    try:
-                        row = w.conn.recv()
-                    except (EOFError, OSError):
-                        row = None
-                    if row is not None:
-                        task, w.task = w.task, None
-                        dispatch(w)  # it plays on while this row is stored
-                        done(task, row)
-                        if not pending:  # the next match claimed while the workers play
-                            pending.extend(itertools.islice(source, 1))
-                        continue
-                if w.process.sentinel in ready or not w.process.is_alive():
-                    w.process.join(timeout=5.0)
-                    code, team = w.process.exitcode, _TEAMS.get(int(w.beat[0]))
-                    if team is not None:
-                        row = error_row(w.task, "crash", f"{team.value}'s strategy ended its "
-                                        f"worker process (exit code {code})", at_fault=team.value)
-                    elif retries.get(id(w.task), 0) < WORKER_RETRIES:
-                        retries[id(w.task)] = retries.get(id(w.task), 0) + 1
-                        pending.appendleft(w.task)
-                        w.task = None
-                        w.process.kill()
-                        w.process.join()
-                        workers[i] = spawn()
-                        continue
-                    else:
-                        row = error_row(w.task, "worker_crash", f"the worker process died "
-                                        f"(exit code {code}) while playing this match, "
-                                        f"{WORKER_RETRIES + 1} times")
-                    replace(i, w, row)
-                elif (team := w.stuck()) is not None:
-                    replace(i, w, error_row(
-                        w.task, "timeout", f"{team.value} exceeded the time limit of "
-                        f"{w.task['time_limit']} s where it could not be interrupted (its "
-                        "worker was killed)", w.task["time_limit"], at_fault=team.value))
-                elif match_timeout and time.monotonic() - w.started > match_timeout:
-                    replace(i, w, error_row(
-                        w.task, "worker_timeout", f"the match ran past {match_timeout:.0f} s "
-                        "and its worker was stopped", match_timeout))
-    finally:
-        for w in workers:
+    def replace(self, i: int, w: _Worker, row: dict[str, Any]) -> None:
+        """Kill worker ``i``, store ``row`` for its match and start another worker."""
+        w.process.kill()
+        w.process.join()
+        task, w.task = w.task, None
+        assert task is not None  # a worker replaced is one that was playing
+        self.done(task, row)
+        self.workers[i] = self.spawn()
+
+    def step(self) -> bool:
+        """Feed idle workers, wait a little for any to answer or die, and deal with each;
+        False when nothing is left to play."""
+        for w in self.workers:
+            if w.task is None:
+                self.dispatch(w)
+        busy = [w for w in self.workers if w.task is not None]
+        if not busy:  # every worker idle after asking for more: nothing is left
+            return False
+        ready = wait([w.conn for w in busy] + [w.process.sentinel for w in busy], timeout=0.25)
+        for i, w in enumerate(self.workers):
+            if w.task is not None and not (w.conn in ready and self.received(w)):
+                self.watch(i, w, w.process.sentinel in ready)
+        return True
+
+    def received(self, w: _Worker) -> bool:
+        """Hand the worker's row to ``done`` (the worker is given its next match first);
+        False if it sent none (it died)."""
+        try:
+            row = w.conn.recv()
+        except (EOFError, OSError):
+            row = None
+        if row is None:
+            return False
+        task, w.task = w.task, None
+        assert task is not None
+        self.dispatch(w)  # it plays on while this row is stored
+        self.done(task, row)
+        if not self.pending:  # the next match claimed while the workers play
+            self.pending.extend(itertools.islice(self.source, 1))
+        return True
+
+    def watch(self, i: int, w: _Worker, ended: bool) -> None:
+        """Replace a worker that died, is stuck in a strategy's call or ran out of time."""
+        task = w.task
+        assert task is not None
+        if ended or not w.process.is_alive():
+            self.died(i, w, task)
+        elif (team := w.stuck()) is not None:
+            self.replace(i, w, error_row(
+                task, "timeout", f"{team.value} exceeded the time limit of "
+                f"{task['time_limit']} s where it could not be interrupted (its "
+                "worker was killed)", task["time_limit"], at_fault=team.value))
+        elif self.match_timeout and time.monotonic() - w.started > self.match_timeout:
+            self.replace(i, w, error_row(
+                task, "worker_timeout", f"the match ran past {self.match_timeout:.0f} s "
+                "and its worker was stopped", self.match_timeout))
+
+    def died(self, i: int, w: _Worker, task: dict[str, Any]) -> None:
+        """A dead worker's match: the fault of the team whose strategy was running, else
+        played again (up to ``WORKER_RETRIES`` times), else a ``worker_crash``."""
+        w.process.join(timeout=5.0)
+        code, team = w.process.exitcode, _TEAMS.get(int(w.beat[0]))
+        if team is not None:
+            self.replace(i, w, error_row(task, "crash", f"{team.value}'s strategy ended its "
+                                         f"worker process (exit code {code})",
+                                         at_fault=team.value))
+        elif self.retries.get(id(task), 0) < WORKER_RETRIES:
+            self.retries[id(task)] = self.retries.get(id(task), 0) + 1
+            self.pending.appendleft(task)
+            w.task = None
+            w.process.kill()
+            w.process.join()
+            self.workers[i] = self.spawn()
+        else:
+            self.replace(i, w, error_row(task, "worker_crash", f"the worker process died "
+                                         f"(exit code {code}) while playing this match, "
+                                         f"{WORKER_RETRIES + 1} times"))
+
+    def stop(self) -> None:
+        """Stop every worker: idle ones asked to end, those mid-match killed."""
+        for w in self.workers:
             try:
                 if w.process.is_alive() and w.task is None:
                     w.conn.send(None)
             except (BrokenPipeError, OSError):
                 pass
-        for w in workers:
+        for w in self.workers:
             if w.task is not None:  # interrupted mid-match: no need to wait for it
                 w.process.kill()
             w.process.join(timeout=2.0)
             if w.process.is_alive():
                 w.process.kill()
                 w.process.join()
-        for key, value in saved.items():
-            if value is None:
-                os.environ.pop(key, None)
-            else:
-                os.environ[key] = value
 
 
 DASK_WINDOW = 64
