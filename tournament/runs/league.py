@@ -364,20 +364,20 @@ def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator) -> As
                 point["alpharank"][team], mass.shape[1])).all(axis=1)
         agree["alpharank"] = agree["alpharank"][:len(masses)]
     keys = {"nash": "p_support", "top": "p_top", "alpharank": "p_alpha_top"}
-    for team in teams.values():
-        spread = [4 * team[keys[t]] * (1 - team[keys[t]]) for t in options.targets
+    for figures in teams.values():
+        spread = [4 * figures[keys[t]] * (1 - figures[keys[t]]) for t in options.targets
                   if t in keys]
-        team["settled"] = {t: (team[keys[t]] >= c) | (team[keys[t]] <= 1 - c)
-                           for t in options.targets if t in keys}
+        figures["settled"] = {t: (figures[keys[t]] >= c) | (figures[keys[t]] <= 1 - c)
+                              for t in options.targets if t in keys}
         if "order" in options.targets:  # a rank is settled only by holding it
-            spread.append(1 - team["p_rank"])
-            team["settled"]["order"] = team["p_rank"] >= c
+            spread.append(1 - figures["p_rank"])
+            figures["settled"]["order"] = figures["p_rank"] >= c
         if "nash" in options.targets and options.weight_tolerance:
-            spread.append(1 - team["p_weight"])
-            team["settled"]["nash"] = team["settled"]["nash"] & (team["p_weight"] >= c)
-        team["open"] = np.max(spread, axis=0)
-        team["open"] = np.where(np.all(list(team["settled"].values()), axis=0), 0.0,
-                                np.maximum(team["open"], 1e-3))
+            spread.append(1 - figures["p_weight"])
+            figures["settled"]["nash"] = figures["settled"]["nash"] & (figures["p_weight"] >= c)
+        figures["open"] = np.max(spread, axis=0)
+        figures["open"] = np.where(np.all(list(figures["settled"].values()), axis=0), 0.0,
+                                   np.maximum(figures["open"], 1e-3))
     result.teams = teams
     result.joint = {t: float(v.mean()) for t, v in agree.items()}
     result.confidence = c
@@ -422,7 +422,7 @@ def schedule(stats: Stats, assessment: Assessment, options: LeagueOptions,
         flat = np.where(room.ravel(), -np.repeat(stats.n.ravel(), room.shape[-1]), -np.inf)
     chosen = np.argpartition(-flat, take - 1)[:take] if take else np.zeros(0, dtype=int)
     counts = np.bincount(chosen // room.shape[-1], minlength=n_d * n_a).reshape(n_d, n_a)
-    picks = []
+    picks: list[tuple[int, int, int]] = []
     for d, a in zip(*np.nonzero(counts), strict=True):
         picks.extend((int(d), int(a), s) for s in stats.next_samples(d, a, int(counts[d, a])))
     return picks
@@ -529,6 +529,7 @@ class League:
                              for c in cells]
                     picks = [(d, a, stats.next_samples(d, a, 1)[0]) for d, a, _ in picks]
                 else:
+                    assert self.assessment is not None  # assessed: not the first pass
                     picks = schedule(stats, self.assessment, options, size)
                 self._measure(picks, address)
                 self.counts["batches"] += 1
