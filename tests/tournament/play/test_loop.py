@@ -21,6 +21,7 @@ import pytest
 
 from tournament.game.team import Team
 from tournament.play.engines import play_match
+from tournament.play.strategy import Strategy
 from tournament.plugins.manager import shared_arena_registry
 from tournament.rl.match import SteppedMatch
 
@@ -226,3 +227,111 @@ if __name__ == "__main__":
         for name, value in played[group].items()) + "}" for group in played]
     GOLDEN.write_text("{\n" + ",\n".join(lines) + "\n}\n")  # a case a line: diffs read
     print(f"wrote {GOLDEN}")
+
+
+class Teleport:
+    """A third engine in one class: the simple engine's rules, except that a unit may be sent
+    to any free sector and lands there at once (what the protocol asks of an engine)."""
+
+    kind = "teleport"
+
+    def __init__(self, arena, begin) -> None:
+        from tournament.game.rules import GameState
+
+        self.arena = arena
+        self.state = GameState(arena, begin.defenders, begin.attackers)
+        self.defender_positions = [self.state.defenders.tolist()]
+        self.attacker_positions = [self.state.attackers.tolist()]
+        self.orders: dict[Team, list[int]] = {}
+
+    @classmethod
+    def start(cls, arena, begin, params, *, keep_trajectories=True):
+        return cls(arena, begin)
+
+    step = property(lambda self: self.state.step)
+    status = property(lambda self: self.state.status)
+    events = property(lambda self: self.state.events)
+    over = property(lambda self: self.state.over)
+
+    def observe(self):
+        from tournament.play.strategy import observe
+
+        s, on = self.state, np.ones(len(self.state.defenders), dtype=bool)
+        return {Team.DEFENDER: observe(s.step, s.defenders, on, s.attackers, s.active,
+                                       s.attackers, s.defenders),
+                Team.ATTACKER: observe(s.step, s.attackers, s.active, s.defenders, on,
+                                       s.defenders, s.attackers)}
+
+    final_view = observe
+
+    def order(self, team, destinations):
+        from tournament.game.rules import IllegalMove, validate_orders
+        from tournament.play.seats import StrategyFailed
+
+        s = self.state
+        own, moving = ((s.defenders, np.ones(len(s.defenders), dtype=bool))
+                       if team is Team.DEFENDER else (s.attackers, s.active))
+        try:
+            self.orders[team] = validate_orders(self.arena, team, own, moving, destinations,
+                                                one_move=False)
+        except IllegalMove as exc:
+            raise StrategyFailed(team, "illegal_move", str(exc)) from None
+
+    def advance(self):
+        s = self.state
+        s.validate = lambda team, orders: list(orders)  # checked in order(), any distance
+        events = s.advance(self.orders[Team.DEFENDER], self.orders[Team.ATTACKER])
+        self.defender_positions.append(s.defenders.tolist())
+        self.attacker_positions.append(s.attackers.tolist())
+        return events
+
+    def record(self):
+        return {"engine": self.kind, "steps": self.step,
+                "defender_positions": self.defender_positions,
+                "attacker_positions": self.attacker_positions,
+                "events": list(self.events), "extra": {}}
+
+
+class Jumper(Strategy):
+    """Sends its first active unit straight to the DZ's centre (legal only where units
+    teleport)."""
+
+    name = "jumper"
+
+    def step(self, obs):
+        out = np.array(obs.own)
+        active = np.flatnonzero(obs.own_active)
+        if len(active):
+            out[active[0]] = self.arena.dz_centre
+        return out
+
+
+def test_a_third_engine_is_one_class(monkeypatch, strategies):
+    from tournament.game import engine_options
+    from tournament.play import engines
+    from tournament.play.loop import play_on
+
+    arena = shared_arena_registry().get("thesis-300")
+    record = play_on(Teleport, arena, strategies.create("stay"), Jumper(), 0)
+    assert record.engine == "teleport" and record.status == "normal"
+    assert record.end == "all_inactive" and record.steps == 3  # one attacker a step
+    assert [(e.kind, e.attacker) for e in record.events] == [("infiltration", i)
+                                                            for i in range(3)]
+    assert len(record.planning_time["attacker"]) == len(record.figures["defender"]) == 3
+    # The simple engine refuses the same strategy's first move; the loop says so in the record.
+    refused = play_match(arena, "stay", Jumper(), 0)
+    assert (refused.status, refused.at_fault, refused.steps) == ("illegal_move", "attacker", 0)
+
+    # Named in the two tables, it is what specs, the face and the environments play.
+    monkeypatch.setitem(engines.ENGINES, "teleport", Teleport)
+    monkeypatch.setitem(engine_options.ENGINE_OPTIONS, "teleport", None)
+    named = play_match(arena, "stay", Jumper(), 0, engine="teleport")
+    assert comparable(named.to_dict()) == comparable(record.to_dict())
+    match = SteppedMatch(arena, engine="teleport", opponent=strategies.create("stay"),
+                         opponent_team=Team.DEFENDER, max_steps=5)
+    match.reset(0)
+    while not match.truncated:
+        assert match.step({Team.ATTACKER: np.zeros(3, dtype=np.int64)}) == {
+            Team.DEFENDER: 0.0, Team.ATTACKER: 0.0}
+    match.close()
+    assert match.step_count == 5 and len(match.path) == 6 and not match.over
