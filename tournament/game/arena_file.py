@@ -178,14 +178,7 @@ class _Loader(Checker):
         self.require(data, _REQUIRED)
         name = self.string(data.get("name", self.default_name), "name", blank=False).strip()
         description = self.string(data.get("description", ""), "description")
-        self.width = self.integer(data["width"], "width", minimum=1)
-        self.height = self.integer(data["height"], "height", minimum=1)
-        n = self.width * self.height
-        if n > MAX_SECTORS:
-            raise self.fail("width", f"{self.width} x {self.height} = {n} sectors is more than "
-                                     f"the {MAX_SECTORS} supported")
-        if n < 2:
-            raise self.fail("width", "an arena needs at least 2 sectors")
+        n = self.grid()
         neighbourhood = data.get("neighbourhood", 8)
         if isinstance(neighbourhood, bool) or neighbourhood not in (4, 8):
             raise self.fail("neighbourhood", f"must be 4 or 8, not {neighbourhood!r}")
@@ -232,6 +225,18 @@ class _Loader(Checker):
         if attackers.paths is not None:
             self.check_paths(arena)
         return arena
+
+    def grid(self) -> int:
+        """Read the grid's width and height; its number of sectors."""
+        self.width = self.integer(self.data["width"], "width", minimum=1)
+        self.height = self.integer(self.data["height"], "height", minimum=1)
+        n = self.width * self.height
+        if n > MAX_SECTORS:
+            raise self.fail("width", f"{self.width} x {self.height} = {n} sectors is more than "
+                                     f"the {MAX_SECTORS} supported")
+        if n < 2:
+            raise self.fail("width", "an arena needs at least 2 sectors")
+        return n
 
     def defense_zone(self, obstacle_mask: np.ndarray) -> tuple[np.ndarray, int]:
         table = self.table(self.data["defense_zone"], "defense_zone")
@@ -311,6 +316,23 @@ class _Loader(Checker):
             assert paths is not None
             start = [p[0] for p in paths]
             key = f"{team}.paths"
+        self.check_starts(key, start, count, obstacle_mask, dz_mask)
+        if paths is not None:
+            for i, (s, p) in enumerate(zip(start, paths, strict=True)):
+                if p[0] != s:
+                    raise self.fail(
+                        f"{team}.paths[{i}][0]",
+                        f"path starts at {self.label(p[0])} but the unit starts at {self.label(s)}",
+                    )
+        return TeamSetup(
+            count=count,
+            start=tuple(start),
+            paths=None if paths is None else tuple(tuple(p) for p in paths),
+        )
+
+    def check_starts(self, key: str, start: list[int], count: int, obstacle_mask: np.ndarray,
+                     dz_mask: np.ndarray) -> None:
+        """One start sector per unit, each its own, none an obstacle or in the DZ."""
         if count > len(start):
             raise self.fail(key, f"more units ({count}) than start sectors ({len(start)})")
         if count < len(start):
@@ -328,18 +350,6 @@ class _Loader(Checker):
                 raise self.fail(
                     f"{key}[{i}]", f"start sector {self.label(s)} is inside the defense zone"
                 )
-        if paths is not None:
-            for i, (s, p) in enumerate(zip(start, paths, strict=True)):
-                if p[0] != s:
-                    raise self.fail(
-                        f"{team}.paths[{i}][0]",
-                        f"path starts at {self.label(p[0])} but the unit starts at {self.label(s)}",
-                    )
-        return TeamSetup(
-            count=count,
-            start=tuple(start),
-            paths=None if paths is None else tuple(tuple(p) for p in paths),
-        )
 
     def paths(self, value: Any, count: int) -> list[list[int]]:
         key = "attackers.paths"
