@@ -278,22 +278,9 @@ def play_on(
         at_fault = failure.team.value
 
     return MatchRecord(
-        arena=arena.name,
-        arena_digest=arena.digest,
-        width=arena.width,
-        defender=players.label(Team.DEFENDER),
-        attacker=players.label(Team.ATTACKER),
-        seed=begin.seed,
-        rules=arena.rules.to_dict(),
-        max_steps=begin.max_steps,
-        time_limit=time_limit,
-        status=status,
-        end=end,
-        message=message,
-        at_fault=at_fault,
-        planning_time=times,
-        figures=figures,
-        oracle=players.oracle,
-        versions=dict(versions()),
-        **match.record(),
-    )
+        arena=arena.name, arena_digest=arena.digest, width=arena.width,
+        defender=players.label(Team.DEFENDER), attacker=players.label(Team.ATTACKER),
+        seed=begin.seed, rules=arena.rules.to_dict(), max_steps=begin.max_steps,
+        time_limit=time_limit, status=status, end=end, message=message, at_fault=at_fault,
+        planning_time=times, figures=figures, oracle=players.oracle,
+        versions=dict(versions()), **match.record())
