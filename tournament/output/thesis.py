@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import tomllib
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from importlib.resources import files
 from pathlib import Path
 from typing import Any
@@ -148,14 +148,40 @@ def verdict(exp: Experiment, m: dict[str, Any], results: dict[str, dict[str, Any
     raise ValueError(f"unknown check {check!r}")
 
 
+@dataclass
+class _Played:
+    """Every experiment's run, its measures and its representative match."""
+
+    runs: dict[str, Any] = field(default_factory=dict)
+    results: dict[str, dict[str, Any]] = field(default_factory=dict)
+    picks: dict[str, dict[str, Any] | None] = field(default_factory=dict)
+
+
 def reproduce(store: Store, out: Path, *, seeds: int = 20, jobs: int = 1,
               on_progress: Callable[[str], None] | None = None) -> tuple[Path, Path]:
     """Play every experiment (each a stored run) and write ``out/report.md`` and
     ``out/index.html`` (the name ``tournament report`` writes too), each figure's
     representative match drawn and embedded as an interactive viewer."""
-    results: dict[str, dict[str, Any]] = {}
-    picks: dict[str, dict[str, Any] | None] = {}
-    runs = {}
+    played = _play_experiments(store, seeds, jobs, on_progress)
+    caveat = (f" (Tentative: {seeds} seeds are too few to judge on; run --seeds 20 or more.)"
+              if seeds < FEW_SEEDS else "")
+    doc = Document("The thesis's chapter 5, reproduced")
+    _introduction(doc, seeds)
+    _summary_section(doc, played.results, seeds, caveat)
+    arena = resolve_arena("thesis-300", {})
+    for exp in experiments():
+        _experiment_section(doc, exp, played, arena, out, caveat)
+    _sensitivity_section(doc, sensitivity(store, seeds, jobs, on_progress, played.results),
+                         seeds)
+    sweep_seeds = min(seeds, SWEEP_SEEDS)
+    _sweep_section(doc, cornell_sweep(store, sweep_seeds, jobs, on_progress), out, sweep_seeds)
+    _ours_section(doc)
+    return doc.write(out)
+
+
+def _play_experiments(store: Store, seeds: int, jobs: int,
+                      on_progress: Callable[[str], None] | None) -> _Played:
+    played = _Played()
     for exp in experiments():
         config = TournamentConfig(defenders=(exp.defender,), attackers=(exp.attacker,),
                                   arenas=(exp.arena,), seeds=seeds,
@@ -164,11 +190,14 @@ def reproduce(store: Store, out: Path, *, seeds: int = 20, jobs: int = 1,
         if on_progress:
             on_progress(f"{exp.figure}: {seeds} matches")
         result = run_tournament(store, config, jobs=jobs)
-        runs[exp.id] = result.run
+        played.runs[exp.id] = result.run
         matches = list(store.matches(result.run.id, records=True))
-        results[exp.id] = measure(matches, exp.id)
-        picks[exp.id] = representative(matches)
-    doc = Document("The thesis's chapter 5, reproduced")
+        played.results[exp.id] = measure(matches, exp.id)
+        played.picks[exp.id] = representative(matches)
+    return played
+
+
+def _introduction(doc: Document, seeds: int) -> None:
     doc.paragraph(
         "Each experiment of chapter 5 is one pairing of strategy variants on `thesis-300` "
         f"(20 x 15 sectors, the defense zone at the centre, three defenders next to it, three "
@@ -181,8 +210,10 @@ def reproduce(store: Store, out: Path, *, seeds: int = 20, jobs: int = 1,
         "random neighbour closer to the defense zone or, with probability 0.3, to one at the "
         "same distance, until the path is in the zone. The defenders never see the paths; "
         "they predict with G_alt like the thesis's. Starts on the edge are random too.")
-    caveat = (f" (Tentative: {seeds} seeds are too few to judge on; run --seeds 20 or more.)"
-              if seeds < FEW_SEEDS else "")
+
+
+def _summary_section(doc: Document, results: dict[str, dict[str, Any]], seeds: int,
+                     caveat: str) -> None:
     rows = []
     for exp in experiments():
         m = results[exp.id]
@@ -200,43 +231,39 @@ def reproduce(store: Store, out: Path, *, seeds: int = 20, jobs: int = 1,
            "verdict below is tentative." if caveat else ""))
     doc.table(["figure", "thesis", "the thesis's outcome, share of matches", "infiltrations",
                "interceptions", "measured"], rows)
-    arena = resolve_arena("thesis-300", {})
-    for exp in experiments():
-        m = results[exp.id]
-        doc.heading(f"{exp.figure}: {exp.title}")
-        doc.paragraph(f"Defender `{exp.defender}` against attacker `{exp.attacker}` on "
-                      f"`{exp.arena}`, {m['matches']} matches ({m['normal']} ended normally), "
-                      f"stored as run `{runs[exp.id].name}`.")
-        doc.table(["", "thesis", "measured (mean [95 % CI])"], [
-            ["claim", exp.claim, verdict(exp, m, results) + caveat],
-            ["infiltrations per match", _thesis_number(exp, "infiltrations"),
-             ci_text(m["infiltrations"])],
-            ["interceptions per match", _thesis_number(exp, "interceptions"),
-             ci_text(m["interceptions"])],
-            ["attacker path length (sectors)", "longer with the LZ term" if exp.id == "fig-5.7"
-             else "-", ci_text(m["attacker_path"])],
-            ["mean step of an interception", "earlier with G_combined" if exp.id == "fig-5.4"
-             else "-", ci_text(m["interception_step"])],
-            ["planning time per step", "3 s" if exp.id == "fig-5.3" else "-",
-             f"{1e3 * m['time_mean_s']:.2f} ms mean, {1e3 * m['time_median_s']:.2f} ms median, "
-             f"{1e3 * m['time_max_s']:.1f} ms max"],
-        ])
-        pick = picks[exp.id]
-        if pick is not None:
-            title = (f"{exp.figure}, seed {pick['seed_index']}: {pick['infiltrations']} "
-                     f"infiltrated, {pick['interceptions']} intercepted")
-            path = plots.path_figure(arena, [(title, pick["record"])],
-                                     out / "figures" / f"{exp.id}.png", columns=1)
-            doc.figure(path, f"A representative match of {exp.figure} (blue: defenders, red: "
-                             "attackers, x: interception, star: infiltration)")
-            doc.embed(viewer_block(viewer_data(arena, pick["record"], title=title + (
-                f" (match {pick['id']} of run {runs[exp.id].name})"))),
-                      "", head=viewer_assets())
-    _sensitivity_section(doc, sensitivity(store, seeds, jobs, on_progress, results), seeds)
-    sweep_seeds = min(seeds, SWEEP_SEEDS)
-    _sweep_section(doc, cornell_sweep(store, sweep_seeds, jobs, on_progress), out, sweep_seeds)
-    _ours_section(doc)
-    return doc.write(out)
+
+
+def _experiment_section(doc: Document, exp: Experiment, played: _Played, arena: Any,
+                        out: Path, caveat: str) -> None:
+    m, run = played.results[exp.id], played.runs[exp.id]
+    doc.heading(f"{exp.figure}: {exp.title}")
+    doc.paragraph(f"Defender `{exp.defender}` against attacker `{exp.attacker}` on "
+                  f"`{exp.arena}`, {m['matches']} matches ({m['normal']} ended normally), "
+                  f"stored as run `{run.name}`.")
+    doc.table(["", "thesis", "measured (mean [95 % CI])"], [
+        ["claim", exp.claim, verdict(exp, m, played.results) + caveat],
+        ["infiltrations per match", _thesis_number(exp, "infiltrations"),
+         ci_text(m["infiltrations"])],
+        ["interceptions per match", _thesis_number(exp, "interceptions"),
+         ci_text(m["interceptions"])],
+        ["attacker path length (sectors)", "longer with the LZ term" if exp.id == "fig-5.7"
+         else "-", ci_text(m["attacker_path"])],
+        ["mean step of an interception", "earlier with G_combined" if exp.id == "fig-5.4"
+         else "-", ci_text(m["interception_step"])],
+        ["planning time per step", "3 s" if exp.id == "fig-5.3" else "-",
+         f"{1e3 * m['time_mean_s']:.2f} ms mean, {1e3 * m['time_median_s']:.2f} ms median, "
+         f"{1e3 * m['time_max_s']:.1f} ms max"],
+    ])
+    pick = played.picks[exp.id]
+    if pick is not None:
+        title = (f"{exp.figure}, seed {pick['seed_index']}: {pick['infiltrations']} "
+                 f"infiltrated, {pick['interceptions']} intercepted")
+        path = plots.path_figure(arena, [(title, pick["record"])],
+                                 out / "figures" / f"{exp.id}.png", columns=1)
+        doc.figure(path, f"A representative match of {exp.figure} (blue: defenders, red: "
+                         "attackers, x: interception, star: infiltration)")
+        doc.embed(viewer_block(viewer_data(arena, pick["record"], title=title + (
+            f" (match {pick['id']} of run {run.name})"))), "", head=viewer_assets())
 
 
 def _outcome_text(exp_id: str, m: dict[str, Any]) -> str:
