@@ -17,8 +17,6 @@ from tournament.play.loop import MatchStart, play_on
 from tournament.play.seats import DEFAULT_MEMORY_LIMIT, Recipe, StrategyFailed
 from tournament.play.strategy import Observation, Strategy, observe
 
-__all__ = ["DEFAULT_TIME_LIMIT", "SimpleMatch", "play_match"]
-
 
 class SimpleMatch:
     """One match on the simple engine (``tournament.play.loop.Match``): both teams' orders are
