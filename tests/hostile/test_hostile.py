@@ -12,8 +12,9 @@ import pytest
 
 from tournament.game.record import MatchRecord
 from tournament.game.team import Team
+from tournament.play.loop import strategy_seed
 from tournament.play.sandbox import protections
-from tournament.play.simple import play_match, strategy_seed
+from tournament.play.simple import play_match
 from tournament.plugins import manager as plugins_module
 from tournament.plugins.manager import shared_arena_registry, shared_strategy_registry
 from tournament.runs.config import TournamentConfig
@@ -35,8 +36,7 @@ def hostile(monkeypatch):
         "PYTHONPATH", "")]))
     monkeypatch.syspath_prepend(PACKAGE)
     monkeypatch.setattr(plugins_module, "_pm", None)
-    from tournament.runs import runner
-    monkeypatch.setattr(runner, "_CACHE", {})
+    monkeypatch.setattr(plugins_module, "_ARENAS", {})
     yield
     plugins_module._pm = None
 
