@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from tournament.runs.config import TournamentConfig
-from tournament.runs.league import League, LeagueOptions, Stats, ranking
+from tournament.runs.league import League, LeagueOptions, Stats, Twins, find_twins, ranking
 from tournament.runs.population import builtin_population
 from tournament.runs.runner import run_tournament
 from tournament.runs.store import Store
@@ -27,6 +27,10 @@ from tournament.runs.store import Store
 TOP = 5
 SEEDS = 10
 UNIFORM_REPEATS = 20
+RESOLUTION = 0.01
+"""Infiltrations per match the comparison does not resolve (4 in a strategy's 400 matches;
+the round robin's own 95 % seed-bootstrap interval of its fifth attacker's score is 0.26 to
+0.55)."""
 
 
 def population_config(name: str) -> TournamentConfig:
@@ -40,41 +44,55 @@ def population_config(name: str) -> TournamentConfig:
 
 def reference(store: Store) -> np.ndarray:
     """The full round robin (played once, then reused): per pairing and seed index the
-    infiltrations, (defenders, attackers, seeds)."""
+    infiltrations and the play fingerprint, (defenders, attackers, seeds) each."""
     config = population_config("reference")
     run = run_tournament(store, config, jobs=os.cpu_count() or 1).run
     index_d = {n: i for i, n in enumerate(config.defenders)}
     index_a = {n: i for i, n in enumerate(config.attackers)}
     values = np.full((len(index_d), len(index_a), SEEDS), np.nan)
+    fingerprints = np.zeros(values.shape, dtype=np.int64)
     for m in store.summary_rows(run.id):
-        values[index_d[m["defender"]], index_a[m["attacker"]], m["seed_index"]] = (
-            m["infiltrations"])
+        at = index_d[m["defender"]], index_a[m["attacker"]], m["seed_index"]
+        values[at], fingerprints[at] = m["infiltrations"], m["fingerprint"]
     assert not np.isnan(values).any()
-    return values
+    return values, fingerprints
 
 
-def correct(answer: dict[str, Any], truth: dict[str, Any]) -> dict[str, bool]:
-    """Whether an answer is the round robin's: the same Nash support of each team, and a top
-    5 of each team that is one of the round robin's (ties at the fifth place either way)."""
+def correct(answer: dict[str, Any], truth: dict[str, Any], resolution: float = RESOLUTION
+            ) -> dict[str, bool]:
+    """Whether an answer is the round robin's: the same Nash support of each team (to
+    within ``resolution``, as both were computed), and a top 5 of each team that holds every
+    strategy the round robin puts better than its sixth by more than ``resolution`` and none
+    it puts worse than its fifth by more (with 0: one of the round robin's top 5s, ties at
+    the fifth place either way)."""
     out = {}
     for team in ("defenders", "attackers"):
-        out[f"nash_{team}"] = bool(np.array_equal(answer["nash"][team] > 0,
-                                                  truth["nash"][team] > 0))
+        out[f"nash_{team}"] = bool(np.array_equal(answer["nash"]["support"][team],
+                                                  truth["nash"]["support"][team]))
         scores = truth["scores"][team] * (1 if team == "defenders" else -1)
-        fifth = np.sort(scores)[TOP - 1]
-        out[f"top_{team}"] = bool(all(scores[i] <= fifth + 1e-12 for i in answer["top"][team]))
+        fifth, sixth = np.sort(scores)[TOP - 1:TOP + 1]
+        chosen = np.zeros(len(scores), dtype=bool)
+        chosen[answer["top"][team]] = True
+        sure_in = scores < sixth - resolution - 1e-12
+        sure_out = scores > fifth + resolution + 1e-12
+        out[f"top_{team}"] = bool(chosen[sure_in].all() and not chosen[sure_out].any())
     return out
 
 
-def uniform(values: np.ndarray, budget: int, rng: np.random.Generator) -> dict[str, Any]:
+def uniform(values: np.ndarray, budget: int, rng: np.random.Generator,
+            fingerprints: np.ndarray | None = None) -> dict[str, Any]:
     """The answer of ``budget`` matches drawn uniformly from the round robin's (unplayed
-    pairings predicted alike, by the league's estimate)."""
+    pairings predicted alike, by the league's estimate; with ``fingerprints``, strategies
+    that played alike taken as one, as the league takes them)."""
     n_d, n_a, k = values.shape
     stats = Stats(n_d, n_a, k, 2)
     for flat in rng.choice(values.size, size=budget, replace=False):
         d, a, s = np.unravel_index(flat, values.shape)
-        stats.add(int(d), int(a), int(s), float(values[d, a, s]))
-    return ranking(stats.estimate()[0], TOP, ("nash", "top"))
+        stats.add(int(d), int(a), int(s), float(values[d, a, s]),
+                  None if fingerprints is None else int(fingerprints[d, a, s]))
+    twins = find_twins(stats) if fingerprints is not None else Twins.none(n_d, n_a)
+    mean = stats.pooled(twins).estimate()[0][np.ix_(twins.defenders, twins.attackers)]
+    return ranking(mean, TOP, ("nash", "top"), RESOLUTION)
 
 
 def test_league_recovers_the_round_robin(benchmark, request):
@@ -82,14 +100,17 @@ def test_league_recovers_the_round_robin(benchmark, request):
     as a fraction of the round robin's, beside uniform sampling at the same budget."""
     cache = Path(request.config.cache.mkdir("league"))
     with Store(cache / "reference.sqlite") as store:
-        values = reference(store)
+        values, fingerprints = reference(store)
         full = values.size
-        truth = ranking(values.mean(axis=2), TOP, ("nash", "top"))
-        trace: list[tuple[int, dict[str, bool]]] = []
+        truth = ranking(values.mean(axis=2), TOP, ("nash", "top"), RESOLUTION)
+        strict = ranking(values.mean(axis=2), TOP, ("nash", "top"))
+        trace: list[tuple[int, dict[str, bool], dict[str, bool]]] = []
 
         def on_batch(league: League) -> None:
-            answer = ranking(league.stats.estimate()[0], TOP, ("nash", "top"))
-            trace.append((league.stats.used, correct(answer, truth)))
+            mean = league.estimate()
+            trace.append((league.stats.used,
+                          correct(ranking(mean, TOP, ("nash", "top"), RESOLUTION), truth),
+                          correct(ranking(mean, TOP, ("nash", "top")), strict, 0.0)))
 
         def play() -> Any:
             trace.clear()
@@ -97,37 +118,52 @@ def test_league_recovers_the_round_robin(benchmark, request):
             if previous is not None:
                 store.delete_run(previous.id)
             league = League(store, population_config("league"),
-                            LeagueOptions(batch=400, top=TOP), executor="serial",
-                            on_batch=on_batch)
-            return league.run()
+                            LeagueOptions(batch=400, top=TOP, resolution=RESOLUTION),
+                            executor="serial", on_batch=on_batch)
+            return league, league.run()
 
-        result = benchmark.pedantic(play, rounds=1, iterations=1)
-    final = correct(ranking(result.stats.estimate()[0], TOP, ("nash", "top")), truth)
-    needed = next((used for i, (used, ok) in enumerate(trace)
-                   if all(all(o.values()) for _, o in trace[i:])), None)
-    parts = {key: next((round(used / full, 4) for i, (used, _) in enumerate(trace)
-                        if all(o[key] for _, o in trace[i:])), None) for key in trace[0][1]}
-    at_20 = [ok for used, ok in trace if used <= 0.2 * full]
-    rng = np.random.default_rng(1)
+        league, result = benchmark.pedantic(play, rounds=1, iterations=1)
+    final = correct(ranking(league.estimate(), TOP, ("nash", "top"), RESOLUTION), truth)
+
+    def needed(which: int, key: str | None = None) -> int | None:
+        return next((used for i, (used, *_) in enumerate(trace)
+                     if all(all(t[which].values()) if key is None else t[which][key]
+                            for t in trace[i:])), None)
+
+    at_20 = [t[1] for t in trace if t[0] <= 0.2 * full]
+    twins = league.twins
+    names = {"defenders": league.config.defenders, "attackers": league.config.attackers}
     info = benchmark.extra_info
-    info.update(full=full, stopped=result.stopped, used=result.stats.used,
-                played=result.played, reused=result.reused,
+    info.update(full=full, resolution=RESOLUTION, stopped=result.stopped,
+                used=result.stats.used, played=result.played, reused=result.reused,
                 used_fraction=round(result.stats.used / full, 4), answer_at_stop=final,
-                needed=needed, needed_fraction=None if needed is None else round(
-                    needed / full, 4),
-                needed_fraction_by_part=parts,
+                needed=needed(1), needed_fraction=_fraction(needed(1), full),
+                needed_fraction_by_part={k: _fraction(needed(1, k), full) for k in final},
+                strict_needed_fraction=_fraction(needed(2), full),
+                strict_needed_fraction_by_part={k: _fraction(needed(2, k), full)
+                                                for k in final},
                 league_at_20_percent=at_20[-1] if at_20 else None,
-                support_defenders=int((truth["nash"]["defenders"] > 0).sum()),
-                support_attackers=int((truth["nash"]["attackers"] > 0).sum()))
+                support_defenders=int(truth["nash"]["support"]["defenders"].sum()),
+                support_attackers=int(truth["nash"]["support"]["attackers"].sum()),
+                classes={"defenders": int(twins.defenders.max()) + 1,
+                         "attackers": int(twins.attackers.max()) + 1},
+                twins={team: [[names[team][i] for i in m] for m in twins.members(team)
+                              if len(m) > 1] for team in names})
+    rng = np.random.default_rng(1)
     for label, budget in (("stop", result.stats.used), ("20_percent", int(0.2 * full)),
-                          ("needed", needed)):
+                          ("needed", needed(1))):
         if budget:
-            hits = [correct(uniform(values, budget, rng), truth)
-                    for _ in range(UNIFORM_REPEATS)]
-            info[f"uniform_at_{label}"] = {key: sum(h[key] for h in hits) / len(hits)
-                                           for key in hits[0]}
-    info["trace"] = [(used, sum(ok.values())) for used, ok in trace]
+            for kind, prints in (("uniform", None), ("uniform_with_twins", fingerprints)):
+                hits = [correct(uniform(values, budget, rng, prints), truth)
+                        for _ in range(UNIFORM_REPEATS)]
+                info[f"{kind}_at_{label}"] = {key: sum(h[key] for h in hits) / len(hits)
+                                              for key in hits[0]}
+    info["trace"] = [(used, sum(ok.values())) for used, ok, _ in trace]
     print({k: v for k, v in info.items() if k != "trace"})
+
+
+def _fraction(used: int | None, full: int) -> float | None:
+    return None if used is None else round(used / full, 4)
 
 
 def test_league_memory_is_flat_in_the_matches_stored(benchmark, request):
@@ -149,8 +185,8 @@ def test_league_memory_is_flat_in_the_matches_stored(benchmark, request):
             return run, stats, peak
 
         run, stats, peak = benchmark.pedantic(resume, rounds=1, iterations=1)
-    arrays = sum(a.nbytes for a in (stats.n, stats.s1, stats.played, stats.by_attacker,
-                                    stats.by_defender))
+    arrays = sum(a.nbytes for a in (stats.n, stats.s1, stats.played, stats.value,
+                                    stats.fingerprint, stats.by_attacker, stats.by_defender))
     assert stats.used == run.stored == 16_000
     benchmark.extra_info.update(stored=run.stored, peak_bytes=peak, stats_bytes=arrays,
                                 peak_bytes_per_stored_match=round(peak / run.stored, 1))

@@ -65,6 +65,11 @@ def register(sub: Any) -> None:
     league.add_argument("--weight-tolerance", type=_tolerance, metavar="W",
                         help="nash: settle each equilibrium weight to within W too (default "
                              "0: the support alone)")
+    league.add_argument("--resolution", type=_tolerance, metavar="R",
+                        help="infiltrations per match not told apart: top K, a strategy within "
+                             "R of the K-th is tied with it; nash, one within R of a best "
+                             "response to the equilibrium is in its support (default 0: "
+                             "exactly)")
     league.add_argument("--confidence", type=_confidence,
                         help="share of draws a place must hold in to be settled (default 0.95)")
     league.add_argument("--draws", type=bounded_int(4, 10_000),
@@ -140,7 +145,8 @@ def league_setup(args: argparse.Namespace) -> tuple[Any, Any]:
     config = dataclasses.replace(config, **changes) if changes else config
     for key, value in (("budget", args.budget), ("batch", args.batch), ("top", args.top),
                        ("confidence", args.confidence), ("draws", args.draws),
-                       ("weight_tolerance", args.weight_tolerance)):
+                       ("weight_tolerance", args.weight_tolerance),
+                       ("resolution", args.resolution)):
         if value is not None:
             options[key] = value
     if args.target:
@@ -222,7 +228,12 @@ def print_league(console: Console, data: dict[str, Any]) -> None:
             if "order" in e:
                 rank = (f"[green]{rank}[/green]" if e["order"]["settled"] else
                         f"[yellow]{rank}?[/yellow] ({e['order']['p']:.0%})")
-            row = [rank, escape(e["strategy"]), str(e["matches"]),
+            label = escape(e["strategy"])
+            if e.get("plays_alike"):
+                label += f" [dim](plays as {escape(e['plays_alike'][0])}" + (
+                    f" and {len(e['plays_alike']) - 1} more" if len(e["plays_alike"]) > 1
+                    else "") + ")[/dim]"
+            row = [rank, label, str(e["matches"]),
                    f"{s['mean']:.2f} [{s['low']:.2f}, {s['high']:.2f}]",
                    "{}-{}".format(*e["rank_interval"]),
                    _mark(e["top"]) if "top" in data["targets"] else

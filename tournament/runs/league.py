@@ -67,6 +67,15 @@ RECHECK = 0.05
 """The weight a settled place keeps in the schedule (an open one's is up to 1)."""
 LOOKAHEAD = 16
 """Most matches one pairing gets in a batch."""
+TWIN_PROVISIONAL = 4
+"""Matches two strategies must have played alike (and none otherwise) to be taken as one."""
+TWIN_MATCHES = 12
+"""Matches, on at least ``TWIN_SAMPLES`` samples, that confirm two strategies play alike (the
+league plays them before it stops counting the second)."""
+TWIN_SAMPLES = 3
+PROBES = 8
+"""Opponents every strategy meets first (on sample 0), to find the strategies that play
+alike."""
 ALPHARANK_DRAWS = 8
 """Most draws alpha-rank is solved on per assessment (a solve is dense in profiles)."""
 
@@ -85,6 +94,11 @@ class LeagueOptions:
     weight_tolerance: float = 0.0
     """``nash``: a strategy's place is settled only with its equilibrium weight within this
     of the point estimate's in the share of draws (0: its support membership alone)."""
+    resolution: float = 0.0
+    """Infiltrations per match below which two results are not told apart: ``top``, a
+    strategy within this of the K-th score is tied with it (in or out of the top K are both
+    right); ``nash``, a strategy whose payoff against the other team's equilibrium is within
+    this of the value counts as in the support (0: exactly; see ``best_responses``)."""
     confidence: float = 0.95
     draws: int = 64
     seed: int = 0
@@ -104,6 +118,8 @@ class LeagueOptions:
         if not 0.0 <= self.weight_tolerance < 1.0:
             raise SpecError(f"weight tolerance: must be from 0 to below 1, not "
                             f"{self.weight_tolerance}")
+        if not 0.0 <= self.resolution < 1.0:
+            raise SpecError(f"resolution: must be from 0 to below 1, not {self.resolution}")
         if self.top < 1:
             raise SpecError(f"top: must be at least 1, not {self.top}")
         if self.draws < 4:
@@ -111,8 +127,9 @@ class LeagueOptions:
 
 
 class Stats:
-    """Per pairing: matches measured and the sum of their infiltrations, and which of its
-    ``samples`` ((arena, seed index) pairs) are measured."""
+    """Per pairing: matches measured and the sum of their infiltrations, and per pairing and
+    sample (an (arena, seed index) pair of ``samples``) whether it is measured, its
+    infiltrations and its play fingerprint."""
 
     def __init__(self, n_defenders: int, n_attackers: int, samples: int, top_value: float
                  ) -> None:
@@ -120,6 +137,11 @@ class Stats:
         self.n = np.zeros(shape, dtype=np.int64)
         self.s1 = np.zeros(shape)
         self.played = np.zeros((*shape, samples), dtype=bool)
+        self.value = np.zeros((*shape, samples), dtype=np.float32)
+        self.fingerprint = np.zeros((*shape, samples), dtype=np.int32)
+        """A 32-bit fold of each measured match's play fingerprint (0: not known): two
+        strategies whose matches against the same opponent on the same sample have equal
+        fingerprints played them alike."""
         self.by_attacker = np.zeros((n_attackers, samples))
         """Per attacker and sample, the infiltrations of its measured matches (summed over
         defenders): with ``played``, what shows how hard a seed is for it."""
@@ -128,15 +150,41 @@ class Stats:
         self.top_value = float(top_value)
         """The largest payoff of a match (the most attackers of an arena)."""
 
-    def add(self, d: int, a: int, sample: int, value: float) -> None:
-        """One match's infiltrations (a sample measured twice counts once)."""
+    def add(self, d: int, a: int, sample: int, value: float,
+            fingerprint: int | None = None) -> None:
+        """One match's infiltrations and play fingerprint (a sample measured twice counts
+        once)."""
         if self.played[d, a, sample]:
             return
         self.played[d, a, sample] = True
+        self.value[d, a, sample] = value
+        if fingerprint is not None:
+            self.fingerprint[d, a, sample] = _fold(fingerprint)
         self.n[d, a] += 1
         self.s1[d, a] += value
         self.by_attacker[a, sample] += value
         self.by_defender[d, sample] += value
+
+    def pooled(self, twins: Twins) -> Stats:
+        """The statistics of the game between the twins' classes: a class pairing's sample
+        is measured when any of its members' pairings measured it (they play alike)."""
+        cls_d, cls_a = twins.defenders, twins.attackers
+        out = Stats(int(cls_d.max()) + 1, int(cls_a.max()) + 1, self.samples, self.top_value)
+        if out.n.shape == self.n.shape:
+            for name in ("n", "s1", "played", "value", "fingerprint", "by_attacker",
+                         "by_defender"):
+                setattr(out, name, getattr(self, name).copy())
+            return out
+        d, a, s = np.nonzero(self.played)
+        cd, ca = cls_d[d], cls_a[a]
+        out.played[cd, ca, s] = True
+        out.value[cd, ca, s] = self.value[d, a, s]
+        out.fingerprint[cd, ca, s] = self.fingerprint[d, a, s]
+        out.n = out.played.sum(axis=2)
+        out.s1 = out.value.sum(axis=2, dtype=np.float64)
+        out.by_attacker = out.value.sum(axis=0, dtype=np.float64)
+        out.by_defender = out.value.sum(axis=1, dtype=np.float64)
+        return out
 
     @property
     def used(self) -> int:
@@ -250,19 +298,115 @@ def _additive_prior(mean: np.ndarray, seen: np.ndarray) -> np.ndarray:
     return grand + rows[:, None] + cols[None, :]
 
 
+def _fold(fingerprint: int) -> int:
+    """A signed 64-bit fingerprint folded into a non-zero signed 32-bit one."""
+    folded = ((fingerprint >> 32) ^ fingerprint) & 0xFFFFFFFF
+    folded = folded - (1 << 32) if folded >= 1 << 31 else folded
+    return folded or 1
+
+
+# -- strategies that play alike --------------------------------------------------------------
+
+
+@dataclass
+class Twins:
+    """Strategies that played alike: per team, each strategy's class (numbered in the order
+    of their first members), and per strategy the matches and samples on which it was
+    compared with its class's first member."""
+
+    defenders: np.ndarray
+    attackers: np.ndarray
+    evidence: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    """Per team: for each strategy, the matches it and its class's first member both played
+    against the same opponent on the same sample (all with equal fingerprints), and the
+    samples those cover (0 for a first member)."""
+
+    @classmethod
+    def none(cls, n_defenders: int, n_attackers: int) -> Twins:
+        """Every strategy its own class."""
+        zeros = (np.zeros(n_defenders, dtype=np.int64), np.zeros(n_defenders, dtype=np.int64))
+        return cls(np.arange(n_defenders), np.arange(n_attackers),
+                   {"defenders": zeros, "attackers": (np.zeros(n_attackers, dtype=np.int64),
+                                                      np.zeros(n_attackers, dtype=np.int64))})
+
+    def confirmed(self, team: str) -> np.ndarray:
+        """Per strategy of ``team``: whether its class membership rests on enough matches
+        (``TWIN_MATCHES`` on ``TWIN_SAMPLES`` samples); a first member always."""
+        classes = self.defenders if team == "defenders" else self.attackers
+        first = _first_members(classes)
+        matches, samples = self.evidence[team]
+        alone = np.bincount(classes)[classes] == 1
+        return (np.isin(np.arange(len(classes)), first) | alone
+                | ((matches >= TWIN_MATCHES) & (samples >= TWIN_SAMPLES)))
+
+    def members(self, team: str) -> list[np.ndarray]:
+        """Each class's strategies (indices), in class order."""
+        classes = self.defenders if team == "defenders" else self.attackers
+        order = np.argsort(classes, kind="stable")
+        return np.split(order, np.flatnonzero(np.diff(classes[order])) + 1)
+
+
+def _first_members(classes: np.ndarray) -> np.ndarray:
+    return np.unique(classes, return_index=True)[1]
+
+
+def _play_classes(played: np.ndarray, fingerprint: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Classes of the strategies along the first axis of (strategies, opponents, samples):
+    a strategy joins the first class each of whose members played every match they both
+    played (same opponent, same sample) with the same fingerprint, on at least
+    ``TWIN_PROVISIONAL`` such matches. Returns the classes and each strategy's evidence
+    against its class's first member (matches, samples)."""
+    n, _, samples = played.shape
+    known = (played & (fingerprint != 0)).reshape(n, -1)
+    flat = fingerprint.reshape(n, -1)
+    classes = np.full(n, -1, dtype=np.int64)
+    matches, spans = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
+    groups: list[list[int]] = []
+    for i in range(n):
+        for k, group in enumerate(groups):
+            both = known[group] & known[i]
+            count = both.sum(axis=1)
+            if count.min() < TWIN_PROVISIONAL or (both & (flat[group] != flat[i])).any():
+                continue
+            classes[i] = k
+            group.append(i)
+            matches[i] = count[0]
+            spans[i] = both[0].reshape(-1, samples).any(axis=0).sum()
+            break
+        else:
+            classes[i] = len(groups)
+            groups.append([i])
+    return classes, matches, spans
+
+
+def find_twins(stats: Stats) -> Twins:
+    """The classes of strategies that played alike on every match measured of both."""
+    cls_d, m_d, s_d = _play_classes(stats.played, stats.fingerprint)
+    cls_a, m_a, s_a = _play_classes(stats.played.transpose(1, 0, 2),
+                                    stats.fingerprint.transpose(1, 0, 2))
+    return Twins(cls_d, cls_a, {"defenders": (m_d, s_d), "attackers": (m_a, s_a)})
+
+
 # -- what the ranking is ---------------------------------------------------------------------
 
 
-def ranking(payoff: np.ndarray, top: int, targets: Sequence[str] = TARGETS) -> dict[str, Any]:
-    """The answer a payoff matrix (defenders x attackers, mean infiltrations) gives: the
-    Nash support of each team (indices), each team's top ``top`` of the leaderboard, and
-    (if asked) of alpha-rank. Ties go to the strategy listed first."""
-    from tournament.runs.metagame import alpha_rank, nash
+def ranking(payoff: np.ndarray, top: int, targets: Sequence[str] = TARGETS,
+            resolution: float = 0.0) -> dict[str, Any]:
+    """The answer a payoff matrix (defenders x attackers, mean infiltrations) gives: each
+    team's Nash mixture and the strategies in the support of some equilibrium (to within
+    ``resolution``: ``best_responses``), each team's top ``top`` of the leaderboard (a tie
+    at the ``top``-th place in whole), and (if asked) of alpha-rank."""
+    from tournament.runs.metagame import alpha_rank, best_responses, largest_equilibrium, nash
 
     out: dict[str, Any] = {}
     if "nash" in targets:
         value, x, y = nash(payoff)
-        out["nash"] = {"value": value, "defenders": x, "attackers": y}
+        in_d, in_a = best_responses(payoff, resolution, value)
+        largest = largest_equilibrium(payoff, value)
+        out["nash"] = {"value": value, "defenders": x, "attackers": y,
+                       "support": {"defenders": in_d, "attackers": in_a},
+                       "largest": {"defenders": largest[0], "attackers": largest[1]}}
     scores_d, scores_a = payoff.mean(axis=1), payoff.mean(axis=0)
     out["scores"] = {"defenders": scores_d, "attackers": scores_a}
     out["top"] = {"defenders": _top(scores_d, top), "attackers": _top(-scores_a, top)}
@@ -274,8 +418,18 @@ def ranking(payoff: np.ndarray, top: int, targets: Sequence[str] = TARGETS) -> d
 
 
 def _top(score: np.ndarray, top: int) -> list[int]:
-    """Indices of the ``top`` lowest scores (ties to the lower index)."""
-    return np.argsort(score, kind="stable")[:top].tolist()
+    """Indices of the strategies fewer than ``top`` of which score lower, best first (a tie
+    at the ``top``-th place is in whole: the top may hold more than ``top``)."""
+    order = np.argsort(score, kind="stable")
+    return order[_tied_ranks(score[None, order])[0] < top].tolist()
+
+
+def _tied_ranks(scores: np.ndarray) -> np.ndarray:
+    """Per row of ``scores`` (draws x strategies), each strategy's rank with ties shared:
+    how many strategies score lower (0 best)."""
+    ordered = np.sort(scores, axis=1)
+    return np.stack([np.searchsorted(o, row, side="left") for o, row in zip(ordered, scores,
+                                                                             strict=True)])
 
 
 def _ranks(scores: np.ndarray) -> np.ndarray:
@@ -312,35 +466,49 @@ def _interval(samples: np.ndarray, confidence: float) -> tuple[np.ndarray, np.nd
     return low, high
 
 
-def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator) -> Assessment:
+def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator,
+           twins: Twins | None = None) -> Assessment:
     """Judge every strategy's place on ``options.draws`` payoff matrices drawn from what is
-    measured."""
-    from tournament.runs.metagame import alpha_rank, nash
+    measured (with ``twins``, drawn for their classes: strategies that play alike are one,
+    and tie)."""
+    from tournament.runs.metagame import alpha_rank, best_responses, nash
 
-    mean, _ = stats.estimate()
-    point = ranking(mean, options.top, options.targets)
-    draws = stats.draw(rng, options.draws)
+    if twins is None:
+        twins = Twins.none(*stats.n.shape)
+    pooled = stats.pooled(twins)
+    cls_d, cls_a = twins.defenders, twins.attackers
+    mean = pooled.estimate()[0][np.ix_(cls_d, cls_a)]
+    point = ranking(mean, options.top, options.targets, options.resolution)
+    draws = pooled.draw(rng, options.draws)[:, cls_d][:, :, cls_a]
     c = options.confidence
     result = Assessment(point)
     teams: dict[str, dict[str, Any]] = {"defenders": {}, "attackers": {}}
     agree = {t: np.ones(options.draws, dtype=bool) for t in options.targets}
     scores = {"defenders": draws.mean(axis=2), "attackers": -draws.mean(axis=1)}
     for team, score in scores.items():
-        ranks = _ranks(score)
+        ranks = _tied_ranks(score)
         low, high = _interval(ranks, c)
         s_low, s_high = _interval(np.abs(score), c)
         in_top = ranks < options.top
-        at_rank = ranks == _ranks(point["scores"][team][None, :]
-                                  * (1 if team == "defenders" else -1))
+        at_rank = ranks == _tied_ranks(point["scores"][team][None, :]
+                                       * (1 if team == "defenders" else -1))
+        # within the resolution of the K-th score: tied with it, in or out
+        sure_in, sure_out = _boundary(score, options.top, options.resolution)
+        band = ~sure_in & ~sure_out
         teams[team].update(rank_low=low, rank_high=high, score_low=s_low, score_high=s_high,
-                           p_top=in_top.mean(axis=0), p_rank=at_rank.mean(axis=0))
+                           p_top=in_top.mean(axis=0), p_rank=at_rank.mean(axis=0),
+                           p_tied=band.mean(axis=0), p_top_in=(sure_in | band).mean(axis=0),
+                           p_top_out=(sure_out | band).mean(axis=0))
         if "top" in agree:
-            agree["top"] &= (in_top == _members(point["top"][team], score.shape[1])).all(axis=1)
+            member = _members(point["top"][team], score.shape[1])
+            agree["top"] &= ~((sure_in & ~member) | (sure_out & member)).any(axis=1)
         if "order" in agree:
             agree["order"] &= at_rank.all(axis=1)
     if "nash" in options.targets:
         solved = [nash(m) for m in draws]
         values = np.array([s[0] for s in solved])
+        supports = [best_responses(m, options.resolution, v)
+                    for m, v in zip(draws, values, strict=True)]
         lo, hi = _interval(values, c)
         result.value = {"mean": float(point["nash"]["value"]), "low": float(lo),
                         "high": float(hi)}
@@ -348,10 +516,13 @@ def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator) -> As
             weights = np.array([s[1 + i] for s in solved])
             low, high = _interval(weights, c)
             near = np.abs(weights - point["nash"][team]) <= options.weight_tolerance
+            support = np.array([s[i] for s in supports])
+            if MARGIN_SETTLEMENT:
+                support = _near_best(draws, point, team, options.resolution)
             teams[team].update(weight_low=low, weight_high=high,
                                weight_mean=weights.mean(axis=0),
-                               p_support=(weights > 0).mean(axis=0), p_weight=near.mean(axis=0))
-            agree["nash"] &= ((weights > 0) == (point["nash"][team] > 0)).all(axis=1)
+                               p_support=support.mean(axis=0), p_weight=near.mean(axis=0))
+            agree["nash"] &= (support == point["nash"]["support"][team]).all(axis=1)
             if options.weight_tolerance:
                 agree["nash"] &= near.all(axis=1)
     if "alpharank" in options.targets:
@@ -369,6 +540,8 @@ def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator) -> As
                   if t in keys]
         team["settled"] = {t: (team[keys[t]] >= c) | (team[keys[t]] <= 1 - c)
                            for t in options.targets if t in keys}
+        if "top" in options.targets:  # in or tied, or out or tied, in the share of draws
+            team["settled"]["top"] = (team["p_top_in"] >= c) | (team["p_top_out"] >= c)
         if "order" in options.targets:  # a rank is settled only by holding it
             spread.append(1 - team["p_rank"])
             team["settled"]["order"] = team["p_rank"] >= c
@@ -384,31 +557,74 @@ def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator) -> As
     return result
 
 
+MARGIN_SETTLEMENT = True
+
+
+def _near_best(draws: np.ndarray, point: dict[str, Any], team: str, resolution: float
+               ) -> np.ndarray:
+    """Per draw and strategy of ``team``: whether, in that draw's payoffs, the strategy does
+    within ``resolution`` as well against the point estimate's largest-support equilibrium
+    of the other team as that equilibrium's own mixture does (a drawn game's own equilibrium
+    is not used: its noise would make a strategy tight in the point estimate look out)."""
+    x, y = point["nash"]["largest"]["defenders"], point["nash"]["largest"]["attackers"]
+    value = np.einsum("d,nda,a->n", x, draws, y)[:, None]
+    if team == "defenders":
+        return np.einsum("nda,a->nd", draws, y) <= value + resolution + 2e-8
+    return np.einsum("d,nda->na", x, draws) >= value - resolution - 2e-8
+
+
+def _boundary(score: np.ndarray, top: int, resolution: float) -> tuple[np.ndarray, ...]:
+    """Per row of ``score`` (draws x strategies, lower better): the strategies surely in
+    the top ``top`` (better than the first one out by more than ``resolution``) and those
+    surely out (worse than the last one in by more); the others are tied at its boundary."""
+    ordered = np.sort(score, axis=1)
+    if top >= score.shape[1]:
+        return np.ones(score.shape, dtype=bool), np.zeros(score.shape, dtype=bool)
+    last_in, first_out = ordered[:, top - 1:top], ordered[:, top:top + 1]
+    return (score < first_out - resolution - 1e-12, score > last_in + resolution + 1e-12)
+
+
 def _members(indices: list[int], size: int) -> np.ndarray:
     out = np.zeros(size, dtype=bool)
     out[indices] = True
     return out
 
 
+def _by_class(values: np.ndarray, classes: np.ndarray, how: str) -> np.ndarray:
+    """Per class, the largest (``max``) or the sum (``sum``) of its members' ``values``."""
+    out = np.zeros(int(classes.max()) + 1)
+    (np.maximum if how == "max" else np.add).at(out, classes, values)
+    return out
+
+
 def schedule(stats: Stats, assessment: Assessment, options: LeagueOptions,
-             size: int) -> list[tuple[int, int, int]]:
+             size: int, twins: Twins | None = None) -> list[tuple[int, int, int]]:
     """The next ``size`` matches (defender, attacker, sample): each pairing's uncertainty
     weighed by how much its strategies' open places depend on it, times how much more
-    matches would narrow it."""
+    matches would narrow it. With ``twins``, ``stats`` are their classes' (``pooled``), the
+    assessment their strategies', and the matches are of the classes' first members."""
+    if twins is None:
+        twins = Twins.none(*stats.n.shape)
+    cls_d, cls_a = twins.defenders, twins.attackers
     n_d, n_a = stats.n.shape
+    size_d, size_a = np.bincount(cls_d), np.bincount(cls_a)
     teams = assessment.teams
     # a settled place keeps a little weight: a model's confident mistake is found in time
-    open_d, open_a = (np.maximum(teams[t]["open"], RECHECK) for t in ("defenders", "attackers"))
+    open_d, open_a = (np.maximum(_by_class(teams[t]["open"], c, "max"), RECHECK)
+                      for t, c in (("defenders", cls_d), ("attackers", cls_a)))
     weight = np.zeros((n_d, n_a))
     if "nash" in options.targets:
-        x, y = teams["defenders"]["weight_mean"], teams["attackers"]["weight_mean"]
+        x, y = (_by_class(teams[t]["weight_mean"], c, "sum")
+                for t, c in (("defenders", cls_d), ("attackers", cls_a)))
         overall = (open_d.mean() + open_a.mean()) / 2
         weight += (y[None, :] * open_d[:, None] + x[:, None] * open_a[None, :]
                    + x[:, None] * y[None, :] * overall)
     if "top" in options.targets or "order" in options.targets:
-        weight += open_d[:, None] / n_a + open_a[None, :] / n_d
+        weight += (open_d[:, None] * size_a[None, :] / len(cls_a)
+                   + open_a[None, :] * size_d[:, None] / len(cls_d))
     if "alpharank" in options.targets:
-        md, ma = teams["defenders"]["mass_mean"], teams["attackers"]["mass_mean"]
+        md, ma = (_by_class(teams[t]["mass_mean"], c, "sum")
+                  for t, c in (("defenders", cls_d), ("attackers", cls_a)))
         weight += ma[None, :] * open_d[:, None] + md[:, None] * open_a[None, :]
     extra = np.arange(0, min(LOOKAHEAD, stats.samples) + 1)
     se = stats.se_after(extra)
@@ -422,9 +638,47 @@ def schedule(stats: Stats, assessment: Assessment, options: LeagueOptions,
         flat = np.where(room.ravel(), -np.repeat(stats.n.ravel(), room.shape[-1]), -np.inf)
     chosen = np.argpartition(-flat, take - 1)[:take] if take else np.zeros(0, dtype=int)
     counts = np.bincount(chosen // room.shape[-1], minlength=n_d * n_a).reshape(n_d, n_a)
+    first_d, first_a = _first_members(cls_d), _first_members(cls_a)
     picks = []
     for d, a in zip(*np.nonzero(counts), strict=True):
-        picks.extend((int(d), int(a), s) for s in stats.next_samples(d, a, int(counts[d, a])))
+        picks.extend((int(first_d[d]), int(first_a[a]), s)
+                     for s in stats.next_samples(d, a, int(counts[d, a])))
+    return picks
+
+
+def first_picks(stats: Stats, twins: Twins, probes: tuple[np.ndarray, np.ndarray],
+                size: int) -> list[tuple[int, int, int]]:
+    """The matches played before any assessment, in stages (a stage waits for the one
+    before): every strategy against the probe opponents on sample 0 (``probes``: defenders,
+    attackers); the strategies that played alike so far against the first half of the
+    probes on the next samples, until ``TWIN_MATCHES`` matches on ``TWIN_SAMPLES`` samples
+    confirm them; then every class pairing once, by the classes' first members."""
+    n_d, n_a = stats.n.shape
+    probe_d, probe_a = probes
+    cells = [(d, a, 0) for d in range(n_d) for a in probe_a]
+    cells += [(d, a, 0) for d in probe_d for a in range(n_a) if a not in probe_a]
+    picks = [c for c in cells if not stats.played[c]]
+    if picks:
+        return picks[:size]
+    verify = TWIN_SAMPLES - 1
+    for team, probe in (("defenders", probe_a), ("attackers", probe_d)):
+        settled = twins.confirmed(team)
+        for members in twins.members(team):
+            if len(members) < 2 or settled[members].all():
+                continue
+            for s in range(1, min(verify, stats.samples - 1) + 1):
+                for opponent in probe[:max(1, len(probe) // 2)]:
+                    picks += [(int(m), int(opponent), s) if team == "defenders" else
+                              (int(opponent), int(m), s) for m in members]
+    picks = list(dict.fromkeys(c for c in picks if not stats.played[c]))
+    if picks:
+        return picks[:size]
+    pooled = stats.pooled(twins)
+    first_d, first_a = _first_members(twins.defenders), _first_members(twins.attackers)
+    for cd, ca in zip(*np.nonzero(pooled.n == 0), strict=True):
+        picks.append((int(first_d[cd]), int(first_a[ca]), pooled.next_samples(cd, ca, 1)[0]))
+        if len(picks) >= size:
+            break
     return picks
 
 
@@ -465,6 +719,7 @@ class League:
         self.executor, self.jobs, self.dask = executor, jobs, dask
         self.on_batch, self.on_match, self.on_start = on_batch, on_match, on_start
         self.counts = {"played": 0, "reused": 0, "errors": 0, "batches": 0}
+        self.twins = Twins.none(len(config.defenders), len(config.attackers))
 
     # the design: sample s of a pairing is arena s % arenas at seed index s // arenas
     def _key(self, d: int, a: int, sample: int) -> tuple[str, str, str, int]:
@@ -487,7 +742,7 @@ class League:
         for m in self.store.summary_rows(run.id):  # streamed: memory flat in the rows
             stats.add(index_d[m["defender"]], index_a[m["attacker"]],
                       m["seed_index"] * len(config.arenas) + index_r[m["arena"]],
-                      m["infiltrations"])
+                      m["infiltrations"], m["fingerprint"])
         return run, stats
 
     def run(self) -> LeagueResult:
@@ -500,6 +755,8 @@ class League:
         self.identities = config_identities(self.config)
         stats, options = self.stats, self.options
         rng = np.random.default_rng(options.seed)
+        n_d, n_a = stats.n.shape
+        probes = (np.sort(rng.permutation(n_d)[:PROBES]), np.sort(rng.permutation(n_a)[:PROBES]))
         full = int(stats.played.size)
         budget = min(options.budget or full, full)
         if self.on_start is not None:
@@ -510,8 +767,10 @@ class League:
             if self.dask == "local":
                 cluster, address = _local_cluster(self.jobs)
             while True:
-                first_pass = not (stats.n > 0).all()
-                self.assessment = None if first_pass else assess(stats, options, rng)
+                self.twins = find_twins(stats)
+                size = min(options.batch, budget - stats.used)
+                picks = first_picks(stats, self.twins, probes, size) if size > 0 else []
+                self.assessment = None if picks else assess(stats, options, rng, self.twins)
                 if stats.used >= full:
                     stopped = "complete"
                     break
@@ -521,15 +780,9 @@ class League:
                 if stats.used >= budget:
                     stopped = "budget"
                     break
-                size = min(options.batch, budget - stats.used)
-                if first_pass:
-                    cells = np.flatnonzero(stats.n.ravel() == 0)
-                    cells = rng.permutation(cells)[:size]
-                    picks = [(int(c) // stats.n.shape[1], int(c) % stats.n.shape[1], 0)
-                             for c in cells]
-                    picks = [(d, a, stats.next_samples(d, a, 1)[0]) for d, a, _ in picks]
-                else:
-                    picks = schedule(stats, self.assessment, options, size)
+                if not picks:
+                    picks = schedule(stats.pooled(self.twins), self.assessment, options,
+                                     size, self.twins)
                 self._measure(picks, address)
                 self.counts["batches"] += 1
                 if self.on_batch is not None:
@@ -539,7 +792,7 @@ class League:
             if cluster is not None:
                 cluster.close()
         if self.assessment is None:
-            self.assessment = assess(stats, options, rng)
+            self.assessment = assess(stats, options, rng, self.twins)
         if stats.used >= full:
             self.store.finish_run(self.run_row.id)
         return LeagueResult(self.store.run(self.run_row.id), stats, self.assessment,
@@ -547,9 +800,16 @@ class League:
                             self.counts["errors"], stopped, time.perf_counter() - t0,
                             self.counts["batches"])
 
+    def estimate(self) -> np.ndarray:
+        """The payoff matrix (defenders x attackers) the league's measurements predict for
+        the round robin, strategies that play alike taken as one."""
+        twins = find_twins(self.stats)
+        return self.stats.pooled(twins).estimate()[0][np.ix_(twins.defenders, twins.attackers)]
+
     def _measure(self, picks: list[tuple[int, int, int]], address: str | None) -> None:
         """Measure the chosen matches: reuse those stored under the same identity, play the
         others on the executor, each stored as it finishes."""
+        from tournament.runs.match_table import play_fingerprint
         from tournament.runs.runner import (
             default_match_timeout,
             identified_task,
@@ -566,9 +826,9 @@ class League:
                   if t["identity"] in stored]
         if copies:
             self.counts["reused"] += store.reuse_matches(run_id, copies)
-            values = store.match_infiltrations(source for source, _ in copies)
+            scores = store.match_scores(source for source, _ in copies)
             for source, key in copies:
-                stats.add(*where[key], values[source])
+                stats.add(*where[key], *scores[source])
         if (left := [t for t in tasks if t["identity"] not in stored]):
 
             def claimed():
@@ -581,7 +841,8 @@ class League:
             def done(task: dict[str, Any], row: dict[str, Any]) -> None:
                 store.add_match(run_id, {**row, "identity": task["identity"]})
                 key = (task["arena"], task["defender"], task["attacker"], task["seed_index"])
-                stats.add(*where[key], row["infiltrations"])
+                stats.add(*where[key], row["infiltrations"],
+                          row["fingerprint"] if "fingerprint" in row else play_fingerprint(row))
                 self.counts["played"] += 1
                 self.counts["errors"] += row["status"] != "normal"
                 if self.on_match is not None:
@@ -628,17 +889,26 @@ def report(league: League, result: LeagueResult) -> dict[str, Any]:
         "batches": result.batches,
         "wall_s": result.wall_s, "confidence": options.confidence, "draws": options.draws,
         "targets": list(options.targets), "top": options.top, "value": a.value,
+        "resolution": options.resolution,
     }
     names = {"defenders": league.config.defenders, "attackers": league.config.attackers}
     matches = {"defenders": stats.n.sum(axis=1), "attackers": stats.n.sum(axis=0)}
+    twins = league.twins
     for team, labels in names.items():
         t, point = a.teams[team], a.point
-        rank = np.argsort(np.argsort(point["scores"][team] * (1 if team == "defenders" else -1),
-                                     kind="stable"), kind="stable")
+        # ties share their rank: strategies that play alike, or measured alike in full
+        rank = _tied_ranks(point["scores"][team][None, :]
+                           * (1 if team == "defenders" else -1))[0]
+        classes = twins.defenders if team == "defenders" else twins.attackers
+        evidence, confirmed = twins.evidence[team], twins.confirmed(team)
         entries = []
         for i, label in enumerate(labels):
+            alike = [labels[j] for j in np.flatnonzero(classes == classes[i]) if j != i]
             entry: dict[str, Any] = {
                 "strategy": label, "matches": int(matches[team][i]),
+                "plays_alike": alike,
+                "alike_evidence": {"matches": int(evidence[0][i]), "samples": int(evidence[1][i]),
+                                   "confirmed": bool(confirmed[i])} if alike else None,
                 "score": {"mean": float(point["scores"][team][i]),
                           "low": float(t["score_low"][i]), "high": float(t["score_high"][i])},
                 "rank": int(rank[i]) + 1,
@@ -655,7 +925,7 @@ def report(league: League, result: LeagueResult) -> dict[str, Any]:
                 entry["nash"] = {"weight": float(point["nash"][team][i]),
                                  "low": float(t["weight_low"][i]),
                                  "high": float(t["weight_high"][i]),
-                                 "in": bool(point["nash"][team][i] > 0),
+                                 "in": bool(point["nash"]["support"][team][i]),
                                  "p": float(t["p_support"][i]),
                                  "settled": bool(t["settled"]["nash"][i])}
             if "alpharank" in options.targets:

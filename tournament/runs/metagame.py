@@ -78,7 +78,8 @@ def _dense_pattern(rows: int, cols: int) -> Any:
 
 
 def _glop(objective: np.ndarray, matrix: np.ndarray, row_lb: np.ndarray, row_ub: np.ndarray,
-          var_lb: np.ndarray, var_ub: np.ndarray) -> np.ndarray:
+          var_lb: np.ndarray, var_ub: np.ndarray, parameters: str = GLOP_PARAMETERS
+          ) -> np.ndarray:
     """Minimise ``objective @ z`` subject to ``row_lb <= matrix @ z <= row_ub`` (``matrix``
     dense and small) and the variable bounds, with GLOP; returns z."""
     from ortools.linear_solver.python import model_builder_helper as mbh
@@ -89,7 +90,7 @@ def _glop(objective: np.ndarray, matrix: np.ndarray, row_lb: np.ndarray, row_ub:
     model.fill_model_from_sparse_data(  # OR-Tools' stubs misname the array type
         var_lb, var_ub, objective, row_lb, row_ub, sparse)  # type: ignore[arg-type]
     solver = mbh.ModelSolverHelper("glop")
-    solver.set_solver_specific_parameters(GLOP_PARAMETERS)
+    solver.set_solver_specific_parameters(parameters)
     solver.solve(model)
     if solver.status() != mbh.SolveStatus.OPTIMAL:
         raise ArithmeticError(f"GLOP returned {solver.status().name} on a matrix game")
@@ -169,6 +170,81 @@ def nash(payoff: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
     the smallest largest weight."""
     payoff = np.asarray(payoff, dtype=np.float64)
     return _nash(payoff, _groups(payoff), _groups(payoff.T))
+
+
+def nash_support(payoff: np.ndarray, value: float | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Each team's strategies that have weight in some Nash equilibrium of the zero-sum game
+    ``payoff`` (defenders x attackers, as ``nash``): the union of the supports of all its
+    equilibria, which is unique where a single mixture's support is not (a degenerate game
+    has a face of equilibria, and which vertex a solver returns depends on the order of the
+    strategies). Two GLOP LPs: of the cone of optimal mixtures, each strategy's weight,
+    capped at 1, summed and maximised."""
+    payoff = np.asarray(payoff, dtype=np.float64)
+    if value is None:
+        value = nash(payoff)[0]
+    slack = _SLACK * max(1.0, float(np.abs(payoff).max()))
+    # the defender: u >= 0 with payoff.T @ u <= (value + slack) * sum(u); z <= min(u, 1)
+    defenders = _cone_support(payoff.T - (value + slack))[0]
+    # the attacker: w >= 0 with payoff @ w >= (value - slack) * sum(w)
+    attackers = _cone_support((value - slack) - payoff)[0]
+    return defenders, attackers
+
+
+def largest_equilibrium(payoff: np.ndarray, value: float | None = None
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """An equilibrium mixture of each team whose support is ``nash_support``'s (all of it)."""
+    payoff = np.asarray(payoff, dtype=np.float64)
+    if value is None:
+        value = nash(payoff)[0]
+    slack = _SLACK * max(1.0, float(np.abs(payoff).max()))
+    return (_cone_support(payoff.T - (value + slack))[1],
+            _cone_support((value - slack) - payoff)[1])
+
+
+def best_responses(payoff: np.ndarray, resolution: float, value: float | None = None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Each team's strategies whose payoff against the other team's equilibrium mixture of
+    the largest support (``nash_support``'s) is within ``resolution`` of the game's value:
+    with 0, the union of the equilibria's supports (strict complementarity); above 0, the
+    strategies that miss being in it by less than ``resolution``."""
+    payoff = np.asarray(payoff, dtype=np.float64)
+    if value is None:
+        value = nash(payoff)[0]
+    slack = _SLACK * max(1.0, float(np.abs(payoff).max()))
+    _, x = _cone_support(payoff.T - (value + slack))
+    _, y = _cone_support((value - slack) - payoff)
+    near = resolution + _TIGHT * slack
+    return payoff @ y <= value + near, x @ payoff >= value - near
+
+
+_TIGHT = 10.0
+"""Slacks within which a payoff counts as the value's (a best response)."""
+CONE_PARAMETERS = "use_preprocessing: true"
+"""GLOP's own defaults for ``_cone_support``'s LP (with the tightened tolerances of
+``GLOP_PARAMETERS`` its scaled variables make it cycle)."""
+_CONE_SCALE = 1e4
+"""Most weight one strategy takes in ``_cone_support``'s scaled mixtures (a strategy in the
+support with less than 1 / this of weight in every equilibrium is missed)."""
+
+
+def _cone_support(constraints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Of u >= 0 with ``constraints @ u <= 0``: which u_i can be positive (z_i <= u_i,
+    z_i <= 1, sum z maximised), and that u scaled to sum 1 (positive on all of them)."""
+    rows, n = constraints.shape
+    inf = np.inf
+    matrix = np.zeros((rows + n, 2 * n))
+    matrix[:rows, :n] = constraints
+    matrix[rows:, :n] = -np.eye(n)
+    matrix[rows:, n:] = np.eye(n)
+    objective = np.concatenate([np.zeros(n), -np.ones(n)])
+    var_lb = np.zeros(2 * n)
+    var_ub = np.concatenate([np.full(n, _CONE_SCALE), np.ones(n)])
+    z = _glop(objective, matrix, np.full(rows + n, -inf), np.zeros(rows + n), var_lb, var_ub,
+              CONE_PARAMETERS)
+    u = z[:n] / max(z[:n].sum(), 1e-300)
+    u = np.where(u < _WEIGHT_FLOOR, 0.0, u)
+    return z[n:] > 0.5, u / max(u.sum(), 1e-300)
 
 
 def alpha_rank(payoff: np.ndarray, *, alpha: float = ALPHA,

@@ -70,14 +70,15 @@ def builtin_population(defenders: int, attackers: int) -> tuple[list[str], list[
     return pools[0][:defenders], pools[1][:attackers]
 
 
-_LEAGUE_KEYS = {"budget", "batch", "target", "top", "confidence", "draws", "weight_tolerance"}
+_LEAGUE_KEYS = {"budget", "batch", "target", "top", "confidence", "draws", "weight_tolerance",
+                "resolution"}
 
 
 def load_league(path: str | Path) -> tuple[TournamentConfig, dict[str, Any]]:
     """A league file: a tournament file (``tournament.runs.config``) whose ``defenders`` and
     ``attackers`` entries may also be grids (``{strategy = "drone", grid = {speed = [0.5,
     1.0]}}``), and a ``[league]`` table of options (budget, batch, target, top, confidence,
-    draws, weight_tolerance); the configuration and the options it sets."""
+    draws, weight_tolerance, resolution); the configuration and the options it sets."""
     path = Path(path)
     data = dict(load_toml(path, "league"))
     source = str(path)
@@ -143,6 +144,13 @@ def league_options(values: dict[str, Any], source: str) -> dict[str, Any]:
             raise SpecError(f"{source}: league.confidence: must be above 0.5 and below 1, not "
                             f"{value!r}")
         out["confidence"] = float(value)
+    if "resolution" in values:
+        value = values["resolution"]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                0 <= value < 1):
+            raise SpecError(f"{source}: league.resolution: must be from 0 to below 1, not "
+                            f"{value!r}")
+        out["resolution"] = float(value)
     if "weight_tolerance" in values:
         value = values["weight_tolerance"]
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not (

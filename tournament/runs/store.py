@@ -711,6 +711,19 @@ class Store:
                 f"({', '.join('?' * len(batch))})", batch))
         return out
 
+    def match_scores(self, ids: Iterable[int]) -> dict[int, tuple[int, int | None]]:
+        """The infiltrations (as ``match_infiltrations`` scores them) and play fingerprint
+        (None when not stored) of stored matches, by id."""
+        out: dict[int, tuple[int, int | None]] = {}
+        wanted = list(ids)
+        for start in range(0, len(wanted), 500):
+            batch = wanted[start:start + 500]
+            out.update((i, (v, f)) for i, v, f in self.db.execute(
+                f"SELECT id, infiltrations + CASE WHEN at_fault = 'defender' THEN active "
+                f"ELSE 0 END, fingerprint FROM matches WHERE id IN "
+                f"({', '.join('?' * len(batch))})", batch))
+        return out
+
     def integrity(self) -> str:
         """SQLite's own integrity check ("ok" when the file is sound)."""
         return self.db.execute("PRAGMA integrity_check").fetchone()[0]

@@ -11,7 +11,17 @@ import pytest
 from tournament.cli import main
 from tournament.errors import SpecError
 from tournament.runs.config import TournamentConfig
-from tournament.runs.league import Assessment, League, LeagueOptions, Stats, ranking, schedule
+from tournament.runs.league import (
+    Assessment,
+    League,
+    LeagueOptions,
+    Stats,
+    assess,
+    find_twins,
+    ranking,
+    report,
+    schedule,
+)
 from tournament.runs.runner import run_tournament
 from tournament.runs.store import Store
 
@@ -62,6 +72,7 @@ def test_the_answer_of_a_payoff_matrix():
     payoff = np.array([[0.0, 2.0], [2.0, 0.0], [2.0, 2.0]])  # matching pennies and a loser
     answer = ranking(payoff, 2, ("nash", "top"))
     assert list(answer["nash"]["defenders"] > 0) == [True, True, False]
+    assert list(answer["nash"]["support"]["defenders"]) == [True, True, False]
     assert answer["top"]["defenders"] == [0, 1] and answer["top"]["attackers"] == [0, 1]
 
 
@@ -83,29 +94,68 @@ def test_a_league_plays_stored_matches_reuses_them_and_keeps_its_budget(tmp_path
         assert store.match_record(rows[0]["id"])["defender"] == rows[0]["defender"]
 
 
-def test_a_league_that_cannot_settle_plays_the_round_robin_and_knows_it_exactly(tmp_path):
-    # The two defenders play alike: which is first is a coin toss until every match is in.
-    config = TournamentConfig(defenders=("assign", "assign:memory=4"),
+def test_strategies_that_play_alike_are_one_and_tie(tmp_path):
+    # assign and assign:memory=4 play every match alike on small: the league finds it from
+    # their fingerprints, pools their matches and reports them tied, not ranked.
+    config = TournamentConfig(defenders=("assign", "assign:memory=4", "stay"),
                               attackers=("drone", "scripted"), arenas=("small",), seeds=3,
                               name="whole")
     options = LeagueOptions(batch=4, top=1, targets=("top",), draws=16)
     with Store(tmp_path / "w.sqlite") as store:
-        result = League(store, config, options, executor="serial").run()
-        assert (result.stopped, result.stats.used, result.played) == ("complete", 12, 12)
+        league = League(store, config, options, executor="serial")
+        result = league.run()
+        assert result.stopped in ("settled", "complete")
+        assert league.twins.defenders[0] == league.twins.defenders[1] != league.twins.defenders[2]
+        data = report(league, result)
+        by_name = {e["strategy"]: e for e in data["defenders"]}
+        assert by_name["assign"]["rank"] == by_name["assign:memory=4"]["rank"]
+        assert by_name["assign"]["plays_alike"] == ["assign:memory=4"]
         full = run_tournament(store, TournamentConfig(**{**config.__dict__, "name": "full"}),
                               executor="serial")
-        assert (full.played, full.reused) == (0, 12)
-        means = np.zeros((2, 2))
-        for m in store.summary_rows(full.run.id):
-            means[sorted(config.defenders).index(m["defender"]),
-                  sorted(config.attackers).index(m["attacker"])] += m["infiltrations"] / 3
-        assert np.allclose(result.stats.estimate()[0], means)
+        assert full.reused == result.stats.used  # every league match an ordinary stored one
         again = League(store, config, options, executor="serial").run()
-        assert again.played == 0 and again.stats.used == 12  # resumed from its run
+        assert again.played == 0  # resumed from its run
+
+
+def test_twins_are_told_apart_by_one_differing_match():
+    stats = Stats(3, 4, 4, top_value=2)
+    for d in range(3):
+        for a in range(4):
+            for s in range(4):
+                stats.add(d, a, s, 0.0, fingerprint=100 + a * 10 + s + (d == 2) * 1000)
+    twins = find_twins(stats)
+    assert list(twins.defenders) == [0, 0, 1] and twins.confirmed("defenders").all()
+    pooled = stats.pooled(twins)
+    assert pooled.n.shape == (2, 4) and (pooled.n == 4).all()
+    split = Stats(2, 4, 4, top_value=2)
+    for a in range(4):
+        for s in range(4):
+            split.add(0, a, s, 1.0, fingerprint=7 + a)
+            split.add(1, a, s, 1.0, fingerprint=7 + a + (a == 3 and s == 3))
+    assert list(find_twins(split).defenders) == [0, 1]
+
+
+def test_a_tie_within_the_resolution_settles_the_top():
+    # defenders 1 and 2 differ by 1 infiltration in 8 matches, 3 of 4 samples measured:
+    # which is second is open, but they are tied within a resolution of 0.9
+    stats = Stats(3, 2, 4, top_value=2)
+    rng = np.random.default_rng(0)
+    for (d, a), mean in np.ndenumerate(np.array([[0.0, 0.0], [1.0, 1.0], [1.0, 1.25]])):
+        for s in range(3):
+            stats.add(d, a, s, round(mean) if s else mean * 4 - 3 * round(mean),
+                      fingerprint=int(rng.integers(1, 1 << 30)))
+    exact = assess(stats, LeagueOptions(targets=("top",), top=2, draws=64),
+                   np.random.default_rng(0))
+    tied = assess(stats, LeagueOptions(targets=("top",), top=2, draws=64, resolution=0.9),
+                  np.random.default_rng(0))
+    assert exact.teams["defenders"]["settled"]["top"][0]
+    assert not exact.teams["defenders"]["settled"]["top"][1:].all()
+    assert tied.teams["defenders"]["settled"]["top"].all()
 
 
 def test_league_options_are_checked():
-    for bad in ({"budget": 0}, {"targets": ("elo",)}, {"confidence": 1.0}, {"draws": 2}):
+    for bad in ({"budget": 0}, {"targets": ("elo",)}, {"confidence": 1.0}, {"draws": 2},
+                {"resolution": -0.1}):
         with pytest.raises(SpecError):
             LeagueOptions(**bad).check()
 
@@ -132,8 +182,6 @@ def test_the_league_command(tmp_path, capsys):
 
 
 def test_the_whole_order_and_nash_weights_settle_once_the_pairings_are_known():
-    from tournament.runs.league import assess
-
     options = LeagueOptions(targets=("order", "nash"), weight_tolerance=0.01, draws=16)
     stats = Stats(2, 3, 2, top_value=2)
     for (d, a), value in np.ndenumerate(np.array([[0.0, 2.0, 1.0], [2.0, 0.0, 2.0]])):

@@ -6,7 +6,15 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from tournament.runs.metagame import alpha_rank, metagame, nash, payoff_tensor
+from tournament.runs.metagame import (
+    alpha_rank,
+    best_responses,
+    largest_equilibrium,
+    metagame,
+    nash,
+    nash_support,
+    payoff_tensor,
+)
 
 RPS = np.array([[0, 1, -1], [-1, 0, 1], [1, -1, 0]], dtype=float) + 1.0
 
@@ -161,3 +169,27 @@ def test_two_variants_that_played_the_same_matches_share_their_weight_in_every_r
     weights = {e.pop("strategy"): e for e in game["nash"]["defenders"]}
     assert weights["d0"] == weights["d0-copy"] and weights["d0"]["mean"] > 0
     assert sum(e["mean"] for e in weights.values()) == pytest.approx(1)
+
+
+def test_the_support_of_all_equilibria_does_not_depend_on_the_order_of_the_strategies():
+    # A degenerate game (value 0.5): the attacker may mix its first two strategies or play
+    # its third alone, and a solver's one mixture is either; defender 1 is a best response
+    # to the first but not to the third, so is in no equilibrium. The union of the supports
+    # is the same in every order.
+    payoff = np.array([[1.0, 0.0, 0.5], [1.0, 0.0, 0.6], [0.0, 1.0, 0.5], [2.0, 2.0, 2.0]])
+    in_d, in_a = nash_support(payoff)
+    assert list(in_d) == [True, False, True, False] and list(in_a) == [True, True, True]
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        rows, cols = rng.permutation(4), rng.permutation(3)
+        d, a = nash_support(payoff[np.ix_(rows, cols)])
+        assert (d == in_d[rows]).all() and (a == in_a[cols]).all()
+    x, y = largest_equilibrium(payoff)
+    assert ((x > 0) == in_d).all() and ((y > 0) == in_a).all()
+    assert np.isclose(np.max(x @ payoff), nash(payoff)[0])
+
+
+def test_best_responses_within_a_resolution_take_in_the_near_misses():
+    payoff = np.array([[1.0, 0.0], [0.0, 1.0], [0.55, 0.55]])  # value 0.5: row 2 misses by 0.05
+    assert list(best_responses(payoff, 0.0)[0]) == [True, True, False]
+    assert list(best_responses(payoff, 0.1)[0]) == [True, True, True]
