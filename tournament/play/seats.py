@@ -210,7 +210,14 @@ def jsonable(value: Any, depth: int = 0) -> Any:
         return "..."
     kind = type(value)
     if kind is dict:
-        return {clean(k, MAX_FIGURE_TEXT): jsonable(v, depth + 1) for k, v in value.items()}
+        out = {}
+        for k, v in value.items():  # plain keys and numbers, as most figures are, as they are
+            key = k if (type(k) is str and len(k) <= MAX_FIGURE_TEXT and k.isascii()
+                        and k.isprintable()) else clean(k, MAX_FIGURE_TEXT)
+            vk = type(v)
+            out[key] = v if (vk is int or vk is bool or v is None or (
+                vk is float and math.isfinite(v))) else jsonable(v, depth + 1)
+        return out
     if kind in (list, tuple):
         return [jsonable(v, depth + 1) for v in value]
     if kind is np.ndarray:
@@ -226,16 +233,17 @@ def jsonable(value: Any, depth: int = 0) -> Any:
     return clean(f"<{kind.__name__}>", MAX_FIGURE_TEXT)
 
 
-def read_answer(team: Team, result: Any) -> tuple[np.ndarray, dict[str, Any]]:
-    """A step's result as a plain array of destinations and JSON-ready figures. It runs the
-    strategy's objects' code (``__array__``, ``__iter__``, ``repr``), so call it under the
-    strategy's time limit."""
+def read_answer(team: Team, result: Any) -> tuple[np.ndarray, dict[str, Any], int]:
+    """A step's result as a plain array of destinations, JSON-ready figures and their JSON
+    size. It runs the strategy's objects' code (``__array__``, ``__iter__``, ``repr``), so
+    call it under the strategy's time limit."""
     if isinstance(result, Decision):
         dest, figures = result.destinations, jsonable(result.figures) if result.figures else {}
     else:
         dest, figures = result, {}
     if not isinstance(figures, dict):
         figures = {"figures": figures}
+    size = 0
     if figures:
         size = len(json.dumps(figures))
         if size > MAX_FIGURES:
@@ -249,7 +257,7 @@ def read_answer(team: Team, result: Any) -> tuple[np.ndarray, dict[str, Any]]:
     if array.dtype == object or array.dtype.kind not in "biuf":
         raise StrategyFailed(team, "illegal_move", f"{team.value}: destinations must be "
                                                    f"sector ids: {_show(array.tolist())}")
-    return array, figures
+    return array, figures, size
 
 
 def read_script(team: Team, plan: Any, horizon: int, units: int) -> np.ndarray | None:
@@ -313,10 +321,11 @@ class Seat:
     def close(self) -> None:
         """Release the strategy (and its process)."""
 
-    def tally(self, figures: dict[str, Any]) -> dict[str, Any]:
-        """``figures``, counted against the match's bound (``MAX_MATCH_FIGURES``)."""
+    def tally(self, figures: dict[str, Any], size: int | None = None) -> dict[str, Any]:
+        """``figures`` (of JSON size ``size``, measured here if None), counted against the
+        match's bound (``MAX_MATCH_FIGURES``)."""
         if figures:
-            self.figure_bytes += len(json.dumps(figures))
+            self.figure_bytes += len(json.dumps(figures)) if size is None else size
             if self.figure_bytes > MAX_MATCH_FIGURES:
                 self.close()
                 raise StrategyFailed(self.team, "strategy_error", f"{self.team.value} reported "
@@ -388,8 +397,9 @@ class LocalSeat(Seat):
         """One ``step``, its answer read under the time limit too."""
         assert self.strategy is not None
         strategy, team = self.strategy, self.team
-        (dest, figures), elapsed = self._call(lambda: read_answer(team, strategy.step(obs)))
-        return dest, self.tally(figures), elapsed
+        (dest, figures, size), elapsed = self._call(
+            lambda: read_answer(team, strategy.step(obs)))
+        return dest, self.tally(figures, size), elapsed
 
     def script(self, obs: Observation, horizon: int) -> np.ndarray | None:
         """The strategy's ``script``; a fault is kept for ``check`` (the caller is the other
@@ -453,7 +463,8 @@ def play_child(conn: Connection, recipe: Recipe, team: Team, request: dict[str, 
             msg = conn.recv_bytes()
             kind = msg[:1]
             if kind == b"S":
-                dest, figures = read_answer(team, strategy.step(unpack_observation(msg[1:])))
+                dest, figures, _ = read_answer(team, strategy.step(
+                    unpack_observation(msg[1:])))
                 conn.send_bytes(b"D" + json.dumps({"d": jsonable(dest), "f": figures}).encode())
             elif kind == b"C":
                 horizon = int(np.frombuffer(msg[1:9], dtype=np.int64)[0])
@@ -647,7 +658,8 @@ class ProcessSeat(Seat):
             raise self._fail("strategy_error", f"{self.team.value}: malformed answer")
         # Cleaned here too: what the child sent is its word, not what its side cleaned.
         figures = jsonable(data.get("f") or {})
-        if figures and len(json.dumps(figures)) > MAX_FIGURES:
+        size = len(json.dumps(figures)) if figures else 0
+        if size > MAX_FIGURES:
             raise self._fail("strategy_error", f"{self.team.value} reported figures over "
                                                f"{MAX_FIGURES} bytes for one step")
         try:
@@ -655,7 +667,7 @@ class ProcessSeat(Seat):
         except ValueError as exc:
             raise StrategyFailed(self.team, "illegal_move", f"{self.team.value}: orders are "
                                  f"not a sequence of sector ids: {exc}") from None
-        return dest, self.tally(figures), elapsed
+        return dest, self.tally(figures, size), elapsed
 
     def script(self, obs: Observation, horizon: int) -> np.ndarray | None:
         """Ask the strategy's process for its script; a fault is kept for ``check``."""
