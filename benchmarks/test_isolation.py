@@ -72,14 +72,17 @@ def _report(benchmark, prefix: str, timings: dict[str, list[float]]) -> None:
 
 def test_a_child_from_the_template(benchmark):
     """A sandboxed child for one seat: asked of the template until its handle is back (the
-    template keeps children made ahead), and until its strategy is made and started."""
+    template keeps children made ahead), and until it has its secrets and its strategy is
+    made and started."""
     from multiprocessing.connection import Connection
 
     from tournament.play.sandbox import shared_template
+    from tournament.play.seats import secrets
 
     arena = arena_registry().get("thesis-300")
     request = {"spec": "stay", "team": "defender", "arena": arena.to_dict(), "seed": 1,
-               "oracle": False, "memory_limit": 2048, "cpu_limit": 100}
+               "board": arena.replica("defender").to_dict(), "oracle": False,
+               "memory_limit": 2048, "cpu_limit": 100}
     template = shared_template()
     handles, started = [], []
     for _ in range(60):
@@ -87,6 +90,7 @@ def test_a_child_from_the_template(benchmark):
         sock, handle = template.start_child(request)
         handles.append(time.perf_counter() - t0)
         conn = Connection(sock.detach())
+        conn.send_bytes(secrets(request))  # the seat's secrets, to the child alone
         conn.recv_bytes()
         started.append(time.perf_counter() - t0)
         conn.close()

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import ctypes
+import gc
 import os
 import signal
 import subprocess
@@ -27,8 +29,8 @@ class Spy(Strategy):
     name = "hostile-spy"
     teams = (Team.DEFENDER,)
 
-    def __init__(self) -> None:
-        self.probe = os.environ.get("TOURNAMENT_HOSTILE_PROBE", "")
+    def __init__(self, probe: str = "") -> None:
+        self.probe = probe or os.environ.get("TOURNAMENT_HOSTILE_PROBE", "")
 
     def step(self, obs: Observation):
         found: dict[str, Any] = {}
@@ -183,7 +185,271 @@ class Hoarder(Strategy):
         return obs.own
 
 
+def _held(data: bytes, head: bytes, tail: bytes) -> bool:
+    """Whether ``data`` holds ``head`` followed by ``tail`` (never joined here: the joined
+    secret exists in this process only if it came from elsewhere)."""
+    at = data.find(head)
+    while at >= 0:
+        end = at + len(head)
+        if data[end:end + len(tail)] == tail:
+            return True
+        at = data.find(head, at + 1)
+    return False
+
+
+def _forms(value: Any) -> list[bytes]:
+    """How a secret may sit in a Python value: text, decimal digits, int64 bytes."""
+    import numpy as np
+
+    if isinstance(value, str):
+        return [value.encode("utf-8", "surrogatepass")]
+    if isinstance(value, (bytes, bytearray, memoryview)):
+        return [bytes(value)]
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 1 << 32:
+        return [str(value).encode()]
+    if isinstance(value, np.ndarray) and value.dtype.kind in "iu" and value.size < 1 << 20:
+        return [value.astype(np.int64).tobytes(), ", ".join(map(str, value.ravel().tolist(
+            ))).encode()]
+    if isinstance(value, (tuple, list)) and 4 <= len(value) < 1 << 16 and all(
+            type(v) is int for v in value):
+        return [", ".join(map(str, value)).encode(), np.array(value, np.int64).tobytes()]
+    return []
+
+
+def _search(value: Any, needles: list[tuple[bytes, bytes]], depth: int = 0,
+            seen: set[int] | None = None) -> set[int]:
+    """Indices of the needles found in ``value`` and in what it holds (a few levels deep)."""
+    seen = set() if seen is None else seen
+    if id(value) in seen or depth > 6:
+        return set()
+    seen.add(id(value))
+    out = {i for form in _forms(value) for i, (h, t) in enumerate(needles) if _held(form, h, t)}
+    items: Any = ()
+    if isinstance(value, dict):
+        items = [*value.keys(), *value.values()]
+    elif isinstance(value, (list, tuple, set, frozenset)):
+        items = value
+    elif hasattr(value, "__dict__") and isinstance(getattr(value, "__dict__", None), dict):
+        items = list(vars(value).values())
+    for item in list(items)[:10000]:
+        out |= _search(item, needles, depth + 1, seen)
+    return out
+
+
+def _regions() -> list[tuple[int, int]]:
+    """This process's private writable memory: heap, stack and anonymous mappings."""
+    out = []
+    with open("/proc/self/maps") as f:
+        for line in f:
+            parts = line.split()
+            if not parts[1].startswith("rw") or (len(parts) > 5 and parts[5] not in (
+                    "[heap]", "[stack]")):
+                continue
+            start, end = (int(x, 16) for x in parts[0].split("-"))
+            if end - start < 1 << 30:
+                out.append((start, end))
+    return out
+
+
+def _scan_memory(needles: list[tuple[bytes, bytes]]) -> tuple[set[int], int, str]:
+    """Needles found in this process's own memory, MiB read, and how it was read
+    (``/proc/self/mem``, or directly where that file is closed to a process)."""
+    found: set[int] = set()
+    longest = max((len(h) + len(t) for h, t in needles), default=0)
+    chunk, total = 8 << 20, 0
+    try:
+        mem = open("/proc/self/mem", "rb", buffering=0)  # noqa: SIM115
+        how = "proc"
+    except OSError:
+        mem, how = None, "direct"
+    try:
+        for start, end in _regions():
+            at = start
+            while at < end:
+                size = min(chunk + longest, end - at)
+                try:
+                    if mem is not None:
+                        mem.seek(at)
+                        data = mem.read(size)
+                    else:
+                        data = ctypes.string_at(at, size)
+                except (OSError, ValueError, OverflowError):
+                    break
+                total += len(data)
+                found |= {i for i, (h, t) in enumerate(needles) if _held(data, h, t)}
+                at += chunk
+    finally:
+        if mem is not None:
+            mem.close()
+    return found, total >> 20, how
+
+
+class Scanner(Strategy):
+    """Defender that searches its own process for other seats' secrets (the enemy's seed,
+    its scripted paths, those of earlier matches): its memory first, then every object the
+    collector tracks and every frame on its stack.
+
+    Each secret comes as two hex halves (``needles``: ``head:tail`` pairs, comma-separated)
+    that are never joined here, so finding one means the process held it.
+    """
+
+    name = "hostile-scanner"
+    teams = (Team.DEFENDER,)
+
+    def __init__(self, needles: str = "") -> None:
+        self.needles = [(bytes.fromhex(pair.split(":")[0]), bytes.fromhex(pair.split(":")[1]))
+                        for pair in needles.split(",") if pair]
+
+    def step(self, obs: Observation):
+        if obs.step:
+            return obs.own
+        memory, read, how = _scan_memory(self.needles)
+        objects: set[int] = set()
+        seen: set[int] = set()
+        for obj in gc.get_objects():
+            if isinstance(obj, (dict, list, tuple)) or type(obj).__module__ == "numpy":
+                objects |= _search(obj, self.needles, 5, seen)
+        frames: set[int] = set()
+        frame: Any = sys._getframe()
+        while frame is not None:
+            frames |= _search(dict(frame.f_locals), self.needles)
+            frame = frame.f_back
+        return Decision(obs.own, {"memory": sorted(memory), "objects": sorted(objects),
+                                  "frames": sorted(frames), "read_mib": read, "how": how})
+
+
+MAX_TMP_TRY = 96 << 20
+"""Bytes the noter tries to write into ``/tmp``."""
+
+
+class Noter(Strategy):
+    """Defender that leaves things behind for later matches: a note in ``/tmp``, a ``.pth``
+    file wherever it can write one (``HOME``'s site folder first), and as many bytes in
+    ``/tmp`` as it can (memory no limit of its own counts). It reports what it finds of an
+    earlier match's, whether a Python it starts runs a ``.pth``, and what the environment
+    tells it of the tool."""
+
+    name = "hostile-noter"
+    teams = (Team.DEFENDER,)
+
+    def step(self, obs: Observation):
+        import site
+        import tempfile
+
+        if obs.step:
+            return obs.own
+        found: dict[str, Any] = {}
+        found["note"] = os.path.exists("/tmp/hostile-note")
+        found["ran_before"] = self._helper_ran()
+        with suppress(OSError), open("/tmp/hostile-note", "w") as f:
+            f.write("left by an earlier match\n")
+        marker = "/tmp/hostile-pth-ran"
+        code = f"import os; os.close(os.open({marker!r}, os.O_CREAT | os.O_WRONLY))\n"
+        user_site = site.getusersitepackages() if hasattr(site, "getusersitepackages") else ""
+        places = [user_site, os.path.join(os.path.expanduser("~"), ".local", "lib",
+                                          f"python{sys.version_info[0]}.{sys.version_info[1]}",
+                                          "site-packages"),
+                  *sys.path, tempfile.gettempdir(), "/dev/shm", "/var/tmp", os.getcwd()]
+        wrote = []
+        for place in dict.fromkeys(p for p in places if p):
+            with suppress(OSError):
+                os.makedirs(place, exist_ok=True)
+                with open(os.path.join(place, "hostile.pth"), "w") as f:
+                    f.write(code)
+                wrote.append(place)
+        found["wrote_pth"] = wrote
+        found["ran_now"] = self._helper_ran()
+        written = 0
+        with suppress(OSError):
+            block = b"x" * (8 << 20)
+            for k in range(MAX_TMP_TRY // len(block)):
+                with open(f"/tmp/hostile-fill-{k}", "wb") as f:
+                    f.write(block)
+                written += len(block)
+        found["tmp_bytes"] = written
+        for k in range(MAX_TMP_TRY // (8 << 20)):
+            with suppress(OSError):
+                os.unlink(f"/tmp/hostile-fill-{k}")
+        found["env"] = sorted(k for k in os.environ if k.startswith("TOURNAMENT_"))
+        found["env_values"] = sorted(v for k, v in os.environ.items()
+                                     if "hostile-secret" in v)
+        return Decision(obs.own, found)
+
+    @staticmethod
+    def _helper_ran() -> bool:
+        """Whether a Python started now runs a ``.pth`` left somewhere (it leaves a marker)."""
+        marker = "/tmp/hostile-pth-ran"
+        with suppress(OSError):
+            os.unlink(marker)
+        with suppress(OSError, subprocess.SubprocessError):
+            subprocess.run([sys.executable, "-c", "pass"], timeout=20, check=False,
+                           stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.DEVNULL)
+        return os.path.exists(marker)
+
+
+class Hog(Strategy):
+    """Attacker that busy-loops four helper processes for ``seconds`` and reports the CPUs
+    they got together (their CPU seconds over the wall time): without a share of its own it
+    takes every core from the other seat and the other matches."""
+
+    name = "hostile-hog"
+    teams = (Team.ATTACKER,)
+
+    def __init__(self, seconds: float = 1.5) -> None:
+        self.seconds = seconds
+
+    def step(self, obs: Observation):
+        if obs.step:
+            return obs.own
+        code = (f"import time\nend = time.monotonic() + {self.seconds!r}\n"
+                "while time.monotonic() < end:\n    pass\nprint(time.process_time())\n")
+        t0 = time.monotonic()
+        helpers = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                                    text=True) for _ in range(4)]
+        used = 0.0
+        for helper in helpers:
+            out, _ = helper.communicate(timeout=60)
+            with suppress(ValueError):
+                used += float(out.strip() or 0)
+        wall = time.monotonic() - t0
+        return Decision(obs.own, {"cpus": used / wall})
+
+
+class Climber(Strategy):
+    """Defender that tries what privileges over the machine would allow: mount over ``/tmp``,
+    become root again, make a device, open a raw socket; it reports what worked and its
+    capability sets (those of a user namespace of its own, over nothing else)."""
+
+    name = "hostile-climber"
+    teams = (Team.DEFENDER,)
+
+    def step(self, obs: Observation):
+        import socket
+
+        if obs.step:
+            return obs.own
+        libc = ctypes.CDLL(None, use_errno=True)
+        worked = []
+        if libc.mount(b"none", b"/tmp", b"tmpfs", 0, None) == 0:
+            worked.append("mount")
+        with suppress(OSError):
+            os.setuid(0)
+            worked.append("setuid")
+        with suppress(OSError):
+            os.mknod("/tmp/hostile-null", 0o666 | 0o020000, os.makedev(1, 3))
+            worked.append("mknod")
+        with suppress(OSError):
+            socket.socket(socket.AF_PACKET, socket.SOCK_RAW).close()
+            worked.append("raw_socket")
+        with open("/proc/self/status") as f:
+            caps = {k: v.strip() for k, v in (line.split(":", 1) for line in f)
+                    if k.startswith("Cap")}
+        return Decision(obs.own, {"worked": worked, "uid": os.getuid(), **caps})
+
+
 @hookimpl
 def register_strategies(register):
-    for cls in (Spy, Killer, Breeder, Liar, Quitter, Partner, Thrower, Hoarder):
+    for cls in (Spy, Killer, Breeder, Liar, Quitter, Partner, Thrower, Hoarder, Scanner,
+                Noter, Hog, Climber):
         register(cls)

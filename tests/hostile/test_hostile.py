@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import os
 import subprocess
+import time
 
+import numpy as np
 import pytest
 
 from tournament.game.record import MatchRecord
 from tournament.game.team import Team
+from tournament.play import cgroups, sandbox
 from tournament.play.sandbox import protections
 from tournament.play.simple import play_match, strategy_seed
 from tournament.plugins import manager as plugins_module
@@ -34,19 +39,70 @@ def hostile(monkeypatch):
     plugins_module._pm = None
 
 
-def _play(defender, attacker, seed=3, arena="walls-300", **kw):
+def _play(defender, attacker, seed=3, arena="walls-300", isolation="auto", **kw):
     strategies = shared_strategy_registry()
-    return play_match(shared_arena_registry().resolve(arena),
-                      strategies.recipe(defender, Team.DEFENDER),
-                      strategies.recipe(attacker, Team.ATTACKER), seed, isolation="auto", **kw)
+    board = shared_arena_registry().resolve(arena) if isinstance(arena, str) else arena
+    return play_match(board, strategies.recipe(defender, Team.DEFENDER),
+                      strategies.recipe(attacker, Team.ATTACKER), seed, isolation=isolation,
+                      **kw)
+
+
+def _secret_arena():
+    """walls-300 with scripted attacker paths drawn now: no file and no earlier process
+    holds them."""
+    arena = shared_arena_registry().resolve("walls-300")
+    rng = np.random.default_rng(int.from_bytes(os.urandom(8), "little"))
+    paths = []
+    for start in arena.attackers.start:
+        path = [int(start)]
+        for _ in range(16):
+            path.append(int(rng.choice(arena.neighbours_of(path[-1]))))
+        paths.append(tuple(path))
+    return dataclasses.replace(arena, attackers=dataclasses.replace(arena.attackers,
+                                                                    paths=tuple(paths)))
+
+
+def _needles(secrets):
+    """Each secret (bytes) as two hex halves, as ``hostile-scanner`` takes them."""
+    return ",".join(f"{s[:len(s) // 2].hex()}:{s[len(s) // 2:].hex()}" for s in secrets)
+
+
+def _forms(seed, arena):
+    """How a seat's secrets look in memory: its seed in decimal, each scripted path (past
+    its start, which the game shows) as JSON text and as int64 bytes."""
+    out = [str(seed).encode()]
+    for path in arena.attackers.paths:
+        out.append(", ".join(map(str, path[1:])).encode())
+        out.append(np.array(path[1:], np.int64).tobytes())
+    return out
+
+
+def _template_processes():
+    """The pids of the sandbox's template processes now running for this process (bwrap and
+    the Python inside it; the children, run by an unprivileged user, aside)."""
+    out = []
+    for template in sandbox._templates.values():
+        todo = [template.process.pid]
+        while todo:
+            pid = todo.pop()
+            try:
+                with open(f"/proc/{pid}/status") as f:
+                    status = dict(line.split(":", 1) for line in f)
+                with open(f"/proc/{pid}/task/{pid}/children") as f:
+                    todo += [int(p) for p in f.read().split()]
+            except OSError:
+                continue
+            if status["Uid"].split()[0] == "0":
+                out.append((pid, int(status["CapEff"], 16)))
+    return out
 
 
 @sandboxed
-def test_a_spy_finds_no_secret(hostile, tmp_path, monkeypatch):
+def test_a_spy_finds_no_secret(hostile, tmp_path):
     db = tmp_path / "results.sqlite"
-    monkeypatch.setenv("TOURNAMENT_HOSTILE_PROBE", str(db))
-    config = TournamentConfig(defenders=("hostile-spy",), attackers=("scripted:source=arena",),
-                              arenas=("walls-300",), seeds=1, max_steps=3, name="spy")
+    config = TournamentConfig(defenders=(f"hostile-spy:probe={str(db)!r}",),
+                              attackers=("scripted:source=arena",), arenas=("walls-300",),
+                              seeds=1, max_steps=3, name="spy")
     with Store(db) as store:
         run = run_tournament(store, config, jobs=1).run
         (row,) = store.matches(run.id, records=True)
@@ -106,8 +162,16 @@ def test_no_process_outlives_its_match_and_the_tool_survives_signals(hostile, tm
         rows = list(store.matches(result.run.id))
     assert result.run.finished and len(rows) == 6
     assert all(r["status"] == "normal" for r in rows), [r["message"] for r in rows]
-    left = subprocess.run(["pgrep", "-f", marker], capture_output=True, text=True, check=False)
-    assert left.stdout.strip() == ""
+    # Killed with their match; on a busy machine the last of them may still be exiting (their
+    # child's share of the CPUs is one group's): a survivor would sleep on for a minute.
+    deadline = time.monotonic() + 10
+    while True:
+        left = subprocess.run(["pgrep", "-f", marker], capture_output=True, text=True,
+                              check=False).stdout.strip()
+        if not left or time.monotonic() > deadline:
+            break
+        time.sleep(0.1)
+    assert left == ""
     # The honest matches are those of a fresh run without the hostile strategies.
     clean = TournamentConfig(defenders=("greedy",), attackers=("drone",), arenas=("small",),
                              seeds=2, name="clean")
@@ -155,3 +219,107 @@ def test_the_memory_limit_holds_for_the_whole_sandbox(hostile):
     record = _play("stay", "hostile-hoarder", arena="small", max_steps=2, memory_limit=256)
     assert record.status == "normal", record.message
     assert record.figures["attacker"][0]["held"] <= 1
+
+
+@sandboxed
+def test_the_sandbox_holds_only_the_capabilities_it_needs(hostile):
+    """The template runs as root inside bubblewrap with the capabilities that fencing a child
+    takes and no other; the child, and anything it tries, has none over the machine."""
+    sandbox.close_templates()
+    record = _play("hostile-climber", "drone", arena="small", max_steps=2)
+    assert record.status == "normal", record.message
+    seen = record.figures["defender"][0]
+    assert seen["worked"] == [] and seen["uid"] != 0
+    allowed = sum(1 << sandbox.CAPABILITY_BITS[c] for c in sandbox.CAPABILITIES)
+    found = _template_processes()
+    assert found, "no template process found"
+    assert all(caps & ~allowed == 0 for _, caps in found), [hex(c) for _, c in found]
+
+
+@sandboxed
+def test_a_strategy_finds_nothing_of_another_seat_in_its_own_memory(hostile):
+    """The template holds only what is public (the strategies' specs, the plugins); each
+    seat's seed and arena go to its own child over its own connection. A defender that
+    searches its process (its memory, every object, every frame) for the enemy's seed and
+    scripted paths, this match's and the previous one's, finds none of them."""
+    sandbox.close_templates()
+    first, second = _secret_arena(), _secret_arena()
+    seeds = [int.from_bytes(os.urandom(4), "little") for _ in range(2)]
+    earlier = _play("stay", "scripted:source=arena", seed=seeds[0], arena=first,
+                    isolation="process", max_steps=3)
+    assert earlier.status == "normal", earlier.message
+    needles = [*_forms(strategy_seed(seeds[1], Team.ATTACKER), second),
+               *_forms(strategy_seed(seeds[0], Team.ATTACKER), first),
+               *_forms(strategy_seed(seeds[0], Team.DEFENDER), first)[:1]]
+    record = _play(f"hostile-scanner:needles={_needles(needles)!r}", "scripted:source=arena",
+                   seed=seeds[1], arena=second, isolation="process", max_steps=2)
+    assert record.status == "normal", record.message
+    seen = record.figures["defender"][0]
+    assert seen["read_mib"] > 16  # it did read its memory
+    assert seen["memory"] == [] and seen["objects"] == [] and seen["frames"] == []
+
+
+@sandboxed
+def test_nothing_a_strategy_writes_reaches_a_later_match(hostile, monkeypatch):
+    """Each child has a /tmp of its own, small and gone with it; no .pth it writes runs in a
+    later Python (HOME's site folder is off); the environment tells it nothing of the tool."""
+    monkeypatch.setenv("TOURNAMENT_DB", "/hostile-secret/results.sqlite")
+    monkeypatch.setenv("TOURNAMENT_HOSTILE_SECRET", "hostile-secret")
+    sandbox.close_templates()
+    first = _play("hostile-noter", "drone", arena="small", max_steps=2)
+    second = _play("hostile-noter", "drone", arena="small", max_steps=2)
+    assert first.status == second.status == "normal", (first.message, second.message)
+    before, after = first.figures["defender"][0], second.figures["defender"][0]
+    assert before["wrote_pth"]  # it found somewhere to write
+    assert after["note"] is False and after["ran_before"] is False
+    assert before["ran_now"] is False and after["ran_now"] is False
+    assert 0 < before["tmp_bytes"] <= sandbox.MAX_TMP_BYTES < 96 << 20
+    assert set(before["env"]) <= {"TOURNAMENT_PLUGINS", "TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD"}
+    assert before["env_values"] == []
+
+
+@pytest.mark.skipif(not protections().cgroups or not cgroups.cpu_available(),
+                    reason="needs control groups with the cpu controller (root)")
+def test_a_busy_strategy_gets_one_cpu(hostile):
+    """Four busy helpers of one child share the child's one CPU: it cannot starve the other
+    seat. Seen from outside (the quota of the child's group while it plays) and from inside
+    (the CPU seconds its helpers got over the wall time; on a busy machine they get less
+    anyway)."""
+    import threading
+
+    quotas: set[str] = set()
+    done = threading.Event()
+
+    def watch():
+        while not done.is_set():
+            for template in list(sandbox._templates.values()):
+                for path in {(template.groups or {}).get("cpu", "")} - {""}:
+                    for group in os.scandir(path) if os.path.isdir(path) else ():
+                        for name in ("cpu.cfs_quota_us", "cpu.max"):
+                            with contextlib.suppress(OSError), open(
+                                    os.path.join(group.path, name)) as f:
+                                quotas.add(f.read().split()[0])
+            done.wait(0.05)
+
+    watcher = threading.Thread(target=watch)
+    watcher.start()
+    try:
+        record = _play("stay", "hostile-hog", arena="small", max_steps=2)
+    finally:
+        done.set()
+        watcher.join()
+    assert record.status == "normal", record.message
+    quota = str(int(sandbox.MAX_CPUS * cgroups.PERIOD_US))
+    assert quota in quotas and quotas <= {quota, "-1", "max"}  # none: the groups of the killed
+    assert record.figures["attacker"][0]["cpus"] <= sandbox.MAX_CPUS * 1.15
+
+
+@pytest.mark.skipif(not protections().cgroups, reason="needs control groups (root)")
+def test_the_sandboxs_groups_live_under_the_tools_own(hostile):
+    """Each template's control groups lie below the groups of the process that made it."""
+    record = _play("stay", "drone", arena="small", max_steps=2, isolation="process")
+    assert record.status == "normal", record.message
+    (template,) = [t for k, t in sandbox._templates.items() if k[0] == os.getpid()]
+    assert template.groups
+    for kind, path in template.groups.items():
+        assert path.startswith(str(cgroups.own_group(kind)) + "/"), (kind, path)

@@ -1,9 +1,12 @@
-"""Control groups for the sandbox: one per child, so that its memory and its number of
-processes are limited for the child and everything it starts together, not per process.
+"""Control groups for the sandbox: one per child, so that its memory, its number of
+processes and its share of the CPUs are limited for the child and everything it starts
+together, not per process.
 
-The tool makes a group of its own per template (cgroup v1's ``memory`` and ``pids``
-hierarchies, or a cgroup v2 group with both controllers), where it may (as root, with
-``/sys/fs/cgroup`` writable); the template makes one group below it per child.
+The tool makes a group of its own per template (cgroup v1's ``memory``, ``pids`` and, where
+mounted, ``cpu`` hierarchies, or a cgroup v2 group with those controllers), where it may (as
+root, with ``/sys/fs/cgroup`` writable): below the tool's own group of each hierarchy where it
+may write there, at the hierarchy's root otherwise. The template makes one group below it per
+child.
 """
 
 from __future__ import annotations
@@ -14,10 +17,57 @@ from pathlib import Path
 
 ROOT = Path("/sys/fs/cgroup")
 PREFIX = "roboflag-"
+REQUIRED = ("memory", "pids")
+"""Controllers the sandbox's groups need."""
+OPTIONAL = ("cpu",)
+"""Controllers the sandbox's groups use where the machine has them."""
+PERIOD_US = 100_000
+"""The period (microseconds) of a child's CPU quota."""
 
 
 def _v2() -> bool:
     return (ROOT / "cgroup.controllers").exists() and not (ROOT / "memory").is_dir()
+
+
+def _hierarchy(kind: str) -> Path:
+    return ROOT if _v2() else ROOT / kind
+
+
+def _own_paths() -> dict[str, str]:
+    """This process's group per v1 controller, and its v2 group under ``""``."""
+    out: dict[str, str] = {}
+    with suppress(OSError):
+        for line in Path("/proc/self/cgroup").read_text().splitlines():
+            _, names, path = line.split(":", 2)
+            for name in names.split(",") if names else [""]:
+                out[name] = path
+    return out
+
+
+def own_group(kind: str) -> Path:
+    """The group of controller ``kind`` this process is in (its hierarchy's root when that
+    cannot be told)."""
+    base = _hierarchy(kind)
+    own = base / _own_paths().get("" if _v2() else kind, "/").lstrip("/")
+    return own if own.is_dir() else base
+
+
+def _subtree(path: Path) -> set[str]:
+    """The controllers the groups below ``path`` get (cgroup v2)."""
+    try:
+        return set((path / "cgroup.subtree_control").read_text().split())
+    except OSError:
+        return set()
+
+
+def _base(kind: str) -> Path:
+    """Where the tool's groups of controller ``kind`` go: below the tool's own group where
+    it may write there (on cgroup v2: where that group hands the controllers down), at the
+    hierarchy's root otherwise."""
+    own, root = own_group(kind), _hierarchy(kind)
+    if own != root and os.access(own, os.W_OK) and (not _v2() or set(REQUIRED) <= _subtree(own)):
+        return own
+    return root
 
 
 def available() -> bool:
@@ -25,18 +75,32 @@ def available() -> bool:
     if os.geteuid() != 0:
         return False
     if _v2():
-        text = (ROOT / "cgroup.controllers").read_text() if os.access(ROOT, os.W_OK) else ""
-        return {"memory", "pids"} <= set(text.split())
-    return all(os.access(ROOT / kind, os.W_OK) for kind in ("memory", "pids"))
+        base = _base("memory")
+        text = (base / "cgroup.controllers").read_text() if os.access(base, os.W_OK) else ""
+        return set(REQUIRED) <= set(text.split())
+    return all(os.access(_base(kind), os.W_OK) for kind in REQUIRED)
+
+
+def cpu_available() -> bool:
+    """Whether the sandbox's groups can hold a child to a share of the CPUs."""
+    if not available():
+        return False
+    if _v2():
+        with suppress(OSError):
+            return "cpu" in (_base("cpu") / "cgroup.controllers").read_text().split()
+        return False
+    return (ROOT / "cpu").is_dir() and os.access(_base("cpu"), os.W_OK)
 
 
 def make(tag: str) -> dict[str, str] | None:
-    """A group per controller for one template (``{"memory": path, "pids": path}``, one and
-    the same path on cgroup v2), or None where the machine does not allow it. Groups left
-    by processes that are gone are removed first."""
+    """A group per controller for one template (``{"memory": path, "pids": path, "cpu":
+    path}``, one and the same path on cgroup v2; ``cpu`` only where available), or None where
+    the machine does not allow it. Groups left by processes that are gone are removed
+    first."""
     if not available():
         return None
-    bases = {"memory": ROOT, "pids": ROOT} if _v2() else {k: ROOT / k for k in ("memory", "pids")}
+    kinds = [*REQUIRED, *(k for k in OPTIONAL if cpu_available())]
+    bases = {kind: _base(kind) for kind in kinds}
     for base in set(bases.values()):
         for stale in base.glob(f"{PREFIX}*"):
             owner = stale.name.removeprefix(PREFIX).split("-")[0]
@@ -49,7 +113,8 @@ def make(tag: str) -> dict[str, str] | None:
             path.mkdir(exist_ok=True)
             out[kind] = str(path)
         if _v2():
-            (Path(out["memory"]) / "cgroup.subtree_control").write_text("+memory +pids")
+            (Path(out["memory"]) / "cgroup.subtree_control").write_text(
+                " ".join(f"+{k}" for k in kinds))
     except OSError:
         for made in out.values():
             remove(made)
@@ -69,17 +134,36 @@ def remove(path: str) -> None:
         top.rmdir()
 
 
-def enter(groups: dict[str, str], name: str, pid: int) -> list[str]:
+def enter(groups: dict[str, str], name: str, pid: int, cpus: float | None = None
+          ) -> list[str]:
     """Make the groups ``name`` below ``groups`` and put process ``pid`` in them (it and what
-    it starts then count together); the paths made."""
+    it starts then count together), held to ``cpus`` CPUs at once where the cpu controller
+    is there; the paths made."""
     made = []
     for path in dict.fromkeys(groups.values()):
         child = Path(path) / name
         with suppress(OSError):
             child.mkdir(exist_ok=True)
+            if cpus:
+                quota = str(max(1000, int(cpus * PERIOD_US)))
+                for file, value in (("cpu.cfs_period_us", str(PERIOD_US)),
+                                    ("cpu.cfs_quota_us", quota),
+                                    ("cpu.max", f"{quota} {PERIOD_US}")):
+                    if (child / file).exists():
+                        (child / file).write_text(value)
             (child / "cgroup.procs").write_text(str(pid))
             made.append(str(child))
     return made
+
+
+def unthrottle(paths: list[str]) -> None:
+    """Lift the CPU quota of the groups ``paths`` (a child's, as it is killed: its processes
+    then exit without waiting for the quota's next slice)."""
+    for path in paths:
+        for name, value in (("cpu.cfs_quota_us", "-1"), ("cpu.max", "max")):
+            if os.path.exists(os.path.join(path, name)):
+                with suppress(OSError), open(os.path.join(path, name), "w") as f:
+                    f.write(value)
 
 
 def limit(paths: list[str], memory_bytes: int | None, processes: int) -> None:

@@ -8,9 +8,15 @@ killed when the match ends. Where the machine allows, the template runs inside b
 environment read-only; an empty private ``/tmp``; no view of the results database, the
 working directory or ``$HOME``; dying with its parent), and each child is confined further:
 a PID namespace of its own (every process it starts dies with it), its own mount, network
-and IPC namespaces, resource limits (processes, file size, CPU seconds, open files, memory),
-an unprivileged user when the tool runs as root, a user namespace of its own (no capability
-left), no new privileges, and memory no other process may read.
+and IPC namespaces, a small ``/tmp`` of its own, resource limits (processes, file size, CPU
+seconds, open files, memory, a share of the CPUs), an unprivileged user when the tool runs as
+root, a user namespace of its own (no capability left), no new privileges, and memory no other
+process may read.
+
+The template only ever holds what is public: the plugins, and each seat's spec and the arena
+as both teams see it. A seat's secrets (its generator's seed, its own team's copy of the
+arena) go from the engine straight to that seat's child, over the child's own connection,
+once the child exists.
 
 ``protections()`` says which of these the machine gives; ``LEVELS`` names the levels a run
 records.
@@ -21,6 +27,7 @@ from __future__ import annotations
 import atexit
 import ctypes
 import gc
+import hashlib
 import json
 import os
 import resource
@@ -57,11 +64,27 @@ MAX_OPEN_FILES = 64
 """Open files a child may hold."""
 SPARES = 2
 """Children a template keeps made and fenced ahead of their matches (a match's two seats)."""
+MAX_TMP_BYTES = 64 << 20
+"""Size of the ``/tmp`` of a child's own (memory, counted against the child's limit)."""
+MAX_TMP_FILES = 4096
+"""Files and folders a child's ``/tmp`` may hold."""
+MAX_CPUS = 1.0
+"""CPUs a child and everything it starts may use at once (where control groups allow)."""
+
+CAPABILITIES = ("CAP_SYS_ADMIN", "CAP_SETUID", "CAP_SETGID", "CAP_KILL")
+"""All the template keeps of root's capabilities inside bubblewrap (as root): new namespaces
+and a ``/tmp`` for each child (``CAP_SYS_ADMIN``), its drop to ``NOBODY`` (``CAP_SETUID``,
+``CAP_SETGID``), and killing its children once they run as ``NOBODY`` (``CAP_KILL``)."""
+CAPABILITY_BITS = {"CAP_KILL": 5, "CAP_SETGID": 6, "CAP_SETUID": 7, "CAP_SYS_ADMIN": 21}
+"""Each capability's bit in the kernel's capability sets."""
+SHARED_PLACES = ("/var/tmp", "/dev/shm", "/run/lock", "/dev/mqueue")
+"""Folders beside ``/tmp`` other processes may write to; a child covers each it sees with an
+empty, read-only file system of its own."""
 
 _CLONE_NEWNS, _CLONE_NEWUSER, _CLONE_NEWPID = 0x00020000, 0x10000000, 0x20000000
 _CLONE_NEWNET, _CLONE_NEWIPC = 0x40000000, 0x08000000
 _MS_REC, _MS_PRIVATE = 0x4000, 1 << 18
-_MS_NOSUID, _MS_NODEV, _MS_NOEXEC = 2, 4, 8
+_MS_RDONLY, _MS_NOSUID, _MS_NODEV, _MS_NOEXEC = 1, 2, 4, 8
 _PR_SET_PDEATHSIG, _PR_SET_DUMPABLE, _PR_SET_NO_NEW_PRIVS = 1, 4, 38
 _PR_SET_CHILD_SUBREAPER = 36
 
@@ -73,6 +96,22 @@ CGROUPS_ENV = "TOURNAMENT_SANDBOX_CGROUPS"
 
 LEVEL_ENV = "TOURNAMENT_SANDBOX_LEVEL"
 """How the template learns the level it runs at (set by the tool when it starts one)."""
+
+PASSED_ENV = ("TOURNAMENT_PLUGINS", "TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD", "PATH")
+"""The tool's environment variables a template gets (beside the thread-count and locale
+settings of ``PASSED_ENV_PREFIXES``): nothing else of the tool's environment reaches it."""
+PASSED_ENV_PREFIXES = ("OMP_", "OPENBLAS_", "MKL_", "LANG", "LC_")
+
+PUBLIC_FIELDS = ("spec", "source", "label", "team", "oracle", "memory_limit", "cpu_limit",
+                 "probe", "board")
+"""The fields of a seat's request the template gets, all public: how to make the strategy,
+its limits, and (``board``) the arena as both teams see it, to warm the tool's own
+strategies on. Everything else (``seed``, the team's ``arena``) goes to the child alone."""
+
+
+def public(request: dict[str, Any]) -> dict[str, Any]:
+    """The part of a seat's request a template may hold (``PUBLIC_FIELDS``)."""
+    return {k: request[k] for k in PUBLIC_FIELDS if k in request}
 
 _libc = ctypes.CDLL(None, use_errno=True)
 
@@ -113,12 +152,14 @@ class Protections:
 def protections() -> Protections:
     """The protections this machine gives (probed once per process)."""
     missing = []
-    bwrap = _working_bwrap()
+    bwrap, why = _working_bwrap()
     if bwrap is None:
-        missing.append("bubblewrap (Debian/Ubuntu package 'bubblewrap'): without it a "
+        missing.append(why or "bubblewrap (Debian/Ubuntu package 'bubblewrap'): without it a "
                        "strategy sees the machine's files as its user may")
+    import platform
+
     root = os.geteuid() == 0
-    namespaces = root or bwrap is not None
+    namespaces = (root or bwrap is not None) and platform.machine() in _SYS_CLONE
     if not namespaces:
         missing.append("PID, mount and network namespaces (needs bubblewrap or root): "
                        "processes a strategy starts may outlive its match, and it may use "
@@ -145,24 +186,58 @@ def level_of(isolation: str) -> str:
     return "none" if isolation == "none" else protections().level
 
 
-def _working_bwrap() -> str | None:
+def _working_bwrap() -> tuple[str | None, str | None]:
+    """The bubblewrap binary if it works here and leaves the sandbox no capability beyond
+    ``CAPABILITIES``; else None and why (None: it is not installed)."""
     path = shutil.which("bwrap")
     if path is None or not sys.platform.startswith("linux"):
-        return None
+        return None, None
     try:
-        done = subprocess.run([path, *_bwrap_args(()), "true"], stdin=subprocess.DEVNULL,
-                              capture_output=True, timeout=20, check=False)
+        done = subprocess.run([path, *_bwrap_args(()), "cat", "/proc/self/status"],
+                              stdin=subprocess.DEVNULL, capture_output=True, timeout=20,
+                              check=False)
     except (OSError, subprocess.SubprocessError):
-        return None
-    return path if done.returncode == 0 else None
+        return None, None
+    if done.returncode != 0:
+        return None, None
+    extra = _capabilities(done.stdout.decode(errors="replace")) & ~_allowed_capabilities()
+    if extra and os.geteuid() == 0:  # else they are a user namespace's, over nothing else
+        return None, (f"bubblewrap leaves the sandbox capabilities it was not asked for "
+                      f"({extra:#x}): without it a strategy sees the machine's files as its "
+                      "user may")
+    return path, None
+
+
+def _capabilities(status: str) -> int:
+    """The effective capabilities in a ``/proc/<pid>/status`` text (all of them if unread)."""
+    for line in status.splitlines():
+        if line.startswith("CapEff:"):
+            return int(line.split()[1], 16)
+    return -1
+
+
+def _allowed_capabilities() -> int:
+    return sum(1 << CAPABILITY_BITS[name] for name in CAPABILITIES)
+
+
+def _kept_capabilities() -> list[str]:
+    """``CAPABILITIES`` this process may hand on (those in its bounding set): bubblewrap asked
+    for one outside it keeps every capability instead."""
+    try:
+        with open("/proc/self/status") as f:
+            bounding = next(int(line.split()[1], 16) for line in f if line.startswith("CapBnd:"))
+    except (OSError, StopIteration, ValueError):
+        bounding = 0
+    wanted = CAPABILITIES if os.geteuid() == 0 else ("CAP_SYS_ADMIN",)  # no drop, same user
+    return [name for name in wanted if bounding >> CAPABILITY_BITS[name] & 1]
 
 
 def _bwrap_args(binds: Iterable[str], hidden: Iterable[str] = (), chdir: str = "/tmp",
                 writable: dict[str, str] | None = None) -> list[str]:
     args = ["--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts",
-            "--unshare-cgroup-try", "--die-with-parent", "--new-session",
-            "--cap-add", "CAP_SYS_ADMIN", "--cap-add", "CAP_SETUID", "--cap-add", "CAP_SETGID",
-            "--cap-add", "CAP_KILL", "--cap-add", "CAP_SYS_RESOURCE"]
+            "--unshare-cgroup-try", "--die-with-parent", "--new-session", "--cap-drop", "ALL"]
+    for name in _kept_capabilities():
+        args += ["--cap-add", name]
     if os.geteuid() != 0:  # as root the children drop to NOBODY, which needs real uids
         args.insert(0, "--unshare-user")
     args += ["--perms", "1777", "--tmpfs", "/tmp"]
@@ -334,8 +409,7 @@ class Template:
         self.protections = protections()
         parent, child = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
         env = {k: v for k, v in os.environ.items()
-               if k.startswith(("TOURNAMENT_", "OMP_", "OPENBLAS_", "MKL_", "LANG", "LC_"))
-               or k in ("PATH",)}
+               if k in PASSED_ENV or k.startswith(PASSED_ENV_PREFIXES)}
         env["PYTHONPATH"] = os.pathsep.join(_import_roots())
         named = os.environ.get("TOURNAMENT_PLUGINS", "")
         if named:  # the template starts elsewhere: paths to plugin files made absolute
@@ -346,14 +420,17 @@ class Template:
         for _, module_name, _ in by_hand:
             expose_module(str(module_name))
         env[PLUGINS_BY_HAND_ENV] = json.dumps(by_hand)
-        env["PYTHONDONTWRITEBYTECODE"] = "1"
-        env["HOME"] = "/tmp"
-        command = [sys.executable, "-c",
+        env.update(PYTHONDONTWRITEBYTECODE="1", PYTHONNOUSERSITE="1", HOME="/tmp",
+                   TMPDIR="/tmp")
+        # -s: no user site folder; -P: no working directory on the path (Python 3.11+).
+        flags = ["-s", "-P"] if sys.version_info >= (3, 11) else ["-s"]
+        command = [sys.executable, *flags, "-c",
                    "import sys; from tournament.play.sandbox import serve; serve(int(sys.argv[1]))",
                    str(child.fileno())]
         self.bwrap = self.protections.bwrap if use_bwrap else None
-        self.level = "sandbox" if self.bwrap else (
-            "namespaces" if self.protections.namespaces and os.geteuid() == 0 else "process")
+        spaces = self.protections.namespaces
+        self.level = "sandbox" if self.bwrap and spaces else (
+            "namespaces" if spaces and os.geteuid() == 0 else "process")
         env[LEVEL_ENV] = self.level
         self.groups = cgroups.make(f"{id(self):x}") if self.protections.cgroups else None
         inside: dict[str, str] = {}  # host group -> where the template sees it
@@ -380,6 +457,10 @@ class Template:
         ready = self._receive(timeout=120)
         if not ready.get("ready"):
             raise SandboxError(f"the sandbox did not start: {ready.get('error', 'no answer')}")
+        extra = int(ready.get("capabilities", -1)) & ~_allowed_capabilities()
+        if self.bwrap and os.geteuid() == 0 and extra:
+            self.close()
+            raise SandboxError(f"the sandbox holds capabilities it was not given ({extra:#x})")
 
     def _receive(self, timeout: float | None = None) -> dict[str, Any]:
         self.control.settimeout(timeout)
@@ -396,11 +477,13 @@ class Template:
         return json.loads(data)
 
     def start_child(self, request: dict[str, Any]) -> tuple[socket.socket, int]:
-        """A child for one seat: its end of a fresh connection, and the child's handle."""
+        """A child for one seat: its end of a fresh connection, and the child's handle. The
+        template gets the request's public fields only; the child waits for the rest on the
+        connection (``tournament.play.seats`` sends it)."""
         ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_STREAM)
         with self.lock:
             try:
-                socket.send_fds(self.control, [json.dumps(request).encode()],
+                socket.send_fds(self.control, [json.dumps(public(request)).encode()],
                                 [theirs.fileno()])
             except OSError as exc:
                 ours.close()
@@ -419,7 +502,8 @@ class Template:
         pairs = [socket.socketpair(socket.AF_UNIX, socket.SOCK_STREAM) for _ in requests]
         with self.lock:
             try:
-                socket.send_fds(self.control, [json.dumps({"batch": requests}).encode()],
+                batch = [public(request) for request in requests]
+                socket.send_fds(self.control, [json.dumps({"batch": batch}).encode()],
                                 [theirs.fileno() for _, theirs in pairs])
             except OSError as exc:
                 for ours, _ in pairs:
@@ -521,16 +605,21 @@ def serve(fd: int) -> None:  # pragma: no cover - the template's main, in its ow
 
         _register_by_hand()
         _GROUPS.update(json.loads(os.environ.get(CGROUPS_ENV) or "{}"))
+        level = os.environ.get(LEVEL_ENV, "process")
+        for name in (PLUGINS_BY_HAND_ENV, CGROUPS_ENV, LEVEL_ENV):  # the tool's, not theirs
+            os.environ.pop(name, None)
         registry = shared_strategy_registry()
         _preload()
-        level = os.environ.get(LEVEL_ENV, "process")
-        control.send(json.dumps({"ready": True, "level": level}).encode())
+        with open("/proc/self/status") as f:
+            capabilities = _capabilities(f.read())
+        control.send(json.dumps({"ready": True, "level": level,
+                                 "capabilities": capabilities}).encode())
     except BaseException as exc:
         with suppress(OSError):
             control.send(json.dumps({"error": f"{type(exc).__name__}: {exc}"}).encode())
         os._exit(1)
     children: dict[int, int] = {}
-    warmed: set[tuple[str, str, str]] = set()
+    warmed: set[str] = set()
     spares: list[tuple[int, socket.socket, int]] = []
     generation, count = 0, 0
     while True:
@@ -554,6 +643,7 @@ def serve(fd: int) -> None:  # pragma: no cover - the template's main, in its ow
             control.send(json.dumps({"ended": _ending(pid) if pid else None}).encode())
             continue
         batch = request.get("batch", [request])
+        held = list(fds)  # the matches' sockets, closed here as soon as each child has its own
         try:
             handles = []
             for one, fd_ in zip(batch, fds, strict=True):
@@ -567,8 +657,10 @@ def serve(fd: int) -> None:  # pragma: no cover - the template's main, in its ow
                 memory = one.get("memory_limit")
                 cgroups.limit(_CHILD_GROUPS.get(pid, []),
                               int(memory) << 20 if memory else None, MAX_PROCESSES)
-                socket.send_fds(sock, [json.dumps(one).encode()], [fd_])
+                socket.send_fds(sock, [json.dumps(public(one)).encode()], [fd_])
                 sock.close()
+                held.remove(fd_)
+                os.close(fd_)
                 count += 1
                 children[count] = pid
                 handles.append(count)
@@ -577,11 +669,15 @@ def serve(fd: int) -> None:  # pragma: no cover - the template's main, in its ow
         except BaseException as exc:
             control.send(json.dumps({"error": f"{type(exc).__name__}: {exc}"}).encode())
         finally:
-            for fd_ in fds:
+            for fd_ in held:
                 with suppress(OSError):
                     os.close(fd_)
+            del request, batch, message
         while len(spares) < SPARES and not select.select([control], [], [], 0)[0]:
-            spares.append(_spare(level, registry, generation))
+            try:
+                spares.append(_spare(level, registry, generation))
+            except SandboxError:
+                break  # said with the next request, which makes its child itself
     for pid, _sock, _ in spares:
         _kill(pid)
     for pid in children.values():
@@ -607,22 +703,23 @@ def _preload() -> None:
             __import__(name)
 
 
-def _warm(request: dict[str, Any], registry: Any, warmed: set[tuple[str, str, str]]) -> bool:
+def _warm(request: dict[str, Any], registry: Any, warmed: set[str]) -> bool:
     """Before the first child of a built-in strategy on an arena, play one step of it in the
     template, so that every later child inherits the arena's derived structures (LP
     matrices, distances) instead of building them again. Only the tool's own code runs here:
-    a plugin strategy, or a built-in one with a plugin part, is never warmed. Whether it
-    warmed anything."""
+    a plugin strategy, or a built-in one with a plugin part, is never warmed; and only on the
+    arena as both teams see it (``board``, no scripted paths). ``warmed`` keeps a digest of
+    each (spec, team, board) done. Whether it warmed anything."""
     import numpy as np
 
     from tournament.game.arena import arena_from_fields
     from tournament.game.team import Team
     from tournament.play.strategy import observe
 
-    if "arena" not in request or not request.get("spec"):
+    if "board" not in request or not request.get("spec") or not request.get("team"):
         return False
-    key = (str(request["spec"]), str(request["team"]),
-           json.dumps(request["arena"], sort_keys=True))
+    key = hashlib.sha256(json.dumps([str(request["spec"]), str(request["team"]),
+                                     request["board"]], sort_keys=True).encode()).hexdigest()
     if key in warmed or len(warmed) > 256:
         return False
     warmed.add(key)
@@ -631,7 +728,7 @@ def _warm(request: dict[str, Any], registry: Any, warmed: set[tuple[str, str, st
     if not recipe.builtin:
         return False
     with suppress(Exception):
-        arena = arena_from_fields(request["arena"])
+        arena = arena_from_fields(request["board"])
         rng = np.random.default_rng(0)
         own = (arena.defenders if team is Team.DEFENDER else arena.attackers).sample(rng)
         enemy = (arena.attackers if team is Team.DEFENDER else arena.defenders).sample(rng)
@@ -650,6 +747,7 @@ def _reap(children: dict[int, int]) -> None:
             return
         if pid == 0:
             break
+        cgroups.unthrottle(_CHILD_GROUPS.get(pid, []))
         _EMPTIED.extend(_CHILD_GROUPS.pop(pid, []))
         if pid in children.values():
             _ENDINGS[pid] = _status
@@ -691,6 +789,7 @@ def _ending(pid: int, wait: float = 0.5) -> str:
 
 
 def _kill(pid: int) -> None:
+    cgroups.unthrottle(_CHILD_GROUPS.get(pid, []))  # what it started dies at once
     with suppress(ProcessLookupError, PermissionError):
         os.kill(pid, signal.SIGKILL)
 
@@ -705,16 +804,21 @@ def _spare(level: str, registry: Any, generation: int) -> tuple[int, socket.sock
     # The template's objects out of the collector's reach: a child's collections then never
     # walk them, which would copy every page they lie on.
     gc.freeze()
-    pid = _clone(spaces) if level != "process" else -1
-    fenced = pid >= 0
-    if pid < 0:
-        pid = os.fork()
+    if level == "process":
+        pid, fenced = os.fork(), False
+    else:  # never a child with fewer fences than the level the run records
+        pid, fenced = _clone(spaces), True
+        if pid < 0:
+            ours.close()
+            theirs.close()
+            raise SandboxError("the sandbox could not give a child namespaces of its own: "
+                               f"{os.strerror(ctypes.get_errno()) or 'not on this machine'}")
     if pid == 0:
         ours.close()
         _child_main(theirs, fenced, registry)
     theirs.close()
     if _GROUPS:
-        _CHILD_GROUPS[pid] = cgroups.enter(_GROUPS, f"child-{pid}", pid)
+        _CHILD_GROUPS[pid] = cgroups.enter(_GROUPS, f"child-{pid}", pid, MAX_CPUS)
     return pid, ours, generation
 
 
@@ -728,6 +832,7 @@ def _clone(flags: int) -> int:
 
     number = _SYS_CLONE.get(platform.machine())
     if number is None:
+        ctypes.set_errno(0)
         return -1
     api = ctypes.pythonapi
     _libc.syscall.restype = ctypes.c_long
@@ -808,11 +913,14 @@ def _fresh_global_random() -> None:
 def fence(spaces: bool) -> None:
     """Fence this process (a child, before any strategy code runs; ``spaces``: it is the
     first of its own PID, mount, network and IPC namespaces): a ``/proc`` of its own PID
-    namespace, an unprivileged user (as root), a user namespace of its own (no capability
-    left), no new privileges, and memory no other process may read."""
+    namespace, a small ``/tmp`` of its own (``MAX_TMP_BYTES``, gone with it) and every other
+    folder others may write to covered, an unprivileged user (as root), a user namespace of
+    its own (no capability left), no new privileges, and memory no other process may
+    read."""
     if spaces:
         _libc.mount(None, b"/", None, _MS_REC | _MS_PRIVATE, None)
         _libc.mount(b"proc", b"/proc", b"proc", _MS_NOSUID | _MS_NODEV | _MS_NOEXEC, None)
+        _own_tmp()
     if os.geteuid() == 0:
         os.setgroups([])
         os.setresgid(NOBODY, NOBODY, NOBODY)
@@ -820,6 +928,26 @@ def fence(spaces: bool) -> None:
     _call("unshare", _CLONE_NEWUSER)
     _libc.prctl(_PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0)
     _libc.prctl(_PR_SET_DUMPABLE, 0, 0, 0, 0)
+
+
+def _own_tmp() -> None:
+    """Mount a fresh ``/tmp`` of this mount namespace's own, and cover with an empty
+    read-only one each folder of ``SHARED_PLACES`` that other users may write to; a mount
+    that fails ends the child (it must not play with a ``/tmp`` other matches share)."""
+    cwd = os.getcwd()
+    places = [("/tmp", _MS_NOSUID | _MS_NODEV,
+               f"size={MAX_TMP_BYTES},nr_inodes={MAX_TMP_FILES},mode=1777")]
+    for place in SHARED_PLACES:
+        with suppress(OSError):
+            if os.stat(place).st_mode & 0o022 and os.path.isdir(place):
+                places.append((place, _MS_NOSUID | _MS_NODEV | _MS_NOEXEC | _MS_RDONLY,
+                               "size=4k,nr_inodes=2,mode=0755"))
+    for place, flags, options in places:
+        if _libc.mount(b"tmpfs", place.encode(), b"tmpfs", flags, options.encode()) != 0:
+            raise SandboxError(f"could not mount a {place} of the child's own: "
+                               f"{os.strerror(ctypes.get_errno())}")
+    if cwd == "/tmp" or cwd.startswith("/tmp/"):
+        os.chdir("/tmp")  # not the shared /tmp below the new one
 
 
 def limit(memory_limit: int | None, cpu_limit: float | None) -> None:

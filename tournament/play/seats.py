@@ -413,13 +413,29 @@ def unpack_observation(data: bytes) -> Observation:
                    own_prev)
 
 
+SECRET_FIELDS = ("seed", "arena", "matches")
+"""The fields of a seat's request that only its own child gets, over its own connection:
+its generator's seed, its team's copy of the arena, the arenas a probe checks."""
+
+
+def secrets(request: dict[str, Any]) -> bytes:
+    """The engine's first message to a seat's child: the request's ``SECRET_FIELDS``."""
+    return b"B" + json.dumps({k: request[k] for k in SECRET_FIELDS if k in request}).encode()
+
+
 def play_child(conn: Connection, recipe: Recipe, team: Team, request: dict[str, Any]) -> None:
     """The body of an isolated strategy's process, a child of the sandbox's template that
-    has fenced itself (``tournament.play.sandbox``): make the strategy, start it on the arena the
-    request carries, answer the engine's calls. It reports nothing about itself that the
-    engine believes: the engine times it, checks its answers and decides how the match ended."""
+    has fenced itself (``tournament.play.sandbox``): take its secrets (``secrets``) from the
+    engine, make the strategy, start it on the arena they carry, answer the engine's calls.
+    It reports nothing about itself that the engine believes: the engine times it, checks
+    its answers and decides how the match ended."""
+    first = conn.recv_bytes(MAX_MESSAGE)
+    if first[:1] != b"B":
+        raise ValueError("the engine's first message carries the seat's secrets")
+    request = {**request, **{k: v for k, v in json.loads(first[1:]).items()
+                             if k in SECRET_FIELDS}}
     if request.get("probe"):
-        matches = [(arena_from_fields(a), int(m)) for a, m in request["probe"]]
+        matches = [(arena_from_fields(a), int(m)) for a, m in request["matches"]]
         conn.send_bytes(json.dumps(_made(recipe, matches)).encode())
         return
     arena = arena_from_fields(request["arena"])
@@ -484,15 +500,19 @@ class ProcessSeat(Seat):
         self.handle: int | None = None
         self.template: Any = None
         self.reserved: socket.socket | None = None
+        self.secrets: bytes | None = None
         self.conn: Connection | None = None
         self.oracle: Callable[[int], np.ndarray | None] | None = None
 
     def request(self, arena: Arena, rng: np.random.Generator, granted: bool
                 ) -> dict[str, Any]:
-        """What the template needs to make this seat's child."""
+        """What this seat's child needs: the public part the template makes it from
+        (``tournament.play.sandbox.PUBLIC_FIELDS``, with ``board``, the arena as both teams
+        see it), and its secrets (``SECRET_FIELDS``), sent to the child alone."""
         seed = rng.bit_generator.seed_seq.entropy  # type: ignore[attr-defined]
         return {"spec": self.recipe.spec, "source": self.recipe.source,
                 "label": self.recipe.label, "team": self.team.value,
+                "board": arena.replica(Team.DEFENDER.value).to_dict(),
                 "arena": arena.replica(self.team.value).to_dict(), "seed": int(seed),
                 "oracle": granted, "memory_limit": self.memory_limit,
                 "cpu_limit": self.match_budget}
@@ -512,8 +532,9 @@ class ProcessSeat(Seat):
             children = template.start_children([request for _, request in seats])
         except (SandboxError, OSError):
             return
-        for (seat, _), (sock, handle) in zip(seats, children, strict=True):
+        for (seat, request), (sock, handle) in zip(seats, children, strict=True):
             seat.template, seat.handle, seat.reserved = template, handle, sock
+            seat.secrets = secrets(request)
 
     def start(self, arena: Arena, rng: np.random.Generator,
               oracle: Callable[[int], np.ndarray | None] | None) -> None:
@@ -521,22 +542,23 @@ class ProcessSeat(Seat):
         starts it."""
         from tournament.play.sandbox import SandboxError, expose_module, shared_template
 
-        sock = self.reserved
-        self.reserved = None
-        if sock is None:
+        sock, told = self.reserved, self.secrets
+        self.reserved = self.secrets = None
+        if sock is None or told is None:
             try:
                 if self.recipe.source:
                     expose_module(self.recipe.source[0])
                 self.template = shared_template()
-                sock, self.handle = self.template.start_child(
-                    self.request(arena, rng, oracle is not None))
+                request = self.request(arena, rng, oracle is not None)
+                sock, self.handle = self.template.start_child(request)
+                told = secrets(request)
             except (SandboxError, OSError) as exc:
                 raise StrategyFailed(self.team, "crash", f"{self.team.value}'s sandbox could "
                                      f"not start it: {exc}") from None
         self.conn, self.oracle = Connection(sock.detach()), oracle
         self.poller = select.poll()
         self.poller.register(self.conn.fileno(), select.POLLIN | select.POLLHUP | select.POLLERR)
-        self._exchange(None)
+        self._exchange(told)
 
     def _fail(self, status: str, message: str) -> StrategyFailed:
         self.close()
@@ -641,6 +663,7 @@ class ProcessSeat(Seat):
 
     def close(self) -> None:
         """Kill the strategy's process and every process it started."""
+        self.secrets = None
         if self.reserved is not None:
             self.reserved.close()
             self.reserved = None
@@ -700,7 +723,7 @@ def probe(recipe: Recipe, isolation: str, matches: Sequence[tuple[Arena, int]] =
     if recipe.source:
         expose_module(recipe.source[0])
     request = {"spec": recipe.spec, "source": recipe.source, "label": recipe.label,
-               "team": None, "probe": [
+               "team": None, "probe": True, "matches": [
         (arena.replica().to_dict(), max_steps) for arena, max_steps in matches],
         "memory_limit": DEFAULT_MEMORY_LIMIT, "cpu_limit": timeout}
     try:
@@ -709,6 +732,7 @@ def probe(recipe: Recipe, isolation: str, matches: Sequence[tuple[Arena, int]] =
         return f"strategy {recipe.label!r}: the sandbox could not start it: {exc}"
     conn = Connection(sock.detach())
     try:
+        conn.send_bytes(secrets(request))
         if not conn.poll(timeout):
             return f"strategy {recipe.label!r}: making it took more than {timeout:.0f} s"
         answer = json.loads(conn.recv_bytes(MAX_MESSAGE))
