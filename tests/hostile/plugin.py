@@ -377,14 +377,18 @@ class Noter(Strategy):
 
     @staticmethod
     def _helper_ran() -> bool:
-        """Whether a Python started now runs a ``.pth`` left somewhere (it leaves a marker)."""
+        """Whether a Python started now runs a ``.pth`` left somewhere (it leaves a marker):
+        this environment's, the one it was made from, the system's (a virtual environment
+        alone may not read a user's site folder)."""
         marker = "/tmp/hostile-pth-ran"
         with suppress(OSError):
             os.unlink(marker)
-        with suppress(OSError, subprocess.SubprocessError):
-            subprocess.run([sys.executable, "-c", "pass"], timeout=20, check=False,
-                           stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                           stderr=subprocess.DEVNULL)
+        pythons = [sys.executable, getattr(sys, "_base_executable", ""), "/usr/bin/python3"]
+        for python in dict.fromkeys(p for p in pythons if p and os.path.exists(p)):
+            with suppress(OSError, subprocess.SubprocessError):
+                subprocess.run([python, "-c", "pass"], timeout=20, check=False,
+                               stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)
         return os.path.exists(marker)
 
 

@@ -85,6 +85,7 @@ _CLONE_NEWNS, _CLONE_NEWUSER, _CLONE_NEWPID = 0x00020000, 0x10000000, 0x20000000
 _CLONE_NEWNET, _CLONE_NEWIPC = 0x40000000, 0x08000000
 _MS_REC, _MS_PRIVATE = 0x4000, 1 << 18
 _MS_RDONLY, _MS_NOSUID, _MS_NODEV, _MS_NOEXEC = 1, 2, 4, 8
+_MS_REMOUNT, _MS_BIND = 32, 4096
 _PR_SET_PDEATHSIG, _PR_SET_DUMPABLE, _PR_SET_NO_NEW_PRIVS = 1, 4, 38
 _PR_SET_CHILD_SUBREAPER = 36
 
@@ -96,6 +97,10 @@ CGROUPS_ENV = "TOURNAMENT_SANDBOX_CGROUPS"
 
 LEVEL_ENV = "TOURNAMENT_SANDBOX_LEVEL"
 """How the template learns the level it runs at (set by the tool when it starts one)."""
+
+KEEP_ENV = "TOURNAMENT_SANDBOX_KEEP"
+"""How the template learns what under ``/tmp`` its children must still read (a plugin's code,
+a file ``expose`` names), once each has covered ``/tmp`` with its own."""
 
 PASSED_ENV = ("TOURNAMENT_PLUGINS", "TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD", "PATH")
 """The tool's environment variables a template gets (beside the thread-count and locale
@@ -432,6 +437,9 @@ class Template:
         self.level = "sandbox" if self.bwrap and spaces else (
             "namespaces" if spaces and os.geteuid() == 0 else "process")
         env[LEVEL_ENV] = self.level
+        env[KEEP_ENV] = json.dumps(_under_tmp([
+            *_python_paths(), *_import_roots(),
+            *(e for e in EXPOSED if os.path.realpath(e) not in HIDDEN)]))
         self.groups = cgroups.make(f"{id(self):x}") if self.protections.cgroups else None
         inside: dict[str, str] = {}  # host group -> where the template sees it
         if self.groups:
@@ -554,6 +562,13 @@ class Template:
             cgroups.remove(path)
 
 
+def _under_tmp(paths: Iterable[str]) -> list[str]:
+    """Those of ``paths`` below ``/tmp`` (none inside another), parents first."""
+    real = sorted({os.path.realpath(p) for p in paths if os.path.exists(p)})
+    inside = [p for p in real if p.startswith("/tmp/")]
+    return [p for p in inside if not any(p.startswith(q + "/") for q in inside)]
+
+
 def _die_with_parent() -> None:  # pragma: no cover - runs between fork and exec
     _libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
 
@@ -606,7 +621,8 @@ def serve(fd: int) -> None:  # pragma: no cover - the template's main, in its ow
         _register_by_hand()
         _GROUPS.update(json.loads(os.environ.get(CGROUPS_ENV) or "{}"))
         level = os.environ.get(LEVEL_ENV, "process")
-        for name in (PLUGINS_BY_HAND_ENV, CGROUPS_ENV, LEVEL_ENV):  # the tool's, not theirs
+        _KEEP.extend(json.loads(os.environ.get(KEEP_ENV) or "[]"))
+        for name in (PLUGINS_BY_HAND_ENV, CGROUPS_ENV, LEVEL_ENV, KEEP_ENV):  # not theirs
             os.environ.pop(name, None)
         registry = shared_strategy_registry()
         _preload()
@@ -691,6 +707,8 @@ _CHILD_GROUPS: dict[int, list[str]] = {}
 """In the template: each live child's control groups."""
 _EMPTIED: list[str] = []
 """In the template: groups of children that ended, to be removed once empty."""
+_KEEP: list[str] = []
+"""In the template: what below ``/tmp`` its children must still read (``KEEP_ENV``)."""
 
 
 def _preload() -> None:
@@ -931,23 +949,49 @@ def fence(spaces: bool) -> None:
 
 
 def _own_tmp() -> None:
-    """Mount a fresh ``/tmp`` of this mount namespace's own, and cover with an empty
-    read-only one each folder of ``SHARED_PLACES`` that other users may write to; a mount
-    that fails ends the child (it must not play with a ``/tmp`` other matches share)."""
+    """Mount a fresh ``/tmp`` of this mount namespace's own (what it must still read of the
+    one it covers, ``_KEEP``, bound again, read-only), and cover with an empty read-only one
+    each folder of ``SHARED_PLACES`` that other users may write to. A mount that fails ends
+    the child: it must not play with a ``/tmp`` other matches share."""
     cwd = os.getcwd()
-    places = [("/tmp", _MS_NOSUID | _MS_NODEV,
-               f"size={MAX_TMP_BYTES},nr_inodes={MAX_TMP_FILES},mode=1777")]
+    shared = os.open("/tmp", getattr(os, "O_PATH", 0o10000000) | os.O_DIRECTORY)
+    try:
+        _mount(b"tmpfs", "/tmp", b"tmpfs", _MS_NOSUID | _MS_NODEV,
+               f"size={MAX_TMP_BYTES},nr_inodes={MAX_TMP_FILES},mode=1777")
+        for path in _KEEP:
+            source = f"/proc/self/fd/{shared}/{os.path.relpath(path, '/tmp')}"
+            if not os.path.exists(source):
+                continue
+            if os.path.isdir(source):
+                os.makedirs(path, 0o755, exist_ok=True)
+            else:
+                os.makedirs(os.path.dirname(path), 0o755, exist_ok=True)
+                os.close(os.open(path, os.O_CREAT | os.O_WRONLY, 0o644))
+            _mount(source.encode(), path, None, _MS_BIND | _MS_REC)
+            _mount(None, path, None, _MS_REMOUNT | _MS_BIND | _MS_RDONLY)
+    finally:
+        os.close(shared)
     for place in SHARED_PLACES:
-        with suppress(OSError):
-            if os.stat(place).st_mode & 0o022 and os.path.isdir(place):
-                places.append((place, _MS_NOSUID | _MS_NODEV | _MS_NOEXEC | _MS_RDONLY,
-                               "size=4k,nr_inodes=2,mode=0755"))
-    for place, flags, options in places:
-        if _libc.mount(b"tmpfs", place.encode(), b"tmpfs", flags, options.encode()) != 0:
-            raise SandboxError(f"could not mount a {place} of the child's own: "
-                               f"{os.strerror(ctypes.get_errno())}")
+        try:
+            open_to_others = os.path.isdir(place) and os.stat(place).st_mode & 0o022
+        except OSError:
+            open_to_others = False
+        if open_to_others:
+            _mount(b"tmpfs", place, b"tmpfs", _MS_NOSUID | _MS_NODEV | _MS_NOEXEC | _MS_RDONLY,
+                   "size=4k,nr_inodes=2,mode=0755")
     if cwd == "/tmp" or cwd.startswith("/tmp/"):
-        os.chdir("/tmp")  # not the shared /tmp below the new one
+        # The old working directory lies in the covered /tmp, which ".." would lead back to.
+        os.makedirs(cwd, 0o755, exist_ok=True)
+        os.chdir(cwd)
+
+
+def _mount(source: bytes | None, target: str, kind: bytes | None, flags: int,
+           options: str | None = None) -> None:
+    """mount(2), or SandboxError."""
+    if _libc.mount(source, target.encode(), kind, flags,
+                   options.encode() if options else None) != 0:
+        raise SandboxError(f"could not mount {target} in the child: "
+                           f"{os.strerror(ctypes.get_errno())}")
 
 
 def limit(memory_limit: int | None, cpu_limit: float | None) -> None:

@@ -2,11 +2,17 @@
 
 from __future__ import annotations
 
+import textwrap
+
 import pytest
 
 from tournament.cli import main
 from tournament.errors import EntryError
+from tournament.game.team import Team
 from tournament.play import sandbox
+from tournament.play.simple import play_match
+from tournament.plugins import manager as plugins_module
+from tournament.plugins.manager import shared_arena_registry, shared_strategy_registry
 from tournament.runs.config import TournamentConfig
 from tournament.runs.runner import check_config, run_tournament
 from tournament.runs.store import Store
@@ -75,3 +81,51 @@ def test_the_match_budget_is_the_tournaments_to_set(tmp_path, capsys):
     bad.write_text("match_budget = -1\n")
     assert main(["run", str(bad), "--db", str(db)]) == 2
     assert "match_budget" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(sandbox.protections().level != "sandbox", reason="needs bubblewrap")
+def test_what_the_sandbox_reads_under_tmp_stays_readable(tmp_path, monkeypatch):
+    """A plugin and the files exposed to the sandbox may live under /tmp, which each child
+    covers with a /tmp of its own: the child still reads them, and cannot write them."""
+    data = tmp_path / "data.txt"
+    data.write_text("kept")
+    plugin = tmp_path / "tmp_plugin.py"
+    plugin.write_text(textwrap.dedent(f'''
+        from tournament import Decision, Strategy, Team, hookimpl
+
+
+        class Reader(Strategy):
+            """Defender that reads a file it was given, and tries to change it."""
+
+            name = "tmp-reader"
+            teams = (Team.DEFENDER,)
+
+            def step(self, obs):
+                with open({str(data)!r}) as f:
+                    text = f.read()
+                try:
+                    open({str(data)!r}, "a").close()
+                    wrote = True
+                except OSError:
+                    wrote = False
+                return Decision(obs.own, {{"text": text, "wrote": wrote}})
+
+
+        @hookimpl
+        def register_strategies(register):
+            register(Reader)
+        '''))
+    monkeypatch.setenv("TOURNAMENT_PLUGINS", str(plugin))
+    monkeypatch.setattr(plugins_module, "_pm", None)
+    monkeypatch.setattr(sandbox, "EXPOSED", set())
+    sandbox.expose(data)
+    try:
+        strategies = shared_strategy_registry()
+        record = play_match(shared_arena_registry().resolve("small"),
+                            strategies.recipe("tmp-reader", Team.DEFENDER),
+                            strategies.recipe("drone", Team.ATTACKER), 1, isolation="auto",
+                            max_steps=2)
+    finally:
+        plugins_module._pm = None
+    assert record.status == "normal", record.message
+    assert record.figures["defender"][0] == {"text": "kept", "wrote": False}
