@@ -425,20 +425,25 @@ def secrets(request: dict[str, Any]) -> bytes:
 
 def play_child(conn: Connection, recipe: Recipe, team: Team, request: dict[str, Any]) -> None:
     """The body of an isolated strategy's process, a child of the sandbox's template that
-    has fenced itself (``tournament.play.sandbox``): take its secrets (``secrets``) from the
-    engine, make the strategy, start it on the arena they carry, answer the engine's calls.
-    It reports nothing about itself that the engine believes: the engine times it, checks
-    its answers and decides how the match ended."""
-    first = conn.recv_bytes(MAX_MESSAGE)
-    if first[:1] != b"B":
-        raise ValueError("the engine's first message carries the seat's secrets")
-    request = {**request, **{k: v for k, v in json.loads(first[1:]).items()
-                             if k in SECRET_FIELDS}}
+    has fenced itself (``tournament.play.sandbox``): make the strategy while its secrets
+    (``secrets``) come from the engine, start it on the arena they carry, answer the
+    engine's calls. It reports nothing about itself that the engine believes: the engine
+    times it, checks its answers and decides how the match ended."""
     if request.get("probe"):
+        request = _with_secrets(conn, request)
         matches = [(arena_from_fields(a), int(m)) for a, m in request["matches"]]
         conn.send_bytes(json.dumps(_made(recipe, matches)).encode())
         return
-    arena = arena_from_fields(request["arena"])
+    made: Strategy | BaseException
+    try:  # its constructor needs nothing of the match; a fault is told once the secrets came
+        made = recipe.make()
+    except BaseException as exc:
+        made = exc
+    board = request.get("board")
+    shown = arena_from_fields(board) if board else None  # built while the secrets come
+    request = _with_secrets(conn, request)
+    arena = shown if shown is not None and request["arena"] == board else arena_from_fields(
+        request["arena"])
     rng = np.random.default_rng(int(request["seed"]))
     try:
         def ask(horizon: int) -> np.ndarray | None:
@@ -446,7 +451,9 @@ def play_child(conn: Connection, recipe: Recipe, team: Team, request: dict[str, 
             plan = json.loads(conn.recv_bytes()[1:])
             return None if plan is None else readonly(np.array(plan, dtype=np.int64))
 
-        strategy = recipe.make()
+        if isinstance(made, BaseException):
+            raise made
+        strategy = made
         if request.get("oracle"):
             strategy.enemy_script = ask  # type: ignore[method-assign]
         strategy.start(arena, team, rng)
@@ -469,6 +476,15 @@ def play_child(conn: Connection, recipe: Recipe, team: Team, request: dict[str, 
     except BaseException as exc:
         _send_failure(conn, "strategy_error", _describe(team, exc, request.get("memory_limit")))
         raise
+
+
+def _with_secrets(conn: Connection, request: dict[str, Any]) -> dict[str, Any]:
+    """``request`` with the seat's secrets, the engine's first message (``secrets``)."""
+    first = conn.recv_bytes(MAX_MESSAGE)
+    if first[:1] != b"B":
+        raise ValueError("the engine's first message carries the seat's secrets")
+    told = json.loads(first[1:])
+    return {**request, **{k: v for k, v in told.items() if k in SECRET_FIELDS}}
 
 
 def _send_failure(conn: Connection, status: str, message: str) -> None:
