@@ -74,10 +74,9 @@ def available() -> bool:
     """Whether this process may make the sandbox's groups."""
     if os.geteuid() != 0:
         return False
-    if _v2():
+    if _v2():  # a group made below the base gets the controllers the base hands down
         base = _base("memory")
-        text = (base / "cgroup.controllers").read_text() if os.access(base, os.W_OK) else ""
-        return set(REQUIRED) <= set(text.split())
+        return os.access(base, os.W_OK) and set(REQUIRED) <= _subtree(base)
     return all(os.access(_base(kind), os.W_OK) for kind in REQUIRED)
 
 
@@ -86,9 +85,7 @@ def cpu_available() -> bool:
     if not available():
         return False
     if _v2():
-        with suppress(OSError):
-            return "cpu" in (_base("cpu") / "cgroup.controllers").read_text().split()
-        return False
+        return "cpu" in _subtree(_base("cpu"))
     return (ROOT / "cpu").is_dir() and os.access(_base("cpu"), os.W_OK)
 
 

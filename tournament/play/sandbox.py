@@ -106,6 +106,7 @@ PASSED_ENV = ("TOURNAMENT_PLUGINS", "TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD", "PATH"
 """The tool's environment variables a template gets (beside the thread-count and locale
 settings of ``PASSED_ENV_PREFIXES``): nothing else of the tool's environment reaches it."""
 PASSED_ENV_PREFIXES = ("OMP_", "OPENBLAS_", "MKL_", "LANG", "LC_")
+"""Prefixes of the environment variables a template gets: thread counts and locale."""
 
 PUBLIC_FIELDS = ("spec", "source", "label", "team", "oracle", "memory_limit", "cpu_limit",
                  "probe", "board")

@@ -10,9 +10,10 @@ import pytest
 
 from tournament.play import cgroups
 
-pytestmark = pytest.mark.skipif(not cgroups.available(), reason="needs control groups (root)")
+needs_groups = pytest.mark.skipif(not cgroups.available(), reason="needs control groups (root)")
 
 
+@needs_groups
 def test_a_child_group_holds_a_process_and_its_limits_and_goes_away():
     groups = cgroups.make("test")
     assert groups is not None
@@ -33,3 +34,64 @@ def test_a_child_group_holds_a_process_and_its_limits_and_goes_away():
     for path in dict.fromkeys(groups.values()):
         cgroups.remove(path)
         assert not Path(path).exists()
+
+
+@pytest.mark.skipif(not cgroups.cpu_available(), reason="needs the cpu controller (root)")
+def test_a_child_group_gets_a_share_of_the_cpus_lifted_as_it_is_killed():
+    groups = cgroups.make("test-cpu")
+    assert groups is not None and "cpu" in groups
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:
+        paths = cgroups.enter(groups, "child", sleeper.pid, cpus=0.5)
+        cpu = Path(groups["cpu"]) / "child"
+        v1 = (cpu / "cpu.cfs_quota_us").exists()
+        quota = (cpu / ("cpu.cfs_quota_us" if v1 else "cpu.max")).read_text().split()
+        assert quota[0] == str(cgroups.PERIOD_US // 2)
+        cgroups.unthrottle(paths)
+        quota = (cpu / ("cpu.cfs_quota_us" if v1 else "cpu.max")).read_text().split()
+        assert quota[0] in ("-1", "max")
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+    for path in dict.fromkeys(groups.values()):
+        cgroups.remove(path)
+
+
+def _hierarchy(monkeypatch, root: Path, own: dict[str, str]) -> None:
+    monkeypatch.setattr(cgroups, "ROOT", root)
+    monkeypatch.setattr(cgroups, "_own_paths", lambda: own)
+    monkeypatch.setattr(cgroups.os, "geteuid", lambda: 0)
+
+
+def test_v1_groups_lie_below_the_tools_own_group_where_it_has_one(tmp_path, monkeypatch):
+    for kind in ("memory", "pids", "cpu"):
+        (tmp_path / kind).mkdir()
+    (tmp_path / "memory" / "session" / "me").mkdir(parents=True)
+    _hierarchy(monkeypatch, tmp_path, {"memory": "/session/me", "pids": "/", "cpu": "/"})
+    assert cgroups.own_group("memory") == tmp_path / "memory" / "session" / "me"
+    groups = cgroups.make("t")
+    assert groups is not None and set(groups) == {"memory", "pids", "cpu"}
+    assert Path(groups["memory"]).parent == tmp_path / "memory" / "session" / "me"
+    assert Path(groups["pids"]).parent == tmp_path / "pids"
+    assert Path(groups["cpu"]).parent == tmp_path / "cpu"
+
+
+@pytest.mark.parametrize(("handed_down", "where", "cpu"), [
+    ("memory pids", "own", False),          # the tool's group hands down memory and pids
+    ("", "root", True),                     # it hands down nothing: the root's groups
+])
+def test_v2_groups_go_where_the_controllers_are_handed_down(tmp_path, monkeypatch, handed_down,
+                                                            where, cpu):
+    (tmp_path / "cgroup.controllers").write_text("cpu memory pids\n")
+    (tmp_path / "cgroup.subtree_control").write_text("cpu memory pids\n")
+    own = tmp_path / "user.slice" / "me"
+    own.mkdir(parents=True)
+    (own / "cgroup.subtree_control").write_text(handed_down + "\n")
+    _hierarchy(monkeypatch, tmp_path, {"": "/user.slice/me"})
+    assert cgroups.available() and cgroups.cpu_available() is cpu
+    groups = cgroups.make("t")
+    assert groups is not None and len(set(groups.values())) == 1
+    made = Path(groups["memory"])
+    assert made.parent == (own if where == "own" else tmp_path)
+    assert set((made / "cgroup.subtree_control").read_text().split()) == {
+        "+memory", "+pids", *(["+cpu"] if cpu else [])}
