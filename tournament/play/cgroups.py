@@ -121,14 +121,9 @@ def make(tag: str) -> dict[str, str] | None:
 
 def remove(path: str) -> None:
     """Remove a group and the groups below it (each must hold no process any more)."""
-    top = Path(path)
-    if not top.is_dir():
-        return
-    for below in sorted((p for p in top.rglob("*") if p.is_dir()), key=lambda p: -len(p.parts)):
-        with suppress(OSError):
-            below.rmdir()
-    with suppress(OSError):
-        top.rmdir()
+    for folder, _, _ in os.walk(path, topdown=False):  # deepest first; one gone meanwhile is
+        with suppress(OSError):                        # no error
+            os.rmdir(folder)
 
 
 def enter(groups: dict[str, str], name: str, pid: int, cpus: float | None = None
