@@ -436,17 +436,38 @@ def unpack_observation(data: bytes) -> Observation:
                    own_prev)
 
 
+SECRET_FIELDS = ("seed", "arena", "matches")
+"""The fields of a seat's request that only its own child gets, over its own connection:
+its generator's seed, its team's copy of the arena, the arenas a probe checks."""
+
+
+def secrets(request: dict[str, Any]) -> bytes:
+    """The engine's first message to a seat's child: the request's ``SECRET_FIELDS``."""
+    return b"B" + json.dumps({k: request[k] for k in SECRET_FIELDS if k in request}).encode()
+
+
 def play_child(conn: Connection, recipe: Recipe, team: Team, request: dict[str, Any]) -> None:
     """The body of an isolated strategy's process, a child of the sandbox's template that
-    has fenced itself (``tournament.play.sandbox``): make the strategy, start it on the arena the
-    request carries, answer the engine's calls. It reports nothing about itself that the
-    engine believes: the engine times it, checks its answers and decides how the match ended."""
+    has fenced itself (``tournament.play.sandbox``): make the strategy while its secrets
+    (``secrets``) come from the engine, start it on the arena they carry, answer the
+    engine's calls. It reports nothing about itself that the engine believes: the engine
+    times it, checks its answers and decides how the match ended."""
     if request.get("probe"):
-        matches = [(arena_from_fields(a), int(m)) for a, m in request["probe"]]
+        request = _with_secrets(conn, request)
+        matches = [(arena_from_fields(a), int(m)) for a, m in request["matches"]]
         seen = Team(request["as"]) if request.get("as") else None
         conn.send_bytes(json.dumps(_made(recipe, matches, seen)).encode())
         return
-    arena = arena_from_fields(request["arena"])
+    made: Strategy | BaseException
+    try:  # its constructor needs nothing of the match; a fault is told once the secrets came
+        made = recipe.make()
+    except BaseException as exc:
+        made = exc
+    board = request.get("board")
+    shown = arena_from_fields(board) if board else None  # built while the secrets come
+    request = _with_secrets(conn, request)
+    arena = shown if shown is not None and request["arena"] == board else arena_from_fields(
+        request["arena"])
     rng = np.random.default_rng(int(request["seed"]))
     try:
         def ask(horizon: int) -> np.ndarray | None:
@@ -454,7 +475,9 @@ def play_child(conn: Connection, recipe: Recipe, team: Team, request: dict[str, 
             plan = json.loads(conn.recv_bytes()[1:])
             return None if plan is None else readonly(np.array(plan, dtype=np.int64))
 
-        strategy = recipe.make()
+        if isinstance(made, BaseException):
+            raise made
+        strategy = made
         if request.get("oracle"):
             strategy.enemy_script = ask  # type: ignore[method-assign]
         strategy.start(arena, team, rng)
@@ -478,6 +501,15 @@ def play_child(conn: Connection, recipe: Recipe, team: Team, request: dict[str, 
     except BaseException as exc:
         _send_failure(conn, "strategy_error", _describe(team, exc, request.get("memory_limit")))
         raise
+
+
+def _with_secrets(conn: Connection, request: dict[str, Any]) -> dict[str, Any]:
+    """``request`` with the seat's secrets, the engine's first message (``secrets``)."""
+    first = conn.recv_bytes(MAX_MESSAGE)
+    if first[:1] != b"B":
+        raise ValueError("the engine's first message carries the seat's secrets")
+    told = json.loads(first[1:])
+    return {**request, **{k: v for k, v in told.items() if k in SECRET_FIELDS}}
 
 
 def _send_failure(conn: Connection, status: str, message: str) -> None:
@@ -509,15 +541,19 @@ class ProcessSeat(Seat):
         self.handle: int | None = None
         self.template: Any = None
         self.reserved: socket.socket | None = None
+        self.secrets: bytes | None = None
         self.conn: Connection | None = None
         self.oracle: Callable[[int], np.ndarray | None] | None = None
 
     def request(self, arena: Arena, rng: np.random.Generator, granted: bool
                 ) -> dict[str, Any]:
-        """What the template needs to make this seat's child."""
+        """What this seat's child needs: the public part the template makes it from
+        (``tournament.play.sandbox.PUBLIC_FIELDS``, with ``board``, the arena as both teams
+        see it), and its secrets (``SECRET_FIELDS``), sent to the child alone."""
         seed = rng.bit_generator.seed_seq.entropy  # type: ignore[attr-defined]
         return {"spec": self.recipe.spec, "source": self.recipe.source,
                 "label": self.recipe.label, "team": self.team.value,
+                "board": arena.replica(Team.DEFENDER.value).to_dict(),
                 "arena": arena.replica(self.team.value).to_dict(), "seed": int(seed),
                 "oracle": granted, "memory_limit": self.memory_limit,
                 "cpu_limit": self.match_budget}
@@ -537,8 +573,9 @@ class ProcessSeat(Seat):
             children = template.start_children([request for _, request in seats])
         except (SandboxError, OSError):
             return
-        for (seat, _), (sock, handle) in zip(seats, children, strict=True):
+        for (seat, request), (sock, handle) in zip(seats, children, strict=True):
             seat.template, seat.handle, seat.reserved = template, handle, sock
+            seat.secrets = secrets(request)
 
     def start(self, arena: Arena, rng: np.random.Generator,
               oracle: Callable[[int], np.ndarray | None] | None) -> None:
@@ -546,16 +583,17 @@ class ProcessSeat(Seat):
         starts it."""
         from tournament.play.sandbox import SandboxError, expose_module, shared_template
 
-        sock = self.reserved
-        self.reserved = None
-        if sock is None:
-            request = self.request(arena, rng, oracle is not None)
+        sock, told = self.reserved, self.secrets
+        self.reserved = self.secrets = None
+        if sock is None or told is None:
             for attempt in (1, 2):
                 try:
                     if self.recipe.source:
                         expose_module(self.recipe.source[0])
                     self.template = shared_template()
+                    request = self.request(arena, rng, oracle is not None)
                     sock, self.handle = self.template.start_child(request)
+                    told = secrets(request)
                     break
                 except (SandboxError, OSError) as exc:
                     # The tool's failure, not the strategy's (its code has not run yet): once
@@ -564,9 +602,10 @@ class ProcessSeat(Seat):
                     if attempt == 2:
                         raise SandboxError(f"{self.team.value}'s sandbox could not start it: "
                                            f"{exc}") from None
+        assert sock is not None
         self.conn, self.oracle = Connection(sock.detach()), oracle
         self.frames = Frames(self.conn.fileno(), MAX_MESSAGE)
-        self._exchange(None)
+        self._exchange(told)
 
     def _fail(self, status: str, message: str) -> StrategyFailed:
         self.close()
@@ -683,6 +722,7 @@ class ProcessSeat(Seat):
 
     def close(self) -> None:
         """Kill the strategy's process and every process it started."""
+        self.secrets = None
         if self.reserved is not None:
             self.reserved.close()
             self.reserved = None
@@ -745,7 +785,7 @@ def probe(recipe: Recipe, isolation: str, matches: Sequence[tuple[Arena, int]] =
     if recipe.source:
         expose_module(recipe.source[0])
     request = {"spec": recipe.spec, "source": recipe.source, "label": recipe.label,
-               "team": None, "as": team.value if team else None, "probe": [
+               "team": None, "as": team.value if team else None, "probe": True, "matches": [
         (arena.replica((team or Team.DEFENDER).value).to_dict(), max_steps)
         for arena, max_steps in matches],
         "memory_limit": DEFAULT_MEMORY_LIMIT, "cpu_limit": timeout}
@@ -755,6 +795,7 @@ def probe(recipe: Recipe, isolation: str, matches: Sequence[tuple[Arena, int]] =
         return f"strategy {recipe.label!r}: the sandbox could not start it: {exc}"
     conn = Connection(sock.detach())
     try:
+        conn.send_bytes(secrets(request))
         message = Frames(conn.fileno(), MAX_MESSAGE).receive(time.monotonic() + timeout)
         if message is None:
             return f"strategy {recipe.label!r}: making it took more than {timeout:.0f} s"
