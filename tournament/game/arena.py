@@ -494,34 +494,28 @@ def _plain_data(value: Any, depth: int = 0) -> Any:
 
 def plain_arena(arena: Arena, where: str) -> Arena:
     """A plain ``Arena`` with the fields of ``arena`` (maybe of a plugin's subclass, whose
-    methods and properties are never called), their values checked; faults name ``where``."""
+    methods and properties are never called), checked as an arena file is (the same limits,
+    regions, starts, rules and engine, reachability); faults name ``where``."""
+    from tournament.game.arena_file import arena_from_dict  # it builds on this module
 
     try:
         fields_ = _fields_of(arena, Arena)
         data: dict[str, Any] = {k: _plain_data(fields_[k]) for k in (
-            "name", "width", "height", "defense_zone", "dz_centre", "low_energy_zone",
-            "obstacles", "neighbourhood", "max_steps", "description", "source")}
-        data["engine"] = _plain_data(fields_.get("engine") or {})
+            "name", "width", "height", "neighbourhood", "max_steps", "description")}
+        data["obstacles"] = _plain_data(fields_["obstacles"])
+        data["defense_zone"] = {"sectors": _plain_data(fields_["defense_zone"]),
+                                "centre": _plain_data(fields_["dz_centre"])}
+        data["low_energy_zone"] = {"sectors": _plain_data(fields_["low_energy_zone"])}
         data["rules"] = _plain_data(_fields_of(fields_["rules"], Rules))
+        if engine := _plain_data(fields_.get("engine") or {}):
+            data["engine"] = engine
         for team in ("defenders", "attackers"):
-            data[team] = {k: _plain_data(v) for k, v in _fields_of(fields_[team], TeamSetup).items()
-                          if k in ("count", "start", "spawn", "paths")}
-        plain = arena_from_fields(data)
-    except ArenaError:
-        raise
+            data[team] = {k: v for k, v in ((k, _plain_data(v)) for k, v in _fields_of(
+                fields_[team], TeamSetup).items() if k in ("count", "start", "spawn", "paths"))
+                if v is not None}
     except Exception as exc:
         raise ArenaError(where, None, f"not an arena's fields: {type(exc).__name__}: {exc}"
                          ) from None
-    n = plain.width * plain.height
-    sectors = [*plain.defense_zone, *plain.low_energy_zone, *plain.obstacles, plain.dz_centre]
-    for setup in (plain.defenders, plain.attackers):
-        sectors += [*(setup.start or ()), *(setup.spawn or ())]
-        sectors += [s for p in setup.paths or () for s in p]
-        if setup.count < 1 or (setup.start is not None and len(setup.start) != setup.count):
-            raise ArenaError(where, None, "a team's count and starts disagree")
-    if plain.width < 1 or plain.height < 1 or any(not 0 <= s < n for s in sectors):
-        raise ArenaError(where, None, f"a sector lies outside the {plain.width} x "
-                         f"{plain.height} grid")
-    if plain.dz_centre not in plain.defense_zone or plain.max_steps < 1:
-        raise ArenaError(where, None, "the DZ centre must lie in the DZ and max_steps be >= 1")
-    return plain
+    plain = arena_from_dict(data, source=where, default_name=str(data.get("name") or where))
+    source = fields_.get("source")
+    return dataclasses.replace(plain, source=source) if type(source) is str else plain

@@ -12,6 +12,7 @@ from tournament.errors import ArenaError, SpecError
 from tournament.files import parse_toml, read_text
 from tournament.game.arena import Arena, Rules, TeamSetup, read_rules
 from tournament.game.engine_options import read_engine
+from tournament.limits import MAX_STEPS
 
 MAX_SECTORS = 250_000
 
@@ -182,7 +183,8 @@ class _Loader(Checker):
         neighbourhood = data.get("neighbourhood", 8)
         if isinstance(neighbourhood, bool) or neighbourhood not in (4, 8):
             raise self.fail("neighbourhood", f"must be 4 or 8, not {neighbourhood!r}")
-        max_steps = self.integer(data.get("max_steps", 60), "max_steps", minimum=1)
+        max_steps = self.integer(data.get("max_steps", 60), "max_steps", minimum=1,
+                                 maximum=MAX_STEPS)
 
         obstacles = self.sector_set(data.get("obstacles", []), "obstacles")
         obstacle_mask = np.zeros(n, dtype=bool)

@@ -109,7 +109,7 @@ def test_the_capture_rule_is_part_of_the_digest_only_when_it_is_not_the_thesiss(
 def test_a_plugins_faulty_arena_is_refused_with_an_arena_error():
     arena = make_arena()
     bad = dataclasses.replace(arena, dz_centre=arena.width * arena.height + 5)
-    with pytest.raises(ArenaError, match=r"plugin x: .*outside"):
+    with pytest.raises(ArenaError, match=r"plugin x: defense_zone.centre: .*off the grid"):
         plain_arena(bad, "plugin x")
 
 
@@ -138,3 +138,26 @@ def test_a_plugin_arena_is_read_without_running_its_code():
     with pytest.raises(ArenaError, match=r"plugin x: .*Sneaky"):
         plain_arena(bad, "plugin x")
     assert not ran
+
+
+@pytest.mark.parametrize(("change", "fault"), [
+    ({"width": 60_000, "height": 60_000}, r"width: .* more than the 250000 supported"),
+    ({"neighbourhood": 6}, r"neighbourhood: must be 4 or 8"),
+    ({"max_steps": 10**9}, r"max_steps: must be from 1 to 100000"),
+])
+def test_a_plugin_arena_is_checked_as_an_arena_file_is(change, fault):
+    arena = dataclasses.replace(make_arena(), **change)
+    with pytest.raises(ArenaError, match=f"plugin x: {fault}"):
+        plain_arena(arena, "plugin x")
+
+
+def test_a_plugin_arenas_rules_and_setup_are_checked_too():
+    arena = make_arena()
+    bad_rules = dataclasses.replace(arena, rules=dataclasses.replace(arena.rules,
+                                                                      capture="everything"))
+    with pytest.raises(ArenaError, match=r"plugin x: rules.capture: must be one of"):
+        plain_arena(bad_rules, "plugin x")
+    crowded = dataclasses.replace(arena, attackers=dataclasses.replace(
+        arena.attackers, count=3, start=None, spawn=(0, 1)))
+    with pytest.raises(ArenaError, match=r"plugin x: attackers.spawn: more units"):
+        plain_arena(crowded, "plugin x")
