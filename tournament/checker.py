@@ -88,14 +88,29 @@ class Checker:
             raise self.fail(key, f"must be at most {maximum}{unit}, not {value}")
         return value
 
+    def number(self, value: Any, key: str, *, above: float | None = None,
+               minimum: float | None = None, below: float | None = None,
+               maximum: float | None = None, unit: str = "") -> float:
+        """A finite number within the bounds given (``above``/``below`` exclusive,
+        ``minimum``/``maximum`` inclusive; ``unit`` named in the fault)."""
+        bounds = [f"{word} {bound:g}" for word, bound in (
+            ("above", above), ("at least", minimum), ("below", below), ("at most", maximum))
+            if bound is not None]
+        if (isinstance(value, bool) or not isinstance(value, (int, float))
+                or not math.isfinite(value)
+                or (above is not None and not value > above)
+                or (minimum is not None and not value >= minimum)
+                or (below is not None and not value < below)
+                or (maximum is not None and not value <= maximum)):
+            shown = kind_of(value) if isinstance(value, (bool, str, list, dict)) else value
+            what = " ".join(["a number", *([f"of {unit}"] if unit else []),
+                             " and ".join(bounds)]).strip()
+            raise self.fail(key, f"must be {what}, not {shown}")
+        return float(value)
+
     def seconds(self, value: Any, key: str, *, maximum: float) -> float:
         """A number of seconds above 0 and at most ``maximum``."""
-        if (isinstance(value, bool) or not isinstance(value, (int, float))
-                or not math.isfinite(value) or not 0 < value <= maximum):
-            shown = kind_of(value) if isinstance(value, (bool, str, list, dict)) else value
-            raise self.fail(key, f"must be a number of seconds above 0 and at most "
-                                 f"{maximum:g}, not {shown}")
-        return float(value)
+        return self.number(value, key, above=0, maximum=maximum, unit="seconds")
 
     def string(self, value: Any, key: str, *, blank: bool = True) -> str:
         """A string (``blank`` off: with more than white space)."""

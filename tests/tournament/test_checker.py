@@ -28,6 +28,12 @@ def fault(read) -> str:
      "f.toml: t: must be a number of seconds above 0 and at most 60, not nan"),
     (lambda c: c.seconds("1", "t", maximum=60),
      "f.toml: t: must be a number of seconds above 0 and at most 60, not the string '1'"),
+    (lambda c: c.number(0.5, "x", above=0.5, below=1),
+     "f.toml: x: must be a number above 0.5 and below 1, not 0.5"),
+    (lambda c: c.number(float("inf"), "x", minimum=0),
+     "f.toml: x: must be a number at least 0, not inf"),
+    (lambda c: c.number([1], "x", maximum=2), "f.toml: x: must be a number at most 2, not a list"),
+    (lambda c: c.number(None, "x"), "f.toml: x: must be a number, not None"),
     (lambda c: c.string(1.5, "s"), "f.toml: s: must be a string, not the number 1.5"),
     (lambda c: c.string(" ", "s", blank=False), "f.toml: s: must not be empty"),
     (lambda c: c.boolean("yes", "b"), "f.toml: b: must be true or false, not the string 'yes'"),
@@ -46,6 +52,7 @@ def test_each_reader_names_the_file_the_key_and_the_fault(read, message):
 def test_readers_return_what_they_accept():
     check = Checker("f.toml")
     assert check.integer(5, "n", minimum=1, maximum=8) == 5
+    assert check.number(0, "x", minimum=0, below=1) == 0.0
     assert check.seconds(2, "t", maximum=60) == 2.0 and check.boolean(False, "b") is False
     assert check.choice("b", "c", ("a", "b")) == "b" and check.string(" x", "s") == " x"
     assert kind_of(None) == "NoneType" and kind_of({}) == "a table"

@@ -6,9 +6,11 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from tournament.checker import Checker, kind_of
 from tournament.errors import SpecError
 from tournament.files import load_toml
 from tournament.limits import MAX_SEEDS
@@ -70,8 +72,30 @@ def builtin_population(defenders: int, attackers: int) -> tuple[list[str], list[
     return pools[0][:defenders], pools[1][:attackers]
 
 
-_LEAGUE_KEYS = {"budget", "batch", "target", "top", "confidence", "draws", "weight_tolerance",
-                "resolution"}
+def _targets(check: Checker, value: Any, key: str) -> tuple[str, ...]:
+    targets = [value] if isinstance(value, str) else value
+    if not isinstance(targets, list):
+        raise check.fail(key, f"must be one or a list of {', '.join(TARGETS)}, not "
+                              f"{kind_of(value)}")
+    if not targets:
+        raise check.fail(key, "must not be empty")
+    return tuple(check.choice(t, f"{key}[{i}]" if targets is value else key, TARGETS)
+                 for i, t in enumerate(targets))
+
+
+_LEAGUE_READERS: dict[str, tuple[str, Callable[[Checker, Any, str], Any]]] = {
+    "budget": ("budget", lambda c, v, k: c.integer(v, k, minimum=1)),
+    "batch": ("batch", lambda c, v, k: c.integer(v, k, minimum=1)),
+    "target": ("targets", _targets),
+    "top": ("top", lambda c, v, k: c.integer(v, k, minimum=1)),
+    "confidence": ("confidence", lambda c, v, k: c.number(v, k, above=0.5, below=1)),
+    "draws": ("draws", lambda c, v, k: c.integer(v, k, minimum=1)),
+    "weight_tolerance": ("weight_tolerance",
+                         lambda c, v, k: c.number(v, k, minimum=0, below=1)),
+    "resolution": ("resolution", lambda c, v, k: c.number(v, k, minimum=0, below=1)),
+}
+"""Each key of a league file's ``[league]`` table: the ``LeagueOptions`` field it sets, and
+how its value is read."""
 
 
 def load_league(path: str | Path) -> tuple[TournamentConfig, dict[str, Any]]:
@@ -81,46 +105,38 @@ def load_league(path: str | Path) -> tuple[TournamentConfig, dict[str, Any]]:
     draws, weight_tolerance, resolution); the configuration and the options it sets."""
     path = Path(path)
     data = dict(load_toml(path, "league"))
-    source = str(path)
-    options = data.pop("league", {})
-    if not isinstance(options, dict):
-        raise SpecError(f"{source}: league: must be a table of options")
-    for key in options:
-        if key not in _LEAGUE_KEYS:
-            raise SpecError(f"{source}: league.{key}: unknown key (expected one of: "
-                            f"{', '.join(sorted(_LEAGUE_KEYS))})")
+    check = Checker(str(path))
+    options = check.table(data.pop("league", {}), "league")
     for team in ("defenders", "attackers"):
         if isinstance(data.get(team), list):
-            data[team] = _expand(data[team], f"{source}: {team}")
-    seeds = data.get("seeds", 1)
-    if isinstance(seeds, bool) or not isinstance(seeds, int) or not 1 <= seeds <= MAX_SEEDS:
-        raise SpecError(f"{source}: seeds: must be an integer from 1 to {MAX_SEEDS}, not "
-                        f"{seeds!r}")
+            data[team] = _expand(check, data[team], team)
+    seeds = check.integer(data.get("seeds", 1), "seeds", minimum=1, maximum=MAX_SEEDS)
     # A league plays only some of its matches: it may have more than a run plays in full,
     # so the file is checked as one seed's tournament.
-    config = config_from_dict({**data, "seeds": 1}, source=source, default_name=path.stem)
+    config = config_from_dict({**data, "seeds": 1}, source=check.source, default_name=path.stem)
     config = dataclasses.replace(config, seeds=seeds)
-    return config, league_options(options, source)
+    return config, league_options(options, check.source)
 
 
-def _expand(entries: list[Any], where: str) -> list[Any]:
+def _expand(check: Checker, entries: list[Any], key: str) -> list[Any]:
     out: list[Any] = []
     for i, item in enumerate(entries):
         if isinstance(item, dict) and "grid" in item:
-            grid, strategy = item["grid"], item.get("strategy")
+            where = f"{key}[{i}]"
+            check.check_keys(item, ("strategy", "grid", "params"), where)
+            strategy = item.get("strategy")
             if not isinstance(strategy, str):
-                raise SpecError(f"{where}[{i}].strategy: is missing (a strategy name)")
-            if set(item) - {"strategy", "grid", "params"}:
-                extra = sorted(set(item) - {"strategy", "grid", "params"})[0]
-                raise SpecError(f"{where}[{i}].{extra}: unknown key in a grid (expected: "
-                                "strategy, grid, params)")
-            if not isinstance(grid, dict) or not grid or not all(
-                    isinstance(v, list) and v for v in grid.values()):
-                raise SpecError(f"{where}[{i}].grid: must be a table of non-empty lists of "
-                                "values")
-            params = item.get("params", {})
-            if not isinstance(params, dict):
-                raise SpecError(f"{where}[{i}].params: must be a table of parameter values")
+                raise check.fail(f"{where}.strategy", "is missing (a strategy name)")
+            grid = check.table(item["grid"], f"{where}.grid")
+            if not grid:
+                raise check.fail(f"{where}.grid", "must not be empty")
+            for name, values in grid.items():
+                if not isinstance(values, list):
+                    raise check.fail(f"{where}.grid.{name}",
+                                     f"must be a list of values, not {kind_of(values)}")
+                if not values:
+                    raise check.fail(f"{where}.grid.{name}", "must not be empty")
+            params = check.table(item.get("params", {}), f"{where}.params")
             out.extend(grid_labels(strategy, grid, params))
         else:
             out.append(item)
@@ -129,42 +145,9 @@ def _expand(entries: list[Any], where: str) -> list[Any]:
 
 def league_options(values: dict[str, Any], source: str) -> dict[str, Any]:
     """A ``[league]`` table checked into ``LeagueOptions`` keywords."""
-    out: dict[str, Any] = {}
-    for key in ("budget", "batch", "top", "draws"):
-        if key in values:
-            value = values[key]
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise SpecError(f"{source}: league.{key}: must be a positive integer, not "
-                                f"{value!r}")
-            out[key] = value
-    if "confidence" in values:
-        value = values["confidence"]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-                0.5 < value < 1):
-            raise SpecError(f"{source}: league.confidence: must be above 0.5 and below 1, not "
-                            f"{value!r}")
-        out["confidence"] = float(value)
-    if "resolution" in values:
-        value = values["resolution"]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-                0 <= value < 1):
-            raise SpecError(f"{source}: league.resolution: must be from 0 to below 1, not "
-                            f"{value!r}")
-        out["resolution"] = float(value)
-    if "weight_tolerance" in values:
-        value = values["weight_tolerance"]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-                0 <= value < 1):
-            raise SpecError(f"{source}: league.weight_tolerance: must be from 0 to below 1, "
-                            f"not {value!r}")
-        out["weight_tolerance"] = float(value)
-    if "target" in values:
-        value = values["target"]
-        targets = [value] if isinstance(value, str) else value
-        if not isinstance(targets, list) or not targets or any(t not in TARGETS
-                                                               for t in targets):
-            raise SpecError(f"{source}: league.target: must be one or more of "
-                            f"{', '.join(TARGETS)}, not {value!r}")
-        out["targets"] = tuple(targets)
-    LeagueOptions(**out).check()
+    check = Checker(source)
+    check.check_keys(values, _LEAGUE_READERS, "league")
+    out = {name: read(check, values[key], f"league.{key}")
+           for key, (name, read) in _LEAGUE_READERS.items() if key in values}
+    check.within("league", LeagueOptions(**out).check)
     return out
