@@ -98,6 +98,40 @@ def _table(headers: list[str], rows: list[list[str]], numeric: tuple[int, ...] =
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
+def _metagame_section(game: dict[str, Any] | None) -> list[str]:
+    """A run page's meta-game: its value, and each team's Nash weights and alpha-rank mass."""
+    if game is None:
+        return []
+    out = ["<h2>Meta-game</h2>",
+           f"<p>Game value {interval_text(game['value'])} infiltrations per match "
+           f"(95 % intervals from {game['rounds']} resamples of {game['seeds']} seeds).</p>"]
+    for team in ("defenders", "attackers"):
+        mass = {e["strategy"]: e for e in game["alpharank"][team]}
+        out.append(_table([team[:-1], "Nash weight", "alpha-rank mass"],
+                          [[esc(e["strategy"]), interval_text(e),
+                            interval_text(mass[e["strategy"]])]
+                           for e in game["nash"][team]], (1, 2)))
+    return out
+
+
+def _ms(row: dict[str, Any], key: str) -> str:
+    return f"{1e3 * row[key]:.3f}" if key in row else "-"
+
+
+def _planning_section(data: dict[str, Any]) -> list[str]:
+    """A run page's planning times per step, and its matches by status."""
+    statuses = ", ".join(f"{esc(k)} {v}" for k, v in sorted(data["statuses"].items()))
+    return ["<h2>Planning time per step (ms)</h2>",
+            _table(["team", "strategy", "steps", "mean", "median", "p95", "max", "LP build",
+                    "LP solve", "LP variables"],
+                   [[r["team"], esc(r["strategy"]), str(r["steps"]),
+                     *[_ms(r, k) for k in ("mean_s", "median_s", "p95_s", "max_s",
+                                           "build_mean_s", "solve_mean_s")],
+                     f"{r['variables_mean']:.0f}" if "variables_mean" in r else "-"]
+                    for r in data["planning"]], tuple(range(2, 10))),
+            f"<p>{data['matches']} matches: {statuses}</p>"]
+
+
 class Response:
     """A page or a JSON document to send."""
 
@@ -217,88 +251,70 @@ class Site:
         with self.store() as store:
             run = store.run(run_id)
             data, counted = self.summary(store, run)
+        out = [*self._run_head(run, data, counted), *self._leaderboards(run, data),
+               *_metagame_section(data.get("metagame")), *self._pair_sections(run, data),
+               *_planning_section(data)]
+        return f"run {run.name}", "".join(out)
+
+    def _run_head(self, run: Run, data: dict[str, Any], counted: int) -> list[str]:
         summary_rows = [[esc(what), re.sub(r"`([^`]+)`", r"<code>\1</code>", esc(text))]
                         for what, text in headline(data, data["faults"])]
-        out = [f"<h1>Run {esc(run.name)}</h1>",
-               f"<p>{run.stored} of {run.total} matches stored"
-               + (f" (the tables count {counted}; they catch up as the run goes on)"
-                  if counted != run.stored else "")
-               + f"; started {esc(run.started)}, "
-               + (f"finished {esc(run.finished)}" if run.finished else
-                  "<span class='bad'>unfinished</span>")
-               + f". <a href='/matches/{run.id}'>Matches</a> · "
-               f"<a href='/compare/{run.id}'>Compare two strategies</a></p>",
-               _table(["", "result (95 % bootstrap intervals over seeds)"], summary_rows),
-               "<p class='note'>95 % bootstrap intervals over seeds. vs next: the paired "
-               "difference in infiltrations to the one ranked below; * where its interval "
-               "excludes 0.</p>"]
+        return [f"<h1>Run {esc(run.name)}</h1>",
+                f"<p>{run.stored} of {run.total} matches stored"
+                + (f" (the tables count {counted}; they catch up as the run goes on)"
+                   if counted != run.stored else "")
+                + f"; started {esc(run.started)}, "
+                + (f"finished {esc(run.finished)}" if run.finished else
+                   "<span class='bad'>unfinished</span>")
+                + f". <a href='/matches/{run.id}'>Matches</a> · "
+                f"<a href='/compare/{run.id}'>Compare two strategies</a></p>",
+                _table(["", "result (95 % bootstrap intervals over seeds)"], summary_rows),
+                "<p class='note'>95 % bootstrap intervals over seeds. vs next: the paired "
+                "difference in infiltrations to the one ranked below; * where its interval "
+                "excludes 0.</p>"]
+
+    def _leaderboards(self, run: Run, data: dict[str, Any]) -> list[str]:
         boards = data["leaderboards"]
-        out.append("<h2>Defenders (fewest infiltrations allowed first)</h2>")
-        out.append(_table(["#", "defender", "matches", "infiltrations allowed",
-                           "interception rate", "errors", "vs next"],
-                          [[str(e["rank"]), self._strategy(run, e["strategy"], "defender"),
-                            str(e["matches"]), ci_text(e["infiltrations_allowed"]),
-                            ci_text(e["interception_rate"]), str(e["errors"]),
-                            difference_text(e.get("vs_next"))] for e in boards["defenders"]],
-                          (0, 2, 3, 4, 5, 6)))
-        out.append("<h2>Attackers (most infiltrations first)</h2>")
-        out.append(_table(["#", "attacker", "matches", "infiltrations", "losses", "errors",
-                           "vs next"],
-                          [[str(e["rank"]), self._strategy(run, e["strategy"], "attacker"),
-                            str(e["matches"]), ci_text(e["infiltrations"]), ci_text(e["losses"]),
-                            str(e["errors"]), difference_text(e.get("vs_next"))]
-                           for e in boards["attackers"]], (0, 2, 3, 4, 5, 6)))
-        game = data.get("metagame")
-        if game is not None:
-            out.append("<h2>Meta-game</h2>")
-            out.append(f"<p>Game value {interval_text(game['value'])} infiltrations per match "
-                       f"(95 % intervals from {game['rounds']} resamples of {game['seeds']} "
-                       "seeds).</p>")
-            for team in ("defenders", "attackers"):
-                mass = {e["strategy"]: e for e in game["alpharank"][team]}
-                out.append(_table([team[:-1], "Nash weight", "alpha-rank mass"],
-                                  [[esc(e["strategy"]), interval_text(e),
-                                    interval_text(mass[e["strategy"]])]
-                                   for e in game["nash"][team]], (1, 2)))
-        out.append("<h2>Pair tables</h2><p class='note'>I: infiltrations, X: interceptions per "
-                   "match. A cell links to its matches.</p>")
+        return [
+            "<h2>Defenders (fewest infiltrations allowed first)</h2>",
+            _table(["#", "defender", "matches", "infiltrations allowed", "interception rate",
+                    "errors", "vs next"],
+                   [[str(e["rank"]), self._strategy(run, e["strategy"], "defender"),
+                     str(e["matches"]), ci_text(e["infiltrations_allowed"]),
+                     ci_text(e["interception_rate"]), str(e["errors"]),
+                     difference_text(e.get("vs_next"))] for e in boards["defenders"]],
+                   (0, 2, 3, 4, 5, 6)),
+            "<h2>Attackers (most infiltrations first)</h2>",
+            _table(["#", "attacker", "matches", "infiltrations", "losses", "errors", "vs next"],
+                   [[str(e["rank"]), self._strategy(run, e["strategy"], "attacker"),
+                     str(e["matches"]), ci_text(e["infiltrations"]), ci_text(e["losses"]),
+                     str(e["errors"]), difference_text(e.get("vs_next"))]
+                    for e in boards["attackers"]], (0, 2, 3, 4, 5, 6)),
+        ]
+
+    def _pair_sections(self, run: Run, data: dict[str, Any]) -> list[str]:
+        out = ["<h2>Pair tables</h2><p class='note'>I: infiltrations, X: interceptions per "
+               "match. A cell links to its matches.</p>"]
         for arena, cells in data["pairs"].items():
             out.append(f"<h3>{esc(arena_label(arena))}</h3>")
             attackers = sorted({a for row in cells.values() for a in row})
-            rows = []
-            for d in sorted(cells):
-                row = [esc(d)]
-                for a in attackers:
-                    cell = cells[d].get(a)
-                    if cell is None:
-                        row.append("")
-                        continue
-                    stats, note, errors = pair_cell(cell)
-                    filters = {"defender": d, "attacker": a}
-                    if arena != "overall":
-                        filters["arena"] = arena
-                    row.append(f"<a href='/matches/{run.id}?{esc(urlencode(filters))}'>"
-                               + esc(stats).replace("\n", "<br>") + "</a>"
-                               + (f"<br><span class='note'>{esc(note)}</span>" if note else "")
-                               + (f"<br><span class='bad'>{esc(errors)}</span>" if errors
-                                  else ""))
-                rows.append(row)
+            rows = [[esc(d), *(self._pair_cell(run, arena, d, a, cells[d].get(a))
+                               for a in attackers)] for d in sorted(cells)]
             out.append(_table(["defender \\ attacker", *attackers], rows))
-        out.append("<h2>Planning time per step (ms)</h2>")
+        return out
 
-        def ms(r: dict[str, Any], k: str) -> str:
-            return f"{1e3 * r[k]:.3f}" if k in r else "-"
-
-        out.append(_table(["team", "strategy", "steps", "mean", "median", "p95", "max",
-                           "LP build", "LP solve", "LP variables"],
-                          [[r["team"], esc(r["strategy"]), str(r["steps"]),
-                            *[ms(r, k) for k in ("mean_s", "median_s", "p95_s", "max_s",
-                                                 "build_mean_s", "solve_mean_s")],
-                            f"{r['variables_mean']:.0f}" if "variables_mean" in r else "-"]
-                           for r in data["planning"]], tuple(range(2, 10))))
-        statuses = ", ".join(f"{esc(k)} {v}" for k, v in sorted(data["statuses"].items()))
-        out.append(f"<p>{data['matches']} matches: {statuses}</p>")
-        return f"run {run.name}", "".join(out)
+    def _pair_cell(self, run: Run, arena: str, defender: str, attacker: str,
+                   cell: dict[str, Any] | None) -> str:
+        if cell is None:
+            return ""
+        stats, note, errors = pair_cell(cell)
+        filters = {"defender": defender, "attacker": attacker}
+        if arena != "overall":
+            filters["arena"] = arena
+        return (f"<a href='/matches/{run.id}?{esc(urlencode(filters))}'>"
+                + esc(stats).replace("\n", "<br>") + "</a>"
+                + (f"<br><span class='note'>{esc(note)}</span>" if note else "")
+                + (f"<br><span class='bad'>{esc(errors)}</span>" if errors else ""))
 
     def _strategy(self, run: Run, name: str, team: str) -> str:
         return (f"<a href='/matches/{run.id}?{esc(urlencode({team: name}))}'>{esc(name)}</a>")
