@@ -76,9 +76,6 @@ def parse_sectors(text: str | None, arena: Any, option: str) -> np.ndarray | Non
 
 def cmd_predict(args: argparse.Namespace, console: Console) -> int:
     """``tournament predict``: one prediction, summarised and drawn."""
-    import numpy as np
-    from rich.table import Table
-
     from tournament.files import output_file
     from tournament.game.team import Team
     from tournament.output.plots import prediction_figure
@@ -89,6 +86,33 @@ def cmd_predict(args: argparse.Namespace, console: Console) -> int:
         output_file(args.out, "--out", FIGURE_SUFFIXES)
     arena = arena_registry().resolve(args.arena)
     predictor = predictor_registry().create(args.predictor)
+    positions, prev, own = _situation_sectors(args, arena)
+    team = Team(args.team) if args.team else predictor.teams[0]
+    situation = Situation(positions, team, enemy_prev=prev, own=own)
+    prediction = predictor.predict(arena, situation, args.horizon)
+    stats = _statistics(arena, prediction)
+    path = None
+    if args.out:  # a figure only where one is asked for
+        path = prediction_figure(arena, prediction, positions, args.out,
+                                 title=f"{predictor.label} on {arena.name}: {team.value}s")
+    if args.json:
+        summary = {"arena": arena.name, "predictor": predictor.label, "team": team.value,
+                   "horizon": args.horizon, "positions": positions.tolist(),
+                   **{key: value.tolist() for key, value in stats.items()},
+                   "figure": None if path is None else str(path)}
+        sys.stdout.write(json_text(summary) + "\n")
+        return 0
+    console.print(_summary_table(arena, f"{predictor.label} on {arena.name}: "
+                                        f"{len(positions)} {team.value}s", stats))
+    if path is not None:
+        console.print(f"heat map: {path}")
+    return 0
+
+
+def _situation_sectors(args: argparse.Namespace, arena: Any
+                       ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """The enemy's sectors now and one step earlier, and the predicting team's, checked
+    against each other and against the size a prediction may have."""
     positions = parse_sectors(args.positions, arena, "--positions")
     prev = parse_sectors(args.prev, arena, "--prev")
     own = parse_sectors(args.own, arena, "--own")
@@ -102,45 +126,36 @@ def cmd_predict(args: argparse.Namespace, console: Console) -> int:
                         f"units x {arena.n_sectors} sectors is more than the "
                         f"{MAX_PREDICTION_VALUES:,} values a prediction may hold; give a shorter "
                         "horizon or fewer positions")
-    team = Team(args.team) if args.team else predictor.teams[0]
-    situation = Situation(positions, team, enemy_prev=prev, own=own)
-    prediction = predictor.predict(arena, situation, args.horizon)
-    mass = prediction.sum(axis=2)
+    return positions, prev, own
+
+
+def _statistics(arena: Any, prediction: np.ndarray) -> dict[str, np.ndarray]:
+    """Per stage and unit: the mass, the most probable sector and its probability, and the
+    expected distance to the defense zone."""
+    import numpy as np  # here, not at the top: --help stays fast
+
     best = prediction.argmax(axis=2)
-    best_p = np.take_along_axis(prediction, best[:, :, None], axis=2)[:, :, 0]
     dist = np.where(np.isfinite(arena.dist_to_dz), arena.dist_to_dz, 0.0)
-    expected = (prediction * dist).sum(axis=2)
-    path = None
-    if args.out:  # a figure only where one is asked for
-        path = prediction_figure(arena, prediction, positions, args.out,
-                                 title=f"{predictor.label} on {arena.name}: {team.value}s")
-    summary = {
-        "arena": arena.name,
-        "predictor": predictor.label,
-        "team": team.value,
-        "horizon": args.horizon,
-        "positions": positions.tolist(),
-        "mass": mass.tolist(),
-        "most_probable": best.tolist(),
-        "most_probable_p": best_p.tolist(),
-        "expected_dz_distance": expected.tolist(),
-        "figure": None if path is None else str(path),
-    }
-    if args.json:
-        sys.stdout.write(json_text(summary) + "\n")
-        return 0
-    table = Table(title=f"{predictor.label} on {arena.name}: {len(positions)} {team.value}s")
+    return {"mass": prediction.sum(axis=2), "most_probable": best,
+            "most_probable_p": np.take_along_axis(prediction, best[:, :, None], axis=2)[:, :, 0],
+            "expected_dz_distance": (prediction * dist).sum(axis=2)}
+
+
+def _summary_table(arena: Any, title: str, stats: dict[str, np.ndarray]) -> Any:
+    """The statistics as a table: a row per stage, a column per unit."""
+    from rich.table import Table  # here, not at the top: --help stays fast
+
+    best, best_p = stats["most_probable"], stats["most_probable_p"]
+    expected, mass = stats["expected_dz_distance"], stats["mass"]
+    table = Table(title=title)
     table.add_column("stage", justify="right")
-    for j in range(len(positions)):
+    for j in range(best.shape[1]):
         table.add_column(f"unit {j}: most probable (p), distance to DZ", overflow="fold")
     table.add_column("total mass", justify="right")
-    for t in range(args.horizon):
+    for t in range(best.shape[0]):
         cells = []
-        for j in range(len(positions)):
+        for j in range(best.shape[1]):
             r, c = arena.coords(int(best[t, j]))
             cells.append(f"{best[t, j]} [{r}, {c}] ({best_p[t, j]:.2f}), {expected[t, j]:.2f}")
         table.add_row(str(t + 1), *cells, f"{mass[t].sum():.6f}")
-    console.print(table)
-    if path is not None:
-        console.print(f"heat map: {path}")
-    return 0
+    return table
