@@ -28,6 +28,8 @@ if TYPE_CHECKING:
     from rich.console import Console
 
     from tournament.runs.config import TournamentConfig
+    from tournament.runs.runner import RunResult
+    from tournament.runs.store import Store
 
 # The handlers import the rest themselves: that keeps the command's start-up fast.
 
@@ -231,50 +233,20 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
     from rich.console import Console
     from rich.markup import escape
 
-    from tournament.errors import EntryError, SpecError
-    from tournament.play.sandbox import hide, level_of
+    from tournament.play.sandbox import level_of
     from tournament.play.seats import stopped_by
-    from tournament.runs.runner import check_config, run_tournament
     from tournament.runs.store import Store
     from tournament.runs.summary_cache import run_summary
 
-    if args.resume and (args.config or args.defenders or args.attackers or args.arenas
-                        or _additions(args)):
-        raise SpecError("--resume finishes a stored run as configured: give no configuration")
-    config = _config_from_args(args)
-    config.check_size("the command line" if not args.config else args.config)
-    hide(args.db)  # no sandbox started from here on sees the results database
-    if args.resume:  # a run to finish is in a database that exists
-        Store(args.db, readonly=True).close()
-    else:  # before the database is made: a bad configuration leaves no file
-        try:
-            check_config(config)
-        except EntryError as exc:
-            if args.config and not getattr(args, exc.key):  # the entry is the file's
-                raise SpecError(f"{args.config}: {exc}") from None
-            raise
+    config = _checked_config(args)
     status_console = Console(stderr=True) if args.json else console
     if missing := missing_protections(config):
         status_console.print(f"[yellow]sandbox[/yellow]: isolated strategies play at level "
                              f"{escape(level_of(config.isolation))} here; missing: "
                              f"{escape('; '.join(missing))}", highlight=False)
     with Store(args.db) as store:
-        steps = Steps(status_console, "matches")
-
-        def on_start(total: int, stored: int) -> None:
-            steps.start(total, stored)
-            if stored:
-                status_console.print(f"{stored} of {total} matches stored already (in this run, "
-                                     "or reused from another)")
-
-        def on_match(task: dict[str, Any], row: dict[str, Any]) -> None:
-            steps.advance(error=row["status"] != "normal")
-
         try:
-            with steps:
-                result = run_tournament(store, config, jobs=args.jobs, dask=args.dask,
-                                        resume=args.resume, on_start=on_start,
-                                        on_match=on_match, checked=not args.resume)
+            result = _play(args, store, config, status_console)
         except KeyboardInterrupt:
             word, code = stopped_by()
             status_console.print(f"[yellow]{word}[/yellow]: every finished match is stored; "
@@ -294,3 +266,51 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
                   soft_wrap=True)
     print_summary(console, data, arenas=False)
     return 0
+
+
+def _checked_config(args: argparse.Namespace) -> TournamentConfig:
+    """The run's configuration, checked before the database is opened (a bad one leaves no
+    file); from here on no sandbox sees the results database."""
+    from tournament.errors import EntryError, SpecError
+    from tournament.play.sandbox import hide
+    from tournament.runs.runner import check_config
+    from tournament.runs.store import Store
+
+    if args.resume and (args.config or args.defenders or args.attackers or args.arenas
+                        or _additions(args)):
+        raise SpecError("--resume finishes a stored run as configured: give no configuration")
+    config = _config_from_args(args)
+    config.check_size("the command line" if not args.config else args.config)
+    hide(args.db)  # no sandbox started from here on sees the results database
+    if args.resume:  # a run to finish is in a database that exists
+        Store(args.db, readonly=True).close()
+    else:  # before the database is made: a bad configuration leaves no file
+        try:
+            check_config(config)
+        except EntryError as exc:
+            if args.config and not getattr(args, exc.key):  # the entry is the file's
+                raise SpecError(f"{args.config}: {exc}") from None
+            raise
+    return config
+
+
+def _play(args: argparse.Namespace, store: Store, config: TournamentConfig,
+          status_console: Console) -> RunResult:
+    """The tournament played into ``store``, its progress shown on ``status_console``."""
+    from tournament.runs.runner import run_tournament
+
+    steps = Steps(status_console, "matches")
+
+    def on_start(total: int, stored: int) -> None:
+        steps.start(total, stored)
+        if stored:
+            status_console.print(f"{stored} of {total} matches stored already (in this run, "
+                                 "or reused from another)")
+
+    def on_match(task: dict[str, Any], row: dict[str, Any]) -> None:
+        steps.advance(error=row["status"] != "normal")
+
+    with steps:
+        return run_tournament(store, config, jobs=args.jobs, dask=args.dask,
+                              resume=args.resume, on_start=on_start, on_match=on_match,
+                              checked=not args.resume)
