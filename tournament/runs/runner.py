@@ -522,15 +522,7 @@ def run_tournament(
             check_config(config)
         run, config = open_run(store, config)
     keys = match_keys(config)
-    done_keys = store.done_keys(run.id)
-    todo = [k for k in keys if k not in done_keys]
-    del done_keys
-    identities = config_identities(config)
-    todo, reused = reuse_stored(store, run.id, config, todo, identities)
-    # Heavy pairings spread through the run rather than bunched at its end: workers then finish
-    # together. The order changes no result (each match's seed comes from its identity).
-    # Each process running the run shuffles alike and claims each match as it starts it.
-    random.Random(config.digest).shuffle(todo)
+    todo, identities, reused = _to_play(store, run, config, keys)
     if on_start is not None:
         on_start(len(keys), len(keys) - len(todo))
     counts = {"played": 0, "errors": 0}
@@ -551,20 +543,43 @@ def run_tournament(
         match_timeout = default_match_timeout(config.time_limit, config.max_steps)
     t0 = time.perf_counter()
     try:
-        if not todo:
-            pass
-        elif dask is not None:
-            run_dask(claimed(), done, dask, jobs, play=play_stored)
-        elif executor == "serial":
-            run_serial(claimed(), done)
-        else:
-            run_pool(claimed(), done, jobs, match_timeout, prepare=stored_form)
+        if todo:
+            _execute(claimed(), done, executor=executor, jobs=jobs, dask=dask,
+                     match_timeout=match_timeout)
     finally:
         store.release_claims()
     if store.summary_key(run.id)[0] >= len(keys):
         store.finish_run(run.id)
     return RunResult(store.run(run.id), counts["played"], len(keys) - counts["played"],
                      counts["errors"], time.perf_counter() - t0, reused)
+
+
+def _to_play(store: Store, run: Run, config: TournamentConfig, keys: list[tuple[str, str, str, int]]
+             ) -> tuple[list[tuple[str, str, str, int]], Identities, int]:
+    """The run's matches not yet stored, less those copied from another run's match of the
+    same identity, in the order they are played; the identities; how many were copied."""
+    done_keys = store.done_keys(run.id)
+    todo = [k for k in keys if k not in done_keys]
+    del done_keys
+    identities = config_identities(config)
+    todo, reused = reuse_stored(store, run.id, config, todo, identities)
+    # Heavy pairings spread through the run rather than bunched at its end: workers then finish
+    # together. The order changes no result (each match's seed comes from its identity).
+    # Each process running the run shuffles alike and claims each match as it starts it.
+    random.Random(config.digest).shuffle(todo)
+    return todo, identities, reused
+
+
+def _execute(tasks: Iterable[dict[str, Any]],
+             done: Callable[[dict[str, Any], dict[str, Any]], None], *, executor: str,
+             jobs: int, dask: str | None, match_timeout: float | None) -> None:
+    """Play ``tasks`` where the run asks: on a Dask cluster, in this process, or on a pool."""
+    if dask is not None:
+        run_dask(tasks, done, dask, jobs, play=play_stored)
+    elif executor == "serial":
+        run_serial(tasks, done)
+    else:
+        run_pool(tasks, done, jobs, match_timeout, prepare=stored_form)
 
 
 # -- reuse of stored matches by identity -----------------------------------------------------
