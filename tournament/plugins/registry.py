@@ -13,8 +13,10 @@ from typing import Any
 
 from tournament.errors import RegistrationError, SpecError, TournamentError
 from tournament.game.arena import Arena, plain_arena
+from tournament.game.arena_file import arena_from_text, load_arena_file
 from tournament.game.team import Team
 from tournament.params import Configurable
+from tournament.planning.predictor import Predictor
 from tournament.play.sandbox import expose
 from tournament.play.seats import BUILTIN_PLUGIN, Recipe
 from tournament.play.strategy import Strategy
@@ -245,14 +247,10 @@ class PredictorRegistry(ClassRegistry):
 
     def base(self) -> type[Configurable]:
         """Predictors derive from ``Predictor``."""
-        from tournament.planning.predictor import Predictor
-
         return Predictor
 
     def fault(self, cls: type[Configurable]) -> str | None:
         """A predictor names the teams it predicts and defines ``schedule`` or ``predict``."""
-        from tournament.planning.predictor import Predictor
-
         if fault := super().fault(cls):
             return fault
         if (getattr(cls, "schedule", None) is Predictor.schedule
@@ -303,8 +301,6 @@ class ArenaRegistry(Registry):
                 # fields, never on the plugin's object (whose methods are the plugin's code).
                 self._loaded[name] = plain_arena(obj, f"plugin {entry.plugin!r}, arena {name!r}")
             else:
-                from tournament.game.arena_file import arena_from_text
-
                 self._loaded[name] = arena_from_text(obj.read_text(encoding="utf-8"),
                                                      source=str(obj), default_name=name)
         return self._loaded[name]
@@ -315,8 +311,6 @@ class ArenaRegistry(Registry):
             return self.get(name_or_path)
         path = Path(name_or_path)
         if path.suffix == ".toml" or path.exists() or "/" in name_or_path:
-            from tournament.game.arena_file import load_arena_file
-
             return load_arena_file(path)
         raise SpecError(self.unknown(name_or_path) + " (or give a path to an arena .toml file)")
 

@@ -20,6 +20,7 @@ import functools
 from typing import Any, ClassVar
 
 import numpy as np
+from rich.console import Console
 
 from tournament.rl import EXTRA_HINT, register_envs
 
@@ -33,6 +34,8 @@ except ImportError as exc:  # the rl extra is not installed: say which one to in
 
 from tournament.game.arena import Arena
 from tournament.game.team import Team
+from tournament.output.render import board
+from tournament.plugins.manager import shared_arena_registry, shared_strategy_registry
 from tournament.rl.encoding import checked_actions, n_actions, observation_size
 from tournament.rl.match import SteppedMatch
 
@@ -43,8 +46,6 @@ ENGINES = ("simple", "cornell")
 def _arena(arena: Arena | str) -> Arena:
     if isinstance(arena, Arena):
         return arena
-    from tournament.plugins.manager import shared_arena_registry
-
     return shared_arena_registry().get(arena)
 
 
@@ -53,8 +54,6 @@ def _opponent(spec: Any, team: Team | None) -> Any:
     plays in the sandbox); a strategy object handed over plays as it is."""
     if spec is None or not isinstance(spec, str):
         return spec
-    from tournament.plugins.manager import shared_strategy_registry
-
     return shared_strategy_registry().recipe(spec, team)
 
 
@@ -87,10 +86,6 @@ class _Board:
         """The board as text (``ansi``), or printed (``human``)."""
         if self.match.current is None:  # not reset yet
             return None
-        from rich.console import Console
-
-        from tournament.output.render import board
-
         text = board(self.match.arena, _Trace(self.match))  # type: ignore[arg-type]
         if (self.render_mode or "ansi") == "human":
             Console().print(text)
