@@ -10,6 +10,7 @@ import numpy as np
 from tournament import Arena, Observation, Strategy, Team
 from tournament.game.moves import resolve_clashes, step_towards
 from tournament.planning.predictor import Situation
+from tournament.plugins.manager import shared_predictor_registry
 
 from .attacker_models import KNOWN_LP_ATTACKS, LINE, SHORTEST, AttackerModels
 from .rollout import Forecast, play_forward
@@ -144,8 +145,6 @@ class Assignment(Strategy):
         self.cover = cover
         self.lookahead = lookahead
         if cover:
-            from tournament.plugins.manager import shared_predictor_registry
-
             self.next_predictor = shared_predictor_registry().create("g-alt")
 
     def start(self, arena: Arena, team: Team, rng: np.random.Generator) -> None:

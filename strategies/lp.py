@@ -15,6 +15,7 @@ from tournament.planning.lp_backends import BACKENDS, Solution, solve_step
 from tournament.planning.lp_model import REDUCTIONS, TIES, team_graph
 from tournament.planning.predictor import Predictor, Situation
 from tournament.planning.rounding import round_first_move
+from tournament.plugins.manager import shared_predictor_registry
 
 Backend = Literal["auto", "glop", "highs", "flow", "milp"]
 Model = Literal["aggregate", "per-unit"]
@@ -24,8 +25,6 @@ Ties = Literal["perturb", "solver"]
 
 def _predictor(spec: str, enemy: Team) -> Predictor:
     """The predictor of ``spec``, refused unless it predicts ``enemy``."""
-    from tournament.plugins.manager import shared_predictor_registry
-
     predictor = shared_predictor_registry().create(spec)
     if enemy not in predictor.teams:
         raise ValueError(f"predictor {spec!r} cannot predict {enemy.value}s")

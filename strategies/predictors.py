@@ -24,6 +24,7 @@ from tournament.planning.predictor import (
     Situation,
     cached_operator,
 )
+from tournament.plugins.manager import shared_predictor_registry
 
 
 def _constant(op: Operator, situation: Situation, horizon: int) -> Schedule:
@@ -31,8 +32,6 @@ def _constant(op: Operator, situation: Situation, horizon: int) -> Schedule:
 
 
 def _sub_predictor(spec: str) -> Predictor:
-    from tournament.plugins.manager import shared_predictor_registry
-
     return shared_predictor_registry().create(spec)
 
 
