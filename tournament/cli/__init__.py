@@ -10,6 +10,7 @@ from collections.abc import Sequence
 
 from tournament import __version__
 from tournament.cli import check, league, listing, play, predict, reports, run, runs
+from tournament.errors import ToolError, TournamentError
 
 COMMANDS = (play, run, runs, league, reports, listing, predict, check)
 """The modules of the commands, in the order ``--help`` lists their commands."""
@@ -41,13 +42,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     from rich.console import Console
     from rich.markup import escape
 
-    from tournament.errors import ToolError, TournamentError
     from tournament.runs.store import store_error
 
     console = Console()
     errors = Console(stderr=True)
     guard: contextlib.AbstractContextManager[None] = contextlib.nullcontext()
     if getattr(args, "plays", True):  # SIGTERM stops a command that plays as Ctrl-C does
+        # here, not at the top: --help stays fast
         from tournament.play.seats import sigterm_as_interrupt
 
         guard = sigterm_as_interrupt()

@@ -11,6 +11,7 @@ from collections.abc import Callable
 from typing import Any
 
 from tournament.choices import DEFAULT_MEMORY_LIMIT, ISOLATIONS, MATCH_BUDGET
+from tournament.errors import SpecError
 from tournament.limits import MAX_SEED, MAX_TIME_LIMIT
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
@@ -123,7 +124,7 @@ def isolation_arguments(parser: argparse.ArgumentParser, default: str | None = "
 
 def recipes(args: argparse.Namespace, arena: Any, *teams: tuple[str, Team]) -> list[Recipe]:
     """The strategies of a command, each checked where it will play, on its arena."""
-    from tournament.errors import SpecError
+    # here, not at the top: --help stays fast
     from tournament.play.sandbox import refusal
     from tournament.play.seats import probe
     from tournament.plugins.manager import strategy_registry
@@ -143,6 +144,7 @@ def recipes(args: argparse.Namespace, arena: Any, *teams: tuple[str, Team]) -> l
 
 
 def print_summary(console: Console, data: dict[str, Any], *, arenas: bool) -> None:
+    # here, not at the top: --help stays fast
     from tournament.output.render import (
         leaderboard_tables,
         metagame_tables,

@@ -8,6 +8,7 @@ import dataclasses
 import os
 import sys
 
+from tournament.choices import LEAGUE_TARGETS as TARGETS
 from tournament.cli.common import (
     SEED_HELP,
     Steps,
@@ -19,6 +20,7 @@ from tournament.cli.common import (
     seconds,
     tournament_seed,
 )
+from tournament.errors import SpecError
 from tournament.limits import MAX_SEEDS, MAX_STEPS
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
@@ -32,8 +34,6 @@ if TYPE_CHECKING:
 
 def register(sub: Any) -> None:
     """Add the ``league`` command to the subcommand parser."""
-    from tournament.choices import LEAGUE_TARGETS as TARGETS
-
     league = sub.add_parser(
         "league", help="rank a large population, playing only the matches that settle it",
         description="An adaptive league: from what it has measured it chooses which pairings "
@@ -111,7 +111,7 @@ def _confidence(text: str) -> float:
 
 def league_setup(args: argparse.Namespace) -> tuple[Any, Any]:
     """The league's configuration and options from a file and the command line."""
-    from tournament.errors import SpecError
+    # here, not at the top: --help stays fast
     from tournament.runs.config import TournamentConfig, run_name_fault
     from tournament.runs.league import LeagueOptions
     from tournament.runs.population import builtin_population, load_league
@@ -159,6 +159,7 @@ def league_setup(args: argparse.Namespace) -> tuple[Any, Any]:
 
 def cmd_league(args: argparse.Namespace, console: Console) -> int:
     """``tournament league``: play a league into the database, then report its ranking."""
+    # here, not at the top: --help stays fast
     from rich.console import Console
 
     from tournament.play.seats import stopped_by

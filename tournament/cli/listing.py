@@ -7,6 +7,7 @@ import json
 import sys
 
 from tournament.cli.common import json_text
+from tournament.errors import TournamentError
 from tournament.text import clean_data
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
@@ -49,6 +50,7 @@ def list_classes(args: argparse.Namespace, console: Console, registry: Any, *, t
                  sides: str) -> int:
     """List a registry of strategy or predictor classes, for people or as JSON: one compact
     row each, or one class's parameters in full (``args.name``)."""
+    # here, not at the top: --help stays fast
     from rich.markup import escape
     from rich.table import Table
 
@@ -104,6 +106,7 @@ def list_classes(args: argparse.Namespace, console: Console, registry: Any, *, t
 
 def cmd_strategies(args: argparse.Namespace, console: Console) -> int:
     """``tournament strategies``: what is registered."""
+    # here, not at the top: --help stays fast
     from tournament.plugins.manager import strategy_registry
 
     return list_classes(args, console, strategy_registry(), title="Registered strategies",
@@ -112,6 +115,7 @@ def cmd_strategies(args: argparse.Namespace, console: Console) -> int:
 
 def cmd_predictors(args: argparse.Namespace, console: Console) -> int:
     """``tournament predictors``: what is registered."""
+    # here, not at the top: --help stays fast
     from tournament.plugins.manager import predictor_registry
 
     return list_classes(args, console, predictor_registry(),
@@ -120,11 +124,11 @@ def cmd_predictors(args: argparse.Namespace, console: Console) -> int:
 
 def cmd_arenas(args: argparse.Namespace, console: Console) -> int:
     """``tournament arenas``: what is registered."""
+    # here, not at the top: --help stays fast
     from rich.console import Console
     from rich.markup import escape
     from rich.table import Table
 
-    from tournament.errors import TournamentError
     from tournament.plugins.manager import arena_registry
 
     registry = arena_registry()
@@ -169,6 +173,7 @@ def cmd_arenas(args: argparse.Namespace, console: Console) -> int:
 
 def cmd_arena(args: argparse.Namespace, console: Console) -> int:
     """``tournament arena``: one arena checked (loading validates it) and described."""
+    # here, not at the top: --help stays fast
     from rich.markup import escape
     from rich.table import Table
 

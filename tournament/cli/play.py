@@ -21,6 +21,7 @@ from tournament.cli.common import (
     recipes,
     seconds,
 )
+from tournament.game.team import Team
 from tournament.limits import MAX_STEPS
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
@@ -82,12 +83,12 @@ def register(sub: Any) -> None:
 def cmd_play(args: argparse.Namespace, console: Console) -> int:
     """``tournament play``: one match, played in a worker process so that nothing a strategy
     does can end the command."""
+    # here, not at the top: --help stays fast
     from rich.console import Console
     from rich.markup import escape
 
     from tournament.game.engine_options import engine_from_spec
     from tournament.game.record import MatchRecord
-    from tournament.game.team import Team
     from tournament.output.render import board, legend, summary_table
     from tournament.plugins.manager import arena_registry
     from tournament.runs.runner import play_contained
@@ -132,11 +133,11 @@ def cmd_play(args: argparse.Namespace, console: Console) -> int:
 
 def cmd_plan(args: argparse.Namespace, console: Console) -> int:
     """``tournament plan``: one planning step from a state file."""
+    # here, not at the top: --help stays fast
     from rich.console import Console
     from rich.markup import escape
     from rich.table import Table
 
-    from tournament.game.team import Team
     from tournament.play.plan import load_state, plan_step
     from tournament.play.seats import StrategyFailed
     from tournament.plugins.manager import arena_registry, strategy_registry
@@ -170,6 +171,7 @@ def cmd_plan(args: argparse.Namespace, console: Console) -> int:
         table.add_row(str(i), f"{a} [{ra}, {ca}]", f"{b} [{rb}, {cb}]" + (
             "" if a != b else " (stays)"))
     console.print(table)
+    # here, not at the top: --help stays fast
     from tournament.output.viewer import figure_label, figure_value
 
     figures = Table(show_header=False, box=None)

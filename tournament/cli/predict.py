@@ -8,6 +8,7 @@ import sys
 from tournament.choices import TEAMS
 from tournament.cli.common import bounded_int, json_text
 from tournament.errors import SpecError
+from tournament.game.team import Team
 from tournament.limits import MAX_PREDICTION_VALUES
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
@@ -76,8 +77,8 @@ def parse_sectors(text: str | None, arena: Any, option: str) -> np.ndarray | Non
 
 def cmd_predict(args: argparse.Namespace, console: Console) -> int:
     """``tournament predict``: one prediction, summarised and drawn."""
+    # here, not at the top: --help stays fast
     from tournament.files import output_file
-    from tournament.game.team import Team
     from tournament.output.plots import prediction_figure
     from tournament.planning.predictor import Situation
     from tournament.plugins.manager import arena_registry, predictor_registry

@@ -112,6 +112,7 @@ def register(sub: Any) -> None:
 
 def cmd_report(args: argparse.Namespace, console: Console) -> int:
     """``tournament report``: a run as Markdown and HTML."""
+    # here, not at the top: --help stays fast
     from rich.markup import escape
 
     from tournament.files import output_folder
@@ -131,6 +132,7 @@ def cmd_report(args: argparse.Namespace, console: Console) -> int:
 def cmd_reproduce(args: argparse.Namespace, console: Console) -> int:
     """``tournament reproduce``: chapter 5, thesis beside measurement. Its runs go into
     ``--db`` where one is given, else into a database that is thrown away afterwards."""
+    # here, not at the top: --help stays fast
     import tempfile
 
     from rich.markup import escape
@@ -151,6 +153,7 @@ def cmd_reproduce(args: argparse.Namespace, console: Console) -> int:
 
 def cmd_bench(args: argparse.Namespace, console: Console) -> int:
     """``tournament bench``: benchmarks and scaling, written up."""
+    # here, not at the top: --help stays fast
     from rich.markup import escape
 
     from tournament.files import output_folder
@@ -169,6 +172,7 @@ def cmd_bench(args: argparse.Namespace, console: Console) -> int:
 
 
 def _load_replay(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
+    # here, not at the top: --help stays fast
     from tournament.game.record import load_record, record_from_data
     from tournament.runs.store import Store
 
@@ -183,6 +187,7 @@ def _load_replay(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
         record = record_from_data(data, source)
     else:
         raise SpecError("give a MATCH id or --record FILE")
+    # here, not at the top: --help stays fast
     from tournament.output.viewer import arena_of
 
     return arena_of(record, source, args.arena), data
@@ -190,6 +195,7 @@ def _load_replay(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
 
 def cmd_view(args: argparse.Namespace, console: Console) -> int:
     """``tournament view``: a match as one interactive HTML page."""
+    # here, not at the top: --help stays fast
     import sys
 
     from rich.markup import escape
@@ -222,6 +228,7 @@ def cmd_view(args: argparse.Namespace, console: Console) -> int:
 
 def cmd_serve(args: argparse.Namespace, console: Console) -> int:
     """``tournament serve``: the database's pages until Ctrl-C."""
+    # here, not at the top: --help stays fast
     from rich.markup import escape
 
     from tournament.output.serve import LOOPBACK, make_server, url_of
@@ -254,6 +261,7 @@ def cmd_serve(args: argparse.Namespace, console: Console) -> int:
 
 def cmd_replay(args: argparse.Namespace, console: Console) -> int:
     """``tournament replay``: a stored match, step by step."""
+    # here, not at the top: --help stays fast
     import time
 
     from tournament.files import output_file
@@ -261,6 +269,7 @@ def cmd_replay(args: argparse.Namespace, console: Console) -> int:
     if args.gif:
         output_file(args.gif, "--gif", (".gif",))
 
+    # after the check of --gif, which so fails at once
     from rich.live import Live
     from rich.markup import escape
     from rich.text import Text
@@ -271,7 +280,7 @@ def cmd_replay(args: argparse.Namespace, console: Console) -> int:
     arena, data = _load_replay(args)
     record = MatchRecord.from_dict(data)
     if args.gif:
-        from tournament.output.plots import replay_gif
+        from tournament.output.plots import replay_gif  # matplotlib: for --gif only
 
         with Steps(console, "drawing frames", record.steps + 1) as steps:
             path = replay_gif(arena, data, args.gif, fps=1.0 / max(args.delay, 0.01),

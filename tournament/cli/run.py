@@ -6,7 +6,13 @@ import argparse
 import os
 import sys
 
-from tournament.choices import CAPTURE_RULES
+from tournament.choices import (
+    CAPTURE_RULES,
+    DEFAULT_ARENAS,
+    DEFAULT_ATTACKERS,
+    DEFAULT_DEFENDERS,
+    DEFAULT_SEEDS,
+)
 from tournament.cli.common import (
     SEED_HELP,
     Steps,
@@ -19,6 +25,8 @@ from tournament.cli.common import (
     seconds,
     tournament_seed,
 )
+from tournament.errors import EntryError, SpecError
+from tournament.game.team import Team
 from tournament.limits import MAX_SEEDS, MAX_STEPS
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
@@ -81,7 +89,7 @@ def register(sub: Any) -> None:
 
 def missing_protections(config: TournamentConfig) -> tuple[str, ...]:
     """The sandbox's missing protections, where some strategy of ``config`` plays isolated."""
-    from tournament.game.team import Team
+    # here, not at the top: --help stays fast
     from tournament.play.sandbox import protections
     from tournament.plugins.manager import shared_strategy_registry
 
@@ -97,13 +105,6 @@ def missing_protections(config: TournamentConfig) -> tuple[str, ...]:
 
 def default_tournament_text() -> str:
     """The default tournament, in words (from the code that defines it)."""
-    from tournament.choices import (
-        DEFAULT_ARENAS,
-        DEFAULT_ATTACKERS,
-        DEFAULT_DEFENDERS,
-        DEFAULT_SEEDS,
-    )
-
     return (f"The default tournament: defenders {', '.join(DEFAULT_DEFENDERS)}; attackers "
             f"{', '.join(DEFAULT_ATTACKERS)}; arenas {', '.join(DEFAULT_ARENAS)}; "
             f"{DEFAULT_SEEDS} seeds.")
@@ -130,6 +131,7 @@ def _additions(args: argparse.Namespace) -> dict[str, list[str]]:
 def _base_config(args: argparse.Namespace) -> TournamentConfig:
     """The configuration additions are made to: ``--base`` (or the latest run) of the
     database, or the default tournament where it holds none."""
+    # here, not at the top: --help stays fast
     from pathlib import Path
 
     from tournament.runs.config import TournamentConfig
@@ -148,9 +150,9 @@ def with_additions(config: TournamentConfig, additions: dict[str, list[str]],
                    name: str | None) -> TournamentConfig:
     """``config`` with more defenders, attackers or arenas (each new): a new run's, named
     ``name`` (or by its digest)."""
+    # here, not at the top: --help stays fast
     import dataclasses
 
-    from tournament.errors import SpecError
     from tournament.variant import parse_variant
 
     changes: dict[str, Any] = {"name": name}
@@ -166,6 +168,7 @@ def with_additions(config: TournamentConfig, additions: dict[str, list[str]],
 
 
 def _run_name(text: str) -> str:
+    # here, not at the top: --help stays fast
     from tournament.runs.config import run_name_fault
 
     if fault := run_name_fault(text):
@@ -175,9 +178,9 @@ def _run_name(text: str) -> str:
 
 
 def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
+    # here, not at the top: --help stays fast
     import dataclasses
 
-    from tournament.errors import SpecError
     from tournament.runs.config import TournamentConfig, load_config
     from tournament.variant import parse_variant
 
@@ -214,6 +217,7 @@ def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
     if args.capture:
         changes["rules"] = {**config.rules, "capture": args.capture}
     if args.engine:
+        # here, not at the top: --help stays fast
         from tournament.game.engine_options import engine_from_spec
 
         kind, params = engine_from_spec(args.engine)
@@ -230,6 +234,7 @@ def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
 
 def cmd_run(args: argparse.Namespace, console: Console) -> int:
     """``tournament run``: play a tournament into the database, then report."""
+    # here, not at the top: --help stays fast
     from rich.console import Console
     from rich.markup import escape
 
@@ -271,7 +276,7 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
 def _checked_config(args: argparse.Namespace) -> TournamentConfig:
     """The run's configuration, checked before the database is opened (a bad one leaves no
     file); from here on no sandbox sees the results database."""
-    from tournament.errors import EntryError, SpecError
+    # here, not at the top: --help stays fast
     from tournament.play.sandbox import hide
     from tournament.runs.runner import check_config
     from tournament.runs.store import Store
@@ -297,6 +302,7 @@ def _checked_config(args: argparse.Namespace) -> TournamentConfig:
 def _play(args: argparse.Namespace, store: Store, config: TournamentConfig,
           status_console: Console) -> RunResult:
     """The tournament played into ``store``, its progress shown on ``status_console``."""
+    # here, not at the top: --help stays fast
     from tournament.runs.runner import run_tournament
 
     steps = Steps(status_console, "matches")

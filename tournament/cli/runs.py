@@ -9,6 +9,7 @@ import sys
 from collections.abc import Iterable, Iterator
 
 from tournament.cli.common import db_argument, json_text, print_summary
+from tournament.cli.run import default_tournament_text
 from tournament.errors import SpecError
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
@@ -93,6 +94,7 @@ def register(sub: Any) -> None:
 
 def cmd_runs(args: argparse.Namespace, console: Console) -> int:
     """``tournament runs``: the runs in a database."""
+    # here, not at the top: --help stays fast
     from rich.markup import escape
     from rich.table import Table
 
@@ -114,8 +116,6 @@ def cmd_runs(args: argparse.Namespace, console: Console) -> int:
         table.add_row(str(r.id), escape(r.name), f"{r.stored} / {r.total}", r.started,
                       r.finished or "[yellow]unfinished[/yellow]", shape)
     console.print(table)
-    from tournament.cli.run import default_tournament_text
-
     console.print(f"{default_tournament_text()} Enter a strategy against the latest run with: "
                   "tournament run --add-defenders SPEC (or --add-attackers, --add-arenas).",
                   highlight=False)
@@ -124,6 +124,7 @@ def cmd_runs(args: argparse.Namespace, console: Console) -> int:
 
 def cmd_show(args: argparse.Namespace, console: Console) -> int:
     """``tournament show``: a run's tables."""
+    # here, not at the top: --help stays fast
     from rich.markup import escape
 
     from tournament.runs.store import Store
@@ -179,6 +180,7 @@ def compare_rows(store: Store, run_name: str | None, first: str, second: str,
             if key not in rows:
                 rows[key], source[key] = m, run.name
     listed = list(rows.values())
+    # here, not at the top: --help stays fast
     from tournament.runs.summary import common_team
 
     team = common_team(listed, first, second, team)
@@ -198,6 +200,7 @@ def compare_rows(store: Store, run_name: str | None, first: str, second: str,
 def cmd_compare(args: argparse.Namespace, console: Console) -> int:
     """``tournament compare``: a paired difference of two strategies, per arena (or per
     opponent) and overall, from one run or from every run of the database."""
+    # here, not at the top: --help stays fast
     from rich.markup import escape
     from rich.table import Table
 
@@ -259,6 +262,7 @@ EXPORT_FIELDS = ("id", "arena", "defender", "attacker", "seed_index", "seed", "s
 def cmd_export(args: argparse.Namespace, console: Console) -> int:
     """``tournament export``: every match of a run, as CSV or JSON, written as it is read
     (memory stays flat, and the first row comes at once, however large the run)."""
+    # here, not at the top: --help stays fast
     import contextlib
     import csv
 
@@ -328,6 +332,7 @@ MATCH_FIELDS = ("id", "arena", "defender", "attacker", "seed_index", "status", "
 def _check_filters(args: argparse.Namespace, config: dict[str, Any]) -> None:
     """Refuse a filter naming an arena or strategy the run does not have (it would show an
     empty list); strategy filters are read as the run labels variants."""
+    # here, not at the top: --help stays fast
     from tournament.variant import parse_variant
 
     strategies = [*config["defenders"], *config["attackers"]]
@@ -363,6 +368,7 @@ def _chosen_matches(args: argparse.Namespace, matches: Iterable[dict[str, Any]]
 
 def cmd_matches(args: argparse.Namespace, console: Console) -> int:
     """``tournament matches``: a run's matches, filtered, with the ids ``replay`` takes."""
+    # here, not at the top: --help stays fast
     from rich.markup import escape
     from rich.table import Table
 
@@ -401,6 +407,7 @@ def cmd_matches(args: argparse.Namespace, console: Console) -> int:
 def cmd_delete(args: argparse.Namespace, console: Console) -> int:
     """``tournament delete``: a run and its matches (a database that is not there is not
     made)."""
+    # here, not at the top: --help stays fast
     from rich.markup import escape
 
     from tournament.runs.store import Store

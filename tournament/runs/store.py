@@ -502,7 +502,8 @@ class Store:
         read ``SCORE_BLOCK`` rows at a time with each label coded as it is read (in order of
         first appearance, as ``MatchTable.codes`` codes them), so that the rows are never all
         held beside the columns."""
-        import numpy as np  # here, not at the top: listing runs needs no numpy
+        # here, not at the top: listing runs needs neither numpy nor the match table
+        import numpy as np
 
         from tournament.runs.match_table import MatchTable
 
