@@ -243,48 +243,60 @@ def planning_times(matches: Matches,
                 for key, values in ((m.get("planning") or {}).get(team) or {}).items():
                     per[(team, m[team])][key].extend(values)
     elif table.size:
-        steps = table.values("steps")
-        for team in TEAMS:
-            names, codes = table.codes(team)
-            mean = table.values(f"planning_mean_s_{team}")
-            top = table.values(f"planning_max_s_{team}")
-            timed = ~np.isnan(mean)
-            k = len(names)
-            total = np.bincount(codes[timed], weights=mean[timed] * steps[timed], minlength=k)
-            count = np.bincount(codes[timed], weights=steps[timed], minlength=k)
-            largest = np.zeros(k)
-            np.maximum.at(largest, codes[timed], np.nan_to_num(top[timed]))
-            present = np.bincount(codes[timed], minlength=k) > 0
-            for i in np.flatnonzero(present):
-                totals[(team, names[i])] = (float(total[i]), float(count[i]),
-                                            float(largest[i]))
+        totals = _planning_totals(table)
     for m in sample or ():
         for team in TEAMS:
             for key, values in (m["planning"].get(team) or {}).items():
                 per[(team, m[team])][key].extend(values)
-    out = []
-    for team, label in sorted(set(per) | set(totals)):
-        data = per.get((team, label), {})
-        times = np.array(data.get("time", []))
-        row: dict[str, Any] = {"team": team, "strategy": label}
-        if (team, label) in totals:
-            spent, steps_n, top_s = totals[(team, label)]
-            row.update(steps=int(steps_n), mean_s=spent / steps_n if steps_n else float("nan"),
-                       max_s=top_s, sampled_steps=len(times))
-            if len(times):
-                row.update(median_s=float(np.median(times)),
-                           p95_s=float(np.quantile(times, 0.95)))
-        else:
-            row["steps"] = len(times)
-            if len(times):
-                row.update(mean_s=float(times.mean()), median_s=float(np.median(times)),
-                           p95_s=float(np.quantile(times, 0.95)), max_s=float(times.max()))
-        for key in ("build_s", "solve_s", "variables", "constraints"):
-            if data.get(key):
-                row[f"{key.removesuffix('_s')}_mean" + ("_s" if key.endswith("_s") else "")] = (
-                    float(np.mean(data[key])))
-        out.append(row)
-    return out
+    return [_planning_row(team, label, per.get((team, label), {}), totals.get((team, label)))
+            for team, label in sorted(set(per) | set(totals))]
+
+
+def _planning_totals(table: MatchTable) -> dict[tuple[str, str], tuple[float, float, float]]:
+    """Per (team, variant), from each match's mean and largest planning time: the seconds
+    spent, the steps timed and the largest time of a step."""
+    totals: dict[tuple[str, str], tuple[float, float, float]] = {}
+    steps = table.values("steps")
+    for team in TEAMS:
+        names, codes = table.codes(team)
+        mean = table.values(f"planning_mean_s_{team}")
+        top = table.values(f"planning_max_s_{team}")
+        timed = ~np.isnan(mean)
+        k = len(names)
+        total = np.bincount(codes[timed], weights=mean[timed] * steps[timed], minlength=k)
+        count = np.bincount(codes[timed], weights=steps[timed], minlength=k)
+        largest = np.zeros(k)
+        np.maximum.at(largest, codes[timed], np.nan_to_num(top[timed]))
+        present = np.bincount(codes[timed], minlength=k) > 0
+        for i in np.flatnonzero(present):
+            totals[(team, names[i])] = (float(total[i]), float(count[i]),
+                                        float(largest[i]))
+    return totals
+
+
+def _planning_row(team: str, label: str, data: dict[str, list[float]],
+                  total: tuple[float, float, float] | None) -> dict[str, Any]:
+    """One variant's row of ``planning_times``: from its totals where the matches gave only
+    those (quantiles from the sample's steps), else from its steps' times."""
+    times = np.array(data.get("time", []))
+    row: dict[str, Any] = {"team": team, "strategy": label}
+    if total is not None:
+        spent, steps_n, top_s = total
+        row.update(steps=int(steps_n), mean_s=spent / steps_n if steps_n else float("nan"),
+                   max_s=top_s, sampled_steps=len(times))
+        if len(times):
+            row.update(median_s=float(np.median(times)),
+                       p95_s=float(np.quantile(times, 0.95)))
+    else:
+        row["steps"] = len(times)
+        if len(times):
+            row.update(mean_s=float(times.mean()), median_s=float(np.median(times)),
+                       p95_s=float(np.quantile(times, 0.95)), max_s=float(times.max()))
+    for key in ("build_s", "solve_s", "variables", "constraints"):
+        if data.get(key):
+            row[f"{key.removesuffix('_s')}_mean" + ("_s" if key.endswith("_s") else "")] = (
+                float(np.mean(data[key])))
+    return row
 
 
 def summary(matches: Matches, sample: Iterable[dict[str, Any]] | None = None
