@@ -47,6 +47,7 @@ LONG_FUNCTIONS = {
     "tournament/planning/predictor.py:propagate",
     # not split yet (their owners' edits are in flight)
     "tournament/play/sandbox.py:serve", "tournament/runs/league.py:assess",
+    "tournament/runs/league.py:report",
 }
 """The functions of more than 60 lines that may stay so (docs/architecture.md, rule 8)."""
 

@@ -46,7 +46,7 @@ def test_a_league_file_expands_its_grids_and_may_be_larger_than_a_run(tmp_path):
     (("budget = 500", "budget = 0"), "league.budget: must be at least 1, not 0"),
     (("budget = 500", "budget = true"), "league.budget: must be an integer, not the boolean true"),
     (("top = 3", "depth = 3"), "league.depth: unknown key (expected one of: batch, budget, "
-                               "confidence, draws, target, top, weight_tolerance)"),
+                               "confidence, draws, resolution, target, top, weight_tolerance)"),
     (("target = [\"nash\", \"top\"]", "target = \"elo\""),
      "league.target: must be one of nash, top, order, alpharank, not 'elo'"),
     (("target = [\"nash\", \"top\"]", "target = [\"nash\", \"elo\"]"),
@@ -56,6 +56,8 @@ def test_a_league_file_expands_its_grids_and_may_be_larger_than_a_run(tmp_path):
      "league.confidence: must be a number above 0.5 and below 1, not 1.0"),
     (("weight_tolerance = 0.05", "weight_tolerance = \"small\""),
      "league.weight_tolerance: must be a number at least 0 and below 1, not the string 'small'"),
+    (("weight_tolerance = 0.05", "resolution = 1"),
+     "league.resolution: must be a number at least 0 and below 1, not 1"),
     (("weight_tolerance = 0.05", "draws = 2"), "league: draws: must be at least 4, not 2"),
     (("[league]", "league = 3\n[other]"), "league: must be a table, not the integer 3"),
     (("grid = {speed = [0.5, 1.0]}", "grid = {speed = []}"),
