@@ -6,7 +6,13 @@ import argparse
 import os
 import sys
 
-from tournament.choices import CAPTURE_RULES
+from tournament.choices import (
+    CAPTURE_RULES,
+    DEFAULT_ARENAS,
+    DEFAULT_ATTACKERS,
+    DEFAULT_DEFENDERS,
+    DEFAULT_SEEDS,
+)
 from tournament.cli.common import (
     SEED_HELP,
     Steps,
@@ -19,6 +25,8 @@ from tournament.cli.common import (
     seconds,
     tournament_seed,
 )
+from tournament.errors import EntryError, SpecError
+from tournament.game.team import Team
 from tournament.limits import MAX_SEEDS, MAX_STEPS
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
@@ -28,6 +36,8 @@ if TYPE_CHECKING:
     from rich.console import Console
 
     from tournament.runs.config import TournamentConfig
+    from tournament.runs.runner import RunResult
+    from tournament.runs.store import Store
 
 # The handlers import the rest themselves: that keeps the command's start-up fast.
 
@@ -79,7 +89,7 @@ def register(sub: Any) -> None:
 
 def missing_protections(config: TournamentConfig) -> tuple[str, ...]:
     """The sandbox's missing protections, where some strategy of ``config`` plays isolated."""
-    from tournament.game.team import Team
+    # here, not at the top: --help stays fast
     from tournament.play.sandbox import protections
     from tournament.plugins.manager import shared_strategy_registry
 
@@ -95,13 +105,6 @@ def missing_protections(config: TournamentConfig) -> tuple[str, ...]:
 
 def default_tournament_text() -> str:
     """The default tournament, in words (from the code that defines it)."""
-    from tournament.choices import (
-        DEFAULT_ARENAS,
-        DEFAULT_ATTACKERS,
-        DEFAULT_DEFENDERS,
-        DEFAULT_SEEDS,
-    )
-
     return (f"The default tournament: defenders {', '.join(DEFAULT_DEFENDERS)}; attackers "
             f"{', '.join(DEFAULT_ATTACKERS)}; arenas {', '.join(DEFAULT_ARENAS)}; "
             f"{DEFAULT_SEEDS} seeds.")
@@ -128,6 +131,7 @@ def _additions(args: argparse.Namespace) -> dict[str, list[str]]:
 def _base_config(args: argparse.Namespace) -> TournamentConfig:
     """The configuration additions are made to: ``--base`` (or the latest run) of the
     database, or the default tournament where it holds none."""
+    # here, not at the top: --help stays fast
     from pathlib import Path
 
     from tournament.runs.config import TournamentConfig
@@ -146,9 +150,9 @@ def with_additions(config: TournamentConfig, additions: dict[str, list[str]],
                    name: str | None) -> TournamentConfig:
     """``config`` with more defenders, attackers or arenas (each new): a new run's, named
     ``name`` (or by its digest)."""
+    # here, not at the top: --help stays fast
     import dataclasses
 
-    from tournament.errors import SpecError
     from tournament.variant import parse_variant
 
     changes: dict[str, Any] = {"name": name}
@@ -164,6 +168,7 @@ def with_additions(config: TournamentConfig, additions: dict[str, list[str]],
 
 
 def _run_name(text: str) -> str:
+    # here, not at the top: --help stays fast
     from tournament.runs.config import run_name_fault
 
     if fault := run_name_fault(text):
@@ -173,9 +178,9 @@ def _run_name(text: str) -> str:
 
 
 def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
+    # here, not at the top: --help stays fast
     import dataclasses
 
-    from tournament.errors import SpecError
     from tournament.runs.config import TournamentConfig, load_config
     from tournament.variant import parse_variant
 
@@ -212,6 +217,7 @@ def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
     if args.capture:
         changes["rules"] = {**config.rules, "capture": args.capture}
     if args.engine:
+        # here, not at the top: --help stays fast
         from tournament.game.engine_options import engine_from_spec
 
         kind, params = engine_from_spec(args.engine)
@@ -228,53 +234,24 @@ def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
 
 def cmd_run(args: argparse.Namespace, console: Console) -> int:
     """``tournament run``: play a tournament into the database, then report."""
+    # here, not at the top: --help stays fast
     from rich.console import Console
     from rich.markup import escape
 
-    from tournament.errors import EntryError, SpecError
-    from tournament.play.sandbox import hide, level_of
+    from tournament.play.sandbox import level_of
     from tournament.play.seats import stopped_by
-    from tournament.runs.runner import check_config, run_tournament
     from tournament.runs.store import Store
     from tournament.runs.summary_cache import run_summary
 
-    if args.resume and (args.config or args.defenders or args.attackers or args.arenas
-                        or _additions(args)):
-        raise SpecError("--resume finishes a stored run as configured: give no configuration")
-    config = _config_from_args(args)
-    config.check_size("the command line" if not args.config else args.config)
-    hide(args.db)  # no sandbox started from here on sees the results database
-    if args.resume:  # a run to finish is in a database that exists
-        Store(args.db, readonly=True).close()
-    else:  # before the database is made: a bad configuration leaves no file
-        try:
-            check_config(config)
-        except EntryError as exc:
-            if args.config and not getattr(args, exc.key):  # the entry is the file's
-                raise SpecError(f"{args.config}: {exc}") from None
-            raise
+    config = _checked_config(args)
     status_console = Console(stderr=True) if args.json else console
     if missing := missing_protections(config):
         status_console.print(f"[yellow]sandbox[/yellow]: isolated strategies play at level "
                              f"{escape(level_of(config.isolation))} here; missing: "
                              f"{escape('; '.join(missing))}", highlight=False)
     with Store(args.db) as store:
-        steps = Steps(status_console, "matches")
-
-        def on_start(total: int, stored: int) -> None:
-            steps.start(total, stored)
-            if stored:
-                status_console.print(f"{stored} of {total} matches stored already (in this run, "
-                                     "or reused from another)")
-
-        def on_match(task: dict[str, Any], row: dict[str, Any]) -> None:
-            steps.advance(error=row["status"] != "normal")
-
         try:
-            with steps:
-                result = run_tournament(store, config, jobs=args.jobs, dask=args.dask,
-                                        resume=args.resume, on_start=on_start,
-                                        on_match=on_match, checked=not args.resume)
+            result = _play(args, store, config, status_console)
         except KeyboardInterrupt:
             word, code = stopped_by()
             status_console.print(f"[yellow]{word}[/yellow]: every finished match is stored; "
@@ -294,3 +271,52 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
                   soft_wrap=True)
     print_summary(console, data, arenas=False)
     return 0
+
+
+def _checked_config(args: argparse.Namespace) -> TournamentConfig:
+    """The run's configuration, checked before the database is opened (a bad one leaves no
+    file); from here on no sandbox sees the results database."""
+    # here, not at the top: --help stays fast
+    from tournament.play.sandbox import hide
+    from tournament.runs.runner import check_config
+    from tournament.runs.store import Store
+
+    if args.resume and (args.config or args.defenders or args.attackers or args.arenas
+                        or _additions(args)):
+        raise SpecError("--resume finishes a stored run as configured: give no configuration")
+    config = _config_from_args(args)
+    config.check_size("the command line" if not args.config else args.config)
+    hide(args.db)  # no sandbox started from here on sees the results database
+    if args.resume:  # a run to finish is in a database that exists
+        Store(args.db, readonly=True).close()
+    else:  # before the database is made: a bad configuration leaves no file
+        try:
+            check_config(config)
+        except EntryError as exc:
+            if args.config and not getattr(args, exc.key):  # the entry is the file's
+                raise SpecError(f"{args.config}: {exc}") from None
+            raise
+    return config
+
+
+def _play(args: argparse.Namespace, store: Store, config: TournamentConfig,
+          status_console: Console) -> RunResult:
+    """The tournament played into ``store``, its progress shown on ``status_console``."""
+    # here, not at the top: --help stays fast
+    from tournament.runs.runner import run_tournament
+
+    steps = Steps(status_console, "matches")
+
+    def on_start(total: int, stored: int) -> None:
+        steps.start(total, stored)
+        if stored:
+            status_console.print(f"{stored} of {total} matches stored already (in this run, "
+                                 "or reused from another)")
+
+    def on_match(task: dict[str, Any], row: dict[str, Any]) -> None:
+        steps.advance(error=row["status"] != "normal")
+
+    with steps:
+        return run_tournament(store, config, jobs=args.jobs, dask=args.dask,
+                              resume=args.resume, on_start=on_start, on_match=on_match,
+                              checked=not args.resume)
