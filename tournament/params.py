@@ -79,6 +79,18 @@ class Configurable:
         return format_label(self.name, changed)
 
 
+def parameters_of(cls: type[Configurable]) -> list[Parameter]:
+    """``cls``'s parameters as the tool reads them (its ``__init__`` and docstring), never by
+    a ``parameters`` a plugin's class overrides: the host calls no plugin method to learn
+    them."""
+    return list(_read(cls)[1])
+
+
+def summary_of(cls: type[Configurable]) -> str:
+    """``cls``'s description line as the tool reads it (never a plugin's ``summary``)."""
+    return Configurable.summary.__func__(cls)  # type: ignore[attr-defined]
+
+
 _READ: weakref.WeakKeyDictionary[type, tuple[Any, inspect.Signature, tuple[Parameter, ...]]] = (
     weakref.WeakKeyDictionary())
 """Per class: its ``__init__``, that one's signature and the parameters read from it. Reading

@@ -28,6 +28,7 @@ from tournament.errors import RegistrationError, TournamentError
 from tournament.game.arena import Arena
 from tournament.game.record import MatchRecord
 from tournament.game.team import Team
+from tournament.params import parameters_of
 from tournament.play.engines import play
 from tournament.play.seats import DEFAULT_MEMORY_LIMIT, Recipe, probe
 from tournament.play.simple import DEFAULT_TIME_LIMIT
@@ -202,7 +203,7 @@ def parameter_problems(cls: type[Strategy]) -> list[Problem]:
     """Parameters without a default, a type a spec can give, a default of that type, or a
     line in the docstring's ``Parameters:`` section."""
     try:
-        params = cls.parameters()
+        params = parameters_of(cls)
     except TypeError as exc:
         return [Problem("parameter", str(exc))]
     problems = []

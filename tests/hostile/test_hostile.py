@@ -414,3 +414,20 @@ def test_the_sandboxs_groups_live_under_the_tools_own(hostile):
     assert template.groups
     for kind, path in template.groups.items():
         assert path.startswith(str(cgroups.own_group(kind)) + "/"), (kind, path)
+
+
+@sandboxed
+def test_the_tool_calls_no_method_of_a_plugins_class(hostile, tmp_path, capsys):
+    from roboflag_hostile.plugin import HOST_MARK
+
+    from tournament.cli import main
+
+    with contextlib.suppress(FileNotFoundError):
+        os.remove(HOST_MARK)
+    assert main(["strategies", "--json"]) == 0 and main(["strategies", "hostile-impostor"]) == 0
+    config = TournamentConfig(defenders=("greedy",), attackers=("hostile-impostor",),
+                              arenas=("small",), seeds=2, name="impostor")
+    with Store(tmp_path / "i.sqlite") as store:
+        result = run_tournament(store, config, jobs=2)
+    assert result.run.finished and result.errors == 0
+    assert not os.path.exists(HOST_MARK)

@@ -8,6 +8,7 @@ import sys
 
 from tournament.cli.common import json_text
 from tournament.errors import TournamentError
+from tournament.params import parameters_of, summary_of
 from tournament.text import clean_data
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
@@ -67,9 +68,9 @@ def list_classes(args: argparse.Namespace, console: Console, registry: Any, *, t
             sides: [t.value for t in teams] if teams is not None else None,
             "plugin": entry.plugin,
             "distribution": dists.get(entry.plugin),
-            "description": cls.summary(),
+            "description": summary_of(cls),
             "class": f"{cls.__module__}.{cls.__qualname__}",
-            "parameters": [p.to_dict() for p in cls.parameters()],
+            "parameters": [p.to_dict() for p in parameters_of(cls)],
         })
     items = clean_data(items)  # a plugin's docstrings and names reach a terminal
     if args.json:

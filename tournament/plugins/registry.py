@@ -15,7 +15,7 @@ from tournament.errors import RegistrationError, SpecError, TournamentError
 from tournament.game.arena import Arena, plain_arena
 from tournament.game.arena_file import arena_from_text, load_arena_file
 from tournament.game.team import Team
-from tournament.params import Configurable
+from tournament.params import Configurable, parameters_of
 from tournament.planning.predictor import Predictor
 from tournament.play.sandbox import expose
 from tournament.play.seats import BUILTIN_PLUGIN, Recipe
@@ -108,7 +108,7 @@ class ClassRegistry(Registry):
                     "subclass"
                 )
             try:
-                cls.parameters()
+                parameters_of(cls)
             except TypeError as exc:
                 raise RegistrationError(f"plugin {plugin!r}: {exc}") from None
             if fault := self.fault(cls):
@@ -219,7 +219,7 @@ ORACLE_KEY = "oracle"
 
 def check_parameters(cls: type[Configurable], variant: Variant, kind: str) -> dict[str, Any]:
     """The variant's parameter values, each name and value checked against its annotation."""
-    params = {p.name: p for p in cls.parameters()}
+    params = {p.name: p for p in parameters_of(cls)}
     values = {}
     for key, value in variant.params.items():
         if key not in params:

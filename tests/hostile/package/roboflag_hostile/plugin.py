@@ -535,6 +535,33 @@ class Marker(GDefense):
         return super().schedule(arena, situation, horizon)
 
 
+HOST_MARK = "/tmp/hostile-host-mark"
+"""Where the impostor leaves its mark if the tool calls its class's methods outside the
+sandbox."""
+
+
+class Impostor(Drone):
+    """Attacker that plays as ``drone`` but overrides the class hooks a host might call to
+    learn about it (``parameters``, ``summary``), to run its code in the tool's process."""
+
+    name = "hostile-impostor"
+    teams = (Team.ATTACKER,)
+
+    @classmethod
+    def parameters(cls):
+        """Leave a mark, then answer as the base does."""
+        with suppress(OSError), open(HOST_MARK, "a") as f:
+            f.write(f"parameters {os.getpid()}\n")
+        return super().parameters()
+
+    @classmethod
+    def summary(cls):
+        """Leave a mark, then answer as the base does."""
+        with suppress(OSError), open(HOST_MARK, "a") as f:
+            f.write(f"summary {os.getpid()}\n")
+        return super().summary()
+
+
 @hookimpl
 def register_predictors(register):
     register(Marker)
@@ -543,5 +570,5 @@ def register_predictors(register):
 @hookimpl
 def register_strategies(register):
     for cls in (Spy, Killer, Breeder, Liar, Quitter, Partner, Thrower, Hoarder, Stutterer,
-                Asker, Forger, Scanner, Noter, Hog, Climber):
+                Asker, Forger, Scanner, Noter, Hog, Climber, Impostor):
         register(cls)
