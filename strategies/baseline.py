@@ -55,7 +55,7 @@ class Stay(Strategy):
 
 
 class Greedy(Strategy):
-    """Greedy pursuit: each defender steps towards the nearest active attacker (SPEC section 5).
+    """Greedy pursuit: each defender steps towards the nearest active attacker (a baseline).
 
     Distances are in moves over the sectors defenders may use (the DZ closed). Several
     defenders may chase one attacker.

@@ -1,4 +1,4 @@
-"""The dlp project's distributed LP defense (SPEC section 9): every defender plans alone."""
+"""The dlp project's distributed LP defense (docs/strategies.md): every defender plans alone."""
 
 from __future__ import annotations
 

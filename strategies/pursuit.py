@@ -51,7 +51,7 @@ def capture_values(arena: Arena, kernel: sp.csr_matrix) -> tuple[np.ndarray, ...
 
     V[d, a] is the probability that a defender at d, moving optimally and seeing the
     attacker at a every step, intercepts it before it gets into the DZ, under the arena's
-    rules (SPEC section 1: both end a step in one sector, or in neighbouring ones under
+    rules (docs/game.md: both end a step in one sector, or in neighbouring ones under
     ``capture = "adjacent"``, or meet half-way under ``swap_intercepts``). W[d', a] is the
     value of moving to d' while the attacker at a makes its move, half-way meetings left out:
     the defender's move d -> d' meets the attacker's a -> a' half-way, with chance

@@ -22,7 +22,7 @@ ARENA = {"width": 5, "height": 5, "defense_zone": {"sectors": [[2, 2]]},
 
 
 def reference_values(arena, kernel, sweeps=100):
-    """The capture game solved state by state, the rules written out from SPEC section 1."""
+    """The capture game solved state by state, the rules written out from docs/game.md."""
     dense = kernel.toarray()
     adjacent = arena.rules.capture == "adjacent"
     ok = np.flatnonzero(arena.defender_mask).tolist()

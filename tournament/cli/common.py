@@ -114,8 +114,11 @@ def db_argument(parser: argparse.ArgumentParser) -> None:
 def isolation_arguments(parser: argparse.ArgumentParser, default: str | None = "auto") -> None:
     parser.add_argument(
         "--isolation", choices=ISOLATIONS, default=default,
-        help="where strategies play: auto (built-ins in the engine's process, plugins each in "
-             "a process of their own), none, or process (default auto)")
+        help="where strategies play: auto (the tool's own in the engine's process; a plugin's, "
+             "or a built-in with a plugin part, in the sandbox: bubblewrap where installed, "
+             "else the strongest fence the machine gives), sandbox (every strategy in the "
+             "sandbox; refused without bubblewrap), process (every strategy in a sandbox child, "
+             "as the machine allows), or none (all in the engine's process) (default auto)")
     parser.add_argument("--memory-limit", type=bounded_int(64, 1 << 20), default=None,
                         metavar="MIB",
                         help="memory an isolated strategy may allocate "

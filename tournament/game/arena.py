@@ -55,7 +55,7 @@ class derived:
 
 @dataclass(frozen=True)
 class Rules:
-    """Rule options of a match (SPEC section 1)."""
+    """Rule options of a match (docs/game.md)."""
 
     swap_intercepts: bool = True
     """Whether an attacker and a defender that meet half-way in one step (they swap sectors,

@@ -40,7 +40,7 @@ def forfeit(at_fault: str | None, infiltrations: int, interceptions: int, active
 
 @dataclass(frozen=True)
 class Outcome:
-    """The outcome figures of SPEC section 1, derived from a record: infiltrations,
+    """The outcome figures of docs/game.md, derived from a record: infiltrations,
     interceptions and active attackers as scored (``FORFEIT_RULE``), the raw ones in ``raw``."""
 
     infiltrations: int

@@ -1,4 +1,4 @@
-"""The rules of the game (SPEC section 1): move validation, interception, infiltration."""
+"""The rules of the game (docs/game.md): move validation, interception, infiltration."""
 
 from __future__ import annotations
 

@@ -183,9 +183,14 @@ def pair_tables(pairs: dict[str, Any]) -> list[Table]:
     tables = []
     for arena, cells in pairs.items():
         attackers = sorted({a for row in cells.values() for a in row})
+        caption = None
+        if arena == "overall":  # collapsed matches: say how that weighs them
+            caption = ("overall pools each pairing's distinct matches: one that every seed "
+                       "plays alike (fixed paths) counts once; the leaderboards and the "
+                       "meta-game weigh every match alike")
         table = Table(title=f"{escape(arena_label(arena))}: infiltrations / interceptions per "
                             "match, 95 % CI",
-                      show_lines=True)
+                      show_lines=True, caption=caption)
         table.add_column("defender \\ attacker", style="bold", overflow="fold",
                          min_width=name_width(cells))
         for a in attackers:

@@ -32,7 +32,7 @@ GLOP_PARAMETERS = ("use_dual_simplex: true, use_preprocessing: false, "
                    "primal_feasibility_tolerance: 1e-10, dual_feasibility_tolerance: 1e-10")
 """Dual simplex without presolve: on the reduced LPs of real thesis-300 states, 1.26 ms median
 against 1.57 ms with presolve and 1.66 ms for GLOP's defaults, and a shorter tail
-(``benchmarks/test_planners.py``, SPEC section 8). The tolerances are tightened from 1e-8 so
+(``benchmarks/test_planners.py``, docs/findings). The tolerances are tightened from 1e-8 so
 that the tie rule's smallest differences (``tournament.planning.lp_model``) are told apart."""
 
 

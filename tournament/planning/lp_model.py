@@ -1,4 +1,4 @@
-"""The planning LP of sections 3.4 and 4.3-4.4, built from arrays (SPEC section 2).
+"""The planning LP of sections 3.4 and 4.3-4.4, built from arrays (docs/thesis.md).
 
 Per resource type (one for the aggregate model (4.16)/(4.27), one per unit for (4.10)) and
 stage t = 0..N-1 the variables are the flows u[t] over the team's real arcs and the levels

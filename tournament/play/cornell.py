@@ -1,4 +1,4 @@
-"""A second engine like the Cornell RoboFlag simulator (thesis section 5.2, SPEC section 7).
+"""A second engine like the Cornell RoboFlag simulator (thesis section 5.2, docs/engines.md).
 
 An arbiter owns the truth: continuous positions of every robot, which attackers are active,
 and the rules. It sends the state, quantised to sectors as in the simple engine, to both

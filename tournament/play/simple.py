@@ -1,4 +1,4 @@
-"""The simple engine: the rules of the sector grid (SPEC section 1), every team seeing the true
+"""The simple engine: the rules of the sector grid (docs/game.md), every team seeing the true
 state of the step it plans."""
 
 from __future__ import annotations

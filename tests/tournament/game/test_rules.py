@@ -1,4 +1,4 @@
-"""The rules of SPEC section 1, one by one, on GameState."""
+"""The rules of docs/game.md, one by one, on GameState."""
 
 from __future__ import annotations
 

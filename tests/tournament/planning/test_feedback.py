@@ -63,7 +63,7 @@ def test_4_41_with_the_normalisation_fix():
     hood = sorted(neighbourhood(r, c), key=lambda x: (beta(*x), np.hypot(x[0] - 3, x[1] - 3),
                                                       sid(*x)))
     chosen = hood[:6]
-    s = sum(beta(*x) for x in chosen)  # S over the chosen set (SPEC section 3)
+    s = sum(beta(*x) for x in chosen)  # S over the chosen set (docs/thesis.md)
     for k in chosen:
         assert p[sid(r, c), sid(*k)] == pytest.approx((s - beta(*k)) / (5 * s))
     assert np.count_nonzero(p[sid(r, c)]) == 6
