@@ -4,7 +4,6 @@ that settle the ranking."""
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import os
 import sys
 
@@ -143,6 +142,8 @@ def league_setup(args: argparse.Namespace) -> tuple[Any, Any]:
         changes["name"] = args.name
     elif changes and not args.config:
         changes["name"] = None
+    import dataclasses  # here, not at the top: --help stays fast
+
     config = dataclasses.replace(config, **changes) if changes else config
     for key, value in (("budget", args.budget), ("batch", args.batch), ("top", args.top),
                        ("confidence", args.confidence), ("draws", args.draws),

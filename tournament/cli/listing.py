@@ -8,7 +8,6 @@ import sys
 
 from tournament.cli.common import json_text
 from tournament.errors import TournamentError
-from tournament.params import parameters_of, summary_of
 from tournament.text import clean_data
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
@@ -55,6 +54,7 @@ def list_classes(args: argparse.Namespace, console: Console, registry: Any, *, t
     from rich.markup import escape
     from rich.table import Table
 
+    from tournament.params import parameters_of, summary_of  # here: --help stays fast
     from tournament.plugins.manager import plugin_distributions
 
     dists = plugin_distributions()
