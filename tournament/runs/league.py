@@ -57,6 +57,10 @@ PRIOR_TRIALS = 2.0
 """Attacker-trials the prior of a pairing's chance (from its defender's and attacker's
 effects) weighs as."""
 SEED_ROUNDS = 4
+ADDITIVE_ROUNDS = 1
+LOGIT_PRIOR = True
+LOGIT_ROUNDS = 8
+LOGIT_SHRINK = 0.5
 """Backfitting rounds of ``Stats._seed_model``."""
 SEED_PRIOR = 1.0
 """Pairings a seed's excess (``Stats.seed_shift``) is shrunk towards 0 by."""
@@ -198,6 +202,9 @@ class Stats:
     def _prior(self) -> np.ndarray:
         """Each pairing's chance before it is measured: its defender's and attacker's
         effects, fitted on the pairings measured."""
+        if LOGIT_PRIOR:
+            return np.clip(_logit_prior(self.s1, self.n * self.top_value), PRIOR_FLOOR,
+                           1 - PRIOR_FLOOR)
         mean = self.s1 / np.maximum(self.n, 1)
         return np.clip(_additive_prior(mean, self.n > 0) / self.top_value, PRIOR_FLOOR,
                        1 - PRIOR_FLOOR)
@@ -284,17 +291,43 @@ def _beta_binomial_sd(alpha: np.ndarray, beta: np.ndarray, trials: np.ndarray) -
     return np.sqrt(trials * alpha * beta * (total + trials) / (total ** 2 * (total + 1)))
 
 
+def _logit_prior(successes: np.ndarray, trials: np.ndarray) -> np.ndarray:
+    """A prediction of every pairing's chance from its defender's and attacker's effects on
+    the logit scale (a strong defender holds every attacker near 0, where attackers differ
+    little; a weak one lets their differences show), fitted by Newton steps on the
+    attackers' trials measured, each effect shrunk towards 0."""
+    if not trials.any():
+        return np.full(trials.shape, 0.5)
+    rate = (successes.sum() + 0.5) / (trials.sum() + 1.0)
+    grand = float(np.log(rate / (1 - rate)))
+    rows, cols = np.zeros(trials.shape[0]), np.zeros(trials.shape[1])
+    for _ in range(LOGIT_ROUNDS):
+        for axis in (1, 0):
+            chance = 1 / (1 + np.exp(-(grand + rows[:, None] + cols[None, :])))
+            slope = (successes - trials * chance).sum(axis=axis)
+            curve = (trials * chance * (1 - chance)).sum(axis=axis)
+            effect = rows if axis == 1 else cols
+            effect += (slope - LOGIT_SHRINK * effect) / (curve + LOGIT_SHRINK)
+            np.clip(effect, -8, 8, out=effect)
+    return 1 / (1 + np.exp(-(grand + rows[:, None] + cols[None, :])))
+
+
 def _additive_prior(mean: np.ndarray, seen: np.ndarray) -> np.ndarray:
     """A prediction of every pairing from its defender's and attacker's effects, fitted on
-    the pairings seen."""
+    the pairings seen (by backfitting: a strategy seen mostly against strong opponents is
+    not taken for a weak one)."""
     if not seen.any():
         return np.full(mean.shape, 0.5)
     grand = mean[seen].mean()
     counts_d, counts_a = seen.sum(axis=1), seen.sum(axis=0)
-    rows = np.divide((mean * seen).sum(axis=1), counts_d, out=np.full(len(mean), grand),
-                     where=counts_d > 0) - grand
-    cols = np.divide((mean * seen).sum(axis=0), counts_a, out=np.full(mean.shape[1], grand),
-                     where=counts_a > 0) - grand
+    rows, cols = np.zeros(len(mean)), np.zeros(mean.shape[1])
+    for _ in range(ADDITIVE_ROUNDS):
+        rest = (mean - grand - cols[None, :]) * seen
+        rows = np.divide(rest.sum(axis=1), counts_d, out=np.zeros(len(mean)),
+                         where=counts_d > 0)
+        rest = (mean - grand - rows[:, None]) * seen
+        cols = np.divide(rest.sum(axis=0), counts_a, out=np.zeros(mean.shape[1]),
+                         where=counts_a > 0)
     return grand + rows[:, None] + cols[None, :]
 
 
@@ -548,6 +581,12 @@ def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator,
         if "nash" in options.targets and options.weight_tolerance:
             spread.append(1 - figures["p_weight"])
             figures["settled"]["nash"] = figures["settled"]["nash"] & (figures["p_weight"] >= c)
+        if "nash" in options.targets and GUARD_SAMPLES:
+            thin = _thin(pooled, point, twins)
+            team = "defenders" if figures is teams["defenders"] else "attackers"
+            lacking = (thin.any(axis=1)[cls_d] if team == "defenders"
+                       else thin.any(axis=0)[cls_a])
+            figures["settled"]["nash"] = figures["settled"]["nash"] & ~lacking
         figures["open"] = np.max(spread, axis=0)
         figures["open"] = np.where(np.all(list(figures["settled"].values()), axis=0), 0.0,
                                    np.maximum(figures["open"], 1e-3))
@@ -558,6 +597,100 @@ def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator,
 
 
 MARGIN_SETTLEMENT = True
+EVERY_PAIRING = True
+GAIN_SCHEDULE = True
+SETTLED_WEIGHT = 0.02
+VAR_POWER = 1.0
+BLOCK_WEIGHT = 1.0
+BLOCK_POWER = 1.0
+BLOCK_MARGIN = 0.02
+BLOCK_P = 0.5
+BLOCK_SHARE = 0.5
+GUARD_SAMPLES = 3
+GUARD_WEIGHT = 0.1
+
+
+def _thin(stats: Stats, point: dict[str, Any], twins: Twins) -> np.ndarray:
+    """Per class pairing, the samples still to measure before a Nash place resting on it can
+    be settled: a strategy's deviation gain rests on its pairings with the other team's
+    strategies of at least ``GUARD_WEIGHT`` in the point estimate's equilibrium, and an
+    unseen interaction there (a weak attacker that beats one strong defender) is what the
+    model of unmeasured matches is least able to predict, so each of those pairings is
+    measured on ``GUARD_SAMPLES`` samples first."""
+    x = _by_class(point["nash"]["largest"]["defenders"], twins.defenders, "sum")
+    y = _by_class(point["nash"]["largest"]["attackers"], twins.attackers, "sum")
+    heavy = (x[:, None] >= GUARD_WEIGHT) | (y[None, :] >= GUARD_WEIGHT)
+    return np.where(heavy, np.maximum(min(GUARD_SAMPLES, stats.samples) - stats.n, 0), 0)
+
+
+def _plausible_block(stats: Stats, assessment: Assessment, options: LeagueOptions,
+                     twins: Twins) -> np.ndarray:
+    """Class pairings between the strategies that may be in the Nash support: each
+    within the resolution plus ``BLOCK_MARGIN`` of the value against the point estimate's
+    equilibrium, or in it in some share of the draws. The equilibrium's mixtures rest on
+    these pairings: they are measured in full."""
+    point, teams = assessment.point, assessment.teams
+    cls_d, cls_a = twins.defenders, twins.attackers
+    mean = stats.estimate()[0]
+    x = _by_class(point["nash"]["largest"]["defenders"], cls_d, "sum")
+    y = _by_class(point["nash"]["largest"]["attackers"], cls_a, "sum")
+    value = x @ mean @ y
+    near = options.resolution + BLOCK_MARGIN
+    in_d = (mean @ y <= value + near) | (
+        _by_class(teams["defenders"]["p_support"], cls_d, "max") > BLOCK_P)
+    in_a = (x @ mean >= value - near) | (
+        _by_class(teams["attackers"]["p_support"], cls_a, "max") > BLOCK_P)
+    return np.outer(in_d, in_a)
+
+
+def _block_rank(assessment: Assessment, twins: Twins) -> np.ndarray:
+    x = _by_class(assessment.point["nash"]["largest"]["defenders"], twins.defenders, "sum")
+    y = _by_class(assessment.point["nash"]["largest"]["attackers"], twins.attackers, "sum")
+    return np.outer(x + 1e-3, y + 1e-3)
+
+
+def _statistic_weights(assessment: Assessment, options: LeagueOptions, twins: Twins,
+                       var: np.ndarray) -> np.ndarray:
+    """Per class pairing: how much a match's variance reduction there narrows the open
+    decisions, each decision a linear statistic of the pairing means (a strategy's
+    deviation gain at the point estimate's equilibrium, or its leaderboard score), its
+    squared coefficient over the statistic's variance, summed over the open ones."""
+    cls_d, cls_a = twins.defenders, twins.attackers
+    n_d, n_a = var.shape
+    teams, point = assessment.teams, assessment.point
+    weight = np.zeros((n_d, n_a))
+
+    def openness(team: str, target: str, classes: np.ndarray) -> np.ndarray:
+        settled = teams[team]["settled"][target]
+        return _by_class(np.where(settled, SETTLED_WEIGHT, 1.0), classes, "max")
+
+    if "nash" in options.targets:
+        x = _by_class(point["nash"]["largest"]["defenders"], cls_d, "sum")
+        y = _by_class(point["nash"]["largest"]["attackers"], cls_a, "sum")
+        x2, y2 = x ** 2, y ** 2
+        # defender d's gain: sum_a y_a (P[d, a] - sum_d' x_d' P[d', a])
+        shared_d = x2 @ var @ y2
+        var_d = np.maximum((1 - 2 * x) * (var @ y2) + shared_d, 1e-12)
+        w_d = openness("defenders", "nash", cls_d) / var_d ** VAR_POWER
+        weight += y2[None, :] * (w_d * (1 - 2 * x) + x2 * w_d.sum())[:, None]
+        var_a = np.maximum((1 - 2 * y) * (x2 @ var) + shared_d, 1e-12)
+        w_a = openness("attackers", "nash", cls_a) / var_a ** VAR_POWER
+        weight += x2[:, None] * (w_a * (1 - 2 * y) + y2 * w_a.sum())[None, :]
+        if BLOCK_WEIGHT:
+            # the equilibrium itself rests on the support block: every open place with it
+            p_d = _by_class(teams["defenders"]["p_support"], cls_d, "max")
+            p_a = _by_class(teams["attackers"]["p_support"], cls_a, "max")
+            block = np.outer(p_d, p_a) ** BLOCK_POWER
+            opened = (openness("defenders", "nash", cls_d) >= 1).sum() + (
+                openness("attackers", "nash", cls_a) >= 1).sum()
+            weight += BLOCK_WEIGHT * opened * block / max(float((block * var).sum()), 1e-12)
+    if "top" in options.targets:
+        share_d, share_a = np.bincount(cls_d) / len(cls_d), np.bincount(cls_a) / len(cls_a)
+        var_d = np.maximum(var @ share_a ** 2, 1e-12)
+        var_a = np.maximum(share_d ** 2 @ var, 1e-12)
+        weight += (openness("defenders", "top", cls_d) / var_d ** VAR_POWER)[:, None] * share_a[None, :] ** 2
+        weight += (openness("attackers", "top", cls_a) / var_a ** VAR_POWER)[None, :] * share_d[:, None] ** 2
+    return weight
 
 
 def _near_best(draws: np.ndarray, point: dict[str, Any], team: str, resolution: float
@@ -630,14 +763,44 @@ def schedule(stats: Stats, assessment: Assessment, options: LeagueOptions,
     se = stats.se_after(extra)
     gain = se[..., :-1] - se[..., 1:]
     room = stats.n[..., None] + extra[None, None, 1:] <= stats.samples
+    if GAIN_SCHEDULE:
+        var = np.nan_to_num(se, posinf=0.0) ** 2
+        value = _statistic_weights(assessment, options, twins, var[..., 0])
+        weight = value
+        gain = var[..., :-1] - var[..., 1:]
     priority = np.where(room, weight[..., None] * np.nan_to_num(gain, posinf=0.0), -1.0)
     flat = priority.ravel()
     take = min(size, int((flat > 0).sum()))
     if take == 0:  # nothing measurable helps: the least measured pairings
         take = min(size, int(room[..., 0].sum()))
         flat = np.where(room.ravel(), -np.repeat(stats.n.ravel(), room.shape[-1]), -np.inf)
-    chosen = np.argpartition(-flat, take - 1)[:take] if take else np.zeros(0, dtype=int)
+    first = np.zeros((n_d, n_a), dtype=np.int64)
+    if "nash" in options.targets and BLOCK_MARGIN >= 0:
+        block = _plausible_block(stats, assessment, options, twins)
+        first = np.where(block, stats.samples - stats.n, 0)
+        if first.sum() > BLOCK_SHARE * size:  # the pairings nearest the equilibrium's weight first
+            order = np.argsort(-(block * _block_rank(assessment, twins)).ravel(), kind="stable")
+            keep = np.cumsum(first.ravel()[order]) <= BLOCK_SHARE * size
+            mask = np.zeros(first.size, dtype=bool)
+            mask[order[keep]] = True
+            first = np.where(mask.reshape(first.shape), first, 0)
+        if GUARD_SAMPLES:
+            thin = _thin(stats, assessment.point, twins)
+            more = np.minimum(np.where(first > 0, 0, thin), stats.samples - stats.n)
+            if more.sum() > size - first.sum():
+                order = np.argsort(-((more > 0) * _block_rank(assessment, twins)).ravel(),
+                                   kind="stable")
+                keep = np.cumsum(more.ravel()[order]) <= size - first.sum()
+                mask = np.zeros(more.size, dtype=bool)
+                mask[order[keep]] = True
+                more = np.where(mask.reshape(more.shape), more, 0)
+            first = first + more
+        size -= int(first.sum())
+        flat = np.where(np.repeat(first.ravel() > 0, room.shape[-1]), -np.inf, flat)
+        take = min(size, int((flat > 0).sum()))
+    chosen = np.argpartition(-flat, take - 1)[:take] if take > 0 else np.zeros(0, dtype=int)
     counts = np.bincount(chosen // room.shape[-1], minlength=n_d * n_a).reshape(n_d, n_a)
+    counts += first
     first_d, first_a = _first_members(cls_d), _first_members(cls_a)
     picks: list[tuple[int, int, int]] = []
     for d, a in zip(*np.nonzero(counts), strict=True):
@@ -673,6 +836,8 @@ def first_picks(stats: Stats, twins: Twins, probes: tuple[np.ndarray, np.ndarray
     picks = list(dict.fromkeys(c for c in picks if not stats.played[c]))
     if picks:
         return picks[:size]
+    if not EVERY_PAIRING:
+        return picks
     pooled = stats.pooled(twins)
     first_d, first_a = _first_members(twins.defenders), _first_members(twins.attackers)
     for cd, ca in zip(*np.nonzero(pooled.n == 0), strict=True):

@@ -221,6 +221,8 @@ def best_responses(payoff: np.ndarray, resolution: float, value: float | None = 
 _TIGHT = 10.0
 """Slacks within which a payoff counts as the value's (a best response)."""
 CONE_PARAMETERS = "use_preprocessing: true"
+CONE_FALLBACK = "use_preprocessing: true, use_dual_simplex: true"
+"""``_cone_support``'s parameters when GLOP ends its LP abnormally with ``CONE_PARAMETERS``."""
 """GLOP's own defaults for ``_cone_support``'s LP (with the tightened tolerances of
 ``GLOP_PARAMETERS`` its scaled variables make it cycle)."""
 _CONE_SCALE = 1e4
@@ -240,8 +242,11 @@ def _cone_support(constraints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     objective = np.concatenate([np.zeros(n), -np.ones(n)])
     var_lb = np.zeros(2 * n)
     var_ub = np.concatenate([np.full(n, _CONE_SCALE), np.ones(n)])
-    z = _glop(objective, matrix, np.full(rows + n, -inf), np.zeros(rows + n), var_lb, var_ub,
-              CONE_PARAMETERS)
+    bounds = (np.full(rows + n, -inf), np.zeros(rows + n), var_lb, var_ub)
+    try:
+        z = _glop(objective, matrix, *bounds, CONE_PARAMETERS)
+    except ArithmeticError:  # GLOP's primal simplex stalls on a rare matrix: the dual's does not
+        z = _glop(objective, matrix, *bounds, CONE_FALLBACK)
     u = z[:n] / max(z[:n].sum(), 1e-300)
     u = np.where(u < _WEIGHT_FLOOR, 0.0, u)
     return z[n:] > 0.5, u / max(u.sum(), 1e-300)
