@@ -587,6 +587,10 @@ def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator,
             lacking = (thin.any(axis=1)[cls_d] if team == "defenders"
                        else thin.any(axis=0)[cls_a])
             figures["settled"]["nash"] = figures["settled"]["nash"] & ~lacking
+        if "top" in options.targets and GUARD_SAMPLES:
+            team = "defenders" if figures is teams["defenders"] else "attackers"
+            thin = _thin_top(pooled, point, twins, team, options.top)
+            figures["settled"]["top"] = figures["settled"]["top"] & ~thin
         figures["open"] = np.max(spread, axis=0)
         figures["open"] = np.where(np.all(list(figures["settled"].values()), axis=0), 0.0,
                                    np.maximum(figures["open"], 1e-3))
@@ -608,6 +612,39 @@ BLOCK_P = 0.5
 BLOCK_SHARE = 0.5
 GUARD_SAMPLES = 3
 GUARD_WEIGHT = 0.1
+TOP_GUARD_MARGIN = 0.15
+"""Infiltrations per match from the top-K boundary within which a strategy's top place
+rests on its pairings with the large classes of opponents (see ``_top_cells``)."""
+
+
+def _top_cells(stats: Stats, point: dict[str, Any], twins: Twins, team: str, top: int
+               ) -> np.ndarray:
+    """Per class pairing, the samples still to measure before the top place of a strategy
+    of ``team`` near the boundary (within ``TOP_GUARD_MARGIN``) can be settled: its pairings
+    with the opponents' classes of at least ``GUARD_WEIGHT`` of the team's opponents, on
+    ``GUARD_SAMPLES`` samples (as ``_thin``: where an interaction the model cannot predict
+    moves the score most)."""
+    own, other = ((twins.defenders, twins.attackers) if team == "defenders"
+                  else (twins.attackers, twins.defenders))
+    scores = point["scores"][team] * (1 if team == "defenders" else -1)
+    ordered = np.sort(scores)
+    if top >= len(scores):
+        return np.zeros(stats.n.shape, dtype=np.int64)
+    boundary = (ordered[top - 1] + ordered[top]) / 2
+    near = _by_class((np.abs(scores - boundary) < TOP_GUARD_MARGIN).astype(float), own,
+                     "max") > 0
+    heavy = np.bincount(other) / len(other) >= GUARD_WEIGHT
+    mask = np.outer(near, heavy) if team == "defenders" else np.outer(heavy, near)
+    return np.where(mask, np.maximum(min(GUARD_SAMPLES, stats.samples) - stats.n, 0), 0)
+
+
+def _thin_top(stats: Stats, point: dict[str, Any], twins: Twins, team: str, top: int
+              ) -> np.ndarray:
+    """Per strategy of ``team``: whether ``_top_cells`` still holds samples of its."""
+    cells = _top_cells(stats, point, twins, team, top)
+    if team == "defenders":
+        return cells.any(axis=1)[twins.defenders]
+    return cells.any(axis=0)[twins.attackers]
 
 
 def _thin(stats: Stats, point: dict[str, Any], twins: Twins) -> np.ndarray:
@@ -661,8 +698,17 @@ def _statistic_weights(assessment: Assessment, options: LeagueOptions, twins: Tw
     weight = np.zeros((n_d, n_a))
 
     def openness(team: str, target: str, classes: np.ndarray) -> np.ndarray:
-        settled = teams[team]["settled"][target]
-        return _by_class(np.where(settled, SETTLED_WEIGHT, 1.0), classes, "max")
+        # a settled place that still disagrees with the point estimate in some draws keeps
+        # weight in proportion (the whole answer must hold in ``confidence`` of them)
+        figures = teams[team]
+        if target == "nash":
+            agree = np.where(point["nash"]["support"][team], figures["p_support"],
+                             1 - figures["p_support"])
+        else:
+            agree = np.where(_members(point["top"][team], len(classes)), figures["p_top_in"],
+                             figures["p_top_out"])
+        doubt = np.clip((1 - agree) / (1 - options.confidence), SETTLED_WEIGHT, 1.0)
+        return _by_class(np.where(figures["settled"][target], doubt, 1.0), classes, "max")
 
     if "nash" in options.targets:
         x = _by_class(point["nash"]["largest"]["defenders"], cls_d, "sum")
@@ -786,6 +832,10 @@ def schedule(stats: Stats, assessment: Assessment, options: LeagueOptions,
             first = np.where(mask.reshape(first.shape), first, 0)
         if GUARD_SAMPLES:
             thin = _thin(stats, assessment.point, twins)
+            if "top" in options.targets:
+                for team in ("defenders", "attackers"):
+                    thin = np.maximum(thin, _top_cells(stats, assessment.point, twins, team,
+                                                       options.top))
             more = np.minimum(np.where(first > 0, 0, thin), stats.samples - stats.n)
             if more.sum() > size - first.sum():
                 order = np.argsort(-((more > 0) * _block_rank(assessment, twins)).ravel(),
