@@ -57,10 +57,10 @@ PRIOR_TRIALS = 2.0
 """Attacker-trials the prior of a pairing's chance (from its defender's and attacker's
 effects) weighs as."""
 SEED_ROUNDS = 4
-ADDITIVE_ROUNDS = 1
-LOGIT_PRIOR = True
 LOGIT_ROUNDS = 8
+"""Newton rounds of ``_logit_prior``."""
 LOGIT_SHRINK = 0.5
+"""Attacker-trials of information each strategy's logit effect is shrunk towards 0 by."""
 """Backfitting rounds of ``Stats._seed_model``."""
 SEED_PRIOR = 1.0
 """Pairings a seed's excess (``Stats.seed_shift``) is shrunk towards 0 by."""
@@ -202,11 +202,7 @@ class Stats:
     def _prior(self) -> np.ndarray:
         """Each pairing's chance before it is measured: its defender's and attacker's
         effects, fitted on the pairings measured."""
-        if LOGIT_PRIOR:
-            return np.clip(_logit_prior(self.s1, self.n * self.top_value), PRIOR_FLOOR,
-                           1 - PRIOR_FLOOR)
-        mean = self.s1 / np.maximum(self.n, 1)
-        return np.clip(_additive_prior(mean, self.n > 0) / self.top_value, PRIOR_FLOOR,
+        return np.clip(_logit_prior(self.s1, self.n * self.top_value), PRIOR_FLOOR,
                        1 - PRIOR_FLOOR)
 
     def _posterior(self, extra: np.ndarray | int = 0) -> tuple[np.ndarray, ...]:
@@ -310,25 +306,6 @@ def _logit_prior(successes: np.ndarray, trials: np.ndarray) -> np.ndarray:
             effect += (slope - LOGIT_SHRINK * effect) / (curve + LOGIT_SHRINK)
             np.clip(effect, -8, 8, out=effect)
     return 1 / (1 + np.exp(-(grand + rows[:, None] + cols[None, :])))
-
-
-def _additive_prior(mean: np.ndarray, seen: np.ndarray) -> np.ndarray:
-    """A prediction of every pairing from its defender's and attacker's effects, fitted on
-    the pairings seen (by backfitting: a strategy seen mostly against strong opponents is
-    not taken for a weak one)."""
-    if not seen.any():
-        return np.full(mean.shape, 0.5)
-    grand = mean[seen].mean()
-    counts_d, counts_a = seen.sum(axis=1), seen.sum(axis=0)
-    rows, cols = np.zeros(len(mean)), np.zeros(mean.shape[1])
-    for _ in range(ADDITIVE_ROUNDS):
-        rest = (mean - grand - cols[None, :]) * seen
-        rows = np.divide(rest.sum(axis=1), counts_d, out=np.zeros(len(mean)),
-                         where=counts_d > 0)
-        rest = (mean - grand - rows[:, None]) * seen
-        cols = np.divide(rest.sum(axis=0), counts_a, out=np.zeros(mean.shape[1]),
-                         where=counts_a > 0)
-    return grand + rows[:, None] + cols[None, :]
 
 
 def _fold(fingerprint: int) -> int:
@@ -581,16 +558,10 @@ def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator,
         if "nash" in options.targets and options.weight_tolerance:
             spread.append(1 - figures["p_weight"])
             figures["settled"]["nash"] = figures["settled"]["nash"] & (figures["p_weight"] >= c)
-        if "nash" in options.targets and GUARD_SAMPLES:
-            thin = _thin(pooled, point, twins)
+        if GUARD_SAMPLES:  # a place resting on heavy pairings measured too thin is open
             team = "defenders" if figures is teams["defenders"] else "attackers"
-            lacking = (thin.any(axis=1)[cls_d] if team == "defenders"
-                       else thin.any(axis=0)[cls_a])
-            figures["settled"]["nash"] = figures["settled"]["nash"] & ~lacking
-        if "top" in options.targets and GUARD_SAMPLES:
-            team = "defenders" if figures is teams["defenders"] else "attackers"
-            thin = _thin_top(pooled, point, twins, team, options.top)
-            figures["settled"]["top"] = figures["settled"]["top"] & ~thin
+            for target, thin in _unguarded(pooled, point, twins, team, options).items():
+                figures["settled"][target] = figures["settled"][target] & ~thin
         figures["open"] = np.max(spread, axis=0)
         figures["open"] = np.where(np.all(list(figures["settled"].values()), axis=0), 0.0,
                                    np.maximum(figures["open"], 1e-3))
@@ -601,142 +572,103 @@ def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator,
 
 
 MARGIN_SETTLEMENT = True
-EVERY_PAIRING = True
-GAIN_SCHEDULE = True
 SETTLED_WEIGHT = 0.02
-VAR_POWER = 1.0
-BLOCK_WEIGHT = 1.0
-BLOCK_POWER = 1.0
+"""The least weight a settled place keeps in the schedule (an open one's is 1): a settled
+place that still disagrees with the point estimate in some draws keeps more, in proportion."""
 BLOCK_MARGIN = 0.02
+"""Infiltrations per match, beyond the resolution, within which of the value a strategy
+counts as a possible member of the Nash support (``_support_block``)."""
 BLOCK_P = 0.5
+"""Share of draws in which a strategy in the Nash support counts as a possible member."""
 BLOCK_SHARE = 0.5
-GUARD_SAMPLES = 3
+"""Most of a batch the support block takes."""
+GUARD_SAMPLES = 4
+"""Samples a heavy pairing (``_thin``, ``_top_cells``) is measured on before a place resting
+on it can settle."""
 GUARD_WEIGHT = 0.1
+"""Equilibrium weight (Nash) or share of the opponents (top) that makes a pairing heavy."""
 TOP_GUARD_MARGIN = 0.15
 """Infiltrations per match from the top-K boundary within which a strategy's top place
 rests on its pairings with the large classes of opponents (see ``_top_cells``)."""
 
 
-def _top_cells(stats: Stats, point: dict[str, Any], twins: Twins, team: str, top: int
-               ) -> np.ndarray:
-    """Per class pairing, the samples still to measure before the top place of a strategy
-    of ``team`` near the boundary (within ``TOP_GUARD_MARGIN``) can be settled: its pairings
-    with the opponents' classes of at least ``GUARD_WEIGHT`` of the team's opponents, on
-    ``GUARD_SAMPLES`` samples (as ``_thin``: where an interaction the model cannot predict
-    moves the score most)."""
-    own, other = ((twins.defenders, twins.attackers) if team == "defenders"
-                  else (twins.attackers, twins.defenders))
-    scores = point["scores"][team] * (1 if team == "defenders" else -1)
-    ordered = np.sort(scores)
-    if top >= len(scores):
-        return np.zeros(stats.n.shape, dtype=np.int64)
-    boundary = (ordered[top - 1] + ordered[top]) / 2
-    near = _by_class((np.abs(scores - boundary) < TOP_GUARD_MARGIN).astype(float), own,
-                     "max") > 0
-    heavy = np.bincount(other) / len(other) >= GUARD_WEIGHT
-    mask = np.outer(near, heavy) if team == "defenders" else np.outer(heavy, near)
-    return np.where(mask, np.maximum(min(GUARD_SAMPLES, stats.samples) - stats.n, 0), 0)
+def _guarded(stats: Stats, cells: np.ndarray) -> np.ndarray:
+    """Of the class pairings ``cells``, the samples each still needs to reach
+    ``GUARD_SAMPLES``."""
+    return np.where(cells, np.maximum(min(GUARD_SAMPLES, stats.samples) - stats.n, 0), 0)
 
 
-def _thin_top(stats: Stats, point: dict[str, Any], twins: Twins, team: str, top: int
-              ) -> np.ndarray:
-    """Per strategy of ``team``: whether ``_top_cells`` still holds samples of its."""
-    cells = _top_cells(stats, point, twins, team, top)
-    if team == "defenders":
-        return cells.any(axis=1)[twins.defenders]
-    return cells.any(axis=0)[twins.attackers]
+def _class_mixtures(point: dict[str, Any], twins: Twins) -> tuple[np.ndarray, np.ndarray]:
+    """The point estimate's largest-support equilibrium, summed over each class."""
+    return (_by_class(point["nash"]["largest"]["defenders"], twins.defenders, "sum"),
+            _by_class(point["nash"]["largest"]["attackers"], twins.attackers, "sum"))
 
 
 def _thin(stats: Stats, point: dict[str, Any], twins: Twins) -> np.ndarray:
     """Per class pairing, the samples still to measure before a Nash place resting on it can
-    be settled: a strategy's deviation gain rests on its pairings with the other team's
-    strategies of at least ``GUARD_WEIGHT`` in the point estimate's equilibrium, and an
-    unseen interaction there (a weak attacker that beats one strong defender) is what the
-    model of unmeasured matches is least able to predict, so each of those pairings is
-    measured on ``GUARD_SAMPLES`` samples first."""
-    x = _by_class(point["nash"]["largest"]["defenders"], twins.defenders, "sum")
-    y = _by_class(point["nash"]["largest"]["attackers"], twins.attackers, "sum")
-    heavy = (x[:, None] >= GUARD_WEIGHT) | (y[None, :] >= GUARD_WEIGHT)
-    return np.where(heavy, np.maximum(min(GUARD_SAMPLES, stats.samples) - stats.n, 0), 0)
+    settle. A strategy's deviation gain rests on its pairings with the other team's
+    strategies of at least ``GUARD_WEIGHT`` in the point estimate's equilibrium; an
+    interaction there (a weak attacker that beats one strong defender) is what the model of
+    unmeasured matches predicts worst, so those pairings are measured on ``GUARD_SAMPLES``
+    samples first."""
+    x, y = _class_mixtures(point, twins)
+    return _guarded(stats, (x[:, None] >= GUARD_WEIGHT) | (y[None, :] >= GUARD_WEIGHT))
 
 
-def _plausible_block(stats: Stats, assessment: Assessment, options: LeagueOptions,
-                     twins: Twins) -> np.ndarray:
-    """Class pairings between the strategies that may be in the Nash support: each
-    within the resolution plus ``BLOCK_MARGIN`` of the value against the point estimate's
-    equilibrium, or in it in some share of the draws. The equilibrium's mixtures rest on
-    these pairings: they are measured in full."""
+def _top_cells(stats: Stats, point: dict[str, Any], twins: Twins, team: str, top: int
+               ) -> np.ndarray:
+    """Per class pairing, the samples still to measure before the top place of a strategy
+    of ``team`` within ``TOP_GUARD_MARGIN`` of the boundary can settle: its pairings with the
+    opponents' classes holding at least ``GUARD_WEIGHT`` of the opponents (where an
+    interaction the model cannot predict moves its score most)."""
+    own, other = ((twins.defenders, twins.attackers) if team == "defenders"
+                  else (twins.attackers, twins.defenders))
+    scores = point["scores"][team] * (1 if team == "defenders" else -1)
+    if top >= len(scores):
+        return np.zeros(stats.n.shape, dtype=np.int64)
+    ordered = np.sort(scores)
+    boundary = (ordered[top - 1] + ordered[top]) / 2
+    near = _by_class((np.abs(scores - boundary) < TOP_GUARD_MARGIN).astype(float), own,
+                     "max") > 0
+    heavy = np.bincount(other) / len(other) >= GUARD_WEIGHT
+    return _guarded(stats, np.outer(near, heavy) if team == "defenders"
+                    else np.outer(heavy, near))
+
+
+def _unguarded(stats: Stats, point: dict[str, Any], twins: Twins, team: str,
+               options: LeagueOptions) -> dict[str, np.ndarray]:
+    """Per target, per strategy of ``team``: whether its place rests on heavy pairings not
+    measured on ``GUARD_SAMPLES`` samples yet (it may not settle)."""
+    out = {}
+    rows = team == "defenders"
+    classes = twins.defenders if rows else twins.attackers
+    cells = {}
+    if "nash" in options.targets:
+        cells["nash"] = _thin(stats, point, twins)
+    if "top" in options.targets:
+        cells["top"] = _top_cells(stats, point, twins, team, options.top)
+    for target, left in cells.items():
+        lacking = np.asarray((left > 0).any(axis=1 if rows else 0))
+        out[target] = lacking[classes]
+    return out
+
+
+def _support_block(stats: Stats, assessment: Assessment, options: LeagueOptions,
+                   twins: Twins) -> np.ndarray:
+    """Class pairings between the strategies that may be in the Nash support: each within
+    the resolution plus ``BLOCK_MARGIN`` of the value against the point estimate's
+    equilibrium, or in the support in more than ``BLOCK_P`` of the draws. The equilibrium's
+    mixtures, and so every strategy's deviation gain, rest on these pairings."""
     point, teams = assessment.point, assessment.teams
-    cls_d, cls_a = twins.defenders, twins.attackers
     mean = stats.estimate()[0]
-    x = _by_class(point["nash"]["largest"]["defenders"], cls_d, "sum")
-    y = _by_class(point["nash"]["largest"]["attackers"], cls_a, "sum")
+    x, y = _class_mixtures(point, twins)
     value = x @ mean @ y
     near = options.resolution + BLOCK_MARGIN
     in_d = (mean @ y <= value + near) | (
-        _by_class(teams["defenders"]["p_support"], cls_d, "max") > BLOCK_P)
+        _by_class(teams["defenders"]["p_support"], twins.defenders, "max") > BLOCK_P)
     in_a = (x @ mean >= value - near) | (
-        _by_class(teams["attackers"]["p_support"], cls_a, "max") > BLOCK_P)
+        _by_class(teams["attackers"]["p_support"], twins.attackers, "max") > BLOCK_P)
     return np.outer(in_d, in_a)
-
-
-def _block_rank(assessment: Assessment, twins: Twins) -> np.ndarray:
-    x = _by_class(assessment.point["nash"]["largest"]["defenders"], twins.defenders, "sum")
-    y = _by_class(assessment.point["nash"]["largest"]["attackers"], twins.attackers, "sum")
-    return np.outer(x + 1e-3, y + 1e-3)
-
-
-def _statistic_weights(assessment: Assessment, options: LeagueOptions, twins: Twins,
-                       var: np.ndarray) -> np.ndarray:
-    """Per class pairing: how much a match's variance reduction there narrows the open
-    decisions, each decision a linear statistic of the pairing means (a strategy's
-    deviation gain at the point estimate's equilibrium, or its leaderboard score), its
-    squared coefficient over the statistic's variance, summed over the open ones."""
-    cls_d, cls_a = twins.defenders, twins.attackers
-    n_d, n_a = var.shape
-    teams, point = assessment.teams, assessment.point
-    weight = np.zeros((n_d, n_a))
-
-    def openness(team: str, target: str, classes: np.ndarray) -> np.ndarray:
-        # a settled place that still disagrees with the point estimate in some draws keeps
-        # weight in proportion (the whole answer must hold in ``confidence`` of them)
-        figures = teams[team]
-        if target == "nash":
-            agree = np.where(point["nash"]["support"][team], figures["p_support"],
-                             1 - figures["p_support"])
-        else:
-            agree = np.where(_members(point["top"][team], len(classes)), figures["p_top_in"],
-                             figures["p_top_out"])
-        doubt = np.clip((1 - agree) / (1 - options.confidence), SETTLED_WEIGHT, 1.0)
-        return _by_class(np.where(figures["settled"][target], doubt, 1.0), classes, "max")
-
-    if "nash" in options.targets:
-        x = _by_class(point["nash"]["largest"]["defenders"], cls_d, "sum")
-        y = _by_class(point["nash"]["largest"]["attackers"], cls_a, "sum")
-        x2, y2 = x ** 2, y ** 2
-        # defender d's gain: sum_a y_a (P[d, a] - sum_d' x_d' P[d', a])
-        shared_d = x2 @ var @ y2
-        var_d = np.maximum((1 - 2 * x) * (var @ y2) + shared_d, 1e-12)
-        w_d = openness("defenders", "nash", cls_d) / var_d ** VAR_POWER
-        weight += y2[None, :] * (w_d * (1 - 2 * x) + x2 * w_d.sum())[:, None]
-        var_a = np.maximum((1 - 2 * y) * (x2 @ var) + shared_d, 1e-12)
-        w_a = openness("attackers", "nash", cls_a) / var_a ** VAR_POWER
-        weight += x2[:, None] * (w_a * (1 - 2 * y) + y2 * w_a.sum())[None, :]
-        if BLOCK_WEIGHT:
-            # the equilibrium itself rests on the support block: every open place with it
-            p_d = _by_class(teams["defenders"]["p_support"], cls_d, "max")
-            p_a = _by_class(teams["attackers"]["p_support"], cls_a, "max")
-            block = np.outer(p_d, p_a) ** BLOCK_POWER
-            opened = (openness("defenders", "nash", cls_d) >= 1).sum() + (
-                openness("attackers", "nash", cls_a) >= 1).sum()
-            weight += BLOCK_WEIGHT * opened * block / max(float((block * var).sum()), 1e-12)
-    if "top" in options.targets:
-        share_d, share_a = np.bincount(cls_d) / len(cls_d), np.bincount(cls_a) / len(cls_a)
-        var_d = np.maximum(var @ share_a ** 2, 1e-12)
-        var_a = np.maximum(share_d ** 2 @ var, 1e-12)
-        weight += (openness("defenders", "top", cls_d) / var_d ** VAR_POWER)[:, None] * share_a[None, :] ** 2
-        weight += (openness("attackers", "top", cls_a) / var_a ** VAR_POWER)[None, :] * share_d[:, None] ** 2
-    return weight
 
 
 def _near_best(draws: np.ndarray, point: dict[str, Any], team: str, resolution: float
@@ -776,82 +708,143 @@ def _by_class(values: np.ndarray, classes: np.ndarray, how: str) -> np.ndarray:
     return out
 
 
-def schedule(stats: Stats, assessment: Assessment, options: LeagueOptions,
-             size: int, twins: Twins | None = None) -> list[tuple[int, int, int]]:
-    """The next ``size`` matches (defender, attacker, sample): each pairing's uncertainty
-    weighed by how much its strategies' open places depend on it, times how much more
-    matches would narrow it. With ``twins``, ``stats`` are their classes' (``pooled``), the
-    assessment their strategies', and the matches are of the classes' first members."""
-    if twins is None:
-        twins = Twins.none(*stats.n.shape)
+def _statistic_weights(assessment: Assessment, options: LeagueOptions, twins: Twins,
+                       var: np.ndarray) -> np.ndarray:
+    """Per class pairing (``var``: the variance of each pairing's mean): how much a cut of
+    that variance narrows the open places, each place judged by a linear statistic of the
+    pairing means (``nash``: the strategy's deviation gain at the point estimate's
+    equilibrium, its pairings with the other team weighted by the mixture and the value's
+    by both; ``top``: its score, over the opponents by class size). Each statistic counts by
+    its squared coefficient over its own variance (the share of its uncertainty a match
+    there removes), times how open its place is."""
     cls_d, cls_a = twins.defenders, twins.attackers
-    n_d, n_a = stats.n.shape
-    size_d, size_a = np.bincount(cls_d), np.bincount(cls_a)
+    teams, point = assessment.teams, assessment.point
+    weight = np.zeros(var.shape)
+
+    def openness(team: str, target: str, classes: np.ndarray) -> np.ndarray:
+        # a settled place that still disagrees with the point estimate in some draws keeps
+        # weight in proportion (the whole answer must hold in ``confidence`` of them)
+        figures = teams[team]
+        if target == "nash":
+            agree = np.where(point["nash"]["support"][team], figures["p_support"],
+                             1 - figures["p_support"])
+        else:
+            agree = np.where(_members(point["top"][team], len(classes)), figures["p_top_in"],
+                             figures["p_top_out"])
+        doubt = np.clip((1 - agree) / (1 - options.confidence), SETTLED_WEIGHT, 1.0)
+        return _by_class(np.where(figures["settled"][target], doubt, 1.0), classes, "max")
+
+    if "nash" in options.targets:
+        x, y = _class_mixtures(point, twins)
+        x2, y2 = x ** 2, y ** 2
+        # defender d's gain: sum_a y_a (P[d, a] - sum_d' x_d' P[d', a]); an attacker's alike
+        shared = x2 @ var @ y2
+        var_d = np.maximum((1 - 2 * x) * (var @ y2) + shared, 1e-12)
+        w_d = openness("defenders", "nash", cls_d) / var_d
+        weight += y2[None, :] * (w_d * (1 - 2 * x) + x2 * w_d.sum())[:, None]
+        var_a = np.maximum((1 - 2 * y) * (x2 @ var) + shared, 1e-12)
+        w_a = openness("attackers", "nash", cls_a) / var_a
+        weight += x2[:, None] * (w_a * (1 - 2 * y) + y2 * w_a.sum())[None, :]
+    if "top" in options.targets:
+        share_d, share_a = np.bincount(cls_d) / len(cls_d), np.bincount(cls_a) / len(cls_a)
+        open_d = openness("defenders", "top", cls_d) / np.maximum(var @ share_a ** 2, 1e-12)
+        open_a = openness("attackers", "top", cls_a) / np.maximum(share_d ** 2 @ var, 1e-12)
+        weight += open_d[:, None] * share_a[None, :] ** 2 + open_a[None, :] * share_d[:, None] ** 2
+    return weight
+
+
+def _legacy_weights(assessment: Assessment, options: LeagueOptions, twins: Twins
+                    ) -> np.ndarray | None:
+    """``order`` and ``alpharank``: each pairing weighed by how open its strategies' places
+    are (a settled one keeps ``RECHECK``), by alpha-rank mass for ``alpharank``; None when
+    neither is a target."""
+    if "order" not in options.targets and "alpharank" not in options.targets:
+        return None
+    cls_d, cls_a = twins.defenders, twins.attackers
     teams = assessment.teams
-    # a settled place keeps a little weight: a model's confident mistake is found in time
     open_d, open_a = (np.maximum(_by_class(teams[t]["open"], c, "max"), RECHECK)
                       for t, c in (("defenders", cls_d), ("attackers", cls_a)))
-    weight = np.zeros((n_d, n_a))
-    if "nash" in options.targets:
-        x, y = (_by_class(teams[t]["weight_mean"], c, "sum")
-                for t, c in (("defenders", cls_d), ("attackers", cls_a)))
-        overall = (open_d.mean() + open_a.mean()) / 2
-        weight += (y[None, :] * open_d[:, None] + x[:, None] * open_a[None, :]
-                   + x[:, None] * y[None, :] * overall)
-    if "top" in options.targets or "order" in options.targets:
+    size_d, size_a = np.bincount(cls_d), np.bincount(cls_a)
+    weight = np.zeros((len(size_d), len(size_a)))
+    if "order" in options.targets:
         weight += (open_d[:, None] * size_a[None, :] / len(cls_a)
                    + open_a[None, :] * size_d[:, None] / len(cls_d))
     if "alpharank" in options.targets:
         md, ma = (_by_class(teams[t]["mass_mean"], c, "sum")
                   for t, c in (("defenders", cls_d), ("attackers", cls_a)))
         weight += ma[None, :] * open_d[:, None] + md[:, None] * open_a[None, :]
+    return weight
+
+
+def _forced(stats: Stats, assessment: Assessment, options: LeagueOptions, twins: Twins,
+            size: int) -> np.ndarray:
+    """Matches per class pairing played before any other of a batch of ``size``: the
+    support block in full (``_support_block``, up to ``BLOCK_SHARE`` of the batch), then
+    the heavy pairings' first ``GUARD_SAMPLES`` samples (``_thin``, ``_top_cells``); where
+    they do not fit, the pairings of the equilibrium's heaviest strategies first."""
+    point = assessment.point
+    out = np.zeros(stats.n.shape, dtype=np.int64)
+    if "nash" not in options.targets and "top" not in options.targets:
+        return out
+    if "nash" in options.targets:
+        x, y = _class_mixtures(point, twins)
+        rank = np.outer(x + 1e-3, y + 1e-3)
+    else:
+        rank = np.ones(stats.n.shape)
+    wanted = []
+    if "nash" in options.targets:
+        block = _support_block(stats, assessment, options, twins)
+        wanted.append((np.where(block, stats.samples - stats.n, 0), int(BLOCK_SHARE * size)))
+    guard = np.zeros(stats.n.shape, dtype=np.int64)
+    if "nash" in options.targets:
+        guard = _thin(stats, point, twins)
+    if "top" in options.targets:
+        for team in ("defenders", "attackers"):
+            guard = np.maximum(guard, _top_cells(stats, point, twins, team, options.top))
+    wanted.append((guard, size))
+    for cells, room in wanted:
+        cells = np.where(out > 0, 0, cells)
+        room = min(room, size - int(out.sum()))
+        if cells.sum() > room:
+            order = np.argsort(-((cells > 0) * rank).ravel(), kind="stable")
+            keep = np.zeros(cells.size, dtype=bool)
+            keep[order[np.cumsum(cells.ravel()[order]) <= room]] = True
+            cells = np.where(keep.reshape(cells.shape), cells, 0)
+        out += cells
+    return out
+
+
+def schedule(stats: Stats, assessment: Assessment, options: LeagueOptions,
+             size: int, twins: Twins | None = None) -> list[tuple[int, int, int]]:
+    """The next ``size`` matches (defender, attacker, sample): first those ``_forced``
+    plays (the support block; the heavy pairings a place may not settle without), then the
+    pairings whose next matches most narrow the statistics of the open places
+    (``_statistic_weights``: each pairing's variance cut by one more match, up to
+    ``LOOKAHEAD`` more). With ``twins``, ``stats`` are their classes' (``pooled``), the
+    assessment their strategies', and the matches are of the classes' first members."""
+    if twins is None:
+        twins = Twins.none(*stats.n.shape)
+    n_d, n_a = stats.n.shape
     extra = np.arange(0, min(LOOKAHEAD, stats.samples) + 1)
-    se = stats.se_after(extra)
-    gain = se[..., :-1] - se[..., 1:]
+    se = np.nan_to_num(stats.se_after(extra), posinf=0.0)
+    var = se ** 2
     room = stats.n[..., None] + extra[None, None, 1:] <= stats.samples
-    if GAIN_SCHEDULE:
-        var = np.nan_to_num(se, posinf=0.0) ** 2
-        value = _statistic_weights(assessment, options, twins, var[..., 0])
-        weight = value
-        gain = var[..., :-1] - var[..., 1:]
-    priority = np.where(room, weight[..., None] * np.nan_to_num(gain, posinf=0.0), -1.0)
-    flat = priority.ravel()
-    take = min(size, int((flat > 0).sum()))
-    if take == 0:  # nothing measurable helps: the least measured pairings
+    priority = (_statistic_weights(assessment, options, twins, var[..., 0])[..., None]
+                * (var[..., :-1] - var[..., 1:]))
+    legacy = _legacy_weights(assessment, options, twins)
+    if legacy is not None:
+        priority += legacy[..., None] * (se[..., :-1] - se[..., 1:])
+    forced = _forced(stats, assessment, options, twins, size)
+    free = np.repeat((forced == 0).ravel(), room.shape[-1]) & room.ravel()
+    flat = np.where(free, priority.ravel(), -np.inf)
+    take = min(size - int(forced.sum()), int((flat > 0).sum()))
+    if take <= 0 and not forced.any():  # nothing measurable helps: the least measured
         take = min(size, int(room[..., 0].sum()))
         flat = np.where(room.ravel(), -np.repeat(stats.n.ravel(), room.shape[-1]), -np.inf)
-    first = np.zeros((n_d, n_a), dtype=np.int64)
-    if "nash" in options.targets and BLOCK_MARGIN >= 0:
-        block = _plausible_block(stats, assessment, options, twins)
-        first = np.where(block, stats.samples - stats.n, 0)
-        if first.sum() > BLOCK_SHARE * size:  # the pairings nearest the equilibrium's weight first
-            order = np.argsort(-(block * _block_rank(assessment, twins)).ravel(), kind="stable")
-            keep = np.cumsum(first.ravel()[order]) <= BLOCK_SHARE * size
-            mask = np.zeros(first.size, dtype=bool)
-            mask[order[keep]] = True
-            first = np.where(mask.reshape(first.shape), first, 0)
-        if GUARD_SAMPLES:
-            thin = _thin(stats, assessment.point, twins)
-            if "top" in options.targets:
-                for team in ("defenders", "attackers"):
-                    thin = np.maximum(thin, _top_cells(stats, assessment.point, twins, team,
-                                                       options.top))
-            more = np.minimum(np.where(first > 0, 0, thin), stats.samples - stats.n)
-            if more.sum() > size - first.sum():
-                order = np.argsort(-((more > 0) * _block_rank(assessment, twins)).ravel(),
-                                   kind="stable")
-                keep = np.cumsum(more.ravel()[order]) <= size - first.sum()
-                mask = np.zeros(more.size, dtype=bool)
-                mask[order[keep]] = True
-                more = np.where(mask.reshape(more.shape), more, 0)
-            first = first + more
-        size -= int(first.sum())
-        flat = np.where(np.repeat(first.ravel() > 0, room.shape[-1]), -np.inf, flat)
-        take = min(size, int((flat > 0).sum()))
     chosen = np.argpartition(-flat, take - 1)[:take] if take > 0 else np.zeros(0, dtype=int)
     counts = np.bincount(chosen // room.shape[-1], minlength=n_d * n_a).reshape(n_d, n_a)
-    counts += first
-    first_d, first_a = _first_members(cls_d), _first_members(cls_a)
+    counts += forced
+    first_d, first_a = _first_members(twins.defenders), _first_members(twins.attackers)
     picks: list[tuple[int, int, int]] = []
     for d, a in zip(*np.nonzero(counts), strict=True):
         picks.extend((int(first_d[d]), int(first_a[a]), s)
@@ -886,8 +879,6 @@ def first_picks(stats: Stats, twins: Twins, probes: tuple[np.ndarray, np.ndarray
     picks = list(dict.fromkeys(c for c in picks if not stats.played[c]))
     if picks:
         return picks[:size]
-    if not EVERY_PAIRING:
-        return picks
     pooled = stats.pooled(twins)
     first_d, first_a = _first_members(twins.defenders), _first_members(twins.attackers)
     for cd, ca in zip(*np.nonzero(pooled.n == 0), strict=True):

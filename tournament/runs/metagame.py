@@ -93,8 +93,27 @@ def _glop(objective: np.ndarray, matrix: np.ndarray, row_lb: np.ndarray, row_ub:
     solver.set_solver_specific_parameters(parameters)
     solver.solve(model)
     if solver.status() != mbh.SolveStatus.OPTIMAL:
-        raise ArithmeticError(f"GLOP returned {solver.status().name} on a matrix game")
+        return _highs(objective, matrix, row_lb, row_ub, var_lb, var_ub, solver.status().name)
     return np.asarray(solver.variable_values())
+
+
+def _highs(objective: np.ndarray, matrix: np.ndarray, row_lb: np.ndarray, row_ub: np.ndarray,
+           var_lb: np.ndarray, var_ub: np.ndarray, status: str) -> np.ndarray:
+    """``_glop``'s LP solved by SciPy's HiGHS instead, for the rare matrix GLOP's simplex
+    ends abnormally on (``status``: what GLOP returned)."""
+    from scipy.optimize import linprog
+
+    equal = row_lb == row_ub
+    upper, lower = np.isfinite(row_ub) & ~equal, np.isfinite(row_lb) & ~equal
+    result = linprog(objective, A_ub=np.vstack([matrix[upper], -matrix[lower]]),
+                     b_ub=np.concatenate([row_ub[upper], -row_lb[lower]]),
+                     A_eq=matrix[equal] if equal.any() else None,
+                     b_eq=row_ub[equal] if equal.any() else None,
+                     bounds=np.column_stack([var_lb, var_ub]), method="highs")
+    if result.status != 0:
+        raise ArithmeticError(f"GLOP returned {status} and HiGHS {result.message!r} on a "
+                              "matrix game")
+    return np.asarray(result.x)
 
 
 def _row_player(payoff: np.ndarray, value: float | None = None) -> tuple[float, np.ndarray]:
@@ -221,8 +240,6 @@ def best_responses(payoff: np.ndarray, resolution: float, value: float | None = 
 _TIGHT = 10.0
 """Slacks within which a payoff counts as the value's (a best response)."""
 CONE_PARAMETERS = "use_preprocessing: true"
-CONE_FALLBACK = "use_preprocessing: true, use_dual_simplex: true"
-"""``_cone_support``'s parameters when GLOP ends its LP abnormally with ``CONE_PARAMETERS``."""
 """GLOP's own defaults for ``_cone_support``'s LP (with the tightened tolerances of
 ``GLOP_PARAMETERS`` its scaled variables make it cycle)."""
 _CONE_SCALE = 1e4
@@ -242,11 +259,8 @@ def _cone_support(constraints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     objective = np.concatenate([np.zeros(n), -np.ones(n)])
     var_lb = np.zeros(2 * n)
     var_ub = np.concatenate([np.full(n, _CONE_SCALE), np.ones(n)])
-    bounds = (np.full(rows + n, -inf), np.zeros(rows + n), var_lb, var_ub)
-    try:
-        z = _glop(objective, matrix, *bounds, CONE_PARAMETERS)
-    except ArithmeticError:  # GLOP's primal simplex stalls on a rare matrix: the dual's does not
-        z = _glop(objective, matrix, *bounds, CONE_FALLBACK)
+    z = _glop(objective, matrix, np.full(rows + n, -inf), np.zeros(rows + n), var_lb, var_ub,
+              CONE_PARAMETERS)
     u = z[:n] / max(z[:n].sum(), 1e-300)
     u = np.where(u < _WEIGHT_FLOOR, 0.0, u)
     return z[n:] > 0.5, u / max(u.sum(), 1e-300)
