@@ -27,6 +27,8 @@ from tournament.runs.store import Store
 TOP = 5
 SEEDS = 10
 UNIFORM_REPEATS = 20
+BATCH = 150
+"""Matches the league chooses between two assessments."""
 RESOLUTION = 0.01
 """Infiltrations per match the comparison does not resolve (4 in a strategy's 400 matches;
 the round robin's own 95 % seed-bootstrap interval of its fifth attacker's score is 0.26 to
@@ -118,7 +120,7 @@ def test_league_recovers_the_round_robin(benchmark, request):
             if previous is not None:
                 store.delete_run(previous.id)
             league = League(store, population_config("league"),
-                            LeagueOptions(batch=400, top=TOP, resolution=RESOLUTION),
+                            LeagueOptions(batch=BATCH, top=TOP, resolution=RESOLUTION),
                             executor="serial", on_batch=on_batch)
             return league, league.run()
 

@@ -594,8 +594,9 @@ rests on its pairings with the large classes of opponents (see ``_top_cells``)."
 
 def _guarded(stats: Stats, cells: np.ndarray) -> np.ndarray:
     """Of the class pairings ``cells``, the samples each still needs to reach
-    ``GUARD_SAMPLES``."""
-    return np.where(cells, np.maximum(min(GUARD_SAMPLES, stats.samples) - stats.n, 0), 0)
+    ``GUARD_SAMPLES`` (half the samples, where a pairing has fewer than twice that)."""
+    least = min(GUARD_SAMPLES, (stats.samples + 1) // 2)
+    return np.where(cells, np.maximum(least - stats.n, 0), 0)
 
 
 def _class_mixtures(point: dict[str, Any], twins: Twins) -> tuple[np.ndarray, np.ndarray]:

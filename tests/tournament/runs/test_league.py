@@ -4,6 +4,7 @@ matches are ordinary stored matches."""
 from __future__ import annotations
 
 import json
+from collections import Counter
 
 import numpy as np
 import pytest
@@ -12,6 +13,7 @@ from tournament.cli import main
 from tournament.errors import SpecError
 from tournament.runs.config import TournamentConfig
 from tournament.runs.league import (
+    GUARD_SAMPLES,
     Assessment,
     League,
     LeagueOptions,
@@ -44,28 +46,78 @@ def test_a_pairing_played_on_every_sample_is_known_exactly_and_one_unplayed_is_p
     assert stats.next_samples(0, 1, 5) == [1, 2] and stats.next_samples(0, 0, 1) == []
 
 
-def _assessment(open_d, open_a, weight_d, weight_a) -> Assessment:
-    teams = {"defenders": {"open": np.array(open_d), "weight_mean": np.array(weight_d)},
-             "attackers": {"open": np.array(open_a), "weight_mean": np.array(weight_a)}}
-    return Assessment(point={}, teams=teams)
+def _saddle_stats(measured: int) -> Stats:
+    """Three defenders and attackers whose game has a strict saddle point at (0, 0), each
+    pairing measured on its first ``measured`` of 10 samples."""
+    payoff = np.array([[0.5, 0.2, 0.1], [1.5, 1.0, 1.0], [0.6, 1.0, 1.0]])
+    stats = Stats(3, 3, 10, top_value=2)
+    for (d, a), value in np.ndenumerate(payoff):
+        for s in range(measured):
+            stats.add(d, a, s, float(value))
+    return stats
+
+
+def _assessment(stats: Stats, targets: tuple[str, ...], open_places: dict[str, list[bool]],
+                top: int = 1) -> Assessment:
+    """The point estimate of ``stats`` with every place settled (and in or out in every
+    draw) but the ``open_places`` of each team."""
+    point = ranking(stats.estimate()[0], top, targets)
+    teams: dict[str, dict] = {}
+    for team in ("defenders", "attackers"):
+        opened = np.array(open_places.get(team, [False] * 3))
+        figures: dict = {"settled": {t: ~opened for t in targets}}
+        if "nash" in targets:
+            figures["p_support"] = point["nash"]["support"][team].astype(float)
+        members = np.isin(np.arange(3), point["top"][team])
+        figures["p_top_in"], figures["p_top_out"] = members * 1.0, ~members * 1.0
+        teams[team] = figures
+    return Assessment(point=point, teams=teams)
 
 
 def test_the_schedule_goes_to_the_pairings_open_places_depend_on():
-    stats = Stats(3, 3, 10, top_value=2)
-    rng = np.random.default_rng(0)
-    for d in range(3):
-        for a in range(3):
-            for s in range(2):
-                stats.add(d, a, s, float(rng.integers(0, 3)))
-    # Only defender 2's Nash membership is open; the equilibrium's attacker is 0.
-    picks = schedule(stats, _assessment([0, 0, 1], [0, 0, 0], [1, 0, 0], [1, 0, 0]),
-                     LeagueOptions(targets=("nash",)), 6)
-    assert len(picks) == 6 and {(d, a) for d, a, _ in picks} == {(2, 0)}
-    assert sorted(s for *_, s in picks) == [2, 3, 4, 5, 6, 7]  # its next samples, in order
-    # With the top 5 open for attacker 1, every defender's pairing with it is measured.
-    picks = schedule(stats, _assessment([0, 0, 0], [0, 1, 0], [1, 0, 0], [1, 0, 0]),
-                     LeagueOptions(targets=("top",)), 9)
+    stats = _saddle_stats(5)
+    # Only defender 2's Nash place is open; the equilibrium is (0, 0) and measured in full
+    # where it is the value: defender 2's gain rests on its pairing with attacker 0.
+    for s in range(5, 10):
+        stats.add(0, 0, s, 0.5)
+    assessment = _assessment(stats, ("nash",), {"defenders": [False, False, True]})
+    picks = schedule(stats, assessment, LeagueOptions(targets=("nash",)), 5)
+    assert len(picks) == 5 and {(d, a) for d, a, _ in picks} == {(2, 0)}
+    assert sorted(s for *_, s in picks) == [5, 6, 7, 8, 9]  # its next samples, in order
+    # With attacker 1's top place open, the defenders' pairings with it are measured.
+    assessment = _assessment(stats, ("top",), {"attackers": [False, True, False]})
+    picks = schedule(stats, assessment, LeagueOptions(targets=("top",), top=1), 9)
     assert {a for _, a, _ in picks} == {1} and {d for d, _, _ in picks} == {0, 1, 2}
+
+
+def test_heavy_pairings_are_measured_before_a_place_resting_on_them_settles():
+    # The equilibrium's strategies weigh 1: every pairing with one of them is heavy, and
+    # measured on GUARD_SAMPLES samples before any place resting on it is settled.
+    stats = _saddle_stats(2)
+    assessment = _assessment(stats, ("nash",), {})
+    picks = schedule(stats, assessment, LeagueOptions(targets=("nash",)), 100)
+    heavy = {(0, a) for a in range(3)} | {(d, 0) for d in range(3)}
+    per_pairing = Counter((d, a) for d, a, _ in picks)
+    assert all(per_pairing[cell] >= GUARD_SAMPLES - 2 for cell in heavy)
+    rng = np.random.default_rng(0)
+    judged = assess(stats, LeagueOptions(targets=("nash",), draws=16), rng)
+    assert not judged.teams["defenders"]["settled"]["nash"].any()
+    full = _saddle_stats(GUARD_SAMPLES)
+    judged = assess(full, LeagueOptions(targets=("nash",), draws=16), rng)
+    assert judged.teams["defenders"]["settled"]["nash"][1]  # far out, now shown
+
+
+def test_the_prior_of_an_unmeasured_pairing_is_additive_on_the_logit_scale():
+    # A strong defender holds both attackers near 0; against a weak one the better attacker
+    # shows: its unmeasured pairing with the weak defender is predicted high, not average.
+    stats = Stats(2, 2, 10, top_value=2)
+    for s in range(10):
+        stats.add(0, 0, s, 0.0)
+        stats.add(0, 1, s, float(s % 5 == 0))
+        stats.add(1, 0, s, 1.0)
+    prior = stats._prior()
+    assert prior[1, 1] > prior[1, 0] > prior[0, 1] > prior[0, 0]
+    assert prior[1, 1] > 0.6
 
 
 def test_the_answer_of_a_payoff_matrix():

@@ -7,6 +7,8 @@ import pytest
 from scipy.optimize import linprog
 
 from tournament.runs.metagame import (
+    _glop,
+    _highs,
     alpha_rank,
     best_responses,
     largest_equilibrium,
@@ -193,3 +195,14 @@ def test_best_responses_within_a_resolution_take_in_the_near_misses():
     payoff = np.array([[1.0, 0.0], [0.0, 1.0], [0.55, 0.55]])  # value 0.5: row 2 misses by 0.05
     assert list(best_responses(payoff, 0.0)[0]) == [True, True, False]
     assert list(best_responses(payoff, 0.1)[0]) == [True, True, True]
+
+
+def test_an_lp_glop_ends_abnormally_is_solved_by_highs_alike():
+    # min -z0 - z1: z0 + z1 <= 1, z0 - z1 == 0, 0 <= z <= 1
+    problem = (np.array([-1.0, -1.0]), np.array([[1.0, 1.0], [1.0, -1.0]]),
+               np.array([-np.inf, 0.0]), np.array([1.0, 0.0]), np.zeros(2), np.ones(2))
+    assert np.allclose(_highs(*problem, "ABNORMAL"), _glop(*problem))
+    assert np.allclose(_glop(*problem), [0.5, 0.5])
+    with pytest.raises(ArithmeticError, match="GLOP returned ABNORMAL and HiGHS"):
+        _highs(np.zeros(1), np.array([[1.0]]), np.array([2.0]), np.array([2.0]),
+               np.zeros(1), np.ones(1), "ABNORMAL")
