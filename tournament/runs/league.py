@@ -25,11 +25,12 @@ equilibrium (``tournament.runs.metagame.nash``); ``top``, each strategy's member
 top ``top`` of the leaderboard (mean infiltrations over every opponent); ``alpharank``, of the
 top ``top`` by alpha-rank mass. A strategy is settled when it is in (or out) in at least
 ``confidence`` of the draws; the ranking is, when every strategy is and the whole answer holds
-in at least that share of the draws. The next batch goes to the pairings whose uncertainty
-most matters to what is not settled: a defender's pairings with the attackers of the
-equilibrium (weighted by their weight), an attacker's with the equilibrium's defenders, every
-pairing of a strategy whose top place is open, each by how much one more match would narrow
-it (a settled place keeps ``RECHECK`` of the weight of an open one).
+in at least that share of the draws. After a first pass (probe opponents, then every
+class pairing once), each batch measures in full the pairings between the strategies that
+may be in the Nash support (the equilibrium rests on them), then the heavy pairings a place
+may not settle without (``_thin``, ``_top_cells``), then the pairings whose next matches
+remove the largest share of the variance of the open places' statistics (a strategy's
+deviation gain at the point estimate's equilibrium, its leaderboard score).
 
 Every match is an ordinary stored match of the league's run: a match the database holds under
 the same identity is reused, and any run or league reuses the league's.
