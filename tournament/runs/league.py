@@ -25,11 +25,12 @@ equilibrium (``tournament.runs.metagame.nash``); ``top``, each strategy's member
 top ``top`` of the leaderboard (mean infiltrations over every opponent); ``alpharank``, of the
 top ``top`` by alpha-rank mass. A strategy is settled when it is in (or out) in at least
 ``confidence`` of the draws; the ranking is, when every strategy is and the whole answer holds
-in at least that share of the draws. The next batch goes to the pairings whose uncertainty
-most matters to what is not settled: a defender's pairings with the attackers of the
-equilibrium (weighted by their weight), an attacker's with the equilibrium's defenders, every
-pairing of a strategy whose top place is open, each by how much one more match would narrow
-it (a settled place keeps ``RECHECK`` of the weight of an open one).
+in at least that share of the draws. After a first pass (probe opponents, then every
+class pairing once), each batch measures in full the pairings between the strategies that
+may be in the Nash support (the equilibrium rests on them), then the heavy pairings a place
+may not settle without (``_thin``, ``_top_cells``), then the pairings whose next matches
+remove the largest share of the variance of the open places' statistics (a strategy's
+deviation gain at the point estimate's equilibrium, its leaderboard score).
 
 Every match is an ordinary stored match of the league's run: a match the database holds under
 the same identity is reused, and any run or league reuses the league's.
@@ -57,6 +58,10 @@ PRIOR_TRIALS = 2.0
 """Attacker-trials the prior of a pairing's chance (from its defender's and attacker's
 effects) weighs as."""
 SEED_ROUNDS = 4
+LOGIT_ROUNDS = 8
+"""Newton rounds of ``_logit_prior``."""
+LOGIT_SHRINK = 0.5
+"""Attacker-trials of information each strategy's logit effect is shrunk towards 0 by."""
 """Backfitting rounds of ``Stats._seed_model``."""
 SEED_PRIOR = 1.0
 """Pairings a seed's excess (``Stats.seed_shift``) is shrunk towards 0 by."""
@@ -198,8 +203,7 @@ class Stats:
     def _prior(self) -> np.ndarray:
         """Each pairing's chance before it is measured: its defender's and attacker's
         effects, fitted on the pairings measured."""
-        mean = self.s1 / np.maximum(self.n, 1)
-        return np.clip(_additive_prior(mean, self.n > 0) / self.top_value, PRIOR_FLOOR,
+        return np.clip(_logit_prior(self.s1, self.n * self.top_value), PRIOR_FLOOR,
                        1 - PRIOR_FLOOR)
 
     def _posterior(self, extra: np.ndarray | int = 0) -> tuple[np.ndarray, ...]:
@@ -284,18 +288,25 @@ def _beta_binomial_sd(alpha: np.ndarray, beta: np.ndarray, trials: np.ndarray) -
     return np.sqrt(trials * alpha * beta * (total + trials) / (total ** 2 * (total + 1)))
 
 
-def _additive_prior(mean: np.ndarray, seen: np.ndarray) -> np.ndarray:
-    """A prediction of every pairing from its defender's and attacker's effects, fitted on
-    the pairings seen."""
-    if not seen.any():
-        return np.full(mean.shape, 0.5)
-    grand = mean[seen].mean()
-    counts_d, counts_a = seen.sum(axis=1), seen.sum(axis=0)
-    rows = np.divide((mean * seen).sum(axis=1), counts_d, out=np.full(len(mean), grand),
-                     where=counts_d > 0) - grand
-    cols = np.divide((mean * seen).sum(axis=0), counts_a, out=np.full(mean.shape[1], grand),
-                     where=counts_a > 0) - grand
-    return grand + rows[:, None] + cols[None, :]
+def _logit_prior(successes: np.ndarray, trials: np.ndarray) -> np.ndarray:
+    """A prediction of every pairing's chance from its defender's and attacker's effects on
+    the logit scale (a strong defender holds every attacker near 0, where attackers differ
+    little; a weak one lets their differences show), fitted by Newton steps on the
+    attackers' trials measured, each effect shrunk towards 0."""
+    if not trials.any():
+        return np.full(trials.shape, 0.5)
+    rate = (successes.sum() + 0.5) / (trials.sum() + 1.0)
+    grand = float(np.log(rate / (1 - rate)))
+    rows, cols = np.zeros(trials.shape[0]), np.zeros(trials.shape[1])
+    for _ in range(LOGIT_ROUNDS):
+        for axis in (1, 0):
+            chance = 1 / (1 + np.exp(-(grand + rows[:, None] + cols[None, :])))
+            slope = (successes - trials * chance).sum(axis=axis)
+            curve = (trials * chance * (1 - chance)).sum(axis=axis)
+            effect = rows if axis == 1 else cols
+            effect += (slope - LOGIT_SHRINK * effect) / (curve + LOGIT_SHRINK)
+            np.clip(effect, -8, 8, out=effect)
+    return 1 / (1 + np.exp(-(grand + rows[:, None] + cols[None, :])))
 
 
 def _fold(fingerprint: int) -> int:
@@ -548,6 +559,10 @@ def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator,
         if "nash" in options.targets and options.weight_tolerance:
             spread.append(1 - figures["p_weight"])
             figures["settled"]["nash"] = figures["settled"]["nash"] & (figures["p_weight"] >= c)
+        if GUARD_SAMPLES:  # a place resting on heavy pairings measured too thin is open
+            team = "defenders" if figures is teams["defenders"] else "attackers"
+            for target, thin in _unguarded(pooled, point, twins, team, options).items():
+                figures["settled"][target] = figures["settled"][target] & ~thin
         figures["open"] = np.max(spread, axis=0)
         figures["open"] = np.where(np.all(list(figures["settled"].values()), axis=0), 0.0,
                                    np.maximum(figures["open"], 1e-3))
@@ -558,6 +573,104 @@ def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator,
 
 
 MARGIN_SETTLEMENT = True
+SETTLED_WEIGHT = 0.02
+"""The least weight a settled place keeps in the schedule (an open one's is 1): a settled
+place that still disagrees with the point estimate in some draws keeps more, in proportion."""
+BLOCK_MARGIN = 0.02
+"""Infiltrations per match, beyond the resolution, within which of the value a strategy
+counts as a possible member of the Nash support (``_support_block``)."""
+BLOCK_P = 0.5
+"""Share of draws in which a strategy in the Nash support counts as a possible member."""
+BLOCK_SHARE = 0.5
+"""Most of a batch the support block takes."""
+GUARD_SAMPLES = 4
+"""Samples a heavy pairing (``_thin``, ``_top_cells``) is measured on before a place resting
+on it can settle."""
+GUARD_WEIGHT = 0.1
+"""Equilibrium weight (Nash) or share of the opponents (top) that makes a pairing heavy."""
+TOP_GUARD_MARGIN = 0.15
+"""Infiltrations per match from the top-K boundary within which a strategy's top place
+rests on its pairings with the large classes of opponents (see ``_top_cells``)."""
+
+
+def _guarded(stats: Stats, cells: np.ndarray) -> np.ndarray:
+    """Of the class pairings ``cells``, the samples each still needs to reach
+    ``GUARD_SAMPLES`` (half the samples, where a pairing has fewer than twice that)."""
+    least = min(GUARD_SAMPLES, (stats.samples + 1) // 2)
+    return np.where(cells, np.maximum(least - stats.n, 0), 0)
+
+
+def _class_mixtures(point: dict[str, Any], twins: Twins) -> tuple[np.ndarray, np.ndarray]:
+    """The point estimate's largest-support equilibrium, summed over each class."""
+    return (_by_class(point["nash"]["largest"]["defenders"], twins.defenders, "sum"),
+            _by_class(point["nash"]["largest"]["attackers"], twins.attackers, "sum"))
+
+
+def _thin(stats: Stats, point: dict[str, Any], twins: Twins) -> np.ndarray:
+    """Per class pairing, the samples still to measure before a Nash place resting on it can
+    settle. A strategy's deviation gain rests on its pairings with the other team's
+    strategies of at least ``GUARD_WEIGHT`` in the point estimate's equilibrium; an
+    interaction there (a weak attacker that beats one strong defender) is what the model of
+    unmeasured matches predicts worst, so those pairings are measured on ``GUARD_SAMPLES``
+    samples first."""
+    x, y = _class_mixtures(point, twins)
+    return _guarded(stats, (x[:, None] >= GUARD_WEIGHT) | (y[None, :] >= GUARD_WEIGHT))
+
+
+def _top_cells(stats: Stats, point: dict[str, Any], twins: Twins, team: str, top: int
+               ) -> np.ndarray:
+    """Per class pairing, the samples still to measure before the top place of a strategy
+    of ``team`` within ``TOP_GUARD_MARGIN`` of the boundary can settle: its pairings with the
+    opponents' classes holding at least ``GUARD_WEIGHT`` of the opponents (where an
+    interaction the model cannot predict moves its score most)."""
+    own, other = ((twins.defenders, twins.attackers) if team == "defenders"
+                  else (twins.attackers, twins.defenders))
+    scores = point["scores"][team] * (1 if team == "defenders" else -1)
+    if top >= len(scores):
+        return np.zeros(stats.n.shape, dtype=np.int64)
+    ordered = np.sort(scores)
+    boundary = (ordered[top - 1] + ordered[top]) / 2
+    near = _by_class((np.abs(scores - boundary) < TOP_GUARD_MARGIN).astype(float), own,
+                     "max") > 0
+    heavy = np.bincount(other) / len(other) >= GUARD_WEIGHT
+    return _guarded(stats, np.outer(near, heavy) if team == "defenders"
+                    else np.outer(heavy, near))
+
+
+def _unguarded(stats: Stats, point: dict[str, Any], twins: Twins, team: str,
+               options: LeagueOptions) -> dict[str, np.ndarray]:
+    """Per target, per strategy of ``team``: whether its place rests on heavy pairings not
+    measured on ``GUARD_SAMPLES`` samples yet (it may not settle)."""
+    out = {}
+    rows = team == "defenders"
+    classes = twins.defenders if rows else twins.attackers
+    cells = {}
+    if "nash" in options.targets:
+        cells["nash"] = _thin(stats, point, twins)
+    if "top" in options.targets:
+        cells["top"] = _top_cells(stats, point, twins, team, options.top)
+    for target, left in cells.items():
+        lacking = np.asarray((left > 0).any(axis=1 if rows else 0))
+        out[target] = lacking[classes]
+    return out
+
+
+def _support_block(stats: Stats, assessment: Assessment, options: LeagueOptions,
+                   twins: Twins) -> np.ndarray:
+    """Class pairings between the strategies that may be in the Nash support: each within
+    the resolution plus ``BLOCK_MARGIN`` of the value against the point estimate's
+    equilibrium, or in the support in more than ``BLOCK_P`` of the draws. The equilibrium's
+    mixtures, and so every strategy's deviation gain, rest on these pairings."""
+    point, teams = assessment.point, assessment.teams
+    mean = stats.estimate()[0]
+    x, y = _class_mixtures(point, twins)
+    value = x @ mean @ y
+    near = options.resolution + BLOCK_MARGIN
+    in_d = (mean @ y <= value + near) | (
+        _by_class(teams["defenders"]["p_support"], twins.defenders, "max") > BLOCK_P)
+    in_a = (x @ mean >= value - near) | (
+        _by_class(teams["attackers"]["p_support"], twins.attackers, "max") > BLOCK_P)
+    return np.outer(in_d, in_a)
 
 
 def _near_best(draws: np.ndarray, point: dict[str, Any], team: str, resolution: float
@@ -597,48 +710,143 @@ def _by_class(values: np.ndarray, classes: np.ndarray, how: str) -> np.ndarray:
     return out
 
 
-def schedule(stats: Stats, assessment: Assessment, options: LeagueOptions,
-             size: int, twins: Twins | None = None) -> list[tuple[int, int, int]]:
-    """The next ``size`` matches (defender, attacker, sample): each pairing's uncertainty
-    weighed by how much its strategies' open places depend on it, times how much more
-    matches would narrow it. With ``twins``, ``stats`` are their classes' (``pooled``), the
-    assessment their strategies', and the matches are of the classes' first members."""
-    if twins is None:
-        twins = Twins.none(*stats.n.shape)
+def _statistic_weights(assessment: Assessment, options: LeagueOptions, twins: Twins,
+                       var: np.ndarray) -> np.ndarray:
+    """Per class pairing (``var``: the variance of each pairing's mean): how much a cut of
+    that variance narrows the open places, each place judged by a linear statistic of the
+    pairing means (``nash``: the strategy's deviation gain at the point estimate's
+    equilibrium, its pairings with the other team weighted by the mixture and the value's
+    by both; ``top``: its score, over the opponents by class size). Each statistic counts by
+    its squared coefficient over its own variance (the share of its uncertainty a match
+    there removes), times how open its place is."""
     cls_d, cls_a = twins.defenders, twins.attackers
-    n_d, n_a = stats.n.shape
-    size_d, size_a = np.bincount(cls_d), np.bincount(cls_a)
+    teams, point = assessment.teams, assessment.point
+    weight = np.zeros(var.shape)
+
+    def openness(team: str, target: str, classes: np.ndarray) -> np.ndarray:
+        # a settled place that still disagrees with the point estimate in some draws keeps
+        # weight in proportion (the whole answer must hold in ``confidence`` of them)
+        figures = teams[team]
+        if target == "nash":
+            agree = np.where(point["nash"]["support"][team], figures["p_support"],
+                             1 - figures["p_support"])
+        else:
+            agree = np.where(_members(point["top"][team], len(classes)), figures["p_top_in"],
+                             figures["p_top_out"])
+        doubt = np.clip((1 - agree) / (1 - options.confidence), SETTLED_WEIGHT, 1.0)
+        return _by_class(np.where(figures["settled"][target], doubt, 1.0), classes, "max")
+
+    if "nash" in options.targets:
+        x, y = _class_mixtures(point, twins)
+        x2, y2 = x ** 2, y ** 2
+        # defender d's gain: sum_a y_a (P[d, a] - sum_d' x_d' P[d', a]); an attacker's alike
+        shared = x2 @ var @ y2
+        var_d = np.maximum((1 - 2 * x) * (var @ y2) + shared, 1e-12)
+        w_d = openness("defenders", "nash", cls_d) / var_d
+        weight += y2[None, :] * (w_d * (1 - 2 * x) + x2 * w_d.sum())[:, None]
+        var_a = np.maximum((1 - 2 * y) * (x2 @ var) + shared, 1e-12)
+        w_a = openness("attackers", "nash", cls_a) / var_a
+        weight += x2[:, None] * (w_a * (1 - 2 * y) + y2 * w_a.sum())[None, :]
+    if "top" in options.targets:
+        share_d, share_a = np.bincount(cls_d) / len(cls_d), np.bincount(cls_a) / len(cls_a)
+        open_d = openness("defenders", "top", cls_d) / np.maximum(var @ share_a ** 2, 1e-12)
+        open_a = openness("attackers", "top", cls_a) / np.maximum(share_d ** 2 @ var, 1e-12)
+        weight += open_d[:, None] * share_a[None, :] ** 2 + open_a[None, :] * share_d[:, None] ** 2
+    return weight
+
+
+def _legacy_weights(assessment: Assessment, options: LeagueOptions, twins: Twins
+                    ) -> np.ndarray | None:
+    """``order`` and ``alpharank``: each pairing weighed by how open its strategies' places
+    are (a settled one keeps ``RECHECK``), by alpha-rank mass for ``alpharank``; None when
+    neither is a target."""
+    if "order" not in options.targets and "alpharank" not in options.targets:
+        return None
+    cls_d, cls_a = twins.defenders, twins.attackers
     teams = assessment.teams
-    # a settled place keeps a little weight: a model's confident mistake is found in time
     open_d, open_a = (np.maximum(_by_class(teams[t]["open"], c, "max"), RECHECK)
                       for t, c in (("defenders", cls_d), ("attackers", cls_a)))
-    weight = np.zeros((n_d, n_a))
-    if "nash" in options.targets:
-        x, y = (_by_class(teams[t]["weight_mean"], c, "sum")
-                for t, c in (("defenders", cls_d), ("attackers", cls_a)))
-        overall = (open_d.mean() + open_a.mean()) / 2
-        weight += (y[None, :] * open_d[:, None] + x[:, None] * open_a[None, :]
-                   + x[:, None] * y[None, :] * overall)
-    if "top" in options.targets or "order" in options.targets:
+    size_d, size_a = np.bincount(cls_d), np.bincount(cls_a)
+    weight = np.zeros((len(size_d), len(size_a)))
+    if "order" in options.targets:
         weight += (open_d[:, None] * size_a[None, :] / len(cls_a)
                    + open_a[None, :] * size_d[:, None] / len(cls_d))
     if "alpharank" in options.targets:
         md, ma = (_by_class(teams[t]["mass_mean"], c, "sum")
                   for t, c in (("defenders", cls_d), ("attackers", cls_a)))
         weight += ma[None, :] * open_d[:, None] + md[:, None] * open_a[None, :]
+    return weight
+
+
+def _forced(stats: Stats, assessment: Assessment, options: LeagueOptions, twins: Twins,
+            size: int) -> np.ndarray:
+    """Matches per class pairing played before any other of a batch of ``size``: the
+    support block in full (``_support_block``, up to ``BLOCK_SHARE`` of the batch), then
+    the heavy pairings' first ``GUARD_SAMPLES`` samples (``_thin``, ``_top_cells``); where
+    they do not fit, the pairings of the equilibrium's heaviest strategies first."""
+    point = assessment.point
+    out = np.zeros(stats.n.shape, dtype=np.int64)
+    if "nash" not in options.targets and "top" not in options.targets:
+        return out
+    if "nash" in options.targets:
+        x, y = _class_mixtures(point, twins)
+        rank = np.outer(x + 1e-3, y + 1e-3)
+    else:
+        rank = np.ones(stats.n.shape)
+    wanted = []
+    if "nash" in options.targets:
+        block = _support_block(stats, assessment, options, twins)
+        wanted.append((np.where(block, stats.samples - stats.n, 0), int(BLOCK_SHARE * size)))
+    guard = np.zeros(stats.n.shape, dtype=np.int64)
+    if "nash" in options.targets:
+        guard = _thin(stats, point, twins)
+    if "top" in options.targets:
+        for team in ("defenders", "attackers"):
+            guard = np.maximum(guard, _top_cells(stats, point, twins, team, options.top))
+    wanted.append((guard, size))
+    for cells, room in wanted:
+        cells = np.where(out > 0, 0, cells)
+        room = min(room, size - int(out.sum()))
+        if cells.sum() > room:
+            order = np.argsort(-((cells > 0) * rank).ravel(), kind="stable")
+            keep = np.zeros(cells.size, dtype=bool)
+            keep[order[np.cumsum(cells.ravel()[order]) <= room]] = True
+            cells = np.where(keep.reshape(cells.shape), cells, 0)
+        out += cells
+    return out
+
+
+def schedule(stats: Stats, assessment: Assessment, options: LeagueOptions,
+             size: int, twins: Twins | None = None) -> list[tuple[int, int, int]]:
+    """The next ``size`` matches (defender, attacker, sample): first those ``_forced``
+    plays (the support block; the heavy pairings a place may not settle without), then the
+    pairings whose next matches most narrow the statistics of the open places
+    (``_statistic_weights``: each pairing's variance cut by one more match, up to
+    ``LOOKAHEAD`` more). With ``twins``, ``stats`` are their classes' (``pooled``), the
+    assessment their strategies', and the matches are of the classes' first members."""
+    if twins is None:
+        twins = Twins.none(*stats.n.shape)
+    n_d, n_a = stats.n.shape
     extra = np.arange(0, min(LOOKAHEAD, stats.samples) + 1)
-    se = stats.se_after(extra)
-    gain = se[..., :-1] - se[..., 1:]
+    se = np.nan_to_num(stats.se_after(extra), posinf=0.0)
+    var = se ** 2
     room = stats.n[..., None] + extra[None, None, 1:] <= stats.samples
-    priority = np.where(room, weight[..., None] * np.nan_to_num(gain, posinf=0.0), -1.0)
-    flat = priority.ravel()
-    take = min(size, int((flat > 0).sum()))
-    if take == 0:  # nothing measurable helps: the least measured pairings
+    priority = (_statistic_weights(assessment, options, twins, var[..., 0])[..., None]
+                * (var[..., :-1] - var[..., 1:]))
+    legacy = _legacy_weights(assessment, options, twins)
+    if legacy is not None:
+        priority += legacy[..., None] * (se[..., :-1] - se[..., 1:])
+    forced = _forced(stats, assessment, options, twins, size)
+    free = np.repeat((forced == 0).ravel(), room.shape[-1]) & room.ravel()
+    flat = np.where(free, priority.ravel(), -np.inf)
+    take = min(size - int(forced.sum()), int((flat > 0).sum()))
+    if take <= 0 and not forced.any():  # nothing measurable helps: the least measured
         take = min(size, int(room[..., 0].sum()))
         flat = np.where(room.ravel(), -np.repeat(stats.n.ravel(), room.shape[-1]), -np.inf)
-    chosen = np.argpartition(-flat, take - 1)[:take] if take else np.zeros(0, dtype=int)
+    chosen = np.argpartition(-flat, take - 1)[:take] if take > 0 else np.zeros(0, dtype=int)
     counts = np.bincount(chosen // room.shape[-1], minlength=n_d * n_a).reshape(n_d, n_a)
-    first_d, first_a = _first_members(cls_d), _first_members(cls_a)
+    counts += forced
+    first_d, first_a = _first_members(twins.defenders), _first_members(twins.attackers)
     picks: list[tuple[int, int, int]] = []
     for d, a in zip(*np.nonzero(counts), strict=True):
         picks.extend((int(first_d[d]), int(first_a[a]), s)

@@ -93,8 +93,27 @@ def _glop(objective: np.ndarray, matrix: np.ndarray, row_lb: np.ndarray, row_ub:
     solver.set_solver_specific_parameters(parameters)
     solver.solve(model)
     if solver.status() != mbh.SolveStatus.OPTIMAL:
-        raise ArithmeticError(f"GLOP returned {solver.status().name} on a matrix game")
+        return _highs(objective, matrix, row_lb, row_ub, var_lb, var_ub, solver.status().name)
     return np.asarray(solver.variable_values())
+
+
+def _highs(objective: np.ndarray, matrix: np.ndarray, row_lb: np.ndarray, row_ub: np.ndarray,
+           var_lb: np.ndarray, var_ub: np.ndarray, status: str) -> np.ndarray:
+    """``_glop``'s LP solved by SciPy's HiGHS instead, for the rare matrix GLOP's simplex
+    ends abnormally on (``status``: what GLOP returned)."""
+    from scipy.optimize import linprog
+
+    equal = row_lb == row_ub
+    upper, lower = np.isfinite(row_ub) & ~equal, np.isfinite(row_lb) & ~equal
+    result = linprog(objective, A_ub=np.vstack([matrix[upper], -matrix[lower]]),
+                     b_ub=np.concatenate([row_ub[upper], -row_lb[lower]]),
+                     A_eq=matrix[equal] if equal.any() else None,
+                     b_eq=row_ub[equal] if equal.any() else None,
+                     bounds=np.column_stack([var_lb, var_ub]), method="highs")
+    if result.status != 0:
+        raise ArithmeticError(f"GLOP returned {status} and HiGHS {result.message!r} on a "
+                              "matrix game")
+    return np.asarray(result.x)
 
 
 def _row_player(payoff: np.ndarray, value: float | None = None) -> tuple[float, np.ndarray]:
