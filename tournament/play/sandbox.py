@@ -292,9 +292,11 @@ def _python_paths() -> list[str]:
         paths.add(site.getusersitepackages())
     for module_name in ("tournament", "tournament.strategies", "tournament.arenas"):
         module = sys.modules.get(module_name)
-        if module is not None and getattr(module, "__file__", None):
-            paths.add(str(Path(module.__file__).resolve().parent))
-    paths.add(str(Path(tournament.__file__).resolve().parent))
+        where = getattr(module, "__file__", None) if module is not None else None
+        if where:
+            paths.add(str(Path(where).resolve().parent))
+    if tournament.__file__:
+        paths.add(str(Path(tournament.__file__).resolve().parent))
     for plugin in get_plugin_manager().get_plugins():
         paths.update(_code_root(plugin))
     return sorted(p for p in paths if p and os.path.exists(p))
@@ -334,8 +336,9 @@ def _plugins_by_hand() -> list[list[str | None]]:
         module = sys.modules.get(getattr(type(plugin), "__module__", "") or "")
         if isinstance(plugin, type):
             module = sys.modules.get(plugin.__module__)
-        for attr, value in vars(module).items() if module is not None else ():
+        for attr, value in list(vars(module).items()) if module is not None else []:
             if value is plugin:
+                assert module is not None  # the value was found in it
                 out.append([name, module.__name__, attr])
                 break
         else:

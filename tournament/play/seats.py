@@ -15,7 +15,7 @@ decision as JSON, the parent kills it at the time limit, and it runs under a mem
 
 from __future__ import annotations
 
-import _signal
+import _signal  # type: ignore[import-not-found]  # C-level signal calls, no stub
 import json
 import math
 import os
@@ -119,7 +119,7 @@ def _sigint(signum: int, frame: Any) -> None:
 
 def user_interrupted() -> bool:
     """Whether a real SIGINT (the user's Ctrl-C) or SIGTERM reached this process."""
-    return _state["interrupted"]
+    return bool(_state["interrupted"])
 
 
 def stopped_by() -> tuple[str, int]:
@@ -387,7 +387,7 @@ class LocalSeat(Seat):
         def begin() -> Strategy:
             strategy = self.recipe.make()
             if oracle is not None:
-                strategy.enemy_script = oracle  # type: ignore[method-assign]
+                strategy.enemy_script = oracle  # type: ignore[method-assign,assignment]
             strategy.start(arena.replica(self.team.value), self.team, rng)
             return strategy
 
