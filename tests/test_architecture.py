@@ -32,8 +32,7 @@ def test_the_types_check(tmp_path):
 
 SOURCES = sorted([*(ROOT / "tournament").rglob("*.py"), *(ROOT / "strategies").rglob("*.py")])
 
-PENDING_IMPORTS = {"tournament/play/seats.py", "tournament/play/sandbox.py",
-                   "tournament/runs/league.py"}
+PENDING_IMPORTS: set[str] = set()
 """Modules whose function-level imports do not say why yet (their owners' edits are in
 flight); take a module off once it is clean."""
 
@@ -45,7 +44,7 @@ LONG_FUNCTIONS = {
     "tournament/planning/lp_backends.py:solve_step",
     "tournament/planning/rounding.py:round_first_move",
     "tournament/planning/predictor.py:propagate",
-    # not split yet (their owners' edits are in flight)
+    # not split yet: the template's request loop, the league's assessment and report
     "tournament/play/sandbox.py:serve", "tournament/runs/league.py:assess",
     "tournament/runs/league.py:report",
 }

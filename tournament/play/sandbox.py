@@ -283,6 +283,8 @@ def _bwrap_args(binds: Iterable[str], hidden: Iterable[str] = (), chdir: str = "
 def _python_paths() -> list[str]:
     """What the template must read: the interpreter, its environments, the tool, the
     plugins' code (never the working directory or a database unless a plugin lives there)."""
+    # here, not at the top: the package's own folder, and the plugin manager (its registry
+    # imports this module)
     import tournament
     from tournament.plugins.manager import get_plugin_manager
 
@@ -321,6 +323,7 @@ def _plugins_by_hand() -> list[list[str | None]]:
     function) cannot play isolated, and its strategies fail to start there, saying so."""
     import types
 
+    # here, not at the top: the plugin manager's registry imports this module
     from tournament.plugins.manager import DEFAULT_PLUGINS, PLUGINS_ENV, get_plugin_manager
 
     pm = get_plugin_manager()
@@ -351,6 +354,7 @@ def _plugins_by_hand() -> list[list[str | None]]:
 def _register_by_hand() -> None:  # pragma: no cover - in the template
     import importlib
 
+    # here, not at the top: the plugin manager's registry imports this module
     from tournament.plugins.manager import get_plugin_manager
 
     pm = get_plugin_manager()
@@ -584,6 +588,7 @@ _templates: dict[tuple[Any, ...], Template] = {}
 def shared_template(hidden: Iterable[str] = ()) -> Template:
     """This process's template (started on first use, anew after a fork, if it died, or
     when this process's plugins changed)."""
+    # here, not at the top: the plugin manager's registry imports this module
     from tournament.plugins.manager import get_plugin_manager
 
     plugins = tuple(name for name, _ in get_plugin_manager().list_name_plugin())
@@ -621,6 +626,7 @@ def serve(fd: int) -> None:  # pragma: no cover - the template's main, in its ow
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         _libc.prctl(_PR_SET_DUMPABLE, 0, 0, 0, 0)
         _libc.prctl(_PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0)
+        # here, not at the top: the plugin manager's registry imports this module
         from tournament.plugins.manager import shared_strategy_registry
 
         _register_by_hand()
@@ -735,6 +741,7 @@ def _warm(request: dict[str, Any], registry: Any, warmed: set[str]) -> bool:
     each (spec, team, board) done. Whether it warmed anything."""
     import numpy as np
 
+    # in the template only: importing this module loads no numpy until a template needs it
     from tournament.game.arena import arena_from_fields
     from tournament.game.team import Team
     from tournament.play.strategy import observe
@@ -874,6 +881,7 @@ def _child_main(waiting: socket.socket, spaces: bool, registry: Any) -> None:
     connection, take its limits, then play (never returns)."""
     from multiprocessing.connection import Connection
 
+    # in the child only: seats imports this module at its top
     from tournament.game.team import Team
     from tournament.play.seats import Recipe, play_child
 

@@ -33,10 +33,12 @@ from typing import Any
 import numpy as np
 
 from tournament.choices import DEFAULT_MEMORY_LIMIT, ISOLATIONS, MATCH_BUDGET
+from tournament.errors import TournamentError
 from tournament.game.arena import Arena, arena_from_fields
 from tournament.game.team import Team
 from tournament.limits import MAX_HORIZON
 from tournament.play.frames import Frames
+from tournament.play.sandbox import SandboxError, expose_module, protections, shared_template
 from tournament.play.strategy import Decision, Observation, Strategy, observe
 from tournament.sealed import readonly
 from tournament.text import MAX_TEXT, clean
@@ -526,7 +528,6 @@ class ProcessSeat(Seat):
                  memory_limit: int | None = DEFAULT_MEMORY_LIMIT, *,
                  require_sandbox: bool = False, match_budget: float | None = MATCH_BUDGET
                  ) -> None:
-        from tournament.play.sandbox import protections
 
         if not hasattr(os, "fork") or not hasattr(socket, "send_fds"):
             raise OSError("process isolation needs POSIX (os.fork and file descriptor passing)")
@@ -563,7 +564,6 @@ class ProcessSeat(Seat):
         """Ask the template for the children of several seats in one exchange (a match's
         two, while its spares are ready); a seat whose child could not be had fails when
         it starts."""
-        from tournament.play.sandbox import SandboxError, expose_module, shared_template
 
         try:
             for seat, _ in seats:
@@ -581,7 +581,6 @@ class ProcessSeat(Seat):
               oracle: Callable[[int], np.ndarray | None] | None) -> None:
         """Ask the template for a child (unless one is reserved); it makes the strategy and
         starts it."""
-        from tournament.play.sandbox import SandboxError, expose_module, shared_template
 
         sock, told = self.reserved, self.secrets
         self.reserved = self.secrets = None
@@ -753,7 +752,6 @@ def _made(recipe: Recipe, matches: Sequence[tuple[Arena, int]],
     """Why the recipe's strategy cannot play (cannot be made, reads an ungranted oracle, or
     refuses one of the (arena, max_steps) it is to play as ``team``; None: as a defender,
     shown no scripted path)."""
-    from tournament.errors import TournamentError
 
     seen = (team or Team.DEFENDER).value
     try:
@@ -780,7 +778,6 @@ def probe(recipe: Recipe, isolation: str, matches: Sequence[tuple[Arena, int]] =
     it is to play as ``team`` (its arena replica as that team sees it); the fault, or None."""
     if not recipe.isolated(isolation):
         return _made(recipe, matches, team)
-    from tournament.play.sandbox import SandboxError, expose_module, shared_template
 
     if recipe.source:
         expose_module(recipe.source[0])

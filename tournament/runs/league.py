@@ -47,8 +47,22 @@ from typing import Any
 import numpy as np
 
 from tournament.choices import LEAGUE_TARGETS
-from tournament.errors import SpecError
+from tournament.errors import SpecError, TournamentError
 from tournament.runs.config import TournamentConfig
+from tournament.runs.match_table import play_fingerprint
+from tournament.runs.metagame import alpha_rank, best_responses, largest_equilibrium, nash
+from tournament.runs.runner import (
+    WORKER_ENV,
+    check_config,
+    config_identities,
+    default_match_timeout,
+    identified_task,
+    open_run,
+    resolve_arena,
+    run_dask,
+    run_pool,
+    run_serial,
+)
 from tournament.runs.store import Run, Store
 
 TARGETS = LEAGUE_TARGETS
@@ -408,7 +422,6 @@ def ranking(payoff: np.ndarray, top: int, targets: Sequence[str] = TARGETS,
     team's Nash mixture and the strategies in the support of some equilibrium (to within
     ``resolution``: ``best_responses``), each team's top ``top`` of the leaderboard (a tie
     at the ``top``-th place in whole), and (if asked) of alpha-rank."""
-    from tournament.runs.metagame import alpha_rank, best_responses, largest_equilibrium, nash
 
     out: dict[str, Any] = {}
     if "nash" in targets:
@@ -482,7 +495,6 @@ def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator,
     """Judge every strategy's place on ``options.draws`` payoff matrices drawn from what is
     measured (with ``twins``, drawn for their classes: strategies that play alike are one,
     and tie)."""
-    from tournament.runs.metagame import alpha_rank, best_responses, nash
 
     if twins is None:
         twins = Twins.none(*stats.n.shape)
@@ -936,7 +948,6 @@ class League:
                 self.config.attackers[a], sample // len(arenas))
 
     def _open(self) -> tuple[Run, Stats]:
-        from tournament.runs.runner import check_config, open_run, resolve_arena
 
         config = self.config
         check_config(config, sized=False)
@@ -957,7 +968,6 @@ class League:
         """Play batches until the ranking is settled, the budget spent or every match
         measured."""
         t0 = time.perf_counter()
-        from tournament.runs.runner import config_identities
 
         self.run_row, self.stats = self._open()
         self.identities = config_identities(self.config)
@@ -1018,14 +1028,6 @@ class League:
     def _measure(self, picks: list[tuple[int, int, int]], address: str | None) -> None:
         """Measure the chosen matches: reuse those stored under the same identity, play the
         others on the executor, each stored as it finishes."""
-        from tournament.runs.match_table import play_fingerprint
-        from tournament.runs.runner import (
-            default_match_timeout,
-            identified_task,
-            run_dask,
-            run_pool,
-            run_serial,
-        )
 
         store, run_id, config, stats = self.store, self.run_row.id, self.config, self.stats
         where = {self._key(*p): p for p in picks}
@@ -1071,11 +1073,9 @@ def _local_cluster(jobs: int) -> tuple[Any, str]:
     try:
         from dask.distributed import LocalCluster
     except ImportError:
-        from tournament.errors import TournamentError
 
         raise TournamentError("--dask needs Dask: pip install 'roboflag-tournament[dask]'"
                               ) from None
-    from tournament.runs.runner import WORKER_ENV
 
     cluster = LocalCluster(n_workers=max(1, jobs), threads_per_worker=1, processes=True,
                            dashboard_address=None, env=dict(WORKER_ENV))
