@@ -621,6 +621,31 @@ def close_templates() -> None:
 def serve(fd: int) -> None:  # pragma: no cover - the template's main, in its own process
     """The template's loop: fork a child per request, kill children on request."""
     control = socket.socket(fileno=fd)
+    served = _Served(control, *_set_up(control))
+    while True:
+        try:
+            message, fds, _, _ = socket.recv_fds(control, 1 << 22, 8)
+        except OSError:
+            break
+        if not message:
+            break
+        _reap(served.children)
+        request = json.loads(message)
+        if "kill" in request:
+            served.kill(int(request["kill"]), fds)
+        elif "ended" in request:  # how a child ended, once it has
+            served.ended(int(request["ended"]))
+        else:
+            served.hand_out(request, fds)
+            del request, message
+            served.refill()
+    served.close()
+    os._exit(0)
+
+
+def _set_up(control: socket.socket) -> tuple[str, Any]:  # pragma: no cover - in the template
+    """Fence the template, load the plugins and say it is ready (its level and capabilities);
+    (the level, the strategy registry). Any fault is told, and the template ends."""
     level = "process"
     try:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -645,42 +670,41 @@ def serve(fd: int) -> None:  # pragma: no cover - the template's main, in its ow
         with suppress(OSError):
             control.send(json.dumps({"error": f"{type(exc).__name__}: {exc}"}).encode())
         os._exit(1)
-    children: dict[int, int] = {}
-    warmed: set[str] = set()
-    spares: list[tuple[int, socket.socket, int]] = []
-    generation, count = 0, 0
-    while True:
-        try:
-            message, fds, _, _ = socket.recv_fds(control, 1 << 22, 8)
-        except OSError:
-            break
-        if not message:
-            break
-        _reap(children)
-        request = json.loads(message)
-        if "kill" in request:
-            pid = children.pop(int(request["kill"]), None)
-            if pid is not None and _ENDINGS.pop(pid, None) is None:  # else reaped: not ours
-                _kill(pid)
-            for fd_ in fds:
-                os.close(fd_)
-            continue
-        if "ended" in request:  # how a child ended, once it has
-            pid = children.pop(int(request["ended"]), None)
-            control.send(json.dumps({"ended": _ending(pid) if pid else None}).encode())
-            continue
+    return level, registry
+
+
+class _Served:  # pragma: no cover - in the template
+    """The template's state: its children by handle, the spares made ahead, what it warmed."""
+
+    def __init__(self, control: socket.socket, level: str, registry: Any) -> None:
+        self.control, self.level, self.registry = control, level, registry
+        self.children: dict[int, int] = {}
+        self.warmed: set[str] = set()
+        self.spares: list[tuple[int, socket.socket, int]] = []
+        self.generation = self.count = 0
+
+    def kill(self, handle: int, fds: list[int]) -> None:
+        """Kill the child of ``handle`` (unless it was reaped: its pid may be another's)."""
+        pid = self.children.pop(handle, None)
+        if pid is not None and _ENDINGS.pop(pid, None) is None:
+            _kill(pid)
+        for fd_ in fds:
+            os.close(fd_)
+
+    def ended(self, handle: int) -> None:
+        """Tell how the child of ``handle`` ended."""
+        pid = self.children.pop(handle, None)
+        self.control.send(json.dumps({"ended": _ending(pid) if pid else None}).encode())
+
+    def hand_out(self, request: dict[str, Any], fds: list[int]) -> None:
+        """A child for each seat of the request (one, or a ``batch``), each given its
+        public request and its match's socket; their handles, or the fault, told."""
         batch = request.get("batch", [request])
         held = list(fds)  # the matches' sockets, closed here as soon as each child has its own
         try:
             handles = []
             for one, fd_ in zip(batch, fds, strict=True):
-                if _warm(one, registry, warmed):
-                    generation += 1  # the spares lack what was just built: made anew
-                for pid, sock, _ in (s for s in spares if s[2] != generation):
-                    _kill(pid)
-                    sock.close()
-                spares = [s for s in spares if s[2] == generation]
-                pid, sock, _ = spares.pop(0) if spares else _spare(level, registry, generation)
+                pid, sock = self._child(one)
                 memory = one.get("memory_limit")
                 cgroups.limit(_CHILD_GROUPS.get(pid, []),
                               int(memory) << 20 if memory else None, MAX_PROCESSES)
@@ -688,28 +712,45 @@ def serve(fd: int) -> None:  # pragma: no cover - the template's main, in its ow
                 sock.close()
                 held.remove(fd_)
                 os.close(fd_)
-                count += 1
-                children[count] = pid
-                handles.append(count)
-            control.send(json.dumps({"children": handles} if "batch" in request
-                                    else {"child": handles[0]}).encode())
+                self.count += 1
+                self.children[self.count] = pid
+                handles.append(self.count)
+            self.control.send(json.dumps({"children": handles} if "batch" in request
+                                         else {"child": handles[0]}).encode())
         except BaseException as exc:
-            control.send(json.dumps({"error": f"{type(exc).__name__}: {exc}"}).encode())
+            self.control.send(json.dumps({"error": f"{type(exc).__name__}: {exc}"}).encode())
         finally:
             for fd_ in held:
                 with suppress(OSError):
                     os.close(fd_)
-            del request, batch, message
-        while len(spares) < SPARES and not select.select([control], [], [], 0)[0]:
+
+    def _child(self, request: dict[str, Any]) -> tuple[int, socket.socket]:
+        """A spare made after what ``request`` needs was warmed (spares made before are
+        discarded), or a new child."""
+        if _warm(request, self.registry, self.warmed):
+            self.generation += 1  # the spares lack what was just built: made anew
+        for pid, sock, _ in (s for s in self.spares if s[2] != self.generation):
+            _kill(pid)
+            sock.close()
+        self.spares = [s for s in self.spares if s[2] == self.generation]
+        pid, sock, _ = (self.spares.pop(0) if self.spares
+                        else _spare(self.level, self.registry, self.generation))
+        return pid, sock
+
+    def refill(self) -> None:
+        """Make spares while no request waits."""
+        while len(self.spares) < SPARES and not select.select([self.control], [], [], 0)[0]:
             try:
-                spares.append(_spare(level, registry, generation))
+                self.spares.append(_spare(self.level, self.registry, self.generation))
             except SandboxError:
                 break  # said with the next request, which makes its child itself
-    for pid, _sock, _ in spares:
-        _kill(pid)
-    for pid in children.values():
-        _kill(pid)
-    os._exit(0)
+
+    def close(self) -> None:
+        """Kill every spare and child."""
+        for pid, _sock, _ in self.spares:
+            _kill(pid)
+        for pid in self.children.values():
+            _kill(pid)
 
 
 _GROUPS: dict[str, str] = {}
