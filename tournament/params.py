@@ -63,13 +63,12 @@ class Configurable:
     @classmethod
     def summary(cls) -> str:
         """The first line of the class docstring."""
-        doc = inspect.getdoc(cls) or ""
-        return doc.strip().splitlines()[0].replace("``", "") if doc.strip() else ""
+        return summary_of(cls)
 
     @classmethod
     def parameters(cls) -> list[Parameter]:
         """The keyword parameters, with types, defaults and docs."""
-        return list(_read(cls)[1])
+        return parameters_of(cls)
 
     @property
     def label(self) -> str:
@@ -87,8 +86,10 @@ def parameters_of(cls: type[Configurable]) -> list[Parameter]:
 
 
 def summary_of(cls: type[Configurable]) -> str:
-    """``cls``'s description line as the tool reads it (never a plugin's ``summary``)."""
-    return Configurable.summary.__func__(cls)  # type: ignore[attr-defined]
+    """``cls``'s description line (the first of its docstring) as the tool reads it, never
+    by a ``summary`` a plugin's class overrides."""
+    doc = inspect.getdoc(cls) or ""
+    return doc.strip().splitlines()[0].replace("``", "") if doc.strip() else ""
 
 
 _READ: weakref.WeakKeyDictionary[type, tuple[Any, inspect.Signature, tuple[Parameter, ...]]] = (
