@@ -12,11 +12,11 @@ import numpy as np
 
 from tournament import Observation, Strategy, Team
 from tournament.game.moves import resolve_clashes
-from tournament.rl.encoding import destinations, encode, unit_masks
+from tournament.play.encoding import destinations, encode, unit_masks
 
 Policy = Callable[[np.ndarray, np.ndarray], Any]
 """``policy(observations, masks) -> actions``: one observation vector and action mask per
-unit (``tournament.rl.encoding``), one action per unit back."""
+unit (``tournament.play.encoding``), one action per unit back."""
 
 
 def _module(name: str) -> Any:
@@ -54,7 +54,7 @@ def load_policy(target: str, params: str = "") -> Policy:
 
 
 class PolicyStrategy(Strategy):
-    """Plays a policy over the environments' encoding (``tournament.rl.encoding``), so a policy
+    """Plays a policy over the environments' encoding (``tournament.play.encoding``), so a policy
     trained in ``RoboFlagParallelEnv`` or ``RoboFlagTeamEnv`` plays the same game here.
 
     Not from the thesis: the entry point for learned agents. The policy runs user code, so

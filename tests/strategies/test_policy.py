@@ -7,8 +7,8 @@ import pytest
 
 from tournament.errors import SpecError
 from tournament.game.team import Team
+from tournament.play.encoding import n_actions, observation_size
 from tournament.play.simple import play_match
-from tournament.rl.encoding import n_actions, observation_size
 from tournament.runs.config import TournamentConfig
 from tournament.runs.runner import run_tournament
 from tournament.runs.store import Store

@@ -42,3 +42,20 @@ def test_choices_match_the_modules_that_use_them():
     assert choices.DEFAULT_MEMORY_LIMIT == DEFAULT_MEMORY_LIMIT
     assert choices.DEFAULT_TIME_LIMIT == DEFAULT_TIME_LIMIT
     assert tuple(t.value for t in Team) == choices.TEAMS
+
+
+OPTIONAL = ("gymnasium", "pettingzoo", "matplotlib", "ortools", "dask", "distributed")
+
+
+def test_a_match_of_cheap_strategies_imports_no_optional_or_solver_package():
+    # `play small greedy drone` is the quick start's first command: it needs numpy and
+    # scipy.sparse, no learning stack, plotting, LP solver or cluster.
+    probe = ("import contextlib, io, json, sys\nfrom tournament.cli import main\n"
+             "with contextlib.redirect_stdout(io.StringIO()):\n"
+             "    code = main(['play', 'small', 'greedy', 'drone'])\n"
+             f"print(json.dumps([code, sorted({{m.split('.')[0] for m in sys.modules}}"
+             f" & set({OPTIONAL!r}))]))")
+    code, found = json.loads(subprocess.run([sys.executable, "-c", probe], capture_output=True,
+                                            text=True, check=True).stdout)
+    assert code == 0
+    assert found == []

@@ -21,15 +21,15 @@ TEAM_ENV_ID = "tournament/RoboFlagTeam-v0"
 _FACE: dict[str, str] = {
     "RoboFlagParallelEnv": "tournament.rl.env",
     "RoboFlagTeamEnv": "tournament.rl.env",
-    "ACTION_FEATURES": "tournament.rl.encoding",
-    "NEAR": "tournament.rl.encoding",
-    "action_features": "tournament.rl.encoding",
-    "action_masks": "tournament.rl.encoding",
-    "destinations": "tournament.rl.encoding",
-    "encode": "tournament.rl.encoding",
-    "moves": "tournament.rl.encoding",
-    "n_actions": "tournament.rl.encoding",
-    "observation_size": "tournament.rl.encoding",
+    "ACTION_FEATURES": "tournament.play.encoding",
+    "NEAR": "tournament.play.encoding",
+    "action_features": "tournament.play.encoding",
+    "action_masks": "tournament.play.encoding",
+    "destinations": "tournament.play.encoding",
+    "encode": "tournament.play.encoding",
+    "moves": "tournament.play.encoding",
+    "n_actions": "tournament.play.encoding",
+    "observation_size": "tournament.play.encoding",
 }
 """Public name -> the module that holds it."""
 
@@ -84,7 +84,7 @@ else:
     register_envs()
 
 if TYPE_CHECKING:
-    from tournament.rl.encoding import (
+    from tournament.play.encoding import (
         ACTION_FEATURES,
         NEAR,
         action_features,

@@ -2,7 +2,7 @@
 strategy inside it, as a Gymnasium ``Env`` of the other team (needs ``pip install -e '.[rl]'``).
 
 Agents are ``defender_0``, ``attacker_2``, ...; each observes ``{"observation": float32
-vector, "action_mask": int8 vector}`` (``tournament.rl.encoding``) and acts with a discrete
+vector, "action_mask": int8 vector}`` (``tournament.play.encoding``) and acts with a discrete
 move. One agent per unit, not per team: that is what multi-agent learners (independent or
 centralised-critic) expect, and a team policy is the product of its units'. Rewards are the
 team's, shared by its agents and zero-sum: +1 to the defenders and -1 to the attackers per
@@ -35,8 +35,8 @@ except ImportError as exc:  # the rl extra is not installed: say which one to in
 from tournament.game.arena import Arena
 from tournament.game.team import Team
 from tournament.output.render import board
+from tournament.play.encoding import checked_actions, n_actions, observation_size
 from tournament.plugins.manager import shared_arena_registry, shared_strategy_registry
-from tournament.rl.encoding import checked_actions, n_actions, observation_size
 from tournament.rl.match import SteppedMatch
 
 ENGINES = ("simple", "cornell")

@@ -20,11 +20,11 @@ from tournament.game.engine_options import engine_from_spec
 from tournament.game.moves import resolve_clashes
 from tournament.game.rules import ACTIVE, Event
 from tournament.game.team import Team
+from tournament.play.encoding import destinations, encode, unit_masks
 from tournament.play.engines import ENGINES
 from tournament.play.loop import TEAMS, Match, start_match
 from tournament.play.seats import Clock, Recipe, Seat, make_seat
 from tournament.play.strategy import Observation
-from tournament.rl.encoding import destinations, encode, unit_masks
 
 REWARD = {"interception": {Team.DEFENDER: 1.0, Team.ATTACKER: -1.0},
           "infiltration": {Team.DEFENDER: -1.0, Team.ATTACKER: 1.0}}

@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from tournament.game.team import Team
-from tournament.play.strategy import observe
-from tournament.rl.encoding import (
+from tournament.play.encoding import (
     NEAR,
     action_features,
     encode,
@@ -14,6 +13,7 @@ from tournament.rl.encoding import (
     n_actions,
     observation_size,
 )
+from tournament.play.strategy import observe
 
 
 def test_per_action_features_are_the_destinations_distances(arenas):
