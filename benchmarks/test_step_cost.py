@@ -195,3 +195,41 @@ def test_auto_rule_glop_against_flow_by_size(benchmark, registry, monkeypatch):
     benchmark.extra_info["auto_total_ms"] = round(1e3 * float(auto.sum()), 1)
     benchmark.extra_info["glop_max_ms"] = round(1e3 * float(g.max()), 2)
     benchmark.extra_info["auto_max_ms"] = round(1e3 * float(auto.max()), 2)
+
+
+def test_the_step_against_the_whole_lp_in_scipy(benchmark, registry, thesis_states):
+    """The planning step against a naive reference, interleaved on 80 real states: the LP
+    of (4.16) over the whole arena at every stage (no reduction, no bound), handed to
+    scipy's ``linprog`` (HiGHS), as someone would first write it; and GLOP on the same whole
+    LP. Under the tie rule every variant's plan is the same: counted, not assumed (goal:
+    the default step 100x faster than the reference)."""
+    thesis, states = thesis_states
+    specs = {"default": "lp-defense", "glop": "lp-defense:backend=glop",
+             "flow": "lp-defense:backend=flow",
+             "whole LP, glop": "lp-defense:backend=glop,reduction=none",
+             "reference": "lp-defense:backend=highs,reduction=none"}
+    planners = {k: planner(registry, v, thesis) for k, v in specs.items()}
+    walls: dict[str, list[float]] = {k: [] for k in planners}
+    same = dict.fromkeys(planners, 0)
+
+    def sweep() -> None:
+        keys = list(planners)
+        for i, obs in enumerate(states):  # each variant in turn right after the reference
+            plans = {}
+            for key in keys[i % len(keys):] + keys[:i % len(keys)]:
+                p = planners[key]
+                t0 = time.perf_counter()
+                plans[key] = np.asarray(p.step(obs).destinations).tolist()
+                walls[key].append(time.perf_counter() - t0)
+            for key in planners:
+                same[key] += plans[key] == plans["reference"]
+
+    benchmark.pedantic(sweep, rounds=1, iterations=1)
+    reference = float(np.median(walls["reference"]))
+    for key, values in walls.items():
+        benchmark.extra_info[f"{key}_ms"] = ms(values)
+        benchmark.extra_info[f"reference_over_{key}"] = round(reference
+                                                              / float(np.median(values)), 1)
+    benchmark.extra_info["same_plan_as_reference"] = {k: f"{v} of {len(states)}"
+                                                      for k, v in same.items()}
+    assert all(v == len(states) for v in same.values())
