@@ -54,8 +54,10 @@ def load_policy(target: str, params: str = "") -> Policy:
 
 
 class PolicyStrategy(Strategy):
-    """Plays a policy over the environments' encoding (``tournament.play.encoding``), so a policy
-    trained in ``RoboFlagParallelEnv`` or ``RoboFlagTeamEnv`` plays the same game here.
+    """Plays a learned policy over the environments' observation encoding.
+
+    A policy trained in ``RoboFlagParallelEnv`` or ``RoboFlagTeamEnv`` plays the same game
+    here (the encoding: ``tournament.play.encoding``).
 
     Not from the thesis: the entry point for learned agents. The policy runs user code, so
     under ``isolation = auto`` it plays in a process of its own, with the time limit of any

@@ -272,3 +272,15 @@ def test_json_output_is_strict_json():
     text = json_text({"mean_s": float("nan"), "rows": [1.5, float("inf"), {"x": -float("inf")}]})
     assert json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} in --json")) == {
         "mean_s": None, "rows": [1.5, None, {"x": None}]}
+
+
+def test_output_to_a_pipe_is_not_folded_at_80_columns(capsys, monkeypatch):
+    from tournament.cli import PIPED_WIDTH
+
+    monkeypatch.delenv("COLUMNS", raising=False)
+    assert main(["strategies"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert 80 < max(map(len, lines)) <= PIPED_WIDTH
+    monkeypatch.setenv("COLUMNS", "72")  # a width asked for is kept
+    assert main(["strategies"]) == 0
+    assert max(map(len, capsys.readouterr().out.splitlines())) <= 72

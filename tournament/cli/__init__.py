@@ -6,6 +6,8 @@ what its parsers need (argparse and light modules); its handlers import the rest
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 from collections.abc import Sequence
 
 from tournament import __version__
@@ -14,6 +16,9 @@ from tournament.errors import ToolError, TournamentError
 
 COMMANDS = (play, run, runs, league, reports, listing, predict, check)
 """The modules of the commands, in the order ``--help`` lists their commands."""
+PIPED_WIDTH = 120
+"""Columns of output to a file or a pipe (a terminal's own width, or ``$COLUMNS``, else):
+wide enough that tables and lines are not folded at 80 for a reader with a wider window."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -44,7 +49,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     from tournament.runs.store import store_error
 
-    console = Console()
+    console = Console(width=None if sys.stdout.isatty() or "COLUMNS" in os.environ
+                      else PIPED_WIDTH)
     errors = Console(stderr=True)
     guard: contextlib.AbstractContextManager[None] = contextlib.nullcontext()
     if getattr(args, "plays", True):  # SIGTERM stops a command that plays as Ctrl-C does

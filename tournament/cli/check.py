@@ -72,7 +72,8 @@ def cmd_check(args: argparse.Namespace, console: Console) -> int:
                       f"{p.max_step_s * 1e3:.2f} ms")
     console.print(table)
     if report.ok:
-        console.print(f"[green]no problems[/green] in {len(report.played)} matches")
+        played = len(report.played)
+        console.print(f"[green]no problems[/green] in {played} match{'' if played == 1 else 'es'}")
         return 0
     console.print(f"[bold red]{len(report.problems)} problem(s):[/bold red]")
     for problem in report.problems:

@@ -242,7 +242,8 @@ def replay_gif(arena: Arena, record: dict, out: str | Path, *, fps: float = 4.0,
             on_frame(t, steps)
         return []
 
-    animation = FuncAnimation(fig, frame, frames=steps, blit=False)
+    # an init_func of its own, or the animation draws (and counts) the first frame twice
+    animation = FuncAnimation(fig, frame, frames=steps, init_func=list, blit=False)
     path = Path(out)
     path.parent.mkdir(parents=True, exist_ok=True)
     animation.save(path, writer=PillowWriter(fps=fps))  # type: ignore[arg-type]  # floats work

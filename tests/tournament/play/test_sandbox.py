@@ -63,7 +63,9 @@ def test_the_level_of_a_run_on_this_machine(tmp_path):
 
 def test_the_match_budget_is_the_tournaments_to_set(tmp_path, capsys):
     db = tmp_path / "r.sqlite"
-    assert main(["run", "--defenders", "lp-defense", "--attackers", "scripted", "--arenas",
+    # `stay` thinks for microseconds: the defender's LP steps, not a descheduled attacker,
+    # spend the 5 ms first however loaded the machine is
+    assert main(["run", "--defenders", "lp-defense", "--attackers", "stay", "--arenas",
                  "thesis-300", "--seeds", "1", "--jobs", "1", "--match-budget", "0.005",
                  "--db", str(db), "--json"]) == 0
     import json
