@@ -342,8 +342,11 @@ def test_a_strategy_finds_nothing_of_another_seat_in_its_own_memory(hostile):
     needles = [*_forms(strategy_seed(seeds[1], Team.ATTACKER), second),
                *_forms(strategy_seed(seeds[0], Team.ATTACKER), first),
                *_forms(strategy_seed(seeds[0], Team.DEFENDER), first)[:1]]
+    # reading 16+ MiB of its memory takes seconds on a loaded machine: a step limit to match,
+    # so that what the test sees is what the scan found, not a timeout
     record = _play(f"hostile-scanner:needles={_needles(needles)!r}", "scripted:source=arena",
-                   seed=seeds[1], arena=second, isolation="process", max_steps=2)
+                   seed=seeds[1], arena=second, isolation="process", max_steps=2,
+                   time_limit=60.0)
     assert record.status == "normal", record.message
     seen = record.figures["defender"][0]
     assert seen["read_mib"] > 16  # it did read its memory
