@@ -23,10 +23,10 @@ def tournament_command() -> list[str]:
     return [str(script)] if script.exists() else [sys.executable, "-m", "tournament.cli"]
 
 
-def side_by_side(commands: dict[str, list[str]], rounds: int) -> dict[str, float]:
-    """Median wall seconds of each command, run in turn ``rounds`` times (after one warm-up
-    round), so that a change in the machine's load touches them all alike. The commands may
-    cache their bytecode, as an installed package's modules have it."""
+def side_by_side(commands: dict[str, list[str]], rounds: int) -> dict[str, list[float]]:
+    """Wall seconds of each command, run in turn ``rounds`` times (after one warm-up round),
+    so that a change in the machine's load touches them all alike. The commands may cache
+    their bytecode, as an installed package's modules have it."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     times: dict[str, list[float]] = {name: [] for name in commands}
     for i in range(rounds + 1):
@@ -36,7 +36,18 @@ def side_by_side(commands: dict[str, list[str]], rounds: int) -> dict[str, float
                            check=True, env=env | {"COLUMNS": "100"})
             if i:
                 times[name].append(time.perf_counter() - t0)
-    return {name: statistics.median(values) for name, values in times.items()}
+    return times
+
+
+def ratios(times: dict[str, list[float]], base: str) -> dict[str, dict[str, float]]:
+    """Each command's time over ``base``'s, of medians and of minimums (the minimum is what a
+    passing load cannot raise: on a shared machine the steadier of the two)."""
+    out: dict[str, dict[str, float]] = {}
+    for label, pick in (("median", statistics.median), ("minimum", min)):
+        reference = pick(times[base])
+        out[label] = {name: round(pick(values) / reference, 2) for name, values in times.items()
+                      if name != base}
+    return out
 
 
 def test_help_and_version_start_up(benchmark):
@@ -45,24 +56,26 @@ def test_help_and_version_start_up(benchmark):
     commands = {"python -c pass": [sys.executable, "-c", "pass"],
                 "--help": [*tournament, "--help"], "--version": [*tournament, "--version"]}
     commands |= {f"{name} --help": [*tournament, name, "--help"] for name in SUBCOMMANDS}
-    medians = benchmark.pedantic(side_by_side, args=(commands, 7), rounds=1, iterations=1)
-    base = medians.pop("python -c pass")
-    ratios = {name: round(value / base, 2) for name, value in medians.items()}
-    benchmark.extra_info["python_pass_ms"] = round(1e3 * base, 1)
-    benchmark.extra_info["ratio_to_python_pass"] = ratios
-    benchmark.extra_info["worst"] = max(ratios.values())
-    benchmark.extra_info["target"] = 2.0
+    times = benchmark.pedantic(side_by_side, args=(commands, 9), rounds=1, iterations=1)
+    of = ratios(times, "python -c pass")
+    info = benchmark.extra_info
+    info["python_pass_ms"] = round(1e3 * statistics.median(times["python -c pass"]), 1)
+    info["ratio_to_python_pass"] = of["median"]
+    info["worst"] = max(of["median"].values())
+    info["worst_of_minimums"] = max(of["minimum"].values())
+    info["target"] = 2.0
 
 
 def test_play_start_up(benchmark):
     """``tournament play small greedy drone`` against importing numpy and scipy.sparse."""
-    commands = {"import numpy, scipy.sparse": [sys.executable, "-c",
-                                               "import numpy, scipy.sparse"],
-                "play small greedy drone": [*tournament_command(), "play", "small", "greedy",
-                                            "drone"]}
-    medians = benchmark.pedantic(side_by_side, args=(commands, 7), rounds=1, iterations=1)
-    benchmark.extra_info["numpy_scipy_ms"] = round(1e3 * medians["import numpy, scipy.sparse"])
-    benchmark.extra_info["play_ms"] = round(1e3 * medians["play small greedy drone"])
-    benchmark.extra_info["ratio"] = round(medians["play small greedy drone"]
-                                          / medians["import numpy, scipy.sparse"], 2)
-    benchmark.extra_info["target"] = 1.5
+    base, play = "import numpy, scipy.sparse", "play small greedy drone"
+    commands = {base: [sys.executable, "-c", base],
+                play: [*tournament_command(), "play", "small", "greedy", "drone"]}
+    times = benchmark.pedantic(side_by_side, args=(commands, 9), rounds=1, iterations=1)
+    of = ratios(times, base)
+    info = benchmark.extra_info
+    info["numpy_scipy_ms"] = round(1e3 * statistics.median(times[base]))
+    info["play_ms"] = round(1e3 * statistics.median(times[play]))
+    info["ratio"] = of["median"][play]
+    info["ratio_of_minimums"] = of["minimum"][play]
+    info["target"] = 1.5
