@@ -39,17 +39,21 @@ def _planning_scalar(m: dict[str, Any], kind: str, team: str) -> float | None:
 
 class MatchTable:
     """Matches as columns, each read from the rows once when first asked for (or given whole
-    by the store); labels coded as integers in order of first appearance (which the store may
-    give already coded)."""
+    by the store, as lists or as arrays); labels coded as integers in order of first
+    appearance (which the store may give already coded)."""
 
     def __init__(self, columns: Mapping[str, Sequence[Any]], size: int,
                  rows: list[dict[str, Any]] | None = None,
-                 codes: Mapping[str, tuple[list[Any], np.ndarray]] | None = None) -> None:
+                 codes: Mapping[str, tuple[list[Any], np.ndarray]] | None = None,
+                 arrays: Mapping[str, np.ndarray] | None = None) -> None:
         self.size = size
         self.rows = rows
         self._columns: dict[str, Sequence[Any]] = dict(columns)
         self._codes: dict[str, tuple[list[Any], np.ndarray]] = dict(codes or {})
+        self._arrays: dict[str, np.ndarray] = dict(arrays or {})
+        """Numeric fields as arrays: int64, float64 with NaN for None, or object."""
         self._values: dict[str, np.ndarray] = {}
+        self._names = list(dict.fromkeys([*self._columns, *self._arrays, *self._codes]))
 
     @classmethod
     def of(cls, matches: MatchTable | Iterable[dict[str, Any]]) -> MatchTable:
@@ -63,7 +67,12 @@ class MatchTable:
         """One field of every match, in order."""
         if name not in self._columns:
             rows = self.rows or []
-            if name == "fingerprint":
+            if name in self._arrays:
+                self._columns[name] = _listed(self._arrays[name])
+            elif name in self._codes:
+                labels, codes = self._codes[name]
+                self._columns[name] = list(map(labels.__getitem__, codes.tolist()))
+            elif name == "fingerprint":
                 self._columns[name] = [play_key(m) for m in rows]
             elif name.startswith(("planning_mean_s_", "planning_max_s_")):
                 kind, team = name.removeprefix("planning_").split("_s_")
@@ -75,15 +84,19 @@ class MatchTable:
     def dicts(self) -> list[dict[str, Any]]:
         """The matches as dicts (the rows it was made of, or one dict of its columns each)."""
         if self.rows is None:
-            names = list(self._columns)
-            self.rows = [dict(zip(names, values, strict=True)) for values in
-                         zip(*(self._columns[n] for n in names), strict=True)]
+            self.rows = [dict(zip(self._names, values, strict=True)) for values in
+                         zip(*(self.column(n) for n in self._names), strict=True)]
         return self.rows
 
     def codes(self, name: str) -> tuple[list[Any], np.ndarray]:
         """A field's distinct values in order of first appearance, and each match's index
         into them."""
         if name not in self._codes:
+            array = self._arrays.get(name)
+            if array is not None and array.dtype.kind == "i":
+                distinct, codes = first_code_order(array)
+                self._codes[name] = (distinct.tolist(), codes)
+                return self._codes[name]
             index: dict[Any, int] = {}
             codes = np.fromiter((index.setdefault(v, len(index)) for v in self.column(name)),
                                 dtype=np.int64, count=self.size)
@@ -93,6 +106,10 @@ class MatchTable:
     def values(self, name: str) -> np.ndarray:
         """A numeric field as float64 (NaN where it is None)."""
         if name not in self._values:
+            array = self._arrays.get(name)
+            if array is not None and array.dtype.kind in "if":
+                self._values[name] = array.astype(np.float64)
+                return self._values[name]
             column = self.column(name)
             self._values[name] = np.array([np.nan if v is None else v for v in column],
                                           dtype=np.float64) if None in column else (
@@ -102,6 +119,36 @@ class MatchTable:
     def seeds(self) -> np.ndarray:
         """Each match's seed index."""
         return self.values("seed_index").astype(np.int64)
+
+    def subset(self, keep: np.ndarray, arrays: Mapping[str, np.ndarray]) -> MatchTable:
+        """The matches ``keep`` (indices, in order) as a table of columns, with ``arrays``
+        (over those matches) in place of the fields they name; labels stay coded, in order of
+        first appearance among the matches kept."""
+        whole = len(keep) == self.size
+        own = {name: array if whole else array[keep] for name, array in self._arrays.items()}
+        codes = {name: coded if whole else _recoded(*coded, keep)
+                 for name, coded in self._codes.items() if name not in arrays}
+        derived = own.keys() | codes.keys() | arrays.keys()
+        columns = {name: column if whole else [column[i] for i in keep.tolist()]
+                   for name, column in self._columns.items() if name not in derived}
+        return MatchTable(columns, len(keep), codes=codes, arrays={**own, **arrays})
+
+
+def _listed(array: np.ndarray) -> list[Any]:
+    """An array's values as Python objects, None where a float one is NaN (SQLite stores no
+    NaN: it was NULL)."""
+    values = array.tolist()
+    if array.dtype.kind == "f" and np.isnan(array).any():
+        return [None if v != v else v for v in values]
+    return values
+
+
+def _recoded(labels: list[Any], codes: np.ndarray, keep: np.ndarray
+             ) -> tuple[list[Any], np.ndarray]:
+    """Coded labels of the matches ``keep``, renumbered in order of first appearance among
+    them."""
+    distinct, index = first_code_order(codes[keep])
+    return [labels[i] for i in distinct.tolist()], index
 
 
 def groups(keys: Sequence[np.ndarray], rows: np.ndarray | None = None
@@ -178,11 +225,7 @@ def scored(matches: MatchTable | Iterable[dict[str, Any]]) -> MatchTable:
                   "interceptions": table.values("interceptions") + np.where(a_fault, active, 0),
                   "active": np.where(d_fault | a_fault, 0, active)}
         keep = np.flatnonzero(~(abnormal(table) & (blame == None)))  # noqa: E711
-        whole = len(keep) == table.size
-        columns = {name: column if whole else [column[int(i)] for i in keep]
-                   for name, column in table._columns.items()}
-        columns.update({k: values[k][keep].astype(np.int64).tolist() for k in _SCORES})
-        out = MatchTable(columns, len(keep))
+        out = table.subset(keep, {k: values[k][keep].astype(np.int64) for k in _SCORES})
     out.scored = True  # type: ignore[attr-defined]
     return out
 

@@ -67,6 +67,12 @@ _WEIGHT_FLOOR = 1e-7
 """Weights below this are reported as 0 (they are the solver's tolerance, not strategy)."""
 
 
+SMALL_LP = 256
+"""Entries of a constraint matrix up to which ``_glop`` sets them one by one, which spares
+loading SciPy (a tenth of a second or more) for the bootstrap's tiny LPs; above it they go
+in as one sparse matrix. Both build the same model, zeros included."""
+
+
 @cache
 def _dense_pattern(rows: int, cols: int) -> Any:
     """A CSR matrix with every entry of a rows x cols matrix stored, its values to be set:
@@ -77,6 +83,35 @@ def _dense_pattern(rows: int, cols: int) -> Any:
                           np.arange(0, rows * cols + 1, cols)), shape=(rows, cols))
 
 
+def _glop_model(objective: np.ndarray, matrix: np.ndarray, row_lb: np.ndarray,
+                row_ub: np.ndarray, var_lb: np.ndarray, var_ub: np.ndarray) -> Any:
+    """``_glop``'s LP as OR-Tools' model: every entry of ``matrix`` a coefficient, zeros too,
+    row by row (as ``fill_model_from_sparse_data`` stores a dense pattern)."""
+    from ortools.linear_solver.python import model_builder_helper as mbh
+
+    model = mbh.ModelBuilderHelper()
+    if matrix.size > SMALL_LP:
+        sparse = _dense_pattern(*matrix.shape)
+        sparse.data[:] = matrix.ravel()
+        model.fill_model_from_sparse_data(  # OR-Tools' stubs misname the array type
+            var_lb, var_ub, objective, row_lb, row_ub, sparse)  # type: ignore[arg-type]
+        return model
+    for j, (low, high, cost) in enumerate(zip(var_lb.tolist(), var_ub.tolist(),
+                                              objective.tolist(), strict=True)):
+        model.add_var()
+        model.set_var_lower_bound(j, low)
+        model.set_var_upper_bound(j, high)
+        model.set_var_objective_coefficient(j, cost)
+    for i, (low, high, row) in enumerate(zip(row_lb.tolist(), row_ub.tolist(),
+                                             matrix.tolist(), strict=True)):
+        model.add_linear_constraint()
+        model.set_constraint_lower_bound(i, low)
+        model.set_constraint_upper_bound(i, high)
+        for j, value in enumerate(row):
+            model.set_constraint_coefficient(i, j, value)  # unlike add_term, keeps a zero
+    return model
+
+
 def _glop(objective: np.ndarray, matrix: np.ndarray, row_lb: np.ndarray, row_ub: np.ndarray,
           var_lb: np.ndarray, var_ub: np.ndarray, parameters: str = GLOP_PARAMETERS
           ) -> np.ndarray:
@@ -84,11 +119,7 @@ def _glop(objective: np.ndarray, matrix: np.ndarray, row_lb: np.ndarray, row_ub:
     dense and small) and the variable bounds, with GLOP; returns z."""
     from ortools.linear_solver.python import model_builder_helper as mbh
 
-    sparse = _dense_pattern(*matrix.shape)
-    sparse.data[:] = matrix.ravel()
-    model = mbh.ModelBuilderHelper()
-    model.fill_model_from_sparse_data(  # OR-Tools' stubs misname the array type
-        var_lb, var_ub, objective, row_lb, row_ub, sparse)  # type: ignore[arg-type]
+    model = _glop_model(objective, matrix, row_lb, row_ub, var_lb, var_ub)
     solver = mbh.ModelSolverHelper("glop")
     solver.set_solver_specific_parameters(parameters)
     solver.solve(model)
@@ -320,6 +351,63 @@ def _named(names: Sequence[str], stats: list[dict[str, float]]) -> list[dict[str
     return out
 
 
+def _bootstrap(sums: np.ndarray, counts: np.ndarray, payoff: np.ndarray,
+               merged: tuple[tuple, tuple], rounds: int) -> dict[str, list]:
+    """The meta-game's figures in each of ``rounds`` resamples of the seeds (none with fewer
+    than two): value, Nash mixtures and alpha-rank masses."""
+    boot: dict[str, list] = {"value": [], "x": [], "y": [], "rd": [], "ra": []}
+    k = len(sums)
+    if k < 2:
+        return boot
+    rng, shape = np.random.default_rng(0), payoff.shape
+    per = max(1, RESAMPLE_BLOCK // k)  # rounds per block: memory stays flat in the seeds
+    resample = _resampler(sums.reshape(k, -1), counts.reshape(k, -1))
+    for first in range(0, rounds, per):
+        n = min(per, rounds - first)
+        resampled_sums, resampled_counts = resample(rng.integers(0, k, size=(n, k)))
+        resampled = zip(resampled_sums.reshape(n, *shape), resampled_counts.reshape(n, *shape),
+                        strict=True)
+        for s, c in resampled:
+            sample = np.where(c > 0, s / np.maximum(c, 1), payoff)
+            v, bx, by = _nash(sample, *merged)
+            rd, ra = alpha_rank(sample)
+            for key, item in zip(boot, (v, bx, by, rd, ra), strict=True):
+                boot[key].append(item)
+    return boot
+
+
+def _resampler(sums: np.ndarray, counts: np.ndarray) -> Any:
+    """For draws of seeds (rounds, seeds), each round's sums and counts (rounds, cells): the
+    per-seed ``sums`` and ``counts`` (seeds, cells) of the drawn seeds added up."""
+    k, cells = sums.shape
+    per_seed = np.concatenate([sums, counts], axis=1)
+    whole = per_seed.astype(np.int64)
+    if not np.array_equal(whole, per_seed):  # fractions: in floating point, by BLAS
+        def floating(draw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            n = len(draw)
+            times = np.bincount((draw + k * np.arange(n)[:, None]).ravel(),
+                                minlength=n * k).reshape(n, k).astype(np.float64)
+            return times @ sums, times @ counts
+
+        return floating
+    # Whole numbers (stored scores are) take few values, so seeds alike in all of them are
+    # one kind: a round's figures are its draws of each kind times the kind's, in integers,
+    # exact and so the same as in floating point in any order (and no BLAS thread spins).
+    order = np.lexsort(whole.T)
+    ordered = whole[order]
+    first = np.r_[True, (ordered[1:] != ordered[:-1]).any(axis=1)]
+    kinds, kind = ordered[first], np.empty(k, dtype=np.int64)
+    kind[order] = np.cumsum(first) - 1
+    g = len(kinds)
+
+    def counted(draw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        times = np.stack([np.bincount(kind[seeds], minlength=g) for seeds in draw])
+        figures = (times @ kinds).astype(np.float64)
+        return figures[:, :cells], figures[:, cells:]
+
+    return counted
+
+
 def metagame(matches: MatchTable | Iterable[dict[str, Any]], *,
              rounds: int = META_BOOTSTRAP) -> dict | None:
     """Nash equilibrium and alpha-rank of a run's defender x attacker game with bootstrap
@@ -339,23 +427,7 @@ def metagame(matches: MatchTable | Iterable[dict[str, Any]], *,
     value, x, y = _nash(payoff, rows, cols)
     mass_d, mass_a = alpha_rank(payoff)
     k = len(tensor["seeds"])
-    boot: dict[str, list] = {"value": [], "x": [], "y": [], "rd": [], "ra": []}
-    if k >= 2:
-        rng, shape = np.random.default_rng(0), payoff.shape
-        per = max(1, RESAMPLE_BLOCK // k)  # rounds per block: memory stays flat in the seeds
-        for first in range(0, rounds, per):
-            n = min(per, rounds - first)
-            draw = rng.integers(0, k, size=(n, k))
-            times = np.bincount((draw + k * np.arange(n)[:, None]).ravel(),
-                                minlength=n * k).reshape(n, k).astype(np.float64)
-            resampled = zip((times @ sums.reshape(k, -1)).reshape(n, *shape),
-                            (times @ counts.reshape(k, -1)).reshape(n, *shape), strict=True)
-            for s, c in resampled:
-                sample = np.where(c > 0, s / np.maximum(c, 1), payoff)
-                v, bx, by = _nash(sample, rows, cols)
-                rd, ra = alpha_rank(sample)
-                for key, item in zip(boot, (v, bx, by, rd, ra), strict=True):
-                    boot[key].append(item)
+    boot = _bootstrap(sums, counts, payoff, (rows, cols), rounds)
     arrays = {key: np.array(v) if v else None for key, v in boot.items()}
 
     def stats(key: str, point: np.ndarray | float) -> Any:

@@ -20,6 +20,7 @@ import sqlite3
 import stat
 import time
 from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -115,10 +116,52 @@ _SUMMARY_KEYS = ("arena", "defender", "attacker", "seed_index", "status", "at_fa
                  "infiltrations", "interceptions", "active", "planning_mean_s_defender",
                  "planning_mean_s_attacker", "planning_max_s_defender", "planning_max_s_attacker",
                  "fingerprint")
-_LABEL_COLUMNS = frozenset(i for i, k in enumerate(_SUMMARY_KEYS)
-                           if k in ("arena", "defender", "attacker", "status", "at_fault"))
+_LABELS = frozenset(("arena", "defender", "attacker", "status", "at_fault"))
+_PAIRING = ("arena", "defender", "attacker")
 SCORE_BLOCK = 10_000
 """Score rows ``Store.summary_table`` reads at a time."""
+_FLOAT_COLUMNS = frozenset(k for k in _SUMMARY_KEYS if k.startswith("planning_"))
+_SCORE_SELECT = {"status": "nullif(status, 'normal')", "planning_mean_s_defender": "plan_mean_d",
+                 "planning_mean_s_attacker": "plan_mean_a", "planning_max_s_defender": "plan_max_d",
+                 "planning_max_s_attacker": "plan_max_a"}
+"""How ``summary_table`` reads each field from the score index (a normal status, as most
+are, as NULL: no string made per match)."""
+
+
+def _number_block(values: tuple, key: str) -> Any:
+    """A block of one numeric column of score rows as an array: float64 (NaN for NULL) for
+    the planning times, else int64, or object where an integer column holds a NULL."""
+    import numpy as np  # here, not at the top: listing runs needs no numpy
+
+    if key in _FLOAT_COLUMNS:
+        return np.array(values, dtype=np.float64)
+    if None in values:
+        return np.array(values, dtype=object)
+    return np.array(values, dtype=np.int64)
+
+
+def _score_columns(rows: Iterator[tuple], keys: tuple[str, ...]
+                   ) -> tuple[dict[str, tuple[list[Any], Any]], dict[str, Any]]:
+    """Score rows (fields ``keys``) as columns, read ``SCORE_BLOCK`` rows at a time: each
+    label coded as it is read (in order of first appearance, as ``MatchTable.codes`` codes
+    them), each number in an array; so the rows are never all held beside the columns."""
+    import numpy as np  # here, not at the top: listing runs needs no numpy
+
+    blocks: list[list[Any]] = [[] for _ in keys]
+    index: dict[int, dict[Any, int]] = {k: {} for k, key in enumerate(keys) if key in _LABELS}
+    while block := list(itertools.islice(rows, SCORE_BLOCK)):
+        for k, values in enumerate(zip(*block, strict=True)):
+            if k in index:
+                seen = index[k]
+                for label in dict.fromkeys(values):
+                    seen.setdefault(label, len(seen))
+                blocks[k].append(np.fromiter(map(seen.__getitem__, values), dtype=np.int64,
+                                             count=len(values)))
+            else:
+                blocks[k].append(_number_block(values, keys[k]))
+    whole = [np.concatenate(b) if b else np.zeros(0, dtype=np.int64) for b in blocks]
+    codes = {keys[k]: (list(seen), whole[k]) for k, seen in index.items()}
+    return codes, {key: whole[k] for k, key in enumerate(keys) if k not in index}
 
 
 def _planning_scalars(outcome: dict[str, Any]) -> list[float | None]:
@@ -498,34 +541,48 @@ class Store:
             yield dict(zip(_SUMMARY_KEYS, r, strict=True))
 
     def summary_table(self, run_id: int) -> MatchTable:
-        """``summary_rows`` as a ``MatchTable``, made from its columns (no dict per match),
-        read ``SCORE_BLOCK`` rows at a time with each label coded as it is read (in order of
-        first appearance, as ``MatchTable.codes`` codes them), so that the rows are never all
-        held beside the columns."""
+        """``summary_rows`` as a ``MatchTable``, made from its columns (no dict per match)
+        as ``_score_columns`` reads them. From the score index, the pairings come from one
+        row per pairing, with how many matches it has, and the matches' numbers from a
+        second query of the same snapshot (no label read per match)."""
         # here, not at the top: listing runs needs neither numpy nor the match table
         import numpy as np
 
         from tournament.runs.match_table import MatchTable
 
-        columns: list[list[Any]] = [[] for _ in _SUMMARY_KEYS]
-        index: dict[int, dict[Any, int]] = {k: {} for k in _LABEL_COLUMNS}
-        rows = self._score_rows(run_id)
-        while block := list(itertools.islice(rows, SCORE_BLOCK)):
-            for k, (column, values) in enumerate(zip(columns, zip(*block, strict=True),
-                                                      strict=True)):
-                if k in _LABEL_COLUMNS:
-                    seen = index[k]
-                    column.extend([seen[v] if v in seen else seen.setdefault(v, len(seen))
-                                   for v in values])
-                else:
-                    column.extend(values)
-        coded = {_SUMMARY_KEYS[k]: (list(index[k]), np.array(columns[k], dtype=np.int64))
-                 for k in _LABEL_COLUMNS}
-        for k in _LABEL_COLUMNS:  # the labels too (each object once), for code that reads them
-            labels = coded[_SUMMARY_KEYS[k]][0]
-            columns[k] = [labels[c] for c in columns[k]]
-        return MatchTable(dict(zip(_SUMMARY_KEYS, columns, strict=True)), len(columns[0]),
-                          codes=coded)
+        if not self._has_scores():
+            codes, arrays = _score_columns(self._score_rows(run_id), _SUMMARY_KEYS)
+            return MatchTable({}, len(arrays["seed_index"]), codes=codes, arrays=arrays)
+        keys = tuple(k for k in _SUMMARY_KEYS if k not in _PAIRING)
+        where = "FROM matches INDEXED BY matches_scores WHERE run_id = ?"
+        with self._snapshot():
+            pairings = self.db.execute(
+                f"SELECT arena, defender, attacker, COUNT(*) {where} GROUP BY arena, "
+                "defender, attacker ORDER BY arena, defender, attacker", (run_id,)).fetchall()
+            codes, arrays = _score_columns(self.db.execute(
+                f"SELECT {', '.join(_SCORE_SELECT.get(k, k) for k in keys)} {where} ORDER BY "
+                "arena, defender, attacker, seed_index", (run_id,)), keys)
+        labels, status = codes["status"]
+        codes["status"] = (["normal" if s is None else s for s in labels], status)
+        sizes = np.array([p[3] for p in pairings], dtype=np.int64)
+        for k, key in enumerate(_PAIRING):
+            seen: dict[str, int] = {}
+            each = [seen.setdefault(p[k], len(seen)) for p in pairings]
+            codes[key] = (list(seen), np.repeat(np.array(each, dtype=np.int64), sizes))
+        return MatchTable({}, int(sizes.sum()), codes=codes, arrays=arrays)
+
+    @contextmanager
+    def _snapshot(self) -> Iterator[None]:
+        """Reads in one transaction, so that they see the same matches (one a run stores
+        meanwhile is in all or none of them)."""
+        if self.db.in_transaction:
+            yield
+            return
+        self.db.execute("BEGIN")
+        try:
+            yield
+        finally:
+            self.db.execute("COMMIT")
 
     def _score_rows(self, run_id: int) -> Iterator[tuple]:
         order = "WHERE run_id = ? ORDER BY arena, defender, attacker, seed_index"
@@ -600,10 +657,14 @@ class Store:
         """The per-step planning figures of every k-th stored match of a run (in the order
         they were stored), k the smallest that reads at most ``limit`` matches (all of them in
         a run of at most ``limit``)."""
-        ids = [r[0] for r in self.db.execute(
-            "SELECT id FROM matches WHERE run_id = ? ORDER BY id", (run_id,))]
+        # here, not at the top: listing runs needs no numpy
+        import numpy as np
+
+        # sorted with numpy, not by SQLite (which sorts them in a temporary B-tree)
+        ids = np.sort(np.fromiter((r[0] for r in self.db.execute(
+            "SELECT id FROM matches WHERE run_id = ?", (run_id,))), dtype=np.int64))
         every = max(1, -(-len(ids) // max(limit, 1)))
-        chosen = ids[::every]
+        chosen = ids[::every].tolist()
         out: list[dict[str, Any]] = []
         for start in range(0, len(chosen), 500):
             batch = chosen[start:start + 500]
