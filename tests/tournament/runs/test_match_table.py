@@ -53,3 +53,30 @@ def test_the_fingerprint_ignores_planning_times_only():
     assert play_fingerprint(a) != play_fingerprint(c)  # another score
     assert play_fingerprint(b) != play_fingerprint(d)
     assert play_key({**a, "fingerprint": 5}) == 5
+
+
+def test_scored_columns_keep_their_arrays_and_codes_in_order_of_first_appearance():
+    from tournament.runs.match_table import scored
+
+    rows = [{"arena": "a", "defender": d, "seed_index": s, "status": status, "at_fault": fault,
+             "infiltrations": 1, "interceptions": 0, "active": 2}
+            for s, (d, status, fault) in enumerate([
+                ("x", "error", None), ("y", "normal", None), ("x", "timeout", "defender"),
+                ("z", "normal", None)])]
+    by_rows = scored(rows)
+    given = MatchTable.of(rows)
+    columns = MatchTable({}, 4, codes={k: given.codes(k) for k in ("arena", "defender",
+                                                                    "status", "at_fault")},
+                         arrays={k: np.array([r[k] for r in rows]) for k in (
+                             "seed_index", "infiltrations", "interceptions", "active")})
+    by_columns = scored(columns)
+    assert by_columns.size == by_rows.size == 3  # the tool's failure left out
+    for key in ("defender", "status", "at_fault"):
+        labels, codes = by_columns.codes(key)
+        assert labels == by_rows.codes(key)[0] and codes.tolist() == by_rows.codes(key)[1].tolist()
+        assert list(by_columns.column(key)) == [r[key] for r in by_rows.rows]
+    assert by_columns.codes("defender")[0] == ["y", "x", "z"]
+    for key in ("seed_index", "infiltrations", "active"):  # the defender's fault: forfeited
+        assert by_columns.values(key).tolist() == by_rows.values(key).tolist()
+    assert by_columns.values("infiltrations").tolist() == [1.0, 3.0, 1.0]
+    assert by_columns.dicts() == [{k: r[k] for k in by_columns.dicts()[0]} for r in by_rows.rows]

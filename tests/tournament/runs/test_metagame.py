@@ -8,7 +8,9 @@ from scipy.optimize import linprog
 
 from tournament.runs.metagame import (
     _glop,
+    _glop_model,
     _highs,
+    _resampler,
     alpha_rank,
     best_responses,
     largest_equilibrium,
@@ -206,3 +208,35 @@ def test_an_lp_glop_ends_abnormally_is_solved_by_highs_alike():
     with pytest.raises(ArithmeticError, match="GLOP returned ABNORMAL and HiGHS"):
         _highs(np.zeros(1), np.array([[1.0]]), np.array([2.0]), np.array([2.0]),
                np.zeros(1), np.ones(1), "ABNORMAL")
+
+
+def test_a_small_lp_set_entry_by_entry_is_the_model_of_the_sparse_matrix(monkeypatch):
+    from ortools.linear_solver.python.model_builder_helper import to_mpmodel_proto
+
+    import tournament.runs.metagame as module
+
+    rng = np.random.default_rng(0)
+    for rows, cols in ((1, 1), (3, 2), (5, 7)):
+        matrix = rng.integers(-1, 2, size=(rows, cols)) * rng.random((rows, cols))  # zeros
+        bounds = (rng.random(cols), np.full(rows, -np.inf), rng.random(rows), np.zeros(cols),
+                  np.r_[np.ones(cols - 1), np.inf])
+        small = to_mpmodel_proto(_glop_model(bounds[0], matrix, *bounds[1:]))
+        monkeypatch.setattr(module, "SMALL_LP", 0)
+        sparse = to_mpmodel_proto(_glop_model(bounds[0], matrix, *bounds[1:]))
+        monkeypatch.undo()
+        assert small == sparse
+        assert sum(len(c.coefficient) for c in small.constraint) == rows * cols
+
+
+@pytest.mark.parametrize("whole", [True, False])
+def test_resampled_sums_are_the_draws_counted_times_each_seeds(whole):
+    rng = np.random.default_rng(1)
+    sums = rng.integers(0, 4, size=(50, 6)).astype(float)  # few kinds of seed: shared rows
+    sums[::2] = sums[0]
+    counts = rng.integers(1, 3, size=(50, 6)).astype(float)
+    if not whole:
+        sums += rng.random(sums.shape)
+    draw = rng.integers(0, 50, size=(7, 50))
+    times = np.array([np.bincount(d, minlength=50) for d in draw], dtype=float)
+    got_sums, got_counts = _resampler(sums, counts)(draw)
+    assert np.array_equal(got_sums, times @ sums) and np.array_equal(got_counts, times @ counts)

@@ -144,6 +144,69 @@ def test_the_summary_table_is_read_in_blocks_and_keeps_each_label_once(tmp_path,
         assert labels == expected_labels and codes.tolist() == expected.tolist()
 
 
+def test_the_summary_table_reads_faults_failures_and_missing_fingerprints_as_the_rows(
+        tmp_path):
+    from tournament.runs.summary import summary
+
+    config = TournamentConfig(defenders=("stay", "greedy"), attackers=("scripted", "drone"),
+                              arenas=("small",), seeds=6, name="odd")
+    with Store(tmp_path / "o.sqlite") as store:
+        run = run_tournament(store, config, executor="serial").run
+        ids = [r[0] for r in store.db.execute("SELECT id FROM matches ORDER BY id")]
+        store.db.execute("UPDATE matches SET status = 'error', at_fault = NULL WHERE id = ?",
+                         (ids[1],))  # the tool's failure: left out of the scores
+        store.db.execute("UPDATE matches SET status = 'timeout', at_fault = 'defender', "
+                         "active = 2 WHERE id = ?", (ids[4],))  # the defender's: forfeited
+        store.db.execute("UPDATE matches SET fingerprint = NULL WHERE id = ?", (ids[7],))
+        table = store.summary_table(run.id)
+        rows = list(store.summary_rows(run.id))
+    assert table.size == len(rows) == 24
+    for key in rows[0]:
+        assert list(table.column(key)) == [r[key] for r in rows]
+    from tournament.runs.match_table import MatchTable
+
+    labels, codes = table.codes("status")
+    assert sorted(labels) == ["error", "normal", "timeout"]
+    expected_labels, expected = MatchTable.of(rows).codes("status")
+    assert labels == expected_labels and codes.tolist() == expected.tolist()
+    assert summary(table) == summary(rows)
+
+
+def test_the_summary_tables_two_queries_see_the_same_matches(tmp_path):
+    """The pairings and the matches' numbers are read apart: a match another process stores
+    between the two is in neither."""
+    config = TournamentConfig(defenders=("stay",), attackers=("scripted",), arenas=("small",),
+                              seeds=3, name="live")
+
+    class Meanwhile:
+        """The reader's connection, with a match stored before its second query."""
+
+        def __init__(self, db):
+            self.db, self.queries = db, 0
+
+        def execute(self, sql, *args):
+            if sql.startswith("SELECT"):
+                self.queries += 1
+                if self.queries == 3:  # after the pairings, before the numbers
+                    store.add_match(run.id, {**row, "seed_index": 7})
+            return self.db.execute(sql, *args)
+
+        def __getattr__(self, name):
+            return getattr(self.db, name)
+
+    with Store(tmp_path / "l.sqlite") as store:
+        run = run_tournament(store, config, executor="serial").run
+        row = next(store.matches(run.id, records=True))
+        with Store(tmp_path / "l.sqlite", readonly=True) as reader:
+            reader.db = Meanwhile(reader.db)  # type: ignore[assignment]
+            during = reader.summary_table(run.id)
+            assert reader.db.queries == 3  # the score index looked for, pairings, numbers
+            after = reader.summary_table(run.id)
+    assert during.size == len(during.column("defender")) == len(during.column("seed_index"))
+    assert list(during.column("seed_index")) == [0, 1, 2]
+    assert list(after.column("seed_index")) == [0, 1, 2, 7] and after.size == 4
+
+
 def test_read_only_and_damaged_files_give_one_clear_line(tmp_path, capsys):
     path = tmp_path / "ro.sqlite"
     Store(path).close()
