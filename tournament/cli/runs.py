@@ -351,7 +351,8 @@ def _check_filters(args: argparse.Namespace, config: dict[str, Any]) -> None:
 
 def _chosen_matches(args: argparse.Namespace, matches: Iterable[dict[str, Any]]
                     ) -> Iterator[dict[str, Any]]:
-    """The matches ``matches`` filters choose, with ``MATCH_FIELDS`` only, up to ``--limit``."""
+    """The matches ``matches`` filters choose, with ``MATCH_FIELDS`` and where each was copied
+    from (``reused``) only, up to ``--limit``."""
     count = 0
     for m in matches:
         if args.strategy and args.strategy not in (m["defender"], m["attacker"]):
@@ -360,7 +361,7 @@ def _chosen_matches(args: argparse.Namespace, matches: Iterable[dict[str, Any]]
                 ("arena", args.arena), ("defender", args.defender),
                 ("attacker", args.attacker), ("status", args.status))):
             continue
-        yield {k: m[k] for k in MATCH_FIELDS}
+        yield {**{k: m[k] for k in MATCH_FIELDS}, "reused": m["reused"]}
         count += 1
         if args.limit and count >= args.limit:
             return
@@ -378,9 +379,7 @@ def cmd_matches(args: argparse.Namespace, console: Console) -> int:
     with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
         _check_filters(args, run.config)
-        sources = store.reused_sources(run.id)
-        rows = ({**m, "reused": sources.get(m["id"])}
-                for m in _chosen_matches(args, store.matches(run.id, details=False)))
+        rows = _chosen_matches(args, store.matches(run.id, details=False, reused=True))
         if args.json:  # written as read: memory stays flat, the first row comes at once
             write_json_rows(sys.stdout, {"run": run.name}, "matches", rows)
             return 0

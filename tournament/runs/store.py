@@ -510,14 +510,20 @@ class Store:
         return TournamentError(f"{self.path}: run {run_id} was deleted while it was played "
                                "(tournament delete --force); nothing more is stored")
 
-    def matches(self, run_id: int, *, records: bool = False, details: bool = True
-                ) -> Iterator[dict[str, Any]]:
+    def matches(self, run_id: int, *, records: bool = False, details: bool = True,
+                reused: bool = False) -> Iterator[dict[str, Any]]:
         """Every stored match of a run, as dicts, one at a time as SQLite reads them (with
         the full record when asked; ``details=False``: the scalar columns only, no JSON
-        parsed)."""
-        extra = (", outcome, planning" if details else "") + (", record" if records else "")
+        parsed; ``reused``: with the id of the match each was copied from, or None, as
+        ``reused_sources`` gives them, read with the match instead of before the first)."""
+        columns = ["id", *MATCH_COLUMNS, "finished"]
+        columns += ["outcome", "planning"] if details else []
+        columns += ["record"] if records else []
+        if reused:
+            has = any(r[1] == "reused" for r in self.db.execute("PRAGMA table_info(matches)"))
+            columns.append("reused" if has else "NULL")
         rows = self.db.execute(
-            f"SELECT id, {', '.join(MATCH_COLUMNS)}, finished{extra} "
+            f"SELECT {', '.join(columns)} "
             "FROM matches WHERE run_id = ? ORDER BY arena, defender, attacker, seed_index",
             (run_id,),
         )
@@ -528,7 +534,10 @@ class Store:
                 out["planning"] = json.loads(r[17])
             out["finished"] = r[15]
             if records:
-                out["record"] = json.loads(r[-1]) if r[-1] else None
+                record = r[18 if details else 16]
+                out["record"] = json.loads(record) if record else None
+            if reused:
+                out["reused"] = r[-1]
             yield out
 
     def summary_rows(self, run_id: int) -> Iterator[dict[str, Any]]:

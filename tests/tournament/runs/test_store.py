@@ -343,6 +343,27 @@ def test_a_schema_3_store_gains_match_identities_and_plays_its_old_matches_again
         assert con.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
 
 
+def test_matches_say_which_each_was_copied_from_also_in_a_store_without_the_column(tmp_path):
+    path = tmp_path / "reuse.sqlite"
+    config = TournamentConfig(defenders=("greedy",), attackers=("drone",), arenas=("small",),
+                              seeds=2, name="first")
+    with Store(path) as store:
+        run_tournament(store, config, executor="serial")
+        grown = run_tournament(store, dataclasses.replace(config, seeds=3, name="grown"),
+                               executor="serial").run
+        listed = list(store.matches(grown.id, details=False, reused=True))
+        sources = store.reused_sources(grown.id)
+        plain = list(store.matches(grown.id, details=False))
+    assert len(sources) == 2 and len(listed) == 3
+    assert {m["id"]: m["reused"] for m in listed if m["reused"] is not None} == sources
+    assert [{k: v for k, v in m.items() if k != "reused"} for m in listed] == plain
+    with sqlite3.connect(path) as con:  # as schema 3 left files
+        con.execute("DROP INDEX matches_identity")
+        con.execute("ALTER TABLE matches DROP COLUMN reused")
+    with Store(path, readonly=True) as store:
+        assert [m["reused"] for m in store.matches(grown.id, reused=True)] == [None] * 3
+
+
 def test_a_row_in_stored_form_is_stored_as_the_row_itself(tmp_path):
     import pickle
 
