@@ -12,6 +12,7 @@ The file is marked as the tool's own (``PRAGMA application_id``, schema version 
 
 from __future__ import annotations
 
+import gc
 import itertools
 import json
 import os
@@ -140,6 +141,20 @@ def _number_block(values: tuple, key: str) -> Any:
     return np.array(values, dtype=np.int64)
 
 
+@contextmanager
+def _collector_paused() -> Iterator[None]:
+    """Python's cycle collector paused (if it ran): rows of numbers and strings make no
+    cycles, and the tuples of 100,000 rows set it off some 250 times, two of them over every
+    object (a tenth to a quarter of the time of reading them)."""
+    running = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if running:
+            gc.enable()
+
+
 def _score_columns(rows: Iterator[tuple], keys: tuple[str, ...]
                    ) -> tuple[dict[str, tuple[list[Any], Any]], dict[str, Any]]:
     """Score rows (fields ``keys``) as columns, read ``SCORE_BLOCK`` rows at a time: each
@@ -149,16 +164,17 @@ def _score_columns(rows: Iterator[tuple], keys: tuple[str, ...]
 
     blocks: list[list[Any]] = [[] for _ in keys]
     index: dict[int, dict[Any, int]] = {k: {} for k, key in enumerate(keys) if key in _LABELS}
-    while block := list(itertools.islice(rows, SCORE_BLOCK)):
-        for k, values in enumerate(zip(*block, strict=True)):
-            if k in index:
-                seen = index[k]
-                for label in dict.fromkeys(values):
-                    seen.setdefault(label, len(seen))
-                blocks[k].append(np.fromiter(map(seen.__getitem__, values), dtype=np.int64,
-                                             count=len(values)))
-            else:
-                blocks[k].append(_number_block(values, keys[k]))
+    with _collector_paused():
+        while block := list(itertools.islice(rows, SCORE_BLOCK)):
+            for k, values in enumerate(zip(*block, strict=True)):
+                if k in index:
+                    seen = index[k]
+                    for label in dict.fromkeys(values):
+                        seen.setdefault(label, len(seen))
+                    blocks[k].append(np.fromiter(map(seen.__getitem__, values),
+                                                 dtype=np.int64, count=len(values)))
+                else:
+                    blocks[k].append(_number_block(values, keys[k]))
     whole = [np.concatenate(b) if b else np.zeros(0, dtype=np.int64) for b in blocks]
     codes = {keys[k]: (list(seen), whole[k]) for k, seen in index.items()}
     return codes, {key: whole[k] for k, key in enumerate(keys) if k not in index}

@@ -172,6 +172,22 @@ def test_the_summary_table_reads_faults_failures_and_missing_fingerprints_as_the
     assert summary(table) == summary(rows)
 
 
+def test_reading_the_summary_table_leaves_the_cycle_collector_as_it_found_it(tmp_path):
+    import gc
+
+    config = TournamentConfig(defenders=("stay",), attackers=("scripted",), arenas=("small",),
+                              seeds=2, name="gc")
+    with Store(tmp_path / "g.sqlite") as store:
+        run = run_tournament(store, config, executor="serial").run
+        try:
+            for running in (True, False):
+                (gc.enable if running else gc.disable)()
+                assert store.summary_table(run.id).size == 2
+                assert gc.isenabled() is running
+        finally:
+            gc.enable()
+
+
 def test_the_summary_tables_two_queries_see_the_same_matches(tmp_path):
     """The pairings and the matches' numbers are read apart: a match another process stores
     between the two is in neither."""
