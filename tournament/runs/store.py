@@ -682,14 +682,17 @@ class Store:
         """The per-step planning figures of every k-th stored match of a run (in the order
         they were stored), k the smallest that reads at most ``limit`` matches (all of them in
         a run of at most ``limit``)."""
-        # here, not at the top: listing runs needs no numpy
-        import numpy as np
-
-        # sorted with numpy, not by SQLite (which sorts them in a temporary B-tree)
-        ids = np.sort(np.fromiter((r[0] for r in self.db.execute(
-            "SELECT id FROM matches WHERE run_id = ?", (run_id,))), dtype=np.int64))
-        every = max(1, -(-len(ids) // max(limit, 1)))
-        chosen = ids[::every].tolist()
+        count, low, high = self.db.execute(
+            "SELECT COUNT(*), MIN(id), MAX(id) FROM matches WHERE run_id = ?",
+            (run_id,)).fetchone()
+        every = max(1, -(-count // max(limit, 1)))
+        if not count:
+            chosen = []
+        elif high - low + 1 == count:  # ids are unique: they are all of low..high
+            chosen = list(range(low, high + 1, every))
+        else:  # sorted here: SQLite would sort them in a temporary B-tree
+            chosen = sorted(r[0] for r in self.db.execute(
+                "SELECT id FROM matches WHERE run_id = ?", (run_id,)))[::every]
         out: list[dict[str, Any]] = []
         for start in range(0, len(chosen), 500):
             batch = chosen[start:start + 500]

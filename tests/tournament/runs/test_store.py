@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import json
 import os
 import sqlite3
 import subprocess
@@ -170,6 +171,28 @@ def test_the_summary_table_reads_faults_failures_and_missing_fingerprints_as_the
     expected_labels, expected = MatchTable.of(rows).codes("status")
     assert labels == expected_labels and codes.tolist() == expected.tolist()
     assert summary(table) == summary(rows)
+
+
+def test_the_planning_sample_is_every_kth_match_in_the_order_stored(tmp_path):
+    config = TournamentConfig(defenders=("stay",), attackers=("scripted", "drone"),
+                              arenas=("small",), seeds=4, name="a")
+    with Store(tmp_path / "p.sqlite") as store:
+        first = run_tournament(store, config, executor="serial").run
+        run_tournament(store, dataclasses.replace(config, name="b"), executor="serial")
+        samples = {"one range": [store.planning_sample(first.id, n) for n in (3, 8, 100)]}
+        for row, seed_index in zip(list(store.matches(first.id, records=True))[:4],
+                                   (10, 11, 12, 13), strict=True):
+            store.add_match(first.id, {**row, "seed_index": seed_index})
+        samples["interleaved"] = [store.planning_sample(first.id, n) for n in (3, 8, 100)]
+        ids = [r[0] for r in store.db.execute("SELECT id FROM matches WHERE run_id = ? "
+                                              "ORDER BY id", (first.id,))]
+        planning = dict(store.db.execute("SELECT id, planning FROM matches"))
+    assert len(ids) == 12 and ids[-1] - ids[0] + 1 > 12  # "b" played in between
+    for name, stored in (("one range", ids[:8]), ("interleaved", ids)):
+        for sample, every in zip(samples[name], (-(-len(stored) // 3), -(-len(stored) // 8),
+                                                 1), strict=True):
+            assert [json.dumps(m["planning"]) for m in sample] == [
+                planning[i] for i in stored[::every]]
 
 
 def test_reading_the_summary_table_leaves_the_cycle_collector_as_it_found_it(tmp_path):
