@@ -21,7 +21,7 @@ seed index stay together, as in ``tournament.runs.summary``):
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from functools import cache
 from typing import Any
 
@@ -376,7 +376,11 @@ def _bootstrap(sums: np.ndarray, counts: np.ndarray, payoff: np.ndarray,
     return boot
 
 
-def _resampler(sums: np.ndarray, counts: np.ndarray) -> Any:
+Resample = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+"""Draws of seeds (rounds, seeds) -> each round's sums and counts (rounds, cells)."""
+
+
+def _resampler(sums: np.ndarray, counts: np.ndarray) -> Resample:
     """For draws of seeds (rounds, seeds), each round's sums and counts (rounds, cells): the
     per-seed ``sums`` and ``counts`` (seeds, cells) of the drawn seeds added up."""
     k, cells = sums.shape
