@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import json
 import os
 import sqlite3
 import subprocess
@@ -144,6 +145,107 @@ def test_the_summary_table_is_read_in_blocks_and_keeps_each_label_once(tmp_path,
         assert labels == expected_labels and codes.tolist() == expected.tolist()
 
 
+def test_the_summary_table_reads_faults_failures_and_missing_fingerprints_as_the_rows(
+        tmp_path):
+    from tournament.runs.summary import summary
+
+    config = TournamentConfig(defenders=("stay", "greedy"), attackers=("scripted", "drone"),
+                              arenas=("small",), seeds=6, name="odd")
+    with Store(tmp_path / "o.sqlite") as store:
+        run = run_tournament(store, config, executor="serial").run
+        ids = [r[0] for r in store.db.execute("SELECT id FROM matches ORDER BY id")]
+        store.db.execute("UPDATE matches SET status = 'error', at_fault = NULL WHERE id = ?",
+                         (ids[1],))  # the tool's failure: left out of the scores
+        store.db.execute("UPDATE matches SET status = 'timeout', at_fault = 'defender', "
+                         "active = 2 WHERE id = ?", (ids[4],))  # the defender's: forfeited
+        store.db.execute("UPDATE matches SET fingerprint = NULL WHERE id = ?", (ids[7],))
+        table = store.summary_table(run.id)
+        rows = list(store.summary_rows(run.id))
+    assert table.size == len(rows) == 24
+    for key in rows[0]:
+        assert list(table.column(key)) == [r[key] for r in rows]
+    from tournament.runs.match_table import MatchTable
+
+    labels, codes = table.codes("status")
+    assert sorted(labels) == ["error", "normal", "timeout"]
+    expected_labels, expected = MatchTable.of(rows).codes("status")
+    assert labels == expected_labels and codes.tolist() == expected.tolist()
+    assert summary(table) == summary(rows)
+
+
+def test_the_planning_sample_is_every_kth_match_in_the_order_stored(tmp_path):
+    config = TournamentConfig(defenders=("stay",), attackers=("scripted", "drone"),
+                              arenas=("small",), seeds=4, name="a")
+    with Store(tmp_path / "p.sqlite") as store:
+        first = run_tournament(store, config, executor="serial").run
+        run_tournament(store, dataclasses.replace(config, name="b"), executor="serial")
+        samples = {"one range": [store.planning_sample(first.id, n) for n in (3, 8, 100)]}
+        for row, seed_index in zip(list(store.matches(first.id, records=True))[:4],
+                                   (10, 11, 12, 13), strict=True):
+            store.add_match(first.id, {**row, "seed_index": seed_index})
+        samples["interleaved"] = [store.planning_sample(first.id, n) for n in (3, 8, 100)]
+        ids = [r[0] for r in store.db.execute("SELECT id FROM matches WHERE run_id = ? "
+                                              "ORDER BY id", (first.id,))]
+        planning = dict(store.db.execute("SELECT id, planning FROM matches"))
+    assert len(ids) == 12 and ids[-1] - ids[0] + 1 > 12  # "b" played in between
+    for name, stored in (("one range", ids[:8]), ("interleaved", ids)):
+        for sample, every in zip(samples[name], (-(-len(stored) // 3), -(-len(stored) // 8),
+                                                 1), strict=True):
+            assert [json.dumps(m["planning"]) for m in sample] == [
+                planning[i] for i in stored[::every]]
+
+
+def test_reading_the_summary_table_leaves_the_cycle_collector_as_it_found_it(tmp_path):
+    import gc
+
+    config = TournamentConfig(defenders=("stay",), attackers=("scripted",), arenas=("small",),
+                              seeds=2, name="gc")
+    with Store(tmp_path / "g.sqlite") as store:
+        run = run_tournament(store, config, executor="serial").run
+        try:
+            for running in (True, False):
+                (gc.enable if running else gc.disable)()
+                assert store.summary_table(run.id).size == 2
+                assert gc.isenabled() is running
+        finally:
+            gc.enable()
+
+
+def test_the_summary_tables_two_queries_see_the_same_matches(tmp_path):
+    """The pairings and the matches' numbers are read apart: a match another process stores
+    between the two is in neither."""
+    config = TournamentConfig(defenders=("stay",), attackers=("scripted",), arenas=("small",),
+                              seeds=3, name="live")
+
+    class Meanwhile:
+        """The reader's connection, with a match stored before its second query."""
+
+        def __init__(self, db):
+            self.db, self.queries = db, 0
+
+        def execute(self, sql, *args):
+            if sql.startswith("SELECT"):
+                self.queries += 1
+                if self.queries == 3:  # after the pairings, before the numbers
+                    store.add_match(run.id, {**row, "seed_index": 7})
+            return self.db.execute(sql, *args)
+
+        def __getattr__(self, name):
+            return getattr(self.db, name)
+
+    with Store(tmp_path / "l.sqlite") as store:
+        run = run_tournament(store, config, executor="serial").run
+        row = next(store.matches(run.id, records=True))
+        with Store(tmp_path / "l.sqlite", readonly=True) as reader:
+            reader.db = Meanwhile(reader.db)  # type: ignore[assignment]
+            during = reader.summary_table(run.id)
+            assert reader.db.queries == 3  # the score index looked for, pairings, numbers
+            after = reader.summary_table(run.id)
+    assert during.size == len(during.column("defender")) == len(during.column("seed_index"))
+    assert list(during.column("seed_index")) == [0, 1, 2]
+    assert list(after.column("seed_index")) == [0, 1, 2, 7] and after.size == 4
+
+
 def test_read_only_and_damaged_files_give_one_clear_line(tmp_path, capsys):
     path = tmp_path / "ro.sqlite"
     Store(path).close()
@@ -278,6 +380,27 @@ def test_a_schema_3_store_gains_match_identities_and_plays_its_old_matches_again
         assert "matches_identity" in str(plan)
     with sqlite3.connect(path) as con:
         assert con.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
+
+
+def test_matches_say_which_each_was_copied_from_also_in_a_store_without_the_column(tmp_path):
+    path = tmp_path / "reuse.sqlite"
+    config = TournamentConfig(defenders=("greedy",), attackers=("drone",), arenas=("small",),
+                              seeds=2, name="first")
+    with Store(path) as store:
+        run_tournament(store, config, executor="serial")
+        grown = run_tournament(store, dataclasses.replace(config, seeds=3, name="grown"),
+                               executor="serial").run
+        listed = list(store.matches(grown.id, details=False, reused=True))
+        sources = store.reused_sources(grown.id)
+        plain = list(store.matches(grown.id, details=False))
+    assert len(sources) == 2 and len(listed) == 3
+    assert {m["id"]: m["reused"] for m in listed if m["reused"] is not None} == sources
+    assert [{k: v for k, v in m.items() if k != "reused"} for m in listed] == plain
+    with sqlite3.connect(path) as con:  # as schema 3 left files
+        con.execute("DROP INDEX matches_identity")
+        con.execute("ALTER TABLE matches DROP COLUMN reused")
+    with Store(path, readonly=True) as store:
+        assert [m["reused"] for m in store.matches(grown.id, reused=True)] == [None] * 3
 
 
 def test_a_row_in_stored_form_is_stored_as_the_row_itself(tmp_path):
