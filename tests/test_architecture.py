@@ -44,9 +44,6 @@ LONG_FUNCTIONS = {
     "tournament/planning/lp_backends.py:solve_step",
     "tournament/planning/rounding.py:round_first_move",
     "tournament/planning/predictor.py:propagate",
-    # not split yet: the league's assessment and report
-    "tournament/runs/league.py:assess",
-    "tournament/runs/league.py:report",
 }
 """The functions of more than 60 lines that may stay so (docs/architecture.md, rule 8)."""
 

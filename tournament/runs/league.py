@@ -503,88 +503,112 @@ def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator,
     mean = pooled.estimate()[0][np.ix_(cls_d, cls_a)]
     point = ranking(mean, options.top, options.targets, options.resolution)
     draws = pooled.draw(rng, options.draws)[:, cls_d][:, :, cls_a]
-    c = options.confidence
-    result = Assessment(point)
-    teams: dict[str, dict[str, Any]] = {"defenders": {}, "attackers": {}}
+    result = Assessment(point, confidence=options.confidence)
     agree = {t: np.ones(options.draws, dtype=bool) for t in options.targets}
     scores = {"defenders": draws.mean(axis=2), "attackers": -draws.mean(axis=1)}
-    for team, score in scores.items():
-        ranks = _tied_ranks(score)
-        low, high = _interval(ranks, c)
-        s_low, s_high = _interval(np.abs(score), c)
-        in_top = ranks < options.top
-        at_rank = ranks == _tied_ranks(point["scores"][team][None, :]
-                                       * (1 if team == "defenders" else -1))
-        # within the resolution of the K-th score: tied with it, in or out
-        sure_in, sure_out = _boundary(score, options.top, options.resolution)
-        band = ~sure_in & ~sure_out
-        teams[team].update(rank_low=low, rank_high=high, score_low=s_low, score_high=s_high,
-                           p_top=in_top.mean(axis=0), p_rank=at_rank.mean(axis=0),
-                           p_tied=band.mean(axis=0), p_top_in=(sure_in | band).mean(axis=0),
-                           p_top_out=(sure_out | band).mean(axis=0))
-        if "top" in agree:
-            member = _members(point["top"][team], score.shape[1])
-            agree["top"] &= ~((sure_in & ~member) | (sure_out & member)).any(axis=1)
-        if "order" in agree:
-            agree["order"] &= at_rank.all(axis=1)
+    teams = {team: _score_figures(score, point, team, options, agree)
+             for team, score in scores.items()}
     if "nash" in options.targets:
-        solved = [nash(m) for m in draws]
-        values = np.array([s[0] for s in solved])
-        supports = [best_responses(m, options.resolution, v)
-                    for m, v in zip(draws, values, strict=True)]
-        lo, hi = _interval(values, c)
-        result.value = {"mean": float(point["nash"]["value"]), "low": float(lo),
-                        "high": float(hi)}
-        for i, team in enumerate(("defenders", "attackers")):
-            weights = np.array([s[1 + i] for s in solved])
-            low, high = _interval(weights, c)
-            near = np.abs(weights - point["nash"][team]) <= options.weight_tolerance
-            support = np.array([s[i] for s in supports])
-            if MARGIN_SETTLEMENT:
-                support = _near_best(draws, point, team, options.resolution)
-            teams[team].update(weight_low=low, weight_high=high,
-                               weight_mean=weights.mean(axis=0),
-                               p_support=support.mean(axis=0), p_weight=near.mean(axis=0))
-            agree["nash"] &= (support == point["nash"]["support"][team]).all(axis=1)
-            if options.weight_tolerance:
-                agree["nash"] &= near.all(axis=1)
+        result.value = _nash_figures(draws, point, options, teams, agree)
     if "alpharank" in options.targets:
-        masses = [alpha_rank(m) for m in draws[:ALPHARANK_DRAWS]]
-        for i, team in enumerate(("defenders", "attackers")):
-            mass = np.array([m[i] for m in masses])
-            in_top = _ranks(-mass) < options.top
-            teams[team].update(mass_mean=mass.mean(axis=0), p_alpha_top=in_top.mean(axis=0))
-            agree["alpharank"][:len(masses)] &= (in_top == _members(
-                point["alpharank"][team], mass.shape[1])).all(axis=1)
-        agree["alpharank"] = agree["alpharank"][:len(masses)]
-    keys = {"nash": "p_support", "top": "p_top", "alpharank": "p_alpha_top"}
-    for figures in teams.values():
-        spread = [4 * figures[keys[t]] * (1 - figures[keys[t]]) for t in options.targets
-                  if t in keys]
-        figures["settled"] = {t: (figures[keys[t]] >= c) | (figures[keys[t]] <= 1 - c)
-                              for t in options.targets if t in keys}
-        if "top" in options.targets:  # in or tied, or out or tied, in the share of draws
-            figures["settled"]["top"] = (figures["p_top_in"] >= c) | (figures["p_top_out"] >= c)
-        if "order" in options.targets:  # a rank is settled only by holding it
-            spread.append(1 - figures["p_rank"])
-            figures["settled"]["order"] = figures["p_rank"] >= c
-        if "nash" in options.targets and options.weight_tolerance:
-            spread.append(1 - figures["p_weight"])
-            figures["settled"]["nash"] = figures["settled"]["nash"] & (figures["p_weight"] >= c)
-        if GUARD_SAMPLES:  # a place resting on heavy pairings measured too thin is open
-            team = "defenders" if figures is teams["defenders"] else "attackers"
-            for target, thin in _unguarded(pooled, point, twins, team, options).items():
-                figures["settled"][target] = figures["settled"][target] & ~thin
-        figures["open"] = np.max(spread, axis=0)
-        figures["open"] = np.where(np.all(list(figures["settled"].values()), axis=0), 0.0,
-                                   np.maximum(figures["open"], 1e-3))
+        agree["alpharank"] = _alpharank_figures(draws, point, options, teams,
+                                                agree["alpharank"])
+    for team, figures in teams.items():
+        _settle(figures, options, _unguarded(pooled, point, twins, team, options)
+                if GUARD_SAMPLES else {})
     result.teams = teams
     result.joint = {t: float(v.mean()) for t, v in agree.items()}
-    result.confidence = c
     return result
 
 
-MARGIN_SETTLEMENT = True
+def _score_figures(score: np.ndarray, point: dict[str, Any], team: str,
+                   options: LeagueOptions, agree: dict[str, np.ndarray]) -> dict[str, Any]:
+    """A team's leaderboard figures over the draws (``score``: draws x strategies, lower
+    better): rank and score intervals, its top-K and rank shares; narrows ``agree``'s
+    ``top`` and ``order`` to the draws that agree with the point estimate."""
+    c = options.confidence
+    ranks = _tied_ranks(score)
+    low, high = _interval(ranks, c)
+    s_low, s_high = _interval(np.abs(score), c)
+    at_rank = ranks == _tied_ranks(point["scores"][team][None, :]
+                                   * (1 if team == "defenders" else -1))
+    # within the resolution of the K-th score: tied with it, in or out
+    sure_in, sure_out = _boundary(score, options.top, options.resolution)
+    band = ~sure_in & ~sure_out
+    if "top" in agree:
+        member = _members(point["top"][team], score.shape[1])
+        agree["top"] &= ~((sure_in & ~member) | (sure_out & member)).any(axis=1)
+    if "order" in agree:
+        agree["order"] &= at_rank.all(axis=1)
+    return dict(rank_low=low, rank_high=high, score_low=s_low, score_high=s_high,
+                p_top=(ranks < options.top).mean(axis=0), p_rank=at_rank.mean(axis=0),
+                p_tied=band.mean(axis=0), p_top_in=(sure_in | band).mean(axis=0),
+                p_top_out=(sure_out | band).mean(axis=0))
+
+
+def _nash_figures(draws: np.ndarray, point: dict[str, Any], options: LeagueOptions,
+                  teams: dict[str, dict[str, Any]], agree: dict[str, np.ndarray]
+                  ) -> dict[str, float]:
+    """Each strategy's Nash weight over the draws (each draw's own equilibrium) and its
+    support membership (``_near_best``: against the point estimate's equilibrium), into
+    ``teams``; narrows ``agree["nash"]``. Returns the value's mean and interval."""
+    solved = [nash(m) for m in draws]
+    lo, hi = _interval(np.array([s[0] for s in solved]), options.confidence)
+    for i, team in enumerate(("defenders", "attackers")):
+        weights = np.array([s[1 + i] for s in solved])
+        low, high = _interval(weights, options.confidence)
+        near = np.abs(weights - point["nash"][team]) <= options.weight_tolerance
+        support = _near_best(draws, point, team, options.resolution)
+        teams[team].update(weight_low=low, weight_high=high, weight_mean=weights.mean(axis=0),
+                           p_support=support.mean(axis=0), p_weight=near.mean(axis=0))
+        agree["nash"] &= (support == point["nash"]["support"][team]).all(axis=1)
+        if options.weight_tolerance:
+            agree["nash"] &= near.all(axis=1)
+    return {"mean": float(point["nash"]["value"]), "low": float(lo), "high": float(hi)}
+
+
+def _alpharank_figures(draws: np.ndarray, point: dict[str, Any], options: LeagueOptions,
+                       teams: dict[str, dict[str, Any]], agree: np.ndarray) -> np.ndarray:
+    """Each strategy's alpha-rank mass and top-K share over the first ``ALPHARANK_DRAWS``
+    draws, into ``teams``; returns ``agree`` over those draws, narrowed to those that agree
+    with the point estimate."""
+    masses = [alpha_rank(m) for m in draws[:ALPHARANK_DRAWS]]
+    agree = agree[:len(masses)].copy()
+    for i, team in enumerate(("defenders", "attackers")):
+        mass = np.array([m[i] for m in masses])
+        in_top = _ranks(-mass) < options.top
+        teams[team].update(mass_mean=mass.mean(axis=0), p_alpha_top=in_top.mean(axis=0))
+        agree &= (in_top == _members(point["alpharank"][team], mass.shape[1])).all(axis=1)
+    return agree
+
+
+def _settle(figures: dict[str, Any], options: LeagueOptions, thin: dict[str, np.ndarray]
+            ) -> None:
+    """Per target, whether each strategy's place is settled (in, or out, in at least
+    ``confidence`` of the draws; for ``top``, in or tied, or out or tied; for ``order``,
+    holding its rank; not while it rests on heavy pairings measured too ``thin``), and how
+    open it is (``open``: 0 when settled for every target)."""
+    c = options.confidence
+    keys = {"nash": "p_support", "top": "p_top", "alpharank": "p_alpha_top"}
+    spread = [4 * figures[keys[t]] * (1 - figures[keys[t]]) for t in options.targets
+              if t in keys]
+    settled = {t: (figures[keys[t]] >= c) | (figures[keys[t]] <= 1 - c)
+               for t in options.targets if t in keys}
+    if "top" in options.targets:
+        settled["top"] = (figures["p_top_in"] >= c) | (figures["p_top_out"] >= c)
+    if "order" in options.targets:
+        spread.append(1 - figures["p_rank"])
+        settled["order"] = figures["p_rank"] >= c
+    if "nash" in options.targets and options.weight_tolerance:
+        spread.append(1 - figures["p_weight"])
+        settled["nash"] = settled["nash"] & (figures["p_weight"] >= c)
+    for target, lacking in thin.items():
+        settled[target] = settled[target] & ~lacking
+    figures["settled"] = settled
+    figures["open"] = np.where(np.all(list(settled.values()), axis=0), 0.0,
+                               np.maximum(np.max(spread, axis=0), 1e-3))
+
+
 SETTLED_WEIGHT = 0.02
 """The least weight a settled place keeps in the schedule (an open one's is 1): a settled
 place that still disagrees with the point estimate in some draws keeps more, in proportion."""
@@ -1102,47 +1126,49 @@ def report(league: League, result: LeagueResult) -> dict[str, Any]:
     }
     names = {"defenders": league.config.defenders, "attackers": league.config.attackers}
     matches = {"defenders": stats.n.sum(axis=1), "attackers": stats.n.sum(axis=0)}
-    twins = league.twins
     for team, labels in names.items():
-        t, point = a.teams[team], a.point
+        point = a.point
         # ties share their rank: strategies that play alike, or measured alike in full
         rank = _tied_ranks(point["scores"][team][None, :]
                            * (1 if team == "defenders" else -1))[0]
-        classes = twins.defenders if team == "defenders" else twins.attackers
-        evidence, confirmed = twins.evidence[team], twins.confirmed(team)
-        entries = []
-        for i, label in enumerate(labels):
-            alike = [labels[j] for j in np.flatnonzero(classes == classes[i]) if j != i]
-            entry: dict[str, Any] = {
-                "strategy": label, "matches": int(matches[team][i]),
-                "plays_alike": alike,
-                "alike_evidence": {"matches": int(evidence[0][i]), "samples": int(evidence[1][i]),
-                                   "confirmed": bool(confirmed[i])} if alike else None,
-                "score": {"mean": float(point["scores"][team][i]),
-                          "low": float(t["score_low"][i]), "high": float(t["score_high"][i])},
-                "rank": int(rank[i]) + 1,
-                "rank_interval": [int(t["rank_low"][i]) + 1, int(t["rank_high"][i]) + 1],
-                "top": {"in": i in point["top"][team], "p": float(t["p_top"][i])},
-                "settled": not t["open"][i],
-            }
-            if "top" in options.targets:
-                entry["top"]["settled"] = bool(t["settled"]["top"][i])
-            if "order" in options.targets:
-                entry["order"] = {"p": float(t["p_rank"][i]),
-                                  "settled": bool(t["settled"]["order"][i])}
-            if "nash" in options.targets:
-                entry["nash"] = {"weight": float(point["nash"][team][i]),
-                                 "low": float(t["weight_low"][i]),
-                                 "high": float(t["weight_high"][i]),
-                                 "in": bool(point["nash"]["support"][team][i]),
-                                 "p": float(t["p_support"][i]),
-                                 "settled": bool(t["settled"]["nash"][i])}
-            if "alpharank" in options.targets:
-                entry["alpharank"] = {"mass": float(point["alpharank"]["mass"][team][i]),
-                                      "in": i in point["alpharank"][team],
-                                      "p": float(t["p_alpha_top"][i]),
-                                      "settled": bool(t["settled"]["alpharank"][i])}
-            entries.append(entry)
+        entries = [_entry(league.twins, a, options, team, labels, i, int(matches[team][i]),
+                          int(rank[i]) + 1) for i in range(len(labels))]
         entries.sort(key=lambda e: (e["rank"], e["strategy"]))
         out[team] = entries
     return out
+
+
+def _entry(twins: Twins, a: Assessment, options: LeagueOptions, team: str,
+           labels: Sequence[str], i: int, matches: int, rank: int) -> dict[str, Any]:
+    """One strategy's line of the report: its matches, the strategies it plays alike, its
+    score, rank and place for each target, with intervals and whether each is settled."""
+    t, point = a.teams[team], a.point
+    classes = twins.defenders if team == "defenders" else twins.attackers
+    evidence, confirmed = twins.evidence[team], twins.confirmed(team)
+    alike = [labels[int(j)] for j in np.flatnonzero(classes == classes[i]) if j != i]
+    entry: dict[str, Any] = {
+        "strategy": labels[i], "matches": matches, "plays_alike": alike,
+        "alike_evidence": {"matches": int(evidence[0][i]), "samples": int(evidence[1][i]),
+                           "confirmed": bool(confirmed[i])} if alike else None,
+        "score": {"mean": float(point["scores"][team][i]),
+                  "low": float(t["score_low"][i]), "high": float(t["score_high"][i])},
+        "rank": rank,
+        "rank_interval": [int(t["rank_low"][i]) + 1, int(t["rank_high"][i]) + 1],
+        "top": {"in": i in point["top"][team], "p": float(t["p_top"][i])},
+        "settled": not t["open"][i],
+    }
+    if "top" in options.targets:
+        entry["top"]["settled"] = bool(t["settled"]["top"][i])
+    if "order" in options.targets:
+        entry["order"] = {"p": float(t["p_rank"][i]), "settled": bool(t["settled"]["order"][i])}
+    if "nash" in options.targets:
+        entry["nash"] = {"weight": float(point["nash"][team][i]),
+                         "low": float(t["weight_low"][i]), "high": float(t["weight_high"][i]),
+                         "in": bool(point["nash"]["support"][team][i]),
+                         "p": float(t["p_support"][i]), "settled": bool(t["settled"]["nash"][i])}
+    if "alpharank" in options.targets:
+        entry["alpharank"] = {"mass": float(point["alpharank"]["mass"][team][i]),
+                              "in": i in point["alpharank"][team],
+                              "p": float(t["p_alpha_top"][i]),
+                              "settled": bool(t["settled"]["alpharank"][i])}
+    return entry
