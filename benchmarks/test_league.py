@@ -35,19 +35,19 @@ the round robin's own 95 % seed-bootstrap interval of its fifth attacker's score
 0.55)."""
 
 
-def population_config(name: str) -> TournamentConfig:
+def population_config(name: str, seed: int = 0) -> TournamentConfig:
     """The benchmark's population as a configuration (its strategies sorted, as the league
-    keeps them)."""
+    keeps them), its matches' seeds drawn from tournament seed ``seed``."""
     defenders, attackers = builtin_population(40, 40)
     return TournamentConfig(defenders=tuple(sorted(defenders)),
                             attackers=tuple(sorted(attackers)), arenas=("small",),
-                            seeds=SEEDS, name=name)
+                            seeds=SEEDS, seed=seed, name=name)
 
 
-def reference(store: Store) -> np.ndarray:
+def reference(store: Store, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """The full round robin (played once, then reused): per pairing and seed index the
     infiltrations and the play fingerprint, (defenders, attackers, seeds) each."""
-    config = population_config("reference")
+    config = population_config("reference" if seed == 0 else f"reference-{seed}", seed)
     run = run_tournament(store, config, jobs=os.cpu_count() or 1).run
     index_d = {n: i for i, n in enumerate(config.defenders)}
     index_a = {n: i for i, n in enumerate(config.attackers)}
@@ -97,6 +97,39 @@ def uniform(values: np.ndarray, budget: int, rng: np.random.Generator,
     return ranking(mean, TOP, ("nash", "top"), RESOLUTION)
 
 
+def replay(store: Store, options: LeagueOptions, truth: dict[str, Any],
+           strict: dict[str, Any] | None = None, seed: int = 0
+           ) -> tuple[League, Any, list[tuple[int, dict[str, bool], dict[str, bool]]]]:
+    """The league of the population (tournament seed ``seed``) played afresh into the store
+    (each match a copy of the stored round robin's), with, after each batch, the matches it
+    has used and whether its answer is the round robin's (at the resolution, and exactly)."""
+    trace: list[tuple[int, dict[str, bool], dict[str, bool]]] = []
+
+    def on_batch(league: League) -> None:
+        mean = league.estimate()
+        trace.append((league.stats.used,
+                      correct(ranking(mean, TOP, ("nash", "top"), RESOLUTION), truth),
+                      correct(ranking(mean, TOP, ("nash", "top")), strict, 0.0)
+                      if strict is not None else {}))
+
+    name = "league" if seed == 0 else f"league-{seed}"
+    previous = store.find_run(name)
+    if previous is not None:
+        store.delete_run(previous.id)
+    league = League(store, population_config(name, seed), options, executor="serial",
+                    on_batch=on_batch)
+    return league, league.run(), trace
+
+
+def needed(trace: list[tuple[int, dict[str, bool], dict[str, bool]]], which: int = 1,
+           key: str | None = None) -> int | None:
+    """The matches used from which the answer (or its part ``key``) stays right."""
+    answers = [(used, right if which == 1 else exact) for used, right, exact in trace]
+    return next((used for i, (used, _) in enumerate(answers)
+                 if all(all(a.values()) if key is None else a[key] for _, a in answers[i:])),
+                None)
+
+
 def test_league_recovers_the_round_robin(benchmark, request):
     """Matches the league needs for the round robin's Nash support and top 5 of each team,
     as a fraction of the round robin's, beside uniform sampling at the same budget."""
@@ -108,29 +141,15 @@ def test_league_recovers_the_round_robin(benchmark, request):
         strict = ranking(values.mean(axis=2), TOP, ("nash", "top"))
         trace: list[tuple[int, dict[str, bool], dict[str, bool]]] = []
 
-        def on_batch(league: League) -> None:
-            mean = league.estimate()
-            trace.append((league.stats.used,
-                          correct(ranking(mean, TOP, ("nash", "top"), RESOLUTION), truth),
-                          correct(ranking(mean, TOP, ("nash", "top")), strict, 0.0)))
-
         def play() -> Any:
-            trace.clear()
-            previous = store.find_run("league")
-            if previous is not None:
-                store.delete_run(previous.id)
-            league = League(store, population_config("league"),
-                            LeagueOptions(batch=BATCH, top=TOP, resolution=RESOLUTION),
-                            executor="serial", on_batch=on_batch)
-            return league, league.run()
+            league, result, steps = replay(
+                store, LeagueOptions(batch=BATCH, top=TOP, resolution=RESOLUTION), truth,
+                strict)
+            trace[:] = steps
+            return league, result
 
         league, result = benchmark.pedantic(play, rounds=1, iterations=1)
     final = correct(ranking(league.estimate(), TOP, ("nash", "top"), RESOLUTION), truth)
-
-    def needed(which: int, key: str | None = None) -> int | None:
-        return next((used for i, (used, *_) in enumerate(trace)
-                     if all(all(t[which].values()) if key is None else t[which][key]
-                            for t in trace[i:])), None)
 
     at_20 = [t[1] for t in trace if t[0] <= 0.2 * full]
     twins = league.twins
@@ -139,10 +158,10 @@ def test_league_recovers_the_round_robin(benchmark, request):
     info.update(full=full, resolution=RESOLUTION, stopped=result.stopped,
                 used=result.stats.used, played=result.played, reused=result.reused,
                 used_fraction=round(result.stats.used / full, 4), answer_at_stop=final,
-                needed=needed(1), needed_fraction=_fraction(needed(1), full),
-                needed_fraction_by_part={k: _fraction(needed(1, k), full) for k in final},
-                strict_needed_fraction=_fraction(needed(2), full),
-                strict_needed_fraction_by_part={k: _fraction(needed(2, k), full)
+                needed=needed(trace), needed_fraction=_fraction(needed(trace), full),
+                needed_fraction_by_part={k: _fraction(needed(trace, 1, k), full) for k in final},
+                strict_needed_fraction=_fraction(needed(trace, 2), full),
+                strict_needed_fraction_by_part={k: _fraction(needed(trace, 2, k), full)
                                                 for k in final},
                 league_at_20_percent=at_20[-1] if at_20 else None,
                 support_defenders=int(truth["nash"]["support"]["defenders"].sum()),
@@ -153,7 +172,7 @@ def test_league_recovers_the_round_robin(benchmark, request):
                               if len(m) > 1] for team in names})
     rng = np.random.default_rng(1)
     for label, budget in (("stop", result.stats.used), ("20_percent", int(0.2 * full)),
-                          ("needed", needed(1))):
+                          ("needed", needed(trace))):
         if budget:
             for kind, prints in (("uniform", None), ("uniform_with_twins", fingerprints)):
                 hits = [correct(uniform(values, budget, rng, prints), truth)
@@ -162,6 +181,45 @@ def test_league_recovers_the_round_robin(benchmark, request):
                                               for key in hits[0]}
     info["trace"] = [(used, sum(ok.values())) for used, ok, _ in trace]
     print({k: v for k, v in info.items() if k != "trace"})
+
+
+OTHER_LEAGUE_SEEDS = (1, 2, 3)
+"""Seeds of the league's draws and probes (``LeagueOptions.seed``) replayed beside seed 0."""
+SECOND_TOURNAMENT_SEED = 1
+"""The second round robin: the same population, its matches' seeds from this tournament
+seed (other starts, scripts and draws: another game, with other ties)."""
+
+
+def test_league_on_other_seeds_and_a_second_round_robin(benchmark, request):
+    """The first benchmark's league with other seeds of its own draws and probes on the same
+    round robin, and with seeds 0 to 3 on a second round robin of the same population: per
+    league, where it stopped, from when its answer was right, and whether it was right at
+    the stop (the league must not stop wrong more often than its confidence allows)."""
+    cache = Path(request.config.cache.mkdir("league"))
+    runs = [(0, k) for k in OTHER_LEAGUE_SEEDS]
+    runs += [(SECOND_TOURNAMENT_SEED, k) for k in (0, *OTHER_LEAGUE_SEEDS)]
+    out: dict[str, Any] = {}
+
+    def play() -> None:
+        with Store(cache / "reference.sqlite") as store:
+            for tournament_seed, seed in runs:
+                values, _ = reference(store, tournament_seed)
+                truth = ranking(values.mean(axis=2), TOP, ("nash", "top"), RESOLUTION)
+                league, result, trace = replay(
+                    store, LeagueOptions(batch=BATCH, top=TOP, resolution=RESOLUTION,
+                                         seed=seed), truth, seed=tournament_seed)
+                final = correct(ranking(league.estimate(), TOP, ("nash", "top"),
+                                        RESOLUTION), truth)
+                out[f"tournament_seed={tournament_seed},league_seed={seed}"] = {
+                    "stopped": result.stopped,
+                    "used_fraction": _fraction(result.stats.used, values.size),
+                    "needed_fraction": _fraction(needed(trace), values.size),
+                    "right_at_stop": all(final.values()), "answer_at_stop": final}
+
+    benchmark.pedantic(play, rounds=1, iterations=1)
+    benchmark.extra_info.update(out)
+    for key, figures in out.items():
+        print(key, figures)
 
 
 def _fraction(used: int | None, full: int) -> float | None:
