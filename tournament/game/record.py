@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -63,8 +63,13 @@ class Outcome:
     """What the board showed when the match ended: infiltrations, interceptions, active."""
 
     def to_dict(self) -> dict[str, Any]:
-        """The outcome as a JSON-ready dict."""
-        return asdict(self)
+        """The outcome as a JSON-ready dict (as ``dataclasses.asdict`` makes it, without its
+        deep copies: the fields are numbers, and lists and dicts of numbers)."""
+        out = dict(self.__dict__)
+        for key, value in out.items():
+            if type(value) is list or type(value) is dict:
+                out[key] = value.copy()
+        return out
 
 
 @dataclass
@@ -113,7 +118,7 @@ class MatchRecord:
         a_len, a_moves = _path_figures(self.attacker_positions, self.width)
         d_len, d_moves = _path_figures(self.defender_positions, self.width)
         mean = {t: (float(np.mean(v)) if v else 0.0) for t, v in self.planning_time.items()}
-        peak = {t: (float(np.max(v)) if v else 0.0) for t, v in self.planning_time.items()}
+        peak = {t: (float(max(v)) if v else 0.0) for t, v in self.planning_time.items()}
         active = n_att - inter - infil
         scored = forfeit(self.at_fault, infil, inter, active)
         return Outcome(

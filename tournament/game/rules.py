@@ -91,13 +91,14 @@ class GameState:
     @property
     def over(self) -> bool:
         """True when no attacker is active."""
-        return not self.active.any()
+        return ACTIVE not in self.status.tolist()  # a few attackers: faster than numpy
 
     def validate(self, team: Team, destinations: Any) -> list[int]:
         """Check a team's orders; return them as a list of sector ids or raise IllegalMove."""
-        current = self.defenders if team is Team.DEFENDER else self.attackers
-        moving = (np.ones(len(current), dtype=bool) if team is Team.DEFENDER
-                  else self.status == ACTIVE)
+        if team is Team.DEFENDER:
+            current, moving = self.defenders, [True] * len(self.defenders)
+        else:
+            current, moving = self.attackers, [s == ACTIVE for s in self.status.tolist()]
         return validate_orders(self.arena, team, current, moving, destinations)
 
     def _crossing(self, a_from: int, a_to: int, d_old: list[int], d_new: list[int]
@@ -181,9 +182,9 @@ def validate_orders(arena: Arena, team: Team, current: np.ndarray, active: np.nd
         if not (whole and np.all(dest == dest.round())):
             raise IllegalMove(team, f"destinations must be sector ids: {_show(destinations)}")
     # Teams are small (units, not sectors): plain Python on lists beats numpy here.
-    out = [int(x) for x in dest.tolist()]
+    out = dest.tolist() if dest.dtype.kind in "iu" else [int(x) for x in dest.tolist()]
     here = current.tolist()
-    moving = np.asarray(active, dtype=bool).tolist()
+    moving = active if type(active) is list else np.asarray(active, dtype=bool).tolist()
     n, width, diagonal = arena.n_sectors, arena.width, arena.neighbourhood == 8
     closed = arena.defender_closed if team is Team.DEFENDER else arena.attacker_closed
     seen: dict[int, int] = {}

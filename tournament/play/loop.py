@@ -91,8 +91,8 @@ def start_match(arena: Arena, seed: int, max_steps: int | None) -> MatchStart:
     ``strategy_seed``."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, not {seed!r}")
-    starts, _, _, net_rng = (np.random.default_rng(c)
-                             for c in np.random.SeedSequence(int(seed)).spawn(4))
+    streams = np.random.SeedSequence(int(seed)).spawn(4)  # the middle two are unused
+    starts, net_rng = np.random.default_rng(streams[0]), np.random.default_rng(streams[3])
     d_rng, a_rng = (np.random.default_rng(strategy_seed(seed, t)) for t in TEAMS)
     return MatchStart(int(seed), arena.max_steps if max_steps is None else max_steps, d_rng,
                       a_rng, net_rng, arena.defenders.sample(starts),
@@ -230,6 +230,24 @@ class Players:
         self.seats[team.enemy].check()
         return answer
 
+    def play(self, match: Match, max_steps: int, times: dict[str, list[float]],
+             figures: dict[str, list[dict[str, Any]]]) -> None:
+        """Play the match's periods until it is over or has played ``max_steps``, each
+        team's planning time and figures appended to its lists."""
+        # ``step`` unrolled: the loop runs tens of thousands of times a tournament.
+        turns = [(team, self.seats[team], self.seats[team.enemy], times[team.value].append,
+                  figures[team.value].append) for team in TEAMS]
+        seen, order = self.seen, match.order
+        while match.step < max_steps and not match.over:
+            seen.update(match.observe())
+            for team, seat, enemy, timed, figured in turns:
+                dest, info, elapsed = seat.step(seen[team])
+                enemy.check()
+                timed(elapsed)
+                figured(info)
+                order(team, dest)
+            match.advance()
+
 
 def play_on(
     engine: type[Match],
@@ -263,14 +281,7 @@ def play_on(
         with players:
             players.start(arena, {Team.DEFENDER: begin.defender_rng,
                                   Team.ATTACKER: begin.attacker_rng})
-            while match.step < begin.max_steps and not match.over:
-                players.seen.update(match.observe())
-                for team in TEAMS:
-                    dest, info, elapsed = players.step(team, players.seen[team])
-                    times[team.value].append(elapsed)
-                    figures[team.value].append(info)
-                    match.order(team, dest)
-                match.advance()
+            players.play(match, begin.max_steps, times, figures)
             end = "all_inactive" if match.over else "max_steps"
     except StrategyFailed as failure:
         status = end = failure.status

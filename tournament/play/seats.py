@@ -165,6 +165,7 @@ class Clock:
         """Seconds each strategy may think over the whole match."""
         main = threading.current_thread() is threading.main_thread()
         self.armed = seconds is not None and hasattr(signal, "setitimer") and main
+        self.interval = max(seconds or 0.0, 1e-6)  # 0 would disarm the timer
         self.catch_sigint = main and signal.getsignal(signal.SIGINT) is signal.default_int_handler
         self.previous: dict[int, Any] = {}
 
@@ -181,24 +182,31 @@ class Clock:
         for signum, handler in self.previous.items():
             signal.signal(signum, handler)
 
-    @contextmanager
-    def limit(self):
-        """Run the block under the time limit (handlers re-armed: a strategy may have changed
-        them in its previous call)."""
+    def arm(self) -> None:
+        """Start a call's time limit (handlers re-armed: a strategy may have changed them in
+        its previous call); ``disarm`` ends it, however the call ended."""
         # The C-level calls: signal.signal's enum conversions cost more than a baseline step.
         if self.catch_sigint and _signal.getsignal(_SIGINT) is not _sigint:
             _signal.signal(_SIGINT, _sigint)
-        if not self.armed:
-            yield
-            return
-        if _signal.getsignal(_SIGALRM) is not _alarm:
-            _signal.signal(_SIGALRM, _alarm)
-        _signal.pthread_sigmask(_signal.SIG_UNBLOCK, (_SIGALRM,))
-        signal.setitimer(signal.ITIMER_REAL, max(self.seconds, 1e-6))  # 0 would disarm it
+        if self.armed:
+            if _signal.getsignal(_SIGALRM) is not _alarm:
+                _signal.signal(_SIGALRM, _alarm)
+            _signal.pthread_sigmask(_signal.SIG_UNBLOCK, (_SIGALRM,))
+            signal.setitimer(signal.ITIMER_REAL, self.interval)
+
+    def disarm(self) -> None:
+        """End the time limit ``arm`` started."""
+        if self.armed:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+
+    @contextmanager
+    def limit(self) -> Iterator[None]:
+        """Run the block under the time limit (``arm``, then ``disarm``)."""
+        self.arm()
         try:
             yield
         finally:
-            signal.setitimer(signal.ITIMER_REAL, 0)
+            self.disarm()
 
 
 # -- answers --------------------------------------------------------------------------------------
@@ -218,7 +226,9 @@ def jsonable(value: Any, depth: int = 0) -> Any:
                         and k.isprintable()) else clean(k, MAX_FIGURE_TEXT)
             vk = type(v)
             out[key] = v if (vk is int or vk is bool or v is None or (
-                vk is float and math.isfinite(v))) else jsonable(v, depth + 1)
+                vk is float and math.isfinite(v)) or (
+                vk is str and len(v) <= MAX_FIGURE_TEXT and v.isascii() and v.isprintable())
+            ) else jsonable(v, depth + 1)
         return out
     if kind in (list, tuple):
         return [jsonable(v, depth + 1) for v in value]
@@ -235,6 +245,20 @@ def jsonable(value: Any, depth: int = 0) -> Any:
     return clean(f"<{kind.__name__}>", MAX_FIGURE_TEXT)
 
 
+_ENCODE = json.encoder.c_make_encoder and json.encoder.c_make_encoder(
+    None, json.JSONEncoder().default, json.encoder.encode_basestring_ascii, None, ": ", ", ",
+    False, False, True)
+"""``json.dumps``'s own C encoder made once (``json.dumps`` makes one a call), without its
+check for cycles: what ``jsonable`` returns is built anew and has none."""
+
+
+def json_size(figures: Any) -> int:
+    """Characters of ``json.dumps(figures)`` for what ``jsonable`` returned."""
+    if _ENCODE is None:
+        return len(json.dumps(figures))
+    return len("".join(_ENCODE(figures, 0)))
+
+
 def read_answer(team: Team, result: Any) -> tuple[np.ndarray, dict[str, Any], int]:
     """A step's result as a plain array of destinations, JSON-ready figures and their JSON
     size. It runs the strategy's objects' code (``__array__``, ``__iter__``, ``repr``), so
@@ -247,7 +271,7 @@ def read_answer(team: Team, result: Any) -> tuple[np.ndarray, dict[str, Any], in
         figures = {"figures": figures}
     size = 0
     if figures:
-        size = len(json.dumps(figures))
+        size = json_size(figures)
         if size > MAX_FIGURES:
             raise StrategyFailed(team, "strategy_error", f"{team.value} reported figures of "
                                  f"{size} bytes for one step (at most {MAX_FIGURES})")
@@ -256,7 +280,7 @@ def read_answer(team: Team, result: Any) -> tuple[np.ndarray, dict[str, Any], in
     except Exception as exc:  # ragged, or an object numpy cannot read
         raise StrategyFailed(team, "illegal_move", f"{team.value}: orders are not a sequence "
                                                    f"of sector ids: {exc}") from None
-    if array.dtype == object or array.dtype.kind not in "biuf":
+    if array.dtype.kind not in "biuf":  # an object array's kind is "O"
         raise StrategyFailed(team, "illegal_move", f"{team.value}: destinations must be "
                                                    f"sector ids: {_show(array.tolist())}")
     return array, figures, size
@@ -350,14 +374,18 @@ class LocalSeat(Seat):
         self.strategy: Strategy | None = None
 
     def _call(self, fn: Callable[[], Any]) -> tuple[Any, float]:
-        team, limit = self.team, self.clock.seconds
+        team, clock = self.team, self.clock
+        limit = clock.seconds
         beat = _heartbeat[0]
         t0 = time.perf_counter()
         try:
             if beat is not None:
                 beat[1], beat[0] = time.monotonic(), TEAM_CODES[team]
-            with self.clock.limit():
+            clock.arm()
+            try:
                 result = fn()
+            finally:
+                clock.disarm()
         except StepTimeout:
             raise StrategyFailed(team, "timeout",
                                  f"{team.value} exceeded the time limit of {limit} s") from None
@@ -696,7 +724,7 @@ class ProcessSeat(Seat):
             raise self._fail("strategy_error", f"{self.team.value}: malformed answer")
         # Cleaned here too: what the child sent is its word, not what its side cleaned.
         figures = jsonable(data.get("f") or {})
-        size = len(json.dumps(figures)) if figures else 0
+        size = json_size(figures) if figures else 0
         if size > MAX_FIGURES:
             raise self._fail("strategy_error", f"{self.team.value} reported figures over "
                                                f"{MAX_FIGURES} bytes for one step")

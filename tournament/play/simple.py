@@ -30,6 +30,7 @@ class SimpleMatch:
         self.attacker_positions = [self.state.attackers.tolist()]
         self._prev = {Team.DEFENDER: self.state.defenders, Team.ATTACKER: self.state.attackers}
         self._orders: dict[Team, Any] = {}
+        self._all_on = np.ones(len(self.state.defenders), dtype=bool)  # observe copies it
 
     @classmethod
     def start(cls, arena: Arena, begin: MatchStart, params: Mapping[str, Any], *,
@@ -59,12 +60,12 @@ class SimpleMatch:
 
     def observe(self) -> dict[Team, Observation]:
         """What each team sees: the positions now and one step earlier."""
-        s, prev = self.state, self._prev
-        d_on = np.ones(len(s.defenders), dtype=bool)
+        s, prev, d_on = self.state, self._prev, self._all_on
+        active = s.active
         return {
-            Team.DEFENDER: observe(s.step, s.defenders, d_on, s.attackers, s.active,
+            Team.DEFENDER: observe(s.step, s.defenders, d_on, s.attackers, active,
                                    prev[Team.ATTACKER], prev[Team.DEFENDER]),
-            Team.ATTACKER: observe(s.step, s.attackers, s.active, s.defenders, d_on,
+            Team.ATTACKER: observe(s.step, s.attackers, active, s.defenders, d_on,
                                    prev[Team.DEFENDER], prev[Team.ATTACKER]),
         }
 

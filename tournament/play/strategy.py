@@ -11,7 +11,6 @@ import numpy as np
 from tournament.game.arena import Arena
 from tournament.game.team import Team
 from tournament.params import Configurable
-from tournament.sealed import readonly
 
 
 @dataclass(frozen=True)
@@ -40,10 +39,18 @@ def observe(step: int, own: np.ndarray, own_active: np.ndarray, enemy: np.ndarra
     """An observation whose arrays are read-only copies of the team's own (views of two
     sealed buffers: positions and flags)."""
     n, m = len(own), len(enemy)
-    sectors = readonly(np.concatenate([own, enemy, enemy_prev, own_prev]).astype(np.int64))
-    flags = readonly(np.concatenate([own_active, enemy_active]).astype(bool))
-    return Observation(step, sectors[:n], flags[:n], sectors[n:n + m], flags[n:],
-                       sectors[n + m:n + 2 * m], sectors[n + 2 * m:])
+    sectors = np.frombuffer(np.concatenate((own, enemy, enemy_prev, own_prev)).astype(
+        np.int64, copy=False).tobytes(), np.int64)  # ``readonly``, for flat arrays
+    flags = np.frombuffer(np.concatenate((own_active, enemy_active)).astype(
+        bool, copy=False).tobytes(), bool)
+    obs = _new(Observation)  # the frozen dataclass's __init__, at a third of its cost
+    obs.__dict__.update(step=step, own=sectors[:n], own_active=flags[:n],
+                        enemy=sectors[n:n + m], enemy_active=flags[n:],
+                        enemy_prev=sectors[n + m:n + 2 * m], own_prev=sectors[n + 2 * m:])
+    return obs
+
+
+_new = object.__new__
 
 
 class Decision(NamedTuple):

@@ -111,6 +111,11 @@ MATCH_COLUMNS = ("arena", "defender", "attacker", "seed_index", "seed", "status"
                  "wall_s")
 
 
+_INSERT_MATCH = (
+    f"INSERT OR IGNORE INTO matches (run_id, {', '.join(MATCH_COLUMNS)}, outcome, planning, "
+    f"record, finished, {', '.join(_SCORE_COLUMNS)}, identity) VALUES (?, "
+    f"{', '.join('?' * (len(MATCH_COLUMNS) + 5 + len(_SCORE_COLUMNS)))})")
+
 _SUMMARY_KEYS = ("arena", "defender", "attacker", "seed_index", "status", "at_fault", "steps",
                  "infiltrations", "interceptions", "active", "planning_mean_s_defender",
                  "planning_mean_s_attacker", "planning_max_s_defender", "planning_max_s_attacker",
@@ -436,17 +441,11 @@ class Store:
         key = [row["arena"], row["defender"], row["attacker"], row["seed_index"]]
         self.db.execute("BEGIN IMMEDIATE")
         try:
-            cursor = self.db.execute(
-                f"INSERT OR IGNORE INTO matches (run_id, {', '.join(MATCH_COLUMNS)}, outcome, "
-                f"planning, record, finished, {', '.join(_SCORE_COLUMNS)}) VALUES (?, "
-                f"{', '.join('?' * (len(MATCH_COLUMNS) + 4 + len(_SCORE_COLUMNS)))})",
-                [run_id, *values, _as_json(row["outcome"]), _as_json(row["planning"]),
-                 _as_json(row["record"]) if keep_record and row.get("record") else None,
-                 now(), row["fingerprint"], *row["planning_scalars"]],
-            )
-            if row.get("identity") and cursor.rowcount == 1:
-                self.db.execute("UPDATE matches SET identity = ? WHERE id = ?",
-                                (row["identity"], cursor.lastrowid))
+            cursor = self.db.execute(_INSERT_MATCH, [
+                run_id, *values, _as_json(row["outcome"]), _as_json(row["planning"]),
+                _as_json(row["record"]) if keep_record and row.get("record") else None,
+                now(), row["fingerprint"], *row["planning_scalars"], row.get("identity") or None,
+            ])
             self.db.execute("DELETE FROM claims WHERE run_id = ? AND arena = ? AND "
                             "defender = ? AND attacker = ? AND seed_index = ?", [run_id, *key])
             self.db.execute("COMMIT")
