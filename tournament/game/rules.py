@@ -160,8 +160,9 @@ class GameState:
         return events
 
 
-def validate_orders(arena: Arena, team: Team, current: np.ndarray, active: np.ndarray,
-                    destinations: Any, *, one_move: bool = True) -> list[int]:
+def validate_orders(arena: Arena, team: Team, current: np.ndarray,
+                    active: np.ndarray | list[bool], destinations: Any, *,
+                    one_move: bool = True) -> list[int]:
     """Check one team's orders against where its units are (as far as it knows): a
     neighbour or staying (unless ``one_move`` is off: robots that drive at bounded speed may
     be sent farther), never an obstacle, never the DZ for a defender, no two units in one

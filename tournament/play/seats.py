@@ -245,7 +245,8 @@ def jsonable(value: Any, depth: int = 0) -> Any:
     return clean(f"<{kind.__name__}>", MAX_FIGURE_TEXT)
 
 
-_ENCODE = json.encoder.c_make_encoder and json.encoder.c_make_encoder(
+_MAKE_ENCODER = getattr(json.encoder, "c_make_encoder", None)
+_ENCODE = _MAKE_ENCODER and _MAKE_ENCODER(
     None, json.JSONEncoder().default, json.encoder.encode_basestring_ascii, None, ": ", ", ",
     False, False, True)
 """``json.dumps``'s own C encoder made once (``json.dumps`` makes one a call), without its
