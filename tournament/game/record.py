@@ -38,6 +38,51 @@ def forfeit(at_fault: str | None, infiltrations: int, interceptions: int, active
     return infiltrations, interceptions, active
 
 
+class Figures(dict):
+    """One step's figures (JSON-ready, as the engine cleaned them) with their JSON text,
+    made once, when the engine measured their size: ``record_json`` writes it as it is."""
+
+    __slots__ = ("json",)
+
+    def __init__(self, figures: dict[str, Any], text: str) -> None:
+        super().__init__(figures)
+        self.json = text
+
+
+def _figures_json(figures: Any) -> str | None:
+    """``json.dumps`` of a record's figures from each step's own text; None where a step
+    has none (then the record is written as a whole)."""
+    if type(figures) is not dict:
+        return None
+    teams = []
+    for team, steps in figures.items():
+        if type(team) is not str or type(steps) is not list:
+            return None
+        texts = []
+        for step in steps:
+            if type(step) is Figures:
+                texts.append(step.json)
+            elif type(step) is dict and not step:
+                texts.append("{}")
+            else:
+                return None
+        teams.append(f"{json.dumps(team)}: [{', '.join(texts)}]")
+    return "{" + ", ".join(teams) + "}"
+
+
+def record_json(data: dict[str, Any]) -> str:
+    """``json.dumps(data)`` of a record's dict (``MatchRecord.to_dict``), its figures spliced
+    in from each step's text where the engine kept it (``Figures``)."""
+    keys = list(data)
+    figures = _figures_json(data.get("figures"))
+    if figures is None or keys[0] == "figures" or keys[-1] == "figures":
+        return json.dumps(data)
+    at = keys.index("figures")
+    before = json.dumps({k: data[k] for k in keys[:at]})
+    after = json.dumps({k: data[k] for k in keys[at + 1:]})
+    return f'{before[:-1]}, "figures": {figures}, {after[1:]}'
+
+
 @dataclass(frozen=True)
 class Outcome:
     """The outcome figures of docs/game.md, derived from a record: infiltrations,

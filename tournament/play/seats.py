@@ -35,6 +35,7 @@ import numpy as np
 from tournament.choices import DEFAULT_MEMORY_LIMIT, ISOLATIONS, MATCH_BUDGET
 from tournament.errors import TournamentError
 from tournament.game.arena import Arena, arena_from_fields
+from tournament.game.record import Figures
 from tournament.game.team import Team
 from tournament.limits import MAX_HORIZON
 from tournament.play.frames import Frames
@@ -253,11 +254,23 @@ _ENCODE = _MAKE_ENCODER and _MAKE_ENCODER(
 check for cycles: what ``jsonable`` returns is built anew and has none."""
 
 
-def json_size(figures: Any) -> int:
-    """Characters of ``json.dumps(figures)`` for what ``jsonable`` returned."""
+def json_text(figures: Any) -> str:
+    """``json.dumps(figures)`` for what ``jsonable`` returned."""
     if _ENCODE is None:
-        return len(json.dumps(figures))
-    return len("".join(_ENCODE(figures, 0)))
+        return json.dumps(figures)
+    return "".join(_ENCODE(figures, 0))
+
+
+def sized(team: Team, figures: dict[str, Any]) -> tuple[dict[str, Any], int]:
+    """A step's cleaned figures with their JSON text kept (``Figures``), and its size; a
+    size over ``MAX_FIGURES`` is the strategy's fault."""
+    if not figures:
+        return figures, 0
+    text = json_text(figures)
+    if len(text) > MAX_FIGURES:
+        raise StrategyFailed(team, "strategy_error", f"{team.value} reported figures of "
+                             f"{len(text)} bytes for one step (at most {MAX_FIGURES})")
+    return Figures(figures, text), len(text)
 
 
 def read_answer(team: Team, result: Any) -> tuple[np.ndarray, dict[str, Any], int]:
@@ -270,12 +283,7 @@ def read_answer(team: Team, result: Any) -> tuple[np.ndarray, dict[str, Any], in
         dest, figures = result, {}
     if not isinstance(figures, dict):
         figures = {"figures": figures}
-    size = 0
-    if figures:
-        size = json_size(figures)
-        if size > MAX_FIGURES:
-            raise StrategyFailed(team, "strategy_error", f"{team.value} reported figures of "
-                                 f"{size} bytes for one step (at most {MAX_FIGURES})")
+    figures, size = sized(team, figures)
     try:
         array = np.array(dest)
     except Exception as exc:  # ragged, or an object numpy cannot read
@@ -724,11 +732,11 @@ class ProcessSeat(Seat):
         if not isinstance(data, dict) or not isinstance(data.get("f", {}), dict):
             raise self._fail("strategy_error", f"{self.team.value}: malformed answer")
         # Cleaned here too: what the child sent is its word, not what its side cleaned.
-        figures = jsonable(data.get("f") or {})
-        size = json_size(figures) if figures else 0
-        if size > MAX_FIGURES:
+        try:
+            figures, size = sized(self.team, jsonable(data.get("f") or {}))
+        except StrategyFailed:
             raise self._fail("strategy_error", f"{self.team.value} reported figures over "
-                                               f"{MAX_FIGURES} bytes for one step")
+                                               f"{MAX_FIGURES} bytes for one step") from None
         try:
             dest = np.array(data.get("d"))
         except ValueError as exc:

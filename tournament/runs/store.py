@@ -142,13 +142,15 @@ def stored_form(row: dict[str, Any]) -> dict[str, Any]:
     text, with the play fingerprint and the planning scalars. A worker makes it, so that the
     process holding the store only inserts it, and the pipe or network carries a few strings
     rather than nested lists."""
-    from tournament.runs.match_table import play_fingerprint  # numpy: not at start-up
+    # numpy: not at start-up
+    from tournament.game.record import record_json
+    from tournament.runs.match_table import play_fingerprint
 
     return row | {"fingerprint": play_fingerprint(row),
                   "planning_scalars": _planning_scalars(row["outcome"]),
                   "outcome": StoredJSON(json.dumps(row["outcome"])),
                   "planning": StoredJSON(json.dumps(row["planning"])),
-                  "record": StoredJSON(json.dumps(row["record"])) if row.get("record") else None}
+                  "record": StoredJSON(record_json(row["record"])) if row.get("record") else None}
 
 
 def _as_json(value: Any) -> str:

@@ -1,0 +1,40 @@
+"""A match record's JSON: the figures' texts the engine kept are spliced in, and the text is
+``json.dumps``'s to the character."""
+
+from __future__ import annotations
+
+import json
+import pickle
+
+from tournament.game.record import Figures, record_json
+from tournament.play.engines import play_match
+
+
+def _kept(figures: dict) -> Figures:
+    return Figures(figures, json.dumps(figures))
+
+
+def test_spliced_figures_read_as_json_dumps_writes_them():
+    data = {"format": 1, "arena": "x\u00e9", "steps": 2,
+            "figures": {"defender": [_kept({"solve_s": 0.1 + 0.2, "status": "ok"}), {}],
+                        "attacker": []},
+            "engine": "simple", "outcome": {"raw": {"active_attackers": 1}}}
+    assert record_json(data) == json.dumps(data)
+    assert '"figures": {"defender": [{"solve_s": 0.30000000000000004' in record_json(data)
+
+
+def test_a_record_whose_figures_have_no_text_is_written_whole():
+    for figures in ({"defender": [{"a": 1}]}, {"defender": ({"a": 1},)}, {}, None, []):
+        data = {"format": 1, "figures": figures, "engine": "simple"}
+        assert record_json(data) == json.dumps(data)
+    assert record_json({"figures": {}}) == json.dumps({"figures": {}})
+
+
+def test_a_played_match_keeps_each_steps_text_and_writes_the_same_record():
+    record = play_match("thesis-300", "lp-defense", "lp-attack", 3, max_steps=6)
+    data = record.to_dict()
+    steps = data["figures"]["defender"]
+    assert steps and all(type(s) is Figures and s.json == json.dumps(s) for s in steps)
+    assert record_json(data) == json.dumps(data) == record.to_json()
+    again = pickle.loads(pickle.dumps(data))
+    assert again == data and record_json(again) == json.dumps(data)
