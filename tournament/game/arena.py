@@ -247,6 +247,31 @@ class Arena:
         """Sectors no defender may enter: the obstacles and the DZ."""
         return frozenset(self.obstacles) | self.dz_set
 
+    @cached_property
+    def defender_moves(self) -> dict[int, frozenset[int]]:
+        """``one_move_targets`` for defenders, filled as sectors are asked for."""
+        return {}
+
+    @cached_property
+    def attacker_moves(self) -> dict[int, frozenset[int]]:
+        """``one_move_targets`` for attackers, filled as sectors are asked for."""
+        return {}
+
+    def one_move_targets(self, sector: int, defender: bool) -> frozenset[int]:
+        """Where a unit in ``sector`` may end one move: staying or a neighbour on the grid
+        (in the arena's neighbourhood, obstacles ignored), never a sector closed to its team
+        (``defender_closed``, ``attacker_closed``)."""
+        known = self.defender_moves if defender else self.attacker_moves
+        targets = known.get(sector)
+        if targets is None:
+            closed = self.defender_closed if defender else self.attacker_closed
+            row, col = divmod(sector, self.width)
+            targets = known[sector] = frozenset(
+                s for dr, dc in ((0, 0), *_OFFSETS.get(self.neighbourhood, _OFFSETS[4]))
+                if 0 <= row + dr < self.height and 0 <= col + dc < self.width
+                and (s := (row + dr) * self.width + col + dc) not in closed)
+        return targets
+
     # -- neighbour structure --------------------------------------------------------------
 
     @derived

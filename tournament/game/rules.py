@@ -187,15 +187,25 @@ def validate_orders(arena: Arena, team: Team, current: np.ndarray,
     here = current.tolist()
     moving = active if type(active) is list else np.asarray(active, dtype=bool).tolist()
     n, width, diagonal = arena.n_sectors, arena.width, arena.neighbourhood == 8
-    closed = arena.defender_closed if team is Team.DEFENDER else arena.attacker_closed
+    defender = team is Team.DEFENDER
+    closed = arena.defender_closed if defender else arena.attacker_closed
+    known = arena.defender_moves if defender else arena.attacker_moves
     seen: dict[int, int] = {}
     for i, s in enumerate(out):
         if not moving[i]:
             out[i] = here[i]
             continue
+        c = here[i]
+        if one_move and 0 <= c < n:  # a legal move, known as such: on to the shared sector
+            targets = known.get(c) or arena.one_move_targets(c, defender)
+            if s in targets:
+                if s in seen and not (s == c == here[seen[s]]):
+                    raise IllegalMove(team, f"units [{seen[s]}, {i}] would both end in "
+                                            f"sector {s}")
+                seen[s] = i
+                continue
         if s < 0 or s >= n:
             raise IllegalMove(team, f"unit {i}: sector {s} is off the grid")
-        c = here[i]
         dr, dc = abs(s // width - c // width), abs(s % width - c % width)
         if one_move and ((dr > 1 or dc > 1) if diagonal else (dr + dc > 1)):
             raise IllegalMove(

@@ -15,7 +15,7 @@ from tournament.game.rules import Event, GameState, IllegalMove
 from tournament.game.team import Team
 from tournament.play.loop import MatchStart, play_on
 from tournament.play.seats import DEFAULT_MEMORY_LIMIT, Recipe, StrategyFailed
-from tournament.play.strategy import Observation, Strategy, observe
+from tournament.play.strategy import Observation, Strategy, observe_both
 
 
 class SimpleMatch:
@@ -60,14 +60,10 @@ class SimpleMatch:
 
     def observe(self) -> dict[Team, Observation]:
         """What each team sees: the positions now and one step earlier."""
-        s, prev, d_on = self.state, self._prev, self._all_on
-        active = s.active
-        return {
-            Team.DEFENDER: observe(s.step, s.defenders, d_on, s.attackers, active,
-                                   prev[Team.ATTACKER], prev[Team.DEFENDER]),
-            Team.ATTACKER: observe(s.step, s.attackers, active, s.defenders, d_on,
-                                   prev[Team.DEFENDER], prev[Team.ATTACKER]),
-        }
+        s, prev = self.state, self._prev
+        seen = observe_both(s.step, s.defenders, self._all_on, s.attackers, s.active,
+                            prev[Team.DEFENDER], prev[Team.ATTACKER])
+        return {Team.DEFENDER: seen[0], Team.ATTACKER: seen[1]}
 
     final_view = observe  # the true state, as in every step
 

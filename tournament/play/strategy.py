@@ -43,6 +43,13 @@ def observe(step: int, own: np.ndarray, own_active: np.ndarray, enemy: np.ndarra
         np.int64, copy=False).tobytes(), np.int64)  # ``readonly``, for flat arrays
     flags = np.frombuffer(np.concatenate((own_active, enemy_active)).astype(
         bool, copy=False).tobytes(), bool)
+    return _made(step, sectors, flags, n, m)
+
+
+_new = object.__new__
+
+
+def _made(step: int, sectors: np.ndarray, flags: np.ndarray, n: int, m: int) -> Observation:
     obs = _new(Observation)  # the frozen dataclass's __init__, at a third of its cost
     obs.__dict__.update(step=step, own=sectors[:n], own_active=flags[:n],
                         enemy=sectors[n:n + m], enemy_active=flags[n:],
@@ -50,7 +57,23 @@ def observe(step: int, own: np.ndarray, own_active: np.ndarray, enemy: np.ndarra
     return obs
 
 
-_new = object.__new__
+def observe_both(step: int, defenders: np.ndarray, defenders_active: np.ndarray,
+                 attackers: np.ndarray, attackers_active: np.ndarray,
+                 defenders_prev: np.ndarray, attackers_prev: np.ndarray
+                 ) -> tuple[Observation, Observation]:
+    """The defender's and the attacker's ``observe`` of one true state, each over buffers
+    of its own (both made by one copy, then split)."""
+    n, m = len(defenders), len(attackers)
+    sectors = np.concatenate((defenders, attackers, attackers_prev, defenders_prev, attackers,
+                              defenders, defenders_prev, attackers_prev)).astype(
+        np.int64, copy=False).tobytes()
+    flags = np.concatenate((defenders_active, attackers_active, attackers_active,
+                            defenders_active)).astype(bool, copy=False).tobytes()
+    cut, flag_cut = len(sectors) // 2, n + m
+    return (_made(step, np.frombuffer(sectors[:cut], np.int64),
+                  np.frombuffer(flags[:flag_cut], bool), n, m),
+            _made(step, np.frombuffer(sectors[cut:], np.int64),
+                  np.frombuffer(flags[flag_cut:], bool), m, n))
 
 
 class Decision(NamedTuple):
