@@ -161,3 +161,19 @@ def test_a_plugin_arenas_rules_and_setup_are_checked_too():
         arena.attackers, count=3, start=None, spawn=(0, 1)))
     with pytest.raises(ArenaError, match=r"plugin x: attackers.spawn: more units"):
         plain_arena(crowded, "plugin x")
+
+
+@pytest.mark.parametrize("neighbourhood", [4, 8])
+def test_one_move_targets_are_the_steps_to_sectors_open_to_the_team(neighbourhood):
+    arena = make_arena(neighbourhood=neighbourhood, obstacles=[[1, 2], [1, 3]])
+    every = np.arange(arena.n_sectors)
+    for defender, closed in ((True, arena.defender_closed), (False, arena.attacker_closed)):
+        for sector in (0, 6, 8, 16, 24, arena.n_sectors - 1):
+            steps = set(np.flatnonzero(arena.is_step(sector, every)).tolist())
+            assert arena.one_move_targets(sector, defender) == frozenset(steps - closed)
+        assert set(arena.defender_moves if defender else arena.attacker_moves) == {
+            0, 6, 8, 16, 24, arena.n_sectors - 1}
+    assert 9 not in arena.one_move_targets(2, False)  # the obstacle at row 1, column 2
+    assert 24 not in arena.one_move_targets(17, True)  # the DZ, closed to defenders only
+    assert 24 in arena.one_move_targets(17, False)
+    assert arena.replica().defender_moves == {}  # each copy fills its own
