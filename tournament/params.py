@@ -55,6 +55,11 @@ class Configurable:
             raise TypeError(f"{cls.__name__} takes keyword parameters only")
         signature, parameters = _read(cls)
         names = {p.name for p in parameters}
+        if names.issuperset(kwargs) and _keywords_only(signature):
+            # what binding gives (every parameter, in order, its default where not given),
+            # without binding: a strategy is made for every match
+            self.params = {p.name: kwargs.get(p.name, p.default) for p in parameters}
+            return self
         bound = signature.bind(self, **kwargs)
         bound.apply_defaults()
         self.params = {k: v for k, v in bound.arguments.items() if k in names}
@@ -76,6 +81,16 @@ class Configurable:
         defaults = {p.name: p.default for p in self.parameters()}
         changed = {k: v for k, v in self.params.items() if defaults.get(k, object()) != v}
         return format_label(self.name, changed)
+
+
+def _keywords_only(signature: inspect.Signature) -> bool:
+    """Whether ``self`` comes first and every parameter after it is one a keyword binds
+    (none positional-only), with a default."""
+    kinds = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
+    first, *rest = [*signature.parameters.values(), None]
+    return first is not None and first.name == "self" and all(
+        p is None or (p.kind in kinds and p.default is not p.empty)
+        or p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD) for p in rest)
 
 
 def parameters_of(cls: type[Configurable]) -> list[Parameter]:

@@ -1,6 +1,6 @@
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 import pytest
 
@@ -53,3 +53,25 @@ def test_params_and_label_follow_the_values_given():
     assert Knobs().label == "knobs"
     with pytest.raises(TypeError, match="keyword parameters only"):
         Knobs(4)
+
+
+def test_params_read_as_binding_reads_them_keyword_or_not():
+    class Mixed(Configurable):
+        def __init__(self, x: int = 1, y: str = "a", *, z: float = 2.0) -> None:
+            pass
+
+    class Positional(Configurable):
+        def __init__(self, x: int = 1, /, y: int = 2) -> None:
+            pass
+
+    class Open(Configurable):
+        def __init__(self, x: int = 1, **extra: Any) -> None:
+            pass
+
+    assert Mixed().params == {"x": 1, "y": "a", "z": 2.0}
+    assert list(Mixed(z=3.0, x=5).params.items()) == [("x", 5), ("y", "a"), ("z", 3.0)]
+    assert Positional(y=3).params == {"x": 1, "y": 3}
+    assert Open(x=2, other=3).params == {"x": 2}
+    for make in (lambda: Mixed(q=1), lambda: Positional(x=3), lambda: Mixed(self=1)):
+        with pytest.raises(TypeError):
+            make()
