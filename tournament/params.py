@@ -55,7 +55,7 @@ class Configurable:
             raise TypeError(f"{cls.__name__} takes keyword parameters only")
         signature, parameters = _read(cls)
         names = {p.name for p in parameters}
-        if names.issuperset(kwargs) and _keywords_only(signature):
+        if names.issuperset(kwargs) and _keywords_only(cls, signature):
             # what binding gives (every parameter, in order, its default where not given),
             # without binding: a strategy is made for every match
             self.params = {p.name: kwargs.get(p.name, p.default) for p in parameters}
@@ -83,14 +83,23 @@ class Configurable:
         return format_label(self.name, changed)
 
 
-def _keywords_only(signature: inspect.Signature) -> bool:
-    """Whether ``self`` comes first and every parameter after it is one a keyword binds
-    (none positional-only), with a default."""
+_KEYWORDS: weakref.WeakKeyDictionary[type, tuple[Any, bool]] = weakref.WeakKeyDictionary()
+"""``_keywords_only`` of each class, with the ``__init__`` it was read from."""
+
+
+def _keywords_only(cls: type[Configurable], signature: inspect.Signature) -> bool:
+    """Whether ``self`` comes first in ``cls.__init__`` and every parameter after it is one a
+    keyword binds (none positional-only), with a default."""
+    known = _KEYWORDS.get(cls)
+    if known is not None and known[0] is cls.__init__:
+        return known[1]
     kinds = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
     first, *rest = [*signature.parameters.values(), None]
-    return first is not None and first.name == "self" and all(
+    plain = first is not None and first.name == "self" and all(
         p is None or (p.kind in kinds and p.default is not p.empty)
         or p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD) for p in rest)
+    _KEYWORDS[cls] = (cls.__init__, plain)
+    return plain
 
 
 def parameters_of(cls: type[Configurable]) -> list[Parameter]:
