@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -38,6 +38,51 @@ def forfeit(at_fault: str | None, infiltrations: int, interceptions: int, active
     return infiltrations, interceptions, active
 
 
+class Figures(dict):
+    """One step's figures (JSON-ready, as the engine cleaned them) with their JSON text,
+    made once, when the engine measured their size: ``record_json`` writes it as it is."""
+
+    __slots__ = ("json",)
+
+    def __init__(self, figures: dict[str, Any], text: str) -> None:
+        super().__init__(figures)
+        self.json = text
+
+
+def _figures_json(figures: Any) -> str | None:
+    """``json.dumps`` of a record's figures from each step's own text; None where a step
+    has none (then the record is written as a whole)."""
+    if type(figures) is not dict:
+        return None
+    teams = []
+    for team, steps in figures.items():
+        if type(team) is not str or type(steps) is not list:
+            return None
+        texts = []
+        for step in steps:
+            if type(step) is Figures:
+                texts.append(step.json)
+            elif type(step) is dict and not step:
+                texts.append("{}")
+            else:
+                return None
+        teams.append(f"{json.dumps(team)}: [{', '.join(texts)}]")
+    return "{" + ", ".join(teams) + "}"
+
+
+def record_json(data: dict[str, Any]) -> str:
+    """``json.dumps(data)`` of a record's dict (``MatchRecord.to_dict``), its figures spliced
+    in from each step's text where the engine kept it (``Figures``)."""
+    keys = list(data)
+    figures = _figures_json(data.get("figures"))
+    if figures is None or keys[0] == "figures" or keys[-1] == "figures":
+        return json.dumps(data)
+    at = keys.index("figures")
+    before = json.dumps({k: data[k] for k in keys[:at]})
+    after = json.dumps({k: data[k] for k in keys[at + 1:]})
+    return f'{before[:-1]}, "figures": {figures}, {after[1:]}'
+
+
 @dataclass(frozen=True)
 class Outcome:
     """The outcome figures of docs/game.md, derived from a record: infiltrations,
@@ -63,8 +108,13 @@ class Outcome:
     """What the board showed when the match ended: infiltrations, interceptions, active."""
 
     def to_dict(self) -> dict[str, Any]:
-        """The outcome as a JSON-ready dict."""
-        return asdict(self)
+        """The outcome as a JSON-ready dict (as ``dataclasses.asdict`` makes it, without its
+        deep copies: the fields are numbers, and lists and dicts of numbers)."""
+        out = dict(self.__dict__)
+        for key, value in out.items():
+            if type(value) is list or type(value) is dict:
+                out[key] = value.copy()
+        return out
 
 
 @dataclass
@@ -113,7 +163,7 @@ class MatchRecord:
         a_len, a_moves = _path_figures(self.attacker_positions, self.width)
         d_len, d_moves = _path_figures(self.defender_positions, self.width)
         mean = {t: (float(np.mean(v)) if v else 0.0) for t, v in self.planning_time.items()}
-        peak = {t: (float(np.max(v)) if v else 0.0) for t, v in self.planning_time.items()}
+        peak = {t: (float(max(v)) if v else 0.0) for t, v in self.planning_time.items()}
         active = n_att - inter - infil
         scored = forfeit(self.at_fault, infil, inter, active)
         return Outcome(

@@ -91,13 +91,14 @@ class GameState:
     @property
     def over(self) -> bool:
         """True when no attacker is active."""
-        return not self.active.any()
+        return ACTIVE not in self.status.tolist()  # a few attackers: faster than numpy
 
     def validate(self, team: Team, destinations: Any) -> list[int]:
         """Check a team's orders; return them as a list of sector ids or raise IllegalMove."""
-        current = self.defenders if team is Team.DEFENDER else self.attackers
-        moving = (np.ones(len(current), dtype=bool) if team is Team.DEFENDER
-                  else self.status == ACTIVE)
+        if team is Team.DEFENDER:
+            current, moving = self.defenders, [True] * len(self.defenders)
+        else:
+            current, moving = self.attackers, [s == ACTIVE for s in self.status.tolist()]
         return validate_orders(self.arena, team, current, moving, destinations)
 
     def _crossing(self, a_from: int, a_to: int, d_old: list[int], d_new: list[int]
@@ -159,8 +160,9 @@ class GameState:
         return events
 
 
-def validate_orders(arena: Arena, team: Team, current: np.ndarray, active: np.ndarray,
-                    destinations: Any, *, one_move: bool = True) -> list[int]:
+def validate_orders(arena: Arena, team: Team, current: np.ndarray,
+                    active: np.ndarray | list[bool], destinations: Any, *,
+                    one_move: bool = True) -> list[int]:
     """Check one team's orders against where its units are (as far as it knows): a
     neighbour or staying (unless ``one_move`` is off: robots that drive at bounded speed may
     be sent farther), never an obstacle, never the DZ for a defender, no two units in one
@@ -181,19 +183,29 @@ def validate_orders(arena: Arena, team: Team, current: np.ndarray, active: np.nd
         if not (whole and np.all(dest == dest.round())):
             raise IllegalMove(team, f"destinations must be sector ids: {_show(destinations)}")
     # Teams are small (units, not sectors): plain Python on lists beats numpy here.
-    out = [int(x) for x in dest.tolist()]
+    out = dest.tolist() if dest.dtype.kind in "iu" else [int(x) for x in dest.tolist()]
     here = current.tolist()
-    moving = np.asarray(active, dtype=bool).tolist()
+    moving = active if type(active) is list else np.asarray(active, dtype=bool).tolist()
     n, width, diagonal = arena.n_sectors, arena.width, arena.neighbourhood == 8
-    closed = arena.defender_closed if team is Team.DEFENDER else arena.attacker_closed
+    defender = team is Team.DEFENDER
+    closed = arena.defender_closed if defender else arena.attacker_closed
+    known = arena.defender_moves if defender else arena.attacker_moves
     seen: dict[int, int] = {}
     for i, s in enumerate(out):
         if not moving[i]:
             out[i] = here[i]
             continue
+        c = here[i]
+        if one_move and 0 <= c < n:  # a legal move, known as such: on to the shared sector
+            targets = known.get(c) or arena.one_move_targets(c, defender)
+            if s in targets:
+                if s in seen and not (s == c == here[seen[s]]):
+                    raise IllegalMove(team, f"units [{seen[s]}, {i}] would both end in "
+                                            f"sector {s}")
+                seen[s] = i
+                continue
         if s < 0 or s >= n:
             raise IllegalMove(team, f"unit {i}: sector {s} is off the grid")
-        c = here[i]
         dr, dc = abs(s // width - c // width), abs(s % width - c % width)
         if one_move and ((dr > 1 or dc > 1) if diagonal else (dr + dc > 1)):
             raise IllegalMove(

@@ -15,7 +15,7 @@ from tournament.game.rules import Event, GameState, IllegalMove
 from tournament.game.team import Team
 from tournament.play.loop import MatchStart, play_on
 from tournament.play.seats import DEFAULT_MEMORY_LIMIT, Recipe, StrategyFailed
-from tournament.play.strategy import Observation, Strategy, observe
+from tournament.play.strategy import Observation, Strategy, observe_both
 
 
 class SimpleMatch:
@@ -30,6 +30,7 @@ class SimpleMatch:
         self.attacker_positions = [self.state.attackers.tolist()]
         self._prev = {Team.DEFENDER: self.state.defenders, Team.ATTACKER: self.state.attackers}
         self._orders: dict[Team, Any] = {}
+        self._all_on = np.ones(len(self.state.defenders), dtype=bool)  # observe copies it
 
     @classmethod
     def start(cls, arena: Arena, begin: MatchStart, params: Mapping[str, Any], *,
@@ -60,13 +61,9 @@ class SimpleMatch:
     def observe(self) -> dict[Team, Observation]:
         """What each team sees: the positions now and one step earlier."""
         s, prev = self.state, self._prev
-        d_on = np.ones(len(s.defenders), dtype=bool)
-        return {
-            Team.DEFENDER: observe(s.step, s.defenders, d_on, s.attackers, s.active,
-                                   prev[Team.ATTACKER], prev[Team.DEFENDER]),
-            Team.ATTACKER: observe(s.step, s.attackers, s.active, s.defenders, d_on,
-                                   prev[Team.DEFENDER], prev[Team.ATTACKER]),
-        }
+        seen = observe_both(s.step, s.defenders, self._all_on, s.attackers, s.active,
+                            prev[Team.DEFENDER], prev[Team.ATTACKER])
+        return {Team.DEFENDER: seen[0], Team.ATTACKER: seen[1]}
 
     final_view = observe  # the true state, as in every step
 

@@ -11,7 +11,6 @@ import numpy as np
 from tournament.game.arena import Arena
 from tournament.game.team import Team
 from tournament.params import Configurable
-from tournament.sealed import readonly
 
 
 @dataclass(frozen=True)
@@ -40,10 +39,41 @@ def observe(step: int, own: np.ndarray, own_active: np.ndarray, enemy: np.ndarra
     """An observation whose arrays are read-only copies of the team's own (views of two
     sealed buffers: positions and flags)."""
     n, m = len(own), len(enemy)
-    sectors = readonly(np.concatenate([own, enemy, enemy_prev, own_prev]).astype(np.int64))
-    flags = readonly(np.concatenate([own_active, enemy_active]).astype(bool))
-    return Observation(step, sectors[:n], flags[:n], sectors[n:n + m], flags[n:],
-                       sectors[n + m:n + 2 * m], sectors[n + 2 * m:])
+    sectors = np.frombuffer(np.concatenate((own, enemy, enemy_prev, own_prev)).astype(
+        np.int64, copy=False).tobytes(), np.int64)  # ``readonly``, for flat arrays
+    flags = np.frombuffer(np.concatenate((own_active, enemy_active)).astype(
+        bool, copy=False).tobytes(), bool)
+    return _made(step, sectors, flags, n, m)
+
+
+_new = object.__new__
+
+
+def _made(step: int, sectors: np.ndarray, flags: np.ndarray, n: int, m: int) -> Observation:
+    obs = _new(Observation)  # the frozen dataclass's __init__, at a third of its cost
+    obs.__dict__.update(step=step, own=sectors[:n], own_active=flags[:n],
+                        enemy=sectors[n:n + m], enemy_active=flags[n:],
+                        enemy_prev=sectors[n + m:n + 2 * m], own_prev=sectors[n + 2 * m:])
+    return obs
+
+
+def observe_both(step: int, defenders: np.ndarray, defenders_active: np.ndarray,
+                 attackers: np.ndarray, attackers_active: np.ndarray,
+                 defenders_prev: np.ndarray, attackers_prev: np.ndarray
+                 ) -> tuple[Observation, Observation]:
+    """The defender's and the attacker's ``observe`` of one true state, each over buffers
+    of its own (both made by one copy, then split)."""
+    n, m = len(defenders), len(attackers)
+    sectors = np.concatenate((defenders, attackers, attackers_prev, defenders_prev, attackers,
+                              defenders, defenders_prev, attackers_prev)).astype(
+        np.int64, copy=False).tobytes()
+    flags = np.concatenate((defenders_active, attackers_active, attackers_active,
+                            defenders_active)).astype(bool, copy=False).tobytes()
+    cut, flag_cut = len(sectors) // 2, n + m
+    return (_made(step, np.frombuffer(sectors[:cut], np.int64),
+                  np.frombuffer(flags[:flag_cut], bool), n, m),
+            _made(step, np.frombuffer(sectors[cut:], np.int64),
+                  np.frombuffer(flags[flag_cut:], bool), m, n))
 
 
 class Decision(NamedTuple):
