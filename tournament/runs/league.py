@@ -92,9 +92,21 @@ TWIN_MATCHES = 12
 """Matches, on at least ``TWIN_SAMPLES`` samples, that confirm two strategies play alike (the
 league plays them before it stops counting the second)."""
 TWIN_SAMPLES = 3
+TWIN_CHECK = 1
+"""Samples on which every member of a class of strategies taken as one is checked against
+every opponent class (``twin_checks``) before the league assesses (``GUARD_SAMPLES`` for
+the classes the answer rests on, ``heavy_classes``, before it stops)."""
 PROBES = 8
 """Opponents every strategy meets first (on sample 0), to find the strategies that play
 alike."""
+MODEL_SHARE = 1.0
+"""Share of the model's measured error variance (``Stats.model_error``) each strategy's
+unmeasured pairings share (0: each pairing errs on its own, as before; 1: the whole error
+is shared over the strategy's pairings: it does not average away)."""
+MODEL_HELD_OUT = 20
+"""Held-out pairings ``Stats.model_error`` needs before it trusts its estimate."""
+MODEL_ERROR_PRIOR = 1.0
+"""The model's error (logit scale) taken before it can be measured."""
 ALPHARANK_DRAWS = 8
 """Most draws alpha-rank is solved on per assessment (a solve is dense in profiles)."""
 
@@ -220,6 +232,59 @@ class Stats:
         return np.clip(_logit_prior(self.s1, self.n * self.top_value), PRIOR_FLOOR,
                        1 - PRIOR_FLOOR)
 
+    def model_error(self) -> float:
+        """The spread (logit scale) of the model's error of an unmeasured pairing, as it
+        has proven on measured ones: the model fitted on half the measured pairings (a
+        checkerboard of them) predicts the other half, and back; the squared residuals
+        beyond each pairing's own noise (estimated from its matches), over the squared
+        slopes of the logit (a method-of-moments estimate). With fewer than
+        ``MODEL_HELD_OUT`` pairings measured on 2 matches or more: ``MODEL_ERROR_PRIOR``."""
+        d, a = np.indices(self.n.shape)
+        trials = self.n * self.top_value
+        rate = self.s1 / np.maximum(trials, 1)
+        fold = (d + a) % 2 == 0
+        excess, slope2, count = 0.0, 0.0, 0
+        for held in (fold, ~fold):
+            fit = np.where(held, 0, trials)
+            p = np.clip(_logit_prior(np.where(held, 0, self.s1), fit), PRIOR_FLOOR,
+                        1 - PRIOR_FLOOR)
+            use = held & (trials >= 2)
+            t, r, q = trials[use], rate[use], p[use]
+            excess += float(((r - q) ** 2 - r * (1 - r) / (t - 1)).sum())
+            slope2 += float(((q * (1 - q)) ** 2).sum())
+            count += int(use.sum())
+        if count < MODEL_HELD_OUT:
+            return MODEL_ERROR_PRIOR
+        return float(np.sqrt(max(excess, 0.0) / max(slope2, 1e-12)))
+
+    def _model_shift(self, prior: np.ndarray, rng: np.random.Generator, count: int
+                     ) -> np.ndarray:
+        """Per draw, each pairing's error of ``prior``: a defender's and an attacker's
+        error shared over all their pairings (``MODEL_SHARE`` of ``model_error``'s
+        variance each), on the logit scale, weighted by the prior's share of the pairing's
+        estimate (1 unmeasured, falling as its samples are measured)."""
+        sd = self.model_error() * np.sqrt(MODEL_SHARE)
+        if sd == 0.0 or MODEL_SHARE == 0.0:
+            return np.zeros((count, *prior.shape))
+        k = PRIOR_TRIALS / self.top_value
+        share = k / (self.n + k)
+        logit = np.log(prior / (1 - prior))
+        error = (sd * rng.standard_normal((count, prior.shape[0], 1))
+                 + sd * rng.standard_normal((count, 1, prior.shape[1])))
+        return share * (1 / (1 + np.exp(-(logit + error))) - prior)
+
+    def _model_sd(self, extra: np.ndarray) -> np.ndarray:
+        """Per pairing and count of ``extra`` matches (a trailing axis): the standard
+        deviation of the pairing's mean from the model's shared error (``_model_shift``,
+        to first order), as if each pairing erred alone."""
+        prior = self._prior()
+        sd = self.model_error() * np.sqrt(2 * MODEL_SHARE)
+        n = np.minimum(self.n[..., None] + extra, self.samples)
+        k = PRIOR_TRIALS / self.top_value
+        slope = (prior * (1 - prior))[..., None]
+        return (self.top_value * (self.samples - n) * k / (n + k) * slope * sd
+                / self.samples)
+
     def _posterior(self, extra: np.ndarray | int = 0) -> tuple[np.ndarray, ...]:
         """Each pairing's beta posterior (alpha, beta) of an attacker's chance to get in,
         and the attacker-trials left to measure; with ``extra`` more matches measured at the
@@ -279,20 +344,23 @@ class Stats:
     def se_after(self, extra: np.ndarray) -> np.ndarray:
         """The standard deviation each pairing's mean would have with ``extra`` more
         matches (a trailing axis)."""
-        return _beta_binomial_sd(*self._posterior(extra)) / self.samples
+        return np.sqrt((_beta_binomial_sd(*self._posterior(extra)) / self.samples) ** 2
+                       + self._model_sd(extra) ** 2)
 
     def draw(self, rng: np.random.Generator, count: int) -> np.ndarray:
         """``count`` payoff matrices drawn from the posterior: each pairing's matches not
         measured yet drawn (beta-binomial), its measured ones as they are."""
         alpha, beta, left = self._posterior()
-        pairing, seed_a, spread_a, seed_d, spread_d, share = self._seed_model(self._prior())
+        prior = self._prior()
+        pairing, seed_a, spread_a, seed_d, spread_d, share = self._seed_model(prior)
         # each draw its own seed effects: the pairings sharing a seed err together
         seeds_a = seed_a + spread_a * rng.standard_normal((count, *seed_a.shape))
         seeds_d = seed_d + spread_d * rng.standard_normal((count, *seed_d.shape))
         shift = (np.einsum("das,nas->nda", share, seeds_a)
                  + np.einsum("das,nds->nda", share, seeds_d))
         spread = rng.beta(alpha, beta, size=(count, *alpha.shape)) - alpha / (alpha + beta)
-        chance = np.clip(pairing + spread + shift, 0.0, 1.0)
+        chance = np.clip(pairing + spread + shift + self._model_shift(prior, rng, count),
+                         0.0, 1.0)
         rest = rng.binomial(np.round(left).astype(np.int64), chance)
         return (self.s1 + rest) / self.samples
 
@@ -513,10 +581,12 @@ def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator,
     if "alpharank" in options.targets:
         agree["alpharank"] = _alpharank_figures(draws, point, options, teams,
                                                 agree["alpharank"])
-    for team, figures in teams.items():
-        _settle(figures, options, _unguarded(pooled, point, twins, team, options)
-                if GUARD_SAMPLES else {})
     result.teams = teams
+    block = (_support_block(pooled, result, options, twins) if "nash" in options.targets
+             else None)
+    for team, figures in teams.items():
+        _settle(figures, options, _unguarded(pooled, point, twins, team, options, block)
+                if GUARD_SAMPLES else {})
     result.joint = {t: float(v.mean()) for t, v in agree.items()}
     return result
 
@@ -559,6 +629,9 @@ def _nash_figures(draws: np.ndarray, point: dict[str, Any], options: LeagueOptio
         low, high = _interval(weights, options.confidence)
         near = np.abs(weights - point["nash"][team]) <= options.weight_tolerance
         support = _near_best(draws, point, team, options.resolution)
+        if OWN_EQUILIBRIA:
+            support = np.array([best_responses(m, options.resolution, v[0])[i]
+                                for m, v in zip(draws, solved, strict=True)])
         teams[team].update(weight_low=low, weight_high=high, weight_mean=weights.mean(axis=0),
                            p_support=support.mean(axis=0), p_weight=near.mean(axis=0))
         agree["nash"] &= (support == point["nash"]["support"][team]).all(axis=1)
@@ -619,6 +692,12 @@ BLOCK_P = 0.5
 """Share of draws in which a strategy in the Nash support counts as a possible member."""
 BLOCK_SHARE = 0.5
 """Most of a batch the support block takes."""
+BLOCK_WHOLE = True
+"""Whether a Nash place waits for the support block measured on every sample (the
+equilibrium's mixture is then the round robin's wherever the block holds the support)."""
+OWN_EQUILIBRIA = True
+"""Whether each draw's Nash support is judged against that draw's own equilibrium (as the
+round robin's is against its own), not the point estimate's alone."""
 GUARD_SAMPLES = 4
 """Samples a heavy pairing (``_thin``, ``_top_cells``) is measured on before a place resting
 on it can settle."""
@@ -674,15 +753,21 @@ def _top_cells(stats: Stats, point: dict[str, Any], twins: Twins, team: str, top
 
 
 def _unguarded(stats: Stats, point: dict[str, Any], twins: Twins, team: str,
-               options: LeagueOptions) -> dict[str, np.ndarray]:
+               options: LeagueOptions, block: np.ndarray | None = None
+               ) -> dict[str, np.ndarray]:
     """Per target, per strategy of ``team``: whether its place rests on heavy pairings not
-    measured on ``GUARD_SAMPLES`` samples yet (it may not settle)."""
+    measured on ``GUARD_SAMPLES`` samples yet, or (``nash``, with ``block``: the support
+    block's class pairings, ``_support_block``) on pairings of the support block not
+    measured on every sample (it may not settle)."""
     out = {}
     rows = team == "defenders"
     classes = twins.defenders if rows else twins.attackers
     cells = {}
     if "nash" in options.targets:
         cells["nash"] = _thin(stats, point, twins)
+        if block is not None and BLOCK_WHOLE:
+            cells["nash"] = np.maximum(cells["nash"], np.where(block, stats.samples - stats.n,
+                                                               0))
     if "top" in options.targets:
         cells["top"] = _top_cells(stats, point, twins, team, options.top)
     for target, left in cells.items():
@@ -917,6 +1002,9 @@ def first_picks(stats: Stats, twins: Twins, probes: tuple[np.ndarray, np.ndarray
     picks = list(dict.fromkeys(c for c in picks if not stats.played[c]))
     if picks:
         return picks[:size]
+    picks = twin_checks(stats, twins, TWIN_CHECK)
+    if picks:
+        return picks[:size]
     pooled = stats.pooled(twins)
     first_d, first_a = _first_members(twins.defenders), _first_members(twins.attackers)
     for cd, ca in zip(*np.nonzero(pooled.n == 0), strict=True):
@@ -924,6 +1012,55 @@ def first_picks(stats: Stats, twins: Twins, probes: tuple[np.ndarray, np.ndarray
         if len(picks) >= size:
             break
     return picks
+
+
+def twin_checks(stats: Stats, twins: Twins, samples: int,
+                classes: dict[str, np.ndarray] | None = None) -> list[tuple[int, int, int]]:
+    """The matches that check strategies taken as one against every opponent class: each
+    member of a class of several (of ``classes``, per team a mask over classes; all when
+    None) and its class's first member, against each opponent class's first member, on
+    ``samples`` samples, the k-th opponent class on samples k * ``samples`` onwards
+    (wrapping: a difference that shows on some seeds only is met on every seed), those not
+    measured yet. A member
+    that plays one of them otherwise is split from its class (``find_twins``): the pooled
+    row then rests only on matches checked where it matters, not on the probes alone."""
+    first = {"defenders": _first_members(twins.defenders),
+             "attackers": _first_members(twins.attackers)}
+    picks: list[tuple[int, int, int]] = []
+    for team, other in (("defenders", "attackers"), ("attackers", "defenders")):
+        for k, members in enumerate(twins.members(team)):
+            if len(members) < 2 or (classes is not None and not classes[team][k]):
+                continue
+            for m in members:
+                for k, o in enumerate(first[other]):
+                    spread = [(k * samples + r) % stats.samples for r in range(samples)]
+                    picks += [(int(m), int(o), s) if team == "defenders" else
+                              (int(o), int(m), s) for s in spread]
+    return list(dict.fromkeys(c for c in picks if not stats.played[c]))
+
+
+def heavy_classes(stats: Stats, assessment: Assessment, options: LeagueOptions,
+                  twins: Twins) -> dict[str, np.ndarray]:
+    """Per team, a mask over classes: those the answer rests on (a possible member of the
+    Nash support, ``_support_block``; a strategy within ``TOP_GUARD_MARGIN`` of its team's
+    top-K boundary). Their members are checked on ``GUARD_SAMPLES`` samples against every
+    opponent class (``twin_checks``) before the league stops."""
+    n_d, n_a = stats.n.shape
+    out = {"defenders": np.zeros(n_d, dtype=bool), "attackers": np.zeros(n_a, dtype=bool)}
+    if "nash" in options.targets:
+        block = _support_block(stats, assessment, options, twins)
+        out["defenders"] |= block.any(axis=1)
+        out["attackers"] |= block.any(axis=0)
+    if "top" in options.targets:
+        point = assessment.point
+        for team, classes in (("defenders", twins.defenders), ("attackers", twins.attackers)):
+            scores = point["scores"][team] * (1 if team == "defenders" else -1)
+            if options.top < len(scores):
+                ordered = np.sort(scores)
+                boundary = (ordered[options.top - 1] + ordered[options.top]) / 2
+                near = (np.abs(scores - boundary) < TOP_GUARD_MARGIN).astype(float)
+                out[team] |= _by_class(near, classes, "max") > 0
+    return out
 
 
 # -- the league's run ------------------------------------------------------------------------
@@ -1013,10 +1150,14 @@ class League:
                 size = min(options.batch, budget - stats.used)
                 picks = first_picks(stats, self.twins, probes, size) if size > 0 else []
                 self.assessment = None if picks else assess(stats, options, rng, self.twins)
+                checks = [] if self.assessment is None else twin_checks(
+                    stats, self.twins, GUARD_SAMPLES,
+                    heavy_classes(stats.pooled(self.twins), self.assessment, options,
+                                  self.twins))
                 if stats.used >= full:
                     stopped = "complete"
                     break
-                if self.assessment is not None and self.assessment.settled:
+                if self.assessment is not None and self.assessment.settled and not checks:
                     stopped = "settled"
                     break
                 if stats.used >= budget:
@@ -1024,8 +1165,9 @@ class League:
                     break
                 if not picks:
                     assert self.assessment is not None  # assessed: no first picks left
-                    picks = schedule(stats.pooled(self.twins), self.assessment, options,
-                                     size, self.twins)
+                    picks = checks[:size // 2]
+                    picks += schedule(stats.pooled(self.twins), self.assessment, options,
+                                      size - len(picks), self.twins)
                 self._measure(picks, address)
                 self.counts["batches"] += 1
                 if self.on_batch is not None:

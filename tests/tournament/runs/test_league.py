@@ -9,6 +9,7 @@ from collections import Counter
 import numpy as np
 import pytest
 
+import tournament.runs.league as league_module
 from tournament.cli import main
 from tournament.errors import SpecError
 from tournament.runs.config import TournamentConfig
@@ -20,6 +21,7 @@ from tournament.runs.league import (
     Stats,
     assess,
     find_twins,
+    first_picks,
     ranking,
     report,
     schedule,
@@ -185,6 +187,57 @@ def test_twins_are_told_apart_by_one_differing_match():
             split.add(0, a, s, 1.0, fingerprint=7 + a)
             split.add(1, a, s, 1.0, fingerprint=7 + a + (a == 3 and s == 3))
     assert list(find_twins(split).defenders) == [0, 1]
+
+
+def _first_pass(values: np.ndarray, fingerprints: np.ndarray) -> Stats:
+    """The league's first pass (every probe, twin confirmation and check, class pairing),
+    replayed on stored arrays (defenders x attackers x samples)."""
+    stats = Stats(*values.shape, top_value=2)
+    probes = (np.arange(values.shape[0]), np.arange(values.shape[1]))
+    while picks := first_picks(stats, find_twins(stats), probes, 1000):
+        for d, a, s in picks:
+            stats.add(d, a, s, float(values[d, a, s]), int(fingerprints[d, a, s]))
+    return stats
+
+
+def test_strategies_taken_as_one_are_checked_on_every_seed(monkeypatch):
+    # attackers 0 and 1 play alike on samples 0 to 2 (the probes' and the twin
+    # confirmation's) and differ on the others, against every defender: without the checks
+    # spread over the samples they are pooled, and the pooled row is the first one's
+    values = np.zeros((4, 3, 10))
+    values[:, 1, 3:] = 1.0
+    fingerprints = np.arange(1, 121).reshape(4, 3, 10)
+    fingerprints[:, 1, :3] = fingerprints[:, 0, :3]
+    fingerprints[:, 1, 3:] += 1000
+    monkeypatch.setattr(league_module, "TWIN_CHECK", 0)
+    assert list(find_twins(_first_pass(values, fingerprints)).attackers) == [0, 0, 1]
+    monkeypatch.setattr(league_module, "TWIN_CHECK", 2)
+    assert list(find_twins(_first_pass(values, fingerprints)).attackers) == [0, 1, 2]
+
+
+def test_the_draws_carry_the_error_the_model_has_shown_on_held_out_pairings(monkeypatch):
+    # an interaction the logit-additive model cannot fit (attacker 0 beats the second half
+    # of the defenders, which hold every other attacker): measured on all but its row
+    # and column's crossing, the model's held-out error is large, and an unmeasured
+    # pairing's drawn means spread wider than its beta-binomial draws alone
+    rng = np.random.default_rng(0)
+    chance = np.full((8, 8), 0.1)
+    chance[4:, 0], chance[:4, 1:] = 0.9, 0.5
+    additive = Stats(8, 8, 6, top_value=2)
+    mixed = Stats(8, 8, 6, top_value=2)
+    for (d, a), p in np.ndenumerate(chance):
+        for s in range(3 if (d, a) != (7, 0) else 0):
+            mixed.add(d, a, s, float(rng.binomial(2, p)))
+            additive.add(d, a, s, float(rng.binomial(2, 0.3)))
+    assert mixed.model_error() > 1.5 * additive.model_error()
+    spreads = {}
+    for share in (0.0, 1.0):
+        monkeypatch.setattr(league_module, "MODEL_SHARE", share)
+        spreads[share] = mixed.draw(np.random.default_rng(1), 400)[:, 7, 0].std()
+    assert spreads[1.0] > 1.2 * spreads[0.0]
+    for s in range(3, 6):  # a pairing measured on every sample is known exactly
+        mixed.add(0, 1, s, 1.0)
+    assert np.isclose(mixed.draw(rng, 4)[:, 0, 1], mixed.s1[0, 1] / 6).all()
 
 
 def test_a_tie_within_the_resolution_settles_the_top():
