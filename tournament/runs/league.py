@@ -16,8 +16,10 @@ round robin's mean of each pairing: its measured matches are known, its others a
 (beta-binomial: each attacker of a match gets in with a chance from an additive model,
 pairing plus how hard the seed is for the attacker and for the defender against the
 opponents that measured it, fitted by backfitting; each draw has its own seed effects, so
-pairings that share an unmeasured seed err together), so a pairing that let no attacker in
-so far is not taken for one that never will.
+pairings that share an unmeasured seed err together, and its own error of the model for
+each strategy, shared over its unmeasured pairings, as large as the model has shown on
+held-out pairings), so a pairing that let no attacker in so far is not taken for one that
+never will.
 
 What it settles (``targets``), each judged on ``draws`` payoff matrices drawn from that
 uncertainty: ``nash``, each strategy's membership of the support of the meta-game's Nash
@@ -95,7 +97,10 @@ TWIN_SAMPLES = 3
 TWIN_CHECK = 1
 """Samples on which every member of a class of strategies taken as one is checked against
 every opponent class (``twin_checks``) before the league assesses (``GUARD_SAMPLES`` for
-the classes the answer rests on, ``heavy_classes``, before it stops)."""
+the classes the answer rests on, ``heavy_classes``, before it stops: ``TWIN_HEAVY``)."""
+TWIN_HEAVY = 2
+"""Samples on which the members of the classes the answer rests on (``heavy_classes``) are
+checked against every opponent class before the league stops."""
 PROBES = 8
 """Opponents every strategy meets first (on sample 0), to find the strategies that play
 alike."""
@@ -1043,7 +1048,7 @@ def heavy_classes(stats: Stats, assessment: Assessment, options: LeagueOptions,
                   twins: Twins) -> dict[str, np.ndarray]:
     """Per team, a mask over classes: those the answer rests on (a possible member of the
     Nash support, ``_support_block``; a strategy within ``TOP_GUARD_MARGIN`` of its team's
-    top-K boundary). Their members are checked on ``GUARD_SAMPLES`` samples against every
+    top-K boundary). Their members are checked on ``TWIN_HEAVY`` samples against every
     opponent class (``twin_checks``) before the league stops."""
     n_d, n_a = stats.n.shape
     out = {"defenders": np.zeros(n_d, dtype=bool), "attackers": np.zeros(n_a, dtype=bool)}
@@ -1151,7 +1156,7 @@ class League:
                 picks = first_picks(stats, self.twins, probes, size) if size > 0 else []
                 self.assessment = None if picks else assess(stats, options, rng, self.twins)
                 checks = [] if self.assessment is None else twin_checks(
-                    stats, self.twins, GUARD_SAMPLES,
+                    stats, self.twins, TWIN_HEAVY,
                     heavy_classes(stats.pooled(self.twins), self.assessment, options,
                                   self.twins))
                 if stats.used >= full:
