@@ -284,3 +284,26 @@ def test_output_to_a_pipe_is_not_folded_at_80_columns(capsys, monkeypatch):
     monkeypatch.setenv("COLUMNS", "72")  # a width asked for is kept
     assert main(["strategies"]) == 0
     assert max(map(len, capsys.readouterr().out.splitlines())) <= 72
+
+
+@pytest.mark.parametrize("live", [False, True])
+def test_progress_shows_what_is_under_way_as_text_not_markup(live, monkeypatch):
+    import io
+
+    from rich.console import Console
+
+    from tournament.cli.common import Steps
+
+    if live:
+        monkeypatch.setenv("TOURNAMENT_PROGRESS", "1")
+    else:
+        monkeypatch.delenv("TOURNAMENT_PROGRESS", raising=False)
+    out = io.StringIO()
+    console = Console(file=out, width=120, force_terminal=live)
+    # a benchmark's id and a variant's parameter: both look like markup tags
+    with Steps(console, "bench [x]", 2, every=0.0) as steps:
+        steps.advance(1, "test_serve_large_database[/api/state]")
+        steps.advance(1, "lp-attack:stage_weights=[1,2]")
+    text = out.getvalue()  # a bar shows the last text; plain lines show each
+    assert "bench [x]" in text and "stage_weights=[1,2]" in text
+    assert live or "[/api/state]" in text

@@ -192,9 +192,13 @@ class Steps:
                 TimeRemainingColumn,
             )
 
-            self.bar = Progress(SpinnerColumn(), TextColumn("[bold]{task.description}"),
+            # what is under way names matches and tests ("drone[0.5]", "[/api/state]"):
+            # shown as text, never read as markup
+            self.bar = Progress(SpinnerColumn(), TextColumn("{task.description}",
+                                                            style="bold", markup=False),
                                 BarColumn(), MofNCompleteColumn(),
-                                TextColumn("{task.fields[text]}"), TimeElapsedColumn(),
+                                TextColumn("{task.fields[text]}", markup=False),
+                                TimeElapsedColumn(),
                                 TimeRemainingColumn(), console=self.console, transient=False)
             self.bar.__enter__()
             self.task = self.bar.add_task(self.description, total=self.total, text="")
@@ -230,4 +234,5 @@ class Steps:
         extra = f" {self.text}" if self.text and not final else ""
         errors = f", errors {self.errors}" if self.errors else ""
         self.console.print(f"{self.description}: {count}{extra}{errors} "
-                           f"({self.last - self.started:.0f} s)", highlight=False)
+                           f"({self.last - self.started:.0f} s)", highlight=False,
+                           markup=False)
