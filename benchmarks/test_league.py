@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 
 from tournament.runs.config import TournamentConfig
 from tournament.runs.league import League, LeagueOptions, Stats, Twins, find_twins, ranking
@@ -130,10 +131,18 @@ def needed(trace: list[tuple[int, dict[str, bool], dict[str, bool]]], which: int
                 None)
 
 
-def test_league_recovers_the_round_robin(benchmark, request):
+@pytest.fixture(scope="module")
+def league_folder(request, tmp_path_factory) -> Path:
+    """Where the round robins are stored: pytest's cache folder, so that they are played once,
+    or a folder of this run's where there is no cache (``tournament bench``)."""
+    cache = getattr(request.config, "cache", None)
+    return Path(cache.mkdir("league")) if cache else tmp_path_factory.mktemp("league")
+
+
+def test_league_recovers_the_round_robin(benchmark, league_folder):
     """Matches the league needs for the round robin's Nash support and top 5 of each team,
     as a fraction of the round robin's, beside uniform sampling at the same budget."""
-    cache = Path(request.config.cache.mkdir("league"))
+    cache = league_folder
     with Store(cache / "reference.sqlite") as store:
         values, fingerprints = reference(store)
         full = values.size
@@ -190,12 +199,12 @@ SECOND_TOURNAMENT_SEED = 1
 seed (other starts, scripts and draws: another game, with other ties)."""
 
 
-def test_league_on_other_seeds_and_a_second_round_robin(benchmark, request):
+def test_league_on_other_seeds_and_a_second_round_robin(benchmark, league_folder):
     """The first benchmark's league with other seeds of its own draws and probes on the same
     round robin, and with seeds 0 to 3 on a second round robin of the same population: per
     league, where it stopped, from when its answer was right, and whether it was right at
     the stop (the league must not stop wrong more often than its confidence allows)."""
-    cache = Path(request.config.cache.mkdir("league"))
+    cache = league_folder
     runs = [(0, k) for k in OTHER_LEAGUE_SEEDS]
     runs += [(SECOND_TOURNAMENT_SEED, k) for k in (0, *OTHER_LEAGUE_SEEDS)]
     out: dict[str, Any] = {}
@@ -226,12 +235,12 @@ def _fraction(used: int | None, full: int) -> float | None:
     return None if used is None else round(used / full, 4)
 
 
-def test_league_memory_is_flat_in_the_matches_stored(benchmark, request):
+def test_league_memory_is_flat_in_the_matches_stored(benchmark, league_folder):
     """Peak memory of a league resumed from the round robin's run (16,000 stored matches,
     streamed into per-pairing statistics) beside that of its statistics' arrays."""
     import tracemalloc
 
-    cache = Path(request.config.cache.mkdir("league"))
+    cache = league_folder
     with Store(cache / "reference.sqlite") as store:
         reference(store)
         league = League(store, population_config("reference"), LeagueOptions(),
