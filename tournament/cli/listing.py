@@ -211,5 +211,5 @@ def cmd_arena(args: argparse.Namespace, console: Console) -> int:
         table.add_row(key, escape(value))
     console.print(table)
     console.print(board(arena))
-    console.print(legend())
+    console.print(legend(console.width))
     return 0

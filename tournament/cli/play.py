@@ -127,7 +127,7 @@ def cmd_play(args: argparse.Namespace, console: Console) -> int:
         if not args.no_board:
             console.print()
             console.print(board(arena, record))
-            console.print(legend())
+            console.print(legend(console.width))
     return 0 if record.status == "normal" else 1
 
 

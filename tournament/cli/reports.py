@@ -293,8 +293,8 @@ def cmd_replay(args: argparse.Namespace, console: Console) -> int:
             header = (f"{escape(record.defender)} vs {escape(record.attacker)} on "
                       f"{escape(record.arena)}, seed {record.seed}: step {step} of "
                       f"{record.steps}; attackers " + ", ".join(status))
-            live.update(Text.assemble(header + "\n\n", board(arena, record, step), legend(),
-                                      "\n"))
+            live.update(Text.assemble(header + "\n\n", board(arena, record, step),
+                                      legend(console.width), "\n"))
             if console.is_terminal:  # elsewhere only the last frame is shown: no waiting
                 time.sleep(max(args.delay, 0.0))
     console.print(summary_table(record))

@@ -69,9 +69,17 @@ LEGEND = ("D0 defender   A1 attacker   X1 intercepted   !1 infiltrated   · visi
           "## obstacle   [] defense zone   - low-energy zone")
 
 
-def legend() -> Text:
-    """What the board's cells mean, in one line."""
-    return Text(LEGEND, style="dim")
+def legend(width: int | None = None) -> Text:
+    """What the board's cells mean: one line, or lines of at most ``width`` columns broken
+    between entries, never inside one ("low-energy zone" stays whole)."""
+    lines = [""]
+    for entry in LEGEND.split("   "):
+        joined = f"{lines[-1]}   {entry}" if lines[-1] else entry
+        if lines[-1] and width is not None and len(joined) > width:
+            lines.append(entry)
+        else:
+            lines[-1] = joined
+    return Text("\n".join(lines), style="dim")
 
 
 def _background(arena: Arena, sector: int) -> str:

@@ -54,3 +54,14 @@ def test_the_strategies_listing_is_compact_and_one_is_shown_in_full(capsys, monk
     assert main(["strategies", "lp-defense"]) == 0
     detail = capsys.readouterr().out
     assert "horizon" in detail and "N_p" in detail
+
+
+def test_the_legend_breaks_between_entries_only():
+    from tournament.output.render import LEGEND, legend
+
+    entries = LEGEND.split("   ")
+    assert legend().plain == LEGEND
+    for width in (40, 80, 120):
+        lines = legend(width).plain.split("\n")
+        assert all(len(line) <= width for line in lines)
+        assert [e for line in lines for e in line.split("   ")] == entries
