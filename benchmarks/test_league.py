@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from benchmarks.kept import kept_folder
 from tournament.runs.config import TournamentConfig
 from tournament.runs.league import League, LeagueOptions, Stats, Twins, find_twins, ranking
 from tournament.runs.population import builtin_population
@@ -135,8 +136,7 @@ def needed(trace: list[tuple[int, dict[str, bool], dict[str, bool]]], which: int
 def league_folder(request, tmp_path_factory) -> Path:
     """Where the round robins are stored: pytest's cache folder, so that they are played once,
     or a folder of this run's where there is no cache (``tournament bench``)."""
-    cache = getattr(request.config, "cache", None)
-    return Path(cache.mkdir("league")) if cache else tmp_path_factory.mktemp("league")
+    return kept_folder(request, tmp_path_factory, "league")
 
 
 def test_league_recovers_the_round_robin(benchmark, league_folder):

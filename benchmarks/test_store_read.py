@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pytest
 
+from benchmarks.kept import kept_folder
 from benchmarks.large_run import build
 
 RUN = """
@@ -33,9 +34,7 @@ sys.exit(code)
 def large_db(request, tmp_path_factory) -> Path:
     """The 100,000-match database (made on first use, about a minute; kept in pytest's cache
     where there is one)."""
-    cache = getattr(request.config, "cache", None)
-    folder = Path(cache.mkdir("large-run")) if cache else tmp_path_factory.mktemp("large-run")
-    return build(folder / "large.sqlite")
+    return build(kept_folder(request, tmp_path_factory, "large-run") / "large.sqlite")
 
 
 def run_command(args: list[str], first: bytes | None = None, times: int = 1
