@@ -59,3 +59,32 @@ def test_a_match_of_cheap_strategies_imports_no_optional_or_solver_package():
                                             text=True, check=True).stdout)
     assert code == 0
     assert found == []
+
+
+def _commands(parser) -> dict:
+    return next(a for a in parser._actions if a.dest == "command").choices
+
+
+def test_each_command_module_names_the_commands_it_registers():
+    from tournament.cli import COMMANDS, build_parser
+
+    every = _commands(build_parser())
+    named = [name for module in COMMANDS for name in module.NAMES]
+    assert sorted(named) == sorted(every)  # each command named once, by its own module
+    for module in COMMANDS:
+        for name in module.NAMES:
+            alone = _commands(build_parser(name))
+            assert sorted(alone) == sorted(module.NAMES)
+            assert alone[name].format_help() == every[name].format_help()
+
+
+def test_an_unknown_command_is_refused_with_every_command_listed(capsys):
+    import pytest
+
+    from tournament.cli import main
+
+    with pytest.raises(SystemExit) as stop:
+        main(["plya"])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert "invalid choice: 'plya'" in err and "play" in err and "league" in err

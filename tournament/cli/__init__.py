@@ -14,6 +14,10 @@ from tournament import __version__
 from tournament.cli import check, league, listing, play, predict, reports, run, runs
 from tournament.errors import ToolError, TournamentError
 
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
+if TYPE_CHECKING:
+    from rich.console import Console
+
 COMMANDS = (play, run, runs, league, reports, listing, predict, check)
 """The modules of the commands, in the order ``--help`` lists their commands."""
 PIPED_WIDTH = 120
@@ -21,8 +25,9 @@ PIPED_WIDTH = 120
 wide enough that tables and lines are not folded at 80 for a reader with a wider window."""
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of every subcommand."""
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser of every subcommand, or only of the module that holds
+    ``command`` (its commands' parsing and help are the same either way)."""
     parser = argparse.ArgumentParser(
         prog="tournament",
         description="RoboFlag strategy tournaments: LP path planning with adversaries.",
@@ -30,28 +35,27 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    for module in COMMANDS:
+    held = [m for m in COMMANDS if command in m.NAMES]
+    for module in held or COMMANDS:
         module.register(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``tournament`` command; returns the exit code."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser(argv[0] if argv else None).parse_args(argv)
     # Imported once the arguments are read: --help and --version stay fast.
     import contextlib
     import sqlite3
     from pathlib import Path
 
-    from rich.console import Console
-    from rich.markup import escape
+    from tournament.cli.common import deferred_console
 
-    from tournament.runs.store import store_error
-
-    console = Console(width=None if sys.stdout.isatty() or "COLUMNS" in os.environ
-                      else PIPED_WIDTH)
-    errors = Console(stderr=True)
+    # Rich is loaded at the first output: ``play`` loads it while its match is played
+    console = deferred_console(width=None if sys.stdout.isatty() or "COLUMNS" in os.environ
+                               else PIPED_WIDTH)
+    errors = deferred_console(stderr=True)
     guard: contextlib.AbstractContextManager[None] = contextlib.nullcontext()
     if getattr(args, "plays", True):  # SIGTERM stops a command that plays as Ctrl-C does
         # here, not at the top: --help stays fast
@@ -62,27 +66,32 @@ def main(argv: Sequence[str] | None = None) -> int:
         with guard:
             return args.run(args, console)
     except TournamentError as exc:
-        errors.print(f"[bold red]error:[/bold red] {escape(str(exc))}", highlight=False,
-                     soft_wrap=True)
+        _say(errors, str(exc))
         return 2
     except sqlite3.Error as exc:  # the database failed under us (damaged, locked, full)
-        where = Path(getattr(args, "db", "the database"))
-        errors.print(f"[bold red]error:[/bold red] {escape(str(store_error(where, exc)))}",
-                     highlight=False, soft_wrap=True)
+        from tournament.runs.store import store_error
+
+        _say(errors, str(store_error(Path(getattr(args, "db", "the database")), exc)))
         return 2
     except OSError as exc:  # a file the command was told to write or read
-        named = f"{exc.filename}: " if exc.filename else ""
-        errors.print(f"[bold red]error:[/bold red] {escape(named + (exc.strerror or str(exc)))}",
-                     highlight=False, soft_wrap=True)
+        _say(errors, (f"{exc.filename}: " if exc.filename else "") + (exc.strerror or str(exc)))
         return 2
     except ToolError as exc:
-        errors.print(f"[bold red]the tool failed:[/bold red] {escape(str(exc))}",
-                     highlight=False, soft_wrap=True)
+        _say(errors, str(exc), "the tool failed")
         return 1
     except KeyboardInterrupt:
         word, code = _stopped_by()
         errors.print(word)
         return code
+
+
+def _say(errors: Console, text: str, label: str = "error") -> None:
+    """One line of ``label: text`` in bold red on standard error, the text never read as
+    markup."""
+    from rich.markup import escape
+
+    errors.print(f"[bold red]{label}:[/bold red] {escape(text)}", highlight=False,
+                 soft_wrap=True)
 
 
 def _stopped_by() -> tuple[str, int]:

@@ -25,6 +25,27 @@ if TYPE_CHECKING:
     from tournament.play.seats import Recipe
 
 
+class _Deferred:
+    """A Rich ``Console`` made at its first use."""
+
+    def __init__(self, options: dict[str, Any]) -> None:
+        self._options = options
+        self._console: Console | None = None
+
+    def __getattr__(self, name: str) -> Any:
+        if self._console is None:
+            from rich.console import Console
+
+            self._console = Console(**self._options)
+        return getattr(self._console, name)
+
+
+def deferred_console(**options: Any) -> Console:
+    """A command's ``Console(**options)``, made (and Rich loaded) at its first use: ``play``
+    loads Rich while its match is played."""
+    return _Deferred(options)  # type: ignore[return-value]
+
+
 def finite(value: Any) -> Any:
     """``value`` with every non-finite float as None (JSON has no NaN: ``--json`` readers such
     as ``jq`` refuse it)."""

@@ -37,6 +37,10 @@ DEFAULT_DEFENDER = "assign"
 DEFAULT_ATTACKER = "scripted"
 
 
+NAMES = ("play", "plan")
+"""The commands ``register`` adds."""
+
+
 def register(sub: Any) -> None:
     """Add the commands of this module to the subcommand parser."""
     play = sub.add_parser("play", help="play one match and show it",
@@ -83,13 +87,10 @@ def register(sub: Any) -> None:
 def cmd_play(args: argparse.Namespace, console: Console) -> int:
     """``tournament play``: one match, played in a worker process so that nothing a strategy
     does can end the command."""
-    # here, not at the top: --help stays fast
-    from rich.console import Console
-    from rich.markup import escape
+    # here, not at the top: --help stays fast; what shows the match is loaded while it plays
+    import importlib
 
     from tournament.game.engine_options import engine_from_spec
-    from tournament.game.record import MatchRecord
-    from tournament.output.render import board, legend, summary_table
     from tournament.plugins.manager import arena_registry
     from tournament.runs.runner import play_contained
 
@@ -104,7 +105,15 @@ def cmd_play(args: argparse.Namespace, console: Console) -> int:
             "isolation": args.isolation,
             "memory_limit": args.memory_limit or DEFAULT_MEMORY_LIMIT,
             "match_budget": args.match_budget}
-    row = play_contained(task)
+    row = play_contained(task, meanwhile=lambda: [
+        importlib.import_module(m) for m in ("rich.console", "tournament.output.render")])
+    # loaded above while the match was played: these only bind the names
+    from rich.console import Console
+    from rich.markup import escape
+
+    from tournament.game.record import MatchRecord
+    from tournament.output.render import board, legend, summary_table
+
     if row["record"] is None:
         if args.json:
             sys.stdout.write(json_text(row) + "\n")

@@ -208,18 +208,20 @@ _TEAMS = {code: team for team, code in TEAM_CODES.items()}
 
 def run_pool(tasks: Iterable[dict[str, Any]], done: Done, jobs: int,
              match_timeout: float | None = None,
-             prepare: Callable[[dict[str, Any]], dict[str, Any]] | None = None) -> None:
+             prepare: Callable[[dict[str, Any]], dict[str, Any]] | None = None,
+             meanwhile: Callable[[], object] | None = None) -> None:
     """Play the matches on ``jobs`` worker processes, one match per worker at a time; each
     worker is given its next match before the last one's row is handed to ``done``, and
     ``prepare`` (a module-level function), if given, turns each row into what ``done`` takes
-    in the worker (``store.stored_form``: the parent then only inserts it).
+    in the worker (``store.stored_form``: the parent then only inserts it); ``meanwhile``,
+    if given, is called once the first matches are handed out, while they are played.
 
     A worker that dies costs only its match, stored with the team whose strategy was running
     (``crash``) or as a ``worker_crash``, and is replaced; so is one stuck in a strategy's
     call past the time limit (``timeout``, found by its heartbeat), or whose match runs past
     ``match_timeout`` seconds.
     """
-    _Pool(tasks, done, jobs, match_timeout, prepare).run()
+    _Pool(tasks, done, jobs, match_timeout, prepare).run(meanwhile)
 
 
 class _Pool:
@@ -238,13 +240,18 @@ class _Pool:
         self.workers: list[_Worker] = []
         self.retries: dict[int, int] = {}
 
-    def run(self) -> None:
-        """Play every match; the workers are stopped however this ends."""
+    def run(self, meanwhile: Callable[[], object] | None = None) -> None:
+        """Play every match, calling ``meanwhile`` once the first are handed out; the workers
+        are stopped however this ends."""
         saved = {k: os.environ.get(k) for k in WORKER_ENV}
         os.environ.update(WORKER_ENV)
         try:
             self.workers = [self.spawn() for _ in range(max(1, min(self.jobs,
                                                                     len(self.pending))))]
+            if meanwhile is not None:
+                for w in self.workers:
+                    self.dispatch(w)
+                meanwhile()
             while self.step():
                 pass
         finally:
@@ -633,12 +640,14 @@ def default_match_timeout(time_limit: float | None, max_steps: int | None) -> fl
     return None if time_limit is None else 2 * (max_steps or 200) * time_limit + 60
 
 
-def play_contained(task: dict[str, Any]) -> dict[str, Any]:
+def play_contained(task: dict[str, Any], meanwhile: Callable[[], object] | None = None
+                   ) -> dict[str, Any]:
     """Play one match in a worker process of its own: whatever its strategies do (end or
-    kill the process, hang in C code), the caller gets the match's row."""
+    kill the process, hang in C code), the caller gets the match's row. ``meanwhile`` is
+    called here while the match is played."""
     rows: list[dict[str, Any]] = []
     run_pool([task], lambda _, row: rows.append(row), 1,
-             default_match_timeout(task["time_limit"], task["max_steps"]))
+             default_match_timeout(task["time_limit"], task["max_steps"]), meanwhile=meanwhile)
     return rows[0]
 
 
