@@ -233,3 +233,115 @@ def test_the_step_against_the_whole_lp_in_scipy(benchmark, registry, thesis_stat
     benchmark.extra_info["same_plan_as_reference"] = {k: f"{v} of {len(states)}"
                                                       for k, v in same.items()}
     assert all(v == len(states) for v in same.values())
+
+
+def _math_opt_model(lp):
+    """The reduced LP as a MathOpt model proto, filled from its arrays."""
+    from ortools.math_opt import model_pb2
+
+    model = model_pb2.ModelProto()
+    n = lp.n_vars
+    model.variables.ids.extend(range(n))
+    model.variables.lower_bounds.extend(lp.var_lb.tolist())
+    model.variables.upper_bounds.extend(lp.var_ub.tolist())
+    model.variables.integers.extend([False] * n)
+    nz = np.flatnonzero(lp.objective)
+    model.objective.linear_coefficients.ids.extend(nz.tolist())
+    model.objective.linear_coefficients.values.extend(lp.objective[nz].tolist())
+    model.linear_constraints.ids.extend(range(lp.n_rows))
+    model.linear_constraints.lower_bounds.extend(lp.row_lb.tolist())
+    model.linear_constraints.upper_bounds.extend(lp.row_ub.tolist())
+    coo = lp.matrix.tocoo()  # row-major, as the proto requires
+    model.linear_constraint_matrix.row_ids.extend(coo.row.tolist())
+    model.linear_constraint_matrix.column_ids.extend(coo.col.tolist())
+    model.linear_constraint_matrix.coefficients.extend(coo.data.tolist())
+    return model
+
+
+def _math_opt_glop():
+    """A function solving a MathOpt model with GLOP under the step's parameters, from a
+    starting basis if given: (values, simplex iterations, basis, seconds)."""
+    from ortools.math_opt import callback_pb2, model_parameters_pb2, parameters_pb2
+    from ortools.math_opt.core.python import solver
+    from ortools.math_opt.python import init_arguments
+
+    params = parameters_pb2.SolveParametersProto()
+    params.glop.use_dual_simplex = True
+    params.glop.use_preprocessing = False
+    params.glop.primal_feasibility_tolerance = 1e-10
+    params.glop.dual_feasibility_tolerance = 1e-10
+    init = init_arguments.StreamableSolverInitArguments().to_proto()
+    callbacks = callback_pb2.CallbackRegistrationProto()
+
+    def solve(model, basis=None):
+        given = model_parameters_pb2.ModelSolveParametersProto()
+        if basis is not None:
+            given.initial_basis.CopyFrom(basis)
+        t0 = time.perf_counter()
+        result = solver.solve(model, parameters_pb2.SOLVER_TYPE_GLOP, init, params, given,
+                              None, callbacks, None, None)
+        seconds = time.perf_counter() - t0
+        (found,) = result.solutions[:1]
+        values = np.zeros(len(model.variables.ids))
+        values[list(found.primal_solution.variable_values.ids)] = list(
+            found.primal_solution.variable_values.values)
+        return values, result.solve_stats.simplex_iterations, found.basis, seconds
+
+    return solve
+
+
+def test_glop_warm_started_at_best(benchmark, registry, thesis_states, monkeypatch):
+    """What a basis warm start could save at best, on the 80 real states: each LP the GLOP
+    step solves, solved by GLOP through MathOpt (the OR-Tools Python API that takes a
+    starting basis) cold and then from its own optimal basis, where no simplex iteration is
+    left: no warm start (from the previous step's basis, or a model kept and updated across
+    steps) can do better. The step with that solve in place of its own, against the naive
+    reference, bounds what the issue's exact means can reach."""
+    from tournament.planning import lp_backends
+
+    thesis, states = thesis_states
+    glop, reference = (planner(registry, s, thesis) for s in
+                       ("lp-defense:backend=glop", "lp-defense:backend=highs,reduction=none"))
+    seen: list = []
+    real = lp_backends.LP_SOLVERS["glop"]
+    monkeypatch.setitem(lp_backends.LP_SOLVERS, "glop",
+                        lambda lp, n: seen.append(lp) or real(lp, n))
+    solve = _math_opt_glop()
+    rows: list[dict] = []
+
+    def sweep() -> None:
+        for obs in states:
+            t0 = time.perf_counter()
+            reference.step(obs)
+            ref_wall = time.perf_counter() - t0
+            seen.clear()
+            t0 = time.perf_counter()
+            decision = glop.step(obs)
+            row = {"reference": ref_wall, "wall": time.perf_counter() - t0,
+                   "solve": decision.figures.get("solve_s", 0.0), "best": None}
+            if seen:
+                model = _math_opt_model(seen[0])
+                cold, iterations, basis, cold_s = solve(model)
+                warm, again, _, warm_s = solve(model, basis)
+                row.update(best=warm_s, cold=cold_s, iterations=iterations, again=again,
+                           same=bool(np.allclose(cold, warm, atol=1e-9)))
+            rows.append(row)
+
+    benchmark.pedantic(sweep, rounds=1, iterations=1)
+    solved = [r for r in rows if r["best"] is not None]
+    best_step = [r["wall"] - r["solve"] + (r["best"] or 0.0) for r in rows]
+    ref = float(np.median([r["reference"] for r in rows]))
+    info = benchmark.extra_info
+    info["solved_steps"] = f"{len(solved)} of {len(rows)}"
+    info["step_solve_ms"] = ms([r["solve"] for r in solved])
+    info["math_opt_cold_ms"] = ms([r["cold"] for r in solved])
+    info["math_opt_from_optimal_basis_ms"] = ms([r["best"] for r in solved])
+    info["iterations_cold"] = int(np.median([r["iterations"] for r in solved]))
+    info["iterations_from_optimal_basis"] = int(max(r["again"] for r in solved))
+    info["step_ms"] = ms([r["wall"] for r in rows])
+    info["step_at_best_warm_start_ms"] = ms(best_step)
+    info["reference_ms"] = round(1e3 * ref, 3)
+    info["reference_over_step"] = round(ref / float(np.median([r["wall"] for r in rows])), 1)
+    info["reference_over_step_at_best_warm_start"] = round(ref / float(np.median(best_step)), 1)
+    info["target"] = 100
+    assert all(r["same"] for r in solved) and info["iterations_from_optimal_basis"] == 0

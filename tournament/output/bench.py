@@ -31,12 +31,13 @@ QUICK_DESELECT = (
     "grid_100 or side_by_side or by_reduction or lp_tournament or inner_vs_l1 or default_tournament"
     " or growth_with_sectors or lag_compensation or defender_step_in_play or thousand_baseline"
     " or milp or highs or jobs_two_against_one or cpu_share or store_read or whole_lp"
+    " or warm_started"
 )
 """The benchmarks ``--quick`` leaves out: each takes many seconds (the defenders' one, whole
 matches of six defenders, about 40; the 1,000-match tournament 7; the MILP and HiGHS steps,
 the reference backends, 7 and 3; the default tournament four times on 1 and 2 jobs, 100-200;
 its CPU shares, 30; reading the 100,000-match run, 60, and a minute more to make it; the
-step against the whole LP in scipy, 45)."""
+step against the whole LP in scipy, 45; GLOP warm-started at best beside it, 20)."""
 
 
 def machine() -> dict[str, str]:
