@@ -88,3 +88,15 @@ def test_an_unknown_command_is_refused_with_every_command_listed(capsys):
     assert stop.value.code == 2
     err = capsys.readouterr().err
     assert "invalid choice: 'plya'" in err and "play" in err and "league" in err
+
+
+def test_a_commands_console_loads_rich_at_its_first_output():
+    probe = ("import sys\nfrom tournament.cli.common import deferred_console\n"
+             "console = deferred_console(width=40)\n"
+             "before = 'rich' in sys.modules\n"
+             "console.print('[bold]ready[/bold]')\n"
+             "with console:\n    console.print(console.width)\n"
+             "print(before, 'rich.console' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ["ready", "40", "False", "True"]
