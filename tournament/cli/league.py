@@ -19,7 +19,7 @@ from tournament.cli.common import (
     seconds,
     tournament_seed,
 )
-from tournament.errors import SpecError
+from tournament.errors import EntryError, SpecError
 from tournament.limits import MAX_SEEDS, MAX_STEPS
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
@@ -173,7 +173,13 @@ def cmd_league(args: argparse.Namespace, console: Console) -> int:
     from tournament.runs.store import Store
 
     config, options = league_setup(args)
-    check_config(config, sized=False)  # before the database is made
+    try:
+        check_config(config, sized=False)  # before the database is made
+    except EntryError as exc:
+        given = getattr(args, exc.key, None) or (args.generate and exc.key != "arenas")
+        if args.config and not given:  # the entry is the file's
+            raise SpecError(f"{args.config}: {exc}") from None
+        raise
     status = Console(stderr=True) if args.json else console
     with Store(args.db) as store:
         steps = Steps(status, "league")

@@ -52,9 +52,11 @@ def get_plugin_manager() -> pluggy.PluginManager:
             except Exception as exc:  # the module itself failed as it was imported
                 raise RegistrationError(f"${PLUGINS_ENV}: importing {name!r} failed: "
                                         f"{type(exc).__name__}: {exc}") from None
+            if pm.is_registered(module):  # listed twice, perhaps spelt two ways: once is enough
+                continue
             try:
                 pm.register(module, name=name)
-            except pluggy.PluginValidationError as exc:
+            except (pluggy.PluginValidationError, ValueError) as exc:
                 raise RegistrationError(f"${PLUGINS_ENV}: {exc}") from None
         if not os.environ.get(DISABLE_AUTOLOAD_ENV):
             try:

@@ -309,3 +309,20 @@ def test_a_plugin_file_is_named_by_its_path(tmp_path, monkeypatch):
     with pytest.raises(RegistrationError, match=r"cannot import 'missing.py': no such file: "):
         plugins_module.get_plugin_manager()
     monkeypatch.setattr(plugins_module, "_pm", None)
+
+
+def test_a_plugin_listed_twice_is_registered_once(tmp_path, monkeypatch):
+    (tmp_path / "twice_plugin.py").write_text(
+        "from tournament import Strategy, Team, hookimpl\n\n"
+        "class Still(Strategy):\n    '''Stays.'''\n    name = 'twice-still'\n"
+        "    teams = (Team.DEFENDER,)\n    def step(self, obs):\n        return obs.own\n\n"
+        "@hookimpl\ndef register_strategies(register):\n    register(Still)\n")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delitem(sys.modules, "twice_plugin", raising=False)
+    for listed in ("twice_plugin.py,twice_plugin.py", f"twice_plugin.py,{tmp_path}/twice_plugin.py",
+                   "twice_plugin.py, ./twice_plugin.py"):
+        monkeypatch.setattr(plugins_module, "_pm", None)
+        monkeypatch.setenv(plugins_module.PLUGINS_ENV, listed)
+        entry = plugins_module.strategy_registry().entry("twice-still")
+        assert entry.plugin == "twice_plugin.py"
+    monkeypatch.setattr(plugins_module, "_pm", None)

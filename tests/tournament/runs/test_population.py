@@ -114,3 +114,19 @@ def test_the_builtins_variants_mix_their_families():
     assert grid_labels("drone", {"speed": [1, 2]}) == ["drone:speed=1", "drone:speed=2"]
     with pytest.raises(SpecError, match="--generate"):
         builtin_population(1000, 1)
+
+
+@pytest.mark.parametrize(("entry", "fault"), [
+    ("defenders = [\"asign\"]", "defenders: unknown strategy 'asign' (did you mean assign?)"),
+    ("defenders = [{strategy = \"assign\", grid = {cuver = [0, 1]}}]",
+     "defenders: strategy 'assign' has no parameter 'cuver'"),
+])
+def test_a_league_files_unplayable_entry_names_the_file(tmp_path, capsys, entry, fault):
+    from tournament.cli import main
+
+    path = tmp_path / "lg.toml"
+    path.write_text(f"arenas = [\"small\"]\nattackers = [\"drone\"]\n{entry}\n")
+    db = tmp_path / "league.sqlite"
+    assert main(["league", str(path), "--budget", "10", "--db", str(db)]) == 2
+    assert capsys.readouterr().err.startswith(f"error: {path}: {fault}")
+    assert not db.exists()
