@@ -207,6 +207,10 @@ def cmd_league(args: argparse.Namespace, console: Console) -> int:
     return 0
 
 
+WEIGHT_EPS = 5e-4
+"""A Nash weight this far outside its interval, as printed to 3 places, is inside it."""
+
+
 def _mark(part: dict[str, Any] | None) -> str:
     if part is None:
         return ""
@@ -235,6 +239,7 @@ def print_league(console: Console, data: dict[str, Any]) -> None:
         for col in columns:
             table.add_column(col, justify="left" if col == "strategy" else "right",
                              overflow="fold")
+        outside = False
         for e in data[team]:
             s = e["score"]
             rank = str(e["rank"])
@@ -253,10 +258,16 @@ def print_league(console: Console, data: dict[str, Any]) -> None:
                    ("in" if e["top"]["in"] else "")]
             if "nash" in data["targets"]:
                 n = e["nash"]
-                row += [f"{n['weight']:.3f} [{n['low']:.3f}, {n['high']:.3f}]", _mark(n)]
+                apart = not n["low"] - WEIGHT_EPS <= n["weight"] <= n["high"] + WEIGHT_EPS
+                outside = outside or apart
+                row += [f"{n['weight']:.3f} [{n['low']:.3f}, {n['high']:.3f}]"
+                        + ("*" if apart else ""), _mark(n)]
             if "alpharank" in data["targets"]:
                 row += [f"{e['alpharank']['mass']:.3f}", _mark(e["alpharank"])]
             table.add_row(*row)
+        if outside:
+            table.caption = (f"{table.caption}; *: the weight of the estimated payoffs' "
+                             "equilibrium lies outside the interval of the draws' own")
         console.print(table)
     if data.get("value"):
         v = data["value"]

@@ -563,6 +563,13 @@ def _interval(samples: np.ndarray, confidence: float) -> tuple[np.ndarray, np.nd
     return low, high
 
 
+def draws_rng(seed: int, used: int) -> np.random.Generator:
+    """The generator of an assessment's draws, made from the league's seed and how many
+    matches are measured: the same stored matches give the same report, whether this run
+    measured them or an earlier one did."""
+    return np.random.default_rng([seed, used])
+
+
 def assess(stats: Stats, options: LeagueOptions, rng: np.random.Generator,
            twins: Twins | None = None) -> Assessment:
     """Judge every strategy's place on ``options.draws`` payoff matrices drawn from what is
@@ -1154,7 +1161,8 @@ class League:
                 self.twins = find_twins(stats)
                 size = min(options.batch, budget - stats.used)
                 picks = first_picks(stats, self.twins, probes, size) if size > 0 else []
-                self.assessment = None if picks else assess(stats, options, rng, self.twins)
+                self.assessment = None if picks else assess(
+                    stats, options, draws_rng(options.seed, stats.used), self.twins)
                 checks = [] if self.assessment is None else twin_checks(
                     stats, self.twins, TWIN_HEAVY,
                     heavy_classes(stats.pooled(self.twins), self.assessment, options,
@@ -1182,7 +1190,8 @@ class League:
             if cluster is not None:
                 cluster.close()
         if self.assessment is None:
-            self.assessment = assess(stats, options, rng, self.twins)
+            self.assessment = assess(stats, options, draws_rng(options.seed, stats.used),
+                                     self.twins)
         if stats.used >= full:
             self.store.finish_run(self.run_row.id)
         return LeagueResult(self.store.run(self.run_row.id), stats, self.assessment,

@@ -300,3 +300,17 @@ def test_the_whole_order_and_nash_weights_settle_once_the_pairings_are_known():
     assert not assess(partial, options, np.random.default_rng(0)).settled
     with pytest.raises(SpecError, match="weight tolerance"):
         LeagueOptions(weight_tolerance=1.5).check()
+
+
+def test_the_same_stored_matches_give_the_same_report(tmp_path, capsys):
+    db = str(tmp_path / "league.sqlite")
+    args = ["league", "--generate", "4", "4", "--arenas", "small", "--seeds", "3",
+            "--budget", "30", "--batch", "8", "--jobs", "1", "--db", db, "--json"]
+    reports = []
+    for _ in range(2):
+        assert main(args) == 0
+        reports.append(json.loads(capsys.readouterr().out))
+    first, again = reports
+    assert (first["played"], again["played"], again["reused"]) == (30, 0, 0)
+    for key in ("defenders", "attackers", "value", "joint", "settled", "used"):
+        assert first[key] == again[key]
