@@ -224,7 +224,7 @@ def test_a_strategy_is_entered_into_the_latest_run_playing_only_its_matches(db, 
     assert main(["run", "--add-defenders", "assign", "--add-attackers", "scripted", "--db", db,
                  "--jobs", "1", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    config = out["run"]["config"]
+    config, added = out["run"]["config"], out["run"]["name"]
     assert config["defenders"] == ["greedy", "stay", "assign"]
     assert config["attackers"] == ["drone", "scripted"]
     assert (out["played"], out["reused"]) == (12, 6)  # 3 x 2 x 3 = 18, 6 of them stored
@@ -236,8 +236,14 @@ def test_a_strategy_is_entered_into_the_latest_run_playing_only_its_matches(db, 
     out = json.loads(capsys.readouterr().out)
     assert out["run"]["config"]["arenas"] == ["small", "thesis-300"]
     assert out["reused"] == 0  # another step limit: every match plays again
-    assert main(["run", "--add-defenders", "greedy", "--base", "base", "--db", db]) == 2
-    assert "has it already" in capsys.readouterr().err
+    assert main(["run", "--add-defenders", "greedy", "--base", "base", "--db", db,
+                 "--json"]) == 0  # held already: the base run itself, nothing to play
+    out = json.loads(capsys.readouterr().out)
+    assert (out["run"]["name"], out["played"]) == ("base", 0)
+    assert main(["run", "--add-defenders", "assign", "--add-attackers", "scripted", "--db", db,
+                 "--base", added, "--jobs", "1", "--json"]) == 0  # entered twice
+    out = json.loads(capsys.readouterr().out)
+    assert (out["run"]["name"], out["played"]) == (added, 0)
     assert main(["run", "--base", "base", "--db", db]) == 2
     assert main(["run", "--base", "base", "--add-defenders", "assign", "--defenders", "stay",
                  "--db", db]) == 2

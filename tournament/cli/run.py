@@ -152,23 +152,24 @@ def _base_config(args: argparse.Namespace) -> TournamentConfig:
 
 def with_additions(config: TournamentConfig, additions: dict[str, list[str]],
                    name: str | None) -> TournamentConfig:
-    """``config`` with more defenders, attackers or arenas (each new): a new run's, named
-    ``name`` (or by its digest)."""
+    """``config`` with more defenders, attackers or arenas: a new run's, named ``name`` (or
+    by its digest). One it holds already is no addition: entering a strategy twice plays
+    nothing the second time, and where nothing is new the run is ``config``'s own."""
     # here, not at the top: --help stays fast
     import dataclasses
 
     from tournament.variant import parse_variant
 
-    changes: dict[str, Any] = {"name": name}
+    changes: dict[str, Any] = {}
     for key, added in additions.items():
         added = [parse_variant(v).label for v in added] if key != "arenas" else list(added)
         present = getattr(config, key)
-        for value in added:
-            if value in present:
-                raise SpecError(f"--add-{key} {value}: the run has it already ("
-                                f"{', '.join(present)})")
-        changes[key] = (*present, *added)
-    return dataclasses.replace(config, **changes)
+        new = [v for v in dict.fromkeys(added) if v not in present]
+        if new:
+            changes[key] = (*present, *new)
+    if not changes and name is None:
+        return config
+    return dataclasses.replace(config, name=name, **changes)
 
 
 def _run_name(text: str) -> str:

@@ -140,8 +140,12 @@ def cmd_show(args: argparse.Namespace, console: Console) -> int:
     if args.json:
         sys.stdout.write(json_text({"run": run.to_dict(), "summary": data}) + "\n")
         return 0
-    console.print(f"run [bold]{escape(run.name)}[/bold] (id {run.id}): {run.stored} of "
-                  f"{run.total} matches stored" + ("" if run.finished else ", unfinished"))
+    console.print(f"run [bold]{escape(run.name)}[/bold] (id {run.id}"
+                  + (", the latest" if args.run_name is None else "")
+                  + f"): {run.stored} of {run.total} matches stored"
+                  + ("" if run.finished else
+                     "; [yellow]unfinished: these tables cover the stored matches only[/yellow]"
+                     " (`tournament runs` lists every run)"), soft_wrap=True)
     print_summary(console, data, arenas=True)
     return 0
 
