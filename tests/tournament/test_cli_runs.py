@@ -248,6 +248,9 @@ def test_a_strategy_is_entered_into_the_latest_run_playing_only_its_matches(db, 
     assert main(["run", "--base", "base", "--add-defenders", "assign", "--defenders", "stay",
                  "--db", db]) == 2
     assert main(["run", "--resume", "base", "--add-defenders", "assign", "--db", db]) == 2
+    capsys.readouterr()
+    assert main(["run", "--base", "base", "--add-defenders", "gredy", "--db", db]) == 2
+    assert "error: --add-defenders: unknown strategy 'gredy'" in capsys.readouterr().err
     assert main(["runs", "--db", db]) == 0
     text = capsys.readouterr().out
     assert "The default tournament: defenders stay, greedy, assign, lp-defense" in text

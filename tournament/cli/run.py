@@ -298,6 +298,10 @@ def _checked_config(args: argparse.Namespace) -> TournamentConfig:
         try:
             check_config(config)
         except EntryError as exc:
+            added = _additions(args).get(exc.key, [])
+            if any(f"'{v}'" in exc.fault or f"'{v.partition(':')[0]}'" in exc.fault
+                   for v in added):
+                raise SpecError(f"--add-{exc.key}: {exc.fault}") from None
             if args.config and not getattr(args, exc.key):  # the entry is the file's
                 raise SpecError(f"{args.config}: {exc}") from None
             raise

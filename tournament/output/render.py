@@ -65,8 +65,8 @@ def board(arena: Arena, record: MatchRecord | None = None, step: int | None = No
     return text
 
 
-LEGEND = ("D0 defender   A1 attacker   X1 intercepted   !1 infiltrated   · visited   "
-          "## obstacle   [] defense zone   - low-energy zone")
+LEGEND = ("D0 defender   A1 attacker   X1 intercepted (drawn over any defender there)   "
+          "!1 infiltrated   · visited   ## obstacle   [] defense zone   - low-energy zone")
 
 
 def legend(width: int | None = None) -> Text:
