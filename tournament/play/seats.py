@@ -316,9 +316,15 @@ def _show(value: Any, limit: int = 80) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+_PLUMBING = os.path.dirname(os.path.abspath(__file__)) + os.sep
+"""Where the seats' and the engine's own frames are, left out of a strategy's traceback."""
+
+
 def _describe(team: Team, exc: BaseException, memory_limit: int | None = None) -> str:
-    tb = traceback.format_exception(type(exc), exc, exc.__traceback__)
-    where = "".join(tb[-3:]).rstrip()
+    frames = [f for f in traceback.extract_tb(exc.__traceback__)
+              if not f.filename.startswith(_PLUMBING)]  # the strategy's own lines
+    where = "".join(traceback.format_list(frames[-2:])
+                    + traceback.format_exception_only(type(exc), exc)).rstrip()
     if isinstance(exc, MemoryError) and memory_limit:
         return (f"{team.value} ran out of memory (limit {memory_limit} MiB): "
                 f"{type(exc).__name__}: {exc}\n{where}")
