@@ -82,9 +82,13 @@ def list_classes(args: argparse.Namespace, console: Console, registry: Any, *, t
         return 0
     if getattr(args, "name", None):
         item = items[0]
+        source = escape(item["plugin"]) + (f", {escape(item['distribution'])}"
+                                           if item.get("distribution") else "")
         console.print(f"[bold]{escape(item['name'])}[/bold] ({', '.join(item[sides] or [])}; "
-                      f"plugin {escape(item['plugin'])}): {escape(item['description'])}",
-                      soft_wrap=True)
+                      f"plugin {source}): {escape(item['description'])}", soft_wrap=True)
+        if not item["parameters"]:
+            console.print("no parameters")
+            return 0
         table = Table(title="Parameters")
         for col in ("name", "type", "default", "what it does"):
             table.add_column(col, overflow="fold")
@@ -101,7 +105,8 @@ def list_classes(args: argparse.Namespace, console: Console, registry: Any, *, t
     for item in items:
         name = item["name"]
         if item["plugin"] not in ("tournament.strategies.plugin", "tournament.arenas"):
-            name += f"\n[dim]{escape(item['plugin'])}[/dim]"
+            source = item.get("distribution") or item["plugin"]
+            name += f"\n[dim](plugin {escape(source)})[/dim]"
         table.add_row(name, ", ".join(item[sides]) if item[sides] else "as its parts",
                       escape(item["description"]),
                       escape(", ".join(p["name"] for p in item["parameters"])) or "-")
