@@ -87,7 +87,16 @@ def test_an_unknown_command_is_refused_with_every_command_listed(capsys):
         main(["plya"])
     assert stop.value.code == 2
     err = capsys.readouterr().err
-    assert "invalid choice: 'plya'" in err and "play" in err and "league" in err
+    assert "invalid choice: 'plya' (did you mean play?); choose from play, plan" in err
+    assert "league" in err
+
+
+def test_the_bare_command_prints_its_help(capsys):
+    from tournament.cli import main
+
+    assert main([]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage: tournament") and "play" in out and "league" in out
 
 
 def test_a_commands_console_loads_rich_at_its_first_output():

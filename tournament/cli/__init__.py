@@ -44,7 +44,19 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``tournament`` command; returns the exit code."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    args = build_parser(argv[0] if argv else None).parse_args(argv)
+    parser = build_parser(argv[0] if argv else None)
+    if not argv:  # the bare command: what it can do
+        parser.print_help()
+        return 0
+    names = [name for module in COMMANDS for name in module.NAMES]
+    if not argv[0].startswith("-") and argv[0] not in names:
+        import difflib
+
+        close = difflib.get_close_matches(argv[0], names, 1)
+        parser.error(f"argument COMMAND: invalid choice: {argv[0]!r}"
+                     + (f" (did you mean {close[0]}?)" if close else "")
+                     + f"; choose from {', '.join(names)}")
+    args = parser.parse_args(argv)
     # Imported once the arguments are read: --help and --version stay fast.
     import contextlib
     import sqlite3
