@@ -208,6 +208,8 @@ def test_filters_and_comparisons_name_what_the_run_has(tmp_path, capsys):
     assert len(json.loads(capsys.readouterr().out)["matches"]) == 2  # read as the run labels it
     assert main(["compare", "greedy", "greedy", "f", "--db", db]) == 2
     assert "FIRST and SECOND are both 'greedy'" in capsys.readouterr().err
+    assert main(["compare", "greedy", "gredy", "f", "--db", db]) == 2
+    assert "'gredy' plays in no run read (did you mean greedy?)" in capsys.readouterr().err
     assert main(["compare", "greedy:", "stay", "f", "--json", "--db", db]) == 0
     assert json.loads(capsys.readouterr().out)["first"] == "greedy"
 

@@ -339,9 +339,17 @@ def common_team(rows: list[dict[str, Any]], first: str, second: str,
                             "the runs read")
         return team
     if not both:
-        known = ", ".join(sorted(plays["defender"] | plays["attacker"]))
+        every = sorted(plays["defender"] | plays["attacker"])
+        for name in (first, second):
+            if name not in every:
+                import difflib  # here: only a misspelt name needs it
+
+                close = difflib.get_close_matches(name, every, 1)
+                raise SpecError(f"compare: {name!r} plays in no run read"
+                                + (f" (did you mean {close[0]}?)" if close else "")
+                                + f"; their strategies: {', '.join(every)}")
         raise SpecError(f"compare: {first!r} and {second!r} are not two strategies of one team "
-                        f"in the runs read (their strategies: {known})")
+                        f"in the runs read (their strategies: {', '.join(every)})")
     if len(both) > 1:
         raise SpecError(f"compare: {first!r} and {second!r} play both teams; give --team")
     return both[0]
