@@ -414,8 +414,10 @@ class Store:
         return self.run(name)
 
     def finish_run(self, run_id: int) -> None:
-        """Mark a run finished (all its matches stored)."""
-        self.db.execute("UPDATE runs SET finished = ? WHERE id = ?", (now(), run_id))
+        """Mark a run finished (all its matches stored), when it was not already: running a
+        finished run again keeps the time it was finished."""
+        self.db.execute("UPDATE runs SET finished = ? WHERE id = ? AND finished IS NULL",
+                        (now(), run_id))
 
     def _run_from_row(self, row: tuple) -> Run:
         stored = self.db.execute("SELECT COUNT(*) FROM matches WHERE run_id = ?",

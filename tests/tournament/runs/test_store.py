@@ -427,3 +427,13 @@ def test_a_row_in_stored_form_is_stored_as_the_row_itself(tmp_path):
                 "planning, record, fingerprint, plan_mean_d, plan_max_a FROM matches "
                 "ORDER BY seed_index").fetchall()
     assert stored["stored"] == stored["dict"] and stored["dict"][1][8] is None
+
+
+def test_finishing_a_finished_run_keeps_its_time(tmp_path):
+    with Store(tmp_path / "f.sqlite") as store:
+        run_ = store.create_run("r", {"seeds": 1}, {}, 0)
+        store.finish_run(run_.id)
+        store.db.execute("UPDATE runs SET finished = '2026-01-01T00:00:00Z' WHERE id = ?",
+                         (run_.id,))
+        store.finish_run(run_.id)
+        assert store.run("r").finished == "2026-01-01T00:00:00Z"
