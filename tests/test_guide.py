@@ -63,5 +63,6 @@ def test_the_packaged_route_runs_as_written(tmp_path, guide_env):
     guide_env.pop("TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD", None)
     guide_env["PYTHONPATH"] = str(tmp_path / "site")
     out = run(install, tmp_path, guide_env)
-    assert "still (defender; plugin my-plugin): Defenders stay where they start" in out
+    assert ("still (defender; plugin my-plugin, my-roboflag-plugin 0.1.0): Defenders stay "
+            "where they start") in out  # the distribution it came from, as the guide says
     assert "4 matches: normal 4" in out

@@ -220,6 +220,35 @@ def _mark(part: dict[str, Any] | None) -> str:
     return f"[yellow]{word}?[/yellow] ({part['p']:.0%})"
 
 
+def _league_row(e: dict[str, Any], data: dict[str, Any]) -> tuple[list[str], bool]:
+    """One strategy's row of the league's table, and whether its Nash weight lies outside
+    its interval."""
+    from rich.markup import escape
+
+    s = e["score"]
+    rank = str(e["rank"])
+    if "order" in e:
+        rank = (f"[green]{rank}[/green]" if e["order"]["settled"] else
+                f"[yellow]{rank}?[/yellow] ({e['order']['p']:.0%})")
+    label = escape(e["strategy"])
+    if e.get("plays_alike"):
+        label += f" [dim](plays as {escape(e['plays_alike'][0])}" + (
+            f" and {len(e['plays_alike']) - 1} more" if len(e["plays_alike"]) > 1
+            else "") + ")[/dim]"
+    row = [rank, label, str(e["matches"]), f"{s['mean']:.2f} [{s['low']:.2f}, {s['high']:.2f}]",
+           "{}-{}".format(*e["rank_interval"]),
+           _mark(e["top"]) if "top" in data["targets"] else ("in" if e["top"]["in"] else "")]
+    apart = False
+    if "nash" in data["targets"]:
+        n = e["nash"]
+        apart = not n["low"] - WEIGHT_EPS <= n["weight"] <= n["high"] + WEIGHT_EPS
+        row += [f"{n['weight']:.3f} [{n['low']:.3f}, {n['high']:.3f}]" + ("*" if apart else ""),
+                _mark(n)]
+    if "alpharank" in data["targets"]:
+        row += [f"{e['alpharank']['mass']:.3f}", _mark(e["alpharank"])]
+    return row, apart
+
+
 def print_league(console: Console, data: dict[str, Any]) -> None:
     """The league's tables: per team each strategy's place, its intervals, what is settled."""
     from rich.markup import escape
@@ -239,32 +268,10 @@ def print_league(console: Console, data: dict[str, Any]) -> None:
         for col in columns:
             table.add_column(col, justify="left" if col == "strategy" else "right",
                              overflow="fold")
-        outside = False
-        for e in data[team]:
-            s = e["score"]
-            rank = str(e["rank"])
-            if "order" in e:
-                rank = (f"[green]{rank}[/green]" if e["order"]["settled"] else
-                        f"[yellow]{rank}?[/yellow] ({e['order']['p']:.0%})")
-            label = escape(e["strategy"])
-            if e.get("plays_alike"):
-                label += f" [dim](plays as {escape(e['plays_alike'][0])}" + (
-                    f" and {len(e['plays_alike']) - 1} more" if len(e["plays_alike"]) > 1
-                    else "") + ")[/dim]"
-            row = [rank, label, str(e["matches"]),
-                   f"{s['mean']:.2f} [{s['low']:.2f}, {s['high']:.2f}]",
-                   "{}-{}".format(*e["rank_interval"]),
-                   _mark(e["top"]) if "top" in data["targets"] else
-                   ("in" if e["top"]["in"] else "")]
-            if "nash" in data["targets"]:
-                n = e["nash"]
-                apart = not n["low"] - WEIGHT_EPS <= n["weight"] <= n["high"] + WEIGHT_EPS
-                outside = outside or apart
-                row += [f"{n['weight']:.3f} [{n['low']:.3f}, {n['high']:.3f}]"
-                        + ("*" if apart else ""), _mark(n)]
-            if "alpharank" in data["targets"]:
-                row += [f"{e['alpharank']['mass']:.3f}", _mark(e["alpharank"])]
+        rows = [_league_row(e, data) for e in data[team]]
+        for row, _ in rows:
             table.add_row(*row)
+        outside = any(apart for _, apart in rows)
         if outside:
             table.caption = (f"{table.caption}; *: the weight of the estimated payoffs' "
                              "equilibrium lies outside the interval of the draws' own")

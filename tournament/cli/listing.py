@@ -50,6 +50,28 @@ def register(sub: Any) -> None:
     predictors.set_defaults(run=cmd_predictors)
 
 
+def _print_one(console: Console, item: dict[str, Any], sides: str) -> None:
+    """One strategy or predictor in full: where it comes from, what it does, its
+    parameters."""
+    from rich.markup import escape
+    from rich.table import Table
+
+    source = escape(item["plugin"]) + (f", {escape(item['distribution'])}"
+                                       if item.get("distribution") else "")
+    console.print(f"[bold]{escape(item['name'])}[/bold] ({', '.join(item[sides] or [])}; "
+                  f"plugin {source}): {escape(item['description'])}", soft_wrap=True)
+    if not item["parameters"]:
+        console.print("no parameters")
+        return
+    table = Table(title="Parameters")
+    for col in ("name", "type", "default", "what it does"):
+        table.add_column(col, overflow="fold")
+    for p in item["parameters"]:
+        table.add_row(p["name"], escape(p["type"]), escape(repr(p["default"])),
+                      escape(p["doc"] or ""))
+    console.print(table)
+
+
 def list_classes(args: argparse.Namespace, console: Console, registry: Any, *, title: str,
                  sides: str) -> int:
     """List a registry of strategy or predictor classes, for people or as JSON: one compact
@@ -81,21 +103,7 @@ def list_classes(args: argparse.Namespace, console: Console, registry: Any, *, t
         sys.stdout.write(json_text(items, 2) + "\n")
         return 0
     if getattr(args, "name", None):
-        item = items[0]
-        source = escape(item["plugin"]) + (f", {escape(item['distribution'])}"
-                                           if item.get("distribution") else "")
-        console.print(f"[bold]{escape(item['name'])}[/bold] ({', '.join(item[sides] or [])}; "
-                      f"plugin {source}): {escape(item['description'])}", soft_wrap=True)
-        if not item["parameters"]:
-            console.print("no parameters")
-            return 0
-        table = Table(title="Parameters")
-        for col in ("name", "type", "default", "what it does"):
-            table.add_column(col, overflow="fold")
-        for p in item["parameters"]:
-            table.add_row(p["name"], escape(p["type"]), escape(repr(p["default"])),
-                          escape(p["doc"] or ""))
-        console.print(table)
+        _print_one(console, items[0], sides)
         return 0
     table = Table(title=title, caption=f"tournament {args.command} NAME: one in full")
     table.add_column("name", no_wrap=True)

@@ -65,7 +65,7 @@ def board(arena: Arena, record: MatchRecord | None = None, step: int | None = No
     return text
 
 
-LEGEND = ("D0 defender   A1 attacker   X1 intercepted (drawn over any defender there)   "
+LEGEND = ("D0 defender   A1 attacker   X1 intercepted (over any D)   "
           "!1 infiltrated   · visited   ## obstacle   [] defense zone   - low-energy zone")
 
 

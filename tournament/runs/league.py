@@ -1161,8 +1161,7 @@ class League:
                 self.twins = find_twins(stats)
                 size = min(options.batch, budget - stats.used)
                 picks = first_picks(stats, self.twins, probes, size) if size > 0 else []
-                self.assessment = None if picks else assess(
-                    stats, options, draws_rng(options.seed, stats.used), self.twins)
+                self.assessment = None if picks else self._assess()
                 checks = [] if self.assessment is None else twin_checks(
                     stats, self.twins, TWIN_HEAVY,
                     heavy_classes(stats.pooled(self.twins), self.assessment, options,
@@ -1190,14 +1189,18 @@ class League:
             if cluster is not None:
                 cluster.close()
         if self.assessment is None:
-            self.assessment = assess(stats, options, draws_rng(options.seed, stats.used),
-                                     self.twins)
+            self.assessment = self._assess()
         if stats.used >= full:
             self.store.finish_run(self.run_row.id)
         return LeagueResult(self.store.run(self.run_row.id), stats, self.assessment,
                             self.counts["played"], self.counts["reused"],
                             self.counts["errors"], stopped, time.perf_counter() - t0,
                             self.counts["batches"])
+
+    def _assess(self) -> Assessment:
+        """The assessment of what is measured now, the twins as found."""
+        return assess(self.stats, self.options, draws_rng(self.options.seed, self.stats.used),
+                      self.twins)
 
     def estimate(self) -> np.ndarray:
         """The payoff matrix (defenders x attackers) the league's measurements predict for
