@@ -96,11 +96,14 @@ league plays them before it stops counting the second)."""
 TWIN_SAMPLES = 3
 TWIN_CHECK = 1
 """Samples on which every member of a class of strategies taken as one is checked against
-every opponent class (``twin_checks``) before the league assesses (``GUARD_SAMPLES`` for
-the classes the answer rests on, ``heavy_classes``, before it stops: ``TWIN_HEAVY``)."""
-TWIN_HEAVY = 2
+every opponent class (``twin_checks``) before the league assesses (the classes the answer
+rests on, ``heavy_classes``, again before it stops: ``TWIN_HEAVY``)."""
+TWIN_HEAVY = 1
 """Samples on which the members of the classes the answer rests on (``heavy_classes``) are
-checked against every opponent class before the league stops."""
+checked against every opponent class before the league stops: with ``TWIN_CHECK``'s
+count, the first pass's samples, so only a class formed or regrouped since (a new first
+member) adds matches; a second sample each cost 6 points of the round robin on each
+test bed, and the answer at the stop was as right without it."""
 PROBES = 8
 """Opponents every strategy meets first (on sample 0), to find the strategies that play
 alike."""

@@ -25,6 +25,7 @@ from tournament.runs.league import (
     ranking,
     report,
     schedule,
+    twin_checks,
 )
 from tournament.runs.runner import run_tournament
 from tournament.runs.store import Store
@@ -213,6 +214,27 @@ def test_strategies_taken_as_one_are_checked_on_every_seed(monkeypatch):
     assert list(find_twins(_first_pass(values, fingerprints)).attackers) == [0, 0, 1]
     monkeypatch.setattr(league_module, "TWIN_CHECK", 2)
     assert list(find_twins(_first_pass(values, fingerprints)).attackers) == [0, 1, 2]
+
+
+def test_the_answer_s_classes_are_checked_before_the_stop_where_the_first_pass_was_not():
+    # attackers 0 and 1 play alike on every match: the first pass checks them against every
+    # defender class, and the heavy classes' check before the stop asks for nothing more
+    # while the classes stand; a class formed since (a new first member) is checked anew
+    values = np.zeros((4, 3, 10))
+    fingerprints = np.arange(1, 121).reshape(4, 3, 10)
+    fingerprints[:, 1] = fingerprints[:, 0]
+    stats = _first_pass(values, fingerprints)
+    twins = find_twins(stats)
+    assert list(twins.attackers) == [0, 0, 1]
+    every = {"defenders": np.ones(4, dtype=bool), "attackers": np.ones(2, dtype=bool)}
+    assert twin_checks(stats, twins, league_module.TWIN_HEAVY, every) == []
+    assert twin_checks(stats, twins, league_module.TWIN_HEAVY + 1, every)
+    regrouped = find_twins(stats)
+    regrouped.defenders = np.array([0, 1, 1, 2])
+    checks = twin_checks(stats, regrouped, league_module.TWIN_HEAVY,
+                         {"defenders": np.ones(3, dtype=bool), "attackers": every["attackers"]})
+    assert {(1, 2, 1), (2, 2, 1)} <= set(checks)  # the new class against attacker 2
+    assert not any(stats.played[c] for c in checks)
 
 
 def test_the_draws_carry_the_error_the_model_has_shown_on_held_out_pairings(monkeypatch):
