@@ -4,7 +4,10 @@ store in SQLite and to print on a terminal."""
 from __future__ import annotations
 
 import re
-from typing import Any
+
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
+if TYPE_CHECKING:
+    from typing import Any
 
 MAX_TEXT = 4000
 """Characters kept of one text from a strategy (a message, a figure's value)."""

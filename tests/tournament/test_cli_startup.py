@@ -9,7 +9,9 @@ import sys
 from tournament import choices
 
 HEAVY = ("numpy", "scipy", "matplotlib", "ortools", "rich", "pluggy", "tournament.game.arena",
-         "tournament.runs.store", "tournament.play.seats")
+         "tournament.runs.store", "tournament.play.seats", "typing")
+"""Kept out of ``--help``: the heavy packages, and typing (about 4 ms, a tenth of the
+interpreter's own start)."""
 
 PROBE = """
 import contextlib, io, json, sys
@@ -66,16 +68,22 @@ def _commands(parser) -> dict:
 
 
 def test_each_command_module_names_the_commands_it_registers():
+    import argparse
+    import importlib
+
     from tournament.cli import COMMANDS, build_parser
 
     every = _commands(build_parser())
-    named = [name for module in COMMANDS for name in module.NAMES]
-    assert sorted(named) == sorted(every)  # each command named once, by its own module
-    for module in COMMANDS:
-        for name in module.NAMES:
-            alone = _commands(build_parser(name))
-            assert sorted(alone) == sorted(module.NAMES)
-            assert alone[name].format_help() == every[name].format_help()
+    named = [name for names in COMMANDS.values() for name in names]
+    assert named == list(every)  # each command named once, by its own module, in order
+    for module, names in COMMANDS.items():
+        alone = argparse.ArgumentParser().add_subparsers(dest="command")
+        importlib.import_module(f"tournament.cli.{module}").register(alone)
+        assert list(alone.choices) == list(names)
+        for name in names:
+            assert list(_commands(build_parser(name))) == list(names)
+            assert _commands(build_parser(name))[name].format_help() == \
+                every[name].format_help()
 
 
 def test_an_unknown_command_is_refused_with_every_command_listed(capsys):

@@ -11,15 +11,25 @@ import sys
 from collections.abc import Sequence
 
 from tournament import __version__
-from tournament.cli import check, league, listing, play, predict, reports, run, runs
 from tournament.errors import ToolError, TournamentError
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
 if TYPE_CHECKING:
     from rich.console import Console
 
-COMMANDS = (play, run, runs, league, reports, listing, predict, check)
-"""The modules of the commands, in the order ``--help`` lists their commands."""
+COMMANDS = {
+    "play": ("play", "plan"),
+    "run": ("run",),
+    "runs": ("matches", "delete", "runs", "show", "compare", "export"),
+    "league": ("league",),
+    "reports": ("report", "reproduce", "bench", "replay", "view", "serve"),
+    "listing": ("arena", "arenas", "strategies", "predictors"),
+    "predict": ("predict",),
+    "check": ("check",),
+}
+"""The modules of the commands (``tournament.cli.MODULE``), each with the commands its
+``register`` adds, in the order ``--help`` lists them: a command imports its own module
+only (a test keeps this table true)."""
 PIPED_WIDTH = 120
 """Columns of output to a file or a pipe (a terminal's own width, or ``$COLUMNS``, else):
 wide enough that tables and lines are not folded at 80 for a reader with a wider window."""
@@ -27,7 +37,8 @@ wide enough that tables and lines are not folded at 80 for a reader with a wider
 
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     """The argument parser of every subcommand, or only of the module that holds
-    ``command`` (its commands' parsing and help are the same either way)."""
+    ``command`` (its commands' parsing and help are the same either way), or of none for
+    ``--version``."""
     parser = argparse.ArgumentParser(
         prog="tournament",
         description="RoboFlag strategy tournaments: LP path planning with adversaries.",
@@ -35,9 +46,13 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    held = [m for m in COMMANDS if command in m.NAMES]
+    import importlib
+
+    if command == "--version":  # answered before any command is read
+        return parser
+    held = [m for m, names in COMMANDS.items() if command in names]
     for module in held or COMMANDS:
-        module.register(sub)
+        importlib.import_module(f"tournament.cli.{module}").register(sub)
     return parser
 
 
@@ -48,7 +63,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not argv:  # the bare command: what it can do
         parser.print_help()
         return 0
-    names = [name for module in COMMANDS for name in module.NAMES]
+    names = [name for names in COMMANDS.values() for name in names]
     if not argv[0].startswith("-") and argv[0] not in names:
         import difflib
 

@@ -23,9 +23,6 @@ if TYPE_CHECKING:
 # The handler imports the rest itself: that keeps the command's start-up fast.
 
 
-NAMES = ("check",)
-"""The commands ``register`` adds."""
-
 
 def register(sub: Any) -> None:
     """Add the ``check`` command to the subcommand parser."""

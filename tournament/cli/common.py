@@ -3,12 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import time
 from collections.abc import Callable
-from typing import Any
 
 from tournament.choices import DEFAULT_MEMORY_LIMIT, ISOLATIONS, MATCH_BUDGET
 from tournament.errors import SpecError
@@ -70,6 +68,7 @@ def finite(value: Any) -> Any:
 
 def json_text(value: Any, indent: int | None = None) -> str:
     """``value`` as strict JSON (non-finite numbers as null)."""
+    import json  # here, not at the top: --help stays fast
     try:
         return json.dumps(value, indent=indent, allow_nan=False)
     except ValueError:

@@ -31,9 +31,6 @@ if TYPE_CHECKING:
 # The handlers import the rest themselves: that keeps the command's start-up fast.
 
 
-NAMES = ("league",)
-"""The commands ``register`` adds."""
-
 
 def register(sub: Any) -> None:
     """Add the ``league`` command to the subcommand parser."""

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 from tournament.cli.common import json_text
@@ -18,9 +17,6 @@ if TYPE_CHECKING:
 
 # The handlers import the rest themselves: that keeps the command's start-up fast.
 
-
-NAMES = ("arena", "arenas", "strategies", "predictors")
-"""The commands ``register`` adds."""
 
 
 def register(sub: Any) -> None:
@@ -192,6 +188,8 @@ def cmd_arenas(args: argparse.Namespace, console: Console) -> int:
 def cmd_arena(args: argparse.Namespace, console: Console) -> int:
     """``tournament arena``: one arena checked (loading validates it) and described."""
     # here, not at the top: --help stays fast
+    import json
+
     from rich.markup import escape
     from rich.table import Table
 

@@ -37,9 +37,6 @@ DEFAULT_DEFENDER = "assign"
 DEFAULT_ATTACKER = "scripted"
 
 
-NAMES = ("play", "plan")
-"""The commands ``register`` adds."""
-
 
 def register(sub: Any) -> None:
     """Add the commands of this module to the subcommand parser."""

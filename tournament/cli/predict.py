@@ -24,9 +24,6 @@ FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
 """What ``--out`` may name: the formats the heat map is drawn in."""
 
 
-NAMES = ("predict",)
-"""The commands ``register`` adds."""
-
 
 def register(sub: Any) -> None:
     """Add the commands of this module to the subcommand parser."""

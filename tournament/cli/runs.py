@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Iterable, Iterator
 
@@ -22,9 +21,6 @@ if TYPE_CHECKING:
 
 # The handlers import the rest themselves: that keeps the command's start-up fast.
 
-
-NAMES = ("matches", "delete", "runs", "show", "compare", "export")
-"""The commands ``register`` adds."""
 
 
 def register(sub: Any) -> None:
@@ -156,6 +152,7 @@ _NOT_CONDITIONS = ("defenders", "attackers", "arenas", "seeds", "description")
 def _conditions(config: dict[str, Any]) -> str:
     """What a run's matches are played under besides who plays where and how often: runs
     alike in it play seed index i of an arena from the same seed."""
+    import json  # here, not at the top: --help stays fast
     return json.dumps({k: v for k, v in config.items() if k not in _NOT_CONDITIONS},
                       sort_keys=True)
 
@@ -209,6 +206,8 @@ def cmd_compare(args: argparse.Namespace, console: Console) -> int:
     """``tournament compare``: a paired difference of two strategies, per arena (or per
     opponent) and overall, from one run or from every run of the database."""
     # here, not at the top: --help stays fast
+    import json
+
     from rich.markup import escape
     from rich.table import Table
 
@@ -324,6 +323,7 @@ def write_json_rows(out: TextIO, head: dict[str, Any], key: str,
                     rows: Iterable[dict[str, Any]]) -> int:
     """Write ``head`` with ``key``: the list of ``rows`` added, and a newline, byte for byte
     as ``json.dumps`` writes it, one row at a time; the number of rows."""
+    import json  # here, not at the top: --help stays fast
     out.write(json.dumps(head)[:-1] + (", " if head else "") + json.dumps(key) + ": [")
     count = 0
     for row in rows:
