@@ -323,3 +323,23 @@ def test_json_rows_are_written_as_json_dumps_writes_them():
         out = io.StringIO()
         assert write_json_rows(out, head, "matches", iter(rows)) == len(rows)
         assert out.getvalue() == json.dumps({**head, "matches": rows}) + "\n"
+
+
+def test_entering_what_an_unfinished_run_holds_plays_none_of_it(tmp_path, capsys):
+    db = str(tmp_path / "l.sqlite")
+    assert main(["league", "--generate", "3", "3", "--arenas", "small", "--seeds", "2",
+                 "--budget", "6", "--batch", "6", "--jobs", "1", "--db", db, "--json"]) == 0
+    capsys.readouterr()
+    assert main(["run", "--add-defenders", "greedy", "--db", db, "--jobs", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "--add-defenders greedy: run 'league-" in err and "is unfinished (6 of 18" in err
+    assert main(["matches", "--db", db, "--json"]) == 0
+    assert len(json.loads(capsys.readouterr().out)["matches"]) == 6  # nothing more played
+
+
+def test_a_fault_of_the_file_is_not_blamed_on_an_addition_of_the_same_name(tmp_path, capsys):
+    path = tmp_path / "cup.toml"
+    path.write_text('arenas = ["small"]\nattackers = ["drone"]\ndefenders = ["greedy:bogus=1"]\n')
+    assert main(["run", str(path), "--add-defenders", "greedy",
+                 "--db", str(tmp_path / "c.sqlite")]) == 2
+    assert capsys.readouterr().err.startswith(f"error: {path}: defenders: strategy 'greedy'")

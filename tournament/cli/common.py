@@ -39,6 +39,8 @@ class _Deferred:
         return self._console
 
     def __getattr__(self, name: str) -> Any:
+        if name in ("_options", "_console"):  # its own, before __init__ ran (copy, pickle)
+            raise AttributeError(name)
         return getattr(self.made(), name)
 
     def __enter__(self) -> Console:  # what Rich's Live and Progress do with their console

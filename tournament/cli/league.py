@@ -173,7 +173,8 @@ def cmd_league(args: argparse.Namespace, console: Console) -> int:
     try:
         check_config(config, sized=False)  # before the database is made
     except EntryError as exc:
-        given = getattr(args, exc.key, None) or (args.generate and exc.key != "arenas")
+        given = getattr(args, exc.key, None) or (args.generate
+                                                  and exc.key in ("defenders", "attackers"))
         if args.config and not given:  # the entry is the file's
             raise SpecError(f"{args.config}: {exc}") from None
         raise

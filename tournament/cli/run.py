@@ -230,8 +230,31 @@ def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
         changes["name"] = None
     config = dataclasses.replace(config, **changes) if changes else config
     if additions:
-        config = with_additions(config, additions, args.name)
+        added = with_additions(config, additions, args.name)
+        if added is config:  # nothing new: the run itself, so long as it is finished
+            _held_already(args, config, additions)
+        config = added
     return config
+
+
+def _held_already(args: argparse.Namespace, config: TournamentConfig,
+                  additions: dict[str, list[str]]) -> None:
+    """Refuse additions its run holds already where that run is unfinished: playing it on
+    is ``--resume``'s to do (a league's run would be played in full)."""
+    # here, not at the top: --help stays fast
+    from pathlib import Path
+
+    from tournament.runs.store import Store
+
+    if not Path(args.db).exists():
+        return
+    with Store(args.db, readonly=True) as store:
+        run = store.find_run(config.run_name)
+    if run is not None and not run.finished:
+        what = ", ".join(f"--add-{key} {' '.join(values)}" for key, values in additions.items())
+        raise SpecError(f"{what}: run {run.name!r} holds these already and is unfinished "
+                        f"({run.stored} of {run.total} matches stored); tournament run "
+                        f"--resume {run.name} plays the rest")
 
 
 def cmd_run(args: argparse.Namespace, console: Console) -> int:
@@ -295,9 +318,10 @@ def _checked_config(args: argparse.Namespace) -> TournamentConfig:
         try:
             check_config(config)
         except EntryError as exc:
-            added = _additions(args).get(exc.key, [])
-            if any(f"'{v}'" in exc.fault or f"'{v.partition(':')[0]}'" in exc.fault
-                   for v in added):
+            added = [v.partition(":")[0] for v in _additions(args).get(exc.key, [])]
+            names = [v.partition(":")[0] for v in getattr(config, exc.key)]
+            # the addition's fault, unless an entry of the base bears the same name
+            if any(f"'{n}'" in exc.fault and names.count(n) == added.count(n) for n in added):
                 raise SpecError(f"--add-{exc.key}: {exc.fault}") from None
             if args.config and not getattr(args, exc.key):  # the entry is the file's
                 raise SpecError(f"{args.config}: {exc}") from None

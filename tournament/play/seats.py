@@ -321,8 +321,8 @@ _PLUMBING = os.path.dirname(os.path.abspath(__file__)) + os.sep
 
 
 def _describe(team: Team, exc: BaseException, memory_limit: int | None = None) -> str:
-    frames = [f for f in traceback.extract_tb(exc.__traceback__)
-              if not f.filename.startswith(_PLUMBING)]  # the strategy's own lines
+    every = traceback.extract_tb(exc.__traceback__)
+    frames = [f for f in every if not f.filename.startswith(_PLUMBING)] or every  # its own
     where = "".join(traceback.format_list(frames[-2:])
                     + traceback.format_exception_only(type(exc), exc)).rstrip()
     if isinstance(exc, MemoryError) and memory_limit:

@@ -567,9 +567,10 @@ def _interval(samples: np.ndarray, confidence: float) -> tuple[np.ndarray, np.nd
 
 
 def draws_rng(seed: int, used: int) -> np.random.Generator:
-    """The generator of an assessment's draws, made from the league's seed and how many
-    matches are measured: the same stored matches give the same report, whether this run
-    measured them or an earlier one did."""
+    """The generator of an assessment's draws, made from the league's own seed
+    (``LeagueOptions.seed``, not the tournament's) and how many matches are measured: the
+    same stored matches give the same report, whether this run measured them or an earlier
+    one did."""
     return np.random.default_rng([seed, used])
 
 

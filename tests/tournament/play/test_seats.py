@@ -338,3 +338,21 @@ def test_figures_are_bounded_over_a_match_too():
     with pytest.raises(StrategyFailed, match=f"over {MAX_MATCH_FIGURES} bytes in the match"):
         for _ in range(200):
             seat.tally(step)
+
+
+def test_a_fault_in_the_tools_own_code_keeps_its_location():
+    import os
+
+    from tournament.game.team import Team
+    from tournament.play import seats
+
+    # caught in the tool's code too, as the sandbox child's catch-all catches: every frame
+    # of the traceback is the tool's
+    here = os.path.join(seats._PLUMBING, "glue.py")
+    code = compile("def glue(x):\n    return x[0]\n\ndef run():\n    try:\n"
+                   "        glue(None)\n    except TypeError as exc:\n        return exc\n",
+                   here, "exec")
+    space: dict = {}
+    exec(code, space)
+    text = seats._describe(Team.DEFENDER, space["run"]())
+    assert text.startswith("defender raised TypeError") and 'glue.py", line 2' in text
