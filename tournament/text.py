@@ -33,3 +33,11 @@ def clean_data(value: Any) -> Any:
     if isinstance(value, (list, tuple)):
         return [clean_data(v) for v in value]
     return value
+
+
+def did_you_mean(name: str, names: list[str], n: int = 1) -> str:
+    """`` (did you mean A, B?)`` with up to ``n`` of ``names`` close to ``name``, or ""."""
+    import difflib  # here: only a name not found needs it
+
+    close = difflib.get_close_matches(name, names, n=n)
+    return f" (did you mean {', '.join(close)}?)" if close else ""

@@ -6,6 +6,7 @@ what its parsers need (argparse and light modules); its handlers import the rest
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 from collections.abc import Sequence
@@ -30,6 +31,7 @@ COMMANDS = {
 """The modules of the commands (``tournament.cli.MODULE``), each with the commands its
 ``register`` adds, in the order ``--help`` lists them: a command imports its own module
 only (a test keeps this table true)."""
+_MODULE_OF = {name: module for module, names in COMMANDS.items() for name in names}
 PIPED_WIDTH = 120
 """Columns of output to a file or a pipe (a terminal's own width, or ``$COLUMNS``, else):
 wide enough that tables and lines are not folded at 80 for a reader with a wider window."""
@@ -46,12 +48,10 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    import importlib
-
     if command == "--version":  # answered before any command is read
         return parser
-    held = [m for m, names in COMMANDS.items() if command in names]
-    for module in held or COMMANDS:
+    held = _MODULE_OF.get(command or "")
+    for module in [held] if held else COMMANDS:
         importlib.import_module(f"tournament.cli.{module}").register(sub)
     return parser
 
@@ -63,14 +63,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not argv:  # the bare command: what it can do
         parser.print_help()
         return 0
-    names = [name for names in COMMANDS.values() for name in names]
-    if not argv[0].startswith("-") and argv[0] not in names:
-        import difflib
+    if not argv[0].startswith("-") and argv[0] not in _MODULE_OF:
+        from tournament.text import did_you_mean  # here: only a misspelt command needs it
 
-        close = difflib.get_close_matches(argv[0], names, 1)
         parser.error(f"argument COMMAND: invalid choice: {argv[0]!r}"
-                     + (f" (did you mean {close[0]}?)" if close else "")
-                     + f"; choose from {', '.join(names)}")
+                     f"{did_you_mean(argv[0], list(_MODULE_OF))}; choose from "
+                     f"{', '.join(_MODULE_OF)}")
     args = parser.parse_args(argv)
     # Imported once the arguments are read: --help and --version stay fast.
     import contextlib

@@ -23,7 +23,6 @@ if TYPE_CHECKING:
 # The handler imports the rest itself: that keeps the command's start-up fast.
 
 
-
 def register(sub: Any) -> None:
     """Add the ``check`` command to the subcommand parser."""
     check = sub.add_parser(

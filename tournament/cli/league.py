@@ -31,7 +31,6 @@ if TYPE_CHECKING:
 # The handlers import the rest themselves: that keeps the command's start-up fast.
 
 
-
 def register(sub: Any) -> None:
     """Add the ``league`` command to the subcommand parser."""
     league = sub.add_parser(
@@ -269,8 +268,7 @@ def print_league(console: Console, data: dict[str, Any]) -> None:
         rows = [_league_row(e, data) for e in data[team]]
         for row, _ in rows:
             table.add_row(*row)
-        outside = any(apart for _, apart in rows)
-        if outside:
+        if any(apart for _, apart in rows):
             table.caption = (f"{table.caption}; *: the weight of the estimated payoffs' "
                              "equilibrium lies outside the interval of the draws' own")
         console.print(table)

@@ -18,7 +18,6 @@ if TYPE_CHECKING:
 # The handlers import the rest themselves: that keeps the command's start-up fast.
 
 
-
 def register(sub: Any) -> None:
     """Add the commands of this module to the subcommand parser."""
     arena = sub.add_parser("arena", help="check and describe one arena (a name or a file)",

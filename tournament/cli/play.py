@@ -37,7 +37,6 @@ DEFAULT_DEFENDER = "assign"
 DEFAULT_ATTACKER = "scripted"
 
 
-
 def register(sub: Any) -> None:
     """Add the commands of this module to the subcommand parser."""
     play = sub.add_parser("play", help="play one match and show it",

@@ -24,7 +24,6 @@ FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
 """What ``--out`` may name: the formats the heat map is drawn in."""
 
 
-
 def register(sub: Any) -> None:
     """Add the commands of this module to the subcommand parser."""
     predict = sub.add_parser(

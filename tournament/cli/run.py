@@ -42,7 +42,6 @@ if TYPE_CHECKING:
 # The handlers import the rest themselves: that keeps the command's start-up fast.
 
 
-
 def register(sub: Any) -> None:
     """Add the commands of this module to the subcommand parser."""
     run = sub.add_parser(

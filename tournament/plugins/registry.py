@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import difflib
 import os
 import re
 import sys
@@ -20,6 +19,7 @@ from tournament.planning.predictor import Predictor
 from tournament.play.sandbox import expose
 from tournament.play.seats import BUILTIN_PLUGIN, Recipe
 from tournament.play.strategy import Strategy
+from tournament.text import did_you_mean
 from tournament.variant import Variant, coerce, format_label, parse_variant
 
 
@@ -72,8 +72,7 @@ class Registry:
 
     def unknown(self, name: str) -> str:
         """The message for an unknown name, with close matches and the full list."""
-        close = difflib.get_close_matches(name, self.names(), n=3)
-        hint = f" (did you mean {', '.join(close)}?)" if close else ""
+        hint = did_you_mean(name, self.names(), n=3)
         return f"unknown {self.kind} {name!r}{hint}; registered: {', '.join(self.names())}"
 
     def names(self) -> list[str]:

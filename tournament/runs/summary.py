@@ -22,6 +22,7 @@ from tournament.runs.match_table import (
 )
 from tournament.runs.metagame import metagame
 from tournament.runs.summary_cache import SUMMARY_VERSION, run_summary  # noqa: F401 (moved there)
+from tournament.text import did_you_mean
 
 BOOTSTRAP = 2000
 """Bootstrap resamples per interval (seeded: the same data gives the same intervals)."""
@@ -342,12 +343,9 @@ def common_team(rows: list[dict[str, Any]], first: str, second: str,
         every = sorted(plays["defender"] | plays["attacker"])
         for name in (first, second):
             if name not in every:
-                import difflib  # here: only a misspelt name needs it
-
-                close = difflib.get_close_matches(name, every, 1)
                 raise SpecError(f"compare: {name!r} plays in no run read"
-                                + (f" (did you mean {close[0]}?)" if close else "")
-                                + f"; their strategies: {', '.join(every)}")
+                                f"{did_you_mean(name, every)}; their strategies: "
+                                f"{', '.join(every)}")
         raise SpecError(f"compare: {first!r} and {second!r} are not two strategies of one team "
                         f"in the runs read (their strategies: {', '.join(every)})")
     if len(both) > 1:
