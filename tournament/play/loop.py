@@ -224,17 +224,11 @@ class Players:
             oracle = (lambda h, e=team.enemy: self._script(e, h)) if seat.granted else None
             seat.start(arena, rngs[team], oracle)
 
-    def step(self, team: Team, obs: Observation) -> tuple[np.ndarray, dict[str, Any], float]:
-        """The team's answer to ``obs``: destinations, figures and its planning time."""
-        answer = self.seats[team].step(obs)
-        self.seats[team.enemy].check()
-        return answer
-
     def play(self, match: Match, max_steps: int, times: dict[str, list[float]],
              figures: dict[str, list[dict[str, Any]]]) -> None:
         """Play the match's periods until it is over or has played ``max_steps``, each
         team's planning time and figures appended to its lists."""
-        # ``step`` unrolled: the loop runs tens of thousands of times a tournament.
+        # Names bound once: the loop runs tens of thousands of times a tournament.
         turns = [(team, self.seats[team], self.seats[team.enemy], times[team.value].append,
                   figures[team.value].append) for team in TEAMS]
         seen, order = self.seen, match.order

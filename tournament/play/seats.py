@@ -200,15 +200,6 @@ class Clock:
         if self.armed:
             signal.setitimer(signal.ITIMER_REAL, 0)
 
-    @contextmanager
-    def limit(self) -> Iterator[None]:
-        """Run the block under the time limit (``arm``, then ``disarm``)."""
-        self.arm()
-        try:
-            yield
-        finally:
-            self.disarm()
-
 
 # -- answers --------------------------------------------------------------------------------------
 

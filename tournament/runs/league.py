@@ -636,7 +636,8 @@ def _nash_figures(draws: np.ndarray, point: dict[str, Any], options: LeagueOptio
                   teams: dict[str, dict[str, Any]], agree: dict[str, np.ndarray]
                   ) -> dict[str, float]:
     """Each strategy's Nash weight over the draws (each draw's own equilibrium) and its
-    support membership (``_near_best``: against the point estimate's equilibrium), into
+    support membership (each draw's best responses to its own equilibrium; with
+    ``OWN_EQUILIBRIA`` off, ``_near_best``: to the point estimate's), into
     ``teams``; narrows ``agree["nash"]``. Returns the value's mean and interval."""
     solved = [nash(m) for m in draws]
     lo, hi = _interval(np.array([s[0] for s in solved]), options.confidence)
@@ -644,10 +645,9 @@ def _nash_figures(draws: np.ndarray, point: dict[str, Any], options: LeagueOptio
         weights = np.array([s[1 + i] for s in solved])
         low, high = _interval(weights, options.confidence)
         near = np.abs(weights - point["nash"][team]) <= options.weight_tolerance
-        support = _near_best(draws, point, team, options.resolution)
-        if OWN_EQUILIBRIA:
-            support = np.array([best_responses(m, options.resolution, v[0])[i]
-                                for m, v in zip(draws, solved, strict=True)])
+        support = (np.array([best_responses(m, options.resolution, v[0])[i]
+                             for m, v in zip(draws, solved, strict=True)]) if OWN_EQUILIBRIA
+                   else _near_best(draws, point, team, options.resolution))
         teams[team].update(weight_low=low, weight_high=high, weight_mean=weights.mean(axis=0),
                            p_support=support.mean(axis=0), p_weight=near.mean(axis=0))
         agree["nash"] &= (support == point["nash"]["support"][team]).all(axis=1)
