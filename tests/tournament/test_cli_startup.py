@@ -14,15 +14,17 @@ HEAVY = ("numpy", "scipy", "matplotlib", "ortools", "rich", "pluggy", "tournamen
 interpreter's own start)."""
 
 PROBE = """
-import contextlib, io, json, sys
+import sys
+already = set(sys.modules)  # what the interpreter's own start-up (site, .pth files) loaded
+import contextlib, io, json
 from tournament.cli import build_parser, main
 sub = next(a for a in build_parser()._actions if a.dest == "command")
 found = {}
 for argv in [["--help"], ["--version"], *([name, "--help"] for name in sub.choices)]:
     with contextlib.redirect_stdout(io.StringIO()), contextlib.suppress(SystemExit):
         main(argv)
-    found[" ".join(argv)] = sorted(m for m in sys.modules if m.split(".")[0] in HEAVY
-                                   or m in HEAVY)
+    found[" ".join(argv)] = sorted(m for m in set(sys.modules) - already
+                                   if m.split(".")[0] in HEAVY or m in HEAVY)
 print(json.dumps(found))
 """
 
