@@ -4,8 +4,8 @@ default tournament; everything but the strategies' steps under 15 % of the CPU t
 The speed-up is measured side by side: the two runs alternate (1, 2, 2, 1, ...) so that a
 change in the machine's load touches both alike, and the machine's load average is reported
 with them. The CPU shares come from one serial run in this process, counted by thread CPU
-time around each strategy's ``step`` and ``start``, each match, each store write and the
-summary."""
+time around each strategy's ``step`` and ``start``, the seat's reading of each step's answer,
+each match, each store write and the summary."""
 
 from __future__ import annotations
 
@@ -20,6 +20,7 @@ from typing import Any
 
 import pytest
 
+from tournament.play import seats
 from tournament.plugins.manager import shared_strategy_registry
 from tournament.runs import runner
 from tournament.runs.config import TournamentConfig
@@ -91,13 +92,15 @@ class _Counters:
 
 @pytest.fixture
 def counters(monkeypatch):
-    """Counters around every built-in strategy's step and start, each match, the pipe's
-    pickling of its row, and each store claim and write."""
+    """Counters around every built-in strategy's step and start, the seat's reading of each
+    step's answer, each match, the pipe's pickling of its row, and each store claim and
+    write."""
     found = _Counters()
     for entry in shared_strategy_registry():
         for kind in ("step", "start"):
             if kind in vars(entry.obj):
                 monkeypatch.setattr(entry.obj, kind, found.wrap(kind, vars(entry.obj)[kind]))
+    monkeypatch.setattr(seats, "read_answer", found.wrap("answer", seats.read_answer))
     play = runner.play_task
 
     def play_task(task: dict[str, Any]) -> dict[str, Any]:
@@ -129,13 +132,18 @@ def test_cpu_share_of_the_strategies(benchmark, tmp_path, counters):
     played, summary_s = benchmark.pedantic(run, rounds=1, iterations=1)
     s = counters.seconds
     total = played + summary_s
-    parts = {"strategy steps": s.get("step", 0.0), "strategy starts": s.get("start", 0.0),
-             "engine, seats, record": s["match"] - s.get("step", 0.0) - s.get("start", 0.0),
+    steps, answers = s.get("step", 0.0), s.get("answer", 0.0)
+    parts = {"strategy steps": steps, "strategy starts": s.get("start", 0.0),
+             "reading their answers": answers,
+             "engine, seats, record": s["match"] - steps - answers - s.get("start", 0.0),
              "row to the parent": s["row to the parent"],
              "store": s["store claim"] + s["store add_match"], "summary": summary_s}
     parts["run set-up and the rest"] = total - sum(parts.values())
     benchmark.extra_info["cpu_s"] = {k: round(v, 3) for k, v in parts.items()}
     benchmark.extra_info["share_pct"] = {k: round(100 * v / total, 1) for k, v in parts.items()}
-    benchmark.extra_info["outside_steps_pct"] = round(100 * (1 - parts["strategy steps"]
-                                                            / total), 1)
+    benchmark.extra_info["outside_steps_pct"] = round(100 * (1 - steps / total), 1)
+    # the seat times a step with the reading of its answer (the strategy's objects' code
+    # runs there, under its time limit): the share outside what it charges to strategies
+    benchmark.extra_info["outside_charged_steps_pct"] = round(
+        100 * (1 - (steps + answers) / total), 1)
     benchmark.extra_info["target_outside_steps_pct"] = 15
