@@ -4,8 +4,9 @@ stored once, in any run of a database, is never played again.
 A match's identity holds the arena's content digest (geometry, setup, rules after the
 tournament's overrides, its engine and step limit), both variants' labels as the registry
 writes them, the code that plays each (the tool's version and the versions of the libraries
-that solve its LPs; for a plugin, its distribution's version, or the digest of its source
-file where it is not installed), where each plays (in the engine's process or one of its
+that solve its LPs; for a plugin, its distribution's version, with the digest of its
+package's sources where it is installed editable, or the digest of its source file where it
+is not installed), where each plays (in the engine's process or one of its
 own) and with how much memory, the tournament's rule overrides, engine, time limit and step
 limit, and the match seed.
 """
@@ -64,17 +65,52 @@ def _file_digest(path: str | None) -> str | None:
         return None
 
 
+def _editable(dist: str) -> bool:
+    """Whether distribution ``dist`` is installed editable (``pip install -e``): its code can
+    change under one version."""
+    try:
+        text = importlib.metadata.distribution(dist).read_text("direct_url.json")
+        return bool(text and json.loads(text).get("dir_info", {}).get("editable"))
+    except (importlib.metadata.PackageNotFoundError, ValueError, AttributeError):
+        return False
+
+
+@cache
+def _sources_digest(top: str) -> str | None:
+    """The digest of the Python sources of top-level package (or module) ``top``: each file's
+    path within it and content, in path order."""
+    spec = sys.modules.get(top)
+    path = getattr(spec, "__file__", None)
+    if not path:
+        return None
+    where = Path(path)
+    files = sorted(where.parent.rglob("*.py")) if where.name == "__init__.py" else [where]
+    digest = hashlib.sha256()
+    try:
+        for file in files:
+            digest.update(f"{file.relative_to(where.parent)}\0".encode())
+            digest.update(file.read_bytes())
+    except OSError:
+        return None
+    return digest.hexdigest()[:16]
+
+
 def code_version(cls: type) -> str:
     """The version of the code a strategy class comes from: ``tournament VERSION`` for the
     tool's own, ``DIST VERSION`` for an installed plugin (found through
-    ``importlib.metadata.packages_distributions``), else the digest of its module's source
-    file (a plugin module on the path but not installed: an edit of it plays again)."""
+    ``importlib.metadata.packages_distributions``; installed editable, with the digest of its
+    package's sources, so that an edit plays again under one version), else the digest of
+    its module's source file (a plugin module on the path but not installed: an edit of it
+    plays again)."""
     module = getattr(cls, "__module__", "") or ""
     top = module.partition(".")[0]
     if top == "tournament":
         return f"tournament {tournament.__version__}"
     dists = sorted(_distributions().get(top, ()))
     versions = [f"{d} {v}" for d in dists if (v := _version(d)) is not None]
+    own = set(_distributions().get("tournament", ()))  # the built-ins' distribution
+    if versions and not own & set(dists) and any(_editable(d) for d in dists):
+        versions.append(f"{top} source {_sources_digest(top) or 'unread'}")
     if versions:
         return ", ".join(versions)
     try:

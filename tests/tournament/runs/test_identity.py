@@ -141,6 +141,36 @@ def test_a_plugin_is_versioned_by_its_distribution_else_by_its_source(tmp_path, 
     sys.modules.pop("league_probe_plugin")
 
 
+def test_an_editable_plugin_is_versioned_by_its_sources_too(tmp_path, monkeypatch):
+    # pip install -e: the code can change under one version; an edit of any of its package's
+    # modules plays again, a plain install keeps the version alone
+    package = tmp_path / "editable_probe"
+    package.mkdir()
+    (package / "__init__.py").write_text("from editable_probe.helper import Probe\n")
+    (package / "helper.py").write_text("class Probe:\n    pass\n")
+    info = tmp_path / "editable_probe-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: editable-probe\nVersion: 0.1\n")
+    url = info / "direct_url.json"
+    url.write_text('{"dir_info": {"editable": true}, "url": "file:///somewhere"}')
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(identity, "_distributions", lambda: {"editable_probe": ["editable-probe"]})
+    import editable_probe
+
+    def version() -> str:
+        identity._sources_digest.cache_clear()  # read once a process: a command is one
+        return identity.code_version(editable_probe.Probe)
+
+    first = version()
+    assert first.startswith("editable-probe 0.1, editable_probe source ")
+    (package / "helper.py").write_text("class Probe:\n    pass  # changed\n")
+    assert version() != first
+    url.write_text('{"url": "https://example.org/editable_probe-0.1.tar.gz", "archive_info": {}}')
+    assert version() == "editable-probe 0.1"
+    for name in ("editable_probe", "editable_probe.helper"):
+        sys.modules.pop(name)
+
+
 def test_one_defender_added_to_the_default_tournament_meets_only_its_240_new_identities():
     from tournament.runs.runner import config_identities, key_identity, match_keys
 
