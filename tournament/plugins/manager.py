@@ -17,6 +17,7 @@ import pluggy
 from tournament.errors import RegistrationError
 from tournament.plugins import hookspecs
 from tournament.plugins.registry import ArenaRegistry, PredictorRegistry, Registry, StrategyRegistry
+from tournament.text import did_you_mean
 
 if TYPE_CHECKING:
     from tournament.game.arena import Arena
@@ -66,8 +67,28 @@ def get_plugin_manager() -> pluggy.PluginManager:
                     f"an installed plugin (entry point group {ENTRY_POINT_GROUP!r}) failed to "
                     f"load: {type(exc).__name__}: {exc} (set {DISABLE_AUTOLOAD_ENV}=1 to run "
                     "without installed plugins)") from None
+        _check_hooks(pm)
         _pm = pm
     return _pm
+
+
+def _check_hooks(pm: pluggy.PluginManager) -> None:
+    """Refuse a plugin that implements a hook the tool has not (a misspelt name would
+    otherwise register nothing, silently), or that implements none of the tool's."""
+    hooks = [name for name in vars(hookspecs) if name.startswith("register_")]
+    for name, caller in vars(pm.hook).items():
+        if isinstance(caller, pluggy.HookCaller) and not caller.has_spec():
+            for impl in caller.get_hookimpls():
+                if impl.optionalhook:
+                    continue
+                raise RegistrationError(
+                    f"plugin {impl.plugin_name!r}: {name!r} is not a hook of the tool"
+                    f"{did_you_mean(name, hooks)}; its hooks are {', '.join(hooks)}")
+    for name, plugin in pm.list_name_plugin():
+        if name not in DEFAULT_PLUGINS and plugin is not None and not pm.get_hookcallers(plugin):
+            raise RegistrationError(
+                f"plugin {name!r}: implements none of the tool's hooks ({', '.join(hooks)}): "
+                "mark each with @tournament.hookimpl")
 
 
 def _import_plugin(name: str) -> ModuleType:

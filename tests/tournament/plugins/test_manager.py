@@ -326,3 +326,25 @@ def test_a_plugin_listed_twice_is_registered_once(tmp_path, monkeypatch):
         entry = plugins_module.strategy_registry().entry("twice-still")
         assert entry.plugin == "twice_plugin.py"
     monkeypatch.setattr(plugins_module, "_pm", None)
+
+
+@pytest.mark.parametrize(("source", "expected"), [
+    ("from tournament import hookimpl\n\n@hookimpl\ndef register_strategys(register):\n"
+     "    pass\n",
+     "'register_strategys' is not a hook of the tool (did you mean register_strategies?); "
+     "its hooks are register_strategies, register_arenas, register_predictors"),
+    ("def register_strategies(register):\n    pass\n",
+     "implements none of the tool's hooks (register_strategies, register_arenas, "
+     "register_predictors): mark each with @tournament.hookimpl"),
+])
+def test_a_plugin_that_would_register_nothing_is_refused(tmp_path, monkeypatch, source,
+                                                         expected):
+    (tmp_path / "silent_plugin.py").write_text(source)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delitem(sys.modules, "silent_plugin", raising=False)
+    monkeypatch.setattr(plugins_module, "_pm", None)
+    monkeypatch.setenv(plugins_module.PLUGINS_ENV, "silent_plugin.py")
+    with pytest.raises(RegistrationError) as caught:
+        plugins_module.strategy_registry()
+    assert str(caught.value) == f"plugin 'silent_plugin.py': {expected}"
+    monkeypatch.setattr(plugins_module, "_pm", None)
