@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import math
 import tomllib
 import types
@@ -99,7 +100,7 @@ def format_value(value: Any) -> str:
         safe = value and all(c.isalnum() or c in "-_." for c in value)
         if safe and parse_value(value) == value:
             return value
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        return _quoted(value)
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(format_value(v) for v in value) + "]"
     return repr(value)
@@ -112,16 +113,28 @@ def format_label(name: str, params: dict[str, Any]) -> str:
     return name + ":" + ",".join(f"{k}={format_value(params[k])}" for k in sorted(params))
 
 
+def _written(value: Any) -> str:
+    """A value as an error message shows it: as a spec writes it, a string always quoted."""
+    return _quoted(value) if isinstance(value, str) else format_value(value)
+
+
+def _quoted(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
 def coerce(value: Any, annotation: Any, where: str) -> Any:
     """Check ``value`` against a parameter annotation; ints are accepted for floats."""
     if annotation is Any or annotation is typing.Any or annotation is None:
         return value
+    if annotation is inspect.Parameter.empty:
+        raise SpecError(f"{where}: the strategy gives this parameter no type annotation, so no "
+                        "value can be checked; its author annotates it (as in k: int = 3)")
     origin = typing.get_origin(annotation)
     if origin is typing.Literal:
         choices = typing.get_args(annotation)
         if value not in choices:
             raise SpecError(f"{where}: must be one of {', '.join(map(repr, choices))}, "
-                            f"not {value!r}")
+                            f"not {_written(value)}")
         return value
     if origin in (typing.Union, types.UnionType):
         errors = []
@@ -134,25 +147,25 @@ def coerce(value: Any, annotation: Any, where: str) -> Any:
                 return coerce(value, option, where)
             except SpecError as exc:
                 errors.append(str(exc))
-        raise SpecError(errors[0] if errors else f"{where}: invalid value {value!r}")
+        raise SpecError(errors[0] if errors else f"{where}: invalid value {_written(value)}")
     if annotation is float:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             if not math.isfinite(value):
-                raise SpecError(f"{where}: must be a finite number, not {value!r}")
+                raise SpecError(f"{where}: must be a finite number, not {_written(value)}")
             return float(value)
-        raise SpecError(f"{where}: must be a number, not {value!r}")
+        raise SpecError(f"{where}: must be a number, not {_written(value)}")
     if annotation is int:
         if isinstance(value, int) and not isinstance(value, bool):
             return value
-        raise SpecError(f"{where}: must be an integer, not {value!r}")
+        raise SpecError(f"{where}: must be an integer, not {_written(value)}")
     if annotation is bool:
         if isinstance(value, bool):
             return value
-        raise SpecError(f"{where}: must be true or false, not {value!r}")
+        raise SpecError(f"{where}: must be true or false, not {_written(value)}")
     if annotation is str:
         if isinstance(value, str):
             return value
-        raise SpecError(f"{where}: must be a string, not {value!r}")
+        raise SpecError(f"{where}: must be a string, not {_written(value)}")
     if isinstance(annotation, type) and not isinstance(value, annotation):
-        raise SpecError(f"{where}: must be {annotation.__name__}, not {value!r}")
+        raise SpecError(f"{where}: must be {annotation.__name__}, not {_written(value)}")
     return value

@@ -84,3 +84,17 @@ def test_create_checks_names_and_parameters(strategies):
         strategies.create("drone", Team.DEFENDER)
     assert strategies.create("drone:speed=0.5").label == "drone:speed=0.5"
     assert strategies.create("drone:speed=1.0").label == "drone"
+
+
+def test_a_value_is_shown_as_a_spec_writes_it_and_an_unannotated_parameter_is_named():
+    import inspect
+
+    from tournament.variant import coerce
+
+    with pytest.raises(SpecError, match=r"^s:k: must be a number, not true$"):
+        coerce(True, float, "s:k")
+    with pytest.raises(SpecError, match=r'^s:k: must be an integer, not "a\\"b"$'):
+        coerce('a"b', int, "s:k")
+    with pytest.raises(SpecError, match=r"^s:k: the strategy gives this parameter no type "
+                                        r"annotation, so no value can be checked"):
+        coerce(5, inspect.Parameter.empty, "s:k")
