@@ -19,6 +19,11 @@ DEFAULT_MEMORY_LIMIT = 2048
 DEFAULT_TIME_LIMIT = 10.0
 """Seconds a strategy's step may take (the public ``tournament.DEFAULT_TIME_LIMIT``)."""
 
+MATCH_STATUSES = ("normal", "illegal_move", "strategy_error", "timeout", "crash", "error",
+                  "worker_crash", "worker_timeout")
+"""A stored match's status: how it was played (``tournament.game.record.STATUSES``), or how
+the tool failed to play it (``tournament.runs.store.NOT_REUSED``)."""
+
 TEAMS = ("defender", "attacker")
 """The values of ``tournament.play.strategy.Team``, in its order."""
 

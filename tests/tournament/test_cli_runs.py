@@ -212,6 +212,10 @@ def test_filters_and_comparisons_name_what_the_run_has(tmp_path, capsys):
     assert "'gredy' plays in no run read (did you mean greedy?)" in capsys.readouterr().err
     assert main(["compare", "greedy:", "stay", "f", "--json", "--db", db]) == 0
     assert json.loads(capsys.readouterr().out)["first"] == "greedy"
+    with pytest.raises(SystemExit) as stopped:
+        main(["matches", "f", "--status", "bogus", "--db", db])
+    assert stopped.value.code == 2
+    assert "--status: invalid choice: 'bogus' (choose from 'normal'," in capsys.readouterr().err
 
 
 def test_delete_makes_no_database(tmp_path, capsys):

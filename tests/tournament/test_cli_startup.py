@@ -38,14 +38,17 @@ def test_help_and_version_import_nothing_heavy():
 
 
 def test_choices_match_the_modules_that_use_them():
+    from tournament.game.record import STATUSES
     from tournament.game.team import Team
     from tournament.play.seats import DEFAULT_MEMORY_LIMIT, ISOLATIONS
     from tournament.play.simple import DEFAULT_TIME_LIMIT
+    from tournament.runs.store import NOT_REUSED
 
     assert choices.ISOLATIONS == ISOLATIONS
     assert choices.DEFAULT_MEMORY_LIMIT == DEFAULT_MEMORY_LIMIT
     assert choices.DEFAULT_TIME_LIMIT == DEFAULT_TIME_LIMIT
     assert tuple(t.value for t in Team) == choices.TEAMS
+    assert choices.MATCH_STATUSES == STATUSES + NOT_REUSED
 
 
 OPTIONAL = ("gymnasium", "pettingzoo", "matplotlib", "ortools", "dask", "distributed")

@@ -7,6 +7,7 @@ import argparse
 import sys
 from collections.abc import Iterable, Iterator
 
+from tournament.choices import MATCH_STATUSES
 from tournament.cli.common import db_argument, json_text, print_summary
 from tournament.cli.run import default_tournament_text
 from tournament.errors import SpecError
@@ -32,7 +33,8 @@ def register(sub: Any) -> None:
     matches.add_argument("--strategy", help="only matches this variant plays in (either side)")
     matches.add_argument("--defender", help="only this defender variant")
     matches.add_argument("--attacker", help="only this attacker variant")
-    matches.add_argument("--status", help="only this status (normal, timeout, ...)")
+    matches.add_argument("--status", choices=MATCH_STATUSES, metavar="STATUS",
+                         help=f"only this status ({', '.join(MATCH_STATUSES)})")
     matches.add_argument("--limit", type=int, default=0, help="at most this many (0: all)")
     db_argument(matches)
     matches.add_argument("--json", action="store_true", help="print the matches as JSON")
