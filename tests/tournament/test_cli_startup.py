@@ -104,6 +104,19 @@ def test_an_unknown_command_is_refused_with_every_command_listed(capsys):
     assert "league" in err
 
 
+def test_an_option_the_command_has_not_is_refused_with_its_own_usage(capsys):
+    import pytest
+
+    from tournament.cli import main
+
+    with pytest.raises(SystemExit) as stop:
+        main(["play", "small", "greedy", "drone", "--seeds", "3"])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("usage: tournament play ")
+    assert "tournament play: error: unrecognized arguments: --seeds 3 (did you mean --seed?)" in err
+
+
 def test_the_bare_command_prints_its_help(capsys):
     from tournament.cli import main
 

@@ -56,6 +56,19 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+def _unrecognized(parser: argparse.ArgumentParser, command: str, extra: list[str]) -> None:
+    """Refuse arguments the command does not take, with its own usage and, for a misspelt
+    option, the nearest it has (argparse would show the top level's usage)."""
+    from tournament.text import did_you_mean  # here: only a mistake needs it
+
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    own = sub.choices[command]
+    options = [o for a in own._actions for o in a.option_strings]
+    hint = next((h for o in extra if o.startswith("-")
+                 and (h := did_you_mean(o.partition("=")[0], options))), "")
+    own.error(f"unrecognized arguments: {' '.join(extra)}{hint}")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``tournament`` command; returns the exit code."""
     argv = sys.argv[1:] if argv is None else list(argv)
@@ -69,7 +82,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"argument COMMAND: invalid choice: {argv[0]!r}"
                      f"{did_you_mean(argv[0], list(_MODULE_OF))}; choose from "
                      f"{', '.join(_MODULE_OF)}")
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        _unrecognized(parser, args.command, extra)
     # Imported once the arguments are read: --help and --version stay fast.
     import contextlib
     import sqlite3
