@@ -15,9 +15,11 @@ from .lp import Backend, Reduction, Ties, _LPPlanner, _predictor
 
 
 class DistributedDefense(_LPPlanner):
-    """Distributed receding-horizon LP defense, as the dlp project plays it: each defender
-    solves its own aggregate LP (4.16) over itself and the defenders it senses, predicting
-    the attackers it senses (or all of them), and applies only its own first move.
+    """Distributed receding-horizon LP defense, each defender planning for itself (dlp).
+
+    As the dlp project plays it: each defender solves its own aggregate LP (4.16) over
+    itself and the defenders it senses, predicting the attackers it senses (or all of
+    them), and applies only its own first move.
 
     Not in the thesis: the thesis's LP is centralised (one planner for the team). Defenders
     decide in unit order and exchange their next positions, so a defender whose first move

@@ -78,8 +78,10 @@ class GAlt(Predictor):
 
 
 class GRoute(Predictor):
-    """Shortest-route walk (beyond the thesis): a G of the same kind as (4.34), built from
-    the distance to the DZ in moves rather than to its centre.
+    """Shortest-route walk (beyond the thesis): a G like (4.34), by moves to the DZ.
+
+    A G of the same kind as (4.34), built from the distance to the DZ in moves rather than
+    to its centre.
 
     An attacker steps sideways (to a neighbour as far from the DZ) with probability
     ``wander``, else to a neighbour closer to it

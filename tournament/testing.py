@@ -192,9 +192,14 @@ def static_problems(cls: type[Strategy]) -> list[Problem]:
     if not (own_doc and own_doc.strip()):
         problems.append(Problem("docstring", f"{cls.__name__} has no docstring of its own: its "
                                 "first line is the description `tournament strategies` shows"))
-    elif not own_doc.strip().splitlines()[0].strip():
+    elif not (lines := own_doc.strip().splitlines())[0].strip():
         problems.append(Problem("docstring", f"{cls.__name__}'s docstring has no description "
                                 "line first"))
+    elif (len(lines) > 1 and lines[1].strip()
+          and not lines[0].rstrip().endswith((".", "!", "?", ")", ":"))):
+        problems.append(Problem("docstring", f"{cls.__name__}'s description line breaks off "
+                                f"mid-sentence ({lines[0].strip()!r}): `tournament strategies` "
+                                "shows the first line alone; end it, with a blank line after"))
     problems += parameter_problems(cls)
     return problems
 

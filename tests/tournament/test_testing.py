@@ -118,6 +118,17 @@ def test_docstring_and_parameter_faults_are_named():
     assert parameter_problems(Holder) == []
 
 
+def test_a_description_line_that_breaks_off_is_named():
+    class RunOn(Holder):
+        """Holds its ground, as a defender
+        would, on every step."""
+
+    (problem,) = [p for p in static_problems(RunOn) if p.kind == "docstring"]
+    assert "RunOn's description line breaks off mid-sentence ('Holds its ground, as a " \
+           "defender')" in problem.message
+    assert not static_problems(Holder)
+
+
 def test_an_illegal_move_is_reported_with_the_engines_words():
     report = check_strategy(Careless, **FAST)
     (illegal,) = [p for p in report.problems if p.kind == "illegal_move"]

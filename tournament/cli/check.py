@@ -73,7 +73,8 @@ def cmd_check(args: argparse.Namespace, console: Console) -> int:
     console.print(table)
     if report.ok:
         played = len(report.played)
-        console.print(f"[green]no problems[/green] in {played} match{'' if played == 1 else 'es'}")
+        console.print(f"[green]no problems[/green] in {played} match"
+                      f"{'' if played == 1 else 'es'}, each played twice")
         return 0
     console.print(f"[bold red]{len(report.problems)} problem(s):[/bold red]")
     for problem in report.problems:
