@@ -16,15 +16,19 @@ import pluggy
 
 from tournament.errors import RegistrationError
 from tournament.plugins import hookspecs
-from tournament.plugins.registry import ArenaRegistry, PredictorRegistry, Registry, StrategyRegistry
+from tournament.plugins.registry import (
+    DISABLE_AUTOLOAD_ENV,
+    ArenaRegistry,
+    PredictorRegistry,
+    Registry,
+    StrategyRegistry,
+)
 from tournament.text import did_you_mean
 
 if TYPE_CHECKING:
     from tournament.game.arena import Arena
 
 ENTRY_POINT_GROUP = "tournament"
-DISABLE_AUTOLOAD_ENV = "TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD"
-"""Set to a non-empty value to skip plugins installed by entry point (the tests do)."""
 
 PLUGINS_ENV = "TOURNAMENT_PLUGINS"
 """Comma-separated plugins to register in every process, workers included (like pytest's

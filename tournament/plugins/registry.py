@@ -22,6 +22,9 @@ from tournament.play.strategy import Strategy
 from tournament.text import did_you_mean
 from tournament.variant import Variant, coerce, format_label, parse_variant
 
+DISABLE_AUTOLOAD_ENV = "TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD"
+"""Set to a non-empty value to skip plugins installed by entry point (the tests do)."""
+
 
 @dataclass(frozen=True)
 class Entry:
@@ -73,6 +76,8 @@ class Registry:
     def unknown(self, name: str) -> str:
         """The message for an unknown name, with close matches and the full list."""
         hint = did_you_mean(name, self.names(), n=3)
+        if os.environ.get(DISABLE_AUTOLOAD_ENV):
+            hint += f" (installed plugins are switched off: {DISABLE_AUTOLOAD_ENV} is set)"
         return f"unknown {self.kind} {name!r}{hint}; registered: {', '.join(self.names())}"
 
     def names(self) -> list[str]:

@@ -254,6 +254,15 @@ def test_environment_switch_stops_entry_point_loading(monkeypatch):
     assert pm.get_plugin("tournament.strategies.plugin") is not None
 
 
+def test_an_unknown_name_says_when_installed_plugins_are_switched_off(monkeypatch):
+    registry = plugins_module.strategy_registry()
+    monkeypatch.setenv(plugins_module.DISABLE_AUTOLOAD_ENV, "1")
+    assert ("unknown strategy 'ring' (installed plugins are switched off: "
+            "TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD is set); registered: ") in registry.unknown("ring")
+    monkeypatch.delenv(plugins_module.DISABLE_AUTOLOAD_ENV)
+    assert "switched off" not in registry.unknown("ring")
+
+
 def test_every_builtin_parameter_is_documented():
     from tournament.plugins.manager import predictor_registry, strategy_registry
     from tournament.strategies.plugin import BUILTIN
