@@ -65,6 +65,18 @@ def test_tables():
     assert lp["steps"] == 6 and lp["max_s"] == 0.003 and lp["solve_mean_s"] == 0.002
 
 
+def test_a_variant_that_never_finished_a_step_has_no_mean_time():
+    rows = []
+    for seed, (steps, mean) in enumerate(((0, 0.0), (0, 0.0))):  # each failed at its start
+        row = {k: v for k, v in match("crasher", "drone", seed, 0, 0, status="strategy_error",
+                                      at_fault="defender").items() if k != "planning"}
+        rows.append(row | {"steps": steps, "planning_mean_s_defender": mean,
+                           "planning_max_s_defender": mean, "planning_mean_s_attacker": mean,
+                           "planning_max_s_attacker": mean})
+    (defender,) = [r for r in planning_times(rows) if r["team"] == "defender"]
+    assert defender["steps"] == 0 and "mean_s" not in defender  # no NaN, which JSON has not
+
+
 def test_a_pairing_that_never_varies_counts_once_and_says_so():
     def match(seed, infiltrations, path):
         return {"arena": "walls-300", "defender": "d", "attacker": "a", "seed_index": seed,
