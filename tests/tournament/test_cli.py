@@ -307,3 +307,17 @@ def test_progress_shows_what_is_under_way_as_text_not_markup(live, monkeypatch):
     text = out.getvalue()  # a bar shows the last text; plain lines show each
     assert "bench [x]" in text and "stage_weights=[1,2]" in text
     assert live or "[/api/state]" in text
+
+
+def test_plain_progress_says_the_last_line_once(monkeypatch):
+    import io
+
+    from rich.console import Console
+
+    from tournament.cli.common import Steps
+
+    monkeypatch.delenv("TOURNAMENT_PROGRESS", raising=False)
+    out = io.StringIO()
+    with Steps(Console(file=out, width=120), "matches", 1, every=0.0) as steps:
+        steps.advance(1, error=True)  # the tick at the last match says what the end would
+    assert out.getvalue().splitlines() == ["matches: 1/1, errors 1 (0 s)"]

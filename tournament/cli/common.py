@@ -207,7 +207,7 @@ class Steps:
                  every: float = 5.0) -> None:
         self.console, self.description, self.total, self.every = (console, description, total,
                                                                   every)
-        self.done, self.text, self.errors = 0, "", 0
+        self.done, self.text, self.errors, self.printed = 0, "", 0, ""
         self.live = console.is_terminal or bool(os.environ.get("TOURNAMENT_PROGRESS"))
         self.started = self.last = time.monotonic()
         self.bar: Progress | None = None
@@ -265,6 +265,7 @@ class Steps:
         count = f"{self.done}/{self.total}" if self.total else f"{self.done}"
         extra = f" {self.text}" if self.text and not final else ""
         errors = f", errors {self.errors}" if self.errors else ""
-        self.console.print(f"{self.description}: {count}{extra}{errors} "
-                           f"({self.last - self.started:.0f} s)", highlight=False,
-                           markup=False)
+        line = f"{self.description}: {count}{extra}{errors} ({self.last - self.started:.0f} s)"
+        if line != self.printed:  # the last tick may have said it all already
+            self.console.print(line, highlight=False, markup=False)
+            self.printed = line
