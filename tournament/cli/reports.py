@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 from pathlib import Path
 
 from tournament.cli.common import (
@@ -220,10 +221,17 @@ def cmd_view(args: argparse.Namespace, console: Console) -> int:
         console.print(f"wrote {escape(str(out))} ({out.stat().st_size // 1024 + 1} KiB): open "
                       "it in a web browser (keys: space, arrows, home, end)", highlight=False)
     if args.open:
-        import webbrowser
-
-        webbrowser.open(out.resolve().as_uri())
+        _open_in_browser(out.resolve().as_uri())
     return 0
+
+
+def _open_in_browser(address: str) -> None:
+    """Open ``address`` in the user's web browser, or say on stderr (``--json`` keeps stdout)
+    that none could be found."""
+    import webbrowser
+
+    if not webbrowser.open(address):  # no browser this machine knows of (no screen)
+        sys.stderr.write(f"no web browser found to open it: open {address} in one\n")
 
 
 def cmd_serve(args: argparse.Namespace, console: Console) -> int:
@@ -247,9 +255,7 @@ def cmd_serve(args: argparse.Namespace, console: Console) -> int:
         console.print(f"[yellow]--host {escape(args.host)}: anyone who can reach this address "
                       "can read the results[/yellow]")
     if args.open:
-        import webbrowser
-
-        webbrowser.open(url)
+        _open_in_browser(url)
     try:
         server.serve_forever()
     except KeyboardInterrupt:

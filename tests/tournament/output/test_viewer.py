@@ -49,6 +49,20 @@ def test_figure_labels_are_readable():
     assert figure_value("proven", 0) == "no" and figure_value("solve_s", 0.0012) == "1.200 ms"
 
 
+def test_view_open_says_when_no_browser_opened_it(cornell_record, tmp_path, capsys,
+                                                 monkeypatch):
+    import json
+    import webbrowser
+
+    monkeypatch.setattr(webbrowser, "open", lambda address: False)  # a machine with no screen
+    out = tmp_path / "m.html"
+    assert main(["view", "--record", str(cornell_record), "--out", str(out), "--open",
+                 "--json"]) == 0
+    printed = capsys.readouterr()
+    assert json.loads(printed.out) == {"path": str(out.resolve())}  # stdout stays JSON
+    assert printed.err == f"no web browser found to open it: open {out.resolve().as_uri()} in one\n"
+
+
 def test_view_writes_one_page_and_refuses_a_bad_out(cornell_record, tmp_path, capsys):
     out = tmp_path / "m.html"
     assert main(["view", "--record", str(cornell_record), "--out", str(out)]) == 0
