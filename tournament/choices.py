@@ -19,10 +19,16 @@ DEFAULT_MEMORY_LIMIT = 2048
 DEFAULT_TIME_LIMIT = 10.0
 """Seconds a strategy's step may take (the public ``tournament.DEFAULT_TIME_LIMIT``)."""
 
-MATCH_STATUSES = ("normal", "illegal_move", "strategy_error", "timeout", "crash", "error",
-                  "worker_crash", "worker_timeout")
+FAULTS = ("illegal_move", "strategy_error", "timeout", "crash")
+"""The statuses of a match a strategy's fault ended (scored by the forfeit rule, reused)."""
+MATCH_STATUSES = ("normal", *FAULTS, "error", "worker_crash", "worker_timeout")
 """A stored match's status: how it was played (``tournament.game.record.STATUSES``), or how
-the tool failed to play it (``tournament.runs.store.NOT_REUSED``)."""
+the tool failed to play it (``tournament.runs.store.NOT_REUSED``: an error, played again)."""
+
+
+def status_kind(status: str) -> str:
+    """``normal``, ``fault`` (a strategy's) or ``error`` (the tool's) for a match's status."""
+    return "normal" if status == "normal" else "fault" if status in FAULTS else "error"
 
 TEAMS = ("defender", "attacker")
 """The values of ``tournament.play.strategy.Team``, in its order."""

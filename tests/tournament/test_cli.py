@@ -319,5 +319,20 @@ def test_plain_progress_says_the_last_line_once(monkeypatch):
     monkeypatch.delenv("TOURNAMENT_PROGRESS", raising=False)
     out = io.StringIO()
     with Steps(Console(file=out, width=120), "matches", 1, every=0.0) as steps:
-        steps.advance(1, error=True)  # the tick at the last match says what the end would
-    assert out.getvalue().splitlines() == ["matches: 1/1, errors 1 (0 s)"]
+        steps.advance(1, status="timeout")  # the tick at the last match says what the end would
+    assert out.getvalue().splitlines() == ["matches: 1/1, faults 1 (0 s)"]
+
+
+def test_progress_counts_strategies_faults_and_the_tools_errors_apart(monkeypatch):
+    import io
+
+    from rich.console import Console
+
+    from tournament.cli.common import Steps
+
+    monkeypatch.delenv("TOURNAMENT_PROGRESS", raising=False)
+    out = io.StringIO()
+    with Steps(Console(file=out, width=120), "matches", 4, every=3600.0) as steps:
+        for status in ("normal", "crash", "illegal_move", "worker_crash"):
+            steps.advance(1, status=status)
+    assert out.getvalue().splitlines()[-1] == "matches: 4/4, faults 2, errors 1 (0 s)"

@@ -8,7 +8,7 @@ import os
 import time
 from collections.abc import Callable
 
-from tournament.choices import DEFAULT_MEMORY_LIMIT, ISOLATIONS, MATCH_BUDGET
+from tournament.choices import DEFAULT_MEMORY_LIMIT, ISOLATIONS, MATCH_BUDGET, status_kind
 from tournament.errors import SpecError
 from tournament.limits import MAX_SEED, MAX_TIME_LIMIT
 
@@ -207,7 +207,8 @@ class Steps:
                  every: float = 5.0) -> None:
         self.console, self.description, self.total, self.every = (console, description, total,
                                                                   every)
-        self.done, self.text, self.errors, self.printed = 0, "", 0, ""
+        self.done, self.text, self.printed = 0, "", ""
+        self.ended = {"fault": 0, "error": 0}
         self.live = console.is_terminal or bool(os.environ.get("TOURNAMENT_PROGRESS"))
         self.started = self.last = time.monotonic()
         self.bar: Progress | None = None
@@ -248,13 +249,15 @@ class Steps:
         if self.bar is not None:
             self.bar.update(self.task, total=total, completed=done)
 
-    def advance(self, n: int = 1, text: str | None = None, *, error: bool = False) -> None:
-        """``n`` more done; ``text`` says what is under way."""
+    def advance(self, n: int = 1, text: str | None = None, *, status: str | None = None) -> None:
+        """``n`` more done (a match of ``status``: strategies' faults and the tool's errors
+        are counted apart); ``text`` says what is under way."""
         self.done += n
-        self.errors += error
+        if status is not None and (kind := status_kind(status)) != "normal":
+            self.ended[kind] += 1
         if text is not None:
             self.text = text
-        shown = self.text + (f"  errors {self.errors}" if self.errors else "")
+        shown = self.text + "".join(f"  {k}s {v}" for k, v in self.ended.items() if v)
         if self.bar is not None:
             self.bar.update(self.task, advance=n, text=shown)
         elif time.monotonic() - self.last >= self.every:
@@ -264,8 +267,8 @@ class Steps:
         self.last = time.monotonic()
         count = f"{self.done}/{self.total}" if self.total else f"{self.done}"
         extra = f" {self.text}" if self.text and not final else ""
-        errors = f", errors {self.errors}" if self.errors else ""
-        line = f"{self.description}: {count}{extra}{errors} ({self.last - self.started:.0f} s)"
+        ended = "".join(f", {k}s {v}" for k, v in self.ended.items() if v)
+        line = f"{self.description}: {count}{extra}{ended} ({self.last - self.started:.0f} s)"
         if line != self.printed:  # the last tick may have said it all already
             self.console.print(line, highlight=False, markup=False)
             self.printed = line

@@ -187,7 +187,7 @@ def cmd_league(args: argparse.Namespace, console: Console) -> int:
 
         league = League(store, config, options, jobs=args.jobs, dask=args.dask,
                         on_batch=on_batch, on_start=steps.start,
-                        on_match=lambda task, row: steps.advance(error=row["status"] != "normal"))
+                        on_match=lambda task, row: steps.advance(status=row["status"]))
         try:
             with steps:
                 result = league.run()
@@ -280,7 +280,8 @@ def print_league(console: Console, data: dict[str, Any]) -> None:
                      for e in data[team])
     console.print(f"league [bold]{escape(data['run']['name'])}[/bold]: used {data['used']} of "
                   f"the round robin's {data['full']} matches ({data['fraction']:.1%}; played "
-                  f"{data['played']}, reused {data['reused']}, errors {data['errors']}) in "
+                  f"{data['played']}, reused {data['reused']}, faults {data['faults']}, errors "
+                  f"{data['errors']}) in "
                   f"{data['batches']} batches, {data['wall_s']:.1f} s; stopped: "
                   f"{data['stopped']}; "
                   + ("every place settled" if data["settled"] else

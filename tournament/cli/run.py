@@ -284,14 +284,15 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
         data = run_summary(store, result.run.id)
     if args.json:
         out = {"run": result.run.to_dict(), "played": result.played, "skipped": result.skipped,
-               "reused": result.reused, "errors": result.errors, "wall_s": result.wall_s,
+               "reused": result.reused, "faults": result.faults, "errors": result.errors,
+               "wall_s": result.wall_s,
                "summary": data}
         sys.stdout.write(json_text(out) + "\n")
         return 0
     console.print(f"run [bold]{escape(result.run.name)}[/bold] (id {result.run.id}) in "
                   f"{escape(str(args.db))}: played {result.played}, reused {result.reused} from "
-                  f"other runs, already stored {result.skipped - result.reused}, errors "
-                  f"{result.errors}, {result.wall_s:.1f} s",
+                  f"other runs, already stored {result.skipped - result.reused}, faults "
+                  f"{result.faults}, errors {result.errors}, {result.wall_s:.1f} s",
                   soft_wrap=True)
     print_summary(console, data, arenas=False)
     return 0
@@ -343,7 +344,7 @@ def _play(args: argparse.Namespace, store: Store, config: TournamentConfig,
                                  "or reused from another)")
 
     def on_match(task: dict[str, Any], row: dict[str, Any]) -> None:
-        steps.advance(error=row["status"] != "normal")
+        steps.advance(status=row["status"])
 
     with steps:
         return run_tournament(store, config, jobs=args.jobs, dask=args.dask,

@@ -143,7 +143,7 @@ def ci_text(stat: dict[str, float], digits: int = 2) -> str:
 
 def pair_cell(cell: dict[str, Any]) -> tuple[str, str | None, str | None]:
     """A pair-table cell's parts: the I and X lines, a note (a pairing that never varied
-    shows its value, not an interval), and its errors."""
+    shows its value, not an interval), and its strategies' faults."""
     if cell.get("identical"):
         stats = (f"I {cell['infiltrations']['mean']:.2f}\n"
                  f"X {cell['interceptions']['mean']:.2f}")
@@ -151,7 +151,8 @@ def pair_cell(cell: dict[str, Any]) -> tuple[str, str | None, str | None]:
     else:
         stats = f"I {ci_text(cell['infiltrations'])}\nX {ci_text(cell['interceptions'])}"
         note = None
-    return stats, note, f"{cell['errors']} errors" if cell["errors"] else None
+    faults = cell["faults"]
+    return stats, note, f"{faults} fault{'' if faults == 1 else 's'}" if faults else None
 
 
 def wrappable(label: str) -> str:
@@ -210,9 +211,9 @@ def pair_tables(pairs: dict[str, Any]) -> list[Table]:
                 if cell is None:
                     row.append("")
                     continue
-                stats, note, errors = pair_cell(cell)
+                stats, note, faults = pair_cell(cell)
                 row.append(stats + (f"\n[dim]{note}[/dim]" if note else "")
-                           + (f"\n[red]{errors}[/red]" if errors else ""))
+                           + (f"\n[red]{faults}[/red]" if faults else ""))
             table.add_row(*row)
         tables.append(table)
     return tables
@@ -242,8 +243,8 @@ def next_text(diff: dict[str, Any] | None) -> str:
 
 def leaderboard_tables(boards: dict[str, list[dict[str, Any]]]) -> list[Table]:
     """The defender and attacker leaderboards, each entry with its paired difference to the
-    next (an errors column only where some strategy had errors; match counts are in the pair
-    tables and ``--json``)."""
+    next (a faults column only where some strategy's fault ended a match; match counts are
+    in the pair tables and ``--json``)."""
     layout = (("defenders", "defender", "Defenders (fewest infiltrations allowed first)",
                (("infiltrations", "infiltrations_allowed"),
                 ("interception rate", "interception_rate"))),
@@ -252,19 +253,19 @@ def leaderboard_tables(boards: dict[str, list[dict[str, Any]]]) -> list[Table]:
     out = []
     for key, label, title, stats in layout:
         entries = boards[key]
-        errors = any(e["errors"] for e in entries)
+        faults = any(e["faults"] for e in entries)
         table = Table(title=title, caption=NEXT_NOTE, box=box.SIMPLE_HEAD, pad_edge=False)
         table.add_column("#", no_wrap=True, justify="right")
         table.add_column(label, overflow="fold",
                          min_width=name_width(e["strategy"] for e in entries))
         for name, _ in stats:  # intervals stay whole: the names fold first
             table.add_column(name, justify="right", no_wrap=True, min_width=17)
-        for col in (*(("errors",) if errors else ()), "vs next"):
+        for col in (*(("faults",) if faults else ()), "vs next"):
             table.add_column(col, justify="right", no_wrap=True)
         for e in entries:
             table.add_row(str(e["rank"]), escape(wrappable(e["strategy"])),
                           *(ci_text(e[field]) for _, field in stats),
-                          *((str(e["errors"]),) if errors else ()),
+                          *((str(e["faults"]),) if faults else ()),
                           next_text(e.get("vs_next")))
         out.append(table)
     return out

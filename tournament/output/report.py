@@ -206,13 +206,13 @@ def _leaderboards_section(doc: Document, r: _Run) -> None:
                   "arenas, opponents and seeds) with its 95 % bootstrap interval over seeds; "
                   "* where the interval excludes 0.")
     doc.table(["rank", "defender", "matches", "infiltrations allowed", "interception rate",
-               "errors", "vs next"],
+               "faults", "vs next"],
               [[e["rank"], f"`{e['strategy']}`", e["matches"], ci_text(e["infiltrations_allowed"]),
-                ci_text(e["interception_rate"]), e["errors"], difference_text(e.get("vs_next"))]
+                ci_text(e["interception_rate"]), e["faults"], difference_text(e.get("vs_next"))]
                for e in boards["defenders"]])
-    doc.table(["rank", "attacker", "matches", "infiltrations", "losses", "errors", "vs next"],
+    doc.table(["rank", "attacker", "matches", "infiltrations", "losses", "faults", "vs next"],
               [[e["rank"], f"`{e['strategy']}`", e["matches"], ci_text(e["infiltrations"]),
-                ci_text(e["losses"]), e["errors"], difference_text(e.get("vs_next"))]
+                ci_text(e["losses"]), e["faults"], difference_text(e.get("vs_next"))]
                for e in boards["attackers"]])
     game = r.data.get("metagame")
     if game is not None:

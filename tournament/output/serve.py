@@ -278,17 +278,17 @@ class Site:
         return [
             "<h2>Defenders (fewest infiltrations allowed first)</h2>",
             _table(["#", "defender", "matches", "infiltrations allowed", "interception rate",
-                    "errors", "vs next"],
+                    "faults", "vs next"],
                    [[str(e["rank"]), self._strategy(run, e["strategy"], "defender"),
                      str(e["matches"]), ci_text(e["infiltrations_allowed"]),
-                     ci_text(e["interception_rate"]), str(e["errors"]),
+                     ci_text(e["interception_rate"]), str(e["faults"]),
                      difference_text(e.get("vs_next"))] for e in boards["defenders"]],
                    (0, 2, 3, 4, 5, 6)),
             "<h2>Attackers (most infiltrations first)</h2>",
-            _table(["#", "attacker", "matches", "infiltrations", "losses", "errors", "vs next"],
+            _table(["#", "attacker", "matches", "infiltrations", "losses", "faults", "vs next"],
                    [[str(e["rank"]), self._strategy(run, e["strategy"], "attacker"),
                      str(e["matches"]), ci_text(e["infiltrations"]), ci_text(e["losses"]),
-                     str(e["errors"]), difference_text(e.get("vs_next"))]
+                     str(e["faults"]), difference_text(e.get("vs_next"))]
                     for e in boards["attackers"]], (0, 2, 3, 4, 5, 6)),
         ]
 
@@ -307,14 +307,14 @@ class Site:
                    cell: dict[str, Any] | None) -> str:
         if cell is None:
             return ""
-        stats, note, errors = pair_cell(cell)
+        stats, note, faults = pair_cell(cell)
         filters = {"defender": defender, "attacker": attacker}
         if arena != "overall":
             filters["arena"] = arena
         return (f"<a href='/matches/{run.id}?{esc(urlencode(filters))}'>"
                 + esc(stats).replace("\n", "<br>") + "</a>"
                 + (f"<br><span class='note'>{esc(note)}</span>" if note else "")
-                + (f"<br><span class='bad'>{esc(errors)}</span>" if errors else ""))
+                + (f"<br><span class='bad'>{esc(faults)}</span>" if faults else ""))
 
     def _strategy(self, run: Run, name: str, team: str) -> str:
         return (f"<a href='/matches/{run.id}?{esc(urlencode({team: name}))}'>{esc(name)}</a>")

@@ -48,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-from tournament.choices import LEAGUE_TARGETS
+from tournament.choices import LEAGUE_TARGETS, status_kind
 from tournament.errors import SpecError, TournamentError
 from tournament.runs.config import TournamentConfig
 from tournament.runs.match_table import play_fingerprint
@@ -1092,6 +1092,9 @@ class LeagueResult:
     played: int
     reused: int
     errors: int
+    """Matches the tool failed to play (played again when the league is resumed)."""
+    faults: int
+    """Matches a strategy's fault ended."""
     stopped: str
     """``settled``, ``budget`` or ``complete`` (every match of the round robin measured)."""
     wall_s: float
@@ -1115,7 +1118,7 @@ class League:
         self.store, self.options, self.config = store, options, config
         self.executor, self.jobs, self.dask = executor, jobs, dask
         self.on_batch, self.on_match, self.on_start = on_batch, on_match, on_start
-        self.counts = {"played": 0, "reused": 0, "errors": 0, "batches": 0}
+        self.counts = {"played": 0, "reused": 0, "fault": 0, "error": 0, "batches": 0}
         self.twins = Twins.none(len(config.defenders), len(config.attackers))
 
     # the design: sample s of a pairing is arena s % arenas at seed index s // arenas
@@ -1198,7 +1201,8 @@ class League:
             self.store.finish_run(self.run_row.id)
         return LeagueResult(self.store.run(self.run_row.id), stats, self.assessment,
                             self.counts["played"], self.counts["reused"],
-                            self.counts["errors"], stopped, time.perf_counter() - t0,
+                            self.counts["error"], self.counts["fault"], stopped,
+                            time.perf_counter() - t0,
                             self.counts["batches"])
 
     def _assess(self) -> Assessment:
@@ -1242,7 +1246,8 @@ class League:
                 stats.add(*where[key], row["infiltrations"],
                           row["fingerprint"] if "fingerprint" in row else play_fingerprint(row))
                 self.counts["played"] += 1
-                self.counts["errors"] += row["status"] != "normal"
+                if (kind := status_kind(row["status"])) != "normal":
+                    self.counts[kind] += 1
                 if self.on_match is not None:
                     self.on_match(task, row)
 
@@ -1280,7 +1285,8 @@ def report(league: League, result: LeagueResult) -> dict[str, Any]:
     out: dict[str, Any] = {
         "run": result.run.to_dict(), "full": full, "used": stats.used,
         "budget": min(options.budget or full, full), "fraction": stats.used / full,
-        "played": result.played, "reused": result.reused, "errors": result.errors,
+        "played": result.played, "reused": result.reused, "faults": result.faults,
+        "errors": result.errors,
         "stopped": result.stopped, "settled": a.settled, "joint": a.joint,
         "batches": result.batches,
         "wall_s": result.wall_s, "confidence": options.confidence, "draws": options.draws,

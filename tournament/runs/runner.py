@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from multiprocessing.connection import wait
 from typing import Any
 
-from tournament.choices import MATCH_BUDGET
+from tournament.choices import MATCH_BUDGET, status_kind
 from tournament.errors import EntryError, SpecError, TournamentError
 from tournament.game.arena import ALL_PAIRS_LIMIT
 from tournament.game.record import forfeit
@@ -446,9 +446,13 @@ class RunResult:
     played: int
     skipped: int
     errors: int
+    """Matches the tool failed to play (``error``, ``worker_crash``, ``worker_timeout``:
+    played again when the run is resumed)."""
     wall_s: float
     reused: int = 0
     """Matches not played but copied from another run's match of the same identity."""
+    faults: int = 0
+    """Matches a strategy's fault ended (scored by the forfeit rule)."""
 
 
 def check_config(config: TournamentConfig, *, sized: bool = True) -> None:
@@ -532,7 +536,7 @@ def run_tournament(
     todo, identities, reused = _to_play(store, run, config, keys)
     if on_start is not None:
         on_start(len(keys), len(keys) - len(todo))
-    counts = {"played": 0, "errors": 0}
+    counts = {"played": 0, "fault": 0, "error": 0}
 
     def claimed() -> Iterable[dict[str, Any]]:
         for key in todo:
@@ -542,7 +546,8 @@ def run_tournament(
     def done(task: dict[str, Any], row: dict[str, Any]) -> None:
         store.add_match(run.id, {**row, "identity": task.get("identity")})
         counts["played"] += 1
-        counts["errors"] += row["status"] != "normal"
+        if (kind := status_kind(row["status"])) != "normal":
+            counts[kind] += 1
         if on_match is not None:
             on_match(task, row)
 
@@ -558,7 +563,7 @@ def run_tournament(
     if store.summary_key(run.id)[0] >= len(keys):
         store.finish_run(run.id)
     return RunResult(store.run(run.id), counts["played"], len(keys) - counts["played"],
-                     counts["errors"], time.perf_counter() - t0, reused)
+                     counts["error"], time.perf_counter() - t0, reused, counts["fault"])
 
 
 def _to_play(store: Store, run: Run, config: TournamentConfig, keys: list[tuple[str, str, str, int]]

@@ -108,7 +108,7 @@ def _pair_table(table: MatchTable, rows: np.ndarray, identical: np.ndarray) -> d
     attackers, attacker = table.codes("attacker")
     infiltrations, interceptions = table.values("infiltrations"), table.values("interceptions")
     seeds = table.seeds()
-    error = abnormal(table)
+    fault = abnormal(table)  # scored: an abnormal end is a strategy's fault
     lone = np.zeros(table.size, dtype=np.int64)
     lone[rows] = identical
     out: dict[str, Any] = {}
@@ -120,7 +120,7 @@ def _pair_table(table: MatchTable, rows: np.ndarray, identical: np.ndarray) -> d
             cells[defenders[d]][attackers[a]] = {
                 "infiltrations": _stat(infiltrations[group], seeds[group]),
                 "interceptions": _stat(interceptions[group], seeds[group]),
-                "errors": int(error[group].sum()),
+                "faults": int(fault[group].sum()),
                 "identical": int(lone[group[0]]) if len(group) == 1 else 0}
         out[name] = dict(cells)
     return out
@@ -135,7 +135,7 @@ def pair_table(matches: Matches) -> dict[str, Any]:
     return _pair_table(table, np.arange(table.size), identical)
 
 
-def _errors(table: MatchTable, rows: np.ndarray, team: str) -> int:
+def _faults(table: MatchTable, rows: np.ndarray, team: str) -> int:
     faults, fault = table.codes("at_fault")
     blamed = np.isin(fault[rows], [i for i, f in enumerate(faults) if f in (team, None)])
     return int((abnormal(table)[rows] & blamed).sum())
@@ -161,7 +161,7 @@ def leaderboards(matches: Matches) -> dict[str, list[dict[str, Any]]]:
             else:
                 entry["infiltrations"] = _stat(infiltrations[rows], seeds[rows])
                 entry["losses"] = _stat(interceptions[rows], seeds[rows])
-            entry["errors"] = _errors(table, rows, team)
+            entry["faults"] = _faults(table, rows, team)
             boards[f"{team}s"].append(entry)
     boards["defenders"].sort(key=lambda e: (e["infiltrations_allowed"]["mean"],
                                             -e["interception_rate"]["mean"], e["strategy"]))

@@ -28,9 +28,9 @@ def test_numbers_and_names_stay_whole_at_80_columns():
     stat = {"mean": 0.42, "low": 0.28, "high": 0.57, "n": 20}
     boards = {"defenders": [{"rank": 1, "strategy": LONG, "matches": 60,
                              "infiltrations_allowed": stat, "interception_rate": stat,
-                             "errors": 0}],
+                             "faults": 0}],
               "attackers": [{"rank": 1, "strategy": "scripted", "matches": 60,
-                             "infiltrations": stat, "losses": stat, "errors": 0}]}
+                             "infiltrations": stat, "losses": stat, "faults": 0}]}
     text = rendered(planning_table(rows), *leaderboard_tables(boards))
     assert max(len(line) for line in text.splitlines()) <= 80
     for number in ("1064", "14250", "0.010", "12272", "0.42 [0.28, 0.57]"):

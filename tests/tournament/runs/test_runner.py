@@ -79,6 +79,7 @@ def test_failing_strategies_lose_and_the_run_goes_on(tmp_path, test_plugins):
         result = run_tournament(store, config, jobs=2)
         rows = {(m["defender"], m["seed_index"]): m for m in store.matches(result.run.id)}
     assert len(rows) == 6 and result.run.finished
+    assert (result.faults, result.errors) == (4, 0)  # strategies' faults, none of the tool's
     for i in range(2):
         # A plugin plays in a process of its own (isolation auto): its death is its fault.
         assert rows["test-crasher", i]["status"] == "crash"

@@ -55,11 +55,11 @@ def test_tables():
     pairs = pair_table(matches)
     assert set(pairs) == {"small", "overall"}
     assert pairs["overall"]["lp"]["drone"]["interceptions"]["mean"] == 2.0
-    assert pairs["overall"]["stay"]["drone"]["errors"] == 1
+    assert pairs["overall"]["stay"]["drone"]["faults"] == 1
     boards = leaderboards(matches)
     assert [e["strategy"] for e in boards["defenders"]] == ["lp", "stay"]
     assert boards["defenders"][0]["interception_rate"]["mean"] == 1.0
-    assert boards["defenders"][1]["errors"] == 1 and boards["attackers"][0]["errors"] == 0
+    assert boards["defenders"][1]["faults"] == 1 and boards["attackers"][0]["faults"] == 0
     times = {(r["team"], r["strategy"]): r for r in planning_times(matches)}
     lp = times["defender", "lp"]
     assert lp["steps"] == 6 and lp["max_s"] == 0.003 and lp["solve_mean_s"] == 0.002
