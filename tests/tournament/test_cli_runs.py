@@ -93,6 +93,9 @@ def test_errors(db, capsys, argv, message):
      ["--defenders", "stay", "stay:"], "error: defenders: 'stay' is listed twice"),
     ('defenders = ["greedy"]\nattackers = ["drone"]\narenas = ["small"]\n',
      ["--arenas", "small", "small"], "error: arenas: 'small' is listed twice"),
+    ('defenders = ["greedy"]\nattackers = ["drone", "drone:speed=1"]\narenas = ["small"]\n', [],
+     "cup.toml: attackers: 'drone:speed=1' and 'drone' are one variant ('drone', its "
+     "defaults left out): list it once"),
 ])
 def test_a_bad_entry_names_its_file_or_option_and_makes_no_database(tmp_path, capsys, config,
                                                                      argv, message):

@@ -198,6 +198,18 @@ class StrategyRegistry(ClassRegistry):
         return Recipe(label, lambda: instantiate(cls, plain, kind), oracle=oracle,
                       builtin=trusted, spec=label)
 
+    def canonical(self, spec: str, team: Team | None = None) -> str:
+        """The label of the variant ``spec`` makes, its parameters at their default values
+        left out: two specs of one variant (``drone`` and ``drone:speed=1``) have one."""
+        variant = parse_variant(spec)
+        params = dict(variant.params)
+        oracle = params.pop(ORACLE_KEY, False) is True
+        cls = self._playing(variant.name, team).obj
+        values = check_parameters(cls, Variant(variant.name, params), self.kind)
+        defaults = {p.name: p.default for p in parameters_of(cls)}
+        changed = {k: v for k, v in values.items() if defaults.get(k, object()) != v}
+        return format_label(variant.name, changed | ({ORACLE_KEY: True} if oracle else {}))
+
 
 def _named_files(text: str) -> list[str]:
     """The files a spec's value names: a path, or a dotted module found on ``sys.path``

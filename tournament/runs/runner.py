@@ -480,10 +480,15 @@ def check_config(config: TournamentConfig, *, sized: bool = True) -> None:
             arena.distance_matrix, arena.defender_distance_matrix  # noqa: B018
         matches.append((arena, config.max_steps or arena.max_steps))
     for team, specs in ((Team.DEFENDER, config.defenders), (Team.ATTACKER, config.attackers)):
+        made: dict[str, str] = {}
         for spec in specs:
             try:
-                fault = probe(strategies.recipe(spec, team), config.isolation, matches,
-                              team=team)
+                variant = strategies.canonical(spec, team)
+                same = made.setdefault(variant, spec)
+                fault = (f"{spec!r} and {same!r} are one variant ({variant!r}, its defaults "
+                         "left out): list it once" if same != spec else
+                         probe(strategies.recipe(spec, team), config.isolation, matches,
+                               team=team))
             except SpecError as exc:
                 fault = str(exc)
             if fault:
