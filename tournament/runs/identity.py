@@ -17,6 +17,7 @@ import hashlib
 import importlib.metadata
 import inspect
 import json
+import os
 import sys
 from collections.abc import Mapping
 from functools import cache
@@ -65,52 +66,75 @@ def _file_digest(path: str | None) -> str | None:
         return None
 
 
-def _editable(dist: str) -> bool:
-    """Whether distribution ``dist`` is installed editable (``pip install -e``): its code can
-    change under one version."""
-    try:
-        text = importlib.metadata.distribution(dist).read_text("direct_url.json")
-        return bool(text and json.loads(text).get("dir_info", {}).get("editable"))
-    except (importlib.metadata.PackageNotFoundError, ValueError, AttributeError):
-        return False
+@cache
+def _install_folders() -> tuple[str, ...]:
+    """Where this interpreter installs packages (site-packages, the user's too), each ending in
+    a path separator."""
+    import site
+    import sysconfig
+
+    paths = {sysconfig.get_paths()[key] for key in ("purelib", "platlib")}
+    paths.update(getattr(site, "getsitepackages", list)())
+    if site.ENABLE_USER_SITE:
+        paths.add(site.getusersitepackages())
+    return tuple(os.path.join(os.path.realpath(p), "") for p in paths)
+
+
+def _source_folders(top: str) -> list[Path]:
+    """The folders (or the one file) of top-level package or module ``top`` that lie outside
+    the install folders: a source tree an editable install (``pip install -e``) or a path
+    entry serves, whose code can change under one version. Empty for an installed copy."""
+    module = sys.modules.get(top)
+    if module is None:
+        return []
+    file = getattr(module, "__file__", None)
+    if file and Path(file).name != "__init__.py":
+        places = [Path(file)]
+    else:  # a package, or a namespace package (its __path__ only)
+        places = [Path(p) for p in getattr(module, "__path__", ())]
+    return [p for p in places
+            if not os.path.realpath(p).startswith(_install_folders())]
 
 
 @cache
 def _sources_digest(top: str) -> str | None:
-    """The digest of the Python sources of top-level package (or module) ``top``: each file's
-    path within it and content, in path order."""
-    spec = sys.modules.get(top)
-    path = getattr(spec, "__file__", None)
-    if not path:
+    """The digest of the Python sources of ``top`` where they lie in a source tree
+    (``_source_folders``): each file's path within it and content, in path order (hidden
+    files and folders left out; an unreadable file counts by its path), or None."""
+    places = _source_folders(top)
+    if not places:
         return None
-    where = Path(path)
-    files = sorted(where.parent.rglob("*.py")) if where.name == "__init__.py" else [where]
     digest = hashlib.sha256()
-    try:
+    for place in places:
+        files = [place] if place.is_file() else sorted(
+            f for f in place.rglob("*.py")
+            if f.is_file() and not any(part.startswith(".") for part in f.relative_to(place).parts))
         for file in files:
-            digest.update(f"{file.relative_to(where.parent)}\0".encode())
-            digest.update(file.read_bytes())
-    except OSError:
-        return None
+            digest.update(f"{file.name if file == place else file.relative_to(place)}\0".encode())
+            try:
+                digest.update(file.read_bytes())
+            except OSError as exc:
+                digest.update(f"unreadable: {exc.strerror}".encode())
     return digest.hexdigest()[:16]
 
 
 def code_version(cls: type) -> str:
     """The version of the code a strategy class comes from: ``tournament VERSION`` for the
     tool's own, ``DIST VERSION`` for an installed plugin (found through
-    ``importlib.metadata.packages_distributions``; installed editable, with the digest of its
-    package's sources, so that an edit plays again under one version), else the digest of
+    ``importlib.metadata.packages_distributions``; served from a source tree, as an editable
+    install is, with the digest of its package's sources, so that an edit plays again under
+    one version), else the digest of
     its module's source file (a plugin module on the path but not installed: an edit of it
     plays again)."""
     module = getattr(cls, "__module__", "") or ""
     top = module.partition(".")[0]
     if top == "tournament":
         return f"tournament {tournament.__version__}"
-    dists = sorted(_distributions().get(top, ()))
+    dists = sorted(set(_distributions().get(top, ())))
     versions = [f"{d} {v}" for d in dists if (v := _version(d)) is not None]
     own = set(_distributions().get("tournament", ()))  # the built-ins' distribution
-    if versions and not own & set(dists) and any(_editable(d) for d in dists):
-        versions.append(f"{top} source {_sources_digest(top) or 'unread'}")
+    if versions and not own & set(dists) and (digest := _sources_digest(top)):
+        versions.append(f"{top} source {digest}")
     if versions:
         return ", ".join(versions)
     try:

@@ -133,6 +133,7 @@ def test_a_plugin_is_versioned_by_its_distribution_else_by_its_source(tmp_path, 
     assert identity.code_version(league_probe_plugin.Probe) != unversioned
     monkeypatch.setattr(identity, "_distributions",
                         lambda: {"league_probe_plugin": ["probe-dist"]})
+    monkeypatch.setattr(identity, "_install_folders", lambda: (str(tmp_path.resolve()) + "/",))
     monkeypatch.setattr(identity, "_version", lambda dist: {"probe-dist": "1.2"}.get(dist))
     assert identity.code_version(league_probe_plugin.Probe) == "probe-dist 1.2"
     monkeypatch.setattr(identity, "_version", lambda dist: {"probe-dist": "1.3"}.get(dist))
@@ -141,33 +142,54 @@ def test_a_plugin_is_versioned_by_its_distribution_else_by_its_source(tmp_path, 
     sys.modules.pop("league_probe_plugin")
 
 
-def test_an_editable_plugin_is_versioned_by_its_sources_too(tmp_path, monkeypatch):
+def _version_now(cls: type) -> str:
+    identity._sources_digest.cache_clear()  # read once a process: a command is one
+    return identity.code_version(cls)
+
+
+def test_a_plugin_served_from_its_source_tree_is_versioned_by_its_sources_too(tmp_path,
+                                                                            monkeypatch):
     # pip install -e: the code can change under one version; an edit of any of its package's
-    # modules plays again, a plain install keeps the version alone
+    # modules plays again, and an installed copy (in site-packages) keeps the version alone
     package = tmp_path / "editable_probe"
     package.mkdir()
     (package / "__init__.py").write_text("from editable_probe.helper import Probe\n")
     (package / "helper.py").write_text("class Probe:\n    pass\n")
-    info = tmp_path / "editable_probe-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: editable-probe\nVersion: 0.1\n")
-    url = info / "direct_url.json"
-    url.write_text('{"dir_info": {"editable": true}, "url": "file:///somewhere"}')
     monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.setattr(identity, "_distributions", lambda: {"editable_probe": ["editable-probe"]})
+    monkeypatch.setattr(identity, "_distributions", lambda: {"editable_probe": ["probe-dist"]})
+    monkeypatch.setattr(identity, "_version", lambda dist: {"probe-dist": "0.1"}.get(dist))
     import editable_probe
 
-    def version() -> str:
-        identity._sources_digest.cache_clear()  # read once a process: a command is one
-        return identity.code_version(editable_probe.Probe)
-
-    first = version()
-    assert first.startswith("editable-probe 0.1, editable_probe source ")
+    first = _version_now(editable_probe.Probe)
+    assert first.startswith("probe-dist 0.1, editable_probe source ")
     (package / "helper.py").write_text("class Probe:\n    pass  # changed\n")
-    assert version() != first
-    url.write_text('{"url": "https://example.org/editable_probe-0.1.tar.gz", "archive_info": {}}')
-    assert version() == "editable-probe 0.1"
+    assert _version_now(editable_probe.Probe) != first
+    (package / ".#helper.py").symlink_to(tmp_path / "gone")  # an editor's lock: left out
+    (package / "notes.txt").write_text("not code")
+    changed = _version_now(editable_probe.Probe)
+    assert changed != first and changed.startswith("probe-dist 0.1, editable_probe source ")
+    (package / ".#helper.py").unlink()
+    assert _version_now(editable_probe.Probe) == changed
+    monkeypatch.setattr(identity, "_install_folders", lambda: (str(tmp_path.resolve()) + "/",))
+    assert _version_now(editable_probe.Probe) == "probe-dist 0.1"  # installed
     for name in ("editable_probe", "editable_probe.helper"):
+        sys.modules.pop(name)
+
+
+def test_a_namespace_plugin_package_is_digested_by_its_folders(tmp_path, monkeypatch):
+    (tmp_path / "nsprobe" / "inner").mkdir(parents=True)  # no __init__.py: a namespace
+    module = tmp_path / "nsprobe" / "inner" / "__init__.py"
+    module.write_text("class Probe:\n    pass\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(identity, "_distributions", lambda: {"nsprobe": ["ns-dist"]})
+    monkeypatch.setattr(identity, "_version", lambda dist: "2.0")
+    import nsprobe.inner
+
+    first = _version_now(nsprobe.inner.Probe)
+    assert first.startswith("ns-dist 2.0, nsprobe source ")
+    module.write_text("class Probe:\n    pass  # changed\n")
+    assert _version_now(nsprobe.inner.Probe) not in (first, "ns-dist 2.0")
+    for name in ("nsprobe", "nsprobe.inner"):
         sys.modules.pop(name)
 
 
