@@ -128,7 +128,7 @@ def test_default_tournament_with_and_without_isolation(benchmark, tmp_path):
                 t0 = time.perf_counter()
                 result = run_tournament(store, config, jobs=2)
                 walls[isolation] = time.perf_counter() - t0
-                assert result.played == 960 and result.errors == 0
+                assert result.played == 960 and result.errors == result.faults == 0
 
     benchmark.pedantic(run, rounds=1, iterations=1)
     for isolation, wall in walls.items():

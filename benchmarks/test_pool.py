@@ -51,7 +51,7 @@ def test_jobs_two_against_one(benchmark, tmp_path):
                 walls[jobs].append(time.perf_counter() - t0)
                 cpu["parent_s"].append(_cpu(resource.RUSAGE_SELF) - parent)
                 cpu["workers_s"].append(_cpu(resource.RUSAGE_CHILDREN) - children)
-                assert result.played == DEFAULT.total and result.errors == 0
+                assert result.played == DEFAULT.total and result.errors == result.faults == 0
             loads.append(os.getloadavg()[0])
 
     benchmark.pedantic(rounds, rounds=1, iterations=1)

@@ -64,7 +64,7 @@ def test_parent_cost_per_match(benchmark, tmp_path, executor):
                 cpu, t0 = _cpu_self(), time.perf_counter()
                 result = runner.run_tournament(store, config, jobs=2, **kwargs)
                 runs[config.total] = (time.perf_counter() - t0, _cpu_self() - cpu)
-            assert result.played == config.total and result.errors == 0
+            assert result.played == config.total and result.errors == result.faults == 0
 
     benchmark.pedantic(run, rounds=1, iterations=1)
     (few, (wall_a, cpu_a)), (many, (wall_b, cpu_b)) = sorted(runs.items())

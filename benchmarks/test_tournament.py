@@ -28,7 +28,7 @@ def test_thousand_baseline_matches_two_jobs(benchmark, tmp_path):
             return run_tournament(store, BASELINES, jobs=2)
 
     result = benchmark.pedantic(run, rounds=2, iterations=1)
-    assert result.played == 1000 and result.errors == 0
+    assert result.played == 1000 and result.errors == result.faults == 0
     benchmark.extra_info["matches"] = result.played
 
 
@@ -45,7 +45,7 @@ def test_lp_tournament_parallel_speedup(benchmark, tmp_path):
                 result = run_tournament(store, config, jobs=jobs,
                                         executor="serial" if jobs == 1 else "pool")
                 walls.setdefault(jobs, []).append(time.perf_counter() - t0)
-                assert result.errors == 0
+                assert result.errors == result.faults == 0
 
     benchmark.pedantic(run, rounds=2, iterations=1)
     serial, parallel = np.median(walls[1]), np.median(walls[2])

@@ -40,7 +40,7 @@ def test_installed_plugin_is_discovered_and_plays_in_a_tournament(tmp_path):
     )
     assert played.returncode == 0, played.stderr[-3000:]
     out = json.loads(played.stdout)
-    assert out["played"] == 8 and out["errors"] == 0
+    assert out["played"] == 8 and out["errors"] == out["faults"] == 0
     board = out["summary"]["leaderboards"]["defenders"]
     assert board[0]["strategy"] == "zone-guard"  # it beats standing still
     tests = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",

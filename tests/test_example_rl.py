@@ -31,6 +31,6 @@ def test_train_then_the_cup_plays_the_saved_policy(tmp_path):
         capture_output=True, text=True, cwd=tmp_path, check=False, timeout=300)
     assert played.returncode == 0, played.stderr[-3000:]
     out = json.loads(played.stdout)
-    assert out["played"] == 18 and out["errors"] == 0
+    assert out["played"] == 18 and out["errors"] == out["faults"] == 0
     names = [e["strategy"] for e in out["summary"]["leaderboards"]["attackers"]]
     assert any(n.startswith("policy:") for n in names)

@@ -138,7 +138,7 @@ def test_the_wheel_installed_in_a_fresh_venv_runs(dists, tmp_path):
     db = str(work / "smoke.sqlite")
     ran = json.loads(_run([tool, "run", "smoke.toml", "--seeds", "1", "--jobs", "1", "--db", db,
                            "--json"], cwd=work, env=env).stdout)
-    assert ran["played"] == 2 and ran["errors"] == 0
+    assert ran["played"] == 2 and ran["errors"] == ran["faults"] == 0
     _run([tool, "report", "smoke", "--db", db, "--out", str(work / "report")], cwd=work,
          env=env)
     assert (work / "report" / "report.md").is_file()

@@ -432,5 +432,5 @@ def test_the_tool_calls_no_method_of_a_plugins_class(hostile, tmp_path, capsys):
                               arenas=("small",), seeds=2, name="impostor")
     with Store(tmp_path / "i.sqlite") as store:
         result = run_tournament(store, config, jobs=2)
-    assert result.run.finished and result.errors == 0
+    assert result.run.finished and result.errors == result.faults == 0
     assert not os.path.exists(HOST_MARK)

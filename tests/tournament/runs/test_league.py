@@ -336,3 +336,15 @@ def test_the_same_stored_matches_give_the_same_report(tmp_path, capsys):
     assert (first["played"], again["played"], again["reused"]) == (30, 0, 0)
     for key in ("defenders", "attackers", "value", "joint", "settled", "used"):
         assert first[key] == again[key]
+
+
+def test_a_league_counts_strategies_faults_apart_from_the_tools_errors(tmp_path, capsys,
+                                                                       test_plugins):
+    db = str(tmp_path / "faulty.sqlite")
+    args = ["league", "--defenders", "test-raiser", "greedy", "--attackers", "drone",
+            "scripted", "--arenas", "small", "--seeds", "2", "--jobs", "1", "--db", db]
+    assert main([*args, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert (out["used"], out["faults"], out["errors"]) == (8, 4, 0)  # the raiser's 4 matches
+    assert main(args) == 0  # stored already: nothing played, nothing counted
+    assert "played 0, reused 0, faults 0, errors 0)" in capsys.readouterr().out

@@ -58,7 +58,7 @@ def test_serial_pool_and_dask_give_identical_results(tmp_path):
         with Store(tmp_path / f"{executor}.sqlite") as store:
             kwargs = {"dask": "local"} if executor == "dask" else {}
             result = run_tournament(store, SMALL, executor=executor, jobs=2, **kwargs)
-            assert result.played == 12 and result.errors == 0
+            assert result.played == 12 and result.errors == result.faults == 0
             results[executor] = rows_by_key(store, result.run.id)
     assert results["serial"] == results["pool"] == results["dask"]
 
