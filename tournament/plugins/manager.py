@@ -78,18 +78,26 @@ def get_plugin_manager() -> pluggy.PluginManager:
 
 def _check_hooks(pm: pluggy.PluginManager) -> None:
     """Refuse a plugin that implements a hook the tool has not (a misspelt name would
-    otherwise register nothing, silently), or that implements none of the tool's."""
+    otherwise register nothing, silently), or a ``$TOURNAMENT_PLUGINS`` module that
+    implements none of the tool's (an installed one may be another tool's: the entry-point
+    group's name is a common word)."""
     hooks = [name for name in vars(hookspecs) if name.startswith("register_")]
+    installed = {id(plugin): dist for plugin, dist in pm.list_plugin_distinfo()}
     for name, caller in vars(pm.hook).items():
         if isinstance(caller, pluggy.HookCaller) and not caller.has_spec():
             for impl in caller.get_hookimpls():
                 if impl.optionalhook:
                     continue
+                dist = installed.get(id(impl.plugin))
+                way_out = (f" (installed by {dist.project_name}; set {DISABLE_AUTOLOAD_ENV}=1 to "
+                           "run without installed plugins)" if dist is not None else "")
                 raise RegistrationError(
                     f"plugin {impl.plugin_name!r}: {name!r} is not a hook of the tool"
-                    f"{did_you_mean(name, hooks)}; its hooks are {', '.join(hooks)}")
+                    f"{did_you_mean(name, hooks)}; the tool's hooks are {', '.join(hooks)}"
+                    f"{way_out}")
     for name, plugin in pm.list_name_plugin():
-        if name not in DEFAULT_PLUGINS and plugin is not None and not pm.get_hookcallers(plugin):
+        if (name not in DEFAULT_PLUGINS and plugin is not None and id(plugin) not in installed
+                and not pm.get_hookcallers(plugin)):
             raise RegistrationError(
                 f"plugin {name!r}: implements none of the tool's hooks ({', '.join(hooks)}): "
                 "mark each with @tournament.hookimpl")

@@ -341,7 +341,7 @@ def test_a_plugin_listed_twice_is_registered_once(tmp_path, monkeypatch):
     ("from tournament import hookimpl\n\n@hookimpl\ndef register_strategys(register):\n"
      "    pass\n",
      "'register_strategys' is not a hook of the tool (did you mean register_strategies?); "
-     "its hooks are register_strategies, register_arenas, register_predictors"),
+     "the tool's hooks are register_strategies, register_arenas, register_predictors"),
     ("def register_strategies(register):\n    pass\n",
      "implements none of the tool's hooks (register_strategies, register_arenas, "
      "register_predictors): mark each with @tournament.hookimpl"),
@@ -356,4 +356,27 @@ def test_a_plugin_that_would_register_nothing_is_refused(tmp_path, monkeypatch, 
     with pytest.raises(RegistrationError) as caught:
         plugins_module.strategy_registry()
     assert str(caught.value) == f"plugin 'silent_plugin.py': {expected}"
+    monkeypatch.setattr(plugins_module, "_pm", None)
+
+
+def test_an_installed_plugin_with_a_misspelt_hook_is_named_with_the_way_out(tmp_path,
+                                                                             monkeypatch):
+    (tmp_path / "misspelt_installed.py").write_text(
+        "from tournament import hookimpl\n\n@hookimpl\ndef register_arena(register):\n"
+        "    pass\n")
+    info = tmp_path / "misspelt_dist-1.0.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: misspelt-dist\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text("[tournament]\nmisspelt = misspelt_installed\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delitem(sys.modules, "misspelt_installed", raising=False)
+    monkeypatch.delenv(plugins_module.DISABLE_AUTOLOAD_ENV)
+    monkeypatch.setattr(plugins_module, "_pm", None)
+    with pytest.raises(RegistrationError) as caught:
+        plugins_module.get_plugin_manager()
+    assert str(caught.value) == (
+        "plugin 'misspelt': 'register_arena' is not a hook of the tool (did you mean "
+        "register_arenas?); the tool's hooks are register_strategies, register_arenas, "
+        "register_predictors (installed by misspelt-dist; set "
+        "TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD=1 to run without installed plugins)")
     monkeypatch.setattr(plugins_module, "_pm", None)
