@@ -127,13 +127,13 @@ def coerce(value: Any, annotation: Any, where: str) -> Any:
     if annotation is Any or annotation is typing.Any or annotation is None:
         return value
     if annotation is inspect.Parameter.empty:
-        raise SpecError(f"{where}: the strategy gives this parameter no type annotation, so no "
-                        "value can be checked; its author annotates it (as in k: int = 3)")
+        raise SpecError(f"{where}: this parameter has no type annotation, so no value can be "
+                        "checked; its author annotates it (as in k: int = 3)")
     origin = typing.get_origin(annotation)
     if origin is typing.Literal:
         choices = typing.get_args(annotation)
         if value not in choices:
-            raise SpecError(f"{where}: must be one of {', '.join(map(repr, choices))}, "
+            raise SpecError(f"{where}: must be one of {', '.join(map(_written, choices))}, "
                             f"not {_written(value)}")
         return value
     if origin in (typing.Union, types.UnionType):

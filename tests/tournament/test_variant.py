@@ -76,7 +76,8 @@ def test_create_checks_names_and_parameters(strategies):
         strategies.create("drone:sped=1")
     with pytest.raises(SpecError, match="drone:speed: must be a number"):
         strategies.create("drone:speed=fast")
-    with pytest.raises(SpecError, match="must be one of 'auto', 'arena', 'generated'"):
+    with pytest.raises(SpecError,
+                       match='must be one of "auto", "arena", "generated", not "elsewhere"'):
         strategies.create("scripted:source=elsewhere")
     with pytest.raises(SpecError, match=r"speed must be in \(0, 1.5\]"):
         strategies.create("drone:speed=3")
@@ -95,6 +96,6 @@ def test_a_value_is_shown_as_a_spec_writes_it_and_an_unannotated_parameter_is_na
         coerce(True, float, "s:k")
     with pytest.raises(SpecError, match=r'^s:k: must be an integer, not "a\\"b"$'):
         coerce('a"b', int, "s:k")
-    with pytest.raises(SpecError, match=r"^s:k: the strategy gives this parameter no type "
+    with pytest.raises(SpecError, match=r"^s:k: this parameter has no type "
                                         r"annotation, so no value can be checked"):
         coerce(5, inspect.Parameter.empty, "s:k")

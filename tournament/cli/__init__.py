@@ -64,7 +64,8 @@ def _unrecognized(parser: argparse.ArgumentParser, command: str, extra: list[str
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     own = sub.choices[command]
     options = [o for a in own._actions for o in a.option_strings]
-    hint = next((h for o in extra if o.startswith("-")
+    hint = next((h for o in extra if o.startswith("-") and o != "--"
+                 and o.partition("=")[0] not in options  # given after "--": not read as one
                  and (h := did_you_mean(o.partition("=")[0], options))), "")
     own.error(f"unrecognized arguments: {' '.join(extra)}{hint}")
 
