@@ -321,6 +321,10 @@ def test_plain_progress_says_the_last_line_once(monkeypatch):
     with Steps(Console(file=out, width=120), "matches", 1, every=0.0) as steps:
         steps.advance(1, status="timeout")  # the tick at the last match says what the end would
     assert out.getvalue().splitlines() == ["matches: 1/1, faults 1 (0 s)"]
+    out = io.StringIO()
+    with Steps(Console(file=out, width=120), "matches", 1, every=0.0) as steps:
+        steps.advance(1, "lp-defense vs drone")  # the tick names what is under way, the end not
+    assert out.getvalue().splitlines() == ["matches: 1/1 lp-defense vs drone (0 s)"]
 
 
 def test_progress_counts_strategies_faults_and_the_tools_errors_apart(monkeypatch):

@@ -207,7 +207,9 @@ class Steps:
                  every: float = 5.0) -> None:
         self.console, self.description, self.total, self.every = (console, description, total,
                                                                   every)
-        self.done, self.text, self.printed = 0, "", ""
+        self.done, self.text = 0, ""
+        self.said: tuple[int, ...] = ()
+        """What the last plain line counted (done, faults, errors)."""
         self.ended = {"fault": 0, "error": 0}
         self.live = console.is_terminal or bool(os.environ.get("TOURNAMENT_PROGRESS"))
         self.started = self.last = time.monotonic()
@@ -268,7 +270,9 @@ class Steps:
         count = f"{self.done}/{self.total}" if self.total else f"{self.done}"
         extra = f" {self.text}" if self.text and not final else ""
         ended = "".join(f", {k}s {v}" for k, v in self.ended.items() if v)
-        line = f"{self.description}: {count}{extra}{ended} ({self.last - self.started:.0f} s)"
-        if line != self.printed:  # the last tick may have said it all already
-            self.console.print(line, highlight=False, markup=False)
-            self.printed = line
+        counted = (self.done, *self.ended.values())
+        if final and counted == self.said:  # the last tick said it all already
+            return
+        self.said = counted
+        self.console.print(f"{self.description}: {count}{extra}{ended} "
+                           f"({self.last - self.started:.0f} s)", highlight=False, markup=False)

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import parse_qs, quote, urlencode, urlsplit
 
+from tournament.choices import MATCH_STATUSES
 from tournament.errors import TournamentError
 from tournament.game.record import record_from_data
 from tournament.output.render import arena_label, ci_text, difference_text, interval_text, pair_cell
@@ -344,7 +345,7 @@ class Site:
         choices = {"arena": config["arenas"], "defender": config["defenders"],
                    "attacker": config["attackers"],
                    "strategy": sorted({*config["defenders"], *config["attackers"]}),
-                   "status": ["normal", "illegal_move", "strategy_error", "timeout", "crash"]}
+                   "status": list(MATCH_STATUSES)}
         form = [f"<form method='get' action='/matches/{run.id}'>"]
         for key, values in choices.items():
             options = "".join(

@@ -283,9 +283,9 @@ def _planning_row(team: str, label: str, data: dict[str, list[float]],
     row: dict[str, Any] = {"team": team, "strategy": label}
     if total is not None:
         spent, steps_n, top_s = total
-        row.update(steps=int(steps_n), max_s=top_s, sampled_steps=len(times))
-        if steps_n:  # a variant that never finished a step has no mean (shown as "-")
-            row["mean_s"] = spent / steps_n
+        row.update(steps=int(steps_n), sampled_steps=len(times))
+        if steps_n:  # a variant that never finished a step has no times (shown as "-")
+            row.update(mean_s=spent / steps_n, max_s=top_s)
         if len(times):
             row.update(median_s=float(np.median(times)),
                        p95_s=float(np.quantile(times, 0.95)))

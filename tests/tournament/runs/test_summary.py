@@ -74,7 +74,7 @@ def test_a_variant_that_never_finished_a_step_has_no_mean_time():
                            "planning_max_s_defender": mean, "planning_mean_s_attacker": mean,
                            "planning_max_s_attacker": mean})
     (defender,) = [r for r in planning_times(rows) if r["team"] == "defender"]
-    assert defender["steps"] == 0 and "mean_s" not in defender  # no NaN, which JSON has not
+    assert defender["steps"] == 0 and not {"mean_s", "max_s"} & set(defender)  # no NaN
 
 
 def test_a_pairing_that_never_varies_counts_once_and_says_so():
