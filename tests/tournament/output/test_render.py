@@ -65,3 +65,13 @@ def test_the_legend_breaks_between_entries_only():
         lines = legend(width).plain.split("\n")
         assert all(len(line) <= width for line in lines)
         assert [e for line in lines for e in line.split("   ")] == entries
+
+
+def test_a_pair_cell_counts_its_strategies_faults():
+    from tournament.output.render import pair_cell
+
+    stat = {"mean": 1.0, "low": 0.5, "high": 1.5, "n": 4}
+    cell = {"infiltrations": stat, "interceptions": stat, "identical": 0}
+    assert pair_cell({**cell, "faults": 0})[2] is None
+    assert pair_cell({**cell, "faults": 1})[2] == "1 fault"
+    assert pair_cell({**cell, "faults": 3})[2] == "3 faults"
