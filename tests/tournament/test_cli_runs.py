@@ -249,6 +249,10 @@ def test_a_strategy_is_entered_into_the_latest_run_playing_only_its_matches(db, 
                  "--json"]) == 0  # held already: the base run itself, nothing to play
     out = json.loads(capsys.readouterr().out)
     assert (out["run"]["name"], out["played"]) == ("base", 0)
+    assert main(["run", "--add-attackers", "drone:speed=1", "--base", "base", "--db", db,
+                 "--json"]) == 0  # held under another spelling (its default written out)
+    out = json.loads(capsys.readouterr().out)
+    assert (out["run"]["name"], out["played"]) == ("base", 0)
     assert main(["run", "--add-defenders", "assign", "--add-attackers", "scripted", "--db", db,
                  "--base", added, "--jobs", "1", "--json"]) == 0  # entered twice
     out = json.loads(capsys.readouterr().out)
