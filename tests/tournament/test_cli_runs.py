@@ -354,3 +354,13 @@ def test_a_fault_of_the_file_is_not_blamed_on_an_addition_of_the_same_name(tmp_p
     assert main(["run", str(path), "--add-defenders", "greedy",
                  "--db", str(tmp_path / "c.sqlite")]) == 2
     assert capsys.readouterr().err.startswith(f"error: {path}: defenders: strategy 'greedy'")
+
+
+@pytest.mark.parametrize("given", ["none", "0"])
+def test_no_time_limit_given_on_the_command_line_is_kept(db, capsys, given):
+    assert main(["run", *ARGS, "--time-limit", given, "--match-budget", given, "--db", db,
+                 "--json"]) == 0
+    config = json.loads(capsys.readouterr().out)["run"]["config"]
+    assert (config["time_limit"], config["match_budget"]) == (None, None)  # not the defaults
+    assert main(["run", *ARGS, "--db", db, "--name", "limited", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["run"]["config"]["time_limit"] == 10.0

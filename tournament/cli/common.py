@@ -126,8 +126,9 @@ def seconds(text: str) -> float | None:
     return value
 
 
-def budget_argument(parser: argparse.ArgumentParser, default: float | None) -> None:
-    """``--match-budget``: the seconds each strategy may think over one whole match."""
+def budget_argument(parser: argparse.ArgumentParser, default: float | str | None) -> None:
+    """``--match-budget``: the seconds each strategy may think over one whole match (a
+    ``default`` of ``argparse.SUPPRESS``: no attribute unless given)."""
     parser.add_argument("--match-budget", type=seconds, default=default, metavar="SECONDS",
                         help="seconds each strategy may think over one whole match, its CPU "
                              f"between steps counted when isolated, or none (default "

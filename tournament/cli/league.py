@@ -76,7 +76,8 @@ def register(sub: Any) -> None:
                         help="payoff matrices drawn to judge the ranking (default 64)")
     league.add_argument("--max-steps", type=bounded_int(1, MAX_STEPS),
                         help="override every arena's max_steps")
-    league.add_argument("--time-limit", type=seconds, help="seconds per strategy step, or none")
+    league.add_argument("--time-limit", type=seconds, default=argparse.SUPPRESS,
+                        help="seconds per strategy step, or none")
     isolation_arguments(league, default=None)
     league.add_argument("--jobs", type=bounded_int(1, 1024), default=os.cpu_count() or 1,
                         help="worker processes (default: the number of cores)")
@@ -133,9 +134,11 @@ def league_setup(args: argparse.Namespace) -> tuple[Any, Any]:
     for key in ("arenas",):
         if getattr(args, key):
             changes[key] = tuple(getattr(args, key))
-    for key in ("seeds", "seed", "max_steps", "time_limit", "isolation", "memory_limit"):
+    for key in ("seeds", "seed", "max_steps", "isolation", "memory_limit"):
         if getattr(args, key) is not None:
             changes[key] = getattr(args, key)
+    if "time_limit" in vars(args):  # given, if only as none (no limit)
+        changes["time_limit"] = args.time_limit
     if args.name is not None:
         if fault := run_name_fault(args.name):
             raise SpecError(f"--name {args.name[:40]!r}: {fault}")

@@ -66,8 +66,9 @@ def register(sub: Any) -> None:
     run.add_argument("--seed", type=tournament_seed, help=SEED_HELP)
     run.add_argument("--max-steps", type=bounded_int(1, MAX_STEPS),
                      help="override every arena's max_steps")
-    run.add_argument("--time-limit", type=seconds, help="seconds per strategy step, or none")
-    budget_argument(run, None)
+    run.add_argument("--time-limit", type=seconds, default=argparse.SUPPRESS,  # given or not
+                     help="seconds per strategy step, or none")
+    budget_argument(run, argparse.SUPPRESS)
     run.add_argument("--capture", choices=CAPTURE_RULES,
                      help="capture rule of every match: sector (the thesis) or adjacent (a "
                           "defender also takes an attacker in a neighbouring sector)")
@@ -233,10 +234,9 @@ def _config_from_args(args: argparse.Namespace) -> TournamentConfig:
     for key in ("seeds", "seed", "max_steps"):
         if getattr(args, key) is not None:
             changes[key] = getattr(args, key)
-    if args.time_limit is not None:
-        changes["time_limit"] = args.time_limit
-    if args.match_budget is not None:
-        changes["match_budget"] = args.match_budget
+    for key in ("time_limit", "match_budget"):  # given, if only as none (no limit)
+        if key in vars(args):
+            changes[key] = vars(args)[key]
     if args.isolation is not None:
         changes["isolation"] = args.isolation
     if args.memory_limit is not None:
