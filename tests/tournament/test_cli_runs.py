@@ -262,6 +262,11 @@ def test_a_strategy_is_entered_into_the_latest_run_playing_only_its_matches(db, 
                  "--db", db]) == 2
     assert main(["run", "--resume", "base", "--add-defenders", "assign", "--db", db]) == 2
     capsys.readouterr()
+    assert main(["run", "--resume", "base", "--seeds", "20", "--seed", "0", "--time-limit",
+                 "none", "--db", db]) == 2  # each would be ignored: said, not dropped
+    assert ("--resume base: finishes the run as it was configured, so --seeds, --seed, "
+            "--time-limit would change nothing") in capsys.readouterr().err
+    capsys.readouterr()
     assert main(["run", "--base", "base", "--add-defenders", "gredy", "--db", db]) == 2
     assert "error: --add-defenders: unknown strategy 'gredy'" in capsys.readouterr().err
     assert main(["runs", "--db", db]) == 0

@@ -282,6 +282,28 @@ def _held_already(args: argparse.Namespace, config: TournamentConfig,
                         f"--resume {run.name} plays the rest")
 
 
+_CONFIGURING = ("config", "defenders", "attackers", "arenas", "seeds", "seed", "max_steps",
+                "time_limit", "match_budget", "capture", "engine", "isolation", "memory_limit",
+                "name", "base")
+"""What ``run`` reads into a run's configuration: none of it may come with ``--resume``."""
+
+
+def _check_resume(args: argparse.Namespace) -> None:
+    """Refuse anything that would configure a run given with ``--resume`` (it finishes the
+    run as it was configured: the option would be ignored)."""
+    values = vars(args)
+    given = [key for key in _CONFIGURING  # the limits are absent unless given (none: None)
+             if (key in values if key in ("time_limit", "match_budget")
+                 else values.get(key) is not None)]
+    given += [f"add_{key}" for key in _additions(args)]
+    if given:
+        named = ", ".join("the configuration file" if k == "config" else
+                          "--" + k.replace("_", "-") for k in given)
+        raise SpecError(f"--resume {args.resume}: finishes the run as it was configured, so "
+                        f"{named} would change nothing; give none of it (a changed run is a "
+                        "new run: --name)")
+
+
 def cmd_run(args: argparse.Namespace, console: Console) -> int:
     """``tournament run``: play a tournament into the database, then report."""
     # here, not at the top: --help stays fast
@@ -332,9 +354,8 @@ def _checked_config(args: argparse.Namespace) -> TournamentConfig:
     from tournament.runs.runner import check_config
     from tournament.runs.store import Store
 
-    if args.resume and (args.config or args.defenders or args.attackers or args.arenas
-                        or _additions(args)):
-        raise SpecError("--resume finishes a stored run as configured: give no configuration")
+    if args.resume:
+        _check_resume(args)
     config = _config_from_args(args)
     config.check_size("the command line" if not args.config else args.config)
     hide(args.db)  # no sandbox started from here on sees the results database
