@@ -120,7 +120,8 @@ def _pair_table(table: MatchTable, rows: np.ndarray, identical: np.ndarray) -> d
             cells[defenders[d]][attackers[a]] = {
                 "infiltrations": _stat(infiltrations[group], seeds[group]),
                 "interceptions": _stat(interceptions[group], seeds[group]),
-                "faults": int(fault[group].sum()),
+                # a match that stands for every seed's (identical) faulted on each of them
+                "faults": int((fault[group] * np.maximum(1, lone[group])).sum()),
                 "identical": int(lone[group[0]]) if len(group) == 1 else 0}
         out[name] = dict(cells)
     return out

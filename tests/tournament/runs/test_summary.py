@@ -93,6 +93,9 @@ def test_a_pairing_that_never_varies_counts_once_and_says_so():
                                   "seeds": 8}]
     board = data["leaderboards"]["defenders"][0]
     assert board["matches"] == 8 and board["infiltrations_allowed"]["low"] == 1.0  # no spread
+    faulted = [m | {"status": "strategy_error", "at_fault": "defender"} for m in same]
+    cell = summary(faulted)["pairs"]["walls-300"]["d"]["a"]
+    assert (cell["identical"], cell["faults"]) == (8, 8)  # one match stands for 8 faults
     varied = [*same[:7], match(7, 2, [5.0])]
     cell = summary(varied)["pairs"]["walls-300"]["d"]["a"]
     assert cell["identical"] == 0 and cell["infiltrations"]["n"] == 8
