@@ -369,3 +369,17 @@ def test_no_time_limit_given_on_the_command_line_is_kept(db, capsys, given):
     assert (config["time_limit"], config["match_budget"]) == (None, None)  # not the defaults
     assert main(["run", *ARGS, "--db", db, "--name", "limited", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["run"]["config"]["time_limit"] == 10.0
+
+
+def test_a_run_on_dask_without_dask_is_refused_before_any_database_is_made(tmp_path, capsys,
+                                                                           monkeypatch):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "distributed" else real(name, *a))
+    for command in (["run", *ARGS], ["league", "--generate", "4", "4", "--arenas", "small"]):
+        db = tmp_path / "none.sqlite"
+        assert main([*command, "--dask", "local", "--db", str(db)]) == 2
+        assert "--dask needs Dask: pip install" in capsys.readouterr().err
+        assert not db.exists()

@@ -168,9 +168,11 @@ def cmd_league(args: argparse.Namespace, console: Console) -> int:
 
     from tournament.play.seats import stopped_by
     from tournament.runs.league import League, report
-    from tournament.runs.runner import check_config
+    from tournament.runs.runner import check_config, require_dask
     from tournament.runs.store import Store
 
+    if args.dask is not None:  # refused before the database is made
+        require_dask()
     config, options = league_setup(args)
     try:
         check_config(config, sized=False)  # before the database is made

@@ -356,6 +356,10 @@ def _checked_config(args: argparse.Namespace) -> TournamentConfig:
 
     if args.resume:
         _check_resume(args)
+    if args.dask is not None:  # refused before the database is made
+        from tournament.runs.runner import require_dask
+
+        require_dask()
     config = _config_from_args(args)
     config.check_size("the command line" if not args.config else args.config)
     hide(args.db)  # no sandbox started from here on sees the results database

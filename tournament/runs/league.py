@@ -54,6 +54,7 @@ from tournament.runs.config import TournamentConfig
 from tournament.runs.match_table import play_fingerprint
 from tournament.runs.metagame import alpha_rank, best_responses, largest_equilibrium, nash
 from tournament.runs.runner import (
+    DASK_MISSING,
     WORKER_ENV,
     check_config,
     config_identities,
@@ -1265,9 +1266,7 @@ def _local_cluster(jobs: int) -> tuple[Any, str]:
     try:
         from dask.distributed import LocalCluster
     except ImportError:
-
-        raise TournamentError("--dask needs Dask: pip install 'roboflag-tournament[dask]'"
-                              ) from None
+        raise TournamentError(DASK_MISSING) from None
 
     cluster = LocalCluster(n_workers=max(1, jobs), threads_per_worker=1, processes=True,
                            dashboard_address=None, env=dict(WORKER_ENV))

@@ -387,6 +387,18 @@ def play_stored(task: dict[str, Any]) -> dict[str, Any]:
     return stored_form(play_task(task))
 
 
+DASK_MISSING = "--dask needs Dask: pip install 'roboflag-tournament[dask]'"
+
+
+def require_dask() -> None:
+    """Raise ``DASK_MISSING`` unless Dask's distributed scheduler can be imported (checked
+    before a run's database is made, so that a refused run leaves no file)."""
+    import importlib.util
+
+    if importlib.util.find_spec("distributed") is None:
+        raise TournamentError(DASK_MISSING)
+
+
 def run_dask(tasks: Iterable[dict[str, Any]], done: Done, address: str, jobs: int,
              play: Callable[[dict[str, Any]], dict[str, Any]] = play_task) -> None:
     """Play the matches on Dask (each with ``play``, a module-level function): ``local``
@@ -395,9 +407,7 @@ def run_dask(tasks: Iterable[dict[str, Any]], done: Done, address: str, jobs: in
     try:
         from dask.distributed import Client, LocalCluster, as_completed
     except ImportError:
-        raise TournamentError(
-            "--dask needs Dask: pip install 'roboflag-tournament[dask]'"
-        ) from None
+        raise TournamentError(DASK_MISSING) from None
     source = iter(tasks)  # taken (and claimed) as matches finish: a bounded window in flight
     cluster = None
     try:
