@@ -21,6 +21,7 @@ from tournament.cli.common import (
     recipes,
     seconds,
 )
+from tournament.errors import SpecError
 from tournament.game.team import Team
 from tournament.limits import MAX_STEPS
 
@@ -152,6 +153,10 @@ def cmd_plan(args: argparse.Namespace, console: Console) -> int:
     cls = strategy_registry().get(parse_variant(args.strategy).name)
     team = Team(args.team) if args.team else cls.teams[0]
     (recipe,) = recipes(args, arena, (args.strategy, team))
+    if recipe.oracle:
+        raise SpecError(f"{args.strategy}: oracle=true grants the enemy's script, which one "
+                        "step from a state file has not (the enemy plays no match there): "
+                        "plan it without the oracle, with a predictor that needs none")
     state = load_state(args.state, arena)
     try:
         result = plan_step(arena, recipe, team, state, isolation=args.isolation,

@@ -80,3 +80,12 @@ def test_state_sectors_may_be_rows_and_columns(tmp_path, capsys):
     assert main(["plan", "thesis-300", "greedy", "--state", str(state), "--json"]) == 0
     moves = json.loads(capsys.readouterr().out)["moves"]
     assert len(moves) == 3
+
+
+def test_a_strategy_granted_the_oracle_is_refused_for_it_has_no_enemy_script(tmp_path, capsys):
+    state = write(tmp_path, {"defenders": [110, 190, 148], "attackers": [0, 19, 299]})
+    assert main(["plan", "thesis-300", 'lp-defense:predictor="known-path",oracle=true',
+                 "--state", state]) == 2
+    err = capsys.readouterr().err
+    assert "oracle=true grants the enemy's script, which one step from a state file has not" in err
+    assert "Traceback" not in err and 'File "' not in err
