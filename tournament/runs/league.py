@@ -55,11 +55,11 @@ from tournament.runs.match_table import play_fingerprint
 from tournament.runs.metagame import alpha_rank, best_responses, largest_equilibrium, nash
 from tournament.runs.runner import (
     DASK_MISSING,
-    WORKER_ENV,
     check_config,
     config_identities,
     default_match_timeout,
     identified_task,
+    local_cluster,
     open_run,
     resolve_arena,
     run_dask,
@@ -1264,12 +1264,9 @@ class League:
 def _local_cluster(jobs: int) -> tuple[Any, str]:
     """A Dask LocalCluster kept for the whole league (its batches connect to it)."""
     try:
-        from dask.distributed import LocalCluster
+        cluster = local_cluster(jobs)
     except ImportError:
         raise TournamentError(DASK_MISSING) from None
-
-    cluster = LocalCluster(n_workers=max(1, jobs), threads_per_worker=1, processes=True,
-                           dashboard_address=None, env=dict(WORKER_ENV))
     return cluster, cluster.scheduler_address
 
 

@@ -399,21 +399,40 @@ def require_dask() -> None:
         raise TournamentError(DASK_MISSING)
 
 
+def local_cluster(jobs: int) -> Any:
+    """A Dask LocalCluster of ``jobs`` single-threaded worker processes that leave a Ctrl-C
+    to this process, which closes them: they start with SIGINT ignored (inherited), and their
+    logs stay quiet, so an interrupted run ends with one line."""
+    import logging
+    import signal
+
+    from dask.distributed import LocalCluster
+
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        return LocalCluster(n_workers=max(1, jobs), threads_per_worker=1, processes=True,
+                            dashboard_address=None, env=dict(WORKER_ENV),
+                            silence_logs=logging.CRITICAL)
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, previous)
+
+
 def run_dask(tasks: Iterable[dict[str, Any]], done: Done, address: str, jobs: int,
              play: Callable[[dict[str, Any]], dict[str, Any]] = play_task) -> None:
     """Play the matches on Dask (each with ``play``, a module-level function): ``local``
     starts a LocalCluster of ``jobs`` single-threaded worker processes, anything else is the
     address of a running scheduler."""
     try:
-        from dask.distributed import Client, LocalCluster, as_completed
+        from dask.distributed import Client, as_completed
     except ImportError:
         raise TournamentError(DASK_MISSING) from None
     source = iter(tasks)  # taken (and claimed) as matches finish: a bounded window in flight
     cluster = None
     try:
         if address == "local":
-            cluster = LocalCluster(n_workers=max(1, jobs), threads_per_worker=1, processes=True,
-                                   dashboard_address=None, env=dict(WORKER_ENV))
+            cluster = local_cluster(jobs)
             client = Client(cluster)
         else:
             if "://" not in address and ":" not in address:

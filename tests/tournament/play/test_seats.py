@@ -199,6 +199,7 @@ def test_play_exits_1_and_says_why(test_plugins, capsys, how):
 @pytest.mark.parametrize(("stop", "word", "code"), [
     ("ctrl-c", "interrupted", 130),  # a terminal's Ctrl-C: SIGINT to the whole group
     ("sigterm", "terminated", 143),  # kill PID, or a batch scheduler: SIGTERM to the command
+    ("ctrl-c on dask", "interrupted", 130),  # its workers leave the Ctrl-C to the command
 ])
 def test_ctrl_c_stops_a_run_cleanly_and_it_resumes(tmp_path, test_plugins, stop, word, code):
     db = tmp_path / "int.sqlite"
@@ -206,7 +207,8 @@ def test_ctrl_c_stops_a_run_cleanly_and_it_resumes(tmp_path, test_plugins, stop,
     # 0.01 s the 24 matches were once all done in 1 s, before the interrupt arrived)
     args = [sys.executable, "-m", "tournament.cli", "run", "--db", str(db), "--name", "int",
             "--defenders", "test-dawdler:seconds=0.05", "greedy", "--attackers", "drone",
-            "--arenas", "small", "--seeds", "12", "--jobs", "2"]
+            "--arenas", "small", "--seeds", "12", "--jobs", "2",
+            *(["--dask", "local"] if stop.endswith("dask") else [])]
     process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                start_new_session=True)
     deadline = time.monotonic() + 60
@@ -220,7 +222,7 @@ def test_ctrl_c_stops_a_run_cleanly_and_it_resumes(tmp_path, test_plugins, stop,
 
     while stored() < 3 and time.monotonic() < deadline and process.poll() is None:
         time.sleep(0.05)
-    if stop == "ctrl-c":
+    if stop.startswith("ctrl-c"):
         os.killpg(process.pid, signal.SIGINT)
     else:
         os.kill(process.pid, signal.SIGTERM)
