@@ -383,3 +383,22 @@ def test_a_run_on_dask_without_dask_is_refused_before_any_database_is_made(tmp_p
         assert main([*command, "--dask", "local", "--db", str(db)]) == 2
         assert "--dask needs Dask: pip install" in capsys.readouterr().err
         assert not db.exists()
+
+
+def test_report_and_export_say_when_a_run_is_unfinished_and_an_empty_one_has_no_report(
+        tmp_path, capsys):
+    from tournament.runs.store import Store
+
+    db = str(tmp_path / "u.sqlite")
+    assert main(["league", "--generate", "3", "3", "--arenas", "small", "--seeds", "2",
+                 "--budget", "6", "--batch", "6", "--jobs", "1", "--db", db, "--json"]) == 0
+    league = json.loads(capsys.readouterr().out)["run"]["name"]
+    assert main(["report", "--db", db, "--out", str(tmp_path / "r")]) == 0
+    assert "is unfinished (6 of 18 matches stored): the report covers" in capsys.readouterr().err
+    assert main(["export", league, "--db", db, "--out", str(tmp_path / "m.csv")]) == 0
+    assert "is unfinished (6 of 18 matches stored): exporting" in capsys.readouterr().err
+    with Store(db) as store:
+        store.create_run("empty", {}, {}, 4)
+    assert main(["report", "empty", "--db", db, "--out", str(tmp_path / "e")]) == 2
+    assert "run 'empty' has no match stored yet: nothing to report" in capsys.readouterr().err
+    assert not (tmp_path / "e").exists()
