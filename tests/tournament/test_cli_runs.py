@@ -215,6 +215,8 @@ def test_filters_and_comparisons_name_what_the_run_has(tmp_path, capsys):
     assert "'gredy' plays in no run read (did you mean greedy?)" in capsys.readouterr().err
     assert main(["compare", "greedy:", "stay", "f", "--json", "--db", db]) == 0
     assert json.loads(capsys.readouterr().out)["first"] == "greedy"
+    assert main(["compare", "drone:speed=1", "drone", "--db", db]) == 2  # one variant
+    assert "FIRST and SECOND are both 'drone'" in capsys.readouterr().err
     with pytest.raises(SystemExit) as stopped:
         main(["matches", "f", "--status", "bogus", "--db", db])
     assert stopped.value.code == 2
@@ -294,6 +296,8 @@ def test_compare_reads_every_run_where_the_two_met_the_same_opponents(db, capsys
     assert main(["compare", "stay", "assign", "a", "--db", db]) == 2  # not both in run a
     assert main(["compare", "stay", "assign", "--db", db]) == 0
     assert "from 4 matches of 2 run(s): a (2), b (2)" in capsys.readouterr().out
+    assert main(["compare", "stay", "assign:target=intercept", "--db", db, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["second"] == "assign"  # its default written out
 
 
 def test_matches_and_export_write_each_match_as_it_is_read(db, capsys, monkeypatch):

@@ -73,8 +73,9 @@ def register(sub: Any) -> None:
     compare.add_argument("first", metavar="FIRST", help="strategy variant, as the run labels it")
     compare.add_argument("second", metavar="SECOND", help="strategy variant to compare with")
     compare.add_argument("run_name", nargs="?", metavar="RUN",
-                         help="run name or id (default: every run of the database played "
-                              "under the same rules, limits and seeds)")
+                         help="run name or id (default: the latest run where both play, with "
+                              "every run played under the same rules, limits, engine and "
+                              "seeds as it)")
     compare.add_argument("--by", choices=["arena", "opponent"], default="arena",
                          help="one row per arena (default) or per opponent, each pooled over "
                               "the other")
@@ -203,6 +204,27 @@ def compare_rows(store: Store, run_name: str | None, first: str, second: str,
     return listed, team, [{"run": name, "matches": n} for name, n in used.items()]
 
 
+def _as_stored(label: str, stored: set[str]) -> str:
+    """``label`` as the runs wrote the same variant (``drone:speed=1`` where they hold
+    ``drone``), or as given where they hold none or several of it."""
+    if label in stored:
+        return label
+    # here, not at the top: --help stays fast
+    from tournament.plugins.manager import strategy_registry
+
+    registry = strategy_registry()
+
+    def variant(spec: str) -> str | None:
+        try:
+            return registry.canonical(spec)
+        except SpecError:
+            return None
+
+    wanted = variant(label)
+    same = [s for s in stored if wanted is not None and variant(s) == wanted]
+    return same[0] if len(same) == 1 else label
+
+
 def cmd_compare(args: argparse.Namespace, console: Console) -> int:
     """``tournament compare``: a paired difference of two strategies, per arena (or per
     opponent) and overall, from one run or from every run of the database."""
@@ -217,11 +239,15 @@ def cmd_compare(args: argparse.Namespace, console: Console) -> int:
     from tournament.runs.summary import paired_difference
     from tournament.variant import parse_variant
 
-    args.first, args.second = (parse_variant(v).label for v in (args.first, args.second))
-    if args.first == args.second:
-        raise SpecError(f"compare: FIRST and SECOND are both {args.first!r}; name two "
-                        "strategies")
     with Store(args.db, readonly=True) as store:
+        runs = [store.run(args.run_name)] if args.run_name is not None else store.runs()
+        stored = {label for run in runs for team_key in ("defenders", "attackers")
+                  for label in run.config.get(team_key, ())}
+        args.first, args.second = (_as_stored(parse_variant(v).label, stored)
+                                   for v in (args.first, args.second))
+        if args.first == args.second:
+            raise SpecError(f"compare: FIRST and SECOND are both {args.first!r}; name two "
+                            "strategies")
         rows, team, used = compare_rows(store, args.run_name, args.first, args.second,
                                         args.team)
     key = "arena" if args.by == "arena" else ("attacker" if team == "defender" else "defender")

@@ -343,6 +343,8 @@ def common_team(rows: list[dict[str, Any]], first: str, second: str,
         return team
     if not both:
         every = sorted(plays["defender"] | plays["attacker"])
+        if not every:
+            raise SpecError("compare: the runs read hold no match yet")
         for name in (first, second):
             if name not in every:
                 raise SpecError(f"compare: {name!r} plays in no run read"

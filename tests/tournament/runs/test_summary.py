@@ -191,3 +191,11 @@ def test_the_summary_carries_the_metagame():
     assert game["defenders"] == ["a", "b", "c"] and game["attackers"] == ["drone", "scripted"]
     assert {e["strategy"] for e in game["nash"]["defenders"]} == {"a", "b", "c"}
     assert game["value"]["low"] <= game["value"]["mean"] <= game["value"]["high"]
+
+
+def test_compare_over_runs_holding_no_match_says_so():
+    from tournament.errors import SpecError
+    from tournament.runs.summary import common_team
+
+    with pytest.raises(SpecError, match=r"^compare: the runs read hold no match yet$"):
+        common_team([], "stay", "greedy", None)
