@@ -207,6 +207,9 @@ def test_filters_and_comparisons_name_what_the_run_has(tmp_path, capsys):
     assert "--arena thesis-300: the run has no such arena (small)" in capsys.readouterr().err
     assert main(["matches", "f", "--strategy", "assign", "--db", db]) == 2
     assert "the run has no such strategy (drone, greedy, stay)" in capsys.readouterr().err
+    assert main(["matches", "f", "--db", db]) == 0  # its hints name the database
+    assert f"tournament replay ID --db {db}, or in the browser: tournament view ID --db {db}" \
+        in " ".join(capsys.readouterr().out.split())
     assert main(["matches", "f", "--defender", "greedy:", "--json", "--db", db]) == 0
     assert len(json.loads(capsys.readouterr().out)["matches"]) == 2  # read as the run labels it
     assert main(["compare", "greedy", "greedy", "f", "--db", db]) == 2

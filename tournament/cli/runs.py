@@ -412,7 +412,7 @@ def cmd_matches(args: argparse.Namespace, console: Console) -> int:
     from rich.table import Table
 
     from tournament.output.render import arena_label
-    from tournament.runs.store import Store
+    from tournament.runs.store import Store, db_option
 
     with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
@@ -436,8 +436,9 @@ def cmd_matches(args: argparse.Namespace, console: Console) -> int:
                       str(m["infiltrations"]), str(m["interceptions"]),
                       "" if m["reused"] is None else str(m["reused"]))
     console.print(table)
-    console.print("replay one with: tournament replay ID, or in the browser: tournament view "
-                  "ID", highlight=False)
+    console.print(f"replay one with: tournament replay ID{db_option(args.db)}, or in the "
+                  f"browser: tournament view ID{db_option(args.db)}", highlight=False,
+                  markup=False)
     return 0
 
 

@@ -21,7 +21,7 @@ from tournament.output.render import (
 )
 from tournament.output.viewer import viewer_assets, viewer_block, viewer_data
 from tournament.plugins.manager import resolve_arena
-from tournament.runs.store import Run, Store
+from tournament.runs.store import Run, Store, db_option
 from tournament.runs.summary import summary
 
 
@@ -157,6 +157,8 @@ class _Run:
     data: dict[str, Any]
     """The run's ``summary``."""
     figures: Path
+    db: str = ""
+    """`` --db PATH`` for the commands the report prints (``store.db_option``)."""
 
     @property
     def defenders(self) -> list[str]:
@@ -175,7 +177,7 @@ def write_report(store: Store, run: Run, out: Path, *,
     (``on_progress`` is told each of ``SECTIONS`` as it is made)."""
     progress = on_progress or (lambda text: None)
     matches = list(store.matches(run.id, records=True))
-    source = _Run(run, matches, summary(matches), out / "figures")
+    source = _Run(run, matches, summary(matches), out / "figures", db_option(store.path))
     doc = Document(f"Tournament report: {run.name}")
     for name, section in zip(SECTIONS, _SECTION_WRITERS, strict=True):
         progress(name)
@@ -355,7 +357,7 @@ def _matches_section(doc: Document, r: _Run) -> None:
                      f"{m['seed_index']} (match {m['id']}), {reason}: I {m['infiltrations']}, "
                      f"X {m['interceptions']}")
             doc.embed(viewer_block(viewer_data(loaded[name], m["record"], title=title)),
-                      f"- {title} (`tournament view {m['id']}`)", head=viewer_assets())
+                      f"- {title} (`tournament view {m['id']}{r.db}`)", head=viewer_assets())
 
 
 _SECTION_WRITERS: tuple[Callable[[Document, _Run], None], ...] = (

@@ -224,6 +224,14 @@ def _fingerprint_of_json(status: str, steps: int, infiltrations: int, intercepti
                              "interceptions": interceptions, "outcome": json.loads(outcome)})
 
 
+def db_option(path: str | Path) -> str:
+    """`` --db PATH`` for a command printed for the user to run on database ``path``, or ""
+    for the default database (``tournament.sqlite`` here)."""
+    import shlex
+
+    return "" if str(path) == "tournament.sqlite" else f" --db {shlex.quote(str(path))}"
+
+
 def now() -> str:
     """The current time, ISO 8601 in UTC."""
     return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
