@@ -239,7 +239,7 @@ def _experiment_section(doc: Document, exp: Experiment, played: _Played, arena: 
     doc.heading(f"{exp.figure}: {exp.title}")
     doc.paragraph(f"Defender `{exp.defender}` against attacker `{exp.attacker}` on "
                   f"`{exp.arena}`, {m['matches']} matches ({m['normal']} ended normally), "
-                  f"stored as run `{run.name}`.")
+                  f"played as run `{run.name}`.")
     doc.table(["", "thesis", "measured (mean [95 % CI])"], [
         ["claim", exp.claim, verdict(exp, m, played.results) + caveat],
         ["infiltrations per match", _thesis_number(exp, "infiltrations"),
