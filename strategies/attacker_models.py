@@ -16,7 +16,8 @@ from .lp import RECOMMENDED_ATTACK, LPAttack
 from .scripted import line_points
 
 KNOWN_LP_ATTACKS = ("lp-attack", RECOMMENDED_ATTACK)
-"""The LP attacks ``known = "lp"`` models: the thesis's and the README's recommended one."""
+"""The LP attacks ``known = "lp"`` models: the thesis's and the stronger one
+(``RECOMMENDED_ATTACK``)."""
 
 SHORTEST, LINE = 0, 1
 

@@ -57,8 +57,9 @@ def attacker_routes(arena: Arena, attackers: np.ndarray) -> np.ndarray:
 RECOMMENDED_ATTACK = (
     'lp-attack:horizon=8,predictor="g-combined:first=g-attack,second=g-velocity",w_togo=0.3'
 )
-"""The README's stronger LP attack (cost-to-go, (4.58)'s even mean of two predictors); the
-one ``assign:known=lp`` models (``share=0.15`` beats the thesis's against more defenders)."""
+"""The stronger LP attack of docs/findings/stronger-attacks.md (cost-to-go, (4.58)'s even
+mean of two predictors); the one ``assign:known=lp`` models (``share=0.15`` beats the
+thesis's against more defenders)."""
 
 
 class _LPPlanner(Strategy):
@@ -230,7 +231,7 @@ class LPDefense(_LPPlanner):
             (on thesis-300 against scripted, latency 0.5, 60 seeds: 1.98 interceptions of 3
             with 1, 2.32 with 2, 2.45 with 3, 2.48 with 4, 2.25 with 6, 1.35 uncompensated;
             measured before the lag estimate took a median, with which 3 gives 2.37-2.47,
-            and 2.52 with ``predictor="g-alt:n_dsn=5"`` over 400 seeds: README).
+            and 2.52 with ``predictor="g-alt:n_dsn=5"`` over 400 seeds: docs/findings/lag.md).
     """
 
     name = "lp-defense"
