@@ -225,5 +225,5 @@ def cmd_arena(args: argparse.Namespace, console: Console) -> int:
         table.add_row(key, escape(value))
     console.print(table)
     console.print(board(arena))
-    console.print(legend(console.width))
+    console.print(legend(console.width, match=False))
     return 0

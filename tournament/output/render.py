@@ -69,11 +69,18 @@ LEGEND = ("D0 defender   A1 attacker   X1 intercepted (over any D)   "
           "!1 infiltrated   · visited   ## obstacle   [] defense zone   - low-energy zone")
 
 
-def legend(width: int | None = None) -> Text:
-    """What the board's cells mean: one line, or lines of at most ``width`` columns broken
-    between entries, never inside one ("low-energy zone" stays whole)."""
+ARENA_GLYPHS = ("##", "[]", "- ")
+"""The legend entries of a board with no match on it: the arena's own sectors."""
+
+
+def legend(width: int | None = None, *, match: bool = True) -> Text:
+    """What the board's cells mean (``match`` off: an arena's board, its own sectors only):
+    one line, or lines of at most ``width`` columns broken between entries, never inside one
+    ("low-energy zone" stays whole)."""
     lines = [""]
     for entry in LEGEND.split("   "):
+        if not match and not entry.startswith(ARENA_GLYPHS):
+            continue
         joined = f"{lines[-1]}   {entry}" if lines[-1] else entry
         if lines[-1] and width is not None and len(joined) > width:
             lines.append(entry)

@@ -65,6 +65,8 @@ def test_the_legend_breaks_between_entries_only():
         lines = legend(width).plain.split("\n")
         assert all(len(line) <= width for line in lines)
         assert [e for line in lines for e in line.split("   ")] == entries
+    # an arena's board alone: its own sectors, none of a match's glyphs
+    assert legend(match=False).plain == "## obstacle   [] defense zone   - low-energy zone"
 
 
 def test_a_pair_cell_counts_its_strategies_faults():
