@@ -225,6 +225,21 @@ def _as_stored(label: str, stored: set[str]) -> str:
     return same[0] if len(same) == 1 else label
 
 
+def _compared(store: Store, args: argparse.Namespace) -> tuple[str, str]:
+    """FIRST and SECOND as the runs compared label them; refused if they are one."""
+    # here, not at the top: --help stays fast
+    from tournament.variant import parse_variant
+
+    runs = [store.run(args.run_name)] if args.run_name is not None else store.runs()
+    stored = {label for run in runs for team_key in ("defenders", "attackers")
+              for label in run.config.get(team_key, ())}
+    first, second = (_as_stored(parse_variant(v).label, stored)
+                     for v in (args.first, args.second))
+    if first == second:
+        raise SpecError(f"compare: FIRST and SECOND are both {first!r}; name two strategies")
+    return first, second
+
+
 def cmd_compare(args: argparse.Namespace, console: Console) -> int:
     """``tournament compare``: a paired difference of two strategies, per arena (or per
     opponent) and overall, from one run or from every run of the database."""
@@ -237,17 +252,9 @@ def cmd_compare(args: argparse.Namespace, console: Console) -> int:
     from tournament.output.render import arena_label, difference_text
     from tournament.runs.store import Store
     from tournament.runs.summary import paired_difference
-    from tournament.variant import parse_variant
 
     with Store(args.db, readonly=True) as store:
-        runs = [store.run(args.run_name)] if args.run_name is not None else store.runs()
-        stored = {label for run in runs for team_key in ("defenders", "attackers")
-                  for label in run.config.get(team_key, ())}
-        args.first, args.second = (_as_stored(parse_variant(v).label, stored)
-                                   for v in (args.first, args.second))
-        if args.first == args.second:
-            raise SpecError(f"compare: FIRST and SECOND are both {args.first!r}; name two "
-                            "strategies")
+        args.first, args.second = _compared(store, args)
         rows, team, used = compare_rows(store, args.run_name, args.first, args.second,
                                         args.team)
     key = "arena" if args.by == "arena" else ("attacker" if team == "defender" else "defender")
@@ -438,7 +445,7 @@ def cmd_matches(args: argparse.Namespace, console: Console) -> int:
     console.print(table)
     console.print(f"replay one with: tournament replay ID{db_option(args.db)}, or in the "
                   f"browser: tournament view ID{db_option(args.db)}", highlight=False,
-                  markup=False)
+                  markup=False, soft_wrap=True)  # a command to copy: a path never broken
     return 0
 
 
