@@ -402,7 +402,8 @@ def require_dask() -> None:
 def local_cluster(jobs: int) -> Any:
     """A Dask LocalCluster of ``jobs`` single-threaded worker processes that leave a Ctrl-C
     to this process, which closes them: they start with SIGINT ignored (inherited), and their
-    logs stay quiet, so an interrupted run ends with one line."""
+    logs stay quiet, so an interrupted run ends with one line. Its scheduler's web server
+    takes a free port (two clusters at once do not contend for Dask's default one)."""
     import logging
     import signal
 
@@ -412,7 +413,7 @@ def local_cluster(jobs: int) -> Any:
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
     try:
         return LocalCluster(n_workers=max(1, jobs), threads_per_worker=1, processes=True,
-                            dashboard_address=None, env=dict(WORKER_ENV),
+                            dashboard_address=":0", env=dict(WORKER_ENV),
                             silence_logs=logging.CRITICAL)
     finally:
         if main:
