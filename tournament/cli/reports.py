@@ -145,13 +145,14 @@ def cmd_reproduce(args: argparse.Namespace, console: Console) -> int:
     from rich.markup import escape
 
     from tournament.files import output_folder
-    from tournament.output.thesis import reproduce
+    from tournament.output.thesis import reproduce, reproduce_steps
     from tournament.runs.store import Store
 
     output_folder(args.out, "--out")
     with tempfile.TemporaryDirectory() as scratch:
         db = args.db or Path(scratch) / "reproduce.sqlite"
-        with Store(db) as store, Steps(console, "reproducing chapter 5") as steps:
+        with Store(db) as store, Steps(console, "reproducing chapter 5",
+                                       reproduce_steps()) as steps:
             md, page = reproduce(store, Path(args.out), seeds=args.seeds, jobs=args.jobs,
                                  on_progress=lambda text: steps.advance(1, text))
     console.print(f"wrote {escape(str(md))} and {escape(str(page))}")

@@ -179,6 +179,14 @@ def reproduce(store: Store, out: Path, *, seeds: int = 20, jobs: int = 1,
     return doc.write(out)
 
 
+def reproduce_steps() -> int:
+    """How many runs ``reproduce`` plays (each tells ``on_progress`` once): every experiment,
+    the sensitivity variants of Figures 5.5 and 5.6 beyond their own, and the Cornell sweep."""
+    sensitive = sum(exp.id in ("fig-5.5", "fig-5.6") for exp in experiments())
+    return (len(experiments()) + sensitive * (len(SENSITIVITY) - 1)
+            + len(SWEEP_LATENCY) * len(SWEEP_DROP))
+
+
 def _play_experiments(store: Store, seeds: int, jobs: int,
                       on_progress: Callable[[str], None] | None) -> _Played:
     played = _Played()

@@ -25,6 +25,10 @@ def test_reproduce_writes_the_report(tmp_path, capsys, monkeypatch):
     assert main(["reproduce", "--seeds", "3", "--jobs", "2", "--db", str(tmp_path / "t.sqlite"),
                  "--out", str(out)]) == 0
     md = (out / "report.md").read_text()
+    lines = capsys.readouterr().out.splitlines()  # plain progress: the runs counted of all
+    total = tournament.output.thesis.reproduce_steps()
+    assert total == 6 + 2 * (len(tournament.output.thesis.SENSITIVITY) - 1) + 8  # 8 cells
+    assert any(f": {total}/{total}" in line for line in lines), lines
     for figure in ("Figure 5.2", "Section 5.3", "Figure 5.4", "Figure 5.5", "Figure 5.6",
                    "Figure 5.7"):
         assert f"## {figure}" in md
