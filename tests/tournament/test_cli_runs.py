@@ -401,11 +401,35 @@ def test_report_and_export_say_when_a_run_is_unfinished_and_an_empty_one_has_no_
                  "--budget", "6", "--batch", "6", "--jobs", "1", "--db", db, "--json"]) == 0
     league = json.loads(capsys.readouterr().out)["run"]["name"]
     assert main(["report", "--db", db, "--out", str(tmp_path / "r")]) == 0
-    assert "is unfinished (6 of 18 matches stored): the report covers" in capsys.readouterr().err
+    assert ("holds 6 of its 18 matches (unfinished, or a league's that stopped once settled): "
+            "the report covers") in capsys.readouterr().err
     assert main(["export", league, "--db", db, "--out", str(tmp_path / "m.csv")]) == 0
-    assert "is unfinished (6 of 18 matches stored): exporting" in capsys.readouterr().err
+    assert "holds 6 of its 18 matches (unfinished, or a" in capsys.readouterr().err
     with Store(db) as store:
         store.create_run("empty", {}, {}, 4)
     assert main(["report", "empty", "--db", db, "--out", str(tmp_path / "e")]) == 2
     assert "run 'empty' has no match stored yet: nothing to report" in capsys.readouterr().err
     assert not (tmp_path / "e").exists()
+
+
+def test_a_stored_run_listing_one_variant_two_ways_is_still_resumed(db, capsys):
+    from tournament.runs.config import TournamentConfig
+    from tournament.runs.store import Store
+
+    old = TournamentConfig(defenders=("greedy",), attackers=("drone", "drone:speed=1"),
+                           arenas=("small",), seeds=1, name="old")  # made before it was refused
+    with Store(db) as store:
+        store.create_run("old", old.to_dict(), {}, old.total)
+    assert main(["run", "--resume", "old", "--db", db, "--jobs", "1", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["played"] == 2
+
+
+def test_printed_commands_name_a_database_other_than_the_default(monkeypatch):
+    from tournament.runs.store import db_option
+
+    monkeypatch.delenv("TOURNAMENT_DB", raising=False)
+    assert db_option("tournament.sqlite") == ""
+    assert db_option("my results.sqlite") == " --db 'my results.sqlite'"
+    monkeypatch.setenv("TOURNAMENT_DB", "a.sqlite")
+    assert db_option("a.sqlite") == ""
+    assert db_option("tournament.sqlite") == " --db tournament.sqlite"

@@ -152,11 +152,11 @@ def cmd_plan(args: argparse.Namespace, console: Console) -> int:
     arena = arena_registry().resolve(args.arena)
     cls = strategy_registry().get(parse_variant(args.strategy).name)
     team = Team(args.team) if args.team else cls.teams[0]
+    if parse_variant(args.strategy).params.get("oracle") is True:  # before any probe
+        raise SpecError(f"{args.strategy}: oracle=true grants the enemy's script, and a "
+                        "single step from a state file has no enemy script to grant: plan it "
+                        "without the oracle, with a predictor that needs none")
     (recipe,) = recipes(args, arena, (args.strategy, team))
-    if recipe.oracle:
-        raise SpecError(f"{args.strategy}: oracle=true grants the enemy's script, which one "
-                        "step from a state file has not (the enemy plays no match there): "
-                        "plan it without the oracle, with a predictor that needs none")
     state = load_state(args.state, arena)
     try:
         result = plan_step(arena, recipe, team, state, isolation=args.isolation,

@@ -123,12 +123,12 @@ def cmd_report(args: argparse.Namespace, console: Console) -> int:
     with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
         if not run.stored:
-            raise SpecError(f"run {run.name!r} has no match stored yet: nothing to report "
-                            f"(tournament run --resume {run.name} plays it)")
+            raise SpecError(f"run {run.name!r} has no match stored yet: nothing to report")
         out = output_folder(args.out or Path("reports") / run.name, "--out")
         if not run.finished:
-            sys.stderr.write(f"run {run.name!r} is unfinished ({run.stored} of {run.total} "
-                             "matches stored): the report covers the stored matches only\n")
+            sys.stderr.write(f"run {run.name!r} holds {run.stored} of its {run.total} matches "
+                             "(unfinished, or a league's that stopped once settled): the "
+                             "report covers the stored matches only\n")
         with Steps(console, f"report of {run.name}", len(SECTIONS)) as steps:
             md, page = write_report(store, run, out, on_progress=lambda text: steps.advance(
                 1, text))

@@ -301,7 +301,7 @@ def _check_resume(args: argparse.Namespace) -> None:
                           "--" + k.replace("_", "-") for k in given)
         raise SpecError(f"--resume {args.resume}: finishes the run as it was configured, so "
                         f"{named} would change nothing; give none of it (a changed run is a "
-                        "new run: --name)")
+                        "new run: give it without --resume)")
 
 
 def cmd_run(args: argparse.Namespace, console: Console) -> int:

@@ -317,8 +317,9 @@ def cmd_export(args: argparse.Namespace, console: Console) -> int:
     with Store(args.db, readonly=True) as store, contextlib.ExitStack() as stack:
         run = store.run(args.run_name)
         if not run.finished:  # on stderr: stdout may be the data
-            sys.stderr.write(f"run {run.name!r} is unfinished ({run.stored} of {run.total} "
-                             "matches stored): exporting the stored matches only\n")
+            sys.stderr.write(f"run {run.name!r} holds {run.stored} of its {run.total} matches "
+                             "(unfinished, or a league's that stopped once settled): "
+                             "exporting the stored matches only\n")
         matches = store.matches(run.id, records=args.format == "json")
         out = sys.stdout
         if args.out:

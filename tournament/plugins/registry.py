@@ -177,11 +177,7 @@ class StrategyRegistry(ClassRegistry):
         here, its constructor runs only there. ``oracle=true`` in the spec is not a parameter
         but the grant of the enemy's script."""
         variant = parse_variant(spec) if isinstance(spec, str) else spec
-        params = dict(variant.params)
-        oracle = params.pop(ORACLE_KEY, False)
-        if not isinstance(oracle, bool):
-            raise SpecError(f"strategy {variant.label!r}: oracle must be true or false, not "
-                            f"{oracle!r}")
+        params, oracle = _granted(variant)
         entry = self._playing(variant.name, team)
         cls = entry.obj
         plain = Variant(variant.name, params)
@@ -202,13 +198,23 @@ class StrategyRegistry(ClassRegistry):
         """The label of the variant ``spec`` makes, its parameters at their default values
         left out: two specs of one variant (``drone`` and ``drone:speed=1``) have one."""
         variant = parse_variant(spec)
-        params = dict(variant.params)
-        oracle = params.pop(ORACLE_KEY, False) is True
+        params, oracle = _granted(variant)
         cls = self._playing(variant.name, team).obj
         values = check_parameters(cls, Variant(variant.name, params), self.kind)
         defaults = {p.name: p.default for p in parameters_of(cls)}
         changed = {k: v for k, v in values.items() if defaults.get(k, object()) != v}
         return format_label(variant.name, changed | ({ORACLE_KEY: True} if oracle else {}))
+
+
+def _granted(variant: Variant) -> tuple[dict[str, Any], bool]:
+    """A strategy variant's parameters, and whether it is granted the oracle (``oracle=true``:
+    not a parameter)."""
+    params = dict(variant.params)
+    oracle = params.pop(ORACLE_KEY, False)
+    if not isinstance(oracle, bool):
+        raise SpecError(f"strategy {variant.label!r}: oracle must be true or false, not "
+                        f"{oracle!r}")
+    return params, oracle
 
 
 def _named_files(text: str) -> list[str]:

@@ -388,6 +388,7 @@ def play_stored(task: dict[str, Any]) -> dict[str, Any]:
 
 
 DASK_MISSING = "--dask needs Dask: pip install 'roboflag-tournament[dask]'"
+"""The refusal of ``--dask`` where Dask is not installed."""
 
 
 def require_dask() -> None:
@@ -403,7 +404,8 @@ def local_cluster(jobs: int) -> Any:
     """A Dask LocalCluster of ``jobs`` single-threaded worker processes that leave a Ctrl-C
     to this process, which closes them: they start with SIGINT ignored (inherited), and their
     logs stay quiet, so an interrupted run ends with one line. Its scheduler's web server
-    takes a free port (two clusters at once do not contend for Dask's default one)."""
+    listens on this machine only, on a free port (two clusters at once do not contend for
+    Dask's default one)."""
     import logging
     import signal
 
@@ -413,11 +415,12 @@ def local_cluster(jobs: int) -> Any:
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
     try:
         return LocalCluster(n_workers=max(1, jobs), threads_per_worker=1, processes=True,
-                            dashboard_address=":0", env=dict(WORKER_ENV),
+                            dashboard_address="127.0.0.1:0", env=dict(WORKER_ENV),
                             silence_logs=logging.CRITICAL)
     finally:
-        if main:
-            signal.signal(signal.SIGINT, previous)
+        if main:  # a handler set from C reads as None: the default then
+            signal.signal(signal.SIGINT, signal.default_int_handler if previous is None
+                          else previous)
 
 
 def run_dask(tasks: Iterable[dict[str, Any]], done: Done, address: str, jobs: int,
@@ -485,11 +488,14 @@ class RunResult:
     """Matches a strategy's fault ended (scored by the forfeit rule)."""
 
 
-def check_config(config: TournamentConfig, *, sized: bool = True) -> None:
+def check_config(config: TournamentConfig, *, sized: bool = True,
+                 spellings: bool = True) -> None:
     """Check every strategy spec and load every arena once, so a bad spec fails before any
     match; each strategy is made once where it will play (an isolated one in a throwaway
     process), and one that reads the enemy's script must be granted the oracle. ``sized``:
-    refuse more matches than a run may play in full (a league plays only some)."""
+    refuse more matches than a run may play in full (a league plays only some).
+    ``spellings`` off: a variant listed twice under two spellings passes (a stored run's
+    configuration, made before that was refused, is finished as it is)."""
     strategies = shared_strategy_registry()
     if sized:
         config.check_size()
@@ -516,7 +522,7 @@ def check_config(config: TournamentConfig, *, sized: bool = True) -> None:
                 variant = strategies.canonical(spec, team)
                 same = made.setdefault(variant, spec)
                 fault = (f"{spec!r} and {same!r} are one variant ({variant!r}, its defaults "
-                         "left out): list it once" if same != spec else
+                         "left out): list it once" if same != spec and spellings else
                          probe(strategies.recipe(spec, team), config.isolation, matches,
                                team=team))
             except SpecError as exc:
@@ -562,7 +568,7 @@ def run_tournament(
     hide(store.path)  # no sandbox started from here on sees the results database
     if resume is not None:
         run, config = open_run(store, config, resume)
-        check_config(config)
+        check_config(config, spellings=False)
     else:  # a run is registered only once its configuration is known to be valid
         if not checked:
             check_config(config)

@@ -226,10 +226,11 @@ def _fingerprint_of_json(status: str, steps: int, infiltrations: int, intercepti
 
 def db_option(path: str | Path) -> str:
     """`` --db PATH`` for a command printed for the user to run on database ``path``, or ""
-    for the default database (``tournament.sqlite`` here)."""
+    for the default database (``$TOURNAMENT_DB``, else ``tournament.sqlite`` here)."""
     import shlex
 
-    return "" if str(path) == "tournament.sqlite" else f" --db {shlex.quote(str(path))}"
+    default = os.environ.get("TOURNAMENT_DB") or "tournament.sqlite"
+    return "" if str(path) == default else f" --db {shlex.quote(str(path))}"
 
 
 def now() -> str:

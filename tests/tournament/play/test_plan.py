@@ -87,5 +87,6 @@ def test_a_strategy_granted_the_oracle_is_refused_for_it_has_no_enemy_script(tmp
     assert main(["plan", "thesis-300", 'lp-defense:predictor="known-path",oracle=true',
                  "--state", state]) == 2
     err = capsys.readouterr().err
-    assert "oracle=true grants the enemy's script, which one step from a state file has not" in err
+    assert ("oracle=true grants the enemy's script, and a single step from a state file has no "
+            "enemy script to grant") in err
     assert "Traceback" not in err and 'File "' not in err

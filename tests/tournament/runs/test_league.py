@@ -348,3 +348,11 @@ def test_a_league_counts_strategies_faults_apart_from_the_tools_errors(tmp_path,
     assert (out["used"], out["faults"], out["errors"]) == (8, 4, 0)  # the raiser's 4 matches
     assert main(args) == 0  # stored already: nothing played, nothing counted
     assert "played 0, reused 0, faults 0, errors 0)" in capsys.readouterr().out
+
+
+def test_a_league_keeps_no_time_limit_given_on_the_command_line(tmp_path, capsys):
+    db = str(tmp_path / "nolimit.sqlite")
+    assert main(["league", "--generate", "3", "3", "--arenas", "small", "--seeds", "1",
+                 "--budget", "4", "--batch", "4", "--jobs", "1", "--time-limit", "none",
+                 "--db", db, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["run"]["config"]["time_limit"] is None
