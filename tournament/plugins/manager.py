@@ -96,11 +96,14 @@ def _check_hooks(pm: pluggy.PluginManager) -> None:
                     f"{did_you_mean(name, hooks)}; the tool's hooks are {', '.join(hooks)}"
                     f"{way_out}")
     for name, plugin in pm.list_name_plugin():
-        if (name not in DEFAULT_PLUGINS and plugin is not None and id(plugin) not in installed
-                and not pm.get_hookcallers(plugin)):
+        if name in DEFAULT_PLUGINS or plugin is None or pm.get_hookcallers(plugin):
+            continue
+        unmarked = [h for h in hooks if callable(getattr(plugin, h, None))]
+        if unmarked or id(plugin) not in installed:  # an installed one may be another tool's
             raise RegistrationError(
-                f"plugin {name!r}: implements none of the tool's hooks ({', '.join(hooks)}): "
-                "mark each with @tournament.hookimpl")
+                f"plugin {name!r}: implements none of the tool's hooks ({', '.join(hooks)})"
+                + (f"; {', '.join(unmarked)} is not marked" if unmarked else "")
+                + ": mark each with @tournament.hookimpl")
 
 
 def _import_plugin(name: str) -> ModuleType:

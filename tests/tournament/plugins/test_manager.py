@@ -344,7 +344,8 @@ def test_a_plugin_listed_twice_is_registered_once(tmp_path, monkeypatch):
      "the tool's hooks are register_strategies, register_arenas, register_predictors"),
     ("def register_strategies(register):\n    pass\n",
      "implements none of the tool's hooks (register_strategies, register_arenas, "
-     "register_predictors): mark each with @tournament.hookimpl"),
+     "register_predictors); register_strategies is not marked: mark each with "
+     "@tournament.hookimpl"),
 ])
 def test_a_plugin_that_would_register_nothing_is_refused(tmp_path, monkeypatch, source,
                                                          expected):
@@ -379,4 +380,21 @@ def test_an_installed_plugin_with_a_misspelt_hook_is_named_with_the_way_out(tmp_
         "register_arenas?); the tool's hooks are register_strategies, register_arenas, "
         "register_predictors (installed by misspelt-dist; set "
         "TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD=1 to run without installed plugins)")
+    monkeypatch.setattr(plugins_module, "_pm", None)
+
+
+def test_an_installed_plugin_with_an_unmarked_hook_is_refused(tmp_path, monkeypatch):
+    (tmp_path / "unmarked_installed.py").write_text("def register_strategies(register):\n"
+                                                    "    pass\n")
+    info = tmp_path / "unmarked_dist-1.0.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: unmarked-dist\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text("[tournament]\nunmarked = unmarked_installed\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delitem(sys.modules, "unmarked_installed", raising=False)
+    monkeypatch.delenv(plugins_module.DISABLE_AUTOLOAD_ENV)
+    monkeypatch.setattr(plugins_module, "_pm", None)
+    with pytest.raises(RegistrationError, match=r"plugin 'unmarked': implements none of the "
+                       r"tool's hooks .*; register_strategies is not marked"):
+        plugins_module.get_plugin_manager()
     monkeypatch.setattr(plugins_module, "_pm", None)
