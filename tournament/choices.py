@@ -45,5 +45,9 @@ DEFAULT_ARENAS = ("small", "thesis-300", "walls-300")
 DEFAULT_SEEDS = 20
 """Seeds per pairing in the default tournament."""
 
+DEFAULT_DB = "tournament.sqlite"
+"""The results database a command reads and writes unless ``--db`` (or ``$TOURNAMENT_DB``)
+names another."""
+
 MATCH_BUDGET = 120.0
 """Seconds a strategy may think over one whole match (``tournament.play.seats``)."""

@@ -5,10 +5,17 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import sys
 import time
 from collections.abc import Callable
 
-from tournament.choices import DEFAULT_MEMORY_LIMIT, ISOLATIONS, MATCH_BUDGET, status_kind
+from tournament.choices import (
+    DEFAULT_DB,
+    DEFAULT_MEMORY_LIMIT,
+    ISOLATIONS,
+    MATCH_BUDGET,
+    status_kind,
+)
 from tournament.errors import SpecError
 from tournament.limits import MAX_SEED, MAX_TIME_LIMIT
 
@@ -21,6 +28,7 @@ if TYPE_CHECKING:
 
     from tournament.game.team import Team
     from tournament.play.seats import Recipe
+    from tournament.runs.store import Run
 
 
 class _Deferred:
@@ -135,7 +143,6 @@ def budget_argument(parser: argparse.ArgumentParser, default: float | str | None
                              f"{MATCH_BUDGET:g})")
 
 
-DEFAULT_DB = "tournament.sqlite"
 
 
 def db_argument(parser: argparse.ArgumentParser) -> None:
@@ -177,6 +184,31 @@ def recipes(args: argparse.Namespace, arena: Any, *teams: tuple[str, Team]) -> l
             raise SpecError(fault)
         out.append(recipe)
     return out
+
+
+def same_variant(team: Team | None = None) -> Callable[[str], str]:
+    """A spec's variant as the registry writes it, its defaults left out (``drone:speed=1``
+    is ``drone``); a spec the registry refuses, as written (a run's check names its fault)."""
+    # here, not at the top: --help stays fast
+    from tournament.plugins.manager import strategy_registry
+
+    registry = strategy_registry()
+
+    def variant(spec: str) -> str:
+        try:
+            return registry.canonical(spec, team)
+        except SpecError:
+            return spec
+
+    return variant
+
+
+def partial_run_note(run: Run, doing: str) -> None:
+    """Say on stderr (stdout may be the data) that ``run`` holds only some of its matches,
+    and that the command is ``doing`` what it holds."""
+    if not run.finished:
+        sys.stderr.write(f"run {run.name!r} holds {run.stored} of its {run.total} matches "
+                         f"(unfinished, or a league's that stopped once settled): {doing}\n")
 
 
 def print_summary(console: Console, data: dict[str, Any], *, arenas: bool) -> None:

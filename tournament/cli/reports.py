@@ -13,6 +13,7 @@ from tournament.cli.common import (
     bounded_int,
     db_argument,
     json_text,
+    partial_run_note,
     positive_int,
 )
 from tournament.errors import SpecError, TournamentError
@@ -125,10 +126,7 @@ def cmd_report(args: argparse.Namespace, console: Console) -> int:
         if not run.stored:
             raise SpecError(f"run {run.name!r} has no match stored yet: nothing to report")
         out = output_folder(args.out or Path("reports") / run.name, "--out")
-        if not run.finished:
-            sys.stderr.write(f"run {run.name!r} holds {run.stored} of its {run.total} matches "
-                             "(unfinished, or a league's that stopped once settled): the "
-                             "report covers the stored matches only\n")
+        partial_run_note(run, "the report covers the stored matches only")
         with Steps(console, f"report of {run.name}", len(SECTIONS)) as steps:
             md, page = write_report(store, run, out, on_progress=lambda text: steps.advance(
                 1, text))

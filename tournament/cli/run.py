@@ -22,6 +22,7 @@ from tournament.cli.common import (
     isolation_arguments,
     json_text,
     print_summary,
+    same_variant,
     seconds,
     tournament_seed,
 )
@@ -31,7 +32,6 @@ from tournament.limits import MAX_SEEDS, MAX_STEPS
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
 if TYPE_CHECKING:
-    from collections.abc import Callable
     from typing import Any
 
     from rich.console import Console
@@ -162,37 +162,17 @@ def with_additions(config: TournamentConfig, additions: dict[str, list[str]],
     for key, added in additions.items():
         added = [parse_variant(v).label for v in added] if key != "arenas" else list(added)
         present = getattr(config, key)
-        same = _variant_of(key)
+        same = same_variant(Team(key.removesuffix("s"))) if key != "arenas" else str
         held, new = {same(v) for v in present}, []
         for spec in added:  # one it holds, or one added already under another spelling: none
-            if same(spec) not in held:
-                held.add(same(spec))
+            if (variant := same(spec)) not in held:
+                held.add(variant)
                 new.append(spec)
         if new:
             changes[key] = (*present, *new)
     if not changes and name is None:
         return config
     return dataclasses.replace(config, name=name, **changes)
-
-
-def _variant_of(key: str) -> Callable[[str], str]:
-    """For ``defenders`` or ``attackers``: a spec's variant as the registry writes it, its
-    defaults left out (``drone:speed=1`` is ``drone``); arenas as they are named. A spec the
-    registry refuses stays as written (the run's check names its fault)."""
-    if key == "arenas":
-        return lambda spec: spec
-    # here, not at the top: --help stays fast
-    from tournament.plugins.manager import strategy_registry
-
-    registry, team = strategy_registry(), Team(key.removesuffix("s"))
-
-    def variant(spec: str) -> str:
-        try:
-            return registry.canonical(spec, team)
-        except SpecError:
-            return spec
-
-    return variant
 
 
 def _run_name(text: str) -> str:

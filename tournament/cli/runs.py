@@ -8,7 +8,13 @@ import sys
 from collections.abc import Iterable, Iterator
 
 from tournament.choices import MATCH_STATUSES
-from tournament.cli.common import db_argument, json_text, print_summary
+from tournament.cli.common import (
+    db_argument,
+    json_text,
+    partial_run_note,
+    print_summary,
+    same_variant,
+)
 from tournament.cli.run import default_tournament_text
 from tournament.errors import SpecError
 
@@ -209,19 +215,9 @@ def _as_stored(label: str, stored: set[str]) -> str:
     ``drone``), or as given where they hold none or several of it."""
     if label in stored:
         return label
-    # here, not at the top: --help stays fast
-    from tournament.plugins.manager import strategy_registry
-
-    registry = strategy_registry()
-
-    def variant(spec: str) -> str | None:
-        try:
-            return registry.canonical(spec)
-        except SpecError:
-            return None
-
+    variant = same_variant()
     wanted = variant(label)
-    same = [s for s in stored if wanted is not None and variant(s) == wanted]
+    same = [s for s in stored if variant(s) == wanted]
     return same[0] if len(same) == 1 else label
 
 
@@ -316,10 +312,7 @@ def cmd_export(args: argparse.Namespace, console: Console) -> int:
         output_file(args.out, "--out")
     with Store(args.db, readonly=True) as store, contextlib.ExitStack() as stack:
         run = store.run(args.run_name)
-        if not run.finished:  # on stderr: stdout may be the data
-            sys.stderr.write(f"run {run.name!r} holds {run.stored} of its {run.total} matches "
-                             "(unfinished, or a league's that stopped once settled): "
-                             "exporting the stored matches only\n")
+        partial_run_note(run, "exporting the stored matches only")
         matches = store.matches(run.id, records=args.format == "json")
         out = sys.stdout
         if args.out:

@@ -5,10 +5,10 @@ A match's identity holds the arena's content digest (geometry, setup, rules afte
 tournament's overrides, its engine and step limit), both variants' labels as the registry
 writes them, the code that plays each (the tool's version and the versions of the libraries
 that solve its LPs; for a plugin, its distribution's version, with the digest of its
-package's sources where it is installed editable, or the digest of its source file where it
-is not installed), where each plays (in the engine's process or one of its
-own) and with how much memory, the tournament's rule overrides, engine, time limit and step
-limit, and the match seed.
+package's sources where they lie outside site-packages (an editable install), or the digest
+of its source file where it is not installed), where each plays (in the engine's process or
+one of its own) and with how much memory, the tournament's rule overrides, engine, time
+limit and step limit, and the match seed.
 """
 
 from __future__ import annotations

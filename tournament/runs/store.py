@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from tournament.choices import DEFAULT_DB
 from tournament.errors import TournamentError
 from tournament.text import clean
 
@@ -226,10 +227,10 @@ def _fingerprint_of_json(status: str, steps: int, infiltrations: int, intercepti
 
 def db_option(path: str | Path) -> str:
     """`` --db PATH`` for a command printed for the user to run on database ``path``, or ""
-    for the default database (``$TOURNAMENT_DB``, else ``tournament.sqlite`` here)."""
+    for the default database (``$TOURNAMENT_DB``, else ``DEFAULT_DB`` here)."""
     import shlex
 
-    default = os.environ.get("TOURNAMENT_DB") or "tournament.sqlite"
+    default = os.environ.get("TOURNAMENT_DB") or DEFAULT_DB
     return "" if str(path) == default else f" --db {shlex.quote(str(path))}"
 
 

@@ -360,19 +360,26 @@ def test_a_plugin_that_would_register_nothing_is_refused(tmp_path, monkeypatch, 
     monkeypatch.setattr(plugins_module, "_pm", None)
 
 
-def test_an_installed_plugin_with_a_misspelt_hook_is_named_with_the_way_out(tmp_path,
-                                                                             monkeypatch):
-    (tmp_path / "misspelt_installed.py").write_text(
-        "from tournament import hookimpl\n\n@hookimpl\ndef register_arena(register):\n"
-        "    pass\n")
-    info = tmp_path / "misspelt_dist-1.0.dist-info"
+def _install(tmp_path, monkeypatch, entry: str, module: str, source: str) -> None:
+    """Plugin module ``module`` on the path, installed (a dist-info) as distribution
+    ``ENTRY-dist`` with entry point ``entry``; the plugin manager to be made anew, with
+    installed plugins loaded."""
+    (tmp_path / f"{module}.py").write_text(source)
+    info = tmp_path / f"{entry}_dist-1.0.dist-info"
     info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: misspelt-dist\nVersion: 1.0\n")
-    (info / "entry_points.txt").write_text("[tournament]\nmisspelt = misspelt_installed\n")
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {entry}-dist\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text(f"[tournament]\n{entry} = {module}\n")
     monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.delitem(sys.modules, "misspelt_installed", raising=False)
+    monkeypatch.delitem(sys.modules, module, raising=False)
     monkeypatch.delenv(plugins_module.DISABLE_AUTOLOAD_ENV)
     monkeypatch.setattr(plugins_module, "_pm", None)
+
+
+def test_an_installed_plugin_with_a_misspelt_hook_is_named_with_the_way_out(tmp_path,
+                                                                             monkeypatch):
+    _install(tmp_path, monkeypatch, "misspelt", "misspelt_installed",
+             "from tournament import hookimpl\n\n@hookimpl\ndef register_arena(register):\n"
+             "    pass\n")
     with pytest.raises(RegistrationError) as caught:
         plugins_module.get_plugin_manager()
     assert str(caught.value) == (
@@ -384,16 +391,8 @@ def test_an_installed_plugin_with_a_misspelt_hook_is_named_with_the_way_out(tmp_
 
 
 def test_an_installed_plugin_with_an_unmarked_hook_is_refused(tmp_path, monkeypatch):
-    (tmp_path / "unmarked_installed.py").write_text("def register_strategies(register):\n"
-                                                    "    pass\n")
-    info = tmp_path / "unmarked_dist-1.0.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: unmarked-dist\nVersion: 1.0\n")
-    (info / "entry_points.txt").write_text("[tournament]\nunmarked = unmarked_installed\n")
-    monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.delitem(sys.modules, "unmarked_installed", raising=False)
-    monkeypatch.delenv(plugins_module.DISABLE_AUTOLOAD_ENV)
-    monkeypatch.setattr(plugins_module, "_pm", None)
+    _install(tmp_path, monkeypatch, "unmarked", "unmarked_installed",
+             "def register_strategies(register):\n    pass\n")
     with pytest.raises(RegistrationError, match=r"plugin 'unmarked': implements none of the "
                        r"tool's hooks .*; register_strategies is not marked"):
         plugins_module.get_plugin_manager()
