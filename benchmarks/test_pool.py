@@ -72,6 +72,7 @@ class _Counters:
 
     def __init__(self) -> None:
         self.seconds: dict[str, float] = {}
+        self.calls: dict[str, int] = {}
         self.depth: dict[str, int] = {}
 
     def wrap(self, kind: str, fn: Callable[..., Any]) -> Callable[..., Any]:
@@ -85,9 +86,33 @@ class _Counters:
                 return fn(*args, **kwargs)
             finally:
                 self.seconds[kind] = self.seconds.get(kind, 0.0) + time.thread_time() - t0
+                self.calls[kind] = self.calls.get(kind, 0) + 1
                 self.depth[kind] = 0
 
         return counted
+
+
+def counters_cost(calls: int = 200_000, repeats: int = 5) -> tuple[float, float]:
+    """CPU seconds one counted call adds, (inside, outside) what it counts: measured on a
+    function that does nothing, the least of ``repeats`` (the least disturbed)."""
+    def nothing() -> None:
+        return None
+
+    inside, outside = [], []
+    for _ in range(repeats):
+        counters = _Counters()
+        counted = counters.wrap("nothing", nothing)
+        t0 = time.thread_time()
+        for _ in range(calls):
+            nothing()
+        t1 = time.thread_time()
+        for _ in range(calls):
+            counted()
+        t2 = time.thread_time()
+        bare, held = (t1 - t0) / calls, counters.seconds["nothing"] / calls
+        inside.append(held - bare)
+        outside.append((t2 - t1) / calls - held)
+    return min(inside), min(outside)
 
 
 @pytest.fixture
@@ -130,20 +155,46 @@ def test_cpu_share_of_the_strategies(benchmark, tmp_path, counters):
         return t1 - t0, t2 - t1
 
     played, summary_s = benchmark.pedantic(run, rounds=1, iterations=1)
-    s = counters.seconds
-    total = played + summary_s
-    steps, answers = s.get("step", 0.0), s.get("answer", 0.0)
-    parts = {"strategy steps": steps, "strategy starts": s.get("start", 0.0),
-             "reading their answers": answers,
-             "engine, seats, record": s["match"] - steps - answers - s.get("start", 0.0),
-             "row to the parent": s["row to the parent"],
-             "store": s["store claim"] + s["store add_match"], "summary": summary_s}
-    parts["run set-up and the rest"] = total - sum(parts.values())
-    benchmark.extra_info["cpu_s"] = {k: round(v, 3) for k, v in parts.items()}
-    benchmark.extra_info["share_pct"] = {k: round(100 * v / total, 1) for k, v in parts.items()}
-    benchmark.extra_info["outside_steps_pct"] = round(100 * (1 - steps / total), 1)
+    info = benchmark.extra_info
+    raw = _cpu_parts(counters.seconds, played + summary_s, summary_s)
+    info["cpu_s"] = {k: round(v, 3) for k, v in raw.items()}
+    total = sum(raw.values())
+    info["share_pct"] = {k: round(100 * v / total, 1) for k, v in raw.items()}
+    info["outside_steps_pct"] = round(100 * (1 - raw["strategy steps"] / total), 1)
     # the seat times a step with the reading of its answer (the strategy's objects' code
     # runs there, under its time limit): the share outside what it charges to strategies
-    benchmark.extra_info["outside_charged_steps_pct"] = round(
-        100 * (1 - (steps + answers) / total), 1)
-    benchmark.extra_info["target_outside_steps_pct"] = 15
+    info["outside_charged_steps_pct"] = round(
+        100 * (1 - (raw["strategy steps"] + raw["reading their answers"]) / total), 1)
+    # The counters cost CPU of their own (two clock reads a call, each a system call), a
+    # tournament does not: without it, the shares of a tournament played as it is played.
+    inside, outside = counters_cost()
+    info["counters_ns_a_call"] = {"inside": round(1e9 * inside), "outside": round(1e9 * outside)}
+    info["counted_calls"] = dict(counters.calls)
+    net = _cpu_parts(counters.seconds, played + summary_s, summary_s, counters.calls,
+                     inside, outside)
+    net_total = sum(net.values())
+    info["share_pct_less_counters"] = {k: round(100 * v / net_total, 1) for k, v in net.items()}
+    info["outside_steps_pct_less_counters"] = round(
+        100 * (1 - net["strategy steps"] / net_total), 1)
+    info["target_outside_steps_pct"] = 15
+
+
+def _cpu_parts(seconds: dict[str, float], total: float, summary_s: float,
+               calls: dict[str, int] | None = None, inside: float = 0.0,
+               outside: float = 0.0) -> dict[str, float]:
+    """The run's CPU seconds by part; with ``calls``, less what the counters' own calls cost
+    (``inside`` each in what it counts, ``outside`` in what holds it: a match, else the run)."""
+    n = calls or {}
+    own = {kind: seconds.get(kind, 0.0) - n.get(kind, 0) * inside
+           for kind in ("step", "start", "answer", "match", "store claim", "store add_match")}
+    # a match's time holds the whole cost of the counted calls inside it
+    held = (n.get("step", 0) + n.get("start", 0) + n.get("answer", 0)) * (inside + outside)
+    parts = {"strategy steps": own["step"], "strategy starts": own["start"],
+             "reading their answers": own["answer"],
+             "engine, seats, record": own["match"] - own["step"] - own["answer"] - own["start"]
+             - held,
+             "row to the parent": seconds["row to the parent"],
+             "store": own["store claim"] + own["store add_match"], "summary": summary_s}
+    spent = sum(n.get(kind, 0) for kind in own) * (inside + outside)
+    parts["run set-up and the rest"] = total - spent - sum(parts.values())
+    return parts

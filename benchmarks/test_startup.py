@@ -67,15 +67,21 @@ def test_help_and_version_start_up(benchmark):
 
 
 def test_play_start_up(benchmark):
-    """``tournament play small greedy drone`` against importing numpy and scipy.sparse."""
+    """``tournament play small greedy drone`` against importing numpy and scipy.sparse (and
+    against the same import ended as the command ends)."""
     base, play = "import numpy, scipy.sparse", "play small greedy drone"
-    commands = {base: [sys.executable, "-c", base],
+    # the command skips the collector's passes at exit (``tournament.cli.entry``): the same
+    # done to the reference shows what is left of the command's own work
+    frozen = "import numpy, scipy.sparse, gc; gc.freeze()"
+    commands = {base: [sys.executable, "-c", base], frozen: [sys.executable, "-c", frozen],
                 play: [*tournament_command(), "play", "small", "greedy", "drone"]}
     times = benchmark.pedantic(side_by_side, args=(commands, 9), rounds=1, iterations=1)
-    of = ratios(times, base)
+    of, of_frozen = ratios(times, base), ratios(times, frozen)
     info = benchmark.extra_info
     info["numpy_scipy_ms"] = round(1e3 * statistics.median(times[base]))
+    info["numpy_scipy_frozen_ms"] = round(1e3 * statistics.median(times[frozen]))
     info["play_ms"] = round(1e3 * statistics.median(times[play]))
     info["ratio"] = of["median"][play]
     info["ratio_of_minimums"] = of["minimum"][play]
+    info["ratio_to_frozen_reference"] = of_frozen["median"][play]
     info["target"] = 1.5

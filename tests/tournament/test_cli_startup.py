@@ -6,6 +6,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from tournament import choices
 
 HEAVY = ("numpy", "scipy", "matplotlib", "ortools", "rich", "pluggy", "tournament.game.arena",
@@ -135,3 +137,32 @@ def test_a_commands_console_loads_rich_at_its_first_output():
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
                          check=True).stdout.split()
     assert out == ["ready", "40", "False", "True"]
+
+
+def test_the_script_ends_with_the_collector_frozen_however_main_ends(monkeypatch):
+    import gc
+
+    import tournament.cli as cli
+
+    frozen = []
+    monkeypatch.setattr(gc, "freeze", lambda: frozen.append(True))
+    monkeypatch.setattr(cli, "main", lambda: 3)
+    assert cli.entry() == 3 and frozen == [True]
+
+    def refused() -> int:
+        raise SystemExit(2)
+
+    monkeypatch.setattr(cli, "main", refused)
+    with pytest.raises(SystemExit):
+        cli.entry()
+    assert frozen == [True, True]
+
+
+def test_the_installed_script_and_module_run_entry():
+    import tomllib
+
+    from tests.conftest import ROOT
+
+    scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts["tournament"] == "tournament.cli:entry"
+    assert "sys.exit(entry())" in (ROOT / "tournament" / "cli" / "__main__.py").read_text()

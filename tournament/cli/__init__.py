@@ -6,6 +6,7 @@ what its parsers need (argparse and light modules); its handlers import the rest
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import os
 import sys
@@ -124,6 +125,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         word, code = _stopped_by()
         errors.print(word)
         return code
+
+
+def entry() -> int:
+    """The ``tournament`` script: ``main``, after which the objects still held are freed at
+    exit without the garbage collector's passes over them (numpy's, scipy's and Rich's: tens
+    of milliseconds of every command that loads them)."""
+    try:
+        return main()
+    finally:
+        gc.freeze()
 
 
 def _say(errors: Console, text: str, label: str = "error") -> None:

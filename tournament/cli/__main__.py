@@ -2,6 +2,6 @@
 
 import sys
 
-from tournament.cli import main
+from tournament.cli import entry
 
-sys.exit(main())
+sys.exit(entry())

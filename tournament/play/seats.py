@@ -110,8 +110,14 @@ _state = {"interrupted": False, "signal": int(signal.SIGINT)}
 _heartbeat: list[Any] = [None]
 
 
+_in_call = [False]
+"""Whether a strategy's call is running under a ``Clock``: a SIGALRM outside one (a call's
+timer left running between the calls of a match) is ignored."""
+
+
 def _alarm(signum: int, frame: Any) -> None:
-    raise StepTimeout()
+    if _in_call[0]:
+        raise StepTimeout()
 
 
 def _sigint(signum: int, frame: Any) -> None:
@@ -169,8 +175,12 @@ class Clock:
         self.interval = max(seconds or 0.0, 1e-6)  # 0 would disarm the timer
         self.catch_sigint = main and signal.getsignal(signal.SIGINT) is signal.default_int_handler
         self.previous: dict[int, Any] = {}
+        self.held = False
+        """Inside ``with``: a call's timer is left to the next call's, or to the end of the
+        block, to stop (a system call fewer a call)."""
 
     def __enter__(self) -> Clock:
+        self.held = True
         if self.armed:
             self.previous[signal.SIGALRM] = signal.signal(signal.SIGALRM, _alarm)
         if self.catch_sigint:
@@ -178,6 +188,7 @@ class Clock:
         return self
 
     def __exit__(self, *exc: object) -> None:
+        self.held = _in_call[0] = False
         if self.armed:
             signal.setitimer(signal.ITIMER_REAL, 0)
         for signum, handler in self.previous.items():
@@ -194,10 +205,12 @@ class Clock:
                 _signal.signal(_SIGALRM, _alarm)
             _signal.pthread_sigmask(_signal.SIG_UNBLOCK, (_SIGALRM,))
             signal.setitimer(signal.ITIMER_REAL, self.interval)
+        _in_call[0] = True
 
     def disarm(self) -> None:
         """End the time limit ``arm`` started."""
-        if self.armed:
+        _in_call[0] = False
+        if self.armed and not self.held:
             signal.setitimer(signal.ITIMER_REAL, 0)
 
 
