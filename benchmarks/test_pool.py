@@ -22,7 +22,7 @@ import pytest
 
 from tournament.play import seats
 from tournament.plugins.manager import shared_strategy_registry
-from tournament.runs import runner
+from tournament.runs import pool, runner
 from tournament.runs.config import TournamentConfig
 from tournament.runs.store import Store, stored_form
 from tournament.runs.summary_cache import run_summary
@@ -117,16 +117,17 @@ def counters_cost(calls: int = 200_000, repeats: int = 5) -> tuple[float, float]
 
 @pytest.fixture
 def counters(monkeypatch):
-    """Counters around every built-in strategy's step and start, the seat's reading of each
-    step's answer, each match, the pipe's pickling of its row, and each store claim and
-    write."""
+    """Counters around every built-in strategy's step, and its making and start, the seat's
+    reading of each step's answer, each match, the pipe's pickling of its row, and each
+    store claim and write."""
     found = _Counters()
     for entry in shared_strategy_registry():
-        for kind in ("step", "start"):
-            if kind in vars(entry.obj):
-                monkeypatch.setattr(entry.obj, kind, found.wrap(kind, vars(entry.obj)[kind]))
+        # a strategy's constructor is its own code too, run by the seat with its start
+        for method, kind in (("step", "step"), ("start", "start"), ("__init__", "start")):
+            if method in vars(entry.obj):
+                monkeypatch.setattr(entry.obj, method, found.wrap(kind, vars(entry.obj)[method]))
     monkeypatch.setattr(seats, "read_answer", found.wrap("answer", seats.read_answer))
-    play = runner.play_task
+    play = pool.play_task
 
     def play_task(task: dict[str, Any]) -> dict[str, Any]:
         row = found.wrap("match", play)(task)
@@ -136,7 +137,7 @@ def counters(monkeypatch):
                                               + time.thread_time() - t0)
         return row
 
-    monkeypatch.setattr(runner, "play_task", play_task)
+    monkeypatch.setattr(pool, "play_task", play_task)
     for name in ("claim", "add_match"):
         monkeypatch.setattr(Store, name, found.wrap(f"store {name}", getattr(Store, name)))
     return found
@@ -158,13 +159,9 @@ def test_cpu_share_of_the_strategies(benchmark, tmp_path, counters):
     info = benchmark.extra_info
     raw = _cpu_parts(counters.seconds, played + summary_s, summary_s)
     info["cpu_s"] = {k: round(v, 3) for k, v in raw.items()}
-    total = sum(raw.values())
-    info["share_pct"] = {k: round(100 * v / total, 1) for k, v in raw.items()}
-    info["outside_steps_pct"] = round(100 * (1 - raw["strategy steps"] / total), 1)
-    # the seat times a step with the reading of its answer (the strategy's objects' code
-    # runs there, under its time limit): the share outside what it charges to strategies
-    info["outside_charged_steps_pct"] = round(
-        100 * (1 - (raw["strategy steps"] + raw["reading their answers"]) / total), 1)
+    info["share_pct"] = _shares(raw)
+    info["outside_steps_pct"] = _outside(raw)["steps"]
+    info["outside_pct"] = _outside(raw)
     # The counters cost CPU of their own (two clock reads a call, each a system call), a
     # tournament does not: without it, the shares of a tournament played as it is played.
     inside, outside = counters_cost()
@@ -172,11 +169,28 @@ def test_cpu_share_of_the_strategies(benchmark, tmp_path, counters):
     info["counted_calls"] = dict(counters.calls)
     net = _cpu_parts(counters.seconds, played + summary_s, summary_s, counters.calls,
                      inside, outside)
-    net_total = sum(net.values())
-    info["share_pct_less_counters"] = {k: round(100 * v / net_total, 1) for k, v in net.items()}
-    info["outside_steps_pct_less_counters"] = round(
-        100 * (1 - net["strategy steps"] / net_total), 1)
+    info["share_pct_less_counters"] = _shares(net)
+    info["outside_pct_less_counters"] = _outside(net)
     info["target_outside_steps_pct"] = 15
+
+
+def _shares(parts: dict[str, float]) -> dict[str, float]:
+    """Each part's percentage of their sum."""
+    total = sum(parts.values())
+    return {k: round(100 * v / total, 1) for k, v in parts.items()}
+
+
+def _outside(parts: dict[str, float]) -> dict[str, float]:
+    """The percentage of the CPU outside the strategies' steps; outside all the strategies'
+    own code (their making and start too); and outside what the seats time as theirs (the
+    reading of each answer too: the strategy's objects' code runs there, under its limit)."""
+    total = sum(parts.values())
+    steps = parts["strategy steps"]
+    own = steps + parts["strategy makings and starts"]
+    return {"steps": round(100 * (1 - steps / total), 1),
+            "strategies' own code": round(100 * (1 - own / total), 1),
+            "charged to strategies": round(
+                100 * (1 - (own + parts["reading their answers"]) / total), 1)}
 
 
 def _cpu_parts(seconds: dict[str, float], total: float, summary_s: float,
@@ -189,7 +203,7 @@ def _cpu_parts(seconds: dict[str, float], total: float, summary_s: float,
            for kind in ("step", "start", "answer", "match", "store claim", "store add_match")}
     # a match's time holds the whole cost of the counted calls inside it
     held = (n.get("step", 0) + n.get("start", 0) + n.get("answer", 0)) * (inside + outside)
-    parts = {"strategy steps": own["step"], "strategy starts": own["start"],
+    parts = {"strategy steps": own["step"], "strategy makings and starts": own["start"],
              "reading their answers": own["answer"],
              "engine, seats, record": own["match"] - own["step"] - own["answer"] - own["start"]
              - held,

@@ -82,7 +82,7 @@ def test_the_wheel_holds_every_module_and_data_file(dists):
         entry_points = wheel.read(entry_points).decode()
     missing = sorted(src for src, dest in tree_files().items() if dest not in names)
     assert not missing, f"not in the wheel: {missing}"
-    assert "tournament = tournament.cli:main" in entry_points
+    assert "tournament = tournament.cli:entry" in entry_points
     assert "[gymnasium.envs]\ntournament = tournament.rl:register_envs" in entry_points
 
 

@@ -58,16 +58,17 @@ OPTIONAL = ("gymnasium", "pettingzoo", "matplotlib", "ortools", "dask", "distrib
 
 def test_a_match_of_cheap_strategies_imports_no_optional_or_solver_package():
     # `play small greedy drone` is the quick start's first command: it needs numpy and
-    # scipy.sparse, no learning stack, plotting, LP solver or cluster.
+    # scipy.sparse, no learning stack, plotting, LP solver or cluster, and no database.
+    no_store = ["sqlite3", "tournament.runs.store", "tournament.runs.runner"]
     probe = ("import contextlib, io, json, sys\nfrom tournament.cli import main\n"
              "with contextlib.redirect_stdout(io.StringIO()):\n"
              "    code = main(['play', 'small', 'greedy', 'drone'])\n"
              f"print(json.dumps([code, sorted({{m.split('.')[0] for m in sys.modules}}"
-             f" & set({OPTIONAL!r}))]))")
-    code, found = json.loads(subprocess.run([sys.executable, "-c", probe], capture_output=True,
-                                            text=True, check=True).stdout)
+             f" & set({OPTIONAL!r})), sorted(set(sys.modules) & set({no_store!r}))]))")
+    code, found, stored = json.loads(subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout)
     assert code == 0
-    assert found == []
+    assert found == [] and stored == []
 
 
 def _commands(parser) -> dict:

@@ -89,8 +89,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         _unrecognized(parser, args.command, extra)
     # Imported once the arguments are read: --help and --version stay fast.
     import contextlib
-    import sqlite3
-    from pathlib import Path
 
     from tournament.cli.common import deferred_console
 
@@ -110,11 +108,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except TournamentError as exc:
         _say(errors, str(exc))
         return 2
-    except sqlite3.Error as exc:  # the database failed under us (damaged, locked, full)
-        from tournament.runs.store import store_error
-
-        _say(errors, str(store_error(Path(getattr(args, "db", "the database")), exc)))
-        return 2
     except OSError as exc:  # a file the command was told to write or read
         _say(errors, (f"{exc.filename}: " if exc.filename else "") + (exc.strerror or str(exc)))
         return 2
@@ -125,6 +118,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         word, code = _stopped_by()
         errors.print(word)
         return code
+    except Exception as exc:  # the database failed under us (damaged, locked, full)?
+        # only a command that opened a database has loaded sqlite3 (``play`` has not)
+        sqlite3 = sys.modules.get("sqlite3")
+        if sqlite3 is None or not isinstance(exc, sqlite3.Error):
+            raise
+        # here: only a failed database needs them
+        from pathlib import Path
+
+        from tournament.runs.store import store_error
+
+        _say(errors, str(store_error(Path(getattr(args, "db", "the database")), exc)))
+        return 2
 
 
 def entry() -> int:

@@ -89,7 +89,7 @@ def cmd_play(args: argparse.Namespace, console: Console) -> int:
 
     from tournament.game.engine_options import engine_from_spec
     from tournament.plugins.manager import arena_registry
-    from tournament.runs.runner import play_contained
+    from tournament.runs.pool import play_contained
 
     arena = arena_registry().resolve(args.arena)
     engine_from_spec(args.engine)

@@ -42,11 +42,26 @@ TEAMS = (Team.DEFENDER, Team.ATTACKER)
 """The order in which teams observe, answer and are ordered in every period."""
 
 
+def distribution_version(name: str) -> str | None:
+    """The installed version of distribution ``name``, or None, read from the head of its
+    metadata (``importlib.metadata.version`` parses all of it: milliseconds a package)."""
+    from importlib.metadata import PackageNotFoundError, distribution
+
+    try:
+        dist = distribution(name)
+    except PackageNotFoundError:
+        return None
+    for line in (dist.read_text("METADATA") or dist.read_text("PKG-INFO") or "").splitlines():
+        if line.startswith("Version:"):
+            return line.removeprefix("Version:").strip()
+        if not line:  # the headers end at the first blank line
+            break
+    return dist.version
+
+
 @functools.cache
 def versions() -> dict[str, str]:
     """Versions of the software that produced a record."""
-    from importlib.metadata import PackageNotFoundError, version
-
     import scipy
 
     out = {
@@ -57,10 +72,7 @@ def versions() -> dict[str, str]:
     }
     # OR-Tools solves every LP figure; the others shape what the tool does and shows.
     for dist in ("ortools", "pluggy", "rich", "matplotlib"):
-        try:
-            out[dist] = version(dist)
-        except PackageNotFoundError:
-            out[dist] = "not installed"
+        out[dist] = distribution_version(dist) or "not installed"
     return out
 
 

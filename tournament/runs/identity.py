@@ -28,6 +28,7 @@ import tournament
 from tournament.choices import MATCH_BUDGET
 from tournament.game.engine_options import engine_from_spec
 from tournament.game.team import Team
+from tournament.play.loop import distribution_version
 from tournament.variant import parse_variant
 
 IDENTITY_FORMAT = 2
@@ -44,17 +45,10 @@ def _distributions() -> Mapping[str, list[str]]:
     return importlib.metadata.packages_distributions()
 
 
-def _version(dist: str) -> str | None:
-    try:
-        return importlib.metadata.version(dist)
-    except importlib.metadata.PackageNotFoundError:
-        return None
-
-
 def tool_version() -> dict[str, str | None]:
     """The tool's version and those of the libraries that compute its plans."""
     return {"tournament": tournament.__version__,
-            **{dist: _version(dist) for dist in SOLVER_DISTRIBUTIONS}}
+            **{dist: distribution_version(dist) for dist in SOLVER_DISTRIBUTIONS}}
 
 
 def _file_digest(path: str | None) -> str | None:
@@ -131,7 +125,7 @@ def code_version(cls: type) -> str:
     if top == "tournament":
         return f"tournament {tournament.__version__}"
     dists = sorted(set(_distributions().get(top, ())))
-    versions = [f"{d} {v}" for d in dists if (v := _version(d)) is not None]
+    versions = [f"{d} {v}" for d in dists if (v := distribution_version(d)) is not None]
     own = set(_distributions().get("tournament", ()))  # the built-ins' distribution
     if versions and not own & set(dists) and (digest := _sources_digest(top)):
         versions.append(f"{top} source {digest}")

@@ -53,18 +53,16 @@ from tournament.errors import SpecError, TournamentError
 from tournament.runs.config import TournamentConfig
 from tournament.runs.match_table import play_fingerprint
 from tournament.runs.metagame import alpha_rank, best_responses, largest_equilibrium, nash
+from tournament.runs.pool import default_match_timeout, run_pool, run_serial
 from tournament.runs.runner import (
     DASK_MISSING,
     check_config,
     config_identities,
-    default_match_timeout,
     identified_task,
     local_cluster,
     open_run,
     resolve_arena,
     run_dask,
-    run_pool,
-    run_serial,
 )
 from tournament.runs.store import Run, Store
 

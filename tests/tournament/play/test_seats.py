@@ -22,7 +22,8 @@ from tournament.game.rules import GameState
 from tournament.play.seats import MAX_FIGURES, Recipe
 from tournament.play.simple import play_match
 from tournament.runs.config import TournamentConfig
-from tournament.runs.runner import comparable, play_task, run_serial, run_tournament
+from tournament.runs.pool import play_task, run_serial
+from tournament.runs.runner import comparable, run_tournament
 from tournament.runs.store import Store
 
 HONEST = [
@@ -42,7 +43,8 @@ def task(arena: str, defender: str, attacker: str, seed: int = 5, **extra) -> di
 def fresh_process_rows(tasks: list[dict]) -> list[dict]:
     """The rows of ``tasks`` played in a new Python process (nothing inherited)."""
     code = ("import json, sys\n"
-            "from tournament.runs.runner import comparable, play_task\n"
+            "from tournament.runs.pool import play_task\n"
+            "from tournament.runs.runner import comparable\n"
             "tasks = json.load(sys.stdin)\n"
             "print(json.dumps([comparable(play_task(t)) for t in tasks]))\n")
     env = dict(os.environ, PYTHONPATH=str(ROOT))

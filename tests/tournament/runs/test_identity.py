@@ -134,9 +134,11 @@ def test_a_plugin_is_versioned_by_its_distribution_else_by_its_source(tmp_path, 
     monkeypatch.setattr(identity, "_distributions",
                         lambda: {"league_probe_plugin": ["probe-dist"]})
     monkeypatch.setattr(identity, "_install_folders", lambda: (str(tmp_path.resolve()) + "/",))
-    monkeypatch.setattr(identity, "_version", lambda dist: {"probe-dist": "1.2"}.get(dist))
+    monkeypatch.setattr(identity, "distribution_version",
+                        lambda dist: {"probe-dist": "1.2"}.get(dist))
     assert identity.code_version(league_probe_plugin.Probe) == "probe-dist 1.2"
-    monkeypatch.setattr(identity, "_version", lambda dist: {"probe-dist": "1.3"}.get(dist))
+    monkeypatch.setattr(identity, "distribution_version",
+                        lambda dist: {"probe-dist": "1.3"}.get(dist))
     assert identity.code_version(league_probe_plugin.Probe) == "probe-dist 1.3"
     assert identity.code_version(TournamentConfig) == f"tournament {tournament.__version__}"
     sys.modules.pop("league_probe_plugin")
@@ -157,7 +159,8 @@ def test_a_plugin_served_from_its_source_tree_is_versioned_by_its_sources_too(tm
     (package / "helper.py").write_text("class Probe:\n    pass\n")
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.setattr(identity, "_distributions", lambda: {"editable_probe": ["probe-dist"]})
-    monkeypatch.setattr(identity, "_version", lambda dist: {"probe-dist": "0.1"}.get(dist))
+    monkeypatch.setattr(identity, "distribution_version",
+                        lambda dist: {"probe-dist": "0.1"}.get(dist))
     import editable_probe
 
     first = _version_now(editable_probe.Probe)
@@ -182,7 +185,7 @@ def test_a_namespace_plugin_package_is_digested_by_its_folders(tmp_path, monkeyp
     module.write_text("class Probe:\n    pass\n")
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.setattr(identity, "_distributions", lambda: {"nsprobe": ["ns-dist"]})
-    monkeypatch.setattr(identity, "_version", lambda dist: "2.0")
+    monkeypatch.setattr(identity, "distribution_version", lambda dist: "2.0")
     import nsprobe.inner
 
     first = _version_now(nsprobe.inner.Probe)

@@ -19,7 +19,6 @@ from tournament.runs.runner import (
     comparable,
     derive_seed,
     match_tasks,
-    run_pool,
     run_tournament,
     task_key,
 )
@@ -63,15 +62,6 @@ def test_serial_pool_and_dask_give_identical_results(tmp_path):
     assert results["serial"] == results["pool"] == results["dask"]
 
 
-def test_match_order_does_not_matter(tmp_path):
-    from tournament.runs.runner import play_task
-
-    tasks = match_tasks(SMALL)
-    forward = [comparable(play_task(t)) for t in tasks]
-    backward = [comparable(play_task(t)) for t in reversed(tasks)][::-1]
-    assert forward == backward
-
-
 def test_failing_strategies_lose_and_the_run_goes_on(tmp_path, test_plugins):
     config = TournamentConfig(defenders=("test-crasher", "test-raiser", "greedy"),
                               attackers=("drone",), arenas=("small",), seeds=2, name="bad")
@@ -88,18 +78,6 @@ def test_failing_strategies_lose_and_the_run_goes_on(tmp_path, test_plugins):
         assert rows["test-raiser", i]["status"] == "strategy_error"
         assert rows["test-raiser", i]["at_fault"] == "defender"
         assert rows["greedy", i]["status"] == "normal"
-
-
-def test_a_stuck_worker_is_stopped(tmp_path, test_plugins):
-    tasks = match_tasks(TournamentConfig(defenders=("test-stuck", "greedy"),
-                                         attackers=("drone",), arenas=("small",), seeds=1))
-    out = {}
-    t0 = time.monotonic()
-    run_pool(tasks, lambda task, row: out.setdefault(task["defender"], row), jobs=2,
-             match_timeout=3.0)
-    assert time.monotonic() - t0 < 30
-    assert out["test-stuck"]["status"] == "worker_timeout"
-    assert out["greedy"]["status"] == "normal"
 
 
 def test_resume_plays_only_what_is_missing(tmp_path):
@@ -217,24 +195,3 @@ def test_every_pairing_plays_a_seed_index_from_the_same_starts_and_old_runs_keep
     assert match_task(old, key)["seed"] == derive_seed(0, *key, pairing="match")
     assert match_task(config, key)["seed"] == match_task(config, ("thesis-300", "stay",
                                                                    "scripted", 1))["seed"]
-
-
-def test_a_sandbox_that_cannot_start_a_child_is_the_tools_error_not_the_strategys(
-        test_plugins, monkeypatch):
-    from tournament.play import sandbox
-    from tournament.runs.runner import play_task
-
-    calls = []
-
-    def broken(self, request):
-        calls.append(request["label"])
-        raise sandbox.SandboxError("no child today")
-
-    monkeypatch.setattr(sandbox.Template, "start_child", broken)
-    task = {"arena": "small", "defender": "test-raiser", "attacker": "drone", "seed_index": 0,
-            "seed": 1, "time_limit": 10.0, "max_steps": None, "rules": {}, "engine": None,
-            "isolation": "auto"}
-    row = play_task(task)
-    assert row["status"] == "error" and row["at_fault"] is None, row
-    assert "could not start it: no child today" in row["message"]
-    assert calls == ["test-raiser", "test-raiser"]  # tried twice

@@ -406,7 +406,8 @@ def test_matches_say_which_each_was_copied_from_also_in_a_store_without_the_colu
 def test_a_row_in_stored_form_is_stored_as_the_row_itself(tmp_path):
     import pickle
 
-    from tournament.runs.runner import error_row, match_tasks, play_task
+    from tournament.runs.pool import error_row, play_task
+    from tournament.runs.runner import match_tasks
     from tournament.runs.store import StoredJSON, stored_form
 
     config = TournamentConfig(defenders=("greedy",), attackers=("drone",), arenas=("small",),

@@ -1,0 +1,63 @@
+"""Playing matches: in any order alike, each in a worker a strategy cannot take down, a
+stuck one stopped, the tool's own failure told from a strategy's."""
+
+from __future__ import annotations
+
+import time
+
+from tests.tournament.runs.test_runner import SMALL
+from tournament.runs.config import TournamentConfig
+from tournament.runs.pool import play_contained, play_task, run_pool
+from tournament.runs.runner import comparable, match_tasks
+
+
+def test_match_order_does_not_matter(tmp_path):
+    tasks = match_tasks(SMALL)
+    forward = [comparable(play_task(t)) for t in tasks]
+    backward = [comparable(play_task(t)) for t in reversed(tasks)][::-1]
+    assert forward == backward
+
+
+def test_a_stuck_worker_is_stopped(tmp_path, test_plugins):
+    tasks = match_tasks(TournamentConfig(defenders=("test-stuck", "greedy"),
+                                         attackers=("drone",), arenas=("small",), seeds=1))
+    out = {}
+    t0 = time.monotonic()
+    run_pool(tasks, lambda task, row: out.setdefault(task["defender"], row), jobs=2,
+             match_timeout=3.0)
+    assert time.monotonic() - t0 < 30
+    assert out["test-stuck"]["status"] == "worker_timeout"
+    assert out["greedy"]["status"] == "normal"
+
+
+def test_a_contained_match_gives_its_row_whatever_its_strategy_does(test_plugins):
+    base = {"arena": "small", "attacker": "drone", "seed_index": 0, "seed": 1,
+            "time_limit": 10.0, "max_steps": None, "rules": {}, "engine": None}
+    calls = []
+    row = play_contained(base | {"defender": "greedy", "isolation": "auto"},
+                         meanwhile=lambda: calls.append(True))
+    assert row["status"] == "normal" and row["record"] is not None and calls == [True]
+    # a strategy that ends the worker's process in the engine's own process (isolation
+    # none): the caller still gets its match's row, the strategy at fault
+    row = play_contained(base | {"defender": "test-crasher", "isolation": "none"})
+    assert row["status"] == "crash" and row["at_fault"] == "defender"
+
+
+def test_a_sandbox_that_cannot_start_a_child_is_the_tools_error_not_the_strategys(
+        test_plugins, monkeypatch):
+    from tournament.play import sandbox
+
+    calls = []
+
+    def broken(self, request):
+        calls.append(request["label"])
+        raise sandbox.SandboxError("no child today")
+
+    monkeypatch.setattr(sandbox.Template, "start_child", broken)
+    task = {"arena": "small", "defender": "test-raiser", "attacker": "drone", "seed_index": 0,
+            "seed": 1, "time_limit": 10.0, "max_steps": None, "rules": {}, "engine": None,
+            "isolation": "auto"}
+    row = play_task(task)
+    assert row["status"] == "error" and row["at_fault"] is None, row
+    assert "could not start it: no child today" in row["message"]
+    assert calls == ["test-raiser", "test-raiser"]  # tried twice
