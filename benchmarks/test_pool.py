@@ -171,7 +171,15 @@ def test_cpu_share_of_the_strategies(benchmark, tmp_path, counters):
                      inside, outside)
     info["share_pct_less_counters"] = _shares(net)
     info["outside_pct_less_counters"] = _outside(net)
+    # what a worker process does (on --jobs N): its matches and their rows, not the
+    # parent's store, summary and set-up
+    info["outside_pct_of_workers_less_counters"] = _outside(
+        {k: v for k, v in net.items() if k not in PARENT_PARTS})
     info["target_outside_steps_pct"] = 15
+
+
+PARENT_PARTS = ("store", "summary", "run set-up and the rest")
+"""The parts the parent process does on ``--jobs N``."""
 
 
 def _shares(parts: dict[str, float]) -> dict[str, float]:
