@@ -188,8 +188,9 @@ class Clock:
         return self
 
     def __exit__(self, *exc: object) -> None:
-        self.held = _in_call[0] = False
+        self.held = False
         if self.armed:
+            _in_call[0] = False
             signal.setitimer(signal.ITIMER_REAL, 0)
         for signum, handler in self.previous.items():
             signal.signal(signum, handler)
@@ -205,13 +206,14 @@ class Clock:
                 _signal.signal(_SIGALRM, _alarm)
             _signal.pthread_sigmask(_signal.SIG_UNBLOCK, (_SIGALRM,))
             signal.setitimer(signal.ITIMER_REAL, self.interval)
-        _in_call[0] = True
+            _in_call[0] = True  # the flag is the main thread's, as the signal's handler is
 
     def disarm(self) -> None:
         """End the time limit ``arm`` started."""
-        _in_call[0] = False
-        if self.armed and not self.held:
-            signal.setitimer(signal.ITIMER_REAL, 0)
+        if self.armed:
+            _in_call[0] = False
+            if not self.held:
+                signal.setitimer(signal.ITIMER_REAL, 0)
 
 
 # -- answers --------------------------------------------------------------------------------------

@@ -10,6 +10,7 @@ import sqlite3
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -360,6 +361,41 @@ def test_a_calls_timer_left_running_between_calls_stops_no_one():
     clock.arm()  # stops its own timer
     clock.disarm()
     assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)
+
+
+def test_a_clock_in_another_thread_neither_stops_nor_spares_the_main_threads_calls():
+    import threading
+
+    from tournament.game.team import Team
+    from tournament.play.seats import Clock, LocalSeat, StrategyFailed
+
+    def elsewhere(call: Callable[[], object]) -> threading.Thread:
+        def play() -> None:  # a seat made and played off the main thread: its clock unarmed
+            recipe = Recipe("y", lambda: None)  # type: ignore
+            LocalSeat(recipe, Team.ATTACKER, Clock(10.0))._call(call)
+
+        thread = threading.Thread(target=play)
+        thread.start()
+        return thread
+
+    def busy() -> None:
+        elsewhere(lambda: None).join()  # a call begun and ended there while this one runs
+        end = time.perf_counter() + 1.0
+        while time.perf_counter() < end:
+            pass
+
+    seat = LocalSeat(Recipe("x", lambda: None), Team.DEFENDER, Clock(0.1))  # type: ignore
+    t0 = time.perf_counter()
+    with seat.clock, pytest.raises(StrategyFailed, match="exceeded the time limit"):
+        seat._call(busy)  # still stopped by its own timer
+    assert time.perf_counter() - t0 < 0.9
+    release = threading.Event()
+    with seat.clock:
+        seat._call(lambda: None)  # its timer is left running
+        thread = elsewhere(release.wait)  # a call in progress there
+        time.sleep(0.3)  # the timer goes off between this thread's calls: nothing is raised
+        release.set()
+        thread.join()
 
 
 def test_a_fault_in_the_tools_own_code_keeps_its_location():
