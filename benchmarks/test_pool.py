@@ -68,17 +68,19 @@ def test_jobs_two_against_one(benchmark, tmp_path):
 
 class _Counters:
     """Thread CPU seconds by kind; a call inside a counted call of its kind (a strategy's step
-    calling another's) counts once, as the outer."""
+    calling another's) counts once, as the outer; one of a kind counted ``within`` another
+    counts only inside a call of that one."""
 
     def __init__(self) -> None:
         self.seconds: dict[str, float] = {}
         self.calls: dict[str, int] = {}
         self.depth: dict[str, int] = {}
 
-    def wrap(self, kind: str, fn: Callable[..., Any]) -> Callable[..., Any]:
+    def wrap(self, kind: str, fn: Callable[..., Any], within: str | None = None
+             ) -> Callable[..., Any]:
         @functools.wraps(fn)
         def counted(*args: Any, **kwargs: Any) -> Any:
-            if self.depth.get(kind):
+            if self.depth.get(kind) or (within is not None and not self.depth.get(within)):
                 return fn(*args, **kwargs)
             self.depth[kind] = 1
             t0 = time.thread_time()
@@ -122,10 +124,13 @@ def counters(monkeypatch):
     store claim and write."""
     found = _Counters()
     for entry in shared_strategy_registry():
-        # a strategy's constructor is its own code too, run by the seat with its start
+        # a strategy's constructor is its own code too, run by the seat with its start; only
+        # in a match (``_cpu_parts`` takes them out of the matches' time): the run's check of
+        # every spec makes each strategy once, which is the run's set-up
         for method, kind in (("step", "step"), ("start", "start"), ("__init__", "start")):
             if method in vars(entry.obj):
-                monkeypatch.setattr(entry.obj, method, found.wrap(kind, vars(entry.obj)[method]))
+                monkeypatch.setattr(entry.obj, method,
+                                    found.wrap(kind, vars(entry.obj)[method], within="match"))
     monkeypatch.setattr(seats, "read_answer", found.wrap("answer", seats.read_answer))
     play = pool.play_task
 
