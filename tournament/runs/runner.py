@@ -17,6 +17,7 @@ from tournament.choices import status_kind
 from tournament.errors import EntryError, SpecError, TournamentError
 from tournament.game.arena import ALL_PAIRS_LIMIT
 from tournament.game.team import Team
+from tournament.play.engines import ENGINES  # noqa: F401 - forked pool workers inherit them
 from tournament.play.loop import versions
 from tournament.play.sandbox import hide, level_of, refusal
 from tournament.play.seats import probe

@@ -195,3 +195,12 @@ def test_every_pairing_plays_a_seed_index_from_the_same_starts_and_old_runs_keep
     assert match_task(old, key)["seed"] == derive_seed(0, *key, pairing="match")
     assert match_task(config, key)["seed"] == match_task(config, ("thesis-300", "stay",
                                                                    "scripted", 1))["seed"]
+
+
+def test_a_runs_pool_workers_are_forked_with_the_engines_loaded():
+    # ``tournament play`` leaves them to its worker; a run's forked workers inherit them
+    probe = ("import sys\nimport tournament.runs.runner\n"
+             "print('tournament.play.engines' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         check=True, cwd=ROOT).stdout.split()
+    assert out == ["True"]
