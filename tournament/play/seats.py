@@ -178,6 +178,9 @@ class Clock:
         self.held = False
         """Inside ``with``: a call's timer is left to the next call's, or to the end of the
         block, to stop (a system call fewer a call)."""
+        self.outer: list[tuple[float, float]] = []
+        """Of each call another was made in (a strategy asking for the enemy's script): its
+        timer's time left, and when the inner call began."""
 
     def __enter__(self) -> Clock:
         self.held = True
@@ -205,12 +208,19 @@ class Clock:
             if _signal.getsignal(_SIGALRM) is not _alarm:
                 _signal.signal(_SIGALRM, _alarm)
             _signal.pthread_sigmask(_signal.SIG_UNBLOCK, (_SIGALRM,))
+            if _in_call[0]:  # inside another call: its timer goes on once this one ends
+                self.outer.append((signal.getitimer(signal.ITIMER_REAL)[0], time.monotonic()))
             signal.setitimer(signal.ITIMER_REAL, self.interval)
             _in_call[0] = True  # the flag is the main thread's, as the signal's handler is
 
     def disarm(self) -> None:
-        """End the time limit ``arm`` started."""
+        """End the time limit ``arm`` started (back in an outer call, resume its own)."""
         if self.armed:
+            if self.outer:
+                left, since = self.outer.pop()
+                signal.setitimer(signal.ITIMER_REAL,
+                                 max(left - (time.monotonic() - since), 1e-6))
+                return
             _in_call[0] = False
             if not self.held:
                 signal.setitimer(signal.ITIMER_REAL, 0)
@@ -398,6 +408,7 @@ class LocalSeat(Seat):
         team, clock = self.team, self.clock
         limit = clock.seconds
         beat = _heartbeat[0]
+        outer = (beat[0], beat[1]) if beat is not None else (0, 0.0)  # a call this one is in
         t0 = time.perf_counter()
         try:
             if beat is not None:
@@ -422,6 +433,8 @@ class LocalSeat(Seat):
         finally:
             if beat is not None:
                 beat[0] = 0
+                if outer[0]:  # the outer call's team is watched again, from its start
+                    beat[1], beat[0] = outer[1], outer[0]
         elapsed = time.perf_counter() - t0
         if limit is not None and elapsed > limit:
             raise StrategyFailed(team, "timeout", f"{team.value} took {elapsed:.3f} s, over "

@@ -398,6 +398,39 @@ def test_a_clock_in_another_thread_neither_stops_nor_spares_the_main_threads_cal
         thread.join()
 
 
+def test_a_call_inside_a_call_leaves_the_outer_one_its_time_limit(thesis):
+    from tournament.game.team import Team
+    from tournament.play.seats import _heartbeat, set_heartbeat
+    from tournament.plugins.manager import shared_strategy_registry
+
+    seen = []
+
+    class Asker(Strategy):
+        name = "asker"
+        teams = (Team.DEFENDER,)
+
+        def step(self, obs):
+            self.enemy_script(3)  # the attacker's script: a call inside this one
+            seen.append(int(beat[0]))  # this team is watched again after it
+            end = time.monotonic() + 5
+            while time.monotonic() < end:  # then past the limit, in Python: interruptible
+                pass
+            return obs.own
+
+    beat = [0, 0.0]
+    set_heartbeat(beat)
+    try:
+        t0 = time.monotonic()
+        record = play_match(thesis, Recipe("asker", Asker, oracle=True),
+                            shared_strategy_registry().recipe("scripted", Team.ATTACKER), 1,
+                            time_limit=0.5)
+    finally:
+        set_heartbeat(None)
+    assert record.status == "timeout" and record.at_fault == "defender", record.message
+    assert "exceeded the time limit of 0.5 s" in record.message  # stopped by its timer
+    assert time.monotonic() - t0 < 3 and seen == [1] and _heartbeat[0] is None
+
+
 def test_a_fault_in_the_tools_own_code_keeps_its_location():
     import os
 
