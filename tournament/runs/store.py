@@ -287,6 +287,7 @@ class Store:
                  ) -> None:
         self.path = Path(path)
         self.readonly = readonly
+        self.timeout = timeout
         self.owner = _owner()
         exists = self.path.exists()
         if exists:
@@ -323,16 +324,39 @@ class Store:
         if db is not None:
             db.close()
 
+    def _marks(self) -> tuple[int, int, set[str], bool]:
+        """The file's application id, schema version and tables, and whether it is a store of
+        schema 1, read in one transaction: another process may be making the schema."""
+        self.db.execute("BEGIN")
+        try:
+            app_id = self.db.execute("PRAGMA application_id").fetchone()[0]
+            version = self.db.execute("PRAGMA user_version").fetchone()[0]
+            tables = {r[0] for r in self.db.execute(
+                "SELECT name FROM sqlite_master WHERE type = 'table'")}
+            return app_id, version, tables, app_id == 0 and bool(tables) and self._is_v1(tables)
+        finally:
+            self.db.execute("COMMIT")
+
+    def _wal(self) -> None:
+        """Switch to WAL, waiting (up to the timeout) while another process holds the file:
+        SQLite answers "locked" at once here rather than waiting itself."""
+        deadline = time.monotonic() + self.timeout
+        while True:
+            try:
+                self.db.execute("PRAGMA journal_mode=WAL")
+                return
+            except sqlite3.OperationalError as exc:
+                if "locked" not in str(exc) or time.monotonic() > deadline:
+                    raise
+                time.sleep(0.005)
+
     def _open(self) -> None:
         """Check the file is ours (or empty), migrate an older schema, set up WAL."""
-        app_id = self.db.execute("PRAGMA application_id").fetchone()[0]
-        version = self.db.execute("PRAGMA user_version").fetchone()[0]
-        tables = {r[0] for r in self.db.execute(
-            "SELECT name FROM sqlite_master WHERE type = 'table'")}
+        app_id, version, tables, v1 = self._marks()
         if app_id not in (0, APPLICATION_ID):
             raise TournamentError(f"{self.path}: belongs to another program (SQLite "
                                   f"application_id {app_id:#x}); give another --db")
-        if app_id == 0 and tables and not self._is_v1(tables):
+        if app_id == 0 and tables and not v1:
             shown = ", ".join(sorted(tables)[:5])
             raise TournamentError(f"{self.path}: is not a results database of this tool (its "
                                   f"tables: {shown}); it is left as it is: give another --db")
@@ -346,7 +370,7 @@ class Store:
             return  # an older schema reads as it is: version 2 only added claims
         if not self.path.stat().st_mode & stat.S_IWUSR or not os.access(self.path, os.W_OK):
             raise TournamentError(f"{self.path}: is read-only; matches cannot be stored in it")
-        self.db.execute("PRAGMA journal_mode=WAL")
+        self._wal()
         self.db.execute("PRAGMA synchronous=NORMAL")
         self.db.execute("PRAGMA foreign_keys=ON")
         if not current:

@@ -12,6 +12,7 @@ import sqlite3
 import subprocess
 import sys
 import threading
+import time
 
 import pytest
 
@@ -315,12 +316,11 @@ def test_two_runs_on_one_database_share_the_work(tmp_path, test_plugins):
             "--defenders", "test-dawdler:seconds=0.005", "greedy", "--attackers", "drone",
             "--arenas", "small", "--seeds", "15", "--jobs", "1", "--json"]
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    outputs: list[str] = []
+    outputs: list[subprocess.CompletedProcess] = []
 
     def run() -> None:
-        done = subprocess.run(args, env=env, capture_output=True, text=True, check=False)
-        assert done.returncode == 0, done.stderr[-2000:]
-        outputs.append(done.stdout)
+        outputs.append(subprocess.run(args, env=env, capture_output=True, text=True,
+                                      check=False))
 
     threads = [threading.Thread(target=run) for _ in range(2)]
     for t in threads:
@@ -329,11 +329,29 @@ def test_two_runs_on_one_database_share_the_work(tmp_path, test_plugins):
         t.join()
     import json
 
-    played = [json.loads(out)["played"] for out in outputs]
+    assert [o.returncode for o in outputs] == [0, 0], [o.stderr[-2000:] for o in outputs]
+    played = [json.loads(o.stdout)["played"] for o in outputs]
     with Store(db, readonly=True) as store:
         run_ = store.run("both")
         assert run_.stored == run_.total == 30 and run_.finished
     assert sum(played) == 30 and min(played) > 0, played
+
+
+def test_processes_opening_one_new_database_at_once_all_open_it(tmp_path):
+    # each reads the file's marks in one transaction and waits for the switch to WAL: one
+    # of them making the schema is neither "not a results database" nor "locked" to another
+    code = ("import sys, time\nfrom tournament.runs.store import Store\n"
+            "time.sleep(max(0.0, float(sys.argv[2]) - time.time()))\n"
+            "with Store(sys.argv[1]) as store:\n    print(store.runs())")
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    for trial in range(6):
+        at = time.time() + 0.8
+        opening = [subprocess.Popen([sys.executable, "-c", code, str(tmp_path / f"{trial}.db"),
+                                     repr(at + k * 1e-4 * trial)], env=env,
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                   for k in range(3)]
+        results = [(p.wait(), p.communicate()) for p in opening]
+        assert [code for code, _ in results] == [0, 0, 0], [err for _, (_, err) in results]
 
 
 def test_a_run_that_cannot_start_is_not_registered(tmp_path, capsys):
