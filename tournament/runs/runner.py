@@ -238,17 +238,17 @@ def open_run(store: Store, config: TournamentConfig, resume: str | None = None
     if resume is not None:
         run = store.run(resume)
         return run, TournamentConfig.from_dict(run.config, name=run.name)
-    existing = store.find_run(config.run_name)
-    if existing is not None:
-        if existing.config != config.to_dict():
-            raise TournamentError(
-                f"{store.path}: run {config.run_name!r} exists with another configuration; "
-                "give --name for a new run, or --resume it as it was"
-            )
-        return existing, config
-    run = store.create_run(config.run_name, config.to_dict(),
-                           {**versions(), "sandbox": level_of(config.isolation)}, config.total)
-    return run, config
+    found = store.find_run(config.run_name)
+    if found is None:  # made here, or by another process between the look and the insert
+        found = store.create_run(config.run_name, config.to_dict(),
+                                 {**versions(), "sandbox": level_of(config.isolation)},
+                                 config.total)
+    if found.config != config.to_dict():
+        raise TournamentError(
+            f"{store.path}: run {config.run_name!r} exists with another configuration; "
+            "give --name for a new run, or --resume it as it was"
+        )
+    return found, config
 
 
 def run_tournament(

@@ -113,6 +113,31 @@ def test_same_name_with_another_configuration_is_refused(tmp_path):
         assert run_tournament(store, other, executor="serial", resume="small-test").played == 0
 
 
+def test_a_run_of_the_same_name_made_meanwhile_with_another_configuration_is_refused(
+        tmp_path, monkeypatch):
+    """Two processes start runs of one name but other configurations at once: the second
+    looks, finds none, and the first makes it before the second's insert (which then finds
+    the first's run). The second is refused, as if it had come later, and stores nothing."""
+    path = tmp_path / "r.sqlite"
+    other = TournamentConfig(defenders=("stay",), attackers=("drone",), arenas=("small",),
+                             seeds=1, name="small-test")
+    with Store(path) as first, Store(path) as second:
+        first_create = Store.create_run
+
+        def made_meanwhile(store, *args, **kwargs):
+            if store is second:  # the first process's run is made between the two steps
+                run_tournament(first, SMALL, executor="serial")
+            return first_create(store, *args, **kwargs)
+
+        monkeypatch.setattr(Store, "create_run", made_meanwhile)
+        with pytest.raises(TournamentError, match="exists with another configuration"):
+            run_tournament(second, other, executor="serial")
+        run = second.run("small-test")
+        assert run.stored == run.total == SMALL.total
+        assert {m["defender"] for m in second.matches(run.id, details=False)} == {
+            "greedy", "assign"}
+
+
 def test_bad_specs_fail_before_any_match(tmp_path):
     from tournament.errors import SpecError
 
