@@ -106,6 +106,10 @@ _IDENTITY_COLUMNS = {"identity": "TEXT", "reused": "INTEGER"}
 NOT_REUSED = ("error", "worker_crash", "worker_timeout")
 """Statuses of matches that failed on the tool's side (no result of the strategies): a run
 that meets their identity plays them again."""
+LAST_DELETED = "last_deleted_run"
+"""The ``meta`` key of the highest id of a deleted run: a new run's id is above it, so a
+process still playing a run deleted under it (``delete --force``) never stores into a new
+run that took its id."""
 _OUR_TABLES = {"meta", "runs", "matches", "claims"}
 _V1_TABLES = {"meta", "runs", "matches"}
 
@@ -439,11 +443,14 @@ class Store:
 
     def create_run(self, name: str, config: dict[str, Any], versions: dict[str, str],
                    total: int) -> Run:
-        """A new run row (or the run of that name another process has just made)."""
+        """A new run row (or the run of that name another process has just made), its id
+        above every run's there is or was (SQLite would give a deleted last run's id again)."""
         self.db.execute(
-            "INSERT OR IGNORE INTO runs (name, config, versions, total, started) "
-            "VALUES (?, ?, ?, ?, ?)",
-            (name, json.dumps(config, sort_keys=True), json.dumps(versions), total, now()),
+            "INSERT OR IGNORE INTO runs (id, name, config, versions, total, started) VALUES "
+            "(max(coalesce((SELECT MAX(id) FROM runs), 0), coalesce((SELECT CAST(value AS "
+            "INTEGER) FROM meta WHERE key = ?), 0)) + 1, ?, ?, ?, ?, ?)",
+            (LAST_DELETED, name, json.dumps(config, sort_keys=True), json.dumps(versions),
+             total, now()),
         )
         return self.run(name)
 
@@ -752,7 +759,7 @@ class Store:
     def delete_run(self, run_id: int, force: bool = False) -> int:
         """Delete a run with its matches and claims, in one transaction; the matches deleted.
         A run another live process holds claims in is being played: refused unless ``force``
-        (that process's next match would find no run to be stored in)."""
+        (its next match then finds no run to be stored in: no later run takes the id)."""
         self.db.execute("BEGIN IMMEDIATE")
         try:
             owners = {r[0] for r in self.db.execute(
@@ -768,6 +775,9 @@ class Store:
             self.db.execute("DELETE FROM claims WHERE run_id = ?", (run_id,))
             self.db.execute("DELETE FROM meta WHERE key = ?", (f"summary:{run_id}",))
             self.db.execute("DELETE FROM runs WHERE id = ?", (run_id,))
+            self.db.execute(
+                "INSERT OR REPLACE INTO meta VALUES (?, max(?, coalesce((SELECT CAST(value AS "
+                "INTEGER) FROM meta WHERE key = ?), 0)))", (LAST_DELETED, run_id, LAST_DELETED))
             self.db.execute("COMMIT")
         except BaseException:
             self.db.execute("ROLLBACK")

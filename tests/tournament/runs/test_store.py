@@ -310,6 +310,34 @@ def test_a_run_another_process_plays_is_deleted_only_by_force(tmp_path, capsys):
             player.claim(run.id, ("small", "stay", "drone", 1))
 
 
+def test_a_run_deleted_while_played_stays_deleted_for_its_player_after_a_new_run(tmp_path):
+    """``delete --force`` of the latest run, then a new run: the new run takes another id, so
+    the deleted run's player, still playing, stores nothing in it (SQLite gives the largest
+    id again: the player's matches went into the new run, which said nothing)."""
+    path = tmp_path / "d.sqlite"
+    row = {"arena": "small", "defender": "greedy", "attacker": "drone", "seed_index": 0,
+           "seed": 1, "status": "normal", "end_reason": "steps", "at_fault": None,
+           "message": None, "steps": 1, "infiltrations": 0, "interceptions": 0, "active": 1,
+           "wall_s": 0.0, "outcome": {}, "planning": {}, "record": None}
+    with Store(path) as player, Store(path) as other:
+        kept = other.create_run("kept", {}, {}, 1)
+        played = player.create_run("played", {}, {}, 2)
+        assert player.claim(played.id, ("small", "greedy", "drone", 0))
+        assert other.delete_run(played.id, force=True) == 0
+        new = other.create_run("new", {}, {}, 1)
+        assert new.id > played.id > kept.id
+        with pytest.raises(TournamentError, match="was deleted while it was played"):
+            player.add_match(played.id, row)
+        with pytest.raises(TournamentError, match="was deleted while it was played"):
+            player.claim(played.id, ("small", "greedy", "drone", 1))
+        assert other.run("new").stored == 0
+        assert other.delete_run(kept.id) == 0  # an older one deleted: the mark stays
+        assert other.create_run("newer", {}, {}, 1).id == new.id + 1
+    with Store(path) as reopened:  # kept in the file
+        assert reopened.delete_run(reopened.run("newer").id) == 0
+        assert reopened.create_run("newest", {}, {}, 1).id == new.id + 2
+
+
 def test_two_runs_on_one_database_share_the_work(tmp_path, test_plugins):
     db = tmp_path / "shared.sqlite"
     args = [sys.executable, "-m", "tournament.cli", "run", "--db", str(db), "--name", "both",
