@@ -310,6 +310,8 @@ class Store:
                 raise TournamentError(f"{self.path}: cannot create its folder: "
                                       f"{exc.strerror}") from None
         try:
+            if not exists and not readonly:
+                self._create()
             if readonly:
                 self.db = sqlite3.connect(f"{self.path.resolve().as_uri()}?mode=ro", uri=True,
                                           timeout=timeout, isolation_level=None)
@@ -327,6 +329,28 @@ class Store:
         db = getattr(self, "db", None)
         if db is not None:
             db.close()
+
+    def _create(self) -> None:
+        """Make a new database whole beside its path, then link it there: no other process
+        ever finds the file without its schema (a reader would call it empty). Of processes
+        making it at once, the first to link wins and the others open its file; where the
+        file system has no hard links, the schema is made in place instead."""
+        temporary = self.path.with_name(f".{self.path.name}.{os.urandom(6).hex()}.new")
+        self.db = sqlite3.connect(temporary, timeout=self.timeout, isolation_level=None)
+        try:
+            self._wal()
+            self._make_schema()
+            self.db.close()  # its log is written into the file, which stays in WAL mode
+            try:
+                os.link(temporary, self.path)
+            except FileExistsError:
+                pass  # another process made it first: that one is used
+            except OSError:
+                pass  # no hard links here: made in place by _open
+        finally:
+            self.db.close()
+            for suffix in ("", "-wal", "-shm", "-journal"):
+                Path(f"{temporary}{suffix}").unlink(missing_ok=True)
 
     def _marks(self) -> tuple[int, int, set[str], bool]:
         """The file's application id, schema version and tables, and whether it is a store of
@@ -378,21 +402,25 @@ class Store:
         self.db.execute("PRAGMA synchronous=NORMAL")
         self.db.execute("PRAGMA foreign_keys=ON")
         if not current:
-            self.db.execute("BEGIN IMMEDIATE")
-            try:
-                for statement in filter(str.strip, SCHEMA.split(";")):
-                    self.db.execute(statement)
-                self._add_scores()
-                self._add_identity()
-                self.db.execute("INSERT OR REPLACE INTO meta VALUES ('schema', ?)",
-                                (str(SCHEMA_VERSION),))
-                self.db.execute(f"PRAGMA application_id = {APPLICATION_ID}")
-                self.db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
-                self.db.execute("COMMIT")
-            except BaseException:
-                if self.db.in_transaction:
-                    self.db.execute("ROLLBACK")
-                raise
+            self._make_schema()
+
+    def _make_schema(self) -> None:
+        """Make the schema, or migrate an older one to it, in one transaction."""
+        self.db.execute("BEGIN IMMEDIATE")
+        try:
+            for statement in filter(str.strip, SCHEMA.split(";")):
+                self.db.execute(statement)
+            self._add_scores()
+            self._add_identity()
+            self.db.execute("INSERT OR REPLACE INTO meta VALUES ('schema', ?)",
+                            (str(SCHEMA_VERSION),))
+            self.db.execute(f"PRAGMA application_id = {APPLICATION_ID}")
+            self.db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
+            self.db.execute("COMMIT")
+        except BaseException:
+            if self.db.in_transaction:
+                self.db.execute("ROLLBACK")
+            raise
 
     def _add_scores(self) -> None:
         """Schema 3: add the score columns a store of schema 1 or 2 lacks, fill them from each

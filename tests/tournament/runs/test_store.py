@@ -382,6 +382,47 @@ def test_processes_opening_one_new_database_at_once_all_open_it(tmp_path):
         assert [code for code, _ in results] == [0, 0, 0], [err for _, (_, err) in results]
 
 
+def test_a_new_database_appears_only_with_its_schema(tmp_path, monkeypatch):
+    """A reader opening the file while another process makes its schema found it "empty, not
+    a results database": the file is made whole beside its path and linked there."""
+    path = tmp_path / "new.sqlite"
+    seen: list[str] = []
+    make = Store._add_identity
+
+    def meanwhile(store):  # in the maker's schema transaction
+        make(store)
+        if not seen:
+            with pytest.raises(TournamentError) as refused:
+                Store(path, readonly=True)
+            seen.append(str(refused.value))
+            assert "no such results database" in seen[0]  # as before the maker came
+            with Store(path, timeout=1.0) as other:  # another making it at once links first
+                other.create_run("other's", {}, {}, 1)
+
+    monkeypatch.setattr(Store, "_add_identity", meanwhile)
+    with Store(path) as store:
+        assert [r.name for r in store.runs()] == ["other's"]  # the other's file is used
+    assert len(seen) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["new.sqlite"]
+
+
+def test_a_new_database_is_made_in_place_where_files_have_no_hard_links(tmp_path,
+                                                                        monkeypatch):
+    def refused(*args):
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(os, "link", refused)
+    with Store(tmp_path / "r.sqlite") as store:
+        store.create_run("r", {}, {}, 1)
+    con = sqlite3.connect(tmp_path / "r.sqlite")
+    try:
+        assert con.execute("PRAGMA application_id").fetchone()[0] == APPLICATION_ID
+        assert con.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+    finally:
+        con.close()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.sqlite"]
+
+
 def test_a_run_that_cannot_start_is_not_registered(tmp_path, capsys):
     db = str(tmp_path / "r.sqlite")
     cup = tmp_path / "cup.toml"
