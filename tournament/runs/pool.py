@@ -9,6 +9,7 @@ import itertools
 import multiprocessing as mp
 import os
 import signal
+import sys
 import threading
 import time
 import traceback
@@ -115,14 +116,34 @@ def run_serial(tasks: Iterable[dict[str, Any]], done: Done) -> None:
         done(task, play_task(task))
 
 
-def _worker_main(conn, beat, prepare=None) -> None:  # pragma: no cover - in the worker
+_PR_SET_PDEATHSIG = 1
+
+
+def _end_with(parent: int) -> None:  # pragma: no cover - in the worker
+    """End this worker when ``parent`` ends, even killed (SIGKILL): it holds its own copy of
+    the parent's end of the pipe, so no end of file would come, and a worker waiting for its
+    next match or playing one lived on for ever, its sandboxes with it."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    if os.getppid() != parent:  # gone before that took hold
+        os._exit(0)
+
+
+def _worker_main(conn, beat, prepare=None, parent=None) -> None:  # pragma: no cover - worker
     # Ctrl-C and SIGTERM are the parent's to handle: it stops the workers, which print nothing
     # (and a SIGTERM sent to a worker ends it, as multiprocessing expects).
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if parent is not None:
+        _end_with(parent)
     os.dup2(2, 1)  # what a strategy prints never reaches the tool's own output (--json)
     set_heartbeat(beat)
     while True:
+        while parent is not None and not conn.poll(1.0):
+            if os.getppid() != parent:  # where the parent's death sends no signal
+                return
         task = conn.recv()
         if task is None:
             break
@@ -218,7 +239,8 @@ class _Pool:
         parent, child = self.ctx.Pipe()
         beat = self.ctx.RawArray("d", 2)
         process = self.ctx.Process(target=_worker_main,  # type: ignore[attr-defined]
-                                   args=(child, beat, self.prepare), daemon=True)
+                                   args=(child, beat, self.prepare, os.getpid()),
+                                   daemon=True)
         process.start()
         child.close()
         return _Worker(process, parent, beat)

@@ -3,8 +3,15 @@ stuck one stopped, the tool's own failure told from a strategy's."""
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
 import time
 
+import pytest
+
+from tests.conftest import ROOT
 from tests.tournament.runs.test_runner import SMALL
 from tournament.runs.config import TournamentConfig
 from tournament.runs.pool import play_contained, play_task, run_pool
@@ -61,3 +68,43 @@ def test_a_sandbox_that_cannot_start_a_child_is_the_tools_error_not_the_strategy
     assert row["status"] == "error" and row["at_fault"] is None, row
     assert "could not start it: no child today" in row["message"]
     assert calls == ["test-raiser", "test-raiser"]  # tried twice
+
+
+def _running(pid: int) -> bool:
+    """Whether process ``pid`` is there and not a zombie."""
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().rpartition(")")[2].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_workers_end_with_a_run_killed_by_sigkill():
+    """A run killed with SIGKILL left its workers, one mid-match and one waiting for its next,
+    for ever (each holds its own copy of the parent's end of its pipe: no end of file)."""
+    code = ("import multiprocessing, sys, time\n"
+            "import tournament.runs.pool as pool\n"
+            "def play(task):\n"
+            "    if task['slow']:\n"
+            "        time.sleep(120)\n"
+            "    return {}\n"
+            "def done(task, row):\n"
+            "    print(*(p.pid for p in multiprocessing.active_children()), flush=True)\n"
+            "pool.play_task = play\n"
+            "pool.run_pool([{'slow': True}, {'slow': False}], done, 2)\n")
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    run = subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE,
+                           text=True)
+    workers = [int(pid) for pid in run.stdout.readline().split()]
+    assert len(workers) == 2
+    run.kill()
+    run.wait()
+    run.stdout.close()
+    deadline = time.monotonic() + 5.0
+    while any(map(_running, workers)) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    left = [pid for pid in workers if _running(pid)]
+    for pid in left:
+        os.kill(pid, signal.SIGKILL)
+    assert not left, "workers outlived their run"
