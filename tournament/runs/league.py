@@ -1131,6 +1131,7 @@ class League:
         config = self.config
         check_config(config, sized=False)
         run, _ = open_run(self.store, config)
+        self.store.hold_run(run.id)  # delete refuses it between batches too
         top = max(resolve_arena(a, config.rules).attackers.count for a in config.arenas)
         stats = Stats(len(config.defenders), len(config.attackers),
                       len(config.arenas) * config.seeds, top)
@@ -1146,6 +1147,12 @@ class League:
     def run(self) -> LeagueResult:
         """Play batches until the ranking is settled, the budget spent or every match
         measured."""
+        try:
+            return self._run()
+        finally:
+            self.store.release_claims()  # of matches and of the run, however it ends
+
+    def _run(self) -> LeagueResult:
         t0 = time.perf_counter()
 
         self.run_row, self.stats = self._open()
@@ -1191,7 +1198,6 @@ class League:
                 if self.on_batch is not None:
                     self.on_batch(self)
         finally:
-            self.store.release_claims()
             if cluster is not None:
                 cluster.close()
         if self.assessment is None:

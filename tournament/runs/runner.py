@@ -274,6 +274,20 @@ def run_tournament(
         if not checked:
             check_config(config)
         run, config = open_run(store, config)
+    try:
+        store.hold_run(run.id)  # delete refuses it from now on, not only while a match is
+        # claimed: the claims are released however the play ends
+        return _play_run(store, run, config, executor=executor, jobs=jobs, dask=dask,
+                         on_match=on_match, on_start=on_start, match_timeout=match_timeout)
+    finally:
+        store.release_claims()
+
+
+def _play_run(store: Store, run: Run, config: TournamentConfig, *, executor: str, jobs: int,
+              dask: str | None, on_match: Callable[[dict[str, Any], dict[str, Any]], None] | None,
+              on_start: Callable[[int, int], None] | None, match_timeout: float | None
+              ) -> RunResult:
+    """``run_tournament``'s play of an opened run, which this process holds."""
     keys = match_keys(config)
     todo, identities, reused = _to_play(store, run, config, keys)
     if on_start is not None:
@@ -296,12 +310,9 @@ def run_tournament(
     if match_timeout is None:
         match_timeout = default_match_timeout(config.time_limit, config.max_steps)
     t0 = time.perf_counter()
-    try:
-        if todo:
-            _execute(claimed(), done, executor=executor, jobs=jobs, dask=dask,
-                     match_timeout=match_timeout)
-    finally:
-        store.release_claims()
+    if todo:
+        _execute(claimed(), done, executor=executor, jobs=jobs, dask=dask,
+                 match_timeout=match_timeout)
     if store.summary_key(run.id)[0] >= len(keys):
         store.finish_run(run.id)
     return RunResult(store.run(run.id), counts["played"], len(keys) - counts["played"],

@@ -559,8 +559,19 @@ class Store:
         finally:
             self.db.execute("COMMIT")
 
+    def hold_run(self, run_id: int) -> None:
+        """Claim the run itself for as long as this process plays it (until
+        ``release_claims``), so that ``delete_run`` refuses it also while this process holds
+        no match: before its first, or between a league's batches. The claim's key is no
+        match's (seed index -1, the owner as its attacker): each player holds its own."""
+        try:
+            self.db.execute("INSERT OR REPLACE INTO claims VALUES (?, '', '', ?, -1, ?, ?)",
+                            (run_id, self.owner, self.owner, now()))
+        except sqlite3.IntegrityError as exc:
+            raise self._deleted(run_id, exc) from None
+
     def release_claims(self) -> None:
-        """Give up this process's claims on matches it did not finish."""
+        """Give up this process's claims on matches it did not finish, and on its runs."""
         self.db.execute("DELETE FROM claims WHERE owner = ?", (self.owner,))
 
     def add_match(self, run_id: int, row: dict[str, Any], *, keep_record: bool = True) -> bool:

@@ -11,7 +11,7 @@ import pytest
 
 import tournament.runs.league as league_module
 from tournament.cli import main
-from tournament.errors import SpecError
+from tournament.errors import SpecError, TournamentError
 from tournament.runs.config import TournamentConfig
 from tournament.runs.league import (
     GUARD_SAMPLES,
@@ -147,6 +147,25 @@ def test_a_league_plays_stored_matches_reuses_them_and_keeps_its_budget(tmp_path
             source = by_key[(m["arena"], m["defender"], m["attacker"], m["seed_index"])]
             assert m["infiltrations"] == source["infiltrations"]
         assert store.match_record(rows[0]["id"])["defender"] == rows[0]["defender"]
+
+
+def test_a_league_is_not_deleted_without_force_between_its_batches(tmp_path):
+    path = tmp_path / "l.sqlite"
+    refusals = []
+
+    def delete_meanwhile(league: League) -> None:
+        with Store(path) as other, pytest.raises(TournamentError) as refused:
+            other.delete_run(league.run_row.id)
+        refusals.append(str(refused.value))
+
+    with Store(path) as store:
+        league = League(store, SMALL.__class__(**{**SMALL.__dict__, "name": "league"}),
+                        LeagueOptions(budget=10, batch=5), executor="serial",
+                        on_batch=delete_meanwhile)
+        result = league.run()
+        assert result.stats.used == 10 and result.batches > 1
+        assert not list(store.db.execute("SELECT * FROM claims"))  # let go when done
+    assert len(refusals) == result.batches and all("is being played" in r for r in refusals)
 
 
 def test_strategies_that_play_alike_are_one_and_tie(tmp_path):

@@ -138,6 +138,24 @@ def test_a_run_of_the_same_name_made_meanwhile_with_another_configuration_is_ref
             "greedy", "assign"}
 
 
+def test_a_run_is_not_deleted_without_force_before_its_first_match_is_claimed(tmp_path):
+    """A run holds no match's claim before its first (nor a league between its batches):
+    ``delete`` without ``--force`` went through there, and the run then failed."""
+    path = tmp_path / "r.sqlite"
+    refusals = []
+
+    def delete_meanwhile(total: int, stored: int) -> None:
+        with Store(path) as other, pytest.raises(TournamentError) as refused:
+            other.delete_run(other.run("small-test").id)
+        refusals.append(str(refused.value))
+
+    with Store(path) as store:
+        result = run_tournament(store, SMALL, executor="serial", on_start=delete_meanwhile)
+        assert result.played == SMALL.total and result.run.finished
+        assert not list(store.db.execute("SELECT * FROM claims"))  # let go when done
+    assert len(refusals) == 1 and "is being played" in refusals[0]
+
+
 def test_bad_specs_fail_before_any_match(tmp_path):
     from tournament.errors import SpecError
 

@@ -310,6 +310,23 @@ def test_a_run_another_process_plays_is_deleted_only_by_force(tmp_path, capsys):
             player.claim(run.id, ("small", "stay", "drone", 1))
 
 
+def test_a_run_held_by_its_players_is_deleted_only_by_force_until_each_lets_go(tmp_path):
+    path = tmp_path / "h.sqlite"
+    with Store(path) as first, Store(path) as second, Store(path) as other:
+        run = first.create_run("h", {}, {}, 2)
+        first.hold_run(run.id)
+        second.hold_run(run.id)  # each player holds its own claim of the run
+        first.release_claims()
+        with pytest.raises(TournamentError, match="is being played"):
+            other.delete_run(run.id)
+        assert first.claim(run.id, ("small", "stay", "drone", 0))  # no match's key taken
+        second.release_claims()
+        first.release_claims()
+        assert other.delete_run(run.id) == 0
+        with pytest.raises(TournamentError, match="was deleted while it was played"):
+            first.hold_run(run.id)
+
+
 def test_a_run_deleted_while_played_stays_deleted_for_its_player_after_a_new_run(tmp_path):
     """``delete --force`` of the latest run, then a new run: the new run takes another id, so
     the deleted run's player, still playing, stores nothing in it (SQLite gives the largest
