@@ -263,16 +263,31 @@ class Run:
                 "started": self.started, "finished": self.finished}
 
 
+def _started(pid: int) -> str:
+    """When process ``pid`` started (clock ticks since boot, from ``/proc``), or "" where
+    that cannot be read."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rpartition(")")[2].split()[19]
+    except (OSError, IndexError):
+        return ""
+
+
 def _owner() -> str:
-    """This process, as a claim's owner: host, pid and a token (pids are reused)."""
-    return f"{socket.gethostname()}:{os.getpid()}:{os.urandom(4).hex()}"
+    """This process, as a claim's owner: host, pid, a token and, where it can be read, when
+    the process started (pids are reused)."""
+    start = _started(os.getpid())
+    return (f"{socket.gethostname()}:{os.getpid()}:{os.urandom(4).hex()}"
+            + (f":{start}" if start else ""))
 
 
 def _alive(owner: str) -> bool:
     """Whether the process that made a claim may still be playing it (on another host it
-    cannot be checked: assumed alive)."""
+    cannot be checked: assumed alive). A process of its pid that started at another time
+    took the pid of one that is gone."""
     host, _, rest = owner.partition(":")
-    pid_text = rest.partition(":")[0]
+    pid_text, _, rest = rest.partition(":")
+    start = rest.partition(":")[2]
     if host != socket.gethostname() or not pid_text.isdigit():
         return True
     try:
@@ -280,8 +295,8 @@ def _alive(owner: str) -> bool:
     except ProcessLookupError:
         return False
     except PermissionError:
-        return True
-    return True
+        pass
+    return not start or _started(int(pid_text)) in ("", start)
 
 
 class Store:

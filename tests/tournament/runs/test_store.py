@@ -293,6 +293,31 @@ def test_claims_keep_a_match_to_one_process_and_lapse_with_it(tmp_path):
         assert third.claim(run.id, key)
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_a_claim_lapses_when_its_pid_now_names_another_process(tmp_path):
+    """A run killed (SIGKILL) leaves its claims; a process started later under the same pid
+    kept them "alive": the run could not be finished, nor deleted without --force."""
+    path = tmp_path / "c.sqlite"
+    key = ("small", "stay", "drone", 0)
+    with Store(path) as first, Store(path) as second:
+        run = first.create_run("c", {}, {}, 1)
+        assert first.claim(run.id, key)
+        host, pid, token = first.owner.split(":")[:3]
+        with open("/proc/self/stat") as stat:  # when this process started
+            start = stat.read().rpartition(")")[2].split()[19]
+        assert not second.claim(run.id, key)  # its process lives: the claim holds
+        with sqlite3.connect(path) as con:  # the same pid, a process started at another time
+            con.execute("UPDATE claims SET owner = ?",
+                        (f"{host}:{pid}:{token}:{int(start) + 1}",))
+        con.close()
+        assert second.claim(run.id, key)
+        second.hold_run(run.id)
+        with sqlite3.connect(path) as con:
+            con.execute("UPDATE claims SET owner = ?", (f"{host}:{pid}:{token}:1",))
+        con.close()
+        assert first.delete_run(run.id) == 0
+
+
 def test_a_run_another_process_plays_is_deleted_only_by_force(tmp_path, capsys):
     path = tmp_path / "d.sqlite"
     key = ("small", "stay", "drone", 0)
