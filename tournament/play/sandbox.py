@@ -467,7 +467,7 @@ class Template:
             command, pass_fds=[child.fileno()], stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env,
             cwd="/tmp" if os.path.isdir("/tmp") else None,
-            preexec_fn=None if self.bwrap else _die_with_parent, start_new_session=True)
+            preexec_fn=None if self.bwrap else die_with_parent, start_new_session=True)
         child.close()
         self.control = parent
         self.lock = threading.Lock()
@@ -578,8 +578,10 @@ def _under_tmp(paths: Iterable[str]) -> list[str]:
     return [p for p in inside if not any(p.startswith(q + "/") for q in inside)]
 
 
-def _die_with_parent() -> None:  # pragma: no cover - runs between fork and exec
-    _libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+def die_with_parent() -> None:  # pragma: no cover - in a child (before exec, or a worker)
+    """Have the kernel kill this process when its parent ends, even killed (Linux only)."""
+    if sys.platform.startswith("linux"):
+        _libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
 
 
 _templates: dict[tuple[Any, ...], Template] = {}

@@ -9,7 +9,6 @@ import itertools
 import multiprocessing as mp
 import os
 import signal
-import sys
 import threading
 import time
 import traceback
@@ -22,6 +21,7 @@ from typing import Any
 from tournament.choices import MATCH_BUDGET
 from tournament.game.record import forfeit
 from tournament.game.team import Team
+from tournament.play.sandbox import die_with_parent
 from tournament.play.seats import DEFAULT_MEMORY_LIMIT, TEAM_CODES, set_heartbeat
 from tournament.plugins.manager import resolve_arena, shared_strategy_registry
 
@@ -116,28 +116,17 @@ def run_serial(tasks: Iterable[dict[str, Any]], done: Done) -> None:
         done(task, play_task(task))
 
 
-_PR_SET_PDEATHSIG = 1
-
-
-def _end_with(parent: int) -> None:  # pragma: no cover - in the worker
-    """End this worker when ``parent`` ends, even killed (SIGKILL): it holds its own copy of
-    the parent's end of the pipe, so no end of file would come, and a worker waiting for its
-    next match or playing one lived on for ever, its sandboxes with it."""
-    if sys.platform.startswith("linux"):
-        import ctypes
-
-        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-    if os.getppid() != parent:  # gone before that took hold
-        os._exit(0)
-
-
 def _worker_main(conn, beat, prepare=None, parent=None) -> None:  # pragma: no cover - worker
     # Ctrl-C and SIGTERM are the parent's to handle: it stops the workers, which print nothing
     # (and a SIGTERM sent to a worker ends it, as multiprocessing expects).
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     if parent is not None:
-        _end_with(parent)
+        # It holds its own copy of the parent's end of the pipe: no end of file comes when
+        # the parent is killed, and it would wait (or play) for ever, its sandboxes with it.
+        die_with_parent()
+        if os.getppid() != parent:  # gone before that took hold
+            os._exit(0)
     os.dup2(2, 1)  # what a strategy prints never reaches the tool's own output (--json)
     set_heartbeat(beat)
     while True:
