@@ -51,8 +51,21 @@ class Drunk(Strategy):
     teams = (Team.ATTACKER,)
 
     def step(self, obs: Observation):
-        return [int(random.choice(candidates(self.arena, s, defender=False))) if on else int(s)
-                for s, on in zip(obs.own, obs.own_active, strict=True)]
+        return wander(self.arena, obs, random.choice)
+
+
+def wander(arena, obs: Observation, pick) -> list[int]:
+    """Each active attacker to a sector ``pick`` chooses among its free moves: never one
+    another unit stands on or was sent to, so two units never end in one sector."""
+    taken = {int(s) for s in obs.own}
+    out = []
+    for s, on in zip(obs.own, obs.own_active, strict=True):
+        here = int(s)
+        taken.discard(here)
+        free = [int(c) for c in candidates(arena, here, defender=False) if int(c) not in taken]
+        out.append(int(pick(free)) if on else here)
+        taken.add(out[-1])
+    return out
 
 
 class Unmakeable(Strategy):
@@ -185,8 +198,7 @@ class NumpyDrunk(Drunk):
     def step(self, obs: Observation):
         import numpy as np
 
-        return [int(np.random.choice(candidates(self.arena, s, defender=False))) if on
-                else int(s) for s, on in zip(obs.own, obs.own_active, strict=True)]
+        return wander(self.arena, obs, np.random.choice)
 
 
 @pytest.mark.parametrize("isolation", ["none", "auto"])
