@@ -19,7 +19,7 @@ def test_readme_starts_with_the_two_setup_commands():
     assert "pip install -e . && tournament run" in first_block
     tests = [line.split("#")[0].strip() for line in first_block.splitlines()
              if "pytest" in line]
-    assert tests == ["pip install -e '.[test]' && pytest -n auto"]
+    assert tests == ["pip install -e '.[test]' && pytest -n auto --dist worksteal"]
     ci = (README.parent / ".ci" / "run").read_text()
     assert ci.strip().splitlines()[-1] == tests[0]  # CI runs exactly the README's command
 
