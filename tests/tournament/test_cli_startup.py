@@ -159,6 +159,18 @@ def test_the_script_ends_with_the_collector_frozen_however_main_ends(monkeypatch
     assert frozen == [True, True]
 
 
+def test_a_ctrl_c_before_a_command_begins_is_one_line_and_130(monkeypatch, capsys):
+    import tournament.cli as cli
+
+    def loading() -> int:  # a Ctrl-C while main still imports what the command needs
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "main", loading)
+    assert cli.entry() == 130
+    out = capsys.readouterr()
+    assert out.err == "interrupted\n" and out.out == ""
+
+
 def test_the_installed_script_and_module_run_entry():
     import tomllib
 

@@ -138,6 +138,9 @@ def entry() -> int:
     of milliseconds of every command that loads them)."""
     try:
         return main()
+    except KeyboardInterrupt:  # a Ctrl-C while the tool loads, before a command began
+        print("interrupted", file=sys.stderr)
+        return 130
     finally:
         gc.freeze()
 
