@@ -17,7 +17,7 @@ import inspect
 import random
 import types
 import typing
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -119,16 +119,19 @@ def check_strategy(
     isolation: str = "auto",
     memory_limit: int | None = DEFAULT_MEMORY_LIMIT,
     opponents: Mapping[Team, str] | None = None,
+    progress: Callable[[int, int, str], None] | None = None,
 ) -> CheckReport:
     """Check a strategy (a registered spec, or a class) as a tournament will play it.
 
     It plays the strategy on every arena (default: every shipped arena) for each team it
-    declares, against ``opponents`` (default ``OPPONENTS``), twice with one seed, under
-    ``isolation`` (``auto``: a class, or a plugin's strategy, plays in a process of its own).
-    It reports illegal or missing moves, errors, time-outs, ended processes, matches that
-    differ between the two plays, steps over half the time limit, undocumented or badly typed
-    parameters, a docstring without a description line, and failure to start. Bad input (an
-    unknown spec or arena) raises ``TournamentError``."""
+    declares, against ``opponents`` (default ``OPPONENTS``), twice with one seed (once if the
+    first play ends in a fault), under ``isolation`` (``auto``: a class, or a plugin's
+    strategy, plays in a process of its own). It reports illegal or missing moves, errors,
+    time-outs, ended processes, matches that differ between the two plays, steps over half
+    the time limit, undocumented or badly typed parameters, a docstring without a
+    description line, and failure to start. Bad input (an unknown spec or arena) raises
+    ``TournamentError``. ``progress`` is told, before each
+    match, how many are done, of how many, and what is under way."""
     cls, recipes, label = _resolve(strategy)
     report = CheckReport(label, isolation, time_limit)
     report.problems += static_problems(cls)
@@ -139,14 +142,20 @@ def check_strategy(
         report.problems.append(Problem("registration", f"{cls.__name__}.teams does not name its "
                                        "teams as a tuple of Team members, so no match was "
                                        "played"))
+    where = _arenas(arenas)
+    total, done = len(teams) * len(where), 0
     for team in teams:
         try:
             recipe = recipes(team)
         except TournamentError as exc:
             report.problems.append(Problem("start", str(exc), team=team.value))
+            done += len(where)
             continue
         enemy = registry.recipe(opponents[team], team.enemy)
-        for arena in _arenas(arenas):
+        for arena in where:
+            if progress is not None:
+                progress(done, total, f"{team.value} on {arena.name}")
+            done += 1
             _check_match(report, recipe, enemy, team, arena, seed,
                          {"max_steps": max_steps, "time_limit": time_limit,
                           "isolation": isolation, "memory_limit": memory_limit})
@@ -255,8 +264,8 @@ def _fits(value: Any, annotation: Any) -> bool:
 
 def _check_match(report: CheckReport, recipe: Recipe, enemy: Recipe, team: Team, arena: Arena,
                  seed: int, options: dict[str, Any]) -> None:
-    """Play one arena twice for ``team`` (``options``: ``play``'s keywords) and add what went
-    wrong to the report."""
+    """Play one arena twice for ``team`` (once if the first play ends in a fault;
+    ``options``: ``play``'s keywords) and add what went wrong to the report."""
     where = {"arena": arena.name, "team": team.value}
     isolation, time_limit = options["isolation"], options["time_limit"]
     steps = options["max_steps"] or arena.max_steps
@@ -271,6 +280,8 @@ def _check_match(report: CheckReport, recipe: Recipe, enemy: Recipe, team: Team,
         with _global_random_state(twice):
             records.append(play(arena, seats[Team.DEFENDER], seats[Team.ATTACKER], seed,
                                 **options))
+        if records[0].status != "normal":  # a fault: nothing for a second play to compare
+            break
     first = records[0]
     times = first.planning_time[team.value] or [0.0]
     report.played.append(Played(arena.name, team.value, first.status, first.steps,

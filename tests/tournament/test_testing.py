@@ -227,3 +227,28 @@ def test_a_class_a_plugin_registered_is_checked_by_its_spec(test_plugins):
     assert report.strategy == "test-raiser"
     (problem,) = [p for p in report.problems if p.kind == "strategy_error"]
     assert "planned failure" in problem.message
+
+
+def test_progress_is_told_each_match_before_it_is_played():
+    told = []
+    check_strategy(Holder, arenas=["small", "thesis-300"], max_steps=3,
+                   progress=lambda done, total, doing: told.append((done, total, doing)))
+    assert told == [(0, 2, "defender on small"), (1, 2, "defender on thesis-300")]
+
+
+def test_a_match_that_faulted_is_not_played_a_second_time(monkeypatch):
+    import tournament.testing as testing
+
+    plays = []
+    real = testing.play
+
+    def counted(*args, **kwargs):
+        plays.append(args[0].name)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(testing, "play", counted)
+    assert "illegal_move" in kinds(check_strategy(Careless, **FAST))
+    assert plays == ["small"]  # the fault is the answer: nothing to compare a replay with
+    plays.clear()
+    check_strategy(Holder, **FAST)
+    assert plays == ["small", "small"]  # a normal match is played twice

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from contextlib import nullcontext
 
 from tournament.cli.common import (
@@ -13,6 +14,9 @@ from tournament.cli.common import (
     positive_int,
     seconds,
 )
+
+PLAIN_EVERY = 5.0
+"""Seconds between plain progress lines when the output is not a terminal."""
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
 if TYPE_CHECKING:
@@ -56,11 +60,22 @@ def cmd_check(args: argparse.Namespace, console: Console) -> int:
     kwargs: dict[str, Any] = {}
     if args.memory_limit is not None:
         kwargs["memory_limit"] = args.memory_limit
-    status = nullcontext() if args.json else console.status(f"checking {args.spec}")
+    live = not args.json and console.is_terminal
+    status = console.status(f"checking {args.spec}") if live else nullcontext()
+    said = [time.monotonic()]
+
+    def progress(done: int, total: int, doing: str) -> None:
+        text = f"checking {args.spec}: {doing} ({done + 1} of {total})"
+        if live:
+            status.update(text)  # type: ignore[union-attr]
+        elif not args.json and time.monotonic() - said[0] >= PLAIN_EVERY:
+            said[0] = time.monotonic()
+            console.print(text, highlight=False, markup=False)
+
     with status:
         report = check_strategy(args.spec, arenas=args.arenas, seed=args.seed,
                                 max_steps=args.max_steps, time_limit=args.time_limit,
-                                isolation=args.isolation, **kwargs)
+                                isolation=args.isolation, progress=progress, **kwargs)
     if args.json:
         sys.stdout.write(json_text(report.to_dict(), 2) + "\n")
         return 0 if report.ok else 1
