@@ -130,8 +130,8 @@ def check_strategy(
     time-outs, ended processes, matches that differ between the two plays, steps over half
     the time limit, undocumented or badly typed parameters, a docstring without a
     description line, and failure to start. Bad input (an unknown spec or arena) raises
-    ``TournamentError``. ``progress`` is told, before each
-    match, how many are done, of how many, and what is under way."""
+    ``TournamentError``. ``progress`` is told, before each match, how many are done, of
+    how many, and what is under way."""
     cls, recipes, label = _resolve(strategy)
     report = CheckReport(label, isolation, time_limit)
     report.problems += static_problems(cls)
