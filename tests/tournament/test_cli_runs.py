@@ -433,3 +433,19 @@ def test_printed_commands_name_a_database_other_than_the_default(monkeypatch):
     monkeypatch.setenv("TOURNAMENT_DB", "a.sqlite")
     assert db_option("a.sqlite") == ""
     assert db_option("tournament.sqlite") == " --db tournament.sqlite"
+
+
+def test_an_addition_to_a_run_whose_plugin_is_not_loaded_names_the_run(db, test_plugins,
+                                                                      monkeypatch, capsys):
+    from tournament.plugins import manager
+
+    assert main(["run", "--defenders", "greedy", "test-raiser", "--attackers", "drone",
+                 "--arenas", "small", "--seeds", "1", "--db", db, "--name", "plugged",
+                 "--jobs", "1"]) == 0
+    capsys.readouterr()
+    monkeypatch.delenv("TOURNAMENT_PLUGINS")  # a new shell, without the plugin
+    monkeypatch.setattr(manager, "_pm", None)
+    assert main(["run", "--add-defenders", "stay", "--db", db, "--jobs", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "'test-raiser' is not registered here" in err
+    assert "the latest run, 'plugged'," in err and "--base RUN" in err

@@ -145,7 +145,31 @@ def _base_config(args: argparse.Namespace) -> TournamentConfig:
         if args.base is None and not store.runs():
             return TournamentConfig()
         run = store.run(args.base)
-    return TournamentConfig.from_dict(run.config, name=run.name)
+    config = TournamentConfig.from_dict(run.config, name=run.name)
+    _base_strategies_known(config, run.name, args.base is None)
+    return config
+
+
+def _base_strategies_known(config: TournamentConfig, run: str, latest: bool) -> None:
+    """Refuse a base run whose strategies are not all registered here, naming the run: the
+    additions build on it, and a plugin it played may not be loaded now."""
+    # here, not at the top: --help stays fast
+    from tournament.plugins.manager import shared_strategy_registry
+    from tournament.variant import parse_variant
+
+    strategies = shared_strategy_registry()
+    for key in ("defenders", "attackers"):
+        missing = [spec for spec in getattr(config, key)
+                   if parse_variant(spec).name not in strategies]
+        if missing:
+            which = f"the latest run, {run!r}," if latest else f"run {run!r}"
+            names = ", ".join(repr(m) for m in missing)
+            one = len(missing) == 1
+            raise SpecError(f"{key}: {names} {'is' if one else 'are'} not registered here, "
+                            f"and {which} which the additions build on, plays "
+                            f"{'it' if one else 'them'}: load the plugin that registers "
+                            f"{'it' if one else 'them'} (TOURNAMENT_PLUGINS, or install it), "
+                            "or give --base RUN (tournament runs lists them)")
 
 
 def with_additions(config: TournamentConfig, additions: dict[str, list[str]],
