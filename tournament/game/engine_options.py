@@ -14,6 +14,7 @@ from typing import Any
 from tournament.checker import Checker
 from tournament.errors import SpecError
 from tournament.limits import MAX_SUBSTEPS
+from tournament.text import did_you_mean
 from tournament.variant import coerce, parse_variant
 
 
@@ -60,7 +61,8 @@ class CornellOptions:
         values = {}
         for key, value in params.items():
             if key not in hints:
-                raise SpecError(f"{where}: unknown engine parameter {key!r} (parameters: "
+                raise SpecError(f"{where}: unknown engine parameter {key!r}"
+                                f"{did_you_mean(key, list(hints))} (parameters: "
                                 f"{', '.join(hints)})")
             values[key] = coerce(value, hints[key], f"{where}:{key}")
         return cls(**values)
@@ -86,7 +88,8 @@ def engine_from_spec(spec: str | dict[str, Any] | None) -> tuple[str, dict[str, 
         raise SpecError(f"an engine is a spec (cornell:latency=1) or a table with kind, not "
                         f"{spec!r}")
     if kind not in ENGINE_OPTIONS:
-        raise SpecError(f"unknown engine {kind!r} (engines: {', '.join(ENGINE_OPTIONS)})")
+        raise SpecError(f"unknown engine {kind!r}{did_you_mean(kind, list(ENGINE_OPTIONS))} "
+                        f"(engines: {', '.join(ENGINE_OPTIONS)})")
     options = ENGINE_OPTIONS[kind]
     if options is None:
         if params:

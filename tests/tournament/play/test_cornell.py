@@ -141,6 +141,8 @@ def test_engine_specs_and_arena_files(strategies):
     assert kind == "cornell" and params["latency"] == 1.0 and params["drop"] == 0.1
     for spec, message in [("warp", "unknown engine 'warp'"),
                           ("cornell:lag=1", "unknown engine parameter 'lag'"),
+                          ("cornel", r"unknown engine 'cornel' \(did you mean cornell\?\)"),
+                          ("cornell:latncy=1", r"'latncy' \(did you mean latency\?\)"),
                           ("cornell:drop=2", "drop must be in"),
                           ("cornell:substeps=100000", "substeps must be at most 1000"),
                           ("simple:latency=1", "takes no parameters")]:
