@@ -424,7 +424,7 @@ def cmd_matches(args: argparse.Namespace, console: Console) -> int:
             return 0
         shown = list(rows)
     table = Table(title=f"Matches of {escape(run.name)} ({len(shown)} shown)")
-    for col in ("id", "arena", "defender", "attacker", "seed", "status", "steps", "I", "X",
+    for col in ("id", "arena", "defender", "attacker", "seed #", "status", "steps", "I", "X",
                 "reused from"):
         table.add_column(col, justify="left" if col in ("arena", "defender", "attacker",
                                                         "status") else "right",
