@@ -120,6 +120,19 @@ def test_an_option_the_command_has_not_is_refused_with_its_own_usage(capsys):
     assert "tournament play: error: unrecognized arguments: --seeds 3 (did you mean --seed?)" in err
 
 
+def test_a_bad_value_is_refused_with_the_usage_in_one_line_where_it_is_long(capsys):
+    import pytest
+
+    from tournament.cli import main
+
+    with pytest.raises(SystemExit) as stop:
+        main(["run", "--seeds", "-3"])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert err == ("usage: tournament run [options] ...  (tournament run --help lists them)\n"
+                   "tournament run: error: argument --seeds: -3 is not from 1 to 100000\n")
+
+
 def test_the_bare_command_prints_its_help(capsys):
     from tournament.cli import main
 

@@ -17,6 +17,8 @@ from tournament.errors import ToolError, TournamentError
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
 if TYPE_CHECKING:
+    from typing import NoReturn
+
     from rich.console import Console
 
 COMMANDS = {
@@ -38,11 +40,28 @@ PIPED_WIDTH = 120
 wide enough that tables and lines are not folded at 80 for a reader with a wider window."""
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse's parser, whose refusal of a command's arguments shows that command's usage
+    in one line where it is long (``--help`` shows it all): the error is what to read."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print the usage (short) and the error; exit 2."""
+        usage = self.format_usage()
+        if usage.count("\n") > USAGE_LINES:
+            usage = f"usage: {self.prog} [options] ...  ({self.prog} --help lists them)\n"
+        self._print_message(usage, sys.stderr)
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+USAGE_LINES = 4
+"""Lines of usage a refusal shows in full; a longer usage is shown as one line."""
+
+
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     """The argument parser of every subcommand, or only of the module that holds
     ``command`` (its commands' parsing and help are the same either way), or of none for
     ``--version``."""
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="tournament",
         description="RoboFlag strategy tournaments: LP path planning with adversaries.",
     )
