@@ -68,3 +68,4 @@ nav:
       - Stronger attacks: findings/stronger-attacks.md
       - Stronger defenses: findings/stronger-defenses.md
       - Lag: findings/lag.md
+      - The league: findings/league.md
