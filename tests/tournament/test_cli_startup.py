@@ -192,3 +192,28 @@ def test_the_installed_script_and_module_run_entry():
     scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
     assert scripts["tournament"] == "tournament.cli:entry"
     assert "sys.exit(entry())" in (ROOT / "tournament" / "cli" / "__main__.py").read_text()
+
+
+BIG_OUTPUT = """
+import sys
+import tournament.cli.listing as listing
+from tournament.cli import entry
+
+def flood(args, console):  # more than a pipe holds: the writer meets the closed pipe
+    for _ in range(10_000):
+        sys.stdout.write("x" * 1000 + "\\n")
+    return 0
+
+listing.cmd_arenas = flood
+sys.exit(entry())
+"""
+
+
+def test_a_reader_that_goes_away_ends_the_command_quietly():
+    process = subprocess.Popen([sys.executable, "-c", BIG_OUTPUT, "arenas"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert process.stdout.read(10) == b"x" * 10
+    process.stdout.close()  # as `| head -c 10` does
+    err = process.stderr.read()
+    assert process.wait(timeout=60) == 1
+    assert err == b""  # no traceback, no "Broken pipe", nothing at exit

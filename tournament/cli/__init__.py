@@ -127,6 +127,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except TournamentError as exc:
         _say(errors, str(exc))
         return 2
+    except BrokenPipeError:  # the reader went away (``| head``): nothing more to say to it
+        _unpiped()
+        return 1
     except OSError as exc:  # a file the command was told to write or read
         _say(errors, (f"{exc.filename}: " if exc.filename else "") + (exc.strerror or str(exc)))
         return 2
@@ -162,6 +165,14 @@ def entry() -> int:
         return 130
     finally:
         gc.freeze()
+
+
+def _unpiped() -> None:
+    """Point standard output at /dev/null, so that nothing written to the closed pipe is
+    flushed at exit (Python would report the broken pipe again)."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
 
 
 def _say(errors: Console, text: str, label: str = "error") -> None:
