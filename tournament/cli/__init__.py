@@ -76,6 +76,15 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+def _unknown_command(parser: argparse.ArgumentParser, command: str) -> None:
+    """Refuse a command the tool has not, with the nearest it has."""
+    from tournament.text import did_you_mean  # here: only a misspelt command needs it
+
+    parser.error(f"argument COMMAND: invalid choice: {command!r}"
+                 f"{did_you_mean(command, list(_MODULE_OF))}; choose from "
+                 f"{', '.join(_MODULE_OF)}")
+
+
 def _unrecognized(parser: argparse.ArgumentParser, command: str, extra: list[str]) -> None:
     """Refuse arguments the command does not take, with its own usage and, for a misspelt
     option, the nearest it has (argparse would show the top level's usage)."""
@@ -98,11 +107,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 0
     if not argv[0].startswith("-") and argv[0] not in _MODULE_OF:
-        from tournament.text import did_you_mean  # here: only a misspelt command needs it
-
-        parser.error(f"argument COMMAND: invalid choice: {argv[0]!r}"
-                     f"{did_you_mean(argv[0], list(_MODULE_OF))}; choose from "
-                     f"{', '.join(_MODULE_OF)}")
+        _unknown_command(parser, argv[0])
     args, extra = parser.parse_known_args(argv)
     if extra:
         _unrecognized(parser, args.command, extra)
