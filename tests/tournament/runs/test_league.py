@@ -375,3 +375,15 @@ def test_a_league_keeps_no_time_limit_given_on_the_command_line(tmp_path, capsys
                  "--budget", "4", "--batch", "4", "--jobs", "1", "--time-limit", "none",
                  "--db", db, "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["run"]["config"]["time_limit"] is None
+
+
+def test_a_long_variant_name_wraps_between_its_parameters_in_the_table(tmp_path, capsys):
+    long = "assign:cover=0,memory=1,model=adaptive,target=intercept"
+    assert main(["league", "--defenders", long, "stay", "--attackers", "drone", "--arenas",
+                 "small", "--seeds", "2", "--jobs", "1", "--db", str(tmp_path / "w.sqlite")]
+                ) == 0
+    text = capsys.readouterr().out  # 120 columns: the output is not a terminal
+    lines = [line for line in text.splitlines() if "assign:" in line or "memory=1" in line]
+    assert lines and all("assign:cove" not in line or "assign:cover=0," in line
+                         for line in lines)  # broken after a comma, never inside a word
+    assert any("memory=1," in line for line in lines)
