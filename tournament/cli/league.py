@@ -222,26 +222,21 @@ def _mark(part: dict[str, Any] | None) -> str:
     return f"[yellow]{word}?[/yellow] ({part['p']:.0%})"
 
 
-def _breakable(label: str) -> str:
-    """A variant's label as the league's tables show it: a space after each comma, so that a
-    long one wraps between its parameters (a name without spaces is squeezed to a few
-    letters a line)."""
-    return label.replace(",", ", ")
-
-
 def _league_row(e: dict[str, Any], data: dict[str, Any]) -> tuple[list[str], bool]:
     """One strategy's row of the league's table, and whether its Nash weight lies outside
     its interval."""
     from rich.markup import escape
+
+    from tournament.output.render import wrappable
 
     s = e["score"]
     rank = str(e["rank"])
     if "order" in e:
         rank = (f"[green]{rank}[/green]" if e["order"]["settled"] else
                 f"[yellow]{rank}?[/yellow] ({e['order']['p']:.0%})")
-    label = escape(_breakable(e["strategy"]))
+    label = escape(wrappable(e["strategy"]))
     if e.get("plays_alike"):
-        label += f" [dim](plays as {escape(_breakable(e['plays_alike'][0]))}" + (
+        label += f" [dim](plays as {escape(wrappable(e['plays_alike'][0]))}" + (
             f" and {len(e['plays_alike']) - 1} more" if len(e["plays_alike"]) > 1
             else "") + ")[/dim]"
     row = [rank, label, str(e["matches"]), f"{s['mean']:.2f} [{s['low']:.2f}, {s['high']:.2f}]",

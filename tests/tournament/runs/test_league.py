@@ -383,7 +383,6 @@ def test_a_long_variant_name_wraps_between_its_parameters_in_the_table(tmp_path,
                  "small", "--seeds", "2", "--jobs", "1", "--db", str(tmp_path / "w.sqlite")]
                 ) == 0
     text = capsys.readouterr().out  # 120 columns: the output is not a terminal
-    lines = [line for line in text.splitlines() if "assign:" in line or "memory=1" in line]
-    assert lines and all("assign:cove" not in line or "assign:cover=0," in line
-                         for line in lines)  # broken after a comma, never inside a word
-    assert any("memory=1," in line for line in lines)
+    assert "assign: cover=0," in text  # as the run's tables write a variant
+    assert "memory=1," in text and "model=adaptive," in text  # broken between parameters,
+    assert "target=intercept" in text  # never inside one
