@@ -377,12 +377,14 @@ def test_a_league_keeps_no_time_limit_given_on_the_command_line(tmp_path, capsys
     assert json.loads(capsys.readouterr().out)["run"]["config"]["time_limit"] is None
 
 
-def test_a_long_variant_name_wraps_between_its_parameters_in_the_table(tmp_path, capsys):
+def test_a_long_variant_name_wraps_between_its_parameters_in_the_table(tmp_path, capsys,
+                                                                        monkeypatch):
+    monkeypatch.setenv("COLUMNS", "120")
     long = "assign:cover=0,memory=1,model=adaptive,target=intercept"
     assert main(["league", "--defenders", long, "stay", "--attackers", "drone", "--arenas",
                  "small", "--seeds", "2", "--jobs", "1", "--db", str(tmp_path / "w.sqlite")]
                 ) == 0
-    text = capsys.readouterr().out  # 120 columns: the output is not a terminal
+    text = capsys.readouterr().out
     assert "assign: cover=0," in text  # as the run's tables write a variant
     assert "memory=1," in text and "model=adaptive," in text  # broken between parameters,
     assert "target=intercept" in text  # never inside one
