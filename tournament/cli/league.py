@@ -225,6 +225,7 @@ def _mark(part: dict[str, Any] | None) -> str:
 def _league_row(e: dict[str, Any], data: dict[str, Any]) -> tuple[list[str], bool]:
     """One strategy's row of the league's table, and whether its Nash weight lies outside
     its interval."""
+    # here, not at the top: --help stays fast
     from rich.markup import escape
 
     from tournament.output.render import wrappable
