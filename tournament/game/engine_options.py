@@ -87,9 +87,9 @@ def engine_from_spec(spec: str | dict[str, Any] | None) -> tuple[str, dict[str, 
     else:
         raise SpecError(f"an engine is a spec (cornell:latency=1) or a table with kind, not "
                         f"{spec!r}")
-    if kind not in ENGINE_OPTIONS:
-        raise SpecError(f"unknown engine {kind!r}{did_you_mean(kind, list(ENGINE_OPTIONS))} "
-                        f"(engines: {', '.join(ENGINE_OPTIONS)})")
+    if not isinstance(kind, str) or kind not in ENGINE_OPTIONS:
+        hint = did_you_mean(kind, list(ENGINE_OPTIONS)) if isinstance(kind, str) else ""
+        raise SpecError(f"unknown engine {kind!r}{hint} (engines: {', '.join(ENGINE_OPTIONS)})")
     options = ENGINE_OPTIONS[kind]
     if options is None:
         if params:

@@ -148,6 +148,9 @@ def test_engine_specs_and_arena_files(strategies):
                           ("simple:latency=1", "takes no parameters")]:
         with pytest.raises(SpecError, match=message):
             engine_from_spec(spec)
+    for kind, message in [(3, "unknown engine 3"), (["cornell"], r"unknown engine \['cornell'\]")]:
+        with pytest.raises(SpecError, match=message):  # a file's table: a kind of any type
+            engine_from_spec({"kind": kind})
     arena = make_arena(engine={"kind": "cornell", "latency": 1.0})
     assert arena.engine["kind"] == "cornell" and arena.engine["latency"] == 1.0
     record = play(arena, strategies.create("greedy"), strategies.create("drone"), 0)
