@@ -217,3 +217,23 @@ def test_a_reader_that_goes_away_ends_the_command_quietly():
     err = process.stderr.read()
     assert process.wait(timeout=60) == 1
     assert err == b""  # no traceback, no "Broken pipe", nothing at exit
+
+
+OTHER_PIPE = """
+import sys
+import tournament.cli.listing as listing
+from tournament.cli import entry
+
+def lost(args, console):  # a worker's pipe, not standard output, broke
+    raise BrokenPipeError(32, "Broken pipe")
+
+listing.cmd_arenas = lost
+sys.exit(entry())
+"""
+
+
+def test_a_broken_pipe_other_than_standard_output_is_an_error():
+    done = subprocess.run([sys.executable, "-c", OTHER_PIPE, "arenas"], capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 2
+    assert "error: Broken pipe" in done.stderr

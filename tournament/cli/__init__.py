@@ -132,8 +132,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except TournamentError as exc:
         _say(errors, str(exc))
         return 2
-    except BrokenPipeError:  # the reader went away (``| head``): nothing more to say to it
-        _unpiped()
+    except BrokenPipeError as exc:
+        if not _stdout_gone():  # another pipe (a worker's, a child's): an error to report
+            _say(errors, str(exc.strerror or exc))
+            return 2
+        _unpiped()  # the reader went away (``| head``): nothing more to say to it
         return 1
     except OSError as exc:  # a file the command was told to write or read
         _say(errors, (f"{exc.filename}: " if exc.filename else "") + (exc.strerror or str(exc)))
@@ -170,6 +173,21 @@ def entry() -> int:
         return 130
     finally:
         gc.freeze()
+
+
+def _stdout_gone() -> bool:
+    """Whether standard output is a pipe whose reader has gone (poll reports an error)."""
+    import select
+
+    try:
+        fd = sys.stdout.fileno()
+    except (OSError, ValueError):  # not a file (captured, replaced)
+        return False
+    if not hasattr(select, "poll"):
+        return True
+    poller = select.poll()
+    poller.register(fd, select.POLLOUT)
+    return any(events & select.POLLERR for _, events in poller.poll(0))
 
 
 def _unpiped() -> None:
