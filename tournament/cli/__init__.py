@@ -133,11 +133,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         _say(errors, str(exc))
         return 2
     except BrokenPipeError as exc:
-        if not _stdout_gone():  # another pipe (a worker's, a child's): an error to report
-            _say(errors, str(exc.strerror or exc))
-            return 2
-        _unpiped()  # the reader went away (``| head``): nothing more to say to it
-        return 1
+        return _broken_pipe(errors, exc)
     except OSError as exc:  # a file the command was told to write or read
         _say(errors, (f"{exc.filename}: " if exc.filename else "") + (exc.strerror or str(exc)))
         return 2
@@ -173,6 +169,16 @@ def entry() -> int:
         return 130
     finally:
         gc.freeze()
+
+
+def _broken_pipe(errors: Console, exc: BrokenPipeError) -> int:
+    """Exit code 1, quietly, where standard output's reader went away (``| head``); else
+    (a worker's or a child's pipe) the error, exit code 2."""
+    if not _stdout_gone():
+        _say(errors, str(exc.strerror or exc))
+        return 2
+    _unpiped()
+    return 1
 
 
 def _stdout_gone() -> bool:
