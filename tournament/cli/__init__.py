@@ -132,9 +132,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except TournamentError as exc:
         _say(errors, str(exc))
         return 2
-    except BrokenPipeError:  # the reader went away (``| head``): nothing more to say to it
-        _unpiped()
-        return 1
+    except BrokenPipeError as exc:
+        return _broken_pipe(errors, exc)
     except OSError as exc:  # a file the command was told to write or read
         _say(errors, (f"{exc.filename}: " if exc.filename else "") + (exc.strerror or str(exc)))
         return 2
@@ -170,6 +169,31 @@ def entry() -> int:
         return 130
     finally:
         gc.freeze()
+
+
+def _broken_pipe(errors: Console, exc: BrokenPipeError) -> int:
+    """Exit code 1, quietly, where standard output's reader went away (``| head``); else
+    (a worker's or a child's pipe) the error, exit code 2."""
+    if not _stdout_gone():
+        _say(errors, str(exc.strerror or exc))
+        return 2
+    _unpiped()
+    return 1
+
+
+def _stdout_gone() -> bool:
+    """Whether standard output is a pipe whose reader has gone (poll reports an error)."""
+    import select
+
+    try:
+        fd = sys.stdout.fileno()
+    except (OSError, ValueError):  # not a file (captured, replaced)
+        return False
+    if not hasattr(select, "poll"):
+        return True
+    poller = select.poll()
+    poller.register(fd, select.POLLOUT)
+    return any(events & select.POLLERR for _, events in poller.poll(0))
 
 
 def _unpiped() -> None:
