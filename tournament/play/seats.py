@@ -186,8 +186,6 @@ class Clock:
         self.held = True
         if self.armed:
             self.previous[signal.SIGALRM] = signal.signal(signal.SIGALRM, _alarm)
-            # once a block: only the tool's own code, and code its user trusts, plays here
-            _signal.pthread_sigmask(_signal.SIG_UNBLOCK, (_SIGALRM,))
         if self.catch_sigint:
             self.previous[signal.SIGINT] = signal.signal(signal.SIGINT, _sigint)
         return self
@@ -209,8 +207,7 @@ class Clock:
         if self.armed:
             if _signal.getsignal(_SIGALRM) is not _alarm:
                 _signal.signal(_SIGALRM, _alarm)
-            if not self.held:  # inside ``with``, its start unblocked the signal
-                _signal.pthread_sigmask(_signal.SIG_UNBLOCK, (_SIGALRM,))
+            _signal.pthread_sigmask(_signal.SIG_UNBLOCK, (_SIGALRM,))
             if _in_call[0]:  # inside another call: its timer goes on once this one ends
                 self.outer.append((signal.getitimer(signal.ITIMER_REAL)[0], time.monotonic()))
             signal.setitimer(signal.ITIMER_REAL, self.interval)
