@@ -447,3 +447,40 @@ def test_a_fault_in_the_tools_own_code_keeps_its_location():
     exec(code, space)
     text = seats._describe(Team.DEFENDER, space["run"]())
     assert text.startswith("defender raised TypeError") and 'glue.py", line 2' in text
+
+
+def test_a_strategy_that_blocks_the_alarm_spares_no_other_call(thesis):
+    """A block of SIGALRM made once (in start, say) does not outlast that call: the enemy's
+    overrun is still stopped at the limit, not when it ends."""
+    from tournament import Team
+
+    class Blocker(Strategy):
+        """Blocks the alarm once, then holds."""
+
+        name = "blocker"
+        teams = (Team.DEFENDER,)
+
+        def start(self, arena, team, rng):
+            super().start(arena, team, rng)
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGALRM})
+
+        def step(self, obs):
+            return obs.own
+
+    class Sleeper(Strategy):
+        """Sleeps well past the limit."""
+
+        name = "sleeper"
+        teams = (Team.ATTACKER,)
+
+        def step(self, obs):
+            time.sleep(5)
+            return obs.own
+
+    t0 = time.monotonic()
+    try:
+        record = play_match(thesis, Blocker(), Sleeper(), 1, max_steps=2, time_limit=0.2)
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGALRM})
+    assert (record.status, record.at_fault) == ("timeout", "attacker")
+    assert time.monotonic() - t0 < 3  # stopped at the limit, not 5 s later when it woke
