@@ -16,7 +16,7 @@ from tournament.cli.common import (
 )
 
 PLAIN_EVERY = 5.0
-"""Seconds between plain progress lines when the output is not a terminal."""
+"""Seconds between plain progress lines (on stderr) when the output is not a terminal."""
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without loading typing: start-up stays fast
 if TYPE_CHECKING:
@@ -70,7 +70,7 @@ def cmd_check(args: argparse.Namespace, console: Console) -> int:
             status.update(text)  # type: ignore[union-attr]
         elif not args.json and time.monotonic() - said[0] >= PLAIN_EVERY:
             said[0] = time.monotonic()
-            console.print(text, highlight=False, markup=False)
+            print(text, file=sys.stderr, flush=True)  # the report alone on stdout
 
     with status:
         report = check_strategy(args.spec, arenas=args.arenas, seed=args.seed,

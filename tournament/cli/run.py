@@ -162,11 +162,11 @@ def _base_strategies_known(config: TournamentConfig, run: str, latest: bool) -> 
         missing = [spec for spec in getattr(config, key)
                    if parse_variant(spec).name not in strategies]
         if missing:
-            which = f"the latest run, {run!r}," if latest else f"run {run!r}"
+            which = f"the latest run, {run!r}" if latest else f"run {run!r}"
             names = ", ".join(repr(m) for m in missing)
             one = len(missing) == 1
             raise SpecError(f"{key}: {names} {'is' if one else 'are'} not registered here, "
-                            f"and {which} which the additions build on, plays "
+                            f"and {which}, which the additions build on, plays "
                             f"{'it' if one else 'them'}: load the plugin that registers "
                             f"{'it' if one else 'them'} (TOURNAMENT_PLUGINS, or install it), "
                             "or give --base RUN (tournament runs lists them)")
