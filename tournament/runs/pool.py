@@ -5,6 +5,7 @@ Nothing here touches a database: ``tournament play`` loads this, not the store."
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import multiprocessing as mp
 import os
@@ -242,7 +243,9 @@ class _Pool:
             w.task = self.pending.popleft()
             w.started = time.monotonic()
             w.beat[0] = 0
-            w.conn.send(w.task)
+            # one that died while idle: ``watch`` finds it, and the match plays again
+            with contextlib.suppress(OSError):
+                w.conn.send(w.task)
 
     def replace(self, i: int, w: _Worker, row: dict[str, Any]) -> None:
         """Kill worker ``i``, store ``row`` for its match and start another worker."""

@@ -108,3 +108,21 @@ def test_workers_end_with_a_run_killed_by_sigkill():
     for pid in left:
         os.kill(pid, signal.SIGKILL)
     assert not left, "workers outlived their run"
+
+
+def test_a_worker_that_died_while_idle_is_replaced_and_its_match_played():
+    from tournament.runs.pool import _Pool
+
+    tasks = match_tasks(SMALL)[:3]
+    out = []
+    pool = _Pool(tasks, lambda task, row: out.append(row["status"]), jobs=1,
+                 match_timeout=None, prepare=None)
+    pool.workers = [pool.spawn()]
+    pool.workers[0].process.kill()  # killed between matches (the OOM killer, say)
+    pool.workers[0].process.join()
+    try:
+        while pool.step():  # its match is sent to a closed pipe
+            pass
+    finally:
+        pool.stop()
+    assert out == ["normal"] * 3
