@@ -83,8 +83,10 @@ def cmd_check(args: argparse.Namespace, console: Console) -> int:
     for column in ("team", "arena", "status", "steps", "mean step", "max step"):
         table.add_column(column, justify="right" if "step" in column else "left")
     for p in report.played:
-        table.add_row(p.team, p.arena, p.status, str(p.steps), f"{p.mean_step_s * 1e3:.2f} ms",
-                      f"{p.max_step_s * 1e3:.2f} ms")
+        timed = p.steps > 0 or p.status == "normal"  # else no step of it ended
+        table.add_row(p.team, p.arena, p.status, str(p.steps),
+                      f"{p.mean_step_s * 1e3:.2f} ms" if timed else "-",
+                      f"{p.max_step_s * 1e3:.2f} ms" if timed else "-")
     console.print(table)
     if report.ok:
         played = len(report.played)
