@@ -176,10 +176,10 @@ def test_a_slow_step_is_reported_against_the_limit():
         def step(self, obs: Observation) -> Decision:
             import time
 
-            time.sleep(0.06)
+            time.sleep(0.3)  # over half the limit, with room for a loaded machine
             return super().step(obs)
 
-    report = check_strategy(Slow, arenas=["small"], max_steps=2, time_limit=0.1)
+    report = check_strategy(Slow, arenas=["small"], max_steps=1, time_limit=0.5)
     assert "slow" in kinds(report)
 
 

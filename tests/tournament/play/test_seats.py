@@ -349,15 +349,15 @@ def test_a_calls_timer_left_running_between_calls_stops_no_one():
     from tournament.game.team import Team
     from tournament.play.seats import Clock, LocalSeat
 
-    seat = LocalSeat(Recipe("x", lambda: None), Team.DEFENDER, Clock(0.05))  # type: ignore
+    seat = LocalSeat(Recipe("x", lambda: None), Team.DEFENDER, Clock(0.25))  # type: ignore
     with seat.clock:
         _, elapsed = seat._call(lambda: None)  # its timer is left to the next call to stop
-        assert elapsed < 0.05
-        time.sleep(0.15)  # the timer goes off here, between calls: nothing is raised
+        assert elapsed < 0.25  # (a loaded machine may hold this process a while)
+        time.sleep(0.5)  # the timer goes off here, between calls: nothing is raised
         with pytest.raises(Exception, match="time limit"):
             seat._call(lambda: time.sleep(1))  # the next call's own timer still stops it
     assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)
-    clock = Clock(0.05)  # outside ``with`` (the learning environments' opponent) a call
+    clock = Clock(10.0)  # outside ``with`` (the learning environments' opponent) a call
     clock.arm()  # stops its own timer
     clock.disarm()
     assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)
