@@ -328,11 +328,9 @@ class _Pool:
     def stop(self) -> None:
         """Stop every worker: idle ones asked to end, those mid-match killed."""
         for w in self.workers:
-            try:
-                if w.process.is_alive() and w.task is None:
+            if w.process.is_alive() and w.task is None:
+                with contextlib.suppress(OSError):  # it died meanwhile
                     w.conn.send(None)
-            except (BrokenPipeError, OSError):
-                pass
         for w in self.workers:
             if w.task is not None:  # interrupted mid-match: no need to wait for it
                 w.process.kill()

@@ -21,7 +21,7 @@ import sqlite3
 import stat
 import time
 from collections.abc import Iterable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -356,12 +356,10 @@ class Store:
             self._wal()
             self._make_schema()
             self.db.close()  # its log is written into the file, which stays in WAL mode
-            try:
+            # it fails where another process made it first (that one is used), or where the
+            # file system has no hard links (made in place by _open)
+            with suppress(OSError):
                 os.link(temporary, self.path)
-            except FileExistsError:
-                pass  # another process made it first: that one is used
-            except OSError:
-                pass  # no hard links here: made in place by _open
         finally:
             self.db.close()
             for suffix in ("", "-wal", "-shm", "-journal"):
