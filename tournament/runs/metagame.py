@@ -30,7 +30,8 @@ import numpy as np
 from tournament.runs.match_table import MatchTable, scored, sorted_codes, sorted_ints
 
 META_BOOTSTRAP = 400
-"""Bootstrap resamples for the meta-game's intervals (each solves four small LPs)."""
+"""Bootstrap resamples for the meta-game's intervals (each an equilibrium and an alpha-rank;
+the equilibrium by LPs unless a support met before gives it, ``_nash_many``)."""
 RESAMPLE_BLOCK = 1_000_000
 """Seed draws made at once for those resamples (a block of rounds, 8 bytes a draw); runs of
 up to this many rounds x seeds draw in one block, the stream of a single draw."""
@@ -65,6 +66,11 @@ GLOP_PARAMETERS = ("use_dual_simplex: true, use_preprocessing: false, "
 so that equilibrium weights are exact to about 1e-9."""
 _WEIGHT_FLOOR = 1e-7
 """Weights below this are reported as 0 (they are the solver's tolerance, not strategy)."""
+_MARGIN = 1e-7
+"""``_on_support``'s least weight in a support, and least shortfall outside it (times
+max(1, |payoff|)): a hundred times the slack the LPs allow."""
+_CONDITION = 1e8
+"""The largest condition number of the indifference equations ``_on_support`` solves."""
 
 
 SMALL_LP = 256
@@ -202,13 +208,85 @@ def _groups(table: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.array(first, dtype=np.int64), group, np.bincount(group)
 
 
+def _equilibrium(game: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """(value, x, y) of a game whose equal strategies are merged, by two GLOP LPs a team."""
+    value, x = _row_player(game)
+    _, y = _row_player(-game.T, -value)  # the attacker minimises minus its gain
+    return value, x, y
+
+
 def _nash(payoff: np.ndarray, rows: tuple, cols: tuple) -> tuple[float, np.ndarray, np.ndarray]:
     keep_r, group_r, size_r = rows
     keep_c, group_c, size_c = cols
-    reduced = payoff[np.ix_(keep_r, keep_c)]
-    value, x = _row_player(reduced)
-    _, y = _row_player(-reduced.T, -value)  # the attacker minimises minus its gain
+    value, x, y = _equilibrium(payoff[np.ix_(keep_r, keep_c)])
     return value, x[group_r] / size_r[group_r], y[group_c] / size_c[group_c]
+
+
+def _nash_many(payoffs: np.ndarray, rows: tuple, cols: tuple
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``_nash`` of each of ``payoffs`` (games, defenders, attackers), alike games at once:
+    a game's LPs are solved only where no support already met has its one equilibrium
+    (``_on_support``)."""
+    keep_r, group_r, size_r = rows
+    keep_c, group_c, size_c = cols
+    games = payoffs[:, keep_r][:, :, keep_c]
+    value = np.empty(len(games))
+    x, y = np.empty(games.shape[:2]), np.empty((len(games), games.shape[2]))
+    pending, tried = np.arange(len(games)), set()
+    while len(pending):
+        first, pending = pending[0], pending[1:]
+        value[first], x[first], y[first] = _equilibrium(games[first])
+        support = (x[first] > 0, y[first] > 0)
+        key = (support[0].tobytes(), support[1].tobytes())
+        if len(pending) and key not in tried:
+            tried.add(key)
+            found, v, xs, ys = _on_support(games[pending], *support)
+            value[pending[found]], x[pending[found]], y[pending[found]] = v, xs, ys
+            pending = pending[~found]
+    return value, x[:, group_r] / size_r[group_r], y[:, group_c] / size_c[group_c]
+
+
+def _on_support(games: np.ndarray, in_x: np.ndarray, in_y: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Which ``games`` (n, rows, cols) have an equilibrium on the supports ``in_x``, ``in_y``
+    that is their only one, and its value, x and y (for those games only).
+
+    On supports of equal size the indifference equations give x and y. If every weight is
+    positive, every strategy outside the supports falls short of the value and the square
+    block is regular, every optimal x has the support of x (the strict shortfalls against the
+    full y) and solves the same regular equations, so the equilibrium is the only one, the
+    one the LPs would return (to their tolerance), by ``_MARGIN``."""
+    n, p = len(games), int(in_x.sum())
+    none = np.zeros(n, dtype=bool)
+    if p == 0 or p != int(in_y.sum()):
+        return none, np.empty(0), np.empty((0, games.shape[1])), np.empty((0, games.shape[2]))
+    block = games[:, in_x][:, :, in_y]
+    system = np.zeros((n, 2, p + 1, p + 1))
+    system[:, 0, :p, :p] = block.transpose(0, 2, 1)  # x: block.T @ x = v, sum x = 1
+    system[:, 1, :p, :p] = block  # y: block @ y = v, sum y = 1
+    system[:, :, :p, p] = -1.0
+    system[:, :, p, :p] = 1.0
+    regular = (np.linalg.cond(system) < _CONDITION).all(axis=1)
+    rhs = np.zeros((int(regular.sum()), 2, p + 1, 1))
+    rhs[:, :, p] = 1.0
+    solved = np.linalg.solve(system[regular], rhs)[..., 0]
+    games = games[regular]
+    x, y = np.zeros(games.shape[:2]), np.zeros((len(games), games.shape[2]))
+    x[:, in_x], y[:, in_y] = solved[:, 0, :p], solved[:, 1, :p]
+    value = solved[:, 0, p]
+    margin = _MARGIN * np.maximum(1.0, np.abs(games).max(axis=(1, 2)))
+    gains = np.einsum("nrc,nr->nc", games, x)  # each attacker's against x
+    losses = np.einsum("nrc,nc->nr", games, y)  # each defender's against y
+    v = value[:, None]
+    unique = ((x[:, in_x] >= _MARGIN).all(axis=1) & (y[:, in_y] >= _MARGIN).all(axis=1)
+              & (np.abs(solved[:, 1, p] - value) <= margin)
+              & (np.abs(gains[:, in_y] - v) <= margin[:, None]).all(axis=1)
+              & (gains[:, ~in_y] <= v - margin[:, None]).all(axis=1)
+              & (np.abs(losses[:, in_x] - v) <= margin[:, None]).all(axis=1)
+              & (losses[:, ~in_x] >= v + margin[:, None]).all(axis=1))
+    found = none.copy()
+    found[np.flatnonzero(regular)[unique]] = True
+    return found, value[unique], x[unique], y[unique]
 
 
 def nash(payoff: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
@@ -302,11 +380,17 @@ def alpha_rank(payoff: np.ndarray, *, alpha: float = ALPHA,
     """Each defender's and each attacker's mass in alpha-rank's stationary distribution over
     profiles (defender, attacker); the defenders' fitness is ``-payoff``, the attackers'
     ``payoff``."""
-    payoff = np.asarray(payoff, dtype=np.float64)
-    n_d, n_a = payoff.shape
+    d, a = _alpha_masses(np.asarray(payoff, dtype=np.float64)[None], alpha, m)
+    return d[0], a[0]
+
+
+def _alpha_masses(payoffs: np.ndarray, alpha: float = ALPHA, m: int = POPULATION
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """``alpha_rank`` of each of ``payoffs`` (games, defenders, attackers), all at once."""
+    n_games, n_d, n_a = payoffs.shape
     n = n_d * n_a
     if n == 1:
-        return np.ones(1), np.ones(1)
+        return np.ones((n_games, 1)), np.ones((n_games, 1))
     eta = 1.0 / ((n_d - 1) + (n_a - 1))
 
     def fixation(gain: np.ndarray) -> np.ndarray:
@@ -316,25 +400,32 @@ def alpha_rank(payoff: np.ndarray, *, alpha: float = ALPHA,
         rho = np.where(np.abs(u) < 1e-14, 1.0 / m, rho)
         return np.nan_to_num(rho, nan=0.0, posinf=0.0)  # e^(-m u) overflowed: rho is 0
 
-    chain = np.zeros((n_d, n_a, n_d, n_a))
-    d, a = np.arange(n_d), np.arange(n_a)
+    chain = np.zeros((n_games, n_d, n_a, n_d, n_a))
+    g, d, a = np.arange(n_games)[:, None, None, None], np.arange(n_d), np.arange(n_a)
     # a defender population playing d adopts d2 against attacker a: fitness -payoff
-    rho_d = fixation(-(payoff[None, :, :] - payoff[:, None, :]))  # [d, d2, a]
-    chain[d[:, None, None], a[None, None, :], d[None, :, None], a[None, None, :]] = (
+    rho_d = fixation(-(payoffs[:, None, :, :] - payoffs[:, :, None, :]))  # [g, d, d2, a]
+    chain[g, d[:, None, None], a[None, None, :], d[None, :, None], a[None, None, :]] = (
         eta * rho_d)
-    rho_a = fixation(payoff[:, None, :] - payoff[:, :, None])  # [d, a, a2]
-    chain[d[:, None, None], a[None, :, None], d[:, None, None], a[None, None, :]] = (
+    rho_a = fixation(payoffs[:, :, None, :] - payoffs[:, :, :, None])  # [g, d, a, a2]
+    chain[g, d[:, None, None], a[None, :, None], d[:, None, None], a[None, None, :]] = (
         eta * rho_a)
-    chain = chain.reshape(n, n)  # type: ignore[assignment]  # numpy's shape typing
-    np.fill_diagonal(chain, 0.0)
-    np.fill_diagonal(chain, 1.0 - chain.sum(axis=1))
-    system = chain.T - np.eye(n)
-    system[-1] = 1.0
+    flat = chain.reshape(n_games, n, n)
+    diagonal = np.arange(n)
+    flat[:, diagonal, diagonal] = 0.0
+    flat[:, diagonal, diagonal] = 1.0 - flat.sum(axis=2)
+    system = flat.transpose(0, 2, 1) - np.eye(n)
+    system[:, -1] = 1.0
     rhs = np.zeros(n)
     rhs[-1] = 1.0
-    pi = np.clip(np.linalg.lstsq(system, rhs, rcond=None)[0], 0.0, None)
-    pi = (pi / pi.sum()).reshape(n_d, n_a)
-    return pi.sum(axis=1), pi.sum(axis=0)
+    pi = np.empty((n_games, n))
+    regular = np.linalg.cond(system) < _CONDITION
+    pi[regular] = np.linalg.solve(system[regular], np.broadcast_to(
+        rhs[:, None], (int(regular.sum()), n, 1)))[..., 0]
+    for i in np.flatnonzero(~regular):  # a chain of more than one closed class
+        pi[i] = np.linalg.lstsq(system[i], rhs, rcond=None)[0]
+    pi = np.clip(pi, 0.0, None)
+    pi = (pi / pi.sum(axis=1, keepdims=True)).reshape(n_games, n_d, n_a)
+    return pi.sum(axis=2), pi.sum(axis=1)
 
 
 def _interval(samples: np.ndarray, point: np.ndarray | float) -> list[dict[str, float]] | dict:
@@ -365,14 +456,13 @@ def _bootstrap(sums: np.ndarray, counts: np.ndarray, payoff: np.ndarray,
     for first in range(0, rounds, per):
         n = min(per, rounds - first)
         resampled_sums, resampled_counts = resample(rng.integers(0, k, size=(n, k)))
-        resampled = zip(resampled_sums.reshape(n, *shape), resampled_counts.reshape(n, *shape),
-                        strict=True)
-        for s, c in resampled:
-            sample = np.where(c > 0, s / np.maximum(c, 1), payoff)
-            v, bx, by = _nash(sample, *merged)
-            rd, ra = alpha_rank(sample)
-            for key, item in zip(boot, (v, bx, by, rd, ra), strict=True):
-                boot[key].append(item)
+        samples = np.where(resampled_counts > 0,
+                           resampled_sums / np.maximum(resampled_counts, 1),
+                           payoff.ravel()).reshape(n, *shape)
+        v, bx, by = _nash_many(samples, *merged)
+        rd, ra = _alpha_masses(samples)
+        for key, items in zip(boot, (v, bx, by, rd, ra), strict=True):
+            boot[key].extend(items)
     return boot
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Any
 
-SUMMARY_VERSION = 5
+SUMMARY_VERSION = 6
 """Bumped whenever ``tournament.runs.summary.summary`` changes what it computes, so saved summaries
 are not reused."""
 

@@ -6,10 +6,15 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
+import tournament.runs.metagame as metagame_module
 from tournament.runs.metagame import (
+    _alpha_masses,
     _glop,
     _glop_model,
+    _groups,
     _highs,
+    _nash,
+    _nash_many,
     _resampler,
     alpha_rank,
     best_responses,
@@ -240,3 +245,53 @@ def test_resampled_sums_are_the_draws_counted_times_each_seeds(whole):
     times = np.array([np.bincount(d, minlength=50) for d in draw], dtype=float)
     got_sums, got_counts = _resampler(sums, counts)(draw)
     assert np.array_equal(got_sums, times @ sums) and np.array_equal(got_counts, times @ counts)
+
+
+def _merged(games: np.ndarray) -> tuple[tuple, tuple]:
+    return _groups(np.moveaxis(games, 1, 0)), _groups(np.moveaxis(games, 2, 0))
+
+
+def test_games_solved_together_are_in_the_equilibrium_each_has_alone(monkeypatch):
+    """Resamples of one noisy game share supports: those met before are solved by their
+    indifference equations, the others by the LPs, and every one is the game's equilibrium,
+    the exact one where it is the only one (the LPs' to their slack)."""
+    rng = np.random.default_rng(3)
+    base = rng.random((5, 4)) * 2
+    games = base + rng.normal(0, 0.05, size=(60, 5, 4))
+    games[7] = games[8]  # and the same game twice
+    solved: list[np.ndarray] = []
+    lps = metagame_module._equilibrium
+    monkeypatch.setattr(metagame_module, "_equilibrium", lambda g: solved.append(g) or lps(g))
+    value, x, y = _nash_many(games, *_merged(games))
+    assert 1 <= len(solved) < 10
+    monkeypatch.undo()
+    for i, game in enumerate(games):
+        alone = _nash(game, *_merged(game[None]))
+        assert value[i] == pytest.approx(alone[0], abs=1e-9)
+        assert x[i] == pytest.approx(alone[1], abs=1e-3)
+        assert y[i] == pytest.approx(alone[2], abs=1e-3)
+        assert (game.T @ x[i] <= value[i] + 1e-8).all() and (game @ y[i] >= value[i] - 1e-8).all()
+        assert x[i].sum() == pytest.approx(1) and y[i].sum() == pytest.approx(1)
+    assert (x[7] == x[8]).all() and value[7] == value[8]
+
+
+def test_a_degenerate_game_among_others_gets_the_lps_answer():
+    """A game with a face of equilibria (two equal attackers, merged; and a tie the
+    indifference equations cannot settle) is answered as ``_nash`` answers it alone."""
+    payoff = np.array([[1.0, 0.0, 0.5], [1.0, 0.0, 0.6], [0.0, 1.0, 0.5], [2.0, 2.0, 2.0]])
+    games = np.stack([payoff, np.vstack([RPS, RPS[:1]]) * 0.5, payoff])
+    value, x, y = _nash_many(games, *_merged(games))
+    for i in (0, 2):
+        alone = _nash(payoff, *_merged(games))
+        assert value[i] == alone[0] and (x[i] == alone[1]).all() and (y[i] == alone[2]).all()
+
+
+def test_alpha_rank_of_many_games_at_once_is_each_games_own():
+    rng = np.random.default_rng(5)
+    games = rng.random((12, 3, 4)) * 2
+    games[3] = 0.7  # every profile alike
+    d, a = _alpha_masses(games)
+    for i, game in enumerate(games):
+        alone = alpha_rank(game)
+        assert d[i] == pytest.approx(alone[0], abs=1e-12)
+        assert a[i] == pytest.approx(alone[1], abs=1e-12)
