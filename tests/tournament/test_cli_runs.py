@@ -447,5 +447,18 @@ def test_an_addition_to_a_run_whose_plugin_is_not_loaded_names_the_run(db, test_
     monkeypatch.setattr(manager, "_pm", None)
     assert main(["run", "--add-defenders", "stay", "--db", db, "--jobs", "1"]) == 2
     err = capsys.readouterr().err
-    assert "'test-raiser' is not registered here" in err
+    assert "defenders: 'test-raiser' is not registered here" in err
     assert "the latest run, 'plugged'," in err and "--base RUN" in err
+
+
+def test_a_base_run_missing_strategies_of_both_teams_names_them_all():
+    from tournament.cli.run import _base_strategies_known
+    from tournament.errors import SpecError
+    from tournament.runs.config import TournamentConfig
+
+    config = TournamentConfig(defenders=["greedy", "gone-d"], attackers=["gone-a", "drone",
+                                                                         "gone-b:x=1"])
+    with pytest.raises(SpecError) as caught:
+        _base_strategies_known(config, "old", latest=False)
+    assert str(caught.value).startswith("defenders: 'gone-d'; attackers: 'gone-a', "
+                                        "'gone-b:x=1' are not registered here, and run 'old'")

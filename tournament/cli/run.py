@@ -158,18 +158,19 @@ def _base_strategies_known(config: TournamentConfig, run: str, latest: bool) -> 
     from tournament.variant import parse_variant
 
     strategies = shared_strategy_registry()
-    for key in ("defenders", "attackers"):
-        missing = [spec for spec in getattr(config, key)
-                   if parse_variant(spec).name not in strategies]
-        if missing:
-            which = f"the latest run, {run!r}" if latest else f"run {run!r}"
-            names = ", ".join(repr(m) for m in missing)
-            one = len(missing) == 1
-            raise SpecError(f"{key}: {names} {'is' if one else 'are'} not registered here, "
-                            f"and {which}, which the additions build on, plays "
-                            f"{'it' if one else 'them'}: load the plugin that registers "
-                            f"{'it' if one else 'them'} (TOURNAMENT_PLUGINS, or install it), "
-                            "or give --base RUN (tournament runs lists them)")
+    missing = {key: [spec for spec in getattr(config, key)
+                     if parse_variant(spec).name not in strategies]
+               for key in ("defenders", "attackers")}
+    if not any(missing.values()):
+        return
+    which = f"the latest run, {run!r}" if latest else f"run {run!r}"
+    one = sum(map(len, missing.values())) == 1
+    names = "; ".join(f"{key}: {', '.join(repr(m) for m in specs)}"
+                      for key, specs in missing.items() if specs)
+    raise SpecError(f"{names} {'is' if one else 'are'} not registered here, and {which}, "
+                    f"which the additions build on, plays {'it' if one else 'them'}: load the "
+                    f"plugin that registers {'it' if one else 'them'} (TOURNAMENT_PLUGINS, or "
+                    "install it), or give --base RUN (tournament runs lists them)")
 
 
 def with_additions(config: TournamentConfig, additions: dict[str, list[str]],
