@@ -162,7 +162,7 @@ class MatchRecord:
         n_att = len(self.attacker_positions[0])
         a_len, a_moves = _path_figures(self.attacker_positions, self.width)
         d_len, d_moves = _path_figures(self.defender_positions, self.width)
-        mean = {t: (float(np.mean(v)) if v else 0.0) for t, v in self.planning_time.items()}
+        mean = {t: (math.fsum(v) / len(v) if v else 0.0) for t, v in self.planning_time.items()}
         peak = {t: (float(max(v)) if v else 0.0) for t, v in self.planning_time.items()}
         active = n_att - inter - infil
         scored = forfeit(self.at_fault, infil, inter, active)
@@ -233,8 +233,8 @@ def _path_figures(positions: list[list[int]], width: int) -> tuple[list[float], 
     rows, cols = np.divmod(pos, width)
     dr, dc = np.diff(rows, axis=0), np.diff(cols, axis=0)
     step = np.sqrt(dr * dr + dc * dc)
-    lengths = [float(round(x, 12)) for x in step.sum(axis=0)]
-    moves = [int(x) for x in (step > 0).sum(axis=0)]
+    lengths = np.round(step.sum(axis=0), 12).tolist()
+    moves = np.count_nonzero(step, axis=0).tolist()
     assert all(math.isfinite(x) for x in lengths)
     return lengths, moves
 

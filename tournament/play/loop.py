@@ -103,8 +103,9 @@ def start_match(arena: Arena, seed: int, max_steps: int | None) -> MatchStart:
     ``strategy_seed``."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, not {seed!r}")
-    streams = np.random.SeedSequence(int(seed)).spawn(4)  # the middle two are unused
-    starts, net_rng = np.random.default_rng(streams[0]), np.random.default_rng(streams[3])
+    # children 0 and 3 of SeedSequence(seed).spawn(4), made without the two unused ones
+    starts, net_rng = (np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(i,)))
+                       for i in (0, 3))
     d_rng, a_rng = (np.random.default_rng(strategy_seed(seed, t)) for t in TEAMS)
     return MatchStart(int(seed), arena.max_steps if max_steps is None else max_steps, d_rng,
                       a_rng, net_rng, arena.defenders.sample(starts),

@@ -173,7 +173,7 @@ class Clock:
         main = threading.current_thread() is threading.main_thread()
         self.armed = seconds is not None and hasattr(signal, "setitimer") and main
         self.interval = max(seconds or 0.0, 1e-6)  # 0 would disarm the timer
-        self.catch_sigint = main and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        self.catch_sigint = main and _signal.getsignal(_SIGINT) is signal.default_int_handler
         self.previous: dict[int, Any] = {}
         self.held = False
         """Inside ``with``: a call's timer is left to the next call's, or to the end of the
@@ -185,9 +185,9 @@ class Clock:
     def __enter__(self) -> Clock:
         self.held = True
         if self.armed:
-            self.previous[signal.SIGALRM] = signal.signal(signal.SIGALRM, _alarm)
+            self.previous[_SIGALRM] = _signal.signal(_SIGALRM, _alarm)
         if self.catch_sigint:
-            self.previous[signal.SIGINT] = signal.signal(signal.SIGINT, _sigint)
+            self.previous[_SIGINT] = _signal.signal(_SIGINT, _sigint)
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -196,7 +196,7 @@ class Clock:
             _in_call[0] = False
             signal.setitimer(signal.ITIMER_REAL, 0)
         for signum, handler in self.previous.items():
-            signal.signal(signum, handler)
+            _signal.signal(signum, handler)
 
     def arm(self) -> None:
         """Start a call's time limit (handlers re-armed: a strategy may have changed them in
