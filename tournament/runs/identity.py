@@ -4,11 +4,11 @@ stored once, in any run of a database, is never played again.
 A match's identity holds the arena's content digest (geometry, setup, rules after the
 tournament's overrides, its engine and step limit), both variants' labels as the registry
 writes them, the code that plays each (the tool's version and the versions of the libraries
-that solve its LPs; for a plugin, its distribution's version, with the digest of its
-package's sources where they lie outside site-packages (an editable install), or the digest
-of its source file where it is not installed), where each plays (in the engine's process or
-one of its own) and with how much memory, the tournament's rule overrides, engine, time
-limit and step limit, and the match seed.
+that solve its LPs; for a plugin, its distribution's version and the digest of the files it
+installed, with the digest of its package's sources where they lie outside site-packages (an
+editable install), or the digest of its source file where it is not installed), where each
+plays (in the engine's process or one of its own) and with how much memory, the
+tournament's rule overrides, engine, time limit and step limit, and the match seed.
 """
 
 from __future__ import annotations
@@ -112,12 +112,35 @@ def _sources_digest(top: str) -> str | None:
     return digest.hexdigest()[:16]
 
 
+@cache
+def _installed_digest(dist: str) -> str | None:
+    """The digest of an installed distribution's own files as its RECORD lists them: each
+    path with the hash recorded for it (by content where none is), its metadata and compiled
+    files left out. Installed again from changed code under one version, it differs. None
+    where the installer kept no RECORD."""
+    try:
+        files = importlib.metadata.distribution(dist).files or []
+    except (importlib.metadata.PackageNotFoundError, OSError, ValueError):
+        return None
+    digest, counted = hashlib.sha256(), 0
+    for file in sorted(files, key=str):
+        parts = file.parts
+        if not parts or parts[0].endswith((".dist-info", ".egg-info")) or file.suffix == ".pyc" \
+                or "__pycache__" in parts:
+            continue
+        value = file.hash.value if file.hash else _file_digest(str(file.locate()))
+        digest.update(f"{file}\0{value}\0".encode())
+        counted += 1
+    return digest.hexdigest()[:16] if counted else None
+
+
 def code_version(cls: type) -> str:
     """The version of the code a strategy class comes from: ``tournament VERSION`` for the
     tool's own, ``DIST VERSION`` for an installed plugin (found through
-    ``importlib.metadata.packages_distributions``; served from a source tree, as an editable
-    install is, with the digest of its package's sources, so that an edit plays again under
-    one version), else the digest of
+    ``importlib.metadata.packages_distributions``) with the digest of the files its RECORD
+    lists (reinstalled from changed code under one version, it plays again); served from a
+    source tree, as an editable install is, with the digest of its package's sources too, so
+    that an edit plays again under one version; else the digest of
     its module's source file (a plugin module on the path but not installed: an edit of it
     plays again)."""
     module = getattr(cls, "__module__", "") or ""
@@ -127,8 +150,11 @@ def code_version(cls: type) -> str:
     dists = sorted(set(_distributions().get(top, ())))
     versions = [f"{d} {v}" for d in dists if (v := distribution_version(d)) is not None]
     own = set(_distributions().get("tournament", ()))  # the built-ins' distribution
-    if versions and not own & set(dists) and (digest := _sources_digest(top)):
-        versions.append(f"{top} source {digest}")
+    if versions and not own & set(dists):
+        versions += [f"{d} files {digest}" for d in dists
+                     if distribution_version(d) is not None and (digest := _installed_digest(d))]
+        if digest := _sources_digest(top):
+            versions.append(f"{top} source {digest}")
     if versions:
         return ", ".join(versions)
     try:

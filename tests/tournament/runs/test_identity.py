@@ -3,7 +3,9 @@ and anything that can change its result plays it again."""
 
 from __future__ import annotations
 
+import base64
 import dataclasses
+import hashlib
 import sys
 from pathlib import Path
 
@@ -146,7 +148,40 @@ def test_a_plugin_is_versioned_by_its_distribution_else_by_its_source(tmp_path, 
 
 def _version_now(cls: type) -> str:
     identity._sources_digest.cache_clear()  # read once a process: a command is one
+    identity._installed_digest.cache_clear()
     return identity.code_version(cls)
+
+
+def test_a_plugin_installed_again_from_changed_code_under_one_version_plays_again(
+        tmp_path, monkeypatch):
+    # pip install ./plugin (not -e) after an edit, the version left as it was
+    site = tmp_path / "site"
+    (site / "record_probe").mkdir(parents=True)
+    info = site / "record_probe-1.0.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: record-probe\nVersion: 1.0\n")
+
+    def install(code: str) -> None:  # as pip does: the file, and its hash in RECORD
+        (site / "record_probe" / "__init__.py").write_text(code)
+        recorded = base64.urlsafe_b64encode(hashlib.sha256(code.encode()).digest())
+        (info / "RECORD").write_text(
+            f"record_probe/__init__.py,sha256={recorded.rstrip(b'=').decode()},{len(code)}\n"
+            "record_probe/__pycache__/__init__.cpython-311.pyc,,\n"
+            "record_probe-1.0.dist-info/METADATA,,\nrecord_probe-1.0.dist-info/RECORD,,\n")
+
+    install("class Probe:\n    pass\n")
+    monkeypatch.syspath_prepend(str(site))
+    monkeypatch.setattr(identity, "_distributions", lambda: {"record_probe": ["record-probe"]})
+    monkeypatch.setattr(identity, "_install_folders", lambda: (str(site.resolve()) + "/",))
+    import record_probe
+
+    first = _version_now(record_probe.Probe)
+    assert first.startswith("record-probe 1.0, record-probe files ")
+    install("class Probe:\n    pass  # changed\n")
+    assert _version_now(record_probe.Probe) not in (first, "record-probe 1.0")
+    install("class Probe:\n    pass\n")
+    assert _version_now(record_probe.Probe) == first
+    sys.modules.pop("record_probe")
 
 
 def test_a_plugin_served_from_its_source_tree_is_versioned_by_its_sources_too(tmp_path,
