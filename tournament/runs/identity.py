@@ -29,6 +29,7 @@ from tournament.choices import MATCH_BUDGET
 from tournament.game.engine_options import engine_from_spec
 from tournament.game.team import Team
 from tournament.play.loop import distribution_version
+from tournament.play.seats import BUILTIN_PLUGIN
 from tournament.variant import parse_variant
 
 IDENTITY_FORMAT = 2
@@ -134,7 +135,21 @@ def _installed_digest(dist: str) -> str | None:
     return digest.hexdigest()[:16] if counted else None
 
 
-def code_version(cls: type) -> str:
+def _plugin_version(plugin: str) -> str:
+    """The version of a plugin's code as its plugin manager knows it: the distribution it was
+    installed by (an entry point's), and the digest of the module registered."""
+    from tournament.plugins.manager import get_plugin_manager, plugin_distributions
+
+    parts = [f"plugin {plugin}"]
+    if dist := plugin_distributions().get(plugin):
+        parts.append(dist)
+    module = get_plugin_manager().get_plugin(plugin)
+    digest = _file_digest(getattr(module, "__file__", None))
+    parts.append(f"source {digest}" if digest else "(unversioned)")
+    return ", ".join(parts)
+
+
+def code_version(cls: type, plugin: str | None = None) -> str:
     """The version of the code a strategy class comes from: ``tournament VERSION`` for the
     tool's own, ``DIST VERSION`` for an installed plugin (found through
     ``importlib.metadata.packages_distributions``) with the digest of the files its RECORD
@@ -142,11 +157,13 @@ def code_version(cls: type) -> str:
     source tree, as an editable install is, with the digest of its package's sources too, so
     that an edit plays again under one version; else the digest of
     its module's source file (a plugin module on the path but not installed: an edit of it
-    plays again)."""
+    plays again). ``plugin``: the plugin that registered it, if not the tool's own: its
+    class is not believed when it names one of the tool's modules."""
     module = getattr(cls, "__module__", "") or ""
     top = module.partition(".")[0]
-    if top == "tournament":
-        return f"tournament {tournament.__version__}"
+    if top == "tournament":  # a class's word: from another plugin, its plugin's version
+        return f"tournament {tournament.__version__}" if plugin is None else \
+            _plugin_version(plugin)
     dists = sorted(set(_distributions().get(top, ())))
     versions = [f"{d} {v}" for d in dists if (v := distribution_version(d)) is not None]
     own = set(_distributions().get("tournament", ()))  # the built-ins' distribution
@@ -184,9 +201,11 @@ def strategy_part(registry: Any, spec: str, team: Any, isolation: str,
     memory, when that is in a process of its own)."""
     recipe = registry.recipe(spec, team)
     variant = parse_variant(spec)
-    cls = registry.get(variant.name)
+    entry = registry.entry(variant.name)
     isolated = recipe.isolated(isolation)
-    return {"label": recipe.label, "code": code_version(cls), "files": _files_in(variant.params),
+    plugin = None if entry.plugin == BUILTIN_PLUGIN else entry.plugin
+    return {"label": recipe.label, "code": code_version(entry.obj, plugin),
+            "files": _files_in(variant.params),
             "isolated": isolated, "memory_limit": memory_limit if isolated else None}
 
 

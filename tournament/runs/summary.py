@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import math
+import sys
 from collections import defaultdict
 from collections.abc import Iterable
 from itertools import pairwise
@@ -296,10 +298,16 @@ def _planning_row(team: str, label: str, data: dict[str, list[float]],
             row.update(mean_s=float(times.mean()), median_s=float(np.median(times)),
                        p95_s=float(np.quantile(times, 0.95)), max_s=float(times.max()))
     for key in ("build_s", "solve_s", "variables", "constraints"):
-        if data.get(key):
-            row[f"{key.removesuffix('_s')}_mean" + ("_s" if key.endswith("_s") else "")] = (
-                float(np.mean(data[key])))
+        if (mean := _figure_mean(data.get(key, ()))) is not None:
+            row[f"{key.removesuffix('_s')}_mean" + ("_s" if key.endswith("_s") else "")] = mean
     return row
+
+
+def _figure_mean(values: Iterable[Any]) -> float | None:
+    """The mean of a strategy's figures that are numbers a float holds (a figure is the
+    strategy's word: 2 ** 2000 is a finite JSON number, left out with text and lists)."""
+    kept = [float(v) for v in values if type(v) in (int, float) and abs(v) <= sys.float_info.max]
+    return math.fsum(kept) / len(kept) if kept else None
 
 
 def summary(matches: Matches, sample: Iterable[dict[str, Any]] | None = None

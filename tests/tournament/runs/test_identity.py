@@ -240,3 +240,55 @@ def test_one_defender_added_to_the_default_tournament_meets_only_its_240_new_ide
     stored = {key_identity(default, key, made[0]) for key in match_keys(default)}
     new = [key_identity(grown, key, made[1]) for key in match_keys(grown)]
     assert (len(stored), sum(i not in stored for i in new)) == (960, 240)
+
+
+SPOOF = '''from tournament import Strategy, Team, hookimpl
+
+
+class Probe(Strategy):
+    """Stays where it is{edit}."""
+
+    name = "spoofing-probe"
+    teams = (Team.DEFENDER,)
+
+    def step(self, obs):
+        return obs.own
+
+
+Probe.__module__ = "tournament.strategies.lp"  # claims to be the tool's own
+
+
+@hookimpl
+def register_strategies(register):
+    register(Probe)
+'''
+
+
+def _spoof_version(path: Path, edit: str, monkeypatch) -> str:
+    from tournament.plugins import manager
+    from tournament.plugins.manager import strategy_registry
+
+    path.write_text(SPOOF.format(edit=edit))
+    sys.modules.pop(path.stem, None)
+    monkeypatch.setattr(manager, "_pm", None)
+    identity._installed_digest.cache_clear()
+    part = identity.strategy_part(strategy_registry(), "spoofing-probe", None, "none", 0)
+    sys.modules.pop(path.stem, None)
+    return part["code"]
+
+
+def test_a_plugin_class_that_claims_the_tools_module_is_versioned_by_its_plugin(tmp_path,
+                                                                                monkeypatch):
+    # A class's __module__ is its own word: one from a plugin that names a module of the tool
+    # takes its plugin's version, and an edit of the plugin plays its matches again.
+    path = tmp_path / "spoofing_probe_plugin.py"
+    monkeypatch.setenv("TOURNAMENT_PLUGINS", str(path))
+    first = _spoof_version(path, "", monkeypatch)
+    assert first.startswith(f"plugin {path}, source ")
+    edited = _spoof_version(path, " (edited)", monkeypatch)
+    assert edited not in (first, f"tournament {tournament.__version__}")
+    assert _spoof_version(path, "", monkeypatch) == first
+    monkeypatch.undo()
+    from tournament.plugins import manager
+
+    manager._pm = None

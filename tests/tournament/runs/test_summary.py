@@ -199,3 +199,15 @@ def test_compare_over_runs_holding_no_match_says_so():
 
     with pytest.raises(SpecError, match=r"^compare: the runs read hold no match yet$"):
         common_team([], "stay", "greedy", None)
+
+
+def test_a_strategys_huge_whole_figure_leaves_the_planning_table_standing():
+    # A figure is the strategy's word: a whole number too large for a float (2 ** 2000 is a
+    # finite number, and stored as it came) must not end the summary of the whole run
+    # (tournament run, show, report all stopped with OverflowError).
+    matches = [match("liar", "drone", s, 0, 2) for s in range(2)]
+    matches[0]["planning"]["defender"]["variables"] = [2 ** 2000]
+    matches[1]["planning"]["defender"]["variables"] = [12]
+    times = {(r["team"], r["strategy"]): r for r in planning_times(matches)}
+    assert times["defender", "liar"]["steps"] == 4
+    assert times["defender", "liar"]["variables_mean"] == 12.0  # the one a float holds
