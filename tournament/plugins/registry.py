@@ -8,7 +8,7 @@ import sys
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from tournament.errors import RegistrationError, SpecError, TournamentError
 from tournament.game.arena import Arena, plain_arena
@@ -287,6 +287,13 @@ class PredictorRegistry(ClassRegistry):
         return instantiate(self.entry(variant.name).obj, variant, self.kind)
 
 
+class ArenaText(NamedTuple):
+    """An arena file's text a plugin registered as a resource, and where it came from."""
+
+    text: str
+    where: str
+
+
 class ArenaRegistry(Registry):
     """Arenas by name: files (loaded on first use) or ready Arena objects."""
 
@@ -303,13 +310,21 @@ class ArenaRegistry(Registry):
             if isinstance(source, Arena):
                 self.add(name or source.name, source, plugin)
                 return
-            if not isinstance(source, (str, os.PathLike)) and not hasattr(source, "read_text"):
+            if isinstance(source, (str, os.PathLike)):
+                path = Path(source)  # a plain Path, whatever the plugin's class
+                self.add(name or path.stem, path, plugin)
+                return
+            if not hasattr(source, "read_text"):
                 raise RegistrationError(
                     f"plugin {plugin!r} registered {source!r}, which is not an arena: give an "
                     "Arena, or the path of an arena .toml file")
-            if not hasattr(source, "read_text"):
-                source = Path(source)
-            self.add(name or Path(str(source)).stem, source, plugin)
+            # A resource (importlib.resources): its text is read now, as the plugin registers
+            # it, and kept as data; no method of its object is called later.
+            text, where = source.read_text(encoding="utf-8"), str(source)
+            if type(text) is not str or type(where) is not str:
+                raise RegistrationError(f"plugin {plugin!r} registered an arena whose "
+                                        "read_text() gave no text")
+            self.add(name or Path(where).stem, ArenaText(text, where), plugin)
 
         return register
 
@@ -322,6 +337,9 @@ class ArenaRegistry(Registry):
                 # A plugin's arena is data: the engine plays on a plain Arena rebuilt from its
                 # fields, never on the plugin's object (whose methods are the plugin's code).
                 self._loaded[name] = plain_arena(obj, f"plugin {entry.plugin!r}, arena {name!r}")
+            elif isinstance(obj, ArenaText):
+                self._loaded[name] = arena_from_text(obj.text, source=obj.where,
+                                                     default_name=name)
             else:
                 self._loaded[name] = arena_from_text(obj.read_text(encoding="utf-8"),
                                                      source=str(obj), default_name=name)

@@ -1,12 +1,16 @@
-"""The registries: a variant's canonical label."""
+"""The registries: a variant's canonical label, an arena registered as a resource."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import pytest
 
 from tournament.errors import SpecError
 from tournament.game.team import Team
 from tournament.plugins.manager import strategy_registry
+
+ROOT = Path(__file__).resolve().parents[3]
 
 
 def test_a_variant_has_one_canonical_label_however_it_is_written():
@@ -21,3 +25,34 @@ def test_a_variant_has_one_canonical_label_however_it_is_written():
         registry.canonical("drone:oracle=1")
     with pytest.raises(SpecError, match="plays attacker, not defender"):
         registry.canonical("drone", Team.DEFENDER)
+
+
+class _Resource:
+    """A packaged arena file as a plugin may register it (``importlib.resources``), counting
+    the calls the tool makes of its methods."""
+
+    def __init__(self, text: object) -> None:
+        self.text, self.calls = text, 0
+
+    def read_text(self, encoding: str = "utf-8") -> object:
+        self.calls += 1
+        return self.text
+
+    def __str__(self) -> str:
+        return "pkg/resource-arena.toml"
+
+
+def test_an_arena_registered_as_a_resource_is_read_once_as_it_is_registered():
+    from tournament.errors import RegistrationError
+    from tournament.plugins.registry import ArenaRegistry
+
+    registry = ArenaRegistry()
+    resource = _Resource((ROOT / "arenas" / "small.toml").read_text())
+    registry.registrar("a-plugin")(resource)
+    assert resource.calls == 1
+    resource.text = "width = 'changed'"  # what it says later is never asked
+    arena = registry.get("resource-arena")
+    assert arena.width == 9 and registry.get("resource-arena") is arena
+    assert resource.calls == 1
+    with pytest.raises(RegistrationError, match="gave no text"):
+        registry.registrar("a-plugin")(_Resource(b"width = 9"))
