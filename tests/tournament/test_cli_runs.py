@@ -141,7 +141,9 @@ def test_matches_lists_and_filters_and_delete_removes_a_run(tmp_path, capsys):
     db = str(tmp_path / "m.sqlite")
     assert main(["run", "--name", "m", "--defenders", "stay", "greedy", "--attackers", "drone",
                  "--arenas", "small", "--seeds", "3", "--db", db, "--jobs", "1"]) == 0
-    assert "matches: 6/6" in capsys.readouterr().out  # a plain progress line, not a terminal
+    out, err = capsys.readouterr()
+    assert "matches: 6/6" in err and "matches: 6/6" not in out  # plain progress, on stderr
+    assert out.startswith("run m (id 1) in ")  # stdout: the results alone
     assert main(["matches", "m", "--defender", "greedy", "--json", "--db", db]) == 0
     listed = json.loads(capsys.readouterr().out)["matches"]
     assert len(listed) == 3 and {m["defender"] for m in listed} == {"greedy"}

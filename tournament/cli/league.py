@@ -182,7 +182,7 @@ def cmd_league(args: argparse.Namespace, console: Console) -> int:
         if args.config and not given:  # the entry is the file's
             raise SpecError(f"{args.config}: {exc}") from None
         raise
-    status = Console(stderr=True) if args.json else console
+    status = Console(stderr=True)  # progress and notes: stdout holds the tables alone
     with Store(args.db) as store:
         steps = Steps(status, "league")
 

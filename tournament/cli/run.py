@@ -321,7 +321,7 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
     from tournament.runs.summary_cache import run_summary
 
     config = _checked_config(args)
-    status_console = Console(stderr=True) if args.json else console
+    status_console = Console(stderr=True)  # progress and notes: stdout holds the tables alone
     if missing := missing_protections(config):
         status_console.print(f"[yellow]sandbox[/yellow]: isolated strategies play at level "
                              f"{escape(level_of(config.isolation))} here; missing: "
