@@ -206,9 +206,9 @@ def test_filters_and_comparisons_name_what_the_run_has(tmp_path, capsys):
                  "--arenas", "small", "--seeds", "2", "--db", db]) == 0
     capsys.readouterr()
     assert main(["matches", "f", "--arena", "thesis-300", "--db", db]) == 2
-    assert "--arena thesis-300: the run has no such arena (small)" in capsys.readouterr().err
+    assert "--arena thesis-300: run 'f' has no such arena (small)" in capsys.readouterr().err
     assert main(["matches", "f", "--strategy", "assign", "--db", db]) == 2
-    assert "the run has no such strategy (drone, greedy, stay)" in capsys.readouterr().err
+    assert "run 'f' has no such strategy (drone, greedy, stay)" in capsys.readouterr().err
     assert main(["matches", "f", "--db", db]) == 0  # its hints name the database
     assert f"tournament replay ID --db {db}, or in the browser: tournament view ID --db {db}" \
         in " ".join(capsys.readouterr().out.split())
@@ -395,7 +395,7 @@ def test_a_run_on_dask_without_dask_is_refused_before_any_database_is_made(tmp_p
 
 
 def test_report_and_export_say_when_a_run_is_unfinished_and_an_empty_one_has_no_report(
-        tmp_path, capsys):
+        tmp_path, capsys, monkeypatch):
     from tournament.runs.store import Store
 
     db = str(tmp_path / "u.sqlite")
@@ -403,10 +403,16 @@ def test_report_and_export_say_when_a_run_is_unfinished_and_an_empty_one_has_no_
                  "--budget", "6", "--batch", "6", "--jobs", "1", "--db", db, "--json"]) == 0
     league = json.loads(capsys.readouterr().out)["run"]["name"]
     assert main(["report", "--db", db, "--out", str(tmp_path / "r")]) == 0
-    assert ("holds 6 of its 18 matches (unfinished, or a league's that stopped once settled): "
-            "the report covers") in capsys.readouterr().err
+    assert ("holds 6 of its 18 matches (a league that stopped, budget): the report covers"
+            in capsys.readouterr().err)
     assert main(["export", league, "--db", db, "--out", str(tmp_path / "m.csv")]) == 0
-    assert "holds 6 of its 18 matches (unfinished, or a" in capsys.readouterr().err
+    assert "holds 6 of its 18 matches (a league that stopped, budget)" in capsys.readouterr().err
+    assert main(["runs", "--db", db, "--json"]) == 0
+    (listed,) = json.loads(capsys.readouterr().out)
+    assert (listed["stopped"], listed["finished"]) == ("budget", None)
+    monkeypatch.setenv("COLUMNS", "200")  # the table's columns unfolded
+    assert main(["runs", "--db", db]) == 0
+    assert "league stopped: budget" in capsys.readouterr().out
     with Store(db) as store:
         store.create_run("empty", {}, {}, 4)
     assert main(["report", "empty", "--db", db, "--out", str(tmp_path / "e")]) == 2
@@ -464,3 +470,17 @@ def test_a_base_run_missing_strategies_of_both_teams_names_them_all():
         _base_strategies_known(config, "old", latest=False)
     assert str(caught.value).startswith("defenders: 'gone-d'; attackers: 'gone-a', "
                                         "'gone-b:x=1' are not registered here, and run 'old'")
+
+
+def test_an_addition_says_which_run_it_adds_to(db, capsys):
+    small = ["--attackers", "drone", "--arenas", "small", "--seeds", "1", "--db", db,
+             "--jobs", "1"]
+    assert main(["run", "--defenders", "stay", "--name", "first", *small]) == 0
+    assert main(["run", "--defenders", "greedy", "--name", "later", *small]) == 0
+    capsys.readouterr()
+    assert main(["run", "--add-defenders", "assign", "--db", db, "--jobs", "1"]) == 0
+    out, err = capsys.readouterr()
+    assert "adding defenders assign to the latest run, 'later' (--base RUN names another)" in err
+    assert main(["run", "--add-defenders", "assign", "--base", "first", "--db", db,
+                 "--jobs", "1"]) == 0
+    assert "adding defenders assign to run 'first'\n" in capsys.readouterr().err

@@ -208,7 +208,7 @@ def partial_run_note(run: Run, doing: str) -> None:
     and that the command is ``doing`` what it holds."""
     if not run.finished:
         sys.stderr.write(f"run {run.name!r} holds {run.stored} of its {run.total} matches "
-                         f"(unfinished, or a league's that stopped once settled): {doing}\n")
+                         f"({run.state}): {doing}\n")
 
 
 def print_summary(console: Console, data: dict[str, Any], *, arenas: bool) -> None:

@@ -139,6 +139,7 @@ def _base_config(args: argparse.Namespace) -> TournamentConfig:
     from tournament.runs.config import TournamentConfig
     from tournament.runs.store import Store
 
+    args.based_on = "the default tournament (the database holds no run yet)"
     if args.base is None and not Path(args.db).exists():
         return TournamentConfig()
     with Store(args.db, readonly=True) as store:
@@ -147,6 +148,8 @@ def _base_config(args: argparse.Namespace) -> TournamentConfig:
         run = store.run(args.base)
     config = TournamentConfig.from_dict(run.config, name=run.name)
     _base_strategies_known(config, run.name, args.base is None)
+    args.based_on = (f"run {run.name!r}" if args.base is not None else
+                     f"the latest run, {run.name!r} (--base RUN names another)")
     return config
 
 
@@ -326,6 +329,10 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
         status_console.print(f"[yellow]sandbox[/yellow]: isolated strategies play at level "
                              f"{escape(level_of(config.isolation))} here; missing: "
                              f"{escape('; '.join(missing))}", highlight=False)
+    if based_on := getattr(args, "based_on", None):
+        added = "; ".join(f"{key} {', '.join(values)}" for key, values in _additions(args).items())
+        status_console.print(f"adding {escape(added)} to {escape(based_on)}", highlight=False,
+                             soft_wrap=True)
     with Store(args.db) as store:
         try:
             result = _play(args, store, config, status_console)

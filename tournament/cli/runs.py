@@ -122,11 +122,13 @@ def cmd_runs(args: argparse.Namespace, console: Console) -> int:
         shape = (f"{len(c['defenders'])} x {len(c['attackers'])} x {len(c['arenas'])} x "
                  f"{c['seeds']}")
         table.add_row(str(r.id), escape(r.name), f"{r.stored} / {r.total}", r.started,
-                      r.finished or "[yellow]unfinished[/yellow]", shape)
+                      r.finished or (f"[cyan]league stopped: {r.stopped}[/cyan]" if r.stopped
+                                     else "[yellow]unfinished[/yellow]"), shape)
     console.print(table)
-    console.print(f"{default_tournament_text()} Enter a strategy against the latest run with: "
-                  "tournament run --add-defenders SPEC (or --add-attackers, --add-arenas).",
-                  highlight=False)
+    latest = f"the latest run ({escape(runs[-1].name)})" if runs else "it"
+    console.print(f"{default_tournament_text()} Enter a strategy against {latest} with: "
+                  "tournament run --add-defenders SPEC (or --add-attackers, --add-arenas; "
+                  "--base RUN for another run).", highlight=False)
     return 0
 
 
@@ -148,6 +150,8 @@ def cmd_show(args: argparse.Namespace, console: Console) -> int:
                   + (", the latest" if args.run_name is None else "")
                   + f"): {run.stored} of {run.total} matches stored"
                   + ("" if run.finished else
+                     f"; [cyan]{escape(run.state)}: these tables cover the matches it played"
+                     "[/cyan]" if run.stopped else
                      "; [yellow]unfinished: these tables cover the stored matches only[/yellow]"
                      " (`tournament runs` lists every run)"), soft_wrap=True)
     print_summary(console, data, arenas=True)
@@ -368,7 +372,7 @@ MATCH_FIELDS = ("id", "arena", "defender", "attacker", "seed_index", "status", "
                 "steps", "infiltrations", "interceptions")
 
 
-def _check_filters(args: argparse.Namespace, config: dict[str, Any]) -> None:
+def _check_filters(args: argparse.Namespace, config: dict[str, Any], run: str) -> None:
     """Refuse a filter naming an arena or strategy the run does not have (it would show an
     empty list); strategy filters are read as the run labels variants."""
     # here, not at the top: --help stays fast
@@ -384,7 +388,7 @@ def _check_filters(args: argparse.Namespace, config: dict[str, Any]) -> None:
             value = parse_variant(value).label
             setattr(args, option, value)
         if value not in known:
-            raise SpecError(f"--{option} {value}: the run has no such {option} "
+            raise SpecError(f"--{option} {value}: run {run!r} has no such {option} "
                             f"({', '.join(sorted(set(known)))})")
 
 
@@ -417,7 +421,7 @@ def cmd_matches(args: argparse.Namespace, console: Console) -> int:
 
     with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
-        _check_filters(args, run.config)
+        _check_filters(args, run.config, run.name)
         rows = _chosen_matches(args, store.matches(run.id, details=False, reused=True))
         if args.json:  # written as read: memory stays flat, the first row comes at once
             write_json_rows(sys.stdout, {"run": run.name}, "matches", rows)

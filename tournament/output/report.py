@@ -188,7 +188,8 @@ def write_report(store: Store, run: Run, out: Path, *,
 def _summary_section(doc: Document, r: _Run) -> None:
     run, data = r.run, r.data
     doc.paragraph(f"{run.stored} of {run.total} matches stored; started {run.started}, "
-                  f"finished {run.finished or 'not yet'}. Statuses: "
+                  f"{run.state if run.finished or run.stopped else 'finished not yet'}. "
+                  "Statuses: "
                   + ", ".join(f"{k} {v}" for k, v in sorted(data["statuses"].items())) + ".")
     doc.heading("Summary")
     doc.table(["", "result (95 % bootstrap intervals over seeds)"],

@@ -239,7 +239,8 @@ class Site:
             rows.append([
                 f"<a href='/run/{r.id}'>{esc(r.name)}</a>", str(r.id),
                 f"<a href='/matches/{r.id}'>{r.stored} / {r.total}</a>", esc(r.started),
-                esc(r.finished) if r.finished else "<span class='bad'>unfinished</span>",
+                esc(r.finished) if r.finished else f"league stopped: {esc(r.stopped)}"
+                if r.stopped else "<span class='bad'>unfinished</span>",
                 f"{len(c['defenders'])} x {len(c['attackers'])} x {len(c['arenas'])} x "
                 f"{c['seeds']}"])
         table = _table(["run", "id", "matches", "started", "finished",
@@ -265,7 +266,7 @@ class Site:
                 + (f" (the tables count {counted}; they catch up as the run goes on)"
                    if counted != run.stored else "")
                 + f"; started {esc(run.started)}, "
-                + (f"finished {esc(run.finished)}" if run.finished else
+                + (esc(run.state) if run.finished or run.stopped else
                    "<span class='bad'>unfinished</span>")
                 + f". <a href='/matches/{run.id}'>Matches</a> · "
                 f"<a href='/compare/{run.id}'>Compare two strategies</a></p>",

@@ -1132,6 +1132,7 @@ class League:
         check_config(config, sized=False)
         run, _ = open_run(self.store, config)
         self.store.hold_run(run.id)  # delete refuses it between batches too
+        self.store.note_stop(run.id, None)  # until it stops again
         top = max(resolve_arena(a, config.rules).attackers.count for a in config.arenas)
         stats = Stats(len(config.defenders), len(config.attackers),
                       len(config.arenas) * config.seeds, top)
@@ -1204,6 +1205,7 @@ class League:
             self.assessment = self._assess()
         if stats.used >= full:
             self.store.finish_run(self.run_row.id)
+        self.store.note_stop(self.run_row.id, None if stats.used >= full else stopped)
         return LeagueResult(self.store.run(self.run_row.id), stats, self.assessment,
                             self.counts["played"], self.counts["reused"],
                             self.counts["error"], self.counts["fault"], stopped,

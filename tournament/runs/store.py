@@ -110,6 +110,8 @@ LAST_DELETED = "last_deleted_run"
 """The ``meta`` key of the highest id of a deleted run: a new run's id is above it, so a
 process still playing a run deleted under it (``delete --force``) never stores into a new
 run that took its id."""
+STOPPED = "stopped:"
+"""The ``meta`` key prefix of a run a league stopped playing (``Store.note_stop``)."""
 _OUR_TABLES = {"meta", "runs", "matches", "claims"}
 _V1_TABLES = {"meta", "runs", "matches"}
 
@@ -255,12 +257,22 @@ class Run:
     started: str
     finished: str | None
     stored: int
+    stopped: str | None = None
+    """Why a league playing the run stopped before every match was stored (``settled``,
+    ``budget``), else None."""
 
     def to_dict(self) -> dict[str, Any]:
         """The run as a JSON-ready dict."""
         return {"id": self.id, "name": self.name, "config": self.config,
                 "versions": self.versions, "total": self.total, "stored": self.stored,
-                "started": self.started, "finished": self.finished}
+                "started": self.started, "finished": self.finished, "stopped": self.stopped}
+
+    @property
+    def state(self) -> str:
+        """"finished TIME", "a league that stopped, REASON", or "unfinished"."""
+        if self.finished:
+            return f"finished {self.finished}"
+        return f"a league that stopped, {self.stopped}" if self.stopped else "unfinished"
 
 
 def _started(pid: int) -> str:
@@ -501,11 +513,22 @@ class Store:
         self.db.execute("UPDATE runs SET finished = ? WHERE id = ? AND finished IS NULL",
                         (now(), run_id))
 
+    def note_stop(self, run_id: int, reason: str | None) -> None:
+        """Keep why a league stopped playing a run before its every match (None: it plays
+        on, or played them all)."""
+        key = f"{STOPPED}{run_id}"
+        if reason is None:
+            self.db.execute("DELETE FROM meta WHERE key = ?", (key,))
+        else:
+            self.db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (key, reason))
+
     def _run_from_row(self, row: tuple) -> Run:
         stored = self.db.execute("SELECT COUNT(*) FROM matches WHERE run_id = ?",
                                  (row[0],)).fetchone()[0]
+        stopped = self.db.execute("SELECT value FROM meta WHERE key = ?",
+                                  (f"{STOPPED}{row[0]}",)).fetchone()
         return Run(row[0], row[1], json.loads(row[2]), json.loads(row[3]), row[4], row[5],
-                   row[6], stored)
+                   row[6], stored, stopped[0] if stopped and not row[6] else None)
 
     def run(self, name_or_id: str | int | None = None) -> Run:
         """A run by name or id (the latest when None)."""
@@ -825,7 +848,8 @@ class Store:
                     f"{', '.join(playing)}); stop that first, or delete with --force")
             count = self.db.execute("DELETE FROM matches WHERE run_id = ?", (run_id,)).rowcount
             self.db.execute("DELETE FROM claims WHERE run_id = ?", (run_id,))
-            self.db.execute("DELETE FROM meta WHERE key = ?", (f"summary:{run_id}",))
+            self.db.execute("DELETE FROM meta WHERE key IN (?, ?)",
+                            (f"summary:{run_id}", f"{STOPPED}{run_id}"))
             self.db.execute("DELETE FROM runs WHERE id = ?", (run_id,))
             self.db.execute(
                 "INSERT OR REPLACE INTO meta VALUES (?, max(?, coalesce((SELECT CAST(value AS "
