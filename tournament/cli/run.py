@@ -342,10 +342,13 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
                                  "run the same command again to resume")
             return code
         data = run_summary(store, result.run.id)
+    if result.changed:
+        status_console.print(changed_note(result.run.name, result.changed), highlight=False,
+                             soft_wrap=True)
     if args.json:
         out = {"run": result.run.to_dict(), "played": result.played, "skipped": result.skipped,
                "reused": result.reused, "faults": result.faults, "errors": result.errors,
-               "wall_s": result.wall_s,
+               "changed_pairings": [list(p) for p in result.changed], "wall_s": result.wall_s,
                "summary": data}
         sys.stdout.write(json_text(out) + "\n")
         return 0
@@ -356,6 +359,21 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
                   soft_wrap=True)
     print_summary(console, data, arenas=False)
     return 0
+
+
+def changed_note(run: str, changed: list[tuple[str, str]]) -> str:
+    """What to say of a run's pairings stored from other code than would play them now."""
+    from rich.markup import escape
+
+    defenders = sorted({d for d, _ in changed})
+    attackers = sorted({a for _, a in changed})
+    shown = (f"{', '.join(defenders)} (defenders)" if len(defenders) <= len(attackers)
+             else f"{', '.join(attackers)} (attackers)")
+    return (f"[yellow]note[/yellow]: {len(changed)} pairing(s) of run {escape(repr(run))}, "
+            f"of {escape(shown)}, were stored from other code or settings than would play "
+            "them now (a strategy's code, the tool's version or an arena changed); the run "
+            "keeps them as they were: give --name NEW for a run that plays them again (the "
+            "unchanged matches are reused)")
 
 
 def _checked_config(args: argparse.Namespace) -> TournamentConfig:
@@ -403,8 +421,8 @@ def _play(args: argparse.Namespace, store: Store, config: TournamentConfig,
     def on_start(total: int, stored: int) -> None:
         steps.start(total, stored)
         if stored:
-            status_console.print(f"{stored} of {total} matches stored already (in this run, "
-                                 "or reused from another)")
+            status_console.print(f"{stored} of {total} matches need not be played: stored in "
+                                 "this run already, or reused from another run by identity")
 
     def on_match(task: dict[str, Any], row: dict[str, Any]) -> None:
         steps.advance(status=row["status"])

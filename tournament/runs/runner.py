@@ -10,7 +10,7 @@ import signal
 import threading
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from tournament.choices import status_kind
@@ -187,6 +187,9 @@ class RunResult:
     """Matches not played but copied from another run's match of the same identity."""
     faults: int = 0
     """Matches a strategy's fault ended (scored by the forfeit rule)."""
+    changed: list[tuple[str, str]] = field(default_factory=list)
+    """Pairings (defender, attacker) whose stored matches in the run were played by other
+    code or settings than would play them now (``changed_pairings``)."""
 
 
 def check_config(config: TournamentConfig, *, sized: bool = True,
@@ -290,6 +293,7 @@ def _play_run(store: Store, run: Run, config: TournamentConfig, *, executor: str
     """``run_tournament``'s play of an opened run, which this process holds."""
     keys = match_keys(config)
     todo, identities, reused = _to_play(store, run, config, keys)
+    changed = changed_pairings(store, run, config, identities) if len(todo) < len(keys) else []
     if on_start is not None:
         on_start(len(keys), len(keys) - len(todo))
     counts = {"played": 0, "fault": 0, "error": 0}
@@ -316,7 +320,19 @@ def _play_run(store: Store, run: Run, config: TournamentConfig, *, executor: str
     if store.summary_key(run.id)[0] >= len(keys):
         store.finish_run(run.id)
     return RunResult(store.run(run.id), counts["played"], len(keys) - counts["played"],
-                     counts["error"], time.perf_counter() - t0, reused, counts["fault"])
+                     counts["error"], time.perf_counter() - t0, reused, counts["fault"], changed)
+
+
+def changed_pairings(store: Store, run: Run, config: TournamentConfig,
+                     identities: Identities) -> list[tuple[str, str]]:
+    """The run's pairings (defender, attacker) whose stored matches were played by other code
+    or settings than would play them now: a strategy's code, the tool's version or an arena
+    changed since. One stored match of each pairing is compared (a change of code changes
+    every match of the pairing). They stay as they were stored: the run is a record."""
+    return sorted({(d, a) for arena, d, a, index, stored in store.pairing_samples(run.id)
+                   if d in config.defenders and a in config.attackers
+                   and arena in config.arenas and index < config.seeds
+                   and key_identity(config, (arena, d, a, index), identities) != stored})
 
 
 def _to_play(store: Store, run: Run, config: TournamentConfig, keys: list[tuple[str, str, str, int]]

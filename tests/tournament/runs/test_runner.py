@@ -247,3 +247,22 @@ def test_a_runs_pool_workers_are_forked_with_the_engines_loaded():
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
                          check=True, cwd=ROOT).stdout.split()
     assert out == ["True"]
+
+
+def test_a_run_played_again_names_the_pairings_stored_from_other_code(tmp_path, monkeypatch):
+    from tournament.runs import identity
+
+    config = TournamentConfig(defenders=("stay", "greedy"), attackers=("drone", "scripted"),
+                              arenas=("small",), seeds=2, name="r")
+    with Store(tmp_path / "c.sqlite") as store:
+        assert run_tournament(store, config, executor="serial").changed == []
+        assert run_tournament(store, config, executor="serial").changed == []  # as stored
+        real = identity.code_version
+        monkeypatch.setattr(identity, "code_version", lambda cls, plugin=None: (
+            "greedy, edited" if getattr(cls, "name", "") == "greedy" else real(cls, plugin)))
+        again = run_tournament(store, config, executor="serial")
+        assert again.changed == [("greedy", "drone"), ("greedy", "scripted")]
+        assert again.played == 0 and again.run.stored == 8  # kept as they were stored
+        fresh = run_tournament(store, dataclasses.replace(config, name="new"),
+                               executor="serial")
+        assert (fresh.played, fresh.reused, fresh.changed) == (4, 4, [])
