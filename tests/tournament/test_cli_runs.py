@@ -484,3 +484,10 @@ def test_an_addition_says_which_run_it_adds_to(db, capsys):
     assert main(["run", "--add-defenders", "assign", "--base", "first", "--db", db,
                  "--jobs", "1"]) == 0
     assert "adding defenders assign to run 'first'\n" in capsys.readouterr().err
+
+
+def test_serve_of_a_missing_database_names_its_argument_not_an_option(tmp_path, capsys):
+    assert main(["serve", str(tmp_path / "none.sqlite")]) == 2
+    err = capsys.readouterr().err
+    assert "none.sqlite: no such results database (tournament run makes one)" in err
+    assert "--db" not in err

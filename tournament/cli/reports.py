@@ -248,6 +248,8 @@ def cmd_serve(args: argparse.Namespace, console: Console) -> int:
 
     if not 0.05 <= args.poll <= 3600:
         raise SpecError(f"--poll {args.poll:g}: must be from 0.05 to 3600 seconds")
+    if not Path(args.db).exists():  # the database is this command's argument, not --db
+        raise SpecError(f"{args.db}: no such results database (tournament run makes one)")
     try:
         server = make_server(args.db, args.host, args.port, poll=args.poll)
     except OSError as exc:

@@ -330,12 +330,9 @@ class Store:
         elif readonly:
             raise TournamentError(f"{self.path}: no such results database (tournament run "
                                   "makes one; --db names another)")
-        else:
-            try:
-                self.path.parent.mkdir(parents=True, exist_ok=True)
-            except OSError as exc:
-                raise TournamentError(f"{self.path}: cannot create its folder: "
-                                      f"{exc.strerror}") from None
+        elif not self.path.parent.is_dir():  # a mistyped path makes no folders
+            raise TournamentError(f"{self.path}: no folder {str(self.path.parent)!r} to make "
+                                  "the database in (make it first, or give another path)")
         try:
             if not exists and not readonly:
                 self._create()

@@ -567,3 +567,11 @@ def test_finishing_a_finished_run_keeps_its_time(tmp_path):
                          (run_.id,))
         store.finish_run(run_.id)
         assert store.run("r").finished == "2026-01-01T00:00:00Z"
+
+
+def test_a_database_in_a_folder_that_does_not_exist_is_refused_and_no_folder_made(tmp_path):
+    path = tmp_path / "typo" / "deeper" / "r.sqlite"
+    with pytest.raises(TournamentError, match=r"r\.sqlite: no folder '.*typo/deeper' to make "
+                                              r"the database in \(make it first"):
+        Store(path)
+    assert not (tmp_path / "typo").exists()
