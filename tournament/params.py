@@ -110,9 +110,10 @@ def parameters_of(cls: type[Configurable]) -> list[Parameter]:
 
 
 def summary_of(cls: type[Configurable]) -> str:
-    """``cls``'s description line (the first of its docstring) as the tool reads it, never
-    by a ``summary`` a plugin's class overrides."""
-    doc = inspect.getdoc(cls) or ""
+    """``cls``'s description line (the first of its own docstring, not one it inherits) as
+    the tool reads it, never by a ``summary`` a plugin's class overrides."""
+    own = vars(cls).get("__doc__")
+    doc = inspect.cleandoc(own) if isinstance(own, str) else ""
     return doc.strip().splitlines()[0].replace("``", "") if doc.strip() else ""
 
 

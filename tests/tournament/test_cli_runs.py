@@ -481,6 +481,7 @@ def test_an_addition_says_which_run_it_adds_to(db, capsys):
     assert main(["run", "--add-defenders", "assign", "--db", db, "--jobs", "1"]) == 0
     out, err = capsys.readouterr()
     assert "adding defenders assign to the latest run, 'later' (--base RUN names another)" in err
+    assert "adding" not in out
     assert main(["run", "--add-defenders", "assign", "--base", "first", "--db", db,
                  "--jobs", "1"]) == 0
     assert "adding defenders assign to run 'first'\n" in capsys.readouterr().err

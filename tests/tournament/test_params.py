@@ -75,3 +75,19 @@ def test_params_read_as_binding_reads_them_keyword_or_not():
     for make in (lambda: Mixed(q=1), lambda: Positional(x=3), lambda: Mixed(self=1)):
         with pytest.raises(TypeError):
             make()
+
+
+def test_a_class_without_a_docstring_of_its_own_has_no_description():
+    from tournament import Strategy
+    from tournament.params import summary_of
+
+    class Described(Strategy):
+        """Stays where it is.
+
+        More text."""
+
+    class Undescribed(Described):
+        pass
+
+    assert summary_of(Described) == "Stays where it is."
+    assert summary_of(Undescribed) == ""  # not "Stays where it is.", nor the base class's
