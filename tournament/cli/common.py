@@ -94,7 +94,9 @@ def bounded_int(low: int, high: int) -> Callable[[str], int]:
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
         if not low <= value <= high:
-            raise argparse.ArgumentTypeError(f"{value} is not from {low} to {high}")
+            raise argparse.ArgumentTypeError(f"{value}: must be at least {low}"
+                                             if high >= 2**31 else
+                                             f"{value} is not from {low} to {high}")
         return value
 
     return parse

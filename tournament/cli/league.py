@@ -262,8 +262,9 @@ def print_league(console: Console, data: dict[str, Any]) -> None:
     level = f"{data['confidence']:.0%}"
     for team, better in (("defenders", "fewer"), ("attackers", "more")):
         table = Table(title=f"League {team} ({better} infiltrations per match is better)",
-                      caption=f"intervals: {level} of {data['draws']} draws; green: settled, "
-                              "yellow: open (share of draws in)")
+                      caption=f"intervals: {level} of {data['draws']} draws; ?: open, with "
+                              "the share of draws that put it in (yellow); unmarked: settled "
+                              "(green)")
         columns = ["rank", "strategy", "matches", "infiltrations", "rank interval",
                    f"top {data['top']}"]
         if "nash" in data["targets"]:

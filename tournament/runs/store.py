@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Any
 
 from tournament.choices import DEFAULT_DB
 from tournament.errors import TournamentError
-from tournament.text import clean
+from tournament.text import clean, did_you_mean
 
 if TYPE_CHECKING:
     from tournament.runs.match_table import MatchTable
@@ -543,8 +543,10 @@ class Store:
                                   (int(name_or_id),)).fetchone()
         if row is None:
             names = [r[0] for r in self.db.execute("SELECT name FROM runs ORDER BY id")]
-            raise TournamentError(f"{self.path}: no run {name_or_id!r} (runs: "
-                                  f"{', '.join(names) or 'none'})")
+            close = did_you_mean(str(name_or_id), names).strip(" ()")
+            raise TournamentError(f"{self.path}: no run {name_or_id!r} ("
+                                  + (f"{close}; " if close else "")
+                                  + f"runs: {', '.join(names) or 'none'})")
         return self._run_from_row(row)
 
     def find_run(self, name: str) -> Run | None:

@@ -575,3 +575,14 @@ def test_a_database_in_a_folder_that_does_not_exist_is_refused_and_no_folder_mad
                                               r"the database in \(make it first"):
         Store(path)
     assert not (tmp_path / "typo").exists()
+
+
+def test_a_mistyped_run_name_gets_a_did_you_mean(tmp_path):
+    with Store(tmp_path / "n.sqlite") as store:
+        store.create_run("default", {}, {}, 1)
+        store.create_run("quick-look", {}, {}, 1)
+        with pytest.raises(TournamentError, match=r"no run 'defualt' \(did you mean default\?; "
+                                                  r"runs: default, quick-look\)$"):
+            store.run("defualt")
+        with pytest.raises(TournamentError, match=r"no run 'zzz' \(runs: default, quick-look\)$"):
+            store.run("zzz")
