@@ -30,6 +30,7 @@ from tournament.game.engine_options import engine_from_spec
 from tournament.game.team import Team
 from tournament.play.loop import distribution_version
 from tournament.play.seats import BUILTIN_PLUGIN
+from tournament.plugins.manager import get_plugin_manager, plugin_distributions
 from tournament.variant import parse_variant
 
 IDENTITY_FORMAT = 2
@@ -138,8 +139,6 @@ def _installed_digest(dist: str) -> str | None:
 def _plugin_version(plugin: str) -> str:
     """The version of a plugin's code as its plugin manager knows it: the distribution it was
     installed by (an entry point's), and the digest of the module registered."""
-    from tournament.plugins.manager import get_plugin_manager, plugin_distributions
-
     parts = [f"plugin {plugin}"]
     if dist := plugin_distributions().get(plugin):
         parts.append(dist)

@@ -46,8 +46,8 @@ def test_a_run_says_once_what_is_missing_and_records_its_level(no_bubblewrap, tm
     assert main(["run", "--isolation", "process", "--defenders", "stay", "--attackers",
                  "drone", "--arenas", "small", "--seeds", "1", "--jobs", "1", "--db",
                  str(db)]) == 0
-    out = capsys.readouterr().out
-    assert out.count("missing: bubblewrap") == 1
+    out, err = capsys.readouterr()
+    assert err.count("missing: bubblewrap") == 1 and "missing" not in out  # a note: stderr
     with Store(db, readonly=True) as store:
         assert store.run().versions["sandbox"] == "process"
 
