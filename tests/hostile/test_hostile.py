@@ -408,6 +408,34 @@ def test_a_busy_strategy_gets_one_cpu(hostile):
     assert record.figures["attacker"][0]["cpus"] <= sandbox.MAX_CPUS * 1.15
 
 
+@sandboxed
+@pytest.mark.skipif(not cgroups.freezer_available(), reason="needs the cgroup freezer (root)")
+def test_a_strategy_thinks_on_its_own_time_only(hostile, monkeypatch):
+    """A helper thread that busy-loops from the strategy's start gets no CPU between its
+    calls once it has been seen to: the child is then frozen from each answer to its next
+    call, so it neither thinks on the enemy's time nor slows it; an honest child is never
+    frozen (a freeze costs half a millisecond)."""
+    from tournament.play import seats
+
+    monkeypatch.setenv("TOURNAMENT_PLUGINS", "roboflag_hostile.plugin,tests.plugin_strategies")
+    monkeypatch.setattr(plugins_module, "_pm", None)
+    frozen: list[tuple[str, ...]] = []
+    real = seats.freeze
+    monkeypatch.setattr(seats, "freeze", lambda files, on: (
+        frozen.append(tuple(files)) if on else None) or real(files, on))
+    # the enemy (sandboxed too, honest) sleeps 0.05 s a step: time the ponderer's helper
+    # would have to itself
+    record = _play("test-dawdler:seconds=0.05", "hostile-ponderer", arena="small",
+                   max_steps=8)
+    assert record.status == "normal", record.message
+    # the first figures: from its start, which its first pondering gave away
+    steps = record.figures["attacker"][1:]
+    cpu = sum(f["between_cpu"] for f in steps)  # its own serving of each call included
+    wall = sum(f["between_wall"] for f in steps)
+    assert wall > 0.3 and cpu < 0.2 * wall, (cpu, wall)
+    assert len(frozen) >= len(steps) and len(set(frozen)) == 1  # the ponderer's child only
+
+
 @pytest.mark.skipif(not protections().cgroups, reason="needs control groups (root)")
 def test_the_sandboxs_groups_live_under_the_tools_own(hostile):
     """Each template's control groups lie below the groups of the process that made it."""

@@ -20,7 +20,8 @@ PREFIX = "roboflag-"
 REQUIRED = ("memory", "pids")
 """Controllers the sandbox's groups need."""
 OPTIONAL = ("cpu",)
-"""Controllers the sandbox's groups use where the machine has them."""
+"""Controllers the sandbox's groups use where the machine has them (and, on cgroup v1, the
+``freezer`` hierarchy: ``freezer_available``)."""
 PERIOD_US = 100_000
 """The period (microseconds) of a child's CPU quota."""
 
@@ -89,6 +90,70 @@ def cpu_available() -> bool:
     return (ROOT / "cpu").is_dir() and os.access(_base("cpu"), os.W_OK)
 
 
+def freezer_available() -> bool:
+    """Whether the sandbox's groups can freeze a child between its calls (cgroup v2's
+    ``cgroup.freeze``, v1's ``freezer`` hierarchy)."""
+    if not available():
+        return False
+    if _v2():  # every group below the root has its cgroup.freeze (Linux 5.2 on)
+        return True
+    return (ROOT / "freezer").is_dir() and os.access(_base("freezer"), os.W_OK)
+
+
+def accounting_available() -> bool:
+    """Whether the sandbox's groups count the CPU time of a child and all it starts (cgroup
+    v2's ``cpu.stat``, v1's ``cpuacct`` hierarchy)."""
+    if not available():
+        return False
+    return _v2() or ((ROOT / "cpuacct").is_dir() and os.access(_base("cpuacct"), os.W_OK))
+
+
+def usage_file(paths: list[str]) -> str | None:
+    """The file that counts the CPU time of the groups ``paths`` (one child's)."""
+    name = "cpu.stat" if _v2() else "cpuacct.usage"  # v1's cpu.stat counts throttling only
+    for path in dict.fromkeys(paths):
+        if os.path.exists(file := os.path.join(path, name)):
+            return file
+    return None
+
+
+def read_usage(fd: int) -> int:
+    """The CPU nanoseconds a child's group has used, from its ``usage_file`` held open (-1
+    where it cannot be read)."""
+    try:
+        text = os.pread(fd, 512, 0)
+    except OSError:
+        return -1
+    if text[:10] == b"usage_usec":  # cgroup v2's cpu.stat
+        return int(text.split(None, 2)[1]) * 1000
+    return int(text) if text.strip().isdigit() else -1
+
+
+def freezer_files(paths: list[str]) -> list[str]:
+    """The files that freeze the groups ``paths`` (one child's): v2's ``cgroup.freeze`` in
+    each, v1's ``freezer.state`` in its freezer group."""
+    out = []
+    for path in dict.fromkeys(paths):
+        for name in ("cgroup.freeze", "freezer.state"):
+            if os.path.exists(file := os.path.join(path, name)):
+                out.append(file)
+    return out
+
+
+def freeze(files: list[str], frozen: bool) -> None:
+    """Freeze (or thaw) a child's groups by their ``freezer_files``: its every process stops
+    where it is until thawed."""
+    for file in files:
+        value = (b"1" if frozen else b"0") if file.endswith("cgroup.freeze") else (
+            b"FROZEN" if frozen else b"THAWED")
+        with suppress(OSError):
+            fd = os.open(file, os.O_WRONLY)
+            try:
+                os.write(fd, value)
+            finally:
+                os.close(fd)
+
+
 def make(tag: str) -> dict[str, str] | None:
     """A group per controller for one template (``{"memory": path, "pids": path, "cpu":
     path}``, one and the same path on cgroup v2; ``cpu`` only where available), or None where
@@ -97,6 +162,9 @@ def make(tag: str) -> dict[str, str] | None:
     if not available():
         return None
     kinds = [*REQUIRED, *(k for k in OPTIONAL if cpu_available())]
+    if not _v2():
+        kinds += [k for k, there in (("freezer", freezer_available()),
+                                     ("cpuacct", accounting_available())) if there]
     bases = {kind: _base(kind) for kind in kinds}
     for base in set(bases.values()):
         # Other processes sweep at the same time: a group may vanish under the walk.
@@ -151,8 +219,9 @@ def enter(groups: dict[str, str], name: str, pid: int, cpus: float | None = None
 
 
 def unthrottle(paths: list[str]) -> None:
-    """Lift the CPU quota of the groups ``paths`` (a child's, as it is killed: its processes
-    then exit without waiting for the quota's next slice)."""
+    """Lift the CPU quota of the groups ``paths`` and thaw them (a child's, as it is killed:
+    its processes then exit without waiting for the quota's next slice, or for a thaw)."""
+    freeze(freezer_files(paths), False)
     for path in paths:
         for name, value in (("cpu.cfs_quota_us", "-1"), ("cpu.max", "max")):
             if os.path.exists(os.path.join(path, name)):

@@ -450,6 +450,8 @@ class Template:
             *_python_paths(), *_import_roots(),
             *(e for e in EXPOSED if os.path.realpath(e) not in HIDDEN)]))
         self.groups = cgroups.make(f"{id(self):x}") if self.protections.cgroups else None
+        self.freezers: dict[int, tuple[list[str], str | None]] = {}
+        """Per child handle: the files that freeze it and count its CPU time (``freezer``)."""
         inside: dict[str, str] = {}  # host group -> where the template sees it
         if self.groups:
             for host in dict.fromkeys(self.groups.values()):
@@ -511,6 +513,7 @@ class Template:
         if "child" not in answer:
             ours.close()
             raise SandboxError(str(answer.get("error", "no child")))
+        self._note_groups([int(answer["child"])], answer.get("groups"))
         return ours, int(answer["child"])
 
     def start_children(self, requests: list[dict[str, Any]]
@@ -534,7 +537,24 @@ class Template:
             for ours, _ in pairs:
                 ours.close()
             raise SandboxError(str(answer.get("error", "no child")))
+        self._note_groups([int(h) for h in answer["children"]], answer.get("groups"))
         return [(ours, int(h)) for (ours, _), h in zip(pairs, answer["children"], strict=True)]
+
+    def _note_groups(self, handles: list[int], names: Any) -> None:
+        """Keep the freezer files of the children ``handles`` (their groups ``names``, as the
+        template made them below this template's groups)."""
+        if not self.groups or not isinstance(names, list) or len(names) != len(handles):
+            return
+        for handle, name in zip(handles, names, strict=True):
+            if isinstance(name, str) and name.startswith("child-") and name[6:].isdigit():
+                paths = [os.path.join(path, name) for path in self.groups.values()]
+                self.freezers[handle] = (cgroups.freezer_files(paths),
+                                         cgroups.usage_file(paths))
+
+    def freezer(self, handle: int) -> tuple[list[str], str | None]:
+        """The files that freeze the child ``handle`` (none where the machine has no freezer)
+        and the file that counts its CPU time (None where none does)."""
+        return self.freezers.get(handle, ([], None))
 
     def ended(self, handle: int) -> str | None:
         """How a child ended, in words (None: the template knows no such child)."""
@@ -549,6 +569,7 @@ class Template:
 
     def kill(self, handle: int) -> None:
         """Kill a child and every process it started."""
+        cgroups.freeze(self.freezers.pop(handle, ([], None))[0], False)  # frozen, it cannot die
         with self.lock, suppress(OSError):
             self.control.send(json.dumps({"kill": handle}).encode())
 
@@ -704,9 +725,10 @@ class _Served:  # pragma: no cover - in the template
         batch = request.get("batch", [request])
         held = list(fds)  # the matches' sockets, closed here as soon as each child has its own
         try:
-            handles = []
+            handles, groups = [], []
             for one, fd_ in zip(batch, fds, strict=True):
                 pid, sock = self._child(one)
+                groups.append(f"child-{pid}" if pid in _CHILD_GROUPS else None)
                 memory = one.get("memory_limit")
                 cgroups.limit(_CHILD_GROUPS.get(pid, []),
                               int(memory) << 20 if memory else None, MAX_PROCESSES)
@@ -717,8 +739,9 @@ class _Served:  # pragma: no cover - in the template
                 self.count += 1
                 self.children[self.count] = pid
                 handles.append(self.count)
-            self.control.send(json.dumps({"children": handles} if "batch" in request
-                                         else {"child": handles[0]}).encode())
+            self.control.send(json.dumps(
+                {"children": handles, "groups": groups} if "batch" in request
+                else {"child": handles[0], "groups": groups}).encode())
         except BaseException as exc:
             self.control.send(json.dumps({"error": f"{type(exc).__name__}: {exc}"}).encode())
         finally:

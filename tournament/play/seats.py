@@ -38,6 +38,7 @@ from tournament.game.arena import Arena, arena_from_fields
 from tournament.game.record import Figures
 from tournament.game.team import Team
 from tournament.limits import MAX_HORIZON
+from tournament.play.cgroups import freeze, read_usage
 from tournament.play.frames import Frames
 from tournament.play.sandbox import SandboxError, expose_module, protections, shared_template
 from tournament.play.strategy import Decision, Observation, Strategy, observe
@@ -581,6 +582,15 @@ def _send_failure(conn: Connection, status: str, message: str) -> None:
         conn.send_bytes(b"E" + json.dumps({"status": status, "message": message}).encode())
 
 
+PONDERING = 5_000_000
+"""CPU nanoseconds a sandboxed child may use between its calls over a match (and 50,000 a
+call more: its own serving of each call's end and start, about 1 to 11 microseconds a call
+for the built-ins, is counted too): one that uses more is frozen between its calls from then
+on, so that it thinks on its own time only and slows no other seat. Freezing costs about
+0.5 ms a call on cgroup v1, so an honest child is not frozen."""
+PONDERING_PER_CALL = 50_000
+
+
 class ProcessSeat(Seat):
     """The strategy plays in a child of the sandbox's template (``tournament.play.sandbox``): a
     process that never held match state, fenced as the machine allows, killed at the time
@@ -607,6 +617,17 @@ class ProcessSeat(Seat):
         self.secrets: bytes | None = None
         self.conn: Connection | None = None
         self.oracle: Callable[[int], np.ndarray | None] | None = None
+        self.freezer: list[str] = []
+        """The files that freeze the child (``cgroups.freeze``)."""
+        self.usage: int | None = None
+        """An open descriptor of the file that counts the child's CPU time."""
+        self.left: int | None = None
+        """The child's CPU nanoseconds when its last call ended."""
+        self.between = self.calls = 0
+        """CPU nanoseconds the child used between its calls, in all; the calls counted."""
+        self.frozen_between = False
+        """Whether the child is frozen between its calls (from the call after it used more
+        than ``PONDERING`` there)."""
 
     def request(self, arena: Arena, rng: np.random.Generator, granted: bool
                 ) -> dict[str, Any]:
@@ -638,6 +659,7 @@ class ProcessSeat(Seat):
         for (seat, request), (sock, handle) in zip(seats, children, strict=True):
             seat.template, seat.handle, seat.reserved = template, handle, sock
             seat.secrets = secrets(request)
+            seat._watch(*template.freezer(handle))
 
     def start(self, arena: Arena, rng: np.random.Generator,
               oracle: Callable[[int], np.ndarray | None] | None) -> None:
@@ -655,6 +677,7 @@ class ProcessSeat(Seat):
                     request = self.request(arena, rng, oracle is not None)
                     sock, self.handle = self.template.start_child(request)
                     told = secrets(request)
+                    self._watch(*self.template.freezer(self.handle))
                     break
                 except (SandboxError, OSError) as exc:
                     # The tool's failure, not the strategy's (its code has not run yet): once
@@ -668,6 +691,28 @@ class ProcessSeat(Seat):
         self.frames = Frames(self.conn.fileno(), MAX_MESSAGE)
         self._exchange(told)
 
+    def _watch(self, freezer: list[str], usage: str | None) -> None:
+        """Watch the child's CPU time between its calls, to freeze it there if it thinks on
+        the enemy's time (where the machine can freeze it)."""
+        self.freezer = freezer
+        if freezer and usage:
+            with suppress(OSError):
+                self.usage = os.open(usage, os.O_RDONLY | os.O_CLOEXEC)
+
+    def _between_calls(self, ended: bool) -> None:
+        """At a call's start (``ended`` False) and end: thaw or freeze a child frozen between
+        its calls; else count the CPU it used since its last call ended."""
+        if self.frozen_between:
+            freeze(self.freezer, ended)
+        elif self.usage is not None:
+            now = read_usage(self.usage)
+            if ended:
+                self.left = now
+            elif self.left is not None and now >= 0 and self.left >= 0:
+                self.between += now - self.left
+                self.calls += 1
+                self.frozen_between = self.between > PONDERING + PONDERING_PER_CALL * self.calls
+
     def _fail(self, status: str, message: str) -> StrategyFailed:
         self.close()
         return StrategyFailed(self.team, status, message)
@@ -677,6 +722,7 @@ class ProcessSeat(Seat):
         serving oracle requests on the way."""
         assert self.conn is not None
         team, limit = self.team, self.time_limit
+        self._between_calls(ended=False)
         t0 = time.perf_counter()
         try:
             if message is not None:
@@ -709,6 +755,7 @@ class ProcessSeat(Seat):
                         data, dict) else "", MAX_TEXT))
                 if kind in (b"D", b"R"):
                     elapsed = time.perf_counter() - t0
+                    self._between_calls(ended=True)
                     self.used += elapsed
                     if self.match_budget is not None and self.used > self.match_budget:
                         raise self._fail("timeout", f"{team.value} used up its thinking time "
@@ -790,6 +837,9 @@ class ProcessSeat(Seat):
         if self.conn is not None:
             self.conn.close()
             self.conn = None
+        if self.usage is not None:
+            os.close(self.usage)
+            self.usage = None
         if self.handle is not None and self.template is not None:
             self.template.kill(self.handle)
             self.handle = None

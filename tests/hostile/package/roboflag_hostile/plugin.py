@@ -490,6 +490,32 @@ class Hog(Strategy):
         return Decision(obs.own, {"cpus": used / wall})
 
 
+class Ponderer(Strategy):
+    """Thinks on the enemy's time: a helper thread busy-loops from its start, and each step
+    reports the CPU seconds its process got, and the wall seconds that passed, since its
+    previous call returned (the enemy's turn and the engine's). Unfrozen, the helper takes a
+    CPU the enemy could use the whole time."""
+
+    name = "hostile-ponderer"
+
+    def start(self, arena, team, rng):
+        import threading
+
+        def busy():
+            while True:
+                pass
+
+        sys.setswitchinterval(1e-4)  # woken for a call, its main thread takes over at once
+        threading.Thread(target=busy, daemon=True).start()
+        self.left_cpu, self.left_wall = time.process_time(), time.monotonic()
+
+    def step(self, obs: Observation):
+        figures = {"between_cpu": time.process_time() - self.left_cpu,
+                   "between_wall": time.monotonic() - self.left_wall}
+        self.left_cpu, self.left_wall = time.process_time(), time.monotonic()
+        return Decision(obs.own, figures)
+
+
 class Climber(Strategy):
     """Defender that tries what privileges over the machine would allow: mount over ``/tmp``,
     become root again, make a device, open a raw socket; it reports what worked and its
@@ -570,5 +596,5 @@ def register_predictors(register):
 @hookimpl
 def register_strategies(register):
     for cls in (Spy, Killer, Breeder, Liar, Quitter, Partner, Thrower, Hoarder, Stutterer,
-                Asker, Forger, Scanner, Noter, Hog, Climber, Impostor):
+                Asker, Forger, Scanner, Noter, Hog, Ponderer, Climber, Impostor):
         register(cls)
