@@ -449,14 +449,7 @@ class Template:
         env[KEEP_ENV] = json.dumps(_under_tmp([
             *_python_paths(), *_import_roots(),
             *(e for e in EXPOSED if os.path.realpath(e) not in HIDDEN)]))
-        self.groups = cgroups.make(f"{id(self):x}") if self.protections.cgroups else None
-        self.freezers: dict[int, tuple[list[str], str | None]] = {}
-        """Per child handle: the files that freeze it and count its CPU time (``freezer``)."""
-        inside: dict[str, str] = {}  # host group -> where the template sees it
-        if self.groups:
-            for host in dict.fromkeys(self.groups.values()):
-                inside[host] = (f"/run/roboflag-cgroups/{len(inside)}" if self.bwrap else host)
-            env[CGROUPS_ENV] = json.dumps({k: inside[v] for k, v in self.groups.items()})
+        inside = self._make_groups(env)
         if self.bwrap:
             # The working directory is where children start, but it holds only what is bound
             # there: plugins' code and the files strategies' specs name (``expose``).
@@ -480,6 +473,19 @@ class Template:
         if self.bwrap and os.geteuid() == 0 and extra:
             self.close()
             raise SandboxError(f"the sandbox holds capabilities it was not given ({extra:#x})")
+
+    def _make_groups(self, env: dict[str, str]) -> dict[str, str]:
+        """The template's control groups, where the machine allows them, told to it in
+        ``env``; where it sees each (host path -> its path)."""
+        self.groups = cgroups.make(f"{id(self):x}") if self.protections.cgroups else None
+        self.freezers: dict[int, tuple[list[str], str | None]] = {}
+        """Per child handle: the files that freeze it and count its CPU time (``freezer``)."""
+        inside: dict[str, str] = {}
+        if self.groups:
+            for host in dict.fromkeys(self.groups.values()):
+                inside[host] = (f"/run/roboflag-cgroups/{len(inside)}" if self.bwrap else host)
+            env[CGROUPS_ENV] = json.dumps({k: inside[v] for k, v in self.groups.items()})
+        return inside
 
     def _receive(self, timeout: float | None = None) -> dict[str, Any]:
         self.control.settimeout(timeout)
