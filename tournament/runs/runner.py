@@ -327,8 +327,9 @@ def changed_pairings(store: Store, run: Run, config: TournamentConfig,
                      identities: Identities) -> list[tuple[str, str]]:
     """The run's pairings (defender, attacker) whose stored matches were played by other code
     or settings than would play them now: a strategy's code, the tool's version or an arena
-    changed since. One stored match of each pairing is compared (a change of code changes
-    every match of the pairing). They stay as they were stored: the run is a record."""
+    changed since. One stored match of each pairing on each arena is compared (a change of
+    code changes every match of the pairing, an arena's every match on it). They stay as
+    they were stored: the run is a record."""
     return sorted({(d, a) for arena, d, a, index, stored in store.pairing_samples(run.id)
                    if d in config.defenders and a in config.attackers
                    and arena in config.arenas and index < config.seeds

@@ -862,13 +862,14 @@ class Store:
     # -- reuse by identity ---------------------------------------------------------------
 
     def pairing_samples(self, run_id: int) -> list[tuple[str, str, str, int, str]]:
-        """One stored match of each pairing of a run that has an identity and a result of
-        its strategies (the first stored): (arena, defender, attacker, seed index, identity)."""
+        """One stored match of each pairing of a run on each arena (an arena's change changes
+        only its own matches) that has an identity and a result of its strategies (the first
+        stored): (arena, defender, attacker, seed index, identity)."""
         skip = ", ".join(f"'{s}'" for s in NOT_REUSED)
         return [tuple(r) for r in self.db.execute(
             "SELECT arena, defender, attacker, seed_index, identity FROM matches WHERE id IN "
             "(SELECT MIN(id) FROM matches WHERE run_id = ? AND identity IS NOT NULL AND status "
-            f"NOT IN ({skip}) GROUP BY defender, attacker)", (run_id,))]
+            f"NOT IN ({skip}) GROUP BY arena, defender, attacker)", (run_id,))]
 
     def stored_identities(self, identities: Iterable[str]) -> dict[str, int]:
         """Of these match identities, those of a match stored in any run of the database

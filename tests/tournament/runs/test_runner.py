@@ -266,3 +266,20 @@ def test_a_run_played_again_names_the_pairings_stored_from_other_code(tmp_path, 
         fresh = run_tournament(store, dataclasses.replace(config, name="new"),
                                executor="serial")
         assert (fresh.played, fresh.reused, fresh.changed) == (4, 4, [])
+
+
+def test_a_run_played_again_names_the_pairings_of_an_arena_that_changed(tmp_path, monkeypatch):
+    # the arena played second changed: every pairing's matches on it were stored from it as
+    # it was, though each pairing's first stored match (on the other arena) is unchanged
+    from tournament.runs import identity
+
+    config = TournamentConfig(defenders=("stay", "greedy"), attackers=("drone",),
+                              arenas=("small", "dlp-9v4"), seeds=1, name="r")
+    with Store(tmp_path / "a.sqlite") as store:
+        assert run_tournament(store, config, executor="serial").changed == []
+        real = identity.arena_part
+        monkeypatch.setattr(identity, "arena_part", lambda arena, engine: (
+            "edited" if arena.name == "dlp-9v4" else real(arena, engine)))
+        again = run_tournament(store, config, executor="serial")
+        assert again.changed == [("greedy", "drone"), ("stay", "drone")]
+        assert again.played == 0
