@@ -71,6 +71,10 @@ _MARGIN = 1e-7
 max(1, |payoff|)): a hundred times the slack the LPs allow."""
 _CONDITION = 1e8
 """The largest condition number of the indifference equations ``_on_support`` solves."""
+ALPHA_BLOCK = 1 << 21
+"""Entries of alpha-rank's chains (profiles squared, per game) built at once by
+``_alpha_masses`` (16 MB an array): games beyond it are taken a block at a time, so that a
+bootstrap of a large game (40 x 40 strategies: 1600 profiles) needs no gigabytes."""
 
 
 SMALL_LP = 256
@@ -386,9 +390,14 @@ def alpha_rank(payoff: np.ndarray, *, alpha: float = ALPHA,
 
 def _alpha_masses(payoffs: np.ndarray, alpha: float = ALPHA, m: int = POPULATION
                   ) -> tuple[np.ndarray, np.ndarray]:
-    """``alpha_rank`` of each of ``payoffs`` (games, defenders, attackers), all at once."""
+    """``alpha_rank`` of each of ``payoffs`` (games, defenders, attackers), all at once (up to
+    ``ALPHA_BLOCK`` entries of chains at a time)."""
     n_games, n_d, n_a = payoffs.shape
     n = n_d * n_a
+    per = max(1, ALPHA_BLOCK // (n * n))
+    if n_games > per:
+        blocks = [_alpha_masses(payoffs[i:i + per], alpha, m) for i in range(0, n_games, per)]
+        return (np.concatenate([d for d, _ in blocks]), np.concatenate([a for _, a in blocks]))
     if n == 1:
         return np.ones((n_games, 1)), np.ones((n_games, 1))
     eta = 1.0 / ((n_d - 1) + (n_a - 1))

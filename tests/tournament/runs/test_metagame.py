@@ -295,3 +295,24 @@ def test_alpha_rank_of_many_games_at_once_is_each_games_own():
         alone = alpha_rank(game)
         assert d[i] == pytest.approx(alone[0], abs=1e-12)
         assert a[i] == pytest.approx(alone[1], abs=1e-12)
+
+
+def test_alpha_rank_of_many_large_games_builds_their_chains_a_block_at_a_time():
+    """A bootstrap's 400 resamples of a 12 x 12 game: their chains together would take 66 MB
+    an array, the games are taken a block of ``ALPHA_BLOCK`` entries (16 MB) at a time, with
+    each game's masses as alone."""
+    import tracemalloc
+
+    rng = np.random.default_rng(9)
+    games = rng.poisson(2.0, size=(400, 12, 12)) / 3.0
+    tracemalloc.start()
+    try:
+        d, a = _alpha_masses(games)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 8 * metagame_module.ALPHA_BLOCK * 8, peak  # 8 arrays of a block's size
+    for i in (0, 199, 399):
+        alone = alpha_rank(games[i])
+        assert d[i] == pytest.approx(alone[0], abs=1e-12)
+        assert a[i] == pytest.approx(alone[1], abs=1e-12)
