@@ -462,3 +462,41 @@ def test_the_tool_calls_no_method_of_a_plugins_class(hostile, tmp_path, capsys):
         result = run_tournament(store, config, jobs=2)
     assert result.run.finished and result.errors == result.faults == 0
     assert not os.path.exists(HOST_MARK)
+
+
+def _frozen_tasks(before: set[str]) -> list[str]:
+    """The processes in frozen groups of the sandbox made since ``before`` was taken by a
+    process that is gone."""
+    out = []
+    for state in cgroups._base("freezer").glob(f"{cgroups.PREFIX}*/*/freezer.state"):
+        group = state.parent.parent
+        owner = group.name.removeprefix(cgroups.PREFIX).split("-")[0]
+        if (str(group) not in before and not os.path.exists(f"/proc/{owner}")
+                and "FROZEN" in state.read_text()):
+            out += (state.parent / "tasks").read_text().split()
+    return out
+
+
+@sandboxed
+@pytest.mark.skipif(not cgroups.freezer_available() or (cgroups.ROOT / "cgroup.controllers")
+                    .exists(), reason="needs cgroup v1's freezer (root)")
+def test_a_child_frozen_between_its_calls_dies_with_a_worker_killed_mid_match(hostile,
+                                                                               monkeypatch):
+    """On cgroup v1 a frozen process takes no signal, SIGKILL too, until thawed: a worker
+    killed while its ponderer's child was frozen (the match ran out of time, Ctrl-C) leaves no
+    frozen child behind."""
+    from tournament.runs.pool import run_pool
+
+    monkeypatch.setenv("TOURNAMENT_PLUGINS", "roboflag_hostile.plugin,tests.plugin_strategies")
+    monkeypatch.setattr(plugins_module, "_pm", None)
+    before = {str(p) for p in cgroups._base("freezer").glob(f"{cgroups.PREFIX}*")}
+    task = {"arena": "small", "defender": "test-dawdler:seconds=0.1",
+            "attacker": "hostile-ponderer", "seed_index": 0, "seed": 1, "time_limit": 10.0,
+            "max_steps": None, "rules": {}, "engine": None, "isolation": "auto"}
+    rows = []
+    run_pool([task], lambda _, row: rows.append(row), 1, match_timeout=1.5)
+    assert rows[0]["status"] == "worker_timeout"
+    deadline = time.monotonic() + 5
+    while (left := _frozen_tasks(before)) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert left == []

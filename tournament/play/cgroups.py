@@ -161,18 +161,9 @@ def make(tag: str) -> dict[str, str] | None:
     first."""
     if not available():
         return None
-    kinds = [*REQUIRED, *(k for k in OPTIONAL if cpu_available())]
-    if not _v2():
-        kinds += [k for k, there in (("freezer", freezer_available()),
-                                     ("cpuacct", accounting_available())) if there]
+    kinds = _kinds()
     bases = {kind: _base(kind) for kind in kinds}
-    for base in set(bases.values()):
-        # Other processes sweep at the same time: a group may vanish under the walk.
-        with suppress(OSError):
-            for stale in list(base.glob(f"{PREFIX}*")):
-                owner = stale.name.removeprefix(PREFIX).split("-")[0]
-                if owner.isdigit() and not Path(f"/proc/{owner}").exists():
-                    remove(str(stale))
+    _sweep(set(bases.values()))
     out: dict[str, str] = {}
     try:
         for kind, base in bases.items():
@@ -189,10 +180,39 @@ def make(tag: str) -> dict[str, str] | None:
     return out
 
 
+def _kinds() -> list[str]:
+    """The controllers (v1 hierarchies) the sandbox's groups are made in."""
+    kinds = [*REQUIRED, *(k for k in OPTIONAL if cpu_available())]
+    if not _v2():
+        kinds += [k for k, there in (("freezer", freezer_available()),
+                                     ("cpuacct", accounting_available())) if there]
+    return kinds
+
+
+def sweep() -> None:
+    """Remove the groups of processes that are gone (a worker killed mid-match, a tool
+    killed), thawing what they left frozen: it then dies."""
+    if available():
+        _sweep({_base(kind) for kind in _kinds()})
+
+
+def _sweep(bases: set[Path]) -> None:
+    for base in bases:
+        # Other processes sweep at the same time: a group may vanish under the walk.
+        with suppress(OSError):
+            for stale in list(base.glob(f"{PREFIX}*")):
+                owner = stale.name.removeprefix(PREFIX).split("-")[0]
+                if owner.isdigit() and not Path(f"/proc/{owner}").exists():
+                    remove(str(stale))
+
+
 def remove(path: str) -> None:
-    """Remove a group and the groups below it (each must hold no process any more)."""
-    for folder, _, _ in os.walk(path, topdown=False):  # deepest first; one gone meanwhile is
-        with suppress(OSError):                        # no error
+    """Remove a group and the groups below it (each must hold no process any more), thawing
+    each first: a process frozen there cannot die (not even of a SIGKILL) until thawed."""
+    folders = [folder for folder, _, _ in os.walk(path, topdown=False)]  # deepest first
+    freeze(freezer_files(folders), False)
+    for folder in folders:
+        with suppress(OSError):  # one gone meanwhile (another's sweep) is no error
             os.rmdir(folder)
 
 

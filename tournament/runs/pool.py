@@ -22,6 +22,7 @@ from typing import Any
 from tournament.choices import MATCH_BUDGET
 from tournament.game.record import forfeit
 from tournament.game.team import Team
+from tournament.play import cgroups
 from tournament.play.sandbox import die_with_parent
 from tournament.play.seats import DEFAULT_MEMORY_LIMIT, TEAM_CODES, set_heartbeat
 from tournament.plugins.manager import resolve_arena, shared_strategy_registry
@@ -251,6 +252,7 @@ class _Pool:
         """Kill worker ``i``, store ``row`` for its match and start another worker."""
         w.process.kill()
         w.process.join()
+        cgroups.sweep()  # a child it left frozen between its calls dies only once thawed
         task, w.task = w.task, None
         assert task is not None  # a worker replaced is one that was playing
         self.done(task, row)
@@ -319,6 +321,7 @@ class _Pool:
             w.task = None
             w.process.kill()
             w.process.join()
+            cgroups.sweep()
             self.workers[i] = self.spawn()
         else:
             self.replace(i, w, error_row(task, "worker_crash", f"the worker process died "
@@ -338,6 +341,7 @@ class _Pool:
             if w.process.is_alive():
                 w.process.kill()
                 w.process.join()
+        cgroups.sweep()  # what the workers killed mid-match left frozen: thawed, it dies
 
 
 def default_match_timeout(time_limit: float | None, max_steps: int | None) -> float | None:
