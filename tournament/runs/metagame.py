@@ -62,8 +62,11 @@ def payoff_tensor(matches: MatchTable | Iterable[dict[str, Any]]) -> dict[str, A
 
 GLOP_PARAMETERS = ("use_dual_simplex: true, use_preprocessing: false, "
                    "primal_feasibility_tolerance: 1e-10, dual_feasibility_tolerance: 1e-10")
-"""Presolve off (it halves the time of these tiny LPs) and tolerances tightened from 1e-8,
-so that equilibrium weights are exact to about 1e-9."""
+"""Presolve off (it halves the time of these tiny LPs) and tolerances tightened from 1e-8:
+the value is exact to about 1e-9. The weights of the second LP (the smallest largest weight
+among mixtures within ``_SLACK`` of the value) may stray from an exact equilibrium by up to
+about 1e-4 where a strategy falls short of the value by little (its slack buys weight
+there)."""
 _WEIGHT_FLOOR = 1e-7
 """Weights below this are reported as 0 (they are the solver's tolerance, not strategy)."""
 _MARGIN = 1e-7
@@ -258,8 +261,9 @@ def _on_support(games: np.ndarray, in_x: np.ndarray, in_y: np.ndarray
     On supports of equal size the indifference equations give x and y. If every weight is
     positive, every strategy outside the supports falls short of the value and the square
     block is regular, every optimal x has the support of x (the strict shortfalls against the
-    full y) and solves the same regular equations, so the equilibrium is the only one, the
-    one the LPs would return (to their tolerance), by ``_MARGIN``."""
+    full y) and solves the same regular equations, so the equilibrium is the only one (by
+    ``_MARGIN``). The LPs return it too, but for their slack: their weights may stray from it
+    by up to about 1e-4 (``GLOP_PARAMETERS``); these are exact."""
     n, p = len(games), int(in_x.sum())
     none = np.zeros(n, dtype=bool)
     if p == 0 or p != int(in_y.sum()):
