@@ -583,12 +583,12 @@ def _send_failure(conn: Connection, status: str, message: str) -> None:
 
 
 PONDERING = 5_000_000
-"""CPU nanoseconds a sandboxed child may use between its calls over a match (and 50,000 a
+"""CPU nanoseconds a sandboxed child may use between its calls over a match (and 100,000 a
 call more: its own serving of each call's end and start, about 1 to 32 microseconds a call
 for the built-ins, is counted too): one that uses more is frozen between its calls from then
 on, so that it thinks on its own time only and slows no other seat. Freezing costs about
 0.5 ms a call on cgroup v1, so an honest child is not frozen."""
-PONDERING_PER_CALL = 50_000
+PONDERING_PER_CALL = 100_000
 
 
 class ProcessSeat(Seat):

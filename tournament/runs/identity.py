@@ -115,11 +115,12 @@ def _sources_digest(top: str) -> str | None:
 
 
 @cache
-def _installed_digest(dist: str) -> str | None:
-    """The digest of an installed distribution's own files as its RECORD lists them: each
-    path with the hash recorded for it (by content where none is), its metadata and compiled
-    files left out. Installed again from changed code under one version, it differs. None
-    where the installer kept no RECORD."""
+def _installed_digest(dist: str, top: str) -> str | None:
+    """The digest of an installed distribution's files of package (or module) ``top`` as its
+    RECORD lists them: each path with the hash recorded for it (by content where none is),
+    compiled files left out (and the rest it installed: metadata, scripts and ``.pth`` files
+    hold the install's own paths). Installed again from changed code under one version, it
+    differs. None where the installer kept no RECORD."""
     try:
         files = importlib.metadata.distribution(dist).files or []
     except (importlib.metadata.PackageNotFoundError, OSError, ValueError):
@@ -127,7 +128,7 @@ def _installed_digest(dist: str) -> str | None:
     digest, counted = hashlib.sha256(), 0
     for file in sorted(files, key=str):
         parts = file.parts
-        if not parts or parts[0].endswith((".dist-info", ".egg-info")) or file.suffix == ".pyc" \
+        if not parts or parts[0] not in (top, f"{top}.py") or file.suffix == ".pyc" \
                 or "__pycache__" in parts:
             continue
         value = file.hash.value if file.hash else _file_digest(str(file.locate()))
@@ -136,15 +137,18 @@ def _installed_digest(dist: str) -> str | None:
     return digest.hexdigest()[:16] if counted else None
 
 
-def _plugin_version(plugin: str) -> str:
+def _plugin_version(plugin: str, cls: type) -> str:
     """The version of a plugin's code as its plugin manager knows it: the distribution it was
-    installed by (an entry point's), and the digest of the module registered."""
+    installed by (an entry point's), the digest of the module registered, and that of each
+    file the class's own functions were compiled from."""
     parts = [f"plugin {plugin}"]
     if dist := plugin_distributions().get(plugin):
         parts.append(dist)
     module = get_plugin_manager().get_plugin(plugin)
-    digest = _file_digest(getattr(module, "__file__", None))
-    parts.append(f"source {digest}" if digest else "(unversioned)")
+    files = [getattr(module, "__file__", None), *sorted(
+        {f.__code__.co_filename for f in vars(cls).values() if inspect.isfunction(f)})]
+    digests = [d for d in dict.fromkeys(map(_file_digest, files)) if d]
+    parts.append(f"source {' '.join(digests)}" if digests else "(unversioned)")
     return ", ".join(parts)
 
 
@@ -162,13 +166,14 @@ def code_version(cls: type, plugin: str | None = None) -> str:
     top = module.partition(".")[0]
     if top == "tournament":  # a class's word: from another plugin, its plugin's version
         return f"tournament {tournament.__version__}" if plugin is None else \
-            _plugin_version(plugin)
+            _plugin_version(plugin, cls)
     dists = sorted(set(_distributions().get(top, ())))
     versions = [f"{d} {v}" for d in dists if (v := distribution_version(d)) is not None]
     own = set(_distributions().get("tournament", ()))  # the built-ins' distribution
     if versions and not own & set(dists):
         versions += [f"{d} files {digest}" for d in dists
-                     if distribution_version(d) is not None and (digest := _installed_digest(d))]
+                     if distribution_version(d) is not None
+                     and (digest := _installed_digest(d, top))]
         if digest := _sources_digest(top):
             versions.append(f"{top} source {digest}")
     if versions:

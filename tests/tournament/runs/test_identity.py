@@ -161,12 +161,14 @@ def test_a_plugin_installed_again_from_changed_code_under_one_version_plays_agai
     info.mkdir()
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: record-probe\nVersion: 1.0\n")
 
-    def install(code: str) -> None:  # as pip does: the file, and its hash in RECORD
+    def install(code: str, venv: str = "one") -> None:  # as pip does: the file, its hash
         (site / "record_probe" / "__init__.py").write_text(code)
         recorded = base64.urlsafe_b64encode(hashlib.sha256(code.encode()).digest())
         (info / "RECORD").write_text(
             f"record_probe/__init__.py,sha256={recorded.rstrip(b'=').decode()},{len(code)}\n"
             "record_probe/__pycache__/__init__.cpython-311.pyc,,\n"
+            # what holds the install's own paths: another venv writes other hashes
+            f"../../../bin/record-probe,sha256={venv},9\nrecord_probe.pth,sha256={venv},9\n"
             "record_probe-1.0.dist-info/METADATA,,\nrecord_probe-1.0.dist-info/RECORD,,\n")
 
     install("class Probe:\n    pass\n")
@@ -180,6 +182,8 @@ def test_a_plugin_installed_again_from_changed_code_under_one_version_plays_agai
     install("class Probe:\n    pass  # changed\n")
     assert _version_now(record_probe.Probe) not in (first, "record-probe 1.0")
     install("class Probe:\n    pass\n")
+    assert _version_now(record_probe.Probe) == first
+    install("class Probe:\n    pass\n", venv="two")  # the same code in another venv
     assert _version_now(record_probe.Probe) == first
     sys.modules.pop("record_probe")
 
