@@ -21,7 +21,7 @@ PACKAGE = os.path.join(ROOT, "tests", "hostile", "package")
 # calls (the enemy sleeping 0.5 s a step), as a program that never closes an environment's
 # sandboxed opponent does: its atexit closes the sandbox's template.
 PROGRAM = """
-import threading, time
+import glob, os, threading, time
 from tournament.game.team import Team
 from tournament.play.simple import play_match
 from tournament.plugins.manager import shared_arena_registry, shared_strategy_registry
@@ -31,7 +31,11 @@ threading.Thread(daemon=True, target=lambda: play_match(
     shared_arena_registry().resolve("walls-300"),
     registry.recipe("test-dawdler:seconds=0.5", Team.DEFENDER),
     registry.recipe("hostile-ponderer", Team.ATTACKER), 3, isolation="auto")).start()
-time.sleep(4)
+mine = f"/sys/fs/cgroup/freezer/roboflag-{os.getpid()}-*/child-*/freezer.state"
+for _ in range(400):  # until the ponderer's child is frozen (the enemy asleep)
+    if any(open(f).read().strip() == "FROZEN" for f in glob.glob(mine)):
+        break
+    time.sleep(0.05)
 """
 
 

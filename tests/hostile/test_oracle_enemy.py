@@ -30,7 +30,7 @@ def _play(attacker: str, **kw):
 def test_an_enemy_slow_to_tell_its_script_does_not_time_the_asker_out(slow):
     """The enemy answers each script request within its own time limit; the time it took is
     not the asker's planning time, and the asker is not timed out by it."""
-    record = _play("test-slow-script:seconds=1.9", time_limit=2.0)
+    record = _play("test-slow-script:seconds=1.97", time_limit=2.0)
     assert record.at_fault != "defender", record.message
 
 
