@@ -416,6 +416,14 @@ class SandboxError(ToolError):
     """The sandbox could not be started or could not start a child."""
 
 
+BLAS_THREADS = {name: "1" for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS",
+                                       "MKL_NUM_THREADS", "BLIS_NUM_THREADS")}
+"""numpy's BLAS on one thread in the template and its children: a child is made by a bare
+``clone``, which runs no fork handlers, so a thread pool the template started would be one
+the child believes it has (a 400 x 400 product then waited for it for good); and a child
+gets one CPU anyway."""
+
+
 class Template:
     """A clean process, made before any match, that forks one fenced child per seat."""
 
@@ -435,7 +443,7 @@ class Template:
             expose_module(str(module_name))
         env[PLUGINS_BY_HAND_ENV] = json.dumps(by_hand)
         env.update(PYTHONDONTWRITEBYTECODE="1", PYTHONNOUSERSITE="1", HOME="/tmp",
-                   TMPDIR="/tmp")
+                   TMPDIR="/tmp", **BLAS_THREADS)
         # -s: no user site folder; -P: no working directory on the path (Python 3.11+).
         flags = ["-s", "-P"] if sys.version_info >= (3, 11) else ["-s"]
         command = [sys.executable, *flags, "-c",
@@ -587,6 +595,8 @@ class Template:
         """End the template and with it every child."""
         with suppress(OSError):
             self.control.close()
+        for files, _ in self.freezers.values():  # a frozen process takes no SIGKILL (v1)
+            cgroups.freeze(files, False)
         with suppress(ProcessLookupError, PermissionError):
             os.killpg(self.process.pid, signal.SIGKILL)
         with suppress(ProcessLookupError):
