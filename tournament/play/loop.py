@@ -223,7 +223,10 @@ class Players:
 
     def _script(self, enemy: Team, horizon: int) -> np.ndarray | None:
         obs = self.seen.get(enemy)
-        return None if obs is None else self.seats[enemy].script(obs, int(horizon))
+        if obs is None:
+            return None
+        with self.seats[enemy.enemy].paused():  # the enemy's time, not the asker's
+            return self.seats[enemy].script(obs, int(horizon))
 
     def start(self, arena: Arena, rngs: dict[Team, np.random.Generator]) -> None:
         """Start both strategies, the defender first (isolated ones' children asked for
@@ -248,7 +251,11 @@ class Players:
         while match.step < max_steps and not match.over:
             seen.update(match.observe())
             for team, seat, enemy, timed, figured in turns:
-                dest, info, elapsed = seat.step(seen[team])
+                try:
+                    dest, info, elapsed = seat.step(seen[team])
+                except StrategyFailed:
+                    enemy.check()  # a fault of the enemy's, serving this step, comes first
+                    raise
                 enemy.check()
                 timed(elapsed)
                 figured(info)

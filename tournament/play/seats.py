@@ -179,9 +179,9 @@ class Clock:
         self.held = False
         """Inside ``with``: a call's timer is left to the next call's, or to the end of the
         block, to stop (a system call fewer a call)."""
-        self.outer: list[tuple[float, float]] = []
+        self.outer: list[float] = []
         """Of each call another was made in (a strategy asking for the enemy's script): its
-        timer's time left, and when the inner call began."""
+        timer's time left (none of it is spent on the inner call)."""
 
     def __enter__(self) -> Clock:
         self.held = True
@@ -209,18 +209,30 @@ class Clock:
             if _signal.getsignal(_SIGALRM) is not _alarm:
                 _signal.signal(_SIGALRM, _alarm)
             _signal.pthread_sigmask(_signal.SIG_UNBLOCK, (_SIGALRM,))
-            if _in_call[0]:  # inside another call: its timer goes on once this one ends
-                self.outer.append((signal.getitimer(signal.ITIMER_REAL)[0], time.monotonic()))
+            if _in_call[0]:  # inside another call: its timer waits until this one ends
+                self.outer.append(signal.getitimer(signal.ITIMER_REAL)[0])
             signal.setitimer(signal.ITIMER_REAL, self.interval)
             _in_call[0] = True  # the flag is the main thread's, as the signal's handler is
+
+    def pause(self) -> float:
+        """Stop the running call's timer while the tool serves it (the enemy's script it
+        asked for); what was left of it, for ``resume``."""
+        if not (self.armed and _in_call[0]):
+            return 0.0
+        left = signal.getitimer(signal.ITIMER_REAL)[0]
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        return left
+
+    def resume(self, left: float) -> None:
+        """Start again the timer ``pause`` stopped."""
+        if left > 0:
+            signal.setitimer(signal.ITIMER_REAL, left)
 
     def disarm(self) -> None:
         """End the time limit ``arm`` started (back in an outer call, resume its own)."""
         if self.armed:
             if self.outer:
-                left, since = self.outer.pop()
-                signal.setitimer(signal.ITIMER_REAL,
-                                 max(left - (time.monotonic() - since), 1e-6))
+                signal.setitimer(signal.ITIMER_REAL, self.outer.pop())  # 0: it was paused
                 return
             _in_call[0] = False
             if not self.held:
@@ -395,6 +407,12 @@ class Seat:
         if self.failure is not None:
             raise self.failure
 
+    @contextmanager
+    def paused(self) -> Iterator[None]:
+        """While the tool serves this seat's call (the enemy's script it asked for): none of
+        it is this seat's time."""
+        yield
+
 
 class LocalSeat(Seat):
     """The strategy plays in this process, each call under the clock."""
@@ -402,14 +420,25 @@ class LocalSeat(Seat):
     def __init__(self, recipe: Recipe, team: Team, clock: Clock) -> None:
         self.recipe, self.team, self.label, self.clock = recipe, team, recipe.label, clock
         self.granted = recipe.oracle
-        self.used = 0.0
+        self.used = self.served = 0.0
         self.strategy: Strategy | None = None
+
+    @contextmanager
+    def paused(self) -> Iterator[None]:
+        """The running call's timer stopped, and the time not counted as its."""
+        left, t0 = self.clock.pause(), time.perf_counter()
+        try:
+            yield
+        finally:
+            self.served += time.perf_counter() - t0
+            self.clock.resume(left)
 
     def _call(self, fn: Callable[[], Any]) -> tuple[Any, float]:
         team, clock = self.team, self.clock
         limit = clock.seconds
         beat = _heartbeat[0]
         outer = (beat[0], beat[1]) if beat is not None else (0, 0.0)  # a call this one is in
+        served, self.served = self.served, 0.0  # a call this one is in: its own, kept
         t0 = time.perf_counter()
         try:
             if beat is not None:
@@ -436,7 +465,8 @@ class LocalSeat(Seat):
                 beat[0] = 0
                 if outer[0]:  # the outer call's team is watched again, from its start
                     beat[1], beat[0] = outer[1], outer[0]
-        elapsed = time.perf_counter() - t0
+        elapsed = time.perf_counter() - t0 - self.served
+        self.served = served
         if limit is not None and elapsed > limit:
             raise StrategyFailed(team, "timeout", f"{team.value} took {elapsed:.3f} s, over "
                                                   f"the time limit of {limit} s")
@@ -741,7 +771,9 @@ class ProcessSeat(Seat):
                     if type(horizon) is not int or not 1 <= horizon <= MAX_HORIZON:
                         raise self._fail("strategy_error", f"{team.value} asked the oracle for "
                                          f"a horizon of {_show(horizon)} (1 to {MAX_HORIZON})")
+                    served = time.perf_counter()
                     plan = self.oracle(horizon)
+                    t0 += time.perf_counter() - served  # the enemy's time, not this seat's
                     self.conn.send_bytes(b"R" + json.dumps(jsonable(plan)).encode())
                     continue
                 data = json.loads(body)
