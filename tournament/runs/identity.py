@@ -141,7 +141,7 @@ def _plugin_version(plugin: str, cls: type) -> str:
     """The version of a plugin's code as its plugin manager knows it: the distribution it was
     installed by (an entry point's), the digest of the module registered, and that of each
     file the class's own functions were compiled from."""
-    parts = [f"plugin {plugin}"]
+    parts = ["plugin"]  # not its name: a file's may be written more ways than one
     if dist := plugin_distributions().get(plugin):
         parts.append(dist)
     module = get_plugin_manager().get_plugin(plugin)
@@ -160,13 +160,21 @@ def code_version(cls: type, plugin: str | None = None) -> str:
     source tree, as an editable install is, with the digest of its package's sources too, so
     that an edit plays again under one version; else the digest of
     its module's source file (a plugin module on the path but not installed: an edit of it
-    plays again). ``plugin``: the plugin that registered it, if not the tool's own: its
-    class is not believed when it names one of the tool's modules."""
+    plays again). ``plugin``: the plugin that registered it, if not the tool's own: then the
+    digests of its registered module and of the files the class's functions come from count
+    too, and a class that names one of the tool's modules has them alone."""
     module = getattr(cls, "__module__", "") or ""
     top = module.partition(".")[0]
     if top == "tournament":  # a class's word: from another plugin, its plugin's version
         return f"tournament {tournament.__version__}" if plugin is None else \
             _plugin_version(plugin, cls)
+    claimed = _claimed_version(cls, module, top)
+    # what the class says of its module is its word: its plugin's own files count too
+    return claimed if plugin is None else f"{claimed}, {_plugin_version(plugin, cls)}"
+
+
+def _claimed_version(cls: type, module: str, top: str) -> str:
+    """``code_version`` by the module the class names."""
     dists = sorted(set(_distributions().get(top, ())))
     versions = [f"{d} {v}" for d in dists if (v := distribution_version(d)) is not None]
     own = set(_distributions().get("tournament", ()))  # the built-ins' distribution

@@ -288,7 +288,7 @@ def test_a_plugin_class_that_claims_the_tools_module_is_versioned_by_its_plugin(
     path = tmp_path / "spoofing_probe_plugin.py"
     monkeypatch.setenv("TOURNAMENT_PLUGINS", str(path))
     first = _spoof_version(path, "", monkeypatch)
-    assert first.startswith(f"plugin {path}, source ")
+    assert first.startswith("plugin, source ")
     edited = _spoof_version(path, " (edited)", monkeypatch)
     assert edited not in (first, f"tournament {tournament.__version__}")
     assert _spoof_version(path, "", monkeypatch) == first
