@@ -92,23 +92,33 @@ def _source_folders(top: str) -> list[Path]:
             if not os.path.realpath(p).startswith(_install_folders())]
 
 
+LARGEST_DIGESTED = 8 << 20
+"""A package file larger than this (a model's weights) counts by its size and time of change,
+not its content."""
+
+
 @cache
 def _sources_digest(top: str) -> str | None:
-    """The digest of the Python sources of ``top`` where they lie in a source tree
-    (``_source_folders``): each file's path within it and content, in path order (hidden
-    files and folders left out; an unreadable file counts by its path), or None."""
+    """The digest of the files of ``top`` where they lie in a source tree
+    (``_source_folders``): each file's path within it and content (its data files too: a
+    table it reads is its code as much), in path order (hidden files and folders, compiled
+    files and build metadata left out; an unreadable file counts by its path), or None."""
     places = _source_folders(top)
     if not places:
         return None
     digest = hashlib.sha256()
     for place in places:
         files = [place] if place.is_file() else sorted(
-            f for f in place.rglob("*.py")
-            if f.is_file() and not any(part.startswith(".") for part in f.relative_to(place).parts))
+            f for f in place.rglob("*")
+            if f.is_file() and f.suffix != ".pyc" and not any(
+                part.startswith(".") or part == "__pycache__" or part.endswith(".egg-info")
+                for part in f.relative_to(place).parts))
         for file in files:
             digest.update(f"{file.name if file == place else file.relative_to(place)}\0".encode())
             try:
-                digest.update(file.read_bytes())
+                size = file.stat().st_size
+                digest.update(file.read_bytes() if size <= LARGEST_DIGESTED else
+                              f"{size} bytes, modified {file.stat().st_mtime_ns}".encode())
             except OSError as exc:
                 digest.update(f"unreadable: {exc.strerror}".encode())
     return digest.hexdigest()[:16]

@@ -212,6 +212,12 @@ def test_a_plugin_served_from_its_source_tree_is_versioned_by_its_sources_too(tm
     assert changed != first and changed.startswith("probe-dist 0.1, editable_probe source ")
     (package / ".#helper.py").unlink()
     assert _version_now(editable_probe.Probe) == changed
+    (package / "notes.txt").write_text("a table it reads")  # its data count as its code
+    assert _version_now(editable_probe.Probe) != changed
+    changed = _version_now(editable_probe.Probe)
+    (package / "__pycache__").mkdir(exist_ok=True)
+    (package / "__pycache__" / "helper.cpython-311.pyc").write_bytes(b"compiled")
+    assert _version_now(editable_probe.Probe) == changed
     monkeypatch.setattr(identity, "_install_folders", lambda: (str(tmp_path.resolve()) + "/",))
     assert _version_now(editable_probe.Probe) == "probe-dist 0.1"  # installed
     for name in ("editable_probe", "editable_probe.helper"):
