@@ -653,7 +653,7 @@ class ProcessSeat(Seat):
         """An open descriptor of the file that counts the child's CPU time."""
         self.left: int | None = None
         """The child's CPU nanoseconds when its last call ended."""
-        self.between = self.calls = 0
+        self.between = self.calls = self.depth = 0
         """CPU nanoseconds the child used between its calls, in all; the calls counted."""
         self.frozen_between = False
         """Whether the child is frozen between its calls (from the call after it used more
@@ -731,7 +731,11 @@ class ProcessSeat(Seat):
 
     def _between_calls(self, ended: bool) -> None:
         """At a call's start (``ended`` False) and end: thaw or freeze a child frozen between
-        its calls; else count the CPU it used since its last call ended."""
+        its calls; else count the CPU it used since its last call ended. A call made inside
+        another of the child's (both teams granted the oracle) is no new call."""
+        self.depth += -1 if ended else 1
+        if self.depth != (0 if ended else 1):
+            return
         if self.frozen_between:
             freeze(self.freezer, ended)
         elif self.usage is not None:
