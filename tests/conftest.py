@@ -56,6 +56,15 @@ def thesis(arenas) -> Arena:
     return arenas.get("thesis-300")
 
 
+def plugins_loaded(monkeypatch, modules: str):
+    """For a fixture: the plugin modules ``modules`` (``TOURNAMENT_PLUGINS``) loaded afresh
+    for one test, and forgotten after it."""
+    monkeypatch.setenv("TOURNAMENT_PLUGINS", modules)
+    monkeypatch.setattr(plugins_module, "_pm", None)
+    yield
+    plugins_module._pm = None
+
+
 @pytest.fixture
 def test_plugins(monkeypatch):
     """The misbehaving and hostile strategies, registered here and in every worker process."""

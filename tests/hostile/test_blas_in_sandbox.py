@@ -4,18 +4,15 @@ from __future__ import annotations
 
 import pytest
 
+from tests.conftest import plugins_loaded
 from tournament.game.team import Team
 from tournament.play.simple import play_match
-from tournament.plugins import manager as plugins_module
 from tournament.plugins.manager import shared_arena_registry, shared_strategy_registry
 
 
 @pytest.fixture
 def products(monkeypatch):
-    monkeypatch.setenv("TOURNAMENT_PLUGINS", "tests.hostile.blas_plugin")
-    monkeypatch.setattr(plugins_module, "_pm", None)
-    yield
-    plugins_module._pm = None
+    yield from plugins_loaded(monkeypatch, "tests.hostile.blas_plugin")
 
 
 @pytest.mark.parametrize("isolation", ["none", "auto"])

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
+from tests.conftest import plugins_loaded
 from tournament.game.team import Team
 from tournament.play.simple import play_match
-from tournament.plugins import manager as plugins_module
 from tournament.plugins.manager import shared_arena_registry, shared_strategy_registry
 
 GRANTED = "lp-defense:predictor=known-path,oracle=true"
@@ -14,10 +14,7 @@ GRANTED = "lp-defense:predictor=known-path,oracle=true"
 
 @pytest.fixture
 def slow(monkeypatch):
-    monkeypatch.setenv("TOURNAMENT_PLUGINS", "tests.hostile.slow_script_plugin")
-    monkeypatch.setattr(plugins_module, "_pm", None)
-    yield
-    plugins_module._pm = None
+    yield from plugins_loaded(monkeypatch, "tests.hostile.slow_script_plugin")
 
 
 def _play(attacker: str, **kw):
