@@ -492,3 +492,14 @@ def test_serve_of_a_missing_database_names_its_argument_not_an_option(tmp_path, 
     err = capsys.readouterr().err
     assert "none.sqlite: no such results database (tournament run makes one)" in err
     assert "--db" not in err
+
+
+def test_compare_across_runs_takes_each_match_from_the_latest_run_holding_it(db, capsys):
+    # a strategy played again under --name after an edit: the new run's matches are read
+    small = ["--attackers", "drone", "--arenas", "small", "--seeds", "2", "--jobs", "1",
+             "--db", db]
+    assert main(["run", "--defenders", "stay", "greedy", "--name", "old", *small]) == 0
+    assert main(["run", "--defenders", "stay", "greedy", "--name", "new", *small]) == 0
+    capsys.readouterr()
+    assert main(["compare", "stay", "greedy", "--db", db, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["runs"] == [{"run": "new", "matches": 4}]

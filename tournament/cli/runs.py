@@ -174,7 +174,8 @@ def compare_rows(store: Store, run_name: str | None, first: str, second: str,
     """The matches a comparison of ``first`` and ``second`` reads: of one run, or (no
     ``run_name``) of every run of the database played under the same conditions (rules,
     limits, engine, tournament seed and pairing) as the latest one holding both, each match
-    (arena, defender, attacker, seed index) taken once; with the team and the runs used."""
+    (arena, defender, attacker, seed index) taken once, from the latest run holding it (a
+    strategy's code may have changed since an older one); with the team and the runs used."""
     runs = [store.run(run_name)] if run_name is not None else store.runs()
     label_team = team
     if run_name is None:
@@ -191,7 +192,7 @@ def compare_rows(store: Store, run_name: str | None, first: str, second: str,
             runs = [r for r in runs if _conditions(r.config) == chosen[0]]
     rows: dict[tuple, dict[str, Any]] = {}
     source: dict[tuple, str] = {}
-    for run in runs:
+    for run in sorted(runs, key=lambda r: r.id, reverse=True):  # the latest copy of a match
         for m in store.summary_rows(run.id):
             key = (m["arena"], m["defender"], m["attacker"], m["seed_index"])
             if key not in rows:
@@ -211,7 +212,9 @@ def compare_rows(store: Store, run_name: str | None, first: str, second: str,
     for key, m in rows.items():
         if m[team] in plays and (m["arena"], m[other], m["seed_index"]) in paired:
             used[source[key]] = used.get(source[key], 0) + 1
-    return listed, team, [{"run": name, "matches": n} for name, n in used.items()]
+    order = {r.name: r.id for r in runs}
+    return listed, team, [{"run": name, "matches": used[name]}
+                          for name in sorted(used, key=order.__getitem__)]
 
 
 def _as_stored(label: str, stored: set[str]) -> str:
