@@ -350,6 +350,20 @@ def test_json_rows_are_written_as_json_dumps_writes_them():
         assert out.getvalue() == json.dumps({**head, "matches": rows}) + "\n"
 
 
+def test_an_addition_passes_over_a_league_that_stopped(tmp_path, capsys):
+    db = str(tmp_path / "p.sqlite")
+    assert main(["run", "--defenders", "stay", "--attackers", "drone", "--arenas", "small",
+                 "--seeds", "1", "--jobs", "1", "--db", db, "--name", "standing"]) == 0
+    assert main(["league", "--generate", "3", "3", "--arenas", "small", "--seeds", "2",
+                 "--budget", "6", "--batch", "6", "--jobs", "1", "--db", db, "--json"]) == 0
+    capsys.readouterr()
+    assert main(["run", "--add-defenders", "greedy", "--db", db, "--jobs", "1",
+                 "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert "adding defenders greedy to the latest finished run, 'standing'" in err
+    assert json.loads(out)["run"]["config"]["defenders"] == ["stay", "greedy"]
+
+
 def test_entering_what_an_unfinished_run_holds_plays_none_of_it(tmp_path, capsys):
     db = str(tmp_path / "l.sqlite")
     assert main(["league", "--generate", "3", "3", "--arenas", "small", "--seeds", "2",
@@ -480,7 +494,8 @@ def test_an_addition_says_which_run_it_adds_to(db, capsys):
     capsys.readouterr()
     assert main(["run", "--add-defenders", "assign", "--db", db, "--jobs", "1"]) == 0
     out, err = capsys.readouterr()
-    assert "adding defenders assign to the latest run, 'later' (--base RUN names another)" in err
+    assert ("adding defenders assign to the latest finished run, 'later' (--base RUN names "
+            "another)" in err)
     assert "adding" not in out
     assert main(["run", "--add-defenders", "assign", "--base", "first", "--db", db,
                  "--jobs", "1"]) == 0
@@ -503,3 +518,13 @@ def test_compare_across_runs_takes_each_match_from_the_latest_run_holding_it(db,
     capsys.readouterr()
     assert main(["compare", "stay", "greedy", "--db", db, "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["runs"] == [{"run": "new", "matches": 4}]
+
+
+def test_an_addition_the_base_holds_already_is_said_to_be_there(db, capsys):
+    assert main(["run", "--defenders", "stay", "--attackers", "drone", "--arenas", "small",
+                 "--seeds", "1", "--jobs", "1", "--db", db, "--name", "base"]) == 0
+    capsys.readouterr()
+    assert main(["run", "--add-defenders", "stay", "greedy", "--db", db, "--jobs", "1"]) == 0
+    assert ("adding defenders greedy to the latest finished run, 'base' (--base RUN names "
+            "another) (defenders stay: held there already, played where missing)"
+            in capsys.readouterr().err)

@@ -205,6 +205,13 @@ def same_variant(team: Team | None = None) -> Callable[[str], str]:
     return variant
 
 
+def standing_run(runs: list[Run]) -> Run:
+    """The run additions are made to by default: the latest finished one (a league that
+    stopped, or a run cut short, is no tournament to enter), else the latest."""
+    finished = [r for r in runs if r.finished]
+    return (finished or runs)[-1]
+
+
 def partial_run_note(run: Run, doing: str) -> None:
     """Say on stderr (stdout may be the data) that ``run`` holds only some of its matches,
     and that the command is ``doing`` what it holds."""

@@ -24,6 +24,7 @@ from tournament.cli.common import (
     print_summary,
     same_variant,
     seconds,
+    standing_run,
     tournament_seed,
 )
 from tournament.errors import EntryError, SpecError
@@ -54,7 +55,7 @@ def register(sub: Any) -> None:
                     "played again.",
         epilog=default_tournament_text() + " Enter a strategy against them with: tournament "
                "run --add-defenders SPEC (or --add-attackers, --add-arenas): a new run of the "
-               "latest stored run (or --base RUN) with the additions, playing only their "
+               "latest finished run (or --base RUN) with the additions, playing only their "
                "matches.",
     )
     run.add_argument("config", nargs="?", help="tournament .toml file (default: built-ins)")
@@ -122,7 +123,8 @@ def addition_arguments(parser: argparse.ArgumentParser) -> None:
                         help="arenas to add to it")
     parser.add_argument("--base", metavar="RUN",
                         help="the stored run the additions are made to (default: the latest "
-                             "run in the database, or the default tournament in a new one)")
+                             "finished run in the database, or the default tournament in a "
+                             "new one)")
 
 
 def _additions(args: argparse.Namespace) -> dict[str, list[str]]:
@@ -143,14 +145,19 @@ def _base_config(args: argparse.Namespace) -> TournamentConfig:
     if args.base is None and not Path(args.db).exists():
         return TournamentConfig()
     with Store(args.db, readonly=True) as store:
-        if args.base is None and not store.runs():
+        runs = store.runs()
+        if args.base is None and not runs:
             return TournamentConfig()
-        run = store.run(args.base)
+        run = store.run(args.base) if args.base is not None else standing_run(runs)
     config = TournamentConfig.from_dict(run.config, name=run.name)
     _base_strategies_known(config, run.name, args.base is None)
+    args.base_holds = {key: set(getattr(config, key)) for key in ("defenders", "attackers",
+                                                                  "arenas")}
     args.based_on = (f"run {run.name!r}" if args.base is not None else
-                     f"the latest run, {run.name!r} (--base RUN names another)")
+                     f"the latest {'finished ' if run.finished else ''}run, {run.name!r} "
+                     "(--base RUN names another)")
     return config
+
 
 
 def _base_strategies_known(config: TournamentConfig, run: str, latest: bool) -> None:
@@ -330,9 +337,7 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
                              f"{escape(level_of(config.isolation))} here; missing: "
                              f"{escape('; '.join(missing))}", highlight=False)
     if based_on := getattr(args, "based_on", None):
-        added = "; ".join(f"{key} {', '.join(values)}" for key, values in _additions(args).items())
-        status_console.print(f"adding {escape(added)} to {escape(based_on)}", highlight=False,
-                             soft_wrap=True)
+        status_console.print(_addition_note(args, based_on), highlight=False, soft_wrap=True)
     with Store(args.db) as store:
         try:
             result = _play(args, store, config, status_console)
@@ -361,8 +366,31 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
     return 0
 
 
+def _addition_note(args: argparse.Namespace, based_on: str) -> str:
+    """What ``run --add-*`` adds, and to which run; what the run holds already, so said."""
+    # here, not at the top: --help stays fast
+    from rich.markup import escape
+
+    from tournament.variant import parse_variant
+
+    held = getattr(args, "base_holds", {})
+    new, old = [], []
+    for key, values in _additions(args).items():
+        label = (lambda v: v) if key == "arenas" else (lambda v: parse_variant(v).label)
+        fresh = [v for v in values if label(v) not in held.get(key, set())]
+        new += [f"{key} {', '.join(fresh)}"] if fresh else []
+        old += [f"{key} {', '.join(v for v in values if v not in fresh)}"] if len(
+            fresh) < len(values) else []
+    text = f"adding {escape('; '.join(new))} to {escape(based_on)}" if new else (
+        f"nothing new for {escape(based_on)}")
+    if old:
+        text += f" ({escape('; '.join(old))}: held there already, played where missing)"
+    return text
+
+
 def changed_note(run: str, changed: list[tuple[str, str]]) -> str:
     """What to say of a run's pairings stored from other code than would play them now."""
+    # here, not at the top: --help stays fast
     from rich.markup import escape
 
     defenders = sorted({d for d, _ in changed})

@@ -14,6 +14,7 @@ from tournament.cli.common import (
     partial_run_note,
     print_summary,
     same_variant,
+    standing_run,
 )
 from tournament.cli.run import default_tournament_text
 from tournament.errors import SpecError
@@ -125,7 +126,9 @@ def cmd_runs(args: argparse.Namespace, console: Console) -> int:
                       r.finished or (f"[cyan]league stopped: {r.stopped}[/cyan]" if r.stopped
                                      else "[yellow]unfinished[/yellow]"), shape)
     console.print(table)
-    latest = f"the latest run ({escape(runs[-1].name)})" if runs else "it"
+    standing = standing_run(runs) if runs else None
+    latest = "it" if standing is None else (
+        f"the latest {'finished ' if standing.finished else ''}run ({escape(standing.name)})")
     console.print(f"{default_tournament_text()} Enter a strategy against {latest} with: "
                   "tournament run --add-defenders SPEC (or --add-attackers, --add-arenas; "
                   "--base RUN for another run).", highlight=False)
