@@ -149,7 +149,7 @@ def test_matches_lists_and_filters_and_delete_removes_a_run(tmp_path, capsys):
     assert len(listed) == 3 and {m["defender"] for m in listed} == {"greedy"}
     assert main(["replay", str(listed[0]["id"]), "--gif", str(tmp_path / "m.gif"),
                  "--db", db]) == 0
-    assert "drawing frames: " in capsys.readouterr().out  # progress, not in a terminal
+    assert "drawing frames: " in capsys.readouterr().err  # progress (stderr), no terminal
     assert main(["matches", "m", "--status", "timeout", "--json", "--db", db]) == 0
     assert json.loads(capsys.readouterr().out)["matches"] == []
     assert main(["delete", "m", "--db", db]) == 2  # not a terminal: --yes needed

@@ -241,6 +241,15 @@ def print_summary(console: Console, data: dict[str, Any], *, arenas: bool) -> No
     console.print(f"{data['matches']} matches: {statuses}")
 
 
+def progress_console() -> Console:
+    """Where a command's progress goes: standard error, so that its standard output holds
+    its results alone."""
+    # here, not at the top: --help stays fast
+    from rich.console import Console
+
+    return Console(stderr=True)
+
+
 class Steps:
     """Progress of a command that takes more than a moment: a Rich progress bar in a
     terminal, plain lines (at most every ``every`` seconds, and at the end) elsewhere."""

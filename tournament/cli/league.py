@@ -16,6 +16,7 @@ from tournament.cli.common import (
     isolation_arguments,
     json_text,
     positive_int,
+    progress_console,
     seconds,
     tournament_seed,
 )
@@ -164,7 +165,6 @@ def league_setup(args: argparse.Namespace) -> tuple[Any, Any]:
 def cmd_league(args: argparse.Namespace, console: Console) -> int:
     """``tournament league``: play a league into the database, then report its ranking."""
     # here, not at the top: --help stays fast
-    from rich.console import Console
 
     from tournament.play.seats import stopped_by
     from tournament.runs.league import League, report
@@ -182,7 +182,7 @@ def cmd_league(args: argparse.Namespace, console: Console) -> int:
         if args.config and not given:  # the entry is the file's
             raise SpecError(f"{args.config}: {exc}") from None
         raise
-    status = Console(stderr=True)  # progress and notes: stdout holds the tables alone
+    status = progress_console()  # progress and notes: stdout holds the tables alone
     with Store(args.db) as store:
         steps = Steps(status, "league")
 

@@ -15,6 +15,7 @@ from tournament.cli.common import (
     json_text,
     partial_run_note,
     positive_int,
+    progress_console,
 )
 from tournament.errors import SpecError, TournamentError
 from tournament.limits import MAX_SEEDS
@@ -127,7 +128,7 @@ def cmd_report(args: argparse.Namespace, console: Console) -> int:
             raise SpecError(f"run {run.name!r} has no match stored yet: nothing to report")
         out = output_folder(args.out or Path("reports") / run.name, "--out")
         partial_run_note(run, "the report covers the stored matches only")
-        with Steps(console, f"report of {run.name}", len(SECTIONS)) as steps:
+        with Steps(progress_console(), f"report of {run.name}", len(SECTIONS)) as steps:
             md, page = write_report(store, run, out, on_progress=lambda text: steps.advance(
                 1, text))
     console.print(f"wrote {escape(str(md))} and {escape(str(page))}")
@@ -149,7 +150,7 @@ def cmd_reproduce(args: argparse.Namespace, console: Console) -> int:
     output_folder(args.out, "--out")
     with tempfile.TemporaryDirectory() as scratch:
         db = args.db or Path(scratch) / "reproduce.sqlite"
-        with Store(db) as store, Steps(console, "reproducing chapter 5",
+        with Store(db) as store, Steps(progress_console(), "reproducing chapter 5",
                                        reproduce_steps()) as steps:
             md, page = reproduce(store, Path(args.out), seeds=args.seeds, jobs=args.jobs,
                                  on_progress=lambda text: steps.advance(1, text))
@@ -166,7 +167,7 @@ def cmd_bench(args: argparse.Namespace, console: Console) -> int:
     from tournament.output.bench import write_bench_report
 
     output_folder(args.out, "--out")
-    with Steps(console, "benchmarking") as steps:
+    with Steps(progress_console(), "benchmarking") as steps:
         try:
             md, page = write_bench_report(Path(args.out), quick=args.quick,
                                           select=args.select,
@@ -295,7 +296,7 @@ def cmd_replay(args: argparse.Namespace, console: Console) -> int:
     if args.gif:
         from tournament.output.plots import replay_gif  # matplotlib: for --gif only
 
-        with Steps(console, "drawing frames", record.steps + 1) as steps:
+        with Steps(progress_console(), "drawing frames", record.steps + 1) as steps:
             path = replay_gif(arena, data, args.gif, fps=1.0 / max(args.delay, 0.01),
                               on_frame=lambda t, total: steps.advance())
         console.print(f"wrote {escape(str(path))} ({record.steps + 1} frames)")

@@ -22,6 +22,7 @@ from tournament.cli.common import (
     isolation_arguments,
     json_text,
     print_summary,
+    progress_console,
     same_variant,
     seconds,
     standing_run,
@@ -322,7 +323,6 @@ def _check_resume(args: argparse.Namespace) -> None:
 def cmd_run(args: argparse.Namespace, console: Console) -> int:
     """``tournament run``: play a tournament into the database, then report."""
     # here, not at the top: --help stays fast
-    from rich.console import Console
     from rich.markup import escape
 
     from tournament.play.sandbox import level_of
@@ -331,7 +331,7 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
     from tournament.runs.summary_cache import run_summary
 
     config = _checked_config(args)
-    status_console = Console(stderr=True)  # progress and notes: stdout holds the tables alone
+    status_console = progress_console()  # progress and notes: stdout holds the tables alone
     if missing := missing_protections(config):
         status_console.print(f"[yellow]sandbox[/yellow]: isolated strategies play at level "
                              f"{escape(level_of(config.isolation))} here; missing: "

@@ -25,7 +25,7 @@ def test_report_files(run_db, tmp_path, capsys):
     capsys.readouterr()
     out = tmp_path / "rep"
     assert main(["report", "rep", "--db", str(run_db), "--out", str(out)]) == 0
-    assert "report of rep: 6/6" in capsys.readouterr().out  # every part counted once
+    assert "report of rep: 6/6" in capsys.readouterr().err  # every part counted once
     md = (out / "report.md").read_text()
     page = (out / "index.html").read_text()
     order = ("Summary", "Leaderboards", "Meta-game", "Pair tables", "Planning time per step",

@@ -25,7 +25,7 @@ def test_reproduce_writes_the_report(tmp_path, capsys, monkeypatch):
     assert main(["reproduce", "--seeds", "3", "--jobs", "2", "--db", str(tmp_path / "t.sqlite"),
                  "--out", str(out)]) == 0
     md = (out / "report.md").read_text()
-    lines = capsys.readouterr().out.splitlines()  # plain progress: the runs counted of all
+    lines = capsys.readouterr().err.splitlines()  # plain progress: the runs counted of all
     total = tournament.output.thesis.reproduce_steps()
     assert total == 6 + 2 * (len(tournament.output.thesis.SENSITIVITY) - 1) + 8  # 8 cells
     assert any(f": {total}/{total}" in line for line in lines), lines
@@ -71,4 +71,4 @@ def test_reproduce_keeps_no_database_unless_asked(tmp_path, monkeypatch, capsys)
     monkeypatch.chdir(tmp_path)
     assert main(["reproduce", "--out", str(tmp_path / "t")]) == 0
     assert not seen["db"].exists() and not (tmp_path / "tournament.sqlite").exists()
-    assert "reproducing chapter 5: 1" in capsys.readouterr().out  # progress, not a terminal
+    assert "reproducing chapter 5: 1" in capsys.readouterr().err  # progress, no terminal
