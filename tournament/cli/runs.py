@@ -153,7 +153,7 @@ def cmd_show(args: argparse.Namespace, console: Console) -> int:
                   + (", the latest" if args.run_name is None else "")
                   + f"): {run.stored} of {run.total} matches stored"
                   + ("" if run.finished else
-                     f"; [cyan]{escape(run.state)}: these tables cover the matches it played"
+                     f"; [cyan]{escape(run.state)}: these tables cover the matches it holds"
                      "[/cyan]" if run.stopped else
                      "; [yellow]unfinished: these tables cover the stored matches only[/yellow]"
                      " (`tournament runs` lists every run)"), soft_wrap=True)
