@@ -37,3 +37,34 @@ def test_an_enemy_over_its_budget_while_telling_its_script_is_at_fault(slow):
     record = _play("test-slow-script:seconds=1.2", time_limit=2.0, match_budget=3.0)
     assert record.status != "normal"
     assert record.at_fault == "attacker", (record.at_fault, record.message)
+
+
+@pytest.fixture
+def askers(monkeypatch):
+    yield from plugins_loaded(monkeypatch, "tests.hostile.oracle_review_plugin")
+
+
+def test_an_asker_cannot_make_the_enemy_forfeit_by_asking_its_script_over_and_over(askers):
+    """The enemy's time telling its script is no longer the asker's: a strategy granted the
+    oracle that asks it again and again, at little cost of its own, must not use up the
+    enemy's thinking time for the match and win by the enemy's fault."""
+    strategies = shared_strategy_registry()
+    record = play_match(shared_arena_registry().resolve("small"),
+                        strategies.recipe("test-oracle-drain:oracle=true", Team.DEFENDER),
+                        strategies.recipe("drone", Team.ATTACKER), 3, isolation="auto",
+                        time_limit=10.0, match_budget=1.0)
+    assert record.at_fault != "attacker", record.message
+
+
+@pytest.mark.parametrize("isolation", ["none", "process"])
+def test_calls_that_nest_in_one_child_are_served(askers, isolation):
+    """Both teams granted the oracle: the defender asks the attacker's script, whose script
+    asks the defender's, a call of the defender's inside its own step. In a process of its
+    own as in the engine's, it is served, and nobody is at fault."""
+    strategies = shared_strategy_registry()
+    record = play_match(shared_arena_registry().resolve("small"),
+                        strategies.recipe("test-oracle-nested:oracle=true", Team.DEFENDER),
+                        strategies.recipe("test-oracle-nested:script_asks=true,oracle=true",
+                                          Team.ATTACKER), 3, isolation=isolation,
+                        time_limit=5.0, max_steps=5)
+    assert record.status == "normal", record.message

@@ -431,6 +431,63 @@ def test_a_call_inside_a_call_leaves_the_outer_one_its_time_limit(thesis):
     assert time.monotonic() - t0 < 3 and seen == [1] and _heartbeat[0] is None
 
 
+def test_the_watchdog_does_not_count_the_enemys_script_time_as_the_askers(thesis):
+    """The heartbeat leaves out the time the enemy takes to tell its script, as the asker's
+    clock does: an asker within its limit is not seen stuck past it by the watchdog."""
+    import threading
+
+    from tournament.game.team import Team
+    from tournament.play.seats import set_heartbeat
+    from tournament.runs.pool import _Worker
+
+    limit = 0.5
+
+    class Teller(Strategy):
+        name = "teller"
+        teams = (Team.ATTACKER,)
+
+        def step(self, obs):
+            return obs.own
+
+        def script(self, obs, horizon):
+            time.sleep(0.8 * limit)  # within its own limit
+            return np.tile(obs.own, (horizon, 1))
+
+    class Asker(Strategy):
+        name = "asker"
+        teams = (Team.DEFENDER,)
+
+        def step(self, obs):
+            time.sleep(0.4 * limit)
+            for _ in range(3):
+                self.enemy_script(1)
+            time.sleep(0.4 * limit)  # its own time: 0.8 of its limit
+            return obs.own
+
+    beat = [0, 0.0]
+    watchdog = _Worker(process=None, conn=None, beat=beat, task={"time_limit": limit})
+    stuck, done = [], threading.Event()
+
+    def watch() -> None:
+        while not done.is_set():
+            if (team := watchdog.stuck()) is not None:
+                stuck.append(team)
+            time.sleep(0.01)
+
+    thread = threading.Thread(target=watch)
+    set_heartbeat(beat)
+    thread.start()
+    try:
+        record = play_match(thesis, Recipe("asker", Asker, oracle=True),
+                            Recipe("teller", Teller), 1, time_limit=limit, max_steps=1)
+    finally:
+        done.set()
+        thread.join()
+        set_heartbeat(None)
+    assert record.status == "normal", record.message
+    assert stuck == []
+
+
 def test_a_fault_in_the_tools_own_code_keeps_its_location():
     import os
 
