@@ -425,12 +425,20 @@ class LocalSeat(Seat):
 
     @contextmanager
     def paused(self) -> Iterator[None]:
-        """The running call's timer stopped, and the time not counted as its."""
+        """The running call's timer stopped, and the time not counted as its (nor by the
+        watchdog: its heartbeat shows no call of this seat's meanwhile)."""
+        beat = _heartbeat[0]
+        code, since = (int(beat[0]), beat[1]) if beat is not None else (0, 0.0)
+        if code:
+            beat[0] = 0
         left, t0 = self.clock.pause(), time.perf_counter()
         try:
             yield
         finally:
-            self.served += time.perf_counter() - t0
+            spent = time.perf_counter() - t0
+            self.served += spent
+            if code:
+                beat[1], beat[0] = since + spent, code
             self.clock.resume(left)
 
     def _call(self, fn: Callable[[], Any]) -> tuple[Any, float]:
