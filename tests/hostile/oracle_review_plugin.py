@@ -3,6 +3,7 @@ over and over, and a teller whose script asks for the asker's."""
 
 from __future__ import annotations
 
+import contextlib
 import time
 
 import numpy as np
@@ -37,18 +38,21 @@ class Nested(Strategy):
 
     name = "test-oracle-nested"
 
-    def __init__(self, script_asks: bool = False) -> None:
-        self.script_asks = script_asks
+    def __init__(self, script_asks: bool = False, script_raises: bool = False) -> None:
+        self.script_asks, self.script_raises = script_asks, script_raises
 
     @property
     def uses_oracle(self) -> bool:
         return True
 
     def step(self, obs: Observation):
-        self.enemy_script(2)
+        with contextlib.suppress(BaseException):  # a fault of its own script asked meanwhile
+            self.enemy_script(2)
         return obs.own
 
     def script(self, obs: Observation, horizon: int):
+        if self.script_raises:
+            raise ValueError("no script")
         if self.script_asks:
             self.enemy_script(1)
         return np.tile(obs.own, (horizon, 1))

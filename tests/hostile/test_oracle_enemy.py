@@ -68,3 +68,16 @@ def test_calls_that_nest_in_one_child_are_served(askers, isolation):
                                           Team.ATTACKER), 3, isolation=isolation,
                         time_limit=5.0, max_steps=5)
     assert record.status == "normal", record.message
+
+
+@pytest.mark.parametrize("isolation", ["none", "process"])
+def test_a_fault_of_a_script_asked_inside_its_own_step_is_its_own(askers, isolation):
+    """The defender's script, asked inside its own step (both granted), raises: the defender
+    is at fault for it, even where its step swallows what its oracle call raised."""
+    strategies = shared_strategy_registry()
+    record = play_match(shared_arena_registry().resolve("small"), strategies.recipe(
+        "test-oracle-nested:script_raises=true,oracle=true", Team.DEFENDER),
+        strategies.recipe("test-oracle-nested:script_asks=true,oracle=true", Team.ATTACKER), 3,
+        isolation=isolation, time_limit=5.0, max_steps=5)
+    assert record.at_fault == "defender" and record.status == "strategy_error", record.message
+    assert "no script" in record.message

@@ -573,9 +573,22 @@ def play_child(conn: Connection, recipe: Recipe, team: Team, request: dict[str, 
         request["arena"])
     rng = np.random.default_rng(int(request["seed"]))
     try:
+        def tell(msg: bytes) -> None:
+            horizon = int(np.frombuffer(msg[1:9], dtype=np.int64)[0])
+            obs = unpack_observation(msg[9:])
+            plan = read_script(team, strategy.script(obs, horizon), horizon, len(obs.own))
+            conn.send_bytes(b"R" + json.dumps(jsonable(plan)).encode())
+
         def ask(horizon: int) -> np.ndarray | None:
             conn.send_bytes(b"O" + json.dumps(int(horizon)).encode())
-            plan = json.loads(conn.recv_bytes()[1:])
+            # Both teams granted: the enemy's script may ask this strategy's meanwhile.
+            while (msg := conn.recv_bytes())[:1] == b"C":
+                try:
+                    tell(msg)
+                except BaseException as exc:  # told, and the end: its step cannot swallow it
+                    _send_failure(conn, *_fault(team, exc, request.get("memory_limit")))
+                    os._exit(1)
+            plan = json.loads(msg[1:])
             return None if plan is None else readonly(np.array(plan, dtype=np.int64))
 
         if isinstance(made, BaseException):
@@ -593,17 +606,21 @@ def play_child(conn: Connection, recipe: Recipe, team: Team, request: dict[str, 
                     unpack_observation(msg[1:])))
                 conn.send_bytes(b"D" + json.dumps({"d": jsonable(dest), "f": figures}).encode())
             elif kind == b"C":
-                horizon = int(np.frombuffer(msg[1:9], dtype=np.int64)[0])
-                obs = unpack_observation(msg[9:])
-                plan = read_script(team, strategy.script(obs, horizon), horizon, len(obs.own))
-                conn.send_bytes(b"R" + json.dumps(jsonable(plan)).encode())
+                tell(msg)
             else:
                 break
     except StrategyFailed as failure:
         _send_failure(conn, failure.status, str(failure))
     except BaseException as exc:
-        _send_failure(conn, "strategy_error", _describe(team, exc, request.get("memory_limit")))
+        _send_failure(conn, *_fault(team, exc, request.get("memory_limit")))
         raise
+
+
+def _fault(team: Team, exc: BaseException, memory_limit: int | None) -> tuple[str, str]:
+    """The status and message a child tells of a fault of its strategy's."""
+    if isinstance(exc, StrategyFailed):
+        return exc.status, str(exc)
+    return "strategy_error", _describe(team, exc, memory_limit)
 
 
 def _with_secrets(conn: Connection, request: dict[str, Any]) -> dict[str, Any]:
@@ -786,6 +803,9 @@ class ProcessSeat(Seat):
                     served = time.perf_counter()
                     plan = self.oracle(horizon)
                     t0 += time.perf_counter() - served  # the enemy's time, not this seat's
+                    if self.conn is None:  # its own script, asked meanwhile, failed
+                        raise self.failure or StrategyFailed(team, "crash", f"{team.value}'s "
+                                                             "process is gone")
                     self.conn.send_bytes(b"R" + json.dumps(jsonable(plan)).encode())
                     continue
                 data = json.loads(body)
