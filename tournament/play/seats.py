@@ -573,29 +573,12 @@ def play_child(conn: Connection, recipe: Recipe, team: Team, request: dict[str, 
         request["arena"])
     rng = np.random.default_rng(int(request["seed"]))
     try:
-        def tell(msg: bytes) -> None:
-            horizon = int(np.frombuffer(msg[1:9], dtype=np.int64)[0])
-            obs = unpack_observation(msg[9:])
-            plan = read_script(team, strategy.script(obs, horizon), horizon, len(obs.own))
-            conn.send_bytes(b"R" + json.dumps(jsonable(plan)).encode())
-
-        def ask(horizon: int) -> np.ndarray | None:
-            conn.send_bytes(b"O" + json.dumps(int(horizon)).encode())
-            # Both teams granted: the enemy's script may ask this strategy's meanwhile.
-            while (msg := conn.recv_bytes())[:1] == b"C":
-                try:
-                    tell(msg)
-                except BaseException as exc:  # told, and the end: its step cannot swallow it
-                    _send_failure(conn, *_fault(team, exc, request.get("memory_limit")))
-                    os._exit(1)
-            plan = json.loads(msg[1:])
-            return None if plan is None else readonly(np.array(plan, dtype=np.int64))
-
         if isinstance(made, BaseException):
             raise made
         strategy = made
         if request.get("oracle"):
-            strategy.enemy_script = ask  # type: ignore[method-assign]
+            strategy.enemy_script = _oracle(  # type: ignore[method-assign,assignment]
+                conn, team, strategy, request.get("memory_limit"))
         strategy.start(arena, team, rng)
         conn.send_bytes(b"D{}")
         while True:
@@ -606,7 +589,7 @@ def play_child(conn: Connection, recipe: Recipe, team: Team, request: dict[str, 
                     unpack_observation(msg[1:])))
                 conn.send_bytes(b"D" + json.dumps({"d": jsonable(dest), "f": figures}).encode())
             elif kind == b"C":
-                tell(msg)
+                _tell(conn, team, strategy, msg)
             else:
                 break
     except StrategyFailed as failure:
@@ -614,6 +597,32 @@ def play_child(conn: Connection, recipe: Recipe, team: Team, request: dict[str, 
     except BaseException as exc:
         _send_failure(conn, *_fault(team, exc, request.get("memory_limit")))
         raise
+
+
+def _tell(conn: Connection, team: Team, strategy: Strategy, msg: bytes) -> None:
+    """Answer the engine's request (``C``) for the strategy's script."""
+    horizon = int(np.frombuffer(msg[1:9], dtype=np.int64)[0])
+    obs = unpack_observation(msg[9:])
+    plan = read_script(team, strategy.script(obs, horizon), horizon, len(obs.own))
+    conn.send_bytes(b"R" + json.dumps(jsonable(plan)).encode())
+
+
+def _oracle(conn: Connection, team: Team, strategy: Strategy, memory_limit: int | None
+            ) -> Callable[[int], np.ndarray | None]:
+    """A child's ``enemy_script``: asked of the engine, which may ask the strategy's own
+    script meanwhile (both teams granted the oracle: the enemy's script asks it)."""
+    def ask(horizon: int) -> np.ndarray | None:
+        conn.send_bytes(b"O" + json.dumps(int(horizon)).encode())
+        while (msg := conn.recv_bytes())[:1] == b"C":
+            try:
+                _tell(conn, team, strategy, msg)
+            except BaseException as exc:  # told, and the end: its step cannot swallow it
+                _send_failure(conn, *_fault(team, exc, memory_limit))
+                os._exit(1)
+        plan = json.loads(msg[1:])
+        return None if plan is None else readonly(np.array(plan, dtype=np.int64))
+
+    return ask
 
 
 def _fault(team: Team, exc: BaseException, memory_limit: int | None) -> tuple[str, str]:
@@ -796,17 +805,7 @@ class ProcessSeat(Seat):
                     continue
                 kind, body = reply[:1], reply[1:]
                 if kind == b"O" and self.oracle is not None:
-                    horizon = json.loads(body)
-                    if type(horizon) is not int or not 1 <= horizon <= MAX_HORIZON:
-                        raise self._fail("strategy_error", f"{team.value} asked the oracle for "
-                                         f"a horizon of {_show(horizon)} (1 to {MAX_HORIZON})")
-                    served = time.perf_counter()
-                    plan = self.oracle(horizon)
-                    t0 += time.perf_counter() - served  # the enemy's time, not this seat's
-                    if self.conn is None:  # its own script, asked meanwhile, failed
-                        raise self.failure or StrategyFailed(team, "crash", f"{team.value}'s "
-                                                             "process is gone")
-                    self.conn.send_bytes(b"R" + json.dumps(jsonable(plan)).encode())
+                    t0 += self._serve(body)  # the enemy's time, not this seat's
                     continue
                 data = json.loads(body)
                 if kind == b"E":
@@ -839,6 +838,22 @@ class ProcessSeat(Seat):
             raise self._fail("strategy_error", f"{team.value} sent an answer that could not "
                              f"be read ({type(exc).__name__}: {clean(str(exc), 200)})"
                              ) from None
+
+    def _serve(self, body: bytes) -> float:
+        """Tell the child the enemy's script it asked for (``body``: the horizon); the
+        seconds that took."""
+        assert self.oracle is not None
+        team, horizon = self.team, json.loads(body)
+        if type(horizon) is not int or not 1 <= horizon <= MAX_HORIZON:
+            raise self._fail("strategy_error", f"{team.value} asked the oracle for a horizon "
+                             f"of {_show(horizon)} (1 to {MAX_HORIZON})")
+        served = time.perf_counter()
+        plan = self.oracle(horizon)
+        spent = time.perf_counter() - served
+        if self.conn is None:  # its own script, asked meanwhile, failed
+            raise self.failure or StrategyFailed(team, "crash", f"{team.value}'s process is gone")
+        self.conn.send_bytes(b"R" + json.dumps(jsonable(plan)).encode())
+        return spent
 
     def _wait(self, t0: float, limit: float | None) -> bool:
         """Wait for a message until ``t0 + limit``: a short spin first (most answers come
