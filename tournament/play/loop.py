@@ -200,6 +200,8 @@ class Players:
             for team, r in recipes.items()
         }
         self.seen: dict[Team, Observation] = {}
+        self.told: dict[tuple[Team, int], tuple[int, np.ndarray | None]] = {}
+        """The enemy's script told to an asker this step, by (enemy, step): once a step."""
 
     def label(self, team: Team) -> str:
         """How the team's strategy is named in the record."""
@@ -222,11 +224,21 @@ class Players:
             self.clock.__exit__()
 
     def _script(self, enemy: Team, horizon: int) -> np.ndarray | None:
+        """The enemy's script for the asker: told once a step, on the enemy's time; asked
+        again in the step, the same answer (cut to the horizon asked; None past it), so an
+        asker cannot spend the enemy's thinking time by asking over and over."""
         obs = self.seen.get(enemy)
         if obs is None:
             return None
+        key, horizon = (enemy, obs.step), int(horizon)
+        if (told := self.told.get(key)) is not None:
+            longest, plan = told
+            return None if plan is None or horizon > longest else plan[:horizon]
         with self.seats[enemy.enemy].paused():  # the enemy's time, not the asker's
-            return self.seats[enemy].script(obs, int(horizon))
+            plan = self.seats[enemy].script(obs, horizon)
+        self.told = {k: v for k, v in self.told.items() if k[1] == obs.step}  # this step's
+        self.told[key] = (horizon, plan)
+        return plan
 
     def start(self, arena: Arena, rngs: dict[Team, np.random.Generator]) -> None:
         """Start both strategies, the defender first (isolated ones' children asked for
