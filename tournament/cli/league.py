@@ -165,7 +165,6 @@ def league_setup(args: argparse.Namespace) -> tuple[Any, Any]:
 def cmd_league(args: argparse.Namespace, console: Console) -> int:
     """``tournament league``: play a league into the database, then report its ranking."""
     # here, not at the top: --help stays fast
-
     from tournament.play.seats import stopped_by
     from tournament.runs.league import League, report
     from tournament.runs.runner import check_config, require_dask
