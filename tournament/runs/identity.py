@@ -95,6 +95,9 @@ def _source_folders(top: str) -> list[Path]:
 LARGEST_DIGESTED = 8 << 20
 """A package file larger than this (a model's weights) counts by its size and time of change,
 not its content."""
+MOST_DIGESTED = 64 << 20
+"""Bytes of a package's files read for its digest in all; the files past it (in path order)
+count by their size and time of change (a package of data shards costs no more)."""
 
 
 @cache
@@ -106,7 +109,7 @@ def _sources_digest(top: str) -> str | None:
     places = _source_folders(top)
     if not places:
         return None
-    digest = hashlib.sha256()
+    digest, read = hashlib.sha256(), 0
     for place in places:
         files = [place] if place.is_file() else sorted(
             f for f in place.rglob("*")
@@ -117,8 +120,11 @@ def _sources_digest(top: str) -> str | None:
             digest.update(f"{file.name if file == place else file.relative_to(place)}\0".encode())
             try:
                 size = file.stat().st_size
-                digest.update(file.read_bytes() if size <= LARGEST_DIGESTED else
-                              f"{size} bytes, modified {file.stat().st_mtime_ns}".encode())
+                if size <= LARGEST_DIGESTED and read + size <= MOST_DIGESTED:
+                    digest.update(file.read_bytes())
+                    read += size
+                else:
+                    digest.update(f"{size} bytes, modified {file.stat().st_mtime_ns}".encode())
             except OSError as exc:
                 digest.update(f"unreadable: {exc.strerror}".encode())
     return digest.hexdigest()[:16]

@@ -6,6 +6,7 @@ from __future__ import annotations
 import base64
 import dataclasses
 import hashlib
+import os
 import sys
 from pathlib import Path
 
@@ -302,3 +303,26 @@ def test_a_plugin_class_that_claims_the_tools_module_is_versioned_by_its_plugin(
     from tournament.plugins import manager
 
     manager._pm = None
+
+
+def test_a_package_past_what_is_read_counts_by_size_and_time(tmp_path, monkeypatch):
+    # the files past MOST_DIGESTED bytes (path order) by size and time of change alone
+    package = tmp_path / "shard_probe"
+    package.mkdir()
+    (package / "__init__.py").write_text("class Probe:\n    pass\n")
+    shard = package / "z-shard.bin"
+    shard.write_bytes(b"a" * 100)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(identity, "MOST_DIGESTED", 50)
+    monkeypatch.setattr(identity, "_distributions", lambda: {"shard_probe": ["shard-dist"]})
+    monkeypatch.setattr(identity, "distribution_version", lambda dist: "1.0")
+    import shard_probe
+
+    first = _version_now(shard_probe.Probe)
+    stamp = shard.stat()
+    shard.write_bytes(b"b" * 100)  # the same size, its time of change put back
+    os.utime(shard, ns=(stamp.st_atime_ns, stamp.st_mtime_ns))
+    assert _version_now(shard_probe.Probe) == first
+    shard.write_bytes(b"b" * 101)
+    assert _version_now(shard_probe.Probe) != first
+    sys.modules.pop("shard_probe")
