@@ -688,7 +688,9 @@ class ProcessSeat(Seat):
         self.left: int | None = None
         """The child's CPU nanoseconds when its last call ended."""
         self.between = self.calls = self.depth = 0
-        """CPU nanoseconds the child used between its calls, in all; the calls counted."""
+        """CPU nanoseconds the child used between its calls, in all; the calls counted; how
+        many of its calls are under way (one inside another where both teams are granted the
+        oracle)."""
         self.frozen_between = False
         """Whether the child is frozen between its calls (from the call after it used more
         than ``PONDERING`` there)."""

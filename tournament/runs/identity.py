@@ -192,12 +192,12 @@ def code_version(cls: type, plugin: str | None = None) -> str:
 def _claimed_version(cls: type, module: str, top: str) -> str:
     """``code_version`` by the module the class names."""
     dists = sorted(set(_distributions().get(top, ())))
-    versions = [f"{d} {v}" for d in dists if (v := distribution_version(d)) is not None]
+    found = {d: v for d in dists if (v := distribution_version(d)) is not None}
+    versions = [f"{d} {v}" for d, v in found.items()]
     own = set(_distributions().get("tournament", ()))  # the built-ins' distribution
     if versions and not own & set(dists):
-        versions += [f"{d} files {digest}" for d in dists
-                     if distribution_version(d) is not None
-                     and (digest := _installed_digest(d, top))]
+        versions += [f"{d} files {digest}" for d in found
+                     if (digest := _installed_digest(d, top))]
         if digest := _sources_digest(top):
             versions.append(f"{top} source {digest}")
     if versions:
