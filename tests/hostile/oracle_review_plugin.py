@@ -33,21 +33,25 @@ class Drain(Strategy):
 
 
 class Nested(Strategy):
-    """Either side: its step asks the enemy's script of 2 steps, and (``script_asks``) so
-    does its own script, for 1 step (both teams granted the oracle: calls nest)."""
+    """Either side: its step asks the enemy's script of 2 steps (unless not ``step_asks``),
+    and (``script_asks``) so does its own script, for 1 step (both teams granted the oracle:
+    calls nest)."""
 
     name = "test-oracle-nested"
 
-    def __init__(self, script_asks: bool = False, script_raises: bool = False) -> None:
+    def __init__(self, script_asks: bool = False, script_raises: bool = False,
+                 step_asks: bool = True) -> None:
         self.script_asks, self.script_raises = script_asks, script_raises
+        self.step_asks = step_asks
 
     @property
     def uses_oracle(self) -> bool:
         return True
 
     def step(self, obs: Observation):
-        with contextlib.suppress(BaseException):  # a fault of its own script asked meanwhile
-            self.enemy_script(2)
+        if self.step_asks:
+            with contextlib.suppress(BaseException):  # a fault of its own script asked meanwhile
+                self.enemy_script(2)
         return obs.own
 
     def script(self, obs: Observation, horizon: int):

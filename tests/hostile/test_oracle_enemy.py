@@ -81,3 +81,17 @@ def test_a_fault_of_a_script_asked_inside_its_own_step_is_its_own(askers, isolat
         isolation=isolation, time_limit=5.0, max_steps=5)
     assert record.at_fault == "defender" and record.status == "strategy_error", record.message
     assert "no script" in record.message
+
+
+@pytest.mark.parametrize("isolation", ["none", "process"])
+def test_a_nested_script_fault_in_the_last_step_still_counts(askers, isolation):
+    """The attacker's script, asked inside its own step by the defender's script (both
+    granted), raises in the match's only step: the match ends at the attacker's fault, not
+    as a normal match with the fault lost."""
+    strategies = shared_strategy_registry()
+    record = play_match(shared_arena_registry().resolve("small"), strategies.recipe(
+        "test-oracle-nested:script_asks=true,step_asks=false,oracle=true", Team.DEFENDER),
+        strategies.recipe("test-oracle-nested:script_raises=true,oracle=true", Team.ATTACKER),
+        3, isolation=isolation, time_limit=5.0, max_steps=1)
+    assert record.at_fault == "attacker" and record.status == "strategy_error", record.message
+    assert "no script" in record.message

@@ -269,6 +269,7 @@ class Players:
                     enemy.check()  # a fault of the enemy's, serving this step, comes first
                     raise
                 enemy.check()
+                seat.check()  # its own script's, asked by the enemy's inside this step
                 timed(elapsed)
                 figured(info)
                 order(team, dest)
