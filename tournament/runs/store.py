@@ -337,8 +337,7 @@ class Store:
             if not exists and not readonly:
                 self._create()
             if readonly:
-                self.db = sqlite3.connect(f"{self.path.resolve().as_uri()}?mode=ro", uri=True,
-                                          timeout=timeout, isolation_level=None)
+                self.db = self._reader()
             else:
                 self.db = sqlite3.connect(self.path, timeout=timeout, isolation_level=None)
             self._open()
@@ -348,6 +347,18 @@ class Store:
         except sqlite3.Error as exc:
             self._close_quietly()
             raise store_error(self.path, exc) from None
+
+    def _reader(self) -> sqlite3.Connection:
+        """A connection that only reads. Where this process may write the file and its
+        folder, it is a read-write one kept from writing (``query_only``), so that closing it
+        removes the ``-wal`` and ``-shm`` files SQLite makes for readers too, as the last
+        connection to a database does; elsewhere SQLite's read-only mode."""
+        if os.access(self.path, os.W_OK) and os.access(self.path.resolve().parent, os.W_OK):
+            db = sqlite3.connect(self.path, timeout=self.timeout, isolation_level=None)
+            db.execute("PRAGMA query_only = ON")
+            return db
+        return sqlite3.connect(f"{self.path.resolve().as_uri()}?mode=ro", uri=True,
+                               timeout=self.timeout, isolation_level=None)
 
     def _close_quietly(self) -> None:
         db = getattr(self, "db", None)

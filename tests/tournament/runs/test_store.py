@@ -586,3 +586,21 @@ def test_a_mistyped_run_name_gets_a_did_you_mean(tmp_path):
             store.run("defualt")
         with pytest.raises(TournamentError, match=r"no run 'zzz' \(runs: default, quick-look\)$"):
             store.run("zzz")
+
+
+def test_a_reader_leaves_no_files_beside_the_database(tmp_path):
+    """Reading commands (``runs``, ``show``, ``report``) leave only the database: SQLite's
+    ``-wal`` and ``-shm`` files, made for a reader too, go when it closes; and a reader
+    cannot write."""
+    path = tmp_path / "r.sqlite"
+    with Store(path) as store:
+        run_tournament(store, TournamentConfig(arenas=("small",), defenders=("stay",),
+                                               attackers=("drone",), seeds=1), executor="serial")
+    before = sorted(p.name for p in tmp_path.iterdir())
+    with Store(path, readonly=True) as store:
+        assert len(store.runs()) == 1
+        with pytest.raises(sqlite3.OperationalError, match="readonly"):
+            store.db.execute("DELETE FROM runs")
+    assert sorted(p.name for p in tmp_path.iterdir()) == before == ["r.sqlite"]
+    assert main(["runs", "--db", str(path)]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.sqlite"]
