@@ -73,12 +73,14 @@ class Registry:
         except KeyError:
             raise SpecError(self.unknown(name)) from None
 
-    def unknown(self, name: str) -> str:
-        """The message for an unknown name, with close matches and the full list."""
-        hint = did_you_mean(name, self.names(), n=3)
+    def unknown(self, name: str, names: list[str] | None = None, whose: str = "") -> str:
+        """The message for an unknown name, with close matches and the full list (of
+        ``names``, ``whose`` names they are, where only some can be meant)."""
+        names = self.names() if names is None else names
+        hint = did_you_mean(name, names, n=3)
         if os.environ.get(DISABLE_AUTOLOAD_ENV):
             hint += f" (installed plugins are switched off: {DISABLE_AUTOLOAD_ENV} is set)"
-        return f"unknown {self.kind} {name!r}{hint}; registered: {', '.join(self.names())}"
+        return f"unknown {self.kind} {name!r}{hint}; {whose}registered: {', '.join(names)}"
 
     def names(self) -> list[str]:
         """All registered names, sorted."""
@@ -166,6 +168,9 @@ class StrategyRegistry(ClassRegistry):
 
     def _playing(self, name: str, team: Team | None) -> Entry:
         """The entry called ``name``, refused if it cannot play ``team``."""
+        if team is not None and name not in self:  # only that team's strategies can be meant
+            names = [e.name for e in self if team in e.obj.teams]
+            raise SpecError(self.unknown(name, names, f"{team.value}s "))
         entry = self.entry(name)
         if team is not None and team not in entry.obj.teams:
             sides = " or ".join(t.value for t in entry.obj.teams)

@@ -27,6 +27,23 @@ def test_a_variant_has_one_canonical_label_however_it_is_written():
         registry.canonical("drone", Team.DEFENDER)
 
 
+
+def test_an_unknown_strategy_for_one_team_lists_that_team_s_strategies():
+    """A misspelt defender is offered defenders only: drone, an attacker, is neither hinted
+    nor listed."""
+    registry = strategy_registry()
+    with pytest.raises(SpecError) as refused:
+        registry.recipe("greedz", Team.DEFENDER)
+    message = str(refused.value)
+    assert "unknown strategy 'greedz' (did you mean greedy?)" in message
+    assert "; defenders registered: " in message
+    assert "assign" in message and "drone" not in message
+    with pytest.raises(SpecError, match=r"\(did you mean drone\?\).*; attackers registered: "):
+        registry.canonical("dron", Team.ATTACKER)
+    with pytest.raises(SpecError, match=r"; registered: .*drone.*greedy"):  # no team: all
+        registry.canonical("dron")
+
+
 class _Resource:
     """A packaged arena file as a plugin may register it (``importlib.resources``), counting
     the calls the tool makes of its methods."""
