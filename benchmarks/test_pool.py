@@ -143,7 +143,7 @@ def counters(monkeypatch):
         return row
 
     monkeypatch.setattr(pool, "play_task", play_task)
-    for name in ("claim", "add_match"):
+    for name in ("claim_many", "add_matches"):  # what claim and add_match call too
         monkeypatch.setattr(Store, name, found.wrap(f"store {name}", getattr(Store, name)))
     return found
 
@@ -213,7 +213,8 @@ def _cpu_parts(seconds: dict[str, float], total: float, summary_s: float,
     (``inside`` each in what it counts, ``outside`` in what holds it: a match, else the run)."""
     n = calls or {}
     own = {kind: seconds.get(kind, 0.0) - n.get(kind, 0) * inside
-           for kind in ("step", "start", "answer", "match", "store claim", "store add_match")}
+           for kind in ("step", "start", "answer", "match", "store claim_many",
+                        "store add_matches")}
     # a match's time holds the whole cost of the counted calls inside it
     held = (n.get("step", 0) + n.get("start", 0) + n.get("answer", 0)) * (inside + outside)
     parts = {"strategy steps": own["step"], "strategy makings and starts": own["start"],
@@ -221,7 +222,7 @@ def _cpu_parts(seconds: dict[str, float], total: float, summary_s: float,
              "engine, seats, record": own["match"] - own["step"] - own["answer"] - own["start"]
              - held,
              "row to the parent": seconds["row to the parent"],
-             "store": own["store claim"] + own["store add_match"], "summary": summary_s}
+             "store": own["store claim_many"] + own["store add_matches"], "summary": summary_s}
     spent = sum(n.get(kind, 0) for kind in own) * (inside + outside)
     parts["run set-up and the rest"] = total - spent - sum(parts.values())
     return parts

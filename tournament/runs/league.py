@@ -65,6 +65,7 @@ from tournament.runs.runner import (
     run_dask,
 )
 from tournament.runs.store import Run, Store
+from tournament.runs.writes import MatchWriter, claimed
 
 TARGETS = LEAGUE_TARGETS
 """What a league can settle."""
@@ -1240,15 +1241,12 @@ class League:
                 stats.add(*where[key], *scores[source])
         if (left := [t for t in tasks if t["identity"] not in stored]):
 
-            def claimed():
-                for task in left:
-                    key = (task["arena"], task["defender"], task["attacker"],
-                           task["seed_index"])
-                    if store.claim(run_id, key):
-                        yield task
+            tasks = claimed(store, run_id, left, lambda task: (
+                task["arena"], task["defender"], task["attacker"], task["seed_index"]))
+            writer = MatchWriter(store, run_id)
 
             def done(task: dict[str, Any], row: dict[str, Any]) -> None:
-                store.add_match(run_id, {**row, "identity": task["identity"]})
+                writer.add({**row, "identity": task["identity"]})
                 key = (task["arena"], task["defender"], task["attacker"], task["seed_index"])
                 stats.add(*where[key], row["infiltrations"],
                           row["fingerprint"] if "fingerprint" in row else play_fingerprint(row))
@@ -1258,13 +1256,14 @@ class League:
                 if self.on_match is not None:
                     self.on_match(task, row)
 
-            if address is not None:
-                run_dask(claimed(), done, address, self.jobs)
-            elif self.executor == "serial":
-                run_serial(claimed(), done)
-            else:
-                run_pool(claimed(), done, self.jobs,
-                         default_match_timeout(config.time_limit, config.max_steps))
+            with writer:
+                if address is not None:
+                    run_dask(tasks, done, address, self.jobs)
+                elif self.executor == "serial":
+                    run_serial(tasks, done)
+                else:
+                    run_pool(tasks, done, self.jobs,
+                             default_match_timeout(config.time_limit, config.max_steps))
 
 
 def _local_cluster(jobs: int) -> tuple[Any, str]:

@@ -34,6 +34,7 @@ from tournament.runs.pool import (
     run_serial,
 )
 from tournament.runs.store import Run, Store, stored_form
+from tournament.runs.writes import MatchWriter, claimed
 
 
 def derive_seed(tournament_seed: int, arena: str, defender: str, attacker: str,
@@ -298,13 +299,12 @@ def _play_run(store: Store, run: Run, config: TournamentConfig, *, executor: str
         on_start(len(keys), len(keys) - len(todo))
     counts = {"played": 0, "fault": 0, "error": 0}
 
-    def claimed() -> Iterable[dict[str, Any]]:
-        for key in todo:
-            if store.claim(run.id, key):  # else stored or played elsewhere
-                yield identified_task(config, key, identities)
+    tasks = (identified_task(config, key, identities)
+             for key in claimed(store, run.id, todo, lambda key: key))  # else stored or elsewhere
+    writer = MatchWriter(store, run.id)
 
     def done(task: dict[str, Any], row: dict[str, Any]) -> None:
-        store.add_match(run.id, {**row, "identity": task.get("identity")})
+        writer.add({**row, "identity": task.get("identity")})
         counts["played"] += 1
         if (kind := status_kind(row["status"])) != "normal":
             counts[kind] += 1
@@ -315,8 +315,9 @@ def _play_run(store: Store, run: Run, config: TournamentConfig, *, executor: str
         match_timeout = default_match_timeout(config.time_limit, config.max_steps)
     t0 = time.perf_counter()
     if todo:
-        _execute(claimed(), done, executor=executor, jobs=jobs, dask=dask,
-                 match_timeout=match_timeout)
+        with writer:
+            _execute(tasks, done, executor=executor, jobs=jobs, dask=dask,
+                     match_timeout=match_timeout)
     if store.summary_key(run.id)[0] >= len(keys):
         store.finish_run(run.id)
     return RunResult(store.run(run.id), counts["played"], len(keys) - counts["played"],

@@ -586,22 +586,30 @@ class Store:
     def claim(self, run_id: int, key: tuple[str, str, str, int]) -> bool:
         """Claim a match for this process before playing it: True if it is ours to play
         (unclaimed, or claimed by a process that is gone, and not stored yet)."""
+        return bool(self.claim_many(run_id, [key]))
+
+    def claim_many(self, run_id: int, keys: Iterable[tuple[str, str, str, int]]
+                   ) -> list[tuple[str, str, str, int]]:
+        """``claim`` of each of ``keys`` in one transaction: the keys that are ours to play."""
+        where = "run_id = ? AND arena = ? AND defender = ? AND attacker = ? AND seed_index = ?"
+        ours: list[tuple[str, str, str, int]] = []
         self.db.execute("BEGIN IMMEDIATE")
         try:
-            where = "run_id = ? AND arena = ? AND defender = ? AND attacker = ? AND seed_index = ?"
-            if self.db.execute(f"SELECT 1 FROM matches WHERE {where}",
-                               (run_id, *key)).fetchone():
-                return False
-            row = self.db.execute(f"SELECT owner FROM claims WHERE {where}",
-                                  (run_id, *key)).fetchone()
-            if row is not None and row[0] != self.owner and _alive(row[0]):
-                return False
-            try:
-                self.db.execute("INSERT OR REPLACE INTO claims VALUES (?, ?, ?, ?, ?, ?, ?)",
-                                (run_id, *key, self.owner, now()))
-            except sqlite3.IntegrityError as exc:
-                raise self._deleted(run_id, exc) from None
-            return True
+            for key in keys:
+                if self.db.execute(f"SELECT 1 FROM matches WHERE {where}",
+                                   (run_id, *key)).fetchone():
+                    continue
+                row = self.db.execute(f"SELECT owner FROM claims WHERE {where}",
+                                      (run_id, *key)).fetchone()
+                if row is not None and row[0] != self.owner and _alive(row[0]):
+                    continue
+                try:
+                    self.db.execute("INSERT OR REPLACE INTO claims VALUES (?, ?, ?, ?, ?, ?, ?)",
+                                    (run_id, *key, self.owner, now()))
+                except sqlite3.IntegrityError as exc:
+                    raise self._deleted(run_id, exc) from None
+                ours.append(key)
+            return ours
         finally:
             self.db.execute("COMMIT")
 
@@ -623,20 +631,31 @@ class Store:
     def add_match(self, run_id: int, row: dict[str, Any], *, keep_record: bool = True) -> bool:
         """Store one finished match in its own transaction (releasing its claim); False if it
         was already stored."""
-        if not isinstance(row["outcome"], StoredJSON):  # not in stored form already
-            row = stored_form(row)
-        values = [clean(row[c]) if c == "message" and row[c] is not None else row[c]
-                  for c in MATCH_COLUMNS]
-        key = [row["arena"], row["defender"], row["attacker"], row["seed_index"]]
+        return self.add_matches(run_id, [row], keep_record=keep_record) == 1
+
+    def add_matches(self, run_id: int, rows: Iterable[dict[str, Any]], *,
+                    keep_record: bool = True) -> int:
+        """Store finished matches in one transaction (releasing their claims); how many were
+        not stored already."""
+        values, keys = [], []
+        for row in rows:
+            if not isinstance(row["outcome"], StoredJSON):  # not in stored form already
+                row = stored_form(row)
+            values.append([
+                run_id, *[clean(row[c]) if c == "message" and row[c] is not None else row[c]
+                          for c in MATCH_COLUMNS],
+                _as_json(row["outcome"]), _as_json(row["planning"]),
+                _as_json(row["record"]) if keep_record and row.get("record") else None,
+                now(), row["fingerprint"], *row["planning_scalars"], row.get("identity") or None])
+            keys.append([run_id, row["arena"], row["defender"], row["attacker"],
+                         row["seed_index"]])
+        if not values:
+            return 0
         self.db.execute("BEGIN IMMEDIATE")
         try:
-            cursor = self.db.execute(_INSERT_MATCH, [
-                run_id, *values, _as_json(row["outcome"]), _as_json(row["planning"]),
-                _as_json(row["record"]) if keep_record and row.get("record") else None,
-                now(), row["fingerprint"], *row["planning_scalars"], row.get("identity") or None,
-            ])
-            self.db.execute("DELETE FROM claims WHERE run_id = ? AND arena = ? AND "
-                            "defender = ? AND attacker = ? AND seed_index = ?", [run_id, *key])
+            cursor = self.db.executemany(_INSERT_MATCH, values)
+            self.db.executemany("DELETE FROM claims WHERE run_id = ? AND arena = ? AND "
+                                "defender = ? AND attacker = ? AND seed_index = ?", keys)
             self.db.execute("COMMIT")
         except sqlite3.IntegrityError as exc:
             self.db.execute("ROLLBACK")
@@ -644,7 +663,7 @@ class Store:
         except BaseException:
             self.db.execute("ROLLBACK")
             raise
-        return cursor.rowcount == 1
+        return cursor.rowcount
 
     def _deleted(self, run_id: int, exc: sqlite3.IntegrityError) -> Exception:
         """A match or claim the database refused: its run was deleted under this process
