@@ -1240,8 +1240,7 @@ class League:
             for source, key in copies:
                 stats.add(*where[key], *scores[source])
         if (left := [t for t in tasks if t["identity"] not in stored]):
-
-            tasks = claimed(store, run_id, left, lambda task: (
+            ours = claimed(store, run_id, left, lambda task: (
                 task["arena"], task["defender"], task["attacker"], task["seed_index"]))
             writer = MatchWriter(store, run_id)
 
@@ -1258,11 +1257,11 @@ class League:
 
             with writer:
                 if address is not None:
-                    run_dask(tasks, done, address, self.jobs)
+                    run_dask(ours, done, address, self.jobs)
                 elif self.executor == "serial":
-                    run_serial(tasks, done)
+                    run_serial(ours, done)
                 else:
-                    run_pool(tasks, done, self.jobs,
+                    run_pool(ours, done, self.jobs,
                              default_match_timeout(config.time_limit, config.max_steps))
 
 
