@@ -48,7 +48,7 @@ def _timed(fn: Callable[..., Any], seconds: list[float]) -> Callable[..., Any]:
 def test_parent_cost_per_match(benchmark, tmp_path, executor):
     """CPU of this process (with Dask: the client, the local scheduler and the store) and the
     wall time per match on 2 workers, from the difference of a run of 100 matches and one of
-    500; and the median store write."""
+    500; and the store's write time per match."""
     kwargs = {}
     if executor == "dask":
         pytest.importorskip("dask.distributed")
@@ -60,7 +60,8 @@ def test_parent_cost_per_match(benchmark, tmp_path, executor):
         for seeds in SIZES:
             config = dataclasses.replace(TINY, seeds=seeds)
             with Store(tmp_path / f"{executor}-{seeds}-{time.monotonic_ns()}.sqlite") as store:
-                store.add_match = _timed(store.add_match, stored)  # type: ignore[method-assign]
+                store.add_matches = _timed(  # type: ignore[method-assign]
+                    store.add_matches, stored)
                 cpu, t0 = _cpu_self(), time.perf_counter()
                 result = runner.run_tournament(store, config, jobs=2, **kwargs)
                 runs[config.total] = (time.perf_counter() - t0, _cpu_self() - cpu)
@@ -72,7 +73,9 @@ def test_parent_cost_per_match(benchmark, tmp_path, executor):
     benchmark.extra_info["parent_cpu_ms_per_match"] = round(1e3 * (cpu_b - cpu_a)
                                                             / (many - few), 3)
     benchmark.extra_info["start_s"] = round(wall_a - few * (wall_b - wall_a) / (many - few), 2)
-    benchmark.extra_info["store_write_ms_median"] = round(1e3 * statistics.median(stored), 3)
+    # the store writes a block of finished matches a transaction (tournament.runs.writes)
+    benchmark.extra_info["store_write_ms_per_match"] = round(1e3 * sum(stored) / (few + many), 4)
+    benchmark.extra_info["store_writes"] = len(stored)
     benchmark.extra_info["load_average_1min"] = round(os.getloadavg()[0], 2)
 
 

@@ -348,7 +348,7 @@ def _to_play(store: Store, run: Run, config: TournamentConfig, keys: list[tuple[
     todo, reused = reuse_stored(store, run.id, config, todo, identities)
     # Heavy pairings spread through the run rather than bunched at its end: workers then finish
     # together. The order changes no result (each match's seed comes from its identity).
-    # Each process running the run shuffles alike and claims each match as it starts it.
+    # Each process running the run shuffles alike and claims its matches as it starts them.
     random.Random(config.digest).shuffle(todo)
     return todo, identities, reused
 
