@@ -200,7 +200,8 @@ def cmd_league(args: argparse.Namespace, console: Console) -> int:
             status.print(f"[yellow]{word}[/yellow]: every finished match is stored; run the "
                          "same command again to go on")
             return code
-    data = report(league, result)
+        data = report(league, result)
+        store.keep_league(result.run.id, data)  # what show and report of the run show first
     if args.json:
         sys.stdout.write(json_text(data) + "\n")
         return 0

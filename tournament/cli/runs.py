@@ -140,15 +140,24 @@ def cmd_show(args: argparse.Namespace, console: Console) -> int:
     # here, not at the top: --help stays fast
     from rich.markup import escape
 
-    from tournament.runs.store import Store
+    from tournament.runs.store import LEAGUE_SAMPLE, Store
     from tournament.runs.summary_cache import run_summary
 
     with Store(args.db, readonly=True) as store:
         run = store.run(args.run_name)
         data = run_summary(store, run.id)
+        league = store.league_answer(run.id)
     if args.json:
-        sys.stdout.write(json_text({"run": run.to_dict(), "summary": data}) + "\n")
+        sys.stdout.write(json_text({"run": run.to_dict(), "summary": data}
+                                   | ({"league": league} if league else {})) + "\n")
         return 0
+    if league:
+        from tournament.cli.league import print_league
+
+        console.print(f"the league's answer on run [bold]{escape(run.name)}[/bold], as it gave "
+                      f"it from {league['used']} matches (`tournament league` again gives it "
+                      "anew):", soft_wrap=True)
+        print_league(console, league)
     console.print(f"run [bold]{escape(run.name)}[/bold] (id {run.id}"
                   + (", the latest" if args.run_name is None else "")
                   + f"): {run.stored} of {run.total} matches stored"
@@ -157,6 +166,8 @@ def cmd_show(args: argparse.Namespace, console: Console) -> int:
                      "[/cyan]" if run.stopped else
                      "; [yellow]unfinished: these tables cover the stored matches only[/yellow]"
                      " (`tournament runs` lists every run)"), soft_wrap=True)
+    if league:
+        console.print(f"[cyan]{LEAGUE_SAMPLE}[/cyan]", soft_wrap=True)
     print_summary(console, data, arenas=True)
     return 0
 

@@ -21,7 +21,7 @@ from tournament.output.render import (
 )
 from tournament.output.viewer import viewer_assets, viewer_block, viewer_data
 from tournament.plugins.manager import resolve_arena
-from tournament.runs.store import Run, Store, db_option
+from tournament.runs.store import LEAGUE_SAMPLE, Run, Store, db_option
 from tournament.runs.summary import summary
 
 
@@ -159,6 +159,8 @@ class _Run:
     figures: Path
     db: str = ""
     """`` --db PATH`` for the commands the report prints (``store.db_option``)."""
+    league: dict[str, Any] | None = None
+    """The answer the league that played the run last gave (``Store.league_answer``)."""
 
     @property
     def defenders(self) -> list[str]:
@@ -177,7 +179,8 @@ def write_report(store: Store, run: Run, out: Path, *,
     (``on_progress`` is told each of ``SECTIONS`` as it is made)."""
     progress = on_progress or (lambda text: None)
     matches = list(store.matches(run.id, records=True))
-    source = _Run(run, matches, summary(matches), out / "figures", db_option(store.path))
+    source = _Run(run, matches, summary(matches), out / "figures", db_option(store.path),
+                  store.league_answer(run.id))
     doc = Document(f"Tournament report: {run.name}")
     for name, section in zip(SECTIONS, _SECTION_WRITERS, strict=True):
         progress(name)
@@ -185,8 +188,46 @@ def write_report(store: Store, run: Run, out: Path, *,
     return doc.write(out)
 
 
+def _place(part: dict[str, Any] | None) -> str:
+    """A league place as the report writes it: in, out, or open with its share of draws."""
+    if part is None:
+        return ""
+    word = "in" if part["in"] else "out"
+    return word if part.get("settled") else f"{word}? ({part['p']:.0%})"
+
+
+def _league_section(doc: Document, answer: dict[str, Any]) -> None:
+    """The league's ranking, as it gave it, before the tables of its chosen matches."""
+    doc.heading("League answer")
+    doc.paragraph(f"As the league gave it, from {answer['used']} of the round robin's "
+                  f"{answer['full']} matches ({answer['fraction']:.1%}); stopped: "
+                  f"{answer['stopped']}. Intervals: {answer['confidence']:.0%} of "
+                  f"{answer['draws']} draws; a place marked ? is open, with the share of draws "
+                  "that put it there. " + LEAGUE_SAMPLE)
+    nash = "nash" in answer["targets"]
+    for team, better in (("defenders", "fewer"), ("attackers", "more")):
+        doc.heading(f"League {team} ({better} infiltrations per match is better)", 3)
+        rows = []
+        for e in answer[team]:
+            s, rank = e["score"], str(e["rank"])
+            if "order" in e and not e["order"]["settled"]:
+                rank += "?"
+            row = [rank, e["strategy"], e["matches"],
+                   f"{s['mean']:.2f} [{s['low']:.2f}, {s['high']:.2f}]",
+                   "{}-{}".format(*e["rank_interval"]), _place(e["top"])]
+            if nash:
+                n = e["nash"]
+                row += [f"{n['weight']:.3f} [{n['low']:.3f}, {n['high']:.3f}]", _place(n)]
+            rows.append(row)
+        doc.table(["rank", "strategy", "matches", "infiltrations", "rank interval",
+                   f"top {answer['top']}", *(["Nash weight", "support"] if nash else [])],
+                  rows)
+
+
 def _summary_section(doc: Document, r: _Run) -> None:
     run, data = r.run, r.data
+    if r.league:
+        _league_section(doc, r.league)
     doc.paragraph(f"{run.stored} of {run.total} matches stored; started {run.started}, "
                   f"{run.state if run.finished or run.stopped else 'finished not yet'}. "
                   "Statuses: "

@@ -112,6 +112,14 @@ process still playing a run deleted under it (``delete --force``) never stores i
 run that took its id."""
 STOPPED = "stopped:"
 """The ``meta`` key prefix of a run a league stopped playing (``Store.note_stop``)."""
+
+LEAGUE = "league:"
+"""The ``meta`` key prefix of the answer a league last gave on its run (``Store.keep_league``)."""
+
+LEAGUE_SAMPLE = ("These tables are of the matches the league chose to play, not of a round "
+                 "robin: it played more of the pairings it needed to settle its ranking, so "
+                 "their means and orders are not its ranking; the league's answer is.")
+"""What ``show`` and ``report`` say of a league's stored matches."""
 _OUR_TABLES = {"meta", "runs", "matches", "claims"}
 _V1_TABLES = {"meta", "runs", "matches"}
 
@@ -530,6 +538,25 @@ class Store:
         else:
             self.db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (key, reason))
 
+    def keep_league(self, run_id: int, answer: dict[str, Any]) -> None:
+        """Keep the answer a league gave on its run (``tournament.runs.league.report``), for
+        ``show`` and ``report``: its stored matches are the sample it chose, not a round
+        robin, and their tables are not its ranking."""
+        self.db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)",
+                        (f"{LEAGUE}{run_id}", json.dumps(answer)))
+
+    def league_answer(self, run_id: int) -> dict[str, Any] | None:
+        """The answer a league last gave on the run, or None (no league played it)."""
+        row = self.db.execute("SELECT value FROM meta WHERE key = ?",
+                              (f"{LEAGUE}{run_id}",)).fetchone()
+        if row is None:
+            return None
+        try:
+            answer = json.loads(row[0])
+        except ValueError:
+            return None
+        return answer if isinstance(answer, dict) else None
+
     def _run_from_row(self, row: tuple) -> Run:
         stored = self.db.execute("SELECT COUNT(*) FROM matches WHERE run_id = ?",
                                  (row[0],)).fetchone()[0]
@@ -877,8 +904,8 @@ class Store:
                     f"{', '.join(playing)}); stop that first, or delete with --force")
             count = self.db.execute("DELETE FROM matches WHERE run_id = ?", (run_id,)).rowcount
             self.db.execute("DELETE FROM claims WHERE run_id = ?", (run_id,))
-            self.db.execute("DELETE FROM meta WHERE key IN (?, ?)",
-                            (f"summary:{run_id}", f"{STOPPED}{run_id}"))
+            self.db.execute("DELETE FROM meta WHERE key IN (?, ?, ?)",
+                            (f"summary:{run_id}", f"{STOPPED}{run_id}", f"{LEAGUE}{run_id}"))
             self.db.execute("DELETE FROM runs WHERE id = ?", (run_id,))
             self.db.execute(
                 "INSERT OR REPLACE INTO meta VALUES (?, max(?, coalesce((SELECT CAST(value AS "

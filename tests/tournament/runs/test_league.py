@@ -388,3 +388,31 @@ def test_a_long_variant_name_wraps_between_its_parameters_in_the_table(tmp_path,
     assert "assign: cover=0," in text  # as the run's tables write a variant
     assert "memory=1," in text and "model=adaptive," in text  # broken between parameters,
     assert "target=intercept" in text  # never inside one
+
+
+def test_show_and_report_of_a_league_give_its_answer_first(tmp_path, capsys):
+    """The stored matches of a league are the sample it chose: ``show`` and ``report`` give
+    the league's own answer first, and say that their tables are not its ranking."""
+    db = str(tmp_path / "a.sqlite")
+    assert main(["league", "--defenders", "greedy", "stay", "--attackers", "drone", "scripted",
+                 "--arenas", "small", "--seeds", "3", "--jobs", "1", "--batch", "4", "--db",
+                 db, "--json"]) == 0
+    answer = json.loads(capsys.readouterr().out)
+    name = answer["run"]["name"]
+    assert main(["show", name, "--db", db, "--json"]) == 0
+    shown = json.loads(capsys.readouterr().out)
+    assert shown["league"]["defenders"] == answer["defenders"]
+    assert shown["league"]["used"] == answer["used"]
+    assert main(["show", name, "--db", db]) == 0
+    text = capsys.readouterr().out
+    assert text.index("League defenders") < text.index("not of a round robin")
+    assert main(["report", name, "--db", db, "--out", str(tmp_path / "r")]) == 0
+    capsys.readouterr()
+    report = (tmp_path / "r" / "report.md").read_text()
+    assert report.index("## League answer") < report.index("## Summary")
+    best = answer["defenders"][0]["strategy"]
+    assert f"| 1 | {best} |" in report
+    with Store(db) as store:  # a plain run has no league answer; a deleted league leaves none
+        run_id = store.run(name).id
+        store.delete_run(run_id, force=True)
+        assert store.league_answer(run_id) is None
