@@ -520,6 +520,31 @@ def test_compare_across_runs_takes_each_match_from_the_latest_run_holding_it(db,
     assert json.loads(capsys.readouterr().out)["runs"] == [{"run": "new", "matches": 4}]
 
 
+def test_compare_across_runs_leaves_out_matches_of_code_changed_since(db, capsys, monkeypatch):
+    """A strategy edited since a run that alone holds some of its pairings: those matches
+    are not compared with the new code's, and compare says so; named, the run is compared
+    as it was stored."""
+    from tournament.runs import identity
+
+    common = ["--arenas", "small", "--seeds", "2", "--jobs", "1", "--db", db]
+    assert main(["run", "--defenders", "stay", "greedy", "--attackers", "drone", "scripted",
+                 "--name", "old", *common]) == 0
+    real = identity.code_version
+    monkeypatch.setattr(identity, "code_version", lambda cls, plugin=None: (
+        "greedy, edited" if getattr(cls, "name", "") == "greedy" else real(cls, plugin)))
+    assert main(["run", "--defenders", "stay", "greedy", "--attackers", "drone", "--name",
+                 "new", *common]) == 0
+    capsys.readouterr()
+    assert main(["compare", "stay", "greedy", "--db", db, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["runs"] == [{"run": "new", "matches": 4}]  # not old's greedy v scripted
+    assert out["left_out"] == {"other_code": {"old": 4}, "unchecked": []}
+    assert main(["compare", "stay", "greedy", "--db", db]) == 0
+    assert "left out the matches of these strategies that other code or settings played" in (
+        capsys.readouterr().out)
+    assert main(["compare", "stay", "greedy", "old", "--db", db, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["runs"] == [{"run": "old", "matches": 8}]
+
 def test_an_addition_the_base_holds_already_is_said_to_be_there(db, capsys):
     assert main(["run", "--defenders", "stay", "--attackers", "drone", "--arenas", "small",
                  "--seeds", "1", "--jobs", "1", "--db", db, "--name", "base"]) == 0

@@ -183,13 +183,32 @@ def _conditions(config: dict[str, Any]) -> str:
                       sort_keys=True)
 
 
+def _stale_pairings(store: Store, run: Any) -> set[tuple[str, str]] | None:
+    """The pairings (defender, attacker) of a run whose stored matches other code or settings
+    played than would play them now (``runner.changed_pairings``); None where that cannot be
+    told (a strategy or arena of the run is not loaded)."""
+    # here, not at the top: --help stays fast
+    from tournament.errors import TournamentError
+    from tournament.runs.config import TournamentConfig
+    from tournament.runs.runner import changed_pairings, config_identities
+
+    try:
+        config = TournamentConfig.from_dict(run.config, run.name)
+        return set(changed_pairings(store, run, config, config_identities(config)))
+    except (TournamentError, KeyError, TypeError, ValueError):
+        return None
+
+
 def compare_rows(store: Store, run_name: str | None, first: str, second: str,
-                 team: str | None) -> tuple[list[dict[str, Any]], str, list[dict[str, Any]]]:
+                 team: str | None) -> tuple[list[dict[str, Any]], str, list[dict[str, Any]],
+                                            dict[str, Any]]:
     """The matches a comparison of ``first`` and ``second`` reads: of one run, or (no
     ``run_name``) of every run of the database played under the same conditions (rules,
     limits, engine, tournament seed and pairing) as the latest one holding both, each match
-    (arena, defender, attacker, seed index) taken once, from the latest run holding it (a
-    strategy's code may have changed since an older one); with the team and the runs used."""
+    (arena, defender, attacker, seed index) taken once, from the latest run holding it, and
+    only if the code and settings that played it would play it now (a strategy's code may
+    have changed since); with the team, the runs used, and what was left out (by run: the
+    matches of other code; and the runs whose code could not be checked)."""
     runs = [store.run(run_name)] if run_name is not None else store.runs()
     label_team = team
     if run_name is None:
@@ -206,8 +225,17 @@ def compare_rows(store: Store, run_name: str | None, first: str, second: str,
             runs = [r for r in runs if _conditions(r.config) == chosen[0]]
     rows: dict[tuple, dict[str, Any]] = {}
     source: dict[tuple, str] = {}
+    left: dict[str, Any] = {"other_code": {}, "unchecked": []}
     for run in sorted(runs, key=lambda r: r.id, reverse=True):  # the latest copy of a match
+        stale = _stale_pairings(store, run) if run_name is None else set()
+        if stale is None:
+            left["unchecked"].append(run.name)
         for m in store.summary_rows(run.id):
+            if stale and (m["defender"], m["attacker"]) in stale:
+                if first in (m["defender"], m["attacker"]) or second in (m["defender"],
+                                                                         m["attacker"]):
+                    left["other_code"][run.name] = left["other_code"].get(run.name, 0) + 1
+                continue
             key = (m["arena"], m["defender"], m["attacker"], m["seed_index"])
             if key not in rows:
                 rows[key], source[key] = m, run.name
@@ -228,7 +256,7 @@ def compare_rows(store: Store, run_name: str | None, first: str, second: str,
             used[source[key]] = used.get(source[key], 0) + 1
     order = {r.name: r.id for r in runs}
     return listed, team, [{"run": name, "matches": used[name]}
-                          for name in sorted(used, key=order.__getitem__)]
+                          for name in sorted(used, key=order.__getitem__)], left
 
 
 def _as_stored(label: str, stored: set[str]) -> str:
@@ -272,8 +300,8 @@ def cmd_compare(args: argparse.Namespace, console: Console) -> int:
 
     with Store(args.db, readonly=True) as store:
         args.first, args.second = _compared(store, args)
-        rows, team, used = compare_rows(store, args.run_name, args.first, args.second,
-                                        args.team)
+        rows, team, used, left = compare_rows(store, args.run_name, args.first, args.second,
+                                              args.team)
     key = "arena" if args.by == "arena" else ("attacker" if team == "defender" else "defender")
     groups = sorted({m[key] for m in rows if m[team] in (args.first, args.second)})
     result = {g: paired_difference([m for m in rows if m[key] == g], team, args.first,
@@ -284,6 +312,7 @@ def cmd_compare(args: argparse.Namespace, console: Console) -> int:
         sys.stdout.write(json.dumps({"run": args.run_name if args.run_name is not None else
                                      (used[0]["run"] if len(used) == 1 else None),
                                      "runs": used, "matches": matches, "team": team,
+                                     "left_out": left,
                                      "first": args.first, "second": args.second,
                                      "by": args.by, "differences": result}) + "\n")
         return 0
@@ -309,6 +338,16 @@ def cmd_compare(args: argparse.Namespace, console: Console) -> int:
     console.print(f"from {matches} matches of {len(used)} run(s): "
                   + ", ".join(f"{escape(u['run'])} ({u['matches']})" for u in used),
                   highlight=False, soft_wrap=True)
+    if left["other_code"]:
+        console.print("[yellow]left out[/yellow] the matches of these strategies that other "
+                      "code or settings played than would play them now: "
+                      + ", ".join(f"{escape(name)} ({n})" for name, n in
+                                  left["other_code"].items())
+                      + " (give the run's name to compare it as it was stored)", soft_wrap=True)
+    if left["unchecked"]:
+        console.print("[yellow]not checked[/yellow] for changed code (a strategy or arena of "
+                      "theirs is not loaded): " + ", ".join(map(escape, left["unchecked"])),
+                      soft_wrap=True)
     return 0
 
 
