@@ -113,18 +113,14 @@ def test_v2_groups_go_where_the_controllers_are_handed_down(tmp_path, monkeypatc
         "+memory", "+pids", *(["+cpu"] if cpu else [])}
 
 
-def _gone_pid() -> int:
-    """The pid of a process that has ended."""
-    done = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
-                          capture_output=True, text=True, check=True)
-    return int(done.stdout)
-
-
 @pytest.mark.skipif(not cgroups.freezer_available(), reason="needs the cgroup freezer (root)")
 def test_a_child_left_frozen_by_a_process_that_died_is_thawed_and_dies_at_the_next_sweep():
     # A worker killed while its seat's child was frozen between calls: the child's SIGKILL
     # waits for a thaw (cgroup v1), and nothing but the groups' sweep is left to give it.
-    owner = _gone_pid()
+    # The owner lives until the child is seen frozen: another process's sweep (a tournament
+    # beside this test) would otherwise thaw the child first.
+    worker = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    owner = worker.pid
     made = []
     for kind in [*cgroups.REQUIRED, "freezer"]:
         group = cgroups._base(kind) / f"{cgroups.PREFIX}{owner}-test"
@@ -137,11 +133,15 @@ def test_a_child_left_frozen_by_a_process_that_died_is_thawed_and_dies_at_the_ne
         sleeper.kill()
         with pytest.raises(subprocess.TimeoutExpired):
             sleeper.wait(timeout=0.3)  # frozen, it cannot die
+        worker.kill()
+        worker.wait()  # the owner gone: its groups are the sweep's
         cgroups.sweep()
         assert sleeper.wait(timeout=5) == -9
     finally:
         for path in made:
             cgroups.freeze(cgroups.freezer_files([path, os.path.join(path, "child-1")]), False)
+        worker.kill()
+        worker.wait()
         sleeper.kill()
         sleeper.wait()
         for path in made:
