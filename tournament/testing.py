@@ -323,13 +323,16 @@ _GLOBAL_SEED = 7_919
 
 
 def _plain_message(record: MatchRecord) -> str:
-    """What the engine said, with the first line of a traceback only."""
+    """What the engine said: its first line, and where the strategy's own code raised (the
+    traceback's last frame line)."""
     message = (record.message or "").strip().splitlines()
     words = {"illegal_move": "an illegal or missing move",
              "strategy_error": "it raised an error",
              "timeout": "a step ran over the time limit",
              "crash": "its process ended"}.get(record.status, record.status)
-    return f"{words} at step {record.steps}: {message[0] if message else 'no message'}"
+    frames = [line.strip() for line in message[1:] if line.lstrip().startswith('File "')]
+    where = f" ({frames[-1]})" if frames else ""
+    return f"{words} at step {record.steps}: {message[0] if message else 'no message'}{where}"
 
 
 def _play(record: MatchRecord) -> tuple[Any, ...]:

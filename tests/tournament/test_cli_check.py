@@ -20,8 +20,18 @@ def test_problems_exit_one_in_plain_words(test_plugins, capsys):
     assert report["ok"] is False and report["isolation"] == "auto"
     (problem,) = [p for p in report["problems"] if p["kind"] == "strategy_error"]
     assert "it raised an error" in problem["message"] and "planned failure" in problem["message"]
+    assert '(File "' in problem["message"] and ", line " in problem["message"]  # where
 
 
 def test_bad_input_exits_two(capsys):
     assert main(["check", "no-such-strategy"]) == 2
     assert "unknown strategy 'no-such-strategy'" in capsys.readouterr().err
+
+
+def test_a_check_says_at_once_what_it_plays_when_output_is_not_a_terminal(capsys):
+    """Piped or captured, the check's first match is named on stderr before it is played (a
+    slow strategy's check said nothing for half a minute); the report alone is on stdout."""
+    assert main(["check", "greedy", "--arenas", "small", "--max-steps", "2"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err.startswith("checking greedy: defender on small (1 of 1)")
+    assert "checking" not in captured.out

@@ -167,6 +167,9 @@ def test_global_random_state_is_caught_as_non_determinism():
 def test_failing_to_start_or_ending_the_process_under_isolation(cls, kind, words):
     (problem,) = check_strategy(cls, **FAST).problems
     assert problem.kind == kind and words in problem.message
+    if kind == "start":  # where its constructor raised, as a traceback's last line says it
+        assert f'(File "{__file__}", line ' in problem.message
+        assert problem.message.endswith(", in __init__)")
 
 
 def test_a_slow_step_is_reported_against_the_limit():

@@ -62,7 +62,7 @@ def cmd_check(args: argparse.Namespace, console: Console) -> int:
         kwargs["memory_limit"] = args.memory_limit
     live = not args.json and console.is_terminal
     status = console.status(f"checking {args.spec}") if live else nullcontext()
-    said = [time.monotonic()]
+    said = [-PLAIN_EVERY]  # the first match is said at once, then one line in 5 s at most
 
     def progress(done: int, total: int, doing: str) -> None:
         text = f"checking {args.spec}: {doing} ({done + 1} of {total})"

@@ -347,6 +347,17 @@ def _show(value: Any, limit: int = 80) -> str:
 
 _PLUMBING = os.path.dirname(os.path.abspath(__file__)) + os.sep
 """Where the seats' and the engine's own frames are, left out of a strategy's traceback."""
+_PLUGINS_DIR = os.path.join(os.path.dirname(_PLUMBING.rstrip(os.sep)), "plugins") + os.sep
+"""Where the registry's frames are (a strategy's constructor is called from there)."""
+
+
+def _where(exc: BaseException) -> str:
+    """`` (File "...", line N, in NAME)``: where the strategy's own code raised, or ""."""
+    frames = [f for f in traceback.extract_tb(exc.__traceback__)
+              if not f.filename.startswith(_PLUMBING)
+              and not f.filename.startswith(_PLUGINS_DIR)]
+    return f' (File "{frames[-1].filename}", line {frames[-1].lineno}, in {frames[-1].name})' \
+        if frames else ""
 
 
 def _describe(team: Team, exc: BaseException, memory_limit: int | None = None) -> str:
@@ -957,7 +968,8 @@ def _made(recipe: Recipe, matches: Sequence[tuple[Arena, int]],
     except TournamentError as exc:
         return str(exc)
     except BaseException as exc:
-        return f"strategy {recipe.label!r}: making it raised {type(exc).__name__}: {exc}"
+        return (f"strategy {recipe.label!r}: making it raised {type(exc).__name__}: {exc}"
+                f"{_where(exc)}")
     if reads and not recipe.oracle:
         return (f"strategy {recipe.label!r} reads the enemy's script (an oracle predictor): "
                 "grant it with oracle=true")
