@@ -553,3 +553,16 @@ def test_an_addition_the_base_holds_already_is_said_to_be_there(db, capsys):
     assert ("adding defenders greedy to the latest finished run, 'base' (--base RUN names "
             "another) (defenders stay: held there already, played where missing)"
             in capsys.readouterr().err)
+
+
+def test_a_tournament_file_that_names_no_defenders_says_the_default_ones_play(db, capsys,
+                                                                             tmp_path):
+    path = tmp_path / "attackers-only.toml"
+    path.write_text('attackers = ["drone"]\narenas = ["small"]\nseeds = 1\n')
+    assert main(["run", str(path), "--defenders", "stay", "--db", db, "--jobs", "1"]) == 0
+    assert "names no" not in capsys.readouterr().err  # given on the command line
+    assert main(["run", str(path), "--db", db, "--jobs", "1", "--json", "--name", "all"]) == 0
+    captured = capsys.readouterr()
+    assert (f"note: {path} names no defenders: the default defenders play (stay, greedy, "
+            "assign, lp-defense)") in " ".join(captured.err.split())
+    assert json.loads(captured.out)["run"]["total"] == 4

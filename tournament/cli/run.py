@@ -338,6 +338,8 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
                              f"{escape('; '.join(missing))}", highlight=False)
     if based_on := getattr(args, "based_on", None):
         status_console.print(_addition_note(args, based_on), highlight=False, soft_wrap=True)
+    if note := _defaults_note(args, config):
+        status_console.print(note, highlight=False, soft_wrap=True)
     with Store(args.db) as store:
         try:
             result = _play(args, store, config, status_console)
@@ -364,6 +366,26 @@ def cmd_run(args: argparse.Namespace, console: Console) -> int:
                   soft_wrap=True)
     print_summary(console, data, arenas=False)
     return 0
+
+
+def _defaults_note(args: argparse.Namespace, config: Any) -> str | None:
+    """What a tournament file leaves to the default tournament (its defenders, attackers or
+    arenas), said: a file sets only what it names."""
+    if not args.config or args.resume:
+        return None
+    # here, not at the top: --help stays fast
+    from rich.markup import escape
+
+    from tournament.files import load_toml
+
+    data = load_toml(args.config, "tournament")
+    left = [key for key in ("defenders", "attackers", "arenas")
+            if key not in data and not getattr(args, key, None)]
+    if not left:
+        return None
+    return (f"[yellow]note[/yellow]: {escape(str(args.config))} names no {' or '.join(left)}: "
+            + "; ".join(f"the default {key} play ({escape(', '.join(getattr(config, key)))})"
+                        for key in left))
 
 
 def _addition_note(args: argparse.Namespace, based_on: str) -> str:
