@@ -566,3 +566,18 @@ def test_a_tournament_file_that_names_no_defenders_says_the_default_ones_play(db
     assert (f"note: {path} names no defenders: the default defenders play (stay, greedy, "
             "assign, lp-defense)") in " ".join(captured.err.split())
     assert json.loads(captured.out)["run"]["total"] == 4
+
+
+def test_an_addition_held_already_under_a_new_name_says_what_it_plays(db, capsys):
+    """``--add-defenders X --name NEW`` where the base holds X: a new run of the base's
+    configuration, not "nothing new"."""
+    assert main(["run", "--defenders", "stay", "--attackers", "drone", "--arenas", "small",
+                 "--seeds", "1", "--jobs", "1", "--db", db, "--name", "base"]) == 0
+    capsys.readouterr()
+    assert main(["run", "--add-defenders", "stay", "--name", "again", "--db", db, "--jobs",
+                 "1", "--json"]) == 0
+    captured = capsys.readouterr()
+    assert ("run 'again': the configuration of the latest finished run, 'base' (--base RUN "
+            "names another) again, its stored matches reused where nothing that plays them "
+            "changed") in " ".join(captured.err.split())
+    assert json.loads(captured.out)["reused"] == 1

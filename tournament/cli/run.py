@@ -403,8 +403,13 @@ def _addition_note(args: argparse.Namespace, based_on: str) -> str:
         new += [f"{key} {', '.join(fresh)}"] if fresh else []
         old += [f"{key} {', '.join(v for v in values if v not in fresh)}"] if len(
             fresh) < len(values) else []
-    text = f"adding {escape('; '.join(new))} to {escape(based_on)}" if new else (
-        f"nothing new for {escape(based_on)}")
+    if new:
+        text = f"adding {escape('; '.join(new))} to {escape(based_on)}"
+    elif args.name:  # a new run of the base's configuration: what changed since plays again
+        text = (f"run {escape(repr(args.name))}: the configuration of {escape(based_on)} again, "
+                "its stored matches reused where nothing that plays them changed")
+    else:
+        text = f"nothing new for {escape(based_on)}"
     if old:
         text += f" ({escape('; '.join(old))}: held there already, played where missing)"
     return text
