@@ -144,6 +144,8 @@ def _base_config(args: argparse.Namespace) -> TournamentConfig:
 
     args.based_on = "the default tournament (the database holds no run yet)"
     if args.base is None and not Path(args.db).exists():
+        args.based_on = (f"the default tournament (no database {str(args.db)!r} here yet: "
+                         "--db names another)")
         return TournamentConfig()
     with Store(args.db, readonly=True) as store:
         runs = store.runs()

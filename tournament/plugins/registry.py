@@ -80,6 +80,9 @@ class Registry:
         hint = did_you_mean(name, names, n=3)
         if os.environ.get(DISABLE_AUTOLOAD_ENV):
             hint += f" (installed plugins are switched off: {DISABLE_AUTOLOAD_ENV} is set)"
+        elif not hint:
+            hint = (" (a plugin's? install its package, or name its module or .py file in "
+                    "TOURNAMENT_PLUGINS)")
         return f"unknown {self.kind} {name!r}{hint}; {whose}registered: {', '.join(names)}"
 
     def names(self) -> list[str]:
@@ -251,9 +254,8 @@ def check_parameters(cls: type[Configurable], variant: Variant, kind: str) -> di
     for key, value in variant.params.items():
         if key not in params:
             known = ", ".join(params) or "none"
-            raise SpecError(
-                f"{kind} {variant.name!r} has no parameter {key!r} (parameters: {known})"
-            )
+            raise SpecError(f"{kind} {variant.name!r} has no parameter {key!r}"
+                            f"{did_you_mean(key, list(params))} (parameters: {known})")
         values[key] = coerce(value, params[key].annotation, f"{variant.name}:{key}")
     return values
 

@@ -232,6 +232,9 @@ _READERS: dict[str, Callable[[Checker, Any, str], Any]] = {
 def config_from_dict(data: dict[str, Any], *, source: str, default_name: str) -> TournamentConfig:
     """Validate a parsed tournament file."""
     check = Checker(source)
+    if isinstance(data.get("league"), dict):
+        raise check.fail("league", "is a league's table: play this file with `tournament "
+                                   "league FILE` (`tournament run` plays a round robin)")
     check.check_keys(data, _READERS)
     out = {key: read(check, data[key], key) for key, read in _READERS.items() if key in data}
     name = out.setdefault("name", default_name)

@@ -73,3 +73,16 @@ def test_an_arena_registered_as_a_resource_is_read_once_as_it_is_registered():
     assert resource.calls == 1
     with pytest.raises(RegistrationError, match="gave no text"):
         registry.registrar("a-plugin")(_Resource(b"width = 9"))
+
+
+def test_a_misspelt_parameter_gets_a_did_you_mean_and_an_unknown_name_the_plugin_hint(
+        monkeypatch):
+    registry = strategy_registry()
+    with pytest.raises(SpecError, match=r"has no parameter 'sped' \(did you mean speed\?\) "
+                                        r"\(parameters: speed\)"):
+        registry.recipe("drone:sped=2", Team.ATTACKER)
+    monkeypatch.delenv("TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD", raising=False)
+    with pytest.raises(SpecError, match=r"unknown strategy 'zzqx' \(a plugin's\? install its "
+                                        r"package, or name its module or \.py file in "
+                                        r"TOURNAMENT_PLUGINS\)"):
+        registry.recipe("zzqx", Team.ATTACKER)

@@ -102,3 +102,11 @@ def test_a_file_whose_name_cannot_name_a_run_asks_for_a_name(tmp_path):
         load_config(path)
     path.write_text('name = "cup"\narenas = ["small"]\n')
     assert load_config(path).run_name == "cup"
+
+
+def test_a_league_file_given_to_run_is_pointed_to_the_league_command(tmp_path):
+    path = tmp_path / "ladder.toml"
+    path.write_text('defenders = ["greedy"]\n[league]\nbudget = 10\n')
+    with pytest.raises(SpecError, match=r"ladder.toml: league: is a league's table: play this "
+                                        r"file with `tournament league FILE`"):
+        load_config(path)
