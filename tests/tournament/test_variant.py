@@ -72,7 +72,8 @@ def test_create_checks_names_and_parameters(strategies):
     assert strategies.create("drone:speed=1").speed == 1.0  # ints are fine for floats
     with pytest.raises(SpecError, match=r"unknown strategy 'gredy' \(did you mean greedy"):
         strategies.create("gredy")
-    with pytest.raises(SpecError, match=r"has no parameter 'sped' \(parameters: speed\)"):
+    with pytest.raises(SpecError, match=r"has no parameter 'sped' \(did you mean speed\?\) "
+                                        r"\(parameters: speed\)"):
         strategies.create("drone:sped=1")
     with pytest.raises(SpecError, match="drone:speed: must be a number"):
         strategies.create("drone:speed=fast")

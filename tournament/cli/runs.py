@@ -152,6 +152,7 @@ def cmd_show(args: argparse.Namespace, console: Console) -> int:
                                    | ({"league": league} if league else {})) + "\n")
         return 0
     if league:
+        # here, not at the top: --help stays fast
         from tournament.cli.league import print_league
 
         console.print(f"the league's answer on run [bold]{escape(run.name)}[/bold], as it gave "
@@ -338,6 +339,15 @@ def cmd_compare(args: argparse.Namespace, console: Console) -> int:
     console.print(f"from {matches} matches of {len(used)} run(s): "
                   + ", ".join(f"{escape(u['run'])} ({u['matches']})" for u in used),
                   highlight=False, soft_wrap=True)
+    _print_left_out(console, left)
+    return 0
+
+
+def _print_left_out(console: Console, left: dict[str, Any]) -> None:
+    """What ``compare`` left out of the runs it read (``compare_rows``), said."""
+    # here, not at the top: --help stays fast
+    from rich.markup import escape
+
     if left["other_code"]:
         console.print("[yellow]left out[/yellow] the matches of these strategies that other "
                       "code or settings played than would play them now: "
@@ -348,7 +358,6 @@ def cmd_compare(args: argparse.Namespace, console: Console) -> int:
         console.print("[yellow]not checked[/yellow] for changed code (a strategy or arena of "
                       "theirs is not loaded): " + ", ".join(map(escape, left["unchecked"])),
                       soft_wrap=True)
-    return 0
 
 
 EXPORT_FIELDS = ("id", "arena", "defender", "attacker", "seed_index", "seed", "status",
