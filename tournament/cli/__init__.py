@@ -206,11 +206,13 @@ def _unpiped() -> None:
 
 def _say(errors: Console, text: str, label: str = "error") -> None:
     """One line of ``label: text`` in bold red on standard error, the text never read as
-    markup."""
+    markup, its control characters replaced (it may quote a plugin's)."""
     from rich.markup import escape
 
-    errors.print(f"[bold red]{label}:[/bold red] {escape(text)}", highlight=False,
-                 soft_wrap=True)
+    from tournament.text import clean
+
+    errors.print(f"[bold red]{label}:[/bold red] {escape(clean(text, len(text) + 1))}",
+                 highlight=False, soft_wrap=True)
 
 
 def _stopped_by() -> tuple[str, int]:

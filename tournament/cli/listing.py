@@ -200,7 +200,7 @@ def cmd_arena(args: argparse.Namespace, console: Console) -> int:
     if args.json:
         sys.stdout.write(json_text(data, 2) + "\n")
         return 0
-    table = Table(title=f"Arena {escape(arena.name)} ({escape(arena.source)}): valid",
+    table = Table(title=f"Arena {escape(data['name'])} ({escape(data['source'])}): valid",
                   show_header=False)
     table.add_column(style="bold")
     table.add_column(overflow="fold")
@@ -212,7 +212,7 @@ def cmd_arena(args: argparse.Namespace, console: Console) -> int:
         return f"{setup.count} ({where})"
 
     for key, value in (
-            ("description", arena.description or "-"),
+            ("description", data["description"] or "-"),  # a plugin's text, cleaned
             ("grid", f"{arena.width} x {arena.height} = {arena.n_sectors} sectors, "
                      f"{arena.neighbourhood}-neighbourhood"),
             ("obstacles", str(len(arena.obstacles))),

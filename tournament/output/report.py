@@ -287,10 +287,11 @@ def _planning_section(doc: Document, r: _Run) -> None:
             if entry and entry.get("time"):
                 times[f"{team}s"].setdefault(m[team], []).extend(entry["time"])
     for p in planning:
-        if "solve_mean_s" in p:
+        bars = (1e3 * p.get("build_mean_s", 0.0), 1e3 * p.get("solve_mean_s", np.nan))
+        if np.isfinite(bars).all():  # a strategy's own figures: 1e308 s is not drawn
             lp_labels.append(f"{p['team'][0]}: {p['strategy']}")
-            build.append(1e3 * p.get("build_mean_s", 0.0))
-            solve.append(1e3 * p["solve_mean_s"])
+            build.append(bars[0])
+            solve.append(bars[1])
     doc.figure(plots.box_figure(times, r.figures / "planning.png", log=True,
                                 ylabel="seconds per step (log)"),
                "Planning time per step by strategy variant (log scale)")

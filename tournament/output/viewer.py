@@ -136,7 +136,9 @@ def asset(name: str) -> str:
 
 
 def _json_script(data: dict[str, Any]) -> str:
-    text = json.dumps(data, separators=(",", ":")).replace("</", "<\\/")
+    # No "<" at all in the element: "</script>" would end it, and "<!--" with "<script" (in
+    # a figure or a message of a strategy's) would make the parser run past its real end.
+    text = json.dumps(data, separators=(",", ":")).replace("<", "\\u003c")
     return f"<script type='application/json' class='rfv-data'>{text}</script>"
 
 

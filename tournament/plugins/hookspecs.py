@@ -30,7 +30,9 @@ def register_arenas(register: Callable[[str | Path | Arena], None]) -> None:
     """Register arenas: call ``register(path_to_toml)`` or ``register(arena)`` for each.
 
     A file is registered under its stem (``thesis-300.toml`` -> ``thesis-300``) unless
-    ``name=`` is given; it is loaded and validated on first use.
+    ``name=`` is given; it is loaded and validated on first use. An arena is called by the
+    name it is registered under (in its matches' records, tables and pages), whatever its
+    own ``name`` says.
     """
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import re
 import sys
@@ -348,6 +349,10 @@ class ArenaRegistry(Registry):
             else:
                 self._loaded[name] = arena_from_text(obj.read_text(encoding="utf-8"),
                                                      source=str(obj), default_name=name)
+            if self._loaded[name].name != name:
+                # Called as registered: a record names it so, and is looked up by it (a name
+                # of the plugin's own, any text, would reach pages, plots and terminals too).
+                self._loaded[name] = dataclasses.replace(self._loaded[name], name=name)
         return self._loaded[name]
 
     def resolve(self, name_or_path: str) -> Arena:

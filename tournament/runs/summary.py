@@ -305,9 +305,11 @@ def _planning_row(team: str, label: str, data: dict[str, list[float]],
 
 def _figure_mean(values: Iterable[Any]) -> float | None:
     """The mean of a strategy's figures that are numbers a float holds (a figure is the
-    strategy's word: 2 ** 2000 is a finite JSON number, left out with text and lists)."""
+    strategy's word: 2 ** 2000 is a finite JSON number, left out with text and lists; 1e308,
+    twice, is a float whose sum is not)."""
     kept = [float(v) for v in values if type(v) in (int, float) and abs(v) <= sys.float_info.max]
-    return math.fsum(kept) / len(kept) if kept else None
+    # each term divided first: the sum of two figures near the largest float would overflow
+    return math.fsum(v / len(kept) for v in kept) if kept else None
 
 
 def summary(matches: Matches, sample: Iterable[dict[str, Any]] | None = None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 
@@ -232,8 +233,10 @@ def test_plugin_arenas_by_path_and_object(tmp_path):
     try:
         registry = arena_registry()
         assert registry.get("mine").width == 7
-        # A plugin's arena is data: the engine plays on a plain copy of its fields.
-        assert registry.get("in-memory") == arena and type(registry.get("in-memory")) is Arena
+        # A plugin's arena is data: the engine plays on a plain copy of its fields, called as
+        # it is registered.
+        assert registry.get("in-memory") == dataclasses.replace(arena, name="in-memory")
+        assert type(registry.get("in-memory")) is Arena
         assert registry.entry("mine").plugin == "arena-plugin"
     finally:
         pm.unregister(name="arena-plugin")
