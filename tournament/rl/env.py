@@ -57,6 +57,14 @@ def _opponent(spec: Any, team: Team | None) -> Any:
     return shared_strategy_registry().recipe(spec, team)
 
 
+def _fault_info(match: SteppedMatch) -> dict[str, Any]:
+    """A step's info: the opponent's fault that ended the match, if one did."""
+    if match.fault is None:
+        return {}
+    return {"fault": {"team": match.fault.team.value, "status": match.fault.status,
+                      "message": str(match.fault)}}
+
+
 class _Trace:
     """What ``tournament.output.render.board`` reads of a record, for a match in progress."""
 
@@ -198,7 +206,7 @@ class RoboFlagParallelEnv(_Board, ParallelEnv):
             terminations[name] = over or (team is Team.ATTACKER and bool(done_attackers[i]))
             truncations[name] = cut and not terminations[name]
         obs = self._observe()
-        infos: dict[str, dict] = {a: {} for a in self.agents}
+        infos: dict[str, dict] = {a: _fault_info(self.match) for a in self.agents}
         self.agents = [a for a in self.agents if not (terminations[a] or truncations[a])]
         if self.render_mode == "human":
             self.render()
@@ -267,7 +275,7 @@ class RoboFlagTeamEnv(_Board, gymnasium.Env):
         truncated = self.match.truncated and not terminated
         if self.render_mode == "human":
             self.render()
-        return self._observe(), reward, terminated, truncated, {}
+        return self._observe(), reward, terminated, truncated, _fault_info(self.match)
 
 
 register_envs()

@@ -23,7 +23,7 @@ from tournament.game.team import Team
 from tournament.play.encoding import destinations, encode, unit_masks
 from tournament.play.engines import ENGINES
 from tournament.play.loop import TEAMS, Match, start_match
-from tournament.play.seats import Clock, Recipe, Seat, make_seat
+from tournament.play.seats import Clock, Recipe, Seat, StrategyFailed, make_seat
 from tournament.play.strategy import Observation
 
 REWARD = {"interception": {Team.DEFENDER: 1.0, Team.ATTACKER: -1.0},
@@ -52,6 +52,9 @@ class SteppedMatch:
         """The match in progress (None before the first ``reset``)."""
         self._seen: dict[Team, Observation] = {}
         self._seat: Seat | None = None
+        self.fault: StrategyFailed | None = None
+        """The opponent's fault that ended the match (None while it plays by the rules)."""
+        self._pending: StrategyFailed | None = None
 
     @property
     def free_teams(self) -> tuple[Team, ...]:
@@ -62,6 +65,7 @@ class SteppedMatch:
         """Start a match from ``seed`` (starts and the opponent's generator as in tournaments)."""
         begin = start_match(self.arena, int(seed), self.max_steps)
         self.close()
+        self.fault = self._pending = None
         self.current = ENGINES[self.engine].start(self.arena, begin, self.params,
                                                   keep_trajectories=False)
         self._seen = self.current.observe()
@@ -70,7 +74,10 @@ class SteppedMatch:
             # The opponent sits where it would in a tournament: a plugin in the sandbox.
             self._seat = make_seat(self.opponent, team, "auto", Clock(DEFAULT_TIME_LIMIT))
             rng = begin.defender_rng if team is Team.DEFENDER else begin.attacker_rng
-            self._seat.start(self.arena, rng, None)
+            try:
+                self._seat.start(self.arena, rng, None)
+            except StrategyFailed as failure:  # it forfeits at the first step
+                self._pending = failure
 
     def close(self) -> None:
         """Release the opponent's seat."""
@@ -120,14 +127,25 @@ class SteppedMatch:
     def step(self, actions: dict[Team, np.ndarray]) -> dict[Team, float]:
         """Advance one step; ``actions[team]`` one action per unit of each free team. Illegal
         actions stay, and of units ordered into one sector the one already there, else the
-        lowest-numbered, gets it (``resolve_clashes``). Returns each team's reward."""
+        lowest-numbered, gets it (``resolve_clashes``). Returns each team's reward. An
+        opponent's fault (an exception, a timeout, an illegal move, its process gone) ends the
+        match by the forfeit rule, as in a tournament: every attacker still active counts as
+        an infiltration against a defender at fault, as intercepted for an attacker at fault
+        (``fault`` holds it)."""
         match = self._match()
+        if self.fault is not None:
+            raise RuntimeError("the match has ended (its opponent's fault): call reset")
+        if self._pending is not None:
+            return self._forfeit(self._pending)
         for team in TEAMS:
             seen = self._seen[team]
             if team in self.free_teams:
                 match.order(team, self._orders(team, seen, actions[team]))
             elif self._seat is not None:
-                match.order(team, self._seat.step(seen)[0])
+                try:
+                    match.order(team, self._seat.step(seen)[0])
+                except StrategyFailed as failure:
+                    return self._forfeit(failure)
         events = match.advance()
         self._seen = (match.final_view() if self.over or self.truncated
                       else match.observe())
@@ -137,10 +155,18 @@ class SteppedMatch:
                 reward[team] += r
         return reward
 
+    def _forfeit(self, failure: StrategyFailed) -> dict[Team, float]:
+        """End the match by the opponent's fault: each team's reward by the forfeit rule."""
+        self.fault, self._pending = failure, None
+        self.close()
+        active = int((self._match().status == ACTIVE).sum())
+        kind = "infiltration" if failure.team is Team.DEFENDER else "interception"
+        return {team: r * active for team, r in REWARD[kind].items()}
+
     @property
     def over(self) -> bool:
-        """No attacker is active."""
-        return bool(self._match().over)
+        """No attacker is active, or the opponent's fault ended the match."""
+        return self.fault is not None or bool(self._match().over)
 
     @property
     def truncated(self) -> bool:
@@ -148,5 +174,6 @@ class SteppedMatch:
         return not self.over and self.step_count >= self.max_steps
 
     def attacker_done(self) -> np.ndarray:
-        """Which attackers are out of play."""
-        return self._match().status != ACTIVE
+        """Which attackers are out of play (every one, after the opponent's fault)."""
+        done = self._match().status != ACTIVE
+        return np.ones_like(done) if self.fault is not None else done
