@@ -207,7 +207,7 @@ def _unpiped() -> None:
 def _say(errors: Console, text: str, label: str = "error") -> None:
     """One line of ``label: text`` in bold red on standard error, the text never read as
     markup, its control characters replaced (it may quote a plugin's)."""
-    from rich.markup import escape
+    from rich.markup import escape  # here: only a command that fails prints one
 
     from tournament.text import clean
 
