@@ -51,3 +51,24 @@ def test_every_agent_of_a_parallel_env_ends_at_its_opponents_fault(test_plugins)
         assert all(i["fault"]["status"] == "strategy_error" for i in infos.values())
     finally:
         env.close()
+
+
+def test_an_attacker_opponent_at_fault_has_every_active_attacker_intercepted(test_plugins):
+    """The other side of the forfeit rule: a learning defender whose attacker opponent fails
+    (here at its second step) is rewarded one interception per attacker still active."""
+    from tournament.game.rules import ACTIVE
+    from tournament.rl.env import RoboFlagTeamEnv
+
+    env = RoboFlagTeamEnv("small", "defender", opponent="test-faulty:how=system_exit")
+    try:
+        obs, _ = env.reset(seed=1)
+        for _ in range(10):
+            active = int((env.match.current.status == ACTIVE).sum())
+            obs, reward, terminated, truncated, info = env.step(
+                obs["action_mask"].argmax(axis=1))
+            if terminated or truncated:
+                break
+        assert terminated and info["fault"]["team"] == "attacker"
+        assert reward == active > 0 and env.match.attacker_done().all()
+    finally:
+        env.close()
