@@ -1262,7 +1262,8 @@ class League:
                     run_serial(ours, done)
                 else:
                     run_pool(ours, done, self.jobs,
-                             default_match_timeout(config.time_limit, config.max_steps))
+                             default_match_timeout(config.time_limit, config.max_steps),
+                             tick=writer.due)
 
 
 def _local_cluster(jobs: int) -> tuple[Any, str]:

@@ -172,19 +172,21 @@ _TEAMS = {code: team for team, code in TEAM_CODES.items()}
 def run_pool(tasks: Iterable[dict[str, Any]], done: Done, jobs: int,
              match_timeout: float | None = None,
              prepare: Callable[[dict[str, Any]], dict[str, Any]] | None = None,
-             meanwhile: Callable[[], object] | None = None) -> None:
+             meanwhile: Callable[[], object] | None = None,
+             tick: Callable[[], object] | None = None) -> None:
     """Play the matches on ``jobs`` worker processes, one match per worker at a time; each
     worker is given its next match before the last one's row is handed to ``done``, and
     ``prepare`` (a module-level function), if given, turns each row into what ``done`` takes
     in the worker (``store.stored_form``: the parent then only inserts it); ``meanwhile``,
-    if given, is called once the first matches are handed out, while they are played.
+    if given, is called once the first matches are handed out, while they are played;
+    ``tick``, if given, every quarter of a second or so while they are played.
 
     A worker that dies costs only its match, stored with the team whose strategy was running
     (``crash``) or as a ``worker_crash``, and is replaced; so is one stuck in a strategy's
     call past the time limit (``timeout``, found by its heartbeat), or whose match runs past
     ``match_timeout`` seconds.
     """
-    _Pool(tasks, done, jobs, match_timeout, prepare).run(meanwhile)
+    _Pool(tasks, done, jobs, match_timeout, prepare).run(meanwhile, tick)
 
 
 class _Pool:
@@ -203,9 +205,10 @@ class _Pool:
         self.workers: list[_Worker] = []
         self.retries: dict[int, int] = {}
 
-    def run(self, meanwhile: Callable[[], object] | None = None) -> None:
-        """Play every match, calling ``meanwhile`` once the first are handed out; the workers
-        are stopped however this ends."""
+    def run(self, meanwhile: Callable[[], object] | None = None,
+            tick: Callable[[], object] | None = None) -> None:
+        """Play every match, calling ``meanwhile`` once the first are handed out and ``tick``
+        after each wait for the workers; the workers are stopped however this ends."""
         saved = {k: os.environ.get(k) for k in WORKER_ENV}
         os.environ.update(WORKER_ENV)
         try:
@@ -216,7 +219,8 @@ class _Pool:
                     self.dispatch(w)
                 meanwhile()
             while self.step():
-                pass
+                if tick is not None:
+                    tick()
         finally:
             self.stop()
             for key, value in saved.items():

@@ -317,7 +317,7 @@ def _play_run(store: Store, run: Run, config: TournamentConfig, *, executor: str
     if todo:
         with writer:
             _execute(tasks, done, executor=executor, jobs=jobs, dask=dask,
-                     match_timeout=match_timeout)
+                     match_timeout=match_timeout, tick=writer.due)
     if store.summary_key(run.id)[0] >= len(keys):
         store.finish_run(run.id)
     return RunResult(store.run(run.id), counts["played"], len(keys) - counts["played"],
@@ -355,14 +355,16 @@ def _to_play(store: Store, run: Run, config: TournamentConfig, keys: list[tuple[
 
 def _execute(tasks: Iterable[dict[str, Any]],
              done: Callable[[dict[str, Any], dict[str, Any]], None], *, executor: str,
-             jobs: int, dask: str | None, match_timeout: float | None) -> None:
-    """Play ``tasks`` where the run asks: on a Dask cluster, in this process, or on a pool."""
+             jobs: int, dask: str | None, match_timeout: float | None,
+             tick: Callable[[], object] | None = None) -> None:
+    """Play ``tasks`` where the run asks: on a Dask cluster, in this process, or on a pool
+    (which calls ``tick`` while its matches play)."""
     if dask is not None:
         run_dask(tasks, done, dask, jobs, play=play_stored)
     elif executor == "serial":
         run_serial(tasks, done)
     else:
-        run_pool(tasks, done, jobs, match_timeout, prepare=stored_form)
+        run_pool(tasks, done, jobs, match_timeout, prepare=stored_form, tick=tick)
 
 
 # -- reuse of stored matches by identity -----------------------------------------------------

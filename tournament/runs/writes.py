@@ -3,9 +3,11 @@ match, which is most of what storing a match costs (a commit costs more than an 
 
 A block in hand is small and short-lived: at most ``BLOCK`` matches claimed ahead of play,
 and finished matches held at most ``BLOCK`` matches or ``EVERY`` seconds before they are
-stored. Whatever stops the run (Ctrl-C, SIGTERM, a fault of the tool) stores the finished
-ones first; only a process killed outright loses its unstored ones, which its next run
-plays again (their claims die with it)."""
+stored (the process pool asks ``MatchWriter.due`` while its matches play; on Dask, or
+serially, a finished match can wait for the next to finish). Whatever stops the run
+(Ctrl-C, SIGTERM, a fault of the tool) stores the finished ones first, and a block the
+database did not take stays kept for that; only a process killed outright loses its
+unstored ones, which its next run plays again (their claims die with it)."""
 
 from __future__ import annotations
 
@@ -54,9 +56,17 @@ class MatchWriter:
             self.flush()
 
     def flush(self) -> None:
-        """Store the rows kept (the rows are given up if the database refuses them)."""
-        rows, self.rows = self.rows, []
-        self.store.add_matches(self.run_id, rows)
+        """Store the rows kept; they stay kept until the database has taken them (a block
+        stored twice is stored once: the insert ignores what is there)."""
+        if self.rows:
+            self.store.add_matches(self.run_id, self.rows)
+        self.rows = []
+
+    def due(self) -> None:
+        """Store the rows kept if the oldest has waited ``EVERY`` seconds (called while the
+        matches play, so that a finished one does not wait for the next to finish)."""
+        if self.rows and time.monotonic() - self.since >= EVERY:
+            self.flush()
 
     def __enter__(self) -> MatchWriter:
         return self

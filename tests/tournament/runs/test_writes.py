@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
+import sqlite3
+import threading
+import time
+
 import pytest
 
 from tournament.errors import TournamentError
@@ -100,3 +105,53 @@ def test_a_run_deleted_while_it_is_played_stops_at_its_next_block(tmp_path):
         store.db.execute("DELETE FROM runs WHERE id = ?", (run.id,))
         with pytest.raises(TournamentError, match="was deleted while it was played"):
             writer.flush()
+
+
+def test_rows_a_failed_store_did_not_take_are_stored_when_the_run_ends(tmp_path):
+    """A block the database could not take (another writer held it past the timeout, or
+    Ctrl-C reached the store while it waited) is kept: the end of the run stores it."""
+    rows, _ = _rows(tmp_path)
+    path = tmp_path / "l.sqlite"
+    with Store(path, timeout=0.1) as store:
+        run = store.create_run("l", {}, {}, len(rows))
+        with MatchWriter(store, run.id) as writer:
+            for row in rows[:BLOCK - 1]:
+                writer.add(row)
+            blocker = sqlite3.connect(path, isolation_level=None)
+            blocker.execute("BEGIN IMMEDIATE")  # another process writing, for longer
+            with pytest.raises(sqlite3.OperationalError, match="locked"):
+                writer.add(rows[BLOCK - 1])
+            blocker.execute("ROLLBACK")
+            blocker.close()
+        assert store.run("l").stored == BLOCK
+
+
+def test_a_finished_match_is_stored_while_a_long_one_plays_on(tmp_path, test_plugins):
+    """With the pool, a finished match waits at most about ``EVERY`` seconds to be stored,
+    not until another match finishes (``serve`` and a SIGKILL see it stored)."""
+    path = tmp_path / "e.sqlite"
+    config = TournamentConfig(arenas=("small",), attackers=("drone",), seeds=1,
+                              defenders=("stay", "test-dawdler:seconds=0.8"), time_limit=None)
+    seen: dict[str, float] = {}
+    stop = threading.Event()
+
+    def watch() -> None:
+        while not stop.is_set() and "stored" not in seen:
+            with contextlib.suppress(sqlite3.OperationalError), \
+                    contextlib.closing(sqlite3.connect(path)) as db:
+                if db.execute("SELECT COUNT(*) FROM matches").fetchone()[0]:
+                    seen["stored"] = time.monotonic()
+            time.sleep(0.05)
+
+    def on_match(task: dict, row: dict) -> None:
+        seen[task["defender"]] = time.monotonic()
+        if task["defender"] == "stay":
+            threading.Thread(target=watch, daemon=True).start()
+
+    with Store(path) as store:
+        run_tournament(store, config, jobs=2, on_match=on_match)
+    stop.set()
+    dawdler = seen["test-dawdler:seconds=0.8"]
+    assert seen["stay"] < dawdler - 2.0  # the long match went on for seconds
+    assert seen["stored"] < dawdler - 0.5
+    assert seen["stored"] - seen["stay"] < writes.EVERY + 1.0
