@@ -546,7 +546,9 @@ class Store:
                         (f"{LEAGUE}{run_id}", json.dumps(answer)))
 
     def league_answer(self, run_id: int) -> dict[str, Any] | None:
-        """The answer a league last gave on the run, or None (no league played it)."""
+        """The answer a league last gave on the run, or None: no league played it, or the run
+        holds other matches than the answer was given from (``tournament run --resume``
+        played it on: its tables are then not the league's sample, nor the answer its)."""
         row = self.db.execute("SELECT value FROM meta WHERE key = ?",
                               (f"{LEAGUE}{run_id}",)).fetchone()
         if row is None:
@@ -555,7 +557,11 @@ class Store:
             answer = json.loads(row[0])
         except ValueError:
             return None
-        return answer if isinstance(answer, dict) else None
+        if not isinstance(answer, dict):
+            return None
+        stored = self.db.execute("SELECT COUNT(*) FROM matches WHERE run_id = ?",
+                                 (run_id,)).fetchone()[0]
+        return answer if answer.get("used") == stored else None
 
     def _run_from_row(self, row: tuple) -> Run:
         stored = self.db.execute("SELECT COUNT(*) FROM matches WHERE run_id = ?",

@@ -416,3 +416,25 @@ def test_show_and_report_of_a_league_give_its_answer_first(tmp_path, capsys):
         run_id = store.run(name).id
         store.delete_run(run_id, force=True)
         assert store.league_answer(run_id) is None
+
+
+def test_show_of_a_league_run_played_on_by_run_gives_no_stale_answer(tmp_path, capsys):
+    """``tournament run --resume`` of a league's run plays its round robin in full: the
+    league's answer, of the few matches it chose, is then not the run's, and its tables are a
+    round robin's, not the league's sample."""
+    db = str(tmp_path / "s.sqlite")
+    assert main(["league", "--defenders", "greedy", "stay", "--attackers", "drone", "scripted",
+                 "--arenas", "small", "--seeds", "3", "--jobs", "1", "--batch", "4",
+                 "--budget", "4", "--db", db, "--json"]) == 0
+    answer = json.loads(capsys.readouterr().out)
+    name = answer["run"]["name"]
+    assert answer["used"] < answer["full"]
+    assert main(["run", "--resume", name, "--db", db, "--jobs", "1"]) == 0
+    capsys.readouterr()
+    assert main(["show", name, "--db", db, "--json"]) == 0
+    shown = json.loads(capsys.readouterr().out)
+    assert shown["run"]["stored"] == answer["full"]
+    assert "league" not in shown
+    assert main(["show", name, "--db", db]) == 0
+    text = capsys.readouterr().out
+    assert "not of a round robin" not in text and "League defenders" not in text
