@@ -360,13 +360,23 @@ class Store:
         """A connection that only reads. Where this process may write the file and its
         folder, it is a read-write one kept from writing (``query_only``), so that closing it
         removes the ``-wal`` and ``-shm`` files SQLite makes for readers too, as the last
-        connection to a database does; elsewhere SQLite's read-only mode."""
-        if os.access(self.path, os.W_OK) and os.access(self.path.resolve().parent, os.W_OK):
+        connection to a database does; elsewhere SQLite's read-only mode (also for a file its
+        owner marked read-only, which root may write: closing would write a log into it)."""
+        if self._may_write() and os.access(self.path.resolve().parent, os.W_OK):
             db = sqlite3.connect(self.path, timeout=self.timeout, isolation_level=None)
             db.execute("PRAGMA query_only = ON")
             return db
         return sqlite3.connect(f"{self.path.resolve().as_uri()}?mode=ro", uri=True,
                                timeout=self.timeout, isolation_level=None)
+
+    def _may_write(self) -> bool:
+        """Whether this process may write the file, and its owner has not marked it
+        read-only (root may write such a file: a reading command does not)."""
+        try:
+            return bool(self.path.stat().st_mode & stat.S_IWUSR) and os.access(self.path,
+                                                                                 os.W_OK)
+        except OSError:
+            return False
 
     def _close_quietly(self) -> None:
         db = getattr(self, "db", None)
@@ -847,7 +857,7 @@ class Store:
             with self.db:
                 self.db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", row)
             return True
-        if not os.access(self.path, os.W_OK):
+        if not self._may_write():
             return False
         try:
             db = sqlite3.connect(self.path, timeout=0.2, isolation_level=None)

@@ -604,3 +604,30 @@ def test_a_reader_leaves_no_files_beside_the_database(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == before == ["r.sqlite"]
     assert main(["runs", "--db", str(path)]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.sqlite"]
+
+
+def test_a_reader_leaves_a_database_marked_read_only_as_it_is(tmp_path):
+    """A file whose owner took its write permission away (``chmod a-w``) is read through
+    SQLite's read-only mode, also by root (whom the permission does not stop): the log a
+    killed writer left beside it is not written into it."""
+    path = tmp_path / "m.sqlite"
+    with Store(path) as store:
+        run_tournament(store, TournamentConfig(arenas=("small",), defenders=("stay",),
+                                               attackers=("drone",), seeds=1), executor="serial")
+    writer = ("import os, sqlite3, sys\n"
+              "db = sqlite3.connect(sys.argv[1], isolation_level=None)\n"
+              "db.execute('PRAGMA wal_autocheckpoint = 0')\n"
+              "db.execute(\"INSERT INTO meta VALUES ('left', 'by a killed writer')\")\n"
+              "db.execute(\"DELETE FROM meta WHERE key LIKE 'summary:%'\")\n"
+              "os._exit(0)\n")
+    subprocess.run([sys.executable, "-c", writer, str(path)], check=True)
+    assert (tmp_path / "m.sqlite-wal").stat().st_size > 0
+    path.chmod(0o444)
+    before = hashlib.sha256(path.read_bytes()).hexdigest()
+    with Store(path, readonly=True) as store:
+        assert len(store.runs()) == 1
+        assert store.db.execute("SELECT value FROM meta WHERE key = 'left'").fetchone()
+    assert hashlib.sha256(path.read_bytes()).hexdigest() == before
+    assert main(["show", "--db", str(path)]) == 0  # nor is the summary kept in it
+    with Store(path, readonly=True) as store:
+        assert not store.db.execute("SELECT 1 FROM meta WHERE key LIKE 'summary:%'").fetchone()
