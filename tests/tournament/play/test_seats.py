@@ -206,10 +206,11 @@ def test_play_exits_1_and_says_why(test_plugins, capsys, how):
 ])
 def test_ctrl_c_stops_a_run_cleanly_and_it_resumes(tmp_path, test_plugins, stop, word, code):
     db = tmp_path / "int.sqlite"
-    # 0.05 s a step: the run must still be going when the first 3 matches are stored (with
-    # 0.01 s the 24 matches were once all done in 1 s, before the interrupt arrived)
+    # 0.1 s a step: the run must still be going when the first 3 matches are stored, which
+    # with block writes is up to a second after the first finished (with 0.05 s a loaded
+    # machine once finished the 24 first; with 0.01 s they were once all done in 1 s)
     args = [sys.executable, "-m", "tournament.cli", "run", "--db", str(db), "--name", "int",
-            "--defenders", "test-dawdler:seconds=0.05", "greedy", "--attackers", "drone",
+            "--defenders", "test-dawdler:seconds=0.1", "greedy", "--attackers", "drone",
             "--arenas", "small", "--seeds", "12", "--jobs", "2",
             *(["--dask", "local"] if stop.endswith("dask") else [])]
     process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
