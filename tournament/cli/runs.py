@@ -184,18 +184,18 @@ def _conditions(config: dict[str, Any]) -> str:
                       sort_keys=True)
 
 
-def _stale_pairings(store: Store, run: Any) -> set[tuple[str, str]] | None:
-    """The pairings (defender, attacker) of a run whose stored matches other code or settings
-    played than would play them now (``runner.changed_pairings``); None where that cannot be
-    told (a strategy or arena of the run is not loaded)."""
+def _stale_pairings(store: Store, run: Any) -> set[tuple[str, str, str]] | None:
+    """The (arena, defender, attacker) of a run whose stored matches other code or settings
+    played than would play them now (``runner.changed_on_arenas``); None where that cannot
+    be told (a strategy or arena of the run is not loaded)."""
     # here, not at the top: --help stays fast
     from tournament.errors import TournamentError
     from tournament.runs.config import TournamentConfig
-    from tournament.runs.runner import changed_pairings, config_identities
+    from tournament.runs.runner import changed_on_arenas, config_identities
 
     try:
         config = TournamentConfig.from_dict(run.config, run.name)
-        return set(changed_pairings(store, run, config, config_identities(config)))
+        return changed_on_arenas(store, run, config, config_identities(config))
     except (TournamentError, KeyError, TypeError, ValueError):
         return None
 
@@ -232,7 +232,7 @@ def compare_rows(store: Store, run_name: str | None, first: str, second: str,
         if stale is None:
             left["unchecked"].append(run.name)
         for m in store.summary_rows(run.id):
-            if stale and (m["defender"], m["attacker"]) in stale:
+            if stale and (m["arena"], m["defender"], m["attacker"]) in stale:
                 if first in (m["defender"], m["attacker"]) or second in (m["defender"],
                                                                          m["attacker"]):
                     left["other_code"][run.name] = left["other_code"].get(run.name, 0) + 1

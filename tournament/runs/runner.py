@@ -331,10 +331,16 @@ def changed_pairings(store: Store, run: Run, config: TournamentConfig,
     changed since. One stored match of each pairing on each arena is compared (a change of
     code changes every match of the pairing, an arena's every match on it). They stay as
     they were stored: the run is a record."""
-    return sorted({(d, a) for arena, d, a, index, stored in store.pairing_samples(run.id)
-                   if d in config.defenders and a in config.attackers
-                   and arena in config.arenas and index < config.seeds
-                   and key_identity(config, (arena, d, a, index), identities) != stored})
+    return sorted({(d, a) for _, d, a in changed_on_arenas(store, run, config, identities)})
+
+
+def changed_on_arenas(store: Store, run: Run, config: TournamentConfig,
+                      identities: Identities) -> set[tuple[str, str, str]]:
+    """``changed_pairings`` arena by arena: (arena, defender, attacker)."""
+    return {(arena, d, a) for arena, d, a, index, stored in store.pairing_samples(run.id)
+            if d in config.defenders and a in config.attackers
+            and arena in config.arenas and index < config.seeds
+            and key_identity(config, (arena, d, a, index), identities) != stored}
 
 
 def _to_play(store: Store, run: Run, config: TournamentConfig, keys: list[tuple[str, str, str, int]]
