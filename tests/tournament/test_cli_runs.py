@@ -581,3 +581,23 @@ def test_an_addition_held_already_under_a_new_name_says_what_it_plays(db, capsys
             "names another) again, its stored matches reused where nothing that plays them "
             "changed") in " ".join(captured.err.split())
     assert json.loads(captured.out)["reused"] == 1
+
+
+def test_compare_leaves_out_only_the_matches_on_an_arena_changed_since(db, capsys, tmp_path):
+    from tests.conftest import ROOT
+
+    arena = tmp_path / "mine.toml"
+    text = (ROOT / "arenas" / "small.toml").read_text()
+    arena.write_text(text)
+    common = ["--defenders", "stay", "greedy", "--attackers", "drone", "--seeds", "2",
+              "--jobs", "1", "--db", db]
+    assert main(["run", "--arenas", "small", str(arena), "--name", "old", *common]) == 0
+    arena.write_text(text.replace("max_steps = 30", "max_steps = 29"))
+    from tournament.plugins import manager
+
+    manager._ARENAS.clear()  # as a new command would: this process read the file before
+    capsys.readouterr()
+    assert main(["compare", "stay", "greedy", "--db", db, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["runs"] == [{"run": "old", "matches": 4}]  # its small matches, unchanged
+    assert out["left_out"]["other_code"] == {"old": 4}  # those on the arena edited since
