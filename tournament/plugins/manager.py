@@ -7,9 +7,9 @@ import importlib
 import importlib.util
 import os
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from types import ModuleType
+from types import MappingProxyType, ModuleType
 from typing import TYPE_CHECKING, Any
 
 import pluggy
@@ -19,6 +19,7 @@ from tournament.plugins import hookspecs
 from tournament.plugins.registry import (
     DISABLE_AUTOLOAD_ENV,
     ArenaRegistry,
+    Entry,
     PredictorRegistry,
     Registry,
     StrategyRegistry,
@@ -158,10 +159,10 @@ def strategy_registry(pm: pluggy.PluginManager | None = None) -> StrategyRegistr
     return registry
 
 
-def _foreign_predictors(predictors: PredictorRegistry) -> frozenset[str]:
-    """The names of the predictors plugins registered (not the tool's own)."""
-    return frozenset(name for name in predictors.names()
-                     if predictors.entry(name).plugin not in DEFAULT_PLUGINS)
+def _foreign_predictors(predictors: PredictorRegistry) -> Mapping[str, Entry]:
+    """The predictors plugins registered (not the tool's own), by name."""
+    return MappingProxyType({name: predictors.entry(name) for name in predictors.names()
+                             if predictors.entry(name).plugin not in DEFAULT_PLUGINS})
 
 
 def arena_registry(pm: pluggy.PluginManager | None = None) -> ArenaRegistry:

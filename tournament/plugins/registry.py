@@ -6,9 +6,10 @@ import dataclasses
 import os
 import re
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any, NamedTuple
 
 from tournament.errors import RegistrationError, SpecError, TournamentError
@@ -145,9 +146,10 @@ class StrategyRegistry(ClassRegistry):
     """Strategy classes by name."""
 
     kind = "strategy"
-    foreign_parts: frozenset[str] = frozenset()
-    """Names of plugin parts (predictors) a built-in strategy's spec may name: a variant that
-    names one runs plugin code, so it is not trusted as the tool's own."""
+    foreign_parts: Mapping[str, Entry] = MappingProxyType({})
+    """Plugin parts (predictors) by name, that a built-in strategy's spec may name: a variant
+    that names one runs plugin code, so it is not trusted as the tool's own (and that code
+    counts in its matches' identity)."""
 
     def base(self) -> type[Configurable]:
         """Strategies derive from ``Strategy``."""
@@ -196,12 +198,17 @@ class StrategyRegistry(ClassRegistry):
         for value in params.values():  # files a spec names: the sandbox lets them be read
             if isinstance(value, str) and len(value) < 4096:
                 for candidate in {value, value.rsplit(":", 1)[0]}:
-                    for path in _named_files(candidate):
+                    for path in named_files(candidate):
                         expose(path)
         trusted = (entry.plugin == BUILTIN_PLUGIN and not getattr(cls, "runs_user_code", False)
                    and not any(part in label for part in self.foreign_parts))
         return Recipe(label, lambda: instantiate(cls, plain, kind), oracle=oracle,
                       builtin=trusted, spec=label)
+
+    def parts_named(self, label: str) -> list[Entry]:
+        """The plugin parts (``foreign_parts``) a variant's label names, by name order."""
+        tokens = set(re.findall(r"[A-Za-z][A-Za-z0-9_.-]*", label))
+        return [self.foreign_parts[n] for n in sorted(tokens & set(self.foreign_parts))]
 
     def canonical(self, spec: str, team: Team | None = None) -> str:
         """The label of the variant ``spec`` makes, its parameters at their default values
@@ -226,7 +233,7 @@ def _granted(variant: Variant) -> tuple[dict[str, Any], bool]:
     return params, oracle
 
 
-def _named_files(text: str) -> list[str]:
+def named_files(text: str) -> list[str]:
     """The files a spec's value names: a path, or a dotted module found on ``sys.path``
     (its top-level package's folder), looked up without importing anything."""
     if not text:

@@ -31,6 +31,7 @@ from tournament.game.team import Team
 from tournament.play.loop import distribution_version
 from tournament.play.seats import BUILTIN_PLUGIN
 from tournament.plugins.manager import get_plugin_manager, plugin_distributions
+from tournament.plugins.registry import named_files
 from tournament.variant import parse_variant
 
 IDENTITY_FORMAT = 2
@@ -103,12 +104,16 @@ count by their size and time of change (a package of data shards costs no more).
 @cache
 def _sources_digest(top: str) -> str | None:
     """The digest of the files of ``top`` where they lie in a source tree
-    (``_source_folders``): each file's path within it and content (its data files too: a
-    table it reads is its code as much), in path order (hidden files and folders, compiled
-    files and build metadata left out; an unreadable file counts by its path), or None."""
+    (``_source_folders``, ``_tree_digest``), or None."""
     places = _source_folders(top)
-    if not places:
-        return None
+    return _tree_digest(tuple(places)) if places else None
+
+
+def _tree_digest(places: tuple[Path, ...]) -> str:
+    """The digest of files and folders: each file's path within its folder and content (its
+    data files too: a table it reads is its code as much), in path order (hidden files and
+    folders, compiled files and build metadata left out; an unreadable file counts by its
+    path)."""
     digest, read = hashlib.sha256(), 0
     for place in places:
         files = [place] if place.is_file() else sorted(
@@ -207,19 +212,46 @@ def _claimed_version(cls: type, module: str, top: str) -> str:
     except TypeError:
         source = None
     digest = _file_digest(source)
-    return f"{module} source {digest}" if digest else f"{module} (unversioned)"
+    claimed = f"{module} source {digest}" if digest else f"{module} (unversioned)"
+    # a package on the path, not installed: its other modules (and data) play too
+    package = hasattr(sys.modules.get(top), "__path__") and _sources_digest(top)
+    return f"{claimed}, {top} source {package}" if package else claimed
 
 
 def _files_in(params: dict[str, Any]) -> dict[str, str]:
-    """The digest of each parameter value that names an existing file (a policy's weights):
-    its content is part of what plays."""
+    """The digest of each parameter value that names an existing file (a policy's weights),
+    or code as ``FILE.py:NAME`` or ``MODULE:NAME`` (a policy's): its content is part of what
+    plays. A module is found on the path without importing it; one installed counts by its
+    distribution's version and the files it installed."""
     out = {}
     for key, value in params.items():
-        if isinstance(value, str) and ("/" in value or "." in value):
-            path = Path(value)
-            if path.is_file():
-                out[key] = _file_digest(str(path)) or ""
+        if not isinstance(value, str) or not ("/" in value or "." in value or ":" in value):
+            continue
+        if Path(value).is_file():
+            out[key] = _file_digest(value) or ""
+        elif ":" in value and (code := _code_digest(value.rsplit(":", 1)[0])):
+            out[key] = code
     return out
+
+
+@cache
+def _code_digest(name: str) -> str | None:
+    """The digest of the code a ``FILE.py`` or a ``MODULE`` (its top-level package) names,
+    or None where it names none."""
+    if Path(name).is_file():
+        return _file_digest(name)
+    found = named_files(name) if len(name) < 4096 else []
+    if not found:
+        return None
+    top = name.partition(".")[0]
+    place = Path(found[0])
+    if not os.path.realpath(place).startswith(_install_folders()):
+        return f"{top} source {_tree_digest((place,))}"
+    found_dists = [(d, v) for d in sorted(set(_distributions().get(top, ())))
+                   if (v := distribution_version(d)) is not None]
+    return ", ".join([f"{d} {v}" for d, v in found_dists]
+                     + [f"{d} files {digest}" for d, _ in found_dists
+                        if (digest := _installed_digest(d, top))]) or f"{top} installed"
 
 
 def strategy_part(registry: Any, spec: str, team: Any, isolation: str,
@@ -232,9 +264,12 @@ def strategy_part(registry: Any, spec: str, team: Any, isolation: str,
     entry = registry.entry(variant.name)
     isolated = recipe.isolated(isolation)
     plugin = None if entry.plugin == BUILTIN_PLUGIN else entry.plugin
-    return {"label": recipe.label, "code": code_version(entry.obj, plugin),
+    part = {"label": recipe.label, "code": code_version(entry.obj, plugin),
             "files": _files_in(variant.params),
             "isolated": isolated, "memory_limit": memory_limit if isolated else None}
+    if parts := registry.parts_named(recipe.label):  # a plugin predictor it names
+        part["parts"] = {e.name: code_version(e.obj, e.plugin) for e in parts}
+    return part
 
 
 def base_part(config: Any) -> dict[str, Any]:
