@@ -16,7 +16,7 @@ from tournament.runs import identity
 
 PREDICTOR = '''
 """A one-file plugin of a predictor."""
-from strategies.predictors import GDefense
+from tournament.strategies.predictors import GDefense
 from tournament import hookimpl
 
 

@@ -272,6 +272,14 @@ def strategy_part(registry: Any, spec: str, team: Any, isolation: str,
     return part
 
 
+def code_owners(registry: Any, spec: str, team: Any) -> tuple[str, ...]:
+    """The plugins whose code a variant plays: the one that registered its strategy and
+    those of the plugin predictors its spec names (``builtin`` for the tool's own)."""
+    label = registry.recipe(spec, team).label
+    plugin = registry.entry(parse_variant(spec).name).plugin
+    return tuple(sorted({plugin, *(e.plugin for e in registry.parts_named(label))}))
+
+
 def base_part(config: Any) -> dict[str, Any]:
     """What every match of a configuration shares: the identity's format, the tool's
     versions, the rule overrides, time limit and step limit."""
@@ -302,10 +310,13 @@ class Identities:
         self.base = digest_of(base_part(config))
         self.arenas = {spec: arena_part(arena(spec), config.engine) for spec in config.arenas}
         self.strategies = {}
+        self.owners: dict[tuple[str, str], tuple[str, ...]] = {}
+        """Per (team, spec): the plugins whose code it plays (``code_owners``)."""
         for team, specs in ((Team.DEFENDER, config.defenders), (Team.ATTACKER, config.attackers)):
             for spec in specs:
                 self.strategies[(team.value, spec)] = digest_of(strategy_part(
                     registry, spec, team, config.isolation, config.memory_limit))
+                self.owners[(team.value, spec)] = code_owners(registry, spec, team)
 
     def of(self, arena: str, defender: str, attacker: str, seed: int) -> str:
         """The identity of one match (its parts are digests already: joined, not dumped)."""

@@ -451,13 +451,15 @@ def _first_members(classes: np.ndarray) -> np.ndarray:
     return np.unique(classes, return_index=True)[1]
 
 
-def _play_classes(played: np.ndarray, fingerprint: np.ndarray
+def _play_classes(played: np.ndarray, fingerprint: np.ndarray,
+                  owners: Sequence[Any] | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Classes of the strategies along the first axis of (strategies, opponents, samples):
     a strategy joins the first class each of whose members played every match they both
     played (same opponent, same sample) with the same fingerprint, on at least
-    ``TWIN_PROVISIONAL`` such matches. Returns the classes and each strategy's evidence
-    against its class's first member (matches, samples)."""
+    ``TWIN_PROVISIONAL`` such matches, and (``owners``) whose code comes from the same
+    plugins as its own. Returns the classes and each strategy's evidence against its
+    class's first member (matches, samples)."""
     n, _, samples = played.shape
     known = (played & (fingerprint != 0)).reshape(n, -1)
     flat = fingerprint.reshape(n, -1)
@@ -466,6 +468,8 @@ def _play_classes(played: np.ndarray, fingerprint: np.ndarray
     groups: list[list[int]] = []
     for i in range(n):
         for k, group in enumerate(groups):
+            if owners is not None and owners[group[0]] != owners[i]:
+                continue  # one plugin's copy of another's play: never the other's row
             both = known[group] & known[i]
             count = both.sum(axis=1)
             if count.min() < TWIN_PROVISIONAL or (both & (flat[group] != flat[i])).any():
@@ -481,11 +485,15 @@ def _play_classes(played: np.ndarray, fingerprint: np.ndarray
     return classes, matches, spans
 
 
-def find_twins(stats: Stats) -> Twins:
-    """The classes of strategies that played alike on every match measured of both."""
-    cls_d, m_d, s_d = _play_classes(stats.played, stats.fingerprint)
+def find_twins(stats: Stats, owners: dict[str, Sequence[Any]] | None = None) -> Twins:
+    """The classes of strategies that played alike on every match measured of both
+    (``owners``: per team, each strategy's plugins, ``code_owners``: only strategies of the
+    same plugins' code are one)."""
+    owners = owners or {}
+    cls_d, m_d, s_d = _play_classes(stats.played, stats.fingerprint, owners.get("defenders"))
     cls_a, m_a, s_a = _play_classes(stats.played.transpose(1, 0, 2),
-                                    stats.fingerprint.transpose(1, 0, 2))
+                                    stats.fingerprint.transpose(1, 0, 2),
+                                    owners.get("attackers"))
     return Twins(cls_d, cls_a, {"defenders": (m_d, s_d), "attackers": (m_a, s_a)})
 
 
@@ -1120,6 +1128,8 @@ class League:
         self.on_batch, self.on_match, self.on_start = on_batch, on_match, on_start
         self.counts = {"played": 0, "reused": 0, "fault": 0, "error": 0, "batches": 0}
         self.twins = Twins.none(len(config.defenders), len(config.attackers))
+        self.owners: dict[str, Sequence[Any]] | None = None
+        """Per team, each strategy's plugins (``code_owners``), known once it runs."""
 
     # the design: sample s of a pairing is arena s % arenas at seed index s // arenas
     def _key(self, d: int, a: int, sample: int) -> tuple[str, str, str, int]:
@@ -1159,6 +1169,10 @@ class League:
 
         self.run_row, self.stats = self._open()
         self.identities = config_identities(self.config)
+        self.owners = {"defenders": [self.identities.owners[("defender", d)]
+                                     for d in self.config.defenders],
+                       "attackers": [self.identities.owners[("attacker", a)]
+                                     for a in self.config.attackers]}
         stats, options = self.stats, self.options
         rng = np.random.default_rng(options.seed)
         n_d, n_a = stats.n.shape
@@ -1173,7 +1187,7 @@ class League:
             if self.dask == "local":
                 cluster, address = _local_cluster(self.jobs)
             while True:
-                self.twins = find_twins(stats)
+                self.twins = find_twins(stats, self.owners)
                 size = min(options.batch, budget - stats.used)
                 picks = first_picks(stats, self.twins, probes, size) if size > 0 else []
                 self.assessment = None if picks else self._assess()
@@ -1221,7 +1235,7 @@ class League:
     def estimate(self) -> np.ndarray:
         """The payoff matrix (defenders x attackers) the league's measurements predict for
         the round robin, strategies that play alike taken as one."""
-        twins = find_twins(self.stats)
+        twins = find_twins(self.stats, self.owners)
         return self.stats.pooled(twins).estimate()[0][np.ix_(twins.defenders, twins.attackers)]
 
     def _measure(self, picks: list[tuple[int, int, int]], address: str | None) -> None:
