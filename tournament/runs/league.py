@@ -1169,10 +1169,7 @@ class League:
 
         self.run_row, self.stats = self._open()
         self.identities = config_identities(self.config)
-        self.owners = {"defenders": [self.identities.owners[("defender", d)]
-                                     for d in self.config.defenders],
-                       "attackers": [self.identities.owners[("attacker", a)]
-                                     for a in self.config.attackers]}
+        self.owners = self._owners()
         stats, options = self.stats, self.options
         rng = np.random.default_rng(options.seed)
         n_d, n_a = stats.n.shape
@@ -1226,6 +1223,12 @@ class League:
                             self.counts["error"], self.counts["fault"], stopped,
                             time.perf_counter() - t0,
                             self.counts["batches"])
+
+    def _owners(self) -> dict[str, Sequence[Any]]:
+        """Per team, the plugins whose code each strategy plays (``code_owners``)."""
+        owners = self.identities.owners
+        return {"defenders": [owners[("defender", d)] for d in self.config.defenders],
+                "attackers": [owners[("attacker", a)] for a in self.config.attackers]}
 
     def _assess(self) -> Assessment:
         """The assessment of what is measured now, the twins as found."""
