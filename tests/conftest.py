@@ -56,10 +56,15 @@ def thesis(arenas) -> Arena:
     return arenas.get("thesis-300")
 
 
-def plugins_loaded(monkeypatch, modules: str):
+def plugins_loaded(monkeypatch, modules: str, *, everywhere: bool = False):
     """For a fixture: the plugin modules ``modules`` (``TOURNAMENT_PLUGINS``) loaded afresh
-    for one test, and forgotten after it."""
+    for one test, and forgotten after it; ``everywhere``: in worker processes too (the
+    project on their path) and with no arena kept from before."""
     monkeypatch.setenv("TOURNAMENT_PLUGINS", modules)
+    if everywhere:
+        monkeypatch.setenv("PYTHONPATH", str(ROOT) + os.pathsep
+                           + os.environ.get("PYTHONPATH", ""))
+        monkeypatch.setattr(plugins_module, "_ARENAS", {})
     monkeypatch.setattr(plugins_module, "_pm", None)
     yield
     plugins_module._pm = None
@@ -68,12 +73,7 @@ def plugins_loaded(monkeypatch, modules: str):
 @pytest.fixture
 def test_plugins(monkeypatch):
     """The misbehaving and hostile strategies, registered here and in every worker process."""
-    monkeypatch.setenv("TOURNAMENT_PLUGINS", "tests.plugin_strategies")
-    monkeypatch.setenv("PYTHONPATH", str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    monkeypatch.setattr(plugins_module, "_pm", None)
-    monkeypatch.setattr(plugins_module, "_ARENAS", {})
-    yield
-    plugins_module._pm = None
+    yield from plugins_loaded(monkeypatch, "tests.plugin_strategies", everywhere=True)
 
 
 @pytest.fixture(scope="session")

@@ -4,31 +4,24 @@ nothing but show as text."""
 from __future__ import annotations
 
 import json
-import os
 import re
 
 import pytest
 
-from tests.conftest import ROOT
+from tests.conftest import plugins_loaded
 from tests.hostile.output_plugin import MARKUP
 from tournament.cli import main
 from tournament.game.team import Team
 from tournament.output.serve import Site
 from tournament.output.viewer import viewer_page
 from tournament.play.simple import play_match
-from tournament.plugins import manager as plugins_module
 from tournament.plugins.manager import shared_arena_registry, shared_strategy_registry
 from tournament.runs.store import Store
 
 
 @pytest.fixture
 def output_plugin(monkeypatch):
-    monkeypatch.setenv("TOURNAMENT_PLUGINS", "tests.hostile.output_plugin")
-    monkeypatch.setenv("PYTHONPATH", str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    monkeypatch.setattr(plugins_module, "_pm", None)
-    monkeypatch.setattr(plugins_module, "_ARENAS", {})
-    yield
-    plugins_module._pm = None
+    yield from plugins_loaded(monkeypatch, "tests.hostile.output_plugin", everywhere=True)
 
 
 def _run(db, *argv):
