@@ -1,13 +1,14 @@
 """Matches claimed and stored a block at a time: a transaction a block rather than two a
 match, which is most of what storing a match costs (a commit costs more than an insert).
 
-A block in hand is small and short-lived: at most ``BLOCK`` matches claimed ahead of play,
-and finished matches held at most ``BLOCK`` matches or ``EVERY`` seconds before they are
-stored (the process pool asks ``MatchWriter.due`` while its matches play; on Dask, or
-serially, a finished match can wait for the next to finish). Whatever stops the run
-(Ctrl-C, SIGTERM, a fault of the tool) stores the finished ones first, and a block the
-database did not take stays kept for that; only a process killed outright loses its
-unstored ones, which its next run plays again (their claims die with it)."""
+A block in hand is small and short-lived: at most ``CLAIM_BLOCK`` matches claimed ahead of
+play (few, so that processes sharing a run finish together), and finished matches held at
+most ``BLOCK`` matches or ``EVERY`` seconds before they are stored (the process pool asks
+``MatchWriter.due`` while its matches play; on Dask, or serially, a finished match can wait
+for the next to finish). Whatever stops the run (Ctrl-C, SIGTERM, a fault of the tool)
+stores the finished ones first, and a block the database did not take stays kept for that;
+only a process killed outright loses its unstored ones, which its next run plays again
+(their claims die with it)."""
 
 from __future__ import annotations
 
@@ -20,7 +21,11 @@ from typing import Any, TypeVar
 from tournament.runs.store import Store
 
 BLOCK = 16
-"""Matches claimed, or stored, in one transaction."""
+"""Finished matches stored in one transaction."""
+
+CLAIM_BLOCK = 4
+"""Matches claimed in one transaction (a claim writes a short row: a few a transaction
+already cost little more than one)."""
 
 EVERY = 1.0
 """Seconds a finished match waits at most to be stored."""
@@ -30,10 +35,10 @@ T = TypeVar("T")
 
 def claimed(store: Store, run_id: int, items: Iterable[T],
             key: Callable[[T], tuple[str, str, str, int]]) -> Iterator[T]:
-    """The items whose matches (``key``) this process claims, claimed ``BLOCK`` at a time as
-    they are taken; those stored or claimed by another live process are left out."""
+    """The items whose matches (``key``) this process claims, claimed ``CLAIM_BLOCK`` at a
+    time as they are taken; those stored or claimed by another live process are left out."""
     items = iter(items)
-    while block := list(itertools.islice(items, BLOCK)):
+    while block := list(itertools.islice(items, CLAIM_BLOCK)):
         ours = set(store.claim_many(run_id, [key(item) for item in block]))
         yield from (item for item in block if key(item) in ours)
 

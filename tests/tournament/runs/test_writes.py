@@ -14,7 +14,7 @@ from tournament.runs import writes
 from tournament.runs.config import TournamentConfig
 from tournament.runs.runner import run_tournament
 from tournament.runs.store import Store
-from tournament.runs.writes import BLOCK, MatchWriter, claimed
+from tournament.runs.writes import BLOCK, CLAIM_BLOCK, MatchWriter, claimed
 
 SMALL = TournamentConfig(arenas=("small",), defenders=("stay", "greedy"), attackers=("drone",),
                          seeds=BLOCK + 3)
@@ -44,9 +44,10 @@ def test_matches_are_claimed_a_block_at_a_time_and_others_left_out(tmp_path, mon
         monkeypatch.setattr(Store, "claim_many",
                             lambda self, r, ks: blocks.append(len(ks)) or many(self, r, ks))
         taken = claimed(mine, run.id, keys, lambda key: key)
-        assert next(taken) == keys[0] and blocks == [BLOCK]  # a block is claimed as it is taken
+        assert next(taken) == keys[0] and blocks == [CLAIM_BLOCK]  # claimed as it is taken
         assert list(taken) == keys[3:]
-        assert blocks == [min(BLOCK, len(keys) - i) for i in range(0, len(keys), BLOCK)]
+        assert blocks == [min(CLAIM_BLOCK, len(keys) - i)
+                          for i in range(0, len(keys), CLAIM_BLOCK)]
         # the claimed ones are this store's: the other can take only its own again
         assert other.claim_many(run.id, keys) == [keys[1]]
 
