@@ -1274,7 +1274,7 @@ class League:
 
             with writer:
                 if address is not None:
-                    run_dask(ours, done, address, self.jobs)
+                    run_dask(ours, done, address, self.jobs, tick=writer.due)
                 elif self.executor == "serial":
                     run_serial(ours, done)
                 else:

@@ -125,11 +125,16 @@ def local_cluster(jobs: int) -> Any:
                           else previous)
 
 
+DASK_TICK = 0.05
+"""Seconds between looks at the Dask futures while none has finished (``tick`` then)."""
+
+
 def run_dask(tasks: Iterable[dict[str, Any]], done: Done, address: str, jobs: int,
-             play: Callable[[dict[str, Any]], dict[str, Any]] = play_task) -> None:
+             play: Callable[[dict[str, Any]], dict[str, Any]] = play_task,
+             tick: Callable[[], object] | None = None) -> None:
     """Play the matches on Dask (each with ``play``, a module-level function): ``local``
     starts a LocalCluster of ``jobs`` single-threaded worker processes, anything else is the
-    address of a running scheduler."""
+    address of a running scheduler; ``tick``, if given, is called while none finishes."""
     try:
         from dask.distributed import Client, as_completed
     except ImportError:
@@ -154,17 +159,23 @@ def run_dask(tasks: Iterable[dict[str, Any]], done: Done, address: str, jobs: in
             futures = {client.submit(play, t, pure=False): t
                        for t in itertools.islice(source, window)}
             flow = as_completed(list(futures))
-            for future in flow:
-                for t in itertools.islice(source, 1):  # the next, before this one is stored
-                    ahead = client.submit(play, t, pure=False)
-                    futures[ahead] = t
-                    flow.add(ahead)
-                task = futures.pop(future)
-                try:
-                    row = future.result()
-                except Exception as exc:  # e.g. KilledWorker: the match killed its workers
-                    row = error_row(task, "worker_crash", f"{type(exc).__name__}: {exc}")
-                done(task, row)
+            while not flow.is_empty():
+                finished = flow.next_batch(block=False)
+                if not finished:
+                    if tick is not None:
+                        tick()
+                    time.sleep(DASK_TICK)
+                for future in finished:
+                    for t in itertools.islice(source, 1):  # the next, before this is stored
+                        ahead = client.submit(play, t, pure=False)
+                        futures[ahead] = t
+                        flow.add(ahead)
+                    task = futures.pop(future)
+                    try:
+                        row = future.result()
+                    except Exception as exc:  # e.g. KilledWorker: the match killed its workers
+                        row = error_row(task, "worker_crash", f"{type(exc).__name__}: {exc}")
+                    done(task, row)
     finally:
         if cluster is not None:
             cluster.close()
@@ -364,9 +375,9 @@ def _execute(tasks: Iterable[dict[str, Any]],
              jobs: int, dask: str | None, match_timeout: float | None,
              tick: Callable[[], object] | None = None) -> None:
     """Play ``tasks`` where the run asks: on a Dask cluster, in this process, or on a pool
-    (which calls ``tick`` while its matches play)."""
+    (Dask and the pool call ``tick`` while their matches play)."""
     if dask is not None:
-        run_dask(tasks, done, dask, jobs, play=play_stored)
+        run_dask(tasks, done, dask, jobs, play=play_stored, tick=tick)
     elif executor == "serial":
         run_serial(tasks, done)
     else:

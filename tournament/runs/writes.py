@@ -3,9 +3,9 @@ match, which is most of what storing a match costs (a commit costs more than an 
 
 A block in hand is small and short-lived: at most ``CLAIM_BLOCK`` matches claimed ahead of
 play (few, so that processes sharing a run finish together), and finished matches held at
-most ``BLOCK`` matches or ``EVERY`` seconds before they are stored (the process pool asks
-``MatchWriter.due`` while its matches play; on Dask, or serially, a finished match can wait
-for the next to finish). Whatever stops the run (Ctrl-C, SIGTERM, a fault of the tool)
+most ``BLOCK`` matches or ``EVERY`` seconds before they are stored (the process pool and
+Dask ask ``MatchWriter.due`` while their matches play; serially, in tests, a finished match
+waits for the next to finish). Whatever stops the run (Ctrl-C, SIGTERM, a fault of the tool)
 stores the finished ones first, and a block the database did not take stays kept for that;
 only a process killed outright loses its unstored ones, which its next run plays again
 (their claims die with it)."""

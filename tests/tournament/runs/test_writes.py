@@ -127,9 +127,13 @@ def test_rows_a_failed_store_did_not_take_are_stored_when_the_run_ends(tmp_path)
         assert store.run("l").stored == BLOCK
 
 
-def test_a_finished_match_is_stored_while_a_long_one_plays_on(tmp_path, test_plugins):
-    """With the pool, a finished match waits at most about ``EVERY`` seconds to be stored,
-    not until another match finishes (``serve`` and a SIGKILL see it stored)."""
+@pytest.mark.parametrize("executor", ["pool", "dask"])
+def test_a_finished_match_is_stored_while_a_long_one_plays_on(tmp_path, test_plugins,
+                                                              executor):
+    """With the pool or Dask, a finished match waits at most about ``EVERY`` seconds to be
+    stored, not until another match finishes (``serve`` and a SIGKILL see it stored)."""
+    if executor == "dask":
+        pytest.importorskip("dask.distributed")
     path = tmp_path / "e.sqlite"
     config = TournamentConfig(arenas=("small",), attackers=("drone",), seeds=1,
                               defenders=("stay", "test-dawdler:seconds=0.8"), time_limit=None)
@@ -150,7 +154,8 @@ def test_a_finished_match_is_stored_while_a_long_one_plays_on(tmp_path, test_plu
             threading.Thread(target=watch, daemon=True).start()
 
     with Store(path) as store:
-        run_tournament(store, config, jobs=2, on_match=on_match)
+        run_tournament(store, config, jobs=2, on_match=on_match,
+                       **({"dask": "local"} if executor == "dask" else {}))
     stop.set()
     dawdler = seen["test-dawdler:seconds=0.8"]
     assert seen["stay"] < dawdler - 2.0  # the long match went on for seconds
