@@ -233,8 +233,7 @@ def compare_rows(store: Store, run_name: str | None, first: str, second: str,
             left["unchecked"].append(run.name)
         for m in store.summary_rows(run.id):
             if stale and (m["arena"], m["defender"], m["attacker"]) in stale:
-                if first in (m["defender"], m["attacker"]) or second in (m["defender"],
-                                                                         m["attacker"]):
+                if {first, second} & {m["defender"], m["attacker"]}:
                     left["other_code"][run.name] = left["other_code"].get(run.name, 0) + 1
                 continue
             key = (m["arena"], m["defender"], m["attacker"], m["seed_index"])

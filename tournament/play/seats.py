@@ -356,8 +356,10 @@ def _where(exc: BaseException) -> str:
     frames = [f for f in traceback.extract_tb(exc.__traceback__)
               if not f.filename.startswith(_PLUMBING)
               and not f.filename.startswith(_PLUGINS_DIR)]
-    return f' (File "{frames[-1].filename}", line {frames[-1].lineno}, in {frames[-1].name})' \
-        if frames else ""
+    if not frames:
+        return ""
+    last = frames[-1]
+    return f' (File "{last.filename}", line {last.lineno}, in {last.name})'
 
 
 def _describe(team: Team, exc: BaseException, memory_limit: int | None = None) -> str:

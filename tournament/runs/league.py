@@ -63,6 +63,7 @@ from tournament.runs.runner import (
     open_run,
     resolve_arena,
     run_dask,
+    task_key,
 )
 from tournament.runs.store import Run, Store
 from tournament.runs.writes import MatchWriter, claimed
@@ -1257,14 +1258,12 @@ class League:
             for source, key in copies:
                 stats.add(*where[key], *scores[source])
         if (left := [t for t in tasks if t["identity"] not in stored]):
-            ours = claimed(store, run_id, left, lambda task: (
-                task["arena"], task["defender"], task["attacker"], task["seed_index"]))
+            ours = claimed(store, run_id, left, task_key)
             writer = MatchWriter(store, run_id)
 
             def done(task: dict[str, Any], row: dict[str, Any]) -> None:
                 writer.add({**row, "identity": task["identity"]})
-                key = (task["arena"], task["defender"], task["attacker"], task["seed_index"])
-                stats.add(*where[key], row["infiltrations"],
+                stats.add(*where[task_key(task)], row["infiltrations"],
                           row["fingerprint"] if "fingerprint" in row else play_fingerprint(row))
                 self.counts["played"] += 1
                 if (kind := status_kind(row["status"])) != "normal":
