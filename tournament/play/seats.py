@@ -290,29 +290,58 @@ def json_text(figures: Any) -> str:
     return "".join(_ENCODE(figures, 0))
 
 
-def sized(team: Team, figures: dict[str, Any]) -> tuple[dict[str, Any], int]:
-    """A step's cleaned figures with their JSON text kept (``Figures``), and its size; a
+def sized(team: Team, figures: dict[str, Any]) -> tuple[dict[str, Any], int, bool]:
+    """A step's cleaned figures, their JSON size and whether it is exact: a flat dict of
+    short plain figures (as most steps report) gets an upper bound, not its text (which
+    ``record_json`` then makes with the record's); any other its text (``Figures``). A
     size over ``MAX_FIGURES`` is the strategy's fault."""
     if not figures:
-        return figures, 0
+        return figures, 0, True
+    bound = _flat_bound(figures)
+    if bound is not None and bound <= MAX_FIGURES:
+        return figures, bound, False
     text = json_text(figures)
     if len(text) > MAX_FIGURES:
         raise StrategyFailed(team, "strategy_error", f"{team.value} reported figures of "
                              f"{len(text)} bytes for one step (at most {MAX_FIGURES})")
-    return Figures(figures, text), len(text)
+    return Figures(figures, text), len(text), True
 
 
-def read_answer(team: Team, result: Any) -> tuple[np.ndarray, dict[str, Any], int]:
-    """A step's result as a plain array of destinations, JSON-ready figures and their JSON
-    size. It runs the strategy's objects' code (``__array__``, ``__iter__``, ``repr``), so
-    call it under the strategy's time limit."""
+_LARGEST_FLAT_INT = 10 ** 15
+_FLOAT_TEXT = 24  # the longest repr of a double: "-2.2250738585072014e-308"
+
+
+def _flat_bound(figures: dict[str, Any]) -> int | None:
+    """An upper bound of ``json_text(figures)``'s length when every key is a plain string
+    and every value a bool, None, finite float, int under 10**15 or plain string (``"``
+    and ``\\`` are the only characters of these that JSON writes as two); else None."""
+    size = 2
+    for k, v in figures.items():
+        if type(k) is not str or not (k.isascii() and k.isprintable()):
+            return None
+        kind = type(v)
+        if kind is float or v is None or kind is bool:
+            size += 2 * len(k) + 6 + _FLOAT_TEXT
+        elif kind is int and -_LARGEST_FLAT_INT < v < _LARGEST_FLAT_INT:
+            size += 2 * len(k) + 6 + 16
+        elif kind is str and v.isascii() and v.isprintable():
+            size += 2 * len(k) + 2 * len(v) + 8
+        else:
+            return None
+    return size
+
+
+def read_answer(team: Team, result: Any) -> tuple[np.ndarray, dict[str, Any], int, bool]:
+    """A step's result as a plain array of destinations, JSON-ready figures, their JSON
+    size and whether it is exact (``sized``). It runs the strategy's objects' code
+    (``__array__``, ``__iter__``, ``repr``), so call it under the strategy's time limit."""
     if isinstance(result, Decision):
         dest, figures = result.destinations, jsonable(result.figures) if result.figures else {}
     else:
         dest, figures = result, {}
     if not isinstance(figures, dict):
         figures = {"figures": figures}
-    figures, size = sized(team, figures)
+    figures, size, exact = sized(team, figures)
     try:
         array = np.array(dest)
     except Exception as exc:  # ragged, or an object numpy cannot read
@@ -321,7 +350,7 @@ def read_answer(team: Team, result: Any) -> tuple[np.ndarray, dict[str, Any], in
     if array.dtype.kind not in "biuf":  # an object array's kind is "O"
         raise StrategyFailed(team, "illegal_move", f"{team.value}: destinations must be "
                                                    f"sector ids: {_show(array.tolist())}")
-    return array, figures, size
+    return array, figures, size, exact
 
 
 def read_script(team: Team, plan: Any, horizon: int, units: int) -> np.ndarray | None:
@@ -385,7 +414,9 @@ class Seat:
     failure: StrategyFailed | None = None
     """A fault found while serving the other team (its oracle): raised after that call."""
     figure_bytes: int = 0
-    """JSON bytes of the figures it reported so far in the match."""
+    """JSON bytes of the figures it reported so far in the match (bounds for ``unmeasured``)."""
+    unmeasured: list[tuple[dict[str, Any], int]] | None = None
+    """Of those, the ones counted by an upper bound of their size (``sized``)."""
 
     def start(self, arena: Arena, rng: np.random.Generator,
               oracle: Callable[[int], np.ndarray | None] | None) -> None:
@@ -404,11 +435,21 @@ class Seat:
     def close(self) -> None:
         """Release the strategy (and its process)."""
 
-    def tally(self, figures: dict[str, Any], size: int | None = None) -> dict[str, Any]:
-        """``figures`` (of JSON size ``size``, measured here if None), counted against the
-        match's bound (``MAX_MATCH_FIGURES``)."""
+    def tally(self, figures: dict[str, Any], size: int | None = None, exact: bool = True
+              ) -> dict[str, Any]:
+        """``figures`` (of JSON size ``size``, measured here if None; an upper bound of it
+        unless ``exact``), counted against the match's bound (``MAX_MATCH_FIGURES``): bounds
+        are measured before they could exceed it."""
         if figures:
-            self.figure_bytes += len(json.dumps(figures)) if size is None else size
+            size = len(json.dumps(figures)) if size is None else size
+            self.figure_bytes += size
+            if not exact:
+                if self.unmeasured is None:
+                    self.unmeasured = []
+                self.unmeasured.append((figures, size))
+            if self.figure_bytes > MAX_MATCH_FIGURES and self.unmeasured:
+                self.figure_bytes += sum(len(json_text(f)) - bound for f, bound in self.unmeasured)
+                self.unmeasured.clear()
             if self.figure_bytes > MAX_MATCH_FIGURES:
                 self.close()
                 raise StrategyFailed(self.team, "strategy_error", f"{self.team.value} reported "
@@ -513,9 +554,9 @@ class LocalSeat(Seat):
         """One ``step``, its answer read under the time limit too."""
         assert self.strategy is not None
         strategy, team = self.strategy, self.team
-        (dest, figures, size), elapsed = self._call(
+        (dest, figures, size, exact), elapsed = self._call(
             lambda: read_answer(team, strategy.step(obs)))
-        return dest, self.tally(figures, size), elapsed
+        return dest, self.tally(figures, size, exact), elapsed
 
     def script(self, obs: Observation, horizon: int) -> np.ndarray | None:
         """The strategy's ``script``; a fault is kept for ``check`` (the caller is the other
@@ -598,7 +639,7 @@ def play_child(conn: Connection, recipe: Recipe, team: Team, request: dict[str, 
             msg = conn.recv_bytes()
             kind = msg[:1]
             if kind == b"S":
-                dest, figures, _ = read_answer(team, strategy.step(
+                dest, figures, _, _ = read_answer(team, strategy.step(
                     unpack_observation(msg[1:])))
                 conn.send_bytes(b"D" + json.dumps({"d": jsonable(dest), "f": figures}).encode())
             elif kind == b"C":
@@ -899,7 +940,7 @@ class ProcessSeat(Seat):
             raise self._fail("strategy_error", f"{self.team.value}: malformed answer")
         # Cleaned here too: what the child sent is its word, not what its side cleaned.
         try:
-            figures, size = sized(self.team, jsonable(data.get("f") or {}))
+            figures, size, exact = sized(self.team, jsonable(data.get("f") or {}))
         except StrategyFailed:
             raise self._fail("strategy_error", f"{self.team.value} reported figures over "
                                                f"{MAX_FIGURES} bytes for one step") from None
@@ -908,7 +949,7 @@ class ProcessSeat(Seat):
         except ValueError as exc:
             raise StrategyFailed(self.team, "illegal_move", f"{self.team.value}: orders are "
                                  f"not a sequence of sector ids: {exc}") from None
-        return dest, self.tally(figures, size), elapsed
+        return dest, self.tally(figures, size, exact), elapsed
 
     def script(self, obs: Observation, horizon: int) -> np.ndarray | None:
         """Ask the strategy's process for its script; a fault is kept for ``check``."""

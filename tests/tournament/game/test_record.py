@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import pickle
 
+from tournament import Decision, Observation, Strategy
 from tournament.game.record import Figures, record_json
 from tournament.play.engines import play_match
 
@@ -30,11 +31,29 @@ def test_a_record_whose_figures_have_no_text_is_written_whole():
     assert record_json({"figures": {}}) == json.dumps({"figures": {}})
 
 
-def test_a_played_match_keeps_each_steps_text_and_writes_the_same_record():
+def test_a_played_match_writes_the_same_record_as_json_dumps():
     record = play_match("thesis-300", "lp-defense", "lp-attack", 3, max_steps=6)
+    data = record.to_dict()
+    steps = data["figures"]["defender"]
+    assert steps and all(type(s) is dict and s["backend"] for s in steps)  # flat: no text kept
+    assert record_json(data) == json.dumps(data) == record.to_json()
+    again = pickle.loads(pickle.dumps(data))
+    assert again == data and record_json(again) == json.dumps(data)
+
+
+class _Nested(Strategy):
+    """Stays, reporting nested figures."""
+
+    name = "nested"
+
+    def step(self, obs: Observation) -> Decision:
+        """Stay; figures with a list."""
+        return Decision(obs.own, {"per_unit": [1.5] * len(obs.own)})
+
+
+def test_a_played_match_keeps_the_text_of_nested_figures():
+    record = play_match("small", _Nested(), "stay", 3, max_steps=3)
     data = record.to_dict()
     steps = data["figures"]["defender"]
     assert steps and all(type(s) is Figures and s.json == json.dumps(s) for s in steps)
     assert record_json(data) == json.dumps(data) == record.to_json()
-    again = pickle.loads(pickle.dumps(data))
-    assert again == data and record_json(again) == json.dumps(data)

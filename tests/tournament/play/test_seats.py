@@ -346,6 +346,50 @@ def test_figures_are_bounded_over_a_match_too():
             seat.tally(step)
 
 
+FLAT = [
+    {"solve_s": -2.2250738585072014e-308, "variables": 10 ** 15 - 1, "integral": True,
+     "status": None, "backend": 'a "quoted" \\ back\\slash', 'k"\\': -(10 ** 15) + 1},
+    {"x" * 200: "y" * 200, "n": 0.1, "m": 1e300, "b": False},
+    {"": "", '"': "\\"},
+]
+
+
+@pytest.mark.parametrize("figures", FLAT)
+def test_flat_figures_get_a_bound_of_their_size_not_their_text(figures):
+    from tournament.game.team import Team
+    from tournament.play.seats import json_text, sized
+
+    cleaned, bound, exact = sized(Team.DEFENDER, figures)
+    assert not exact and type(cleaned) is dict and cleaned == figures
+    assert len(json_text(figures)) <= bound <= MAX_FIGURES
+
+
+@pytest.mark.parametrize("figures", [{"n": 10 ** 15}, {"nested": {"a": 1}}, {"n": -(10 ** 15)},
+                                     {"é": 1}, {"a": "tab\there"}, {"a": [1, 2]}])
+def test_other_figures_are_measured_exactly(figures):
+    from tournament.game.team import Team
+    from tournament.play.seats import json_text, jsonable, sized
+
+    cleaned, size, exact = sized(Team.DEFENDER, jsonable(figures))
+    assert exact and size == len(json_text(cleaned)) == len(cleaned.json)  # type: ignore
+
+
+def test_the_match_bound_holds_the_exact_sizes_of_bounded_figures():
+    from tournament.game.team import Team
+    from tournament.play.seats import MAX_MATCH_FIGURES, Clock, LocalSeat, StrategyFailed, sized
+
+    seat = LocalSeat(Recipe("x", lambda: None), Team.DEFENDER, Clock(None))  # type: ignore
+    step = {f"k{i}": 0.5 for i in range(40)}  # 400 bytes of JSON, bounded at 1,400
+    text, (_, bound, exact) = len(json.dumps(step)), sized(Team.DEFENDER, step)
+    assert not exact and bound > 3 * text
+    fits = MAX_MATCH_FIGURES // text
+    for _ in range(fits):  # the bounds pass the match's bound long before the sizes do
+        seat.tally(step, bound, exact)
+    assert seat.figure_bytes <= MAX_MATCH_FIGURES
+    with pytest.raises(StrategyFailed, match="bytes in the match"):
+        seat.tally(step, bound, exact)
+
+
 def test_a_calls_timer_left_running_between_calls_stops_no_one():
     from tournament.game.team import Team
     from tournament.play.seats import Clock, LocalSeat
