@@ -69,3 +69,4 @@ nav:
       - Stronger defenses: findings/stronger-defenses.md
       - Lag: findings/lag.md
       - The league: findings/league.md
+      - Where the CPU goes: findings/cpu.md
