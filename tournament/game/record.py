@@ -160,8 +160,8 @@ class MatchRecord:
         inter = sum(e.kind == "interception" for e in self.events)
         infil = sum(e.kind == "infiltration" for e in self.events)
         n_att = len(self.attacker_positions[0])
-        a_len, a_moves = _path_figures(self.attacker_positions, self.width)
-        d_len, d_moves = _path_figures(self.defender_positions, self.width)
+        (a_len, a_moves), (d_len, d_moves) = _path_figures(
+            self.attacker_positions, self.defender_positions, self.width)
         mean = {t: (math.fsum(v) / len(v) if v else 0.0) for t, v in self.planning_time.items()}
         peak = {t: (float(max(v)) if v else 0.0) for t, v in self.planning_time.items()}
         active = n_att - inter - infil
@@ -225,7 +225,25 @@ class MatchRecord:
         return cls.from_dict(json.loads(text))
 
 
-def _path_figures(positions: list[list[int]], width: int) -> tuple[list[float], list[int]]:
+def _path_figures(first: list[list[int]], second: list[list[int]], width: int
+                  ) -> tuple[tuple[list[float], list[int]], tuple[list[float], list[int]]]:
+    """For two teams' positions (per step, then per unit): each unit's Euclidean path length,
+    in sector widths, and its moves; both in one pass of numpy where each team has two units
+    or more (numpy sums one unit's column pairwise, several in order: as each team alone)."""
+    n = len(first[0]) if first else 0
+    if n < 2 or len(second) != len(first) or len(first) < 2 or len(second[0]) < 2:
+        return _one_path_figures(first, width), _one_path_figures(second, width)
+    pos = np.array([a + b for a, b in zip(first, second, strict=True)], dtype=np.int64)
+    rows, cols = np.divmod(pos, width)
+    dr, dc = rows[1:] - rows[:-1], cols[1:] - cols[:-1]
+    step = np.sqrt(dr * dr + dc * dc)
+    lengths = np.round(step.sum(axis=0), 12).tolist()
+    moves = np.count_nonzero(step, axis=0).tolist()
+    assert all(math.isfinite(x) for x in lengths)
+    return (lengths[:n], moves[:n]), (lengths[n:], moves[n:])
+
+
+def _one_path_figures(positions: list[list[int]], width: int) -> tuple[list[float], list[int]]:
     pos = np.asarray(positions, dtype=np.int64)
     if len(pos) < 2:
         n = pos.shape[1] if pos.ndim == 2 else 0

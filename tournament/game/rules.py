@@ -7,7 +7,6 @@ from typing import Any
 
 import numpy as np
 
-from tournament.arrays import unique_ints
 from tournament.game.arena import Arena
 from tournament.game.team import Team
 
@@ -64,9 +63,9 @@ class GameState:
         arena = self.arena
         for team, pos in ((Team.DEFENDER, self.defenders), (Team.ATTACKER, self.attackers)):
             bad = ~arena.free_mask[pos] | arena.dz_mask[pos]
-            if bad.any() or len(unique_ints(pos)) != len(pos):
+            if bad.any() or len(set(pos.tolist())) != len(pos):
                 raise ValueError(f"invalid {team.value} start positions {pos.tolist()}")
-        if np.intersect1d(self.defenders, self.attackers).size:
+        if not set(self.defenders.tolist()).isdisjoint(self.attackers.tolist()):
             raise ValueError("a defender and an attacker start in the same sector")
 
     @classmethod

@@ -6,8 +6,10 @@ from __future__ import annotations
 import json
 import pickle
 
+import numpy as np
+
 from tournament import Decision, Observation, Strategy
-from tournament.game.record import Figures, record_json
+from tournament.game.record import Figures, _one_path_figures, _path_figures, record_json
 from tournament.play.engines import play_match
 
 
@@ -57,3 +59,20 @@ def test_a_played_match_keeps_the_text_of_nested_figures():
     steps = data["figures"]["defender"]
     assert steps and all(type(s) is Figures and s.json == json.dumps(s) for s in steps)
     assert record_json(data) == json.dumps(data) == record.to_json()
+
+
+def test_both_teams_path_figures_are_each_teams_own():
+    rng = np.random.default_rng(1)
+    for case in range(400):
+        steps, width = int(rng.integers(1, 120)), int(rng.integers(3, 30))
+        teams = []
+        for units in rng.integers(1, 6, size=2):  # one unit: numpy sums its column pairwise
+            path = [rng.integers(0, width * width, units).tolist()]
+            for _ in range(steps - 1):
+                move = rng.integers(-1, 2, units) + width * rng.integers(-1, 2, units)
+                path.append(np.clip(np.add(path[-1], move), 0, width * width - 1).tolist())
+            teams.append(path)
+        both = _path_figures(*teams, width)
+        assert both == tuple(_one_path_figures(team, width) for team in teams), case
+        assert all(len(lengths) == len(team[0]) for (lengths, _), team in zip(both, teams,
+                                                                              strict=True))

@@ -210,3 +210,14 @@ def test_a_resumed_state_plays_on_from_where_a_team_saw_the_match():
     events = g.advance([sid(1, 2)], [sid(1, 2), sid(0, 0)])
     assert [(e.step, e.kind, e.attacker) for e in events] == [(8, "interception", 0)]
     assert g.over
+
+
+@pytest.mark.parametrize(("defenders", "attackers", "message"), [
+    ([sid(1, 1), sid(1, 1)], [sid(0, 3)], "invalid defender start positions"),
+    ([sid(1, 1)], [sid(0, 3), sid(0, 3)], "invalid attacker start positions"),
+    ([sid(1, 1), sid(1, 2)], [sid(0, 3), sid(1, 2)], "start in the same sector"),
+])
+def test_a_start_with_two_units_in_one_sector_is_refused(defenders, attackers, message):
+    g = state([(1, 1)], [(0, 3)])
+    with pytest.raises(ValueError, match=message):
+        GameState(g.arena, np.array(defenders), np.array(attackers))
