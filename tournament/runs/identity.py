@@ -160,8 +160,9 @@ def _installed_digest(dist: str, top: str) -> str | None:
 
 def _plugin_version(plugin: str, cls: type) -> str:
     """The version of a plugin's code as its plugin manager knows it: the distribution it was
-    installed by (an entry point's), the digest of the module registered, and that of each
-    file the class's own functions were compiled from."""
+    installed by (an entry point's), the digest of the module registered, that of each file
+    the class's own functions were compiled from, and that of the registered module's package
+    (``_package_version``)."""
     parts = ["plugin"]  # not its name: a file's may be written more ways than one
     if dist := plugin_distributions().get(plugin):
         parts.append(dist)
@@ -170,7 +171,22 @@ def _plugin_version(plugin: str, cls: type) -> str:
         {f.__code__.co_filename for f in vars(cls).values() if inspect.isfunction(f)})]
     digests = [d for d in dict.fromkeys(map(_file_digest, files)) if d]
     parts.append(f"source {' '.join(digests)}" if digests else "(unversioned)")
+    parts += _package_version(module)
     return ", ".join(parts)
+
+
+def _package_version(module: Any) -> list[str]:
+    """The version of the package a registered plugin module belongs to, found from the
+    module the tool imported (not from what its classes say of their modules): the digest of
+    its sources where they lie outside the install folders, else of the files its
+    distributions installed. Empty for a module of no package (its file counts already)."""
+    top = str(getattr(module, "__name__", "") or "").partition(".")[0]
+    if top in ("", "tournament") or not hasattr(sys.modules.get(top), "__path__"):
+        return []
+    if digest := _sources_digest(top):
+        return [f"package {top} source {digest}"]
+    return [f"package {top} files {digest}" for d in sorted(set(_distributions().get(top, ())))
+            if (digest := _installed_digest(d, top))]
 
 
 def code_version(cls: type, plugin: str | None = None) -> str:

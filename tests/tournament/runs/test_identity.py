@@ -326,3 +326,66 @@ def test_a_package_past_what_is_read_counts_by_size_and_time(tmp_path, monkeypat
     shard.write_bytes(b"b" * 101)
     assert _version_now(shard_probe.Probe) != first
     sys.modules.pop("shard_probe")
+
+
+MASKED_PACKAGE_PLUGIN = '''
+"""A package's plugin module whose class names a module not its own and plays by a sibling."""
+from tournament import Strategy, Team, hookimpl
+
+from masked_pkg import helper
+
+
+class Probe(Strategy):
+    """Moves as its helper says."""
+
+    name = "masked-pkg-probe"
+    teams = (Team.DEFENDER,)
+
+    def step(self, obs):
+        return helper.move(obs)
+
+
+Probe.__module__ = {module!r}
+
+
+@hookimpl
+def register_strategies(register):
+    register(Probe)
+'''
+
+
+def _masked_package_code(helper: Path, edit: str, monkeypatch) -> str:
+    from tournament.plugins import manager
+
+    helper.write_text(f"def move(obs):\n    return obs.own  # stays{edit}\n")
+    for name in [m for m in sys.modules if m.startswith("masked_pkg")]:
+        sys.modules.pop(name)
+    monkeypatch.setattr(manager, "_pm", None)
+    identity._installed_digest.cache_clear()
+    identity._sources_digest.cache_clear()
+    return identity.strategy_part(manager.strategy_registry(), "masked-pkg-probe", None,
+                                  "none", 0)["code"]
+
+
+@pytest.mark.parametrize("module", ["numpy", "no_such_module_anywhere"])
+def test_a_package_plugin_whose_class_names_another_module_is_versioned_by_its_package(
+        module, tmp_path, monkeypatch):
+    # The class's __module__ is its word; the package of the plugin module the tool imported
+    # is not: an edit of a sibling module that plays plays again.
+    package = tmp_path / "masked_pkg"
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    (package / "plugin.py").write_text(MASKED_PACKAGE_PLUGIN.format(module=module))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("TOURNAMENT_PLUGINS", "masked_pkg.plugin")
+    helper = package / "helper.py"
+    first = _masked_package_code(helper, "", monkeypatch)
+    assert "package masked_pkg source " in first
+    assert _masked_package_code(helper, " (edited)", monkeypatch) != first
+    assert _masked_package_code(helper, "", monkeypatch) == first
+    for name in [m for m in sys.modules if m.startswith("masked_pkg")]:
+        sys.modules.pop(name)
+    monkeypatch.undo()
+    from tournament.plugins import manager
+
+    manager._pm = None
