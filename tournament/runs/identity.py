@@ -290,10 +290,15 @@ def strategy_part(registry: Any, spec: str, team: Any, isolation: str,
 
 def code_owners(registry: Any, spec: str, team: Any) -> tuple[str, ...]:
     """The plugins whose code a variant plays: the one that registered its strategy and
-    those of the plugin predictors its spec names (``builtin`` for the tool's own)."""
+    those of the plugin predictors its spec names (``builtin`` for the tool's own); a
+    strategy that runs user code its spec names (``policy``) owns that code alone, as its
+    label names it: it is no strategy of the tool's."""
     label = registry.recipe(spec, team).label
-    plugin = registry.entry(parse_variant(spec).name).plugin
-    return tuple(sorted({plugin, *(e.plugin for e in registry.parts_named(label))}))
+    entry = registry.entry(parse_variant(spec).name)
+    owners = {entry.plugin, *(e.plugin for e in registry.parts_named(label))}
+    if getattr(entry.obj, "runs_user_code", False):
+        owners.add(f"user code of {label}")
+    return tuple(sorted(owners))
 
 
 def base_part(config: Any) -> dict[str, Any]:

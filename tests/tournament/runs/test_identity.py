@@ -389,3 +389,20 @@ def test_a_package_plugin_whose_class_names_another_module_is_versioned_by_its_p
     from tournament.plugins import manager
 
     manager._pm = None
+
+
+def test_a_policy_owns_the_user_code_it_plays_and_the_tools_strategies_the_tools():
+    # The league pools only strategies of the same owners: a policy runs code its spec
+    # names, so it is never one with the tool's strategies, nor with another policy's code.
+    from tournament.game.team import Team
+    from tournament.plugins.manager import strategy_registry
+
+    registry = strategy_registry()
+
+    def owners(spec: str) -> tuple[str, ...]:
+        return identity.code_owners(registry, spec, Team.DEFENDER)
+
+    assert owners("assign") == owners("greedy") == owners("assign:cover=2")
+    policies = [owners(f'policy:policy="{name}.py:act"') for name in ("first", "second")]
+    assert owners("assign") not in policies
+    assert policies[0] != policies[1]
