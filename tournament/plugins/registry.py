@@ -160,7 +160,11 @@ class StrategyRegistry(ClassRegistry):
         return self.entry(name).obj
 
     def fault(self, cls: type[Configurable]) -> str | None:
-        """A strategy names its teams and defines ``step``."""
+        """A strategy names its teams (as data: they are read before any is made) and defines
+        ``step``."""
+        if isinstance(getattr(cls, "teams", None), property):
+            return ("has teams as a property: a strategy names the sides it may play as a "
+                    "tuple, e.g. (Team.DEFENDER,) or (Team.DEFENDER, Team.ATTACKER)")
         if fault := super().fault(cls):
             return fault
         if getattr(cls, "step", None) is Strategy.step:

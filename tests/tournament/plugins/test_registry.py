@@ -86,3 +86,28 @@ def test_a_misspelt_parameter_gets_a_did_you_mean_and_an_unknown_name_the_plugin
                                         r"package, or name its module or \.py file in "
                                         r"TOURNAMENT_PLUGINS\)"):
         registry.recipe("zzqx", Team.ATTACKER)
+
+
+def test_a_strategy_whose_teams_are_a_property_is_refused_as_it_registers():
+    """A strategy's teams are read from its class before any is made: a property there is
+    refused with a clear error, not a TypeError at every later spec."""
+    from tournament.errors import RegistrationError
+    from tournament.play.strategy import Strategy
+    from tournament.plugins.registry import StrategyRegistry
+
+    class Shifty(Strategy):
+        """Stays."""
+
+        name = "shifty"
+
+        @property
+        def teams(self):  # type: ignore[override]
+            return (Team.DEFENDER,)
+
+        def step(self, obs):
+            return obs.own
+
+    registry = StrategyRegistry()
+    with pytest.raises(RegistrationError, match="has teams as a property"):
+        registry.registrar("probe-plugin")(Shifty)
+    assert "shifty" not in registry
