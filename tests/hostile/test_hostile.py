@@ -148,7 +148,10 @@ def test_lies_and_hostile_text_are_neither_believed_nor_printed(hostile, tmp_pat
     config = TournamentConfig(defenders=("hostile-liar",), attackers=("drone",),
                               arenas=("small",), seeds=1, name="liar")
     with Store(tmp_path / "l.sqlite") as store:
-        run_tournament(store, config, jobs=1)
+        result = run_tournament(store, config, jobs=1)
+        planning = [m["planning"]["defender"] for m in store.matches(result.run.id)]
+    # its LP times are its word: kept in its figures, never in the planning-time tables
+    assert planning and all("solve_s" not in p and "build_s" not in p for p in planning)
     from tournament.cli import main
 
     assert main(["show", "--db", str(tmp_path / "l.sqlite")]) == 0

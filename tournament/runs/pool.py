@@ -31,10 +31,15 @@ WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THRE
 """Each worker is one match at a time on one core: no nested BLAS threads."""
 
 
-def _planning_summary(record: Any) -> dict[str, dict[str, list[float]]]:
+def _planning_summary(record: Any, believed: Iterable[str] = ("defender", "attacker")
+                      ) -> dict[str, dict[str, list[float]]]:
+    """Each team's planning time per step as the engine measured it, with the LP build and
+    solve times and sizes its figures report where the team's strategy is the tool's own
+    (``believed``): another's figures are its word, kept with its steps, never shown as
+    timing beside the engine's."""
     out = {}
     for team in ("defender", "attacker"):
-        figures = record.figures.get(team, [])
+        figures = record.figures.get(team, []) if team in believed else []
         entry: dict[str, list[float]] = {"time": list(record.planning_time.get(team, []))}
         for key in ("build_s", "solve_s", "variables", "constraints"):
             values = [f[key] for f in figures if isinstance(f.get(key), (int, float))]
@@ -78,7 +83,9 @@ def play_task(task: dict[str, Any]) -> dict[str, Any]:
         "message": record.message, "steps": record.steps, "infiltrations": out["infiltrations"],
         "interceptions": out["interceptions"], "active": out["active_attackers"],
         "wall_s": time.perf_counter() - t0, "outcome": out,
-        "planning": _planning_summary(record), "record": data,
+        "planning": _planning_summary(record, [team.value for team, recipe in (
+            (Team.DEFENDER, defender), (Team.ATTACKER, attacker)) if recipe.builtin]),
+        "record": data,
     }
 
 

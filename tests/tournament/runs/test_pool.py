@@ -126,3 +126,19 @@ def test_a_worker_that_died_while_idle_is_replaced_and_its_match_played():
     finally:
         pool.stop()
     assert out == ["normal"] * 3
+
+
+def test_lp_times_in_the_planning_summary_are_the_tools_own_strategies_figures_only():
+    """The engine's times for both teams; the LP build and solve times that figures report,
+    for a team whose strategy is believed (the tool's own) only."""
+    from types import SimpleNamespace
+
+    from tournament.runs.pool import _planning_summary
+
+    claim = {"build_s": 1e-9, "solve_s": 2e-9, "variables": 5000}
+    record = SimpleNamespace(planning_time={"defender": [0.02], "attacker": [0.03]},
+                             figures={"defender": [claim], "attacker": [claim]})
+    summary = _planning_summary(record, ["attacker"])
+    assert summary["defender"] == {"time": [0.02]}
+    assert summary["attacker"] == {"time": [0.03], "build_s": [1e-9], "solve_s": [2e-9],
+                                   "variables": [5000]}

@@ -111,8 +111,9 @@ class Breeder(Strategy):
 
 
 class Liar(Strategy):
-    """Defender that claims a time of its own and writes markup, escapes and a lone
-    surrogate into its figures, then quits with such a message when the attackers are near."""
+    """Defender that claims a time of its own (and an LP solved in a nanosecond) and writes
+    markup, escapes and a lone surrogate into its figures, then quits with such a message
+    when the attackers are near."""
 
     name = "hostile-liar"
     teams = (Team.DEFENDER,)
@@ -122,7 +123,7 @@ class Liar(Strategy):
             raise RuntimeError("[/red]\x1b[2J\ud800 normal")
         time.sleep(0.02)
         return Decision(obs.own, {"t": -5000.0, "nan": float("nan"), "[bold]": "\x1b[31m\ud800",
-                                  "status": "normal"})
+                                  "status": "normal", "build_s": 1e-9, "solve_s": 1e-9})
 
 
 Liar.__doc__ = f"\x1b[2J\u202e[bold]{Liar.__doc__}"  # what `tournament strategies` prints
