@@ -78,14 +78,17 @@ def test_a_viewer_page_of_a_fault_with_markup_keeps_its_data_whole(output_plugin
 def test_figures_near_the_largest_float_leave_the_tables_standing(output_plugin, tmp_path,
                                                                   capsys):
     """A strategy's LP times are its own word, any finite number: two of 1.7e308 summed
-    overflowed and every command that shows the run (run, show, report, serve) failed."""
+    overflowed and every command that shows the run (run, show, report, serve) failed. A
+    plugin's claims are kept in its figures, not in the planning table (a database stored
+    before may still hold them there: ``test_summary`` averages those without overflow)."""
     db = tmp_path / "r.sqlite"
     _run(db, "--defenders", "test-boaster", "stay", "--attackers", "drone", "--arenas", "small")
     capsys.readouterr()
     assert main(["show", "r", "--db", str(db), "--json"]) == 0
     shown = json.loads(capsys.readouterr().out)["summary"]
     planning = {r["strategy"]: r for r in shown["planning"]}
-    assert planning["test-boaster"]["solve_mean_s"] == pytest.approx(1.7e308)
+    assert "solve_mean_s" not in planning["test-boaster"]
+    assert planning["test-boaster"]["mean_s"] < 1.0  # the engine's time
     assert main(["report", "r", "--db", str(db), "--out", str(tmp_path / "rep")]) == 0
     with Store(db, readonly=True) as store:
         run_id = store.run("r").id

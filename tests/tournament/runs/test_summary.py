@@ -211,3 +211,13 @@ def test_a_strategys_huge_whole_figure_leaves_the_planning_table_standing():
     times = {(r["team"], r["strategy"]): r for r in planning_times(matches)}
     assert times["defender", "liar"]["steps"] == 4
     assert times["defender", "liar"]["variables_mean"] == 12.0  # the one a float holds
+
+
+def test_lp_times_near_the_largest_float_average_without_overflow():
+    # Stored by an older version, a plugin's claim of 1.7e308 s in two matches: their sum
+    # overflows, their mean does not.
+    matches = [match("liar", "drone", s, 0, 2) for s in range(2)]
+    for m in matches:
+        m["planning"]["defender"]["solve_s"] = [1.7e308]
+    times = {(r["team"], r["strategy"]): r for r in planning_times(matches)}
+    assert times["defender", "liar"]["solve_mean_s"] == pytest.approx(1.7e308)
