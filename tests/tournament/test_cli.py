@@ -52,6 +52,7 @@ def test_play_takes_an_arena_path(tmp_path, capsys):
         (["play", "thesis-300", "gredy"], "unknown strategy 'gredy'"),
         (["play", "thesis-300", "drone"], "plays attacker, not defender"),
         (["play", "thesis-300", "greedy", "drone:speed=x"], "must be a number"),
+        (["play", ":ring:", "greedy"], "unknown arena ':ring:'"),  # no emoji made of it
     ],
 )
 def test_bad_input_gives_one_clear_error(argv, message, capsys):

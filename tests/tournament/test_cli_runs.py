@@ -184,7 +184,8 @@ def test_show_has_the_metagame_and_compare_measures_a_difference(db, capsys):
     assert by["differences"]["overall"] == overall
 
     assert main(["compare", "stay", "drone", "--db", db]) == 2
-    assert "not two strategies of one team" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "not two strategies of one team" in err and "their attackers: drone" in err
     assert main(["compare", "stay", "greedy", "--team", "attacker", "--db", db]) == 2
     assert "do not both play attacker" in capsys.readouterr().err
 
@@ -350,13 +351,19 @@ def test_json_rows_are_written_as_json_dumps_writes_them():
         assert out.getvalue() == json.dumps({**head, "matches": rows}) + "\n"
 
 
-def test_an_addition_passes_over_a_league_that_stopped(tmp_path, capsys):
+@pytest.mark.parametrize("budget", ["6", "18"])  # a league that stopped, one complete
+def test_an_addition_passes_over_a_leagues_run(tmp_path, capsys, budget):
     db = str(tmp_path / "p.sqlite")
     assert main(["run", "--defenders", "stay", "--attackers", "drone", "--arenas", "small",
                  "--seeds", "1", "--jobs", "1", "--db", db, "--name", "standing"]) == 0
-    assert main(["league", "--generate", "3", "3", "--arenas", "small", "--seeds", "2",
-                 "--budget", "6", "--batch", "6", "--jobs", "1", "--db", db, "--json"]) == 0
     capsys.readouterr()
+    assert main(["league", "--generate", "3", "3", "--arenas", "small", "--seeds", "2",
+                 "--budget", budget, "--batch", "6", "--jobs", "1", "--db", db, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["stopped"] == (
+        "budget" if budget == "6" else "complete")
+    assert main(["runs", "--db", db, "--json"]) == 0
+    league = json.loads(capsys.readouterr().out)[-1]
+    assert league["league"] and (league["finished"] is None) == (budget == "6")
     assert main(["run", "--add-defenders", "greedy", "--db", db, "--jobs", "1",
                  "--json"]) == 0
     out, err = capsys.readouterr()

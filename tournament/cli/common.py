@@ -43,7 +43,7 @@ class _Deferred:
         if self._console is None:
             from rich.console import Console
 
-            self._console = Console(**self._options)
+            self._console = Console(**{"emoji": False, **self._options})
         return self._console
 
     def __getattr__(self, name: str) -> Any:
@@ -60,7 +60,8 @@ class _Deferred:
 
 def deferred_console(**options: Any) -> Console:
     """A command's ``Console(**options)``, made (and Rich loaded) at its first use: ``play``
-    loads Rich while its match is played."""
+    loads Rich while its match is played. Emoji codes are left as written (``:ring:`` in a
+    plugin's name or text is not shown as an emoji)."""
     return _Deferred(options)  # type: ignore[return-value]
 
 
@@ -206,10 +207,26 @@ def same_variant(team: Team | None = None) -> Callable[[str], str]:
 
 
 def standing_run(runs: list[Run]) -> Run:
-    """The run additions are made to by default: the latest finished one (a league that
-    stopped, or a run cut short, is no tournament to enter), else the latest."""
-    finished = [r for r in runs if r.finished]
+    """The run additions are made to by default: the latest finished one that no league
+    played (a league's run, or a run cut short, is no tournament to enter), else the latest."""
+    finished = [r for r in runs if r.finished and not r.league]
     return (finished or runs)[-1]
+
+
+def changed_note(run: str, changed: list[tuple[str, str]]) -> str:
+    """What to say of a run's pairings stored from other code than would play them now."""
+    # here, not at the top: --help stays fast
+    from rich.markup import escape
+
+    defenders = sorted({d for d, _ in changed})
+    attackers = sorted({a for _, a in changed})
+    shown = (f"{', '.join(defenders)} (defenders)" if len(defenders) <= len(attackers)
+             else f"{', '.join(attackers)} (attackers)")
+    return (f"[yellow]note[/yellow]: {len(changed)} pairing(s) of run {escape(repr(run))}, "
+            f"of {escape(shown)}, were stored from other code or settings than would play "
+            "them now (a strategy's code, the tool's version or an arena changed); the run "
+            "keeps them as they were: give --name NEW for a run that plays them again (the "
+            "unchanged matches are reused)")
 
 
 def partial_run_note(run: Run, doing: str) -> None:
@@ -247,7 +264,7 @@ def progress_console() -> Console:
     # here, not at the top: --help stays fast
     from rich.console import Console
 
-    return Console(stderr=True)
+    return Console(stderr=True, emoji=False)
 
 
 class Steps:

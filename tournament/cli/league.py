@@ -12,6 +12,7 @@ from tournament.cli.common import (
     SEED_HELP,
     Steps,
     bounded_int,
+    changed_note,
     db_argument,
     isolation_arguments,
     json_text,
@@ -202,6 +203,14 @@ def cmd_league(args: argparse.Namespace, console: Console) -> int:
             return code
         data = report(league, result)
         store.keep_league(result.run.id, data)  # what show and report of the run show first
+    if result.changed:
+        status.print(changed_note(result.run.name, result.changed), highlight=False,
+                     soft_wrap=True)
+    for team in ("defenders", "attackers"):
+        if options.top >= len(data[team]) and "top" in options.targets:
+            status.print(f"note: --top {options.top}: the league has {len(data[team])} "
+                         f"{team}, so each of them is in the top {options.top}",
+                         highlight=False)
     if args.json:
         sys.stdout.write(json_text(data) + "\n")
         return 0
@@ -262,9 +271,11 @@ def print_league(console: Console, data: dict[str, Any]) -> None:
     level = f"{data['confidence']:.0%}"
     for team, better in (("defenders", "fewer"), ("attackers", "more")):
         table = Table(title=f"League {team} ({better} infiltrations per match is better)",
-                      caption=f"intervals: {level} of {data['draws']} draws; ?: open, with "
-                              "the share of draws that put it in (yellow); unmarked: settled "
-                              "(green)")
+                      caption=f"intervals: {level} of {data['draws']} draws of the "
+                              "matches the league did not play (of no width where it played "
+                              "them all: it ranks the round robin's matches, not the seeds' "
+                              "spread that run's tables bootstrap); ?: open, with the share "
+                              "of draws that put it in (yellow); unmarked: settled (green)")
         columns = ["rank", "strategy", "matches", "infiltrations", "rank interval",
                    f"top {data['top']}"]
         if "nash" in data["targets"]:

@@ -175,7 +175,7 @@ def cmd_arenas(args: argparse.Namespace, console: Console) -> int:
             escape(item["description"]),
         )
     console.print(table)
-    errors = Console(stderr=True)
+    errors = Console(stderr=True, emoji=False)
     for item in items:
         if "error" in item:
             errors.print(f"[bold red]error:[/bold red] arena {escape(item['name'])!r} of plugin "

@@ -115,7 +115,7 @@ def cmd_play(args: argparse.Namespace, console: Console) -> int:
         if args.json:
             sys.stdout.write(json_text(row) + "\n")
         blame = f" ({row['at_fault']} at fault)" if row["at_fault"] else ""
-        Console(stderr=True).print(f"[bold red]{row['status']}[/bold red]{blame}: "
+        Console(stderr=True, emoji=False).print(f"[bold red]{row['status']}[/bold red]{blame}: "
                                    f"{escape(row['message'])}", highlight=False)
         return 1
     record = MatchRecord.from_dict(row["record"])
@@ -163,7 +163,7 @@ def cmd_plan(args: argparse.Namespace, console: Console) -> int:
                            time_limit=args.time_limit,
                            memory_limit=args.memory_limit or DEFAULT_MEMORY_LIMIT)
     except StrategyFailed as failure:
-        Console(stderr=True).print(f"[bold red]{failure.status}[/bold red]: "
+        Console(stderr=True, emoji=False).print(f"[bold red]{failure.status}[/bold red]: "
                                    f"{escape(str(failure))}", highlight=False)
         return 1
     if args.json:

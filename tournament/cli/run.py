@@ -18,6 +18,7 @@ from tournament.cli.common import (
     Steps,
     bounded_int,
     budget_argument,
+    changed_note,
     db_argument,
     isolation_arguments,
     json_text,
@@ -415,22 +416,6 @@ def _addition_note(args: argparse.Namespace, based_on: str) -> str:
     if old:
         text += f" ({escape('; '.join(old))}: held there already, played where missing)"
     return text
-
-
-def changed_note(run: str, changed: list[tuple[str, str]]) -> str:
-    """What to say of a run's pairings stored from other code than would play them now."""
-    # here, not at the top: --help stays fast
-    from rich.markup import escape
-
-    defenders = sorted({d for d, _ in changed})
-    attackers = sorted({a for _, a in changed})
-    shown = (f"{', '.join(defenders)} (defenders)" if len(defenders) <= len(attackers)
-             else f"{', '.join(attackers)} (attackers)")
-    return (f"[yellow]note[/yellow]: {len(changed)} pairing(s) of run {escape(repr(run))}, "
-            f"of {escape(shown)}, were stored from other code or settings than would play "
-            "them now (a strategy's code, the tool's version or an arena changed); the run "
-            "keeps them as they were: give --name NEW for a run that plays them again (the "
-            "unchanged matches are reused)")
 
 
 def _checked_config(args: argparse.Namespace) -> TournamentConfig:

@@ -96,7 +96,7 @@ class _Board:
             return None
         text = board(self.match.arena, _Trace(self.match))  # type: ignore[arg-type]
         if (self.render_mode or "ansi") == "human":
-            Console().print(text)
+            Console(emoji=False).print(text)
             return None
         return text.plain
 

@@ -57,6 +57,7 @@ from tournament.runs.pool import default_match_timeout, run_pool, run_serial
 from tournament.runs.runner import (
     DASK_MISSING,
     check_config,
+    changed_pairings,
     config_identities,
     identified_task,
     local_cluster,
@@ -1108,6 +1109,9 @@ class LeagueResult:
     """``settled``, ``budget`` or ``complete`` (every match of the round robin measured)."""
     wall_s: float
     batches: int
+    changed: list[tuple[str, str]] = field(default_factory=list)
+    """Pairings (defender, attacker) whose stored matches other code or settings played
+    than would play them now (``runner.changed_pairings``): kept as stored."""
 
 
 class League:
@@ -1170,6 +1174,8 @@ class League:
 
         self.run_row, self.stats = self._open()
         self.identities = config_identities(self.config)
+        changed = (changed_pairings(self.store, self.run_row, self.config, self.identities)
+                   if self.stats.used else [])
         self.owners = self._owners()
         stats, options = self.stats, self.options
         rng = np.random.default_rng(options.seed)
@@ -1223,7 +1229,7 @@ class League:
                             self.counts["played"], self.counts["reused"],
                             self.counts["error"], self.counts["fault"], stopped,
                             time.perf_counter() - t0,
-                            self.counts["batches"])
+                            self.counts["batches"], changed)
 
     def _owners(self) -> dict[str, Sequence[Any]]:
         """Per team, the plugins whose code each strategy plays (``code_owners``)."""
@@ -1306,6 +1312,7 @@ def report(league: League, result: LeagueResult) -> dict[str, Any]:
         "errors": result.errors,
         "stopped": result.stopped, "settled": a.settled, "joint": a.joint,
         "batches": result.batches,
+        "changed_pairings": [list(p) for p in result.changed],
         "wall_s": result.wall_s, "confidence": options.confidence, "draws": options.draws,
         "targets": list(options.targets), "top": options.top, "value": a.value,
         "resolution": options.resolution,

@@ -268,12 +268,15 @@ class Run:
     stopped: str | None = None
     """Why a league playing the run stopped before every match was stored (``settled``,
     ``budget``), else None."""
+    league: bool = False
+    """Whether a league played the run (and kept its answer: ``Store.keep_league``)."""
 
     def to_dict(self) -> dict[str, Any]:
         """The run as a JSON-ready dict."""
         return {"id": self.id, "name": self.name, "config": self.config,
                 "versions": self.versions, "total": self.total, "stored": self.stored,
-                "started": self.started, "finished": self.finished, "stopped": self.stopped}
+                "started": self.started, "finished": self.finished, "stopped": self.stopped,
+                "league": self.league}
 
     @property
     def state(self) -> str:
@@ -578,8 +581,10 @@ class Store:
                                  (row[0],)).fetchone()[0]
         stopped = self.db.execute("SELECT value FROM meta WHERE key = ?",
                                   (f"{STOPPED}{row[0]}",)).fetchone()
+        league = self.db.execute("SELECT 1 FROM meta WHERE key = ?",
+                                 (f"{LEAGUE}{row[0]}",)).fetchone() is not None
         return Run(row[0], row[1], json.loads(row[2]), json.loads(row[3]), row[4], row[5],
-                   row[6], stored, stopped[0] if stopped and not row[6] else None)
+                   row[6], stored, stopped[0] if stopped and not row[6] else None, league)
 
     def run(self, name_or_id: str | int | None = None) -> Run:
         """A run by name or id (the latest when None)."""

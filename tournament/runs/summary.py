@@ -361,7 +361,9 @@ def common_team(rows: list[dict[str, Any]], first: str, second: str,
                                 f"{did_you_mean(name, every)}; their strategies: "
                                 f"{', '.join(every)}")
         raise SpecError(f"compare: {first!r} and {second!r} are not two strategies of one team "
-                        f"in the runs read (their strategies: {', '.join(every)})")
+                        f"in the runs read (their defenders: "
+                        f"{', '.join(sorted(plays['defender']))}; their attackers: "
+                        f"{', '.join(sorted(plays['attacker']))})")
     if len(both) > 1:
         raise SpecError(f"compare: {first!r} and {second!r} play both teams; give --team")
     return both[0]

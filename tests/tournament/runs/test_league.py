@@ -319,12 +319,37 @@ def test_the_league_command(tmp_path, capsys):
     assert set(entry) >= {"strategy", "matches", "score", "rank", "rank_interval", "top",
                           "nash", "settled"}
     assert main(args) == 0
-    text = capsys.readouterr().out
+    captured = capsys.readouterr()
+    text = captured.out
     assert "League defenders" in text and "stopped:" in text
+    assert "--top 1" not in captured.err  # two of each team: a top 1 says something
+    assert main([*args, "--top", "2"]) == 0
+    assert "note: --top 2: the league has 2 defenders" in capsys.readouterr().err
     assert main(["matches", out["run"]["name"], "--db", db, "--json"]) == 0
     assert len(json.loads(capsys.readouterr().out)["matches"]) == out["used"]
     assert main([*args, "--generate", "2", "2"]) == 2
     assert main(["league", "--generate", "999", "2", "--db", db]) == 2
+
+
+def test_a_league_run_again_after_an_edit_names_the_pairings_stored_from_other_code(
+        tmp_path, capsys, monkeypatch):
+    from tournament.runs import identity
+
+    db = str(tmp_path / "e.sqlite")
+    args = ["league", "--defenders", "greedy", "stay", "--attackers", "drone", "scripted",
+            "--arenas", "small", "--seeds", "2", "--jobs", "1", "--db", db]
+    assert main([*args, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["changed_pairings"] == []
+    real = identity.code_version
+    monkeypatch.setattr(identity, "code_version", lambda cls, plugin=None: (
+        "edited" if cls.name == "greedy" else real(cls, plugin)))
+    assert main([*args, "--json"]) == 0
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    assert out["played"] == 0 and out["changed_pairings"] == [["greedy", "drone"],
+                                                              ["greedy", "scripted"]]
+    assert "2 pairing(s)" in captured.err and "greedy (defenders)" in captured.err
+    assert "--name NEW" in captured.err
 
 
 def test_the_whole_order_and_nash_weights_settle_once_the_pairings_are_known():
