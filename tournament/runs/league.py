@@ -56,8 +56,8 @@ from tournament.runs.metagame import alpha_rank, best_responses, largest_equilib
 from tournament.runs.pool import default_match_timeout, run_pool, run_serial
 from tournament.runs.runner import (
     DASK_MISSING,
-    check_config,
     changed_pairings,
+    check_config,
     config_identities,
     identified_task,
     local_cluster,
