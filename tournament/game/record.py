@@ -230,11 +230,13 @@ def _path_figures(first: list[list[int]], second: list[list[int]], width: int
     """For two teams' positions (per step, then per unit): each unit's Euclidean path length,
     in sector widths, and its moves; both in one pass of numpy where each team has two units
     or more (numpy sums one unit's column pairwise, several in order: as each team alone)."""
-    n = len(first[0]) if first else 0
-    if n < 2 or len(second) != len(first) or len(first) < 2 or len(second[0]) < 2:
-        return _one_path_figures(first, width), _one_path_figures(second, width)
-    pos = np.array([a + b for a, b in zip(first, second, strict=True)], dtype=np.int64)
-    rows, cols = np.divmod(pos, width)
+    a, b = np.asarray(first, dtype=np.int64), np.asarray(second, dtype=np.int64)
+    if a.ndim != 2 or b.ndim != 2 or len(a) != len(b) or len(a) < 2 or min(
+            a.shape[1], b.shape[1]) < 2:
+        return _one_path_figures(a, width), _one_path_figures(b, width)
+    n = a.shape[1]
+    # each team's array apart first: a team's ragged rows fail as its own pass fails
+    rows, cols = np.divmod(np.concatenate((a, b), axis=1), width)
     dr, dc = rows[1:] - rows[:-1], cols[1:] - cols[:-1]
     step = np.sqrt(dr * dr + dc * dc)
     lengths = np.round(step.sum(axis=0), 12).tolist()
@@ -243,7 +245,8 @@ def _path_figures(first: list[list[int]], second: list[list[int]], width: int
     return (lengths[:n], moves[:n]), (lengths[n:], moves[n:])
 
 
-def _one_path_figures(positions: list[list[int]], width: int) -> tuple[list[float], list[int]]:
+def _one_path_figures(positions: list[list[int]] | np.ndarray, width: int
+                      ) -> tuple[list[float], list[int]]:
     pos = np.asarray(positions, dtype=np.int64)
     if len(pos) < 2:
         n = pos.shape[1] if pos.ndim == 2 else 0

@@ -7,6 +7,7 @@ import json
 import pickle
 
 import numpy as np
+import pytest
 
 from tournament import Decision, Observation, Strategy
 from tournament.game.record import Figures, _one_path_figures, _path_figures, record_json
@@ -76,3 +77,14 @@ def test_both_teams_path_figures_are_each_teams_own():
         assert both == tuple(_one_path_figures(team, width) for team in teams), case
         assert all(len(lengths) == len(team[0]) for (lengths, _), team in zip(both, teams,
                                                                               strict=True))
+
+
+def test_a_teams_ragged_positions_fail_in_the_shared_pass_as_in_its_own():
+    # Joined row by row, [[0, 1], [2]] and [[10, 11], [12, 13, 14]] make rows of four: the
+    # second defender's path would run through an attacker's sector, with no error.
+    ragged, other = [[0, 1], [2]], [[10, 11], [12, 13, 14]]
+    with pytest.raises(ValueError, match="inhomogeneous"):
+        _one_path_figures(ragged, 5)
+    for teams in ((ragged, other), (other, ragged)):
+        with pytest.raises(ValueError, match="inhomogeneous"):
+            _path_figures(*teams, 5)
