@@ -57,8 +57,8 @@ def register(sub: Any) -> None:
                     "played again.",
         epilog=default_tournament_text() + " Enter a strategy against them with: tournament "
                "run --add-defenders SPEC (or --add-attackers, --add-arenas): a new run of the "
-               "latest finished run (or --base RUN) with the additions, playing only their "
-               "matches.",
+               "latest finished run that no league played (or --base RUN) with the additions, "
+               "playing only their matches.",
     )
     run.add_argument("config", nargs="?", help="tournament .toml file (default: built-ins)")
     run.add_argument("--defenders", nargs="+", metavar="SPEC", help="defender variants")
@@ -125,8 +125,8 @@ def addition_arguments(parser: argparse.ArgumentParser) -> None:
                         help="arenas to add to it")
     parser.add_argument("--base", metavar="RUN",
                         help="the stored run the additions are made to (default: the latest "
-                             "finished run in the database, or the default tournament in a "
-                             "new one)")
+                             "finished run in the database that no league played, or the "
+                             "default tournament in a new one)")
 
 
 def _additions(args: argparse.Namespace) -> dict[str, list[str]]:

@@ -1306,7 +1306,7 @@ def report(league: League, result: LeagueResult) -> dict[str, Any]:
     stats, a, options = result.stats, result.assessment, league.options
     full = int(stats.played.size)
     out: dict[str, Any] = {
-        "run": result.run.to_dict(), "full": full, "used": stats.used,
+        "run": {**result.run.to_dict(), "league": True}, "full": full, "used": stats.used,
         "budget": min(options.budget or full, full), "fraction": stats.used / full,
         "played": result.played, "reused": result.reused, "faults": result.faults,
         "errors": result.errors,

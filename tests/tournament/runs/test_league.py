@@ -315,6 +315,7 @@ def test_the_league_command(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["used"] == out["played"] <= out["full"] == 12
     assert out["stopped"] in ("settled", "complete", "budget")
+    assert out["run"]["league"]  # as `runs --json` reads the run once its answer is kept
     entry = out["defenders"][0]
     assert set(entry) >= {"strategy", "matches", "score", "rank", "rank_interval", "top",
                           "nash", "settled"}
