@@ -30,7 +30,11 @@ from tournament.game.engine_options import engine_from_spec
 from tournament.game.team import Team
 from tournament.play.loop import distribution_version
 from tournament.play.seats import BUILTIN_PLUGIN
-from tournament.plugins.manager import get_plugin_manager, plugin_distributions
+from tournament.plugins.manager import (
+    ENTRY_POINT_GROUP,
+    get_plugin_manager,
+    plugin_distributions,
+)
 from tournament.plugins.registry import named_files
 from tournament.variant import parse_variant
 
@@ -162,7 +166,7 @@ def _plugin_version(plugin: str, cls: type) -> str:
     """The version of a plugin's code as its plugin manager knows it: the distribution it was
     installed by (an entry point's), the digest of the module registered, that of each file
     the class's own functions were compiled from, and that of the registered module's package
-    (``_package_version``)."""
+    (``_plugin_packages``)."""
     parts = ["plugin"]  # not its name: a file's may be written more ways than one
     if dist := plugin_distributions().get(plugin):
         parts.append(dist)
@@ -171,18 +175,36 @@ def _plugin_version(plugin: str, cls: type) -> str:
         {f.__code__.co_filename for f in vars(cls).values() if inspect.isfunction(f)})]
     digests = [d for d in dict.fromkeys(map(_file_digest, files)) if d]
     parts.append(f"source {' '.join(digests)}" if digests else "(unversioned)")
-    parts += _package_version(module)
+    for top in _plugin_packages(plugin, module):
+        parts += _package_version(top)
     return ", ".join(parts)
 
 
-def _package_version(module: Any) -> list[str]:
-    """The version of the package a registered plugin module belongs to, found from the
-    module the tool imported (not from what its classes say of their modules): the digest of
-    its sources where they lie outside the install folders, else of the files its
-    distributions installed. Empty for a module of no package (its file counts already)."""
-    top = str(getattr(module, "__name__", "") or "").partition(".")[0]
-    if top in ("", "tournament") or not hasattr(sys.modules.get(top), "__path__"):
-        return []
+@cache
+def _entry_point_modules(plugin: str) -> tuple[str, ...]:
+    """The modules the entry points called ``plugin`` of the tool's group name."""
+    try:
+        found = importlib.metadata.entry_points(group=ENTRY_POINT_GROUP, name=plugin)
+    except (OSError, ValueError):
+        return ()
+    return tuple(sorted({ep.module for ep in found}))
+
+
+def _plugin_packages(plugin: str, module: Any) -> list[str]:
+    """The top-level packages a registered plugin module comes from: by the names the tool
+    imported it by (its entry point's module, or the module ``$TOURNAMENT_PLUGINS`` names:
+    its registered name), and by the name the module gives itself (which it may change as it
+    is imported, so it only adds)."""
+    names = [*_entry_point_modules(plugin), plugin, str(getattr(module, "__name__", "") or "")]
+    tops = dict.fromkeys(n.partition(".")[0] for n in names if not n.endswith(".py"))
+    return [t for t in tops if t not in ("", "tournament")
+            and hasattr(sys.modules.get(t), "__path__")]
+
+
+def _package_version(top: str) -> list[str]:
+    """The version of package ``top`` a registered plugin module belongs to
+    (``_plugin_packages``): the digest of its sources where they lie outside the install
+    folders, else of the files its distributions installed."""
     if digest := _sources_digest(top):
         return [f"package {top} source {digest}"]
     return [f"package {top} files {digest}" for d in sorted(set(_distributions().get(top, ())))

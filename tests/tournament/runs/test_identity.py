@@ -351,6 +351,9 @@ Probe.__module__ = {module!r}
 @hookimpl
 def register_strategies(register):
     register(Probe)
+
+
+__name__ = {renamed!r}  # the module's own word, as its class's is
 '''
 
 
@@ -367,15 +370,18 @@ def _masked_package_code(helper: Path, edit: str, monkeypatch) -> str:
                                   "none", 0)["code"]
 
 
-@pytest.mark.parametrize("module", ["numpy", "no_such_module_anywhere"])
+@pytest.mark.parametrize(("module", "renamed"), [
+    ("numpy", "masked_pkg.plugin"), ("no_such_module_anywhere", "masked_pkg.plugin"),
+    ("numpy", "tournament.masked"), ("numpy", "")])
 def test_a_package_plugin_whose_class_names_another_module_is_versioned_by_its_package(
-        module, tmp_path, monkeypatch):
-    # The class's __module__ is its word; the package of the plugin module the tool imported
-    # is not: an edit of a sibling module that plays plays again.
+        module, renamed, tmp_path, monkeypatch):
+    # The class's __module__ is its word, and so is its module's __name__; the name the tool
+    # imported the plugin module by is not: an edit of a sibling module that plays plays again.
     package = tmp_path / "masked_pkg"
     package.mkdir()
     (package / "__init__.py").write_text("")
-    (package / "plugin.py").write_text(MASKED_PACKAGE_PLUGIN.format(module=module))
+    (package / "plugin.py").write_text(MASKED_PACKAGE_PLUGIN.format(module=module,
+                                                                    renamed=renamed))
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.setenv("TOURNAMENT_PLUGINS", "masked_pkg.plugin")
     helper = package / "helper.py"
@@ -406,3 +412,22 @@ def test_a_policy_owns_the_user_code_it_plays_and_the_tools_strategies_the_tools
     policies = [owners(f'policy:policy="{name}.py:act"') for name in ("first", "second")]
     assert owners("assign") not in policies
     assert policies[0] != policies[1]
+
+
+def test_an_entry_points_plugin_package_is_the_one_its_entry_point_names(tmp_path, monkeypatch):
+    # pluggy registers an entry point's module under the entry point's name: the package is
+    # read from the entry point, not from the name the module gives itself.
+    import types
+
+    info = tmp_path / "masked_ep-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: masked-ep\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[tournament]\nmasked = masked_ep_pkg.plugin\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setitem(sys.modules, "masked_ep_pkg", types.ModuleType("masked_ep_pkg"))
+    sys.modules["masked_ep_pkg"].__path__ = [str(tmp_path / "masked_ep_pkg")]  # a package
+    identity._entry_point_modules.cache_clear()
+    renamed = types.ModuleType("tournament.masked")
+    assert identity._plugin_packages("masked", renamed) == ["masked_ep_pkg"]
+    assert identity._plugin_packages("other", renamed) == []
+    identity._entry_point_modules.cache_clear()
