@@ -1174,8 +1174,7 @@ class League:
 
         self.run_row, self.stats = self._open()
         self.identities = config_identities(self.config)
-        changed = (changed_pairings(self.store, self.run_row, self.config, self.identities)
-                   if self.stats.used else [])
+        changed = self._changed()
         self.owners = self._owners()
         stats, options = self.stats, self.options
         rng = np.random.default_rng(options.seed)
@@ -1230,6 +1229,13 @@ class League:
                             self.counts["error"], self.counts["fault"], stopped,
                             time.perf_counter() - t0,
                             self.counts["batches"], changed)
+
+    def _changed(self) -> list[tuple[str, str]]:
+        """The run's pairings stored from other code or settings than would play them now
+        (``runner.changed_pairings``): none where it holds no match yet."""
+        if not self.stats.used:
+            return []
+        return changed_pairings(self.store, self.run_row, self.config, self.identities)
 
     def _owners(self) -> dict[str, Sequence[Any]]:
         """Per team, the plugins whose code each strategy plays (``code_owners``)."""
