@@ -375,12 +375,29 @@ def test_entering_what_an_unfinished_run_holds_plays_none_of_it(tmp_path, capsys
     db = str(tmp_path / "l.sqlite")
     assert main(["league", "--generate", "3", "3", "--arenas", "small", "--seeds", "2",
                  "--budget", "6", "--batch", "6", "--jobs", "1", "--db", db, "--json"]) == 0
-    capsys.readouterr()
-    assert main(["run", "--add-defenders", "greedy", "--db", db, "--jobs", "1"]) == 2
+    name = json.loads(capsys.readouterr().out)["run"]["name"]
+    assert main(["run", "--add-defenders", "greedy", "--base", name, "--db", db,
+                 "--jobs", "1"]) == 2
     err = capsys.readouterr().err
     assert "--add-defenders greedy: run 'league-" in err and "is unfinished (6 of 18" in err
     assert main(["matches", "--db", db, "--json"]) == 0
     assert len(json.loads(capsys.readouterr().out)["matches"]) == 6  # nothing more played
+
+
+def test_where_leagues_played_every_run_an_addition_is_made_to_the_default_tournament(
+        tmp_path, capsys):
+    import argparse
+
+    from tournament.cli.run import _base_config
+    from tournament.runs.config import TournamentConfig
+
+    db = str(tmp_path / "only.sqlite")
+    assert main(["league", "--generate", "2", "2", "--arenas", "small", "--seeds", "1",
+                 "--jobs", "1", "--db", db, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["run"]["league"]
+    args = argparse.Namespace(db=db, base=None)
+    assert _base_config(args) == TournamentConfig()
+    assert args.based_on.startswith("the default tournament (leagues played every run")
 
 
 def test_a_fault_of_the_file_is_not_blamed_on_an_addition_of_the_same_name(tmp_path, capsys):

@@ -206,11 +206,13 @@ def same_variant(team: Team | None = None) -> Callable[[str], str]:
     return variant
 
 
-def standing_run(runs: list[Run]) -> Run:
+def standing_run(runs: list[Run]) -> Run | None:
     """The run additions are made to by default: the latest finished one that no league
-    played (a league's run, or a run cut short, is no tournament to enter), else the latest."""
-    finished = [r for r in runs if r.finished and not r.league]
-    return (finished or runs)[-1]
+    played (a league's run, or a run cut short, is no tournament to enter), else the latest
+    that no league played; None where leagues played every run."""
+    entered = [r for r in runs if not r.league]
+    finished = [r for r in entered if r.finished]
+    return (finished or entered)[-1] if entered else None
 
 
 def changed_note(run: str, changed: list[tuple[str, str]]) -> str:

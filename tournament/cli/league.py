@@ -208,9 +208,8 @@ def cmd_league(args: argparse.Namespace, console: Console) -> int:
                      soft_wrap=True)
     for team in ("defenders", "attackers"):
         if options.top >= len(data[team]) and "top" in options.targets:
-            status.print(f"note: --top {options.top}: the league has {len(data[team])} "
-                         f"{team}, so each of them is in the top {options.top}",
-                         highlight=False)
+            status.print(f"note: the league has {len(data[team])} {team}, so each of them "
+                         f"is in the top {options.top} (--top)", highlight=False)
     if args.json:
         sys.stdout.write(json_text(data) + "\n")
         return 0

@@ -153,6 +153,10 @@ def _base_config(args: argparse.Namespace) -> TournamentConfig:
         if args.base is None and not runs:
             return TournamentConfig()
         run = store.run(args.base) if args.base is not None else standing_run(runs)
+    if run is None:
+        args.based_on = ("the default tournament (leagues played every run of the database: "
+                         "--base RUN names one)")
+        return TournamentConfig()
     config = TournamentConfig.from_dict(run.config, name=run.name)
     _base_strategies_known(config, run.name, args.base is None)
     args.base_holds = {key: set(getattr(config, key)) for key in ("defenders", "attackers",

@@ -323,9 +323,10 @@ def test_the_league_command(tmp_path, capsys):
     captured = capsys.readouterr()
     text = captured.out
     assert "League defenders" in text and "stopped:" in text
-    assert "--top 1" not in captured.err  # two of each team: a top 1 says something
+    assert "(--top)" not in captured.err  # two of each team: a top 1 says something
     assert main([*args, "--top", "2"]) == 0
-    assert "note: --top 2: the league has 2 defenders" in capsys.readouterr().err
+    assert ("note: the league has 2 defenders, so each of them is in the top 2 (--top)"
+            in capsys.readouterr().err)
     assert main(["matches", out["run"]["name"], "--db", db, "--json"]) == 0
     assert len(json.loads(capsys.readouterr().out)["matches"]) == out["used"]
     assert main([*args, "--generate", "2", "2"]) == 2
