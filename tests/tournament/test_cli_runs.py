@@ -625,3 +625,19 @@ def test_compare_leaves_out_only_the_matches_on_an_arena_changed_since(db, capsy
     out = json.loads(capsys.readouterr().out)
     assert out["runs"] == [{"run": "old", "matches": 4}]  # its small matches, unchanged
     assert out["left_out"]["other_code"] == {"old": 4}  # those on the arena edited since
+
+
+def test_a_report_names_the_pairings_stored_from_other_code(db, capsys, tmp_path, monkeypatch):
+    from tournament.runs import identity
+
+    assert main(["run", *ARGS, "--db", db, "--name", "edited"]) == 0
+    capsys.readouterr()
+    real = identity.code_version
+    monkeypatch.setattr(identity, "code_version", lambda cls, plugin=None: (
+        "edited" if cls.name == "stay" else real(cls, plugin)))
+    assert main(["report", "edited", "--db", db, "--out", str(tmp_path / "r")]) == 0
+    err = capsys.readouterr().err
+    assert "note:" in err and "stay (defenders)" in err
+    text = (tmp_path / "r" / "report.md").read_text()
+    assert "of its pairings were stored from other code or settings" in text
+    assert "`stay` against `drone`" in text

@@ -11,6 +11,7 @@ from tournament.cli.common import (
     DEFAULT_DB,
     Steps,
     bounded_int,
+    changed_note,
     db_argument,
     json_text,
     partial_run_note,
@@ -118,6 +119,7 @@ def cmd_report(args: argparse.Namespace, console: Console) -> int:
     # here, not at the top: --help stays fast
     from rich.markup import escape
 
+    from tournament.cli.runs import stale_pairings
     from tournament.files import output_folder
     from tournament.output.report import SECTIONS, write_report
     from tournament.runs.store import Store
@@ -128,9 +130,14 @@ def cmd_report(args: argparse.Namespace, console: Console) -> int:
             raise SpecError(f"run {run.name!r} has no match stored yet: nothing to report")
         out = output_folder(args.out or Path("reports") / run.name, "--out")
         partial_run_note(run, "the report covers the stored matches only")
+        stale = stale_pairings(store, run)
+        changed = sorted({(d, a) for _, d, a in stale or ()})
+        if changed:
+            progress_console().print(changed_note(run.name, changed), highlight=False,
+                                     soft_wrap=True)
         with Steps(progress_console(), f"report of {run.name}", len(SECTIONS)) as steps:
             md, page = write_report(store, run, out, on_progress=lambda text: steps.advance(
-                1, text))
+                1, text), changed=changed)
     console.print(f"wrote {escape(str(md))} and {escape(str(page))}")
     return 0
 

@@ -184,7 +184,7 @@ def _conditions(config: dict[str, Any]) -> str:
                       sort_keys=True)
 
 
-def _stale_pairings(store: Store, run: Any) -> set[tuple[str, str, str]] | None:
+def stale_pairings(store: Store, run: Any) -> set[tuple[str, str, str]] | None:
     """The (arena, defender, attacker) of a run whose stored matches other code or settings
     played than would play them now (``runner.changed_on_arenas``); None where that cannot
     be told (a strategy or arena of the run is not loaded)."""
@@ -228,7 +228,7 @@ def compare_rows(store: Store, run_name: str | None, first: str, second: str,
     source: dict[tuple, str] = {}
     left: dict[str, Any] = {"other_code": {}, "unchecked": []}
     for run in sorted(runs, key=lambda r: r.id, reverse=True):  # the latest copy of a match
-        stale = _stale_pairings(store, run) if run_name is None else set()
+        stale = stale_pairings(store, run) if run_name is None else set()
         if stale is None:
             left["unchecked"].append(run.name)
         for m in store.summary_rows(run.id):

@@ -161,6 +161,9 @@ class _Run:
     """`` --db PATH`` for the commands the report prints (``store.db_option``)."""
     league: dict[str, Any] | None = None
     """The answer the league that played the run last gave (``Store.league_answer``)."""
+    changed: list[tuple[str, str]] | None = None
+    """Its pairings (defender, attacker) stored from other code or settings than would play
+    them now (``runner.changed_pairings``)."""
 
     @property
     def defenders(self) -> list[str]:
@@ -174,13 +177,15 @@ class _Run:
 
 
 def write_report(store: Store, run: Run, out: Path, *,
-                 on_progress: Callable[[str], None] | None = None) -> tuple[Path, Path]:
+                 on_progress: Callable[[str], None] | None = None,
+                 changed: list[tuple[str, str]] | None = None) -> tuple[Path, Path]:
     """Write ``out/report.md`` and ``out/index.html`` for a stored run, its result first
-    (``on_progress`` is told each of ``SECTIONS`` as it is made)."""
+    (``on_progress`` is told each of ``SECTIONS`` as it is made; ``changed``: the pairings
+    stored from other code than would play them now, said in its first lines)."""
     progress = on_progress or (lambda text: None)
     matches = list(store.matches(run.id, records=True))
     source = _Run(run, matches, summary(matches), out / "figures", db_option(store.path),
-                  store.league_answer(run.id))
+                  store.league_answer(run.id), changed)
     doc = Document(f"Tournament report: {run.name}")
     for name, section in zip(SECTIONS, _SECTION_WRITERS, strict=True):
         progress(name)
@@ -232,6 +237,11 @@ def _summary_section(doc: Document, r: _Run) -> None:
                   f"{run.state if run.finished or run.stopped else 'finished not yet'}. "
                   "Statuses: "
                   + ", ".join(f"{k} {v}" for k, v in sorted(data["statuses"].items())) + ".")
+    if r.changed:
+        doc.paragraph(f"{len(r.changed)} of its pairings were stored from other code or "
+                      "settings than would play them now (a strategy's code, the tool's "
+                      "version or an arena changed since), and are shown as stored: "
+                      + ", ".join(f"`{d}` against `{a}`" for d, a in r.changed) + ".")
     doc.heading("Summary")
     doc.table(["", "result (95 % bootstrap intervals over seeds)"],
               [list(line) for line in headline(data, _faults(r.matches))])
