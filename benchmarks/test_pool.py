@@ -1,9 +1,10 @@
 """Every core busy with strategies (targets: ``--jobs 2`` at least 1.9x ``--jobs 1`` on the
 default tournament; everything but the strategies' steps under 15 % of the CPU time).
 
-The speed-up is measured side by side: the two runs alternate (1, 2, 2, 1, ...) so that a
-change in the machine's load touches both alike, and the machine's load average is reported
-with them. The CPU shares come from one serial run in this process, counted by thread CPU
+The speed-up is measured side by side: the two runs alternate (1, 2, 2, 1, 1, 2) so that a
+change in the machine's load touches both alike, the speed-up is the median of the three
+pairs' own (each pair run back to back), and the machine's load average is reported with
+them. The CPU shares come from one serial run in this process, counted by thread CPU
 time around each strategy's ``step`` and ``start``, the seat's reading of each step's answer,
 each match, each store write and the summary."""
 
@@ -36,6 +37,10 @@ def _cpu(who: int) -> float:
     return usage.ru_utime + usage.ru_stime
 
 
+ORDER = (1, 2, 2, 1, 1, 2)
+"""The order of the ``--jobs`` runs: three pairs, each run back to back."""
+
+
 def test_jobs_two_against_one(benchmark, tmp_path):
     """Wall time of the default tournament on 1 and on 2 worker processes, alternating."""
     walls: dict[int, list[float]] = {1: [], 2: []}
@@ -43,7 +48,7 @@ def test_jobs_two_against_one(benchmark, tmp_path):
     loads = [os.getloadavg()[0]]
 
     def rounds():
-        for i, jobs in enumerate((1, 2, 2, 1)):
+        for i, jobs in enumerate(ORDER):
             with Store(tmp_path / f"j{jobs}-{i}.sqlite") as store:
                 parent, children = _cpu(resource.RUSAGE_SELF), _cpu(resource.RUSAGE_CHILDREN)
                 t0 = time.perf_counter()
@@ -56,9 +61,12 @@ def test_jobs_two_against_one(benchmark, tmp_path):
 
     benchmark.pedantic(rounds, rounds=1, iterations=1)
     one, two = statistics.median(walls[1]), statistics.median(walls[2])
+    pairs = [a / b for a, b in zip(walls[1], walls[2], strict=True)]  # each pair adjacent
     benchmark.extra_info["jobs1_s"] = [round(w, 2) for w in walls[1]]
     benchmark.extra_info["jobs2_s"] = [round(w, 2) for w in walls[2]]
-    benchmark.extra_info["speedup"] = round(one / two, 3)
+    benchmark.extra_info["speedup"] = round(statistics.median(pairs), 3)
+    benchmark.extra_info["speedup_by_pair"] = [round(r, 3) for r in pairs]
+    benchmark.extra_info["speedup_of_medians"] = round(one / two, 3)
     benchmark.extra_info["parent_cpu_s"] = [round(c, 2) for c in cpu["parent_s"]]
     benchmark.extra_info["workers_cpu_s"] = [round(c, 2) for c in cpu["workers_s"]]
     benchmark.extra_info["load_average_1min"] = [round(x, 2) for x in loads]
