@@ -130,12 +130,11 @@ def cmd_report(args: argparse.Namespace, console: Console) -> int:
             raise SpecError(f"run {run.name!r} has no match stored yet: nothing to report")
         out = output_folder(args.out or Path("reports") / run.name, "--out")
         partial_run_note(run, "the report covers the stored matches only")
-        stale = stale_pairings(store, run)
-        changed = sorted({(d, a) for _, d, a in stale or ()})
+        changed = sorted({(d, a) for _, d, a in stale_pairings(store, run) or ()})
+        status = progress_console()
         if changed:
-            progress_console().print(changed_note(run.name, changed), highlight=False,
-                                     soft_wrap=True)
-        with Steps(progress_console(), f"report of {run.name}", len(SECTIONS)) as steps:
+            status.print(changed_note(run.name, changed), highlight=False, soft_wrap=True)
+        with Steps(status, f"report of {run.name}", len(SECTIONS)) as steps:
             md, page = write_report(store, run, out, on_progress=lambda text: steps.advance(
                 1, text), changed=changed)
     console.print(f"wrote {escape(str(md))} and {escape(str(page))}")

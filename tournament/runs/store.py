@@ -562,15 +562,8 @@ class Store:
         """The answer a league last gave on the run, or None: no league played it, or the run
         holds other matches than the answer was given from (``tournament run --resume``
         played it on: its tables are then not the league's sample, nor the answer its)."""
-        row = self.db.execute("SELECT value FROM meta WHERE key = ?",
-                              (f"{LEAGUE}{run_id}",)).fetchone()
-        if row is None:
-            return None
-        try:
-            answer = json.loads(row[0])
-        except ValueError:
-            return None
-        if not isinstance(answer, dict):
+        answer = self._meta_json(f"{LEAGUE}{run_id}")
+        if answer is None:
             return None
         stored = self.db.execute("SELECT COUNT(*) FROM matches WHERE run_id = ?",
                                  (run_id,)).fetchone()[0]
@@ -843,15 +836,22 @@ class Store:
 
     def cached_summary(self, run_id: int, key: list[Any]) -> dict[str, Any] | None:
         """The summary saved for this run under ``key``, if there is one."""
-        row = self.db.execute("SELECT value FROM meta WHERE key = ?",
-                              (f"summary:{run_id}",)).fetchone()
+        saved = self._meta_json(f"summary:{run_id}")
+        if saved is None:
+            return None
+        return saved.get("summary") if saved.get("key") == key else None
+
+    def _meta_json(self, key: str) -> dict[str, Any] | None:
+        """The JSON object kept under ``key`` in ``meta``; None where there is none, or what
+        is there is no JSON object (a cache or answer to do without, never to fail on)."""
+        row = self.db.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
         if row is None:
             return None
         try:
-            saved = json.loads(row[0])
+            value = json.loads(row[0])
         except ValueError:
             return None
-        return saved.get("summary") if saved.get("key") == key else None
+        return value if isinstance(value, dict) else None
 
     def save_summary(self, run_id: int, key: list[Any], data: dict[str, Any]) -> bool:
         """Keep a run's summary for the next ``show`` (replaced when ``key`` changes). A store
