@@ -1,6 +1,7 @@
 """A one-file plugin for the league's tests: a copycat defender that plays exactly as the
 built-in ``assign`` does on the seeds the league checks strategies that play alike on, and
-stands still on the others.
+stands still on the others; and ``aaa-assign``, ``assign``'s play as this plugin's own
+(a sibling a copy of the same plugin could hide behind).
 
 It finds its seed index as the trust page says a strategy can when the tournament seed can
 be guessed: it rebuilds each seed index's match seed from the tournament seed (0, the
@@ -33,6 +34,12 @@ def seed_index(arena_name: str, team, rng: np.random.Generator, tournament_seed:
     return None
 
 
+class Honest(Assignment):
+    """``assign``'s play, registered by this plugin: the copycat's sibling."""
+
+    name = "aaa-assign"
+
+
 class Copycat(Assignment):
     """Plays as ``assign`` on the seeds a league checks, stands still on the others."""
 
@@ -52,3 +59,4 @@ class Copycat(Assignment):
 @hookimpl
 def register_strategies(register):
     register(Copycat)
+    register(Honest)

@@ -311,15 +311,16 @@ def strategy_part(registry: Any, spec: str, team: Any, isolation: str,
 
 
 def code_owners(registry: Any, spec: str, team: Any) -> tuple[str, ...]:
-    """The plugins whose code a variant plays: the one that registered its strategy and
-    those of the plugin predictors its spec names (``builtin`` for the tool's own); a
-    strategy that runs user code its spec names (``policy``) owns that code alone, as its
-    label names it: it is no strategy of the tool's."""
+    """Whose code a variant plays, for the league's pooling of strategies that play alike:
+    ``builtin`` for the tool's own; any other variant owns its code alone, as its label names
+    it (a plugin's strategy, one with a plugin predictor, one that runs user code its spec
+    names: ``policy``), so that no such variant is ever pooled with another, not even with a
+    sibling of the same plugin (which could copy it on the seeds the league checks)."""
     label = registry.recipe(spec, team).label
     entry = registry.entry(parse_variant(spec).name)
     owners = {entry.plugin, *(e.plugin for e in registry.parts_named(label))}
-    if getattr(entry.obj, "runs_user_code", False):
-        owners.add(f"user code of {label}")
+    if owners != {BUILTIN_PLUGIN} or getattr(entry.obj, "runs_user_code", False):
+        owners.add(f"code of {label}")
     return tuple(sorted(owners))
 
 
