@@ -38,10 +38,16 @@ from tournament.plugins.manager import (
 from tournament.plugins.registry import named_files
 from tournament.variant import parse_variant
 
-IDENTITY_FORMAT = 2
-"""Bumped when what goes into an identity, or how a result is scored, changes (every stored
-match then plays again). 2: a match's digest joins its parts' digests; also the first after
-the forfeit rule, so matches scored before it are not reused."""
+IDENTITY_FORMAT = 3
+"""Bumped when what goes into an identity changes (every stored match then plays again).
+2: a match's digest joins its parts' digests; also the first after the forfeit rule, so
+matches scored before it are not reused. 3: the tool's own code counts by its digest
+(``tool_code_digest``), not by its version alone."""
+
+NOT_PLAYING = ("cli", "output", "web", "arenas")
+"""Folders of the tool that no match runs: the command line, the reports and the viewer
+(above the layers that play, which import none of them: the import contracts), and the
+built-in arenas, which count by their content (``arena_part``)."""
 
 SOLVER_DISTRIBUTIONS = ("numpy", "scipy", "ortools")
 """Libraries whose version can change a match (they compute the LP plans and distances)."""
@@ -53,9 +59,29 @@ def _distributions() -> Mapping[str, list[str]]:
 
 
 def tool_version() -> dict[str, str | None]:
-    """The tool's version and those of the libraries that compute its plans."""
-    return {"tournament": tournament.__version__,
+    """The tool's version, the digest of its code that plays (its version is not changed by
+    each fix), and the versions of the libraries that compute its plans."""
+    return {"tournament": tournament.__version__, "code": tool_code_digest(),
             **{dist: distribution_version(dist) for dist in SOLVER_DISTRIBUTIONS}}
+
+
+@cache
+def tool_code_digest() -> str:
+    """The digest of the tool's files that can play a match (``_tree_digest``): its package
+    but the folders ``NOT_PLAYING``, and the built-in strategies (installed inside it, or
+    served from their own folder by an editable install)."""
+    import importlib.util
+
+    root = Path(tournament.__file__).parent
+    places = [p for p in sorted(root.iterdir())
+              if p.name not in NOT_PLAYING and p.name != "__pycache__"
+              and not p.name.startswith(".")]
+    spec = importlib.util.find_spec("tournament.strategies")
+    for folder in (spec.submodule_search_locations or []) if spec else []:
+        if not Path(folder).resolve().is_relative_to(root.resolve()):
+            places.append(Path(folder))
+    parts = [f"{place.name}\0{_tree_digest((place,))}" for place in places]  # each by name
+    return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:16]
 
 
 def _file_digest(path: str | None) -> str | None:
@@ -113,18 +139,23 @@ def _sources_digest(top: str) -> str | None:
     return _tree_digest(tuple(places)) if places else None
 
 
+UNCOUNTED_FOLDERS = frozenset({
+    "__pycache__", ".git", ".hg", ".svn", ".venv", ".tox", ".nox", ".eggs", ".mypy_cache",
+    ".pytest_cache", ".ruff_cache", ".ipynb_checkpoints", ".idea", ".vscode"})
+"""Folders of a source tree its digest leaves out: compiled caches of its sources, version
+control, environments and tools' caches (which change as the tools run, not as it does)."""
+
+
 def _tree_digest(places: tuple[Path, ...]) -> str:
     """The digest of files and folders: each file's path within its folder and content (its
-    data files too: a table it reads is its code as much), in path order (hidden files and
-    folders, compiled files and build metadata left out; an unreadable file counts by its
-    path)."""
+    data files too, hidden ones and sourceless compiled modules among them: a table it reads
+    is its code as much), in path order (``UNCOUNTED_FOLDERS`` left out; an unreadable file
+    counts by its path)."""
     digest, read = hashlib.sha256(), 0
     for place in places:
         files = [place] if place.is_file() else sorted(
             f for f in place.rglob("*")
-            if f.is_file() and f.suffix != ".pyc" and not any(
-                part.startswith(".") or part == "__pycache__" or part.endswith(".egg-info")
-                for part in f.relative_to(place).parts))
+            if f.is_file() and not UNCOUNTED_FOLDERS.intersection(f.relative_to(place).parts))
         for file in files:
             digest.update(f"{file.name if file == place else file.relative_to(place)}\0".encode())
             try:
@@ -140,12 +171,13 @@ def _tree_digest(places: tuple[Path, ...]) -> str:
 
 
 @cache
-def _installed_digest(dist: str, top: str) -> str | None:
-    """The digest of an installed distribution's files of package (or module) ``top`` as its
-    RECORD lists them: each path with the hash recorded for it (by content where none is),
-    compiled files left out (and the rest it installed: metadata, scripts and ``.pth`` files
-    hold the install's own paths). Installed again from changed code under one version, it
-    differs. None where the installer kept no RECORD."""
+def _installed_digest(dist: str) -> str | None:
+    """The digest of an installed distribution's files as its RECORD lists them, every
+    package and module it installed (one that registers a plugin may import another): each
+    path with the hash recorded for it (by content where none is), compiled caches left out
+    (and the rest it installed: metadata, scripts and ``.pth`` files hold the install's own
+    paths). Installed again from changed code under one version, it differs. None where the
+    installer kept no RECORD."""
     try:
         files = importlib.metadata.distribution(dist).files or []
     except (importlib.metadata.PackageNotFoundError, OSError, ValueError):
@@ -153,8 +185,8 @@ def _installed_digest(dist: str, top: str) -> str | None:
     digest, counted = hashlib.sha256(), 0
     for file in sorted(files, key=str):
         parts = file.parts
-        if not parts or parts[0] not in (top, f"{top}.py") or file.suffix == ".pyc" \
-                or "__pycache__" in parts:
+        if not parts or parts[0] == ".." or parts[0].endswith((".dist-info", ".egg-info")) \
+                or file.suffix == ".pth" or "__pycache__" in parts:
             continue
         value = file.hash.value if file.hash else _file_digest(str(file.locate()))
         digest.update(f"{file}\0{value}\0".encode())
@@ -171,13 +203,72 @@ def _plugin_version(plugin: str, cls: type) -> str:
     if dist := plugin_distributions().get(plugin):
         parts.append(dist)
     module = get_plugin_manager().get_plugin(plugin)
-    files = [getattr(module, "__file__", None), *sorted(
-        {f.__code__.co_filename for f in vars(cls).values() if inspect.isfunction(f)})]
+    files = [getattr(module, "__file__", None), *_lineage_files(cls)]
     digests = [d for d in dict.fromkeys(map(_file_digest, files)) if d]
     parts.append(f"source {' '.join(digests)}" if digests else "(unversioned)")
-    for top in _plugin_packages(plugin, module):
+    tops = [*_plugin_packages(plugin, module), *(
+        top for file in files if file and (top := _package_of(file)) is not None)]
+    for top in dict.fromkeys(tops):
         parts += _package_version(top)
     return ", ".join(parts)
+
+
+def _lineage_files(cls: type) -> list[str]:
+    """The files a plugin class's play comes from, but the tool's, the standard library's and
+    installed packages' (each counted otherwise): of every class it inherits from, its module
+    and its functions, and the modules of what those functions name as globals (a helper
+    module beside it, imported or called by name)."""
+    files: list[str] = []
+    for base in getattr(cls, "__mro__", (cls,)):
+        files.append(getattr(sys.modules.get(getattr(base, "__module__", "")), "__file__", ""))
+        for value in list(vars(base).values()):
+            fn = value.__func__ if isinstance(value, (staticmethod, classmethod)) else value
+            if not inspect.isfunction(fn):
+                continue
+            files.append(fn.__code__.co_filename)
+            for name in _global_names(fn.__code__):
+                found = fn.__globals__.get(name)
+                held = found if inspect.ismodule(found) else sys.modules.get(
+                    getattr(found, "__module__", None) or "")
+                files.append(getattr(held, "__file__", None) or "")
+    return sorted({f for f in files if f and _plugin_file(f)})
+
+
+def _global_names(code: Any) -> set[str]:
+    """The names a code object and those nested in it (comprehensions, lambdas) look up."""
+    names = set(code.co_names)
+    for const in code.co_consts:
+        if inspect.iscode(const):
+            names |= _global_names(const)
+    return names
+
+
+@cache
+def _plugin_file(path: str) -> bool:
+    """Whether a source file is none of the tool's, the standard library's or an installed
+    package's."""
+    import sysconfig
+
+    real = os.path.realpath(path)
+    tool = os.path.join(os.path.realpath(Path(tournament.__file__).parent.parent), "")
+    std = tuple(os.path.join(os.path.realpath(sysconfig.get_paths()[k]), "")
+                for k in ("stdlib", "platstdlib"))
+    if real.startswith(_install_folders() + std) or not os.path.isfile(real):
+        return False
+    return not (real.startswith(tool) and Path(real).relative_to(tool).parts[0] in (
+        "tournament", "strategies", "arenas"))
+
+
+def _package_of(file: str) -> str | None:
+    """The top-level package a module file was imported from, where one is."""
+    real = os.path.realpath(file)
+    for name, module in list(sys.modules.items()):
+        if "." in name or not hasattr(module, "__path__"):
+            continue
+        for folder in getattr(module, "__path__", ()):
+            if real.startswith(os.path.join(os.path.realpath(folder), "")):
+                return None if name == "tournament" else name
+    return None
 
 
 @cache
@@ -208,7 +299,7 @@ def _package_version(top: str) -> list[str]:
     if digest := _sources_digest(top):
         return [f"package {top} source {digest}"]
     return [f"package {top} files {digest}" for d in sorted(set(_distributions().get(top, ())))
-            if (digest := _installed_digest(d, top))]
+            if (digest := _installed_digest(d))]
 
 
 def code_version(cls: type, plugin: str | None = None) -> str:
@@ -240,7 +331,7 @@ def _claimed_version(cls: type, module: str, top: str) -> str:
     own = set(_distributions().get("tournament", ()))  # the built-ins' distribution
     if versions and not own & set(dists):
         versions += [f"{d} files {digest}" for d in found
-                     if (digest := _installed_digest(d, top))]
+                     if (digest := _installed_digest(d))]
         if digest := _sources_digest(top):
             versions.append(f"{top} source {digest}")
     if versions:
@@ -289,7 +380,7 @@ def _code_digest(name: str) -> str | None:
                    if (v := distribution_version(d)) is not None]
     return ", ".join([f"{d} {v}" for d, v in found_dists]
                      + [f"{d} files {digest}" for d, _ in found_dists
-                        if (digest := _installed_digest(d, top))]) or f"{top} installed"
+                        if (digest := _installed_digest(d))]) or f"{top} installed"
 
 
 def strategy_part(registry: Any, spec: str, team: Any, isolation: str,

@@ -104,6 +104,41 @@ def test_a_new_tool_version_plays_again(tmp_path, monkeypatch):
     assert (result.played, result.reused) == (1, 0)
 
 
+def test_an_edit_of_the_tools_code_plays_again(tmp_path, monkeypatch):
+    # The tool's version is not changed by each fix: its code counts by digest.
+    with Store(tmp_path / "c.sqlite") as store:
+        run_tournament(store, ONE, executor="serial")
+        monkeypatch.setattr(identity, "tool_code_digest", lambda: "edited")
+        result = run_tournament(store, dataclasses.replace(ONE, name="c"), executor="serial")
+    assert (result.played, result.reused) == (1, 0)
+
+
+def test_the_tools_code_digest_holds_the_code_that_plays_not_the_command_line(tmp_path,
+                                                                               monkeypatch):
+    root = tmp_path / "tournament"
+    for name in ("game/rules.py", "cli/run.py", "output/report.py", "__init__.py"):
+        (root / name).parent.mkdir(parents=True, exist_ok=True)
+        (root / name).write_text(f"# {name}\n")
+    monkeypatch.setattr(tournament, "__file__", str(root / "__init__.py"))
+
+    def digest() -> str:
+        identity.tool_code_digest.cache_clear()
+        return identity.tool_code_digest()
+
+    try:
+        first = digest()
+        (root / "cli/run.py").write_text("# another command line\n")
+        (root / "output/report.py").write_text("# another report\n")
+        assert digest() == first
+        (root / "game/rules.py").write_text("# another rule\n")
+        changed = digest()
+        assert changed != first
+        (root / "game/rules.py").rename(root / "rules.py")  # the same file in another place
+        assert digest() not in (first, changed)
+    finally:
+        identity.tool_code_digest.cache_clear()
+
+
 def test_what_changes_no_result_is_reused(tmp_path):
     same = {"description": {"description": "another text"},
             "engine named": {"engine": {"kind": "simple"}},
@@ -431,3 +466,80 @@ def test_an_entry_points_plugin_package_is_the_one_its_entry_point_names(tmp_pat
     assert identity._plugin_packages("masked", renamed) == ["masked_ep_pkg"]
     assert identity._plugin_packages("other", renamed) == []
     identity._entry_point_modules.cache_clear()
+
+
+SIBLING_PLUGIN = """
+from tournament import Team, hookimpl
+
+from sibling_probe_base import Base
+from sibling_probe_helper import move
+
+
+class Probe(Base):
+    \"\"\"Plays by what it inherits and by a helper it calls by name.\"\"\"
+
+    name = "sibling-probe"
+    teams = (Team.DEFENDER,)
+
+    def step(self, obs):
+        return move(super().step(obs))
+
+
+@hookimpl
+def register_strategies(register):
+    register(Probe)
+"""
+
+
+def _sibling_code(tmp_path: Path, edited: str, monkeypatch) -> str:
+    from tournament.plugins import manager
+
+    for name in ("base", "helper"):
+        (tmp_path / f"sibling_probe_{name}.py").write_text(
+            "from tournament import Strategy\n\n\nclass Base(Strategy):\n"
+            "    def step(self, obs):\n        return obs.own\n" if name == "base" else
+            "def move(own):\n    return own\n")
+        if name == edited:
+            with open(tmp_path / f"sibling_probe_{name}.py", "a") as file:
+                file.write("# edited\n")
+    for name in [m for m in sys.modules if m.startswith("sibling_probe")]:
+        sys.modules.pop(name)
+    monkeypatch.setattr(manager, "_pm", None)
+    return identity.strategy_part(manager.strategy_registry(), "sibling-probe", None,
+                                  "none", 0)["code"]
+
+
+@pytest.mark.parametrize("edited", ["base", "helper"])
+def test_an_edit_of_a_module_beside_a_plugin_that_its_class_plays_by_plays_again(
+        edited, tmp_path, monkeypatch):
+    # Not a package, not installed: a module on the path it inherits from, or one whose
+    # function it calls by name, is its code as much as its own file is.
+    (tmp_path / "sibling_probe_plugin.py").write_text(SIBLING_PLUGIN)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("TOURNAMENT_PLUGINS", "sibling_probe_plugin")
+    first = _sibling_code(tmp_path, "", monkeypatch)
+    assert _sibling_code(tmp_path, edited, monkeypatch) != first
+    assert _sibling_code(tmp_path, "", monkeypatch) == first
+    for name in [m for m in sys.modules if m.startswith("sibling_probe")]:
+        sys.modules.pop(name)
+    monkeypatch.undo()
+    from tournament.plugins import manager
+
+    manager._pm = None
+
+
+def test_a_trees_digest_counts_sourceless_modules_and_hidden_files_not_caches(tmp_path):
+    tree = tmp_path / "tree_probe"
+    for name in ("__init__.py", "core.pyc", ".table", "__pycache__/core.cpython-311.pyc",
+                 ".git/objects/ab", ".pytest_cache/v/cache"):
+        (tree / name).parent.mkdir(parents=True, exist_ok=True)
+        (tree / name).write_bytes(b"first")
+    first = identity._tree_digest((tree,))
+    for name in ("__pycache__/core.cpython-311.pyc", ".git/objects/ab", ".pytest_cache/v/cache"):
+        (tree / name).write_bytes(b"changed as tools run")
+    assert identity._tree_digest((tree,)) == first
+    seen = {first}
+    for name in ("core.pyc", ".table"):
+        (tree / name).write_bytes(b"changed")
+        assert identity._tree_digest((tree,)) not in seen, name
+        seen.add(identity._tree_digest((tree,)))
