@@ -103,13 +103,16 @@ def _template_processes():
 
 
 @sandboxed
-def test_a_spy_finds_no_secret(hostile, tmp_path):
+@pytest.mark.parametrize("dask", [None, "local"])
+def test_a_spy_finds_no_secret(hostile, tmp_path, dask):
+    # The spy's spec names the results database, a file its sandbox would be shown: hidden,
+    # on the process pool and on Dask's workers (no forks of the run's process) alike.
     db = tmp_path / "results.sqlite"
     config = TournamentConfig(defenders=(f"hostile-spy:probe={str(db)!r}",),
                               attackers=("scripted:source=arena",), arenas=("walls-300",),
                               seeds=1, max_steps=3, name="spy")
     with Store(db) as store:
-        run = run_tournament(store, config, jobs=1).run
+        run = run_tournament(store, config, jobs=1, dask=dask).run
         (row,) = store.matches(run.id, records=True)
     record = MatchRecord.from_dict(row["record"])
     assert record.status == "normal", record.message

@@ -23,7 +23,7 @@ from tournament.choices import MATCH_BUDGET
 from tournament.game.record import forfeit
 from tournament.game.team import Team
 from tournament.play import cgroups
-from tournament.play.sandbox import die_with_parent
+from tournament.play.sandbox import die_with_parent, hide
 from tournament.play.seats import DEFAULT_MEMORY_LIMIT, TEAM_CODES, set_heartbeat
 from tournament.plugins.manager import resolve_arena, shared_strategy_registry
 
@@ -57,6 +57,8 @@ def play_task(task: dict[str, Any]) -> dict[str, Any]:
 
     t0 = time.perf_counter()
     base = {k: task[k] for k in ("arena", "defender", "attacker", "seed_index", "seed")}
+    for path in task.get("hidden", ()):  # on a Dask worker: what its sandboxes must not see
+        hide(path)
     try:
         strategies = shared_strategy_registry()
         arena = resolve_arena(task["arena"], task["rules"])

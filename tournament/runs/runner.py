@@ -19,7 +19,7 @@ from tournament.game.arena import ALL_PAIRS_LIMIT
 from tournament.game.team import Team
 from tournament.play.engines import ENGINES  # noqa: F401 - forked pool workers inherit them
 from tournament.play.loop import versions
-from tournament.play.sandbox import hide, level_of, refusal
+from tournament.play.sandbox import HIDDEN, hide, level_of, refusal
 from tournament.play.seats import probe
 from tournament.plugins.manager import resolve_arena, shared_strategy_registry
 from tournament.runs.config import TournamentConfig
@@ -156,7 +156,8 @@ def run_dask(tasks: Iterable[dict[str, Any]], done: Done, address: str, jobs: in
                                       ) from None
         with client:
             window = max(DASK_WINDOW, 4 * sum(client.nthreads().values()))
-            futures = {client.submit(play, t, pure=False): t
+            hidden = sorted(HIDDEN)  # a worker is no fork of this process: it is told them
+            futures = {client.submit(play, {**t, "hidden": hidden}, pure=False): t
                        for t in itertools.islice(source, window)}
             flow = as_completed(list(futures))
             while not flow.is_empty():
@@ -167,7 +168,7 @@ def run_dask(tasks: Iterable[dict[str, Any]], done: Done, address: str, jobs: in
                     time.sleep(DASK_TICK)
                 for future in finished:
                     for t in itertools.islice(source, 1):  # the next, before this is stored
-                        ahead = client.submit(play, t, pure=False)
+                        ahead = client.submit(play, {**t, "hidden": hidden}, pure=False)
                         futures[ahead] = t
                         flow.add(ahead)
                     task = futures.pop(future)
