@@ -141,11 +141,24 @@ def _read(cls: type[Configurable]) -> tuple[inspect.Signature, tuple[Parameter, 
             continue
         if p.default is inspect.Parameter.empty:
             raise TypeError(f"{cls.__name__}: parameter {p.name!r} needs a default")
+        if not _plain(p.default):  # compared and written by the tool: no code of its own
+            raise TypeError(f"{cls.__name__}: parameter {p.name!r} has a default of type "
+                            f"{type(p.default).__name__}: give a number, text, true/false, "
+                            "None, or a list of them")
         params.append(
             Parameter(p.name, hints.get(p.name, p.annotation), p.default, docs.get(p.name, ""))
         )
     _READ[cls] = (cls.__init__, sig, tuple(params))
     return sig, tuple(params)
+
+
+def _plain(value: Any, depth: int = 0) -> bool:
+    """Whether ``value`` is plain data: None, a bool, int, float or str (exactly those
+    types), or a tuple or list of them (nested at most 4 deep)."""
+    if value is None or type(value) in (bool, int, float, str):
+        return True
+    return type(value) in (tuple, list) and depth < 4 and all(
+        _plain(v, depth + 1) for v in value)
 
 
 def _param_docs(doc: str) -> dict[str, str]:

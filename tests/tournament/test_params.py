@@ -91,3 +91,36 @@ def test_a_class_without_a_docstring_of_its_own_has_no_description():
 
     assert summary_of(Described) == "Stays where it is."
     assert summary_of(Undescribed) == ""  # not "Stays where it is.", nor the base class's
+
+
+class _Loud(float):
+    """A float of its own: its comparisons are its code, not plain data's."""
+
+
+@pytest.mark.parametrize("default", [
+    __import__("numpy").zeros(2), _Loud(1.0), {"a": 1}, object(), [1, [2, {"x": 3}]]])
+def test_a_default_that_is_no_plain_data_is_refused(default):
+    # The tool compares given values with defaults to name a variant: a default whose
+    # comparison is code (a numpy array's answer cannot be told true or false) is refused.
+    class Odd(Configurable):
+        """Takes an odd default."""
+
+        name = "odd"
+
+        def __init__(self, w: Any = default) -> None:
+            self.w = w
+
+    with pytest.raises(TypeError, match="parameter 'w' has a default of type"):
+        Odd.parameters()
+
+
+def test_plain_defaults_and_lists_of_them_are_taken():
+    class Plain(Configurable):
+        """Takes plain defaults."""
+
+        name = "plain"
+
+        def __init__(self, a: Any = None, b: Any = (1, 2.5, "x", True), c: Any = [[0]]) -> None:  # noqa: B006
+            self.a, self.b, self.c = a, b, c
+
+    assert [p.default for p in Plain.parameters()] == [None, (1, 2.5, "x", True), [[0]]]
