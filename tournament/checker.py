@@ -9,6 +9,7 @@ from collections.abc import Callable, Iterable
 from typing import Any
 
 from tournament.errors import SpecError
+from tournament.text import did_you_mean
 
 
 def spec_error(source: str, key: str | None, fault: str) -> SpecError:
@@ -58,8 +59,8 @@ class Checker:
         for key in table:
             if key not in allowed:
                 where = f"{prefix}.{key}" if prefix else key
-                raise self.fail(
-                    where, f"unknown key (expected one of: {', '.join(sorted(allowed))})")
+                raise self.fail(where, f"unknown key{did_you_mean(str(key), sorted(allowed))} "
+                                       f"(expected one of: {', '.join(sorted(allowed))})")
 
     def require(self, table: dict[str, Any], keys: Iterable[str], prefix: str = "") -> None:
         """Refuse a table that lacks one of ``keys``."""

@@ -25,6 +25,8 @@ class Parameter:
     def type_name(self) -> str:
         """The parameter's type as text, e.g. ``int`` or ``'all' | 'ends'``."""
         ann = self.annotation
+        if ann is inspect.Parameter.empty:
+            return "(no type annotation)"
         if typing.get_origin(ann) is typing.Literal:
             return " | ".join(repr(a) for a in typing.get_args(ann))
         if isinstance(ann, type):

@@ -41,6 +41,9 @@ def fault(read) -> str:
     (lambda c: c.table([], "t"), "f.toml: t: must be a table, not a list"),
     (lambda c: c.check_keys({"a": 1, "z": 2}, ("a", "b"), "t"),
      "f.toml: t.z: unknown key (expected one of: a, b)"),
+    (lambda c: c.check_keys({"defender": ["stay"]}, ("attackers", "defenders")),
+     "f.toml: defender: unknown key (did you mean defenders?) (expected one of: attackers, "
+     "defenders)"),
     (lambda c: c.require({"a": 1}, ("a", "b"), "t"), "f.toml: t.b: is missing"),
     (lambda c: c.within("k", lambda: (_ for _ in ()).throw(SpecError("bad spec"))),
      "f.toml: k: bad spec"),

@@ -569,13 +569,33 @@ def test_compare_across_runs_leaves_out_matches_of_code_changed_since(db, capsys
     assert main(["compare", "stay", "greedy", "old", "--db", db, "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["runs"] == [{"run": "old", "matches": 8}]
 
+def test_compare_of_a_strategy_whose_every_match_is_of_other_code_says_so(db, capsys,
+                                                                          monkeypatch):
+    """Edited since every run that holds it: not "plays in no run read" (it does), but why
+    its matches are left out, and what to do."""
+    from tournament.runs import identity
+
+    assert main(["run", "--defenders", "stay", "greedy", "--attackers", "drone", "--arenas",
+                 "small", "--seeds", "1", "--jobs", "1", "--db", db, "--name", "old"]) == 0
+    real = identity.code_version
+    monkeypatch.setattr(identity, "code_version", lambda cls, plugin=None: (
+        "greedy, edited" if getattr(cls, "name", "") == "greedy" else real(cls, plugin)))
+    capsys.readouterr()
+    assert main(["compare", "greedy", "stay", "--db", db]) == 2
+    err = " ".join(capsys.readouterr().err.split())
+    assert "every stored match of 'greedy' in the runs read was played by other code" in err
+    assert "plays in no run read" not in err
+    assert main(["compare", "greedy", "stay", "old", "--db", db]) == 0  # as that run stored it
+
+
 def test_an_addition_the_base_holds_already_is_said_to_be_there(db, capsys):
     assert main(["run", "--defenders", "stay", "--attackers", "drone", "--arenas", "small",
                  "--seeds", "1", "--jobs", "1", "--db", db, "--name", "base"]) == 0
     capsys.readouterr()
     assert main(["run", "--add-defenders", "stay", "greedy", "--db", db, "--jobs", "1"]) == 0
     assert ("adding defenders greedy to the latest finished run, 'base' (--base RUN names "
-            "another) (defenders stay: held there already, played where missing)"
+            "another) (defenders stay: held there already, played where missing or stored "
+            "from other code)"
             in capsys.readouterr().err)
 
 

@@ -124,3 +124,17 @@ def test_plain_defaults_and_lists_of_them_are_taken():
             self.a, self.b, self.c = a, b, c
 
     assert [p.default for p in Plain.parameters()] == [None, (1, 2.5, "x", True), [[0]]]
+
+
+def test_a_parameter_without_a_type_says_so_in_its_listing():
+    class Untyped(Configurable):
+        """Takes an untyped parameter."""
+
+        name = "untyped"
+
+        def __init__(self, depth=0.5) -> None:
+            self.depth = depth
+
+    (param,) = Untyped.parameters()
+    assert param.type_name == "(no type annotation)"
+    assert param.to_dict()["type"] == "(no type annotation)"

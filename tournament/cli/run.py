@@ -418,7 +418,8 @@ def _addition_note(args: argparse.Namespace, based_on: str) -> str:
     else:
         text = f"nothing new for {escape(based_on)}"
     if old:
-        text += f" ({escape('; '.join(old))}: held there already, played where missing)"
+        text += (f" ({escape('; '.join(old))}: held there already, played where missing or "
+                 "stored from other code)")
     return text
 
 

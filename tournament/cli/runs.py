@@ -227,6 +227,7 @@ def compare_rows(store: Store, run_name: str | None, first: str, second: str,
     rows: dict[tuple, dict[str, Any]] = {}
     source: dict[tuple, str] = {}
     left: dict[str, Any] = {"other_code": {}, "unchecked": []}
+    stale_names: set[str] = set()
     for run in sorted(runs, key=lambda r: r.id, reverse=True):  # the latest copy of a match
         stale = stale_pairings(store, run) if run_name is None else set()
         if stale is None:
@@ -235,6 +236,7 @@ def compare_rows(store: Store, run_name: str | None, first: str, second: str,
             if stale and (m["arena"], m["defender"], m["attacker"]) in stale:
                 if {first, second} & {m["defender"], m["attacker"]}:
                     left["other_code"][run.name] = left["other_code"].get(run.name, 0) + 1
+                    stale_names |= {first, second} & {m["defender"], m["attacker"]}
                 continue
             key = (m["arena"], m["defender"], m["attacker"], m["seed_index"])
             if key not in rows:
@@ -243,7 +245,7 @@ def compare_rows(store: Store, run_name: str | None, first: str, second: str,
     # here, not at the top: --help stays fast
     from tournament.runs.summary import common_team
 
-    team = common_team(listed, first, second, team)
+    team = common_team(listed, first, second, team, stale_names)
     other = "attacker" if team == "defender" else "defender"
     plays: dict[str, set] = {first: set(), second: set()}
     for m in listed:

@@ -112,7 +112,7 @@ def summary_table(record: MatchRecord) -> Table:
         ("engine", record.engine + (" " + ", ".join(
             f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
             for k, v in record.extra.get("options", {}).items()) if record.extra else "")),
-        ("status", f"{status}, ended by {record.end}"),
+        ("status", status if record.end == record.status else f"{status}, ended by {record.end}"),
         ("steps", f"{record.steps} of at most {record.max_steps}"),
         ("infiltrations", str(out.infiltrations)),
         ("interceptions", str(out.interceptions)),

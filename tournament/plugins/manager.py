@@ -69,12 +69,41 @@ def get_plugin_manager() -> pluggy.PluginManager:
                 pm.load_setuptools_entrypoints(ENTRY_POINT_GROUP)
             except Exception as exc:  # a broken installed plugin: say which, and the way out
                 raise RegistrationError(
-                    f"an installed plugin (entry point group {ENTRY_POINT_GROUP!r}) failed to "
-                    f"load: {type(exc).__name__}: {exc} (set {DISABLE_AUTOLOAD_ENV}=1 to run "
+                    f"{_failed_entry_point(pm)} failed to load: {type(exc).__name__}: {exc}"
+                    f"{_where(exc)} (uninstall it, or set {DISABLE_AUTOLOAD_ENV}=1 to run "
                     "without installed plugins)") from None
         _check_hooks(pm)
         _pm = pm
     return _pm
+
+
+def _failed_entry_point(pm: pluggy.PluginManager) -> str:
+    """The installed plugin whose loading failed, as pluggy loads them: the first entry point
+    of the tool's group, in the order of the installed distributions, not registered."""
+    # here, not at the top: --help stays fast
+    import importlib.metadata
+
+    try:
+        for dist in importlib.metadata.distributions():
+            for ep in dist.entry_points:
+                if ep.group == ENTRY_POINT_GROUP and pm.get_plugin(ep.name) is None \
+                        and not pm.is_blocked(ep.name):
+                    return (f"the installed plugin {ep.name!r} ({ep.value}, installed by "
+                            f"{dist.metadata['Name']} {dist.version})")
+    except Exception:  # a broken install's metadata: the group is all that is known
+        pass
+    return f"an installed plugin (entry point group {ENTRY_POINT_GROUP!r})"
+
+
+def _where(exc: BaseException) -> str:
+    """`` at FILE, line N``: where an exception was raised (a syntax error: where it is)."""
+    # here, not at the top: --help stays fast
+    import traceback
+
+    if isinstance(exc, SyntaxError) and exc.filename:
+        return f" at {exc.filename}, line {exc.lineno}"
+    frames = traceback.extract_tb(exc.__traceback__)
+    return f" at {frames[-1].filename}, line {frames[-1].lineno}" if frames else ""
 
 
 def _check_hooks(pm: pluggy.PluginManager) -> None:

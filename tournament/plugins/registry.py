@@ -83,8 +83,9 @@ class Registry:
         if os.environ.get(DISABLE_AUTOLOAD_ENV):
             hint += f" (installed plugins are switched off: {DISABLE_AUTOLOAD_ENV} is set)"
         elif not hint:
-            hint = (" (a plugin's? install its package, or name its module or .py file in "
-                    "TOURNAMENT_PLUGINS)")
+            hint = (" (a plugin's? install its package, whose pyproject.toml names its module "
+                    "under [project.entry-points.tournament], or name its module or .py file "
+                    "in TOURNAMENT_PLUGINS)")
         return f"unknown {self.kind} {name!r}{hint}; {whose}registered: {', '.join(names)}"
 
     def names(self) -> list[str]:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 import sys
 from collections import defaultdict
-from collections.abc import Iterable
+from collections.abc import Collection, Iterable
 from itertools import pairwise
 from typing import Any
 
@@ -342,8 +342,16 @@ def summary(matches: Matches, sample: Iterable[dict[str, Any]] | None = None
 
 
 def common_team(rows: list[dict[str, Any]], first: str, second: str,
-                team: str | None) -> str:
-    """The team both strategies play in the run (``team`` if given and true)."""
+                team: str | None, left_out: Collection[str] = ()) -> str:
+    """The team both strategies play in the run (``team`` if given and true); ``left_out``:
+    strategies whose stored matches were left out as played by other code."""
+    for name in (first, second):
+        if name in left_out and not any(name in (m["defender"], m["attacker"]) for m in rows):
+            raise SpecError(
+                f"compare: every stored match of {name!r} in the runs read was played by other "
+                "code or settings than would play it now (its plugin edited?): give a run's "
+                "name to compare it as that run stored it (`tournament runs` lists them), or "
+                "play it again under a new name (`tournament run ... --name NEW`)")
     plays = {t: {m[t] for m in rows} for t in ("defender", "attacker")}
     both = [t for t in plays if first in plays[t] and second in plays[t]]
     if team is not None:

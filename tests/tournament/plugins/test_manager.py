@@ -299,9 +299,29 @@ def test_a_broken_installed_plugin_names_the_way_out(monkeypatch):
     monkeypatch.setattr(plugins_module, "_pm", None)
     monkeypatch.setattr("pluggy.PluginManager.load_setuptools_entrypoints", load)
     monkeypatch.delenv(plugins_module.DISABLE_AUTOLOAD_ENV, raising=False)
-    with pytest.raises(RegistrationError, match=r"installed plugin .* No module named 'gone' "
-                                                r"\(set TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD=1"):
+    with pytest.raises(RegistrationError, match=r"installed plugin .* No module named 'gone'"
+                                                r".*set TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD=1"):
         plugins_module.get_plugin_manager()
+
+
+@pytest.mark.parametrize(("source", "raised"), [
+    ("x = 1 / 0\n", "ZeroDivisionError: division by zero at {file}, line 1"),
+    ("def broken(:\n", "SyntaxError: .* at {file}, line 1")])
+def test_a_broken_installed_plugin_is_named_by_entry_point_distribution_and_line(
+        source, raised, tmp_path, monkeypatch):
+    _install(tmp_path, monkeypatch, "crashing", "crashing_installed", source)
+    file = tmp_path / "crashing_installed.py"
+    with pytest.raises(RegistrationError) as caught:
+        plugins_module.get_plugin_manager()
+    message = str(caught.value)
+    assert message.startswith("the installed plugin 'crashing' (crashing_installed, installed "
+                              "by crashing-dist 1.0) failed to load: "), message
+    import re
+
+    assert re.search(raised.format(file=re.escape(str(file))), message), message
+    assert message.endswith("(uninstall it, or set TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD=1 to run "
+                            "without installed plugins)")
+    monkeypatch.setattr(plugins_module, "_pm", None)
 
 
 def test_a_plugin_file_is_named_by_its_path(tmp_path, monkeypatch):
