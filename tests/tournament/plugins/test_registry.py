@@ -83,8 +83,9 @@ def test_a_misspelt_parameter_gets_a_did_you_mean_and_an_unknown_name_the_plugin
         registry.recipe("drone:sped=2", Team.ATTACKER)
     monkeypatch.delenv("TOURNAMENT_DISABLE_PLUGIN_AUTOLOAD", raising=False)
     with pytest.raises(SpecError, match=r"unknown strategy 'zzqx' \(a plugin's\? install its "
-                                        r"package, or name its module or \.py file in "
-                                        r"TOURNAMENT_PLUGINS\)"):
+                                        r"package, whose pyproject\.toml names its module "
+                                        r"under \[project\.entry-points\.tournament\], or "
+                                        r"name its module or \.py file in TOURNAMENT_PLUGINS\)"):
         registry.recipe("zzqx", Team.ATTACKER)
 
 
