@@ -152,8 +152,8 @@ def test_league_recovers_the_round_robin(benchmark, league_folder):
 
         def play() -> Any:
             league, result, steps = replay(
-                store, LeagueOptions(batch=BATCH, top=TOP, resolution=RESOLUTION), truth,
-                strict)
+                store, LeagueOptions(batch=BATCH, top=TOP, resolution=RESOLUTION,
+                                     order_seed=0), truth, strict)
             trace[:] = steps
             return league, result
 
@@ -216,7 +216,8 @@ def test_league_on_other_seeds_and_a_second_round_robin(benchmark, league_folder
                 truth = ranking(values.mean(axis=2), TOP, ("nash", "top"), RESOLUTION)
                 league, result, trace = replay(
                     store, LeagueOptions(batch=BATCH, top=TOP, resolution=RESOLUTION,
-                                         seed=seed), truth, seed=tournament_seed)
+                                         seed=seed, order_seed=seed), truth,
+                    seed=tournament_seed)
                 final = correct(ranking(league.estimate(), TOP, ("nash", "top"),
                                         RESOLUTION), truth)
                 out[f"tournament_seed={tournament_seed},league_seed={seed}"] = {

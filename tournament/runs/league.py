@@ -144,6 +144,10 @@ class LeagueOptions:
     draws: int = 64
     seed: int = 0
     """Seed of the draws and of the first pass's order (not of any match)."""
+    order_seed: int | None = None
+    """Seed of the order in which the league measures a pairing's samples (which arena and
+    seed index is its first, second, ...); None: a secret the league keeps with its run, so
+    that a strategy that can tell its seed index cannot know which it is measured on first."""
 
     def check(self) -> None:
         """Refuse options that cannot work, naming the option."""
@@ -1136,11 +1140,12 @@ class League:
         self.owners: dict[str, Sequence[Any]] | None = None
         """Per team, each strategy's plugins (``code_owners``), known once it runs."""
 
-    # the design: sample s of a pairing is arena s % arenas at seed index s // arenas
+    # the design: sample s of a pairing is cell order[s] of the (seed index, arena) grid,
+    # arena order[s] % arenas at seed index order[s] // arenas
     def _key(self, d: int, a: int, sample: int) -> tuple[str, str, str, int]:
-        arenas = self.config.arenas
-        return (arenas[sample % len(arenas)], self.config.defenders[d],
-                self.config.attackers[a], sample // len(arenas))
+        arenas, cell = self.config.arenas, int(self.order[sample])
+        return (arenas[cell % len(arenas)], self.config.defenders[d],
+                self.config.attackers[a], cell // len(arenas))
 
     def _open(self) -> tuple[Run, Stats]:
 
@@ -1150,14 +1155,19 @@ class League:
         self.store.hold_run(run.id)  # delete refuses it between batches too
         self.store.note_stop(run.id, None)  # until it stops again
         top = max(resolve_arena(a, config.rules).attackers.count for a in config.arenas)
-        stats = Stats(len(config.defenders), len(config.attackers),
-                      len(config.arenas) * config.seeds, top)
+        cells = len(config.arenas) * config.seeds
+        stats = Stats(len(config.defenders), len(config.attackers), cells, top)
+        order_seed = self.options.order_seed
+        self.order = np.random.default_rng(
+            self.store.league_secret(run.id) if order_seed is None else order_seed
+        ).permutation(cells)
+        sample_of = np.argsort(self.order)
         index_d = {n: i for i, n in enumerate(config.defenders)}
         index_a = {n: i for i, n in enumerate(config.attackers)}
         index_r = {n: i for i, n in enumerate(config.arenas)}
         for m in self.store.summary_rows(run.id):  # streamed: memory flat in the rows
             stats.add(index_d[m["defender"]], index_a[m["attacker"]],
-                      m["seed_index"] * len(config.arenas) + index_r[m["arena"]],
+                      int(sample_of[m["seed_index"] * len(config.arenas) + index_r[m["arena"]]]),
                       m["infiltrations"], m["fingerprint"])
         return run, stats
 

@@ -115,6 +115,9 @@ STOPPED = "stopped:"
 
 LEAGUE = "league:"
 """The ``meta`` key prefix of the answer a league last gave on its run (``Store.keep_league``)."""
+LEAGUE_ORDER = "league_order:"
+"""The ``meta`` key prefix of the secret a league orders its run's samples by
+(``Store.league_secret``)."""
 
 LEAGUE_SAMPLE = ("These tables are of the matches the league chose to play, not of a round "
                  "robin: it played more of the pairings it needed to settle its ranking, so "
@@ -558,6 +561,18 @@ class Store:
         self.db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)",
                         (f"{LEAGUE}{run_id}", json.dumps(answer)))
 
+    def league_secret(self, run_id: int) -> int:
+        """The secret a league orders its run's samples by: made the first time it is asked
+        for (by whichever process asks first), the same each later time. Kept in the
+        database, which no strategy can read."""
+        # here, not at the top: --help stays fast
+        import secrets
+
+        key = f"{LEAGUE_ORDER}{run_id}"
+        self.db.execute("INSERT OR IGNORE INTO meta VALUES (?, ?)",
+                        (key, str(secrets.randbits(63))))
+        return int(self.db.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()[0])
+
     def league_answer(self, run_id: int) -> dict[str, Any] | None:
         """The answer a league last gave on the run, or None: no league played it, or the run
         holds other matches than the answer was given from (``tournament run --resume``
@@ -925,8 +940,9 @@ class Store:
                     f"{', '.join(playing)}); stop that first, or delete with --force")
             count = self.db.execute("DELETE FROM matches WHERE run_id = ?", (run_id,)).rowcount
             self.db.execute("DELETE FROM claims WHERE run_id = ?", (run_id,))
-            self.db.execute("DELETE FROM meta WHERE key IN (?, ?, ?)",
-                            (f"summary:{run_id}", f"{STOPPED}{run_id}", f"{LEAGUE}{run_id}"))
+            self.db.execute("DELETE FROM meta WHERE key IN (?, ?, ?, ?)",
+                            (f"summary:{run_id}", f"{STOPPED}{run_id}", f"{LEAGUE}{run_id}",
+                             f"{LEAGUE_ORDER}{run_id}"))
             self.db.execute("DELETE FROM runs WHERE id = ?", (run_id,))
             self.db.execute(
                 "INSERT OR REPLACE INTO meta VALUES (?, max(?, coalesce((SELECT CAST(value AS "

@@ -149,6 +149,34 @@ def test_a_league_plays_stored_matches_reuses_them_and_keeps_its_budget(tmp_path
         assert store.match_record(rows[0]["id"])["defender"] == rows[0]["defender"]
 
 
+def _league_cells(store: Store, name: str, options: LeagueOptions) -> list[tuple[str, int]]:
+    """The (arena, seed index) of each match a fresh league called ``name`` stores."""
+    config = SMALL.__class__(**{**SMALL.__dict__, "name": name, "seeds": 8})
+    result = League(store, config, options, executor="serial").run()
+    return sorted((m["arena"], m["seed_index"]) for m in store.matches(result.run.id))
+
+
+def test_the_order_a_league_measures_samples_in_is_its_runs_secret(tmp_path):
+    # A strategy that can tell its seed index (the tournament seed guessed) and plays well
+    # only on the first ones must not know which ones the league measures first.
+    with Store(tmp_path / "o.sqlite") as store:
+        config = SMALL.__class__(**{**SMALL.__dict__, "name": "a"})
+        first = League(store, config, LeagueOptions(budget=4, batch=4), executor="serial")
+        first.run()
+        secret = store.league_secret(first.run_row.id)
+        assert store.league_secret(first.run_row.id) == secret  # kept, not drawn again
+        again = League(store, config, LeagueOptions(budget=8, batch=4), executor="serial")
+        result = again.run()  # resumed: the same order, its stored matches where they were
+        assert (again.order == first.order).all()
+        assert (result.stats.used, result.played + result.reused) == (8, 4)
+        seen = {cell for name in "bcdefgh" for cell in _league_cells(
+            store, name, LeagueOptions(budget=3, batch=3))}
+        assert len({index for _, index in seen}) > 1, seen  # not seed index 0 each time
+        fixed = [_league_cells(store, name, LeagueOptions(budget=6, batch=6, order_seed=3))
+                 for name in ("i", "j")]
+        assert fixed[0] == fixed[1]  # an order seed given: the same order
+
+
 def test_a_league_is_not_deleted_without_force_between_its_batches(tmp_path):
     path = tmp_path / "l.sqlite"
     refusals = []
