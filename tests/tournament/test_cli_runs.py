@@ -5,9 +5,11 @@ from __future__ import annotations
 import csv
 import io
 import json
+from pathlib import Path
 
 import pytest
 
+from tournament import digests
 from tournament.cli import main
 from tournament.runs.store import Store
 
@@ -556,6 +558,7 @@ def test_compare_across_runs_leaves_out_matches_of_code_changed_since(db, capsys
     real = identity.code_version
     monkeypatch.setattr(identity, "code_version", lambda cls, plugin=None: (
         "greedy, edited" if getattr(cls, "name", "") == "greedy" else real(cls, plugin)))
+    monkeypatch.setattr(digests, "code_stamp", lambda: "edited")  # an edit of the tool's own
     assert main(["run", "--defenders", "stay", "greedy", "--attackers", "drone", "--name",
                  "new", *common]) == 0
     capsys.readouterr()
@@ -580,6 +583,7 @@ def test_compare_of_a_strategy_whose_every_match_is_of_other_code_says_so(db, ca
     real = identity.code_version
     monkeypatch.setattr(identity, "code_version", lambda cls, plugin=None: (
         "greedy, edited" if getattr(cls, "name", "") == "greedy" else real(cls, plugin)))
+    monkeypatch.setattr(digests, "code_stamp", lambda: "edited")  # an edit of the tool's own
     capsys.readouterr()
     assert main(["compare", "greedy", "stay", "--db", db]) == 2
     err = " ".join(capsys.readouterr().err.split())
@@ -655,9 +659,50 @@ def test_a_report_names_the_pairings_stored_from_other_code(db, capsys, tmp_path
     real = identity.code_version
     monkeypatch.setattr(identity, "code_version", lambda cls, plugin=None: (
         "edited" if cls.name == "stay" else real(cls, plugin)))
+    monkeypatch.setattr(digests, "code_stamp", lambda: "edited")  # an edit of the tool's own
     assert main(["report", "edited", "--db", db, "--out", str(tmp_path / "r")]) == 0
     err = capsys.readouterr().err
     assert "note:" in err and "stay (defenders)" in err
     text = (tmp_path / "r" / "report.md").read_text()
     assert "of its pairings were stored from other code or settings" in text
     assert "`stay` against `drone`" in text
+
+
+def test_show_and_matches_name_the_pairings_stored_from_other_code(db, capsys, monkeypatch):
+    from tournament.runs import identity
+
+    assert main(["run", *ARGS, "--db", db, "--name", "edited"]) == 0
+    capsys.readouterr()
+    assert main(["show", "--db", db, "--json"]) == 0  # nothing changed: nothing named
+    assert json.loads(capsys.readouterr().out)["changed_pairings"] == []
+    real = identity.code_version
+    monkeypatch.setattr(identity, "code_version", lambda cls, plugin=None: (
+        "edited" if cls.name == "stay" else real(cls, plugin)))
+    monkeypatch.setattr(digests, "code_stamp", lambda: "edited")  # an edit of the tool's own
+    assert main(["show", "--db", db]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "note: 1 pairing(s) of run 'edited', of stay (defenders), were stored from other" in out
+    assert main(["show", "--db", db, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["changed_pairings"] == [["stay", "drone"]]
+    assert main(["matches", "--db", db]) == 0
+    assert "of stay (defenders), were stored from other" in " ".join(
+        capsys.readouterr().out.split())
+
+
+def test_a_run_of_the_tools_own_code_keeps_its_stamp_and_forgets_it_for_other_code(
+        db, tmp_path, monkeypatch):
+    from tournament.runs.store import Store
+
+    arena = tmp_path / "mine.toml"
+    arena.write_text((Path(__file__).parents[2] / "arenas" / "small.toml").read_text())
+    assert main(["run", *ARGS, "--db", db, "--name", "own"]) == 0
+    assert main(["run", "--defenders", "stay", "--attackers", "drone", "--arenas", str(arena),
+                 "--seeds", "1", "--jobs", "1", "--db", db, "--name", "file"]) == 0
+    with Store(db) as store:
+        assert store.run("own").versions["stamp"] == digests.code_stamp()
+        assert "stamp" not in store.run("file").versions  # an arena file: checked each time
+    monkeypatch.setattr(digests, "code_stamp", lambda: "other code")
+    monkeypatch.setattr("tournament.runs.runner.code_stamp", lambda: "other code")
+    assert main(["run", "--resume", "own", "--db", db]) == 0
+    with Store(db) as store:
+        assert "stamp" not in store.run("own").versions  # other code stores in it now

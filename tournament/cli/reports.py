@@ -119,7 +119,7 @@ def cmd_report(args: argparse.Namespace, console: Console) -> int:
     # here, not at the top: --help stays fast
     from rich.markup import escape
 
-    from tournament.cli.runs import stale_pairings
+    from tournament.cli.runs import changed_of
     from tournament.files import output_folder
     from tournament.output.report import SECTIONS, write_report
     from tournament.runs.store import Store
@@ -130,7 +130,7 @@ def cmd_report(args: argparse.Namespace, console: Console) -> int:
             raise SpecError(f"run {run.name!r} has no match stored yet: nothing to report")
         out = output_folder(args.out or Path("reports") / run.name, "--out")
         partial_run_note(run, "the report covers the stored matches only")
-        changed = sorted({(d, a) for _, d, a in stale_pairings(store, run) or ()})
+        changed = changed_of(store, run)
         status = progress_console()
         if changed:
             status.print(changed_note(run.name, changed), highlight=False, soft_wrap=True)

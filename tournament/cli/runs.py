@@ -9,6 +9,7 @@ from collections.abc import Iterable, Iterator
 
 from tournament.choices import MATCH_STATUSES
 from tournament.cli.common import (
+    changed_note,
     db_argument,
     json_text,
     partial_run_note,
@@ -147,8 +148,10 @@ def cmd_show(args: argparse.Namespace, console: Console) -> int:
         run = store.run(args.run_name)
         data = run_summary(store, run.id)
         league = store.league_answer(run.id)
+        changed = changed_of(store, run)
     if args.json:
-        sys.stdout.write(json_text({"run": run.to_dict(), "summary": data}
+        sys.stdout.write(json_text({"run": run.to_dict(), "summary": data,
+                                    "changed_pairings": [list(p) for p in changed]}
                                    | ({"league": league} if league else {})) + "\n")
         return 0
     if league:
@@ -169,6 +172,8 @@ def cmd_show(args: argparse.Namespace, console: Console) -> int:
                      " (`tournament runs` lists every run)"), soft_wrap=True)
     if league:
         console.print(f"[cyan]{LEAGUE_SAMPLE}[/cyan]", soft_wrap=True)
+    if changed:
+        console.print(changed_note(run.name, changed), highlight=False, soft_wrap=True)
     print_summary(console, data, arenas=True)
     return 0
 
@@ -184,10 +189,21 @@ def _conditions(config: dict[str, Any]) -> str:
                       sort_keys=True)
 
 
+def changed_of(store: Store, run: Any) -> list[tuple[str, str]]:
+    """The (defender, attacker) pairings of a run stored from other code or settings than
+    would play them now (``stale_pairings``), sorted; none where that cannot be told."""
+    return sorted({(d, a) for _, d, a in stale_pairings(store, run) or ()})
+
+
 def stale_pairings(store: Store, run: Any) -> set[tuple[str, str, str]] | None:
     """The (arena, defender, attacker) of a run whose stored matches other code or settings
     played than would play them now (``runner.changed_on_arenas``); None where that cannot
     be told (a strategy or arena of the run is not loaded)."""
+    # here, not at the top: --help stays fast
+    from tournament.digests import code_stamp
+
+    if run.versions.get("stamp") == code_stamp():  # the tool's own only, all as it is now
+        return set()
     # here, not at the top: --help stays fast
     from tournament.errors import TournamentError
     from tournament.runs.config import TournamentConfig
@@ -493,6 +509,7 @@ def cmd_matches(args: argparse.Namespace, console: Console) -> int:
             write_json_rows(sys.stdout, {"run": run.name}, "matches", rows)
             return 0
         shown = list(rows)
+        changed = changed_of(store, run)
     table = Table(title=f"Matches of {escape(run.name)} ({len(shown)} shown)")
     for col in ("id", "arena", "defender", "attacker", "seed #", "status", "steps", "I", "X",
                 "reused from"):
@@ -507,6 +524,8 @@ def cmd_matches(args: argparse.Namespace, console: Console) -> int:
                       str(m["infiltrations"]), str(m["interceptions"]),
                       "" if m["reused"] is None else str(m["reused"]))
     console.print(table)
+    if changed:
+        console.print(changed_note(run.name, changed), highlight=False, soft_wrap=True)
     console.print(f"replay one with: tournament replay ID{db_option(args.db)}, or in the "
                   f"browser: tournament view ID{db_option(args.db)}", highlight=False,
                   markup=False, soft_wrap=True)  # a command to copy: a path never broken

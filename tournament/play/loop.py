@@ -23,6 +23,7 @@ import numpy as np
 
 import tournament
 from tournament.choices import DEFAULT_TIME_LIMIT, MATCH_BUDGET
+from tournament.digests import distribution_version
 from tournament.game.arena import Arena
 from tournament.game.record import MatchRecord
 from tournament.game.rules import Event
@@ -40,23 +41,6 @@ from tournament.text import clean
 
 TEAMS = (Team.DEFENDER, Team.ATTACKER)
 """The order in which teams observe, answer and are ordered in every period."""
-
-
-def distribution_version(name: str) -> str | None:
-    """The installed version of distribution ``name``, or None, read from the head of its
-    metadata (``importlib.metadata.version`` parses all of it: milliseconds a package)."""
-    from importlib.metadata import PackageNotFoundError, distribution
-
-    try:
-        dist = distribution(name)
-    except PackageNotFoundError:
-        return None
-    for line in (dist.read_text("METADATA") or dist.read_text("PKG-INFO") or "").splitlines():
-        if line.startswith("Version:"):
-            return line.removeprefix("Version:").strip()
-        if not line:  # the headers end at the first blank line
-            break
-    return dist.version
 
 
 @functools.cache

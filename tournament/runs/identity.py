@@ -26,9 +26,14 @@ from typing import Any
 
 import tournament
 from tournament.choices import MATCH_BUDGET
+from tournament.digests import (
+    SOLVER_DISTRIBUTIONS,
+    distribution_version,
+    tool_code_digest,
+    tree_digest,
+)
 from tournament.game.engine_options import engine_from_spec
 from tournament.game.team import Team
-from tournament.play.loop import distribution_version
 from tournament.play.seats import BUILTIN_PLUGIN
 from tournament.plugins.manager import (
     ENTRY_POINT_GROUP,
@@ -44,15 +49,6 @@ IDENTITY_FORMAT = 3
 matches scored before it are not reused. 3: the tool's own code counts by its digest
 (``tool_code_digest``), not by its version alone."""
 
-NOT_PLAYING = ("cli", "output", "web", "arenas")
-"""Folders of the tool that no match runs: the command line, the reports and the viewer
-(above the layers that play, which import none of them: the import contracts), and the
-built-in arenas, which count by their content (``arena_part``)."""
-
-SOLVER_DISTRIBUTIONS = ("numpy", "scipy", "ortools")
-"""Libraries whose version can change a match (they compute the LP plans and distances)."""
-
-
 @cache
 def _distributions() -> Mapping[str, list[str]]:
     return importlib.metadata.packages_distributions()
@@ -63,25 +59,6 @@ def tool_version() -> dict[str, str | None]:
     each fix), and the versions of the libraries that compute its plans."""
     return {"tournament": tournament.__version__, "code": tool_code_digest(),
             **{dist: distribution_version(dist) for dist in SOLVER_DISTRIBUTIONS}}
-
-
-@cache
-def tool_code_digest() -> str:
-    """The digest of the tool's files that can play a match (``_tree_digest``): its package
-    but the folders ``NOT_PLAYING``, and the built-in strategies (installed inside it, or
-    served from their own folder by an editable install)."""
-    import importlib.util
-
-    root = Path(tournament.__file__).parent
-    places = [p for p in sorted(root.iterdir())
-              if p.name not in NOT_PLAYING and p.name != "__pycache__"
-              and not p.name.startswith(".")]
-    spec = importlib.util.find_spec("tournament.strategies")
-    for folder in (spec.submodule_search_locations or []) if spec else []:
-        if not Path(folder).resolve().is_relative_to(root.resolve()):
-            places.append(Path(folder))
-    parts = [f"{place.name}\0{_tree_digest((place,))}" for place in places]  # each by name
-    return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:16]
 
 
 def _file_digest(path: str | None) -> str | None:
@@ -123,51 +100,12 @@ def _source_folders(top: str) -> list[Path]:
             if not os.path.realpath(p).startswith(_install_folders())]
 
 
-LARGEST_DIGESTED = 8 << 20
-"""A package file larger than this (a model's weights) counts by its size and time of change,
-not its content."""
-MOST_DIGESTED = 64 << 20
-"""Bytes of a package's files read for its digest in all; the files past it (in path order)
-count by their size and time of change (a package of data shards costs no more)."""
-
-
 @cache
 def _sources_digest(top: str) -> str | None:
     """The digest of the files of ``top`` where they lie in a source tree
-    (``_source_folders``, ``_tree_digest``), or None."""
+    (``_source_folders``, ``tree_digest``), or None."""
     places = _source_folders(top)
-    return _tree_digest(tuple(places)) if places else None
-
-
-UNCOUNTED_FOLDERS = frozenset({
-    "__pycache__", ".git", ".hg", ".svn", ".venv", ".tox", ".nox", ".eggs", ".mypy_cache",
-    ".pytest_cache", ".ruff_cache", ".ipynb_checkpoints", ".idea", ".vscode"})
-"""Folders of a source tree its digest leaves out: compiled caches of its sources, version
-control, environments and tools' caches (which change as the tools run, not as it does)."""
-
-
-def _tree_digest(places: tuple[Path, ...]) -> str:
-    """The digest of files and folders: each file's path within its folder and content (its
-    data files too, hidden ones and sourceless compiled modules among them: a table it reads
-    is its code as much), in path order (``UNCOUNTED_FOLDERS`` left out; an unreadable file
-    counts by its path)."""
-    digest, read = hashlib.sha256(), 0
-    for place in places:
-        files = [place] if place.is_file() else sorted(
-            f for f in place.rglob("*")
-            if f.is_file() and not UNCOUNTED_FOLDERS.intersection(f.relative_to(place).parts))
-        for file in files:
-            digest.update(f"{file.name if file == place else file.relative_to(place)}\0".encode())
-            try:
-                size = file.stat().st_size
-                if size <= LARGEST_DIGESTED and read + size <= MOST_DIGESTED:
-                    digest.update(file.read_bytes())
-                    read += size
-                else:
-                    digest.update(f"{size} bytes, modified {file.stat().st_mtime_ns}".encode())
-            except OSError as exc:
-                digest.update(f"unreadable: {exc.strerror}".encode())
-    return digest.hexdigest()[:16]
+    return tree_digest(tuple(places)) if places else None
 
 
 @cache
@@ -347,7 +285,7 @@ def _claimed_version(cls: type, module: str, top: str) -> str:
     return f"{claimed}, {top} source {package}" if package else claimed
 
 
-def _files_in(params: dict[str, Any]) -> dict[str, str]:
+def files_in(params: dict[str, Any]) -> dict[str, str]:
     """The digest of each parameter value that names an existing file (a policy's weights),
     or code as ``FILE.py:NAME`` or ``MODULE:NAME`` (a policy's): its content is part of what
     plays. A module is found on the path without importing it; one installed counts by its
@@ -375,7 +313,7 @@ def _code_digest(name: str) -> str | None:
     top = name.partition(".")[0]
     place = Path(found[0])
     if not os.path.realpath(place).startswith(_install_folders()):
-        return f"{top} source {_tree_digest((place,))}"
+        return f"{top} source {tree_digest((place,))}"
     found_dists = [(d, v) for d in sorted(set(_distributions().get(top, ())))
                    if (v := distribution_version(d)) is not None]
     return ", ".join([f"{d} {v}" for d, v in found_dists]
@@ -394,7 +332,7 @@ def strategy_part(registry: Any, spec: str, team: Any, isolation: str,
     isolated = recipe.isolated(isolation)
     plugin = None if entry.plugin == BUILTIN_PLUGIN else entry.plugin
     part = {"label": recipe.label, "code": code_version(entry.obj, plugin),
-            "files": _files_in(variant.params),
+            "files": files_in(variant.params),
             "isolated": isolated, "memory_limit": memory_limit if isolated else None}
     if parts := registry.parts_named(recipe.label):  # a plugin predictor it names
         part["parts"] = {e.name: code_version(e.obj, e.plugin) for e in parts}

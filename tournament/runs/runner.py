@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from tournament.choices import status_kind
+from tournament.digests import code_stamp
 from tournament.errors import EntryError, SpecError, TournamentError
 from tournament.game.arena import ALL_PAIRS_LIMIT
 from tournament.game.team import Team
@@ -21,9 +22,14 @@ from tournament.play.engines import ENGINES  # noqa: F401 - forked pool workers 
 from tournament.play.loop import versions
 from tournament.play.sandbox import HIDDEN, hide, level_of, refusal
 from tournament.play.seats import probe
-from tournament.plugins.manager import resolve_arena, shared_strategy_registry
+from tournament.plugins.manager import (
+    DEFAULT_PLUGINS,
+    resolve_arena,
+    shared_arena_registry,
+    shared_strategy_registry,
+)
 from tournament.runs.config import TournamentConfig
-from tournament.runs.identity import Identities
+from tournament.runs.identity import Identities, files_in
 from tournament.runs.pool import (
     WORKER_ENV,
     Done,
@@ -35,6 +41,7 @@ from tournament.runs.pool import (
 )
 from tournament.runs.store import Run, Store, stored_form
 from tournament.runs.writes import MatchWriter, claimed
+from tournament.variant import parse_variant
 
 
 def derive_seed(tournament_seed: int, arena: str, defender: str, attacker: str,
@@ -253,18 +260,41 @@ def open_run(store: Store, config: TournamentConfig, resume: str | None = None
     """The run to play into: resumed by name, or new."""
     if resume is not None:
         run = store.run(resume)
-        return run, TournamentConfig.from_dict(run.config, name=run.name)
+        config = TournamentConfig.from_dict(run.config, name=run.name)
+        _restamp(store, run, code_stamp() if own_code_only(config) else None)
+        return run, config
     found = store.find_run(config.run_name)
+    stamp = code_stamp() if own_code_only(config) else None
     if found is None:  # made here, or by another process between the look and the insert
         found = store.create_run(config.run_name, config.to_dict(),
-                                 {**versions(), "sandbox": level_of(config.isolation)},
-                                 config.total)
+                                 {**versions(), "sandbox": level_of(config.isolation),
+                                  **({"stamp": stamp} if stamp else {})}, config.total)
     if found.config != config.to_dict():
         raise TournamentError(
             f"{store.path}: run {config.run_name!r} exists with another configuration; "
             "give --name for a new run, or --resume it as it was"
         )
+    _restamp(store, found, stamp)
     return found, config
+
+
+def _restamp(store: Store, run: Run, stamp: str | None) -> None:
+    """Drop the run's ``code_stamp`` where other code (``stamp``) stores matches in it now."""
+    if run.versions.get("stamp") not in (None, stamp):
+        store.forget_stamp(run.id)
+
+
+def own_code_only(config: TournamentConfig) -> bool:
+    """Whether every strategy and arena of a configuration is the tool's own (no plugin's
+    code or arena, no user code or file a parameter names): then its matches rest on
+    nothing but the configuration and ``code_stamp``."""
+    strategies, arenas = shared_strategy_registry(), shared_arena_registry()
+    for team, specs in ((Team.DEFENDER, config.defenders), (Team.ATTACKER, config.attackers)):
+        for spec in specs:
+            if not strategies.recipe(spec, team).builtin or files_in(parse_variant(spec).params):
+                return False
+    return all(spec in arenas and arenas.entry(spec).plugin in DEFAULT_PLUGINS
+               for spec in config.arenas)
 
 
 def run_tournament(

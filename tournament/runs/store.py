@@ -539,6 +539,12 @@ class Store:
         )
         return self.run(name)
 
+    def forget_stamp(self, run_id: int) -> None:
+        """Drop a run's ``code_stamp`` (other code stores matches in it now): ``show`` then
+        checks its stored matches against the code one by one."""
+        self.db.execute("UPDATE runs SET versions = json_remove(versions, '$.stamp') "
+                        "WHERE id = ?", (run_id,))
+
     def finish_run(self, run_id: int) -> None:
         """Mark a run finished (all its matches stored), when it was not already: running a
         finished run again keeps the time it was finished."""

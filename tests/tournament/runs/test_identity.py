@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 import tournament
+from tournament import digests
 from tournament.runs import identity
 from tournament.runs.config import TournamentConfig
 from tournament.runs.runner import comparable, run_tournament, task_key
@@ -348,7 +349,7 @@ def test_a_package_past_what_is_read_counts_by_size_and_time(tmp_path, monkeypat
     shard = package / "z-shard.bin"
     shard.write_bytes(b"a" * 100)
     monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.setattr(identity, "MOST_DIGESTED", 50)
+    monkeypatch.setattr(digests, "MOST_DIGESTED", 50)
     monkeypatch.setattr(identity, "_distributions", lambda: {"shard_probe": ["shard-dist"]})
     monkeypatch.setattr(identity, "distribution_version", lambda dist: "1.0")
     import shard_probe
@@ -534,12 +535,12 @@ def test_a_trees_digest_counts_sourceless_modules_and_hidden_files_not_caches(tm
                  ".git/objects/ab", ".pytest_cache/v/cache"):
         (tree / name).parent.mkdir(parents=True, exist_ok=True)
         (tree / name).write_bytes(b"first")
-    first = identity._tree_digest((tree,))
+    first = digests.tree_digest((tree,))
     for name in ("__pycache__/core.cpython-311.pyc", ".git/objects/ab", ".pytest_cache/v/cache"):
         (tree / name).write_bytes(b"changed as tools run")
-    assert identity._tree_digest((tree,)) == first
+    assert digests.tree_digest((tree,)) == first
     seen = {first}
     for name in ("core.pyc", ".table"):
         (tree / name).write_bytes(b"changed")
-        assert identity._tree_digest((tree,)) not in seen, name
-        seen.add(identity._tree_digest((tree,)))
+        assert digests.tree_digest((tree,)) not in seen, name
+        seen.add(digests.tree_digest((tree,)))
