@@ -128,6 +128,26 @@ def test_a_spy_finds_no_secret(hostile, tmp_path, dask):
     assert seen["pids"] <= 3  # its own PID namespace: itself and at most a helper
 
 
+@sandboxed
+def test_a_spy_in_a_league_finds_neither_the_database_nor_its_order(hostile, tmp_path):
+    # A league keeps its secret order of samples in the database: hidden as a run's is.
+    from tournament.runs.league import League, LeagueOptions
+
+    db = tmp_path / "results.sqlite"
+    config = TournamentConfig(defenders=(f"hostile-spy:probe={str(db)!r}", "stay"),
+                              attackers=("scripted:source=arena",), arenas=("walls-300",),
+                              seeds=2, max_steps=3, name="spy-league")
+    with Store(db) as store:
+        result = League(store, config, LeagueOptions(budget=2, batch=2), jobs=1).run()
+        rows = [r for r in store.matches(result.run.id, records=True)
+                if r["defender"].startswith("hostile-spy")]
+    assert rows
+    for row in rows:
+        record = MatchRecord.from_dict(row["record"])
+        assert record.status == "normal", record.message
+        assert record.figures["defender"][0]["probe"] is False
+
+
 def test_a_fault_never_pays(hostile):
     honest = _play("stay", "drone", seed=5, arena="small")
     quit_ = _play("hostile-quitter", "drone", seed=5, arena="small")

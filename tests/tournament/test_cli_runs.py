@@ -689,7 +689,7 @@ def test_show_and_matches_name_the_pairings_stored_from_other_code(db, capsys, m
         capsys.readouterr().out.split())
 
 
-def test_a_run_of_the_tools_own_code_keeps_its_stamp_and_forgets_it_for_other_code(
+def test_a_run_of_the_tools_own_code_keeps_its_stamp_until_other_code_writes_into_it(
         db, tmp_path, monkeypatch):
     from tournament.runs.store import Store
 
@@ -699,10 +699,22 @@ def test_a_run_of_the_tools_own_code_keeps_its_stamp_and_forgets_it_for_other_co
     assert main(["run", "--defenders", "stay", "--attackers", "drone", "--arenas", str(arena),
                  "--seeds", "1", "--jobs", "1", "--db", db, "--name", "file"]) == 0
     with Store(db) as store:
-        assert store.run("own").versions["stamp"] == digests.code_stamp()
-        assert "stamp" not in store.run("file").versions  # an arena file: checked each time
-    monkeypatch.setattr(digests, "code_stamp", lambda: "other code")
-    monkeypatch.setattr("tournament.runs.runner.code_stamp", lambda: "other code")
+        own = store.run("own")
+        assert store.stamp(own.id) == digests.code_stamp()
+        assert store.stamp(store.run("file").id) is None  # an arena file: checked each time
+        # a match written by other code (an older tool on the same database): no stamp
+        columns = [c[1] for c in store.db.execute("PRAGMA table_info(matches)")
+                   if c[1] not in ("id", "seed_index")]
+        store.db.execute(f"INSERT INTO matches ({', '.join(columns)}, seed_index) SELECT "
+                         f"{', '.join(columns)}, 99 FROM matches WHERE run_id = ? LIMIT 1",
+                         (own.id,))
+        assert store.stamp(own.id) is None
     assert main(["run", "--resume", "own", "--db", db]) == 0
     with Store(db) as store:
-        assert "stamp" not in store.run("own").versions  # other code stores in it now
+        assert store.stamp(store.run("own").id) is None  # not stamped again: checked each time
+    assert main(["run", "--defenders", "stay", "--attackers", "drone", "--arenas", "small",
+                 "--seeds", "1", "--jobs", "1", "--db", db, "--name", "later"]) == 0
+    monkeypatch.setattr("tournament.runs.runner.code_stamp", lambda: "other code")
+    assert main(["run", "--resume", "later", "--db", db]) == 0
+    with Store(db) as store:
+        assert store.stamp(store.run("later").id) is None  # resumed by other code

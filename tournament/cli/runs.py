@@ -148,7 +148,7 @@ def cmd_show(args: argparse.Namespace, console: Console) -> int:
         run = store.run(args.run_name)
         data = run_summary(store, run.id)
         league = store.league_answer(run.id)
-        changed = changed_of(store, run)
+        changed = changed_of(store, run, fast=True)
     if args.json:
         sys.stdout.write(json_text({"run": run.to_dict(), "summary": data,
                                     "changed_pairings": [list(p) for p in changed]}
@@ -189,9 +189,17 @@ def _conditions(config: dict[str, Any]) -> str:
                       sort_keys=True)
 
 
-def changed_of(store: Store, run: Any) -> list[tuple[str, str]]:
+def changed_of(store: Store, run: Any, *, fast: bool = False) -> list[tuple[str, str]]:
     """The (defender, attacker) pairings of a run stored from other code or settings than
-    would play them now (``stale_pairings``), sorted; none where that cannot be told."""
+    would play them now (``stale_pairings``), sorted; none where that cannot be told.
+    ``fast``: none, without loading a strategy, where the run's matches were all stored by
+    the tool's own code as it is now (``Store.stamp``), as ``show`` and ``matches`` take it."""
+    if fast:
+        # here, not at the top: --help stays fast
+        from tournament.digests import code_stamp
+
+        if store.stamp(run.id) == code_stamp():
+            return []
     return sorted({(d, a) for _, d, a in stale_pairings(store, run) or ()})
 
 
@@ -199,11 +207,6 @@ def stale_pairings(store: Store, run: Any) -> set[tuple[str, str, str]] | None:
     """The (arena, defender, attacker) of a run whose stored matches other code or settings
     played than would play them now (``runner.changed_on_arenas``); None where that cannot
     be told (a strategy or arena of the run is not loaded)."""
-    # here, not at the top: --help stays fast
-    from tournament.digests import code_stamp
-
-    if run.versions.get("stamp") == code_stamp():  # the tool's own only, all as it is now
-        return set()
     # here, not at the top: --help stays fast
     from tournament.errors import TournamentError
     from tournament.runs.config import TournamentConfig
@@ -509,7 +512,7 @@ def cmd_matches(args: argparse.Namespace, console: Console) -> int:
             write_json_rows(sys.stdout, {"run": run.name}, "matches", rows)
             return 0
         shown = list(rows)
-        changed = changed_of(store, run)
+        changed = changed_of(store, run, fast=True)
     table = Table(title=f"Matches of {escape(run.name)} ({len(shown)} shown)")
     for col in ("id", "arena", "defender", "attacker", "seed #", "status", "steps", "I", "X",
                 "reused from"):

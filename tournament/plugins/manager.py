@@ -68,18 +68,20 @@ def get_plugin_manager() -> pluggy.PluginManager:
             try:
                 pm.load_setuptools_entrypoints(ENTRY_POINT_GROUP)
             except Exception as exc:  # a broken installed plugin: say which, and the way out
+                which, named = _failed_entry_point(pm)
                 raise RegistrationError(
-                    f"{_failed_entry_point(pm)} failed to load: {type(exc).__name__}: {exc}"
-                    f"{_where(exc)} (uninstall it, or set {DISABLE_AUTOLOAD_ENV}=1 to run "
-                    "without installed plugins)") from None
+                    f"{which} failed to load: {type(exc).__name__}: {exc}{_where(exc, named)}"
+                    f" (uninstall it, or set {DISABLE_AUTOLOAD_ENV}=1 to run without "
+                    "installed plugins)") from None
         _check_hooks(pm)
         _pm = pm
     return _pm
 
 
-def _failed_entry_point(pm: pluggy.PluginManager) -> str:
-    """The installed plugin whose loading failed, as pluggy loads them: the first entry point
-    of the tool's group, in the order of the installed distributions, not registered."""
+def _failed_entry_point(pm: pluggy.PluginManager) -> tuple[str, str]:
+    """The installed plugin whose loading failed, as pluggy loads them (the first entry point
+    of the tool's group, in the order of the installed distributions, not registered), and
+    its module's name ("" where it is not known)."""
     # here, not at the top: --help stays fast
     import importlib.metadata
 
@@ -89,21 +91,30 @@ def _failed_entry_point(pm: pluggy.PluginManager) -> str:
                 if ep.group == ENTRY_POINT_GROUP and pm.get_plugin(ep.name) is None \
                         and not pm.is_blocked(ep.name):
                     return (f"the installed plugin {ep.name!r} ({ep.value}, installed by "
-                            f"{dist.metadata['Name']} {dist.version})")
+                            f"{dist.metadata['Name']} {dist.version})", ep.module)
     except Exception:  # a broken install's metadata: the group is all that is known
         pass
-    return f"an installed plugin (entry point group {ENTRY_POINT_GROUP!r})"
+    return f"an installed plugin (entry point group {ENTRY_POINT_GROUP!r})", ""
 
 
-def _where(exc: BaseException) -> str:
-    """`` at FILE, line N``: where an exception was raised (a syntax error: where it is)."""
+def _where(exc: BaseException, module: str = "") -> str:
+    """`` at FILE, line N``: where an exception was raised (a syntax error: where it is), in
+    the files of ``module``'s top-level package where the traceback passes through them
+    (not in a library it called)."""
     # here, not at the top: --help stays fast
     import traceback
 
     if isinstance(exc, SyntaxError) and exc.filename:
         return f" at {exc.filename}, line {exc.lineno}"
     frames = traceback.extract_tb(exc.__traceback__)
-    return f" at {frames[-1].filename}, line {frames[-1].lineno}" if frames else ""
+    try:
+        spec = importlib.util.find_spec(module.partition(".")[0]) if module else None
+    except (ImportError, ValueError):
+        spec = None
+    origin = spec.origin if spec and spec.origin else ""
+    home = os.path.dirname(origin) if origin.endswith("__init__.py") else origin
+    own = [f for f in frames if home and f.filename.startswith(home)] or list(frames)
+    return f" at {own[-1].filename}, line {own[-1].lineno}" if own else ""
 
 
 def _check_hooks(pm: pluggy.PluginManager) -> None:

@@ -3,22 +3,26 @@ stored once, in any run of a database, is never played again.
 
 A match's identity holds the arena's content digest (geometry, setup, rules after the
 tournament's overrides, its engine and step limit), both variants' labels as the registry
-writes them, the code that plays each (the tool's version and the versions of the libraries
-that solve its LPs; for a plugin, its distribution's version and the digest of the files it
-installed, with the digest of its package's sources where they lie outside site-packages (an
-editable install), or the digest of its source file where it is not installed), where each
+writes them, the code that plays each (the tool's version, the digest of its code that
+plays (``tournament.digests``) and the versions of the libraries that solve its LPs; for a
+plugin, its distribution's version and the digest of the files it installed, with the
+digest of its package's sources where they lie outside site-packages (an editable install),
+or the digest of its source file where it is not installed, and the files of its class's
+lineage: the classes it inherits from and the modules its functions name), where each
 plays (in the engine's process or one of its own) and with how much memory, the
 tournament's rule overrides, engine, time limit and step limit, and the match seed.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.metadata
 import inspect
 import json
 import os
 import sys
+import sysconfig
 from collections.abc import Mapping
 from functools import cache
 from pathlib import Path
@@ -141,35 +145,59 @@ def _plugin_version(plugin: str, cls: type) -> str:
     if dist := plugin_distributions().get(plugin):
         parts.append(dist)
     module = get_plugin_manager().get_plugin(plugin)
-    files = [getattr(module, "__file__", None), *_lineage_files(cls)]
+    lineage = _lineage_files(cls)
+    files = [getattr(module, "__file__", None), *(f for f in lineage if _source_file(f))]
     digests = [d for d in dict.fromkeys(map(_file_digest, files)) if d]
     parts.append(f"source {' '.join(digests)}" if digests else "(unversioned)")
     tops = [*_plugin_packages(plugin, module), *(
-        top for file in files if file and (top := _package_of(file)) is not None)]
+        top for file in lineage if (top := _package_of(file)) is not None)]
     for top in dict.fromkeys(tops):
         parts += _package_version(top)
     return ", ".join(parts)
 
 
 def _lineage_files(cls: type) -> list[str]:
-    """The files a plugin class's play comes from, but the tool's, the standard library's and
-    installed packages' (each counted otherwise): of every class it inherits from, its module
-    and its functions, and the modules of what those functions name as globals (a helper
-    module beside it, imported or called by name)."""
-    files: list[str] = []
+    """The files a plugin class's play comes from, but the tool's and the standard
+    library's: of every class it inherits from, its module and its functions (methods,
+    static and class methods, properties, wrapped and partial functions), and the modules of
+    what those functions name as globals or hold in their closures (a helper module beside
+    it, or an installed package, imported or called by name)."""
+    files: set[str] = set()
     for base in getattr(cls, "__mro__", (cls,)):
-        files.append(getattr(sys.modules.get(getattr(base, "__module__", "")), "__file__", ""))
+        files.add(_module_file(getattr(base, "__module__", None)))
         for value in list(vars(base).values()):
-            fn = value.__func__ if isinstance(value, (staticmethod, classmethod)) else value
-            if not inspect.isfunction(fn):
+            try:
+                for fn in _functions_in(value):
+                    files.add(fn.__code__.co_filename)
+                    held = [fn.__globals__.get(n) for n in _global_names(fn.__code__)]
+                    held += [c.cell_contents for c in fn.__closure__ or ()
+                             if c.cell_contents is not None]
+                    files.update(_module_file(h.__name__ if inspect.ismodule(h) else
+                                              getattr(h, "__module__", None)) for h in held)
+            except Exception:  # an odd object of the plugin's: what it holds is not read
                 continue
-            files.append(fn.__code__.co_filename)
-            for name in _global_names(fn.__code__):
-                found = fn.__globals__.get(name)
-                held = found if inspect.ismodule(found) else sys.modules.get(
-                    getattr(found, "__module__", None) or "")
-                files.append(getattr(held, "__file__", None) or "")
-    return sorted({f for f in files if f and _plugin_file(f)})
+    return sorted(f for f in files if f and _outside_tool(f))
+
+
+def _functions_in(value: Any) -> list[Any]:
+    """The plain functions a class attribute runs: a method, a static or class method's, a
+    property's, a wrapped (``functools.cache``) or partial function's."""
+    if isinstance(value, (staticmethod, classmethod)):
+        value = value.__func__
+    if isinstance(value, property):
+        return [f for part in (value.fget, value.fset, value.fdel) if part is not None
+                for f in _functions_in(part)]
+    if isinstance(value, functools.partial):
+        value = value.func
+    value = inspect.unwrap(value) if callable(value) else value
+    return [value] if inspect.isfunction(value) else []
+
+
+def _module_file(name: Any) -> str:
+    """The file of the module called ``name`` (its own ``__file__``, a text), or ""."""
+    module = sys.modules.get(name) if isinstance(name, str) else None
+    file = vars(module).get("__file__") if module is not None else None
+    return file if isinstance(file, str) else ""
 
 
 def _global_names(code: Any) -> set[str]:
@@ -182,19 +210,23 @@ def _global_names(code: Any) -> set[str]:
 
 
 @cache
-def _plugin_file(path: str) -> bool:
-    """Whether a source file is none of the tool's, the standard library's or an installed
-    package's."""
-    import sysconfig
-
+def _outside_tool(path: str) -> bool:
+    """Whether a file exists and is none of the tool's nor the standard library's."""
     real = os.path.realpath(path)
     tool = os.path.join(os.path.realpath(Path(tournament.__file__).parent.parent), "")
     std = tuple(os.path.join(os.path.realpath(sysconfig.get_paths()[k]), "")
                 for k in ("stdlib", "platstdlib"))
-    if real.startswith(_install_folders() + std) or not os.path.isfile(real):
+    if not os.path.isfile(real) or (real.startswith(std) and not real.startswith(
+            _install_folders())):
         return False
     return not (real.startswith(tool) and Path(real).relative_to(tool).parts[0] in (
         "tournament", "strategies", "arenas"))
+
+
+def _source_file(path: str) -> bool:
+    """Whether a file lies outside the install folders (an installed package's counts by
+    its distribution's files)."""
+    return not os.path.realpath(path).startswith(_install_folders())
 
 
 def _package_of(file: str) -> str | None:

@@ -9,7 +9,8 @@ confidence or the budget of matches is spent.
 What it measures, per pairing (defender, attacker): the number of matches played and the sum
 of their infiltrations (sufficient statistics, and one bit per sample: memory stays flat in
 the number of matches stored), over the pairing's samples, every (arena, seed index) of the
-configuration taken in a fixed order (seed index 0 on every arena, then 1, ...), so that
+configuration taken in one order for all pairings, drawn for the league's run from a secret
+kept in its database (``Store.league_secret``; ``LeagueOptions.order_seed`` fixes it), so that
 pairings are compared on the same seeds (common random numbers) and a pairing played on every
 sample is known exactly, as the full round robin knows it. What it is uncertain of is the
 round robin's mean of each pairing: its measured matches are known, its others are drawn
@@ -63,6 +64,7 @@ from tournament.runs.runner import (
     local_cluster,
     open_run,
     resolve_arena,
+    restamp,
     run_dask,
     task_key,
 )
@@ -1152,6 +1154,7 @@ class League:
         config = self.config
         check_config(config, sized=False)
         run, _ = open_run(self.store, config)
+        self.stamp_before = self.store.stamp(run.id)
         self.store.hold_run(run.id)  # delete refuses it between batches too
         self.store.note_stop(run.id, None)  # until it stops again
         top = max(resolve_arena(a, config.rules).attackers.count for a in config.arenas)
@@ -1177,6 +1180,8 @@ class League:
         try:
             return self._run()
         finally:
+            if hasattr(self, "run_row"):
+                restamp(self.store, self.run_row, self.config, self.stamp_before)
             self.store.release_claims()  # of matches and of the run, however it ends
 
     def _run(self) -> LeagueResult:

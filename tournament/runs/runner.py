@@ -257,44 +257,55 @@ def check_config(config: TournamentConfig, *, sized: bool = True,
 
 def open_run(store: Store, config: TournamentConfig, resume: str | None = None
              ) -> tuple[Run, TournamentConfig]:
-    """The run to play into: resumed by name, or new."""
+    """The run to play into: resumed by name, or new. No sandbox started from here on sees
+    the run's database."""
+    hide(store.path)
     if resume is not None:
         run = store.run(resume)
-        config = TournamentConfig.from_dict(run.config, name=run.name)
-        _restamp(store, run, code_stamp() if own_code_only(config) else None)
-        return run, config
+        return run, TournamentConfig.from_dict(run.config, name=run.name)
     found = store.find_run(config.run_name)
-    stamp = code_stamp() if own_code_only(config) else None
     if found is None:  # made here, or by another process between the look and the insert
         found = store.create_run(config.run_name, config.to_dict(),
-                                 {**versions(), "sandbox": level_of(config.isolation),
-                                  **({"stamp": stamp} if stamp else {})}, config.total)
+                                 {**versions(), "sandbox": level_of(config.isolation)},
+                                 config.total)
+        if found.stored == 0 and (stamp := stamp_of(config)):
+            store.keep_stamp(found.id, stamp)
     if found.config != config.to_dict():
         raise TournamentError(
             f"{store.path}: run {config.run_name!r} exists with another configuration; "
             "give --name for a new run, or --resume it as it was"
         )
-    _restamp(store, found, stamp)
     return found, config
 
 
-def _restamp(store: Store, run: Run, stamp: str | None) -> None:
-    """Drop the run's ``code_stamp`` where other code (``stamp``) stores matches in it now."""
-    if run.versions.get("stamp") not in (None, stamp):
-        store.forget_stamp(run.id)
-
-
-def own_code_only(config: TournamentConfig) -> bool:
-    """Whether every strategy and arena of a configuration is the tool's own (no plugin's
-    code or arena, no user code or file a parameter names): then its matches rest on
-    nothing but the configuration and ``code_stamp``."""
+def stamp_of(config: TournamentConfig) -> str | None:
+    """``code_stamp`` where every strategy and arena of a configuration is the tool's own
+    (no plugin's code or arena, no user code or file a parameter names: then its matches
+    rest on nothing else), else None."""
     strategies, arenas = shared_strategy_registry(), shared_arena_registry()
-    for team, specs in ((Team.DEFENDER, config.defenders), (Team.ATTACKER, config.attackers)):
-        for spec in specs:
-            if not strategies.recipe(spec, team).builtin or files_in(parse_variant(spec).params):
-                return False
-    return all(spec in arenas and arenas.entry(spec).plugin in DEFAULT_PLUGINS
-               for spec in config.arenas)
+    try:
+        for team, specs in ((Team.DEFENDER, config.defenders),
+                            (Team.ATTACKER, config.attackers)):
+            for spec in specs:
+                if not strategies.recipe(spec, team).builtin or files_in(
+                        parse_variant(spec).params):
+                    return None
+    except SpecError:  # refused later, by the configuration's check, with its key
+        return None
+    own = all(spec in arenas and arenas.entry(spec).plugin in DEFAULT_PLUGINS
+              for spec in config.arenas)
+    return code_stamp() if own else None
+
+
+def restamp(store: Store, run: Run, config: TournamentConfig, before: str | None) -> None:
+    """After a play into the run: keep its stamp where it held one as the play began
+    (``before``: nothing else had written into it) and this code's is the same, else drop
+    it (its matches are then checked one by one)."""
+    stamp = stamp_of(config)
+    if before is not None and before == stamp:
+        store.keep_stamp(run.id, stamp)
+    else:
+        store.forget_stamp(run.id)
 
 
 def run_tournament(
@@ -320,12 +331,14 @@ def run_tournament(
         if not checked:
             check_config(config)
         run, config = open_run(store, config)
+    before = store.stamp(run.id)
     try:
         store.hold_run(run.id)  # delete refuses it from now on, not only while a match is
         # claimed: the claims are released however the play ends
         return _play_run(store, run, config, executor=executor, jobs=jobs, dask=dask,
                          on_match=on_match, on_start=on_start, match_timeout=match_timeout)
     finally:
+        restamp(store, run, config, before)
         store.release_claims()
 
 

@@ -115,6 +115,9 @@ STOPPED = "stopped:"
 
 LEAGUE = "league:"
 """The ``meta`` key prefix of the answer a league last gave on its run (``Store.keep_league``)."""
+STAMP = "stamp:"
+"""The ``meta`` key prefix of the code stamp a run's matches were all stored by
+(``Store.keep_stamp``)."""
 LEAGUE_ORDER = "league_order:"
 """The ``meta`` key prefix of the secret a league orders its run's samples by
 (``Store.league_secret``)."""
@@ -539,11 +542,32 @@ class Store:
         )
         return self.run(name)
 
+    def mark(self, run_id: int) -> list[int]:
+        """How many matches the run holds, and the largest of their ids (0 for none): any
+        write into it changes one of them."""
+        count, last = self.db.execute("SELECT COUNT(*), COALESCE(MAX(id), 0) FROM matches "
+                                      "WHERE run_id = ?", (run_id,)).fetchone()
+        return [int(count), int(last)]
+
+    def keep_stamp(self, run_id: int, stamp: str) -> None:
+        """Keep that every match the run holds now was stored by code of ``code_stamp``
+        ``stamp`` (with the run's ``mark``: a later write by other code shows)."""
+        self.db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (
+            f"{STAMP}{run_id}", json.dumps({"stamp": stamp, "mark": self.mark(run_id)})))
+
+    def stamp(self, run_id: int) -> str | None:
+        """The ``code_stamp`` every match of the run was stored by, where that is known and
+        nothing wrote into the run since (``keep_stamp``); else None."""
+        kept = self._meta_json(f"{STAMP}{run_id}")
+        if kept is None or kept.get("mark") != self.mark(run_id):
+            return None
+        stamp = kept.get("stamp")
+        return stamp if isinstance(stamp, str) else None
+
     def forget_stamp(self, run_id: int) -> None:
-        """Drop a run's ``code_stamp`` (other code stores matches in it now): ``show`` then
-        checks its stored matches against the code one by one."""
-        self.db.execute("UPDATE runs SET versions = json_remove(versions, '$.stamp') "
-                        "WHERE id = ?", (run_id,))
+        """Drop a run's stamp (other code stores matches in it now): its stored matches are
+        then checked against the code one by one."""
+        self.db.execute("DELETE FROM meta WHERE key = ?", (f"{STAMP}{run_id}",))
 
     def finish_run(self, run_id: int) -> None:
         """Mark a run finished (all its matches stored), when it was not already: running a
@@ -946,9 +970,9 @@ class Store:
                     f"{', '.join(playing)}); stop that first, or delete with --force")
             count = self.db.execute("DELETE FROM matches WHERE run_id = ?", (run_id,)).rowcount
             self.db.execute("DELETE FROM claims WHERE run_id = ?", (run_id,))
-            self.db.execute("DELETE FROM meta WHERE key IN (?, ?, ?, ?)",
+            self.db.execute("DELETE FROM meta WHERE key IN (?, ?, ?, ?, ?)",
                             (f"summary:{run_id}", f"{STOPPED}{run_id}", f"{LEAGUE}{run_id}",
-                             f"{LEAGUE_ORDER}{run_id}"))
+                             f"{LEAGUE_ORDER}{run_id}", f"{STAMP}{run_id}"))
             self.db.execute("DELETE FROM runs WHERE id = ?", (run_id,))
             self.db.execute(
                 "INSERT OR REPLACE INTO meta VALUES (?, max(?, coalesce((SELECT CAST(value AS "

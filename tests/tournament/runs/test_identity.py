@@ -544,3 +544,87 @@ def test_a_trees_digest_counts_sourceless_modules_and_hidden_files_not_caches(tm
         (tree / name).write_bytes(b"changed")
         assert digests.tree_digest((tree,)) not in seen, name
         seen.add(digests.tree_digest((tree,)))
+
+
+SHAPES_PLUGIN = """
+import functools
+import types
+
+from tournament import Strategy, Team, hookimpl
+
+import shapes_probe_prop
+import shapes_probe_part
+import shapes_probe_cache
+
+
+def _closed():
+    import shapes_probe_closure
+    def inner(obs):
+        return shapes_probe_closure.move(obs)
+    return inner
+
+
+class Odd:
+    __module__ = ["not", "a", "name"]
+
+
+ODD = Odd()
+PATHLIKE = types.ModuleType("pathlike_probe")
+PATHLIKE.__file__ = __import__("pathlib").Path("/nowhere.py")
+
+
+class Probe(Strategy):
+    'Plays by helpers reached in every shape.'
+
+    name = "shapes-probe"
+    teams = (Team.DEFENDER,)
+    partial_move = functools.partial(shapes_probe_part.move)
+    closed = staticmethod(_closed())
+
+    @property
+    def mover(self):
+        return shapes_probe_prop.move
+
+    @functools.cache
+    def cached(self):
+        return shapes_probe_cache.move
+
+    def step(self, obs):
+        ODD, PATHLIKE
+        return self.closed(obs)
+
+
+@hookimpl
+def register_strategies(register):
+    register(Probe)
+"""
+
+
+@pytest.mark.parametrize("edited", ["prop", "part", "cache", "closure"])
+def test_a_helper_reached_by_a_property_a_partial_a_cache_or_a_closure_counts(
+        edited, tmp_path, monkeypatch):
+    from tournament.plugins import manager
+
+    (tmp_path / "shapes_probe_plugin.py").write_text(SHAPES_PLUGIN)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("TOURNAMENT_PLUGINS", "shapes_probe_plugin")
+
+    def code(edit: str) -> str:
+        for name in ("prop", "part", "cache", "closure"):
+            (tmp_path / f"shapes_probe_{name}.py").write_text(
+                "def move(obs):\n    return obs.own\n" + ("# edited\n" if name == edit else ""))
+        for module in [m for m in sys.modules if m.startswith(("shapes_probe", "pathlike"))]:
+            sys.modules.pop(module)
+        monkeypatch.setattr(manager, "_pm", None)
+        return identity.strategy_part(manager.strategy_registry(), "shapes-probe", None,
+                                      "none", 0)["code"]
+
+    try:
+        first = code("")  # odd globals (an unhashable __module__, a Path __file__) are passed
+        assert code(edited) != first
+        assert code("") == first
+    finally:
+        for module in [m for m in sys.modules if m.startswith(("shapes_probe", "pathlike"))]:
+            sys.modules.pop(module)
+        monkeypatch.undo()
+        manager._pm = None
