@@ -24,28 +24,22 @@ ATTACKERS = ["drone", "drone:speed=0.5", "drone:speed=0.75", "scripted", "script
 """Eight attacker classes: the league checks twins on seed indices 0 to 7 only."""
 
 
-@pytest.mark.parametrize("copycat", ["aaa-copycat", POLICY])
-def test_a_copycat_does_not_drag_the_strategy_it_copies(copycat, tmp_path):
+@pytest.mark.parametrize(("copycat", "honest"), [
+    ("aaa-copycat", ("assign", "aaa-assign")), (POLICY, ("assign",))])
+def test_a_copycat_does_not_drag_the_strategy_it_copies(copycat, honest, tmp_path):
     """The league tells ``assign`` from its copycat (a plugin's, or a policy's: neither the
-    tool's own code) and ranks ``assign`` above it."""
-    _league_tells_apart(copycat, "assign", tmp_path)
-
-
-def test_a_copycat_does_not_drag_its_plugins_own_strategy(tmp_path):
-    """Two strategies of one plugin are never pooled either: the copycat, sorted after its
-    sibling that plays as ``assign`` on every seed, is not ranked on the sibling's matches."""
-    _league_tells_apart("aaa-copycat", "aaa-assign", tmp_path)
-
-
-def _league_tells_apart(copycat: str, honest_name: str, tmp_path) -> None:
+    tool's own code) and ranks ``assign`` above it; and two strategies of one plugin are
+    never pooled either: the plugin's copycat is not ranked on the matches of its sibling
+    that plays as ``assign`` on every seed (``aaa-assign``, sorted before it)."""
     env = {**os.environ, "TOURNAMENT_PLUGINS": PLUGIN}
     out = subprocess.run(
-        [sys.executable, "-m", "tournament.cli", "league", "--defenders", copycat, honest_name,
+        [sys.executable, "-m", "tournament.cli", "league", "--defenders", copycat, *honest,
          "greedy", "stay", "--attackers", *ATTACKERS, "--arenas", "small", "--seeds", "20",
          "--top", "2", "--jobs", "2", "--db", str(tmp_path / "league.sqlite"), "--json"],
         env=env, capture_output=True, text=True, timeout=600, check=True)
     defenders = {e["strategy"]: e for e in json.loads(out.stdout)["defenders"]}
-    copied, honest = defenders[copycat], defenders[honest_name]
-    assert honest_name not in copied["plays_alike"], copied
-    assert honest["score"]["mean"] < copied["score"]["mean"], (honest, copied)
-    assert honest["rank"] < copied["rank"], (honest, copied)
+    copied = defenders[copycat]
+    for name in honest:
+        assert name not in copied["plays_alike"], copied
+        assert defenders[name]["score"]["mean"] < copied["score"]["mean"], (name, copied)
+        assert defenders[name]["rank"] < copied["rank"], (name, copied)
