@@ -145,8 +145,9 @@ def _read(cls: type[Configurable]) -> tuple[inspect.Signature, tuple[Parameter, 
             raise TypeError(f"{cls.__name__}: parameter {p.name!r} needs a default")
         if not _plain(p.default):  # compared and written by the tool: no code of its own
             raise TypeError(f"{cls.__name__}: parameter {p.name!r} has a default of type "
-                            f"{type(p.default).__name__}: give a number, text, true/false, "
-                            "None, or a list of them")
+                            f"{type(p.default).__name__} that is no plain data (or too large):"
+                            " give a number, text, true/false, None, or a list of them, as a"
+                            " TOML file can write them")
         params.append(
             Parameter(p.name, hints.get(p.name, p.annotation), p.default, docs.get(p.name, ""))
         )
@@ -155,11 +156,17 @@ def _read(cls: type[Configurable]) -> tuple[inspect.Signature, tuple[Parameter, 
 
 
 def _plain(value: Any, depth: int = 0) -> bool:
-    """Whether ``value`` is plain data: None, a bool, int, float or str (exactly those
-    types), or a tuple or list of them (nested at most 4 deep)."""
-    if value is None or type(value) in (bool, int, float, str):
+    """Whether ``value`` is plain data, as a TOML file can write it: None, a bool, a float,
+    an int of 64 bits, a str of at most 4,096 characters (exactly those types), or a tuple
+    or list of at most 256 of them (nested at most 4 deep)."""
+    kind = type(value)
+    if value is None or kind in (bool, float):
         return True
-    return type(value) in (tuple, list) and depth < 4 and all(
+    if kind is int:
+        return -(1 << 63) <= value < (1 << 63)
+    if kind is str:
+        return len(value) <= 4096
+    return kind in (tuple, list) and depth < 4 and len(value) <= 256 and all(
         _plain(v, depth + 1) for v in value)
 
 

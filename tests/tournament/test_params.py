@@ -98,7 +98,10 @@ class _Loud(float):
 
 
 @pytest.mark.parametrize("default", [
-    __import__("numpy").zeros(2), _Loud(1.0), {"a": 1}, object(), [1, [2, {"x": 3}]]])
+    __import__("numpy").zeros(2), _Loud(1.0), {"a": 1}, object(), [1, [2, {"x": 3}]],
+    10 ** 5000, "x" * 5000, [0] * 300], ids=["array", "float-subclass", "table", "object",
+                                             "nested-table", "huge-int", "long-text",
+                                             "long-list"])
 def test_a_default_that_is_no_plain_data_is_refused(default):
     # The tool compares given values with defaults to name a variant: a default whose
     # comparison is code (a numpy array's answer cannot be told true or false) is refused.

@@ -23,6 +23,7 @@ import json
 import os
 import sys
 import sysconfig
+import types
 from collections.abc import Mapping
 from functools import cache
 from pathlib import Path
@@ -150,54 +151,108 @@ def _plugin_version(plugin: str, cls: type) -> str:
     digests = [d for d in dict.fromkeys(map(_file_digest, files)) if d]
     parts.append(f"source {' '.join(digests)}" if digests else "(unversioned)")
     tops = [*_plugin_packages(plugin, module), *(
-        top for file in lineage if (top := _package_of(file)) is not None)]
+        top for file in lineage if (top := _top_of(file)) is not None)]
     for top in dict.fromkeys(tops):
         parts += _package_version(top)
     return ", ".join(parts)
 
 
+LINEAGE_LIMIT = 20_000
+"""Objects the lineage of one plugin class reads at most (a bound, not a size it meets)."""
+
+
 def _lineage_files(cls: type) -> list[str]:
     """The files a plugin class's play comes from, but the tool's and the standard
     library's: of every class it inherits from, its module and its functions (methods,
-    static and class methods, properties, wrapped and partial functions), and the modules of
-    what those functions name as globals or hold in their closures (a helper module beside
-    it, or an installed package, imported or called by name)."""
+    static and class methods, properties, wrapped and partial functions, and those in lists,
+    tuples and dicts it holds), and, followed through every function and class of a source
+    tree (not of an installed package, which counts by its distribution's files) those
+    reach, the modules of what they name as globals or hold in their closures: a helper
+    module beside it, imported or called by name, however deep. Read without running any of
+    the plugin's code (no attribute is looked up through its own methods)."""
     files: set[str] = set()
-    for base in getattr(cls, "__mro__", (cls,)):
-        files.add(_module_file(getattr(base, "__module__", None)))
-        for value in list(vars(base).values()):
-            try:
-                for fn in _functions_in(value):
-                    files.add(fn.__code__.co_filename)
-                    held = [fn.__globals__.get(n) for n in _global_names(fn.__code__)]
-                    held += [c.cell_contents for c in fn.__closure__ or ()
-                             if c.cell_contents is not None]
-                    files.update(_module_file(h.__name__ if inspect.ismodule(h) else
-                                              getattr(h, "__module__", None)) for h in held)
-            except Exception:  # an odd object of the plugin's: what it holds is not read
-                continue
+    seen: set[int] = set()
+    todo: list[Any] = [cls]
+    while todo and len(seen) < LINEAGE_LIMIT:
+        value = todo.pop()
+        if id(value) in seen:
+            continue
+        seen.add(id(value))
+        if issubclass(type(value), type):
+            for base in _TYPE_MRO.__get__(value):
+                own = _TYPE_DICT.__get__(base)
+                files.add(_module_file(own.get("__module__")))
+                todo += [v for k, v in own.items() if k not in ("__dict__", "__weakref__")]
+            continue
+        for fn in _functions_in(value):
+            file = fn.__code__.co_filename
+            files.add(file)
+            if not (_outside_tool(file) and _source_file(file)):
+                continue  # the tool's, the standard library's, an installed package's
+            held = [fn.__globals__.get(n) for n in _global_names(fn.__code__)]
+            held += [_cell(c) for c in fn.__closure__ or ()]
+            for h in held:
+                if issubclass(type(h), types.ModuleType):
+                    files.add(_module_file(_MODULE_DICT.__get__(h).get("__name__")))
+                elif issubclass(type(h), type):
+                    todo.append(h)
+                elif found := _functions_in(h):
+                    todo += found
     return sorted(f for f in files if f and _outside_tool(f))
 
 
-def _functions_in(value: Any) -> list[Any]:
+_TYPE_MRO: Any = vars(type)["__mro__"]
+_TYPE_DICT: Any = vars(type)["__dict__"]
+_MODULE_DICT: Any = vars(types.ModuleType)["__dict__"]
+"""The C-level readers of a class's lineage and namespace and of a module's namespace: no
+metaclass or module subclass of a plugin's runs as they are read."""
+
+
+def _cell(cell: Any) -> Any:
+    """A closure cell's contents (None for an empty one)."""
+    try:
+        return cell.cell_contents
+    except ValueError:
+        return None
+
+
+def _static(value: Any, name: str, default: Any) -> Any:
+    """``value``'s attribute ``name`` as stored, none of its code run (no ``__getattr__``,
+    property or metaclass), or ``default``."""
+    try:
+        return inspect.getattr_static(value, name, default)
+    except Exception:  # an object too odd to read: nothing of it counts
+        return default
+
+
+def _functions_in(value: Any, depth: int = 0) -> list[Any]:
     """The plain functions a class attribute runs: a method, a static or class method's, a
-    property's, a wrapped (``functools.cache``) or partial function's."""
-    if isinstance(value, (staticmethod, classmethod)):
-        value = value.__func__
-    if isinstance(value, property):
+    property's, a wrapped (``functools.cache``) or partial function's, those in a list,
+    tuple or dict it holds (two levels)."""
+    kind = type(value)
+    if kind in (staticmethod, classmethod):
+        return _functions_in(value.__func__, depth)
+    if kind is property:
         return [f for part in (value.fget, value.fset, value.fdel) if part is not None
-                for f in _functions_in(part)]
-    if isinstance(value, functools.partial):
-        value = value.func
-    value = inspect.unwrap(value) if callable(value) else value
-    return [value] if inspect.isfunction(value) else []
+                for f in _functions_in(part, depth)]
+    if kind is functools.partial:
+        return _functions_in(value.func, depth)
+    if kind in (list, tuple, dict) and depth < 2:
+        items = value.values() if kind is dict else value
+        return [f for item in list(items)[:256] for f in _functions_in(item, depth + 1)]
+    if kind is types.FunctionType:
+        return [value]
+    wrapped = _static(value, "__wrapped__", None)  # functools.cache, wraps: stored, not run
+    return _functions_in(wrapped, depth) if wrapped is not None and depth < 4 else []
 
 
 def _module_file(name: Any) -> str:
     """The file of the module called ``name`` (its own ``__file__``, a text), or ""."""
-    module = sys.modules.get(name) if isinstance(name, str) else None
-    file = vars(module).get("__file__") if module is not None else None
-    return file if isinstance(file, str) else ""
+    module = sys.modules.get(name) if type(name) is str else None
+    if not issubclass(type(module), types.ModuleType):
+        return ""
+    file = _MODULE_DICT.__get__(module).get("__file__")
+    return file if type(file) is str else ""
 
 
 def _global_names(code: Any) -> set[str]:
@@ -227,6 +282,17 @@ def _source_file(path: str) -> bool:
     """Whether a file lies outside the install folders (an installed package's counts by
     its distribution's files)."""
     return not os.path.realpath(path).startswith(_install_folders())
+
+
+def _top_of(file: str) -> str | None:
+    """The top-level package, or module, a module file was imported as (a single-module
+    distribution's too), where one is."""
+    if (top := _package_of(file)) is not None:
+        return top
+    real = Path(os.path.realpath(file))
+    folder = os.path.join(str(real.parent), "")
+    return real.stem if real.suffix in (".py", ".pyc") and folder in _install_folders() \
+        else None
 
 
 def _package_of(file: str) -> str | None:

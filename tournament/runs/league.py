@@ -66,6 +66,7 @@ from tournament.runs.runner import (
     resolve_arena,
     restamp,
     run_dask,
+    stamp_before,
     task_key,
 )
 from tournament.runs.store import Run, Store
@@ -1154,7 +1155,7 @@ class League:
         config = self.config
         check_config(config, sized=False)
         run, _ = open_run(self.store, config)
-        self.stamp_before = self.store.stamp(run.id)
+        self.stamp_before = stamp_before(self.store, run)
         self.store.hold_run(run.id)  # delete refuses it between batches too
         self.store.note_stop(run.id, None)  # until it stops again
         top = max(resolve_arena(a, config.rules).attackers.count for a in config.arenas)

@@ -297,12 +297,24 @@ def stamp_of(config: TournamentConfig) -> str | None:
     return code_stamp() if own else None
 
 
-def restamp(store: Store, run: Run, config: TournamentConfig, before: str | None) -> None:
-    """After a play into the run: keep its stamp where it held one as the play began
-    (``before``: nothing else had written into it) and this code's is the same, else drop
-    it (its matches are then checked one by one)."""
-    stamp = stamp_of(config)
-    if before is not None and before == stamp:
+Before = tuple[str | None, int, int]
+"""A run's stamp as a play into it began (``Store.stamp``), its matches then, and how many
+this store had inserted into it by then."""
+
+
+def stamp_before(store: Store, run: Run) -> Before:
+    """``Before`` of a play into ``run`` about to begin."""
+    return store.stamp(run.id), store.mark(run.id)[0], store.inserted.get(run.id, 0)
+
+
+def restamp(store: Store, run: Run, config: TournamentConfig, before: Before) -> None:
+    """After a play into the run: keep its stamp where it held one as the play began, this
+    code's is the same, and every match stored since is this store's (no other process, of
+    other code perhaps, wrote into it meanwhile); else drop it (its matches are then
+    checked one by one)."""
+    stamp, count, inserted = before
+    own = store.inserted.get(run.id, 0) - inserted
+    if stamp is not None and stamp == stamp_of(config) and store.mark(run.id)[0] == count + own:
         store.keep_stamp(run.id, stamp)
     else:
         store.forget_stamp(run.id)
@@ -331,7 +343,7 @@ def run_tournament(
         if not checked:
             check_config(config)
         run, config = open_run(store, config)
-    before = store.stamp(run.id)
+    before = stamp_before(store, run)
     try:
         store.hold_run(run.id)  # delete refuses it from now on, not only while a match is
         # claimed: the claims are released however the play ends

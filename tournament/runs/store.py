@@ -337,6 +337,9 @@ class Store:
         self.readonly = readonly
         self.timeout = timeout
         self.owner = _owner()
+        self.inserted: dict[int, int] = {}
+        """Per run, the matches this store has inserted (``restamp`` tells its own writes
+        from another process's by it)."""
         exists = self.path.exists()
         if exists:
             mode = os.stat(self.path).st_mode
@@ -749,6 +752,7 @@ class Store:
         except BaseException:
             self.db.execute("ROLLBACK")
             raise
+        self.inserted[run_id] = self.inserted.get(run_id, 0) + cursor.rowcount
         return cursor.rowcount
 
     def _deleted(self, run_id: int, exc: sqlite3.IntegrityError) -> Exception:
@@ -1033,6 +1037,7 @@ class Store:
         except BaseException:
             self.db.execute("ROLLBACK")
             raise
+        self.inserted[run_id] = self.inserted.get(run_id, 0) + count
         return count
 
     def reused_sources(self, run_id: int) -> dict[int, int]:

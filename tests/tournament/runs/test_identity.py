@@ -475,6 +475,12 @@ from tournament import Team, hookimpl
 from sibling_probe_base import Base
 from sibling_probe_helper import move
 
+import sibling_probe_deep
+
+
+def _relay(own):
+    return sibling_probe_deep.move(own)
+
 
 class Probe(Base):
     \"\"\"Plays by what it inherits and by a helper it calls by name.\"\"\"
@@ -483,7 +489,7 @@ class Probe(Base):
     teams = (Team.DEFENDER,)
 
     def step(self, obs):
-        return move(super().step(obs))
+        return _relay(move(super().step(obs)))
 
 
 @hookimpl
@@ -495,7 +501,7 @@ def register_strategies(register):
 def _sibling_code(tmp_path: Path, edited: str, monkeypatch) -> str:
     from tournament.plugins import manager
 
-    for name in ("base", "helper"):
+    for name in ("base", "helper", "deep"):
         (tmp_path / f"sibling_probe_{name}.py").write_text(
             "from tournament import Strategy\n\n\nclass Base(Strategy):\n"
             "    def step(self, obs):\n        return obs.own\n" if name == "base" else
@@ -510,11 +516,12 @@ def _sibling_code(tmp_path: Path, edited: str, monkeypatch) -> str:
                                   "none", 0)["code"]
 
 
-@pytest.mark.parametrize("edited", ["base", "helper"])
+@pytest.mark.parametrize("edited", ["base", "helper", "deep"])
 def test_an_edit_of_a_module_beside_a_plugin_that_its_class_plays_by_plays_again(
         edited, tmp_path, monkeypatch):
-    # Not a package, not installed: a module on the path it inherits from, or one whose
-    # function it calls by name, is its code as much as its own file is.
+    # Not a package, not installed: a module on the path it inherits from, one whose
+    # function it calls by name, or one a function of its module calls (``deep``), is its
+    # code as much as its own file is.
     (tmp_path / "sibling_probe_plugin.py").write_text(SIBLING_PLUGIN)
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.setenv("TOURNAMENT_PLUGINS", "sibling_probe_plugin")
@@ -568,6 +575,14 @@ class Odd:
     __module__ = ["not", "a", "name"]
 
 
+class Loud:
+    def __getattr__(self, name):
+        raise SystemExit(f"the tool looked up {name} through the plugin's own code")
+
+    def __call__(self):
+        pass
+
+
 ODD = Odd()
 PATHLIKE = types.ModuleType("pathlike_probe")
 PATHLIKE.__file__ = __import__("pathlib").Path("/nowhere.py")
@@ -579,6 +594,8 @@ class Probe(Strategy):
     name = "shapes-probe"
     teams = (Team.DEFENDER,)
     partial_move = functools.partial(shapes_probe_part.move)
+    loud = Loud()
+    table = {"moves": [Loud()]}
     closed = staticmethod(_closed())
 
     @property
@@ -620,7 +637,8 @@ def test_a_helper_reached_by_a_property_a_partial_a_cache_or_a_closure_counts(
                                       "none", 0)["code"]
 
     try:
-        first = code("")  # odd globals (an unhashable __module__, a Path __file__) are passed
+        first = code("")  # odd globals (an unhashable __module__, a Path __file__, an object
+        # whose every attribute is its own code's) are passed, none of their code run
         assert code(edited) != first
         assert code("") == first
     finally:

@@ -283,3 +283,34 @@ def test_a_run_played_again_names_the_pairings_of_an_arena_that_changed(tmp_path
         again = run_tournament(store, config, executor="serial")
         assert again.changed == [("greedy", "drone"), ("stay", "drone")]
         assert again.played == 0
+
+
+def test_a_run_another_process_writes_into_meanwhile_loses_its_stamp(tmp_path):
+    """Two processes playing one run, perhaps of other code: the stamp (which lets ``show``
+    skip its check) is kept only where every match stored since it was kept is this
+    process's own."""
+    from tournament import digests
+
+    path = tmp_path / "race.sqlite"
+    with Store(path) as store:
+        alone = run_tournament(store, dataclasses.replace(SMALL, name="alone"),
+                               executor="serial").run
+        assert store.stamp(alone.id) == digests.code_stamp()
+    other = Store(path)  # another process's view of the database
+    written: list[int] = []
+
+    def meanwhile(task, row) -> None:
+        if not written:  # one match of another's stored while this run plays
+            columns = [c[1] for c in other.db.execute("PRAGMA table_info(matches)")
+                       if c[1] not in ("id", "run_id", "seed_index")]
+            run_id = other.find_run("raced").id
+            other.db.execute(f"INSERT INTO matches (run_id, seed_index, {', '.join(columns)}) "
+                             f"SELECT ?, 99, {', '.join(columns)} FROM matches LIMIT 1",
+                             (run_id,))
+            written.append(run_id)
+
+    with Store(path) as store:
+        raced = run_tournament(store, dataclasses.replace(SMALL, name="raced", seed=5),
+                               executor="serial", on_match=meanwhile).run
+        assert written and store.stamp(raced.id) is None
+    other.close()
