@@ -146,7 +146,7 @@ def _plugin_version(plugin: str, cls: type) -> str:
     if dist := plugin_distributions().get(plugin):
         parts.append(dist)
     module = get_plugin_manager().get_plugin(plugin)
-    lineage = _lineage_files(cls)
+    lineage = _lineage_files(cls)  # once a class: which files, not what they hold
     files = [getattr(module, "__file__", None), *(f for f in lineage if _source_file(f))]
     digests = [d for d in dict.fromkeys(map(_file_digest, files)) if d]
     parts.append(f"source {' '.join(digests)}" if digests else "(unversioned)")
@@ -161,6 +161,7 @@ LINEAGE_LIMIT = 20_000
 """Objects the lineage of one plugin class reads at most (a bound, not a size it meets)."""
 
 
+@cache
 def _lineage_files(cls: type) -> list[str]:
     """The files a plugin class's play comes from, but the tool's and the standard
     library's: of every class it inherits from, its module and its functions (methods,
