@@ -3,7 +3,8 @@
 a few seeds of each pairing are played for real, and their rows are stored again, through
 ``Store.add_match`` one match a transaction as a run stores them, under every seed index of
 the run. The rows have the shapes of real ones (records, outcomes, per-step planning times);
-only their variety is smaller."""
+only their variety is smaller. The run keeps the stamp of the code that played them, as a
+run made by ``tournament run`` does."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from pathlib import Path
 
 from tournament.play.loop import versions
 from tournament.runs.config import TournamentConfig
-from tournament.runs.runner import derive_seed, match_keys, run_tournament
+from tournament.runs.runner import derive_seed, match_keys, run_tournament, stamp_of
 from tournament.runs.store import Store
 
 CONFIG = TournamentConfig(defenders=("greedy", "assign"), attackers=("scripted", "drone"),
@@ -51,6 +52,8 @@ def build(path: Path, config: TournamentConfig = CONFIG, jobs: int = 2) -> Path:
                                       config.pairing)
             store.add_match(run.id, row)
         store.finish_run(run.id)
+        if stamp := stamp_of(config):  # as a run made by `tournament run` is
+            store.keep_stamp(run.id, stamp)
     return path
 
 
