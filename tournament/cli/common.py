@@ -226,7 +226,7 @@ def changed_note(run: str, changed: list[tuple[str, str]]) -> str:
              else f"{', '.join(attackers)} (attackers)")
     return (f"[yellow]note[/yellow]: {len(changed)} pairing(s) of run {escape(repr(run))}, "
             f"of {escape(shown)}, were stored from other code or settings than would play "
-            "them now (a strategy's code, the tool's version or an arena changed); the run "
+            "them now (a strategy's code, the tool's code or an arena changed); the run "
             "keeps them as they were: give --name NEW for a run that plays them again (the "
             "unchanged matches are reused)")
 
