@@ -19,6 +19,7 @@ import _signal  # type: ignore[import-not-found]  # C-level signal calls, no stu
 import json
 import math
 import os
+import select
 import signal
 import socket
 import threading
@@ -850,7 +851,7 @@ class ProcessSeat(Seat):
         t0 = time.perf_counter()
         try:
             if message is not None:
-                self.conn.send_bytes(message)
+                self._send(message, t0, limit)
             while True:
                 # A message begun but not finished by the time limit is none: a timeout.
                 if (reply := self.frames.pop()) is None:
@@ -861,7 +862,7 @@ class ProcessSeat(Seat):
                     continue
                 kind, body = reply[:1], reply[1:]
                 if kind == b"O" and self.oracle is not None:
-                    t0 += self._serve(body)  # the enemy's time, not this seat's
+                    t0 += self._serve(body, t0, limit)  # the enemy's time, not this seat's
                     continue
                 data = json.loads(body)
                 if kind == b"E":
@@ -895,9 +896,39 @@ class ProcessSeat(Seat):
                              f"be read ({type(exc).__name__}: {clean(str(exc), 200)})"
                              ) from None
 
-    def _serve(self, body: bytes) -> float:
-        """Tell the child the enemy's script it asked for (``body``: the horizon); the
-        seconds that took."""
+    def _send(self, data: bytes, t0: float, limit: float | None) -> None:
+        """Send ``data`` to the child as ``Connection.send_bytes`` frames it, within the
+        call's time limit from ``t0``: a child that does not take what the engine sends (it
+        asks the oracle and reads no answer, or sleeps before reading its secrets) fills its
+        socket's buffer and times out; it never stalls the engine."""
+        assert self.conn is not None
+        fd = self.conn.fileno()
+        left = memoryview(len(data).to_bytes(4, "big", signed=True) + data)
+        os.set_blocking(fd, False)
+        try:
+            while left:
+                try:
+                    left = left[os.write(fd, left):]
+                    continue
+                except BlockingIOError:
+                    pass
+                wait = None if limit is None else limit - (time.perf_counter() - t0)
+                if wait is not None and wait <= 0:
+                    raise self._fail("timeout", f"{self.team.value} did not take what the "
+                                     f"engine sent it within the time limit of {limit} s "
+                                     "(its process was killed)")
+                poller = select.poll()
+                poller.register(fd, select.POLLOUT)
+                poller.poll(None if wait is None else max(1, math.ceil(wait * 1000)))
+        finally:
+            if self.conn is not None:
+                with suppress(OSError):
+                    os.set_blocking(fd, True)
+
+    def _serve(self, body: bytes, t0: float, limit: float | None) -> float:
+        """Tell the child the enemy's script it asked for (``body``: the horizon), within the
+        call's time limit (from ``t0``, the enemy's time left out); the seconds the enemy's
+        script took."""
         assert self.oracle is not None
         team, horizon = self.team, json.loads(body)
         if type(horizon) is not int or not 1 <= horizon <= MAX_HORIZON:
@@ -908,7 +939,7 @@ class ProcessSeat(Seat):
         spent = time.perf_counter() - served
         if self.conn is None:  # its own script, asked meanwhile, failed
             raise self.failure or StrategyFailed(team, "crash", f"{team.value}'s process is gone")
-        self.conn.send_bytes(b"R" + json.dumps(jsonable(plan)).encode())
+        self._send(b"R" + json.dumps(jsonable(plan)).encode(), t0 + spent, limit)
         return spent
 
     def _wait(self, t0: float, limit: float | None) -> bool:
