@@ -407,10 +407,12 @@ class _Loader(Checker):
                     )
         # Where each attacker stands at each step, holding its last sector, until it enters the DZ.
         horizon = max(len(p) for p in paths)
+        entries = [next((k for k, s in enumerate(path) if arena.dz_mask[s]), None)
+                   for path in paths]  # once a path: a long path loads in linear time
         for t in range(horizon):
             owner: dict[int, int] = {}
             for i, path in enumerate(paths):
-                entered = next((k for k, s in enumerate(path) if arena.dz_mask[s]), None)
+                entered = entries[i]
                 if entered is not None and t > entered:
                     continue
                 s = path[min(t, len(path) - 1)]

@@ -157,3 +157,15 @@ def test_within_is_the_distance_transform_of_scipy_ndimage():
                                               "taxicab")
         assert np.array_equal(within(mask, moves, eight=eight) & ~mask,
                               (near >= 1) & (near <= moves))
+
+
+def test_long_scripted_paths_are_checked_once_each():
+    # Where each path enters the DZ is found once, not at every step of every path (that was
+    # quadratic: two paths of 30,000 steps took minutes to load).
+    steps = 10_000
+    data = {"width": 9, "height": 9, "max_steps": 30, "defense_zone": {"sectors": [[4, 4]]},
+            "defenders": {"count": 2, "start": [[3, 4], [5, 4]]},
+            "attackers": {"count": 2, "start": [[0, 0], [8, 8]], "paths": [
+                [[0, i % 2] for i in range(steps)], [[8, 8 - i % 2] for i in range(steps)]]}}
+    arena = arena_from_dict(data, source="long.toml", default_name="long")
+    assert [len(p) for p in arena.attackers.paths] == [steps, steps]
