@@ -103,6 +103,7 @@ def distribution_version(name: str) -> str | None:
     return dist.version
 
 
+@cache
 def code_stamp() -> str:
     """The digest of what every match of the tool's own strategies on its own arenas rests
     on beyond its configuration: the tool's version and code, its arenas' files and the

@@ -240,7 +240,7 @@ def _summary_section(doc: Document, r: _Run) -> None:
     if r.changed:
         doc.paragraph(f"{len(r.changed)} of its pairings were stored from other code or "
                       "settings than would play them now (a strategy's code, the tool's "
-                      "version or an arena changed since), and are shown as stored: "
+                      "code or an arena changed since), and are shown as stored: "
                       + ", ".join(f"`{d}` against `{a}`" for d, a in r.changed) + ".")
     doc.heading("Summary")
     doc.table(["", "result (95 % bootstrap intervals over seeds)"],

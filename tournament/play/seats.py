@@ -809,6 +809,7 @@ class ProcessSeat(Seat):
                                            f"{exc}") from None
         assert sock is not None
         self.conn, self.oracle = Connection(sock.detach()), oracle
+        os.set_blocking(self.conn.fileno(), False)  # sent to within a limit (``_send``)
         self.frames = Frames(self.conn.fileno(), MAX_MESSAGE)
         self._exchange(told)
 
@@ -902,28 +903,22 @@ class ProcessSeat(Seat):
         asks the oracle and reads no answer, or sleeps before reading its secrets) fills its
         socket's buffer and times out; it never stalls the engine."""
         assert self.conn is not None
-        fd = self.conn.fileno()
+        fd = self.conn.fileno()  # non-blocking since the child was started
         left = memoryview(len(data).to_bytes(4, "big", signed=True) + data)
-        os.set_blocking(fd, False)
-        try:
-            while left:
-                try:
-                    left = left[os.write(fd, left):]
-                    continue
-                except BlockingIOError:
-                    pass
-                wait = None if limit is None else limit - (time.perf_counter() - t0)
-                if wait is not None and wait <= 0:
-                    raise self._fail("timeout", f"{self.team.value} did not take what the "
-                                     f"engine sent it within the time limit of {limit} s "
-                                     "(its process was killed)")
-                poller = select.poll()
-                poller.register(fd, select.POLLOUT)
-                poller.poll(None if wait is None else max(1, math.ceil(wait * 1000)))
-        finally:
-            if self.conn is not None:
-                with suppress(OSError):
-                    os.set_blocking(fd, True)
+        while left:
+            try:
+                left = left[os.write(fd, left):]
+                continue
+            except BlockingIOError:
+                pass
+            wait = None if limit is None else limit - (time.perf_counter() - t0)
+            if wait is not None and wait <= 0:
+                raise self._fail("timeout", f"{self.team.value} did not take what the "
+                                 f"engine sent it within the time limit of {limit} s "
+                                 "(its process was killed)")
+            poller = select.poll()
+            poller.register(fd, select.POLLOUT)
+            poller.poll(None if wait is None else max(1, math.ceil(wait * 1000)))
 
     def _serve(self, body: bytes, t0: float, limit: float | None) -> float:
         """Tell the child the enemy's script it asked for (``body``: the horizon), within the

@@ -139,9 +139,9 @@ def _installed_digest(dist: str) -> str | None:
 
 def _plugin_version(plugin: str, cls: type) -> str:
     """The version of a plugin's code as its plugin manager knows it: the distribution it was
-    installed by (an entry point's), the digest of the module registered, that of each file
-    the class's own functions were compiled from, and that of the registered module's package
-    (``_plugin_packages``)."""
+    installed by (an entry point's), the digest of the module registered and of each source
+    file of the class's lineage (``_lineage_files``), and the version of each package those
+    come from (``_plugin_packages``, ``_package_version``)."""
     parts = ["plugin"]  # not its name: a file's may be written more ways than one
     if dist := plugin_distributions().get(plugin):
         parts.append(dist)
@@ -194,7 +194,7 @@ def _lineage_files(cls: type) -> list[str]:
             held += [_cell(c) for c in fn.__closure__ or ()]
             for h in held:
                 if issubclass(type(h), types.ModuleType):
-                    files.add(_module_file(_MODULE_DICT.__get__(h).get("__name__")))
+                    files.add(_file_of(h))
                 elif issubclass(type(h), type):
                     todo.append(h)
                 elif found := _functions_in(h):
@@ -248,10 +248,14 @@ def _functions_in(value: Any, depth: int = 0) -> list[Any]:
 
 
 def _module_file(name: Any) -> str:
-    """The file of the module called ``name`` (its own ``__file__``, a text), or ""."""
+    """The file of the module called ``name`` (``_file_of``), or ""."""
     module = sys.modules.get(name) if type(name) is str else None
-    if not issubclass(type(module), types.ModuleType):
-        return ""
+    return _file_of(module) if module is not None and issubclass(
+        type(module), types.ModuleType) else ""
+
+
+def _file_of(module: types.ModuleType) -> str:
+    """A module's own ``__file__`` where it is a text, else ""."""
     file = _MODULE_DICT.__get__(module).get("__file__")
     return file if type(file) is str else ""
 
